@@ -1,0 +1,78 @@
+"""Argument checks shared by the library: fail early, name the parameter and its range.
+
+Every public entry point validates its inputs with these helpers *before* any
+work starts, so that a bad call costs nothing and says exactly what is wrong.
+"""
+
+from __future__ import annotations
+
+import numbers
+
+__all__ = ["check_int", "check_probability", "check_real"]
+
+
+def check_int(name: str, value, minimum: int | None = None, maximum: int | None = None) -> int:
+    """Return ``value`` as ``int`` or raise ``ValueError`` naming ``name`` and the range.
+
+    >>> check_int("width", 4, minimum=2)
+    4
+    >>> check_int("width", 1, minimum=2)
+    Traceback (most recent call last):
+    ...
+    ValueError: width must be an integer >= 2, got 1
+    """
+    rng = _range_text(minimum, maximum)
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        if isinstance(value, float) and value.is_integer():
+            value = int(value)
+        else:
+            raise ValueError(f"{name} must be an integer{rng}, got {value!r}")
+    value = int(value)
+    if (minimum is not None and value < minimum) or (maximum is not None and value > maximum):
+        raise ValueError(f"{name} must be an integer{rng}, got {value}")
+    return value
+
+
+def check_real(name: str, value, minimum: float | None = None, maximum: float | None = None,
+               *, strict_minimum: bool = False) -> float:
+    """Return ``value`` as a finite ``float`` in the range, or raise ``ValueError``."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real number, got {value!r}") from None
+    lo = "" if minimum is None else (f" > {minimum:g}" if strict_minimum else f" >= {minimum:g}")
+    hi = "" if maximum is None else f" <= {maximum:g}"
+    if x != x or x in (float("inf"), float("-inf")):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    if minimum is not None and (x < minimum or (strict_minimum and x == minimum)):
+        raise ValueError(f"{name} must be{lo}{' and' if hi else ''}{hi}, got {value!r}")
+    if maximum is not None and x > maximum:
+        raise ValueError(f"{name} must be{lo}{' and' if lo else ''}{hi}, got {value!r}")
+    return x
+
+
+def check_probability(name: str, value) -> float:
+    """A probability in the closed interval [0, 1].
+
+    >>> check_probability("ov", 1.5)
+    Traceback (most recent call last):
+    ...
+    ValueError: ov must be in [0, 1], got 1.5
+    """
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number in [0, 1], got {value!r}") from None
+    if not (0.0 <= x <= 1.0):
+        raise ValueError(f"{name} must be in [0, 1], got {value!r}")
+    return x
+
+
+def _range_text(minimum, maximum) -> str:
+    if minimum is not None and maximum is not None:
+        return f" in [{minimum}, {maximum}]"
+    if minimum is not None:
+        return f" >= {minimum}"
+    if maximum is not None:
+        return f" <= {maximum}"
+    return ""

@@ -1,0 +1,5 @@
+import sys
+
+from isostat.cli import main
+
+sys.exit(main())

@@ -1,0 +1,219 @@
+import math
+
+import numba
+import numpy as np
+import pytest
+
+from conftest import ROUNDING
+from isostat.exact import displacements_exact
+from isostat.isostatic import displacements, stream_realisation
+from isostat.lattice import Lattice
+from isostat.network import SUPPORTS, generate_network
+from isostat.perturbation import BondStretch, BoundaryShift
+
+
+def _all_bonds(net):
+    b = net.bond_arrays()
+    for k in range(b.n_bonds):
+        r, i = divmod(int(b.upper[k]), net.width)
+        yield k, BondStretch(i, r, int(b.kind[k])), b.force[k]
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_three_routes_agree_bit_for_bit(seed):
+    """numba == NumPy == exact rational, exactly: values are dyadic (SPEC §4 note)."""
+    net = generate_network(7, 16, seed=seed)
+    for pert in (BoundaryShift(3), BoundaryShift(0, row=0), next(_all_bonds(net))[1]):
+        a = displacements(net, pert)
+        b = displacements(net, pert, method="numpy")
+        Xq, Yq = displacements_exact(net.config, 7, 16, mode=0 if isinstance(pert, BoundaryShift) else 1,
+                                     apex_i=getattr(pert, "i0", getattr(pert, "i", 0)),
+                                     apex_row=getattr(pert, "row", getattr(pert, "r", 1)),
+                                     bond_kind=getattr(pert, "kind", 0))
+        assert np.array_equal(a.X, b.X) and np.array_equal(a.dy, b.dy)
+        for r in range(16):
+            for i in range(7):
+                assert a.X[r, i] == Xq[r][i] and a.dy[r, i] == Yq[r][i]   # Fraction == float: exact
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_response_function_identity(seed):
+    """f_b = Σ_i w_i δy_i^(b) on every bond (virtual work, paper eq. 'sum')."""
+    net = generate_network(6, 10, seed=seed, weight_disorder=0.5)
+    scale = net.total_weight()
+    for _, pert, force in _all_bonds(net):
+        field = displacements(net, pert)
+        assert np.sum(net.weights * field.dy) == pytest.approx(force, abs=ROUNDING * scale)
+
+
+def test_response_function_identity_exact_with_unit_weights():
+    net = generate_network(5, 9, seed=11)
+    for _, pert, force in _all_bonds(net):
+        assert np.sum(displacements(net, pert).dy[2:]) == force        # dyadic: exact
+
+
+def test_stretched_bond_changes_length_by_eps_and_others_not_at_all():
+    net = generate_network(8, 12, seed=3)
+    b = net.bond_arrays()
+    k, pert, _ = list(_all_bonds(net))[17]
+    field = displacements(net, BondStretch(pert.i, pert.r, pert.kind, eps=0.25))
+    u = np.column_stack([field.dx.ravel(), field.dy.ravel()])
+    dl = np.einsum("ij,ij->i", b.unit, u[b.lower] - u[b.upper])
+    expected = np.zeros(b.n_bonds)
+    expected[k] = 0.25
+    np.testing.assert_allclose(dl, expected, atol=1e-12)
+
+
+def test_boundary_shift_keeps_every_bond_length():
+    net = generate_network(9, 14, seed=6)
+    b = net.bond_arrays()
+    field = displacements(net, BoundaryShift(4))
+    u = np.column_stack([field.dx.ravel(), field.dy.ravel()])
+    dl = np.einsum("ij,ij->i", b.unit, u[b.lower] - u[b.upper])
+    scale = max(1.0, np.abs(u).max())
+    np.testing.assert_allclose(dl, 0.0, atol=1e-13 * scale)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_nothing_moves_outside_the_influence_cone(seed):
+    net = generate_network(30, 25, seed=seed)
+    field = displacements(net, BoundaryShift(11))
+    outside = ~Lattice(30, 25).cone_mask(11, apex_row=1)
+    outside[1, 11] = False
+    assert np.all(field.dx[outside] == 0) and np.all(field.dy[outside] == 0)
+    # and the cone is filled: somewhere near its edge something moves (for some seed)
+    assert field.dy[1, 11] == 1.0
+
+
+def test_mirror_symmetry():
+    """Mirroring the network mirrors the displacement field: δx -> -δx, δy -> δy."""
+    W, H = 9, 13
+    net = generate_network(W, H, seed=4)
+    i0 = 2
+    field = displacements(net, BoundaryShift(i0))
+    mirror = displacements(net.mirrored(), BoundaryShift((-i0 - 1) % W))
+    r = np.arange(H)[:, None]
+    i = np.arange(W)[None, :]
+    src = (-i - r % 2) % W
+    rows = np.broadcast_to(r, (H, W))
+    np.testing.assert_array_equal(mirror.dy, field.dy[rows, src])
+    np.testing.assert_array_equal(mirror.dx, -field.dx[rows, src])
+
+
+def test_same_seed_same_result():
+    a = stream_realisation(40, 40, seed=9)
+    b = stream_realisation(40, 40, seed=9)
+    assert a.log10_Dy == b.log10_Dy and np.array_equal(a.row_zero, b.row_zero)
+
+
+def _plain_row_stats(field, apex_i, apex_row):
+    H, W = field.dy.shape
+    cone = Lattice(W, H).cone_mask(apex_i, apex_row=apex_row)
+    return cone, np.sum(field.dy ** 2, axis=1)
+
+
+@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("rescale_log2", [4, 400])
+def test_stream_equals_full_network_path(seed, rescale_log2):
+    """Streaming (packed, rescaled, logarithms) == generate_network + displacements."""
+    W, H = 24, 60
+    s = stream_realisation(W, H, seed=seed, hist_heights=[10, 40], rescale_log2=rescale_log2)
+    net = generate_network(W, H, seed=seed)
+    field = displacements(net)
+    Dy = field.susceptibility_y
+    if Dy == 0:
+        assert s.log10_Dy == -math.inf
+    else:
+        assert s.log10_Dy == pytest.approx(math.log10(Dy), abs=1e-12)
+        assert s.log10_D == pytest.approx(math.log10(field.susceptibility), abs=1e-12)
+    cone, row_sum = _plain_row_stats(field, W // 2, 1)
+    with np.errstate(divide="ignore"):
+        np.testing.assert_allclose(s.row_log10_sum_dy2[2:], np.log10(row_sum[2:]), atol=1e-12)
+    np.testing.assert_array_equal(s.row_cone[2:], cone.sum(axis=1)[2:])
+    np.testing.assert_array_equal(s.row_zero[2:], ((field.dy == 0) & cone).sum(axis=1)[2:])
+    np.testing.assert_array_equal(s.row_positive[2:], ((field.dy > 0) & cone).sum(axis=1)[2:])
+    np.testing.assert_array_equal(s.last_rows_dy, field.dy[-2:])
+    assert s.boundary_reaction == net.boundary_reaction() == s.total_weight
+    # histograms: zero counts and totals per row
+    for k, row in enumerate(s.histograms.rows):
+        dy = field.dy[row][cone[row]]
+        assert s.histograms.zero[k] == np.sum(dy == 0)
+        assert s.histograms.positive[k].sum() == np.sum(dy > 0)
+        assert s.histograms.negative[k].sum() == np.sum(dy < 0)
+
+
+def test_histogram_bins_match_numpy_histogram():
+    W, H = 60, 120
+    s = stream_realisation(W, H, seed=0, hist_heights=[100], bins_per_decade=3)
+    field = displacements(generate_network(W, H, seed=0))
+    cone = Lattice(W, H).cone_mask(W // 2, apex_row=1)
+    dy = field.dy[101][cone[101]]
+    e = s.histograms.edges
+    pos = np.histogram(np.log10(dy[dy > 0]), bins=e)[0]
+    np.testing.assert_array_equal(s.histograms.positive[0, 1:-1], pos)
+
+
+def test_stream_bond_stretch_matches_full():
+    W, H = 16, 40
+    net = generate_network(W, H, seed=2)
+    i, r = 5, 7
+    kind = int(np.flatnonzero(SUPPORTS[net.config[r, i]])[0])
+    pert = BondStretch(i, r, kind)
+    s = stream_realisation(W, H, seed=2, perturbation=pert, rescale_log2=3)
+    Dy = displacements(net, pert).susceptibility_y
+    assert s.log10_Dy == pytest.approx(math.log10(Dy), abs=1e-12)
+    missing = int(np.flatnonzero(~SUPPORTS[net.config[r, i]])[0])
+    with pytest.raises(ValueError, match="does not exist"):
+        stream_realisation(W, H, seed=2, perturbation=BondStretch(i, r, missing))
+    with pytest.raises(ValueError, match="does not exist"):
+        displacements(net, BondStretch(i, r, missing))
+
+
+def test_thread_count_does_not_change_the_result():
+    before = numba.get_num_threads()
+    try:
+        results = []
+        for n in sorted({1, numba.config.NUMBA_NUM_THREADS}):
+            numba.set_num_threads(n)
+            s = stream_realisation(2500, 300, seed=5, hist_heights=[250])
+            results.append((s.log10_Dy, s.row_log10_sum_dy2.tobytes(), s.histograms.positive.tobytes()))
+        assert all(r == results[0] for r in results)
+    finally:
+        numba.set_num_threads(before)
+
+
+def test_large_heights_beyond_float64_range():
+    """log-scaled path survives |δy| far beyond 1e308 and agrees with a coarser rescale."""
+    a = stream_realisation(64, 20000, seed=3)
+    b = stream_realisation(64, 20000, seed=3, rescale_log2=50)
+    assert a.log10_Dy == pytest.approx(b.log10_Dy, abs=1e-9)
+    assert np.array_equal(a.row_zero, b.row_zero)
+
+
+def test_exact_engine_refuses_overconstrained_network():
+    net = generate_network(6, 8, seed=0, ov=0.5)
+    with pytest.raises(ValueError, match="overconstrained"):
+        displacements(net)
+
+
+@pytest.mark.parametrize("pert, match", [
+    (BoundaryShift(9), "i0"),
+    (BondStretch(9, 3, 0), "column"),
+    (BondStretch(2, 30, 0), "row"),
+])
+def test_bad_perturbations(pert, match):
+    with pytest.raises(ValueError, match=match):
+        displacements(generate_network(6, 8, seed=0), pert)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(i0=-1), "i0"), (dict(i0=0, row=2), "row"), (dict(i0=1.5), "i0"),
+])
+def test_boundary_shift_validation(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        BoundaryShift(**kwargs)
+
+
+def test_stream_rejects_bad_heights():
+    with pytest.raises(ValueError, match="hist_heights"):
+        stream_realisation(10, 10, hist_heights=[20])
