@@ -1,0 +1,77 @@
+"""``isostat network``: generate one contact network; save it and draw it."""
+
+from __future__ import annotations
+
+import argparse
+
+from isostat.cli._common import emit_json, nonnegative_int, positive_int
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("network", help="generate a contact network; save .npz, draw .png",
+                       description="Generate one W x H contact network with the top-down rule "
+                                   "(SPEC §3), optionally save it (.npz) and draw it (.png).")
+    p.add_argument("--width", type=positive_int, required=True, help="sites per row W (>= 2)")
+    p.add_argument("--height", type=positive_int, required=True, help="rows H in all (>= 3)")
+    p.add_argument("--ov", type=float, default=0.0, help="density of overconstraints O_v")
+    p.add_argument("--p-sym", type=float, default=0.5, help="probability of configuration S")
+    p.add_argument("--weight-disorder", type=float, default=0.0,
+                   help="per-site random weights w (1 + a (2u - 1)), a in [0, 1)")
+    p.add_argument("--seed", type=nonnegative_int, default=0)
+    p.add_argument("--out", metavar="FILE.npz", help="save the network")
+    p.add_argument("--png", metavar="FILE.png", help="draw the network")
+    p.add_argument("--displacement", action="store_true",
+                   help="colour sites by the displacement of the default perturbation "
+                        "(exact engine; needs O_v = 0)")
+    p.add_argument("--i0", type=nonnegative_int, default=None,
+                   help="perturbed boundary column (default W // 2)")
+    p.add_argument("--json", action="store_true", help="print a JSON summary")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from isostat.network import generate_network
+    from isostat.perturbation import BoundaryShift
+
+    i0 = args.width // 2 if args.i0 is None else args.i0
+    pert = BoundaryShift(i0)
+    pert.validate(args.width, args.height) if args.width >= 2 else None
+    if args.displacement and args.ov > 0:
+        raise ValueError("--displacement uses the exact engine and needs --ov 0")
+    net = generate_network(args.width, args.height, ov=args.ov, p_sym=args.p_sym,
+                           weight_disorder=args.weight_disorder, seed=args.seed)
+    field = None
+    if args.displacement:
+        from isostat.isostatic import displacements
+
+        field = displacements(net, pert)
+    if args.out:
+        from isostat.io import save_network
+
+        save_network(args.out, net, seed=args.seed)
+    if args.png:
+        from isostat.plot import draw_network
+
+        fig = draw_network(net, field=field, cone_apex=(i0, 1) if field is not None else None)
+        fig.savefig(args.png, dpi=150, bbox_inches="tight")
+    counts = net.configuration_counts()
+    record = {"width": net.width, "height": net.height, "ov": args.ov, "p_sym": args.p_sym,
+              "seed": args.seed, "bonds": net.bond_arrays().n_bonds,
+              "overconstrained_sites": net.n_overconstrained, **counts,
+              "total_weight": net.total_weight(), "boundary_reaction": net.boundary_reaction(),
+              "max_force": float(net.forces.max())}
+    if field is not None:
+        record["Dy"] = field.susceptibility_y
+        record["D"] = field.susceptibility
+    if args.out:
+        record["out"] = args.out
+    if args.png:
+        record["png"] = args.png
+    if args.json:
+        emit_json(record)
+    else:
+        print(net.describe())
+        for key in ("out", "png"):
+            if key in record:
+                print(f"  wrote {record[key]}")
+    return 0

@@ -1,0 +1,103 @@
+"""``isostat susceptibility``: disorder-averaged D_y and D of the default perturbation."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from isostat.cli._common import emit_json, nonnegative_int, positive_int
+
+SOLVERS = ("auto", "exact", "elastic", "direct", "pcg", "cg")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "susceptibility",
+        help="disorder-averaged susceptibility D_y of W x H networks",
+        description="Average D_y = sum of dy^2 (and D = sum |delta|^2) over disorder realisations "
+                    "for the paper's perturbation: boundary site (W//2, 1) shifted by (0, 1). "
+                    "O_v = 0 uses the exact streaming engine; O_v > 0 the elastic solver.",
+    )
+    p.add_argument("--width", type=positive_int, required=True, help="sites per row W (>= 2)")
+    p.add_argument("--height", type=positive_int, required=True,
+                   help="rows H in all, boundary rows 0-1 included (>= 3)")
+    p.add_argument("--ov", type=float, default=0.0, help="density of overconstraints O_v in [0, 1]")
+    p.add_argument("--p-sym", type=float, default=0.5, help="probability of configuration S")
+    p.add_argument("--samples", type=positive_int, default=10, help="disorder realisations")
+    p.add_argument("--seed", type=nonnegative_int, default=0, help="master seed")
+    p.add_argument("--solver", choices=SOLVERS, default="auto",
+                   help="exact engine (O_v = 0), or an elastic method (default: auto)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import time
+
+    from isostat._validate import check_int, check_probability
+    from isostat.lattice import Lattice
+    from isostat.observables import sample_seed, summarize_log_values, susceptibility_sample
+
+    Lattice(args.width, args.height)               # validates width and height
+    ov = check_probability("ov", args.ov)
+    check_probability("p_sym", args.p_sym)
+    check_int("samples", args.samples, minimum=1)
+    if args.solver == "exact" and ov > 0:
+        raise ValueError("--solver exact needs --ov 0 (an isostatic network)")
+    if ov > 0 or args.solver not in ("auto", "exact"):
+        try:
+            import isostat.elasticity  # noqa: F401
+        except ImportError:
+            raise ValueError("O_v > 0 needs the elastic solver, which is not available in this "
+                             "installation") from None
+    from isostat._progress import Progress
+
+    t0 = time.perf_counter()
+    results = []
+    with Progress(args.samples, "samples", enabled=not (args.quiet or args.json)) as bar:
+        for k in range(args.samples):
+            results.append(susceptibility_sample(args.width, args.height, ov=ov,
+                                                 p_sym=args.p_sym, seed=sample_seed(args.seed, k),
+                                                 solver=args.solver))
+            bar.update()
+    seconds = time.perf_counter() - t0
+    dy = summarize_log_values([r.log10_Dy for r in results])
+    d = summarize_log_values([r.log10_D for r in results])
+    record = {
+        "width": args.width, "height": args.height, "ov": ov, "p_sym": args.p_sym,
+        "samples": args.samples, "seed": args.seed,
+        "Dy_mean": dy.mean, "Dy_median": dy.median, "log10_Dy_mean": dy.log10_mean,
+        "Dy_sem": dy.sem, "log10_Dy_sem": dy.log10_sem, "log10_Dy_median": dy.log10_median,
+        "mean_log10_Dy": dy.mean_log10, "std_log10_Dy": dy.std_log10,
+        "D_mean": d.mean, "log10_D_mean": d.log10_mean,
+        "zero_fraction": dy.zero_fraction,
+        "solver": results[0].solver if ov == 0 and args.solver in ("auto", "exact")
+        else ",".join(sorted({r.solver for r in results})),
+        "max_residual": max(r.residual for r in results),
+        "untrusted_samples": sum(not r.trusted for r in results),
+        "seconds": seconds,
+    }
+    if args.json:
+        emit_json(record)
+    else:
+        print(f"W x H = {args.width} x {args.height}, O_v = {ov}, {args.samples} samples, "
+              f"seed {args.seed} ({seconds:.2f} s)")
+        print(f"  <D_y>       = {_fmt(dy.log10_mean)}  (s.e.m. {_fmt(dy.log10_sem)})")
+        print(f"  median D_y  = {_fmt(dy.log10_median)}")
+        print(f"  <log10 D_y> = {dy.mean_log10:.4g} over samples with D_y > 0")
+        print(f"  <D>         = {_fmt(d.log10_mean)}")
+        print(f"  D_y = 0 in a fraction {dy.zero_fraction:.3g} of samples")
+        if record["untrusted_samples"]:
+            print(f"  WARNING: {record['untrusted_samples']} samples failed the solver's "
+                  f"trust checks (max residual {record['max_residual']:.3g})")
+    return 0
+
+
+def _fmt(log10_value: float) -> str:
+    if log10_value == -math.inf:
+        return "0"
+    if math.isnan(log10_value):
+        return "nan"
+    e = math.floor(log10_value)
+    return f"{10 ** (log10_value - e):.4f}e{e:+d}"
