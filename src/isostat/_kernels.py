@@ -55,7 +55,8 @@ def splitmix64(key, counter):
 @njit(cache=True, inline="always")
 def uniform53(h):
     """Uniform double in [0, 1) from the top 53 bits of a hash."""
-    return float(h >> _S11) * _TWO_M53
+    # Through int64: exact (< 2**53) and a single instruction, unlike uint64 -> double.
+    return float(np.int64(h >> _S11)) * _TWO_M53
 
 
 @njit(cache=True, inline="always")
