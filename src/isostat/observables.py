@@ -162,7 +162,14 @@ def summarize_log_values(log10_values) -> LogSummary:
         log10_sem = (m + math.log10(std_rel / math.sqrt(n))) if std_rel > 0 else -math.inf
     else:
         log10_sem = math.nan
-    log10_median = float(np.median(lv))
+    srt = np.sort(lv)
+    a, b = srt[(n - 1) // 2], srt[n // 2]
+    if a == b or a == -math.inf:
+        # Even n: the median is the arithmetic mean of the two middle values (log-added).
+        log10_median = float(b - math.log10(2.0) if a == -math.inf and n % 2 == 0 and b > a
+                             else b)
+    else:
+        log10_median = float(b + math.log10((1.0 + 10.0 ** (a - b)) / 2.0))
     return LogSummary(
         n=n, log10_mean=float(log10_mean), mean=_pow10(log10_mean),
         sem=_pow10(log10_sem) if not math.isnan(log10_sem) else math.nan,
@@ -170,3 +177,231 @@ def summarize_log_values(log10_values) -> LogSummary:
         mean_log10=float(nz.mean()), std_log10=float(nz.std(ddof=1)) if nz.size > 1 else math.nan,
         zero_fraction=zero_fraction,
     )
+
+
+def bootstrap_log10_mean(log10_values, *, n_boot: int = 2000, level: float = 0.95,
+                         seed: int = 0) -> tuple[float, float]:
+    """Percentile-bootstrap confidence interval of ``log10 <v>`` (samples given as log10).
+
+    Resamples the samples with replacement ``n_boot`` times; all in log space.
+    Returns ``(low, high)`` in log10 units.
+    """
+    lv = np.asarray(log10_values, dtype=float)
+    if lv.size < 2:
+        return (math.nan, math.nan)
+    finite = np.isfinite(lv)
+    if not finite.any():
+        return (-math.inf, -math.inf)
+    m = lv[finite].max()
+    rel = np.where(finite, 10.0 ** (np.where(finite, lv, m) - m), 0.0)
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(0, lv.size, size=(n_boot, lv.size))
+    means = rel[idx].mean(axis=1)
+    with np.errstate(divide="ignore"):
+        logs = m + np.log10(means)
+    a = (1.0 - level) / 2
+    return (float(np.quantile(logs, a)), float(np.quantile(logs, 1 - a)))
+
+
+# ---------------------------------------------------------------------------
+# P_h(δy): distributions of induced displacements (SPEC §5, paper Fig. results_cd b).
+
+
+@dataclass(frozen=True)
+class LinearFit:
+    """``y = intercept + slope x`` by weighted least squares.
+
+    ``slope_err`` is the standard error, scaled up by ``sqrt(chi2/dof)`` when
+    the scatter exceeds the stated errors (never scaled down).
+    """
+
+    slope: float
+    slope_err: float
+    intercept: float
+    intercept_err: float
+    chi2_dof: float
+    n_points: int
+
+
+def weighted_linear_fit(x, y, sigma=None) -> LinearFit:
+    """Weighted least-squares straight line with standard errors."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    ok = np.isfinite(x) & np.isfinite(y)
+    s = np.ones_like(y) if sigma is None else np.asarray(sigma, dtype=float)
+    ok &= np.isfinite(s) & (s > 0)
+    x, y, s = x[ok], y[ok], s[ok]
+    n = x.size
+    if n < 2:
+        return LinearFit(math.nan, math.nan, math.nan, math.nan, math.nan, n)
+    w = 1.0 / s**2
+    sw, sx, sy = w.sum(), (w * x).sum(), (w * y).sum()
+    sxx, sxy = (w * x * x).sum(), (w * x * y).sum()
+    det = sw * sxx - sx * sx
+    if det <= 0:
+        return LinearFit(math.nan, math.nan, math.nan, math.nan, math.nan, n)
+    slope = (sw * sxy - sx * sy) / det
+    intercept = (sxx * sy - sx * sxy) / det
+    resid = y - intercept - slope * x
+    dof = n - 2
+    chi2_dof = float((w * resid**2).sum() / dof) if dof > 0 else math.nan
+    inflate = math.sqrt(max(1.0, chi2_dof)) if (dof > 0 and sigma is not None) else (
+        math.sqrt(chi2_dof) if dof > 0 else math.nan)
+    return LinearFit(float(slope), float(math.sqrt(sw / det) * inflate), float(intercept),
+                     float(math.sqrt(sxx / det) * inflate), chi2_dof, n)
+
+
+def log_bin_density(edges: np.ndarray, counts: np.ndarray, total: float):
+    """Centres and ``log10`` densities of log-binned counts of ``|δy|``.
+
+    ``edges`` are bin edges in ``log10 |δy|`` (regular, ``nbins + 1``) and
+    ``counts`` the ``nbins + 2`` counts including under/overflow (dropped
+    here).  The density per unit ``δy``, normalised by ``total`` sites, is
+    ``count / (total · Δδy)``; computed in log space (bins reach 10**1000).
+
+    Returns ``(log10_centre, log10_density, counts_in_bins)``; empty bins
+    have density ``-inf``.
+    """
+    width = edges[1] - edges[0]
+    c = np.asarray(counts[1:-1], dtype=float)
+    log10_delta = edges[:-1] + math.log10(10.0**width - 1.0)
+    with np.errstate(divide="ignore"):
+        dens = np.log10(c) - math.log10(total) - log10_delta
+    centre = edges[:-1] + width / 2          # geometric centre of the bin
+    return centre, dens, c
+
+
+def fit_power_law(edges, counts, window: tuple[float, float], total: float | None = None):
+    """Fit ``P(δy) ~ |δy|^-θ`` to log-binned counts over ``window`` (log10 limits).
+
+    Weighted least squares of ``log10 density`` against ``log10 δy`` on the
+    non-empty bins whose centre lies in the window, with Poisson errors
+    ``σ(log10 n) = 1 / (ln 10 · sqrt(n))``.  Returns ``(theta, theta_err, n_bins)``.
+    """
+    total = float(np.sum(counts)) if total is None else total
+    centre, dens, c = log_bin_density(np.asarray(edges), np.asarray(counts), max(total, 1.0))
+    sel = (centre >= window[0]) & (centre <= window[1]) & (c > 0)
+    if sel.sum() < 3:
+        return math.nan, math.nan, int(sel.sum())
+    fit = weighted_linear_fit(centre[sel], dens[sel], 1.0 / (math.log(10.0) * np.sqrt(c[sel])))
+    return -fit.slope, fit.slope_err, int(sel.sum())
+
+
+@dataclass(frozen=True)
+class HeightDistribution:
+    """``P_h(δy)`` at one height, pooled over samples (SPEC §5).
+
+    Attributes
+    ----------
+    height : int
+        ``h`` rows above the perturbed site.
+    cone_sites : int
+        Sites pooled (cone sites at that height × samples).
+    zero_weight : float
+        Fraction of those sites with ``δy == 0`` exactly (paper: 0.47).
+    positive_fraction : float
+        Among moving sites, the fraction with ``δy > 0`` (symmetry: 1/2).
+    theta, theta_err : float
+        Power-law exponent of ``P_h(|δy|)`` for ``δy > 0`` and its standard error.
+    theta_negative, theta_negative_err : float
+        The same for ``δy < 0`` (symmetry check).
+    fit_window : tuple of float
+        ``(log10 low, log10 high)`` of the fit.
+    log10_cutoff, log10_cutoff_err : float
+        Mean over samples of ``log10 max |δy|`` in the row (``δ_M(h)``) and its s.e.m.
+    log10_centre, log10_density_positive, log10_density_negative : ndarray
+        Log-binned densities (normalised by ``cone_sites``).
+    """
+
+    height: int
+    cone_sites: int
+    zero_weight: float
+    positive_fraction: float
+    theta: float
+    theta_err: float
+    theta_negative: float
+    theta_negative_err: float
+    fit_window: tuple
+    log10_cutoff: float
+    log10_cutoff_err: float
+    log10_centre: np.ndarray
+    log10_density_positive: np.ndarray
+    log10_density_negative: np.ndarray
+
+
+def analyse_distribution(heights, edges, zero, positive, negative, cone_sites,
+                         log10_cutoff_samples, *, fit_window=None,
+                         window_fraction=(0.3, 0.9)) -> list[HeightDistribution]:
+    """Analyse pooled ``δy`` histograms at each height (see :class:`HeightDistribution`).
+
+    Parameters
+    ----------
+    heights : (k,) ints
+    edges : (nbins + 1,) log10 bin edges
+    zero, cone_sites : (k,) counts; positive, negative : (k, nbins + 2) counts
+    log10_cutoff_samples : (samples, k) per-sample ``log10 max |δy|`` (-inf if none)
+    fit_window : (lo, hi) in log10, optional
+        Same window at every height.  Default: ``window_fraction`` of the mean
+        log10 cutoff at that height (the paper fits 10^10…10^30 at h = 2000,
+        where the cutoff is ~10^33: fractions 0.3…0.9).
+    """
+    out = []
+    cut = np.asarray(log10_cutoff_samples, dtype=float).reshape(-1, len(heights))
+    for k, h in enumerate(heights):
+        n = int(cone_sites[k])
+        moving = int(positive[k].sum() + negative[k].sum())
+        c = cut[:, k][np.isfinite(cut[:, k])]
+        lc = float(c.mean()) if c.size else -math.inf
+        lc_err = float(c.std(ddof=1) / math.sqrt(c.size)) if c.size > 1 else math.nan
+        if fit_window is not None:
+            window = (float(fit_window[0]), float(fit_window[1]))
+        elif lc > 3:
+            window = (window_fraction[0] * lc, window_fraction[1] * lc)
+        else:
+            window = (math.nan, math.nan)
+        theta, theta_err, _ = fit_power_law(edges, positive[k], window, total=n)
+        theta_n, theta_n_err, _ = fit_power_law(edges, negative[k], window, total=n)
+        centre, dens_p, _ = log_bin_density(edges, positive[k], max(n, 1))
+        _, dens_n, _ = log_bin_density(edges, negative[k], max(n, 1))
+        out.append(HeightDistribution(
+            height=int(h), cone_sites=n, zero_weight=float(zero[k]) / n if n else math.nan,
+            positive_fraction=float(positive[k].sum()) / moving if moving else math.nan,
+            theta=theta, theta_err=theta_err, theta_negative=theta_n,
+            theta_negative_err=theta_n_err, fit_window=window, log10_cutoff=lc,
+            log10_cutoff_err=lc_err, log10_centre=centre, log10_density_positive=dens_p,
+            log10_density_negative=dens_n))
+    return out
+
+
+def growth_rate(x, log10_y, log10_err=None) -> LinearFit:
+    """Slope of ``log10 y`` against ``x`` (e.g. ``log10 <D_y>`` vs ``H``, ``log10 δ_M`` vs ``h``)."""
+    return weighted_linear_fit(x, log10_y, log10_err)
+
+
+@dataclass(frozen=True)
+class Saturation:
+    """Saturation of ``D_y(H)`` for ``O_v > 0``: plateau value and where it is reached."""
+
+    plateau_log10: float
+    plateau_log10_err: float
+    saturation_height: float
+    saturated: bool
+
+
+def saturation(heights, log10_values, log10_errs, *, tolerance: float = 0.1) -> Saturation:
+    """Plateau of a curve ``log10 y(H)``: mean of the points within ``tolerance`` decades
+    (and their errors) of the last point; the saturation height is the smallest
+    ``H`` from which all later points lie within that band.  ``saturated`` is
+    False when only the last point is in the band (no plateau seen)."""
+    h = np.asarray(heights, dtype=float)
+    y = np.asarray(log10_values, dtype=float)
+    e = np.asarray(log10_errs, dtype=float)
+    order = np.argsort(h)
+    h, y, e = h[order], y[order], e[order]
+    band = np.abs(y - y[-1]) <= np.maximum(tolerance, 2 * np.nan_to_num(e, nan=0.0))
+    k = len(y) - 1
+    while k > 0 and band[k - 1]:
+        k -= 1
+    plateau = y[k:]
+    err = float(np.sqrt(np.nansum(e[k:] ** 2)) / len(plateau)) if len(plateau) else math.nan
+    return Saturation(float(plateau.mean()), err, float(h[k]), bool(len(plateau) >= 2))

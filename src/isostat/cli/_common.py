@@ -60,3 +60,32 @@ def _finite(obj):
 
 def eprint(*args) -> None:
     print(*args, file=sys.stderr)
+
+
+def add_ensemble_arguments(p: argparse.ArgumentParser) -> None:
+    """--workers, --scheduler, --dask, --resume, --block-size (see isostat.ensemble)."""
+    g = p.add_argument_group("ensemble execution")
+    g.add_argument("--workers", type=positive_int, default=None,
+                   help="local worker processes (default: all cores; 1 = in this process)")
+    g.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                   help="run on an existing Dask cluster (e.g. tcp://host:8786)")
+    g.add_argument("--dask", action="store_true",
+                   help="run on a Dask LocalCluster with --workers workers")
+    g.add_argument("--resume", metavar="DIR", default=None,
+                   help="checkpoint directory: finished blocks are written there and skipped "
+                        "when the same command is run again")
+    g.add_argument("--block-size", type=positive_int, default=None,
+                   help="samples per block (unit of work and checkpoint)")
+
+
+def ensemble_options(args: argparse.Namespace) -> dict:
+    """Keyword arguments of isostat.ensemble.run_ensemble from the parsed options."""
+    if args.scheduler or args.dask:
+        executor = "dask"
+    elif args.workers == 1:
+        executor = "serial"
+    else:
+        executor = "processes"
+    return {"executor": executor, "workers": args.workers, "scheduler": args.scheduler,
+            "resume_dir": args.resume, "block_size": args.block_size,
+            "progress": not (getattr(args, "quiet", False) or getattr(args, "json", False))}

@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 import math
 
-from isostat.cli._common import emit_json, nonnegative_int, positive_int
+from isostat.cli._common import (add_ensemble_arguments, emit_json, ensemble_options,
+                                 nonnegative_int, positive_int)
 
 SOLVERS = ("auto", "exact", "elastic", "direct", "pcg", "cg")
 
@@ -27,17 +28,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=nonnegative_int, default=0, help="master seed")
     p.add_argument("--solver", choices=SOLVERS, default="auto",
                    help="exact engine (O_v = 0), or an elastic method (default: auto)")
+    add_ensemble_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    import time
+    import numpy as np
 
     from isostat._validate import check_int, check_probability
     from isostat.lattice import Lattice
-    from isostat.observables import sample_seed, summarize_log_values, susceptibility_sample
+    from isostat.observables import summarize_log_values
 
     Lattice(args.width, args.height)               # validates width and height
     ov = check_probability("ov", args.ov)
@@ -51,19 +53,17 @@ def run(args: argparse.Namespace) -> int:
         except ImportError:
             raise ValueError("O_v > 0 needs the elastic solver, which is not available in this "
                              "installation") from None
-    from isostat._progress import Progress
+    from isostat.ensemble import SusceptibilityTask, run_ensemble
+    from isostat.observables import bootstrap_log10_mean
 
-    t0 = time.perf_counter()
-    results = []
-    with Progress(args.samples, "samples", enabled=not (args.quiet or args.json)) as bar:
-        for k in range(args.samples):
-            results.append(susceptibility_sample(args.width, args.height, ov=ov,
-                                                 p_sym=args.p_sym, seed=sample_seed(args.seed, k),
-                                                 solver=args.solver))
-            bar.update()
-    seconds = time.perf_counter() - t0
-    dy = summarize_log_values([r.log10_Dy for r in results])
-    d = summarize_log_values([r.log10_D for r in results])
+    task = SusceptibilityTask(args.width, args.height, ov=ov, p_sym=args.p_sym,
+                              solver=args.solver)
+    result = run_ensemble(task, args.samples, args.seed, **ensemble_options(args))
+    seconds = result.seconds
+    data = result.data
+    dy = summarize_log_values(data["log10_Dy"])
+    d = summarize_log_values(data["log10_D"])
+    ci = bootstrap_log10_mean(data["log10_Dy"], seed=args.seed)
     record = {
         "width": args.width, "height": args.height, "ov": ov, "p_sym": args.p_sym,
         "samples": args.samples, "seed": args.seed,
@@ -72,10 +72,12 @@ def run(args: argparse.Namespace) -> int:
         "mean_log10_Dy": dy.mean_log10, "std_log10_Dy": dy.std_log10,
         "D_mean": d.mean, "log10_D_mean": d.log10_mean,
         "zero_fraction": dy.zero_fraction,
-        "solver": results[0].solver if ov == 0 and args.solver in ("auto", "exact")
-        else ",".join(sorted({r.solver for r in results})),
-        "max_residual": max(r.residual for r in results),
-        "untrusted_samples": sum(not r.trusted for r in results),
+        "log10_Dy_mean_ci95": list(ci),
+        "solver": str(data["solvers"]),
+        "max_residual": float(np.max(data["residual"])),
+        "untrusted_samples": int(np.sum(~data["trusted"].astype(bool))),
+        "executor": result.executor, "computed_blocks": result.computed_blocks,
+        "resumed_blocks": result.resumed_blocks,
         "seconds": seconds,
     }
     if args.json:
@@ -83,7 +85,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"W x H = {args.width} x {args.height}, O_v = {ov}, {args.samples} samples, "
               f"seed {args.seed} ({seconds:.2f} s)")
-        print(f"  <D_y>       = {_fmt(dy.log10_mean)}  (s.e.m. {_fmt(dy.log10_sem)})")
+        print(f"  <D_y>       = {_fmt(dy.log10_mean)}  (s.e.m. {_fmt(dy.log10_sem)}; 95% "
+              f"bootstrap CI {_fmt(ci[0])} .. {_fmt(ci[1])})")
         print(f"  median D_y  = {_fmt(dy.log10_median)}")
         print(f"  <log10 D_y> = {dy.mean_log10:.4g} over samples with D_y > 0")
         print(f"  <D>         = {_fmt(d.log10_mean)}")

@@ -1,0 +1,416 @@
+"""Disorder ensembles: reproducible, resumable, from one core to a Dask cluster.
+
+Design
+------
+* A realisation is a pure function of ``(task parameters, seed)``; sample
+  ``k`` of an ensemble with master seed ``S`` uses
+  ``SeedSequence(S, spawn_key=(k,))`` (:func:`isostat.observables.sample_seed`),
+  so any sample can be recomputed alone.
+* Samples are grouped in fixed **blocks** of consecutive indices.  A block is
+  the unit of work, of checkpointing and of scheduling.
+* Reductions are **exact**: per-sample scalars are kept by sample index and
+  histograms are integer counts, so merging in any order, on any number of
+  workers, after any number of interruptions, gives bit-identical results.
+  (No per-sample *fields* — displacement arrays — are ever kept.)
+* Executors: ``"serial"``, ``"processes"`` (a local process pool, the
+  default, one worker per core) and ``"dask"`` (a ``distributed`` cluster:
+  an existing scheduler address, or a ``LocalCluster``).  Dask is an optional
+  extra (``pip install isostat[dask]``).
+* Checkpoint/resume: with ``resume_dir`` every finished block is written
+  atomically to ``resume_dir/blocks/``; re-running the same command skips
+  them.  A manifest guards against resuming with different parameters.
+
+Running on a SLURM/PBS cluster (``dask-jobqueue``)::
+
+    from dask_jobqueue import SLURMCluster           # or PBSCluster
+    cluster = SLURMCluster(cores=1, processes=1, memory="4GB", walltime="02:00:00")
+    cluster.scale(jobs=64)
+    print(cluster.scheduler_address)                  # pass as --scheduler ADDRESS
+    # isostat susceptibility --width 2000 --height 2000 --samples 10000 \\
+    #     --scheduler tcp://10.0.0.1:8786 --resume run-2000
+
+A lost worker's blocks are recomputed by Dask (``retries``); results are
+stored by block index, so nothing is lost or counted twice.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from isostat._validate import check_int
+
+__all__ = [
+    "SusceptibilityTask", "DistributionTask", "EnsembleResult", "run_ensemble",
+    "default_block_size", "Executor",
+]
+
+Executor = Literal["serial", "processes", "dask"]
+MANIFEST = "manifest.json"
+
+
+# ---------------------------------------------------------------------------
+# Tasks: what one sample computes, and how samples combine.
+
+
+@dataclass(frozen=True)
+class SusceptibilityTask:
+    """``D_y``, ``D`` of the default boundary shift, per sample (SPEC §5).
+
+    Per-sample fields: ``log10_Dy``, ``log10_D``, ``residual``, ``trusted``.
+    """
+
+    width: int
+    height: int
+    ov: float = 0.0
+    p_sym: float = 0.5
+    solver: str = "auto"
+    name: str = field(default="susceptibility", init=False)
+
+    per_sample = ("log10_Dy", "log10_D", "residual", "trusted")
+    summed = ()
+
+    def params(self) -> dict:
+        return {"width": self.width, "height": self.height, "ov": self.ov, "p_sym": self.p_sym,
+                "solver": self.solver}
+
+    def sample(self, seed) -> dict:
+        from isostat.observables import susceptibility_sample
+
+        s = susceptibility_sample(self.width, self.height, ov=self.ov, p_sym=self.p_sym,
+                                  seed=seed, solver=self.solver)
+        return {"log10_Dy": s.log10_Dy, "log10_D": s.log10_D, "residual": s.residual,
+                "trusted": s.trusted, "solver": s.solver}
+
+
+@dataclass(frozen=True)
+class DistributionTask:
+    """Histograms of ``δy`` over the influence cone at chosen heights (``P_h(δy)``).
+
+    Summed fields: integer ``zero``, ``positive``, ``negative``, ``cone_sites``
+    counts; per-sample fields: ``log10_cutoff`` (``log10 max |δy|`` of each
+    chosen row, the sample's ``δ_M(h)``) and ``log10_Dy``.
+    """
+
+    width: int
+    height: int
+    heights: tuple
+    p_sym: float = 0.5
+    hist_log10_min: float = -20.0
+    hist_log10_max: float | None = None
+    bins_per_decade: int = 4
+    name: str = field(default="distribution", init=False)
+
+    per_sample = ("log10_cutoff", "log10_Dy")
+    summed = ("zero", "positive", "negative", "cone_sites")
+
+    def params(self) -> dict:
+        return {"width": self.width, "height": self.height, "heights": list(self.heights),
+                "p_sym": self.p_sym, "hist_log10_min": self.hist_log10_min,
+                "hist_log10_max": self.hist_log10_max, "bins_per_decade": self.bins_per_decade}
+
+    def edges(self) -> np.ndarray:
+        from isostat.isostatic import histogram_edges
+
+        top = self.hist_log10_max if self.hist_log10_max is not None else max(40.0, 0.03 * self.height)
+        return histogram_edges(self.hist_log10_min, top, self.bins_per_decade)
+
+    def sample(self, seed) -> dict:
+        from isostat.isostatic import stream_realisation
+
+        s = stream_realisation(self.width, self.height, p_sym=self.p_sym, seed=seed,
+                               hist_heights=self.heights, hist_log10_min=self.hist_log10_min,
+                               hist_log10_max=self.hist_log10_max,
+                               bins_per_decade=self.bins_per_decade)
+        hist = s.histograms
+        return {"zero": hist.zero, "positive": hist.positive, "negative": hist.negative,
+                "cone_sites": hist.cone_sites, "log10_cutoff": s.row_log10_max_dy[hist.rows],
+                "log10_Dy": s.log10_Dy}
+
+
+# ---------------------------------------------------------------------------
+# Blocks and exact reduction.
+
+
+def _run_block(task, seed: int, start: int, stop: int, threads: int | None = None) -> dict:
+    """Compute samples ``start … stop-1`` in order; return the block's reduction state."""
+    if threads is not None:
+        import numba
+
+        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    from isostat.observables import sample_seed
+
+    rows = [task.sample(sample_seed(seed, k)) for k in range(start, stop)]
+    state: dict[str, Any] = {"index": np.arange(start, stop, dtype=np.int64)}
+    for key in task.per_sample:
+        state[key] = np.array([r[key] for r in rows])
+    for key in task.summed:
+        total = np.array(rows[0][key], copy=True)
+        for r in rows[1:]:
+            total = total + r[key]
+        state[key] = total
+    solvers = sorted({str(r.get("solver", "")) for r in rows} - {""})
+    state["solvers"] = np.array(",".join(solvers))
+    return state
+
+
+def _merge(task, states: list[dict]) -> dict:
+    """Exact merge: per-sample arrays concatenated in index order, counts added."""
+    states = sorted(states, key=lambda s: int(s["index"][0]))
+    out: dict[str, Any] = {"index": np.concatenate([s["index"] for s in states])}
+    for key in task.per_sample:
+        out[key] = np.concatenate([s[key] for s in states])
+    for key in task.summed:
+        total = np.array(states[0][key], copy=True)
+        for s in states[1:]:
+            total = total + s[key]
+        out[key] = total
+    solvers = set()
+    for s in states:
+        solvers |= set(str(s["solvers"]).split(",")) - {""}
+    out["solvers"] = np.array(",".join(sorted(solvers)))
+    return out
+
+
+def default_block_size(samples: int) -> int:
+    """Block size from the sample count only (never from the worker count).
+
+    About 64 blocks per run, at most 32 samples a block: small enough that an
+    interruption loses little and the load balances over many workers.
+    """
+    return max(1, min(32, math.ceil(samples / 64)))
+
+
+@dataclass(frozen=True)
+class EnsembleResult:
+    """Merged reduction of a finished ensemble.
+
+    Attributes
+    ----------
+    task : SusceptibilityTask or DistributionTask
+    samples, seed : int
+    data : dict of ndarray
+        ``index`` (samples,), the task's per-sample fields (samples, …) and
+        summed fields.
+    seconds : float
+        Wall time of this invocation (blocks computed now only).
+    computed_blocks, resumed_blocks : int
+    executor : str
+    provenance : dict
+    """
+
+    task: Any
+    samples: int
+    seed: int
+    data: dict
+    seconds: float
+    computed_blocks: int
+    resumed_blocks: int
+    executor: str
+    provenance: dict
+
+    def save(self, path: str | os.PathLike) -> None:
+        """Write ``path.npz`` (arrays) and ``path.json`` (parameters, provenance)."""
+        import io as _io
+
+        from isostat.io import atomic_write_bytes
+
+        path = Path(path)
+        buf = _io.BytesIO()
+        np.savez_compressed(buf, **{k: np.asarray(v) for k, v in self.data.items()})
+        atomic_write_bytes(path.with_suffix(".npz"), buf.getvalue())
+        meta = {"format": "isostat.ensemble/1", "task": self.task.name,
+                "params": self.task.params(), "samples": self.samples, "seed": self.seed,
+                "seconds": self.seconds, "executor": self.executor, **self.provenance}
+        atomic_write_bytes(path.with_suffix(".json"), json.dumps(meta, indent=1).encode())
+
+
+def _manifest(task, samples: int, seed: int, block_size: int) -> dict:
+    from isostat import __version__
+
+    return {"format": "isostat.ensemble-run/1", "task": task.name, "params": task.params(),
+            "samples": samples, "seed": seed, "block_size": block_size,
+            "isostat_version": __version__}
+
+
+def _block_path(root: Path, start: int) -> Path:
+    return root / "blocks" / f"block_{start:010d}.npz"
+
+
+def _save_block(root: Path, state: dict) -> None:
+    import io as _io
+
+    from isostat.io import atomic_write_bytes
+
+    buf = _io.BytesIO()
+    np.savez(buf, **state)
+    atomic_write_bytes(_block_path(root, int(state["index"][0])), buf.getvalue())
+
+
+def _load_block(path: Path) -> dict:
+    with np.load(path, allow_pickle=False) as data:
+        return {k: data[k].copy() for k in data.files}
+
+
+def _open_resume_dir(resume_dir, manifest: dict) -> Path:
+    root = Path(resume_dir)
+    (root / "blocks").mkdir(parents=True, exist_ok=True)
+    mpath = root / MANIFEST
+    if mpath.exists():
+        old = json.loads(mpath.read_text())
+        if {k: v for k, v in old.items() if k != "isostat_version"} != \
+                {k: v for k, v in manifest.items() if k != "isostat_version"}:
+            raise ValueError(f"resume directory {root} holds a run with different parameters "
+                             f"({old.get('params')}, samples={old.get('samples')}, "
+                             f"seed={old.get('seed')}); use another directory")
+    else:
+        from isostat.io import atomic_write_bytes
+
+        atomic_write_bytes(mpath, json.dumps(manifest, indent=1).encode())
+    return root
+
+
+def run_ensemble(task, samples: int, seed: int = 0, *, executor: Executor = "processes",
+                 workers: int | None = None, scheduler: str | None = None,
+                 resume_dir: str | os.PathLike | None = None, block_size: int | None = None,
+                 progress: bool = False, dask_retries: int = 3) -> EnsembleResult:
+    """Run ``samples`` realisations of ``task`` and merge them exactly.
+
+    Parameters
+    ----------
+    task : SusceptibilityTask or DistributionTask
+    samples : int
+        Number of disorder realisations (>= 1).
+    seed : int
+        Master seed (>= 0).
+    executor : {"serial", "processes", "dask"}
+        ``"processes"`` uses ``workers`` local processes (default: all cores);
+        ``"dask"`` connects to ``scheduler`` (an address) or starts a
+        ``LocalCluster`` with ``workers`` single-threaded workers.
+    resume_dir : path, optional
+        Checkpoint directory: finished blocks are skipped on a re-run.
+    block_size : int, optional
+        Samples per block (default :func:`default_block_size`).
+    progress : bool
+        Progress bar (rate, ETA) on stderr.
+
+    Returns
+    -------
+    EnsembleResult
+        Identical (bit for bit) for any executor, worker count and resumption.
+    """
+    samples = check_int("samples", samples, minimum=1)
+    seed = check_int("seed", seed, minimum=0)
+    if executor not in ("serial", "processes", "dask"):
+        raise ValueError(f"executor must be 'serial', 'processes' or 'dask', got {executor!r}")
+    if workers is not None:
+        workers = check_int("workers", workers, minimum=1)
+    block_size = default_block_size(samples) if block_size is None else check_int(
+        "block_size", block_size, minimum=1)
+    if executor == "dask":
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            raise ValueError("executor 'dask' needs the optional dependency: "
+                             "pip install 'isostat[dask]'") from None
+    from isostat._progress import Progress
+    from isostat.io import provenance
+
+    blocks = [(s, min(samples, s + block_size)) for s in range(0, samples, block_size)]
+    states: dict[int, dict] = {}
+    root = None
+    if resume_dir is not None:
+        root = _open_resume_dir(resume_dir, _manifest(task, samples, seed, block_size))
+        for start, _ in blocks:
+            path = _block_path(root, start)
+            if path.exists():
+                states[start] = _load_block(path)
+    pending = [b for b in blocks if b[0] not in states]
+    resumed = len(states)
+    t0 = time.perf_counter()
+    with Progress(samples, "samples", enabled=progress) as bar:
+        bar.update(sum(stop - start for start, stop in blocks if start in states))
+
+        def finished(state):
+            start = int(state["index"][0])
+            if start in states:           # a duplicate (e.g. a retried Dask task): ignore
+                return
+            states[start] = state
+            if root is not None:
+                _save_block(root, state)
+            bar.update(len(state["index"]))
+
+        if executor == "serial" or (executor == "processes" and (workers == 1 or
+                                                                 len(pending) <= 1)):
+            for start, stop in pending:
+                finished(_run_block(task, seed, start, stop))
+        elif executor == "processes":
+            _run_processes(task, seed, pending, workers or os.cpu_count() or 1, finished)
+        else:
+            _run_dask(task, seed, pending, workers, scheduler, finished, dask_retries)
+    seconds = time.perf_counter() - t0
+    missing = [b for b in blocks if b[0] not in states]
+    if missing:  # pragma: no cover - executors raise before this
+        raise RuntimeError(f"{len(missing)} blocks did not complete")
+    data = _merge(task, list(states.values()))
+    result = EnsembleResult(task, samples, seed, data, seconds, len(pending), resumed,
+                            executor, provenance())
+    if root is not None:
+        result.save(root / "result")
+    return result
+
+
+def _worker_init() -> None:
+    # One process per core: numba's own threads would only oversubscribe the cores.
+    os.environ["NUMBA_NUM_THREADS"] = "1"
+
+
+def _run_processes(task, seed, pending, workers, finished) -> None:
+    import multiprocessing as mp
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    # "spawn": a clean interpreter per worker (numba's thread pool is not fork-safe).
+    ctx = mp.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
+                             initializer=_worker_init) as pool:
+        futures = {pool.submit(_run_block, task, seed, start, stop, 1) for start, stop in pending}
+        try:
+            while futures:
+                done, futures = wait(futures, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    finished(fut.result())
+        except BaseException:
+            for fut in futures:
+                fut.cancel()
+            raise
+
+
+def _run_dask(task, seed, pending, workers, scheduler, finished, retries) -> None:
+    from distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                               processes=True, dashboard_address=None,
+                               env={"NUMBA_NUM_THREADS": "1"})
+        client = Client(cluster)
+    else:
+        client = Client(scheduler)
+    try:
+        futures = [client.submit(_run_block, task, seed, start, stop, 1, pure=False,
+                                 retries=retries, key=f"isostat-block-{seed}-{start}-{stop}-"
+                                                      f"{os.getpid()}-{time.time_ns()}")
+                   for start, stop in pending]
+        for fut in as_completed(futures):
+            finished(fut.result())
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
