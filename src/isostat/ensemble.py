@@ -96,7 +96,8 @@ class DistributionTask:
 
     Summed fields: integer ``zero``, ``positive``, ``negative``, ``cone_sites``
     counts; per-sample fields: ``log10_cutoff`` (``log10 max |δy|`` of each
-    chosen row, the sample's ``δ_M(h)``) and ``log10_Dy``.
+    chosen row, the sample's ``δ_M(h)``), ``log10_Dy`` and ``zero_fraction``
+    (fraction of the row's cone sites with ``δy == 0``, per sample and height).
     """
 
     width: int
@@ -108,7 +109,7 @@ class DistributionTask:
     bins_per_decade: int = 4
     name: str = field(default="distribution", init=False)
 
-    per_sample = ("log10_cutoff", "log10_Dy")
+    per_sample = ("log10_cutoff", "log10_Dy", "zero_fraction")
     summed = ("zero", "positive", "negative", "cone_sites")
 
     def params(self) -> dict:
@@ -132,7 +133,7 @@ class DistributionTask:
         hist = s.histograms
         return {"zero": hist.zero, "positive": hist.positive, "negative": hist.negative,
                 "cone_sites": hist.cone_sites, "log10_cutoff": s.row_log10_max_dy[hist.rows],
-                "log10_Dy": s.log10_Dy}
+                "log10_Dy": s.log10_Dy, "zero_fraction": hist.zero / hist.cone_sites}
 
 
 # ---------------------------------------------------------------------------
