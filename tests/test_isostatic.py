@@ -169,7 +169,10 @@ def test_stream_bond_stretch_matches_full():
         displacements(net, BondStretch(i, r, missing))
 
 
-def test_thread_count_does_not_change_the_result():
+def test_thread_count_does_not_change_the_result(monkeypatch):
+    import isostat.isostatic
+
+    monkeypatch.setattr(isostat.isostatic, "PARALLEL_MIN_WIDTH", 0)   # parallel path at W = 2500
     before = numba.get_num_threads()
     try:
         results = []
