@@ -107,15 +107,18 @@ class DistributionTask:
     hist_log10_min: float = -20.0
     hist_log10_max: float | None = None
     bins_per_decade: int = 4
+    ov: float = 0.0
+    solver: str = "auto"
     name: str = field(default="distribution", init=False)
 
-    per_sample = ("log10_cutoff", "log10_Dy", "zero_fraction")
+    per_sample = ("log10_cutoff", "log10_Dy", "zero_fraction", "trusted")
     summed = ("zero", "positive", "negative", "cone_sites")
 
     def params(self) -> dict:
         return {"width": self.width, "height": self.height, "heights": list(self.heights),
                 "p_sym": self.p_sym, "hist_log10_min": self.hist_log10_min,
-                "hist_log10_max": self.hist_log10_max, "bins_per_decade": self.bins_per_decade}
+                "hist_log10_max": self.hist_log10_max, "bins_per_decade": self.bins_per_decade,
+                "ov": self.ov, "solver": self.solver}
 
     def edges(self) -> np.ndarray:
         from isostat.isostatic import histogram_edges
@@ -124,6 +127,8 @@ class DistributionTask:
         return histogram_edges(self.hist_log10_min, top, self.bins_per_decade)
 
     def sample(self, seed) -> dict:
+        if self.ov > 0 or self.solver not in ("auto", "exact"):
+            return self._sample_elastic(seed)
         from isostat.isostatic import stream_realisation
 
         s = stream_realisation(self.width, self.height, p_sym=self.p_sym, seed=seed,
@@ -133,7 +138,23 @@ class DistributionTask:
         hist = s.histograms
         return {"zero": hist.zero, "positive": hist.positive, "negative": hist.negative,
                 "cone_sites": hist.cone_sites, "log10_cutoff": s.row_log10_max_dy[hist.rows],
-                "log10_Dy": s.log10_Dy, "zero_fraction": hist.zero / hist.cone_sites}
+                "log10_Dy": s.log10_Dy, "zero_fraction": hist.zero / hist.cone_sites,
+                "trusted": True}
+
+    def _sample_elastic(self, seed) -> dict:
+        """O_v > 0: full field from the elastic solver, histogrammed like the stream kernel."""
+        from isostat.elasticity import lattice_response
+        from isostat.network import generate_network
+        from isostat.observables import histogram_field
+
+        net = generate_network(self.width, self.height, ov=self.ov, p_sym=self.p_sym, seed=seed)
+        method = self.solver if self.solver != "elastic" else "auto"
+        resp = lattice_response(net, method=method)
+        h = histogram_field(resp.dy, self.width // 2, 1, self.heights, self.edges())
+        dy2 = float(np.sum(resp.dy[2:] ** 2))
+        return {**h, "log10_Dy": math.log10(dy2) if dy2 > 0 else -math.inf,
+                "zero_fraction": h["zero"] / h["cone_sites"], "trusted": bool(resp.trusted),
+                "solver": resp.method}
 
 
 # ---------------------------------------------------------------------------

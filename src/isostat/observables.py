@@ -56,10 +56,10 @@ def susceptibility_sample(width: int, height: int, *, ov: float = 0.0, p_sym: fl
     seed : int, SeedSequence or Generator
     i0 : int, optional
         Perturbed boundary column (default ``W // 2``).
-    solver : str
+    solver : {"auto", "exact", "elastic", "direct", "pcg", "cg"}
         ``"auto"`` / ``"exact"`` use the exact streaming engine at ``ov == 0``;
         at ``ov > 0`` (or with an elastic method named) the elastic solver of
-        :mod:`isostat.elasticity` with that ``method``.
+        :mod:`isostat.elasticity` with that ``method`` (``"elastic"``: its best).
     """
     from isostat.perturbation import BoundaryShift
 
@@ -79,7 +79,9 @@ def susceptibility_sample(width: int, height: int, *, ov: float = 0.0, p_sym: fl
     from isostat.network import generate_network
 
     net = generate_network(width, height, ov=ov, p_sym=p_sym, seed=seed)
-    resp = lattice_response(net, pert, method=solver)
+    # "elastic": the best elastic method, even where the exact engine would apply.
+    method = solver if solver != "elastic" else ("direct" if net.is_isostatic else "auto")
+    resp = lattice_response(net, pert, method=method)
     dy2 = float(np.sum(resp.dy[2:] ** 2))
     d2 = dy2 + float(np.sum(resp.dx[2:] ** 2))
     return SampleSusceptibility(math.log10(dy2) if dy2 > 0 else -math.inf,
@@ -405,3 +407,41 @@ def saturation(heights, log10_values, log10_errs, *, tolerance: float = 0.1) -> 
     plateau = y[k:]
     err = float(np.sqrt(np.nansum(e[k:] ** 2)) / len(plateau)) if len(plateau) else math.nan
     return Saturation(float(plateau.mean()), err, float(h[k]), bool(len(plateau) >= 2))
+
+
+def histogram_field(dy: np.ndarray, apex_i: int, apex_row: int, heights, edges: np.ndarray
+                    ) -> dict:
+    """Histograms of ``δy`` over the influence cone of a full ``(H, W)`` field.
+
+    The NumPy counterpart of the streaming kernel's histograms (same bins:
+    column 0 is the underflow, the last the overflow), for fields from the
+    elastic solver.  Returns ``zero``, ``cone_sites`` (k,), ``positive``,
+    ``negative`` (k, nbins + 2) and ``log10_cutoff`` (k,) = log10 max |δy| per row.
+
+    Note: an elastic solution is exact only to rounding, so "δy == 0" means
+    ``|δy| <= 1e-12 max|δy|`` here (the weight at zero is not exactly
+    defined for an elastic field).
+    """
+    from isostat.lattice import Lattice
+
+    H, W = dy.shape
+    cone = Lattice(W, H).cone_mask(apex_i, apex_row=apex_row)
+    nb = len(edges) + 1
+    k = len(heights)
+    out = {"zero": np.zeros(k, np.int64), "cone_sites": np.zeros(k, np.int64),
+           "positive": np.zeros((k, nb), np.int64), "negative": np.zeros((k, nb), np.int64),
+           "log10_cutoff": np.full(k, -np.inf)}
+    scale = float(np.max(np.abs(dy))) if dy.size else 0.0
+    tiny = 1e-12 * scale
+    inv = 1.0 / (edges[1] - edges[0])
+    for j, h in enumerate(heights):
+        v = dy[apex_row + h][cone[apex_row + h]]
+        out["cone_sites"][j] = v.size
+        moving = np.abs(v) > tiny
+        out["zero"][j] = int((~moving).sum())
+        if moving.any():
+            out["log10_cutoff"][j] = float(np.log10(np.abs(v[moving]).max()))
+        for key, sel in (("positive", v > tiny), ("negative", v < -tiny)):
+            b = np.floor((np.log10(np.abs(v[sel])) - edges[0]) * inv).astype(np.int64) + 1
+            out[key][j] = np.bincount(np.clip(b, 0, nb - 1), minlength=nb)
+    return out

@@ -1,0 +1,110 @@
+"""Figure 6 — overconstraints kill criticality (paper Fig. "deltaov"): P_h(δy) at
+O_v = 0.02 versus O_v = 0 on systems of height 100."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+NUMBER = 6
+NAME = "overconstraints"
+TITLE = "Overconstraints kill criticality: P_h(δy) at O_v = 0.02 versus O_v = 0"
+PRESETS = {
+    "test": {"size": 20, "heights": [4, 10, 18], "ov": 0.02, "samples": 3, "seed": 6,
+             "executor": "serial"},
+    "quick": {"size": 60, "heights": [10, 20, 30, 40, 58], "ov": 0.02, "samples": 30, "seed": 6,
+              "executor": "processes"},
+    "paper": {"size": 100, "heights": [10, 20, 40, 60, 80, 98], "ov": 0.02, "samples": 400,
+              "seed": 6, "executor": "processes"},
+    "large": {"size": 200, "heights": [20, 50, 100, 150, 198], "ov": 0.02, "samples": 400,
+              "seed": 6, "executor": "processes"},
+}
+
+
+def compute(params: dict, workdir: Path, log=print) -> None:
+    from isostat.ensemble import DistributionTask, run_ensemble
+    from isostat.reproduce import save_data
+
+    L = params["size"]
+    arrays = {}
+    for tag, ov in (("iso", 0.0), ("ov", params["ov"])):
+        task = DistributionTask(L, L, tuple(params["heights"]), ov=ov, hist_log10_min=-16,
+                                hist_log10_max=20)
+        res = run_ensemble(task, params["samples"], params["seed"], executor=params["executor"],
+                           resume_dir=workdir / "runs" / tag)
+        arrays["edges"] = task.edges()
+        for k in ("zero", "positive", "negative", "cone_sites", "log10_cutoff", "trusted"):
+            arrays[f"{k}_{tag}"] = res.data[k]
+        log(f"    O_v = {ov:g}: {res.seconds:.1f} s")
+    save_data(workdir, arrays, dict(params))
+
+
+def _analyse(a, m, tag):
+    from isostat.observables import analyse_distribution, growth_rate
+
+    rows = analyse_distribution(m["heights"], a["edges"], a[f"zero_{tag}"], a[f"positive_{tag}"],
+                                a[f"negative_{tag}"], a[f"cone_sites_{tag}"],
+                                a[f"log10_cutoff_{tag}"], fit_window=(-20, -19))
+    g = growth_rate([r.height for r in rows], [r.log10_cutoff for r in rows],
+                    [r.log10_cutoff_err for r in rows])
+    return rows, g
+
+
+def plot(workdir: Path) -> Path:
+    from isostat.figures._style import pyplot
+    from isostat.reproduce import load_data
+
+    a, m = load_data(workdir)
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.6), sharey=True)
+    cmap = plt.get_cmap("viridis")
+    for ax, tag, label in ((axes[0], "ov", f"$O_v$ = {m['ov']:g}"), (axes[1], "iso", "$O_v$ = 0")):
+        rows, _ = _analyse(a, m, tag)
+        for k, r in enumerate(rows):
+            ok = np.isfinite(r.log10_density_positive)
+            ax.plot(r.log10_centre[ok], r.log10_density_positive[ok], "-",
+                    color=cmap(k / max(1, len(rows) - 1)), label=f"h = {r.height}")
+        ax.set_xlabel(r"$\log_{10}\delta y$ ($\delta y > 0$)")
+        ax.set_title(f"{label}, H = W = {m['size']}")
+        ax.legend(fontsize=8)
+    axes[0].set_ylabel(r"$\log_{10} P_h(\delta y)$")
+    fig.tight_layout()
+    out = workdir / "figure.png"
+    fig.savefig(out, bbox_inches="tight")
+    plt.close(fig)
+    return out
+
+
+def report(workdir: Path):
+    from isostat.reproduce import ClaimRow, FigureReport, fmt_pm, load_data
+
+    a, m = load_data(workdir)
+    rows_ov, g_ov = _analyse(a, m, "ov")
+    rows_iso, g_iso = _analyse(a, m, "iso")
+    untrusted = int((~a["trusted_ov"].astype(bool)).sum())
+    table = [
+        ClaimRow(f"With overconstraints (O_v = {m['ov']:g}) induced displacements decrease "
+                 "with distance: a size-independent bound",
+                 f"log10 δ_M changes by {fmt_pm(g_ov.slope, g_ov.slope_err, 4)} per row "
+                 f"(δ_M = 10^{rows_ov[0].log10_cutoff:.2f} at h = {rows_ov[0].height}, "
+                 f"10^{rows_ov[-1].log10_cutoff:.2f} at h = {rows_ov[-1].height})",
+                 "yes" if g_ov.slope < 0 else "no"),
+        ClaimRow("At O_v = 0 the distribution gets broader with distance (pantographs)",
+                 f"log10 δ_M grows by {fmt_pm(g_iso.slope, g_iso.slope_err, 4)} per row",
+                 "yes" if g_iso.slope > 3 * g_iso.slope_err else "no"),
+        ClaimRow("(method) elastic solutions trusted",
+                 f"{untrusted} of {len(a['trusted_ov'])} samples untrusted",
+                 "yes" if untrusted == 0 else "partly"),
+    ]
+    para = ("The same perturbation and observable as figure 5, on square systems of height "
+            f"{m['size']}. With a small density of overconstraints the displacement "
+            "distribution narrows with height, like an elastic continuum, while the isostatic "
+            "network's distribution broadens. For the elastic field 'δy = 0' is taken as "
+            "|δy| ≤ 1e-12 max|δy| (the weight at zero is exact only for the exact engine).")
+    numbers = {"cutoff_growth_ov": g_ov.slope, "cutoff_growth_ov_err": g_ov.slope_err,
+               "cutoff_growth_iso": g_iso.slope, "cutoff_growth_iso_err": g_iso.slope_err,
+               "untrusted_samples": float(untrusted)}
+    numbers = {k: v for k, v in numbers.items() if math.isfinite(v)}
+    return FigureReport(NUMBER, TITLE, table, para, numbers)
