@@ -139,3 +139,32 @@ def test_l_r_configs_lean_with_the_force():
     fx = (-np.sqrt(3) / 2) * net.forces[..., 1] + (np.sqrt(3) / 2) * net.forces[..., 2]
     assert np.all(fx[net.config == CONFIG_R] >= 0)
     assert np.all(fx[net.config == CONFIG_L] <= 0)
+
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+
+@settings(max_examples=60, deadline=None)
+@given(width=st.one_of(st.integers(-5, 40), st.floats(-3, 40), st.text(max_size=3)),
+       height=st.integers(-5, 40), ov=st.one_of(st.floats(-2, 3), st.just(float("nan"))),
+       p_sym=st.one_of(st.floats(-2, 3), st.just(float("nan"))))
+def test_any_bad_input_is_refused_with_the_parameter_named(width, height, ov, p_sym):
+    """Either the network is generated, or a ValueError names an offending parameter."""
+    try:
+        net = generate_network(width, height, ov=ov, p_sym=p_sym, seed=0)
+    except ValueError as exc:
+        msg = str(exc)
+        bad = []
+        if not (isinstance(width, int) or (isinstance(width, float) and width.is_integer())) \
+                or (isinstance(width, (int, float)) and width < 2):
+            bad.append("width")
+        if height < 3:
+            bad.append("height")
+        if not 0 <= ov <= 1:
+            bad.append("ov")
+        if not 0 <= p_sym <= 1:
+            bad.append("p_sym")
+        assert bad and any(name in msg for name in bad), (msg, bad)
+    else:
+        assert 2 <= net.width and 3 <= net.height and 0 <= ov <= 1 and 0 <= p_sym <= 1
