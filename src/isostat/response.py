@@ -1,0 +1,662 @@
+"""Response functions and stress statistics of isostatic networks (paper §4.1, SPEC §5).
+
+* :func:`response_identity` — the virtual-work identity
+  ``f_b = Σ_i w_i δy_i^(b)`` (paper eq. "sum"): the displacement field of a
+  unit stretch of bond ``b`` is the response function of the stress on ``b``
+  to a load on site ``i``.  Checked bond by bond.
+* :func:`mean_response_scaling` — ``<δy^(b)>`` over the influence cone of a
+  bond near the bottom of a ``W × H`` network versus ``H`` (paper eq.
+  "deltav": ``~ 1/H``), per layer and overall, with the second moment
+  ``<δy²>`` that grows exponentially with the height above the bond.
+* :func:`force_distribution` — ``P(f / <f>)`` of the bond forces at a given
+  depth, pooled over samples, with fits of its tail.
+
+Exactness: with unit weights the forces (in ``G = F_x / sqrt 3``, ``F_y``) and
+the displacements (``X = sqrt 3 δx``, ``Y = δy``) are dyadic rationals, so for
+moderate sizes both sides of the identity are *exact* float64 numbers and agree
+to the last bit; with random weights they agree to rounding.
+
+Seeds: sample ``k`` of an ensemble with master seed ``seed`` uses
+``numpy.random.SeedSequence(seed, spawn_key=(k,))``
+(:func:`isostat.observables.sample_seed`), so any sample can be recomputed alone.
+
+References
+----------
+C. F. Moukarzel (1998), §4.1 "Isostaticity implies instability", eqs.
+"response", "sum", "deltav"; introduction (exponential tails of stress
+distributions); SPEC §5.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from isostat._validate import check_int, check_real
+from isostat.lattice import N_BOUNDARY_ROWS
+from isostat.network import SUPPORTS, ContactNetwork, generate_network
+from isostat.perturbation import BondStretch
+
+__all__ = [
+    "ResponseIdentity", "MeanResponseScaling", "ForceDistribution", "TailFit", "PowerLawFit",
+    "response_identity", "cone_mean_response", "mean_response_scaling", "force_distribution",
+    "fit_power_law", "fit_tail",
+]
+
+
+def _sample_rng(seed: int, k: int) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(k,)))
+
+
+# --------------------------------------------------------------------------- (a) identity
+
+
+@dataclass(frozen=True)
+class ResponseIdentity:
+    """``f_b`` versus ``Σ_i w_i δy_i^(b) / eps`` for every bond of one network.
+
+    Attributes
+    ----------
+    upper, kind : ndarray, shape (m,)
+        Bonds in ``network.bond_arrays()`` order (upper site index, kind).
+    force : ndarray, shape (m,)
+        Compressive bond force ``f_b`` from the top-down stress solve (units of w).
+    virtual_work : ndarray, shape (m,)
+        ``Σ_i w_i δy_i^(b) / eps`` from the bottom-up displacement solve.
+    scale : ndarray, shape (m,)
+        ``Σ_i w_i |δy_i^(b)| / |eps|``: the size of the terms summed (sets the rounding).
+    max_abs_deviation : float
+        ``max_b |f_b - Σ w δy|``.
+    max_rel_deviation : float
+        ``max_b |f_b - Σ w δy| / scale_b``; a few ulps when the identity holds.
+    exact_matches : int
+        Bonds where the two sides are bit-for-bit equal.
+    """
+
+    upper: np.ndarray
+    kind: np.ndarray
+    force: np.ndarray
+    virtual_work: np.ndarray
+    scale: np.ndarray
+    max_abs_deviation: float
+    max_rel_deviation: float
+    exact_matches: int
+
+    @property
+    def n_bonds(self) -> int:
+        return len(self.force)
+
+
+def response_identity(network: ContactNetwork, *, eps: float = 1.0,
+                      method: str = "numba") -> ResponseIdentity:
+    """Check ``f_b = Σ_i w_i δy_i^(b)`` (paper eq. "sum") on every bond of an isostatic network.
+
+    Parameters
+    ----------
+    network : ContactNetwork
+        Isostatic (``O_v = 0``); any weights.
+    eps : float
+        Stretch used for each bond (non-zero; the identity is per unit stretch).
+    method : {"numba", "numpy", "exact"}
+        Displacement engine (:func:`isostat.isostatic.displacements`).
+
+    Returns
+    -------
+    ResponseIdentity
+
+    Examples
+    --------
+    >>> net = generate_network(6, 8, seed=2)
+    >>> response_identity(net).max_rel_deviation < 1e-12
+    True
+    """
+    from isostat.isostatic import displacements
+
+    eps = check_real("eps", eps)
+    if eps == 0.0:
+        raise ValueError("eps must be non-zero")
+    if not network.is_isostatic:
+        raise ValueError("the identity f_b = sum_i w_i dy_i holds for isostatic networks only; "
+                         f"this one has {network.n_overconstrained} overconstrained sites "
+                         "(paper eq. 'response' then has extra terms)")
+    b = network.bond_arrays()
+    W = network.width
+    w = network.weights
+    vw = np.empty(b.n_bonds)
+    scale = np.empty(b.n_bonds)
+    for k in range(b.n_bonds):
+        r, i = divmod(int(b.upper[k]), W)
+        field = displacements(network, BondStretch(i, r, int(b.kind[k]), eps), method=method)
+        terms = w * field.dy
+        vw[k] = float(terms.sum()) / eps
+        scale[k] = float(np.abs(terms).sum()) / abs(eps)
+    dev = np.abs(b.force - vw)
+    rel = dev / np.maximum(scale, np.finfo(float).tiny)
+    return ResponseIdentity(b.upper, b.kind, b.force, vw, scale,
+                            float(dev.max(initial=0.0)), float(rel.max(initial=0.0)),
+                            int((b.force == vw).sum()))
+
+
+# --------------------------------------------------------------------------- (b) <δy> vs H
+
+
+@dataclass(frozen=True)
+class ConeResponse:
+    """Cone statistics of one bond stretch (one sample).
+
+    Attributes
+    ----------
+    force : float
+        ``f_b`` (units of w).
+    weighted_sum : float
+        ``Σ_i w_i δy_i`` over the cone (``= f_b`` by the identity).
+    cone_sites : int
+        Free sites of the influence cone (apex included).
+    layer_sum, layer_sum2 : ndarray, shape (H - apex_row,)
+        ``Σ δy`` and ``Σ δy²`` over the cone sites of each layer ``h`` above the apex.
+    layer_sites : ndarray, shape (H - apex_row,)
+    """
+
+    force: float
+    weighted_sum: float
+    cone_sites: int
+    layer_sum: np.ndarray
+    layer_sum2: np.ndarray
+    layer_sites: np.ndarray
+
+    @property
+    def mean(self) -> float:
+        """Mean ``δy`` over the cone sites."""
+        return float(self.layer_sum.sum() / self.cone_sites)
+
+
+def cone_mean_response(network: ContactNetwork, i: int, r: int, kind: int) -> ConeResponse:
+    """Per-layer and overall cone sums of ``δy^(b)`` for a unit stretch of one bond.
+
+    Parameters
+    ----------
+    network : ContactNetwork
+        Isostatic.
+    i, r, kind : int
+        The bond (upper site and kind); it must exist.
+
+    Returns
+    -------
+    ConeResponse
+    """
+    from isostat.isostatic import displacements
+
+    field = displacements(network, BondStretch(i, r, kind, 1.0))
+    cone = network.lattice.cone_mask(i, r)
+    dy = np.where(cone, field.dy, 0.0)[r:]
+    force = float(network.forces[r, i, kind])
+    return ConeResponse(force, float((network.weights[r:] * dy).sum()), int(cone.sum()),
+                        dy.sum(axis=1), (dy * dy).sum(axis=1), cone[r:].sum(axis=1))
+
+
+@dataclass(frozen=True)
+class PowerLawFit:
+    """Weighted least-squares fit ``log y = log A + exponent · log x``.
+
+    Attributes
+    ----------
+    exponent, exponent_se : float
+        Slope and its standard error (from the weights; multiplied by
+        ``sqrt(chi2/dof)`` when that exceeds 1).
+    prefactor : float
+    chi2_dof : float
+        Reduced chi-square with the given errors.
+    """
+
+    exponent: float
+    exponent_se: float
+    prefactor: float
+    chi2_dof: float
+
+
+def fit_power_law(x, y, y_se) -> PowerLawFit:
+    """Fit ``y = A x^exponent`` by weighted least squares in log-log space.
+
+    Parameters
+    ----------
+    x, y, y_se : array_like, shape (n,)
+        ``y > 0`` with standard errors ``y_se > 0`` (``σ_log y = y_se / y``); ``n >= 2``.
+
+    Returns
+    -------
+    PowerLawFit
+    """
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    s = np.asarray(y_se, dtype=float) / y
+    if len(x) < 2 or np.any(y <= 0) or np.any(~np.isfinite(s)) or np.any(s <= 0):
+        raise ValueError("fit_power_law needs >= 2 points with y > 0 and positive errors")
+    X = np.column_stack([np.ones_like(x), np.log(x)])
+    Wt = 1.0 / s**2
+    cov = np.linalg.inv(X.T @ (Wt[:, None] * X))
+    beta = cov @ (X.T @ (Wt * np.log(y)))
+    resid = (np.log(y) - X @ beta) / s
+    dof = max(len(x) - 2, 1)
+    chi2 = float(resid @ resid) / dof
+    se = math.sqrt(cov[1, 1]) * max(1.0, math.sqrt(chi2))
+    return PowerLawFit(float(beta[1]), se, float(math.exp(beta[0])), chi2)
+
+
+@dataclass(frozen=True)
+class MeanResponseScaling:
+    """``<δy^(b)>`` versus system height (paper eq. "deltav") and the growth of ``<δy²>``.
+
+    For each height ``H`` (width ``W = H`` unless given): ``samples``
+    realisations, each with one bond below site ``(W // 2, apex_row)`` (chosen
+    at random among its two) stretched by ``eps = 1``.
+
+    Attributes
+    ----------
+    heights : ndarray, shape (n,)
+    widths : ndarray, shape (n,)
+    samples : int
+    apex_row : int
+    mean : ndarray, shape (n,)
+        ``<δy>`` over cone sites and samples, per ``H``: ``<Σ_cone δy / N_cone>``.
+    mean_se : ndarray, shape (n,)
+        Its standard error (samples independent).
+    mean_force, mean_cone_sites : ndarray, shape (n,)
+        ``<f_b>`` and ``<N_cone>``: the identity gives ``mean = <f_b / (w N_cone)>``
+        exactly for unit weights.
+    top_layer_mean, top_layer_se : ndarray, shape (n,)
+        ``<δy>`` over the cone sites of the top layer.
+    layer_mean, layer_se, layer_second_moment : list of ndarray, shape (H - apex_row,)
+        Per layer ``h`` above the bond: ``<δy>`` with standard error and
+        ``<δy²>`` (over the cone sites of that layer and the samples).
+    layer_log10_typical : list of ndarray, shape (H - apex_row,)
+        ``<log10 (Σ_layer δy² / n_layer)>`` over the samples in which the layer
+        moves: the *typical* second moment (the plain ``<δy²>`` is dominated by
+        rare samples, so its log grows faster than linearly at finite sample size).
+    fit : PowerLawFit
+        ``mean ~ H^exponent`` (the paper: exponent -1).
+    top_fit : PowerLawFit or None
+        The same for the top-layer means, when all are positive.
+    growth_log10_per_layer, growth_log10_se : float
+        Slope of ``log10 <δy²>_h`` versus ``h`` (largest ``H``, layers
+        ``h >= growth_h_min``), and its standard error from the residuals.
+    typical_growth_log10_per_layer, typical_growth_log10_se : float
+        The same for ``layer_log10_typical``.
+    growth_h_min : int
+    """
+
+    heights: np.ndarray
+    widths: np.ndarray
+    samples: int
+    apex_row: int
+    mean: np.ndarray
+    mean_se: np.ndarray
+    mean_force: np.ndarray
+    mean_cone_sites: np.ndarray
+    top_layer_mean: np.ndarray
+    top_layer_se: np.ndarray
+    layer_mean: list
+    layer_se: list
+    layer_second_moment: list
+    layer_log10_typical: list
+    fit: PowerLawFit
+    top_fit: PowerLawFit | None
+    growth_log10_per_layer: float
+    growth_log10_se: float
+    typical_growth_log10_per_layer: float
+    typical_growth_log10_se: float
+    growth_h_min: int
+
+    def summary(self) -> dict:
+        """JSON-ready scalars and per-H tables."""
+        return {
+            "heights": self.heights.tolist(), "widths": self.widths.tolist(),
+            "samples": self.samples, "apex_row": self.apex_row,
+            "mean": self.mean.tolist(), "mean_se": self.mean_se.tolist(),
+            "mean_force": self.mean_force.tolist(),
+            "mean_cone_sites": self.mean_cone_sites.tolist(),
+            "top_layer_mean": self.top_layer_mean.tolist(),
+            "top_layer_se": self.top_layer_se.tolist(),
+            "exponent": self.fit.exponent, "exponent_se": self.fit.exponent_se,
+            "chi2_dof": self.fit.chi2_dof,
+            "top_exponent": None if self.top_fit is None else self.top_fit.exponent,
+            "top_exponent_se": None if self.top_fit is None else self.top_fit.exponent_se,
+            "second_moment_growth_log10_per_layer": self.growth_log10_per_layer,
+            "second_moment_growth_se": self.growth_log10_se,
+            "typical_second_moment_growth_log10_per_layer": self.typical_growth_log10_per_layer,
+            "typical_second_moment_growth_se": self.typical_growth_log10_se,
+        }
+
+
+def mean_response_scaling(heights, samples: int, seed: int = 0, *, widths=None,
+                          apex_row: int = N_BOUNDARY_ROWS, growth_h_min: int = 10
+                          ) -> MeanResponseScaling:
+    """Measure ``<δy^(b)>_H`` for several heights and fit ``~ H^exponent``.
+
+    Parameters
+    ----------
+    heights : sequence of int
+        System heights ``H`` (rows in all), each ``>= apex_row + 3``.
+    samples : int
+        Realisations per height.
+    seed : int
+        Master seed; sample ``k`` at every height uses ``SeedSequence(seed, spawn_key=(k,))``.
+    widths : sequence of int, optional
+        Widths (default ``W = H``, the paper's square systems).
+    apex_row : int
+        Row of the upper site of the stretched bond.
+    growth_h_min : int
+        First layer used in the fit of the growth of ``<δy²>_h``.
+
+    Returns
+    -------
+    MeanResponseScaling
+
+    References
+    ----------
+    Moukarzel (1998), eq. "deltav": ``<δy_i^(b)>_H ~ H^-1`` because
+    ``<f_b> = Σ_i W_i <δy_i^(b)>`` and stresses grow linearly with depth.
+    """
+    heights = np.array([check_int("heights", h, minimum=apex_row + 3) for h in heights],
+                       dtype=np.int64)
+    if heights.size < 2:
+        raise ValueError("heights must hold at least two values to fit an exponent")
+    samples = check_int("samples", samples, minimum=2)
+    apex_row = check_int("apex_row", apex_row, minimum=N_BOUNDARY_ROWS)
+    if widths is None:
+        widths = heights.copy()
+    widths = np.array([check_int("widths", w, minimum=2) for w in widths], dtype=np.int64)
+    if widths.shape != heights.shape:
+        raise ValueError(f"widths must have one entry per height ({heights.size}), "
+                         f"got {widths.size}")
+    growth_h_min = check_int("growth_h_min", growth_h_min, minimum=0)
+    n = len(heights)
+    mean = np.empty(n)
+    mean_se = np.empty(n)
+    mforce = np.empty(n)
+    mcone = np.empty(n)
+    top = np.empty(n)
+    top_se = np.empty(n)
+    layer_mean, layer_se, layer_m2, layer_typ = [], [], [], []
+    for j, (H, W) in enumerate(zip(heights, widths)):
+        H, W = int(H), int(W)
+        i0 = W // 2
+        means, forces, cones = [], [], []
+        lsum = np.zeros(H - apex_row)
+        lsq = np.zeros(H - apex_row)
+        lm2 = np.zeros(H - apex_row)
+        llog = np.zeros(H - apex_row)
+        lalive = np.zeros(H - apex_row)
+        lsites = None
+        for k in range(samples):
+            rng = _sample_rng(seed, k)
+            net = generate_network(W, H, seed=rng)
+            kinds = np.flatnonzero(SUPPORTS[net.config[apex_row, i0]])
+            kind = int(kinds[rng.integers(len(kinds))])
+            cr = cone_mean_response(net, i0, apex_row, kind)
+            means.append(cr.mean)
+            forces.append(cr.force)
+            cones.append(cr.cone_sites)
+            per_layer = cr.layer_sum / cr.layer_sites
+            lsum += per_layer
+            lsq += per_layer**2
+            lm2 += cr.layer_sum2 / cr.layer_sites
+            moved = cr.layer_sum2 > 0
+            llog[moved] += np.log10(cr.layer_sum2[moved] / cr.layer_sites[moved])
+            lalive += moved
+            lsites = cr.layer_sites
+        means = np.array(means)
+        mean[j] = means.mean()
+        mean_se[j] = means.std(ddof=1) / math.sqrt(samples)
+        mforce[j] = float(np.mean(forces))
+        mcone[j] = float(np.mean(cones))
+        lm = lsum / samples
+        lse = np.sqrt(np.maximum(lsq / samples - lm**2, 0.0) * samples / (samples - 1)
+                      / samples)
+        layer_mean.append(lm)
+        layer_se.append(lse)
+        layer_m2.append(lm2 / samples)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            layer_typ.append(np.where(lalive > 0, llog / np.maximum(lalive, 1), np.nan))
+        top[j] = lm[-1]
+        top_se[j] = lse[-1]
+        del lsites
+    fit = fit_power_law(heights, mean, mean_se)
+    top_fit = None
+    if np.all(top > 0) and np.all(top_se > 0):
+        top_fit = fit_power_law(heights, top, top_se)
+    growth, growth_se = _linear_slope(np.log10(np.where(layer_m2[-1] > 0, layer_m2[-1], np.nan)),
+                                      growth_h_min)
+    typ, typ_se = _linear_slope(layer_typ[-1], growth_h_min)
+    return MeanResponseScaling(heights, widths, samples, apex_row, mean, mean_se, mforce, mcone,
+                               top, top_se, layer_mean, layer_se, layer_m2, layer_typ, fit,
+                               top_fit, growth, growth_se, typ, typ_se, growth_h_min)
+
+
+def _linear_slope(values: np.ndarray, h_min: int) -> tuple[float, float]:
+    """Least-squares slope of ``values[h]`` versus ``h >= h_min`` (finite values) and its s.e."""
+    hs = np.arange(len(values))
+    sel = (hs >= h_min) & np.isfinite(values)
+    if sel.sum() < 3:
+        return math.nan, math.nan
+    coef, cov = np.polyfit(hs[sel], values[sel], 1, cov=True)
+    return float(coef[0]), float(math.sqrt(cov[0, 0]))
+
+
+# --------------------------------------------------------------------------- (c) P(f)
+
+
+@dataclass(frozen=True)
+class TailFit:
+    """Fits of the tail ``q >= q_min`` of a distribution of ``q = f / <f>``.
+
+    Attributes
+    ----------
+    q_min : float
+    n_tail : int
+        Values in the tail.
+    tail_fraction : float
+        ``P(q >= q_min)``.
+    exp_scale, exp_scale_se : float
+        Maximum-likelihood decay length ``q0`` of ``P(q) ∝ exp(-q / q0)`` on the
+        tail: ``q0 = <q - q_min>``, standard error ``q0 / sqrt(n)``.
+    stretch_beta, stretch_beta_se, stretch_scale : float
+        Least-squares fit of the survival function ``S(q) ∝ exp(-(q / s)^β)``
+        on the tail (``β = 1``: exponential, ``β = 2``: Gaussian).
+    loglik_exp, loglik_gauss : float
+        Log-likelihood per value of the truncated exponential and truncated
+        half-Gaussian tail models (maximum-likelihood parameters): the larger
+        wins.
+    gauss_sigma : float
+        Scale of the truncated Gaussian ``∝ exp(-(q - q_min)² / (2σ²))``.
+    """
+
+    q_min: float
+    n_tail: int
+    tail_fraction: float
+    exp_scale: float
+    exp_scale_se: float
+    stretch_beta: float
+    stretch_beta_se: float
+    stretch_scale: float
+    loglik_exp: float
+    loglik_gauss: float
+    gauss_sigma: float
+
+    @property
+    def preferred(self) -> str:
+        """``"exponential"`` or ``"gaussian"``, whichever tail model has the larger likelihood."""
+        return "exponential" if self.loglik_exp >= self.loglik_gauss else "gaussian"
+
+
+def fit_tail(q, q_min: float = 1.0, *, min_count: int = 10) -> TailFit:
+    """Fit the tail ``q >= q_min`` of a sample of normalised forces (see :class:`TailFit`).
+
+    Parameters
+    ----------
+    q : array_like, shape (n,)
+        Values (``f / <f>``).
+    q_min : float
+        Start of the tail.
+    min_count : int
+        Survival-function points with fewer values above them are left out of the
+        stretched-exponential fit.
+    """
+    from scipy.optimize import curve_fit
+
+    q = np.sort(np.asarray(q, dtype=float))
+    q_min = check_real("q_min", q_min, minimum=0.0)
+    tail = q[q >= q_min]
+    n = len(tail)
+    if n < 20:
+        raise ValueError(f"only {n} values with q >= q_min = {q_min}; need >= 20 for a tail fit")
+    x = tail - q_min
+    q0 = float(x.mean())
+    ll_exp = -math.log(q0) - 1.0
+    sigma = float(math.sqrt(np.mean(x**2)))
+    ll_gauss = 0.5 * math.log(2.0 / math.pi) - math.log(sigma) - 0.5
+    # Empirical survival S(q_k) = (n - k) / n of the tail sample at distinct points.
+    surv = (n - np.arange(n)) / n
+    keep = (n - np.arange(n)) >= min_count
+    step = max(1, int(keep.sum() // 200))
+    qs, ss = tail[keep][::step], surv[keep][::step]
+    beta = beta_se = scale = math.nan
+    try:
+        def model(qq, logc, s, b):
+            return logc - (qq / s) ** b
+
+        popt, pcov = curve_fit(model, qs, np.log(ss), p0=(q_min / max(q0, 1e-12), max(q0, 1e-3),
+                                                          1.0),
+                               bounds=([-np.inf, 1e-6, 0.1], [np.inf, np.inf, 10.0]),
+                               maxfev=20000)
+        scale, beta = float(popt[1]), float(popt[2])
+        beta_se = float(math.sqrt(pcov[2, 2])) if np.isfinite(pcov[2, 2]) else math.nan
+    except (RuntimeError, ValueError):
+        pass
+    return TailFit(q_min, n, n / len(q), q0, q0 / math.sqrt(n), beta, beta_se, scale, ll_exp,
+                   ll_gauss, sigma)
+
+
+@dataclass(frozen=True)
+class ForceDistribution:
+    """Distribution of bond forces at given depths, normalised by the mean at that depth.
+
+    Depth ``d`` counts rows from the top: bonds below the sites of row ``H - 1 - d``.
+
+    Attributes
+    ----------
+    width, height, samples : int
+    depths : ndarray, shape (k,)
+    mean_force : ndarray, shape (k,)
+        ``<f>`` at each depth over bonds and samples (units of w).
+    q : list of ndarray
+        Pooled ``f / <f>`` at each depth (all present bonds).
+    edges : ndarray, shape (nbins + 1,)
+        Bin edges of ``q`` (linear).
+    density : ndarray, shape (k, nbins)
+        ``P(q)`` histograms (normalised: ``Σ density · Δq = 1`` including values
+        beyond the last edge, which are counted in ``overflow``).
+    overflow : ndarray, shape (k,)
+        Share of values ``q > edges[-1]``.
+    zero_fraction : ndarray, shape (k,)
+        Share of bonds with exactly zero force (ties ``F_x = 0`` at L/R sites).
+    tail : list of TailFit
+        Tail fits at each depth.
+    kinds : tuple of int
+        Bond kinds pooled.
+    """
+
+    width: int
+    height: int
+    samples: int
+    depths: np.ndarray
+    mean_force: np.ndarray
+    q: list
+    edges: np.ndarray
+    density: np.ndarray
+    overflow: np.ndarray
+    zero_fraction: np.ndarray
+    tail: list
+    kinds: tuple
+
+    def summary(self) -> dict:
+        return {
+            "width": self.width, "height": self.height, "samples": self.samples,
+            "kinds": list(self.kinds), "depths": self.depths.tolist(),
+            "mean_force": self.mean_force.tolist(),
+            "n_bonds": [int(len(q)) for q in self.q],
+            "zero_fraction": self.zero_fraction.tolist(),
+            "variance_q": [float(np.var(q)) for q in self.q],
+            "max_q": [float(np.max(q)) for q in self.q],
+            "tail": [{"q_min": t.q_min, "n_tail": t.n_tail, "exp_scale": t.exp_scale,
+                      "exp_scale_se": t.exp_scale_se, "stretch_beta": t.stretch_beta,
+                      "stretch_beta_se": t.stretch_beta_se, "loglik_exp": t.loglik_exp,
+                      "loglik_gauss": t.loglik_gauss, "preferred": t.preferred}
+                     for t in self.tail],
+        }
+
+
+def force_distribution(width: int, height: int, depths, samples: int, seed: int = 0, *,
+                       kinds=(0, 1, 2), weight_disorder: float = 0.0, q_min: float = 1.0,
+                       bins: int = 60, q_max: float = 6.0) -> ForceDistribution:
+    """Pooled ``P(f / <f>)`` of bond forces at given depths (O_v = 0 generation).
+
+    Parameters
+    ----------
+    width, height : int
+    depths : sequence of int
+        Rows below the top, ``0 <= d <= height - 3``.
+    samples : int
+    seed : int
+        Sample ``k`` uses ``SeedSequence(seed, spawn_key=(k,))``.
+    kinds : sequence of int
+        Bond kinds pooled (0 = D, 1 = LL, 2 = LR).
+    weight_disorder : float
+        Per-site weight spread (:func:`isostat.network.generate_network`).
+    q_min : float
+        Start of the fitted tail.
+    bins, q_max : int, float
+        Histogram of ``q`` on ``[0, q_max]``.
+
+    Returns
+    -------
+    ForceDistribution
+    """
+    width = check_int("width", width, minimum=2)
+    height = check_int("height", height, minimum=N_BOUNDARY_ROWS + 1)
+    samples = check_int("samples", samples, minimum=1)
+    depths = np.array([check_int("depths", d, minimum=0, maximum=height - 1 - N_BOUNDARY_ROWS)
+                       for d in depths], dtype=np.int64)
+    if depths.size == 0:
+        raise ValueError("depths must name at least one depth")
+    kinds = tuple(sorted({check_int("kinds", k, minimum=0, maximum=2) for k in kinds}))
+    if not kinds:
+        raise ValueError("kinds must name at least one bond kind")
+    bins = check_int("bins", bins, minimum=1)
+    q_max = check_real("q_max", q_max, minimum=0.0, strict_minimum=True)
+    rows = height - 1 - depths
+    pooled: list[list[np.ndarray]] = [[] for _ in depths]
+    for k in range(samples):
+        net = generate_network(width, height, seed=_sample_rng(seed, k),
+                               weight_disorder=weight_disorder)
+        present = net.has_bond()
+        for j, r in enumerate(rows):
+            sel = present[r][:, list(kinds)]
+            pooled[j].append(net.forces[r][:, list(kinds)][sel])
+    edges = np.linspace(0.0, q_max, bins + 1)
+    dq = np.diff(edges)
+    qs, means, dens, over, zero, tails = [], [], [], [], [], []
+    for j in range(len(depths)):
+        f = np.concatenate(pooled[j])
+        m = float(f.mean())
+        q = f / m
+        qs.append(q)
+        means.append(m)
+        counts, _ = np.histogram(q, bins=edges)
+        dens.append(counts / (len(q) * dq))
+        over.append(float((q > edges[-1]).sum() / len(q)))
+        zero.append(float((f == 0).sum() / len(f)))
+        tails.append(fit_tail(q, q_min))
+    return ForceDistribution(width, height, samples, depths, np.array(means), qs, edges,
+                             np.array(dens), np.array(over), np.array(zero), tails, kinds)
