@@ -140,8 +140,8 @@ def summarize_log_values(log10_values) -> LogSummary:
     relative to the largest sample).
 
     >>> s = summarize_log_values([0.0, 1.0, -np.inf])
-    >>> round(s.mean, 12), s.zero_fraction
-    (3.666666666667, 0.3333333333333333)
+    >>> print(f"{s.mean:.6f} {s.zero_fraction:.6f}")
+    3.666667 0.333333
     """
     lv = np.asarray(log10_values, dtype=float)
     n = lv.size
