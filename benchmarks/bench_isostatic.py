@@ -42,16 +42,23 @@ def throughput(size: int, repeat: int, seed: int) -> dict:
     from isostat.isostatic import displacements, stream_realisation
     from isostat.network import generate_network
 
+    import isostat.isostatic as iso
+
     n_sites = size * size
     stream_realisation(64, 64, seed=0)                       # load compiled kernels
     threads_all = numba.config.NUMBA_NUM_THREADS
     rows = {}
     results = {}
+    default_min_width = iso.PARALLEL_MIN_WIDTH
+    # 1 thread; all threads with the row-parallel path forced on (at W = 2000 the default
+    # keeps rows serial: a parallel launch per 2000-site row costs more than it saves).
     for threads in sorted({1, threads_all}):
         numba.set_num_threads(threads)
+        iso.PARALLEL_MIN_WIDTH = 0 if threads > 1 else default_min_width
         best, med, res = _time(lambda: stream_realisation(size, size, seed=seed), repeat)
         rows[threads] = (best, med)
         results[threads] = (res.log10_Dy, res.row_log10_sum_dy2.tobytes())
+    iso.PARALLEL_MIN_WIDTH = default_min_width
     numba.set_num_threads(threads_all)
 
     def numpy_reference():
