@@ -1,0 +1,302 @@
+"""Compiled kernels for :mod:`isostat.packing`: neighbour lists, contact forces, FIRE.
+
+Everything here is plain numba (``cache=True``, ``fastmath=False``) over
+float64 arrays; the public, validated API lives in :mod:`isostat.packing`.
+
+Conventions
+-----------
+* ``pos`` (n, 2) grain centres, ``radii`` (n,), ``weight`` (n,) (= mass, g = 1).
+* ``period > 0``: periodic in ``x`` with that period, minimum image; ``period <= 0``:
+  open in ``x``.
+* ``field`` 0: gravity ``(0, -weight)`` and a rigid floor ``y = 0`` (one-sided
+  harmonic, same stiffness as the grains); ``field`` 1: a harmonic trap
+  ``-weight * (x - centre)`` with no floor (used for free clusters).
+* Contact force magnitude ``k * overlap`` (compression), zero when apart.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+FIELD_GRAVITY = 0
+FIELD_TRAP = 1
+
+# FIRE parameters (Bitzek et al., PRL 97, 170201 (2006)).
+FIRE_N_MIN = 5
+FIRE_F_INC = 1.1
+FIRE_F_DEC = 0.5
+FIRE_ALPHA0 = 0.1
+FIRE_F_ALPHA = 0.99
+#: An energy rise smaller than this many ulps of the summed |energy terms| is rounding.
+ENERGY_ROUNDING_ULPS = 64.0
+
+
+@njit(cache=True, fastmath=False)
+def build_pairs(pos, period, reach, radii=None, skin=0.0):
+    """All pairs ``i < j`` closer than ``reach`` (minimum image), via cell lists.
+
+    With ``radii``, a pair is kept only if closer than ``r_i + r_j + skin``
+    (``reach`` must be >= ``2 max(r) + skin``; it sets the cell size).
+    Returns ``(pi, pj, count)``; only the first ``count`` entries are valid.
+    """
+    n = pos.shape[0]
+    if period > 0.0:
+        nx = int(period // reach)
+        if nx < 1:
+            nx = 1
+        x0 = 0.0
+        cx = period / nx
+    else:
+        x0 = pos[0, 0]
+        x1 = pos[0, 0]
+        for i in range(n):
+            x0 = min(x0, pos[i, 0])
+            x1 = max(x1, pos[i, 0])
+        nx = int((x1 - x0) // reach) + 1
+        cx = reach
+    y0 = pos[0, 1]
+    y1 = pos[0, 1]
+    for i in range(n):
+        y0 = min(y0, pos[i, 1])
+        y1 = max(y1, pos[i, 1])
+    ny = int((y1 - y0) // reach) + 1
+    head = -np.ones(nx * ny, dtype=np.int64)
+    nxt = -np.ones(n, dtype=np.int64)
+    cell_x = np.empty(n, dtype=np.int64)
+    cell_y = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        if period > 0.0:
+            xw = pos[i, 0] - period * np.floor(pos[i, 0] / period)
+            c = int(xw / cx)
+            if c >= nx:
+                c = nx - 1
+        else:
+            c = int((pos[i, 0] - x0) / cx)
+        r = int((pos[i, 1] - y0) / reach)
+        if r >= ny:
+            r = ny - 1
+        cell_x[i] = c
+        cell_y[i] = r
+        idx = r * nx + c
+        nxt[i] = head[idx]
+        head[idx] = i
+    # x offsets: distinct neighbour columns only (nx < 3 with periodicity would repeat a cell)
+    if period > 0.0:
+        if nx >= 3:
+            offs = np.array([-1, 0, 1])
+        elif nx == 2:
+            offs = np.array([0, 1])
+        else:
+            offs = np.array([0])
+    else:
+        offs = np.array([-1, 0, 1])
+    cap = 4 * n + 16
+    pi = np.empty(cap, dtype=np.int64)
+    pj = np.empty(cap, dtype=np.int64)
+    count = 0
+    reach2 = reach * reach
+    for i in range(n):
+        for oy in range(-1, 2):
+            r = cell_y[i] + oy
+            if r < 0 or r >= ny:
+                continue
+            for t in range(offs.shape[0]):
+                c = cell_x[i] + offs[t]
+                if period > 0.0:
+                    c = c % nx
+                elif c < 0 or c >= nx:
+                    continue
+                j = head[r * nx + c]
+                while j >= 0:
+                    if j > i:
+                        dx = pos[j, 0] - pos[i, 0]
+                        if period > 0.0:
+                            dx -= period * np.round(dx / period)
+                        dy = pos[j, 1] - pos[i, 1]
+                        cut2 = reach2
+                        if radii is not None:
+                            cut = radii[i] + radii[j] + skin
+                            cut2 = cut * cut
+                        if dx * dx + dy * dy < cut2:
+                            if count == cap:
+                                cap *= 2
+                                pi2 = np.empty(cap, dtype=np.int64)
+                                pj2 = np.empty(cap, dtype=np.int64)
+                                pi2[:count] = pi[:count]
+                                pj2[:count] = pj[:count]
+                                pi = pi2
+                                pj = pj2
+                            pi[count] = i
+                            pj[count] = j
+                            count += 1
+                    j = nxt[j]
+    return pi, pj, count
+
+
+@njit(cache=True, fastmath=False, inline="always")
+def _min_image(dx, period, half):
+    if period > 0.0:
+        if dx > half:
+            dx -= period * np.floor(dx / period + 0.5)
+        elif dx < -half:
+            dx -= period * np.floor(dx / period + 0.5)
+    return dx
+
+
+@njit(cache=True, fastmath=False)
+def compute_forces(pos, radii, weight, k, pi, pj, npairs, period, field, centre, out, v):
+    """Net force on every grain into ``out`` (n, 2).
+
+    Returns ``(energy, energy_abs, max_force, power, force_norm2)``: the
+    potential energy (elastic + external field), the sum of the absolute values
+    of its terms (sets the rounding floor of energy comparisons), ``max_i |F_i|``,
+    ``F · v`` and ``|F|^2`` (for FIRE; ``v`` may be zeros).
+    """
+    n = pos.shape[0]
+    half = 0.5 * period
+    energy = 0.0
+    energy_abs = 0.0
+    for i in range(n):
+        if field == FIELD_GRAVITY:
+            out[i, 0] = 0.0
+            out[i, 1] = -weight[i]
+            e = weight[i] * pos[i, 1]
+            energy += e
+            energy_abs += abs(e)
+            d = radii[i] - pos[i, 1]
+            if d > 0.0:
+                out[i, 1] += k * d
+                e = 0.5 * k * d * d
+                energy += e
+                energy_abs += e
+        else:
+            dx = pos[i, 0] - centre[0]
+            dy = pos[i, 1] - centre[1]
+            out[i, 0] = -weight[i] * dx
+            out[i, 1] = -weight[i] * dy
+            e = 0.5 * weight[i] * (dx * dx + dy * dy)
+            energy += e
+            energy_abs += e
+    for p in range(npairs):
+        i = pi[p]
+        j = pj[p]
+        dx = _min_image(pos[j, 0] - pos[i, 0], period, half)
+        dy = pos[j, 1] - pos[i, 1]
+        sigma = radii[i] + radii[j]
+        d2 = dx * dx + dy * dy
+        if d2 < sigma * sigma:
+            dist = np.sqrt(d2)
+            overlap = sigma - dist
+            f = k * overlap / dist
+            out[i, 0] -= f * dx
+            out[i, 1] -= f * dy
+            out[j, 0] += f * dx
+            out[j, 1] += f * dy
+            e = 0.5 * k * overlap * overlap
+            energy += e
+            energy_abs += e
+    fmax2 = 0.0
+    power = 0.0
+    fn2 = 0.0
+    for i in range(n):
+        f2 = out[i, 0] * out[i, 0] + out[i, 1] * out[i, 1]
+        fn2 += f2
+        power += out[i, 0] * v[i, 0] + out[i, 1] * v[i, 1]
+        if f2 > fmax2:
+            fmax2 = f2
+    return energy, energy_abs, np.sqrt(fmax2), power, fn2
+
+
+@njit(cache=True, fastmath=False)
+def fire_minimise(pos, radii, weight, k, period, field, centre, force_tol, max_steps,
+                  dt_start, dt_max, dt_min, skin, trace_len, n_min=FIRE_N_MIN,
+                  f_inc=FIRE_F_INC, f_dec=FIRE_F_DEC, alpha0=FIRE_ALPHA0,
+                  f_alpha=FIRE_F_ALPHA):
+    """FIRE energy minimisation with an energy safeguard.
+
+    Standard FIRE (Bitzek et al. 2006; semi-implicit Euler, masses = weights)
+    plus one rule: a step that raises the potential energy by more than its
+    rounding floor is undone (positions restored, velocities zeroed, ``dt``
+    cut), so the accepted potential energy never increases.
+
+    ``pos`` is updated in place.  Returns ``(steps, max_force, energy,
+    n_rebuilds, n_uphill, trace, converged)`` where ``trace`` holds the
+    potential energy after each of the first ``trace_len`` steps.
+    """
+    n = pos.shape[0]
+    rmax = 0.0
+    for i in range(n):
+        rmax = max(rmax, radii[i])
+    reach = 2.0 * rmax + skin
+    half_skin2 = (0.5 * skin) ** 2
+    v = np.zeros((n, 2))
+    F = np.empty((n, 2))
+    pos_old = np.empty((n, 2))
+    pos_ref = pos.copy()
+    pi, pj, npairs = build_pairs(pos, period, reach, radii, skin)
+    n_rebuilds = 1
+    energy, eabs, fmax, power, fn2 = compute_forces(pos, radii, weight, k, pi, pj, npairs,
+                                                    period, field, centre, F, v)
+    trace = np.empty(trace_len)
+    dt = dt_start
+    alpha = alpha0
+    n_pos = 0
+    n_uphill = 0
+    steps = 0
+    eps_floor = ENERGY_ROUNDING_ULPS * 2.220446049250313e-16
+    converged = fmax <= force_tol
+    while not converged and steps < max_steps:
+        if power > 0.0:
+            n_pos += 1
+            if n_pos > n_min:
+                dt = min(dt * f_inc, dt_max)
+                alpha *= f_alpha
+        elif power < 0.0:
+            n_pos = 0
+            dt = max(dt * f_dec, dt_min)
+            alpha = alpha0
+            v[:, :] = 0.0
+        # semi-implicit Euler: kick, mix (FIRE), drift
+        vn2 = 0.0
+        for i in range(n):
+            v[i, 0] += dt * F[i, 0] / weight[i]
+            v[i, 1] += dt * F[i, 1] / weight[i]
+            vn2 += v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1]
+        scale = alpha * np.sqrt(vn2 / fn2) if fn2 > 0.0 else 0.0
+        keep = 1.0 - alpha if fn2 > 0.0 else 1.0
+        drift2 = 0.0
+        for i in range(n):
+            v[i, 0] = keep * v[i, 0] + scale * F[i, 0]
+            v[i, 1] = keep * v[i, 1] + scale * F[i, 1]
+            pos_old[i, 0] = pos[i, 0]
+            pos_old[i, 1] = pos[i, 1]
+            pos[i, 0] += dt * v[i, 0]
+            pos[i, 1] += dt * v[i, 1]
+            ddx = pos[i, 0] - pos_ref[i, 0]
+            ddy = pos[i, 1] - pos_ref[i, 1]
+            drift2 = max(drift2, ddx * ddx + ddy * ddy)
+        if drift2 > half_skin2:
+            pi, pj, npairs = build_pairs(pos, period, reach, radii, skin)
+            n_rebuilds += 1
+            pos_ref[:, :] = pos
+        e_old = energy
+        energy, eabs, fmax, power, fn2 = compute_forces(pos, radii, weight, k, pi, pj, npairs,
+                                                        period, field, centre, F, v)
+        if energy > e_old + eps_floor * eabs:
+            # uphill: undo the step.  The pair list (possibly rebuilt at the trial
+            # positions) still covers the restored ones, which lie within one
+            # step of them; a later rebuild is triggered by the drift test as usual.
+            n_uphill += 1
+            pos[:, :] = pos_old
+            v[:, :] = 0.0
+            energy, eabs, fmax, power, fn2 = compute_forces(pos, radii, weight, k, pi, pj,
+                                                            npairs, period, field, centre, F, v)
+            dt = max(dt * f_dec, dt_min)
+            alpha = alpha0
+            n_pos = 0
+        if steps < trace_len:
+            trace[steps] = energy
+        steps += 1
+        converged = fmax <= force_tol
+    return steps, fmax, energy, n_rebuilds, n_uphill, trace[:min(steps, trace_len)], converged

@@ -1,0 +1,97 @@
+"""``isostat packing``: one disk packing under gravity and its isostaticity count."""
+
+from __future__ import annotations
+
+import argparse
+
+from isostat.cli._common import emit_json, nonnegative_int, positive_int
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number > 0, got {text!r}") from None
+    if not value > 0 or value != value or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
+    return value
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "packing",
+        help="relax a polydisperse disk packing under gravity and count its contacts",
+        description="Deposit N frictionless polydisperse disks on a rigid floor (periodic in x), "
+                    "relax to static equilibrium with one-sided harmonic contacts of stiffness K "
+                    "(units: weight / diameter), and compare the force-bearing contacts with the "
+                    "Maxwell count 2 n - 1 of the non-rattler grains (paper §2.1).")
+    p.add_argument("--grains", type=positive_int, default=200, help="number of disks N (>= 2)")
+    p.add_argument("--stiffness", type=_positive_float, default=1e6,
+                   help="contact stiffness k in units of w/d (default 1e6)")
+    p.add_argument("--polydispersity", type=float, default=0.1,
+                   help="relative std of the diameters, in [0, 0.3] (default 0.1)")
+    p.add_argument("--width", type=_positive_float, default=None,
+                   help="lateral period in diameters (default max(4, round(sqrt(N))))")
+    p.add_argument("--seed", type=nonnegative_int, default=0, help="realisation seed")
+    p.add_argument("--tol", type=_positive_float, default=None,
+                   help="force-balance tolerance in units of the mean weight (default 1e-6)")
+    p.add_argument("--rigidity", action="store_true",
+                   help="also run the rigidity toolkit on the contact network, if installed")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    import time
+
+    from isostat import packing as pk
+
+    if args.grains < 2:
+        raise ValueError(f"--grains must be an integer >= 2, got {args.grains}")
+    tol = pk.DEFAULT_FORCE_TOL if args.tol is None else args.tol
+    t0 = time.perf_counter()
+    pack = pk.generate_packing(args.grains, stiffness=args.stiffness,
+                               polydispersity=args.polydispersity, width=args.width,
+                               seed=args.seed, force_tol=tol)
+    count = pk.count_contacts(pack)
+    seconds = time.perf_counter() - t0
+    record = {
+        "grains": pack.n_grains,
+        "stiffness": pack.stiffness,
+        "load_ratio": pack.load_ratio,
+        "polydispersity": pack.polydispersity,
+        "width": pack.width,
+        "seed": pack.seed,
+        "contacts": count.contacts,
+        "floor_contacts": count.floor_contacts,
+        "maxwell_count": count.maxwell_count,
+        "rattlers": count.n_rattlers,
+        "excess_contacts": count.excess_contacts,
+        "excess_coordination": count.excess_coordination,
+        "weak_contacts": count.weak_contacts,
+        "mean_overlap": count.mean_overlap,
+        "max_overlap": count.max_overlap,
+        "force_tol": pack.force_tol,
+        "max_force_residual": pack.max_force_residual,
+        "converged": pack.converged,
+        "steps": pack.steps,
+        "seconds": seconds,
+    }
+    if args.rigidity:
+        result = pk.rigidity_of_packing(pack)
+        record["rigidity"] = None if result is None else _rigidity_fields(result)
+    if args.json:
+        emit_json(record)
+    else:
+        for key, value in record.items():
+            print(f"{key:>20}: {value}")
+    return 0 if pack.converged else 1
+
+
+def _rigidity_fields(result) -> dict:
+    out = {}
+    for name in ("n_independent", "n_redundant", "floppy_modes", "isostatic", "rigid"):
+        value = getattr(result, name, None)
+        if isinstance(value, (bool, int, float)):
+            out[name] = value
+    return out

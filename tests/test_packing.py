@@ -1,0 +1,409 @@
+"""Tests of isostat.packing: disk packings under gravity and their isostaticity."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from isostat import _packing_kernels as kern
+from isostat import packing as pk
+
+#: Rounding allowance of a force sum: a few ulps of the largest term, times the terms.
+FORCE_ROUNDING = 1e3 * np.finfo(float).eps
+
+
+def reference_forces(pos, diameters, weights, k, width):
+    """Plain NumPy all-pairs forces and energy (gravity + floor + one-sided harmonic)."""
+    n = len(pos)
+    r = 0.5 * diameters
+    F = np.zeros((n, 2))
+    F[:, 1] = -weights
+    energy = float(np.sum(weights * pos[:, 1]))
+    floor = np.clip(r - pos[:, 1], 0, None)
+    F[:, 1] += k * floor
+    energy += 0.5 * k * float(np.sum(floor**2))
+    d = pos[None, :, :] - pos[:, None, :]          # d[i, j] = x_j - x_i
+    d[..., 0] -= width * np.round(d[..., 0] / width)
+    dist = np.hypot(d[..., 0], d[..., 1])
+    np.fill_diagonal(dist, np.inf)
+    ov = np.clip(r[:, None] + r[None, :] - dist, 0, None)
+    fmag = k * ov / dist
+    F -= np.einsum("ij,ijc->ic", fmag, d)          # j pushes i away from j
+    energy += 0.25 * k * float(np.sum(ov**2))      # each pair counted twice
+    return F, energy
+
+
+@pytest.fixture(scope="module")
+def soft():
+    """A hyperstatic packing (excess contacts) at moderate stiffness."""
+    return pk.generate_packing(40, stiffness=3e2, polydispersity=0.1, seed=5)
+
+
+@pytest.fixture(scope="module")
+def stiff():
+    return pk.generate_packing(40, stiffness=1e7, polydispersity=0.1, seed=5)
+
+
+# ----------------------------------------------------------------------------- kernels
+
+def test_numba_forces_match_numpy_reference():
+    rng = np.random.default_rng(0)
+    n, width, k = 30, 6.0, 137.0
+    pos = np.column_stack([rng.uniform(0, width, n), rng.uniform(0.2, 4.0, n)])
+    pos[0] = [0.05, 1.0]
+    pos[1] = [width - 0.1, 1.2]                   # overlapping across the periodic seam
+    diam = rng.uniform(0.7, 1.3, n)
+    w = rng.uniform(0.5, 1.5, n)
+    pi, pj, npairs = kern.build_pairs(pos, width, diam.max() + 0.3)
+    F = np.empty_like(pos)
+    energy, _, fmax, _, _ = kern.compute_forces(pos, 0.5 * diam, w, k, pi, pj, npairs, width,
+                                                kern.FIELD_GRAVITY, np.zeros(2), F,
+                                                np.zeros_like(pos))
+    F_ref, e_ref = reference_forces(pos, diam, w, k, width)
+    scale = k * diam.max()
+    np.testing.assert_allclose(F, F_ref, atol=FORCE_ROUNDING * scale, rtol=0)
+    assert energy == pytest.approx(e_ref, rel=1e-12)
+    assert fmax == pytest.approx(np.hypot(F_ref[:, 0], F_ref[:, 1]).max(), rel=1e-12)
+
+
+def test_cell_list_finds_exactly_the_brute_force_pairs():
+    rng = np.random.default_rng(1)
+    for width in (3.0, 4.5, 11.0):                # 1, 2 and many cell columns
+        pos = np.column_stack([rng.uniform(-width, 2 * width, 80), rng.uniform(0, 9, 80)])
+        reach = 1.4
+        pi, pj, m = kern.build_pairs(pos, width, reach)
+        got = set(zip(pi[:m].tolist(), pj[:m].tolist()))
+        d = pos[None] - pos[:, None]
+        d[..., 0] -= width * np.round(d[..., 0] / width)
+        close = np.hypot(d[..., 0], d[..., 1]) < reach
+        want = {(i, j) for i, j in zip(*np.nonzero(np.triu(close, 1)))}
+        assert got == want and len(got) == m
+        # per-pair cutoff r_i + r_j + skin
+        radii = rng.uniform(0.3, 0.6, len(pos))
+        pi, pj, m = kern.build_pairs(pos, width, reach, radii, 0.2)
+        got = set(zip(pi[:m].tolist(), pj[:m].tolist()))
+        close = np.hypot(d[..., 0], d[..., 1]) < radii[:, None] + radii[None, :] + 0.2
+        want = {(i, j) for i, j in zip(*np.nonzero(np.triu(close, 1)))}
+        assert got == want and len(got) == m
+
+
+def test_energy_decreases_monotonically_single_disk_on_floor():
+    # known case: one disk dropped on the floor; minimum y* = r - w/k, E* = w r - w^2/(2k)
+    k, r, w = 1e4, 0.5, 1.0
+    pos = np.array([[0.5, 3.0]])
+    steps, fmax, energy, _, _, trace, conv = pk._fire(pos, np.array([r]), np.array([w]), k, 4.0,
+                                                      kern.FIELD_GRAVITY, 1e-10, 10**6,
+                                                      trace_len=10**6)
+    assert conv and fmax <= 1e-10
+    assert len(trace) == steps > 10
+    assert np.all(np.diff(trace) <= 64 * np.finfo(float).eps * abs(trace[:-1]) + 1e-300)
+    assert pos[0, 1] == pytest.approx(r - w / k, abs=1e-12)
+    assert energy == pytest.approx(w * r - w**2 / (2 * k), abs=1e-12)
+
+
+def test_energy_decreases_monotonically_on_a_pile():
+    rng = np.random.default_rng(2)
+    d = pk._draw_diameters(25, 0.1, rng)
+    w = d**2 / np.mean(d**2)
+    pos = pk._initial_positions(d, 5.0, rng)
+    steps, _, energy, _, uphill, trace, conv = pk._fire(pos, 0.5 * d, w, 1e3, 5.0,
+                                                        kern.FIELD_GRAVITY, 1e-8, 10**6,
+                                                        trace_len=10**6)
+    assert conv
+    floor = 64 * np.finfo(float).eps * np.abs(trace[:-1]) * 10
+    assert np.all(np.diff(trace) <= floor)
+    assert trace[-1] < trace[0] - 1.0              # it really fell
+    F_ref, e_ref = reference_forces(pos, d, w, 1e3, 5.0)
+    assert energy == pytest.approx(e_ref, rel=1e-12)
+
+
+def test_saddle_detected_and_escaped():
+    # two disks stacked exactly: balanced (no horizontal force by symmetry) but a
+    # compressed mechanism, hence a saddle with curvature about -f / d = -w / d
+    k, width = 1e5, 6.0
+    pos = np.array([[2.0, 0.5], [2.0, 1.5]])
+    radii = np.array([0.5, 0.5])
+    w = np.ones(2)
+    out = pk._fire(pos, radii, w, k, width, kern.FIELD_GRAVITY, 1e-9, 10**6)
+    assert out[6] and pos[0, 0] == pos[1, 0]
+    pairs = kern.build_pairs(pos, width, 1.3)
+    lowest, mode = pk._lowest_mode(pos, radii, k, width, pairs)
+    assert lowest < -0.1
+    assert abs(mode[1, 0]) > abs(mode[1, 1])     # the top disk moves sideways
+    p = pk._relax(pos, 2 * radii, w, width, [k], 0.0, 0, 1e-7, 10**6)
+    assert p.converged and p.is_stable and p.saddle_escapes >= 1
+    assert np.all(p.positions[:, 1] < 0.5)      # both end on the floor
+
+
+# ----------------------------------------------------------------------------- packings
+
+@pytest.mark.parametrize("name", ["soft", "stiff"])
+def test_force_balance_of_every_grain_within_tolerance(name, request):
+    p = request.getfixturevalue(name)
+    assert p.converged
+    F, _ = reference_forces(p.positions, p.diameters, p.weights, p.stiffness, p.width)
+    resid = np.hypot(F[:, 0], F[:, 1])
+    # independent NumPy forces; allowance for the rounding of k * overlap
+    slack = FORCE_ROUNDING * p.stiffness * p.positions[:, 1].max()
+    c = pk.count_contacts(p)
+    assert resid[~c.rattlers].max() <= p.force_tol + slack
+    assert p.max_force_residual <= p.force_tol
+    # the floor carries the whole weight
+    contacts = pk.find_contacts(p)
+    assert contacts.force[contacts.is_floor].sum() == pytest.approx(
+        p.weights.sum(), abs=p.n_grains * p.force_tol + slack)
+
+
+@pytest.mark.parametrize("name", ["soft", "stiff"])
+def test_no_tensile_contact(name, request):
+    p = request.getfixturevalue(name)
+    c = pk.find_contacts(p)
+    assert c.n_contacts > 0
+    assert np.all(c.force > 0) and np.all(c.overlap > 0)
+    # every pair the kernel counts is one the all-pairs reference sees overlapping, and
+    # forces reconstructed from the contact list alone balance the weights
+    F = np.zeros((p.n_grains, 2))
+    F[:, 1] = -p.weights
+    gg = ~c.is_floor
+    np.add.at(F, c.i[gg], -c.force[gg, None] * c.normal[gg])
+    np.add.at(F, c.j[gg], c.force[gg, None] * c.normal[gg])
+    np.add.at(F, c.i[~gg], -c.force[~gg, None] * c.normal[~gg])
+    slack = FORCE_ROUNDING * p.stiffness * p.positions[:, 1].max()
+    assert np.hypot(F[:, 0], F[:, 1]).max() <= p.force_tol + slack
+
+
+def test_reproducible_by_seed():
+    a = pk.generate_packing(15, stiffness=1e5, seed=11)
+    b = pk.generate_packing(15, stiffness=1e5, seed=11)
+    c = pk.generate_packing(15, stiffness=1e5, seed=12)
+    assert np.array_equal(a.positions, b.positions)
+    assert np.array_equal(a.diameters, b.diameters)
+    assert not np.array_equal(a.diameters, c.diameters)
+
+
+def test_units_mean_diameter_and_weight_are_one():
+    p = pk.generate_packing(50, stiffness=1e4, polydispersity=0.2, seed=3)
+    assert p.diameters.mean() == pytest.approx(1.0, rel=1e-14)
+    assert p.weights.mean() == pytest.approx(1.0, rel=1e-14)
+    assert np.std(p.diameters) == pytest.approx(0.2, rel=0.3)
+    np.testing.assert_allclose(p.weights / p.diameters**2,
+                               (p.weights / p.diameters**2)[0], rtol=1e-13)
+    assert np.all((p.positions[:, 0] >= 0) & (p.positions[:, 0] < p.width))
+
+
+def test_stiff_small_packing_is_isostatic(stiff):
+    assert stiff.is_stable
+    c = pk.count_contacts(stiff)
+    assert c.excess_contacts == 0
+    assert c.contacts == c.maxwell_count == 2 * (c.n_grains - c.n_rattlers) - 1
+    cf = pk.contact_framework(stiff)
+    # independent: no self-stress (numerical rank of the equilibrium matrix)
+    assert pk.self_stress_count(cf) == 0
+
+
+def test_soft_packing_excess_equals_self_stress_count(soft, stiff):
+    c = pk.count_contacts(soft)
+    assert c.excess_contacts > 0
+    assert pk.self_stress_count(pk.contact_framework(soft)) == c.excess_contacts
+    # more contacts than the stiff packing of the same grains
+    assert c.contacts > pk.count_contacts(stiff).contacts
+
+
+def test_contact_framework_layout(soft):
+    cf = pk.contact_framework(soft)
+    fw = cf.framework
+    c = pk.count_contacts(soft)
+    n = cf.n_grains
+    assert n == c.n_grains - c.n_rattlers
+    assert fw.n_bonds == c.contacts
+    assert fw.fixed.sum() == c.floor_contacts and not fw.fixed[:n].any()
+    floor = fw.bonds[cf.is_floor]
+    # floor joints directly below their grain, on the floor
+    np.testing.assert_array_equal(fw.positions[floor[:, 1], 0], fw.positions[floor[:, 0], 0])
+    assert np.all(fw.positions[floor[:, 1], 1] == 0)
+    # bar lengths = contact distance minus overlap = force / k below it
+    length = np.hypot(*fw.bond_vectors().T)
+    rad = 0.5 * soft.diameters[cf.grain]
+    a, b = fw.bonds[:, 0], fw.bonds[:, 1]
+    sigma = rad[a].copy()
+    gg = ~cf.is_floor
+    sigma[gg] += rad[b[gg]]
+    np.testing.assert_allclose(sigma - length, cf.force / soft.stiffness, atol=1e-12)
+    assert fw.period_x == soft.width
+
+
+def test_rattler_rule_removes_lone_floor_grains():
+    # two separate grains on the floor each have a single (floor) contact: both rattlers
+    p = pk.generate_packing(2, stiffness=1e5, polydispersity=0.0, width=6.0, seed=0)
+    c = pk.count_contacts(p)
+    if pk.find_contacts(p).n_contacts == 2:   # they came to rest apart
+        assert c.n_rattlers == 2 and c.contacts == 0 and c.maxwell_count == 0
+
+
+def test_rigidity_toolkit_on_contact_networks(soft, stiff):
+    rigidity = pytest.importorskip("isostat.rigidity", reason="rigidity toolkit not installed")
+    for p in (soft, stiff):
+        c = pk.count_contacts(p)
+        fw = pk.contact_framework(p).framework
+        num = rigidity.numerical_rigidity(fw)
+        # actual positions: excess contacts are exactly the self-stresses, and the
+        # horizontal translation is the one floppy mode (vertical floor bars)
+        assert num.n_redundant == c.excess_contacts and num.floppy_modes == 1
+        peb = pk.rigidity_of_packing(p)
+        # the pebble game is generic: it cannot see that all floor bars are
+        # parallel, so it spends one excess contact on the translation
+        if c.excess_contacts == 0:
+            assert peb.n_redundant == 0 and peb.floppy_modes == 1
+        else:
+            assert peb.n_redundant == c.excess_contacts - 1 and peb.floppy_modes == 0
+
+
+# ----------------------------------------------------------------------------- superposition
+
+def test_force_decomposition_self_stress_grows_with_stiffness(soft, stiff):
+    d = pk.force_decomposition(soft, scales=[1.0, 10.0, 1e3, 1e6])
+    assert d.load_residual < 1e-10
+    assert d.self_stress_residual < 10 * soft.n_grains * soft.force_tol
+    assert d.tensile[0] == 0                       # the real forces are compressive
+    assert d.self_stress_fraction > 1e-3           # hyperstatic: a real self-stress
+    np.testing.assert_allclose(d.self_norm / d.scales, d.self_norm[0])  # ∝ λ
+    assert np.all(d.load_norm == d.load_norm[0])
+    assert d.tensile[-1] > 0 and d.min_force[-1] < 0   # paper §2.1: large λ needs tension
+    # isostatic packing: no self-stress (up to the force tolerance)
+    ds = pk.force_decomposition(stiff, scales=[1.0])
+    assert np.abs(ds.self_part).max() < 1e3 * stiff.force_tol
+
+
+# ----------------------------------------------------------------------------- 7 disks
+
+def test_degenerate_radius_monodisperse_and_ring_closure():
+    assert pk.degenerate_outer_radius(0.5, [0.5] * 6, 2) == pytest.approx(0.5, rel=1e-13)
+    radii = [0.52, 0.47, 0.55, 0.5, 0.45, 0.53]
+    r = np.array(radii)
+    r[1] = pk.degenerate_outer_radius(0.5, radii, 1)
+    pos = pk.seven_disk_cluster(0.5, r)
+    # the last outer disk touches the first: the ring closes exactly
+    assert np.linalg.norm(pos[6] - pos[1]) == pytest.approx(r[5] + r[0], abs=1e-12)
+
+
+def test_seven_disk_which_contact_opens():
+    small, tuned, large = pk.seven_disk_example((-1e-3, 0.0, 1e-3), stiffness=1e6)
+    for rec in (small, tuned, large):
+        assert rec.converged and np.all(rec.forces >= 0)
+    assert tuned.contacts == 12 and not tuned.open_central and not tuned.open_ring
+    # outer disk too large: a central contact opens; too small: a ring contact opens
+    assert large.contacts == 11 and len(large.open_central) == 1 and not large.open_ring
+    assert small.contacts == 11 and len(small.open_ring) == 1 and not small.open_central
+
+
+def test_seven_disk_soft_keeps_all_contacts():
+    # self-stress k ε r below the load: the detuned cluster stays overconstrained
+    (rec,) = pk.seven_disk_example((1e-3,), stiffness=10.0)
+    assert rec.contacts == 12
+
+
+# ----------------------------------------------------------------------------- susceptibility
+
+def test_susceptibility_isostatic_response_keeps_bar_lengths(stiff, soft):
+    s = pk.packing_susceptibility(stiff)
+    assert s.susceptibility > 0 and s.susceptibility >= s.susceptibility_y
+    cf = pk.contact_framework(stiff)
+    fw = cf.framework
+    e = fw.unit_vectors()
+    n = cf.n_grains
+    u = np.zeros((fw.n_joints, 2))
+    u[:n] = s.displacements
+    shifted = [b for b in range(fw.n_bonds) if cf.is_floor[b]
+               and cf.grain[fw.bonds[b, 0]] == s.floor_grain]
+    u[fw.bonds[shifted[0], 1]] = (0.0, 1.0)
+    elong = np.einsum("bc,bc->b", e, u[fw.bonds[:, 1]] - u[fw.bonds[:, 0]])
+    # isostatic: every bar keeps its length exactly (no redundancy to frustrate)
+    assert np.abs(elong).max() < 1e-8 * np.sqrt(s.susceptibility)
+    h = pk.packing_susceptibility(soft)
+    assert h.excess_contacts > 0
+
+
+def test_susceptibility_solvers_agree(soft):
+    pytest.importorskip("isostat.elasticity", reason="elastic solver not installed")
+    a = pk.packing_susceptibility(soft, solver="elasticity")
+    b = pk.packing_susceptibility(soft, solver="scipy")
+    assert a.solver == "isostat.elasticity" and b.solver == "scipy"
+    np.testing.assert_allclose(a.displacements, b.displacements, atol=1e-9, rtol=0)
+
+
+# ----------------------------------------------------------------------------- sweep / fit
+
+def test_sweep_excess_decreases_and_fit_recovers_a_known_exponent():
+    sweep = pk.stiffness_sweep(30, [1e2, 1e4, 1e7], seeds=[1, 2], decompose=False)
+    ex = sweep.column("excess_contacts").reshape(2, 3)
+    assert np.all(ex[:, 0] >= ex[:, -1]) and np.all(ex[:, -1] == 0)
+    assert np.all(sweep.column("converged")) and np.all(sweep.column("stable"))
+    # the fit on synthetic points with a known exponent
+    pts = tuple(pk.SweepPoint(seed=s, stiffness=k, load_ratio=1 / k, n_grains=100, rattlers=0,
+                              contacts=0, maxwell_count=0, excess_contacts=10,
+                              excess_coordination=3.0 * (1 / k) ** 0.5 * (1 + 0.01 * s),
+                              weak_contacts=0, mean_overlap=0, max_overlap=0,
+                              max_force_residual=0, converged=True, stable=True, steps=0,
+                              self_stress_fraction=0, susceptibility=0)
+                for s in range(4) for k in (1e1, 1e2, 1e3, 1e4))
+    fit = pk.fit_excess_scaling(pk.StiffnessSweep(points=pts, fit=None))
+    assert fit.exponent == pytest.approx(0.5, abs=1e-12)
+    assert fit.exponent_err < 1e-6
+    with pytest.raises(ValueError, match="control"):
+        pk.fit_excess_scaling(pk.StiffnessSweep(points=pts, fit=None), control="pressure")
+
+
+def test_relax_packing_softening_closes_contacts(stiff):
+    soft = pk.relax_packing(stiff, 3e2)
+    assert soft.converged and soft.stiffness == 3e2
+    assert soft.stages == stiff.stages + (3e2,)
+    assert np.array_equal(soft.diameters, stiff.diameters)
+    assert pk.count_contacts(soft).contacts > pk.count_contacts(stiff).contacts
+
+
+@pytest.mark.slow
+def test_sweep_over_six_decades_reaches_isostaticity():
+    sweep = pk.stiffness_sweep(300, [1e2, 1e4, 1e6, 1e8], seeds=range(3), decompose=True)
+    ex = sweep.column("excess_contacts").reshape(3, 4).mean(axis=0)
+    assert ex[0] > ex[1] > ex[2] >= ex[3] and ex[3] == 0
+    frac = sweep.column("self_stress_fraction").reshape(3, 4)
+    assert np.all(frac[:, -1] < 1e-4) and np.all(frac[:, 0] > 0.1)
+    assert sweep.fit is not None and 0 < sweep.fit.exponent < 1
+
+
+# ----------------------------------------------------------------------------- input / CLI
+
+@pytest.mark.parametrize("kwargs, word", [
+    ({"n_grains": 1}, "n_grains"),
+    ({"n_grains": 10, "stiffness": -1}, "stiffness"),
+    ({"n_grains": 10, "polydispersity": 0.5}, "polydispersity"),
+    ({"n_grains": 10, "width": 2.0}, "width"),
+    ({"n_grains": 10, "force_tol": 0}, "force_tol"),
+    ({"n_grains": 10, "seed": -3}, "seed"),
+])
+def test_bad_input_names_the_parameter(kwargs, word):
+    with pytest.raises(ValueError, match=word):
+        pk.generate_packing(**kwargs)
+
+
+def test_cli_packing_json(capsys):
+    from isostat.cli import main
+
+    rc = main(["packing", "--grains", "12", "--stiffness", "1e6", "--polydispersity", "0.1",
+               "--seed", "4", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 0
+    for key in ("grains", "stiffness", "contacts", "maxwell_count", "rattlers",
+                "excess_contacts", "max_force_residual", "seconds"):
+        assert key in out
+    assert out["grains"] == 12 and out["excess_contacts"] == out["contacts"] - out["maxwell_count"]
+    assert out["max_force_residual"] <= 1e-6
+
+
+def test_cli_bad_polydispersity_exits_2(capsys):
+    from isostat.cli import main
+
+    assert main(["packing", "--grains", "10", "--polydispersity", "0.9"]) == 2
+    assert "polydispersity" in capsys.readouterr().err
