@@ -16,7 +16,9 @@ __version__ = "0.1.0"
 
 _SUBMODULES = {
     "lattice", "network", "isostatic", "observables", "framework", "elasticity",
-    "rigidity", "ladder", "ensemble", "packing", "io", "plot", "exact",
+    "rigidity", "ladder", "ensemble", "packing", "io", "plot", "exact", "percolation",
+    "plot_rigidity", "plot_observables", "pantograph", "response", "perturbation",
+    "reproduce",
 }
 
 

@@ -1,0 +1,433 @@
+"""Rigidity percolation of the bond-diluted triangular lattice.
+
+Each bond of an ``L × L`` triangular lattice is present with probability
+``p``; rigidity is *generic* (the pebble game, :mod:`isostat.rigidity`).  A
+rigid cluster **spans** when it contains a joint of the bottom row and a
+joint of the top row.  Near the threshold ``p_c`` the stress-carrying
+backbone consists of overconstrained clusters joined by cutting bonds
+(Moukarzel 1998, Fig. "backbone").
+
+Lattice and boundary
+--------------------
+Open boundaries in both directions (no periodic wrap: the plain (2,3)
+count is then exact for the finite graph).  Rows ``j = 0 … L-1`` of ``L``
+sites; site ``(i, j)`` sits at ``(i + (j % 2)/2, j sqrt(3)/2)``, index
+``j L + i``.  Bonds: right ``(i+1, j)``, and to the row above the up-left and
+up-right neighbours (``(i-1, j+1)``, ``(i, j+1)`` for even ``j``;
+``(i, j+1)``, ``(i+1, j+1)`` for odd ``j``) when inside: ``3L² - 4L + 1``
+bonds.  The sample is a rectangle of aspect ratio ``sqrt(3)/2``; spanning is
+bottom-to-top.
+
+Disorder
+--------
+Sample ``s`` draws one uniform ``u_b`` per lattice bond from
+``numpy.random.default_rng([seed, L, s])``; bond ``b`` is present at ``p``
+when ``u_b < p``.  The same sample at several ``p`` is therefore one growing
+network (coupled), and spanning is monotone in ``p``: each sample has a
+threshold ``p*`` (the ``u`` of the bond whose arrival makes it span, found by
+bisection over the sorted ``u``): it spans for every ``p > p*`` and for no
+``p <= p*``.
+
+References
+----------
+D. J. Jacobs and M. F. Thorpe, Phys. Rev. Lett. 75, 4051 (1995):
+``p_c = 0.6602 ± 0.0004`` for the bond-diluted triangular lattice.
+C. F. Moukarzel (1998), Fig. "backbone".
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from isostat._validate import check_int, check_probability
+from isostat.framework import Framework
+
+__all__ = [
+    "PC_REFERENCE", "PC_REFERENCE_ERROR", "BOUNDARY",
+    "triangular_lattice", "diluted_lattice", "bond_uniforms",
+    "SpanningSample", "spanning_sample", "SpanningEstimate", "spanning_probability",
+    "spanning_thresholds", "ThresholdEstimate", "estimate_pc",
+    "BackboneData", "backbone_near_pc",
+]
+
+#: Published threshold of generic rigidity percolation, bond-diluted
+#: triangular lattice (Jacobs & Thorpe 1995).
+PC_REFERENCE = 0.6602
+PC_REFERENCE_ERROR = 0.0004
+#: Boundary conditions used here.
+BOUNDARY = "open"
+
+SQRT3 = float(np.sqrt(3.0))
+
+
+def triangular_lattice(size: int) -> tuple[np.ndarray, np.ndarray]:
+    """Positions and all bonds of the open ``L × L`` triangular lattice.
+
+    Returns
+    -------
+    positions : ndarray, shape (L*L, 2)
+    bonds : ndarray, shape (3L² - 4L + 1, 2), int64
+        Sorted by lower-left end point (row-major), which keeps the pebble
+        game's searches local.
+
+    Examples
+    --------
+    >>> pos, bonds = triangular_lattice(3)
+    >>> pos.shape, bonds.shape
+    ((9, 2), (16, 2))
+    """
+    L = check_int("size", size, minimum=2)
+    j, i = np.divmod(np.arange(L * L), L)
+    pos = np.column_stack([i + 0.5 * (j % 2), 0.5 * SQRT3 * j])
+    par = j % 2
+    ul, ur = i - 1 + par, i + par
+    parts = []
+    sel = i < L - 1
+    parts.append(np.column_stack([j[sel] * L + i[sel], j[sel] * L + i[sel] + 1]))
+    sel = (j < L - 1) & (ul >= 0)
+    parts.append(np.column_stack([j[sel] * L + i[sel], (j[sel] + 1) * L + ul[sel]]))
+    sel = (j < L - 1) & (ur < L)
+    parts.append(np.column_stack([j[sel] * L + i[sel], (j[sel] + 1) * L + ur[sel]]))
+    bonds = np.concatenate(parts).astype(np.int64)
+    bonds = bonds[np.lexsort((bonds[:, 1], bonds[:, 0]))]
+    return pos, bonds
+
+
+def bond_uniforms(size: int, sample: int, seed: int) -> np.ndarray:
+    """The uniforms ``u_b`` of sample ``sample``, shape (n_lattice_bonds,)."""
+    L = check_int("size", size, minimum=2)
+    sample = check_int("sample", sample, minimum=0)
+    seed = check_int("seed", seed, minimum=0)
+    n_bonds = 3 * L * L - 4 * L + 1
+    return np.random.default_rng([seed, L, sample]).random(n_bonds)
+
+
+def diluted_lattice(size: int, p: float, *, sample: int = 0, seed: int = 0) -> Framework:
+    """One bond-diluted lattice (sample ``sample`` of ``seed``) as a free :class:`Framework`."""
+    p = check_probability("p", p)
+    pos, bonds = triangular_lattice(size)
+    u = bond_uniforms(size, sample, seed)
+    return Framework(pos, bonds[u < p])
+
+
+@dataclass(frozen=True)
+class SpanningSample:
+    """Spanning rigid cluster of one diluted lattice.
+
+    Attributes
+    ----------
+    spans : bool
+    n_bonds : int
+        Bonds present.
+    spanning_bonds : int
+        Bonds of the spanning cluster (the largest, if several span; 0 if none).
+    fraction : float
+        ``spanning_bonds / n_bonds`` (0 when nothing spans).
+    n_redundant, floppy_modes, n_clusters : int
+    """
+
+    spans: bool
+    n_bonds: int
+    spanning_bonds: int
+    fraction: float
+    n_redundant: int
+    floppy_modes: int
+    n_clusters: int
+
+
+def _spanning_of(size: int, bonds: np.ndarray):
+    from isostat._pebble import pebble_game, rigid_clusters, seed_order
+
+    L = size
+    n = L * L
+    ea = np.ascontiguousarray(bonds[:, 0])
+    eb = np.ascontiguousarray(bonds[:, 1])
+    m = len(ea)
+    if m == 0:
+        return False, 0, 0, 2 * n - 3, 0
+    independent, cover, rsize = pebble_game(n, ea, eb)
+    floppy = int((cover < 0).sum()) - 3
+    labels, nc = rigid_clusters(n, ea, eb, cover, seed_order(independent, rsize))
+    bottom = (ea < L) | (eb < L)
+    top = (ea >= n - L) | (eb >= n - L)
+    has_b = np.zeros(nc, dtype=bool)
+    has_t = np.zeros(nc, dtype=bool)
+    has_b[labels[bottom]] = True
+    has_t[labels[top]] = True
+    spanning = np.flatnonzero(has_b & has_t)
+    sizes = np.bincount(labels, minlength=nc)
+    best = int(sizes[spanning].max()) if spanning.size else 0
+    return bool(spanning.size), best, int(m - independent.sum()), floppy, int(nc)
+
+
+def spanning_sample(size: int, p: float, *, sample: int = 0, seed: int = 0) -> SpanningSample:
+    """Analyse one diluted lattice: spanning rigid cluster and its bond fraction."""
+    L = check_int("size", size, minimum=2)
+    p = check_probability("p", p)
+    _, bonds = triangular_lattice(L)
+    sub = bonds[bond_uniforms(L, sample, seed) < p]
+    spans, best, red, floppy, nc = _spanning_of(L, sub)
+    m = len(sub)
+    return SpanningSample(spans, m, best, best / m if m else 0.0, red, floppy, nc)
+
+
+@dataclass(frozen=True)
+class SpanningEstimate:
+    """Spanning probability and spanning-cluster bond fraction versus ``p``.
+
+    Attributes
+    ----------
+    size, samples, seed : int
+    boundary : str
+        ``"open"``.
+    p : ndarray, shape (k,)
+    probability : ndarray, shape (k,)
+        Fraction of samples with a spanning rigid cluster.
+    probability_error : ndarray, shape (k,)
+        Binomial standard error ``sqrt(P(1-P)/N)``.
+    mean_fraction : ndarray, shape (k,)
+        Mean over samples of (bonds in the spanning cluster) / (bonds present),
+        0 for samples that do not span.
+    mean_fraction_error : ndarray, shape (k,)
+        Standard error of that mean.
+    """
+
+    size: int
+    samples: int
+    seed: int
+    boundary: str
+    p: np.ndarray
+    probability: np.ndarray
+    probability_error: np.ndarray
+    mean_fraction: np.ndarray
+    mean_fraction_error: np.ndarray
+
+
+def spanning_probability(size: int, p_values, samples: int, seed: int = 0) -> SpanningEstimate:
+    """Estimate ``P_span(p)`` and the spanning cluster's bond fraction on ``samples`` lattices.
+
+    Samples are coupled across ``p`` (module docstring), which makes the
+    curves monotone sample by sample.
+    """
+    L = check_int("size", size, minimum=2)
+    samples = check_int("samples", samples, minimum=1)
+    seed = check_int("seed", seed, minimum=0)
+    ps = np.atleast_1d(np.asarray(p_values, dtype=np.float64))
+    if ps.size == 0:
+        raise ValueError("p_values must contain at least one probability")
+    for k, p in enumerate(ps):
+        check_probability(f"p_values[{k}]", float(p))
+    _, bonds = triangular_lattice(L)
+    span = np.zeros((samples, ps.size), dtype=bool)
+    frac = np.zeros((samples, ps.size))
+    for s in range(samples):
+        u = bond_uniforms(L, s, seed)
+        for k, p in enumerate(ps):
+            sub = bonds[u < p]
+            ok, best, _, _, _ = _spanning_of(L, sub)
+            span[s, k] = ok
+            frac[s, k] = best / len(sub) if len(sub) else 0.0
+    P = span.mean(axis=0)
+    err = np.sqrt(P * (1 - P) / samples)
+    fm = frac.mean(axis=0)
+    fe = frac.std(axis=0, ddof=1) / np.sqrt(samples) if samples > 1 else np.full(ps.size, np.nan)
+    return SpanningEstimate(L, samples, seed, BOUNDARY, ps, P, err, fm, fe)
+
+
+def spanning_thresholds(size: int, samples: int, seed: int = 0) -> np.ndarray:
+    """Per-sample spanning threshold ``p*``, shape (samples,).
+
+    ``p*`` is the ``u`` of the bond whose arrival makes the sample span
+    (bisection over the bonds sorted by ``u``: ``log2(3L²)`` analyses per
+    sample).  The sample spans for ``p > p*`` and not for ``p <= p*``, so
+    ``P_span(p)`` is the fraction of samples with ``p* < p``.
+    """
+    L = check_int("size", size, minimum=2)
+    samples = check_int("samples", samples, minimum=1)
+    seed = check_int("seed", seed, minimum=0)
+    _, bonds = triangular_lattice(L)
+    out = np.empty(samples)
+    for s in range(samples):
+        out[s] = _threshold(bond_uniforms(L, s, seed), bonds,
+                            lambda sub: _spanning_of(L, sub)[0])
+    return out
+
+
+def _threshold(u: np.ndarray, bonds: np.ndarray, spans) -> float:
+    """Smallest ``u`` at which ``spans(bonds[u <= p])`` holds (bisection; monotone)."""
+    order = np.argsort(u, kind="stable")
+    lo, hi = 0, len(u)  # the first lo bonds do not span, the first hi bonds do
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        keep = np.zeros(len(u), dtype=bool)
+        keep[order[:mid]] = True
+        if spans(bonds[keep]):
+            hi = mid
+        else:
+            lo = mid
+    return float(u[order[hi - 1]])
+
+
+def _bus_spans(size: int, bonds: np.ndarray) -> bool:
+    """Are the bottom and top rows, as rigid bus bars, rigidly connected?"""
+    from isostat._pebble import pebble_game
+    from isostat.rigidity import _fan
+
+    L = size
+    fa, fb = _fan(np.arange(L))
+    ta, tb = _fan(np.arange(L * L - L, L * L))
+    ea = np.concatenate([fa, ta, bonds[:, 0], [0]]).astype(np.int64)
+    eb = np.concatenate([fb, tb, bonds[:, 1], [L * L - L]]).astype(np.int64)
+    independent = pebble_game(L * L, ea, eb)[0]
+    return not independent[-1]
+
+
+@dataclass(frozen=True)
+class ThresholdEstimate:
+    """``p_c`` from the crossings of spanning probabilities at several sizes.
+
+    ``P_L(p)`` is summarised by a normal distribution function fitted to the
+    per-sample thresholds (mean ``mu_L``, width ``sigma_L``); two sizes'
+    curves cross at ``(mu_1 s_2 - mu_2 s_1) / (s_2 - s_1)``.
+
+    Attributes
+    ----------
+    sizes : ndarray, shape (k,)
+    mean, width : ndarray, shape (k,)
+        ``mu_L`` and ``sigma_L`` of the thresholds ``p*``.
+    thresholds : tuple of ndarray
+        The per-sample ``p*`` for each size.
+    crossings : ndarray, shape (k-1,)
+        Crossing of consecutive sizes' curves.
+    crossing_errors : ndarray, shape (k-1,)
+        Bootstrap standard errors (resampling the samples).
+    p_c, p_c_error : float
+        Crossing of the two largest sizes and its bootstrap error.
+    reference, reference_error : float
+        Jacobs & Thorpe (1995): 0.6602 ± 0.0004.
+    boundary : str
+    """
+
+    sizes: np.ndarray
+    mean: np.ndarray
+    width: np.ndarray
+    thresholds: tuple
+    crossings: np.ndarray
+    crossing_errors: np.ndarray
+    p_c: float
+    p_c_error: float
+    reference: float
+    reference_error: float
+    boundary: str
+
+
+def _crossing(t1: np.ndarray, t2: np.ndarray) -> float:
+    m1, s1 = t1.mean(), t1.std(ddof=1)
+    m2, s2 = t2.mean(), t2.std(ddof=1)
+    if s1 == s2:
+        return float("nan")
+    return float((m1 * s2 - m2 * s1) / (s2 - s1))
+
+
+def estimate_pc(sizes, samples: int, seed: int = 0, *, bootstrap: int = 200) -> ThresholdEstimate:
+    """Estimate ``p_c`` from the crossing of ``P_L(p)`` at several sizes.
+
+    Parameters
+    ----------
+    sizes : sequence of int
+        At least two distinct sizes ``L >= 4``, increasing.
+    samples : int
+        Lattices per size (at least 10).
+    seed : int
+    bootstrap : int
+        Bootstrap resamples for the errors.
+    """
+    sz = np.array([check_int("sizes[i]", s, minimum=4) for s in np.atleast_1d(sizes)])
+    if sz.size < 2 or np.any(np.diff(sz) <= 0):
+        raise ValueError(f"sizes must be at least two increasing sizes, got {sz.tolist()}")
+    samples = check_int("samples", samples, minimum=10)
+    bootstrap = check_int("bootstrap", bootstrap, minimum=10)
+    th = tuple(spanning_thresholds(int(L), samples, seed) for L in sz)
+    rng = np.random.default_rng([seed, 7])
+    cross, cerr = [], []
+    for a, b in zip(th[:-1], th[1:]):
+        cross.append(_crossing(a, b))
+        boots = [_crossing(a[rng.integers(0, len(a), len(a))], b[rng.integers(0, len(b), len(b))])
+                 for _ in range(bootstrap)]
+        cerr.append(float(np.nanstd(boots, ddof=1)))
+    return ThresholdEstimate(
+        sizes=sz, mean=np.array([t.mean() for t in th]), width=np.array([t.std(ddof=1) for t in th]),
+        thresholds=th, crossings=np.array(cross), crossing_errors=np.array(cerr),
+        p_c=cross[-1], p_c_error=cerr[-1], reference=PC_REFERENCE,
+        reference_error=PC_REFERENCE_ERROR, boundary=BOUNDARY)
+
+
+@dataclass(frozen=True)
+class BackboneData:
+    """Data for the backbone picture (plot with :func:`isostat.plot_rigidity.plot_backbone`).
+
+    Attributes
+    ----------
+    size : int
+    p : float
+        Bond occupation used.
+    sample, seed : int
+    positions : ndarray, shape (L*L, 2)
+    bonds : ndarray, shape (m, 2), int64
+        Present bonds.
+    spans : bool
+        Bottom and top rows (as rigid bus bars) are rigidly connected.
+    backbone, overconstrained, cutting : ndarray, shape (m,), bool
+        See :class:`isostat.rigidity.Backbone`.
+    stressed_clusters : ndarray, shape (m,), int64
+    n_cutting : int
+    """
+
+    size: int
+    p: float
+    sample: int
+    seed: int
+    positions: np.ndarray
+    bonds: np.ndarray
+    spans: bool
+    backbone: np.ndarray
+    overconstrained: np.ndarray
+    cutting: np.ndarray
+    stressed_clusters: np.ndarray
+    n_cutting: int
+
+
+def backbone_near_pc(size: int = 48, p: float | None = None, *, seed: int = 0,
+                     max_tries: int = 200) -> BackboneData:
+    """The stress-carrying backbone of a diluted lattice near ``p_c``.
+
+    Bus bars: the bottom and top rows, each made one rigid body.  With
+    ``p=None`` sample 0 is taken at its own threshold (the ``u`` of the bond
+    whose arrival rigidly connects the bus bars), where the backbone has just
+    formed and cutting bonds are as numerous as they get; otherwise the first
+    sample (``0, 1, …``) whose bus bars are rigidly connected at ``p``.
+    (Bus-bar spanning is stricter than the rigid-cluster spanning of
+    :func:`spanning_probability`, which asks one cluster to touch both rows.)
+    """
+    from isostat.rigidity import backbone
+
+    L = check_int("size", size, minimum=4)
+    seed = check_int("seed", seed, minimum=0)
+    max_tries = check_int("max_tries", max_tries, minimum=1)
+    if p is not None:
+        p = check_probability("p", p)
+    pos, bonds = triangular_lattice(L)
+    bottom = np.arange(L)
+    top = np.arange(L * L - L, L * L)
+    for s in range(max_tries):
+        u = bond_uniforms(L, s, seed)
+        pp = _threshold(u, bonds, lambda sub: _bus_spans(L, sub)) if p is None else p
+        # at the threshold: the bonds up to and including the one that connects
+        sub = bonds[u <= pp] if p is None else bonds[u < pp]
+        bb = backbone(Framework(pos, sub), bottom, top)
+        if bb.spans:
+            return BackboneData(L, pp, s, seed, pos, sub, True, bb.backbone, bb.overconstrained,
+                                bb.cutting, bb.stressed_clusters, bb.n_cutting)
+    raise ValueError(f"no sample out of max_tries={max_tries} spans at p={p}")
