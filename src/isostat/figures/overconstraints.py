@@ -84,13 +84,24 @@ def report(workdir: Path):
     rows_ov, g_ov = _analyse(a, m, "ov")
     rows_iso, g_iso = _analyse(a, m, "iso")
     untrusted = int((~a["trusted_ov"].astype(bool)).sum())
+    bounded = g_ov.slope < 3 * g_ov.slope_err and g_ov.slope < 0.25 * g_iso.slope
+    if g_ov.slope + 2 * g_ov.slope_err < 0:
+        decrease = "yes"
+    elif g_ov.slope - 2 * g_ov.slope_err > 0:
+        decrease = "no: the cutoff grows (slowly) with h at this size"
+    else:
+        decrease = "inconclusive: flat within 2σ at this size (bounded, not visibly decreasing)"
     table = [
-        ClaimRow(f"With overconstraints (O_v = {m['ov']:g}) induced displacements decrease "
-                 "with distance: a size-independent bound",
+        ClaimRow(f"With overconstraints (O_v = {m['ov']:g}) P_h(δy) has a size-independent "
+                 "bound",
                  f"log10 δ_M changes by {fmt_pm(g_ov.slope, g_ov.slope_err, 4)} per row "
                  f"(δ_M = 10^{rows_ov[0].log10_cutoff:.2f} at h = {rows_ov[0].height}, "
-                 f"10^{rows_ov[-1].log10_cutoff:.2f} at h = {rows_ov[-1].height})",
-                 "yes" if g_ov.slope < 0 else "no"),
+                 f"10^{rows_ov[-1].log10_cutoff:.2f} at h = {rows_ov[-1].height}), against "
+                 f"{fmt_pm(g_iso.slope, g_iso.slope_err, 4)} at O_v = 0",
+                 "yes" if bounded else "no"),
+        ClaimRow("... and induced displacements decrease with distance, as in an elastic "
+                 "continuum", f"slope {fmt_pm(g_ov.slope, g_ov.slope_err, 4)} decades per row",
+                 decrease),
         ClaimRow("At O_v = 0 the distribution gets broader with distance (pantographs)",
                  f"log10 δ_M grows by {fmt_pm(g_iso.slope, g_iso.slope_err, 4)} per row",
                  "yes" if g_iso.slope > 3 * g_iso.slope_err else "no"),
