@@ -121,7 +121,7 @@ def main() -> None:
         t = throughput(args.throughput_size, args.repeat, args.seed)
         print(json.dumps(t, indent=1))
         print(f"throughput {t['size']}x{t['size']}: "
-              + ", ".join(f"{k.split('_')[3]} thread(s) {t[k]:.1f} Msites/s/core"
+              + ", ".join(f"{k.split('_')[5]} thread(s) {t[k]:.1f} Msites/s/core"
                           for k in t if k.startswith("msites"))
               + f"; speed-up vs NumPy reference: "
               + ", ".join(f"{t[k]:.1f}x" for k in t if k.startswith("speedup"))
