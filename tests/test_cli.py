@@ -89,3 +89,22 @@ def test_help_is_fast():
                          capture_output=True, text=True).stderr
     for heavy in ("numba", "matplotlib", "scipy"):
         assert f" {heavy}\n" not in out and f" {heavy}." not in out, f"--help imported {heavy}"
+
+
+def test_susceptibility_at_finite_ov_uses_the_elastic_solver(capsys):
+    rec = run_json(capsys, ["susceptibility", "--width", "16", "--height", "16", "--ov", "0.1",
+                            "--samples", "3", "--seed", "1", "--workers", "1", "--json"])
+    assert SUSCEPTIBILITY_FIELDS | {"solver", "max_residual", "untrusted_samples"} <= rec.keys()
+    assert rec["solver"].startswith(("direct", "pcg", "exact"))
+    assert rec["max_residual"] <= 1e-10 and rec["untrusted_samples"] == 0
+
+
+def test_elastic_solver_reproduces_the_exact_engine_at_ov0(capsys):
+    """The paper's cross-check, through the CLI: elastic D_y == exact D_y at O_v = 0."""
+    args = ["susceptibility", "--width", "20", "--height", "20", "--samples", "3", "--seed", "4",
+            "--workers", "1", "--json"]
+    exact = run_json(capsys, args)
+    elastic = run_json(capsys, args + ["--solver", "elastic"])
+    assert exact["solver"] == "exact" and elastic["solver"] != "exact"
+    assert elastic["Dy_mean"] == pytest.approx(exact["Dy_mean"], rel=1e-8)
+    assert elastic["untrusted_samples"] == 0

@@ -148,8 +148,7 @@ class DistributionTask:
         from isostat.observables import histogram_field
 
         net = generate_network(self.width, self.height, ov=self.ov, p_sym=self.p_sym, seed=seed)
-        method = self.solver if self.solver != "elastic" else "auto"
-        resp = lattice_response(net, method=method)
+        resp = lattice_response(net, method=self.solver)
         h = histogram_field(resp.dy, self.width // 2, 1, self.heights, self.edges())
         dy2 = float(np.sum(resp.dy[2:] ** 2))
         return {**h, "log10_Dy": math.log10(dy2) if dy2 > 0 else -math.inf,

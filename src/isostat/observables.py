@@ -79,9 +79,8 @@ def susceptibility_sample(width: int, height: int, *, ov: float = 0.0, p_sym: fl
     from isostat.network import generate_network
 
     net = generate_network(width, height, ov=ov, p_sym=p_sym, seed=seed)
-    # "elastic": the best elastic method, even where the exact engine would apply.
-    method = solver if solver != "elastic" else ("direct" if net.is_isostatic else "auto")
-    resp = lattice_response(net, pert, method=method)
+    # "elastic" = the best elastic method, even where the exact engine would apply.
+    resp = lattice_response(net, pert, method=solver)
     dy2 = float(np.sum(resp.dy[2:] ** 2))
     d2 = dy2 + float(np.sum(resp.dx[2:] ** 2))
     return SampleSusceptibility(math.log10(dy2) if dy2 > 0 else -math.inf,
@@ -202,7 +201,10 @@ def bootstrap_log10_mean(log10_values, *, n_boot: int = 2000, level: float = 0.9
     with np.errstate(divide="ignore"):
         logs = m + np.log10(means)
     a = (1.0 - level) / 2
-    return (float(np.quantile(logs, a)), float(np.quantile(logs, 1 - a)))
+    logs = np.sort(logs)             # -inf (a resample of zeros only) sorts first
+    k_lo = int(math.floor(a * (n_boot - 1)))
+    k_hi = int(math.ceil((1 - a) * (n_boot - 1)))
+    return (float(logs[k_lo]), float(logs[k_hi]))
 
 
 # ---------------------------------------------------------------------------

@@ -1,0 +1,70 @@
+"""``isostat ladder``: the one-dimensional toy model with random diagonals (SPEC §6)."""
+
+from __future__ import annotations
+
+import argparse
+
+from isostat.cli._common import emit_json, nonnegative_int, positive_int
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("ladder", help="1-D ladder toy model: decay length of the response",
+                       description="Solve disorder realisations of the ladder toy model (SPEC "
+                                   "§6) exactly (sparse direct elastic solve), stretching the "
+                                   "left-most horizontal bond; fit the decay lengths of the "
+                                   "mean and typical horizontal displacement and compare with "
+                                   "the paper's mean-field xi ~ O_v^-1/2.")
+    p.add_argument("--length", type=positive_int, required=True, help="number of cells L (>= 4)")
+    p.add_argument("--ov", type=float, required=True,
+                   help="probability O_v of a diagonal per cell, in [0, 1]")
+    p.add_argument("--samples", type=positive_int, default=200,
+                   help="disorder realisations (>= 2, default 200)")
+    p.add_argument("--seed", type=nonnegative_int, default=0)
+    p.add_argument("--bootstrap", type=nonnegative_int, default=200,
+                   help="bootstrap resamples for the uncertainties (default 200)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from isostat.ladder import KAPPA_SQUARED, ladder_ensemble
+
+    if args.samples < 2:
+        raise ValueError(f"--samples must be an integer >= 2, got {args.samples}")
+    ens = ladder_ensemble(args.length, args.ov, args.samples, np.random.default_rng(args.seed),
+                          bootstrap=args.bootstrap)
+    record = {
+        "length": ens.length, "ov": ens.ov, "samples": ens.samples, "seed": args.seed,
+        "decay_length_mean": ens.mean_fit.decay_length,
+        "decay_length_mean_uncertainty": ens.mean_fit.uncertainty,
+        "fit_window_mean": list(ens.mean_fit.window),
+        "decay_length_typical": ens.typical_fit.decay_length,
+        "decay_length_typical_uncertainty": ens.typical_fit.uncertainty,
+        "fit_window_typical": list(ens.typical_fit.window),
+        "D_mean": ens.susceptibility_mean, "D_stderr": ens.susceptibility_stderr,
+        "mean_field_decay_length": ens.mean_field,
+        "mean_field_decay_length_discrete": ens.mean_field_discrete,
+        "gap_decay_length": ens.gap_prediction,
+        "kappa_squared": KAPPA_SQUARED,
+        "max_residual": ens.max_residual, "untrusted_samples": ens.untrusted,
+    }
+    if args.json:
+        emit_json(record)
+        return 0
+    m, t = ens.mean_fit, ens.typical_fit
+    print(f"ladder L={ens.length} O_v={ens.ov:g}, {ens.samples} samples (seed {args.seed})")
+    print(f"  decay length, mean    <u(x)>      : {m.decay_length:.4g} +- {m.uncertainty:.2g}"
+          f"  (fit x in [{m.window[0]}, {m.window[1]}])")
+    print(f"  decay length, typical exp<ln u(x)>: {t.decay_length:.4g} +- {t.uncertainty:.2g}"
+          f"  (fit x in [{t.window[0]}, {t.window[1]}])")
+    print(f"  mean field (kappa^2 = 1/3)        : {ens.mean_field:.4g} "
+          f"(discrete {ens.mean_field_discrete:.4g});  rare-gap -1/ln(1-O_v): "
+          f"{ens.gap_prediction:.4g}")
+    print(f"  D = <sum |delta|^2>               : {ens.susceptibility_mean:.6g} "
+          f"+- {ens.susceptibility_stderr:.2g}")
+    if ens.untrusted:
+        print(f"  WARNING: {ens.untrusted} realisation(s) untrusted "
+              f"(max residual {ens.max_residual:.2g})")
+    return 0

@@ -1,0 +1,1443 @@
+"""Linear elasticity of bar-joint networks: sparse assembly and solvers that scale (SPEC §4).
+
+With overconstraints (``O_v > 0``) the displacement response of a contact
+network no longer follows from bottom-up propagation: one minimises the
+linear elastic energy
+
+.. math::  E(u) = \\tfrac12 \\sum_b k_b\\,(\\delta l_b - \\varepsilon_b)^2,
+           \\qquad \\delta l_b = d_b \\cdot (u_{b_1} - u_{b_0}),
+
+over the displacements ``u`` of the free joints, with the boundary held (or
+moved by a prescribed amount).  Here ``d_b`` is the unit vector from joint
+``bonds[b, 0]`` to ``bonds[b, 1]`` (for the lattice: upper site -> lower
+neighbour, SPEC §4) and ``eps_b`` a rest-length change.  Writing
+``δl = A u + δl_fixed`` with the *compatibility* (rigidity) matrix ``A``
+(bonds × free DOFs), the minimiser solves
+
+.. math::  K u = b, \\qquad K = A^T \\operatorname{diag}(k) A,
+           \\qquad b = A^T \\operatorname{diag}(k)\\,(\\varepsilon - \\delta l_{\\rm fixed}).
+
+Free DOFs are interleaved per joint: free joint ``f`` owns DOFs ``2f`` (x)
+and ``2f + 1`` (y), free joints numbered in increasing joint index.
+
+Solvers (one entry, :func:`solve_elastic`):
+
+``direct``
+    Sparse Cholesky with a nested-dissection ordering.  Backends measured on
+    our matrices (see ``benchmarks/bench_elasticity.py``): Intel MKL PARDISO
+    through :mod:`pypardiso` (pip wheel, parallel supernodal Cholesky) is
+    preferred for large systems, fed a *geometric* nested-dissection ordering
+    computed here from the joint positions (:func:`nested_dissection_order`:
+    at 2 M DOF analysis + factorisation 3.9 s vs 9.3 s with PARDISO's own
+    METIS, despite 40 % more fill); ``cholespy`` (bundled CHOLMOD, AMD
+    ordering) is preferred below ``_SMALL_DIRECT`` DOFs, where PARDISO's
+    start-up dominates; SciPy's SuperLU (``splu``, minimum degree on
+    ``K + K^T``, symmetric mode) is the always-present fallback.
+``pcg``
+    Conjugate gradients preconditioned by PyAMG smoothed aggregation with the
+    rigid-body modes as near-null space.
+``cg``
+    Plain conjugate gradients, the paper's method, kept for comparison.
+``lsmr``
+    LSMR on ``min ||diag(sqrt k)(A u - e)||`` without forming ``K``
+    (condition number of ``A``, not of ``A^T A``) — exploratory.
+``auto``
+    ``direct`` when the factor fits comfortably in memory, else ``pcg``.
+    (:func:`lattice_response` uses the exact engine for isostatic networks.)
+
+Near the isostatic limit ``K`` is exponentially ill-conditioned (its
+smallest eigenvalue decays exponentially with the height), so every solution
+carries a ``trusted`` flag: finite, relative residual ``<= rtol``, and a
+forward-error estimate ``<= FORWARD_ERROR_TOL / FORWARD_ERROR_SAFETY`` (one step of iterative
+refinement for ``direct``; the Hestenes–Stiefel energy-error estimate for the
+CG family).  At ``O_v = 0`` :func:`lattice_response` also checks the elastic
+answer against the exact engine.
+
+Notes
+-----
+Measured on this project's 2-core machine (details in the issue-3 report):
+
+* ``O_v = 0``, ``W = H``: the elastic solve matches the exact engine to
+  ``<= 2e-7`` up to 150 x 150 on every seed tried; at 200 x 200 it holds for
+  some seeds only (errors up to 3e-5), beyond 250 x 250 it fails (errors
+  O(1) by 400 x 400).  The refinement estimate flags every such case.
+* Least squares without ``K`` (LSMR on ``A``) squares nothing but converges
+  slowly: ~10^4 iterations at 60 x 60, no convergence in 2·10^4 at 80 x 80.
+* Exact propagation as a right preconditioner (LSQR on ``A A_0^{-1}``,
+  ``A_0`` = the isostatic sub-network, i.e. the bottom-up engine) converges
+  in about twice the number of overconstraints (16 iterations for 12, 660
+  for 328) to 1e-12 accuracy: excellent when overconstraints are few, but
+  ``~2 O_v N`` iterations do not scale to 10^6 sites.
+* PyAMG smoothed aggregation needs ~500–1500 iterations at ``O_v = 0.02``
+  (the near-isostatic network has many soft modes besides the rigid-body
+  ones) and each V-cycle costs ~40 matrix-vector products, so plain CG is
+  faster than ``pcg`` here; the sparse direct factorisation wins by far.
+
+References
+----------
+C. F. Moukarzel (1998), §4 (the conjugate-gradient solution and the
+cross-check against the exact solver at ``O_v = 0``); §3 (stresses are
+uncorrelated on isostatic networks); SPEC §4.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import dataclass
+from typing import Literal
+
+import numba
+import numpy as np
+import scipy.sparse as sp
+
+from isostat._validate import check_int, check_real
+from isostat.framework import Framework
+
+__all__ = [
+    "Method", "DirectBackend", "FORWARD_ERROR_TOL", "FORWARD_ERROR_SAFETY", "EXACT_AGREEMENT_TOL",
+    "FloppyNetworkError", "ElasticSystem", "ElasticSolution", "LatticeResponse",
+    "StressResponse", "DecayProfile",
+    "assemble", "compatibility_matrix", "stiffness_matrix", "load_vector",
+    "bond_elongations", "bond_force_changes", "rigid_body_modes", "maxwell_count",
+    "available_direct_backends", "estimated_factor_bytes", "nested_dissection_order",
+    "solve_elastic",
+    "perturbation_arrays", "lattice_response",
+    "stress_response", "decay_profile",
+]
+
+Method = Literal["auto", "direct", "pcg", "cg", "lsmr"]
+DirectBackend = Literal["auto", "pardiso", "cholespy", "superlu"]
+_METHODS = ("auto", "direct", "pcg", "cg", "lsmr")
+_BACKENDS = ("auto", "pardiso", "cholespy", "superlu")
+
+#: A solution is trusted only if its relative forward error is believed below this.
+FORWARD_ERROR_TOL = 1e-6
+#: The forward-error estimates must be this far below FORWARD_ERROR_TOL: measured at
+#: O_v = 0 against the exact engine, one-step refinement under-estimates the true error
+#: of an ill-conditioned solve by up to ~10x.
+FORWARD_ERROR_SAFETY = 100.0
+#: At O_v = 0 the elastic displacements must match the exact engine to this
+#: relative (max-norm) accuracy, or the elastic answer is flagged untrusted.
+EXACT_AGREEMENT_TOL = 1e-6
+#: CG family: the energy-error estimate sums this many trailing CG terms.
+_HS_DELAY = 10
+#: auto: use ``direct`` while the estimated factor needs at most this share of free memory.
+_DIRECT_MEMORY_SHARE = 0.5
+
+
+class FloppyNetworkError(ValueError):
+    """The network has floppy modes (too few bonds, or a singular stiffness matrix)."""
+
+
+# --------------------------------------------------------------------------------------
+# assembly
+# --------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class ElasticSystem:
+    """The assembled linear-elastic problem of a framework.
+
+    Attributes
+    ----------
+    framework : Framework
+    free_joints : ndarray, shape (n_free,), int64
+        Joint index of every free joint; free joint ``f`` owns DOFs ``2f, 2f+1``.
+    joint_dof : ndarray, shape (n,), int64
+        Free-joint number of every joint, ``-1`` for fixed joints.
+    unit : ndarray, shape (m, 2)
+        Unit bond vectors ``d_b`` (from ``bonds[:, 0]`` to ``bonds[:, 1]``, minimum image).
+    K : scipy.sparse.csr_matrix, shape (2 n_free, 2 n_free)
+        Stiffness ``A^T diag(k) A``; symmetric positive semi-definite.
+    """
+
+    framework: Framework
+    free_joints: np.ndarray
+    joint_dof: np.ndarray
+    unit: np.ndarray
+    K: sp.csr_matrix
+
+    @property
+    def n_dof(self) -> int:
+        return 2 * len(self.free_joints)
+
+
+@numba.njit(cache=True, fastmath=False)
+def _assemble_kernel(n_free, fa, fb, kxx, kxy, kyy):  # pragma: no cover - compiled
+    """CSR of K directly from the bonds (2x2 blocks per joint pair, duplicates merged)."""
+    m = fa.shape[0]
+    diag = np.zeros((n_free, 3))
+    deg = np.zeros(n_free + 1, dtype=np.int64)
+    for e in range(m):
+        a = fa[e]
+        b = fb[e]
+        if a >= 0:
+            diag[a, 0] += kxx[e]
+            diag[a, 1] += kxy[e]
+            diag[a, 2] += kyy[e]
+        if b >= 0:
+            diag[b, 0] += kxx[e]
+            diag[b, 1] += kxy[e]
+            diag[b, 2] += kyy[e]
+        if a >= 0 and b >= 0:
+            deg[a + 1] += 1
+            deg[b + 1] += 1
+    for f in range(n_free):
+        deg[f + 1] += deg[f]
+    nbr = np.empty(deg[n_free], dtype=np.int64)
+    nbe = np.empty(deg[n_free], dtype=np.int64)
+    fill = deg[:-1].copy()
+    for e in range(m):
+        a = fa[e]
+        b = fb[e]
+        if a >= 0 and b >= 0:
+            nbr[fill[a]] = b
+            nbe[fill[a]] = e
+            fill[a] += 1
+            nbr[fill[b]] = a
+            nbe[fill[b]] = e
+            fill[b] += 1
+    # pass 1: sort each joint's neighbours, count distinct block columns (+ diagonal)
+    nblock = np.empty(n_free, dtype=np.int64)
+    for f in range(n_free):
+        s, t = deg[f], deg[f + 1]
+        # insertion sort: a lattice joint has at most six neighbours
+        for j in range(s + 1, t):
+            key = nbr[j]
+            kb = nbe[j]
+            q = j - 1
+            while q >= s and nbr[q] > key:
+                nbr[q + 1] = nbr[q]
+                nbe[q + 1] = nbe[q]
+                q -= 1
+            nbr[q + 1] = key
+            nbe[q + 1] = kb
+        cnt = 1
+        prev = -1
+        for j in range(s, t):
+            if nbr[j] != prev:
+                cnt += 1
+                prev = nbr[j]
+        nblock[f] = cnt
+    indptr = np.empty(2 * n_free + 1, dtype=np.int64)
+    indptr[0] = 0
+    for f in range(n_free):
+        w = 2 * nblock[f]
+        indptr[2 * f + 1] = indptr[2 * f] + w
+        indptr[2 * f + 2] = indptr[2 * f + 1] + w
+    nnz = indptr[2 * n_free]
+    indices = np.empty(nnz, dtype=np.int32)
+    data = np.empty(nnz)
+    # pass 2: fill rows 2f, 2f+1 in increasing block-column order
+    for f in range(n_free):
+        s, t = deg[f], deg[f + 1]
+        p0 = indptr[2 * f]
+        p1 = indptr[2 * f + 1]
+        diag_done = False
+        j = s
+        while j < t or not diag_done:
+            if j < t and (diag_done or nbr[j] < f):
+                g = nbr[j]
+                xx = 0.0
+                xy = 0.0
+                yy = 0.0
+                while j < t and nbr[j] == g:
+                    e = nbe[j]
+                    xx -= kxx[e]
+                    xy -= kxy[e]
+                    yy -= kyy[e]
+                    j += 1
+            else:
+                g = f
+                xx = diag[f, 0]
+                xy = diag[f, 1]
+                yy = diag[f, 2]
+                diag_done = True
+            indices[p0] = 2 * g
+            indices[p0 + 1] = 2 * g + 1
+            data[p0] = xx
+            data[p0 + 1] = xy
+            indices[p1] = 2 * g
+            indices[p1 + 1] = 2 * g + 1
+            data[p1] = xy
+            data[p1 + 1] = yy
+            p0 += 2
+            p1 += 2
+    return indptr, indices, data
+
+
+def _free_numbering(framework: Framework) -> tuple[np.ndarray, np.ndarray]:
+    free_joints = np.flatnonzero(~framework.fixed).astype(np.int64)
+    joint_dof = np.full(framework.n_joints, -1, dtype=np.int64)
+    joint_dof[free_joints] = np.arange(len(free_joints))
+    return free_joints, joint_dof
+
+
+def assemble(framework: Framework) -> ElasticSystem:
+    """Assemble the stiffness matrix ``K = A^T diag(k) A`` of a framework (vectorised).
+
+    Each bond contributes the 2x2 block ``k_b d_b d_b^T`` to its free
+    endpoints' diagonal blocks and ``-k_b d_b d_b^T`` to the off-diagonal block
+    between them; a compiled kernel writes the CSR arrays directly (no Python
+    loop over bonds, no COO intermediate).
+
+    Parameters
+    ----------
+    framework : Framework
+        Any bar-joint framework; fixed joints carry no DOFs.
+
+    Returns
+    -------
+    ElasticSystem
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> fw = Framework(np.array([[0., 0.], [1., 0.], [0., 1.]]),
+    ...                np.array([[0, 1], [0, 2], [1, 2]]), fixed=np.array([False, True, True]))
+    >>> assemble(fw).K.toarray()
+    array([[1., 0.],
+           [0., 1.]])
+    """
+    free_joints, joint_dof = _free_numbering(framework)
+    unit = framework.unit_vectors() if framework.n_bonds else np.zeros((0, 2))
+    k = framework.stiffness
+    fa = joint_dof[framework.bonds[:, 0]]
+    fb = joint_dof[framework.bonds[:, 1]]
+    indptr, indices, data = _assemble_kernel(
+        len(free_joints), fa, fb, k * unit[:, 0] * unit[:, 0], k * unit[:, 0] * unit[:, 1],
+        k * unit[:, 1] * unit[:, 1])
+    n_dof = 2 * len(free_joints)
+    if indptr[-1] < 2**31 - 1:
+        indptr = indptr.astype(np.int32)
+    else:  # pragma: no cover - beyond ~ 200 M nonzeros
+        indices = indices.astype(np.int64)
+    K = sp.csr_matrix((data, indices, indptr), shape=(n_dof, n_dof))
+    K.has_sorted_indices = True
+    return ElasticSystem(framework, free_joints, joint_dof, unit, K)
+
+
+def stiffness_matrix(framework: Framework) -> sp.csr_matrix:
+    """``K = A^T diag(k) A`` restricted to free DOFs, shape (2 n_free, 2 n_free)."""
+    return assemble(framework).K
+
+
+def compatibility_matrix(framework: Framework) -> sp.csr_matrix:
+    """Compatibility (rigidity) matrix ``A``, shape (m, 2 n_free): ``δl = A u`` (boundary held).
+
+    Row ``b`` holds ``+d_b`` in the DOFs of ``bonds[b, 1]`` and ``-d_b`` in those of
+    ``bonds[b, 0]`` (columns of fixed joints dropped).
+    """
+    free_joints, joint_dof = _free_numbering(framework)
+    unit = framework.unit_vectors() if framework.n_bonds else np.zeros((0, 2))
+    m = framework.n_bonds
+    ends = joint_dof[framework.bonds]                      # (m, 2)
+    sign = np.array([-1.0, 1.0])
+    rows = np.repeat(np.arange(m), 4).reshape(m, 2, 2)
+    cols = 2 * ends[:, :, None] + np.arange(2)[None, None, :]
+    vals = sign[None, :, None] * unit[:, None, :]
+    keep = np.broadcast_to((ends >= 0)[:, :, None], cols.shape)
+    A = sp.csr_matrix((vals[keep], (rows[keep], cols[keep])), shape=(m, 2 * len(free_joints)))
+    A.sum_duplicates()
+    return A
+
+
+def _check_displacement_field(name: str, value, n: int) -> np.ndarray:
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.shape != (n, 2):
+        raise ValueError(f"{name} must have shape ({n}, 2), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite")
+    return arr
+
+
+def _bond_mismatch(framework: Framework, unit: np.ndarray, boundary_displacement,
+                   rest_length_change) -> np.ndarray:
+    """``e = eps - δl_fixed``, shape (m,): what the free DOFs must make up, bond by bond."""
+    m = framework.n_bonds
+    e = np.zeros(m)
+    if rest_length_change is not None:
+        eps = np.asarray(rest_length_change, dtype=np.float64)
+        if eps.shape != (m,):
+            raise ValueError(f"rest_length_change must have shape ({m},), got {eps.shape}")
+        if not np.all(np.isfinite(eps)):
+            raise ValueError("rest_length_change must be finite")
+        e += eps
+    if boundary_displacement is not None:
+        ub = _check_displacement_field("boundary_displacement", boundary_displacement,
+                                       framework.n_joints)
+        if np.any(ub[~framework.fixed] != 0):
+            raise ValueError("boundary_displacement must be zero on free joints "
+                             "(it prescribes the motion of fixed joints only)")
+        ub0 = ub[framework.bonds[:, 0]]
+        ub1 = ub[framework.bonds[:, 1]]
+        e -= np.einsum("ij,ij->i", unit, ub1 - ub0)
+    return e
+
+
+def _force_vector(system: ElasticSystem, ke: np.ndarray) -> np.ndarray:
+    """``A^T w`` for a bond vector ``w``, shape (2 n_free,), without forming ``A``."""
+    fw = system.framework
+    nf = len(system.free_joints)
+    out = np.zeros(2 * nf)
+    for col, sgn in ((1, 1.0), (0, -1.0)):
+        f = system.joint_dof[fw.bonds[:, col]]
+        keep = f >= 0
+        for c in range(2):
+            out[c::2] += sgn * np.bincount(f[keep], weights=ke[keep] * system.unit[keep, c],
+                                           minlength=nf)
+    return out
+
+
+def load_vector(framework: Framework, boundary_displacement=None, rest_length_change=None,
+                *, system: ElasticSystem | None = None) -> np.ndarray:
+    """Right-hand side ``b = A^T diag(k) (eps - δl_fixed)``, shape (2 n_free,).
+
+    Parameters
+    ----------
+    framework : Framework
+    boundary_displacement : ndarray, shape (n, 2), optional
+        Prescribed displacement of the fixed joints (zero on free joints); e.g. the
+        paper's perturbation moves one boundary site by ``(0, 1)``.
+    rest_length_change : ndarray, shape (m,), optional
+        Rest-length change ``eps_b`` of every bond (a bond stretch).
+    system : ElasticSystem, optional
+        A previously assembled system of the same framework (saves the unit vectors).
+    """
+    if system is None:
+        system = _numbering_only(framework)
+    e = _bond_mismatch(framework, system.unit, boundary_displacement, rest_length_change)
+    return _force_vector(system, framework.stiffness * e)
+
+
+def _numbering_only(framework: Framework) -> ElasticSystem:
+    free_joints, joint_dof = _free_numbering(framework)
+    unit = framework.unit_vectors() if framework.n_bonds else np.zeros((0, 2))
+    return ElasticSystem(framework, free_joints, joint_dof, unit, None)  # type: ignore[arg-type]
+
+
+def bond_elongations(framework: Framework, displacements: np.ndarray) -> np.ndarray:
+    """Length change ``δl_b = d_b · (u_{b1} - u_{b0})`` of every bond, shape (m,).
+
+    ``displacements`` has shape (n, 2) over **all** joints (fixed ones included).
+    """
+    u = _check_displacement_field("displacements", displacements, framework.n_joints)
+    unit = framework.unit_vectors()
+    return np.einsum("ij,ij->i", unit, u[framework.bonds[:, 1]] - u[framework.bonds[:, 0]])
+
+
+def bond_force_changes(framework: Framework, displacements: np.ndarray,
+                       rest_length_change=None) -> np.ndarray:
+    """Change of every bond force, **compression positive** (SPEC §3), shape (m,).
+
+    ``δf_b = k_b (eps_b - δl_b)``: a bond prevented from reaching its new rest
+    length pushes its ends apart.
+    """
+    dl = bond_elongations(framework, displacements)
+    eps = 0.0 if rest_length_change is None else np.asarray(rest_length_change, dtype=float)
+    return framework.stiffness * (eps - dl)
+
+
+def rigid_body_modes(framework: Framework, *, restrict_to_free: bool = False) -> np.ndarray:
+    """Orthonormal rigid-body motions, shape (k, n, 2) (``k`` = 3, or 2 if periodic in x).
+
+    Translations along x and y, and (for a non-periodic framework) the
+    infinitesimal rotation about the centroid.  These are zero modes of ``K``
+    when no joint is fixed.  With ``restrict_to_free`` the fixed joints'
+    entries are zeroed (the near-null space handed to the AMG preconditioner).
+    """
+    pos = framework.positions
+    n = len(pos)
+    modes = [np.tile([1.0, 0.0], (n, 1)), np.tile([0.0, 1.0], (n, 1))]
+    if framework.period_x is None:
+        c = pos - pos.mean(axis=0)
+        modes.append(np.column_stack([-c[:, 1], c[:, 0]]))
+    Z = np.stack(modes)
+    if restrict_to_free:
+        Z[:, framework.fixed] = 0.0
+    flat = Z.reshape(len(Z), -1)
+    q, _ = np.linalg.qr(flat.T)
+    return q.T.reshape(len(Z), n, 2)
+
+
+def maxwell_count(framework: Framework) -> int:
+    """Maxwell count: bonds minus the degrees of freedom to be constrained.
+
+    ``m' - 2 n_free`` for a framework pinned to its fixed joints (``m'`` = bonds with a
+    free end), ``m - (2 n - 3)`` for a free body (``2 n - 2`` when periodic in x).
+    A negative count means at least that many floppy modes (SPEC §7).
+    """
+    fw = framework
+    n_free = int((~fw.fixed).sum())
+    if fw.fixed.any():
+        touching = ~(fw.fixed[fw.bonds[:, 0]] & fw.fixed[fw.bonds[:, 1]])
+        return int(touching.sum()) - 2 * n_free
+    rigid = 2 if fw.period_x is not None else 3
+    return fw.n_bonds - (2 * fw.n_joints - rigid)
+
+
+def _check_not_floppy(framework: Framework) -> None:
+    count = maxwell_count(framework)
+    fw = framework
+    if count < 0:
+        need = fw.n_bonds - count
+        raise FloppyNetworkError(
+            f"network is floppy: Maxwell count {count} < 0 ({fw.n_bonds} bonds, {need} needed to "
+            f"constrain {int((~fw.fixed).sum())} free joints); it has at least {-count} floppy "
+            "mode(s), so the elastic problem has no unique solution")
+    free = ~fw.fixed
+    deg = np.bincount(fw.bonds.ravel(), minlength=fw.n_joints)
+    low = np.flatnonzero(free & (deg < 2))
+    if len(low) and fw.n_joints > 1:
+        raise FloppyNetworkError(
+            f"network is floppy: {len(low)} free joint(s) have fewer than 2 bonds "
+            f"(first: joint {int(low[0])}), each a floppy mode")
+
+
+# --------------------------------------------------------------------------------------
+# direct factorisations
+# --------------------------------------------------------------------------------------
+
+def _have(module: str) -> bool:
+    try:
+        __import__(module)
+    except Exception:  # ImportError, or a broken binary wheel
+        return False
+    return True
+
+
+def available_direct_backends() -> tuple[str, ...]:
+    """Direct backends importable here, best first (``superlu`` is always present).
+
+    ``pardiso`` needs the optional extra ``pypardiso`` (MKL PARDISO, pip wheel);
+    ``cholespy`` the optional extra ``cholespy`` (bundled CHOLMOD).
+    """
+    out = []
+    if _have("pypardiso"):
+        out.append("pardiso")
+    if _have("cholespy"):
+        out.append("cholespy")
+    out.append("superlu")
+    return tuple(out)
+
+
+class _Factor:
+    """A factorisation of the SPD stiffness with ``solve(b)``; ``notes`` says what happened."""
+
+    backend = ""
+
+    def __init__(self) -> None:
+        self.notes: list[str] = []
+        self.perturbed_pivots = 0
+
+    def solve(self, b: np.ndarray) -> np.ndarray:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def free(self) -> None:
+        pass
+
+
+@numba.njit(cache=True, fastmath=False)
+def _nested_dissection_kernel(xy, indptr, indices, leaf):  # pragma: no cover - compiled
+    """Geometric nested dissection of the free joints (2x2-block CSR of K given).
+
+    A part is cut at the median of its longer coordinate; the joints of one side that
+    touch the other form the separator, numbered after both sides (recursively).
+    Returns the elimination order of the joints.
+    """
+    n = xy.shape[0]
+    perm = np.arange(n)
+    side = np.zeros(n, dtype=np.int8)
+    stack_lo = np.empty(256, dtype=np.int64)
+    stack_hi = np.empty(256, dtype=np.int64)
+    top = 0
+    stack_lo[0] = 0
+    stack_hi[0] = n
+    top = 1
+    buf = np.empty(n, dtype=np.int64)
+    while top > 0:
+        top -= 1
+        lo = stack_lo[top]
+        hi = stack_hi[top]
+        m = hi - lo
+        if m <= leaf:
+            continue
+        xmin = np.inf
+        xmax = -np.inf
+        ymin = np.inf
+        ymax = -np.inf
+        for q in range(lo, hi):
+            j = perm[q]
+            xmin = min(xmin, xy[j, 0])
+            xmax = max(xmax, xy[j, 0])
+            ymin = min(ymin, xy[j, 1])
+            ymax = max(ymax, xy[j, 1])
+        axis = 0 if xmax - xmin >= ymax - ymin else 1
+        vals = np.empty(m)
+        for q in range(m):
+            vals[q] = xy[perm[lo + q], axis]
+        med = np.median(vals)
+        na = 0
+        for q in range(lo, hi):
+            j = perm[q]
+            if xy[j, axis] < med:
+                side[j] = 1
+                na += 1
+            else:
+                side[j] = 2
+        if na == 0 or na == m:  # degenerate coordinates: split by position in the list
+            for q in range(lo, hi):
+                side[perm[q]] = 1 if q - lo < m // 2 else 2
+        # separator: side-1 joints with a side-2 neighbour
+        for q in range(lo, hi):
+            j = perm[q]
+            if side[j] == 1:
+                for p in range(indptr[2 * j], indptr[2 * j + 1], 2):
+                    g = indices[p] // 2
+                    if side[g] == 2:
+                        side[j] = 3
+                        break
+        k = 0
+        for want in (1, 2, 3):
+            for q in range(lo, hi):
+                j = perm[q]
+                if side[j] == want:
+                    buf[k] = j
+                    k += 1
+        n1 = 0
+        n2 = 0
+        for q in range(m):
+            j = buf[q]
+            perm[lo + q] = j
+            if side[j] == 1:
+                n1 += 1
+            elif side[j] == 2:
+                n2 += 1
+        for q in range(lo, hi):
+            side[perm[q]] = 0
+        if top + 2 > stack_lo.shape[0]:  # grow the explicit stack
+            stack_lo = np.concatenate((stack_lo, np.empty(stack_lo.shape[0], dtype=np.int64)))
+            stack_hi = np.concatenate((stack_hi, np.empty(stack_hi.shape[0], dtype=np.int64)))
+        stack_lo[top] = lo
+        stack_hi[top] = lo + n1
+        top += 1
+        stack_lo[top] = lo + n1
+        stack_hi[top] = lo + n1 + n2
+        top += 1
+    return perm
+
+
+def nested_dissection_order(system: ElasticSystem, leaf: int = 64) -> np.ndarray:
+    """Fill-reducing DOF order (shape (2 n_free,)) by geometric nested dissection.
+
+    Uses the joint positions (x wrapped into ``[0, period_x)``); the two DOFs of a joint
+    stay together.  Computed in O(n log n); used as the user ordering of PARDISO
+    (measured faster than its internal METIS call on lattice matrices).
+    """
+    fw = system.framework
+    xy = fw.positions[system.free_joints].copy()
+    if fw.period_x is not None:
+        xy[:, 0] = np.mod(xy[:, 0], fw.period_x)
+    order = _nested_dissection_kernel(xy, system.K.indptr.astype(np.int64),
+                                      system.K.indices.astype(np.int64), leaf)
+    return np.column_stack([2 * order, 2 * order + 1]).ravel()
+
+
+def _locate_mkl_rt() -> None:
+    """Point pypardiso at MKL's runtime once per process.
+
+    ``PyPardisoSolver()`` otherwise searches the whole of ``sys.prefix`` with
+    a recursive glob on *every* construction (measured: 0.25-3 s each); we do
+    that search once, in pypardiso's own order, and pass the result through
+    its documented ``PYPARDISO_MKL_RT`` variable.
+    """
+    import glob
+    import os
+    import site
+    import sys
+    from ctypes.util import find_library
+
+    if os.environ.get("PYPARDISO_MKL_RT") or _MKL_RT_SEARCHED:
+        return
+    _MKL_RT_SEARCHED.append(True)
+    # pip's mkl wheel puts it straight into <prefix>/lib: look there first (cheap), then
+    # where pypardiso would (find_library runs ldconfig/gcc: slow, but once).
+    quick = sorted(glob.glob(f"{sys.prefix}/lib/libmkl_rt.so*"), key=len)
+    path = quick[0] if quick else (find_library("mkl_rt") or find_library("mkl_rt.1"))
+    if path is None:
+        hits = (glob.glob(f"{sys.prefix}/[Ll]ib*/**/*mkl_rt*", recursive=True)
+                or glob.glob(f"{site.USER_BASE}/[Ll]ib*/**/*mkl_rt*", recursive=True))
+        path = sorted(hits, key=len)[0] if hits else None
+    if path is not None:
+        os.environ["PYPARDISO_MKL_RT"] = path
+
+
+_MKL_RT_SEARCHED: list = []
+
+
+class _PardisoFactor(_Factor):
+    backend = "pardiso"
+
+    def __init__(self, K: sp.csr_matrix, order: np.ndarray | None = None) -> None:
+        super().__init__()
+        self._A = sp.triu(K, format="csr")
+        self._A.sort_indices()
+        if not np.diff(self._A.indptr).all():
+            raise FloppyNetworkError("stiffness matrix has an empty row: a DOF no bond reaches")
+        self._order = order
+        try:
+            self._ps = self._factor(2)                      # real SPD: Cholesky
+        except _PardisoError:
+            # Not numerically positive definite (a zero mode, or conditioning beyond float64):
+            # symmetric indefinite LDL^T with pivot perturbation, which reports perturbed pivots.
+            self.notes.append("Cholesky failed (K not numerically positive definite); used LDL^T")
+            self._ps = self._factor(-2)
+            self.perturbed_pivots = int(self._ps.iparm[13])
+        self.factor_nnz = int(self._ps.iparm[17])
+
+    def _factor(self, mtype: int):
+        _locate_mkl_rt()
+        import pypardiso
+        from pypardiso.pardiso_wrapper import PyPardisoError
+
+        ps = pypardiso.PyPardisoSolver(mtype=mtype)
+        # iparm (0-based as in MKL's C interface): [0]=1 use these values, [1]=2 METIS,
+        # [4]=1 user ordering, [9]=8 pivot perturbation 1e-8, [17]=-1 report nnz(L),
+        # [20]=1 Bunch-Kaufman pivoting (indefinite case).
+        ps.iparm[0] = 1
+        ps.iparm[1] = 2
+        ps.iparm[9] = 8
+        ps.iparm[17] = -1
+        ps.iparm[20] = 1
+        if self._order is not None:
+            ps.perm = (self._order + 1).astype(np.int32)   # pypardiso passes 1-based indices
+            ps.iparm[4] = 1
+        ps._check_A(self._A)
+        ps.set_phase(12)
+        try:
+            ps._call_pardiso(self._A, np.zeros((self._A.shape[0], 1)))
+        except PyPardisoError as exc:
+            ps.free_memory(everything=True)
+            raise _PardisoError(str(exc)) from None
+        return ps
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        # phase 33 straight away: pypardiso's public solve() re-hashes K on every call
+        self._ps.set_phase(33)
+        x = self._ps._call_pardiso(self._A, np.asfortranarray(b.reshape(-1, 1)))
+        return np.asarray(x).reshape(b.shape)
+
+    def free(self) -> None:
+        self._ps.free_memory(everything=True)
+
+
+class _PardisoError(Exception):
+    pass
+
+
+class _CholespyFactor(_Factor):
+    backend = "cholespy"
+
+    def __init__(self, K: sp.csr_matrix) -> None:
+        super().__init__()
+        import cholespy
+
+        try:
+            self._cs = cholespy.CholeskySolverD(
+                K.shape[0], K.indptr.astype(np.int32), K.indices.astype(np.int32),
+                np.ascontiguousarray(K.data), cholespy.MatrixType.CSR)
+        except ValueError as exc:
+            raise _NotPositiveDefinite(str(exc)) from None
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        x = np.zeros_like(b)
+        self._cs.solve(np.ascontiguousarray(b), x)
+        return x
+
+
+class _SuperLUFactor(_Factor):
+    backend = "superlu"
+
+    def __init__(self, K: sp.csr_matrix) -> None:
+        super().__init__()
+        from scipy.sparse.linalg import splu
+
+        try:
+            # Symmetric mode: diagonal pivots and a minimum-degree ordering of K + K^T.
+            self._lu = splu(K.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                            options={"SymmetricMode": True})
+        except RuntimeError as exc:
+            raise FloppyNetworkError(
+                f"stiffness matrix is exactly singular (SuperLU: {exc}): the network is floppy "
+                "or too close to the isostatic limit for float64") from None
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        return self._lu.solve(b)
+
+
+class _NotPositiveDefinite(Exception):
+    pass
+
+
+#: Below this many DOFs CHOLMOD (cholespy) beats PARDISO, whose start-up costs ~0.5 s
+#: (measured: 80 k DOF 0.58 s vs 0.79 s; 2 M DOF 48 s vs 14 s).
+_SMALL_DIRECT = 200_000
+
+
+def _factorize(K: sp.csr_matrix, backend: str, order: np.ndarray | None = None) -> _Factor:
+    if backend == "auto":
+        have = available_direct_backends()
+        prefer = (("cholespy", "pardiso") if K.shape[0] <= _SMALL_DIRECT
+                  else ("pardiso", "cholespy"))
+        backend = next((b for b in prefer if b in have), "superlu")
+    if backend == "pardiso":
+        if not _have("pypardiso"):
+            raise ValueError("direct backend 'pardiso' needs the optional package pypardiso "
+                             "(pip install pypardiso); available: "
+                             f"{', '.join(available_direct_backends())}")
+        return _PardisoFactor(K, order)
+    if backend == "cholespy":
+        if not _have("cholespy"):
+            raise ValueError("direct backend 'cholespy' needs the optional package cholespy "
+                             "(pip install cholespy); available: "
+                             f"{', '.join(available_direct_backends())}")
+        try:
+            return _CholespyFactor(K)
+        except _NotPositiveDefinite:
+            f = _SuperLUFactor(K)
+            f.notes.append("CHOLMOD: K not numerically positive definite; fell back to SuperLU")
+            return f
+    if backend == "superlu":
+        return _SuperLUFactor(K)
+    raise ValueError(f"backend must be one of {', '.join(_BACKENDS)}, got {backend!r}")
+
+
+def estimated_factor_bytes(n_dof: int) -> float:
+    """Rough memory of a nested-dissection Cholesky factor of a lattice ``K`` (bytes).
+
+    ``nnz(L) ~ 4 n log2 n`` (measured with PARDISO at 2 M DOF: 2.7 n log2 n with METIS,
+    3.8 n log2 n with the geometric ordering), 12 bytes per stored entry.
+    """
+    n = max(n_dof, 2)
+    return 12.0 * 4.0 * n * math.log2(n)
+
+
+def _available_memory() -> float:
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024.0
+    except OSError:  # pragma: no cover - not Linux
+        pass
+    return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")) / 2
+
+
+# --------------------------------------------------------------------------------------
+# iterative solvers
+# --------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class _IterResult:
+    x: np.ndarray
+    iterations: int
+    converged: bool
+    energy_error: float
+    note: str
+
+
+@numba.njit(cache=True, fastmath=False)
+def _dot(a, b):  # pragma: no cover - compiled
+    # A plain loop: BLAS ddot's thread pool spins badly on a loaded 2-core machine
+    # (measured 4 ms for a 20 k-vector dot product vs 0.01 ms here).
+    s = 0.0
+    for i in range(a.shape[0]):
+        s += a[i] * b[i]
+    return s
+
+
+def _norm(a) -> float:
+    return math.sqrt(_dot(a, a))
+
+
+def _cg(K, b, rtol, maxiter, time_limit, M=None) -> _IterResult:
+    """(Preconditioned) conjugate gradients with a true-residual stopping test.
+
+    Also returns the Hestenes–Stiefel estimate of the relative energy-norm error,
+    ``||u* - u||_K^2 ~ sum_j alpha_j (r_j, z_j)`` over the last ``_HS_DELAY`` steps.
+    """
+    t0 = time.perf_counter()
+    n = len(b)
+    bnorm = _norm(b)
+    x = np.zeros(n)
+    r = b.copy()
+    z = r if M is None else M(r)
+    p = z.copy()
+    rz = _dot(r, z)
+    terms: list[float] = []
+    converged = False
+    note = ""
+    it = 0
+    while it < maxiter:
+        Kp = K @ p
+        pKp = _dot(p, Kp)
+        if not pKp > 0:
+            note = "CG breakdown (p^T K p <= 0: K not numerically positive definite)"
+            break
+        alpha = rz / pKp
+        x += alpha * p
+        r -= alpha * Kp
+        terms.append(alpha * rz)
+        it += 1
+        if _norm(r) <= rtol * bnorm:
+            r = b - K @ x                                  # the recursion drifts: check truly
+            if _norm(r) <= rtol * bnorm:
+                converged = True
+                break
+        if time_limit is not None and time.perf_counter() - t0 > time_limit:
+            note = f"stopped at the time limit {time_limit:g} s"
+            break
+        z = r if M is None else M(r)
+        rz_new = _dot(r, z)
+        p *= rz_new / rz
+        p += z
+        rz = rz_new
+    if not converged and not note:
+        note = f"not converged in {maxiter} iterations"
+    energy = _dot(x, b)
+    if len(terms) >= 2 * _HS_DELAY and energy > 0:
+        energy_error = math.sqrt(max(sum(terms[-_HS_DELAY:]), 0.0) / energy)
+    else:
+        energy_error = float("nan")
+    return _IterResult(x, it, converged, energy_error, note)
+
+
+def _amg_preconditioner(K: sp.csr_matrix, near_null: np.ndarray):
+    """One smoothed-aggregation V-cycle as ``M(r)``.
+
+    The cycle is walked here rather than through ``MultilevelSolver.aspreconditioner``,
+    whose per-call residual norms go through BLAS (slow under a loaded thread pool).
+    """
+    import pyamg
+
+    ml = pyamg.smoothed_aggregation_solver(K.tobsr(blocksize=(2, 2)), B=near_null,
+                                           symmetry="symmetric", strength="symmetric",
+                                           max_coarse=500, coarse_solver="splu")
+    levels = ml.levels
+    last = len(levels) - 1
+
+    def cycle(b: np.ndarray, lvl: int = 0) -> np.ndarray:
+        level = levels[lvl]
+        if lvl == last:
+            return np.asarray(ml.coarse_solver(level.A, b)).reshape(b.shape)
+        x = np.zeros_like(b)
+        level.presmoother(level.A, x, b)
+        x += level.P @ cycle(level.R @ (b - level.A @ x), lvl + 1)
+        level.postsmoother(level.A, x, b)
+        return x
+
+    return cycle
+
+
+# --------------------------------------------------------------------------------------
+# the one entry point
+# --------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class ElasticSolution:
+    """Result of :func:`solve_elastic`.
+
+    Attributes
+    ----------
+    displacements : ndarray, shape (n, 2)
+        Displacement of every joint (the prescribed one on fixed joints), units of the
+        bond length per unit perturbation.
+    residual : float
+        ``||K u - b|| / ||b||`` over the free DOFs (0 when ``b = 0``).
+    forward_error : float
+        Estimated relative error of ``u``: the size of one step of iterative refinement
+        (``direct``), the Hestenes–Stiefel energy-norm estimate (``cg``/``pcg``), ``nan``
+        where none is available.
+    iterations : int
+        Krylov iterations (0 for ``direct``; refinement steps are not counted).
+    converged : bool
+        The solver reached ``rtol`` (always True for a completed factorisation).
+    method : str
+        What ran, e.g. ``"direct:pardiso"``, ``"pcg"``, ``"cg"``, ``"lsmr"``.
+    seconds : float
+        Wall time of the whole call (assembly included).
+    trusted : bool
+        Finite, ``residual <= rtol`` and
+        ``forward_error * FORWARD_ERROR_SAFETY <= FORWARD_ERROR_TOL``.
+    reason : str
+        Why ``trusted`` is what it is (and notes such as a Cholesky fallback).
+    zero_modes : ndarray, shape (k, n, 2) or None
+        Orthonormal rigid-body zero modes of an unpinned framework (the solution is
+        orthogonal to them); None when fixed joints pin the framework.
+    n_dof : int
+        Number of free DOFs.
+    """
+
+    displacements: np.ndarray
+    residual: float
+    forward_error: float
+    iterations: int
+    converged: bool
+    method: str
+    seconds: float
+    trusted: bool
+    reason: str
+    zero_modes: np.ndarray | None
+    n_dof: int
+
+
+def _pin_dofs(framework: Framework, system: ElasticSystem) -> np.ndarray:
+    """DOFs to hold so that an unpinned framework loses its rigid-body zero modes."""
+    pos = framework.positions
+    j0 = 0
+    pins = [2 * j0, 2 * j0 + 1]
+    if framework.period_x is None and framework.n_joints > 1:
+        rel = pos - pos[j0]
+        j1 = int(np.argmax(np.hypot(rel[:, 0], rel[:, 1])))
+        # a rotation about j0 moves j1 along (-ry, rx): hold the larger of those components
+        pins.append(2 * j1 + 1 if abs(rel[j1, 0]) >= abs(rel[j1, 1]) else 2 * j1)
+    return np.asarray(pins)
+
+
+def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_length_change=None,
+                  method: Method = "auto", rtol: float = 1e-10, maxiter: int | None = None,
+                  time_limit: float | None = None, backend: DirectBackend = "auto",
+                  system: ElasticSystem | None = None) -> ElasticSolution:
+    """Linear elastic response of a framework to boundary motion and/or rest-length changes.
+
+    Minimises ``E = 1/2 sum_b k_b (δl_b - eps_b)^2`` over the free joints'
+    displacements (SPEC §4), i.e. solves ``K u = b``.
+
+    Parameters
+    ----------
+    framework : Framework
+        Any bar-joint framework (e.g. ``ContactNetwork.framework()``).
+    boundary_displacement : ndarray, shape (n, 2), optional
+        Prescribed displacement of the fixed joints (zero on free joints).
+    rest_length_change : ndarray, shape (m,), optional
+        Rest-length change ``eps_b`` of every bond.
+    method : {"auto", "direct", "pcg", "cg", "lsmr"}
+        See the module docstring.  ``auto`` = ``direct`` unless the estimated factor
+        exceeds half the available memory, then ``pcg``.
+    rtol : float
+        Target relative residual ``||K u - b|| / ||b||``, in (0, 1).
+    maxiter : int, optional
+        Iteration cap of the Krylov methods (default ``max(1000, 10 n_dof)``).
+    time_limit : float, optional
+        Wall-time cap (s) of the Krylov methods; stopping early gives ``converged=False``.
+    backend : {"auto", "pardiso", "cholespy", "superlu"}
+        Factorisation used by ``direct`` (``auto`` = first of
+        :func:`available_direct_backends`).
+    system : ElasticSystem, optional
+        A previously assembled system of the same framework (reuses ``K``).
+
+    Returns
+    -------
+    ElasticSolution
+
+    Raises
+    ------
+    FloppyNetworkError
+        Negative Maxwell count, a free joint with fewer than two bonds, or an
+        exactly singular stiffness matrix.
+    ValueError
+        Bad arguments (named, with the allowed range).
+
+    References
+    ----------
+    Moukarzel (1998) §4 ("linear elasticity ... by means of a conjugate gradient solver").
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> fw = Framework(np.array([[0., 0.], [1., 0.], [0.5, 1.]]),
+    ...                np.array([[2, 0], [2, 1]]), fixed=np.array([True, True, False]))
+    >>> sol = solve_elastic(fw, rest_length_change=np.array([1.0, 1.0]), method="direct")
+    >>> bool(sol.trusted), float(np.round(sol.displacements[2, 1], 6))
+    (True, 1.118034)
+    """
+    t0 = time.perf_counter()
+    if method not in _METHODS:
+        raise ValueError(f"method must be one of {', '.join(_METHODS)}, got {method!r}")
+    if backend not in _BACKENDS:
+        raise ValueError(f"backend must be one of {', '.join(_BACKENDS)}, got {backend!r}")
+    rtol = check_real("rtol", rtol, minimum=0.0, maximum=1.0, strict_minimum=True)
+    if maxiter is not None:
+        maxiter = check_int("maxiter", maxiter, minimum=1)
+    if time_limit is not None:
+        time_limit = check_real("time_limit", time_limit, minimum=0.0, strict_minimum=True)
+    if system is not None and system.framework is not framework:
+        raise ValueError("system was assembled for a different framework")
+    if system is None:
+        # validate the perturbation shapes before assembling anything
+        _bond_mismatch(framework, np.zeros((framework.n_bonds, 2)), boundary_displacement,
+                       rest_length_change)
+    _check_not_floppy(framework)
+    if system is None:
+        system = assemble(framework)
+    b = load_vector(framework, boundary_displacement, rest_length_change, system=system)
+    n = framework.n_joints
+    zero_modes = None
+    K = system.K
+    keep = None
+    if not framework.fixed.any():
+        zero_modes = rigid_body_modes(framework)
+        keep = np.ones(system.n_dof, dtype=bool)
+        keep[_pin_dofs(framework, system)] = False
+        K = K[keep][:, keep].tocsr()
+        b_solve = b[keep]
+    else:
+        b_solve = b
+    bnorm = _norm(b)
+    notes: list[str] = []
+    iterations, converged, fwd = 0, True, float("nan")
+    if method == "auto":
+        fits = estimated_factor_bytes(len(b_solve)) <= _DIRECT_MEMORY_SHARE * _available_memory()
+        method = "direct" if fits else "pcg"
+        if not fits:
+            notes.append("auto chose pcg: the direct factor would not fit in memory")
+    if maxiter is None:
+        maxiter = max(1000, 10 * len(b_solve))
+    used = method
+    if bnorm == 0.0:
+        x = np.zeros_like(b_solve)
+    elif method == "direct":
+        order = None
+        if keep is None and (backend == "pardiso" or (
+                backend == "auto" and len(b_solve) > _SMALL_DIRECT)):
+            order = nested_dissection_order(system)
+        factor = _factorize(K, backend, order)
+        used = f"direct:{factor.backend}"
+        notes += factor.notes
+        if factor.perturbed_pivots:
+            notes.append(f"{factor.perturbed_pivots} pivot(s) perturbed: K numerically singular")
+        x = factor.solve(b_solve)
+        r = b_solve - K @ x
+        dx = factor.solve(r)                       # one step of iterative refinement
+        xnorm = _norm(x)
+        fwd = _norm(dx) / xnorm if xnorm > 0 else float("nan")
+        x2 = x + dx
+        if _norm(b_solve - K @ x2) <= _norm(r):
+            x = x2
+        factor.free()
+    elif method in ("cg", "pcg"):
+        M = None
+        if method == "pcg":
+            nn = rigid_body_modes(framework, restrict_to_free=True)[:, ~framework.fixed]
+            B = nn.reshape(len(nn), -1).T
+            if keep is not None:
+                B = B[keep]
+            M = _amg_preconditioner(K, np.ascontiguousarray(B))
+        res = _cg(K, b_solve, rtol, maxiter, time_limit, M)
+        x, iterations, converged, fwd = res.x, res.iterations, res.converged, res.energy_error
+        if res.note:
+            notes.append(res.note)
+    else:  # lsmr on the weighted compatibility matrix, K never formed
+        from scipy.sparse.linalg import lsmr
+
+        A = compatibility_matrix(framework)
+        sk = np.sqrt(framework.stiffness)
+        Aw = sp.diags(sk) @ A
+        if keep is not None:
+            Aw = Aw[:, keep]
+        e = _bond_mismatch(framework, system.unit, boundary_displacement, rest_length_change)
+        out = lsmr(Aw, sk * e, atol=rtol * 1e-2, btol=rtol * 1e-2, maxiter=maxiter,
+                   conlim=1e300)
+        x, iterations = out[0], int(out[2])
+        converged = out[1] in (1, 2, 4, 5)
+        if not converged:
+            notes.append(f"LSMR stopped with istop={out[1]} after {iterations} iterations")
+    full = np.zeros(system.n_dof)
+    if keep is None:
+        full[:] = x
+    else:
+        full[keep] = x
+    u = np.zeros((n, 2)) if boundary_displacement is None else np.array(
+        boundary_displacement, dtype=np.float64)
+    u[system.free_joints] = full.reshape(-1, 2)
+    if zero_modes is not None:
+        coeff = np.einsum("kij,ij->k", zero_modes, u)
+        u = u - np.einsum("k,kij->ij", coeff, zero_modes)
+        full = u[system.free_joints].reshape(-1)
+    residual = _norm(system.K @ full - b) / bnorm if bnorm > 0 else 0.0
+    trusted, reason = _judge(u, residual, fwd, converged, rtol, notes)
+    return ElasticSolution(u, residual, fwd, iterations, bool(converged), used,
+                           time.perf_counter() - t0, trusted, reason, zero_modes, system.n_dof)
+
+
+def _judge(u, residual, fwd, converged, rtol, notes) -> tuple[bool, str]:
+    tail = ("; " + "; ".join(notes)) if notes else ""
+    if not np.all(np.isfinite(u)):
+        return False, "non-finite displacements" + tail
+    if not converged:
+        return False, "solver did not converge" + tail
+    if not residual <= rtol:
+        return False, (f"relative residual {residual:.3g} > rtol {rtol:.3g} (float64 cannot "
+                       "resolve K: too close to the isostatic limit)" + tail)
+    if fwd == fwd and fwd * FORWARD_ERROR_SAFETY > FORWARD_ERROR_TOL:
+        return False, (f"estimated forward error {fwd:.3g} (x{FORWARD_ERROR_SAFETY:g} safety) > "
+                       f"{FORWARD_ERROR_TOL:g}: K is too ill-conditioned for float64 (near the "
+                       "isostatic limit)" + tail)
+    return True, "ok" + tail
+
+
+# --------------------------------------------------------------------------------------
+# the lattice model
+# --------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class LatticeResponse:
+    """Displacement response of a lattice contact network (:func:`lattice_response`).
+
+    Attributes
+    ----------
+    dx, dy : ndarray, shape (H, W)
+        Displacements ``δx``, ``δy`` of every site (boundary rows included).
+    residual : float
+        Relative residual of the elastic solve (0 for the exact engine).
+    iterations : int
+    method : str
+        ``"exact"`` or the elastic method that ran (``"direct:pardiso"``, ``"pcg"``...).
+    seconds : float
+    trusted : bool
+        For elastic solves at ``O_v = 0``: also requires agreement with the exact
+        engine to ``EXACT_AGREEMENT_TOL`` (the paper's cross-check).
+    reason : str
+    exact_difference : float
+        ``max |u_elastic - u_exact| / max |u_exact|`` when that check ran, else ``nan``.
+    """
+
+    dx: np.ndarray
+    dy: np.ndarray
+    residual: float
+    iterations: int
+    method: str
+    seconds: float
+    trusted: bool
+    reason: str = "ok"
+    exact_difference: float = float("nan")
+
+
+def perturbation_arrays(network, perturbation) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """``(boundary_displacement (n, 2) or None, rest_length_change (m,) or None)`` of a
+    :class:`~isostat.perturbation.BoundaryShift` / :class:`~isostat.perturbation.BondStretch`.
+
+    Raises ``ValueError`` if a stretched bond is absent from the network.
+    """
+    from isostat.perturbation import BondStretch, BoundaryShift
+
+    W, H = network.width, network.height
+    perturbation.validate(W, H)
+    if isinstance(perturbation, BoundaryShift):
+        ub = np.zeros((W * H, 2))
+        ub[perturbation.row * W + perturbation.i0, 1] = perturbation.amount
+        return ub, None
+    if isinstance(perturbation, BondStretch):
+        bonds = network.bond_arrays()
+        site = perturbation.r * W + perturbation.i
+        hit = np.flatnonzero((bonds.upper == site) & (bonds.kind == perturbation.kind))
+        if len(hit) == 0:
+            raise ValueError(f"bond {perturbation.kind_name} below site ({perturbation.i}, "
+                             f"{perturbation.r}) is not in this network")
+        eps = np.zeros(bonds.n_bonds)
+        eps[hit[0]] = perturbation.eps
+        return None, eps
+    raise ValueError(f"perturbation must be a BoundaryShift or BondStretch, got {perturbation!r}")
+
+
+def lattice_response(network, perturbation=None, *,
+                     method: Method | Literal["exact", "elastic"] = "auto",
+                     rtol: float = 1e-10, check_exact: bool = True, **solver_options
+                     ) -> LatticeResponse:
+    """Displacement response of a contact network to a perturbation (SPEC §4).
+
+    Parameters
+    ----------
+    network : ContactNetwork
+    perturbation : BoundaryShift or BondStretch, optional
+        Default: the paper's, boundary site ``(W // 2, 1)`` moved by ``(0, 1)``.
+    method : {"auto", "exact", "elastic", "direct", "pcg", "cg", "lsmr"}
+        ``exact`` = bottom-up propagation (:func:`isostat.isostatic.displacements`,
+        isostatic networks only); ``elastic`` = the best elastic method available
+        (the ``auto`` choice of :func:`solve_elastic`: direct, or pcg when the factor
+        would not fit), even for isostatic networks; ``auto`` = ``exact`` when the
+        network is isostatic, else ``elastic``.
+    rtol : float
+        Relative residual target of the elastic solve.
+    check_exact : bool
+        At ``O_v = 0`` with an elastic method, compare with the exact engine and mark
+        the answer untrusted beyond ``EXACT_AGREEMENT_TOL`` (default True).
+    **solver_options
+        Passed to :func:`solve_elastic` (``maxiter``, ``time_limit``, ``backend``).
+
+    Returns
+    -------
+    LatticeResponse
+
+    Examples
+    --------
+    >>> from isostat.network import generate_network
+    >>> net = generate_network(8, 8, seed=2)
+    >>> a = lattice_response(net, method="exact")
+    >>> b = lattice_response(net, method="direct")
+    >>> bool(b.trusted), bool(np.allclose(a.dy, b.dy, atol=1e-8))
+    (True, True)
+    """
+    from isostat.perturbation import default_perturbation
+
+    t0 = time.perf_counter()
+    if method not in ("exact", "elastic") and method not in _METHODS:
+        raise ValueError(f"method must be 'exact', 'elastic' or one of {', '.join(_METHODS)}, "
+                         f"got {method!r}")
+    rtol = check_real("rtol", rtol, minimum=0.0, maximum=1.0, strict_minimum=True)
+    if perturbation is None:
+        perturbation = default_perturbation(network.width)
+    ub, eps = perturbation_arrays(network, perturbation)
+    H, W = network.height, network.width
+    exact = None
+    if network.is_isostatic and (method in ("exact", "auto") or check_exact):
+        from isostat.isostatic import displacements
+
+        exact = displacements(network, perturbation)
+    if method == "exact" or (method == "auto" and network.is_isostatic):
+        if exact is None:  # method == "exact" on an overconstrained network
+            from isostat.isostatic import displacements
+
+            exact = displacements(network, perturbation)  # raises a clear ValueError
+        ok = bool(np.all(np.isfinite(exact.dx)) and np.all(np.isfinite(exact.dy)))
+        return LatticeResponse(exact.dx, exact.dy, 0.0, 0, "exact", time.perf_counter() - t0,
+                               ok, "ok" if ok else "non-finite displacements (overflow)")
+    sol = solve_elastic(network.framework(), boundary_displacement=ub, rest_length_change=eps,
+                        method="auto" if method == "elastic" else method, rtol=rtol,
+                        **solver_options)
+    dx = sol.displacements[:, 0].reshape(H, W)
+    dy = sol.displacements[:, 1].reshape(H, W)
+    trusted, reason, diff = sol.trusted, sol.reason, float("nan")
+    if exact is not None:
+        scale = max(float(np.max(np.abs(exact.dx))), float(np.max(np.abs(exact.dy))))
+        err = max(float(np.max(np.abs(dx - exact.dx))), float(np.max(np.abs(dy - exact.dy))))
+        diff = err / scale if scale > 0 else err
+        if not diff <= EXACT_AGREEMENT_TOL:
+            trusted = False
+            reason = (f"disagrees with the exact engine by {diff:.3g} (relative, max norm) > "
+                      f"{EXACT_AGREEMENT_TOL:g}; " + reason)
+    return LatticeResponse(dx, dy, sol.residual, sol.iterations, sol.method,
+                           time.perf_counter() - t0, trusted, reason, diff)
+
+
+# --------------------------------------------------------------------------------------
+# stress response (paper §3)
+# --------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class StressResponse:
+    """Change of every bond force and joint position when one bond is stretched.
+
+    Attributes
+    ----------
+    bond : int
+        Index of the stretched bond.
+    eps : float
+        Its rest-length change.
+    force_change : ndarray, shape (m,)
+        ``δf_b = k_b (eps_b - δl_b)``, compression positive (SPEC §3).
+    displacements : ndarray, shape (n, 2)
+    solution : ElasticSolution
+    """
+
+    bond: int
+    eps: float
+    force_change: np.ndarray
+    displacements: np.ndarray
+    solution: ElasticSolution
+
+
+def stress_response(framework: Framework, bond: int, eps: float = 1.0, *,
+                    method: Method = "direct", rtol: float = 1e-10, **solver_options
+                    ) -> StressResponse:
+    """Stretch bond ``bond`` by ``eps`` and return the change of every bond force.
+
+    On an isostatic network (``O_v = 0``) every bond, the stretched one included,
+    reaches its new rest length: **no** force changes (stresses are uncorrelated).
+    With overconstraints the self-stress of the overconstrained region spreads the
+    change over long distances while the displacements decay fast.
+
+    References
+    ----------
+    Moukarzel (1998), §3 ("On isostatic systems, stresses are uncorrelated").
+    """
+    bond = check_int("bond", bond, minimum=0, maximum=framework.n_bonds - 1)
+    eps = check_real("eps", eps)
+    e = np.zeros(framework.n_bonds)
+    e[bond] = eps
+    sol = solve_elastic(framework, rest_length_change=e, method=method, rtol=rtol,
+                        **solver_options)
+    df = bond_force_changes(framework, sol.displacements, e)
+    return StressResponse(bond, eps, df, sol.displacements, sol)
+
+
+@dataclass(frozen=True)
+class DecayProfile:
+    """Radially binned decay of a response with the distance from the stretched bond.
+
+    Attributes
+    ----------
+    edges : ndarray, shape (nbins + 1,)
+        Bin edges in distance (bond lengths) from the stretched bond's midpoint.
+    distance : ndarray, shape (nbins,)
+        Mean distance in each bin.
+    force_change : ndarray, shape (nbins,)
+        Mean ``|δf|`` of the bonds whose midpoints fall in the bin (the stretched
+        bond itself excluded).
+    displacement : ndarray, shape (nbins,)
+        Mean ``|δ|`` of the joints in the bin.
+    bond_counts, joint_counts : ndarray, shape (nbins,), int64
+    """
+
+    edges: np.ndarray
+    distance: np.ndarray
+    force_change: np.ndarray
+    displacement: np.ndarray
+    bond_counts: np.ndarray
+    joint_counts: np.ndarray
+
+
+def decay_profile(framework: Framework, response: StressResponse, *, bin_width: float = 1.0,
+                  max_distance: float | None = None) -> DecayProfile:
+    """Mean ``|δf|`` and ``|δ|`` versus distance from the stretched bond (minimum image in x)."""
+    bin_width = check_real("bin_width", bin_width, minimum=0.0, strict_minimum=True)
+    pos = framework.positions
+    vec = framework.bond_vectors()
+    mid_all = pos[framework.bonds[:, 0]] + 0.5 * vec
+    centre = mid_all[response.bond]
+
+    def dist(p):
+        d = p - centre
+        if framework.period_x is not None:
+            d[:, 0] -= framework.period_x * np.round(d[:, 0] / framework.period_x)
+        return np.hypot(d[:, 0], d[:, 1])
+
+    rb = dist(mid_all.copy())
+    rj = dist(pos.copy())
+    top = float(max(rb.max(), rj.max())) if max_distance is None else float(max_distance)
+    edges = np.arange(0.0, top + bin_width, bin_width)
+    nb = len(edges) - 1
+    others = np.ones(framework.n_bonds, dtype=bool)
+    others[response.bond] = False
+    ib = np.clip(np.digitize(rb[others], edges) - 1, 0, nb - 1)
+    ij = np.clip(np.digitize(rj, edges) - 1, 0, nb - 1)
+    inb = rb[others] < edges[-1]
+    inj = rj < edges[-1]
+    bc = np.bincount(ib[inb], minlength=nb)
+    jc = np.bincount(ij[inj], minlength=nb)
+    fsum = np.bincount(ib[inb], weights=np.abs(response.force_change[others])[inb], minlength=nb)
+    usum = np.bincount(ij[inj], weights=np.hypot(*response.displacements.T)[inj], minlength=nb)
+    dsum = np.bincount(ib[inb], weights=rb[others][inb], minlength=nb)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return DecayProfile(edges, dsum / bc, fsum / bc, usum / jc, bc, jc)
