@@ -123,7 +123,7 @@ def main() -> None:
         print(f"throughput {t['size']}x{t['size']}: "
               + ", ".join(f"{k.split('_')[5]} thread(s) {t[k]:.1f} Msites/s/core"
                           for k in t if k.startswith("msites"))
-              + f"; speed-up vs NumPy reference: "
+              + "; speed-up vs NumPy reference: "
               + ", ".join(f"{t[k]:.1f}x" for k in t if k.startswith("speedup"))
               + f"; identical across thread counts: {t['identical_across_thread_counts']}")
     if args.huge or args.huge_only:

@@ -244,6 +244,30 @@ def _site_displacement(c, xd, yd, xll, yll, xlr, ylr, eps_d, eps_ll, eps_lr):
 
 
 @njit(cache=True, inline="always")
+def _lower_columns(i, p, W):
+    """Columns of the LL and LR lower neighbours of column ``i`` in a row of parity ``p``."""
+    ill = i + p - 1
+    if ill < 0:
+        ill += W
+    ilr = i + p
+    if ilr >= W:
+        ilr -= W
+    return ill, ilr
+
+
+@njit(cache=True, inline="always")
+def _stretch(mode, r, i, apex_row, apex_i, bond_kind, eps):
+    """Rest-length changes (eps_D, eps_LL, eps_LR) of the bonds below site (i, r)."""
+    if mode == MODE_BOND_STRETCH and r == apex_row and i == apex_i:
+        if bond_kind == 0:
+            return eps, 0.0, 0.0
+        if bond_kind == 1:
+            return 0.0, eps, 0.0
+        return 0.0, 0.0, eps
+    return 0.0, 0.0, 0.0
+
+
+@njit(cache=True, inline="always")
 def _cone_delta(i, r, W, apex_i, apex_row):
     """Twice the lateral offset from the apex in units of sqrt(3)/2·2, minimum image.
 
@@ -272,22 +296,8 @@ def displace_full(config, W, H, mode, apex_i, apex_row, amount, bond_kind, eps, 
     for r in range(2, H):
         p = r & 1
         for i in prange(W):
-            ill = i + p - 1
-            if ill < 0:
-                ill += W
-            ilr = i + p
-            if ilr >= W:
-                ilr -= W
-            e_d = 0.0
-            e_ll = 0.0
-            e_lr = 0.0
-            if mode == MODE_BOND_STRETCH and r == apex_row and i == apex_i:
-                if bond_kind == 0:
-                    e_d = eps
-                elif bond_kind == 1:
-                    e_ll = eps
-                else:
-                    e_lr = eps
+            ill, ilr = _lower_columns(i, p, W)
+            e_d, e_ll, e_lr = _stretch(mode, r, i, apex_row, apex_i, bond_kind, eps)
             x, y = _site_displacement(config[r, i], X[r - 2, i], Y[r - 2, i],
                                       X[r - 1, ill], Y[r - 1, ill], X[r - 1, ilr], Y[r - 1, ilr],
                                       e_d, e_ll, e_lr)
@@ -323,22 +333,8 @@ def _displace_chunk(c, r, W, n_visit, start, p, mode, apex_i, apex_row, h, check
         i = start + k
         if i >= W:
             i -= W
-        ill = i + p - 1
-        if ill < 0:
-            ill += W
-        ilr = i + p
-        if ilr >= W:
-            ilr -= W
-        e_d = 0.0
-        e_ll = 0.0
-        e_lr = 0.0
-        if mode == MODE_BOND_STRETCH and r == apex_row and i == apex_i:
-            if bond_kind == 0:
-                e_d = eps_scaled
-            elif bond_kind == 1:
-                e_ll = eps_scaled
-            else:
-                e_lr = eps_scaled
+        ill, ilr = _lower_columns(i, p, W)
+        e_d, e_ll, e_lr = _stretch(mode, r, i, apex_row, apex_i, bond_kind, eps_scaled)
         x, y = _site_displacement(_packed_config(packed, r, i), s2 * x2[i], s2 * y2[i],
                                   s1 * x1[ill], s1 * y1[ill], s1 * x1[ilr],
                                   s1 * y1[ilr], e_d, e_ll, e_lr)

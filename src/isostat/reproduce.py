@@ -181,7 +181,7 @@ def write_report(out: Path, reports: list[FigureReport], preset: str) -> None:
     from isostat.io import provenance
 
     prov = provenance()
-    md = [f"# isostat — reproduction of Moukarzel (1998)", "",
+    md = ["# isostat — reproduction of Moukarzel (1998)", "",
           f"Preset `{preset}`; isostat {prov['isostat_version']} (git {prov['git_revision']}), "
           f"{prov['time_utc']}, {prov['cpus']} CPUs.", "",
           "Each figure: the picture, a table *paper's claim | our measurement | agreement*, "

@@ -13,3 +13,14 @@ def pyplot():
                          "axes.labelsize": 11, "legend.fontsize": 9, "axes.grid": True,
                          "grid.alpha": 0.3})
     return plt
+
+
+def save_figure(fig, workdir):
+    """Lay out, write ``workdir/figure.png`` and close ``fig``; returns the path."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    out = workdir / "figure.png"
+    fig.savefig(out, bbox_inches="tight")
+    plt.close(fig)
+    return out

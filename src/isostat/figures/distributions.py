@@ -53,7 +53,7 @@ def _analyse(a, m):
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figures._style import pyplot
+    from isostat.figures._style import pyplot, save_figure
     from isostat.reproduce import load_data
 
     a, m = load_data(workdir)
@@ -93,11 +93,7 @@ def plot(workdir: Path) -> Path:
     lines = bx.get_legend_handles_labels()
     lines2 = bx2.get_legend_handles_labels()
     bx.legend(lines[0] + lines2[0], lines[1] + lines2[1], loc="upper left", fontsize=8)
-    fig.tight_layout()
-    out = workdir / "figure.png"
-    fig.savefig(out, bbox_inches="tight")
-    plt.close(fig)
-    return out
+    return save_figure(fig, workdir)
 
 
 def report(workdir: Path):

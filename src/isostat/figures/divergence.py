@@ -52,7 +52,7 @@ def _summaries(arrays, heights):
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figures._style import pyplot
+    from isostat.figures._style import pyplot, save_figure
     from isostat.observables import growth_rate
     from isostat.reproduce import load_data
 
@@ -80,11 +80,7 @@ def plot(workdir: Path) -> Path:
     ax.set_ylabel(r"$\log_{10} D_y$")
     ax.set_title(r"$O_v = 0$: $\log D_y \propto H$")
     ax.legend(loc="upper left")
-    out = workdir / "figure.png"
-    fig.tight_layout()
-    fig.savefig(out, bbox_inches="tight")
-    plt.close(fig)
-    return out
+    return save_figure(fig, workdir)
 
 
 def report(workdir: Path):

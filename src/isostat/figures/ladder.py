@@ -73,7 +73,7 @@ def _exponent(fits, key):
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figures._style import pyplot
+    from isostat.figures._style import pyplot, save_figure
     from isostat.reproduce import load_data
 
     a, m = load_data(workdir)
@@ -118,11 +118,7 @@ def plot(workdir: Path) -> Path:
     cx.set_ylabel(r"$D = \sum_i |\delta_i|^2$  ($\Delta l = 1$)")
     cx.set_title(r"(c) $D$ grows linearly with $L$ at $O_v=0$")
     cx.legend()
-    fig.tight_layout()
-    out = workdir / "figure.png"
-    fig.savefig(out, bbox_inches="tight")
-    plt.close(fig)
-    return out
+    return save_figure(fig, workdir)
 
 
 def report(workdir: Path):

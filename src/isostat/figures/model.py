@@ -51,7 +51,7 @@ def compute(params: dict, workdir: Path, log=print) -> None:
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figures._style import pyplot
+    from isostat.figures._style import pyplot, save_figure
     from isostat.isostatic import DisplacementField
     from isostat.lattice import Lattice
     from isostat.network import ContactNetwork
@@ -70,11 +70,7 @@ def plot(workdir: Path) -> Path:
     draw_network(net, ax=axes[0], title="(a) configurations S, L, R; line width ∝ force")
     draw_network(net, field=field, ax=axes[1], cone_apex=(meta["i0"], 1),
                  title="(b) displacements of a unit boundary shift; 120° cone")
-    fig.tight_layout()
-    out = workdir / "figure.png"
-    fig.savefig(out, bbox_inches="tight")
-    plt.close(fig)
-    return out
+    return save_figure(fig, workdir)
 
 
 def report(workdir: Path):

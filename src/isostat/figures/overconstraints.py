@@ -53,7 +53,7 @@ def _analyse(a, m, tag):
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figures._style import pyplot
+    from isostat.figures._style import pyplot, save_figure
     from isostat.reproduce import load_data
 
     a, m = load_data(workdir)
@@ -70,11 +70,7 @@ def plot(workdir: Path) -> Path:
         ax.set_title(f"{label}, H = W = {m['size']}")
         ax.legend(fontsize=8)
     axes[0].set_ylabel(r"$\log_{10} P_h(\delta y)$")
-    fig.tight_layout()
-    out = workdir / "figure.png"
-    fig.savefig(out, bbox_inches="tight")
-    plt.close(fig)
-    return out
+    return save_figure(fig, workdir)
 
 
 def report(workdir: Path):

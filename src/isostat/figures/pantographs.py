@@ -208,7 +208,7 @@ def _draw(ax, a, m, prefix: str, *, blocked: bool, arrow_scale: float = 0.4):
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figures._style import pyplot
+    from isostat.figures._style import pyplot, save_figure
     from isostat.reproduce import load_data
 
     a, m = load_data(workdir)
@@ -293,11 +293,7 @@ def plot(workdir: Path) -> Path:
     gx.set_title(f"(g) finite density of factor-2 pantographs\n(most common mechanism: "
                  f"{typ} sites; {m['density_samples']} networks per L)", fontsize=9)
     gx.legend(fontsize=7, loc="lower right")
-    fig.tight_layout()
-    out = workdir / "figure.png"
-    fig.savefig(out, bbox_inches="tight")
-    plt.close(fig)
-    return out
+    return save_figure(fig, workdir)
 
 
 # --------------------------------------------------------------------------- report

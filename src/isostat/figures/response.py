@@ -199,7 +199,7 @@ def _instability(a, h):
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figures._style import pyplot
+    from isostat.figures._style import pyplot, save_figure
     from isostat.reproduce import load_data
 
     a, m = load_data(workdir)
@@ -354,11 +354,7 @@ def plot(workdir: Path) -> Path:
     fx.legend(l1[0] + l2[0], l1[1] + l2[1], fontsize=7, loc="upper center")
     fx.set_ylim(0, max(2.6, float(np.nanmax(beta + np.nan_to_num(bse))) + 0.3))
 
-    fig.tight_layout()
-    out = workdir / "figure.png"
-    fig.savefig(out, bbox_inches="tight")
-    plt.close(fig)
-    return out
+    return save_figure(fig, workdir)
 
 
 # --------------------------------------------------------------------------- report

@@ -66,7 +66,7 @@ def compute(params: dict, workdir: Path, log=print) -> None:
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figures._style import pyplot
+    from isostat.figures._style import pyplot, save_figure
     from isostat.percolation import BackboneData
     from isostat.plot_rigidity import plot_backbone
     from isostat.reproduce import load_data
@@ -93,11 +93,7 @@ def plot(workdir: Path) -> Path:
     bx.set_ylabel("probability of a spanning rigid cluster")
     bx.set_title(f"(b) spanning probability ({m['boundary']} boundaries)")
     bx.legend(fontsize=8)
-    fig.tight_layout()
-    out = workdir / "figure.png"
-    fig.savefig(out, bbox_inches="tight")
-    plt.close(fig)
-    return out
+    return save_figure(fig, workdir)
 
 
 def report(workdir: Path):

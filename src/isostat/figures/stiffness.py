@@ -281,7 +281,7 @@ def plot(workdir: Path) -> Path:
     from matplotlib.lines import Line2D
     from matplotlib.patches import Circle
 
-    from isostat.figures._style import pyplot
+    from isostat.figures._style import pyplot, save_figure
     from isostat.reproduce import load_data
 
     a, m = load_data(workdir)
@@ -465,11 +465,7 @@ def plot(workdir: Path) -> Path:
         p.set_title(f"({'g' if tag == 'soft' else 'h'}) seed 0 at k = {k:.0e} w/d: "
                     f"{cnt} excess contacts{extra}", fontsize=10)
         p.grid(False)
-    fig.tight_layout()
-    out = workdir / "figure.png"
-    fig.savefig(out, bbox_inches="tight")
-    plt.close(fig)
-    return out
+    return save_figure(fig, workdir)
 
 
 def report(workdir: Path):

@@ -65,7 +65,7 @@ def _summary(a, H, ov):
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figures._style import pyplot
+    from isostat.figures._style import pyplot, save_figure
     from isostat.reproduce import load_data
 
     a, m = load_data(workdir)
@@ -95,11 +95,7 @@ def plot(workdir: Path) -> Path:
     bx.set_ylabel(r"$\log_{10}\langle D_y\rangle$")
     bx.set_title(r"(b) saturation for $O_v>0$, divergence at $O_v=0$")
     bx.legend()
-    fig.tight_layout()
-    out = workdir / "figure.png"
-    fig.savefig(out, bbox_inches="tight")
-    plt.close(fig)
-    return out
+    return save_figure(fig, workdir)
 
 
 def report(workdir: Path):
