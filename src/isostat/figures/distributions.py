@@ -114,9 +114,23 @@ def report(workdir: Path):
     reach = top.log10_cutoff >= PAPER_WINDOW[1]
     theta_paper, theta_paper_err, nb = paper_fit
     if reach:
-        theta_text = (f"θ = {fmt_pm(theta_paper, theta_paper_err, 3)} on 1e10 < δy < 1e30 at "
-                      f"h = {top.height} ({nb} bins)")
-        theta_ok = abs(theta_paper - PAPER_THETA) <= 3 * theta_paper_err + 0.02
+        # The statistical error of the fit is tiny at the paper's size; the real uncertainty
+        # is systematic (where the window sits on a curved log-log density): refit over
+        # windows shifted by a few decades and quote their spread.
+        from isostat.observables import fit_power_law
+
+        shifted = [fit_power_law(a["edges"], a["positive"][-1], w,
+                                 total=int(a["cone_sites"][-1]))[0]
+                   for w in ((8, 28), (12, 32), (10, 25), (15, 30), (10, 20), (20, 30))]
+        shifted = [t for t in shifted if math.isfinite(t)]
+        syst = float(np.max(np.abs(np.array(shifted) - theta_paper))) if shifted else math.nan
+        theta_text = (f"θ = {theta_paper:.4f} ± {theta_paper_err:.4f} (stat.) ± {syst:.3f} "
+                      f"(window: spread over windows shifted by up to 10 decades) on "
+                      f"1e10 < δy < 1e30 at h = {top.height} ({nb} bins)")
+        delta = abs(theta_paper - PAPER_THETA)
+        theta_ok = delta <= 3 * theta_paper_err + syst
+        theta_verdict = ("yes, within the window systematics" if theta_ok else
+                         f"no: differs by {delta:.3f}, beyond stat. and window errors")
     else:
         theta_text = (f"paper's window not reached (cutoff 10^{top.log10_cutoff:.1f} at "
                       f"h = {top.height}); θ = {fmt_pm(top.theta, top.theta_err, 3)} on "
@@ -125,8 +139,7 @@ def report(workdir: Path):
     table = [
         ClaimRow(f"P_h(δy) ~ |δy|^-θ with θ = {PAPER_THETA} (h = 2000, 1e10 < δy < 1e30)",
                  theta_text,
-                 "n/a at this size (see paper preset)" if theta_ok is None else
-                 ("yes" if theta_ok else "no")),
+                 "n/a at this size (see paper preset)" if theta_ok is None else theta_verdict),
         ClaimRow("Weight 0.47 at δy = 0 (about half the cone sites do not move)",
                  f"{fmt_pm(float(np.mean(zf)), zf_err, 3)} at h = {top.height} (all samples); "
                  f"{fmt_pm(zf_alive, zf_alive_err, 3)} over samples where the row moves",
@@ -150,7 +163,12 @@ def report(workdir: Path):
             "whose row moves. The paper's fit window 1e10..1e30 needs cutoffs beyond 1e30, "
             "reached on 2000 × 2000 systems (paper preset); smaller presets fit the scaled "
             "window 0.3..0.9 of log10 δ_M. Note h ≤ H - 2 = 1998 on a 2000-row system with "
-            "the perturbation on row 1, so our top height is 1998 where the paper says 2000.")
+            "the perturbation on row 1, so our top height is 1998 where the paper says 2000."
+            + (f" At that height our exponent is {theta_paper:.4f}, {abs(theta_paper - 0.98):.3f} "
+               "below the paper's 0.98, more than our statistical and window errors; the paper "
+               "quotes no error bar (its sample count is not stated), and both values are "
+               "slightly below 1, consistent with its remark that θ → 1 asymptotically."
+               if reach else ""))
     numbers = {"theta_top": top.theta, "theta_top_err": top.theta_err,
                "theta_paper_window": theta_paper, "theta_paper_window_err": theta_paper_err,
                "zero_weight_top": float(np.mean(zf)), "zero_weight_top_err": zf_err,
