@@ -50,6 +50,26 @@ from numba import njit
 __all__ = ["pebble_game", "rigid_clusters", "seed_order", "fundamental_circuits", "build_adjacency"]
 
 
+@njit(cache=True, inline="always")
+def _move_pebble(w, root, pv, ps, cover, tgt):
+    """Bring the free pebble of ``w`` to ``root`` along the search path (pv, ps).
+
+    Reverses the path root -> ... -> w: each edge is handed to its head, which
+    frees a pebble one step closer to the root.
+    """
+    f = 0 if tgt[w, 0] < 0 else 1
+    c = w
+    while c != root:
+        p = pv[c]
+        sp = ps[c]
+        cover[c, f] = cover[p, sp]
+        tgt[c, f] = p
+        cover[p, sp] = -1
+        tgt[p, sp] = -1
+        f = sp
+        c = p
+
+
 @njit(cache=True, fastmath=False)
 def _has_free(tgt, v):
     return tgt[v, 0] < 0 or tgt[v, 1] < 0
@@ -113,17 +133,7 @@ def _find_pebble(root, excl, cover, tgt, mark, stamp, queue, pv, ps):
             if tgt[w, 0] < 0 or tgt[w, 1] < 0:
                 # Reverse the path root -> ... -> w: each edge is handed to its
                 # head, which frees a pebble one step closer to the root.
-                f = 0 if tgt[w, 0] < 0 else 1
-                c = w
-                while c != root:
-                    p = pv[c]
-                    sp = ps[c]
-                    cover[c, f] = cover[p, sp]
-                    tgt[c, f] = p
-                    cover[p, sp] = -1
-                    tgt[p, sp] = -1
-                    f = sp
-                    c = p
+                _move_pebble(w, root, pv, ps, cover, tgt)
                 return -1
             queue[tail] = w
             tail += 1
@@ -360,17 +370,7 @@ def rigid_clusters(n, ea, eb, cover, order):
                         # Bring the pebble to w: later tests that start near w
                         # find it at once.  Rigid/floppy marks stay true: they
                         # are properties of the graph, not of the pebble state.
-                        f = 0 if tgt[hit, 0] < 0 else 1
-                        y = hit
-                        while y != w:
-                            x = pv[y]
-                            sx = ps[y]
-                            cover[y, f] = cover[x, sx]
-                            tgt[y, f] = x
-                            cover[x, sx] = -1
-                            tgt[x, sx] = -1
-                            f = sx
-                            y = x
+                        _move_pebble(hit, w, pv, ps, cover, tgt)
                 else:
                     for q in range(tail):
                         y = queue[q]

@@ -168,17 +168,18 @@ def _run_block(task, seed: int, start: int, stop: int, threads: int | None = Non
         numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
     from isostat.observables import sample_seed
 
-    rows = [task.sample(sample_seed(seed, k)) for k in range(start, stop)]
-    state: dict[str, Any] = {"index": np.arange(start, stop, dtype=np.int64)}
+    # Each sample is a one-sample state; the block is their exact merge.
+    return _merge(task, [_sample_state(task, k, task.sample(sample_seed(seed, k)))
+                         for k in range(start, stop)])
+
+
+def _sample_state(task, index: int, row: dict) -> dict:
+    state: dict[str, Any] = {"index": np.array([index], dtype=np.int64)}
     for key in task.per_sample:
-        state[key] = np.array([r[key] for r in rows])
+        state[key] = np.array([row[key]])
     for key in task.summed:
-        total = np.array(rows[0][key], copy=True)
-        for r in rows[1:]:
-            total = total + r[key]
-        state[key] = total
-    solvers = sorted({str(r.get("solver", "")) for r in rows} - {""})
-    state["solvers"] = np.array(",".join(solvers))
+        state[key] = np.asarray(row[key])
+    state["solvers"] = np.array(str(row.get("solver", "")))
     return state
 
 
