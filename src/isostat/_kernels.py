@@ -18,6 +18,28 @@ Conventions (SPEC §3–4)
 * Configurations: 0 = S {LL, LR}, 1 = L {D, LL}, 2 = R {D, LR}; boundary rows
   hold :data:`CONFIG_BOUNDARY` = 3.  Streaming kernels pack four 2-bit codes
   per byte.
+
+Parallel strategy
+-----------------
+Every kernel a user reaches by default is **serial**: it never starts or wakes
+a thread pool.  Parallelism comes from running *samples* side by side (the
+process pool of :mod:`isostat.ensemble`, one numba thread per worker), which
+scales without synchronisation.  A row-parallel launch per row (``prange``
+over fixed :data:`CHUNK`-site chunks) costs a fork/join per row; at the
+widths of the paper (W <= a few thousand) that costs more than it saves, and
+with OpenMP or TBB worker threads spin-waiting between rows it stalls badly
+whenever another process holds a core (measured: 2000 x 2000 streaming, 2
+threads with one core busy, 3.5 s against 0.32 s serial).  The streaming
+kernels therefore come in two compiled variants from one source,
+``generate_packed`` / ``displace_stream`` (serial) and ``*_parallel``
+(row-parallel), and :func:`isostat.isostatic.stream_realisation` picks the
+parallel one only for rows of at least
+:data:`isostat.isostatic.PARALLEL_MIN_WIDTH` sites when numba is allowed more
+than one thread (``benchmarks/bench_isostatic.py --wide`` measures where it
+pays).  Both variants cut rows into the same chunks and combine the chunk
+partial sums in chunk order, so they return bit-identical results.  The
+full-storage kernels (``generate_full``, ``displace_full``) are serial only:
+they serve networks small enough to hold as (H, W) arrays.
 """
 
 from __future__ import annotations
@@ -113,7 +135,7 @@ def _rule(g, fy, h, p_sym):
     return left + 2 * right, fl * b + fr * a, fs * a - fl * 2.0 * g, fs * b + fr * 2.0 * g
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def generate_full(W, H, key_config, key_ov, key_weight, p_sym, ov, weight, weight_disorder,
                   config_in, config_out, overconstrained_out, forces_out, weights_out):
     """Top-down generation (or stress solve for given configurations), full storage.
@@ -136,7 +158,7 @@ def generate_full(W, H, key_config, key_ov, key_weight, p_sym, ov, weight, weigh
         else:
             fLL1 = zeros
             fLR1 = zeros
-        for i in prange(W):
+        for i in range(W):
             s = r * W + i
             w = weights_out[r, i] if given else _site_weight(key_weight, s, weight, weight_disorder)
             g, fy = _incoming(i, r, W, fD2, fLL1, fLR1, w)
@@ -182,47 +204,49 @@ def _generate_chunk(c, r, W, key_config, key_weight, p_sym, weight, weight_disor
         packed_out[r, b] = byte
 
 
-@njit(cache=True, parallel=True)
-def generate_packed(W, H, key_config, key_weight, p_sym, weight, weight_disorder, packed_out,
-                    serial):
-    """Top-down generation keeping three rows of forces; configurations packed 2 bits/site.
+def _make_generate_packed(parallel):
+    """Compile :func:`generate_packed` serial (no thread launch) or row-parallel (``prange``)."""
+    loop = prange if parallel else range
 
-    ``packed_out`` has shape (H, ceil(W/4)), uint8.  Memory is O(W) besides it.
-    Rows are cut into chunks of :data:`CHUNK` sites processed in parallel
-    unless ``serial`` (one thread, or rows too narrow to pay for a parallel
-    launch per row).  Returns the total vertical reaction on the boundary rows
-    (= total weight).
-    """
-    ring = np.zeros((3, 3, W))          # [row % 3, kind, i]
-    nchunks = (W + CHUNK - 1) // CHUNK
-    reaction = 0.0
-    for r in range(H - 1, 1, -1):
-        cur = ring[r % 3]
-        up1 = ring[(r + 1) % 3]
-        up2 = ring[(r + 2) % 3]
-        if r == H - 1:
-            up1[:, :] = 0.0
-            up2[:, :] = 0.0
-        elif r == H - 2:
-            up2[:, :] = 0.0
-        fD2 = up2[0]
-        fLL1 = up1[1]
-        fLR1 = up1[2]
-        if serial or nchunks == 1:
-            for c in range(nchunks):
+    def generate_packed(W, H, key_config, key_weight, p_sym, weight, weight_disorder, packed_out):
+        """Top-down generation keeping three rows of forces; configurations packed 2 bits/site.
+
+        ``packed_out`` has shape (H, ceil(W/4)), uint8.  Memory is O(W) besides it.
+        Rows are cut into chunks of :data:`CHUNK` sites (processed in parallel by
+        the row-parallel variant).  Returns the total vertical reaction on the
+        boundary rows (= total weight).
+        """
+        ring = np.zeros((3, 3, W))          # [row % 3, kind, i]
+        nchunks = (W + CHUNK - 1) // CHUNK
+        reaction = 0.0
+        for r in range(H - 1, 1, -1):
+            cur = ring[r % 3]
+            up1 = ring[(r + 1) % 3]
+            up2 = ring[(r + 2) % 3]
+            if r == H - 1:
+                up1[:, :] = 0.0
+                up2[:, :] = 0.0
+            elif r == H - 2:
+                up2[:, :] = 0.0
+            fD2 = up2[0]
+            fLL1 = up1[1]
+            fLR1 = up1[2]
+            for c in loop(nchunks):
                 _generate_chunk(c, r, W, key_config, key_weight, p_sym, weight, weight_disorder,
                                 fD2, fLL1, fLR1, cur, packed_out)
-        else:
-            for c in prange(nchunks):
-                _generate_chunk(c, r, W, key_config, key_weight, p_sym, weight, weight_disorder,
-                                fD2, fLL1, fLR1, cur, packed_out)
-        # Forces into the boundary: D of rows 2-3, LL/LR of row 2 (serial: deterministic order).
-        if r <= 3:
-            for i in range(W):
-                reaction += cur[0, i]
-                if r == 2:
-                    reaction += 0.5 * (cur[1, i] + cur[2, i])
-    return reaction
+            # Forces into the boundary: D of rows 2-3, LL/LR of row 2 (serial: deterministic order).
+            if r <= 3:
+                for i in range(W):
+                    reaction += cur[0, i]
+                    if r == 2:
+                        reaction += 0.5 * (cur[1, i] + cur[2, i])
+        return reaction
+
+    return njit(cache=True, parallel=parallel)(generate_packed)
+
+
+generate_packed = _make_generate_packed(False)
+generate_packed_parallel = _make_generate_packed(True)
 
 
 @njit(cache=True, inline="always")
@@ -282,7 +306,7 @@ def _cone_delta(i, r, W, apex_i, apex_row):
     return delta
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def displace_full(config, W, H, mode, apex_i, apex_row, amount, bond_kind, eps, X, Y):
     """Bottom-up exact displacements, plain float64, full (H, W) output arrays ``X``, ``Y``.
 
@@ -295,7 +319,7 @@ def displace_full(config, W, H, mode, apex_i, apex_row, amount, bond_kind, eps, 
         Y[apex_row, apex_i] = amount
     for r in range(2, H):
         p = r & 1
-        for i in prange(W):
+        for i in range(W):
             ill, ilr = _lower_columns(i, p, W)
             e_d, e_ll, e_lr = _stretch(mode, r, i, apex_row, apex_i, bond_kind, eps)
             x, y = _site_displacement(config[r, i], X[r - 2, i], Y[r - 2, i],
@@ -366,138 +390,139 @@ def _displace_chunk(c, r, W, n_visit, start, p, mode, apex_i, apex_row, h, check
 
 
 
-@njit(cache=True, parallel=True)
-def displace_stream(packed, W, H, mode, apex_i, apex_row, amount, bond_kind, eps,
-                    rescale_log2, hist_rows, hist_log10_min, bins_per_decade,
-                    row_log2_sum_y2, row_log2_sum_x2, row_log2_max_y, row_exponent, row_cone,
-                    row_zero, row_positive, hist_zero, hist_positive, hist_negative, last_rows,
-                    serial):
-    """Bottom-up exact displacements streaming three rows, with power-of-two row rescaling.
+def _make_displace_stream(parallel):
+    """Compile :func:`displace_stream` serial (no thread launch) or row-parallel."""
+    loop = prange if parallel else range
 
-    True values are ``stored · 2**row_exponent[r]``; a row whose largest
-    magnitude exceeds ``2**rescale_log2`` is divided by a power of two
-    (exact).  Only the influence cone is visited.  Per row ``r`` it writes
-    ``log2 Σ δy²`` and ``log2 Σ (√3 δx)²`` over free sites (``-inf`` when 0),
-    ``log2 max |δy|``, the exponent, the cone size, and the counts of cone
-    sites with ``δy == 0`` and ``δy > 0``.  For each row in ``hist_rows`` it
-    bins ``log10|δy|`` of cone sites (bin 0 = underflow, last = overflow).
-    ``last_rows`` (2, 2, W) receives the (X, Y) stored values of rows H-2, H-1.
-    ``serial`` as in :func:`generate_packed`.
-    """
-    ring_x = np.zeros((3, W))
-    ring_y = np.zeros((3, W))
-    exps = np.zeros(3, dtype=np.int64)
-    nb = hist_positive.shape[1]
-    inv_bin = float(bins_per_decade)
-    log10_2 = math.log10(2.0)
-    nchunks_max = (W + CHUNK - 1) // CHUNK
-    part_f = np.zeros((nchunks_max, 4))          # Σy², Σx², max|v|, max|y| per chunk
-    part_n = np.zeros((nchunks_max, 3), dtype=np.int64)   # cone, zero, positive
-    if mode == MODE_BOUNDARY_SHIFT:
-        ring_y[apex_row % 3, apex_i] = amount
-    hist_index = 0
-    for r in range(2, H):
-        cur = r % 3
-        a1 = (r - 1) % 3
-        a2 = (r - 2) % 3
-        e_new = max(exps[a1], exps[a2])
-        s1 = math.ldexp(1.0, int(exps[a1] - e_new))
-        s2 = math.ldexp(1.0, int(exps[a2] - e_new))
-        eps_scaled = math.ldexp(eps, int(-e_new)) if mode == MODE_BOND_STRETCH else 0.0
-        h = r - apex_row
-        p = r & 1
-        xc = ring_x[cur]
-        yc = ring_y[cur]
-        x1 = ring_x[a1]
-        y1 = ring_y[a1]
-        x2 = ring_x[a2]
-        y2 = ring_y[a2]
-        if h < 0:
-            n_visit = 0
-            start = 0
-        elif h >= W - 1:
-            n_visit = W
-            start = 0
-        else:
-            # Columns with |delta| <= h+1 form one contiguous (periodic) run.
-            n_visit = h + 2 if h + 2 < W else W
-            start = apex_i - (h + 2) // 2
-            if start < 0:
-                start += W
-        if n_visit < W:
-            xc[:] = 0.0
-            yc[:] = 0.0
-        check_cone = h < W
-        nchunks = (n_visit + CHUNK - 1) // CHUNK
-        if serial or nchunks == 1:
+    def displace_stream(packed, W, H, mode, apex_i, apex_row, amount, bond_kind, eps,
+                        rescale_log2, hist_rows, hist_log10_min, bins_per_decade,
+                        row_log2_sum_y2, row_log2_sum_x2, row_log2_max_y, row_exponent, row_cone,
+                        row_zero, row_positive, hist_zero, hist_positive, hist_negative, last_rows):
+        """Bottom-up exact displacements streaming three rows, with power-of-two row rescaling.
+
+        True values are ``stored · 2**row_exponent[r]``; a row whose largest
+        magnitude exceeds ``2**rescale_log2`` is divided by a power of two
+        (exact).  Only the influence cone is visited.  Per row ``r`` it writes
+        ``log2 Σ δy²`` and ``log2 Σ (√3 δx)²`` over free sites (``-inf`` when 0),
+        ``log2 max |δy|``, the exponent, the cone size, and the counts of cone
+        sites with ``δy == 0`` and ``δy > 0``.  For each row in ``hist_rows`` it
+        bins ``log10|δy|`` of cone sites (bin 0 = underflow, last = overflow).
+        ``last_rows`` (2, 2, W) receives the (X, Y) stored values of rows H-2, H-1.
+        """
+        ring_x = np.zeros((3, W))
+        ring_y = np.zeros((3, W))
+        exps = np.zeros(3, dtype=np.int64)
+        nb = hist_positive.shape[1]
+        inv_bin = float(bins_per_decade)
+        log10_2 = math.log10(2.0)
+        nchunks_max = (W + CHUNK - 1) // CHUNK
+        part_f = np.zeros((nchunks_max, 4))          # Σy², Σx², max|v|, max|y| per chunk
+        part_n = np.zeros((nchunks_max, 3), dtype=np.int64)   # cone, zero, positive
+        if mode == MODE_BOUNDARY_SHIFT:
+            ring_y[apex_row % 3, apex_i] = amount
+        hist_index = 0
+        for r in range(2, H):
+            cur = r % 3
+            a1 = (r - 1) % 3
+            a2 = (r - 2) % 3
+            e_new = max(exps[a1], exps[a2])
+            s1 = math.ldexp(1.0, int(exps[a1] - e_new))
+            s2 = math.ldexp(1.0, int(exps[a2] - e_new))
+            eps_scaled = math.ldexp(eps, int(-e_new)) if mode == MODE_BOND_STRETCH else 0.0
+            h = r - apex_row
+            p = r & 1
+            xc = ring_x[cur]
+            yc = ring_y[cur]
+            x1 = ring_x[a1]
+            y1 = ring_y[a1]
+            x2 = ring_x[a2]
+            y2 = ring_y[a2]
+            if h < 0:
+                n_visit = 0
+                start = 0
+            elif h >= W - 1:
+                n_visit = W
+                start = 0
+            else:
+                # Columns with |delta| <= h+1 form one contiguous (periodic) run.
+                n_visit = h + 2 if h + 2 < W else W
+                start = apex_i - (h + 2) // 2
+                if start < 0:
+                    start += W
+            if n_visit < W:
+                xc[:] = 0.0
+                yc[:] = 0.0
+            check_cone = h < W
+            nchunks = (n_visit + CHUNK - 1) // CHUNK
+            for c in loop(nchunks):
+                _displace_chunk(c, r, W, n_visit, start, p, mode, apex_i, apex_row, h,
+                                check_cone, bond_kind, eps_scaled, packed, s1, s2, x1, y1, x2,
+                                y2, xc, yc, part_f, part_n)
+            # Combine chunk partials in chunk order: deterministic for any thread count.
+            sy = 0.0
+            sx = 0.0
+            vmax = 0.0
+            ymax = 0.0
+            n_cone = 0
+            n_zero = 0
+            n_pos = 0
             for c in range(nchunks):
-                _displace_chunk(c, r, W, n_visit, start, p, mode, apex_i, apex_row, h,
-                                check_cone, bond_kind, eps_scaled, packed, s1, s2, x1, y1, x2,
-                                y2, xc, yc, part_f, part_n)
-        else:
-            for c in prange(nchunks):
-                _displace_chunk(c, r, W, n_visit, start, p, mode, apex_i, apex_row, h,
-                                check_cone, bond_kind, eps_scaled, packed, s1, s2, x1, y1, x2,
-                                y2, xc, yc, part_f, part_n)
-        # Combine chunk partials in chunk order: deterministic for any thread count.
-        sy = 0.0
-        sx = 0.0
-        vmax = 0.0
-        ymax = 0.0
-        n_cone = 0
-        n_zero = 0
-        n_pos = 0
-        for c in range(nchunks):
-            sy += part_f[c, 0]
-            sx += part_f[c, 1]
-            vmax = max(vmax, part_f[c, 2])
-            ymax = max(ymax, part_f[c, 3])
-            n_cone += part_n[c, 0]
-            n_zero += part_n[c, 1]
-            n_pos += part_n[c, 2]
-        e_row = e_new
-        if vmax > math.ldexp(1.0, rescale_log2):
-            _, k2 = math.frexp(vmax)
-            for k in prange(n_visit):
-                i = start + k
-                if i >= W:
-                    i -= W
-                xc[i] = math.ldexp(xc[i], -k2)
-                yc[i] = math.ldexp(yc[i], -k2)
-            e_row = e_new + k2
-            # Sums of squares were accumulated before rescaling: in the old scale e_new.
-        exps[cur] = e_row
-        row_exponent[r] = e_row
-        row_log2_sum_y2[r] = math.log2(sy) + 2 * e_new if sy > 0.0 else -np.inf
-        row_log2_sum_x2[r] = math.log2(sx) + 2 * e_new if sx > 0.0 else -np.inf
-        row_log2_max_y[r] = _log2_abs(ymax, e_new) if ymax > 0.0 else -np.inf
-        row_cone[r] = n_cone
-        row_zero[r] = n_zero
-        row_positive[r] = n_pos
-        if hist_index < hist_rows.shape[0] and hist_rows[hist_index] == r:
-            for k in range(n_visit):
-                i = start + k
-                if i >= W:
-                    i -= W
-                if check_cone and abs(_cone_delta(i, r, W, apex_i, apex_row)) > h:
-                    continue
-                y = yc[i]
-                if y == 0.0:
-                    hist_zero[hist_index] += 1
-                    continue
-                lg = _log2_abs(y, e_row) * log10_2
-                b = int(math.floor((lg - hist_log10_min) * inv_bin)) + 1
-                if b < 0:
-                    b = 0
-                if b > nb - 1:
-                    b = nb - 1
-                if y > 0.0:
-                    hist_positive[hist_index, b] += 1
-                else:
-                    hist_negative[hist_index, b] += 1
-            hist_index += 1
-        if r >= H - 2:
-            j = r - (H - 2)
-            for i in range(W):
-                last_rows[j, 0, i] = xc[i]
-                last_rows[j, 1, i] = yc[i]
+                sy += part_f[c, 0]
+                sx += part_f[c, 1]
+                vmax = max(vmax, part_f[c, 2])
+                ymax = max(ymax, part_f[c, 3])
+                n_cone += part_n[c, 0]
+                n_zero += part_n[c, 1]
+                n_pos += part_n[c, 2]
+            e_row = e_new
+            if vmax > math.ldexp(1.0, rescale_log2):
+                _, k2 = math.frexp(vmax)
+                for k in loop(n_visit):
+                    i = start + k
+                    if i >= W:
+                        i -= W
+                    xc[i] = math.ldexp(xc[i], -k2)
+                    yc[i] = math.ldexp(yc[i], -k2)
+                e_row = e_new + k2
+                # Sums of squares were accumulated before rescaling: in the old scale e_new.
+            exps[cur] = e_row
+            row_exponent[r] = e_row
+            row_log2_sum_y2[r] = math.log2(sy) + 2 * e_new if sy > 0.0 else -np.inf
+            row_log2_sum_x2[r] = math.log2(sx) + 2 * e_new if sx > 0.0 else -np.inf
+            row_log2_max_y[r] = _log2_abs(ymax, e_new) if ymax > 0.0 else -np.inf
+            row_cone[r] = n_cone
+            row_zero[r] = n_zero
+            row_positive[r] = n_pos
+            if hist_index < hist_rows.shape[0] and hist_rows[hist_index] == r:
+                for k in range(n_visit):
+                    i = start + k
+                    if i >= W:
+                        i -= W
+                    if check_cone and abs(_cone_delta(i, r, W, apex_i, apex_row)) > h:
+                        continue
+                    y = yc[i]
+                    if y == 0.0:
+                        hist_zero[hist_index] += 1
+                        continue
+                    lg = _log2_abs(y, e_row) * log10_2
+                    b = int(math.floor((lg - hist_log10_min) * inv_bin)) + 1
+                    if b < 0:
+                        b = 0
+                    if b > nb - 1:
+                        b = nb - 1
+                    if y > 0.0:
+                        hist_positive[hist_index, b] += 1
+                    else:
+                        hist_negative[hist_index, b] += 1
+                hist_index += 1
+            if r >= H - 2:
+                j = r - (H - 2)
+                for i in range(W):
+                    last_rows[j, 0, i] = xc[i]
+                    last_rows[j, 1, i] = yc[i]
+
+    return njit(cache=True, parallel=parallel)(displace_stream)
+
+
+displace_stream = _make_displace_stream(False)
+displace_stream_parallel = _make_displace_stream(True)

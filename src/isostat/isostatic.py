@@ -258,17 +258,22 @@ def _pow10(x: float) -> float:
     return math.inf if x > 308.2 else 10.0 ** x
 
 
-#: Rows narrower than this are processed by one thread: a parallel launch per row
-#: costs more than it saves.  Chunking (hence every result) is the same either way.
+#: Rows at least this wide use the row-parallel kernels when numba may use more
+#: than one thread (see "Parallel strategy" in :mod:`isostat._kernels`); narrower
+#: rows, and every run with one numba thread, use the serial kernels.  Chunking
+#: (hence every result) is the same either way.
 PARALLEL_MIN_WIDTH = 8192
 
 
-def _serial(width: int) -> bool:
-    import numba
-
+def _row_parallel(width: int) -> bool:
+    """Whether a realisation of this width should use the row-parallel kernels."""
     import isostat.isostatic as this   # read at call time, so tests can lower the threshold
 
-    return numba.get_num_threads() == 1 or width < this.PARALLEL_MIN_WIDTH
+    if width < this.PARALLEL_MIN_WIDTH:
+        return False          # decided without touching numba's thread pool
+    import numba
+
+    return numba.get_num_threads() > 1
 
 
 def _log10_sum(log2_terms: np.ndarray) -> float:
@@ -350,9 +355,10 @@ def stream_realisation(width: int, height: int, *, p_sym: float = 0.5, weight: f
     keys = [np.uint64(k) for k in network_keys(seed)]
     packed = np.empty((H, (W + 3) // 4), dtype=np.uint8)
     packed[:N_BOUNDARY_ROWS] = 0
-    serial = _serial(W)
-    reaction = _kernels.generate_packed(W, H, keys[0], keys[2], p_sym, weight, weight_disorder,
-                                        packed, serial)
+    parallel = _row_parallel(W)
+    generate = _kernels.generate_packed_parallel if parallel else _kernels.generate_packed
+    displace = _kernels.displace_stream_parallel if parallel else _kernels.displace_stream
+    reaction = generate(W, H, keys[0], keys[2], p_sym, weight, weight_disorder, packed)
     if mode == 1:
         c = (int(packed[ar, ai >> 2]) >> (2 * (ai & 3))) & 3
         from isostat.network import SUPPORTS
@@ -373,9 +379,8 @@ def stream_realisation(width: int, height: int, *, p_sym: float = 0.5, weight: f
     last = np.zeros((2, 2, W))
     for arr in (sy2, sx2, ymax):
         arr[:N_BOUNDARY_ROWS] = -np.inf
-    _kernels.displace_stream(packed, W, H, mode, ai, ar, amount, kind, eps, rescale_log2, rows,
-                             float(edges[0]), bins_per_decade, sy2, sx2, ymax, expo, cone, zero,
-                             pos, hz, hp, hn, last, serial)
+    displace(packed, W, H, mode, ai, ar, amount, kind, eps, rescale_log2, rows, float(edges[0]),
+             bins_per_decade, sy2, sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last)
     del packed
     seconds = time.perf_counter() - t0
     # D = Σ (δx² + δy²) with δx = X / sqrt(3): log2 of the x part gets - log2(3).
