@@ -1,8 +1,9 @@
 """isostat — isostatic granular contact networks and their anomalous susceptibility.
 
 Implements and extends C. F. Moukarzel, *Granular matter instability: a
-structural rigidity point of view* (1998).  See ``README.md`` for a tour and
-the notation table (paper symbol -> code name).
+structural rigidity point of view* (1998).  The model is fixed in
+``docs/model.md`` (cited in docstrings as "model §N", with the notation table:
+paper symbol -> code name); ``README.md`` has a tour.
 
 Submodules are imported lazily (``isostat.network`` is loaded on first use),
 so that ``import isostat`` and the command line start quickly.

@@ -5,7 +5,7 @@ wrap these kernels, validate their inputs and return result records.  The
 slow references they are tested against live in :mod:`isostat._reference`
 (plain NumPy) and :mod:`isostat.exact` (rational arithmetic).
 
-Conventions (SPEC §3–4)
+Conventions (model §3–4)
 -----------------------
 * Forces are handled as ``G = F_x / sqrt(3)`` and ``F_y``; displacements as
   ``X = sqrt(3) u_x`` and ``Y = u_y``.  In these variables every step only
@@ -116,7 +116,7 @@ def _support_forces(config, g, fy):
 
 @njit(cache=True, inline="always")
 def _rule(g, fy, h, p_sym):
-    """The generation rule and the support forces, branch free (SPEC §3 steps 1–3).
+    """The generation rule and the support forces, branch free (model §3 steps 1–3).
 
     S with probability ``p_sym``, else R if ``G > 0``, L if ``G < 0``, a fair coin
     (the hash's low bit) on a tie; then the forces of ``_support_forces``.  Written with
@@ -251,7 +251,7 @@ generate_packed_parallel = _make_generate_packed(True)
 
 @njit(cache=True, inline="always")
 def _site_displacement(c, xd, yd, xll, yll, xlr, ylr, eps_d, eps_ll, eps_lr):
-    """(X, Y) of a site from its two supports (SPEC §4): every support keeps d·(u_n - u_s) = eps.
+    """(X, Y) of a site from its two supports (model §4): every support keeps d·(u_n - u_s) = eps.
 
     ``c_b = d_b · u_n - eps_b`` with ``d_D·u = -Y``, ``d_LL·u = -(X + Y)/2``,
     ``d_LR·u = (X - Y)/2``; solving the 2×2 system of the chosen pair gives
@@ -296,7 +296,7 @@ def _cone_delta(i, r, W, apex_i, apex_row):
     """Twice the lateral offset from the apex in units of sqrt(3)/2·2, minimum image.
 
     Site (i, r) lies in the 120° cone of (apex_i, apex_row) iff
-    ``|delta| <= r - apex_row`` (SPEC §5), with delta an exact integer.
+    ``|delta| <= r - apex_row`` (model §5), with delta an exact integer.
     """
     delta = 2 * (i - apex_i) + ((r & 1) - (apex_row & 1))     # in (-2W, 2W)
     if delta >= W:

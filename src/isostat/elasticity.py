@@ -1,4 +1,4 @@
-"""Linear elasticity of bar-joint networks: sparse assembly and solvers that scale (SPEC §4).
+"""Linear elasticity of bar-joint networks: sparse assembly and solvers that scale (model §4).
 
 With overconstraints (``O_v > 0``) the displacement response of a contact
 network no longer follows from bottom-up propagation: one minimises the
@@ -10,7 +10,7 @@ linear elastic energy
 over the displacements ``u`` of the free joints, with the boundary held (or
 moved by a prescribed amount).  Here ``d_b`` is the unit vector from joint
 ``bonds[b, 0]`` to ``bonds[b, 1]`` (for the lattice: upper site -> lower
-neighbour, SPEC §4) and ``eps_b`` a rest-length change.  Writing
+neighbour, model §4) and ``eps_b`` a rest-length change.  Writing
 ``δl = A u + δl_fixed`` with the *compatibility* (rigidity) matrix ``A``
 (bonds × free DOFs), the minimiser solves
 
@@ -77,7 +77,7 @@ References
 ----------
 C. F. Moukarzel (1998), §4 (the conjugate-gradient solution and the
 cross-check against the exact solver at ``O_v = 0``); §3 (stresses are
-uncorrelated on isostatic networks); SPEC §4.
+uncorrelated on isostatic networks); model §4.
 """
 
 from __future__ import annotations
@@ -429,7 +429,7 @@ def bond_elongations(framework: Framework, displacements: np.ndarray) -> np.ndar
 
 def bond_force_changes(framework: Framework, displacements: np.ndarray,
                        rest_length_change=None) -> np.ndarray:
-    """Change of every bond force, **compression positive** (SPEC §3), shape (m,).
+    """Change of every bond force, **compression positive** (model §3), shape (m,).
 
     ``δf_b = k_b (eps_b - δl_b)``: a bond prevented from reaching its new rest
     length pushes its ends apart.
@@ -466,7 +466,7 @@ def maxwell_count(framework: Framework) -> int:
 
     ``m' - 2 n_free`` for a framework pinned to its fixed joints (``m'`` = bonds with a
     free end), ``m - (2 n - 3)`` for a free body (``2 n - 2`` when periodic in x).
-    A negative count means at least that many floppy modes (SPEC §7).
+    A negative count means at least that many floppy modes (model §7).
     """
     fw = framework
     n_free = int((~fw.fixed).sum())
@@ -1012,7 +1012,7 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
     """Linear elastic response of a framework to boundary motion and/or rest-length changes.
 
     Minimises ``E = 1/2 sum_b k_b (δl_b - eps_b)^2`` over the free joints'
-    displacements (SPEC §4), i.e. solves ``K u = b``.
+    displacements (model §4), i.e. solves ``K u = b``.
 
     Parameters
     ----------
@@ -1255,7 +1255,7 @@ def lattice_response(network, perturbation=None, *,
                      method: Method | Literal["exact", "elastic"] = "auto",
                      rtol: float = 1e-10, check_exact: bool = True, **solver_options
                      ) -> LatticeResponse:
-    """Displacement response of a contact network to a perturbation (SPEC §4).
+    """Displacement response of a contact network to a perturbation (model §4).
 
     Parameters
     ----------
@@ -1346,7 +1346,7 @@ class StressResponse:
     eps : float
         Its rest-length change.
     force_change : ndarray, shape (m,)
-        ``δf_b = k_b (eps_b - δl_b)``, compression positive (SPEC §3).
+        ``δf_b = k_b (eps_b - δl_b)``, compression positive (model §3).
     displacements : ndarray, shape (n, 2)
     solution : ElasticSolution
     """

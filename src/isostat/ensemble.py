@@ -12,10 +12,23 @@ Design
   histograms are integer counts, so merging in any order, on any number of
   workers, after any number of interruptions, gives bit-identical results.
   (No per-sample *fields* — displacement arrays — are ever kept.)
-* Executors: ``"serial"``, ``"processes"`` (a local process pool, the
-  default, one worker per core) and ``"dask"`` (a ``distributed`` cluster:
-  an existing scheduler address, or a ``LocalCluster``).  Dask is an optional
+* Executors: ``"auto"`` (the default: this process or a local process pool,
+  whichever the work estimate favours), ``"serial"`` (this process),
+  ``"processes"`` (always the local pool, one worker per core) and ``"dask"``
+  (a ``distributed`` cluster: an existing scheduler address, or a
+  ``LocalCluster``).  Dask is an optional
   extra (``pip install isostat[dask]``).
+* Parallelism is **across samples**: every worker runs the serial kernels
+  (one numba thread; see "Parallel strategy" in :mod:`isostat._kernels`).
+  A pool is only worth its start-up (:data:`POOL_START_SECONDS`: spawning
+  interpreters that import NumPy, numba and isostat) when the work is larger:
+  ``"auto"`` estimates the work first — from the task's
+  ``estimated_sample_seconds()`` where it has one, otherwise by timing the
+  first block here — and runs small work in this process.  A
+  :class:`WorkerPool` is started on first use and can be shared by many
+  ensembles (``with WorkerPool(): ...`` makes it the default of every
+  :func:`run_ensemble` inside), so a command with many points starts at
+  most one pool.
 * Checkpoint/resume: with ``resume_dir`` every finished block is written
   atomically to ``resume_dir/blocks/``; re-running the same command skips
   them.  A manifest guards against resuming with different parameters.
@@ -49,10 +62,10 @@ from isostat._validate import check_int
 
 __all__ = [
     "SusceptibilityTask", "DistributionTask", "EnsembleResult", "run_ensemble",
-    "default_block_size", "Executor",
+    "default_block_size", "Executor", "WorkerPool", "POOL_START_SECONDS",
 ]
 
-Executor = Literal["serial", "processes", "dask"]
+Executor = Literal["auto", "serial", "processes", "dask"]
 MANIFEST = "manifest.json"
 
 
@@ -62,7 +75,7 @@ MANIFEST = "manifest.json"
 
 @dataclass(frozen=True)
 class SusceptibilityTask:
-    """``D_y``, ``D`` of the default boundary shift, per sample (SPEC §5).
+    """``D_y``, ``D`` of the default boundary shift, per sample (model §5).
 
     Per-sample fields: ``log10_Dy``, ``log10_D``, ``residual``, ``trusted``.
     """
@@ -80,6 +93,10 @@ class SusceptibilityTask:
     def params(self) -> dict:
         return {"width": self.width, "height": self.height, "ov": self.ov, "p_sym": self.p_sym,
                 "solver": self.solver}
+
+    def estimated_sample_seconds(self) -> float:
+        """Rough wall time of one sample on one core (decides pool versus in-process)."""
+        return _estimated_lattice_seconds(self.width, self.height, self.ov, self.solver)
 
     def sample(self, seed) -> dict:
         from isostat.observables import susceptibility_sample
@@ -126,6 +143,10 @@ class DistributionTask:
         top = self.hist_log10_max if self.hist_log10_max is not None else max(40.0, 0.03 * self.height)
         return histogram_edges(self.hist_log10_min, top, self.bins_per_decade)
 
+    def estimated_sample_seconds(self) -> float:
+        """Rough wall time of one sample on one core (decides pool versus in-process)."""
+        return _estimated_lattice_seconds(self.width, self.height, self.ov, self.solver)
+
     def sample(self, seed) -> dict:
         if self.ov > 0 or self.solver not in ("auto", "exact"):
             return self._sample_elastic(seed)
@@ -154,6 +175,20 @@ class DistributionTask:
         return {**h, "log10_Dy": math.log10(dy2) if dy2 > 0 else -math.inf,
                 "zero_fraction": h["zero"] / h["cone_sites"], "trusted": bool(resp.trusted),
                 "solver": resp.method}
+
+
+def _estimated_lattice_seconds(width: int, height: int, ov: float, solver: str) -> float:
+    """Seconds per realisation of a W x H lattice network on one core (order of magnitude).
+
+    Exact streaming engine: about 5e7 sites/s (generation + propagation);
+    sparse elastic solve: about 1e-5 s per site, growing like N**0.3 (direct
+    factorisation fill-in).  Only used to choose in-process versus a pool, so a
+    factor of two either way changes nothing that matters.
+    """
+    sites = float(width) * float(height)
+    if ov == 0 and solver in ("auto", "exact"):
+        return 2e-8 * sites + 1e-4
+    return 1e-5 * sites * (max(sites, 1e4) / 1e4) ** 0.3 + 1e-3
 
 
 # ---------------------------------------------------------------------------
@@ -299,10 +334,11 @@ def _open_resume_dir(resume_dir, manifest: dict) -> Path:
     return root
 
 
-def run_ensemble(task, samples: int, seed: int = 0, *, executor: Executor = "processes",
+def run_ensemble(task, samples: int, seed: int = 0, *, executor: Executor = "auto",
                  workers: int | None = None, scheduler: str | None = None,
                  resume_dir: str | os.PathLike | None = None, block_size: int | None = None,
-                 progress: bool = False, dask_retries: int = 3) -> EnsembleResult:
+                 progress: bool = False, dask_retries: int = 3,
+                 pool: WorkerPool | None = None) -> EnsembleResult:
     """Run ``samples`` realisations of ``task`` and merge them exactly.
 
     Parameters
@@ -312,9 +348,10 @@ def run_ensemble(task, samples: int, seed: int = 0, *, executor: Executor = "pro
         Number of disorder realisations (>= 1).
     seed : int
         Master seed (>= 0).
-    executor : {"serial", "processes", "dask"}
-        ``"processes"`` uses ``workers`` local processes (default: all cores);
-        ``"dask"`` connects to ``scheduler`` (an address) or starts a
+    executor : {"auto", "serial", "processes", "dask"}
+        ``"auto"`` runs on ``workers`` local processes (default: all cores)
+        when the estimated work is worth starting a pool, in this process
+        otherwise; ``"processes"`` always uses the pool; ``"dask"`` connects to ``scheduler`` (an address) or starts a
         ``LocalCluster`` with ``workers`` single-threaded workers.
     resume_dir : path, optional
         Checkpoint directory: finished blocks are skipped on a re-run.
@@ -322,6 +359,10 @@ def run_ensemble(task, samples: int, seed: int = 0, *, executor: Executor = "pro
         Samples per block (default :func:`default_block_size`).
     progress : bool
         Progress bar (rate, ETA) on stderr.
+    pool : WorkerPool, optional
+        Local pool to use with ``"auto"`` and ``"processes"`` (default: the innermost
+        ``with WorkerPool()`` block, or a pool of this call's own, started
+        only if the work is worth it).
 
     Returns
     -------
@@ -330,8 +371,9 @@ def run_ensemble(task, samples: int, seed: int = 0, *, executor: Executor = "pro
     """
     samples = check_int("samples", samples, minimum=1)
     seed = check_int("seed", seed, minimum=0)
-    if executor not in ("serial", "processes", "dask"):
-        raise ValueError(f"executor must be 'serial', 'processes' or 'dask', got {executor!r}")
+    if executor not in ("auto", "serial", "processes", "dask"):
+        raise ValueError(f"executor must be 'auto', 'serial', 'processes' or 'dask', "
+                         f"got {executor!r}")
     if workers is not None:
         workers = check_int("workers", workers, minimum=1)
     block_size = default_block_size(samples) if block_size is None else check_int(
@@ -369,14 +411,28 @@ def run_ensemble(task, samples: int, seed: int = 0, *, executor: Executor = "pro
                 _save_block(root, state)
             bar.update(len(state["index"]))
 
-        if executor == "serial" or (executor == "processes" and (workers == 1 or
-                                                                 len(pending) <= 1)):
+        if executor == "dask":
+            _run_dask(task, seed, pending, workers, scheduler, finished, dask_retries)
+        elif executor == "serial" or workers == 1:
             for start, stop in pending:
                 finished(_run_block(task, seed, start, stop))
-        elif executor == "processes":
-            _run_processes(task, seed, pending, workers or os.cpu_count() or 1, finished)
         else:
-            _run_dask(task, seed, pending, workers, scheduler, finished, dask_retries)
+            active = pool if pool is not None else _ACTIVE_POOLS[-1] if _ACTIVE_POOLS else None
+            if active is not None and workers is not None and workers != active.workers:
+                active = None        # an explicit worker count other than the shared pool's
+            own = active is None
+            if own:
+                active = WorkerPool(workers)
+            try:
+                if executor == "auto":
+                    _run_adaptive(task, seed, pending, active, finished)
+                elif len(pending) == 1:
+                    finished(_run_block(task, seed, *pending[0]))
+                else:
+                    _run_on_pool(task, seed, pending, active, finished)
+            finally:
+                if own:
+                    active.close()
     seconds = time.perf_counter() - t0
     missing = [b for b in blocks if b[0] not in states]
     if missing:  # pragma: no cover - executors raise before this
@@ -394,24 +450,119 @@ def _worker_init() -> None:
     os.environ["NUMBA_NUM_THREADS"] = "1"
 
 
-def _run_processes(task, seed, pending, workers, finished) -> None:
-    import multiprocessing as mp
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+#: Wall time to start the local pool: spawn interpreters that import NumPy, numba
+#: and isostat and load the cached kernels (0.8-1.1 s measured on the 2-core
+#: development machine, more while it is busy).
+POOL_START_SECONDS = 1.5
+#: Per-run cost of shipping blocks to a started pool and collecting them.
+POOL_DISPATCH_SECONDS = 0.05
 
-    # "spawn": a clean interpreter per worker (numba's thread pool is not fork-safe).
-    ctx = mp.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
-                             initializer=_worker_init) as pool:
-        futures = {pool.submit(_run_block, task, seed, start, stop, 1) for start, stop in pending}
-        try:
-            while futures:
-                done, futures = wait(futures, return_when=FIRST_COMPLETED)
-                for fut in done:
-                    finished(fut.result())
-        except BaseException:
-            for fut in futures:
-                fut.cancel()
-            raise
+#: Pools made the default by ``with WorkerPool():`` (innermost last).
+_ACTIVE_POOLS: list = []
+
+
+class WorkerPool:
+    """A local process pool, started on first use and shared by many ensembles.
+
+    Workers are spawned interpreters (numba's thread pool is not fork-safe),
+    each running the serial kernels with one numba thread.  Used as a context
+    manager it becomes the default pool of every :func:`run_ensemble` inside,
+    so a command that computes many points (a figure, a sweep) starts at most
+    one pool; it is shut down on exit.
+
+    Parameters
+    ----------
+    workers : int, optional
+        Worker processes (default: all cores).
+
+    Examples
+    --------
+    >>> with WorkerPool(workers=2) as pool:      # doctest: +SKIP
+    ...     for H in (50, 100):
+    ...         run_ensemble(SusceptibilityTask(H, H), 64, seed=1)
+    """
+
+    def __init__(self, workers: int | None = None):
+        self.workers = (check_int("workers", workers, minimum=1) if workers is not None
+                        else os.cpu_count() or 1)
+        self._executor = None
+
+    @property
+    def started(self) -> bool:
+        return self._executor is not None
+
+    def executor(self):
+        """The ``concurrent.futures`` executor, started now if it is not yet."""
+        if self._executor is None:
+            import multiprocessing as mp
+            from concurrent.futures import ProcessPoolExecutor
+
+            self._executor = ProcessPoolExecutor(max_workers=self.workers,
+                                                 mp_context=mp.get_context("spawn"),
+                                                 initializer=_worker_init)
+        return self._executor
+
+    def close(self) -> None:
+        if self._executor is not None:
+            self._executor.shutdown(wait=True, cancel_futures=True)
+            self._executor = None
+
+    def __enter__(self) -> WorkerPool:
+        _ACTIVE_POOLS.append(self)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        _ACTIVE_POOLS.remove(self)
+        self.close()
+
+
+def _pool_pays(seconds_per_sample: float, samples_left: int, pool: WorkerPool) -> bool:
+    """Whether ``samples_left`` samples finish sooner on ``pool`` than in this process."""
+    if pool.workers <= 1 or samples_left <= 1:
+        return False
+    here = seconds_per_sample * samples_left
+    start = 0.0 if pool.started else POOL_START_SECONDS
+    return start + POOL_DISPATCH_SECONDS + here / min(pool.workers, samples_left) < here
+
+
+def _run_adaptive(task, seed, pending, pool: WorkerPool, finished) -> None:
+    """Run ``pending`` blocks here or on ``pool``, whichever the work estimate favours.
+
+    The estimate is the task's ``estimated_sample_seconds()`` if it has one;
+    otherwise the first block is run here and timed.  Where a block runs never
+    changes the result (the merge is exact).
+    """
+    pending = list(pending)
+    estimate = getattr(task, "estimated_sample_seconds", None)
+    if estimate is not None:
+        per_sample = float(estimate())
+    elif pending:
+        start, stop = pending.pop(0)
+        t0 = time.perf_counter()
+        finished(_run_block(task, seed, start, stop))
+        per_sample = (time.perf_counter() - t0) / (stop - start)
+    n_left = sum(stop - start for start, stop in pending)
+    if not pending or not _pool_pays(per_sample, n_left, pool):
+        for start, stop in pending:
+            finished(_run_block(task, seed, start, stop))
+        return
+    _run_on_pool(task, seed, pending, pool, finished)
+
+
+def _run_on_pool(task, seed, pending, pool: WorkerPool, finished) -> None:
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    executor = pool.executor()
+    futures = {executor.submit(_run_block, task, seed, start, stop, 1) for start, stop in pending}
+    try:
+        while futures:
+            done, futures = wait(futures, return_when=FIRST_COMPLETED)
+            for fut in done:
+                finished(fut.result())
+    except BaseException:
+        for fut in futures:
+            fut.cancel()
+        raise
 
 
 def _run_dask(task, seed, pending, workers, scheduler, finished, retries) -> None:

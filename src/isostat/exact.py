@@ -1,8 +1,8 @@
 """Exact rational arithmetic route of the isostatic engine (small systems only).
 
 An independent implementation, in Python integers and
-:class:`fractions.Fraction`, of the generation rule (SPEC §3) and the
-bottom-up displacement propagation (SPEC §4).  It proves the float64 kernels:
+:class:`fractions.Fraction`, of the generation rule (model §3) and the
+bottom-up displacement propagation (model §4).  It proves the float64 kernels:
 with unit weights every value is a dyadic rational, and the float results
 must equal these exactly.  Cost is O(N) Python operations with growing
 integers; use it for ``W × H`` up to a few thousand sites.
@@ -65,7 +65,7 @@ def generate_exact(width: int, height: int, keys: tuple[int, int, int], p_sym: f
     for r in range(H - 1, 1, -1):
         for i in range(W):
             s = r * W + i
-            # Total force on the site, in G = F_x / sqrt(3) and F_y (SPEC §3).
+            # Total force on the site, in G = F_x / sqrt(3) and F_y (model §3).
             g, fy = Fraction(0), -w
             if r + 2 < H:
                 fy -= forces[r + 2][i][0]

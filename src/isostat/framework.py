@@ -33,7 +33,7 @@ class Framework:
         Bars as pairs of joint indices ``(a, b)``, ``a != b``.
     fixed : ndarray, shape (n,), bool
         Joints pinned to the rigid boundary.  All fixed joints together are
-        treated as **one** rigid body (SPEC §7).
+        treated as **one** rigid body (model §7).
     period_x : float or None
         Lateral period; bar vectors use the minimum image in ``x``.
     stiffness : ndarray, shape (m,), float64

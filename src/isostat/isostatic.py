@@ -1,4 +1,4 @@
-"""Exact displacement response of isostatic networks (SPEC §4–5).
+"""Exact displacement response of isostatic networks (model §4–5).
 
 In an isostatic network (``O_v = 0``) every unperturbed bond keeps its length,
 so each free site's displacement follows from its two supports by a 2×2
@@ -17,7 +17,7 @@ solve, bottom-up, with no iteration and no round-off beyond float64's own
 References
 ----------
 C. F. Moukarzel (1998), §3.1 ("displacements are propagated upwards");
-SPEC §4–5.
+model §4–5.
 """
 
 from __future__ import annotations
@@ -66,7 +66,7 @@ class DisplacementField:
 
     @property
     def susceptibility_y(self) -> float:
-        """``D_y = Σ δy_i²`` over free sites (SPEC §5)."""
+        """``D_y = Σ δy_i²`` over free sites (model §5)."""
         return float(np.sum(self.dy[N_BOUNDARY_ROWS:] ** 2))
 
     @property
@@ -168,7 +168,7 @@ def histogram_edges(log10_min: float, log10_max: float, bins_per_decade: int) ->
 
 @dataclass(frozen=True)
 class HeightHistograms:
-    """Counts of δy over the influence-cone sites of chosen rows (SPEC §5, ``P_h(δy)``).
+    """Counts of δy over the influence-cone sites of chosen rows (model §5, ``P_h(δy)``).
 
     Attributes
     ----------

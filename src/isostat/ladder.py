@@ -1,4 +1,4 @@
-"""The one-dimensional toy model: a ladder with random diagonals (SPEC §6).
+"""The one-dimensional toy model: a ladder with random diagonals (model §6).
 
 Bottom rail fixed: sites ``(k, 0)``, ``k = 0 … L+1``.  Top rail free: sites
 ``(k, 1)``, ``k = 1 … L``, plus a fixed anchor ``(0, 1)``.  Bonds: horizontal
@@ -32,7 +32,7 @@ rare realisations with no diagonal in the first ``x`` cells, probability
 References
 ----------
 C. F. Moukarzel (1998), §3.1, Fig. "onedim" and the equation
-``∂²u/∂x² = κ² O_v u``; SPEC §6.
+``∂²u/∂x² = κ² O_v u``; model §6.
 """
 
 from __future__ import annotations
@@ -251,7 +251,7 @@ def _typical(logs: np.ndarray) -> np.ndarray:
 
 def ladder_ensemble(length: int, ov: float, samples: int, rng: np.random.Generator, *,
                     bootstrap: int = 200, max_rel_err: float = 0.2) -> LadderEnsemble:
-    """Disorder-averaged response of the ladder and its decay lengths (SPEC §6).
+    """Disorder-averaged response of the ladder and its decay lengths (model §6).
 
     Parameters
     ----------

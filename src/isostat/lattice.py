@@ -1,4 +1,4 @@
-"""Geometry of the vertically oriented triangular lattice (SPEC §1).
+"""Geometry of the vertically oriented triangular lattice (model §1).
 
 Rows ``r = 0 … H-1`` sit at height ``y = r/2``; row ``r`` has ``W`` sites at
 ``x = sqrt(3) (i + p/2)`` with parity ``p = r % 2``.  The lattice is periodic
@@ -22,7 +22,7 @@ kind  name   lower neighbour         unit vector ``d``
 
 References
 ----------
-C. F. Moukarzel (1998), §3.1 and Fig. "twodim"; SPEC §1.
+C. F. Moukarzel (1998), §3.1 and Fig. "twodim"; model §1.
 """
 
 from __future__ import annotations
@@ -127,7 +127,7 @@ class Lattice:
         """Influence cone of a perturbation at site ``(i0, apex_row)``, shape (H, W), bool.
 
         Site ``(i, apex_row + h)`` is inside when ``|x_i - x_0| <= sqrt(3) h / 2``
-        (minimum image in ``x``; a 120° cone, SPEC §5).  Sites outside it cannot
+        (minimum image in ``x``; a 120° cone, model §5).  Sites outside it cannot
         move.  The apex itself is included; rows below it are not.
         """
         pos = self.positions().reshape(self.height, self.width, 2)

@@ -1,4 +1,4 @@
-"""Contact networks of the triangular model and their top-down generation (SPEC §2–3).
+"""Contact networks of the triangular model and their top-down generation (model §2–3).
 
 A :class:`ContactNetwork` holds, for every free site, its isostatic support
 configuration (S, L or R), whether it is overconstrained (all three lower
@@ -9,7 +9,7 @@ total force on the site points right, L if left (a fair coin on a tie).
 
 References
 ----------
-C. F. Moukarzel (1998), §3.1, Fig. "twodim"; SPEC §2–3.
+C. F. Moukarzel (1998), §3.1, Fig. "twodim"; model §2–3.
 """
 
 from __future__ import annotations
@@ -178,7 +178,7 @@ class ContactNetwork:
         """Net force on every free site, shape (H, W, 2) (zero at equilibrium; rows 0–1 zero).
 
         Weight ``(0, -w)`` plus the push ``f d`` of every bond from an upper
-        neighbour, minus the supports' reactions ``f d`` (SPEC §3).
+        neighbour, minus the supports' reactions ``f d`` (model §3).
         """
         b = self.bond_arrays()
         n = self.lattice.n_sites
@@ -219,7 +219,7 @@ class ContactNetwork:
 def generate_network(width: int, height: int, *, ov: float = 0.0, p_sym: float = 0.5,
                      weight: float = 1.0, weight_disorder: float = 0.0,
                      seed=0, method: str = "numba") -> ContactNetwork:
-    """Generate one contact network with the top-down rule of SPEC §3.
+    """Generate one contact network with the top-down rule of model §3.
 
     Parameters
     ----------
@@ -293,7 +293,7 @@ def generate_network(width: int, height: int, *, ov: float = 0.0, p_sym: float =
 
 def network_from_config(config: np.ndarray, *, overconstrained: np.ndarray | None = None,
                         weights: np.ndarray | float = 1.0) -> ContactNetwork:
-    """A network with prescribed configurations; stresses solved top-down (SPEC §3 step 3).
+    """A network with prescribed configurations; stresses solved top-down (model §3 step 3).
 
     Parameters
     ----------

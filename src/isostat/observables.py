@@ -1,4 +1,4 @@
-"""The paper's observables and their disorder averages (SPEC §5).
+"""The paper's observables and their disorder averages (model §5).
 
 * :func:`susceptibility_sample` — ``D_y`` and ``D`` of one realisation
   (exact streaming engine at ``O_v = 0``, elastic solver otherwise).
@@ -47,7 +47,7 @@ class SampleSusceptibility:
 def susceptibility_sample(width: int, height: int, *, ov: float = 0.0, p_sym: float = 0.5,
                           seed=0, i0: int | None = None, solver: str = "auto"
                           ) -> SampleSusceptibility:
-    """Susceptibility of one realisation to the default boundary shift (SPEC §4–5).
+    """Susceptibility of one realisation to the default boundary shift (model §4–5).
 
     Parameters
     ----------
@@ -208,7 +208,7 @@ def bootstrap_log10_mean(log10_values, *, n_boot: int = 2000, level: float = 0.9
 
 
 # ---------------------------------------------------------------------------
-# P_h(δy): distributions of induced displacements (SPEC §5, paper Fig. results_cd b).
+# P_h(δy): distributions of induced displacements (model §5, paper Fig. results_cd b).
 
 
 @dataclass(frozen=True)
@@ -293,7 +293,7 @@ def fit_power_law(edges, counts, window: tuple[float, float], total: float | Non
 
 @dataclass(frozen=True)
 class HeightDistribution:
-    """``P_h(δy)`` at one height, pooled over samples (SPEC §5).
+    """``P_h(δy)`` at one height, pooled over samples (model §5).
 
     Attributes
     ----------

@@ -1,6 +1,6 @@
 """Compression-only disk packings under gravity: stiff grains make isostatic networks.
 
-The paper's central claim (§2.1, SPEC §8): the contact network of a
+The paper's central claim (§2.1, model §8): the contact network of a
 polydisperse, frictionless, cohesionless packing becomes exactly isostatic as
 the stiffness-to-load ratio grows, because self-stresses (of order ``k ε``)
 would need tensile contacts.  This module turns the argument into a
@@ -21,7 +21,7 @@ measurement:
   ``f = f^s + f^l``, on the elastic network of a packing.
 * :func:`seven_disk_example` — the overconstrained hexagonal cluster of
   Fig. "degenerate" and which contact opens when one radius is detuned.
-* :func:`packing_susceptibility` — the susceptibility ``D`` (SPEC §5) of a
+* :func:`packing_susceptibility` — the susceptibility ``D`` (model §5) of a
   packing's contact network to a unit shift of one floor contact.
 
 Units
@@ -58,7 +58,7 @@ rattlers — in practice only grains resting alone on the floor.
 References
 ----------
 C. F. Moukarzel (1998), §2.1, eq. (superposition), Figs. "packs" and "degenerate";
-SPEC §5, §8.
+model §5, §8.
 E. Bitzek et al., Phys. Rev. Lett. 97, 170201 (2006) (FIRE).
 C. S. O'Hern, L. E. Silbert, A. J. Liu, S. R. Nagel, Phys. Rev. E 68, 011306 (2003)
 (``z - z_iso ~ (phi - phi_c)^{1/2} ~ (p/k)^{1/2}`` for harmonic contacts).
@@ -1016,7 +1016,7 @@ class PackingSusceptibility:
         Displacements of the non-rattler grains (mean ``u_x`` removed: the
         horizontal translation is a free mode), for a unit upward shift.
     susceptibility : float
-        ``D = sum_i |u_i|^2`` (SPEC §5).
+        ``D = sum_i |u_i|^2`` (model §5).
     susceptibility_y : float
         ``D_y = sum_i u_{y,i}^2``.
     solver : str
@@ -1039,7 +1039,7 @@ def packing_susceptibility(packing: Packing, *,
 
     The floor joint shifted is the one under the floor grain closest to
     ``x = width / 2``; every other floor joint stays fixed, all bars keep
-    their rest length (the analogue of SPEC §4's boundary shift), and the
+    their rest length (the analogue of model §4's boundary shift), and the
     linear elastic energy ``1/2 sum_b k (δl_b)^2`` is minimised.
 
     The horizontal translation of all grains is a zero mode (vertical floor
@@ -1059,7 +1059,7 @@ def packing_susceptibility(packing: Packing, *,
 
     References
     ----------
-    C. F. Moukarzel (1998), §3; SPEC §4–5.
+    C. F. Moukarzel (1998), §3; model §4–5.
     """
     if solver not in ("auto", "elasticity", "scipy"):
         raise ValueError(f"solver must be one of auto, elasticity, scipy, got {solver!r}")

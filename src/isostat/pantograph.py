@@ -1,7 +1,7 @@
 """Pantographs: lever mechanisms that amplify a bond stretch (paper §4.2, Fig. "pantograph").
 
 In an isostatic network every free site follows its two supports through a
-2×2 solve (SPEC §4).  In the variables ``X = sqrt(3) δx``, ``Y = δy`` and
+2×2 solve (model §4).  In the variables ``X = sqrt(3) δx``, ``Y = δy`` and
 with ``c_b = d_b · u_n - eps_b`` for a support bond ``b`` to the lower
 neighbour ``n`` the solves are
 
@@ -42,7 +42,7 @@ stretch of ``B`` over it as a self-stress and ``A`` barely moves
 
 References
 ----------
-C. F. Moukarzel (1998), §4.2 "Pantographs" and Fig. "pantograph"; SPEC §5.
+C. F. Moukarzel (1998), §4.2 "Pantographs" and Fig. "pantograph"; model §5.
 """
 
 from __future__ import annotations

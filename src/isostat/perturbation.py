@@ -1,4 +1,4 @@
-"""Infinitesimal perturbations of a contact network (SPEC §4).
+"""Infinitesimal perturbations of a contact network (model §4).
 
 Two kinds, both linear:
 

@@ -122,7 +122,21 @@ def load_data(workdir: Path) -> tuple[dict, dict]:
 
 
 def run_reproduce(out: str | Path, *, figures=None, preset: str = "quick", force: bool = False,
-                  log=None) -> list[FigureReport]:
+                  log=None, workers: int | None = None) -> list[FigureReport]:
+    """Compute, plot and report the chosen figures (default: all available) into ``out``.
+
+    Every figure's ensembles share one local process pool of ``workers``
+    processes (default: all cores), started only when some ensemble's work is
+    worth it (:class:`isostat.ensemble.WorkerPool`).
+    """
+    from isostat.ensemble import WorkerPool
+
+    with WorkerPool(workers):
+        return _run_reproduce(out, figures=figures, preset=preset, force=force, log=log)
+
+
+def _run_reproduce(out: str | Path, *, figures=None, preset: str = "quick", force: bool = False,
+                   log=None) -> list[FigureReport]:
     """Compute, plot and report the chosen figures (default: all available) into ``out``.
 
     Parameters

@@ -1,4 +1,4 @@
-"""Response functions and stress statistics of isostatic networks (paper §4.1, SPEC §5).
+"""Response functions and stress statistics of isostatic networks (paper §4.1, model §5).
 
 * :func:`response_identity` — the virtual-work identity
   ``f_b = Σ_i w_i δy_i^(b)`` (paper eq. "sum"): the displacement field of a
@@ -24,7 +24,7 @@ References
 ----------
 C. F. Moukarzel (1998), §4.1 "Isostaticity implies instability", eqs.
 "response", "sum", "deltav"; introduction (exponential tails of stress
-distributions); SPEC §5.
+distributions); model §5.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Structural rigidity of two-dimensional bar-joint frameworks (SPEC §7).
+"""Structural rigidity of two-dimensional bar-joint frameworks (model §7).
 
 Tools to see the paper's structural-rigidity argument on any 2D network — a
 contact network of :mod:`isostat.network`, a packing's contact network, or a
@@ -57,7 +57,7 @@ Periodic frameworks.
 
 References
 ----------
-C. F. Moukarzel (1998), §2 and Figs. "networks", "backbone"; SPEC §7.
+C. F. Moukarzel (1998), §2 and Figs. "networks", "backbone"; model §7.
 D. J. Jacobs and B. Hendrickson, J. Comput. Phys. 137, 346 (1997).
 D. J. Jacobs and M. F. Thorpe, Phys. Rev. Lett. 75, 4051 (1995).
 """
@@ -499,7 +499,7 @@ def analyze_rigidity(framework: Framework, *, order="index") -> RigidityResult:
     References
     ----------
     D. J. Jacobs and B. Hendrickson, J. Comput. Phys. 137, 346 (1997);
-    Moukarzel (1998) §2, SPEC §7.
+    Moukarzel (1998) §2, model §7.
 
     Examples
     --------
@@ -725,7 +725,7 @@ def rigidity_matrix(framework: Framework):
 
     Row ``b`` maps displacements ``u`` to the length change of bond
     ``b = (i, j)``: ``dl_b = d_b · (u_j - u_i)`` with ``d_b`` the unit vector
-    from ``i`` to ``j`` (minimum image when periodic; SPEC §4 sign
+    from ``i`` to ``j`` (minimum image when periodic; model §4 sign
     convention).  Columns are ``(u_x0, u_y0, u_x1, u_y1, …)``; its transpose
     is the equilibrium matrix, so ``ker R^T`` are the self-stresses.
     """

@@ -66,7 +66,8 @@ def add_ensemble_arguments(p: argparse.ArgumentParser) -> None:
     """--workers, --scheduler, --dask, --resume, --block-size (see isostat.ensemble)."""
     g = p.add_argument_group("ensemble execution")
     g.add_argument("--workers", type=positive_int, default=None,
-                   help="local worker processes (default: all cores; 1 = in this process)")
+                   help="local worker processes (default: all cores, started only when the "
+                        "estimated work is worth a pool; 1 = in this process)")
     g.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="run on an existing Dask cluster (e.g. tcp://host:8786)")
     g.add_argument("--dask", action="store_true",
@@ -85,7 +86,7 @@ def ensemble_options(args: argparse.Namespace) -> dict:
     elif args.workers == 1:
         executor = "serial"
     else:
-        executor = "processes"
+        executor = "auto"       # a pool only when the work is worth its start-up
     return {"executor": executor, "workers": args.workers, "scheduler": args.scheduler,
             "resume_dir": args.resume, "block_size": args.block_size,
             "progress": not (getattr(args, "quiet", False) or getattr(args, "json", False))}

@@ -1,4 +1,4 @@
-"""``isostat ladder``: the one-dimensional toy model with random diagonals (SPEC §6)."""
+"""``isostat ladder``: the one-dimensional toy model with random diagonals (model §6)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from isostat.cli._common import emit_json, nonnegative_int, positive_int
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("ladder", help="1-D ladder toy model: decay length of the response",
-                       description="Solve disorder realisations of the ladder toy model (SPEC "
+                       description="Solve disorder realisations of the ladder toy model (model "
                                    "§6) exactly (sparse direct elastic solve), stretching the "
                                    "left-most horizontal bond; fit the decay lengths of the "
                                    "mean and typical horizontal displacement and compare with "

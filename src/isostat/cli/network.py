@@ -10,7 +10,7 @@ from isostat.cli._common import emit_json, nonnegative_int, positive_int
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("network", help="generate a contact network; save .npz, draw .png",
                        description="Generate one W x H contact network with the top-down rule "
-                                   "(SPEC §3), optionally save it (.npz) and draw it (.png).")
+                                   "(model §3), optionally save it (.npz) and draw it (.png).")
     p.add_argument("--width", type=positive_int, required=True, help="sites per row W (>= 2)")
     p.add_argument("--height", type=positive_int, required=True, help="rows H in all (>= 3)")
     p.add_argument("--ov", type=float, default=0.0, help="density of overconstraints O_v")

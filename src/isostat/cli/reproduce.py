@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from isostat.cli._common import positive_int
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("reproduce", help="regenerate the paper's results and a report",
@@ -17,6 +19,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default="reproduce-out", help="output directory")
     p.add_argument("--list", action="store_true", help="list the figures and exit")
     p.add_argument("--force", action="store_true", help="recompute existing data")
+    p.add_argument("--workers", type=positive_int, default=None,
+                   help="local worker processes shared by every figure's ensembles (default: "
+                        "all cores, started only when the work is worth a pool; 1 = in this "
+                        "process)")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=run)
 
@@ -36,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
             print(msg, file=sys.stderr, flush=True)
 
     reports = run_reproduce(args.out, figures=args.figures, preset=args.preset, force=args.force,
-                            log=log)
+                            log=log, workers=args.workers)
     for rep in reports:
         verdicts = ", ".join(r.agreement.split(":")[0].split(" (")[0] for r in rep.rows)
         print(f"figure {rep.number:2d} {rep.title}: {verdicts}")

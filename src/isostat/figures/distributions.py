@@ -20,9 +20,9 @@ PRESETS = {
     "quick": {"size": 400, "heights": [50, 100, 200, 300, 398], "samples": 80, "seed": 5,
               "executor": "serial"},
     "paper": {"size": 2000, "heights": [200, 400, 600, 800, 1000, 1200, 1400, 1600, 1800, 1998],
-              "samples": 1000, "seed": 5, "executor": "processes"},
+              "samples": 1000, "seed": 5, "executor": "auto"},
     "large": {"size": 10000, "heights": [1000, 2000, 4000, 6000, 8000, 9998], "samples": 200,
-              "seed": 5, "executor": "processes"},
+              "seed": 5, "executor": "auto"},
 }
 
 

@@ -16,9 +16,9 @@ PRESETS = {
     "quick": {"heights": [12, 24, 50, 100, 200, 400], "samples": 60, "seed": 4,
               "fit_min_height": 50, "executor": "serial"},
     "paper": {"heights": [12, 24, 50, 100, 200, 400, 700, 1000, 1500, 2000], "samples": 400,
-              "seed": 4, "fit_min_height": 100, "executor": "processes"},
+              "seed": 4, "fit_min_height": 100, "executor": "auto"},
     "large": {"heights": [100, 200, 500, 1000, 2000, 4000, 7000, 10000], "samples": 200,
-              "seed": 4, "fit_min_height": 500, "executor": "processes"},
+              "seed": 4, "fit_min_height": 500, "executor": "auto"},
 }
 
 

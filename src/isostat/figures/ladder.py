@@ -1,4 +1,4 @@
-"""Figure 1 — the one-dimensional toy model (paper Fig. "onedim", SPEC §6): the ladder with
+"""Figure 1 — the one-dimensional toy model (paper Fig. "onedim", model §6): the ladder with
 random diagonals, solved exactly, against the paper's mean-field ``ξ ~ O_v^-1/2``."""
 
 from __future__ import annotations

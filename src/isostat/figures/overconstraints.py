@@ -15,11 +15,11 @@ PRESETS = {
     "test": {"size": 20, "heights": [4, 10, 18], "ov": 0.02, "samples": 3, "seed": 6,
              "executor": "serial", "stress_size": 16, "stress_samples": 2},
     "quick": {"size": 60, "heights": [10, 20, 30, 40, 58], "ov": 0.02, "samples": 30, "seed": 6,
-              "executor": "processes", "stress_size": 60, "stress_samples": 6},
+              "executor": "auto", "stress_size": 60, "stress_samples": 6},
     "paper": {"size": 100, "heights": [10, 20, 40, 60, 80, 98], "ov": 0.02, "samples": 400,
-              "seed": 6, "executor": "processes", "stress_size": 100, "stress_samples": 40},
+              "seed": 6, "executor": "auto", "stress_size": 100, "stress_samples": 40},
     "large": {"size": 200, "heights": [20, 50, 100, 150, 198], "ov": 0.02, "samples": 400,
-              "seed": 6, "executor": "processes", "stress_size": 200, "stress_samples": 40},
+              "seed": 6, "executor": "auto", "stress_size": 200, "stress_samples": 40},
 }
 
 

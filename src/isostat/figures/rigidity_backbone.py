@@ -1,4 +1,4 @@
-"""Figure 9 — structural rigidity (paper Figs. "networks" and "backbone", SPEC §7): the
+"""Figure 9 — structural rigidity (paper Figs. "networks" and "backbone", model §7): the
 rigidity-percolation backbone near p_c (overconstrained clusters joined by cutting bonds),
 the threshold from crossings of spanning probabilities, and the isostaticity of the
 generated contact networks checked by the pebble game."""

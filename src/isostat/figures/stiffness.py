@@ -1,5 +1,5 @@
 """Figure 10 — stiff grains make isostatic networks (paper §2.1, Figs. "packs" and
-"degenerate", SPEC §8).
+"degenerate", model §8).
 
 Frictionless polydisperse disks under gravity on a flat floor, periodic sides
 (:mod:`isostat.packing`), are stiffened quasi-statically from ``k = 1e2`` to

@@ -15,15 +15,15 @@ PRESETS = {
              "samples": 3, "seed": 3, "executor": "serial"},
     "quick": {"a_heights": [12, 24, 50], "a_ov": [0.0, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0],
               "b_ov": [0.0, 0.01, 0.02, 0.05, 1.0], "b_heights": [12, 24, 50, 70],
-              "samples": 12, "seed": 3, "executor": "processes"},
+              "samples": 12, "seed": 3, "executor": "auto"},
     "paper": {"a_heights": [12, 24, 50, 100],
               "a_ov": [0.0, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0],
               "b_ov": [0.0, 0.01, 0.02, 0.05, 1.0], "b_heights": [12, 24, 50, 100, 150, 200],
-              "samples": 200, "seed": 3, "executor": "processes"},
+              "samples": 200, "seed": 3, "executor": "auto"},
     "large": {"a_heights": [12, 24, 50, 100, 200],
               "a_ov": [0.0, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0],
               "b_ov": [0.0, 0.01, 0.02, 0.05, 1.0], "b_heights": [12, 24, 50, 100, 200, 400],
-              "samples": 200, "seed": 3, "executor": "processes"},
+              "samples": 200, "seed": 3, "executor": "auto"},
 }
 
 
