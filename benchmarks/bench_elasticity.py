@@ -1,4 +1,4 @@
-"""Benchmark of the elastic solvers on lattice networks (issue #3, SPEC §4).
+"""Benchmark of the elastic solvers on lattice networks (issue #3, model §4).
 
 W = H, O_v = 0.02 by default, the paper's boundary-shift perturbation, target
 relative residual 1e-10.  Every (size, method) runs in its own subprocess so

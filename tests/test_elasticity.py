@@ -1,4 +1,4 @@
-"""Tests of isostat.elasticity: assembly, solvers, trust detection, stress response (SPEC §4)."""
+"""Tests of isostat.elasticity: assembly, solvers, trust detection, stress response (model §4)."""
 
 from __future__ import annotations
 

@@ -21,7 +21,7 @@ def _all_bonds(net):
 
 @pytest.mark.parametrize("seed", range(4))
 def test_three_routes_agree_bit_for_bit(seed):
-    """numba == NumPy == exact rational, exactly: values are dyadic (SPEC §4 note)."""
+    """numba == NumPy == exact rational, exactly: values are dyadic (model §4 note)."""
     net = generate_network(7, 16, seed=seed)
     for pert in (BoundaryShift(3), BoundaryShift(0, row=0), next(_all_bonds(net))[1]):
         a = displacements(net, pert)

@@ -1,4 +1,4 @@
-"""Tests of the ladder toy model (SPEC §6) and its CLI."""
+"""Tests of the ladder toy model (model §6) and its CLI."""
 
 from __future__ import annotations
 

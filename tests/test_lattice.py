@@ -5,7 +5,7 @@ from isostat.lattice import BOND_UNIT_VECTORS, SQRT3, Lattice
 
 
 def test_bond_vectors_match_positions():
-    """Unit vectors of SPEC §1 equal (lower - upper) positions, minimum image."""
+    """Unit vectors of model §1 equal (lower - upper) positions, minimum image."""
     lat = Lattice(5, 7)
     pos = lat.positions()
     low = lat.lower_neighbour_indices()

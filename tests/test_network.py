@@ -133,7 +133,7 @@ def test_bad_input(kwargs, match):
 
 
 def test_l_r_configs_lean_with_the_force():
-    """Where L or R was chosen, it follows the sign of the horizontal force (SPEC §3)."""
+    """Where L or R was chosen, it follows the sign of the horizontal force (model §3)."""
     net = generate_network(30, 30, seed=5)
     # Horizontal force on a site = horizontal component of its support reactions.
     fx = (-np.sqrt(3) / 2) * net.forces[..., 1] + (np.sqrt(3) / 2) * net.forces[..., 2]
