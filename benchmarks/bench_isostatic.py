@@ -1,24 +1,33 @@
-"""Throughput and memory of the exact isostatic engine (issue 2 targets).
+"""Throughput and memory of the exact isostatic engine, as a user gets it.
 
-Prints, measured side by side in one run:
+Prints, measured side by side in one run (medians over ``--repeat`` calls):
 
-1. ``W = H = 2000`` generate + propagate: the compiled streaming engine
-   (1 thread and all threads) against the plain NumPy reference; sites per
-   second per core; the same seed gives the same result for every thread count.
-2. ``--huge``: one ``W = H = 100 000`` realisation (10^10 sites), streaming,
+1. ``W = H = 2000`` generate + propagate with :func:`stream_realisation`:
+   the **default configuration** (no thread count or environment variable
+   set: what the README's tour runs), the same with one numba thread forced,
+   and the plain NumPy reference — each on a quiet machine and again while a
+   competitor process keeps one core busy.  Sites per second; the same seed
+   gives the same result in every configuration.
+2. ``--wide``: very wide rows (``W = 65536``), where the row-parallel kernels
+   are used by default when numba may use two threads: serial kernels
+   against the default, quiet and loaded (is row parallelism worth it?).
+3. ``--huge``: one ``W = H = 100 000`` realisation (10^10 sites), streaming,
    in a fresh subprocess: wall time, peak RSS and the final log10 D_y.
 
 Usage::
 
     python benchmarks/bench_isostatic.py            # part 1 (about a minute)
-    python benchmarks/bench_isostatic.py --huge     # parts 1 and 2 (several minutes)
+    python benchmarks/bench_isostatic.py --wide     # parts 1 and 2
+    python benchmarks/bench_isostatic.py --huge     # parts 1 and 3 (several minutes)
     python benchmarks/bench_isostatic.py --huge-only --size 100000
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import math
 import os
 import statistics
 import subprocess
@@ -36,51 +45,84 @@ def _time(fn, repeat):
     return min(times), statistics.median(times), out
 
 
-def throughput(size: int, repeat: int, seed: int) -> dict:
+@contextlib.contextmanager
+def busy_core(enabled: bool = True):
+    """A competitor process spinning on one core for the duration of the block."""
+    proc = (subprocess.Popen([sys.executable, "-c", "while True: pass"]) if enabled else None)
+    try:
+        time.sleep(0.2 if enabled else 0.0)
+        yield
+    finally:
+        if proc is not None:
+            proc.kill()
+            proc.wait()
+
+
+def _stream_configurations(width: int, height: int, repeat: int, seed: int,
+                           numpy_reference: bool) -> dict:
+    """Median seconds of each configuration, quiet and with one core busy."""
     import numba
 
     from isostat.isostatic import displacements, stream_realisation
     from isostat.network import generate_network
 
+    stream_realisation(64, 64, seed=0)                       # load compiled kernels
+    default_threads = numba.get_num_threads()
+
+    def stream():
+        return stream_realisation(width, height, seed=seed)
+
+    def forced_one_thread():
+        numba.set_num_threads(1)
+        try:
+            return stream_realisation(width, height, seed=seed)
+        finally:
+            numba.set_num_threads(default_threads)
+
+    def numpy_ref():
+        net = generate_network(width, height, seed=seed, method="numpy")
+        return displacements(net, method="numpy")
+
+    configs = [("default", stream, repeat), ("one_thread_forced", forced_one_thread, repeat)]
+    if numpy_reference:
+        configs.append(("numpy_reference", numpy_ref, 1))
+    out = {"width": width, "height": height, "sites": width * height,
+           "numba_default_threads": default_threads, "repeat": repeat}
+    results = {}
+    for loaded in (False, True):
+        tag = "loaded" if loaded else "quiet"
+        with busy_core(loaded):
+            for name, fn, rep in configs:
+                best, med, res = _time(fn, rep)
+                out[f"{name}_{tag}_median_s"] = med
+                out[f"{name}_{tag}_best_s"] = best
+                if name != "numpy_reference":
+                    results[(name, tag)] = (res.log10_Dy, res.row_log10_sum_dy2.tobytes())
+                else:
+                    dy = res.susceptibility_y
+                    out["log10_Dy_numpy_reference"] = math.log10(dy) if dy > 0 else -math.inf
+    first = next(iter(results.values()))
+    out["identical_in_every_configuration"] = all(v == first for v in results.values())
+    out["log10_Dy"] = first[0]
+    for tag in ("quiet", "loaded"):
+        d = out[f"default_{tag}_median_s"]
+        out[f"default_msites_per_s_{tag}"] = width * height / d / 1e6
+        out[f"default_over_one_thread_{tag}"] = d / out[f"one_thread_forced_{tag}_median_s"]
+        if numpy_reference:
+            out[f"numpy_over_default_{tag}"] = out[f"numpy_reference_{tag}_median_s"] / d
+    return out
+
+
+def throughput(size: int, repeat: int, seed: int) -> dict:
+    return _stream_configurations(size, size, repeat, seed, numpy_reference=True)
+
+
+def wide(width: int, height: int, repeat: int, seed: int) -> dict:
+    """Row-parallel kernels at very wide rows: default (parallel when >1 thread) vs serial."""
     import isostat.isostatic as iso
 
-    n_sites = size * size
-    stream_realisation(64, 64, seed=0)                       # load compiled kernels
-    threads_all = numba.config.NUMBA_NUM_THREADS
-    rows = {}
-    results = {}
-    default_min_width = iso.PARALLEL_MIN_WIDTH
-    # 1 thread; all threads with the row-parallel path forced on (at W = 2000 the default
-    # keeps rows serial: a parallel launch per 2000-site row costs more than it saves).
-    for threads in sorted({1, threads_all}):
-        numba.set_num_threads(threads)
-        iso.PARALLEL_MIN_WIDTH = 0 if threads > 1 else default_min_width
-        best, med, res = _time(lambda: stream_realisation(size, size, seed=seed), repeat)
-        rows[threads] = (best, med)
-        results[threads] = (res.log10_Dy, res.row_log10_sum_dy2.tobytes())
-    iso.PARALLEL_MIN_WIDTH = default_min_width
-    numba.set_num_threads(threads_all)
-
-    def numpy_reference():
-        net = generate_network(size, size, seed=seed, method="numpy")
-        return displacements(net, method="numpy").susceptibility_y
-
-    ref_best, ref_med, ref_dy = _time(numpy_reference, 1)
-    import math
-
-    same_threads = all(v == results[1] for v in results.values())
-    log10_ref = math.log10(ref_dy) if ref_dy > 0 else -math.inf
-    out = {
-        "size": size, "sites": n_sites, "repeat": repeat,
-        "numpy_reference_seconds": ref_best,
-        "identical_across_thread_counts": same_threads,
-        "log10_Dy": results[1][0], "log10_Dy_numpy_reference": log10_ref,
-    }
-    for threads, (best, med) in rows.items():
-        out[f"stream_seconds_{threads}_threads_best"] = best
-        out[f"stream_seconds_{threads}_threads_median"] = med
-        out[f"msites_per_second_per_core_{threads}_threads"] = n_sites / best / threads / 1e6
-        out[f"speedup_vs_numpy_{threads}_threads"] = ref_best / best
+    out = _stream_configurations(width, height, repeat, seed, numpy_reference=False)
+    out["row_parallel_by_default"] = width >= iso.PARALLEL_MIN_WIDTH
     return out
 
 
@@ -107,25 +149,42 @@ def huge(size: int, seed: int) -> dict:
     return rec
 
 
+def _print_configurations(label: str, t: dict) -> None:
+    print(json.dumps(t, indent=1))
+    line = [f"{label} {t['width']}x{t['height']}:"]
+    for tag in ("quiet", "loaded"):
+        part = (f"{tag}: default {t[f'default_{tag}_median_s']:.3f} s "
+                f"({t[f'default_msites_per_s_{tag}']:.1f} Msites/s), one thread forced "
+                f"{t[f'one_thread_forced_{tag}_median_s']:.3f} s (default/forced "
+                f"{t[f'default_over_one_thread_{tag}']:.2f})")
+        if f"numpy_reference_{tag}_median_s" in t:
+            part += (f", NumPy reference {t[f'numpy_reference_{tag}_median_s']:.2f} s "
+                     f"({t[f'numpy_over_default_{tag}']:.1f}x slower)")
+        line.append(part)
+    line.append(f"identical in every configuration: {t['identical_in_every_configuration']}")
+    print("\n  ".join(line))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--size", type=int, default=100_000, help="W = H of the huge run")
     ap.add_argument("--throughput-size", type=int, default=2000)
-    ap.add_argument("--repeat", type=int, default=5)
-    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--repeat", type=int, default=7)
+    ap.add_argument("--seed", type=int, default=3)
+    ap.add_argument("--wide", action="store_true", help="also measure very wide rows")
+    ap.add_argument("--wide-width", type=int, default=65536)
+    ap.add_argument("--wide-height", type=int, default=400)
     ap.add_argument("--huge", action="store_true", help="also run the 10^10-site realisation")
     ap.add_argument("--huge-only", action="store_true")
     args = ap.parse_args()
-    print(f"# machine: {os.cpu_count()} cpus; python {sys.version.split()[0]}")
+    print(f"# machine: {os.cpu_count()} cpus; python {sys.version.split()[0]}; "
+          f"NUMBA_NUM_THREADS={os.environ.get('NUMBA_NUM_THREADS', '(unset)')}")
     if not args.huge_only:
-        t = throughput(args.throughput_size, args.repeat, args.seed)
-        print(json.dumps(t, indent=1))
-        print(f"throughput {t['size']}x{t['size']}: "
-              + ", ".join(f"{k.split('_')[5]} thread(s) {t[k]:.1f} Msites/s/core"
-                          for k in t if k.startswith("msites"))
-              + "; speed-up vs NumPy reference: "
-              + ", ".join(f"{t[k]:.1f}x" for k in t if k.startswith("speedup"))
-              + f"; identical across thread counts: {t['identical_across_thread_counts']}")
+        _print_configurations("throughput", throughput(args.throughput_size, args.repeat,
+                                                       args.seed))
+    if args.wide:
+        _print_configurations("wide rows", wide(args.wide_width, args.wide_height, args.repeat,
+                                                args.seed))
     if args.huge or args.huge_only:
         h = huge(args.size, args.seed)
         print(json.dumps(h, indent=1))

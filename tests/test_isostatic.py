@@ -176,11 +176,15 @@ def test_thread_count_does_not_change_the_result(monkeypatch):
     before = numba.get_num_threads()
     try:
         results = []
+        # W = 2500: three 1024-site chunks per row; rescaling every few rows exercises the
+        # parallel rescale loop too.
         for n in sorted({1, numba.config.NUMBA_NUM_THREADS}):
             numba.set_num_threads(n)
-            s = stream_realisation(2500, 300, seed=5, hist_heights=[250])
-            results.append((s.log10_Dy, s.row_log10_sum_dy2.tobytes(), s.histograms.positive.tobytes()))
+            s = stream_realisation(2500, 120, seed=5, hist_heights=[100], rescale_log2=8)
+            results.append((s.log10_Dy, s.row_log10_sum_dy2.tobytes(),
+                            s.histograms.positive.tobytes()))
         assert all(r == results[0] for r in results)
+        assert numba.config.NUMBA_NUM_THREADS == 1 or isostat.isostatic._row_parallel(2500)
     finally:
         numba.set_num_threads(before)
 
@@ -220,3 +224,26 @@ def test_boundary_shift_validation(kwargs, match):
 def test_stream_rejects_bad_heights():
     with pytest.raises(ValueError, match="hist_heights"):
         stream_realisation(10, 10, hist_heights=[20])
+
+
+def test_default_path_never_starts_a_thread_pool():
+    """The README's calls run the serial kernels: numba's threading layer is never started
+    (a pool of spinning threads stalls whenever another process holds a core)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import numba\n"
+        "from isostat.isostatic import displacements, stream_realisation\n"
+        "from isostat.network import generate_network\n"
+        "stream_realisation(3000, 40, seed=3, hist_heights=[20])\n"
+        "displacements(generate_network(60, 60, seed=3))\n"
+        "try:\n"
+        "    layer = numba.threading_layer()\n"
+        "except ValueError:\n"
+        "    layer = None\n"
+        "print(numba.get_num_threads(), layer)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out[1] == "None", f"threading layer {out[1]} started with {out[0]} threads allowed"
