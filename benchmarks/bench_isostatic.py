@@ -8,9 +8,9 @@ Prints, measured side by side in one run (medians over ``--repeat`` calls):
    and the plain NumPy reference — each on a quiet machine and again while a
    competitor process keeps one core busy.  Sites per second; the same seed
    gives the same result in every configuration.
-2. ``--wide``: very wide rows (``W = 65536``), where the row-parallel kernels
-   are used by default when numba may use two threads: serial kernels
-   against the default, quiet and loaded (is row parallelism worth it?).
+2. ``--wide``: very wide rows (``W = 65536``): the default (serial kernels)
+   against the opt-in row-parallel kernels (``threads=`` all cores), quiet
+   and loaded — is row parallelism worth it, and when?
 3. ``--huge``: one ``W = H = 100 000`` realisation (10^10 sites), streaming,
    in a fresh subprocess: wall time, peak RSS and the final log10 D_y.
 
@@ -59,7 +59,7 @@ def busy_core(enabled: bool = True):
 
 
 def _stream_configurations(width: int, height: int, repeat: int, seed: int,
-                           numpy_reference: bool) -> dict:
+                           numpy_reference: bool, opt_in_threads: int | None = None) -> dict:
     """Median seconds of each configuration, quiet and with one core busy."""
     import numba
 
@@ -79,11 +79,17 @@ def _stream_configurations(width: int, height: int, repeat: int, seed: int,
         finally:
             numba.set_num_threads(default_threads)
 
+    def row_parallel():
+        return stream_realisation(width, height, seed=seed, threads=opt_in_threads)
+
     def numpy_ref():
         net = generate_network(width, height, seed=seed, method="numpy")
         return displacements(net, method="numpy")
 
     configs = [("default", stream, repeat), ("one_thread_forced", forced_one_thread, repeat)]
+    if opt_in_threads:
+        row_parallel()                                       # compile the parallel variant
+        configs.append((f"row_parallel_{opt_in_threads}_threads", row_parallel, repeat))
     if numpy_reference:
         configs.append(("numpy_reference", numpy_ref, 1))
     out = {"width": width, "height": height, "sites": width * height,
@@ -110,6 +116,9 @@ def _stream_configurations(width: int, height: int, repeat: int, seed: int,
         out[f"default_over_one_thread_{tag}"] = d / out[f"one_thread_forced_{tag}_median_s"]
         if numpy_reference:
             out[f"numpy_over_default_{tag}"] = out[f"numpy_reference_{tag}_median_s"] / d
+        if opt_in_threads:
+            out[f"default_over_row_parallel_{tag}"] = (
+                d / out[f"row_parallel_{opt_in_threads}_threads_{tag}_median_s"])
     return out
 
 
@@ -118,12 +127,9 @@ def throughput(size: int, repeat: int, seed: int) -> dict:
 
 
 def wide(width: int, height: int, repeat: int, seed: int) -> dict:
-    """Row-parallel kernels at very wide rows: default (parallel when >1 thread) vs serial."""
-    import isostat.isostatic as iso
-
-    out = _stream_configurations(width, height, repeat, seed, numpy_reference=False)
-    out["row_parallel_by_default"] = width >= iso.PARALLEL_MIN_WIDTH
-    return out
+    """Very wide rows: the default (serial) against the opt-in row-parallel kernels."""
+    return _stream_configurations(width, height, repeat, seed, numpy_reference=False,
+                                  opt_in_threads=os.cpu_count() or 1)
 
 
 def huge(size: int, seed: int) -> dict:
@@ -160,6 +166,11 @@ def _print_configurations(label: str, t: dict) -> None:
         if f"numpy_reference_{tag}_median_s" in t:
             part += (f", NumPy reference {t[f'numpy_reference_{tag}_median_s']:.2f} s "
                      f"({t[f'numpy_over_default_{tag}']:.1f}x slower)")
+        for k in t:
+            if k.startswith("row_parallel_") and k.endswith(f"_{tag}_median_s"):
+                name = k[len("row_parallel_"):-len(f"_{tag}_median_s")]
+                ratio = t[f"default_over_row_parallel_{tag}"]
+                part += f", opt-in {name} {t[k]:.3f} s (default/opt-in {ratio:.2f})"
         line.append(part)
     line.append(f"identical in every configuration: {t['identical_in_every_configuration']}")
     print("\n  ".join(line))

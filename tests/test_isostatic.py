@@ -172,21 +172,20 @@ def test_stream_bond_stretch_matches_full():
 def test_thread_count_does_not_change_the_result(monkeypatch):
     import isostat.isostatic
 
-    monkeypatch.setattr(isostat.isostatic, "PARALLEL_MIN_WIDTH", 0)   # parallel path at W = 2500
+    monkeypatch.setattr(isostat.isostatic, "PARALLEL_MIN_WIDTH", 0)   # row-parallel at W = 2500
     before = numba.get_num_threads()
-    try:
-        results = []
-        # W = 2500: three 1024-site chunks per row; rescaling every few rows exercises the
-        # parallel rescale loop too.
-        for n in sorted({1, numba.config.NUMBA_NUM_THREADS}):
-            numba.set_num_threads(n)
-            s = stream_realisation(2500, 120, seed=5, hist_heights=[100], rescale_log2=8)
-            results.append((s.log10_Dy, s.row_log10_sum_dy2.tobytes(),
-                            s.histograms.positive.tobytes()))
-        assert all(r == results[0] for r in results)
-        assert numba.config.NUMBA_NUM_THREADS == 1 or isostat.isostatic._row_parallel(2500)
-    finally:
-        numba.set_num_threads(before)
+    results = []
+    # W = 2500: three 1024-site chunks per row; rescaling every few rows exercises the
+    # parallel rescale loop too.
+    for threads in sorted({None, 1, 2, numba.config.NUMBA_NUM_THREADS}, key=str):
+        s = stream_realisation(2500, 120, seed=5, hist_heights=[100], rescale_log2=8,
+                               threads=threads)
+        results.append((s.log10_Dy, s.row_log10_sum_dy2.tobytes(),
+                        s.histograms.positive.tobytes()))
+    assert all(r == results[0] for r in results)
+    assert numba.get_num_threads() == before          # the opt-in does not leak
+    assert isostat.isostatic._row_threads(2500, None) == 1
+    assert isostat.isostatic._row_threads(2500, 2) == min(2, numba.config.NUMBA_NUM_THREADS)
 
 
 def test_large_heights_beyond_float64_range():

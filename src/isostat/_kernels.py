@@ -21,25 +21,27 @@ Conventions (model §3–4)
 
 Parallel strategy
 -----------------
-Every kernel a user reaches by default is **serial**: it never starts or wakes
-a thread pool.  Parallelism comes from running *samples* side by side (the
-process pool of :mod:`isostat.ensemble`, one numba thread per worker), which
-scales without synchronisation.  A row-parallel launch per row (``prange``
-over fixed :data:`CHUNK`-site chunks) costs a fork/join per row; at the
-widths of the paper (W <= a few thousand) that costs more than it saves, and
-with OpenMP or TBB worker threads spin-waiting between rows it stalls badly
-whenever another process holds a core (measured: 2000 x 2000 streaming, 2
-threads with one core busy, 3.5 s against 0.32 s serial).  The streaming
-kernels therefore come in two compiled variants from one source,
-``generate_packed`` / ``displace_stream`` (serial) and ``*_parallel``
-(row-parallel), and :func:`isostat.isostatic.stream_realisation` picks the
-parallel one only for rows of at least
-:data:`isostat.isostatic.PARALLEL_MIN_WIDTH` sites when numba is allowed more
-than one thread (``benchmarks/bench_isostatic.py --wide`` measures where it
-pays).  Both variants cut rows into the same chunks and combine the chunk
-partial sums in chunk order, so they return bit-identical results.  The
-full-storage kernels (``generate_full``, ``displace_full``) are serial only:
-they serve networks small enough to hold as (H, W) arrays.
+Every kernel runs **serial** by default: it never starts or wakes a thread
+pool.  Parallelism comes from running *samples* side by side (the process
+pool of :mod:`isostat.ensemble`, one numba thread per worker), which scales
+without synchronisation.  A row-parallel launch per row (``prange`` over
+fixed :data:`CHUNK`-site chunks) costs a fork/join per row; at the widths of
+the paper (W <= a few thousand) that costs more than it saves, and with the
+OpenMP or TBB worker threads spin-waiting between rows it stalls badly
+whenever another process holds a core (2000 x 2000 streaming with numba's
+default two threads and one core busy: 3.5 s, against 0.32 s serial).  Even
+at W = 65536 two threads lost to one on the shared development machine
+(``benchmarks/bench_isostatic.py --wide``).  The streaming kernels
+therefore come in two variants compiled from one source: ``generate_packed``
+/ ``displace_stream`` (serial, the default) and ``*_parallel``
+(row-parallel), used only when a caller opts in with
+``stream_realisation(..., threads=N)`` for rows of at least
+:data:`isostat.isostatic.PARALLEL_MIN_WIDTH` sites — one very wide
+realisation on an otherwise idle machine.  Both variants cut rows into the
+same chunks and combine the chunk partial sums in chunk order, so they return
+bit-identical results.  The full-storage kernels (``generate_full``,
+``displace_full``) are serial only: they serve networks small enough to hold
+as (H, W) arrays.
 """
 
 from __future__ import annotations

@@ -258,22 +258,21 @@ def _pow10(x: float) -> float:
     return math.inf if x > 308.2 else 10.0 ** x
 
 
-#: Rows at least this wide use the row-parallel kernels when numba may use more
-#: than one thread (see "Parallel strategy" in :mod:`isostat._kernels`); narrower
-#: rows, and every run with one numba thread, use the serial kernels.  Chunking
-#: (hence every result) is the same either way.
+#: Rows narrower than this always run on the serial kernels, even when
+#: ``stream_realisation(..., threads=N)`` asks for more: a parallel launch per
+#: row of fewer sites never pays (see "Parallel strategy" in :mod:`isostat._kernels`).
 PARALLEL_MIN_WIDTH = 8192
 
 
-def _row_parallel(width: int) -> bool:
-    """Whether a realisation of this width should use the row-parallel kernels."""
+def _row_threads(width: int, threads: int | None) -> int:
+    """Threads for the row-parallel kernels (1: the serial kernels, the default)."""
     import isostat.isostatic as this   # read at call time, so tests can lower the threshold
 
-    if width < this.PARALLEL_MIN_WIDTH:
-        return False          # decided without touching numba's thread pool
+    if threads is None or threads == 1 or width < this.PARALLEL_MIN_WIDTH:
+        return 1                # decided without touching numba's thread pool
     import numba
 
-    return numba.get_num_threads() > 1
+    return min(threads, numba.config.NUMBA_NUM_THREADS)
 
 
 def _log10_sum(log2_terms: np.ndarray) -> float:
@@ -285,12 +284,36 @@ def _log10_sum(log2_terms: np.ndarray) -> float:
     return float((m + np.log2(np.sum(np.exp2(t - m)))) * LOG10_2)
 
 
+def _check_stretched_bond_exists(packed, ai, ar, kind, perturbation) -> None:
+    from isostat.network import SUPPORTS
+
+    c = (int(packed[ar, ai >> 2]) >> (2 * (ai & 3))) & 3
+    if not SUPPORTS[c, kind]:
+        raise ValueError(f"bond {perturbation.kind_name} below site (i={ai}, r={ar}) does "
+                         f"not exist (site configuration {'SLR'[c]})")
+
+
+def _stream_outputs(H: int, W: int, n_hist: int, nb: int) -> tuple:
+    """Per-row and histogram output arrays of the streaming displacement kernel."""
+    sy2 = np.empty(H)
+    sx2 = np.empty(H)
+    ymax = np.empty(H)
+    for arr in (sy2, sx2, ymax):
+        arr[:N_BOUNDARY_ROWS] = -np.inf
+    counts = [np.zeros(H, dtype=np.int64) for _ in range(4)]      # exponent, cone, zero, pos
+    hz = np.zeros(n_hist, dtype=np.int64)
+    hp = np.zeros((n_hist, nb), dtype=np.int64)
+    hn = np.zeros((n_hist, nb), dtype=np.int64)
+    return (sy2, sx2, ymax, *counts, hz, hp, hn, np.zeros((2, 2, W)))
+
+
 def stream_realisation(width: int, height: int, *, p_sym: float = 0.5, weight: float = 1.0,
                        weight_disorder: float = 0.0, seed=0,
                        perturbation: Perturbation | None = None,
                        hist_heights=(), hist_log10_min: float = -20.0,
                        hist_log10_max: float | None = None, bins_per_decade: int = 4,
-                       rescale_log2: int = RESCALE_LOG2) -> StreamResult:
+                       rescale_log2: int = RESCALE_LOG2,
+                       threads: int | None = None) -> StreamResult:
     """Generate an isostatic network and propagate a perturbation, streaming (O_v = 0).
 
     Memory is ``H · ceil(W/4)`` bytes of packed configurations plus O(W);
@@ -314,6 +337,12 @@ def stream_realisation(width: int, height: int, *, p_sym: float = 0.5, weight: f
     rescale_log2 : int
         Rows are rescaled by a power of two when they exceed ``2**rescale_log2``
         (tests lower it to exercise rescaling on small systems).
+    threads : int, optional
+        Row-parallel threads for one very wide realisation (opt-in; rows
+        narrower than :data:`PARALLEL_MIN_WIDTH` ignore it).  The default runs
+        the serial kernels, which never start a thread pool: ensembles
+        parallelise across samples instead (``benchmarks/bench_isostatic.py
+        --wide`` measures both).  The result is identical for any value.
 
     Returns
     -------
@@ -334,6 +363,8 @@ def stream_realisation(width: int, height: int, *, p_sym: float = 0.5, weight: f
         raise ValueError(f"weight_disorder must be in [0, 1), got {weight_disorder}")
     bins_per_decade = check_int("bins_per_decade", bins_per_decade, minimum=1)
     rescale_log2 = check_int("rescale_log2", rescale_log2, minimum=2, maximum=480)
+    if threads is not None:
+        threads = check_int("threads", threads, minimum=1)
     if perturbation is None:
         perturbation = default_perturbation(W)
     perturbation.validate(W, H)
@@ -355,32 +386,27 @@ def stream_realisation(width: int, height: int, *, p_sym: float = 0.5, weight: f
     keys = [np.uint64(k) for k in network_keys(seed)]
     packed = np.empty((H, (W + 3) // 4), dtype=np.uint8)
     packed[:N_BOUNDARY_ROWS] = 0
-    parallel = _row_parallel(W)
-    generate = _kernels.generate_packed_parallel if parallel else _kernels.generate_packed
-    displace = _kernels.displace_stream_parallel if parallel else _kernels.displace_stream
-    reaction = generate(W, H, keys[0], keys[2], p_sym, weight, weight_disorder, packed)
-    if mode == 1:
-        c = (int(packed[ar, ai >> 2]) >> (2 * (ai & 3))) & 3
-        from isostat.network import SUPPORTS
+    n_threads = _row_threads(W, threads)
+    if n_threads > 1:
+        import numba
 
-        if not SUPPORTS[c, kind]:
-            raise ValueError(f"bond {perturbation.kind_name} below site (i={ai}, r={ar}) does "
-                             f"not exist (site configuration {'SLR'[c]})")
-    sy2 = np.empty(H)
-    sx2 = np.empty(H)
-    ymax = np.empty(H)
-    expo = np.zeros(H, dtype=np.int64)
-    cone = np.zeros(H, dtype=np.int64)
-    zero = np.zeros(H, dtype=np.int64)
-    pos = np.zeros(H, dtype=np.int64)
-    hz = np.zeros(len(rows), dtype=np.int64)
-    hp = np.zeros((len(rows), nb), dtype=np.int64)
-    hn = np.zeros((len(rows), nb), dtype=np.int64)
-    last = np.zeros((2, 2, W))
-    for arr in (sy2, sx2, ymax):
-        arr[:N_BOUNDARY_ROWS] = -np.inf
-    displace(packed, W, H, mode, ai, ar, amount, kind, eps, rescale_log2, rows, float(edges[0]),
-             bins_per_decade, sy2, sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last)
+        threads_before = numba.get_num_threads()
+        numba.set_num_threads(n_threads)
+        generate, displace = _kernels.generate_packed_parallel, _kernels.displace_stream_parallel
+    else:
+        generate, displace = _kernels.generate_packed, _kernels.displace_stream
+    try:
+        reaction = generate(W, H, keys[0], keys[2], p_sym, weight, weight_disorder, packed)
+        if mode == 1:
+            _check_stretched_bond_exists(packed, ai, ar, kind, perturbation)
+        sy2, sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last = _stream_outputs(H, W, len(rows),
+                                                                                nb)
+        displace(packed, W, H, mode, ai, ar, amount, kind, eps, rescale_log2, rows,
+                 float(edges[0]), bins_per_decade, sy2, sx2, ymax, expo, cone, zero, pos, hz, hp,
+                 hn, last)
+    finally:
+        if n_threads > 1:
+            numba.set_num_threads(threads_before)
     del packed
     seconds = time.perf_counter() - t0
     # D = Σ (δx² + δy²) with δx = X / sqrt(3): log2 of the x part gets - log2(3).
