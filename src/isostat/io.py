@@ -16,6 +16,7 @@ key                shape, dtype     meaning
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import platform
@@ -31,19 +32,23 @@ __all__ = ["save_network", "load_network", "provenance", "atomic_write_bytes"]
 FORMAT = "isostat.network/1"
 
 
+@functools.lru_cache(maxsize=1)
+def _git_revision() -> str | None:
+    """Short git revision of the source tree, if it is a checkout (asked once per process)."""
+    try:
+        here = Path(__file__).resolve().parent
+        return subprocess.run(["git", "-C", str(here), "rev-parse", "--short", "HEAD"],
+                              capture_output=True, text=True, timeout=5).stdout.strip() or None
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
 def provenance() -> dict:
     """Package version, git revision (if any), Python, machine and time: for result files."""
     from isostat import __version__
 
-    rev = None
-    try:
-        here = Path(__file__).resolve().parent
-        rev = subprocess.run(["git", "-C", str(here), "rev-parse", "--short", "HEAD"],
-                             capture_output=True, text=True, timeout=5).stdout.strip() or None
-    except (OSError, subprocess.SubprocessError):
-        pass
     return {
-        "isostat_version": __version__, "git_revision": rev,
+        "isostat_version": __version__, "git_revision": _git_revision(),
         "python": sys.version.split()[0], "numpy": np.__version__,
         "machine": platform.machine(), "node": platform.node(), "cpus": os.cpu_count(),
         "time_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
