@@ -162,3 +162,66 @@ def test_default_block_size_depends_on_samples_only():
 def test_bad_arguments(kwargs, match):
     with pytest.raises(ValueError, match=match):
         run_ensemble(TASK, **kwargs)
+
+
+def test_small_work_runs_in_process_without_starting_a_pool(monkeypatch):
+    import isostat.ensemble as ens
+
+    def no_pool(self):
+        raise AssertionError("a pool was started for a millisecond of work")
+
+    monkeypatch.setattr(ens.WorkerPool, "executor", no_pool)
+    res = run_ensemble(TASK, 64, seed=1, workers=2, block_size=1)      # executor="auto"
+    _same(res, run_ensemble(TASK, 64, seed=1, executor="serial"))
+    # a task without a cost estimate is timed on its first block, then stays here too
+    untimed = _NoEstimate(24, 30)
+    assert not hasattr(untimed, "estimated_sample_seconds")
+    run_ensemble(untimed, 16, seed=1, workers=2, block_size=4)
+
+
+@dataclass(frozen=True)
+class _NoEstimate:
+    width: int
+    height: int
+    name: str = "no-estimate"
+    per_sample = ("log10_Dy",)
+    summed = ()
+
+    def params(self):
+        return {"width": self.width, "height": self.height}
+
+    def sample(self, seed):
+        return {"log10_Dy": stream_realisation(self.width, self.height, seed=seed).log10_Dy}
+
+
+def test_pool_pays_only_when_the_work_outweighs_its_start_up():
+    from isostat.ensemble import POOL_START_SECONDS, WorkerPool, _pool_pays
+
+    pool = WorkerPool(2)
+    assert not _pool_pays(1e-3, 1000, pool)                 # 1 s of work: stay here
+    assert _pool_pays(0.5, 100, pool)                       # 50 s of work: start the pool
+    assert not _pool_pays(100.0, 1, pool)                   # one sample: nothing to share
+    assert not _pool_pays(10.0, 100, WorkerPool(1))         # one worker: never
+    # once started, the pool's start-up is paid: smaller work goes to it too
+    pool._executor = object()
+    assert _pool_pays(POOL_START_SECONDS / 10, 20, pool)
+
+
+def test_one_pool_serves_every_ensemble_inside_a_worker_pool_block(monkeypatch):
+    import isostat.ensemble as ens
+
+    starts = []
+    real = ens.WorkerPool.executor
+
+    def counting(self):
+        if self._executor is None:
+            starts.append(self)
+        return real(self)
+
+    monkeypatch.setattr(ens.WorkerPool, "executor", counting)
+    with ens.WorkerPool(2):
+        a = [run_ensemble(SusceptibilityTask(24, H), 4, seed=2, executor="processes",
+                          block_size=2) for H in (20, 30, 40)]
+    assert len(starts) == 1
+    for H, res in zip((20, 30, 40), a):
+        _same(res, run_ensemble(SusceptibilityTask(24, H), 4, seed=2, executor="serial"))
