@@ -64,6 +64,9 @@ DISPLACEMENT_CUTOFF_RATE = 0.0173
 #: Force tolerance (units of w, relative to the largest force) of the elastic
 #: active-set iteration: a bond is tensile when ``f < -TENSION_TOL * f_max``.
 TENSION_TOL = 1e-9
+#: A grain whose support changes more often than this in one active-set run
+#: (an L <-> R oscillation of a marginal grain) is put on S, its symmetric pair.
+MAX_SIDE_FLIPS = 2
 #: Cap on active-set iterations, per row of the network.
 ACTIVE_SET_ITERATIONS_PER_ROW = 20
 
@@ -447,10 +450,16 @@ class ElasticRearrangement:
     iterations : int
         Active-set iterations (elastic solves).
     converged : bool
-        Every active bond compressive (``f >= -TENSION_TOL f_max``) within the cap.
+        Every active bond outside the held grains compressive
+        (``f >= -TENSION_TOL f_max``) within the iteration cap.
     max_residual : float
         Largest force imbalance on a free site at the end (units of w).
     min_force : float
+        Smallest force on an active bond outside the held grains.
+    n_stuck : int
+        Marginal grains held on S after oscillating L <-> R (``MAX_SIDE_FLIPS``).
+    stuck_tension : float
+        Largest tension left on a held grain's bond (units of w; 0 if none).
     active : ndarray, shape (H, W, 3), bool
         Final contacts.
     forces : ndarray, shape (H, W, 3)
@@ -468,6 +477,8 @@ class ElasticRearrangement:
     converged: bool
     max_residual: float
     min_force: float
+    n_stuck: int
+    stuck_tension: float
     active: np.ndarray = field(repr=False)
     forces: np.ndarray = field(repr=False)
 
@@ -499,10 +510,14 @@ def elastic_rearrangement(network, overload: float, *, load_row: int | None = No
     imbalance, add it to the forces; (2) if no active bond is tensile, stop;
     (3) otherwise, in the **topmost** row holding tensile bonds, open them all;
     a site left with fewer than two contacts takes the configuration its own
-    generation draw picks among those not containing an opened bond: S if
+    generation draw picks among those not containing a bond just opened: S if
     ``u < p_S``, else R/L by the sign of the horizontal force on it (coin on a
     tie), else the first allowed of S, L, R; a new contact starts at zero
-    force (it touches with zero mismatch).  Top-down opening makes the result
+    force (it touches with zero mismatch).  A grain changed more than
+    ``MAX_SIDE_FLIPS`` times (a marginal grain oscillating L <-> R) is held on S
+    and excluded from further opening; how many and the tension left on them
+    are reported (``n_stuck``, ``stuck_tension``): the compression-only
+    constraint is then met everywhere except on those grains.  Top-down opening makes the result
     equal the isostatic cascade at ``O_v = 0``.
 
     Parameters
@@ -548,7 +563,8 @@ def elastic_rearrangement(network, overload: float, *, load_row: int | None = No
     dof = np.full(n, -1, dtype=np.int64)
     dof[N_BOUNDARY_ROWS * W:] = np.arange(n_free)
     key_config = np.uint64(network.keys[0])
-    opened = np.zeros((H, W, 3), dtype=bool)
+    flips = np.zeros((H, W), dtype=np.int64)
+    stuck = np.zeros((H, W), dtype=bool)
     iterations = 0
     converged = False
     while iterations < max_iterations:
@@ -575,7 +591,7 @@ def elastic_rearrangement(network, overload: float, *, load_row: int | None = No
         f = forces.reshape(n, 3)
         f[site, kind] += df
         fmax = float(np.abs(forces).max(initial=1.0))
-        tensile = active & (forces < -TENSION_TOL * fmax)
+        tensile = active & (forces < -TENSION_TOL * fmax) & ~stuck[:, :, None]
         if not tensile.any():
             converged = True
             break
@@ -583,7 +599,6 @@ def elastic_rearrangement(network, overload: float, *, load_row: int | None = No
         row_t = tensile[r_top]
         for i in np.flatnonzero(row_t.any(axis=1)):
             bad = row_t[i]
-            opened[r_top, i] |= bad
             active[r_top, i] &= ~bad
             forces[r_top, i][bad] = 0.0
             if active[r_top, i].sum() >= 2:
@@ -592,8 +607,14 @@ def elastic_rearrangement(network, overload: float, *, load_row: int | None = No
             h = splitmix64(key_config, np.uint64(s))
             # Horizontal force on the site: weight + pushes from the bonds above.
             fx = _net_force_site(W, H, weights, forces, lower, r_top, i)
-            allowed = [c for c in range(3) if not (SUPPORTS[c] & opened[r_top, i]).any()]
-            if uniform53(h) < p_sym and 0 in allowed:
+            allowed = [c for c in range(3) if not (SUPPORTS[c] & bad).any()]
+            flips[r_top, i] += 1
+            if flips[r_top, i] > MAX_SIDE_FLIPS:
+                # L <-> R oscillation of a marginal grain (zero-force side contact,
+                # pulled by the elastic response both ways): held on S, reported.
+                c = 0
+                stuck[r_top, i] = True
+            elif uniform53(h) < p_sym and 0 in allowed:
                 c = 0
             else:
                 side = 2 if fx > 0 else (1 if fx < 0 else (2 if int(h) & 1 else 1))
@@ -605,6 +626,9 @@ def elastic_rearrangement(network, overload: float, *, load_row: int | None = No
     support0 = np.where(active0, network.forces > 0, False)
     support1 = np.where(active, forces > 0, False)
     cfg_changed = (support0 != support1).any(axis=2) & changed
+    held = active & stuck[:, :, None]
+    stuck_tension = float(max(0.0, -forces[held].min(initial=0.0)))
+    free_active = active & ~stuck[:, :, None]
     rr, ii = np.nonzero(changed)
     if len(rr):
         depth = int(r0 - rr.min())
@@ -616,7 +640,8 @@ def elastic_rearrangement(network, overload: float, *, load_row: int | None = No
         n_config_changed=int(cfg_changed.sum()), depth_reach=depth, lateral_extent=float(ext),
         iterations=iterations, converged=converged,
         max_residual=float(np.abs(net).max(initial=0.0)),
-        min_force=float(forces[active].min(initial=0.0)), active=active, forces=forces)
+        min_force=float(forces[free_active].min(initial=0.0)), n_stuck=int(stuck.sum()),
+        stuck_tension=stuck_tension, active=active, forces=forces)
 
 
 def _net_force_site(W, H, weights, forces, lower, r, i) -> float:
