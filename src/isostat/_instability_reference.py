@@ -30,7 +30,7 @@ def fixed_config_forces(net, weights: np.ndarray) -> np.ndarray:
     forces = np.zeros((H, W, 3))
     _kernels.generate_full(W, H, np.uint64(0), np.uint64(0), np.uint64(0), 0.0, 0.0, 1.0, 0.0,
                            cfg, cfg.copy(), np.zeros((H, W), dtype=bool), forces,
-                           np.ascontiguousarray(weights, dtype=float))
+                           np.array(weights, dtype=float))
     return forces
 
 
