@@ -24,6 +24,7 @@ COMMANDS = (
     "rigidity",
     "percolation",
     "packing",
+    "instability",
     "reproduce",
 )
 

@@ -37,6 +37,11 @@ def register(subparsers) -> None:
                    help="force-balance tolerance in units of the mean weight (default 1e-6)")
     p.add_argument("--rigidity", action="store_true",
                    help="also run the rigidity toolkit on the contact network, if installed")
+    p.add_argument("--perturb-weight", type=float, default=None, metavar="DW",
+                   help="then add DW (units of the mean weight) to the top grain, re-relax and "
+                        "report the contacts opened and formed (isostat.packing_instability)")
+    p.add_argument("--perturb-radius", type=float, default=None, metavar="REL",
+                   help="instead change the top grain's diameter by the factor 1 + REL")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
@@ -48,6 +53,13 @@ def run(args) -> int:
 
     if args.grains < 2:
         raise ValueError(f"--grains must be an integer >= 2, got {args.grains}")
+    if args.perturb_weight is not None and args.perturb_radius is not None:
+        raise ValueError("give --perturb-weight or --perturb-radius, not both")
+    for name in ("perturb_weight", "perturb_radius"):
+        v = getattr(args, name)
+        if v is not None and (v != v or v == 0 or abs(v) == float("inf")):
+            raise ValueError(f"--{name.replace('_', '-')} must be a finite non-zero number, "
+                             f"got {v}")
     tol = pk.DEFAULT_FORCE_TOL if args.tol is None else args.tol
     t0 = time.perf_counter()
     pack = pk.generate_packing(args.grains, stiffness=args.stiffness,
@@ -77,6 +89,22 @@ def run(args) -> int:
         "steps": pack.steps,
         "seconds": seconds,
     }
+    if args.perturb_weight is not None or args.perturb_radius is not None:
+        from isostat.packing_instability import perturb_packing
+
+        kind = "weight" if args.perturb_weight is not None else "radius"
+        size = args.perturb_weight if kind == "weight" else args.perturb_radius
+        pr = perturb_packing(pack, kind, size)
+        record.update({
+            "perturbation": kind, "perturbation_size": pr.size, "perturbed_grain": pr.grain,
+            "contacts_opened": pr.contacts_opened, "contacts_formed": pr.contacts_formed,
+            "max_displacement": pr.max_displacement, "perturbation_reach": pr.perturbation_reach,
+            "displacement_amplification": pr.amplification,
+            "null_control_changes": pr.null_changed,
+            "perturbed_max_force_residual": pr.residual_after,
+            "perturbed_converged": pr.converged,
+        })
+        record["seconds"] = time.perf_counter() - t0
     if args.rigidity:
         result = pk.rigidity_of_packing(pack)
         record["rigidity"] = None if result is None else _rigidity_fields(result)
