@@ -49,6 +49,7 @@ FIGURES = {
     8: "pantographs",
     9: "rigidity_backbone",
     10: "stiffness",
+    11: "instability",
 }
 
 
