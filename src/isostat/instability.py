@@ -673,7 +673,8 @@ class InstabilityTask:
     Per-sample fields: ``log10_critical``, ``critical_depth``, ``critical_lateral``,
     ``n_marginal``, ``rearranged_sites``, ``rearranged_depth``, ``rearranged_extent``,
     ``exact``, ``converged``; and ``row_log10_critical`` (per-depth minimum, shape
-    (H,)) when ``profile``.
+    (H,)) when ``profile``.  ``critical=False`` skips the critical-overload pass (its
+    fields are then NaN / -1 / False), for sweeps over several overloads.
     """
 
     width: int
@@ -683,6 +684,7 @@ class InstabilityTask:
     p_sym: float = 0.5
     load_row: int | None = None
     profile: bool = False
+    critical: bool = True
     name: str = field(default="instability", init=False)
 
     summed = ()
@@ -703,16 +705,20 @@ class InstabilityTask:
     def params(self) -> dict:
         return {"width": self.width, "height": self.height, "overload": self.overload,
                 "ov": self.ov, "p_sym": self.p_sym, "load_row": self.load_row,
-                "profile": self.profile}
+                "profile": self.profile, "critical": self.critical}
 
     def sample(self, seed) -> dict:
         ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-        c = critical_overload(self.width, self.height, load_row=self.load_row,
-                              p_sym=self.p_sym, seed=np.random.default_rng(ss))
-        out = {"log10_critical": c.log10, "critical_depth": c.depth,
-               "critical_lateral": c.lateral, "n_marginal": c.n_marginal, "exact": c.exact}
-        if self.profile:
-            out["row_log10_critical"] = c.row_log10
+        if self.critical or self.profile:
+            c = critical_overload(self.width, self.height, load_row=self.load_row,
+                                  p_sym=self.p_sym, seed=np.random.default_rng(ss))
+            out = {"log10_critical": c.log10, "critical_depth": c.depth,
+                   "critical_lateral": c.lateral, "n_marginal": c.n_marginal, "exact": c.exact}
+            if self.profile:
+                out["row_log10_critical"] = c.row_log10
+        else:
+            out = {"log10_critical": math.nan, "critical_depth": -1, "critical_lateral": math.nan,
+                   "n_marginal": -1, "exact": False}
         if self.ov == 0.0:
             cas = rearrangement_cascade(self.width, self.height, self.overload,
                                         load_row=self.load_row, p_sym=self.p_sym,

@@ -26,10 +26,10 @@ PRESETS = {
              "ov_samples": 2, "ov_overload": 1.0, "grains": 20, "stiffnesses": [1e4, 1e6],
              "packings": 2, "weight_sizes": [1e-2], "radius_sizes": [1e-3], "seed": 11,
              "executor": "serial"},
-    "quick": {"heights": [25, 50, 100, 200, 400], "samples": 60,
-              "overloads": [1e-6, 1e-3, 1e-1, 1.0], "profile_overload": 1e-3, "depth_min": 20,
-              "ov": 0.1, "ov_heights": [8, 12, 16], "ov_samples": 10, "ov_overload": 1.0,
-              "grains": 100, "stiffnesses": [1e3, 1e4, 1e5, 1e6, 1e7], "packings": 6,
+    "quick": {"heights": [25, 50, 100, 200, 400], "samples": 40,
+              "overloads": [1e-6, 1e-3, 1.0], "profile_overload": 1e-3, "depth_min": 20,
+              "ov": 0.1, "ov_heights": [8, 12, 16], "ov_samples": 8, "ov_overload": 1.0,
+              "grains": 100, "stiffnesses": [1e3, 1e4, 1e5, 1e6, 1e7], "packings": 4,
               "weight_sizes": [1e-3, 1e-1], "radius_sizes": [1e-3], "seed": 11,
               "executor": "serial"},
     "paper": {"heights": [25, 50, 100, 200, 400, 800, 1600], "samples": 300,
@@ -74,8 +74,9 @@ def compute(params: dict, workdir: Path, log=print) -> None:
     hmax = max(params["heights"])
     for H in params["heights"]:
         for dw in params["overloads"]:
-            prof = H == hmax and dw == params["profile_overload"]
-            task = InstabilityTask(H, H, dw, profile=prof)
+            first = dw == params["profile_overload"]
+            prof = H == hmax and first
+            task = InstabilityTask(H, H, dw, profile=prof, critical=first)
             res = run_ensemble(task, params["samples"], params["seed"], executor=ex,
                                resume_dir=workdir / "runs" / f"H{H}_dw{_tag(dw)}")
             for k in _FIELDS:
@@ -305,9 +306,12 @@ def report(workdir: Path):
                  + ", ".join(f"{x:.1f}" for x in d0)
                  + f" (slopes {grow1:.2f} vs {grow0:.2f} rows/row); active set converged in "
                  f"{100 * float(np.mean(ov1['converged'])):.0f}% of samples",
-                 "not shown: sizes too small to separate bounded from growing"
-                 if not (grow1 < 0.5 * grow0) else
-                 "partly: reach grows more slowly with O_v > 0 at these small sizes"),
+                 ("partly: reach grows more slowly with O_v > 0 at these small sizes"
+                  if grow1 < 0.5 * grow0 else
+                  ("no at these sizes: O_v > 0 rearranges deeper (elastic load spreading "
+                   "reaches redundant and marginal contacts); boundedness is not testable "
+                   f"at H ≤ {int(Ho.max())}" if np.mean(d1) > np.mean(d0) else
+                   "not shown: sizes too small to separate bounded from growing"))),
         ClaimRow("Stiff (isostatic) packings rearrange under arbitrarily small perturbations",
                  f"extra weight {wkey[1]:g} on the top grain, N = {m['grains']}: contacts "
                  f"changed per perturbation "

@@ -188,11 +188,9 @@ def _scaling(a, m):
 
 def _instability(a, h):
     """Critical single-site overload ``w_c = f_b / max(-δy_i)`` per sample (units of w)."""
-    f = a[f"sg_force_H{h}"]
-    mn = a[f"sg_maxneg_H{h}"]
-    has = mn > 0
-    wc = np.where(has, f / np.where(has, mn, 1.0), np.inf)
-    return wc, has
+    from isostat.instability import bond_critical_overload
+
+    return bond_critical_overload(a[f"sg_force_H{h}"], a[f"sg_maxneg_H{h}"])
 
 
 # --------------------------------------------------------------------------- plot
