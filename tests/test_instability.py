@@ -210,3 +210,104 @@ def test_task_through_the_ensemble_engine_and_depth_fit():
     assert lg[2] == c.log10
     fit = fit_depth_decay(res.data["row_log10_critical"], 29, depth_min=2)
     assert math.isfinite(fit.rate) and fit.samples == 6
+
+
+# --------------------------------------------------------------------------- packings
+
+
+@pytest.fixture(scope="module")
+def small_packing():
+    from isostat.packing import generate_packing
+
+    return generate_packing(40, stiffness=1e5, seed=3)
+
+
+@pytest.mark.parametrize("kind,size", [("weight", 1e-3), ("weight", 0.3), ("radius", 1e-3),
+                                       ("radius", -2e-3)])
+def test_packing_re_relaxation_meets_the_first_tolerance(small_packing, kind, size):
+    from isostat.packing import packing_forces
+    from isostat.packing_instability import perturb_packing
+
+    r = perturb_packing(small_packing, kind, size)
+    assert r.converged
+    assert r.residual_after <= small_packing.force_tol
+    assert r.force_tol == small_packing.force_tol
+    # Independent check of the balance of the re-relaxed packing.
+    assert np.abs(packing_forces(r.packing)).max() <= small_packing.force_tol
+    assert r.perturbation_reach == max(r.opened_distance.max(initial=0.0),
+                                       r.formed_distance.max(initial=0.0))
+    assert r.contacts_opened == len(r.opened_distance)
+    if kind == "weight":
+        assert r.packing.weights[r.grain] == pytest.approx(small_packing.weights[r.grain] + size)
+
+
+def test_small_packing_perturbation_is_linear(small_packing):
+    """No contact change: displacements scale with the extra weight (linear response)."""
+    from isostat.packing_instability import perturb_packing
+
+    a = perturb_packing(small_packing, "weight", 1e-4)
+    b = perturb_packing(small_packing, "weight", 2e-4)
+    assert a.contacts_opened == a.contacts_formed == 0 == b.contacts_opened
+    assert b.max_displacement == pytest.approx(2 * a.max_displacement, rel=1e-2)
+    assert a.amplification == pytest.approx(b.amplification, rel=1e-2)
+    assert a.null_changed == 0
+
+
+def test_packing_perturbation_refuses_bad_input(small_packing):
+    from isostat.packing_instability import PackingPerturbationTask, perturb_packing
+
+    with pytest.raises(ValueError, match="kind"):
+        perturb_packing(small_packing, "shear", 1e-3)
+    with pytest.raises(ValueError, match="size"):
+        perturb_packing(small_packing, "radius", 0.5)
+    with pytest.raises(ValueError, match="size"):
+        perturb_packing(small_packing, "weight", 0.0)
+    with pytest.raises(ValueError, match="grain"):
+        perturb_packing(small_packing, "weight", 1e-3, grain=40)
+    with pytest.raises(ValueError, match="stiffness"):
+        PackingPerturbationTask(20, -1.0, 1e-3)
+
+
+# --------------------------------------------------------------------------- CLI
+
+
+def test_instability_cli_json_contract(capsys):
+    import json
+
+    from isostat.cli import main
+
+    assert main(["instability", "--width", "12", "--height", "20", "--overload", "0.5",
+                 "--samples", "4", "--seed", "2", "--workers", "1", "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    for key in ("width", "height", "ov", "overload", "samples", "seed",
+                "critical_overload_median", "critical_overload_log10_mean",
+                "rearranged_sites_mean", "rearranged_depth_mean", "seconds"):
+        assert key in rec
+    lg = [critical_overload(12, 20, seed=np.random.default_rng(
+        np.random.SeedSequence(2, spawn_key=(k,)))).log10 for k in range(4)]
+    assert rec["critical_overload_log10_median"] == pytest.approx(float(np.median(lg)))
+    sites = [rearrangement_cascade(12, 20, 0.5, seed=np.random.default_rng(
+        np.random.SeedSequence(2, spawn_key=(k,)))).n_rearranged for k in range(4)]
+    assert rec["rearranged_sites_mean"] == pytest.approx(float(np.mean(sites)))
+
+
+def test_instability_cli_refuses_bad_input(capsys):
+    from isostat.cli import main
+
+    assert main(["instability", "--width", "8", "--height", "8", "--overload", "-2"]) == 2
+    assert "overload" in capsys.readouterr().err
+    assert main(["instability", "--width", "8", "--height", "8", "--overload", "1",
+                 "--ov", "2"]) == 2
+
+
+def test_packing_cli_perturb_weight(capsys):
+    import json
+
+    from isostat.cli import main
+
+    main(["packing", "--grains", "30", "--stiffness", "1e5", "--seed", "1",
+          "--perturb-weight", "0.01", "--json"])
+    rec = json.loads(capsys.readouterr().out)
+    for key in ("contacts_opened", "contacts_formed", "max_displacement", "perturbation_reach"):
+        assert key in rec
+    assert rec["perturbed_converged"] is True
