@@ -150,6 +150,7 @@ def test_unit_weights_below_critical_only_marginal_grains_change(seed):
     changed = cas.network.config != base.config
     marginal = ((base.forces == 0) & base.has_bond()).any(axis=2)
     assert np.all(marginal[changed])
+    assert cas.n_loaded == 0 and cas.loaded_depth_reach == -1
 
 
 @pytest.mark.parametrize("seed", [1, 2, 5])
@@ -162,6 +163,7 @@ def test_cascade_starts_at_the_critical_bond(seed):
     assert hi.n_rearranged >= 1
     top = int(np.flatnonzero(hi.row_rearranged).max())
     assert top == c.row
+    assert hi.n_loaded >= 1 and int(np.flatnonzero(hi.row_loaded).max()) == c.row
     assert hi.depth_reach >= c.depth
 
 
@@ -175,6 +177,7 @@ def test_elastic_active_set_equals_cascade_when_isostatic(seed, dw):
     assert np.array_equal(er.active, cas.network.has_bond())
     np.testing.assert_allclose(er.forces, cas.network.forces, atol=1e-9)
     assert er.n_rearranged == cas.n_rearranged
+    assert er.n_loaded == cas.n_loaded and er.loaded_depth_reach == cas.loaded_depth_reach
 
 
 @pytest.mark.parametrize("seed", [0, 3])

@@ -238,8 +238,8 @@ def critical_overload_stream(W, H, key_config, key_weight, p_sym, weight, weight
 
 @njit(cache=True)
 def cascade_stream(W, H, key_config, key_weight, p_sym, weight, weight_disorder, load_row,
-                   load_i, overload, row_changed, row_delta_min, row_delta_max, store,
-                   config_out, forces_out, weights_out, stats):
+                   load_i, overload, row_changed, row_loaded, row_delta_min, row_delta_max,
+                   store, config_out, forces_out, weights_out, stats):
     """Rearrangement cascade of an extra weight ``overload`` on site (load_i, load_row).
 
     The base network is generated with the engine's rule.  The perturbed
@@ -249,7 +249,9 @@ def cascade_stream(W, H, key_config, key_weight, p_sym, weight, weight_disorder,
     configuration the generation rule picks with the site's own draw under the
     new force (see ``docs/model-instability.md``).
 
-    Per row: ``row_changed[r]`` sites whose configuration changed, and the
+    Per row: ``row_changed[r]`` sites whose configuration changed,
+    ``row_loaded[r]`` those of them whose opened contact was loaded (base force
+    ``> 0``; the others are marginal grains at an exact tie), and the
     smallest/largest cone offset ``delta`` (:func:`isostat._kernels._cone_delta`,
     twice the lateral offset in columns) among them.  If ``store`` the
     perturbed configurations, forces and weights go to ``config_out`` (H, W),
@@ -280,6 +282,7 @@ def cascade_stream(W, H, key_config, key_weight, p_sym, weight, weight_disorder,
             up2[:, :] = 0.0
             pu2[:, :] = 0.0
         row_changed[r] = 0
+        row_loaded[r] = 0
         dmin = W
         dmax = -W
         for i in range(W):
@@ -310,6 +313,9 @@ def cascade_stream(W, H, key_config, key_weight, p_sym, weight, weight_disorder,
             dfmax = max(dfmax, abs(qd - fd), abs(qll - fll), abs(qlr - flr))
             if cp != conf:
                 row_changed[r] += 1
+                # The contact given up: L loses LL, R loses LR (S never changes).
+                if (conf == 1 and fll > 0.0) or (conf == 2 and flr > 0.0):
+                    row_loaded[r] += 1
                 dl = _cone_delta(i, r, W, load_i, load_row)
                 if dl < dmin:
                     dmin = dl

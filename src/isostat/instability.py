@@ -338,6 +338,10 @@ class Cascade:
         Largest ``|lateral offset|`` of a rearranged site, in columns; -1 if none.
     row_rearranged : ndarray, shape (H,), int64
         Rearranged sites per row.
+    n_loaded, loaded_depth_reach, row_loaded
+        The same restricted to sites whose given-up contact was *loaded* (base force
+        ``> 0``); the others are marginal grains at an exact tie (unit weights), which
+        any ``Δw > 0`` flips.  This is the measure comparable across ``O_v``.
     compressive : bool
         Every bond force of the rearranged network is ``>= 0`` (always, by the
         cone argument of the model document; checked).
@@ -358,6 +362,9 @@ class Cascade:
     depth_reach: int
     lateral_extent: float
     row_rearranged: np.ndarray
+    n_loaded: int
+    loaded_depth_reach: int
+    row_loaded: np.ndarray
     compressive: bool
     min_force: float
     reaction: float
@@ -403,6 +410,7 @@ def rearrangement_cascade(width: int, height: int, overload: float, *,
     k = _keys(seed)
     H, W = height, width
     row_changed = np.zeros(H, dtype=np.int64)
+    row_loaded = np.zeros(H, dtype=np.int64)
     dmin = np.zeros(H, dtype=np.int64)
     dmax = np.zeros(H, dtype=np.int64)
     shape = (H, W) if store else (0, 0)
@@ -411,14 +419,16 @@ def rearrangement_cascade(width: int, height: int, overload: float, *,
     weights = np.zeros(shape)
     stats = np.zeros(4)
     ik.cascade_stream(W, H, k[0], k[2], p_sym, weight, weight_disorder, r0, i0,
-                      float(overload), row_changed, dmin, dmax, bool(store), config, forces,
-                      weights, stats)
+                      float(overload), row_changed, row_loaded, dmin, dmax, bool(store), config,
+                      forces, weights, stats)
     changed_rows = np.flatnonzero(row_changed)
     if len(changed_rows):
         depth = int(r0 - changed_rows.min())
         ext = 0.5 * float(max(np.abs(dmin[changed_rows]).max(), np.abs(dmax[changed_rows]).max()))
     else:
         depth, ext = -1, -1.0
+    loaded_rows = np.flatnonzero(row_loaded)
+    loaded_depth = int(r0 - loaded_rows.min()) if len(loaded_rows) else -1
     net = None
     if store:
         from isostat.network import ContactNetwork
@@ -427,7 +437,8 @@ def rearrangement_cascade(width: int, height: int, overload: float, *,
                              weights, p_sym, 0.0)
     return Cascade(overload=float(overload), load_row=r0, load_column=i0,
                    n_rearranged=int(row_changed.sum()), depth_reach=depth, lateral_extent=ext,
-                   row_rearranged=row_changed, compressive=bool(stats[0] == 0 and stats[1] >= 0),
+                   row_rearranged=row_changed, n_loaded=int(row_loaded.sum()),
+                   loaded_depth_reach=loaded_depth, row_loaded=row_loaded, compressive=bool(stats[0] == 0 and stats[1] >= 0),
                    min_force=float(stats[1]), reaction=float(stats[2]),
                    max_force_change=float(stats[3]), network=net)
 
@@ -443,10 +454,15 @@ class ElasticRearrangement:
     ----------
     n_rearranged : int
         Sites whose set of contacts changed (a redundant bond lost counts).
-    n_config_changed : int
-        Sites whose support pair changed (lost a support, gained another).
+    n_loaded : int
+        Sites where a *loaded* contact (``f > 0`` before) opened.  Opening a zero-force
+        contact (every redundant bond starts at zero force, SPEC §3 step 4; marginal
+        ties) happens at any ``Δw > 0`` wherever the elastic response pulls, and is
+        not counted here (as :attr:`Cascade.n_loaded`).
     depth_reach, lateral_extent : int, float
-        As :class:`Cascade` (-1 if nothing changed).
+        As :class:`Cascade` over all rearranged sites (-1 if nothing changed).
+    loaded_depth_reach, loaded_lateral_extent : int, float
+        The same over the loaded openings only.
     iterations : int
         Active-set iterations (elastic solves).
     converged : bool
@@ -470,9 +486,11 @@ class ElasticRearrangement:
     load_row: int
     load_column: int
     n_rearranged: int
-    n_config_changed: int
+    n_loaded: int
     depth_reach: int
     lateral_extent: float
+    loaded_depth_reach: int
+    loaded_lateral_extent: float
     iterations: int
     converged: bool
     max_residual: float
@@ -623,9 +641,18 @@ def elastic_rearrangement(network, overload: float, *, load_row: int | None = No
     net = _net_force(W, H, weights, forces, lower)[N_BOUNDARY_ROWS * W:]
     changed = (active != active0).any(axis=2)
     changed[:N_BOUNDARY_ROWS] = False
-    support0 = np.where(active0, network.forces > 0, False)
-    support1 = np.where(active, forces > 0, False)
-    cfg_changed = (support0 != support1).any(axis=2) & changed
+    # A loaded contact (f > 0 before) opened.  Opening a zero-force contact (every
+    # redundant bond, a marginal tie) happens at any Δw > 0 and is not counted here.
+    opened_loaded = active0 & ~active & (network.forces > 0)
+    cfg_changed = opened_loaded.any(axis=2)
+    cfg_changed[:N_BOUNDARY_ROWS] = False
+    rs, is_ = np.nonzero(cfg_changed)
+    if len(rs):
+        s_depth = int(r0 - rs.min())
+        s_ext = 0.5 * max(abs(int(_cone_delta(int(i), int(r), W, i0, r0)))
+                          for r, i in zip(rs, is_))
+    else:
+        s_depth, s_ext = -1, -1.0
     held = active & stuck[:, :, None]
     stuck_tension = float(max(0.0, -forces[held].min(initial=0.0)))
     free_active = active & ~stuck[:, :, None]
@@ -637,7 +664,8 @@ def elastic_rearrangement(network, overload: float, *, load_row: int | None = No
         depth, ext = -1, -1.0
     return ElasticRearrangement(
         overload=float(overload), load_row=r0, load_column=i0, n_rearranged=int(changed.sum()),
-        n_config_changed=int(cfg_changed.sum()), depth_reach=depth, lateral_extent=float(ext),
+        n_loaded=int(cfg_changed.sum()), depth_reach=depth, lateral_extent=float(ext),
+        loaded_depth_reach=s_depth, loaded_lateral_extent=float(s_ext),
         iterations=iterations, converged=converged,
         max_residual=float(np.abs(net).max(initial=0.0)),
         min_force=float(forces[free_active].min(initial=0.0)), n_stuck=int(stuck.sum()),
@@ -672,6 +700,8 @@ class InstabilityTask:
 
     Per-sample fields: ``log10_critical``, ``critical_depth``, ``critical_lateral``,
     ``n_marginal``, ``rearranged_sites``, ``rearranged_depth``, ``rearranged_extent``,
+    ``loaded_sites``, ``loaded_depth`` (sites where a loaded contact opened, see
+    :attr:`Cascade.n_loaded`),
     ``exact``, ``converged``; and ``row_log10_critical`` (per-depth minimum, shape
     (H,)) when ``profile``.  ``critical=False`` skips the critical-overload pass (its
     fields are then NaN / -1 / False), for sweeps over several overloads.
@@ -692,8 +722,8 @@ class InstabilityTask:
     @property
     def per_sample(self) -> tuple:
         base = ("log10_critical", "critical_depth", "critical_lateral", "n_marginal",
-                "rearranged_sites", "rearranged_depth", "rearranged_extent", "exact",
-                "converged")
+                "rearranged_sites", "rearranged_depth", "rearranged_extent", "loaded_sites",
+                "loaded_depth", "exact", "converged")
         return base + (("row_log10_critical",) if self.profile else ())
 
     def __post_init__(self) -> None:
@@ -724,7 +754,8 @@ class InstabilityTask:
                                         load_row=self.load_row, p_sym=self.p_sym,
                                         seed=np.random.default_rng(ss))
             out.update(rearranged_sites=cas.n_rearranged, rearranged_depth=cas.depth_reach,
-                       rearranged_extent=cas.lateral_extent, converged=cas.compressive)
+                       rearranged_extent=cas.lateral_extent, loaded_sites=cas.n_loaded,
+                       loaded_depth=cas.loaded_depth_reach, converged=cas.compressive)
         else:
             from isostat.network import generate_network
 
@@ -732,5 +763,6 @@ class InstabilityTask:
                                    seed=np.random.default_rng(ss))
             er = elastic_rearrangement(net, self.overload, load_row=self.load_row)
             out.update(rearranged_sites=er.n_rearranged, rearranged_depth=er.depth_reach,
-                       rearranged_extent=er.lateral_extent, converged=er.converged)
+                       rearranged_extent=er.lateral_extent, loaded_sites=er.n_loaded,
+                       loaded_depth=er.loaded_depth_reach, converged=er.converged)
         return out

@@ -48,7 +48,8 @@ PRESETS = {
 }
 
 _FIELDS = ("log10_critical", "critical_depth", "n_marginal", "rearranged_sites",
-           "rearranged_depth", "rearranged_extent", "exact", "converged")
+           "rearranged_depth", "rearranged_extent", "loaded_sites", "loaded_depth", "exact",
+           "converged")
 _PACK_FIELDS = ("contacts_opened", "contacts_formed", "perturbation_reach", "max_displacement",
                 "amplification", "excess_before", "null_changed", "converged")
 
@@ -150,8 +151,10 @@ def _analysis(a, m) -> dict:
                       for h in m["ov_heights"]])
         s = np.array([_mean_sem(a[f"ov_rearranged_sites_ov{ov:g}_H{h}"])
                       for h in m["ov_heights"]])
+        sd = np.array([_mean_sem(np.maximum(a[f"ov_loaded_depth_ov{ov:g}_H{h}"], 0))
+                       for h in m["ov_heights"]])
         conv = np.array([np.mean(a[f"ov_converged_ov{ov:g}_H{h}"]) for h in m["ov_heights"]])
-        ovr[ov] = {"depth": d, "size": s, "converged": conv}
+        ovr[ov] = {"depth": d, "size": s, "sdepth": sd, "converged": conv}
     out["ov"] = ovr
     pk = {}
     K = np.array(m["stiffnesses"], dtype=float)
@@ -226,11 +229,12 @@ def plot(workdir: Path) -> Path:
     for j, (ov, c) in enumerate(r["ov"].items()):
         dx.errorbar(Ho, c["depth"][:, 0], yerr=c["depth"][:, 1], fmt="o-", color=f"C{j}",
                     capsize=3, label=f"O_v = {ov:g}: depth reach")
-        dx.errorbar(Ho, c["size"][:, 0], yerr=c["size"][:, 1], fmt="s--", mfc="none",
-                    color=f"C{j}", capsize=3, label=f"O_v = {ov:g}: rearranged sites")
+        dx.errorbar(Ho, c["sdepth"][:, 0], yerr=c["sdepth"][:, 1], fmt="s--", mfc="none",
+                    color=f"C{j}", capsize=3,
+                    label=f"O_v = {ov:g}: depth reach of loaded contacts opened")
     dx.plot(Ho, Ho - 2, "k:", label="depth = H - 2 (whole pile)")
     dx.set_xlabel("pile height H (rows; W = H)")
-    dx.set_ylabel("rows / sites")
+    dx.set_ylabel("depth reach (rows)")
     dx.set_title(f"(d) overload Δw = {m['ov_overload']:g}: O_v = {m['ov']:g} (elastic active "
                  f"set) vs O_v = 0", fontsize=9)
     dx.legend(fontsize=7)
@@ -269,9 +273,11 @@ def report(workdir: Path):
     casc_big = r["cascade"][max(m["overloads"])]
     ov0, ov1 = r["ov"][0.0], r["ov"][m["ov"]]
     d0, d1 = ov0["depth"][:, 0], ov1["depth"][:, 0]
+    s1 = ov1["sdepth"][:, 0]
     Ho = np.array(m["ov_heights"], dtype=float)
-    grow0 = float(np.polyfit(Ho, d0, 1)[0]) if len(Ho) > 1 else math.nan
-    grow1 = float(np.polyfit(Ho, d1, 1)[0]) if len(Ho) > 1 else math.nan
+    s0 = ov0["sdepth"][:, 0]
+    grow0 = float(np.polyfit(Ho, s0, 1)[0]) if len(Ho) > 1 else math.nan
+    grow1 = float(np.polyfit(Ho, s1, 1)[0]) if len(Ho) > 1 else math.nan
     pk = r["packings"]
     K = r["K"]
     wkey = ("weight", min(m["weight_sizes"]))
@@ -302,15 +308,18 @@ def report(workdir: Path):
         ClaimRow("Overconstraints (O_v > 0) stabilise: rearrangements stay bounded",
                  f"small systems H = {', '.join(str(int(h)) for h in Ho)}, Δw = "
                  f"{m['ov_overload']:g}: depth reach at O_v = {m['ov']:g}: "
-                 + ", ".join(f"{x:.1f}" for x in d1) + " rows vs O_v = 0: "
+                 + ", ".join(f"{x:.1f}" for x in d1) + " rows (loaded contacts opened only: "
+                 + ", ".join(f"{x:.1f}" for x in s1) + ") vs O_v = 0: "
                  + ", ".join(f"{x:.1f}" for x in d0)
-                 + f" (slopes {grow1:.2f} vs {grow0:.2f} rows/row); active set converged in "
+                 + f" (loaded openings: slopes {grow1:.2f} vs {grow0:.2f} rows/row); active set "
+                 "converged in "
                  f"{100 * float(np.mean(ov1['converged'])):.0f}% of samples",
                  ("partly: reach grows more slowly with O_v > 0 at these small sizes"
                   if grow1 < 0.5 * grow0 else
-                  ("no at these sizes: O_v > 0 rearranges deeper (elastic load spreading "
-                   "reaches redundant and marginal contacts); boundedness is not testable "
-                   f"at H ≤ {int(Ho.max())}" if np.mean(d1) > np.mean(d0) else
+                  ("no at these sizes: O_v > 0 opens loaded contacts deeper than O_v = 0 "
+                   "(the elastic response spreads beyond the isostatic cone; zero-force "
+                   "redundant bonds open at any Δw); boundedness is not "
+                   f"testable at H ≤ {int(Ho.max())}" if np.mean(s1) > np.mean(s0) else
                    "not shown: sizes too small to separate bounded from growing"))),
         ClaimRow("Stiff (isostatic) packings rearrange under arbitrarily small perturbations",
                  f"extra weight {wkey[1]:g} on the top grain, N = {m['grains']}: contacts "
