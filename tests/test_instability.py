@@ -180,7 +180,7 @@ def test_elastic_active_set_equals_cascade_when_isostatic(seed, dw):
     assert er.n_loaded == cas.n_loaded and er.loaded_depth_reach == cas.loaded_depth_reach
 
 
-@pytest.mark.parametrize("seed", [0, 3])
+@pytest.mark.parametrize("seed", [0, 3, 5, 7, 12])
 def test_elastic_active_set_is_compression_only_and_balanced(seed):
     net = generate_network(12, 12, seed=seed, ov=0.15)
     er = elastic_rearrangement(net, 2.0)

@@ -622,7 +622,7 @@ def elastic_rearrangement(network, overload: float, *, load_row: int | None = No
             if active[r_top, i].sum() >= 2:
                 continue
             s = r_top * W + i
-            h = splitmix64(key_config, np.uint64(s))
+            h = np.uint64(splitmix64(key_config, np.uint64(s)))
             # Horizontal force on the site: weight + pushes from the bonds above.
             fx = _net_force_site(W, H, weights, forces, lower, r_top, i)
             allowed = [c for c in range(3) if not (SUPPORTS[c] & bad).any()]
