@@ -28,19 +28,19 @@ PRESETS = {
              "executor": "serial"},
     "quick": {"heights": [25, 50, 100, 200, 400], "samples": 40,
               "overloads": [1e-6, 1e-3, 1.0], "profile_overload": 1e-3, "depth_min": 20,
-              "ov": 0.1, "ov_heights": [8, 12, 16], "ov_samples": 8, "ov_overload": 1.0,
+              "ov": 0.2, "ov_heights": [12, 24], "ov_samples": 8, "ov_overload": 1.0,
               "grains": 100, "stiffnesses": [1e3, 1e4, 1e5, 1e6, 1e7], "packings": 4,
               "weight_sizes": [1e-3, 1e-1], "radius_sizes": [1e-3], "seed": 11,
               "executor": "serial"},
     "paper": {"heights": [25, 50, 100, 200, 400, 800, 1600], "samples": 300,
               "overloads": [1e-9, 1e-6, 1e-3, 1e-1, 1.0], "profile_overload": 1e-3,
-              "depth_min": 50, "ov": 0.1, "ov_heights": [8, 12, 16, 24, 32], "ov_samples": 40,
+              "depth_min": 50, "ov": 0.2, "ov_heights": [8, 16, 24, 32, 40], "ov_samples": 40,
               "ov_overload": 1.0, "grains": 400, "stiffnesses": [1e3, 1e4, 1e5, 1e6, 1e7],
               "packings": 16, "weight_sizes": [1e-4, 1e-2, 1e-1], "radius_sizes": [1e-4, 1e-3],
               "seed": 11, "executor": "processes"},
-    "large": {"heights": [100, 200, 400, 800, 1600, 3200, 10000], "samples": 300,
+    "large": {"heights": [100, 200, 400, 800, 1600, 3200, 10000], "samples": 100,
               "overloads": [1e-9, 1e-6, 1e-3, 1e-1, 1.0], "profile_overload": 1e-3,
-              "depth_min": 100, "ov": 0.1, "ov_heights": [8, 12, 16, 24, 32, 48],
+              "depth_min": 100, "ov": 0.2, "ov_heights": [8, 16, 24, 32, 48, 64],
               "ov_samples": 60, "ov_overload": 1.0, "grains": 2000,
               "stiffnesses": [1e3, 1e4, 1e5, 1e6, 1e7], "packings": 16,
               "weight_sizes": [1e-4, 1e-2, 1e-1], "radius_sizes": [1e-4, 1e-3], "seed": 11,
@@ -143,7 +143,11 @@ def _analysis(a, m) -> dict:
                           for h in m["heights"]])
         size = np.array([_mean_sem(a[f"rearranged_sites_H{h}_dw{t}"]) for h in m["heights"]])
         frac = np.array([np.mean(a[f"rearranged_sites_H{h}_dw{t}"] > 0) for h in m["heights"]])
-        casc[dw] = {"depth": depth, "size": size, "fraction": frac}
+        ldepth = np.array([_mean_sem(np.maximum(a[f"loaded_depth_H{h}_dw{t}"], 0))
+                           for h in m["heights"]])
+        lfrac = np.array([np.mean(a[f"loaded_sites_H{h}_dw{t}"] > 0) for h in m["heights"]])
+        casc[dw] = {"depth": depth, "size": size, "fraction": frac, "ldepth": ldepth,
+                    "lfraction": lfrac}
     out["cascade"] = casc
     ovr = {}
     for ov in (0.0, m["ov"]):
@@ -218,10 +222,10 @@ def plot(workdir: Path) -> Path:
     for j, (dw, c) in enumerate(r["cascade"].items()):
         cx.errorbar(H, c["depth"][:, 0] / H, yerr=c["depth"][:, 1] / H, fmt="o-", ms=4,
                     color=f"C{j}", capsize=2, label=f"Δw = {dw:g}: depth reach / H")
-        cx.plot(H, c["fraction"], "x:", color=f"C{j}", alpha=0.7)
+        cx.plot(H, c["ldepth"][:, 0] / H, "^--", mfc="none", color=f"C{j}", alpha=0.8)
     cx.set_xscale("log")
     cx.set_xlabel("pile height H (rows; W = H)")
-    cx.set_ylabel("mean depth reach / H   (x: fraction of samples rearranged)")
+    cx.set_ylabel("mean depth reach / H  (triangles: loaded contacts opened only)")
     cx.set_title("(c) O_v = 0: rearrangement cascade of an overload on a top site", fontsize=9)
     cx.legend(fontsize=7)
 
@@ -300,21 +304,28 @@ def report(workdir: Path):
                  "grows without bound with H",
                  f"Δw = {min(m['overloads']):g}: depth reach / H = "
                  + ", ".join(f"{x:.2f}" for x in casc_small['depth'][:, 0] / H)
-                 + f" for H = {', '.join(str(int(h)) for h in H)} (fraction rearranged "
-                 + ", ".join(f"{x:.2f}" for x in casc_small['fraction'])
-                 + f"); Δw = {max(m['overloads']):g}: "
-                 + ", ".join(f"{x:.2f}" for x in casc_big['depth'][:, 0] / H),
-                 "yes" if casc_small["depth"][-1, 0] > casc_small["depth"][0, 0] else "no"),
+                 + f" for H = {', '.join(str(int(h)) for h in H)}; counting only loaded "
+                 "contacts opened (not marginal ties): "
+                 + ", ".join(f"{x:.2f}" for x in casc_small['ldepth'][:, 0] / H)
+                 + " (fraction of samples "
+                 + ", ".join(f"{x:.2f}" for x in casc_small['lfraction'])
+                 + f"); Δw = {max(m['overloads']):g}: loaded reach / H "
+                 + ", ".join(f"{x:.2f}" for x in casc_big['ldepth'][:, 0] / H),
+                 "yes" if casc_small["ldepth"][-1, 0] > casc_small["ldepth"][0, 0] + 3 *
+                 (casc_small["ldepth"][-1, 1] + casc_small["ldepth"][0, 1]) else "no"),
         ClaimRow("Overconstraints (O_v > 0) stabilise: rearrangements stay bounded",
                  f"small systems H = {', '.join(str(int(h)) for h in Ho)}, Δw = "
                  f"{m['ov_overload']:g}: depth reach at O_v = {m['ov']:g}: "
                  + ", ".join(f"{x:.1f}" for x in d1) + " rows (loaded contacts opened only: "
                  + ", ".join(f"{x:.1f}" for x in s1) + ") vs O_v = 0: "
-                 + ", ".join(f"{x:.1f}" for x in d0)
+                 + ", ".join(f"{x:.1f}" for x in d0) + " (loaded: "
+                 + ", ".join(f"{x:.1f}" for x in s0) + ")"
                  + f" (loaded openings: slopes {grow1:.2f} vs {grow0:.2f} rows/row); active set "
                  "converged in "
                  f"{100 * float(np.mean(ov1['converged'])):.0f}% of samples",
-                 ("partly: reach grows more slowly with O_v > 0 at these small sizes"
+                 ("partly: loaded openings reach less deep and grow more slowly with "
+                  "O_v > 0, but only small sizes are affordable and zero-force contacts "
+                  "(redundant bonds, ties) open everywhere the elastic response reaches"
                   if grow1 < 0.5 * grow0 else
                   ("no at these sizes: O_v > 0 opens loaded contacts deeper than O_v = 0 "
                    "(the elastic response spreads beyond the isostatic cone; zero-force "
