@@ -314,3 +314,17 @@ def test_packing_cli_perturb_weight(capsys):
     for key in ("contacts_opened", "contacts_formed", "max_displacement", "perturbation_reach"):
         assert key in rec
     assert rec["perturbed_converged"] is True
+
+
+@pytest.mark.slow
+def test_task_on_a_process_pool_equals_serial_and_resumes(tmp_path):
+    from isostat.ensemble import run_ensemble
+
+    task = InstabilityTask(20, 20, 0.5)
+    a = run_ensemble(task, 6, 1, executor="serial")
+    b = run_ensemble(task, 6, 1, executor="processes", workers=2, block_size=2,
+                     resume_dir=tmp_path)
+    c = run_ensemble(task, 6, 1, executor="processes", workers=2, block_size=2,
+                     resume_dir=tmp_path)
+    assert all(np.array_equal(a.data[k], b.data[k]) for k in task.per_sample)
+    assert c.resumed_blocks == 3 and c.computed_blocks == 0
