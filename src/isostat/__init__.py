@@ -19,7 +19,7 @@ _SUBMODULES = {
     "lattice", "network", "isostatic", "observables", "framework", "elasticity",
     "rigidity", "ladder", "ensemble", "packing", "io", "plot", "exact", "percolation",
     "plot_rigidity", "plot_observables", "pantograph", "response", "perturbation",
-    "reproduce",
+    "reproduce", "instability", "packing_instability",
 }
 
 

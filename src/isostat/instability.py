@@ -36,7 +36,7 @@ site's own supports).  Lateral offsets are the cone offset ``delta`` of
 
 References
 ----------
-C. F. Moukarzel (1998), §4.1, eqs. "response", "sum"; SPEC §3, §5.
+C. F. Moukarzel (1998), §4.1, eqs. "response", "sum"; model §3, §5.
 """
 
 from __future__ import annotations
@@ -184,7 +184,7 @@ def critical_overload(width: int, height: int, *, load_row: int | None = None,
     seed : int, SeedSequence or Generator
         Realisation (as :func:`isostat.network.network_keys`).
     p_sym, weight, weight_disorder : float
-        Generation parameters (SPEC §3).
+        Generation parameters (model §3).
 
     Returns
     -------
@@ -456,7 +456,7 @@ class ElasticRearrangement:
         Sites whose set of contacts changed (a redundant bond lost counts).
     n_loaded : int
         Sites where a *loaded* contact (``f > 0`` before) opened.  Opening a zero-force
-        contact (every redundant bond starts at zero force, SPEC §3 step 4; marginal
+        contact (every redundant bond starts at zero force, model §3 step 4; marginal
         ties) happens at any ``Δw > 0`` wherever the elastic response pulls, and is
         not counted here (as :attr:`Cascade.n_loaded`).
     depth_reach, lateral_extent : int, float

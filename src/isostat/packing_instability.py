@@ -40,7 +40,7 @@ Units as :mod:`isostat.packing`: mean diameter 1, mean weight 1, ``k`` in w/d.
 
 References
 ----------
-C. F. Moukarzel (1998), §2.1 and §4.1; SPEC §8.
+C. F. Moukarzel (1998), §2.1 and §4.1; model §8.
 """
 
 from __future__ import annotations
