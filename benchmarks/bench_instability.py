@@ -55,7 +55,7 @@ def main(argv: list[str]) -> int:
     k = [np.uint64(x) for x in network_keys(1)]
     packed = np.zeros((H, (W + 3) // 4), dtype=np.uint8)
     t_gen = _median_time(lambda: _kernels.generate_packed(W, H, k[0], k[2], 0.5, 1.0, 0.0,
-                                                          packed, True))
+                                                          packed))
     t_crit = _median_time(lambda: critical_overload(W, H, seed=1))
     t_cas = _median_time(lambda: rearrangement_cascade(W, H, 1e-3, seed=1))
     c = critical_overload(W, H, seed=1)
