@@ -247,7 +247,7 @@ def cascade_stream(W, H, key_config, key_weight, p_sym, weight, weight_disorder,
     loaded site: each site keeps its base configuration while that
     configuration's two support forces stay ``>= 0``; otherwise it takes the
     configuration the generation rule picks with the site's own draw under the
-    new force (see ``docs/model-instability.md``).
+    new force (see ``docs/model.md §9``).
 
     Per row: ``row_changed[r]`` sites whose configuration changed,
     ``row_loaded[r]`` those of them whose opened contact was loaded (base force

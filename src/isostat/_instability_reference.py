@@ -106,7 +106,7 @@ def critical_overload_exact(width: int, height: int, keys, i0: int, r0: int, p_s
 
 
 def cascade_reference(net, i0: int, r0: int, overload: float, p_sym: float = 0.5):
-    """The rearrangement rule of ``docs/model-instability.md`` in plain Python.
+    """The rearrangement rule of ``docs/model.md §9`` in plain Python.
 
     Returns ``(config, forces)`` of the rearranged network, shape (H, W), (H, W, 3).
     """

@@ -16,7 +16,7 @@ perturbations and follows them.
 * :func:`rearrangement_cascade` — apply ``Δw`` and re-solve top-down: every
   site keeps its configuration while its two supports stay compressive,
   otherwise it changes support by the generation rule's own draw
-  (``docs/model-instability.md``).  Measures the rearranged set.
+  (``docs/model.md §9``).  Measures the rearranged set.
 * :func:`elastic_rearrangement` — the same for overconstrained networks
   (``O_v > 0``), with the elastic solver and a compression-only active set.
 * :func:`bond_critical_overload` — the dual reading used by figure 7: the
@@ -522,7 +522,7 @@ def elastic_rearrangement(network, overload: float, *, load_row: int | None = No
     """Rearrangement after an overload, through linear elasticity with a compression-only
     active set (any ``O_v``).
 
-    Rule (``docs/model-instability.md``): start from the network's contacts and
+    Rule (``docs/model.md §9``): start from the network's contacts and
     forces (redundant bonds at zero force).  Repeat: (1) solve the linear
     elastic response (all bonds ``k = 1``, rows 0–1 fixed) to the current force
     imbalance, add it to the forces; (2) if no active bond is tensile, stop;

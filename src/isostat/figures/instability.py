@@ -357,7 +357,7 @@ def report(workdir: Path):
         "zero-force contact (marginal); any overload flips them (L ↔ R, no force jump), so "
         "even Δw → 0 rearranges a few sites at O_v = 0 — with random weights it rearranges "
         "nothing (tested). The cascade rule keeps a grain's support while compressive and "
-        "otherwise lets the generation rule's own draw choose (docs/model-instability.md). "
+        "otherwise lets the generation rule's own draw choose (docs/model.md §9). "
         "For O_v > 0 the cascade is a compression-only active set on the linear elastic "
         "network (topmost tensile row opened first; oscillating marginal grains held on S "
         "and reported); only small systems are affordable, which limits what panel (d) can "
