@@ -104,7 +104,7 @@ def test_elastic_solver_reproduces_the_exact_engine_at_ov0(capsys):
     args = ["susceptibility", "--width", "20", "--height", "20", "--samples", "3", "--seed", "4",
             "--workers", "1", "--json"]
     exact = run_json(capsys, args)
-    elastic = run_json(capsys, args + ["--solver", "elastic"])
+    elastic = run_json(capsys, args + ["--solver", "direct"])
     assert exact["solver"] == "exact" and elastic["solver"] != "exact"
     assert elastic["Dy_mean"] == pytest.approx(exact["Dy_mean"], rel=1e-8)
     assert elastic["untrusted_samples"] == 0

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
 
 from isostat import elasticity as el
+from isostat import solvers
 from isostat.framework import Framework
 from isostat.network import generate_network
 from isostat.perturbation import BondStretch, BoundaryShift, default_perturbation
@@ -128,8 +131,8 @@ def test_energy_is_minimal_at_the_solution():
 def test_elastic_equals_exact_at_ov0(seed, size):
     """The paper's cross-check, to a tolerance derived from the solve's own error estimate."""
     net = generate_network(size, size, seed=seed)
-    exact = el.lattice_response(net, method="exact")
-    r = el.lattice_response(net, method="direct", check_exact=False)
+    exact = el.lattice_response(net, solver="exact")
+    r = el.lattice_response(net, solver="direct", check_exact=False)
     assert r.trusted, r.reason
     scale = max(np.abs(exact.dx).max(), np.abs(exact.dy).max())
     err = max(np.abs(r.dx - exact.dx).max(), np.abs(r.dy - exact.dy).max()) / scale
@@ -144,8 +147,8 @@ def test_elastic_equals_exact_for_bond_stretch(seed):
     site = int(b.upper[len(b.upper) // 3])
     kind = int(b.kind[len(b.upper) // 3])
     pert = BondStretch(site % 10, site // 10, kind, eps=1.0)
-    exact = el.lattice_response(net, pert, method="exact")
-    r = el.lattice_response(net, pert, method="direct")
+    exact = el.lattice_response(net, pert, solver="exact")
+    r = el.lattice_response(net, pert, solver="direct")
     assert r.trusted and r.exact_difference <= el.EXACT_AGREEMENT_TOL
     np.testing.assert_allclose(r.dy, exact.dy, atol=1e-8 * max(1, np.abs(exact.dy).max()))
     # isostatic: only the stretched bond changes length, by exactly eps
@@ -161,7 +164,7 @@ def test_auto_uses_exact_engine_when_isostatic():
     assert el.lattice_response(net).method == "exact"
     net2 = generate_network(6, 7, ov=0.3, seed=1)
     assert el.lattice_response(net2).method.startswith("direct")
-    forced = el.lattice_response(net, method="elastic")
+    forced = el.lattice_response(net, solver="direct")
     assert forced.method.startswith("direct") and forced.trusted
     assert forced.exact_difference <= el.EXACT_AGREEMENT_TOL
 
@@ -175,7 +178,7 @@ def test_all_methods_agree_at_ov_positive(seed):
     assert ref.trusted, ref.reason
     scale = np.abs(ref.displacements).max()
     runs = [("direct", {"backend": b}) for b in el.available_direct_backends()]
-    runs += [("pcg", {}), ("cg", {}), ("lsmr", {})]
+    runs += [("pcg", {}), ("cg", {}), ("dense", {})]
     for method, kw in runs:
         s = el.solve_elastic(fw, boundary_displacement=ub, method=method, **kw)
         assert s.trusted, (method, kw, s.reason)
@@ -189,22 +192,22 @@ def test_untrusted_near_isostatic_limit_is_flagged_not_silent():
     flagged = 0
     for seed in range(4):
         net = generate_network(10, 260, seed=seed)
-        exact = el.lattice_response(net, method="exact")
-        r = el.lattice_response(net, method="direct", check_exact=False)
+        exact = el.lattice_response(net, solver="exact")
+        r = el.lattice_response(net, solver="direct", check_exact=False)
         scale = max(np.abs(exact.dx).max(), np.abs(exact.dy).max())
         err = max(np.abs(r.dx - exact.dx).max(), np.abs(r.dy - exact.dy).max()) / scale
         if err > el.FORWARD_ERROR_TOL:
             assert not r.trusted
         flagged += not r.trusted
         # with the exact check on, a disagreement is always reported
-        r2 = el.lattice_response(net, method="direct")
+        r2 = el.lattice_response(net, solver="direct")
         assert r2.trusted == (r.trusted and r2.exact_difference <= el.EXACT_AGREEMENT_TOL)
     assert flagged >= 1  # the regime exists at this height
 
 
 def test_zero_modes_of_unpinned_framework():
     fw = triangulated_patch()
-    assert el.maxwell_count(fw) >= 0
+    assert el.maxwell_count(fw).excess >= 0
     eps = np.zeros(fw.n_bonds)
     eps[3] = 1.0
     sol = el.solve_elastic(fw, rest_length_change=eps, method="direct")
@@ -240,7 +243,7 @@ def test_floppy_network_gets_a_clear_error():
     net = generate_network(6, 6, seed=0)
     fw = net.framework()
     fewer = Framework(fw.positions, fw.bonds[1:], fixed=fw.fixed, period_x=fw.period_x)
-    assert el.maxwell_count(fewer) == -1
+    assert el.maxwell_count(fewer).excess == -1
     with pytest.raises(el.FloppyNetworkError, match="Maxwell count -1"):
         el.solve_elastic(fewer, boundary_displacement=np.zeros((fw.n_joints, 2)))
     # enough bonds in total but a dangling free joint
@@ -309,15 +312,50 @@ def test_bad_arguments_are_named():
         el.lattice_response(net, BondStretch(0, 2, int(np.flatnonzero(~kinds)[0])))
 
 
+def _hide_modules(monkeypatch, *names):
+    """Make ``import name`` fail as if the package were not installed."""
+    for name in names:
+        for key in [k for k in sys.modules if k == name or k.startswith(name + ".")]:
+            monkeypatch.delitem(sys.modules, key)
+        monkeypatch.setitem(sys.modules, name, None)
+
+
 def test_missing_optional_backend_gives_clear_message(monkeypatch):
-    monkeypatch.setattr(el, "_have", lambda name: False)
+    _hide_modules(monkeypatch, "pypardiso", "cholespy")
     assert el.available_direct_backends() == ("superlu",)
     fw = generate_network(4, 4, ov=0.5, seed=0).framework()
-    with pytest.raises(ValueError, match="pip install pypardiso"):
+    with pytest.raises(ValueError, match="pypardiso"):
         el.solve_elastic(fw, rest_length_change=np.ones(fw.n_bonds), method="direct",
                          backend="pardiso")
     sol = el.solve_elastic(fw, rest_length_change=np.ones(fw.n_bonds), method="direct")
-    assert sol.method == "direct:superlu" and sol.trusted
+    assert sol.method == "direct:superlu" and sol.backend == "superlu" and sol.trusted
+
+
+def test_without_pypardiso_everything_degrades_to_the_other_backends(monkeypatch):
+    """The pardiso extra is optional: with pypardiso absent, auto picks cholespy at every
+    size, the report says why pardiso is missing, and large solves still run."""
+    _hide_modules(monkeypatch, "pypardiso")
+    rep = solvers.direct_backends(10**7)
+    assert "pardiso" in rep.missing and "pardiso" not in rep.available
+    assert rep.auto == "cholespy" and solvers.choose_direct_backend(10**7) == "cholespy"
+    net = generate_network(20, 20, ov=0.1, seed=1)
+    ub, _ = el.perturbation_arrays(net, default_perturbation(20))
+    sol = el.solve_elastic(net.framework(), boundary_displacement=ub)
+    assert sol.backend == "cholespy" and sol.trusted
+
+
+def test_backend_report_names_what_auto_picks():
+    rep = solvers.direct_backends(1000)
+    assert rep.available[-1] == "superlu"
+    assert set(rep.available) | set(rep.missing) == {"pardiso", "cholespy", "superlu"}
+    small = "cholespy" if "cholespy" in rep.available else rep.available[0]
+    assert solvers.direct_backends(1000).auto == small
+    big = "pardiso" if "pardiso" in rep.available else rep.available[0]
+    assert solvers.direct_backends(solvers.SMALL_DIRECT_DOF + 1).auto == big
+    net = generate_network(8, 8, ov=0.2, seed=0)
+    ub, _ = el.perturbation_arrays(net, default_perturbation(8))
+    sol = el.solve_elastic(net.framework(), boundary_displacement=ub, method="direct")
+    assert sol.backend == rep.auto and sol.method == f"direct:{rep.auto}"
 
 
 def test_cg_time_limit_reports_not_converged():

@@ -26,8 +26,8 @@ def test_each_diagonal_is_one_overconstraint():
     rng = np.random.default_rng(4)
     diag = rng.random(30) < 0.4
     fw = ld.ladder_framework(diag)
-    assert el.maxwell_count(fw) == int(diag.sum())
-    assert el.maxwell_count(ld.ladder_framework(np.zeros(30, bool))) == 0
+    assert el.maxwell_count(fw).excess == int(diag.sum())
+    assert el.maxwell_count(ld.ladder_framework(np.zeros(30, bool))).excess == 0
 
 
 def test_homogeneous_ladder_decays_with_the_exact_discrete_length():

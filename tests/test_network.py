@@ -60,7 +60,7 @@ def test_numba_numpy_exact_generation_identical(seed):
     """Three routes give the same network bit for bit (dyadic forces)."""
     a = generate_network(7, 15, seed=seed, ov=0.2)
     b = generate_network(7, 15, seed=seed, ov=0.2, method="numpy")
-    c = generate_network(7, 15, seed=seed, ov=0.2, method="exact")
+    c = generate_network(7, 15, seed=seed, ov=0.2, method="rational")
     for name in ("config", "overconstrained", "forces", "weights"):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
         assert np.array_equal(getattr(a, name), getattr(c, name)), name

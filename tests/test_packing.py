@@ -247,13 +247,19 @@ def test_rigidity_toolkit_on_contact_networks(soft, stiff):
     for p in (soft, stiff):
         c = pk.count_contacts(p)
         fw = pk.contact_framework(p).framework
+        assert fw.slides_x                      # the floor's sideways translation is declared
         num = rigidity.numerical_rigidity(fw)
         # actual positions: excess contacts are exactly the self-stresses, and the
-        # horizontal translation is the one floppy mode (vertical floor bars)
-        assert num.n_redundant == c.excess_contacts and num.floppy_modes == 1
-        peb = pk.rigidity_of_packing(p)
+        # horizontal translation is a declared zero mode, not a floppy mode
+        assert num.n_redundant == c.excess_contacts and num.floppy_modes == 0
+        res = pk.rigidity_of_packing(p)
+        # the verdict comes from the exact rank: it agrees with the count
+        assert res.n_redundant == c.excess_contacts and res.floppy_modes == 0
+        assert res.isostatic == (c.excess_contacts == 0) and res.zero_modes == 1
+        assert res.maxwell.degrees_of_freedom == c.maxwell_count
         # the pebble game is generic: it cannot see that all floor bars are
         # parallel, so it spends one excess contact on the translation
+        peb = res.generic
         if c.excess_contacts == 0:
             assert peb.n_redundant == 0 and peb.floppy_modes == 1
         else:
@@ -325,12 +331,29 @@ def test_susceptibility_isostatic_response_keeps_bar_lengths(stiff, soft):
     assert h.excess_contacts > 0
 
 
-def test_susceptibility_solvers_agree(soft):
-    pytest.importorskip("isostat.elasticity", reason="elastic solver not installed")
-    a = pk.packing_susceptibility(soft, solver="elasticity")
-    b = pk.packing_susceptibility(soft, solver="scipy")
-    assert a.solver == "isostat.elasticity" and b.solver == "scipy"
-    np.testing.assert_allclose(a.displacements, b.displacements, atol=1e-9, rtol=0)
+def test_susceptibility_solvers_agree_with_the_dense_reference(soft):
+    ref = pk.packing_susceptibility(soft, solver="dense")
+    assert ref.solver == "dense" and ref.trusted
+    scale = np.abs(ref.displacements).max()
+    for solver in ("direct", "auto"):
+        a = pk.packing_susceptibility(soft, solver=solver)
+        assert a.trusted and a.residual <= 1e-10, solver
+        np.testing.assert_allclose(a.displacements, ref.displacements, atol=1e-8 * scale, rtol=0)
+    # plain CG converges in residual; its forward-error estimate decides trust, and bounds
+    # the distance to the reference
+    c = pk.packing_susceptibility(soft, solver="cg")
+    assert c.residual <= 1e-10
+    assert np.abs(c.displacements - ref.displacements).max() <= 10 * max(c.forward_error, 1e-8) * scale
+    # the translation along the floor is projected out, not pinned by a fake bar
+    assert abs(ref.displacements[:, 0].mean()) < 1e-12 * scale
+
+
+def test_susceptibility_old_solver_names_are_deprecated(soft):
+    with pytest.warns(DeprecationWarning, match="direct"):
+        a = pk.packing_susceptibility(soft, solver="scipy")
+    assert a.solver.startswith("direct")
+    with pytest.raises(ValueError, match="'auto', 'direct'"):
+        pk.packing_susceptibility(soft, solver="lu")
 
 
 # ----------------------------------------------------------------------------- sweep / fit

@@ -36,7 +36,7 @@ def _stretch(emb, eps=1.0):
 
 def test_factor_two_is_exact_in_rational_arithmetic(embedded):
     i, r = embedded.site
-    exact = displacements(embedded.network, _stretch(embedded), method="exact")
+    exact = displacements(embedded.network, _stretch(embedded), method="rational")
     fast = displacements(embedded.network, _stretch(embedded))
     assert exact.dy[r, i] == 2.0
     assert np.array_equal(exact.dy, fast.dy) and np.array_equal(exact.X, fast.X)
@@ -117,7 +117,7 @@ def test_vertical_pantograph_moves_straight_up_or_down():
     m = minimal_pantograph(vertical=True)
     emb = embed_mechanism(m)
     i, r = emb.site
-    field = displacements(emb.network, _stretch(emb), method="exact")
+    field = displacements(emb.network, _stretch(emb), method="rational")
     assert abs(field.dy[r, i]) == 2.0 and field.dx[r, i] == 0.0
     assert m.size > minimal_pantograph().size
 

@@ -34,7 +34,7 @@ def test_identity_holds_to_rounding_with_random_weights():
 
 def test_identity_with_the_rational_engine_and_a_non_unit_stretch():
     net = generate_network(5, 7, seed=2)
-    exact = response_identity(net, method="exact")
+    exact = response_identity(net, method="rational")
     scaled = response_identity(net, eps=-0.25)
     assert np.array_equal(exact.virtual_work, exact.force)
     assert np.array_equal(scaled.virtual_work, exact.force)

@@ -30,7 +30,7 @@ Solvers (one entry, :func:`solve_elastic`):
     computed here from the joint positions (:func:`nested_dissection_order`:
     at 2 M DOF analysis + factorisation 3.9 s vs 9.3 s with PARDISO's own
     METIS, despite 40 % more fill); ``cholespy`` (bundled CHOLMOD, AMD
-    ordering) is preferred below ``_SMALL_DIRECT`` DOFs, where PARDISO's
+    ordering) is preferred up to ``SMALL_DIRECT_DOF`` DOFs, where PARDISO's
     start-up dominates; SciPy's SuperLU (``splu``, minimum degree on
     ``K + K^T``, symmetric mode) is the always-present fallback.
 ``pcg``
@@ -38,12 +38,29 @@ Solvers (one entry, :func:`solve_elastic`):
     rigid-body modes as near-null space.
 ``cg``
     Plain conjugate gradients, the paper's method, kept for comparison.
-``lsmr``
-    LSMR on ``min ||diag(sqrt k)(A u - e)||`` without forming ``K``
-    (condition number of ``A``, not of ``A^T A``) — exploratory.
+``dense``
+    Dense eigen-decomposition of ``K`` (built from the dense compatibility
+    matrix, independent of the sparse assembly kernel): the reference for
+    small systems (at most ``DENSE_MAX_DOF`` DOFs).
 ``auto``
     ``direct`` when the factor fits comfortably in memory, else ``pcg``.
     (:func:`lattice_response` uses the exact engine for isostatic networks.)
+
+The vocabulary and the exact-versus-elastic decision live in :mod:`isostat.solvers`;
+the compatibility matrix, rigid-body modes and the Maxwell count in :mod:`isostat.linalg`.
+
+Known zero modes
+    An unpinned framework's rigid-body motions, and the x-translation of a
+    ``Framework.slides_x`` framework (disks on a frictionless floor), are zero modes
+    of ``K``: they are declared (:func:`isostat.linalg.declared_zero_modes`, or
+    ``zero_modes=`` for more), held out of the solve by pinning one well-chosen DOF
+    per mode (QR with column pivoting), projected out of the answer and reported
+    in :attr:`ElasticSolution.zero_modes`.  A load with a component along a zero
+    mode has no equilibrium: the residual says so.
+
+Reproducibility: ``direct`` and ``dense`` are deterministic; ``cg`` and ``pcg`` are
+bit-identical on repeated runs and across worker counts (fixed reduction order, fixed
+AMG set-up seed; see :mod:`isostat.solvers`).
 
 Near the isostatic limit ``K`` is exponentially ill-conditioned (its
 smallest eigenvalue decays exponentially with the height), so every solution
@@ -85,15 +102,26 @@ from __future__ import annotations
 import math
 import os
 import time
+import warnings
 from dataclasses import dataclass
 from typing import Literal
 
 import numba
 import numpy as np
+import scipy.linalg
 import scipy.sparse as sp
+from scipy.sparse.linalg import splu
 
 from isostat._validate import check_int, check_real
 from isostat.framework import Framework
+from isostat.isostatic import displacements
+from isostat.linalg import (compatibility_matrix, declared_zero_modes, free_numbering,
+                            maxwell_count, numerical_rank_tolerance, rigid_body_modes)
+from isostat.perturbation import BondStretch, BoundaryShift, default_perturbation
+from isostat.solvers import (DIRECT_BACKENDS, ELASTIC_METHODS, AMG_SETUP_SEED, SMALL_DIRECT_DOF,
+                             DirectBackend, ElasticMethod, Solver, UnsupportedValueError,
+                             _importable, available_direct_backends, check_choice,
+                             choose_direct_backend, plan)
 
 __all__ = [
     "Method", "DirectBackend", "FORWARD_ERROR_TOL", "FORWARD_ERROR_SAFETY", "EXACT_AGREEMENT_TOL",
@@ -102,15 +130,16 @@ __all__ = [
     "assemble", "compatibility_matrix", "stiffness_matrix", "load_vector",
     "bond_elongations", "bond_force_changes", "rigid_body_modes", "maxwell_count",
     "available_direct_backends", "estimated_factor_bytes", "nested_dissection_order",
+    "DENSE_MAX_DOF",
     "solve_elastic",
     "perturbation_arrays", "lattice_response",
     "stress_response", "decay_profile",
 ]
 
-Method = Literal["auto", "direct", "pcg", "cg", "lsmr"]
-DirectBackend = Literal["auto", "pardiso", "cholespy", "superlu"]
-_METHODS = ("auto", "direct", "pcg", "cg", "lsmr")
-_BACKENDS = ("auto", "pardiso", "cholespy", "superlu")
+#: The elastic methods (:data:`isostat.solvers.ELASTIC_METHODS`).
+Method = ElasticMethod
+#: ``method="dense"`` refuses systems with more free DOFs than this (O(n^3) time, O(n^2) memory).
+DENSE_MAX_DOF = 6000
 
 #: A solution is trusted only if its relative forward error is believed below this.
 FORWARD_ERROR_TOL = 1e-6
@@ -267,13 +296,6 @@ def _assemble_kernel(n_free, fa, fb, kxx, kxy, kyy):  # pragma: no cover - compi
     return indptr, indices, data
 
 
-def _free_numbering(framework: Framework) -> tuple[np.ndarray, np.ndarray]:
-    free_joints = np.flatnonzero(~framework.fixed).astype(np.int64)
-    joint_dof = np.full(framework.n_joints, -1, dtype=np.int64)
-    joint_dof[free_joints] = np.arange(len(free_joints))
-    return free_joints, joint_dof
-
-
 def assemble(framework: Framework) -> ElasticSystem:
     """Assemble the stiffness matrix ``K = A^T diag(k) A`` of a framework (vectorised).
 
@@ -300,7 +322,7 @@ def assemble(framework: Framework) -> ElasticSystem:
     array([[1., 0.],
            [0., 1.]])
     """
-    free_joints, joint_dof = _free_numbering(framework)
+    free_joints, joint_dof = free_numbering(framework)
     unit = framework.unit_vectors() if framework.n_bonds else np.zeros((0, 2))
     k = framework.stiffness
     fa = joint_dof[framework.bonds[:, 0]]
@@ -321,26 +343,6 @@ def assemble(framework: Framework) -> ElasticSystem:
 def stiffness_matrix(framework: Framework) -> sp.csr_matrix:
     """``K = A^T diag(k) A`` restricted to free DOFs, shape (2 n_free, 2 n_free)."""
     return assemble(framework).K
-
-
-def compatibility_matrix(framework: Framework) -> sp.csr_matrix:
-    """Compatibility (rigidity) matrix ``A``, shape (m, 2 n_free): ``δl = A u`` (boundary held).
-
-    Row ``b`` holds ``+d_b`` in the DOFs of ``bonds[b, 1]`` and ``-d_b`` in those of
-    ``bonds[b, 0]`` (columns of fixed joints dropped).
-    """
-    free_joints, joint_dof = _free_numbering(framework)
-    unit = framework.unit_vectors() if framework.n_bonds else np.zeros((0, 2))
-    m = framework.n_bonds
-    ends = joint_dof[framework.bonds]                      # (m, 2)
-    sign = np.array([-1.0, 1.0])
-    rows = np.repeat(np.arange(m), 4).reshape(m, 2, 2)
-    cols = 2 * ends[:, :, None] + np.arange(2)[None, None, :]
-    vals = sign[None, :, None] * unit[:, None, :]
-    keep = np.broadcast_to((ends >= 0)[:, :, None], cols.shape)
-    A = sp.csr_matrix((vals[keep], (rows[keep], cols[keep])), shape=(m, 2 * len(free_joints)))
-    A.sum_duplicates()
-    return A
 
 
 def _check_displacement_field(name: str, value, n: int) -> np.ndarray:
@@ -412,7 +414,7 @@ def load_vector(framework: Framework, boundary_displacement=None, rest_length_ch
 
 
 def _numbering_only(framework: Framework) -> ElasticSystem:
-    free_joints, joint_dof = _free_numbering(framework)
+    free_joints, joint_dof = free_numbering(framework)
     unit = framework.unit_vectors() if framework.n_bonds else np.zeros((0, 2))
     return ElasticSystem(framework, free_joints, joint_dof, unit, None)  # type: ignore[arg-type]
 
@@ -439,46 +441,8 @@ def bond_force_changes(framework: Framework, displacements: np.ndarray,
     return framework.stiffness * (eps - dl)
 
 
-def rigid_body_modes(framework: Framework, *, restrict_to_free: bool = False) -> np.ndarray:
-    """Orthonormal rigid-body motions, shape (k, n, 2) (``k`` = 3, or 2 if periodic in x).
-
-    Translations along x and y, and (for a non-periodic framework) the
-    infinitesimal rotation about the centroid.  These are zero modes of ``K``
-    when no joint is fixed.  With ``restrict_to_free`` the fixed joints'
-    entries are zeroed (the near-null space handed to the AMG preconditioner).
-    """
-    pos = framework.positions
-    n = len(pos)
-    modes = [np.tile([1.0, 0.0], (n, 1)), np.tile([0.0, 1.0], (n, 1))]
-    if framework.period_x is None:
-        c = pos - pos.mean(axis=0)
-        modes.append(np.column_stack([-c[:, 1], c[:, 0]]))
-    Z = np.stack(modes)
-    if restrict_to_free:
-        Z[:, framework.fixed] = 0.0
-    flat = Z.reshape(len(Z), -1)
-    q, _ = np.linalg.qr(flat.T)
-    return q.T.reshape(len(Z), n, 2)
-
-
-def maxwell_count(framework: Framework) -> int:
-    """Maxwell count: bonds minus the degrees of freedom to be constrained.
-
-    ``m' - 2 n_free`` for a framework pinned to its fixed joints (``m'`` = bonds with a
-    free end), ``m - (2 n - 3)`` for a free body (``2 n - 2`` when periodic in x).
-    A negative count means at least that many floppy modes (model §7).
-    """
-    fw = framework
-    n_free = int((~fw.fixed).sum())
-    if fw.fixed.any():
-        touching = ~(fw.fixed[fw.bonds[:, 0]] & fw.fixed[fw.bonds[:, 1]])
-        return int(touching.sum()) - 2 * n_free
-    rigid = 2 if fw.period_x is not None else 3
-    return fw.n_bonds - (2 * fw.n_joints - rigid)
-
-
 def _check_not_floppy(framework: Framework) -> None:
-    count = maxwell_count(framework)
+    count = maxwell_count(framework).constraining_excess
     fw = framework
     if count < 0:
         need = fw.n_bonds - count
@@ -498,29 +462,6 @@ def _check_not_floppy(framework: Framework) -> None:
 # --------------------------------------------------------------------------------------
 # direct factorisations
 # --------------------------------------------------------------------------------------
-
-def _have(module: str) -> bool:
-    try:
-        __import__(module)
-    except Exception:  # ImportError, or a broken binary wheel
-        return False
-    return True
-
-
-def available_direct_backends() -> tuple[str, ...]:
-    """Direct backends importable here, best first (``superlu`` is always present).
-
-    ``pardiso`` needs the optional extra ``pypardiso`` (MKL PARDISO, pip wheel);
-    ``cholespy`` the optional extra ``cholespy`` (bundled CHOLMOD).
-    """
-    out = []
-    if _have("pypardiso"):
-        out.append("pardiso")
-    if _have("cholespy"):
-        out.append("cholespy")
-    out.append("superlu")
-    return tuple(out)
-
 
 class _Factor:
     """A factorisation of the SPD stiffness with ``solve(b)``; ``notes`` says what happened."""
@@ -761,8 +702,6 @@ class _SuperLUFactor(_Factor):
 
     def __init__(self, K: sp.csr_matrix) -> None:
         super().__init__()
-        from scipy.sparse.linalg import splu
-
         try:
             # Symmetric mode: diagonal pivots and a minimum-degree ordering of K + K^T.
             self._lu = splu(K.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
@@ -780,27 +719,19 @@ class _NotPositiveDefinite(Exception):
     pass
 
 
-#: Below this many DOFs CHOLMOD (cholespy) beats PARDISO, whose start-up costs ~0.5 s
-#: (measured: 80 k DOF 0.58 s vs 0.79 s; 2 M DOF 48 s vs 14 s).
-_SMALL_DIRECT = 200_000
-
-
 def _factorize(K: sp.csr_matrix, backend: str, order: np.ndarray | None = None) -> _Factor:
     if backend == "auto":
-        have = available_direct_backends()
-        prefer = (("cholespy", "pardiso") if K.shape[0] <= _SMALL_DIRECT
-                  else ("pardiso", "cholespy"))
-        backend = next((b for b in prefer if b in have), "superlu")
+        backend = choose_direct_backend(K.shape[0])
     if backend == "pardiso":
-        if not _have("pypardiso"):
+        if not _importable("pypardiso")[0]:
             raise ValueError("direct backend 'pardiso' needs the optional package pypardiso "
-                             "(pip install pypardiso); available: "
+                             "(pip install 'isostat[pardiso]', or pip install pypardiso); available: "
                              f"{', '.join(available_direct_backends())}")
         return _PardisoFactor(K, order)
     if backend == "cholespy":
-        if not _have("cholespy"):
+        if not _importable("cholespy")[0]:
             raise ValueError("direct backend 'cholespy' needs the optional package cholespy "
-                             "(pip install cholespy); available: "
+                             "(pip install 'isostat[elastic]', or pip install cholespy); available: "
                              f"{', '.join(available_direct_backends())}")
         try:
             return _CholespyFactor(K)
@@ -810,7 +741,7 @@ def _factorize(K: sp.csr_matrix, backend: str, order: np.ndarray | None = None) 
             return f
     if backend == "superlu":
         return _SuperLUFactor(K)
-    raise ValueError(f"backend must be one of {', '.join(_BACKENDS)}, got {backend!r}")
+    raise UnsupportedValueError("backend", backend, DIRECT_BACKENDS)
 
 
 def estimated_factor_bytes(n_dof: int) -> float:
@@ -914,16 +845,27 @@ def _cg(K, b, rtol, maxiter, time_limit, M=None) -> _IterResult:
 
 
 def _amg_preconditioner(K: sp.csr_matrix, near_null: np.ndarray):
-    """One smoothed-aggregation V-cycle as ``M(r)``.
+    """One smoothed-aggregation V-cycle as ``M(r)``, set up reproducibly.
 
-    The cycle is walked here rather than through ``MultilevelSolver.aspreconditioner``,
-    whose per-call residual norms go through BLAS (slow under a loaded thread pool).
+    PyAMG estimates the prolongation smoother's spectral radius by a power iteration from
+    ``numpy.random.rand`` (its docs: "set numpy.random.seed(..) ... for precise
+    reproducibility"); the draw is made here from ``AMG_SETUP_SEED`` with the global state
+    saved and restored, so the preconditioner, hence every PCG iterate, is bit-identical
+    from run to run.  The cycle is walked here rather than through
+    ``MultilevelSolver.aspreconditioner``, whose per-call residual norms go through BLAS
+    (slow under a loaded thread pool).
     """
-    import pyamg
+    import pyamg  # ~0.2 s to import: only when pcg runs
 
-    ml = pyamg.smoothed_aggregation_solver(K.tobsr(blocksize=(2, 2)), B=near_null,
-                                           symmetry="symmetric", strength="symmetric",
-                                           max_coarse=500, coarse_solver="splu")
+    A = K.tobsr(blocksize=(2, 2)) if K.shape[0] % 2 == 0 else K.tocsr()
+    state = np.random.get_state()
+    np.random.seed(AMG_SETUP_SEED)
+    try:
+        ml = pyamg.smoothed_aggregation_solver(A, B=near_null, symmetry="symmetric",
+                                               strength="symmetric", max_coarse=500,
+                                               coarse_solver="splu")
+    finally:
+        np.random.set_state(state)
     levels = ml.levels
     last = len(levels) - 1
 
@@ -957,14 +899,15 @@ class ElasticSolution:
         ``||K u - b|| / ||b||`` over the free DOFs (0 when ``b = 0``).
     forward_error : float
         Estimated relative error of ``u``: the size of one step of iterative refinement
-        (``direct``), the Hestenes–Stiefel energy-norm estimate (``cg``/``pcg``), ``nan``
-        where none is available.
+        (``direct``), the Hestenes–Stiefel energy-norm estimate (``cg``/``pcg``),
+        ``eps * cond(K)`` on the complement of the zero modes (``dense``); ``nan`` where
+        none is available.
     iterations : int
-        Krylov iterations (0 for ``direct``; refinement steps are not counted).
+        Krylov iterations (0 for ``direct`` and ``dense``; refinement steps not counted).
     converged : bool
         The solver reached ``rtol`` (always True for a completed factorisation).
     method : str
-        What ran, e.g. ``"direct:pardiso"``, ``"pcg"``, ``"cg"``, ``"lsmr"``.
+        What ran, e.g. ``"direct:pardiso"``, ``"pcg"``, ``"cg"``, ``"dense"``.
     seconds : float
         Wall time of the whole call (assembly included).
     trusted : bool
@@ -973,10 +916,14 @@ class ElasticSolution:
     reason : str
         Why ``trusted`` is what it is (and notes such as a Cholesky fallback).
     zero_modes : ndarray, shape (k, n, 2) or None
-        Orthonormal rigid-body zero modes of an unpinned framework (the solution is
-        orthogonal to them); None when fixed joints pin the framework.
+        Orthonormal known zero modes (rigid motions of an unpinned framework, the floor's
+        x-translation of a ``slides_x`` one, and any passed in): the solution is
+        orthogonal to them.  None when the boundary pins everything.
     n_dof : int
         Number of free DOFs.
+    backend : str
+        The direct back-end that factorised ``K`` (``"pardiso"``, ``"cholespy"``,
+        ``"superlu"``), ``"lapack"`` for ``dense``, ``""`` for the Krylov methods.
     """
 
     displacements: np.ndarray
@@ -990,29 +937,86 @@ class ElasticSolution:
     reason: str
     zero_modes: np.ndarray | None
     n_dof: int
+    backend: str = ""
 
 
-def _pin_dofs(framework: Framework, system: ElasticSystem) -> np.ndarray:
-    """DOFs to hold so that an unpinned framework loses its rigid-body zero modes."""
-    pos = framework.positions
-    j0 = 0
-    pins = [2 * j0, 2 * j0 + 1]
-    if framework.period_x is None and framework.n_joints > 1:
-        rel = pos - pos[j0]
-        j1 = int(np.argmax(np.hypot(rel[:, 0], rel[:, 1])))
-        # a rotation about j0 moves j1 along (-ry, rx): hold the larger of those components
-        pins.append(2 * j1 + 1 if abs(rel[j1, 0]) >= abs(rel[j1, 1]) else 2 * j1)
-    return np.asarray(pins)
+def _zero_mode_basis(framework: Framework, system: ElasticSystem, extra) -> np.ndarray | None:
+    """Declared plus extra zero modes, orthonormal over all joints, shape (k, n, 2)."""
+    modes = [] if (d := declared_zero_modes(framework)) is None else [d]
+    if extra is not None:
+        z = np.asarray(extra, dtype=np.float64)
+        if z.ndim == 2:
+            z = z[None]
+        if z.ndim != 3 or z.shape[1:] != (framework.n_joints, 2):
+            raise ValueError(f"zero_modes must have shape (k, {framework.n_joints}, 2), "
+                             f"got {z.shape}")
+        if not np.all(np.isfinite(z)) or np.any(z[:, framework.fixed] != 0):
+            raise ValueError("zero_modes must be finite and zero on fixed joints")
+        zf = z[:, system.free_joints].reshape(len(z), -1)
+        scale = np.linalg.norm(zf, axis=1)
+        if np.any(scale == 0):
+            raise ValueError("zero_modes must be non-zero")
+        kz = system.K @ (zf / scale[:, None]).T
+        knorm = abs(system.K).sum(axis=1).max() if system.K.nnz else 0.0
+        if np.abs(kz).max() > 1e3 * np.finfo(float).eps * max(knorm, 1.0) * np.sqrt(
+                system.n_dof):
+            raise ValueError("zero_modes must be zero modes of K (K z = 0): "
+                             f"max |K z| = {np.abs(kz).max():.3g} for unit z")
+        modes.append(z)
+    if not modes:
+        return None
+    Z = np.concatenate(modes)
+    flat = Z.reshape(len(Z), -1)
+    u, s, vt = np.linalg.svd(flat, full_matrices=False)
+    keep = s > s.max() * len(s) * np.finfo(float).eps * 16
+    return vt[keep].reshape(-1, framework.n_joints, 2)
+
+
+def _pin_dofs(Z: np.ndarray, system: ElasticSystem) -> np.ndarray:
+    """One free DOF per zero mode to hold, chosen by QR with column pivoting so that the
+    modes restricted to them are well conditioned (then ``K`` without them is definite)."""
+    zf = Z[:, system.free_joints].reshape(len(Z), -1)
+    _, _, piv = scipy.linalg.qr(zf, pivoting=True, mode="economic")
+    return np.sort(piv[: len(Z)])
+
+
+def _dense_solve(system: ElasticSystem, b: np.ndarray, n_zero: int, notes: list
+                 ) -> tuple[np.ndarray, float]:
+    """Reference: ``K = A^T diag(k) A`` from the dense compatibility matrix, eigh, the
+    ``n_zero`` declared zero modes' eigenvalues dropped.  Returns ``(x, eps * cond)``."""
+    fw = system.framework
+    A = compatibility_matrix(fw).toarray()
+    K = A.T @ (fw.stiffness[:, None] * A)
+    lam, V = np.linalg.eigh(K)
+    sv = np.sqrt(np.clip(lam, 0.0, None))
+    tol = numerical_rank_tolerance(sv, A.shape)
+    zero = sv <= tol
+    if zero.sum() > n_zero:
+        raise FloppyNetworkError(
+            f"stiffness matrix has {int(zero.sum())} zero eigenvalue(s) (numerical rank "
+            f"threshold {tol:.3g} on sqrt(lambda)) but {n_zero} declared zero mode(s): the "
+            "network is floppy")
+    if zero.sum() < n_zero:
+        notes.append(f"dense: {n_zero} zero mode(s) declared, only {int(zero.sum())} found")
+    order = np.argsort(sv)
+    live = np.ones(len(lam), dtype=bool)
+    live[order[:n_zero]] = False
+    x = V[:, live] @ ((V[:, live].T @ b) / lam[live]) if live.any() else np.zeros_like(b)
+    lam_live = lam[live]
+    fwd = (np.finfo(float).eps * lam_live.max() / lam_live.min()) if live.any() else 0.0
+    return x, float(fwd)
 
 
 def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_length_change=None,
-                  method: Method = "auto", rtol: float = 1e-10, maxiter: int | None = None,
-                  time_limit: float | None = None, backend: DirectBackend = "auto",
-                  system: ElasticSystem | None = None) -> ElasticSolution:
-    """Linear elastic response of a framework to boundary motion and/or rest-length changes.
+                  loads=None, method: Method = "auto", rtol: float = 1e-10,
+                  maxiter: int | None = None, time_limit: float | None = None,
+                  backend: DirectBackend = "auto", system: ElasticSystem | None = None,
+                  zero_modes=None) -> ElasticSolution:
+    """Linear elastic response of a framework to boundary motion, rest-length changes and loads.
 
-    Minimises ``E = 1/2 sum_b k_b (δl_b - eps_b)^2`` over the free joints'
-    displacements (model §4), i.e. solves ``K u = b``.
+    Minimises ``E = 1/2 sum_b k_b (δl_b - eps_b)^2 - sum_j F_j · u_j`` over the free
+    joints' displacements (model §4), i.e. solves ``K u = b``.  The one elastic solve of
+    the package.
 
     Parameters
     ----------
@@ -1022,9 +1026,14 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
         Prescribed displacement of the fixed joints (zero on free joints).
     rest_length_change : ndarray, shape (m,), optional
         Rest-length change ``eps_b`` of every bond.
-    method : {"auto", "direct", "pcg", "cg", "lsmr"}
+    loads : ndarray, shape (n, 2), optional
+        External force ``F_j`` on every joint (units of ``k`` times length; ignored on
+        fixed joints), e.g. the grain weights ``(0, -w)``.  Bar forces follow from
+        :func:`bond_force_changes`.
+    method : {"auto", "direct", "pcg", "cg", "dense"}
         See the module docstring.  ``auto`` = ``direct`` unless the estimated factor
-        exceeds half the available memory, then ``pcg``.
+        exceeds half the available memory, then ``pcg``; ``dense`` is the reference for
+        small systems (``<= DENSE_MAX_DOF`` DOFs).
     rtol : float
         Target relative residual ``||K u - b|| / ||b||``, in (0, 1).
     maxiter : int, optional
@@ -1032,10 +1041,13 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
     time_limit : float, optional
         Wall-time cap (s) of the Krylov methods; stopping early gives ``converged=False``.
     backend : {"auto", "pardiso", "cholespy", "superlu"}
-        Factorisation used by ``direct`` (``auto`` = first of
-        :func:`available_direct_backends`).
+        Factorisation used by ``direct`` (``auto``: :func:`isostat.solvers.choose_direct_backend`).
     system : ElasticSystem, optional
         A previously assembled system of the same framework (reuses ``K``).
+    zero_modes : ndarray, shape (k, n, 2), optional
+        Known zero modes of ``K`` beyond the framework's declared ones
+        (:func:`isostat.linalg.declared_zero_modes`); zero on fixed joints.  All are
+        projected out of the solution and reported.
 
     Returns
     -------
@@ -1046,6 +1058,8 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
     FloppyNetworkError
         Negative Maxwell count, a free joint with fewer than two bonds, or an
         exactly singular stiffness matrix.
+    UnsupportedValueError
+        ``method`` or ``backend`` outside its set.
     ValueError
         Bad arguments (named, with the allowed range).
 
@@ -1063,10 +1077,8 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
     (True, 1.118034)
     """
     t0 = time.perf_counter()
-    if method not in _METHODS:
-        raise ValueError(f"method must be one of {', '.join(_METHODS)}, got {method!r}")
-    if backend not in _BACKENDS:
-        raise ValueError(f"backend must be one of {', '.join(_BACKENDS)}, got {backend!r}")
+    method = check_choice("method", method, ELASTIC_METHODS)
+    backend = check_choice("backend", backend, DIRECT_BACKENDS)
     rtol = check_real("rtol", rtol, minimum=0.0, maximum=1.0, strict_minimum=True)
     if maxiter is not None:
         maxiter = check_int("maxiter", maxiter, minimum=1)
@@ -1074,6 +1086,8 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
         time_limit = check_real("time_limit", time_limit, minimum=0.0, strict_minimum=True)
     if system is not None and system.framework is not framework:
         raise ValueError("system was assembled for a different framework")
+    n = framework.n_joints
+    F = None if loads is None else _check_displacement_field("loads", loads, n)
     if system is None:
         # validate the perturbation shapes before assembling anything
         _bond_mismatch(framework, np.zeros((framework.n_bonds, 2)), boundary_displacement,
@@ -1081,21 +1095,29 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
     _check_not_floppy(framework)
     if system is None:
         system = assemble(framework)
+    if method == "dense" and system.n_dof > DENSE_MAX_DOF:
+        raise ValueError(f"method 'dense' is a reference for small systems: {system.n_dof} "
+                         f"DOFs > DENSE_MAX_DOF = {DENSE_MAX_DOF}")
     b = load_vector(framework, boundary_displacement, rest_length_change, system=system)
-    n = framework.n_joints
-    zero_modes = None
+    if F is not None:
+        b = b + F[system.free_joints].reshape(-1)
+    Z = _zero_mode_basis(framework, system, zero_modes)
     K = system.K
     keep = None
-    if not framework.fixed.any():
-        zero_modes = rigid_body_modes(framework)
-        keep = np.ones(system.n_dof, dtype=bool)
-        keep[_pin_dofs(framework, system)] = False
-        K = K[keep][:, keep].tocsr()
-        b_solve = b[keep]
-    else:
-        b_solve = b
+    b_solve = b
     bnorm = _norm(b)
     notes: list[str] = []
+    if Z is not None:
+        zf = Z[:, system.free_joints].reshape(len(Z), -1)
+        load_along = float(np.abs(zf @ b).max()) if bnorm > 0 else 0.0
+        if load_along > 1e3 * np.finfo(float).eps * bnorm * np.sqrt(len(b)):
+            notes.append(f"the load has a component {load_along:.3g} along a declared zero "
+                         "mode: no equilibrium exists")
+        if method != "dense":
+            keep = np.ones(system.n_dof, dtype=bool)
+            keep[_pin_dofs(Z, system)] = False
+            K = K[keep][:, keep].tocsr()
+            b_solve = b[keep]
     iterations, converged, fwd = 0, True, float("nan")
     if method == "auto":
         fits = estimated_factor_bytes(len(b_solve)) <= _DIRECT_MEMORY_SHARE * _available_memory()
@@ -1104,16 +1126,19 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
             notes.append("auto chose pcg: the direct factor would not fit in memory")
     if maxiter is None:
         maxiter = max(1000, 10 * len(b_solve))
-    used = method
+    used, used_backend = method, ""
     if bnorm == 0.0:
         x = np.zeros_like(b_solve)
+    elif method == "dense":
+        x, fwd = _dense_solve(system, b, 0 if Z is None else len(Z), notes)
+        used_backend = "lapack"
     elif method == "direct":
         order = None
         if keep is None and (backend == "pardiso" or (
-                backend == "auto" and len(b_solve) > _SMALL_DIRECT)):
+                backend == "auto" and len(b_solve) > SMALL_DIRECT_DOF)):
             order = nested_dissection_order(system)
         factor = _factorize(K, backend, order)
-        used = f"direct:{factor.backend}"
+        used, used_backend = f"direct:{factor.backend}", factor.backend
         notes += factor.notes
         if factor.perturbed_pivots:
             notes.append(f"{factor.perturbed_pivots} pivot(s) perturbed: K numerically singular")
@@ -1126,7 +1151,7 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
         if _norm(b_solve - K @ x2) <= _norm(r):
             x = x2
         factor.free()
-    elif method in ("cg", "pcg"):
+    else:  # cg, pcg
         M = None
         if method == "pcg":
             nn = rigid_body_modes(framework, restrict_to_free=True)[:, ~framework.fixed]
@@ -1138,21 +1163,6 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
         x, iterations, converged, fwd = res.x, res.iterations, res.converged, res.energy_error
         if res.note:
             notes.append(res.note)
-    else:  # lsmr on the weighted compatibility matrix, K never formed
-        from scipy.sparse.linalg import lsmr
-
-        A = compatibility_matrix(framework)
-        sk = np.sqrt(framework.stiffness)
-        Aw = sp.diags(sk) @ A
-        if keep is not None:
-            Aw = Aw[:, keep]
-        e = _bond_mismatch(framework, system.unit, boundary_displacement, rest_length_change)
-        out = lsmr(Aw, sk * e, atol=rtol * 1e-2, btol=rtol * 1e-2, maxiter=maxiter,
-                   conlim=1e300)
-        x, iterations = out[0], int(out[2])
-        converged = out[1] in (1, 2, 4, 5)
-        if not converged:
-            notes.append(f"LSMR stopped with istop={out[1]} after {iterations} iterations")
     full = np.zeros(system.n_dof)
     if keep is None:
         full[:] = x
@@ -1161,14 +1171,15 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
     u = np.zeros((n, 2)) if boundary_displacement is None else np.array(
         boundary_displacement, dtype=np.float64)
     u[system.free_joints] = full.reshape(-1, 2)
-    if zero_modes is not None:
-        coeff = np.einsum("kij,ij->k", zero_modes, u)
-        u = u - np.einsum("k,kij->ij", coeff, zero_modes)
+    if Z is not None:
+        coeff = np.einsum("kij,ij->k", Z, u)
+        u = u - np.einsum("k,kij->ij", coeff, Z)
         full = u[system.free_joints].reshape(-1)
     residual = _norm(system.K @ full - b) / bnorm if bnorm > 0 else 0.0
     trusted, reason = _judge(u, residual, fwd, converged, rtol, notes)
     return ElasticSolution(u, residual, fwd, iterations, bool(converged), used,
-                           time.perf_counter() - t0, trusted, reason, zero_modes, system.n_dof)
+                           time.perf_counter() - t0, trusted, reason, Z, system.n_dof,
+                           used_backend)
 
 
 def _judge(u, residual, fwd, converged, rtol, notes) -> tuple[bool, str]:
@@ -1230,8 +1241,6 @@ def perturbation_arrays(network, perturbation) -> tuple[np.ndarray | None, np.nd
 
     Raises ``ValueError`` if a stretched bond is absent from the network.
     """
-    from isostat.perturbation import BondStretch, BoundaryShift
-
     W, H = network.width, network.height
     perturbation.validate(W, H)
     if isinstance(perturbation, BoundaryShift):
@@ -1251,10 +1260,9 @@ def perturbation_arrays(network, perturbation) -> tuple[np.ndarray | None, np.nd
     raise ValueError(f"perturbation must be a BoundaryShift or BondStretch, got {perturbation!r}")
 
 
-def lattice_response(network, perturbation=None, *,
-                     method: Method | Literal["exact", "elastic"] = "auto",
-                     rtol: float = 1e-10, check_exact: bool = True, **solver_options
-                     ) -> LatticeResponse:
+def lattice_response(network, perturbation=None, *, solver: Solver = "auto",
+                     rtol: float = 1e-10, check_exact: bool = True, method=None,
+                     **solver_options) -> LatticeResponse:
     """Displacement response of a contact network to a perturbation (model §4).
 
     Parameters
@@ -1262,17 +1270,18 @@ def lattice_response(network, perturbation=None, *,
     network : ContactNetwork
     perturbation : BoundaryShift or BondStretch, optional
         Default: the paper's, boundary site ``(W // 2, 1)`` moved by ``(0, 1)``.
-    method : {"auto", "exact", "elastic", "direct", "pcg", "cg", "lsmr"}
-        ``exact`` = bottom-up propagation (:func:`isostat.isostatic.displacements`,
-        isostatic networks only); ``elastic`` = the best elastic method available
-        (the ``auto`` choice of :func:`solve_elastic`: direct, or pcg when the factor
-        would not fit), even for isostatic networks; ``auto`` = ``exact`` when the
-        network is isostatic, else ``elastic``.
+    solver : {"auto", "exact", "rational", "direct", "pcg", "cg", "dense"}
+        Dispatched by :func:`isostat.solvers.plan`: ``exact``/``rational`` =
+        bottom-up propagation (isostatic networks only), the others the elastic
+        method of :func:`solve_elastic`; ``auto`` = ``exact`` when the network is
+        isostatic, else the elastic ``auto`` choice.
     rtol : float
         Relative residual target of the elastic solve.
     check_exact : bool
         At ``O_v = 0`` with an elastic method, compare with the exact engine and mark
         the answer untrusted beyond ``EXACT_AGREEMENT_TOL`` (default True).
+    method : str, optional
+        Deprecated spelling of ``solver``.
     **solver_options
         Passed to :func:`solve_elastic` (``maxiter``, ``time_limit``, ``backend``).
 
@@ -1284,38 +1293,31 @@ def lattice_response(network, perturbation=None, *,
     --------
     >>> from isostat.network import generate_network
     >>> net = generate_network(8, 8, seed=2)
-    >>> a = lattice_response(net, method="exact")
-    >>> b = lattice_response(net, method="direct")
+    >>> a = lattice_response(net, solver="exact")
+    >>> b = lattice_response(net, solver="direct")
     >>> bool(b.trusted), bool(np.allclose(a.dy, b.dy, atol=1e-8))
     (True, True)
     """
-    from isostat.perturbation import default_perturbation
-
     t0 = time.perf_counter()
-    if method not in ("exact", "elastic") and method not in _METHODS:
-        raise ValueError(f"method must be 'exact', 'elastic' or one of {', '.join(_METHODS)}, "
-                         f"got {method!r}")
+    if method is not None:
+        warnings.warn("lattice_response(method=...) is deprecated; use solver=...",
+                      DeprecationWarning, stacklevel=2)
+        solver = method
+    how = plan(solver, isostatic=network.is_isostatic)
     rtol = check_real("rtol", rtol, minimum=0.0, maximum=1.0, strict_minimum=True)
     if perturbation is None:
         perturbation = default_perturbation(network.width)
     ub, eps = perturbation_arrays(network, perturbation)
     H, W = network.height, network.width
-    exact = None
-    if network.is_isostatic and (method in ("exact", "auto") or check_exact):
-        from isostat.isostatic import displacements
-
-        exact = displacements(network, perturbation)
-    if method == "exact" or (method == "auto" and network.is_isostatic):
-        if exact is None:  # method == "exact" on an overconstrained network
-            from isostat.isostatic import displacements
-
-            exact = displacements(network, perturbation)  # raises a clear ValueError
+    if how.engine != "elastic":
+        exact = displacements(network, perturbation,
+                              method="rational" if how.engine == "rational" else "numba")
         ok = bool(np.all(np.isfinite(exact.dx)) and np.all(np.isfinite(exact.dy)))
-        return LatticeResponse(exact.dx, exact.dy, 0.0, 0, "exact", time.perf_counter() - t0,
+        return LatticeResponse(exact.dx, exact.dy, 0.0, 0, how.engine, time.perf_counter() - t0,
                                ok, "ok" if ok else "non-finite displacements (overflow)")
+    exact = displacements(network, perturbation) if network.is_isostatic and check_exact else None
     sol = solve_elastic(network.framework(), boundary_displacement=ub, rest_length_change=eps,
-                        method="auto" if method == "elastic" else method, rtol=rtol,
-                        **solver_options)
+                        method=how.method, rtol=rtol, **solver_options)
     dx = sol.displacements[:, 0].reshape(H, W)
     dy = sol.displacements[:, 1].reshape(H, W)
     trusted, reason, diff = sol.trusted, sol.reason, float("nan")

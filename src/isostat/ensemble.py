@@ -59,6 +59,7 @@ from typing import Any, Literal
 import numpy as np
 
 from isostat._validate import check_int
+from isostat.solvers import check_solver, plan
 
 __all__ = [
     "SusceptibilityTask", "DistributionTask", "EnsembleResult", "run_ensemble",
@@ -89,6 +90,9 @@ class SusceptibilityTask:
 
     per_sample = ("log10_Dy", "log10_D", "residual", "trusted")
     summed = ()
+
+    def __post_init__(self) -> None:
+        check_solver(self.solver)
 
     def params(self) -> dict:
         return {"width": self.width, "height": self.height, "ov": self.ov, "p_sym": self.p_sym,
@@ -128,6 +132,9 @@ class DistributionTask:
     solver: str = "auto"
     name: str = field(default="distribution", init=False)
 
+    def __post_init__(self) -> None:
+        check_solver(self.solver)
+
     per_sample = ("log10_cutoff", "log10_Dy", "zero_fraction", "trusted")
     summed = ("zero", "positive", "negative", "cone_sites")
 
@@ -148,7 +155,7 @@ class DistributionTask:
         return _estimated_lattice_seconds(self.width, self.height, self.ov, self.solver)
 
     def sample(self, seed) -> dict:
-        if self.ov > 0 or self.solver not in ("auto", "exact"):
+        if plan(self.solver, isostatic=self.ov == 0.0).engine != "exact":
             return self._sample_elastic(seed)
         from isostat.isostatic import stream_realisation
 
@@ -169,7 +176,7 @@ class DistributionTask:
         from isostat.observables import histogram_field
 
         net = generate_network(self.width, self.height, ov=self.ov, p_sym=self.p_sym, seed=seed)
-        resp = lattice_response(net, method=self.solver)
+        resp = lattice_response(net, solver=self.solver)
         h = histogram_field(resp.dy, self.width // 2, 1, self.heights, self.edges())
         dy2 = float(np.sum(resp.dy[2:] ** 2))
         return {**h, "log10_Dy": math.log10(dy2) if dy2 > 0 else -math.inf,

@@ -38,6 +38,12 @@ class Framework:
         Lateral period; bar vectors use the minimum image in ``x``.
     stiffness : ndarray, shape (m,), float64
         Bar stiffnesses ``k_b`` (default 1).
+    slides_x : bool
+        The fixed joints hold the free ones only vertically (a frictionless floor):
+        every bar touching a fixed joint must be vertical, and the uniform
+        x-translation of the free joints is a **declared zero mode**, counted and
+        projected out by :mod:`isostat.linalg` and :func:`isostat.elasticity.solve_elastic`
+        (disk packings on a floor).  Default False.
 
     Examples
     --------
@@ -53,6 +59,7 @@ class Framework:
     fixed: np.ndarray = field(default=None)  # type: ignore[assignment]
     period_x: float | None = None
     stiffness: np.ndarray = field(default=None)  # type: ignore[assignment]
+    slides_x: bool = False
 
     def __post_init__(self) -> None:
         pos = np.ascontiguousarray(self.positions, dtype=np.float64)
@@ -76,6 +83,15 @@ class Framework:
             raise ValueError("stiffness must be finite and > 0 on every bond")
         if self.period_x is not None and not self.period_x > 0:
             raise ValueError(f"period_x must be > 0, got {self.period_x}")
+        if self.slides_x:
+            if not fixed.any():
+                raise ValueError("slides_x needs fixed joints (the floor)")
+            touch = fixed[bonds[:, 0]] | fixed[bonds[:, 1]]
+            dx = pos[bonds[touch, 1], 0] - pos[bonds[touch, 0], 0]
+            if np.any(dx != 0):
+                raise ValueError("slides_x needs every bar touching a fixed joint to be "
+                                 "vertical (equal x at both ends)")
+        object.__setattr__(self, "slides_x", bool(self.slides_x))
         for name, value in (("positions", pos), ("bonds", bonds), ("fixed", fixed),
                             ("stiffness", k)):
             value.setflags(write=False)

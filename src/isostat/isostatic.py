@@ -32,10 +32,15 @@ from isostat._validate import check_int, check_probability, check_real
 from isostat.lattice import N_BOUNDARY_ROWS, SQRT3, Lattice
 from isostat.network import ContactNetwork, network_keys
 from isostat.perturbation import BondStretch, BoundaryShift, Perturbation, default_perturbation
+from isostat.solvers import check_choice, deprecated_alias
+
+#: Engines of :func:`displacements`.
+DISPLACEMENT_METHODS = ("numba", "numpy", "rational")
 
 __all__ = [
     "DisplacementField", "StreamResult", "HeightHistograms",
-    "displacements", "stream_realisation", "histogram_edges", "perturbation_apex",
+    "DISPLACEMENT_METHODS", "displacements", "stream_realisation", "histogram_edges",
+    "perturbation_apex",
 ]
 
 LOG10_2 = math.log10(2.0)
@@ -114,9 +119,12 @@ def displacements(network: ContactNetwork, perturbation: Perturbation | None = N
         :mod:`isostat.elasticity` otherwise.
     perturbation : BoundaryShift or BondStretch, optional
         Default: boundary site ``(W // 2, 1)`` shifted by ``(0, 1)``.
-    method : {"numba", "numpy", "exact"}
+    method : {"numba", "numpy", "rational"}
         Compiled kernel, NumPy reference, or exact rational arithmetic (then
-        converted to float64; only for small systems).
+        converted to float64; only for small systems).  ``"exact"`` is the
+        deprecated spelling of ``"rational"`` (a ``DeprecationWarning``; it goes in
+        the next release): "exact" now names the float64 engine in the solver
+        vocabulary (:mod:`isostat.solvers`).
 
     Returns
     -------
@@ -129,6 +137,8 @@ def displacements(network: ContactNetwork, perturbation: Perturbation | None = N
     >>> field.dy.shape
     (10, 8)
     """
+    method = deprecated_alias("method", method, {"exact": "rational"})
+    check_choice("method", method, DISPLACEMENT_METHODS)
     if perturbation is None:
         perturbation = default_perturbation(network.width)
     perturbation.validate(network.width, network.height)
@@ -148,15 +158,13 @@ def displacements(network: ContactNetwork, perturbation: Perturbation | None = N
         from isostat import _reference
 
         X, Y = _reference.displacements(network.config, mode, ai, ar, amount, kind, eps)
-    elif method == "exact":
+    else:  # rational
         from isostat.exact import displacements_exact
 
         Xq, Yq = displacements_exact(network.config, W, H, mode=mode, apex_i=ai, apex_row=ar,
                                      amount=amount, bond_kind=kind, eps=eps)
         X = np.array([[float(v) for v in row] for row in Xq])
         Y = np.array([[float(v) for v in row] for row in Yq])
-    else:
-        raise ValueError(f"method must be 'numba', 'numpy' or 'exact', got {method!r}")
     return DisplacementField(X / SQRT3, Y, X, perturbation, method)
 
 

@@ -22,6 +22,7 @@ from isostat._kernels import CONFIG_BOUNDARY, CONFIG_L, CONFIG_R, CONFIG_S
 from isostat._validate import check_probability, check_real
 from isostat.framework import Framework
 from isostat.lattice import BOND_KINDS, BOND_UNIT_VECTORS, N_BOUNDARY_ROWS, Lattice
+from isostat.solvers import check_choice, deprecated_alias
 
 __all__ = [
     "CONFIG_S", "CONFIG_L", "CONFIG_R", "CONFIG_BOUNDARY", "CONFIG_NAMES",
@@ -235,7 +236,7 @@ def generate_network(width: int, height: int, *, ov: float = 0.0, p_sym: float =
         Per-site random weights ``w (1 + a (2u - 1))``, ``u`` uniform, ``a`` in [0, 1).
     seed : int, SeedSequence or Generator
         Source of the three random-stream keys (:func:`network_keys`).
-    method : {"numba", "numpy", "exact"}
+    method : {"numba", "numpy", "rational"}
         Compiled kernel (default), the NumPy reference, or exact rational arithmetic
         (forces rounded to float64 at the end). All give the same network.
 
@@ -257,8 +258,8 @@ def generate_network(width: int, height: int, *, ov: float = 0.0, p_sym: float =
     if weight_disorder >= 1.0:
         raise ValueError(f"weight_disorder must be in [0, 1) so that weights stay > 0, "
                          f"got {weight_disorder}")
-    if method not in ("numba", "numpy", "exact"):
-        raise ValueError(f"method must be 'numba', 'numpy' or 'exact', got {method!r}")
+    method = deprecated_alias("method", method, {"exact": "rational"})
+    check_choice("method", method, ("numba", "numpy", "rational"))
     keys = network_keys(seed)
     W, H = lattice.width, lattice.height
     if method == "numba":
@@ -278,7 +279,7 @@ def generate_network(width: int, height: int, *, ov: float = 0.0, p_sym: float =
                                                             weight_disorder)
     else:
         if weight_disorder:
-            raise ValueError("method='exact' supports uniform weights only (weight_disorder=0)")
+            raise ValueError("method='rational' supports uniform weights only (weight_disorder=0)")
         from isostat.exact import generate_exact
 
         ex = generate_exact(W, H, keys, p_sym, ov, weight)

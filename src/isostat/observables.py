@@ -18,6 +18,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from isostat.isostatic import stream_realisation
+from isostat.network import generate_network
+from isostat.perturbation import BoundaryShift
+from isostat.solvers import Solver, plan
+
 __all__ = ["SampleSusceptibility", "LogSummary", "susceptibility_sample", "summarize_log_values",
            "sample_seed"]
 
@@ -45,7 +50,7 @@ class SampleSusceptibility:
 
 
 def susceptibility_sample(width: int, height: int, *, ov: float = 0.0, p_sym: float = 0.5,
-                          seed=0, i0: int | None = None, solver: str = "auto"
+                          seed=0, i0: int | None = None, solver: Solver = "auto"
                           ) -> SampleSusceptibility:
     """Susceptibility of one realisation to the default boundary shift (model §4–5).
 
@@ -56,31 +61,23 @@ def susceptibility_sample(width: int, height: int, *, ov: float = 0.0, p_sym: fl
     seed : int, SeedSequence or Generator
     i0 : int, optional
         Perturbed boundary column (default ``W // 2``).
-    solver : {"auto", "exact", "elastic", "direct", "pcg", "cg"}
-        ``"auto"`` / ``"exact"`` use the exact streaming engine at ``ov == 0``;
-        at ``ov > 0`` (or with an elastic method named) the elastic solver of
-        :mod:`isostat.elasticity` with that ``method`` (``"elastic"``: its best).
+    solver : {"auto", "exact", "rational", "direct", "pcg", "cg", "dense"}
+        :data:`isostat.solvers.SOLVERS`, decided by :func:`isostat.solvers.plan`:
+        ``"auto"`` / ``"exact"`` use the exact streaming engine at ``ov == 0``; an
+        elastic method (or ``"auto"`` at ``ov > 0``) the elastic solver of
+        :mod:`isostat.elasticity`; ``"rational"`` the exact rational engine.
     """
-    from isostat.perturbation import BoundaryShift
-
     pert = BoundaryShift(width // 2 if i0 is None else i0)
-    if ov == 0.0 and solver in ("auto", "exact"):
-        from isostat.isostatic import stream_realisation
-
+    how = plan(solver, isostatic=ov == 0.0)
+    if how.engine == "exact":
         s = stream_realisation(width, height, p_sym=p_sym, seed=seed, perturbation=pert)
         return SampleSusceptibility(s.log10_Dy, s.log10_D)
-    if solver == "exact":
-        raise ValueError("solver 'exact' needs ov == 0 (an isostatic network); use auto or an "
-                         "elastic method for ov > 0")
-    try:
-        from isostat.elasticity import lattice_response
-    except ImportError as exc:  # pragma: no cover - elasticity ships with the package
-        raise ValueError(f"ov > 0 needs the elastic solver (isostat.elasticity): {exc}") from None
-    from isostat.network import generate_network
+    # elasticity (scipy, ~0.2 s to import) only when an elastic or rational solve runs:
+    # the O_v = 0 ensembles' workers never pay for it
+    from isostat.elasticity import lattice_response
 
     net = generate_network(width, height, ov=ov, p_sym=p_sym, seed=seed)
-    # "elastic" = the best elastic method, even where the exact engine would apply.
-    resp = lattice_response(net, pert, method=solver)
+    resp = lattice_response(net, pert, solver=solver)
     dy2 = float(np.sum(resp.dy[2:] ** 2))
     d2 = dy2 + float(np.sum(resp.dx[2:] ** 2))
     return SampleSusceptibility(math.log10(dy2) if dy2 > 0 else -math.inf,

@@ -74,7 +74,12 @@ import numpy as np
 
 from isostat import _packing_kernels as _kern
 from isostat._validate import check_int, check_real
+from isostat.elasticity import ElasticSolution, bond_force_changes, solve_elastic
 from isostat.framework import Framework
+from isostat.linalg import (MaxwellCount, compatibility_matrix, degrees_of_freedom,
+                            exact_rank, maxwell_count, numerical_rank)
+from isostat.rigidity import RigidityResult, analyze_rigidity
+from isostat.solvers import ElasticMethod, check_choice, deprecated_alias
 
 __all__ = [
     "DEFAULT_FORCE_TOL", "JAMMING_EXPONENT", "Packing", "PackingContacts", "ContactCount",
@@ -83,8 +88,12 @@ __all__ = [
     "StiffnessSweep", "ExcessScalingFit", "stiffness_sweep", "fit_excess_scaling",
     "ForceDecomposition", "force_decomposition", "degenerate_outer_radius", "SevenDiskRecord",
     "seven_disk_cluster", "seven_disk_example", "PackingSusceptibility",
-    "packing_susceptibility", "packing_forces",
+    "packing_susceptibility", "packing_forces", "PackingRigidity", "SUSCEPTIBILITY_SOLVERS",
 ]
+
+#: Solvers of :func:`packing_susceptibility` (elastic methods of
+#: :func:`isostat.elasticity.solve_elastic`; a packing has no exact engine).
+SUSCEPTIBILITY_SOLVERS = ("auto", "direct", "pcg", "cg", "dense")
 
 #: Default force-balance tolerance, in units of the mean grain weight.
 DEFAULT_FORCE_TOL = 1e-6
@@ -779,7 +788,8 @@ def count_contacts(packing: Packing, contacts: PackingContacts | None = None) ->
     alive = _alive(contacts, rattler)
     n_nr = int(n - rattler.sum())
     m = int(alive.sum())
-    maxwell = max(0, 2 * n_nr - 1)
+    # the floor holds grains only vertically: 2 n_nr - 1 (isostat.linalg conventions)
+    maxwell = degrees_of_freedom(n_nr, 0, slides_x=n_nr > 0, pinned=True) if n_nr else 0
     excess = m - maxwell
     ov = contacts.overlap[alive]
     return ContactCount(
@@ -797,7 +807,10 @@ def contact_framework(packing: Packing, contacts: PackingContacts | None = None)
 
     Floor contacts become bars to **fixed** floor joints at ``(x_i, 0)``, one
     per floor contact, directly below the grain; all fixed joints form one
-    rigid body (the floor).
+    rigid body (the floor).  Every floor bar is vertical, so the framework
+    declares ``slides_x``: the uniform x-translation of the grains is a known
+    zero mode (:mod:`isostat.linalg`), counted in the Maxwell count ``2 n - 1``
+    and projected out by :func:`isostat.elasticity.solve_elastic`.
     """
     if contacts is None:
         contacts = find_contacts(packing)
@@ -820,70 +833,84 @@ def contact_framework(packing: Packing, contacts: PackingContacts | None = None)
     fixed = np.zeros(len(positions), dtype=bool)
     fixed[len(grain):] = True
     fw = Framework(positions=positions, bonds=np.column_stack([a, b]), fixed=fixed,
-                   period_x=packing.width, stiffness=np.full(len(a), packing.stiffness))
+                   period_x=packing.width, stiffness=np.full(len(a), packing.stiffness),
+                   slides_x=n_floor > 0)
     return ContactFramework(framework=fw, grain=grain, force=contacts.force[alive],
                             is_floor=floor)
 
 
-def rigidity_of_packing(packing: Packing):
-    """Run :func:`isostat.rigidity.analyze_rigidity` on the contact framework.
+@dataclass(frozen=True)
+class PackingRigidity:
+    """Rigidity of a packing's contact network from the **exact** rank (:func:`rigidity_of_packing`).
 
-    Returns the toolkit's result record, or ``None`` when :mod:`isostat.rigidity`
-    is not available in this installation.
-
-    Note: the pebble game counts *generic* rigidity, and cannot see that all
-    floor bars are parallel (vertical).  An isostatic packing (``2n - 1``
-    contacts) shows 0 redundant bonds and 1 floppy mode (the translation); a
-    hyperstatic one with ``e`` excess contacts shows ``e - 1`` redundant bonds
-    and no floppy mode, since the game spends one contact on the translation
-    that the actual (non-generic) geometry cannot remove.
-    :func:`self_stress_count` or ``isostat.rigidity.numerical_rigidity`` give
-    the actual ``e`` self-stresses.
+    Attributes
+    ----------
+    rank : int
+        Rank over the rationals of the compatibility matrix at the actual positions
+        (:func:`isostat.linalg.exact_rank`).
+    n_independent : int
+        ``rank``.
+    n_redundant : int
+        ``m - rank``: the self-stresses (each excess contact of a rigid network is one).
+    floppy_modes : int
+        ``(2 n - 1) - rank``: motions beyond the declared sideways translation.
+    isostatic : bool
+        No redundant bar and no floppy mode.
+    rigid : bool
+        No floppy mode.
+    zero_modes : int
+        Declared zero modes (1: the translation along the floor), not floppy modes.
+    maxwell : MaxwellCount
+        The count ``2 n - 1`` (:func:`isostat.linalg.maxwell_count`).
+    generic : RigidityResult
+        The pebble game's *generic* answer, for comparison: it cannot see that all
+        floor bars are parallel, so on a hyperstatic packing it spends one excess
+        contact on the translation (``n_redundant`` one lower, no floppy mode).
+    method : str
+        ``"exact-rank"``.
     """
-    try:
-        from isostat.rigidity import analyze_rigidity
-    except ImportError:
-        return None
-    return analyze_rigidity(contact_framework(packing).framework)
+
+    rank: int
+    n_independent: int
+    n_redundant: int
+    floppy_modes: int
+    isostatic: bool
+    rigid: bool
+    zero_modes: int
+    maxwell: MaxwellCount
+    generic: RigidityResult
+    method: str = "exact-rank"
 
 
-def _equilibrium_matrix(cf: ContactFramework):
-    """Sparse ``E`` (2 n_free × m): ``E f`` is the net contact force on the free joints.
+def rigidity_of_packing(packing: Packing) -> PackingRigidity:
+    """Rigidity verdict of the contact network: exact rank, the floor as a known constraint.
 
-    A compressive force ``f_b`` pushes joint ``a`` along ``-e_ab`` and ``b``
-    along ``+e_ab`` (``e_ab`` the unit vector from ``a`` to ``b``).
+    The vertical floor bars are non-generic (all parallel), so the generic pebble
+    game does not answer for a packing; the exact rank of the compatibility matrix at
+    the actual positions does, with the sideways translation declared as a zero mode
+    (:attr:`Framework.slides_x`).  ``isostatic`` then agrees with the contact count
+    :func:`count_contacts` (``excess_contacts == 0``) whenever the network is rigid.
     """
-    import scipy.sparse as sp
-
-    fw = cf.framework
-    n = cf.n_grains
-    e = fw.unit_vectors()
-    rows, cols, vals = [], [], []
-    m = fw.n_bonds
-    for end, sign in ((0, -1.0), (1, 1.0)):
-        joint = fw.bonds[:, end]
-        free = joint < n
-        b = np.nonzero(free)[0]
-        for comp in (0, 1):
-            rows.append(2 * joint[free] + comp)
-            cols.append(b)
-            vals.append(sign * e[free, comp])
-    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                         shape=(2 * n, m))
+    fw = contact_framework(packing).framework
+    mc = maxwell_count(fw) if fw.fixed.any() else maxwell_count(fw, pinned=False)
+    rank = exact_rank(fw)
+    redundant = fw.n_bonds - rank
+    floppy = mc.degrees_of_freedom - rank
+    return PackingRigidity(rank=rank, n_independent=rank, n_redundant=redundant,
+                           floppy_modes=floppy, isostatic=redundant == 0 and floppy == 0,
+                           rigid=floppy == 0, zero_modes=mc.zero_modes, maxwell=mc,
+                           generic=analyze_rigidity(fw))
 
 
 def self_stress_count(cf: ContactFramework) -> int:
-    """Dimension of the self-stress space ``m - rank(E)`` by dense SVD (small networks only).
+    """Dimension of the self-stress space ``m - rank(A)`` by dense SVD (small networks only).
 
-    An independent check of the Maxwell count: an isostatic network has 0,
-    each excess contact of a rigid network adds one.
+    An independent (floating-point) check of the Maxwell count and of the exact rank:
+    an isostatic network has 0, each excess contact of a rigid network adds one.
+    One rank threshold: :func:`isostat.linalg.numerical_rank`.
     """
-    E = _equilibrium_matrix(cf).toarray()
-    if E.size == 0:
-        return 0
-    s = np.linalg.svd(E, compute_uv=False)
-    rank = int((s > s.max() * max(E.shape) * np.finfo(float).eps * 16).sum())
-    return E.shape[1] - rank
+    A = compatibility_matrix(cf.framework)
+    return A.shape[0] - numerical_rank(A) if A.shape[0] else 0
 
 
 # ----------------------------------------------------------------------------- superposition
@@ -934,27 +961,20 @@ class ForceDecomposition:
     self_stress_fraction: float
 
 
-def _load_part(cf: ContactFramework, loads: np.ndarray) -> np.ndarray:
-    """Minimum-norm (uniform k) bar forces ``f`` with ``E f = loads``."""
-    import scipy.sparse as sp
-    import scipy.sparse.linalg as spla
+def _load_part(cf: ContactFramework, weights: np.ndarray) -> tuple[np.ndarray, ElasticSolution]:
+    """Load part ``f^l``: compressions of the elastic network under the weights alone.
 
-    E = _equilibrium_matrix(cf).tocsc()
-    K = (E @ E.T).tocsc()
-    n2 = K.shape[0]
-    # pin x of joint 0: the global horizontal translation is K's null vector and
-    # the weights are orthogonal to it
-    keep = np.arange(1, n2)
-    y = np.zeros(n2)
-    try:
-        lu = spla.splu(K[keep][:, keep].tocsc())
-        y[keep] = lu.solve(loads[keep])
-        f = E.T @ y
-        if np.linalg.norm(E @ f - loads) <= 1e-8 * np.linalg.norm(loads):
-            return f
-    except RuntimeError:  # singular: extra floppy modes
-        pass
-    return spla.lsqr(sp.csr_matrix(E), loads, atol=1e-14, btol=1e-14, iter_lim=50 * n2)[0]
+    ``solve_elastic`` with ``loads = (0, -w)`` and no length mismatch; the sideways
+    translation is the framework's declared zero mode (the weights do not load it).
+    With uniform ``k`` these are the minimum-norm forces balancing the weights.
+    """
+    fw = cf.framework
+    F = np.zeros((fw.n_joints, 2))
+    F[: cf.n_grains, 1] = -weights
+    sol = solve_elastic(fw, loads=F, method="direct")
+    if not sol.trusted:
+        raise RuntimeError(f"the load part's elastic solve is not trusted: {sol.reason}")
+    return bond_force_changes(fw, sol.displacements), sol
 
 
 def force_decomposition(packing: Packing, scales=None) -> ForceDecomposition:
@@ -984,9 +1004,11 @@ def force_decomposition(packing: Packing, scales=None) -> ForceDecomposition:
     n = cf.n_grains
     loads = np.zeros(2 * n)
     loads[1::2] = packing.weights[cf.grain]  # E f must cancel the weights (0, -w)
-    E = _equilibrium_matrix(cf)
+    # equilibrium matrix E = A^T: a compression f_b pushes bonds[b, 0] along -d_b and
+    # bonds[b, 1] along +d_b, exactly row b of A
+    E = compatibility_matrix(cf.framework).T
     f = cf.force
-    fl = _load_part(cf, loads)
+    fl, _ = _load_part(cf, packing.weights[cf.grain])
     fs = f - fl
     wn = np.linalg.norm(loads)
     total = fl[None, :] + scales[:, None] * fs[None, :]
@@ -1013,14 +1035,18 @@ class PackingSusceptibility:
     floor_grain : int
         Grain (packing index) above the shifted floor joint.
     displacements : ndarray, shape (n_nr, 2)
-        Displacements of the non-rattler grains (mean ``u_x`` removed: the
-        horizontal translation is a free mode), for a unit upward shift.
+        Displacements of the non-rattler grains (the sideways translation, a declared
+        zero mode, projected out: mean ``u_x = 0``), for a unit upward shift.
     susceptibility : float
         ``D = sum_i |u_i|^2`` (model §5).
     susceptibility_y : float
         ``D_y = sum_i u_{y,i}^2``.
     solver : str
-        ``"isostat.elasticity"`` or ``"scipy"`` (the built-in sparse solve).
+        The elastic method that ran (``"direct:cholespy"``, ``"dense"``...).
+    residual, forward_error : float
+        Of the elastic solve.
+    trusted : bool
+        The elastic solve's trust flag.
     """
 
     stiffness: float
@@ -1030,39 +1056,40 @@ class PackingSusceptibility:
     susceptibility: float
     susceptibility_y: float
     solver: str
+    residual: float = 0.0
+    forward_error: float = float("nan")
+    trusted: bool = True
 
 
-def packing_susceptibility(packing: Packing, *,
-                           solver: Literal["auto", "elasticity", "scipy"] = "auto"
+def packing_susceptibility(packing: Packing, *, solver: ElasticMethod = "auto"
                            ) -> PackingSusceptibility:
     """Susceptibility ``D`` of the contact network to a unit upward shift of one floor contact.
 
     The floor joint shifted is the one under the floor grain closest to
     ``x = width / 2``; every other floor joint stays fixed, all bars keep
     their rest length (the analogue of model §4's boundary shift), and the
-    linear elastic energy ``1/2 sum_b k (δl_b)^2`` is minimised.
+    linear elastic energy ``1/2 sum_b k (δl_b)^2`` is minimised by
+    :func:`isostat.elasticity.solve_elastic`.
 
     The horizontal translation of all grains is a zero mode (vertical floor
-    bars) that the shift does not load (it exerts no net horizontal force), so
-    the solution is unique up to it; it is removed (mean ``u_x = 0``).
+    bars) that the shift does not load (it exerts no net horizontal force); the
+    contact framework declares it (``slides_x``), the solve projects it out
+    (mean ``u_x = 0``) and reports it.
 
     Parameters
     ----------
     packing : Packing
-    solver : {"auto", "elasticity", "scipy"}
-        ``"elasticity"``: :func:`isostat.elasticity.solve_elastic` (direct),
-        with one horizontal anchor bar from the first grain to an extra fixed
-        joint removing the translation mode (it carries no force, since the
-        load has no net horizontal part); ``"scipy"``: a built-in sparse LU
-        solve of ``A^T k A u = -A^T k c`` with that grain's ``x`` pinned;
-        ``"auto"``: ``elasticity`` when importable, else ``scipy``.
+    solver : {"auto", "direct", "pcg", "cg", "dense"}
+        The elastic method (:data:`SUSCEPTIBILITY_SOLVERS`); ``"dense"`` is the
+        small-system reference.  The former ``"elasticity"`` and ``"scipy"`` are
+        deprecated spellings of ``"direct"``.
 
     References
     ----------
     C. F. Moukarzel (1998), §3; model §4–5.
     """
-    if solver not in ("auto", "elasticity", "scipy"):
-        raise ValueError(f"solver must be one of auto, elasticity, scipy, got {solver!r}")
+    solver = deprecated_alias("solver", solver, {"elasticity": "direct", "scipy": "direct"})
+    solver = check_choice("solver", solver, SUSCEPTIBILITY_SOLVERS)
     cf = contact_framework(packing)
     fw = cf.framework
     n = cf.n_grains
@@ -1071,59 +1098,17 @@ def packing_susceptibility(packing: Packing, *,
         raise ValueError("the packing has no floor contact to perturb")
     xf = fw.positions[fw.bonds[floor_bars, 1], 0]
     bar = floor_bars[np.argmin(np.abs(xf - 0.5 * packing.width))]
-    used = "scipy"
-    u = None
-    if solver in ("auto", "elasticity"):
-        try:
-            from isostat.elasticity import solve_elastic
-        except ImportError:
-            if solver == "elasticity":
-                raise
-        else:
-            u = _susceptibility_elasticity(solve_elastic, fw, n, bar)
-            used = "isostat.elasticity"
-    if u is None:
-        u = _susceptibility_scipy(cf, packing.stiffness, bar)
-    u[:, 0] -= u[:, 0].mean()
+    bd = np.zeros((fw.n_joints, 2))
+    bd[fw.bonds[bar, 1]] = (0.0, 1.0)
+    sol = solve_elastic(fw, boundary_displacement=bd, method=solver)
+    u = np.array(sol.displacements[:n], dtype=np.float64)
     u.setflags(write=False)
     return PackingSusceptibility(
         stiffness=packing.stiffness, excess_contacts=count_contacts(packing).excess_contacts,
         floor_grain=int(cf.grain[fw.bonds[bar, 0]]), displacements=u,
         susceptibility=float(np.sum(u**2)), susceptibility_y=float(np.sum(u[:, 1]**2)),
-        solver=used)
-
-
-def _susceptibility_elasticity(solve_elastic, fw: Framework, n: int, bar: int) -> np.ndarray:
-    anchor = fw.positions[0] + np.array([1.0, 0.0])
-    aug = Framework(positions=np.vstack([fw.positions, anchor]),
-                    bonds=np.vstack([fw.bonds, [[0, fw.n_joints]]]),
-                    fixed=np.append(fw.fixed, True), period_x=fw.period_x,
-                    stiffness=np.append(fw.stiffness, fw.stiffness[0]))
-    bd = np.zeros((aug.n_joints, 2))
-    bd[fw.bonds[bar, 1]] = (0.0, 1.0)
-    sol = solve_elastic(aug, boundary_displacement=bd, method="direct")
-    if not sol.trusted:
-        raise RuntimeError(f"isostat.elasticity did not give a trusted solution: {sol.reason}")
-    return np.array(sol.displacements[:n], dtype=np.float64)
-
-
-def _susceptibility_scipy(cf: ContactFramework, k: float, bar: int) -> np.ndarray:
-    import scipy.sparse.linalg as spla
-
-    fw = cf.framework
-    n = cf.n_grains
-    E = _equilibrium_matrix(cf).tocsc()
-    # compatibility A = E^T (elongation = e_ab . (u_b - u_a), and a compressive
-    # force pushes a along -e_ab); floor joint b of `bar` moves by (0, 1):
-    # elongation c = e_ab . (0, 1) on that bar only
-    c = np.zeros(fw.n_bonds)
-    c[bar] = fw.unit_vectors()[bar, 1]
-    K = (E @ E.T).tocsc() * k
-    rhs = -(E @ (k * c))  # -A^T k c
-    keep = np.arange(1, 2 * n)
-    u = np.zeros(2 * n)
-    u[keep] = spla.splu(K[keep][:, keep].tocsc()).solve(rhs[keep])
-    return u.reshape(n, 2)
+        solver=sol.method, residual=float(sol.residual),
+        forward_error=float(sol.forward_error), trusted=bool(sol.trusted))
 
 
 # ----------------------------------------------------------------------------- sweep

@@ -53,9 +53,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from isostat._validate import check_int, check_real
+from isostat.elasticity import ElasticSolution, bond_elongations, solve_elastic
+from isostat.isostatic import displacements
 from isostat.lattice import BOND_KINDS, BOND_UNIT_VECTORS, N_BOUNDARY_ROWS, SQRT3
 from isostat.network import SUPPORTS, ContactNetwork, generate_network, network_from_config
 from isostat.perturbation import BondStretch
+from isostat.solvers import ElasticMethod
 
 __all__ = [
     "PantographSearch", "Mechanism", "AmplificationStatistics", "BlockedPantograph",
@@ -224,8 +227,6 @@ def find_pantographs(network: ContactNetwork, *, threshold: float = 2.0, max_hei
     >>> bool((find_pantographs(net).amplification == 2.0).any())
     True
     """
-    from isostat.isostatic import displacements
-
     threshold = check_real("threshold", threshold, minimum=0.0, strict_minimum=True)
     max_height = check_int("max_height", max_height, minimum=1)
     eps = check_real("eps", eps)
@@ -576,8 +577,6 @@ def embed_mechanism(mechanism: Mechanism, *, seed: int = 0, max_attempts: int = 
     extra_rows = check_int("extra_rows", extra_rows, minimum=0)
     weight_disorder = check_real("weight_disorder", weight_disorder, minimum=0.0, maximum=0.99)
     W, H = mechanism.width, mechanism.height + extra_rows
-    from isostat.isostatic import displacements
-
     fixed = {(r, i): c for r, i, c in mechanism.moving}
     allowed = {(r, i): a for r, i, a in mechanism.still}
     stretch = BondStretch(mechanism.bond_i, mechanism.bond_r, mechanism.bond_kind, 1.0)
@@ -742,8 +741,6 @@ def amplification_statistics(width: int, height: int, samples: int, seed: int = 
     -------
     AmplificationStatistics
     """
-    from isostat.isostatic import displacements
-
     width = check_int("width", width, minimum=2)
     height = check_int("height", height, minimum=N_BOUNDARY_ROWS + 2)
     samples = check_int("samples", samples, minimum=1)
@@ -812,7 +809,7 @@ def amplification_statistics(width: int, height: int, samples: int, seed: int = 
 
 @dataclass(frozen=True)
 class ElasticResponse:
-    """Dense elastic solution of a small framework (private-helper result).
+    """Elastic response of a framework to rest-length changes (:func:`elastic_response`).
 
     Attributes
     ----------
@@ -824,44 +821,34 @@ class ElasticResponse:
         ``δf_b = k_b (eps_b - δl_b)``, compression positive.
     residual : float
         ``||K u - b|| / ||b||``.
-    rank_deficiency : int
-        Zero for a rigid (non-floppy) framework.
+    trusted : bool
+        The solve's trust flag (:class:`isostat.elasticity.ElasticSolution`).
+    solution : ElasticSolution
+        The full record (forward error, method, back-end).
     """
 
     u: np.ndarray
     elongation: np.ndarray
     force_change: np.ndarray
     residual: float
-    rank_deficiency: int
+    trusted: bool
+    solution: ElasticSolution
 
 
-def _compatibility_dense(framework) -> tuple[np.ndarray, np.ndarray]:
-    """Dense ``A`` (m, 2 n_free) with ``δl = A u_free`` and the free-joint list."""
-    free = np.flatnonzero(~framework.fixed)
-    dof = np.full(framework.n_joints, -1)
-    dof[free] = np.arange(len(free))
-    unit = framework.unit_vectors()
-    A = np.zeros((framework.n_bonds, 2 * len(free)))
-    for col, sign in ((1, 1.0), (0, -1.0)):
-        j = dof[framework.bonds[:, col]]
-        rows = np.flatnonzero(j >= 0)
-        for c in range(2):
-            A[rows, 2 * j[rows] + c] += sign * unit[rows, c]
-    return A, free
+def elastic_response(framework, rest_length_change: np.ndarray, *,
+                     method: ElasticMethod = "dense") -> ElasticResponse:
+    """Minimise ``E = 1/2 Σ k_b (δl_b - eps_b)²`` over the free joints.
 
-
-def elastic_response(framework, rest_length_change: np.ndarray) -> ElasticResponse:
-    """Minimise ``E = 1/2 Σ k_b (δl_b - eps_b)²`` over the free joints (dense; small frameworks).
-
-    A stand-alone dense least-squares solve (SVD) used to check the exact
-    engine and to solve blocked pantographs; large networks belong to
-    :func:`isostat.elasticity.solve_elastic`.
+    A thin view of :func:`isostat.elasticity.solve_elastic` (default its dense reference
+    method: pantograph frameworks are small) with the bond elongations and force changes
+    the pantograph analysis needs.
 
     Parameters
     ----------
     framework : Framework
-        Fixed joints held at rest; at most a few thousand degrees of freedom.
+        Fixed joints held at rest.
     rest_length_change : ndarray, shape (m,)
+    method : {"auto", "direct", "pcg", "cg", "dense"}
 
     Returns
     -------
@@ -871,18 +858,11 @@ def elastic_response(framework, rest_length_change: np.ndarray) -> ElasticRespon
     if eps.shape != (framework.n_bonds,):
         raise ValueError(f"rest_length_change must have shape ({framework.n_bonds},), "
                          f"got {eps.shape}")
-    A, free = _compatibility_dense(framework)
-    if A.shape[1] > 6000:
-        raise ValueError(f"framework too large for the dense solve ({A.shape[1]} DOFs > 6000)")
-    sk = np.sqrt(framework.stiffness)
-    sol, _, rank, _ = np.linalg.lstsq(sk[:, None] * A, sk * eps, rcond=None)
-    u = np.zeros((framework.n_joints, 2))
-    u[free] = sol.reshape(-1, 2)
-    dl = A @ sol
-    K = A.T @ (framework.stiffness[:, None] * A)
-    rhs = A.T @ (framework.stiffness * eps)
-    res = float(np.linalg.norm(K @ sol - rhs) / max(np.linalg.norm(rhs), 1e-300))
-    return ElasticResponse(u, dl, framework.stiffness * (eps - dl), res, A.shape[1] - int(rank))
+    sol = solve_elastic(framework, rest_length_change=eps, method=method)
+    u = np.asarray(sol.displacements)
+    dl = bond_elongations(framework, u)
+    return ElasticResponse(u, dl, framework.stiffness * (eps - dl), float(sol.residual),
+                           bool(sol.trusted), sol)
 
 
 @dataclass(frozen=True)
@@ -989,8 +969,8 @@ def blocked_pantograph_demo(*, eps: float = 1.0, vertical: bool = False,
     seed : int
         Seed of the compressive completion (:func:`embed_mechanism`).
     use_solve_elastic : bool
-        Solve with :func:`isostat.elasticity.solve_elastic` (sparse direct) when that
-        is available, else (or when False) with the dense :func:`elastic_response`.
+        Solve with the sparse direct method of :func:`isostat.elasticity.solve_elastic`
+        (True) or its dense reference method (False).
 
     Returns
     -------
@@ -1001,8 +981,6 @@ def blocked_pantograph_demo(*, eps: float = 1.0, vertical: bool = False,
     Moukarzel (1998), §4.2: "an additional (redundant) bond between site A and
     the site below it would block the amplification effect of the pantograph".
     """
-    from isostat.isostatic import displacements
-
     eps = check_real("eps", eps)
     if eps == 0.0:
         raise ValueError("eps must be non-zero")
@@ -1016,34 +994,15 @@ def blocked_pantograph_demo(*, eps: float = 1.0, vertical: bool = False,
     bi, br = (check_int("blocking_site[0]", blocking_site[0], minimum=0, maximum=W - 1),
               check_int("blocking_site[1]", blocking_site[1], minimum=N_BOUNDARY_ROWS,
                         maximum=H - 1))
-    exact = displacements(net, BondStretch(m.bond_i, m.bond_r, m.bond_kind, eps), method="exact")
+    exact = displacements(net, BondStretch(m.bond_i, m.bond_r, m.bond_kind, eps), method="rational")
     over = np.zeros((H, W), dtype=bool)
     over[br, bi] = True
     blocked = network_from_config(net.config, overconstrained=over, weights=net.weights)
-    sols = []
-    for nw in (net, blocked):
-        fw = nw.framework()
-        sols.append(elastic_response(fw, _stretch_vector(nw, m.bond_i, m.bond_r, m.bond_kind,
-                                                         eps)))
-    free, blk = sols
-    solver = "dense-lstsq"
-    if use_solve_elastic:
-        try:
-            from isostat.elasticity import solve_elastic
-        except ImportError:  # pragma: no cover - the elasticity module is optional here
-            solve_elastic = None
-        if solve_elastic is not None:
-            outs = []
-            for nw, dense in ((net, free), (blocked, blk)):
-                fw = nw.framework()
-                eb = _stretch_vector(nw, m.bond_i, m.bond_r, m.bond_kind, eps)
-                sol = solve_elastic(fw, rest_length_change=eb, method="direct")
-                u = np.asarray(sol.displacements)
-                dl = np.einsum("ij,ij->i", fw.unit_vectors(), u[fw.bonds[:, 1]] - u[fw.bonds[:, 0]])
-                outs.append(ElasticResponse(u, dl, fw.stiffness * (eb - dl), float(sol.residual),
-                                            0))
-            free, blk = outs
-            solver = "isostat.elasticity.solve_elastic(direct)"
+    how = "direct" if use_solve_elastic else "dense"
+    free, blk = (elastic_response(nw.framework(), _stretch_vector(nw, m.bond_i, m.bond_r,
+                                                                  m.bond_kind, eps), method=how)
+                 for nw in (net, blocked))
+    solver = f"isostat.elasticity.solve_elastic({free.solution.method})"
     sB = m.bond_r * W + m.bond_i
     b_free = net.bond_arrays()
     b_blk = blocked.bond_arrays()

@@ -99,8 +99,9 @@ def response_identity(network: ContactNetwork, *, eps: float = 1.0,
         Isostatic (``O_v = 0``); any weights.
     eps : float
         Stretch used for each bond (non-zero; the identity is per unit stretch).
-    method : {"numba", "numpy", "exact"}
-        Displacement engine (:func:`isostat.isostatic.displacements`).
+    method : {"numba", "numpy", "rational"}
+        Displacement engine (:func:`isostat.isostatic.displacements`; ``"exact"`` is the
+        deprecated spelling of ``"rational"``).
 
     Returns
     -------

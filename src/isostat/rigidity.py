@@ -71,6 +71,8 @@ import numpy as np
 
 from isostat._validate import check_int
 from isostat.framework import Framework
+from isostat.linalg import (RANK_RTOL, MaxwellCount, Verdict, compatibility_matrix,
+                            declared_zero_modes, maxwell_count, numerical_rank_tolerance)
 
 __all__ = [
     "Verdict", "MaxwellCount", "maxwell_count",
@@ -81,113 +83,19 @@ __all__ = [
     "write_graphml", "read_graphml", "to_pyrigi",
 ]
 
-Verdict = Literal["isostatic", "hyperstatic", "hypostatic"]
-
 #: A bond is loaded by a self-stress when its row of the orthonormal stress
 #: basis has norm above this: SVD null vectors carry errors ~ eps / gap, and
 #: this leaves room for spectral gaps down to ~1e-6 (ill-conditioned random
 #: frameworks have them).
 STRESS_ATOL = 1e-9
 
-#: Relative singular-value threshold of the numerical rank: ``max(shape) * eps``
-#: (LAPACK's own accuracy bound for an SVD), times 100 for safety on the
-#: moderately conditioned rigidity matrices of random frameworks.
-RANK_RTOL = 100 * np.finfo(np.float64).eps
+# RANK_RTOL (the one numerical-rank threshold), MaxwellCount and maxwell_count live in
+# isostat.linalg, the linear-algebra core; they are re-exported here for existing callers.
 
 
 # --------------------------------------------------------------------------
 # Maxwell counting
 # --------------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class MaxwellCount:
-    """Maxwell's constraint count of a framework.
-
-    Attributes
-    ----------
-    n_joints, n_free_joints, n_bonds : int
-    n_constraints : int
-        All bonds (a bond between two fixed joints counts, and is redundant).
-    n_boundary_bonds : int
-        Bonds between two fixed joints when pinned (they constrain nothing).
-    degrees_of_freedom : int
-        ``2 n - 3`` (free body, ``n >= 2``; 0 below) or ``2 n_free`` (pinned).
-    excess : int
-        ``n_constraints - degrees_of_freedom``.  Calladine's index theorem:
-        ``floppy_modes - n_redundant = -excess`` (:func:`analyze_rigidity`).
-    pinned : bool
-        Whether the count is with respect to the rigid boundary.
-    verdict : {"isostatic", "hyperstatic", "hypostatic"}
-        ``excess`` zero, positive or negative.  Counting alone: a framework
-        may be "isostatic" by count and still floppy (see :func:`analyze_rigidity`).
-    """
-
-    n_joints: int
-    n_free_joints: int
-    n_bonds: int
-    n_constraints: int
-    n_boundary_bonds: int
-    degrees_of_freedom: int
-    excess: int
-    pinned: bool
-    verdict: Verdict
-
-    @property
-    def is_isostatic(self) -> bool:
-        return self.verdict == "isostatic"
-
-
-def maxwell_count(framework: Framework, pinned: bool | None = None) -> MaxwellCount:
-    """Maxwell counting: bars against degrees of freedom.
-
-    Parameters
-    ----------
-    framework : Framework
-    pinned : bool or None
-        Count with respect to the rigid boundary (the fixed joints, held in
-        place: ``2 n_free`` degrees of freedom) or as a free body (``2n - 3``).
-        Default: pinned iff the framework has fixed joints.
-
-    Returns
-    -------
-    MaxwellCount
-
-    References
-    ----------
-    Moukarzel (1998) §2: "a rigid cluster of n points must be connected by at
-    least dn - d(d+1)/2 bars".
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> tri = Framework(np.array([[0., 0.], [1., 0.], [0.5, 0.8]]),
-    ...                 np.array([[0, 1], [1, 2], [2, 0]]))
-    >>> maxwell_count(tri).verdict
-    'isostatic'
-    """
-    _check_framework(framework)
-    fixed = framework.fixed
-    n, m = framework.n_joints, framework.n_bonds
-    n_fixed = int(fixed.sum())
-    if pinned is None:
-        pinned = n_fixed > 0
-    elif not isinstance(pinned, (bool, np.bool_)):
-        raise ValueError(f"pinned must be True, False or None, got {pinned!r}")
-    pinned = bool(pinned)
-    if pinned:
-        if n_fixed == 0:
-            raise ValueError("pinned=True needs fixed joints (framework.fixed is all False)")
-        dof = 2 * (n - n_fixed)
-        both_fixed = fixed[framework.bonds[:, 0]] & fixed[framework.bonds[:, 1]]
-        n_boundary = int(both_fixed.sum())
-    else:
-        dof = 2 * n - 3 if n >= 2 else 0
-        n_boundary = 0
-    excess = m - dof
-    verdict: Verdict = "isostatic" if excess == 0 else ("hyperstatic" if excess > 0 else "hypostatic")
-    return MaxwellCount(n, n - n_fixed if pinned else n, m, m, n_boundary, dof, excess, pinned,
-                        verdict)
-
 
 # --------------------------------------------------------------------------
 # The pebble game
@@ -560,7 +468,7 @@ def analyze_rigidity(framework: Framework, *, order="index") -> RigidityResult:
         independent=independent, redundant=redundant, n_independent=n_ind,
         n_redundant=n_red, floppy_modes=floppy, isostatic=(n_red == 0 and floppy == 0),
         rigid=floppy == 0, cluster_labels=labels, n_clusters=n_clusters,
-        boundary_cluster=boundary_cluster, maxwell=maxwell_count(framework),
+        boundary_cluster=boundary_cluster, maxwell=maxwell_count(framework, periodic=False),
         _state=state)
 
 
@@ -721,24 +629,11 @@ class NumericalRigidity:
 
 
 def rigidity_matrix(framework: Framework):
-    """Sparse rigidity (compatibility) matrix ``R``, shape (m, 2n), CSR.
-
-    Row ``b`` maps displacements ``u`` to the length change of bond
-    ``b = (i, j)``: ``dl_b = d_b · (u_j - u_i)`` with ``d_b`` the unit vector
-    from ``i`` to ``j`` (minimum image when periodic; model §4 sign
-    convention).  Columns are ``(u_x0, u_y0, u_x1, u_y1, …)``; its transpose
-    is the equilibrium matrix, so ``ker R^T`` are the self-stresses.
-    """
-    import scipy.sparse as sp
-
+    """Alias of :func:`isostat.linalg.compatibility_matrix` ``(framework, joints="all")``,
+    shape (m, 2n), CSR — kept for existing callers; its transpose is the equilibrium
+    matrix, so ``ker R^T`` are the self-stresses."""
     _check_framework(framework)
-    n, m = framework.n_joints, framework.n_bonds
-    d = framework.unit_vectors()
-    i, j = framework.bonds[:, 0], framework.bonds[:, 1]
-    rows = np.repeat(np.arange(m), 4)
-    cols = np.column_stack([2 * i, 2 * i + 1, 2 * j, 2 * j + 1]).ravel()
-    vals = np.column_stack([-d[:, 0], -d[:, 1], d[:, 0], d[:, 1]]).ravel()
-    return sp.csr_matrix((vals, (rows, cols)), shape=(m, 2 * n))
+    return compatibility_matrix(framework, "all")
 
 
 def numerical_rigidity(framework: Framework, *, max_joints: int = 1500) -> NumericalRigidity:
@@ -774,12 +669,16 @@ def numerical_rigidity(framework: Framework, *, max_joints: int = 1500) -> Numer
         Vt = np.eye(ncol)
     else:
         U, s, Vt = svd(R, full_matrices=True)
-    tol = (s.max() if s.size else 0.0) * max(m, ncol) * RANK_RTOL
+    tol = numerical_rank_tolerance(s, (m, ncol))
     rank = int((s > tol).sum())
     stresses = U[:, rank:]
     kernel = Vt[rank:].T                                  # (ncol, k)
     if pinned:
-        trivial_in_kernel = np.zeros((ncol, 0))
+        # declared zero modes (the floor's sideways translation of a slides_x framework)
+        # are not floppy modes
+        Zd = declared_zero_modes(framework)
+        trivial_in_kernel = (np.zeros((ncol, 0)) if Zd is None or m == 0 else
+                             Zd[:, ~fixed].reshape(len(Zd), -1).T)
     else:
         pos = framework.positions - framework.positions.mean(axis=0)
         T = np.zeros((2 * n, 3))

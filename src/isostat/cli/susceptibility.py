@@ -8,7 +8,9 @@ import math
 from isostat.cli._common import (add_ensemble_arguments, emit_json, ensemble_options,
                                  nonnegative_int, positive_int)
 
-SOLVERS = ("auto", "exact", "elastic", "direct", "pcg", "cg")
+# The solver vocabulary (isostat.solvers.SOLVERS), spelled here so that --help needs no import;
+# tests/test_cli.py checks the two agree.
+SOLVERS = ("auto", "exact", "rational", "direct", "pcg", "cg", "dense")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -27,7 +29,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--samples", type=positive_int, default=10, help="disorder realisations")
     p.add_argument("--seed", type=nonnegative_int, default=0, help="master seed")
     p.add_argument("--solver", choices=SOLVERS, default="auto",
-                   help="exact engine (O_v = 0), or an elastic method (default: auto)")
+                   help="exact engine (O_v = 0; rational: exact fractions), or an elastic "
+                        "method (default: auto = exact at O_v = 0, else direct or pcg)")
     add_ensemble_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
@@ -40,19 +43,13 @@ def run(args: argparse.Namespace) -> int:
     from isostat._validate import check_int, check_probability
     from isostat.lattice import Lattice
     from isostat.observables import summarize_log_values
+    from isostat.solvers import plan
 
     Lattice(args.width, args.height)               # validates width and height
     ov = check_probability("ov", args.ov)
     check_probability("p_sym", args.p_sym)
     check_int("samples", args.samples, minimum=1)
-    if args.solver == "exact" and ov > 0:
-        raise ValueError("--solver exact needs --ov 0 (an isostatic network)")
-    if ov > 0 or args.solver not in ("auto", "exact"):
-        try:
-            import isostat.elasticity  # noqa: F401
-        except ImportError:
-            raise ValueError("O_v > 0 needs the elastic solver, which is not available in this "
-                             "installation") from None
+    plan(args.solver, isostatic=ov == 0.0, parameter="--solver")   # refuse before any work
     from isostat.ensemble import SusceptibilityTask, run_ensemble
     from isostat.observables import bootstrap_log10_mean
 

@@ -56,7 +56,7 @@ def _demo(vertical: bool, sparse: bool) -> tuple[dict, dict]:
     W, H = net.width, net.height
     ia, ra = emb.site
     exact = displacements(net, BondStretch(mech.bond_i, mech.bond_r, mech.bond_kind, 1.0),
-                          method="exact")
+                          method="rational")
     sites = _mechanism_sites(net, exact.X, exact.dy, (ra, ia), mech.bond_r)
     idx = {r * W + i for r, i in sites}
     b = net.bond_arrays()
