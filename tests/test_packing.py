@@ -363,6 +363,9 @@ def test_sweep_excess_decreases_and_fit_recovers_a_known_exponent():
     ex = sweep.column("excess_contacts").reshape(2, 3)
     assert np.all(ex[:, 0] >= ex[:, -1]) and np.all(ex[:, -1] == 0)
     assert np.all(sweep.column("converged")) and np.all(sweep.column("stable"))
+    # at every stiffness of the sweep the exact-rank verdict agrees with the contact count
+    assert np.array_equal(sweep.column("self_stresses"), sweep.column("excess_contacts"))
+    assert np.array_equal(sweep.column("rigidity_isostatic"), ex.ravel() == 0)
     # the fit on synthetic points with a known exponent
     pts = tuple(pk.SweepPoint(seed=s, stiffness=k, load_ratio=1 / k, n_grains=100, rattlers=0,
                               contacts=0, maxwell_count=0, excess_contacts=10,
@@ -376,6 +379,32 @@ def test_sweep_excess_decreases_and_fit_recovers_a_known_exponent():
     assert fit.exponent_err < 1e-6
     with pytest.raises(ValueError, match="control"):
         pk.fit_excess_scaling(pk.StiffnessSweep(points=pts, fit=None), control="pressure")
+
+
+def test_rigidity_verdict_agrees_with_the_count_at_every_stiffness_up_to_1e8():
+    sweep = pk.stiffness_sweep(40, [1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8], seeds=[3, 4],
+                               decompose=False)
+    assert np.all(sweep.column("converged"))
+    ex = sweep.column("excess_contacts")
+    assert ex.max() > 0 and ex.min() == 0           # both regimes are in the sweep
+    assert np.array_equal(sweep.column("self_stresses"), ex)
+    assert np.array_equal(sweep.column("rigidity_isostatic"), ex == 0)
+
+
+def test_cli_rigidity_says_isostatic_at_1e8_when_the_count_does(capsys):
+    """The issue's symptom: `isostat packing --rigidity` at k = 1e8 said isostatic: false
+    for a packing its own count called isostatic (generic pebble game vs floor bars)."""
+    from isostat.cli import main
+
+    rc = main(["packing", "--grains", "30", "--stiffness", "1e8", "--seed", "0", "--rigidity",
+               "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 0 and out["converged"]
+    assert out["excess_contacts"] == 0                    # the count says isostatic ...
+    rig = out["rigidity"]
+    assert rig["isostatic"] is True and rig["rigid"] is True   # ... and so does the verdict
+    assert rig["n_redundant"] == 0 and rig["floppy_modes"] == 0 and rig["zero_modes"] == 1
+    assert rig["method"] == "exact-rank"
 
 
 def test_relax_packing_softening_closes_contacts(stiff):

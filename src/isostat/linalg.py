@@ -324,11 +324,15 @@ def _rank_mod_p(M: np.ndarray, p: int) -> int:
         piv = r + int(nz[0])
         if piv != r:
             M[[r, piv], c:] = M[[piv, r], c:]
+        # the pivot row is zero beyond its last non-zero: update only up to there (with a
+        # banded column order this keeps the elimination O(cols * band^2))
+        hi = c + 1 + int(np.flatnonzero(M[r, c:])[-1])
         inv = pow(int(M[r, c]), p - 2, p)
-        M[r, c:] = (M[r, c:] * inv) % p
+        M[r, c:hi] = (M[r, c:hi] * inv) % p
         below = r + 1 + np.flatnonzero(M[r + 1:, c])
         if below.size:
-            M[below, c:] = (M[below, c:] - (M[below, c][:, None] * M[r, c:][None, :]) % p) % p
+            M[below, c:hi] = (M[below, c:hi]
+                              - (M[below, c][:, None] * M[r, c:hi][None, :]) % p) % p
         r += 1
     return r
 
@@ -416,10 +420,25 @@ def exact_rank(framework: Framework, *, joints: Joints = "free",
         ends, ncol = joint_dof[framework.bonds], 2 * len(free_joints)
     if ncol == 0:
         return 0
+    # rank is invariant under row and column permutations: order the joints by height and
+    # the bars by their lowest column, so that the elimination stays banded in 2D networks
+    pos = framework.positions
+    joint_rank = np.empty(framework.n_joints, dtype=np.int64)
+    joint_rank[np.lexsort((pos[:, 0], pos[:, 1]))] = np.arange(framework.n_joints)
+    if joints == "all":
+        col_joint = joint_rank
+    else:
+        free_rank = np.empty(len(free_joints), dtype=np.int64)
+        free_rank[np.argsort(joint_rank[free_joints], kind="stable")] = np.arange(len(free_joints))
+        col_joint = free_rank
+    ends = np.where(ends >= 0, col_joint[np.maximum(ends, 0)], -1)
+    lowest = np.where(ends >= 0, ends, np.iinfo(np.int64).max).min(axis=1)
+    row_order = np.argsort(lowest, kind="stable")
+    ends = ends[row_order]
     rng = np.random.default_rng(seed)
     best = 0
     for p in EXACT_RANK_PRIMES:
-        v = _bar_vectors_mod_p(framework, positions, p, rng)
+        v = _bar_vectors_mod_p(framework, positions, p, rng)[row_order]
         M = np.zeros((m, ncol), dtype=np.int64)
         rows = np.arange(m)
         for end, sign in ((0, -1), (1, 1)):

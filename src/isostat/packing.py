@@ -89,6 +89,7 @@ __all__ = [
     "ForceDecomposition", "force_decomposition", "degenerate_outer_radius", "SevenDiskRecord",
     "seven_disk_cluster", "seven_disk_example", "PackingSusceptibility",
     "packing_susceptibility", "packing_forces", "PackingRigidity", "SUSCEPTIBILITY_SOLVERS",
+    "EXACT_RIGIDITY_MAX_GRAINS",
 ]
 
 #: Solvers of :func:`packing_susceptibility` (elastic methods of
@@ -129,6 +130,9 @@ NEWTON_BACKTRACKS = 30
 SADDLE_CURVATURE_TOL = 1e-6
 SADDLE_KICK = 1e-2
 MAX_SADDLE_ESCAPES = 5
+#: stiffness_sweep records the exact-rank rigidity verdict up to this many grains (the
+#: modular elimination costs ~1.6 s at 1000 grains, ~4x per doubling).
+EXACT_RIGIDITY_MAX_GRAINS = 1000
 #: Default cap on FIRE steps per relaxation stage.
 DEFAULT_MAX_STEPS = 2_000_000
 
@@ -1121,7 +1125,9 @@ class SweepPoint:
     (see :class:`ContactCount`); ``self_stress_fraction`` is ``|f^s| / |f|``
     (:func:`force_decomposition`), ``susceptibility`` the ``D`` of
     :func:`packing_susceptibility` (NaN when not computed); ``stable`` is
-    :attr:`Packing.is_stable`.
+    :attr:`Packing.is_stable`.  ``self_stresses`` and ``rigidity_isostatic`` are the
+    exact-rank verdict of :func:`rigidity_of_packing` (``-1`` and False when the
+    packing has more than ``EXACT_RIGIDITY_MAX_GRAINS`` grains).
     """
 
     seed: int
@@ -1142,6 +1148,8 @@ class SweepPoint:
     steps: int
     self_stress_fraction: float
     susceptibility: float
+    self_stresses: int = -1
+    rigidity_isostatic: bool = False
 
 
 @dataclass(frozen=True)
@@ -1234,6 +1242,7 @@ def stiffness_sweep(n_grains: int, stiffnesses, *, seeds=range(4), polydispersit
             frac = force_decomposition(pack, scales=[1.0]).self_stress_fraction if decompose \
                 else float("nan")
             chi = packing_susceptibility(pack).susceptibility if susceptibility else float("nan")
+            rig = rigidity_of_packing(pack) if n_grains <= EXACT_RIGIDITY_MAX_GRAINS else None
             points.append(SweepPoint(
                 seed=seed, stiffness=float(k), load_ratio=1.0 / float(k), n_grains=n_grains,
                 rattlers=cc.n_rattlers, contacts=cc.contacts, maxwell_count=cc.maxwell_count,
@@ -1242,7 +1251,9 @@ def stiffness_sweep(n_grains: int, stiffnesses, *, seeds=range(4), polydispersit
                 max_overlap=cc.max_overlap, max_force_residual=pack.max_force_residual,
                 converged=pack.converged, stable=pack.is_stable, steps=pack.steps,
                 self_stress_fraction=frac,
-                susceptibility=chi))
+                susceptibility=chi,
+                self_stresses=-1 if rig is None else rig.n_redundant,
+                rigidity_isostatic=False if rig is None else bool(rig.isostatic)))
     sweep = StiffnessSweep(points=tuple(points), fit=None)
     try:
         fit = fit_excess_scaling(sweep, min_excess=min_excess)

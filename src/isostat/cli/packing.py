@@ -36,7 +36,8 @@ def register(subparsers) -> None:
     p.add_argument("--tol", type=_positive_float, default=None,
                    help="force-balance tolerance in units of the mean weight (default 1e-6)")
     p.add_argument("--rigidity", action="store_true",
-                   help="also run the rigidity toolkit on the contact network, if installed")
+                   help="also give the rigidity verdict of the contact network (exact rank, the "
+                        "floor's sideways translation a declared zero mode)")
     p.add_argument("--perturb-weight", type=float, default=None, metavar="DW",
                    help="then add DW (units of the mean weight) to the top grain, re-relax and "
                         "report the contacts opened and formed (isostat.packing_instability)")
@@ -118,8 +119,9 @@ def run(args) -> int:
 
 def _rigidity_fields(result) -> dict:
     out = {}
-    for name in ("n_independent", "n_redundant", "floppy_modes", "isostatic", "rigid"):
+    for name in ("n_independent", "n_redundant", "floppy_modes", "isostatic", "rigid",
+                 "zero_modes", "method"):
         value = getattr(result, name, None)
-        if isinstance(value, (bool, int, float)):
+        if isinstance(value, (bool, int, float, str)):
             out[name] = value
     return out
