@@ -99,17 +99,17 @@ def test_minimal_mechanism_values_follow_the_two_by_two_solves():
     # Re-propagate the pattern alone with the engine: only the listed sites move.
     c = np.zeros((m.height, m.width), dtype=np.uint8)
     c[:2] = 3
-    for r, i, conf in m.moving:
+    for i, r, conf in m.moving:
         c[r, i] = conf
-    for r, i, allowed in m.still:
+    for i, r, allowed in m.still:
         c[r, i] = allowed[0]
     X, Y = np.empty(c.shape), np.empty(c.shape)
     _kernels.displace_full(c, m.width, m.height, 1, m.bond_i, m.bond_r, 0.0, m.bond_kind, 1.0,
                            X, Y)
-    moving = {(r, i) for r, i, _ in m.moving}
+    moving = {(r, i) for i, r, _ in m.moving}
     moved = {(int(r), int(i)) for r, i in zip(*np.nonzero((X != 0) | (Y != 0)))}
     assert moved == moving
-    for (r, i, _), x, y in zip(m.moving, m.X, m.Y):
+    for (i, r, _), x, y in zip(m.moving, m.X, m.Y):
         assert (X[r, i], Y[r, i]) == (x, y)
 
 

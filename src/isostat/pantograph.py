@@ -279,9 +279,10 @@ class Mechanism:
         The stretched bond ``B``.
     site_i, site_r : int
         The amplified site ``A``.
-    moving : tuple of (r, i, config)
-        Every site that moves, with its configuration (0 = S, 1 = L, 2 = R).
-    still : tuple of (r, i, allowed)
+    moving : tuple of (i, r, config)
+        Every site that moves (row by row, the package's ``(i, r)`` site order),
+        with its configuration (0 = S, 1 = L, 2 = R).
+    still : tuple of (i, r, allowed)
         Sites resting on a moving site that must *not* move, with the
         configurations allowed for that (a tuple of codes).
     X, Y : tuple of float
@@ -462,8 +463,10 @@ def minimal_pantograph(amplification: float = 2.0, *, vertical: bool = False,
     lo = min(cols) - 1
     width = max(max(cols) - lo + 2, 4)
     shift = -lo
-    moving = tuple((r, (i + shift) % width, conf[(r, i)]) for r, i in keep)
-    still_t = tuple((r, (i + shift) % width, still[(r, i)]) for r, i in sorted(still)
+    # the search keys sites by (row, column) so that sorting walks rows bottom-up; the
+    # record uses the package's (i, r) convention
+    moving = tuple(((i + shift) % width, r, conf[(r, i)]) for r, i in keep)
+    still_t = tuple(((i + shift) % width, r, still[(r, i)]) for r, i in sorted(still)
                     if r <= ra)
     return Mechanism(width, ra + 1, (i0 + shift) % width, r0, kind, (ia + shift) % width, ra,
                      moving, still_t, tuple(val[s][0] for s in keep),
@@ -577,8 +580,8 @@ def embed_mechanism(mechanism: Mechanism, *, seed: int = 0, max_attempts: int = 
     extra_rows = check_int("extra_rows", extra_rows, minimum=0)
     weight_disorder = check_real("weight_disorder", weight_disorder, minimum=0.0, maximum=0.99)
     W, H = mechanism.width, mechanism.height + extra_rows
-    fixed = {(r, i): c for r, i, c in mechanism.moving}
-    allowed = {(r, i): a for r, i, a in mechanism.still}
+    fixed = {(r, i): c for i, r, c in mechanism.moving}
+    allowed = {(r, i): a for i, r, a in mechanism.still}
     stretch = BondStretch(mechanism.bond_i, mechanism.bond_r, mechanism.bond_kind, 1.0)
     site_ra = (mechanism.site_r, mechanism.site_i)
     rng = np.random.default_rng(seed)
