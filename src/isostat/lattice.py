@@ -35,7 +35,7 @@ from isostat._validate import check_int
 
 __all__ = [
     "SQRT3", "BOND_KINDS", "BOND_D", "BOND_LL", "BOND_LR", "BOND_UNIT_VECTORS",
-    "N_BOUNDARY_ROWS", "Lattice",
+    "N_BOUNDARY_ROWS", "Lattice", "lower_neighbours",
 ]
 
 SQRT3 = float(np.sqrt(3.0))
@@ -46,6 +46,17 @@ BOND_UNIT_VECTORS = np.array([[0.0, -1.0], [-SQRT3 / 2, -0.5], [SQRT3 / 2, -0.5]
 BOND_UNIT_VECTORS.setflags(write=False)
 #: Rows 0 and 1 are the fixed rigid boundary.
 N_BOUNDARY_ROWS = 2
+
+
+def lower_neighbours(i: int, r: int, width: int) -> tuple[tuple[int, int], ...]:
+    """``(i, r)`` of the D, LL and LR lower neighbours of site ``(i, r)`` (any row >= 2;
+    no bounds check: pattern searches use it on unbounded lattices).
+
+    >>> lower_neighbours(0, 3, 4)
+    ((0, 1), (0, 2), (1, 2))
+    """
+    p = r % 2
+    return (i % width, r - 2), ((i + p - 1) % width, r - 1), ((i + p) % width, r - 1)
 
 
 @dataclass(frozen=True)

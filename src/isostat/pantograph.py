@@ -55,7 +55,8 @@ import numpy as np
 from isostat._validate import check_int, check_real
 from isostat.elasticity import ElasticSolution, bond_elongations, solve_elastic
 from isostat.isostatic import displacements
-from isostat.lattice import BOND_KINDS, BOND_UNIT_VECTORS, N_BOUNDARY_ROWS, SQRT3
+from isostat.lattice import (BOND_KINDS, BOND_UNIT_VECTORS, N_BOUNDARY_ROWS, SQRT3,
+                             lower_neighbours)
 from isostat.network import SUPPORTS, ContactNetwork, generate_network, network_from_config
 from isostat.perturbation import BondStretch
 from isostat.solvers import ElasticMethod
@@ -75,10 +76,10 @@ _MOVE_ULPS = 8
 # --------------------------------------------------------------------------- helpers
 
 
-def _supports_of(r: int, i: int, W: int) -> tuple[tuple[int, int], ...]:
-    """(row, column) of the D, LL and LR lower neighbours of free site (i, r)."""
-    p = r % 2
-    return (r - 2, i % W), (r - 1, (i + p - 1) % W), (r - 1, (i + p) % W)
+def _supports_rc(i: int, r: int, W: int) -> tuple[tuple[int, int], ...]:
+    """(row, column) keys of the lower neighbours of site (i, r), for the searches below,
+    whose dictionaries are keyed row first so that sorting walks the rows bottom-up."""
+    return tuple((rn, jn) for jn, rn in lower_neighbours(i, r, W))
 
 
 def _transmitted(kind: int, X: float, Y: float) -> float:
@@ -108,7 +109,7 @@ def _mechanism_sites(network: ContactNetwork, X: np.ndarray, Y: np.ndarray,
         r, i = stack.pop()
         if r < N_BOUNDARY_ROWS:
             continue
-        for kind, (rn, jn) in enumerate(_supports_of(r, i, W)):
+        for kind, (rn, jn) in enumerate(_supports_rc(i, r, W)):
             if (present[r, i, kind] and rn >= floor_row and (rn, jn) not in seen
                     and abs(_transmitted(kind, X[rn, jn], Y[rn, jn])) > tol):
                 seen.add((rn, jn))
@@ -387,7 +388,7 @@ def minimal_pantograph(amplification: float = 2.0, *, vertical: bool = False,
             r, i = cone[k]
             if r - last_moving_row > 2:        # the front died: nothing above can move
                 return None
-            sup = _supports_of(r, i, W)
+            sup = _supports_rc(i, r, W)
             vals = [val.get(s, (0.0, 0.0)) for s in sup]
             e = [0.0, 0.0, 0.0]
             is_apex = (r, i) == (r0, i0)
@@ -446,7 +447,7 @@ def minimal_pantograph(amplification: float = 2.0, *, vertical: bool = False,
     for r, i in cone:
         if r != ra or i <= ia:
             continue
-        sup = _supports_of(r, i, W)
+        sup = _supports_rc(i, r, W)
         vals = [val.get(s, (0.0, 0.0)) for s in sup]
         if all(v == (0.0, 0.0) for v in vals):
             continue
@@ -510,7 +511,7 @@ class EmbeddedMechanism:
     mechanism_size: int
 
 
-def _incoming(f: np.ndarray, r: int, i: int, W: int, H: int, w: float = 1.0
+def _incoming(f: np.ndarray, i: int, r: int, W: int, H: int, w: float = 1.0
               ) -> tuple[float, float]:
     """Total force (G = F_x / sqrt(3), F_y) on (i, r): weight plus pushes from above."""
     g, fy = 0.0, -w
@@ -596,7 +597,7 @@ def embed_mechanism(mechanism: Mechanism, *, seed: int = 0, max_attempts: int = 
         ok = True
         for r in range(H - 1, N_BOUNDARY_ROWS - 1, -1):
             for i in range(W):
-                g, fy = _incoming(f, r, i, W, H, weights[r, i])
+                g, fy = _incoming(f, i, r, W, H, weights[r, i])
                 if (r, i) in fixed:
                     c = fixed[(r, i)]
                 else:
