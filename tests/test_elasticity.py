@@ -9,7 +9,7 @@ import pytest
 import scipy.sparse as sp
 
 from isostat import elasticity as el
-from isostat import solvers
+from isostat import elastic_system, solvers
 from isostat.framework import Framework
 from isostat.network import generate_network
 from isostat.perturbation import BondStretch, BoundaryShift, default_perturbation
@@ -286,7 +286,7 @@ def test_stress_correlated_at_ov_positive():
     far = prof.distance > 4
     assert np.nanmax(prof.force_change[far]) > 1e-4 * abs(sr.force_change[bond])
     # self-stress balances: the net force change on every free joint is zero
-    net_force = el._force_vector(el.assemble(fw), sr.force_change)
+    net_force = elastic_system._force_vector(el.assemble(fw), sr.force_change)
     assert np.abs(net_force).max() < 1e-9
 
 

@@ -171,7 +171,7 @@ class DistributionTask:
 
     def _sample_elastic(self, seed) -> dict:
         """O_v > 0: full field from the elastic solver, histogrammed like the stream kernel."""
-        from isostat.elasticity import lattice_response
+        from isostat.lattice_solve import lattice_response
         from isostat.network import generate_network
         from isostat.observables import histogram_field
 

@@ -50,7 +50,7 @@ from isostat.framework import Framework
 from isostat.solvers import UnsupportedValueError
 
 __all__ = [
-    "RANK_RTOL", "EXACT_RANK_PRIMES", "Joints", "Verdict", "MaxwellCount",
+    "RANK_RTOL", "EXACT_RANK_PRIMES", "Joints", "Verdict", "MaxwellCount", "FloppyNetworkError",
     "free_numbering", "compatibility_matrix", "rigid_body_modes", "declared_zero_modes",
     "degrees_of_freedom", "maxwell_count", "numerical_rank_tolerance", "numerical_rank",
     "exact_rank",
@@ -68,6 +68,10 @@ RANK_RTOL = 100 * np.finfo(np.float64).eps
 #: modulo p can only be lower than the rank over Q; the maximum over these primes is the
 #: rank unless every prime divides all maximal non-zero minors.
 EXACT_RANK_PRIMES = (2_147_483_647, 2_147_483_629, 2_147_483_587)
+
+
+class FloppyNetworkError(ValueError):
+    """The network has floppy modes (too few bonds, or a singular stiffness matrix)."""
 
 
 def free_numbering(framework: Framework) -> tuple[np.ndarray, np.ndarray]:

@@ -74,7 +74,7 @@ def susceptibility_sample(width: int, height: int, *, ov: float = 0.0, p_sym: fl
         return SampleSusceptibility(s.log10_Dy, s.log10_D)
     # elasticity (scipy, ~0.2 s to import) only when an elastic or rational solve runs:
     # the O_v = 0 ensembles' workers never pay for it
-    from isostat.elasticity import lattice_response
+    from isostat.lattice_solve import lattice_response
 
     net = generate_network(width, height, ov=ov, p_sym=p_sym, seed=seed)
     resp = lattice_response(net, pert, solver=solver)

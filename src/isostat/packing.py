@@ -74,7 +74,7 @@ import numpy as np
 
 from isostat import _packing_kernels as _kern
 from isostat._validate import check_int, check_real
-from isostat.elasticity import ElasticSolution, bond_force_changes, solve_elastic
+from isostat.elastic_system import ElasticSolution, bond_force_changes, solve_elastic
 from isostat.framework import Framework
 from isostat.linalg import (MaxwellCount, compatibility_matrix, degrees_of_freedom,
                             exact_rank, maxwell_count, numerical_rank)

@@ -53,18 +53,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from isostat._validate import check_int, check_real
-from isostat.elasticity import ElasticSolution, bond_elongations, solve_elastic
+from isostat.stress import ElasticResponse, elastic_response
 from isostat.isostatic import displacements
 from isostat.lattice import (BOND_KINDS, BOND_UNIT_VECTORS, N_BOUNDARY_ROWS, SQRT3,
                              lower_neighbours)
 from isostat.network import SUPPORTS, ContactNetwork, generate_network, network_from_config
 from isostat.perturbation import BondStretch
-from isostat.solvers import ElasticMethod
 
 __all__ = [
     "PantographSearch", "Mechanism", "AmplificationStatistics", "BlockedPantograph",
     "find_pantographs", "minimal_pantograph", "embed_mechanism", "amplification_statistics",
-    "blocked_pantograph_demo", "front_norms", "elastic_response",
+    "blocked_pantograph_demo", "front_norms",
+    # the generic elastic view lives in isostat.stress; re-exported for existing callers
+    "ElasticResponse", "elastic_response",
 ]
 
 #: Displacements within this many float64 ulps of the largest one count as zero
@@ -809,64 +810,6 @@ def amplification_statistics(width: int, height: int, samples: int, seed: int = 
 
 
 # --------------------------------------------------------------------------- blocking
-
-
-@dataclass(frozen=True)
-class ElasticResponse:
-    """Elastic response of a framework to rest-length changes (:func:`elastic_response`).
-
-    Attributes
-    ----------
-    u : ndarray, shape (n, 2)
-        Displacements of all joints (fixed ones zero).
-    elongation : ndarray, shape (m,)
-        ``δl_b = d_b · (u_{b1} - u_{b0})``.
-    force_change : ndarray, shape (m,)
-        ``δf_b = k_b (eps_b - δl_b)``, compression positive.
-    residual : float
-        ``||K u - b|| / ||b||``.
-    trusted : bool
-        The solve's trust flag (:class:`isostat.elasticity.ElasticSolution`).
-    solution : ElasticSolution
-        The full record (forward error, method, back-end).
-    """
-
-    u: np.ndarray
-    elongation: np.ndarray
-    force_change: np.ndarray
-    residual: float
-    trusted: bool
-    solution: ElasticSolution
-
-
-def elastic_response(framework, rest_length_change: np.ndarray, *,
-                     method: ElasticMethod = "dense") -> ElasticResponse:
-    """Minimise ``E = 1/2 Σ k_b (δl_b - eps_b)²`` over the free joints.
-
-    A thin view of :func:`isostat.elasticity.solve_elastic` (default its dense reference
-    method: pantograph frameworks are small) with the bond elongations and force changes
-    the pantograph analysis needs.
-
-    Parameters
-    ----------
-    framework : Framework
-        Fixed joints held at rest.
-    rest_length_change : ndarray, shape (m,)
-    method : {"auto", "direct", "pcg", "cg", "dense"}
-
-    Returns
-    -------
-    ElasticResponse
-    """
-    eps = np.asarray(rest_length_change, dtype=float)
-    if eps.shape != (framework.n_bonds,):
-        raise ValueError(f"rest_length_change must have shape ({framework.n_bonds},), "
-                         f"got {eps.shape}")
-    sol = solve_elastic(framework, rest_length_change=eps, method=method)
-    u = np.asarray(sol.displacements)
-    dl = bond_elongations(framework, u)
-    return ElasticResponse(u, dl, framework.stiffness * (eps - dl), float(sol.residual),
-                           bool(sol.trusted), sol)
 
 
 @dataclass(frozen=True)

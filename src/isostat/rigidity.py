@@ -65,7 +65,6 @@ D. J. Jacobs and M. F. Thorpe, Phys. Rev. Lett. 75, 4051 (1995).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
 
 import numpy as np
 
