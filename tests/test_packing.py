@@ -9,6 +9,7 @@ import pytest
 
 from isostat import _packing_kernels as kern
 from isostat import packing as pk
+from isostat import packing_relaxation as pr
 
 #: Rounding allowance of a force sum: a few ulps of the largest term, times the terms.
 FORCE_ROUNDING = 1e3 * np.finfo(float).eps
@@ -93,7 +94,7 @@ def test_energy_decreases_monotonically_single_disk_on_floor():
     # known case: one disk dropped on the floor; minimum y* = r - w/k, E* = w r - w^2/(2k)
     k, r, w = 1e4, 0.5, 1.0
     pos = np.array([[0.5, 3.0]])
-    steps, fmax, energy, _, _, trace, conv = pk._fire(pos, np.array([r]), np.array([w]), k, 4.0,
+    steps, fmax, energy, _, _, trace, conv = pr._fire(pos, np.array([r]), np.array([w]), k, 4.0,
                                                       kern.FIELD_GRAVITY, 1e-10, 10**6,
                                                       trace_len=10**6)
     assert conv and fmax <= 1e-10
@@ -105,10 +106,10 @@ def test_energy_decreases_monotonically_single_disk_on_floor():
 
 def test_energy_decreases_monotonically_on_a_pile():
     rng = np.random.default_rng(2)
-    d = pk._draw_diameters(25, 0.1, rng)
+    d = pr._draw_diameters(25, 0.1, rng)
     w = d**2 / np.mean(d**2)
-    pos = pk._initial_positions(d, 5.0, rng)
-    steps, _, energy, _, uphill, trace, conv = pk._fire(pos, 0.5 * d, w, 1e3, 5.0,
+    pos = pr._initial_positions(d, 5.0, rng)
+    steps, _, energy, _, uphill, trace, conv = pr._fire(pos, 0.5 * d, w, 1e3, 5.0,
                                                         kern.FIELD_GRAVITY, 1e-8, 10**6,
                                                         trace_len=10**6)
     assert conv
@@ -126,13 +127,13 @@ def test_saddle_detected_and_escaped():
     pos = np.array([[2.0, 0.5], [2.0, 1.5]])
     radii = np.array([0.5, 0.5])
     w = np.ones(2)
-    out = pk._fire(pos, radii, w, k, width, kern.FIELD_GRAVITY, 1e-9, 10**6)
+    out = pr._fire(pos, radii, w, k, width, kern.FIELD_GRAVITY, 1e-9, 10**6)
     assert out[6] and pos[0, 0] == pos[1, 0]
     pairs = kern.build_pairs(pos, width, 1.3)
-    lowest, mode = pk._lowest_mode(pos, radii, k, width, pairs)
+    lowest, mode = pr._lowest_mode(pos, radii, k, width, pairs)
     assert lowest < -0.1
     assert abs(mode[1, 0]) > abs(mode[1, 1])     # the top disk moves sideways
-    p = pk._relax(pos, 2 * radii, w, width, [k], 0.0, 0, 1e-7, 10**6)
+    p = pr._relax(pos, 2 * radii, w, width, [k], 0.0, 0, 1e-7, 10**6)
     assert p.converged and p.is_stable and p.saddle_escapes >= 1
     assert np.all(p.positions[:, 1] < 0.5)      # both end on the floor
 

@@ -8,8 +8,12 @@ only when used (pypardiso loads ~1 GB of MKL); SciPy's SuperLU is always there.
 
 from __future__ import annotations
 
+import glob
 import math
 import os
+import site
+import sys
+from ctypes.util import find_library
 from typing import TYPE_CHECKING
 
 import numba
@@ -156,12 +160,6 @@ def _locate_mkl_rt() -> None:
     that search once, in pypardiso's own order, and pass the result through
     its documented ``PYPARDISO_MKL_RT`` variable.
     """
-    import glob
-    import os
-    import site
-    import sys
-    from ctypes.util import find_library
-
     if os.environ.get("PYPARDISO_MKL_RT") or _MKL_RT_SEARCHED:
         return
     _MKL_RT_SEARCHED.append(True)

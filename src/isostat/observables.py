@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from isostat.isostatic import stream_realisation
+from isostat.lattice import Lattice
 from isostat.network import generate_network
 from isostat.perturbation import BoundaryShift
 from isostat.solvers import Solver, plan
@@ -421,8 +422,6 @@ def histogram_field(dy: np.ndarray, apex_i: int, apex_row: int, heights, edges: 
     ``|δy| <= 1e-12 max|δy|`` here (the weight at zero is not exactly
     defined for an elastic field).
     """
-    from isostat.lattice import Lattice
-
     H, W = dy.shape
     cone = Lattice(W, H).cone_mask(apex_i, apex_row=apex_row)
     nb = len(edges) + 1

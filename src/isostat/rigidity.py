@@ -67,7 +67,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.linalg import svd
 
+from isostat._pebble import fundamental_circuits, pebble_game, rigid_clusters, seed_order
 from isostat._validate import check_int
 from isostat.framework import Framework
 from isostat.linalg import (RANK_RTOL, MaxwellCount, Verdict, compatibility_matrix,
@@ -233,8 +235,6 @@ class RigidityResult:
         ValueError
             If a requested bond is not redundant or out of range.
         """
-        from isostat._pebble import fundamental_circuits
-
         q = self._redundant_query(bonds)
         st = self._state
         indptr, members, _, _, _ = fundamental_circuits(
@@ -270,8 +270,6 @@ class RigidityResult:
         return self._union_and_components()[1]
 
     def _union_and_components(self):
-        from isostat._pebble import fundamental_circuits
-
         st = self._state
         q = np.flatnonzero(self.redundant).astype(np.int64)
         _, _, in_union, comp, _ = fundamental_circuits(
@@ -421,8 +419,6 @@ def analyze_rigidity(framework: Framework, *, order="index") -> RigidityResult:
     >>> res.overconstrained_region(5).tolist()
     [0, 1, 2, 3, 4, 5]
     """
-    from isostat._pebble import pebble_game, rigid_clusters, seed_order
-
     _check_framework(framework)
     n, m = framework.n_joints, framework.n_bonds
     fixed = framework.fixed
@@ -530,8 +526,6 @@ def backbone(framework: Framework, source, sink) -> Backbone:
     Backbone
         All-False masks when the buses are not rigidly connected.
     """
-    from isostat._pebble import fundamental_circuits, pebble_game
-
     _check_framework(framework)
     n, m = framework.n_joints, framework.n_bonds
     src = _joint_set("source", source, n)
@@ -648,8 +642,6 @@ def numerical_rigidity(framework: Framework, *, max_joints: int = 1500) -> Numer
     max_joints : int
         Refuse larger frameworks (the SVD costs ``O((m + 2n)^3)``).
     """
-    from scipy.linalg import svd
-
     _check_framework(framework)
     max_joints = check_int("max_joints", max_joints, minimum=1)
     n, m = framework.n_joints, framework.n_bonds

@@ -1,0 +1,375 @@
+"""Experiments on packings: stiffness sweeps, the excess-contact scaling fit, seven disks.
+
+References
+----------
+C. F. Moukarzel (1998), §2.1, Figs. "packs" and "degenerate"; C. S. O'Hern et al.,
+Phys. Rev. E 68, 011306 (2003).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import Literal
+
+import numpy as np
+from scipy.optimize import brentq
+
+from isostat import _packing_kernels as _kern
+from isostat._validate import check_int, check_real
+from isostat.packing_contacts import (count_contacts, force_decomposition, packing_susceptibility,
+                                      rigidity_of_packing)
+from isostat.packing_relaxation import (DEFAULT_FORCE_TOL, DEFAULT_MAX_STEPS, _fire,
+                                        generate_packing, relax_packing)
+
+__all__ = [
+    "JAMMING_EXPONENT", "SweepPoint", "StiffnessSweep", "ExcessScalingFit", "stiffness_sweep",
+    "fit_excess_scaling", "degenerate_outer_radius", "SevenDiskRecord", "seven_disk_cluster",
+    "seven_disk_example", "EXACT_RIGIDITY_MAX_GRAINS",
+]
+
+#: Literature exponent for harmonic contacts: ``z - z_iso ~ (p / k)^{1/2}`` (O'Hern et al. 2003).
+JAMMING_EXPONENT = 0.5
+#: stiffness_sweep records the exact-rank rigidity verdict up to this many grains (the
+#: modular elimination costs ~1.6 s at 1000 grains, ~4x per doubling).
+EXACT_RIGIDITY_MAX_GRAINS = 1000
+
+
+# ----------------------------------------------------------------------------- sweep
+
+@dataclass(frozen=True)
+class SweepPoint:
+    """One packing of a stiffness sweep.
+
+    ``load_ratio = w / (k d) = 1 / k``; ``excess_coordination`` is ``Δz``
+    (see :class:`ContactCount`); ``self_stress_fraction`` is ``|f^s| / |f|``
+    (:func:`force_decomposition`), ``susceptibility`` the ``D`` of
+    :func:`packing_susceptibility` (NaN when not computed); ``stable`` is
+    :attr:`Packing.is_stable`.  ``self_stresses`` and ``rigidity_isostatic`` are the
+    exact-rank verdict of :func:`rigidity_of_packing` (``-1`` and False when the
+    packing has more than ``EXACT_RIGIDITY_MAX_GRAINS`` grains).
+    """
+
+    seed: int
+    stiffness: float
+    load_ratio: float
+    n_grains: int
+    rattlers: int
+    contacts: int
+    maxwell_count: int
+    excess_contacts: int
+    excess_coordination: float
+    weak_contacts: int
+    mean_overlap: float
+    max_overlap: float
+    max_force_residual: float
+    converged: bool
+    stable: bool
+    steps: int
+    self_stress_fraction: float
+    susceptibility: float
+    self_stresses: int = -1
+    rigidity_isostatic: bool = False
+
+
+@dataclass(frozen=True)
+class ExcessScalingFit:
+    """Power-law fit ``Δz = A (w / (k d))^β`` over the non-isostatic points.
+
+    Attributes
+    ----------
+    exponent, exponent_err : float
+        ``β`` and its standard error (bootstrap over seeds).
+    prefactor : float
+        ``A``.
+    load_ratios : ndarray
+        Control-parameter values used in the fit (``1/k``, or ``<δ>/d`` when
+        fitted against the mean overlap).
+    mean_excess_coordination, sem_excess_coordination : ndarray
+        Seed-averaged ``Δz`` and its standard error at those values.
+    literature_exponent : float
+        ``1/2`` (O'Hern et al. 2003: ``z - z_iso ~ (p/k)^{1/2}``, harmonic).
+    deviation_sigma : float
+        ``|β - 1/2| / exponent_err``.
+    """
+
+    exponent: float
+    exponent_err: float
+    prefactor: float
+    load_ratios: np.ndarray
+    mean_excess_coordination: np.ndarray
+    sem_excess_coordination: np.ndarray
+    literature_exponent: float
+    deviation_sigma: float
+
+
+@dataclass(frozen=True)
+class StiffnessSweep:
+    """All packings of a sweep (``points``, seed-major, stiffness ascending) and the fit."""
+
+    points: tuple
+    fit: ExcessScalingFit | None
+
+    def column(self, name: str) -> np.ndarray:
+        """One field of every point as an array, e.g. ``sweep.column("excess_contacts")``."""
+        return np.array([getattr(p, name) for p in self.points])
+
+
+def stiffness_sweep(n_grains: int, stiffnesses, *, seeds=range(4), polydispersity: float = 0.1,
+                    width: float | None = None, force_tol: float = DEFAULT_FORCE_TOL,
+                    decompose: bool = True, susceptibility: bool = False,
+                    min_excess: float = 1.0) -> StiffnessSweep:
+    """Excess contacts versus the load-to-stiffness ratio, by stiffness continuation.
+
+    For each seed one packing is deposited at the smallest stiffness and then
+    quasi-statically stiffened through ``stiffnesses`` (ascending), re-relaxed
+    at each value (:func:`relax_packing`).
+
+    Parameters
+    ----------
+    n_grains : int
+    stiffnesses : array_like
+        Contact stiffnesses ``k`` (units ``w/d``), at least 2 distinct values.
+    seeds : iterable of int
+    polydispersity, width, force_tol
+        As in :func:`generate_packing`.
+    decompose : bool
+        Also record ``|f^s| / |f|`` (:func:`force_decomposition`).
+    susceptibility : bool
+        Also record ``D`` (:func:`packing_susceptibility`).
+    min_excess : float
+        Fit only stiffnesses whose seed-mean excess contacts is >= this.
+
+    Returns
+    -------
+    StiffnessSweep
+    """
+    ks = np.unique(np.asarray(stiffnesses, dtype=np.float64).ravel())
+    if ks.size < 2 or np.any(~np.isfinite(ks)) or np.any(ks <= 0) or ks.max() > 1e10:
+        raise ValueError("stiffnesses must hold >= 2 distinct finite values in (0, 1e10]")
+    seeds = [check_int("seed", s, minimum=0) for s in seeds]
+    if not seeds:
+        raise ValueError("seeds must not be empty")
+    n_grains = check_int("n_grains", n_grains, minimum=2)
+    points = []
+    for seed in seeds:
+        pack = None
+        for k in ks:
+            pack = (generate_packing(n_grains, stiffness=k, polydispersity=polydispersity,
+                                     width=width, seed=seed, force_tol=force_tol)
+                    if pack is None else relax_packing(pack, k, force_tol=force_tol))
+            cc = count_contacts(pack)
+            frac = force_decomposition(pack, scales=[1.0]).self_stress_fraction if decompose \
+                else float("nan")
+            chi = packing_susceptibility(pack).susceptibility if susceptibility else float("nan")
+            rig = rigidity_of_packing(pack) if n_grains <= EXACT_RIGIDITY_MAX_GRAINS else None
+            points.append(SweepPoint(
+                seed=seed, stiffness=float(k), load_ratio=1.0 / float(k), n_grains=n_grains,
+                rattlers=cc.n_rattlers, contacts=cc.contacts, maxwell_count=cc.maxwell_count,
+                excess_contacts=cc.excess_contacts, excess_coordination=cc.excess_coordination,
+                weak_contacts=cc.weak_contacts, mean_overlap=cc.mean_overlap,
+                max_overlap=cc.max_overlap, max_force_residual=pack.max_force_residual,
+                converged=pack.converged, stable=pack.is_stable, steps=pack.steps,
+                self_stress_fraction=frac,
+                susceptibility=chi,
+                self_stresses=-1 if rig is None else rig.n_redundant,
+                rigidity_isostatic=False if rig is None else bool(rig.isostatic)))
+    sweep = StiffnessSweep(points=tuple(points), fit=None)
+    try:
+        fit = fit_excess_scaling(sweep, min_excess=min_excess)
+    except ValueError:
+        fit = None
+    return StiffnessSweep(points=tuple(points), fit=fit)
+
+
+def _loglog_fit(x, y):
+    A = np.column_stack([np.ones_like(x), np.log(x)])
+    coef, *_ = np.linalg.lstsq(A, np.log(y), rcond=None)
+    return coef[1], math.exp(coef[0])
+
+
+def fit_excess_scaling(sweep: StiffnessSweep, *, min_excess: float = 1.0,
+                       control: Literal["load_ratio", "mean_overlap"] = "load_ratio",
+                       n_bootstrap: int = 500, seed: int = 0) -> ExcessScalingFit:
+    """Fit ``Δz ∝ x^β`` on the stiffnesses whose mean excess is >= ``min_excess``.
+
+    ``x`` is the control parameter ``w/(k d) = 1/k`` (``control="load_ratio"``)
+    or the seed-mean contact overlap ``<δ>/d`` (``"mean_overlap"``, the
+    analogue of ``p/k`` in jamming).  Least squares of ``log Δz`` on ``log x``
+    for the seed means; the error is the standard deviation of ``β`` over
+    ``n_bootstrap`` resamplings of the seeds (with replacement).
+
+    Raises
+    ------
+    ValueError
+        Fewer than 3 stiffnesses qualify.
+    """
+    min_excess = check_real("min_excess", min_excess, 0.0, strict_minimum=True)
+    if control not in ("load_ratio", "mean_overlap"):
+        raise ValueError(f"control must be load_ratio or mean_overlap, got {control!r}")
+    pts = sweep.points
+    seeds = sorted({p.seed for p in pts})
+    ks = sorted({p.stiffness for p in pts})
+    dz = np.full((len(seeds), len(ks)), np.nan)
+    ex = np.full((len(seeds), len(ks)), np.nan)
+    ov = np.full((len(seeds), len(ks)), np.nan)
+    for p in pts:
+        a, b = seeds.index(p.seed), ks.index(p.stiffness)
+        dz[a, b] = p.excess_coordination
+        ex[a, b] = p.excess_contacts
+        ov[a, b] = p.mean_overlap
+    ks = np.array(ks)
+    use = np.nanmean(ex, axis=0) >= min_excess
+    if use.sum() < 3:
+        raise ValueError(f"need >= 3 stiffnesses with mean excess >= {min_excess}, got {use.sum()}")
+    x = 1.0 / ks[use] if control == "load_ratio" else np.nanmean(ov[:, use], axis=0)
+    d = dz[:, use]
+    mean = np.nanmean(d, axis=0)
+    sem = (np.nanstd(d, axis=0, ddof=1) / math.sqrt(len(seeds)) if len(seeds) > 1
+           else np.zeros_like(mean))
+    beta, pref = _loglog_fit(x, mean)
+    rng = np.random.default_rng(seed)
+    boots = []
+    for _ in range(n_bootstrap if len(seeds) > 1 else 0):
+        m = np.nanmean(d[rng.integers(0, len(seeds), len(seeds))], axis=0)
+        if np.all(m > 0):
+            boots.append(_loglog_fit(x, m)[0])
+    err = float(np.std(boots, ddof=1)) if len(boots) > 1 else float("nan")
+    return ExcessScalingFit(exponent=float(beta), exponent_err=err, prefactor=float(pref),
+                            load_ratios=x, mean_excess_coordination=mean,
+                            sem_excess_coordination=sem, literature_exponent=JAMMING_EXPONENT,
+                            deviation_sigma=float(abs(beta - JAMMING_EXPONENT) / err)
+                            if err == err and err > 0 else float("nan"))
+
+
+# ----------------------------------------------------------------------------- 7 disks
+
+def _ring_angle(r0, ra, rb):
+    # angle at the central disk between tangent outer disks a and b (law of cosines)
+    A, B, C = r0 + ra, r0 + rb, ra + rb
+    return math.acos((A * A + B * B - C * C) / (2 * A * B))
+
+
+def degenerate_outer_radius(central_radius: float, outer_radii, index: int = 1) -> float:
+    """The radius of outer disk ``index`` that closes the hexagonal ring exactly.
+
+    Six outer disks around a central one, each tangent to the centre and to
+    its two ring neighbours, fit only if the six angles at the centre add up
+    to ``2π``: one condition on the seven radii (Fig. "degenerate" a).
+
+    Parameters
+    ----------
+    central_radius : float
+    outer_radii : array_like, shape (6,)
+        Outer radii in ring order; entry ``index`` is ignored (solved for).
+    index : int
+        Which outer disk is tuned, 0…5.
+    """
+    r0 = check_real("central_radius", central_radius, 0.0, strict_minimum=True)
+    r = np.asarray(outer_radii, dtype=np.float64).copy()
+    if r.shape != (6,) or np.any(r <= 0):
+        raise ValueError("outer_radii must be 6 numbers > 0")
+    index = check_int("index", index, 0, 5)
+
+    def gap(x):
+        r[index] = x
+        return sum(_ring_angle(r0, r[a], r[(a + 1) % 6]) for a in range(6)) - 2 * math.pi
+
+    lo, hi = 1e-6 * r0, 1e3 * r0
+    if gap(lo) * gap(hi) > 0:
+        raise ValueError("no radius closes the ring for these radii")
+    return float(brentq(gap, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps))
+
+
+def seven_disk_cluster(central_radius: float, outer_radii) -> np.ndarray:
+    """Positions (7, 2) of the tangent cluster: centre at the origin, then outer disks in
+    ring order, each tangent to the centre and to its predecessor (the ring closes
+    exactly only for :func:`degenerate_outer_radius`)."""
+    r = np.asarray(outer_radii, dtype=np.float64)
+    pos = np.zeros((7, 2))
+    phi = 0.0
+    for a in range(6):
+        pos[a + 1] = (central_radius + r[a]) * np.array([math.cos(phi), math.sin(phi)])
+        phi += _ring_angle(central_radius, r[a], r[(a + 1) % 6])
+    return pos
+
+
+@dataclass(frozen=True)
+class SevenDiskRecord:
+    """Equilibrium of the 7-disk cluster with outer disk ``index`` detuned by ``detuning``.
+
+    Attributes
+    ----------
+    detuning : float
+        Relative change of the tuned radius: ``r = r* (1 + detuning)``.
+    stiffness : float
+    contacts : int
+        Force-bearing contacts (12 = overconstrained, 11 = isostatic ``2·7 - 3``).
+    open_central : tuple of int
+        Outer disks (0…5) whose contact with the centre is open.
+    open_ring : tuple of (int, int)
+        Ring contacts ``(a, a+1 mod 6)`` that are open.
+    forces : ndarray, shape (7, 7)
+        Contact force matrix (0 where apart).
+    max_force_residual : float
+    converged : bool
+    """
+
+    detuning: float
+    stiffness: float
+    contacts: int
+    open_central: tuple
+    open_ring: tuple
+    forces: np.ndarray
+    max_force_residual: float
+    converged: bool
+
+
+def seven_disk_example(detunings=(-1e-3, 0.0, 1e-3), *, stiffness: float = 1e6,
+                       central_radius: float = 0.5, outer_radii=None, index: int = 1,
+                       force_tol: float = 1e-9) -> tuple:
+    """The degenerate 7-disk cluster (Fig. "degenerate"), detuned either way.
+
+    The outer radius ``index`` is tuned (:func:`degenerate_outer_radius`) so
+    that all 12 contacts can close with zero length mismatch, then scaled by
+    ``1 + detuning``.  The cluster is held together by a harmonic trap
+    ``F_i = -w (x_i - 0)`` (unit weights: every grain pulled to the origin)
+    and relaxed by FIRE with one-sided contacts of stiffness ``k``.  Expected
+    (paper): an outer disk too large opens a contact with the centre, too small
+    opens a ring contact, once ``k |detuning| r`` beats the load.
+
+    Returns
+    -------
+    tuple of SevenDiskRecord
+    """
+    k = check_real("stiffness", stiffness, 0.0, 1e10, strict_minimum=True)
+    tol = check_real("force_tol", force_tol, 0.0, 1.0, strict_minimum=True)
+    if outer_radii is None:
+        outer_radii = [0.52, 0.47, 0.55, 0.5, 0.45, 0.53]
+    r_star = degenerate_outer_radius(central_radius, outer_radii, index)
+    records = []
+    for eta in detunings:
+        eta = check_real("detuning", eta, -0.5, 0.5)
+        r = np.array(outer_radii, dtype=np.float64)
+        r[index] = r_star
+        pos = seven_disk_cluster(central_radius, r)
+        r[index] = r_star * (1.0 + eta)
+        radii = np.concatenate([[central_radius], r])
+        w = np.ones(7)
+        steps, fmax, _, _, _, _, conv = _fire(pos, radii, w, k, 0.0, _kern.FIELD_TRAP, tol,
+                                              DEFAULT_MAX_STEPS)
+        forces = np.zeros((7, 7))
+        for a in range(7):
+            for b in range(a + 1, 7):
+                ov = radii[a] + radii[b] - np.linalg.norm(pos[a] - pos[b])
+                if ov > 0:
+                    forces[a, b] = forces[b, a] = k * ov
+        forces.setflags(write=False)
+        open_c = tuple(a for a in range(6) if forces[0, a + 1] == 0)
+        open_r = tuple((a, (a + 1) % 6) for a in range(6)
+                       if forces[a + 1, (a + 1) % 6 + 1] == 0)
+        records.append(SevenDiskRecord(
+            detuning=float(eta), stiffness=k, contacts=int((forces > 0).sum() // 2),
+            open_central=open_c, open_ring=open_r, forces=forces,
+            max_force_residual=float(fmax), converged=bool(conv)))
+    return tuple(records)
