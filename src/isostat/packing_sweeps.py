@@ -161,7 +161,11 @@ def stiffness_sweep(n_grains: int, stiffnesses, *, seeds=range(4), polydispersit
             cc = count_contacts(pack)
             frac = force_decomposition(pack, scales=[1.0]).self_stress_fraction if decompose \
                 else float("nan")
-            chi = packing_susceptibility(pack).susceptibility if susceptibility else float("nan")
+            chi = float("nan")
+            if susceptibility:
+                resp = packing_susceptibility(pack)
+                # an untrusted elastic solve is recorded as NaN, never as a number
+                chi = resp.susceptibility if resp.trusted else float("nan")
             rig = rigidity_of_packing(pack) if n_grains <= EXACT_RIGIDITY_MAX_GRAINS else None
             points.append(SweepPoint(
                 seed=seed, stiffness=float(k), load_ratio=1.0 / float(k), n_grains=n_grains,

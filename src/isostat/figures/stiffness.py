@@ -80,8 +80,12 @@ def _pebble(packing) -> dict:
         return {"available": False, "reason": f"{type(exc).__name__}: {exc}"}
     if res is None:
         return {"available": False, "reason": "isostat.rigidity not installed"}
-    return {"available": True, "n_redundant": int(res.n_redundant),
-            "floppy_modes": int(res.floppy_modes)}
+    # the generic pebble game (what the caveat below describes) and the verdict itself,
+    # from the exact rank with the floor's sideways translation declared
+    return {"available": True, "n_redundant": int(res.generic.n_redundant),
+            "floppy_modes": int(res.generic.floppy_modes),
+            "exact_n_redundant": int(res.n_redundant), "exact_floppy_modes": int(res.floppy_modes),
+            "exact_isostatic": bool(res.isostatic)}
 
 
 def compute(params: dict, workdir: Path, log=print) -> None:
@@ -713,7 +717,9 @@ def report(workdir: Path):
         "mean and the paired per-packing growth. Caveat on cross-checks: the pebble game "
         "counts generic rigidity and cannot see that all floor bars are parallel, so for an "
         "isostatic packing it reports 0 redundant bonds and 1 floppy mode (the translation) "
-        "and for e excess contacts only e - 1 redundant bonds"
+        "and for e excess contacts only e - 1 redundant bonds; the package's verdict "
+        "(rigidity_of_packing) uses the exact rank with that translation declared as a zero "
+        "mode, and gives e redundant bonds and no floppy mode"
     )
     ps = m.get("pebble_soft", {})
     if ps.get("available"):
