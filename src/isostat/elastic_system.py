@@ -525,7 +525,7 @@ def _zero_mode_basis(framework: Framework, system: ElasticSystem, extra) -> np.n
     Z = np.concatenate(modes)
     flat = Z.reshape(len(Z), -1)
     u, s, vt = np.linalg.svd(flat, full_matrices=False)
-    keep = s > s.max() * len(s) * np.finfo(float).eps * 16
+    keep = s > numerical_rank_tolerance(s, flat.shape)
     return vt[keep].reshape(-1, framework.n_joints, 2)
 
 

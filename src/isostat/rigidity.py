@@ -678,7 +678,7 @@ def numerical_rigidity(framework: Framework, *, max_joints: int = 1500) -> Numer
         T[0::2, 2] = -pos[:, 1]
         T[1::2, 2] = pos[:, 0]
         Ut, sT, _ = np.linalg.svd(T, full_matrices=False)
-        T = Ut[:, sT > sT.max() * RANK_RTOL * 2 * n] if n else Ut[:, :0]  # a lone joint: 2
+        T = Ut[:, sT > numerical_rank_tolerance(sT, T.shape)] if n else Ut[:, :0]  # lone joint: 2
         if m == 0:
             trivial_in_kernel = T
         else:
