@@ -154,6 +154,17 @@ def test_exact_rank_reference_of_the_elastic_problem():
     assert s.trusted and s.residual <= 1e-10
 
 
+def test_instability_active_set_goes_through_the_one_elastic_solve():
+    import inspect
+
+    from isostat import instability
+
+    src = inspect.getsource(instability.elastic_rearrangement)
+    assert "solve_elastic" in src and "splu" not in src
+    er = instability.elastic_rearrangement(generate_network(8, 10, ov=0.2, seed=1), 1.0)
+    assert er.trusted and er.converged
+
+
 # ------------------------------------------------------------------ reproducibility
 
 def _pcg_problem():

@@ -480,6 +480,9 @@ class ElasticRearrangement:
         Final contacts.
     forces : ndarray, shape (H, W, 3)
         Final forces (0 on inactive bonds).
+    trusted : bool
+        Every elastic solve of the active set was trusted
+        (:attr:`isostat.elasticity.ElasticSolution.trusted`).
     """
 
     overload: float
@@ -499,6 +502,7 @@ class ElasticRearrangement:
     stuck_tension: float
     active: np.ndarray = field(repr=False)
     forces: np.ndarray = field(repr=False)
+    trusted: bool = True
 
 
 def _net_force(W, H, weights, forces, lower_idx):
@@ -552,11 +556,9 @@ def elastic_rearrangement(network, overload: float, *, load_row: int | None = No
     -------
     ElasticRearrangement
     """
-    import scipy.sparse as sp
-    from scipy.sparse.linalg import splu
-
     from isostat._kernels import _cone_delta, splitmix64, uniform53
-    from isostat.lattice import BOND_UNIT_VECTORS
+    from isostat.elastic_system import bond_force_changes, solve_elastic
+    from isostat.framework import Framework
     from isostat.network import SUPPORTS
 
     W, H = network.width, network.height
@@ -577,9 +579,10 @@ def elastic_rearrangement(network, overload: float, *, load_row: int | None = No
     forces = np.where(active, network.forces, 0.0)
     weights = network.weights.copy()
     weights[r0, i0] += overload
-    n_free = n - N_BOUNDARY_ROWS * W
-    dof = np.full(n, -1, dtype=np.int64)
-    dof[N_BOUNDARY_ROWS * W:] = np.arange(n_free)
+    positions = network.lattice.positions()
+    fixed = np.zeros(n, dtype=bool)
+    fixed[:N_BOUNDARY_ROWS * W] = True
+    trusted = True
     key_config = np.uint64(network.keys[0])
     flips = np.zeros((H, W), dtype=np.int64)
     stuck = np.zeros((H, W), dtype=bool)
@@ -589,23 +592,14 @@ def elastic_rearrangement(network, overload: float, *, load_row: int | None = No
         iterations += 1
         site, kind = np.nonzero(active.reshape(n, 3))
         lo = lower[site, kind]
-        d = BOND_UNIT_VECTORS[kind]
-        m = len(site)
-        rows = np.repeat(np.arange(m), 4)
-        cols, vals = [], []
-        ju = dof[site]
-        jl = dof[lo]
-        # δl = d · (u_lower - u_upper): -d on the upper site's DOFs, +d on the lower's.
-        cu = np.stack([2 * ju, 2 * ju + 1, 2 * jl, 2 * jl + 1], axis=1)
-        cv = np.stack([-d[:, 0], -d[:, 1], d[:, 0], d[:, 1]], axis=1)
-        keep = (cu >= 0).reshape(-1)
-        cols = cu.reshape(-1)[keep]
-        vals = cv.reshape(-1)[keep]
-        A = sp.csr_matrix((vals, (rows[keep], cols)), shape=(m, 2 * n_free))
-        net = _net_force(W, H, weights, forces, lower)[N_BOUNDARY_ROWS * W:].reshape(-1)
-        K = (A.T @ A).tocsc()
-        u = splu(K).solve(net)
-        df = -(A @ u)
+        # the active contacts as a framework (bars upper site -> lower neighbour, k = 1);
+        # the elastic response to the force imbalance through the one elastic solve
+        fw = Framework(positions, np.column_stack([site, lo]), fixed=fixed,
+                       period_x=network.lattice.period_x)
+        sol = solve_elastic(fw, loads=_net_force(W, H, weights, forces, lower),
+                            method="direct")
+        trusted &= bool(sol.trusted)
+        df = bond_force_changes(fw, sol.displacements)
         f = forces.reshape(n, 3)
         f[site, kind] += df
         fmax = float(np.abs(forces).max(initial=1.0))
@@ -669,7 +663,7 @@ def elastic_rearrangement(network, overload: float, *, load_row: int | None = No
         iterations=iterations, converged=converged,
         max_residual=float(np.abs(net).max(initial=0.0)),
         min_force=float(forces[free_active].min(initial=0.0)), n_stuck=int(stuck.sum()),
-        stuck_tension=stuck_tension, active=active, forces=forces)
+        stuck_tension=stuck_tension, active=active, forces=forces, trusted=trusted)
 
 
 def _net_force_site(W, H, weights, forces, lower, r, i) -> float:
