@@ -20,6 +20,8 @@ _SUBMODULES = {
     "rigidity", "ladder", "ensemble", "packing", "io", "plot", "exact", "percolation",
     "plot_rigidity", "plot_observables", "pantograph", "response", "perturbation",
     "reproduce", "instability", "packing_instability",
+    "linalg", "solvers", "elastic_system", "direct", "krylov", "lattice_solve", "stress",
+    "packing_relaxation", "packing_contacts", "packing_sweeps",
 }
 
 
