@@ -109,6 +109,19 @@ def test_stress_and_pantograph_entries_match_the_dense_reference():
     np.testing.assert_allclose(d.force_change, a.force_change, atol=AGREE)
 
 
+def test_ladder_matches_the_dense_reference():
+    from isostat.ladder import ladder_framework
+
+    diag = np.random.default_rng(3).random(40) < 0.3
+    fw = ladder_framework(diag)
+    eps = np.zeros(fw.n_bonds)
+    eps[0] = 1.0
+    a = el.solve_elastic(fw, rest_length_change=eps, method="dense")
+    b = el.solve_elastic(fw, rest_length_change=eps, method="direct")
+    assert a.trusted and b.trusted
+    np.testing.assert_allclose(a.displacements, b.displacements, atol=AGREE)
+
+
 def test_loads_and_zero_modes_dense_equals_direct():
     """External loads on a free body: the rigid motions are declared, projected, reported;
     the load must be self-balanced (a net force has no equilibrium and is flagged)."""
@@ -141,6 +154,22 @@ def test_dense_method_refuses_large_systems():
     fw = generate_network(60, 60, ov=0.1, seed=0).framework()
     with pytest.raises(ValueError, match="DENSE_MAX_DOF"):
         el.solve_elastic(fw, rest_length_change=np.ones(fw.n_bonds), method="dense")
+
+
+def test_force_decomposition_and_self_stresses_against_the_references():
+    p = packing.generate_packing(30, stiffness=3e2, seed=5)
+    cf = packing.contact_framework(p)
+    fw = cf.framework
+    d = packing.force_decomposition(p, scales=[1.0])
+    F = np.zeros((fw.n_joints, 2))
+    F[: cf.n_grains, 1] = -p.weights[cf.grain]
+    ref = el.solve_elastic(fw, loads=F, method="dense")
+    assert ref.trusted and ref.zero_modes.shape[0] == 1
+    fl = el.bond_force_changes(fw, ref.displacements)
+    np.testing.assert_allclose(d.load_part, fl, atol=1e-8 * np.abs(fl).max())
+    # self-stresses: floating-point rank, exact rank and the contact count agree
+    assert packing.self_stress_count(cf) == fw.n_bonds - exact_rank(fw)
+    assert packing.self_stress_count(cf) == packing.count_contacts(p).excess_contacts
 
 
 def test_exact_rank_reference_of_the_elastic_problem():

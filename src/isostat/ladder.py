@@ -43,6 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from isostat._validate import check_int, check_probability, check_real
+from isostat.elastic_system import solve_elastic
 from isostat.framework import Framework
 
 __all__ = [
@@ -124,8 +125,6 @@ def ladder_realisation(length: int, ov: float, rng: np.random.Generator, *,
     >>> np.allclose(r.u, 1.0), float(round(r.susceptibility, 9))
     (True, 5.0)
     """
-    from isostat.elasticity import solve_elastic
-
     length = check_int("length", length, minimum=1)
     ov = check_probability("ov", ov)
     delta_l = check_real("delta_l", delta_l)
