@@ -51,14 +51,16 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 
-from isostat._validate import check_int
+from isostat._validate import check_int, check_real
 from isostat.solvers import check_solver, plan
 
 __all__ = [
@@ -268,6 +270,8 @@ class EnsembleResult:
     computed_blocks, resumed_blocks : int
     executor : str
     provenance : dict
+    checkpoint_notes : tuple of str
+        One line per stored block or manifest that was rejected and recomputed.
     """
 
     task: Any
@@ -279,6 +283,7 @@ class EnsembleResult:
     resumed_blocks: int
     executor: str
     provenance: dict
+    checkpoint_notes: tuple = ()
 
     def save(self, path: str | os.PathLike) -> None:
         """Write ``path.npz`` (arrays) and ``path.json`` (parameters, provenance)."""
@@ -296,56 +301,280 @@ class EnsembleResult:
         atomic_write_bytes(path.with_suffix(".json"), json.dumps(meta, indent=1).encode())
 
 
+# ---------------------------------------------------------------------------
+# Checkpoints that cannot lie.
+#
+# A resume directory holds ``manifest.json`` (task, parameters, master seed,
+# package version), ``lock`` (held with ``flock`` for the whole run: one run
+# per directory) and ``blocks/block_<start>-<stop>.npz``.  Every block carries
+# its own record (task, parameters, seed, sample range, version) and a SHA-256
+# of its arrays, and is verified on load.  Blocks are reused *by their sample
+# indices*, not by position in a block layout, so a run with more samples
+# reuses every stored block inside ``range(samples)`` and computes only the
+# missing indices; the exact merge makes that bit-identical to a fresh run.
+# A block that fails any check is reported by file name, moved to
+# ``rejected/`` and its samples are recomputed: it is never merged.
+
+VersionPolicy = Literal["recompute", "refuse"]
+BLOCK_FORMAT = "isostat.block/2"
+_BLOCK_NAME = re.compile(r"^block_(\d{10})-(\d{10})\.npz$")
+
+
+class CheckpointWarning(UserWarning):
+    """A stored block or manifest was rejected (and its samples recomputed)."""
+
+
 def _manifest(task, samples: int, seed: int, block_size: int) -> dict:
     from isostat import __version__
 
-    return {"format": "isostat.ensemble-run/1", "task": task.name, "params": task.params(),
-            "samples": samples, "seed": seed, "block_size": block_size,
-            "isostat_version": __version__}
+    # ``samples`` and ``block_size`` are recorded for the reader but not compared:
+    # blocks are reused by their sample indices, so either may change on resume.
+    return {"format": "isostat.ensemble-run/2", "task": task.name,
+            "params": _jsonable(task.params()), "seed": seed, "samples": samples,
+            "block_size": block_size, "isostat_version": __version__}
 
 
-def _block_path(root: Path, start: int) -> Path:
-    return root / "blocks" / f"block_{start:010d}.npz"
+def _jsonable(obj):
+    return json.loads(json.dumps(obj))
 
 
-def _save_block(root: Path, state: dict) -> None:
+def _block_path(root: Path, start: int, stop: int) -> Path:
+    return root / "blocks" / f"block_{start:010d}-{stop:010d}.npz"
+
+
+def _checksum(state: dict) -> str:
+    """SHA-256 over every array (name, dtype, shape, bytes) in name order."""
+    import hashlib
+
+    h = hashlib.sha256()
+    for key in sorted(state):
+        a = np.ascontiguousarray(state[key])
+        h.update(f"{key}|{a.dtype.str}|{a.shape}|".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def _block_record(task, seed: int, state: dict) -> dict:
+    from isostat import __version__
+
+    index = state["index"]
+    return {"format": BLOCK_FORMAT, "task": task.name, "params": _jsonable(task.params()),
+            "seed": seed, "start": int(index[0]), "stop": int(index[-1]) + 1,
+            "isostat_version": __version__, "sha256": _checksum(state)}
+
+
+def _save_block(root: Path, state: dict, task=None, seed: int | None = None) -> None:
     import io as _io
 
     from isostat.io import atomic_write_bytes
 
+    record = _block_record(task, seed, state)
     buf = _io.BytesIO()
-    np.savez(buf, **state)
-    atomic_write_bytes(_block_path(root, int(state["index"][0])), buf.getvalue())
+    np.savez(buf, **state, _record=np.array(json.dumps(record)))
+    atomic_write_bytes(_block_path(root, record["start"], record["stop"]), buf.getvalue())
 
 
-def _load_block(path: Path) -> dict:
-    with np.load(path, allow_pickle=False) as data:
-        return {k: data[k].copy() for k in data.files}
+def _load_block(path: Path, task=None, seed: int | None = None) -> dict:
+    """Read and verify one block; ``ValueError`` saying what is wrong with it.
+
+    Checked: readable ``.npz`` without pickles, the record's format, task,
+    parameters, seed and package version against this run, the SHA-256 of the
+    arrays, the sample indices (consecutive, matching the record and the file
+    name) and that every per-sample field has one entry per index.
+    """
+    from isostat import __version__
+
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            state = {k: data[k].copy() for k in data.files}
+    except Exception as exc:  # zip, npy header, truncation: all mean "unreadable"
+        raise ValueError(f"unreadable ({type(exc).__name__}: {exc})") from None
+    try:
+        record = json.loads(str(state.pop("_record")))
+    except (KeyError, ValueError):
+        raise ValueError("no block record (not written by this version of isostat)") from None
+    if not isinstance(record, dict) or record.get("format") != BLOCK_FORMAT:
+        raise ValueError(f"unknown block format {record.get('format')!r}"
+                         if isinstance(record, dict) else "malformed block record")
+    if task is not None:
+        if record.get("task") != task.name or record.get("params") != _jsonable(task.params()):
+            raise ValueError(f"foreign block: task {record.get('task')!r} with parameters "
+                             f"{record.get('params')}")
+        if record.get("seed") != seed:
+            raise ValueError(f"foreign block: master seed {record.get('seed')}, this run {seed}")
+    if record.get("isostat_version") != __version__:
+        raise ValueError(f"written by isostat {record.get('isostat_version')}, this is "
+                         f"{__version__}")
+    if record.get("sha256") != _checksum(state):
+        raise ValueError("checksum mismatch (corrupt or edited)")
+    index = state.get("index")
+    start, stop = record.get("start"), record.get("stop")
+    if (index is None or index.ndim != 1 or not isinstance(start, int)
+            or not isinstance(stop, int) or stop <= start
+            or not np.array_equal(index, np.arange(start, stop))):
+        raise ValueError("sample indices are not the recorded consecutive range")
+    m = _BLOCK_NAME.match(path.name)
+    if m is None or (int(m.group(1)), int(m.group(2))) != (start, stop):
+        raise ValueError(f"holds samples {start}..{stop - 1}, not the ones its name says "
+                         f"(a copied or renamed block)")
+    if task is not None:
+        for key in task.per_sample:
+            if key not in state or len(state[key]) != stop - start:
+                raise ValueError(f"field {key!r} missing or of the wrong length")
+        for key in task.summed:
+            if key not in state:
+                raise ValueError(f"field {key!r} missing")
+    return state
 
 
-def _open_resume_dir(resume_dir, manifest: dict) -> Path:
+class _ResumeLock:
+    """An exclusive ``flock`` on ``root/lock``, held for one run.
+
+    The file records the holder (pid, host, command, start time) so that a
+    second run can say who owns the directory.  Where ``fcntl`` is missing
+    (Windows) the directory is not locked.
+    """
+
+    def __init__(self, root: Path) -> None:
+        self.path = root / "lock"
+        self._fh = None
+
+    def acquire(self) -> None:
+        try:
+            import fcntl
+        except ImportError:  # pragma: no cover - not POSIX
+            return
+        import platform
+        import sys
+
+        fh = open(self.path, "a+")
+        try:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            fh.seek(0)
+            holder = fh.read().strip() or "another process"
+            fh.close()
+            raise ValueError(f"resume directory {self.path.parent} is in use by another run "
+                             f"({holder}); wait for it or use another directory") from None
+        fh.seek(0)
+        fh.truncate()
+        fh.write(f"pid {os.getpid()} on {platform.node()}, command {' '.join(sys.argv)!r}, "
+                 f"since {time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())}")
+        fh.flush()
+        self._fh = fh
+
+    def release(self) -> None:
+        if self._fh is not None:
+            self._fh.close()           # closing the file releases the flock
+            self._fh = None
+
+
+def _reject(root: Path, path: Path, reason: str, notes: list) -> None:
+    """Move a bad file to ``root/rejected/`` and report it."""
+    dest = root / "rejected"
+    dest.mkdir(exist_ok=True)
+    try:
+        os.replace(path, dest / path.name)
+    except OSError:
+        pass
+    msg = f"{path}: {reason}; moved to rejected/, its samples are recomputed"
+    notes.append(msg)
+    warnings.warn(msg, CheckpointWarning, stacklevel=3)
+
+
+def _open_resume_dir(resume_dir, manifest: dict, *, force: bool = False,
+                     on_version_change: VersionPolicy = "recompute",
+                     notes: list | None = None) -> Path:
+    """Check (or write) the manifest of ``resume_dir``; the caller holds the lock.
+
+    ``force`` discards every stored block.  A manifest from another package
+    version either discards the blocks (``"recompute"``) or raises
+    (``"refuse"``).  Different task, parameters or seed always raise.
+    """
+    from isostat.io import atomic_write_bytes
+
+    notes = [] if notes is None else notes
     root = Path(resume_dir)
-    (root / "blocks").mkdir(parents=True, exist_ok=True)
+    blocks = root / "blocks"
     mpath = root / MANIFEST
-    if mpath.exists():
-        old = json.loads(mpath.read_text())
-        if {k: v for k, v in old.items() if k != "isostat_version"} != \
-                {k: v for k, v in manifest.items() if k != "isostat_version"}:
+    discard = force
+    if mpath.exists() and not force:
+        try:
+            old = json.loads(mpath.read_text())
+            if not isinstance(old, dict):
+                raise ValueError("not a JSON object")
+        except (ValueError, UnicodeDecodeError) as exc:
+            raise ValueError(f"{mpath}: invalid manifest ({exc}); remove it or the directory, "
+                             f"or run with --force to start afresh") from None
+        keys = ("task", "params", "seed")
+        if old.get("format") != manifest["format"] or \
+                any(old.get(k) != manifest[k] for k in keys):
             raise ValueError(f"resume directory {root} holds a run with different parameters "
-                             f"({old.get('params')}, samples={old.get('samples')}, "
-                             f"seed={old.get('seed')}); use another directory")
-    else:
-        from isostat.io import atomic_write_bytes
-
-        atomic_write_bytes(mpath, json.dumps(manifest, indent=1).encode())
+                             f"({old.get('task')} {old.get('params')}, seed={old.get('seed')}); "
+                             f"use another directory, or --force to overwrite it")
+        if old.get("isostat_version") != manifest["isostat_version"]:
+            if on_version_change == "refuse":
+                raise ValueError(f"resume directory {root} was written by isostat "
+                                 f"{old.get('isostat_version')}, this is "
+                                 f"{manifest['isostat_version']}; its blocks would be "
+                                 f"recomputed (--on-version-change recompute) or use --force")
+            msg = (f"{mpath}: written by isostat {old.get('isostat_version')}, this is "
+                   f"{manifest['isostat_version']}: every stored block is recomputed")
+            notes.append(msg)
+            warnings.warn(msg, CheckpointWarning, stacklevel=3)
+            discard = True
+    if discard and blocks.is_dir():
+        for p in blocks.iterdir():
+            if _BLOCK_NAME.match(p.name) or p.name.startswith("block_"):
+                p.unlink()
+    blocks.mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(mpath, json.dumps(manifest, indent=1).encode())
     return root
+
+
+def _stored_blocks(root: Path, task, seed: int, samples: int, notes: list) -> dict[int, dict]:
+    """Every verified block lying inside ``range(samples)``, keyed by start; no overlaps."""
+    found = []
+    for path in sorted((root / "blocks").iterdir()):
+        if not path.name.startswith("block_"):
+            continue                      # e.g. our own temporary files
+        try:
+            state = _load_block(path, task, seed)
+        except ValueError as exc:
+            _reject(root, path, str(exc), notes)
+            continue
+        found.append((int(state["index"][0]), int(state["index"][-1]) + 1, path, state))
+    accepted: dict[int, dict] = {}
+    covered_to = 0
+    # Longest first at equal start; a block overlapping an accepted one is a duplicate.
+    for start, stop, path, state in sorted(found, key=lambda b: (b[0], -b[1])):
+        if stop > samples:
+            continue                      # beyond this run: kept for a larger one
+        if start < covered_to:
+            _reject(root, path, f"duplicates samples {start}..{stop - 1} of another block", notes)
+            continue
+        accepted[start] = state
+        covered_to = stop
+    return accepted
+
+
+def _missing_blocks(samples: int, block_size: int, stored: dict[int, dict]) -> list:
+    """Blocks of at most ``block_size`` covering the indices no stored block holds."""
+    spans = sorted((s, int(st["index"][-1]) + 1) for s, st in stored.items())
+    out, pos = [], 0
+    for start, stop in spans + [(samples, samples)]:
+        out += [(s, min(start, s + block_size)) for s in range(pos, start, block_size)]
+        pos = max(pos, stop)
+    return out
 
 
 def run_ensemble(task, samples: int, seed: int = 0, *, executor: Executor = "auto",
                  workers: int | None = None, scheduler: str | None = None,
                  resume_dir: str | os.PathLike | None = None, block_size: int | None = None,
                  progress: bool = False, dask_retries: int = 3,
-                 pool: WorkerPool | None = None) -> EnsembleResult:
+                 pool: WorkerPool | None = None, force: bool = False,
+                 on_version_change: VersionPolicy = "recompute",
+                 scheduler_timeout: float = 10.0) -> EnsembleResult:
     """Run ``samples`` realisations of ``task`` and merge them exactly.
 
     Parameters
@@ -361,7 +590,17 @@ def run_ensemble(task, samples: int, seed: int = 0, *, executor: Executor = "aut
         otherwise; ``"processes"`` always uses the pool; ``"dask"`` connects to ``scheduler`` (an address) or starts a
         ``LocalCluster`` with ``workers`` single-threaded workers.
     resume_dir : path, optional
-        Checkpoint directory: finished blocks are skipped on a re-run.
+        Checkpoint directory, locked for the run: finished blocks are verified
+        and skipped on a re-run (also with a larger ``samples``: only the new
+        indices are computed); a block that fails verification is reported
+        (:class:`CheckpointWarning`, and in ``EnsembleResult.checkpoint_notes``)
+        and recomputed.
+    force : bool
+        Discard every stored block of ``resume_dir`` and recompute.
+    on_version_change : {"recompute", "refuse"}
+        What to do with blocks written by another isostat version.
+    scheduler_timeout : float
+        Seconds to wait for the Dask scheduler at ``scheduler``.
     block_size : int, optional
         Samples per block (default :func:`default_block_size`).
     progress : bool
@@ -391,23 +630,47 @@ def run_ensemble(task, samples: int, seed: int = 0, *, executor: Executor = "aut
         except ImportError:
             raise ValueError("executor 'dask' needs the optional dependency: "
                              "pip install 'isostat[dask]'") from None
+    scheduler_timeout = check_real("scheduler_timeout", scheduler_timeout, 0.0,
+                                   strict_minimum=True)
+    if on_version_change not in ("recompute", "refuse"):
+        raise ValueError(f"on_version_change must be 'recompute' or 'refuse', "
+                         f"got {on_version_change!r}")
+    if resume_dir is not None and str(resume_dir) == "":
+        raise ValueError("resume_dir must be a directory path, got an empty string")
+    lock = None
+    try:
+        if resume_dir is not None:
+            from isostat.io import check_output_dir
+
+            root = check_output_dir(resume_dir, "resume")
+            root.mkdir(parents=True, exist_ok=True)
+            lock = _ResumeLock(root)
+            lock.acquire()
+        return _run_locked(task, samples, seed, executor, workers, scheduler,
+                           None if lock is None else root, block_size, progress, dask_retries,
+                           pool, force, on_version_change, scheduler_timeout)
+    finally:
+        if lock is not None:
+            lock.release()
+
+
+def _run_locked(task, samples, seed, executor, workers, scheduler, root, block_size, progress,
+                dask_retries, pool, force, on_version_change,
+                scheduler_timeout) -> EnsembleResult:
     from isostat._progress import Progress
     from isostat.io import provenance
 
-    blocks = [(s, min(samples, s + block_size)) for s in range(0, samples, block_size)]
+    notes: list[str] = []
     states: dict[int, dict] = {}
-    root = None
-    if resume_dir is not None:
-        root = _open_resume_dir(resume_dir, _manifest(task, samples, seed, block_size))
-        for start, _ in blocks:
-            path = _block_path(root, start)
-            if path.exists():
-                states[start] = _load_block(path)
-    pending = [b for b in blocks if b[0] not in states]
+    if root is not None:
+        _open_resume_dir(root, _manifest(task, samples, seed, block_size), force=force,
+                         on_version_change=on_version_change, notes=notes)
+        states = _stored_blocks(root, task, seed, samples, notes)
+    pending = _missing_blocks(samples, block_size, states)
     resumed = len(states)
     t0 = time.perf_counter()
     with Progress(samples, "samples", enabled=progress) as bar:
-        bar.update(sum(stop - start for start, stop in blocks if start in states))
+        bar.update(sum(len(s["index"]) for s in states.values()))
 
         def finished(state):
             start = int(state["index"][0])
@@ -415,11 +678,12 @@ def run_ensemble(task, samples: int, seed: int = 0, *, executor: Executor = "aut
                 return
             states[start] = state
             if root is not None:
-                _save_block(root, state)
+                _save_block(root, state, task, seed)
             bar.update(len(state["index"]))
 
         if executor == "dask":
-            _run_dask(task, seed, pending, workers, scheduler, finished, dask_retries)
+            _run_dask(task, seed, pending, workers, scheduler, finished, dask_retries,
+                      scheduler_timeout)
         elif executor == "serial" or workers == 1:
             for start, stop in pending:
                 finished(_run_block(task, seed, start, stop))
@@ -441,12 +705,13 @@ def run_ensemble(task, samples: int, seed: int = 0, *, executor: Executor = "aut
                 if own:
                     active.close()
     seconds = time.perf_counter() - t0
-    missing = [b for b in blocks if b[0] not in states]
-    if missing:  # pragma: no cover - executors raise before this
-        raise RuntimeError(f"{len(missing)} blocks did not complete")
     data = _merge(task, list(states.values()))
+    # The merged set must be exactly range(samples), each index once (never a silent mix).
+    if not np.array_equal(data["index"], np.arange(samples)):
+        raise RuntimeError(f"internal error: merged sample indices are not 0..{samples - 1} "
+                           f"exactly once ({len(data['index'])} indices)")
     result = EnsembleResult(task, samples, seed, data, seconds, len(pending), resumed,
-                            executor, provenance())
+                            executor, provenance(), tuple(notes))
     if root is not None:
         result.save(root / "result")
     return result
@@ -572,7 +837,28 @@ def _run_on_pool(task, seed, pending, pool: WorkerPool, finished) -> None:
         raise
 
 
-def _run_dask(task, seed, pending, workers, scheduler, finished, retries) -> None:
+def _connect_dask(scheduler: str, timeout: float):
+    """A ``Client`` of the scheduler at ``scheduler``, or ``ConnectionError`` in one line.
+
+    A refused port, an unreachable host and a service that accepts the
+    connection but never speaks the Dask protocol all end after ``timeout``
+    seconds (the handshake is bounded by the same timeout).
+    """
+    import dask
+    from distributed import Client
+
+    try:
+        with dask.config.set({"distributed.comm.timeouts.connect": f"{timeout}s"}):
+            return Client(scheduler, timeout=timeout)
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        what = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ConnectionError(f"no Dask scheduler answered at {scheduler!r} within {timeout:g} s "
+                              f"(refused, unreachable or not a Dask scheduler: {what}); "
+                              f"check --scheduler, or raise --scheduler-timeout") from None
+
+
+def _run_dask(task, seed, pending, workers, scheduler, finished, retries,
+              timeout: float = 10.0) -> None:
     from distributed import Client, LocalCluster, as_completed
 
     cluster = None
@@ -582,7 +868,7 @@ def _run_dask(task, seed, pending, workers, scheduler, finished, retries) -> Non
                                env={"NUMBA_NUM_THREADS": "1"})
         client = Client(cluster)
     else:
-        client = Client(scheduler)
+        client = _connect_dask(scheduler, timeout)
     try:
         futures = [client.submit(_run_block, task, seed, start, stop, 1, pure=False,
                                  retries=retries, key=f"isostat-block-{seed}-{start}-{stop}-"

@@ -27,7 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["save_network", "load_network", "provenance", "atomic_write_bytes"]
+__all__ = ["save_network", "load_network", "provenance", "atomic_write_bytes",
+           "check_output_file", "check_output_dir", "clean_stale_temporaries"]
 
 FORMAT = "isostat.network/1"
 
@@ -55,15 +56,149 @@ def provenance() -> dict:
     }
 
 
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically (temporary file + rename): never half a file."""
+#: Our temporary files: ``.<name>.isostat-tmp-<pid>-<random>`` next to the target.
+_TMP_INFIX = ".isostat-tmp-"
+
+
+def check_output_file(path: str | os.PathLike, what: str = "output") -> Path:
+    """Check that ``path`` can be written *before* any work starts; return it resolved.
+
+    A symlink is resolved (the file it points to is written, the link is kept).
+    Refused with ``ValueError`` naming ``what``: an empty path, a directory, a
+    device, FIFO or socket, a read-only file, and a parent directory that is
+    missing or not writable (tested by creating and removing a probe file,
+    which also works for root on a read-only mount).
+    """
+    import stat
+    import tempfile
+
+    if str(path) == "":
+        raise ValueError(f"{what} path must not be empty")
+    target = Path(os.path.realpath(path))
+    if target.exists():
+        st = target.stat()
+        if stat.S_ISDIR(st.st_mode):
+            raise ValueError(f"{what} path {path} is a directory, not a file")
+        if not stat.S_ISREG(st.st_mode):
+            raise ValueError(f"{what} path {path} is not a regular file (a device, FIFO or "
+                             f"socket); only regular files are replaced")
+        if not os.access(target, os.W_OK) or not st.st_mode & 0o222:
+            raise ValueError(f"{what} file {path} is read-only")
+    parent = target.parent
+    if not parent.is_dir():
+        raise ValueError(f"{what} path {path}: directory {parent} does not exist")
+    try:
+        fd, probe = tempfile.mkstemp(dir=parent,
+                                     prefix=f".{target.name}{_TMP_INFIX}{os.getpid()}-probe-")
+    except OSError as exc:
+        raise ValueError(f"{what} path {path}: directory {parent} is not writable "
+                         f"({exc.strerror})") from None
+    os.close(fd)
+    os.unlink(probe)
+    return target
+
+
+def check_output_dir(path: str | os.PathLike, what: str = "output") -> Path:
+    """Check that directory ``path`` exists and is writable, or can be created; return it.
+
+    ``ValueError`` for an empty path, a path that is a file, device, FIFO or
+    socket, and a nearest existing ancestor that is not a writable directory.
+    """
+    import tempfile
+
+    if str(path) == "":
+        raise ValueError(f"{what} directory must not be empty")
+    target = Path(os.path.realpath(path))
+    probe_dir = target
+    while not probe_dir.exists():
+        probe_dir = probe_dir.parent
+    if not probe_dir.is_dir():
+        raise ValueError(f"{what} directory {path}: {probe_dir} is not a directory")
+    try:
+        fd, probe = tempfile.mkstemp(dir=probe_dir, prefix=".isostat-probe-")
+    except OSError as exc:
+        raise ValueError(f"{what} directory {path}: {probe_dir} is not writable "
+                         f"({exc.strerror})") from None
+    os.close(fd)
+    os.unlink(probe)
+    return target
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        return True
+    return True
+
+
+def clean_stale_temporaries(path: str | os.PathLike) -> list[Path]:
+    """Remove our temporary files for ``path`` left by processes that no longer run.
+
+    Matches ``.<name>.isostat-tmp-<pid>-*`` (and the older ``<name>.tmp<pid>``);
+    files of a live process are left alone.  Returns the removed paths.
+    """
+    import re
+
     path = Path(path)
-    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    name = re.escape(path.name)
+    pattern = re.compile(rf"^(?:\.{name}{re.escape(_TMP_INFIX)}(\d+)-.*|{name}\.tmp(\d+))$")
+    removed = []
+    try:
+        entries = list(path.parent.iterdir())
+    except OSError:
+        return removed
+    for entry in entries:
+        m = pattern.match(entry.name)
+        if m is None:
+            continue
+        pid = m.group(1) or m.group(2)
+        if int(pid) == os.getpid() or _pid_alive(int(pid)):
+            continue
+        try:
+            entry.unlink()
+            removed.append(entry)
+        except OSError:
+            pass
+    return removed
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically: never half a file, never over a non-file.
+
+    The bytes go to a temporary file in the same directory, which is then
+    renamed over ``path``.  A symlink is resolved (its target is replaced);
+    a directory, device, FIFO or socket at ``path`` raises ``ValueError``
+    instead of being replaced.  Stale temporary files of dead processes are
+    removed.
+    """
+    import tempfile
+
+    target = check_output_file(path)
+    clean_stale_temporaries(target)
+    fd, tmp = tempfile.mkstemp(dir=target.parent,
+                               prefix=f".{target.name}{_TMP_INFIX}{os.getpid()}-")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, target)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def save_network(path: str | os.PathLike, network, **metadata) -> None:
