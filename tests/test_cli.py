@@ -42,8 +42,6 @@ def test_susceptibility_matches_library(capsys):
 
 
 @pytest.mark.parametrize("argv, match", [
-    (["susceptibility", "--width", "1", "--height", "5"], "width"),
-    (["susceptibility", "--width", "5", "--height", "2"], "height"),
     (["susceptibility", "--width", "5", "--height", "5", "--ov", "1.5"], "ov"),
     (["susceptibility", "--width", "5", "--height", "5", "--p-sym", "-1"], "p_sym"),
     (["susceptibility", "--width", "5", "--height", "5", "--solver", "exact", "--ov", "0.1"],
@@ -64,6 +62,24 @@ def test_argparse_rejects_non_integers(argv):
     with pytest.raises(SystemExit) as exc:
         main(argv)
     assert exc.value.code == 2
+
+
+@pytest.mark.parametrize("argv, text", [
+    (["susceptibility", "--width", "1", "--height", "5"], "--width: must be an integer >= 2"),
+    (["susceptibility", "--width", "5", "--height", "2"], "--height: must be an integer >= 3"),
+    (["network", "--width", "0", "--height", "5"], "--width: must be an integer >= 2"),
+    (["packing", "--grains", "0"], "--grains: must be an integer >= 2"),
+    (["ladder", "--length", "0", "--ov", "0.1"], "--length: must be an integer >= 4"),
+    (["ladder", "--length", "5", "--ov", "0.1", "--samples", "0"],
+     "--samples: must be an integer >= 2"),
+    (["percolation", "--size", "0", "--p", "0.5"], "--size: must be an integer >= 2"),
+])
+def test_argparse_states_the_true_minimum_in_one_line(capsys, argv, text):
+    """Messages used to say ">= 1" where the minimum is 2 (or 3, 4)."""
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and text in err and err.count("\n") == 1, err
 
 
 def test_network_command_writes_files(tmp_path, capsys):

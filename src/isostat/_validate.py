@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numbers
 
-__all__ = ["check_int", "check_probability", "check_real"]
+__all__ = ["check_int", "check_probability", "check_real", "check_memory", "available_memory"]
 
 
 def check_int(name: str, value, minimum: int | None = None, maximum: int | None = None) -> int:
@@ -76,3 +76,47 @@ def _range_text(minimum, maximum) -> str:
     if maximum is not None:
         return f" <= {maximum}"
     return ""
+
+
+def available_memory() -> float:
+    """Bytes this process may still allocate: ``MemAvailable`` (Linux), capped by a cgroup
+    limit or ``RLIMIT_AS`` where one is set; half the physical memory elsewhere."""
+    import os
+    import resource
+
+    avail = None
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    avail = float(line.split()[1]) * 1024.0
+                    break
+    except OSError:  # pragma: no cover - not Linux
+        pass
+    if avail is None:  # pragma: no cover
+        avail = float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")) / 2
+    for cg in ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"):
+        try:
+            text = open(cg).read().strip()
+        except OSError:
+            continue
+        if text.isdigit():
+            avail = min(avail, float(text))
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    if soft != resource.RLIM_INFINITY:
+        avail = min(avail, float(soft))
+    return avail
+
+
+def check_memory(needed_bytes: float, what: str) -> None:
+    """``ValueError`` (with the estimate and the limit) when ``needed_bytes`` cannot fit.
+
+    >>> check_memory(1e18, "a test")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: a test needs about 931322574.6 GiB of memory, more than the ... GiB available...
+    """
+    limit = available_memory()
+    if needed_bytes > limit:
+        raise ValueError(f"{what} needs about {needed_bytes / 2**30:.1f} GiB of memory, more "
+                         f"than the {limit / 2**30:.1f} GiB available; use a smaller size")

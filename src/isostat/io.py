@@ -92,7 +92,7 @@ def check_output_file(path: str | os.PathLike, what: str = "output") -> Path:
                                      prefix=f".{target.name}{_TMP_INFIX}{os.getpid()}-probe-")
     except OSError as exc:
         raise ValueError(f"{what} path {path}: directory {parent} is not writable "
-                         f"({exc.strerror})") from None
+                         f"(cannot create a file there: {exc.strerror})") from None
     os.close(fd)
     os.unlink(probe)
     return target
@@ -118,7 +118,7 @@ def check_output_dir(path: str | os.PathLike, what: str = "output") -> Path:
         fd, probe = tempfile.mkstemp(dir=probe_dir, prefix=".isostat-probe-")
     except OSError as exc:
         raise ValueError(f"{what} directory {path}: {probe_dir} is not writable "
-                         f"({exc.strerror})") from None
+                         f"(cannot create a file there: {exc.strerror})") from None
     os.close(fd)
     os.unlink(probe)
     return target

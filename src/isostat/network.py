@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from isostat._kernels import CONFIG_BOUNDARY, CONFIG_L, CONFIG_R, CONFIG_S
-from isostat._validate import check_probability, check_real
+from isostat._validate import check_memory, check_probability, check_real
 from isostat.framework import Framework
 from isostat.lattice import BOND_KINDS, BOND_UNIT_VECTORS, N_BOUNDARY_ROWS, Lattice
 from isostat.solvers import check_choice, deprecated_alias
@@ -217,6 +217,11 @@ class ContactNetwork:
                 f"{self.n_overconstrained} overconstrained, {self.bond_arrays().n_bonds} bonds")
 
 
+#: Bytes per site of a ContactNetwork's arrays (config 1, overconstrained 1, forces 24,
+#: weights 8): checked against the available memory before anything is allocated.
+NETWORK_BYTES_PER_SITE = 34
+
+
 def generate_network(width: int, height: int, *, ov: float = 0.0, p_sym: float = 0.5,
                      weight: float = 1.0, weight_disorder: float = 0.0,
                      seed=0, method: str = "numba") -> ContactNetwork:
@@ -260,8 +265,9 @@ def generate_network(width: int, height: int, *, ov: float = 0.0, p_sym: float =
                          f"got {weight_disorder}")
     method = deprecated_alias("method", method, {"exact": "rational"})
     check_choice("method", method, ("numba", "numpy", "rational"))
-    keys = network_keys(seed)
     W, H = lattice.width, lattice.height
+    check_memory(NETWORK_BYTES_PER_SITE * float(W) * float(H), f"a {W} x {H} network")
+    keys = network_keys(seed)
     if method == "numba":
         from isostat import _kernels
 

@@ -116,9 +116,19 @@ def _json_default(o):
 
 
 def load_data(workdir: Path) -> tuple[dict, dict]:
-    with np.load(workdir / "data.npz", allow_pickle=False) as d:
-        arrays = {k: d[k] for k in d.files}
-    meta = json.loads((workdir / "data.json").read_text())
+    """A compute stage's output; ``ValueError`` naming the file when it is unreadable."""
+    npz, meta_path = workdir / "data.npz", workdir / "data.json"
+    try:
+        with np.load(npz, allow_pickle=False) as d:
+            arrays = {k: d[k] for k in d.files}
+    except Exception as exc:  # zip/npy/pickle errors: all mean "corrupt"
+        raise ValueError(f"{npz}: unreadable ({type(exc).__name__}); recompute it with "
+                         f"isostat reproduce --force") from None
+    try:
+        meta = json.loads(meta_path.read_text())
+    except (OSError, ValueError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{meta_path}: unreadable ({type(exc).__name__}); recompute it with "
+                         f"isostat reproduce --force") from None
     return arrays, meta
 
 
@@ -159,7 +169,10 @@ def _run_reproduce(out: str | Path, *, figures=None, preset: str = "quick", forc
     if unknown:
         raise ValueError(f"unknown figure number(s) {unknown}; available: {sorted(mods)} "
                          f"(isostat reproduce --list)")
-    out = Path(out)
+    from isostat import __version__
+    from isostat.io import atomic_write_bytes, check_output_dir
+
+    out = check_output_dir(out, "reproduce --out")
     out.mkdir(parents=True, exist_ok=True)
     log = log or (lambda msg: None)
     reports = []
@@ -169,22 +182,52 @@ def _run_reproduce(out: str | Path, *, figures=None, preset: str = "quick", forc
         workdir.mkdir(exist_ok=True)
         params = mod.PRESETS[preset]
         stamp = workdir / "params.json"
-        fresh = (not force and (workdir / "data.npz").exists() and stamp.exists()
-                 and json.loads(stamp.read_text()) == {"preset": preset, **params})
+        # The stamp names the package version: data from other code are recomputed.
+        want = {"preset": preset, **_jsonable(params), "isostat_version": __version__}
+        fresh = not force and (workdir / "data.npz").exists() and _read_stamp(stamp) == want
         t = time.perf_counter()
         if fresh:
             log(f"[{k}/{len(chosen)}] figure {number} ({mod.NAME}): data present, not recomputed")
         else:
+            if force and (workdir / "runs").exists():
+                # --force means the ensembles too, not just the figure's summary.
+                import shutil
+
+                shutil.rmtree(workdir / "runs")
             log(f"[{k}/{len(chosen)}] figure {number} ({mod.NAME}): computing ({preset})...")
             mod.compute(params, workdir, log=log)
-            stamp.write_text(json.dumps({"preset": preset, **params}, default=_json_default))
+            atomic_write_bytes(stamp, json.dumps(want, default=_json_default).encode())
         mod.plot(workdir)
         rep = mod.report(workdir)
         reports.append(rep)
         log(f"[{k}/{len(chosen)}] figure {number} ({mod.NAME}): done in "
             f"{time.perf_counter() - t:.1f} s")
-    write_report(out, reports, preset)
+    # A partial run updates its figures and keeps the others already in ``out``.
+    kept = []
+    for number in sorted(set(mods) - set(chosen)):
+        mod = mods[number]
+        workdir = out / f"fig{number:02d}_{mod.NAME}"
+        if (workdir / "data.npz").exists() and _read_stamp(workdir / "params.json") is not None:
+            try:
+                kept.append(mod.report(workdir))
+            except Exception as exc:  # data of another version: say so, keep going
+                log(f"figure {number} ({mod.NAME}): existing data not readable ({exc}); "
+                    f"left out of the report")
+    write_report(out, sorted(reports + kept, key=lambda r: r.number), preset)
     return reports
+
+
+def _jsonable(obj):
+    return json.loads(json.dumps(obj, default=_json_default))
+
+
+def _read_stamp(stamp: Path) -> dict | None:
+    """A figure's ``params.json``, or None when missing or unreadable (then recomputed)."""
+    try:
+        value = json.loads(stamp.read_text())
+    except (OSError, ValueError, UnicodeDecodeError):
+        return None
+    return value if isinstance(value, dict) else None
 
 
 def _fmt_cell(text: str) -> str:
@@ -218,7 +261,9 @@ def write_report(out: Path, reports: list[FigureReport], preset: str) -> None:
                     f"<img alt='{html.escape(rep.title)}' src='data:image/png;base64,{img}'>"
                     f"<table><tr><th>paper's claim</th><th>our measurement</th>"
                     f"<th>agreement</th></tr>{rows}</table><p>{html.escape(rep.paragraph)}</p>")
-    (out / "report.md").write_text("\n".join(md))
+    from isostat.io import atomic_write_bytes
+
+    atomic_write_bytes(out / "report.md", "\n".join(md).encode())
     page = ("<!DOCTYPE html><html><head><meta charset='utf-8'><title>isostat reproduction"
             "</title><style>body{font-family:sans-serif;max-width:60em;margin:auto;padding:1em}"
             "img{max-width:100%}table{border-collapse:collapse;margin:1em 0}"
@@ -228,10 +273,11 @@ def write_report(out: Path, reports: list[FigureReport], preset: str) -> None:
             f"</code>; isostat {html.escape(str(prov['isostat_version']))} (git "
             f"{html.escape(str(prov['git_revision']))}), {html.escape(prov['time_utc'])}.</p>"
             + "".join(body) + "</body></html>")
-    (out / "report.html").write_text(page)
+    atomic_write_bytes(out / "report.html", page.encode())
     summary = {rep.number: {"title": rep.title, "numbers": rep.numbers,
                             "rows": [r.__dict__ for r in rep.rows]} for rep in reports}
-    (out / "report.json").write_text(json.dumps(summary, indent=1, default=_json_default))
+    atomic_write_bytes(out / "report.json",
+                       json.dumps(summary, indent=1, default=_json_default).encode())
 
 
 def fmt_pm(value: float, err: float, digits: int = 2) -> str:

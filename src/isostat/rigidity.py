@@ -774,13 +774,61 @@ def framework_from_networkx(graph, *, pos: str = "pos", fixed: str = "fixed", se
     data = [graph.nodes[v] for v in nodes]
     positions = None
     if nodes and all(pos in d for d in data):
-        positions = np.array([tuple(d[pos]) for d in data], dtype=np.float64)
+        positions = np.array([_as_pair(d[pos], pos, v) for v, d in zip(nodes, data)],
+                             dtype=np.float64).reshape(-1, 2)
     elif nodes and all("x" in d and "y" in d for d in data):
-        positions = np.array([(d["x"], d["y"]) for d in data], dtype=np.float64)
-    fix = np.array([bool(d.get(fixed, False)) for d in data], dtype=bool)
+        positions = np.array([(_as_float(d["x"], "x", v), _as_float(d["y"], "y", v))
+                              for v, d in zip(nodes, data)], dtype=np.float64).reshape(-1, 2)
+    fix = np.array([_as_bool(d.get(fixed, False), fixed, v) for v, d in zip(nodes, data)],
+                   dtype=bool)
     period = graph.graph.get("period_x")
     return framework_from_edges(edges, positions, n_joints=len(nodes), fixed=fix,
                                 period_x=None if period is None else float(period), seed=seed)
+
+
+#: Boolean spellings GraphML allows (XML Schema ``xsd:boolean``), compared case-insensitively.
+_TRUE, _FALSE = ("true", "1"), ("false", "0")
+
+
+def _as_bool(value, name: str, node) -> bool:
+    """A node attribute read as a boolean, by type: never ``bool("false")``.
+
+    A string (GraphML ``attr.type="string"``) must spell ``true``/``false``/
+    ``1``/``0`` (any case); a number must be 0 or 1; anything else raises
+    ``ValueError`` naming the attribute and the node.
+    """
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, str):
+        text = value.strip().lower()
+        if text in _TRUE:
+            return True
+        if text in _FALSE:
+            return False
+    elif isinstance(value, (int, float, np.integer, np.floating)) and value in (0, 1):
+        return bool(value)
+    raise ValueError(f"node attribute {name!r} of node {node!r} must be a boolean "
+                     f"(true/false/1/0), got {value!r}")
+
+
+def _as_float(value, name: str, node) -> float:
+    if isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"node attribute {name!r} of node {node!r} must be a number, "
+                         f"got {value!r}")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"node attribute {name!r} of node {node!r} must be a number, "
+                         f"got {value!r}") from None
+
+
+def _as_pair(value, name: str, node) -> tuple:
+    try:
+        x, y = value
+    except (TypeError, ValueError):
+        raise ValueError(f"node attribute {name!r} of node {node!r} must be a pair (x, y), "
+                         f"got {value!r}") from None
+    return _as_float(x, name, node), _as_float(y, name, node)
 
 
 def to_networkx(framework: Framework, result: RigidityResult | None = None):
@@ -813,7 +861,13 @@ def write_graphml(framework: Framework, path, result: RigidityResult | None = No
     """Write the framework (and optionally the rigidity result) as GraphML."""
     import networkx as nx
 
-    nx.write_graphml(to_networkx(framework, result), path)
+    import io
+
+    from isostat.io import atomic_write_bytes
+
+    buf = io.BytesIO()
+    nx.write_graphml(to_networkx(framework, result), buf)
+    atomic_write_bytes(path, buf.getvalue())
 
 
 def read_graphml(path, *, seed: int = 0) -> Framework:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 __all__ = ["main", "build_parser"]
@@ -29,16 +30,26 @@ COMMANDS = (
 )
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error: ``isostat CMD: error: ... (see isostat CMD --help)``."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {' '.join(message.split())} "
+                     f"(see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from isostat import __version__
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="isostat",
         description="Isostatic granular contact networks: generation, exact and elastic "
                     "displacement response, susceptibility ensembles, structural rigidity "
                     "(after C. F. Moukarzel, 1998).",
     )
     parser.add_argument("--version", action="version", version=f"isostat {__version__}")
+    parser.add_argument("--debug", action="store_true",
+                        help="show the Python traceback of a failure (also ISOSTAT_DEBUG=1)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
         try:
@@ -52,19 +63,100 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one sub-command; every failure is one line on stderr and a non-zero status.
+
+    Exit status: 0 success, 1 a failure of the run or its environment (an
+    unwritable file, a broken pipe, too little memory, an unconverged
+    packing), 2 bad input, 130 interrupted.  ``--debug`` or ``ISOSTAT_DEBUG=1``
+    re-raises instead, with the traceback.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
         return 0
+    debug = args.debug or os.environ.get("ISOSTAT_DEBUG", "") not in ("", "0")
+    name = f"isostat {args.command}"
+    import warnings
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        print(f"{name}: warning: {message}", file=sys.stderr)
+
+    with warnings.catch_warnings():
+        warnings.showwarning = show
+        try:
+            status = int(args.func(args) or 0)
+            sys.stdout.flush()            # a full or closed stdout fails here, not at exit
+            return status
+        except BrokenPipeError:
+            _silence_stdout()
+            if debug:
+                raise
+            _error(f"{name}: output closed (broken pipe)")
+            return 1
+        except ValueError as exc:  # bad input: a clear message, no traceback
+            if debug:
+                raise
+            _error(f"{name}: error: {_one_line(exc)}")
+            return 2
+        except KeyboardInterrupt:
+            _error(f"{name}: interrupted")
+            return 130
+        except MemoryError:
+            if debug:
+                raise
+            _error(f"{name}: error: out of memory; use a smaller size")
+            return 1
+        except OSError as exc:
+            if exc.errno in (28, 32) or getattr(exc, "filename", None) is None:
+                _silence_stdout_if_broken()
+            if debug:
+                raise
+            _error(f"{name}: error: {_os_message(exc)}")
+            return 1
+        except Exception as exc:  # a bug: still one line, the traceback on request
+            if debug:
+                raise
+            _error(f"{name}: internal error: {type(exc).__name__}: {_one_line(exc)} "
+                   f"(run with --debug for the traceback)")
+            return 1
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return text or type(exc).__name__
+
+
+def _os_message(exc: OSError) -> str:
+    if exc.strerror and exc.filename:
+        return f"{exc.filename}: {exc.strerror}"
+    if exc.strerror:
+        return f"{exc.strerror} (writing the output)" if exc.errno in (28, 32) else exc.strerror
+    return _one_line(exc)
+
+
+def _error(line: str) -> None:
     try:
-        return int(args.func(args) or 0)
-    except ValueError as exc:  # bad input: a clear message, no traceback
-        print(f"isostat {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"isostat {args.command}: interrupted", file=sys.stderr)
-        return 130
+        print(line, file=sys.stderr, flush=True)
+    except OSError:  # stderr closed too: nothing left to tell
+        pass
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so that the interpreter's exit flush cannot fail again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):
+        pass
+
+
+def _silence_stdout_if_broken() -> None:
+    try:
+        sys.stdout.flush()
+    except OSError:
+        _silence_stdout()
 
 
 if __name__ == "__main__":  # pragma: no cover

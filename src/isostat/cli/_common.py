@@ -12,6 +12,26 @@ def positive_int(text: str) -> int:
     return _int_at_least(text, 1)
 
 
+def int_at_least(minimum: int):
+    """argparse type factory: an integer >= ``minimum`` (the message states that minimum)."""
+    def parse(text: str) -> int:
+        return _int_at_least(text, minimum)
+
+    parse.__name__ = f"integer >= {minimum}"
+    return parse
+
+
+def positive_real(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number > 0, got {text!r}") from None
+    if not (value > 0 and value != float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
+    return value
+
+
 def nonnegative_int(text: str) -> int:
     """argparse type: an integer >= 0."""
     return _int_at_least(text, 0)
@@ -72,11 +92,25 @@ def add_ensemble_arguments(p: argparse.ArgumentParser) -> None:
                    help="run on an existing Dask cluster (e.g. tcp://host:8786)")
     g.add_argument("--dask", action="store_true",
                    help="run on a Dask LocalCluster with --workers workers")
-    g.add_argument("--resume", metavar="DIR", default=None,
-                   help="checkpoint directory: finished blocks are written there and skipped "
-                        "when the same command is run again")
+    g.add_argument("--scheduler-timeout", type=positive_real, default=10.0, metavar="SECONDS",
+                   help="give up on --scheduler after this many seconds (default 10)")
+    g.add_argument("--resume", metavar="DIR", type=_nonempty_path, default=None,
+                   help="checkpoint directory, locked while a run uses it: finished blocks are "
+                        "verified and skipped when the command is run again (also with more "
+                        "--samples: only the new ones are computed)")
+    g.add_argument("--force", action="store_true",
+                   help="with --resume: discard the stored blocks and recompute everything")
+    g.add_argument("--on-version-change", choices=("recompute", "refuse"), default="recompute",
+                   help="with --resume: blocks written by another isostat version are "
+                        "recomputed (default) or the run is refused")
     g.add_argument("--block-size", type=positive_int, default=None,
                    help="samples per block (unit of work and checkpoint)")
+
+
+def _nonempty_path(text: str) -> str:
+    if not text.strip():
+        raise argparse.ArgumentTypeError("must be a directory path, got an empty string")
+    return text
 
 
 def ensemble_options(args: argparse.Namespace) -> dict:
@@ -88,5 +122,29 @@ def ensemble_options(args: argparse.Namespace) -> dict:
     else:
         executor = "auto"       # a pool only when the work is worth its start-up
     return {"executor": executor, "workers": args.workers, "scheduler": args.scheduler,
-            "resume_dir": args.resume, "block_size": args.block_size,
+            "resume_dir": args.resume, "block_size": args.block_size, "force": args.force,
+            "on_version_change": args.on_version_change,
+            "scheduler_timeout": args.scheduler_timeout,
             "progress": not (getattr(args, "quiet", False) or getattr(args, "json", False))}
+
+
+def check_outputs(*, files=(), dirs=()) -> None:
+    """Refuse unusable output paths before any work starts (``ValueError`` naming the option).
+
+    ``files``/``dirs``: ``(option, path)`` pairs; ``None`` paths are skipped.
+    """
+    from isostat.io import check_output_dir, check_output_file
+
+    for option, path in files:
+        if path is not None:
+            check_output_file(path, option)
+    for option, path in dirs:
+        if path is not None:
+            check_output_dir(path, option)
+
+
+def check_memory(needed_bytes: float, what: str) -> None:
+    """Refuse a run whose memory estimate exceeds the available memory, before allocating."""
+    from isostat._validate import check_memory as _check
+
+    _check(needed_bytes, what)

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import argparse
 
-from isostat.cli._common import (add_ensemble_arguments, emit_json, ensemble_options, float_list,
-                                 int_list, nonnegative_int, positive_int)
+from isostat.cli._common import (add_ensemble_arguments, check_outputs, emit_json,
+                                 ensemble_options, float_list, int_at_least, int_list,
+                                 nonnegative_int, positive_int)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -16,8 +17,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "above it, pooled over realisations: weight at dy = 0, power-law exponent "
                     "theta of P_h(|dy|), cutoff delta_M(h). Exact streaming engine (O_v = 0).",
     )
-    p.add_argument("--width", type=positive_int, required=True)
-    p.add_argument("--height", type=positive_int, required=True)
+    p.add_argument("--width", type=int_at_least(2), required=True)
+    p.add_argument("--height", type=int_at_least(3), required=True)
     p.add_argument("--heights", type=int_list, required=True,
                    help="comma-separated heights h above the perturbed site (1 <= h <= H-2)")
     p.add_argument("--samples", type=positive_int, default=10)
@@ -45,16 +46,18 @@ def run(args: argparse.Namespace) -> int:
     if not heights or heights[0] < 1 or heights[-1] > args.height - 2:
         raise ValueError(f"--heights must lie in [1, {args.height - 2}] (row 1 + h < H), "
                          f"got {args.heights}")
-    if args.fit_window is not None and len(args.fit_window) != 2:
-        raise ValueError(f"--fit-window takes two numbers LO,HI, got {args.fit_window}")
+    if args.save is not None:
+        check_outputs(files=[("--save", args.save + ".npz"), ("--save", args.save + ".json")])
     task = DistributionTask(args.width, args.height, tuple(heights), p_sym=args.p_sym,
                             bins_per_decade=args.bins_per_decade)
+    if args.fit_window is not None:
+        _check_fit_window(args.fit_window, task.edges())
     result = run_ensemble(task, args.samples, args.seed, **ensemble_options(args))
     d = result.data
     rows = analyse_distribution(heights, task.edges(), d["zero"], d["positive"], d["negative"],
                                 d["cone_sites"], d["log10_cutoff"], fit_window=args.fit_window)
-    if args.save:
-        result.save(args.save)
+    if args.save is not None:
+        result.save(args.save + ".npz")
     growth = growth_rate([r.height for r in rows], [r.log10_cutoff for r in rows],
                          [r.log10_cutoff_err for r in rows])
     record = {
@@ -85,3 +88,18 @@ def run(args: argparse.Namespace) -> int:
         print(f"cutoff grows by {growth.slope:.4g} ± {growth.slope_err:.2g} decades per row")
 
     return 0
+
+
+def _check_fit_window(window: list, edges) -> None:
+    """``--fit-window LO,HI``: two finite numbers, LO < HI, inside the histogram's range."""
+    lo_lim, hi_lim = float(edges[0]), float(edges[-1])
+    if len(window) != 2:
+        raise ValueError(f"--fit-window takes two numbers LO,HI, got {window}")
+    lo, hi = window
+    if not all(x == x and abs(x) != float("inf") for x in (lo, hi)):
+        raise ValueError(f"--fit-window must be two finite numbers LO,HI, got {lo},{hi}")
+    if not lo < hi:
+        raise ValueError(f"--fit-window needs LO < HI (log10 |dy| limits), got {lo},{hi}")
+    if lo < lo_lim or hi > hi_lim:
+        raise ValueError(f"--fit-window must lie in the histogram's range [{lo_lim:g}, "
+                         f"{hi_lim:g}] (log10 |dy|), got {lo},{hi}")

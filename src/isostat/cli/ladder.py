@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from isostat.cli._common import emit_json, nonnegative_int, positive_int
+from isostat.cli._common import emit_json, int_at_least, nonnegative_int
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -14,10 +14,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "left-most horizontal bond; fit the decay lengths of the "
                                    "mean and typical horizontal displacement and compare with "
                                    "the paper's mean-field xi ~ O_v^-1/2.")
-    p.add_argument("--length", type=positive_int, required=True, help="number of cells L (>= 4)")
+    p.add_argument("--length", type=int_at_least(4), required=True, help="number of cells L (>= 4)")
     p.add_argument("--ov", type=float, required=True,
                    help="probability O_v of a diagonal per cell, in [0, 1]")
-    p.add_argument("--samples", type=positive_int, default=200,
+    p.add_argument("--samples", type=int_at_least(2), default=200,
                    help="disorder realisations (>= 2, default 200)")
     p.add_argument("--seed", type=nonnegative_int, default=0)
     p.add_argument("--bootstrap", type=nonnegative_int, default=200,

@@ -4,15 +4,21 @@ from __future__ import annotations
 
 import argparse
 
-from isostat.cli._common import emit_json, nonnegative_int, positive_int
+from isostat.cli._common import check_outputs, emit_json, int_at_least, nonnegative_int
+
+
+#: Measured peak memory of ``isostat network`` per lattice site (bytes), and the extra of
+#: drawing a site with matplotlib (an estimate: a patch per site, ~2 kB).
+PEAK_BYTES_PER_SITE = 190
+PNG_BYTES_PER_SITE = 2000
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("network", help="generate a contact network; save .npz, draw .png",
                        description="Generate one W x H contact network with the top-down rule "
                                    "(model §3), optionally save it (.npz) and draw it (.png).")
-    p.add_argument("--width", type=positive_int, required=True, help="sites per row W (>= 2)")
-    p.add_argument("--height", type=positive_int, required=True, help="rows H in all (>= 3)")
+    p.add_argument("--width", type=int_at_least(2), required=True, help="sites per row W (>= 2)")
+    p.add_argument("--height", type=int_at_least(3), required=True, help="rows H in all (>= 3)")
     p.add_argument("--ov", type=float, default=0.0, help="density of overconstraints O_v")
     p.add_argument("--p-sym", type=float, default=0.5, help="probability of configuration S")
     p.add_argument("--weight-disorder", type=float, default=0.0,
@@ -33,6 +39,14 @@ def run(args: argparse.Namespace) -> int:
     from isostat.network import generate_network
     from isostat.perturbation import BoundaryShift
 
+    check_outputs(files=[("--out", args.out), ("--png", args.png)])
+    from isostat._validate import check_memory
+
+    # Peak of this command (network, bond list, summary): measured ~184 bytes per site at
+    # 1000^2 and 2000^2 sites; drawing adds more, so --png is refused earlier still.
+    check_memory((PEAK_BYTES_PER_SITE + (PNG_BYTES_PER_SITE if args.png else 0))
+                 * float(args.width) * float(args.height),
+                 f"a {args.width} x {args.height} network with its bond list")
     i0 = args.width // 2 if args.i0 is None else args.i0
     pert = BoundaryShift(i0)
     pert.validate(args.width, args.height) if args.width >= 2 else None
@@ -52,8 +66,14 @@ def run(args: argparse.Namespace) -> int:
     if args.png:
         from isostat.plot import draw_network
 
+        import io
+
+        from isostat.io import atomic_write_bytes
+
         fig = draw_network(net, field=field, cone_apex=(i0, 1) if field is not None else None)
-        fig.savefig(args.png, dpi=150, bbox_inches="tight")
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=150, bbox_inches="tight")
+        atomic_write_bytes(args.png, buf.getvalue())
     counts = net.configuration_counts()
     record = {"width": net.width, "height": net.height, "ov": args.ov, "p_sym": args.p_sym,
               "seed": args.seed, "bonds": net.bond_arrays().n_bonds,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from isostat.cli._common import emit_json, nonnegative_int, positive_int
+from isostat.cli._common import emit_json, int_at_least, nonnegative_int
 
 
 def _positive_float(text: str) -> float:
@@ -25,7 +25,7 @@ def register(subparsers) -> None:
                     "relax to static equilibrium with one-sided harmonic contacts of stiffness K "
                     "(units: weight / diameter), and compare the force-bearing contacts with the "
                     "Maxwell count 2 n - 1 of the non-rattler grains (paper §2.1).")
-    p.add_argument("--grains", type=positive_int, default=200, help="number of disks N (>= 2)")
+    p.add_argument("--grains", type=int_at_least(2), default=200, help="number of disks N (>= 2)")
     p.add_argument("--stiffness", type=_positive_float, default=1e6,
                    help="contact stiffness k in units of w/d (default 1e6)")
     p.add_argument("--polydispersity", type=float, default=0.1,

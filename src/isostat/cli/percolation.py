@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from isostat.cli._common import emit_json, float_list, nonnegative_int, positive_int
+from isostat.cli._common import (emit_json, float_list, int_at_least, nonnegative_int,
+                                 positive_int)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -14,7 +15,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "with OPEN boundaries: per p, the probability that a rigid cluster spans "
                     "bottom to top and the mean fraction of present bonds in it (0 when none "
                     "spans).  Published threshold: p_c = 0.6602 (Jacobs & Thorpe 1995).")
-    p.add_argument("--size", type=positive_int, required=True, help="lattice size L (>= 2)")
+    p.add_argument("--size", type=int_at_least(2), required=True, help="lattice size L (>= 2)")
     p.add_argument("--p", type=float_list, required=True, metavar="P[,P2,...]",
                    help="bond occupation probabilities in [0, 1]")
     p.add_argument("--samples", type=positive_int, default=10, help="lattices per p")

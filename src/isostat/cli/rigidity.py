@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from isostat.cli._common import emit_json, nonnegative_int, positive_int
+from isostat.cli._common import check_outputs, emit_json, int_at_least, nonnegative_int
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -18,8 +18,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     src = p.add_mutually_exclusive_group()
     src.add_argument("--graph", metavar="FILE.graphml",
                      help="read a framework (node attributes x, y, fixed) instead of generating")
-    p.add_argument("--width", type=positive_int, default=None, help="sites per row W (>= 2)")
-    p.add_argument("--height", type=positive_int, default=None, help="rows H in all (>= 3)")
+    p.add_argument("--width", type=int_at_least(2), default=None, help="sites per row W (>= 2)")
+    p.add_argument("--height", type=int_at_least(3), default=None, help="rows H in all (>= 3)")
     p.add_argument("--ov", type=float, default=0.0, help="density of overconstraints O_v in [0, 1]")
     p.add_argument("--seed", type=nonnegative_int, default=0)
     p.add_argument("--order", choices=("auto", "index", "reverse"), default="auto",
@@ -43,6 +43,7 @@ def run(args: argparse.Namespace) -> int:
 
     from isostat.rigidity import analyze_rigidity, read_graphml, write_graphml
 
+    check_outputs(files=[("--out", args.out)])
     record: dict = {}
     if args.graph:
         if args.width is not None or args.height is not None:

@@ -6,7 +6,7 @@ import argparse
 import math
 
 from isostat.cli._common import (add_ensemble_arguments, emit_json, ensemble_options,
-                                 nonnegative_int, positive_int)
+                                 int_at_least, nonnegative_int, positive_int)
 
 # The solver vocabulary (isostat.solvers.SOLVERS), spelled here so that --help needs no import;
 # tests/test_cli.py checks the two agree.
@@ -21,8 +21,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "for the paper's perturbation: boundary site (W//2, 1) shifted by (0, 1). "
                     "O_v = 0 uses the exact streaming engine; O_v > 0 the elastic solver.",
     )
-    p.add_argument("--width", type=positive_int, required=True, help="sites per row W (>= 2)")
-    p.add_argument("--height", type=positive_int, required=True,
+    p.add_argument("--width", type=int_at_least(2), required=True, help="sites per row W (>= 2)")
+    p.add_argument("--height", type=int_at_least(3), required=True,
                    help="rows H in all, boundary rows 0-1 included (>= 3)")
     p.add_argument("--ov", type=float, default=0.0, help="density of overconstraints O_v in [0, 1]")
     p.add_argument("--p-sym", type=float, default=0.5, help="probability of configuration S")
