@@ -52,6 +52,7 @@ import json
 import math
 import os
 import re
+import sys
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -720,6 +721,49 @@ def _run_locked(task, samples, seed, executor, workers, scheduler, root, block_s
 def _worker_init() -> None:
     # One process per core: numba's own threads would only oversubscribe the cores.
     os.environ["NUMBA_NUM_THREADS"] = "1"
+    _die_with_parent()
+
+
+#: Seconds between two looks of the portable parent watch.
+PARENT_POLL_SECONDS = 0.25
+
+
+def _die_with_parent() -> None:
+    """Make this (worker) process exit as soon as its parent is gone, however it ended.
+
+    A SIGKILLed or SIGTERMed parent runs no clean-up, so its pool workers would
+    live on, holding memory and the parent's stdout (a pipeline reading it
+    would wait forever).  Two guards: on Linux ``prctl(PR_SET_PDEATHSIG,
+    SIGKILL)``, immediate even inside a compiled kernel that holds the GIL;
+    everywhere a daemon thread that polls ``os.getppid()`` (a re-parented
+    orphan sees another parent pid).  PDEATHSIG fires when the *thread* that
+    started the worker ends, so pools must be created from a long-lived
+    thread (the main thread here).
+    """
+    import threading
+
+    parent = os.getppid()
+    if parent <= 1:                       # already orphaned before we got here
+        os._exit(1)
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+            import signal
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            PR_SET_PDEATHSIG = 1
+            libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        except (OSError, AttributeError):  # pragma: no cover - no prctl
+            pass
+    if os.getppid() != parent:            # the parent died while we armed the guard
+        os._exit(1)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL_SECONDS)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="isostat-parent-watch", daemon=True).start()
 
 
 #: Wall time to start the local pool: spawn interpreters that import NumPy, numba
