@@ -78,7 +78,8 @@ from isostat.packing_contacts import (SUSCEPTIBILITY_SOLVERS, ContactCount, Cont
                                       rigidity_of_packing, self_stress_count)
 from isostat.packing_relaxation import (DEFAULT_FORCE_TOL, DEFAULT_MAX_STEPS, DT_MAX, DT_MIN,
                                         DT_START, K_STAGE_FACTOR, K_START_PER_LAYER,
-                                        MAX_POLYDISPERSITY, MAX_SADDLE_ESCAPES, NEWTON_BACKTRACKS,
+                                        MAX_OVERLAP_FRACTION, MAX_POLYDISPERSITY,
+                                        MAX_SADDLE_ESCAPES, NEWTON_BACKTRACKS,
                                         NEWTON_FULL_TOL, NEWTON_MAX_ITER, NEWTON_MAX_STEP,
                                         NEWTON_START_TOL, SADDLE_CURVATURE_TOL, SADDLE_KICK, SKIN,
                                         STAGE_FORCE_TOL, Packing, generate_packing, packing_forces,
@@ -99,5 +100,5 @@ __all__ = [
     "DEFAULT_MAX_STEPS", "DT_MAX", "DT_MIN", "DT_START", "K_STAGE_FACTOR", "K_START_PER_LAYER",
     "MAX_POLYDISPERSITY", "MAX_SADDLE_ESCAPES", "NEWTON_BACKTRACKS", "NEWTON_FULL_TOL",
     "NEWTON_MAX_ITER", "NEWTON_MAX_STEP", "NEWTON_START_TOL", "SADDLE_CURVATURE_TOL",
-    "SADDLE_KICK", "SKIN", "STAGE_FORCE_TOL",
+    "SADDLE_KICK", "SKIN", "STAGE_FORCE_TOL", "MAX_OVERLAP_FRACTION",
 ]

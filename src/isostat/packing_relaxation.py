@@ -26,7 +26,7 @@ __all__ = [
     "DEFAULT_MAX_STEPS", "DT_MAX", "DT_MIN", "DT_START", "K_STAGE_FACTOR", "K_START_PER_LAYER",
     "MAX_POLYDISPERSITY", "MAX_SADDLE_ESCAPES", "NEWTON_BACKTRACKS", "NEWTON_FULL_TOL",
     "NEWTON_MAX_ITER", "NEWTON_MAX_STEP", "NEWTON_START_TOL", "SADDLE_CURVATURE_TOL",
-    "SADDLE_KICK", "SKIN", "STAGE_FORCE_TOL",
+    "SADDLE_KICK", "SKIN", "STAGE_FORCE_TOL", "MAX_OVERLAP_FRACTION",
 ]
 
 #: Default force-balance tolerance, in units of the mean grain weight.
@@ -63,6 +63,10 @@ SADDLE_KICK = 1e-2
 MAX_SADDLE_ESCAPES = 5
 #: Default cap on FIRE steps per relaxation stage.
 DEFAULT_MAX_STEPS = 2_000_000
+#: Physical sanity of a relaxed packing: no grain–grain or grain–floor overlap may exceed
+#: this fraction of the (mean pair) diameter.  Beyond it the "packing" is a soup of
+#: interpenetrating disks (``k`` far too soft for the load): ``converged`` is False.
+MAX_OVERLAP_FRACTION = 0.5
 
 
 @dataclass(frozen=True)
@@ -106,6 +110,11 @@ class Packing:
         translation pinned); ``>= -1e-6`` means a local minimum, not a saddle.
     saddle_escapes : int
         Times the final stage was pushed off a saddle and relaxed again.
+    reason : str
+        Why ``converged`` is False ("" when it is True): the force tolerance
+        was not reached, or the state fails a physical check (a grain left
+        the box or passed through the floor, an overlap beyond
+        ``MAX_OVERLAP_FRACTION`` of the diameter).
     """
 
     positions: np.ndarray
@@ -125,6 +134,7 @@ class Packing:
     stage_steps: tuple
     lowest_curvature: float = float("nan")
     saddle_escapes: int = 0
+    reason: str = ""
 
     @property
     def is_stable(self) -> bool:
@@ -201,6 +211,57 @@ def _expected_layers(diameters, width) -> float:
     return area / (0.8 * width)
 
 
+def _check_load(k: float, diameters, weights, width, force_tol: float | None = None) -> None:
+    """Refuse a stiffness too soft for the load before any work (``ValueError``).
+
+    The bottom grains carry the weight of about ``layers`` grains, so their
+    overlap with the floor is ``~ layers * w / k`` diameters; above
+    ``MAX_OVERLAP_FRACTION`` the grains would sink through the floor and
+    each other (and the neighbour grid would grow without bound).
+    """
+    load = max(1.0, _expected_layers(diameters, width)) * float(weights.max())
+    overlap = load / k
+    if overlap > MAX_OVERLAP_FRACTION:
+        raise ValueError(f"stiffness {k:g} w/d is too soft for the load: the bottom grains carry "
+                         f"~{load:.3g} w, an overlap of ~{overlap:.3g} diameters (more than "
+                         f"{MAX_OVERLAP_FRACTION} allowed); use stiffness >= "
+                         f"{load / MAX_OVERLAP_FRACTION:.3g}")
+    # A force residual below k * ulp(height) cannot be resolved in float64.
+    floor = k * float(np.spacing(max(1.0, _expected_layers(diameters, width))))
+    if force_tol is not None and force_tol < floor:
+        raise ValueError(f"force_tol {force_tol:g} w is below the float64 resolution of the "
+                         f"contact forces at stiffness {k:g} (k * ulp(height) = {floor:.3g} w); "
+                         f"use force_tol >= {floor:.3g} or a smaller stiffness")
+
+
+def _physical_problem(pos, radii, width, y_top) -> str:
+    """"" for a physically sensible state, else what is wrong (grains out of the box, through
+    the floor, overlapping beyond ``MAX_OVERLAP_FRACTION`` of a diameter)."""
+    if not np.all(np.isfinite(pos)):
+        return "grain positions are not finite"
+    d = 2.0 * radii
+    if np.any(pos[:, 1] > y_top):
+        g = int(np.argmax(pos[:, 1]))
+        return f"grain {g} left the box (y = {pos[g, 1]:.3g} above the initial top {y_top:.3g})"
+    sink = (radii - pos[:, 1]) / d
+    if np.any(sink > MAX_OVERLAP_FRACTION):
+        g = int(np.argmax(sink))
+        return (f"grain {g} passed through the floor (y = {pos[g, 1]:.3g}, radius "
+                f"{radii[g]:.3g}: floor overlap {sink[g]:.3g} diameters > "
+                f"{MAX_OVERLAP_FRACTION})")
+    pi, pj, npairs = _kern.build_pairs(np.ascontiguousarray(pos), width, 2.0 * radii.max())
+    pi, pj = pi[:npairs], pj[:npairs]
+    if npairs:
+        v = pos[pj] - pos[pi]
+        v[:, 0] -= width * np.round(v[:, 0] / width)
+        frac = (radii[pi] + radii[pj] - np.hypot(v[:, 0], v[:, 1])) / (radii[pi] + radii[pj])
+        m = int(np.argmax(frac))
+        if frac[m] > MAX_OVERLAP_FRACTION:
+            return (f"grains {int(pi[m])} and {int(pj[m])} overlap by {frac[m]:.3g} of their "
+                    f"mean diameter (> {MAX_OVERLAP_FRACTION})")
+    return ""
+
+
 def generate_packing(n_grains: int, *, stiffness: float = 1e6, polydispersity: float = 0.1,
                      width: float | None = None, seed: int = 0,
                      force_tol: float = DEFAULT_FORCE_TOL,
@@ -259,6 +320,7 @@ def generate_packing(n_grains: int, *, stiffness: float = 1e6, polydispersity: f
         width = _default_width(n)
     width = check_real("width", width, 2.0 * (diameters.max() + SKIN), 1e6)
     weights = diameters**2 / np.mean(diameters**2)
+    _check_load(k, diameters, weights, width, tol)
     pos = _initial_positions(diameters, width, rng)
     k0 = K_START_PER_LAYER * max(1.0, _expected_layers(diameters, width))
     return _relax(pos, diameters, weights, width, _stage_stiffnesses(k0, k), p, seed, tol, steps)
@@ -283,6 +345,7 @@ def relax_packing(packing: Packing, stiffness: float, *, force_tol: float | None
     k = check_real("stiffness", stiffness, 0.0, 1e10, strict_minimum=True)
     tol = packing.force_tol if force_tol is None else force_tol
     _, tol, steps = _check_common(packing.polydispersity, tol, max_steps)
+    _check_load(k, packing.diameters, packing.weights, packing.width, tol)
     out = _relax(packing.positions.copy(), packing.diameters, packing.weights, packing.width,
                  [k], packing.polydispersity, packing.seed, tol, steps)
     return _replace_history(out, packing)
@@ -490,6 +553,8 @@ def _relax_stage(pos, radii, weights, k, width, stage_tol, max_steps):
 
 def _relax(pos, diameters, weights, width, stages, polydispersity, seed, tol, max_steps):
     radii = 0.5 * diameters
+    # Energy descent under gravity only lowers grains: above the start is out of the box.
+    y_top = float(np.max(pos[:, 1] + radii)) + float(diameters.max())
     total_steps = 0
     uphill = 0
     stage_steps = []
@@ -517,6 +582,11 @@ def _relax(pos, diameters, weights, width, stages, polydispersity, seed, tol, ma
         total_steps += steps
         stage_steps.append(int(steps))
         uphill += n_up
+    reason = "" if converged else (f"force residual {fmax:.3g} w above the tolerance {tol:.3g} "
+                                   f"after {total_steps} steps")
+    problem = _physical_problem(pos, radii, width, y_top)
+    if problem:
+        converged, reason = False, problem
     pos[:, 0] -= width * np.floor(pos[:, 0] / width)
     for name, arr in (("positions", pos), ("diameters", diameters), ("weights", weights)):
         arr.setflags(write=False)
@@ -526,7 +596,7 @@ def _relax(pos, diameters, weights, width, stages, polydispersity, seed, tol, ma
                    converged=bool(converged), steps=int(total_steps), energy=float(energy),
                    uphill_rejections=int(uphill), stages=tuple(float(k) for k in stages),
                    stage_steps=tuple(stage_steps), lowest_curvature=float(lowest),
-                   saddle_escapes=int(escapes))
+                   saddle_escapes=int(escapes), reason=reason)
 
 
 def packing_forces(packing: Packing) -> np.ndarray:

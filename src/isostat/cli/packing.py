@@ -87,6 +87,7 @@ def run(args) -> int:
         "force_tol": pack.force_tol,
         "max_force_residual": pack.max_force_residual,
         "converged": pack.converged,
+        "reason": pack.reason or None,
         "steps": pack.steps,
         "seconds": seconds,
     }
