@@ -389,7 +389,8 @@ def _load_block(path: Path, task=None, seed: int | None = None) -> dict:
         with np.load(path, allow_pickle=False) as data:
             state = {k: data[k].copy() for k in data.files}
     except Exception as exc:  # zip, npy header, truncation: all mean "unreadable"
-        raise ValueError(f"unreadable ({type(exc).__name__}: {exc})") from None
+        what = "not an .npz archive" if "pickle" in str(exc) else f"{type(exc).__name__}: {exc}"
+        raise ValueError(f"unreadable ({what})") from None
     try:
         record = json.loads(str(state.pop("_record")))
     except (KeyError, ValueError):
@@ -888,14 +889,26 @@ def _connect_dask(scheduler: str, timeout: float):
     connection but never speaks the Dask protocol all end after ``timeout``
     seconds (the handshake is bounded by the same timeout).
     """
+    import asyncio
+    from concurrent.futures import ThreadPoolExecutor
+
     import dask
     from distributed import Client
+    from distributed.comm import connect
+
+    async def probe() -> None:
+        # distributed bounds the TCP connect but not the handshake read that follows:
+        # a silent service would hang Client() for ever, so the whole exchange is bounded.
+        comm = await asyncio.wait_for(connect(scheduler, timeout=timeout), timeout)
+        await comm.close()
 
     try:
+        with ThreadPoolExecutor(1) as ex:       # a fresh event loop, even inside a running one
+            ex.submit(asyncio.run, probe()).result()
         with dask.config.set({"distributed.comm.timeouts.connect": f"{timeout}s"}):
             return Client(scheduler, timeout=timeout)
-    except (OSError, TimeoutError, ValueError, TypeError) as exc:
-        what = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    except Exception as exc:  # refused, unreachable, silent or not speaking the protocol
+        what = " ".join(str(exc).split()) or type(exc).__name__
         raise ConnectionError(f"no Dask scheduler answered at {scheduler!r} within {timeout:g} s "
                               f"(refused, unreachable or not a Dask scheduler: {what}); "
                               f"check --scheduler, or raise --scheduler-timeout") from None

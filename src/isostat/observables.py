@@ -307,6 +307,8 @@ class HeightDistribution:
         Power-law exponent of ``P_h(|δy|)`` for ``δy > 0`` and its standard error.
     theta_negative, theta_negative_err : float
         The same for ``δy < 0`` (symmetry check).
+    theta_reason, theta_negative_reason : str
+        Why the exponent is NaN ("" when it was fitted).
     fit_window : tuple of float
         ``(log10 low, log10 high)`` of the fit.
     log10_cutoff, log10_cutoff_err : float
@@ -329,6 +331,19 @@ class HeightDistribution:
     log10_centre: np.ndarray
     log10_density_positive: np.ndarray
     log10_density_negative: np.ndarray
+    theta_reason: str = ""
+    theta_negative_reason: str = ""
+
+
+def _fit_reason(value: float, n_bins: int, window) -> str:
+    """Why a fitted exponent is NaN ("" when it is not)."""
+    if math.isfinite(value):
+        return ""
+    if not all(math.isfinite(w) for w in window):
+        return ("no fit window: the mean log10 cutoff is below 3 decades (give an explicit "
+                "fit window)")
+    return (f"{n_bins} non-empty histogram bins in the fit window "
+            f"[{window[0]:.3g}, {window[1]:.3g}] (3 needed)")
 
 
 def analyse_distribution(heights, edges, zero, positive, negative, cone_sites,
@@ -361,8 +376,8 @@ def analyse_distribution(heights, edges, zero, positive, negative, cone_sites,
             window = (window_fraction[0] * lc, window_fraction[1] * lc)
         else:
             window = (math.nan, math.nan)
-        theta, theta_err, _ = fit_power_law(edges, positive[k], window, total=n)
-        theta_n, theta_n_err, _ = fit_power_law(edges, negative[k], window, total=n)
+        theta, theta_err, nb_p = fit_power_law(edges, positive[k], window, total=n)
+        theta_n, theta_n_err, nb_n = fit_power_law(edges, negative[k], window, total=n)
         centre, dens_p, _ = log_bin_density(edges, positive[k], max(n, 1))
         _, dens_n, _ = log_bin_density(edges, negative[k], max(n, 1))
         out.append(HeightDistribution(
@@ -371,7 +386,8 @@ def analyse_distribution(heights, edges, zero, positive, negative, cone_sites,
             theta=theta, theta_err=theta_err, theta_negative=theta_n,
             theta_negative_err=theta_n_err, fit_window=window, log10_cutoff=lc,
             log10_cutoff_err=lc_err, log10_centre=centre, log10_density_positive=dens_p,
-            log10_density_negative=dens_n))
+            log10_density_negative=dens_n, theta_reason=_fit_reason(theta, nb_p, window),
+            theta_negative_reason=_fit_reason(theta_n, nb_n, window)))
     return out
 
 

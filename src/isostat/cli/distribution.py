@@ -67,11 +67,15 @@ def run(args: argparse.Namespace) -> int:
             "h": r.height, "cone_sites": r.cone_sites, "zero_weight": r.zero_weight,
             "theta": r.theta, "theta_err": r.theta_err, "theta_negative": r.theta_negative,
             "theta_negative_err": r.theta_negative_err, "fit_window": list(r.fit_window),
+            "theta_reason": r.theta_reason or None,
+            "theta_negative_reason": r.theta_negative_reason or None,
             "log10_cutoff": r.log10_cutoff, "log10_cutoff_err": r.log10_cutoff_err,
             "positive_fraction": r.positive_fraction,
         } for r in rows],
         "log10_cutoff_growth_per_row": growth.slope,
         "log10_cutoff_growth_per_row_err": growth.slope_err,
+        "log10_cutoff_growth_per_row_reason": None if growth.slope == growth.slope else
+        "needs at least two heights with a finite cutoff",
         "seconds": result.seconds,
     }
     if args.json:
