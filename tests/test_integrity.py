@@ -408,10 +408,14 @@ def test_closed_stdout_is_one_line_not_a_traceback():
     os.close(w)
     assert proc.returncode == 1 and "Traceback" not in proc.stderr
     assert proc.stderr.count("\n") == 1 and "broken pipe" in proc.stderr, proc.stderr
-    with open("/dev/full", "w") as full:
-        proc = subprocess.run(cmd, stdout=full, stderr=subprocess.PIPE, text=True)
-    assert proc.returncode == 1 and "Traceback" not in proc.stderr
-    assert proc.stderr.count("\n") == 1 and "No space left" in proc.stderr, proc.stderr
+
+
+def test_full_stdout_is_one_line_not_a_traceback():
+    err = io.StringIO()
+    with open("/dev/full", "w") as full, contextlib.redirect_stdout(full), \
+            contextlib.redirect_stderr(err):
+        code = main(["network", "--width", "30", "--height", "30", "--json"])
+    assert code == 1 and err.getvalue().count("\n") == 1 and "No space left" in err.getvalue()
 
 
 def test_debug_flag_shows_the_traceback():

@@ -78,3 +78,51 @@ def test_quick_preset_end_to_end(tmp_path):
     assert len(reports) == len(available_figures())
     for rep in reports:
         assert all(math.isfinite(x) for x in _finite_numbers(rep.numbers))
+
+
+def test_partial_run_keeps_the_other_figures_in_the_report(test_report):
+    """`reproduce N --out DIR` used to rewrite the report with figure N alone."""
+    out, reports = test_report
+    run_reproduce(out, figures=[2], preset="test")
+    md = (out / "report.md").read_text()
+    summary = json.loads((out / "report.json").read_text())
+    for rep in reports:
+        assert f"## Figure {rep.number}:" in md
+        assert str(rep.number) in summary
+
+
+def test_force_recomputes_the_checkpointed_ensemble_blocks(test_report):
+    """--force used to reuse every checkpointed block (0 of 348 recomputed)."""
+    out, _ = test_report
+    blocks = sorted(out.glob("fig04_*/runs/*/blocks/block_*.npz"))
+    assert blocks, "figure 4 checkpoints its ensembles"
+    before = {p.name + str(p.parent): p.stat().st_mtime_ns for p in blocks}
+    run_reproduce(out, figures=[4], preset="test", force=True)
+    after = sorted(out.glob("fig04_*/runs/*/blocks/block_*.npz"))
+    assert len(after) == len(blocks)
+    assert all(before.get(p.name + str(p.parent)) != p.stat().st_mtime_ns for p in after)
+
+
+def test_a_package_version_change_recomputes_the_figure(test_report, monkeypatch):
+    import isostat
+
+    out, _ = test_report
+    monkeypatch.setattr(isostat, "__version__", "999.0")
+    messages = []
+    run_reproduce(out, figures=[2], preset="test", log=messages.append)
+    assert any("computing" in m for m in messages)
+    assert not any("not recomputed" in m for m in messages)
+
+
+def test_corrupt_figure_data_is_a_clear_error(tmp_path):
+    from isostat.reproduce import load_data
+
+    (tmp_path / "data.npz").write_bytes(b"garbage")
+    (tmp_path / "data.json").write_text("{}")
+    with pytest.raises(ValueError, match=r"data\.npz: unreadable.*--force"):
+        load_data(tmp_path)
+
+
+def test_unwritable_out_is_refused_before_any_work():
+    with pytest.raises(ValueError, match="not writable|not a directory"):
+        run_reproduce("/proc/isostat-reproduce", figures=[2], preset="test")
