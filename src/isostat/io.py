@@ -124,6 +124,9 @@ def check_output_dir(path: str | os.PathLike, what: str = "output") -> Path:
     return target
 
 
+_CLEANED: set = set()
+
+
 def _pid_alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
@@ -138,13 +141,18 @@ def clean_stale_temporaries(path: str | os.PathLike) -> list[Path]:
     """Remove our temporary files for ``path`` left by processes that no longer run.
 
     Matches ``.<name>.isostat-tmp-<pid>-*`` (and the older ``<name>.tmp<pid>``);
-    files of a live process are left alone.  Returns the removed paths.
+    files of a live process are left alone; a ``path`` named ``*`` means every
+    name in its directory.  Returns the removed paths.
     """
     import re
 
     path = Path(path)
-    name = re.escape(path.name)
-    pattern = re.compile(rf"^(?:\.{name}{re.escape(_TMP_INFIX)}(\d+)-.*|{name}\.tmp(\d+))$")
+    infix = re.escape(_TMP_INFIX)
+    if path.name == "*":     # only our unmistakable infix, never a user's "x.tmp2"
+        pattern = re.compile(rf"^\..+{infix}(\d+)-.*()$")
+    else:
+        name = re.escape(path.name)
+        pattern = re.compile(rf"^(?:\.{name}{infix}(\d+)-.*|{name}\.tmp(\d+))$")
     removed = []
     try:
         entries = list(path.parent.iterdir())
@@ -174,10 +182,20 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
     instead of being replaced.  Stale temporary files of dead processes are
     removed.
     """
+    import stat
     import tempfile
 
-    target = check_output_file(path)
-    clean_stale_temporaries(target)
+    # The checks of check_output_file without its probe: mkstemp below is the probe.
+    target = Path(os.path.realpath(path))
+    if target.exists() and not stat.S_ISREG(target.stat().st_mode):
+        raise ValueError(f"{path} is not a regular file (a directory, device, FIFO or socket); "
+                         f"only regular files are replaced")
+    # Stale files are left by processes that died before this one wrote here: one sweep
+    # per directory and process is enough (a resume directory holds many blocks).
+    if target.parent not in _CLEANED:
+        _CLEANED.add(target.parent)
+        clean_stale_temporaries(target.parent / "*")
+        clean_stale_temporaries(target)
     fd, tmp = tempfile.mkstemp(dir=target.parent,
                                prefix=f".{target.name}{_TMP_INFIX}{os.getpid()}-")
     try:
