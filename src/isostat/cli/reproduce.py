@@ -18,8 +18,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "resumable); large: beyond the paper")
     p.add_argument("--out", default="reproduce-out", help="output directory")
     p.add_argument("--list", action="store_true", help="list the figures and exit")
-    p.add_argument("--force", action="store_true", help="recompute existing data, checkpointed ensemble blocks "
-                        "included")
+    p.add_argument("--force", action="store_true",
+                   help="recompute existing data, checkpointed ensemble blocks included")
     p.add_argument("--workers", type=positive_int, default=None,
                    help="local worker processes shared by every figure's ensembles (default: "
                         "all cores, started only when the work is worth a pool; 1 = in this "
