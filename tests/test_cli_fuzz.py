@@ -11,10 +11,10 @@ import io
 import pytest
 
 hypothesis = pytest.importorskip("hypothesis")
-from hypothesis import HealthCheck, given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
-from isostat.cli import main  # noqa: E402
+from isostat.cli import main
 
 JUNK = st.sampled_from(["-1", "0", "nan", "inf", "-inf", "1e400", "abc", "", " ", "1.5", "-0",
                         "1,2", "NaN", "0x10", "1e-400"])

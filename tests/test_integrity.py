@@ -11,20 +11,17 @@ import os
 import shutil
 import signal
 import socket
-import stat
 import subprocess
 import sys
 import threading
 import time
-import warnings
 
 import numpy as np
 import pytest
 
 import isostat
 from isostat.cli import main
-from isostat.ensemble import (CheckpointWarning, SusceptibilityTask, _ResumeLock,
-                              run_ensemble)
+from isostat.ensemble import CheckpointWarning, SusceptibilityTask, _ResumeLock, run_ensemble
 
 TASK = SusceptibilityTask(16, 20)
 

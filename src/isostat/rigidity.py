@@ -859,9 +859,9 @@ def to_networkx(framework: Framework, result: RigidityResult | None = None):
 
 def write_graphml(framework: Framework, path, result: RigidityResult | None = None) -> None:
     """Write the framework (and optionally the rigidity result) as GraphML."""
-    import networkx as nx
-
     import io
+
+    import networkx as nx
 
     from isostat.io import atomic_write_bytes
 

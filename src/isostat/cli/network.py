@@ -6,7 +6,6 @@ import argparse
 
 from isostat.cli._common import check_outputs, emit_json, int_at_least, nonnegative_int
 
-
 #: Measured peak memory of ``isostat network`` per lattice site (bytes), and the extra of
 #: drawing a site with matplotlib (an estimate: a patch per site, ~2 kB).
 PEAK_BYTES_PER_SITE = 190
@@ -64,11 +63,10 @@ def run(args: argparse.Namespace) -> int:
 
         save_network(args.out, net, seed=args.seed)
     if args.png:
-        from isostat.plot import draw_network
-
         import io
 
         from isostat.io import atomic_write_bytes
+        from isostat.plot import draw_network
 
         fig = draw_network(net, field=field, cone_apex=(i0, 1) if field is not None else None)
         buf = io.BytesIO()
