@@ -392,7 +392,7 @@ def test_scheduler_timeouts_non_dask_and_refused_addresses():
     code, _, err = _cli(["susceptibility", "--width", "8", "--height", "8", "--samples", "2",
                          "--scheduler", f"tcp://127.0.0.1:{refused}", "--scheduler-timeout",
                          "1", "--quiet"])
-    assert code == 1 and "no Dask scheduler answered" in err and err.count("\n") == 1, err
+    assert code == 1 and "connection refused" in err and err.count("\n") == 1, err
 
 
 def test_closed_stdout_is_one_line_not_a_traceback():

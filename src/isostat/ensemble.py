@@ -902,6 +902,7 @@ def _connect_dask(scheduler: str, timeout: float):
         comm = await asyncio.wait_for(connect(scheduler, timeout=timeout), timeout)
         await comm.close()
 
+    _refused_fast(scheduler, timeout)
     try:
         with ThreadPoolExecutor(1) as ex:       # a fresh event loop, even inside a running one
             ex.submit(asyncio.run, probe()).result()
@@ -912,6 +913,30 @@ def _connect_dask(scheduler: str, timeout: float):
         raise ConnectionError(f"no Dask scheduler answered at {scheduler!r} within {timeout:g} s "
                               f"(refused, unreachable or not a Dask scheduler: {what}); "
                               f"check --scheduler, or raise --scheduler-timeout") from None
+
+
+def _refused_fast(scheduler: str, timeout: float) -> None:
+    """A refused TCP port fails at once (distributed would retry it until the timeout)."""
+    import socket
+    from urllib.parse import urlsplit
+
+    url = urlsplit(scheduler if "://" in scheduler else f"tcp://{scheduler}")
+    if url.scheme != "tcp":
+        return
+    try:
+        host, port = url.hostname, url.port
+    except ValueError:
+        raise ConnectionError(f"not a scheduler address: {scheduler!r} (expected "
+                              f"tcp://HOST:PORT)") from None
+    if not host or port is None:
+        raise ConnectionError(f"not a scheduler address: {scheduler!r} (expected tcp://HOST:PORT)")
+    try:
+        socket.create_connection((host, port), timeout=timeout).close()
+    except ConnectionRefusedError:
+        raise ConnectionError(f"no Dask scheduler at {scheduler!r}: connection refused; check "
+                              f"--scheduler") from None
+    except OSError:
+        return          # unreachable, DNS, timeout: distributed reports it within the timeout
 
 
 def _run_dask(task, seed, pending, workers, scheduler, finished, retries,
