@@ -451,8 +451,9 @@ def test_packing_through_the_floor_is_refused_up_front():
 def test_sunk_packing_is_not_converged(monkeypatch):
     """Without the up-front check, the relaxation result itself says what is wrong."""
     import isostat.packing as pk
+    import isostat.packing_relaxation as relaxation
 
-    monkeypatch.setattr(pk, "_check_load", lambda *a, **k: None)
+    monkeypatch.setattr(relaxation, "_check_load", lambda *a, **k: None)
     pack = pk.generate_packing(12, stiffness=1e-3, seed=0)
     assert not pack.converged and "floor" in pack.reason
     assert float(np.min(pack.positions[:, 1])) < 0        # indeed below the floor
