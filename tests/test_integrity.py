@@ -185,6 +185,18 @@ def test_version_change_recomputes_or_refuses(tmp_path, monkeypatch, fresh10):
     assert meta["isostat_version"] == "999.0"
 
 
+def test_a_resume_dir_of_the_previous_format_is_recomputed(tmp_path, fresh10):
+    """Directories written before block records existed: blocks without a record."""
+    run_ensemble(TASK, 10, seed=3, executor="serial", resume_dir=tmp_path)
+    meta = json.loads((tmp_path / "manifest.json").read_text())
+    meta["format"] = "isostat.ensemble-run/1"
+    (tmp_path / "manifest.json").write_text(json.dumps(meta))
+    with pytest.warns(CheckpointWarning, match="every stored block is recomputed"):
+        res = run_ensemble(TASK, 10, seed=3, executor="serial", resume_dir=tmp_path)
+    assert res.computed_blocks == 10
+    _same(res, fresh10)
+
+
 def test_a_block_of_another_version_is_not_merged(tmp_path, monkeypatch):
     run_ensemble(TASK, 4, seed=0, executor="serial", resume_dir=tmp_path)
     # a stale block slipped in under a current manifest (e.g. copied from elsewhere)

@@ -509,19 +509,21 @@ def _open_resume_dir(resume_dir, manifest: dict, *, force: bool = False,
             raise ValueError(f"{mpath}: invalid manifest ({exc}); remove it or the directory, "
                              f"or run with --force to start afresh") from None
         keys = ("task", "params", "seed")
-        if old.get("format") != manifest["format"] or \
-                any(old.get(k) != manifest[k] for k in keys):
+        if any(old.get(k) != manifest[k] for k in keys):
             raise ValueError(f"resume directory {root} holds a run with different parameters "
                              f"({old.get('task')} {old.get('params')}, seed={old.get('seed')}); "
                              f"use another directory, or --force to overwrite it")
-        if old.get("isostat_version") != manifest["isostat_version"]:
+        # An older checkpoint format is another version's too (its blocks carry no record).
+        if old.get("isostat_version") != manifest["isostat_version"] or \
+                old.get("format") != manifest["format"]:
             if on_version_change == "refuse":
                 raise ValueError(f"resume directory {root} was written by isostat "
                                  f"{old.get('isostat_version')}, this is "
                                  f"{manifest['isostat_version']}; its blocks would be "
                                  f"recomputed (--on-version-change recompute) or use --force")
-            msg = (f"{mpath}: written by isostat {old.get('isostat_version')}, this is "
-                   f"{manifest['isostat_version']}: every stored block is recomputed")
+            msg = (f"{mpath}: written by isostat {old.get('isostat_version')} (format "
+                   f"{old.get('format')}), this is {manifest['isostat_version']} (format "
+                   f"{manifest['format']}): every stored block is recomputed")
             notes.append(msg)
             warnings.warn(msg, CheckpointWarning, stacklevel=3)
             discard = True
