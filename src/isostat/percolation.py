@@ -37,7 +37,8 @@ C. F. Moukarzel (1998), Fig. "backbone".
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 
@@ -50,6 +51,8 @@ __all__ = [
     "SpanningSample", "spanning_sample", "SpanningEstimate", "spanning_probability",
     "spanning_thresholds", "ThresholdEstimate", "estimate_pc",
     "BackboneData", "backbone_near_pc",
+    "Boundary", "BOUNDARIES", "lattice_bonds", "SweepResult", "sweep", "sweep_state",
+    "curve_grid", "SweepTask", "binomial_weights", "canonical", "SweepEnsemble", "sweep_ensemble",
 ]
 
 #: Published threshold of generic rigidity percolation, bond-diluted
@@ -431,3 +434,393 @@ def backbone_near_pc(size: int = 48, p: float | None = None, *, seed: int = 0,
             return BackboneData(L, pp, s, seed, pos, sub, True, bb.backbone, bb.overconstrained,
                                 bb.cutting, bb.stressed_clusters, bb.n_cutting)
     raise ValueError(f"no sample out of max_tries={max_tries} spans at p={p}")
+
+
+# --------------------------------------------------------------------------
+# One incremental sweep per sample (Newman–Ziff order, rigid clusters tracked)
+# --------------------------------------------------------------------------
+
+Boundary = Literal["open", "periodic"]
+BOUNDARIES = ("open", "periodic")
+
+
+def _check_boundary(boundary) -> str:
+    if boundary not in BOUNDARIES:
+        raise ValueError(f"boundary must be one of {BOUNDARIES}, got {boundary!r}")
+    return boundary
+
+
+def lattice_bonds(size: int, boundary: Boundary = "open") -> tuple[np.ndarray, np.ndarray]:
+    """All bonds of the ``L × L`` triangular lattice and their periodic cell offsets.
+
+    ``open``: the bonds of :func:`triangular_lattice` (``3L² - 4L + 1``), all
+    offsets zero.  ``periodic``: the same brick layout wrapped in both
+    directions (a torus with periods ``(L, 0)`` and ``(0, L sqrt(3)/2)``;
+    ``L`` even and ``>= 4``, so that the rows' alternation closes and no bond
+    is doubled): ``3L²`` bonds, right / up-left / up-right of every site.
+
+    Returns
+    -------
+    bonds : ndarray, shape (m, 2), int64
+    cells : ndarray, shape (m, 2), int64
+        ``cells[e]``: the lattice cell (in periods, x then y) of the lift of
+        ``bonds[e, 1]`` when ``bonds[e, 0]`` is lifted to cell ``(0, 0)`` of the
+        unrolled cover (``-1``, ``0`` or ``1``; nonzero only for seam bonds).
+    """
+    boundary = _check_boundary(boundary)
+    if boundary == "open":
+        _, bonds = triangular_lattice(size)
+        return bonds, np.zeros_like(bonds)
+    L = check_int("size", size, minimum=4)
+    if L % 2:
+        raise ValueError(f"size must be even for periodic boundaries (brick rows alternate), got {L}")
+    j, i = np.divmod(np.arange(L * L), L)
+    par = j % 2
+    parts = []
+    for di_even, di_odd, dj in ((1, 1, 0), (-1, 0, 1), (0, 1, 1)):
+        ii = i + np.where(par == 0, di_even, di_odd)
+        jj = j + dj
+        parts.append(np.column_stack([j * L + i, (jj % L) * L + ii % L,
+                                      np.floor_divide(ii, L), np.floor_divide(jj, L)]))
+    rows = np.concatenate(parts).astype(np.int64)
+    return np.ascontiguousarray(rows[:, :2]), np.ascontiguousarray(rows[:, 2:])
+
+
+def _sweep_arrays(L: int, boundary: str):
+    from isostat._pebble import build_adjacency
+
+    bonds, cells = lattice_bonds(L, boundary)
+    ea = np.ascontiguousarray(bonds[:, 0])
+    eb = np.ascontiguousarray(bonds[:, 1])
+    ptr, adj = build_adjacency(L * L, ea, eb)
+    flag = np.zeros(L * L, dtype=np.int8)
+    if boundary == "open":
+        flag[:L] |= 1
+        flag[-L:] |= 2
+    return (ea, eb, np.ascontiguousarray(cells[:, 0]), np.ascontiguousarray(cells[:, 1]),
+            ptr, adj, flag, 0 if boundary == "open" else 1)
+
+
+def _as_generator(rng) -> np.random.Generator:
+    if isinstance(rng, np.random.Generator):
+        return rng
+    if isinstance(rng, (np.random.SeedSequence, int, np.integer)) and not isinstance(rng, bool):
+        if isinstance(rng, (int, np.integer)) and rng < 0:
+            raise ValueError(f"rng as a seed must be >= 0, got {rng}")
+        return np.random.default_rng(rng)
+    raise ValueError(f"rng must be a numpy Generator, SeedSequence or non-negative int, got {rng!r}")
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """One sample's whole rigidity-percolation curve from a single incremental sweep.
+
+    Bond ``order[k]`` is inserted at step ``k``; "after ``n`` bonds" means
+    after steps ``0 … n-1``.
+
+    Attributes
+    ----------
+    size : int
+    boundary : {"open", "periodic"}
+    n_lattice_bonds : int
+        ``m``, all bonds of the lattice (the denominator of bond fractions).
+    order : ndarray, shape (m,), int64
+        Insertion order (indices into :func:`lattice_bonds`).
+    independent : ndarray, shape (m,), bool
+        Step ``k``'s bond was independent (the greedy basis of the order).
+    threshold : int
+        ``n*``: the number of bonds present when a rigid cluster first spans
+        (open: contains a site of the bottom row and one of the top row;
+        periodic: wraps, see :mod:`isostat._sweep`).  Spanning is monotone:
+        it holds for every ``n >= n*``.
+    span_bonds, span_sites : ndarray, shape (m,), int32
+        After ``k+1`` bonds: bonds and sites of the spanning cluster (the
+        spanning one with most bonds; 0 before ``n*``).
+    largest_bonds : ndarray, shape (m,), int32
+        After ``k+1`` bonds: bonds of the largest rigid cluster.
+    seconds : float
+        Kernel time.
+    """
+
+    size: int
+    boundary: str
+    n_lattice_bonds: int
+    order: np.ndarray
+    independent: np.ndarray
+    threshold: int
+    span_bonds: np.ndarray
+    span_sites: np.ndarray
+    largest_bonds: np.ndarray
+    seconds: float
+
+    @property
+    def threshold_fraction(self) -> float:
+        """``p* = n* / m``, the sample's threshold as a bond fraction."""
+        return self.threshold / self.n_lattice_bonds
+
+    def n_redundant(self) -> np.ndarray:
+        """Redundant bonds after ``k+1`` insertions, shape (m,), int64."""
+        return np.cumsum(~self.independent)
+
+    def floppy_modes(self) -> np.ndarray:
+        """Floppy modes after ``k+1`` insertions (rigid motions excluded), shape (m,)."""
+        n = self.size * self.size
+        return 2 * n - 3 - np.cumsum(self.independent)
+
+    def spans(self) -> np.ndarray:
+        """Spanning flag after ``k+1`` insertions, shape (m,), bool."""
+        return np.arange(1, self.n_lattice_bonds + 1) >= self.threshold
+
+
+def sweep(size: int, *, boundary: Boundary = "open", rng=0, order=None) -> SweepResult:
+    """Insert the lattice's bonds one by one in random order; the whole curve in one pass.
+
+    After every insertion the redundant-bond count, the floppy modes and the
+    rigid clusters are up to date (:mod:`isostat._sweep`): a bond inside a
+    known rigid cluster costs O(1); an independent bond grows its cluster by
+    pebble searches over the neighbouring clusters.
+
+    Parameters
+    ----------
+    size : int
+        ``L`` (``>= 2`` open; even ``>= 4`` periodic).
+    boundary : {"open", "periodic"}
+    rng : numpy Generator, SeedSequence or int
+        Source of the insertion order (``rng.permutation(m)``), ignored with ``order``.
+    order : array_like of int, shape (m,), optional
+        Explicit insertion order (a permutation of the lattice bonds).
+
+    Returns
+    -------
+    SweepResult
+
+    References
+    ----------
+    C. Moukarzel and P. M. Duxbury, PRL 75, 4055 (1995); D. J. Jacobs and
+    M. F. Thorpe, PRL 75, 4051 (1995); M. E. J. Newman and R. M. Ziff, PRE 64,
+    016706 (2001).
+
+    Examples
+    --------
+    >>> res = sweep(16, rng=1)
+    >>> int(res.independent.sum()) == 2 * 16 * 16 - 3   # the full lattice is rigid
+    True
+    """
+    import time
+
+    from isostat._sweep import sweep_kernel
+
+    boundary = _check_boundary(boundary)
+    L = check_int("size", size, minimum=2)
+    ea, eb, cx, cy, ptr, adj, flag, mode = _sweep_arrays(L, boundary)
+    m = len(ea)
+    if order is None:
+        perm = _as_generator(rng).permutation(m).astype(np.int64)
+    else:
+        perm = np.asarray(order)
+        if (perm.shape != (m,) or perm.dtype.kind not in "iu"
+                or not np.array_equal(np.sort(perm), np.arange(m))):
+            raise ValueError(f"order must be a permutation of the {m} lattice bonds")
+        perm = np.ascontiguousarray(perm, dtype=np.int64)
+    t0 = time.perf_counter()
+    ind, sb, ss, big, _, _, _, thr = sweep_kernel(L * L, ea, eb, cx, cy, ptr, adj, perm, flag,
+                                                   mode, m, True)
+    seconds = time.perf_counter() - t0
+    if thr < 0:  # pragma: no cover - the full lattice spans / wraps
+        raise RuntimeError("the full lattice did not span: kernel error")
+    return SweepResult(L, boundary, m, perm, ind, int(thr) + 1, sb, ss, big, seconds)
+
+
+def sweep_state(size: int, order, n_bonds: int, *, boundary: Boundary = "open") -> dict:
+    """State of the sweep after the first ``n_bonds`` insertions of ``order`` (for checks).
+
+    Returns a dict: ``independent`` (n_bonds,) bool, ``labels`` (m,) int64
+    (rigid-cluster root of every present bond, -1 absent), ``flags`` and
+    ``n_sites`` (per root, see :mod:`isostat._sweep`), ``threshold`` (-1: no
+    spanning yet).
+    """
+    from isostat._sweep import sweep_kernel
+
+    boundary = _check_boundary(boundary)
+    L = check_int("size", size, minimum=2)
+    ea, eb, cx, cy, ptr, adj, flag, mode = _sweep_arrays(L, boundary)
+    m = len(ea)
+    perm = np.ascontiguousarray(order, dtype=np.int64)
+    n_bonds = check_int("n_bonds", n_bonds, minimum=0, maximum=m)
+    ind, sb, ss, big, labels, flags, ns, thr = sweep_kernel(L * L, ea, eb, cx, cy, ptr, adj, perm,
+                                                             flag, mode, n_bonds, True)
+    return {"independent": ind, "labels": labels, "flags": flags, "n_sites": ns,
+            "threshold": int(thr), "span_bonds": sb, "span_sites": ss, "largest_bonds": big}
+
+
+def curve_grid(size: int, boundary: Boundary = "open") -> np.ndarray:
+    """Bond counts at which ensemble curves are stored: ``0, Δ, 2Δ, …, m``.
+
+    ``Δ = max(1, L // 16)``: at least ~13 points across the binomial width
+    ``sqrt(m p (1-p)) ≈ 0.8 L`` of the canonical convolution.
+    """
+    m = len(lattice_bonds(size, boundary)[0])
+    step = max(1, int(size) // 16)
+    grid = np.arange(0, m + 1, step, dtype=np.int64)
+    if grid[-1] != m:
+        grid = np.append(grid, m)
+    return grid
+
+
+def _on_grid(curve: np.ndarray, grid: np.ndarray) -> np.ndarray:
+    """Value after ``n`` bonds for each ``n`` in ``grid`` (0 bonds: 0)."""
+    out = np.zeros(len(grid), dtype=np.int64)
+    sel = grid > 0
+    out[sel] = curve[grid[sel] - 1]
+    return out
+
+
+@dataclass(frozen=True)
+class SweepTask:
+    """Ensemble task (:func:`isostat.ensemble.run_ensemble`): one sweep per sample.
+
+    Per-sample fields (exact): ``threshold`` (``n*``, int), ``threshold_fraction``
+    (``n*/m``), ``redundant_at_threshold``, ``span_bonds_at_threshold``,
+    ``span_sites_at_threshold``.  Summed fields (integer sums over samples, on
+    the bond counts of :func:`curve_grid`): ``spanning`` (samples spanning),
+    ``span_bonds``, ``span_sites`` (spanning-cluster sizes), ``largest_bonds``,
+    ``redundant``.
+    """
+
+    size: int
+    boundary: str = "open"
+    name: str = field(default="rigidity_sweep", init=False)
+
+    per_sample = ("threshold", "threshold_fraction", "redundant_at_threshold",
+                  "span_bonds_at_threshold", "span_sites_at_threshold")
+    summed = ("spanning", "span_bonds", "span_sites", "largest_bonds", "redundant")
+
+    def __post_init__(self):
+        _check_boundary(self.boundary)
+        lattice_bonds(self.size, self.boundary)   # validates size
+
+    def params(self) -> dict:
+        return {"size": self.size, "boundary": self.boundary}
+
+    def sample(self, seed) -> dict:
+        res = sweep(self.size, boundary=self.boundary, rng=np.random.default_rng(seed))
+        grid = curve_grid(self.size, self.boundary)
+        red = res.n_redundant()
+        k = res.threshold - 1
+        return {"threshold": res.threshold, "threshold_fraction": res.threshold_fraction,
+                "redundant_at_threshold": int(red[k]),
+                "span_bonds_at_threshold": int(res.span_bonds[k]),
+                "span_sites_at_threshold": int(res.span_sites[k]),
+                "spanning": (grid >= res.threshold).astype(np.int64),
+                "span_bonds": _on_grid(res.span_bonds, grid),
+                "span_sites": _on_grid(res.span_sites, grid),
+                "largest_bonds": _on_grid(res.largest_bonds, grid),
+                "redundant": _on_grid(red, grid)}
+
+
+def binomial_weights(m: int, p: float) -> np.ndarray:
+    """``B(m, n, p)`` for ``n = 0 … m``, shape (m+1,) (Newman & Ziff 2001, eq. 2)."""
+    from scipy.stats import binom
+
+    return binom.pmf(np.arange(m + 1), m, p)
+
+
+def canonical(grid: np.ndarray, values: np.ndarray, m: int, p_values) -> np.ndarray:
+    """Convolve a microcanonical curve ``Q(n)`` with the binomial: ``Q(p) = Σ_n B(m,n,p) Q(n)``.
+
+    ``values`` is given at the bond counts ``grid`` (ascending, ``0 … m``) and
+    linearly interpolated in between (exact when ``grid`` is every ``n``).
+    """
+    n = np.arange(m + 1)
+    full = np.interp(n, grid, np.asarray(values, dtype=np.float64))
+    return np.array([float(binomial_weights(m, float(p)) @ full) for p in np.atleast_1d(p_values)])
+
+
+@dataclass(frozen=True)
+class SweepEnsemble:
+    """Rigidity percolation of one size from an ensemble of sweeps.
+
+    Attributes
+    ----------
+    size, samples, seed : int
+    boundary : str
+    n_lattice_bonds, n_sites : int
+    thresholds : ndarray, shape (samples,)
+        Per-sample ``p* = n*/m`` (bond fractions).
+    grid : ndarray, shape (g,), int64
+        Bond counts of the curves.
+    spanning_probability : ndarray, shape (g,)
+        Fraction of samples spanning after ``grid`` bonds (microcanonical).
+    p_inf_bonds, p_inf_sites : ndarray, shape (g,)
+        Mean spanning-cluster bonds / ``m`` and sites / ``L²`` (0 when none spans).
+    redundant_fraction : ndarray, shape (g,)
+        Mean redundant bonds / ``m``.
+    mean, width : float
+        Mean and standard deviation of the thresholds.
+    mean_error, width_error : float
+        Their standard errors (``width/sqrt(N)``, ``width/sqrt(2(N-1))``).
+    seconds : float
+    """
+
+    size: int
+    samples: int
+    seed: int
+    boundary: str
+    n_lattice_bonds: int
+    n_sites: int
+    thresholds: np.ndarray
+    grid: np.ndarray
+    spanning_probability: np.ndarray
+    p_inf_bonds: np.ndarray
+    p_inf_sites: np.ndarray
+    redundant_fraction: np.ndarray
+    mean: float
+    width: float
+    mean_error: float
+    width_error: float
+    seconds: float
+    data: dict = field(repr=False, compare=False, default_factory=dict)
+
+    def canonical(self, p_values, quantity: str = "spanning_probability") -> np.ndarray:
+        """``quantity`` at fixed bond probability ``p`` (canonical ensemble)."""
+        if quantity not in ("spanning_probability", "p_inf_bonds", "p_inf_sites",
+                            "redundant_fraction"):
+            raise ValueError("quantity must be 'spanning_probability', 'p_inf_bonds', "
+                             f"'p_inf_sites' or 'redundant_fraction', got {quantity!r}")
+        if quantity == "spanning_probability":
+            # exact: Σ_n B(m,n,p) [n >= n*] per sample
+            from scipy.stats import binom
+
+            n_star = np.asarray(self.data["threshold"], dtype=np.int64)
+            return np.array([float(np.mean(binom.sf(n_star - 1, self.n_lattice_bonds, p)))
+                             for p in np.atleast_1d(p_values)])
+        return canonical(self.grid, getattr(self, quantity), self.n_lattice_bonds, p_values)
+
+
+def sweep_ensemble(size: int, samples: int, seed: int = 0, *, boundary: Boundary = "open",
+                   **engine) -> SweepEnsemble:
+    """Run :class:`SweepTask` through :func:`isostat.ensemble.run_ensemble` and summarise.
+
+    ``engine`` is passed to ``run_ensemble`` (``executor``, ``workers``,
+    ``resume_dir``, ``block_size``, ``progress``, …).
+    """
+    from isostat.ensemble import run_ensemble
+
+    samples = check_int("samples", samples, minimum=1)
+    seed = check_int("seed", seed, minimum=0)
+    task = SweepTask(int(size), _check_boundary(boundary))
+    res = run_ensemble(task, samples, seed, **engine)
+    d = res.data
+    m = len(lattice_bonds(task.size, task.boundary)[0])
+    n = task.size * task.size
+    th = np.asarray(d["threshold_fraction"], dtype=np.float64)
+    N = len(th)
+    w = float(th.std(ddof=1)) if N > 1 else float("nan")
+    return SweepEnsemble(
+        size=task.size, samples=N, seed=seed, boundary=task.boundary, n_lattice_bonds=m,
+        n_sites=n, thresholds=th, grid=curve_grid(task.size, task.boundary),
+        spanning_probability=d["spanning"] / N, p_inf_bonds=d["span_bonds"] / (N * m),
+        p_inf_sites=d["span_sites"] / (N * n), redundant_fraction=d["redundant"] / (N * m),
+        mean=float(th.mean()), width=w, mean_error=w / np.sqrt(N) if N > 1 else float("nan"),
+        width_error=w / np.sqrt(2 * (N - 1)) if N > 1 else float("nan"),
+        seconds=res.seconds, data=dict(d))
