@@ -1,0 +1,223 @@
+"""Tests of the incremental rigidity sweep (isostat._sweep via isostat.percolation).
+
+Independent routes: a fresh pebble game (analyze_rigidity) of the first k bonds
+at every k; explicit unrolled copies of the torus for wrapping; the bisection
+thresholds of the existing one-p analyses; the binomial identity of the
+canonical ensemble.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from isostat.framework import Framework
+from isostat.percolation import (
+    SweepTask, bond_uniforms, canonical, curve_grid, lattice_bonds, spanning_thresholds, sweep,
+    sweep_ensemble, sweep_state, triangular_lattice,
+)
+from isostat.rigidity import analyze_rigidity
+
+
+def _partition(labels) -> list:
+    groups: dict = {}
+    for i, lab in enumerate(np.asarray(labels).tolist()):
+        groups.setdefault(lab, []).append(i)
+    return sorted(tuple(v) for v in groups.values())
+
+
+def _fresh(L, boundary, sub):
+    """analyze_rigidity of the bonds ``sub`` (generic positions: the count is graph-only)."""
+    bonds, _ = lattice_bonds(L, boundary)
+    pos = np.random.default_rng(0).random((L * L, 2))
+    return analyze_rigidity(Framework(pos, bonds[sub]))
+
+
+def _check_step(L, boundary, order, k, full):
+    bonds, _ = lattice_bonds(L, boundary)
+    n = L * L
+    st = sweep_state(L, order, k, boundary=boundary)
+    assert np.array_equal(st["independent"], full.independent[:k])
+    sub = order[:k]
+    res = _fresh(L, boundary, sub)
+    n_ind = int(st["independent"].sum())
+    assert n_ind == res.n_independent
+    assert k - n_ind == res.n_redundant == full.n_redundant()[k - 1]
+    assert 2 * n - 3 - n_ind == res.floppy_modes == full.floppy_modes()[k - 1]
+    lab = st["labels"][sub]
+    assert _partition(lab) == _partition(res.cluster_labels)
+    for r in np.unique(lab):
+        ends = bonds[sub][lab == r]
+        assert st["n_sites"][r] == len(np.unique(ends))
+    if boundary == "open":
+        span_b = span_s = 0
+        for c in range(res.n_clusters):
+            js = res.cluster_joints(c)
+            if (js < L).any() and (js >= n - L).any():
+                nb = int((res.cluster_labels == c).sum())
+                if nb > span_b:
+                    span_b, span_s = nb, len(js)
+        assert (k >= full.threshold) == (span_b > 0)
+        assert full.span_bonds[k - 1] == span_b and full.span_sites[k - 1] == span_s
+    return st, res
+
+
+@pytest.mark.parametrize("boundary,L", [("open", 5), ("periodic", 4)])
+def test_sweep_equals_fresh_pebble_game_at_every_step(boundary, L):
+    for seed in range(2):
+        full = sweep(L, boundary=boundary, rng=seed)
+        m = full.n_lattice_bonds
+        assert int(full.independent.sum()) == 2 * L * L - 3
+        for k in range(1, m + 1):
+            _check_step(L, boundary, full.order, k, full)
+
+
+@pytest.mark.parametrize("boundary,L", [("open", 24), ("periodic", 16)])
+def test_sweep_equals_fresh_pebble_game_at_sampled_steps(boundary, L):
+    full = sweep(L, boundary=boundary, rng=11)
+    m = full.n_lattice_bonds
+    ks = sorted({1, m // 3, full.threshold - 1, full.threshold, full.threshold + 1, (3 * m) // 4, m})
+    for k in ks:
+        _check_step(L, boundary, full.order, k, full)
+
+
+def _unrolled_wraps(L, bonds, cells, sub, copies=5):
+    """Winding bits of the bond set ``sub`` from explicit copies of the torus.
+
+    Lays ``copies × copies`` copies of the cell in the plane (no wrap), adds every
+    lifted bond whose two ends fall inside, and looks for a site whose images in two
+    different copies lie in one connected component (union–find over lifted sites).
+    Returns (wraps in x, wraps in y).
+    """
+    n = L * L
+    C = copies
+    parent = np.arange(C * C * n)
+
+    def find(x):
+        while parent[x] != x:
+            parent[x] = parent[parent[x]]
+            x = parent[x]
+        return x
+
+    def idx(u, v, z):
+        return (v * C + u) * n + z
+
+    for e in sub:
+        a, b = bonds[e]
+        du, dv = cells[e]
+        for u in range(C):
+            for v in range(C):
+                if 0 <= u + du < C and 0 <= v + dv < C:
+                    ra, rb = find(idx(u, v, a)), find(idx(u + du, v + dv, b))
+                    if ra != rb:
+                        parent[ra] = rb
+    wx = wy = False
+    sites = np.unique(bonds[sub])
+    for z in sites:
+        comps: dict = {}
+        for u in range(C):
+            for v in range(C):
+                comps.setdefault(find(idx(u, v, z)), []).append((u, v))
+        for cells_z in comps.values():
+            us = {c[0] for c in cells_z}
+            vs = {c[1] for c in cells_z}
+            if len(cells_z) > 1:
+                for (u1, v1) in cells_z:
+                    for (u2, v2) in cells_z:
+                        wx |= u1 != u2
+                        wy |= v1 != v2
+            del us, vs
+    return wx, wy
+
+
+def test_periodic_wrapping_against_unrolled_copies():
+    L = 4
+    bonds, cells = lattice_bonds(L, "periodic")
+    m = len(bonds)
+    n_checked = n_wrapping = 0
+    for seed in range(3):
+        full = sweep(L, boundary="periodic", rng=seed)
+        for k in range(1, m + 1, 3):
+            st = sweep_state(L, full.order, k, boundary="periodic")
+            sub = full.order[:k]
+            lab = st["labels"][sub]
+            any_wrap = False
+            for r in np.unique(lab):
+                members = sub[lab == r]
+                wx, wy = _unrolled_wraps(L, bonds, cells, members)
+                fl = int(st["flags"][r])
+                assert bool(fl & 4) == wx and bool(fl & 8) == wy, (seed, k, r)
+                any_wrap |= wx or wy
+                n_checked += 1
+                n_wrapping += wx or wy
+            assert (k >= full.threshold) == any_wrap
+    assert n_wrapping > 10 and n_checked > n_wrapping   # both outcomes exercised
+
+
+def test_periodic_lattice_geometry():
+    L = 6
+    bonds, cells = lattice_bonds(L, "periodic")
+    assert bonds.shape == (3 * L * L, 2)
+    assert len(np.unique(np.sort(bonds, axis=1), axis=0)) == len(bonds)
+    assert np.all(np.bincount(bonds.ravel(), minlength=L * L) == 6)
+    # the lifted bond has unit length in the plane
+    pos, _ = triangular_lattice(L)
+    period = np.array([L, L * np.sqrt(3) / 2])
+    d = pos[bonds[:, 1]] + cells * period - pos[bonds[:, 0]]
+    assert np.allclose(np.linalg.norm(d, axis=1), 1.0)
+    with pytest.raises(ValueError, match="even"):
+        lattice_bonds(7, "periodic")
+    with pytest.raises(ValueError, match="boundary"):
+        lattice_bonds(8, "helical")
+
+
+def test_thresholds_equal_bisection_on_the_same_order():
+    L, seed, samples = 10, 5, 5
+    _, bonds = triangular_lattice(L)
+    th = spanning_thresholds(L, samples, seed)
+    for s in range(samples):
+        u = bond_uniforms(L, s, seed)
+        order = np.argsort(u, kind="stable")
+        res = sweep(L, order=order)
+        assert u[order[res.threshold - 1]] == th[s]
+
+
+def test_ensemble_task_records_are_exact_and_executor_independent(tmp_path):
+    from isostat.ensemble import run_ensemble
+    from isostat.observables import sample_seed
+
+    task = SweepTask(12, "open")
+    a = run_ensemble(task, 6, 3, executor="serial")
+    b = run_ensemble(task, 6, 3, executor="serial", block_size=2, resume_dir=tmp_path / "r")
+    for key in task.per_sample + task.summed:
+        assert np.array_equal(a.data[key], b.data[key])
+    # per-sample record = a sweep with the sample's own Generator
+    res = sweep(12, rng=np.random.default_rng(sample_seed(3, 4)))
+    assert a.data["threshold"][4] == res.threshold
+    grid = curve_grid(12)
+    assert np.array_equal(a.data["spanning"], sum((grid >= t) for t in a.data["threshold"]))
+    ens = sweep_ensemble(12, 6, 3, executor="serial")
+    assert np.array_equal(ens.thresholds, a.data["threshold"] / res.n_lattice_bonds)
+
+
+def test_canonical_convolution():
+    ens = sweep_ensemble(8, 8, 0, executor="serial")
+    m = ens.n_lattice_bonds
+    # exact spanning probability equals the binomial convolution of the microcanonical one
+    p = [0.5, 0.66, 0.8]
+    assert np.allclose(ens.canonical(p), canonical(ens.grid, ens.spanning_probability, m, p))
+    # a constant curve convolves to itself; the curves are monotone
+    assert np.allclose(canonical(ens.grid, np.ones(len(ens.grid)), m, p), 1.0)
+    assert np.all(np.diff(ens.spanning_probability) >= 0)
+    assert ens.canonical([0.0])[0] == 0.0 and ens.canonical([1.0])[0] == pytest.approx(1.0)
+
+
+def test_sweep_bad_input():
+    with pytest.raises(ValueError, match="boundary"):
+        sweep(8, boundary="closed")
+    with pytest.raises(ValueError, match="order"):
+        sweep(4, order=np.zeros(33, dtype=int))
+    with pytest.raises(ValueError, match="rng"):
+        sweep(4, rng=-1)
+    with pytest.raises(ValueError, match="size"):
+        sweep(1)
