@@ -69,7 +69,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.linalg import svd
 
-from isostat._pebble import fundamental_circuits, pebble_game, rigid_clusters, seed_order
+from isostat._pebble import build_adjacency, fundamental_circuits, pebble_game
+from isostat._sweep import sweep_kernel
 from isostat._validate import check_int
 from isostat.framework import Framework
 from isostat.linalg import (RANK_RTOL, MaxwellCount, Verdict, compatibility_matrix,
@@ -111,11 +112,24 @@ class _PebbleState:
     eb: np.ndarray
     n_pre: int               # virtual bars before the real bonds (boundary fan)
     m: int                   # real bonds
-    cover: np.ndarray        # (n, 2) int64, final pebble state
     fixed: np.ndarray        # (n,) bool
     bonds: np.ndarray        # (m, 2) the framework's bonds (bond index order)
     perm: np.ndarray         # (m,) bond inserted at position k is perm[k]
     pos: np.ndarray          # (m,) insertion position of bond j (inverse of perm)
+    _cover: list = field(default_factory=list)   # lazily built pebble state (real edges)
+
+    @property
+    def cover(self) -> np.ndarray:
+        """Final pebble state of :func:`isostat._pebble.pebble_game` over ``ea, eb``, shape (n, 2).
+
+        Built on first use (overconstrained regions need pebbles on real edges;
+        the rigidity sweep that :func:`analyze_rigidity` runs keeps virtual ones).
+        """
+        if not self._cover:
+            cover = pebble_game(self.n, self.ea, self.eb)[1]
+            cover.setflags(write=False)
+            self._cover.append(cover)
+        return self._cover[0]
 
 
 @dataclass(frozen=True)
@@ -396,10 +410,14 @@ def analyze_rigidity(framework: Framework, *, order="index") -> RigidityResult:
 
     Notes
     -----
-    Cost: near linear on lattices in practice (20–40 s for the 10^6-site
-    triangular lattice at the rigidity threshold on a shared 2-core machine,
-    see ``benchmarks/bench_rigidity.py``); memory ``O(n + m)``.  The worst
-    case of the pebble game is ``O(n m)``.
+    The bonds go through one incremental rigidity sweep (:mod:`isostat._sweep`):
+    rigid clusters are kept up to date, so a bond whose ends already share a
+    rigid cluster is redundant without a pebble search, and the cost no longer
+    grows above the rigidity threshold (triangular lattice ``L = 256``:
+    about 0.2 s at both ``p = 0.66`` and ``p = 0.9``, see
+    ``benchmarks/bench_rigidity.py``); memory ``O(n + m)``.  The worst case of
+    the pebble game is ``O(n m)``.  The pebble state on real bonds that the
+    overconstrained regions need is built on first use by the plain pebble game.
 
     References
     ----------
@@ -430,33 +448,38 @@ def analyze_rigidity(framework: Framework, *, order="index") -> RigidityResult:
     ea = np.concatenate([va, framework.bonds[perm, 0]]).astype(np.int64)
     eb = np.concatenate([vb, framework.bonds[perm, 1]]).astype(np.int64)
     n_pre = len(va)
-    independent_all, cover, region_size = pebble_game(n, ea, eb)
+    m_all = n_pre + m
+    # One incremental sweep (isostat._sweep): independence in insertion order (the
+    # greedy basis, the same as the plain pebble game's) and the rigid clusters, with
+    # a bond inside a known rigid cluster recognised without a pebble search.
+    ptr, adj = build_adjacency(n, ea, eb)
+    zeros = np.zeros(m_all, dtype=np.int64)
+    independent_all, _, _, _, labels_all, _, _, _ = sweep_kernel(
+        n, ea, eb, zeros, zeros, ptr, adj, np.arange(m_all, dtype=np.int64),
+        np.zeros(n, dtype=np.int8), 0, m_all, False)
     independent = independent_all[n_pre:][pos]
     n_ind = int(independent.sum())
     n_fixed = len(fixed_idx)
-    free_pebbles = int((cover < 0).sum())
+    free_pebbles = 2 * n - int(independent_all.sum())
     if n_fixed >= 2:
         floppy = free_pebbles - 3
     elif n_fixed == 1:
         floppy = free_pebbles - 2
     else:
         floppy = free_pebbles - (3 if n >= 2 else 2 * n)
-    seeds = seed_order(independent_all, region_size, n_pre)
-    labels_all, _ = rigid_clusters(n, ea, eb, cover, seeds)
     labels = _relabel(labels_all[n_pre:][pos])
     n_clusters = int(labels.max()) + 1 if m else 0
     boundary_cluster = -1
     if n_pre and m:
-        # the boundary's cluster is the fan's (seeded first); a single fixed
-        # joint is a point, not a body, and has none
+        # the boundary's cluster is the fan's; a single fixed joint is a point, not a
+        # body, and has none
         on = (labels_all[n_pre:] == labels_all[0])[pos]
         if on.any():
             boundary_cluster = int(labels[on][0])
     redundant = ~independent
     for arr in (independent, redundant, labels, perm, pos):
         arr.setflags(write=False)
-    cover.setflags(write=False)
-    state = _PebbleState(n, ea, eb, n_pre, m, cover, fixed, framework.bonds, perm, pos)
+    state = _PebbleState(n, ea, eb, n_pre, m, fixed, framework.bonds, perm, pos)
     n_red = m - n_ind
     return RigidityResult(
         n_joints=n, n_bonds=m, n_fixed=n_fixed, pinned=n_fixed > 0,
