@@ -53,6 +53,7 @@ __all__ = [
     "BackboneData", "backbone_near_pc",
     "Boundary", "BOUNDARIES", "lattice_bonds", "SweepResult", "sweep", "sweep_state",
     "curve_grid", "SweepTask", "binomial_weights", "canonical", "SweepEnsemble", "sweep_ensemble",
+    "FiniteSizeScaling", "finite_size_scaling", "SpanningBackbone", "spanning_backbone",
 ]
 
 #: Published threshold of generic rigidity percolation, bond-diluted
@@ -780,6 +781,7 @@ class SweepEnsemble:
     width_error: float
     seconds: float
     data: dict = field(repr=False, compare=False, default_factory=dict)
+    ensemble: object = field(repr=False, compare=False, default=None)
 
     def canonical(self, p_values, quantity: str = "spanning_probability") -> np.ndarray:
         """``quantity`` at fixed bond probability ``p`` (canonical ensemble)."""
@@ -823,4 +825,190 @@ def sweep_ensemble(size: int, samples: int, seed: int = 0, *, boundary: Boundary
         p_inf_sites=d["span_sites"] / (N * n), redundant_fraction=d["redundant"] / (N * m),
         mean=float(th.mean()), width=w, mean_error=w / np.sqrt(N) if N > 1 else float("nan"),
         width_error=w / np.sqrt(2 * (N - 1)) if N > 1 else float("nan"),
-        seconds=res.seconds, data=dict(d))
+        seconds=res.seconds, data=dict(d), ensemble=res)
+
+
+@dataclass(frozen=True)
+class FiniteSizeScaling:
+    """``p_c`` and ``ν`` from the sample thresholds at several sizes.
+
+    Model (Jacobs & Thorpe 1995; standard finite-size scaling): the mean
+    threshold ``p_av(L) = p_c + A L^{-1/ν}`` and the width
+    ``σ(L) = B L^{-1/ν}``.  ``1/ν`` comes from a weighted least-squares fit of
+    ``log σ`` against ``log L``; ``p_c`` and ``A`` from a weighted linear fit
+    of ``p_av`` against ``L^{-1/ν}`` with that exponent.  Errors are bootstrap
+    standard deviations (the samples of every size resampled, both fits
+    redone), so the uncertainty of ``ν`` propagates into ``p_c``.
+
+    Attributes
+    ----------
+    sizes : ndarray, shape (k,)
+    mean, mean_error, width, width_error : ndarray, shape (k,)
+    inv_nu, inv_nu_error, nu, nu_error : float
+    p_c, p_c_error : float
+    amplitude : float
+        ``A`` (its sign says from which side ``p_av`` approaches ``p_c``).
+    chi2_mean, chi2_width : float
+        Weighted residuals of the two fits; ``dof_mean = dof_width = k - 2``.
+    dof : int
+    trusted : bool
+        At least 3 sizes and both ``chi2/dof < 4`` (with ``k = 2`` nothing tests the model).
+    reference, reference_error : float
+        Jacobs & Thorpe: 0.6602 ± 0.0004.
+    boundary : str
+    """
+
+    sizes: np.ndarray
+    mean: np.ndarray
+    mean_error: np.ndarray
+    width: np.ndarray
+    width_error: np.ndarray
+    inv_nu: float
+    inv_nu_error: float
+    nu: float
+    nu_error: float
+    p_c: float
+    p_c_error: float
+    amplitude: float
+    chi2_mean: float
+    chi2_width: float
+    dof: int
+    trusted: bool
+    reference: float
+    reference_error: float
+    boundary: str
+
+
+def _wls(x, y, sig):
+    """Weighted straight line ``y = c0 + c1 x``: (c0, c1, chi2)."""
+    w = 1.0 / np.asarray(sig) ** 2
+    A = np.column_stack([np.ones_like(x), x])
+    coef = np.linalg.lstsq(A * np.sqrt(w)[:, None], y * np.sqrt(w), rcond=None)[0]
+    chi2 = float(np.sum(w * (y - A @ coef) ** 2))
+    return float(coef[0]), float(coef[1]), chi2
+
+
+def _fss_fit(sizes, th):
+    L = np.asarray(sizes, dtype=np.float64)
+    N = np.array([len(t) for t in th], dtype=np.float64)
+    mu = np.array([t.mean() for t in th])
+    sd = np.array([t.std(ddof=1) for t in th])
+    mu_e = sd / np.sqrt(N)
+    sd_e = sd / np.sqrt(2 * (N - 1))
+    lb, slope, chi_w = _wls(np.log(L), np.log(sd), sd_e / sd)
+    inv_nu = -slope
+    pc, amp, chi_m = _wls(L ** -inv_nu, mu, mu_e)
+    return mu, mu_e, sd, sd_e, inv_nu, pc, amp, chi_m, chi_w
+
+
+def finite_size_scaling(thresholds_by_size: dict, *, boundary: str = "open",
+                        bootstrap: int = 400, seed: int = 0) -> FiniteSizeScaling:
+    """Fit ``p_c`` and ``ν`` to per-sample thresholds ``{L: array of p*}`` (see the record).
+
+    Parameters
+    ----------
+    thresholds_by_size : dict of int -> ndarray, shape (N_L,)
+        At least two sizes, at least 10 samples each.
+    boundary : str
+        Recorded only.
+    bootstrap : int
+        Resamples for the errors.
+    seed : int
+        Seed of the bootstrap.
+    """
+    sizes = sorted(int(k) for k in thresholds_by_size)
+    if len(sizes) < 2:
+        raise ValueError(f"thresholds_by_size needs at least two sizes, got {sizes}")
+    th = [np.asarray(thresholds_by_size[L], dtype=np.float64) for L in sizes]
+    for L, t in zip(sizes, th):
+        if t.size < 10:
+            raise ValueError(f"size {L} has {t.size} thresholds; at least 10 are needed")
+    bootstrap = check_int("bootstrap", bootstrap, minimum=10)
+    mu, mu_e, sd, sd_e, inv_nu, pc, amp, chi_m, chi_w = _fss_fit(sizes, th)
+    rng = np.random.default_rng([check_int("seed", seed, minimum=0), 14])
+    boots = []
+    for _ in range(bootstrap):
+        tb = [t[rng.integers(0, len(t), len(t))] for t in th]
+        r = _fss_fit(sizes, tb)
+        boots.append((r[4], r[5]))
+    boots = np.array(boots)
+    ok = np.all(np.isfinite(boots), axis=1)
+    inv_nu_err = float(np.std(boots[ok, 0], ddof=1))
+    pc_err = float(np.std(boots[ok, 1], ddof=1))
+    dof = len(sizes) - 2
+    trusted = bool(dof >= 1 and chi_m / dof < 4 and chi_w / dof < 4)
+    nu = 1.0 / inv_nu if inv_nu != 0 else float("inf")
+    return FiniteSizeScaling(
+        sizes=np.array(sizes), mean=mu, mean_error=mu_e, width=sd, width_error=sd_e,
+        inv_nu=inv_nu, inv_nu_error=inv_nu_err, nu=nu, nu_error=inv_nu_err / inv_nu ** 2,
+        p_c=pc, p_c_error=pc_err, amplitude=amp, chi2_mean=chi_m, chi2_width=chi_w, dof=dof,
+        trusted=trusted, reference=PC_REFERENCE, reference_error=PC_REFERENCE_ERROR,
+        boundary=boundary)
+
+
+@dataclass(frozen=True)
+class SpanningBackbone:
+    """The overconstrained part (backbone) of the spanning rigid cluster at a sample's threshold.
+
+    Attributes
+    ----------
+    size : int
+    boundary : str
+    threshold : int
+        ``n*`` (bonds present).
+    n_lattice_bonds : int
+    bonds : ndarray, shape (n*, 2), int64
+        Present bonds (insertion order).
+    spanning : ndarray, shape (n*,), bool
+        Bonds of the spanning cluster.
+    backbone : ndarray, shape (n*,), bool
+        Spanning-cluster bonds that carry a self-stress (overconstrained).
+    backbone_density : float
+        ``backbone.sum() / m`` (per lattice bond).
+    spanning_density : float
+        ``spanning.sum() / m``.
+    """
+
+    size: int
+    boundary: str
+    threshold: int
+    n_lattice_bonds: int
+    bonds: np.ndarray
+    spanning: np.ndarray
+    backbone: np.ndarray
+    backbone_density: float
+    spanning_density: float
+
+
+def spanning_backbone(size: int, *, boundary: Boundary = "open", rng=0) -> SpanningBackbone:
+    """Sweep one sample to its threshold, then find the stressed part of its spanning cluster.
+
+    The spanning cluster is the sweep's (the spanning cluster with most bonds);
+    its overconstrained bonds are the union of the Laman circuits
+    (:meth:`isostat.rigidity.RigidityResult.overconstrained_bonds`) of a fresh
+    analysis of the ``n*`` present bonds.  Cost: the circuits' total size
+    (use ``L <= 128``).
+    """
+    from isostat.rigidity import analyze_rigidity
+
+    res = sweep(size, boundary=boundary, rng=rng)
+    st = sweep_state(size, res.order, res.threshold, boundary=boundary)
+    bonds_all, _ = lattice_bonds(size, boundary)
+    sub = res.order[:res.threshold]
+    lab = st["labels"][sub]
+    flags = st["flags"]
+    roots = np.unique(lab)
+    if boundary == "open":
+        span_roots = roots[(flags[roots] & 3) == 3]
+    else:
+        span_roots = roots[(flags[roots] & 12) != 0]
+    sizes = np.array([(lab == r).sum() for r in span_roots])
+    root = span_roots[np.argmax(sizes)]
+    spanning = lab == root
+    L = res.size
+    pos = np.random.default_rng(0).random((L * L, 2))   # generic: the analysis is graph-only
+    over = analyze_rigidity(Framework(pos, bonds_all[sub])).overconstrained_bonds()
+    bb = spanning & over
+    m = res.n_lattice_bonds
+    return SpanningBackbone(L, boundary, res.threshold, m, bonds_all[sub], spanning, bb,
+                            float(bb.sum() / m), float(spanning.sum() / m))

@@ -4,27 +4,55 @@ from __future__ import annotations
 
 import argparse
 
-from isostat.cli._common import (emit_json, float_list, int_at_least, nonnegative_int,
-                                 positive_int)
+from isostat.cli._common import (
+    add_ensemble_arguments, check_outputs, emit_json, ensemble_options, float_list, int_at_least,
+    int_list, nonnegative_int, positive_int,
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "percolation", help="spanning rigid cluster of the bond-diluted triangular lattice",
-        description="Generic rigidity percolation on an L x L bond-diluted triangular lattice "
-                    "with OPEN boundaries: per p, the probability that a rigid cluster spans "
-                    "bottom to top and the mean fraction of present bonds in it (0 when none "
-                    "spans).  Published threshold: p_c = 0.6602 (Jacobs & Thorpe 1995).")
-    p.add_argument("--size", type=int_at_least(2), required=True, help="lattice size L (>= 2)")
-    p.add_argument("--p", type=float_list, required=True, metavar="P[,P2,...]",
-                   help="bond occupation probabilities in [0, 1]")
-    p.add_argument("--samples", type=positive_int, default=10, help="lattices per p")
+        description="Generic rigidity percolation on an L x L bond-diluted triangular lattice. "
+                    "--p: per p, the probability that a rigid cluster spans bottom to top "
+                    "(open boundaries) and the mean fraction of present bonds in it.  --sweep: "
+                    "one incremental sweep per sample (bonds inserted in random order, rigid "
+                    "clusters kept up to date) gives each sample's threshold p* = n*/m and the "
+                    "whole curve; --sizes adds the finite-size-scaling fit of p_c and nu.  "
+                    "Published threshold: p_c = 0.6602 +- 0.0004 (Jacobs & Thorpe 1995).")
+    p.add_argument("--size", type=int_at_least(2), default=None, help="lattice size L (>= 2)")
+    mode = p.add_mutually_exclusive_group(required=True)
+    mode.add_argument("--p", type=float_list, metavar="P[,P2,...]",
+                      help="bond occupation probabilities in [0, 1] (open boundaries)")
+    mode.add_argument("--sweep", action="store_true",
+                      help="one incremental sweep per sample: thresholds and whole curves")
+    p.add_argument("--sizes", type=int_list, default=None, metavar="L1,L2,...",
+                   help="with --sweep: several sizes and the finite-size-scaling fit")
+    p.add_argument("--boundary", choices=("open", "periodic"), default="open",
+                   help="with --sweep: open (spanning = a rigid cluster touching the bottom "
+                        "and top rows) or periodic (spanning = a rigid cluster that wraps; "
+                        "L even)")
+    p.add_argument("--samples", type=positive_int, default=10, help="lattices (per p / per size)")
     p.add_argument("--seed", type=nonnegative_int, default=0)
+    p.add_argument("--save", metavar="PATH",
+                   help="with --sweep: write PATH.npz + PATH.json (per-sample records and "
+                        "summed curves; PATH_L<L> for each size with --sizes)")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
+    add_ensemble_arguments(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.sweep:
+        return _run_sweep(args)
+    if args.size is None:
+        raise ValueError("--size is required with --p")
+    if args.sizes is not None or args.save or args.boundary != "open":
+        raise ValueError("--sizes, --save and --boundary periodic need --sweep")
+    return _run_p(args)
+
+
+def _run_p(args: argparse.Namespace) -> int:
     import time
 
     from isostat.percolation import PC_REFERENCE, spanning_probability
@@ -51,4 +79,87 @@ def run(args: argparse.Namespace) -> int:
         for r in rows:
             print(f"{r['p']:6.4f}  {r['spanning_probability']:6.3f}  {r['spanning_probability_error']:5.3f}"
                   f"   {r['mean_fraction']:.4f}")
+    return 0
+
+
+def _run_sweep(args: argparse.Namespace) -> int:
+    import time
+
+    from isostat.percolation import (
+        PC_REFERENCE, PC_REFERENCE_ERROR, finite_size_scaling, lattice_bonds, sweep_ensemble,
+    )
+
+    sizes = sorted(set(args.sizes or []) | ({args.size} if args.size is not None else set()))
+    if not sizes:
+        raise ValueError("--sweep needs --size or --sizes")
+    if args.sizes is not None and len(set(args.sizes)) < 2:
+        raise ValueError(f"--sizes needs at least two distinct sizes, got {args.sizes}")
+    for L in sizes:  # validate every size before any work starts
+        lattice_bonds(L, args.boundary)
+    if args.sizes is not None and args.samples < 10:
+        raise ValueError(f"--samples must be >= 10 for the finite-size-scaling fit, got {args.samples}")
+    if args.save:
+        targets = ([args.save] if len(sizes) == 1 else [f"{args.save}_L{L}" for L in sizes])
+        check_outputs(files=[("--save", t + ext) for t in targets for ext in (".npz", ".json")])
+    opts = ensemble_options(args)
+    t0 = time.perf_counter()
+    per_size = {}
+    for L in sizes:
+        ens = sweep_ensemble(L, args.samples, args.seed, boundary=args.boundary, **opts)
+        per_size[L] = ens
+        if args.save:
+            ens.ensemble.save(args.save if len(sizes) == 1 else f"{args.save}_L{L}")
+    main = per_size[args.size if args.size is not None else max(sizes)]
+    rows = [{"size": L, "mean": e.mean, "mean_error": e.mean_error, "width": e.width,
+             "width_error": e.width_error,
+             "p_inf_bonds_at_reference": float(e.canonical([PC_REFERENCE], "p_inf_bonds")[0]),
+             "spanning_probability_at_reference": float(e.canonical([PC_REFERENCE])[0]),
+             "seconds": e.seconds}
+            for L, e in per_size.items()]
+    record = {"size": main.size, "samples": main.samples, "seed": args.seed,
+              "boundary": args.boundary,
+              "spanning": ("a rigid cluster touching the bottom and top rows"
+                           if args.boundary == "open" else
+                           "a rigid cluster that wraps (contains a site and a periodic image)"),
+              "thresholds": main.thresholds.tolist(),
+              "threshold_unit": "bond fraction n*/m (m = all lattice bonds)",
+              "n_lattice_bonds": main.n_lattice_bonds,
+              "pc_estimate": main.mean, "pc_error": main.mean_error,
+              "pc_method": f"mean sample threshold at L = {main.size} (finite-size biased)",
+              "p_c_reference": PC_REFERENCE, "p_c_reference_error": PC_REFERENCE_ERROR,
+              "by_size": rows}
+    if args.sizes is not None:
+        fss = finite_size_scaling({L: e.thresholds for L, e in per_size.items()},
+                                  boundary=args.boundary, seed=args.seed)
+        record.update({
+            "sizes": [int(L) for L in fss.sizes],
+            "thresholds_by_size": {str(L): e.thresholds.tolist() for L, e in per_size.items()},
+            "pc_estimate": fss.p_c, "pc_error": fss.p_c_error,
+            "pc_method": "finite-size scaling: mean threshold = p_c + A L^(-1/nu), "
+                         "width = B L^(-1/nu); bootstrap errors",
+            "fss": {"p_c": fss.p_c, "p_c_error": fss.p_c_error, "nu": fss.nu,
+                    "nu_error": fss.nu_error, "inv_nu": fss.inv_nu,
+                    "inv_nu_error": fss.inv_nu_error, "amplitude": fss.amplitude,
+                    "chi2_mean": fss.chi2_mean, "chi2_width": fss.chi2_width, "dof": fss.dof,
+                    "trusted": fss.trusted}})
+    record["seconds"] = time.perf_counter() - t0
+    if args.json:
+        emit_json(record)
+        return 0
+    print(f"{args.boundary} boundaries, {main.samples} samples per size, seed {args.seed} "
+          f"(p_c reference {PC_REFERENCE} ± {PC_REFERENCE_ERROR})")
+    print("    L   mean p*     ±err     width    P_span(p_ref)  P_inf(p_ref)")
+    for r in rows:
+        print(f"{r['size']:5d}  {r['mean']:.5f}  {r['mean_error']:.5f}  {r['width']:.5f}"
+              f"    {r['spanning_probability_at_reference']:.3f}        "
+              f"{r['p_inf_bonds_at_reference']:.4f}")
+    if args.sizes is not None:
+        f = record["fss"]
+        print(f"finite-size scaling: p_c = {f['p_c']:.5f} ± {f['p_c_error']:.5f}, "
+              f"nu = {f['nu']:.3f} ± {f['nu_error']:.3f} (chi2 {f['chi2_mean']:.1f}/{f['dof']}, "
+              f"{'trusted' if f['trusted'] else 'NOT trusted'})")
+    else:
+        print(f"p_c estimate (mean threshold at L = {main.size}): "
+              f"{record['pc_estimate']:.5f} ± {record['pc_error']:.5f}")
+    print(f"{record['seconds']:.2f} s")
     return 0
