@@ -221,3 +221,57 @@ def test_sweep_bad_input():
         sweep(4, rng=-1)
     with pytest.raises(ValueError, match="size"):
         sweep(1)
+
+
+def test_finite_size_scaling_recovers_synthetic_pc_and_nu():
+    from isostat.percolation import finite_size_scaling
+
+    rng = np.random.default_rng(4)
+    pc, nu, A, B = 0.66, 4 / 3, 0.3, 0.5
+    th = {L: pc + L ** (-1 / nu) * (A + B * rng.standard_normal(400)) for L in (16, 32, 64, 128)}
+    fss = finite_size_scaling(th, bootstrap=100)
+    assert abs(fss.p_c - pc) < 4 * fss.p_c_error and fss.p_c_error < 0.005
+    assert abs(fss.nu - nu) < 4 * fss.nu_error
+    assert fss.amplitude > 0 and fss.trusted and fss.dof == 2
+    with pytest.raises(ValueError, match="two sizes"):
+        finite_size_scaling({16: th[16]})
+    with pytest.raises(ValueError, match="at least 10"):
+        finite_size_scaling({16: th[16], 32: th[32][:5]})
+
+
+@pytest.mark.parametrize("boundary", ["open", "periodic"])
+def test_spanning_backbone_is_the_stressed_part_of_the_spanning_cluster(boundary):
+    from isostat.percolation import spanning_backbone
+
+    L = 8
+    bb = spanning_backbone(L, boundary=boundary, rng=2)
+    assert not np.any(bb.backbone & ~bb.spanning)
+    assert bb.backbone_density == bb.backbone.sum() / bb.n_lattice_bonds
+    # a bond is stressed iff removing it leaves the rank unchanged (independent route)
+    pos = np.random.default_rng(1).random((L * L, 2))
+    rank = analyze_rigidity(Framework(pos, bb.bonds)).n_independent
+    for e in np.flatnonzero(bb.spanning):
+        rest = np.delete(bb.bonds, e, axis=0)
+        assert (analyze_rigidity(Framework(pos, rest)).n_independent == rank) == bb.backbone[e]
+
+
+def test_cli_sweep_json(capsys):
+    import json
+
+    from isostat.cli import main
+
+    assert main(["percolation", "--size", "8", "--sweep", "--samples", "4", "--seed", "2",
+                 "--boundary", "periodic", "--workers", "1", "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    for key in ("size", "samples", "seed", "boundary", "thresholds", "pc_estimate", "pc_error",
+                "seconds"):
+        assert key in rec
+    assert rec["boundary"] == "periodic" and len(rec["thresholds"]) == 4
+    ens = sweep_ensemble(8, 4, 2, boundary="periodic", executor="serial")
+    assert rec["thresholds"] == ens.thresholds.tolist()
+    assert main(["percolation", "--sizes", "6,8", "--sweep", "--samples", "10", "--workers", "1",
+                 "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    assert rec["sizes"] == [6, 8] and "nu" in rec["fss"] and len(rec["thresholds"]) == 10
+    assert main(["percolation", "--size", "7", "--sweep", "--boundary", "periodic"]) == 2
+    assert main(["percolation", "--size", "8", "--p", "0.7", "--boundary", "periodic"]) == 2
