@@ -11,8 +11,23 @@
    which tests vertex pairs) on a smaller random graph (default 200 vertices:
    it costs PyRigi minutes at 500), answers compared.
 
+4. The incremental sweep (isostat.percolation.sweep: all bonds inserted in
+   random order, rigid clusters kept up to date; one pass gives the whole
+   curve) side by side with NZRP (C++, Javerzat & Bouzid, GPL-3; source in
+   ../shared/anchors/nzrp, or --nzrp DIR): NZRP is copied to a temporary
+   directory and built there with ``make o=1`` (never into this package);
+   skipped with a message when the source or a compiler is absent.  NZRP
+   uses periodic boundaries, so the ratio is against isostat's periodic
+   sweep (the open one is timed too).  Runs alternate (isostat, NZRP,
+   isostat, …) so that machine load hits both alike; medians and the ratio
+   of medians are reported.  Target: isostat/NZRP <= 2 at L = 256 and 512.
+5. The one-p analysis (analyze_rigidity) at p = 0.66 and 0.9 (default
+   L = 256).  Target: t(0.9) / t(0.66) <= 2.
+
 Run:  python benchmarks/bench_rigidity.py [--size 1000] [--p 0.6602]
           [--pyrigi-n 2000] [--components-n 200] [--no-pyrigi]
+          [--sweep-sizes 64,128,256,512,1024] [--nzrp-max 512] [--reps 3]
+          [--per-p-size 256] [--only sweep,per-p,lattice,pyrigi]
 All times are wall-clock seconds on this machine, measured in this one run
 (first calls warm the numba cache before timing).
 """
@@ -21,6 +36,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -100,6 +116,122 @@ def pyrigi_benchmark(n: int, n_comp: int, seed: int) -> None:
                   f"{'identical' if ours == theirs else 'DIFFERENT'}")
 
 
+def _default_nzrp() -> Path:
+    """``../shared/anchors/nzrp`` next to the repository (or next to any parent folder)."""
+    for parent in Path(__file__).resolve().parents[1:]:
+        cand = parent / "shared" / "anchors" / "nzrp"
+        if cand.exists():
+            return cand
+    return Path(__file__).resolve().parents[2] / "shared" / "anchors" / "nzrp"
+
+
+NZRP_DEFAULT = _default_nzrp()
+
+
+def build_nzrp(source: Path, workdir: Path) -> Path | None:
+    """Copy NZRP's tree to ``workdir`` and build it there (``make o=1``); the executable or None."""
+    import shutil
+    import subprocess
+
+    if not (source / "code" / "makefile").exists():
+        print(f"[sweep] NZRP source not found at {source}: comparison skipped")
+        return None
+    if shutil.which("make") is None or shutil.which("g++") is None:
+        print("[sweep] make or g++ not found: NZRP comparison skipped")
+        return None
+    dst = workdir / "nzrp"
+    shutil.copytree(source, dst)
+    for path in dst.rglob("*"):
+        path.chmod(path.stat().st_mode | 0o200)
+    (dst / "code").chmod(0o755)
+    (dst / "res").mkdir()
+    r = subprocess.run(["make", "o=1"], cwd=dst / "code", capture_output=True, text=True)
+    exe = dst / "code" / "rp.exe"
+    if r.returncode != 0 or not exe.exists():
+        print(f"[sweep] NZRP build failed: comparison skipped\n{r.stderr[-2000:]}")
+        return None
+    return exe
+
+
+def nzrp_trial_seconds(exe: Path, L: int, trials: int, run: int) -> tuple[list[float], int]:
+    """Run NZRP (``rp.exe L T run``); per-trial times from its LOG file, and max RSS (KB)."""
+    import subprocess
+
+    subprocess.run([str(exe), str(L), str(trials), str(run)], cwd=exe.parent, check=True,
+                   capture_output=True)
+    log = exe.parent.parent / "res" / f"LOG_L{L}_T{trials}_num{run}.txt"
+    times, rss = [], -1
+    for line in log.read_text().splitlines():
+        if line.startswith("# Max memory"):
+            rss = int(line.split(":")[1].split()[0])
+        elif line.strip() and not line.startswith("#"):
+            times.append(float(line))
+    return times, rss
+
+
+def sweep_benchmark(sizes, nzrp_max: int, reps: int, nzrp_source: Path) -> None:
+    import resource
+    import tempfile
+
+    from isostat.percolation import sweep
+
+    sweep(8, rng=0)
+    sweep(8, boundary="periodic", rng=0)
+    with tempfile.TemporaryDirectory() as tmp:
+        exe = build_nzrp(nzrp_source, Path(tmp))
+        print(f"[sweep] one full sweep (all 3L^2 bonds), median of {reps} runs; isostat and "
+              "NZRP alternate in one loop")
+        print("[sweep]     L   isostat periodic   isostat open   NZRP (periodic)   "
+              "isostat/NZRP   NZRP max RSS")
+        run = 0
+        for L in sizes:
+            ours_p, ours_o, theirs, rss = [], [], [], -1
+            for rep in range(reps):
+                t0 = time.perf_counter()
+                sweep(L, boundary="periodic", rng=rep)
+                ours_p.append(time.perf_counter() - t0)
+                t0 = time.perf_counter()
+                sweep(L, boundary="open", rng=rep)
+                ours_o.append(time.perf_counter() - t0)
+                if exe is not None and L <= nzrp_max:
+                    run += 1
+                    # small lattices: several trials per run (LOG has 10 ms resolution)
+                    trials = max(1, 2 ** 18 // (L * L))
+                    t, rss = nzrp_trial_seconds(exe, L, trials, run)
+                    theirs.append(float(np.sum(t)) / trials)
+            mp, mo = float(np.median(ours_p)), float(np.median(ours_o))
+            if theirs:
+                mt = float(np.median(theirs))
+                verdict = "met" if mp <= 2 * mt else "MISSED"
+                cmp = f"{mt:10.3f} s      {mp / mt:6.2f} ({verdict})   {rss / 1024:6.0f} MB"
+            else:
+                cmp = ("      (NZRP not run: above --nzrp-max)" if exe is not None and L > nzrp_max
+                       else "      (NZRP unavailable)")
+            print(f"[sweep] {L:5d}   {mp:10.3f} s      {mo:8.3f} s    {cmp}")
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        print(f"[sweep] isostat peak RSS of this process: {peak / 1024:.0f} MB")
+
+
+def per_p_benchmark(size: int, reps: int) -> None:
+    from isostat.percolation import diluted_lattice
+    from isostat.rigidity import analyze_rigidity
+
+    analyze_rigidity(diluted_lattice(8, 0.7))
+    out = {}
+    for p in (0.66, 0.9):
+        fw = diluted_lattice(size, p, seed=1)
+        ts = []
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            res = analyze_rigidity(fw)
+            ts.append(time.perf_counter() - t0)
+        out[p] = float(np.median(ts))
+        print(f"[per-p] L = {size}, p = {p}: analyze_rigidity {out[p]:.3f} s (median of {reps}); "
+              f"{res.n_redundant} redundant, {res.n_clusters} clusters")
+    ratio = out[0.9] / out[0.66]
+    print(f"[per-p] t(0.9)/t(0.66) = {ratio:.2f} (target <= 2: {'met' if ratio <= 2 else 'MISSED'})")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--size", type=int, default=1000)
@@ -108,9 +240,23 @@ def main() -> None:
     ap.add_argument("--pyrigi-n", type=int, default=2000)
     ap.add_argument("--components-n", type=int, default=200)
     ap.add_argument("--no-pyrigi", action="store_true")
+    ap.add_argument("--sweep-sizes", default="64,128,256,512,1024")
+    ap.add_argument("--nzrp-max", type=int, default=512,
+                    help="largest L run with NZRP (1024 costs it minutes)")
+    ap.add_argument("--nzrp", type=Path, default=NZRP_DEFAULT, help="NZRP source tree")
+    ap.add_argument("--reps", type=int, default=3)
+    ap.add_argument("--per-p-size", type=int, default=256)
+    ap.add_argument("--only", default="sweep,per-p,lattice,pyrigi")
     args = ap.parse_args()
-    lattice_benchmark(args.size, args.p, args.seed)
-    if not args.no_pyrigi:
+    parts = set(args.only.split(","))
+    if "sweep" in parts:
+        sweep_benchmark([int(x) for x in args.sweep_sizes.split(",")], args.nzrp_max, args.reps,
+                        args.nzrp)
+    if "per-p" in parts:
+        per_p_benchmark(args.per_p_size, args.reps)
+    if "lattice" in parts:
+        lattice_benchmark(args.size, args.p, args.seed)
+    if "pyrigi" in parts and not args.no_pyrigi:
         pyrigi_benchmark(args.pyrigi_n, args.components_n, args.seed)
 
 
