@@ -54,6 +54,7 @@ __all__ = [
     "Boundary", "BOUNDARIES", "lattice_bonds", "SweepResult", "sweep", "sweep_state",
     "curve_grid", "SweepTask", "binomial_weights", "canonical", "SweepEnsemble", "sweep_ensemble",
     "FiniteSizeScaling", "finite_size_scaling", "SpanningBackbone", "spanning_backbone",
+    "canonical_spanning", "Crossing", "measured_crossing",
 ]
 
 #: Published threshold of generic rigidity percolation, bond-diluted
@@ -719,11 +720,21 @@ class SweepTask:
                 "redundant": _on_grid(red, grid)}
 
 
+def _log_binom_pmf(n: np.ndarray, m: int, p: np.ndarray) -> np.ndarray:
+    from scipy.special import gammaln, xlog1py, xlogy
+
+    return (gammaln(m + 1) - gammaln(n + 1) - gammaln(m - n + 1)
+            + xlogy(n, p) + xlog1py(m - n, -p))
+
+
 def binomial_weights(m: int, p: float) -> np.ndarray:
     """``B(m, n, p)`` for ``n = 0 … m``, shape (m+1,) (Newman & Ziff 2001, eq. 2)."""
-    from scipy.stats import binom
+    return np.exp(_log_binom_pmf(np.arange(m + 1, dtype=np.float64), m, np.float64(p)))
 
-    return binom.pmf(np.arange(m + 1), m, p)
+
+#: Half-width of the binomial window in standard deviations: the weight left
+#: outside is below exp(-BINOMIAL_WINDOW²/2) ~ 1e-31 per side.
+BINOMIAL_WINDOW = 12.0
 
 
 def canonical(grid: np.ndarray, values: np.ndarray, m: int, p_values) -> np.ndarray:
@@ -731,10 +742,20 @@ def canonical(grid: np.ndarray, values: np.ndarray, m: int, p_values) -> np.ndar
 
     ``values`` is given at the bond counts ``grid`` (ascending, ``0 … m``) and
     linearly interpolated in between (exact when ``grid`` is every ``n``).
+    The sum runs over ``n`` within ``BINOMIAL_WINDOW`` standard deviations of
+    ``m p``.
     """
-    n = np.arange(m + 1)
-    full = np.interp(n, grid, np.asarray(values, dtype=np.float64))
-    return np.array([float(binomial_weights(m, float(p)) @ full) for p in np.atleast_1d(p_values)])
+    grid = np.asarray(grid, dtype=np.float64)
+    values = np.asarray(values, dtype=np.float64)
+    out = []
+    for p in np.atleast_1d(np.asarray(p_values, dtype=np.float64)):
+        half = BINOMIAL_WINDOW * np.sqrt(m * p * (1 - p)) + 2
+        lo = int(max(0, np.floor(m * p - half)))
+        hi = int(min(m, np.ceil(m * p + half)))
+        n = np.arange(lo, hi + 1, dtype=np.float64)
+        w = np.exp(_log_binom_pmf(n, m, p))
+        out.append(float(w @ np.interp(n, grid, values) / w.sum()))
+    return np.array(out)
 
 
 @dataclass(frozen=True)
@@ -791,11 +812,7 @@ class SweepEnsemble:
                              f"'p_inf_sites' or 'redundant_fraction', got {quantity!r}")
         if quantity == "spanning_probability":
             # exact: Σ_n B(m,n,p) [n >= n*] per sample
-            from scipy.stats import binom
-
-            n_star = np.asarray(self.data["threshold"], dtype=np.int64)
-            return np.array([float(np.mean(binom.sf(n_star - 1, self.n_lattice_bonds, p)))
-                             for p in np.atleast_1d(p_values)])
+            return canonical_spanning(self.data["threshold"], self.n_lattice_bonds, p_values)
         return canonical(self.grid, getattr(self, quantity), self.n_lattice_bonds, p_values)
 
 
@@ -1012,3 +1029,121 @@ def spanning_backbone(size: int, *, boundary: Boundary = "open", rng=0) -> Spann
     m = res.n_lattice_bonds
     return SpanningBackbone(L, boundary, res.threshold, m, bonds_all[sub], spanning, bb,
                             float(bb.sum() / m), float(spanning.sum() / m))
+
+
+def _spanning_operator(m: int, lo: int, hi: int, ps: np.ndarray):
+    """``(W, tail)`` with ``P(p) = W @ F[lo:hi] + tail`` for any spanning fraction ``F(n)``
+    that is 0 below ``lo`` and 1 from ``hi`` on: ``W[i, j] = B(m, lo + j, p_i)``,
+    ``tail[i] = P(n >= hi)``."""
+    from scipy.special import bdtrc
+
+    n = np.arange(lo, hi, dtype=np.float64)
+    return np.exp(_log_binom_pmf(n[None, :], m, ps[:, None])), bdtrc(hi - 1, m, ps)
+
+
+def _spanning_fraction(n_star_sorted: np.ndarray, lo: int, hi: int) -> np.ndarray:
+    """``F(n)`` = fraction of samples with ``n* <= n``, for ``n = lo … hi-1``."""
+    n = np.arange(lo, hi)
+    return np.searchsorted(n_star_sorted, n, side="right") / n_star_sorted.size
+
+
+def canonical_spanning(n_star, m: int, p_values) -> np.ndarray:
+    """Exact canonical spanning probability from per-sample thresholds ``n*``.
+
+    A sample spans at ``n`` bonds iff ``n >= n*``, so
+    ``P(p) = Σ_n B(m, n, p) F(n)`` with ``F(n)`` the fraction of samples with
+    ``n* <= n`` (Newman & Ziff 2001), shape (len(p_values),).
+    """
+    ns = np.sort(np.asarray(n_star, dtype=np.int64))
+    ps = np.atleast_1d(np.asarray(p_values, dtype=np.float64))
+    lo, hi = int(ns[0]), int(ns[-1])
+    W, tail = _spanning_operator(m, lo, hi, ps)
+    return W @ _spanning_fraction(ns, lo, hi) + tail
+
+
+@dataclass(frozen=True)
+class Crossing:
+    """Where two sizes' measured spanning-probability curves cross (if they do).
+
+    Attributes
+    ----------
+    sizes : tuple of int
+    crosses : bool
+        The difference of the two canonical curves changes sign inside the
+        measured range.
+    p, p_error : float
+        First sign change (linear interpolation on a 1e-4 grid) and its
+        bootstrap standard deviation (NaN when the curves do not cross).
+    n_sign_changes : int
+        Sign changes in the range (more than one: noise-level crossing).
+    bootstrap_fraction : float
+        Fraction of bootstrap resamples in which the curves cross.
+    p_range : tuple of float
+        Measured range: from the larger of the two smallest thresholds to the
+        smaller of the two largest.
+    """
+
+    sizes: tuple
+    crosses: bool
+    p: float
+    p_error: float
+    n_sign_changes: int
+    bootstrap_fraction: float
+    p_range: tuple
+
+
+def _first_crossing(d: np.ndarray, grid: np.ndarray):
+    """First sign change of ``d`` on ``grid`` (zeros skipped), linearly interpolated."""
+    s = np.sign(d)
+    nz = np.flatnonzero(s != 0)
+    if nz.size < 2:
+        return float("nan"), 0
+    s_nz = s[nz]
+    ch = np.flatnonzero(s_nz[1:] != s_nz[:-1])
+    if ch.size == 0:
+        return float("nan"), 0
+    i, j = nz[ch[0]], nz[ch[0] + 1]
+    x = grid[i] + (grid[j] - grid[i]) * d[i] / (d[i] - d[j])
+    return float(x), int(ch.size)
+
+
+def measured_crossing(a: "SweepEnsemble", b: "SweepEnsemble", *, bootstrap: int = 100,
+                      seed: int = 0) -> Crossing:
+    """Crossing of the canonical ``P_span(p)`` of two ensembles, only where measured.
+
+    No extrapolation and no fitted model: the curves are the exact binomial
+    convolutions of the sample thresholds (:func:`canonical_spanning`); a
+    crossing is reported only when their difference changes sign inside the
+    range where both sizes have samples.
+    """
+    bootstrap = check_int("bootstrap", bootstrap, minimum=0)
+    na = np.asarray(a.data["threshold"], dtype=np.int64)
+    nb_ = np.asarray(b.data["threshold"], dtype=np.int64)
+    lo = max(a.thresholds.min(), b.thresholds.min())
+    hi = min(a.thresholds.max(), b.thresholds.max())
+    sizes = (a.size, b.size)
+    if not hi > lo:
+        return Crossing(sizes, False, float("nan"), float("nan"), 0, 0.0, (float(lo), float(hi)))
+    grid = np.arange(lo, hi + 1e-4, 1e-4)
+    ops = []
+    for ns, m in ((np.sort(na), a.n_lattice_bonds), (np.sort(nb_), b.n_lattice_bonds)):
+        n_lo, n_hi = int(ns[0]), int(ns[-1])
+        ops.append((n_lo, n_hi) + _spanning_operator(m, n_lo, n_hi, grid))
+
+    def diff(sa, sb):
+        (la, ha, Wa, ta), (lb, hb, Wb, tb) = ops
+        return ((Wa @ _spanning_fraction(sa, la, ha) + ta)
+                - (Wb @ _spanning_fraction(sb, lb, hb) + tb))
+
+    x, k = _first_crossing(diff(np.sort(na), np.sort(nb_)), grid)
+    rng = np.random.default_rng([check_int("seed", seed, minimum=0), 9])
+    boots = []
+    for _ in range(bootstrap):
+        sa = np.sort(na[rng.integers(0, na.size, na.size)])
+        sb = np.sort(nb_[rng.integers(0, nb_.size, nb_.size)])
+        boots.append(_first_crossing(diff(sa, sb), grid)[0])
+    boots = np.array(boots)
+    ok = np.isfinite(boots)
+    err = float(np.std(boots[ok], ddof=1)) if ok.sum() > 1 and np.isfinite(x) else float("nan")
+    frac = float(ok.mean()) if bootstrap else float("nan")
+    return Crossing(sizes, bool(np.isfinite(x)), x, err, k, frac, (float(lo), float(hi)))

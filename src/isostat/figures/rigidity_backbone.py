@@ -1,6 +1,7 @@
 """Figure 9 — structural rigidity (paper Figs. "networks" and "backbone", model §7): the
 rigidity-percolation backbone near p_c (overconstrained clusters joined by cutting bonds),
-the threshold from crossings of spanning probabilities, and the isostaticity of the
+the threshold from one incremental sweep per sample (finite-size scaling, open and periodic
+boundaries, measured crossings only), and the isostaticity of the
 generated contact networks checked by the pebble game."""
 
 from __future__ import annotations
@@ -14,37 +15,89 @@ NUMBER = 9
 NAME = "rigidity_backbone"
 TITLE = "Rigidity: percolation backbone near p_c, threshold, isostatic contact networks"
 PRESETS = {
-    "test": {"backbone_size": 16, "pc_sizes": [8, 16], "pc_samples": 20,
-             "network_size": 12, "network_ov": 0.1, "networks": 3, "seed": 9},
-    "quick": {"backbone_size": 48, "pc_sizes": [16, 32], "pc_samples": 120,
-              "network_size": 60, "network_ov": 0.05, "networks": 10, "seed": 9},
-    "paper": {"backbone_size": 64, "pc_sizes": [16, 32, 64], "pc_samples": 400,
-              "network_size": 200, "network_ov": 0.02, "networks": 20, "seed": 9},
-    "large": {"backbone_size": 128, "pc_sizes": [32, 64, 128], "pc_samples": 1000,
-              "network_size": 400, "network_ov": 0.02, "networks": 20, "seed": 9},
+    "test": {"backbone_size": 16, "pc_sizes": [8, 16, 32], "pc_samples": 30,
+             "backbone_samples": 3, "network_size": 12, "network_ov": 0.1, "networks": 3,
+             "seed": 9},
+    "quick": {"backbone_size": 48, "pc_sizes": [16, 32, 64], "pc_samples": 300,
+              "backbone_samples": 10, "network_size": 60, "network_ov": 0.05, "networks": 10,
+              "seed": 9},
+    "paper": {"backbone_size": 64, "pc_sizes": [16, 32, 64, 128], "pc_samples": 1000,
+              "backbone_samples": 20, "network_size": 200, "network_ov": 0.02, "networks": 20,
+              "seed": 9},
+    "large": {"backbone_size": 128, "pc_sizes": [32, 64, 128, 256], "pc_samples": 2000,
+              "backbone_samples": 20, "network_size": 400, "network_ov": 0.02, "networks": 20,
+              "seed": 9},
 }
+BOUNDARIES = ("open", "periodic")
 
 
 def compute(params: dict, workdir: Path, log=print) -> None:
     from isostat.network import generate_network
     from isostat.observables import sample_seed
-    from isostat.percolation import backbone_near_pc, estimate_pc
+    from isostat.percolation import (
+        PC_REFERENCE, backbone_near_pc, canonical_spanning, finite_size_scaling,
+        measured_crossing, spanning_backbone, sweep_ensemble,
+    )
     from isostat.reproduce import save_data
     from isostat.rigidity import analyze_rigidity
 
     bb = backbone_near_pc(params["backbone_size"], seed=params["seed"])
     log(f"    backbone at p* = {bb.p:.4f}: {int(bb.overconstrained.sum())} overconstrained, "
         f"{bb.n_cutting} cutting bonds")
-    est = estimate_pc(params["pc_sizes"], params["pc_samples"], seed=params["seed"])
-    log(f"    p_c = {est.p_c:.4f} ± {est.p_c_error:.4f}")
+    arrays: dict = {}
+    meta: dict = {}
+    p_grid = np.linspace(0.55, 0.80, 501)
+    arrays["p_grid"] = p_grid
+    for bc in BOUNDARIES:
+        ens = {L: sweep_ensemble(L, params["pc_samples"], params["seed"], boundary=bc,
+                                 executor="serial") for L in params["pc_sizes"]}
+        for L, e in ens.items():
+            arrays[f"{bc}_thresholds_L{L}"] = e.thresholds
+            arrays[f"{bc}_P_L{L}"] = canonical_spanning(e.data["threshold"], e.n_lattice_bonds,
+                                                        p_grid)
+            arrays[f"{bc}_Pinf_L{L}"] = e.canonical(p_grid, "p_inf_bonds")
+        fss = finite_size_scaling({L: e.thresholds for L, e in ens.items()}, boundary=bc,
+                                  seed=params["seed"])
+        sizes = sorted(ens)
+        crossings = [measured_crossing(ens[a], ens[b], seed=params["seed"])
+                     for a, b in zip(sizes[:-1], sizes[1:])]
+        dens, sdens = [], []
+        for k in range(params["backbone_samples"]):
+            sb = spanning_backbone(params["backbone_size"], boundary=bc,
+                                   rng=np.random.default_rng(sample_seed(params["seed"], k)))
+            dens.append(sb.backbone_density)
+            sdens.append(sb.spanning_density)
+        meta[bc] = {
+            "mean": fss.mean.tolist(), "mean_error": fss.mean_error.tolist(),
+            "width": fss.width.tolist(), "width_error": fss.width_error.tolist(),
+            "p_c": fss.p_c, "p_c_error": fss.p_c_error, "nu": fss.nu, "nu_error": fss.nu_error,
+            "inv_nu": fss.inv_nu, "amplitude": fss.amplitude, "chi2_mean": fss.chi2_mean,
+            "dof": fss.dof, "trusted": fss.trusted,
+            "crossings": [{"sizes": list(c.sizes), "crosses": c.crosses, "p": c.p,
+                           "p_error": c.p_error, "n_sign_changes": c.n_sign_changes,
+                           "bootstrap_fraction": c.bootstrap_fraction,
+                           "p_range": list(c.p_range)} for c in crossings],
+            "backbone_density": float(np.mean(dens)),
+            "backbone_density_error": float(np.std(dens, ddof=1) / np.sqrt(len(dens)))
+            if len(dens) > 1 else float("nan"),
+            "spanning_density": float(np.mean(sdens)),
+            "p_inf_at_reference": {str(L): float(e.canonical([PC_REFERENCE], "p_inf_bonds")[0])
+                                   for L, e in ens.items()},
+        }
+        cross_txt = "; ".join(
+            f"{c.sizes[0]}/{c.sizes[1]}: " + (f"{c.p:.4f} ± {c.p_error:.4f}" if c.crosses
+                                               else "no crossing in the measured range")
+            for c in crossings)
+        log(f"    {bc}: FSS p_c = {fss.p_c:.4f} ± {fss.p_c_error:.4f}, nu = {fss.nu:.2f}; "
+            f"crossings {cross_txt}")
     checks = []
     for k in range(params["networks"]):
         for ov in (0.0, params["network_ov"]):
             L = params["network_size"]
             net = generate_network(L, L, ov=ov, seed=sample_seed(params["seed"], k))
-            # Top-down insertion is fast and gives the same counts; the individual circuits
-            # depend on the order, and the paper's statement is about each *third* bond, which
-            # bottom-up ("index") insertion flags: check those regions on one network.
+            # The counts do not depend on the insertion order; the individual circuits do,
+            # and the paper's statement is about each *third* bond, which bottom-up
+            # ("index") insertion flags: check those regions on one network.
             res = analyze_rigidity(net.framework(), order="reverse")
             reach = True
             if res.n_redundant and k == 0:
@@ -52,16 +105,13 @@ def compute(params: dict, workdir: Path, log=print) -> None:
                 reach = bool(np.all(bottom_up.overconstrained_regions().reaches_boundary))
             checks.append([ov, net.n_overconstrained, res.n_redundant, res.floppy_modes,
                            int(res.isostatic), int(reach)])
-    arrays = {"positions": bb.positions, "bonds": bb.bonds, "backbone": bb.backbone,
-              "overconstrained": bb.overconstrained, "cutting": bb.cutting,
-              "stressed_clusters": bb.stressed_clusters, "checks": np.array(checks, dtype=float)}
-    for L, t in zip(est.sizes, est.thresholds):
-        arrays[f"thresholds_L{int(L)}"] = t
-    meta = {**params, "backbone_p": bb.p, "backbone_spans": bool(bb.spans),
-            "backbone_sample": bb.sample, "n_cutting": bb.n_cutting,
-            "p_c": est.p_c, "p_c_error": est.p_c_error, "crossings": est.crossings.tolist(),
-            "crossing_errors": est.crossing_errors.tolist(), "reference": est.reference,
-            "reference_error": est.reference_error, "boundary": est.boundary}
+    arrays.update({"positions": bb.positions, "bonds": bb.bonds, "backbone": bb.backbone,
+                   "overconstrained": bb.overconstrained, "cutting": bb.cutting,
+                   "stressed_clusters": bb.stressed_clusters,
+                   "checks": np.array(checks, dtype=float)})
+    meta.update({**params, "backbone_p": bb.p, "backbone_spans": bool(bb.spans),
+                 "backbone_sample": bb.sample, "n_cutting": bb.n_cutting,
+                 "reference": PC_REFERENCE, "reference_error": 0.0004})
     save_data(workdir, arrays, meta)
 
 
@@ -73,7 +123,8 @@ def plot(workdir: Path) -> Path:
 
     a, m = load_data(workdir)
     plt = pyplot()
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(13, 5.6), gridspec_kw={"width_ratios": [1.2, 1]})
+    fig, (ax, bx, cx) = plt.subplots(1, 3, figsize=(18, 5.6),
+                                     gridspec_kw={"width_ratios": [1.2, 1, 1]})
     data = BackboneData(m["backbone_size"], m["backbone_p"], m["backbone_sample"], m["seed"],
                         a["positions"], a["bonds"], m["backbone_spans"], a["backbone"],
                         a["overconstrained"], a["cutting"], a["stressed_clusters"],
@@ -83,16 +134,38 @@ def plot(workdir: Path) -> Path:
                  "overconstrained clusters (thick), cutting bonds (red)", fontsize=9)
     ax.set_xlabel("x (bond lengths)")
     ax.set_ylabel("y (bond lengths)")
-    for L in m["pc_sizes"]:
-        t = np.sort(a[f"thresholds_L{L}"])
-        bx.step(t, np.arange(1, len(t) + 1) / len(t), where="post", label=f"L = {L}")
+    p = a["p_grid"]
+    styles = {"open": "-", "periodic": "--"}
+    for bc in BOUNDARIES:
+        for i, L in enumerate(m["pc_sizes"]):
+            bx.plot(p, a[f"{bc}_P_L{L}"], styles[bc], color=f"C{i}",
+                    label=f"L = {L}, {bc}")
+        for c in m[bc]["crossings"]:
+            if c["crosses"]:   # only crossings the measured curves actually have
+                y = np.interp(c["p"], p, a[f"{bc}_P_L{c['sizes'][0]}"])
+                bx.errorbar([c["p"]], [y], xerr=[c["p_error"]], fmt="o", color="k", ms=3)
     bx.axvline(m["reference"], color="k", ls=":", label=f"Jacobs & Thorpe: {m['reference']}")
-    bx.axvspan(m["p_c"] - m["p_c_error"], m["p_c"] + m["p_c_error"], color="C3", alpha=0.25,
-               label=f"crossing: {m['p_c']:.4f} ± {m['p_c_error']:.4f}")
+    bx.set_xlim(0.6, 0.75)
     bx.set_xlabel("bond occupation p")
-    bx.set_ylabel("probability of a spanning rigid cluster")
-    bx.set_title(f"(b) spanning probability ({m['boundary']} boundaries)")
-    bx.legend(fontsize=8)
+    bx.set_ylabel("P(spanning / wrapping rigid cluster)")
+    bx.set_title("(b) spanning probability, canonical (sweeps + binomial);\n"
+                 "dots: measured crossings of consecutive sizes", fontsize=9)
+    bx.legend(fontsize=7, ncol=2)
+    for bc, mk, col in (("open", "o", "C0"), ("periodic", "s", "C3")):
+        f = m[bc]
+        L = np.array(m["pc_sizes"], dtype=float)
+        x = L ** -f["inv_nu"]
+        cx.errorbar(x, f["mean"], yerr=f["mean_error"], fmt=mk, color=col,
+                    label=f"{bc}: mean p*(L)")
+        xx = np.linspace(0, x.max() * 1.05, 50)
+        cx.plot(xx, f["p_c"] + f["amplitude"] * xx, ":", color=col,
+                label=f"{bc} fit: p_c = {f['p_c']:.4f} ± {f['p_c_error']:.4f}, "
+                      f"ν = {f['nu']:.2f}")
+    cx.axhline(m["reference"], color="k", lw=0.8)
+    cx.set_xlabel("L^(-1/ν)  (ν fitted per boundary from the threshold widths)")
+    cx.set_ylabel("mean sample threshold p*(L)")
+    cx.set_title("(c) finite-size scaling of the thresholds", fontsize=9)
+    cx.legend(fontsize=7)
     return save_figure(fig, workdir)
 
 
@@ -105,7 +178,9 @@ def report(workdir: Path):
     over = c[c[:, 0] > 0]
     iso_ok = bool(np.all(iso[:, 2] == 0) and np.all(iso[:, 3] == 0))
     over_ok = bool(np.all(over[:, 1] == over[:, 2]) and np.all(over[:, 5] == 1))
-    z = abs(m["p_c"] - m["reference"]) / math.hypot(m["p_c_error"], m["reference_error"])
+    zs = {bc: abs(m[bc]["p_c"] - m["reference"]) / math.hypot(m[bc]["p_c_error"],
+                                                               m["reference_error"])
+          for bc in BOUNDARIES}
     n_over = int(a["overconstrained"].sum())
     rows = [
         ClaimRow("Generated O_v = 0 contact networks are isostatic (no redundant bond, no "
@@ -126,9 +201,29 @@ def report(workdir: Path):
                  "yes" if n_over > 0 and m["n_cutting"] > 0 else "no"),
         ClaimRow("Rigidity percolation threshold of the bond-diluted triangular lattice: "
                  f"p_c = {m['reference']} ± {m['reference_error']} (Jacobs & Thorpe 1995)",
-                 f"crossing of L = {m['pc_sizes'][-2]} and {m['pc_sizes'][-1]}: "
-                 f"{fmt_pm(m['p_c'], m['p_c_error'], 4)} ({z:.1f}σ from the reference)",
-                 "yes" if z < 3 else "partly: finite-size crossings drift towards p_c with L"),
+                 "; ".join(f"{bc}: finite-size scaling of sample thresholds "
+                           f"(L = {m['pc_sizes'][0]}…{m['pc_sizes'][-1]}) "
+                           f"{fmt_pm(m[bc]['p_c'], m[bc]['p_c_error'], 4)}, "
+                           f"ν = {fmt_pm(m[bc]['nu'], m[bc]['nu_error'], 2)} "
+                           f"({zs[bc]:.1f}σ from the reference)" for bc in BOUNDARIES),
+                 "yes" if all(zs[bc] < 3 for bc in BOUNDARIES) else
+                 ("partly: " + ", ".join(f"{bc} {zs[bc]:.1f}σ" for bc in BOUNDARIES)
+                  + " — finite sizes and corrections to scaling")),
+        ClaimRow("Spanning probabilities of different sizes cross near p_c",
+                 "; ".join(f"{bc} " + ", ".join(
+                     f"{c['sizes'][0]}/{c['sizes'][1]}: " +
+                     (fmt_pm(c["p"], c["p_error"], 4) if c["crosses"]
+                      else "do not cross in the measured range")
+                     for c in m[bc]["crossings"]) for bc in BOUNDARIES),
+                 "n/a: measured crossings only (no fitted curves); see the finite-size-"
+                 "scaling row for p_c"),
+        ClaimRow("The spanning cluster at p_c carries a stressed backbone",
+                 "; ".join(f"{bc}: backbone density "
+                           f"{fmt_pm(m[bc]['backbone_density'], m[bc]['backbone_density_error'], 3)}"
+                           f" per lattice bond (spanning cluster {m[bc]['spanning_density']:.3f}),"
+                           f" L = {m['backbone_size']} at each sample's threshold"
+                           for bc in BOUNDARIES),
+                 "yes" if all(m[bc]["backbone_density"] > 0 for bc in BOUNDARIES) else "no"),
     ]
     para = ("The (2,3) pebble game on the generated contact networks confirms the model's "
             "premise: at O_v = 0 they are exactly isostatic with respect to the rigid "
@@ -137,11 +232,16 @@ def report(workdir: Path):
             "lattice at its rigidity threshold has a backbone of overconstrained clusters "
             "joined by cutting bonds — the only isostatic (critical) bonds, a vanishing "
             "fraction — whereas a stiff granular packing is isostatic everywhere "
-            "('extended isostaticity'). The threshold is estimated from the crossing of "
-            "spanning probabilities of two sizes with open boundaries (sample thresholds "
-            "found exactly by bisection); the crossings drift with size, so small presets "
-            "sit slightly below the published value.")
-    numbers = {"p_c": m["p_c"], "p_c_error": m["p_c_error"], "backbone_p": m["backbone_p"],
+            "('extended isostaticity'). Each sample's threshold comes from one incremental "
+            "sweep (bonds inserted in random order, rigid clusters kept up to date); spanning "
+            "probabilities at fixed p are the exact binomial convolution (Newman & Ziff). "
+            "p_c and ν come from finite-size scaling of the mean and width of the sample "
+            "thresholds, for open boundaries (a rigid cluster touching bottom and top) and "
+            "periodic ones (a wrapping rigid cluster), which approach p_c from different "
+            "sides; crossings are reported only where the measured curves cross.")
+    numbers = {**{f"{bc}_{k}": m[bc][k] for bc in BOUNDARIES
+                  for k in ("p_c", "p_c_error", "nu", "nu_error", "backbone_density")},
+               "backbone_p": m["backbone_p"],
                "n_cutting": float(m["n_cutting"]), "n_overconstrained_backbone": float(n_over)}
     numbers = {k: float(v) for k, v in numbers.items() if math.isfinite(v)}
     return FigureReport(NUMBER, TITLE, rows, para, numbers)
