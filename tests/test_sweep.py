@@ -172,14 +172,41 @@ def test_periodic_lattice_geometry():
 
 
 def test_thresholds_equal_bisection_on_the_same_order():
+    from isostat.percolation import _spanning_thresholds_bisection
+
     L, seed, samples = 10, 5, 5
-    _, bonds = triangular_lattice(L)
-    th = spanning_thresholds(L, samples, seed)
+    th = _spanning_thresholds_bisection(L, samples, seed)
     for s in range(samples):
         u = bond_uniforms(L, s, seed)
         order = np.argsort(u, kind="stable")
         res = sweep(L, order=order)
         assert u[order[res.threshold - 1]] == th[s]
+    assert np.array_equal(spanning_thresholds(L, samples, seed), th)
+
+
+def test_measured_crossing_only_where_curves_cross():
+    from types import SimpleNamespace
+
+    from isostat.percolation import canonical_spanning, measured_crossing
+
+    rng = np.random.default_rng(0)
+    m = 3000
+
+    def ens(n_star, size):
+        n_star = np.asarray(n_star, dtype=np.int64)
+        return SimpleNamespace(size=size, n_lattice_bonds=m, thresholds=n_star / m,
+                               data={"threshold": n_star})
+
+    wide = ens(np.round(2000 + 80 * rng.standard_normal(400)), 16)
+    narrow = ens(np.round(2000 + 20 * rng.standard_normal(400)), 32)
+    c = measured_crossing(wide, narrow, bootstrap=30)
+    assert c.crosses and abs(c.p - 2000 / m) < 0.005 and c.p_error < 0.005
+    pa = canonical_spanning(wide.data["threshold"], m, [c.p])
+    pb = canonical_spanning(narrow.data["threshold"], m, [c.p])
+    assert abs(pa - pb) < 0.02
+    shifted = ens(narrow.data["threshold"] + 40, 64)   # same shape, to the right: never crosses
+    c = measured_crossing(narrow, shifted, bootstrap=10)
+    assert not c.crosses and np.isnan(c.p)
 
 
 def test_ensemble_task_records_are_exact_and_executor_independent(tmp_path):

@@ -9,8 +9,10 @@ backbone consists of overconstrained clusters joined by cutting bonds
 
 Lattice and boundary
 --------------------
-Open boundaries in both directions (no periodic wrap: the plain (2,3)
-count is then exact for the finite graph).  Rows ``j = 0 … L-1`` of ``L``
+Open boundaries in both directions for the one-p analyses (no periodic
+wrap: the plain (2,3) count is then exact for the finite graph); the sweep
+(:func:`sweep`) also offers periodic boundaries (:func:`lattice_bonds`),
+where spanning means a *wrapping* rigid cluster.  Rows ``j = 0 … L-1`` of ``L``
 sites; site ``(i, j)`` sits at ``(i + (j % 2)/2, j sqrt(3)/2)``, index
 ``j L + i``.  Bonds: right ``(i+1, j)``, and to the row above the up-left and
 up-right neighbours (``(i-1, j+1)``, ``(i, j+1)`` for even ``j``;
@@ -24,14 +26,26 @@ Sample ``s`` draws one uniform ``u_b`` per lattice bond from
 ``numpy.random.default_rng([seed, L, s])``; bond ``b`` is present at ``p``
 when ``u_b < p``.  The same sample at several ``p`` is therefore one growing
 network (coupled), and spanning is monotone in ``p``: each sample has a
-threshold ``p*`` (the ``u`` of the bond whose arrival makes it span, found by
-bisection over the sorted ``u``): it spans for every ``p > p*`` and for no
-``p <= p*``.
+threshold ``p*`` (the ``u`` of the bond whose arrival makes it span): it
+spans for every ``p > p*`` and for no ``p <= p*``.
+
+Sweeps (Newman & Ziff 2001)
+---------------------------
+:func:`sweep` inserts all bonds of a lattice in one random order and keeps
+the rigid clusters up to date (:mod:`isostat._sweep`), so a single pass gives
+a sample's threshold ``n*`` (bond count) and its whole curve: spanning flag,
+spanning-cluster bonds and sites, redundant bonds, after every insertion.
+Fixed-``p`` (canonical) quantities are binomial convolutions of these
+(:func:`canonical`, :func:`canonical_spanning`); ensembles run through
+:func:`isostat.ensemble.run_ensemble` (:class:`SweepTask`); thresholds of
+several sizes give ``p_c`` and ``ν`` (:func:`finite_size_scaling`).
 
 References
 ----------
 D. J. Jacobs and M. F. Thorpe, Phys. Rev. Lett. 75, 4051 (1995):
 ``p_c = 0.6602 ± 0.0004`` for the bond-diluted triangular lattice.
+C. Moukarzel and P. M. Duxbury, Phys. Rev. Lett. 75, 4055 (1995).
+M. E. J. Newman and R. M. Ziff, Phys. Rev. E 64, 016706 (2001).
 C. F. Moukarzel (1998), Fig. "backbone".
 """
 
@@ -244,14 +258,27 @@ def spanning_probability(size: int, p_values, samples: int, seed: int = 0) -> Sp
 def spanning_thresholds(size: int, samples: int, seed: int = 0) -> np.ndarray:
     """Per-sample spanning threshold ``p*``, shape (samples,).
 
-    ``p*`` is the ``u`` of the bond whose arrival makes the sample span
-    (bisection over the bonds sorted by ``u``: ``log2(3L²)`` analyses per
-    sample).  The sample spans for ``p > p*`` and not for ``p <= p*``, so
-    ``P_span(p)`` is the fraction of samples with ``p* < p``.
+    ``p*`` is the ``u`` of the bond whose arrival makes the sample span: the
+    bonds are swept in increasing ``u`` (:func:`sweep`, one pass per sample;
+    equal to the bisection over full analyses, :func:`_spanning_thresholds_bisection`).
+    The sample spans for ``p > p*`` and not for ``p <= p*``, so ``P_span(p)``
+    is the fraction of samples with ``p* < p``.
     """
     L = check_int("size", size, minimum=2)
     samples = check_int("samples", samples, minimum=1)
     seed = check_int("seed", seed, minimum=0)
+    out = np.empty(samples)
+    for s in range(samples):
+        u = bond_uniforms(L, s, seed)
+        order = np.argsort(u, kind="stable")
+        out[s] = u[order[sweep(L, order=order).threshold - 1]]
+    return out
+
+
+def _spanning_thresholds_bisection(size: int, samples: int, seed: int = 0) -> np.ndarray:
+    """Reference for :func:`spanning_thresholds`: bisection over full analyses
+    (``log2(3L²)`` pebble games per sample)."""
+    L = check_int("size", size, minimum=2)
     _, bonds = triangular_lattice(L)
     out = np.empty(samples)
     for s in range(samples):
