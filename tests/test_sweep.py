@@ -1,9 +1,10 @@
 """Tests of the incremental rigidity sweep (isostat._sweep via isostat.percolation).
 
-Independent routes: a fresh pebble game (analyze_rigidity) of the first k bonds
-at every k; explicit unrolled copies of the torus for wrapping; the bisection
-thresholds of the existing one-p analyses; the binomial identity of the
-canonical ensemble.
+Independent routes: a fresh plain pebble game of the first k bonds at every k
+(isostat._pebble.pebble_game + rigid_clusters: no cluster tracking, no
+triangulation; the route validated against PyRigi and the numerical rank);
+explicit unrolled copies of the torus for wrapping; the bisection thresholds
+of full one-p analyses; the binomial identity of the canonical ensemble.
 """
 
 from __future__ import annotations
@@ -27,10 +28,21 @@ def _partition(labels) -> list:
 
 
 def _fresh(L, boundary, sub):
-    """analyze_rigidity of the bonds ``sub`` (generic positions: the count is graph-only)."""
+    """Plain pebble game and rigid clusters of the bonds ``sub`` (the reference route)."""
+    from types import SimpleNamespace
+
+    from isostat._pebble import pebble_game, rigid_clusters, seed_order
+
     bonds, _ = lattice_bonds(L, boundary)
-    pos = np.random.default_rng(0).random((L * L, 2))
-    return analyze_rigidity(Framework(pos, bonds[sub]))
+    ea = np.ascontiguousarray(bonds[sub, 0])
+    eb = np.ascontiguousarray(bonds[sub, 1])
+    independent, cover, rsize = pebble_game(L * L, ea, eb)
+    labels, nc = rigid_clusters(L * L, ea, eb, cover, seed_order(independent, rsize))
+    n_ind = int(independent.sum())
+    joints = [np.unique(np.concatenate([ea[labels == c], eb[labels == c]])) for c in range(nc)]
+    return SimpleNamespace(n_independent=n_ind, n_redundant=len(sub) - n_ind,
+                           floppy_modes=int((cover < 0).sum()) - 3, cluster_labels=labels,
+                           n_clusters=nc, cluster_joints=lambda c: joints[c])
 
 
 def _check_step(L, boundary, order, k, full):

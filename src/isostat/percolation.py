@@ -157,28 +157,29 @@ class SpanningSample:
 
 
 def _spanning_of(size: int, bonds: np.ndarray):
-    from isostat._pebble import pebble_game, rigid_clusters, seed_order
+    """(spans, bonds of the largest spanning cluster, redundant, floppy modes, clusters)."""
+    from isostat._pebble import build_adjacency
+    from isostat._sweep import sweep_kernel
 
     L = size
     n = L * L
-    ea = np.ascontiguousarray(bonds[:, 0])
-    eb = np.ascontiguousarray(bonds[:, 1])
+    ea = np.ascontiguousarray(bonds[:, 0], dtype=np.int64)
+    eb = np.ascontiguousarray(bonds[:, 1], dtype=np.int64)
     m = len(ea)
     if m == 0:
         return False, 0, 0, 2 * n - 3, 0
-    independent, cover, rsize = pebble_game(n, ea, eb)
-    floppy = int((cover < 0).sum()) - 3
-    labels, nc = rigid_clusters(n, ea, eb, cover, seed_order(independent, rsize))
-    bottom = (ea < L) | (eb < L)
-    top = (ea >= n - L) | (eb >= n - L)
-    has_b = np.zeros(nc, dtype=bool)
-    has_t = np.zeros(nc, dtype=bool)
-    has_b[labels[bottom]] = True
-    has_t[labels[top]] = True
-    spanning = np.flatnonzero(has_b & has_t)
-    sizes = np.bincount(labels, minlength=nc)
-    best = int(sizes[spanning].max()) if spanning.size else 0
-    return bool(spanning.size), best, int(m - independent.sum()), floppy, int(nc)
+    flag = np.zeros(n, dtype=np.int8)
+    flag[:L] |= 1
+    flag[-L:] |= 2
+    ptr, adj = build_adjacency(n, ea, eb)
+    zeros = np.zeros(m, dtype=np.int64)
+    independent, _, _, _, labels, flags, _, _ = sweep_kernel(
+        n, ea, eb, zeros, zeros, ptr, adj, np.arange(m, dtype=np.int64), flag, 0, m, False)
+    roots, sizes = np.unique(labels, return_counts=True)
+    spanning = (flags[roots] & 3) == 3
+    best = int(sizes[spanning].max()) if spanning.any() else 0
+    n_ind = int(independent.sum())
+    return bool(spanning.any()), best, m - n_ind, 2 * n - 3 - n_ind, int(len(roots))
 
 
 def spanning_sample(size: int, p: float, *, sample: int = 0, seed: int = 0) -> SpanningSample:
