@@ -488,6 +488,11 @@ def lattice_bonds(size: int, boundary: Boundary = "open") -> tuple[np.ndarray, n
     directions (a torus with periods ``(L, 0)`` and ``(0, L sqrt(3)/2)``;
     ``L`` even and ``>= 4``, so that the rows' alternation closes and no bond
     is doubled): ``3L²`` bonds, right / up-left / up-right of every site.
+    Rigidity on the torus is the generic rigidity of this finite graph (seam
+    bonds are ordinary bars: ``2L² - 3`` independent bonds when full), as in
+    :mod:`isostat.rigidity` and in NZRP.  A rigid cluster **wraps** when its
+    lift to the unrolled cover joins a site to one of its periodic images
+    (a closed path of nonzero winding; :mod:`isostat._sweep`).
 
     Returns
     -------
