@@ -737,6 +737,11 @@ class SweepTask:
     def params(self) -> dict:
         return {"size": self.size, "boundary": self.boundary}
 
+    def estimated_sample_seconds(self) -> float:
+        """Rough wall time of one sweep on one core (about 2 µs per bond, measured at
+        L = 256 on an unloaded core), which decides pool versus in-process."""
+        return 2e-6 * 3 * self.size ** 2 + 1e-3
+
     def sample(self, seed) -> dict:
         res = sweep(self.size, boundary=self.boundary, rng=np.random.default_rng(seed))
         grid = curve_grid(self.size, self.boundary)

@@ -17,16 +17,16 @@ TITLE = "Rigidity: percolation backbone near p_c, threshold, isostatic contact n
 PRESETS = {
     "test": {"backbone_size": 16, "pc_sizes": [8, 16, 32], "pc_samples": 30,
              "backbone_samples": 3, "network_size": 12, "network_ov": 0.1, "networks": 3,
-             "seed": 9},
+             "seed": 9, "executor": "serial"},
     "quick": {"backbone_size": 48, "pc_sizes": [16, 32, 64], "pc_samples": 300,
               "backbone_samples": 10, "network_size": 60, "network_ov": 0.05, "networks": 10,
-              "seed": 9},
+              "seed": 9, "executor": "auto"},
     "paper": {"backbone_size": 64, "pc_sizes": [16, 32, 64, 128], "pc_samples": 1000,
               "backbone_samples": 20, "network_size": 200, "network_ov": 0.02, "networks": 20,
-              "seed": 9},
+              "seed": 9, "executor": "auto"},
     "large": {"backbone_size": 128, "pc_sizes": [32, 64, 128, 256], "pc_samples": 2000,
               "backbone_samples": 20, "network_size": 400, "network_ov": 0.02, "networks": 20,
-              "seed": 9},
+              "seed": 9, "executor": "auto"},
 }
 BOUNDARIES = ("open", "periodic")
 
@@ -50,7 +50,7 @@ def compute(params: dict, workdir: Path, log=print) -> None:
     arrays["p_grid"] = p_grid
     for bc in BOUNDARIES:
         ens = {L: sweep_ensemble(L, params["pc_samples"], params["seed"], boundary=bc,
-                                 executor="serial") for L in params["pc_sizes"]}
+                                 executor=params["executor"]) for L in params["pc_sizes"]}
         for L, e in ens.items():
             arrays[f"{bc}_thresholds_L{L}"] = e.thresholds
             arrays[f"{bc}_P_L{L}"] = canonical_spanning(e.data["threshold"], e.n_lattice_bonds,
