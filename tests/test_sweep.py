@@ -130,15 +130,9 @@ def _unrolled_wraps(L, bonds, cells, sub, copies=5):
         for u in range(C):
             for v in range(C):
                 comps.setdefault(find(idx(u, v, z)), []).append((u, v))
-        for cells_z in comps.values():
-            us = {c[0] for c in cells_z}
-            vs = {c[1] for c in cells_z}
-            if len(cells_z) > 1:
-                for (u1, v1) in cells_z:
-                    for (u2, v2) in cells_z:
-                        wx |= u1 != u2
-                        wy |= v1 != v2
-            del us, vs
+        for cells_z in comps.values():      # copies of z joined in the cover
+            wx |= len({c[0] for c in cells_z}) > 1
+            wy |= len({c[1] for c in cells_z}) > 1
     return wx, wy
 
 
