@@ -52,6 +52,7 @@ C. F. Moukarzel (1998), Fig. "backbone".
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Literal
 
 import numpy as np
@@ -521,7 +522,10 @@ def lattice_bonds(size: int, boundary: Boundary = "open") -> tuple[np.ndarray, n
     return np.ascontiguousarray(rows[:, :2]), np.ascontiguousarray(rows[:, 2:])
 
 
+@lru_cache(maxsize=8)
 def _sweep_arrays(L: int, boundary: str):
+    """Kernel inputs of one lattice (cached per process: an ensemble reuses them; the
+    kernel never writes to them)."""
     from isostat._pebble import build_adjacency
 
     bonds, cells = lattice_bonds(L, boundary)
