@@ -266,6 +266,9 @@ def test_finite_size_scaling_recovers_synthetic_pc_and_nu():
     assert abs(fss.p_c - pc) < 4 * fss.p_c_error and fss.p_c_error < 0.005
     assert abs(fss.nu - nu) < 4 * fss.nu_error
     assert fss.amplitude > 0 and fss.trusted and fss.dof == 2
+    assert fss.p_c_systematic < 4 * fss.p_c_error   # no corrections to scaling in the model data
+    three = finite_size_scaling({L: th[L] for L in (16, 32, 64)}, bootstrap=20)
+    assert not three.trusted and np.isnan(three.p_c_systematic)   # dof = 1 tests nothing
     with pytest.raises(ValueError, match="two sizes"):
         finite_size_scaling({16: th[16]})
     with pytest.raises(ValueError, match="at least 10"):

@@ -911,7 +911,14 @@ class FiniteSizeScaling:
         Weighted residuals of the two fits; ``dof_mean = dof_width = k - 2``.
     dof : int
     trusted : bool
-        At least 3 sizes and both ``chi2/dof < 4`` (with ``k = 2`` nothing tests the model).
+        At least 4 sizes (``dof >= 2``) and both ``chi2/dof < 3``: with fewer
+        sizes nothing tests the model against corrections to scaling.
+    p_c_without_smallest : float
+        The same fit without the smallest size (NaN with fewer than 4 sizes).
+    p_c_systematic : float
+        ``|p_c - p_c_without_smallest|``: a gauge of the corrections to
+        scaling that the statistical ``p_c_error`` does not contain (NaN with
+        fewer than 4 sizes).
     reference, reference_error : float
         Jacobs & Thorpe: 0.6602 ± 0.0004.
     boundary : str
@@ -933,6 +940,8 @@ class FiniteSizeScaling:
     chi2_width: float
     dof: int
     trusted: bool
+    p_c_without_smallest: float
+    p_c_systematic: float
     reference: float
     reference_error: float
     boundary: str
@@ -995,13 +1004,15 @@ def finite_size_scaling(thresholds_by_size: dict, *, boundary: str = "open",
     inv_nu_err = float(np.std(boots[ok, 0], ddof=1))
     pc_err = float(np.std(boots[ok, 1], ddof=1))
     dof = len(sizes) - 2
-    trusted = bool(dof >= 1 and chi_m / dof < 4 and chi_w / dof < 4)
+    trusted = bool(dof >= 2 and chi_m / dof < 3 and chi_w / dof < 3)
     nu = 1.0 / inv_nu if inv_nu != 0 else float("inf")
+    pc_drop = _fss_fit(sizes[1:], th[1:])[5] if len(sizes) >= 4 else float("nan")
     return FiniteSizeScaling(
         sizes=np.array(sizes), mean=mu, mean_error=mu_e, width=sd, width_error=sd_e,
         inv_nu=inv_nu, inv_nu_error=inv_nu_err, nu=nu, nu_error=inv_nu_err / inv_nu ** 2,
         p_c=pc, p_c_error=pc_err, amplitude=amp, chi2_mean=chi_m, chi2_width=chi_w, dof=dof,
-        trusted=trusted, reference=PC_REFERENCE, reference_error=PC_REFERENCE_ERROR,
+        trusted=trusted, p_c_without_smallest=pc_drop, p_c_systematic=abs(pc - pc_drop),
+        reference=PC_REFERENCE, reference_error=PC_REFERENCE_ERROR,
         boundary=boundary)
 
 

@@ -141,7 +141,8 @@ def _run_sweep(args: argparse.Namespace) -> int:
                     "nu_error": fss.nu_error, "inv_nu": fss.inv_nu,
                     "inv_nu_error": fss.inv_nu_error, "amplitude": fss.amplitude,
                     "chi2_mean": fss.chi2_mean, "chi2_width": fss.chi2_width, "dof": fss.dof,
-                    "trusted": fss.trusted}})
+                    "trusted": fss.trusted, "p_c_without_smallest": fss.p_c_without_smallest,
+                    "p_c_systematic": fss.p_c_systematic}})
     record["seconds"] = time.perf_counter() - t0
     if args.json:
         emit_json(record)
@@ -155,9 +156,11 @@ def _run_sweep(args: argparse.Namespace) -> int:
               f"{r['p_inf_bonds_at_reference']:.4f}")
     if args.sizes is not None:
         f = record["fss"]
-        print(f"finite-size scaling: p_c = {f['p_c']:.5f} ± {f['p_c_error']:.5f}, "
+        print(f"finite-size scaling: p_c = {f['p_c']:.5f} ± {f['p_c_error']:.5f} (statistical), "
               f"nu = {f['nu']:.3f} ± {f['nu_error']:.3f} (chi2 {f['chi2_mean']:.1f}/{f['dof']}, "
               f"{'trusted' if f['trusted'] else 'NOT trusted'})")
+        print(f"  without the smallest size: p_c = {f['p_c_without_smallest']:.5f} "
+              f"(shift {f['p_c_systematic']:.5f}, a gauge of corrections to scaling)")
     else:
         print(f"p_c estimate (mean threshold at L = {main.size}): "
               f"{record['pc_estimate']:.5f} ± {record['pc_error']:.5f}")

@@ -72,7 +72,7 @@ def compute(params: dict, workdir: Path, log=print) -> None:
             "width": fss.width.tolist(), "width_error": fss.width_error.tolist(),
             "p_c": fss.p_c, "p_c_error": fss.p_c_error, "nu": fss.nu, "nu_error": fss.nu_error,
             "inv_nu": fss.inv_nu, "amplitude": fss.amplitude, "chi2_mean": fss.chi2_mean,
-            "dof": fss.dof, "trusted": fss.trusted,
+            "dof": fss.dof, "trusted": fss.trusted, "p_c_systematic": fss.p_c_systematic,
             "crossings": [{"sizes": list(c.sizes), "crosses": c.crosses, "p": c.p,
                            "p_error": c.p_error, "n_sign_changes": c.n_sign_changes,
                            "bootstrap_fraction": c.bootstrap_fraction,
@@ -205,9 +205,15 @@ def report(workdir: Path):
                            f"(L = {m['pc_sizes'][0]}…{m['pc_sizes'][-1]}) "
                            f"{fmt_pm(m[bc]['p_c'], m[bc]['p_c_error'], 4)}, "
                            f"ν = {fmt_pm(m[bc]['nu'], m[bc]['nu_error'], 2)} "
-                           f"({zs[bc]:.1f}σ from the reference)" for bc in BOUNDARIES),
-                 "yes" if all(zs[bc] < 3 for bc in BOUNDARIES) else
-                 ("partly: " + ", ".join(f"{bc} {zs[bc]:.1f}σ" for bc in BOUNDARIES)
+                           f"({zs[bc]:.1f}σ from the reference; fit "
+                           f"{'trusted' if m[bc]['trusted'] else 'not trusted'}"
+                           + (f", shift without the smallest size {m[bc]['p_c_systematic']:.4f}"
+                              if math.isfinite(m[bc]['p_c_systematic']) else "") + ")"
+                           for bc in BOUNDARIES),
+                 "yes" if all(zs[bc] < 3 and m[bc]["trusted"] for bc in BOUNDARIES) else
+                 ("partly: " + ", ".join(f"{bc} {zs[bc]:.1f}σ"
+                                         + ("" if m[bc]["trusted"] else " (fit not trusted)")
+                                         for bc in BOUNDARIES)
                   + " — finite sizes and corrections to scaling")),
         ClaimRow("Spanning probabilities of different sizes cross near p_c",
                  "; ".join(f"{bc} " + ", ".join(
