@@ -66,7 +66,7 @@ def lattice_benchmark(size: int, p: float, seed: int) -> None:
     sizes = res.cluster_sizes()
     print(f"[lattice] L = {size}: {size * size} sites, {len(bonds)} lattice bonds, "
           f"{fw.n_bonds} present at p = {p}")
-    print(f"[lattice] build {t_build:.2f} s; full analysis (pebble game + rigid clusters) "
+    print(f"[lattice] build {t_build:.2f} s; full analysis (rigidity sweep: independence + rigid clusters) "
           f"{t_analysis:.2f} s  (target < 60 s: {'met' if t_analysis < 60 else 'MISSED'})")
     print(f"[lattice] redundant {res.n_redundant}, floppy modes {res.floppy_modes}, "
           f"rigid clusters {res.n_clusters}, largest {int(sizes.max())} bonds")
