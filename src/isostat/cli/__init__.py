@@ -26,6 +26,7 @@ COMMANDS = (
     "percolation",
     "packing",
     "instability",
+    "analyze",
     "reproduce",
 )
 

@@ -35,6 +35,12 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=nonnegative_int, default=0, help="realisation seed")
     p.add_argument("--tol", type=_positive_float, default=None,
                    help="force-balance tolerance in units of the mean weight (default 1e-6)")
+    p.add_argument("--engine", choices=("isostat", "lammps"), default="isostat",
+                   help="who relaxes the packing: isostat's FIRE + Newton (default) or LAMMPS "
+                        "(damped granular dynamics; needs the dem extra; runs under mpirun -np N)")
+    p.add_argument("--save", metavar="FILE", default=None,
+                   help="write the packing to FILE (.npz or .csv, the plain format that "
+                        "isostat analyze reads)")
     p.add_argument("--rigidity", action="store_true",
                    help="also give the rigidity verdict of the contact network (exact rank, the "
                         "floor's sideways translation a declared zero mode)")
@@ -62,12 +68,31 @@ def run(args) -> int:
             raise ValueError(f"--{name.replace('_', '-')} must be a finite non-zero number, "
                              f"got {v}")
     tol = pk.DEFAULT_FORCE_TOL if args.tol is None else args.tol
+    from isostat.packing_analysis import analyze_packing
+
+    engine = getattr(args, "engine", "isostat")
+    if args.save is not None and not args.save.lower().endswith((".npz", ".csv")):
+        raise ValueError(f"--save must end in .npz or .csv, got {args.save!r}")
     t0 = time.perf_counter()
-    pack = pk.generate_packing(args.grains, stiffness=args.stiffness,
-                               polydispersity=args.polydispersity, width=args.width,
-                               seed=args.seed, force_tol=tol)
-    count = pk.count_contacts(pack)
+    rank = 0
+    if engine == "lammps":
+        from isostat.lammps import generate_packing_lammps
+
+        run_ = generate_packing_lammps(args.grains, stiffness=args.stiffness,
+                                       polydispersity=args.polydispersity, width=args.width,
+                                       seed=args.seed, force_tol=tol)
+        pack, rank = run_.packing, run_.rank
+    else:
+        pack = pk.generate_packing(args.grains, stiffness=args.stiffness,
+                                   polydispersity=args.polydispersity, width=args.width,
+                                   seed=args.seed, force_tol=tol)
+    analysis = analyze_packing(pack)
+    count = analysis.count
     seconds = time.perf_counter() - t0
+    if args.save is not None and rank == 0:
+        from isostat.packing_io import write_packing
+
+        write_packing(args.save, pack)
     record = {
         "grains": pack.n_grains,
         "stiffness": pack.stiffness,
@@ -89,8 +114,10 @@ def run(args) -> int:
         "converged": pack.converged,
         "reason": pack.reason or None,
         "steps": pack.steps,
-        "seconds": seconds,
+        "engine": engine,
     }
+    record.update(analysis.record())
+    record["seconds"] = seconds
     if args.perturb_weight is not None or args.perturb_radius is not None:
         from isostat.packing_instability import perturb_packing
 
@@ -110,6 +137,8 @@ def run(args) -> int:
     if args.rigidity:
         result = pk.rigidity_of_packing(pack)
         record["rigidity"] = None if result is None else _rigidity_fields(result)
+    if rank != 0:  # MPI: rank 0 reports
+        return 0 if pack.converged else 1
     if args.json:
         emit_json(record)
     else:

@@ -1,0 +1,111 @@
+"""``isostat analyze FILE``: the contact network of a packing read from a file."""
+
+from __future__ import annotations
+
+import argparse
+
+from isostat.cli._common import emit_json
+
+#: Kept in step with isostat.packing_io.FORMATS (not imported: --help stays light).
+_FORMATS = ("auto", "lammps-dump", "lammps-data", "csv", "npz")
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number > 0, got {text!r}") from None
+    if not value > 0 or value != value or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
+    return value
+
+
+def _nonnegative_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text!r}") from None
+    if not value >= 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text!r}")
+    return value
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "analyze",
+        help="count contacts, rattlers and rigid clusters of a packing read from a file",
+        description="Read a 2D disk packing (a LAMMPS dump or data file, or isostat's plain "
+                    "CSV/NPZ format, e.g. from 'isostat packing --save'), find its contact "
+                    "network (from the geometry with the stated overlap tolerance, or from a "
+                    "per-contact force dump, cross-checked), and report the same record as "
+                    "'isostat packing': contacts against the Maxwell count 2 n - 1, rattlers, "
+                    "redundant bonds and rigid clusters (pebble game), force residual.")
+    p.add_argument("file", metavar="FILE", help="the packing file")
+    p.add_argument("--format", choices=_FORMATS, default="auto",
+                   help="file format (default: from the suffix, then the first line)")
+    p.add_argument("--forces", metavar="DUMP", default=None,
+                   help="LAMMPS 'dump local' of compute pair/local: contacts and their forces "
+                        "(columns id1 id2 force), cross-checked with the geometry")
+    p.add_argument("--stiffness", type=_positive_float, default=None,
+                   help="contact stiffness k in units of mean weight / mean diameter (default: "
+                        "the file's, else estimated from --forces, else unknown)")
+    p.add_argument("--floor", type=float, default=None,
+                   help="height of the floor in the file's units (LAMMPS files; default: the "
+                        "lower y bound of the box)")
+    p.add_argument("--tol", type=_positive_float, default=None,
+                   help="force-balance tolerance for 'converged' (units of the mean weight, "
+                        "default the file's or 1e-6)")
+    p.add_argument("--overlap-tol", type=_nonnegative_float, default=0.0,
+                   help="extra contact tolerance in mean diameters, added to the file's "
+                        "printing resolution (default 0)")
+    p.add_argument("--susceptibility", action="store_true",
+                   help="also solve the elastic response to a unit floor shift (model §5)")
+    p.add_argument("--regions", action="store_true",
+                   help="also find the overconstrained region of every redundant bond")
+    p.add_argument("--png", metavar="PATH", default=None,
+                   help="draw the contact network coloured by rigid cluster to PATH")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    import time
+
+    from isostat.packing_analysis import analyze_packing
+    from isostat.packing_io import read_packing
+
+    t0 = time.perf_counter()
+    pf = read_packing(args.file, args.format, forces=args.forces, stiffness=args.stiffness,
+                      floor=args.floor, force_tol=args.tol, overlap_tol=args.overlap_tol)
+    analysis = analyze_packing(pf.packing, pf.contacts, susceptibility=args.susceptibility,
+                               regions=args.regions)
+    seconds = time.perf_counter() - t0
+    pack = pf.packing
+    record = {
+        "file": pf.path,
+        "format": pf.format,
+        "stiffness": pack.stiffness,
+        "width": pack.width,
+        "overlap_tol": pf.overlap_tol,
+        "contacts_source": pf.contacts_source,
+        "timestep": pf.timestep,
+        "force_tol": pack.force_tol,
+        "converged": pack.converged,
+    }
+    if pf.cross_check is not None:
+        c = pf.cross_check
+        record.update(dump_pairs=c.dump_pairs, geometric_pairs=c.geometric_pairs,
+                      marginal_pairs=c.marginal, max_force_mismatch=c.max_force_mismatch)
+    record.update(analysis.record())
+    record["seconds"] = seconds
+    if args.png is not None:
+        from isostat.plot_packing import plot_contact_network
+
+        plot_contact_network(pack, analysis, path=args.png)
+        record["png"] = args.png
+    if args.json:
+        emit_json(record)
+    else:
+        for key, value in record.items():
+            print(f"{key:>22}: {value}")
+    return 0

@@ -1,0 +1,326 @@
+"""Disk packings made by LAMMPS, the discrete-element engine granular physicists use.
+
+:func:`generate_packing_lammps` runs the physical set-up of
+:func:`isostat.packing.generate_packing` through the LAMMPS Python module
+(GRANULAR package) and returns the same :class:`isostat.packing.Packing`
+record, so :func:`isostat.packing_analysis.analyze_packing` and everything in
+:mod:`isostat.packing` apply unchanged.
+
+Set-up (the same physics, a different relaxation)
+-------------------------------------------------
+====================  =============================================================
+grains                2D frictionless polydisperse disks, the diameters and the
+                      initial jittered grid of ``generate_packing`` for the same
+                      seed (same random stream), masses = weights ``∝ d^2``, mean 1
+box                   ``boundary p fm p``: periodic in ``x`` (``width``), floor at
+                      ``y = 0``
+contacts              ``pair_style gran/hooke k 0 γ_n 0 0 0`` (normal Hookean
+                      ``k δ`` only: no tangential spring, no friction)
+floor                 ``fix wall/gran hooke k 0 γ_n 0 0 0 yplane 0 NULL``
+gravity               ``fix gravity 1 vector 0 -1 0`` (``g = 1``, weight = mass)
+relaxation            damped dynamics (``nve/sphere`` + ``viscous``), not FIRE +
+                      Newton: a soft start at ``k0 = 50 × layers`` and stiffness
+                      steps of 10 as in ``generate_packing``, each stage run until
+                      ``max |F| < tol`` (``fix halt``); at the end velocities are
+                      zeroed, damping removed, and the conservative residual
+                      measured (``run 0``)
+====================  =============================================================
+
+Units are isostat's: mean diameter 1, mean weight 1, ``k`` in ``w / d``,
+LAMMPS ``units lj``.  Time step ``DT_FACTOR × sqrt(m_min / k)``; viscous
+damping ``γ = DAMPING_FACTOR × sqrt(k m̄) / layers`` (about critical for the
+slowest, column-like mode of a pile of that many layers).
+
+Loading LAMMPS
+--------------
+The PyPI wheel (``pip install "isostat[dem]"``, i.e. ``lammps[mpi]``) links
+``libmpi.so.12`` from the MPICH wheel, which lives in the environment's
+``lib/`` — not on the loader path.  :func:`load_lammps` preloads it with
+``ctypes`` (``RTLD_GLOBAL``) before importing :mod:`lammps`, so nothing needs
+to be set by hand.
+
+MPI
+---
+For large piles run the whole command under MPI, e.g.
+``mpirun -np 4 isostat packing --engine lammps --grains 100000 --json``:
+every rank runs the same Python script, LAMMPS decomposes the box over the
+ranks (``MPI_COMM_WORLD``), the packing is gathered on every rank and only
+rank 0 prints.  Use the ``mpirun`` of the environment (the MPICH wheel's).
+
+References
+----------
+A. P. Thompson et al., Comput. Phys. Commun. 271, 108171 (2022) (LAMMPS).
+L. E. Silbert et al., Phys. Rev. E 64, 051302 (2001) (``gran/hooke``).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from isostat import packing as pk
+
+__all__ = ["load_lammps", "lammps_available", "LammpsRun", "generate_packing_lammps",
+           "DT_FACTOR", "DAMPING_FACTOR", "CONTACT_DAMPING", "DEFAULT_MAX_STEPS",
+           "HALT_EVERY"]
+
+#: Time step in units of ``sqrt(m_min / k)`` (velocity Verlet is stable below ~0.5).
+DT_FACTOR = 0.2
+#: Viscous damping ``γ = DAMPING_FACTOR × sqrt(k m̄) / layers`` (mass / time).
+DAMPING_FACTOR = 2.0
+#: Normal contact damping ``γ_n`` in units of ``sqrt(k / m̄)`` (collisions while falling).
+CONTACT_DAMPING = 0.5
+#: Cap on time steps per stiffness stage.
+DEFAULT_MAX_STEPS = 2_000_000
+#: ``fix halt`` checks the force every this many steps.
+HALT_EVERY = 50
+#: Soft start and stage factor, as in :func:`isostat.packing.generate_packing`.
+K_START_PER_LAYER = 50.0
+K_STAGE_FACTOR = 10.0
+STAGE_FORCE_TOL = 1e-2
+
+_MPI_LIBS = ("libmpi.so.12", "libmpi.so")
+
+
+def _preload_mpi() -> str | None:
+    """Load the MPICH wheel's libmpi globally so liblammps.so can resolve it."""
+    dirs = [Path(sys.prefix) / "lib", Path(sys.exec_prefix) / "lib",
+            Path(sys.base_prefix) / "lib"]
+    dirs += [Path(d) for d in os.environ.get("LD_LIBRARY_PATH", "").split(os.pathsep) if d]
+    for d in dirs:
+        for name in _MPI_LIBS:
+            lib = d / name
+            if lib.is_file():
+                ctypes.CDLL(str(lib), mode=ctypes.RTLD_GLOBAL)
+                return str(lib)
+    return None
+
+
+def load_lammps():
+    """Import and return the :mod:`lammps` Python module (preloading its MPI library).
+
+    Raises
+    ------
+    ImportError
+        LAMMPS is not installed (``pip install "isostat[dem]"``), or its shared
+        library cannot be loaded (the message says why).
+    """
+    try:
+        import lammps  # noqa: F401  (the loader may already find everything)
+    except ImportError:
+        raise ImportError("the LAMMPS engine needs the lammps Python module: "
+                          'pip install "isostat[dem]"') from None
+    _preload_mpi()
+    try:
+        import lammps
+        probe = lammps.lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+        probe.close()
+    except OSError as exc:
+        raise ImportError(f"the LAMMPS shared library could not be loaded ({exc}); "
+                          "reinstall with pip install 'isostat[dem]'") from None
+    return lammps
+
+
+def lammps_available() -> bool:
+    """Whether :func:`load_lammps` succeeds here."""
+    try:
+        load_lammps()
+    except ImportError:
+        return False
+    return True
+
+
+@dataclass(frozen=True)
+class LammpsRun:
+    """A packing made by LAMMPS and what the run did.
+
+    Attributes
+    ----------
+    packing : isostat.packing.Packing
+        ``max_force_residual`` is the conservative residual of the final state
+        as isostat's kernel computes it from the gathered positions;
+        ``steps`` the LAMMPS time steps of all stages.
+    lammps_residual : float
+        The same residual as LAMMPS computes it (``run 0``, damping off,
+        velocities zero): equal to ``packing.max_force_residual`` up to
+        rounding, a check that the two contact models are the same.
+    version : int
+        LAMMPS version (``YYYYMMDD``).
+    ranks : int
+        MPI ranks LAMMPS ran on.
+    rank : int
+        This process's rank (only rank 0 should print).
+    seconds : float
+        Wall time of the LAMMPS part.
+    """
+
+    packing: pk.Packing
+    lammps_residual: float
+    version: int
+    ranks: int
+    rank: int
+    seconds: float
+
+
+def _draw(n, polydispersity, width, rng):
+    # the random stream of isostat.packing.generate_packing: diameters, then the grid
+    u = rng.random(n)
+    d = 1.0 + polydispersity * math.sqrt(3.0) * (2.0 * u - 1.0)
+    d = d / d.mean()
+    if width is None:
+        width = float(max(4, round(math.sqrt(n))))
+    pitch = d.max() * 1.02
+    ncol = max(1, int(width // pitch))
+    pitch_x = width / ncol
+    order = rng.permutation(n)
+    pos = np.empty((n, 2))
+    for slot, g in enumerate(order):
+        row, col = divmod(slot, ncol)
+        free_x = pitch_x - d[g]
+        free_y = pitch - d[g]
+        pos[g, 0] = (col + 0.5) * pitch_x + (rng.random() - 0.5) * free_x
+        pos[g, 1] = (row + 0.5) * pitch + (rng.random() - 0.5) * free_y + 0.5 * (pitch - 1.0)
+    return d, float(width), pos
+
+
+def generate_packing_lammps(n_grains: int, *, stiffness: float = 1e6,
+                            polydispersity: float = 0.1, width: float | None = None,
+                            seed: int = 0, force_tol: float = pk.DEFAULT_FORCE_TOL,
+                            max_steps: int = DEFAULT_MAX_STEPS, threads: int = 1,
+                            log: str | None = None) -> LammpsRun:
+    """Deposit ``n_grains`` disks under gravity with LAMMPS and damp them to rest.
+
+    Parameters
+    ----------
+    n_grains, stiffness, polydispersity, width, seed, force_tol
+        As :func:`isostat.packing.generate_packing` (same units, same ranges,
+        same initial state for the same seed).
+    max_steps : int
+        Cap on LAMMPS time steps per stiffness stage.
+    threads : int
+        OpenMP threads per rank (``-sf omp``) when > 1.
+    log : str, optional
+        A LAMMPS log file (default: none).
+
+    Returns
+    -------
+    LammpsRun
+        ``run.packing.converged`` tells whether ``force_tol`` was reached.
+
+    Raises
+    ------
+    ImportError
+        LAMMPS is not installed.
+    ValueError
+        Parameters out of range (before LAMMPS starts).
+    """
+    from isostat._validate import check_int, check_real
+
+    n = check_int("n_grains", n_grains, minimum=2)
+    k = check_real("stiffness", stiffness, 0.0, 1e10, strict_minimum=True)
+    p = check_real("polydispersity", polydispersity, 0.0, pk.MAX_POLYDISPERSITY)
+    tol = check_real("force_tol", force_tol, 0.0, 1.0, strict_minimum=True)
+    seed = check_int("seed", seed, minimum=0)
+    max_steps = check_int("max_steps", max_steps, minimum=1)
+    threads = check_int("threads", threads, minimum=1)
+    rng = np.random.default_rng(seed)
+    d, width, pos = _draw(n, p, width, rng)
+    width = check_real("width", width, 2.0 * (d.max() + pk.SKIN), 1e6)
+    weights = d**2 / np.mean(d**2)
+    layers = max(1.0, float(np.sum(d**2)) * math.pi / 4 / (0.82 * width))
+    k0 = min(k, K_START_PER_LAYER * layers)
+    stages = [k0]
+    while stages[-1] < k:
+        stages.append(min(k, stages[-1] * K_STAGE_FACTOR))
+
+    lammps = load_lammps()
+    t0 = time.perf_counter()
+    args = ["-log", log or "none", "-screen", "none", "-nocite"]
+    if threads > 1:
+        args += ["-sf", "omp", "-pk", "omp", str(threads)]
+    lmp = lammps.lammps(cmdargs=args)
+    try:
+        rank = int(lmp.extract_setting("world_rank"))
+        ranks = int(lmp.extract_setting("world_size"))
+        height = float(pos[:, 1].max() + 2.0)
+        lmp.commands_list([
+            "units lj", "dimension 2", "atom_style sphere", "atom_modify map array",
+            "boundary p fm p", "comm_modify vel yes", "newton off",
+            f"region box block 0 {width!r} 0 {height!r} -0.5 0.5",
+            "create_box 1 box",
+        ])
+        xyz = np.zeros((n, 3))
+        xyz[:, :2] = pos
+        lmp.create_atoms(n, list(range(1, n + 1)), [1] * n, xyz.ravel().tolist())
+        tag = lmp.numpy.extract_atom("id")
+        nlocal = int(lmp.extract_global("nlocal"))
+        g = np.asarray(tag[:nlocal], dtype=np.int64) - 1
+        lmp.numpy.extract_atom("radius")[:nlocal] = 0.5 * d[g]
+        lmp.numpy.extract_atom("rmass")[:nlocal] = weights[g]
+        m_min, m_mean = float(weights.min()), float(weights.mean())
+        lmp.commands_list([
+            "neighbor 0.2 bin", "neigh_modify delay 0 every 1 check yes",
+            "fix grav all gravity 1.0 vector 0 -1 0",
+            "fix integ all nve/sphere", "fix e2d all enforce2d",
+            "variable fm atom sqrt(fx*fx+fy*fy)",
+            "compute fmax all reduce max v_fm",
+            "variable fmax equal c_fmax",
+            "thermo 0",
+        ])
+        steps, stage_steps = 0, []
+        for s, ks in enumerate(stages):
+            final = s == len(stages) - 1
+            stage_tol = tol if final else max(tol, STAGE_FORCE_TOL)
+            gn = CONTACT_DAMPING * math.sqrt(ks / m_mean)
+            gamma = DAMPING_FACTOR * math.sqrt(ks * m_mean) / layers
+            dt = DT_FACTOR * math.sqrt(m_min / ks)
+            lmp.commands_list([
+                f"pair_style gran/hooke {ks!r} 0.0 {gn!r} 0.0 0.0 0",
+                "pair_coeff * *",
+                f"fix floor all wall/gran hooke {ks!r} 0.0 {gn!r} 0.0 0.0 0 yplane 0.0 NULL",
+                f"timestep {dt!r}",
+            ])
+            done = 0
+            while True:
+                lmp.commands_list([
+                    f"fix damp all viscous {gamma!r}",
+                    f"fix halt all halt {HALT_EVERY} v_fmax < {stage_tol!r} error continue",
+                    f"run {max_steps - done} pre yes post no",
+                    "unfix halt",
+                ])
+                ran = int(lmp.get_thermo("step")) - steps - done
+                done += ran
+                # the conservative residual: damping off, at rest
+                lmp.commands_list(["unfix damp", "velocity all set 0.0 0.0 0.0",
+                                   "run 0 post no"])
+                residual = float(lmp.extract_variable("fmax"))
+                if residual <= stage_tol or done >= max_steps:
+                    break
+            steps += done
+            stage_steps.append(done)
+        x = lmp.numpy.gather_atoms("x", 1, 3) if hasattr(lmp.numpy, "gather_atoms") else None
+        if x is None:
+            x = np.ctypeslib.as_array(lmp.gather_atoms("x", 1, 3))
+        x = np.asarray(x, dtype=float).reshape(n, 3)[:, :2].copy()
+        version = int(lmp.version())
+    finally:
+        lmp.close()
+    seconds = time.perf_counter() - t0
+    x[:, 0] = np.mod(x[:, 0], width)
+    x[x[:, 0] >= width, 0] = 0.0
+    base = pk.Packing(positions=x, diameters=d, weights=weights, width=width, stiffness=k,
+                      polydispersity=p, seed=seed, force_tol=tol,
+                      max_force_residual=float("nan"), converged=False, steps=steps,
+                      energy=float("nan"), uphill_rejections=0, stages=tuple(stages),
+                      stage_steps=tuple(stage_steps))
+    mine = float(np.max(np.hypot(*pk.packing_forces(base).T)))
+    packing = replace(base, max_force_residual=mine, converged=bool(mine <= tol))
+    return LammpsRun(packing=packing, lammps_residual=residual, version=version, ranks=ranks,
+                     rank=rank, seconds=seconds)
