@@ -194,7 +194,8 @@ def generate_packing_lammps(n_grains: int, *, stiffness: float = 1e6,
                             polydispersity: float = 0.1, width: float | None = None,
                             seed: int = 0, force_tol: float = pk.DEFAULT_FORCE_TOL,
                             max_steps: int = DEFAULT_MAX_STEPS, threads: int = 1,
-                            log: str | None = None) -> LammpsRun:
+                            log: str | None = None, dump: str | None = None,
+                            digits: int = 17) -> LammpsRun:
     """Deposit ``n_grains`` disks under gravity with LAMMPS and damp them to rest.
 
     Parameters
@@ -208,6 +209,15 @@ def generate_packing_lammps(n_grains: int, *, stiffness: float = 1e6,
         OpenMP threads per rank (``-sf omp``) when > 1.
     log : str, optional
         A LAMMPS log file (default: none).
+    dump : str, optional
+        Write the final state with LAMMPS itself: ``{dump}.dump`` (``write_dump
+        custom``: ``id type x y radius mass fx fy``, forces conservative),
+        ``{dump}.pairs`` (``compute pair/local force`` with ``property/local
+        patom1 patom2``: columns ``id1 id2 force``) and ``{dump}.data``
+        (``write_data``) — the files :mod:`isostat.packing_io` reads.
+    digits : int
+        Significant digits of the dumped floats (``%.{digits}g``; LAMMPS'
+        own default is 6).
 
     Returns
     -------
@@ -305,6 +315,19 @@ def generate_packing_lammps(n_grains: int, *, stiffness: float = 1e6,
                     break
             steps += done
             stage_steps.append(done)
+        if dump is not None:
+            fmt = f"%.{int(digits)}g"
+            lmp.commands_list([
+                "compute pl all pair/local force",
+                "compute pa all property/local patom1 patom2",
+                f"dump pd all local 1 {dump}.pairs c_pa[1] c_pa[2] c_pl",
+                f'dump_modify pd colname 1 id1 colname 2 id2 colname 3 force format float {fmt}',
+                f"dump ad all custom 1 {dump}.dump id type x y radius mass fx fy",
+                f"dump_modify ad format float {fmt} sort id",
+                "run 0 post no",
+                "undump pd", "undump ad",
+                f"write_data {dump}.data nocoeff",
+            ])
         x = lmp.numpy.gather_atoms("x", 1, 3) if hasattr(lmp.numpy, "gather_atoms") else None
         if x is None:
             x = np.ctypeslib.as_array(lmp.gather_atoms("x", 1, 3))

@@ -191,16 +191,20 @@ def _significant_digits(tok: str) -> int:
 
 
 def _resolution(tokens) -> float:
-    """Half a unit in the last printed place, 0 for full-precision columns."""
-    digits = 0
-    worst = 0.0
-    for tok in tokens:
-        d = _significant_digits(tok)
-        digits = max(digits, d)
-        value = abs(float(tok))
-        if value > 0:
-            worst = max(worst, 0.5 * 10.0 ** (math.floor(math.log10(value)) - d + 1))
-    return 0.0 if digits >= FULL_PRECISION_DIGITS else worst
+    """Half a unit in the last printed place, 0 for full-precision columns.
+
+    The printing precision is the largest number of significant digits of
+    any token (``%g`` drops trailing zeros, so single tokens undercount).
+    """
+    if not tokens:
+        return 0.0
+    digits = max(_significant_digits(tok) for tok in tokens)
+    if digits >= FULL_PRECISION_DIGITS:
+        return 0.0
+    biggest = max(abs(float(tok)) for tok in tokens)
+    if biggest == 0:
+        return 0.0
+    return 0.5 * 10.0 ** (math.floor(math.log10(biggest)) - digits + 1)
 
 
 def _unit(values: np.ndarray) -> float:
@@ -467,7 +471,7 @@ def _read_dump_frames(path, kind: Literal["ATOMS", "ENTRIES"]):
     return frames
 
 
-def _table(path, frame, required_any):
+def _table(path, frame, required_any, kind: str = "ATOMS"):
     cols = frame["columns"]
     rows = frame["rows"]
     ncol = len(cols)
@@ -494,8 +498,8 @@ def _table(path, frame, required_any):
         table[name] = (values, col)
     for options in required_any:
         if not any(o in table for o in options):
-            raise _fail(path, frame["header_line"], "ATOMS" if "id" in options or "x" in options
-                        else "ENTRIES", f"needs a column {' or '.join(options)}; has {' '.join(cols)}")
+            raise _fail(path, frame["header_line"], kind,
+                        f"needs a column {' or '.join(options)}; has {' '.join(cols)}")
     return table
 
 
@@ -510,7 +514,7 @@ def _read_pair_dump(path, timestep):
     cols = frame["columns"]
     names = {"id1", "id2"}
     if names <= set(cols):
-        table = _table(path, frame, [])
+        table = _table(path, frame, [], "ENTRIES")
         a, b = table["id1"][0], table["id2"][0]
         if "force" in table:
             f = table["force"][0]
@@ -526,7 +530,7 @@ def _read_pair_dump(path, timestep):
             raise _fail(path, frame["header_line"], "ENTRIES",
                         "unnamed columns must be 'id1 id2 force', 'id1 id2 fx fy' or "
                         f"'id1 id2 fx fy fz' (or named with dump_modify colname); got {len(cols)}")
-        table = _table(path, frame, [])
+        table = _table(path, frame, [], "ENTRIES")
         vals = [table[c][0] for c in cols]
         a, b = vals[0], vals[1]
         f = vals[2] if len(cols) == 3 else np.hypot(vals[2], vals[3])
@@ -654,8 +658,9 @@ def read_lammps_data(path, *, stiffness: float | None = None, gravity: float = 1
     """Read a LAMMPS data file (``atom_style sphere``) of a 2D disk packing.
 
     The ``Atoms`` section has ``id type diameter density x y z [ix iy iz]``;
-    masses are ``density × π r^2`` (LAMMPS' 2D convention: the density of a
-    2D sphere is per area; only the mass ratios matter here).  Data files
+    masses are ``density × 4/3 π r^3`` — LAMMPS' convention for
+    ``atom_style sphere`` in ``read_data``/``write_data``, in 2D too (only
+    the mass ratios matter here).  Data files
     carry no boundary flags: periodic ``x`` and the floor at ``ylo`` are
     assumed unless ``floor`` is given.  Parameters as :func:`read_lammps_dump`.
     """
@@ -739,7 +744,7 @@ def read_lammps_data(path, *, stiffness: float | None = None, gravity: float = 1
         i = int(np.argmax(bad))
         raise _fail(path, rows[i][0], "density", f"must be > 0, got {cols['density'][i]}")
     g = check_positive("gravity", gravity)
-    weights = values["density"] * math.pi * radii**2 * g
+    weights = values["density"] * (4.0 / 3.0) * math.pi * radii**3 * g
     (xlo, xhi), (ylo, _) = box["x"], box["y"]
     return _assemble(path, "lammps-data", x=values["x"], y=values["y"], radii=radii,
                      weights=weights, ids=values["id"].astype(np.int64), xlo=xlo, xhi=xhi,
@@ -926,14 +931,15 @@ def write_packing(path, packing: pk.Packing, *, format: Literal["auto", "csv", "
 def write_lammps_data(path, packing: pk.Packing, *, height: float | None = None) -> Path:
     """Write ``packing`` as a LAMMPS data file (``atom_style sphere``, full precision).
 
-    Masses are written as per-area densities ``w / (π r^2)`` so that
-    :func:`read_lammps_data` gives back the weights.
+    Masses are written as densities ``w / (4/3 π r^3)`` (LAMMPS' convention,
+    see :func:`read_lammps_data`), so that LAMMPS and :func:`read_lammps_data`
+    give back the weights.
     """
     path = Path(path)
     pos = np.asarray(packing.positions)
     radii = 0.5 * np.asarray(packing.diameters)
     top = height if height is not None else float(pos[:, 1].max() + 2 * radii.max())
-    dens = np.asarray(packing.weights) / (math.pi * radii**2)
+    dens = np.asarray(packing.weights) / ((4.0 / 3.0) * math.pi * radii**3)
     with open(path, "w") as fh:
         fh.write("isostat packing (atom_style sphere)\n\n")
         fh.write(f"{len(pos)} atoms\n1 atom types\n\n")
