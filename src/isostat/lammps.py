@@ -74,7 +74,7 @@ __all__ = ["load_lammps", "lammps_available", "LammpsRun", "generate_packing_lam
 #: Time step in units of ``sqrt(m_min / k)`` (velocity Verlet is stable below ~0.5).
 DT_FACTOR = 0.2
 #: Viscous damping ``γ = DAMPING_FACTOR × sqrt(k m̄) / layers`` (mass / time).
-DAMPING_FACTOR = 2.0
+DAMPING_FACTOR = 0.2
 #: Normal contact damping ``γ_n`` in units of ``sqrt(k / m̄)`` (collisions while falling).
 CONTACT_DAMPING = 0.5
 #: Cap on time steps per stiffness stage.
