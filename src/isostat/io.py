@@ -2,16 +2,16 @@
 
 Format of a saved :class:`~isostat.network.ContactNetwork` (``.npz``):
 
-=================  ===============  ==========================================
-key                shape, dtype     meaning
-=================  ===============  ==========================================
-``config``         (H, W) uint8     0 = S, 1 = L, 2 = R, 3 = boundary row
-``overconstrained``(H, W) bool      third bond present (zero force)
-``forces``         (H, W, 3) f8     compressive force on D, LL, LR bonds
-``weights``        (H, W) f8        grain weights
-``metadata``       () str           JSON: format, version, p_sym, ov, keys,
-                                    plus whatever the caller adds
-=================  ===============  ==========================================
+===================  ===============  ==========================================
+key                  shape, dtype     meaning
+===================  ===============  ==========================================
+``config``           (H, W) uint8     0 = S, 1 = L, 2 = R, 3 = boundary row
+``overconstrained``  (H, W) bool      third bond present (zero force)
+``forces``           (H, W, 3) f8     compressive force on D, LL, LR bonds
+``weights``          (H, W) f8        grain weights
+``metadata``         () str           JSON: format, version, p_sym, ov, keys,
+                                      plus whatever the caller adds
+===================  ===============  ==========================================
 """
 
 from __future__ import annotations

@@ -169,7 +169,7 @@ def displacements(network: ContactNetwork, perturbation: Perturbation | None = N
 
 
 def histogram_edges(log10_min: float, log10_max: float, bins_per_decade: int) -> np.ndarray:
-    """Edges (in log10 |δy|) of the regular bins between the under- and overflow bins."""
+    """Edges (in ``log10 |δy|``) of the regular bins between the under- and overflow bins."""
     n = int(math.ceil((log10_max - log10_min) * bins_per_decade))
     return log10_min + np.arange(n + 1) / bins_per_decade
 

@@ -58,8 +58,8 @@ Periodic frameworks.
 References
 ----------
 C. F. Moukarzel (1998), §2 and Figs. "networks", "backbone"; model §7.
-D. J. Jacobs and B. Hendrickson, J. Comput. Phys. 137, 346 (1997).
-D. J. Jacobs and M. F. Thorpe, Phys. Rev. Lett. 75, 4051 (1995).
+Jacobs, D. J. and Hendrickson, B., J. Comput. Phys. 137, 346 (1997).
+Jacobs, D. J. and Thorpe, M. F., Phys. Rev. Lett. 75, 4051 (1995).
 """
 
 from __future__ import annotations
