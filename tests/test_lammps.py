@@ -12,6 +12,9 @@ from __future__ import annotations
 
 import json
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -102,3 +105,20 @@ def test_cli_engine_lammps_reports_the_same_record(capsys, tmp_path):
     for key in ("grains", "contacts", "rattlers", "maxwell_count", "excess_contacts",
                 "redundant_bonds", "isostatic", "rigid_clusters", "max_force_residual"):
         assert read[key] == made[key], key
+
+
+@pytest.mark.slow
+def test_mpi_route_runs_on_two_ranks_and_prints_one_record(tmp_path):
+    mpirun = Path(sys.prefix) / "bin" / "mpirun"
+    if not mpirun.exists():
+        pytest.skip("no mpirun in this environment (the MPICH wheel provides one)")
+    save = tmp_path / "p.npz"
+    out = subprocess.run([str(mpirun), "-np", "2", sys.executable, "-m", "isostat.cli", "packing",
+                          "--engine", "lammps", "--grains", "60", "--stiffness", "1e3", "--json",
+                          "--save", str(save)], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    records = [json.loads(line) for line in out.stdout.splitlines() if line.startswith("{")]
+    assert len(records) == 1
+    rec = records[0]
+    assert rec["mpi_ranks"] == 2 and rec["converged"] and rec["grains"] == 60
+    assert main(["analyze", str(save), "--json"]) == 0

@@ -81,7 +81,7 @@ def run(args) -> int:
         run_ = generate_packing_lammps(args.grains, stiffness=args.stiffness,
                                        polydispersity=args.polydispersity, width=args.width,
                                        seed=args.seed, force_tol=tol)
-        pack, rank = run_.packing, run_.rank
+        pack, rank, ranks = run_.packing, run_.rank, run_.ranks
     else:
         pack = pk.generate_packing(args.grains, stiffness=args.stiffness,
                                    polydispersity=args.polydispersity, width=args.width,
@@ -116,6 +116,8 @@ def run(args) -> int:
         "steps": pack.steps,
         "engine": engine,
     }
+    if engine == "lammps":
+        record["mpi_ranks"] = ranks
     record.update(analysis.record())
     record["seconds"] = seconds
     if args.perturb_weight is not None or args.perturb_radius is not None:
