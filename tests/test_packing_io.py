@@ -86,6 +86,11 @@ def test_six_digit_dump_uses_the_printing_resolution_and_agrees(lammps_files):
     pf = pio.read_packing(d / "short.dump", forces=d / "short.pairs")
     # %g keeps 6 digits: positions of O(5) are printed to 5e-6
     assert 1e-6 < pf.overlap_tol < 1e-4
+    # six digits cannot resolve the balance (k × 5e-6 per contact): LAMMPS' own fx fy are used
+    assert pf.residual_source == "file-forces" and pf.packing.converged
+    assert pf.packing.max_force_residual == pytest.approx(run.lammps_residual, rel=1e-4)
+    # the stiffness estimated from six-digit forces and overlaps, to the printing resolution
+    assert pf.packing.stiffness == pytest.approx(run.packing.stiffness, rel=1e-2)
     assert pf.cross_check.common + pf.cross_check.marginal == pf.cross_check.dump_pairs
     full = analyze_packing(run.packing).record()
     got = analyze_packing(pf.packing, pf.contacts).record()

@@ -129,7 +129,8 @@ def _anchored_framework(cf) -> Framework:
 
 
 def analyze_packing(packing: pk.Packing, contacts: pk.PackingContacts | None = None, *,
-                    susceptibility: bool = False, regions: bool = False) -> PackingAnalysis:
+                    susceptibility: bool = False, regions: bool = False,
+                    max_force_residual: float | None = None) -> PackingAnalysis:
     """Count, rigidity and (optionally) susceptibility of a packing's contact network.
 
     Parameters
@@ -143,6 +144,11 @@ def analyze_packing(packing: pk.Packing, contacts: pk.PackingContacts | None = N
         (:func:`isostat.packing.packing_susceptibility`, geometric contacts).
     regions : bool
         Also find the overconstrained region of every redundant bond.
+    max_force_residual : float, optional
+        The residual to report (a file reader's, see
+        ``PackingFile.residual_source``); default: evaluated afresh by
+        :func:`isostat.packing.packing_forces`, or the record's value when
+        the stiffness is unknown.
 
     Returns
     -------
@@ -175,7 +181,9 @@ def analyze_packing(packing: pk.Packing, contacts: pk.PackingContacts | None = N
         if regions:
             reg = rigidity.overconstrained_regions()
     residual = float(packing.max_force_residual)
-    if np.isfinite(packing.stiffness):
+    if max_force_residual is not None:
+        residual = float(max_force_residual)
+    elif np.isfinite(packing.stiffness):
         residual = float(np.max(np.hypot(*pk.packing_forces(packing).T)))
     sus = pk.packing_susceptibility(packing) if susceptibility else None
     return PackingAnalysis(count=count, rigidity=rigidity, framework=framework, grain=grain,

@@ -127,10 +127,8 @@ class PackingFile:
     ----------
     packing : isostat.packing.Packing
         The packing in isostat's units (mean diameter 1, mean weight 1, floor
-        at ``y = 0``, ``x`` in ``[0, width)``).  ``steps`` is 0 and
-        ``max_force_residual`` is the residual of isostat's contact model at
-        ``stiffness`` (or of the file's per-atom forces, when the stiffness is
-        unknown).
+        at ``y = 0``, ``x`` in ``[0, width)``).  ``steps`` is 0;
+        ``max_force_residual`` is described by ``residual_source``.
     contacts : isostat.packing.PackingContacts
         The contacts used for the analysis (see the module's Conventions).
     path : str
@@ -139,6 +137,11 @@ class PackingFile:
     overlap_tol : float
         Contact tolerance used (mean diameters).
     contacts_source : {"geometry", "force-dump"}
+    residual_source : {"geometry", "file-forces", "none"}
+        Where ``packing.max_force_residual`` comes from: isostat's contact
+        model at ``stiffness`` on the file's positions, or the file's per-atom
+        ``fx fy`` (used when the positions are printed with fewer than
+        ``FULL_PRECISION_DIGITS`` digits, or the stiffness is unknown).
     cross_check : ContactCrossCheck or None
         Present when a force dump was read.
     timestep : int or None
@@ -155,6 +158,7 @@ class PackingFile:
     format: str
     overlap_tol: float
     contacts_source: str
+    residual_source: str
     cross_check: ContactCrossCheck | None
     timestep: int | None
     length_unit: float
@@ -313,19 +317,28 @@ def _assemble(path, fmt, *, x, y, radii, weights, ids, xlo, xhi, floor, stiffnes
                 force = contacts.force.copy()
                 force[floor_c] = k * contacts.overlap[floor_c]
                 contacts = replace(contacts, force=force)
+                resolved = gg & (contacts.overlap > tol)
+                if resolved.any():
+                    check = replace(check, max_force_mismatch=float(np.max(np.abs(
+                        contacts.force[resolved] - k * contacts.overlap[resolved]))))
         source = "force-dump"
     else:
         if math.isfinite(k):
             contacts = replace(geo, force=k * geo.overlap)
-    if math.isfinite(k):
-        residual = float(np.max(np.hypot(*pk.packing_forces(base).T)))
-    elif atom_forces is not None:
+    # positions printed with few digits cannot resolve the force balance (an error of
+    # k × resolution per contact): then the file's own per-atom forces are the better measure
+    if atom_forces is not None and (resolution > 0 or not math.isfinite(k)):
         residual = float(np.max(np.hypot(atom_forces[:, 0], atom_forces[:, 1]))) / W
+        residual_source = "file-forces"
+    elif math.isfinite(k):
+        residual = float(np.max(np.hypot(*pk.packing_forces(base).T)))
+        residual_source = "geometry"
     else:
-        residual = float("nan")
+        residual, residual_source = float("nan"), "none"
     packing = replace(base, max_force_residual=residual, converged=bool(residual <= force_tol))
     return PackingFile(packing=packing, contacts=contacts, path=str(path), format=fmt,
                        overlap_tol=tol, contacts_source=source, cross_check=check,
+                       residual_source=residual_source,
                        timestep=timestep, length_unit=L, ids=np.asarray(ids, dtype=np.int64))
 
 

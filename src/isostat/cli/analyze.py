@@ -78,7 +78,8 @@ def run(args) -> int:
     pf = read_packing(args.file, args.format, forces=args.forces, stiffness=args.stiffness,
                       floor=args.floor, force_tol=args.tol, overlap_tol=args.overlap_tol)
     analysis = analyze_packing(pf.packing, pf.contacts, susceptibility=args.susceptibility,
-                               regions=args.regions)
+                               regions=args.regions,
+                               max_force_residual=pf.packing.max_force_residual)
     seconds = time.perf_counter() - t0
     pack = pf.packing
     record = {
@@ -88,6 +89,7 @@ def run(args) -> int:
         "width": pack.width,
         "overlap_tol": pf.overlap_tol,
         "contacts_source": pf.contacts_source,
+        "residual_source": pf.residual_source,
         "timestep": pf.timestep,
         "force_tol": pack.force_tol,
         "converged": pack.converged,
