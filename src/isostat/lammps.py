@@ -28,8 +28,13 @@ relaxation            damped dynamics (``nve/sphere`` + ``viscous``), not FIRE +
 
 Units are isostat's: mean diameter 1, mean weight 1, ``k`` in ``w / d``,
 LAMMPS ``units lj``.  Time step ``DT_FACTOR × sqrt(m_min / k)``; viscous
-damping ``γ = DAMPING_FACTOR × sqrt(k m̄) / layers`` (about critical for the
-slowest, column-like mode of a pile of that many layers).
+damping ``γ = DAMPING_FACTOR × sqrt(k m̄) / layers``.  The column-like mode of a
+pile of that many layers would be critically damped near 2; the soft modes of a
+nearly isostatic pile are far slower, and an overdamped soft mode relaxes in a
+time ``∝ γ``, so the lighter default (0.2) relaxes 5–10× faster.  The damping
+is part of the protocol: it changes which local minimum the pile ends in (see
+``damping`` of :func:`generate_packing_lammps` for the measured effect on the
+excess contacts).
 
 Loading LAMMPS
 --------------
@@ -195,7 +200,7 @@ def generate_packing_lammps(n_grains: int, *, stiffness: float = 1e6,
                             seed: int = 0, force_tol: float = pk.DEFAULT_FORCE_TOL,
                             max_steps: int = DEFAULT_MAX_STEPS, threads: int = 1,
                             log: str | None = None, dump: str | None = None,
-                            digits: int = 17) -> LammpsRun:
+                            digits: int = 17, damping: float = DAMPING_FACTOR) -> LammpsRun:
     """Deposit ``n_grains`` disks under gravity with LAMMPS and damp them to rest.
 
     Parameters
@@ -218,6 +223,12 @@ def generate_packing_lammps(n_grains: int, *, stiffness: float = 1e6,
     digits : int
         Significant digits of the dumped floats (``%.{digits}g``; LAMMPS'
         own default is 6).
+    damping : float
+        Viscous damping ``γ`` in units of ``sqrt(k m̄) / layers`` (> 0).  It
+        sets how inertial the deposition is, and so which minimum the pile
+        ends in: at ``N = 100``, ``k = 1e4`` the mean excess contact number
+        is 4.1 ± 0.4 at 0.2 (the default, fast) and 3.5 ± 0.3 at 2.0 (5×
+        slower), against 3.25 ± 0.2 for isostat's FIRE + Newton (16 seeds).
 
     Returns
     -------
@@ -230,6 +241,8 @@ def generate_packing_lammps(n_grains: int, *, stiffness: float = 1e6,
         LAMMPS is not installed.
     ValueError
         Parameters out of range (before LAMMPS starts).
+    RuntimeError
+        LAMMPS stopped with an error (its message is included).
     """
     from isostat._validate import check_int, check_real
 
@@ -240,6 +253,7 @@ def generate_packing_lammps(n_grains: int, *, stiffness: float = 1e6,
     seed = check_int("seed", seed, minimum=0)
     max_steps = check_int("max_steps", max_steps, minimum=1)
     threads = check_int("threads", threads, minimum=1)
+    damping = check_real("damping", damping, 0.0, 1e3, strict_minimum=True)
     rng = np.random.default_rng(seed)
     d, width, pos = _draw(n, p, width, rng)
     width = check_real("width", width, 2.0 * (d.max() + pk.SKIN), 1e6)
@@ -289,7 +303,7 @@ def generate_packing_lammps(n_grains: int, *, stiffness: float = 1e6,
             final = s == len(stages) - 1
             stage_tol = tol if final else max(tol, STAGE_FORCE_TOL)
             gn = CONTACT_DAMPING * math.sqrt(ks / m_mean)
-            gamma = DAMPING_FACTOR * math.sqrt(ks * m_mean) / layers
+            gamma = damping * math.sqrt(ks * m_mean) / layers
             dt = DT_FACTOR * math.sqrt(m_min / ks)
             lmp.commands_list([
                 f"pair_style gran/hooke {ks!r} 0.0 {gn!r} 0.0 0.0 0",
@@ -333,6 +347,10 @@ def generate_packing_lammps(n_grains: int, *, stiffness: float = 1e6,
             x = np.ctypeslib.as_array(lmp.gather_atoms("x", 1, 3))
         x = np.asarray(x, dtype=float).reshape(n, 3)[:, :2].copy()
         version = int(lmp.version())
+    except Exception as exc:  # LAMMPS raises a bare Exception carrying its error message
+        if isinstance(exc, (ValueError, ImportError)):
+            raise
+        raise RuntimeError(f"LAMMPS stopped: {exc}") from exc
     finally:
         lmp.close()
     seconds = time.perf_counter() - t0
