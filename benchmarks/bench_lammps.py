@@ -10,6 +10,10 @@ the parallel route (only rank 0 prints; the isostat run is skipped):
     python benchmarks/bench_lammps.py                  # N = 5000, k = 1e5
     python benchmarks/bench_lammps.py 5000 1e5 1e-4    # N, k, force tolerance
     mpirun -np 2 python benchmarks/bench_lammps.py 5000 1e5 --lammps-only
+    python benchmarks/bench_lammps.py --sweep 100 8    # the cross-check table of docs/lammps.rst
+
+``--sweep N SEEDS`` prints, for k = 1e2 … 1e6, the seed mean ± standard error of the excess
+contact number and the rattler fraction of both engines (same seeds, same initial states).
 """
 
 from __future__ import annotations
@@ -35,7 +39,37 @@ def _line(tag, p, seconds):
             f"redundant={a.redundant_bonds} isostatic={a.isostatic}")
 
 
+def sweep(n: int, seeds: int, tol: float = pk.DEFAULT_FORCE_TOL) -> None:
+    import numpy as np
+
+    def stat(values):
+        v = np.asarray(values, dtype=float)
+        return f"{v.mean():6.2f} ± {v.std(ddof=1) / np.sqrt(len(v)):.2f}"
+
+    print(f"# N={n}, {seeds} seeds, tol={tol:g}; load average {os.getloadavg()[0]:.1f}")
+    for k in (1e2, 1e3, 1e4, 1e5, 1e6):
+        rows = {"lammps": ([], [], 0.0), "isostat": ([], [], 0.0)}
+        for s in range(seeds):
+            for tag in rows:
+                t0 = time.perf_counter()
+                p = (generate_packing_lammps(n, stiffness=k, seed=s, force_tol=tol).packing
+                     if tag == "lammps" else pk.generate_packing(n, stiffness=k, seed=s,
+                                                                 force_tol=tol))
+                dt = time.perf_counter() - t0
+                c = pk.count_contacts(p)
+                ex, rat, secs = rows[tag]
+                ex.append(c.excess_contacts)
+                rat.append(c.n_rattlers / n)
+                rows[tag] = (ex, rat, secs + dt)
+        print(f"k={k:.0e}  " + "  |  ".join(
+            f"{tag}: excess {stat(ex)}  rattlers {stat(rat)}  ({secs:.1f} s)"
+            for tag, (ex, rat, secs) in rows.items()), flush=True)
+
+
 def main(argv: list[str]) -> int:
+    if argv[:1] == ["--sweep"]:
+        sweep(int(argv[1]) if len(argv) > 1 else 100, int(argv[2]) if len(argv) > 2 else 8)
+        return 0
     lammps_only = "--lammps-only" in argv
     argv = [a for a in argv if a != "--lammps-only"]
     n = int(argv[0]) if argv else 5000
