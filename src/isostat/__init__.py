@@ -22,6 +22,7 @@ _SUBMODULES = {
     "reproduce", "instability", "packing_instability",
     "linalg", "solvers", "elastic_system", "direct", "krylov", "lattice_solve", "stress",
     "packing_relaxation", "packing_contacts", "packing_sweeps",
+    "packing_io", "packing_analysis", "lammps", "plot_packing",
 }
 
 

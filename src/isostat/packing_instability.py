@@ -164,7 +164,7 @@ def perturb_packing(packing, kind: PerturbationKind = "weight", size: float = 1e
     kind : {"weight", "radius"}
         ``"weight"``: add ``size`` (units of the mean weight, > -w of that grain) to the
         grain's weight.  ``"radius"``: multiply its diameter by ``1 + size``
-        (|size| <= 0.1; weight kept, so the perturbation is purely geometric).
+        (``|size| <= 0.1``; weight kept, so the perturbation is purely geometric).
     size : float
         Perturbation size, non-zero.
     grain : int, optional
