@@ -73,7 +73,7 @@ from isostat import packing as pk
 
 __all__ = [
     "FORMATS", "PackingFormat", "DEFAULT_OVERLAP_TOL", "FULL_PRECISION_DIGITS",
-    "POSITION_RESOLUTION_FACTOR", "ContactCrossCheck", "PackingFile", "detect_format",
+    "POSITION_RESOLUTION_FACTOR", "ROUNDING_ULPS", "ContactCrossCheck", "PackingFile", "detect_format",
     "read_packing", "read_lammps_dump", "read_lammps_data", "read_plain", "write_packing",
     "write_lammps_data",
 ]
@@ -88,6 +88,9 @@ FULL_PRECISION_DIGITS = 15
 #: Contact tolerance in units of the printing resolution: an overlap combines two
 #: coordinates of two grains and two radii, each off by at most one resolution.
 POSITION_RESOLUTION_FACTOR = 6.0
+#: Rounding band of the force-dump cross-check, in ulps of the largest coordinate: two
+#: engines computing one overlap in different orders differ by a few ulps.
+ROUNDING_ULPS = 64
 #: Version written in (and accepted from) plain files.
 PLAIN_VERSION = 1
 
@@ -105,8 +108,9 @@ class ContactCrossCheck:
     common : int
         Pairs in both.
     marginal : int
-        Pairs in only one of them whose overlap is within the tolerance of 0
-        (contacts the printing resolution cannot decide).
+        Pairs in only one of them whose overlap is within the tolerance (or
+        ``ROUNDING_ULPS`` ulps of the coordinates) of 0: contacts that the
+        printing resolution or rounding cannot decide.
     max_force_mismatch : float
         ``max |f_dump - k δ|`` over the common pairs, units of the mean weight
         (NaN without a stiffness).
@@ -363,26 +367,29 @@ def _cross_check(base, geo, gi, gj, force, tol, dump_path, lines, k):
     v[:, 0] -= base.width * np.round(v[:, 0] / base.width)
     dist = np.hypot(v[:, 0], v[:, 1])
     overlap = 0.5 * (base.diameters[lo] + base.diameters[hi]) - dist
-    separated = overlap < -tol
+    # below the file's resolution, and within rounding of the two engines' arithmetic,
+    # a contact is undecidable: "marginal", never a reason to refuse
+    band = max(tol, ROUNDING_ULPS * np.finfo(float).eps
+               * max(base.width, float(np.max(np.abs(base.positions)))))
+    separated = overlap < -band
     if separated.any():
         e = int(np.argmax(separated))
         raise _fail(dump_path, lines[e], "force",
                     f"the pair of grains {lo[e]}, {hi[e]} carries a force {force[e]:.6g} but is "
-                    f"{-overlap[e]:.3g} mean diameters apart (tolerance {tol:.3g}): the force "
+                    f"{-overlap[e]:.3g} mean diameters apart (tolerance {band:.3g}): the force "
                     "dump does not belong to this atom file")
     gg = geo.j >= 0
     gkey = geo.i[gg] * base.n_grains + geo.j[gg]
     in_dump = np.isin(gkey, key)
-    missing = ~in_dump & (geo.overlap[gg] > tol)
-    # geometric contacts at the tolerance band are "marginal" and never refuse
+    missing = ~in_dump & (geo.overlap[gg] > band)
     if missing.any():
         m = int(np.argmax(missing))
         raise _fail(dump_path, None, "entries",
                     f"grains {geo.i[gg][m]} and {geo.j[gg][m]} overlap by "
-                    f"{geo.overlap[gg][m]:.3g} mean diameters (tolerance {tol:.3g}) but the "
+                    f"{geo.overlap[gg][m]:.3g} mean diameters (tolerance {band:.3g}) but the "
                     "force dump lists no force between them")
     common = np.isin(key, gkey)
-    marginal = int((~common).sum())
+    marginal = int((~common).sum() + (~in_dump).sum())
     mismatch = float("nan")
     if math.isfinite(k) and common.any():
         mismatch = float(np.max(np.abs(force[common] - k * overlap[common])))
