@@ -15,8 +15,8 @@ from isostat.network import generate_network
 
 W = H = 24
 net = generate_network(W, H, ov=0.0, seed=5)
-exact = lattice_response(net, method="exact")
-elastic = lattice_response(net, method="elastic")
+exact = lattice_response(net, solver="exact")
+elastic = lattice_response(net, solver="direct")
 print(f"isostatic: exact vs elastic max |dy| difference "
       f"{np.max(np.abs(exact.dy - elastic.dy)):.2e} (trusted={elastic.trusted})")
 
@@ -25,7 +25,7 @@ for ax, (title, dy) in zip(axes, [("exact, ov = 0", exact.dy), ("elastic, ov = 0
     ax.imshow(np.log10(1e-12 + np.abs(dy)), origin="lower", vmin=-6, vmax=4, cmap="magma")
     ax.set_title(title)
 net_ov = generate_network(W, H, ov=0.2, seed=5)
-over = lattice_response(net_ov, method="elastic")
+over = lattice_response(net_ov, solver="direct")
 print(f"ov = 0.2: D_y = {np.sum(over.dy**2):.4g} versus {np.sum(exact.dy**2):.4g} at ov = 0")
 im = axes[2].imshow(np.log10(1e-12 + np.abs(over.dy)), origin="lower", vmin=-6, vmax=4,
                     cmap="magma")
