@@ -89,7 +89,8 @@ def test_same_initial_state_as_isostat():
 def test_bad_parameters_are_refused_before_lammps_starts():
     for kwargs, name in (({"stiffness": -1.0}, "stiffness"), ({"polydispersity": 0.5},
                                                               "polydispersity"),
-                         ({"force_tol": 0.0}, "force_tol"), ({"width": 1.0}, "width")):
+                         ({"force_tol": 0.0}, "force_tol"), ({"width": 1.0}, "width"),
+                         ({"stiffness": 1e-2}, "too soft")):
         with pytest.raises(ValueError, match=name):
             lammps_mod.generate_packing_lammps(10, **kwargs)
 

@@ -65,7 +65,7 @@ import math
 import os
 import sys
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -111,6 +111,13 @@ def _preload_mpi() -> str | None:
 def load_lammps():
     """Import and return the :mod:`lammps` Python module (preloading its MPI library).
 
+    Loads the MPI runtime globally (``ctypes``, ``RTLD_GLOBAL``) and checks
+    that ``liblammps.so`` loads (locally), but creates no LAMMPS instance: MPI
+    is not initialised until a packing is generated.  ``liblammps.so`` itself
+    is not made global here because it carries its own OpenMP runtime, whose
+    symbols would then capture numba's OpenMP threading layer loaded later
+    (measured: 10× slower LAMMPS runs after a numba parallel kernel).
+
     Raises
     ------
     ImportError
@@ -118,15 +125,16 @@ def load_lammps():
         library cannot be loaded (the message says why).
     """
     try:
-        import lammps  # noqa: F401  (the loader may already find everything)
+        import lammps
     except ImportError:
         raise ImportError("the LAMMPS engine needs the lammps Python module: "
                           'pip install "isostat[dem]"') from None
     _preload_mpi()
+    here = Path(lammps.__file__).resolve().parent
+    libs = sorted(here.glob("liblammps*.so*"))
     try:
-        import lammps
-        probe = lammps.lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
-        probe.close()
+        if libs:
+            ctypes.CDLL(str(libs[0]), mode=ctypes.RTLD_LOCAL)
     except OSError as exc:
         raise ImportError(f"the LAMMPS shared library could not be loaded ({exc}); "
                           "reinstall with pip install 'isostat[dem]'") from None
@@ -134,7 +142,7 @@ def load_lammps():
 
 
 def lammps_available() -> bool:
-    """Whether :func:`load_lammps` succeeds here."""
+    """Whether :func:`load_lammps` succeeds here (cheap: no LAMMPS instance, no MPI start)."""
     try:
         load_lammps()
     except ImportError:
@@ -259,6 +267,13 @@ def generate_packing_lammps(n_grains: int, *, stiffness: float = 1e6,
     width = check_real("width", width, 2.0 * (d.max() + pk.SKIN), 1e6)
     weights = d**2 / np.mean(d**2)
     layers = max(1.0, float(np.sum(d**2)) * math.pi / 4 / (0.82 * width))
+    # the same refusal as generate_packing: grains would sink through the floor
+    max_overlap = getattr(pk, "MAX_OVERLAP_FRACTION", 0.5)
+    load = layers * float(weights.max())
+    if load / k > max_overlap:
+        raise ValueError(f"stiffness {k:g} w/d is too soft for the load: the bottom grains carry "
+                         f"~{load:.3g} w, an overlap of ~{load / k:.3g} diameters (more than "
+                         f"{max_overlap} allowed); use stiffness >= {load / max_overlap:.3g}")
     k0 = min(k, K_START_PER_LAYER * layers)
     stages = [k0]
     while stages[-1] < k:
@@ -267,8 +282,10 @@ def generate_packing_lammps(n_grains: int, *, stiffness: float = 1e6,
     lammps = load_lammps()
     t0 = time.perf_counter()
     args = ["-log", log or "none", "-screen", "none", "-nocite"]
+    # the OpenMP thread count explicit (1 unless asked): never inherited from the process
+    args += ["-pk", "omp", str(threads)]
     if threads > 1:
-        args += ["-sf", "omp", "-pk", "omp", str(threads)]
+        args += ["-sf", "omp"]
     lmp = lammps.lammps(cmdargs=args)
     try:
         rank = int(lmp.extract_setting("world_rank"))
@@ -363,5 +380,8 @@ def generate_packing_lammps(n_grains: int, *, stiffness: float = 1e6,
                       stage_steps=tuple(stage_steps))
     mine = float(np.max(np.hypot(*pk.packing_forces(base).T)))
     packing = replace(base, max_force_residual=mine, converged=bool(mine <= tol))
+    if not packing.converged and "reason" in {f.name for f in fields(packing)}:
+        packing = replace(packing, reason=f"force residual {mine:.3g} w above the tolerance "
+                          f"{tol:.3g} w after {max_steps} LAMMPS steps in the last stage")
     return LammpsRun(packing=packing, lammps_residual=residual, version=version, ranks=ranks,
                      rank=rank, seconds=seconds)
