@@ -645,7 +645,7 @@ def read_lammps_dump(path, *, forces=None, frame: int = -1, stiffness: float | N
             raise _fail(path, box_line, "BOX BOUNDS",
                         f"the lower y bound is {flags[1]!r}, not fixed ('f' or 'm'): pass floor=")
         floor = ylo
-    g = check_positive("gravity", gravity)
+    g = _check_positive("gravity", gravity)
     weights = table["mass"][0] * g if "mass" in table else radii**2
     atom_forces = None
     if "fx" in table and "fy" in table:
@@ -660,7 +660,7 @@ def read_lammps_dump(path, *, forces=None, frame: int = -1, stiffness: float | N
                      atom_forces=atom_forces, pair_dump=pair_dump)
 
 
-def check_positive(name: str, value) -> float:
+def _check_positive(name: str, value) -> float:
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -763,7 +763,7 @@ def read_lammps_data(path, *, stiffness: float | None = None, gravity: float = 1
     if bad.any():
         i = int(np.argmax(bad))
         raise _fail(path, rows[i][0], "density", f"must be > 0, got {cols['density'][i]}")
-    g = check_positive("gravity", gravity)
+    g = _check_positive("gravity", gravity)
     weights = values["density"] * (4.0 / 3.0) * math.pi * radii**3 * g
     (xlo, xhi), (ylo, _) = box["x"], box["y"]
     return _assemble(path, "lammps-data", x=values["x"], y=values["y"], radii=radii,
