@@ -71,6 +71,12 @@ def main(argv: list[str] | None = None) -> int:
     packing), 2 bad input, 130 interrupted.  ``--debug`` or ``ISOSTAT_DEBUG=1``
     re-raises instead, with the traceback.
     """
+    # NumPy's bundled OpenBLAS starts a thread pool when it loads; nothing on the command
+    # line's paths uses dense BLAS at a size where threads pay (parallelism is across
+    # samples), and the pool costs about a tenth of a small job's wall time and would
+    # oversubscribe the cores in ensemble workers (which inherit this).  A user's own
+    # setting wins.  MKL (PARDISO) is left alone: its threads do pay on large solves.
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
