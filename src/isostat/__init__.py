@@ -19,7 +19,7 @@ _SUBMODULES = {
     "lattice", "network", "isostatic", "observables", "framework", "elasticity",
     "rigidity", "ladder", "ensemble", "packing", "io", "plot", "exact", "percolation",
     "plot_rigidity", "plot_observables", "pantograph", "response", "perturbation",
-    "reproduce", "instability", "packing_instability",
+    "reproduce", "instability", "packing_instability", "schemas",
     "linalg", "solvers", "elastic_system", "direct", "krylov", "lattice_solve", "stress",
     "packing_relaxation", "packing_contacts", "packing_sweeps",
     "packing_io", "packing_analysis", "lammps", "plot_packing",

@@ -1,5 +1,10 @@
 """Saving and loading networks and results (NumPy ``.npz`` + JSON metadata).
 
+Results saved by the command line (``--save PATH``) and by
+:meth:`isostat.ensemble.EnsembleResult.save` are a pair ``PATH.npz`` (arrays)
++ ``PATH.json`` (parameters, provenance; ``format`` names the kind); read
+either kind, or a saved network, with :func:`load`.
+
 Format of a saved :class:`~isostat.network.ContactNetwork` (``.npz``):
 
 ===================  ===============  ==========================================
@@ -23,12 +28,14 @@ import platform
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 __all__ = ["save_network", "load_network", "provenance", "atomic_write_bytes",
-           "check_output_file", "check_output_dir", "clean_stale_temporaries"]
+           "check_output_file", "check_output_dir", "clean_stale_temporaries", "load",
+           "SavedResult"]
 
 FORMAT = "isostat.network/1"
 
@@ -249,3 +256,78 @@ def load_network(path: str | os.PathLike):
                              data["forces"].copy(), data["weights"].copy(),
                              float(meta.get("p_sym", "nan")), float(meta.get("ov", "nan")), keys)
     return net, meta
+
+
+@dataclass(frozen=True)
+class SavedResult:
+    """What :func:`load` returns: the arrays of a ``.npz`` and the metadata beside it.
+
+    Attributes
+    ----------
+    arrays : dict of str -> ndarray
+        Every array of the ``.npz`` (read-only copies), e.g. an ensemble's
+        ``index``, per-sample fields and summed histograms.
+    metadata : dict
+        The JSON sidecar ``PATH.json`` (``format``, ``task``, ``params``,
+        ``samples``, ``seed``, provenance), or a network file's embedded metadata.
+    path : str
+        The ``.npz`` read.
+    """
+
+    arrays: dict
+    metadata: dict
+    path: str
+
+    @property
+    def format(self) -> str | None:
+        return self.metadata.get("format")
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self.arrays[key]
+
+
+def load(path: str | os.PathLike) -> SavedResult:
+    """Load a saved result: ``PATH.npz`` + its JSON sidecar ``PATH.json``.
+
+    Parameters
+    ----------
+    path : path
+        ``PATH``, ``PATH.npz`` or ``PATH.json`` as given to ``--save PATH`` or
+        :meth:`~isostat.ensemble.EnsembleResult.save`; also a network ``.npz``
+        from :func:`save_network` (its metadata is stored inside; use
+        :func:`load_network` for the :class:`~isostat.network.ContactNetwork`).
+
+    Returns
+    -------
+    SavedResult
+        ``.arrays`` (dict of ndarray) and ``.metadata`` (dict).
+
+    Raises
+    ------
+    ValueError
+        When neither the ``.npz`` nor its sidecar can be found, naming both.
+
+    Examples
+    --------
+    >>> res = load("run")                     # doctest: +SKIP
+    >>> res.metadata["task"], res.arrays["log10_Dy"].shape   # doctest: +SKIP
+    ('susceptibility', (100,))
+    """
+    p = Path(path)
+    base = p.with_suffix("") if p.suffix in (".npz", ".json") else p
+    npz, sidecar = base.with_name(base.name + ".npz"), base.with_name(base.name + ".json")
+    if not npz.exists():
+        raise ValueError(f"path: no saved arrays at {npz} (looked for {npz} and {sidecar})")
+    with np.load(npz, allow_pickle=False) as data:
+        arrays = {}
+        for key in data.files:
+            value = data[key].copy()
+            value.setflags(write=False)
+            arrays[key] = value
+    if sidecar.exists():
+        metadata = json.loads(sidecar.read_text())
+    elif "metadata" in arrays and arrays["metadata"].dtype.kind == "U":
+        metadata = json.loads(str(arrays.pop("metadata")))
+    else:
+        raise ValueError(f"path: {npz} has no JSON sidecar {sidecar} and no embedded metadata")
+    return SavedResult(arrays, metadata, str(npz))

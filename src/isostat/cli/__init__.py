@@ -2,7 +2,9 @@
 
 Each sub-command lives in its own module ``isostat.cli.<name>`` exposing
 ``register(subparsers)`` and a ``run(args) -> int`` set as the parser default.
-Those modules import only the standard library at module level, so that
+``main`` hands the parsed arguments to :func:`isostat.cli._sweep.dispatch`,
+which runs the command once, or over the grid of its comma-list options
+(sweeps), or as CSV.  Those modules import only the standard library at module level, so that
 ``isostat --help`` answers without loading NumPy, numba or matplotlib.
 """
 
@@ -12,6 +14,8 @@ import argparse
 import importlib
 import os
 import sys
+
+from isostat.cli._common import Parser
 
 __all__ = ["main", "build_parser"]
 
@@ -28,11 +32,13 @@ COMMANDS = (
     "instability",
     "analyze",
     "reproduce",
+    "info",
 )
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse with a one-line error: ``isostat CMD: error: ... (see isostat CMD --help)``."""
+class _Parser(Parser):
+    """argparse with a one-line error: ``isostat CMD: error: ... (see isostat CMD --help)``,
+    and defaults in every option's help (:class:`isostat.cli._common.Parser`)."""
 
     def error(self, message: str):
         self.exit(2, f"{self.prog}: error: {' '.join(message.split())} "
@@ -51,7 +57,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"isostat {__version__}")
     parser.add_argument("--debug", action="store_true",
                         help="show the Python traceback of a failure (also ISOSTAT_DEBUG=1)")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    # Every sub-command's help shows the defaults (isostat.cli._common.HelpFormatter).
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMANDS:
         try:
             module = importlib.import_module(f"isostat.cli.{name}")
@@ -60,6 +67,10 @@ def build_parser() -> argparse.ArgumentParser:
                 continue
             raise
         module.register(sub)
+    for p in sub.choices.values():   # --csv wherever there is --json (isostat.cli._sweep)
+        if "--json" in p._option_string_actions and "--csv" not in p._option_string_actions:
+            p.add_argument("--csv", action="store_true",
+                           help="print CSV (one row per point, or per point and sub-row)")
     return parser
 
 
@@ -80,13 +91,18 @@ def main(argv: list[str] | None = None) -> int:
     name = f"isostat {args.command}"
     import warnings
 
-    def show(message, category, filename, lineno, file=None, line=None):
-        print(f"{name}: warning: {message}", file=sys.stderr)
+    from isostat.cli._common import run_context, warn
+    from isostat.cli._sweep import dispatch
 
-    with warnings.catch_warnings():
+    def show(message, category, filename, lineno, file=None, line=None):
+        # On stderr as before, and in the JSON "warnings" list (code: the category).
+        warn(category.__name__, str(message))
+
+    with warnings.catch_warnings(), run_context(args.command):
         warnings.showwarning = show
         try:
-            status = int(args.func(args) or 0)
+            # One run, a sweep over comma lists, or CSV (isostat.cli._sweep).
+            status = int(dispatch(args) or 0)
             sys.stdout.flush()            # a full or closed stdout fails here, not at exit
             return status
         except BrokenPipeError:

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import copy
 import json
+import re
 import sys
 
 
@@ -63,21 +65,6 @@ def int_list(text: str) -> list[int]:
         raise argparse.ArgumentTypeError(f"must be comma-separated integers, got {text!r}") from None
 
 
-def emit_json(record: dict) -> None:
-    """Print one JSON object on stdout (NaN/inf written as null)."""
-    print(json.dumps(_finite(record), sort_keys=False))
-
-
-def _finite(obj):
-    if isinstance(obj, float):
-        return obj if obj == obj and obj not in (float("inf"), float("-inf")) else None
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    return obj
-
-
 def eprint(*args) -> None:
     print(*args, file=sys.stderr)
 
@@ -89,7 +76,7 @@ def add_ensemble_arguments(p: argparse.ArgumentParser) -> None:
                    help="local worker processes (default: all cores, started only when the "
                         "estimated work is worth a pool; 1 = in this process)")
     g.add_argument("--scheduler", metavar="ADDRESS", default=None,
-                   help="run on an existing Dask cluster (e.g. tcp://host:8786)")
+                   help="run on an existing Dask cluster (e.g. tcp://host:8786; default: local)")
     g.add_argument("--dask", action="store_true",
                    help="run on a Dask LocalCluster with --workers workers")
     g.add_argument("--scheduler-timeout", type=positive_real, default=10.0, metavar="SECONDS",
@@ -97,14 +84,16 @@ def add_ensemble_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--resume", metavar="DIR", type=_nonempty_path, default=None,
                    help="checkpoint directory, locked while a run uses it: finished blocks are "
                         "verified and skipped when the command is run again (also with more "
-                        "--samples: only the new ones are computed)")
+                        "--samples: only the new ones are computed); a sweep keeps one "
+                        "sub-directory per point (default: no checkpoints)")
     g.add_argument("--force", action="store_true",
                    help="with --resume: discard the stored blocks and recompute everything")
     g.add_argument("--on-version-change", choices=("recompute", "refuse"), default="recompute",
                    help="with --resume: blocks written by another isostat version are "
                         "recomputed (default) or the run is refused")
     g.add_argument("--block-size", type=positive_int, default=None,
-                   help="samples per block (unit of work and checkpoint)")
+                   help="samples per block, the unit of work and checkpoint (default: "
+                        "ceil(samples / 64), at most 32)")
 
 
 def _nonempty_path(text: str) -> str:
@@ -148,3 +137,192 @@ def check_memory(needed_bytes: float, what: str) -> None:
     from isostat._validate import check_memory as _check
 
     _check(needed_bytes, what)
+
+
+# ---------------------------------------------------------------------------
+# Self-describing help: every option shows its default.
+
+
+#: A help text that already states its default: "(default: X)", "(default X",
+#: "'auto' (default)", "(>= 2, default 200)", "; default 0.1" — not "the default perturbation".
+STATES_DEFAULT = re.compile(r"\(default\b|[,;]\s*default\b|\bdefault\s*[:=)]")
+
+
+class HelpFormatter(argparse.HelpFormatter):
+    """Help formatter that appends ``(default: X)`` to every option that does not state it.
+
+    Installed once in :func:`isostat.cli.build_parser` (through :class:`Parser`),
+    so every present and future sub-command gets it.  A help text that already
+    states its default (:data:`STATES_DEFAULT`, e.g. ``"... (default: all
+    cores)"``) is left as written; an option without help gets one.
+    """
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if (not action.option_strings or action.required or action.default is argparse.SUPPRESS
+                or STATES_DEFAULT.search(text)):
+            return text
+        return f"{text} (default: {describe_default(action)})".lstrip()
+
+    def _format_action(self, action: argparse.Action) -> str:
+        if (action.option_strings and not (action.help and action.help.strip())
+                and action.default is not argparse.SUPPRESS and not action.required):
+            action = copy.copy(action)      # argparse skips the help of an option without one
+            action.help = f"(default: {describe_default(action)})"
+        return super()._format_action(action)
+
+
+def describe_default(action: argparse.Action) -> str:
+    """Readable default of an argparse action ("off" for flags, "not set" for None)."""
+    default = action.default
+    if isinstance(action, argparse._StoreTrueAction) and default is False:
+        return "off"
+    if default is None:
+        return "not set"
+    if isinstance(default, (list, tuple)):
+        return ",".join(str(v) for v in default)
+    return str(default).replace("%", "%%")
+
+
+class Parser(argparse.ArgumentParser):
+    """ArgumentParser whose help lists defaults (:class:`HelpFormatter`) unless told otherwise."""
+
+    def __init__(self, *args, formatter_class=HelpFormatter, **kwargs):
+        super().__init__(*args, formatter_class=formatter_class, **kwargs)
+
+
+# ---------------------------------------------------------------------------
+# Sweepable parameters: comma lists expanded into a grid by isostat.cli._sweep.
+
+
+class SweepValues(list):
+    """The values of one sweepable option (a comma list); a single value is a plain run."""
+
+
+def sweep_of(convert, what: str = "number"):
+    """argparse type: ``convert`` applied to each item of a comma list -> :class:`SweepValues`.
+
+    A command declares a parameter sweepable by giving it this type; ``main``
+    turns a one-item list back into the scalar, so the command's code only ever
+    sees scalars, and runs a grid when any list has several values.
+    """
+
+    def parse(text: str) -> SweepValues:
+        items = [t.strip() for t in str(text).split(",") if t.strip()]
+        if not items:
+            raise argparse.ArgumentTypeError(f"needs at least one {what}, got {text!r}")
+        out = SweepValues()
+        for item in items:
+            try:
+                out.append(convert(item))
+            except (ValueError, argparse.ArgumentTypeError) as exc:
+                raise argparse.ArgumentTypeError(f"{exc} (in the list {text!r})") from None
+        return out
+
+    parse.__name__ = f"list of {getattr(convert, '__name__', what)}"
+    return parse
+
+
+# ---------------------------------------------------------------------------
+# The JSON contract: one envelope (schema_version, command, warnings, null_reasons).
+
+#: Version of the JSON contract (docs/cli-json.md); equal to isostat.schemas.SCHEMA_VERSION
+#: (a test checks), not imported from there so that ``--help`` does not build the schemas.
+SCHEMA_VERSION = "1.1"
+
+
+class RunContext:
+    """Warnings and explanations of nulls collected while one command runs."""
+
+    def __init__(self, command: str | None = None):
+        self.command = command
+        self.warnings: list[dict] = []
+        self.null_reasons: dict[str, str] = {}
+        self.echo = True            # print warnings on stderr as they are raised
+
+
+_CONTEXT: list[RunContext] = [RunContext()]
+
+
+def current_context() -> RunContext:
+    return _CONTEXT[-1]
+
+
+class run_context:
+    """``with run_context(command) as ctx:`` — a fresh warnings/null-reasons collector."""
+
+    def __init__(self, command: str | None, *, echo: bool = True):
+        self.ctx = RunContext(command)
+        self.ctx.echo = echo
+
+    def __enter__(self) -> RunContext:
+        _CONTEXT.append(self.ctx)
+        return self.ctx
+
+    def __exit__(self, *exc) -> None:
+        _CONTEXT.remove(self.ctx)
+
+
+def warn(code: str, message: str) -> None:
+    """A warning that matters: on stderr now, and in the JSON ``warnings`` list.
+
+    ``code`` is a stable identifier (``"cone_wraps"``, ``"too_few_samples"``,
+    ``"fit_window_not_reached"``, ...) that scripts can test for.
+    """
+    ctx = current_context()
+    entry = {"code": code, "message": message}
+    if entry in ctx.warnings:
+        return
+    ctx.warnings.append(entry)
+    if ctx.echo:
+        print(f"isostat {ctx.command or ''}: warning: {message}".replace("  ", " "),
+              file=sys.stderr)
+
+
+def null_reason(path: str, reason: str) -> None:
+    """Say why the JSON field at ``path`` (a JSON pointer, e.g. ``/heights/0/theta``) is null."""
+    current_context().null_reasons[path] = reason
+
+
+def envelope(record: dict, command: str | None = None) -> dict:
+    """``record`` inside the JSON contract: ``schema_version``, ``command``, ``warnings``,
+    ``null_reasons`` (NaN and infinities written as null, each null explained)."""
+    ctx = current_context()
+    command = command or ctx.command
+    body = {k: v for k, v in record.items()
+            if k not in ("schema_version", "command", "warnings", "null_reasons")}
+    reasons: dict[str, str] = {}
+    clean = _finite_with_reasons(body, "", ctx.null_reasons, reasons)
+    out = {"schema_version": SCHEMA_VERSION, "command": command, **clean,
+           "warnings": list(record.get("warnings", [])) + ctx.warnings,
+           "null_reasons": {**record.get("null_reasons", {}), **reasons}}
+    return out
+
+
+def emit_json(record: dict, command: str | None = None) -> None:
+    """Print one JSON object on stdout, in the envelope of :func:`envelope`."""
+    print(json.dumps(envelope(record, command), sort_keys=False))
+
+
+def _generic_reason(value) -> str:
+    if value is None:
+        return "not applicable to this run"
+    if value != value:
+        return "undefined (NaN): not computable from these samples"
+    if value > 0:
+        return "infinite"
+    return "-inf: the log10 of an exact zero"
+
+
+def _finite_with_reasons(obj, path: str, given: dict, out: dict):
+    if isinstance(obj, float) and (obj != obj or obj in (float("inf"), float("-inf"))):
+        out[path] = given.get(path, _generic_reason(obj))
+        return None
+    if obj is None:
+        out[path] = given.get(path, _generic_reason(None))
+        return None
+    if isinstance(obj, dict):
+        return {k: _finite_with_reasons(v, f"{path}/{k}", given, out) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite_with_reasons(v, f"{path}/{i}", given, out) for i, v in enumerate(obj)]
+    return obj

@@ -6,7 +6,11 @@ import argparse
 
 from isostat.cli._common import (add_ensemble_arguments, check_outputs, emit_json,
                                  ensemble_options, float_list, int_at_least, int_list,
-                                 nonnegative_int, positive_int)
+                                 nonnegative_int, null_reason, positive_int, sweep_of, warn)
+
+#: Below this many realisations the s.e.m. of log10 delta_M(h) (and its growth
+#: rate) rests on too few values to mean much.
+MIN_SAMPLES_ERR = 5
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -17,21 +21,27 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "above it, pooled over realisations: weight at dy = 0, power-law exponent "
                     "theta of P_h(|dy|), cutoff delta_M(h). Exact streaming engine (O_v = 0).",
     )
-    p.add_argument("--width", type=int_at_least(2), required=True)
-    p.add_argument("--height", type=int_at_least(3), required=True)
+    p.add_argument("--width", type=sweep_of(int_at_least(2)), required=True,
+                   help="sites per row W (>= 2; lattice units; comma list: sweep)")
+    p.add_argument("--height", type=sweep_of(int_at_least(3)), required=True,
+                   help="rows H in all (>= 3; lattice units; comma list: sweep)")
     p.add_argument("--heights", type=int_list, required=True,
-                   help="comma-separated heights h above the perturbed site (1 <= h <= H-2)")
-    p.add_argument("--samples", type=positive_int, default=10)
-    p.add_argument("--seed", type=nonnegative_int, default=0)
-    p.add_argument("--p-sym", type=float, default=0.5)
+                   help="comma-separated heights h above the perturbed site, in rows "
+                        "(1 <= h <= H-2); all are measured in one run")
+    p.add_argument("--samples", type=positive_int, default=10, help="disorder realisations")
+    p.add_argument("--seed", type=nonnegative_int, default=0, help="master seed")
+    p.add_argument("--p-sym", type=sweep_of(float), default=0.5,
+                   help="probability of configuration S, in [0, 1] (comma list: sweep)")
     p.add_argument("--fit-window", type=float_list, default=None, metavar="LO,HI",
-                   help="log10 limits of the power-law fit (default: 0.3..0.9 of log10 cutoff)")
-    p.add_argument("--bins-per-decade", type=positive_int, default=4)
+                   help="log10(dy) limits of the power-law fit, in decades of the boundary "
+                        "shift (default: 0.3..0.9 of the mean log10 cutoff at each h)")
+    p.add_argument("--bins-per-decade", type=positive_int, default=4,
+                   help="histogram bins per decade of |dy|")
     add_ensemble_arguments(p)
     p.add_argument("--save", metavar="PATH", help="write PATH.npz + PATH.json (histograms)")
     p.add_argument("--json", action="store_true")
     p.add_argument("--quiet", action="store_true")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, check=check)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -60,6 +70,7 @@ def run(args: argparse.Namespace) -> int:
         result.save(args.save + ".npz")
     growth = growth_rate([r.height for r in rows], [r.log10_cutoff for r in rows],
                          [r.log10_cutoff_err for r in rows])
+    growth_reason = _explain(args, task, rows, d, growth)
     record = {
         "width": args.width, "height": args.height, "samples": args.samples, "seed": args.seed,
         "p_sym": args.p_sym,
@@ -75,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
         "log10_cutoff_growth_per_row": growth.slope,
         "log10_cutoff_growth_per_row_err": growth.slope_err,
         "log10_cutoff_growth_per_row_reason": None if growth.slope == growth.slope else
-        "needs at least two heights with a finite cutoff",
+        (growth_reason or "needs at least two heights with a finite cutoff"),
         "seconds": result.seconds,
     }
     if args.json:
@@ -89,7 +100,11 @@ def run(args: argparse.Namespace) -> int:
             print(f"{r.height:6d} {r.zero_weight:7.3f} {r.positive_fraction:8.3f} "
                   f"{r.theta:7.3f}±{r.theta_err:<6.3f} {r.fit_window[0]:6.1f}..{r.fit_window[1]:<6.1f}"
                   f" {r.log10_cutoff:8.2f}±{r.log10_cutoff_err:<5.2f}")
-        print(f"cutoff grows by {growth.slope:.4g} ± {growth.slope_err:.2g} decades per row")
+        print(f"cutoff grows by {growth.slope:.4g} ± {growth.slope_err:.2g} decades per row"
+              + (f" ({growth_reason})" if growth_reason and growth.slope != growth.slope else ""))
+        for r in rows:
+            if r.theta != r.theta:
+                print(f"  h = {r.height}: theta is nan: {r.theta_reason}")
 
     return 0
 
@@ -107,3 +122,90 @@ def _check_fit_window(window: list, edges) -> None:
     if lo < lo_lim or hi > hi_lim:
         raise ValueError(f"--fit-window must lie in the histogram's range [{lo_lim:g}, "
                          f"{hi_lim:g}] (log10 |dy|), got {lo},{hi}")
+
+
+def cone_wraps(height: int, width: int) -> bool:
+    """Whether the influence cone ``h`` rows above the apex wraps the periodic width.
+
+    The cone widens by one site per row, so at height ``h`` it spans about
+    ``h + 1`` sites; beyond ``W`` sites it overlaps itself around the cylinder,
+    and ``P_h(δy)`` is no longer the paper's infinite-width measurement.
+    """
+    return height + 1 > width
+
+
+def _explain(args, task, rows, d, growth) -> str | None:
+    """Warnings (stderr + JSON) and null reasons for one distribution run."""
+    import math
+
+    import numpy as np
+
+    wrapped = [r.height for r in rows if cone_wraps(r.height, args.width)]
+    if wrapped:
+        warn("cone_wraps", f"the influence cone wraps the periodic width W = {args.width} at "
+                           f"h = {', '.join(map(str, wrapped))} (cone width h + 1 > W): the "
+                           "distribution there is not the paper's (infinite-width) measurement")
+    if args.samples < MIN_SAMPLES_ERR:
+        warn("too_few_samples", f"{args.samples} samples: the s.e.m. of log10 delta_M(h) and "
+                                f"its growth rate need at least {MIN_SAMPLES_ERR} "
+                                f"({'null' if args.samples < 2 else 'unreliable'} here)")
+    cut = np.asarray(d["log10_cutoff"], dtype=float).reshape(-1, len(rows))
+    unreached = []
+    for k, r in enumerate(rows):
+        base = f"/heights/{k}"
+        if args.samples < 2:
+            null_reason(f"{base}/log10_cutoff_err", "needs at least 2 samples")
+        # The fit's own reasons (isostat.observables.analyse_distribution) explain the nulls.
+        for key, value, reason in (("theta", r.theta, r.theta_reason),
+                                   ("theta_negative", r.theta_negative, r.theta_negative_reason)):
+            if value != value:
+                null_reason(f"{base}/{key}", f"h = {r.height}: {reason}")
+                null_reason(f"{base}/{key}_err", f"h = {r.height}: {reason}")
+            else:
+                null_reason(f"{base}/{key}_reason", f"{key} is defined")
+        if r.theta != r.theta:
+            if not all(math.isfinite(w) for w in r.fit_window):
+                for j in (0, 1):
+                    null_reason(f"{base}/fit_window/{j}", f"h = {r.height}: {r.theta_reason}")
+            unreached.append(r.height)
+        if math.isfinite(r.fit_window[1]):
+            top = cut[:, k][np.isfinite(cut[:, k])]
+            if r.height not in unreached and (not top.size or r.fit_window[1] > top.max()):
+                unreached.append(r.height)
+        if r.log10_cutoff == -math.inf:
+            null_reason(f"{base}/log10_cutoff", "-inf: no site of this row moved in any sample")
+    if unreached:
+        warn("fit_window_not_reached",
+             f"the power-law fit window is not reached at h = {', '.join(map(str, unreached))} "
+             "(too few non-empty bins in it, or its upper limit beyond the largest |dy| seen): "
+             "theta there is null or rests on an extrapolated window")
+    growth_reason = None
+    errs = [r.log10_cutoff_err for r in rows]
+    if len(rows) < 2:
+        growth_reason = "the growth rate needs at least 2 heights"
+    elif not all(math.isfinite(r.log10_cutoff) for r in rows):
+        growth_reason = "a height has no finite cutoff (no site moved there)"
+    elif not all(math.isfinite(e) and e > 0 for e in errs):
+        growth_reason = ("the weighted fit needs a positive, finite error of log10 delta_M(h) "
+                         "at every height (at least 2 samples that differ)")
+    if growth_reason is not None and not math.isfinite(growth.slope):
+        null_reason("/log10_cutoff_growth_per_row", growth_reason)
+        null_reason("/log10_cutoff_growth_per_row_err", growth_reason)
+    elif not math.isfinite(growth.slope_err):
+        null_reason("/log10_cutoff_growth_per_row_err",
+                    growth_reason or "needs at least 3 heights for an error")
+    if math.isfinite(growth.slope):
+        null_reason("/log10_cutoff_growth_per_row_reason", "the growth rate is defined")
+    return growth_reason
+
+
+def check(args: argparse.Namespace) -> None:
+    """Validate one point's parameters (a sweep checks every point before running any)."""
+    from isostat._validate import check_probability
+    from isostat.lattice import Lattice
+
+    Lattice(args.width, args.height)
+    check_probability("p_sym", args.p_sym)
+    if max(args.heights) > args.height - 2 or min(args.heights) < 1:
+        raise ValueError(f"--heights must lie in [1, {args.height - 2}] (row 1 + h < H) at "
+                         f"height {args.height}, got {args.heights}")

@@ -6,7 +6,7 @@ import argparse
 import math
 
 from isostat.cli._common import (add_ensemble_arguments, emit_json, ensemble_options,
-                                 nonnegative_int, positive_int)
+                                 nonnegative_int, positive_int, sweep_of)
 
 
 def _finite_float(text: str) -> float:
@@ -29,16 +29,17 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "cascade of an overload --overload (sites change support where their "
                     "configuration would need tension; O_v > 0 through the elastic solver "
                     "with a compression-only active set). Paper §4.1.")
-    p.add_argument("--width", type=positive_int, required=True, help="sites per row W (>= 2)")
-    p.add_argument("--height", type=positive_int, required=True,
-                   help="rows H in all, boundary rows 0-1 included (>= 3)")
-    p.add_argument("--overload", type=_finite_float, required=True,
-                   help="extra weight on the loaded site, units of w (> -1)")
+    p.add_argument("--width", type=sweep_of(positive_int), required=True,
+                   help="sites per row W (>= 2; comma list: sweep)")
+    p.add_argument("--height", type=sweep_of(positive_int), required=True,
+                   help="rows H in all, boundary rows 0-1 included (>= 3; comma list: sweep)")
+    p.add_argument("--overload", type=sweep_of(_finite_float), required=True,
+                   help="extra weight on the loaded site, units of w (> -1; comma list: sweep)")
     p.add_argument("--samples", type=positive_int, default=10, help="disorder realisations")
     p.add_argument("--seed", type=nonnegative_int, default=0, help="master seed")
-    p.add_argument("--ov", type=float, default=0.0,
+    p.add_argument("--ov", type=sweep_of(float), default=0.0,
                    help="density of overconstraints O_v in [0, 1] (cascade through the "
-                        "elastic solver when > 0: small sizes)")
+                        "elastic solver when > 0: small sizes; comma list: sweep)")
     p.add_argument("--p-sym", type=float, default=0.5, help="probability of configuration S")
     p.add_argument("--load-row", type=int, default=None,
                    help="row of the loaded site (default: the top row H-1)")

@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import argparse
 
-from isostat.cli._common import emit_json, int_at_least, nonnegative_int
+from isostat.cli._common import (emit_json, int_at_least, nonnegative_int, null_reason,
+                                 sweep_of, warn)
+
+#: A decay-length fit needs a window of at least this many sites.
+MIN_FIT_POINTS = 3
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -14,16 +18,17 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "left-most horizontal bond; fit the decay lengths of the "
                                    "mean and typical horizontal displacement and compare with "
                                    "the paper's mean-field xi ~ O_v^-1/2.")
-    p.add_argument("--length", type=int_at_least(4), required=True, help="number of cells L (>= 4)")
-    p.add_argument("--ov", type=float, required=True,
-                   help="probability O_v of a diagonal per cell, in [0, 1]")
+    p.add_argument("--length", type=sweep_of(int_at_least(4)), required=True,
+                   help="number of cells L (>= 4; in bond lengths; comma list: sweep)")
+    p.add_argument("--ov", type=sweep_of(float), required=True,
+                   help="probability O_v of a diagonal per cell, in [0, 1] (comma list: sweep)")
     p.add_argument("--samples", type=int_at_least(2), default=200,
                    help="disorder realisations (>= 2, default 200)")
-    p.add_argument("--seed", type=nonnegative_int, default=0)
+    p.add_argument("--seed", type=nonnegative_int, default=0, help="master seed")
     p.add_argument("--bootstrap", type=nonnegative_int, default=200,
                    help="bootstrap resamples for the uncertainties (default 200)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, check=check)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -43,13 +48,15 @@ def run(args: argparse.Namespace) -> int:
         "decay_length_typical": ens.typical_fit.decay_length,
         "decay_length_typical_uncertainty": ens.typical_fit.uncertainty,
         "fit_window_typical": list(ens.typical_fit.window),
-        "D_mean": ens.susceptibility_mean, "D_stderr": ens.susceptibility_stderr,
+        "D_mean": ens.susceptibility_mean, "D_sem": ens.susceptibility_stderr,
+        "D_stderr": ens.susceptibility_stderr,      # deprecated alias of D_sem
         "mean_field_decay_length": ens.mean_field,
         "mean_field_decay_length_discrete": ens.mean_field_discrete,
         "gap_decay_length": ens.gap_prediction,
         "kappa_squared": KAPPA_SQUARED,
         "max_residual": ens.max_residual, "untrusted_samples": ens.untrusted,
     }
+    _explain(args, ens)
     if args.json:
         emit_json(record)
         return 0
@@ -68,3 +75,40 @@ def run(args: argparse.Namespace) -> int:
         print(f"  WARNING: {ens.untrusted} realisation(s) untrusted "
               f"(max residual {ens.max_residual:.2g})")
     return 0
+
+
+def _explain(args, ens) -> None:
+    """Warnings and null reasons: unreached fit windows, no decay, no bootstrap."""
+    import math
+
+    short = []
+    for name, fit in (("mean", ens.mean_fit), ("typical", ens.typical_fit)):
+        if math.isnan(fit.decay_length):
+            short.append(name)
+            reason = (f"fit window x in [{fit.window[0]}, {fit.window[1]}] has fewer than "
+                      f"{MIN_FIT_POINTS} sites above the noise floor (fit window not reached)")
+            null_reason(f"/decay_length_{name}", reason)
+            null_reason(f"/decay_length_{name}_uncertainty", reason)
+        elif math.isinf(fit.decay_length):
+            null_reason(f"/decay_length_{name}", "infinite: the profile does not decay")
+        if not math.isnan(fit.decay_length) and math.isnan(fit.uncertainty):
+            null_reason(f"/decay_length_{name}_uncertainty",
+                        "no bootstrap (--bootstrap 0)" if args.bootstrap == 0
+                        else "fewer than 2 bootstrap resamples gave a finite decay length")
+    if short:
+        warn("fit_window_not_reached",
+             f"the decay-length fit window of the {' and '.join(short)} profile holds fewer "
+             f"than {MIN_FIT_POINTS} sites (the response falls below the noise floor or the "
+             "mean's relative error exceeds 0.2 too soon): that decay length is null")
+    if ens.ov == 0:
+        for key in ("mean_field_decay_length", "mean_field_decay_length_discrete",
+                    "gap_decay_length"):
+            null_reason(f"/{key}", "infinite at O_v = 0 (no diagonals: no decay)")
+
+
+def check(args: argparse.Namespace) -> None:
+    """Validate one point's parameters (a sweep checks every point before running any)."""
+    from isostat._validate import check_int, check_probability
+
+    check_int("length", args.length, minimum=4)
+    check_probability("ov", args.ov)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from isostat.cli._common import emit_json, int_at_least, nonnegative_int
+from isostat.cli._common import emit_json, int_at_least, nonnegative_int, sweep_of, warn
 
 
 def _positive_float(text: str) -> float:
@@ -25,14 +25,18 @@ def register(subparsers) -> None:
                     "relax to static equilibrium with one-sided harmonic contacts of stiffness K "
                     "(units: weight / diameter), and compare the force-bearing contacts with the "
                     "Maxwell count 2 n - 1 of the non-rattler grains (paper §2.1).")
-    p.add_argument("--grains", type=int_at_least(2), default=200, help="number of disks N (>= 2)")
-    p.add_argument("--stiffness", type=_positive_float, default=1e6,
-                   help="contact stiffness k in units of w/d (default 1e6)")
-    p.add_argument("--polydispersity", type=float, default=0.1,
-                   help="relative std of the diameters, in [0, 0.3] (default 0.1)")
+    p.add_argument("--grains", type=sweep_of(int_at_least(2)), default=200,
+                   help="number of disks N (>= 2; comma list: sweep)")
+    p.add_argument("--stiffness", type=sweep_of(_positive_float), default=1e6,
+                   help="contact stiffness k in units of w/d, grain weight per mean diameter "
+                        "(default 1e6; comma list: sweep)")
+    p.add_argument("--polydispersity", type=sweep_of(float), default=0.1,
+                   help="relative std of the diameters, in [0, 0.3] (dimensionless; default "
+                        "0.1; comma list: sweep)")
     p.add_argument("--width", type=_positive_float, default=None,
                    help="lateral period in diameters (default max(4, round(sqrt(N))))")
-    p.add_argument("--seed", type=nonnegative_int, default=0, help="realisation seed")
+    p.add_argument("--seed", type=sweep_of(nonnegative_int), default=0,
+                   help="realisation seed (comma list: one packing per seed)")
     p.add_argument("--tol", type=_positive_float, default=None,
                    help="force-balance tolerance in units of the mean weight (default 1e-6)")
     p.add_argument("--engine", choices=("isostat", "lammps"), default="isostat",
@@ -50,7 +54,7 @@ def register(subparsers) -> None:
     p.add_argument("--perturb-radius", type=float, default=None, metavar="REL",
                    help="instead change the top grain's diameter by the factor 1 + REL")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, check=check)
 
 
 def run(args) -> int:
@@ -120,6 +124,12 @@ def run(args) -> int:
         record["mpi_ranks"] = ranks
     record.update(analysis.record())
     record["seconds"] = seconds
+    if not pack.converged and rank == 0:
+        why = f" ({pack.reason})" if pack.reason else ""
+        warn("not_converged", f"the packing did not reach force balance{why}: max force "
+                              f"residual {pack.max_force_residual:.3g}, tolerance "
+                              f"{pack.force_tol:.3g} (in units of the mean weight), after "
+                              f"{pack.steps} steps; its contact count is not trustworthy")
     if args.perturb_weight is not None or args.perturb_radius is not None:
         from isostat.packing_instability import perturb_packing
 
@@ -157,3 +167,12 @@ def _rigidity_fields(result) -> dict:
         if isinstance(value, (bool, int, float, str)):
             out[name] = value
     return out
+
+
+def check(args: argparse.Namespace) -> None:
+    """Validate one point's parameters (a sweep checks every point before running any)."""
+    from isostat._validate import check_real
+
+    if args.grains < 2:
+        raise ValueError(f"--grains must be an integer >= 2, got {args.grains}")
+    check_real("polydispersity", args.polydispersity, minimum=0.0, maximum=0.3)

@@ -6,7 +6,7 @@ import argparse
 
 from isostat.cli._common import (
     add_ensemble_arguments, check_outputs, emit_json, ensemble_options, float_list, int_at_least,
-    int_list, nonnegative_int, positive_int,
+    int_list, nonnegative_int, null_reason, positive_int, sweep_of, warn,
 )
 
 
@@ -20,10 +20,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "clusters kept up to date) gives each sample's threshold p* = n*/m and the "
                     "whole curve; --sizes adds the finite-size-scaling fit of p_c and nu.  "
                     "Published threshold: p_c = 0.6602 +- 0.0004 (Jacobs & Thorpe 1995).")
-    p.add_argument("--size", type=int_at_least(2), default=None, help="lattice size L (>= 2)")
+    p.add_argument("--size", type=sweep_of(int_at_least(2)), default=None,
+                   help="lattice size L, sites per side (>= 2; comma list: one run per size)")
     mode = p.add_mutually_exclusive_group(required=True)
     mode.add_argument("--p", type=float_list, metavar="P[,P2,...]",
-                      help="bond occupation probabilities in [0, 1] (open boundaries)")
+                      help="bond occupation probabilities in [0, 1] (open boundaries; all in "
+                           "one run, samples coupled across p)")
     mode.add_argument("--sweep", action="store_true",
                       help="one incremental sweep per sample: thresholds and whole curves")
     p.add_argument("--sizes", type=int_list, default=None, metavar="L1,L2,...",
@@ -33,7 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "and top rows) or periodic (spanning = a rigid cluster that wraps; "
                         "L even)")
     p.add_argument("--samples", type=positive_int, default=10, help="lattices (per p / per size)")
-    p.add_argument("--seed", type=nonnegative_int, default=0)
+    p.add_argument("--seed", type=nonnegative_int, default=0, help="master seed")
     p.add_argument("--save", metavar="PATH",
                    help="with --sweep: write PATH.npz + PATH.json (per-sample records and "
                         "summed curves; PATH_L<L> for each size with --sizes)")
@@ -62,6 +64,11 @@ def _run_p(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     est = spanning_probability(args.size, args.p, args.samples, args.seed)
     seconds = time.perf_counter() - t0
+    if est.samples < 2:
+        warn("too_few_samples", f"{est.samples} sample: the errors of P_span and of the "
+                                "spanning fraction need at least 2 samples")
+        for k in range(len(est.p)):
+            null_reason(f"/results/{k}/mean_fraction_error", "needs at least 2 samples")
     rows = [{"p": float(p), "spanning_probability": float(P), "spanning_probability_error": float(pe),
              "mean_fraction": float(f), "mean_fraction_error": float(fe)}
             for p, P, pe, f, fe in zip(est.p, est.probability, est.probability_error,

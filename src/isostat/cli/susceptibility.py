@@ -6,7 +6,12 @@ import argparse
 import math
 
 from isostat.cli._common import (add_ensemble_arguments, emit_json, ensemble_options,
-                                 int_at_least, nonnegative_int, positive_int)
+                                 int_at_least, nonnegative_int, null_reason, positive_int,
+                                 sweep_of, warn)
+
+#: Fewer samples than this make the 95 % percentile-bootstrap interval of
+#: log10 <D_y> unreliable (its 2.5 % tails are then set by one or two samples).
+MIN_SAMPLES_CI = 10
 
 # The solver vocabulary (isostat.solvers.SOLVERS), spelled here so that --help needs no import;
 # tests/test_cli.py checks the two agree.
@@ -21,11 +26,16 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "for the paper's perturbation: boundary site (W//2, 1) shifted by (0, 1). "
                     "O_v = 0 uses the exact streaming engine; O_v > 0 the elastic solver.",
     )
-    p.add_argument("--width", type=int_at_least(2), required=True, help="sites per row W (>= 2)")
-    p.add_argument("--height", type=int_at_least(3), required=True,
-                   help="rows H in all, boundary rows 0-1 included (>= 3)")
-    p.add_argument("--ov", type=float, default=0.0, help="density of overconstraints O_v in [0, 1]")
-    p.add_argument("--p-sym", type=float, default=0.5, help="probability of configuration S")
+    p.add_argument("--width", type=sweep_of(int_at_least(2)), required=True,
+                   help="sites per row W (>= 2; lattice units; comma list: sweep)")
+    p.add_argument("--height", type=sweep_of(int_at_least(3)), required=True,
+                   help="rows H in all, boundary rows 0-1 included (>= 3; lattice units; "
+                        "comma list: sweep)")
+    p.add_argument("--ov", type=sweep_of(float), default=0.0,
+                   help="density of overconstraints O_v in [0, 1] (fraction of sites with a "
+                        "third bond; comma list: sweep)")
+    p.add_argument("--p-sym", type=sweep_of(float), default=0.5,
+                   help="probability of configuration S, in [0, 1] (comma list: sweep)")
     p.add_argument("--samples", type=positive_int, default=10, help="disorder realisations")
     p.add_argument("--seed", type=nonnegative_int, default=0, help="master seed")
     p.add_argument("--solver", choices=SOLVERS, default="auto",
@@ -34,7 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_ensemble_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, check=check)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -61,11 +71,18 @@ def run(args: argparse.Namespace) -> int:
     dy = summarize_log_values(data["log10_Dy"])
     d = summarize_log_values(data["log10_D"])
     ci = bootstrap_log10_mean(data["log10_Dy"], seed=args.seed)
+    # Uncertainty of log10 <D_y> in decades: first-order propagation of the s.e.m.,
+    # sem / (<D_y> ln 10), formed in log space (D_y can exceed float64's range).
+    log10_err = (10.0 ** (dy.log10_sem - dy.log10_mean) / math.log(10.0)
+                 if math.isfinite(dy.log10_mean) and not math.isnan(dy.log10_sem) else math.nan)
+    _explain(args.samples, dy, log10_err)
     record = {
         "width": args.width, "height": args.height, "ov": ov, "p_sym": args.p_sym,
         "samples": args.samples, "seed": args.seed,
         "Dy_mean": dy.mean, "Dy_median": dy.median, "log10_Dy_mean": dy.log10_mean,
-        "Dy_sem": dy.sem, "log10_Dy_sem": dy.log10_sem, "log10_Dy_median": dy.log10_median,
+        "Dy_sem": dy.sem, "log10_Dy_mean_err": log10_err,
+        "log10_Dy_sem": dy.log10_sem,     # deprecated alias: log10(Dy_sem), not an uncertainty
+        "log10_Dy_median": dy.log10_median,
         "mean_log10_Dy": dy.mean_log10, "std_log10_Dy": dy.std_log10,
         "D_mean": d.mean, "log10_D_mean": d.log10_mean,
         "zero_fraction": dy.zero_fraction,
@@ -82,8 +99,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"W x H = {args.width} x {args.height}, O_v = {ov}, {args.samples} samples, "
               f"seed {args.seed} ({seconds:.2f} s)")
-        print(f"  <D_y>       = {_fmt(dy.log10_mean)}  (s.e.m. {_fmt(dy.log10_sem)}; 95% "
-              f"bootstrap CI {_fmt(ci[0])} .. {_fmt(ci[1])})")
+        print(f"  <D_y>       = {_fmt(dy.log10_mean)}  (s.e.m. {_fmt(dy.log10_sem)}, "
+              f"{log10_err:.2g} decades; 95% bootstrap CI {_fmt(ci[0])} .. {_fmt(ci[1])})")
         print(f"  median D_y  = {_fmt(dy.log10_median)}")
         print(f"  <log10 D_y> = {dy.mean_log10:.4g} over samples with D_y > 0")
         print(f"  <D>         = {_fmt(d.log10_mean)}")
@@ -94,6 +111,30 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _explain(samples: int, dy, log10_err: float) -> None:
+    """Warnings and null reasons for statistics these samples cannot support."""
+    if samples < 2:
+        warn("too_few_samples", f"{samples} sample: the standard error and the bootstrap "
+                                "interval need at least 2 samples (they are null)")
+        for key in ("Dy_sem", "log10_Dy_sem", "log10_Dy_mean_err", "log10_Dy_mean_ci95"):
+            null_reason(f"/{key}", "needs at least 2 samples")
+        null_reason("/log10_Dy_mean_ci95/0", "needs at least 2 samples")
+        null_reason("/log10_Dy_mean_ci95/1", "needs at least 2 samples")
+    elif samples < MIN_SAMPLES_CI:
+        warn("too_few_samples", f"{samples} samples: the 95% bootstrap interval of log10 <D_y> "
+                                f"needs about {MIN_SAMPLES_CI} or more to be meaningful")
+    if dy.zero_fraction == 1.0:
+        for key in ("log10_Dy_mean", "log10_Dy_median", "log10_Dy_mean_ci95/0",
+                    "log10_Dy_mean_ci95/1", "log10_Dy_sem"):
+            null_reason(f"/{key}", "-inf: D_y = 0 in every sample (log10 of zero)")
+        for key in ("mean_log10_Dy", "std_log10_Dy", "log10_Dy_mean_err"):
+            null_reason(f"/{key}", "no sample with D_y > 0")
+    elif dy.zero_fraction > 0:
+        null_reason("/log10_Dy_median", "-inf: D_y = 0 in at least half of the samples")
+    if math.isnan(getattr(dy, "std_log10", 0.0)) and dy.zero_fraction < 1.0:
+        null_reason("/std_log10_Dy", "needs at least 2 samples with D_y > 0")
+
+
 def _fmt(log10_value: float) -> str:
     if log10_value == -math.inf:
         return "0"
@@ -101,3 +142,13 @@ def _fmt(log10_value: float) -> str:
         return "nan"
     e = math.floor(log10_value)
     return f"{10 ** (log10_value - e):.4f}e{e:+d}"
+
+
+def check(args: argparse.Namespace) -> None:
+    """Validate one point's parameters (a sweep checks every point before running any)."""
+    from isostat._validate import check_probability
+    from isostat.lattice import Lattice
+
+    Lattice(args.width, args.height)
+    check_probability("ov", args.ov)
+    check_probability("p_sym", args.p_sym)
