@@ -383,7 +383,8 @@ def test_sweep_on_one_dask_cluster_equals_the_serial_sweep(capsys):
     serial, _ = run_json(capsys, argv + ["--workers", "1"])
     dask, _ = run_json(capsys, argv + ["--dask", "--workers", "2"])
     assert [r["executor"] for r in dask["points"]] == ["dask", "dask"]
-    assert without_timing(dask) == without_timing(serial)
+    # (the cluster itself may warn, e.g. of a busy port: that goes to the sweep's warnings)
+    assert without_timing(dask["points"]) == without_timing(serial["points"])
 
 
 @pytest.mark.slow
