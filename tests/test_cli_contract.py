@@ -31,6 +31,10 @@ CASES = {
 }
 
 
+#: Further modes of a command, validated against the same schema.
+MODES = [("percolation", ["--sweep", "--size", "6", "--samples", "3"])]
+
+
 def run_json(capsys, argv, rc=0):
     assert main(argv) == rc
     captured = capsys.readouterr()
@@ -100,9 +104,10 @@ def test_every_command_with_json_has_a_case_and_a_schema():
     assert set(CASES) <= set(schemas.SCHEMAS)
 
 
-@pytest.mark.parametrize("command", sorted(CASES))
-def test_json_of_every_command_validates_against_its_schema(capsys, command):
-    rec, _ = run_json(capsys, [command, *CASES[command], "--json"])
+@pytest.mark.parametrize("command, argv", sorted(CASES.items()) + MODES,
+                         ids=sorted(CASES) + [" ".join(a[:2]) for _, a in MODES])
+def test_json_of_every_command_validates_against_its_schema(capsys, command, argv):
+    rec, _ = run_json(capsys, [command, *argv, "--json"])
     assert rec["schema_version"] == schemas.SCHEMA_VERSION and rec["command"] == command
     assert schemas.validate(rec, schemas.schema_for(command)) == []
     assert schemas.unexplained_nulls(rec) == []

@@ -49,7 +49,8 @@ HEADLINE = {
                      "log10_cutoff_err"),
     "ladder": ("decay_length_mean", "decay_length_mean_uncertainty", "decay_length_typical",
                "decay_length_typical_uncertainty", "mean_field_decay_length"),
-    "percolation": ("p", "spanning_probability", "spanning_probability_error", "mean_fraction"),
+    "percolation": ("p", "spanning_probability", "spanning_probability_error", "mean_fraction",
+                    "pc_estimate", "pc_error", "spanning_probability_at_reference"),
     "packing": ("contacts", "maxwell_count", "excess_contacts", "rattlers", "converged"),
     "instability": ("critical_overload_median", "critical_overload_mean_log10",
                     "critical_overload_none_fraction", "rearranged_fraction",
@@ -288,10 +289,11 @@ def print_table(command: str, axes: dict, records: list[dict]) -> None:
     for rec in records:
         for row in flat_rows(rec):
             rows.append(row)
-    wanted = HEADLINE.get(command)
-    if wanted is None:
-        wanted = [c for c in rows[0] if c not in axes and not isinstance(rows[0][c], str)]
-    columns = list(axes) + [c for c in wanted if any(c in r for r in rows)]
+    wanted = [c for c in HEADLINE.get(command, ()) if any(c in r for r in rows)]
+    if not wanted:      # a command (or mode) without headline columns: its numeric scalars
+        wanted = [c for c in rows[0] if c not in axes and "[" not in c
+                  and isinstance(rows[0][c], (int, float)) and not isinstance(rows[0][c], bool)]
+    columns = list(axes) + [c for c in wanted if c not in axes]
     cells = [[_cell(r.get(c)) for c in columns] for r in rows]
     widths = [max(len(c), *(len(row[i]) for row in cells)) for i, c in enumerate(columns)]
     print("  ".join(c.rjust(w) for c, w in zip(columns, widths)))
