@@ -98,9 +98,15 @@ def test_version_flag(capsys):
 # ---------------------------------------------------------------------------- JSON contract
 
 
+#: Commands that read a file: their contract is tested on a file written first.
+FILE_COMMANDS = {"analyze"}
+
+
 def test_every_command_with_json_has_a_case_and_a_schema():
     with_json = {n for n, p in subparsers().items() if "--json" in p._option_string_actions}
-    assert with_json <= set(CASES), f"add a CASES entry (and a schema) for {with_json - set(CASES)}"
+    covered = set(CASES) | FILE_COMMANDS
+    assert with_json <= covered, f"add a CASES entry (and a schema) for {with_json - covered}"
+    assert FILE_COMMANDS <= set(schemas.SCHEMAS)
     assert set(CASES) <= set(schemas.SCHEMAS)
 
 
@@ -111,6 +117,16 @@ def test_json_of_every_command_validates_against_its_schema(capsys, command, arg
     assert rec["schema_version"] == schemas.SCHEMA_VERSION and rec["command"] == command
     assert schemas.validate(rec, schemas.schema_for(command)) == []
     assert schemas.unexplained_nulls(rec) == []
+
+
+def test_analyze_json_validates_and_agrees_with_the_packing_it_reads(capsys, tmp_path):
+    path = tmp_path / "p.npz"
+    packed, _ = run_json(capsys, ["packing", "--grains", "5", "--save", str(path), "--json"])
+    rec, _ = run_json(capsys, ["analyze", str(path), "--json"])
+    assert schemas.validate(rec, schemas.schema_for("analyze")) == []
+    assert schemas.unexplained_nulls(rec) == []
+    for key in ("grains", "contacts", "maxwell_count", "excess_contacts", "rattlers"):
+        assert rec[key] == packed[key], key
 
 
 def test_validator_rejects_what_the_schema_forbids():

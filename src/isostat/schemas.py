@@ -214,9 +214,27 @@ PACKING = _command({
     "max_overlap": _t(NUM, "diameters"), "force_tol": _t(NUM, "units of the mean weight"),
     "max_force_residual": _t(NUM, "units of the mean weight"), "converged": _t(BOOL),
     "steps": _t(INT), "seconds": _t(NUM),
+    "reason": _t([STR, "null"], "why the packing is not converged (null when it is)"),
+    "engine": _t(STR, "relaxation engine: isostat or lammps", enum=["isostat", "lammps"]),
+    "redundant_bonds": _t(INT, "pebble game"), "floppy_modes": _t(INT),
+    "isostatic": _t(BOOL), "rigid_clusters": _t(INT),
     "rigidity": {"type": ["object", "null"], "description": "pebble-game counts (--rigidity)"},
 }, ["grains", "stiffness", "seed", "contacts", "maxwell_count", "excess_contacts", "converged"],
     "One disk packing under gravity and its isostaticity count (paper §2.1).")
+
+ANALYZE = _command({
+    "file": _t(STR), "format": _t(STR), "stiffness": _t(NUM, "weight / diameter, if known"),
+    "width": _t(NUM, "lateral period (diameters)"), "overlap_tol": _t(NUM, "mean diameters"),
+    "contacts_source": _t(STR, "geometry or forces"), "residual_source": _t(STR),
+    "timestep": _t([INT, "null"], "LAMMPS dump timestep"), "force_tol": _t(NUM),
+    "converged": _t(BOOL), "grains": _t(INT), "contacts": _t(INT),
+    "floor_contacts": _t(INT), "rattlers": _t(INT), "maxwell_count": _t(INT),
+    "excess_contacts": _t(INT), "excess_coordination": _t(NUM), "weak_contacts": _t(INT),
+    "mean_overlap": _t(NUM), "max_overlap": _t(NUM), "redundant_bonds": _t(INT),
+    "floppy_modes": _t(INT), "isostatic": _t(BOOL), "rigid_clusters": _t(INT),
+    "max_force_residual": _t(NUM), "seconds": _t(NUM),
+}, ["file", "format", "grains", "contacts", "maxwell_count", "excess_contacts", "converged"],
+    "The contact network of a packing read from a file (the same counts as packing).")
 
 NETWORK = _command({
     "width": _t(INT), "height": _t(INT), "ov": _t(NUM), "p_sym": _t(NUM), "seed": _t(INT),
@@ -288,7 +306,7 @@ SWEEP = {"$schema": "https://json-schema.org/draft/2020-12/schema", "type": "obj
 
 #: Schema of each command's ``--json`` document.
 SCHEMAS = {"susceptibility": SUSCEPTIBILITY, "distribution": DISTRIBUTION, "ladder": LADDER,
-           "percolation": PERCOLATION, "packing": PACKING, "network": NETWORK,
+           "percolation": PERCOLATION, "packing": PACKING, "analyze": ANALYZE, "network": NETWORK,
            "rigidity": RIGIDITY, "instability": INSTABILITY, "info": INFO, "sweep": SWEEP}
 
 #: Schema of a command without its own entry: the envelope only.
