@@ -183,24 +183,14 @@ class LammpsRun:
 
 
 def _draw(n, polydispersity, width, rng):
-    # the random stream of isostat.packing.generate_packing: diameters, then the grid
-    u = rng.random(n)
-    d = 1.0 + polydispersity * math.sqrt(3.0) * (2.0 * u - 1.0)
-    d = d / d.mean()
+    """Diameters, box width and the initial grid: the random stream of
+    :func:`isostat.packing.generate_packing`, from the same helpers."""
+    from isostat import packing_relaxation as relax
+
+    d = relax._draw_diameters(n, polydispersity, rng)
     if width is None:
-        width = float(max(4, round(math.sqrt(n))))
-    pitch = d.max() * 1.02
-    ncol = max(1, int(width // pitch))
-    pitch_x = width / ncol
-    order = rng.permutation(n)
-    pos = np.empty((n, 2))
-    for slot, g in enumerate(order):
-        row, col = divmod(slot, ncol)
-        free_x = pitch_x - d[g]
-        free_y = pitch - d[g]
-        pos[g, 0] = (col + 0.5) * pitch_x + (rng.random() - 0.5) * free_x
-        pos[g, 1] = (row + 0.5) * pitch + (rng.random() - 0.5) * free_y + 0.5 * (pitch - 1.0)
-    return d, float(width), pos
+        width = relax._default_width(n)
+    return d, float(width), relax._initial_positions(d, width, rng)
 
 
 def generate_packing_lammps(n_grains: int, *, stiffness: float = 1e6,
