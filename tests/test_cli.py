@@ -124,3 +124,20 @@ def test_elastic_solver_reproduces_the_exact_engine_at_ov0(capsys):
     assert exact["solver"] == "exact" and elastic["solver"] != "exact"
     assert elastic["Dy_mean"] == pytest.approx(exact["Dy_mean"], rel=1e-8)
     assert elastic["untrusted_samples"] == 0
+
+
+def test_script_exit_skips_teardown_but_keeps_status_and_output():
+    """console_main leaves with os._exit: the status and everything printed must survive."""
+    import json
+    import subprocess
+    import sys
+
+    ok = subprocess.run([sys.executable, "-m", "isostat.cli", "susceptibility", "--width", "8",
+                         "--height", "10", "--samples", "2", "--json"],
+                        capture_output=True, text=True)
+    assert ok.returncode == 0
+    assert json.loads(ok.stdout)["samples"] == 2
+    bad = subprocess.run([sys.executable, "-m", "isostat.cli", "susceptibility", "--width", "1",
+                          "--height", "10"], capture_output=True, text=True)
+    assert bad.returncode == 2 and bad.stdout == ""
+    assert len(bad.stderr.strip().splitlines()) == 1

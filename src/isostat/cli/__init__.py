@@ -17,7 +17,7 @@ import sys
 
 from isostat.cli._common import Parser
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "console_main", "build_parser"]
 
 #: Sub-commands in the order ``--help`` lists them.  A module that is not
 #: present in this installation is skipped.
@@ -182,5 +182,24 @@ def _silence_stdout_if_broken() -> None:
         _silence_stdout()
 
 
+def console_main() -> None:
+    """The ``isostat`` script: :func:`main`, then leave without the interpreter's teardown.
+
+    By the time :func:`main` returns, everything a command writes is complete
+    (outputs are atomic files, stdout is flushed) and its pools and clusters are
+    shut down.  Tearing down numba's and LLVM's module state at interpreter exit
+    cost about a fifth of a small job's wall time (``benchmarks/bench_startup.py``),
+    so the script exits with :func:`os._exit`.  ``--debug`` tracebacks still
+    propagate normally.
+    """
+    status = main()
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except (OSError, ValueError):     # closed streams: main has already said so
+        pass
+    os._exit(status)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    console_main()

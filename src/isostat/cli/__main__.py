@@ -1,5 +1,3 @@
-import sys
+from isostat.cli import console_main
 
-from isostat.cli import main
-
-sys.exit(main())
+console_main()
