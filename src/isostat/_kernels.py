@@ -29,9 +29,11 @@ fixed :data:`CHUNK`-site chunks) costs a fork/join per row; at the widths of
 the paper (W <= a few thousand) that costs more than it saves, and with the
 OpenMP or TBB worker threads spin-waiting between rows it stalls badly
 whenever another process holds a core (2000 x 2000 streaming with numba's
-default two threads and one core busy: 3.5 s, against 0.32 s serial).  Even
-at W = 65536 two threads lost to one on the shared development machine
-(``benchmarks/bench_isostatic.py --wide``).  The streaming kernels
+default two threads and one core busy: 3.5 s, against 0.32 s serial).  At
+W = 65536 (``benchmarks/bench_isostatic.py --wide``, 2 cores) two threads are
+1.6x faster than one on an idle machine but 2.5x *slower* while another
+process keeps one core busy, which is the usual state of a user's machine.
+The streaming kernels
 therefore come in two variants compiled from one source: ``generate_packed``
 / ``displace_stream`` (serial, the default) and ``*_parallel``
 (row-parallel), used only when a caller opts in with
