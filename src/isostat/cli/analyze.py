@@ -2,32 +2,10 @@
 
 from __future__ import annotations
 
-import argparse
-
-from isostat.cli._common import emit_json
+from isostat.cli._common import emit_json, nonnegative_real, positive_real
 
 #: Kept in step with isostat.packing_io.FORMATS (not imported: --help stays light).
 _FORMATS = ("auto", "lammps-dump", "lammps-data", "csv", "npz")
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number > 0, got {text!r}") from None
-    if not value > 0 or value != value or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
-    return value
-
-
-def _nonnegative_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text!r}") from None
-    if not value >= 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text!r}")
-    return value
 
 
 def register(subparsers) -> None:
@@ -46,16 +24,16 @@ def register(subparsers) -> None:
     p.add_argument("--forces", metavar="DUMP", default=None,
                    help="LAMMPS 'dump local' of compute pair/local: contacts and their forces "
                         "(columns id1 id2 force), cross-checked with the geometry")
-    p.add_argument("--stiffness", type=_positive_float, default=None,
+    p.add_argument("--stiffness", type=positive_real, default=None,
                    help="contact stiffness k in units of mean weight / mean diameter (default: "
                         "the file's, else estimated from --forces, else unknown)")
     p.add_argument("--floor", type=float, default=None,
                    help="height of the floor in the file's units (LAMMPS files; default: the "
                         "lower y bound of the box)")
-    p.add_argument("--tol", type=_positive_float, default=None,
+    p.add_argument("--tol", type=positive_real, default=None,
                    help="force-balance tolerance for 'converged' (units of the mean weight, "
                         "default the file's or 1e-6)")
-    p.add_argument("--overlap-tol", type=_nonnegative_float, default=0.0,
+    p.add_argument("--overlap-tol", type=nonnegative_real, default=0.0,
                    help="extra contact tolerance in mean diameters, added to the file's "
                         "printing resolution (default 0)")
     p.add_argument("--susceptibility", action="store_true",

@@ -5,18 +5,8 @@ from __future__ import annotations
 import argparse
 import math
 
-from isostat.cli._common import (add_ensemble_arguments, emit_json, ensemble_options,
+from isostat.cli._common import (add_ensemble_arguments, emit_json, ensemble_options, finite_real,
                                  nonnegative_int, positive_int, sweep_of)
-
-
-def _finite_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
-    if value != value or value in (float("inf"), float("-inf")):
-        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
-    return value
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -33,7 +23,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="sites per row W (>= 2; comma list: sweep)")
     p.add_argument("--height", type=sweep_of(positive_int), required=True,
                    help="rows H in all, boundary rows 0-1 included (>= 3; comma list: sweep)")
-    p.add_argument("--overload", type=sweep_of(_finite_float), required=True,
+    p.add_argument("--overload", type=sweep_of(finite_real), required=True,
                    help="extra weight on the loaded site, units of w (> -1; comma list: sweep)")
     p.add_argument("--samples", type=positive_int, default=10, help="disorder realisations")
     p.add_argument("--seed", type=nonnegative_int, default=0, help="master seed")

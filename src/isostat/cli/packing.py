@@ -4,17 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from isostat.cli._common import emit_json, int_at_least, nonnegative_int, sweep_of, warn
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number > 0, got {text!r}") from None
-    if not value > 0 or value != value or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
-    return value
+from isostat.cli._common import (emit_json, int_at_least, nonnegative_int, positive_real,
+                                 sweep_of, warn)
 
 
 def register(subparsers) -> None:
@@ -27,17 +18,17 @@ def register(subparsers) -> None:
                     "Maxwell count 2 n - 1 of the non-rattler grains (paper §2.1).")
     p.add_argument("--grains", type=sweep_of(int_at_least(2)), default=200,
                    help="number of disks N (>= 2; comma list: sweep)")
-    p.add_argument("--stiffness", type=sweep_of(_positive_float), default=1e6,
+    p.add_argument("--stiffness", type=sweep_of(positive_real), default=1e6,
                    help="contact stiffness k in units of w/d, grain weight per mean diameter "
                         "(default 1e6; comma list: sweep)")
     p.add_argument("--polydispersity", type=sweep_of(float), default=0.1,
                    help="relative std of the diameters, in [0, 0.3] (dimensionless; default "
                         "0.1; comma list: sweep)")
-    p.add_argument("--width", type=_positive_float, default=None,
+    p.add_argument("--width", type=positive_real, default=None,
                    help="lateral period in diameters (default max(4, round(sqrt(N))))")
     p.add_argument("--seed", type=sweep_of(nonnegative_int), default=0,
                    help="realisation seed (comma list: one packing per seed)")
-    p.add_argument("--tol", type=_positive_float, default=None,
+    p.add_argument("--tol", type=positive_real, default=None,
                    help="force-balance tolerance in units of the mean weight (default 1e-6)")
     p.add_argument("--engine", choices=("isostat", "lammps"), default="isostat",
                    help="who relaxes the packing: isostat's FIRE + Newton (default) or LAMMPS "
