@@ -23,6 +23,14 @@ from isostat.lattice import Lattice
 from isostat.network import generate_network
 from isostat.perturbation import BoundaryShift
 from isostat.solvers import Solver, plan
+# The estimators live in isostat.stats (one home for statistics); these names stay
+# importable from here for existing scripts.
+from isostat.stats import (LinearFit, LogSummary, Saturation, bootstrap_log10_mean,  # noqa: F401
+                           growth_rate, histogram_power_law, log_bin_density, saturation,
+                           summarize_log_values, weighted_linear_fit)
+
+#: Former name of :func:`isostat.stats.histogram_power_law`.
+fit_power_law = histogram_power_law
 
 __all__ = ["SampleSusceptibility", "LogSummary", "susceptibility_sample", "summarize_log_values",
            "sample_seed"]
@@ -87,206 +95,8 @@ def susceptibility_sample(width: int, height: int, *, ov: float = 0.0, p_sym: fl
                                 trusted=bool(resp.trusted))
 
 
-@dataclass(frozen=True)
-class LogSummary:
-    """Summary of positive samples ``v_k = 10**log10_values[k]`` (zeros allowed).
-
-    Attributes
-    ----------
-    n : int
-    log10_mean : float
-        ``log10 <v>`` (zeros included).
-    mean : float
-        ``<v>``, ``inf`` when beyond float64.
-    sem : float
-        Standard error of the mean, ``std / sqrt(n)`` (``nan`` for n < 2).
-    log10_sem : float
-    median, log10_median : float
-    mean_log10 : float
-        ``<log10 v>`` over the samples with ``v > 0`` (the typical value).
-    std_log10 : float
-        Standard deviation of ``log10 v`` over those samples.
-    zero_fraction : float
-        Fraction of samples with ``v == 0``.
-    """
-
-    n: int
-    log10_mean: float
-    mean: float
-    sem: float
-    log10_sem: float
-    median: float
-    log10_median: float
-    mean_log10: float
-    std_log10: float
-    zero_fraction: float
-
-
-def _pow10(x: float) -> float:
-    if x == -math.inf:
-        return 0.0
-    if not math.isfinite(x):
-        return x
-    return math.inf if x > 308.25 else 10.0 ** x
-
-
-def summarize_log_values(log10_values) -> LogSummary:
-    """Mean, median, s.e.m. and log statistics of samples given as ``log10`` values.
-
-    Works for values far outside float64's range (all arithmetic is done
-    relative to the largest sample).
-
-    >>> s = summarize_log_values([0.0, 1.0, -np.inf])
-    >>> print(f"{s.mean:.6f} {s.zero_fraction:.6f}")
-    3.666667 0.333333
-    """
-    lv = np.asarray(log10_values, dtype=float)
-    n = lv.size
-    if n == 0:
-        raise ValueError("summarize_log_values needs at least one sample")
-    if np.any(np.isnan(lv)) or np.any(lv == math.inf):
-        raise ValueError("log10 values must be finite or -inf (a zero sample)")
-    nz = lv[np.isfinite(lv)]
-    zero_fraction = 1.0 - nz.size / n
-    if nz.size == 0:
-        return LogSummary(n, -math.inf, 0.0, 0.0, -math.inf, 0.0, -math.inf, math.nan, math.nan,
-                          zero_fraction)
-    m = nz.max()
-    rel = np.zeros(n)
-    rel[np.isfinite(lv)] = 10.0 ** (nz - m)          # v / max, in [0, 1]
-    mean_rel = rel.mean()
-    log10_mean = m + math.log10(mean_rel)
-    if n > 1:
-        std_rel = rel.std(ddof=1)
-        log10_sem = (m + math.log10(std_rel / math.sqrt(n))) if std_rel > 0 else -math.inf
-    else:
-        log10_sem = math.nan
-    srt = np.sort(lv)
-    a, b = srt[(n - 1) // 2], srt[n // 2]
-    if a == b or a == -math.inf:
-        # Even n: the median is the arithmetic mean of the two middle values (log-added).
-        log10_median = float(b - math.log10(2.0) if a == -math.inf and n % 2 == 0 and b > a
-                             else b)
-    else:
-        log10_median = float(b + math.log10((1.0 + 10.0 ** (a - b)) / 2.0))
-    return LogSummary(
-        n=n, log10_mean=float(log10_mean), mean=_pow10(log10_mean),
-        sem=_pow10(log10_sem) if not math.isnan(log10_sem) else math.nan,
-        log10_sem=float(log10_sem), median=_pow10(log10_median), log10_median=log10_median,
-        mean_log10=float(nz.mean()), std_log10=float(nz.std(ddof=1)) if nz.size > 1 else math.nan,
-        zero_fraction=zero_fraction,
-    )
-
-
-def bootstrap_log10_mean(log10_values, *, n_boot: int = 2000, level: float = 0.95,
-                         seed: int = 0) -> tuple[float, float]:
-    """Percentile-bootstrap confidence interval of ``log10 <v>`` (samples given as log10).
-
-    Resamples the samples with replacement ``n_boot`` times; all in log space.
-    Returns ``(low, high)`` in log10 units.
-    """
-    lv = np.asarray(log10_values, dtype=float)
-    if lv.size < 2:
-        return (math.nan, math.nan)
-    finite = np.isfinite(lv)
-    if not finite.any():
-        return (-math.inf, -math.inf)
-    m = lv[finite].max()
-    rel = np.where(finite, 10.0 ** (np.where(finite, lv, m) - m), 0.0)
-    rng = np.random.default_rng(seed)
-    idx = rng.integers(0, lv.size, size=(n_boot, lv.size))
-    means = rel[idx].mean(axis=1)
-    with np.errstate(divide="ignore"):
-        logs = m + np.log10(means)
-    a = (1.0 - level) / 2
-    logs = np.sort(logs)             # -inf (a resample of zeros only) sorts first
-    k_lo = int(math.floor(a * (n_boot - 1)))
-    k_hi = int(math.ceil((1 - a) * (n_boot - 1)))
-    return (float(logs[k_lo]), float(logs[k_hi]))
-
-
 # ---------------------------------------------------------------------------
 # P_h(δy): distributions of induced displacements (model §5, paper Fig. results_cd b).
-
-
-@dataclass(frozen=True)
-class LinearFit:
-    """``y = intercept + slope x`` by weighted least squares.
-
-    ``slope_err`` is the standard error, scaled up by ``sqrt(chi2/dof)`` when
-    the scatter exceeds the stated errors (never scaled down).
-    """
-
-    slope: float
-    slope_err: float
-    intercept: float
-    intercept_err: float
-    chi2_dof: float
-    n_points: int
-
-
-def weighted_linear_fit(x, y, sigma=None) -> LinearFit:
-    """Weighted least-squares straight line with standard errors."""
-    x = np.asarray(x, dtype=float)
-    y = np.asarray(y, dtype=float)
-    ok = np.isfinite(x) & np.isfinite(y)
-    s = np.ones_like(y) if sigma is None else np.asarray(sigma, dtype=float)
-    ok &= np.isfinite(s) & (s > 0)
-    x, y, s = x[ok], y[ok], s[ok]
-    n = x.size
-    if n < 2:
-        return LinearFit(math.nan, math.nan, math.nan, math.nan, math.nan, n)
-    w = 1.0 / s**2
-    sw, sx, sy = w.sum(), (w * x).sum(), (w * y).sum()
-    sxx, sxy = (w * x * x).sum(), (w * x * y).sum()
-    det = sw * sxx - sx * sx
-    if det <= 0:
-        return LinearFit(math.nan, math.nan, math.nan, math.nan, math.nan, n)
-    slope = (sw * sxy - sx * sy) / det
-    intercept = (sxx * sy - sx * sxy) / det
-    resid = y - intercept - slope * x
-    dof = n - 2
-    chi2_dof = float((w * resid**2).sum() / dof) if dof > 0 else math.nan
-    inflate = math.sqrt(max(1.0, chi2_dof)) if (dof > 0 and sigma is not None) else (
-        math.sqrt(chi2_dof) if dof > 0 else math.nan)
-    return LinearFit(float(slope), float(math.sqrt(sw / det) * inflate), float(intercept),
-                     float(math.sqrt(sxx / det) * inflate), chi2_dof, n)
-
-
-def log_bin_density(edges: np.ndarray, counts: np.ndarray, total: float):
-    """Centres and ``log10`` densities of log-binned counts of ``|δy|``.
-
-    ``edges`` are bin edges in ``log10 |δy|`` (regular, ``nbins + 1``) and
-    ``counts`` the ``nbins + 2`` counts including under/overflow (dropped
-    here).  The density per unit ``δy``, normalised by ``total`` sites, is
-    ``count / (total · Δδy)``; computed in log space (bins reach 10**1000).
-
-    Returns ``(log10_centre, log10_density, counts_in_bins)``; empty bins
-    have density ``-inf``.
-    """
-    width = edges[1] - edges[0]
-    c = np.asarray(counts[1:-1], dtype=float)
-    log10_delta = edges[:-1] + math.log10(10.0**width - 1.0)
-    with np.errstate(divide="ignore"):
-        dens = np.log10(c) - math.log10(total) - log10_delta
-    centre = edges[:-1] + width / 2          # geometric centre of the bin
-    return centre, dens, c
-
-
-def fit_power_law(edges, counts, window: tuple[float, float], total: float | None = None):
-    """Fit ``P(δy) ~ |δy|^-θ`` to log-binned counts over ``window`` (log10 limits).
-
-    Weighted least squares of ``log10 density`` against ``log10 δy`` on the
-    non-empty bins whose centre lies in the window, with Poisson errors
-    ``σ(log10 n) = 1 / (ln 10 · sqrt(n))``.  Returns ``(theta, theta_err, n_bins)``.
-    """
-    total = float(np.sum(counts)) if total is None else total
-    centre, dens, c = log_bin_density(np.asarray(edges), np.asarray(counts), max(total, 1.0))
-    sel = (centre >= window[0]) & (centre <= window[1]) & (c > 0)
-    if sel.sum() < 3:
-        return math.nan, math.nan, int(sel.sum())
-    fit = weighted_linear_fit(centre[sel], dens[sel], 1.0 / (math.log(10.0) * np.sqrt(c[sel])))
-    return -fit.slope, fit.slope_err, int(sel.sum())
 
 
 @dataclass(frozen=True)
@@ -376,8 +186,8 @@ def analyse_distribution(heights, edges, zero, positive, negative, cone_sites,
             window = (window_fraction[0] * lc, window_fraction[1] * lc)
         else:
             window = (math.nan, math.nan)
-        theta, theta_err, nb_p = fit_power_law(edges, positive[k], window, total=n)
-        theta_n, theta_n_err, nb_n = fit_power_law(edges, negative[k], window, total=n)
+        theta, theta_err, nb_p = histogram_power_law(edges, positive[k], window, total=n)
+        theta_n, theta_n_err, nb_n = histogram_power_law(edges, negative[k], window, total=n)
         centre, dens_p, _ = log_bin_density(edges, positive[k], max(n, 1))
         _, dens_n, _ = log_bin_density(edges, negative[k], max(n, 1))
         out.append(HeightDistribution(
@@ -389,40 +199,6 @@ def analyse_distribution(heights, edges, zero, positive, negative, cone_sites,
             log10_density_negative=dens_n, theta_reason=_fit_reason(theta, nb_p, window),
             theta_negative_reason=_fit_reason(theta_n, nb_n, window)))
     return out
-
-
-def growth_rate(x, log10_y, log10_err=None) -> LinearFit:
-    """Slope of ``log10 y`` against ``x`` (e.g. ``log10 <D_y>`` vs ``H``, ``log10 δ_M`` vs ``h``)."""
-    return weighted_linear_fit(x, log10_y, log10_err)
-
-
-@dataclass(frozen=True)
-class Saturation:
-    """Saturation of ``D_y(H)`` for ``O_v > 0``: plateau value and where it is reached."""
-
-    plateau_log10: float
-    plateau_log10_err: float
-    saturation_height: float
-    saturated: bool
-
-
-def saturation(heights, log10_values, log10_errs, *, tolerance: float = 0.1) -> Saturation:
-    """Plateau of a curve ``log10 y(H)``: mean of the points within ``tolerance`` decades
-    (and their errors) of the last point; the saturation height is the smallest
-    ``H`` from which all later points lie within that band.  ``saturated`` is
-    False when only the last point is in the band (no plateau seen)."""
-    h = np.asarray(heights, dtype=float)
-    y = np.asarray(log10_values, dtype=float)
-    e = np.asarray(log10_errs, dtype=float)
-    order = np.argsort(h)
-    h, y, e = h[order], y[order], e[order]
-    band = np.abs(y - y[-1]) <= np.maximum(tolerance, 2 * np.nan_to_num(e, nan=0.0))
-    k = len(y) - 1
-    while k > 0 and band[k - 1]:
-        k -= 1
-    plateau = y[k:]
-    err = float(np.sqrt(np.nansum(e[k:] ** 2)) / len(plateau)) if len(plateau) else math.nan
-    return Saturation(float(plateau.mean()), err, float(h[k]), bool(len(plateau) >= 2))
 
 
 def histogram_field(dy: np.ndarray, apex_i: int, apex_row: int, heights, edges: np.ndarray

@@ -30,6 +30,10 @@ from pathlib import Path
 
 import numpy as np
 
+# Records and data I/O live below the runner, in modules the figures import too.
+from isostat.claims import fmt_pm  # noqa: F401  (re-exported for figures not yet converted)
+from isostat.figure_data import _json_default, load_data, save_data  # noqa: F401
+
 __all__ = ["FIGURES", "PRESETS", "FigureReport", "ClaimRow", "list_figures", "run_reproduce",
            "load_data", "save_data"]
 
@@ -89,47 +93,6 @@ def available_figures() -> dict[int, object]:
 
 def list_figures() -> list[tuple[int, str, str]]:
     return [(n, m.NAME, m.TITLE) for n, m in available_figures().items()]
-
-
-def save_data(workdir: Path, arrays: dict, meta: dict) -> None:
-    """Write a compute stage's output: ``data.npz`` (arrays) and ``data.json`` (scalars)."""
-    import io as _io
-
-    from isostat.io import atomic_write_bytes, provenance
-
-    buf = _io.BytesIO()
-    np.savez_compressed(buf, **{k: np.asarray(v) for k, v in arrays.items()})
-    atomic_write_bytes(workdir / "data.npz", buf.getvalue())
-    atomic_write_bytes(workdir / "data.json",
-                       json.dumps({**meta, "provenance": provenance()}, indent=1,
-                                  default=_json_default).encode())
-
-
-def _json_default(o):
-    if isinstance(o, (np.integer,)):
-        return int(o)
-    if isinstance(o, (np.floating,)):
-        return float(o)
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(type(o))
-
-
-def load_data(workdir: Path) -> tuple[dict, dict]:
-    """A compute stage's output; ``ValueError`` naming the file when it is unreadable."""
-    npz, meta_path = workdir / "data.npz", workdir / "data.json"
-    try:
-        with np.load(npz, allow_pickle=False) as d:
-            arrays = {k: d[k] for k in d.files}
-    except Exception as exc:  # zip/npy/pickle errors: all mean "corrupt"
-        raise ValueError(f"{npz}: unreadable ({type(exc).__name__}); recompute it with "
-                         f"isostat reproduce --force") from None
-    try:
-        meta = json.loads(meta_path.read_text())
-    except (OSError, ValueError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{meta_path}: unreadable ({type(exc).__name__}); recompute it with "
-                         f"isostat reproduce --force") from None
-    return arrays, meta
 
 
 def run_reproduce(out: str | Path, *, figures=None, preset: str = "quick", force: bool = False,
@@ -278,12 +241,3 @@ def write_report(out: Path, reports: list[FigureReport], preset: str) -> None:
                             "rows": [r.__dict__ for r in rep.rows]} for rep in reports}
     atomic_write_bytes(out / "report.json",
                        json.dumps(summary, indent=1, default=_json_default).encode())
-
-
-def fmt_pm(value: float, err: float, digits: int = 2) -> str:
-    """``"0.98 ± 0.02"`` (or just the value when the error is not finite)."""
-    if not math.isfinite(value):
-        return "n/a"
-    if not math.isfinite(err):
-        return f"{value:.{digits}f}"
-    return f"{value:.{digits}f} ± {err:.{digits}f}"

@@ -38,6 +38,7 @@ from isostat._validate import check_int, check_real
 from isostat.lattice import N_BOUNDARY_ROWS
 from isostat.network import SUPPORTS, ContactNetwork, generate_network
 from isostat.perturbation import BondStretch
+from isostat.stats import PowerLawFit, linear_slope, power_law_fit
 
 __all__ = [
     "ResponseIdentity", "MeanResponseScaling", "ForceDistribution", "TailFit", "PowerLawFit",
@@ -197,52 +198,8 @@ def cone_mean_response(network: ContactNetwork, i: int, r: int, kind: int) -> Co
                         dy.sum(axis=1), (dy * dy).sum(axis=1), cone[r:].sum(axis=1))
 
 
-@dataclass(frozen=True)
-class PowerLawFit:
-    """Weighted least-squares fit ``log y = log A + exponent · log x``.
-
-    Attributes
-    ----------
-    exponent, exponent_se : float
-        Slope and its standard error (from the weights; multiplied by
-        ``sqrt(chi2/dof)`` when that exceeds 1).
-    prefactor : float
-    chi2_dof : float
-        Reduced chi-square with the given errors.
-    """
-
-    exponent: float
-    exponent_se: float
-    prefactor: float
-    chi2_dof: float
-
-
-def fit_power_law(x, y, y_se) -> PowerLawFit:
-    """Fit ``y = A x^exponent`` by weighted least squares in log-log space.
-
-    Parameters
-    ----------
-    x, y, y_se : array_like, shape (n,)
-        ``y > 0`` with standard errors ``y_se > 0`` (``σ_log y = y_se / y``); ``n >= 2``.
-
-    Returns
-    -------
-    PowerLawFit
-    """
-    x = np.asarray(x, dtype=float)
-    y = np.asarray(y, dtype=float)
-    s = np.asarray(y_se, dtype=float) / y
-    if len(x) < 2 or np.any(y <= 0) or np.any(~np.isfinite(s)) or np.any(s <= 0):
-        raise ValueError("fit_power_law needs >= 2 points with y > 0 and positive errors")
-    X = np.column_stack([np.ones_like(x), np.log(x)])
-    Wt = 1.0 / s**2
-    cov = np.linalg.inv(X.T @ (Wt[:, None] * X))
-    beta = cov @ (X.T @ (Wt * np.log(y)))
-    resid = (np.log(y) - X @ beta) / s
-    dof = max(len(x) - 2, 1)
-    chi2 = float(resid @ resid) / dof
-    se = math.sqrt(cov[1, 1]) * max(1.0, math.sqrt(chi2))
-    return PowerLawFit(float(beta[1]), se, float(math.exp(beta[0])), chi2)
+#: Former name of :func:`isostat.stats.power_law_fit`.
+fit_power_law = power_law_fit
 
 
 @dataclass(frozen=True)
@@ -427,22 +384,12 @@ def mean_response_scaling(heights, samples: int, seed: int = 0, *, widths=None,
     top_fit = None
     if np.all(top > 0) and np.all(top_se > 0):
         top_fit = fit_power_law(heights, top, top_se)
-    growth, growth_se = _linear_slope(np.log10(np.where(layer_m2[-1] > 0, layer_m2[-1], np.nan)),
+    growth, growth_se = linear_slope(np.log10(np.where(layer_m2[-1] > 0, layer_m2[-1], np.nan)),
                                       growth_h_min)
-    typ, typ_se = _linear_slope(layer_typ[-1], growth_h_min)
+    typ, typ_se = linear_slope(layer_typ[-1], growth_h_min)
     return MeanResponseScaling(heights, widths, samples, apex_row, mean, mean_se, mforce, mcone,
                                top, top_se, layer_mean, layer_se, layer_m2, layer_typ, fit,
                                top_fit, growth, growth_se, typ, typ_se, growth_h_min)
-
-
-def _linear_slope(values: np.ndarray, h_min: int) -> tuple[float, float]:
-    """Least-squares slope of ``values[h]`` versus ``h >= h_min`` (finite values) and its s.e."""
-    hs = np.arange(len(values))
-    sel = (hs >= h_min) & np.isfinite(values)
-    if sel.sum() < 3:
-        return math.nan, math.nan
-    coef, cov = np.polyfit(hs[sel], values[sel], 1, cov=True)
-    return float(coef[0]), float(math.sqrt(cov[0, 0]))
 
 
 # --------------------------------------------------------------------------- (c) P(f)

@@ -24,3 +24,20 @@ def save_figure(fig, workdir):
     fig.savefig(out, bbox_inches="tight")
     plt.close(fig)
     return out
+
+
+def note_samples(ax, text: str, *, loc: str = "lower right"):
+    """Print the ensemble size (e.g. ``"n = 60 realisations per point"``) inside ``ax``.
+
+    Every figure states how many independent realisations stand behind its
+    points, on the figure itself and not only in ``data.json``.
+    """
+    corners = {"lower right": (0.98, 0.02, "right", "bottom"),
+               "lower left": (0.02, 0.02, "left", "bottom"),
+               "upper right": (0.98, 0.98, "right", "top"),
+               "upper left": (0.02, 0.98, "left", "top")}
+    if loc not in corners:
+        raise ValueError(f"loc must be one of {sorted(corners)}, got {loc!r}")
+    x, y, ha, va = corners[loc]
+    return ax.text(x, y, text, transform=ax.transAxes, ha=ha, va=va, fontsize=8,
+                   bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": "0.7", "alpha": 0.85})

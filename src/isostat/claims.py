@@ -1,0 +1,430 @@
+"""Claims as data: what the paper says, what we measured, and the verdict computed from the numbers.
+
+A figure's report (:class:`FigureReport`) is a list of :class:`Claim` records
+and a paragraph made of :class:`Sentence` records.  Each claim holds
+
+* ``paper`` — the paper's statement, in its words where possible;
+* ``measured`` — the numbers (:class:`Measured`: value, error, number of
+  realisations, unit);
+* ``verdict`` — one of :data:`VERDICTS`, computed from those numbers by a
+  *rule* (:class:`Judgement`, from :func:`within`, :func:`at_least`,
+  :func:`at_most`, :func:`fraction_holds`, :func:`ordered` or
+  :func:`not_comparable`), never typed by hand;
+* ``rule`` and ``reason`` — the rule in words with its thresholds, and why
+  this verdict follows from these numbers.
+
+A sentence of the paragraph that says whether a claim holds is made by
+:func:`says` from the claim record, so it names the claim it speaks about
+(``about``) and the verdict it asserts (``asserts``); :func:`contradictions`
+lists every sentence whose asserted verdict is not its claim's, and every free
+sentence (``about=None``) that uses agreement words.  The runner refuses to
+write a report that contradicts itself, and a test runs that check for every
+figure.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+from typing import Literal
+
+__all__ = ["VERDICTS", "Verdict", "Measured", "Judgement", "Claim", "Sentence", "FigureReport",
+           "within", "at_least", "at_most", "fraction_holds", "ordered", "not_comparable",
+           "says", "contradictions", "fmt_pm"]
+
+Verdict = Literal["yes", "partly", "no", "not comparable"]
+#: The fixed vocabulary of verdicts.
+VERDICTS: tuple[str, ...] = ("yes", "partly", "no", "not comparable")
+
+#: Default thresholds, in combined standard errors: a difference up to YES_SIGMA is
+#: agreement, up to PARTLY_SIGMA partial agreement, beyond that disagreement.
+YES_SIGMA = 2.0
+PARTLY_SIGMA = 3.0
+
+
+def fmt_pm(value: float, err: float, digits: int = 2) -> str:
+    """``"0.98 ± 0.02"`` (or just the value when the error is not finite; "n/a" for no value)."""
+    if value is None or not math.isfinite(value):
+        return "n/a"
+    if err is None or not math.isfinite(err):
+        return f"{value:.{digits}f}"
+    return f"{value:.{digits}f} ± {err:.{digits}f}"
+
+
+def _fmt_num(value: float, digits: int) -> str:
+    if value is None or not math.isfinite(value):
+        return "n/a"
+    if value != 0 and (abs(value) >= 10 ** (digits + 3) or abs(value) < 10 ** -digits):
+        return f"{value:.{digits}e}"
+    return f"{value:.{digits}f}"
+
+
+@dataclass(frozen=True)
+class Measured:
+    """One measured number of a claim.
+
+    Attributes
+    ----------
+    name : str
+        What it is, e.g. ``"θ (h = 400)"``.
+    value : float
+    error : float
+        One standard error (``nan``: none stated, e.g. an exact count).
+    samples : int or None
+        Independent realisations behind the value (``None``: not an ensemble
+        quantity, e.g. a single constructed network).
+    unit : str
+    digits : int
+        Decimals shown in text.
+    """
+
+    name: str
+    value: float
+    error: float = math.nan
+    samples: int | None = None
+    unit: str = ""
+    digits: int = 3
+
+    def __post_init__(self):
+        object.__setattr__(self, "value", float(self.value))
+        object.__setattr__(self, "error", float(self.error))
+        if self.samples is not None:
+            object.__setattr__(self, "samples", int(self.samples))
+
+    @property
+    def text(self) -> str:
+        """``"θ = 0.872 ± 0.014 (n = 40)"``."""
+        v = _fmt_num(self.value, self.digits)
+        if math.isfinite(self.value) and math.isfinite(self.error):
+            v += f" ± {_fmt_num(self.error, self.digits)}"
+        unit = f" {self.unit}" if self.unit else ""
+        n = f" (n = {self.samples})" if self.samples is not None else ""
+        return f"{self.name} = {v}{unit}{n}"
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "value": _json_float(self.value),
+                "error": _json_float(self.error), "samples": self.samples, "unit": self.unit}
+
+
+def _json_float(x: float):
+    return x if math.isfinite(x) else None
+
+
+@dataclass(frozen=True)
+class Judgement:
+    """A verdict, the rule that produced it (in words, with thresholds) and the reason."""
+
+    verdict: str
+    rule: str
+    reason: str
+
+    def __post_init__(self):
+        if self.verdict not in VERDICTS:
+            raise ValueError(f"verdict must be one of {VERDICTS}, got {self.verdict!r}")
+
+
+def _sigma(*errors: float) -> float:
+    return math.sqrt(sum(e * e for e in errors if e is not None and math.isfinite(e)))
+
+
+def within(value: float, error: float, target: float, *, target_error: float = 0.0,
+           systematic: float = 0.0, yes: float = YES_SIGMA, partly: float = PARTLY_SIGMA,
+           digits: int = 3) -> Judgement:
+    """Is ``value ± error`` equal to ``target ± target_error``?
+
+    ``σ = sqrt(error² + target_error² + systematic²)``; the difference
+    ``|value - target|`` up to ``yes·σ`` is "yes", up to ``partly·σ`` "partly",
+    beyond "no".  A value or error that is not finite is "not comparable"
+    (nothing was measured that could agree or disagree).
+    """
+    rule = (f"|measured − paper| ≤ {yes:g}σ: yes, ≤ {partly:g}σ: partly, else no "
+            f"(σ combines the statistical error" + (", the paper's error" if target_error else "")
+            + (f" and a systematic {systematic:g}" if systematic else "") + ")")
+    if not (math.isfinite(value) and math.isfinite(error) and math.isfinite(target)):
+        return Judgement("not comparable", rule, "no finite measurement with an error")
+    s = _sigma(error, target_error, systematic)
+    d = abs(value - target)
+    if s == 0:
+        verdict = "yes" if d == 0 else "no"
+        return Judgement(verdict, rule, f"exact values differ by {d:g}" if d else "equal")
+    k = d / s
+    verdict = "yes" if k <= yes else ("partly" if k <= partly else "no")
+    return Judgement(verdict, rule, f"{_fmt_num(value, digits)} vs {_fmt_num(target, digits)}: "
+                                    f"{k:.1f}σ apart (σ = {_fmt_num(s, digits)})")
+
+
+def at_least(value: float, error: float, bound: float, *, yes: float = YES_SIGMA,
+             digits: int = 3) -> Judgement:
+    """Is the claim "value ≥ bound" supported?
+
+    "yes" when ``value - yes·error ≥ bound``, "no" when ``value + yes·error <
+    bound``, "partly" in between (the errors do not decide).  An error of 0 (an
+    exact count) decides by the value alone.
+    """
+    return _one_sided(value, error, bound, yes, digits, sign=+1)
+
+
+def at_most(value: float, error: float, bound: float, *, yes: float = YES_SIGMA,
+            digits: int = 3) -> Judgement:
+    """Is the claim "value ≤ bound" supported? (mirror of :func:`at_least`)."""
+    return _one_sided(value, error, bound, yes, digits, sign=-1)
+
+
+def _one_sided(value, error, bound, yes, digits, sign) -> Judgement:
+    op = "≥" if sign > 0 else "≤"
+    rule = (f"claim: value {op} {_fmt_num(bound, digits)}; yes if it holds by more than "
+            f"{yes:g}σ, no if it fails by more than {yes:g}σ, partly in between")
+    if not math.isfinite(value):
+        return Judgement("not comparable", rule, "no finite measurement")
+    e = error if math.isfinite(error) else 0.0
+    margin = sign * (value - bound)
+    if margin - yes * e >= 0:
+        verdict = "yes"
+    elif margin + yes * e < 0:
+        verdict = "no"
+    else:
+        verdict = "partly"
+    return Judgement(verdict, rule, f"{_fmt_num(value, digits)} ± {_fmt_num(e, digits)} vs "
+                                    f"bound {_fmt_num(bound, digits)}")
+
+
+def fraction_holds(holding: int, total: int, *, yes: float = 1.0, partly: float = 0.9,
+                   what: str = "cases") -> Judgement:
+    """A claim that should hold in every case: the fraction of cases where it does.
+
+    "yes" when at least ``yes`` of them (default: all), "partly" when at least
+    ``partly``, "no" below; "not comparable" with no cases.
+    """
+    rule = (f"fraction of {what} where it holds: ≥ {yes:g}: yes, ≥ {partly:g}: partly, else no")
+    if total <= 0:
+        return Judgement("not comparable", rule, f"no {what}")
+    f = holding / total
+    verdict = "yes" if f >= yes else ("partly" if f >= partly else "no")
+    return Judgement(verdict, rule, f"holds in {holding} of {total} {what} ({100 * f:.2f} %)")
+
+
+def ordered(values, errors, *, increasing: bool = True, yes: float = YES_SIGMA,
+            labels=None) -> Judgement:
+    """A claimed ordering ``values[0] < values[1] < ...`` (or decreasing).
+
+    Each consecutive step is "resolved" when it goes the claimed way by more than
+    ``yes`` combined errors, "reversed" when it goes the other way by more than
+    that.  Verdict: "yes" when every step is resolved, "no" when any step is
+    reversed, "partly" otherwise.
+    """
+    vals = [float(v) for v in values]
+    errs = [float(e) if math.isfinite(e) else 0.0 for e in errors]
+    labels = list(labels) if labels is not None else [str(k) for k in range(len(vals))]
+    rule = (f"claimed {'increasing' if increasing else 'decreasing'} order; yes if every step "
+            f"goes that way by > {yes:g}σ, no if any goes the other way by > {yes:g}σ, "
+            f"partly otherwise")
+    if len(vals) < 2 or not all(math.isfinite(v) for v in vals):
+        return Judgement("not comparable", rule, "fewer than two finite values")
+    sign = 1.0 if increasing else -1.0
+    steps = []
+    for k in range(len(vals) - 1):
+        d = sign * (vals[k + 1] - vals[k])
+        s = _sigma(errs[k], errs[k + 1])
+        steps.append("resolved" if d > yes * s else ("reversed" if d < -yes * s else "unresolved"))
+    verdict = ("no" if "reversed" in steps else "yes" if all(s == "resolved" for s in steps)
+               else "partly")
+    detail = ", ".join(f"{labels[k]}→{labels[k + 1]}: {st}" for k, st in enumerate(steps))
+    return Judgement(verdict, rule, detail)
+
+
+def not_comparable(reason: str, rule: str = "the measurement cannot test the claim") -> Judgement:
+    """A claim our data cannot test (say why: size out of reach, quantity not defined, ...)."""
+    return Judgement("not comparable", rule, reason)
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One of the paper's claims, our measurement of it and the verdict.
+
+    Attributes
+    ----------
+    claim_id : str
+        Short stable key within the figure (``"theta"``, ``"zero_weight"``).
+    paper : str
+        The paper's statement.
+    measured : tuple of Measured
+    verdict : str
+        One of :data:`VERDICTS`.
+    rule : str
+        How the verdict follows from the numbers (thresholds included).
+    reason : str
+        This verdict's reason, with the numbers.
+    """
+
+    claim_id: str
+    paper: str
+    measured: tuple
+    verdict: str
+    rule: str
+    reason: str
+
+    def __post_init__(self):
+        if self.verdict not in VERDICTS:
+            raise ValueError(f"claim {self.claim_id!r}: verdict must be one of {VERDICTS}, "
+                             f"got {self.verdict!r}")
+        if not re.fullmatch(r"[A-Za-z0-9_.\-]+", self.claim_id):
+            raise ValueError(f"claim_id must be a short key of letters, digits, _.-; "
+                             f"got {self.claim_id!r}")
+        object.__setattr__(self, "measured", tuple(self.measured))
+
+    @classmethod
+    def judged(cls, claim_id: str, paper: str, measured, judgement: Judgement) -> "Claim":
+        """The claim with the verdict, rule and reason of ``judgement``."""
+        return cls(claim_id, paper, tuple(measured), judgement.verdict, judgement.rule,
+                   judgement.reason)
+
+    @property
+    def measurement(self) -> str:
+        """The measured numbers as one line of text."""
+        return "; ".join(m.text for m in self.measured)
+
+    @property
+    def samples(self) -> list[int]:
+        """Realisation counts behind the measured numbers (distinct, in order)."""
+        out = []
+        for m in self.measured:
+            if m.samples is not None and m.samples not in out:
+                out.append(m.samples)
+        return out
+
+    def to_dict(self) -> dict:
+        return {"claim_id": self.claim_id, "paper": self.paper,
+                "measured": [m.to_dict() for m in self.measured], "verdict": self.verdict,
+                "rule": self.rule, "reason": self.reason}
+
+
+@dataclass(frozen=True)
+class Sentence:
+    """One sentence of a figure's paragraph.
+
+    ``about`` names the claim the sentence says holds or fails, and ``asserts``
+    the verdict it states; a sentence that interprets without judging a claim
+    has neither.
+    """
+
+    text: str
+    about: str | None = None
+    asserts: str | None = None
+
+    def __post_init__(self):
+        if (self.about is None) != (self.asserts is None):
+            raise ValueError("a Sentence names both the claim it is about and the verdict it "
+                             "asserts, or neither")
+        if self.asserts is not None and self.asserts not in VERDICTS:
+            raise ValueError(f"asserts must be one of {VERDICTS}, got {self.asserts!r}")
+
+
+def says(claim: Claim, **text_by_verdict: str) -> Sentence:
+    """The sentence for ``claim``'s verdict, chosen from texts keyed by verdict.
+
+    Keys are the verdicts with ``_`` for the space (``yes``, ``partly``, ``no``,
+    ``not_comparable``); the text may use ``{measurement}``, ``{reason}`` and
+    ``{name}`` / ``{value}`` / ``{error}`` / ``{samples}`` of the first measured
+    number.  A missing key is an error (a paragraph must have a sentence for
+    every verdict its numbers can produce).
+
+    >>> c = Claim("z", "z = 4", (Measured("z", 4.01, 0.02, 10),), "yes", "r", "ok")
+    >>> says(c, yes="z is {value:.2f} as claimed.", partly="", no="z differs.",
+    ...      not_comparable="").text
+    'z is 4.01 as claimed.'
+    """
+    key = claim.verdict.replace(" ", "_")
+    if key not in text_by_verdict:
+        raise ValueError(f"says(): no text for verdict {claim.verdict!r} of claim "
+                         f"{claim.claim_id!r} (give {key}=...)")
+    first = claim.measured[0] if claim.measured else Measured("", math.nan)
+    text = text_by_verdict[key].format(measurement=claim.measurement, reason=claim.reason,
+                                       name=first.name, value=first.value, error=first.error,
+                                       samples=first.samples)
+    return Sentence(text, about=claim.claim_id, asserts=claim.verdict)
+
+
+@dataclass(frozen=True)
+class FigureReport:
+    """A figure's comparison with the paper.
+
+    Attributes
+    ----------
+    number : int
+    title : str
+    claims : tuple of Claim
+        The table, one row per claim.
+    sentences : tuple of Sentence
+        The paragraph.
+    numbers : dict
+        Every measured number worth keeping, by name (finite floats or None).
+    samples : dict
+        Realisation counts of the figure's ensembles, e.g. ``{"realisations per
+        height": 60}`` — printed with the table and on the figure.
+    """
+
+    number: int
+    title: str
+    claims: tuple
+    sentences: tuple
+    numbers: dict = field(default_factory=dict)
+    samples: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        object.__setattr__(self, "claims", tuple(self.claims))
+        object.__setattr__(self, "sentences", tuple(self.sentences))
+        ids = [c.claim_id for c in self.claims]
+        if len(set(ids)) != len(ids):
+            raise ValueError(f"figure {self.number}: duplicate claim ids {ids}")
+
+    @property
+    def paragraph(self) -> str:
+        return " ".join(s.text.strip() for s in self.sentences if s.text.strip())
+
+    def claim(self, claim_id: str) -> Claim:
+        for c in self.claims:
+            if c.claim_id == claim_id:
+                return c
+        raise KeyError(f"figure {self.number} has no claim {claim_id!r}")
+
+    def to_dict(self) -> dict:
+        return {"number": self.number, "title": self.title,
+                "claims": [c.to_dict() for c in self.claims], "paragraph": self.paragraph,
+                "sentences": [s.__dict__ for s in self.sentences], "numbers": self.numbers,
+                "samples": self.samples}
+
+
+#: Words that state agreement or disagreement: a free sentence (one that names no
+#: claim) must not use them — a judgement belongs to a claim and its verdict.
+JUDGEMENT_WORDS = re.compile(
+    r"\b(agree\w*|disagree\w*|consistent|inconsistent|confirm\w*|contradict\w*|"
+    r"reproduce[sd]?|as (?:the paper|claimed)|holds?|fails?|within (?:the |our )?errors?|"
+    r"(?:above|below) the paper)\b", re.IGNORECASE)
+
+
+def contradictions(report: FigureReport) -> list[str]:
+    """Every way ``report``'s paragraph contradicts its table ([] when none).
+
+    * a sentence about a claim the table does not have;
+    * a sentence asserting a verdict other than its claim's;
+    * a free sentence (``about=None``) that uses agreement words
+      (:data:`JUDGEMENT_WORDS`): such a judgement must be tied to a claim.
+    """
+    by_id = {c.claim_id: c for c in report.claims}
+    out = []
+    for s in report.sentences:
+        if s.about is not None:
+            c = by_id.get(s.about)
+            if c is None:
+                out.append(f"figure {report.number}: sentence about unknown claim {s.about!r}: "
+                           f"{s.text!r}")
+            elif s.asserts != c.verdict:
+                out.append(f"figure {report.number}: sentence asserts {s.asserts!r} but claim "
+                           f"{s.about!r} is {c.verdict!r}: {s.text!r}")
+        else:
+            m = JUDGEMENT_WORDS.search(s.text)
+            if m:
+                out.append(f"figure {report.number}: free sentence judges ({m.group(0)!r}) "
+                           f"without naming a claim: {s.text!r}")
+    return out

@@ -1,0 +1,467 @@
+"""Statistics: the one home of every fit, bootstrap and summary the package reports.
+
+Every error bar in :mod:`isostat` comes from a function here, so each estimator
+has one implementation, one docstring and one set of tests:
+
+* straight lines and growth rates — :func:`weighted_linear_fit`,
+  :func:`growth_rate` (``log10 y`` against ``x``: the paper's exponential
+  divergences), :func:`power_law_fit` (``y = A x^a`` in log-log space);
+* power laws of binned counts — :func:`histogram_power_law` (the exponent θ of
+  ``P_h(δy) ~ |δy|^-θ``, model §5), :func:`log_bin_density`;
+* broad positive observables given by their ``log10`` values —
+  :func:`summarize_log_values`, :func:`bootstrap_log10_mean`
+  (``D_y`` spans hundreds of decades between realisations);
+* plateaus — :func:`saturation`;
+* resampling — :func:`bootstrap`, which resamples *realisations* (rows of its
+  arrays), the independent unit of every ensemble: sites, bonds or heights of
+  one realisation are correlated, so errors that treat them as independent are
+  too small (issue 12).
+
+Conventions: errors are one standard error unless a function says otherwise;
+``nan`` means "not measurable from these data" and every record says why where
+it can.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+__all__ = ["LinearFit", "weighted_linear_fit", "growth_rate", "PowerLawFit", "power_law_fit",
+           "log_bin_density", "histogram_power_law", "LogSummary", "summarize_log_values",
+           "bootstrap_log10_mean", "Saturation", "saturation", "Bootstrap", "bootstrap",
+           "mean_sem", "linear_slope"]
+
+
+# --------------------------------------------------------------------------- lines and laws
+
+
+@dataclass(frozen=True)
+class LinearFit:
+    """``y = intercept + slope x`` by weighted least squares.
+
+    ``slope_err`` is the standard error, scaled up by ``sqrt(chi2/dof)`` when
+    the scatter exceeds the stated errors (never scaled down).
+    """
+
+    slope: float
+    slope_err: float
+    intercept: float
+    intercept_err: float
+    chi2_dof: float
+    n_points: int
+
+
+def weighted_linear_fit(x, y, sigma=None) -> LinearFit:
+    """Weighted least-squares straight line with standard errors."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    ok = np.isfinite(x) & np.isfinite(y)
+    s = np.ones_like(y) if sigma is None else np.asarray(sigma, dtype=float)
+    ok &= np.isfinite(s) & (s > 0)
+    x, y, s = x[ok], y[ok], s[ok]
+    n = x.size
+    if n < 2:
+        return LinearFit(math.nan, math.nan, math.nan, math.nan, math.nan, n)
+    w = 1.0 / s**2
+    sw, sx, sy = w.sum(), (w * x).sum(), (w * y).sum()
+    sxx, sxy = (w * x * x).sum(), (w * x * y).sum()
+    det = sw * sxx - sx * sx
+    if det <= 0:
+        return LinearFit(math.nan, math.nan, math.nan, math.nan, math.nan, n)
+    slope = (sw * sxy - sx * sy) / det
+    intercept = (sxx * sy - sx * sxy) / det
+    resid = y - intercept - slope * x
+    dof = n - 2
+    chi2_dof = float((w * resid**2).sum() / dof) if dof > 0 else math.nan
+    inflate = math.sqrt(max(1.0, chi2_dof)) if (dof > 0 and sigma is not None) else (
+        math.sqrt(chi2_dof) if dof > 0 else math.nan)
+    return LinearFit(float(slope), float(math.sqrt(sw / det) * inflate), float(intercept),
+                     float(math.sqrt(sxx / det) * inflate), chi2_dof, n)
+
+
+def growth_rate(x, log10_y, log10_err=None) -> LinearFit:
+    """Slope of ``log10 y`` against ``x`` (e.g. ``log10 <D_y>`` vs ``H``, ``log10 δ_M`` vs ``h``)."""
+    return weighted_linear_fit(x, log10_y, log10_err)
+
+@dataclass(frozen=True)
+class PowerLawFit:
+    """Weighted least-squares fit ``log y = log A + exponent · log x``.
+
+    Attributes
+    ----------
+    exponent, exponent_se : float
+        Slope and its standard error (from the weights; multiplied by
+        ``sqrt(chi2/dof)`` when that exceeds 1).
+    prefactor : float
+    chi2_dof : float
+        Reduced chi-square with the given errors.
+    """
+
+    exponent: float
+    exponent_se: float
+    prefactor: float
+    chi2_dof: float
+
+
+def power_law_fit(x, y, y_se) -> PowerLawFit:
+    """Fit ``y = A x^exponent`` by weighted least squares in log-log space.
+
+    Parameters
+    ----------
+    x, y, y_se : array_like, shape (n,)
+        ``y > 0`` with standard errors ``y_se > 0`` (``σ_log y = y_se / y``); ``n >= 2``.
+
+    Returns
+    -------
+    PowerLawFit
+    """
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    s = np.asarray(y_se, dtype=float) / y
+    if len(x) < 2 or np.any(y <= 0) or np.any(~np.isfinite(s)) or np.any(s <= 0):
+        raise ValueError("power_law_fit needs >= 2 points with y > 0 and positive errors")
+    X = np.column_stack([np.ones_like(x), np.log(x)])
+    w = 1.0 / s**2
+    try:
+        cov = np.linalg.inv(X.T @ (w[:, None] * X))
+    except np.linalg.LinAlgError:
+        raise ValueError("power_law_fit: the x values are degenerate (all equal)") from None
+    beta = cov @ (X.T @ (w * np.log(y)))
+    resid = (np.log(y) - X @ beta) / s
+    chi2 = float(resid @ resid) / max(len(x) - 2, 1)
+    # Scaled up (never down) when the scatter exceeds the stated errors; with two
+    # points chi2 = 0 and the error is the propagated one.
+    se = math.sqrt(cov[1, 1]) * max(1.0, math.sqrt(chi2))
+    return PowerLawFit(float(beta[1]), se, float(math.exp(beta[0])), chi2)
+
+
+def linear_slope(values, x_min: float = 0.0, x=None) -> tuple[float, float]:
+    """Unweighted least-squares slope of ``values`` against ``x`` (default: their index)
+    over the finite points with ``x >= x_min``, and its standard error from the scatter.
+
+    Returns ``(nan, nan)`` with fewer than 3 points.
+    """
+    v = np.asarray(values, dtype=float)
+    xs = np.arange(len(v), dtype=float) if x is None else np.asarray(x, dtype=float)
+    sel = (xs >= x_min) & np.isfinite(v)
+    if sel.sum() < 3:
+        return math.nan, math.nan
+    fit = weighted_linear_fit(xs[sel], v[sel])
+    return fit.slope, fit.slope_err
+
+
+# --------------------------------------------------------------------------- binned power laws
+
+
+def log_bin_density(edges: np.ndarray, counts: np.ndarray, total: float):
+    """Centres and ``log10`` densities of log-binned counts of ``|δy|``.
+
+    ``edges`` are bin edges in ``log10 |δy|`` (regular, ``nbins + 1``) and
+    ``counts`` the ``nbins + 2`` counts including under/overflow (dropped
+    here).  The density per unit ``δy``, normalised by ``total`` sites, is
+    ``count / (total · Δδy)``; computed in log space (bins reach 10**1000).
+
+    Returns ``(log10_centre, log10_density, counts_in_bins)``; empty bins
+    have density ``-inf``.
+    """
+    width = edges[1] - edges[0]
+    c = np.asarray(counts[1:-1], dtype=float)
+    log10_delta = edges[:-1] + math.log10(10.0**width - 1.0)
+    with np.errstate(divide="ignore"):
+        dens = np.log10(c) - math.log10(total) - log10_delta
+    centre = edges[:-1] + width / 2          # geometric centre of the bin
+    return centre, dens, c
+
+
+def histogram_power_law(edges, counts, window: tuple[float, float], total: float | None = None):
+    """Fit ``P(δy) ~ |δy|^-θ`` to log-binned counts over ``window`` (log10 limits).
+
+    Weighted least squares of ``log10 density`` against ``log10 δy`` on the
+    non-empty bins whose centre lies in the window, with Poisson errors
+    ``σ(log10 n) = 1 / (ln 10 · sqrt(n))``.  Returns ``(theta, theta_err, n_bins)``.
+    """
+    total = float(np.sum(counts)) if total is None else total
+    centre, dens, c = log_bin_density(np.asarray(edges), np.asarray(counts), max(total, 1.0))
+    sel = (centre >= window[0]) & (centre <= window[1]) & (c > 0)
+    if sel.sum() < 3:
+        return math.nan, math.nan, int(sel.sum())
+    fit = weighted_linear_fit(centre[sel], dens[sel], 1.0 / (math.log(10.0) * np.sqrt(c[sel])))
+    return -fit.slope, fit.slope_err, int(sel.sum())
+
+# --------------------------------------------------------------------------- broad positive samples
+
+
+@dataclass(frozen=True)
+class LogSummary:
+    """Summary of positive samples ``v_k = 10**log10_values[k]`` (zeros allowed).
+
+    Attributes
+    ----------
+    n : int
+    log10_mean : float
+        ``log10 <v>`` (zeros included).
+    mean : float
+        ``<v>``, ``inf`` when beyond float64.
+    sem : float
+        Standard error of the mean, ``std / sqrt(n)`` (``nan`` for n < 2).
+    log10_sem : float
+    median, log10_median : float
+    mean_log10 : float
+        ``<log10 v>`` over the samples with ``v > 0`` (the typical value).
+    std_log10 : float
+        Standard deviation of ``log10 v`` over those samples.
+    zero_fraction : float
+        Fraction of samples with ``v == 0``.
+    """
+
+    n: int
+    log10_mean: float
+    mean: float
+    sem: float
+    log10_sem: float
+    median: float
+    log10_median: float
+    mean_log10: float
+    std_log10: float
+    zero_fraction: float
+
+
+def _pow10(x: float) -> float:
+    if x == -math.inf:
+        return 0.0
+    if not math.isfinite(x):
+        return x
+    return math.inf if x > 308.25 else 10.0 ** x
+
+
+def summarize_log_values(log10_values) -> LogSummary:
+    """Mean, median, s.e.m. and log statistics of samples given as ``log10`` values.
+
+    Works for values far outside float64's range (all arithmetic is done
+    relative to the largest sample).
+
+    >>> s = summarize_log_values([0.0, 1.0, -np.inf])
+    >>> print(f"{s.mean:.6f} {s.zero_fraction:.6f}")
+    3.666667 0.333333
+    """
+    lv = np.asarray(log10_values, dtype=float)
+    n = lv.size
+    if n == 0:
+        raise ValueError("summarize_log_values needs at least one sample")
+    if np.any(np.isnan(lv)) or np.any(lv == math.inf):
+        raise ValueError("log10 values must be finite or -inf (a zero sample)")
+    nz = lv[np.isfinite(lv)]
+    zero_fraction = 1.0 - nz.size / n
+    if nz.size == 0:
+        return LogSummary(n, -math.inf, 0.0, 0.0, -math.inf, 0.0, -math.inf, math.nan, math.nan,
+                          zero_fraction)
+    m = nz.max()
+    rel = np.zeros(n)
+    rel[np.isfinite(lv)] = 10.0 ** (nz - m)          # v / max, in [0, 1]
+    mean_rel = rel.mean()
+    log10_mean = m + math.log10(mean_rel)
+    if n > 1:
+        std_rel = rel.std(ddof=1)
+        log10_sem = (m + math.log10(std_rel / math.sqrt(n))) if std_rel > 0 else -math.inf
+    else:
+        log10_sem = math.nan
+    srt = np.sort(lv)
+    a, b = srt[(n - 1) // 2], srt[n // 2]
+    if a == b or a == -math.inf:
+        # Even n: the median is the arithmetic mean of the two middle values (log-added).
+        log10_median = float(b - math.log10(2.0) if a == -math.inf and n % 2 == 0 and b > a
+                             else b)
+    else:
+        log10_median = float(b + math.log10((1.0 + 10.0 ** (a - b)) / 2.0))
+    return LogSummary(
+        n=n, log10_mean=float(log10_mean), mean=_pow10(log10_mean),
+        sem=_pow10(log10_sem) if not math.isnan(log10_sem) else math.nan,
+        log10_sem=float(log10_sem), median=_pow10(log10_median), log10_median=log10_median,
+        mean_log10=float(nz.mean()), std_log10=float(nz.std(ddof=1)) if nz.size > 1 else math.nan,
+        zero_fraction=zero_fraction,
+    )
+
+
+def bootstrap_log10_mean(log10_values, *, n_boot: int = 2000, level: float = 0.95,
+                         seed: int = 0) -> tuple[float, float]:
+    """Percentile-bootstrap confidence interval of ``log10 <v>`` (samples given as log10).
+
+    Resamples the samples with replacement ``n_boot`` times; all in log space.
+    Returns ``(low, high)`` in log10 units.
+    """
+    lv = np.asarray(log10_values, dtype=float)
+    if lv.size < 2:
+        return (math.nan, math.nan)
+    finite = np.isfinite(lv)
+    if not finite.any():
+        return (-math.inf, -math.inf)
+    m = lv[finite].max()
+    rel = np.where(finite, 10.0 ** (np.where(finite, lv, m) - m), 0.0)
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(0, lv.size, size=(n_boot, lv.size))
+    means = rel[idx].mean(axis=1)
+    with np.errstate(divide="ignore"):
+        logs = m + np.log10(means)
+    a = (1.0 - level) / 2
+    logs = np.sort(logs)             # -inf (a resample of zeros only) sorts first
+    k_lo = int(math.floor(a * (n_boot - 1)))
+    k_hi = int(math.ceil((1 - a) * (n_boot - 1)))
+    return (float(logs[k_lo]), float(logs[k_hi]))
+
+
+# --------------------------------------------------------------------------- plateaus
+
+
+@dataclass(frozen=True)
+class Saturation:
+    """Saturation of ``D_y(H)`` for ``O_v > 0``: plateau value and where it is reached."""
+
+    plateau_log10: float
+    plateau_log10_err: float
+    saturation_height: float
+    saturated: bool
+
+
+def saturation(heights, log10_values, log10_errs, *, tolerance: float = 0.1) -> Saturation:
+    """Plateau of a curve ``log10 y(H)``: mean of the points within ``tolerance`` decades
+    (and their errors) of the last point; the saturation height is the smallest
+    ``H`` from which all later points lie within that band.  ``saturated`` is
+    False when only the last point is in the band (no plateau seen)."""
+    h = np.asarray(heights, dtype=float)
+    y = np.asarray(log10_values, dtype=float)
+    e = np.asarray(log10_errs, dtype=float)
+    order = np.argsort(h)
+    h, y, e = h[order], y[order], e[order]
+    band = np.abs(y - y[-1]) <= np.maximum(tolerance, 2 * np.nan_to_num(e, nan=0.0))
+    k = len(y) - 1
+    while k > 0 and band[k - 1]:
+        k -= 1
+    plateau = y[k:]
+    err = float(np.sqrt(np.nansum(e[k:] ** 2)) / len(plateau)) if len(plateau) else math.nan
+    return Saturation(float(plateau.mean()), err, float(h[k]), bool(len(plateau) >= 2))
+
+
+# --------------------------------------------------------------------------- resampling
+
+
+def mean_sem(values) -> tuple[float, float, int]:
+    """Mean, standard error ``std(ddof=1)/sqrt(n)`` and count of the finite values.
+
+    The standard error is ``nan`` for fewer than two values.
+    """
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    n = int(v.size)
+    if n == 0:
+        return math.nan, math.nan, 0
+    return float(v.mean()), (float(v.std(ddof=1) / math.sqrt(n)) if n > 1 else math.nan), n
+
+
+@dataclass(frozen=True)
+class Bootstrap:
+    """A statistic of an ensemble and its bootstrap error over realisations.
+
+    Attributes
+    ----------
+    value : float or ndarray
+        The statistic of the full ensemble.
+    err : float or ndarray
+        Standard deviation of the bootstrap replicates (the standard error).
+    low, high : float or ndarray
+        Percentile interval of the replicates at ``level``.
+    n_realisations : int
+        Realisations resampled (the independent unit).
+    n_boot : int
+        Replicates drawn.
+    failed : float
+        Fraction of replicates whose statistic was not finite (left out of
+        ``err``, ``low`` and ``high``; a large value means the statistic is
+        fragile at this ensemble size).
+    level : float
+    """
+
+    value: float | np.ndarray
+    err: float | np.ndarray
+    low: float | np.ndarray
+    high: float | np.ndarray
+    n_realisations: int
+    n_boot: int
+    failed: float
+    level: float
+
+
+#: Default number of bootstrap replicates: the error of a standard error from B
+#: replicates is ~1/sqrt(2B), 2 % here.
+N_BOOT = 1000
+
+
+def bootstrap(statistic: Callable, *data, n_boot: int = N_BOOT, seed: int = 0,
+              level: float = 0.6827) -> Bootstrap:
+    """Bootstrap ``statistic(*data)`` by resampling realisations with replacement.
+
+    Parameters
+    ----------
+    statistic : callable
+        ``statistic(*arrays) -> float or ndarray``; called on the full data and on
+        ``n_boot`` resamples.  It may return ``nan`` (a fit that fails on a
+        resample): those replicates are counted in ``failed``.
+    *data : array_like
+        Arrays whose axis 0 is the realisation (all the same length ``n``).  A
+        resample draws ``n`` realisation indices and takes the same rows of every
+        array, so quantities measured on one realisation stay together (their
+        correlations are kept).
+    n_boot : int
+    seed : int
+        Seed of the resampling (not of any realisation): the same data and seed
+        give the same error.
+    level : float in (0, 1)
+        Coverage of ``low``/``high`` (default: one standard deviation).
+
+    Returns
+    -------
+    Bootstrap
+    """
+    if not data:
+        raise ValueError("bootstrap needs at least one array of realisations")
+    arrays = [np.asarray(d) for d in data]
+    n = len(arrays[0])
+    if any(len(a) != n for a in arrays):
+        raise ValueError("bootstrap: every array needs the same number of realisations "
+                         f"(axis 0); got {[len(a) for a in arrays]}")
+    if not 0.0 < level < 1.0:
+        raise ValueError(f"level must be in (0, 1), got {level}")
+    if n_boot < 2:
+        raise ValueError(f"n_boot must be >= 2, got {n_boot}")
+    value = np.asarray(statistic(*arrays), dtype=float)
+    if n < 2:
+        nan = np.full(value.shape, math.nan)
+        return Bootstrap(_scalar(value), _scalar(nan), _scalar(nan), _scalar(nan), n, 0, 1.0,
+                         level)
+    rng = np.random.default_rng(seed)
+    reps = np.empty((n_boot,) + value.shape)
+    for b in range(n_boot):
+        idx = rng.integers(0, n, size=n)
+        reps[b] = statistic(*(a[idx] for a in arrays))
+    ok = np.isfinite(reps)
+    failed = float(1.0 - ok.all(axis=tuple(range(1, reps.ndim))).mean()) if reps.ndim > 1 \
+        else float(1.0 - ok.mean())
+    kept = np.where(ok, reps, np.nan)
+    with warnings.catch_warnings():
+        # All-nan columns (a statistic that failed on every resample) give nan, quietly.
+        warnings.simplefilter("ignore", RuntimeWarning)
+        err = np.nanstd(kept, axis=0, ddof=1)
+        a = (1.0 - level) / 2
+        low = np.nanquantile(kept, a, axis=0)
+        high = np.nanquantile(kept, 1.0 - a, axis=0)
+    return Bootstrap(_scalar(value), _scalar(err), _scalar(low), _scalar(high), n, n_boot,
+                     failed, level)
+
+
+def _scalar(a: np.ndarray):
+    return float(a) if np.ndim(a) == 0 else a
+

@@ -1,0 +1,93 @@
+"""isostat.stats: the estimators every error bar comes from."""
+
+import math
+
+import numpy as np
+import pytest
+
+from isostat import stats
+
+
+def _correlated_ensemble(rng, realisations=30, sites=50, between=1.0, within=1.0):
+    """Sites of one realisation share an offset: correlated within, independent between."""
+    offset = rng.normal(0.0, between, size=(realisations, 1))
+    return offset + rng.normal(0.0, within, size=(realisations, sites))
+
+
+def test_bootstrap_error_matches_scatter_of_repeated_runs():
+    # The bootstrap over realisations must reproduce the actual scatter of the
+    # statistic between independent repetitions of the whole ensemble.
+    rng = np.random.default_rng(12)
+    values, errs, naive = [], [], []
+    for rep in range(150):
+        data = _correlated_ensemble(rng)
+        b = stats.bootstrap(lambda d: d.mean(), data, n_boot=300, seed=rep)
+        values.append(b.value)
+        errs.append(b.err)
+        naive.append(data.std(ddof=1) / math.sqrt(data.size))   # sites as independent
+    scatter = np.std(values, ddof=1)
+    # 150 repetitions: the scatter itself is known to ~6 %; the bootstrap is biased low
+    # by ~sqrt((n-1)/n) = 2 % at n = 30.
+    assert np.mean(errs) == pytest.approx(scatter, rel=0.15)
+    # Treating the correlated sites as independent underestimates the error several times.
+    assert np.mean(naive) < scatter / 3
+
+
+def test_bootstrap_keeps_rows_together_and_is_reproducible():
+    x = np.arange(20.0)
+    y = 2.0 * x
+    # Resampling rows of (x, y) jointly: the ratio is exactly 2 in every replicate.
+    b = stats.bootstrap(lambda a, c: np.sum(c) / np.sum(a), x + 1, 2 * (x + 1), n_boot=50)
+    assert b.value == 2.0 and b.err == pytest.approx(0.0, abs=1e-15)
+    b1 = stats.bootstrap(np.mean, y, seed=3)
+    b2 = stats.bootstrap(np.mean, y, seed=3)
+    assert b1 == b2 and b1.n_realisations == 20 and b1.low < b1.value < b1.high
+
+
+def test_bootstrap_counts_failed_replicates_and_checks_input():
+    data = np.array([0.0, 0.0, 0.0, 1.0])
+    b = stats.bootstrap(lambda d: 1.0 / d.sum() if d.sum() else math.nan, data, n_boot=400)
+    # P(no 1 in a resample of 4) = (3/4)^4 = 0.316.
+    assert b.failed == pytest.approx(0.316, abs=0.07)
+    with pytest.raises(ValueError, match="same number of realisations"):
+        stats.bootstrap(np.mean, np.ones(3), np.ones(4))
+    with pytest.raises(ValueError, match="level"):
+        stats.bootstrap(np.mean, np.ones(3), level=1.5)
+
+
+def test_bootstrap_vector_statistic():
+    rng = np.random.default_rng(1)
+    data = rng.normal(size=(40, 3)) * np.array([1.0, 2.0, 4.0])
+    b = stats.bootstrap(lambda d: d.mean(axis=0), data, n_boot=500)
+    assert b.err.shape == (3,)
+    expected = data.std(axis=0, ddof=1) / math.sqrt(40)
+    np.testing.assert_allclose(b.err, expected, rtol=0.2)
+
+
+def test_power_law_fit_recovers_exponent_and_agrees_with_linear_fit():
+    x = np.array([10.0, 20.0, 40.0, 80.0, 160.0])
+    rng = np.random.default_rng(5)
+    y = 3.0 * x**0.75 * np.exp(rng.normal(0, 0.01, x.size))
+    f = stats.power_law_fit(x, y, 0.01 * y)
+    assert f.exponent == pytest.approx(0.75, abs=4 * f.exponent_se)
+    line = stats.weighted_linear_fit(np.log(x), np.log(y), np.full(x.size, 0.01))
+    assert f.exponent == pytest.approx(line.slope, rel=1e-12)
+    assert f.exponent_se == pytest.approx(line.slope_err, rel=1e-12)
+    with pytest.raises(ValueError, match="y > 0"):
+        stats.power_law_fit(x, -y, y)
+
+
+def test_linear_slope_matches_polyfit_covariance():
+    rng = np.random.default_rng(2)
+    v = 0.3 * np.arange(30) + rng.normal(0, 1, 30)
+    slope, se = stats.linear_slope(v, 5)
+    coef, cov = np.polyfit(np.arange(5, 30), v[5:], 1, cov=True)
+    assert slope == pytest.approx(coef[0], rel=1e-12)
+    assert se == pytest.approx(math.sqrt(cov[0, 0]), rel=1e-10)
+    assert all(math.isnan(t) for t in stats.linear_slope([1.0, 2.0], 0))
+
+
+def test_mean_sem():
+    m, s, n = stats.mean_sem([1.0, 2.0, 3.0, np.nan])
+    assert (m, n) == (2.0, 3) and s == pytest.approx(1.0 / math.sqrt(3))
+    assert math.isnan(stats.mean_sem([1.0])[1])
