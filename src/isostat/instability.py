@@ -302,19 +302,16 @@ def fit_depth_decay(row_log10: np.ndarray, load_row: int, depth_min: int = 1,
         raise ValueError("fit window must hold at least two depths")
     v = a[:, load_row - depths]
     v = np.where(np.isfinite(v), v, np.nan)
-    slopes = []
-    for row in v:
-        ok = np.isfinite(row)
-        if ok.sum() >= 2:
-            slopes.append(np.polyfit(depths[ok], row[ok], 1)[0])
-    slopes = np.array(slopes)
+    from isostat.stats import mean_sem, weighted_linear_fit
+
+    # One slope per realisation (the independent unit): their scatter is the error.
+    slopes = [weighted_linear_fit(depths, row).slope for row in v]
+    _, err, _ = mean_sem(slopes)
     mean = np.nanmean(v, axis=0)
     n = np.sum(np.isfinite(v), axis=0)
     sem = np.nanstd(v, axis=0) / np.sqrt(np.maximum(n, 1))
-    ok = np.isfinite(mean)
-    coef = np.polyfit(depths[ok], mean[ok], 1)
-    err = float(np.std(slopes, ddof=1) / math.sqrt(len(slopes))) if len(slopes) > 1 else math.nan
-    return DepthDecayFit(rate=float(-coef[0]), rate_err=err, intercept=float(coef[1]),
+    fit = weighted_linear_fit(depths, mean)
+    return DepthDecayFit(rate=-fit.slope, rate_err=err, intercept=fit.intercept,
                          depth_min=int(depth_min), depth_max=int(dmax), samples=a.shape[0],
                          depths=depths, mean_log10=mean, sem_log10=sem)
 

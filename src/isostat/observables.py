@@ -26,7 +26,8 @@ from isostat.solvers import Solver, plan
 # The estimators live in isostat.stats (one home for statistics); these names stay
 # importable from here for existing scripts.
 from isostat.stats import (LinearFit, LogSummary, Saturation, bootstrap_log10_mean,  # noqa: F401
-                           growth_rate, histogram_power_law, log_bin_density, saturation,
+                           growth_rate, histogram_power_law, log_bin_density, mean_sem,
+                           saturation,
                            summarize_log_values, weighted_linear_fit)
 
 #: Former name of :func:`isostat.stats.histogram_power_law`.
@@ -178,8 +179,7 @@ def analyse_distribution(heights, edges, zero, positive, negative, cone_sites,
         n = int(cone_sites[k])
         moving = int(positive[k].sum() + negative[k].sum())
         c = cut[:, k][np.isfinite(cut[:, k])]
-        lc = float(c.mean()) if c.size else -math.inf
-        lc_err = float(c.std(ddof=1) / math.sqrt(c.size)) if c.size > 1 else math.nan
+        lc, lc_err, _ = mean_sem(c) if c.size else (-math.inf, math.nan, 0)
         if fit_window is not None:
             window = (float(fit_window[0]), float(fit_window[1]))
         elif lc > 3:

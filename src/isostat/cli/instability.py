@@ -60,6 +60,8 @@ def run(args: argparse.Namespace) -> int:
 
     task = InstabilityTask(args.width, args.height, args.overload, ov=ov, p_sym=args.p_sym,
                            load_row=args.load_row)
+    from isostat.stats import mean_sem
+
     res = run_ensemble(task, args.samples, args.seed, **ensemble_options(args))
     d = res.data
     lg = np.asarray(d["log10_critical"], dtype=float)
@@ -68,8 +70,7 @@ def run(args: argparse.Namespace) -> int:
         m = fin.max()
         log10_mean = float(m + math.log10(np.mean(10.0 ** (fin - m))))
         log10_median = float(np.median(fin))
-        mean_log10 = float(fin.mean())
-        sem_log10 = float(fin.std(ddof=1) / math.sqrt(fin.size)) if fin.size > 1 else math.nan
+        mean_log10, sem_log10, _ = mean_sem(fin)
     else:
         log10_mean = log10_median = mean_log10 = sem_log10 = math.nan
     sites = np.asarray(d["rearranged_sites"], dtype=float)
@@ -78,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
     depth_c = np.asarray(d["critical_depth"], dtype=float)
 
     def sem(v):
-        return float(np.std(v, ddof=1) / math.sqrt(len(v))) if len(v) > 1 else math.nan
+        return mean_sem(v)[1]
 
     record = {
         "width": args.width, "height": args.height, "ov": ov, "overload": args.overload,
