@@ -55,9 +55,10 @@ import re
 import sys
 import time
 import warnings
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -67,10 +68,103 @@ from isostat.solvers import check_solver, plan
 __all__ = [
     "SusceptibilityTask", "DistributionTask", "EnsembleResult", "run_ensemble",
     "default_block_size", "Executor", "WorkerPool", "POOL_START_SECONDS",
+    "EnsembleTask", "check_task", "Engine", "engine", "active_engine",
 ]
 
 Executor = Literal["auto", "serial", "processes", "dask"]
+EXECUTORS: tuple[str, ...] = ("auto", "serial", "processes", "dask")
 MANIFEST = "manifest.json"
+
+
+# ---------------------------------------------------------------------------
+# The task protocol.
+
+
+@runtime_checkable
+class EnsembleTask(Protocol):
+    """What :func:`run_ensemble` needs of a task (one sampled observable).
+
+    A task is a frozen dataclass (picklable: it travels to pool and Dask
+    workers) in the module of its physics, with
+
+    * ``name`` — a short stable string (recorded in checkpoints);
+    * ``per_sample`` — tuple of field names kept *per sample* (scalars or
+      fixed-shape arrays), concatenated in sample order by the merge;
+    * ``summed`` — tuple of field names *added* across samples (integer counts
+      or other exact reductions only: the merge must not depend on order);
+    * ``params() -> dict`` — every parameter that changes a sample, JSON-able
+      (checkpoints are matched on it);
+    * ``sample(seed) -> dict`` — one realisation from a
+      :class:`numpy.random.SeedSequence` (turned into a generator with
+      ``np.random.default_rng(seed)``), returning at least every
+      ``per_sample`` and ``summed`` field (and optionally ``"solver"``).
+
+    Optionally ``estimated_sample_seconds() -> float`` (decides pool versus
+    this process without timing a first block).  :func:`check_task` verifies
+    all of this before any work starts.
+    """
+
+    name: str
+    per_sample: tuple
+    summed: tuple
+
+    def params(self) -> dict: ...
+
+    def sample(self, seed) -> dict: ...
+
+
+#: Field names the merge uses itself (a task must not use them).
+_RESERVED_FIELDS = ("index", "solvers")
+
+
+def check_task(task) -> None:
+    """``ValueError`` naming everything ``task`` lacks of :class:`EnsembleTask` (else None).
+
+    Checked without computing a sample: ``name`` is a non-empty string,
+    ``per_sample`` and ``summed`` are tuples of distinct field names (not
+    overlapping, not the merge's own ``index``/``solvers``), ``params`` and
+    ``sample`` are callable and ``params()`` returns a JSON-able dict.
+    """
+    what = type(task).__name__
+    problems = []
+    name = getattr(task, "name", None)
+    if not isinstance(name, str) or not name:
+        problems.append("a 'name' (non-empty str)" if name is None else
+                        f"'name' must be a non-empty str, got {name!r}")
+    fields = {}
+    for attr in ("per_sample", "summed"):
+        value = getattr(task, attr, None)
+        if value is None:
+            problems.append(f"a '{attr}' tuple of field names")
+        elif not isinstance(value, tuple) or not all(isinstance(v, str) and v for v in value):
+            problems.append(f"'{attr}' must be a tuple of field names (str), got {value!r}")
+        else:
+            fields[attr] = value
+            if len(set(value)) != len(value):
+                problems.append(f"'{attr}' names a field twice: {value!r}")
+            bad = sorted(set(value) & set(_RESERVED_FIELDS))
+            if bad:
+                problems.append(f"'{attr}' uses the merge's reserved field name(s) {bad}")
+    if len(fields) == 2:
+        both = sorted(set(fields["per_sample"]) & set(fields["summed"]))
+        if both:
+            problems.append(f"field(s) {both} are both per-sample and summed")
+        if not fields["per_sample"] and not fields["summed"]:
+            problems.append("at least one per-sample or summed field")
+    for meth in ("params", "sample"):
+        if not callable(getattr(task, meth, None)):
+            problems.append(f"a '{meth}()' method")
+    if callable(getattr(task, "params", None)):
+        try:
+            params = task.params()
+            if not isinstance(params, dict):
+                raise TypeError(f"returned {type(params).__name__}, not a dict")
+            json.dumps(params)
+        except Exception as exc:  # a task whose params() fails cannot be checkpointed
+            problems.append(f"'params()' must return a JSON-able dict ({exc})")
+    if problems:
+        raise ValueError(f"task {what} is not an EnsembleTask: it needs "
+                         + "; ".join(problems) + " (see isostat.ensemble.EnsembleTask)")
 
 
 # ---------------------------------------------------------------------------
@@ -583,13 +677,17 @@ def run_ensemble(task, samples: int, seed: int = 0, *, executor: Executor = "aut
 
     Parameters
     ----------
-    task : SusceptibilityTask or DistributionTask
+    task : EnsembleTask
+        Checked by :func:`check_task` before any work.
     samples : int
         Number of disorder realisations (>= 1).
     seed : int
         Master seed (>= 0).
     executor : {"auto", "serial", "processes", "dask"}
-        ``"auto"`` runs on ``workers`` local processes (default: all cores)
+        Inside ``with engine(...)`` the default ``"auto"`` (with no explicit
+        ``workers``, ``scheduler`` or ``pool``) means the engine's executor:
+        that is how ``isostat reproduce --workers N --dask`` reaches every
+        figure's ensembles.  Otherwise ``"auto"`` runs on ``workers`` local processes (default: all cores)
         when the estimated work is worth starting a pool, in this process
         otherwise; ``"processes"`` always uses the pool; ``"dask"`` connects to ``scheduler`` (an address) or starts a
         ``LocalCluster`` with ``workers`` single-threaded workers.
@@ -607,8 +705,11 @@ def run_ensemble(task, samples: int, seed: int = 0, *, executor: Executor = "aut
         Seconds to wait for the Dask scheduler at ``scheduler``.
     block_size : int, optional
         Samples per block (default :func:`default_block_size`).
-    progress : bool
-        Progress bar (rate, ETA) on stderr.
+    progress : bool or callable
+        ``True``: progress bar (rate, ETA) on stderr.  A callable
+        ``progress(done, total)`` is called after every finished block, once
+        the block is checkpointed (an exception it raises stops the run; the
+        finished blocks stay in ``resume_dir``).
     pool : WorkerPool, optional
         Local pool to use with ``"auto"`` and ``"processes"`` (default: the innermost
         ``with WorkerPool()`` block, or a pool of this call's own, started
@@ -621,11 +722,30 @@ def run_ensemble(task, samples: int, seed: int = 0, *, executor: Executor = "aut
     """
     samples = check_int("samples", samples, minimum=1)
     seed = check_int("seed", seed, minimum=0)
-    if executor not in ("auto", "serial", "processes", "dask"):
+    if executor not in EXECUTORS:
         raise ValueError(f"executor must be 'auto', 'serial', 'processes' or 'dask', "
                          f"got {executor!r}")
     if workers is not None:
         workers = check_int("workers", workers, minimum=1)
+    if not (isinstance(progress, bool) or callable(progress)):
+        raise ValueError(f"progress must be a bool or a callable(done, total), got {progress!r}")
+    check_task(task)
+    client = None
+    eng = active_engine()
+    if eng is not None and len(_ACTIVE_POOLS) > eng._pools_below:
+        eng = None                   # an inner ``with WorkerPool()`` block wins
+    if eng is not None and pool is None and workers is None and scheduler is None:
+        # The innermost ``with engine(...)`` decides where default-executor work runs.
+        if executor == "auto":
+            executor = eng.executor
+            if executor == "dask":
+                client = eng.client()
+            else:
+                pool = eng.pool
+        elif executor == "dask" and eng.executor == "dask":
+            client = eng.client()
+        elif executor == "processes" and eng.pool is not None:
+            pool = eng.pool
     block_size = default_block_size(samples) if block_size is None else check_int(
         "block_size", block_size, minimum=1)
     if executor == "dask":
@@ -652,7 +772,7 @@ def run_ensemble(task, samples: int, seed: int = 0, *, executor: Executor = "aut
             lock.acquire()
         return _run_locked(task, samples, seed, executor, workers, scheduler,
                            None if lock is None else root, block_size, progress, dask_retries,
-                           pool, force, on_version_change, scheduler_timeout)
+                           pool, force, on_version_change, scheduler_timeout, client)
     finally:
         if lock is not None:
             lock.release()
@@ -660,7 +780,7 @@ def run_ensemble(task, samples: int, seed: int = 0, *, executor: Executor = "aut
 
 def _run_locked(task, samples, seed, executor, workers, scheduler, root, block_size, progress,
                 dask_retries, pool, force, on_version_change,
-                scheduler_timeout) -> EnsembleResult:
+                scheduler_timeout, client=None) -> EnsembleResult:
     from isostat._progress import Progress
     from isostat.io import provenance
 
@@ -673,7 +793,8 @@ def _run_locked(task, samples, seed, executor, workers, scheduler, root, block_s
     pending = _missing_blocks(samples, block_size, states)
     resumed = len(states)
     t0 = time.perf_counter()
-    with Progress(samples, "samples", enabled=progress) as bar:
+    callback = progress if callable(progress) else None
+    with Progress(samples, "samples", enabled=progress is True) as bar:
         bar.update(sum(len(s["index"]) for s in states.values()))
 
         def finished(state):
@@ -684,10 +805,12 @@ def _run_locked(task, samples, seed, executor, workers, scheduler, root, block_s
             if root is not None:
                 _save_block(root, state, task, seed)
             bar.update(len(state["index"]))
+            if callback is not None:      # after the checkpoint: a raising callback loses nothing
+                callback(bar.done, samples)
 
         if executor == "dask":
             _run_dask(task, seed, pending, workers, scheduler, finished, dask_retries,
-                      scheduler_timeout)
+                      scheduler_timeout, client=client)
         elif executor == "serial" or workers == 1:
             for start, stop in pending:
                 finished(_run_block(task, seed, start, stop))
@@ -835,6 +958,149 @@ class WorkerPool:
         self.close()
 
 
+#: Engines made the default by ``with engine(...):`` (innermost last).
+_ACTIVE_ENGINES: list = []
+
+
+class Engine:
+    """Where every default-executor :func:`run_ensemble` inside ``with engine(...)`` runs.
+
+    Made by :func:`engine`; one per command (e.g. a whole ``isostat
+    reproduce``), so a local pool, a ``LocalCluster`` or a scheduler
+    connection is set up at most once for all the ensembles of all figures.
+
+    Attributes
+    ----------
+    executor : {"auto", "serial", "processes", "dask"}
+    workers : int or None
+    scheduler : str or None
+    pool : WorkerPool or None
+        The shared local pool (executors ``"auto"`` and ``"processes"``),
+        started on first use; ``"auto"`` keeps its cost estimate (small work
+        stays in this process).
+    """
+
+    def __init__(self, executor: Executor = "auto", workers: int | None = None,
+                 scheduler: str | None = None, scheduler_timeout: float = 10.0):
+        if executor not in EXECUTORS:
+            raise ValueError(f"executor must be 'auto', 'serial', 'processes' or 'dask', "
+                             f"got {executor!r}")
+        if workers is not None:
+            workers = check_int("workers", workers, minimum=1)
+        if scheduler is not None:
+            if not isinstance(scheduler, str) or not scheduler.strip():
+                raise ValueError(f"scheduler must be an address such as tcp://HOST:8786, "
+                                 f"got {scheduler!r}")
+            if executor == "auto":
+                executor = "dask"
+            elif executor != "dask":
+                raise ValueError(f"a scheduler address needs executor 'dask', got "
+                                 f"executor {executor!r}")
+        if executor == "dask":
+            try:
+                import distributed  # noqa: F401
+            except ImportError:
+                raise ValueError("executor 'dask' needs the optional dependency: "
+                                 "pip install 'isostat[dask]'") from None
+        self.executor = executor
+        self.workers = workers
+        self.scheduler = scheduler
+        self.scheduler_timeout = check_real("scheduler_timeout", scheduler_timeout, 0.0,
+                                            strict_minimum=True)
+        self.pool = WorkerPool(workers) if executor in ("auto", "processes") else None
+        self._client = None
+        self._cluster = None
+        self._pools_below = 0        # len(_ACTIVE_POOLS) once entered (inner pools win)
+
+    def client(self):
+        """The Dask client: a ``LocalCluster`` started, or the scheduler connected, once."""
+        if self.executor != "dask":
+            raise ValueError(f"engine executor is {self.executor!r}, not 'dask'")
+        if self._client is None:
+            self._client, self._cluster = _dask_client(self.workers, self.scheduler,
+                                                       self.scheduler_timeout)
+        return self._client
+
+    @property
+    def started(self) -> bool:
+        """Whether a pool, cluster or connection exists now."""
+        return self._client is not None or (self.pool is not None and self.pool.started)
+
+    def describe(self) -> str:
+        if self.executor == "dask":
+            return (f"dask scheduler {self.scheduler}" if self.scheduler else
+                    f"dask LocalCluster ({self.workers or os.cpu_count() or 1} workers)")
+        if self.executor == "serial":
+            return "this process"
+        n = self.pool.workers
+        return (f"local pool of {n} worker{'s' * (n != 1)}"
+                + (" when the work is worth it" if self.executor == "auto" else ""))
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.close()
+        if self._client is not None:
+            self._client.close()
+            self._client = None
+        if self._cluster is not None:
+            self._cluster.close()
+            self._cluster = None
+
+
+def active_engine() -> Engine | None:
+    """The innermost engine of ``with engine(...)``, or None."""
+    return _ACTIVE_ENGINES[-1] if _ACTIVE_ENGINES else None
+
+
+@contextmanager
+def engine(executor: Executor = "auto", workers: int | None = None,
+           scheduler: str | None = None, *, scheduler_timeout: float = 10.0):
+    """Run every default-executor :func:`run_ensemble` inside on one engine.
+
+    ``isostat reproduce --workers N [--dask | --scheduler ADDR]`` wraps all its
+    figures in one ``with engine(...)``, so no figure passes executor arguments.
+
+    Parameters
+    ----------
+    executor : {"auto", "serial", "processes", "dask"}
+        ``"auto"``: a local pool of ``workers`` processes (default: all cores),
+        used when the work estimate says it pays (small ensembles stay in this
+        process); ``"processes"``: always that pool; ``"serial"``: this
+        process; ``"dask"``: a ``LocalCluster`` of ``workers`` single-threaded
+        workers started once on first use, or the scheduler at ``scheduler``
+        (connected once, now, so a wrong address fails before any work).
+    workers : int, optional
+    scheduler : str, optional
+        A Dask scheduler address (implies ``executor="dask"``).
+    scheduler_timeout : float
+
+    Yields
+    ------
+    Engine
+
+    Examples
+    --------
+    >>> with engine(workers=2):                    # doctest: +SKIP
+    ...     run_ensemble(SusceptibilityTask(50, 50), 64, seed=1)
+    """
+    eng = Engine(executor, workers, scheduler, scheduler_timeout)
+    try:
+        if eng.scheduler is not None:
+            eng.client()
+        _ACTIVE_ENGINES.append(eng)
+        if eng.pool is not None:
+            _ACTIVE_POOLS.append(eng.pool)
+        eng._pools_below = len(_ACTIVE_POOLS)
+        try:
+            yield eng
+        finally:
+            _ACTIVE_ENGINES.remove(eng)
+            if eng.pool is not None:
+                _ACTIVE_POOLS.remove(eng.pool)
+    finally:
+        eng.close()
+
+
 def _pool_pays(seconds_per_sample: float, samples_left: int, pool: WorkerPool) -> bool:
     """Whether ``samples_left`` samples finish sooner on ``pool`` than in this process."""
     if pool.workers <= 1 or samples_left <= 1:
@@ -942,8 +1208,22 @@ def _refused_fast(scheduler: str, timeout: float) -> None:
 
 
 def _run_dask(task, seed, pending, workers, scheduler, finished, retries,
-              timeout: float = 10.0) -> None:
-    from distributed import Client, LocalCluster, as_completed
+              timeout: float = 10.0, client=None) -> None:
+    if client is not None:           # an engine's client: shared, closed by the engine
+        _submit_dask(client, task, seed, pending, finished, retries)
+        return
+    client, cluster = _dask_client(workers, scheduler, timeout)
+    try:
+        _submit_dask(client, task, seed, pending, finished, retries)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _dask_client(workers, scheduler, timeout):
+    """``(client, cluster)``: a new ``LocalCluster`` (scheduler None) or a connection."""
+    from distributed import Client, LocalCluster
 
     cluster = None
     if scheduler is None:
@@ -953,14 +1233,20 @@ def _run_dask(task, seed, pending, workers, scheduler, finished, retries,
         client = Client(cluster)
     else:
         client = _connect_dask(scheduler, timeout)
+    return client, cluster
+
+
+def _submit_dask(client, task, seed, pending, finished, retries) -> None:
+    from distributed import as_completed
+
+    futures = [client.submit(_run_block, task, seed, start, stop, 1, pure=False,
+                             retries=retries, key=f"isostat-block-{seed}-{start}-{stop}-"
+                                                  f"{os.getpid()}-{time.time_ns()}")
+               for start, stop in pending]
     try:
-        futures = [client.submit(_run_block, task, seed, start, stop, 1, pure=False,
-                                 retries=retries, key=f"isostat-block-{seed}-{start}-{stop}-"
-                                                      f"{os.getpid()}-{time.time_ns()}")
-                   for start, stop in pending]
         for fut in as_completed(futures):
             finished(fut.result())
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+    except BaseException:
+        for fut in futures:          # a shared client outlives this ensemble: free its work
+            fut.cancel()
+        raise
