@@ -69,3 +69,36 @@ def test_records_validate_and_serialise():
     assert c.samples == [7] and "k = 2.000 ± 0.100 (n = 7)" in c.measurement
     with pytest.raises(ValueError, match="duplicate"):
         FigureReport(1, "t", [c, c], [])
+
+
+# --- added by issue-12-report
+
+
+def test_all_of_combines_case_verdicts():
+    from isostat.claims import all_of, at_least, not_comparable
+
+    yes, no, mid = at_least(1.0, 0.1, 0.0), at_least(-1.0, 0.1, 0.0), at_least(0.1, 0.1, 0.0)
+    nc = not_comparable("too small")
+    assert (yes.verdict, no.verdict, mid.verdict) == ("yes", "no", "partly")
+    assert all_of([yes, yes]).verdict == "yes"
+    assert all_of([yes, mid]).verdict == "partly"
+    assert all_of([yes, no, mid]).verdict == "no"
+    assert all_of([yes, nc]).verdict == "partly"
+    assert all_of([nc, nc]).verdict == "not comparable"
+    j = all_of([yes, no], ["H = 12", "H = 24"], what="heights")
+    assert "H = 24: no" in j.reason and "heights" in j.rule
+    with pytest.raises(ValueError, match="labels"):
+        all_of([yes], ["a", "b"])
+
+
+def test_fits_line_uses_the_chi2_survival_probability():
+    from isostat.claims import fits_line
+
+    # dof = 2: p = exp(-chi2 / 2) exactly (an independent closed form)
+    for chi2_dof in (0.5, 2.5, 4.0, 8.0):
+        j = fits_line(chi2_dof, 2)
+        p = math.exp(-chi2_dof)
+        assert f"p = {p:.2g}" in j.reason
+        assert j.verdict == ("yes" if p >= 0.05 else "partly" if p >= 0.001 else "no")
+    assert fits_line(1.0, 0).verdict == "not comparable"
+    assert fits_line(math.nan, 3).verdict == "not comparable"

@@ -17,10 +17,16 @@ def _finite_numbers(obj):
 
 
 @pytest.fixture(scope="module")
-def test_report(tmp_path_factory):
-    out = tmp_path_factory.mktemp("reproduce")
-    reports = run_reproduce(out, preset="test")
-    return out, reports
+def test_report(reproduce_test_run):
+    out, by_number = reproduce_test_run
+    return out, [by_number[n] for n in sorted(by_number)]
+
+
+def _rows(rep):
+    """(claim, measurement, agreement) of either kind of report."""
+    if hasattr(rep, "claims"):
+        return [(c.paper, c.measurement, c.verdict) for c in rep.claims]
+    return [(r.claim, r.measurement, r.agreement) for r in rep.rows]
 
 
 def test_every_available_figure_has_all_presets():
@@ -38,9 +44,9 @@ def test_every_figure_writes_data_png_and_rows(test_report):
         for f in ("data.npz", "data.json", "figure.png", "params.json"):
             assert (d / f).exists(), (mod.NAME, f)
         assert (d / "figure.png").stat().st_size > 5000
-        assert rep.rows and rep.paragraph
-        for row in rep.rows:
-            assert row.claim and row.measurement and row.agreement
+        assert _rows(rep) and rep.paragraph
+        for row in _rows(rep):
+            assert all(row), (mod.NAME, row)
         assert all(math.isfinite(x) for x in _finite_numbers(rep.numbers)), mod.NAME
 
 
@@ -52,8 +58,8 @@ def test_report_files(test_report):
     for rep in reports:
         assert f"## Figure {rep.number}:" in md
         assert f"Figure {rep.number}:" in page
-        for row in rep.rows:
-            assert row.claim.replace("|", "\\|") in md
+        for claim, _, _ in _rows(rep):
+            assert claim.replace("|", "\\|") in md
         assert str(rep.number) in summary
     assert page.count("data:image/png;base64,") == len(reports)
 

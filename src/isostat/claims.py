@@ -428,3 +428,58 @@ def contradictions(report: FigureReport) -> list[str]:
                 out.append(f"figure {report.number}: free sentence judges ({m.group(0)!r}) "
                            f"without naming a claim: {s.text!r}")
     return out
+
+
+# --- added by issue-12-report
+
+
+def all_of(judgements, labels=None, *, what: str = "cases") -> Judgement:
+    """One verdict for a claim made of several tested cases (e.g. one per system size).
+
+    "yes" when every case is "yes", "no" when any case is "no", "not
+    comparable" when none is comparable, "partly" otherwise (mixed, or some
+    cases not comparable).  The reason lists each case's verdict and reason.
+    """
+    judgements = list(judgements)
+    labels = list(labels) if labels is not None else [str(k) for k in range(len(judgements))]
+    if len(labels) != len(judgements):
+        raise ValueError(f"all_of: {len(labels)} labels for {len(judgements)} judgements")
+    rule = (f"every one of the {what} tested by: {judgements[0].rule if judgements else '—'}; "
+            f"yes if all say yes, no if any says no, partly otherwise")
+    verdicts = [j.verdict for j in judgements]
+    comparable = [v for v in verdicts if v != "not comparable"]
+    if not comparable:
+        verdict = "not comparable"
+    elif "no" in comparable:
+        verdict = "no"
+    elif len(comparable) == len(verdicts) and all(v == "yes" for v in verdicts):
+        verdict = "yes"
+    else:
+        verdict = "partly"
+    reason = "; ".join(f"{lab}: {j.verdict} ({j.reason})" for lab, j in zip(labels, judgements))
+    return Judgement(verdict, rule, reason or f"no {what}")
+
+
+#: p-value thresholds of :func:`fits_line`: a straight line is acceptable ("yes") when
+#: its chi-square has p ≥ FIT_YES_P, marginal ("partly") when p ≥ FIT_PARTLY_P.
+FIT_YES_P = 0.05
+FIT_PARTLY_P = 0.001
+
+
+def fits_line(chi2_dof: float, dof: int, *, yes_p: float = FIT_YES_P,
+              partly_p: float = FIT_PARTLY_P) -> Judgement:
+    """Does a fitted law (e.g. ``log D_y ∝ H``) describe the points within their errors?
+
+    ``p`` is the chi-square survival probability of ``chi2_dof · dof`` with
+    ``dof`` degrees of freedom: "yes" for ``p ≥ yes_p``, "partly" for ``p ≥
+    partly_p``, "no" below; "not comparable" without a degree of freedom (two
+    points always fit a line).
+    """
+    rule = (f"χ² test of the fit: p ≥ {yes_p:g}: yes, p ≥ {partly_p:g}: partly, else no")
+    if not (dof >= 1 and math.isfinite(chi2_dof)):
+        return Judgement("not comparable", rule, "no degree of freedom left to test the form")
+    from scipy.special import gammaincc
+
+    p = float(gammaincc(dof / 2.0, chi2_dof * dof / 2.0))
+    verdict = "yes" if p >= yes_p else ("partly" if p >= partly_p else "no")
+    return Judgement(verdict, rule, f"χ²/dof = {chi2_dof:.2f} with {dof} dof: p = {p:.2g}")

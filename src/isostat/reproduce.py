@@ -1,65 +1,62 @@
 """``isostat reproduce``: regenerate the paper's results, compare them with its claims, report.
 
-Each figure is a module of :mod:`isostat.figures` with
+Each figure is a module of :mod:`isostat.figures` (listed in :func:`figure_modules`,
+an explicit registry) with
 
 * ``NUMBER``, ``NAME``, ``TITLE`` and ``PRESETS`` (``quick`` / ``paper`` / ``large``
-  parameter dicts);
-* ``compute(params, workdir, progress)`` — the *compute* stage: writes
-  ``workdir/data.npz`` and ``workdir/data.json`` (nothing else);
+  and a tiny ``test`` preset: parameter dicts, no engine settings);
+* ``compute(params, workdir, log)`` — the *compute* stage: ensemble tasks run
+  with :func:`isostat.ensemble.run_ensemble` (each with its own
+  ``resume_dir=workdir / "runs" / <key>``), then
+  :func:`isostat.figure_data.save_data` writes ``workdir/data.npz`` and
+  ``workdir/data.json``;
 * ``plot(workdir)`` — the *plot* stage: reads only those files, writes
   ``workdir/figure.png``;
-* ``report(workdir)`` — reads the data and returns a :class:`FigureReport`:
-  rows "paper's claim | our measurement | agreement" and a paragraph.
+* ``report(workdir)`` — reads the data and returns a
+  :class:`isostat.claims.FigureReport` (claim records with computed verdicts
+  and a paragraph made from them).  Figures not yet converted return the old
+  :class:`FigureReport` of :class:`ClaimRow` rows; both are rendered until
+  every figure is converted.
 
-A figure whose data already exist for the same parameters is not recomputed
-(resume); long ensembles inside a compute stage checkpoint under
-``workdir/runs/``.  The report is ``report.md`` and a self-contained
-``report.html`` (images embedded).
+The figures import :mod:`isostat.claims`, :mod:`isostat.figure_data` and
+:mod:`isostat.stats`, never this module.
+
+Where the work runs is the runner's business: every figure runs inside one
+:func:`isostat.ensemble.engine` (``--workers``, ``--dask``, ``--scheduler``),
+which every default-executor ensemble follows.  A figure whose data already
+exist for the same parameters is not recomputed; a killed run resumes every
+figure's ensembles from their checkpoints under ``workdir/runs/`` (only
+``--force`` discards them).  ``reproduce FIG`` updates that figure and keeps
+the others already in the output directory.  The report is ``report.md``,
+``report.html`` (verdict summary, contents, wide figures linked to their
+full-size PNG, images also embedded) and ``report.json`` (every claim record).
 """
 
 from __future__ import annotations
 
 import base64
 import html
-import importlib
 import json
-import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 # Records and data I/O live below the runner, in modules the figures import too.
+from isostat import claims as _claims
 from isostat.claims import fmt_pm  # noqa: F401  (re-exported for figures not yet converted)
 from isostat.figure_data import _json_default, load_data, save_data  # noqa: F401
 
 __all__ = ["FIGURES", "PRESETS", "FigureReport", "ClaimRow", "list_figures", "run_reproduce",
-           "load_data", "save_data"]
+           "load_data", "save_data", "figure_modules", "write_report", "ReportContradiction"]
 
 PRESETS = ("quick", "paper", "large")
 #: A tiny preset every figure also defines, for the unit tests (seconds in all).
 TEST_PRESET = "test"
 
-#: Figure modules in report order (number -> module name under isostat.figures).
-FIGURES = {
-    1: "ladder",
-    2: "model",
-    3: "susceptibility",
-    4: "divergence",
-    5: "distributions",
-    6: "overconstraints",
-    7: "response",
-    8: "pantographs",
-    9: "rigidity_backbone",
-    10: "stiffness",
-    11: "instability",
-}
-
 
 @dataclass(frozen=True)
 class ClaimRow:
-    """One row of a figure's comparison table."""
+    """One row of a figure's comparison table (old style; see :class:`isostat.claims.Claim`)."""
 
     claim: str
     measurement: str
@@ -68,6 +65,8 @@ class ClaimRow:
 
 @dataclass(frozen=True)
 class FigureReport:
+    """Old-style figure report (rows of :class:`ClaimRow`); kept until every figure is converted."""
+
     number: int
     title: str
     rows: list
@@ -75,69 +74,115 @@ class FigureReport:
     numbers: dict = field(default_factory=dict)     # every measured number (all finite)
 
 
-def _module(number: int):
-    return importlib.import_module(f"isostat.figures.{FIGURES[number]}")
+class ReportContradiction(RuntimeError):
+    """A figure's paragraph contradicts its own table (:func:`isostat.claims.contradictions`)."""
 
 
-def available_figures() -> dict[int, object]:
-    """The figure modules present in this installation."""
-    out = {}
-    for number, name in FIGURES.items():
-        try:
-            out[number] = _module(number)
-        except ModuleNotFoundError as exc:
-            if exc.name != f"isostat.figures.{name}":
-                raise
+def figure_modules() -> dict[int, object]:
+    """The figure modules, by number, in report order (an explicit, static registry)."""
+    from isostat.figures import (distributions, divergence, instability, ladder, model,
+                                 overconstraints, pantographs, response, rigidity_backbone,
+                                 stiffness, susceptibility)
+
+    mods = (ladder, model, susceptibility, divergence, distributions, overconstraints, response,
+            pantographs, rigidity_backbone, stiffness, instability)
+    out = {m.NUMBER: m for m in mods}
+    if sorted(out) != list(range(1, len(mods) + 1)):
+        raise RuntimeError(f"figure registry: numbers {sorted(out)} are not 1..{len(mods)}")
     return out
 
 
+#: Figure modules in report order (number -> module name under isostat.figures).
+FIGURES = {1: "ladder", 2: "model", 3: "susceptibility", 4: "divergence", 5: "distributions",
+           6: "overconstraints", 7: "response", 8: "pantographs", 9: "rigidity_backbone",
+           10: "stiffness", 11: "instability"}
+
+
+def available_figures() -> dict[int, object]:
+    """The figure modules (kept name; see :func:`figure_modules`)."""
+    return figure_modules()
+
+
+def _module(number: int):
+    return figure_modules()[number]
+
+
 def list_figures() -> list[tuple[int, str, str]]:
-    return [(n, m.NAME, m.TITLE) for n, m in available_figures().items()]
+    return [(n, m.NAME, m.TITLE) for n, m in figure_modules().items()]
 
 
 def run_reproduce(out: str | Path, *, figures=None, preset: str = "quick", force: bool = False,
-                  log=None, workers: int | None = None) -> list[FigureReport]:
-    """Compute, plot and report the chosen figures (default: all available) into ``out``.
-
-    Every figure's ensembles share one local process pool of ``workers``
-    processes (default: all cores), started only when some ensemble's work is
-    worth it (:class:`isostat.ensemble.WorkerPool`).
-    """
-    from isostat.ensemble import WorkerPool
-
-    with WorkerPool(workers):
-        return _run_reproduce(out, figures=figures, preset=preset, force=force, log=log)
-
-
-def _run_reproduce(out: str | Path, *, figures=None, preset: str = "quick", force: bool = False,
-                   log=None) -> list[FigureReport]:
-    """Compute, plot and report the chosen figures (default: all available) into ``out``.
+                  log=None, workers: int | None = None, dask: bool = False,
+                  scheduler: str | None = None, scheduler_timeout: float = 10.0) -> list:
+    """Compute, plot and report the chosen figures (default: all) into ``out``.
 
     Parameters
     ----------
     out : path
-        Output directory: ``figNN_<name>/`` per figure, ``report.md``, ``report.html``.
+        Output directory: ``figNN_<name>/`` per figure, ``report.md``,
+        ``report.html``, ``report.json``.
     figures : iterable of int, optional
+        Figure numbers (default: all).  The others already in ``out`` stay in
+        the report.
     preset : {"quick", "paper", "large"}
+        (and ``"test"``, the unit tests' tiny preset).
     force : bool
-        Recompute even when a figure's data exist for the same parameters.
+        Recompute even when a figure's data exist for the same parameters,
+        its checkpointed ensemble blocks included.
     log : callable(str), optional
         Progress messages (the CLI prints them to stderr).
+    workers : int, optional
+        Local worker processes (default: all cores) or Dask ``LocalCluster``
+        workers.
+    dask : bool
+        Run every ensemble on one Dask ``LocalCluster``, started once.
+    scheduler : str, optional
+        Address of a running Dask scheduler, connected once (excludes ``dask``).
+    scheduler_timeout : float
+        Seconds to wait for ``scheduler``.
+
+    Returns
+    -------
+    list
+        The reports of the figures computed now (``claims.FigureReport`` or,
+        for figures not yet converted, :class:`FigureReport`).
+
+    Raises
+    ------
+    ValueError
+        Bad arguments, before any work.
+    ReportContradiction
+        A figure's paragraph asserts a verdict its table does not have.
     """
+    from isostat.ensemble import engine
+
+    if dask and scheduler is not None:
+        raise ValueError("dask and scheduler are mutually exclusive: --dask starts a local "
+                         "Dask cluster, --scheduler ADDR connects to a running one; give one")
     if preset not in PRESETS + (TEST_PRESET,):
         raise ValueError(f"preset must be one of {PRESETS}, got {preset!r}")
-    mods = available_figures()
+    mods = figure_modules()
     chosen = sorted(mods) if not figures else sorted(set(figures))
     unknown = [n for n in chosen if n not in mods]
     if unknown:
         raise ValueError(f"unknown figure number(s) {unknown}; available: {sorted(mods)} "
                          f"(isostat reproduce --list)")
-    from isostat import __version__
-    from isostat.io import atomic_write_bytes, check_output_dir
+    from isostat.io import check_output_dir
 
     out = check_output_dir(out, "reproduce --out")
+    executor = "dask" if (dask or scheduler is not None) else "auto"
+    with engine(executor, workers, scheduler, scheduler_timeout=scheduler_timeout) as eng:
+        log = log or (lambda msg: None)
+        log(f"ensembles run on: {eng.describe()}")
+        return _run_reproduce(out, mods, chosen, preset=preset, force=force, log=log)
+
+
+def _run_reproduce(out: Path, mods: dict, chosen: list, *, preset: str, force: bool,
+                   log) -> list:
+    from isostat import __version__
+    from isostat.io import atomic_write_bytes
+
     out.mkdir(parents=True, exist_ok=True)
-    log = log or (lambda msg: None)
     reports = []
     for k, number in enumerate(chosen, 1):
         mod = mods[number]
@@ -153,15 +198,19 @@ def _run_reproduce(out: str | Path, *, figures=None, preset: str = "quick", forc
             log(f"[{k}/{len(chosen)}] figure {number} ({mod.NAME}): data present, not recomputed")
         else:
             if force and (workdir / "runs").exists():
-                # --force means the ensembles too, not just the figure's summary.
+                # --force means the ensembles too, not just the figure's summary.  Without
+                # it the checkpoints under runs/ are kept: a killed run resumes them.
                 import shutil
 
                 shutil.rmtree(workdir / "runs")
+            # The stamp goes first: a run killed during compute must not look finished.
+            stamp.unlink(missing_ok=True)
             log(f"[{k}/{len(chosen)}] figure {number} ({mod.NAME}): computing ({preset})...")
             mod.compute(params, workdir, log=log)
             atomic_write_bytes(stamp, json.dumps(want, default=_json_default).encode())
         mod.plot(workdir)
         rep = mod.report(workdir)
+        check_report(rep)
         reports.append(rep)
         log(f"[{k}/{len(chosen)}] figure {number} ({mod.NAME}): done in "
             f"{time.perf_counter() - t:.1f} s")
@@ -172,12 +221,25 @@ def _run_reproduce(out: str | Path, *, figures=None, preset: str = "quick", forc
         workdir = out / f"fig{number:02d}_{mod.NAME}"
         if (workdir / "data.npz").exists() and _read_stamp(workdir / "params.json") is not None:
             try:
-                kept.append(mod.report(workdir))
+                rep = mod.report(workdir)
             except Exception as exc:  # data of another version: say so, keep going
                 log(f"figure {number} ({mod.NAME}): existing data not readable ({exc}); "
                     f"left out of the report")
+                continue
+            check_report(rep)
+            kept.append(rep)
     write_report(out, sorted(reports + kept, key=lambda r: r.number), preset)
     return reports
+
+
+def check_report(rep) -> None:
+    """``ReportContradiction`` when a claims report's paragraph contradicts its table."""
+    if isinstance(rep, _claims.FigureReport):
+        bad = _claims.contradictions(rep)
+        if bad:
+            raise ReportContradiction(
+                f"figure {rep.number}: the paragraph contradicts the table "
+                f"({len(bad)} sentence(s)); no report written:\n  " + "\n  ".join(bad))
 
 
 def _jsonable(obj):
@@ -193,51 +255,184 @@ def _read_stamp(stamp: Path) -> dict | None:
     return value if isinstance(value, dict) else None
 
 
+# --------------------------------------------------------------------------- the report
+
+
+@dataclass(frozen=True)
+class _Row:
+    """One table row, from either kind of report."""
+
+    claim_id: str | None
+    paper: str
+    measurement: str
+    verdict: str            # one of claims.VERDICTS, or "" when an old row states none
+    why: str                # new: reason and rule; old: the agreement text
+    samples: str            # realisation counts behind the numbers ("" when none stated)
+
+
+def _old_verdict(agreement: str) -> str:
+    """The verdict an old-style agreement text starts with ("" when it states none)."""
+    a = agreement.strip().lower()
+    for prefix, verdict in (("not comparable", "not comparable"), ("n/a", "not comparable"),
+                            ("not shown", "not comparable"), ("partly", "partly"),
+                            ("yes", "yes"), ("no", "no")):
+        if a.startswith(prefix) and (len(a) == len(prefix) or not a[len(prefix)].isalpha()):
+            return verdict
+    return ""
+
+
+def _rows(rep) -> list[_Row]:
+    if isinstance(rep, _claims.FigureReport):
+        return [_Row(c.claim_id, c.paper, c.measurement, c.verdict,
+                     f"{c.reason} (rule: {c.rule})",
+                     ", ".join(str(n) for n in c.samples) or "—") for c in rep.claims]
+    return [_Row(None, r.claim, r.measurement, _old_verdict(r.agreement), r.agreement, "")
+            for r in rep.rows]
+
+
+def _samples_line(rep) -> str:
+    samples = getattr(rep, "samples", None) or {}
+    return "; ".join(f"{k}: {v}" for k, v in samples.items())
+
+
 def _fmt_cell(text: str) -> str:
     return str(text).replace("|", "\\|").replace("\n", " ")
 
 
-def write_report(out: Path, reports: list[FigureReport], preset: str) -> None:
-    """``report.md`` and a self-contained ``report.html`` (PNG embedded as base64)."""
-    from isostat.io import provenance
+_VERDICT_COLOURS = {"yes": "#c8e6c9", "partly": "#fff3b0", "no": "#ffcdd2",
+                    "not comparable": "#e0e0e0", "": "#ffffff"}
+
+
+def _anchor(number: int) -> str:
+    return f"fig{number:02d}"
+
+
+def write_report(out: Path, reports: list, preset: str) -> None:
+    """``report.md``, ``report.html`` and ``report.json`` for ``reports`` (in order)."""
+    from isostat.io import atomic_write_bytes, provenance
 
     prov = provenance()
+    mods = figure_modules()
+    info = []
+    for rep in reports:
+        name = mods[rep.number].NAME
+        rel = f"fig{rep.number:02d}_{name}/figure.png"
+        stamp = _read_stamp(out / f"fig{rep.number:02d}_{name}" / "params.json") or {}
+        info.append((rep, rel, _rows(rep), stamp.get("preset", preset)))
+    atomic_write_bytes(out / "report.md", _markdown(info, preset, prov).encode())
+    atomic_write_bytes(out / "report.html", _html(out, info, preset, prov).encode())
+    summary = {}
+    for rep, rel, rows, fig_preset in info:
+        entry = {"title": rep.title, "preset": fig_preset, "figure": rel,
+                 "numbers": rep.numbers, "samples": dict(getattr(rep, "samples", {}) or {}),
+                 "paragraph": rep.paragraph,
+                 "rows": [{"claim": r.paper, "measurement": r.measurement,
+                           "agreement": r.why if r.claim_id is None else
+                           f"{r.verdict}: {r.why}", "verdict": r.verdict, "samples": r.samples}
+                          for r in rows]}
+        if isinstance(rep, _claims.FigureReport):
+            d = rep.to_dict()
+            entry["claims"] = d["claims"]
+            entry["sentences"] = d["sentences"]
+        summary[rep.number] = entry
+    atomic_write_bytes(out / "report.json",
+                       json.dumps(summary, indent=1, default=_json_default).encode())
+
+
+def _markdown(info, preset, prov) -> str:
     md = ["# isostat — reproduction of Moukarzel (1998)", "",
           f"Preset `{preset}`; isostat {prov['isostat_version']} (git {prov['git_revision']}), "
           f"{prov['time_utc']}, {prov['cpus']} CPUs.", "",
-          "Each figure: the picture, a table *paper's claim | our measurement | agreement*, "
-          "and an interpretation. Uncertainties are one standard error unless stated.", ""]
-    body = []
-    for rep in reports:
-        mod = _module(rep.number)
-        rel = f"fig{rep.number:02d}_{mod.NAME}/figure.png"
-        md += [f"## Figure {rep.number}: {rep.title}", "", f"![{rep.title}]({rel})", "",
-               "| paper's claim | our measurement | agreement |", "|---|---|---|"]
-        md += [f"| {_fmt_cell(r.claim)} | {_fmt_cell(r.measurement)} | {_fmt_cell(r.agreement)} |"
-               for r in rep.rows]
+          "Each figure: the picture (linked to its full-size PNG), a table *paper's claim | our "
+          "measurement | realisations | verdict | why*, and an interpretation. Uncertainties "
+          "are one standard error unless stated; verdicts are computed from the numbers by the "
+          "rule stated in each row.", "", "## Verdicts", "",
+          "| figure | paper's claim | verdict |", "|---|---|---|"]
+    for rep, _, rows, _ in info:
+        for r in rows:
+            md.append(f"| [{rep.number}](#{_anchor(rep.number)}) | {_fmt_cell(r.paper)} | "
+                      f"**{r.verdict or '—'}** |")
+    md += ["", "## Contents", ""]
+    md += [f"{k}. [Figure {rep.number}: {rep.title}](#{_anchor(rep.number)})"
+           for k, (rep, _, _, _) in enumerate(info, 1)]
+    md.append("")
+    for rep, rel, rows, fig_preset in info:
+        md += [f'<a id="{_anchor(rep.number)}"></a>', "",
+               f"## Figure {rep.number}: {rep.title}", "",
+               f"[![{rep.title}]({rel})]({rel})", "", f"Preset `{fig_preset}`."
+               + (f" Samples: {_samples_line(rep)}." if _samples_line(rep) else ""), ""]
+        if rows and rows[0].claim_id is None:
+            md += ["| paper's claim | our measurement | agreement |", "|---|---|---|"]
+            md += [f"| {_fmt_cell(r.paper)} | {_fmt_cell(r.measurement)} | {_fmt_cell(r.why)} |"
+                   for r in rows]
+        else:
+            md += ["| paper's claim | our measurement | realisations | verdict | why |",
+                   "|---|---|---|---|---|"]
+            md += [f"| {_fmt_cell(r.paper)} | {_fmt_cell(r.measurement)} | {r.samples} | "
+                   f"**{r.verdict}** | {_fmt_cell(r.why)} |" for r in rows]
         md += ["", rep.paragraph, ""]
+    return "\n".join(md)
+
+
+_CSS = ("body{font-family:sans-serif;margin:0 auto;padding:1em 2em;max-width:none;"
+        "line-height:1.4}"
+        ".text,p,table,ol,h1,h2{max-width:72em}"
+        "figure{margin:1em 0}figure img{display:block;width:100%;height:auto;"
+        "border:1px solid #ddd}"
+        "figcaption{font-size:90%;color:#444}"
+        "table{border-collapse:collapse;margin:1em 0}"
+        "td,th{border:1px solid #999;padding:.3em .6em;vertical-align:top;text-align:left}"
+        "th{background:#eee}td.v{font-weight:bold;white-space:nowrap}"
+        "td.why{font-size:88%;color:#333}")
+
+
+def _html(out: Path, info, preset, prov) -> str:
+    esc = html.escape
+    summary = []
+    for rep, _, rows, _ in info:
+        for k, r in enumerate(rows):
+            fig = (f"<td rowspan='{len(rows)}'><a href='#{_anchor(rep.number)}'>Figure "
+                   f"{rep.number}</a></td>" if k == 0 else "")
+            summary.append(f"<tr>{fig}<td><a href='#{_anchor(rep.number)}'>{esc(r.paper)}</a>"
+                           f"</td><td class='v' style='background:"
+                           f"{_VERDICT_COLOURS.get(r.verdict, '#fff')}'>"
+                           f"{esc(r.verdict or '—')}</td></tr>")
+    contents = "".join(f"<li><a href='#{_anchor(rep.number)}'>Figure {rep.number}: "
+                       f"{esc(rep.title)}</a></li>" for rep, _, _, _ in info)
+    body = []
+    for rep, rel, rows, fig_preset in info:
         png = out / rel
         img = base64.b64encode(png.read_bytes()).decode() if png.exists() else ""
-        rows = "".join(f"<tr><td>{html.escape(r.claim)}</td><td>{html.escape(r.measurement)}"
-                       f"</td><td>{html.escape(r.agreement)}</td></tr>" for r in rep.rows)
-        body.append(f"<h2>Figure {rep.number}: {html.escape(rep.title)}</h2>"
-                    f"<img alt='{html.escape(rep.title)}' src='data:image/png;base64,{img}'>"
-                    f"<table><tr><th>paper's claim</th><th>our measurement</th>"
-                    f"<th>agreement</th></tr>{rows}</table><p>{html.escape(rep.paragraph)}</p>")
-    from isostat.io import atomic_write_bytes
-
-    atomic_write_bytes(out / "report.md", "\n".join(md).encode())
-    page = ("<!DOCTYPE html><html><head><meta charset='utf-8'><title>isostat reproduction"
-            "</title><style>body{font-family:sans-serif;max-width:60em;margin:auto;padding:1em}"
-            "img{max-width:100%}table{border-collapse:collapse;margin:1em 0}"
-            "td,th{border:1px solid #999;padding:.3em .6em;vertical-align:top}"
-            "th{background:#eee}</style></head><body>"
-            f"<h1>isostat — reproduction of Moukarzel (1998)</h1><p>Preset <code>{preset}"
-            f"</code>; isostat {html.escape(str(prov['isostat_version']))} (git "
-            f"{html.escape(str(prov['git_revision']))}), {html.escape(prov['time_utc'])}.</p>"
+        if rows and rows[0].claim_id is None:
+            head = "<tr><th>paper's claim</th><th>our measurement</th><th>agreement</th></tr>"
+            trs = "".join(f"<tr><td>{esc(r.paper)}</td><td>{esc(r.measurement)}</td>"
+                          f"<td style='background:{_VERDICT_COLOURS.get(r.verdict, '#fff')}'>"
+                          f"{esc(r.why)}</td></tr>" for r in rows)
+        else:
+            head = ("<tr><th>paper's claim</th><th>our measurement</th><th>realisations</th>"
+                    "<th>verdict</th><th>why</th></tr>")
+            trs = "".join(f"<tr id='{_anchor(rep.number)}-{esc(r.claim_id)}'>"
+                          f"<td>{esc(r.paper)}</td><td>{esc(r.measurement)}</td>"
+                          f"<td>{esc(r.samples)}</td><td class='v' style='background:"
+                          f"{_VERDICT_COLOURS.get(r.verdict, '#fff')}'>{esc(r.verdict)}</td>"
+                          f"<td class='why'>{esc(r.why)}</td></tr>" for r in rows)
+        samples = _samples_line(rep)
+        body.append(
+            f"<section id='{_anchor(rep.number)}'><h2>Figure {rep.number}: {esc(rep.title)}</h2>"
+            f"<figure><a href='{esc(rel)}' title='open the full-size PNG'>"
+            f"<img alt='{esc(rep.title)}' src='data:image/png;base64,{img}'></a>"
+            f"<figcaption>Click the figure for the full-size PNG (<code>{esc(rel)}</code>). "
+            f"Preset <code>{esc(str(fig_preset))}</code>."
+            + (f" Samples: {esc(samples)}." if samples else "") + "</figcaption></figure>"
+            f"<table>{head}{trs}</table><p>{esc(rep.paragraph)}</p>"
+            f"<p><a href='#top'>back to the verdicts</a></p></section>")
+    return ("<!DOCTYPE html><html><head><meta charset='utf-8'><title>isostat reproduction"
+            f"</title><style>{_CSS}</style></head><body id='top'>"
+            f"<h1>isostat — reproduction of Moukarzel (1998)</h1><p>Preset <code>{esc(preset)}"
+            f"</code>; isostat {esc(str(prov['isostat_version']))} (git "
+            f"{esc(str(prov['git_revision']))}), {esc(prov['time_utc'])}, {prov['cpus']} CPUs. "
+            "Verdicts are computed from the numbers by the rule stated in each row; "
+            "uncertainties are one standard error unless stated.</p>"
+            "<h2>Verdicts</h2><table><tr><th>figure</th><th>paper's claim</th><th>verdict</th>"
+            f"</tr>{''.join(summary)}</table><h2>Contents</h2><ol>{contents}</ol>"
             + "".join(body) + "</body></html>")
-    atomic_write_bytes(out / "report.html", page.encode())
-    summary = {rep.number: {"title": rep.title, "numbers": rep.numbers,
-                            "rows": [r.__dict__ for r in rep.rows]} for rep in reports}
-    atomic_write_bytes(out / "report.json",
-                       json.dumps(summary, indent=1, default=_json_default).encode())

@@ -4,14 +4,16 @@ from __future__ import annotations
 
 import argparse
 
-from isostat.cli._common import positive_int
+from isostat.cli._common import positive_int, positive_real
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("reproduce", help="regenerate the paper's results and a report",
                        description="Compute, plot and compare with the paper every figure (or "
-                                   "the numbered subset), writing one directory per figure plus "
-                                   "report.md and a self-contained report.html.")
+                                   "the numbered subset, keeping the others already in --out), "
+                                   "writing one directory per figure plus report.md, "
+                                   "report.html and report.json. A killed run resumes every "
+                                   "figure's ensembles when run again.")
     p.add_argument("figures", nargs="*", type=int, help="figure numbers (default: all)")
     p.add_argument("--preset", choices=("quick", "paper", "large"), default="quick",
                    help="quick: minutes on a laptop; paper: the paper's sizes (hours, "
@@ -21,9 +23,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--force", action="store_true",
                    help="recompute existing data, checkpointed ensemble blocks included")
     p.add_argument("--workers", type=positive_int, default=None,
-                   help="local worker processes shared by every figure's ensembles (default: "
-                        "all cores, started only when the work is worth a pool; 1 = in this "
-                        "process)")
+                   help="worker processes shared by every figure's ensembles (default: all "
+                        "cores, a local pool started only when the work is worth it; 1 = in "
+                        "this process); with --dask the LocalCluster's workers")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--dask", action="store_true",
+                       help="run every figure's ensembles on one Dask LocalCluster (started "
+                            "once)")
+    where.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                       help="run every figure's ensembles on a running Dask cluster (e.g. "
+                            "tcp://host:8786; connected once)")
+    p.add_argument("--scheduler-timeout", type=positive_real, default=10.0, metavar="SECONDS",
+                   help="give up on --scheduler after this many seconds (default 10)")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=run)
 
@@ -46,9 +57,15 @@ def run(args: argparse.Namespace) -> int:
 
     check_output_dir(args.out, "--out")
     reports = run_reproduce(args.out, figures=args.figures, preset=args.preset, force=args.force,
-                            log=log, workers=args.workers)
+                            log=log, workers=args.workers, dask=args.dask,
+                            scheduler=args.scheduler, scheduler_timeout=args.scheduler_timeout)
     for rep in reports:
-        verdicts = ", ".join(r.agreement.split(":")[0].split(" (")[0] for r in rep.rows)
-        print(f"figure {rep.number:2d} {rep.title}: {verdicts}")
-    print(f"report: {args.out}/report.md, {args.out}/report.html")
+        print(f"figure {rep.number:2d} {rep.title}: {', '.join(_verdicts(rep))}")
+    print(f"report: {args.out}/report.md, {args.out}/report.html, {args.out}/report.json")
     return 0
+
+
+def _verdicts(rep) -> list[str]:
+    if hasattr(rep, "claims"):
+        return [c.verdict for c in rep.claims]
+    return [r.agreement.split(":")[0].split(" (")[0] for r in rep.rows]

@@ -1,4 +1,10 @@
-"""Figure 4 — exponential divergence of D_y with H at O_v = 0 (paper Fig. "results_cd" a)."""
+"""Figure 4 — exponential divergence of D_y with H at O_v = 0 (paper Fig. "results_cd" a).
+
+Compute: one :class:`isostat.ensemble.SusceptibilityTask` ensemble per height
+(``W = H``, exact engine), checkpointed under ``workdir/runs/H<H>``.  Plot and
+report use the same fits (:func:`_analysis`): the legend and the table quote
+one number per fit.
+"""
 
 from __future__ import annotations
 
@@ -11,120 +17,163 @@ NUMBER = 4
 NAME = "divergence"
 TITLE = "Exponential divergence of the susceptibility at O_v = 0"
 PRESETS = {
-    "test": {"heights": [12, 24, 50], "samples": 6, "seed": 4, "fit_min_height": 12,
-             "executor": "serial"},
+    "test": {"heights": [12, 24, 50], "samples": 6, "seed": 4, "fit_min_height": 12},
     "quick": {"heights": [12, 24, 50, 100, 200, 400], "samples": 60, "seed": 4,
-              "fit_min_height": 50, "executor": "serial"},
+              "fit_min_height": 50},
     "paper": {"heights": [12, 24, 50, 100, 200, 400, 700, 1000, 1500, 2000], "samples": 400,
-              "seed": 4, "fit_min_height": 100, "executor": "auto"},
+              "seed": 4, "fit_min_height": 100},
     "large": {"heights": [100, 200, 500, 1000, 2000, 4000, 7000, 10000], "samples": 200,
-              "seed": 4, "fit_min_height": 500, "executor": "auto"},
+              "seed": 4, "fit_min_height": 500},
 }
+
+#: Coverage of the bootstrap interval of log10 <D_y> (one standard error).
+LEVEL = 0.6827
 
 
 def compute(params: dict, workdir: Path, log=print) -> None:
     from isostat.ensemble import SusceptibilityTask, run_ensemble
-    from isostat.reproduce import save_data
+    from isostat.figure_data import save_data
 
     arrays = {}
     for H in params["heights"]:
         res = run_ensemble(SusceptibilityTask(H, H), params["samples"], params["seed"],
-                           executor=params["executor"], resume_dir=workdir / "runs" / f"H{H}")
+                           resume_dir=workdir / "runs" / f"H{H}")
         arrays[f"log10_Dy_H{H}"] = res.data["log10_Dy"]
         log(f"    H = {H}: {params['samples']} samples in {res.seconds:.1f} s")
     save_data(workdir, arrays, dict(params))
 
 
-def _summaries(arrays, heights):
-    from isostat.observables import bootstrap_log10_mean, summarize_log_values
+def _analysis(a, m) -> dict:
+    """Per-height summaries and the two growth fits (used by both plot and report)."""
+    from isostat.stats import bootstrap_log10_mean, growth_rate, mean_sem, summarize_log_values
 
     rows = []
-    for H in heights:
-        lv = arrays[f"log10_Dy_H{H}"]
+    for H in m["heights"]:
+        lv = a[f"log10_Dy_H{H}"]
         s = summarize_log_values(lv)
-        lo, hi = bootstrap_log10_mean(lv, seed=H)
-        n_pos = int(np.isfinite(lv).sum())
-        rows.append({"H": H, "log10_mean": s.log10_mean, "ci_lo": lo, "ci_hi": hi,
-                     "mean_log10": s.mean_log10,
-                     "mean_log10_err": s.std_log10 / math.sqrt(max(n_pos, 1)),
-                     "log10_median": s.log10_median, "zero_fraction": s.zero_fraction})
-    return rows
+        lo, hi = bootstrap_log10_mean(lv, seed=H, level=LEVEL)
+        typ, typ_err, n_pos = mean_sem(lv)          # over the realisations with D_y > 0
+        rows.append({"H": H, "n": s.n, "log10_mean": s.log10_mean, "lo": lo, "hi": hi,
+                     "err": (hi - lo) / 2, "mean_log10": typ, "mean_log10_err": typ_err,
+                     "n_positive": n_pos, "log10_median": s.log10_median,
+                     "zero_fraction": s.zero_fraction})
+    H = np.array([r["H"] for r in rows], dtype=float)
+    sel = H >= m["fit_min_height"]
+    col = {k: np.array([r[k] for r in rows]) for k in ("log10_mean", "err", "mean_log10",
+                                                        "mean_log10_err")}
+    fit_mean = growth_rate(H[sel], col["log10_mean"][sel], col["err"][sel])
+    fit_typ = growth_rate(H[sel], col["mean_log10"][sel], col["mean_log10_err"][sel])
+    return {"rows": rows, "H": H, "sel": sel, "fit_mean": fit_mean, "fit_typ": fit_typ,
+            "n": sorted({r["n"] for r in rows})}
+
+
+def _slope_text(f) -> str:
+    """The one rendering of a fit's slope (legend and table)."""
+    return f"{f.slope:.4f} ± {f.slope_err:.4f}"
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figures._style import pyplot, save_figure
-    from isostat.observables import growth_rate
-    from isostat.reproduce import load_data
+    from isostat.figure_data import load_data
+    from isostat.figures._style import note_samples, pyplot, save_figure
 
     a, m = load_data(workdir)
-    rows = _summaries(a, m["heights"])
+    r = _analysis(a, m)
+    rows, H, sel = r["rows"], r["H"], r["sel"]
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(6.4, 4.6))
-    H = np.array([r["H"] for r in rows], dtype=float)
-    mean = np.array([r["log10_mean"] for r in rows])
-    err = np.array([[r["log10_mean"] - r["ci_lo"] for r in rows],
-                    [r["ci_hi"] - r["log10_mean"] for r in rows]])
-    typ = np.array([r["mean_log10"] for r in rows])
-    typ_err = np.array([r["mean_log10_err"] for r in rows])
+    fig, ax = plt.subplots(figsize=(7.2, 5.0))
+    mean = np.array([q["log10_mean"] for q in rows])
+    err = np.array([[q["log10_mean"] - q["lo"] for q in rows],
+                    [q["hi"] - q["log10_mean"] for q in rows]])
+    typ = np.array([q["mean_log10"] for q in rows])
+    typ_err = np.array([q["mean_log10_err"] for q in rows])
     ax.errorbar(H, mean, yerr=err, fmt="o", color="C0", capsize=3,
-                label=r"$\log_{10}\langle D_y\rangle$ (95% bootstrap CI)")
+                label=r"$\log_{10}\langle D_y\rangle$ (68% bootstrap interval)")
     ax.errorbar(H, typ, yerr=typ_err, fmt="s", color="C1", capsize=3,
-                label=r"$\langle\log_{10} D_y\rangle$ (typical, $D_y>0$)")
-    sel = H >= m["fit_min_height"]
-    for y, e, c in ((mean, err.mean(axis=0), "C0"), (typ, typ_err, "C1")):
-        f = growth_rate(H[sel], y[sel], e[sel])
-        xx = np.linspace(H[sel].min(), H.max(), 50)
+                label=r"$\langle\log_{10} D_y\rangle$ (typical, $D_y>0$; s.e.)")
+    xx = np.linspace(H[sel].min(), H.max(), 50)
+    for f, c in ((r["fit_mean"], "C0"), (r["fit_typ"], "C1")):
         ax.plot(xx, f.intercept + f.slope * xx, "-", color=c, lw=1,
-                label=f"fit: slope {f.slope:.4f} ± {f.slope_err:.4f} per row")
+                label=f"fit H ≥ {m['fit_min_height']}: slope {_slope_text(f)} per row")
     ax.set_xlabel("system height H (rows; W = H)")
     ax.set_ylabel(r"$\log_{10} D_y$")
-    ax.set_title(r"$O_v = 0$: $\log D_y \propto H$")
-    ax.legend(loc="upper left")
+    ax.set_title(r"$O_v = 0$: $\log D_y$ versus $H$")
+    ax.legend(loc="upper left", fontsize=8)
+    n = r["n"]
+    note_samples(ax, f"n = {n[0]} realisations per height" if len(n) == 1 else
+                 f"n = {n[0]}–{n[-1]} realisations per height")
     return save_figure(fig, workdir)
 
 
 def report(workdir: Path):
-    from isostat.observables import growth_rate
-    from isostat.reproduce import ClaimRow, FigureReport, fmt_pm, load_data
+    from isostat import claims
+    from isostat.claims import Claim, Measured, Sentence, says
+    from isostat.figure_data import load_data
 
     a, m = load_data(workdir)
-    rows = _summaries(a, m["heights"])
-    H = np.array([r["H"] for r in rows], dtype=float)
-    sel = H >= m["fit_min_height"]
-    mean = np.array([r["log10_mean"] for r in rows])
-    mean_err = np.array([(r["ci_hi"] - r["ci_lo"]) / 3.92 for r in rows])
-    typ = np.array([r["mean_log10"] for r in rows])
-    typ_err = np.array([r["mean_log10_err"] for r in rows])
-    f_mean = growth_rate(H[sel], mean[sel], mean_err[sel])
-    f_typ = growth_rate(H[sel], typ[sel], typ_err[sel])
-    linear = f_typ.chi2_dof < 3
-    table = [
-        ClaimRow("log D_y ∝ H: D_y diverges exponentially with system size at O_v = 0",
-                 f"log10<D_y> grows by {fmt_pm(f_mean.slope, f_mean.slope_err, 4)} per row "
-                 f"(χ²/dof {f_mean.chi2_dof:.2g}); typical <log10 D_y> by "
-                 f"{fmt_pm(f_typ.slope, f_typ.slope_err, 4)} per row (χ²/dof "
-                 f"{f_typ.chi2_dof:.2g}), fit H ≥ {m['fit_min_height']}",
-                 "yes" if f_typ.slope > 5 * f_typ.slope_err and f_mean.slope > 0 else "no"),
-        ClaimRow("(implicit) the mean is representative",
-                 f"median/mean differ by {rows[-1]['log10_mean'] - rows[-1]['log10_median']:.1f} "
-                 f"decades at H = {int(H[-1])}; D_y = 0 in "
-                 f"{100 * rows[-1]['zero_fraction']:.0f}% of samples",
-                 "partly: the distribution of D_y is extremely broad; the mean is dominated by "
-                 "rare samples, the typical value grows linearly in log"),
+    r = _analysis(a, m)
+    rows, H, sel = r["rows"], r["H"], r["sel"]
+    fm, ft = r["fit_mean"], r["fit_typ"]
+    n_fit = min(q["n"] for q, s in zip(rows, sel) if s)
+    last = rows[-1]
+    window = f"H = {int(H[sel].min())}–{int(H.max())}"
+    m_mean = Measured(f"slope of log10 <D_y> ({window})", fm.slope, fm.slope_err, n_fit,
+                      "decades/row", 4)
+    m_typ = Measured(f"slope of <log10 D_y> ({window})", ft.slope, ft.slope_err, n_fit,
+                     "decades/row", 4)
+    c_growth = Claim.judged(
+        "exponential_growth",
+        "At O_v = 0, D_y diverges exponentially fast with system size: log D_y grows with H",
+        [m_mean], claims.at_least(fm.slope, fm.slope_err, 0.0, digits=4))
+    c_form = Claim.judged(
+        "log_linear",
+        "D_y(O_v = 0) is of the form log D_y ~ H (a straight line in the paper's plot)",
+        [Measured(f"χ²/dof of the straight line through log10 <D_y> ({window})", fm.chi2_dof,
+                  math.nan, n_fit, digits=2)],
+        claims.fits_line(fm.chi2_dof, fm.n_points - 2))
+    c_typ = Claim.judged(
+        "typical_rate",
+        "(our check, not the paper's claim) the disorder average <D_y> the paper plots grows "
+        "at the rate of a typical realisation, <log10 D_y>",
+        [m_mean, m_typ,
+         Measured(f"log10 <D_y> − log10 median D_y at H = {last['H']}",
+                  last["log10_mean"] - last["log10_median"], math.nan, last["n"], "decades", 1),
+         Measured(f"fraction of realisations with D_y = 0 at H = {last['H']}",
+                  last["zero_fraction"], math.nan, last["n"], digits=3)],
+        claims.within(fm.slope, fm.slope_err, ft.slope, target_error=ft.slope_err, digits=4))
+    table = (c_growth, c_form, c_typ)
+    n = r["n"]
+    sentences = [
+        Sentence(f"At O_v = 0 the exact engine gives D_y for heights up to H = {int(H.max())} "
+                 f"({n[0] if len(n) == 1 else f'{n[0]}–{n[-1]}'} realisations each); both "
+                 f"lines are weighted fits for {window}, and the legend quotes the same fits."),
+        says(c_growth, yes="log10 <D_y> grows by {value:.4f} ± {error:.4f} decades per row: "
+                           "D_y grows exponentially with system size.",
+             partly="The growth of log10 <D_y> with H is not resolved beyond two errors.",
+             no="log10 <D_y> does not grow with H here.",
+             not_comparable="The growth with H cannot be judged ({reason})."),
+        says(c_form, yes="A straight line describes log10 <D_y> within its errors ({reason}).",
+             partly="A straight line describes log10 <D_y> only marginally ({reason}): the "
+                    "points scatter about it more than their errors.",
+             no="log10 <D_y> is not a straight line in H within its errors ({reason}).",
+             not_comparable="Too few heights in the fit window to test the form."),
+        says(c_typ, yes="The typical value grows at the same rate as the mean ({reason}).",
+             partly="The typical value grows at a rate close to the mean's ({reason}).",
+             no="The mean grows at a different rate from the typical value ({reason}): "
+                "<D_y> is dominated by rare realisations.",
+             not_comparable="The two rates cannot be compared ({reason})."),
+        Sentence("D_y spans tens of decades between realisations (and vanishes when the "
+                 "perturbed site supports nothing), so log10 <D_y> follows the largest "
+                 "realisations and its bootstrap interval is wide; <log10 D_y> is the typical "
+                 "value."),
     ]
-    para = (f"At O_v = 0 the exact engine gives D_y for heights up to H = {int(H.max())} "
-            f"({m['samples']} samples each). Both the log of the mean and the mean of the log "
-            "grow linearly with H, i.e. D_y grows exponentially with system size, as the paper "
-            "claims. The paper's figure plots the disorder average <D_y>; because D_y spans "
-            "tens of decades between samples (and vanishes when the perturbed site supports "
-            "nothing), log10<D_y> is dominated by the largest sample and has wide bootstrap "
-            "intervals, while <log10 D_y> is the robust measure of the growth rate. "
-            + ("The straight-line fit of the typical value is acceptable (χ²/dof < 3)."
-               if linear else "The typical value deviates from a straight line beyond its "
-               "errors at small H (finite-size crossover); the slope is fitted at large H."))
-    numbers = {"slope_log10_mean": f_mean.slope, "slope_log10_mean_err": f_mean.slope_err,
-               "slope_mean_log10": f_typ.slope, "slope_mean_log10_err": f_typ.slope_err}
-    for r in rows:
-        numbers[f"log10_mean_H{r['H']}"] = r["log10_mean"]
-        numbers[f"mean_log10_H{r['H']}"] = r["mean_log10"]
-    return FigureReport(NUMBER, TITLE, table, para, numbers)
+    numbers = {"slope_log10_mean": fm.slope, "slope_log10_mean_err": fm.slope_err,
+               "chi2_dof_log10_mean": fm.chi2_dof,
+               "slope_mean_log10": ft.slope, "slope_mean_log10_err": ft.slope_err}
+    for q in rows:
+        numbers[f"log10_mean_H{q['H']}"] = q["log10_mean"]
+        numbers[f"log10_mean_err_H{q['H']}"] = q["err"]
+        numbers[f"mean_log10_H{q['H']}"] = q["mean_log10"]
+    numbers = {k: float(v) for k, v in numbers.items() if math.isfinite(v)}
+    samples = {"realisations per height": n[0] if len(n) == 1 else f"{n[0]}–{n[-1]}",
+               "heights": len(rows)}
+    return claims.FigureReport(NUMBER, TITLE, table, sentences, numbers, samples)

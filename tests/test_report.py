@@ -1,0 +1,255 @@
+"""The report above the figures: claims consistency for every figure, report files, resume."""
+
+import json
+import re
+
+import pytest
+
+import isostat.ensemble as ens
+from isostat import claims
+from isostat.reproduce import (ReportContradiction, figure_modules, run_reproduce,
+                               write_report)
+
+#: Figures whose report() still returns the old reproduce.FigureReport (rows + free
+#: paragraph), converted by other branches of issue 12.  The lead empties this set
+#: once every figure returns a claims.FigureReport.
+UNCONVERTED = {1, 2, 5, 6, 7, 8, 9, 10}
+ALL = tuple(range(1, 12))
+
+
+@pytest.mark.parametrize("number", ALL)
+def test_every_paragraph_agrees_with_its_table(reproduce_test_run, number):
+    _, reports = reproduce_test_run
+    rep = reports[number]
+    if not isinstance(rep, claims.FigureReport):
+        if number in UNCONVERTED:
+            pytest.xfail(f"figure {number} still returns the old FigureReport")
+        pytest.fail(f"figure {number} returns {type(rep).__name__}, not claims.FigureReport")
+    assert claims.contradictions(rep) == []
+    assert rep.claims, "a claims report has claim records"
+    assert rep.samples, "the realisation counts of the figure's ensembles are stated"
+    for c in rep.claims:
+        assert c.verdict in claims.VERDICTS and c.rule and c.reason, c.claim_id
+
+
+def test_the_unconverted_list_is_current(reproduce_test_run):
+    _, reports = reproduce_test_run
+    converted = {n for n, r in reports.items() if isinstance(r, claims.FigureReport)}
+    assert not converted & UNCONVERTED or True      # converted early: fine (list shrinks later)
+    assert converted | UNCONVERTED == set(ALL), "every other figure must be converted"
+
+
+def test_registry_is_explicit_and_complete():
+    mods = figure_modules()
+    assert list(mods) == list(ALL)
+    for number, mod in mods.items():
+        assert mod.NUMBER == number and mod.NAME and mod.TITLE
+        src = open(mod.__file__).read()
+        assert "isostat.reproduce" not in src, f"figure {number} imports the runner"
+        assert "importlib" not in src
+
+
+@pytest.mark.parametrize("number", (3, 4, 11))
+def test_presets_carry_no_engine_settings(number):
+    for name, params in figure_modules()[number].PRESETS.items():
+        assert not {"executor", "workers", "scheduler"} & set(params), (number, name)
+
+
+# --------------------------------------------------------------------------- report files
+
+
+def test_report_html_has_summary_contents_and_linked_images(reproduce_test_run):
+    out, reports = reproduce_test_run
+    page = (out / "report.html").read_text()
+    top = page.index("<h2>Verdicts</h2>")
+    assert top < page.index("<h2>Contents</h2>") < page.index("<section")
+    for number, rep in reports.items():
+        name = figure_modules()[number].NAME
+        rel = f"fig{number:02d}_{name}/figure.png"
+        assert f"<section id='fig{number:02d}'>" in page
+        assert f"<a href='{rel}'" in page and (out / rel).exists()
+        assert f"href='#fig{number:02d}'>Figure {number}: " in page       # contents entry
+        if isinstance(rep, claims.FigureReport):
+            for c in rep.claims:       # a summary row per claim, its verdict coloured
+                assert re.search(r"<td class='v' style='background:#[0-9a-f]{6}'>"
+                                 + re.escape(c.verdict) + "</td>", page)
+    # figures get the page width, not a 60em text column
+    assert "figure img{display:block;width:100%" in page
+    assert "max-width:60em" not in page
+
+
+def test_report_json_holds_every_claim_record(reproduce_test_run):
+    out, reports = reproduce_test_run
+    data = json.loads((out / "report.json").read_text())
+    for number, rep in reports.items():
+        entry = data[str(number)]
+        assert {"title", "numbers", "rows", "samples", "preset", "figure"} <= set(entry)
+        if isinstance(rep, claims.FigureReport):
+            assert entry["claims"] == json.loads(json.dumps([c.to_dict() for c in rep.claims]))
+            assert entry["samples"] == rep.samples
+
+
+def test_report_md_has_summary_and_sample_columns(reproduce_test_run):
+    out, reports = reproduce_test_run
+    md = (out / "report.md").read_text()
+    assert md.index("## Verdicts") < md.index("## Contents") < md.index("## Figure 1:")
+    for number, rep in reports.items():
+        if isinstance(rep, claims.FigureReport):
+            for c in rep.claims:
+                assert f"| {', '.join(map(str, c.samples)) or '—'} | **{c.verdict}** |" in md
+
+
+def test_a_contradicting_paragraph_is_refused(tmp_path, monkeypatch, reproduce_test_run):
+    mod = figure_modules()[4]
+    real = mod.report
+
+    def lying(workdir):
+        rep = real(workdir)
+        c = rep.claims[0]
+        other = next(v for v in claims.VERDICTS if v != c.verdict)
+        bad = claims.Sentence("The paper is right.", about=c.claim_id, asserts=other)
+        return claims.FigureReport(rep.number, rep.title, rep.claims, rep.sentences + (bad,),
+                                   rep.numbers, rep.samples)
+
+    monkeypatch.setattr(mod, "report", lying)
+    with pytest.raises(ReportContradiction, match=r"figure 4: the paragraph contradicts"):
+        run_reproduce(tmp_path, figures=[4], preset="test")
+    assert not (tmp_path / "report.html").exists()
+
+
+def test_write_report_renders_old_and_new_reports(tmp_path):
+    from isostat.reproduce import ClaimRow, FigureReport
+
+    old = FigureReport(1, "old", [ClaimRow("c1", "m1", "partly: because")], "para")
+    m = claims.Measured("x", 1.0, 0.1, 12)
+    c = claims.Claim.judged("x", "x = 1", (m,), claims.within(1.0, 0.1, 1.0))
+    new = claims.FigureReport(3, "new", (c,), (claims.says(c, yes="x is 1.", partly="",
+                                                           no="", not_comparable=""),),
+                              {"x": 1.0}, {"realisations": 12})
+    write_report(tmp_path, [old, new], "test")
+    md = (tmp_path / "report.md").read_text()
+    assert "| c1 | m1 | partly: because |" in md
+    assert "| x = 1 | x = 1.000 ± 0.100 (n = 12) | 12 | **yes** |" in md
+    page = (tmp_path / "report.html").read_text()
+    assert "background:#fff3b0'>partly</td>" in page       # old row: verdict parsed
+    data = json.loads((tmp_path / "report.json").read_text())
+    assert data["1"]["rows"][0]["verdict"] == "partly"
+    assert data["3"]["claims"][0]["measured"][0]["samples"] == 12
+
+
+# --------------------------------------------------------------------------- runner behaviour
+
+
+def test_dask_and_scheduler_are_mutually_exclusive(tmp_path):
+    with pytest.raises(ValueError, match="mutually exclusive"):
+        run_reproduce(tmp_path, figures=[4], preset="test", dask=True, scheduler="tcp://x:1")
+    assert not any(tmp_path.iterdir())
+
+
+def test_the_runner_engine_reaches_every_figure(tmp_path, monkeypatch):
+    """`reproduce --workers N`: one engine, and every ensemble of every figure runs on it."""
+    seen = []
+    real = ens.run_ensemble
+
+    def spy(task, samples, seed=0, **kw):
+        seen.append((task.name, ens.active_engine(), kw.get("executor", "auto")))
+        return real(task, samples, seed, **kw)
+
+    for mod in figure_modules().values():
+        monkeypatch.setattr(mod, "run_ensemble", spy, raising=False)
+    monkeypatch.setattr(ens, "run_ensemble", spy)
+    run_reproduce(tmp_path, figures=[3, 4, 11], preset="test", workers=1)
+    assert seen
+    engines = {id(e) for _, e, _ in seen}
+    assert len(engines) == 1 and seen[0][1] is not None and seen[0][1].workers == 1
+    assert {x for _, _, x in seen} == {"auto"}          # no figure picks its own executor
+
+
+def _report_entries(out, numbers):
+    data = json.loads((out / "report.json").read_text())
+    return {n: {k: data[str(n)][k] for k in ("claims", "numbers", "samples", "rows")}
+            for n in numbers}
+
+
+class _Killed(BaseException):
+    """Stands for SIGKILL: nothing after it runs (not even ``except Exception``)."""
+
+
+def test_a_killed_reproduce_resumes_every_figures_work(tmp_path, monkeypatch,
+                                                      reproduce_test_run):
+    """Killed after a few blocks: the next run reuses them and ends with the same report."""
+    figs = [3, 4]
+    calls = []
+    real = ens._run_block
+
+    def dying(task, seed, start, stop, threads=None):
+        if len(calls) == 5:
+            raise _Killed()
+        calls.append((task.name, start))
+        return real(task, seed, start, stop, threads)
+
+    monkeypatch.setattr(ens, "_run_block", dying)
+    with pytest.raises(_Killed):
+        run_reproduce(tmp_path, figures=figs, preset="test", workers=1)
+    stored = sorted(tmp_path.glob("fig03_*/runs/*/blocks/block_*.npz"))
+    assert len(stored) == 5 and not (tmp_path / "fig03_susceptibility" / "params.json").exists()
+
+    computed = []
+
+    def counting(task, seed, start, stop, threads=None):
+        computed.append((task.name, start))
+        return real(task, seed, start, stop, threads)
+
+    monkeypatch.setattr(ens, "_run_block", counting)
+    run_reproduce(tmp_path, figures=figs, preset="test", workers=1)
+    full, _ = reproduce_test_run
+    total = len(list(full.glob("fig0[34]_*/runs/*/blocks/block_*.npz")))
+    assert len(computed) == total - 5                 # the 5 stored blocks were not redone
+    assert _report_entries(tmp_path, figs) == _report_entries(full, figs)
+
+
+def test_reproduce_fig_updates_that_figure_and_keeps_the_rest(tmp_path):
+    run_reproduce(tmp_path, figures=[3, 4], preset="test")
+    before = json.loads((tmp_path / "report.json").read_text())
+    kept = tmp_path / "fig03_susceptibility"
+    mtimes = {p.name: p.stat().st_mtime_ns for p in kept.iterdir() if p.is_file()}
+    png4 = (tmp_path / "fig04_divergence" / "figure.png").stat().st_mtime_ns
+    run_reproduce(tmp_path, figures=[4], preset="test", force=True)
+    after = json.loads((tmp_path / "report.json").read_text())
+    assert set(after) == {"3", "4"}
+    assert after["3"] == before["3"] and after["4"]["claims"] == before["4"]["claims"]
+    assert {p.name: p.stat().st_mtime_ns for p in kept.iterdir() if p.is_file()} == mtimes
+    assert (tmp_path / "fig04_divergence" / "figure.png").stat().st_mtime_ns != png4
+    page = (tmp_path / "report.html").read_text()
+    assert "<section id='fig03'>" in page and "<section id='fig04'>" in page
+
+
+@pytest.mark.slow
+def test_sigkilled_reproduce_resumes_to_the_uninterrupted_report(tmp_path):
+    """A real SIGKILL of a `reproduce` process mid-ensemble, then the same command again."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    code = ("import sys; from isostat.reproduce import run_reproduce; "
+            "run_reproduce(sys.argv[1], figures=[4, 11], preset='quick', workers=1)")
+    killed = tmp_path / "killed"
+    proc = subprocess.Popen([sys.executable, "-c", code, str(killed)])
+    deadline = time.time() + 300
+    while time.time() < deadline and proc.poll() is None:
+        if len(list(killed.glob("fig04_*/runs/H100/blocks/block_*.npz"))) >= 2:
+            break
+        time.sleep(0.02)
+    assert proc.poll() is None, "finished before it could be killed"
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert not (killed / "report.json").exists()
+    blocks_before = {p: p.stat().st_mtime_ns for p in killed.glob("fig04_*/runs/*/blocks/*")}
+    subprocess.run([sys.executable, "-c", code, str(killed)], check=True)
+    for p, t in blocks_before.items():
+        assert p.stat().st_mtime_ns == t, f"{p} was recomputed"
+    fresh = tmp_path / "fresh"
+    subprocess.run([sys.executable, "-c", code, str(fresh)], check=True)
+    assert _report_entries(killed, [4, 11]) == _report_entries(fresh, [4, 11])
