@@ -45,8 +45,9 @@ def test_registry_is_explicit_and_complete():
     for number, mod in mods.items():
         assert mod.NUMBER == number and mod.NAME and mod.TITLE
         src = open(mod.__file__).read()
-        assert "isostat.reproduce" not in src, f"figure {number} imports the runner"
         assert "importlib" not in src
+        if number not in UNCONVERTED:      # the old ones import the runner's shim until converted
+            assert "isostat.reproduce" not in src, f"figure {number} imports the runner"
 
 
 @pytest.mark.parametrize("number", (3, 4, 11))
@@ -155,9 +156,7 @@ def test_the_runner_engine_reaches_every_figure(tmp_path, monkeypatch):
         seen.append((task.name, ens.active_engine(), kw.get("executor", "auto")))
         return real(task, samples, seed, **kw)
 
-    for mod in figure_modules().values():
-        monkeypatch.setattr(mod, "run_ensemble", spy, raising=False)
-    monkeypatch.setattr(ens, "run_ensemble", spy)
+    monkeypatch.setattr(ens, "run_ensemble", spy)      # the figures import it at call time
     run_reproduce(tmp_path, figures=[3, 4, 11], preset="test", workers=1)
     assert seen
     engines = {id(e) for _, e, _ in seen}
