@@ -10,6 +10,12 @@ of the tiny ``figure 2`` stage.
 Usage::
 
     python benchmarks/bench_reproduce.py [--figures 7] [--workers N] [--no-loaded]
+    python benchmarks/bench_reproduce.py --no-loaded                  # whole quick preset
+    python benchmarks/bench_reproduce.py --figures 3,7 --workers 1,2 --no-loaded   # ratio
+
+With several ``--workers`` counts the runs are made one after the other on the
+same machine and the wall-time ratio against the first count is printed, for
+the total and for each figure (from its own "done in" line).
 """
 
 from __future__ import annotations
@@ -82,6 +88,12 @@ def main() -> None:
             print(f"{'loaded' if loaded else 'quiet'}: " + ", ".join(
                 f"workers {r['workers']}: {r['wall_s']:.1f} s ({base / r['wall_s']:.2f}x vs "
                 f"workers {sel[0]['workers']})" for r in sel))
+            for fig in sel[0]["per_figure_s"]:
+                t0 = sel[0]["per_figure_s"][fig]
+                print(f"  figure {fig}: " + ", ".join(
+                    f"workers {r['workers']}: {r['per_figure_s'].get(fig, float('nan')):.1f} s "
+                    f"({t0 / r['per_figure_s'][fig]:.2f}x)" if r["per_figure_s"].get(fig)
+                    else f"workers {r['workers']}: n/a" for r in sel))
 
 
 if __name__ == "__main__":

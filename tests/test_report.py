@@ -245,10 +245,51 @@ def test_sigkilled_reproduce_resumes_to_the_uninterrupted_report(tmp_path):
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     assert not (killed / "report.json").exists()
-    blocks_before = {p: p.stat().st_mtime_ns for p in killed.glob("fig04_*/runs/*/blocks/*")}
+    blocks_before = {p: p.stat().st_mtime_ns
+                     for p in killed.glob("fig04_*/runs/*/blocks/block_*.npz")}
     subprocess.run([sys.executable, "-c", code, str(killed)], check=True)
     for p, t in blocks_before.items():
         assert p.stat().st_mtime_ns == t, f"{p} was recomputed"
     fresh = tmp_path / "fresh"
     subprocess.run([sys.executable, "-c", code, str(fresh)], check=True)
     assert _report_entries(killed, [4, 11]) == _report_entries(fresh, [4, 11])
+
+
+def test_figure4_legend_and_table_quote_one_fit(reproduce_test_run, monkeypatch):
+    """The legend and the table used to give different slope errors for one fit."""
+    import isostat.figures._style as style
+    from isostat.figures import divergence
+
+    out, reports = reproduce_test_run
+    legends = []
+
+    def capture(fig, workdir):
+        for ax in fig.axes:
+            leg = ax.get_legend()
+            if leg is not None:
+                legends.extend(t.get_text() for t in leg.get_texts())
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)
+
+    monkeypatch.setattr(style, "save_figure", capture)
+    divergence.plot(out / "fig04_divergence")
+    rep = reports[4]
+    slope = rep.claim("exponential_growth").measured[0]
+    quoted = [t for t in legends if "slope" in t]
+    assert len(quoted) == 2
+    assert f"{slope.value:.4f} ± {slope.error:.4f}" in quoted[0]
+    typical = rep.claim("typical_rate").measured[1]
+    assert f"{typical.value:.4f} ± {typical.error:.4f}" in quoted[1]
+
+
+def test_figure3_states_its_sample_count_on_the_figure_and_table(reproduce_test_run):
+    out, reports = reproduce_test_run
+    rep = reports[3]
+    n = json.loads((out / "fig03_susceptibility" / "data.json").read_text())["samples"]
+    assert rep.samples["realisations per point"] == n
+    assert all(c.samples for c in rep.claims)
+    for cid in ("rise", "faster_for_larger_H", "saturation", "divergence_ov0"):
+        assert rep.claim(cid).samples == [n], cid
+    md = (out / "report.md").read_text()
+    assert f"realisations per point: {n}" in md

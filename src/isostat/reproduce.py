@@ -393,7 +393,9 @@ def _html(out: Path, info, preset, prov) -> str:
         for k, r in enumerate(rows):
             fig = (f"<td rowspan='{len(rows)}'><a href='#{_anchor(rep.number)}'>Figure "
                    f"{rep.number}</a></td>" if k == 0 else "")
-            summary.append(f"<tr>{fig}<td><a href='#{_anchor(rep.number)}'>{esc(r.paper)}</a>"
+            target = (f"{_anchor(rep.number)}-{r.claim_id}" if r.claim_id is not None
+                      else _anchor(rep.number))
+            summary.append(f"<tr>{fig}<td><a href='#{esc(target)}'>{esc(r.paper)}</a>"
                            f"</td><td class='v' style='background:"
                            f"{_VERDICT_COLOURS.get(r.verdict, '#fff')}'>"
                            f"{esc(r.verdict or '—')}</td></tr>")
