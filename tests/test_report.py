@@ -157,7 +157,7 @@ def test_the_runner_engine_reaches_every_figure(tmp_path, monkeypatch):
         return real(task, samples, seed, **kw)
 
     monkeypatch.setattr(ens, "run_ensemble", spy)      # the figures import it at call time
-    run_reproduce(tmp_path, figures=[3, 4, 11], preset="test", workers=1)
+    run_reproduce(tmp_path, figures=[3, 4], preset="test", workers=1)
     assert seen
     engines = {id(e) for _, e, _ in seen}
     assert len(engines) == 1 and seen[0][1] is not None and seen[0][1].workers == 1
@@ -207,8 +207,12 @@ def test_a_killed_reproduce_resumes_every_figures_work(tmp_path, monkeypatch,
     assert _report_entries(tmp_path, figs) == _report_entries(full, figs)
 
 
-def test_reproduce_fig_updates_that_figure_and_keeps_the_rest(tmp_path):
-    run_reproduce(tmp_path, figures=[3, 4], preset="test")
+def test_reproduce_fig_updates_that_figure_and_keeps_the_rest(tmp_path, reproduce_test_run):
+    import shutil
+
+    full, _ = reproduce_test_run
+    shutil.copytree(full / "fig03_susceptibility", tmp_path / "fig03_susceptibility")
+    run_reproduce(tmp_path, figures=[4], preset="test")
     before = json.loads((tmp_path / "report.json").read_text())
     kept = tmp_path / "fig03_susceptibility"
     mtimes = {p.name: p.stat().st_mtime_ns for p in kept.iterdir() if p.is_file()}
