@@ -217,3 +217,14 @@ def test_engine_processes_real_pool_is_bit_identical():
         a = run_ensemble(TASK, 8, seed=6, block_size=2)
         assert eng.pool.started
     _same(a, run_ensemble(TASK, 8, seed=6, executor="serial"))
+
+
+def test_every_task_of_the_package_satisfies_the_protocol():
+    from isostat.instability import InstabilityTask
+    from isostat.packing_instability import PackingPerturbationTask
+    from isostat.percolation import SweepTask
+
+    for task in (InstabilityTask(10, 10, 1.0), PackingPerturbationTask(20, 1e4, 1e-2),
+                 SweepTask(8)):
+        check_task(task)
+        assert isinstance(task, EnsembleTask)

@@ -297,3 +297,23 @@ def test_figure3_states_its_sample_count_on_the_figure_and_table(reproduce_test_
         assert rep.claim(cid).samples == [n], cid
     md = (out / "report.md").read_text()
     assert f"realisations per point: {n}" in md
+
+
+def test_cli_refuses_dask_with_scheduler(capsys):
+    from isostat.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["reproduce", "4", "--dask", "--scheduler", "tcp://127.0.0.1:1", "--out", "/tmp/x"])
+    assert exc.value.code == 2
+    assert "not allowed with argument --dask" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_reproduce_on_a_dask_local_cluster_gives_the_same_report(tmp_path, reproduce_test_run):
+    pytest.importorskip("distributed")
+    messages = []
+    run_reproduce(tmp_path, figures=[3, 4], preset="test", dask=True, workers=2,
+                  log=messages.append)
+    assert any("dask LocalCluster (2 workers)" in m for m in messages)
+    full, _ = reproduce_test_run
+    assert _report_entries(tmp_path, [3, 4]) == _report_entries(full, [3, 4])
