@@ -29,6 +29,13 @@ Design
   ensembles (``with WorkerPool(): ...`` makes it the default of every
   :func:`run_ensemble` inside), so a command with many points starts at
   most one pool.
+* One engine per command: ``with engine(executor, workers, scheduler):``
+  makes every default-executor :func:`run_ensemble` inside run on one local
+  pool, one Dask ``LocalCluster`` or one scheduler connection (``isostat
+  reproduce --workers N --dask`` wraps all figures in it), so library code and
+  figures never pass executor arguments.
+* Tasks follow :class:`EnsembleTask`; :func:`check_task` says what a task
+  lacks before any work starts.
 * Checkpoint/resume: with ``resume_dir`` every finished block is written
   atomically to ``resume_dir/blocks/``; re-running the same command skips
   them.  A manifest guards against resuming with different parameters.
@@ -687,10 +694,11 @@ def run_ensemble(task, samples: int, seed: int = 0, *, executor: Executor = "aut
         Inside ``with engine(...)`` the default ``"auto"`` (with no explicit
         ``workers``, ``scheduler`` or ``pool``) means the engine's executor:
         that is how ``isostat reproduce --workers N --dask`` reaches every
-        figure's ensembles.  Otherwise ``"auto"`` runs on ``workers`` local processes (default: all cores)
-        when the estimated work is worth starting a pool, in this process
-        otherwise; ``"processes"`` always uses the pool; ``"dask"`` connects to ``scheduler`` (an address) or starts a
-        ``LocalCluster`` with ``workers`` single-threaded workers.
+        figure's ensembles.  Otherwise ``"auto"`` runs on ``workers`` local
+        processes (default: all cores) when the estimated work is worth
+        starting a pool, in this process otherwise; ``"processes"`` always
+        uses the pool; ``"dask"`` connects to ``scheduler`` (an address) or
+        starts a ``LocalCluster`` with ``workers`` single-threaded workers.
     resume_dir : path, optional
         Checkpoint directory, locked for the run: finished blocks are verified
         and skipped on a re-run (also with a larger ``samples``: only the new

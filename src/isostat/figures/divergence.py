@@ -91,9 +91,11 @@ def plot(workdir: Path) -> Path:
     ax.errorbar(H, typ, yerr=typ_err, fmt="s", color="C1", capsize=3,
                 label=r"$\langle\log_{10} D_y\rangle$ (typical, $D_y>0$; s.e.)")
     xx = np.linspace(H[sel].min(), H.max(), 50)
-    for f, c in ((r["fit_mean"], "C0"), (r["fit_typ"], "C1")):
+    for f, c, what in ((r["fit_mean"], "C0", r"$\log_{10}\langle D_y\rangle$"),
+                       (r["fit_typ"], "C1", r"$\langle\log_{10} D_y\rangle$")):
         ax.plot(xx, f.intercept + f.slope * xx, "-", color=c, lw=1,
-                label=f"fit H ≥ {m['fit_min_height']}: slope {_slope_text(f)} per row")
+                label=f"fit of {what}, H ≥ {m['fit_min_height']}: slope {_slope_text(f)} "
+                      f"per row")
     ax.set_xlabel("system height H (rows; W = H)")
     ax.set_ylabel(r"$\log_{10} D_y$")
     ax.set_title(r"$O_v = 0$: $\log D_y$ versus $H$")
@@ -163,8 +165,9 @@ def report(workdir: Path):
              not_comparable="The two rates cannot be compared ({reason})."),
         Sentence("D_y spans tens of decades between realisations (and vanishes when the "
                  "perturbed site supports nothing), so log10 <D_y> follows the largest "
-                 "realisations and its bootstrap interval is wide; <log10 D_y> is the typical "
-                 "value."),
+                 "realisations drawn: its bootstrap interval measures their scatter, not the "
+                 "rarer, larger realisations a bigger ensemble would find, and so understates "
+                 "the uncertainty of the mean. <log10 D_y> is the typical value."),
     ]
     numbers = {"slope_log10_mean": fm.slope, "slope_log10_mean_err": fm.slope_err,
                "chi2_dof_log10_mean": fm.chi2_dof,

@@ -123,7 +123,8 @@ def plot(workdir: Path) -> Path:
     for H in m["a_heights"]:
         s = [pts[(H, ov)] for ov in m["a_ov"]]
         y = np.array([p["log10_mean"] for p in s])
-        e = np.array([[p["log10_mean"] - p["lo"] for p in s], [p["hi"] - p["log10_mean"] for p in s]])
+        e = np.array([[p["log10_mean"] - p["lo"] for p in s],
+                      [p["hi"] - p["log10_mean"] for p in s]])
         ax.errorbar(x, y, yerr=e, fmt="o-", capsize=2, label=f"H = {H}")
     ax.set_xscale("log")
     ax.set_xlabel(r"density of overconstraints $O_v$ (leftmost points: $O_v = 0$)")
@@ -136,7 +137,8 @@ def plot(workdir: Path) -> Path:
     for k, ov in enumerate(m["b_ov"]):
         s = [pts[(int(H), ov)] for H in Hs]
         y = np.array([p["log10_mean"] for p in s])
-        e = np.array([[p["log10_mean"] - p["lo"] for p in s], [p["hi"] - p["log10_mean"] for p in s]])
+        e = np.array([[p["log10_mean"] - p["lo"] for p in s],
+                      [p["hi"] - p["log10_mean"] for p in s]])
         bx.errorbar(Hs, y, yerr=e, fmt=markers[k % 7] + "-", capsize=2,
                     mfc="none" if ov == 0 else None, label=f"$O_v$ = {ov:g}")
     bx.set_xlabel("system height H (rows; W = H)")
@@ -237,10 +239,10 @@ def report(workdir: Path):
              no="The rise does not grow with H at every step ({reason}).",
              not_comparable="Whether the rise grows with H cannot be judged here ({reason})."),
         says(c_sat, yes="Every O_v > 0 curve reaches a plateau within the heights computed.",
-             partly=f"Some O_v > 0 curves reach a plateau; the curve(s) at O_v = {rising} still rise at "
-                    f"H = {Hb[-1]}, the largest height computed here.",
-             no=f"The curve(s) at O_v = {rising} have not reached a plateau by H = {Hb[-1]}, the largest "
-                "height computed here.",
+             partly=f"Some O_v > 0 curves reach a plateau; the curve(s) at O_v = {rising} "
+                    f"still rise at H = {Hb[-1]}, the largest height computed here.",
+             no=f"The curve(s) at O_v = {rising} have not reached a plateau by H = {Hb[-1]}, "
+                "the largest height computed here.",
              not_comparable="No O_v > 0 curve to judge."),
         says(c_div, yes="At O_v = 0 log10 <D_y> grows with H (slope {value:.4f} ± {error:.4f} "
                         "per row).",
