@@ -10,12 +10,6 @@ of the tiny ``figure 2`` stage.
 Usage::
 
     python benchmarks/bench_reproduce.py [--figures 7] [--workers N] [--no-loaded]
-    python benchmarks/bench_reproduce.py --no-loaded                  # whole quick preset
-    python benchmarks/bench_reproduce.py --figures 3,7 --workers 1,2 --no-loaded   # ratio
-
-With several ``--workers`` counts the runs are made one after the other on the
-same machine and the wall-time ratio against the first count is printed, for
-the total and for each figure (from its own "done in" line).
 """
 
 from __future__ import annotations
@@ -88,6 +82,8 @@ def main() -> None:
             print(f"{'loaded' if loaded else 'quiet'}: " + ", ".join(
                 f"workers {r['workers']}: {r['wall_s']:.1f} s ({base / r['wall_s']:.2f}x vs "
                 f"workers {sel[0]['workers']})" for r in sel))
+            # Chosen figures with 1 and 2 workers (``--figures 3,4,11 --workers 1,2
+            # --no-loaded``): the ratio of each figure's own "done in" time too.
             for fig in sel[0]["per_figure_s"]:
                 t0 = sel[0]["per_figure_s"][fig]
                 print(f"  figure {fig}: " + ", ".join(
