@@ -75,7 +75,7 @@ def test_report_html_has_summary_contents_and_linked_images(reproduce_test_run):
                 assert re.search(r"<td class='v' style='background:#[0-9a-f]{6}'>"
                                  + re.escape(c.verdict) + "</td>", page)
     # figures get the page width, not a 60em text column
-    assert "figure img{display:block;width:100%" in page
+    assert "figure img{display:block;width:auto;max-width:100%" in page
     assert "max-width:60em" not in page
 
 

@@ -377,7 +377,7 @@ def _markdown(info, preset, prov) -> str:
 _CSS = ("body{font-family:sans-serif;margin:0 auto;padding:1em 2em;max-width:none;"
         "line-height:1.4}"
         ".text,p,table,ol,h1,h2{max-width:72em}"
-        "figure{margin:1em 0}figure img{display:block;width:100%;height:auto;"
+        "figure{margin:1em 0}figure img{display:block;width:auto;max-width:100%;height:auto;"
         "border:1px solid #ddd}"
         "figcaption{font-size:90%;color:#444}"
         "table{border-collapse:collapse;margin:1em 0}"
