@@ -30,7 +30,7 @@ distributions); model §5.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -42,13 +42,11 @@ from isostat.stats import PowerLawFit, linear_slope, power_law_fit
 
 __all__ = [
     "ResponseIdentity", "MeanResponseScaling", "ForceDistribution", "TailFit", "PowerLawFit",
+    "ResponseScalingTask", "ForceDistributionTask", "summarise_response_scaling",
+    "summarise_force_distribution",
     "response_identity", "cone_mean_response", "mean_response_scaling", "force_distribution",
     "fit_power_law", "fit_tail",
 ]
-
-
-def _sample_rng(seed: int, k: int) -> np.random.Generator:
-    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(k,)))
 
 
 # --------------------------------------------------------------------------- (a) identity
@@ -190,12 +188,8 @@ def cone_mean_response(network: ContactNetwork, i: int, r: int, kind: int) -> Co
     """
     from isostat.isostatic import displacements
 
-    field = displacements(network, BondStretch(i, r, kind, 1.0))
-    cone = network.lattice.cone_mask(i, r)
-    dy = np.where(cone, field.dy, 0.0)[r:]
-    force = float(network.forces[r, i, kind])
-    return ConeResponse(force, float((network.weights[r:] * dy).sum()), int(cone.sum()),
-                        dy.sum(axis=1), (dy * dy).sum(axis=1), cone[r:].sum(axis=1))
+    dy = displacements(network, BondStretch(i, r, kind, 1.0)).dy
+    return _cone_statistics(network, dy, network.lattice.cone_mask(i, r), i, r, kind)
 
 
 #: Former name of :func:`isostat.stats.power_law_fit`.
@@ -242,6 +236,8 @@ class MeanResponseScaling:
     typical_growth_log10_per_layer, typical_growth_log10_se : float
         The same for ``layer_log10_typical``.
     growth_h_min : int
+    records : tuple of dict
+        Per height, the per-sample fields of :class:`ResponseScalingTask` (sample order).
     """
 
     heights: np.ndarray
@@ -265,6 +261,7 @@ class MeanResponseScaling:
     typical_growth_log10_per_layer: float
     typical_growth_log10_se: float
     growth_h_min: int
+    records: tuple = ()
 
     def summary(self) -> dict:
         """JSON-ready scalars and per-H tables."""
@@ -287,10 +284,109 @@ class MeanResponseScaling:
         }
 
 
+@dataclass(frozen=True)
+class ResponseScalingTask:
+    """Ensemble task (:func:`isostat.ensemble.run_ensemble`): one stretched bond per sample.
+
+    Sample ``k`` (a ``SeedSequence`` from the ensemble) draws a ``width × height``
+    isostatic network, picks one of the bonds below site ``(width // 2, apex_row)``
+    at random with the same generator, stretches it by ``eps = 1`` and records the
+    cone statistics of :func:`cone_mean_response` together with the sign
+    statistics of the displacement field (one solve per realisation).
+
+    Per-sample fields (``L = height - apex_row`` layers)
+
+    * ``mean`` — ``Σ_cone δy / N_cone``; ``force`` — ``f_b``; ``weighted_sum`` —
+      ``Σ_cone w δy``; ``cone_sites`` — ``N_cone``;
+    * ``layer_mean``, ``layer_m2`` (L,) — ``<δy>`` and ``<δy²>`` over the cone
+      sites of each layer; ``layer_log10_m2`` (L,) — ``log10`` of ``layer_m2``
+      (``-inf`` where the layer does not move);
+    * signs over the cone: ``sum`` (``Σ δy``, boolean-mask order), ``abs``
+      (``Σ |δy|``), ``npos``/``nneg``/``nzero`` (counts), ``maxneg`` /
+      ``maxpos`` (``max(0, -min δy)``, ``max(0, max δy)``), ``top_npos`` /
+      ``top_nneg`` (counts in the top row).
+
+    No summed fields.
+
+    References
+    ----------
+    Moukarzel (1998), §4.1, eqs. "sum" and "deltav".
+    """
+
+    width: int
+    height: int
+    apex_row: int = N_BOUNDARY_ROWS
+    name: str = field(default="response_scaling", init=False)
+
+    per_sample = ("mean", "force", "weighted_sum", "cone_sites", "layer_mean", "layer_m2",
+                  "layer_log10_m2", "sum", "abs", "npos", "nneg", "nzero", "maxneg", "maxpos",
+                  "top_npos", "top_nneg")
+    summed = ()
+
+    def __post_init__(self) -> None:
+        check_int("apex_row", self.apex_row, minimum=N_BOUNDARY_ROWS)
+        check_int("height", self.height, minimum=self.apex_row + 3)
+        check_int("width", self.width, minimum=2)
+
+    def params(self) -> dict:
+        return {"width": self.width, "height": self.height, "apex_row": self.apex_row}
+
+    def estimated_sample_seconds(self) -> float:
+        """Rough wall time of one sample on one core (generation + one bottom-up solve)."""
+        return 4e-8 * self.width * self.height + 2e-4
+
+    def sample(self, seed) -> dict:
+        from isostat.isostatic import displacements
+
+        W, H, r = self.width, self.height, self.apex_row
+        i0 = W // 2
+        rng = np.random.default_rng(seed)
+        net = generate_network(W, H, seed=rng)
+        kinds = np.flatnonzero(SUPPORTS[net.config[r, i0]])
+        kind = int(kinds[rng.integers(len(kinds))])
+        field_ = displacements(net, BondStretch(i0, r, kind, 1.0))
+        cone = net.lattice.cone_mask(i0, r)
+        cr = _cone_statistics(net, field_.dy, cone, i0, r, kind)
+        moved = cr.layer_sum2 > 0
+        with np.errstate(divide="ignore"):
+            log_m2 = np.where(moved, np.log10(np.where(moved, cr.layer_sum2, 1.0)
+                                              / cr.layer_sites), -np.inf)
+        dy = field_.dy[cone]
+        top = field_.dy[H - 1][cone[H - 1]]
+        return {"mean": cr.mean, "force": cr.force, "weighted_sum": cr.weighted_sum,
+                "cone_sites": cr.cone_sites, "layer_mean": cr.layer_sum / cr.layer_sites,
+                "layer_m2": cr.layer_sum2 / cr.layer_sites, "layer_log10_m2": log_m2,
+                "sum": float(dy.sum()), "abs": float(np.abs(dy).sum()),
+                "npos": int((dy > 0).sum()), "nneg": int((dy < 0).sum()),
+                "nzero": int((dy == 0).sum()), "maxneg": max(0.0, -float(dy.min())),
+                "maxpos": max(0.0, float(dy.max())), "top_npos": int((top > 0).sum()),
+                "top_nneg": int((top < 0).sum())}
+
+
+def _cone_statistics(network, dy_field, cone, i, r, kind) -> ConeResponse:
+    dy = np.where(cone, dy_field, 0.0)[r:]
+    force = float(network.forces[r, i, kind])
+    return ConeResponse(force, float((network.weights[r:] * dy).sum()), int(cone.sum()),
+                        dy.sum(axis=1), (dy * dy).sum(axis=1), cone[r:].sum(axis=1))
+
+
+def _engine_dir(engine: dict, key: str) -> dict:
+    """``engine`` with its ``resume_dir`` (if any) pointed at the sub-directory ``key``."""
+    out = dict(engine)
+    if out.get("resume_dir") is not None:
+        from pathlib import Path
+
+        out["resume_dir"] = Path(out["resume_dir"]) / key
+    return out
+
+
 def mean_response_scaling(heights, samples: int, seed: int = 0, *, widths=None,
-                          apex_row: int = N_BOUNDARY_ROWS, growth_h_min: int = 10
-                          ) -> MeanResponseScaling:
+                          apex_row: int = N_BOUNDARY_ROWS, growth_h_min: int = 10,
+                          **engine) -> MeanResponseScaling:
     """Measure ``<δy^(b)>_H`` for several heights and fit ``~ H^exponent``.
+
+    One :class:`ResponseScalingTask` ensemble per height, run by
+    :func:`isostat.ensemble.run_ensemble`, then summarised.
 
     Parameters
     ----------
@@ -306,16 +402,23 @@ def mean_response_scaling(heights, samples: int, seed: int = 0, *, widths=None,
         Row of the upper site of the stretched bond.
     growth_h_min : int
         First layer used in the fit of the growth of ``<δy²>_h``.
+    **engine
+        Passed to :func:`isostat.ensemble.run_ensemble` (``executor``, ``workers``,
+        ``scheduler``, ``progress``, ...); a ``resume_dir`` gets one sub-directory
+        ``H<height>_W<width>`` per height.
 
     Returns
     -------
     MeanResponseScaling
+        ``records`` holds each height's per-sample fields (:class:`ResponseScalingTask`).
 
     References
     ----------
     Moukarzel (1998), eq. "deltav": ``<δy_i^(b)>_H ~ H^-1`` because
     ``<f_b> = Σ_i W_i <δy_i^(b)>`` and stresses grow linearly with depth.
     """
+    from isostat.ensemble import run_ensemble
+
     heights = np.array([check_int("heights", h, minimum=apex_row + 3) for h in heights],
                        dtype=np.int64)
     if heights.size < 2:
@@ -329,6 +432,18 @@ def mean_response_scaling(heights, samples: int, seed: int = 0, *, widths=None,
         raise ValueError(f"widths must have one entry per height ({heights.size}), "
                          f"got {widths.size}")
     growth_h_min = check_int("growth_h_min", growth_h_min, minimum=0)
+    records = []
+    for H, W in zip(heights, widths):
+        task = ResponseScalingTask(int(W), int(H), apex_row)
+        res = run_ensemble(task, samples, seed, **_engine_dir(engine, f"H{int(H)}_W{int(W)}"))
+        records.append(res.data)
+    return summarise_response_scaling(heights, widths, samples, apex_row, records, growth_h_min)
+
+
+def summarise_response_scaling(heights, widths, samples: int, apex_row: int, records,
+                               growth_h_min: int) -> MeanResponseScaling:
+    """:class:`MeanResponseScaling` from each height's per-sample records (see
+    :class:`ResponseScalingTask`); exact reductions in sample order."""
     n = len(heights)
     mean = np.empty(n)
     mean_se = np.empty(n)
@@ -337,59 +452,39 @@ def mean_response_scaling(heights, samples: int, seed: int = 0, *, widths=None,
     top = np.empty(n)
     top_se = np.empty(n)
     layer_mean, layer_se, layer_m2, layer_typ = [], [], [], []
-    for j, (H, W) in enumerate(zip(heights, widths)):
-        H, W = int(H), int(W)
-        i0 = W // 2
-        means, forces, cones = [], [], []
-        lsum = np.zeros(H - apex_row)
-        lsq = np.zeros(H - apex_row)
-        lm2 = np.zeros(H - apex_row)
-        llog = np.zeros(H - apex_row)
-        lalive = np.zeros(H - apex_row)
-        lsites = None
-        for k in range(samples):
-            rng = _sample_rng(seed, k)
-            net = generate_network(W, H, seed=rng)
-            kinds = np.flatnonzero(SUPPORTS[net.config[apex_row, i0]])
-            kind = int(kinds[rng.integers(len(kinds))])
-            cr = cone_mean_response(net, i0, apex_row, kind)
-            means.append(cr.mean)
-            forces.append(cr.force)
-            cones.append(cr.cone_sites)
-            per_layer = cr.layer_sum / cr.layer_sites
-            lsum += per_layer
-            lsq += per_layer**2
-            lm2 += cr.layer_sum2 / cr.layer_sites
-            moved = cr.layer_sum2 > 0
-            llog[moved] += np.log10(cr.layer_sum2[moved] / cr.layer_sites[moved])
-            lalive += moved
-            lsites = cr.layer_sites
-        means = np.array(means)
+    for j, d in enumerate(records):
+        means = np.asarray(d["mean"], dtype=float)
         mean[j] = means.mean()
         mean_se[j] = means.std(ddof=1) / math.sqrt(samples)
-        mforce[j] = float(np.mean(forces))
-        mcone[j] = float(np.mean(cones))
-        lm = lsum / samples
+        mforce[j] = float(np.mean(d["force"]))
+        mcone[j] = float(np.mean(d["cone_sites"]))
+        per_layer = np.asarray(d["layer_mean"])
+        lm = per_layer.sum(axis=0) / samples
+        lsq = (per_layer**2).sum(axis=0)
         lse = np.sqrt(np.maximum(lsq / samples - lm**2, 0.0) * samples / (samples - 1)
                       / samples)
+        logs = np.asarray(d["layer_log10_m2"])
+        alive = np.isfinite(logs)
+        llog = np.where(alive, logs, 0.0).sum(axis=0)
+        lalive = alive.sum(axis=0)
         layer_mean.append(lm)
         layer_se.append(lse)
-        layer_m2.append(lm2 / samples)
+        layer_m2.append(np.asarray(d["layer_m2"]).sum(axis=0) / samples)
         with np.errstate(invalid="ignore", divide="ignore"):
             layer_typ.append(np.where(lalive > 0, llog / np.maximum(lalive, 1), np.nan))
         top[j] = lm[-1]
         top_se[j] = lse[-1]
-        del lsites
     fit = fit_power_law(heights, mean, mean_se)
     top_fit = None
     if np.all(top > 0) and np.all(top_se > 0):
         top_fit = fit_power_law(heights, top, top_se)
     growth, growth_se = linear_slope(np.log10(np.where(layer_m2[-1] > 0, layer_m2[-1], np.nan)),
-                                      growth_h_min)
+                                     growth_h_min)
     typ, typ_se = linear_slope(layer_typ[-1], growth_h_min)
-    return MeanResponseScaling(heights, widths, samples, apex_row, mean, mean_se, mforce, mcone,
-                               top, top_se, layer_mean, layer_se, layer_m2, layer_typ, fit,
-                               top_fit, growth, growth_se, typ, typ_se, growth_h_min)
+    return MeanResponseScaling(np.asarray(heights), np.asarray(widths), samples, apex_row, mean,
+                               mean_se, mforce, mcone, top, top_se, layer_mean, layer_se,
+                               layer_m2, layer_typ, fit, top_fit, growth, growth_se, typ, typ_se,
+                               growth_h_min, tuple(records))
 
 
 # --------------------------------------------------------------------------- (c) P(f)
@@ -545,9 +640,51 @@ class ForceDistribution:
         }
 
 
+@dataclass(frozen=True)
+class ForceDistributionTask:
+    """Ensemble task (:func:`isostat.ensemble.run_ensemble`): bond forces at chosen depths.
+
+    Sample ``k`` draws a ``width × height`` network (``O_v = 0`` generation, per-site
+    weight spread ``weight_disorder``) and records
+
+    * ``forces`` — shape ``(len(depths), width, len(kinds))``: the compressive force of
+      bond ``kinds[c]`` below site ``(i, height - 1 - depths[j])`` (units of w), ``nan``
+      where that bond is absent (a fixed shape, so samples stack; the present bonds
+      in row-major ``(site, kind)`` order are exactly the pooled values).
+
+    No summed fields.
+    """
+
+    width: int
+    height: int
+    depths: tuple
+    kinds: tuple = (0, 1, 2)
+    weight_disorder: float = 0.0
+    name: str = field(default="force_distribution", init=False)
+
+    per_sample = ("forces",)
+    summed = ()
+
+    def params(self) -> dict:
+        return {"width": self.width, "height": self.height, "depths": list(self.depths),
+                "kinds": list(self.kinds), "weight_disorder": self.weight_disorder}
+
+    def estimated_sample_seconds(self) -> float:
+        """Rough wall time of one sample on one core (network generation)."""
+        return 2e-8 * self.width * self.height + 1e-4
+
+    def sample(self, seed) -> dict:
+        net = generate_network(self.width, self.height, seed=np.random.default_rng(seed),
+                               weight_disorder=self.weight_disorder)
+        rows = self.height - 1 - np.asarray(self.depths, dtype=np.int64)
+        kinds = list(self.kinds)
+        present = net.has_bond()[rows][:, :, kinds]
+        return {"forces": np.where(present, net.forces[rows][:, :, kinds], np.nan)}
+
+
 def force_distribution(width: int, height: int, depths, samples: int, seed: int = 0, *,
                        kinds=(0, 1, 2), weight_disorder: float = 0.0, q_min: float = 1.0,
-                       bins: int = 60, q_max: float = 6.0) -> ForceDistribution:
+                       bins: int = 60, q_max: float = 6.0, **engine) -> ForceDistribution:
     """Pooled ``P(f / <f>)`` of bond forces at given depths (O_v = 0 generation).
 
     Parameters
@@ -566,6 +703,9 @@ def force_distribution(width: int, height: int, depths, samples: int, seed: int 
         Start of the fitted tail.
     bins, q_max : int, float
         Histogram of ``q`` on ``[0, q_max]``.
+    **engine
+        Passed to :func:`isostat.ensemble.run_ensemble` (``executor``, ``workers``,
+        ``scheduler``, ``resume_dir``, ``progress``, ...).
 
     Returns
     -------
@@ -583,20 +723,31 @@ def force_distribution(width: int, height: int, depths, samples: int, seed: int 
         raise ValueError("kinds must name at least one bond kind")
     bins = check_int("bins", bins, minimum=1)
     q_max = check_real("q_max", q_max, minimum=0.0, strict_minimum=True)
-    rows = height - 1 - depths
-    pooled: list[list[np.ndarray]] = [[] for _ in depths]
-    for k in range(samples):
-        net = generate_network(width, height, seed=_sample_rng(seed, k),
-                               weight_disorder=weight_disorder)
-        present = net.has_bond()
-        for j, r in enumerate(rows):
-            sel = present[r][:, list(kinds)]
-            pooled[j].append(net.forces[r][:, list(kinds)][sel])
+    from isostat.ensemble import run_ensemble
+
+    task = ForceDistributionTask(width, height, tuple(int(d) for d in depths), kinds,
+                                 float(weight_disorder))
+    res = run_ensemble(task, samples, seed, **engine)
+    return summarise_force_distribution(task, samples, res.data["forces"], q_min=q_min,
+                                        bins=bins, q_max=q_max)
+
+
+def summarise_force_distribution(task: ForceDistributionTask, samples: int, forces, *,
+                                 q_min: float = 1.0, bins: int = 60, q_max: float = 6.0
+                                 ) -> ForceDistribution:
+    """:class:`ForceDistribution` from the per-sample ``forces`` of a
+    :class:`ForceDistributionTask` ensemble, shape ``(samples, depths, width, kinds)``."""
+    forces = np.asarray(forces, dtype=float)
+    depths = np.asarray(task.depths, dtype=np.int64)
+    pooled = []
+    for j in range(len(depths)):
+        f = forces[:, j]
+        pooled.append(f[~np.isnan(f)])
     edges = np.linspace(0.0, q_max, bins + 1)
     dq = np.diff(edges)
     qs, means, dens, over, zero, tails = [], [], [], [], [], []
     for j in range(len(depths)):
-        f = np.concatenate(pooled[j])
+        f = pooled[j]
         m = float(f.mean())
         q = f / m
         qs.append(q)
@@ -606,5 +757,6 @@ def force_distribution(width: int, height: int, depths, samples: int, seed: int 
         over.append(float((q > edges[-1]).sum() / len(q)))
         zero.append(float((f == 0).sum() / len(f)))
         tails.append(fit_tail(q, q_min))
-    return ForceDistribution(width, height, samples, depths, np.array(means), qs, edges,
-                             np.array(dens), np.array(over), np.array(zero), tails, kinds)
+    return ForceDistribution(task.width, task.height, samples, depths, np.array(means), qs,
+                             edges, np.array(dens), np.array(over), np.array(zero), tails,
+                             tuple(task.kinds))
