@@ -234,19 +234,40 @@ class DistributionTask:
     bins_per_decade: int = 4
     ov: float = 0.0
     solver: str = "auto"
+    sample_histograms: bool = False
     name: str = field(default="distribution", init=False)
 
     def __post_init__(self) -> None:
         check_solver(self.solver)
 
-    per_sample = ("log10_cutoff", "log10_Dy", "zero_fraction", "trusted")
     summed = ("zero", "positive", "negative", "cone_sites")
 
+    @property
+    def per_sample(self) -> tuple:
+        """Per-sample fields; with ``sample_histograms`` also each sample's own
+        ``sample_positive`` / ``sample_negative`` counts (heights, nbins + 2) and
+        ``sample_cone_sites`` (heights,), so that errors can be bootstrapped over
+        realisations (the sites of one realisation are correlated)."""
+        base = ("log10_cutoff", "log10_Dy", "zero_fraction", "trusted")
+        if self.sample_histograms:
+            base += ("sample_positive", "sample_negative", "sample_cone_sites")
+        return base
+
     def params(self) -> dict:
-        return {"width": self.width, "height": self.height, "heights": list(self.heights),
-                "p_sym": self.p_sym, "hist_log10_min": self.hist_log10_min,
-                "hist_log10_max": self.hist_log10_max, "bins_per_decade": self.bins_per_decade,
-                "ov": self.ov, "solver": self.solver}
+        p = {"width": self.width, "height": self.height, "heights": list(self.heights),
+             "p_sym": self.p_sym, "hist_log10_min": self.hist_log10_min,
+             "hist_log10_max": self.hist_log10_max, "bins_per_decade": self.bins_per_decade,
+             "ov": self.ov, "solver": self.solver}
+        if self.sample_histograms:    # only then: older manifests stay valid
+            p["sample_histograms"] = True
+        return p
+
+    def _with_sample_histograms(self, row: dict) -> dict:
+        if self.sample_histograms:
+            row["sample_positive"] = np.asarray(row["positive"], dtype=np.int32)
+            row["sample_negative"] = np.asarray(row["negative"], dtype=np.int32)
+            row["sample_cone_sites"] = np.asarray(row["cone_sites"], dtype=np.int64)
+        return row
 
     def edges(self) -> np.ndarray:
         from isostat.isostatic import histogram_edges
@@ -268,10 +289,11 @@ class DistributionTask:
                                hist_log10_max=self.hist_log10_max,
                                bins_per_decade=self.bins_per_decade)
         hist = s.histograms
-        return {"zero": hist.zero, "positive": hist.positive, "negative": hist.negative,
-                "cone_sites": hist.cone_sites, "log10_cutoff": s.row_log10_max_dy[hist.rows],
-                "log10_Dy": s.log10_Dy, "zero_fraction": hist.zero / hist.cone_sites,
-                "trusted": True}
+        return self._with_sample_histograms(
+            {"zero": hist.zero, "positive": hist.positive, "negative": hist.negative,
+             "cone_sites": hist.cone_sites, "log10_cutoff": s.row_log10_max_dy[hist.rows],
+             "log10_Dy": s.log10_Dy, "zero_fraction": hist.zero / hist.cone_sites,
+             "trusted": True})
 
     def _sample_elastic(self, seed) -> dict:
         """O_v > 0: full field from the elastic solver, histogrammed like the stream kernel."""
@@ -283,9 +305,10 @@ class DistributionTask:
         resp = lattice_response(net, solver=self.solver)
         h = histogram_field(resp.dy, self.width // 2, 1, self.heights, self.edges())
         dy2 = float(np.sum(resp.dy[2:] ** 2))
-        return {**h, "log10_Dy": math.log10(dy2) if dy2 > 0 else -math.inf,
-                "zero_fraction": h["zero"] / h["cone_sites"], "trusted": bool(resp.trusted),
-                "solver": resp.method}
+        return self._with_sample_histograms(
+            {**h, "log10_Dy": math.log10(dy2) if dy2 > 0 else -math.inf,
+             "zero_fraction": h["zero"] / h["cone_sites"], "trusted": bool(resp.trusted),
+             "solver": resp.method})
 
 
 def _estimated_lattice_seconds(width: int, height: int, ov: float, solver: str) -> float:

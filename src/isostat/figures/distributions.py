@@ -1,4 +1,10 @@
-"""Figure 5 — P_h(δy) at O_v = 0 (paper Fig. "results_cd" b): power law, cutoff, weight at 0."""
+"""Figure 5 — P_h(δy) at O_v = 0 (paper Fig. "results_cd" b): power law, cutoff, weight at 0.
+
+Compute: one :class:`isostat.ensemble.DistributionTask` ensemble (with each realisation's
+own histograms, so that errors are bootstrapped over realisations), saved.  Plot and report
+read the saved data only; every verdict is computed from the numbers
+(:mod:`isostat.claims`).
+"""
 
 from __future__ import annotations
 
@@ -14,167 +20,339 @@ TITLE = "Power-law distribution of induced displacements at O_v = 0"
 PAPER_WINDOW = (10.0, 30.0)
 PAPER_THETA = 0.98
 PAPER_ZERO_WEIGHT = 0.47
+#: Scaled fit window (fractions of the mean log10 cutoff) where the paper's is out of reach:
+#: the paper's 1e10..1e30 at a cutoff of ~1e33 is 0.3..0.9 of it.
+WINDOW_FRACTION = (0.3, 0.9)
+#: Windows refitted to estimate the window systematic (the largest |θ_shifted − θ|).
+PAPER_WINDOW_SHIFTS = ((8, 28), (12, 32), (10, 25), (15, 30), (10, 20), (20, 30))
+#: The scaled-window shifts are the paper-window shifts in units of a cutoff of 10^33.3
+#: (where 1e10..1e30 is 0.3..0.9), so both cases probe the same relative displacement.
+FRACTION_SHIFTS = tuple((lo / 33.3, hi / 33.3) for lo, hi in PAPER_WINDOW_SHIFTS)
+#: "Approximately symmetric": the share of moving sites with δy > 0 is within this of 1/2.
+SYMMETRY_TOLERANCE = 0.05
+#: Bootstrap replicates (over realisations) and the resampling seed.
+N_BOOT = 400
+BOOT_SEED = 12
 PRESETS = {
-    "test": {"size": 60, "heights": [20, 40, 58], "samples": 6, "seed": 5,
-             "executor": "serial"},
-    "quick": {"size": 400, "heights": [50, 100, 200, 300, 398], "samples": 80, "seed": 5,
-              "executor": "serial"},
+    "test": {"size": 60, "heights": [20, 40, 58], "samples": 6, "seed": 5},
+    "quick": {"size": 400, "heights": [50, 100, 200, 300, 398], "samples": 80, "seed": 5},
     "paper": {"size": 2000, "heights": [200, 400, 600, 800, 1000, 1200, 1400, 1600, 1800, 1998],
-              "samples": 1000, "seed": 5, "executor": "auto"},
+              "samples": 1000, "seed": 5},
     "large": {"size": 10000, "heights": [1000, 2000, 4000, 6000, 8000, 9998], "samples": 200,
-              "seed": 5, "executor": "auto"},
+              "seed": 5},
 }
+
+
+# --------------------------------------------------------------------------- compute
 
 
 def compute(params: dict, workdir: Path, log=print) -> None:
     from isostat.ensemble import DistributionTask, run_ensemble
-    from isostat.reproduce import save_data
+    from isostat.figure_data import save_data
 
     L = params["size"]
-    task = DistributionTask(L, L, tuple(params["heights"]))
-    res = run_ensemble(task, params["samples"], params["seed"], executor=params["executor"],
+    task = DistributionTask(L, L, tuple(params["heights"]), sample_histograms=True)
+    res = run_ensemble(task, params["samples"], params["seed"],
                        resume_dir=workdir / "runs" / "ensemble")
     d = res.data
     save_data(workdir, {"edges": task.edges(), "zero": d["zero"], "positive": d["positive"],
                         "negative": d["negative"], "cone_sites": d["cone_sites"],
-                        "log10_cutoff": d["log10_cutoff"], "zero_fraction": d["zero_fraction"]},
+                        "log10_cutoff": d["log10_cutoff"], "zero_fraction": d["zero_fraction"],
+                        "sample_positive": d["sample_positive"],
+                        "sample_negative": d["sample_negative"],
+                        "sample_cone_sites": d["sample_cone_sites"]},
               {**params, "seconds": res.seconds})
 
 
-def _analyse(a, m):
-    from isostat.observables import analyse_distribution, fit_power_law
+# --------------------------------------------------------------------------- analysis
 
-    rows = analyse_distribution(m["heights"], a["edges"], a["zero"], a["positive"],
-                                a["negative"], a["cone_sites"], a["log10_cutoff"])
-    top = len(m["heights"]) - 1
-    paper_fit = fit_power_law(a["edges"], a["positive"][top], PAPER_WINDOW,
-                              total=int(a["cone_sites"][top]))
-    return rows, paper_fit
+
+def _analyse(a, m):
+    from isostat.observables import analyse_distribution
+
+    return analyse_distribution(m["heights"], a["edges"], a["zero"], a["positive"],
+                                a["negative"], a["cone_sites"], a["log10_cutoff"],
+                                window_fraction=WINDOW_FRACTION)
+
+
+def _theta(a, k: int, window) -> dict:
+    """θ at height index ``k`` on ``window``: pooled fit, its Poisson error (sites taken as
+    independent) and the bootstrap error over realisations (the independent unit)."""
+    from isostat.stats import bootstrap, histogram_power_law
+
+    edges = a["edges"]
+    pos = np.asarray(a["sample_positive"][:, k], dtype=np.int64)
+    cone = np.asarray(a["sample_cone_sites"][:, k], dtype=np.int64)
+    theta, poisson_err, nb = histogram_power_law(edges, pos.sum(axis=0), window,
+                                                 total=int(cone.sum()))
+
+    def stat(p, c):
+        return histogram_power_law(edges, p.sum(axis=0), window, total=int(c.sum()))[0]
+
+    boot = bootstrap(stat, pos, cone, n_boot=N_BOOT, seed=BOOT_SEED) \
+        if math.isfinite(theta) else None
+    return {"theta": theta, "poisson_err": poisson_err, "bins": nb,
+            "err": float(boot.err) if boot is not None else math.nan,
+            "failed": float(boot.failed) if boot is not None else math.nan}
+
+
+def _theta_claim_numbers(a, m, rows) -> dict:
+    """θ at the top height: the paper's window where the cutoff reaches it, the scaled
+    window otherwise; plus the window systematic (spread over shifted windows)."""
+    from isostat.stats import histogram_power_law
+
+    top = len(rows) - 1
+    r = rows[top]
+    reach = r.log10_cutoff >= PAPER_WINDOW[1]
+    if reach:
+        window = PAPER_WINDOW
+        shifted = PAPER_WINDOW_SHIFTS
+    elif math.isfinite(r.log10_cutoff) and r.log10_cutoff > 3:
+        lc = r.log10_cutoff
+        window = (WINDOW_FRACTION[0] * lc, WINDOW_FRACTION[1] * lc)
+        shifted = tuple((f0 * lc, f1 * lc) for f0, f1 in FRACTION_SHIFTS)
+    else:
+        return {"reach": False, "window": (math.nan, math.nan), "theta": math.nan,
+                "err": math.nan, "poisson_err": math.nan, "syst": math.nan, "bins": 0,
+                "height": r.height, "failed": math.nan}
+    t = _theta(a, top, window)
+    total = int(a["cone_sites"][top])
+    alt = [histogram_power_law(a["edges"], a["positive"][top], w, total=total)[0]
+           for w in shifted]
+    alt = [x for x in alt if math.isfinite(x)]
+    syst = float(np.max(np.abs(np.array(alt) - t["theta"]))) if alt and \
+        math.isfinite(t["theta"]) else math.nan
+    return {**t, "reach": reach, "window": window, "syst": syst, "height": r.height}
+
+
+def theta_judgement(theta: float, err: float, syst: float):
+    """Verdict on θ = 0.98: "yes" when the statistical error alone covers the difference
+    (2σ), "partly" when only the window systematic makes it do so, "no" otherwise."""
+    from isostat import claims as C
+
+    stat = C.within(theta, err, PAPER_THETA)
+    tot = C.within(theta, err, PAPER_THETA, systematic=syst if math.isfinite(syst) else 0.0,
+                   partly=C.YES_SIGMA)
+    verdict = ("yes" if stat.verdict == "yes" else
+               "partly" if tot.verdict == "yes" else "no")
+    rule = (f"yes if |θ − {PAPER_THETA}| ≤ {C.YES_SIGMA:g}σ_stat (bootstrap over "
+            f"realisations); partly if only ≤ {C.YES_SIGMA:g}·sqrt(σ_stat² + σ_window²) "
+            "(σ_window: largest change of θ over shifted fit windows); no otherwise")
+    return C.Judgement(verdict, rule, f"statistical: {stat.reason}; with the window "
+                                      f"systematic: {tot.reason}")
+
+
+def _bin_errors(a, k: int, key: str) -> np.ndarray:
+    """σ(log10 pooled count) of each bin from the scatter over realisations
+    (``σ_C = sqrt(n) · std_k c_k``; the pooled count is a sum of ``n`` i.i.d. samples)."""
+    c = np.asarray(a[f"sample_{key}"][:, k, 1:-1], dtype=float)
+    n = c.shape[0]
+    tot = c.sum(axis=0)
+    sd = c.std(axis=0, ddof=1) * math.sqrt(n) if n > 1 else np.full(c.shape[1], np.nan)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(tot > 0, sd / (tot * math.log(10.0)), np.nan)
+
+
+# --------------------------------------------------------------------------- plot
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figures._style import pyplot, save_figure
-    from isostat.reproduce import load_data
+    from isostat.figure_data import load_data
+    from isostat.figures._style import note_samples, pyplot, save_figure
 
     a, m = load_data(workdir)
-    rows, _ = _analyse(a, m)
+    rows = _analyse(a, m)
+    n = int(m["samples"])
     plt = pyplot()
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.8))
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(13, 5.2))
     cmap = plt.get_cmap("viridis")
     for k, r in enumerate(rows):
-        c = cmap(k / max(1, len(rows) - 1))
-        ok = np.isfinite(r.log10_density_positive)
-        ax.plot(r.log10_centre[ok], r.log10_density_positive[ok], "-", color=c, lw=1.2,
-                label=f"h = {r.height}")
-        okn = np.isfinite(r.log10_density_negative)
-        ax.plot(r.log10_centre[okn], r.log10_density_negative[okn], ":", color=c, lw=1)
+        c = cmap(0.85 * k / max(1, len(rows) - 1))
+        for key, dens, ls in (("positive", r.log10_density_positive, "-"),
+                              ("negative", r.log10_density_negative, ":")):
+            ok = np.isfinite(dens)
+            err = np.nan_to_num(_bin_errors(a, k, key))
+            ax.plot(r.log10_centre[ok], dens[ok], ls, color=c, lw=1.2,
+                    label=f"h = {r.height}" if key == "positive" else None)
+            ax.fill_between(r.log10_centre[ok], dens[ok] - err[ok], dens[ok] + err[ok],
+                            color=c, alpha=0.2, lw=0)
         if math.isfinite(r.theta):
             lo, hi = r.fit_window
+            ok = np.isfinite(r.log10_density_positive)
             sel = (r.log10_centre >= lo) & (r.log10_centre <= hi) & ok
             if sel.any():
                 x = r.log10_centre[sel]
                 y0 = np.mean(r.log10_density_positive[sel] + r.theta * x)
                 ax.plot(x, y0 - r.theta * x, "k--", lw=0.8)
-    ax.set_xlabel(r"$\log_{10} |\delta y|$")
+    ax.plot([], [], "k--", lw=0.8, label=f"fits, window {WINDOW_FRACTION[0]:g}–"
+                                         f"{WINDOW_FRACTION[1]:g} of log10 δ_M")
+    ax.set_xlabel(r"$\log_{10} |\delta y|$  (units of the shift)")
     ax.set_ylabel(r"$\log_{10} P_h(\delta y)$  (per unit $\delta y$)")
-    ax.set_title(r"$P_h(\delta y)$: solid $\delta y>0$, dotted $\delta y<0$; dashed: fits")
-    ax.legend(fontsize=7, ncol=2)
+    ax.set_title(r"$P_h(\delta y)$ over the cone: solid $\delta y>0$, dotted $\delta y<0$;"
+                 "\nbands: ±1 s.e. from the scatter over realisations", fontsize=10)
+    ax.legend(fontsize=7, ncol=2, loc="upper right")
+    note_samples(ax, f"n = {n} realisations of {m['size']}×{m['size']}", loc="lower left")
+
     h = np.array([r.height for r in rows])
     bx.errorbar(h, [r.log10_cutoff for r in rows], yerr=[r.log10_cutoff_err for r in rows],
-                fmt="o-", label=r"$\langle\log_{10}\max|\delta y|\rangle$ = cutoff $\delta_M(h)$")
+                fmt="o-", capsize=3,
+                label=r"$\langle\log_{10}\max|\delta y|\rangle$ = cutoff $\delta_M(h)$")
     bx2 = bx.twinx()
-    bx2.plot(h, [r.zero_weight for r in rows], "s--", color="C3", label="weight at δy = 0")
+    zf = np.asarray(a["zero_fraction"], dtype=float)
+    zf_err = zf.std(axis=0, ddof=1) / math.sqrt(len(zf)) if len(zf) > 1 else np.zeros(len(h))
+    bx2.errorbar(h, zf.mean(axis=0), yerr=zf_err, fmt="s--", color="C3", capsize=3,
+                 label="weight at δy = 0 (mean over realisations)")
     bx2.axhline(PAPER_ZERO_WEIGHT, color="C3", lw=0.8, ls=":", label="paper: 0.47")
     bx2.set_ylim(0, 1)
     bx2.set_ylabel("weight at δy = 0", color="C3")
+    bx2.grid(False)
     bx.set_xlabel("height h above the perturbation (rows)")
     bx.set_ylabel(r"$\log_{10}\delta_M(h)$")
-    bx.set_title("cutoff grows exponentially; half the cone does not move")
+    bx.set_title("cutoff versus h; weight at δy = 0 (error bars: ±1 s.e. over realisations)",
+                 fontsize=10)
     lines = bx.get_legend_handles_labels()
     lines2 = bx2.get_legend_handles_labels()
     bx.legend(lines[0] + lines2[0], lines[1] + lines2[1], loc="upper left", fontsize=8)
+    note_samples(bx, f"n = {n} realisations per point")
     return save_figure(fig, workdir)
 
 
+# --------------------------------------------------------------------------- report
+
+
 def report(workdir: Path):
-    from isostat.observables import growth_rate
-    from isostat.reproduce import ClaimRow, FigureReport, fmt_pm, load_data
+    from isostat.figure_data import load_data
 
     a, m = load_data(workdir)
-    rows, paper_fit = _analyse(a, m)
+    return build_report(a, m)
+
+
+def build_report(a, m):
+    """The :class:`isostat.claims.FigureReport` of the data ``a``, ``m`` (as saved)."""
+    from isostat import claims as C
+    from isostat.stats import bootstrap, growth_rate, mean_sem
+
+    rows = _analyse(a, m)
+    n = int(m["samples"])
     top = rows[-1]
-    zf = a["zero_fraction"][:, -1]
-    zf_err = float(zf.std(ddof=1) / math.sqrt(len(zf))) if len(zf) > 1 else math.nan
-    alive = a["zero_fraction"][:, -1] < 1.0
-    zf_alive = float(zf[alive].mean()) if alive.any() else math.nan
-    zf_alive_err = (float(zf[alive].std(ddof=1) / math.sqrt(alive.sum()))
-                    if alive.sum() > 1 else math.nan)
+    kt = len(rows) - 1
+
+    # (1) θ
+    t = _theta_claim_numbers(a, m, rows)
+    if t["reach"]:
+        where = (f"on the paper's window 1e10 < δy < 1e30 at h = {t['height']}")
+    else:
+        where = (f"on the reachable window 10^{t['window'][0]:.1f}..10^{t['window'][1]:.1f} "
+                 f"({WINDOW_FRACTION[0]:g}–{WINDOW_FRACTION[1]:g} of log10 δ_M) at "
+                 f"h = {t['height']}; the paper's window 1e10..1e30 needs a cutoff beyond "
+                 f"1e30 (here 10^{top.log10_cutoff:.1f})")
+    theta_m = (C.Measured(f"θ (h = {t['height']}, bootstrap over realisations)", t["theta"],
+                          t["err"], n),
+               C.Measured("window systematic (spread over shifted windows)", t["syst"],
+                          samples=n))
+    if math.isfinite(t["theta"]) and math.isfinite(t["err"]):
+        j = theta_judgement(t["theta"], t["err"], t["syst"])
+        j = C.Judgement(j.verdict, j.rule, j.reason + f"; fitted {where}")
+    else:
+        j = C.not_comparable(f"no power-law fit possible at h = {t['height']}: cutoff "
+                             f"10^{top.log10_cutoff:.1f} too small for a window")
+    c_theta = C.Claim.judged("theta", f"P_h(δy) ~ |δy|^-θ with θ = {PAPER_THETA} (fit at "
+                             "h = 2000 on 1e10 < δy < 1e30), suggesting θ → 1", theta_m, j)
+
+    # (2) weight at zero
+    zf = np.asarray(a["zero_fraction"], dtype=float)[:, -1]
+    zmean, zerr, _ = mean_sem(zf)
+    alive = zf < 1.0
+    za, za_err, _ = mean_sem(zf[alive]) if alive.sum() > 1 else (math.nan, math.nan, 0)
+    c_zero = C.Claim.judged(
+        "zero_weight", f"Weight {PAPER_ZERO_WEIGHT} at δy = 0 (about half the cone sites do "
+        "not move)",
+        (C.Measured(f"weight at δy = 0 (h = {top.height}, all realisations)", zmean, zerr, n),
+         C.Measured("the same over realisations whose row moves", za, za_err,
+                    int(alive.sum()))),
+        C.within(zmean, zerr, PAPER_ZERO_WEIGHT))
+
+    # (3) symmetry
+    pos = np.asarray(a["sample_positive"][:, kt], dtype=np.int64).sum(axis=1)
+    neg = np.asarray(a["sample_negative"][:, kt], dtype=np.int64).sum(axis=1)
+
+    def imbalance(p, q):
+        tot = p.sum() + q.sum()
+        return abs(p.sum() / tot - 0.5) if tot else math.nan
+
+    b_sym = bootstrap(imbalance, pos, neg, n_boot=N_BOOT, seed=BOOT_SEED)
+    c_sym = C.Claim.judged(
+        "symmetric", "P_h(δy) is approximately symmetric (only δy > 0 is shown)",
+        (C.Measured(f"share of moving sites with δy > 0 (h = {top.height})",
+                    top.positive_fraction, b_sym.err, n),
+         C.Measured("|share − 1/2|", float(b_sym.value), b_sym.err, n)),
+        C.at_most(float(b_sym.value), float(b_sym.err), SYMMETRY_TOLERANCE))
+
+    # (4) cutoff growth
     growth = growth_rate([r.height for r in rows], [r.log10_cutoff for r in rows],
                          [r.log10_cutoff_err for r in rows])
-    reach = top.log10_cutoff >= PAPER_WINDOW[1]
-    theta_paper, theta_paper_err, nb = paper_fit
-    if reach:
-        # The statistical error of the fit is tiny at the paper's size; the real uncertainty
-        # is systematic (where the window sits on a curved log-log density): refit over
-        # windows shifted by a few decades and quote their spread.
-        from isostat.observables import fit_power_law
+    c_growth = C.Claim.judged(
+        "cutoff_growth", "The cutoff δ_M(h) grows exponentially with h",
+        (C.Measured("d log10 δ_M / dh", growth.slope, growth.slope_err, n, "per row", 4),),
+        C.at_least(growth.slope, growth.slope_err, 0.0, digits=4))
 
-        shifted = [fit_power_law(a["edges"], a["positive"][-1], w,
-                                 total=int(a["cone_sites"][-1]))[0]
-                   for w in ((8, 28), (12, 32), (10, 25), (15, 30), (10, 20), (20, 30))]
-        shifted = [t for t in shifted if math.isfinite(t)]
-        syst = float(np.max(np.abs(np.array(shifted) - theta_paper))) if shifted else math.nan
-        theta_text = (f"θ = {theta_paper:.4f} ± {theta_paper_err:.4f} (stat.) ± {syst:.3f} "
-                      f"(window: spread over windows shifted by up to 10 decades) on "
-                      f"1e10 < δy < 1e30 at h = {top.height} ({nb} bins)")
-        delta = abs(theta_paper - PAPER_THETA)
-        theta_ok = delta <= 3 * theta_paper_err + syst
-        theta_verdict = ("yes, within the window systematics" if theta_ok else
-                         f"no: differs by {delta:.3f}, beyond stat. and window errors")
-    else:
-        theta_text = (f"paper's window not reached (cutoff 10^{top.log10_cutoff:.1f} at "
-                      f"h = {top.height}); θ = {fmt_pm(top.theta, top.theta_err, 3)} on "
-                      f"10^{top.fit_window[0]:.1f}..10^{top.fit_window[1]:.1f}")
-        theta_ok = None
-    table = [
-        ClaimRow(f"P_h(δy) ~ |δy|^-θ with θ = {PAPER_THETA} (h = 2000, 1e10 < δy < 1e30)",
-                 theta_text,
-                 "n/a at this size (see paper preset)" if theta_ok is None else theta_verdict),
-        ClaimRow("Weight 0.47 at δy = 0 (about half the cone sites do not move)",
-                 f"{fmt_pm(float(np.mean(zf)), zf_err, 3)} at h = {top.height} (all samples); "
-                 f"{fmt_pm(zf_alive, zf_alive_err, 3)} over samples where the row moves",
-                 "yes" if abs(float(np.mean(zf)) - PAPER_ZERO_WEIGHT) <= 3 * zf_err + 0.01
-                 else "no"),
-        ClaimRow("P_h(δy) is approximately symmetric",
-                 f"fraction of moving sites with δy > 0: {top.positive_fraction:.3f}; θ(δy<0) = "
-                 f"{fmt_pm(top.theta_negative, top.theta_negative_err, 3)}",
-                 "yes" if abs(top.positive_fraction - 0.5) < 0.05 else "no"),
-        ClaimRow("The cutoff δ_M(h) grows exponentially with h",
-                 f"log10 δ_M grows by {fmt_pm(growth.slope, growth.slope_err, 4)} per row",
-                 "yes" if growth.slope > 5 * growth.slope_err else "no"),
-    ]
-    para = (f"Displacements over the influence cone of {m['size']} × {m['size']} isostatic "
-            f"networks ({m['samples']} samples). For δy > 0 and δy < 0 alike the log-binned "
-            "density is flat-to-slowly-decaying in log-log, a power law |δy|^-θ with θ close to "
-            "1, up to a cutoff δ_M(h) whose logarithm grows linearly with h (pantographs "
-            "multiply displacements). The weight at δy = 0 is measured on every cone site; "
-            "samples where the perturbation dies out (the shifted site supports nothing that "
-            "propagates) contribute a whole row of zeros, so we also quote it over samples "
-            "whose row moves. The paper's fit window 1e10..1e30 needs cutoffs beyond 1e30, "
-            "reached on 2000 × 2000 systems (paper preset); smaller presets fit the scaled "
-            "window 0.3..0.9 of log10 δ_M. Note h ≤ H - 2 = 1998 on a 2000-row system with "
-            "the perturbation on row 1, so our top height is 1998 where the paper says 2000."
-            + (f" At that height our exponent is {theta_paper:.4f}, {abs(theta_paper - 0.98):.3f} "
-               "below the paper's 0.98, more than our statistical and window errors; the paper "
-               "quotes no error bar (its sample count is not stated), and both values are "
-               "slightly below 1, consistent with its remark that θ → 1 asymptotically."
-               if reach else ""))
-    numbers = {"theta_top": top.theta, "theta_top_err": top.theta_err,
-               "theta_paper_window": theta_paper, "theta_paper_window_err": theta_paper_err,
-               "zero_weight_top": float(np.mean(zf)), "zero_weight_top_err": zf_err,
+    claims = (c_theta, c_zero, c_sym, c_growth)
+    S = C.Sentence
+    sentences = (
+        S(f"Displacements over the influence cone of {m['size']} × {m['size']} isostatic "
+          f"networks, {n} realisations; every error is one standard error over realisations "
+          "(θ's by a bootstrap that resamples whole realisations, since the sites of one "
+          "realisation are correlated)."),
+        C.says(c_theta,
+               yes="θ = {value:.3f} ± {error:.3f} matches the paper's 0.98 within its "
+                   "statistical error ({reason}).",
+               partly="θ = {value:.3f} ± {error:.3f} differs from the paper's 0.98 beyond "
+                      "its statistical error, by less than the spread over fit windows "
+                      "({reason}).",
+               no="θ = {value:.3f} ± {error:.3f} differs from the paper's 0.98 beyond the "
+                  "statistical and window errors ({reason}).",
+               not_comparable="θ cannot be measured at this size ({reason})."),
+        S(f"The Poisson error of the same fit, which treats every site as independent, is "
+          f"{t['poisson_err']:.2g}; the bootstrap over realisations gives {t['err']:.2g}."
+          if math.isfinite(t["err"]) else ""),
+        C.says(c_zero,
+               yes="The weight at δy = 0 is {value:.3f} ± {error:.3f}, the paper's 0.47 within "
+                   "errors ({reason}).",
+               partly="The weight at δy = 0 is {value:.3f} ± {error:.3f}, near the paper's "
+                      "0.47 ({reason}).",
+               no="The weight at δy = 0 is {value:.3f} ± {error:.3f}, not the paper's 0.47 "
+                  "({reason}).",
+               not_comparable="The weight at δy = 0 could not be measured ({reason})."),
+        S(f"Realisations in which the perturbation dies out contribute a whole row of zeros; "
+          f"over the {int(alive.sum())} realisations whose row moves the weight is "
+          f"{C.fmt_pm(za, za_err, 3)}."),
+        C.says(c_sym,
+               yes="Positive and negative displacements are equally frequent to within "
+                   f"{SYMMETRY_TOLERANCE:g} ({{reason}}).",
+               partly="The sign balance cannot be decided at this ensemble size "
+                      "({reason}).",
+               no=f"The sign imbalance exceeds {SYMMETRY_TOLERANCE:g} ({{reason}}).",
+               not_comparable="No site moves, so symmetry is undefined."),
+        C.says(c_growth,
+               yes="log10 δ_M grows linearly with h ({value:.4f} ± {error:.4f} per row): the "
+                   "cutoff grows exponentially.",
+               partly="The growth of log10 δ_M is not resolved ({value:.4f} ± {error:.4f} per "
+                      "row).",
+               no="log10 δ_M does not grow with h ({value:.4f} ± {error:.4f} per row).",
+               not_comparable="The cutoff could not be measured."),
+        S("Note h ≤ H − 2 on an H-row system with the perturbation on row 1, so the top "
+          "height of the paper preset is 1998 where the paper says 2000."),
+    )
+    numbers = {"theta_top": top.theta, "theta_top_err_poisson": top.theta_err,
+               "theta_claim": t["theta"], "theta_claim_err": t["err"],
+               "theta_claim_err_poisson": t["poisson_err"], "theta_claim_window_syst": t["syst"],
+               "theta_claim_window_low": t["window"][0], "theta_claim_window_high": t["window"][1],
+               "theta_bootstrap_failed_fraction": t["failed"],
+               "zero_weight_top": zmean, "zero_weight_top_err": zerr,
                "positive_fraction_top": top.positive_fraction,
+               "positive_fraction_top_err": float(b_sym.err),
                "cutoff_growth_per_row": growth.slope, "cutoff_growth_per_row_err": growth.slope_err}
-    # Quantities that cannot be measured at this size (no fit window) are "n/a" in the
-    # table and left out of the numbers.
-    numbers = {k: v for k, v in numbers.items() if math.isfinite(v)}
-    return FigureReport(NUMBER, TITLE, table, para, numbers)
+    numbers = {k: float(v) for k, v in numbers.items() if v is not None and math.isfinite(v)}
+    return C.FigureReport(NUMBER, TITLE, claims, sentences, numbers,
+                          {"realisations": n, "system": f"{m['size']}×{m['size']}"})
+
