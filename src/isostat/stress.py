@@ -16,8 +16,8 @@ from isostat.elastic_system import (ElasticSolution, Method, bond_elongations,
                                     bond_force_changes, solve_elastic)
 from isostat.framework import Framework
 
-__all__ = ["ElasticResponse", "StressResponse", "DecayProfile", "elastic_response",
-           "stress_response", "decay_profile"]
+__all__ = ["ElasticResponse", "StressResponse", "DecayProfile", "StressDecayTask",
+           "elastic_response", "stress_response", "decay_profile"]
 
 
 @dataclass(frozen=True)
@@ -183,3 +183,91 @@ def decay_profile(framework: Framework, response: StressResponse, *, bin_width: 
     dsum = np.bincount(ib[inb], weights=rb[others][inb], minlength=nb)
     with np.errstate(invalid="ignore", divide="ignore"):
         return DecayProfile(edges, dsum / bc, fsum / bc, usum / jc, bc, jc)
+
+
+@dataclass(frozen=True)
+class StressDecayTask:
+    """Ensemble task (:func:`isostat.ensemble.run_ensemble`): one bond stretched at the
+    bottom of a network, the response measured layer by layer inside its influence cone.
+
+    Sample ``k`` draws a ``width × height`` network with overconstraint density ``ov``,
+    picks at random (same generator) one of the bonds below site
+    ``(width // 2, apex_row)``, stretches it by ``eps = 1`` and solves the elastic
+    problem (:func:`stress_response`).  Layer ``h`` is row ``apex_row + h``; its cone
+    sites are those of :meth:`isostat.lattice.Lattice.cone_mask` (a 120° cone whose apex
+    is the stretched bond's upper site — where the paper measures ``P_h(δy)``).
+
+    Per-sample fields (``L = height - apex_row`` layers)
+
+    * ``layer_displacement`` (L,) — mean ``|δ|`` (units of ε) over the cone sites of layer h;
+    * ``layer_force_change`` (L,) — mean ``|δf|`` (units of k ε) over the bonds whose upper
+      site is a cone site of layer h, the stretched bond excluded;
+    * ``max_other_force_change`` — ``max |δf|`` over every other bond of the network;
+    * ``residual``, ``trusted`` — the elastic solve's record.
+
+    No summed fields.
+
+    References
+    ----------
+    Moukarzel (1998), §3 (stresses uncorrelated on isostatic networks, correlated and
+    with fast-decaying displacements on overconstrained ones) and Fig. "deltaov".
+    """
+
+    width: int
+    height: int
+    ov: float = 0.0
+    apex_row: int = 2
+    method: str = "direct"
+    name: str = "stress_decay"
+
+    per_sample = ("layer_displacement", "layer_force_change", "max_other_force_change",
+                  "residual", "trusted")
+    summed = ()
+
+    def __post_init__(self) -> None:
+        from isostat.lattice import N_BOUNDARY_ROWS
+
+        check_int("width", self.width, minimum=2)
+        check_int("apex_row", self.apex_row, minimum=N_BOUNDARY_ROWS)
+        check_int("height", self.height, minimum=self.apex_row + 2)
+        check_real("ov", self.ov, minimum=0.0, maximum=1.0)
+
+    def params(self) -> dict:
+        return {"width": self.width, "height": self.height, "ov": self.ov,
+                "apex_row": self.apex_row, "method": self.method}
+
+    def estimated_sample_seconds(self) -> float:
+        """Rough wall time of one sample on one core (a sparse direct solve)."""
+        sites = float(self.width) * float(self.height)
+        return 1e-5 * sites * (max(sites, 1e4) / 1e4) ** 0.3 + 1e-3
+
+    def sample(self, seed) -> dict:
+        from isostat.network import generate_network
+
+        W, H, r = self.width, self.height, self.apex_row
+        i0 = W // 2
+        rng = np.random.default_rng(seed)
+        net = generate_network(W, H, ov=self.ov, seed=rng)
+        kinds = np.flatnonzero(net.has_bond()[r, i0])
+        kind = int(kinds[rng.integers(len(kinds))])
+        b = net.bond_arrays()
+        bond = int(np.flatnonzero((b.upper == r * W + i0) & (b.kind == kind))[0])
+        fw = net.framework()
+        resp = stress_response(fw, bond, 1.0, method=self.method)
+        cone = net.lattice.cone_mask(i0, r)
+        u = np.hypot(*resp.displacements.T).reshape(H, W)
+        layers = np.arange(r, H)
+        disp = np.array([u[row][cone[row]].mean() for row in layers])
+        df = np.abs(resp.force_change)
+        others = np.ones(len(df), dtype=bool)
+        others[bond] = False
+        upper_row = b.upper // W
+        in_cone = cone.reshape(-1)[b.upper] & others
+        fsum = np.bincount(upper_row[in_cone], weights=df[in_cone], minlength=H)[r:]
+        fcount = np.bincount(upper_row[in_cone], minlength=H)[r:]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            fmean = np.where(fcount > 0, fsum / np.maximum(fcount, 1), np.nan)
+        return {"layer_displacement": disp, "layer_force_change": fmean,
+                "max_other_force_change": float(df[others].max(initial=0.0)),
+                "residual": float(resp.solution.residual),
+                "trusted": bool(resp.solution.trusted)}
