@@ -91,3 +91,47 @@ def test_mean_sem():
     m, s, n = stats.mean_sem([1.0, 2.0, 3.0, np.nan])
     assert (m, n) == (2.0, 3) and s == pytest.approx(1.0 / math.sqrt(3))
     assert math.isnan(stats.mean_sem([1.0])[1])
+
+
+# --- added by issue-12-response
+
+
+def test_jackknife_of_the_mean_is_the_standard_error():
+    from isostat.stats import jackknife
+
+    x = np.random.default_rng(3).normal(size=40)
+    j = jackknife(lambda v: float(np.mean(v)), x, groups=40)
+    assert abs(j.err - x.std(ddof=1) / np.sqrt(40)) < 1e-12
+    assert j.value == float(np.mean(x)) and j.n_groups == 40
+
+
+def test_jackknife_groups_keep_realisations_together():
+    from isostat.stats import jackknife
+
+    # Realisations contribute lists of different lengths; duplicating every value inside
+    # a realisation changes nothing when whole realisations are left out together.
+    rng = np.random.default_rng(4)
+    parts = [rng.normal(size=rng.integers(1, 5)) + rng.normal() for _ in range(30)]
+    twice = [np.repeat(p, 2) for p in parts]
+
+    def stat(ps):
+        return float(np.mean(np.concatenate(ps)))
+
+    a, b = jackknife(stat, parts, groups=10), jackknife(stat, twice, groups=10)
+    assert abs(a.err - b.err) < 1e-12 and a.err > 0
+
+
+def test_jackknife_rejects_mismatched_lengths():
+    from isostat.stats import jackknife
+
+    with pytest.raises(ValueError, match="same number"):
+        jackknife(lambda a, b: 0.0, np.zeros(3), np.zeros(4))
+
+
+def test_jackknife_of_a_vector_statistic_matches_its_components():
+    from isostat.stats import jackknife
+
+    x = np.random.default_rng(5).normal(size=(25, 2))
+    both = jackknife(lambda v: v.mean(axis=0), x, groups=5)
+    first = jackknife(lambda v: float(v[:, 0].mean()), x, groups=5)
+    assert both.err.shape == (2,) and abs(both.err[0] - first.err) < 1e-15

@@ -238,6 +238,9 @@ class MeanResponseScaling:
     growth_h_min : int
     records : tuple of dict
         Per height, the per-sample fields of :class:`ResponseScalingTask` (sample order).
+    layer_m2_se, layer_log10_typical_se : list of ndarray, shape (H - apex_row,)
+        Standard errors over realisations of ``layer_second_moment`` and
+        ``layer_log10_typical`` (``nan`` with fewer than two moving samples).
     """
 
     heights: np.ndarray
@@ -262,6 +265,8 @@ class MeanResponseScaling:
     typical_growth_log10_se: float
     growth_h_min: int
     records: tuple = ()
+    layer_m2_se: list = ()
+    layer_log10_typical_se: list = ()
 
     def summary(self) -> dict:
         """JSON-ready scalars and per-H tables."""
@@ -345,7 +350,7 @@ class ResponseScalingTask:
         kinds = np.flatnonzero(SUPPORTS[net.config[r, i0]])
         kind = int(kinds[rng.integers(len(kinds))])
         field_ = displacements(net, BondStretch(i0, r, kind, 1.0))
-        cone = net.lattice.cone_mask(i0, r)
+        cone = _cone_mask(net.lattice, i0, r)
         cr = _cone_statistics(net, field_.dy, cone, i0, r, kind)
         moved = cr.layer_sum2 > 0
         with np.errstate(divide="ignore"):
@@ -361,6 +366,23 @@ class ResponseScalingTask:
                 "nzero": int((dy == 0).sum()), "maxneg": max(0.0, -float(dy.min())),
                 "maxpos": max(0.0, float(dy.max())), "top_npos": int((top > 0).sum()),
                 "top_nneg": int((top < 0).sum())}
+
+
+def _cone_mask(lattice, i: int, r: int) -> np.ndarray:
+    """``lattice.cone_mask(i, r)``, cached: it is geometry only, and building it costs as
+    much as generating the network (the positions of every site)."""
+    key = (lattice.width, lattice.height, i, r)
+    cone = _CONES.get(key)
+    if cone is None:
+        if len(_CONES) >= 16:
+            _CONES.clear()
+        cone = lattice.cone_mask(i, r)
+        cone.setflags(write=False)
+        _CONES[key] = cone
+    return cone
+
+
+_CONES: dict = {}
 
 
 def _cone_statistics(network, dy_field, cone, i, r, kind) -> ConeResponse:
@@ -452,6 +474,7 @@ def summarise_response_scaling(heights, widths, samples: int, apex_row: int, rec
     top = np.empty(n)
     top_se = np.empty(n)
     layer_mean, layer_se, layer_m2, layer_typ = [], [], [], []
+    m2_se, typ_se_layers = [], []
     for j, d in enumerate(records):
         means = np.asarray(d["mean"], dtype=float)
         mean[j] = means.mean()
@@ -474,6 +497,13 @@ def summarise_response_scaling(heights, widths, samples: int, apex_row: int, rec
             layer_typ.append(np.where(lalive > 0, llog / np.maximum(lalive, 1), np.nan))
         top[j] = lm[-1]
         top_se[j] = lse[-1]
+        m2 = np.asarray(d["layer_m2"])
+        m2_se.append(m2.std(axis=0, ddof=1) / math.sqrt(samples))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            dev = np.where(alive, logs - layer_typ[-1], 0.0)
+            typ_se_layers.append(np.where(lalive > 1, np.sqrt((dev**2).sum(axis=0)
+                                                       / np.maximum(lalive - 1, 1)
+                                                       / np.maximum(lalive, 1)), np.nan))
     fit = fit_power_law(heights, mean, mean_se)
     top_fit = None
     if np.all(top > 0) and np.all(top_se > 0):
@@ -484,7 +514,7 @@ def summarise_response_scaling(heights, widths, samples: int, apex_row: int, rec
     return MeanResponseScaling(np.asarray(heights), np.asarray(widths), samples, apex_row, mean,
                                mean_se, mforce, mcone, top, top_se, layer_mean, layer_se,
                                layer_m2, layer_typ, fit, top_fit, growth, growth_se, typ, typ_se,
-                               growth_h_min, tuple(records))
+                               growth_h_min, tuple(records), m2_se, typ_se_layers)
 
 
 # --------------------------------------------------------------------------- (c) P(f)
@@ -608,6 +638,10 @@ class ForceDistribution:
         Tail fits at each depth.
     kinds : tuple of int
         Bond kinds pooled.
+    sample_counts : ndarray, shape (samples, k), int64
+        Bonds each realisation contributes to ``q`` at each depth (``q[j]`` is the
+        concatenation of the realisations' values in sample order), for errors
+        over realisations.
     """
 
     width: int
@@ -622,6 +656,7 @@ class ForceDistribution:
     zero_fraction: np.ndarray
     tail: list
     kinds: tuple
+    sample_counts: np.ndarray | None = None
 
     def summary(self) -> dict:
         return {
@@ -757,6 +792,7 @@ def summarise_force_distribution(task: ForceDistributionTask, samples: int, forc
         over.append(float((q > edges[-1]).sum() / len(q)))
         zero.append(float((f == 0).sum() / len(f)))
         tails.append(fit_tail(q, q_min))
+    counts = (~np.isnan(forces)).sum(axis=(2, 3)).astype(np.int64)
     return ForceDistribution(task.width, task.height, samples, depths, np.array(means), qs,
                              edges, np.array(dens), np.array(over), np.array(zero), tails,
-                             tuple(task.kinds))
+                             tuple(task.kinds), counts)

@@ -465,3 +465,88 @@ def bootstrap(statistic: Callable, *data, n_boot: int = N_BOOT, seed: int = 0,
 def _scalar(a: np.ndarray):
     return float(a) if np.ndim(a) == 0 else a
 
+
+
+# --- added by issue-12-response
+
+
+@dataclass(frozen=True)
+class Jackknife:
+    """A statistic of an ensemble and its delete-one-group jackknife error.
+
+    Attributes
+    ----------
+    value : float or ndarray
+        The statistic of the full ensemble (a statistic may return an array: each
+        component gets its own error).
+    err : float or ndarray
+        ``sqrt((g - 1)/g · Σ (θ_(k) − mean θ_(·))²)`` over the ``g`` finite
+        leave-one-group-out replicates (``nan`` with fewer than 3).
+    n_groups : int
+        Groups of consecutive realisations left out in turn.
+    n_realisations : int
+    """
+
+    value: float
+    err: float
+    n_groups: int
+    n_realisations: int
+
+
+def jackknife(statistic: Callable, *data, groups: int = 10) -> Jackknife:
+    """Jackknife ``statistic(*data)`` over realisations, leaving out one group of
+    consecutive realisations at a time (for statistics too costly to bootstrap,
+    e.g. a nonlinear fit per replicate).
+
+    Parameters
+    ----------
+    statistic : callable
+        ``statistic(*arrays) -> float or ndarray`` (a ``nan`` component of a replicate
+        is dropped from that component's error).
+    *data : sequence
+        Per-realisation items, all of the same length ``n`` (arrays with axis 0 the
+        realisation, or lists of arrays of different lengths — e.g. the values each
+        realisation contributes to a pooled sample).
+    groups : int
+        Number of groups (``min(groups, n)`` are used).
+
+    Returns
+    -------
+    Jackknife
+
+    Examples
+    --------
+    >>> x = np.arange(20.0)
+    >>> j = jackknife(lambda v: float(np.mean(v)), x, groups=20)
+    >>> bool(abs(j.err - x.std(ddof=1) / np.sqrt(20)) < 1e-12)
+    True
+    """
+    if not data:
+        raise ValueError("jackknife needs at least one sequence of realisations")
+    n = len(data[0])
+    if any(len(d) != n for d in data):
+        raise ValueError("jackknife: every sequence needs the same number of realisations; "
+                         f"got {[len(d) for d in data]}")
+    if groups < 2:
+        raise ValueError(f"groups must be >= 2, got {groups}")
+
+    def take(d, idx):
+        if isinstance(d, np.ndarray):
+            return d[idx]
+        return [d[i] for i in idx]
+
+    value = np.asarray(statistic(*data), dtype=float)
+    g = min(int(groups), n)
+    reps = []
+    if g >= 2:
+        for blk in np.array_split(np.arange(n), g):
+            keep = np.setdiff1d(np.arange(n), blk)
+            reps.append(np.asarray(statistic(*(take(d, keep) for d in data)), dtype=float))
+    r = np.array(reps, dtype=float).reshape((len(reps),) + value.shape)
+    fin = np.isfinite(r)
+    k = fin.sum(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = np.where(fin, r, 0.0).sum(axis=0) / np.maximum(k, 1)
+        ss = np.where(fin, (r - mean) ** 2, 0.0).sum(axis=0)
+        err = np.where(k >= 3, np.sqrt((k - 1) / np.maximum(k, 1) * ss), np.nan)
+    return Jackknife(_scalar(value), _scalar(err), g, n)

@@ -24,8 +24,19 @@ TITLE = "Displacements are stress response functions: <δy> ~ 1/H, <δy²> ~ exp
 TRUST_ROUNDING = 1e-6
 #: Tail fits start at q = f / <f> = 1.
 Q_MIN = 1.0
-#: Contiguous blocks of the pooled (sample-ordered) forces used for jackknife errors.
-JACKKNIFE_BLOCKS = 10
+#: Groups of consecutive realisations left out in turn for the jackknife errors of the
+#: tail fits (a nonlinear fit per replicate: a bootstrap would cost ~100 times more).
+JACKKNIFE_GROUPS = 10
+#: The identity holds "to rounding" when max |f_b − Σ W δy| / Σ |W δy| is below this
+#: (a few thousand ulps: the sums run over up to ~10^4 terms).
+IDENTITY_REL_TOL = 1e-12
+#: "Approximately symmetric": share of moving cone sites with δy > 0 within this of 1/2.
+SYMMETRY_TOLERANCE = 0.05
+N_BOOT = 400
+BOOT_SEED = 7
+#: Per-sample sign statistics of :class:`isostat.response.ResponseScalingTask` kept.
+SIGN_FIELDS = ("force", "sum", "abs", "npos", "nneg", "nzero", "maxneg", "maxpos", "top_npos",
+               "top_nneg")
 
 PRESETS = {
     "test": {"identity_size": 8, "identity_weight_disorder": 0.5, "heights": [8, 12, 16],
@@ -49,51 +60,16 @@ PRESETS = {
 # --------------------------------------------------------------------------- compute
 
 
-def _sign_statistics(H: int, samples: int, seed: int, apex_row: int) -> dict:
-    """Signs of the cone response per sample, on the same realisations as
-    :func:`isostat.response.mean_response_scaling` (same seeds, same bond choice)."""
-    from isostat.isostatic import displacements
-    from isostat.network import SUPPORTS, generate_network
-    from isostat.perturbation import BondStretch
-
-    W = H
-    i0 = W // 2
-    out = {k: np.zeros(samples) for k in ("force", "sum", "abs", "npos", "nneg", "nzero",
-                                          "maxneg", "maxpos", "top_npos", "top_nneg")}
-    cone = None
-    for k in range(samples):
-        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(k,)))
-        net = generate_network(W, H, seed=rng)
-        kinds = np.flatnonzero(SUPPORTS[net.config[apex_row, i0]])
-        kind = int(kinds[rng.integers(len(kinds))])
-        field = displacements(net, BondStretch(i0, apex_row, kind, 1.0))
-        if cone is None:
-            cone = net.lattice.cone_mask(i0, apex_row)
-        dy = field.dy[cone]
-        top = field.dy[H - 1][cone[H - 1]]
-        out["force"][k] = net.forces[apex_row, i0, kind]
-        out["sum"][k] = dy.sum()
-        out["abs"][k] = np.abs(dy).sum()
-        out["npos"][k] = (dy > 0).sum()
-        out["nneg"][k] = (dy < 0).sum()
-        out["nzero"][k] = (dy == 0).sum()
-        out["maxneg"][k] = max(0.0, -float(dy.min()))
-        out["maxpos"][k] = max(0.0, float(dy.max()))
-        out["top_npos"][k] = (top > 0).sum()
-        out["top_nneg"][k] = (top < 0).sum()
-    return out
-
-
 def compute(params: dict, workdir: Path, log=print) -> None:
     import time
 
-    from isostat.lattice import N_BOUNDARY_ROWS
+    from isostat.figure_data import save_data
     from isostat.network import generate_network
-    from isostat.reproduce import save_data
     from isostat.response import force_distribution, mean_response_scaling, response_identity
 
     t0 = time.perf_counter()
     L = params["identity_size"]
+    # (a) is one constructed network per weight law (not an ensemble).
     net = generate_network(L, L, seed=params["seed"],
                            weight_disorder=params["identity_weight_disorder"])
     ri = response_identity(net)
@@ -103,28 +79,35 @@ def compute(params: dict, workdir: Path, log=print) -> None:
     arrays = {"id_force": ri.force, "id_vw": ri.virtual_work, "id_scale": ri.scale,
               "id_unit_force": ri_unit.force, "id_unit_vw": ri_unit.virtual_work}
 
+    # (b)-(d): one ResponseScalingTask ensemble per height; its per-sample record holds
+    # the sign statistics too, so every realisation is generated and solved once.
     sc = mean_response_scaling(params["heights"], params["samples"], params["seed"],
-                               growth_h_min=params["growth_h_min"])
+                               growth_h_min=params["growth_h_min"],
+                               resume_dir=workdir / "runs" / "scaling")
     log(f"    <δy> vs H: exponent {sc.fit.exponent:.3f} ± {sc.fit.exponent_se:.3f}")
     arrays.update({"heights": sc.heights, "sc_mean": sc.mean, "sc_mean_se": sc.mean_se,
                    "sc_mean_force": sc.mean_force, "sc_mean_cone": sc.mean_cone_sites,
                    "sc_top_mean": sc.top_layer_mean, "sc_top_se": sc.top_layer_se})
-    for H, lm, m2, typ in zip(sc.heights, sc.layer_mean, sc.layer_second_moment,
-                              sc.layer_log10_typical):
+    for H, lm, m2, m2se, typ, typse, rec in zip(sc.heights, sc.layer_mean,
+                                               sc.layer_second_moment, sc.layer_m2_se,
+                                               sc.layer_log10_typical,
+                                               sc.layer_log10_typical_se, sc.records):
         arrays[f"layer_mean_H{H}"] = lm
         arrays[f"layer_m2_H{H}"] = m2
+        arrays[f"layer_m2_se_H{H}"] = m2se
         arrays[f"layer_typ_H{H}"] = typ
-        sg = _sign_statistics(int(H), params["samples"], params["seed"], N_BOUNDARY_ROWS)
-        for key, v in sg.items():
-            arrays[f"sg_{key}_H{H}"] = v
-    log(f"    sign statistics done ({time.perf_counter() - t0:.1f} s so far)")
+        arrays[f"layer_typ_se_H{H}"] = typse
+        for key in SIGN_FIELDS:
+            arrays[f"sg_{key}_H{H}"] = rec[key]
 
+    # (e)-(f)
     fd = force_distribution(params["force_size"], params["force_size"], params["depths"],
                             params["force_samples"], params["seed"], q_min=Q_MIN,
-                            bins=params["bins"], q_max=params["q_max"])
+                            bins=params["bins"], q_max=params["q_max"],
+                            resume_dir=workdir / "runs" / "forces")
     arrays.update({"fd_depths": fd.depths, "fd_edges": fd.edges, "fd_density": fd.density,
                    "fd_overflow": fd.overflow, "fd_zero": fd.zero_fraction,
-                   "fd_mean_force": fd.mean_force})
+                   "fd_mean_force": fd.mean_force, "fd_sample_counts": fd.sample_counts})
     for j, q in enumerate(fd.q):
         arrays[f"fd_q{j}"] = q
     meta = {**params, "apex_row": sc.apex_row, "scaling": sc.summary(),
@@ -141,39 +124,44 @@ def compute(params: dict, workdir: Path, log=print) -> None:
 # --------------------------------------------------------------------------- analysis
 
 
+def _per_realisation(a, j: int) -> list:
+    """The values ``fd_q{j}`` split by realisation (sample order)."""
+    q = a[f"fd_q{j}"]
+    counts = np.asarray(a["fd_sample_counts"])[:, j]
+    return np.split(q, np.cumsum(counts)[:-1])
+
+
 def _tail_fits(a, m) -> list[dict]:
-    """Tail fits at each depth with jackknife errors over contiguous (sample-ordered) blocks."""
+    """Tail fits at each depth with jackknife errors over groups of realisations."""
     from isostat.response import fit_tail
+    from isostat.stats import jackknife
 
     out = []
     for j, d in enumerate(a["fd_depths"]):
         q = a[f"fd_q{j}"]
         t = fit_tail(q, Q_MIN)
-        blocks = np.array_split(np.arange(len(q)), JACKKNIFE_BLOCKS)
-        betas, scales = [], []
-        for blk in blocks:
-            try:
-                tb = fit_tail(np.delete(q, blk), Q_MIN)
-            except ValueError:
-                continue
-            betas.append(tb.stretch_beta)
-            scales.append(tb.exp_scale)
-        n = len(betas)
-        betas, scales = np.array(betas), np.array(scales)
+        parts = _per_realisation(a, j)
 
-        def jk(v):
-            v = v[np.isfinite(v)]
-            return float(math.sqrt((len(v) - 1) / len(v) * np.sum((v - v.mean()) ** 2))) \
-                if len(v) > 2 else math.nan
-        out.append({"depth": int(d), "fit": t, "beta_se": jk(betas) if n else math.nan,
-                    "scale_se": jk(scales) if n else math.nan, "var": float(np.var(q)),
-                    "max": float(np.max(q)), "n": len(q)})
+        def stat(ps):
+            try:
+                tf = fit_tail(np.concatenate(ps), Q_MIN)
+            except ValueError:
+                return np.array([math.nan, math.nan])
+            return np.array([tf.stretch_beta, tf.exp_scale])
+
+        jk = jackknife(stat, parts, groups=JACKKNIFE_GROUPS)
+        beta_se, scale_se = (float(e) for e in np.broadcast_to(jk.err, (2,)))
+        jv = jackknife(lambda ps: float(np.var(np.concatenate(ps))), parts,
+                       groups=JACKKNIFE_GROUPS)
+        out.append({"depth": int(d), "fit": t, "beta_se": beta_se, "scale_se": scale_se,
+                    "var": float(np.var(q)), "var_se": jv.err, "max": float(np.max(q)),
+                    "n": len(q), "realisations": len(parts)})
     return out
 
 
 def _scaling(a, m):
     """Per-height cone means, the trusted heights and the power-law fit over them."""
-    from isostat.response import fit_power_law
+    from isostat.stats import power_law_fit
 
     H = np.asarray(a["heights"], dtype=float)
     rounding = np.array([np.max(np.abs(a[f"sg_sum_H{h}"] - a[f"sg_force_H{h}"]))
@@ -182,7 +170,7 @@ def _scaling(a, m):
     trusted = rounding < TRUST_ROUNDING
     fit = None
     if trusted.sum() >= 2:
-        fit = fit_power_law(H[trusted], a["sc_mean"][trusted], a["sc_mean_se"][trusted])
+        fit = power_law_fit(H[trusted], a["sc_mean"][trusted], a["sc_mean_se"][trusted])
     return H, rounding, trusted, fit
 
 
@@ -193,14 +181,43 @@ def _instability(a, h):
     return bond_critical_overload(a[f"sg_force_H{h}"], a[f"sg_maxneg_H{h}"])
 
 
+def _median_interval(a, h) -> tuple[float, float]:
+    """±1σ bootstrap interval (over realisations) of the median positive ``w_c`` at ``h``."""
+    from isostat.stats import bootstrap
+
+    wc, _ = _instability(a, h)
+
+    def med(w):
+        w = w[np.isfinite(w) & (w > 0)]
+        return float(np.median(w)) if w.size else math.nan
+
+    if not np.isfinite(med(wc)):
+        return math.nan, math.nan
+    b = bootstrap(med, wc, n_boot=N_BOOT, seed=BOOT_SEED)
+    return float(b.low), float(b.high)
+
+
+def _density_errors(a, j: int) -> np.ndarray:
+    """±1 s.e. of ``fd_density[j]`` from the scatter of the realisations' own histograms."""
+    edges = a["fd_edges"]
+    parts = _per_realisation(a, j)
+    c = np.array([np.histogram(p, bins=edges)[0] for p in parts], dtype=float)
+    n = len(parts)
+    if n < 2:
+        return np.zeros(len(edges) - 1)
+    total = float(sum(len(p) for p in parts))
+    return c.std(axis=0, ddof=1) * math.sqrt(n) / (total * np.diff(edges))
+
+
 # --------------------------------------------------------------------------- plot
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figures._style import pyplot, save_figure
-    from isostat.reproduce import load_data
+    from isostat.figure_data import load_data
+    from isostat.figures._style import note_samples, pyplot, save_figure
 
     a, m = load_data(workdir)
+    n = int(m["samples"])
     plt = pyplot()
     fig, axs = plt.subplots(2, 3, figsize=(16, 9.5))
     (ax, bx, cx), (dx, ex, fx) = axs
@@ -219,6 +236,7 @@ def plot(workdir: Path) -> Path:
                  f"{idm['max_rel_deviation']:.1e}; unit weights: {idm['unit_exact_matches']}/"
                  f"{idm['unit_n_bonds']} bit-identical)", fontsize=9)
     ax.legend(loc="upper left", fontsize=8)
+    note_samples(ax, "one network per weight law (exact check, no ensemble)")
 
     # (b) <δy> vs H
     H, rounding, trusted, fit = _scaling(a, m)
@@ -250,6 +268,7 @@ def plot(workdir: Path) -> Path:
     bx.set_title(f"(b) mean response to a unit stretch of a bottom bond\n"
                  f"({m['samples']} samples per H)", fontsize=9)
     bx.legend(fontsize=8, loc="lower left")
+    note_samples(bx, f"n = {n} realisations per H", loc="upper right")
 
     # (c) second moment per layer
     sc = m["scaling"]
@@ -260,10 +279,17 @@ def plot(workdir: Path) -> Path:
     for k, h in enumerate(a["heights"]):
         c = cmap(k / max(1, len(H) - 1))
         m2 = a[f"layer_m2_H{h}"]
+        m2se = a[f"layer_m2_se_H{h}"]
         typ = a[f"layer_typ_H{h}"]
+        typse = np.nan_to_num(a[f"layer_typ_se_H{h}"])
         ok = m2 > 0
-        cx.semilogy(np.arange(len(m2))[ok], m2[ok], "-", color=c, lw=1.2, label=f"H = {h}")
-        cx.semilogy(np.arange(len(typ)), 10.0 ** typ, "--", color=c, lw=0.9)
+        x = np.arange(len(m2))
+        cx.semilogy(x[ok], m2[ok], "-", color=c, lw=1.2, label=f"H = {h}")
+        lo = np.where(m2 - m2se > 0, m2 - m2se, m2 / 10)
+        cx.fill_between(x[ok], lo[ok], (m2 + m2se)[ok], color=c, alpha=0.2, lw=0)
+        cx.semilogy(x, 10.0 ** typ, "--", color=c, lw=0.9)
+        cx.fill_between(x, 10.0 ** (typ - typse), 10.0 ** (typ + typse), color=c, alpha=0.12,
+                        lw=0)
     cx.plot([], [], "k-", label=r"$\langle\delta y^2\rangle_h$")
     cx.plot([], [], "k--", label=r"typical $10^{\langle\log_{10}\overline{\delta y^2}\rangle}$")
     cx.set_xlabel("h (rows above the stretched bond)")
@@ -275,9 +301,10 @@ def plot(workdir: Path) -> Path:
                  f"{sc['typical_second_moment_growth_se']:.4f}; H = {int(H[-1])}, "
                  f"h ≥ {m['growth_h_min']})", fontsize=9)
     cx.legend(fontsize=7, ncol=2, loc="upper left")
+    note_samples(cx, f"n = {n} realisations per H; bands ±1 s.e.")
 
     # (d) instability: critical single-site overload
-    med, q1, q3, frac = [], [], [], []
+    med, q1, q3, frac, med_lo, med_hi = [], [], [], [], [], []
     for h in a["heights"]:
         wc, has = _instability(a, h)
         fin = wc[np.isfinite(wc)]
@@ -289,11 +316,17 @@ def plot(workdir: Path) -> Path:
         else:
             for lst in (med, q1, q3):
                 lst.append(np.nan)
+        lo, hi = _median_interval(a, h)
+        med_lo.append(lo)
+        med_hi.append(hi)
         frac.append(float(np.mean(wc < 1.0)))
     med, q1, q3 = map(np.array, (med, q1, q3))
     dx.fill_between(H, q1, q3, color="C3", alpha=0.25, label="quartiles over samples")
-    dx.semilogy(H, med, "o-", color="C3",
-                label=r"median $w_c = f_b / \max_i(-\delta y_i^{(b)})$")
+    yerr = np.array([np.nan_to_num(med - np.array(med_lo)), np.nan_to_num(np.array(med_hi)
+                                                                            - med)])
+    dx.errorbar(H, med, yerr=np.maximum(yerr, 0), fmt="o-", color="C3", capsize=3,
+                label=r"median $w_c = f_b / \max_i(-\delta y_i^{(b)})$ (±1σ bootstrap)")
+    dx.set_yscale("log")
     dx.axhline(1.0, color="k", lw=0.8, ls=":", label="one grain weight")
     for hx, mx, fr in zip(H, med, frac):
         if np.isfinite(mx):
@@ -305,6 +338,7 @@ def plot(workdir: Path) -> Path:
                  "bond tensile (labels: share of samples with w_c < w; linear response)",
                  fontsize=9)
     dx.legend(fontsize=8, loc="lower left")
+    note_samples(dx, f"n = {n} realisations per H", loc="upper right")
 
     # (e) P(f / <f>)
     tails = _tail_fits(a, m)
@@ -314,8 +348,11 @@ def plot(workdir: Path) -> Path:
         c = cmap(j / max(1, len(tails) - 1))
         p = a["fd_density"][j]
         nz = p > 0
-        ex.semilogy(centres[nz], p[nz], "o-", ms=3, lw=1.0, color=c,
+        perr = _density_errors(a, j)
+        ex.errorbar(centres[nz], p[nz], yerr=np.minimum(perr[nz], 0.999 * p[nz]), fmt="o-",
+                    ms=3, lw=1.0, color=c, capsize=1.5, elinewidth=0.6,
                     label=f"depth {t['depth']} (⟨f⟩ = {a['fd_mean_force'][j]:.3g} w)")
+        ex.set_yscale("log")
         tf = t["fit"]
         qq = np.linspace(tf.q_min, edges[-1], 40)
         ex.semilogy(qq, tf.tail_fraction / tf.exp_scale * np.exp(-(qq - tf.q_min) / tf.exp_scale),
@@ -327,6 +364,8 @@ def plot(workdir: Path) -> Path:
     ex.set_title(f"(e) bond-force distribution, {m['force_size']}×{m['force_size']}, "
                  f"{m['force_samples']} samples", fontsize=9)
     ex.legend(fontsize=7)
+    note_samples(ex, f"n = {m['force_samples']} realisations; error bars ±1 s.e. over "
+                     "realisations", loc="lower left")
 
     # (f) tail shape vs depth
     d = np.array([t["depth"] for t in tails], dtype=float)
@@ -340,10 +379,12 @@ def plot(workdir: Path) -> Path:
     fx.set_xlabel("depth below the top (rows)")
     fx.set_ylabel(r"tail exponent $\beta$")
     fx2 = fx.twinx()
-    fx2.plot(d, [t["var"] for t in tails], "s--", color="C1", label="variance of q")
+    fx2.errorbar(d, [t["var"] for t in tails], yerr=np.nan_to_num([t["var_se"] for t in tails]),
+                 fmt="s--", color="C1", capsize=3, label="variance of q (jackknife errors)")
     fx2.set_ylabel("variance of q = f/<f>", color="C1")
     fx2.grid(False)
-    fx.set_title("(f) shape (β, jackknife errors) and width of P(q) versus depth",
+    fx.set_title("(f) shape (β) and width of P(q) versus depth (jackknife errors over "
+                 "realisations)",
                  fontsize=9)
     fx.set_xticks(d)
     fx.xaxis.set_major_formatter(ScalarFormatter())
@@ -351,6 +392,8 @@ def plot(workdir: Path) -> Path:
     l1, l2 = fx.get_legend_handles_labels(), fx2.get_legend_handles_labels()
     fx.legend(l1[0] + l2[0], l1[1] + l2[1], fontsize=7, loc="upper center")
     fx.set_ylim(0, max(2.6, float(np.nanmax(beta + np.nan_to_num(bse))) + 0.3))
+    note_samples(fx, f"n = {m['force_samples']} realisations; jackknife over "
+                     f"{JACKKNIFE_GROUPS} groups of them", loc="lower left")
 
     return save_figure(fig, workdir)
 
@@ -359,183 +402,222 @@ def plot(workdir: Path) -> Path:
 
 
 def report(workdir: Path):
-    from isostat.reproduce import ClaimRow, FigureReport, fmt_pm, load_data
+    from isostat.figure_data import load_data
 
     a, m = load_data(workdir)
+    return build_report(a, m)
+
+
+def build_report(a, m):
+    """The :class:`isostat.claims.FigureReport` of the data ``a``, ``m`` (as saved)."""
+    from isostat import claims as C
+    from isostat.stats import bootstrap
+
+    M = C.Measured
+    S = C.Sentence
+    n = int(m["samples"])
+    nf = int(m["force_samples"])
     idm = m["identity"]
     sc = m["scaling"]
     H, rounding, trusted, fit = _scaling(a, m)
     Htop = int(a["heights"][-1])
+    H0 = int(a["heights"][0])
     tails = _tail_fits(a, m)
-    deep = tails[-1]
+    deep, first = tails[-1], tails[0]
 
-    # (1) identity
-    id_ok = idm["max_rel_deviation"] < 1e-12 and idm["unit_exact_matches"] == idm["unit_n_bonds"]
-    row_id = ClaimRow(
-        "f_b = Σ_i W_i δy_i^(b) exactly in an isostatic network (eq. 'sum'): the displacement "
-        "field of a unit stretch of b is the response function of f_b to a load on i",
-        f"{m['identity_size']}×{m['identity_size']}, random weights: max |f_b − Σ W δy| = "
-        f"{idm['max_abs_deviation']:.1e} w over {idm['n_bonds']} bonds (relative to Σ|W δy|: "
-        f"{idm['max_rel_deviation']:.1e}); unit weights: {idm['unit_exact_matches']}/"
-        f"{idm['unit_n_bonds']} bonds bit-for-bit equal",
-        "yes: exact to float64 rounding" if id_ok else "no: deviation beyond rounding")
+    # (1) identity: bit-exact with unit weights, to rounding with random weights
+    c_exact = C.Claim.judged(
+        "identity_exact", "f_b = Σ_i W_i δy_i^(b) exactly in an isostatic network (eq. 'sum'): "
+        "the displacement field of a unit stretch of b is the response function of f_b",
+        (M(f"share of bonds with f_b and Σ W δy bit-for-bit equal, unit weights, "
+           f"{m['identity_size']}×{m['identity_size']} ({idm['unit_exact_matches']} of "
+           f"{idm['unit_n_bonds']})", idm["unit_exact_matches"] / max(idm["unit_n_bonds"], 1),
+           digits=4),),
+        C.fraction_holds(idm["unit_exact_matches"], idm["unit_n_bonds"], what="bonds"))
+    c_round = C.Claim.judged(
+        "identity_rounding", "The same identity with random weights (holds to float64 "
+        "rounding: the quantities are no longer dyadic rationals)",
+        (M("max |f_b − Σ W δy| / Σ |W δy|, random weights", idm["max_rel_deviation"],
+           digits=1),
+         M("max |f_b − Σ W δy|", idm["max_abs_deviation"], unit="w", digits=1)),
+        C.at_most(idm["max_rel_deviation"], math.nan, IDENTITY_REL_TOL, digits=1))
 
     # (2) <δy> ~ 1/H
     if fit is None:
-        row_mean = ClaimRow("<δy^(b)>_H ~ H^-1 (eq. 'deltav')",
-                            "fewer than two heights resolved by float64", "n/a")
-        exp_ok = None
+        j_mean = C.not_comparable("fewer than two heights where float64 resolves f_b")
+        mean_m = (M("exponent", math.nan, samples=n),)
     else:
-        exp_ok = abs(fit.exponent + 1.0) <= 3 * fit.exponent_se + 0.02
-        sharp = fit.exponent_se < 0.1
         used = [int(h) for h in H[trusted]]
-        row_mean = ClaimRow(
-            "<δy^(b)>_H ~ H^-1 (eq. 'deltav': <f_b> grows linearly with depth and "
-            "Σ_i W_i <δy_i> = <f_b>)",
-            f"exponent {fmt_pm(fit.exponent, fit.exponent_se, 3)} (χ²/dof {fit.chi2_dof:.2g}) "
-            f"over H = {used[0]}…{used[-1]} ({m['samples']} samples each); <f_b> = "
-            f"{a['sc_mean_force'][0]:.3g} … {a['sc_mean_force'][-1]:.3g} w, N_cone ≈ H²/2",
-            ("yes" if sharp else "partly: consistent, but the error bar is wide")
-            if exp_ok else "no: exponent differs from -1 by more than 3 s.e.")
+        j_mean = C.within(fit.exponent, fit.exponent_se, -1.0)
+        j_mean = C.Judgement(j_mean.verdict, j_mean.rule,
+                             j_mean.reason + f"; H = {used[0]}…{used[-1]}, χ²/dof "
+                                             f"{fit.chi2_dof:.2g}")
+        mean_m = (M("exponent of <δy^(b)>_H", fit.exponent, fit.exponent_se, n),
+                  M(f"<f_b> at H = {H0}", a["sc_mean_force"][0], samples=n, unit="w"),
+                  M(f"<f_b> at H = {Htop}", a["sc_mean_force"][-1], samples=n, unit="w"))
+    c_mean = C.Claim.judged("mean_inverse_H", "<δy^(b)>_H ~ H^-1 (eq. 'deltav': <f_b> grows "
+                            "linearly with depth and Σ_i W_i <δy_i> = <f_b>)", mean_m, j_mean)
 
-    # (3) second moment
+    # (3) second moment grows exponentially
     g, gse = sc["second_moment_growth_log10_per_layer"], sc["second_moment_growth_se"]
-    gt, gtse = (sc["typical_second_moment_growth_log10_per_layer"],
-                sc["typical_second_moment_growth_se"])
-    grow_ok = math.isfinite(gt) and gt > 5 * gtse
-    row_m2 = ClaimRow(
-        "The second moment of P_H(δy) diverges as exp(H)",
-        f"log10 <δy²>_h grows by {fmt_pm(g, gse, 4)} per row (typical "
-        f"<log10 δy²>: {fmt_pm(gt, gtse, 4)}) at H = {Htop}, h ≥ {m['growth_h_min']}, i.e. "
-        f"|δy| by ≈ {gt / 2:.4f} decades per row",
-        "yes" if grow_ok else "no: growth not resolved")
+    gt = sc["typical_second_moment_growth_log10_per_layer"]
+    gtse = sc["typical_second_moment_growth_se"]
+    c_m2 = C.Claim.judged(
+        "second_moment_growth", "The second moment of P_H(δy) diverges as exp(H)",
+        (M(f"d <log10 δy²>_h / dh (typical), H = {Htop}, h ≥ {m['growth_h_min']}", gt, gtse,
+           n, "per row", 4),
+         M("d log10 <δy²>_h / dh", g, gse, n, "per row", 4)),
+        C.at_least(gt, gtse, 0.0, digits=4))
 
-    # (4) symmetry
-    npos = float(a[f"sg_npos_H{Htop}"].sum())
-    nneg = float(a[f"sg_nneg_H{Htop}"].sum())
-    nzero = float(a[f"sg_nzero_H{Htop}"].sum())
-    moving = npos + nneg
-    pos_frac = npos / moving if moving else math.nan
-    # Sites of one sample are correlated: ratio-estimator error with samples as units.
-    mov_k = a[f"sg_npos_H{Htop}"] + a[f"sg_nneg_H{Htop}"]
-    n_k = len(mov_k)
-    pos_frac_se = (math.sqrt(np.sum((a[f"sg_npos_H{Htop}"] - pos_frac * mov_k) ** 2)
-                             / (n_k * (n_k - 1))) / float(np.mean(mov_k))
-                   if moving and n_k > 1 else math.nan)
-    tpos = float(a[f"sg_top_npos_H{Htop}"].sum())
-    tneg = float(a[f"sg_top_nneg_H{Htop}"].sum())
-    top_frac = tpos / (tpos + tneg) if tpos + tneg else math.nan
-    absum = a[f"sg_abs_H{Htop}"]
-    # Samples whose perturbation reaches the top layer (about half the fronts die out and
-    # then move only a few sites, where nothing cancels).
-    live = (absum > 0) & (a[f"sg_top_npos_H{Htop}"] + a[f"sg_top_nneg_H{Htop}"] > 0)
-    cancel = (np.abs(a[f"sg_force_H{Htop}"][live]) / absum[live]) if live.any() else np.zeros(0)
-    cancel_med = float(np.median(cancel)) if cancel.size else math.nan
-    sym_ok = math.isfinite(pos_frac) and abs(pos_frac - 0.5) < 0.05
-    row_sym = ClaimRow(
-        "First moment → 0 while the second diverges, so P_H(δy) is approximately symmetric "
-        "(large positive and negative δy equally likely)",
-        f"H = {Htop}: share of moving cone sites with δy > 0: {fmt_pm(pos_frac, pos_frac_se, 4)} "
-        f"(top layer {top_frac:.3f}); {100 * nzero / max(moving + nzero, 1):.0f}% of cone sites "
-        f"do not move; median f_b / Σ_cone|δy| = {cancel_med:.1e} over the {int(live.sum())} "
-        "samples whose top layer moves (the mean is a tiny remainder of cancelling terms)",
-        "yes" if sym_ok else "no: sign imbalance beyond 5%")
+    # (4) symmetry of P_H(δy)
+    npos = np.asarray(a[f"sg_npos_H{Htop}"], dtype=float)
+    nneg = np.asarray(a[f"sg_nneg_H{Htop}"], dtype=float)
+    nzero = np.asarray(a[f"sg_nzero_H{Htop}"], dtype=float)
+
+    def imbalance(p, q):
+        tot = p.sum() + q.sum()
+        return abs(p.sum() / tot - 0.5) if tot else math.nan
+
+    def share(p, q):
+        tot = p.sum() + q.sum()
+        return p.sum() / tot if tot else math.nan
+
+    b_imb = bootstrap(imbalance, npos, nneg, n_boot=N_BOOT, seed=BOOT_SEED)
+    b_share = bootstrap(share, npos, nneg, n_boot=N_BOOT, seed=BOOT_SEED)
+    moving = npos.sum() + nneg.sum()
+    still = nzero.sum() / max(moving + nzero.sum(), 1)
+    c_sym = C.Claim.judged(
+        "symmetric", "First moment → 0 while the second diverges, so P_H(δy) is approximately "
+        "symmetric (large positive and negative δy equally likely)",
+        (M(f"share of moving cone sites with δy > 0, H = {Htop}", float(b_share.value),
+           float(b_share.err), n, digits=4),
+         M("|share − 1/2|", float(b_imb.value), float(b_imb.err), n, digits=4)),
+        C.at_most(float(b_imb.value), float(b_imb.err), SYMMETRY_TOLERANCE, digits=4))
 
     # (5) instability
     wc, has = _instability(a, Htop)
-    fin = wc[np.isfinite(wc)]
-    wc_med = float(np.median(fin)) if fin.size else math.nan
     frac_neg = float(has.mean())
+    frac_neg_se = float(math.sqrt(frac_neg * (1 - frac_neg) / max(len(has) - 1, 1)))
     frac_small = float(np.mean(wc < 1.0))
-    wc0, _ = _instability(a, int(a["heights"][0]))
-    fin0 = wc0[np.isfinite(wc0)]
-    wc0_med = float(np.median(fin0)) if fin0.size else math.nan
-    inst_ok = frac_neg > 0.5 and math.isfinite(wc_med) and wc_med < wc0_med
-    row_inst = ClaimRow(
-        "A positive overload at a random site often produces a (very large) negative stress "
-        "on a bond: isostatic packings are unstable",
-        f"H = {Htop}: {100 * frac_neg:.0f}% of stretched bonds have sites with δy < 0; the "
-        f"smallest single-site overload making b tensile, w_c = f_b / max(−δy), has median "
-        f"{wc_med:.2g} w (H = {int(a['heights'][0])}: {wc0_med:.2g} w); w_c < one grain weight "
-        f"in {100 * frac_small:.0f}% of samples (linear response)",
-        "yes" if inst_ok else "partly: see numbers")
+    c_neg = C.Claim.judged(
+        "negative_response", "A positive overload at a random site often produces a negative "
+        "stress change on a bond (negative response function): isostatic packings are "
+        "unstable",
+        (M(f"share of stretched bonds with some δy_i < 0 in the cone, H = {Htop}", frac_neg,
+           frac_neg_se, n),
+         M("share of samples where one grain's weight (w_c < w) makes b tensile", frac_small,
+           math.sqrt(frac_small * (1 - frac_small) / max(len(wc) - 1, 1)), n)),
+        C.at_least(frac_neg, frac_neg_se, 0.5))
 
-    # (6) P(f) tail
+    def log_median(w):
+        w = w[np.isfinite(w) & (w > 0)]
+        return float(np.log10(np.median(w))) if w.size else math.nan
+
+    wc0, _ = _instability(a, H0)
+    b_top = bootstrap(log_median, wc, n_boot=N_BOOT, seed=BOOT_SEED)
+    b_0 = bootstrap(log_median, wc0, n_boot=N_BOOT, seed=BOOT_SEED)
+    c_fall = C.Claim.judged(
+        "overload_falls", "The overload needed to make a bond tensile becomes very small in "
+        "large systems (the response function is very large)",
+        (M(f"log10 median w_c, H = {H0}", float(b_0.value), float(b_0.err), n, "log10 w"),
+         M(f"log10 median w_c, H = {Htop}", float(b_top.value), float(b_top.err), n,
+           "log10 w")),
+        C.ordered([float(b_0.value), float(b_top.value)], [float(b_0.err), float(b_top.err)],
+                  increasing=False, labels=[f"H = {H0}", f"H = {Htop}"]))
+
+    # (6) tail of P(f)
     beta, bse = deep["fit"].stretch_beta, deep["beta_se"]
-    first = tails[0]
-    beta0 = first["fit"].stretch_beta
-    broadening = deep["var"] > first["var"]
-    if not (math.isfinite(beta) and math.isfinite(bse)) or bse > 0.3:
-        tail_verdict = "n/a: tail shape not resolved at this size (see the paper preset)"
-    elif abs(beta - 1.0) <= 0.5:
-        tail_verdict = (f"partly: near-exponential (β = {beta:.2f}) at depth {deep['depth']}, "
-                        f"{'Gaussian-like' if beta0 > 1.7 else 'steeper'} (β = {beta0:.2f}) "
-                        f"near the top"
-                        + (", and P(f/<f>) keeps broadening with depth" if broadening else ""))
+    if math.isfinite(beta) and math.isfinite(bse):
+        j_tail = C.within(beta, bse, 1.0)
     else:
-        tail_verdict = f"no: β = {beta:.2f}, closer to Gaussian (2) than exponential (1)"
-    row_tail = ClaimRow(
-        "(introduction) observed force distributions P(f) decay exponentially for large f",
-        f"{m['force_size']}×{m['force_size']}, {m['force_samples']} samples, q = f/<f> ≥ 1: "
-        f"stretched exponent β = {fmt_pm(beta, bse, 2)} at depth {deep['depth']} "
-        f"(exp. decay length q0 = {fmt_pm(deep['fit'].exp_scale, deep['scale_se'], 2)}; "
-        f"likelihood prefers {deep['fit'].preferred}); β = "
-        f"{fmt_pm(first['fit'].stretch_beta, first['beta_se'], 2)} at depth {first['depth']}; "
-        f"var(q) grows {first['var']:.2f} → {deep['var']:.2f}",
-        tail_verdict)
+        j_tail = C.not_comparable("stretched-exponential fit or its jackknife error not finite")
+    c_tail = C.Claim.judged(
+        "force_tail", "(introduction) force distributions P(f) decay exponentially for large f "
+        "(stretched exponent β = 1)",
+        (M(f"β at depth {deep['depth']} (q = f/<f> ≥ {Q_MIN:g})", beta, bse, nf, digits=2),
+         M(f"β at depth {first['depth']}", first["fit"].stretch_beta, first["beta_se"], nf,
+           digits=2),
+         M(f"var(q) at depth {first['depth']}", first["var"], first["var_se"], nf, digits=2),
+         M(f"var(q) at depth {deep['depth']}", deep["var"], deep["var_se"], nf, digits=2)),
+        j_tail)
 
-    rows = [row_id, row_mean, row_m2, row_sym, row_inst, row_tail]
+    claims = (c_exact, c_round, c_mean, c_m2, c_sym, c_neg, c_fall, c_tail)
     untrusted = [int(h) for h in H[~trusted]]
-    falls = math.isfinite(wc_med) and math.isfinite(wc0_med) and wc_med < wc0_med
-    parts = [
-        "Stretching a bond b by ε and solving the isostatic network bottom-up gives a "
-        "displacement field whose weighted sum Σ W_i δy_i equals the bond's compressive force "
-        "from the independent top-down stress solve, "
-        + ("to the last bit with unit weights (all quantities are dyadic rationals) and to "
-           "rounding with random weights" if id_ok else
-           f"but only to {idm['max_rel_deviation']:.1e} (beyond rounding)")
-        + ": δy_i^(b) is the response of f_b to an overload on site i. Averaged over disorder, "
-        "the cone mean <δy^(b)> is therefore <f_b>/N_cone; <f_b> grows about linearly with H "
-        "(the column above the bond) and N_cone as H², which is the paper's 1/H"
-        + (f"; measured exponent {fit.exponent:.3f} ± {fit.exponent_se:.3f}"
-           + ("" if exp_ok else ", not consistent with -1 at this size")
-           if fit is not None else "") + "."]
-    if grow_ok:
-        parts.append(
-            f"Meanwhile the second moment grows exponentially (typical log10 <δy²> by "
-            f"{gt:.4f} per row, i.e. |δy| by ≈ {gt / 2:.4f} decades per row, close to the "
-            "growth of the cutoff δ_M(h) in figure 5 and of the pantograph amplification in "
-            "figure 8), so the mean is a tiny remainder of huge positive and negative "
-            f"responses (share of δy > 0 among moving sites: {pos_frac:.3f}"
-            + (", i.e. nearly symmetric)." if sym_ok else ", not symmetric at this size)."))
-    else:
-        parts.append("At this size the exponential growth of the second moment is not "
-                     "resolved (too few rows; see the larger presets).")
-    parts.append(
-        f"A single-site overload of w_c = f_b / max(−δy) makes the stretched bond tensile; "
-        f"its median is {wc_med:.2g} w at H = {Htop}"
-        + (" and falls roughly exponentially with H (panel d): the isostatic network "
-           "cannot bear a generic load change without rearranging, which is the paper's "
-           "instability argument."
-           if falls else " (no decrease with H resolved at this size)."))
-    if untrusted:
-        parts.append(f"At H = {', '.join(map(str, untrusted))} the float64 sum Σ_cone δy no "
-                     "longer resolves f_b (terms of order 10^(0.02 H) cancel), so those cone "
-                     "means are shown but not fitted.")
-    parts.append(
-        "The bond-force distribution, normalised by the mean force at each depth, "
-        + (f"is not stationary: its variance grows from {first['var']:.2f} at depth "
-           f"{first['depth']} to {deep['var']:.2f} at depth {deep['depth']}, "
-           if broadening else "does not broaden with depth at this size, ")
-        + f"and the stretched exponent of its tail goes from β = {beta0:.2f} to "
-        f"{beta:.2f} (1: exponential, 2: Gaussian). The exponential tails the introduction "
-        "cites from experiments and the scalar q-model are thus "
-        + ("approached only deep in the pile in this vectorial isostatic model"
-           if abs(beta - 1.0) <= 0.5 else "not seen at these depths")
-        + f". About {100 * float(np.mean(a['fd_zero'])):.1f}% of bonds carry exactly zero "
-        "force (L/R sites with F_x = 0): a finite weight at f = 0, the arch-like small-force "
-        "part the scalar q-model underestimates.")
-    para = " ".join(parts)
+    zero_frac = float(np.mean(a["fd_zero"]))
+    sentences = (
+        S("Stretching a bond b by ε and solving the isostatic network bottom-up gives a "
+          "displacement field whose weighted sum Σ W_i δy_i is compared with the bond's "
+          "compressive force from the independent top-down stress solve."),
+        C.says(c_exact,
+               yes="With unit weights the two are bit-for-bit equal on every bond ({reason}): "
+                   "all quantities are dyadic rationals.",
+               partly="With unit weights most but not all bonds agree bit for bit "
+                      "({reason}).",
+               no="With unit weights the two sides differ on many bonds ({reason}).",
+               not_comparable="No bond was checked."),
+        C.says(c_round,
+               yes="With random weights they agree to rounding ({reason}): δy_i^(b) is the "
+                   "response of f_b to an overload on site i.",
+               partly="With random weights the agreement is at the rounding bound "
+                      "({reason}).",
+               no="With random weights the deviation exceeds rounding ({reason}).",
+               not_comparable="The random-weight check is missing."),
+        S("Averaged over disorder the cone mean <δy^(b)> is therefore <f_b>/N_cone; <f_b> "
+          "grows about linearly with H (the column above the bond) and N_cone as H², which "
+          "gives the paper's 1/H."),
+        C.says(c_mean,
+               yes="The measured exponent is {value:.3f} ± {error:.3f}, the paper's −1 within "
+                   "errors ({reason}).",
+               partly="The measured exponent is {value:.3f} ± {error:.3f}, between two and "
+                      "three standard errors from −1 ({reason}).",
+               no="The measured exponent is {value:.3f} ± {error:.3f}, not −1 ({reason}).",
+               not_comparable="The exponent cannot be measured ({reason})."),
+        C.says(c_m2,
+               yes="The second moment grows exponentially: the typical log10 <δy²> by "
+                   "{value:.4f} ± {error:.4f} per row, |δy| by half that in decades.",
+               partly="The growth of the second moment is not resolved ({reason}).",
+               no="The second moment does not grow with h at this size ({reason}).",
+               not_comparable="The second moment could not be measured."),
+        C.says(c_sym,
+               yes=f"The mean is a tiny remainder of large positive and negative responses: "
+                   f"the share of δy > 0 among moving sites is within {SYMMETRY_TOLERANCE:g} "
+                   "of 1/2 ({reason}).",
+               partly="The sign balance is not decided at this ensemble size ({reason}).",
+               no=f"The sign imbalance exceeds {SYMMETRY_TOLERANCE:g} ({{reason}}).",
+               not_comparable="No cone site moves."),
+        S(f"At H = {Htop}, {100 * still:.0f} % of the cone sites do not move."),
+        C.says(c_neg,
+               yes="Most stretched bonds have sites of negative response ({reason}), so a "
+                   "positive overload there makes the bond's stress fall.",
+               partly="The share of bonds with a negative response is not resolved from one "
+                      "half ({reason}).",
+               no="Fewer than half of the stretched bonds have sites of negative response "
+                  "({reason}).",
+               not_comparable="No response was measured."),
+        C.says(c_fall,
+               yes="The single-site overload w_c = f_b / max(−δy) that makes the stretched "
+                   f"bond tensile falls from H = {H0} to H = {Htop} ({{reason}}; panel d): "
+                   "the isostatic network cannot bear a generic load change without "
+                   "rearranging.",
+               partly=f"The change of w_c between H = {H0} and H = {Htop} is not resolved "
+                      "({reason}).",
+               no=f"w_c does not fall from H = {H0} to H = {Htop} ({{reason}}).",
+               not_comparable="w_c could not be measured."),
+        S(f"At H = {', '.join(map(str, untrusted))} the float64 sum Σ_cone δy no longer "
+          "resolves f_b (terms of order 10^(0.02 H) cancel), so those cone means are shown "
+          "but not fitted." if untrusted else ""),
+        C.says(c_tail,
+               yes="Deep in the pile the tail of P(f/<f>) is exponential ({reason}).",
+               partly="Deep in the pile the tail of P(f/<f>) is near-exponential but not "
+                      "within two standard errors of β = 1 ({reason}).",
+               no="The tail of P(f/<f>) is not exponential at these depths ({reason}).",
+               not_comparable="The tail shape is not resolved at this size ({reason})."),
+        S(f"The distribution normalised at each depth changes with depth: var(q) "
+          f"{first['var']:.2f} at depth {first['depth']}, {deep['var']:.2f} at depth "
+          f"{deep['depth']}; β {first['fit'].stretch_beta:.2f} → {beta:.2f} (1: exponential, "
+          f"2: Gaussian). About {100 * zero_frac:.1f} % of bonds carry exactly zero force "
+          "(L/R sites with F_x = 0): a finite weight at f = 0."),
+    )
     numbers = {
         "identity_max_abs_deviation": idm["max_abs_deviation"],
         "identity_max_rel_deviation": idm["max_rel_deviation"],
@@ -546,18 +628,22 @@ def report(workdir: Path):
         "second_moment_growth_log10_per_row": g, "second_moment_growth_err": gse,
         "typical_second_moment_growth_log10_per_row": gt,
         "typical_second_moment_growth_err": gtse,
-        "positive_fraction_top": pos_frac, "positive_fraction_top_err": pos_frac_se,
-        "median_cancellation_top": cancel_med,
-        "median_critical_overload_top": wc_med, "fraction_overload_below_weight_top": frac_small,
+        "positive_fraction_top": float(b_share.value),
+        "positive_fraction_top_err": float(b_share.err),
+        "log10_median_critical_overload_top": float(b_top.value),
+        "log10_median_critical_overload_top_err": float(b_top.err),
+        "fraction_overload_below_weight_top": frac_small,
         "fraction_with_negative_response_top": frac_neg,
         "tail_beta_deepest": beta, "tail_beta_deepest_err": bse,
         "tail_beta_shallowest": first["fit"].stretch_beta,
         "tail_exp_scale_deepest": deep["fit"].exp_scale,
         "force_variance_deepest": deep["var"], "force_variance_shallowest": first["var"],
-        "zero_force_fraction": float(np.mean(a["fd_zero"])),
+        "zero_force_fraction": zero_frac,
     }
     for h, mu, r in zip(a["heights"], a["sc_mean"], rounding):
         numbers[f"mean_dy_H{int(h)}"] = float(mu)
         numbers[f"cone_sum_rounding_H{int(h)}"] = float(r)
     numbers = {k: float(v) for k, v in numbers.items() if math.isfinite(v)}
-    return FigureReport(NUMBER, TITLE, rows, para, numbers)
+    return C.FigureReport(NUMBER, TITLE, claims, sentences, numbers,
+                          {"realisations per H": n, "force realisations": nf,
+                           "identity networks": 2})
