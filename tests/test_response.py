@@ -137,3 +137,116 @@ def test_mean_response_decays_like_one_over_H():
     assert abs(ms.fit.exponent + 1.0) < 4 * ms.fit.exponent_se + 0.1
     assert ms.growth_log10_per_layer > 0
     assert math.isfinite(ms.growth_log10_se)
+
+
+# --- issue 12: the loops became ensemble tasks; the old loops are the slow reference ----------
+
+
+def _loop_mean_response_scaling(heights, samples, seed, growth_h_min):
+    """The pre-task implementation (one plain loop over samples per height), kept as an
+    independent reference: same seeds, same bond choice, sequential accumulation."""
+    import math
+
+    from isostat.network import SUPPORTS, generate_network
+    from isostat.stats import linear_slope, power_law_fit
+
+    apex_row = 2
+    out = {k: [] for k in ("mean", "mean_se", "force", "cone", "lm", "lse", "m2", "typ")}
+    for H in heights:
+        W, i0 = H, H // 2
+        means, forces, cones = [], [], []
+        lsum, lsq, lm2 = (np.zeros(H - apex_row) for _ in range(3))
+        llog, lalive = np.zeros(H - apex_row), np.zeros(H - apex_row)
+        for k in range(samples):
+            rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(k,)))
+            net = generate_network(W, H, seed=rng)
+            kinds = np.flatnonzero(SUPPORTS[net.config[apex_row, i0]])
+            kind = int(kinds[rng.integers(len(kinds))])
+            cr = cone_mean_response(net, i0, apex_row, kind)
+            means.append(cr.mean)
+            forces.append(cr.force)
+            cones.append(cr.cone_sites)
+            per_layer = cr.layer_sum / cr.layer_sites
+            lsum += per_layer
+            lsq += per_layer**2
+            lm2 += cr.layer_sum2 / cr.layer_sites
+            moved = cr.layer_sum2 > 0
+            llog[moved] += np.log10(cr.layer_sum2[moved] / cr.layer_sites[moved])
+            lalive += moved
+        means = np.array(means)
+        out["mean"].append(means.mean())
+        out["mean_se"].append(means.std(ddof=1) / math.sqrt(samples))
+        out["force"].append(float(np.mean(forces)))
+        out["cone"].append(float(np.mean(cones)))
+        lm = lsum / samples
+        out["lm"].append(lm)
+        out["lse"].append(np.sqrt(np.maximum(lsq / samples - lm**2, 0.0) * samples
+                                  / (samples - 1) / samples))
+        out["m2"].append(lm2 / samples)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out["typ"].append(np.where(lalive > 0, llog / np.maximum(lalive, 1), np.nan))
+    fit = power_law_fit(np.array(heights), np.array(out["mean"]), np.array(out["mean_se"]))
+    growth = linear_slope(np.log10(np.where(out["m2"][-1] > 0, out["m2"][-1], np.nan)),
+                          growth_h_min)
+    return out, fit, growth
+
+
+def test_mean_response_scaling_task_equals_the_plain_loop_bit_for_bit():
+    heights, samples, seed = [8, 12], 7, 3
+    ref, fit, growth = _loop_mean_response_scaling(heights, samples, seed, 2)
+    ms = mean_response_scaling(heights, samples, seed, growth_h_min=2, executor="serial")
+    assert np.array_equal(ms.mean, ref["mean"]) and np.array_equal(ms.mean_se, ref["mean_se"])
+    assert np.array_equal(ms.mean_force, ref["force"])
+    assert np.array_equal(ms.mean_cone_sites, ref["cone"])
+    for j in range(len(heights)):
+        assert np.array_equal(ms.layer_mean[j], ref["lm"][j])
+        assert np.array_equal(ms.layer_se[j], ref["lse"][j])
+        assert np.array_equal(ms.layer_second_moment[j], ref["m2"][j])
+        assert np.array_equal(ms.layer_log10_typical[j], ref["typ"][j], equal_nan=True)
+    assert ms.fit.exponent == fit.exponent and ms.fit.exponent_se == fit.exponent_se
+    assert (ms.growth_log10_per_layer, ms.growth_log10_se) == growth
+
+
+def test_sign_statistics_come_from_the_same_realisations_as_the_cone_means():
+    from isostat.lattice import Lattice
+
+    ms = mean_response_scaling([8, 10], 5, 2, growth_h_min=1, executor="serial")
+    for H, rec in zip(ms.heights, ms.records):
+        n_cone = int(Lattice(int(H), int(H)).cone_mask(int(H) // 2, 2).sum())
+        assert np.all(rec["npos"] + rec["nneg"] + rec["nzero"] == n_cone)
+        # Σ_cone δy in two summation orders: equal to rounding, and equal to f_b (identity).
+        assert np.allclose(rec["sum"], rec["mean"] * rec["cone_sites"], rtol=1e-12, atol=1e-12)
+        assert np.allclose(rec["sum"], rec["force"], rtol=1e-9, atol=1e-9)
+        assert np.all(rec["abs"] >= np.abs(rec["sum"]) - 1e-12)
+        assert np.all((rec["maxneg"] > 0) == (rec["nneg"] > 0))
+
+
+def test_force_distribution_task_equals_the_plain_loop_bit_for_bit():
+    from isostat.network import generate_network
+
+    W, H, depths, samples, seed = 10, 14, [0, 6, 11], 4, 8
+    fd = force_distribution(W, H, depths, samples, seed, weight_disorder=0.3, executor="serial")
+    pooled = [[] for _ in depths]
+    for k in range(samples):
+        net = generate_network(W, H, seed=np.random.default_rng(
+            np.random.SeedSequence(seed, spawn_key=(k,))), weight_disorder=0.3)
+        for j, d in enumerate(depths):
+            r = H - 1 - d
+            sel = net.has_bond()[r]
+            pooled[j].append(net.forces[r][sel])
+    for j in range(len(depths)):
+        f = np.concatenate(pooled[j])
+        assert np.array_equal(fd.q[j], f / f.mean())
+        assert fd.mean_force[j] == f.mean()
+        assert fd.sample_counts[:, j].tolist() == [len(p) for p in pooled[j]]
+
+
+def test_engine_keywords_reach_the_ensemble_and_resume(tmp_path):
+    a = mean_response_scaling([8, 10], 4, 1, growth_h_min=1, executor="serial",
+                              resume_dir=tmp_path / "ms")
+    assert sorted(p.name for p in (tmp_path / "ms").iterdir()) == ["H10_W10", "H8_W8"]
+    b = mean_response_scaling([8, 10], 4, 1, growth_h_min=1, executor="serial",
+                              resume_dir=tmp_path / "ms")
+    assert np.array_equal(a.mean, b.mean)
+    with pytest.raises(ValueError, match="executor"):
+        force_distribution(8, 8, [1], 2, executor="threads")

@@ -7,7 +7,7 @@ C. F. Moukarzel (1998), §3 ("On isostatic systems, stresses are uncorrelated").
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -218,7 +218,7 @@ class StressDecayTask:
     ov: float = 0.0
     apex_row: int = 2
     method: str = "direct"
-    name: str = "stress_decay"
+    name: str = field(default="stress_decay", init=False)
 
     per_sample = ("layer_displacement", "layer_force_change", "max_other_force_change",
                   "residual", "trusted")

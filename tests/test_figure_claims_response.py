@@ -1,0 +1,139 @@
+"""Figures 5, 6, 7 as claim records: the paragraph follows the table, also when the data
+change a verdict; every ensemble number carries its realisation count (issue 12)."""
+
+import importlib
+import math
+
+import numpy as np
+import pytest
+
+from isostat import claims as C
+from isostat.figure_data import load_data
+
+FIGURES = {5: "distributions", 6: "overconstraints", 7: "response"}
+
+
+@pytest.fixture(scope="module")
+def figure_dirs(tmp_path_factory):
+    out = {}
+    for number, name in FIGURES.items():
+        mod = importlib.import_module(f"isostat.figures.{name}")
+        d = tmp_path_factory.mktemp(f"fig{number}")
+        mod.compute(mod.PRESETS["test"], d, log=lambda msg: None)
+        out[number] = (mod, d)
+    return out
+
+
+@pytest.mark.parametrize("number", sorted(FIGURES))
+def test_report_is_claim_records_without_contradiction(figure_dirs, number):
+    mod, d = figure_dirs[number]
+    rep = mod.report(d)
+    assert isinstance(rep, C.FigureReport) and rep.number == number
+    assert C.contradictions(rep) == []
+    assert rep.samples and all(int(v) > 0 for v in rep.samples.values()
+                               if not isinstance(v, str))
+    # A sentence for every claim, tied to it.
+    assert {s.about for s in rep.sentences if s.about} == {c.claim_id for c in rep.claims}
+    for c in rep.claims:
+        assert c.verdict in C.VERDICTS and c.rule and c.reason
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("number", sorted(FIGURES))
+def test_plot_writes_a_figure_from_the_data_alone(figure_dirs, number):
+    mod, d = figure_dirs[number]
+    assert mod.plot(d).stat().st_size > 10_000
+
+
+def test_no_executor_in_presets_and_no_runner_import():
+    import inspect
+
+    for name in FIGURES.values():
+        mod = importlib.import_module(f"isostat.figures.{name}")
+        assert all("executor" not in p for p in mod.PRESETS.values())
+        assert "isostat.reproduce" not in inspect.getsource(mod)
+
+
+def _flip(mod, d, edit, claim_id):
+    a, m = load_data(d)
+    a = dict(a)
+    edit(a, m)
+    rep = mod.build_report(a, m)
+    assert C.contradictions(rep) == []
+    c = rep.claim(claim_id)
+    said = [s for s in rep.sentences if s.about == claim_id]
+    assert len(said) == 1 and said[0].asserts == c.verdict
+    return c, said[0].text
+
+
+def test_figure5_zero_weight_text_follows_the_data(figure_dirs):
+    mod, d = figure_dirs[5]
+
+    def at(value):
+        def edit(a, m):
+            zf = np.array(a["zero_fraction"], dtype=float)
+            zf[:, -1] = value + np.linspace(-0.01, 0.01, len(zf))
+            a["zero_fraction"] = zf
+        return edit
+
+    yes, ty = _flip(mod, d, at(0.47), "zero_weight")
+    no, tn = _flip(mod, d, at(0.9), "zero_weight")
+    assert (yes.verdict, no.verdict) == ("yes", "no")
+    assert "within errors" in ty and "not the paper's 0.47" in tn
+
+
+def test_figure5_theta_rule():
+    from isostat.figures.distributions import theta_judgement
+
+    # The quick preset's numbers: 10.8σ off statistically, 1.8σ with the window spread.
+    assert theta_judgement(0.872, 0.010, 0.059).verdict == "partly"
+    assert theta_judgement(0.975, 0.010, 0.059).verdict == "yes"
+    assert theta_judgement(0.872, 0.010, 0.02).verdict == "no"
+    assert theta_judgement(0.872, 0.010, math.nan).verdict == "no"
+
+
+def test_figure6_stress_ordering_text_follows_the_data(figure_dirs):
+    mod, d = figure_dirs[6]
+    h = None
+
+    def forces_decay(rate):
+        def edit(a, m):
+            u = np.asarray(a["stress_layer_displacement_ov"], dtype=float)
+            nonlocal h
+            h = np.arange(u.shape[1])
+            a["stress_layer_displacement_ov"] = np.outer(np.linspace(1, 1.2, len(u)),
+                                                         10.0 ** (-0.02 * h))
+            a["stress_layer_force_change_ov"] = np.outer(np.linspace(1, 1.3, len(u)),
+                                                         10.0 ** (-rate * h))
+        return edit
+
+    slow, ts = _flip(mod, d, forces_decay(0.001), "ov_stress_vs_displacement")
+    fast, tf = _flip(mod, d, forces_decay(0.1), "ov_stress_vs_displacement")
+    assert (slow.verdict, fast.verdict) == ("yes", "no")
+    assert "opposite ordering" in tf and "opposite" not in ts
+
+
+def test_figure6_exact_zero_forces_are_not_data(figure_dirs):
+    mod, d = figure_dirs[6]
+    a, m = load_data(d)
+    s = mod._stress(a, "iso")
+    assert s["exact_zero_force"] and np.all(s["max_other"] < mod.ROUNDING_FORCE)
+
+
+def test_figure7_symmetry_text_follows_the_data(figure_dirs):
+    mod, d = figure_dirs[7]
+    top = None
+
+    def edit_with(neg_scale):
+        def edit(a, m):
+            nonlocal top
+            top = int(a["heights"][-1])
+            pos = np.asarray(a[f"sg_npos_H{top}"], dtype=float) + 50
+            a[f"sg_npos_H{top}"] = pos
+            a[f"sg_nneg_H{top}"] = np.round(pos * neg_scale)
+        return edit
+
+    yes, ty = _flip(mod, d, edit_with(1.0), "symmetric")
+    no, tn = _flip(mod, d, edit_with(0.2), "symmetric")
+    assert (yes.verdict, no.verdict) == ("yes", "no")
+    assert "imbalance exceeds" in tn and "within" in ty

@@ -1,0 +1,73 @@
+"""Every ensemble task: serial = 2 worker processes = Dask bit for bit; killed and resumed =
+uninterrupted (issue 12).  Each helper adds its tasks to TASKS in its own block."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from isostat.ensemble import run_ensemble
+
+TASKS = []
+
+# --- issue 12 response: figures 5, 6, 7 (response, stress, distribution tasks) ----------------
+from isostat.ensemble import DistributionTask  # noqa: E402
+from isostat.response import ForceDistributionTask, ResponseScalingTask  # noqa: E402
+from isostat.stress import StressDecayTask  # noqa: E402
+
+TASKS.append(pytest.param(ResponseScalingTask(8, 10), 4, id="response_scaling"))
+TASKS.append(pytest.param(ForceDistributionTask(8, 10, (0, 5), weight_disorder=0.3), 4,
+                          id="force_distribution"))
+TASKS.append(pytest.param(StressDecayTask(8, 8, ov=0.1), 4, id="stress_decay_ov"))
+TASKS.append(pytest.param(StressDecayTask(8, 8), 4, id="stress_decay_iso"))
+TASKS.append(pytest.param(DistributionTask(12, 12, (4, 9), sample_histograms=True), 4,
+                          id="distribution_sample_histograms"))
+# ----------------------------------------------------------------------------------------------
+
+
+def _same(a, b):
+    assert set(a.data) == set(b.data)
+    for key in a.data:
+        x, y = np.asarray(a.data[key]), np.asarray(b.data[key])
+        assert x.shape == y.shape and x.dtype == y.dtype, key
+        assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), key
+
+
+@pytest.fixture(scope="module")
+def two_workers():
+    """One pool of 2 worker processes for every task (a pool start costs ~1 s)."""
+    from isostat.ensemble import WorkerPool
+
+    with WorkerPool(2) as pool:
+        yield pool
+
+
+@pytest.mark.parametrize("task, samples", TASKS)
+def test_serial_equals_two_worker_processes(task, samples, two_workers):
+    serial = run_ensemble(task, samples, seed=3, executor="serial", block_size=1)
+    procs = run_ensemble(task, samples, seed=3, executor="processes", pool=two_workers,
+                         block_size=1)
+    assert procs.executor != "serial"
+    _same(serial, procs)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("task, samples", TASKS)
+def test_serial_equals_dask(task, samples):
+    pytest.importorskip("distributed")
+    serial = run_ensemble(task, samples, seed=3, executor="serial", block_size=1)
+    dask = run_ensemble(task, samples, seed=3, executor="dask", workers=2, block_size=1)
+    _same(serial, dask)
+
+
+@pytest.mark.parametrize("task, samples", TASKS)
+def test_killed_and_resumed_equals_uninterrupted(task, samples, tmp_path):
+    full = run_ensemble(task, samples, seed=5, executor="serial", block_size=1)
+    # "killed" after half the samples: the checkpoint holds the first blocks only
+    half = run_ensemble(task, samples // 2, seed=5, executor="serial", block_size=1,
+                        resume_dir=tmp_path)
+    assert half.computed_blocks == samples // 2
+    resumed = run_ensemble(task, samples, seed=5, executor="serial", block_size=1,
+                           resume_dir=tmp_path)
+    assert resumed.resumed_blocks == samples // 2
+    _same(full, resumed)
