@@ -10,6 +10,13 @@ of the tiny ``figure 2`` stage.
 Usage::
 
     python benchmarks/bench_reproduce.py [--figures 7] [--workers N] [--no-loaded]
+    python benchmarks/bench_reproduce.py --worker-ratio 7 [--runs 5]
+
+``--worker-ratio FIG`` (issue 12) times ``isostat reproduce FIG --preset quick
+--workers 2 --out DIR --force`` against the same with ``--workers 1``, paired run
+by run through ``farm-bench`` when it is installed (A B A B ...; the ratio is taken
+pair by pair, so drifting load on a shared machine cancels), otherwise by
+alternating runs here; prints the median wall times and the median ratio.
 """
 
 from __future__ import annotations
@@ -51,13 +58,60 @@ def run_quick(figures: list[str], workers: int | None, loaded: bool) -> dict:
             "figures": figures or "all"}
 
 
+def worker_ratio(figure: str, runs: int = 5, timeout: int = 900) -> dict:
+    """Median wall time of ``reproduce FIG --preset quick --force`` with 1 and 2 workers."""
+    outs = {w: tempfile.mkdtemp(prefix=f"isostat-bench-w{w}-") for w in (1, 2)}
+    cmds = {w: _isostat_command() + ["reproduce", figure, "--preset", "quick", "--workers",
+                                     str(w), "--out", outs[w], "--force", "--quiet"]
+            for w in (1, 2)}
+    try:
+        farm = shutil.which("farm-bench")
+        if farm:
+            import shlex
+
+            cmd = [farm, "-n", str(runs), "--timeout", str(timeout), "--vs",
+                   shlex.join(cmds[1]), "--", *cmds[2]]
+            proc = subprocess.run(cmd, capture_output=True, text=True)
+            print(proc.stdout + proc.stderr)
+            return {"figure": figure, "runs": runs, "tool": "farm-bench (A = 2 workers, "
+                    "B = 1 worker)", "output": proc.stdout}
+        walls = {1: [], 2: []}
+        ratios = []
+        for _ in range(runs):
+            pair = {}
+            for w in (1, 2):
+                t = time.perf_counter()
+                subprocess.run(cmds[w], capture_output=True, check=True)
+                pair[w] = time.perf_counter() - t
+                walls[w].append(pair[w])
+            ratios.append(pair[2] / pair[1])
+        import statistics
+
+        rec = {"figure": figure, "runs": runs, "tool": "alternating runs",
+               "median_1_worker_s": statistics.median(walls[1]),
+               "median_2_workers_s": statistics.median(walls[2]),
+               "median_ratio_2_over_1": statistics.median(ratios)}
+        print(json.dumps(rec))
+        return rec
+    finally:
+        for d in outs.values():
+            shutil.rmtree(d, ignore_errors=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--figures", default="", help="comma-separated figure numbers (default all)")
     ap.add_argument("--workers", default=None,
                     help="comma-separated worker counts to compare (default: the default)")
     ap.add_argument("--no-loaded", action="store_true", help="skip the loaded run")
+    ap.add_argument("--worker-ratio", metavar="FIG", default=None,
+                    help="time reproduce FIG --preset quick with 2 workers against 1 worker "
+                         "(paired runs) and exit")
+    ap.add_argument("--runs", type=int, default=5, help="pairs for --worker-ratio (default 5)")
     args = ap.parse_args()
+    if args.worker_ratio:
+        worker_ratio(args.worker_ratio, args.runs)
+        return
     figures = [f for f in args.figures.split(",") if f]
     workers = [int(w) for w in args.workers.split(",")] if args.workers else [None]
     print(f"# machine: {os.cpu_count()} cpus; python {sys.version.split()[0]}")

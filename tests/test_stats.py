@@ -135,3 +135,20 @@ def test_jackknife_of_a_vector_statistic_matches_its_components():
     both = jackknife(lambda v: v.mean(axis=0), x, groups=5)
     first = jackknife(lambda v: float(v[:, 0].mean()), x, groups=5)
     assert both.err.shape == (2,) and abs(both.err[0] - first.err) < 1e-15
+
+
+def test_pooled_count_error_matches_the_scatter_of_pooled_sums():
+    from isostat.stats import pooled_count_error
+
+    # Realisations whose counts are strongly correlated within a realisation: the
+    # pooled error is far above Poisson and equals the scatter of independent pools.
+    rng = np.random.default_rng(9)
+    pools = []
+    for _ in range(400):
+        c = rng.poisson(rng.exponential(20.0, size=(30, 1)) * np.ones((1, 3)))
+        pools.append(c.sum(axis=0))
+    one = rng.poisson(rng.exponential(20.0, size=(30, 1)) * np.ones((1, 3)))
+    est = pooled_count_error(one)
+    true = np.std(pools, axis=0, ddof=1)
+    assert np.all(np.abs(est / true - 1) < 0.5)
+    assert np.all(true > 3 * np.sqrt(np.mean(pools, axis=0)))

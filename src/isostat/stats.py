@@ -550,3 +550,31 @@ def jackknife(statistic: Callable, *data, groups: int = 10) -> Jackknife:
         ss = np.where(fin, (r - mean) ** 2, 0.0).sum(axis=0)
         err = np.where(k >= 3, np.sqrt((k - 1) / np.maximum(k, 1) * ss), np.nan)
     return Jackknife(_scalar(value), _scalar(err), g, n)
+
+
+def pooled_count_error(per_realisation_counts) -> np.ndarray:
+    """Standard error of pooled counts ``C_b = Σ_k c_kb`` from the scatter over realisations.
+
+    The pooled count of bin ``b`` is a sum of ``n`` independent realisations' counts, so
+    ``σ(C_b) = sqrt(n) · std_k(c_kb)`` — unlike the Poisson ``sqrt(C_b)``, this keeps the
+    correlations between the sites of one realisation.
+
+    Parameters
+    ----------
+    per_realisation_counts : array_like, shape (n, nbins)
+
+    Returns
+    -------
+    ndarray, shape (nbins,)
+        ``nan`` for fewer than two realisations.
+
+    Examples
+    --------
+    >>> pooled_count_error([[1, 0], [3, 0]]).tolist()
+    [2.0, 0.0]
+    """
+    c = np.asarray(per_realisation_counts, dtype=float)
+    n = c.shape[0]
+    if n < 2:
+        return np.full(c.shape[1:], np.nan)
+    return c.std(axis=0, ddof=1) * math.sqrt(n)

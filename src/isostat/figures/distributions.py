@@ -142,15 +142,15 @@ def theta_judgement(theta: float, err: float, syst: float):
                                       f"systematic: {tot.reason}")
 
 
-def _bin_errors(a, k: int, key: str) -> np.ndarray:
+def _bin_errors(a, k: int, key: str, prefix: str = "sample_", suffix: str = "") -> np.ndarray:
     """σ(log10 pooled count) of each bin from the scatter over realisations
-    (``σ_C = sqrt(n) · std_k c_k``; the pooled count is a sum of ``n`` i.i.d. samples)."""
-    c = np.asarray(a[f"sample_{key}"][:, k, 1:-1], dtype=float)
-    n = c.shape[0]
+    (:func:`isostat.stats.pooled_count_error`)."""
+    from isostat.stats import pooled_count_error
+
+    c = np.asarray(a[f"{prefix}{key}{suffix}"][:, k, 1:-1], dtype=float)
     tot = c.sum(axis=0)
-    sd = c.std(axis=0, ddof=1) * math.sqrt(n) if n > 1 else np.full(c.shape[1], np.nan)
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(tot > 0, sd / (tot * math.log(10.0)), np.nan)
+        return np.where(tot > 0, pooled_count_error(c) / (tot * math.log(10.0)), np.nan)
 
 
 # --------------------------------------------------------------------------- plot

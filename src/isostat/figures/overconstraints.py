@@ -55,11 +55,12 @@ def compute(params: dict, workdir: Path, log=print) -> None:
     arrays = {}
     for tag, ov in (("iso", 0.0), ("ov", params["ov"])):
         task = DistributionTask(L, L, tuple(params["heights"]), ov=ov, hist_log10_min=-16,
-                                hist_log10_max=20)
+                                hist_log10_max=20, sample_histograms=True)
         res = run_ensemble(task, params["samples"], params["seed"],
                            resume_dir=workdir / "runs" / tag)
         arrays["edges"] = task.edges()
-        for k in ("zero", "positive", "negative", "cone_sites", "log10_cutoff", "trusted"):
+        for k in ("zero", "positive", "negative", "cone_sites", "log10_cutoff", "trusted",
+                  "sample_positive"):
             arrays[f"{k}_{tag}"] = res.data[k]
         log(f"    O_v = {ov:g}: {res.seconds:.1f} s")
     Ls = params["stress_size"]
@@ -86,6 +87,17 @@ def _analyse(a, m, tag):
     g = growth_rate([r.height for r in rows], [r.log10_cutoff for r in rows],
                     [r.log10_cutoff_err for r in rows])
     return rows, g
+
+
+def _bin_errors(a, k: int, tag: str) -> np.ndarray:
+    """σ(log10 pooled count) of each δy > 0 bin at height index ``k``, from the scatter
+    over realisations (:func:`isostat.stats.pooled_count_error`)."""
+    from isostat.stats import pooled_count_error
+
+    c = np.asarray(a[f"sample_positive_{tag}"][:, k, 1:-1], dtype=float)
+    tot = c.sum(axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(tot > 0, pooled_count_error(c) / (tot * math.log(10.0)), np.nan)
 
 
 def _layer_slope(values) -> float:
@@ -146,16 +158,13 @@ def plot(workdir: Path) -> Path:
         for k, r in enumerate(rows):
             ok = np.isfinite(r.log10_density_positive)
             c = cmap(0.85 * k / max(1, len(rows) - 1))
-            # Poisson error of each bin's pooled count (bins of one realisation are far
-            # apart in |δy|; the per-realisation histograms are not kept for this figure).
-            cnt = np.asarray(a[f"positive_{tag}"][k][1:-1], dtype=float)
-            err = np.where(cnt > 0, 1.0 / (math.log(10.0) * np.sqrt(np.maximum(cnt, 1))), 0.0)
+            err = np.nan_to_num(_bin_errors(a, k, tag))
             ax.errorbar(r.log10_centre[ok], r.log10_density_positive[ok], yerr=err[ok],
                         fmt="-", color=c, lw=1.1, elinewidth=0.6, capsize=1.5,
                         label=f"h = {r.height}")
         ax.set_xlabel(r"$\log_{10}\delta y$ ($\delta y > 0$)")
         ax.set_title(f"({'a' if tag == 'ov' else 'b'}) {label}, H = W = {m['size']} "
-                     "(error bars: Poisson, pooled counts)", fontsize=10)
+                     "(error bars: ±1 s.e. over realisations)", fontsize=10)
         ax.legend(fontsize=8)
         note_samples(ax, f"n = {n} realisations", loc="lower left")
     axes[0].set_ylabel(r"$\log_{10} P_h(\delta y)$")

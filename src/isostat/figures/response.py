@@ -199,14 +199,15 @@ def _median_interval(a, h) -> tuple[float, float]:
 
 def _density_errors(a, j: int) -> np.ndarray:
     """±1 s.e. of ``fd_density[j]`` from the scatter of the realisations' own histograms."""
+    from isostat.stats import pooled_count_error
+
     edges = a["fd_edges"]
     parts = _per_realisation(a, j)
     c = np.array([np.histogram(p, bins=edges)[0] for p in parts], dtype=float)
-    n = len(parts)
-    if n < 2:
+    if len(parts) < 2:
         return np.zeros(len(edges) - 1)
     total = float(sum(len(p) for p in parts))
-    return c.std(axis=0, ddof=1) * math.sqrt(n) / (total * np.diff(edges))
+    return pooled_count_error(c) / (total * np.diff(edges))
 
 
 # --------------------------------------------------------------------------- plot
