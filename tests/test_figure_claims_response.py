@@ -137,3 +137,30 @@ def test_figure7_symmetry_text_follows_the_data(figure_dirs):
     no, tn = _flip(mod, d, edit_with(0.2), "symmetric")
     assert (yes.verdict, no.verdict) == ("yes", "no")
     assert "imbalance exceeds" in tn and "within" in ty
+
+
+@pytest.mark.slow
+def test_theta_bootstrap_error_matches_the_scatter_of_independent_ensembles():
+    """θ's error over realisations against the spread of θ over 16 independent ensembles
+    (issue 12: 'bootstrap errors checked against the actual scatter of repeated runs')."""
+    from isostat.ensemble import DistributionTask, run_ensemble
+    from isostat.stats import bootstrap, histogram_power_law
+
+    L, n, runs = 200, 60, 16
+    task = DistributionTask(L, L, (L - 2,), sample_histograms=True)
+    edges = task.edges()
+    window = (1.0, 3.1)          # 0.3..0.9 of this size's mean log10 cutoff (~3.5)
+    thetas, errs = [], []
+    for s in range(runs):
+        d = run_ensemble(task, n, 100 + s, executor="serial").data
+        pos = d["sample_positive"][:, 0].astype(np.int64)
+        cone = d["sample_cone_sites"][:, 0]
+
+        def stat(p, c):
+            return histogram_power_law(edges, p.sum(0), window, total=int(c.sum()))[0]
+
+        thetas.append(stat(pos, cone))
+        errs.append(float(bootstrap(stat, pos, cone, n_boot=200, seed=1).err))
+    scatter = float(np.std(thetas, ddof=1))
+    # 16 runs measure the scatter to ~18 %: allow a factor 1.7 either way.
+    assert 1 / 1.7 < np.mean(errs) / scatter < 1.7

@@ -76,8 +76,9 @@ def _analyse(a, m):
 
 
 def _theta(a, k: int, window) -> dict:
-    """θ at height index ``k`` on ``window``: pooled fit, its Poisson error (sites taken as
-    independent) and the bootstrap error over realisations (the independent unit)."""
+    """θ at height index ``k`` on ``window``: pooled fit, the fit's own error (Poisson
+    weights, sites taken as independent, inflated by √(χ²/dof)) and the bootstrap error
+    over realisations (the independent unit)."""
     from isostat.stats import bootstrap, histogram_power_law
 
     edges = a["edges"]
@@ -312,8 +313,9 @@ def build_report(a, m):
                no="θ = {value:.3f} ± {error:.3f} differs from the paper's 0.98 beyond the "
                   "statistical and window errors ({reason}).",
                not_comparable="θ cannot be measured at this size ({reason})."),
-        S(f"The Poisson error of the same fit, which treats every site as independent, is "
-          f"{t['poisson_err']:.2g}; the bootstrap over realisations gives {t['err']:.2g}."
+        S(f"The fit's own error (Poisson weights, every site taken as independent, inflated "
+          f"by √(χ²/dof)) is {t['poisson_err']:.2g}; the bootstrap over realisations gives "
+          f"{t['err']:.2g}."
           if math.isfinite(t["err"]) else ""),
         C.says(c_zero,
                yes="The weight at δy = 0 is {value:.3f} ± {error:.3f}, the paper's 0.47 within "
