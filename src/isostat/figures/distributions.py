@@ -266,11 +266,14 @@ def build_report(a, m):
     alive = zf < 1.0
     za, za_err, _ = mean_sem(zf[alive]) if alive.sum() > 1 else (math.nan, math.nan, 0)
     c_zero = C.Claim.judged(
-        "zero_weight", f"Weight {PAPER_ZERO_WEIGHT} at δy = 0 (about half the cone sites do "
-        "not move)",
+        "zero_weight", f"Weight {PAPER_ZERO_WEIGHT} at δy = 0: at any height about half the "
+        "cone sites do not move (judged at the top height)",
         (C.Measured(f"weight at δy = 0 (h = {top.height}, all realisations)", zmean, zerr, n),
          C.Measured("the same over realisations whose row moves", za, za_err,
-                    int(alive.sum()))),
+                    int(alive.sum())),
+         C.Measured(f"weight at δy = 0 at the lowest height h = {rows[0].height} (not "
+                    "judged)", *mean_sem(
+                        np.asarray(a["zero_fraction"], dtype=float)[:, 0])[:2], n)),
         C.within(zmean, zerr, PAPER_ZERO_WEIGHT))
 
     # (3) symmetry
