@@ -570,8 +570,8 @@ def pooled_count_error(per_realisation_counts) -> np.ndarray:
 
     Examples
     --------
-    >>> pooled_count_error([[1, 0], [3, 0]]).tolist()
-    [2.0, 0.0]
+    >>> bool(np.allclose(pooled_count_error([[1, 0], [3, 0]]), [2.0, 0.0]))
+    True
     """
     c = np.asarray(per_realisation_counts, dtype=float)
     n = c.shape[0]
