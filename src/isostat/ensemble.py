@@ -223,6 +223,9 @@ class DistributionTask:
     counts; per-sample fields: ``log10_cutoff`` (``log10 max |δy|`` of each
     chosen row, the sample's ``δ_M(h)``), ``log10_Dy`` and ``zero_fraction``
     (fraction of the row's cone sites with ``δy == 0``, per sample and height).
+    With ``sample_histograms=True`` each sample's own counts are kept as well
+    (``sample_positive``, ``sample_negative``, ``sample_cone_sites``), for errors
+    bootstrapped over realisations.
     """
 
     width: int

@@ -16,6 +16,12 @@ the displacements (``X = sqrt 3 δx``, ``Y = δy``) are dyadic rationals, so for
 moderate sizes both sides of the identity are *exact* float64 numbers and agree
 to the last bit; with random weights they agree to rounding.
 
+Ensembles: (b) and (c) are :class:`ResponseScalingTask` and
+:class:`ForceDistributionTask` run by :func:`isostat.ensemble.run_ensemble`
+(pool, Dask, resume and progress through the engine keywords of
+:func:`mean_response_scaling` / :func:`force_distribution`), then summarised by
+:func:`summarise_response_scaling` / :func:`summarise_force_distribution`.
+
 Seeds: sample ``k`` of an ensemble with master seed ``seed`` uses
 ``numpy.random.SeedSequence(seed, spawn_key=(k,))``
 (:func:`isostat.observables.sample_seed`), so any sample can be recomputed alone.
