@@ -40,7 +40,6 @@ PRESETS = {
     "large": {"size": 200, "heights": [20, 50, 100, 150, 198], "ov": 0.02, "samples": 400,
               "seed": 6, "stress_size": 200, "stress_samples": 100},
 }
-TAGS = (("iso", "O_v = 0"), ("ov", "O_v > 0"))
 
 
 # --------------------------------------------------------------------------- compute
@@ -307,7 +306,7 @@ def build_report(a, m):
           "over realisations."),
         C.says(c_cone,
                yes="Inside the cone the isostatic displacements grow with h while the "
-                   f"overconstrained ones decay ({{reason}}).",
+                   "overconstrained ones decay ({reason}).",
                partly="Inside the cone the growth of the isostatic and the decay of the "
                       "overconstrained displacements are not both resolved ({reason}).",
                no="Inside the cone the displacements do not grow at O_v = 0 and decay at "
