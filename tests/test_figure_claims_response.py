@@ -14,13 +14,13 @@ FIGURES = {5: "distributions", 6: "overconstraints", 7: "response"}
 
 
 @pytest.fixture(scope="module")
-def figure_dirs(tmp_path_factory):
+def figure_dirs(reproduce_test_run):
+    """The figures' ``test``-preset data of the session's reproduce run (tests/conftest.py)."""
+    out_dir, _ = reproduce_test_run
     out = {}
     for number, name in FIGURES.items():
         mod = importlib.import_module(f"isostat.figures.{name}")
-        d = tmp_path_factory.mktemp(f"fig{number}")
-        mod.compute(mod.PRESETS["test"], d, log=lambda msg: None)
-        out[number] = (mod, d)
+        out[number] = (mod, out_dir / f"fig{number:02d}_{mod.NAME}")
     return out
 
 

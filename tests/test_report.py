@@ -13,7 +13,7 @@ from isostat.reproduce import (ReportContradiction, figure_modules, run_reproduc
 #: Figures whose report() still returns the old reproduce.FigureReport (rows + free
 #: paragraph), converted by other branches of issue 12.  The lead empties this set
 #: once every figure returns a claims.FigureReport.
-UNCONVERTED = {1, 2, 5, 6, 7, 8, 9, 10}
+UNCONVERTED = {1, 2, 8, 9, 10}
 ALL = tuple(range(1, 12))
 
 
