@@ -44,6 +44,10 @@ class Framework:
         x-translation of the free joints is a **declared zero mode**, counted and
         projected out by :mod:`isostat.linalg` and :func:`isostat.elasticity.solve_elastic`
         (disk packings on a floor).  Default False.
+    period_y : float or None
+        Vertical period (a doubly periodic box, e.g. isotropic packings,
+        :mod:`isostat.packing_isotropic`); bar vectors use the minimum image in ``y``
+        too.  Default None.
 
     Examples
     --------
@@ -60,6 +64,7 @@ class Framework:
     period_x: float | None = None
     stiffness: np.ndarray = field(default=None)  # type: ignore[assignment]
     slides_x: bool = False
+    period_y: float | None = None
 
     def __post_init__(self) -> None:
         pos = np.ascontiguousarray(self.positions, dtype=np.float64)
@@ -83,6 +88,8 @@ class Framework:
             raise ValueError("stiffness must be finite and > 0 on every bond")
         if self.period_x is not None and not self.period_x > 0:
             raise ValueError(f"period_x must be > 0, got {self.period_x}")
+        if self.period_y is not None and not self.period_y > 0:
+            raise ValueError(f"period_y must be > 0, got {self.period_y}")
         if self.slides_x:
             if not fixed.any():
                 raise ValueError("slides_x needs fixed joints (the floor)")
@@ -110,7 +117,14 @@ class Framework:
         v = self.positions[self.bonds[:, 1]] - self.positions[self.bonds[:, 0]]
         if self.period_x is not None:
             v[:, 0] -= self.period_x * np.round(v[:, 0] / self.period_x)
+        if self.period_y is not None:
+            v[:, 1] -= self.period_y * np.round(v[:, 1] / self.period_y)
         return v
+
+    @property
+    def is_periodic(self) -> bool:
+        """Periodic in ``x`` or ``y`` (no rigid rotation survives)."""
+        return self.period_x is not None or self.period_y is not None
 
     def unit_vectors(self) -> np.ndarray:
         """Unit bar directions from ``bonds[:, 0]`` to ``bonds[:, 1]``, shape (m, 2)."""

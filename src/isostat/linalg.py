@@ -133,7 +133,7 @@ def rigid_body_modes(framework: Framework, *, restrict_to_free: bool = False) ->
     pos = framework.positions
     n = len(pos)
     modes = [np.tile([1.0, 0.0], (n, 1)), np.tile([0.0, 1.0], (n, 1))]
-    if framework.period_x is None:
+    if not framework.is_periodic:
         c = pos - pos.mean(axis=0)
         modes.append(np.column_stack([-c[:, 1], c[:, 0]]))
     Z = np.stack(modes)
@@ -270,7 +270,7 @@ def maxwell_count(framework: Framework, pinned: bool | None = None, *,
         raise ValueError(f"pinned must be True, False or None, got {pinned!r}")
     pinned = bool(pinned)
     if periodic is None:
-        periodic = framework.period_x is not None
+        periodic = framework.is_periodic
     elif not isinstance(periodic, (bool, np.bool_)):
         raise ValueError(f"periodic must be True, False or None, got {periodic!r}")
     if pinned:
@@ -357,19 +357,27 @@ def _bar_vectors_mod_p(framework: Framework, positions: str, p: int,
     n, m = framework.n_joints, framework.n_bonds
     b0, b1 = framework.bonds[:, 0], framework.bonds[:, 1]
     wind = np.zeros(m, dtype=np.int64)
+    wind_y = np.zeros(m, dtype=np.int64)
     if framework.period_x is not None:
         dx = framework.positions[b1, 0] - framework.positions[b0, 0]
         wind = np.round(dx / framework.period_x).astype(np.int64)
+    if framework.period_y is not None:
+        dy = framework.positions[b1, 1] - framework.positions[b0, 1]
+        wind_y = np.round(dy / framework.period_y).astype(np.int64)
     if positions == "actual":
         ints = _exact_integers(np.concatenate([framework.positions.ravel(),
-                                               [framework.period_x or 0.0]]))
-        P = np.array([v % p for v in ints[:-1]], dtype=np.int64).reshape(n, 2)
-        L = ints[-1] % p
+                                               [framework.period_x or 0.0,
+                                                framework.period_y or 0.0]]))
+        P = np.array([v % p for v in ints[:-2]], dtype=np.int64).reshape(n, 2)
+        L = ints[-2] % p
+        Ly = ints[-1] % p
     else:
         P = rng.integers(0, p, size=(n, 2), dtype=np.int64)
         L = int(rng.integers(1, p))
+        Ly = int(rng.integers(1, p)) if framework.period_y is not None else 0
     v = (P[b1] - P[b0]) % p
     v[:, 0] = (v[:, 0] - (wind % p) * L % p) % p
+    v[:, 1] = (v[:, 1] - (wind_y % p) * Ly % p) % p
     if positions == "generic" and framework.slides_x:
         # keep the declared geometry: bars to the floor stay vertical
         v[framework.fixed[b0] | framework.fixed[b1], 0] = 0
