@@ -33,7 +33,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["ElasticModuli", "network_moduli", "packing_moduli", "STRAINS"]
+__all__ = ["ElasticModuli", "network_moduli", "packing_moduli", "STRAINS", "IsotropicSusceptibility",
+           "isotropic_susceptibility"]
 
 #: The three unit strains (bulk, pure shear, simple shear).
 STRAINS = {
@@ -164,3 +165,66 @@ def packing_moduli(packing, *, method: str = "direct", network=None) -> ElasticM
     if network is None:
         network = isotropic_framework(packing)
     return network_moduli(network.framework, packing.area, method=method)
+
+
+@dataclass(frozen=True)
+class IsotropicSusceptibility:
+    """Response of an isotropic packing's contact network to a unit stretch of one contact.
+
+    The analogue of the gravity piles' floor shift (:func:`isostat.packing.packing_susceptibility`)
+    in a box with no boundary: the contact whose midpoint is closest to the box centre gets the
+    rest-length change ``ε = 1`` (model §5, the response field ``δ^{(b)}``), every other bar
+    keeps its rest length, the translations are projected out.
+
+    Attributes
+    ----------
+    bond : int
+        The stretched bar (index into the network's bars).
+    susceptibility : float
+        ``D = Σ_i |u_i|^2``.
+    susceptibility_y : float
+        ``D_y = Σ_i u_{y,i}^2``.
+    solver : str
+    residual, forward_error : float
+    trusted : bool
+    """
+
+    bond: int
+    susceptibility: float
+    susceptibility_y: float
+    solver: str
+    residual: float
+    forward_error: float
+    trusted: bool
+
+
+def isotropic_susceptibility(packing, *, method: str = "direct",
+                             network=None) -> IsotropicSusceptibility:
+    """Susceptibility ``D`` of an isotropic packing's contact network (see
+    :class:`IsotropicSusceptibility`), through :func:`isostat.elastic_system.solve_elastic`."""
+    from isostat.elastic_system import solve_elastic
+    from isostat.linalg import FloppyNetworkError
+    from isostat.packing_isotropic import isotropic_framework
+
+    if network is None:
+        network = isotropic_framework(packing)
+    fw = network.framework
+    if fw.n_bonds == 0:
+        raise ValueError("the packing has no contact network to perturb")
+    mid = np.asarray(fw.positions)[fw.bonds[:, 0]] + 0.5 * network.bond_vectors
+    mid -= packing.box * np.floor(mid / packing.box)
+    c = 0.5 * packing.box
+    bond = int(np.argmin(np.hypot(mid[:, 0] - c, mid[:, 1] - c)))
+    eps = np.zeros(fw.n_bonds)
+    eps[bond] = 1.0
+    try:
+        sol = solve_elastic(fw, rest_length_change=eps, method=method)
+    except FloppyNetworkError as exc:
+        return IsotropicSusceptibility(bond, float("nan"), float("nan"), "", float("nan"),
+                                       float("nan"), False)
+    u = sol.displacements
+    return IsotropicSusceptibility(bond=bond, susceptibility=float(np.sum(u**2)),
+                                   susceptibility_y=float(np.sum(u[:, 1] ** 2)),
+                                   solver=sol.method, residual=float(sol.residual),
+                                   forward_error=float(sol.forward_error),
+                                   trusted=bool(sol.trusted))

@@ -216,11 +216,26 @@ PACKING = _command({
     "steps": _t(INT), "seconds": _t(NUM),
     "reason": _t([STR, "null"], "why the packing is not converged (null when it is)"),
     "engine": _t(STR, "relaxation engine: isostat or lammps", enum=["isostat", "lammps"]),
-    "redundant_bonds": _t(INT, "pebble game"), "floppy_modes": _t(INT),
-    "isostatic": _t(BOOL), "rigid_clusters": _t(INT),
+    "redundant_bonds": _t([INT, "null"], "pebble game (isotropic: exact rank)"),
+    "floppy_modes": _t([INT, "null"]),
+    "isostatic": _t([BOOL, "null"]), "rigid_clusters": _t([INT, "null"]),
     "rigidity": {"type": ["object", "null"], "description": "pebble-game counts (--rigidity)"},
+    "protocol": _t(STR, "isotropic (absent: gravity)", enum=["isotropic"]),
+    "contact": _t(STR, "isotropic: contact law", enum=["harmonic", "hertz"]),
+    "mixture": _t(STR, "isotropic: diameter mixture", enum=["bidisperse", "polydisperse"]),
+    "pressure": _t(NUM, "isotropic: target pressure (units of the contact stiffness)"),
+    "internal_pressure": _t(NUM, "isotropic: virial pressure of the final state"),
+    "pressure_tol": _t(NUM, "isotropic: relative pressure tolerance"),
+    "pressure_residual": _t(NUM, "isotropic: |P - p| / p"),
+    "packing_fraction": _t(NUM, "isotropic: area fraction of the disks"),
+    "bulk_modulus": _t([NUM, "null"], "isotropic: B (units of the stiffness), affine + "
+                                      "non-affine relaxation of the contact network"),
+    "shear_modulus": _t([NUM, "null"], "isotropic: G, mean of pure and simple shear"),
+    "moduli_trusted": _t([BOOL, "null"], "isotropic: every elastic solve trusted"),
+    "recomputed_max_force": _t(NUM, "isotropic: max |F_i| evaluated afresh (units of k)"),
 }, ["grains", "stiffness", "seed", "contacts", "maxwell_count", "excess_contacts", "converged"],
-    "One disk packing under gravity and its isostaticity count (paper §2.1).")
+    "One disk packing (under gravity, or with --protocol isotropic at a target pressure in a "
+    "periodic box) and its isostaticity count (paper §2.1).")
 
 ANALYZE = _command({
     "file": _t(STR), "format": _t(STR), "stiffness": _t(NUM, "weight / diameter, if known"),

@@ -1,11 +1,12 @@
-"""``isostat packing``: one disk packing under gravity and its isostaticity count."""
+"""``isostat packing``: one disk packing (under gravity, or isotropic at a target pressure) and
+its isostaticity count."""
 
 from __future__ import annotations
 
 import argparse
 
-from isostat.cli._common import (emit_json, int_at_least, nonnegative_int, positive_real,
-                                 sweep_of, warn)
+from isostat.cli._common import (emit_json, int_at_least, nonnegative_int, null_reason,
+                                 positive_real, sweep_of, warn)
 
 
 def register(subparsers) -> None:
@@ -15,7 +16,23 @@ def register(subparsers) -> None:
         description="Deposit N frictionless polydisperse disks on a rigid floor (periodic in x), "
                     "relax to static equilibrium with one-sided harmonic contacts of stiffness K "
                     "(units: weight / diameter), and compare the force-bearing contacts with the "
-                    "Maxwell count 2 n - 1 of the non-rattler grains (paper §2.1).")
+                    "Maxwell count 2 n - 1 of the non-rattler grains (paper §2.1).  With "
+                    "--protocol isotropic: N frictionless disks (50:50 bidisperse 1:1.4) in a "
+                    "periodic box without gravity, compressed to the target --pressure (units of "
+                    "the contact stiffness) with the box size free; Maxwell count 2 n - 2 + 1.")
+    p.add_argument("--protocol", choices=("gravity", "isotropic"), default="gravity",
+                   help="gravity: a pile on a floor (default); isotropic: a periodic box at a "
+                        "target pressure (O'Hern et al. 2003)")
+    p.add_argument("--pressure", type=sweep_of(positive_real), default=1e-4,
+                   help="isotropic: target pressure in units of the contact stiffness, in "
+                        "[1e-8, 0.1] (default 1e-4; comma list: sweep)")
+    p.add_argument("--contact", choices=("harmonic", "hertz"), default="harmonic",
+                   help="isotropic: one-sided harmonic (default) or Hertzian contacts")
+    p.add_argument("--mixture", choices=("bidisperse", "polydisperse"), default="bidisperse",
+                   help="isotropic: 50:50 bidisperse 1:1.4 (default) or uniform diameters of "
+                        "relative std --polydispersity")
+    p.add_argument("--pressure-tol", type=positive_real, default=None,
+                   help="isotropic: relative pressure tolerance |P - p| / p (default 1e-6)")
     p.add_argument("--grains", type=sweep_of(int_at_least(2)), default=200,
                    help="number of disks N (>= 2; comma list: sweep)")
     p.add_argument("--stiffness", type=sweep_of(positive_real), default=1e6,
@@ -29,7 +46,8 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=sweep_of(nonnegative_int), default=0,
                    help="realisation seed (comma list: one packing per seed)")
     p.add_argument("--tol", type=positive_real, default=None,
-                   help="force-balance tolerance in units of the mean weight (default 1e-6)")
+                   help="force-balance tolerance in units of the mean weight (default 1e-6; "
+                        "isotropic: in units of p d, default 1e-6)")
     p.add_argument("--engine", choices=("isostat", "lammps"), default="isostat",
                    help="who relaxes the packing: isostat's FIRE + Newton (default) or LAMMPS "
                         "(damped granular dynamics; needs the dem extra; runs under mpirun -np N)")
@@ -51,6 +69,8 @@ def register(subparsers) -> None:
 def run(args) -> int:
     import time
 
+    if getattr(args, "protocol", "gravity") == "isotropic":
+        return run_isotropic(args)
     from isostat import packing as pk
 
     if args.grains < 2:
@@ -160,6 +180,81 @@ def _rigidity_fields(result) -> dict:
     return out
 
 
+def _isotropic_refusals(args) -> None:
+    for flag, given in (("--engine lammps", getattr(args, "engine", "isostat") != "isostat"),
+                        ("--save", args.save is not None), ("--width", args.width is not None),
+                        ("--perturb-weight", args.perturb_weight is not None),
+                        ("--perturb-radius", args.perturb_radius is not None)):
+        if given:
+            raise ValueError(f"{flag} applies to --protocol gravity only")
+
+
+def run_isotropic(args) -> int:
+    """``--protocol isotropic``: one packing at a target pressure, the gravity record plus
+    ``pressure, packing_fraction, bulk_modulus, shear_modulus``."""
+    import time
+
+    from isostat import packing_isotropic as iso
+    from isostat.packing_moduli import packing_moduli
+
+    check(args)
+    t0 = time.perf_counter()
+    pack = iso.generate_isotropic_packing(
+        args.grains, args.pressure, contact=args.contact, mixture=args.mixture,
+        polydispersity=args.polydispersity, seed=args.seed,
+        force_tol=iso.DEFAULT_FORCE_TOL if args.tol is None else args.tol,
+        pressure_tol=iso.DEFAULT_PRESSURE_TOL if args.pressure_tol is None else args.pressure_tol)
+    count = iso.count_isotropic_contacts(pack)
+    net = iso.isotropic_framework(pack)
+    rig = iso.isotropic_rigidity(pack, net) if net.framework.n_joints else None
+    mod = packing_moduli(pack, network=net) if net.framework.n_joints else None
+    forces, _ = iso.isotropic_forces(pack)
+    seconds = time.perf_counter() - t0
+    record = {
+        "grains": pack.n_grains, "stiffness": pack.stiffness, "load_ratio": None,
+        "polydispersity": pack.polydispersity, "width": pack.box, "seed": pack.seed,
+        "contacts": count.contacts, "floor_contacts": 0, "maxwell_count": count.maxwell_count,
+        "rattlers": count.n_rattlers, "excess_contacts": count.excess_contacts,
+        "excess_coordination": count.excess_coordination, "weak_contacts": count.weak_contacts,
+        "mean_overlap": count.mean_overlap, "max_overlap": count.max_overlap,
+        "force_tol": pack.force_tol, "max_force_residual": pack.max_force_residual,
+        "converged": pack.converged, "reason": pack.reason or None, "steps": pack.steps,
+        "engine": "isostat",
+        "redundant_bonds": None if rig is None else rig.n_redundant,
+        "floppy_modes": None if rig is None else rig.floppy_modes,
+        "isostatic": None if rig is None else rig.isostatic,
+        "rigid_clusters": None if rig is None else (1 if rig.rigid else None),
+        "protocol": "isotropic", "contact": pack.contact, "mixture": pack.mixture,
+        "pressure": pack.pressure, "internal_pressure": pack.internal_pressure,
+        "pressure_tol": pack.pressure_tol, "pressure_residual": pack.pressure_residual,
+        "packing_fraction": pack.packing_fraction,
+        "bulk_modulus": None if mod is None else mod.bulk_modulus,
+        "shear_modulus": None if mod is None else mod.shear_modulus,
+        "moduli_trusted": None if mod is None else mod.trusted,
+        "recomputed_max_force": float(abs(forces).max()),
+        "seconds": seconds,
+    }
+    null_reason("/load_ratio", "no gravity: the control parameter is the pressure")
+    if rig is not None and not rig.rigid:
+        null_reason("/rigid_clusters", "the network has floppy modes: no single rigid cluster")
+    if mod is not None and not mod.trusted:
+        for key in ("/bulk_modulus", "/shear_modulus"):
+            null_reason(key, f"elastic solve not trusted: {mod.reason}")
+    if args.rigidity and rig is not None:
+        record["rigidity"] = {"n_independent": rig.rank, "n_redundant": rig.n_redundant,
+                              "floppy_modes": rig.floppy_modes, "isostatic": rig.isostatic,
+                              "rigid": rig.rigid, "zero_modes": 2, "method": rig.method}
+    if not pack.converged:
+        warn("not_converged", f"the packing did not reach force and pressure balance "
+                              f"({pack.reason}); its contact count is not trustworthy")
+    if args.json:
+        emit_json(record)
+    else:
+        for key, value in record.items():
+            print(f"{key:>20}: {value}")
+    return 0 if pack.converged else 1
+
+
 def check(args: argparse.Namespace) -> None:
     """Validate one point's parameters (a sweep checks every point before running any)."""
     from isostat._validate import check_real
@@ -167,3 +262,15 @@ def check(args: argparse.Namespace) -> None:
     if args.grains < 2:
         raise ValueError(f"--grains must be an integer >= 2, got {args.grains}")
     check_real("polydispersity", args.polydispersity, minimum=0.0, maximum=0.3)
+    if getattr(args, "protocol", "gravity") == "isotropic":
+        from isostat.packing_isotropic import MAX_PRESSURE, MIN_PRESSURE
+
+        if args.grains < 4:
+            raise ValueError(f"--grains must be an integer >= 4 with --protocol isotropic, "
+                             f"got {args.grains}")
+        check_real("pressure", args.pressure, MIN_PRESSURE, MAX_PRESSURE)
+        if args.tol is not None:
+            check_real("tol", args.tol, 0.0, 1.0, strict_minimum=True)
+        if args.pressure_tol is not None:
+            check_real("pressure_tol", args.pressure_tol, 0.0, 1.0, strict_minimum=True)
+        _isotropic_refusals(args)
