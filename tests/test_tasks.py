@@ -13,8 +13,12 @@ TASKS = []
 # --- issue 18: isotropic packings (packing_jamming) -------------------------------------------
 from isostat.packing_jamming import IsotropicPackingTask  # noqa: E402
 
+from isostat.packing_sweeps import StiffnessSweepTask  # noqa: E402
+
 TASKS.append(pytest.param(IsotropicPackingTask(n_grains=16, pressures=(1e-2, 1e-3)), 4,
                           id="isotropic_packing"))
+TASKS.append(pytest.param(StiffnessSweepTask(n_grains=12, stiffnesses=(1e2, 1e4),
+                                             susceptibility=True), 4, id="stiffness_sweep"))
 # ----------------------------------------------------------------------------------------------
 
 

@@ -53,7 +53,7 @@ EXPONENTS = {
 PUBLISHED = {"phi_c": PHI_C_PUBLISHED, "z_c": Z_C_PUBLISHED, "exponents": EXPONENTS,
              "ratio_vs_excess": 1.0}
 #: The exact-rank rigidity verdict is recorded at the lowest pressure up to this size.
-EXACT_RIGIDITY_MAX_GRAINS = 1000
+EXACT_RIGIDITY_MAX_GRAINS = 1024
 
 _PER_PRESSURE = ("packing_fraction", "excess_coordination", "excess_contacts", "contacts",
                  "coordination", "rattlers", "maxwell_count", "bulk_modulus", "shear_modulus",
@@ -238,7 +238,7 @@ def _offset_fit(x, y, exponent_guess):
     return float(popt[2]), float(popt[0])
 
 
-def jamming_scaling(result, *, min_excess: float = 4.0, n_boot: int = 500,
+def jamming_scaling(result, *, min_excess: float = 10.0, n_boot: int = 500,
                     seed: int = 0) -> JammingScaling:
     """Fit the jamming scalings of a :func:`jamming_sweep` result (see the module docstring).
 
@@ -246,7 +246,15 @@ def jamming_scaling(result, *, min_excess: float = 4.0, n_boot: int = 500,
     contacts is at least ``min_excess`` (below, the count is dominated by the finite-size
     floor ``Δz ~ 1/N``); ``φ_c`` and ``z_c`` come from fits with an offset over all pressures.
     Errors: :func:`isostat.stats.bootstrap` over packings (rows), ``n_boot`` resamples.
+
+    ``result`` is an :class:`~isostat.ensemble.EnsembleResult` of
+    :class:`IsotropicPackingTask`, or anything with ``.task.pressures``, ``.task.contact``
+    and ``.data`` (e.g. arrays read back from a figure's data).
     """
+    return _jamming_scaling(result, min_excess, n_boot, seed)
+
+
+def _jamming_scaling(result, min_excess, n_boot, seed) -> JammingScaling:
     from isostat.stats import bootstrap
 
     task = result.task
@@ -286,6 +294,19 @@ def jamming_scaling(result, *, min_excess: float = 4.0, n_boot: int = 500,
     def stat_ratio(r, z):
         return _slope(np.nanmean(z[:, use], axis=0), np.nanmean(r[:, use], axis=0))
 
+    # Δz against the mean overlap <δ>/d: the matched "local load" of the gravity piles
+    ov = col("mean_overlap")
+
+    def stat_overlap(z, o):
+        return _slope(np.nanmean(o[:, use], axis=0), np.nanmean(z[:, use], axis=0))
+
+    bo = bootstrap(stat_overlap, dz, ov, n_boot=n_boot, seed=seed)
+    om = np.nanmean(ov[:, use], axis=0)
+    exps["excess_vs_overlap"] = ScalingExponent(
+        "excess_vs_overlap", float(bo.value), float(bo.err),
+        lit["excess_coordination"] * (1.0 if task.contact == "harmonic" else 1.5),
+        (float(np.nanmin(om)), float(np.nanmax(om))) if use.any() else (math.nan, math.nan),
+        int(use.sum()), n)
     b = bootstrap(stat_ratio, ratio, dz, n_boot=n_boot, seed=seed)
     zm = np.nanmean(dz[:, use], axis=0)
     exps["ratio_vs_excess"] = ScalingExponent(

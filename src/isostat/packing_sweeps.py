@@ -8,7 +8,7 @@ Phys. Rev. E 68, 011306 (2003).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import math
 from typing import Literal
 
@@ -25,7 +25,8 @@ from isostat.packing_relaxation import (DEFAULT_FORCE_TOL, DEFAULT_MAX_STEPS, _f
 __all__ = [
     "JAMMING_EXPONENT", "SweepPoint", "StiffnessSweep", "ExcessScalingFit", "stiffness_sweep",
     "fit_excess_scaling", "degenerate_outer_radius", "SevenDiskRecord", "seven_disk_cluster",
-    "seven_disk_example", "EXACT_RIGIDITY_MAX_GRAINS",
+    "seven_disk_example", "EXACT_RIGIDITY_MAX_GRAINS", "StiffnessSweepTask",
+    "sweep_from_ensemble", "SuperpositionDetailTask", "ROUNDING_SHARE", "fit_excess_matrix",
 ]
 
 #: Literature exponent for harmonic contacts: ``z - z_iso ~ (p / k)^{1/2}`` (O'Hern et al. 2003).
@@ -115,22 +116,111 @@ class StiffnessSweep:
         return np.array([getattr(p, name) for p in self.points])
 
 
+@dataclass(frozen=True)
+class StiffnessSweepTask:
+    """One ensemble sample of :func:`stiffness_sweep`: a packing deposited at the smallest
+    stiffness and stiffened quasi-statically through ``stiffnesses`` (ascending).
+
+    The packing seed is drawn from the sample's SeedSequence (the ensemble's one seeding
+    scheme); per-sample fields are arrays over the stiffnesses (the :class:`SweepPoint`
+    fields), plus ``seed`` (the packing seed, a scalar).
+    """
+
+    n_grains: int
+    stiffnesses: tuple
+    polydispersity: float = 0.1
+    width: float | None = None
+    force_tol: float = DEFAULT_FORCE_TOL
+    decompose: bool = True
+    susceptibility: bool = False
+    name: str = field(default="stiffness_sweep", init=False)
+
+    per_sample = ("seed", "rattlers", "contacts", "maxwell_count", "excess_contacts",
+                  "excess_coordination", "weak_contacts", "mean_overlap", "max_overlap",
+                  "max_force_residual", "converged", "stable", "steps", "self_stress_fraction",
+                  "susceptibility", "self_stresses", "rigidity_isostatic")
+    summed = ()
+
+    def __post_init__(self) -> None:
+        ks = np.unique(np.asarray(self.stiffnesses, dtype=np.float64).ravel())
+        if ks.size < 2 or np.any(~np.isfinite(ks)) or np.any(ks <= 0) or ks.max() > 1e10:
+            raise ValueError("stiffnesses must hold >= 2 distinct finite values in (0, 1e10]")
+        object.__setattr__(self, "stiffnesses", tuple(float(k) for k in ks))
+        check_int("n_grains", self.n_grains, minimum=2)
+
+    def params(self) -> dict:
+        return {"n_grains": self.n_grains, "stiffnesses": list(self.stiffnesses),
+                "polydispersity": self.polydispersity, "width": self.width,
+                "force_tol": self.force_tol, "decompose": self.decompose,
+                "susceptibility": self.susceptibility}
+
+    def packing_seed(self, seed) -> int:
+        """The packing seed of a sample (an int for :func:`generate_packing`)."""
+        ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+        return int(ss.generate_state(1, dtype=np.uint32)[0])
+
+    def points(self, seed) -> list:
+        """The :class:`SweepPoint` of every stiffness for one sample."""
+        pseed = self.packing_seed(seed)
+        out, pack = [], None
+        for k in self.stiffnesses:
+            pack = (generate_packing(self.n_grains, stiffness=k,
+                                     polydispersity=self.polydispersity, width=self.width,
+                                     seed=pseed, force_tol=self.force_tol)
+                    if pack is None else relax_packing(pack, k, force_tol=self.force_tol))
+            cc = count_contacts(pack)
+            frac = (force_decomposition(pack, scales=[1.0]).self_stress_fraction
+                    if self.decompose else float("nan"))
+            chi = float("nan")
+            if self.susceptibility:
+                resp = packing_susceptibility(pack)
+                # an untrusted elastic solve is recorded as NaN, never as a number
+                chi = resp.susceptibility if resp.trusted else float("nan")
+            rig = (rigidity_of_packing(pack) if self.n_grains <= EXACT_RIGIDITY_MAX_GRAINS
+                   else None)
+            out.append(SweepPoint(
+                seed=pseed, stiffness=float(k), load_ratio=1.0 / float(k),
+                n_grains=self.n_grains, rattlers=cc.n_rattlers, contacts=cc.contacts,
+                maxwell_count=cc.maxwell_count, excess_contacts=cc.excess_contacts,
+                excess_coordination=cc.excess_coordination, weak_contacts=cc.weak_contacts,
+                mean_overlap=cc.mean_overlap, max_overlap=cc.max_overlap,
+                max_force_residual=pack.max_force_residual, converged=pack.converged,
+                stable=pack.is_stable, steps=pack.steps, self_stress_fraction=frac,
+                susceptibility=chi,
+                self_stresses=-1 if rig is None else rig.n_redundant,
+                rigidity_isostatic=False if rig is None else bool(rig.isostatic)))
+        return out
+
+    def sample(self, seed) -> dict:
+        pts = self.points(seed)
+        res = {name: np.array([getattr(p, name) for p in pts])
+               for name in self.per_sample if name != "seed"}
+        res["seed"] = pts[0].seed
+        return res
+
+
 def stiffness_sweep(n_grains: int, stiffnesses, *, seeds=range(4), polydispersity: float = 0.1,
                     width: float | None = None, force_tol: float = DEFAULT_FORCE_TOL,
                     decompose: bool = True, susceptibility: bool = False,
-                    min_excess: float = 1.0) -> StiffnessSweep:
+                    min_excess: float = 1.0, seed: int = 0, **engine) -> StiffnessSweep:
     """Excess contacts versus the load-to-stiffness ratio, by stiffness continuation.
 
-    For each seed one packing is deposited at the smallest stiffness and then
+    Each sample is one packing deposited at the smallest stiffness and then
     quasi-statically stiffened through ``stiffnesses`` (ascending), re-relaxed
-    at each value (:func:`relax_packing`).
+    at each value (:func:`relax_packing`): a :class:`StiffnessSweepTask` run by
+    :func:`isostat.ensemble.run_ensemble`.
 
     Parameters
     ----------
     n_grains : int
     stiffnesses : array_like
         Contact stiffnesses ``k`` (units ``w/d``), at least 2 distinct values.
-    seeds : iterable of int
+    seeds : int or iterable
+        The number of packings (an iterable: its length; kept for the former signature,
+        which took the packing seeds themselves).  Packing seeds now come from the
+        ensemble's one seeding scheme: sample ``j`` of master ``seed`` gets
+        ``SeedSequence(seed, spawn_key=(j,))``; :attr:`SweepPoint.seed` records the
+        packing seed it drew.
     polydispersity, width, force_tol
         As in :func:`generate_packing`.
     decompose : bool
@@ -139,45 +229,44 @@ def stiffness_sweep(n_grains: int, stiffnesses, *, seeds=range(4), polydispersit
         Also record ``D`` (:func:`packing_susceptibility`).
     min_excess : float
         Fit only stiffnesses whose seed-mean excess contacts is >= this.
+    seed : int
+        Master seed of the ensemble.
+    **engine
+        ``executor``, ``workers``, ``scheduler``, ``resume_dir``, ``progress``, ... of
+        :func:`isostat.ensemble.run_ensemble`.
 
     Returns
     -------
     StiffnessSweep
     """
-    ks = np.unique(np.asarray(stiffnesses, dtype=np.float64).ravel())
-    if ks.size < 2 or np.any(~np.isfinite(ks)) or np.any(ks <= 0) or ks.max() > 1e10:
-        raise ValueError("stiffnesses must hold >= 2 distinct finite values in (0, 1e10]")
-    seeds = [check_int("seed", s, minimum=0) for s in seeds]
-    if not seeds:
+    from isostat.ensemble import run_ensemble
+
+    samples = seeds if isinstance(seeds, (int, np.integer)) else len(list(seeds))
+    samples = check_int("seeds", samples, minimum=1) if samples else 0
+    if not samples:
         raise ValueError("seeds must not be empty")
-    n_grains = check_int("n_grains", n_grains, minimum=2)
+    task = StiffnessSweepTask(n_grains=n_grains, stiffnesses=tuple(np.atleast_1d(
+        np.asarray(stiffnesses, dtype=np.float64))), polydispersity=polydispersity, width=width,
+        force_tol=force_tol, decompose=decompose, susceptibility=susceptibility)
+    res = run_ensemble(task, samples, check_int("seed", seed, minimum=0), **engine)
+    return sweep_from_ensemble(res, min_excess=min_excess)
+
+
+def sweep_from_ensemble(result, *, min_excess: float = 1.0) -> StiffnessSweep:
+    """The :class:`StiffnessSweep` (points seed-major, stiffness ascending, and the fit) of a
+    :class:`StiffnessSweepTask` ensemble result."""
+    task, d = result.task, result.data
+    names = [f.name for f in SweepPoint.__dataclass_fields__.values()]
     points = []
-    for seed in seeds:
-        pack = None
-        for k in ks:
-            pack = (generate_packing(n_grains, stiffness=k, polydispersity=polydispersity,
-                                     width=width, seed=seed, force_tol=force_tol)
-                    if pack is None else relax_packing(pack, k, force_tol=force_tol))
-            cc = count_contacts(pack)
-            frac = force_decomposition(pack, scales=[1.0]).self_stress_fraction if decompose \
-                else float("nan")
-            chi = float("nan")
-            if susceptibility:
-                resp = packing_susceptibility(pack)
-                # an untrusted elastic solve is recorded as NaN, never as a number
-                chi = resp.susceptibility if resp.trusted else float("nan")
-            rig = rigidity_of_packing(pack) if n_grains <= EXACT_RIGIDITY_MAX_GRAINS else None
-            points.append(SweepPoint(
-                seed=seed, stiffness=float(k), load_ratio=1.0 / float(k), n_grains=n_grains,
-                rattlers=cc.n_rattlers, contacts=cc.contacts, maxwell_count=cc.maxwell_count,
-                excess_contacts=cc.excess_contacts, excess_coordination=cc.excess_coordination,
-                weak_contacts=cc.weak_contacts, mean_overlap=cc.mean_overlap,
-                max_overlap=cc.max_overlap, max_force_residual=pack.max_force_residual,
-                converged=pack.converged, stable=pack.is_stable, steps=pack.steps,
-                self_stress_fraction=frac,
-                susceptibility=chi,
-                self_stresses=-1 if rig is None else rig.n_redundant,
-                rigidity_isostatic=False if rig is None else bool(rig.isostatic)))
+    for s in range(result.samples):
+        for c, k in enumerate(task.stiffnesses):
+            row = {"seed": int(d["seed"][s]), "stiffness": float(k), "load_ratio": 1.0 / k,
+                   "n_grains": task.n_grains}
+            for name in names:
+                if name not in row:
+                    v = d[name][s, c]
+                    row[name] = v.item() if hasattr(v, "item") else v
+            points.append(SweepPoint(**row))
     sweep = StiffnessSweep(points=tuple(points), fit=None)
     try:
         fit = fit_excess_scaling(sweep, min_excess=min_excess)
@@ -187,9 +276,12 @@ def stiffness_sweep(n_grains: int, stiffnesses, *, seeds=range(4), polydispersit
 
 
 def _loglog_fit(x, y):
-    A = np.column_stack([np.ones_like(x), np.log(x)])
-    coef, *_ = np.linalg.lstsq(A, np.log(y), rcond=None)
-    return coef[1], math.exp(coef[0])
+    """``y = A x^β`` by least squares of ``log y`` on ``log x`` (:func:`isostat.stats.
+    weighted_linear_fit`, equal weights): ``(β, A)``."""
+    from isostat.stats import weighted_linear_fit
+
+    f = weighted_linear_fit(np.log(x), np.log(y))
+    return f.slope, math.exp(f.intercept)
 
 
 def fit_excess_scaling(sweep: StiffnessSweep, *, min_excess: float = 1.0,
@@ -200,8 +292,8 @@ def fit_excess_scaling(sweep: StiffnessSweep, *, min_excess: float = 1.0,
     ``x`` is the control parameter ``w/(k d) = 1/k`` (``control="load_ratio"``)
     or the seed-mean contact overlap ``<δ>/d`` (``"mean_overlap"``, the
     analogue of ``p/k`` in jamming).  Least squares of ``log Δz`` on ``log x``
-    for the seed means; the error is the standard deviation of ``β`` over
-    ``n_bootstrap`` resamplings of the seeds (with replacement).
+    for the seed means; the error is :func:`isostat.stats.bootstrap` over the packings
+    (``n_bootstrap`` resamples).
 
     Raises
     ------
@@ -222,23 +314,48 @@ def fit_excess_scaling(sweep: StiffnessSweep, *, min_excess: float = 1.0,
         dz[a, b] = p.excess_coordination
         ex[a, b] = p.excess_contacts
         ov[a, b] = p.mean_overlap
-    ks = np.array(ks)
+    return fit_excess_matrix(np.array(ks), dz, ex, ov, min_excess=min_excess, control=control,
+                             n_bootstrap=n_bootstrap, seed=seed)
+
+
+def fit_excess_matrix(stiffness, excess_coordination, excess_contacts, mean_overlap, *,
+                      min_excess: float = 1.0,
+                      control: Literal["load_ratio", "mean_overlap"] = "load_ratio",
+                      n_bootstrap: int = 500, seed: int = 0, columns=None) -> ExcessScalingFit:
+    """:func:`fit_excess_scaling` on arrays of shape (packings, stiffnesses).
+
+    ``columns`` (indices or a boolean mask) restricts the fit to some stiffnesses (e.g. one
+    half of the window) before the ``min_excess`` selection.
+    """
+    min_excess = check_real("min_excess", min_excess, 0.0, strict_minimum=True)
+    if control not in ("load_ratio", "mean_overlap"):
+        raise ValueError(f"control must be load_ratio or mean_overlap, got {control!r}")
+    ks = np.asarray(stiffness, dtype=float)
+    dz = np.asarray(excess_coordination, dtype=float)
+    ex = np.asarray(excess_contacts, dtype=float)
+    ov = np.asarray(mean_overlap, dtype=float)
     use = np.nanmean(ex, axis=0) >= min_excess
+    if columns is not None:
+        pick = np.zeros(len(ks), dtype=bool)
+        pick[np.asarray(columns)] = True
+        use &= pick
     if use.sum() < 3:
         raise ValueError(f"need >= 3 stiffnesses with mean excess >= {min_excess}, got {use.sum()}")
+    n = dz.shape[0]
     x = 1.0 / ks[use] if control == "load_ratio" else np.nanmean(ov[:, use], axis=0)
     d = dz[:, use]
     mean = np.nanmean(d, axis=0)
-    sem = (np.nanstd(d, axis=0, ddof=1) / math.sqrt(len(seeds)) if len(seeds) > 1
-           else np.zeros_like(mean))
+    sem = (np.nanstd(d, axis=0, ddof=1) / math.sqrt(n) if n > 1 else np.zeros_like(mean))
     beta, pref = _loglog_fit(x, mean)
-    rng = np.random.default_rng(seed)
-    boots = []
-    for _ in range(n_bootstrap if len(seeds) > 1 else 0):
-        m = np.nanmean(d[rng.integers(0, len(seeds), len(seeds))], axis=0)
-        if np.all(m > 0):
-            boots.append(_loglog_fit(x, m)[0])
-    err = float(np.std(boots, ddof=1)) if len(boots) > 1 else float("nan")
+
+    def slope(rows):
+        m = np.nanmean(rows, axis=0)
+        return _loglog_fit(x, m)[0] if np.all(m > 0) else float("nan")
+
+    from isostat.stats import bootstrap
+
+    err = float(bootstrap(slope, d, n_boot=n_bootstrap, seed=seed).err) if n > 1 \
+        else float("nan")
     return ExcessScalingFit(exponent=float(beta), exponent_err=err, prefactor=float(pref),
                             load_ratios=x, mean_excess_coordination=mean,
                             sem_excess_coordination=sem, literature_exponent=JAMMING_EXPONENT,
@@ -377,3 +494,133 @@ def seven_disk_example(detunings=(-1e-3, 0.0, 1e-3), *, stiffness: float = 1e6,
             open_central=open_c, open_ring=open_r, forces=forces,
             max_force_residual=float(fmax), converged=bool(conv)))
     return tuple(records)
+
+
+# ----------------------------------------------------------------------------- one packing, in detail
+
+#: |f^s| / |f| below this is rounding (the force tolerance is 1e-6 w on ~N contacts).
+ROUNDING_SHARE = 1e-6
+
+
+@dataclass(frozen=True)
+class SuperpositionDetailTask:
+    """One packing of a stiffness sweep followed stiffness by stiffness, in detail.
+
+    The sample's packing is the one :class:`StiffnessSweepTask` draws for the same
+    SeedSequence (same master seed and index).  At each stiffness: ``|f^l|`` and ``|f^s|``
+    (:func:`force_decomposition`), the excess contacts, the dense-SVD self-stress count at
+    ``svd_points`` stiffnesses (``-1`` elsewhere or above ``svd_max_grains``), and the
+    *fixed-network probe*: a hyperstatic packing relaxed again at ``λ k`` with
+    ``λ = min(probe_factor, (1 + λ*) / 2)`` (``λ*``: the factor at which the fixed network
+    would need a tensile bar; skipped when ``λ - 1 < probe_min_step``); where the contact set
+    is unchanged it records ``(k, λ, d ln|f^s| / d ln k, d ln|f^l| / d ln k)`` (eq.
+    "superposition" predicts 1 and 0; NaN rows elsewhere).  Also the superposition scan and
+    the contact networks at the softest and stiffest point, and the exact-rank and pebble-game
+    rigidity of both.
+    """
+
+    n_grains: int
+    stiffnesses: tuple
+    polydispersity: float = 0.1
+    svd_max_grains: int = 600
+    svd_points: int = 5
+    probe_factor: float = 2.0
+    probe_min_step: float = 1e-3
+    name: str = field(default="superposition_detail", init=False)
+
+    per_sample = ("seed", "load_norm", "self_norm", "svd_self_stresses", "excess", "probe",
+                  "scan_scales", "scan_min_force", "scan_tensile", "scan_self_norm",
+                  "scan_load_norm", "lambda_star", "width",
+                  "net_soft_pos", "net_soft_diam", "net_soft_i", "net_soft_j", "net_soft_force",
+                  "net_soft_rattler", "net_stiff_pos", "net_stiff_diam", "net_stiff_i",
+                  "net_stiff_j", "net_stiff_force", "net_stiff_rattler",
+                  "pebble_soft", "pebble_stiff")
+    summed = ()
+
+    def __post_init__(self) -> None:
+        ks = np.unique(np.asarray(self.stiffnesses, dtype=np.float64).ravel())
+        if ks.size < 2 or np.any(~np.isfinite(ks)) or np.any(ks <= 0) or ks.max() > 1e10:
+            raise ValueError("stiffnesses must hold >= 2 distinct finite values in (0, 1e10]")
+        object.__setattr__(self, "stiffnesses", tuple(float(k) for k in ks))
+        check_int("n_grains", self.n_grains, minimum=2)
+
+    def params(self) -> dict:
+        return {"n_grains": self.n_grains, "stiffnesses": list(self.stiffnesses),
+                "polydispersity": self.polydispersity, "svd_max_grains": self.svd_max_grains,
+                "svd_points": self.svd_points, "probe_factor": self.probe_factor,
+                "probe_min_step": self.probe_min_step}
+
+    def sample(self, seed) -> dict:
+        from isostat.packing_contacts import contact_framework, find_contacts, self_stress_count
+
+        pseed = StiffnessSweepTask(self.n_grains, self.stiffnesses).packing_seed(seed)
+        ks = np.asarray(self.stiffnesses)
+        n = self.n_grains
+        load_norm, self_norm, svd_count, excess = [], [], [], []
+        probe = np.full((len(ks), 4), np.nan)
+        svd_at = set(np.linspace(0, len(ks) - 1, min(self.svd_points, len(ks))).round()
+                     .astype(int))
+        out: dict = {"seed": pseed}
+        pack = None
+        for idx, k in enumerate(ks):
+            pack = (generate_packing(n, stiffness=k, polydispersity=self.polydispersity,
+                                     seed=pseed) if pack is None else relax_packing(pack, k))
+            dec = force_decomposition(pack, scales=[1.0])
+            neg = dec.self_part < 0
+            if dec.self_stress_fraction > ROUNDING_SHARE and neg.any():
+                lam_k = float(np.min(dec.load_part[neg] / -dec.self_part[neg]))
+                factor = min(self.probe_factor, 1.0 + 0.5 * (lam_k - 1.0))
+                stiffer = (relax_packing(pack, factor * k)
+                           if factor > 1 + self.probe_min_step else None)
+                c0 = find_contacts(pack)
+                c1 = find_contacts(stiffer) if stiffer is not None else None
+                if (c1 is not None and np.array_equal(c0.i, c1.i)
+                        and np.array_equal(c0.j, c1.j) and stiffer.converged):
+                    d1 = force_decomposition(stiffer, scales=[1.0])
+                    rs = np.linalg.norm(d1.self_part) / np.linalg.norm(dec.self_part)
+                    rl = np.linalg.norm(d1.load_part) / np.linalg.norm(dec.load_part)
+                    if rs > 0 and rl > 0:
+                        probe[idx] = (float(k), factor, math.log(rs) / math.log(factor),
+                                      math.log(rl) / math.log(factor))
+            load_norm.append(float(np.linalg.norm(dec.load_part)))
+            self_norm.append(float(np.linalg.norm(dec.self_part)))
+            excess.append(count_contacts(pack).excess_contacts)
+            svd_count.append(self_stress_count(contact_framework(pack))
+                             if n <= self.svd_max_grains and idx in svd_at else -1)
+            if idx == 0:
+                out.update(_network(pack, "soft"))
+                scan = force_decomposition(pack)
+                out.update(scan_scales=scan.scales, scan_min_force=scan.min_force,
+                           scan_tensile=scan.tensile, scan_self_norm=scan.self_norm,
+                           scan_load_norm=scan.load_norm)
+                sneg = scan.self_part < 0
+                # f(λ) = f^l + λ f^s turns tensile on bar b at λ = f^l_b / (-f^s_b)
+                out["lambda_star"] = (float(np.min(scan.load_part[sneg] / -scan.self_part[sneg]))
+                                      if sneg.any() and dec.self_stress_fraction > ROUNDING_SHARE
+                                      else float("nan"))
+                out["pebble_soft"] = _pebble_counts(pack)
+        out.update(_network(pack, "stiff"))
+        out["pebble_stiff"] = _pebble_counts(pack)
+        out.update(load_norm=np.array(load_norm), self_norm=np.array(self_norm),
+                   svd_self_stresses=np.array(svd_count), excess=np.array(excess), probe=probe,
+                   width=float(pack.width))
+        return out
+
+
+def _network(packing, tag: str) -> dict:
+    from isostat.packing_contacts import find_contacts
+
+    c = find_contacts(packing)
+    cc = count_contacts(packing, c)
+    return {f"net_{tag}_pos": np.asarray(packing.positions),
+            f"net_{tag}_diam": np.asarray(packing.diameters), f"net_{tag}_i": c.i,
+            f"net_{tag}_j": c.j, f"net_{tag}_force": c.force, f"net_{tag}_rattler": cc.rattlers}
+
+
+def _pebble_counts(packing) -> np.ndarray:
+    """``[generic n_redundant, generic floppy, exact n_redundant, exact floppy, exact
+    isostatic]`` of :func:`rigidity_of_packing` (the pebble game's generic answer and the
+    exact-rank verdict)."""
+    res = rigidity_of_packing(packing)
+    return np.array([res.generic.n_redundant, res.generic.floppy_modes, res.n_redundant,
+                     res.floppy_modes, int(res.isostatic)], dtype=np.int64)

@@ -45,15 +45,29 @@ PROBE_MIN_STEP = 1e-3
 SVD_MAX_GRAINS = 600
 SVD_POINTS = 5
 
+#: Isotropic packings of the presets (issue 18): pressures by half decades (units of k).
+#: From 1e-2 down: above, the packings are far from jamming (φ ≈ 0.90 at 3e-2) and the
+#: power laws bend.
+_ISO_QUICK = [float(10**x) for x in np.arange(-2.0, -6.01, -0.5)]
+_ISO_PAPER = [float(10**x) for x in np.arange(-2.0, -6.51, -0.5)]
+
 PRESETS = {
     "test": {"grains": 20, "stiffnesses": [1e2, 1e4, 1e6], "seeds": 2, "polydispersity": 0.1,
-             "min_excess": 1.0},
+             "min_excess": 1.0,
+             "isotropic": {"grains": 16, "pressures": [1e-2, 1e-3, 1e-4, 1e-5], "samples": 2,
+                           "min_excess": 1.0}},
     "quick": {"grains": 300, "stiffnesses": [float(10**x) for x in np.arange(2, 8.01, 0.5)],
-              "seeds": 8, "polydispersity": 0.1, "min_excess": 1.0},
+              "seeds": 8, "polydispersity": 0.1, "min_excess": 1.0,
+              "isotropic": {"grains": 256, "pressures": _ISO_QUICK, "samples": 8,
+                            "min_excess": 4.0}},
     "paper": {"grains": 500, "stiffnesses": [float(10**x) for x in np.arange(2, 8.01, 0.5)],
-              "seeds": 16, "polydispersity": 0.1, "min_excess": 1.0},
+              "seeds": 16, "polydispersity": 0.1, "min_excess": 1.0,
+              "isotropic": {"grains": 1024, "pressures": _ISO_PAPER, "samples": 16,
+                            "min_excess": 10.0}},
     "large": {"grains": 2000, "stiffnesses": [float(10**x) for x in np.arange(2, 7.01, 0.5)],
-              "seeds": 16, "polydispersity": 0.1, "min_excess": 1.0},
+              "seeds": 16, "polydispersity": 0.1, "min_excess": 1.0,
+              "isotropic": {"grains": 4096, "pressures": _ISO_PAPER, "samples": 16,
+                            "min_excess": 10.0}},
 }
 
 _SWEEP_FIELDS = ("excess_contacts", "excess_coordination", "contacts", "maxwell_count",
@@ -61,130 +75,73 @@ _SWEEP_FIELDS = ("excess_contacts", "excess_coordination", "contacts", "maxwell_
                  "weak_contacts", "max_force_residual", "converged", "stable", "steps")
 
 
-def _network_arrays(packing, tag: str) -> dict:
-    from isostat.packing import count_contacts, find_contacts
-
-    c = find_contacts(packing)
-    cc = count_contacts(packing, c)
-    return {f"net_{tag}_pos": packing.positions, f"net_{tag}_diam": packing.diameters,
-            f"net_{tag}_i": c.i, f"net_{tag}_j": c.j, f"net_{tag}_force": c.force,
-            f"net_{tag}_rattler": cc.rattlers}
-
-
-def _pebble(packing) -> dict:
-    from isostat.packing import rigidity_of_packing
-
-    try:
-        res = rigidity_of_packing(packing)
-    except Exception as exc:  # an optional cross-check; its failure is reported, not fatal
-        return {"available": False, "reason": f"{type(exc).__name__}: {exc}"}
-    if res is None:
-        return {"available": False, "reason": "isostat.rigidity not installed"}
-    # the generic pebble game (what the caveat below describes) and the verdict itself,
-    # from the exact rank with the floor's sideways translation declared
-    return {"available": True, "n_redundant": int(res.generic.n_redundant),
-            "floppy_modes": int(res.generic.floppy_modes),
-            "exact_n_redundant": int(res.n_redundant), "exact_floppy_modes": int(res.floppy_modes),
-            "exact_isostatic": bool(res.isostatic)}
-
-
 def compute(params: dict, workdir: Path, log=print) -> None:
+    """Tasks plus saving: the stiffness sweep (:class:`~isostat.packing_sweeps.StiffnessSweepTask`),
+    sample 0 of it in detail (:class:`~isostat.packing_sweeps.SuperpositionDetailTask`), the
+    isotropic packings (:class:`~isostat.packing_jamming.IsotropicPackingTask`) and the
+    deterministic 7-disk cluster."""
     import time
 
-    from isostat.packing import (contact_framework, count_contacts, force_decomposition,
-                                 generate_packing, relax_packing, self_stress_count,
-                                 seven_disk_cluster, seven_disk_example, stiffness_sweep,
-                                 degenerate_outer_radius, find_contacts,
-                                 fit_excess_scaling)
-    from isostat.reproduce import save_data
+    from isostat.ensemble import run_ensemble
+    from isostat.figure_data import save_data
+    from isostat.packing_jamming import IsotropicPackingTask
+    from isostat.packing_sweeps import (StiffnessSweepTask, SuperpositionDetailTask,
+                                        degenerate_outer_radius, seven_disk_cluster,
+                                        seven_disk_example)
 
     n = int(params["grains"])
     ks = np.unique(np.asarray(params["stiffnesses"], dtype=np.float64))
-    seeds = list(range(int(params["seeds"])))
+    samples = int(params["seeds"])
     poly = float(params["polydispersity"])
+    seed = int(params.get("seed", 0))
     t0 = time.perf_counter()
-    sweep = stiffness_sweep(n, ks, seeds=seeds, polydispersity=poly, susceptibility=True,
-                            min_excess=params["min_excess"])
+    sweep = run_ensemble(StiffnessSweepTask(n_grains=n, stiffnesses=tuple(ks),
+                                            polydispersity=poly, susceptibility=True),
+                         samples, seed)
     t_sweep = time.perf_counter() - t0
-    log(f"    sweep: {len(seeds)} seeds x {len(ks)} stiffnesses, N = {n}, {t_sweep:.1f} s")
+    log(f"    sweep: {samples} packings x {len(ks)} stiffnesses, N = {n}, {t_sweep:.1f} s")
     arrays: dict = {"stiffness": ks}
-    for name in _SWEEP_FIELDS:
-        col = sweep.column(name).reshape(len(seeds), len(ks))  # seed-major, k ascending
-        arrays[name] = col
+    for name in _SWEEP_FIELDS + ("seed",):
+        arrays[name] = np.asarray(sweep.data[name])  # sample-major, k ascending
     meta: dict = {**params, "sweep_seconds": t_sweep}
-    fit = sweep.fit
-    meta["fit"] = None if fit is None else {
-        "exponent": fit.exponent, "exponent_err": fit.exponent_err,
-        "prefactor": fit.prefactor, "window": [float(fit.load_ratios.min()),
-                                               float(fit.load_ratios.max())],
-        "points": int(len(fit.load_ratios)), "literature": fit.literature_exponent}
-    try:
-        fo = fit_excess_scaling(sweep, min_excess=params["min_excess"], control="mean_overlap")
-        meta["fit_overlap"] = {"exponent": fo.exponent, "exponent_err": fo.exponent_err,
-                               "window": [float(fo.load_ratios.min()),
-                                          float(fo.load_ratios.max())]}
-    except ValueError:
-        meta["fit_overlap"] = None
 
-    # seed 0 again, packing by packing (the sweep keeps only numbers): superposition
-    # parts, the dense self-stress count, the contact networks to draw
+    # sample 0 of the same ensemble (same SeedSequence, same packing), in detail
     t1 = time.perf_counter()
-    load_norm, self_norm, svd_count, excess0 = [], [], [], []
-    probe = []  # (k, factor, slope of ln|f^s|, slope of ln|f^l|) on unchanged contact sets
-    svd_at = set(np.linspace(0, len(ks) - 1, min(SVD_POINTS, len(ks))).round().astype(int))
-    pack = None
-    for idx, k in enumerate(ks):
-        pack = (generate_packing(n, stiffness=k, polydispersity=poly, seed=seeds[0])
-                if pack is None else relax_packing(pack, k))
-        dec = force_decomposition(pack, scales=[1.0])
-        neg = dec.self_part < 0
-        if dec.self_stress_fraction > ROUNDING_SHARE and neg.any():
-            # stay below the factor at which the fixed network would need tension
-            lam_k = float(np.min(dec.load_part[neg] / -dec.self_part[neg]))
-            factor = min(PROBE_FACTOR, 1.0 + 0.5 * (lam_k - 1.0))
-            stiffer = relax_packing(pack, factor * k) if factor > 1 + PROBE_MIN_STEP else None
-            c0 = find_contacts(pack)
-            c1 = find_contacts(stiffer) if stiffer is not None else None
-            if (c1 is not None and np.array_equal(c0.i, c1.i) and np.array_equal(c0.j, c1.j)
-                    and stiffer.converged):
-                d1 = force_decomposition(stiffer, scales=[1.0])
-                rs = np.linalg.norm(d1.self_part) / np.linalg.norm(dec.self_part)
-                rl = np.linalg.norm(d1.load_part) / np.linalg.norm(dec.load_part)
-                if rs > 0 and rl > 0:
-                    # d ln|f^s| / d ln k and d ln|f^l| / d ln k over the step
-                    probe.append((float(k), factor, math.log(rs) / math.log(factor),
-                                  math.log(rl) / math.log(factor)))
-        load_norm.append(float(np.linalg.norm(dec.load_part)))
-        self_norm.append(float(np.linalg.norm(dec.self_part)))
-        excess0.append(count_contacts(pack).excess_contacts)
-        svd_count.append(self_stress_count(contact_framework(pack))
-                         if n <= SVD_MAX_GRAINS and idx in svd_at else -1)
-        if k == ks[0]:
-            arrays.update(_network_arrays(pack, "soft"))
-            scan = force_decomposition(pack)
-            arrays["scan_scales"] = scan.scales
-            arrays["scan_min_force"] = scan.min_force
-            arrays["scan_tensile"] = scan.tensile
-            arrays["scan_self_norm"] = scan.self_norm
-            arrays["scan_load_norm"] = scan.load_norm
-            neg = scan.self_part < 0
-            # f(λ) = f^l + λ f^s turns tensile on bar b at λ = f^l_b / (-f^s_b)
-            meta["lambda_star"] = (float(np.min(scan.load_part[neg] / -scan.self_part[neg]))
-                                   if neg.any() and dec.self_stress_fraction > ROUNDING_SHARE
-                                   else None)
-            meta["pebble_soft"] = _pebble(pack)
-    arrays.update(_network_arrays(pack, "stiff"))
-    meta["pebble_stiff"] = _pebble(pack)
-    meta["width"] = pack.width
-    arrays["ex_load_norm"] = np.array(load_norm)
-    arrays["ex_self_norm"] = np.array(self_norm)
-    arrays["ex_svd_self_stresses"] = np.array(svd_count)
-    arrays["ex_excess"] = np.array(excess0)
-    arrays["probe"] = np.array(probe, dtype=np.float64).reshape(-1, 4)
+    detail = run_ensemble(SuperpositionDetailTask(n_grains=n, stiffnesses=tuple(ks),
+                                                  polydispersity=poly,
+                                                  svd_max_grains=SVD_MAX_GRAINS,
+                                                  svd_points=SVD_POINTS,
+                                                  probe_factor=PROBE_FACTOR,
+                                                  probe_min_step=PROBE_MIN_STEP), 1, seed)
+    for key in SuperpositionDetailTask.per_sample:
+        value = np.asarray(detail.data[key])[0]
+        arrays[key if key.startswith(("net_", "scan_", "pebble_", "probe")) else
+               f"ex_{key}"] = value
+    arrays["ex_svd_self_stresses"] = arrays.pop("ex_svd_self_stresses")
+    probe = arrays["probe"]
+    arrays["probe"] = probe[np.isfinite(probe[:, 0])]
+    meta["lambda_star"] = (None if not np.isfinite(arrays["ex_lambda_star"])
+                           else float(arrays["ex_lambda_star"]))
+    meta["width"] = float(arrays.pop("ex_width"))
     meta["probe_factor"] = PROBE_FACTOR
-    log(f"    seed-0 packings re-analysed in {time.perf_counter() - t1:.1f} s")
+    log(f"    sample 0 followed in detail in {time.perf_counter() - t1:.1f} s")
 
-    # the degenerate 7-disk cluster of Fig. "degenerate"
+    # isotropic packings at fixed pressure (issue 18), decompressed through the pressures
+    iso = params.get("isotropic")
+    if iso:
+        t2 = time.perf_counter()
+        task = IsotropicPackingTask(n_grains=int(iso["grains"]),
+                                    pressures=tuple(float(p) for p in iso["pressures"]),
+                                    contact=iso.get("contact", "harmonic"))
+        res = run_ensemble(task, int(iso["samples"]), seed)
+        arrays["iso_pressure"] = np.asarray(task.pressures)
+        for key in task.per_sample:
+            arrays[f"iso_{key}"] = np.asarray(res.data[key])
+        meta["iso_seconds"] = time.perf_counter() - t2
+        log(f"    isotropic: {iso['samples']} packings x {len(task.pressures)} pressures, "
+            f"N = {iso['grains']}, {meta['iso_seconds']:.1f} s")
+
+    # the degenerate 7-disk cluster of Fig. "degenerate" (deterministic: not sampled)
     recs = seven_disk_example(SEVEN_DETUNINGS, stiffness=SEVEN_STIFFNESS)
     outer = [0.52, 0.47, 0.55, 0.5, 0.45, 0.53]  # the library's default radii, index 1 tuned
     r_star = degenerate_outer_radius(0.5, outer, 1)
@@ -213,6 +170,12 @@ def compute(params: dict, workdir: Path, log=print) -> None:
 # ----------------------------------------------------------------------------- analysis
 
 def _analyse(a: dict, m: dict) -> dict:
+    """Every estimate the plot and the report use, from the saved arrays (library estimators
+    only: :func:`isostat.packing_sweeps.fit_excess_matrix`, :func:`isostat.stats.bootstrap`,
+    :func:`isostat.packing_jamming.jamming_scaling`)."""
+    from isostat.packing_sweeps import fit_excess_matrix
+    from isostat.stats import bootstrap, mean_sem
+
     ks = a["stiffness"]
     ex = a["excess_contacts"]
     dz = a["excess_coordination"]
@@ -221,63 +184,70 @@ def _analyse(a: dict, m: dict) -> dict:
     share = a["self_stress_fraction"]
     D = a["susceptibility"]
     logD = np.log(D)
+
+    def sem(v):
+        return np.array([mean_sem(c)[1] for c in v.T]) if ns > 1 else np.zeros(len(ks))
+
+    iso_b = bootstrap(lambda r: r.mean(axis=0), iso.astype(float), n_boot=500, seed=0)
     out = {"ks": ks, "n_seeds": ns,
-           "dz_mean": dz.mean(axis=0),
-           "dz_sem": dz.std(axis=0, ddof=1) / math.sqrt(ns) if ns > 1 else np.zeros(len(ks)),
-           "iso_frac": iso.mean(axis=0), "share_mean": share.mean(axis=0),
-           "share_sem": share.std(axis=0, ddof=1) / math.sqrt(ns) if ns > 1
-           else np.zeros(len(ks)),
-           "logD_mean": logD.mean(axis=0),
-           "logD_sem": logD.std(axis=0, ddof=1) / math.sqrt(ns) if ns > 1
-           else np.zeros(len(ks)),
+           "dz_mean": dz.mean(axis=0), "dz_sem": sem(dz),
+           "iso_frac": iso.mean(axis=0),
+           "iso_frac_err": np.nan_to_num(np.atleast_1d(iso_b.err)),
+           "share_mean": share.mean(axis=0), "share_sem": sem(share),
+           "logD_mean": logD.mean(axis=0), "logD_sem": sem(logD),
            "D_median": np.median(D, axis=0)}
-    # D growth from the softest to the stiffest point, per seed (paired)
+    # D growth from the softest to the stiffest point, per packing (paired)
     dl = logD[:, -1] - logD[:, 0]
-    out["logD_growth"] = float(dl.mean())
-    out["logD_growth_err"] = float(dl.std(ddof=1) / math.sqrt(ns)) if ns > 1 else math.nan
+    out["logD_growth"], out["logD_growth_err"], _ = mean_sem(dl)
     out["D_grew"] = int((dl > 0).sum())
     # isostatic count <=> no self-stress (independent: counting vs the force split)
     out["iso_without_ss"] = int((iso & (share < ROUNDING_SHARE)).sum())
     out["iso_points"] = int(iso.sum())
     out["hyper_with_ss"] = int((~iso & (share >= ROUNDING_SHARE)).sum())
     out["hyper_points"] = int((~iso).sum())
+    ov = a["mean_overlap"]
+    fits = {}
+    for name, control in (("fit", "load_ratio"), ("fit_overlap", "mean_overlap")):
+        try:
+            fits[name] = fit_excess_matrix(ks, dz, ex, ov, min_excess=m["min_excess"],
+                                           control=control)
+        except ValueError:
+            fits[name] = None
+    out.update(fits)
+    # the fit redone on the soft and the stiff half of its window: does β drift?
+    split = []
+    use = np.nonzero(ex.mean(axis=0) >= m["min_excess"])[0]
+    if len(use) >= 6 and ns >= 2:
+        half = len(use) // 2
+        for name, idx in (("soft", use[:half]), ("stiff", use[-half:])):
+            f = fit_excess_matrix(ks, dz, ex, ov, min_excess=m["min_excess"], columns=idx)
+            split.append((name, f.exponent, f.exponent_err, float(1 / ks[idx].max()),
+                          float(1 / ks[idx].min())))
+    out["split"] = split
+    out["iso"] = _isotropic(a, m) if "iso_pressure" in a else None
     return out
 
 
-def _split_exponents(a: dict, m: dict, n_boot: int = 500) -> list:
-    """The fit of ``Δz ∝ (1/k)^β`` redone on the soft and the stiff half of its window
-    (same estimator as :func:`isostat.packing.fit_excess_scaling`: least squares on the
-    seed means, bootstrap over seeds), to show whether the exponent drifts."""
-    ks = a["stiffness"]
-    dz = a["excess_coordination"]
-    use = np.nonzero(a["excess_contacts"].mean(axis=0) >= m["min_excess"])[0]
-    if len(use) < 6 or dz.shape[0] < 2:
-        return []
-    half = len(use) // 2
-    rng = np.random.default_rng(0)
-    out = []
-    for name, idx in (("soft", use[:half]), ("stiff", use[-half:])):
-        x = np.log(1.0 / ks[idx])
-        d = dz[:, idx]
-        beta = np.polyfit(x, np.log(d.mean(axis=0)), 1)[0]
-        boots = []
-        for _ in range(n_boot):
-            mb = d[rng.integers(0, d.shape[0], d.shape[0])].mean(axis=0)
-            if np.all(mb > 0):
-                boots.append(np.polyfit(x, np.log(mb), 1)[0])
-        err = float(np.std(boots, ddof=1)) if len(boots) > 1 else math.nan
-        out.append((name, float(beta), err, float(1 / ks[idx].max()), float(1 / ks[idx].min())))
-    return out
+def _isotropic(a: dict, m: dict) -> dict:
+    from types import SimpleNamespace
 
+    from isostat.packing_jamming import jamming_scaling
+    from isostat.stats import mean_sem
 
-def _exponent_disagreement(dev: float, split: list) -> str:
-    text = f"no over the whole window: {dev:.1f}σ from 1/2 (bootstrap error only)"
-    for name, b, e, _, _ in split:
-        if abs(b - 0.5) <= 2 * e:
-            text += f"; the {name} half ({b:.2f} ± {e:.2f}) does agree"
-    return (text + ". A gravity pile is not a uniformly compressed jammed packing (the "
-            "overlaps grow with depth, so 1/k is not the local p/k), and at the stiff end "
-            "only a few excess contacts per packing remain, so Δz falls in finite-size steps")
+    iso = m["isotropic"]
+    data = {k[4:]: v for k, v in a.items() if k.startswith("iso_")}
+    res = SimpleNamespace(task=SimpleNamespace(pressures=a["iso_pressure"],
+                                               contact=iso.get("contact", "harmonic")),
+                          data=data)
+    js = jamming_scaling(res, min_excess=iso.get("min_excess", 10.0))
+    chi = np.log(np.asarray(data["susceptibility"], dtype=float))
+    growth = mean_sem(chi[:, -1] - chi[:, 0])
+    lowest = np.asarray(data["lowest_isostatic"])
+    agree = int(np.sum((lowest >= 0) & ((lowest == 1) == (np.asarray(data["lowest_excess"]) == 0))
+                       & (np.asarray(data["lowest_floppy"]) == 0)))
+    return {"scaling": js, "data": data, "samples": int(chi.shape[0]),
+            "logD_growth": growth[0], "logD_growth_err": growth[1],
+            "rigidity_checked": int(np.sum(lowest >= 0)), "rigidity_agree": agree}
 
 
 def plot(workdir: Path) -> Path:
@@ -285,16 +255,18 @@ def plot(workdir: Path) -> Path:
     from matplotlib.lines import Line2D
     from matplotlib.patches import Circle
 
+    from isostat.figure_data import load_data
     from isostat.figures._style import pyplot, save_figure
-    from isostat.reproduce import load_data
 
     a, m = load_data(workdir)
     s = _analyse(a, m)
     ks = s["ks"]
     x = 1.0 / ks
+    ns = s["n_seeds"]
     plt = pyplot()
-    fig = plt.figure(figsize=(20, 9.6))
-    gs = fig.add_gridspec(2, 4)
+    rows = 3 if s["iso"] is not None else 2
+    fig = plt.figure(figsize=(20, 4.8 * rows))
+    gs = fig.add_gridspec(rows, 4)
     ax = [fig.add_subplot(gs[0, c]) for c in range(4)]
     bx = [fig.add_subplot(gs[1, c]) for c in range(4)]
 
@@ -305,15 +277,16 @@ def plot(workdir: Path) -> Path:
         ok = row > 0
         p.plot(x[ok], row[ok], ".", color="0.7", ms=4, zorder=1)
     p.errorbar(x[pos], s["dz_mean"][pos], yerr=s["dz_sem"][pos], fmt="o", capsize=2,
-               color="C0", label=rf"seed mean ({s['n_seeds']} packings, N = {m['grains']})")
-    fit = m["fit"]
+               color="C0", label=rf"mean ± s.e. ({ns} packings, N = {m['grains']})")
+    fit = s["fit"]
     if fit is not None:
-        g = np.geomspace(fit["window"][0], fit["window"][1], 30)
-        p.plot(g, fit["prefactor"] * g ** fit["exponent"], "C3-",
-               label=rf"fit $\Delta z\propto(w/kd)^{{{fit['exponent']:.2f}\pm"
-                     rf"{fit['exponent_err']:.2f}}}$")
+        w0, w1 = float(fit.load_ratios.min()), float(fit.load_ratios.max())
+        g = np.geomspace(w0, w1, 30)
+        p.plot(g, fit.prefactor * g ** fit.exponent, "C3-",
+               label=rf"fit $\Delta z\propto(w/kd)^{{{fit.exponent:.2f}\pm "
+                     rf"{fit.exponent_err:.2f}}}$ (bootstrap, {ns} packings)")
         g2 = np.geomspace(x.min(), x.max(), 30)
-        ref = fit["prefactor"] * fit["window"][1] ** (fit["exponent"] - 0.5)
+        ref = fit.prefactor * w1 ** (fit.exponent - 0.5)
         p.plot(g2, ref * g2 ** 0.5, "k:", label=r"slope 1/2 (O'Hern et al. 2003)")
     p.plot([], [], ".", color="0.7", label="single packings (0 not shown)")
     p.set_xscale("log")
@@ -325,11 +298,14 @@ def plot(workdir: Path) -> Path:
 
     # (b) fraction isostatic
     p = ax[1]
-    p.semilogx(ks, s["iso_frac"], "o-", color="C2")
+    p.errorbar(ks, s["iso_frac"], yerr=s["iso_frac_err"], fmt="o-", color="C2", capsize=2,
+               label=f"fraction ± bootstrap s.e. ({ns} packings)")
+    p.set_xscale("log")
     p.set_ylim(-0.03, 1.03)
     p.set_xlabel(r"stiffness $k$ ($w/d$)")
     p.set_ylabel(r"fraction of packings with $m = 2n-1$ (isostatic)")
-    p.set_title("(b) exactly isostatic packings")
+    p.set_title(f"(b) exactly isostatic packings (n = {ns})")
+    p.legend(fontsize=8)
 
     # (c) self-stress share
     p = ax[2]
@@ -337,7 +313,7 @@ def plot(workdir: Path) -> Path:
     for row in a["self_stress_fraction"]:
         p.plot(ks, np.maximum(row, floor), "-", color="0.75", lw=0.7, zorder=1)
     p.plot(ks, np.maximum(s["share_mean"], floor), "o-", color="C1",
-           label=r"seed mean $|f^s|/|f|$")
+           label=rf"mean $|f^s|/|f|$ ({ns} packings)")
     p.axhline(ROUNDING_SHARE, color="k", ls=":", lw=1, label="rounding level (isostatic)")
     p.plot([], [], "-", color="0.75", label="single packings")
     p.set_xscale("log")
@@ -362,7 +338,7 @@ def plot(workdir: Path) -> Path:
     q.grid(False)
     if m.get("lambda_star"):
         p.axvline(m["lambda_star"], color="C3", lw=0.8, ls=":")
-    p.set_title(rf"(d) $f = f^l + \lambda f^s$ on seed 0's $k$ = {ks[0]:.0e} network")
+    p.set_title(rf"(d) $f = f^l + \lambda f^s$ on packing 0's $k$ = {ks[0]:.0e} network")
     h1, l1 = p.get_legend_handles_labels()
     h2, l2 = q.get_legend_handles_labels()
     p.legend(h1 + h2, l1 + l2, fontsize=8, loc="upper left")
@@ -376,7 +352,8 @@ def plot(workdir: Path) -> Path:
         p.plot(ks, row, "-", color="0.75", lw=0.7, zorder=1)
     gm = np.exp(s["logD_mean"])
     p.errorbar(ks, gm, yerr=[gm * (1 - np.exp(-s["logD_sem"])), gm * (np.exp(s["logD_sem"]) - 1)],
-               fmt="o-", color="C4", capsize=2, label=r"geometric mean $e^{\langle\ln D\rangle}$")
+               fmt="o-", color="C4", capsize=2,
+               label=rf"geometric mean $e^{{\langle\ln D\rangle}}$ ({ns} packings)")
     p.plot(ks, s["D_median"], "s--", color="C5", ms=4, label="median")
     p.plot([], [], "-", color="0.75", label="single packings")
     p.set_xscale("log")
@@ -466,266 +443,432 @@ def plot(workdir: Path) -> Path:
         p.set_ylabel("height y (mean diameters)")
         extra = (f"\nred dashed: contacts open at k = {ks[-1]:.0e} w/d" if tag == "soft"
                  else "\nline width ∝ contact force")
-        p.set_title(f"({'g' if tag == 'soft' else 'h'}) seed 0 at k = {k:.0e} w/d: "
+        p.set_title(f"({'g' if tag == 'soft' else 'h'}) packing 0 at k = {k:.0e} w/d: "
                     f"{cnt} excess contacts{extra}", fontsize=10)
         p.grid(False)
+    if s["iso"] is not None:
+        _plot_isotropic([fig.add_subplot(gs[2, c]) for c in range(4)], a, m, s)
     return save_figure(fig, workdir)
 
 
-def report(workdir: Path):
-    from isostat.reproduce import ClaimRow, FigureReport, fmt_pm, load_data
+def _plot_isotropic(cx, a: dict, m: dict, s: dict) -> None:
+    """Row 3: isotropic packings at fixed pressure (issue 18)."""
+    iso = s["iso"]
+    js, d, n = iso["scaling"], iso["data"], iso["samples"]
+    P = a["iso_pressure"]
+    N = m["isotropic"]["grains"]
+    e = js.exponents
+    ok = np.asarray(d["converged"], dtype=bool)
+
+    def mean_err(name):
+        v = np.where(ok, np.asarray(d[name], dtype=float), np.nan)
+        mu = np.nanmean(v, axis=0)
+        se = np.nanstd(v, axis=0, ddof=1) / np.sqrt(np.maximum(np.sum(np.isfinite(v), 0), 1))
+        return mu, se
+
+    # (i) Δz and φ - φ_c against p
+    p = cx[0]
+    dz, dze = mean_err("excess_coordination")
+    pos = dz > 0
+    p.errorbar(P[pos], dz[pos], yerr=dze[pos], fmt="o", color="C0", capsize=2,
+               label=rf"$\Delta z$ ({n} packings, N = {N})")
+    f = e["excess_coordination"]
+    if np.isfinite(f.exponent):
+        g = np.geomspace(*f.window, 20)
+        sel = (P >= f.window[0]) & (P <= f.window[1])
+        c = np.exp(np.nanmean(np.log(dz[sel]) - f.exponent * np.log(P[sel])))
+        p.plot(g, c * g ** f.exponent, "C0-",
+               label=rf"fit $p^{{{f.exponent:.2f}\pm {f.exponent_err:.2f}}}$")
+    phi, phie = mean_err("packing_fraction")
+    if np.isfinite(js.phi_c):
+        dphi = phi - js.phi_c
+        okp = dphi > 0
+        p.errorbar(P[okp], dphi[okp], yerr=phie[okp], fmt="s", color="C1", ms=4, capsize=2,
+                   label=rf"$\varphi-\varphi_c$, $\varphi_c$ = {js.phi_c:.4f}$\pm${js.phi_c_err:.4f}")
+    g = np.geomspace(P.min(), P.max(), 20)
+    p.plot(g, dz[0] * (g / P[0]) ** 0.5, "k:", lw=1, label="slope 1/2 (O'Hern et al. 2003)")
+    p.plot(g, 0.5 * (g / P[0]) * max(float(phi[0] - js.phi_c), 1e-6) if np.isfinite(js.phi_c)
+           else g * np.nan, "k--", lw=0.8, label="slope 1")
+    p.set_xscale("log")
+    p.set_yscale("log")
+    p.set_xlabel(r"pressure $p/k$")
+    p.set_ylabel(r"$\Delta z$, $\varphi-\varphi_c$")
+    p.set_title(f"(i) isotropic packings at fixed pressure (n = {n})")
+    p.legend(fontsize=7)
+
+    # (j) matched local load: Δz against the mean overlap, both protocols
+    p = cx[1]
+    ov, _ = mean_err("mean_overlap")
+    p.errorbar(ov[pos], dz[pos], yerr=dze[pos], fmt="o", color="C0", capsize=2,
+               label=f"isotropic, N = {N} (n = {n})")
+    gov = a["mean_overlap"].mean(axis=0)
+    gpos = s["dz_mean"] > 0
+    p.errorbar(gov[gpos], s["dz_mean"][gpos], yerr=s["dz_sem"][gpos], fmt="^", color="C3",
+               capsize=2, label=f"gravity piles, N = {m['grains']} (n = {s['n_seeds']})")
+    fo = e["excess_vs_overlap"]
+    fg = s["fit_overlap"]
+    txt = [rf"isotropic: $\Delta z\propto\langle\delta\rangle^{{{fo.exponent:.2f}\pm "
+           rf"{fo.exponent_err:.2f}}}$"]
+    if fg is not None:
+        txt.append(rf"gravity: $\propto\langle\delta\rangle^{{{fg.exponent:.2f}\pm "
+                   rf"{fg.exponent_err:.2f}}}$")
+    p.text(0.04, 0.96, "\n".join(txt), transform=p.transAxes, va="top", fontsize=8)
+    p.set_xscale("log")
+    p.set_yscale("log")
+    p.set_xlabel(r"mean contact overlap $\langle\delta\rangle/d$ (local load / $k$)")
+    p.set_ylabel(r"$\Delta z$")
+    p.set_title("(j) matched local load: piles vs isotropic")
+    p.legend(fontsize=7, loc="lower right")
+
+    # (k) moduli
+    p = cx[2]
+    B, Be = mean_err("bulk_modulus")
+    G, Ge = mean_err("shear_modulus")
+    p.errorbar(P, B, yerr=Be, fmt="o-", color="C2", capsize=2,
+               label=rf"$B\propto p^{{{e['bulk_modulus'].exponent:.2f}\pm "
+                     rf"{e['bulk_modulus'].exponent_err:.2f}}}$")
+    p.errorbar(P, G, yerr=Ge, fmt="s-", color="C4", capsize=2, ms=4,
+               label=rf"$G\propto p^{{{e['shear_modulus'].exponent:.2f}\pm "
+                     rf"{e['shear_modulus'].exponent_err:.2f}}}$")
+    p.plot(P, G / B, "d--", color="C5", ms=4,
+           label=rf"$G/B\propto\Delta z^{{{e['ratio_vs_excess'].exponent:.2f}\pm "
+                 rf"{e['ratio_vs_excess'].exponent_err:.2f}}}$")
+    p.plot(g, G[0] * (g / P[0]) ** 0.5, "k:", lw=1, label=r"slope 1/2")
+    p.set_xscale("log")
+    p.set_yscale("log")
+    p.set_xlabel(r"pressure $p/k$")
+    p.set_ylabel(r"modulus ($k$)")
+    p.set_title(f"(k) bulk and shear moduli (mean ± s.e., n = {n})")
+    p.legend(fontsize=7)
+
+    # (l) susceptibility
+    p = cx[3]
+    chi = np.log(np.asarray(d["susceptibility"], dtype=float))
+    mu = np.nanmean(chi, axis=0)
+    se = np.nanstd(chi, axis=0, ddof=1) / np.sqrt(np.maximum(np.sum(np.isfinite(chi), 0), 1))
+    gm = np.exp(mu)
+    for row in chi:
+        p.plot(P, np.exp(row), "-", color="0.8", lw=0.6, zorder=1)
+    p.errorbar(P, gm, yerr=[gm * (1 - np.exp(-se)), gm * (np.exp(se) - 1)], fmt="o-",
+               color="C4", capsize=2, label=f"geometric mean ({n} packings)")
+    p.plot([], [], "-", color="0.8", label="single packings")
+    p.set_xscale("log")
+    p.set_yscale("log")
+    p.set_xlabel(r"pressure $p/k$")
+    p.set_ylabel(r"$D=\sum_i|u_i|^2$ (unit stretch of one contact)")
+    p.set_title("(l) susceptibility near jamming")
+    p.legend(fontsize=7)
+
+
+def _worst(*judgements):
+    """The least favourable of several judgements of one claim (rules joined)."""
+    from isostat.claims import Judgement
+
+    order = {"no": 0, "partly": 1, "yes": 2, "not comparable": -1}
+    js = [j for j in judgements if j is not None]
+    worst = min(js, key=lambda j: order[j.verdict])
+    return Judgement(worst.verdict, " and ".join(dict.fromkeys(j.rule for j in js)),
+                     "; ".join(j.reason for j in js))
+
+
+#: Probe slopes within this of the linear prediction count as one standard error (the
+#: geometric nonlinearity of a finite stiffening step): yes within 2x, partly within 3x.
+PROBE_TOLERANCE = 0.05
+#: The gravity piles' β of the paper preset (N = 500, 16 packings; README / issue 18).
+GRAVITY_BETA_PAPER = {"excess >= 10": (0.515, 0.007), "whole window": (0.57, None)}
+
+
+def claim_report(workdir: Path):
+    """Figure 10's comparison as claim records (:class:`isostat.claims.FigureReport`)."""
+    from isostat.claims import (FigureReport, Measured, Claim, Sentence, at_least,
+                                fraction_holds, not_comparable, says, within)
+    from isostat.figure_data import load_data
 
     a, m = load_data(workdir)
     s = _analyse(a, m)
     ks = s["ks"]
     ns = s["n_seeds"]
     N = m["grains"]
-    rows = []
+    ex = a["excess_contacts"]
+    claims, sentences = [], []
     numbers: dict = {}
+    samples = {"gravity packings": ns}
 
     # 1. isostaticity as k grows
     iso_top = int(round(s["iso_frac"][-1] * ns))
-    ex = a["excess_contacts"]
     conv = bool(np.all(a["converged"])) and bool(np.all(a["stable"]))
-    # the stiffness from which on every packing is isostatic
-    tail = np.nonzero(s["iso_frac"] < 1.0)[0]
-    start = 0 if len(tail) == 0 else int(tail[-1]) + 1
-    first_all = float(ks[start]) if start < len(ks) else math.nan
-    claim_ok = s["iso_frac"][-1] == 1.0 and s["dz_mean"][0] > s["dz_mean"][-1]
-    rows.append(ClaimRow(
-        "The contact network becomes (exactly) isostatic as the stiffness-to-load ratio "
-        "grows: excess contacts -> 0",
-        f"mean excess contacts {ex[:, 0].mean():.1f} at k = {ks[0]:.0e} -> "
-        f"{ex[:, -1].mean():.2f} at k = {ks[-1]:.0e} w/d; {iso_top}/{ns} packings exactly "
-        f"isostatic (m = 2n - 1) at the stiffest point"
-        + (f", all from k = {first_all:.0e} on" if math.isfinite(first_all) else "")
-        + f" (N = {N}; {'all' if conv else 'NOT all'} packings converged to 1e-6 w and stable)",
-        "yes" if claim_ok and conv else
-        ("partly: not every packing is isostatic at the stiffest point" if
-         s["iso_frac"][-1] > 0.5 else "no")))
+    c = Claim.judged(
+        "isostatic",
+        "The contact network becomes (exactly) isostatic as the stiffness-to-load ratio grows",
+        [Measured(f"packings with m = 2n - 1 at k = {ks[-1]:.0e}", iso_top, samples=ns, digits=0),
+         Measured(f"mean excess contacts at k = {ks[0]:.0e}", ex[:, 0].mean(),
+                  np.std(ex[:, 0], ddof=1) / math.sqrt(ns) if ns > 1 else math.nan, ns),
+         Measured(f"mean excess contacts at k = {ks[-1]:.0e}", ex[:, -1].mean(), samples=ns),
+         Measured("packings converged and stable", int(conv) * ns, samples=ns, digits=0)],
+        _worst(fraction_holds(iso_top, ns, what="packings isostatic at the stiffest k"),
+               fraction_holds(int(conv) * ns, ns, what="packings converged and stable")))
+    claims.append(c)
+    sentences.append(says(
+        c, yes=f"At k = {ks[-1]:.0e} w/d every one of the {ns} packings (N = {N}) is exactly "
+               "isostatic, as the paper says.",
+        partly=f"At k = {ks[-1]:.0e} w/d {iso_top} of {ns} packings are exactly isostatic: the "
+               "paper's limit is approached but not reached by all.",
+        no=f"At k = {ks[-1]:.0e} w/d only {iso_top} of {ns} packings are exactly isostatic.",
+        not_comparable="No packing to count."))
     numbers.update({"iso_fraction_stiffest": float(s["iso_frac"][-1]),
                     "mean_excess_softest": float(ex[:, 0].mean()),
-                    "mean_excess_stiffest": float(ex[:, -1].mean()),
-                    "dz_softest": float(s["dz_mean"][0])})
+                    "mean_excess_stiffest": float(ex[:, -1].mean())})
 
-    # 2. exponent
-    fit = m["fit"]
+    # 2. exponent of the gravity piles
+    fit = s["fit"]
     if fit is None:
-        rows.append(ClaimRow(
-            "Excess coordination Δz ~ (w/kd)^1/2 (harmonic contacts, O'Hern et al. 2003; "
-            "not a claim of the paper)",
-            f"no fit: fewer than 3 stiffnesses with mean excess >= {m['min_excess']} "
-            f"(N = {N}, {len(ks)} stiffnesses)", "n/a at this size (see quick/paper preset)"))
+        j = not_comparable(f"fewer than 3 stiffnesses with mean excess >= {m['min_excess']}")
+        meas = []
     else:
-        err = fit["exponent_err"]
-        dev = abs(fit["exponent"] - 0.5) / err if err and math.isfinite(err) else math.nan
-        split = _split_exponents(a, m)
-        split_text = "".join(f"; {nm} half {lo:.0e}..{hi:.0e}: {fmt_pm(b, e)}"
-                             for nm, b, e, lo, hi in split)
-        for nm, b, e, _, _ in split:
-            numbers[f"exponent_{nm}_half"] = b
-            numbers[f"exponent_{nm}_half_err"] = e
-        fo = m.get("fit_overlap")
-        ov_text = (f"; against the mean overlap <δ>/d: "
-                   f"{fmt_pm(fo['exponent'], fo['exponent_err'])}"
-                   if fo else "")
-        rows.append(ClaimRow(
-            "Excess coordination Δz ~ (w/kd)^1/2 (harmonic contacts, O'Hern et al. 2003; "
-            "not a claim of the paper, which predicts only Δz -> 0)",
-            f"Δz ~ (w/kd)^{fmt_pm(fit['exponent'], err)} (bootstrap over {ns} seeds), fit "
-            f"window w/kd = {fit['window'][0]:.0e}..{fit['window'][1]:.0e} ({fit['points']} "
-            f"stiffnesses with mean excess >= {m['min_excess']:g}){split_text}{ov_text}",
-            "yes (within 2σ)" if dev <= 2 else _exponent_disagreement(dev, split)))
-        numbers.update({"exponent": fit["exponent"], "exponent_err": err,
-                        "exponent_deviation_sigma": dev})
-        if fo:
-            numbers.update({"exponent_overlap": fo["exponent"],
-                            "exponent_overlap_err": fo["exponent_err"]})
+        j = within(fit.exponent, fit.exponent_err, 0.5)
+        meas = [Measured("β (Δz ∝ (w/kd)^β), whole window", fit.exponent, fit.exponent_err, ns)]
+        meas += [Measured(f"β, {nm} half of the window", b, e, ns) for nm, b, e, _, _ in s["split"]]
+        numbers.update({"exponent": fit.exponent, "exponent_err": fit.exponent_err})
+    c = Claim.judged("beta_gravity",
+                     "Δz ∝ (w/kd)^{1/2} (O'Hern et al. 2003 for jammed packings; not a claim "
+                     "of the paper, which predicts only Δz → 0)", meas, j)
+    claims.append(c)
+    sentences.append(says(
+        c, yes="The gravity piles' exponent β {measurement} is 1/2 within the errors.",
+        partly="The gravity piles' exponent ({measurement}) is marginally off 1/2 ({reason}).",
+        no="The gravity piles' exponent ({measurement}) is not 1/2 ({reason}): under gravity "
+           "the overlap grows with depth, so 1/k is a global, not a local, load ratio.",
+        not_comparable="At this size no exponent can be fitted ({reason})."))
 
-    # 3. superposition
-    ln, sn, exs = a["ex_load_norm"], a["ex_self_norm"], a["ex_excess"]
-    lam = m.get("lambda_star")
+    # 3. superposition probe
     probe = a["probe"]
+    ln, sn, exs = a["ex_load_norm"], a["ex_self_norm"], a["ex_excess"]
     share_iso = float(np.max(a["self_stress_fraction"][ex == 0], initial=0.0))
     if len(probe):
-        rs, rl = probe[:, 2], probe[:, 3]
-        probe_text = (f"seed 0, k -> λk (λ = {probe[:, 1].min():.4g}..{probe[:, 1].max():.3g}, "
-                      f"below the first tension) on an unchanged contact set at {len(probe)} "
-                      f"hyperstatic k ({probe[0, 0]:.0e}..{probe[-1, 0]:.0e}): d ln|f^s|/d ln k "
-                      f"= {rs.mean():.3f} (range {rs.min():.3f}..{rs.max():.3f}; predicted 1), "
-                      f"d ln|f^l|/d ln k = {rl.mean():.4f} (range {rl.min():.4f}..{rl.max():.4f}; "
-                      f"predicted 0)")
-        last = (f"; at the stiffest probe (k = {probe[-1, 0]:.0e}): {rs[-1]:.3f} and "
-                f"{rl[-1]:.4f}")
-        probe_text += last
-        probe_ok = ("exact" if np.all(np.abs(rs - 1) < 0.1) and np.all(np.abs(rl) < 0.1) else
-                    "approx" if abs(rs.mean() - 1) < 0.15 and abs(rl.mean()) < 0.15 else
-                    "off")
-        numbers.update({"probe_self_slope": float(rs.mean()),
-                        "probe_load_slope": float(rl.mean()),
-                        "probe_points": float(len(probe))})
+        rs, rl = float(probe[:, 2].mean()), float(probe[:, 3].mean())
+        j = _worst(within(rs, PROBE_TOLERANCE, 1.0), within(rl, PROBE_TOLERANCE, 0.0),
+                   fraction_holds(int(share_iso < ROUNDING_SHARE), 1,
+                                  what="isostatic packings without self-stress"))
+        meas = [Measured("d ln|f^s| / d ln k (probe mean, predicted 1)", rs, samples=1),
+                Measured("d ln|f^l| / d ln k (probe mean, predicted 0)", rl, samples=1),
+                Measured("probes on unchanged contact sets", len(probe), samples=1, digits=0),
+                Measured("max |f^s|/|f| over isostatic packings", share_iso, samples=ns)]
+        numbers.update({"probe_self_slope": rs, "probe_load_slope": rl})
     else:
-        probe_text = ("no seed-0 hyperstatic packing kept its contact set under a small "
-                      "stiffening (fixed-network probe not possible)")
-        probe_ok = None
-    scan_text = (f"the self-stress of the k = {ks[0]:.0e} packing (|f^s|/|f^l| = "
-                 f"{sn[0] / ln[0]:.2f}), scaled with k at fixed mismatches, needs a tensile "
-                 f"bar from λ* = {lam:.3g} on (k = {lam * ks[0]:.2g} w/d)"
-                 if lam else "the softest seed-0 packing has no self-stress to scale")
-    rows.append(ClaimRow(
-        "f = f^s + f^l: self-stresses scale with k (∝ k ε), load stresses do not; so at "
-        "large k self-stresses would need tension and must vanish",
-        f"{probe_text}; {scan_text}; the real packings shed contacts instead: |f^s|/|f| "
-        f"{s['share_mean'][0]:.2f} at k = {ks[0]:.0e} -> max {share_iso:.1e} over all "
-        f"isostatic packings",
-        ("yes" if probe_ok == "exact" and share_iso < ROUNDING_SHARE and
-         (lam is None or lam > 1) else
-         "yes, approximately: the fixed-geometry argument ignores that a stiffened packing "
-         "also changes shape (overlaps shrink by (1 - 1/λ)), a geometric nonlinearity; the "
-         "stiffest probe is the closest to the prediction" if probe_ok == "approx" else
-         "partly: " + ("no fixed-network probe at this size" if probe_ok is None else
-                       "probe slopes off the linear prediction (see measurement)"))))
-    numbers.update({"self_share_softest": float(s["share_mean"][0]),
-                    "self_share_max_isostatic": share_iso})
-    if lam:
-        numbers["lambda_star"] = float(lam)
+        j = not_comparable("no hyperstatic packing kept its contacts under a small stiffening")
+        meas = []
+    c = Claim.judged("superposition",
+                     "f = f^s + f^l: self-stresses scale with k (∝ k ε), load stresses do not; "
+                     "so at large k self-stresses would need tension and must vanish", meas, j)
+    claims.append(c)
+    sentences.append(says(
+        c, yes="Stiffening a packing slightly without changing its contacts scales the "
+               "self-stress with k and leaves the load part unchanged ({measurement}), and no "
+               "isostatic packing keeps a self-stress: the paper's superposition argument holds.",
+        partly="The fixed-network probe ({measurement}) is only approximately the linear "
+               "prediction ({reason}).",
+        no="The fixed-network probe contradicts the linear prediction ({reason}).",
+        not_comparable="The superposition argument could not be probed here ({reason})."))
 
-    # 3b. counting vs self-stress (two independent definitions of isostatic)
+    # 4. counting vs self-stress
     svd = a["ex_svd_self_stresses"]
-    svd_ok = bool(np.all(svd[svd >= 0] == exs[svd >= 0])) if np.any(svd >= 0) else None
-    svd_n = int((svd >= 0).sum())
-    peb = m.get("pebble_stiff", {})
-    peb_text = (f"; pebble game on the stiffest seed-0 network: {peb['n_redundant']} redundant, "
-                f"{peb['floppy_modes']} floppy" if peb.get("available") else
-                f"; pebble game not run ({peb.get('reason', 'n/a')})")
+    checked = svd >= 0
+    svd_agree = int(np.sum(svd[checked] == exs[checked]))
     same = bool(np.array_equal(exs, ex[0]))
-    peb_text += ("; the seed-0 re-run reproduces the sweep's contact counts" if same else
-                 "; NOTE: the seed-0 re-run does NOT reproduce the sweep's contact counts "
-                 f"({exs.tolist()} vs {ex[0].tolist()})")
-    rows.append(ClaimRow(
-        "(method) isostatic by count (m = 2n - 1) <=> no self-stress",
-        f"{s['iso_without_ss']}/{s['iso_points']} counted-isostatic packings have "
-        f"|f^s|/|f| < {ROUNDING_SHARE:g}, {s['hyper_with_ss']}/{s['hyper_points']} hyperstatic "
-        f"ones have a resolved self-stress; dense SVD self-stress count = excess contacts for "
-        + (f"every checked seed-0 packing ({svd_n} stiffnesses)" if svd_ok else
-           ("NOT every seed-0 packing" if svd_ok is False
-            else f"— (skipped, N > {SVD_MAX_GRAINS})"))
-        + peb_text,
-        "yes" if s["iso_without_ss"] == s["iso_points"] and svd_ok is not False and same
-        else "partly"))
+    held = s["iso_without_ss"] + s["hyper_with_ss"] + svd_agree + int(same)
+    total = s["iso_points"] + s["hyper_points"] + int(checked.sum()) + 1
+    c = Claim.judged("count_vs_self_stress",
+                     "(method) isostatic by count (m = 2n - 1) <=> no self-stress",
+                     [Measured("counted-isostatic packings without self-stress",
+                               s["iso_without_ss"], samples=s["iso_points"], digits=0),
+                      Measured("hyperstatic packings with a resolved self-stress",
+                               s["hyper_with_ss"], samples=s["hyper_points"], digits=0),
+                      Measured("dense-SVD self-stress count = excess contacts",
+                               svd_agree, samples=int(checked.sum()), digits=0)],
+                     fraction_holds(held, total, what="checks"))
+    claims.append(c)
+    sentences.append(says(
+        c, yes="Counting and the force split agree on every packing ({reason}).",
+        partly="Counting and the force split disagree on a few packings ({reason}).",
+        no="Counting and the force split disagree ({reason}).",
+        not_comparable="No packing to check."))
 
-    # 4. seven disks
-    seven = m["seven"]
-    by = {r["detuning"]: r for r in seven}
-    tuned = by.get(0.0)
-    big, small = by.get(1e-3), by.get(-1e-3)
+    # 5. seven disks
+    by = {r["detuning"]: r for r in m["seven"]}
+    tuned, big, small = by.get(0.0), by.get(1e-3), by.get(-1e-3)
+    checks = [bool(tuned and tuned["contacts"] == 12), bool(big and big["contacts"] == 11),
+              bool(small and small["contacts"] == 11),
+              bool(big and big["open_central"] and not big["open_ring"]),
+              bool(small and small["open_ring"] and not small["open_central"])]
+    c = Claim.judged("seven_disks",
+                     "7 disks: 12 contacts (overconstrained) only for one tuned radius; a "
+                     "slightly larger disk opens a contact with the centre, a slightly smaller "
+                     "one a ring contact",
+                     [Measured("contacts at the tuned radius", tuned["contacts"] if tuned else
+                               math.nan),
+                      Measured("contacts at r*(1 ± 1e-3)", big["contacts"] if big else math.nan),
+                      Measured("conditions met", sum(checks), samples=None, digits=0)],
+                     fraction_holds(sum(checks), len(checks), what="conditions"))
+    claims.append(c)
+    sentences.append(says(
+        c, yes="The degenerate 7-disk cluster behaves as in Fig. \"degenerate\".",
+        partly="The 7-disk cluster meets only some of the paper's conditions ({reason}).",
+        no="The 7-disk cluster does not behave as in the paper ({reason}).",
+        not_comparable="The 7-disk cluster was not computed."))
 
-    def _open(r):
-        parts = [f"centre-{g + 1}" for g in r["open_central"]]
-        parts += [f"{u + 1}-{v + 1}" for u, v in r["open_ring"]]
-        return ", ".join(parts) or "none"
-
-    weak = [r for r in seven if 0 < abs(r["detuning"]) < 1e-3]
-    kr = m["seven_stiffness"] * m["seven_tuned_radius"]
-    weak_text = "".join(f"; {r['detuning']:+.0e} (k r* |δ| = {kr * abs(r['detuning']):.2g} w): "
-                        f"{r['contacts']} contacts, open {_open(r)}" for r in weak)
-    stiffer = m.get("seven_stiffer", [])
-    kr2 = m.get("seven_stiffer_k", math.nan) * m["seven_tuned_radius"]
-    weak_text += "".join(f"; at k = {m['seven_stiffer_k']:.0e}: {r['detuning']:+.0e} (k r* |δ| "
-                         f"= {kr2 * abs(r['detuning']):.2g} w): {r['contacts']} contacts, open "
-                         f"{_open(r)}" for r in stiffer)
-    ok7 = bool(tuned and tuned["contacts"] == 12 and big and small and big["contacts"] == 11
-               and small["contacts"] == 11 and big["open_central"] and not big["open_ring"]
-               and small["open_ring"] and not small["open_central"])
-    closed_small = [r for r in weak if r["contacts"] == 12]
-    opened_stiff = [r for r in stiffer if r["contacts"] == 11]
-    rows.append(ClaimRow(
-        "7 disks: 12 contacts (overconstrained) only for one tuned radius; a slightly larger "
-        "disk opens a contact with the centre, a slightly smaller one a ring contact",
-        f"tuned (disk 2, r* = {m['seven_tuned_radius']:.6f}): {tuned['contacts']} contacts; "
-        f"r*(1+1e-3): {big['contacts']} contacts, open {_open(big)}; r*(1-1e-3): "
-        f"{small['contacts']} contacts, open {_open(small)} (k = {m['seven_stiffness']:.0e} w/d, "
-        f"trap load 1 w per unit distance){weak_text}; "
-        f"{'all' if all(r['converged'] for r in seven + stiffer) else 'NOT all'} converged",
-        ("yes" if ok7 else "no (see measurement)")
-        + ("; at finite k a window of radii |δ| ≲ f/(k r*) stays overconstrained (f: the "
-           "contact forces, a few w here; the compression absorbs the mismatch), and it "
-           "shrinks when k grows"
-           if ok7 and closed_small and opened_stiff else "")))
-
-    # 5. susceptibility
+    # 6. susceptibility of the piles
     g, ge = s["logD_growth"], s["logD_growth_err"]
-    sig = g / ge if ge and math.isfinite(ge) else math.nan
-    rows.append(ClaimRow(
-        "Isostatic networks are very sensitive to perturbation (§3): D grows as the network "
-        "approaches isostaticity",
-        f"geometric-mean D = {math.exp(s['logD_mean'][0]):.3g} at k = {ks[0]:.0e} -> "
-        f"{math.exp(s['logD_mean'][-1]):.3g} at k = {ks[-1]:.0e}; paired <ln D(k_max) - "
-        f"ln D(k_min)> = {fmt_pm(g, ge)}; D grew in {s['D_grew']}/{ns} packings; median D "
-        f"{s['D_median'][0]:.3g} -> {s['D_median'][-1]:.3g}",
-        "yes" if sig > 2 and s["D_grew"] > ns / 2 else
-        ("partly: growth in most packings but broad, seed-dependent D (which floor contact "
-         "is shifted matters)" if g > 0 else "no")))
-    numbers.update({"logD_growth": g, "logD_growth_err": ge,
-                    "D_geomean_softest": float(math.exp(s["logD_mean"][0])),
-                    "D_geomean_stiffest": float(math.exp(s["logD_mean"][-1]))})
+    c = Claim.judged("susceptibility_gravity",
+                     "Isostatic networks are very sensitive to perturbation (§3): D grows as "
+                     "the network approaches isostaticity",
+                     [Measured("<ln D(k_max) - ln D(k_min)> (paired)", g, ge, ns),
+                      Measured("packings where D grew", s["D_grew"], samples=ns, digits=0)],
+                     at_least(g, ge, 0.0))
+    claims.append(c)
+    sentences.append(says(
+        c, yes="The susceptibility to a floor shift grows towards isostaticity ({measurement}).",
+        partly="D grows on average but not resolved from zero ({measurement}).",
+        no="D does not grow towards isostaticity ({measurement}).",
+        not_comparable="D could not be compared ({reason})."))
+    numbers.update({"logD_growth": g, "logD_growth_err": ge})
 
-    mean_ex = ex.mean(axis=0)
-    monotone = bool(np.all(np.diff(mean_ex) <= 0))
-    all_iso_ss = s["iso_without_ss"] == s["iso_points"]
-    para = (
-        f"Each of {ns} packings of N = {N} frictionless disks (polydispersity "
-        f"{100 * m['polydispersity']:.0f} %) is deposited under gravity at k = {ks[0]:.0e} w/d "
-        f"and stiffened quasi-statically to k = {ks[-1]:.0e} w/d, relaxed at every step to "
-        "max|F| <= 1e-6 w and checked to be a local energy minimum. The Maxwell count is "
-        "2n - 1 for the n non-rattler grains, not 2n: with periodic sides and a frictionless "
-        "flat floor (all floor contacts are vertical bars) a uniform sideways translation is "
-        "always a zero mode that no contact can remove. The seed-mean number of excess "
-        f"contacts falls {'monotonically' if monotone else 'non-monotonically'} with "
-        f"stiffness, from {mean_ex[0]:.1f} to {mean_ex[-1]:.2f}; at the stiffest point "
-        f"{iso_top}/{ns} packings are exactly isostatic. As an independent check, "
-        + ("every" if all_iso_ss else "NOT every")
-        + " counted-isostatic network carries no self-stress (|f^s|/|f| at rounding level)"
-        + (", and the dense SVD of the equilibrium matrix finds exactly as many self-stresses "
-           f"as excess contacts in the {svd_n} seed-0 packings checked" if svd_ok else "")
-        + ". This is the paper's mechanism made visible: in f = f^s + f^l the load part is "
-        "set by geometry and weights and the self-stress part is ∝ k ε (checked by stiffening "
-        "a packing slightly without changing its contacts, see the table; across the sweep "
-        "|f^l| does change, because the network itself changes). A self-stress has both "
-        "signs, so at fixed mismatches it would need tensile contacts beyond a finite "
-        "stiffness factor λ*; the compression-only packing instead opens contacts until no "
-        "self-stress is left. "
-    )
-    if fit is not None:
-        para += (
-            f"Over the fit window Δz ~ (w/kd)^{fit['exponent']:.2f}±{fit['exponent_err']:.2f}"
-            + "".join(f", {nm} half {b:.2f}±{e:.2f}" for nm, b, e, _, _ in split)
-            + "; the comparison with jamming's 1/2 (an isotropically compressed packing, "
-            "not the paper's claim) is indicative only: under gravity the overlap grows with "
-            "depth, so 1/k is a global, not a local, load ratio, and with a few hundred "
-            "grains the last excess contacts disappear in steps. ")
-    para += (
-        "The 7-disk cluster "
-        + ("reproduces" if ok7 else "does not fully reproduce")
-        + " Fig. \"degenerate\": at the tuned radius all 12 contacts close; a disk 0.1 % "
-        "larger loses a contact with the centre, one 0.1 % smaller a ring contact; at finite "
-        "k a mismatch small against f/k is absorbed by the compression, so the contacts "
-        "open only once k r |δ| exceeds the contact forces f (see the table). The "
-        "susceptibility D to a unit floor shift is broad from packing to packing (it "
-        "depends on which floor contact is pushed and on the path of the force chain), so "
-        "we report its geometric "
-        "mean and the paired per-packing growth. Caveat on cross-checks: the pebble game "
-        "counts generic rigidity and cannot see that all floor bars are parallel, so for an "
-        "isostatic packing it reports 0 redundant bonds and 1 floppy mode (the translation) "
-        "and for e excess contacts only e - 1 redundant bonds; the package's verdict "
-        "(rigidity_of_packing) uses the exact rank with that translation declared as a zero "
-        "mode, and gives e redundant bonds and no floppy mode"
-    )
-    ps = m.get("pebble_soft", {})
-    if ps.get("available"):
-        para += (f" (softest seed-0 packing: {int(exs[0])} excess contacts, "
-                 f"{ps['n_redundant']} redundant bonds, {ps['floppy_modes']} floppy modes)")
-    para += "; the self-stress numbers above come from the actual (non-generic) geometry."
+    iso = s["iso"]
+    if iso is not None:
+        _isotropic_claims(iso, m, s, claims, sentences, numbers, samples)
+    sentences.append(Sentence(
+        "Method: each pile of frictionless polydisperse disks is deposited under gravity at "
+        f"k = {ks[0]:.0e} w/d and stiffened quasi-statically to {ks[-1]:.0e} w/d, relaxed to "
+        "max|F| <= 1e-6 w; the Maxwell count is 2n - 1 (a frictionless flat floor leaves the "
+        "sideways translation a zero mode). The isotropic packings are 50:50 bidisperse "
+        "(1:1.4) disks in a periodic box at fixed pressure (box size free), decompressed "
+        "through the pressures; their Maxwell count is 2n - 2 + 1."))
     numbers = {k_: float(v) for k_, v in numbers.items()
                if v is not None and math.isfinite(float(v))}
-    return FigureReport(NUMBER, TITLE, rows, para, numbers)
+    return FigureReport(NUMBER, TITLE, claims, sentences, numbers, samples)
+
+
+def _isotropic_claims(iso, m, s, claims, sentences, numbers, samples) -> None:
+    from isostat.claims import Claim, Measured, fraction_holds, at_least, says, within
+    from isostat.packing_jamming import PHI_C_PUBLISHED, Z_C_PUBLISHED
+
+    js, n = iso["scaling"], iso["samples"]
+    e = js.exponents
+    N = m["isotropic"]["grains"]
+    samples["isotropic packings"] = n
+    ref = "O'Hern, Silbert, Liu & Nagel, PRE 68, 011306 (2003)"
+    rows = (
+        ("iso_dz", "excess_coordination", f"Δz ∝ p^{{1/2}} (harmonic; {ref})"),
+        ("iso_phi", "packing_fraction", f"φ − φ_c ∝ p (harmonic: p ∝ (φ − φ_c)^{{α−1}}; {ref})"),
+        ("iso_bulk", "bulk_modulus", f"B ∝ p^0 (harmonic; {ref})"),
+        ("iso_shear", "shear_modulus", f"G ∝ p^{{1/2}} (harmonic; {ref})"),
+        ("iso_ratio", "ratio_vs_excess", f"G/B ∝ Δz ({ref})"),
+    )
+    for cid, key, paper in rows:
+        f = e[key]
+        c = Claim.judged(cid, paper,
+                         [Measured(f"exponent of {key.replace('_', ' ')}", f.exponent,
+                                   f.exponent_err, n)],
+                         within(f.exponent, f.exponent_err, f.published))
+        claims.append(c)
+        sentences.append(says(
+            c, yes=f"Isotropic packings (N = {N}): {{measurement}}, the published {f.published:.3g}.",
+            partly=f"Isotropic packings (N = {N}): {{measurement}} vs the published "
+                   f"{f.published:.3g} ({{reason}}).",
+            no=f"Isotropic packings (N = {N}): {{measurement}}, not the published "
+               f"{f.published:.3g} ({{reason}}).",
+            not_comparable="No exponent could be fitted ({reason})."))
+        numbers[f"iso_{key}_exponent"] = f.exponent
+        numbers[f"iso_{key}_exponent_err"] = f.exponent_err
+    c = Claim.judged("iso_phi_c", f"φ_c ≈ {PHI_C_PUBLISHED[0]} for 2D 50:50 bidisperse 1:1.4 ({ref})",
+                     [Measured("φ_c (fit φ = φ_c + C p^b)", js.phi_c, js.phi_c_err, n)],
+                     within(js.phi_c, js.phi_c_err, PHI_C_PUBLISHED[0],
+                            target_error=PHI_C_PUBLISHED[1]))
+    claims.append(c)
+    sentences.append(says(
+        c, yes="The extrapolated {measurement} is the published jamming density.",
+        partly="The extrapolated {measurement} is near the published 0.842 ({reason}); at "
+               f"N = {N} finite-size shifts of φ_c are expected.",
+        no="The extrapolated {measurement} is not the published 0.842 ({reason}); at "
+           f"N = {N} finite-size shifts of φ_c are expected.",
+        not_comparable="φ_c could not be extrapolated ({reason})."))
+    c = Claim.judged("iso_z_c", f"z_c = 2d = {Z_C_PUBLISHED:g} at jamming ({ref})",
+                     [Measured("z_c (fit z = z_c + D p^a)", js.z_c, js.z_c_err, n)],
+                     within(js.z_c, js.z_c_err, Z_C_PUBLISHED))
+    claims.append(c)
+    sentences.append(says(
+        c, yes="The extrapolated {measurement} is the isostatic 4.",
+        partly="The extrapolated {measurement} is near 4 ({reason}).",
+        no="The extrapolated {measurement} is not 4 ({reason}); with the box size a degree "
+           "of freedom a finite packing needs z = 4 − 2/n.",
+        not_comparable="z_c could not be extrapolated ({reason})."))
+    numbers.update({"iso_phi_c": js.phi_c, "iso_phi_c_err": js.phi_c_err, "iso_z_c": js.z_c,
+                    "iso_z_c_err": js.z_c_err})
+    checked, agree = iso["rigidity_checked"], iso["rigidity_agree"]
+    c = Claim.judged("iso_rigidity",
+                     "(method) at the lowest pressure the Maxwell count 2n − 2 + 1 and the "
+                     "exact-rank rigidity verdict agree",
+                     [Measured("packings where count and verdict agree", agree, samples=checked, digits=0)],
+                     fraction_holds(agree, checked, what="packings"))
+    claims.append(c)
+    sentences.append(says(
+        c, yes="At the lowest pressure the contact count and the exact-rank verdict agree on "
+               "every packing ({reason}).",
+        partly="Count and verdict disagree on a few packings ({reason}).",
+        no="Count and verdict disagree ({reason}).",
+        not_comparable="The exact-rank verdict was not computed at this size."))
+    c = Claim.judged("iso_susceptibility",
+                     "D diverges as the network approaches isostaticity (§3), here as p → 0",
+                     [Measured("<ln D(p_min) − ln D(p_max)> (paired)", iso["logD_growth"],
+                               iso["logD_growth_err"], n)],
+                     at_least(iso["logD_growth"], iso["logD_growth_err"], 0.0))
+    claims.append(c)
+    sentences.append(says(
+        c, yes="The susceptibility of the isotropic packings grows towards jamming "
+               "({measurement}).",
+        partly="D grows towards jamming but not resolved from zero ({measurement}).",
+        no="D does not grow towards jamming ({measurement}).",
+        not_comparable="D was not computed ({reason})."))
+    # the one comparison issue 18 asks: β of the piles against the isotropic exponent
+    fg = s["fit_overlap"]
+    fi = e["excess_vs_overlap"]
+    meas = [Measured("isotropic: Δz ∝ <δ>^a", fi.exponent, fi.exponent_err, n)]
+    if fg is not None:
+        meas.insert(0, Measured("gravity: Δz ∝ <δ>^β (matched local load)", fg.exponent,
+                                fg.exponent_err, s["n_seeds"]))
+    if s["fit"] is not None:
+        meas.insert(1, Measured("gravity: Δz ∝ (w/kd)^β", s["fit"].exponent,
+                                s["fit"].exponent_err, s["n_seeds"]))
+    j = (within(fg.exponent, fg.exponent_err, fi.exponent, target_error=fi.exponent_err)
+         if fg is not None else within(math.nan, math.nan, fi.exponent))
+    b0, b0e = GRAVITY_BETA_PAPER["excess >= 10"]
+    b1, _ = GRAVITY_BETA_PAPER["whole window"]
+    c = Claim.judged("beta_vs_isotropic",
+                     f"(issue 18) the gravity piles' β ({b0} ± {b0e} at N = 500, excess ≥ 10; "
+                     f"{b1} over the whole window) is the isotropic jamming exponent once the "
+                     "load is matched locally (Δz against the mean overlap <δ>)", meas, j)
+    claims.append(c)
+    sentences.append(says(
+        c, yes="At matched local load the piles and the isotropic packings share the exponent "
+               "({measurement}): the depth-dependent pressure accounts for β ≠ 1/2 against 1/k.",
+        partly="At matched local load the two exponents differ marginally ({reason}).",
+        no="At matched local load the exponents still differ ({reason}): the depth-dependent "
+           "pressure is not the whole story of the piles' β.",
+        not_comparable="The exponents could not be compared ({reason})."))
+    numbers.update({"iso_overlap_exponent": fi.exponent, "iso_overlap_exponent_err":
+                    fi.exponent_err})
+
+
+def report(workdir: Path):
+    """The runner's table and paragraph, assembled from :func:`claim_report`'s records (the
+    paragraph's sentences carry their claim and verdict; a contradiction is an error)."""
+    from isostat.claims import contradictions
+    from isostat.reproduce import ClaimRow, FigureReport
+
+    rep = claim_report(workdir)
+    bad = contradictions(rep)
+    if bad:
+        raise RuntimeError("figure 10's paragraph contradicts its table: " + "; ".join(bad))
+    rows = [ClaimRow(c.paper, c.measurement, f"{c.verdict}: {c.reason}") for c in rep.claims]
+    numbers = dict(rep.numbers)
+    numbers.update({f"samples: {k}": float(v) for k, v in rep.samples.items()})
+    return FigureReport(NUMBER, TITLE, rows, rep.paragraph, numbers)
