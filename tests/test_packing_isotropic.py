@@ -233,3 +233,33 @@ def test_cli_isotropic_record_validates_against_its_schema(capsys):
     assert rec["excess_contacts"] == rec["contacts"] - rec["maxwell_count"]
     assert main(["packing", "--protocol", "isotropic", "--grains", "24", "--width", "5"]) != 0
     assert "--width applies to --protocol gravity only" in capsys.readouterr().err
+
+
+def test_jamming_fits_recover_known_exponents_and_offsets():
+    """Synthetic packings with Δz = 2 p^0.5, φ = 0.84 + 3 p, z = 3.99 + 2 p^0.5,
+    B = 0.35, G = 0.3 p^0.5 (and per-packing noise): the fits return those numbers."""
+    from types import SimpleNamespace
+
+    from isostat.packing_jamming import jamming_scaling
+
+    rng = np.random.default_rng(0)
+    p = 10.0 ** np.arange(-2, -6.01, -0.5)
+    n = 12
+    noise = 1 + 0.01 * rng.standard_normal((n, 1))
+    dz = 2 * p**0.5 * noise
+    data = {"converged": np.ones((n, len(p)), dtype=bool),
+            "excess_coordination": dz, "excess_contacts": 1e3 * dz,
+            "packing_fraction": 0.84 + 3 * p * noise, "coordination": 3.99 + 2 * p**0.5 * noise,
+            "bulk_modulus": 0.35 * noise + 0 * p, "shear_modulus": 0.3 * p**0.5 * noise,
+            "mean_overlap": 0.7 * p * noise}
+    res = SimpleNamespace(task=SimpleNamespace(pressures=p, contact="harmonic"), data=data)
+    js = jamming_scaling(res, n_boot=50)
+    e = js.exponents
+    assert e["excess_coordination"].exponent == pytest.approx(0.5, abs=1e-9)
+    assert e["shear_modulus"].exponent == pytest.approx(0.5, abs=1e-9)
+    assert e["bulk_modulus"].exponent == pytest.approx(0.0, abs=1e-9)
+    assert e["ratio_vs_excess"].exponent == pytest.approx(1.0, abs=1e-9)
+    assert e["excess_vs_overlap"].exponent == pytest.approx(0.5, abs=1e-9)
+    assert js.phi_c == pytest.approx(0.84, abs=1e-4) and js.z_c == pytest.approx(3.99, abs=1e-3)
+    assert e["packing_fraction"].exponent == pytest.approx(1.0, abs=0.02)
+    assert 0 < js.phi_c_err < 1e-3 and e["excess_coordination"].samples == n

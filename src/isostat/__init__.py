@@ -23,6 +23,7 @@ _SUBMODULES = {
     "linalg", "solvers", "elastic_system", "direct", "krylov", "lattice_solve", "stress",
     "packing_relaxation", "packing_contacts", "packing_sweeps",
     "packing_io", "packing_analysis", "lammps", "plot_packing",
+    "packing_isotropic", "packing_moduli", "packing_jamming",
 }
 
 

@@ -29,6 +29,10 @@ measurement:
 * :func:`packing_susceptibility` — the susceptibility ``D`` (model §5) of a
   packing's contact network to a unit shift of one floor contact.
 
+Without gravity: :mod:`isostat.packing_isotropic` (periodic box at a target pressure, the
+jamming literature's protocol), :mod:`isostat.packing_moduli` (bulk and shear moduli),
+:mod:`isostat.packing_jamming` (ensembles over packings and the jamming scalings).
+
 Units
 -----
 Mean grain diameter ``d = 1``; grain weight ``w_i = m_i g`` with ``g = 1`` and

@@ -321,7 +321,7 @@ def _jamming_scaling(result, min_excess, n_boot, seed) -> JammingScaling:
         def stat_off(v, g=guess):
             return np.array(_offset_fit(p, np.nanmean(v, axis=0), g))
 
-        bo = bootstrap(stat_off, vals, n_boot=max(100, n_boot // 5), seed=seed)
+        bo = bootstrap(stat_off, vals, n_boot=max(20, n_boot // 5), seed=seed)
         value, err = np.atleast_1d(bo.value), np.atleast_1d(bo.err)
         exps[name] = ScalingExponent(name, float(value[0]), float(err[0]),
                                      lit["packing_fraction"] if key == "phi"
