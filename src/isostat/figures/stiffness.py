@@ -647,8 +647,8 @@ def claim_report(workdir: Path):
     if len(probe):
         rs, rl = float(probe[:, 2].mean()), float(probe[:, 3].mean())
         j = _worst(within(rs, PROBE_TOLERANCE, 1.0), within(rl, PROBE_TOLERANCE, 0.0),
-                   fraction_holds(int(share_iso < ROUNDING_SHARE), 1,
-                                  what="isostatic packings without self-stress"))
+                   fraction_holds(s["iso_without_ss"], s["iso_points"],
+                                  what=f"isostatic packings with |f^s|/|f| < {ROUNDING_SHARE:g}"))
         meas = [Measured("d ln|f^s| / d ln k (probe mean, predicted 1)", rs, samples=1),
                 Measured("d ln|f^l| / d ln k (probe mean, predicted 0)", rl, samples=1),
                 Measured("probes on unchanged contact sets", len(probe), samples=1, digits=0),
@@ -775,7 +775,14 @@ def _isotropic_claims(iso, m, s, claims, sentences, numbers, samples) -> None:
             partly=f"Isotropic packings (N = {N}): {{measurement}} vs the published "
                    f"{f.published:.3g} ({{reason}}).",
             no=f"Isotropic packings (N = {N}): {{measurement}}, not the published "
-               f"{f.published:.3g} ({{reason}}).",
+               f"{f.published:.3g} ({{reason}})" + (
+                   ": towards p → 0 the last excess contacts of a finite packing vanish in "
+                   "steps (the crossover at p N² ~ 1 of Goodrich, Liu & Nagel 2012) and the "
+                   "local slope steepens; far from jamming the power laws bend."
+                   if key in ("excess_coordination", "shear_modulus", "ratio_vs_excess") else
+                   ": the power law is approached only near jamming (corrections of order "
+                   "p^{1/2}); B changes little over the window."
+                   if key == "bulk_modulus" else "."),
             not_comparable="No exponent could be fitted ({reason})."))
         numbers[f"iso_{key}_exponent"] = f.exponent
         numbers[f"iso_{key}_exponent_err"] = f.exponent_err
@@ -791,15 +798,20 @@ def _isotropic_claims(iso, m, s, claims, sentences, numbers, samples) -> None:
         no="The extrapolated {measurement} is not the published 0.842 ({reason}); at "
            f"N = {N} finite-size shifts of φ_c are expected.",
         not_comparable="φ_c could not be extrapolated ({reason})."))
-    c = Claim.judged("iso_z_c", f"z_c = 2d = {Z_C_PUBLISHED:g} at jamming ({ref})",
-                     [Measured("z_c (fit z = z_c + D p^a)", js.z_c, js.z_c_err, n)],
-                     within(js.z_c, js.z_c_err, Z_C_PUBLISHED))
+    # a finite rigid packing needs z = 2 (2 n - 1) / n = 4 - 2/n (box size a degree of freedom)
+    n_nr = float(np.mean(m["isotropic"]["grains"] - np.asarray(iso["data"]["rattlers"])[:, -1]))
+    z_iso = Z_C_PUBLISHED - 2.0 / n_nr
+    c = Claim.judged("iso_z_c", f"z_c = 2d = {Z_C_PUBLISHED:g} at jamming ({ref}); for n grains "
+                     "the isostatic count gives 4 − 2/n",
+                     [Measured("z_c (fit z = z_c + D p^a)", js.z_c, js.z_c_err, n),
+                      Measured("4 − 2/n (non-rattlers at the lowest p)", z_iso)],
+                     within(js.z_c, js.z_c_err, z_iso))
     claims.append(c)
     sentences.append(says(
-        c, yes="The extrapolated {measurement} is the isostatic 4.",
-        partly="The extrapolated {measurement} is near 4 ({reason}).",
-        no="The extrapolated {measurement} is not 4 ({reason}); with the box size a degree "
-           "of freedom a finite packing needs z = 4 − 2/n.",
+        c, yes="The extrapolated z_c is the isostatic value ({measurement}).",
+        partly="The extrapolated z_c is near the isostatic value ({measurement}; {reason}).",
+        no="The extrapolated z_c is not the isostatic value ({measurement}; {reason}): the "
+           "fit z_c + D p^a absorbs the curvature of the finite-size crossover.",
         not_comparable="z_c could not be extrapolated ({reason})."))
     numbers.update({"iso_phi_c": js.phi_c, "iso_phi_c_err": js.phi_c_err, "iso_z_c": js.z_c,
                     "iso_z_c_err": js.z_c_err})
