@@ -781,7 +781,7 @@ def _isotropic_claims(iso, m, s, claims, sentences, numbers, samples) -> None:
                    "local slope steepens; far from jamming the power laws bend."
                    if key in ("excess_coordination", "shear_modulus", "ratio_vs_excess") else
                    ": the power law is approached only near jamming (corrections of order "
-                   "p^{1/2}); B changes little over the window."
+                   "p^{{1/2}}); B changes little over the window."
                    if key == "bulk_modulus" else "."),
             not_comparable="No exponent could be fitted ({reason})."))
         numbers[f"iso_{key}_exponent"] = f.exponent
