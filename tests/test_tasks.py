@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from isostat.ensemble import run_ensemble
+from isostat.ensemble import WorkerPool, run_ensemble
 
 TASKS = []
 
@@ -30,10 +30,18 @@ def _same(a, b):
         assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), key
 
 
+@pytest.fixture(scope="module")
+def pool():
+    """One pool of 2 workers for every task (its start-up is paid once)."""
+    with WorkerPool(2) as p:
+        yield p
+
+
 @pytest.mark.parametrize("task, samples", TASKS)
-def test_serial_equals_two_worker_processes(task, samples):
+def test_serial_equals_two_worker_processes(task, samples, pool):
     serial = run_ensemble(task, samples, seed=3, executor="serial", block_size=1)
-    procs = run_ensemble(task, samples, seed=3, executor="processes", workers=2, block_size=1)
+    procs = run_ensemble(task, samples, seed=3, executor="processes", workers=2, block_size=1,
+                         pool=pool)
     _same(serial, procs)
 
 

@@ -623,7 +623,7 @@ def claim_report(workdir: Path):
     fit = s["fit"]
     if fit is None:
         j = not_comparable(f"fewer than 3 stiffnesses with mean excess >= {m['min_excess']}")
-        meas = []
+        meas = [Measured("β (Δz ∝ (w/kd)^β)", math.nan, samples=ns)]
     else:
         j = within(fit.exponent, fit.exponent_err, 0.5)
         meas = [Measured("β (Δz ∝ (w/kd)^β), whole window", fit.exponent, fit.exponent_err, ns)]
@@ -656,7 +656,7 @@ def claim_report(workdir: Path):
         numbers.update({"probe_self_slope": rs, "probe_load_slope": rl})
     else:
         j = not_comparable("no hyperstatic packing kept its contacts under a small stiffening")
-        meas = []
+        meas = [Measured("probes on unchanged contact sets", 0, samples=1, digits=0)]
     c = Claim.judged("superposition",
                      "f = f^s + f^l: self-stresses scale with k (∝ k ε), load stresses do not; "
                      "so at large k self-stresses would need tension and must vanish", meas, j)
@@ -880,7 +880,8 @@ def report(workdir: Path):
     bad = contradictions(rep)
     if bad:
         raise RuntimeError("figure 10's paragraph contradicts its table: " + "; ".join(bad))
-    rows = [ClaimRow(c.paper, c.measurement, f"{c.verdict}: {c.reason}") for c in rep.claims]
+    rows = [ClaimRow(c.paper, c.measurement or "no measurement", f"{c.verdict}: {c.reason}")
+            for c in rep.claims]
     numbers = dict(rep.numbers)
     numbers.update({f"samples: {k}": float(v) for k, v in rep.samples.items()})
     return FigureReport(NUMBER, TITLE, rows, rep.paragraph, numbers)
