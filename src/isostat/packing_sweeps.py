@@ -498,7 +498,7 @@ def seven_disk_example(detunings=(-1e-3, 0.0, 1e-3), *, stiffness: float = 1e6,
 
 # ----------------------------------------------------------------------------- one packing, in detail
 
-#: |f^s| / |f| below this is rounding (the force tolerance is 1e-6 w on ~N contacts).
+#: ``|f^s| / |f|`` below this is rounding (the force tolerance is 1e-6 w on ~N contacts).
 ROUNDING_SHARE = 1e-6
 
 

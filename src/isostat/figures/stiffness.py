@@ -10,6 +10,16 @@ coordination ``Δz`` over the Maxwell count ``2 n - 1`` against the load ratio
 ``|f^s|/|f|`` of the paper's superposition ``f = f^s + f^l``; the
 susceptibility ``D`` to a unit floor shift; the 7-disk degenerate cluster; and
 one packing's contact network at the softest and stiffest point.
+
+Row 3 (issue 18): the jamming literature's test on isotropic packings at fixed pressure in a
+periodic box (:mod:`isostat.packing_isotropic`, :mod:`isostat.packing_jamming`): ``Δz`` and
+``φ − φ_c`` against ``p``, the piles and the isotropic packings at matched local load (``Δz``
+against the mean overlap), the bulk and shear moduli, and ``D`` near jamming.
+
+The compute stage is ensemble tasks plus saving; every estimate is made from the saved arrays
+by library estimators (:mod:`isostat.stats`, :func:`isostat.packing_sweeps.fit_excess_matrix`,
+:func:`isostat.packing_jamming.jamming_scaling`), and the report is a list of claim records
+(:func:`claim_report`, :mod:`isostat.claims`) whose verdicts are computed from the numbers.
 """
 
 from __future__ import annotations
