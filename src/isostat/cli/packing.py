@@ -206,7 +206,10 @@ def run_isotropic(args) -> int:
         pressure_tol=iso.DEFAULT_PRESSURE_TOL if args.pressure_tol is None else args.pressure_tol)
     count = iso.count_isotropic_contacts(pack)
     net = iso.isotropic_framework(pack)
-    rig = iso.isotropic_rigidity(pack, net) if net.framework.n_joints else None
+    from isostat.packing_jamming import EXACT_RIGIDITY_MAX_GRAINS
+
+    exact = args.rigidity or pack.n_grains <= EXACT_RIGIDITY_MAX_GRAINS
+    rig = iso.isotropic_rigidity(pack, net) if net.framework.n_joints and exact else None
     mod = packing_moduli(pack, network=net) if net.framework.n_joints else None
     forces, _ = iso.isotropic_forces(pack)
     seconds = time.perf_counter() - t0
@@ -235,6 +238,10 @@ def run_isotropic(args) -> int:
         "seconds": seconds,
     }
     null_reason("/load_ratio", "no gravity: the control parameter is the pressure")
+    if rig is None and not exact:
+        for key in ("/redundant_bonds", "/floppy_modes", "/isostatic", "/rigid_clusters"):
+            null_reason(key, f"the exact rank is computed up to {EXACT_RIGIDITY_MAX_GRAINS} "
+                             "grains (seconds there, ~N^2 beyond); ask with --rigidity")
     if rig is not None and not rig.rigid:
         null_reason("/rigid_clusters", "the network has floppy modes: no single rigid cluster")
     if mod is not None and not mod.trusted:
