@@ -460,11 +460,16 @@ class IsotropicRigidity:
     maxwell_count : int
         ``2 n - 2 + 1``.
     n_redundant : int
-        Self-stresses with the box free: ``m - rank - 1``.
+        Self-stresses with the box free: ``m - rank - 1`` (``m - rank`` when the fixed-box
+        network has no self-stress, see below).
     floppy_modes : int
-        Mechanisms besides the translations: ``2 n - 2 - rank``.
+        Mechanisms besides the translations, the box size included:
+        ``2 n - 1 - rank - 1`` (``2 n - 1 - rank``: then the box mode is floppy, the packing is
+        not jammed at the resolution of its forces).
     virial : float
-        ``Σ f_b r_b`` (> 0: the box column is independent, rank with the box = ``rank + 1``).
+        ``Σ f_b r_b``.  With a fixed-box self-stress (``m > rank``) the contact forces are one,
+        with ``Σ f r = 2 p A > 0``: the box column is independent and the rank with the box is
+        ``rank + 1``.
     isostatic, rigid : bool
     method : str
     """
@@ -492,9 +497,13 @@ def isotropic_rigidity(packing: IsotropicPacking,
     n, m = fw.n_joints, fw.n_bonds
     rank = exact_rank(fw, joints="all") if m else 0
     virial = float(np.sum(network.force * np.hypot(*network.bond_vectors.T)))
-    box_rank = 1 if virial > 0 else 0
+    # the box column c_b = r_b is outside the column space of A iff some fixed-box
+    # self-stress s has s · c != 0; the contact forces are one (virial > 0) whenever the
+    # fixed-box network has a self-stress at all.  Without one (m == rank: the forces balance
+    # only to within the tolerance) c lies in the column space and the box adds no rank.
+    box_rank = 1 if (m > rank and virial > 0) else 0
     redundant = m - rank - box_rank
-    floppy = max(2 * n - 2, 0) - rank
+    floppy = max(2 * n - 2 + 1, 0) - rank - box_rank
     return IsotropicRigidity(rank=int(rank), contacts=m, grains=n,
                              maxwell_count=2 * n - 1 if n else 0, n_redundant=int(redundant),
                              floppy_modes=int(floppy), virial=virial,

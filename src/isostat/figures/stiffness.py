@@ -253,8 +253,9 @@ def _isotropic(a: dict, m: dict) -> dict:
     chi = np.log(np.asarray(data["susceptibility"], dtype=float))
     growth = mean_sem(chi[:, -1] - chi[:, 0])
     lowest = np.asarray(data["lowest_isostatic"])
-    agree = int(np.sum((lowest >= 0) & ((lowest == 1) == (np.asarray(data["lowest_excess"]) == 0))
-                       & (np.asarray(data["lowest_floppy"]) == 0)))
+    # the verdict (rank: isostatic = no self-stress, no mechanism) against the count
+    # (contacts = 2n - 2 + 1)
+    agree = int(np.sum((lowest >= 0) & ((lowest == 1) == (np.asarray(data["lowest_excess"]) == 0))))
     return {"scaling": js, "data": data, "samples": int(chi.shape[0]),
             "logD_growth": growth[0], "logD_growth_err": growth[1],
             "rigidity_checked": int(np.sum(lowest >= 0)), "rigidity_agree": agree}
