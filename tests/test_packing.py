@@ -418,7 +418,9 @@ def test_relax_packing_softening_closes_contacts(stiff):
 
 @pytest.mark.slow
 def test_sweep_over_six_decades_reaches_isostaticity():
-    sweep = pk.stiffness_sweep(300, [1e2, 1e4, 1e6, 1e8], seeds=range(3), decompose=True)
+    # at k = 1e6 the mean excess is ~1 (0.3..1.3 over master seeds): fit from 0.5 on
+    sweep = pk.stiffness_sweep(300, [1e2, 1e4, 1e6, 1e8], seeds=range(3), decompose=True,
+                               min_excess=0.5)
     ex = sweep.column("excess_contacts").reshape(3, 4).mean(axis=0)
     assert ex[0] > ex[1] > ex[2] >= ex[3] and ex[3] == 0
     frac = sweep.column("self_stress_fraction").reshape(3, 4)
