@@ -36,9 +36,7 @@ def test_report_is_claim_records_that_do_not_contradict_the_paragraph(workdir):
     for c in rep.claims:
         if c.measured and c.claim_id != "seven_disks":
             assert c.samples, c.claim_id
-    old = fig10.report(workdir)
-    assert [r.claim for r in old.rows] == [c.paper for c in rep.claims]
-    assert old.paragraph == rep.paragraph
+    assert fig10.report(workdir).to_dict() == rep.to_dict()
 
 
 def test_verdicts_follow_from_the_numbers(workdir):
@@ -57,7 +55,6 @@ def test_verdicts_follow_from_the_numbers(workdir):
 
 
 def test_figure_has_the_isotropic_row_and_isostatic_fraction_errors(workdir):
-    a, m = fig10.load_data(workdir) if hasattr(fig10, "load_data") else (None, None)
     from isostat.figure_data import load_data
 
     a, m = load_data(workdir)

@@ -882,17 +882,6 @@ def _isotropic_claims(iso, m, s, claims, sentences, numbers, samples) -> None:
 
 
 def report(workdir: Path):
-    """The runner's table and paragraph, assembled from :func:`claim_report`'s records (the
-    paragraph's sentences carry their claim and verdict; a contradiction is an error)."""
-    from isostat.claims import contradictions
-    from isostat.reproduce import ClaimRow, FigureReport
-
-    rep = claim_report(workdir)
-    bad = contradictions(rep)
-    if bad:
-        raise RuntimeError("figure 10's paragraph contradicts its table: " + "; ".join(bad))
-    rows = [ClaimRow(c.paper, c.measurement or "no measurement", f"{c.verdict}: {c.reason}")
-            for c in rep.claims]
-    numbers = dict(rep.numbers)
-    numbers.update({f"samples: {k}": float(v) for k, v in rep.samples.items()})
-    return FigureReport(NUMBER, TITLE, rows, rep.paragraph, numbers)
+    """Figure 10's report: the claim records of :func:`claim_report` (a
+    :class:`isostat.claims.FigureReport`; the runner checks its paragraph against its table)."""
+    return claim_report(workdir)
