@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from isostat.ensemble import run_ensemble
+from isostat.ensemble import WorkerPool, run_ensemble
 
 TASKS = []
 
@@ -22,6 +22,15 @@ TASKS.append(pytest.param(StressDecayTask(8, 8, ov=0.1), 4, id="stress_decay_ov"
 TASKS.append(pytest.param(StressDecayTask(8, 8), 4, id="stress_decay_iso"))
 TASKS.append(pytest.param(DistributionTask(12, 12, (4, 9), sample_histograms=True), 4,
                           id="distribution_sample_histograms"))
+
+# --- issue 18: isotropic packings (packing_jamming) -------------------------------------------
+from isostat.packing_jamming import IsotropicPackingTask  # noqa: E402
+from isostat.packing_sweeps import StiffnessSweepTask  # noqa: E402
+
+TASKS.append(pytest.param(IsotropicPackingTask(n_grains=16, pressures=(1e-2, 1e-3)), 4,
+                          id="isotropic_packing"))
+TASKS.append(pytest.param(StiffnessSweepTask(n_grains=12, stiffnesses=(1e2, 1e4),
+                                             susceptibility=True), 4, id="stiffness_sweep"))
 # ----------------------------------------------------------------------------------------------
 
 
@@ -36,8 +45,6 @@ def _same(a, b):
 @pytest.fixture(scope="module")
 def two_workers():
     """One pool of 2 worker processes for every task (a pool start costs ~1 s)."""
-    from isostat.ensemble import WorkerPool
-
     with WorkerPool(2) as pool:
         yield pool
 
