@@ -59,7 +59,7 @@ def test_response_is_positive_and_decreasing():
 def test_ensemble_decay_lengths_and_mean_field_comparison():
     lengths = {}
     for ov in (0.03, 0.1):
-        e = ld.ladder_ensemble(300, ov, 60, np.random.default_rng(5), bootstrap=40)
+        e = ld.ladder_ensemble(300, ov, 60, 5, bootstrap=40)
         assert e.untrusted == 0 and e.max_residual < 1e-12
         assert e.mean_fit.window[1] - e.mean_fit.window[0] >= 5
         assert np.isfinite(e.mean_fit.uncertainty) and e.mean_fit.uncertainty > 0
@@ -74,7 +74,7 @@ def test_ensemble_decay_lengths_and_mean_field_comparison():
 
 
 def test_ov0_ensemble_has_no_decay_and_D_equals_L():
-    e = ld.ladder_ensemble(30, 0.0, 3, np.random.default_rng(0), bootstrap=0)
+    e = ld.ladder_ensemble(30, 0.0, 3, 0, bootstrap=0)
     assert math.isinf(e.mean_fit.decay_length) and math.isinf(e.typical_fit.decay_length)
     assert e.susceptibility_mean == pytest.approx(30)
 
@@ -88,7 +88,33 @@ def test_bad_input():
     with pytest.raises(ValueError, match="rng"):
         ld.ladder_realisation(5, 0.1, 42)
     with pytest.raises(ValueError, match="samples"):
-        ld.ladder_ensemble(10, 0.1, 1, rng)
+        ld.ladder_ensemble(10, 0.1, 1, 0)
+    with pytest.raises(ValueError, match="seed"):
+        ld.ladder_ensemble(10, 0.1, 4, rng)
+    with pytest.raises(ValueError, match="which"):
+        ld.decay_exponent([], which="median")
+
+
+def test_ensemble_realisation_k_is_the_ladder_of_sample_seed_k():
+    """The task route gives exactly the realisations of the one seeding scheme."""
+    from isostat.observables import sample_seed
+
+    e = ld.ladder_ensemble(25, 0.3, 4, 7, bootstrap=0, executor="serial")
+    for k in range(4):
+        r = ld.ladder_realisation(25, 0.3, np.random.default_rng(sample_seed(7, k)))
+        assert np.array_equal(e.profiles[k], r.u)
+    assert e.u_mean == pytest.approx(np.mean([e.profiles[k] for k in range(4)], axis=0),
+                                     rel=1e-15)
+
+
+def test_ensembles_of_one_seed_are_coupled_and_the_exponent_is_the_log_slope():
+    a = ld.ladder_ensemble(120, 0.1, 16, 2, bootstrap=20)
+    b = ld.ladder_ensemble(120, 0.2, 16, 2, bootstrap=20)
+    ex = ld.decay_exponent([a, b], max_ov=0.2, n_boot=50)
+    direct = (math.log(b.mean_fit.decay_length) - math.log(a.mean_fit.decay_length)) / (
+        math.log(0.2) - math.log(0.1))
+    assert ex.value == pytest.approx(direct, rel=1e-12)
+    assert ex.err > 0 and ex.n_realisations == 16
 
 
 def test_cli_json(capsys):

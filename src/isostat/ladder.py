@@ -38,7 +38,7 @@ C. F. Moukarzel (1998), §3.1, Fig. "onedim" and the equation
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -50,6 +50,7 @@ __all__ = [
     "KAPPA_SQUARED", "U_FLOOR", "LadderRealisation", "DecayFit", "LadderEnsemble",
     "ladder_framework", "ladder_realisation", "ladder_ensemble", "fit_decay_length",
     "mean_field_decay_length", "mean_field_decay_length_discrete", "gap_decay_length",
+    "LadderTask", "summarise_ladder", "decay_exponent",
 ]
 
 #: Effective on-site stiffness a diagonal gives a top site's horizontal motion (see module doc).
@@ -160,8 +161,17 @@ class DecayFit:
 
 
 def fit_decay_length(x: np.ndarray, u: np.ndarray) -> float:
-    """Least-squares decay length of ``log u`` versus ``x`` (``inf`` if not decaying)."""
-    slope = np.polyfit(np.asarray(x, dtype=float), np.log(np.asarray(u, dtype=float)), 1)[0]
+    """Least-squares decay length of ``log u`` versus ``x`` (``inf`` if not decaying).
+
+    An unweighted straight line through ``(x, log u)``
+    (:func:`isostat.stats.weighted_linear_fit`); ``xi = -1 / slope``.
+    """
+    from isostat.stats import weighted_linear_fit
+
+    slope = weighted_linear_fit(np.asarray(x, dtype=float),
+                                np.log(np.asarray(u, dtype=float))).slope
+    if not math.isfinite(slope):
+        return float("nan")
     return float(-1.0 / slope) if slope < -1e-12 else float("inf")
 
 
@@ -211,6 +221,11 @@ class LadderEnsemble:
     max_residual : float
     untrusted : int
         Realisations whose solve was not trusted.
+    profiles : ndarray, shape (samples, L), optional
+        Per-realisation ``u(x)`` (for bootstraps over realisations, :func:`decay_exponent`).
+    u_typical_log_stderr : ndarray, shape (L,), optional
+        Standard error of ``<ln |u(x)|>`` over realisations (the typical profile's
+        error is a factor ``exp(±·)``).
     """
 
     length: int
@@ -229,6 +244,46 @@ class LadderEnsemble:
     gap_prediction: float
     max_residual: float
     untrusted: int
+    profiles: np.ndarray | None = field(default=None, repr=False, compare=False)
+    u_typical_log_stderr: np.ndarray | None = field(default=None, repr=False, compare=False)
+
+
+@dataclass(frozen=True)
+class LadderTask:
+    """Ensemble task (:func:`isostat.ensemble.run_ensemble`): one ladder realisation per sample.
+
+    Per-sample fields: ``u``, ``v`` (shape (L,), the top sites' displacements),
+    ``susceptibility``, ``residual``, ``trusted``.  The sample's generator draws
+    the diagonals (:func:`ladder_realisation`), so ensembles of the same seed at
+    several ``O_v`` are coupled: realisation ``k`` at ``O_v`` has the diagonals
+    ``u_k < O_v`` of one set of uniforms (nested diagonal sets).
+    """
+
+    length: int
+    ov: float
+    delta_l: float = 1.0
+    name: str = field(default="ladder", init=False)
+
+    per_sample = ("u", "v", "susceptibility", "residual", "trusted")
+    summed = ()
+
+    def __post_init__(self) -> None:
+        check_int("length", self.length, minimum=1)
+        check_probability("ov", self.ov)
+        check_real("delta_l", self.delta_l)
+
+    def params(self) -> dict:
+        return {"length": self.length, "ov": self.ov, "delta_l": self.delta_l}
+
+    def estimated_sample_seconds(self) -> float:
+        """A sparse direct solve of ``~2L`` joints: about 2e-5 s per cell plus set-up."""
+        return 2e-5 * self.length + 2e-3
+
+    def sample(self, seed) -> dict:
+        r = ladder_realisation(self.length, self.ov, np.random.default_rng(seed),
+                               delta_l=self.delta_l)
+        return {"u": r.u, "v": r.v, "susceptibility": r.susceptibility, "residual": r.residual,
+                "trusted": r.trusted, "solver": "direct"}
 
 
 def _window(x, profile, stderr, x_min, x_max_cap, max_rel_err):
@@ -248,9 +303,14 @@ def _typical(logs: np.ndarray) -> np.ndarray:
     return np.exp(logs.mean(axis=0))
 
 
-def ladder_ensemble(length: int, ov: float, samples: int, rng: np.random.Generator, *,
-                    bootstrap: int = 200, max_rel_err: float = 0.2) -> LadderEnsemble:
+def ladder_ensemble(length: int, ov: float, samples: int, seed: int = 0, *,
+                    bootstrap: int = 200, max_rel_err: float = 0.2,
+                    **engine) -> LadderEnsemble:
     """Disorder-averaged response of the ladder and its decay lengths (model §6).
+
+    Build a :class:`LadderTask`, run it through
+    :func:`isostat.ensemble.run_ensemble` (pool, Dask, resume, progress) and
+    summarise (:func:`summarise_ladder`).
 
     Parameters
     ----------
@@ -260,13 +320,20 @@ def ladder_ensemble(length: int, ov: float, samples: int, rng: np.random.Generat
         Probability ``O_v`` of a diagonal per cell.
     samples : int
         Realisations (``>= 2``).
-    rng : numpy.random.Generator
-        Realisation ``j`` uses ``rng.spawn``-independent child ``j``; the bootstrap another.
+    seed : int
+        Master seed: realisation ``k`` uses ``isostat.observables.sample_seed(seed, k)``
+        (the same realisations as ``rng.spawn`` of ``numpy.random.default_rng(seed)``
+        gave before this function ran on the ensemble engine); the bootstrap
+        resamples with its own generator seeded by ``seed``.
     bootstrap : int
-        Bootstrap resamples for the decay-length uncertainties (0: none).
+        Bootstrap resamples of the realisations for the decay-length uncertainties
+        (fewer than 2: none).
     max_rel_err : float
         The mean's fit window ends where the standard error of ``<u(x)>`` exceeds this
         fraction of it (the mean is carried by rare realisations there).
+    **engine
+        Passed to ``run_ensemble`` (``executor``, ``workers``, ``scheduler``,
+        ``resume_dir``, ``progress``, ...).
 
     Notes
     -----
@@ -274,16 +341,41 @@ def ladder_ensemble(length: int, ov: float, samples: int, rng: np.random.Generat
     profile exceeds :data:`U_FLOOR` and ``x <= 0.9 L`` (the free right end flattens ``u``);
     the mean additionally needs its relative standard error ``<= max_rel_err``.
     """
+    from isostat.ensemble import run_ensemble
+
     length = check_int("length", length, minimum=4)
     ov = check_probability("ov", ov)
     samples = check_int("samples", samples, minimum=2)
+    if isinstance(seed, np.random.Generator) or isinstance(seed, bool):
+        raise ValueError("seed must be a non-negative int (the ensemble's master seed), "
+                         f"got {type(seed).__name__}")
+    seed = check_int("seed", seed, minimum=0)
     bootstrap = check_int("bootstrap", bootstrap, minimum=0)
     max_rel_err = check_real("max_rel_err", max_rel_err, minimum=0.0, strict_minimum=True)
-    if not isinstance(rng, np.random.Generator):
-        raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
-    children = rng.spawn(samples + 1)
-    reals = [ladder_realisation(length, ov, children[j]) for j in range(samples)]
-    U = np.array([r.u for r in reals])
+    res = run_ensemble(LadderTask(length, ov), samples, seed, **engine)
+    return summarise_ladder(length, ov, res.data, bootstrap=bootstrap, max_rel_err=max_rel_err,
+                            seed=seed)
+
+
+def _fit_profile(x, profile, w) -> float:
+    sl = slice(w[0] - 1, w[1])
+    return fit_decay_length(x[sl], profile[sl]) if w[1] - w[0] >= 2 else float("nan")
+
+
+def summarise_ladder(length: int, ov: float, data: dict, *, bootstrap: int = 200,
+                     max_rel_err: float = 0.2, seed: int = 0) -> LadderEnsemble:
+    """:class:`LadderEnsemble` from the per-sample records of :class:`LadderTask`.
+
+    ``data`` holds ``u`` (samples, L), ``v``, ``susceptibility``, ``residual`` and
+    ``trusted`` (the ``data`` of an :class:`isostat.ensemble.EnsembleResult`).
+    Errors: standard errors over realisations, and for the decay lengths a
+    bootstrap over realisations (:func:`isostat.stats.bootstrap`) with the fit
+    windows held fixed.
+    """
+    from isostat.stats import bootstrap as _bootstrap, mean_sem
+
+    U = np.asarray(data["u"], dtype=float)
+    samples = U.shape[0]
     with np.errstate(divide="ignore"):
         logs = np.log(np.abs(U))
     x = np.arange(1, length + 1)
@@ -293,28 +385,77 @@ def ladder_ensemble(length: int, ov: float, samples: int, rng: np.random.Generat
     cap = int(0.9 * length)
     wm = _window(x, mean, stderr, 1, cap, max_rel_err)
     wt = _window(x, typ, None, 1, cap, max_rel_err)
-
-    def fit(profile, w):
-        sl = slice(w[0] - 1, w[1])
-        return fit_decay_length(x[sl], profile[sl]) if w[1] - w[0] >= 2 else float("nan")
-
-    xi_m, xi_t = fit(mean, wm), fit(typ, wt)
+    xi_m, xi_t = _fit_profile(x, mean, wm), _fit_profile(x, typ, wt)
     err_m = err_t = float("nan")
-    if bootstrap:
-        brng = children[samples]
-        bm, bt = [], []
-        for _ in range(bootstrap):
-            pick = brng.integers(0, samples, samples)
-            bm.append(fit(U[pick].mean(axis=0), wm))
-            bt.append(fit(_typical(logs[pick]), wt))
-        bm, bt = np.array(bm), np.array(bt)
-        err_m = float(np.std(bm[np.isfinite(bm)], ddof=1)) if np.isfinite(bm).sum() > 1 else err_m
-        err_t = float(np.std(bt[np.isfinite(bt)], ddof=1)) if np.isfinite(bt).sum() > 1 else err_t
-    D = np.array([r.susceptibility for r in reals])
+    if bootstrap >= 2:
+        bm = _bootstrap(lambda u: _fit_profile(x, u.mean(axis=0), wm), U, n_boot=bootstrap,
+                        seed=seed)
+        bt = _bootstrap(lambda lg: _fit_profile(x, _typical(lg), wt), logs, n_boot=bootstrap,
+                        seed=seed)
+        err_m, err_t = float(bm.err), float(bt.err)
+    D, D_se, _ = mean_sem(data["susceptibility"])
     return LadderEnsemble(
         length, ov, samples, x, mean, stderr, typ,
-        DecayFit(xi_m, err_m, wm), DecayFit(xi_t, err_t, wt),
-        float(D.mean()), float(D.std(ddof=1) / math.sqrt(samples)),
+        DecayFit(xi_m, err_m, wm), DecayFit(xi_t, err_t, wt), D, D_se,
         mean_field_decay_length(ov), mean_field_decay_length_discrete(ov), gap_decay_length(ov),
-        float(max(r.residual for r in reals)), int(sum(not r.trusted for r in reals)),
+        float(np.max(data["residual"])), int(np.sum(~np.asarray(data["trusted"], dtype=bool))),
+        profiles=U, u_typical_log_stderr=logs.std(axis=0, ddof=1) / math.sqrt(samples),
     )
+
+
+def decay_exponent(ensembles, *, which: str = "mean", max_ov: float = 0.2,
+                   n_boot: int = 1000, seed: int = 0):
+    """Effective exponent ``d log xi / d log O_v`` over the ensembles with ``O_v <= max_ov``.
+
+    A weighted straight line through ``(log O_v, log xi)`` (weights from each
+    point's bootstrap error, fit windows as in each ensemble); its error is a
+    bootstrap over *realisations* that refits every point of a replicate
+    (:func:`isostat.stats.bootstrap_groups`): ensembles of one master seed are
+    coupled sample by sample (:class:`LadderTask`), so the points are correlated and
+    realisation ``k`` is resampled in all of them together.
+
+    Parameters
+    ----------
+    ensembles : sequence of LadderEnsemble
+        With ``profiles`` (from :func:`ladder_ensemble`).
+    which : {"mean", "typical"}
+    max_ov : float
+    n_boot, seed : int
+
+    Returns
+    -------
+    isostat.stats.Bootstrap
+        ``value`` the exponent (``nan`` with fewer than 2 usable points).
+    """
+    from isostat.stats import bootstrap_groups, weighted_linear_fit
+
+    if which not in ("mean", "typical"):
+        raise ValueError(f"which must be 'mean' or 'typical', got {which!r}")
+    rows = []
+    for e in ensembles:
+        fit = e.mean_fit if which == "mean" else e.typical_fit
+        if e.ov <= max_ov and math.isfinite(fit.decay_length) and fit.decay_length > 0:
+            rows.append((e, fit))
+    if e_missing := [e.ov for e, _ in rows if e.profiles is None]:
+        raise ValueError(f"ensembles at O_v = {e_missing} carry no per-sample profiles")
+    log_ov = np.log([e.ov for e, _ in rows])
+    rel = np.array([f.uncertainty / f.decay_length if math.isfinite(f.uncertainty) else 0.1
+                    for _, f in rows])
+    sigma = np.maximum(rel, 1e-3)
+
+    def profile(e, U):
+        if which == "mean":
+            return U.mean(axis=0)
+        with np.errstate(divide="ignore"):
+            return _typical(np.log(np.abs(U)))
+
+    def stat(*profiles):
+        xi = np.array([_fit_profile(e.x, profile(e, U), f.window)
+                       for (e, f), U in zip(rows, profiles)])
+        if not np.all(np.isfinite(xi) & (xi > 0)):
+            return math.nan
+        return weighted_linear_fit(log_ov, np.log(xi), sigma).slope
+
+    if len(rows) < 2:
+        return bootstrap_groups(lambda *p: math.nan, *[np.zeros(2)], n_boot=2)
+    return bootstrap_groups(stat, *[e.profiles for e, _ in rows], n_boot=n_boot, seed=seed)

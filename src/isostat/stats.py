@@ -578,3 +578,153 @@ def pooled_count_error(per_realisation_counts) -> np.ndarray:
     if n < 2:
         return np.full(c.shape[1:], np.nan)
     return c.std(axis=0, ddof=1) * math.sqrt(n)
+
+
+# --- added by issue-12-networks: several ensembles, and where two measured curves cross
+
+
+def bootstrap_groups(statistic: Callable, *groups, paired: bool | None = None,
+                     n_boot: int = N_BOOT, seed: int = 0, level: float = 0.6827) -> Bootstrap:
+    """Bootstrap a statistic of several ensembles, resampling each one's realisations.
+
+    Parameters
+    ----------
+    statistic : callable
+        ``statistic(*groups) -> float or ndarray`` (``nan`` allowed: counted in
+        ``failed``).
+    *groups : array_like
+        One array per ensemble, axis 0 its realisations (e.g. the sample
+        thresholds of each lattice size).
+    paired : bool, optional
+        Resample the *same* indices in every group (realisation ``k`` of every
+        ensemble stays together: right when the ensembles share master seeds and
+        may be correlated sample by sample).  Default: paired when every group
+        has the same length, independent resampling of each group otherwise.
+    n_boot, seed, level
+        As :func:`bootstrap`.
+
+    Returns
+    -------
+    Bootstrap
+        ``n_realisations`` is the realisations per group when paired, the
+        smallest group otherwise.
+    """
+    arrays = [np.asarray(g) for g in groups]
+    if not arrays:
+        raise ValueError("bootstrap_groups needs at least one ensemble")
+    sizes = [len(a) for a in arrays]
+    if paired is None:
+        paired = len(set(sizes)) == 1
+    if paired:
+        return bootstrap(statistic, *arrays, n_boot=n_boot, seed=seed, level=level)
+    if not 0.0 < level < 1.0:
+        raise ValueError(f"level must be in (0, 1), got {level}")
+    if n_boot < 2:
+        raise ValueError(f"n_boot must be >= 2, got {n_boot}")
+    value = np.asarray(statistic(*arrays), dtype=float)
+    if min(sizes) < 2:
+        nan = np.full(value.shape, math.nan)
+        return Bootstrap(_scalar(value), _scalar(nan), _scalar(nan), _scalar(nan), min(sizes),
+                         0, 1.0, level)
+    rng = np.random.default_rng(seed)
+    reps = np.empty((n_boot,) + value.shape)
+    for b in range(n_boot):
+        reps[b] = statistic(*(a[rng.integers(0, len(a), size=len(a))] for a in arrays))
+    ok = np.isfinite(reps)
+    failed = float(1.0 - ok.all(axis=tuple(range(1, reps.ndim))).mean()) if reps.ndim > 1 \
+        else float(1.0 - ok.mean())
+    kept = np.where(ok, reps, np.nan)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        err = np.nanstd(kept, axis=0, ddof=1)
+        a = (1.0 - level) / 2
+        low = np.nanquantile(kept, a, axis=0)
+        high = np.nanquantile(kept, 1.0 - a, axis=0)
+    return Bootstrap(_scalar(value), _scalar(err), _scalar(low), _scalar(high), min(sizes),
+                     n_boot, failed, level)
+
+
+def first_crossing(x, y_a, y_b) -> tuple[float, int]:
+    """First sign change of ``y_a - y_b`` along ``x`` (exact zeros skipped), linearly
+    interpolated, and the number of sign changes; ``(nan, 0)`` when they do not cross.
+
+    Only the given points are used: nothing is extrapolated beyond ``x``.
+
+    >>> first_crossing([0, 1, 2], [0, 1, 2], [1, 1.5, 1.5])
+    (1.5, 1)
+    """
+    x = np.asarray(x, dtype=float)
+    d = np.asarray(y_a, dtype=float) - np.asarray(y_b, dtype=float)
+    s = np.sign(np.where(np.isfinite(d), d, 0.0))
+    nz = np.flatnonzero(s != 0)
+    if nz.size < 2:
+        return math.nan, 0
+    ch = np.flatnonzero(s[nz][1:] != s[nz][:-1])
+    if ch.size == 0:
+        return math.nan, 0
+    i, j = nz[ch[0]], nz[ch[0] + 1]
+    return float(x[i] + (x[j] - x[i]) * d[i] / (d[i] - d[j])), int(ch.size)
+
+
+@dataclass(frozen=True)
+class CurveCrossing:
+    """Where two measured curves cross, with a bootstrap error over realisations.
+
+    Attributes
+    ----------
+    x : float
+        First crossing inside the measured range (``nan``: the curves do not cross there).
+    err, low, high : float
+        Bootstrap standard deviation and percentile interval of the crossing over
+        the replicates in which the curves cross (``nan`` when they do not).
+    crosses : bool
+    n_sign_changes : int
+        More than one: the curves touch at noise level more than once.
+    bootstrap_fraction : float
+        Fraction of replicates in which the resampled curves cross.
+    n_realisations : int
+        As :class:`Bootstrap` (per ensemble when paired).
+    x_range : tuple of float
+        The range the curves were compared over.
+    """
+
+    x: float
+    err: float
+    low: float
+    high: float
+    crosses: bool
+    n_sign_changes: int
+    bootstrap_fraction: float
+    n_realisations: int
+    x_range: tuple
+
+
+def curve_crossing(x, curve_a: Callable, curve_b: Callable, data_a, data_b, *,
+                   paired: bool | None = None, n_boot: int = 200, seed: int = 0,
+                   level: float = 0.6827) -> CurveCrossing:
+    """Crossing of two curves measured from two ensembles, only where they are measured.
+
+    ``curve_a(data_a)`` and ``curve_b(data_b)`` give the two curves on the grid
+    ``x`` from per-realisation data (axis 0: realisations); the crossing is
+    :func:`first_crossing` of the two, and its error comes from resampling the
+    realisations (:func:`bootstrap_groups`).  No model is fitted and nothing is
+    extrapolated: curves that do not change order inside ``x`` have no crossing.
+    """
+    x = np.asarray(x, dtype=float)
+    xa = (float(x.min()), float(x.max())) if x.size else (math.nan, math.nan)
+    ya, yb = curve_a(np.asarray(data_a)), curve_b(np.asarray(data_b))
+    x0, k = first_crossing(x, ya, yb)
+
+    def stat(da, db):
+        return first_crossing(x, curve_a(da), curve_b(db))[0]
+
+    bs = bootstrap_groups(stat, data_a, data_b, paired=paired, n_boot=n_boot, seed=seed,
+                          level=level)
+    crosses = bool(math.isfinite(x0))
+    nan = math.nan
+    return CurveCrossing(x0, float(bs.err) if crosses else nan,
+                         float(bs.low) if crosses else nan, float(bs.high) if crosses else nan,
+                         crosses, k, 1.0 - bs.failed if bs.n_boot else nan, bs.n_realisations, xa)
+
+
+__all__ += ["bootstrap_groups", "first_crossing", "CurveCrossing", "curve_crossing"]

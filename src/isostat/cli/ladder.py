@@ -38,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.samples < 2:
         raise ValueError(f"--samples must be an integer >= 2, got {args.samples}")
-    ens = ladder_ensemble(args.length, args.ov, args.samples, np.random.default_rng(args.seed),
+    ens = ladder_ensemble(args.length, args.ov, args.samples, args.seed,
                           bootstrap=args.bootstrap)
     record = {
         "length": ens.length, "ov": ens.ov, "samples": ens.samples, "seed": args.seed,

@@ -23,22 +23,32 @@ PRESETS = {
 }
 
 
+#: D = L at O_v = 0 is exact up to rounding: L unit terms of relative rounding ~eps each.
+D_EXACT_RTOL = 1e-12
+
+
 def compute(params: dict, workdir: Path, log=print) -> None:
-    from isostat.ladder import gap_decay_length, ladder_ensemble, mean_field_decay_length
-    from isostat.observables import sample_seed
-    from isostat.reproduce import save_data
+    from isostat.ensemble import run_ensemble
+    from isostat.figure_data import save_data
+    from isostat.ladder import (LadderTask, decay_exponent, gap_decay_length,
+                                mean_field_decay_length, summarise_ladder)
 
     arrays: dict = {}
     meta = dict(params)
-    fits = []
-    for k, ov in enumerate(params["ov"]):
-        ens = ladder_ensemble(params["length"], ov, params["samples"],
-                              np.random.default_rng(sample_seed(params["seed"], k)))
+    fits, ensembles = [], []
+    L, n, seed = params["length"], params["samples"], params["seed"]
+    for ov in params["ov"]:
+        # One master seed for every O_v: realisation k has nested diagonal sets across O_v
+        # (coupled points), so the exponent's error resamples realisations in all of them.
+        res = run_ensemble(LadderTask(L, ov), n, seed, resume_dir=workdir / "runs" / f"ov{ov:g}")
+        ens = summarise_ladder(L, ov, res.data, seed=seed)
+        ensembles.append(ens)
         tag = f"ov{ov:g}"
         arrays[f"x_{tag}"] = ens.x
         arrays[f"u_mean_{tag}"] = ens.u_mean
         arrays[f"u_mean_err_{tag}"] = ens.u_mean_stderr
         arrays[f"u_typical_{tag}"] = ens.u_typical
+        arrays[f"u_typical_log_err_{tag}"] = ens.u_typical_log_stderr
         fits.append({"ov": ov, "xi_mean": ens.mean_fit.decay_length,
                      "xi_mean_err": ens.mean_fit.uncertainty,
                      "window_mean": list(ens.mean_fit.window),
@@ -47,34 +57,33 @@ def compute(params: dict, workdir: Path, log=print) -> None:
                      "window_typical": list(ens.typical_fit.window),
                      "xi_mean_field": mean_field_decay_length(ov),
                      "xi_gap": gap_decay_length(ov), "untrusted": ens.untrusted,
-                     "max_residual": ens.max_residual})
+                     "max_residual": ens.max_residual, "samples": ens.samples})
         log(f"    O_v = {ov:g}: ξ_mean = {ens.mean_fit.decay_length:.3g}, "
             f"ξ_typ = {ens.typical_fit.decay_length:.3g}")
     meta["fits"] = fits
+    for which in ("mean", "typical"):
+        ex = decay_exponent(ensembles, which=which, max_ov=EXPONENT_MAX_OV, seed=seed)
+        meta[f"exponent_{which}"] = {"value": ex.value, "err": ex.err,
+                                     "failed": ex.failed, "n_realisations": ex.n_realisations}
     D0 = []
-    for L in params["lengths_ov0"]:
-        ens = ladder_ensemble(L, 0.0, 2, np.random.default_rng(0), bootstrap=0)
-        D0.append(ens.susceptibility_mean)
+    for Lz in params["lengths_ov0"]:
+        # No disorder at O_v = 0 (no diagonals): one realisation is the ensemble.
+        res = run_ensemble(LadderTask(Lz, 0.0), 1, seed,
+                           resume_dir=workdir / "runs" / f"ov0_L{Lz}")
+        D0.append(float(res.data["susceptibility"][0]))
     arrays["lengths_ov0"] = np.array(params["lengths_ov0"])
     arrays["D_ov0"] = np.array(D0)
     save_data(workdir, arrays, meta)
 
 
-def _exponent(fits, key):
-    """Slope of log ξ against log O_v (weighted by the bootstrap errors), for O_v <= 0.2."""
-    from isostat.observables import weighted_linear_fit
-
-    rows = [f for f in fits if f["ov"] <= 0.2 and math.isfinite(f[key]) and f[key] > 0]
-    x = np.log([f["ov"] for f in rows])
-    y = np.log([f[key] for f in rows])
-    err = np.array([f[key + "_err"] / f[key] if f[key + "_err"] == f[key + "_err"] else 0.1
-                    for f in rows])
-    return weighted_linear_fit(x, y, np.maximum(err, 1e-3))
+#: Largest O_v in the exponent fit (beyond it the decay length is a few bonds).
+EXPONENT_MAX_OV = 0.2
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figures._style import pyplot, save_figure
-    from isostat.reproduce import load_data
+    from isostat.figure_data import load_data
+    from isostat.figures._style import note_samples, pyplot, save_figure
+    from isostat.ladder import U_FLOOR
 
     a, m = load_data(workdir)
     plt = pyplot()
@@ -85,20 +94,32 @@ def plot(workdir: Path) -> Path:
         tag = f"ov{f['ov']:g}"
         c = cmap(k / max(1, len(fits)))
         x = a[f"x_{tag}"]
-        ok = a[f"u_mean_{tag}"] > 0
-        ax.semilogy(x[ok], a[f"u_mean_{tag}"][ok], "-", color=c, label=f"$O_v$ = {f['ov']:g}")
-        ax.semilogy(x, a[f"u_typical_{tag}"], "--", color=c, lw=0.8)
-    ax.set_ylim(1e-10, 2)
+        mu, se = a[f"u_mean_{tag}"], a[f"u_mean_err_{tag}"]
+        # Below U_FLOOR a float64 solve no longer resolves u (rounding, not data).
+        ok = mu > U_FLOOR
+        ax.semilogy(x[ok], mu[ok], "-", color=c, label=f"$O_v$ = {f['ov']:g}")
+        ax.fill_between(x[ok], np.maximum(mu[ok] - se[ok], U_FLOOR), mu[ok] + se[ok],
+                        color=c, alpha=0.25, lw=0)
+        typ, tse = a[f"u_typical_{tag}"], a[f"u_typical_log_err_{tag}"]
+        okt = typ > U_FLOOR
+        ax.semilogy(x[okt], typ[okt], "--", color=c, lw=0.8)
+        ax.fill_between(x[okt], typ[okt] * np.exp(-tse[okt]), typ[okt] * np.exp(tse[okt]),
+                        color=c, alpha=0.15, lw=0)
+    ax.set_ylim(U_FLOOR, 2)
     ax.set_xlabel("position x along the ladder (bond lengths)")
     ax.set_ylabel(r"$u(x)/\Delta l$")
-    ax.set_title(r"(a) mean $\langle u\rangle$ (solid), typical $e^{\langle\ln u\rangle}$ (dashed)")
-    ax.legend(fontsize=8)
+    ax.set_title(r"(a) mean $\langle u\rangle$ (solid), typical $e^{\langle\ln u\rangle}$ "
+                 "(dashed); bands: ±1 s.e.", fontsize=9)
+    ax.legend(fontsize=8, loc="upper right")
+    n = fits[0]["samples"] if fits else 0
+    note_samples(ax, f"n = {n} realisations per $O_v$", loc="lower left")
     ov = np.array([f["ov"] for f in fits])
     for key, fmt, label in (("xi_mean", "o", r"$\xi$ from $\langle u\rangle$"),
                             ("xi_typical", "s", r"$\xi$ from $e^{\langle \ln u\rangle}$")):
         y = np.array([f[key] for f in fits])
         e = np.array([f[key + "_err"] for f in fits])
-        bx.errorbar(ov, y, yerr=np.nan_to_num(e), fmt=fmt, capsize=2, label=label)
+        bx.errorbar(ov, y, yerr=np.where(np.isfinite(e), e, 0.0), fmt=fmt, capsize=2,
+                    label=label + " (bootstrap s.e.)")
     grid = np.geomspace(ov.min(), ov.max(), 50)
     bx.plot(grid, [math.sqrt(3 / g) for g in grid], "k-", lw=1,
             label=r"mean field $\xi=(\kappa^2 O_v)^{-1/2}$, $\kappa^2=1/3$")
@@ -108,70 +129,104 @@ def plot(workdir: Path) -> Path:
     bx.set_yscale("log")
     bx.set_xlabel(r"density of diagonals $O_v$")
     bx.set_ylabel(r"decay length $\xi$ (bond lengths)")
-    bx.set_title(r"(b) $\xi$ diverges as $O_v\to 0$")
-    bx.legend(fontsize=7)
-    cx.plot(a["lengths_ov0"], a["D_ov0"], "o-", label=r"exact, $O_v = 0$")
+    bx.set_title(r"(b) $\xi$ against $O_v$")
+    bx.legend(fontsize=7, loc="upper right")
+    note_samples(bx, f"n = {n} realisations per point", loc="lower left")
+    cx.plot(a["lengths_ov0"], a["D_ov0"], "o", label=r"exact, $O_v = 0$")
     cx.plot(a["lengths_ov0"], a["lengths_ov0"], "k:", label=r"$D = L$")
     cx.set_xscale("log")
     cx.set_yscale("log")
     cx.set_xlabel("ladder length L (cells)")
     cx.set_ylabel(r"$D = \sum_i |\delta_i|^2$  ($\Delta l = 1$)")
-    cx.set_title(r"(c) $D$ grows linearly with $L$ at $O_v=0$")
-    cx.legend()
+    cx.set_title(r"(c) $D$ against $L$ at $O_v=0$")
+    cx.legend(loc="upper left")
+    note_samples(cx, "no disorder at $O_v = 0$: one exact solve per L (no error bar)")
     return save_figure(fig, workdir)
 
 
 def report(workdir: Path):
-    from isostat.reproduce import ClaimRow, FigureReport, fmt_pm, load_data
+    from isostat import claims as C
+    from isostat.figure_data import load_data
 
     a, m = load_data(workdir)
     fits = m["fits"]
-    em = _exponent(fits, "xi_mean")
-    et = _exponent(fits, "xi_typical")
+    n = int(fits[0]["samples"]) if fits else 0
+    em, et = m["exponent_mean"], m["exponent_typical"]
     L = a["lengths_ov0"].astype(float)
     D = a["D_ov0"]
-    linear = bool(np.allclose(D, L, rtol=1e-8))
-    untrusted = sum(f["untrusted"] for f in fits)
-    mf_ok = abs(em.slope + 0.5) <= 3 * em.slope_err
-    rows = [
-        ClaimRow("ξ(O_v) ~ O_v^-1/2 (mean field, u'' = κ² O_v u)",
-                 f"exact ladder: ξ_mean ~ O_v^{fmt_pm(em.slope, em.slope_err)}, ξ_typical ~ "
-                 f"O_v^{fmt_pm(et.slope, et.slope_err)} (O_v ≤ 0.2, L = {m['length']})",
-                 "yes" if mf_ok else "no: the exact model's ξ diverges faster than O_v^-1/2 "
-                 "(disorder is strong: rare gaps without diagonals dominate the mean)"),
-        ClaimRow("ξ diverges as O_v → 0 (O_v = 0 is a critical point)",
-                 ", ".join(f"ξ_mean({f['ov']:g}) = {f['xi_mean']:.3g}" for f in fits[:3]),
-                 "yes" if all(fits[k]["xi_mean"] >= fits[k + 1]["xi_mean"]
-                              for k in range(len(fits) - 1)) else "partly"),
-        ClaimRow("At O_v = 0, D diverges linearly with system size",
-                 f"D(L) = {', '.join(f'{d:.6g}' for d in D)} for L = "
-                 f"{', '.join(str(int(x)) for x in L)}",
-                 "yes (D = L exactly)" if linear else "no"),
-        ClaimRow("(method) every realisation solved to float64 accuracy",
-                 f"{untrusted} untrusted; max residual "
-                 f"{max(f['max_residual'] for f in fits):.1e}",
-                 "yes" if untrusted == 0 else "partly"),
-    ]
-    para = ("The ladder is solved exactly, realisation by realisation, by a sparse direct "
-            "solve of its elastic equations (no mean-field step). Each diagonal acts on the "
-            "horizontal displacement of its top site like an on-site spring of stiffness "
-            "κ² = 1/3; replacing the random springs by their average gives the paper's "
-            "u'' = κ² O_v u and ξ = (κ² O_v)^-1/2. In the exact model the average is not "
-            "justified: between two diagonals lie ~1/O_v soft bonds in series, so each "
-            "diagonal cuts u by a large factor, the typical profile decays with "
-            "ξ ~ 1/(O_v ln(1/O_v)), and the mean <u(x)> is carried by rare realisations with "
-            "no diagonal over a distance x, probability (1 - O_v)^x, i.e. ξ_mean ≈ "
-            "-1/ln(1 - O_v) ~ 1/O_v. Both diverge at O_v = 0 — the paper's qualitative claim "
-            "(a critical point at the isostatic limit, D ∝ L there) holds — but faster than "
-            f"O_v^-1/2: effective exponents {em.slope:.2f} (mean) and {et.slope:.2f} "
-            "(typical) over this O_v range, drifting towards -1 with logarithmic corrections "
-            "as O_v → 0. The mean-field equation describes a weakly disordered medium, which "
-            "this ladder is not; the discrepancy is a property of the exact model, not of "
-            "the solver (every realisation is solved to float64 accuracy).")
-    numbers = {"xi_mean_exponent": em.slope, "xi_mean_exponent_err": em.slope_err,
-               "xi_typical_exponent": et.slope, "xi_typical_exponent_err": et.slope_err}
+    n_exact = int(np.sum(np.abs(D - L) <= D_EXACT_RTOL * L))
+    untrusted = sum(int(f["untrusted"]) for f in fits)
+    window = f"O_v ≤ {EXPONENT_MAX_OV:g}, L = {m['length']}"
+    exponent = C.Claim.judged(
+        "xi_exponent", "After averaging over disorder u'' = κ² O_v u, so ξ(O_v) ~ O_v^-1/2",
+        (C.Measured(f"d ln ξ_mean / d ln O_v ({window})", em["value"], em["err"], n, digits=2),
+         C.Measured("d ln ξ_typical / d ln O_v", et["value"], et["err"], n, digits=2)),
+        C.within(em["value"], em["err"], -0.5, digits=2))
+    by_ov = sorted(fits, key=lambda f: f["ov"])
+    diverges = C.Claim.judged(
+        "xi_diverges", "ξ diverges as O_v → 0 (O_v = 0 is a critical point)",
+        tuple(C.Measured(f"ξ_mean(O_v = {f['ov']:g})", f["xi_mean"], f["xi_mean_err"], n,
+                         digits=3) for f in by_ov),
+        C.ordered([f["xi_mean"] for f in by_ov], [f["xi_mean_err"] for f in by_ov],
+                  increasing=False, labels=[f"{f['ov']:g}" for f in by_ov]))
+    linear = C.Claim.judged(
+        "D_linear", "At O_v = 0, D diverges linearly with system size",
+        tuple(C.Measured(f"D(L = {int(x)})", d, math.nan, 1, digits=6) for x, d in zip(L, D)),
+        C.fraction_holds(n_exact, len(L), what=f"lengths with D = L to {D_EXACT_RTOL:g}"))
+    solved = C.Claim.judged(
+        "solved", "(method) every realisation is solved to float64 accuracy",
+        (C.Measured("untrusted realisations", untrusted, math.nan, n * len(fits), digits=0),
+         C.Measured("max relative residual", max(f["max_residual"] for f in fits), math.nan,
+                    n * len(fits), digits=1)),
+        C.fraction_holds(n * len(fits) - untrusted, n * len(fits), what="realisations"))
+    claims = (exponent, diverges, linear, solved)
+    S = C.Sentence
+    sentences = (
+        S("The ladder is solved exactly, realisation by realisation, by a sparse direct "
+          "solve of its elastic equations (no mean-field step)."),
+        C.says(solved, yes="Every realisation is solved to float64 accuracy ({measurement}).",
+               partly="Some realisations were not solved to float64 accuracy ({reason}).",
+               no="Many realisations were not solved to float64 accuracy ({reason}).",
+               not_comparable=""),
+        S("Each diagonal acts on the horizontal displacement of its top site like an on-site "
+          "spring of stiffness κ² = 1/3; replacing the random springs by their average gives "
+          "the paper's u'' = κ² O_v u and ξ = (κ² O_v)^-1/2. In the exact model between two "
+          "diagonals lie ~1/O_v soft bonds in series, so each diagonal cuts u by a large "
+          "factor, the typical profile decays with ξ ~ 1/(O_v ln(1/O_v)), and the mean "
+          "<u(x)> is carried by rare realisations with no diagonal over a distance x, "
+          "probability (1 - O_v)^x, i.e. ξ_mean ≈ -1/ln(1 - O_v) ~ 1/O_v."),
+        C.says(diverges,
+               yes="ξ grows monotonically as O_v falls ({reason}): O_v = 0 is a critical "
+                   "point, as the paper says.",
+               partly="ξ grows as O_v falls, but not every step is resolved ({reason}).",
+               no="ξ does not grow monotonically as O_v falls ({reason}).",
+               not_comparable="ξ is not measured at enough O_v ({reason})."),
+        C.says(linear, yes="At O_v = 0 every top site moves by Δl, so D = L exactly: the "
+                           "linear divergence the paper states.",
+               partly="At O_v = 0, D = L only at some lengths ({reason}).",
+               no="At O_v = 0, D is not L ({reason}).", not_comparable=""),
+        C.says(exponent,
+               yes="The effective exponent of ξ_mean is {value:.2f} ± {error:.2f}, "
+                   "compatible with the mean-field -1/2.",
+               partly="The effective exponent of ξ_mean is {value:.2f} ± {error:.2f}, "
+                      "marginally compatible with the mean-field -1/2 ({reason}).",
+               no=f"ξ diverges faster than O_v^-1/2: effective exponents "
+                  f"{em['value']:.2f} ± {em['err']:.2f} (mean) and {et['value']:.2f} ± "
+                  f"{et['err']:.2f} (typical) over {window}, drifting towards -1 with "
+                  "logarithmic corrections as O_v → 0 ({{reason}}). The mean-field equation "
+                  "describes a weakly disordered medium, which this ladder is not; the "
+                  "difference is a property of the exact model, not of the solver.",
+               not_comparable="The exponent is not measured ({reason})."),
+        S(f"Errors are bootstrap standard errors over the {n} realisations per O_v; the "
+          "O_v ensembles share their realisations (nested diagonal sets), so the exponent's "
+          "error resamples them jointly."),
+    )
+    numbers = {"xi_mean_exponent": em["value"], "xi_mean_exponent_err": em["err"],
+               "xi_typical_exponent": et["value"], "xi_typical_exponent_err": et["err"]}
     for f in fits:
-        numbers[f"xi_mean_ov{f['ov']:g}"] = f["xi_mean"]
-        numbers[f"xi_typical_ov{f['ov']:g}"] = f["xi_typical"]
-    numbers = {k: float(v) for k, v in numbers.items() if math.isfinite(v)}
-    return FigureReport(NUMBER, TITLE, rows, para, numbers)
+        for key in ("xi_mean", "xi_mean_err", "xi_typical", "xi_typical_err"):
+            numbers[f"{key}_ov{f['ov']:g}"] = f[key]
+    numbers = {k: float(v) for k, v in numbers.items() if v is not None and math.isfinite(v)}
+    return C.FigureReport(NUMBER, TITLE, claims, sentences, numbers,
+                          {"realisations per O_v": n,
+                           "realisations at O_v = 0 (no disorder)": 1})
