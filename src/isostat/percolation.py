@@ -23,7 +23,9 @@ bottom-to-top.
 Disorder
 --------
 Sample ``s`` draws one uniform ``u_b`` per lattice bond from
-``numpy.random.default_rng([seed, L, s])``; bond ``b`` is present at ``p``
+``numpy.random.default_rng(sample_seed(seed, s))`` — the ensemble engine's one
+seeding scheme (:func:`isostat.observables.sample_seed`; before the loops ran on
+the engine it was ``default_rng([seed, L, s])``); bond ``b`` is present at ``p``
 when ``u_b < p``.  The same sample at several ``p`` is therefore one growing
 network (coupled), and spanning is monotone in ``p``: each sample has a
 threshold ``p*`` (the ``u`` of the bond whose arrival makes it span): it
@@ -69,7 +71,8 @@ __all__ = [
     "Boundary", "BOUNDARIES", "lattice_bonds", "SweepResult", "sweep", "sweep_state",
     "curve_grid", "SweepTask", "binomial_weights", "canonical", "SweepEnsemble", "sweep_ensemble",
     "FiniteSizeScaling", "finite_size_scaling", "SpanningBackbone", "spanning_backbone",
-    "canonical_spanning", "Crossing", "measured_crossing",
+    "canonical_spanning", "Crossing", "measured_crossing", "SpanningTask", "ThresholdTask",
+    "threshold_crossing", "CROSSING_GRID_STEP",
 ]
 
 #: Published threshold of generic rigidity percolation, bond-diluted
@@ -120,8 +123,14 @@ def bond_uniforms(size: int, sample: int, seed: int) -> np.ndarray:
     L = check_int("size", size, minimum=2)
     sample = check_int("sample", sample, minimum=0)
     seed = check_int("seed", seed, minimum=0)
-    n_bonds = 3 * L * L - 4 * L + 1
-    return np.random.default_rng([seed, L, sample]).random(n_bonds)
+    from isostat.observables import sample_seed
+
+    return _uniforms(L, sample_seed(seed, sample))
+
+
+def _uniforms(L: int, seed) -> np.ndarray:
+    """One uniform per bond of the open ``L × L`` lattice from ``default_rng(seed)``."""
+    return np.random.default_rng(seed).random(3 * L * L - 4 * L + 1)
 
 
 def diluted_lattice(size: int, p: float, *, sample: int = 0, seed: int = 0) -> Framework:
@@ -226,30 +235,103 @@ class SpanningEstimate:
     mean_fraction_error: np.ndarray
 
 
-def spanning_probability(size: int, p_values, samples: int, seed: int = 0) -> SpanningEstimate:
+@dataclass(frozen=True)
+class SpanningTask:
+    """Ensemble task (:func:`isostat.ensemble.run_ensemble`): one diluted lattice per sample,
+    analysed at every ``p`` of ``p_values`` (coupled: one set of uniforms per sample).
+
+    Per-sample fields: ``spans`` (k,) bool and ``fraction`` (k,), the bonds of the
+    spanning cluster over the bonds present (0 when nothing spans).
+    """
+
+    size: int
+    p_values: tuple
+    name: str = field(default="rigidity_spanning", init=False)
+
+    per_sample = ("spans", "fraction")
+    summed = ()
+
+    def __post_init__(self):
+        check_int("size", self.size, minimum=2)
+        ps = tuple(float(p) for p in np.atleast_1d(np.asarray(self.p_values, dtype=np.float64)))
+        if not ps:
+            raise ValueError("p_values must contain at least one probability")
+        for k, p in enumerate(ps):
+            check_probability(f"p_values[{k}]", p)
+        object.__setattr__(self, "p_values", ps)
+
+    def params(self) -> dict:
+        return {"size": self.size, "p_values": list(self.p_values)}
+
+    def estimated_sample_seconds(self) -> float:
+        """One pebble game of ``3L²`` bonds per ``p`` (about 2 µs a bond)."""
+        return 2e-6 * 3 * self.size ** 2 * len(self.p_values) + 1e-3
+
+    def sample(self, seed) -> dict:
+        L = self.size
+        _, bonds = triangular_lattice(L)
+        u = _uniforms(L, seed)
+        spans = np.zeros(len(self.p_values), dtype=bool)
+        frac = np.zeros(len(self.p_values))
+        for k, p in enumerate(self.p_values):
+            sub = bonds[u < p]
+            ok, best, _, _, _ = _spanning_of(L, sub)
+            spans[k] = ok
+            frac[k] = best / len(sub) if len(sub) else 0.0
+        return {"spans": spans, "fraction": frac}
+
+
+@dataclass(frozen=True)
+class ThresholdTask:
+    """Ensemble task: one sample's spanning threshold ``p*`` (a ``u`` value, open boundaries).
+
+    Per-sample field ``threshold``: the bonds are swept in increasing ``u``
+    (:func:`sweep`); ``p*`` is the ``u`` of the bond whose arrival makes a rigid
+    cluster span.  The same uniforms as :class:`SpanningTask` and
+    :func:`spanning_sample`, so the sample spans for ``p > p*`` and not below.
+    """
+
+    size: int
+    name: str = field(default="rigidity_threshold", init=False)
+
+    per_sample = ("threshold",)
+    summed = ()
+
+    def __post_init__(self):
+        check_int("size", self.size, minimum=2)
+
+    def params(self) -> dict:
+        return {"size": self.size}
+
+    def estimated_sample_seconds(self) -> float:
+        return 2e-6 * 3 * self.size ** 2 + 1e-3
+
+    def sample(self, seed) -> dict:
+        u = _uniforms(self.size, seed)
+        order = np.argsort(u, kind="stable")
+        return {"threshold": float(u[order[sweep(self.size, order=order).threshold - 1]])}
+
+
+def spanning_probability(size: int, p_values, samples: int, seed: int = 0,
+                         **engine) -> SpanningEstimate:
     """Estimate ``P_span(p)`` and the spanning cluster's bond fraction on ``samples`` lattices.
 
     Samples are coupled across ``p`` (module docstring), which makes the
-    curves monotone sample by sample.
+    curves monotone sample by sample.  Runs :class:`SpanningTask` through
+    :func:`isostat.ensemble.run_ensemble`; ``engine`` is passed to it
+    (``executor``, ``workers``, ``resume_dir``, ``progress``, ...).
     """
+    from isostat.ensemble import run_ensemble
+
     L = check_int("size", size, minimum=2)
     samples = check_int("samples", samples, minimum=1)
     seed = check_int("seed", seed, minimum=0)
-    ps = np.atleast_1d(np.asarray(p_values, dtype=np.float64))
-    if ps.size == 0:
-        raise ValueError("p_values must contain at least one probability")
-    for k, p in enumerate(ps):
-        check_probability(f"p_values[{k}]", float(p))
-    _, bonds = triangular_lattice(L)
-    span = np.zeros((samples, ps.size), dtype=bool)
-    frac = np.zeros((samples, ps.size))
-    for s in range(samples):
-        u = bond_uniforms(L, s, seed)
-        for k, p in enumerate(ps):
-            sub = bonds[u < p]
-            ok, best, _, _, _ = _spanning_of(L, sub)
-            span[s, k] = ok
-            frac[s, k] = best / len(sub) if len(sub) else 0.0
+    task = SpanningTask(L, tuple(np.atleast_1d(np.asarray(p_values, dtype=np.float64))))
+    d = run_ensemble(task, samples, seed, **engine).data
+    ps = np.array(task.p_values)
+    span = np.asarray(d["spans"], dtype=bool)
+    frac = np.asarray(d["fraction"], dtype=np.float64)
+    # Samples are independent, so the binomial error of the fraction spanning is exact.
     P = span.mean(axis=0)
     err = np.sqrt(P * (1 - P) / samples)
     fm = frac.mean(axis=0)
@@ -257,24 +339,23 @@ def spanning_probability(size: int, p_values, samples: int, seed: int = 0) -> Sp
     return SpanningEstimate(L, samples, seed, BOUNDARY, ps, P, err, fm, fe)
 
 
-def spanning_thresholds(size: int, samples: int, seed: int = 0) -> np.ndarray:
+def spanning_thresholds(size: int, samples: int, seed: int = 0, **engine) -> np.ndarray:
     """Per-sample spanning threshold ``p*``, shape (samples,).
 
     ``p*`` is the ``u`` of the bond whose arrival makes the sample span: the
-    bonds are swept in increasing ``u`` (:func:`sweep`, one pass per sample;
+    bonds are swept in increasing ``u`` (:class:`ThresholdTask`, one pass per
+    sample, through :func:`isostat.ensemble.run_ensemble` with ``engine``;
     equal to the bisection over full analyses, :func:`_spanning_thresholds_bisection`).
     The sample spans for ``p > p*`` and not for ``p <= p*``, so ``P_span(p)``
     is the fraction of samples with ``p* < p``.
     """
+    from isostat.ensemble import run_ensemble
+
     L = check_int("size", size, minimum=2)
     samples = check_int("samples", samples, minimum=1)
     seed = check_int("seed", seed, minimum=0)
-    out = np.empty(samples)
-    for s in range(samples):
-        u = bond_uniforms(L, s, seed)
-        order = np.argsort(u, kind="stable")
-        out[s] = u[order[sweep(L, order=order).threshold - 1]]
-    return out
+    return np.asarray(run_ensemble(ThresholdTask(L), samples, seed, **engine).data["threshold"],
+                      dtype=np.float64)
 
 
 def _spanning_thresholds_bisection(size: int, samples: int, seed: int = 0) -> np.ndarray:
@@ -320,25 +401,32 @@ def _bus_spans(size: int, bonds: np.ndarray) -> bool:
 
 @dataclass(frozen=True)
 class ThresholdEstimate:
-    """``p_c`` from the crossings of spanning probabilities at several sizes.
+    """``p_c`` from where the measured spanning probabilities of several sizes cross.
 
-    ``P_L(p)`` is summarised by a normal distribution function fitted to the
-    per-sample thresholds (mean ``mu_L``, width ``sigma_L``); two sizes'
-    curves cross at ``(mu_1 s_2 - mu_2 s_1) / (s_2 - s_1)``.
+    ``P_L(p)`` is the measured distribution function of the per-sample
+    thresholds (the fraction of samples with ``p* < p``), evaluated on a grid of
+    step :data:`CROSSING_GRID_STEP` over the range where both sizes have
+    samples.  Two sizes' curves cross where their difference changes sign
+    (:func:`isostat.stats.curve_crossing`): no model is fitted and nothing is
+    extrapolated, so curves that do not cross inside the measured range give
+    ``nan``.  (An earlier version summarised each curve by a normal
+    distribution function and reported where those *fitted* curves crossed,
+    which could be far outside the data.)
 
     Attributes
     ----------
     sizes : ndarray, shape (k,)
     mean, width : ndarray, shape (k,)
-        ``mu_L`` and ``sigma_L`` of the thresholds ``p*``.
+        Mean and standard deviation of the thresholds ``p*``.
     thresholds : tuple of ndarray
         The per-sample ``p*`` for each size.
     crossings : ndarray, shape (k-1,)
-        Crossing of consecutive sizes' curves.
+        Measured crossing of consecutive sizes' curves (``nan``: none).
     crossing_errors : ndarray, shape (k-1,)
-        Bootstrap standard errors (resampling the samples).
+        Bootstrap standard errors over realisations.
+    crossing_records : tuple of isostat.stats.CurveCrossing
     p_c, p_c_error : float
-        Crossing of the two largest sizes and its bootstrap error.
+        Crossing of the two largest sizes and its error (``nan``: they do not cross).
     reference, reference_error : float
         Jacobs & Thorpe (1995): 0.6602 ± 0.0004.
     boundary : str
@@ -355,18 +443,35 @@ class ThresholdEstimate:
     reference: float
     reference_error: float
     boundary: str
+    crossing_records: tuple = ()
 
 
-def _crossing(t1: np.ndarray, t2: np.ndarray) -> float:
-    m1, s1 = t1.mean(), t1.std(ddof=1)
-    m2, s2 = t2.mean(), t2.std(ddof=1)
-    if s1 == s2:
-        return float("nan")
-    return float((m1 * s2 - m2 * s1) / (s2 - s1))
+#: Grid step (in p) on which measured spanning curves are compared for a crossing.
+CROSSING_GRID_STEP = 1e-4
 
 
-def estimate_pc(sizes, samples: int, seed: int = 0, *, bootstrap: int = 200) -> ThresholdEstimate:
-    """Estimate ``p_c`` from the crossing of ``P_L(p)`` at several sizes.
+def _ecdf(grid: np.ndarray):
+    """``P(p)`` = fraction of samples with ``p* < p``, on ``grid``."""
+    def curve(t):
+        return np.searchsorted(np.sort(t), grid, side="left") / len(t)
+    return curve
+
+
+def threshold_crossing(a: np.ndarray, b: np.ndarray, *, n_boot: int = 200, seed: int = 0):
+    """Measured crossing of the spanning curves of two sets of sample thresholds ``p*``."""
+    from isostat.stats import curve_crossing
+
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    lo, hi = max(a.min(), b.min()), min(a.max(), b.max())
+    grid = np.arange(lo, hi + CROSSING_GRID_STEP / 2, CROSSING_GRID_STEP) if hi > lo else \
+        np.zeros(0)
+    curve = _ecdf(grid)
+    return curve_crossing(grid, curve, curve, a, b, n_boot=n_boot, seed=seed)
+
+
+def estimate_pc(sizes, samples: int, seed: int = 0, *, bootstrap: int = 200,
+                **engine) -> ThresholdEstimate:
+    """Estimate ``p_c`` from the measured crossings of ``P_L(p)`` at several sizes.
 
     Parameters
     ----------
@@ -376,26 +481,25 @@ def estimate_pc(sizes, samples: int, seed: int = 0, *, bootstrap: int = 200) -> 
         Lattices per size (at least 10).
     seed : int
     bootstrap : int
-        Bootstrap resamples for the errors.
+        Bootstrap resamples of the realisations for the errors.
+    **engine
+        Passed to :func:`isostat.ensemble.run_ensemble` (via :func:`spanning_thresholds`).
     """
     sz = np.array([check_int("sizes[i]", s, minimum=4) for s in np.atleast_1d(sizes)])
     if sz.size < 2 or np.any(np.diff(sz) <= 0):
         raise ValueError(f"sizes must be at least two increasing sizes, got {sz.tolist()}")
     samples = check_int("samples", samples, minimum=10)
     bootstrap = check_int("bootstrap", bootstrap, minimum=10)
-    th = tuple(spanning_thresholds(int(L), samples, seed) for L in sz)
-    rng = np.random.default_rng([seed, 7])
-    cross, cerr = [], []
-    for a, b in zip(th[:-1], th[1:]):
-        cross.append(_crossing(a, b))
-        boots = [_crossing(a[rng.integers(0, len(a), len(a))], b[rng.integers(0, len(b), len(b))])
-                 for _ in range(bootstrap)]
-        cerr.append(float(np.nanstd(boots, ddof=1)))
+    th = tuple(spanning_thresholds(int(L), samples, seed, **engine) for L in sz)
+    recs = tuple(threshold_crossing(a, b, n_boot=bootstrap, seed=seed)
+                 for a, b in zip(th[:-1], th[1:]))
+    cross = np.array([r.x for r in recs])
+    cerr = np.array([r.err for r in recs])
     return ThresholdEstimate(
         sizes=sz, mean=np.array([t.mean() for t in th]), width=np.array([t.std(ddof=1) for t in th]),
-        thresholds=th, crossings=np.array(cross), crossing_errors=np.array(cerr),
-        p_c=cross[-1], p_c_error=cerr[-1], reference=PC_REFERENCE,
-        reference_error=PC_REFERENCE_ERROR, boundary=BOUNDARY)
+        thresholds=th, crossings=cross, crossing_errors=cerr,
+        p_c=float(cross[-1]), p_c_error=float(cerr[-1]), reference=PC_REFERENCE,
+        reference_error=PC_REFERENCE_ERROR, boundary=BOUNDARY, crossing_records=recs)
 
 
 @dataclass(frozen=True)
@@ -947,26 +1051,24 @@ class FiniteSizeScaling:
     boundary: str
 
 
-def _wls(x, y, sig):
-    """Weighted straight line ``y = c0 + c1 x``: (c0, c1, chi2)."""
-    w = 1.0 / np.asarray(sig) ** 2
-    A = np.column_stack([np.ones_like(x), x])
-    coef = np.linalg.lstsq(A * np.sqrt(w)[:, None], y * np.sqrt(w), rcond=None)[0]
-    chi2 = float(np.sum(w * (y - A @ coef) ** 2))
-    return float(coef[0]), float(coef[1]), chi2
-
-
 def _fss_fit(sizes, th):
+    """Both finite-size-scaling fits (:func:`isostat.stats.weighted_linear_fit`)."""
+    from isostat.stats import weighted_linear_fit
+
     L = np.asarray(sizes, dtype=np.float64)
     N = np.array([len(t) for t in th], dtype=np.float64)
     mu = np.array([t.mean() for t in th])
     sd = np.array([t.std(ddof=1) for t in th])
     mu_e = sd / np.sqrt(N)
     sd_e = sd / np.sqrt(2 * (N - 1))
-    lb, slope, chi_w = _wls(np.log(L), np.log(sd), sd_e / sd)
-    inv_nu = -slope
-    pc, amp, chi_m = _wls(L ** -inv_nu, mu, mu_e)
-    return mu, mu_e, sd, sd_e, inv_nu, pc, amp, chi_m, chi_w
+    width = weighted_linear_fit(np.log(L), np.log(sd), sd_e / sd)
+    inv_nu = -width.slope
+    mean = weighted_linear_fit(L ** -inv_nu, mu, mu_e)
+    dof = len(L) - 2
+    # chi² (not per dof): 0 for two sizes, where the lines pass through both points.
+    chi_w = width.chi2_dof * dof if dof > 0 else 0.0
+    chi_m = mean.chi2_dof * dof if dof > 0 else 0.0
+    return mu, mu_e, sd, sd_e, inv_nu, mean.intercept, mean.slope, chi_m, chi_w
 
 
 def finite_size_scaling(thresholds_by_size: dict, *, boundary: str = "open",
@@ -980,10 +1082,15 @@ def finite_size_scaling(thresholds_by_size: dict, *, boundary: str = "open",
     boundary : str
         Recorded only.
     bootstrap : int
-        Resamples for the errors.
+        Resamples of the realisations for the errors
+        (:func:`isostat.stats.bootstrap_groups`: paired when every size has the same
+        number of samples — ensembles of one master seed share their sample seeds —
+        independent per size otherwise).
     seed : int
         Seed of the bootstrap.
     """
+    from isostat.stats import bootstrap_groups
+
     sizes = sorted(int(k) for k in thresholds_by_size)
     if len(sizes) < 2:
         raise ValueError(f"thresholds_by_size needs at least two sizes, got {sizes}")
@@ -993,16 +1100,9 @@ def finite_size_scaling(thresholds_by_size: dict, *, boundary: str = "open",
             raise ValueError(f"size {L} has {t.size} thresholds; at least 10 are needed")
     bootstrap = check_int("bootstrap", bootstrap, minimum=10)
     mu, mu_e, sd, sd_e, inv_nu, pc, amp, chi_m, chi_w = _fss_fit(sizes, th)
-    rng = np.random.default_rng([check_int("seed", seed, minimum=0), 14])
-    boots = []
-    for _ in range(bootstrap):
-        tb = [t[rng.integers(0, len(t), len(t))] for t in th]
-        r = _fss_fit(sizes, tb)
-        boots.append((r[4], r[5]))
-    boots = np.array(boots)
-    ok = np.all(np.isfinite(boots), axis=1)
-    inv_nu_err = float(np.std(boots[ok, 0], ddof=1))
-    pc_err = float(np.std(boots[ok, 1], ddof=1))
+    bs = bootstrap_groups(lambda *t: np.array(_fss_fit(sizes, t)[4:6]), *th, n_boot=bootstrap,
+                          seed=check_int("seed", seed, minimum=0))
+    inv_nu_err, pc_err = float(bs.err[0]), float(bs.err[1])
     dof = len(sizes) - 2
     trusted = bool(dof >= 2 and chi_m / dof < 3 and chi_w / dof < 3)
     nu = 1.0 / inv_nu if inv_nu != 0 else float("inf")
@@ -1145,21 +1245,6 @@ class Crossing:
     p_range: tuple
 
 
-def _first_crossing(d: np.ndarray, grid: np.ndarray):
-    """First sign change of ``d`` on ``grid`` (zeros skipped), linearly interpolated."""
-    s = np.sign(d)
-    nz = np.flatnonzero(s != 0)
-    if nz.size < 2:
-        return float("nan"), 0
-    s_nz = s[nz]
-    ch = np.flatnonzero(s_nz[1:] != s_nz[:-1])
-    if ch.size == 0:
-        return float("nan"), 0
-    i, j = nz[ch[0]], nz[ch[0] + 1]
-    x = grid[i] + (grid[j] - grid[i]) * d[i] / (d[i] - d[j])
-    return float(x), int(ch.size)
-
-
 def measured_crossing(a: "SweepEnsemble", b: "SweepEnsemble", *, bootstrap: int = 100,
                       seed: int = 0) -> Crossing:
     """Crossing of the canonical ``P_span(p)`` of two ensembles, only where measured.
@@ -1167,8 +1252,12 @@ def measured_crossing(a: "SweepEnsemble", b: "SweepEnsemble", *, bootstrap: int 
     No extrapolation and no fitted model: the curves are the exact binomial
     convolutions of the sample thresholds (:func:`canonical_spanning`); a
     crossing is reported only when their difference changes sign inside the
-    range where both sizes have samples.
+    range where both sizes have samples (:func:`isostat.stats.curve_crossing`,
+    error from a bootstrap over realisations, paired when both ensembles have
+    the same number of samples).
     """
+    from isostat.stats import curve_crossing
+
     bootstrap = check_int("bootstrap", bootstrap, minimum=0)
     na = np.asarray(a.data["threshold"], dtype=np.int64)
     nb_ = np.asarray(b.data["threshold"], dtype=np.int64)
@@ -1178,25 +1267,53 @@ def measured_crossing(a: "SweepEnsemble", b: "SweepEnsemble", *, bootstrap: int 
     if not hi > lo:
         return Crossing(sizes, False, float("nan"), float("nan"), 0, 0.0, (float(lo), float(hi)))
     grid = np.arange(lo, hi + 1e-4, 1e-4)
-    ops = []
-    for ns, m in ((np.sort(na), a.n_lattice_bonds), (np.sort(nb_), b.n_lattice_bonds)):
-        n_lo, n_hi = int(ns[0]), int(ns[-1])
-        ops.append((n_lo, n_hi) + _spanning_operator(m, n_lo, n_hi, grid))
 
-    def diff(sa, sb):
-        (la, ha, Wa, ta), (lb, hb, Wb, tb) = ops
-        return ((Wa @ _spanning_fraction(sa, la, ha) + ta)
-                - (Wb @ _spanning_fraction(sb, lb, hb) + tb))
+    def curve_of(ns_all, m):
+        n_lo, n_hi = int(ns_all.min()), int(ns_all.max())
+        W, tail = _spanning_operator(m, n_lo, n_hi, grid)
 
-    x, k = _first_crossing(diff(np.sort(na), np.sort(nb_)), grid)
-    rng = np.random.default_rng([check_int("seed", seed, minimum=0), 9])
-    boots = []
-    for _ in range(bootstrap):
-        sa = np.sort(na[rng.integers(0, na.size, na.size)])
-        sb = np.sort(nb_[rng.integers(0, nb_.size, nb_.size)])
-        boots.append(_first_crossing(diff(sa, sb), grid)[0])
-    boots = np.array(boots)
-    ok = np.isfinite(boots)
-    err = float(np.std(boots[ok], ddof=1)) if ok.sum() > 1 and np.isfinite(x) else float("nan")
-    frac = float(ok.mean()) if bootstrap else float("nan")
-    return Crossing(sizes, bool(np.isfinite(x)), x, err, k, frac, (float(lo), float(hi)))
+        def curve(ns):
+            # Resampled thresholds lie inside [n_lo, n_hi]: the operator stays valid.
+            return W @ _spanning_fraction(np.sort(ns), n_lo, n_hi) + tail
+        return curve
+
+    c = curve_crossing(grid, curve_of(na, a.n_lattice_bonds), curve_of(nb_, b.n_lattice_bonds),
+                       na, nb_, n_boot=max(bootstrap, 2), seed=check_int("seed", seed, minimum=0))
+    frac = c.bootstrap_fraction if bootstrap else float("nan")
+    err = c.err if bootstrap else float("nan")
+    return Crossing(sizes, c.crosses, c.x, err, c.n_sign_changes, frac, (float(lo), float(hi)))
+
+
+@dataclass(frozen=True)
+class BackboneTask:
+    """Ensemble task: :func:`spanning_backbone` of one sample (its sweep's own generator).
+
+    Per-sample fields: ``backbone_density`` and ``spanning_density`` (per lattice
+    bond) and ``threshold`` (``n*``).
+    """
+
+    size: int
+    boundary: str = "open"
+    name: str = field(default="rigidity_backbone", init=False)
+
+    per_sample = ("backbone_density", "spanning_density", "threshold")
+    summed = ()
+
+    def __post_init__(self):
+        _check_boundary(self.boundary)
+        lattice_bonds(self.size, self.boundary)   # validates size
+
+    def params(self) -> dict:
+        return {"size": self.size, "boundary": self.boundary}
+
+    def estimated_sample_seconds(self) -> float:
+        """A sweep plus one analysis with circuits: about 2e-5 s per bond."""
+        return 2e-5 * 3 * self.size ** 2 + 1e-3
+
+    def sample(self, seed) -> dict:
+        sb = spanning_backbone(self.size, boundary=self.boundary, rng=np.random.default_rng(seed))
+        return {"backbone_density": sb.backbone_density, "spanning_density": sb.spanning_density,
+                "threshold": sb.threshold}
+
+
+__all__ += ["BackboneTask"]

@@ -933,3 +933,61 @@ def to_pyrigi(framework: Framework, *, pin_boundary: bool = False):
         fa, fb = _fan(np.flatnonzero(framework.fixed))
         edges += list(zip(fa.tolist(), fb.tolist()))
     return pyrigi.Graph.from_vertices_and_edges(list(range(framework.n_joints)), edges)
+
+
+# --------------------------------------------------------------------------- ensembles
+
+
+@dataclass(frozen=True)
+class NetworkRigidityTask:
+    """Ensemble task (:func:`isostat.ensemble.run_ensemble`): the pebble game on one
+    generated contact network (model §7 checks).
+
+    Sample: ``generate_network(size, size, ov=ov, seed=seed)``, analysed with
+    reverse (top-down) insertion for the counts; with ``check_regions`` the
+    network is analysed again with bottom-up ("index") insertion, which flags
+    each overconstrained site's *third* bond as the redundant one, and every
+    such bond's overconstrained region is tested for reaching the boundary.
+
+    Per-sample fields: ``n_overconstrained`` (sites with three bonds),
+    ``n_redundant``, ``floppy_modes``, ``isostatic``, ``regions_reach_boundary``
+    (True when there is nothing to check).
+    """
+
+    size: int
+    ov: float = 0.0
+    check_regions: bool = True
+    name: str = field(default="network_rigidity", init=False)
+
+    per_sample = ("n_overconstrained", "n_redundant", "floppy_modes", "isostatic",
+                  "regions_reach_boundary")
+    summed = ()
+
+    def __post_init__(self):
+        from isostat._validate import check_probability
+
+        check_int("size", self.size, minimum=3)
+        check_probability("ov", self.ov)
+
+    def params(self) -> dict:
+        return {"size": self.size, "ov": self.ov, "check_regions": self.check_regions}
+
+    def estimated_sample_seconds(self) -> float:
+        """Pebble game: about 8 µs per site (two analyses when regions are checked)."""
+        return (2 if self.check_regions and self.ov > 0 else 1) * 8e-6 * self.size ** 2 + 1e-3
+
+    def sample(self, seed) -> dict:
+        from isostat.network import generate_network
+
+        net = generate_network(self.size, self.size, ov=self.ov, seed=seed)
+        res = analyze_rigidity(net.framework(), order="reverse")
+        reach = True
+        if self.check_regions and res.n_redundant:
+            bottom_up = analyze_rigidity(net.framework(), order="index")
+            reach = bool(np.all(bottom_up.overconstrained_regions().reaches_boundary))
+        return {"n_overconstrained": int(net.n_overconstrained),
+                "n_redundant": int(res.n_redundant), "floppy_modes": int(res.floppy_modes),
+                "isostatic": bool(res.isostatic), "regions_reach_boundary": reach}
+
+
+__all__ += ["NetworkRigidityTask"]

@@ -17,56 +17,68 @@ TITLE = "Rigidity: percolation backbone near p_c, threshold, isostatic contact n
 PRESETS = {
     "test": {"backbone_size": 16, "pc_sizes": [8, 16, 32], "pc_samples": 30,
              "backbone_samples": 3, "network_size": 12, "network_ov": 0.1, "networks": 3,
-             "seed": 9, "executor": "serial"},
+             "seed": 9},
     "quick": {"backbone_size": 48, "pc_sizes": [16, 32, 64], "pc_samples": 300,
               "backbone_samples": 10, "network_size": 60, "network_ov": 0.05, "networks": 10,
-              "seed": 9, "executor": "auto"},
+              "seed": 9},
     "paper": {"backbone_size": 64, "pc_sizes": [16, 32, 64, 128], "pc_samples": 1000,
               "backbone_samples": 20, "network_size": 200, "network_ov": 0.02, "networks": 20,
-              "seed": 9, "executor": "auto"},
+              "seed": 9},
     "large": {"backbone_size": 128, "pc_sizes": [32, 64, 128, 256], "pc_samples": 2000,
               "backbone_samples": 20, "network_size": 400, "network_ov": 0.02, "networks": 20,
-              "seed": 9, "executor": "auto"},
+              "seed": 9},
 }
 BOUNDARIES = ("open", "periodic")
+#: Coarse grid of the spanning curves' bootstrap bands (the curves are drawn on a finer one).
+BAND_POINTS = 61
+BAND_BOOT = 200
+#: A measured crossing counts as resolved when at least this fraction of the bootstrap
+#: replicates (realisations resampled) cross too.
+CROSSING_RESOLVED = 0.9
 
 
 def compute(params: dict, workdir: Path, log=print) -> None:
-    from isostat.network import generate_network
-    from isostat.observables import sample_seed
+    from isostat.ensemble import run_ensemble
+    from isostat.figure_data import save_data
     from isostat.percolation import (
-        PC_REFERENCE, backbone_near_pc, canonical_spanning, finite_size_scaling,
-        measured_crossing, spanning_backbone, sweep_ensemble,
+        PC_REFERENCE, PC_REFERENCE_ERROR, BackboneTask, backbone_near_pc, canonical_spanning,
+        finite_size_scaling, measured_crossing, sweep_ensemble,
     )
-    from isostat.reproduce import save_data
-    from isostat.rigidity import analyze_rigidity
+    from isostat.rigidity import NetworkRigidityTask
+    from isostat.stats import bootstrap, mean_sem
 
-    bb = backbone_near_pc(params["backbone_size"], seed=params["seed"])
+    seed = params["seed"]
+    runs = workdir / "runs"
+    bb = backbone_near_pc(params["backbone_size"], seed=seed)
     log(f"    backbone at p* = {bb.p:.4f}: {int(bb.overconstrained.sum())} overconstrained, "
         f"{bb.n_cutting} cutting bonds")
     arrays: dict = {}
     meta: dict = {}
     p_grid = np.linspace(0.55, 0.80, 501)
+    band_grid = np.linspace(0.60, 0.75, BAND_POINTS)
     arrays["p_grid"] = p_grid
+    arrays["band_grid"] = band_grid
     for bc in BOUNDARIES:
-        ens = {L: sweep_ensemble(L, params["pc_samples"], params["seed"], boundary=bc,
-                                 executor=params["executor"]) for L in params["pc_sizes"]}
+        ens = {L: sweep_ensemble(L, params["pc_samples"], seed, boundary=bc,
+                                 resume_dir=runs / f"sweep_{bc}_L{L}")
+               for L in params["pc_sizes"]}
         for L, e in ens.items():
+            n_star = e.data["threshold"]
+            m = e.n_lattice_bonds
             arrays[f"{bc}_thresholds_L{L}"] = e.thresholds
-            arrays[f"{bc}_P_L{L}"] = canonical_spanning(e.data["threshold"], e.n_lattice_bonds,
-                                                        p_grid)
-            arrays[f"{bc}_Pinf_L{L}"] = e.canonical(p_grid, "p_inf_bonds")
+            arrays[f"{bc}_P_L{L}"] = canonical_spanning(n_star, m, p_grid)
+            band = bootstrap(lambda n: canonical_spanning(n, m, band_grid), n_star,
+                             n_boot=BAND_BOOT, seed=seed)
+            arrays[f"{bc}_Pband_L{L}"] = np.asarray(band.value)
+            arrays[f"{bc}_Pband_err_L{L}"] = np.asarray(band.err)
         fss = finite_size_scaling({L: e.thresholds for L, e in ens.items()}, boundary=bc,
-                                  seed=params["seed"])
+                                  seed=seed)
         sizes = sorted(ens)
-        crossings = [measured_crossing(ens[a], ens[b], seed=params["seed"])
+        crossings = [measured_crossing(ens[a], ens[b], seed=seed)
                      for a, b in zip(sizes[:-1], sizes[1:])]
-        dens, sdens = [], []
-        for k in range(params["backbone_samples"]):
-            sb = spanning_backbone(params["backbone_size"], boundary=bc,
-                                   rng=np.random.default_rng(sample_seed(params["seed"], k)))
-            dens.append(sb.backbone_density)
-            sdens.append(sb.spanning_density)
+        back = run_ensemble(BackboneTask(params["backbone_size"], bc), params["backbone_samples"],
+                            seed, resume_dir=runs / f"backbone_{bc}")
+        dens, dens_se, n_bb = mean_sem(back.data["backbone_density"])
         meta[bc] = {
             "mean": fss.mean.tolist(), "mean_error": fss.mean_error.tolist(),
             "width": fss.width.tolist(), "width_error": fss.width_error.tolist(),
@@ -77,10 +89,11 @@ def compute(params: dict, workdir: Path, log=print) -> None:
                            "p_error": c.p_error, "n_sign_changes": c.n_sign_changes,
                            "bootstrap_fraction": c.bootstrap_fraction,
                            "p_range": list(c.p_range)} for c in crossings],
-            "backbone_density": float(np.mean(dens)),
-            "backbone_density_error": float(np.std(dens, ddof=1) / np.sqrt(len(dens)))
-            if len(dens) > 1 else float("nan"),
-            "spanning_density": float(np.mean(sdens)),
+            "backbone_density": dens, "backbone_density_error": dens_se,
+            "backbone_samples_with_backbone": int(np.sum(back.data["backbone_density"] > 0)),
+            "backbone_samples": n_bb,
+            "spanning_density": mean_sem(back.data["spanning_density"])[0],
+            "spanning_density_error": mean_sem(back.data["spanning_density"])[1],
             "p_inf_at_reference": {str(L): float(e.canonical([PC_REFERENCE], "p_inf_bonds")[0])
                                    for L, e in ens.items()},
         }
@@ -90,36 +103,27 @@ def compute(params: dict, workdir: Path, log=print) -> None:
             for c in crossings)
         log(f"    {bc}: FSS p_c = {fss.p_c:.4f} ± {fss.p_c_error:.4f}, nu = {fss.nu:.2f}; "
             f"crossings {cross_txt}")
-    checks = []
-    for k in range(params["networks"]):
-        for ov in (0.0, params["network_ov"]):
-            L = params["network_size"]
-            net = generate_network(L, L, ov=ov, seed=sample_seed(params["seed"], k))
-            # The counts do not depend on the insertion order; the individual circuits do,
-            # and the paper's statement is about each *third* bond, which bottom-up
-            # ("index") insertion flags: check those regions on one network.
-            res = analyze_rigidity(net.framework(), order="reverse")
-            reach = True
-            if res.n_redundant and k == 0:
-                bottom_up = analyze_rigidity(net.framework(), order="index")
-                reach = bool(np.all(bottom_up.overconstrained_regions().reaches_boundary))
-            checks.append([ov, net.n_overconstrained, res.n_redundant, res.floppy_modes,
-                           int(res.isostatic), int(reach)])
+    checks = {}
+    for ov in (0.0, params["network_ov"]):
+        res = run_ensemble(NetworkRigidityTask(params["network_size"], ov), params["networks"],
+                           seed, resume_dir=runs / f"networks_ov{ov:g}")
+        checks[f"{ov:g}"] = {k: np.asarray(res.data[k]).astype(int).tolist()
+                             for k in NetworkRigidityTask.per_sample}
     arrays.update({"positions": bb.positions, "bonds": bb.bonds, "backbone": bb.backbone,
                    "overconstrained": bb.overconstrained, "cutting": bb.cutting,
-                   "stressed_clusters": bb.stressed_clusters,
-                   "checks": np.array(checks, dtype=float)})
+                   "stressed_clusters": bb.stressed_clusters})
     meta.update({**params, "backbone_p": bb.p, "backbone_spans": bool(bb.spans),
                  "backbone_sample": bb.sample, "n_cutting": bb.n_cutting,
-                 "reference": PC_REFERENCE, "reference_error": 0.0004})
+                 "reference": PC_REFERENCE, "reference_error": PC_REFERENCE_ERROR,
+                 "checks": checks})
     save_data(workdir, arrays, meta)
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figures._style import pyplot, save_figure
+    from isostat.figure_data import load_data
+    from isostat.figures._style import note_samples, pyplot, save_figure
     from isostat.percolation import BackboneData
     from isostat.plot_rigidity import plot_backbone
-    from isostat.reproduce import load_data
 
     a, m = load_data(workdir)
     plt = pyplot()
@@ -134,28 +138,34 @@ def plot(workdir: Path) -> Path:
                  "overconstrained clusters (thick), cutting bonds (red)", fontsize=9)
     ax.set_xlabel("x (bond lengths)")
     ax.set_ylabel("y (bond lengths)")
+    note_samples(ax, "one sample (at its own threshold)")
     p = a["p_grid"]
+    pb = a["band_grid"]
     styles = {"open": "-", "periodic": "--"}
     for bc in BOUNDARIES:
         for i, L in enumerate(m["pc_sizes"]):
-            bx.plot(p, a[f"{bc}_P_L{L}"], styles[bc], color=f"C{i}",
+            bx.plot(p, a[f"{bc}_P_L{L}"], styles[bc], color=f"C{i}", lw=1.0,
                     label=f"L = {L}, {bc}")
+            v, e = a[f"{bc}_Pband_L{L}"], a[f"{bc}_Pband_err_L{L}"]
+            bx.fill_between(pb, v - e, v + e, color=f"C{i}", alpha=0.25, lw=0)
         for c in m[bc]["crossings"]:
             if c["crosses"]:   # only crossings the measured curves actually have
                 y = np.interp(c["p"], p, a[f"{bc}_P_L{c['sizes'][0]}"])
-                bx.errorbar([c["p"]], [y], xerr=[c["p_error"]], fmt="o", color="k", ms=3)
+                bx.errorbar([c["p"]], [y], xerr=[c["p_error"]], fmt="o", color="k", ms=3,
+                            capsize=2)
     bx.axvline(m["reference"], color="k", ls=":", label=f"Jacobs & Thorpe: {m['reference']}")
     bx.set_xlim(0.6, 0.75)
     bx.set_xlabel("bond occupation p")
     bx.set_ylabel("P(spanning / wrapping rigid cluster)")
-    bx.set_title("(b) spanning probability, canonical (sweeps + binomial);\n"
+    bx.set_title("(b) spanning probability (canonical; bands ±1 bootstrap s.e.);\n"
                  "dots: measured crossings of consecutive sizes", fontsize=9)
-    bx.legend(fontsize=7, ncol=2)
+    bx.legend(fontsize=7, ncol=2, loc="upper left")
+    note_samples(bx, f"n = {m['pc_samples']} samples per size and boundary")
     for bc, mk, col in (("open", "o", "C0"), ("periodic", "s", "C3")):
         f = m[bc]
         L = np.array(m["pc_sizes"], dtype=float)
         x = L ** -f["inv_nu"]
-        cx.errorbar(x, f["mean"], yerr=f["mean_error"], fmt=mk, color=col,
+        cx.errorbar(x, f["mean"], yerr=f["mean_error"], fmt=mk, color=col, capsize=2,
                     label=f"{bc}: mean p*(L)")
         xx = np.linspace(0, x.max() * 1.05, 50)
         cx.plot(xx, f["p_c"] + f["amplitude"] * xx, ":", color=col,
@@ -166,88 +176,184 @@ def plot(workdir: Path) -> Path:
     cx.set_ylabel("mean sample threshold p*(L)")
     cx.set_title("(c) finite-size scaling of the thresholds", fontsize=9)
     cx.legend(fontsize=7)
+    note_samples(cx, f"n = {m['pc_samples']} samples per point", loc="upper right")
     return save_figure(fig, workdir)
 
 
+def _pc_claim(C, m, bc):
+    f = m[bc]
+    ref, ref_err = m["reference"], m["reference_error"]
+    n = m["pc_samples"]
+    sizes = m["pc_sizes"]
+    measured = (C.Measured(f"{bc}: p_c from finite-size scaling (L = {sizes[0]}…{sizes[-1]})",
+                           f["p_c"], f["p_c_error"], n, digits=4),
+                C.Measured(f"{bc}: ν", f["nu"], f["nu_error"], n, digits=2))
+    paper = (f"Rigidity percolation threshold of the bond-diluted triangular lattice: "
+             f"p_c = {ref} ± {ref_err} (Jacobs & Thorpe 1995, reproduced as a check; {bc} "
+             "boundaries)")
+    z = abs(f["p_c"] - ref) / math.hypot(f["p_c_error"], ref_err)
+    if not f["trusted"]:
+        j = C.not_comparable(
+            f"{len(sizes)} sizes leave the fit {f['dof']} degree(s) of freedom, which cannot "
+            f"test corrections to scaling (statistically p_c = {f['p_c']:.4f} ± "
+            f"{f['p_c_error']:.4f}, {z:.1f}σ from the reference)",
+            rule="finite-size scaling is judged only with >= 4 sizes and chi²/dof < 3 "
+                 "(then |p_c - reference| against σ with the drop-smallest shift as systematic)")
+    else:
+        syst = f["p_c_systematic"] if math.isfinite(f["p_c_systematic"]) else 0.0
+        j = C.within(f["p_c"], f["p_c_error"], ref, target_error=ref_err, systematic=syst,
+                     digits=4)
+    return C.Claim.judged(f"p_c_{bc}", paper, measured, j)
+
+
+def _crossing_claim(C, m, bc):
+    ref, ref_err = m["reference"], m["reference_error"]
+    crossings = m[bc]["crossings"]
+    last = crossings[-1]
+    n = m["pc_samples"]
+    measured = tuple(
+        C.Measured(f"{bc} {c['sizes'][0]}/{c['sizes'][1]} crossing", c["p"], c["p_error"], n,
+                   digits=4) for c in crossings if c["crosses"])
+    a, b = last["sizes"]
+    paper = (f"The spanning probabilities of consecutive sizes cross at p_c ({bc} "
+             f"boundaries; the largest pair, L = {a}/{b})")
+    if not last["crosses"]:
+        lo, hi = last["p_range"]
+        j = C.not_comparable(f"the measured L = {a} and {b} curves do not cross between "
+                             f"p = {lo:.4f} and {hi:.4f} (where both have samples); no crossing "
+                             "is extrapolated",
+                             rule="a crossing is reported only where the measured curves cross")
+    elif not last["bootstrap_fraction"] >= CROSSING_RESOLVED:
+        j = C.not_comparable(
+            f"the measured L = {a}/{b} curves cross at p = {last['p']:.4f}, but only "
+            f"{100 * last['bootstrap_fraction']:.0f}% of the bootstrap replicates cross: the "
+            "crossing is not resolved with these samples",
+            rule=f"a crossing is judged only where the measured curves cross, in >= "
+                 f"{100 * CROSSING_RESOLVED:.0f}% of bootstrap replicates")
+    else:
+        j = C.within(last["p"], last["p_error"], ref, target_error=ref_err, digits=4)
+        j = C.Judgement(j.verdict, j.rule + "; only where the measured curves cross",
+                        j.reason + f" ({100 * last['bootstrap_fraction']:.0f}% of bootstrap "
+                        f"replicates cross; {last['n_sign_changes']} sign change(s))")
+    return C.Claim.judged(f"crossing_{bc}", paper, measured, j)
+
+
 def report(workdir: Path):
-    from isostat.reproduce import ClaimRow, FigureReport, fmt_pm, load_data
+    from isostat import claims as C
+    from isostat.figure_data import load_data
 
     a, m = load_data(workdir)
-    c = a["checks"]
-    iso = c[c[:, 0] == 0]
-    over = c[c[:, 0] > 0]
-    iso_ok = bool(np.all(iso[:, 2] == 0) and np.all(iso[:, 3] == 0))
-    over_ok = bool(np.all(over[:, 1] == over[:, 2]) and np.all(over[:, 5] == 1))
-    zs = {bc: abs(m[bc]["p_c"] - m["reference"]) / math.hypot(m[bc]["p_c_error"],
-                                                               m["reference_error"])
-          for bc in BOUNDARIES}
+    iso, over = m["checks"]["0"], m["checks"][f"{m['network_ov']:g}"]
+    nnet = len(iso["isostatic"])
+    n_iso = int(sum(1 for r, f in zip(iso["n_redundant"], iso["floppy_modes"])
+                    if r == 0 and f == 0))
+    n_third = int(sum(1 for o, r, reach in zip(over["n_overconstrained"], over["n_redundant"],
+                                               over["regions_reach_boundary"])
+                      if o == r and reach))
     n_over = int(a["overconstrained"].sum())
-    rows = [
-        ClaimRow("Generated O_v = 0 contact networks are isostatic (no redundant bond, no "
-                 "floppy mode, rigidly connected to the boundary)",
-                 f"{len(iso)} networks of {m['network_size']}²: redundant bonds "
-                 f"{int(iso[:, 2].max())}, floppy modes {int(iso[:, 3].max())} (pebble game)",
-                 "yes" if iso_ok else "no"),
-        ClaimRow("Each third bond creates an overconstrained subgraph reaching the rigid "
-                 "boundary",
-                 f"O_v = {m['network_ov']}: redundant = overconstrained sites in "
-                 f"{int(np.sum(over[:, 1] == over[:, 2]))}/{len(over)} networks; every region "
-                 f"reaches the boundary: {bool(np.all(over[:, 5] == 1))}",
-                 "yes" if over_ok else "no"),
-        ClaimRow("Near p_c the backbone is overconstrained clusters isostatically joined by "
-                 "cutting bonds",
-                 f"L = {m['backbone_size']} at p* = {m['backbone_p']:.4f}: {n_over} "
-                 f"overconstrained bonds, {m['n_cutting']} cutting bonds",
-                 "yes" if n_over > 0 and m["n_cutting"] > 0 else "no"),
-        ClaimRow("Rigidity percolation threshold of the bond-diluted triangular lattice: "
-                 f"p_c = {m['reference']} ± {m['reference_error']} (Jacobs & Thorpe 1995)",
-                 "; ".join(f"{bc}: finite-size scaling of sample thresholds "
-                           f"(L = {m['pc_sizes'][0]}…{m['pc_sizes'][-1]}) "
-                           f"{fmt_pm(m[bc]['p_c'], m[bc]['p_c_error'], 4)}, "
-                           f"ν = {fmt_pm(m[bc]['nu'], m[bc]['nu_error'], 2)} "
-                           f"({zs[bc]:.1f}σ from the reference; fit "
-                           f"{'trusted' if m[bc]['trusted'] else 'not trusted'}"
-                           + (f", shift without the smallest size {m[bc]['p_c_systematic']:.4f}"
-                              if math.isfinite(m[bc]['p_c_systematic']) else "") + ")"
-                           for bc in BOUNDARIES),
-                 "yes" if all(zs[bc] < 3 and m[bc]["trusted"] for bc in BOUNDARIES) else
-                 ("partly: " + ", ".join(f"{bc} {zs[bc]:.1f}σ"
-                                         + ("" if m[bc]["trusted"] else " (fit not trusted)")
-                                         for bc in BOUNDARIES)
-                  + " — finite sizes and corrections to scaling")),
-        ClaimRow("Spanning probabilities of different sizes cross near p_c",
-                 "; ".join(f"{bc} " + ", ".join(
-                     f"{c['sizes'][0]}/{c['sizes'][1]}: " +
-                     (fmt_pm(c["p"], c["p_error"], 4) if c["crosses"]
-                      else "do not cross in the measured range")
-                     for c in m[bc]["crossings"]) for bc in BOUNDARIES),
-                 "n/a: measured crossings only (no fitted curves); see the finite-size-"
-                 "scaling row for p_c"),
-        ClaimRow("The spanning cluster at p_c carries a stressed backbone",
-                 "; ".join(f"{bc}: backbone density "
-                           f"{fmt_pm(m[bc]['backbone_density'], m[bc]['backbone_density_error'], 3)}"
-                           f" per lattice bond (spanning cluster {m[bc]['spanning_density']:.3f}),"
-                           f" L = {m['backbone_size']} at each sample's threshold"
-                           for bc in BOUNDARIES),
-                 "yes" if all(m[bc]["backbone_density"] > 0 for bc in BOUNDARIES) else "no"),
+    L = m["network_size"]
+    isostatic = C.Claim.judged(
+        "isostatic", "Generated O_v = 0 contact networks are isostatic (no redundant bond, no "
+                     "floppy mode with respect to the rigid boundary)",
+        (C.Measured(f"max redundant bonds ({L}×{L})", max(iso["n_redundant"]), math.nan, nnet,
+                    digits=0),
+         C.Measured("max floppy modes", max(iso["floppy_modes"]), math.nan, nnet, digits=0)),
+        C.fraction_holds(n_iso, nnet, what="networks (pebble game)"))
+    third = C.Claim.judged(
+        "third_bond", "Each third bond creates an overconstrained subgraph that extends all the "
+                      "way down to the rigid boundary",
+        (C.Measured(f"overconstrained sites (O_v = {m['network_ov']:g}, total)",
+                    sum(over["n_overconstrained"]), math.nan, nnet, digits=0),
+         C.Measured("redundant bonds (total)", sum(over["n_redundant"]), math.nan, nnet,
+                    digits=0)),
+        C.fraction_holds(n_third, nnet, what="networks with one redundant bond per "
+                                             "overconstrained site, every region reaching the "
+                                             "boundary"))
+    backbone = C.Claim.judged(
+        "backbone", "Near p_c the backbone is overconstrained clusters isostatically joined by "
+                    "cutting bonds",
+        (C.Measured(f"overconstrained bonds (L = {m['backbone_size']}, p* = "
+                    f"{m['backbone_p']:.4f})", n_over, math.nan, 1, digits=0),
+         C.Measured("cutting bonds", m["n_cutting"], math.nan, 1, digits=0)),
+        C.fraction_holds(int(n_over > 0 and m["n_cutting"] > 0), 1,
+                         what="backbone samples with both"))
+    nb = sum(m[bc]["backbone_samples"] for bc in BOUNDARIES)
+    nb_with = sum(m[bc]["backbone_samples_with_backbone"] for bc in BOUNDARIES)
+    stressed = C.Claim.judged(
+        "stressed_backbone", "The spanning rigid cluster at p_c carries a stressed "
+                             "(overconstrained) backbone",
+        tuple(C.Measured(f"{bc}: backbone bonds per lattice bond (L = {m['backbone_size']})",
+                         m[bc]["backbone_density"], m[bc]["backbone_density_error"],
+                         m[bc]["backbone_samples"]) for bc in BOUNDARIES),
+        C.fraction_holds(nb_with, nb, what="samples at their threshold"))
+    pcs = [_pc_claim(C, m, bc) for bc in BOUNDARIES]
+    crs = [_crossing_claim(C, m, bc) for bc in BOUNDARIES]
+    claims = (isostatic, third, backbone, stressed, *pcs, *crs)
+    S = C.Sentence
+    sentences = [
+        C.says(isostatic, yes="The (2,3) pebble game finds every generated O_v = 0 contact "
+                              "network exactly isostatic with respect to the rigid boundary.",
+               partly="Some generated O_v = 0 networks are not isostatic ({reason}).",
+               no="The generated O_v = 0 networks are not isostatic ({reason}).",
+               not_comparable=""),
+        C.says(third, yes="Each overconstrained site adds exactly one redundant bond whose "
+                          "Laman circuit reaches the boundary, as the paper states.",
+               partly="Not every overconstrained site adds a redundant bond reaching the "
+                      "boundary ({reason}).",
+               no="Overconstrained sites do not add one boundary-reaching redundant bond "
+                  "each ({reason}).", not_comparable=""),
+        C.says(backbone, yes="For contrast, the bond-diluted triangular lattice at its "
+                             "rigidity threshold has a backbone of overconstrained clusters "
+                             "joined by cutting bonds (panel a).",
+               partly="", no="The sample's backbone lacks overconstrained clusters or cutting "
+                             "bonds ({reason}).", not_comparable=""),
+        C.says(stressed, yes="At their thresholds all sampled spanning clusters carry a "
+                             "stressed backbone.",
+               partly="Most sampled spanning clusters carry a stressed backbone ({reason}).",
+               no="Few sampled spanning clusters carry a stressed backbone ({reason}).",
+               not_comparable=""),
+        S("Cutting bonds are the only isostatic (critical) bonds there, a vanishing fraction, "
+          "whereas a stiff granular packing is isostatic everywhere ('extended "
+          "isostaticity'). Each sample's threshold comes from one incremental sweep (bonds "
+          "inserted in random order, rigid clusters kept up to date); spanning probabilities "
+          "at fixed p are the exact binomial convolution (Newman & Ziff)."),
     ]
-    para = ("The (2,3) pebble game on the generated contact networks confirms the model's "
-            "premise: at O_v = 0 they are exactly isostatic with respect to the rigid "
-            "boundary, and each overconstrained site adds exactly one redundant bond whose "
-            "Laman circuit reaches the boundary. For contrast, the bond-diluted triangular "
-            "lattice at its rigidity threshold has a backbone of overconstrained clusters "
-            "joined by cutting bonds — the only isostatic (critical) bonds, a vanishing "
-            "fraction — whereas a stiff granular packing is isostatic everywhere "
-            "('extended isostaticity'). Each sample's threshold comes from one incremental "
-            "sweep (bonds inserted in random order, rigid clusters kept up to date); spanning "
-            "probabilities at fixed p are the exact binomial convolution (Newman & Ziff). "
-            "p_c and ν come from finite-size scaling of the mean and width of the sample "
-            "thresholds, for open boundaries (a rigid cluster touching bottom and top) and "
-            "periodic ones (a wrapping rigid cluster), which approach p_c from different "
-            "sides; crossings are reported only where the measured curves cross.")
+    for c, bc in zip(pcs, BOUNDARIES):
+        f = m[bc]
+        sentences.append(C.says(
+            c, yes=f"Finite-size scaling of the {bc}-boundary thresholds gives "
+                   f"p_c = {f['p_c']:.4f} ± {f['p_c_error']:.4f}, the published value.",
+            partly=f"Finite-size scaling of the {bc}-boundary thresholds gives "
+                   f"p_c = {f['p_c']:.4f} ± {f['p_c_error']:.4f}, marginally off the published "
+                   "value ({reason}).",
+            no=f"Finite-size scaling of the {bc}-boundary thresholds gives "
+               f"p_c = {f['p_c']:.4f} ± {f['p_c_error']:.4f}, off the published value "
+               "({reason}).",
+            not_comparable=f"The {bc}-boundary finite-size-scaling fit cannot be judged: "
+                           "{reason}."))
+    for c, bc in zip(crs, BOUNDARIES):
+        sentences.append(C.says(
+            c, yes=f"The largest {bc}-boundary pair's measured curves cross at the published "
+                   "threshold ({reason}).",
+            partly=f"The largest {bc}-boundary pair's measured curves cross near, but not at, "
+                   "the published threshold ({reason}).",
+            no=f"The largest {bc}-boundary pair's measured curves cross away from the "
+               "published threshold ({reason}): a finite-size shift of the crossing.",
+            not_comparable=f"No {bc}-boundary crossing is reported: {{reason}}."))
+    sentences.append(S("Open boundaries (a rigid cluster touching bottom and top) and periodic "
+                       "ones (a wrapping rigid cluster) approach p_c from different sides."))
     numbers = {**{f"{bc}_{k}": m[bc][k] for bc in BOUNDARIES
-                  for k in ("p_c", "p_c_error", "nu", "nu_error", "backbone_density")},
+                  for k in ("p_c", "p_c_error", "nu", "nu_error", "backbone_density",
+                            "backbone_density_error")},
                "backbone_p": m["backbone_p"],
                "n_cutting": float(m["n_cutting"]), "n_overconstrained_backbone": float(n_over)}
-    numbers = {k: float(v) for k, v in numbers.items() if math.isfinite(v)}
-    return FigureReport(NUMBER, TITLE, rows, para, numbers)
+    for bc in BOUNDARIES:
+        for c in m[bc]["crossings"]:
+            if c["crosses"]:
+                numbers[f"{bc}_crossing_{c['sizes'][0]}_{c['sizes'][1]}"] = c["p"]
+                numbers[f"{bc}_crossing_{c['sizes'][0]}_{c['sizes'][1]}_err"] = c["p_error"]
+    numbers = {k: float(v) for k, v in numbers.items() if v is not None and math.isfinite(v)}
+    samples = {"samples per size and boundary (thresholds)": m["pc_samples"],
+               "backbone samples per boundary": m["backbone_samples"],
+               "contact networks per O_v": m["networks"]}
+    return C.FigureReport(NUMBER, TITLE, claims, tuple(sentences), numbers, samples)
