@@ -48,7 +48,7 @@ C. F. Moukarzel (1998), §4.2 "Pantographs" and Fig. "pantograph"; model §5.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -63,7 +63,8 @@ from isostat.perturbation import BondStretch
 __all__ = [
     "PantographSearch", "Mechanism", "AmplificationStatistics", "BlockedPantograph",
     "find_pantographs", "minimal_pantograph", "embed_mechanism", "amplification_statistics",
-    "blocked_pantograph_demo", "front_norms",
+    "blocked_pantograph_demo", "front_norms", "AmplificationTask", "PantographDensityTask",
+    "summarise_amplification", "PANTOGRAPH_WINDOW",
     # the generic elastic view lives in isostat.stress; re-exported for existing callers
     "ElasticResponse", "elastic_response",
 ]
@@ -656,8 +657,8 @@ class AmplificationStatistics:
     mean_log10_front : ndarray, shape (h_max + 1,)
         ``<log10 N_h>`` over the samples whose front is alive at ``h``.
     lyapunov_log10 : float
-        ``<log10 a_h>`` per row over the steps where the front survives, and
-        ``lyapunov_log10_se`` its standard error (samples as independent units).
+        ``<log10 a_h>`` per row over the steps where the front survives (pooled), and
+        ``lyapunov_log10_se`` its bootstrap standard error over realisations.
     fraction_amplifying, fraction_equal, fraction_reducing : float
         Shares of ``a_h > 1``, ``== 1``, ``< 1`` (``a_h = 0`` steps included).
     fraction_at_least_2 : float
@@ -677,6 +678,13 @@ class AmplificationStatistics:
         Share of samples whose stretched bond drives a site with ``|δy| >= 2 eps``
         at most 4 rows above it.
     h_min, h_max : int
+    mean_log10_front_se : ndarray, shape (h_max + 1,)
+        Standard error of ``<log10 N_h>`` over the live samples.
+    fraction_errors : dict
+        Bootstrap standard errors over realisations of ``fraction_amplifying``,
+        ``fraction_reducing``, ``fraction_at_least_2`` and ``pantograph_fraction``.
+    per_sample_factors : tuple of ndarray
+        ``log2 a_h`` of each sample (for bootstraps over realisations).
     """
 
     width: int
@@ -699,6 +707,9 @@ class AmplificationStatistics:
     pantograph_fraction: float
     h_min: int
     h_max: int
+    mean_log10_front_se: np.ndarray | None = field(default=None, repr=False, compare=False)
+    fraction_errors: dict = field(default_factory=dict, compare=False)
+    per_sample_factors: tuple = field(default=(), repr=False, compare=False)
 
     def summary(self) -> dict:
         """JSON-ready scalars."""
@@ -717,18 +728,68 @@ class AmplificationStatistics:
             "row_ratio_undefined": self.row_ratio_undefined,
             "died": self.died, "kill_steps": self.kill_steps,
             "pantograph_fraction": self.pantograph_fraction,
+            **{f"{k}_se": v for k, v in self.fraction_errors.items()},
         }
+
+
+#: Rows above the stretched bond searched for a factor-2 site in each amplification sample.
+PANTOGRAPH_WINDOW = 4
+
+
+@dataclass(frozen=True)
+class AmplificationTask:
+    """Ensemble task (:func:`isostat.ensemble.run_ensemble`): the displacement front of one
+    bond stretch in one generated isostatic network.
+
+    Sample: ``generate_network(width, height, seed=rng)`` from the sample's
+    generator, then from the same generator one of the two support bonds of
+    ``(W // 2, apex_row)``, stretched by ``eps = 1``.  Per-sample fields (shape
+    ``(height - apex_row,)``): ``front`` (``N_h``, :func:`front_norms`) and
+    ``row_max`` (``max |δy|`` of row ``apex_row + h``); scalar ``pantograph``
+    (a site with ``|δy| >= 2`` at most :data:`PANTOGRAPH_WINDOW` rows above).
+    """
+
+    width: int
+    height: int
+    apex_row: int = N_BOUNDARY_ROWS
+    name: str = field(default="pantograph_amplification", init=False)
+
+    per_sample = ("front", "row_max", "pantograph")
+    summed = ()
+
+    def __post_init__(self):
+        check_int("width", self.width, minimum=2)
+        check_int("height", self.height, minimum=N_BOUNDARY_ROWS + 2)
+        check_int("apex_row", self.apex_row, minimum=N_BOUNDARY_ROWS, maximum=self.height - 2)
+
+    def params(self) -> dict:
+        return {"width": self.width, "height": self.height, "apex_row": self.apex_row}
+
+    def estimated_sample_seconds(self) -> float:
+        """Generation plus exact propagation: about 1e-7 s per site."""
+        return 1e-7 * self.width * self.height + 1e-3
+
+    def sample(self, seed) -> dict:
+        rng = np.random.default_rng(seed)
+        net = generate_network(self.width, self.height, seed=rng)
+        i0, r0 = self.width // 2, self.apex_row
+        kinds = np.flatnonzero(SUPPORTS[net.config[r0, i0]])
+        kind = int(kinds[rng.integers(len(kinds))])
+        f = displacements(net, BondStretch(i0, r0, kind, 1.0))
+        win = np.abs(f.dy[r0 + 1:r0 + 1 + PANTOGRAPH_WINDOW])
+        return {"front": front_norms(f.X, f.dy, r0), "row_max": np.abs(f.dy).max(axis=1)[r0:],
+                "pantograph": bool((win >= 2.0).any()), "solver": "exact"}
 
 
 def amplification_statistics(width: int, height: int, samples: int, seed: int = 0, *,
                              apex_row: int = N_BOUNDARY_ROWS, h_min: int = 1,
-                             h_max: int | None = None) -> AmplificationStatistics:
+                             h_max: int | None = None, **engine) -> AmplificationStatistics:
     """Distribution of row amplification factors over disorder (O_v = 0).
 
-    Sample ``k`` uses ``numpy.random.SeedSequence(seed, spawn_key=(k,))``: a
-    network ``generate_network(width, height, seed=rng)`` and then, from the
-    same generator, one of the two bonds below site ``(W // 2, apex_row)``
-    chosen at random, stretched by ``eps = 1``.
+    Runs :class:`AmplificationTask` through :func:`isostat.ensemble.run_ensemble`
+    (sample ``k`` uses ``isostat.observables.sample_seed(seed, k)``; ``engine``:
+    ``executor``, ``workers``, ``resume_dir``, ...) and summarises
+    (:func:`summarise_amplification`).
 
     Parameters
     ----------
@@ -746,6 +807,8 @@ def amplification_statistics(width: int, height: int, samples: int, seed: int = 
     -------
     AmplificationStatistics
     """
+    from isostat.ensemble import run_ensemble
+
     width = check_int("width", width, minimum=2)
     height = check_int("height", height, minimum=N_BOUNDARY_ROWS + 2)
     samples = check_int("samples", samples, minimum=1)
@@ -753,60 +816,145 @@ def amplification_statistics(width: int, height: int, samples: int, seed: int = 
     top = height - 1 - apex_row
     h_max = top if h_max is None else check_int("h_max", h_max, minimum=1, maximum=top)
     h_min = check_int("h_min", h_min, minimum=1, maximum=h_max)
-    i0 = width // 2
-    factors, ratios = [], []
-    undefined = total_pairs = 0
+    res = run_ensemble(AmplificationTask(width, height, apex_row), samples, seed, **engine)
+    return summarise_amplification(width, height, apex_row, res.data, h_min=h_min, h_max=h_max,
+                                   seed=seed)
+
+
+def summarise_amplification(width: int, height: int, apex_row: int, data: dict, *,
+                            h_min: int = 1, h_max: int | None = None,
+                            seed: int = 0) -> AmplificationStatistics:
+    """:class:`AmplificationStatistics` from the per-sample records of :class:`AmplificationTask`.
+
+    Errors of ``<log10 a_h>`` and of the shares are bootstraps over realisations
+    (:func:`isostat.stats.bootstrap`): the steps of one front are correlated.
+    """
+    from isostat.stats import bootstrap
+
+    fronts = np.asarray(data["front"], dtype=float)
+    row_max = np.asarray(data["row_max"], dtype=float)
+    samples = fronts.shape[0]
+    top = fronts.shape[1] - 1
+    h_max = top if h_max is None else h_max
+    hs = np.arange(h_min, h_max + 1)
+    factors, ratios, per_sample = [], [], []
+    undefined = total_pairs = died = kills = 0
     log_front = np.zeros(top + 1)
     alive = np.zeros(top + 1)
-    died = 0
-    kills = 0
-    with_pantograph = 0
-    per_sample_mean = []
+    # per sample: [sum log10 a, steps, a > 1, a == 1, a < 1 (kills included), a >= 2]
+    counts = np.zeros((samples, 6))
     for k in range(samples):
-        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(k,)))
-        net = generate_network(width, height, seed=rng)
-        kinds = np.flatnonzero(SUPPORTS[net.config[apex_row, i0]])
-        kind = int(kinds[rng.integers(len(kinds))])
-        field = displacements(net, BondStretch(i0, apex_row, kind, 1.0))
-        N = front_norms(field.X, field.dy, apex_row)
+        N = fronts[k]
         live = N > 0
         log_front[live] += np.log10(N[live])
         alive += live
         if not live.all():
             died += 1
-        hs = np.arange(h_min, h_max + 1)
         ok = N[hs - 1] > 0
         dead = ok & (N[hs] == 0)
         kills += int(dead.sum())
         ok &= ~dead
         a = np.log2(N[hs][ok]) - np.log2(N[hs - 1][ok])
         factors.append(a)
-        if a.size:
-            per_sample_mean.append(float(np.mean(a)) * math.log10(2.0))
-        my = np.abs(field.dy).max(axis=1)[apex_row:]
-        lo, hi = my[hs - 1], my[hs]
+        counts[k] = [a.sum() * math.log10(2.0), a.size, (a > 0).sum(), (a == 0).sum(),
+                     (a < 0).sum() + dead.sum(), (a >= 1).sum()]
+        lo, hi = row_max[k][hs - 1], row_max[k][hs]
         both = (lo > 0) & (hi > 0)
         ratios.append(np.log2(hi[both]) - np.log2(lo[both]))
         undefined += int((~both).sum())
         total_pairs += len(hs)
-        win = np.abs(field.dy[apex_row + 1:apex_row + 5])
-        with_pantograph += bool((win >= 2.0).any())
     f = np.concatenate(factors) if factors else np.zeros(0)
     a_lin = np.concatenate([np.exp2(f), np.zeros(kills)])
     q = {p: float(np.quantile(a_lin, p)) if a_lin.size else math.nan
          for p in (0.05, 0.25, 0.5, 0.75, 0.95)}
-    psm = np.array(per_sample_mean)
     with np.errstate(invalid="ignore", divide="ignore"):
         mean_front = np.where(alive > 0, log_front / np.maximum(alive, 1), np.nan)
+        logs = np.where(fronts > 0, np.log10(np.where(fronts > 0, fronts, 1.0)), np.nan)
+    front_se = np.array([_sem(logs[:, h]) for h in range(top + 1)])
     n = max(f.size + kills, 1)
+    pant = np.asarray(data["pantograph"], dtype=float)
+
+    def shares(c, p):
+        # pooled over the resampled realisations, as the estimates themselves are
+        tot = max(c[:, 2].sum() + c[:, 3].sum() + c[:, 4].sum(), 1.0)
+        lyap = c[:, 0].sum() / c[:, 1].sum() if c[:, 1].sum() > 0 else math.nan
+        return np.array([lyap, c[:, 2].sum() / tot, c[:, 4].sum() / tot, c[:, 5].sum() / tot,
+                         p.mean()])
+
+    bs = bootstrap(shares, counts, pant, seed=seed) if samples > 1 else None
+    err = (np.asarray(bs.err) if bs is not None else np.full(5, math.nan))
     return AmplificationStatistics(
         width, height, samples, apex_row, f, mean_front,
-        float(np.mean(f) * math.log10(2.0)) if f.size else math.nan,
-        float(psm.std(ddof=1) / math.sqrt(len(psm))) if len(psm) > 1 else math.nan,
+        float(np.mean(f) * math.log10(2.0)) if f.size else math.nan, float(err[0]),
         float((f > 0).sum() / n), float((f == 0).sum() / n), float(((f < 0).sum() + kills) / n),
         float((f >= 1).sum() / n), q,
         np.concatenate(ratios) if ratios else np.zeros(0),
-        undefined / max(total_pairs, 1), died, kills, with_pantograph / samples, h_min, h_max)
+        undefined / max(total_pairs, 1), died, kills, float(pant.mean()), h_min, h_max,
+        mean_log10_front_se=front_se,
+        fraction_errors={"fraction_amplifying": float(err[1]),
+                         "fraction_reducing": float(err[2]),
+                         "fraction_at_least_2": float(err[3]),
+                         "pantograph_fraction": float(err[4])},
+        per_sample_factors=tuple(factors))
+
+
+def _sem(values) -> float:
+    from isostat.stats import mean_sem
+
+    return mean_sem(values)[1]
+
+
+@dataclass(frozen=True)
+class PantographDensityTask:
+    """Ensemble task: factor-``threshold`` pantographs in one generated ``L × L`` network.
+
+    Only bonds with the whole search window above them are searched (no top-edge
+    bias).  Per-sample fields: ``fraction`` (share of searched bonds that drive a
+    pantograph, :meth:`PantographSearch.per_bond_fraction`), ``n_searched``,
+    ``n_driving``.  Summed: ``mechanism_sizes`` (counts of the smallest
+    mechanism's size per driving bond, index = sites; the last bin collects
+    larger ones) and ``heights`` (its height, ``0 … max_height``).
+    """
+
+    size: int
+    max_height: int = 4
+    threshold: float = 2.0
+    name: str = field(default="pantograph_density", init=False)
+
+    per_sample = ("fraction", "n_searched", "n_driving")
+    summed = ("mechanism_sizes", "heights")
+    #: Bins of the mechanism-size histogram.
+    SIZE_BINS = 64
+
+    def __post_init__(self):
+        check_int("size", self.size, minimum=N_BOUNDARY_ROWS + 2)
+        check_int("max_height", self.max_height, minimum=1)
+        check_real("threshold", self.threshold, minimum=0.0, strict_minimum=True)
+
+    def params(self) -> dict:
+        return {"size": self.size, "max_height": self.max_height, "threshold": self.threshold}
+
+    def estimated_sample_seconds(self) -> float:
+        """One exact propagation per searched bond: about 2e-6 s per site and bond."""
+        return 2e-5 * self.size ** 2 + 1e-3
+
+    def sample(self, seed) -> dict:
+        L = self.size
+        net = generate_network(L, L, seed=seed)
+        b = net.bond_arrays()
+        sel = np.flatnonzero(b.upper // L + self.max_height < L)
+        ps = find_pantographs(net, threshold=self.threshold, max_height=self.max_height,
+                              bonds=sel)
+        sizes = np.zeros(self.SIZE_BINS, dtype=np.int64)
+        heights = np.zeros(self.max_height + 1, dtype=np.int64)
+        for bond in np.unique(ps.bond):
+            rows = np.flatnonzero(ps.bond == bond)
+            best = rows[np.lexsort((ps.height[rows], ps.mechanism_size[rows]))[0]]
+            sizes[min(int(ps.mechanism_size[best]), self.SIZE_BINS - 1)] += 1
+            heights[int(ps.height[best])] += 1
+        return {"fraction": ps.per_bond_fraction(), "n_searched": int(ps.n_bonds_searched),
+                "n_driving": int(len(np.unique(ps.bond))), "mechanism_sizes": sizes,
+                "heights": heights, "solver": "exact"}
 
 
 # --------------------------------------------------------------------------- blocking

@@ -93,14 +93,22 @@ def _demo(vertical: bool, sparse: bool) -> tuple[dict, dict]:
     return arrays, meta
 
 
+#: Bins per unit of log2 a_h in the histogram of panel (e).
+HIST_BINS_PER_OCTAVE = 8
+#: |Δf_B / Δw_A| equals 2 up to the rounding of one top-down stress solve.
+RESPONSE_TOL = 1e-9
+
+
 def compute(params: dict, workdir: Path, log=print) -> None:
     import time
 
-    from isostat.network import generate_network
-    from isostat.pantograph import amplification_statistics, find_pantographs
-    from isostat.reproduce import save_data
+    from isostat.ensemble import run_ensemble
+    from isostat.figure_data import save_data
+    from isostat.pantograph import PantographDensityTask, amplification_statistics
+    from isostat.stats import bootstrap
 
     t0 = time.perf_counter()
+    seed = params["seed"]
     arrays, meta = {}, {**params}
     for prefix, vertical in _DEMOS:
         arr, m = _demo(vertical, params["sparse_solver"])
@@ -109,38 +117,55 @@ def compute(params: dict, workdir: Path, log=print) -> None:
         log(f"    {'vertical' if vertical else 'minimal'} pantograph: δy_A = {m['exact_dy_A']:g}, "
             f"blocked {m['blocked_dy_A']:.3g}")
     st = amplification_statistics(params["amp_width"], params["amp_height"],
-                                  params["amp_samples"], params["seed"])
+                                  params["amp_samples"], seed,
+                                  resume_dir=workdir / "runs" / "amplification")
     arrays["amp_log2_factor"] = st.log2_factor
     arrays["amp_mean_log10_front"] = st.mean_log10_front
+    arrays["amp_mean_log10_front_se"] = st.mean_log10_front_se
+    f = st.log2_factor
+    lo, hi = (np.floor(f.min()) - 0.5, np.ceil(f.max()) + 0.5) if f.size else (-1.0, 1.0)
+    edges = np.arange(lo, hi + 0.5 / HIST_BINS_PER_OCTAVE, 1.0 / HIST_BINS_PER_OCTAVE)
+    per_sample = np.array([np.histogram(a, edges)[0] for a in st.per_sample_factors])
+    width = edges[1] - edges[0]
+    # density of log2 a_h over the pooled steps; error: realisations resampled
+    dens = bootstrap(lambda c: c.sum(axis=0) / max(c.sum(), 1) / width, per_sample, seed=seed)
+    arrays["amp_hist_edges"] = edges
+    arrays["amp_hist_density"] = np.asarray(dens.value)
+    arrays["amp_hist_err"] = np.asarray(dens.err)
     meta["amp"] = st.summary()
     meta["amp"]["lyapunov_log10_se"] = st.lyapunov_log10_se
     log(f"    amplification factors: <log10 a> = {st.lyapunov_log10:.4f} per row")
-    fractions, sizes, heights, amps = [], [], [], []
+    fractions, sizes_hist, heights_hist = [], None, None
     for L in params["density_sizes"]:
-        fr = []
-        for k in range(params["density_samples"]):
-            net = generate_network(L, L, seed=np.random.SeedSequence(params["seed"],
-                                                                     spawn_key=(L, k)))
-            b = net.bond_arrays()
-            # Only bonds with the whole search window above them (no top-edge bias).
-            sel = np.flatnonzero(b.upper // L + params["max_height"] < L)
-            ps = find_pantographs(net, threshold=2.0, max_height=params["max_height"], bonds=sel)
-            fr.append(ps.per_bond_fraction())
-            # One entry per driving bond: its smallest mechanism.
-            for bond in np.unique(ps.bond):
-                rows = np.flatnonzero(ps.bond == bond)
-                best = rows[np.lexsort((ps.height[rows], ps.mechanism_size[rows]))[0]]
-                sizes.append(int(ps.mechanism_size[best]))
-                heights.append(int(ps.height[best]))
-                amps.append(float(np.max(ps.amplification[rows])))
-        fractions.append(fr)
-        log(f"    L = {L}: {100 * np.mean(fr):.2f}% of bonds drive a factor-2 pantograph")
+        res = run_ensemble(PantographDensityTask(L, params["max_height"]),
+                           params["density_samples"], seed,
+                           resume_dir=workdir / "runs" / f"density_L{L}")
+        fractions.append(res.data["fraction"])
+        sizes_hist = res.data["mechanism_sizes"] + (0 if sizes_hist is None else sizes_hist)
+        heights_hist = res.data["heights"] + (0 if heights_hist is None else heights_hist)
+        log(f"    L = {L}: {100 * np.mean(res.data['fraction']):.2f}% of bonds drive a "
+            f"factor-2 pantograph")
     arrays["density_fraction"] = np.array(fractions)           # (n_sizes, samples)
-    arrays["density_mech_size"] = np.array(sizes, dtype=np.int64)
-    arrays["density_height"] = np.array(heights, dtype=np.int64)
-    arrays["density_max_amp"] = np.array(amps, dtype=float)
+    arrays["density_mech_size_counts"] = np.asarray(sizes_hist, dtype=np.int64)
+    arrays["density_height_counts"] = np.asarray(heights_hist, dtype=np.int64)
     meta["seconds"] = time.perf_counter() - t0
     save_data(workdir, arrays, meta)
+
+
+def _density(a):
+    """Mean and standard error over networks of the pantograph share, per size."""
+    from isostat.stats import mean_sem
+
+    rows = [mean_sem(fr) for fr in a["density_fraction"]]
+    return np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
+
+
+def _mechanism_sizes(a):
+    c = a["density_mech_size_counts"]
+    nz = np.flatnonzero(c)
+    if nz.size == 0:
+        return 0, 0, 0
+    return int(nz.min()), int(nz.max()), int(np.argmax(c))
 
 
 # --------------------------------------------------------------------------- plot
@@ -208,8 +233,8 @@ def _draw(ax, a, m, prefix: str, *, blocked: bool, arrow_scale: float = 0.4):
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figures._style import pyplot, save_figure
-    from isostat.reproduce import load_data
+    from isostat.figure_data import load_data
+    from isostat.figures._style import note_samples, pyplot, save_figure
 
     a, m = load_data(workdir)
     plt = pyplot()
@@ -238,29 +263,37 @@ def plot(workdir: Path) -> Path:
                 handles.setdefault(lb, hd)
         ax.legend(list(handles.values()), list(handles), loc="center left",
                   bbox_to_anchor=(1.01, 0.5), fontsize=7, framealpha=0.9)
+        note_samples(ax, "one constructed network (exact)", loc="upper left")
+        note_samples(bx, "one constructed network (elastic solve)", loc="upper left")
 
     amp = m["amp"]
     ex = fig.add_subplot(gs[2, :2])
-    f = a["amp_log2_factor"]
-    if f.size:
-        lo, hi = np.floor(f.min()) - 0.5, np.ceil(f.max()) + 0.5
-        ex.hist(f, bins=np.arange(lo, hi + 0.125, 0.125), density=True, color="#1f77b4",
-                label=f"{amp['n_factors']} steps a_h > 0")
+    edges, dens, derr = a["amp_hist_edges"], a["amp_hist_density"], a["amp_hist_err"]
+    if dens.size:
+        centre = 0.5 * (edges[1:] + edges[:-1])
+        ok = dens > 0
+        ex.stairs(dens, edges, color="#1f77b4", label=f"{amp['n_factors']} steps a_h > 0")
+        ex.errorbar(centre[ok], dens[ok], yerr=derr[ok], fmt="none", ecolor="#1f77b4",
+                    capsize=1.5, lw=0.8, label="±1 bootstrap s.e. (realisations)")
     ex.axvline(1.0, color="#d62728", lw=1.0, ls="--", label="a = 2 (one lever)")
     ex.axvline(0.0, color="k", lw=0.8)
     ex.set_yscale("log")
     ex.set_xlabel(r"$\log_2 a_h$,  $a_h = N_h / N_{h-1}$ (front norm ratio per row)")
     ex.set_ylabel("probability density")
-    ex.set_title(f"(e) row amplification factors, {amp['width']}×{amp['height']}, "
-                 f"{amp['samples']} samples\nP(a>1) = {amp['fraction_amplifying']:.2f}, "
+    ex.set_title(f"(e) row amplification factors, {amp['width']}×{amp['height']}\n"
+                 f"P(a>1) = {amp['fraction_amplifying']:.2f}, "
                  f"P(a=1) = {amp['fraction_equal']:.2f}, P(a<1) = {amp['fraction_reducing']:.2f}, "
                  f"P(a≥2) = {amp['fraction_at_least_2']:.3f}", fontsize=9)
-    ex.legend(fontsize=7)
+    ex.legend(fontsize=7, loc="upper right")
+    note_samples(ex, f"n = {amp['samples']} realisations (fronts)", loc="lower left")
 
     fx = fig.add_subplot(gs[2, 2:4])
     front = a["amp_mean_log10_front"]
     h = np.arange(len(front))
+    fse = a["amp_mean_log10_front_se"]
     fx.plot(h, front, "-", color="#1f77b4", label=r"$\langle\log_{10} N_h\rangle$ (live fronts)")
+    fx.fill_between(h, front - np.nan_to_num(fse), front + np.nan_to_num(fse), color="#1f77b4",
+                    alpha=0.3, lw=0, label="±1 s.e. over realisations")
     lyap = amp["lyapunov_log10_per_row"]
     fx.plot(h, lyap * h, ":", color="k",
             label=f"⟨log10 a⟩ = {lyap:.4f} ± {amp['lyapunov_log10_se']:.4f} per row")
@@ -271,12 +304,11 @@ def plot(workdir: Path) -> Path:
     fx.set_title("(f) products of amplification factors:\nexponential growth of displacements",
                  fontsize=9)
     fx.legend(fontsize=7, loc="upper left")
+    note_samples(fx, f"n = {amp['samples']} realisations", loc="lower right")
 
     gx = fig.add_subplot(gs[2, 4:])
     sizes = np.array(m["density_sizes"], dtype=float)
-    fr = a["density_fraction"]
-    mean = fr.mean(axis=1)
-    se = fr.std(axis=1, ddof=1) / math.sqrt(fr.shape[1]) if fr.shape[1] > 1 else 0 * mean
+    mean, se = _density(a)
     gx.errorbar(sizes, 100 * mean, yerr=100 * se, fmt="o-", capsize=3, color="#2ca02c",
                 label=f"bonds driving |δy| ≥ 2ε within {m['max_height']} rows")
     gx.set_xscale("log")
@@ -285,14 +317,14 @@ def plot(workdir: Path) -> Path:
     gx.set_xticks(sizes)
     gx.xaxis.set_major_formatter(ScalarFormatter())
     gx.xaxis.set_minor_formatter(NullFormatter())
-    gx.set_ylim(0, max(5.0, float(np.max(100 * (mean + se))) * 1.4))
+    gx.set_ylim(0, max(5.0, float(np.nanmax(100 * (mean + np.nan_to_num(se)))) * 1.4))
     gx.set_xlabel("system size L (L × L networks)")
     gx.set_ylabel("pantographs per bond (%)")
-    ms = a["density_mech_size"]
-    typ = int(np.bincount(ms).argmax()) if ms.size else 0
-    gx.set_title(f"(g) finite density of factor-2 pantographs\n(most common mechanism: "
-                 f"{typ} sites; {m['density_samples']} networks per L)", fontsize=9)
+    typ = _mechanism_sizes(a)[2]
+    gx.set_title(f"(g) density of factor-2 pantographs\n(most common mechanism: "
+                 f"{typ} sites; error bars ±1 s.e. over networks)", fontsize=9)
     gx.legend(fontsize=7, loc="lower right")
+    note_samples(gx, f"n = {m['density_samples']} networks per L", loc="upper left")
     return save_figure(fig, workdir)
 
 
@@ -300,131 +332,134 @@ def plot(workdir: Path) -> Path:
 
 
 def report(workdir: Path):
-    from isostat.reproduce import ClaimRow, FigureReport, fmt_pm, load_data
+    from isostat import claims as C
+    from isostat.figure_data import load_data
 
     a, m = load_data(workdir)
     mn, vt = m["min"], m["vert"]
     amp = m["amp"]
+    n_amp = int(amp["samples"])
 
-    two = abs(mn["exact_dy_A"]) == 2.0 and abs(vt["exact_dy_A"]) == 2.0 and vt["exact_dx_A"] == 0
-    row_two = ClaimRow(
-        "A pantograph with amplification factor 2 exists: stretching bond B by ε shifts site A "
-        "vertically by 2ε",
-        f"smallest mechanism ({mn['mechanism_size']} sites, A {mn['bond_height']} rows "
-        f"above B): δy_A = {mn['exact_dy_A']:g} ε, δx_A = {mn['exact_dx_A']:.4g} ε; purely "
-        f"vertical one ({vt['mechanism_size']} sites, {vt['bond_height']} rows): δy_A = "
-        f"{vt['exact_dy_A']:g} ε, δx_A = {vt['exact_dx_A']:g} (exact rational arithmetic; "
-        f"the elastic solve agrees to {abs(mn['elastic_dy_A'] - mn['exact_dy_A']):.1e} and "
-        f"{abs(vt['elastic_dy_A'] - vt['exact_dy_A']):.1e})",
-        "yes: |δy_A| = 2ε exactly" if two else "no")
-
-    conv = [abs(abs(d["response_dfB_per_w"]) - 2.0) for d in (mn, vt)]
+    holds = int(abs(mn["exact_dy_A"]) == 2.0) + int(abs(vt["exact_dy_A"]) == 2.0
+                                                    and vt["exact_dx_A"] == 0)
+    two = C.Claim.judged(
+        "factor_two", "A pantograph with amplification factor 2: stretching bond B by ε moves "
+                      "site A vertically by 2ε",
+        (C.Measured(f"δy_A, smallest mechanism ({mn['mechanism_size']} sites)", mn["exact_dy_A"],
+                    math.nan, None, "ε", 4),
+         C.Measured(f"δy_A, vertical one ({vt['mechanism_size']} sites)", vt["exact_dy_A"],
+                    math.nan, None, "ε", 4),
+         C.Measured("δx_A, vertical one", vt["exact_dx_A"], math.nan, None, "ε", 4)),
+        C.fraction_holds(holds, 2, what="constructions with |δy_A| = 2ε exactly (exact "
+                                        "rational arithmetic; the vertical one with δx_A = 0)"))
+    conv_ok = sum(abs(abs(d["response_dfB_per_w"]) - 2.0) <= RESPONSE_TOL for d in (mn, vt))
     tensile = [d["unit_load_min_force"] < 0 for d in (mn, vt)]
-    row_conv = ClaimRow(
-        "Conversely a unit weight at A produces a stress of magnitude 2 on bond B",
-        f"Δf_B / Δw_A = {mn['response_dfB_per_w']:.12g} (smallest) and "
-        f"{vt['response_dfB_per_w']:.12g} (vertical) from re-solving the stresses top-down; "
-        f"adding one whole grain weight at A would make some bond tensile: "
-        f"{'yes' if tensile[0] else 'no'} / {'yes' if tensile[1] else 'no'} "
-        f"(smallest force after: {mn['unit_load_min_force']:.3g}, "
-        f"{vt['unit_load_min_force']:.3g} w)",
-        "yes (the identity f_B = Σ W δy^(B) on this network)" if max(conv) < 1e-9 else "no")
-
+    converse = C.Claim.judged(
+        "converse", "Conversely a unitary weight at A produces a stress of magnitude 2 on bond B",
+        (C.Measured("Δf_B/Δw_A (smallest)", mn["response_dfB_per_w"], math.nan, None, "", 12),
+         C.Measured("Δf_B/Δw_A (vertical)", vt["response_dfB_per_w"], math.nan, None, "", 12)),
+        C.fraction_holds(int(conv_ok), 2, what=f"constructions with |Δf_B/Δw_A| = 2 to "
+                                               f"{RESPONSE_TOL:g}"))
     ratios = [d["blocked_dy_A"] / d["exact_dy_A"] for d in (mn, vt)]
-    block_ok = all(abs(r) < BLOCKED_RATIO for r in ratios) and all(
-        d["max_free_force_change"] < 1e-9 for d in (mn, vt))
-    row_block = ClaimRow(
-        "A redundant bond between A and the site below blocks the pantograph: stretching B then "
-        "stresses the whole pantograph and A moves much less",
-        f"smallest: δy_A = {mn['blocked_dy_A']:.4g} ε (free {mn['exact_dy_A']:g} ε, ratio "
-        f"{ratios[0]:.3f}); B stretches only {mn['blocked_dl_B']:.3g} ε; "
-        f"{mn['n_stressed_bonds']} bonds stressed, max |δf| = "
-        f"{mn['max_blocked_force_change']:.3g} kε (free: {mn['max_free_force_change']:.1e}); "
-        f"vertical: δy_A = {vt['blocked_dy_A']:.4g} ε (free {vt['exact_dy_A']:g} ε, ratio "
-        f"{ratios[1]:.3f}), {vt['n_stressed_bonds']} bonds stressed ({m['min']['solver']})",
-        "yes" if block_ok else "partly: see the ratios")
-
-    fr = a["density_fraction"]
-    mean = fr.mean(axis=1)
-    se = (fr.std(axis=1, ddof=1) / math.sqrt(fr.shape[1]) if fr.shape[1] > 1
-          else np.full(len(mean), math.nan))
+    n_blocked = sum(abs(r) < BLOCKED_RATIO and d["n_stressed_bonds"] > 0
+                    and d["max_free_force_change"] < 1e-9 for r, d in zip(ratios, (mn, vt)))
+    blocked = C.Claim.judged(
+        "blocked", "An additional (redundant) bond between A and the site below blocks the "
+                   "pantograph: stretching B stresses the whole pantograph and A moves only a "
+                   "little",
+        (C.Measured("δy_A blocked / free (smallest)", ratios[0], math.nan, None, "", 3),
+         C.Measured("δy_A blocked / free (vertical)", ratios[1], math.nan, None, "", 3),
+         C.Measured("bonds stressed (smallest)", mn["n_stressed_bonds"], math.nan, None, "", 0)),
+        C.fraction_holds(n_blocked, 2, what=f"constructions where the block stresses bonds and "
+                                            f"cuts |δy_A| below {BLOCKED_RATIO:g} of its free "
+                                            "value"))
+    mean, se = _density(a)
     sizes = list(m["density_sizes"])
-    dens_text = "; ".join(f"L = {L}: {fmt_pm(100 * mu, 100 * s, 2)}%"
-                          for L, mu, s in zip(sizes, mean, se))
-    finite = bool(mean[-1] > 0 and (not math.isfinite(se[-1]) or mean[-1] > 5 * se[-1]))
-    # Converged: the two largest sizes agree within 20% (or within 3 s.e.).
-    converged = len(mean) >= 2 and (
-        abs(mean[-1] - mean[-2]) <= 0.2 * mean[-1]
-        or (math.isfinite(se[-1]) and abs(mean[-1] - mean[-2]) <= 3 * math.hypot(se[-1], se[-2])))
-    ms = a["density_mech_size"]
-    typ = int(np.bincount(ms).argmax()) if ms.size else 0
-    row_dens = ClaimRow(
-        "There is a finite density of similar pantographs in the system",
-        f"share of bonds whose stretch moves a site ≤ {m['max_height']} rows above by ≥ 2ε: "
-        f"{dens_text} ({m['density_samples']} networks each); mechanisms of "
-        f"{int(ms.min()) if ms.size else 0}–{int(ms.max()) if ms.size else 0} sites (most often "
-        f"{typ}); per row, P(a_h ≥ 2) = {amp['fraction_at_least_2']:.3f}, "
-        f"P(a_h > 1) = {amp['fraction_amplifying']:.2f}, P(a_h < 1) = "
-        f"{amp['fraction_reducing']:.2f}",
-        (f"yes: a finite density, ≈ {100 * mean[-1]:.1f}% of bonds at L = {sizes[-1]} (the "
-         f"two largest sizes differ by {100 * abs(mean[-1] - mean[-2]) / mean[-1]:.0f}%)")
-        if finite and converged else
-        ("partly: found at every size, but still size-dependent" if finite else
-         "n/a: too few networks to resolve the density"))
-
+    nd = int(m["density_samples"])
+    j = C.at_least(float(mean[-1]), float(se[-1]), 0.0, digits=4)
+    if j.verdict == "yes" and len(sizes) >= 2:
+        jj = C.within(float(mean[-1]), float(se[-1]), float(mean[-2]),
+                      target_error=float(se[-2]), digits=4)
+        j = C.Judgement("yes" if jj.verdict == "yes" else "partly",
+                        "yes: the share at the largest size exceeds 0 by > 2σ and the two "
+                        "largest sizes agree within 2σ; partly: only the first; otherwise as "
+                        "the first", f"{j.reason}; L = {sizes[-2]} vs {sizes[-1]}: {jj.reason}")
+    density = C.Claim.judged(
+        "density", "There is a finite density of similar pantographs in the system",
+        tuple(C.Measured(f"share of bonds driving |δy| ≥ 2ε within {m['max_height']} rows, "
+                         f"L = {L}", mu, s_, nd, "", 4) for L, mu, s_ in zip(sizes, mean, se)),
+        j)
     lyap, lse = amp["lyapunov_log10_per_row"], amp["lyapunov_log10_se"]
-    grow_ok = math.isfinite(lyap) and math.isfinite(lse) and lyap > 3 * lse
-    match = grow_ok and abs(lyap - FIG5_CUTOFF_GROWTH) <= 3 * lse + 0.002
-    row_grow = ClaimRow(
-        "Hence displacements grow exponentially with height (the cutoff δ_M(h) of figure 5)",
-        f"<log10 a_h> = {fmt_pm(lyap, lse, 4)} decades per row ({amp['width']}×{amp['height']}, "
-        f"{amp['samples']} samples; median a_h = {amp['quantiles']['0.5']:.3g}); figure 5's "
-        f"cutoff grows by ≈ {FIG5_CUTOFF_GROWTH} per row; {amp['died']} of {amp['samples']} "
-        "fronts die out",
-        ("yes: matches figure 5's growth" if match else
-         "partly: growth resolved, rate differs from figure 5") if grow_ok else
-        "n/a: growth not resolved at this size")
-
-    rows = [row_two, row_conv, row_block, row_dens, row_grow]
-    para = (
-        "An exhaustive search over contact patterns finds the smallest lever: a mechanism of "
-        f"{mn['mechanism_size']} sites (the sites whose motion is passed on to A) in which A, "
-        f"{mn['bond_height']} rows above the stretched bond B, moves by exactly "
-        f"δy = {mn['exact_dy_A']:g}ε. The factor 2 comes from sites resting on a vertical D bond "
-        "(L or R): they turn about it, so a tilt of their oblique support moves them sideways "
-        "twice as far, and a site above turns that into vertical motion. Requiring A to move "
-        f"straight up or down, as in the paper's figure, needs {vt['mechanism_size']} sites "
-        f"and {vt['bond_height']} rows. Both "
-        "are completed into strictly compressive networks"
-        + ("" if mn["isolated"] and vt["isolated"] else
-           " (in the completions some sites outside the mechanism move too, without passing "
-           "anything on to A)") +
-        ". By the response identity, a load on "
-        "A changes f_B by the same factor (Δf_B/Δw_A = ±2, checked by re-solving the stresses)"
-        + (", and a single extra grain weight on A would already make a bond tensile." if any(
-            tensile) else ".") +
-        " Adding one redundant bond between A and the site below turns the mechanism into an "
-        "overconstrained graph: the elastic solution spreads the imposed stretch over it as a "
-        f"self-stress on {mn['n_stressed_bonds']} bonds, B itself stretches only "
-        f"{mn['blocked_dl_B']:.2f}ε, and A moves {abs(ratios[0]):.2f} (vertical pantograph: "
-        f"{abs(ratios[1]):.2f}) times as far as without the block"
-        + ("; the blocked vertical one even moves the other way" if ratios[1] < 0 else "") +
-        ". In generated isostatic networks such levers are common: "
-        + f"{100 * mean[-1]:.1f}% of bonds drive a site at least 2ε within {m['max_height']} "
-        f"rows at L = {sizes[-1]}"
-        + (" (" + ", ".join(f"{100 * mu:.1f}% at L = {L}" for L, mu in zip(sizes[:-1], mean))
-           + ")" if len(sizes) > 1 else "")
-        + ", and along the displacement front the per-row factor "
-        f"exceeds 1 in {100 * amp['fraction_amplifying']:.0f}% of the rows and falls below 1 in "
-        f"{100 * amp['fraction_reducing']:.0f}%. Their product grows by "
-        f"{lyap:.4f} ± {lse:.4f} decades per row"
-        + (f", matching the cutoff growth ≈ {FIG5_CUTOFF_GROWTH} of figure 5" if match else
-           f", to be compared with ≈ {FIG5_CUTOFF_GROWTH} for the cutoff of figure 5")
-        + (": the exponential growth of displacements, and of the susceptibility, is the "
-           "multiplicative effect of a finite density of pantographs, as the paper argues."
-           if grow_ok else "; the growth is not resolved at this size.") + " The "
-        "row factor is a ratio of front norms (max over two rows, since D bonds span two "
-        "rows), one of several reasonable definitions.")
+    growth = C.Claim.judged(
+        "growth", "Given a finite density of pantographs, displacements grow exponentially "
+                  "with system height",
+        (C.Measured("<log10 a_h> per row", lyap, lse, n_amp, "decades", 4),),
+        C.at_least(lyap, lse, 0.0, digits=4))
+    claims = (two, converse, blocked, density, growth)
+    lo_ms, hi_ms, typ = _mechanism_sizes(a)
+    fe = {k: amp.get(f"{k}_se", math.nan) for k in ("fraction_amplifying", "fraction_reducing",
+                                                    "fraction_at_least_2")}
+    S = C.Sentence
+    sentences = (
+        S("An exhaustive search over contact patterns finds the smallest lever: a mechanism of "
+          f"{mn['mechanism_size']} sites (the sites whose motion is passed on to A) with A "
+          f"{mn['bond_height']} rows above the stretched bond B. The factor 2 comes from sites "
+          "resting on a vertical D bond (L or R): they turn about it, so a tilt of their "
+          "oblique support moves them sideways twice as far, and a site above turns that into "
+          "vertical motion. Requiring A to move straight up or down, as in the paper's figure, "
+          f"needs {vt['mechanism_size']} sites and {vt['bond_height']} rows."),
+        C.says(two, yes="In both, A moves by exactly 2ε (exact rational arithmetic).",
+               partly="Only one of the two constructions moves A by exactly 2ε ({reason}).",
+               no="Neither construction moves A by 2ε ({reason}).", not_comparable=""),
+        S("Both are completed into strictly compressive networks"
+          + ("." if mn["isolated"] and vt["isolated"] else
+             " (in the completions some sites outside the mechanism move too, without passing "
+             "anything on to A).")),
+        C.says(converse,
+               yes="By the response identity a load on A changes f_B by the same factor, "
+                   "Δf_B/Δw_A = ±2, checked by re-solving the stresses"
+                   + (", and a single extra grain weight on A would already make a bond "
+                      "tensile." if any(tensile) else "."),
+               partly="Δf_B/Δw_A is ±2 in only one construction ({reason}).",
+               no="Δf_B/Δw_A is not ±2 ({reason}).", not_comparable=""),
+        C.says(blocked,
+               yes="One redundant bond between A and the site below turns the mechanism into "
+                   "an overconstrained graph: the elastic solution spreads the stretch over it "
+                   f"as a self-stress on {mn['n_stressed_bonds']} bonds, B itself stretches "
+                   f"only {mn['blocked_dl_B']:.2f}ε, and A moves {abs(ratios[0]):.2f} "
+                   f"(vertical pantograph: {abs(ratios[1]):.2f}) times as far as without the "
+                   "block" + ("; the blocked vertical one even moves the other way."
+                              if ratios[1] < 0 else "."),
+               partly="The redundant bond blocks only one of the two pantographs ({reason}).",
+               no="The redundant bond does not block the pantographs ({reason}).",
+               not_comparable=""),
+        C.says(density,
+               yes=f"In generated isostatic networks such levers are common and their share is "
+                   f"size-independent within the errors: {100 * mean[-1]:.2f} ± "
+                   f"{100 * se[-1]:.2f}% of bonds at L = {sizes[-1]} ({nd} networks per size; "
+                   f"mechanisms of {lo_ms}–{hi_ms} sites, most often {typ}).",
+               partly=f"Such levers are found at every size ({100 * mean[-1]:.2f} ± "
+                      f"{100 * se[-1]:.2f}% of bonds at L = {sizes[-1]}), but the share still "
+                      "changes with size ({reason}).",
+               no="No finite share of pantographs is resolved ({reason}).",
+               not_comparable="The share of pantographs is not resolved ({reason})."),
+        S(f"Along the displacement front the per-row factor exceeds 1 in "
+          f"{100 * amp['fraction_amplifying']:.0f} ± {100 * fe['fraction_amplifying']:.0f}% of "
+          f"the rows and falls below 1 in {100 * amp['fraction_reducing']:.0f} ± "
+          f"{100 * fe['fraction_reducing']:.0f}% (errors: bootstrap over the {n_amp} "
+          "realisations)."),
+        C.says(growth,
+               yes="Their product grows by {value:.4f} ± {error:.4f} decades per row: "
+                   "displacements grow exponentially with height, the multiplicative effect of "
+                   "a finite density of pantographs the paper describes.",
+               partly="Their product grows by {value:.4f} ± {error:.4f} decades per row, not "
+                      "resolved from zero at this size.",
+               no="Their product does not grow ({reason}).",
+               not_comparable="The growth is not measured ({reason})."),
+        S(f"For comparison, figure 5's cutoff δ_M(h) grows by about {FIG5_CUTOFF_GROWTH} "
+          "decades per row. The row factor is a ratio of front norms (max over two rows, since "
+          "D bonds span two rows), one of several reasonable definitions."),
+    )
     numbers = {
         "exact_dy_A_min": mn["exact_dy_A"], "exact_dy_A_vertical": vt["exact_dy_A"],
         "exact_dx_A_vertical": vt["exact_dx_A"],
@@ -443,8 +478,10 @@ def report(workdir: Path):
         "fraction_factor_at_least_2": amp["fraction_at_least_2"],
         "pantograph_fraction_per_bond": float(mean[-1]),
     }
-    for L, mu, s in zip(sizes, mean, se):
+    for L, mu, s_ in zip(sizes, mean, se):
         numbers[f"pantograph_fraction_L{L}"] = float(mu)
-        numbers[f"pantograph_fraction_L{L}_err"] = float(s)
+        numbers[f"pantograph_fraction_L{L}_err"] = float(s_)
     numbers = {k: float(v) for k, v in numbers.items() if math.isfinite(float(v))}
-    return FigureReport(NUMBER, TITLE, rows, para, numbers)
+    samples = {"realisations (amplification fronts)": n_amp, "networks per size (density)": nd,
+               "constructed networks (panels a–d)": 1}
+    return C.FigureReport(NUMBER, TITLE, claims, sentences, numbers, samples)
