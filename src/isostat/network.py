@@ -14,12 +14,12 @@ C. F. Moukarzel (1998), §3.1, Fig. "twodim"; model §2–3.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from isostat._kernels import CONFIG_BOUNDARY, CONFIG_L, CONFIG_R, CONFIG_S
-from isostat._validate import check_memory, check_probability, check_real
+from isostat._validate import check_int, check_memory, check_probability, check_real
 from isostat.framework import Framework
 from isostat.lattice import BOND_KINDS, BOND_UNIT_VECTORS, N_BOUNDARY_ROWS, Lattice
 from isostat.solvers import check_choice, deprecated_alias
@@ -341,3 +341,94 @@ def network_from_config(config: np.ndarray, *, overconstrained: np.ndarray | Non
         raise ValueError(f"configuration gives a tensile force on bond {BOND_KINDS[bad[2]]} below "
                          f"site (i={bad[1]}, r={bad[0]}): not a granular (compression-only) network")
     return ContactNetwork(lattice, config, over, forces, w)
+
+
+# --------------------------------------------------------------------------- ensembles
+
+
+def incoming_forces(network: ContactNetwork) -> np.ndarray:
+    """Total force on every site before its supports react, shape (H, W, 2).
+
+    The weight ``(0, -w)`` plus the push ``f_b d_b`` of every bond reaching the
+    site from an upper neighbour (model §3): the ``F`` from which the generation
+    rule chooses the site's configuration (rows 0–1: what the boundary receives).
+    """
+    b = network.bond_arrays()
+    F = np.zeros((network.lattice.n_sites, 2))
+    F[:, 1] -= network.weights.reshape(-1)
+    np.add.at(F, b.lower, b.force[:, None] * b.unit)
+    return F.reshape(network.height, network.width, 2)
+
+
+@dataclass(frozen=True)
+class NetworkStatisticsTask:
+    """Ensemble task (:func:`isostat.ensemble.run_ensemble`): the generation rule's
+    invariants on one generated ``width × height`` network (model §3).
+
+    Per-sample fields (integer counts unless stated):
+
+    * ``n_S``, ``n_L``, ``n_R`` — free sites by configuration;
+    * ``n_bonds``, ``n_negative`` (``f < 0``), ``n_zero`` (``f == 0`` exactly);
+    * ``n_zero_vertical_load`` — zero-force bonds that are the oblique support of
+      an L or R site whose incoming force is exactly vertical (``F_x == 0``: then
+      the D bond alone carries ``F``); ``n_zero_top`` — those of the top row,
+      where ``F`` is the weight alone;
+    * ``n_rule_violations`` — L sites with ``F_x > 0`` or R sites with ``F_x < 0``;
+    * ``max_residual`` — largest ``|net force|`` over the total weight (float);
+    * ``reaction_over_weight`` — boundary reaction over the total weight (float).
+    """
+
+    width: int
+    height: int
+    p_sym: float = 0.5
+    name: str = field(default="network_statistics", init=False)
+
+    per_sample = ("n_S", "n_L", "n_R", "n_bonds", "n_negative", "n_zero",
+                  "n_zero_vertical_load", "n_zero_top", "n_rule_violations", "max_residual",
+                  "reaction_over_weight")
+    summed = ()
+
+    def __post_init__(self):
+        check_int("width", self.width, minimum=2)
+        check_int("height", self.height, minimum=N_BOUNDARY_ROWS + 1)
+        check_probability("p_sym", self.p_sym)
+
+    def params(self) -> dict:
+        return {"width": self.width, "height": self.height, "p_sym": self.p_sym}
+
+    def estimated_sample_seconds(self) -> float:
+        return 2e-6 * self.width * self.height + 1e-3
+
+    def sample(self, seed) -> dict:
+        net = generate_network(self.width, self.height, p_sym=self.p_sym, seed=seed)
+        counts = net.configuration_counts()
+        present = net.has_bond()
+        f = net.forces
+        F = incoming_forces(net)
+        free = np.zeros(net.config.shape, dtype=bool)
+        free[N_BOUNDARY_ROWS:] = True
+        cfg = net.config
+        is_l = free & (cfg == CONFIG_L)
+        is_r = free & (cfg == CONFIG_R)
+        zero = present & (f == 0.0)
+        # the oblique support of an L (LL, kind 1) or R (LR, kind 2) site under a vertical load
+        vertical = F[:, :, 0] == 0.0
+        oblique = np.zeros_like(present)
+        oblique[:, :, 1] = is_l & vertical
+        oblique[:, :, 2] = is_r & vertical
+        explained = zero & oblique
+        top = np.zeros_like(present)
+        top[-1] = True
+        residual = float(np.abs(net.force_residual()).max() / net.total_weight())
+        return {"n_S": counts["S"], "n_L": counts["L"], "n_R": counts["R"],
+                "n_bonds": int(present.sum()), "n_negative": int((present & (f < 0)).sum()),
+                "n_zero": int(zero.sum()), "n_zero_vertical_load": int(explained.sum()),
+                "n_zero_top": int((explained & top).sum()),
+                "n_rule_violations": int((is_l & (F[:, :, 0] > 0)).sum()
+                                         + (is_r & (F[:, :, 0] < 0)).sum()),
+                "max_residual": residual,
+                "reaction_over_weight": net.boundary_reaction() / net.total_weight(),
+                "solver": "exact"}
+
+
+__all__ += ["incoming_forces", "NetworkStatisticsTask"]
