@@ -31,6 +31,23 @@ TASKS.append(pytest.param(IsotropicPackingTask(n_grains=16, pressures=(1e-2, 1e-
                           id="isotropic_packing"))
 TASKS.append(pytest.param(StiffnessSweepTask(n_grains=12, stiffnesses=(1e2, 1e4),
                                              susceptibility=True), 4, id="stiffness_sweep"))
+
+# --- issue-12-networks: ladder, percolation, rigidity, pantographs, generation rule -----------
+from isostat.ladder import LadderTask  # noqa: E402
+from isostat.network import NetworkStatisticsTask  # noqa: E402
+from isostat.pantograph import AmplificationTask, PantographDensityTask  # noqa: E402
+from isostat.percolation import BackboneTask, SpanningTask, SweepTask, ThresholdTask  # noqa: E402
+from isostat.rigidity import NetworkRigidityTask  # noqa: E402
+
+TASKS.append(pytest.param(LadderTask(30, 0.2), 4, id="ladder"))
+TASKS.append(pytest.param(SpanningTask(6, (0.6, 0.7)), 4, id="spanning"))
+TASKS.append(pytest.param(ThresholdTask(6), 4, id="threshold"))
+TASKS.append(pytest.param(SweepTask(8, "periodic"), 4, id="sweep_periodic"))
+TASKS.append(pytest.param(BackboneTask(8, "open"), 4, id="backbone"))
+TASKS.append(pytest.param(NetworkRigidityTask(8, 0.2), 4, id="network_rigidity"))
+TASKS.append(pytest.param(AmplificationTask(16, 10), 4, id="amplification"))
+TASKS.append(pytest.param(PantographDensityTask(8), 4, id="pantograph_density"))
+TASKS.append(pytest.param(NetworkStatisticsTask(10, 10), 4, id="network_statistics"))
 # ----------------------------------------------------------------------------------------------
 
 

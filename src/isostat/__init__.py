@@ -18,7 +18,7 @@ __version__ = "0.1.0"
 _SUBMODULES = {
     "lattice", "network", "isostatic", "observables", "framework", "elasticity",
     "rigidity", "ladder", "ensemble", "packing", "io", "plot", "exact", "percolation",
-    "plot_rigidity", "plot_observables", "pantograph", "response", "perturbation",
+    "plot_rigidity", "pantograph", "response", "perturbation",
     "reproduce", "instability", "packing_instability", "schemas",
     "linalg", "solvers", "elastic_system", "direct", "krylov", "lattice_solve", "stress",
     "packing_relaxation", "packing_contacts", "packing_sweeps",
