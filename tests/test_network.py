@@ -168,3 +168,27 @@ def test_any_bad_input_is_refused_with_the_parameter_named(width, height, ov, p_
         assert bad and any(name in msg for name in bad), (msg, bad)
     else:
         assert 2 <= net.width and 3 <= net.height and 0 <= ov <= 1 and 0 <= p_sym <= 1
+
+
+# --- added by issue-12-networks
+
+
+def test_zero_force_bonds_are_the_oblique_supports_of_vertically_loaded_sites():
+    """Every exactly-zero bond force: an L/R site whose incoming force is vertical."""
+    from isostat.ensemble import run_ensemble
+    from isostat.network import CONFIG_L, CONFIG_R, NetworkStatisticsTask, incoming_forces
+    from isostat.observables import sample_seed
+
+    task = NetworkStatisticsTask(16, 16)
+    d = run_ensemble(task, 3, 2, executor="serial").data
+    assert np.all(d["n_negative"] == 0) and np.all(d["n_rule_violations"] == 0)
+    assert np.all(d["n_zero"] > 0) and np.array_equal(d["n_zero"], d["n_zero_vertical_load"])
+    for k in range(3):
+        net = generate_network(16, 16, seed=sample_seed(2, k))
+        # independent route for the top row: the load there is the weight alone, so each
+        # L or R site of it has a zero oblique bond
+        top = net.config[-1]
+        assert d["n_zero_top"][k] == int(np.sum((top == CONFIG_L) | (top == CONFIG_R)))
+        F = incoming_forces(net)
+        assert np.allclose(F[-1], [0.0, -1.0])
+        assert d["n_S"][k] + d["n_L"][k] + d["n_R"][k] == 16 * 14

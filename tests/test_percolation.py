@@ -131,3 +131,37 @@ def test_cli_percolation_json(capsys):
     assert hi["spanning_probability"] == 1.0 and hi["mean_fraction"] == 1.0
     assert 0.0 <= lo["spanning_probability"] <= 1.0
     assert main(["percolation", "--size", "8", "--p", "1.5", "--json"]) == 2
+
+
+# --- added by issue-12-networks
+
+
+def test_bond_uniforms_follow_the_engines_seeding_and_the_tasks_use_them():
+    from isostat.ensemble import run_ensemble
+    from isostat.observables import sample_seed
+    from isostat.percolation import SpanningTask
+
+    L, seed = 8, 4
+    m = len(triangular_lattice(L)[1])
+    for s in range(3):
+        assert np.array_equal(bond_uniforms(L, s, seed),
+                              np.random.default_rng(sample_seed(seed, s)).random(m))
+    d = run_ensemble(SpanningTask(L, (0.65, 0.8)), 3, seed, executor="serial").data
+    for s in range(3):
+        for k, p in enumerate((0.65, 0.8)):
+            ref = spanning_sample(L, p, sample=s, seed=seed)
+            assert d["spans"][s, k] == ref.spans and d["fraction"][s, k] == ref.fraction
+
+
+def test_threshold_crossing_is_reported_only_where_the_measured_curves_cross():
+    from isostat.percolation import threshold_crossing
+
+    rng = np.random.default_rng(1)
+    wide, narrow = 0.66 + 0.03 * rng.standard_normal(300), 0.66 + 0.01 * rng.standard_normal(300)
+    c = threshold_crossing(wide, narrow, n_boot=50)
+    assert c.crosses and abs(c.x - 0.66) < 4 * c.err + 0.003
+    # two Gaussians of different width always cross somewhere when extrapolated; these
+    # measured curves (disjoint ranges) never do, and nothing is reported
+    far = threshold_crossing(0.60 + 0.01 * rng.standard_normal(300),
+                             0.70 + 0.003 * rng.standard_normal(300), n_boot=20)
+    assert not far.crosses and np.isnan(far.x)

@@ -152,3 +152,55 @@ def test_pooled_count_error_matches_the_scatter_of_pooled_sums():
     true = np.std(pools, axis=0, ddof=1)
     assert np.all(np.abs(est / true - 1) < 0.5)
     assert np.all(true > 3 * np.sqrt(np.mean(pools, axis=0)))
+
+
+# --- added by issue-12-networks: several ensembles and measured crossings
+
+
+def test_first_crossing_interpolates_and_never_extrapolates():
+    from isostat.stats import first_crossing
+
+    x = np.linspace(0.0, 1.0, 11)
+    assert first_crossing(x, x, 1.0 - x) == (pytest.approx(0.5), 1)
+    # parallel curves: no crossing inside the grid, however close they come
+    assert np.isnan(first_crossing(x, x, x + 1e-9)[0])
+    assert first_crossing(x, x, x + 1e-9)[1] == 0
+
+
+def test_curve_crossing_error_matches_the_scatter_of_repeated_ensembles():
+    """Two distribution functions of different width cross at their common centre."""
+    from isostat.stats import curve_crossing
+
+    grid = np.linspace(-1.0, 1.0, 201)
+
+    def cdf(t):
+        return np.searchsorted(np.sort(t), grid, side="left") / len(t)
+
+    rng = np.random.default_rng(3)
+    xs, errs = [], []
+    for _ in range(40):
+        a, b = rng.normal(0.0, 1.0, 150), rng.normal(0.0, 0.3, 150)
+        c = curve_crossing(grid, cdf, cdf, a, b, n_boot=100, seed=1)
+        assert c.crosses
+        xs.append(c.x)
+        errs.append(c.err)
+    assert abs(np.mean(xs)) < 4 * np.std(xs) / np.sqrt(len(xs))
+    assert 0.6 < np.mean(errs) / np.std(xs, ddof=1) < 1.6
+    shifted = curve_crossing(grid, cdf, cdf, rng.normal(0, 0.3, 150) - 0.5,
+                             rng.normal(0, 0.3, 150) + 0.5, n_boot=20)
+    assert not shifted.crosses and np.isnan(shifted.x) and np.isnan(shifted.err)
+    assert shifted.bootstrap_fraction < 0.05
+
+
+def test_bootstrap_groups_pairs_equal_ensembles_and_resamples_others_alone():
+    from isostat.stats import bootstrap, bootstrap_groups
+
+    rng = np.random.default_rng(0)
+    a = rng.normal(size=50)
+    b = a + rng.normal(scale=0.1, size=50)          # strongly correlated with a, sample by sample
+    diff = bootstrap_groups(lambda x, y: y.mean() - x.mean(), a, b, seed=2)
+    assert diff.err == bootstrap(lambda x, y: y.mean() - x.mean(), a, b, seed=2).err
+    alone = bootstrap_groups(lambda x, y: y.mean() - x.mean(), a, b, paired=False, seed=2)
+    assert alone.err > 5 * diff.err                 # pairing keeps the correlation
+    short = bootstrap_groups(lambda x, y: y.mean() - x.mean(), a, b[:40], seed=2)
+    assert short.n_realisations == 40 and short.err == pytest.approx(alone.err, rel=0.3)
