@@ -276,8 +276,9 @@ class LadderTask:
         return {"length": self.length, "ov": self.ov, "delta_l": self.delta_l}
 
     def estimated_sample_seconds(self) -> float:
-        """A sparse direct solve of ``~2L`` joints: about 2e-5 s per cell plus set-up."""
-        return 2e-5 * self.length + 2e-3
+        """A sparse direct solve of ``~2L`` joints: about 2e-6 s per cell plus set-up
+        (1.1 ms at L = 400 measured)."""
+        return 2e-6 * self.length + 3e-4
 
     def sample(self, seed) -> dict:
         r = ladder_realisation(self.length, self.ov, np.random.default_rng(seed),

@@ -766,8 +766,9 @@ class AmplificationTask:
         return {"width": self.width, "height": self.height, "apex_row": self.apex_row}
 
     def estimated_sample_seconds(self) -> float:
-        """Generation plus exact propagation: about 1e-7 s per site."""
-        return 1e-7 * self.width * self.height + 1e-3
+        """Generation plus exact propagation: about 5e-8 s per site (4 ms at 400 x 200,
+        measured on the 2-core development machine)."""
+        return 5e-8 * self.width * self.height + 2e-4
 
     def sample(self, seed) -> dict:
         rng = np.random.default_rng(seed)
@@ -935,8 +936,9 @@ class PantographDensityTask:
         return {"size": self.size, "max_height": self.max_height, "threshold": self.threshold}
 
     def estimated_sample_seconds(self) -> float:
-        """One exact propagation per searched bond: about 2e-6 s per site and bond."""
-        return 2e-5 * self.size ** 2 + 1e-3
+        """One exact propagation per searched bond, each over the bond's cone: ~4e-8 L^4 s
+        (15 ms at L = 20, 95 ms at L = 40 measured)."""
+        return 4e-8 * self.size ** 4 + 8e-3
 
     def sample(self, seed) -> dict:
         L = self.size

@@ -1307,8 +1307,8 @@ class BackboneTask:
         return {"size": self.size, "boundary": self.boundary}
 
     def estimated_sample_seconds(self) -> float:
-        """A sweep plus one analysis with circuits: about 2e-5 s per bond."""
-        return 2e-5 * 3 * self.size ** 2 + 1e-3
+        """A sweep plus one analysis with circuits: about 3.5e-6 s per bond (25 ms at L = 48)."""
+        return 3.5e-6 * 3 * self.size ** 2 + 1e-3
 
     def sample(self, seed) -> dict:
         sb = spanning_backbone(self.size, boundary=self.boundary, rng=np.random.default_rng(seed))

@@ -973,8 +973,10 @@ class NetworkRigidityTask:
         return {"size": self.size, "ov": self.ov, "check_regions": self.check_regions}
 
     def estimated_sample_seconds(self) -> float:
-        """Pebble game: about 8 µs per site (two analyses when regions are checked)."""
-        return (2 if self.check_regions and self.ov > 0 else 1) * 8e-6 * self.size ** 2 + 1e-3
+        """Pebble game: about 3e-6 s per site; checking the regions of an overconstrained
+        network costs about five times that (10 and 55 ms at L = 60 measured)."""
+        per_site = 1.5e-5 if (self.check_regions and self.ov > 0) else 3e-6
+        return per_site * self.size ** 2 + 1e-3
 
     def sample(self, seed) -> dict:
         from isostat.network import generate_network

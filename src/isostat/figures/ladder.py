@@ -62,7 +62,8 @@ def compute(params: dict, workdir: Path, log=print) -> None:
             f"ξ_typ = {ens.typical_fit.decay_length:.3g}")
     meta["fits"] = fits
     for which in ("mean", "typical"):
-        ex = decay_exponent(ensembles, which=which, max_ov=EXPONENT_MAX_OV, seed=seed)
+        ex = decay_exponent(ensembles, which=which, max_ov=EXPONENT_MAX_OV, n_boot=EXPONENT_BOOT,
+                            seed=seed)
         meta[f"exponent_{which}"] = {"value": ex.value, "err": ex.err,
                                      "failed": ex.failed, "n_realisations": ex.n_realisations}
     D0 = []
@@ -78,6 +79,8 @@ def compute(params: dict, workdir: Path, log=print) -> None:
 
 #: Largest O_v in the exponent fit (beyond it the decay length is a few bonds).
 EXPONENT_MAX_OV = 0.2
+#: Bootstrap replicates of the exponent (its error is then known to ~5 %).
+EXPONENT_BOOT = 200
 
 
 def plot(workdir: Path) -> Path:
