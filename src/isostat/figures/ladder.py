@@ -23,6 +23,10 @@ PRESETS = {
 }
 
 
+#: Samples per checkpoint block of this figure's ensembles: their samples take milliseconds,
+#: and with the engine's default (about 64 blocks a run) writing checkpoints would cost more
+#: than computing.  Any block size gives the same bits; a kill loses at most one block.
+CHECKPOINT_BLOCK = 32
 #: D = L at O_v = 0 is exact up to rounding: L unit terms of relative rounding ~eps each.
 D_EXACT_RTOL = 1e-12
 
@@ -40,7 +44,8 @@ def compute(params: dict, workdir: Path, log=print) -> None:
     for ov in params["ov"]:
         # One master seed for every O_v: realisation k has nested diagonal sets across O_v
         # (coupled points), so the exponent's error resamples realisations in all of them.
-        res = run_ensemble(LadderTask(L, ov), n, seed, resume_dir=workdir / "runs" / f"ov{ov:g}")
+        res = run_ensemble(LadderTask(L, ov), n, seed, resume_dir=workdir / "runs" / f"ov{ov:g}",
+                           block_size=CHECKPOINT_BLOCK)
         ens = summarise_ladder(L, ov, res.data, seed=seed)
         ensembles.append(ens)
         tag = f"ov{ov:g}"

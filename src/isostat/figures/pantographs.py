@@ -93,6 +93,10 @@ def _demo(vertical: bool, sparse: bool) -> tuple[dict, dict]:
     return arrays, meta
 
 
+#: Samples per checkpoint block of this figure's ensembles: their samples take milliseconds,
+#: and with the engine's default (about 64 blocks a run) writing checkpoints would cost more
+#: than computing.  Any block size gives the same bits; a kill loses at most one block.
+CHECKPOINT_BLOCK = 32
 #: Bins per unit of log2 a_h in the histogram of panel (e).
 HIST_BINS_PER_OCTAVE = 8
 #: |Δf_B / Δw_A| equals 2 up to the rounding of one top-down stress solve.
@@ -118,7 +122,8 @@ def compute(params: dict, workdir: Path, log=print) -> None:
             f"blocked {m['blocked_dy_A']:.3g}")
     st = amplification_statistics(params["amp_width"], params["amp_height"],
                                   params["amp_samples"], seed,
-                                  resume_dir=workdir / "runs" / "amplification")
+                                  resume_dir=workdir / "runs" / "amplification",
+                                  block_size=CHECKPOINT_BLOCK)
     arrays["amp_log2_factor"] = st.log2_factor
     arrays["amp_mean_log10_front"] = st.mean_log10_front
     arrays["amp_mean_log10_front_se"] = st.mean_log10_front_se

@@ -29,6 +29,10 @@ PRESETS = {
               "seed": 9},
 }
 BOUNDARIES = ("open", "periodic")
+#: Samples per checkpoint block of this figure's ensembles: their samples take milliseconds,
+#: and with the engine's default (about 64 blocks a run) writing checkpoints would cost more
+#: than computing.  Any block size gives the same bits; a kill loses at most one block.
+CHECKPOINT_BLOCK = 32
 #: Coarse grid of the spanning curves' bootstrap bands (the curves are drawn on a finer one).
 BAND_POINTS = 61
 BAND_BOOT = 200
@@ -60,7 +64,8 @@ def compute(params: dict, workdir: Path, log=print) -> None:
     arrays["band_grid"] = band_grid
     for bc in BOUNDARIES:
         ens = {L: sweep_ensemble(L, params["pc_samples"], seed, boundary=bc,
-                                 resume_dir=runs / f"sweep_{bc}_L{L}")
+                                 resume_dir=runs / f"sweep_{bc}_L{L}",
+                                 block_size=CHECKPOINT_BLOCK)
                for L in params["pc_sizes"]}
         for L, e in ens.items():
             n_star = e.data["threshold"]
