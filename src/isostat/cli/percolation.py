@@ -62,7 +62,8 @@ def _run_p(args: argparse.Namespace) -> int:
     if not args.p:
         raise ValueError("--p needs at least one probability")
     t0 = time.perf_counter()
-    est = spanning_probability(args.size, args.p, args.samples, args.seed)
+    est = spanning_probability(args.size, args.p, args.samples, args.seed,
+                               **ensemble_options(args))
     seconds = time.perf_counter() - t0
     if est.samples < 2:
         warn("too_few_samples", f"{est.samples} sample: the errors of P_span and of the "
