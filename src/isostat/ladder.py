@@ -428,7 +428,7 @@ def decay_exponent(ensembles, *, which: str = "mean", max_ov: float = 0.2,
     isostat.stats.Bootstrap
         ``value`` the exponent (``nan`` with fewer than 2 usable points).
     """
-    from isostat.stats import bootstrap_groups, weighted_linear_fit
+    from isostat.stats import Bootstrap, bootstrap_groups, weighted_linear_fit
 
     if which not in ("mean", "typical"):
         raise ValueError(f"which must be 'mean' or 'typical', got {which!r}")
@@ -437,8 +437,9 @@ def decay_exponent(ensembles, *, which: str = "mean", max_ov: float = 0.2,
         fit = e.mean_fit if which == "mean" else e.typical_fit
         if e.ov <= max_ov and math.isfinite(fit.decay_length) and fit.decay_length > 0:
             rows.append((e, fit))
-    if e_missing := [e.ov for e, _ in rows if e.profiles is None]:
-        raise ValueError(f"ensembles at O_v = {e_missing} carry no per-sample profiles")
+    missing = [e.ov for e, _ in rows if e.profiles is None]
+    if missing:
+        raise ValueError(f"ensembles at O_v = {missing} carry no per-sample profiles")
     log_ov = np.log([e.ov for e, _ in rows])
     rel = np.array([f.uncertainty / f.decay_length if math.isfinite(f.uncertainty) else 0.1
                     for _, f in rows])
@@ -458,5 +459,7 @@ def decay_exponent(ensembles, *, which: str = "mean", max_ov: float = 0.2,
         return weighted_linear_fit(log_ov, np.log(xi), sigma).slope
 
     if len(rows) < 2:
-        return bootstrap_groups(lambda *p: math.nan, *[np.zeros(2)], n_boot=2)
+        nan = float("nan")
+        return Bootstrap(nan, nan, nan, nan, min((e.samples for e, _ in rows), default=0), 0,
+                         1.0, 0.6827)
     return bootstrap_groups(stat, *[e.profiles for e, _ in rows], n_boot=n_boot, seed=seed)
