@@ -135,3 +135,12 @@ def test_cli_json(capsys):
 def test_cli_bad_input(capsys):
     assert main(["ladder", "--length", "10", "--ov", "2", "--samples", "5"]) == 2
     assert "ov" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_decay_length_error_is_the_scatter_of_repeated_ensembles():
+    runs = [ld.ladder_ensemble(150, 0.1, 40, 50 + s, bootstrap=100, executor="serial")
+            for s in range(12)]
+    xi = [r.mean_fit.decay_length for r in runs]
+    ratio = np.mean([r.mean_fit.uncertainty for r in runs]) / np.std(xi, ddof=1)
+    assert 0.5 < ratio < 1.8, ratio

@@ -293,3 +293,32 @@ def test_bad_input_is_rejected_before_work():
         find_pantographs(iso, max_height=0)
     with pytest.raises(ValueError, match="samples"):
         amplification_statistics(8, 8, 0)
+
+
+# --- added by issue-12-networks
+
+
+@pytest.mark.slow
+def test_growth_error_is_the_scatter_of_repeated_ensembles():
+    """The bootstrap over realisations of <log10 a_h> against 12 independent ensembles."""
+    runs = [amplification_statistics(200, 100, 100, seed=100 + s, executor="serial")
+            for s in range(12)]
+    scatter = np.std([r.lyapunov_log10 for r in runs], ddof=1)
+    ratio = np.mean([r.lyapunov_log10_se for r in runs]) / scatter
+    assert 0.5 < ratio < 1.6, ratio      # 12 runs: the scatter itself is known to ~20 %
+
+
+def test_amplification_summary_is_the_pooled_loop_over_the_tasks_records():
+    from isostat.ensemble import run_ensemble
+    from isostat.pantograph import AmplificationTask
+
+    st = amplification_statistics(24, 14, 6, seed=3, executor="serial")
+    d = run_ensemble(AmplificationTask(24, 14), 6, 3, executor="serial").data
+    steps = []
+    for N in d["front"]:
+        h = np.arange(1, len(N))
+        ok = (N[h - 1] > 0) & (N[h] > 0)
+        steps.append(np.log2(N[h][ok]) - np.log2(N[h - 1][ok]))
+    assert np.array_equal(st.log2_factor, np.concatenate(steps))
+    assert st.pantograph_fraction == np.mean(d["pantograph"])
+    assert np.isfinite(st.lyapunov_log10_se) and st.lyapunov_log10_se > 0
