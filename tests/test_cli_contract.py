@@ -451,5 +451,7 @@ def test_points_of_a_ladder_sweep_on_a_pool_equal_the_points_run_here(capsys, mo
     monkeypatch.setattr(ens, "_run_on_pool", lambda task, seed, pending, *a: (
         on_pool.append(len(pending)), real(task, seed, pending, *a)))
     pooled, _ = run_json(capsys, argv)
-    assert on_pool == [3]                   # the first point timed here, three on the pool
+    # The first point is timed here (its own ensemble's 3 samples go to the pool too, since
+    # every pool decision is forced), then the other three points run on the pool.
+    assert on_pool == [3, 3]
     assert without_timing(pooled) == without_timing(here)
