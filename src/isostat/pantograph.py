@@ -838,7 +838,7 @@ def summarise_amplification(width: int, height: int, apex_row: int, data: dict, 
     top = fronts.shape[1] - 1
     h_max = top if h_max is None else h_max
     hs = np.arange(h_min, h_max + 1)
-    factors, ratios, per_sample = [], [], []
+    factors, ratios = [], []
     undefined = total_pairs = died = kills = 0
     log_front = np.zeros(top + 1)
     alive = np.zeros(top + 1)

@@ -59,7 +59,6 @@ def plot(workdir: Path) -> Path:
     from isostat.network import ContactNetwork
     from isostat.perturbation import BoundaryShift
     from isostat.figure_data import load_data
-    from isostat.figures._style import note_samples
     from isostat.plot import draw_network
 
     a, meta = load_data(workdir)
@@ -70,11 +69,11 @@ def plot(workdir: Path) -> Path:
     field = DisplacementField(a["dx"], a["dy"], a["dx"] * np.sqrt(3), BoundaryShift(meta["i0"]),
                               "data")
     fig, axes = plt.subplots(1, 2, figsize=(13, 6.2))
-    draw_network(net, ax=axes[0], title="(a) configurations S, L, R; line width ∝ force")
+    draw_network(net, ax=axes[0],
+                 title="(a) one realisation: configurations S, L, R; line width ∝ force")
     draw_network(net, field=field, ax=axes[1], cone_apex=(meta["i0"], 1),
-                 title="(b) displacements of a unit boundary shift; 120° cone")
-    for ax in axes:
-        note_samples(ax, "one realisation (an example, not an average)", loc="upper right")
+                 title="(b) the same realisation: displacements of a unit boundary shift; "
+                       "120° cone")
     return save_figure(fig, workdir)
 
 
