@@ -200,9 +200,16 @@ def report(workdir: Path):
           "spring of stiffness κ² = 1/3; replacing the random springs by their average gives "
           "the paper's u'' = κ² O_v u and ξ = (κ² O_v)^-1/2. In the exact model between two "
           "diagonals lie ~1/O_v soft bonds in series, so each diagonal cuts u by a large "
-          "factor, the typical profile decays with ξ ~ 1/(O_v ln(1/O_v)), and the mean "
-          "<u(x)> is carried by rare realisations with no diagonal over a distance x, "
-          "probability (1 - O_v)^x, i.e. ξ_mean ≈ -1/ln(1 - O_v) ~ 1/O_v."),
+          "factor (typical decay length ~ 1/(O_v ln(1/O_v))), and the mean <u(x)> is carried "
+          "by rare realisations with no diagonal over a distance x, probability "
+          "(1 - O_v)^x, which points to ξ_mean → -1/ln(1 - O_v) ~ 1/O_v as O_v → 0 (an "
+          "argument, drawn dotted in panel b, not fitted"
+          + (f"; at O_v = {by_ov[0]['ov']:g} the measured ξ_mean is "
+             f"{by_ov[0]['xi_mean']:.3g} against {by_ov[0]['xi_gap']:.3g}: at L = "
+             f"{m['length']} the mean levels off near (1 - O_v)^L = "
+             f"{(1 - by_ov[0]['ov']) ** m['length']:.2g}, the share of realisations without "
+             "any diagonal (u = 1 all along), so it is not one exponential there"
+             if by_ov else "") + ")."),
         C.says(diverges,
                yes="ξ grows monotonically as O_v falls ({reason}): O_v = 0 is a critical "
                    "point, as the paper says.",

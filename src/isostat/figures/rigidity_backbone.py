@@ -317,9 +317,11 @@ def report(workdir: Path):
                partly="Most sampled spanning clusters carry a stressed backbone ({reason}).",
                no="Few sampled spanning clusters carry a stressed backbone ({reason}).",
                not_comparable=""),
-        S("Cutting bonds are the only isostatic (critical) bonds there, a vanishing fraction, "
-          "whereas a stiff granular packing is isostatic everywhere ('extended "
-          "isostaticity'). Each sample's threshold comes from one incremental sweep (bonds "
+        S(f"In that sample {m['n_cutting']} of the {len(a['bonds'])} present bonds "
+          f"({100 * m['n_cutting'] / max(len(a['bonds']), 1):.0f}%) are cutting bonds, the "
+          "only isostatic (critical) ones; the paper notes that at p_c their number grows "
+          "only as L^(1/ν), which one size does not test. A stiff granular packing is instead "
+          "isostatic everywhere ('extended isostaticity'). Each sample's threshold comes from one incremental sweep (bonds "
           "inserted in random order, rigid clusters kept up to date); spanning probabilities "
           "at fixed p are the exact binomial convolution (Newman & Ziff)."),
     ]
