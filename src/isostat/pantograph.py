@@ -685,6 +685,12 @@ class AmplificationStatistics:
         ``fraction_reducing``, ``fraction_at_least_2`` and ``pantograph_fraction``.
     per_sample_factors : tuple of ndarray
         ``log2 a_h`` of each sample (for bootstraps over realisations).
+    mean_log10_cutoff : ndarray, shape (h_max + 1,)
+        ``<log10 δ_M(h)>``, ``δ_M(h) = max |δy|`` of row ``apex_row + h``, over the
+        samples where that row moves.
+    cutoff_growth_log10, cutoff_growth_log10_se : float
+        Slope of ``<log10 δ_M(h)>`` against ``h`` over ``[h_min, h_max]`` and its
+        bootstrap error over realisations.
     """
 
     width: int
@@ -710,6 +716,9 @@ class AmplificationStatistics:
     mean_log10_front_se: np.ndarray | None = field(default=None, repr=False, compare=False)
     fraction_errors: dict = field(default_factory=dict, compare=False)
     per_sample_factors: tuple = field(default=(), repr=False, compare=False)
+    mean_log10_cutoff: np.ndarray | None = field(default=None, repr=False, compare=False)
+    cutoff_growth_log10: float = math.nan
+    cutoff_growth_log10_se: float = math.nan
 
     def summary(self) -> dict:
         """JSON-ready scalars."""
@@ -729,11 +738,15 @@ class AmplificationStatistics:
             "died": self.died, "kill_steps": self.kill_steps,
             "pantograph_fraction": self.pantograph_fraction,
             **{f"{k}_se": v for k, v in self.fraction_errors.items()},
+            "cutoff_growth_log10_per_row": self.cutoff_growth_log10,
+            "cutoff_growth_log10_se": self.cutoff_growth_log10_se,
         }
 
 
 #: Rows above the stretched bond searched for a factor-2 site in each amplification sample.
 PANTOGRAPH_WINDOW = 4
+#: Bootstrap replicates of the cutoff growth (its error is then known to ~5 %).
+CUTOFF_BOOT = 200
 
 
 @dataclass(frozen=True)
@@ -830,7 +843,9 @@ def summarise_amplification(width: int, height: int, apex_row: int, data: dict, 
     Errors of ``<log10 a_h>`` and of the shares are bootstraps over realisations
     (:func:`isostat.stats.bootstrap`): the steps of one front are correlated.
     """
-    from isostat.stats import bootstrap
+    import warnings
+
+    from isostat.stats import bootstrap, weighted_linear_fit
 
     fronts = np.asarray(data["front"], dtype=float)
     row_max = np.asarray(data["row_max"], dtype=float)
@@ -883,6 +898,23 @@ def summarise_amplification(width: int, height: int, apex_row: int, data: dict, 
                          p.mean()])
 
     bs = bootstrap(shares, counts, pant, seed=seed) if samples > 1 else None
+    # The cutoff δ_M(h) = max |δy| of row apex_row + h, in the same fronts: <log10 δ_M(h)>
+    # over the samples where the row moves, and its growth per row (error: realisations
+    # resampled, the rows of one front being correlated).
+    with np.errstate(divide="ignore", invalid="ignore"):
+        log_cut = np.where(row_max > 0, np.log10(np.where(row_max > 0, row_max, 1.0)), np.nan)
+
+    def cutoff_growth(lc):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)   # rows where nothing moves
+            mean = np.nanmean(lc, axis=0)
+        return weighted_linear_fit(np.arange(len(mean))[hs], mean[hs]).slope
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        mean_cut = np.nanmean(log_cut, axis=0)
+    cut = (bootstrap(cutoff_growth, log_cut, n_boot=CUTOFF_BOOT, seed=seed) if samples > 1
+           else None)
     err = (np.asarray(bs.err) if bs is not None else np.full(5, math.nan))
     return AmplificationStatistics(
         width, height, samples, apex_row, f, mean_front,
@@ -896,7 +928,9 @@ def summarise_amplification(width: int, height: int, apex_row: int, data: dict, 
                          "fraction_reducing": float(err[2]),
                          "fraction_at_least_2": float(err[3]),
                          "pantograph_fraction": float(err[4])},
-        per_sample_factors=tuple(factors))
+        per_sample_factors=tuple(factors), mean_log10_cutoff=mean_cut,
+        cutoff_growth_log10=cutoff_growth(log_cut) if samples > 0 else math.nan,
+        cutoff_growth_log10_se=float(cut.err) if cut is not None else math.nan)
 
 
 def _sem(values) -> float:

@@ -19,8 +19,6 @@ import numpy as np
 NUMBER = 8
 NAME = "pantographs"
 TITLE = "Pantographs: factor-2 levers, blocked by one redundant bond, and their density"
-#: Growth of log10 δ_M(h) per row measured for figure 5 (quick/paper presets, ~0.019).
-FIG5_CUTOFF_GROWTH = 0.019
 #: Weight increment for the linear stress response Δf_B / Δw_A (forces are linear in weights).
 DELTA_W = 2.0**-10
 #: A free-versus-blocked ratio |δy_A(blocked) / δy_A(free)| below this counts as "blocked".
@@ -127,6 +125,7 @@ def compute(params: dict, workdir: Path, log=print) -> None:
     arrays["amp_log2_factor"] = st.log2_factor
     arrays["amp_mean_log10_front"] = st.mean_log10_front
     arrays["amp_mean_log10_front_se"] = st.mean_log10_front_se
+    arrays["amp_mean_log10_cutoff"] = st.mean_log10_cutoff
     f = st.log2_factor
     lo, hi = (np.floor(f.min()) - 0.5, np.ceil(f.max()) + 0.5) if f.size else (-1.0, 1.0)
     edges = np.arange(lo, hi + 0.5 / HIST_BINS_PER_OCTAVE, 1.0 / HIST_BINS_PER_OCTAVE)
@@ -302,8 +301,11 @@ def plot(workdir: Path) -> Path:
     lyap = amp["lyapunov_log10_per_row"]
     fx.plot(h, lyap * h, ":", color="k",
             label=f"⟨log10 a⟩ = {lyap:.4f} ± {amp['lyapunov_log10_se']:.4f} per row")
-    fx.plot(h, FIG5_CUTOFF_GROWTH * h, "--", color="#d62728", lw=0.9,
-            label=f"figure 5 cutoff growth ≈ {FIG5_CUTOFF_GROWTH} per row")
+    cut = a["amp_mean_log10_cutoff"]
+    fx.plot(np.arange(len(cut)), cut, "--", color="#d62728", lw=0.9,
+            label=r"$\langle\log_{10}\delta_M(h)\rangle$ (same fronts): "
+                  f"{amp['cutoff_growth_log10_per_row']:.4f} ± "
+                  f"{amp['cutoff_growth_log10_se']:.4f} per row")
     fx.set_xlabel("h (rows above the stretched bond)")
     fx.set_ylabel(r"$\langle\log_{10} N_h\rangle$  (front norm, units of ε)")
     fx.set_title("(f) products of amplification factors:\nexponential growth of displacements",
@@ -461,8 +463,9 @@ def report(workdir: Path):
                       "resolved from zero at this size.",
                no="Their product does not grow ({reason}).",
                not_comparable="The growth is not measured ({reason})."),
-        S(f"For comparison, figure 5's cutoff δ_M(h) grows by about {FIG5_CUTOFF_GROWTH} "
-          "decades per row. The row factor is a ratio of front norms (max over two rows, since "
+        S(f"In the same fronts the cutoff δ_M(h) = max |δy| of row h grows by "
+          f"{amp['cutoff_growth_log10_per_row']:.4f} ± {amp['cutoff_growth_log10_se']:.4f} "
+          "decades per row (bootstrap over realisations). The row factor is a ratio of front norms (max over two rows, since "
           "D bonds span two rows), one of several reasonable definitions."),
     )
     numbers = {
@@ -478,6 +481,8 @@ def report(workdir: Path):
         "mechanism_size_min": mn["mechanism_size"],
         "mechanism_size_vertical": vt["mechanism_size"],
         "lyapunov_log10_per_row": lyap, "lyapunov_log10_err": lse,
+        "cutoff_growth_log10_per_row": amp["cutoff_growth_log10_per_row"],
+        "cutoff_growth_log10_err": amp["cutoff_growth_log10_se"],
         "fraction_amplifying": amp["fraction_amplifying"],
         "fraction_reducing": amp["fraction_reducing"],
         "fraction_factor_at_least_2": amp["fraction_at_least_2"],
