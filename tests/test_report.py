@@ -13,7 +13,7 @@ from isostat.reproduce import (ReportContradiction, figure_modules, run_reproduc
 #: Figures whose report() still returns the old reproduce.FigureReport (rows + free
 #: paragraph), converted by other branches of issue 12.  The lead empties this set
 #: once every figure returns a claims.FigureReport.
-UNCONVERTED = {1, 2, 8, 9}
+UNCONVERTED: set = set()
 ALL = tuple(range(1, 12))
 
 
@@ -50,7 +50,7 @@ def test_registry_is_explicit_and_complete():
             assert "isostat.reproduce" not in src, f"figure {number} imports the runner"
 
 
-@pytest.mark.parametrize("number", (3, 4, 11))
+@pytest.mark.parametrize("number", ALL)
 def test_presets_carry_no_engine_settings(number):
     for name, params in figure_modules()[number].PRESETS.items():
         assert not {"executor", "workers", "scheduler"} & set(params), (number, name)
