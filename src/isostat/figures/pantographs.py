@@ -95,6 +95,8 @@ def _demo(vertical: bool, sparse: bool) -> tuple[dict, dict]:
 #: and with the engine's default (about 64 blocks a run) writing checkpoints would cost more
 #: than computing.  Any block size gives the same bits; a kill loses at most one block.
 CHECKPOINT_BLOCK = 32
+#: Bootstrap replicates of the histogram's error bars (drawn only: ~7 % on the bar length).
+HIST_BOOT = 100
 #: Bins per unit of log2 a_h in the histogram of panel (e).
 HIST_BINS_PER_OCTAVE = 8
 #: |Δf_B / Δw_A| equals 2 up to the rounding of one top-down stress solve.
@@ -132,7 +134,8 @@ def compute(params: dict, workdir: Path, log=print) -> None:
     per_sample = np.array([np.histogram(a, edges)[0] for a in st.per_sample_factors])
     width = edges[1] - edges[0]
     # density of log2 a_h over the pooled steps; error: realisations resampled
-    dens = bootstrap(lambda c: c.sum(axis=0) / max(c.sum(), 1) / width, per_sample, seed=seed)
+    dens = bootstrap(lambda c: c.sum(axis=0) / max(c.sum(), 1) / width, per_sample,
+                     n_boot=HIST_BOOT, seed=seed)
     arrays["amp_hist_edges"] = edges
     arrays["amp_hist_density"] = np.asarray(dens.value)
     arrays["amp_hist_err"] = np.asarray(dens.err)

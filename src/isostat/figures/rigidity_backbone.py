@@ -35,7 +35,7 @@ BOUNDARIES = ("open", "periodic")
 CHECKPOINT_BLOCK = 32
 #: Coarse grid of the spanning curves' bootstrap bands (the curves are drawn on a finer one).
 BAND_POINTS = 61
-BAND_BOOT = 200
+BAND_BOOT = 100
 #: A measured crossing counts as resolved when at least this fraction of the bootstrap
 #: replicates (realisations resampled) cross too.
 CROSSING_RESOLVED = 0.9
