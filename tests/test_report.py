@@ -10,10 +10,6 @@ from isostat import claims
 from isostat.reproduce import (ReportContradiction, figure_modules, run_reproduce,
                                write_report)
 
-#: Figures whose report() still returns the old reproduce.FigureReport (rows + free
-#: paragraph), converted by other branches of issue 12.  The lead empties this set
-#: once every figure returns a claims.FigureReport.
-UNCONVERTED: set = set()
 ALL = tuple(range(1, 12))
 
 
@@ -21,22 +17,12 @@ ALL = tuple(range(1, 12))
 def test_every_paragraph_agrees_with_its_table(reproduce_test_run, number):
     _, reports = reproduce_test_run
     rep = reports[number]
-    if not isinstance(rep, claims.FigureReport):
-        if number in UNCONVERTED:
-            pytest.xfail(f"figure {number} still returns the old FigureReport")
-        pytest.fail(f"figure {number} returns {type(rep).__name__}, not claims.FigureReport")
+    assert isinstance(rep, claims.FigureReport), type(rep).__name__
     assert claims.contradictions(rep) == []
     assert rep.claims, "a claims report has claim records"
     assert rep.samples, "the realisation counts of the figure's ensembles are stated"
     for c in rep.claims:
         assert c.verdict in claims.VERDICTS and c.rule and c.reason, c.claim_id
-
-
-def test_the_unconverted_list_is_current(reproduce_test_run):
-    _, reports = reproduce_test_run
-    converted = {n for n, r in reports.items() if isinstance(r, claims.FigureReport)}
-    assert not converted & UNCONVERTED or True      # converted early: fine (list shrinks later)
-    assert converted | UNCONVERTED == set(ALL), "every other figure must be converted"
 
 
 def test_registry_is_explicit_and_complete():
@@ -46,8 +32,8 @@ def test_registry_is_explicit_and_complete():
         assert mod.NUMBER == number and mod.NAME and mod.TITLE
         src = open(mod.__file__).read()
         assert "importlib" not in src
-        if number not in UNCONVERTED:      # the old ones import the runner's shim until converted
-            assert "isostat.reproduce" not in src, f"figure {number} imports the runner"
+        # The runner sits above the figures: they never import it (not even lazily).
+        assert "isostat.reproduce" not in src, f"figure {number} imports the runner"
 
 
 @pytest.mark.parametrize("number", ALL)
@@ -118,24 +104,27 @@ def test_a_contradicting_paragraph_is_refused(tmp_path, monkeypatch, reproduce_t
     assert not (tmp_path / "report.html").exists()
 
 
-def test_write_report_renders_old_and_new_reports(tmp_path):
-    from isostat.reproduce import ClaimRow, FigureReport
-
-    old = FigureReport(1, "old", [ClaimRow("c1", "m1", "partly: because")], "para")
+def test_write_report_renders_claim_records(tmp_path):
     m = claims.Measured("x", 1.0, 0.1, 12)
     c = claims.Claim.judged("x", "x = 1", (m,), claims.within(1.0, 0.1, 1.0))
     new = claims.FigureReport(3, "new", (c,), (claims.says(c, yes="x is 1.", partly="",
                                                            no="", not_comparable=""),),
                               {"x": 1.0}, {"realisations": 12})
-    write_report(tmp_path, [old, new], "test")
+    write_report(tmp_path, [new], "test")
     md = (tmp_path / "report.md").read_text()
-    assert "| c1 | m1 | partly: because |" in md
     assert "| x = 1 | x = 1.000 ± 0.100 (n = 12) | 12 | **yes** |" in md
     page = (tmp_path / "report.html").read_text()
-    assert "background:#fff3b0'>partly</td>" in page       # old row: verdict parsed
+    assert "background:#c8e6c9'>yes</td>" in page
     data = json.loads((tmp_path / "report.json").read_text())
-    assert data["1"]["rows"][0]["verdict"] == "partly"
+    assert data["3"]["rows"][0]["verdict"] == "yes"
     assert data["3"]["claims"][0]["measured"][0]["samples"] == 12
+
+
+def test_the_runner_refuses_an_old_style_report():
+    from isostat.reproduce import check_report
+
+    with pytest.raises(TypeError, match="claims.FigureReport"):
+        check_report(object())
 
 
 # --------------------------------------------------------------------------- runner behaviour

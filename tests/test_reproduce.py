@@ -23,10 +23,8 @@ def test_report(reproduce_test_run):
 
 
 def _rows(rep):
-    """(claim, measurement, agreement) of either kind of report."""
-    if hasattr(rep, "claims"):
-        return [(c.paper, c.measurement, c.verdict) for c in rep.claims]
-    return [(r.claim, r.measurement, r.agreement) for r in rep.rows]
+    """(claim, measurement, verdict) of a figure's report."""
+    return [(c.paper, c.measurement, c.verdict) for c in rep.claims]
 
 
 def test_every_available_figure_has_all_presets():
@@ -114,14 +112,19 @@ def test_a_package_version_change_recomputes_the_figure(test_report, monkeypatch
 
     out, _ = test_report
     monkeypatch.setattr(isostat, "__version__", "999.0")
+    from isostat.ensemble import CheckpointWarning
+
     messages = []
-    run_reproduce(out, figures=[2], preset="test", log=messages.append)
+    # The figure's ensemble checkpoints were written by the other version too: they are
+    # recomputed, and the engine says so.
+    with pytest.warns(CheckpointWarning, match="every stored block is recomputed"):
+        run_reproduce(out, figures=[2], preset="test", log=messages.append)
     assert any("computing" in m for m in messages)
     assert not any("not recomputed" in m for m in messages)
 
 
 def test_corrupt_figure_data_is_a_clear_error(tmp_path):
-    from isostat.reproduce import load_data
+    from isostat.figure_data import load_data
 
     (tmp_path / "data.npz").write_bytes(b"garbage")
     (tmp_path / "data.json").write_text("{}")

@@ -14,9 +14,7 @@ an explicit registry) with
   ``workdir/figure.png``;
 * ``report(workdir)`` — reads the data and returns a
   :class:`isostat.claims.FigureReport` (claim records with computed verdicts
-  and a paragraph made from them).  Figures not yet converted return the old
-  :class:`FigureReport` of :class:`ClaimRow` rows; both are rendered until
-  every figure is converted.
+  and a paragraph made from them).
 
 The figures import :mod:`isostat.claims`, :mod:`isostat.figure_data` and
 :mod:`isostat.stats`, never this module.
@@ -38,40 +36,19 @@ import base64
 import html
 import json
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 # Records and data I/O live below the runner, in modules the figures import too.
 from isostat import claims as _claims
-from isostat.claims import fmt_pm  # noqa: F401  (re-exported for figures not yet converted)
-from isostat.figure_data import _json_default, load_data, save_data  # noqa: F401
+from isostat.figure_data import _json_default
 
-__all__ = ["FIGURES", "PRESETS", "FigureReport", "ClaimRow", "list_figures", "run_reproduce",
-           "load_data", "save_data", "figure_modules", "write_report", "ReportContradiction"]
+__all__ = ["FIGURES", "PRESETS", "list_figures", "run_reproduce", "figure_modules",
+           "write_report", "check_report", "ReportContradiction"]
 
 PRESETS = ("quick", "paper", "large")
 #: A tiny preset every figure also defines, for the unit tests (seconds in all).
 TEST_PRESET = "test"
-
-
-@dataclass(frozen=True)
-class ClaimRow:
-    """One row of a figure's comparison table (old style; see :class:`isostat.claims.Claim`)."""
-
-    claim: str
-    measurement: str
-    agreement: str          # "yes", "no", "partly", "n/a" — with a short reason
-
-
-@dataclass(frozen=True)
-class FigureReport:
-    """Old-style figure report (rows of :class:`ClaimRow`); kept until every figure is converted."""
-
-    number: int
-    title: str
-    rows: list
-    paragraph: str
-    numbers: dict = field(default_factory=dict)     # every measured number (all finite)
 
 
 class ReportContradiction(RuntimeError):
@@ -144,8 +121,7 @@ def run_reproduce(out: str | Path, *, figures=None, preset: str = "quick", force
     Returns
     -------
     list
-        The reports of the figures computed now (``claims.FigureReport`` or,
-        for figures not yet converted, :class:`FigureReport`).
+        The reports of the figures computed now (:class:`isostat.claims.FigureReport`).
 
     Raises
     ------
@@ -233,13 +209,19 @@ def _run_reproduce(out: Path, mods: dict, chosen: list, *, preset: str, force: b
 
 
 def check_report(rep) -> None:
-    """``ReportContradiction`` when a claims report's paragraph contradicts its table."""
-    if isinstance(rep, _claims.FigureReport):
-        bad = _claims.contradictions(rep)
-        if bad:
-            raise ReportContradiction(
-                f"figure {rep.number}: the paragraph contradicts the table "
-                f"({len(bad)} sentence(s)); no report written:\n  " + "\n  ".join(bad))
+    """``ReportContradiction`` when a figure's paragraph contradicts its table.
+
+    A figure's ``report()`` must return a :class:`isostat.claims.FigureReport`
+    (``TypeError`` otherwise).
+    """
+    if not isinstance(rep, _claims.FigureReport):
+        raise TypeError(f"a figure's report() returns isostat.claims.FigureReport, got "
+                        f"{type(rep).__name__}")
+    bad = _claims.contradictions(rep)
+    if bad:
+        raise ReportContradiction(
+            f"figure {rep.number}: the paragraph contradicts the table "
+            f"({len(bad)} sentence(s)); no report written:\n  " + "\n  ".join(bad))
 
 
 def _jsonable(obj):
@@ -260,38 +242,23 @@ def _read_stamp(stamp: Path) -> dict | None:
 
 @dataclass(frozen=True)
 class _Row:
-    """One table row, from either kind of report."""
+    """One table row: a claim record flattened to text."""
 
-    claim_id: str | None
+    claim_id: str
     paper: str
     measurement: str
-    verdict: str            # one of claims.VERDICTS, or "" when an old row states none
-    why: str                # new: reason and rule; old: the agreement text
-    samples: str            # realisation counts behind the numbers ("" when none stated)
-
-
-def _old_verdict(agreement: str) -> str:
-    """The verdict an old-style agreement text starts with ("" when it states none)."""
-    a = agreement.strip().lower()
-    for prefix, verdict in (("not comparable", "not comparable"), ("n/a", "not comparable"),
-                            ("not shown", "not comparable"), ("partly", "partly"),
-                            ("yes", "yes"), ("no", "no")):
-        if a.startswith(prefix) and (len(a) == len(prefix) or not a[len(prefix)].isalpha()):
-            return verdict
-    return ""
+    verdict: str            # one of claims.VERDICTS
+    why: str                # reason and rule
+    samples: str            # realisation counts behind the numbers ("—" when none stated)
 
 
 def _rows(rep) -> list[_Row]:
-    if isinstance(rep, _claims.FigureReport):
-        return [_Row(c.claim_id, c.paper, c.measurement, c.verdict,
-                     f"{c.reason} (rule: {c.rule})",
-                     ", ".join(str(n) for n in c.samples) or "—") for c in rep.claims]
-    return [_Row(None, r.claim, r.measurement, _old_verdict(r.agreement), r.agreement, "")
-            for r in rep.rows]
+    return [_Row(c.claim_id, c.paper, c.measurement, c.verdict, f"{c.reason} (rule: {c.rule})",
+                 ", ".join(str(n) for n in c.samples) or "—") for c in rep.claims]
 
 
 def _samples_line(rep) -> str:
-    samples = getattr(rep, "samples", None) or {}
+    samples = rep.samples
     return "; ".join(f"{k}: {v}" for k, v in samples.items())
 
 
@@ -324,16 +291,14 @@ def write_report(out: Path, reports: list, preset: str) -> None:
     summary = {}
     for rep, rel, rows, fig_preset in info:
         entry = {"title": rep.title, "preset": fig_preset, "figure": rel,
-                 "numbers": rep.numbers, "samples": dict(getattr(rep, "samples", {}) or {}),
+                 "numbers": rep.numbers, "samples": dict(rep.samples),
                  "paragraph": rep.paragraph,
                  "rows": [{"claim": r.paper, "measurement": r.measurement,
-                           "agreement": r.why if r.claim_id is None else
-                           f"{r.verdict}: {r.why}", "verdict": r.verdict, "samples": r.samples}
-                          for r in rows]}
-        if isinstance(rep, _claims.FigureReport):
-            d = rep.to_dict()
-            entry["claims"] = d["claims"]
-            entry["sentences"] = d["sentences"]
+                           "agreement": f"{r.verdict}: {r.why}", "verdict": r.verdict,
+                           "samples": r.samples} for r in rows]}
+        d = rep.to_dict()
+        entry["claims"] = d["claims"]
+        entry["sentences"] = d["sentences"]
         summary[rep.number] = entry
     atomic_write_bytes(out / "report.json",
                        json.dumps(summary, indent=1, default=_json_default).encode())
@@ -361,15 +326,10 @@ def _markdown(info, preset, prov) -> str:
                f"## Figure {rep.number}: {rep.title}", "",
                f"[![{rep.title}]({rel})]({rel})", "", f"Preset `{fig_preset}`."
                + (f" Samples: {_samples_line(rep)}." if _samples_line(rep) else ""), ""]
-        if rows and rows[0].claim_id is None:
-            md += ["| paper's claim | our measurement | agreement |", "|---|---|---|"]
-            md += [f"| {_fmt_cell(r.paper)} | {_fmt_cell(r.measurement)} | {_fmt_cell(r.why)} |"
-                   for r in rows]
-        else:
-            md += ["| paper's claim | our measurement | realisations | verdict | why |",
-                   "|---|---|---|---|---|"]
-            md += [f"| {_fmt_cell(r.paper)} | {_fmt_cell(r.measurement)} | {r.samples} | "
-                   f"**{r.verdict}** | {_fmt_cell(r.why)} |" for r in rows]
+        md += ["| paper's claim | our measurement | realisations | verdict | why |",
+               "|---|---|---|---|---|"]
+        md += [f"| {_fmt_cell(r.paper)} | {_fmt_cell(r.measurement)} | {r.samples} | "
+               f"**{r.verdict}** | {_fmt_cell(r.why)} |" for r in rows]
         md += ["", rep.paragraph, ""]
     return "\n".join(md)
 
@@ -393,8 +353,7 @@ def _html(out: Path, info, preset, prov) -> str:
         for k, r in enumerate(rows):
             fig = (f"<td rowspan='{len(rows)}'><a href='#{_anchor(rep.number)}'>Figure "
                    f"{rep.number}</a></td>" if k == 0 else "")
-            target = (f"{_anchor(rep.number)}-{r.claim_id}" if r.claim_id is not None
-                      else _anchor(rep.number))
+            target = f"{_anchor(rep.number)}-{r.claim_id}"
             summary.append(f"<tr>{fig}<td><a href='#{esc(target)}'>{esc(r.paper)}</a>"
                            f"</td><td class='v' style='background:"
                            f"{_VERDICT_COLOURS.get(r.verdict, '#fff')}'>"
@@ -405,19 +364,13 @@ def _html(out: Path, info, preset, prov) -> str:
     for rep, rel, rows, fig_preset in info:
         png = out / rel
         img = base64.b64encode(png.read_bytes()).decode() if png.exists() else ""
-        if rows and rows[0].claim_id is None:
-            head = "<tr><th>paper's claim</th><th>our measurement</th><th>agreement</th></tr>"
-            trs = "".join(f"<tr><td>{esc(r.paper)}</td><td>{esc(r.measurement)}</td>"
-                          f"<td style='background:{_VERDICT_COLOURS.get(r.verdict, '#fff')}'>"
-                          f"{esc(r.why)}</td></tr>" for r in rows)
-        else:
-            head = ("<tr><th>paper's claim</th><th>our measurement</th><th>realisations</th>"
-                    "<th>verdict</th><th>why</th></tr>")
-            trs = "".join(f"<tr id='{_anchor(rep.number)}-{esc(r.claim_id)}'>"
-                          f"<td>{esc(r.paper)}</td><td>{esc(r.measurement)}</td>"
-                          f"<td>{esc(r.samples)}</td><td class='v' style='background:"
-                          f"{_VERDICT_COLOURS.get(r.verdict, '#fff')}'>{esc(r.verdict)}</td>"
-                          f"<td class='why'>{esc(r.why)}</td></tr>" for r in rows)
+        head = ("<tr><th>paper's claim</th><th>our measurement</th><th>realisations</th>"
+                "<th>verdict</th><th>why</th></tr>")
+        trs = "".join(f"<tr id='{_anchor(rep.number)}-{esc(r.claim_id)}'>"
+                      f"<td>{esc(r.paper)}</td><td>{esc(r.measurement)}</td>"
+                      f"<td>{esc(r.samples)}</td><td class='v' style='background:"
+                      f"{_VERDICT_COLOURS.get(r.verdict, '#fff')}'>{esc(r.verdict)}</td>"
+                      f"<td class='why'>{esc(r.why)}</td></tr>" for r in rows)
         samples = _samples_line(rep)
         body.append(
             f"<section id='{_anchor(rep.number)}'><h2>Figure {rep.number}: {esc(rep.title)}</h2>"

@@ -66,6 +66,4 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _verdicts(rep) -> list[str]:
-    if hasattr(rep, "claims"):
-        return [c.verdict for c in rep.claims]
-    return [r.agreement.split(":")[0].split(" (")[0] for r in rep.rows]
+    return [c.verdict for c in rep.claims]
