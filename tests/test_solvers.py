@@ -15,7 +15,7 @@ from isostat.linalg import compatibility_matrix, exact_rank
 from isostat.network import generate_network
 from isostat.observables import susceptibility_sample
 from isostat.pantograph import elastic_response
-from isostat.perturbation import BondStretch, default_perturbation
+from isostat.perturbation import default_perturbation
 
 #: Two trusted solves agree to this (each within FORWARD_ERROR_TOL of the truth).
 AGREE = 2 * el.FORWARD_ERROR_TOL

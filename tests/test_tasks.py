@@ -48,6 +48,21 @@ TASKS.append(pytest.param(NetworkRigidityTask(8, 0.2), 4, id="network_rigidity")
 TASKS.append(pytest.param(AmplificationTask(16, 10), 4, id="amplification"))
 TASKS.append(pytest.param(PantographDensityTask(8), 4, id="pantograph_density"))
 TASKS.append(pytest.param(NetworkStatisticsTask(10, 10), 4, id="network_statistics"))
+
+# --- the engine's own tasks and the instability experiment (figures 3, 4, 11) -----------------
+from isostat.ensemble import SusceptibilityTask  # noqa: E402
+from isostat.instability import InstabilityTask  # noqa: E402
+from isostat.packing_instability import PackingPerturbationTask  # noqa: E402
+
+TASKS.append(pytest.param(SusceptibilityTask(12, 16), 4, id="susceptibility"))
+TASKS.append(pytest.param(SusceptibilityTask(8, 8, ov=0.1), 4, id="susceptibility_ov"))
+TASKS.append(pytest.param(InstabilityTask(10, 12, 1e-3), 4, id="instability"))
+TASKS.append(pytest.param(InstabilityTask(8, 8, 1e-3, ov=0.1), 4, id="instability_ov"))
+TASKS.append(pytest.param(PackingPerturbationTask(10, 1e4, 1e-3), 4,
+                          id="packing_perturbation"))
+# Not listed: SuperpositionDetailTask (arrays of a size that varies between packings, so
+# only samples = 1 is defined; figure 10 runs it once) and cli._sweep.PointsTask (a sweep's
+# grid points; equal to individual runs in test_cli_contract).
 # ----------------------------------------------------------------------------------------------
 
 

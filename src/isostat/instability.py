@@ -53,14 +53,10 @@ __all__ = [
     "CriticalOverload", "Cascade", "ElasticRearrangement", "InstabilityTask",
     "critical_overload", "rearrangement_cascade", "elastic_rearrangement",
     "bond_critical_overload", "fit_depth_decay", "DepthDecayFit",
-    "DISPLACEMENT_CUTOFF_RATE",
 ]
 
 #: Rows whose response exceeds ``2**RESCALE_LOG2`` are divided by a power of two.
 RESCALE_LOG2 = 512
-#: Growth of the displacement cutoff ``log10 δ_M(h)`` per row at ``O_v = 0``
-#: (figure 5 of this package, ``isostat reproduce`` quick preset), decades/row.
-DISPLACEMENT_CUTOFF_RATE = 0.0173
 #: Force tolerance (units of w, relative to the largest force) of the elastic
 #: active-set iteration: a bond is tensile when ``f < -TENSION_TOL * f_max``.
 TENSION_TOL = 1e-9

@@ -219,7 +219,7 @@ def isotropic_susceptibility(packing, *, method: str = "direct",
     eps[bond] = 1.0
     try:
         sol = solve_elastic(fw, rest_length_change=eps, method=method)
-    except FloppyNetworkError as exc:
+    except FloppyNetworkError:
         return IsotropicSusceptibility(bond, float("nan"), float("nan"), "", float("nan"),
                                        float("nan"), False)
     u = sol.displacements

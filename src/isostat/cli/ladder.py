@@ -32,8 +32,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import numpy as np
-
     from isostat.ladder import KAPPA_SQUARED, ladder_ensemble
 
     if args.samples < 2:

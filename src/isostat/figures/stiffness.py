@@ -647,13 +647,14 @@ def claim_report(workdir: Path):
     sentences.append(says(
         c, yes="The gravity piles' exponent β {measurement} is 1/2 within the errors.",
         partly="The gravity piles' exponent ({measurement}) is marginally off 1/2 ({reason}).",
-        no="The gravity piles' exponent ({measurement}) is not 1/2 ({reason}): under gravity "
-           "the overlap grows with depth, so 1/k is a global, not a local, load ratio.",
+        no="The gravity piles' exponent ({measurement}) is not 1/2 ({reason}). Under gravity "
+           "the overlap grows with depth, so 1/k is a global, not a local, load ratio; whether "
+           "that explains the difference is tested below against isotropic packings.",
         not_comparable="At this size no exponent can be fitted ({reason})."))
 
     # 3. superposition probe
     probe = a["probe"]
-    ln, sn, exs = a["ex_load_norm"], a["ex_self_norm"], a["ex_excess"]
+    exs = a["ex_excess"]
     share_iso = float(np.max(a["self_stress_fraction"][ex == 0], initial=0.0))
     if len(probe):
         rs, rl = float(probe[:, 2].mean()), float(probe[:, 3].mean())
@@ -872,11 +873,24 @@ def _isotropic_claims(iso, m, s, claims, sentences, numbers, samples) -> None:
     claims.append(c)
     sentences.append(says(
         c, yes="At matched local load the piles and the isotropic packings share the exponent "
-               "({measurement}): the depth-dependent pressure accounts for β ≠ 1/2 against 1/k.",
+               "({measurement}).",
         partly="At matched local load the two exponents differ marginally ({reason}).",
         no="At matched local load the exponents still differ ({reason}): the depth-dependent "
            "pressure is not the whole story of the piles' β.",
         not_comparable="The exponents could not be compared ({reason})."))
+    iso_dz = next((x for x in claims if x.claim_id == "iso_dz"), None)
+    if c.verdict == "yes" and iso_dz is not None:
+        # What the shared exponent means depends on whether the isotropic one is 1/2.
+        sentences.append(says(
+            iso_dz, yes="With the isotropic exponent at 1/2, the piles' departure from 1/2 "
+                        "against 1/k comes from the depth-dependent load.",
+            partly="So the piles' departure from 1/2 is not an effect of gravity's "
+                   "depth-dependent load: isotropic packings of the same size depart from 1/2 "
+                   "about as much (finite size).",
+            no="So the piles' departure from 1/2 is not an effect of gravity's depth-dependent "
+               "load: isotropic packings of the same size, without gravity, depart from 1/2 as "
+               "much (finite size: the Δz ∝ p^a row).",
+            not_comparable="Without an isotropic exponent the cause of the piles' β is open."))
     numbers.update({"iso_overlap_exponent": fi.exponent, "iso_overlap_exponent_err":
                     fi.exponent_err})
 
