@@ -198,6 +198,10 @@ def console_main() -> None:
         sys.stderr.flush()
     except (OSError, ValueError):     # closed streams: main has already said so
         pass
+    if "mpi4py" in sys.modules or "lammps" in sys.modules:
+        # Under mpirun every rank must reach MPI_Finalize (run at interpreter exit);
+        # a rank leaving with os._exit makes the launcher drop the job's output.
+        sys.exit(status)
     os._exit(status)
 
 
