@@ -90,8 +90,14 @@ def write_api() -> None:
     lines = ["API reference", "=============", "",
              "Every public module of the package, generated from the docstrings.", "",
              ".. autosummary::", "   :toctree: api", ""]
-    lines += [f"   {name}" for name in public_modules()]
+    modules = public_modules()
+    lines += [f"   {name}" for name in modules]
     _write_if_changed(GEN / "api.rst", "\n".join(lines) + "\n")
+    # Pages autosummary generated for modules that no longer exist would fail the
+    # -W build of a tree that was built before (a removed module).
+    for page in (GEN / "api").glob("isostat.*.rst"):
+        if page.stem not in modules and not any(page.stem.startswith(m + ".") for m in modules):
+            page.unlink()
 
 
 def write_cli() -> None:
