@@ -116,6 +116,15 @@ class StiffnessSweep:
         return np.array([getattr(p, name) for p in self.points])
 
 
+def _check_sweep_fields(task) -> None:
+    """Validate a stiffness-sweep task's ``n_grains`` and ``stiffnesses`` (sorted, distinct)."""
+    ks = np.unique(np.asarray(task.stiffnesses, dtype=np.float64).ravel())
+    if ks.size < 2 or np.any(~np.isfinite(ks)) or np.any(ks <= 0) or ks.max() > 1e10:
+        raise ValueError("stiffnesses must hold >= 2 distinct finite values in (0, 1e10]")
+    object.__setattr__(task, "stiffnesses", tuple(float(k) for k in ks))
+    check_int("n_grains", task.n_grains, minimum=2)
+
+
 @dataclass(frozen=True)
 class StiffnessSweepTask:
     """One ensemble sample of :func:`stiffness_sweep`: a packing deposited at the smallest
@@ -142,11 +151,7 @@ class StiffnessSweepTask:
     summed = ()
 
     def __post_init__(self) -> None:
-        ks = np.unique(np.asarray(self.stiffnesses, dtype=np.float64).ravel())
-        if ks.size < 2 or np.any(~np.isfinite(ks)) or np.any(ks <= 0) or ks.max() > 1e10:
-            raise ValueError("stiffnesses must hold >= 2 distinct finite values in (0, 1e10]")
-        object.__setattr__(self, "stiffnesses", tuple(float(k) for k in ks))
-        check_int("n_grains", self.n_grains, minimum=2)
+        _check_sweep_fields(self)
 
     def params(self) -> dict:
         return {"n_grains": self.n_grains, "stiffnesses": list(self.stiffnesses),
@@ -538,11 +543,7 @@ class SuperpositionDetailTask:
     summed = ()
 
     def __post_init__(self) -> None:
-        ks = np.unique(np.asarray(self.stiffnesses, dtype=np.float64).ravel())
-        if ks.size < 2 or np.any(~np.isfinite(ks)) or np.any(ks <= 0) or ks.max() > 1e10:
-            raise ValueError("stiffnesses must hold >= 2 distinct finite values in (0, 1e10]")
-        object.__setattr__(self, "stiffnesses", tuple(float(k) for k in ks))
-        check_int("n_grains", self.n_grains, minimum=2)
+        _check_sweep_fields(self)
 
     def params(self) -> dict:
         return {"n_grains": self.n_grains, "stiffnesses": list(self.stiffnesses),

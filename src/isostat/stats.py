@@ -447,6 +447,11 @@ def bootstrap(statistic: Callable, *data, n_boot: int = N_BOOT, seed: int = 0,
     for b in range(n_boot):
         idx = rng.integers(0, n, size=n)
         reps[b] = statistic(*(a[idx] for a in arrays))
+    return _from_replicates(value, reps, n, level)
+
+
+def _from_replicates(value: np.ndarray, reps: np.ndarray, n: int, level: float) -> Bootstrap:
+    """The :class:`Bootstrap` record of ``reps`` (shape ``(n_boot,) + value.shape``)."""
     ok = np.isfinite(reps)
     failed = float(1.0 - ok.all(axis=tuple(range(1, reps.ndim))).mean()) if reps.ndim > 1 \
         else float(1.0 - ok.mean())
@@ -458,7 +463,7 @@ def bootstrap(statistic: Callable, *data, n_boot: int = N_BOOT, seed: int = 0,
         a = (1.0 - level) / 2
         low = np.nanquantile(kept, a, axis=0)
         high = np.nanquantile(kept, 1.0 - a, axis=0)
-    return Bootstrap(_scalar(value), _scalar(err), _scalar(low), _scalar(high), n, n_boot,
+    return Bootstrap(_scalar(value), _scalar(err), _scalar(low), _scalar(high), n, len(reps),
                      failed, level)
 
 
@@ -630,18 +635,7 @@ def bootstrap_groups(statistic: Callable, *groups, paired: bool | None = None,
     reps = np.empty((n_boot,) + value.shape)
     for b in range(n_boot):
         reps[b] = statistic(*(a[rng.integers(0, len(a), size=len(a))] for a in arrays))
-    ok = np.isfinite(reps)
-    failed = float(1.0 - ok.all(axis=tuple(range(1, reps.ndim))).mean()) if reps.ndim > 1 \
-        else float(1.0 - ok.mean())
-    kept = np.where(ok, reps, np.nan)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        err = np.nanstd(kept, axis=0, ddof=1)
-        a = (1.0 - level) / 2
-        low = np.nanquantile(kept, a, axis=0)
-        high = np.nanquantile(kept, 1.0 - a, axis=0)
-    return Bootstrap(_scalar(value), _scalar(err), _scalar(low), _scalar(high), min(sizes),
-                     n_boot, failed, level)
+    return _from_replicates(value, reps, min(sizes), level)
 
 
 def first_crossing(x, y_a, y_b) -> tuple[float, int]:
