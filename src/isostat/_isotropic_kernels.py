@@ -22,7 +22,7 @@ import numpy as np
 from numba import njit
 
 from isostat._packing_kernels import (ENERGY_ROUNDING_ULPS, FIRE_ALPHA0, FIRE_F_ALPHA,
-                                      FIRE_F_DEC, FIRE_F_INC, FIRE_N_MIN)
+                                      FIRE_F_DEC, FIRE_F_INC, FIRE_N_MIN, append_pair)
 
 
 @njit(cache=True, fastmath=False)
@@ -38,9 +38,8 @@ def build_pairs_box(s, box, radii, skin):
         rmax = max(rmax, radii[i])
     reach = 2.0 * rmax + skin
     nc = int(box // reach)
-    cap = 8 * n + 16
-    pi = np.empty(cap, dtype=np.int64)
-    pj = np.empty(cap, dtype=np.int64)
+    pi = np.empty(8 * n + 16, dtype=np.int64)
+    pj = np.empty(8 * n + 16, dtype=np.int64)
     count = 0
     if nc < 3:
         for i in range(n):
@@ -51,16 +50,7 @@ def build_pairs_box(s, box, radii, skin):
                 dy = box * (dy - np.round(dy))
                 cut = radii[i] + radii[j] + skin
                 if dx * dx + dy * dy < cut * cut:
-                    if count == cap:
-                        cap *= 2
-                        pi2 = np.empty(cap, dtype=np.int64)
-                        pj2 = np.empty(cap, dtype=np.int64)
-                        pi2[:count] = pi[:count]
-                        pj2[:count] = pj[:count]
-                        pi = pi2
-                        pj = pj2
-                    pi[count] = i
-                    pj[count] = j
+                    pi, pj = append_pair(pi, pj, count, i, j)
                     count += 1
         return pi, pj, count
     head = -np.ones(nc * nc, dtype=np.int64)
@@ -90,16 +80,7 @@ def build_pairs_box(s, box, radii, skin):
                         dy = box * (dy - np.round(dy))
                         cut = radii[i] + radii[j] + skin
                         if dx * dx + dy * dy < cut * cut:
-                            if count == cap:
-                                cap *= 2
-                                pi2 = np.empty(cap, dtype=np.int64)
-                                pj2 = np.empty(cap, dtype=np.int64)
-                                pi2[:count] = pi[:count]
-                                pj2[:count] = pj[:count]
-                                pi = pi2
-                                pj = pj2
-                            pi[count] = i
-                            pj[count] = j
+                            pi, pj = append_pair(pi, pj, count, i, j)
                             count += 1
                     j = nxt[j]
     return pi, pj, count

@@ -32,6 +32,22 @@ FIRE_F_ALPHA = 0.99
 ENERGY_ROUNDING_ULPS = 64.0
 
 
+@njit(cache=True, fastmath=False, inline="always")
+def append_pair(pi, pj, count, i, j):
+    """Store the pair ``(i, j)`` at index ``count`` of ``pi``/``pj``, doubling both arrays
+    when they are full; returns the (possibly new) arrays.  The caller counts."""
+    if count == pi.shape[0]:
+        pi2 = np.empty(2 * count, dtype=np.int64)
+        pj2 = np.empty(2 * count, dtype=np.int64)
+        pi2[:count] = pi[:count]
+        pj2[:count] = pj[:count]
+        pi = pi2
+        pj = pj2
+    pi[count] = i
+    pj[count] = j
+    return pi, pj
+
+
 @njit(cache=True, fastmath=False)
 def build_pairs(pos, period, reach, radii=None, skin=0.0):
     """All pairs ``i < j`` closer than ``reach`` (minimum image), via cell lists.
@@ -91,9 +107,8 @@ def build_pairs(pos, period, reach, radii=None, skin=0.0):
             offs = np.array([0])
     else:
         offs = np.array([-1, 0, 1])
-    cap = 4 * n + 16
-    pi = np.empty(cap, dtype=np.int64)
-    pj = np.empty(cap, dtype=np.int64)
+    pi = np.empty(4 * n + 16, dtype=np.int64)
+    pj = np.empty(4 * n + 16, dtype=np.int64)
     count = 0
     reach2 = reach * reach
     for i in range(n):
@@ -119,16 +134,7 @@ def build_pairs(pos, period, reach, radii=None, skin=0.0):
                             cut = radii[i] + radii[j] + skin
                             cut2 = cut * cut
                         if dx * dx + dy * dy < cut2:
-                            if count == cap:
-                                cap *= 2
-                                pi2 = np.empty(cap, dtype=np.int64)
-                                pj2 = np.empty(cap, dtype=np.int64)
-                                pi2[:count] = pi[:count]
-                                pj2[:count] = pj[:count]
-                                pi = pi2
-                                pj = pj2
-                            pi[count] = i
-                            pj[count] = j
+                            pi, pj = append_pair(pi, pj, count, i, j)
                             count += 1
                     j = nxt[j]
     return pi, pj, count
