@@ -25,6 +25,18 @@ from isostat._packing_kernels import (ENERGY_ROUNDING_ULPS, FIRE_ALPHA0, FIRE_F_
                                       FIRE_F_DEC, FIRE_F_INC, FIRE_N_MIN, append_pair)
 
 
+@njit(cache=True, fastmath=False, inline="always")
+def _within_reach(s, i, j, box, radii, skin):
+    """Are grains ``i`` and ``j`` (scaled positions ``s``, minimum image in the square
+    periodic box of side ``box``) closer than ``r_i + r_j + skin``?"""
+    dx = s[j, 0] - s[i, 0]
+    dy = s[j, 1] - s[i, 1]
+    dx = box * (dx - np.round(dx))
+    dy = box * (dy - np.round(dy))
+    cut = radii[i] + radii[j] + skin
+    return dx * dx + dy * dy < cut * cut
+
+
 @njit(cache=True, fastmath=False)
 def build_pairs_box(s, box, radii, skin):
     """All pairs ``i < j`` with ``|x_j - x_i| < r_i + r_j + skin`` (minimum image), cell lists.
@@ -44,12 +56,7 @@ def build_pairs_box(s, box, radii, skin):
     if nc < 3:
         for i in range(n):
             for j in range(i + 1, n):
-                dx = s[j, 0] - s[i, 0]
-                dy = s[j, 1] - s[i, 1]
-                dx = box * (dx - np.round(dx))
-                dy = box * (dy - np.round(dy))
-                cut = radii[i] + radii[j] + skin
-                if dx * dx + dy * dy < cut * cut:
+                if _within_reach(s, i, j, box, radii, skin):
                     pi, pj = append_pair(pi, pj, count, i, j)
                     count += 1
         return pi, pj, count
@@ -74,12 +81,7 @@ def build_pairs_box(s, box, radii, skin):
                 j = head[r * nc + c]
                 while j >= 0:
                     if j > i:
-                        dx = s[j, 0] - s[i, 0]
-                        dy = s[j, 1] - s[i, 1]
-                        dx = box * (dx - np.round(dx))
-                        dy = box * (dy - np.round(dy))
-                        cut = radii[i] + radii[j] + skin
-                        if dx * dx + dy * dy < cut * cut:
+                        if _within_reach(s, i, j, box, radii, skin):
                             pi, pj = append_pair(pi, pj, count, i, j)
                             count += 1
                     j = nxt[j]
