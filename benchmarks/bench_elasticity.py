@@ -24,9 +24,10 @@ import time
 def run_case(width: int, method: str, ov: float, seed: int, rtol: float,
              time_limit: float | None) -> dict:
 
-    from isostat import elasticity as el
-    from isostat.network import generate_network
-    from isostat.perturbation import default_perturbation
+    from isostat.elastic.system import assemble, solve_elastic
+    from isostat.lattice.solve import perturbation_arrays
+    from isostat.lattice.network import generate_network
+    from isostat.lattice.perturbation import default_perturbation
 
     t = time.perf_counter()
     net = generate_network(width, width, ov=ov, seed=seed)
@@ -34,14 +35,14 @@ def run_case(width: int, method: str, ov: float, seed: int, rtol: float,
     t = time.perf_counter()
     fw = net.framework()
     t_fw = time.perf_counter() - t
-    el.assemble(fw)  # warm the compiled kernel's cache and the page allocator
+    assemble(fw)  # warm the compiled kernel's cache and the page allocator
     t = time.perf_counter()
-    system = el.assemble(fw)
+    system = assemble(fw)
     t_asm = time.perf_counter() - t
-    ub, _ = el.perturbation_arrays(net, default_perturbation(width))
+    ub, _ = perturbation_arrays(net, default_perturbation(width))
     kw = {"time_limit": time_limit} if method in ("cg", "pcg") else {}
     t = time.perf_counter()
-    sol = el.solve_elastic(fw, boundary_displacement=ub, method=method, rtol=rtol,
+    sol = solve_elastic(fw, boundary_displacement=ub, method=method, rtol=rtol,
                            system=system, **kw)
     t_solve = time.perf_counter() - t
     return {

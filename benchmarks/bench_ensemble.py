@@ -36,8 +36,9 @@ def main() -> None:
 
     import numba
 
-    from isostat.ensemble import SusceptibilityTask, run_ensemble
-    from isostat.isostatic import stream_realisation
+    from isostat.lattice.observables import SusceptibilityTask
+    from isostat.ensemble.engine import run_ensemble
+    from isostat.lattice.exact import stream_realisation
 
     task = SusceptibilityTask(args.size, args.size)
     stream_realisation(64, 64, seed=0)          # compiled kernels loaded before timing

@@ -41,9 +41,9 @@ def _median_time(fn, repeats=REPEATS) -> float:
 
 
 def main(argv: list[str]) -> int:
-    from isostat import _kernels
-    from isostat.instability import critical_overload, rearrangement_cascade
-    from isostat.network import network_keys
+    from isostat.lattice import _kernels
+    from isostat.lattice.instability import critical_overload, rearrangement_cascade
+    from isostat.lattice.network import network_keys
 
     W = int(argv[0]) if len(argv) > 0 else 2000
     H = int(argv[1]) if len(argv) > 1 else 2000
@@ -69,8 +69,8 @@ def main(argv: list[str]) -> int:
           f"M sites/s  ({t_cas / t_gen:.2f} x generation)  {cas.n_rearranged} sites, "
           f"depth reach {cas.depth_reach}, compressive={cas.compressive}")
 
-    from isostat.packing import generate_packing
-    from isostat.packing_instability import perturb_packing
+    from isostat.packing.gravity import generate_packing
+    from isostat.packing.instability import perturb_packing
 
     generate_packing(20, stiffness=1e4, seed=0)
     perturb_packing(generate_packing(20, stiffness=1e4, seed=0), "weight", 1e-3)

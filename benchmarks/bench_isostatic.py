@@ -63,8 +63,8 @@ def _stream_configurations(width: int, height: int, repeat: int, seed: int,
     """Median seconds of each configuration, quiet and with one core busy."""
     import numba
 
-    from isostat.isostatic import displacements, stream_realisation
-    from isostat.network import generate_network
+    from isostat.lattice.exact import displacements, stream_realisation
+    from isostat.lattice.network import generate_network
 
     stream_realisation(64, 64, seed=0)                       # load compiled kernels
     default_threads = numba.get_num_threads()
@@ -136,7 +136,7 @@ def huge(size: int, seed: int) -> dict:
     """One streamed realisation in a fresh interpreter: wall time, peak RSS, log10 D_y."""
     code = (
         "import json, resource, time, sys\n"
-        "from isostat.isostatic import stream_realisation\n"
+        "from isostat.lattice.exact import stream_realisation\n"
         "stream_realisation(64, 64, seed=0)\n"
         "t = time.perf_counter()\n"
         f"r = stream_realisation({size}, {size}, seed={seed})\n"

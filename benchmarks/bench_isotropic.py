@@ -21,7 +21,7 @@ def main() -> None:
     ap.add_argument("--pressure", type=float, default=1e-5)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
-    from isostat.packing_isotropic import (count_isotropic_contacts, generate_isotropic_packing,
+    from isostat.packing.isotropic import (count_isotropic_contacts, generate_isotropic_packing,
                                            relax_isotropic)
 
     generate_isotropic_packing(16, 1e-2, seed=0)  # compile (cached kernels load)

@@ -1,8 +1,8 @@
 """Benchmark: the LAMMPS engine against isostat's own relaxation, side by side.
 
 For each N (default 5000) and stiffness, relaxes the same initial state (same
-seed) with :func:`isostat.lammps.generate_packing_lammps` (damped granular
-dynamics in LAMMPS) and with :func:`isostat.packing.generate_packing` (FIRE +
+seed) with :func:`isostat.packing.lammps.generate_packing_lammps` (damped granular
+dynamics in LAMMPS) and with :func:`isostat.packing.gravity.generate_packing` (FIRE +
 Newton), and prints wall time, steps, ns per grain per step, the residual and
 the contact statistics of both, and the time ratio.  Run it under MPI to time
 the parallel route (only rank 0 prints; the isostat run is skipped):
@@ -23,9 +23,10 @@ import platform
 import sys
 import time
 
-from isostat import packing as pk
-from isostat.lammps import generate_packing_lammps
-from isostat.packing_analysis import analyze_packing
+from isostat.packing.contacts import count_contacts
+from isostat.packing.gravity import DEFAULT_FORCE_TOL, generate_packing
+from isostat.packing.lammps import generate_packing_lammps
+from isostat.packing.analysis import analyze_packing
 
 
 def _line(tag, p, seconds):
@@ -39,7 +40,7 @@ def _line(tag, p, seconds):
             f"redundant={a.redundant_bonds} isostatic={a.isostatic}")
 
 
-def sweep(n: int, seeds: int, tol: float = pk.DEFAULT_FORCE_TOL) -> None:
+def sweep(n: int, seeds: int, tol: float = DEFAULT_FORCE_TOL) -> None:
     import numpy as np
 
     def stat(values):
@@ -53,10 +54,10 @@ def sweep(n: int, seeds: int, tol: float = pk.DEFAULT_FORCE_TOL) -> None:
             for tag in rows:
                 t0 = time.perf_counter()
                 p = (generate_packing_lammps(n, stiffness=k, seed=s, force_tol=tol).packing
-                     if tag == "lammps" else pk.generate_packing(n, stiffness=k, seed=s,
+                     if tag == "lammps" else generate_packing(n, stiffness=k, seed=s,
                                                                  force_tol=tol))
                 dt = time.perf_counter() - t0
-                c = pk.count_contacts(p)
+                c = count_contacts(p)
                 ex, rat, secs = rows[tag]
                 ex.append(c.excess_contacts)
                 rat.append(c.n_rattlers / n)
@@ -74,7 +75,7 @@ def main(argv: list[str]) -> int:
     argv = [a for a in argv if a != "--lammps-only"]
     n = int(argv[0]) if argv else 5000
     k = float(argv[1]) if len(argv) > 1 else 1e5
-    tol = float(argv[2]) if len(argv) > 2 else pk.DEFAULT_FORCE_TOL
+    tol = float(argv[2]) if len(argv) > 2 else DEFAULT_FORCE_TOL
     t0 = time.perf_counter()
     run = generate_packing_lammps(n, stiffness=k, seed=1, force_tol=tol)
     t_lammps = time.perf_counter() - t0
@@ -88,9 +89,9 @@ def main(argv: list[str]) -> int:
           f"{list(run.packing.stage_steps)}", flush=True)
     if lammps_only:
         return 0
-    pk.generate_packing(20, stiffness=1e4, seed=0)  # compile / load the numba cache
+    generate_packing(20, stiffness=1e4, seed=0)  # compile / load the numba cache
     t0 = time.perf_counter()
-    own = pk.generate_packing(n, stiffness=k, seed=1, force_tol=tol)
+    own = generate_packing(n, stiffness=k, seed=1, force_tol=tol)
     t_own = time.perf_counter() - t0
     print(_line("isostat", own, t_own), flush=True)
     print(f"# time ratio lammps / isostat = {t_lammps / t_own:.2f}")

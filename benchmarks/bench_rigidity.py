@@ -1,4 +1,4 @@
-"""Benchmark of the rigidity toolkit (isostat.rigidity / isostat._pebble).
+"""Benchmark of the rigidity toolkit (isostat.rigidity.analysis / isostat.rigidity._pebble).
 
 1. Bond-diluted triangular lattice, L x L sites (default L = 1000: 10^6 sites,
    ~3x10^6 lattice bonds), at p = 0.6602 (the rigidity threshold): the full
@@ -11,7 +11,7 @@
    which tests vertex pairs) on a smaller random graph (default 200 vertices:
    it costs PyRigi minutes at 500), answers compared.
 
-4. The incremental sweep (isostat.percolation.sweep: all bonds inserted in
+4. The incremental sweep (isostat.rigidity.percolation.sweep: all bonds inserted in
    random order, rigid clusters kept up to date; one pass gives the whole
    curve) side by side with NZRP (C++, Javerzat & Bouzid, GPL-3; source in
    ../shared/anchors/nzrp, or --nzrp DIR): NZRP is copied to a temporary
@@ -50,9 +50,9 @@ def random_graph(n: int, mean_degree: float, seed: int) -> np.ndarray:
 
 
 def lattice_benchmark(size: int, p: float, seed: int) -> None:
-    from isostat.percolation import bond_uniforms, triangular_lattice
-    from isostat.rigidity import analyze_rigidity
-    from isostat.framework import Framework
+    from isostat.rigidity.percolation import bond_uniforms, triangular_lattice
+    from isostat.rigidity.analysis import analyze_rigidity
+    from isostat.elastic.framework import Framework
 
     analyze_rigidity(Framework(np.random.rand(4, 2), np.array([[0, 1], [1, 2], [2, 0], [2, 3]])))
     t0 = time.perf_counter()
@@ -78,7 +78,7 @@ def pyrigi_benchmark(n: int, n_comp: int, seed: int) -> None:
     except ImportError:
         print("[pyrigi] PyRigi not installed (pip install pyrigi): comparison skipped")
         return
-    from isostat.rigidity import analyze_rigidity, framework_from_edges, to_pyrigi
+    from isostat.rigidity.analysis import analyze_rigidity, framework_from_edges, to_pyrigi
 
     for label, nv, degree in (("rank", n, 4.4), ("components", n_comp, 4.4)):
         fw = framework_from_edges(random_graph(nv, degree, seed), n_joints=nv, seed=seed)
@@ -173,7 +173,7 @@ def sweep_benchmark(sizes, nzrp_max: int, reps: int, nzrp_source: Path) -> None:
     import resource
     import tempfile
 
-    from isostat.percolation import sweep
+    from isostat.rigidity.percolation import sweep
 
     sweep(8, rng=0)
     sweep(8, boundary="periodic", rng=0)
@@ -213,8 +213,8 @@ def sweep_benchmark(sizes, nzrp_max: int, reps: int, nzrp_source: Path) -> None:
 
 
 def per_p_benchmark(size: int, reps: int) -> None:
-    from isostat.percolation import diluted_lattice
-    from isostat.rigidity import analyze_rigidity
+    from isostat.rigidity.percolation import diluted_lattice
+    from isostat.rigidity.analysis import analyze_rigidity
 
     analyze_rigidity(diluted_lattice(8, 0.7))
     out = {}

@@ -10,7 +10,7 @@ cache warm: one untimed run first):
 * the whole command, quiet and while a competitor process keeps one core busy;
 * ``isostat --help``;
 * the breakdown, each stage in a fresh interpreter, cumulative: the bare
-  interpreter, ``import numpy``, ``import numba``, ``import isostat.isostatic``,
+  interpreter, ``import numpy``, ``import numba``, ``import isostat.lattice.exact``,
   the first call (numba's registries, its ``scipy.linalg`` import and loading
   the cached kernels), and the work itself (a second, identical call).
 
@@ -39,7 +39,7 @@ _STAGES = (
     "import time; t0 = time.perf_counter(); marks = {}\n"
     "import numpy; marks['numpy'] = time.perf_counter()\n"
     "import numba; marks['numba'] = time.perf_counter()\n"
-    "import isostat.isostatic as iso; marks['isostat'] = time.perf_counter()\n"
+    "import isostat.lattice.exact as iso; marks['isostat'] = time.perf_counter()\n"
     "iso.stream_realisation(100, 100, seed=0); marks['first_call'] = time.perf_counter()\n"
     "iso.stream_realisation(100, 100, seed=0); marks['work'] = time.perf_counter()\n"
     "import json; prev = t0; out = {}\n"

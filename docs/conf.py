@@ -3,9 +3,9 @@
 Three parts are generated at build time, so that new modules, new
 sub-commands and new examples appear without editing these pages:
 
-* ``_generated/api.rst`` — an autosummary over every public module of the
-  package (``pkgutil`` over ``isostat``, skipping ``_private`` modules and the
-  ``cli``/``figures`` packages);
+* ``_generated/api.rst`` — an autosummary over every public subpackage and
+  module of the package (``pkgutil.walk_packages`` over ``isostat``, skipping
+  ``_private`` modules and the ``cli``/``figures`` packages);
 * ``_generated/cli.rst`` — the help of every sub-command, from
   ``isostat.cli.build_parser()``;
 * ``_generated/gallery/`` — each ``examples/*.py`` is **run** (in parallel,
@@ -58,7 +58,10 @@ numpydoc_xref_param_type = False
 nitpicky = False
 autosummary_generate = True
 autosummary_imported_members = False
-autodoc_default_options = {"members": True, "undoc-members": False, "show-inheritance": False}
+# "ignore-module-all": a subpackage face lists its API in __all__ (lazily, from its modules);
+# each name is documented once, on the page of the module that defines it.
+autodoc_default_options = {"members": True, "undoc-members": False, "show-inheritance": False,
+                           "ignore-module-all": True}
 autodoc_typehints = "none"
 autodoc_member_order = "bysource"
 myst_heading_anchors = 3
@@ -71,12 +74,13 @@ EXAMPLE_TIMEOUT = 300
 
 
 def public_modules() -> list[str]:
-    """Every public module of the package, sorted (new modules appear by themselves)."""
+    """Every public module and subpackage, sorted (new modules appear by themselves)."""
     names = []
-    for info in pkgutil.iter_modules(isostat.__path__):
-        if info.name.startswith("_") or info.name in SKIP_PACKAGES:
+    for info in pkgutil.walk_packages(isostat.__path__, "isostat."):
+        parts = info.name.split(".")[1:]
+        if any(p.startswith("_") for p in parts) or parts[0] in SKIP_PACKAGES:
             continue
-        names.append(f"isostat.{info.name}")
+        names.append(info.name)
     return sorted(names)
 
 

@@ -22,7 +22,7 @@ def reproduce_test_run(tmp_path_factory):
     figure fails its own test (tests/test_report_claims.py), not every test
     that uses this run; tests/test_reproduce.py checks the runner refuses.
     """
-    import isostat.reproduce as rp
+    import isostat.figures.runner as rp
 
     out = tmp_path_factory.mktemp("reproduce")
     with pytest.MonkeyPatch.context() as mp:

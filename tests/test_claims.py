@@ -1,11 +1,11 @@
-"""isostat.claims: verdicts computed from numbers, paragraphs that cannot contradict the table."""
+"""isostat.figures.claims: verdicts computed from numbers, paragraphs that cannot contradict the table."""
 
 import math
 
 import pytest
 
-from isostat import claims
-from isostat.claims import Claim, FigureReport, Measured, Sentence
+from isostat.figures import claims
+from isostat.figures.claims import Claim, FigureReport, Measured, Sentence
 
 
 def test_within_thresholds():
@@ -75,7 +75,7 @@ def test_records_validate_and_serialise():
 
 
 def test_all_of_combines_case_verdicts():
-    from isostat.claims import all_of, at_least, not_comparable
+    from isostat.figures.claims import all_of, at_least, not_comparable
 
     yes, no, mid = at_least(1.0, 0.1, 0.0), at_least(-1.0, 0.1, 0.0), at_least(0.1, 0.1, 0.0)
     nc = not_comparable("too small")
@@ -92,7 +92,7 @@ def test_all_of_combines_case_verdicts():
 
 
 def test_fits_line_uses_the_chi2_survival_probability():
-    from isostat.claims import fits_line
+    from isostat.figures.claims import fits_line
 
     # dof = 2: p = exp(-chi2 / 2) exactly (an independent closed form)
     for chi2_dof in (0.5, 2.5, 4.0, 8.0):

@@ -32,8 +32,8 @@ def test_susceptibility_json_contract(capsys):
 
 def test_susceptibility_matches_library(capsys):
     """The CLI average equals the mean over the ensemble's per-sample seeds."""
-    from isostat.isostatic import stream_realisation
-    from isostat.observables import sample_seed
+    from isostat.lattice.exact import stream_realisation
+    from isostat._random import sample_seed
 
     rec = run_json(capsys, ["susceptibility", "--width", "20", "--height", "25", "--samples", "4",
                             "--seed", "9", "--json"])
@@ -88,8 +88,8 @@ def test_network_command_writes_files(tmp_path, capsys):
                             "--displacement", "--out", str(out), "--png", str(png), "--json"])
     assert rec["total_weight"] == rec["boundary_reaction"] == 64.0
     assert png.stat().st_size > 10_000
-    from isostat.io import load_network
-    from isostat.network import generate_network
+    from isostat.lattice.io import load_network
+    from isostat.lattice.network import generate_network
 
     net, meta = load_network(out)
     assert np.array_equal(net.config, generate_network(8, 10, seed=1).config)

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from isostat import schemas
+from isostat.cli import schemas
 from isostat.cli import build_parser, main
 
 #: Fields that legitimately differ between two runs of the same computation.
@@ -170,7 +170,7 @@ def test_the_cli_and_the_schemas_agree_on_the_version():
 
 def test_docs_page_is_the_rendered_schemas():
     page = Path(__file__).resolve().parents[1] / "docs" / "cli-json.md"
-    assert page.read_text() == schemas.markdown(), "regenerate: isostat.schemas.markdown()"
+    assert page.read_text() == schemas.markdown(), "regenerate: isostat.cli.schemas.markdown()"
 
 
 def test_nan_is_null_with_a_reason_not_nan_pm_nan(capsys):
@@ -388,13 +388,14 @@ def test_io_load_reads_the_npz_and_its_sidecar(capsys, tmp_path):
 
 
 def test_io_load_reads_a_network_file(tmp_path):
-    from isostat.io import load, save_network
-    from isostat.network import generate_network
+    from isostat.io import load
+    from isostat.lattice.io import save_network
+    from isostat.lattice.network import generate_network
 
     net = generate_network(6, 7, seed=3)
     save_network(tmp_path / "n.npz", net, seed=3)
     res = load(tmp_path / "n.npz")
-    assert res.format == "isostat.network/1" and res.metadata["seed"] == 3
+    assert res.format == "isostat.lattice.network/1" and res.metadata["seed"] == 3
     assert np.array_equal(res["config"], net.config)
 
 
@@ -413,7 +414,7 @@ def test_sweep_on_one_worker_pool_equals_the_serial_sweep(capsys):
     argv = ["susceptibility", "--width", "8", "--height", "8,10", "--samples", "4",
             "--block-size", "1", "--json"]
     serial, _ = run_json(capsys, argv + ["--workers", "1"])
-    from isostat.ensemble import WorkerPool
+    from isostat.ensemble.executors import WorkerPool
 
     started = []
     real_executor = WorkerPool.executor
@@ -424,7 +425,7 @@ def test_sweep_on_one_worker_pool_equals_the_serial_sweep(capsys):
 
     WorkerPool.executor = spy
     try:
-        import isostat.ensemble as ens
+        import isostat.ensemble.engine as ens
 
         old = ens._pool_pays
         ens._pool_pays = lambda *a: True          # force the pool on this tiny work
@@ -440,7 +441,7 @@ def test_sweep_on_one_worker_pool_equals_the_serial_sweep(capsys):
 
 @pytest.mark.slow
 def test_points_of_a_ladder_sweep_on_a_pool_equal_the_points_run_here(capsys, monkeypatch):
-    import isostat.ensemble as ens
+    import isostat.ensemble.engine as ens
 
     argv = ["ladder", "--length", "6,8", "--ov", "0.2,0.4", "--samples", "3", "--bootstrap",
             "4", "--json"]

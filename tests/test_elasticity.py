@@ -1,4 +1,4 @@
-"""Tests of isostat.elasticity: assembly, solvers, trust detection, stress response (model §4)."""
+"""Tests of isostat.elastic: assembly, solvers, trust detection, stress response (model §4)."""
 
 from __future__ import annotations
 
@@ -8,15 +8,20 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from isostat import elasticity as el
-from isostat import elastic_system, solvers
-from isostat.framework import Framework
-from isostat.network import generate_network
-from isostat.perturbation import BondStretch, BoundaryShift, default_perturbation
+from isostat.elastic.linalg import FloppyNetworkError, compatibility_matrix, maxwell_count
+from isostat.elastic.solvers import available_direct_backends
+from isostat.elastic.system import FORWARD_ERROR_TOL, assemble, bond_elongations, load_vector, solve_elastic, stiffness_matrix
+from isostat.lattice.solve import EXACT_AGREEMENT_TOL, lattice_response, perturbation_arrays
+from isostat.lattice.stress import decay_profile, stress_response
+from isostat.elastic import system as elastic_system
+from isostat.elastic import solvers
+from isostat.elastic.framework import Framework
+from isostat.lattice.network import generate_network
+from isostat.lattice.perturbation import BondStretch, BoundaryShift, default_perturbation
 
 EPS = np.finfo(float).eps
 #: Agreement between two trusted solves: both within FORWARD_ERROR_TOL of the truth.
-AGREE = 2 * el.FORWARD_ERROR_TOL
+AGREE = 2 * FORWARD_ERROR_TOL
 
 
 def energy(fw: Framework, u: np.ndarray, eps: np.ndarray | None = None) -> float:
@@ -63,8 +68,8 @@ def test_stiffness_equals_At_k_A(ov):
     net = generate_network(7, 9, ov=ov, seed=4)
     rng = np.random.default_rng(1)
     fw = net.framework(stiffness=rng.uniform(0.5, 2.0, net.bond_arrays().n_bonds))
-    K = el.stiffness_matrix(fw)
-    A = el.compatibility_matrix(fw)
+    K = stiffness_matrix(fw)
+    A = compatibility_matrix(fw)
     ref = (A.T @ sp.diags(fw.stiffness) @ A).toarray()
     np.testing.assert_allclose(K.toarray(), ref, atol=10 * EPS)
     assert abs(K - K.T).max() == 0.0
@@ -89,16 +94,16 @@ def test_assembly_merges_duplicate_bonds_and_matches_dense_reference():
         if dof[a] >= 0:
             row[2 * dof[a]:2 * dof[a] + 2] -= dd
         Kref += k * np.outer(row, row)
-    np.testing.assert_allclose(el.stiffness_matrix(fw).toarray(), Kref, atol=10 * EPS)
+    np.testing.assert_allclose(stiffness_matrix(fw).toarray(), Kref, atol=10 * EPS)
 
 
 def test_load_vector_is_gradient_of_energy():
     """b = -dE/du at u = 0 (finite differences of the independent energy)."""
     net = generate_network(5, 6, ov=0.5, seed=2)
     fw = net.framework()
-    ub, _ = el.perturbation_arrays(net, BoundaryShift(2))
+    ub, _ = perturbation_arrays(net, BoundaryShift(2))
     eps = np.random.default_rng(0).standard_normal(fw.n_bonds)
-    b = el.load_vector(fw, ub, eps)
+    b = load_vector(fw, ub, eps)
     free = np.flatnonzero(~fw.fixed)
     h = 1e-6
     for f in (0, 3, 7):
@@ -115,8 +120,8 @@ def test_load_vector_is_gradient_of_energy():
 def test_energy_is_minimal_at_the_solution():
     net = generate_network(8, 8, ov=0.2, seed=5)
     fw = net.framework()
-    ub, _ = el.perturbation_arrays(net, default_perturbation(8))
-    sol = el.solve_elastic(fw, boundary_displacement=ub, method="direct")
+    ub, _ = perturbation_arrays(net, default_perturbation(8))
+    sol = solve_elastic(fw, boundary_displacement=ub, method="direct")
     assert sol.trusted
     e0 = energy(fw, sol.displacements)
     rng = np.random.default_rng(2)
@@ -131,12 +136,12 @@ def test_energy_is_minimal_at_the_solution():
 def test_elastic_equals_exact_at_ov0(seed, size):
     """The paper's cross-check, to a tolerance derived from the solve's own error estimate."""
     net = generate_network(size, size, seed=seed)
-    exact = el.lattice_response(net, solver="exact")
-    r = el.lattice_response(net, solver="direct", check_exact=False)
+    exact = lattice_response(net, solver="exact")
+    r = lattice_response(net, solver="direct", check_exact=False)
     assert r.trusted, r.reason
     scale = max(np.abs(exact.dx).max(), np.abs(exact.dy).max())
     err = max(np.abs(r.dx - exact.dx).max(), np.abs(r.dy - exact.dy).max()) / scale
-    sol_tol = el.FORWARD_ERROR_TOL  # trusted means the estimate x safety is below this
+    sol_tol = FORWARD_ERROR_TOL  # trusted means the estimate x safety is below this
     assert err <= sol_tol
 
 
@@ -147,13 +152,13 @@ def test_elastic_equals_exact_for_bond_stretch(seed):
     site = int(b.upper[len(b.upper) // 3])
     kind = int(b.kind[len(b.upper) // 3])
     pert = BondStretch(site % 10, site // 10, kind, eps=1.0)
-    exact = el.lattice_response(net, pert, solver="exact")
-    r = el.lattice_response(net, pert, solver="direct")
-    assert r.trusted and r.exact_difference <= el.EXACT_AGREEMENT_TOL
+    exact = lattice_response(net, pert, solver="exact")
+    r = lattice_response(net, pert, solver="direct")
+    assert r.trusted and r.exact_difference <= EXACT_AGREEMENT_TOL
     np.testing.assert_allclose(r.dy, exact.dy, atol=1e-8 * max(1, np.abs(exact.dy).max()))
     # isostatic: only the stretched bond changes length, by exactly eps
     u = np.column_stack([r.dx.ravel(), r.dy.ravel()])
-    dl = el.bond_elongations(net.framework(), u)
+    dl = bond_elongations(net.framework(), u)
     expect = np.zeros_like(dl)
     expect[len(b.upper) // 3] = 1.0
     np.testing.assert_allclose(dl, expect, atol=1e-9)
@@ -161,26 +166,26 @@ def test_elastic_equals_exact_for_bond_stretch(seed):
 
 def test_auto_uses_exact_engine_when_isostatic():
     net = generate_network(6, 7, seed=1)
-    assert el.lattice_response(net).method == "exact"
+    assert lattice_response(net).method == "exact"
     net2 = generate_network(6, 7, ov=0.3, seed=1)
-    assert el.lattice_response(net2).method.startswith("direct")
-    forced = el.lattice_response(net, solver="direct")
+    assert lattice_response(net2).method.startswith("direct")
+    forced = lattice_response(net, solver="direct")
     assert forced.method.startswith("direct") and forced.trusted
-    assert forced.exact_difference <= el.EXACT_AGREEMENT_TOL
+    assert forced.exact_difference <= EXACT_AGREEMENT_TOL
 
 
 @pytest.mark.parametrize("seed", range(3))
 def test_all_methods_agree_at_ov_positive(seed):
     net = generate_network(14, 14, ov=0.1, seed=seed)
     fw = net.framework()
-    ub, _ = el.perturbation_arrays(net, default_perturbation(14))
-    ref = el.solve_elastic(fw, boundary_displacement=ub, method="direct", backend="superlu")
+    ub, _ = perturbation_arrays(net, default_perturbation(14))
+    ref = solve_elastic(fw, boundary_displacement=ub, method="direct", backend="superlu")
     assert ref.trusted, ref.reason
     scale = np.abs(ref.displacements).max()
-    runs = [("direct", {"backend": b}) for b in el.available_direct_backends()]
+    runs = [("direct", {"backend": b}) for b in available_direct_backends()]
     runs += [("pcg", {}), ("cg", {}), ("dense", {})]
     for method, kw in runs:
-        s = el.solve_elastic(fw, boundary_displacement=ub, method=method, **kw)
+        s = solve_elastic(fw, boundary_displacement=ub, method=method, **kw)
         assert s.trusted, (method, kw, s.reason)
         assert s.residual <= 1e-10
         assert np.abs(s.displacements - ref.displacements).max() <= AGREE * scale, (method, kw)
@@ -192,27 +197,27 @@ def test_untrusted_near_isostatic_limit_is_flagged_not_silent():
     flagged = 0
     for seed in range(4):
         net = generate_network(10, 260, seed=seed)
-        exact = el.lattice_response(net, solver="exact")
-        r = el.lattice_response(net, solver="direct", check_exact=False)
+        exact = lattice_response(net, solver="exact")
+        r = lattice_response(net, solver="direct", check_exact=False)
         scale = max(np.abs(exact.dx).max(), np.abs(exact.dy).max())
         err = max(np.abs(r.dx - exact.dx).max(), np.abs(r.dy - exact.dy).max()) / scale
-        if err > el.FORWARD_ERROR_TOL:
+        if err > FORWARD_ERROR_TOL:
             assert not r.trusted
         flagged += not r.trusted
         # with the exact check on, a disagreement is always reported
-        r2 = el.lattice_response(net, solver="direct")
-        assert r2.trusted == (r.trusted and r2.exact_difference <= el.EXACT_AGREEMENT_TOL)
+        r2 = lattice_response(net, solver="direct")
+        assert r2.trusted == (r.trusted and r2.exact_difference <= EXACT_AGREEMENT_TOL)
     assert flagged >= 1  # the regime exists at this height
 
 
 def test_zero_modes_of_unpinned_framework():
     fw = triangulated_patch()
-    assert el.maxwell_count(fw).excess >= 0
+    assert maxwell_count(fw).excess >= 0
     eps = np.zeros(fw.n_bonds)
     eps[3] = 1.0
-    sol = el.solve_elastic(fw, rest_length_change=eps, method="direct")
+    sol = solve_elastic(fw, rest_length_change=eps, method="direct")
     assert sol.zero_modes is not None and sol.zero_modes.shape == (3, fw.n_joints, 2)
-    K = el.stiffness_matrix(fw)
+    K = stiffness_matrix(fw)
     for z in sol.zero_modes:
         assert np.linalg.norm(K @ z.ravel()) < 1e-12
         assert abs(np.sum(z * sol.displacements)) < 1e-12     # solution orthogonal to modes
@@ -227,13 +232,13 @@ def test_periodic_unpinned_framework_has_two_zero_modes():
     fw = triangulated_patch(nx=6, ny=4, periodic=True)
     eps = np.zeros(fw.n_bonds)
     eps[0] = 1.0
-    sol = el.solve_elastic(fw, rest_length_change=eps, method="direct")
+    sol = solve_elastic(fw, rest_length_change=eps, method="direct")
     assert sol.zero_modes.shape[0] == 2
     assert sol.trusted, sol.reason
 
 
 def test_pinned_framework_reports_no_zero_modes():
-    sol = el.solve_elastic(generate_network(5, 5, ov=0.5, seed=0).framework(),
+    sol = solve_elastic(generate_network(5, 5, ov=0.5, seed=0).framework(),
                            rest_length_change=np.ones(generate_network(5, 5, ov=0.5, seed=0)
                                                       .bond_arrays().n_bonds))
     assert sol.zero_modes is None
@@ -243,15 +248,15 @@ def test_floppy_network_gets_a_clear_error():
     net = generate_network(6, 6, seed=0)
     fw = net.framework()
     fewer = Framework(fw.positions, fw.bonds[1:], fixed=fw.fixed, period_x=fw.period_x)
-    assert el.maxwell_count(fewer).excess == -1
-    with pytest.raises(el.FloppyNetworkError, match="Maxwell count -1"):
-        el.solve_elastic(fewer, boundary_displacement=np.zeros((fw.n_joints, 2)))
+    assert maxwell_count(fewer).excess == -1
+    with pytest.raises(FloppyNetworkError, match="Maxwell count -1"):
+        solve_elastic(fewer, boundary_displacement=np.zeros((fw.n_joints, 2)))
     # enough bonds in total but a dangling free joint
     pos = np.array([[0.0, 0.0], [1.0, 0.0], [0.5, 1.0], [2.0, 1.0], [0.5, 2.0]])
     bonds = np.array([[2, 0], [2, 1], [3, 1], [4, 2], [2, 3], [0, 3]])
     fw2 = Framework(pos, bonds, fixed=np.array([True, True, False, False, False]))
-    with pytest.raises(el.FloppyNetworkError, match="fewer than 2 bonds"):
-        el.solve_elastic(fw2, rest_length_change=np.ones(6))
+    with pytest.raises(FloppyNetworkError, match="fewer than 2 bonds"):
+        solve_elastic(fw2, rest_length_change=np.ones(6))
 
 
 def test_singular_stiffness_is_an_error_with_superlu():
@@ -259,8 +264,8 @@ def test_singular_stiffness_is_an_error_with_superlu():
     pos = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0]])
     bonds = np.array([[0, 1], [1, 2], [2, 3], [1, 3], [0, 2]])
     fw = Framework(pos, bonds, fixed=np.array([True, False, False, True]))
-    with pytest.raises(el.FloppyNetworkError):
-        el.solve_elastic(fw, rest_length_change=np.ones(5), method="direct", backend="superlu")
+    with pytest.raises(FloppyNetworkError):
+        solve_elastic(fw, rest_length_change=np.ones(5), method="direct", backend="superlu")
 
 
 # ------------------------------------------------------------------ stress response
@@ -269,7 +274,7 @@ def test_stress_uncorrelated_at_ov0():
     net = generate_network(12, 12, seed=3)
     fw = net.framework()
     for bond in (5, fw.n_bonds // 2, fw.n_bonds - 3):
-        sr = el.stress_response(fw, bond)
+        sr = stress_response(fw, bond)
         assert sr.solution.trusted
         assert np.abs(sr.force_change).max() < 1e-9     # no force changes anywhere
 
@@ -280,13 +285,13 @@ def test_stress_correlated_at_ov_positive():
     b = net.bond_arrays()
     over = net.overconstrained.reshape(-1)[b.upper]
     bond = int(np.flatnonzero(over & (b.upper > 8 * 16))[0])
-    sr = el.stress_response(fw, bond)
+    sr = stress_response(fw, bond)
     assert sr.solution.trusted
-    prof = el.decay_profile(fw, sr, bin_width=2.0)
+    prof = decay_profile(fw, sr, bin_width=2.0)
     far = prof.distance > 4
     assert np.nanmax(prof.force_change[far]) > 1e-4 * abs(sr.force_change[bond])
     # self-stress balances: the net force change on every free joint is zero
-    net_force = elastic_system._force_vector(el.assemble(fw), sr.force_change)
+    net_force = elastic_system._force_vector(assemble(fw), sr.force_change)
     assert np.abs(net_force).max() < 1e-9
 
 
@@ -295,21 +300,21 @@ def test_stress_correlated_at_ov_positive():
 def test_bad_arguments_are_named():
     fw = generate_network(4, 4, ov=0.5, seed=0).framework()
     with pytest.raises(ValueError, match="method"):
-        el.solve_elastic(fw, method="gauss")
+        solve_elastic(fw, method="gauss")
     with pytest.raises(ValueError, match="rtol"):
-        el.solve_elastic(fw, rtol=0)
+        solve_elastic(fw, rtol=0)
     with pytest.raises(ValueError, match="rtol"):
-        el.solve_elastic(fw, rtol=2)
+        solve_elastic(fw, rtol=2)
     with pytest.raises(ValueError, match="rest_length_change"):
-        el.solve_elastic(fw, rest_length_change=np.ones(3))
+        solve_elastic(fw, rest_length_change=np.ones(3))
     with pytest.raises(ValueError, match="boundary_displacement"):
-        el.solve_elastic(fw, boundary_displacement=np.ones((fw.n_joints, 2)))
+        solve_elastic(fw, boundary_displacement=np.ones((fw.n_joints, 2)))
     with pytest.raises(ValueError, match="backend"):
-        el.solve_elastic(fw, method="direct", backend="mumps")
+        solve_elastic(fw, method="direct", backend="mumps")
     with pytest.raises(ValueError, match="not in this network"):
         net = generate_network(4, 4, seed=0)
         kinds = net.has_bond()[2, 0]
-        el.lattice_response(net, BondStretch(0, 2, int(np.flatnonzero(~kinds)[0])))
+        lattice_response(net, BondStretch(0, 2, int(np.flatnonzero(~kinds)[0])))
 
 
 def _hide_modules(monkeypatch, *names):
@@ -322,12 +327,12 @@ def _hide_modules(monkeypatch, *names):
 
 def test_missing_optional_backend_gives_clear_message(monkeypatch):
     _hide_modules(monkeypatch, "pypardiso", "cholespy")
-    assert el.available_direct_backends() == ("superlu",)
+    assert available_direct_backends() == ("superlu",)
     fw = generate_network(4, 4, ov=0.5, seed=0).framework()
     with pytest.raises(ValueError, match="pypardiso"):
-        el.solve_elastic(fw, rest_length_change=np.ones(fw.n_bonds), method="direct",
+        solve_elastic(fw, rest_length_change=np.ones(fw.n_bonds), method="direct",
                          backend="pardiso")
-    sol = el.solve_elastic(fw, rest_length_change=np.ones(fw.n_bonds), method="direct")
+    sol = solve_elastic(fw, rest_length_change=np.ones(fw.n_bonds), method="direct")
     assert sol.method == "direct:superlu" and sol.backend == "superlu" and sol.trusted
 
 
@@ -339,8 +344,8 @@ def test_without_pypardiso_everything_degrades_to_the_other_backends(monkeypatch
     assert "pardiso" in rep.missing and "pardiso" not in rep.available
     assert rep.auto == "cholespy" and solvers.choose_direct_backend(10**7) == "cholespy"
     net = generate_network(20, 20, ov=0.1, seed=1)
-    ub, _ = el.perturbation_arrays(net, default_perturbation(20))
-    sol = el.solve_elastic(net.framework(), boundary_displacement=ub)
+    ub, _ = perturbation_arrays(net, default_perturbation(20))
+    sol = solve_elastic(net.framework(), boundary_displacement=ub)
     assert sol.backend == "cholespy" and sol.trusted
 
 
@@ -353,14 +358,14 @@ def test_backend_report_names_what_auto_picks():
     big = "pardiso" if "pardiso" in rep.available else rep.available[0]
     assert solvers.direct_backends(solvers.SMALL_DIRECT_DOF + 1).auto == big
     net = generate_network(8, 8, ov=0.2, seed=0)
-    ub, _ = el.perturbation_arrays(net, default_perturbation(8))
-    sol = el.solve_elastic(net.framework(), boundary_displacement=ub, method="direct")
+    ub, _ = perturbation_arrays(net, default_perturbation(8))
+    sol = solve_elastic(net.framework(), boundary_displacement=ub, method="direct")
     assert sol.backend == rep.auto and sol.method == f"direct:{rep.auto}"
 
 
 def test_cg_time_limit_reports_not_converged():
     net = generate_network(30, 30, ov=0.02, seed=0)
     fw = net.framework()
-    ub, _ = el.perturbation_arrays(net, default_perturbation(30))
-    s = el.solve_elastic(fw, boundary_displacement=ub, method="cg", maxiter=5)
+    ub, _ = perturbation_arrays(net, default_perturbation(30))
+    s = solve_elastic(fw, boundary_displacement=ub, method="cg", maxiter=5)
     assert not s.converged and not s.trusted and "converge" in s.reason

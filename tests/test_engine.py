@@ -5,9 +5,10 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-import isostat.ensemble as ens
-from isostat.ensemble import (EnsembleTask, SusceptibilityTask, check_task, engine,
-                              run_ensemble)
+import isostat.ensemble.engine as ens
+from isostat.ensemble.task import EnsembleTask, check_task
+from isostat.lattice.observables import SusceptibilityTask
+from isostat.ensemble.engine import engine, run_ensemble
 
 TASK = SusceptibilityTask(16, 20)
 
@@ -59,7 +60,7 @@ class _Bad:
 
 
 def test_the_library_tasks_satisfy_the_protocol():
-    from isostat.ensemble import DistributionTask
+    from isostat.lattice.observables import DistributionTask
 
     for task in (TASK, DistributionTask(8, 10, (4,)), _Good()):
         check_task(task)
@@ -220,9 +221,9 @@ def test_engine_processes_real_pool_is_bit_identical():
 
 
 def test_every_task_of_the_package_satisfies_the_protocol():
-    from isostat.instability import InstabilityTask
-    from isostat.packing_instability import PackingPerturbationTask
-    from isostat.percolation import SweepTask
+    from isostat.lattice.instability import InstabilityTask
+    from isostat.packing.instability import PackingPerturbationTask
+    from isostat.rigidity.percolation import SweepTask
 
     for task in (InstabilityTask(10, 10, 1.0), PackingPerturbationTask(20, 1e4, 1e-2),
                  SweepTask(8)):

@@ -12,10 +12,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from isostat.ensemble import (DistributionTask, SusceptibilityTask, _merge, _run_block,
-                              default_block_size, run_ensemble)
-from isostat.isostatic import stream_realisation
-from isostat.observables import sample_seed
+from isostat.lattice.observables import DistributionTask, SusceptibilityTask
+from isostat.ensemble.task import _merge, _run_block, default_block_size
+from isostat.ensemble.engine import run_ensemble
+from isostat.lattice.exact import stream_realisation
+from isostat._random import sample_seed
 
 TASK = SusceptibilityTask(24, 30)
 
@@ -109,7 +110,7 @@ def test_killed_run_resumes_to_the_identical_result(tmp_path):
     resumed = np.load(tmp_path / "result.npz")
     assert np.array_equal(resumed["log10_Dy"], full.data["log10_Dy"])
     assert rec["log10_Dy_mean"] == pytest.approx(
-        __import__("isostat.observables", fromlist=["x"]).summarize_log_values(
+        __import__("isostat.stats", fromlist=["x"]).summarize_log_values(
             full.data["log10_Dy"]).log10_mean, rel=0, abs=0)
 
 
@@ -165,7 +166,7 @@ def test_bad_arguments(kwargs, match):
 
 
 def test_small_work_runs_in_process_without_starting_a_pool(monkeypatch):
-    import isostat.ensemble as ens
+    import isostat.ensemble.engine as ens
 
     def no_pool(self):
         raise AssertionError("a pool was started for a millisecond of work")
@@ -195,7 +196,7 @@ class _NoEstimate:
 
 
 def test_pool_pays_only_when_the_work_outweighs_its_start_up():
-    from isostat.ensemble import POOL_START_SECONDS, WorkerPool, _pool_pays
+    from isostat.ensemble.executors import POOL_START_SECONDS, WorkerPool, _pool_pays
 
     pool = WorkerPool(2)
     assert not _pool_pays(1e-3, 1000, pool)                 # 1 s of work: stay here
@@ -208,7 +209,7 @@ def test_pool_pays_only_when_the_work_outweighs_its_start_up():
 
 
 def test_one_pool_serves_every_ensemble_inside_a_worker_pool_block(monkeypatch):
-    import isostat.ensemble as ens
+    import isostat.ensemble.engine as ens
 
     starts = []
     real = ens.WorkerPool.executor

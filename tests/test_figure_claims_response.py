@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from isostat import claims as C
-from isostat.figure_data import load_data
+from isostat.figures import claims as C
+from isostat.figures.data import load_data
 
 FIGURES = {5: "distributions", 6: "overconstraints", 7: "response"}
 
@@ -51,7 +51,7 @@ def test_no_executor_in_presets_and_no_runner_import():
     for name in FIGURES.values():
         mod = importlib.import_module(f"isostat.figures.{name}")
         assert all("executor" not in p for p in mod.PRESETS.values())
-        assert "isostat.reproduce" not in inspect.getsource(mod)
+        assert "isostat.figures.runner" not in inspect.getsource(mod)
 
 
 def _flip(mod, d, edit, claim_id):
@@ -143,7 +143,8 @@ def test_figure7_symmetry_text_follows_the_data(figure_dirs):
 def test_theta_bootstrap_error_matches_the_scatter_of_independent_ensembles():
     """θ's error over realisations against the spread of θ over 16 independent ensembles
     (issue 12: 'bootstrap errors checked against the actual scatter of repeated runs')."""
-    from isostat.ensemble import DistributionTask, run_ensemble
+    from isostat.lattice.observables import DistributionTask
+    from isostat.ensemble.engine import run_ensemble
     from isostat.stats import bootstrap, histogram_power_law
 
     L, n, runs = 200, 60, 16

@@ -21,7 +21,7 @@ def workdir(tmp_path_factory):
 
 
 def test_report_is_claim_records_that_do_not_contradict_the_paragraph(workdir):
-    from isostat.claims import VERDICTS, contradictions
+    from isostat.figures.claims import VERDICTS, contradictions
 
     rep = fig10.claim_report(workdir)
     assert contradictions(rep) == []
@@ -40,9 +40,9 @@ def test_report_is_claim_records_that_do_not_contradict_the_paragraph(workdir):
 
 
 def test_verdicts_follow_from_the_numbers(workdir):
-    from isostat.claims import within
-    from isostat.figure_data import load_data
-    from isostat.packing_jamming import PHI_C_PUBLISHED
+    from isostat.figures.claims import within
+    from isostat.figures.data import load_data
+    from isostat.packing.jamming import PHI_C_PUBLISHED
 
     rep = fig10.claim_report(workdir)
     phi = rep.claim("iso_phi_c").measured[0]
@@ -55,7 +55,7 @@ def test_verdicts_follow_from_the_numbers(workdir):
 
 
 def test_figure_has_the_isotropic_row_and_isostatic_fraction_errors(workdir):
-    from isostat.figure_data import load_data
+    from isostat.figures.data import load_data
 
     a, m = load_data(workdir)
     s = fig10._analyse(a, m)

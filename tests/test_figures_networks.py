@@ -7,7 +7,7 @@ import importlib
 
 import pytest
 
-from isostat import claims
+from isostat.figures import claims
 
 FIGURES = {1: "ladder", 2: "model", 8: "pantographs", 9: "rigidity_backbone"}
 
@@ -44,7 +44,7 @@ def test_report_is_claim_records_with_samples_and_no_contradiction(reports, numb
 def test_presets_leave_the_engine_to_the_runner(number):
     mod = importlib.import_module(f"isostat.figures.{FIGURES[number]}")
     src = open(mod.__file__).read()
-    assert "isostat.reproduce" not in src and "default_rng(0)" not in src
+    assert "isostat.figures.runner" not in src and "default_rng(0)" not in src
     for params in mod.PRESETS.values():
         assert not {"executor", "workers", "scheduler"} & set(params)
 

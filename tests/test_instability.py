@@ -1,4 +1,4 @@
-"""Critical overload, rearrangement cascades and the elastic active set (isostat.instability)."""
+"""Critical overload, rearrangement cascades and the elastic active set (isostat.lattice.instability)."""
 
 import math
 from fractions import Fraction
@@ -7,13 +7,11 @@ import numpy as np
 import pytest
 
 from conftest import ROUNDING
-from isostat import _instability_reference as ref
-from isostat.instability import (
-    InstabilityTask, critical_overload, elastic_rearrangement, fit_depth_decay,
-    rearrangement_cascade,
-)
-from isostat.lattice import N_BOUNDARY_ROWS
-from isostat.network import generate_network
+from isostat.lattice import _instability_reference as ref
+from isostat.lattice.instability import (InstabilityTask, critical_overload, elastic_rearrangement,
+                                         fit_depth_decay, rearrangement_cascade)
+from isostat.lattice.geometry import N_BOUNDARY_ROWS
+from isostat.lattice.network import generate_network
 
 #: Relative step around the critical overload for the literal (brute-force) check.
 STEP = 1e-9
@@ -81,8 +79,8 @@ def test_rational_arithmetic_agrees_bit_for_bit(seed, row, col):
 
 def test_rescaling_is_exact():
     """Power-of-two rescaling of the response changes nothing but the exponent."""
-    from isostat import _instability_kernels as ik
-    from isostat.instability import _keys
+    from isostat.lattice import _instability_kernels as ik
+    from isostat.lattice.instability import _keys
 
     W, H = 10, 120
     k = _keys(4)
@@ -202,7 +200,7 @@ def test_bad_input_is_refused_by_name():
 
 
 def test_task_through_the_ensemble_engine_and_depth_fit():
-    from isostat.ensemble import run_ensemble
+    from isostat.ensemble.engine import run_ensemble
 
     task = InstabilityTask(16, 30, 1.0, profile=True)
     res = run_ensemble(task, 6, seed=3, executor="serial")
@@ -220,7 +218,7 @@ def test_task_through_the_ensemble_engine_and_depth_fit():
 
 @pytest.fixture(scope="module")
 def small_packing():
-    from isostat.packing import generate_packing
+    from isostat.packing.gravity import generate_packing
 
     return generate_packing(40, stiffness=1e5, seed=3)
 
@@ -228,8 +226,8 @@ def small_packing():
 @pytest.mark.parametrize("kind,size", [("weight", 1e-3), ("weight", 0.3), ("radius", 1e-3),
                                        ("radius", -2e-3)])
 def test_packing_re_relaxation_meets_the_first_tolerance(small_packing, kind, size):
-    from isostat.packing import packing_forces
-    from isostat.packing_instability import perturb_packing
+    from isostat.packing.gravity import packing_forces
+    from isostat.packing.instability import perturb_packing
 
     r = perturb_packing(small_packing, kind, size)
     assert r.converged
@@ -246,7 +244,7 @@ def test_packing_re_relaxation_meets_the_first_tolerance(small_packing, kind, si
 
 def test_small_packing_perturbation_is_linear(small_packing):
     """No contact change: displacements scale with the extra weight (linear response)."""
-    from isostat.packing_instability import perturb_packing
+    from isostat.packing.instability import perturb_packing
 
     a = perturb_packing(small_packing, "weight", 1e-4)
     b = perturb_packing(small_packing, "weight", 2e-4)
@@ -257,7 +255,7 @@ def test_small_packing_perturbation_is_linear(small_packing):
 
 
 def test_packing_perturbation_refuses_bad_input(small_packing):
-    from isostat.packing_instability import PackingPerturbationTask, perturb_packing
+    from isostat.packing.instability import PackingPerturbationTask, perturb_packing
 
     with pytest.raises(ValueError, match="kind"):
         perturb_packing(small_packing, "shear", 1e-3)
@@ -318,7 +316,7 @@ def test_packing_cli_perturb_weight(capsys):
 
 @pytest.mark.slow
 def test_task_on_a_process_pool_equals_serial_and_resumes(tmp_path):
-    from isostat.ensemble import run_ensemble
+    from isostat.ensemble.engine import run_ensemble
 
     task = InstabilityTask(20, 20, 0.5)
     a = run_ensemble(task, 6, 1, executor="serial")

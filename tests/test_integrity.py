@@ -21,7 +21,9 @@ import pytest
 
 import isostat
 from isostat.cli import main
-from isostat.ensemble import CheckpointWarning, SusceptibilityTask, _ResumeLock, run_ensemble
+from isostat.ensemble.checkpoint import CheckpointWarning, _ResumeLock
+from isostat.lattice.observables import SusceptibilityTask
+from isostat.ensemble.engine import run_ensemble
 
 TASK = SusceptibilityTask(16, 20)
 
@@ -189,7 +191,7 @@ def test_a_resume_dir_of_the_previous_format_is_recomputed(tmp_path, fresh10):
     """Directories written before block records existed: blocks without a record."""
     run_ensemble(TASK, 10, seed=3, executor="serial", resume_dir=tmp_path)
     meta = json.loads((tmp_path / "manifest.json").read_text())
-    meta["format"] = "isostat.ensemble-run/1"
+    meta["format"] = "isostat.ensemble.engine-run/1"
     (tmp_path / "manifest.json").write_text(json.dumps(meta))
     with pytest.warns(CheckpointWarning, match="every stored block is recomputed"):
         res = run_ensemble(TASK, 10, seed=3, executor="serial", resume_dir=tmp_path)
@@ -228,12 +230,12 @@ def test_empty_resume_path_is_refused():
     ("/tmp", "is a directory"),
 ])
 def test_unusable_output_paths_are_refused_before_any_work(path, text, monkeypatch):
-    import isostat.network
+    import isostat.lattice.network
 
     def boom(*a, **k):
         raise AssertionError("the network must not be generated")
 
-    monkeypatch.setattr(isostat.network, "generate_network", boom)
+    monkeypatch.setattr(isostat.lattice.network, "generate_network", boom)
     before = os.stat(path).st_mode if os.path.exists(path) else None
     code, _, err = _cli(["network", "--width", "6", "--height", "6", "--out", path])
     assert code == 2 and text in err and err.count("\n") == 1, err
@@ -258,12 +260,12 @@ def test_read_only_directory_is_refused(tmp_path):
 
 
 def test_distribution_save_into_missing_directory_fails_before_the_run(tmp_path, monkeypatch):
-    import isostat.ensemble
+    import isostat.ensemble.engine
 
     def boom(*a, **k):
         raise AssertionError("the ensemble must not run")
 
-    monkeypatch.setattr(isostat.ensemble, "run_ensemble", boom)
+    monkeypatch.setattr(isostat.ensemble.engine, "run_ensemble", boom)
     code, _, err = _cli(["distribution", "--width", "8", "--height", "8", "--heights", "2",
                          "--save", str(tmp_path / "missing" / "run")])
     assert code == 2 and "does not exist" in err
@@ -358,7 +360,7 @@ def test_oversize_network_is_refused_with_estimate_and_limit():
     code, _, err = _cli(["network", "--width", "1000000", "--height", "1000000"])
     assert code == 2 and "GiB of memory, more than the" in err and err.count("\n") == 1
     assert time.perf_counter() - t0 < 5
-    from isostat.network import generate_network
+    from isostat.lattice.network import generate_network
 
     with pytest.raises(ValueError, match="GiB"):
         generate_network(10**6, 10**6)
@@ -463,7 +465,7 @@ def test_packing_through_the_floor_is_refused_up_front():
 def test_sunk_packing_is_not_converged(monkeypatch):
     """Without the up-front check, the relaxation result itself says what is wrong."""
     import isostat.packing as pk
-    import isostat.packing_relaxation as relaxation
+    import isostat.packing.gravity as relaxation
 
     monkeypatch.setattr(relaxation, "_check_load", lambda *a, **k: None)
     pack = pk.generate_packing(12, stiffness=1e-3, seed=0)
@@ -504,7 +506,7 @@ GRAPHML = """<?xml version="1.0" encoding="UTF-8"?>
 ])
 def test_graphml_booleans_are_parsed_by_type(tmp_path, type_, values):
     """fixed="false" (string-typed) used to read True: 2 spurious redundant bonds."""
-    from isostat.rigidity import analyze_rigidity, read_graphml
+    from isostat.rigidity.analysis import analyze_rigidity, read_graphml
 
     path = tmp_path / "g.graphml"
     path.write_text(GRAPHML.format(type=type_, a=values[0], b=values[1], c=values[2]))

@@ -5,11 +5,11 @@ import numpy as np
 import pytest
 
 from conftest import ROUNDING
-from isostat.exact import displacements_exact
-from isostat.isostatic import displacements, stream_realisation
-from isostat.lattice import Lattice
-from isostat.network import SUPPORTS, generate_network
-from isostat.perturbation import BondStretch, BoundaryShift
+from isostat.lattice.rational import displacements_exact
+from isostat.lattice.exact import displacements, stream_realisation
+from isostat.lattice.geometry import Lattice
+from isostat.lattice.network import SUPPORTS, generate_network
+from isostat.lattice.perturbation import BondStretch, BoundaryShift
 
 
 def _all_bonds(net):
@@ -170,9 +170,9 @@ def test_stream_bond_stretch_matches_full():
 
 
 def test_thread_count_does_not_change_the_result(monkeypatch):
-    import isostat.isostatic
+    import isostat.lattice.exact
 
-    monkeypatch.setattr(isostat.isostatic, "PARALLEL_MIN_WIDTH", 0)   # row-parallel at W = 2500
+    monkeypatch.setattr(isostat.lattice.exact, "PARALLEL_MIN_WIDTH", 0)   # row-parallel at W = 2500
     before = numba.get_num_threads()
     results = []
     # W = 2500: three 1024-site chunks per row; rescaling every few rows exercises the
@@ -184,8 +184,8 @@ def test_thread_count_does_not_change_the_result(monkeypatch):
                         s.histograms.positive.tobytes()))
     assert all(r == results[0] for r in results)
     assert numba.get_num_threads() == before          # the opt-in does not leak
-    assert isostat.isostatic._row_threads(2500, None) == 1
-    assert isostat.isostatic._row_threads(2500, 2) == min(2, numba.config.NUMBA_NUM_THREADS)
+    assert isostat.lattice.exact._row_threads(2500, None) == 1
+    assert isostat.lattice.exact._row_threads(2500, 2) == min(2, numba.config.NUMBA_NUM_THREADS)
 
 
 def test_large_heights_beyond_float64_range():
@@ -233,8 +233,8 @@ def test_default_path_never_starts_a_thread_pool():
 
     code = (
         "import numba\n"
-        "from isostat.isostatic import displacements, stream_realisation\n"
-        "from isostat.network import generate_network\n"
+        "from isostat.lattice.exact import displacements, stream_realisation\n"
+        "from isostat.lattice.network import generate_network\n"
         "stream_realisation(3000, 40, seed=3, hist_heights=[20])\n"
         "displacements(generate_network(60, 60, seed=3))\n"
         "try:\n"

@@ -17,8 +17,8 @@ import isostat
 PROBE = r"""
 import json, sys
 sys.path.insert(0, sys.argv[1])
-import isostat.isostatic as iso
-from isostat import _kernels
+import isostat.lattice.exact as iso
+from isostat.lattice import _kernels
 assert iso.__file__.startswith(sys.argv[1]), iso.__file__
 iso.stream_realisation(50, 50, seed=0)
 print(json.dumps({"hits": sum(_kernels.generate_packed.stats.cache_hits.values())

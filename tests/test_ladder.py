@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from isostat import elasticity as el
-from isostat import ladder as ld
+from isostat.elastic.linalg import maxwell_count
+from isostat.lattice import ladder as ld
 from isostat.cli import main
 
 
@@ -26,8 +26,8 @@ def test_each_diagonal_is_one_overconstraint():
     rng = np.random.default_rng(4)
     diag = rng.random(30) < 0.4
     fw = ld.ladder_framework(diag)
-    assert el.maxwell_count(fw).excess == int(diag.sum())
-    assert el.maxwell_count(ld.ladder_framework(np.zeros(30, bool))).excess == 0
+    assert maxwell_count(fw).excess == int(diag.sum())
+    assert maxwell_count(ld.ladder_framework(np.zeros(30, bool))).excess == 0
 
 
 def test_homogeneous_ladder_decays_with_the_exact_discrete_length():
@@ -97,7 +97,7 @@ def test_bad_input():
 
 def test_ensemble_realisation_k_is_the_ladder_of_sample_seed_k():
     """The task route gives exactly the realisations of the one seeding scheme."""
-    from isostat.observables import sample_seed
+    from isostat._random import sample_seed
 
     e = ld.ladder_ensemble(25, 0.3, 4, 7, bootstrap=0, executor="serial")
     for k in range(4):

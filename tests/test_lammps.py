@@ -22,7 +22,7 @@ import pytest
 from isostat import packing as pk
 from isostat.cli import main
 
-lammps_mod = pytest.importorskip("isostat.lammps")
+lammps_mod = pytest.importorskip("isostat.packing.lammps")
 if not lammps_mod.lammps_available():  # pragma: no cover - the test extra installs it
     pytest.skip("LAMMPS not installed (pip install 'isostat[dem]')", allow_module_level=True)
 

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from isostat.lattice import BOND_UNIT_VECTORS, SQRT3, Lattice
+from isostat.lattice.geometry import BOND_UNIT_VECTORS, SQRT3, Lattice
 
 
 def test_bond_vectors_match_positions():

@@ -1,14 +1,18 @@
-"""Tests of isostat.linalg: one compatibility matrix, one Maxwell count, numerical and exact rank."""
+"""Tests of isostat.elastic.linalg: one compatibility matrix, one Maxwell count, numerical and exact rank."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from isostat import elasticity as el
-from isostat import linalg, packing, pantograph, rigidity
-from isostat.framework import Framework
-from isostat.network import generate_network
+from isostat.elastic.linalg import compatibility_matrix, maxwell_count, rigid_body_modes
+from isostat.elastic.system import stiffness_matrix
+from isostat.elastic import linalg
+from isostat import packing
+from isostat.lattice import pantograph
+from isostat.rigidity import analysis as rigidity
+from isostat.elastic.framework import Framework
+from isostat.lattice.network import generate_network
 
 EPS = np.finfo(float).eps
 #: Finite-difference step of the length-change check, and its O(h) tolerance.
@@ -50,8 +54,8 @@ def test_compatibility_matrix_is_the_derivative_of_the_bar_lengths(period):
 
 def test_former_duplicates_are_the_one_builder():
     fw = generate_network(6, 7, ov=0.3, seed=1).framework()
-    assert el.compatibility_matrix is linalg.compatibility_matrix
-    assert el.rigid_body_modes is linalg.rigid_body_modes
+    assert compatibility_matrix is linalg.compatibility_matrix
+    assert rigid_body_modes is linalg.rigid_body_modes
     np.testing.assert_array_equal(rigidity.rigidity_matrix(fw).toarray(),
                                   linalg.compatibility_matrix(fw, "all").toarray())
     for module, gone in ((packing, "_equilibrium_matrix"), (pantograph, "_compatibility_dense"),
@@ -61,7 +65,7 @@ def test_former_duplicates_are_the_one_builder():
     # K = A^T diag(k) A from the one compatibility matrix equals the assembly kernel's
     A = linalg.compatibility_matrix(fw)
     K = (A.T @ (fw.stiffness[:, None] * A.toarray()))
-    np.testing.assert_allclose(el.stiffness_matrix(fw).toarray(), K, atol=1e3 * EPS)
+    np.testing.assert_allclose(stiffness_matrix(fw).toarray(), K, atol=1e3 * EPS)
 
 
 # ------------------------------------------------------------------ Maxwell counting
@@ -75,7 +79,7 @@ def test_maxwell_count_conventions_table():
 
 
 def test_one_maxwell_count_for_elasticity_rigidity_and_packings(request):
-    assert el.maxwell_count is linalg.maxwell_count is rigidity.maxwell_count
+    assert maxwell_count is linalg.maxwell_count is rigidity.maxwell_count
     assert rigidity.MaxwellCount is linalg.MaxwellCount
     # the issue's periodic framework: one answer now, and it names its convention
     pos = np.array([[0.0, 0.0], [1.0, 0.1], [2.0, -0.1], [0.5, 0.9], [1.5, 1.0], [2.5, 0.8]])

@@ -3,10 +3,11 @@ import math
 import numpy as np
 import pytest
 
-from isostat.isostatic import histogram_edges
-from isostat.observables import (analyse_distribution, bootstrap_log10_mean, fit_power_law,
-                                 growth_rate, log_bin_density, saturation, summarize_log_values,
-                                 weighted_linear_fit)
+from isostat.lattice.exact import histogram_edges
+from isostat.lattice.observables import analyse_distribution
+from isostat.stats import (bootstrap_log10_mean, growth_rate, log_bin_density, saturation,
+                           summarize_log_values, weighted_linear_fit)
+from isostat.stats import histogram_power_law as fit_power_law
 
 
 def _binned(values, edges):

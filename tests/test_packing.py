@@ -7,9 +7,9 @@ import json
 import numpy as np
 import pytest
 
-from isostat import _packing_kernels as kern
+from isostat.packing import _kernels as kern
 from isostat import packing as pk
-from isostat import packing_relaxation as pr
+from isostat.packing import gravity as pr
 
 #: Rounding allowance of a force sum: a few ulps of the largest term, times the terms.
 FORCE_ROUNDING = 1e3 * np.finfo(float).eps
@@ -244,7 +244,7 @@ def test_rattler_rule_removes_lone_floor_grains():
 
 
 def test_rigidity_toolkit_on_contact_networks(soft, stiff):
-    rigidity = pytest.importorskip("isostat.rigidity", reason="rigidity toolkit not installed")
+    rigidity = pytest.importorskip("isostat.rigidity.analysis", reason="rigidity toolkit not installed")
     for p in (soft, stiff):
         c = pk.count_contacts(p)
         fw = pk.contact_framework(p).framework

@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 
 from isostat import packing as pk
-from isostat import packing_io as pio
+from isostat.packing import files as pio
 from isostat.cli import main
-from isostat.packing_analysis import RECORD_FIELDS, analyze_packing
+from isostat.packing.analysis import RECORD_FIELDS, analyze_packing
 
-lammps_mod = pytest.importorskip("isostat.lammps")
+lammps_mod = pytest.importorskip("isostat.packing.lammps")
 if not lammps_mod.lammps_available():  # pragma: no cover - the test extra installs it
     pytest.skip("LAMMPS not installed (pip install 'isostat[dem]')", allow_module_level=True)
 

@@ -12,11 +12,11 @@ import math
 import numpy as np
 import pytest
 
-from isostat.framework import Framework
-from isostat.packing_isotropic import (count_isotropic_contacts, find_isotropic_contacts,
+from isostat.elastic.framework import Framework
+from isostat.packing.isotropic import (count_isotropic_contacts, find_isotropic_contacts,
                                        generate_isotropic_packing, isotropic_framework,
                                        isotropic_rigidity, relax_isotropic)
-from isostat.packing_moduli import isotropic_susceptibility, network_moduli, packing_moduli
+from isostat.packing.moduli import isotropic_susceptibility, network_moduli, packing_moduli
 
 #: Crystal moduli are exact up to rounding of sums over ~100 bars.
 CRYSTAL_RTOL = 1e3 * np.finfo(float).eps
@@ -219,7 +219,7 @@ def test_bad_arguments_are_refused(kwargs, match):
 def test_cli_isotropic_record_validates_against_its_schema(capsys):
     import json
 
-    from isostat import schemas
+    from isostat.cli import schemas
     from isostat.cli import main
 
     assert main(["packing", "--protocol", "isotropic", "--grains", "24", "--pressure", "1e-3",
@@ -240,7 +240,7 @@ def test_jamming_fits_recover_known_exponents_and_offsets():
     B = 0.35, G = 0.3 p^0.5 (and per-packing noise): the fits return those numbers."""
     from types import SimpleNamespace
 
-    from isostat.packing_jamming import jamming_scaling
+    from isostat.packing.jamming import jamming_scaling
 
     rng = np.random.default_rng(0)
     p = 10.0 ** np.arange(-2, -6.01, -0.5)

@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 
 from conftest import ROUNDING
-from isostat import _kernels
-from isostat.isostatic import displacements
-from isostat.network import SUPPORTS, generate_network, network_from_config
-from isostat.pantograph import (
-    amplification_statistics, blocked_pantograph_demo, elastic_response, embed_mechanism,
-    find_pantographs, front_norms, minimal_pantograph,
-)
-from isostat.perturbation import BondStretch
+from isostat.lattice import _kernels
+from isostat.lattice.exact import displacements
+from isostat.lattice.network import SUPPORTS, generate_network, network_from_config
+from isostat.lattice.pantograph import (amplification_statistics, blocked_pantograph_demo,
+                                        embed_mechanism, find_pantographs, front_norms,
+                                        minimal_pantograph)
+from isostat.lattice.stress import elastic_response
+from isostat.lattice.perturbation import BondStretch
 
 #: Dense least-squares solves of ~100 DOFs: allow 1000 ulps of the largest displacement.
 ELASTIC_TOL = 1000 * np.finfo(float).eps
@@ -243,9 +243,9 @@ def test_redundant_bond_off_the_mechanism_changes_nothing(embedded):
 
 @pytest.mark.slow  # the first call of the sparse solver loads its compiled kernels (~2 s)
 def test_dense_helper_matches_solve_elastic(demo):
-    elasticity = pytest.importorskip("isostat.elasticity")
+    elasticity = pytest.importorskip("isostat.elastic")
     if not hasattr(elasticity, "solve_elastic"):
-        pytest.skip("isostat.elasticity.solve_elastic is not available in this build")
+        pytest.skip("isostat.elastic.system.solve_elastic is not available in this build")
     other = blocked_pantograph_demo(use_solve_elastic=True)
     assert other.blocked_dy_A == pytest.approx(demo.blocked_dy_A, abs=1e-10)
     assert np.allclose(other.blocked_force_change, demo.blocked_force_change, atol=1e-10)
@@ -309,8 +309,8 @@ def test_growth_error_is_the_scatter_of_repeated_ensembles():
 
 
 def test_amplification_summary_is_the_pooled_loop_over_the_tasks_records():
-    from isostat.ensemble import run_ensemble
-    from isostat.pantograph import AmplificationTask
+    from isostat.ensemble.engine import run_ensemble
+    from isostat.lattice.pantograph import AmplificationTask
 
     st = amplification_statistics(24, 14, 6, seed=3, executor="serial")
     d = run_ensemble(AmplificationTask(24, 14), 6, 3, executor="serial").data

@@ -1,16 +1,16 @@
-"""Tests of isostat.percolation: the diluted lattice, spanning, thresholds, backbone, p_c."""
+"""Tests of isostat.rigidity.percolation: the diluted lattice, spanning, thresholds, backbone, p_c."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from isostat.framework import Framework
-from isostat.percolation import (
-    PC_REFERENCE, _bus_spans, backbone_near_pc, bond_uniforms, diluted_lattice, estimate_pc,
-    spanning_probability, spanning_sample, spanning_thresholds, triangular_lattice,
-)
-from isostat.rigidity import analyze_rigidity, backbone, numerical_rigidity
+from isostat.elastic.framework import Framework
+from isostat.rigidity.percolation import (PC_REFERENCE, _bus_spans, backbone_near_pc,
+                                          bond_uniforms, diluted_lattice, estimate_pc,
+                                          spanning_probability, spanning_sample,
+                                          spanning_thresholds, triangular_lattice)
+from isostat.rigidity.analysis import analyze_rigidity, backbone, numerical_rigidity
 
 
 def test_lattice_geometry():
@@ -137,9 +137,9 @@ def test_cli_percolation_json(capsys):
 
 
 def test_bond_uniforms_follow_the_engines_seeding_and_the_tasks_use_them():
-    from isostat.ensemble import run_ensemble
-    from isostat.observables import sample_seed
-    from isostat.percolation import SpanningTask
+    from isostat.ensemble.engine import run_ensemble
+    from isostat._random import sample_seed
+    from isostat.rigidity.percolation import SpanningTask
 
     L, seed = 8, 4
     m = len(triangular_lattice(L)[1])
@@ -154,7 +154,7 @@ def test_bond_uniforms_follow_the_engines_seeding_and_the_tasks_use_them():
 
 
 def test_threshold_crossing_is_reported_only_where_the_measured_curves_cross():
-    from isostat.percolation import threshold_crossing
+    from isostat.rigidity.percolation import threshold_crossing
 
     rng = np.random.default_rng(1)
     wide, narrow = 0.66 + 0.03 * rng.standard_normal(300), 0.66 + 0.01 * rng.standard_normal(300)

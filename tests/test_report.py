@@ -5,10 +5,10 @@ import re
 
 import pytest
 
-import isostat.ensemble as ens
-from isostat import claims
-from isostat.reproduce import (ReportContradiction, figure_modules, run_reproduce,
-                               write_report)
+import isostat.ensemble.engine as ens
+import isostat.ensemble.executors as executors
+from isostat.figures import claims
+from isostat.figures.runner import ReportContradiction, figure_modules, run_reproduce, write_report
 
 ALL = tuple(range(1, 12))
 
@@ -33,7 +33,7 @@ def test_registry_is_explicit_and_complete():
         src = open(mod.__file__).read()
         assert "importlib" not in src
         # The runner sits above the figures: they never import it (not even lazily).
-        assert "isostat.reproduce" not in src, f"figure {number} imports the runner"
+        assert "isostat.figures.runner" not in src, f"figure {number} imports the runner"
 
 
 @pytest.mark.parametrize("number", ALL)
@@ -121,7 +121,7 @@ def test_write_report_renders_claim_records(tmp_path):
 
 
 def test_the_runner_refuses_an_old_style_report():
-    from isostat.reproduce import check_report
+    from isostat.figures.runner import check_report
 
     with pytest.raises(TypeError, match="claims.FigureReport"):
         check_report(object())
@@ -176,7 +176,9 @@ def test_a_killed_reproduce_resumes_every_figures_work(tmp_path, monkeypatch,
         calls.append((task.name, start))
         return real(task, seed, start, stop, threads)
 
+    # every executor path (this process, the adaptive choice, the pool) runs blocks by this name
     monkeypatch.setattr(ens, "_run_block", dying)
+    monkeypatch.setattr(executors, "_run_block", dying)
     with pytest.raises(_Killed):
         run_reproduce(tmp_path, figures=figs, preset="test", workers=1)
     stored = sorted(tmp_path.glob("fig03_*/runs/*/blocks/block_*.npz"))
@@ -189,6 +191,7 @@ def test_a_killed_reproduce_resumes_every_figures_work(tmp_path, monkeypatch,
         return real(task, seed, start, stop, threads)
 
     monkeypatch.setattr(ens, "_run_block", counting)
+    monkeypatch.setattr(executors, "_run_block", counting)
     run_reproduce(tmp_path, figures=figs, preset="test", workers=1)
     full, _ = reproduce_test_run
     total = len(list(full.glob("fig0[34]_*/runs/*/blocks/block_*.npz")))
@@ -225,7 +228,7 @@ def test_sigkilled_reproduce_resumes_to_the_uninterrupted_report(tmp_path):
     import sys
     import time
 
-    code = ("import sys; from isostat.reproduce import run_reproduce; "
+    code = ("import sys; from isostat.figures.runner import run_reproduce; "
             "run_reproduce(sys.argv[1], figures=[4, 11], preset='quick', workers=1)")
     killed = tmp_path / "killed"
     proc = subprocess.Popen([sys.executable, "-c", code, str(killed)])

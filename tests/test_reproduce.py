@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-from isostat.reproduce import available_figures, run_reproduce
+from isostat.figures.runner import available_figures, run_reproduce
 
 
 def _finite_numbers(obj):
@@ -112,7 +112,7 @@ def test_a_package_version_change_recomputes_the_figure(test_report, monkeypatch
 
     out, _ = test_report
     monkeypatch.setattr(isostat, "__version__", "999.0")
-    from isostat.ensemble import CheckpointWarning
+    from isostat.ensemble.checkpoint import CheckpointWarning
 
     messages = []
     # The figure's ensemble checkpoints were written by the other version too: they are
@@ -124,7 +124,7 @@ def test_a_package_version_change_recomputes_the_figure(test_report, monkeypatch
 
 
 def test_corrupt_figure_data_is_a_clear_error(tmp_path):
-    from isostat.figure_data import load_data
+    from isostat.figures.data import load_data
 
     (tmp_path / "data.npz").write_bytes(b"garbage")
     (tmp_path / "data.json").write_text("{}")

@@ -6,13 +6,11 @@ import numpy as np
 import pytest
 
 from conftest import ROUNDING
-from isostat.isostatic import displacements
-from isostat.network import SUPPORTS, generate_network, network_from_config
-from isostat.perturbation import BondStretch
-from isostat.response import (
-    cone_mean_response, fit_power_law, fit_tail, force_distribution, mean_response_scaling,
-    response_identity,
-)
+from isostat.lattice.exact import displacements
+from isostat.lattice.network import SUPPORTS, generate_network, network_from_config
+from isostat.lattice.perturbation import BondStretch
+from isostat.lattice.response import (cone_mean_response, fit_power_law, fit_tail,
+                                      force_distribution, mean_response_scaling, response_identity)
 
 
 @pytest.mark.parametrize("seed", [0, 5, 9])
@@ -147,7 +145,7 @@ def _loop_mean_response_scaling(heights, samples, seed, growth_h_min):
     independent reference: same seeds, same bond choice, sequential accumulation."""
     import math
 
-    from isostat.network import SUPPORTS, generate_network
+    from isostat.lattice.network import SUPPORTS, generate_network
     from isostat.stats import linear_slope, power_law_fit
 
     apex_row = 2
@@ -208,7 +206,7 @@ def test_mean_response_scaling_task_equals_the_plain_loop_bit_for_bit():
 
 
 def test_sign_statistics_come_from_the_same_realisations_as_the_cone_means():
-    from isostat.lattice import Lattice
+    from isostat.lattice.geometry import Lattice
 
     ms = mean_response_scaling([8, 10], 5, 2, growth_h_min=1, executor="serial")
     for H, rec in zip(ms.heights, ms.records):
@@ -222,7 +220,7 @@ def test_sign_statistics_come_from_the_same_realisations_as_the_cone_means():
 
 
 def test_force_distribution_task_equals_the_plain_loop_bit_for_bit():
-    from isostat.network import generate_network
+    from isostat.lattice.network import generate_network
 
     W, H, depths, samples, seed = 10, 14, [0, 6, 11], 4, 8
     fd = force_distribution(W, H, depths, samples, seed, weight_disorder=0.3, executor="serial")

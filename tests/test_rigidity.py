@@ -1,4 +1,4 @@
-"""Tests of isostat.rigidity: pebble game vs rigidity matrix, classic frameworks, the paper's claims."""
+"""Tests of isostat.rigidity.analysis: pebble game vs rigidity matrix, classic frameworks, the paper's claims."""
 
 from __future__ import annotations
 
@@ -7,12 +7,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from isostat.framework import Framework
-from isostat.rigidity import (
-    analyze_rigidity, backbone, cutting_bonds, framework_from_edges, framework_from_networkx,
-    maxwell_count, numerical_rigidity, read_graphml, rigidity_matrix, to_networkx, to_pyrigi,
-    write_graphml,
-)
+from isostat.elastic.framework import Framework
+from isostat.rigidity.analysis import (analyze_rigidity, backbone, cutting_bonds,
+                                       framework_from_edges, framework_from_networkx,
+                                       numerical_rigidity, read_graphml, rigidity_matrix,
+                                       to_networkx, to_pyrigi, write_graphml)
+from isostat.elastic.linalg import maxwell_count
 
 #: Random positions are generic with probability 1; this jitter keeps lattice
 #: frameworks away from their special (collinear) geometry.
@@ -45,7 +45,7 @@ def strip(n, rng=None):
 
 
 def generate(width, height, ov, seed):
-    network = pytest.importorskip("isostat.network")
+    network = pytest.importorskip("isostat.lattice.network")
     return network.generate_network(width, height, ov=ov, seed=seed)
 
 
@@ -402,7 +402,7 @@ def test_cli_rigidity_json(capsys, tmp_path):
 
     from isostat.cli import main
 
-    pytest.importorskip("isostat.network")
+    pytest.importorskip("isostat.lattice.network")
     out = tmp_path / "net.graphml"
     assert main(["rigidity", "--width", "10", "--height", "12", "--ov", "0.2", "--seed", "3",
                  "--regions", "--out", str(out), "--json"]) == 0

@@ -1,24 +1,28 @@
-"""Tests of the solver vocabulary (isostat.solvers), the one elastic solve and its reproducibility."""
+"""Tests of the solver vocabulary (isostat.elastic.solvers), the one elastic solve and its reproducibility."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from isostat import elasticity as el
-from isostat import packing, solvers
+from isostat.elastic.system import FORWARD_ERROR_TOL, bond_force_changes, solve_elastic
+from isostat.lattice.solve import lattice_response, perturbation_arrays
+from isostat.lattice.stress import stress_response
+from isostat import packing
+from isostat.elastic import solvers
 from isostat.cli import susceptibility as cli_susceptibility
-from isostat.ensemble import DistributionTask, SusceptibilityTask, run_ensemble
-from isostat.framework import Framework
-from isostat.isostatic import displacements
-from isostat.linalg import compatibility_matrix, exact_rank
-from isostat.network import generate_network
-from isostat.observables import susceptibility_sample
-from isostat.pantograph import elastic_response
-from isostat.perturbation import default_perturbation
+from isostat.lattice.observables import DistributionTask, SusceptibilityTask
+from isostat.ensemble.engine import run_ensemble
+from isostat.elastic.framework import Framework
+from isostat.lattice.exact import displacements
+from isostat.elastic.linalg import compatibility_matrix, exact_rank
+from isostat.lattice.network import generate_network
+from isostat.lattice.observables import susceptibility_sample
+from isostat.lattice.stress import elastic_response
+from isostat.lattice.perturbation import default_perturbation
 
 #: Two trusted solves agree to this (each within FORWARD_ERROR_TOL of the truth).
-AGREE = 2 * el.FORWARD_ERROR_TOL
+AGREE = 2 * FORWARD_ERROR_TOL
 
 
 # ------------------------------------------------------------------ vocabulary and errors
@@ -28,9 +32,9 @@ def test_cli_spells_the_one_vocabulary():
 
 
 @pytest.mark.parametrize("call", [
-    lambda: el.solve_elastic(generate_network(4, 4, ov=0.5, seed=0).framework(), method="lu"),
-    lambda: el.solve_elastic(generate_network(4, 4, ov=0.5, seed=0).framework(), backend="mumps"),
-    lambda: el.lattice_response(generate_network(4, 4, seed=0), solver="lu"),
+    lambda: solve_elastic(generate_network(4, 4, ov=0.5, seed=0).framework(), method="lu"),
+    lambda: solve_elastic(generate_network(4, 4, ov=0.5, seed=0).framework(), backend="mumps"),
+    lambda: lattice_response(generate_network(4, 4, seed=0), solver="lu"),
     lambda: susceptibility_sample(6, 6, solver="lu"),
     lambda: SusceptibilityTask(6, 6, solver="lu"),
     lambda: DistributionTask(6, 6, (2,), solver="lu"),
@@ -67,15 +71,15 @@ def test_plan_is_the_one_decision():
 
 def test_rational_route_has_its_own_name_and_the_old_spelling_warns():
     net = generate_network(6, 8, seed=3)
-    r = el.lattice_response(net, solver="rational")
-    e = el.lattice_response(net, solver="exact")
+    r = lattice_response(net, solver="rational")
+    e = lattice_response(net, solver="exact")
     assert r.method == "rational" and e.method == "exact"
     np.testing.assert_array_equal(r.dy, e.dy)           # dyadic rationals: float64 is exact
     with pytest.warns(DeprecationWarning, match="rational"):
         old = displacements(net, method="exact")
     np.testing.assert_array_equal(old.dy, r.dy)
     with pytest.warns(DeprecationWarning, match="solver"):
-        el.lattice_response(net, method="exact")
+        lattice_response(net, method="exact")
 
 
 # ------------------------------------------------------------------ dense reference
@@ -83,24 +87,24 @@ def test_rational_route_has_its_own_name_and_the_old_spelling_warns():
 @pytest.mark.parametrize("seed", range(3))
 def test_every_lattice_entry_matches_the_dense_reference(seed):
     net = generate_network(10, 10, ov=0.15, seed=seed)
-    ref = el.lattice_response(net, solver="dense")
+    ref = lattice_response(net, solver="dense")
     assert ref.method == "dense" and ref.trusted, ref.reason
     scale = np.abs(ref.dy).max()
     for solver in ("auto", "direct", "pcg"):    # (plain cg: test_elasticity's agreement test)
-        r = el.lattice_response(net, solver=solver)
+        r = lattice_response(net, solver=solver)
         assert r.trusted, (solver, r.reason)
         assert np.abs(r.dy - ref.dy).max() <= AGREE * scale, solver
     iso = generate_network(10, 10, seed=seed)
-    ex = el.lattice_response(iso, solver="exact")
-    dn = el.lattice_response(iso, solver="dense")
+    ex = lattice_response(iso, solver="exact")
+    dn = lattice_response(iso, solver="dense")
     assert dn.trusted and np.abs(dn.dy - ex.dy).max() <= AGREE * np.abs(ex.dy).max()
 
 
 def test_stress_and_pantograph_entries_match_the_dense_reference():
     net = generate_network(8, 9, ov=0.3, seed=4)
     fw = net.framework()
-    a = el.stress_response(fw, 5, method="dense")
-    b = el.stress_response(fw, 5, method="direct")
+    a = stress_response(fw, 5, method="dense")
+    b = stress_response(fw, 5, method="direct")
     np.testing.assert_allclose(a.force_change, b.force_change, atol=AGREE)
     eps = np.zeros(fw.n_bonds)
     eps[5] = 1.0
@@ -110,14 +114,14 @@ def test_stress_and_pantograph_entries_match_the_dense_reference():
 
 
 def test_ladder_matches_the_dense_reference():
-    from isostat.ladder import ladder_framework
+    from isostat.lattice.ladder import ladder_framework
 
     diag = np.random.default_rng(3).random(40) < 0.3
     fw = ladder_framework(diag)
     eps = np.zeros(fw.n_bonds)
     eps[0] = 1.0
-    a = el.solve_elastic(fw, rest_length_change=eps, method="dense")
-    b = el.solve_elastic(fw, rest_length_change=eps, method="direct")
+    a = solve_elastic(fw, rest_length_change=eps, method="dense")
+    b = solve_elastic(fw, rest_length_change=eps, method="direct")
     assert a.trusted and b.trusted
     np.testing.assert_allclose(a.displacements, b.displacements, atol=AGREE)
 
@@ -132,13 +136,13 @@ def test_loads_and_zero_modes_dense_equals_direct():
     d = (pos[1] - pos[0]) / np.linalg.norm(pos[1] - pos[0])
     F = np.zeros((8, 2))
     F[0], F[1] = -d, d
-    a = el.solve_elastic(free, loads=F, method="dense")
-    b = el.solve_elastic(free, loads=F, method="direct")
+    a = solve_elastic(free, loads=F, method="dense")
+    b = solve_elastic(free, loads=F, method="direct")
     assert a.trusted and b.trusted, (a.reason, b.reason)
     assert a.zero_modes.shape[0] == 3 and b.backend in solvers.available_direct_backends()
     np.testing.assert_allclose(a.displacements, b.displacements, atol=AGREE)
     F[1] = 0.0                                                     # net force: no equilibrium
-    c = el.solve_elastic(free, loads=F, method="direct")
+    c = solve_elastic(free, loads=F, method="direct")
     assert not c.trusted and "zero mode" in c.reason
 
 
@@ -147,13 +151,13 @@ def test_declared_zero_modes_must_be_zero_modes():
     z = np.zeros((fw.n_joints, 2))
     z[~fw.fixed, 1] = 1.0                     # vertical translation: resisted by the boundary
     with pytest.raises(ValueError, match="zero modes of K"):
-        el.solve_elastic(fw, rest_length_change=np.ones(fw.n_bonds), zero_modes=z)
+        solve_elastic(fw, rest_length_change=np.ones(fw.n_bonds), zero_modes=z)
 
 
 def test_dense_method_refuses_large_systems():
     fw = generate_network(60, 60, ov=0.1, seed=0).framework()
     with pytest.raises(ValueError, match="DENSE_MAX_DOF"):
-        el.solve_elastic(fw, rest_length_change=np.ones(fw.n_bonds), method="dense")
+        solve_elastic(fw, rest_length_change=np.ones(fw.n_bonds), method="dense")
 
 
 def test_force_decomposition_and_self_stresses_against_the_references():
@@ -163,9 +167,9 @@ def test_force_decomposition_and_self_stresses_against_the_references():
     d = packing.force_decomposition(p, scales=[1.0])
     F = np.zeros((fw.n_joints, 2))
     F[: cf.n_grains, 1] = -p.weights[cf.grain]
-    ref = el.solve_elastic(fw, loads=F, method="dense")
+    ref = solve_elastic(fw, loads=F, method="dense")
     assert ref.trusted and ref.zero_modes.shape[0] == 1
-    fl = el.bond_force_changes(fw, ref.displacements)
+    fl = bond_force_changes(fw, ref.displacements)
     np.testing.assert_allclose(d.load_part, fl, atol=1e-8 * np.abs(fl).max())
     # self-stresses: floating-point rank, exact rank and the contact count agree
     assert packing.self_stress_count(cf) == fw.n_bonds - exact_rank(fw)
@@ -186,7 +190,7 @@ def test_exact_rank_reference_of_the_elastic_problem():
 def test_instability_active_set_goes_through_the_one_elastic_solve():
     import inspect
 
-    from isostat import instability
+    from isostat.lattice import instability
 
     src = inspect.getsource(instability.elastic_rearrangement)
     assert "solve_elastic" in src and "splu" not in src
@@ -198,16 +202,16 @@ def test_instability_active_set_goes_through_the_one_elastic_solve():
 
 def _pcg_problem():
     net = generate_network(24, 24, ov=0.1, seed=3)
-    ub, _ = el.perturbation_arrays(net, default_perturbation(24))
+    ub, _ = perturbation_arrays(net, default_perturbation(24))
     return net.framework(), ub
 
 
 @pytest.mark.parametrize("method", ["pcg", "cg"])
 def test_iterative_solvers_are_bit_identical_run_to_run(method):
     fw, ub = _pcg_problem()
-    a = el.solve_elastic(fw, boundary_displacement=ub, method=method)
+    a = solve_elastic(fw, boundary_displacement=ub, method=method)
     np.random.rand(17)                       # a different global RNG state must not matter
-    b = el.solve_elastic(fw, boundary_displacement=ub, method=method)
+    b = solve_elastic(fw, boundary_displacement=ub, method=method)
     assert a.trusted and a.iterations == b.iterations
     assert np.array_equal(a.displacements, b.displacements)
 
@@ -217,7 +221,7 @@ def test_amg_setup_leaves_the_global_random_state_alone():
     np.random.seed(5)
     expect = np.random.rand(3)
     np.random.seed(5)
-    el.solve_elastic(fw, boundary_displacement=ub, method="pcg")
+    solve_elastic(fw, boundary_displacement=ub, method="pcg")
     assert np.array_equal(np.random.rand(3), expect)
 
 

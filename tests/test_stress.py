@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from isostat.isostatic import displacements
-from isostat.network import generate_network
-from isostat.observables import sample_seed
-from isostat.perturbation import BondStretch
-from isostat.stress import StressDecayTask
+from isostat.lattice.exact import displacements
+from isostat.lattice.network import generate_network
+from isostat._random import sample_seed
+from isostat.lattice.perturbation import BondStretch
+from isostat.lattice.stress import StressDecayTask
 
 #: The elastic solve reproduces the exact isostatic field to its forward error (~1e-10).
 ELASTIC_VS_EXACT = 1e-8

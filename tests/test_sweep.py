@@ -1,7 +1,7 @@
-"""Tests of the incremental rigidity sweep (isostat._sweep via isostat.percolation).
+"""Tests of the incremental rigidity sweep (isostat.rigidity._sweep via isostat.rigidity.percolation).
 
 Independent routes: a fresh plain pebble game of the first k bonds at every k
-(isostat._pebble.pebble_game + rigid_clusters: no cluster tracking, no
+(isostat.rigidity._pebble.pebble_game + rigid_clusters: no cluster tracking, no
 triangulation; the route validated against PyRigi and the numerical rank);
 explicit unrolled copies of the torus for wrapping; the bisection thresholds
 of full one-p analyses; the binomial identity of the canonical ensemble.
@@ -12,12 +12,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from isostat.framework import Framework
-from isostat.percolation import (
-    SweepTask, bond_uniforms, canonical, curve_grid, lattice_bonds, spanning_thresholds, sweep,
-    sweep_ensemble, sweep_state, triangular_lattice,
-)
-from isostat.rigidity import analyze_rigidity
+from isostat.elastic.framework import Framework
+from isostat.rigidity.percolation import (SweepTask, bond_uniforms, canonical, curve_grid,
+                                          lattice_bonds, spanning_thresholds, sweep,
+                                          sweep_ensemble, sweep_state, triangular_lattice)
+from isostat.rigidity.analysis import analyze_rigidity
 
 
 def _partition(labels) -> list:
@@ -31,7 +30,7 @@ def _fresh(L, boundary, sub):
     """Plain pebble game and rigid clusters of the bonds ``sub`` (the reference route)."""
     from types import SimpleNamespace
 
-    from isostat._pebble import pebble_game, rigid_clusters, seed_order
+    from isostat.rigidity._pebble import pebble_game, rigid_clusters, seed_order
 
     bonds, _ = lattice_bonds(L, boundary)
     ea = np.ascontiguousarray(bonds[sub, 0])
@@ -178,7 +177,7 @@ def test_periodic_lattice_geometry():
 
 
 def test_thresholds_equal_bisection_on_the_same_order():
-    from isostat.percolation import _spanning_thresholds_bisection
+    from isostat.rigidity.percolation import _spanning_thresholds_bisection
 
     L, seed, samples = 10, 5, 5
     th = _spanning_thresholds_bisection(L, samples, seed)
@@ -193,7 +192,7 @@ def test_thresholds_equal_bisection_on_the_same_order():
 def test_measured_crossing_only_where_curves_cross():
     from types import SimpleNamespace
 
-    from isostat.percolation import canonical_spanning, measured_crossing
+    from isostat.rigidity.percolation import canonical_spanning, measured_crossing
 
     rng = np.random.default_rng(0)
     m = 3000
@@ -216,8 +215,8 @@ def test_measured_crossing_only_where_curves_cross():
 
 
 def test_ensemble_task_records_are_exact_and_executor_independent(tmp_path):
-    from isostat.ensemble import run_ensemble
-    from isostat.observables import sample_seed
+    from isostat.ensemble.engine import run_ensemble
+    from isostat._random import sample_seed
 
     task = SweepTask(12, "open")
     a = run_ensemble(task, 6, 3, executor="serial")
@@ -257,7 +256,7 @@ def test_sweep_bad_input():
 
 
 def test_finite_size_scaling_recovers_synthetic_pc_and_nu():
-    from isostat.percolation import finite_size_scaling
+    from isostat.rigidity.percolation import finite_size_scaling
 
     rng = np.random.default_rng(4)
     pc, nu, A, B = 0.66, 4 / 3, 0.3, 0.5
@@ -277,7 +276,7 @@ def test_finite_size_scaling_recovers_synthetic_pc_and_nu():
 
 @pytest.mark.parametrize("boundary", ["open", "periodic"])
 def test_spanning_backbone_is_the_stressed_part_of_the_spanning_cluster(boundary):
-    from isostat.percolation import spanning_backbone
+    from isostat.rigidity.percolation import spanning_backbone
 
     L = 8
     bb = spanning_backbone(L, boundary=boundary, rng=2)

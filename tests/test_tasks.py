@@ -6,14 +6,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from isostat.ensemble import WorkerPool, run_ensemble
+from isostat.ensemble.executors import WorkerPool
+from isostat.ensemble.engine import run_ensemble
 
 TASKS = []
 
 # --- issue 12 response: figures 5, 6, 7 (response, stress, distribution tasks) ----------------
-from isostat.ensemble import DistributionTask  # noqa: E402
-from isostat.response import ForceDistributionTask, ResponseScalingTask  # noqa: E402
-from isostat.stress import StressDecayTask  # noqa: E402
+from isostat.lattice.observables import DistributionTask  # noqa: E402
+from isostat.lattice.response import ForceDistributionTask, ResponseScalingTask  # noqa: E402
+from isostat.lattice.stress import StressDecayTask  # noqa: E402
 
 TASKS.append(pytest.param(ResponseScalingTask(8, 10), 4, id="response_scaling"))
 TASKS.append(pytest.param(ForceDistributionTask(8, 10, (0, 5), weight_disorder=0.3), 4,
@@ -24,8 +25,8 @@ TASKS.append(pytest.param(DistributionTask(12, 12, (4, 9), sample_histograms=Tru
                           id="distribution_sample_histograms"))
 
 # --- issue 18: isotropic packings (packing_jamming) -------------------------------------------
-from isostat.packing_jamming import IsotropicPackingTask  # noqa: E402
-from isostat.packing_sweeps import StiffnessSweepTask  # noqa: E402
+from isostat.packing.jamming import IsotropicPackingTask  # noqa: E402
+from isostat.packing.sweeps import StiffnessSweepTask  # noqa: E402
 
 TASKS.append(pytest.param(IsotropicPackingTask(n_grains=16, pressures=(1e-2, 1e-3)), 4,
                           id="isotropic_packing"))
@@ -33,11 +34,11 @@ TASKS.append(pytest.param(StiffnessSweepTask(n_grains=12, stiffnesses=(1e2, 1e4)
                                              susceptibility=True), 4, id="stiffness_sweep"))
 
 # --- issue-12-networks: ladder, percolation, rigidity, pantographs, generation rule -----------
-from isostat.ladder import LadderTask  # noqa: E402
-from isostat.network import NetworkStatisticsTask  # noqa: E402
-from isostat.pantograph import AmplificationTask, PantographDensityTask  # noqa: E402
-from isostat.percolation import BackboneTask, SpanningTask, SweepTask, ThresholdTask  # noqa: E402
-from isostat.rigidity import NetworkRigidityTask  # noqa: E402
+from isostat.lattice.ladder import LadderTask  # noqa: E402
+from isostat.lattice.network import NetworkStatisticsTask  # noqa: E402
+from isostat.lattice.pantograph import AmplificationTask, PantographDensityTask  # noqa: E402
+from isostat.rigidity.percolation import BackboneTask, SpanningTask, SweepTask, ThresholdTask  # noqa: E402
+from isostat.lattice.rigidity import NetworkRigidityTask  # noqa: E402
 
 TASKS.append(pytest.param(LadderTask(30, 0.2), 4, id="ladder"))
 TASKS.append(pytest.param(SpanningTask(6, (0.6, 0.7)), 4, id="spanning"))
@@ -50,9 +51,9 @@ TASKS.append(pytest.param(PantographDensityTask(8), 4, id="pantograph_density"))
 TASKS.append(pytest.param(NetworkStatisticsTask(10, 10), 4, id="network_statistics"))
 
 # --- the engine's own tasks and the instability experiment (figures 3, 4, 11) -----------------
-from isostat.ensemble import SusceptibilityTask  # noqa: E402
-from isostat.instability import InstabilityTask  # noqa: E402
-from isostat.packing_instability import PackingPerturbationTask  # noqa: E402
+from isostat.lattice.observables import SusceptibilityTask  # noqa: E402
+from isostat.lattice.instability import InstabilityTask  # noqa: E402
+from isostat.packing.instability import PackingPerturbationTask  # noqa: E402
 
 TASKS.append(pytest.param(SusceptibilityTask(12, 16), 4, id="susceptibility"))
 TASKS.append(pytest.param(SusceptibilityTask(8, 8, ov=0.1), 4, id="susceptibility_ov"))

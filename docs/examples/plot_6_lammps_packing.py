@@ -10,10 +10,10 @@ import sys
 
 import matplotlib.pyplot as plt
 
-from isostat.lammps import generate_packing_lammps
-from isostat.packing_analysis import analyze_packing
-from isostat.packing_io import read_packing
-from isostat.plot_packing import plot_contact_network
+from isostat.packing.lammps import generate_packing_lammps
+from isostat.packing.analysis import analyze_packing
+from isostat.packing.files import read_packing
+from isostat.plot.packing import plot_contact_network
 
 run = generate_packing_lammps(120, stiffness=1e4, seed=2, dump="pile")
 pf = read_packing("pile.dump", forces="pile.pairs")

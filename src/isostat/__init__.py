@@ -3,35 +3,70 @@
 Implements and extends C. F. Moukarzel, *Granular matter instability: a
 structural rigidity point of view* (1998).  The model is fixed in
 ``docs/model.md`` (cited in docstrings as "model §N", with the notation table:
-paper symbol -> code name); ``README.md`` has a tour.
+paper symbol -> code name); ``README.md`` has a tour and ``docs/architecture.md``
+the layers.
 
-Submodules are imported lazily (``isostat.network`` is loaded on first use),
-so that ``import isostat`` and the command line start quickly.
+The folders are the architecture:
+
+==================  ==========================================================
+``lattice``         the paper's model: triangular lattice, generation, exact
+                    engine, observables, response, stress, pantographs, ladder,
+                    instability
+``elastic``         generic bar-joint frameworks: linear algebra, solvers
+``rigidity``        pebble game, incremental sweep, rigidity percolation
+``ensemble``        the engine: disorder ensembles, checkpoints, executors
+``packing``         disk packings: gravity, isotropic, contacts, moduli, files
+``plot``            pictures (matplotlib)
+``figures``         ``isostat reproduce``: the paper's figures, claims, report
+``cli``             the ``isostat`` command line and its JSON schemas
+==================  ==========================================================
+
+with the base modules ``io``, ``stats`` (and the private ``_validate``,
+``_random``, ``_progress``).  Every subpackage is imported lazily on first
+attribute access (``isostat.lattice`` loads nothing heavy until a name of it is
+used), so ``import isostat`` and the command line start quickly.  The
+top-level namespace offers the subpackages, the public base modules and each
+subpackage's entry points (its ``__entry_points__``), all found from the
+package itself rather than listed here.
 """
-
-from __future__ import annotations
-
-import importlib
 
 __version__ = "0.1.0"
 
-_SUBMODULES = {
-    "lattice", "network", "isostatic", "observables", "framework", "elasticity",
-    "rigidity", "ladder", "ensemble", "packing", "io", "plot", "exact", "percolation",
-    "plot_rigidity", "pantograph", "response", "perturbation",
-    "reproduce", "instability", "packing_instability", "schemas",
-    "linalg", "solvers", "elastic_system", "direct", "krylov", "lattice_solve", "stress",
-    "packing_relaxation", "packing_contacts", "packing_sweeps",
-    "packing_io", "packing_analysis", "lammps", "plot_packing",
-    "packing_isotropic", "packing_moduli", "packing_jamming",
-}
+
+def _public_modules(packages_only: bool = False) -> frozenset:
+    """Subpackages (and public base modules) of this package, read from its folder."""
+    import pkgutil
+
+    return frozenset(m.name for m in pkgutil.iter_modules(__path__)
+                     if not m.name.startswith("_") and (m.ispkg or not packages_only))
+
+
+def _entry_points() -> dict:
+    """``name -> subpackage`` for every subpackage's declared ``__entry_points__``.
+
+    Importing a subpackage's face is cheap (its names load lazily).
+    """
+    import importlib
+
+    out = {}
+    for sub in sorted(_public_modules(packages_only=True)):
+        mod = importlib.import_module(f"{__name__}.{sub}")
+        for name in getattr(mod, "__entry_points__", ()):
+            out[name] = sub
+    return out
 
 
 def __getattr__(name: str):
-    if name in _SUBMODULES:
-        return importlib.import_module(f"isostat.{name}")
+    import importlib
+
+    if name in _public_modules():
+        return importlib.import_module(f"{__name__}.{name}")
+    if not name.startswith("_"):
+        sub = _entry_points().get(name)
+        if sub is not None:
+            return getattr(importlib.import_module(f"{__name__}.{sub}"), name)
     raise AttributeError(f"module 'isostat' has no attribute {name!r}")
 
 
 def __dir__():
-    return sorted(set(globals()) | _SUBMODULES)
+    return sorted({"__version__"} | _public_modules() | set(_entry_points()))

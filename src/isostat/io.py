@@ -1,22 +1,12 @@
-"""Saving and loading networks and results (NumPy ``.npz`` + JSON metadata).
+"""Saving and loading results, atomically (NumPy ``.npz`` + JSON metadata).
 
 Results saved by the command line (``--save PATH``) and by
-:meth:`isostat.ensemble.EnsembleResult.save` are a pair ``PATH.npz`` (arrays)
+:meth:`isostat.ensemble.engine.EnsembleResult.save` are a pair ``PATH.npz`` (arrays)
 + ``PATH.json`` (parameters, provenance; ``format`` names the kind); read
 either kind, or a saved network, with :func:`load`.
 
-Format of a saved :class:`~isostat.network.ContactNetwork` (``.npz``):
-
-===================  ===============  ==========================================
-key                  shape, dtype     meaning
-===================  ===============  ==========================================
-``config``           (H, W) uint8     0 = S, 1 = L, 2 = R, 3 = boundary row
-``overconstrained``  (H, W) bool      third bond present (zero force)
-``forces``           (H, W, 3) f8     compressive force on D, LL, LR bonds
-``weights``          (H, W) f8        grain weights
-``metadata``         () str           JSON: format, version, p_sym, ov, keys,
-                                      plus whatever the caller adds
-===================  ===============  ==========================================
+A saved contact network (:func:`isostat.lattice.io.save_network`) is one ``.npz``
+with its metadata inside; :func:`load` reads it too.
 """
 
 from __future__ import annotations
@@ -33,12 +23,11 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["save_network", "load_network", "provenance", "atomic_write_bytes",
+import isostat
+
+__all__ = ["provenance", "atomic_write_bytes",
            "check_output_file", "check_output_dir", "clean_stale_temporaries", "load",
            "SavedResult"]
-
-FORMAT = "isostat.network/1"
-
 
 @functools.lru_cache(maxsize=1)
 def _git_revision() -> str | None:
@@ -53,10 +42,8 @@ def _git_revision() -> str | None:
 
 def provenance() -> dict:
     """Package version, git revision (if any), Python, machine and time: for result files."""
-    from isostat import __version__
-
     return {
-        "isostat_version": __version__, "git_revision": _git_revision(),
+        "isostat_version": isostat.__version__, "git_revision": _git_revision(),
         "python": sys.version.split()[0], "numpy": np.__version__,
         "machine": platform.machine(), "node": platform.node(), "cpus": os.cpu_count(),
         "time_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
@@ -226,38 +213,6 @@ def _umask() -> int:
     return mask
 
 
-def save_network(path: str | os.PathLike, network, **metadata) -> None:
-    """Save a contact network to ``path`` (``.npz``), with provenance in ``metadata``."""
-    meta = {"format": FORMAT, "p_sym": network.p_sym, "ov": network.ov,
-            "keys": None if network.keys is None else [str(k) for k in network.keys],
-            **provenance(), **metadata}
-    import io as _io
-
-    buf = _io.BytesIO()
-    np.savez_compressed(buf, config=network.config, overconstrained=network.overconstrained,
-                        forces=network.forces, weights=network.weights,
-                        metadata=np.array(json.dumps(meta)))
-    atomic_write_bytes(path, buf.getvalue())
-
-
-def load_network(path: str | os.PathLike):
-    """Load a network saved by :func:`save_network`; returns ``(network, metadata)``."""
-    from isostat.lattice import Lattice
-    from isostat.network import ContactNetwork
-
-    with np.load(path, allow_pickle=False) as data:
-        meta = json.loads(str(data["metadata"]))
-        if meta.get("format") != FORMAT:
-            raise ValueError(f"{path}: not an isostat network file (format {meta.get('format')!r})")
-        config = data["config"]
-        H, W = config.shape
-        keys = None if meta.get("keys") is None else tuple(int(k) for k in meta["keys"])
-        net = ContactNetwork(Lattice(W, H), config.copy(), data["overconstrained"].copy(),
-                             data["forces"].copy(), data["weights"].copy(),
-                             float(meta.get("p_sym", "nan")), float(meta.get("ov", "nan")), keys)
-    return net, meta
-
-
 @dataclass(frozen=True)
 class SavedResult:
     """What :func:`load` returns: the arrays of a ``.npz`` and the metadata beside it.
@@ -293,9 +248,10 @@ def load(path: str | os.PathLike) -> SavedResult:
     ----------
     path : path
         ``PATH``, ``PATH.npz`` or ``PATH.json`` as given to ``--save PATH`` or
-        :meth:`~isostat.ensemble.EnsembleResult.save`; also a network ``.npz``
-        from :func:`save_network` (its metadata is stored inside; use
-        :func:`load_network` for the :class:`~isostat.network.ContactNetwork`).
+        :meth:`~isostat.ensemble.engine.EnsembleResult.save`; also a network ``.npz``
+        from :func:`isostat.lattice.io.save_network` (its metadata is stored inside; use
+        :func:`isostat.lattice.io.load_network` for the
+        :class:`~isostat.lattice.network.ContactNetwork`).
 
     Returns
     -------

@@ -89,7 +89,7 @@ def eprint(*args) -> None:
 
 
 def add_ensemble_arguments(p: argparse.ArgumentParser) -> None:
-    """--workers, --scheduler, --dask, --resume, --block-size (see isostat.ensemble)."""
+    """--workers, --scheduler, --dask, --resume, --block-size (see isostat.ensemble.engine)."""
     g = p.add_argument_group("ensemble execution")
     g.add_argument("--workers", type=positive_int, default=None,
                    help="local worker processes (default: all cores, started only when the "
@@ -122,7 +122,7 @@ def _nonempty_path(text: str) -> str:
 
 
 def ensemble_options(args: argparse.Namespace) -> dict:
-    """Keyword arguments of isostat.ensemble.run_ensemble from the parsed options."""
+    """Keyword arguments of isostat.ensemble.engine.run_ensemble from the parsed options."""
     if args.scheduler or args.dask:
         executor = "dask"
     elif args.workers == 1:
@@ -245,7 +245,7 @@ def sweep_of(convert, what: str = "number"):
 # ---------------------------------------------------------------------------
 # The JSON contract: one envelope (schema_version, command, warnings, null_reasons).
 
-#: Version of the JSON contract (docs/cli-json.md); equal to isostat.schemas.SCHEMA_VERSION
+#: Version of the JSON contract (docs/cli-json.md); equal to isostat.cli.schemas.SCHEMA_VERSION
 #: (a test checks), not imported from there so that ``--help`` does not build the schemas.
 SCHEMA_VERSION = "1.1"
 

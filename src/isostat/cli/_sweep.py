@@ -10,14 +10,14 @@ records are equal bit for bit (only timings differ).  A one-point grid is a
 plain run.
 
 * Ensemble commands (those with ``--workers``) run their points in turn
-  inside one :class:`isostat.ensemble.WorkerPool`, so every point's samples
+  inside one :class:`isostat.ensemble.executors.WorkerPool`, so every point's samples
   share one process pool (started only if the work is worth it);
   ``--dask``/``--scheduler`` send every point to one cluster.  With
   ``--resume DIR`` point ``k`` checkpoints in ``DIR/<axis>=<value>,...`` (one
   resume directory for the study).
 * Other commands (ladder, percolation, packing) become one ensemble whose
   samples are the points (:class:`PointsTask`), run by
-  :func:`isostat.ensemble.run_ensemble`: in this process, or on one local
+  :func:`isostat.ensemble.engine.run_ensemble`: in this process, or on one local
   pool when the first point's time says the rest is worth it.
 * Output: a table (axes + the command's headline columns), ``--json`` one
   document (``{"sweep": ..., "points": [record, ...]}``, see
@@ -125,7 +125,7 @@ def _run_points(args, points, multi) -> tuple[list[dict], int]:
                                env={"NUMBA_NUM_THREADS": "1"})
         args.scheduler = cluster.scheduler_address
     elif args.workers != 1 and not getattr(args, "scheduler", None):
-        from isostat.ensemble import WorkerPool
+        from isostat.ensemble.executors import WorkerPool
 
         pool = WorkerPool(args.workers)     # started on first use, shared by every point
     records, rc = [], 0
@@ -146,9 +146,9 @@ def _run_points(args, points, multi) -> tuple[list[dict], int]:
 
 def _run_points_as_ensemble(args, points, multi) -> tuple[list[dict], int]:
     """Commands without their own ensemble (ladder, percolation, packing): the points are
-    the samples of one :class:`PointsTask`, run by :func:`isostat.ensemble.run_ensemble`
+    the samples of one :class:`PointsTask`, run by :func:`isostat.ensemble.engine.run_ensemble`
     in this process or on one local pool, whichever its work estimate favours."""
-    from isostat.ensemble import run_ensemble
+    from isostat.ensemble.engine import run_ensemble
 
     base = {k: v for k, v in vars(args).items()
             if k not in ("func", "check") and not isinstance(v, SweepValues)}

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from isostat.cli._common import emit_json, nonnegative_real, positive_real
 
-#: Kept in step with isostat.packing_io.FORMATS (not imported: --help stays light).
+#: Kept in step with isostat.packing.files.FORMATS (not imported: --help stays light).
 _FORMATS = ("auto", "lammps-dump", "lammps-data", "csv", "npz")
 
 
@@ -49,8 +49,8 @@ def register(subparsers) -> None:
 def run(args) -> int:
     import time
 
-    from isostat.packing_analysis import analyze_packing
-    from isostat.packing_io import read_packing
+    from isostat.packing.analysis import analyze_packing
+    from isostat.packing.files import read_packing
 
     t0 = time.perf_counter()
     pf = read_packing(args.file, args.format, forces=args.forces, stiffness=args.stiffness,
@@ -79,7 +79,7 @@ def run(args) -> int:
     record.update(analysis.record())
     record["seconds"] = seconds
     if args.png is not None:
-        from isostat.plot_packing import plot_contact_network
+        from isostat.plot.packing import plot_contact_network
 
         plot_contact_network(pack, analysis, path=args.png)
         record["png"] = args.png

@@ -46,9 +46,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from isostat._validate import check_probability
-    from isostat.ensemble import DistributionTask, run_ensemble
-    from isostat.lattice import Lattice
-    from isostat.observables import analyse_distribution, growth_rate
+    from isostat.lattice.observables import DistributionTask
+    from isostat.ensemble.engine import run_ensemble
+    from isostat.lattice.geometry import Lattice
+    from isostat.lattice.observables import analyse_distribution
+    from isostat.stats import growth_rate
 
     Lattice(args.width, args.height)
     check_probability("p_sym", args.p_sym)
@@ -155,7 +157,7 @@ def _explain(args, task, rows, d, growth) -> str | None:
         base = f"/heights/{k}"
         if args.samples < 2:
             null_reason(f"{base}/log10_cutoff_err", "needs at least 2 samples")
-        # The fit's own reasons (isostat.observables.analyse_distribution) explain the nulls.
+        # The fit's own reasons (isostat.lattice.observables.analyse_distribution) explain the nulls.
         for key, value, reason in (("theta", r.theta, r.theta_reason),
                                    ("theta_negative", r.theta_negative, r.theta_negative_reason)):
             if value != value:
@@ -202,7 +204,7 @@ def _explain(args, task, rows, d, growth) -> str | None:
 def check(args: argparse.Namespace) -> None:
     """Validate one point's parameters (a sweep checks every point before running any)."""
     from isostat._validate import check_probability
-    from isostat.lattice import Lattice
+    from isostat.lattice.geometry import Lattice
 
     Lattice(args.width, args.height)
     check_probability("p_sym", args.p_sym)

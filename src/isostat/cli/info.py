@@ -15,7 +15,7 @@ from isostat.cli._common import emit_json
 #: Elastic direct back-ends, best first, and the module each needs.
 DIRECT_BACKENDS = {"pardiso": "pypardiso", "cholespy": "cholespy", "superlu": "scipy.sparse.linalg"}
 #: ``auto`` prefers cholespy up to this many degrees of freedom, pardiso above
-#: (the fallback when isostat.solvers, which owns this choice, is absent).
+#: (the fallback when isostat.elastic.solvers, which owns this choice, is absent).
 SMALL_DIRECT_DOF = 200_000
 
 
@@ -103,7 +103,7 @@ def kernel_cache_dir() -> str | None:
 
     from numba.core import caching
 
-    spec = find_spec("isostat._kernels")
+    spec = find_spec("isostat.lattice._kernels")
     if spec is None or not spec.origin:
         return None
     for cls in _locator_classes(caching):
@@ -127,9 +127,9 @@ def _dummy():  # pragma: no cover - only its identity is used by numba's locator
 
 def _backend_facts() -> dict:
     threshold = SMALL_DIRECT_DOF
-    try:            # isostat.solvers (the solver vocabulary) reports it where present
-        from isostat.solvers import direct_backends
-        from isostat.solvers import SMALL_DIRECT_DOF as threshold
+    try:            # isostat.elastic.solvers (the solver vocabulary) reports it where present
+        from isostat.elastic.solvers import direct_backends
+        from isostat.elastic.solvers import SMALL_DIRECT_DOF as threshold
     except ImportError:
         direct_backends = None
     if direct_backends is not None:

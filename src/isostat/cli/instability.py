@@ -45,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from isostat._validate import check_int, check_probability, check_real
-    from isostat.lattice import Lattice
+    from isostat.lattice.geometry import Lattice
 
     t0 = time.perf_counter()
     Lattice(args.width, args.height)
@@ -55,8 +55,8 @@ def run(args: argparse.Namespace) -> int:
     check_int("samples", args.samples, minimum=1)
     if args.load_row is not None:
         check_int("load_row", args.load_row, 2, args.height - 1)
-    from isostat.ensemble import run_ensemble
-    from isostat.instability import InstabilityTask
+    from isostat.ensemble.engine import run_ensemble
+    from isostat.lattice.instability import InstabilityTask
 
     task = InstabilityTask(args.width, args.height, args.overload, ov=ov, p_sym=args.p_sym,
                            load_row=args.load_row)

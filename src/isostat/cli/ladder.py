@@ -32,7 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from isostat.ladder import KAPPA_SQUARED, ladder_ensemble
+    from isostat.lattice.ladder import KAPPA_SQUARED, ladder_ensemble
 
     if args.samples < 2:
         raise ValueError(f"--samples must be an integer >= 2, got {args.samples}")

@@ -35,8 +35,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from isostat.network import generate_network
-    from isostat.perturbation import BoundaryShift
+    from isostat.lattice.network import generate_network
+    from isostat.lattice.perturbation import BoundaryShift
 
     check_outputs(files=[("--out", args.out), ("--png", args.png)])
     from isostat._validate import check_memory
@@ -55,18 +55,18 @@ def run(args: argparse.Namespace) -> int:
                            weight_disorder=args.weight_disorder, seed=args.seed)
     field = None
     if args.displacement:
-        from isostat.isostatic import displacements
+        from isostat.lattice.exact import displacements
 
         field = displacements(net, pert)
     if args.out:
-        from isostat.io import save_network
+        from isostat.lattice.io import save_network
 
         save_network(args.out, net, seed=args.seed)
     if args.png:
         import io
 
         from isostat.io import atomic_write_bytes
-        from isostat.plot import draw_network
+        from isostat.plot.network import draw_network
 
         fig = draw_network(net, field=field, cone_apex=(i0, 1) if field is not None else None)
         buf = io.BytesIO()

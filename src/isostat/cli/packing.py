@@ -59,7 +59,7 @@ def register(subparsers) -> None:
                         "floor's sideways translation a declared zero mode)")
     p.add_argument("--perturb-weight", type=float, default=None, metavar="DW",
                    help="then add DW (units of the mean weight) to the top grain, re-relax and "
-                        "report the contacts opened and formed (isostat.packing_instability)")
+                        "report the contacts opened and formed (isostat.packing.instability)")
     p.add_argument("--perturb-radius", type=float, default=None, metavar="REL",
                    help="instead change the top grain's diameter by the factor 1 + REL")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -71,7 +71,8 @@ def run(args) -> int:
 
     if getattr(args, "protocol", "gravity") == "isotropic":
         return run_isotropic(args)
-    from isostat import packing as pk
+    from isostat.packing.contacts import rigidity_of_packing
+    from isostat.packing.gravity import DEFAULT_FORCE_TOL, generate_packing
 
     if args.grains < 2:
         raise ValueError(f"--grains must be an integer >= 2, got {args.grains}")
@@ -82,8 +83,8 @@ def run(args) -> int:
         if v is not None and (v != v or v == 0 or abs(v) == float("inf")):
             raise ValueError(f"--{name.replace('_', '-')} must be a finite non-zero number, "
                              f"got {v}")
-    tol = pk.DEFAULT_FORCE_TOL if args.tol is None else args.tol
-    from isostat.packing_analysis import analyze_packing
+    tol = DEFAULT_FORCE_TOL if args.tol is None else args.tol
+    from isostat.packing.analysis import analyze_packing
 
     engine = getattr(args, "engine", "isostat")
     if args.save is not None and not args.save.lower().endswith((".npz", ".csv")):
@@ -91,21 +92,21 @@ def run(args) -> int:
     t0 = time.perf_counter()
     rank = 0
     if engine == "lammps":
-        from isostat.lammps import generate_packing_lammps
+        from isostat.packing.lammps import generate_packing_lammps
 
         run_ = generate_packing_lammps(args.grains, stiffness=args.stiffness,
                                        polydispersity=args.polydispersity, width=args.width,
                                        seed=args.seed, force_tol=tol)
         pack, rank, ranks = run_.packing, run_.rank, run_.ranks
     else:
-        pack = pk.generate_packing(args.grains, stiffness=args.stiffness,
+        pack = generate_packing(args.grains, stiffness=args.stiffness,
                                    polydispersity=args.polydispersity, width=args.width,
                                    seed=args.seed, force_tol=tol)
     analysis = analyze_packing(pack)
     count = analysis.count
     seconds = time.perf_counter() - t0
     if args.save is not None and rank == 0:
-        from isostat.packing_io import write_packing
+        from isostat.packing.files import write_packing
 
         write_packing(args.save, pack)
     record = {
@@ -142,7 +143,7 @@ def run(args) -> int:
                               f"{pack.force_tol:.3g} (in units of the mean weight), after "
                               f"{pack.steps} steps; its contact count is not trustworthy")
     if args.perturb_weight is not None or args.perturb_radius is not None:
-        from isostat.packing_instability import perturb_packing
+        from isostat.packing.instability import perturb_packing
 
         kind = "weight" if args.perturb_weight is not None else "radius"
         size = args.perturb_weight if kind == "weight" else args.perturb_radius
@@ -158,7 +159,7 @@ def run(args) -> int:
         })
         record["seconds"] = time.perf_counter() - t0
     if args.rigidity:
-        result = pk.rigidity_of_packing(pack)
+        result = rigidity_of_packing(pack)
         record["rigidity"] = None if result is None else _rigidity_fields(result)
     if rank != 0:  # MPI: rank 0 reports
         return 0 if pack.converged else 1
@@ -194,8 +195,8 @@ def run_isotropic(args) -> int:
     ``pressure, packing_fraction, bulk_modulus, shear_modulus``."""
     import time
 
-    from isostat import packing_isotropic as iso
-    from isostat.packing_moduli import packing_moduli
+    from isostat.packing import isotropic as iso
+    from isostat.packing.moduli import packing_moduli
 
     check(args)
     t0 = time.perf_counter()
@@ -206,7 +207,7 @@ def run_isotropic(args) -> int:
         pressure_tol=iso.DEFAULT_PRESSURE_TOL if args.pressure_tol is None else args.pressure_tol)
     count = iso.count_isotropic_contacts(pack)
     net = iso.isotropic_framework(pack)
-    from isostat.packing_jamming import EXACT_RIGIDITY_MAX_GRAINS
+    from isostat.packing.jamming import EXACT_RIGIDITY_MAX_GRAINS
 
     exact = args.rigidity or pack.n_grains <= EXACT_RIGIDITY_MAX_GRAINS
     rig = iso.isotropic_rigidity(pack, net) if net.framework.n_joints and exact else None
@@ -270,7 +271,7 @@ def check(args: argparse.Namespace) -> None:
         raise ValueError(f"--grains must be an integer >= 2, got {args.grains}")
     check_real("polydispersity", args.polydispersity, minimum=0.0, maximum=0.3)
     if getattr(args, "protocol", "gravity") == "isotropic":
-        from isostat.packing_isotropic import MAX_PRESSURE, MIN_PRESSURE
+        from isostat.packing.isotropic import MAX_PRESSURE, MIN_PRESSURE
 
         if args.grains < 4:
             raise ValueError(f"--grains must be an integer >= 4 with --protocol isotropic, "

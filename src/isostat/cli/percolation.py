@@ -57,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
 def _run_p(args: argparse.Namespace) -> int:
     import time
 
-    from isostat.percolation import PC_REFERENCE, spanning_probability
+    from isostat.rigidity.percolation import PC_REFERENCE, spanning_probability
 
     if not args.p:
         raise ValueError("--p needs at least one probability")
@@ -93,9 +93,8 @@ def _run_p(args: argparse.Namespace) -> int:
 def _run_sweep(args: argparse.Namespace) -> int:
     import time
 
-    from isostat.percolation import (
-        PC_REFERENCE, PC_REFERENCE_ERROR, finite_size_scaling, lattice_bonds, sweep_ensemble,
-    )
+    from isostat.rigidity.percolation import (PC_REFERENCE, PC_REFERENCE_ERROR,
+                                              finite_size_scaling, lattice_bonds, sweep_ensemble)
 
     sizes = sorted(set(args.sizes or []) | ({args.size} if args.size is not None else set()))
     if not sizes:

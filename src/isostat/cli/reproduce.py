@@ -42,7 +42,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import sys
 
-    from isostat.reproduce import list_figures, run_reproduce
+    from isostat.figures.runner import list_figures, run_reproduce
 
     if args.list:
         for number, name, title in list_figures():

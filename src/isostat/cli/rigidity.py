@@ -41,7 +41,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import time
 
-    from isostat.rigidity import analyze_rigidity, read_graphml, write_graphml
+    from isostat.rigidity.analysis import analyze_rigidity, read_graphml, write_graphml
 
     check_outputs(files=[("--out", args.out)])
     record: dict = {}
@@ -54,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
         if args.width is None or args.height is None:
             raise ValueError("--width and --height are required unless --graph is given")
         from isostat._validate import check_probability
-        from isostat.network import generate_network
+        from isostat.lattice.network import generate_network
 
         ov = check_probability("ov", args.ov)
         net = generate_network(args.width, args.height, ov=ov, seed=args.seed)
@@ -111,8 +111,8 @@ def _warm_up() -> None:
     """Load the compiled kernels on a triangle, so ``seconds`` times the analysis only."""
     import numpy as np
 
-    from isostat.framework import Framework
-    from isostat.rigidity import analyze_rigidity
+    from isostat.elastic.framework import Framework
+    from isostat.rigidity.analysis import analyze_rigidity
 
     analyze_rigidity(Framework(np.array([[0.0, 0.0], [1.0, 0.0], [0.5, 1.0]]),
                                np.array([[0, 1], [1, 2], [2, 0]]), fixed=np.array([1, 1, 0], bool)))

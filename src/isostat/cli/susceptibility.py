@@ -13,7 +13,7 @@ from isostat.cli._common import (add_ensemble_arguments, emit_json, ensemble_opt
 #: log10 <D_y> unreliable (its 2.5 % tails are then set by one or two samples).
 MIN_SAMPLES_CI = 10
 
-# The solver vocabulary (isostat.solvers.SOLVERS), spelled here so that --help needs no import;
+# The solver vocabulary (isostat.elastic.solvers.SOLVERS), spelled here so that --help needs no import;
 # tests/test_cli.py checks the two agree.
 SOLVERS = ("auto", "exact", "rational", "direct", "pcg", "cg", "dense")
 
@@ -51,17 +51,18 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from isostat._validate import check_int, check_probability
-    from isostat.lattice import Lattice
-    from isostat.observables import summarize_log_values
-    from isostat.solvers import plan
+    from isostat.lattice.geometry import Lattice
+    from isostat.stats import summarize_log_values
+    from isostat.elastic.solvers import plan
 
     Lattice(args.width, args.height)               # validates width and height
     ov = check_probability("ov", args.ov)
     check_probability("p_sym", args.p_sym)
     check_int("samples", args.samples, minimum=1)
     plan(args.solver, isostatic=ov == 0.0, parameter="--solver")   # refuse before any work
-    from isostat.ensemble import SusceptibilityTask, run_ensemble
-    from isostat.observables import bootstrap_log10_mean
+    from isostat.lattice.observables import SusceptibilityTask
+    from isostat.ensemble.engine import run_ensemble
+    from isostat.stats import bootstrap_log10_mean
 
     task = SusceptibilityTask(args.width, args.height, ov=ov, p_sym=args.p_sym,
                               solver=args.solver)
@@ -147,7 +148,7 @@ def _fmt(log10_value: float) -> str:
 def check(args: argparse.Namespace) -> None:
     """Validate one point's parameters (a sweep checks every point before running any)."""
     from isostat._validate import check_probability
-    from isostat.lattice import Lattice
+    from isostat.lattice.geometry import Lattice
 
     Lattice(args.width, args.height)
     check_probability("ov", args.ov)

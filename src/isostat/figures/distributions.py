@@ -1,9 +1,9 @@
 """Figure 5 — P_h(δy) at O_v = 0 (paper Fig. "results_cd" b): power law, cutoff, weight at 0.
 
-Compute: one :class:`isostat.ensemble.DistributionTask` ensemble (with each realisation's
+Compute: one :class:`isostat.lattice.observables.DistributionTask` ensemble (with each realisation's
 own histograms, so that errors are bootstrapped over realisations), saved.  Plot and report
 read the saved data only; every verdict is computed from the numbers
-(:mod:`isostat.claims`).
+(:mod:`isostat.figures.claims`).
 """
 
 from __future__ import annotations
@@ -47,8 +47,9 @@ PRESETS = {
 
 
 def compute(params: dict, workdir: Path, log=print) -> None:
-    from isostat.ensemble import DistributionTask, run_ensemble
-    from isostat.figure_data import save_data
+    from isostat.lattice.observables import DistributionTask
+    from isostat.ensemble.engine import run_ensemble
+    from isostat.figures.data import save_data
 
     L = params["size"]
     task = DistributionTask(L, L, tuple(params["heights"]), sample_histograms=True)
@@ -68,7 +69,7 @@ def compute(params: dict, workdir: Path, log=print) -> None:
 
 
 def _analyse(a, m):
-    from isostat.observables import analyse_distribution
+    from isostat.lattice.observables import analyse_distribution
 
     return analyse_distribution(m["heights"], a["edges"], a["zero"], a["positive"],
                                 a["negative"], a["cone_sites"], a["log10_cutoff"],
@@ -129,7 +130,7 @@ def _theta_claim_numbers(a, m, rows) -> dict:
 def theta_judgement(theta: float, err: float, syst: float):
     """Verdict on θ = 0.98: "yes" when the statistical error alone covers the difference
     (2σ), "partly" when only the window systematic makes it do so, "no" otherwise."""
-    from isostat import claims as C
+    from isostat.figures import claims as C
 
     stat = C.within(theta, err, PAPER_THETA)
     tot = C.within(theta, err, PAPER_THETA, systematic=syst if math.isfinite(syst) else 0.0,
@@ -158,7 +159,7 @@ def _bin_errors(a, k: int, key: str, prefix: str = "sample_", suffix: str = "") 
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figure_data import load_data
+    from isostat.figures.data import load_data
     from isostat.figures._style import note_samples, pyplot, save_figure
 
     a, m = load_data(workdir)
@@ -222,15 +223,15 @@ def plot(workdir: Path) -> Path:
 
 
 def report(workdir: Path):
-    from isostat.figure_data import load_data
+    from isostat.figures.data import load_data
 
     a, m = load_data(workdir)
     return build_report(a, m)
 
 
 def build_report(a, m):
-    """The :class:`isostat.claims.FigureReport` of the data ``a``, ``m`` (as saved)."""
-    from isostat import claims as C
+    """The :class:`isostat.figures.claims.FigureReport` of the data ``a``, ``m`` (as saved)."""
+    from isostat.figures import claims as C
     from isostat.stats import bootstrap, growth_rate, mean_sem
 
     rows = _analyse(a, m)

@@ -1,6 +1,6 @@
 """Figure 4 — exponential divergence of D_y with H at O_v = 0 (paper Fig. "results_cd" a).
 
-Compute: one :class:`isostat.ensemble.SusceptibilityTask` ensemble per height
+Compute: one :class:`isostat.lattice.observables.SusceptibilityTask` ensemble per height
 (``W = H``, exact engine), checkpointed under ``workdir/runs/H<H>``.  Plot and
 report use the same fits (:func:`_analysis`): the legend and the table quote
 one number per fit.
@@ -31,8 +31,9 @@ LEVEL = 0.6827
 
 
 def compute(params: dict, workdir: Path, log=print) -> None:
-    from isostat.ensemble import SusceptibilityTask, run_ensemble
-    from isostat.figure_data import save_data
+    from isostat.lattice.observables import SusceptibilityTask
+    from isostat.ensemble.engine import run_ensemble
+    from isostat.figures.data import save_data
 
     arrays = {}
     for H in params["heights"]:
@@ -73,7 +74,7 @@ def _slope_text(f) -> str:
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figure_data import load_data
+    from isostat.figures.data import load_data
     from isostat.figures._style import note_samples, pyplot, save_figure
 
     a, m = load_data(workdir)
@@ -107,9 +108,9 @@ def plot(workdir: Path) -> Path:
 
 
 def report(workdir: Path):
-    from isostat import claims
-    from isostat.claims import Claim, Measured, Sentence, says
-    from isostat.figure_data import load_data
+    from isostat.figures import claims
+    from isostat.figures.claims import Claim, Measured, Sentence, says
+    from isostat.figures.data import load_data
 
     a, m = load_data(workdir)
     r = _analysis(a, m)

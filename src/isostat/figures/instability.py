@@ -61,10 +61,11 @@ def _tag(x: float) -> str:
 def compute(params: dict, workdir: Path, log=print) -> None:
     import time
 
-    from isostat.ensemble import DistributionTask, run_ensemble
-    from isostat.figure_data import save_data
-    from isostat.instability import InstabilityTask
-    from isostat.packing_instability import PackingPerturbationTask
+    from isostat.lattice.observables import DistributionTask
+    from isostat.ensemble.engine import run_ensemble
+    from isostat.figures.data import save_data
+    from isostat.lattice.instability import InstabilityTask
+    from isostat.packing.instability import PackingPerturbationTask
 
     t0 = time.perf_counter()
     arrays = {}
@@ -139,7 +140,7 @@ def _per_sample_rate(x, rows):
 
 
 def _analysis(a, m) -> dict:
-    from isostat.instability import fit_depth_decay
+    from isostat.lattice.instability import fit_depth_decay
     from isostat.stats import growth_rate, weighted_linear_fit
 
     H = np.array(m["heights"], dtype=float)
@@ -234,7 +235,7 @@ def _int_formatter():
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figure_data import load_data
+    from isostat.figures.data import load_data
     from isostat.figures._style import note_samples, pyplot, save_figure
 
     a, m = load_data(workdir)
@@ -328,9 +329,9 @@ def _join(values, fmt="{:.2f}") -> str:
 
 
 def report(workdir: Path):
-    from isostat import claims
-    from isostat.claims import Claim, Measured, Sentence, says
-    from isostat.figure_data import load_data
+    from isostat.figures import claims
+    from isostat.figures.claims import Claim, Measured, Sentence, says
+    from isostat.figures.data import load_data
 
     a, m = load_data(workdir)
     r = _analysis(a, m)

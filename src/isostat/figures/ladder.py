@@ -32,10 +32,10 @@ D_EXACT_RTOL = 1e-12
 
 
 def compute(params: dict, workdir: Path, log=print) -> None:
-    from isostat.ensemble import run_ensemble
-    from isostat.figure_data import save_data
-    from isostat.ladder import (LadderTask, decay_exponent, gap_decay_length,
-                                mean_field_decay_length, summarise_ladder)
+    from isostat.ensemble.engine import run_ensemble
+    from isostat.figures.data import save_data
+    from isostat.lattice.ladder import (LadderTask, decay_exponent, gap_decay_length,
+                                        mean_field_decay_length, summarise_ladder)
 
     arrays: dict = {}
     meta = dict(params)
@@ -89,9 +89,9 @@ EXPONENT_BOOT = 200
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figure_data import load_data
+    from isostat.figures.data import load_data
     from isostat.figures._style import note_samples, pyplot, save_figure
-    from isostat.ladder import U_FLOOR
+    from isostat.lattice.ladder import U_FLOOR
 
     a, m = load_data(workdir)
     plt = pyplot()
@@ -153,8 +153,8 @@ def plot(workdir: Path) -> Path:
 
 
 def report(workdir: Path):
-    from isostat import claims as C
-    from isostat.figure_data import load_data
+    from isostat.figures import claims as C
+    from isostat.figures.data import load_data
 
     a, m = load_data(workdir)
     fits = m["fits"]

@@ -26,12 +26,12 @@ BALANCE_TOL = 64 * float(np.finfo(float).eps)
 
 
 def compute(params: dict, workdir: Path, log=print) -> None:
-    from isostat.ensemble import run_ensemble
-    from isostat.figure_data import save_data
-    from isostat.isostatic import displacements
-    from isostat.lattice import Lattice
-    from isostat.network import NetworkStatisticsTask, generate_network
-    from isostat.perturbation import BoundaryShift
+    from isostat.ensemble.engine import run_ensemble
+    from isostat.figures.data import save_data
+    from isostat.lattice.exact import displacements
+    from isostat.lattice.geometry import Lattice
+    from isostat.lattice.network import NetworkStatisticsTask, generate_network
+    from isostat.lattice.perturbation import BoundaryShift
 
     W, H = params["width"], params["height"]
     # The drawn network: one realisation, shown, not averaged.
@@ -54,12 +54,12 @@ def compute(params: dict, workdir: Path, log=print) -> None:
 
 def plot(workdir: Path) -> Path:
     from isostat.figures._style import pyplot, save_figure
-    from isostat.isostatic import DisplacementField
-    from isostat.lattice import Lattice
-    from isostat.network import ContactNetwork
-    from isostat.perturbation import BoundaryShift
-    from isostat.figure_data import load_data
-    from isostat.plot import draw_network
+    from isostat.lattice.exact import DisplacementField
+    from isostat.lattice.geometry import Lattice
+    from isostat.lattice.network import ContactNetwork
+    from isostat.lattice.perturbation import BoundaryShift
+    from isostat.figures.data import load_data
+    from isostat.plot.network import draw_network
 
     a, meta = load_data(workdir)
     plt = pyplot()
@@ -78,8 +78,8 @@ def plot(workdir: Path) -> Path:
 
 
 def report(workdir: Path):
-    from isostat import claims as C
-    from isostat.figure_data import load_data
+    from isostat.figures import claims as C
+    from isostat.figures.data import load_data
     from isostat.stats import bootstrap
 
     a, m = load_data(workdir)

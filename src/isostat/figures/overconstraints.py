@@ -2,8 +2,8 @@
 O_v = 0.02 versus O_v = 0 on systems of height 100, and (c) the response to one stretched
 bond inside its influence cone.
 
-Compute: two :class:`isostat.ensemble.DistributionTask` ensembles (O_v = 0.02 and 0) and two
-:class:`isostat.stress.StressDecayTask` ensembles, saved.  Panel (c) stretches a bond at
+Compute: two :class:`isostat.lattice.observables.DistributionTask` ensembles (O_v = 0.02 and 0) and two
+:class:`isostat.lattice.stress.StressDecayTask` ensembles, saved.  Panel (c) stretches a bond at
 the bottom of the network (below site ``(W/2, 2)``, the apex of figure 5's cone) and
 measures, layer by layer at height h above it and over the cone sites of that layer only,
 the mean ``|δ|`` of the sites and the mean ``|δf|`` of the bonds below them: the paper's
@@ -46,9 +46,10 @@ PRESETS = {
 
 
 def compute(params: dict, workdir: Path, log=print) -> None:
-    from isostat.ensemble import DistributionTask, run_ensemble
-    from isostat.figure_data import save_data
-    from isostat.stress import StressDecayTask
+    from isostat.lattice.observables import DistributionTask
+    from isostat.ensemble.engine import run_ensemble
+    from isostat.figures.data import save_data
+    from isostat.lattice.stress import StressDecayTask
 
     L = params["size"]
     arrays = {}
@@ -77,7 +78,7 @@ def compute(params: dict, workdir: Path, log=print) -> None:
 
 
 def _analyse(a, m, tag):
-    from isostat.observables import analyse_distribution
+    from isostat.lattice.observables import analyse_distribution
     from isostat.stats import growth_rate
 
     rows = analyse_distribution(m["heights"], a["edges"], a[f"zero_{tag}"], a[f"positive_{tag}"],
@@ -144,7 +145,7 @@ def _stress(a, tag) -> dict:
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figure_data import load_data
+    from isostat.figures.data import load_data
     from isostat.figures._style import note_samples, pyplot, save_figure
 
     a, m = load_data(workdir)
@@ -204,15 +205,15 @@ def plot(workdir: Path) -> Path:
 
 
 def report(workdir: Path):
-    from isostat.figure_data import load_data
+    from isostat.figures.data import load_data
 
     a, m = load_data(workdir)
     return build_report(a, m)
 
 
 def build_report(a, m):
-    """The :class:`isostat.claims.FigureReport` of the data ``a``, ``m`` (as saved)."""
-    from isostat import claims as C
+    """The :class:`isostat.figures.claims.FigureReport` of the data ``a``, ``m`` (as saved)."""
+    from isostat.figures import claims as C
 
     n = int(m["samples"])
     ns = int(m["stress_samples"])

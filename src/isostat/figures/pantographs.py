@@ -42,10 +42,10 @@ _DEMOS = (("min", False), ("vert", True))
 
 def _demo(vertical: bool, sparse: bool) -> tuple[dict, dict]:
     """Arrays for drawing one free/blocked pantograph and its scalars."""
-    from isostat.isostatic import displacements
-    from isostat.network import network_from_config
-    from isostat.pantograph import _mechanism_sites, blocked_pantograph_demo
-    from isostat.perturbation import BondStretch
+    from isostat.lattice.exact import displacements
+    from isostat.lattice.network import network_from_config
+    from isostat.lattice.pantograph import _mechanism_sites, blocked_pantograph_demo
+    from isostat.lattice.perturbation import BondStretch
 
     demo = blocked_pantograph_demo(vertical=vertical, use_solve_elastic=sparse)
     emb = demo.embedded
@@ -106,9 +106,9 @@ RESPONSE_TOL = 1e-9
 def compute(params: dict, workdir: Path, log=print) -> None:
     import time
 
-    from isostat.ensemble import run_ensemble
-    from isostat.figure_data import save_data
-    from isostat.pantograph import PantographDensityTask, amplification_statistics
+    from isostat.ensemble.engine import run_ensemble
+    from isostat.figures.data import save_data
+    from isostat.lattice.pantograph import PantographDensityTask, amplification_statistics
     from isostat.stats import bootstrap
 
     t0 = time.perf_counter()
@@ -183,7 +183,7 @@ def _draw(ax, a, m, prefix: str, *, blocked: bool, arrow_scale: float = 0.4):
     import matplotlib as mpl
     from matplotlib.collections import LineCollection
 
-    from isostat.lattice import N_BOUNDARY_ROWS
+    from isostat.lattice.geometry import N_BOUNDARY_ROWS
 
     d = m[prefix]
     W, H = d["width"], d["height"]
@@ -240,7 +240,7 @@ def _draw(ax, a, m, prefix: str, *, blocked: bool, arrow_scale: float = 0.4):
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figure_data import load_data
+    from isostat.figures.data import load_data
     from isostat.figures._style import note_samples, pyplot, save_figure
 
     a, m = load_data(workdir)
@@ -342,8 +342,8 @@ def plot(workdir: Path) -> Path:
 
 
 def report(workdir: Path):
-    from isostat import claims as C
-    from isostat.figure_data import load_data
+    from isostat.figures import claims as C
+    from isostat.figures.data import load_data
 
     a, m = load_data(workdir)
     mn, vt = m["min"], m["vert"]

@@ -34,7 +34,7 @@ IDENTITY_REL_TOL = 1e-12
 SYMMETRY_TOLERANCE = 0.05
 N_BOOT = 400
 BOOT_SEED = 7
-#: Per-sample sign statistics of :class:`isostat.response.ResponseScalingTask` kept.
+#: Per-sample sign statistics of :class:`isostat.lattice.response.ResponseScalingTask` kept.
 SIGN_FIELDS = ("force", "sum", "abs", "npos", "nneg", "nzero", "maxneg", "maxpos", "top_npos",
                "top_nneg")
 
@@ -63,9 +63,10 @@ PRESETS = {
 def compute(params: dict, workdir: Path, log=print) -> None:
     import time
 
-    from isostat.figure_data import save_data
-    from isostat.network import generate_network
-    from isostat.response import force_distribution, mean_response_scaling, response_identity
+    from isostat.figures.data import save_data
+    from isostat.lattice.network import generate_network
+    from isostat.lattice.response import (force_distribution, mean_response_scaling,
+                                          response_identity)
 
     t0 = time.perf_counter()
     L = params["identity_size"]
@@ -133,7 +134,7 @@ def _per_realisation(a, j: int) -> list:
 
 def _tail_fits(a, m) -> list[dict]:
     """Tail fits at each depth with jackknife errors over groups of realisations."""
-    from isostat.response import fit_tail
+    from isostat.lattice.response import fit_tail
     from isostat.stats import jackknife
 
     out = []
@@ -176,7 +177,7 @@ def _scaling(a, m):
 
 def _instability(a, h):
     """Critical single-site overload ``w_c = f_b / max(-δy_i)`` per sample (units of w)."""
-    from isostat.instability import bond_critical_overload
+    from isostat.lattice.instability import bond_critical_overload
 
     return bond_critical_overload(a[f"sg_force_H{h}"], a[f"sg_maxneg_H{h}"])
 
@@ -214,7 +215,7 @@ def _density_errors(a, j: int) -> np.ndarray:
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figure_data import load_data
+    from isostat.figures.data import load_data
     from isostat.figures._style import note_samples, pyplot, save_figure
 
     a, m = load_data(workdir)
@@ -403,15 +404,15 @@ def plot(workdir: Path) -> Path:
 
 
 def report(workdir: Path):
-    from isostat.figure_data import load_data
+    from isostat.figures.data import load_data
 
     a, m = load_data(workdir)
     return build_report(a, m)
 
 
 def build_report(a, m):
-    """The :class:`isostat.claims.FigureReport` of the data ``a``, ``m`` (as saved)."""
-    from isostat import claims as C
+    """The :class:`isostat.figures.claims.FigureReport` of the data ``a``, ``m`` (as saved)."""
+    from isostat.figures import claims as C
     from isostat.stats import bootstrap
 
     M = C.Measured

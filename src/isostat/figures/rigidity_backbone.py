@@ -42,13 +42,13 @@ CROSSING_RESOLVED = 0.9
 
 
 def compute(params: dict, workdir: Path, log=print) -> None:
-    from isostat.ensemble import run_ensemble
-    from isostat.figure_data import save_data
-    from isostat.percolation import (
-        PC_REFERENCE, PC_REFERENCE_ERROR, BackboneTask, backbone_near_pc, canonical_spanning,
-        finite_size_scaling, measured_crossing, sweep_ensemble,
-    )
-    from isostat.rigidity import NetworkRigidityTask
+    from isostat.ensemble.engine import run_ensemble
+    from isostat.figures.data import save_data
+    from isostat.rigidity.percolation import (PC_REFERENCE, PC_REFERENCE_ERROR, BackboneTask,
+                                              backbone_near_pc, canonical_spanning,
+                                              finite_size_scaling, measured_crossing,
+                                              sweep_ensemble)
+    from isostat.lattice.rigidity import NetworkRigidityTask
     from isostat.stats import bootstrap, mean_sem
 
     seed = params["seed"]
@@ -125,10 +125,10 @@ def compute(params: dict, workdir: Path, log=print) -> None:
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figure_data import load_data
+    from isostat.figures.data import load_data
     from isostat.figures._style import note_samples, pyplot, save_figure
-    from isostat.percolation import BackboneData
-    from isostat.plot_rigidity import plot_backbone
+    from isostat.rigidity.percolation import BackboneData
+    from isostat.plot.rigidity import plot_backbone
 
     a, m = load_data(workdir)
     plt = pyplot()
@@ -244,8 +244,8 @@ def _crossing_claim(C, m, bc):
 
 
 def report(workdir: Path):
-    from isostat import claims as C
-    from isostat.figure_data import load_data
+    from isostat.figures import claims as C
+    from isostat.figures.data import load_data
 
     a, m = load_data(workdir)
     iso, over = m["checks"]["0"], m["checks"][f"{m['network_ov']:g}"]

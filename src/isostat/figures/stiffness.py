@@ -3,7 +3,7 @@
 
 Frictionless polydisperse disks under gravity on a flat floor, periodic sides
 (:mod:`isostat.packing`), are stiffened quasi-statically from ``k = 1e2`` to
-``1e8 w/d`` (:func:`~isostat.packing.stiffness_sweep`).  Measured: the excess
+``1e8 w/d`` (:func:`~isostat.packing.sweeps.stiffness_sweep`).  Measured: the excess
 coordination ``Δz`` over the Maxwell count ``2 n - 1`` against the load ratio
 ``w/(k d) = 1/k`` and its scaling exponent (literature: 1/2, O'Hern et al.
 2003); the fraction of exactly isostatic packings; the self-stress share
@@ -12,14 +12,14 @@ susceptibility ``D`` to a unit floor shift; the 7-disk degenerate cluster; and
 one packing's contact network at the softest and stiffest point.
 
 Row 3 (issue 18): the jamming literature's test on isotropic packings at fixed pressure in a
-periodic box (:mod:`isostat.packing_isotropic`, :mod:`isostat.packing_jamming`): ``Δz`` and
+periodic box (:mod:`isostat.packing.isotropic`, :mod:`isostat.packing.jamming`): ``Δz`` and
 ``φ − φ_c`` against ``p``, the piles and the isotropic packings at matched local load (``Δz``
 against the mean overlap), the bulk and shear moduli, and ``D`` near jamming.
 
 The compute stage is ensemble tasks plus saving; every estimate is made from the saved arrays
-by library estimators (:mod:`isostat.stats`, :func:`isostat.packing_sweeps.fit_excess_matrix`,
-:func:`isostat.packing_jamming.jamming_scaling`), and the report is a list of claim records
-(:func:`claim_report`, :mod:`isostat.claims`) whose verdicts are computed from the numbers.
+by library estimators (:mod:`isostat.stats`, :func:`isostat.packing.sweeps.fit_excess_matrix`,
+:func:`isostat.packing.jamming.jamming_scaling`), and the report is a list of claim records
+(:func:`claim_report`, :mod:`isostat.figures.claims`) whose verdicts are computed from the numbers.
 """
 
 from __future__ import annotations
@@ -86,16 +86,16 @@ _SWEEP_FIELDS = ("excess_contacts", "excess_coordination", "contacts", "maxwell_
 
 
 def compute(params: dict, workdir: Path, log=print) -> None:
-    """Tasks plus saving: the stiffness sweep (:class:`~isostat.packing_sweeps.StiffnessSweepTask`),
-    sample 0 of it in detail (:class:`~isostat.packing_sweeps.SuperpositionDetailTask`), the
-    isotropic packings (:class:`~isostat.packing_jamming.IsotropicPackingTask`) and the
+    """Tasks plus saving: the stiffness sweep (:class:`~isostat.packing.sweeps.StiffnessSweepTask`),
+    sample 0 of it in detail (:class:`~isostat.packing.sweeps.SuperpositionDetailTask`), the
+    isotropic packings (:class:`~isostat.packing.jamming.IsotropicPackingTask`) and the
     deterministic 7-disk cluster."""
     import time
 
-    from isostat.ensemble import run_ensemble
-    from isostat.figure_data import save_data
-    from isostat.packing_jamming import IsotropicPackingTask
-    from isostat.packing_sweeps import (StiffnessSweepTask, SuperpositionDetailTask,
+    from isostat.ensemble.engine import run_ensemble
+    from isostat.figures.data import save_data
+    from isostat.packing.jamming import IsotropicPackingTask
+    from isostat.packing.sweeps import (StiffnessSweepTask, SuperpositionDetailTask,
                                         degenerate_outer_radius, seven_disk_cluster,
                                         seven_disk_example)
 
@@ -181,9 +181,9 @@ def compute(params: dict, workdir: Path, log=print) -> None:
 
 def _analyse(a: dict, m: dict) -> dict:
     """Every estimate the plot and the report use, from the saved arrays (library estimators
-    only: :func:`isostat.packing_sweeps.fit_excess_matrix`, :func:`isostat.stats.bootstrap`,
-    :func:`isostat.packing_jamming.jamming_scaling`)."""
-    from isostat.packing_sweeps import fit_excess_matrix
+    only: :func:`isostat.packing.sweeps.fit_excess_matrix`, :func:`isostat.stats.bootstrap`,
+    :func:`isostat.packing.jamming.jamming_scaling`)."""
+    from isostat.packing.sweeps import fit_excess_matrix
     from isostat.stats import bootstrap, mean_sem
 
     ks = a["stiffness"]
@@ -241,7 +241,7 @@ def _analyse(a: dict, m: dict) -> dict:
 def _isotropic(a: dict, m: dict) -> dict:
     from types import SimpleNamespace
 
-    from isostat.packing_jamming import jamming_scaling
+    from isostat.packing.jamming import jamming_scaling
     from isostat.stats import mean_sem
 
     iso = m["isotropic"]
@@ -266,7 +266,7 @@ def plot(workdir: Path) -> Path:
     from matplotlib.lines import Line2D
     from matplotlib.patches import Circle
 
-    from isostat.figure_data import load_data
+    from isostat.figures.data import load_data
     from isostat.figures._style import pyplot, save_figure
 
     a, m = load_data(workdir)
@@ -573,7 +573,7 @@ def _plot_isotropic(cx, a: dict, m: dict, s: dict) -> None:
 
 def _worst(*judgements):
     """The least favourable of several judgements of one claim (rules joined)."""
-    from isostat.claims import Judgement
+    from isostat.figures.claims import Judgement
 
     order = {"no": 0, "partly": 1, "yes": 2, "not comparable": -1}
     js = [j for j in judgements if j is not None]
@@ -590,10 +590,10 @@ GRAVITY_BETA_PAPER = {"excess >= 10": (0.515, 0.007), "whole window": (0.57, Non
 
 
 def claim_report(workdir: Path):
-    """Figure 10's comparison as claim records (:class:`isostat.claims.FigureReport`)."""
-    from isostat.claims import (FigureReport, Measured, Claim, Sentence, at_least,
-                                fraction_holds, not_comparable, says, within)
-    from isostat.figure_data import load_data
+    """Figure 10's comparison as claim records (:class:`isostat.figures.claims.FigureReport`)."""
+    from isostat.figures.claims import (FigureReport, Measured, Claim, Sentence, at_least,
+                                        fraction_holds, not_comparable, says, within)
+    from isostat.figures.data import load_data
 
     a, m = load_data(workdir)
     s = _analyse(a, m)
@@ -760,8 +760,8 @@ def claim_report(workdir: Path):
 
 
 def _isotropic_claims(iso, m, s, claims, sentences, numbers, samples) -> None:
-    from isostat.claims import Claim, Measured, fraction_holds, at_least, says, within
-    from isostat.packing_jamming import PHI_C_PUBLISHED, Z_C_PUBLISHED
+    from isostat.figures.claims import Claim, Measured, fraction_holds, at_least, says, within
+    from isostat.packing.jamming import PHI_C_PUBLISHED, Z_C_PUBLISHED
 
     js, n = iso["scaling"], iso["samples"]
     e = js.exponents
@@ -897,5 +897,5 @@ def _isotropic_claims(iso, m, s, claims, sentences, numbers, samples) -> None:
 
 def report(workdir: Path):
     """Figure 10's report: the claim records of :func:`claim_report` (a
-    :class:`isostat.claims.FigureReport`; the runner checks its paragraph against its table)."""
+    :class:`isostat.figures.claims.FigureReport`; the runner checks its paragraph against its table)."""
     return claim_report(workdir)

@@ -1,6 +1,6 @@
 """Figure 3 — susceptibility D_y versus O_v and versus H (paper Fig. "results_ab").
 
-Compute: one :class:`isostat.ensemble.SusceptibilityTask` ensemble per point
+Compute: one :class:`isostat.lattice.observables.SusceptibilityTask` ensemble per point
 ``(H, O_v)`` (``W = H``), checkpointed under ``workdir/runs/H<H>_ov<O_v>``.
 Report: the paper's four statements about panels (a) and (b) as claim records
 with verdicts computed from ``log10 <D_y>`` and its bootstrap error over
@@ -50,8 +50,9 @@ def _key(H, ov):
 
 
 def compute(params: dict, workdir: Path, log=print) -> None:
-    from isostat.ensemble import SusceptibilityTask, run_ensemble
-    from isostat.figure_data import save_data
+    from isostat.lattice.observables import SusceptibilityTask
+    from isostat.ensemble.engine import run_ensemble
+    from isostat.figures.data import save_data
 
     arrays = {}
     for H, ov in _points(params):
@@ -110,7 +111,7 @@ def _n_text(r) -> str:
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figure_data import load_data
+    from isostat.figures.data import load_data
     from isostat.figures._style import note_samples, pyplot, save_figure
 
     a, m = load_data(workdir)
@@ -150,9 +151,9 @@ def plot(workdir: Path) -> Path:
 
 
 def report(workdir: Path):
-    from isostat import claims
-    from isostat.claims import Claim, Measured, Sentence, says
-    from isostat.figure_data import load_data
+    from isostat.figures import claims
+    from isostat.figures.claims import Claim, Measured, Sentence, says
+    from isostat.figures.data import load_data
 
     a, m = load_data(workdir)
     r = _analysis(a, m)

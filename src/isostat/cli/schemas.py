@@ -1,0 +1,493 @@
+"""The JSON contract of the command line: one schema per ``isostat <command> --json``.
+
+Every JSON document the CLI prints is an object in one **envelope**:
+
+==================  =============================================================
+``schema_version``  ``"MAJOR.MINOR"`` of this contract (:data:`SCHEMA_VERSION`);
+                    the major number changes when a field is removed or changes
+                    meaning, the minor one when fields are added.
+``command``         the sub-command that printed it.
+(fields)            the command's own fields, listed below.
+``warnings``        list of ``{"code", "message"}`` (plus ``"point"`` in a
+                    sweep): everything that makes the result less than it
+                    seems (also printed on stderr).  Codes: :data:`WARNING_CODES`.
+``null_reasons``    ``{JSON pointer: reason}`` for **every** ``null`` in the
+                    document (NaN and infinities are written as ``null``).
+==================  =============================================================
+
+A sweep (comma lists, :mod:`isostat.cli._sweep`) prints one document of schema
+``sweep``: the envelope around ``{"sweep": {"axes", "points"}, "points":
+[record, ...]}``, each record in its command's schema.
+
+The schemas are JSON Schema (draft 2020-12) documents restricted to the
+keywords the small validator :func:`validate` implements (``type``,
+``properties``, ``required``, ``items``, ``enum``, ``minimum``, ``maximum``,
+``additionalProperties`` as a schema); ``description`` and ``deprecated`` are
+annotations.  Fields marked deprecated are aliases kept for one release.
+:func:`markdown` renders ``docs/cli-json.md`` from this module (a test keeps
+the two equal).  Standard library only: importing it costs nothing.
+"""
+
+from __future__ import annotations
+
+__all__ = ["SCHEMA_VERSION", "SCHEMAS", "WARNING_CODES", "DEPRECATED", "schema_for", "validate",
+           "unexplained_nulls", "markdown"]
+
+#: Version of the JSON contract (``isostat.cli._common.SCHEMA_VERSION`` repeats it; a test
+#: keeps the two equal).
+SCHEMA_VERSION = "1.1"
+
+#: Warning codes and when they are raised.
+WARNING_CODES = {
+    "cone_wraps": "distribution: the influence cone at a requested height h spans h + 1 > W "
+                  "sites, so it wraps the periodic width (not the paper's measurement).",
+    "too_few_samples": "fewer samples than the asked statistic needs (a standard error needs "
+                       "2; susceptibility's 95% bootstrap interval about 10; distribution's "
+                       "cutoff errors 5).",
+    "fit_window_not_reached": "a fit window (distribution's power law, ladder's decay length) "
+                              "holds too few data points, or extends beyond the data.",
+    "not_converged": "packing: force balance was not reached within the step budget.",
+}
+
+#: Deprecated field -> (command, successor, note).  Kept for one release.
+DEPRECATED = {
+    "log10_Dy_sem": ("susceptibility", "log10_Dy_mean_err",
+                     "it is log10 of the standard error Dy_sem, not an uncertainty in decades; "
+                     "use Dy_sem for the standard error and log10_Dy_mean_err (decades) or "
+                     "log10_Dy_mean_ci95 for the uncertainty of log10_Dy_mean"),
+    "D_stderr": ("ladder", "D_sem", "renamed for the package-wide _sem suffix"),
+}
+
+
+def _t(kind, description: str = "", **extra) -> dict:
+    """A field schema; ``kind`` is a JSON type or a list; 'number' admits null (a NaN)."""
+    kinds = [kind] if isinstance(kind, str) else list(kind)
+    if "number" in kinds and "null" not in kinds:
+        kinds.append("null")
+    out = {"type": kinds[0] if len(kinds) == 1 else kinds}
+    if description:
+        out["description"] = description
+    out.update(extra)
+    return out
+
+
+def _deprecated(name: str, kind) -> dict:
+    command, successor, note = DEPRECATED[name]
+    return _t(kind, f"DEPRECATED alias (removed after the next release): use {successor}; {note}.",
+              deprecated=True)
+
+
+NUM, INT, STR, BOOL = "number", "integer", "string", "boolean"
+PAIR = {"type": "array", "items": {"type": ["number", "null"]}, "minItems": 2, "maxItems": 2}
+
+_WARNING = {"type": "object", "required": ["code", "message"],
+            "properties": {"code": _t(STR, "stable identifier (see the warning codes)"),
+                           "message": _t(STR, "human-readable explanation"),
+                           "point": _t(STR, "sweep point, e.g. 'ov=0.01,height=24'")}}
+
+ENVELOPE = {
+    "schema_version": _t(STR, "MAJOR.MINOR of the JSON contract"),
+    "command": _t(STR, "the sub-command that printed the document"),
+    "warnings": {"type": "array", "items": _WARNING,
+                 "description": "warnings that matter (also on stderr)"},
+    "null_reasons": {"type": "object", "additionalProperties": {"type": "string"},
+                     "description": "JSON pointer -> why that field is null"},
+}
+
+_ENSEMBLE = {
+    "executor": _t(STR, "where the samples ran: auto, serial, processes, dask"),
+    "computed_blocks": _t(INT, "sample blocks computed in this invocation"),
+    "resumed_blocks": _t(INT, "sample blocks read back from --resume"),
+}
+
+
+def _command(fields: dict, required: list[str], description: str) -> dict:
+    props = {**ENVELOPE, **fields}
+    return {"$schema": "https://json-schema.org/draft/2020-12/schema", "type": "object",
+            "description": description, "properties": props,
+            "required": list(ENVELOPE) + required}
+
+
+SUSCEPTIBILITY = _command({
+    "width": _t(INT, "sites per row W"), "height": _t(INT, "rows H (boundary rows included)"),
+    "ov": _t(NUM, "density of overconstraints O_v"), "p_sym": _t(NUM, "probability of S"),
+    "samples": _t(INT, "disorder realisations"), "seed": _t(INT, "master seed"),
+    "Dy_mean": _t(NUM, "<D_y> (null when beyond float64: use log10_Dy_mean)"),
+    "Dy_median": _t(NUM, "median of D_y"),
+    "log10_Dy_mean": _t(NUM, "log10 <D_y>"),
+    "Dy_sem": _t(NUM, "standard error of the mean <D_y> (same units as D_y)"),
+    "log10_Dy_mean_err": _t(NUM, "uncertainty of log10_Dy_mean in decades: "
+                                 "Dy_sem / (<D_y> ln 10)"),
+    "log10_Dy_sem": _deprecated("log10_Dy_sem", NUM),
+    "log10_Dy_median": _t(NUM, "log10 of the median D_y"),
+    "mean_log10_Dy": _t(NUM, "<log10 D_y> over samples with D_y > 0 (typical value)"),
+    "std_log10_Dy": _t(NUM, "standard deviation of log10 D_y over those samples"),
+    "D_mean": _t(NUM, "<D>, D = sum |delta|^2"), "log10_D_mean": _t(NUM, "log10 <D>"),
+    "zero_fraction": _t(NUM, "fraction of samples with D_y = 0", minimum=0, maximum=1),
+    "log10_Dy_mean_ci95": dict(PAIR, description="95% percentile-bootstrap interval of "
+                                                 "log10 <D_y> (decades)"),
+    "solver": _t(STR, "solver(s) used, comma-separated"),
+    "max_residual": _t(NUM, "largest relative residual of the solves"),
+    "untrusted_samples": _t(INT, "samples that failed the solver's trust checks"),
+    **_ENSEMBLE, "seconds": _t(NUM, "wall time of this invocation (s)"),
+}, ["width", "height", "ov", "p_sym", "samples", "seed", "Dy_mean", "log10_Dy_mean", "Dy_sem",
+    "log10_Dy_mean_err", "log10_Dy_mean_ci95", "D_mean", "zero_fraction", "solver",
+    "untrusted_samples", "seconds"],
+    "Disorder-averaged susceptibility D_y = sum dy^2 of the boundary shift (model §5).")
+
+_HEIGHT_ROW = {"type": "object", "required": ["h", "cone_sites", "zero_weight", "theta",
+                                              "theta_err", "fit_window", "log10_cutoff"],
+               "properties": {
+                   "h": _t(INT, "height above the perturbed site (rows)"),
+                   "cone_sites": _t(INT, "cone sites pooled: min(h + 1, W) x samples"),
+                   "zero_weight": _t(NUM, "fraction of cone sites with dy = 0"),
+                   "theta": _t(NUM, "exponent of P_h(|dy|) ~ |dy|^-theta, dy > 0"),
+                   "theta_err": _t(NUM, "standard error of theta"),
+                   "theta_negative": _t(NUM, "the same for dy < 0"),
+                   "theta_negative_err": _t(NUM, "its standard error"),
+                   "theta_reason": _t([STR, "null"], "why theta is null (null when it is not)"),
+                   "theta_negative_reason": _t([STR, "null"], "why theta_negative is null"),
+                   "fit_window": dict(PAIR, description="log10 |dy| limits of the fit"),
+                   "log10_cutoff": _t(NUM, "mean over samples of log10 max |dy| (delta_M(h))"),
+                   "log10_cutoff_err": _t(NUM, "its standard error (decades)"),
+                   "positive_fraction": _t(NUM, "fraction of moving sites with dy > 0")}}
+
+DISTRIBUTION = _command({
+    "width": _t(INT, "sites per row W"), "height": _t(INT, "rows H"),
+    "samples": _t(INT, "disorder realisations"), "seed": _t(INT, "master seed"),
+    "p_sym": _t(NUM, "probability of S"),
+    "heights": {"type": "array", "items": _HEIGHT_ROW, "description": "one row per height h"},
+    "log10_cutoff_growth_per_row": _t(NUM, "slope of log10 delta_M(h) against h (decades/row)"),
+    "log10_cutoff_growth_per_row_err": _t(NUM, "its standard error"),
+    "log10_cutoff_growth_per_row_reason": _t([STR, "null"], "why the growth rate is null"),
+    "seconds": _t(NUM, "wall time (s)"),
+}, ["width", "height", "samples", "seed", "p_sym", "heights", "log10_cutoff_growth_per_row",
+    "seconds"], "P_h(dy) over the influence cone at chosen heights (model §5).")
+
+LADDER = _command({
+    "length": _t(INT, "cells L"), "ov": _t(NUM, "probability of a diagonal per cell"),
+    "samples": _t(INT, "realisations"), "seed": _t(INT, "master seed"),
+    "decay_length_mean": _t(NUM, "decay length of <u(x)> (bond lengths)"),
+    "decay_length_mean_uncertainty": _t(NUM, "bootstrap standard deviation (bond lengths)"),
+    "fit_window_mean": {"type": "array", "items": {"type": "integer"},
+                        "description": "x range of the mean's fit (inclusive)"},
+    "decay_length_typical": _t(NUM, "decay length of exp<ln |u(x)|> (bond lengths)"),
+    "decay_length_typical_uncertainty": _t(NUM, "bootstrap standard deviation"),
+    "fit_window_typical": {"type": "array", "items": {"type": "integer"}},
+    "D_mean": _t(NUM, "<D>, D = sum |delta|^2"),
+    "D_sem": _t(NUM, "standard error of D_mean"),
+    "D_stderr": _deprecated("D_stderr", NUM),
+    "mean_field_decay_length": _t(NUM, "(kappa^2 O_v)^-1/2, continuum mean field"),
+    "mean_field_decay_length_discrete": _t(NUM, "lattice mean field"),
+    "gap_decay_length": _t(NUM, "-1 / ln(1 - O_v), rare-gap prediction"),
+    "kappa_squared": _t(NUM), "max_residual": _t(NUM), "untrusted_samples": _t(INT),
+}, ["length", "ov", "samples", "seed", "decay_length_mean", "decay_length_typical", "D_mean",
+    "D_sem", "untrusted_samples"], "1-D ladder toy model: decay lengths (model §6).")
+
+_P_ROW = {"type": "object",
+          "required": ["p", "spanning_probability", "spanning_probability_error",
+                       "mean_fraction", "mean_fraction_error"],
+          "properties": {"p": _t(NUM, "bond occupation probability"),
+                         "spanning_probability": _t(NUM, "fraction of lattices spanned"),
+                         "spanning_probability_error": _t(NUM, "binomial standard error"),
+                         "mean_fraction": _t(NUM, "mean fraction of present bonds in the "
+                                                  "spanning cluster"),
+                         "mean_fraction_error": _t(NUM, "its standard error")}}
+
+PERCOLATION = _command({
+    "size": _t(INT, "lattice size L"), "samples": _t(INT), "seed": _t(INT),
+    "boundary": _t(STR), "spanning": _t(STR), "fraction_of": _t(STR),
+    "p_c_reference": _t(NUM, "published threshold"),
+    "results": {"type": "array", "items": _P_ROW, "description": "one row per p"},
+    "seconds": _t(NUM),
+}, ["size", "samples", "seed"], "Rigidity percolation of the triangular lattice (`results`: "
+    "one row per p in the --p mode).")
+
+PACKING = _command({
+    "grains": _t(INT, "disks N"), "stiffness": _t(NUM, "contact stiffness (weight / diameter)"),
+    "load_ratio": _t(NUM, "weight / (stiffness x diameter)"),
+    "polydispersity": _t(NUM), "width": _t(NUM, "lateral period (diameters)"),
+    "seed": _t(INT), "contacts": _t(INT, "force-bearing contacts"),
+    "floor_contacts": _t(INT), "maxwell_count": _t(INT, "2 n - 1 of the non-rattlers"),
+    "rattlers": _t(INT), "excess_contacts": _t(INT), "excess_coordination": _t(NUM),
+    "weak_contacts": _t(INT), "mean_overlap": _t(NUM, "diameters"),
+    "max_overlap": _t(NUM, "diameters"), "force_tol": _t(NUM, "units of the mean weight"),
+    "max_force_residual": _t(NUM, "units of the mean weight"), "converged": _t(BOOL),
+    "steps": _t(INT), "seconds": _t(NUM),
+    "reason": _t([STR, "null"], "why the packing is not converged (null when it is)"),
+    "engine": _t(STR, "relaxation engine: isostat or lammps", enum=["isostat", "lammps"]),
+    "redundant_bonds": _t([INT, "null"], "pebble game (isotropic: exact rank)"),
+    "floppy_modes": _t([INT, "null"]),
+    "isostatic": _t([BOOL, "null"]), "rigid_clusters": _t([INT, "null"]),
+    "rigidity": {"type": ["object", "null"], "description": "pebble-game counts (--rigidity)"},
+    "protocol": _t(STR, "isotropic (absent: gravity)", enum=["isotropic"]),
+    "contact": _t(STR, "isotropic: contact law", enum=["harmonic", "hertz"]),
+    "mixture": _t(STR, "isotropic: diameter mixture", enum=["bidisperse", "polydisperse"]),
+    "pressure": _t(NUM, "isotropic: target pressure (units of the contact stiffness)"),
+    "internal_pressure": _t(NUM, "isotropic: virial pressure of the final state"),
+    "pressure_tol": _t(NUM, "isotropic: relative pressure tolerance"),
+    "pressure_residual": _t(NUM, "isotropic: |P - p| / p"),
+    "packing_fraction": _t(NUM, "isotropic: area fraction of the disks"),
+    "bulk_modulus": _t([NUM, "null"], "isotropic: B (units of the stiffness), affine + "
+                                      "non-affine relaxation of the contact network"),
+    "shear_modulus": _t([NUM, "null"], "isotropic: G, mean of pure and simple shear"),
+    "moduli_trusted": _t([BOOL, "null"], "isotropic: every elastic solve trusted"),
+    "recomputed_max_force": _t(NUM, "isotropic: max |F_i| evaluated afresh (units of k)"),
+}, ["grains", "stiffness", "seed", "contacts", "maxwell_count", "excess_contacts", "converged"],
+    "One disk packing (under gravity, or with --protocol isotropic at a target pressure in a "
+    "periodic box) and its isostaticity count (paper §2.1).")
+
+ANALYZE = _command({
+    "file": _t(STR), "format": _t(STR), "stiffness": _t(NUM, "weight / diameter, if known"),
+    "width": _t(NUM, "lateral period (diameters)"), "overlap_tol": _t(NUM, "mean diameters"),
+    "contacts_source": _t(STR, "geometry or forces"), "residual_source": _t(STR),
+    "timestep": _t([INT, "null"], "LAMMPS dump timestep"), "force_tol": _t(NUM),
+    "converged": _t(BOOL), "grains": _t(INT), "contacts": _t(INT),
+    "floor_contacts": _t(INT), "rattlers": _t(INT), "maxwell_count": _t(INT),
+    "excess_contacts": _t(INT), "excess_coordination": _t(NUM), "weak_contacts": _t(INT),
+    "mean_overlap": _t(NUM), "max_overlap": _t(NUM), "redundant_bonds": _t(INT),
+    "floppy_modes": _t(INT), "isostatic": _t(BOOL), "rigid_clusters": _t(INT),
+    "max_force_residual": _t(NUM), "seconds": _t(NUM),
+}, ["file", "format", "grains", "contacts", "maxwell_count", "excess_contacts", "converged"],
+    "The contact network of a packing read from a file (the same counts as packing).")
+
+NETWORK = _command({
+    "width": _t(INT), "height": _t(INT), "ov": _t(NUM), "p_sym": _t(NUM), "seed": _t(INT),
+    "bonds": _t(INT), "overconstrained_sites": _t(INT), "S": _t(INT), "L": _t(INT),
+    "R": _t(INT), "total_weight": _t(NUM), "boundary_reaction": _t(NUM),
+    "max_force": _t(NUM), "Dy": _t(NUM), "D": _t(NUM), "out": _t(STR), "png": _t(STR),
+}, ["width", "height", "ov", "seed", "bonds", "total_weight", "boundary_reaction"],
+    "One generated contact network.")
+
+RIGIDITY = _command({
+    "source": _t(STR), "width": _t(INT), "height": _t(INT), "ov": _t(NUM), "seed": _t(INT),
+    "overconstrained_sites": _t(INT), "order": _t(STR, enum=["index", "reverse"]),
+    "n_sites": _t(INT), "n_fixed": _t(INT), "n_bonds": _t(INT), "redundant_bonds": _t(INT),
+    "floppy_modes": _t(INT), "isostatic": _t(BOOL), "rigid": _t(BOOL),
+    "rigid_clusters": _t(INT), "largest_cluster_bonds": _t(INT),
+    "boundary_cluster_bonds": _t(INT), "maxwell_excess": _t(INT), "maxwell_verdict": _t(STR),
+    "seconds": _t(NUM), "out": _t(STR),
+}, ["order", "n_sites", "n_bonds", "redundant_bonds", "floppy_modes", "isostatic", "rigid"],
+    "Pebble-game rigidity of a network or GraphML framework.")
+
+INSTABILITY = _command({
+    "width": _t(INT), "height": _t(INT), "ov": _t(NUM), "overload": _t(NUM, "units of w"),
+    "samples": _t(INT), "seed": _t(INT), "p_sym": _t(NUM), "load_row": _t(INT),
+    "critical_overload_median": _t(NUM, "median critical extra weight dW/w"),
+    "critical_overload_log10_median": _t(NUM), "critical_overload_log10_mean": _t(NUM),
+    "critical_overload_mean_log10": _t(NUM, "<log10 dW_c/w> (typical value)"),
+    "critical_overload_mean_log10_sem": _t(NUM, "its standard error (decades)"),
+    "critical_overload_none_fraction": _t(NUM, "samples with no finite critical overload"),
+    "critical_depth_mean": _t(NUM, "rows"), "exact_samples": _t(INT),
+    "marginal_bonds_mean": _t(NUM), "rearranged_sites_mean": _t(NUM),
+    "rearranged_sites_sem": _t(NUM), "rearranged_depth_mean": _t(NUM, "rows"),
+    "rearranged_depth_sem": _t(NUM), "rearranged_extent_mean": _t(NUM),
+    "rearranged_fraction": _t(NUM, "samples where the overload rearranged sites"),
+    "converged_samples": _t(INT), "executor": _t(STR), "seconds": _t(NUM),
+}, ["width", "height", "ov", "overload", "samples", "seed", "critical_overload_median",
+    "rearranged_fraction"], "Critical single-site overload and rearrangement cascades (§4.1).")
+
+INFO = _command({
+    "isostat_version": _t(STR), "python": _t(STR), "python_implementation": _t(STR),
+    "platform": _t(STR), "numpy": _t([STR, "null"]), "scipy": _t([STR, "null"]),
+    "numba": _t(STR),
+    "numba_threading_layer": _t(STR, "the active layer, or 'not started (serial kernels)'"),
+    "numba_threading_layer_requested": _t(STR, "NUMBA_THREADING_LAYER setting"),
+    "numba_num_threads": _t(INT, "NUMBA_NUM_THREADS"),
+    "kernel_cache_dir": _t([STR, "null"], "where numba caches the compiled kernels"),
+    "elastic_backends": {"type": "array", "items": {"type": "string",
+                                                    "enum": ["pardiso", "cholespy", "superlu"]},
+                         "description": "direct back-ends importable here, best first"},
+    "elastic_backends_missing": {"type": "object", "additionalProperties": {"type": "string"},
+                                 "description": "back-end -> why it is not importable"},
+    "elastic_auto": {"type": "object", "required": ["small", "large", "threshold_dof"],
+                     "description": "what backend 'auto' picks up to / above threshold_dof"},
+    "dask": _t(BOOL, "whether dask.distributed is importable"),
+    "dask_version": _t([STR, "null"]),
+}, ["isostat_version", "python", "numba", "numba_threading_layer", "numba_num_threads",
+    "kernel_cache_dir", "elastic_backends", "elastic_auto", "dask"],
+    "Versions, numba threading and cache, optional back-ends.")
+
+SWEEP = {"$schema": "https://json-schema.org/draft/2020-12/schema", "type": "object",
+         "description": "A sweep over comma lists: one record per grid point.",
+         "properties": {**ENVELOPE,
+                        "sweep": {"type": "object", "required": ["axes", "points"],
+                                  "properties": {"axes": {"type": "object"},
+                                                 "points": {"type": "integer"}}},
+                        "points": {"type": "array", "items": {"type": "object"},
+                                   "description": "each point's record, in its command's "
+                                                   "schema"}},
+         "required": list(ENVELOPE) + ["sweep", "points"]}
+
+#: Schema of each command's ``--json`` document.
+SCHEMAS = {"susceptibility": SUSCEPTIBILITY, "distribution": DISTRIBUTION, "ladder": LADDER,
+           "percolation": PERCOLATION, "packing": PACKING, "analyze": ANALYZE, "network": NETWORK,
+           "rigidity": RIGIDITY, "instability": INSTABILITY, "info": INFO, "sweep": SWEEP}
+
+#: Schema of a command without its own entry: the envelope only.
+GENERIC = _command({}, [], "A command without a detailed schema yet: the envelope only.")
+
+
+def schema_for(command: str) -> dict:
+    """The schema of ``isostat <command> --json`` (the bare envelope if none is written)."""
+    return SCHEMAS.get(command, GENERIC)
+
+
+_TYPES = {"object": dict, "array": list, "string": str, "boolean": bool, "null": type(None)}
+
+
+def _is(value, kind: str) -> bool:
+    if kind == "integer":
+        return isinstance(value, int) and not isinstance(value, bool)
+    if kind == "number":
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    return isinstance(value, _TYPES[kind])
+
+
+def validate(doc, schema: dict, path: str = "") -> list[str]:
+    """Errors of ``doc`` against ``schema`` (empty list: valid).  See the module docstring."""
+    errors: list[str] = []
+    kinds = schema.get("type")
+    if kinds is not None:
+        kinds = [kinds] if isinstance(kinds, str) else kinds
+        if not any(_is(doc, k) for k in kinds):
+            return [f"{path or '/'}: expected {' or '.join(kinds)}, got {type(doc).__name__}"]
+    if "enum" in schema and doc not in schema["enum"]:
+        errors.append(f"{path or '/'}: {doc!r} not one of {schema['enum']}")
+    if isinstance(doc, (int, float)) and not isinstance(doc, bool):
+        if "minimum" in schema and doc < schema["minimum"]:
+            errors.append(f"{path}: {doc} < minimum {schema['minimum']}")
+        if "maximum" in schema and doc > schema["maximum"]:
+            errors.append(f"{path}: {doc} > maximum {schema['maximum']}")
+    if isinstance(doc, dict):
+        for key in schema.get("required", ()):
+            if key not in doc:
+                errors.append(f"{path}/{key}: required field missing")
+        props = schema.get("properties", {})
+        extra = schema.get("additionalProperties")
+        for key, value in doc.items():
+            if key in props:
+                errors += validate(value, props[key], f"{path}/{key}")
+            elif isinstance(extra, dict):
+                errors += validate(value, extra, f"{path}/{key}")
+            elif extra is False:
+                errors.append(f"{path}/{key}: unexpected field")
+    if isinstance(doc, list):
+        if "minItems" in schema and len(doc) < schema["minItems"]:
+            errors.append(f"{path}: fewer than {schema['minItems']} items")
+        if "maxItems" in schema and len(doc) > schema["maxItems"]:
+            errors.append(f"{path}: more than {schema['maxItems']} items")
+        if "items" in schema:
+            for i, value in enumerate(doc):
+                errors += validate(value, schema["items"], f"{path}/{i}")
+    return errors
+
+
+def unexplained_nulls(doc: dict) -> list[str]:
+    """JSON pointers of the nulls in ``doc`` that its ``null_reasons`` do not explain."""
+    reasons = doc.get("null_reasons", {})
+    out: list[str] = []
+
+    def walk(obj, path: str) -> None:
+        if obj is None and path not in reasons:
+            out.append(path)
+        elif isinstance(obj, dict):
+            for k, v in obj.items():
+                if not (path == "" and k == "null_reasons"):
+                    walk(v, f"{path}/{k}")
+        elif isinstance(obj, list):
+            for i, v in enumerate(obj):
+                walk(v, f"{path}/{i}")
+
+    walk(doc, "")
+    if doc.get("command") and "points" in doc and "sweep" in doc:
+        out = [p for p in out if not p.startswith("/points/")]
+        for k, rec in enumerate(doc["points"]):
+            out += [f"/points/{k}{p}" for p in unexplained_nulls(rec)]
+    return out
+
+
+def _type_text(schema: dict) -> str:
+    kinds = schema.get("type", "any")
+    kinds = [kinds] if isinstance(kinds, str) else kinds
+    return " or ".join(kinds)
+
+
+def markdown() -> str:
+    """``docs/cli-json.md``: the contract as a Markdown page (a docs site can include it)."""
+    lines = ["# The JSON contract of `isostat <command> --json`", "",
+             "<!-- generated by isostat.cli.schemas.markdown(); tests/test_cli_contract.py checks "
+             "that it is current -->", "",
+             f"Schema version **{SCHEMA_VERSION}**.", "",
+             "Every JSON document the CLI prints is one object in this envelope:", "",
+             "| field | meaning |", "|---|---|",
+             "| `schema_version` | `MAJOR.MINOR` of this contract: the major number changes "
+             "when a field is removed or changes meaning, the minor one when fields are added |",
+             "| `command` | the sub-command that printed it |",
+             "| *(fields)* | the command's own fields, listed below |",
+             "| `warnings` | list of `{code, message}` (plus `point` in a sweep): everything that "
+             "makes the result less than it seems; also printed on stderr |",
+             "| `null_reasons` | `{JSON pointer: reason}` for **every** `null` in the document "
+             "(NaN and infinities are written as `null`) |", "",
+             "Scripts should check `schema_version` (same major number) and `warnings`; a "
+             "field may be `null` only with an entry in `null_reasons`.", "",
+             "**Sweeps.** Comma lists for a command's main parameters (`isostat susceptibility "
+             "--ov 0,0.01,0.02 --height 12,24,50`) run every point of the grid (one process "
+             "pool, one `--resume` directory with a sub-directory per point) and print one "
+             "table, one JSON document of schema `sweep` (the envelope around "
+             "`{sweep: {axes, points}, points: [record, ...]}`, each record in its command's "
+             "schema) with `--json`, or CSV with `--csv` (one row per point, or per point and "
+             "height/probability).", "",
+             "A figure-3 study (D_y over a grid of O_v and H) is one command:", "",
+             "```console",
+             "$ isostat susceptibility --width 64 --ov 0,0.01,0.02 --height 12,24,50 "
+             "--samples 100 --resume fig3 --csv > fig3.csv",
+             "```", "",
+             "The schemas live in `isostat.cli.schemas` (`SCHEMAS`, `schema_for(command)`, "
+             "`validate(doc, schema)`); they are JSON Schema (draft 2020-12) restricted to "
+             "`type`, `properties`, `required`, `items`, `enum`, `minimum`, `maximum`, "
+             "`minItems`, `maxItems` and `additionalProperties`, with `description` and "
+             "`deprecated` as annotations. Extra fields may appear (minor versions add "
+             "fields).", "",
+             "## Names", "",
+             "The same quantity has the same name in every command: `width`, `height` "
+             "(lattice sites and rows), `ov`, `p_sym`, `samples`, `seed`, `seconds` (wall "
+             "time of this invocation). Uncertainties say what they are:", "",
+             "| suffix | meaning | examples |", "|---|---|---|",
+             "| `X_sem` | standard error of the mean of X, in X's units | `Dy_sem`, `D_sem` |",
+             "| `log10_X_mean_err` | uncertainty of `log10_X_mean` in decades (propagated "
+             "s.e.m.) | `log10_Dy_mean_err` |",
+             "| `X_ci95` | 95% interval `[low, high]` in X's units | `log10_Dy_mean_ci95` "
+             "(decades) |",
+             "| `X_err` | standard error of a fitted or averaged parameter X | `theta_err`, "
+             "`log10_cutoff_err` |",
+             "| `X_uncertainty` | bootstrap standard deviation of X | "
+             "`decay_length_mean_uncertainty` |",
+             "| `X_error` | standard error (percolation's historical name; same meaning as "
+             "`_err`) | `spanning_probability_error` |", "",
+             "## Loading saved arrays", "",
+             "`--save PATH` writes `PATH.npz` (arrays) and `PATH.json` (parameters, "
+             "provenance); `isostat.io.load(PATH)` returns both "
+             "(`result.arrays`, `result.metadata`).", "",
+             "## Warning codes", "", "| code | raised when |", "|---|---|"]
+    lines += [f"| `{code}` | {text} |" for code, text in WARNING_CODES.items()]
+    lines += ["", "## Deprecated fields", "", "| field | command | successor | note |",
+              "|---|---|---|---|"]
+    lines += [f"| `{name}` | {cmd} | `{succ}` | {note} |"
+              for name, (cmd, succ, note) in DEPRECATED.items()]
+    for command, schema in SCHEMAS.items():
+        lines += ["", f"## `{command}`", "", schema.get("description", ""), "",
+                  "| field | type | required | meaning |", "|---|---|---|---|"]
+        required = set(schema.get("required", ()))
+        for name, field in schema["properties"].items():
+            if name in ENVELOPE:
+                continue
+            lines.append(f"| `{name}` | {_type_text(field)} | "
+                         f"{'yes' if name in required else ''} | "
+                         f"{field.get('description', '')} |")
+            items = field.get("items", {})
+            for sub, sfield in items.get("properties", {}).items():
+                lines.append(f"| `{name}[].{sub}` | {_type_text(sfield)} | "
+                             f"{'yes' if sub in items.get('required', ()) else ''} | "
+                             f"{sfield.get('description', '')} |")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,326 @@
+"""Direct factorisations of the stiffness matrix: PARDISO, CHOLMOD, SuperLU, nested dissection.
+
+The back-ends of ``solve_elastic(method="direct")`` (:mod:`isostat.elastic.system`); which are
+importable and which ``auto`` picks: :func:`isostat.elastic.solvers.direct_backends`.  pypardiso
+(the ``isostat[pardiso]`` extra) and cholespy (``isostat[elastic]``) are optional and imported
+only when used (pypardiso loads ~1 GB of MKL); SciPy's SuperLU is always there.
+"""
+
+from __future__ import annotations
+
+import glob
+import math
+import os
+import site
+import sys
+from ctypes.util import find_library
+from typing import TYPE_CHECKING
+
+import numba
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import splu
+
+from isostat.elastic.linalg import FloppyNetworkError
+from isostat.elastic.solvers import (DIRECT_BACKENDS, UnsupportedValueError, _importable,
+                                     available_direct_backends, choose_direct_backend)
+
+if TYPE_CHECKING:  # the system record is defined by its user, isostat.elastic.system
+    from isostat.elastic.system import ElasticSystem
+
+__all__ = ["nested_dissection_order", "estimated_factor_bytes"]
+
+class _Factor:
+    """A factorisation of the SPD stiffness with ``solve(b)``; ``notes`` says what happened."""
+
+    backend = ""
+
+    def __init__(self) -> None:
+        self.notes: list[str] = []
+        self.perturbed_pivots = 0
+
+    def solve(self, b: np.ndarray) -> np.ndarray:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def free(self) -> None:
+        pass
+
+
+@numba.njit(cache=True, fastmath=False)
+def _nested_dissection_kernel(xy, indptr, indices, leaf):  # pragma: no cover - compiled
+    """Geometric nested dissection of the free joints (2x2-block CSR of K given).
+
+    A part is cut at the median of its longer coordinate; the joints of one side that
+    touch the other form the separator, numbered after both sides (recursively).
+    Returns the elimination order of the joints.
+    """
+    n = xy.shape[0]
+    perm = np.arange(n)
+    side = np.zeros(n, dtype=np.int8)
+    stack_lo = np.empty(256, dtype=np.int64)
+    stack_hi = np.empty(256, dtype=np.int64)
+    top = 0
+    stack_lo[0] = 0
+    stack_hi[0] = n
+    top = 1
+    buf = np.empty(n, dtype=np.int64)
+    while top > 0:
+        top -= 1
+        lo = stack_lo[top]
+        hi = stack_hi[top]
+        m = hi - lo
+        if m <= leaf:
+            continue
+        xmin = np.inf
+        xmax = -np.inf
+        ymin = np.inf
+        ymax = -np.inf
+        for q in range(lo, hi):
+            j = perm[q]
+            xmin = min(xmin, xy[j, 0])
+            xmax = max(xmax, xy[j, 0])
+            ymin = min(ymin, xy[j, 1])
+            ymax = max(ymax, xy[j, 1])
+        axis = 0 if xmax - xmin >= ymax - ymin else 1
+        vals = np.empty(m)
+        for q in range(m):
+            vals[q] = xy[perm[lo + q], axis]
+        med = np.median(vals)
+        na = 0
+        for q in range(lo, hi):
+            j = perm[q]
+            if xy[j, axis] < med:
+                side[j] = 1
+                na += 1
+            else:
+                side[j] = 2
+        if na == 0 or na == m:  # degenerate coordinates: split by position in the list
+            for q in range(lo, hi):
+                side[perm[q]] = 1 if q - lo < m // 2 else 2
+        # separator: side-1 joints with a side-2 neighbour
+        for q in range(lo, hi):
+            j = perm[q]
+            if side[j] == 1:
+                for p in range(indptr[2 * j], indptr[2 * j + 1], 2):
+                    g = indices[p] // 2
+                    if side[g] == 2:
+                        side[j] = 3
+                        break
+        k = 0
+        for want in (1, 2, 3):
+            for q in range(lo, hi):
+                j = perm[q]
+                if side[j] == want:
+                    buf[k] = j
+                    k += 1
+        n1 = 0
+        n2 = 0
+        for q in range(m):
+            j = buf[q]
+            perm[lo + q] = j
+            if side[j] == 1:
+                n1 += 1
+            elif side[j] == 2:
+                n2 += 1
+        for q in range(lo, hi):
+            side[perm[q]] = 0
+        if top + 2 > stack_lo.shape[0]:  # grow the explicit stack
+            stack_lo = np.concatenate((stack_lo, np.empty(stack_lo.shape[0], dtype=np.int64)))
+            stack_hi = np.concatenate((stack_hi, np.empty(stack_hi.shape[0], dtype=np.int64)))
+        stack_lo[top] = lo
+        stack_hi[top] = lo + n1
+        top += 1
+        stack_lo[top] = lo + n1
+        stack_hi[top] = lo + n1 + n2
+        top += 1
+    return perm
+
+
+def nested_dissection_order(system: ElasticSystem, leaf: int = 64) -> np.ndarray:
+    """Fill-reducing DOF order (shape (2 n_free,)) by geometric nested dissection.
+
+    Uses the joint positions (x wrapped into ``[0, period_x)``); the two DOFs of a joint
+    stay together.  Computed in O(n log n); used as the user ordering of PARDISO
+    (measured faster than its internal METIS call on lattice matrices).
+    """
+    fw = system.framework
+    xy = fw.positions[system.free_joints].copy()
+    if fw.period_x is not None:
+        xy[:, 0] = np.mod(xy[:, 0], fw.period_x)
+    order = _nested_dissection_kernel(xy, system.K.indptr.astype(np.int64),
+                                      system.K.indices.astype(np.int64), leaf)
+    return np.column_stack([2 * order, 2 * order + 1]).ravel()
+
+
+def _locate_mkl_rt() -> None:
+    """Point pypardiso at MKL's runtime once per process.
+
+    ``PyPardisoSolver()`` otherwise searches the whole of ``sys.prefix`` with
+    a recursive glob on *every* construction (measured: 0.25-3 s each); we do
+    that search once, in pypardiso's own order, and pass the result through
+    its documented ``PYPARDISO_MKL_RT`` variable.
+    """
+    if os.environ.get("PYPARDISO_MKL_RT") or _MKL_RT_SEARCHED:
+        return
+    _MKL_RT_SEARCHED.append(True)
+    # pip's mkl wheel puts it straight into <prefix>/lib: look there first (cheap), then
+    # where pypardiso would (find_library runs ldconfig/gcc: slow, but once).
+    quick = sorted(glob.glob(f"{sys.prefix}/lib/libmkl_rt.so*"), key=len)
+    path = quick[0] if quick else (find_library("mkl_rt") or find_library("mkl_rt.1"))
+    if path is None:
+        hits = (glob.glob(f"{sys.prefix}/[Ll]ib*/**/*mkl_rt*", recursive=True)
+                or glob.glob(f"{site.USER_BASE}/[Ll]ib*/**/*mkl_rt*", recursive=True))
+        path = sorted(hits, key=len)[0] if hits else None
+    if path is not None:
+        os.environ["PYPARDISO_MKL_RT"] = path
+
+
+_MKL_RT_SEARCHED: list = []
+
+
+class _PardisoFactor(_Factor):
+    backend = "pardiso"
+
+    def __init__(self, K: sp.csr_matrix, order: np.ndarray | None = None) -> None:
+        super().__init__()
+        self._A = sp.triu(K, format="csr")
+        self._A.sort_indices()
+        if not np.diff(self._A.indptr).all():
+            raise FloppyNetworkError("stiffness matrix has an empty row: a DOF no bond reaches")
+        self._order = order
+        try:
+            self._ps = self._factor(2)                      # real SPD: Cholesky
+        except _PardisoError:
+            # Not numerically positive definite (a zero mode, or conditioning beyond float64):
+            # symmetric indefinite LDL^T with pivot perturbation, which reports perturbed pivots.
+            self.notes.append("Cholesky failed (K not numerically positive definite); used LDL^T")
+            self._ps = self._factor(-2)
+            self.perturbed_pivots = int(self._ps.iparm[13])
+        self.factor_nnz = int(self._ps.iparm[17])
+
+    def _factor(self, mtype: int):
+        _locate_mkl_rt()
+        import pypardiso
+        from pypardiso.pardiso_wrapper import PyPardisoError
+
+        ps = pypardiso.PyPardisoSolver(mtype=mtype)
+        # iparm (0-based as in MKL's C interface): [0]=1 use these values, [1]=2 METIS,
+        # [4]=1 user ordering, [9]=8 pivot perturbation 1e-8, [17]=-1 report nnz(L),
+        # [20]=1 Bunch-Kaufman pivoting (indefinite case).
+        ps.iparm[0] = 1
+        ps.iparm[1] = 2
+        ps.iparm[9] = 8
+        ps.iparm[17] = -1
+        ps.iparm[20] = 1
+        if self._order is not None:
+            ps.perm = (self._order + 1).astype(np.int32)   # pypardiso passes 1-based indices
+            ps.iparm[4] = 1
+        ps._check_A(self._A)
+        ps.set_phase(12)
+        try:
+            ps._call_pardiso(self._A, np.zeros((self._A.shape[0], 1)))
+        except PyPardisoError as exc:
+            ps.free_memory(everything=True)
+            raise _PardisoError(str(exc)) from None
+        return ps
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        # phase 33 straight away: pypardiso's public solve() re-hashes K on every call
+        self._ps.set_phase(33)
+        x = self._ps._call_pardiso(self._A, np.asfortranarray(b.reshape(-1, 1)))
+        return np.asarray(x).reshape(b.shape)
+
+    def free(self) -> None:
+        self._ps.free_memory(everything=True)
+
+
+class _PardisoError(Exception):
+    pass
+
+
+class _CholespyFactor(_Factor):
+    backend = "cholespy"
+
+    def __init__(self, K: sp.csr_matrix) -> None:
+        super().__init__()
+        import cholespy
+
+        try:
+            self._cs = cholespy.CholeskySolverD(
+                K.shape[0], K.indptr.astype(np.int32), K.indices.astype(np.int32),
+                np.ascontiguousarray(K.data), cholespy.MatrixType.CSR)
+        except ValueError as exc:
+            raise _NotPositiveDefinite(str(exc)) from None
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        x = np.zeros_like(b)
+        self._cs.solve(np.ascontiguousarray(b), x)
+        return x
+
+
+class _SuperLUFactor(_Factor):
+    backend = "superlu"
+
+    def __init__(self, K: sp.csr_matrix) -> None:
+        super().__init__()
+        try:
+            # Symmetric mode: diagonal pivots and a minimum-degree ordering of K + K^T.
+            self._lu = splu(K.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                            options={"SymmetricMode": True})
+        except RuntimeError as exc:
+            raise FloppyNetworkError(
+                f"stiffness matrix is exactly singular (SuperLU: {exc}): the network is floppy "
+                "or too close to the isostatic limit for float64") from None
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        return self._lu.solve(b)
+
+
+class _NotPositiveDefinite(Exception):
+    pass
+
+
+def _factorize(K: sp.csr_matrix, backend: str, order: np.ndarray | None = None) -> _Factor:
+    if backend == "auto":
+        backend = choose_direct_backend(K.shape[0])
+    if backend == "pardiso":
+        if not _importable("pypardiso")[0]:
+            raise ValueError("direct backend 'pardiso' needs the optional package pypardiso "
+                             "(pip install 'isostat[pardiso]', or pip install pypardiso); available: "
+                             f"{', '.join(available_direct_backends())}")
+        return _PardisoFactor(K, order)
+    if backend == "cholespy":
+        if not _importable("cholespy")[0]:
+            raise ValueError("direct backend 'cholespy' needs the optional package cholespy "
+                             "(pip install 'isostat[elastic]', or pip install cholespy); available: "
+                             f"{', '.join(available_direct_backends())}")
+        try:
+            return _CholespyFactor(K)
+        except _NotPositiveDefinite:
+            f = _SuperLUFactor(K)
+            f.notes.append("CHOLMOD: K not numerically positive definite; fell back to SuperLU")
+            return f
+    if backend == "superlu":
+        return _SuperLUFactor(K)
+    raise UnsupportedValueError("backend", backend, DIRECT_BACKENDS)
+
+
+def estimated_factor_bytes(n_dof: int) -> float:
+    """Rough memory of a nested-dissection Cholesky factor of a lattice ``K`` (bytes).
+
+    ``nnz(L) ~ 4 n log2 n`` (measured with PARDISO at 2 M DOF: 2.7 n log2 n with METIS,
+    3.8 n log2 n with the geometric ordering), 12 bytes per stored entry.
+    """
+    n = max(n_dof, 2)
+    return 12.0 * 4.0 * n * math.log2(n)
+
+
+def _available_memory() -> float:
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024.0
+    except OSError:  # pragma: no cover - not Linux
+        pass
+    return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")) / 2

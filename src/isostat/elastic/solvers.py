@@ -1,0 +1,215 @@
+"""One solver vocabulary, dispatched in one place.
+
+Every entry that computes a displacement response (the CLI's ``--solver``,
+:func:`isostat.lattice.observables.susceptibility_sample`, the ensemble tasks,
+:func:`isostat.lattice.solve.lattice_response`, :func:`isostat.packing.contacts.packing_susceptibility`)
+takes ``solver`` from :data:`SOLVERS` and asks :func:`plan` what to run:
+
+============  =============================================================================
+``solver``    what runs
+============  =============================================================================
+``auto``      ``exact`` on an isostatic network, else the elastic ``auto`` choice
+              (``direct`` while the factor fits in memory, else ``pcg``)
+``exact``     bottom-up propagation in float64 (isostatic networks only; model §4)
+``rational``  the same propagation in exact rational arithmetic, then rounded (small
+              systems; formerly ``isostatic.displacements(method="exact")``)
+``direct``    sparse Cholesky (:data:`DIRECT_BACKENDS`; :func:`direct_backends` says which)
+``pcg``       conjugate gradients, smoothed-aggregation AMG preconditioner
+``cg``        plain conjugate gradients (the paper's method)
+``dense``     dense eigen-decomposition of ``K``: the small-system reference
+============  =============================================================================
+
+An unsupported value raises :class:`UnsupportedValueError` (a ``ValueError``) naming the
+value, the parameter and the allowed set.
+
+Reproducibility
+---------------
+``exact``, ``rational``, ``direct`` and ``dense`` are deterministic for a given machine and
+library build.  ``cg`` and ``pcg`` are **bit-identical on repeated runs and across worker
+counts**: the Krylov loop reduces in a fixed sequential order (a compiled loop, not a
+threaded BLAS), the sparse products are single-threaded, and the one random draw of the
+AMG set-up (PyAMG's power-iteration start vector for the prolongation smoother's spectral
+radius) is made from a fixed seed (:data:`AMG_SETUP_SEED`) with the global NumPy random
+state saved and restored around it.  Results may differ in the last digits between
+machines or library versions.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from typing import Literal
+
+__all__ = [
+    "Solver", "SOLVERS", "ElasticMethod", "ELASTIC_METHODS", "DirectBackend",
+    "DIRECT_BACKENDS", "SMALL_DIRECT_DOF", "AMG_SETUP_SEED", "UnsupportedValueError",
+    "check_choice", "check_solver", "Plan", "plan", "DirectBackendReport",
+    "available_direct_backends", "direct_backends", "choose_direct_backend",
+]
+
+Solver = Literal["auto", "exact", "rational", "direct", "pcg", "cg", "dense"]
+SOLVERS: tuple[str, ...] = ("auto", "exact", "rational", "direct", "pcg", "cg", "dense")
+ElasticMethod = Literal["auto", "direct", "pcg", "cg", "dense"]
+ELASTIC_METHODS: tuple[str, ...] = ("auto", "direct", "pcg", "cg", "dense")
+DirectBackend = Literal["auto", "pardiso", "cholespy", "superlu"]
+DIRECT_BACKENDS: tuple[str, ...] = ("auto", "pardiso", "cholespy", "superlu")
+
+#: At or below this many DOFs CHOLMOD (cholespy) is preferred to PARDISO, whose start-up
+#: costs ~0.5 s (measured: 80 k DOF 0.58 s vs 0.79 s; 2 M DOF 48 s vs 14 s).
+SMALL_DIRECT_DOF = 200_000
+#: Seed of the AMG set-up's one random draw (see Reproducibility).
+AMG_SETUP_SEED = 20_260_101
+
+_IMPORT_NAME = {"pardiso": "pypardiso", "cholespy": "cholespy"}
+
+
+class UnsupportedValueError(ValueError):
+    """An option value outside its allowed set.
+
+    >>> raise UnsupportedValueError("solver", "lu", SOLVERS)
+    Traceback (most recent call last):
+    ...
+    isostat.elastic.solvers.UnsupportedValueError: solver must be one of 'auto', 'exact', 'rational', \
+'direct', 'pcg', 'cg', 'dense', got 'lu'
+    """
+
+    def __init__(self, parameter: str, value, allowed) -> None:
+        self.parameter = parameter
+        self.value = value
+        self.allowed = tuple(allowed)
+        super().__init__(f"{parameter} must be one of {', '.join(map(repr, self.allowed))}, "
+                         f"got {value!r}")
+
+
+def check_choice(parameter: str, value, allowed) -> str:
+    """Return ``value`` if it is in ``allowed``, else raise :class:`UnsupportedValueError`."""
+    if not isinstance(value, str) or value not in allowed:
+        raise UnsupportedValueError(parameter, value, allowed)
+    return value
+
+
+def check_solver(value, parameter: str = "solver", allowed=SOLVERS) -> str:
+    """Validate a ``solver`` value (from ``allowed``, by default :data:`SOLVERS`)."""
+    return check_choice(parameter, value, allowed)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What :func:`plan` decided.
+
+    Attributes
+    ----------
+    engine : {"exact", "rational", "elastic"}
+    method : str
+        The elastic method (:data:`ELASTIC_METHODS`) when ``engine == "elastic"``, else ``""``.
+    """
+
+    engine: Literal["exact", "rational", "elastic"]
+    method: str = ""
+
+
+def plan(solver, *, isostatic: bool, parameter: str = "solver") -> Plan:
+    """The one exact-versus-elastic decision.
+
+    Parameters
+    ----------
+    solver : one of :data:`SOLVERS`
+    isostatic : bool
+        Whether the network has no overconstrained site (the exact engines need that).
+
+    Raises
+    ------
+    UnsupportedValueError
+        ``solver`` not in :data:`SOLVERS`.
+    ValueError
+        ``exact`` or ``rational`` on an overconstrained network.
+
+    Examples
+    --------
+    >>> plan("auto", isostatic=True), plan("auto", isostatic=False)
+    (Plan(engine='exact', method=''), Plan(engine='elastic', method='auto'))
+    """
+    solver = check_solver(solver, parameter)
+    if solver in ("exact", "rational"):
+        if not isostatic:
+            raise ValueError(f"{parameter} {solver!r} needs an isostatic network (ov == 0, no "
+                             "overconstrained site); use 'auto' or an elastic method "
+                             f"({', '.join(ELASTIC_METHODS[1:])})")
+        return Plan(solver)
+    if solver == "auto":
+        return Plan("exact") if isostatic else Plan("elastic", "auto")
+    return Plan("elastic", solver)
+
+
+def deprecated_alias(parameter: str, value, aliases: dict, stacklevel: int = 3):
+    """Map a deprecated spelling to its new name, with a ``DeprecationWarning``."""
+    if isinstance(value, str) and value in aliases:
+        warnings.warn(f"{parameter}={value!r} is deprecated; use {parameter}="
+                      f"{aliases[value]!r} (the old spelling goes in the next release)",
+                      DeprecationWarning, stacklevel=stacklevel)
+        return aliases[value]
+    return value
+
+
+# --------------------------------------------------------------------------- direct back-ends
+
+def _importable(module: str) -> tuple[bool, str]:
+    try:
+        __import__(module)
+    except Exception as exc:  # ImportError, or a broken binary wheel
+        return False, f"{type(exc).__name__}: {exc}"
+    return True, ""
+
+
+@dataclass(frozen=True)
+class DirectBackendReport:
+    """Which direct back-ends are importable here, and what ``auto`` picks.
+
+    Attributes
+    ----------
+    available : tuple of str
+        Importable back-ends, best first (``superlu``, SciPy's, is always there).
+    missing : dict
+        Back-end -> why it is not importable (``pardiso`` needs the ``isostat[pardiso]``
+        extra, i.e. pypardiso/MKL; ``cholespy`` the ``isostat[elastic]`` extra).
+    n_dof : int or None
+        The system size asked about.
+    auto : str
+        What ``backend="auto"`` picks at ``n_dof`` (at a large size when None).
+    """
+
+    available: tuple[str, ...]
+    missing: dict
+    n_dof: int | None
+    auto: str
+
+
+def available_direct_backends() -> tuple[str, ...]:
+    """Direct back-ends importable here, best first (``superlu`` is always present)."""
+    return tuple(b for b in ("pardiso", "cholespy") if _importable(_IMPORT_NAME[b])[0]) + (
+        "superlu",)
+
+
+def choose_direct_backend(n_dof: int, available: tuple[str, ...] | None = None) -> str:
+    """``backend="auto"``: cholespy up to :data:`SMALL_DIRECT_DOF` DOFs, pardiso above,
+    each falling back to the other, then to superlu."""
+    have = available_direct_backends() if available is None else available
+    prefer = ("cholespy", "pardiso") if n_dof <= SMALL_DIRECT_DOF else ("pardiso", "cholespy")
+    return next((b for b in prefer if b in have), "superlu")
+
+
+def direct_backends(n_dof: int | None = None) -> DirectBackendReport:
+    """Report the importable direct back-ends and ``auto``'s choice at ``n_dof`` DOFs.
+
+    >>> r = direct_backends(1000)
+    >>> "superlu" in r.available and r.auto in r.available
+    True
+    """
+    missing = {}
+    for b, mod in _IMPORT_NAME.items():
+        ok, why = _importable(mod)
+        if not ok:
+            missing[b] = why
+    available = tuple(b for b in ("pardiso", "cholespy") if b not in missing) + ("superlu",)
+    size = SMALL_DIRECT_DOF + 1 if n_dof is None else int(n_dof)
+    return DirectBackendReport(available, missing, n_dof, choose_direct_backend(size, available))

@@ -1,0 +1,446 @@
+"""Disorder ensembles: reproducible, resumable, from one core to a Dask cluster.
+
+Design
+------
+* A realisation is a pure function of ``(task parameters, seed)``; sample
+  ``k`` of an ensemble with master seed ``S`` uses
+  ``SeedSequence(S, spawn_key=(k,))`` (:func:`isostat._random.sample_seed`),
+  so any sample can be recomputed alone.
+* Samples are grouped in fixed **blocks** of consecutive indices.  A block is
+  the unit of work, of checkpointing and of scheduling.
+* Reductions are **exact**: per-sample scalars are kept by sample index and
+  histograms are integer counts, so merging in any order, on any number of
+  workers, after any number of interruptions, gives bit-identical results.
+  (No per-sample *fields* — displacement arrays — are ever kept.)
+* Executors: ``"auto"`` (the default: this process or a local process pool,
+  whichever the work estimate favours), ``"serial"`` (this process),
+  ``"processes"`` (always the local pool, one worker per core) and ``"dask"``
+  (a ``distributed`` cluster: an existing scheduler address, or a
+  ``LocalCluster``).  Dask is an optional
+  extra (``pip install isostat[dask]``).
+* Parallelism is **across samples**: every worker runs the serial kernels
+  (one numba thread; see "Parallel strategy" in :mod:`isostat.lattice._kernels`).
+  A pool is only worth its start-up (:data:`POOL_START_SECONDS`: spawning
+  interpreters that import NumPy, numba and isostat) when the work is larger:
+  ``"auto"`` estimates the work first — from the task's
+  ``estimated_sample_seconds()`` where it has one, otherwise by timing the
+  first block here — and runs small work in this process.  A
+  :class:`WorkerPool` is started on first use and can be shared by many
+  ensembles (``with WorkerPool(): ...`` makes it the default of every
+  :func:`run_ensemble` inside), so a command with many points starts at
+  most one pool.
+* One engine per command: ``with engine(executor, workers, scheduler):``
+  makes every default-executor :func:`run_ensemble` inside run on one local
+  pool, one Dask ``LocalCluster`` or one scheduler connection (``isostat
+  reproduce --workers N --dask`` wraps all figures in it), so library code and
+  figures never pass executor arguments.
+* Tasks follow :class:`EnsembleTask`; :func:`check_task` says what a task
+  lacks before any work starts.
+* Checkpoint/resume: with ``resume_dir`` every finished block is written
+  atomically to ``resume_dir/blocks/``; re-running the same command skips
+  them.  A manifest guards against resuming with different parameters.
+
+Running on a SLURM/PBS cluster (``dask-jobqueue``)::
+
+    from dask_jobqueue import SLURMCluster           # or PBSCluster
+    cluster = SLURMCluster(cores=1, processes=1, memory="4GB", walltime="02:00:00")
+    cluster.scale(jobs=64)
+    print(cluster.scheduler_address)                  # pass as --scheduler ADDRESS
+    # isostat susceptibility --width 2000 --height 2000 --samples 10000 \\
+    #     --scheduler tcp://10.0.0.1:8786 --resume run-2000
+
+A lost worker's blocks are recomputed by Dask (``retries``); results are
+stored by block index, so nothing is lost or counted twice.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from isostat._progress import Progress
+from isostat._validate import check_int, check_real
+from isostat.ensemble.checkpoint import (VersionPolicy, _manifest, _missing_blocks,
+                                         _open_resume_dir, _ResumeLock, _save_block,
+                                         _stored_blocks)
+from isostat.ensemble.executors import (_ACTIVE_POOLS, WorkerPool, _dask_client, _run_adaptive,
+                                        _run_dask, _run_on_pool)
+from isostat.ensemble.task import _merge, _run_block, check_task, default_block_size
+from isostat.io import atomic_write_bytes, check_output_dir, provenance
+
+__all__ = ["EnsembleResult", "run_ensemble", "Executor", "EXECUTORS", "Engine", "engine",
+           "active_engine"]
+
+Executor = Literal["auto", "serial", "processes", "dask"]
+EXECUTORS: tuple[str, ...] = ("auto", "serial", "processes", "dask")
+
+
+@dataclass(frozen=True)
+class EnsembleResult:
+    """Merged reduction of a finished ensemble.
+
+    Attributes
+    ----------
+    task : SusceptibilityTask or DistributionTask
+    samples, seed : int
+    data : dict of ndarray
+        ``index`` (samples,), the task's per-sample fields (samples, …) and
+        summed fields.
+    seconds : float
+        Wall time of this invocation (blocks computed now only).
+    computed_blocks, resumed_blocks : int
+    executor : str
+    provenance : dict
+    checkpoint_notes : tuple of str
+        One line per stored block or manifest that was rejected and recomputed.
+    """
+
+    task: Any
+    samples: int
+    seed: int
+    data: dict
+    seconds: float
+    computed_blocks: int
+    resumed_blocks: int
+    executor: str
+    provenance: dict
+    checkpoint_notes: tuple = ()
+
+    def save(self, path: str | os.PathLike) -> None:
+        """Write ``path.npz`` (arrays) and ``path.json`` (parameters, provenance)."""
+        path = Path(path)
+        buf = io.BytesIO()
+        np.savez_compressed(buf, **{k: np.asarray(v) for k, v in self.data.items()})
+        atomic_write_bytes(path.with_suffix(".npz"), buf.getvalue())
+        meta = {"format": "isostat.ensemble.engine/1", "task": self.task.name,
+                "params": self.task.params(), "samples": self.samples, "seed": self.seed,
+                "seconds": self.seconds, "executor": self.executor, **self.provenance}
+        atomic_write_bytes(path.with_suffix(".json"), json.dumps(meta, indent=1).encode())
+
+
+
+def run_ensemble(task, samples: int, seed: int = 0, *, executor: Executor = "auto",
+                 workers: int | None = None, scheduler: str | None = None,
+                 resume_dir: str | os.PathLike | None = None, block_size: int | None = None,
+                 progress: bool = False, dask_retries: int = 3,
+                 pool: WorkerPool | None = None, force: bool = False,
+                 on_version_change: VersionPolicy = "recompute",
+                 scheduler_timeout: float = 10.0) -> EnsembleResult:
+    """Run ``samples`` realisations of ``task`` and merge them exactly.
+
+    Parameters
+    ----------
+    task : EnsembleTask
+        Checked by :func:`check_task` before any work.
+    samples : int
+        Number of disorder realisations (>= 1).
+    seed : int
+        Master seed (>= 0).
+    executor : {"auto", "serial", "processes", "dask"}
+        Inside ``with engine(...)`` the default ``"auto"`` (with no explicit
+        ``workers``, ``scheduler`` or ``pool``) means the engine's executor:
+        that is how ``isostat reproduce --workers N --dask`` reaches every
+        figure's ensembles.  Otherwise ``"auto"`` runs on ``workers`` local
+        processes (default: all cores) when the estimated work is worth
+        starting a pool, in this process otherwise; ``"processes"`` always
+        uses the pool; ``"dask"`` connects to ``scheduler`` (an address) or
+        starts a ``LocalCluster`` with ``workers`` single-threaded workers.
+    resume_dir : path, optional
+        Checkpoint directory, locked for the run: finished blocks are verified
+        and skipped on a re-run (also with a larger ``samples``: only the new
+        indices are computed); a block that fails verification is reported
+        (:class:`CheckpointWarning`, and in ``EnsembleResult.checkpoint_notes``)
+        and recomputed.
+    force : bool
+        Discard every stored block of ``resume_dir`` and recompute.
+    on_version_change : {"recompute", "refuse"}
+        What to do with blocks written by another isostat version.
+    scheduler_timeout : float
+        Seconds to wait for the Dask scheduler at ``scheduler``.
+    block_size : int, optional
+        Samples per block (default :func:`default_block_size`).
+    progress : bool or callable
+        ``True``: progress bar (rate, ETA) on stderr.  A callable
+        ``progress(done, total)`` is called after every finished block, once
+        the block is checkpointed (an exception it raises stops the run; the
+        finished blocks stay in ``resume_dir``).
+    pool : WorkerPool, optional
+        Local pool to use with ``"auto"`` and ``"processes"`` (default: the innermost
+        ``with WorkerPool()`` block, or a pool of this call's own, started
+        only if the work is worth it).
+
+    Returns
+    -------
+    EnsembleResult
+        Identical (bit for bit) for any executor, worker count and resumption.
+    """
+    samples = check_int("samples", samples, minimum=1)
+    seed = check_int("seed", seed, minimum=0)
+    if executor not in EXECUTORS:
+        raise ValueError(f"executor must be 'auto', 'serial', 'processes' or 'dask', "
+                         f"got {executor!r}")
+    if workers is not None:
+        workers = check_int("workers", workers, minimum=1)
+    if not (isinstance(progress, bool) or callable(progress)):
+        raise ValueError(f"progress must be a bool or a callable(done, total), got {progress!r}")
+    check_task(task)
+    client = None
+    eng = active_engine()
+    if eng is not None and len(_ACTIVE_POOLS) > eng._pools_below:
+        eng = None                   # an inner ``with WorkerPool()`` block wins
+    if eng is not None and pool is None and workers is None and scheduler is None:
+        # The innermost ``with engine(...)`` decides where default-executor work runs.
+        if executor == "auto":
+            executor = eng.executor
+            if executor == "dask":
+                client = eng.client()
+            else:
+                pool = eng.pool
+        elif executor == "dask" and eng.executor == "dask":
+            client = eng.client()
+        elif executor == "processes" and eng.pool is not None:
+            pool = eng.pool
+    block_size = default_block_size(samples) if block_size is None else check_int(
+        "block_size", block_size, minimum=1)
+    if executor == "dask":
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            raise ValueError("executor 'dask' needs the optional dependency: "
+                             "pip install 'isostat[dask]'") from None
+    scheduler_timeout = check_real("scheduler_timeout", scheduler_timeout, 0.0,
+                                   strict_minimum=True)
+    if on_version_change not in ("recompute", "refuse"):
+        raise ValueError(f"on_version_change must be 'recompute' or 'refuse', "
+                         f"got {on_version_change!r}")
+    if resume_dir is not None and str(resume_dir) == "":
+        raise ValueError("resume_dir must be a directory path, got an empty string")
+    lock = None
+    try:
+        if resume_dir is not None:
+            root = check_output_dir(resume_dir, "resume")
+            root.mkdir(parents=True, exist_ok=True)
+            lock = _ResumeLock(root)
+            lock.acquire()
+        return _run_locked(task, samples, seed, executor, workers, scheduler,
+                           None if lock is None else root, block_size, progress, dask_retries,
+                           pool, force, on_version_change, scheduler_timeout, client)
+    finally:
+        if lock is not None:
+            lock.release()
+
+
+def _run_locked(task, samples, seed, executor, workers, scheduler, root, block_size, progress,
+                dask_retries, pool, force, on_version_change,
+                scheduler_timeout, client=None) -> EnsembleResult:
+    notes: list[str] = []
+    states: dict[int, dict] = {}
+    if root is not None:
+        _open_resume_dir(root, _manifest(task, samples, seed, block_size), force=force,
+                         on_version_change=on_version_change, notes=notes)
+        states = _stored_blocks(root, task, seed, samples, notes)
+    pending = _missing_blocks(samples, block_size, states)
+    resumed = len(states)
+    t0 = time.perf_counter()
+    callback = progress if callable(progress) else None
+    with Progress(samples, "samples", enabled=progress is True) as bar:
+        bar.update(sum(len(s["index"]) for s in states.values()))
+
+        def finished(state):
+            start = int(state["index"][0])
+            if start in states:           # a duplicate (e.g. a retried Dask task): ignore
+                return
+            states[start] = state
+            if root is not None:
+                _save_block(root, state, task, seed)
+            bar.update(len(state["index"]))
+            if callback is not None:      # after the checkpoint: a raising callback loses nothing
+                callback(bar.done, samples)
+
+        if executor == "dask":
+            _run_dask(task, seed, pending, workers, scheduler, finished, dask_retries,
+                      scheduler_timeout, client=client)
+        elif executor == "serial" or workers == 1:
+            for start, stop in pending:
+                finished(_run_block(task, seed, start, stop))
+        else:
+            active = pool if pool is not None else _ACTIVE_POOLS[-1] if _ACTIVE_POOLS else None
+            if active is not None and workers is not None and workers != active.workers:
+                active = None        # an explicit worker count other than the shared pool's
+            own = active is None
+            if own:
+                active = WorkerPool(workers)
+            try:
+                if executor == "auto":
+                    _run_adaptive(task, seed, pending, active, finished)
+                elif len(pending) == 1:
+                    finished(_run_block(task, seed, *pending[0]))
+                else:
+                    _run_on_pool(task, seed, pending, active, finished)
+            finally:
+                if own:
+                    active.close()
+    seconds = time.perf_counter() - t0
+    data = _merge(task, list(states.values()))
+    # The merged set must be exactly range(samples), each index once (never a silent mix).
+    if not np.array_equal(data["index"], np.arange(samples)):
+        raise RuntimeError(f"internal error: merged sample indices are not 0..{samples - 1} "
+                           f"exactly once ({len(data['index'])} indices)")
+    result = EnsembleResult(task, samples, seed, data, seconds, len(pending), resumed,
+                            executor, provenance(), tuple(notes))
+    if root is not None:
+        result.save(root / "result")
+    return result
+
+
+#: Engines made the default by ``with engine(...):`` (innermost last).
+_ACTIVE_ENGINES: list = []
+
+
+class Engine:
+    """Where every default-executor :func:`run_ensemble` inside ``with engine(...)`` runs.
+
+    Made by :func:`engine`; one per command (e.g. a whole ``isostat
+    reproduce``), so a local pool, a ``LocalCluster`` or a scheduler
+    connection is set up at most once for all the ensembles of all figures.
+
+    Attributes
+    ----------
+    executor : {"auto", "serial", "processes", "dask"}
+    workers : int or None
+    scheduler : str or None
+    pool : WorkerPool or None
+        The shared local pool (executors ``"auto"`` and ``"processes"``),
+        started on first use; ``"auto"`` keeps its cost estimate (small work
+        stays in this process).
+    """
+
+    def __init__(self, executor: Executor = "auto", workers: int | None = None,
+                 scheduler: str | None = None, scheduler_timeout: float = 10.0):
+        if executor not in EXECUTORS:
+            raise ValueError(f"executor must be 'auto', 'serial', 'processes' or 'dask', "
+                             f"got {executor!r}")
+        if workers is not None:
+            workers = check_int("workers", workers, minimum=1)
+        if scheduler is not None:
+            if not isinstance(scheduler, str) or not scheduler.strip():
+                raise ValueError(f"scheduler must be an address such as tcp://HOST:8786, "
+                                 f"got {scheduler!r}")
+            if executor == "auto":
+                executor = "dask"
+            elif executor != "dask":
+                raise ValueError(f"a scheduler address needs executor 'dask', got "
+                                 f"executor {executor!r}")
+        if executor == "dask":
+            try:
+                import distributed  # noqa: F401
+            except ImportError:
+                raise ValueError("executor 'dask' needs the optional dependency: "
+                                 "pip install 'isostat[dask]'") from None
+        self.executor = executor
+        self.workers = workers
+        self.scheduler = scheduler
+        self.scheduler_timeout = check_real("scheduler_timeout", scheduler_timeout, 0.0,
+                                            strict_minimum=True)
+        self.pool = WorkerPool(workers) if executor in ("auto", "processes") else None
+        self._client = None
+        self._cluster = None
+        self._pools_below = 0        # len(_ACTIVE_POOLS) once entered (inner pools win)
+
+    def client(self):
+        """The Dask client: a ``LocalCluster`` started, or the scheduler connected, once."""
+        if self.executor != "dask":
+            raise ValueError(f"engine executor is {self.executor!r}, not 'dask'")
+        if self._client is None:
+            self._client, self._cluster = _dask_client(self.workers, self.scheduler,
+                                                       self.scheduler_timeout)
+        return self._client
+
+    @property
+    def started(self) -> bool:
+        """Whether a pool, cluster or connection exists now."""
+        return self._client is not None or (self.pool is not None and self.pool.started)
+
+    def describe(self) -> str:
+        if self.executor == "dask":
+            return (f"dask scheduler {self.scheduler}" if self.scheduler else
+                    f"dask LocalCluster ({self.workers or os.cpu_count() or 1} workers)")
+        if self.executor == "serial":
+            return "this process"
+        n = self.pool.workers
+        return (f"local pool of {n} worker{'s' * (n != 1)}"
+                + (" when the work is worth it" if self.executor == "auto" else ""))
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.close()
+        if self._client is not None:
+            self._client.close()
+            self._client = None
+        if self._cluster is not None:
+            self._cluster.close()
+            self._cluster = None
+
+
+def active_engine() -> Engine | None:
+    """The innermost engine of ``with engine(...)``, or None."""
+    return _ACTIVE_ENGINES[-1] if _ACTIVE_ENGINES else None
+
+
+@contextmanager
+def engine(executor: Executor = "auto", workers: int | None = None,
+           scheduler: str | None = None, *, scheduler_timeout: float = 10.0):
+    """Run every default-executor :func:`run_ensemble` inside on one engine.
+
+    ``isostat reproduce --workers N [--dask | --scheduler ADDR]`` wraps all its
+    figures in one ``with engine(...)``, so no figure passes executor arguments.
+
+    Parameters
+    ----------
+    executor : {"auto", "serial", "processes", "dask"}
+        ``"auto"``: a local pool of ``workers`` processes (default: all cores),
+        used when the work estimate says it pays (small ensembles stay in this
+        process); ``"processes"``: always that pool; ``"serial"``: this
+        process; ``"dask"``: a ``LocalCluster`` of ``workers`` single-threaded
+        workers started once on first use, or the scheduler at ``scheduler``
+        (connected once, now, so a wrong address fails before any work).
+    workers : int, optional
+    scheduler : str, optional
+        A Dask scheduler address (implies ``executor="dask"``).
+    scheduler_timeout : float
+
+    Yields
+    ------
+    Engine
+
+    Examples
+    --------
+    >>> with engine(workers=2):                    # doctest: +SKIP
+    ...     run_ensemble(SusceptibilityTask(50, 50), 64, seed=1)
+    """
+    eng = Engine(executor, workers, scheduler, scheduler_timeout)
+    try:
+        if eng.scheduler is not None:
+            eng.client()
+        _ACTIVE_ENGINES.append(eng)
+        if eng.pool is not None:
+            _ACTIVE_POOLS.append(eng.pool)
+        eng._pools_below = len(_ACTIVE_POOLS)
+        try:
+            yield eng
+        finally:
+            _ACTIVE_ENGINES.remove(eng)
+            if eng.pool is not None:
+                _ACTIVE_POOLS.remove(eng.pool)
+    finally:
+        eng.close()
+
+

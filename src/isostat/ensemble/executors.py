@@ -1,0 +1,285 @@
+"""Where blocks run: this process, a local pool of spawned workers, or a Dask cluster.
+
+Parallelism is across samples: every worker runs the serial kernels (one numba
+thread).  A pool is only worth its start-up (:data:`POOL_START_SECONDS`) when the
+work is larger, so the ``"auto"`` executor estimates the work first
+(:func:`_run_adaptive`).  A lost Dask worker's blocks are recomputed (``retries``);
+results are stored by block index, so nothing is lost or counted twice.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+
+from isostat._validate import check_int
+from isostat.ensemble.task import _run_block
+
+__all__ = ["WorkerPool", "POOL_START_SECONDS", "POOL_DISPATCH_SECONDS"]
+
+def _worker_init() -> None:
+    # One process per core: numba's own threads would only oversubscribe the cores.
+    os.environ["NUMBA_NUM_THREADS"] = "1"
+    _die_with_parent()
+
+
+#: Seconds between two looks of the portable parent watch.
+PARENT_POLL_SECONDS = 0.25
+
+
+def _die_with_parent() -> None:
+    """Make this (worker) process exit as soon as its parent is gone, however it ended.
+
+    A SIGKILLed or SIGTERMed parent runs no clean-up, so its pool workers would
+    live on, holding memory and the parent's stdout (a pipeline reading it
+    would wait forever).  Two guards: on Linux ``prctl(PR_SET_PDEATHSIG,
+    SIGKILL)``, immediate even inside a compiled kernel that holds the GIL;
+    everywhere a daemon thread that polls ``os.getppid()`` (a re-parented
+    orphan sees another parent pid).  PDEATHSIG fires when the *thread* that
+    started the worker ends, so pools must be created from a long-lived
+    thread (the main thread here).
+    """
+    import threading
+
+    parent = os.getppid()
+    if parent <= 1:                       # already orphaned before we got here
+        os._exit(1)
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+            import signal
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            PR_SET_PDEATHSIG = 1
+            libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        except (OSError, AttributeError):  # pragma: no cover - no prctl
+            pass
+    if os.getppid() != parent:            # the parent died while we armed the guard
+        os._exit(1)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL_SECONDS)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="isostat-parent-watch", daemon=True).start()
+
+
+#: Wall time to start the local pool: spawn interpreters that import NumPy, numba
+#: and isostat and load the cached kernels (0.8-1.1 s measured on the 2-core
+#: development machine, more while it is busy).
+POOL_START_SECONDS = 1.5
+#: Per-run cost of shipping blocks to a started pool and collecting them.
+POOL_DISPATCH_SECONDS = 0.05
+
+#: Pools made the default by ``with WorkerPool():`` (innermost last).
+_ACTIVE_POOLS: list = []
+
+
+class WorkerPool:
+    """A local process pool, started on first use and shared by many ensembles.
+
+    Workers are spawned interpreters (numba's thread pool is not fork-safe),
+    each running the serial kernels with one numba thread.  Used as a context
+    manager it becomes the default pool of every :func:`run_ensemble` inside,
+    so a command that computes many points (a figure, a sweep) starts at most
+    one pool; it is shut down on exit.
+
+    Parameters
+    ----------
+    workers : int, optional
+        Worker processes (default: all cores).
+
+    Examples
+    --------
+    >>> with WorkerPool(workers=2) as pool:      # doctest: +SKIP
+    ...     for H in (50, 100):
+    ...         run_ensemble(SusceptibilityTask(H, H), 64, seed=1)
+    """
+
+    def __init__(self, workers: int | None = None):
+        self.workers = (check_int("workers", workers, minimum=1) if workers is not None
+                        else os.cpu_count() or 1)
+        self._executor = None
+
+    @property
+    def started(self) -> bool:
+        return self._executor is not None
+
+    def executor(self):
+        """The ``concurrent.futures`` executor, started now if it is not yet."""
+        if self._executor is None:
+            import multiprocessing as mp
+            from concurrent.futures import ProcessPoolExecutor
+
+            self._executor = ProcessPoolExecutor(max_workers=self.workers,
+                                                 mp_context=mp.get_context("spawn"),
+                                                 initializer=_worker_init)
+        return self._executor
+
+    def close(self) -> None:
+        if self._executor is not None:
+            self._executor.shutdown(wait=True, cancel_futures=True)
+            self._executor = None
+
+    def __enter__(self) -> WorkerPool:
+        _ACTIVE_POOLS.append(self)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        _ACTIVE_POOLS.remove(self)
+        self.close()
+
+
+
+def _pool_pays(seconds_per_sample: float, samples_left: int, pool: WorkerPool) -> bool:
+    """Whether ``samples_left`` samples finish sooner on ``pool`` than in this process."""
+    if pool.workers <= 1 or samples_left <= 1:
+        return False
+    here = seconds_per_sample * samples_left
+    start = 0.0 if pool.started else POOL_START_SECONDS
+    return start + POOL_DISPATCH_SECONDS + here / min(pool.workers, samples_left) < here
+
+
+def _run_adaptive(task, seed, pending, pool: WorkerPool, finished) -> None:
+    """Run ``pending`` blocks here or on ``pool``, whichever the work estimate favours.
+
+    The estimate is the task's ``estimated_sample_seconds()`` if it has one;
+    otherwise the first block is run here and timed.  Where a block runs never
+    changes the result (the merge is exact).
+    """
+    pending = list(pending)
+    estimate = getattr(task, "estimated_sample_seconds", None)
+    if estimate is not None:
+        per_sample = float(estimate())
+    elif pending:
+        start, stop = pending.pop(0)
+        t0 = time.perf_counter()
+        finished(_run_block(task, seed, start, stop))
+        per_sample = (time.perf_counter() - t0) / (stop - start)
+    n_left = sum(stop - start for start, stop in pending)
+    if not pending or not _pool_pays(per_sample, n_left, pool):
+        for start, stop in pending:
+            finished(_run_block(task, seed, start, stop))
+        return
+    _run_on_pool(task, seed, pending, pool, finished)
+
+
+def _run_on_pool(task, seed, pending, pool: WorkerPool, finished) -> None:
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    executor = pool.executor()
+    futures = {executor.submit(_run_block, task, seed, start, stop, 1) for start, stop in pending}
+    try:
+        while futures:
+            done, futures = wait(futures, return_when=FIRST_COMPLETED)
+            for fut in done:
+                finished(fut.result())
+    except BaseException:
+        for fut in futures:
+            fut.cancel()
+        raise
+
+
+def _connect_dask(scheduler: str, timeout: float):
+    """A ``Client`` of the scheduler at ``scheduler``, or ``ConnectionError`` in one line.
+
+    A refused port, an unreachable host and a service that accepts the
+    connection but never speaks the Dask protocol all end after ``timeout``
+    seconds (the handshake is bounded by the same timeout).
+    """
+    import asyncio
+    from concurrent.futures import ThreadPoolExecutor
+
+    import dask
+    from distributed import Client
+    from distributed.comm import connect
+
+    async def probe() -> None:
+        # distributed bounds the TCP connect but not the handshake read that follows:
+        # a silent service would hang Client() for ever, so the whole exchange is bounded.
+        comm = await asyncio.wait_for(connect(scheduler, timeout=timeout), timeout)
+        await comm.close()
+
+    _refused_fast(scheduler, timeout)
+    try:
+        with ThreadPoolExecutor(1) as ex:       # a fresh event loop, even inside a running one
+            ex.submit(asyncio.run, probe()).result()
+        with dask.config.set({"distributed.comm.timeouts.connect": f"{timeout}s"}):
+            return Client(scheduler, timeout=timeout)
+    except Exception as exc:  # refused, unreachable, silent or not speaking the protocol
+        what = " ".join(str(exc).split()) or type(exc).__name__
+        raise ConnectionError(f"no Dask scheduler answered at {scheduler!r} within {timeout:g} s "
+                              f"(refused, unreachable or not a Dask scheduler: {what}); "
+                              f"check --scheduler, or raise --scheduler-timeout") from None
+
+
+def _refused_fast(scheduler: str, timeout: float) -> None:
+    """A refused TCP port fails at once (distributed would retry it until the timeout)."""
+    import socket
+    from urllib.parse import urlsplit
+
+    url = urlsplit(scheduler if "://" in scheduler else f"tcp://{scheduler}")
+    if url.scheme != "tcp":
+        return
+    try:
+        host, port = url.hostname, url.port
+    except ValueError:
+        raise ConnectionError(f"not a scheduler address: {scheduler!r} (expected "
+                              f"tcp://HOST:PORT)") from None
+    if not host or port is None:
+        raise ConnectionError(f"not a scheduler address: {scheduler!r} (expected tcp://HOST:PORT)")
+    try:
+        socket.create_connection((host, port), timeout=timeout).close()
+    except ConnectionRefusedError:
+        raise ConnectionError(f"no Dask scheduler at {scheduler!r}: connection refused; check "
+                              f"--scheduler") from None
+    except OSError:
+        return          # unreachable, DNS, timeout: distributed reports it within the timeout
+
+
+def _run_dask(task, seed, pending, workers, scheduler, finished, retries,
+              timeout: float = 10.0, client=None) -> None:
+    if client is not None:           # an engine's client: shared, closed by the engine
+        _submit_dask(client, task, seed, pending, finished, retries)
+        return
+    client, cluster = _dask_client(workers, scheduler, timeout)
+    try:
+        _submit_dask(client, task, seed, pending, finished, retries)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _dask_client(workers, scheduler, timeout):
+    """``(client, cluster)``: a new ``LocalCluster`` (scheduler None) or a connection."""
+    from distributed import Client, LocalCluster
+
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                               processes=True, dashboard_address=None,
+                               env={"NUMBA_NUM_THREADS": "1"})
+        client = Client(cluster)
+    else:
+        client = _connect_dask(scheduler, timeout)
+    return client, cluster
+
+
+def _submit_dask(client, task, seed, pending, finished, retries) -> None:
+    from distributed import as_completed
+
+    futures = [client.submit(_run_block, task, seed, start, stop, 1, pure=False,
+                             retries=retries, key=f"isostat-block-{seed}-{start}-{stop}-"
+                                                  f"{os.getpid()}-{time.time_ns()}")
+               for start, stop in pending]
+    try:
+        for fut in as_completed(futures):
+            finished(fut.result())
+    except BaseException:
+        for fut in futures:          # a shared client outlives this ensemble: free its work
+            fut.cancel()
+        raise
+

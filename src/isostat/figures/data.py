@@ -1,0 +1,58 @@
+"""A figure's data on disk: ``data.npz`` (arrays) and ``data.json`` (parameters, scalars).
+
+The compute stage of a figure writes them with :func:`save_data`; its plot and
+report stages read them back with :func:`load_data`, and nothing else — so a
+figure can be re-plotted and re-judged without recomputing.  Both the figure
+modules and the runner (:mod:`isostat.figures.runner`) import this module; the
+figures never import the runner.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["save_data", "load_data"]
+
+
+def save_data(workdir: Path, arrays: dict, meta: dict) -> None:
+    """Write a compute stage's output: ``data.npz`` (arrays) and ``data.json`` (scalars)."""
+    import io as _io
+
+    from isostat.io import atomic_write_bytes, provenance
+
+    buf = _io.BytesIO()
+    np.savez_compressed(buf, **{k: np.asarray(v) for k, v in arrays.items()})
+    atomic_write_bytes(workdir / "data.npz", buf.getvalue())
+    atomic_write_bytes(workdir / "data.json",
+                       json.dumps({**meta, "provenance": provenance()}, indent=1,
+                                  default=_json_default).encode())
+
+
+def _json_default(o):
+    if isinstance(o, (np.integer,)):
+        return int(o)
+    if isinstance(o, (np.floating,)):
+        return float(o)
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(type(o))
+
+
+def load_data(workdir: Path) -> tuple[dict, dict]:
+    """A compute stage's output; ``ValueError`` naming the file when it is unreadable."""
+    npz, meta_path = workdir / "data.npz", workdir / "data.json"
+    try:
+        with np.load(npz, allow_pickle=False) as d:
+            arrays = {k: d[k] for k in d.files}
+    except Exception as exc:  # zip/npy/pickle errors: all mean "corrupt"
+        raise ValueError(f"{npz}: unreadable ({type(exc).__name__}); recompute it with "
+                         f"isostat reproduce --force") from None
+    try:
+        meta = json.loads(meta_path.read_text())
+    except (OSError, ValueError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{meta_path}: unreadable ({type(exc).__name__}); recompute it with "
+                         f"isostat reproduce --force") from None
+    return arrays, meta

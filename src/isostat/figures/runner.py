@@ -1,0 +1,393 @@
+"""``isostat reproduce``: regenerate the paper's results, compare them with its claims, report.
+
+Each figure is a module of :mod:`isostat.figures` (listed in :func:`figure_modules`,
+an explicit registry) with
+
+* ``NUMBER``, ``NAME``, ``TITLE`` and ``PRESETS`` (``quick`` / ``paper`` / ``large``
+  and a tiny ``test`` preset: parameter dicts, no engine settings);
+* ``compute(params, workdir, log)`` — the *compute* stage: ensemble tasks run
+  with :func:`isostat.ensemble.engine.run_ensemble` (each with its own
+  ``resume_dir=workdir / "runs" / <key>``), then
+  :func:`isostat.figures.data.save_data` writes ``workdir/data.npz`` and
+  ``workdir/data.json``;
+* ``plot(workdir)`` — the *plot* stage: reads only those files, writes
+  ``workdir/figure.png``;
+* ``report(workdir)`` — reads the data and returns a
+  :class:`isostat.figures.claims.FigureReport` (claim records with computed verdicts
+  and a paragraph made from them).
+
+The figures import :mod:`isostat.figures.claims`, :mod:`isostat.figures.data` and
+:mod:`isostat.stats`, never this module.
+
+Where the work runs is the runner's business: every figure runs inside one
+:func:`isostat.ensemble.engine` (``--workers``, ``--dask``, ``--scheduler``),
+which every default-executor ensemble follows.  A figure whose data already
+exist for the same parameters is not recomputed; a killed run resumes every
+figure's ensembles from their checkpoints under ``workdir/runs/`` (only
+``--force`` discards them).  ``reproduce FIG`` updates that figure and keeps
+the others already in the output directory.  The report is ``report.md``,
+``report.html`` (verdict summary, contents, wide figures linked to their
+full-size PNG, images also embedded) and ``report.json`` (every claim record).
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+# Records and data I/O live below the runner, in modules the figures import too.
+from isostat.figures import claims as _claims
+from isostat.figures.data import _json_default
+
+__all__ = ["FIGURES", "PRESETS", "list_figures", "run_reproduce", "figure_modules",
+           "write_report", "check_report", "ReportContradiction"]
+
+PRESETS = ("quick", "paper", "large")
+#: A tiny preset every figure also defines, for the unit tests (seconds in all).
+TEST_PRESET = "test"
+
+
+class ReportContradiction(RuntimeError):
+    """A figure's paragraph contradicts its own table (:func:`isostat.figures.claims.contradictions`)."""
+
+
+def figure_modules() -> dict[int, object]:
+    """The figure modules, by number, in report order (an explicit, static registry)."""
+    from isostat.figures import (distributions, divergence, instability, ladder, model,
+                                 overconstraints, pantographs, response, rigidity_backbone,
+                                 stiffness, susceptibility)
+
+    mods = (ladder, model, susceptibility, divergence, distributions, overconstraints, response,
+            pantographs, rigidity_backbone, stiffness, instability)
+    out = {m.NUMBER: m for m in mods}
+    if sorted(out) != list(range(1, len(mods) + 1)):
+        raise RuntimeError(f"figure registry: numbers {sorted(out)} are not 1..{len(mods)}")
+    return out
+
+
+#: Figure modules in report order (number -> module name under isostat.figures).
+FIGURES = {1: "ladder", 2: "model", 3: "susceptibility", 4: "divergence", 5: "distributions",
+           6: "overconstraints", 7: "response", 8: "pantographs", 9: "rigidity_backbone",
+           10: "stiffness", 11: "instability"}
+
+
+def available_figures() -> dict[int, object]:
+    """The figure modules (kept name; see :func:`figure_modules`)."""
+    return figure_modules()
+
+
+def _module(number: int):
+    return figure_modules()[number]
+
+
+def list_figures() -> list[tuple[int, str, str]]:
+    return [(n, m.NAME, m.TITLE) for n, m in figure_modules().items()]
+
+
+def run_reproduce(out: str | Path, *, figures=None, preset: str = "quick", force: bool = False,
+                  log=None, workers: int | None = None, dask: bool = False,
+                  scheduler: str | None = None, scheduler_timeout: float = 10.0) -> list:
+    """Compute, plot and report the chosen figures (default: all) into ``out``.
+
+    Parameters
+    ----------
+    out : path
+        Output directory: ``figNN_<name>/`` per figure, ``report.md``,
+        ``report.html``, ``report.json``.
+    figures : iterable of int, optional
+        Figure numbers (default: all).  The others already in ``out`` stay in
+        the report.
+    preset : {"quick", "paper", "large"}
+        (and ``"test"``, the unit tests' tiny preset).
+    force : bool
+        Recompute even when a figure's data exist for the same parameters,
+        its checkpointed ensemble blocks included.
+    log : callable(str), optional
+        Progress messages (the CLI prints them to stderr).
+    workers : int, optional
+        Local worker processes (default: all cores) or Dask ``LocalCluster``
+        workers.
+    dask : bool
+        Run every ensemble on one Dask ``LocalCluster``, started once.
+    scheduler : str, optional
+        Address of a running Dask scheduler, connected once (excludes ``dask``).
+    scheduler_timeout : float
+        Seconds to wait for ``scheduler``.
+
+    Returns
+    -------
+    list
+        The reports of the figures computed now (:class:`isostat.figures.claims.FigureReport`).
+
+    Raises
+    ------
+    ValueError
+        Bad arguments, before any work.
+    ReportContradiction
+        A figure's paragraph asserts a verdict its table does not have.
+    """
+    from isostat.ensemble.engine import engine
+
+    if dask and scheduler is not None:
+        raise ValueError("dask and scheduler are mutually exclusive: --dask starts a local "
+                         "Dask cluster, --scheduler ADDR connects to a running one; give one")
+    if preset not in PRESETS + (TEST_PRESET,):
+        raise ValueError(f"preset must be one of {PRESETS}, got {preset!r}")
+    mods = figure_modules()
+    chosen = sorted(mods) if not figures else sorted(set(figures))
+    unknown = [n for n in chosen if n not in mods]
+    if unknown:
+        raise ValueError(f"unknown figure number(s) {unknown}; available: {sorted(mods)} "
+                         f"(isostat reproduce --list)")
+    from isostat.io import check_output_dir
+
+    out = check_output_dir(out, "reproduce --out")
+    executor = "dask" if (dask or scheduler is not None) else "auto"
+    with engine(executor, workers, scheduler, scheduler_timeout=scheduler_timeout) as eng:
+        log = log or (lambda msg: None)
+        log(f"ensembles run on: {eng.describe()}")
+        return _run_reproduce(out, mods, chosen, preset=preset, force=force, log=log)
+
+
+def _run_reproduce(out: Path, mods: dict, chosen: list, *, preset: str, force: bool,
+                   log) -> list:
+    from isostat import __version__
+    from isostat.io import atomic_write_bytes
+
+    out.mkdir(parents=True, exist_ok=True)
+    reports = []
+    for k, number in enumerate(chosen, 1):
+        mod = mods[number]
+        workdir = out / f"fig{number:02d}_{mod.NAME}"
+        workdir.mkdir(exist_ok=True)
+        params = mod.PRESETS[preset]
+        stamp = workdir / "params.json"
+        # The stamp names the package version: data from other code are recomputed.
+        want = {"preset": preset, **_jsonable(params), "isostat_version": __version__}
+        fresh = not force and (workdir / "data.npz").exists() and _read_stamp(stamp) == want
+        t = time.perf_counter()
+        if fresh:
+            log(f"[{k}/{len(chosen)}] figure {number} ({mod.NAME}): data present, not recomputed")
+        else:
+            if force and (workdir / "runs").exists():
+                # --force means the ensembles too, not just the figure's summary.  Without
+                # it the checkpoints under runs/ are kept: a killed run resumes them.
+                import shutil
+
+                shutil.rmtree(workdir / "runs")
+            # The stamp goes first: a run killed during compute must not look finished.
+            stamp.unlink(missing_ok=True)
+            log(f"[{k}/{len(chosen)}] figure {number} ({mod.NAME}): computing ({preset})...")
+            mod.compute(params, workdir, log=log)
+            atomic_write_bytes(stamp, json.dumps(want, default=_json_default).encode())
+        mod.plot(workdir)
+        rep = mod.report(workdir)
+        check_report(rep)
+        reports.append(rep)
+        log(f"[{k}/{len(chosen)}] figure {number} ({mod.NAME}): done in "
+            f"{time.perf_counter() - t:.1f} s")
+    # A partial run updates its figures and keeps the others already in ``out``.
+    kept = []
+    for number in sorted(set(mods) - set(chosen)):
+        mod = mods[number]
+        workdir = out / f"fig{number:02d}_{mod.NAME}"
+        if (workdir / "data.npz").exists() and _read_stamp(workdir / "params.json") is not None:
+            try:
+                rep = mod.report(workdir)
+            except Exception as exc:  # data of another version: say so, keep going
+                log(f"figure {number} ({mod.NAME}): existing data not readable ({exc}); "
+                    f"left out of the report")
+                continue
+            check_report(rep)
+            kept.append(rep)
+    write_report(out, sorted(reports + kept, key=lambda r: r.number), preset)
+    return reports
+
+
+def check_report(rep) -> None:
+    """``ReportContradiction`` when a figure's paragraph contradicts its table.
+
+    A figure's ``report()`` must return a :class:`isostat.figures.claims.FigureReport`
+    (``TypeError`` otherwise).
+    """
+    if not isinstance(rep, _claims.FigureReport):
+        raise TypeError(f"a figure's report() returns isostat.figures.claims.FigureReport, got "
+                        f"{type(rep).__name__}")
+    bad = _claims.contradictions(rep)
+    if bad:
+        raise ReportContradiction(
+            f"figure {rep.number}: the paragraph contradicts the table "
+            f"({len(bad)} sentence(s)); no report written:\n  " + "\n  ".join(bad))
+
+
+def _jsonable(obj):
+    return json.loads(json.dumps(obj, default=_json_default))
+
+
+def _read_stamp(stamp: Path) -> dict | None:
+    """A figure's ``params.json``, or None when missing or unreadable (then recomputed)."""
+    try:
+        value = json.loads(stamp.read_text())
+    except (OSError, ValueError, UnicodeDecodeError):
+        return None
+    return value if isinstance(value, dict) else None
+
+
+# --------------------------------------------------------------------------- the report
+
+
+@dataclass(frozen=True)
+class _Row:
+    """One table row: a claim record flattened to text."""
+
+    claim_id: str
+    paper: str
+    measurement: str
+    verdict: str            # one of claims.VERDICTS
+    why: str                # reason and rule
+    samples: str            # realisation counts behind the numbers ("—" when none stated)
+
+
+def _rows(rep) -> list[_Row]:
+    return [_Row(c.claim_id, c.paper, c.measurement, c.verdict, f"{c.reason} (rule: {c.rule})",
+                 ", ".join(str(n) for n in c.samples) or "—") for c in rep.claims]
+
+
+def _samples_line(rep) -> str:
+    samples = rep.samples
+    return "; ".join(f"{k}: {v}" for k, v in samples.items())
+
+
+def _fmt_cell(text: str) -> str:
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+_VERDICT_COLOURS = {"yes": "#c8e6c9", "partly": "#fff3b0", "no": "#ffcdd2",
+                    "not comparable": "#e0e0e0", "": "#ffffff"}
+
+
+def _anchor(number: int) -> str:
+    return f"fig{number:02d}"
+
+
+def write_report(out: Path, reports: list, preset: str) -> None:
+    """``report.md``, ``report.html`` and ``report.json`` for ``reports`` (in order)."""
+    from isostat.io import atomic_write_bytes, provenance
+
+    prov = provenance()
+    mods = figure_modules()
+    info = []
+    for rep in reports:
+        name = mods[rep.number].NAME
+        rel = f"fig{rep.number:02d}_{name}/figure.png"
+        stamp = _read_stamp(out / f"fig{rep.number:02d}_{name}" / "params.json") or {}
+        info.append((rep, rel, _rows(rep), stamp.get("preset", preset)))
+    atomic_write_bytes(out / "report.md", _markdown(info, preset, prov).encode())
+    atomic_write_bytes(out / "report.html", _html(out, info, preset, prov).encode())
+    summary = {}
+    for rep, rel, rows, fig_preset in info:
+        entry = {"title": rep.title, "preset": fig_preset, "figure": rel,
+                 "numbers": rep.numbers, "samples": dict(rep.samples),
+                 "paragraph": rep.paragraph,
+                 "rows": [{"claim": r.paper, "measurement": r.measurement,
+                           "agreement": f"{r.verdict}: {r.why}", "verdict": r.verdict,
+                           "samples": r.samples} for r in rows]}
+        d = rep.to_dict()
+        entry["claims"] = d["claims"]
+        entry["sentences"] = d["sentences"]
+        summary[rep.number] = entry
+    atomic_write_bytes(out / "report.json",
+                       json.dumps(summary, indent=1, default=_json_default).encode())
+
+
+def _markdown(info, preset, prov) -> str:
+    md = ["# isostat — reproduction of Moukarzel (1998)", "",
+          f"Preset `{preset}`; isostat {prov['isostat_version']} (git {prov['git_revision']}), "
+          f"{prov['time_utc']}, {prov['cpus']} CPUs.", "",
+          "Each figure: the picture (linked to its full-size PNG), a table *paper's claim | our "
+          "measurement | realisations | verdict | why*, and an interpretation. Uncertainties "
+          "are one standard error unless stated; verdicts are computed from the numbers by the "
+          "rule stated in each row.", "", "## Verdicts", "",
+          "| figure | paper's claim | verdict |", "|---|---|---|"]
+    for rep, _, rows, _ in info:
+        for r in rows:
+            md.append(f"| [{rep.number}](#{_anchor(rep.number)}) | {_fmt_cell(r.paper)} | "
+                      f"**{r.verdict or '—'}** |")
+    md += ["", "## Contents", ""]
+    md += [f"{k}. [Figure {rep.number}: {rep.title}](#{_anchor(rep.number)})"
+           for k, (rep, _, _, _) in enumerate(info, 1)]
+    md.append("")
+    for rep, rel, rows, fig_preset in info:
+        md += [f'<a id="{_anchor(rep.number)}"></a>', "",
+               f"## Figure {rep.number}: {rep.title}", "",
+               f"[![{rep.title}]({rel})]({rel})", "", f"Preset `{fig_preset}`."
+               + (f" Samples: {_samples_line(rep)}." if _samples_line(rep) else ""), ""]
+        md += ["| paper's claim | our measurement | realisations | verdict | why |",
+               "|---|---|---|---|---|"]
+        md += [f"| {_fmt_cell(r.paper)} | {_fmt_cell(r.measurement)} | {r.samples} | "
+               f"**{r.verdict}** | {_fmt_cell(r.why)} |" for r in rows]
+        md += ["", rep.paragraph, ""]
+    return "\n".join(md)
+
+
+_CSS = ("body{font-family:sans-serif;margin:0 auto;padding:1em 2em;max-width:none;"
+        "line-height:1.4}"
+        ".text,p,table,ol,h1,h2{max-width:72em}"
+        "figure{margin:1em 0}figure img{display:block;width:auto;max-width:100%;height:auto;"
+        "border:1px solid #ddd}"
+        "figcaption{font-size:90%;color:#444}"
+        "table{border-collapse:collapse;margin:1em 0}"
+        "td,th{border:1px solid #999;padding:.3em .6em;vertical-align:top;text-align:left}"
+        "th{background:#eee}td.v{font-weight:bold;white-space:nowrap}"
+        "td.why{font-size:88%;color:#333}")
+
+
+def _html(out: Path, info, preset, prov) -> str:
+    esc = html.escape
+    summary = []
+    for rep, _, rows, _ in info:
+        for k, r in enumerate(rows):
+            fig = (f"<td rowspan='{len(rows)}'><a href='#{_anchor(rep.number)}'>Figure "
+                   f"{rep.number}</a></td>" if k == 0 else "")
+            target = f"{_anchor(rep.number)}-{r.claim_id}"
+            summary.append(f"<tr>{fig}<td><a href='#{esc(target)}'>{esc(r.paper)}</a>"
+                           f"</td><td class='v' style='background:"
+                           f"{_VERDICT_COLOURS.get(r.verdict, '#fff')}'>"
+                           f"{esc(r.verdict or '—')}</td></tr>")
+    contents = "".join(f"<li><a href='#{_anchor(rep.number)}'>Figure {rep.number}: "
+                       f"{esc(rep.title)}</a></li>" for rep, _, _, _ in info)
+    body = []
+    for rep, rel, rows, fig_preset in info:
+        png = out / rel
+        img = base64.b64encode(png.read_bytes()).decode() if png.exists() else ""
+        head = ("<tr><th>paper's claim</th><th>our measurement</th><th>realisations</th>"
+                "<th>verdict</th><th>why</th></tr>")
+        trs = "".join(f"<tr id='{_anchor(rep.number)}-{esc(r.claim_id)}'>"
+                      f"<td>{esc(r.paper)}</td><td>{esc(r.measurement)}</td>"
+                      f"<td>{esc(r.samples)}</td><td class='v' style='background:"
+                      f"{_VERDICT_COLOURS.get(r.verdict, '#fff')}'>{esc(r.verdict)}</td>"
+                      f"<td class='why'>{esc(r.why)}</td></tr>" for r in rows)
+        samples = _samples_line(rep)
+        body.append(
+            f"<section id='{_anchor(rep.number)}'><h2>Figure {rep.number}: {esc(rep.title)}</h2>"
+            f"<figure><a href='{esc(rel)}' title='open the full-size PNG'>"
+            f"<img alt='{esc(rep.title)}' src='data:image/png;base64,{img}'></a>"
+            f"<figcaption>Click the figure for the full-size PNG (<code>{esc(rel)}</code>). "
+            f"Preset <code>{esc(str(fig_preset))}</code>."
+            + (f" Samples: {esc(samples)}." if samples else "") + "</figcaption></figure>"
+            f"<table>{head}{trs}</table><p>{esc(rep.paragraph)}</p>"
+            f"<p><a href='#top'>back to the verdicts</a></p></section>")
+    return ("<!DOCTYPE html><html><head><meta charset='utf-8'><title>isostat reproduction"
+            f"</title><style>{_CSS}</style></head><body id='top'>"
+            f"<h1>isostat — reproduction of Moukarzel (1998)</h1><p>Preset <code>{esc(preset)}"
+            f"</code>; isostat {esc(str(prov['isostat_version']))} (git "
+            f"{esc(str(prov['git_revision']))}), {esc(prov['time_utc'])}, {prov['cpus']} CPUs. "
+            "Verdicts are computed from the numbers by the rule stated in each row; "
+            "uncertainties are one standard error unless stated.</p>"
+            "<h2>Verdicts</h2><table><tr><th>figure</th><th>paper's claim</th><th>verdict</th>"
+            f"</tr>{''.join(summary)}</table><h2>Contents</h2><ol>{contents}</ol>"
+            + "".join(body) + "</body></html>")

@@ -1,0 +1,532 @@
+"""Compiled (numba) kernels of the exact isostatic engine.
+
+Nothing here is public API: :mod:`isostat.lattice.network` and :mod:`isostat.lattice.exact`
+wrap these kernels, validate their inputs and return result records.  The
+slow references they are tested against live in :mod:`isostat.lattice._reference`
+(plain NumPy) and :mod:`isostat.lattice.rational` (rational arithmetic).
+
+Conventions (model §3–4)
+-----------------------
+* Forces are handled as ``G = F_x / sqrt(3)`` and ``F_y``; displacements as
+  ``X = sqrt(3) u_x`` and ``Y = u_y``.  In these variables every step only
+  adds, subtracts and halves, so with unit weights all values are dyadic
+  rationals and the float64 results are *exact* until they outgrow 53 bits.
+* Random numbers are **counter based**: the draw of site ``s = r W + i`` is
+  ``splitmix64(key + s * golden)``.  A site's draw therefore does not depend
+  on the order in which sites are visited, and results are identical for any
+  number of threads.
+* Configurations: 0 = S {LL, LR}, 1 = L {D, LL}, 2 = R {D, LR}; boundary rows
+  hold :data:`CONFIG_BOUNDARY` = 3.  Streaming kernels pack four 2-bit codes
+  per byte.
+
+Parallel strategy
+-----------------
+Every kernel runs **serial** by default: it never starts or wakes a thread
+pool.  Parallelism comes from running *samples* side by side (the process
+pool of :mod:`isostat.ensemble.engine`, one numba thread per worker), which scales
+without synchronisation.  A row-parallel launch per row (``prange`` over
+fixed :data:`CHUNK`-site chunks) costs a fork/join per row; at the widths of
+the paper (W <= a few thousand) that costs more than it saves, and with the
+OpenMP or TBB worker threads spin-waiting between rows it stalls badly
+whenever another process holds a core (2000 x 2000 streaming with numba's
+default two threads and one core busy: 3.5 s, against 0.32 s serial).  At
+W = 65536 (``benchmarks/bench_isostatic.py --wide``, 2 cores) two threads are
+1.6x faster than one on an idle machine but 2.5x *slower* while another
+process keeps one core busy, which is the usual state of a user's machine.
+The streaming kernels
+therefore come in two variants compiled from one source: ``generate_packed``
+/ ``displace_stream`` (serial, the default) and ``*_parallel``
+(row-parallel), used only when a caller opts in with
+``stream_realisation(..., threads=N)`` for rows of at least
+:data:`isostat.lattice.exact.PARALLEL_MIN_WIDTH` sites — one very wide
+realisation on an otherwise idle machine.  Both variants cut rows into the
+same chunks and combine the chunk partial sums in chunk order, so they return
+bit-identical results.  The full-storage kernels (``generate_full``,
+``displace_full``) are serial only: they serve networks small enough to hold
+as (H, W) arrays.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+CONFIG_S, CONFIG_L, CONFIG_R, CONFIG_BOUNDARY = 0, 1, 2, 3
+
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
+_MIX2 = np.uint64(0x94D049BB133111EB)
+_S30 = np.uint64(30)
+_S27 = np.uint64(27)
+_S31 = np.uint64(31)
+_S11 = np.uint64(11)
+_ONE = np.uint64(1)
+_TWO_M53 = 1.0 / 9007199254740992.0
+
+#: Perturbation modes of the displacement kernels.
+MODE_BOUNDARY_SHIFT, MODE_BOND_STRETCH = 0, 1
+
+
+@njit(cache=True, inline="always")
+def splitmix64(key, counter):
+    """Counter-based 64-bit hash: the ``counter``-th output of SplitMix64 seeded ``key``."""
+    z = key + counter * _GOLDEN
+    z = (z ^ (z >> _S30)) * _MIX1
+    z = (z ^ (z >> _S27)) * _MIX2
+    return z ^ (z >> _S31)
+
+
+@njit(cache=True, inline="always")
+def uniform53(h):
+    """Uniform double in [0, 1) from the top 53 bits of a hash."""
+    # Through int64: exact (< 2**53) and a single instruction, unlike uint64 -> double.
+    return float(np.int64(h >> _S11)) * _TWO_M53
+
+
+@njit(cache=True, inline="always")
+def _site_weight(key_weight, s, weight, weight_disorder):
+    if weight_disorder == 0.0:
+        return weight
+    u = uniform53(splitmix64(key_weight, np.uint64(s)))
+    return weight * (1.0 + weight_disorder * (2.0 * u - 1.0))
+
+
+@njit(cache=True, inline="always")
+def _incoming(i, r, W, fD_up2, fLL_up1, fLR_up1, w):
+    """Total force (G, F_y) on free site (i, r): weight plus pushes from upper bonds."""
+    p1 = (r + 1) & 1
+    jll = i - p1 + 1          # upper-row site whose LL bond lands on (i, r)
+    if jll >= W:
+        jll -= W
+    jlr = i - p1              # upper-row site whose LR bond lands on (i, r)
+    if jlr < 0:
+        jlr += W
+    g = 0.5 * (fLR_up1[jlr] - fLL_up1[jll])
+    fy = -w - fD_up2[i] - 0.5 * (fLL_up1[jll] + fLR_up1[jlr])
+    return g, fy
+
+
+@njit(cache=True, inline="always")
+def _support_forces(config, g, fy):
+    """Bond forces (f_D, f_LL, f_LR) equilibrating (G, F_y) with the chosen supports."""
+    if config == CONFIG_S:
+        return 0.0, -fy - g, -fy + g
+    if config == CONFIG_L:
+        return -fy + g, -2.0 * g, 0.0
+    return -fy - g, 0.0, 2.0 * g
+
+
+@njit(cache=True, inline="always")
+def _rule(g, fy, h, p_sym):
+    """The generation rule and the support forces, branch free (model §3 steps 1–3).
+
+    S with probability ``p_sym``, else R if ``G > 0``, L if ``G < 0``, a fair coin
+    (the hash's low bit) on a tie; then the forces of ``_support_forces``.  Written with
+    0/1 masks because the choice is random and a branch on it is mispredicted
+    half of the time (this kernel runs 2.5x faster so).  Multiplying a finite
+    force by 0.0 or 1.0 is exact.
+    """
+    not_s = np.int64(uniform53(h) >= p_sym)
+    right = not_s & (np.int64(g > 0.0) | (np.int64(g == 0.0) & np.int64(h & _ONE)))
+    left = not_s & (1 - right)
+    fs = np.float64(1 - not_s)
+    fl = np.float64(left)
+    fr = np.float64(right)
+    a = -fy - g
+    b = -fy + g
+    return left + 2 * right, fl * b + fr * a, fs * a - fl * 2.0 * g, fs * b + fr * 2.0 * g
+
+
+@njit(cache=True)
+def generate_full(W, H, key_config, key_ov, key_weight, p_sym, ov, weight, weight_disorder,
+                  config_in, config_out, overconstrained_out, forces_out, weights_out):
+    """Top-down generation (or stress solve for given configurations), full storage.
+
+    If ``config_in`` has shape (H, W) its configurations are used instead of
+    the random rule (stresses of a prescribed network); pass a (0, 0) array to
+    generate.  Outputs have shape (H, W) and (H, W, 3).
+    """
+    given = config_in.shape[0] == H
+    # A strided view, so that it unifies with the strided force slices below.
+    zeros = np.zeros((W, 3))[:, 0]
+    for r in range(H - 1, 1, -1):
+        if r + 2 < H:
+            fD2 = forces_out[r + 2, :, 0]
+        else:
+            fD2 = zeros
+        if r + 1 < H:
+            fLL1 = forces_out[r + 1, :, 1]
+            fLR1 = forces_out[r + 1, :, 2]
+        else:
+            fLL1 = zeros
+            fLR1 = zeros
+        for i in range(W):
+            s = r * W + i
+            w = weights_out[r, i] if given else _site_weight(key_weight, s, weight, weight_disorder)
+            g, fy = _incoming(i, r, W, fD2, fLL1, fLR1, w)
+            if given:
+                c = config_in[r, i]
+                fd, fll, flr = _support_forces(c, g, fy)
+            else:
+                c, fd, fll, flr = _rule(g, fy, splitmix64(key_config, np.uint64(s)), p_sym)
+                weights_out[r, i] = w
+                overconstrained_out[r, i] = uniform53(splitmix64(key_ov, np.uint64(s))) < ov
+            config_out[r, i] = c
+            forces_out[r, i, 0] = fd
+            forces_out[r, i, 1] = fll
+            forces_out[r, i, 2] = flr
+
+
+#: Sites per parallel work item.  Rows are cut into fixed chunks (independent of
+#: the thread count) and per-chunk partial sums are combined in chunk order,
+#: so every floating-point reduction is identical for any number of threads.
+CHUNK = 1024
+
+
+@njit(cache=True, inline="always")
+def _generate_chunk(c, r, W, key_config, key_weight, p_sym, weight, weight_disorder,
+                    fD2, fLL1, fLR1, cur, packed_out):
+    """Sites ``[c CHUNK, (c+1) CHUNK)`` of row ``r``: forces into ``cur``, packed codes."""
+    b0 = c * (CHUNK // 4)
+    b1 = min((W + 3) // 4, b0 + CHUNK // 4)
+    for b in range(b0, b1):
+        byte = 0
+        for k in range(4):
+            i = 4 * b + k
+            if i >= W:
+                break
+            s = r * W + i
+            w = _site_weight(key_weight, s, weight, weight_disorder)
+            g, fy = _incoming(i, r, W, fD2, fLL1, fLR1, w)
+            conf, fd, fll, flr = _rule(g, fy, splitmix64(key_config, np.uint64(s)), p_sym)
+            cur[0, i] = fd
+            cur[1, i] = fll
+            cur[2, i] = flr
+            byte |= conf << (2 * k)
+        packed_out[r, b] = byte
+
+
+def _make_generate_packed(parallel):
+    """Compile :func:`generate_packed` serial (no thread launch) or row-parallel (``prange``)."""
+    loop = prange if parallel else range
+
+    def generate_packed(W, H, key_config, key_weight, p_sym, weight, weight_disorder, packed_out):
+        """Top-down generation keeping three rows of forces; configurations packed 2 bits/site.
+
+        ``packed_out`` has shape (H, ceil(W/4)), uint8.  Memory is O(W) besides it.
+        Rows are cut into chunks of :data:`CHUNK` sites (processed in parallel by
+        the row-parallel variant).  Returns the total vertical reaction on the
+        boundary rows (= total weight).
+        """
+        ring = np.zeros((3, 3, W))          # [row % 3, kind, i]
+        nchunks = (W + CHUNK - 1) // CHUNK
+        reaction = 0.0
+        for r in range(H - 1, 1, -1):
+            cur = ring[r % 3]
+            up1 = ring[(r + 1) % 3]
+            up2 = ring[(r + 2) % 3]
+            if r == H - 1:
+                up1[:, :] = 0.0
+                up2[:, :] = 0.0
+            elif r == H - 2:
+                up2[:, :] = 0.0
+            fD2 = up2[0]
+            fLL1 = up1[1]
+            fLR1 = up1[2]
+            for c in loop(nchunks):
+                _generate_chunk(c, r, W, key_config, key_weight, p_sym, weight, weight_disorder,
+                                fD2, fLL1, fLR1, cur, packed_out)
+            # Forces into the boundary: D of rows 2-3, LL/LR of row 2 (serial: deterministic order).
+            if r <= 3:
+                for i in range(W):
+                    reaction += cur[0, i]
+                    if r == 2:
+                        reaction += 0.5 * (cur[1, i] + cur[2, i])
+        return reaction
+
+    return njit(cache=True, parallel=parallel)(generate_packed)
+
+
+generate_packed = _make_generate_packed(False)
+generate_packed_parallel = _make_generate_packed(True)
+
+
+@njit(cache=True, inline="always")
+def _site_displacement(c, xd, yd, xll, yll, xlr, ylr, eps_d, eps_ll, eps_lr):
+    """(X, Y) of a site from its two supports (model §4): every support keeps d·(u_n - u_s) = eps.
+
+    ``c_b = d_b · u_n - eps_b`` with ``d_D·u = -Y``, ``d_LL·u = -(X + Y)/2``,
+    ``d_LR·u = (X - Y)/2``; solving the 2×2 system of the chosen pair gives
+    the formulas below (note the factor 2 of L and R: the pantograph lever).
+    All three candidates are formed and one is *selected* (no branch on the
+    random configuration, which would be mispredicted half of the time).
+    """
+    cd = -yd - eps_d
+    cll = -0.5 * (xll + yll) - eps_ll
+    clr = 0.5 * (xlr - ylr) - eps_lr
+    x = (clr - cll) if c == CONFIG_S else ((cd - 2.0 * cll) if c == CONFIG_L else (2.0 * clr - cd))
+    y = -(cll + clr) if c == CONFIG_S else -cd
+    return x, y
+
+
+@njit(cache=True, inline="always")
+def _lower_columns(i, p, W):
+    """Columns of the LL and LR lower neighbours of column ``i`` in a row of parity ``p``."""
+    ill = i + p - 1
+    if ill < 0:
+        ill += W
+    ilr = i + p
+    if ilr >= W:
+        ilr -= W
+    return ill, ilr
+
+
+@njit(cache=True, inline="always")
+def _stretch(mode, r, i, apex_row, apex_i, bond_kind, eps):
+    """Rest-length changes (eps_D, eps_LL, eps_LR) of the bonds below site (i, r)."""
+    if mode == MODE_BOND_STRETCH and r == apex_row and i == apex_i:
+        if bond_kind == 0:
+            return eps, 0.0, 0.0
+        if bond_kind == 1:
+            return 0.0, eps, 0.0
+        return 0.0, 0.0, eps
+    return 0.0, 0.0, 0.0
+
+
+@njit(cache=True, inline="always")
+def _cone_delta(i, r, W, apex_i, apex_row):
+    """Twice the lateral offset from the apex in units of sqrt(3)/2·2, minimum image.
+
+    Site (i, r) lies in the 120° cone of (apex_i, apex_row) iff
+    ``|delta| <= r - apex_row`` (model §5), with delta an exact integer.
+    """
+    delta = 2 * (i - apex_i) + ((r & 1) - (apex_row & 1))     # in (-2W, 2W)
+    if delta >= W:
+        delta -= 2 * W
+    elif delta < -W:
+        delta += 2 * W
+    return delta
+
+
+@njit(cache=True)
+def displace_full(config, W, H, mode, apex_i, apex_row, amount, bond_kind, eps, X, Y):
+    """Bottom-up exact displacements, plain float64, full (H, W) output arrays ``X``, ``Y``.
+
+    ``mode`` 0: boundary site (apex_i, apex_row) moved by (0, amount).
+    ``mode`` 1: the bond ``bond_kind`` below free site (apex_i, apex_row) stretched by eps.
+    """
+    X[:, :] = 0.0
+    Y[:, :] = 0.0
+    if mode == MODE_BOUNDARY_SHIFT:
+        Y[apex_row, apex_i] = amount
+    for r in range(2, H):
+        p = r & 1
+        for i in range(W):
+            ill, ilr = _lower_columns(i, p, W)
+            e_d, e_ll, e_lr = _stretch(mode, r, i, apex_row, apex_i, bond_kind, eps)
+            x, y = _site_displacement(config[r, i], X[r - 2, i], Y[r - 2, i],
+                                      X[r - 1, ill], Y[r - 1, ill], X[r - 1, ilr], Y[r - 1, ilr],
+                                      e_d, e_ll, e_lr)
+            X[r, i] = x
+            Y[r, i] = y
+
+
+@njit(cache=True, inline="always")
+def _packed_config(packed, r, i):
+    return (packed[r, i >> 2] >> (2 * (i & 3))) & 3
+
+
+@njit(cache=True)
+def _log2_abs(v, e):
+    """log2 |v · 2^e| for v != 0."""
+    m, k = math.frexp(abs(v))
+    return math.log2(m) + k + e
+
+
+@njit(cache=True, inline="always")
+def _displace_chunk(c, r, W, n_visit, start, p, mode, apex_i, apex_row, h, check_cone,
+                    bond_kind, eps_scaled, packed, s1, s2, x1, y1, x2, y2, xc, yc,
+                    part_f, part_n):
+    """Cone columns ``[c CHUNK, (c+1) CHUNK)`` of row ``r``; partial sums into ``part_*[c]``."""
+    sy = 0.0
+    sx = 0.0
+    vmax = 0.0
+    ymax = 0.0
+    n_cone = 0
+    n_zero = 0
+    n_pos = 0
+    for k in range(c * CHUNK, min(n_visit, (c + 1) * CHUNK)):
+        i = start + k
+        if i >= W:
+            i -= W
+        ill, ilr = _lower_columns(i, p, W)
+        e_d, e_ll, e_lr = _stretch(mode, r, i, apex_row, apex_i, bond_kind, eps_scaled)
+        x, y = _site_displacement(_packed_config(packed, r, i), s2 * x2[i], s2 * y2[i],
+                                  s1 * x1[ill], s1 * y1[ill], s1 * x1[ilr],
+                                  s1 * y1[ilr], e_d, e_ll, e_lr)
+        xc[i] = x
+        yc[i] = y
+        ax = abs(x)
+        ay = abs(y)
+        if ax > vmax:
+            vmax = ax
+        if ay > vmax:
+            vmax = ay
+        if ay > ymax:
+            ymax = ay
+        sx += x * x
+        sy += y * y
+        if (not check_cone) or abs(_cone_delta(i, r, W, apex_i, apex_row)) <= h:
+            n_cone += 1
+            if y == 0.0:
+                n_zero += 1
+            elif y > 0.0:
+                n_pos += 1
+    part_f[c, 0] = sy
+    part_f[c, 1] = sx
+    part_f[c, 2] = vmax
+    part_f[c, 3] = ymax
+    part_n[c, 0] = n_cone
+    part_n[c, 1] = n_zero
+    part_n[c, 2] = n_pos
+
+
+
+def _make_displace_stream(parallel):
+    """Compile :func:`displace_stream` serial (no thread launch) or row-parallel."""
+    loop = prange if parallel else range
+
+    def displace_stream(packed, W, H, mode, apex_i, apex_row, amount, bond_kind, eps,
+                        rescale_log2, hist_rows, hist_log10_min, bins_per_decade,
+                        row_log2_sum_y2, row_log2_sum_x2, row_log2_max_y, row_exponent, row_cone,
+                        row_zero, row_positive, hist_zero, hist_positive, hist_negative, last_rows):
+        """Bottom-up exact displacements streaming three rows, with power-of-two row rescaling.
+
+        True values are ``stored · 2**row_exponent[r]``; a row whose largest
+        magnitude exceeds ``2**rescale_log2`` is divided by a power of two
+        (exact).  Only the influence cone is visited.  Per row ``r`` it writes
+        ``log2 Σ δy²`` and ``log2 Σ (√3 δx)²`` over free sites (``-inf`` when 0),
+        ``log2 max |δy|``, the exponent, the cone size, and the counts of cone
+        sites with ``δy == 0`` and ``δy > 0``.  For each row in ``hist_rows`` it
+        bins ``log10|δy|`` of cone sites (bin 0 = underflow, last = overflow).
+        ``last_rows`` (2, 2, W) receives the (X, Y) stored values of rows H-2, H-1.
+        """
+        ring_x = np.zeros((3, W))
+        ring_y = np.zeros((3, W))
+        exps = np.zeros(3, dtype=np.int64)
+        nb = hist_positive.shape[1]
+        inv_bin = float(bins_per_decade)
+        log10_2 = math.log10(2.0)
+        nchunks_max = (W + CHUNK - 1) // CHUNK
+        part_f = np.zeros((nchunks_max, 4))          # Σy², Σx², max|v|, max|y| per chunk
+        part_n = np.zeros((nchunks_max, 3), dtype=np.int64)   # cone, zero, positive
+        if mode == MODE_BOUNDARY_SHIFT:
+            ring_y[apex_row % 3, apex_i] = amount
+        hist_index = 0
+        for r in range(2, H):
+            cur = r % 3
+            a1 = (r - 1) % 3
+            a2 = (r - 2) % 3
+            e_new = max(exps[a1], exps[a2])
+            s1 = math.ldexp(1.0, int(exps[a1] - e_new))
+            s2 = math.ldexp(1.0, int(exps[a2] - e_new))
+            eps_scaled = math.ldexp(eps, int(-e_new)) if mode == MODE_BOND_STRETCH else 0.0
+            h = r - apex_row
+            p = r & 1
+            xc = ring_x[cur]
+            yc = ring_y[cur]
+            x1 = ring_x[a1]
+            y1 = ring_y[a1]
+            x2 = ring_x[a2]
+            y2 = ring_y[a2]
+            if h < 0:
+                n_visit = 0
+                start = 0
+            elif h >= W - 1:
+                n_visit = W
+                start = 0
+            else:
+                # Columns with |delta| <= h+1 form one contiguous (periodic) run.
+                n_visit = h + 2 if h + 2 < W else W
+                start = apex_i - (h + 2) // 2
+                if start < 0:
+                    start += W
+            if n_visit < W:
+                xc[:] = 0.0
+                yc[:] = 0.0
+            check_cone = h < W
+            nchunks = (n_visit + CHUNK - 1) // CHUNK
+            for c in loop(nchunks):
+                _displace_chunk(c, r, W, n_visit, start, p, mode, apex_i, apex_row, h,
+                                check_cone, bond_kind, eps_scaled, packed, s1, s2, x1, y1, x2,
+                                y2, xc, yc, part_f, part_n)
+            # Combine chunk partials in chunk order: deterministic for any thread count.
+            sy = 0.0
+            sx = 0.0
+            vmax = 0.0
+            ymax = 0.0
+            n_cone = 0
+            n_zero = 0
+            n_pos = 0
+            for c in range(nchunks):
+                sy += part_f[c, 0]
+                sx += part_f[c, 1]
+                vmax = max(vmax, part_f[c, 2])
+                ymax = max(ymax, part_f[c, 3])
+                n_cone += part_n[c, 0]
+                n_zero += part_n[c, 1]
+                n_pos += part_n[c, 2]
+            e_row = e_new
+            if vmax > math.ldexp(1.0, rescale_log2):
+                _, k2 = math.frexp(vmax)
+                for k in loop(n_visit):
+                    i = start + k
+                    if i >= W:
+                        i -= W
+                    xc[i] = math.ldexp(xc[i], -k2)
+                    yc[i] = math.ldexp(yc[i], -k2)
+                e_row = e_new + k2
+                # Sums of squares were accumulated before rescaling: in the old scale e_new.
+            exps[cur] = e_row
+            row_exponent[r] = e_row
+            row_log2_sum_y2[r] = math.log2(sy) + 2 * e_new if sy > 0.0 else -np.inf
+            row_log2_sum_x2[r] = math.log2(sx) + 2 * e_new if sx > 0.0 else -np.inf
+            row_log2_max_y[r] = _log2_abs(ymax, e_new) if ymax > 0.0 else -np.inf
+            row_cone[r] = n_cone
+            row_zero[r] = n_zero
+            row_positive[r] = n_pos
+            if hist_index < hist_rows.shape[0] and hist_rows[hist_index] == r:
+                for k in range(n_visit):
+                    i = start + k
+                    if i >= W:
+                        i -= W
+                    if check_cone and abs(_cone_delta(i, r, W, apex_i, apex_row)) > h:
+                        continue
+                    y = yc[i]
+                    if y == 0.0:
+                        hist_zero[hist_index] += 1
+                        continue
+                    lg = _log2_abs(y, e_row) * log10_2
+                    b = int(math.floor((lg - hist_log10_min) * inv_bin)) + 1
+                    if b < 0:
+                        b = 0
+                    if b > nb - 1:
+                        b = nb - 1
+                    if y > 0.0:
+                        hist_positive[hist_index, b] += 1
+                    else:
+                        hist_negative[hist_index, b] += 1
+                hist_index += 1
+            if r >= H - 2:
+                j = r - (H - 2)
+                for i in range(W):
+                    last_rows[j, 0, i] = xc[i]
+                    last_rows[j, 1, i] = yc[i]
+
+    return njit(cache=True, parallel=parallel)(displace_stream)
+
+
+displace_stream = _make_displace_stream(False)
+displace_stream_parallel = _make_displace_stream(True)

@@ -1,0 +1,432 @@
+"""Exact displacement response of isostatic networks (model §4–5).
+
+In an isostatic network (``O_v = 0``) every unperturbed bond keeps its length,
+so each free site's displacement follows from its two supports by a 2×2
+solve, bottom-up, with no iteration and no round-off beyond float64's own
+(with unit weights every value is a dyadic rational).  Three routes:
+
+* :func:`displacements` — full ``(H, W)`` fields for a given network, by the
+  compiled kernel (``method="numba"``), the NumPy reference (``"numpy"``) or
+  exact rational arithmetic (``"exact"``).
+* :func:`stream_realisation` — generation *and* propagation streamed row by
+  row: configurations packed at 2 bits/site, three rows of forces and
+  displacements in memory, rows rescaled by powers of two (exact) so that
+  heights far beyond float64's range work; returns logarithms and per-height
+  statistics.
+
+References
+----------
+C. F. Moukarzel (1998), §3.1 ("displacements are propagated upwards");
+model §4–5.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from isostat._validate import check_int, check_probability, check_real
+from isostat.lattice.geometry import N_BOUNDARY_ROWS, SQRT3, Lattice
+from isostat.lattice.network import ContactNetwork, network_keys
+from isostat.lattice.perturbation import (BondStretch, BoundaryShift, Perturbation,
+                                          default_perturbation)
+from isostat.elastic.solvers import check_choice, deprecated_alias
+
+#: Engines of :func:`displacements`.
+DISPLACEMENT_METHODS = ("numba", "numpy", "rational")
+
+__all__ = [
+    "DisplacementField", "StreamResult", "HeightHistograms",
+    "DISPLACEMENT_METHODS", "displacements", "stream_realisation", "histogram_edges",
+    "perturbation_apex",
+]
+
+LOG10_2 = math.log10(2.0)
+#: Rows are rescaled once their largest entry exceeds 2**RESCALE_LOG2: squares
+#: of such values summed over 10**6 sites stay far below float64's 2**1024.
+RESCALE_LOG2 = 400
+
+
+@dataclass(frozen=True)
+class DisplacementField:
+    """Displacements of every site, shape (H, W) each (boundary rows included).
+
+    Attributes
+    ----------
+    dx, dy : ndarray, shape (H, W)
+        Displacement components ``δx``, ``δy`` (units of the perturbation amplitude).
+    X : ndarray, shape (H, W)
+        ``sqrt(3) δx``: the variable in which propagation is exact (dyadic).
+    perturbation : BoundaryShift or BondStretch
+    method : str
+    """
+
+    dx: np.ndarray
+    dy: np.ndarray
+    X: np.ndarray
+    perturbation: Perturbation
+    method: str
+
+    @property
+    def susceptibility_y(self) -> float:
+        """``D_y = Σ δy_i²`` over free sites (model §5)."""
+        return float(np.sum(self.dy[N_BOUNDARY_ROWS:] ** 2))
+
+    @property
+    def susceptibility(self) -> float:
+        """``D = Σ |δ_i|²`` over free sites."""
+        free = slice(N_BOUNDARY_ROWS, None)
+        return float(np.sum(self.dx[free] ** 2) + np.sum(self.dy[free] ** 2))
+
+    @property
+    def is_finite(self) -> bool:
+        return bool(np.isfinite(self.dx).all() and np.isfinite(self.dy).all())
+
+
+def perturbation_apex(perturbation: Perturbation) -> tuple[int, int]:
+    """Column and row of the apex of the perturbation's influence cone."""
+    if isinstance(perturbation, BoundaryShift):
+        return perturbation.i0, perturbation.row
+    return perturbation.i, perturbation.r
+
+
+def _kernel_args(perturbation: Perturbation, network_config: np.ndarray | None):
+    if isinstance(perturbation, BoundaryShift):
+        return 0, perturbation.i0, perturbation.row, perturbation.amount, 0, 0.0
+    if not isinstance(perturbation, BondStretch):
+        raise TypeError(f"perturbation must be BoundaryShift or BondStretch, got {perturbation!r}")
+    if network_config is not None:
+        from isostat.lattice.network import SUPPORTS
+
+        c = int(network_config[perturbation.r, perturbation.i])
+        if not SUPPORTS[c, perturbation.kind]:
+            raise ValueError(f"bond {perturbation.kind_name} below site (i={perturbation.i}, "
+                             f"r={perturbation.r}) does not exist (site configuration "
+                             f"{'SLR'[c]})")
+    return 1, perturbation.i, perturbation.r, 0.0, perturbation.kind, perturbation.eps
+
+
+def displacements(network: ContactNetwork, perturbation: Perturbation | None = None,
+                  *, method: str = "numba") -> DisplacementField:
+    """Exact displacement field of an isostatic network, propagated bottom-up.
+
+    Parameters
+    ----------
+    network : ContactNetwork
+        Must be isostatic (no overconstrained site); use
+        :mod:`isostat.elastic` otherwise.
+    perturbation : BoundaryShift or BondStretch, optional
+        Default: boundary site ``(W // 2, 1)`` shifted by ``(0, 1)``.
+    method : {"numba", "numpy", "rational"}
+        Compiled kernel, NumPy reference, or exact rational arithmetic (then
+        converted to float64; only for small systems).  ``"exact"`` is the
+        deprecated spelling of ``"rational"`` (a ``DeprecationWarning``; it goes in
+        the next release): "exact" now names the float64 engine in the solver
+        vocabulary (:mod:`isostat.elastic.solvers`).
+
+    Returns
+    -------
+    DisplacementField
+
+    Examples
+    --------
+    >>> from isostat.lattice.network import generate_network
+    >>> field = displacements(generate_network(8, 10, seed=3))
+    >>> field.dy.shape
+    (10, 8)
+    """
+    method = deprecated_alias("method", method, {"exact": "rational"})
+    check_choice("method", method, DISPLACEMENT_METHODS)
+    if perturbation is None:
+        perturbation = default_perturbation(network.width)
+    perturbation.validate(network.width, network.height)
+    if not network.is_isostatic:
+        raise ValueError(f"the exact engine needs an isostatic network, this one has "
+                         f"{network.n_overconstrained} overconstrained sites; use "
+                         f"isostat.lattice.solve.lattice_response")
+    mode, ai, ar, amount, kind, eps = _kernel_args(perturbation, network.config)
+    W, H = network.width, network.height
+    if method == "numba":
+        from isostat.lattice import _kernels
+
+        X = np.empty((H, W))
+        Y = np.empty((H, W))
+        _kernels.displace_full(network.config, W, H, mode, ai, ar, amount, kind, eps, X, Y)
+    elif method == "numpy":
+        from isostat.lattice import _reference
+
+        X, Y = _reference.displacements(network.config, mode, ai, ar, amount, kind, eps)
+    else:  # rational
+        from isostat.lattice.rational import displacements_exact
+
+        Xq, Yq = displacements_exact(network.config, W, H, mode=mode, apex_i=ai, apex_row=ar,
+                                     amount=amount, bond_kind=kind, eps=eps)
+        X = np.array([[float(v) for v in row] for row in Xq])
+        Y = np.array([[float(v) for v in row] for row in Yq])
+    return DisplacementField(X / SQRT3, Y, X, perturbation, method)
+
+
+def histogram_edges(log10_min: float, log10_max: float, bins_per_decade: int) -> np.ndarray:
+    """Edges (in ``log10 |δy|``) of the regular bins between the under- and overflow bins."""
+    n = int(math.ceil((log10_max - log10_min) * bins_per_decade))
+    return log10_min + np.arange(n + 1) / bins_per_decade
+
+
+@dataclass(frozen=True)
+class HeightHistograms:
+    """Counts of δy over the influence-cone sites of chosen rows (model §5, ``P_h(δy)``).
+
+    Attributes
+    ----------
+    heights : ndarray, shape (k,)
+        ``h`` = rows above the apex.
+    rows : ndarray, shape (k,)
+    edges : ndarray, shape (nbins + 1,)
+        Bin edges in ``log10 |δy|``; counts have ``nbins + 2`` columns (column 0 is
+        the underflow ``|δy| < 10**edges[0]``, the last the overflow).
+    zero, positive, negative : ndarray
+        ``zero`` (k,) counts of ``δy == 0`` exactly; ``positive``/``negative``
+        (k, nbins + 2) log-binned counts of ``δy > 0`` and ``δy < 0``.
+    cone_sites : ndarray, shape (k,)
+    """
+
+    heights: np.ndarray
+    rows: np.ndarray
+    edges: np.ndarray
+    zero: np.ndarray
+    positive: np.ndarray
+    negative: np.ndarray
+    cone_sites: np.ndarray
+
+    def merge(self, other: HeightHistograms) -> HeightHistograms:
+        """Pool counts of two runs with the same rows and bins (a reducer)."""
+        if not (np.array_equal(self.rows, other.rows) and np.array_equal(self.edges, other.edges)):
+            raise ValueError("histograms with different rows or bins cannot be merged")
+        return HeightHistograms(self.heights, self.rows, self.edges, self.zero + other.zero,
+                                self.positive + other.positive, self.negative + other.negative,
+                                self.cone_sites + other.cone_sites)
+
+
+@dataclass(frozen=True)
+class StreamResult:
+    """One realisation streamed by :func:`stream_realisation` (logarithms throughout).
+
+    Attributes
+    ----------
+    width, height : int
+    log10_Dy, log10_D : float
+        ``log10 D_y`` and ``log10 D`` (``-inf`` when nothing moved).
+    row_log10_sum_dy2 : ndarray, shape (H,)
+        ``log10 Σ_i δy_i²`` of each row (``-inf`` for rows that did not move).
+    row_log10_max_dy : ndarray, shape (H,)
+        ``log10 max_i |δy_i|`` of each row: the cutoff ``δ_M`` of one sample.
+    row_cone, row_zero, row_positive : ndarray, shape (H,), int64
+        Cone sites, and those with ``δy == 0`` and ``δy > 0``, per row.
+    histograms : HeightHistograms or None
+    boundary_reaction, total_weight : float
+        Force balance of the generation pass (equal up to rounding).
+    log2_scale : int
+        Largest power of two by which a row was rescaled.
+    last_rows_dy : ndarray, shape (2, W)
+        True ``δy`` of the two top rows where representable (``inf`` otherwise).
+    seconds : float
+    """
+
+    width: int
+    height: int
+    log10_Dy: float
+    log10_D: float
+    row_log10_sum_dy2: np.ndarray
+    row_log10_max_dy: np.ndarray
+    row_cone: np.ndarray
+    row_zero: np.ndarray
+    row_positive: np.ndarray
+    histograms: HeightHistograms | None
+    boundary_reaction: float
+    total_weight: float
+    log2_scale: int
+    last_rows_dy: np.ndarray
+    seconds: float
+
+    @property
+    def Dy(self) -> float:
+        """``D_y`` as a float (``inf`` when it exceeds float64's range)."""
+        return _pow10(self.log10_Dy)
+
+    @property
+    def D(self) -> float:
+        return _pow10(self.log10_D)
+
+
+def _pow10(x: float) -> float:
+    if x == -math.inf:
+        return 0.0
+    return math.inf if x > 308.2 else 10.0 ** x
+
+
+#: Rows narrower than this always run on the serial kernels, even when
+#: ``stream_realisation(..., threads=N)`` asks for more: a parallel launch per
+#: row of fewer sites never pays (see "Parallel strategy" in :mod:`isostat.lattice._kernels`).
+PARALLEL_MIN_WIDTH = 8192
+
+
+def _row_threads(width: int, threads: int | None) -> int:
+    """Threads for the row-parallel kernels (1: the serial kernels, the default)."""
+    import isostat.lattice.exact as this   # read at call time, so tests can lower the threshold
+
+    if threads is None or threads == 1 or width < this.PARALLEL_MIN_WIDTH:
+        return 1                # decided without touching numba's thread pool
+    import numba
+
+    return min(threads, numba.config.NUMBA_NUM_THREADS)
+
+
+def _log10_sum(log2_terms: np.ndarray) -> float:
+    """log10 of Σ 2**t over finite t (log-sum-exp, no overflow)."""
+    t = log2_terms[np.isfinite(log2_terms)]
+    if t.size == 0:
+        return -math.inf
+    m = t.max()
+    return float((m + np.log2(np.sum(np.exp2(t - m)))) * LOG10_2)
+
+
+def _check_stretched_bond_exists(packed, ai, ar, kind, perturbation) -> None:
+    from isostat.lattice.network import SUPPORTS
+
+    c = (int(packed[ar, ai >> 2]) >> (2 * (ai & 3))) & 3
+    if not SUPPORTS[c, kind]:
+        raise ValueError(f"bond {perturbation.kind_name} below site (i={ai}, r={ar}) does "
+                         f"not exist (site configuration {'SLR'[c]})")
+
+
+def _stream_outputs(H: int, W: int, n_hist: int, nb: int) -> tuple:
+    """Per-row and histogram output arrays of the streaming displacement kernel."""
+    sy2 = np.empty(H)
+    sx2 = np.empty(H)
+    ymax = np.empty(H)
+    for arr in (sy2, sx2, ymax):
+        arr[:N_BOUNDARY_ROWS] = -np.inf
+    counts = [np.zeros(H, dtype=np.int64) for _ in range(4)]      # exponent, cone, zero, pos
+    hz = np.zeros(n_hist, dtype=np.int64)
+    hp = np.zeros((n_hist, nb), dtype=np.int64)
+    hn = np.zeros((n_hist, nb), dtype=np.int64)
+    return (sy2, sx2, ymax, *counts, hz, hp, hn, np.zeros((2, 2, W)))
+
+
+def stream_realisation(width: int, height: int, *, p_sym: float = 0.5, weight: float = 1.0,
+                       weight_disorder: float = 0.0, seed=0,
+                       perturbation: Perturbation | None = None,
+                       hist_heights=(), hist_log10_min: float = -20.0,
+                       hist_log10_max: float | None = None, bins_per_decade: int = 4,
+                       rescale_log2: int = RESCALE_LOG2,
+                       threads: int | None = None) -> StreamResult:
+    """Generate an isostatic network and propagate a perturbation, streaming (O_v = 0).
+
+    Memory is ``H · ceil(W/4)`` bytes of packed configurations plus O(W);
+    the network is identical to ``generate_network(width, height, seed=seed,
+    p_sym=p_sym, ...)`` (same random streams), so results can be cross-checked.
+
+    Parameters
+    ----------
+    width, height : int
+        ``W >= 2``, ``H >= 3``.
+    p_sym, weight, weight_disorder, seed
+        As in :func:`isostat.lattice.network.generate_network`.
+    perturbation : BoundaryShift or BondStretch, optional
+        Default: the paper's boundary shift at ``(W // 2, 1)``.  A bond stretch
+        must name an existing bond; its existence is only known after
+        generation, so a missing bond raises ``ValueError`` then.
+    hist_heights : sequence of int
+        Heights ``h`` above the apex at which to histogram ``log10 |δy|``.
+    hist_log10_min, hist_log10_max, bins_per_decade
+        Histogram range and resolution (default max: ``max(40, 0.03 H)``).
+    rescale_log2 : int
+        Rows are rescaled by a power of two when they exceed ``2**rescale_log2``
+        (tests lower it to exercise rescaling on small systems).
+    threads : int, optional
+        Row-parallel threads for one very wide realisation (opt-in; rows
+        narrower than :data:`PARALLEL_MIN_WIDTH` ignore it).  The default runs
+        the serial kernels, which never start a thread pool: ensembles
+        parallelise across samples instead (``benchmarks/bench_isostatic.py
+        --wide`` measures both).  The result is identical for any value.
+
+    Returns
+    -------
+    StreamResult
+
+    Notes
+    -----
+    A value smaller than ``2**-1074`` times the largest value of its row
+    underflows to zero when the row is rescaled; this only happens at heights
+    where the row's spread exceeds ~10**320 and then affects the zero counts.
+    """
+    lattice = Lattice(width, height)
+    W, H = lattice.width, lattice.height
+    p_sym = check_probability("p_sym", p_sym)
+    weight = check_real("weight", weight, minimum=0.0, strict_minimum=True)
+    weight_disorder = check_real("weight_disorder", weight_disorder, minimum=0.0, maximum=1.0)
+    if weight_disorder >= 1.0:
+        raise ValueError(f"weight_disorder must be in [0, 1), got {weight_disorder}")
+    bins_per_decade = check_int("bins_per_decade", bins_per_decade, minimum=1)
+    rescale_log2 = check_int("rescale_log2", rescale_log2, minimum=2, maximum=480)
+    if threads is not None:
+        threads = check_int("threads", threads, minimum=1)
+    if perturbation is None:
+        perturbation = default_perturbation(W)
+    perturbation.validate(W, H)
+    mode, ai, ar, amount, kind, eps = _kernel_args(perturbation, None)
+    heights = np.array(sorted({check_int("hist_heights", h, minimum=0) for h in hist_heights}),
+                       dtype=np.int64)
+    rows = heights + ar
+    if rows.size and (rows.min() < N_BOUNDARY_ROWS or rows.max() >= H):
+        raise ValueError(f"hist_heights must put rows in [{N_BOUNDARY_ROWS}, {H - 1}] "
+                         f"(h in [{N_BOUNDARY_ROWS - ar}, {H - 1 - ar}]), got {heights.tolist()}")
+    if hist_log10_max is None:
+        hist_log10_max = max(40.0, 0.03 * H)
+    edges = histogram_edges(hist_log10_min, hist_log10_max, bins_per_decade)
+    nb = len(edges) + 1
+
+    from isostat.lattice import _kernels
+
+    t0 = time.perf_counter()
+    keys = [np.uint64(k) for k in network_keys(seed)]
+    packed = np.empty((H, (W + 3) // 4), dtype=np.uint8)
+    packed[:N_BOUNDARY_ROWS] = 0
+    n_threads = _row_threads(W, threads)
+    if n_threads > 1:
+        import numba
+
+        threads_before = numba.get_num_threads()
+        numba.set_num_threads(n_threads)
+        generate, displace = _kernels.generate_packed_parallel, _kernels.displace_stream_parallel
+    else:
+        generate, displace = _kernels.generate_packed, _kernels.displace_stream
+    try:
+        reaction = generate(W, H, keys[0], keys[2], p_sym, weight, weight_disorder, packed)
+        if mode == 1:
+            _check_stretched_bond_exists(packed, ai, ar, kind, perturbation)
+        sy2, sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last = _stream_outputs(H, W, len(rows),
+                                                                                nb)
+        displace(packed, W, H, mode, ai, ar, amount, kind, eps, rescale_log2, rows,
+                 float(edges[0]), bins_per_decade, sy2, sx2, ymax, expo, cone, zero, pos, hz, hp,
+                 hn, last)
+    finally:
+        if n_threads > 1:
+            numba.set_num_threads(threads_before)
+    del packed
+    seconds = time.perf_counter() - t0
+    # D = Σ (δx² + δy²) with δx = X / sqrt(3): log2 of the x part gets - log2(3).
+    log10_Dy = _log10_sum(sy2[N_BOUNDARY_ROWS:])
+    log10_D = _log10_sum(np.concatenate([sy2[N_BOUNDARY_ROWS:],
+                                         sx2[N_BOUNDARY_ROWS:] - math.log2(3.0)]))
+    with np.errstate(over="ignore"):
+        last_dy = last[:, 1, :] * np.exp2(expo[H - 2:, None].astype(float))
+    hist = None
+    if len(rows):
+        hist = HeightHistograms(heights, rows, edges, hz, hp, hn, cone[rows].copy())
+    total_weight = (weight * W * (H - N_BOUNDARY_ROWS) if weight_disorder == 0.0 else math.nan)
+    return StreamResult(W, H, log10_Dy, log10_D, sy2 * LOG10_2, ymax * LOG10_2, cone, zero, pos,
+                        hist, float(reaction), total_weight, int(expo.max()), last_dy, seconds)

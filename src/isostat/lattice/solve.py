@@ -1,0 +1,162 @@
+"""The displacement response of a lattice contact network: exact engine or elastic solve.
+
+:func:`lattice_response` is the lattice adapter of the one elastic solve: the solver vocabulary
+is dispatched by :func:`isostat.elastic.solvers.plan` (exact / rational bottom-up propagation for
+isostatic networks, :func:`isostat.elastic.system.solve_elastic` otherwise), and at ``O_v = 0``
+an elastic answer is checked against the exact engine (the paper's cross-check).
+
+References
+----------
+C. F. Moukarzel (1998), §4; model §4.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from isostat._validate import check_real
+from isostat.elastic.system import solve_elastic
+from isostat.lattice.exact import displacements
+from isostat.lattice.perturbation import BondStretch, BoundaryShift, default_perturbation
+from isostat.elastic.solvers import Solver, plan
+
+__all__ = ["EXACT_AGREEMENT_TOL", "LatticeResponse", "perturbation_arrays", "lattice_response"]
+
+#: At O_v = 0 the elastic displacements must match the exact engine to this
+#: relative (max-norm) accuracy, or the elastic answer is flagged untrusted.
+EXACT_AGREEMENT_TOL = 1e-6
+
+
+@dataclass(frozen=True)
+class LatticeResponse:
+    """Displacement response of a lattice contact network (:func:`lattice_response`).
+
+    Attributes
+    ----------
+    dx, dy : ndarray, shape (H, W)
+        Displacements ``δx``, ``δy`` of every site (boundary rows included).
+    residual : float
+        Relative residual of the elastic solve (0 for the exact engine).
+    iterations : int
+    method : str
+        ``"exact"`` or the elastic method that ran (``"direct:pardiso"``, ``"pcg"``...).
+    seconds : float
+    trusted : bool
+        For elastic solves at ``O_v = 0``: also requires agreement with the exact
+        engine to ``EXACT_AGREEMENT_TOL`` (the paper's cross-check).
+    reason : str
+    exact_difference : float
+        ``max |u_elastic - u_exact| / max |u_exact|`` when that check ran, else ``nan``.
+    """
+
+    dx: np.ndarray
+    dy: np.ndarray
+    residual: float
+    iterations: int
+    method: str
+    seconds: float
+    trusted: bool
+    reason: str = "ok"
+    exact_difference: float = float("nan")
+
+
+def perturbation_arrays(network, perturbation) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """``(boundary_displacement (n, 2) or None, rest_length_change (m,) or None)`` of a
+    :class:`~isostat.lattice.perturbation.BoundaryShift` / :class:`~isostat.lattice.perturbation.BondStretch`.
+
+    Raises ``ValueError`` if a stretched bond is absent from the network.
+    """
+    W, H = network.width, network.height
+    perturbation.validate(W, H)
+    if isinstance(perturbation, BoundaryShift):
+        ub = np.zeros((W * H, 2))
+        ub[perturbation.row * W + perturbation.i0, 1] = perturbation.amount
+        return ub, None
+    if isinstance(perturbation, BondStretch):
+        bonds = network.bond_arrays()
+        site = perturbation.r * W + perturbation.i
+        hit = np.flatnonzero((bonds.upper == site) & (bonds.kind == perturbation.kind))
+        if len(hit) == 0:
+            raise ValueError(f"bond {perturbation.kind_name} below site ({perturbation.i}, "
+                             f"{perturbation.r}) is not in this network")
+        eps = np.zeros(bonds.n_bonds)
+        eps[hit[0]] = perturbation.eps
+        return None, eps
+    raise ValueError(f"perturbation must be a BoundaryShift or BondStretch, got {perturbation!r}")
+
+
+def lattice_response(network, perturbation=None, *, solver: Solver = "auto",
+                     rtol: float = 1e-10, check_exact: bool = True, method=None,
+                     **solver_options) -> LatticeResponse:
+    """Displacement response of a contact network to a perturbation (model §4).
+
+    Parameters
+    ----------
+    network : ContactNetwork
+    perturbation : BoundaryShift or BondStretch, optional
+        Default: the paper's, boundary site ``(W // 2, 1)`` moved by ``(0, 1)``.
+    solver : {"auto", "exact", "rational", "direct", "pcg", "cg", "dense"}
+        Dispatched by :func:`isostat.elastic.solvers.plan`: ``exact``/``rational`` =
+        bottom-up propagation (isostatic networks only), the others the elastic
+        method of :func:`solve_elastic`; ``auto`` = ``exact`` when the network is
+        isostatic, else the elastic ``auto`` choice.
+    rtol : float
+        Relative residual target of the elastic solve.
+    check_exact : bool
+        At ``O_v = 0`` with an elastic method, compare with the exact engine and mark
+        the answer untrusted beyond ``EXACT_AGREEMENT_TOL`` (default True).
+    method : str, optional
+        Deprecated spelling of ``solver``.
+    **solver_options
+        Passed to :func:`solve_elastic` (``maxiter``, ``time_limit``, ``backend``).
+
+    Returns
+    -------
+    LatticeResponse
+
+    Examples
+    --------
+    >>> from isostat.lattice.network import generate_network
+    >>> net = generate_network(8, 8, seed=2)
+    >>> a = lattice_response(net, solver="exact")
+    >>> b = lattice_response(net, solver="direct")
+    >>> bool(b.trusted), bool(np.allclose(a.dy, b.dy, atol=1e-8))
+    (True, True)
+    """
+    t0 = time.perf_counter()
+    if method is not None:
+        warnings.warn("lattice_response(method=...) is deprecated; use solver=...",
+                      DeprecationWarning, stacklevel=2)
+        solver = method
+    how = plan(solver, isostatic=network.is_isostatic)
+    rtol = check_real("rtol", rtol, minimum=0.0, maximum=1.0, strict_minimum=True)
+    if perturbation is None:
+        perturbation = default_perturbation(network.width)
+    ub, eps = perturbation_arrays(network, perturbation)
+    H, W = network.height, network.width
+    if how.engine != "elastic":
+        exact = displacements(network, perturbation,
+                              method="rational" if how.engine == "rational" else "numba")
+        ok = bool(np.all(np.isfinite(exact.dx)) and np.all(np.isfinite(exact.dy)))
+        return LatticeResponse(exact.dx, exact.dy, 0.0, 0, how.engine, time.perf_counter() - t0,
+                               ok, "ok" if ok else "non-finite displacements (overflow)")
+    exact = displacements(network, perturbation) if network.is_isostatic and check_exact else None
+    sol = solve_elastic(network.framework(), boundary_displacement=ub, rest_length_change=eps,
+                        method=how.method, rtol=rtol, **solver_options)
+    dx = sol.displacements[:, 0].reshape(H, W)
+    dy = sol.displacements[:, 1].reshape(H, W)
+    trusted, reason, diff = sol.trusted, sol.reason, float("nan")
+    if exact is not None:
+        scale = max(float(np.max(np.abs(exact.dx))), float(np.max(np.abs(exact.dy))))
+        err = max(float(np.max(np.abs(dx - exact.dx))), float(np.max(np.abs(dy - exact.dy))))
+        diff = err / scale if scale > 0 else err
+        if not diff <= EXACT_AGREEMENT_TOL:
+            trusted = False
+            reason = (f"disagrees with the exact engine by {diff:.3g} (relative, max norm) > "
+                      f"{EXACT_AGREEMENT_TOL:g}; " + reason)
+    return LatticeResponse(dx, dy, sol.residual, sol.iterations, sol.method,
+                           time.perf_counter() - t0, trusted, reason, diff)

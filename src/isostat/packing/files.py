@@ -1,0 +1,1014 @@
+"""Read and write disk packings: LAMMPS dump and data files, and a plain CSV/NPZ format.
+
+A packing made by a discrete-element code becomes an :class:`isostat.packing.gravity.Packing`
+(isostat's own record), so every analysis of :mod:`isostat.packing` and
+:mod:`isostat.packing.analysis` applies to it unchanged.
+
+Formats
+-------
+========================  =====================================================================
+``lammps-dump``           ``dump custom`` text: ``ITEM: TIMESTEP``, ``ITEM: NUMBER OF ATOMS``,
+                          ``ITEM: BOX BOUNDS`` (flags ``pp``/``ff``/``fm``/``fs``/``mm`` …),
+                          ``ITEM: ATOMS id type x y radius …`` (``x``/``xs``/``xu``,
+                          ``radius`` or ``diameter``, optional ``mass``, ``fx fy``); the last
+                          frame is read unless ``frame`` says otherwise.  Optionally a
+                          ``dump local`` of ``compute pair/local`` with per-contact forces.
+``lammps-data``           ``write_data`` text, ``atom_style sphere``
+                          (``Atoms # sphere``: ``id type diameter density x y z [ix iy iz]``).
+``csv``                   the plain format below, as text.
+``npz``                   the plain format below, as a NumPy archive.
+========================  =====================================================================
+
+Plain format (version 1)
+    ``positions`` (n, 2) grain centres; ``radii`` (n,); ``box`` (2, 2)
+    ``[[xlo, xhi], [ylo, yhi]]``; ``periodic`` (2,) bool (x must be periodic);
+    ``floor`` the height of the rigid floor; optional ``weights`` (n,) (default
+    ``∝ r^2``), ``stiffness`` ``k`` and ``force_tol`` (units of the mean weight
+    and mean diameter).  In CSV the scalars are ``# key = value`` comment lines
+    before a header row ``x,y,radius[,weight]``; in NPZ they are arrays of those
+    names.  :func:`write_packing` writes it at full precision (``repr``).
+
+Conventions
+-----------
+Units
+    Lengths are rescaled by the mean diameter and weights by the mean weight,
+    as in :mod:`isostat.packing` (a file already in those units is read
+    unchanged).  The origin moves to ``(xlo, floor)``.
+Boundaries
+    The contact model is isostat's: periodic sides and one flat rigid floor
+    (a LAMMPS ``fix wall/gran … yplane`` at the lower ``y`` bound).  ``x``
+    must be periodic (``pp``); side walls (``ff`` in ``x``) are refused.  The
+    floor is the lower ``y`` bound when it is fixed (``f``/``m``), or the
+    ``floor`` argument; a shrink-wrapped (``s``) or periodic lower bound needs
+    ``floor``.  LAMMPS data files carry no boundary flags: periodic ``x`` and
+    the floor at ``ylo`` are assumed unless ``floor`` is given.
+Contacts
+    A pair is in contact when its overlap ``r_i + r_j - |x_i - x_j|`` exceeds
+    the overlap tolerance (likewise ``r_i - y_i`` at the floor).  The
+    tolerance is ``max(overlap_tol, POSITION_RESOLUTION_FACTOR × resolution)``,
+    where ``resolution`` is half a unit in the last printed place of the
+    coordinates when the file was written with fewer than
+    ``FULL_PRECISION_DIGITS`` significant digits (LAMMPS' default ``%g`` keeps
+    six) and 0 otherwise.  With a force dump, grain–grain contacts are the
+    pairs it lists with a positive force, and they are **cross-checked**
+    against the geometry: a listed pair whose overlap is below ``-tolerance``,
+    or a geometric contact deeper than the tolerance missing from the dump,
+    refuses the files (they do not describe the same state).
+
+Errors
+    Malformed, truncated and inconsistent files raise :class:`ValueError`
+    naming the file, the line and the field.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from isostat.packing.contacts import PackingContacts, find_contacts
+from isostat.packing.gravity import DEFAULT_FORCE_TOL, Packing, SKIN, packing_forces
+
+__all__ = [
+    "FORMATS", "PackingFormat", "DEFAULT_OVERLAP_TOL", "FULL_PRECISION_DIGITS",
+    "POSITION_RESOLUTION_FACTOR", "ROUNDING_ULPS", "ContactCrossCheck", "PackingFile", "detect_format",
+    "read_packing", "read_lammps_dump", "read_lammps_data", "read_plain", "write_packing",
+    "write_lammps_data",
+]
+
+PackingFormat = Literal["auto", "lammps-dump", "lammps-data", "csv", "npz"]
+#: Accepted ``format`` values (``auto``: from the suffix, then the first line).
+FORMATS = ("auto", "lammps-dump", "lammps-data", "csv", "npz")
+#: Default overlap tolerance (mean diameters) added to the printing resolution.
+DEFAULT_OVERLAP_TOL = 0.0
+#: A coordinate column printed with at least this many significant digits is exact.
+FULL_PRECISION_DIGITS = 15
+#: Contact tolerance in units of the printing resolution: an overlap combines two
+#: coordinates of two grains and two radii, each off by at most one resolution.
+POSITION_RESOLUTION_FACTOR = 6.0
+#: Rounding band of the force-dump cross-check, in ulps of the largest coordinate: two
+#: engines computing one overlap in different orders differ by a few ulps.
+ROUNDING_ULPS = 64
+#: Version written in (and accepted from) plain files.
+PLAIN_VERSION = 1
+
+
+@dataclass(frozen=True)
+class ContactCrossCheck:
+    """Agreement of a force dump's contacts with the geometry.
+
+    Attributes
+    ----------
+    dump_pairs : int
+        Grain–grain pairs the force dump lists with a positive force.
+    geometric_pairs : int
+        Grain–grain pairs with overlap above the tolerance.
+    common : int
+        Pairs in both.
+    marginal : int
+        Pairs in only one of them whose overlap is within the tolerance (or
+        ``ROUNDING_ULPS`` ulps of the coordinates) of 0: contacts that the
+        printing resolution or rounding cannot decide.
+    max_force_mismatch : float
+        ``max |f_dump - k δ|`` over the common pairs, units of the mean weight
+        (NaN without a stiffness).
+    """
+
+    dump_pairs: int
+    geometric_pairs: int
+    common: int
+    marginal: int
+    max_force_mismatch: float
+
+
+@dataclass(frozen=True)
+class PackingFile:
+    """A packing read from a file.
+
+    Attributes
+    ----------
+    packing : isostat.packing.gravity.Packing
+        The packing in isostat's units (mean diameter 1, mean weight 1, floor
+        at ``y = 0``, ``x`` in ``[0, width)``).  ``steps`` is 0;
+        ``max_force_residual`` is described by ``residual_source``.
+    contacts : isostat.packing.contacts.PackingContacts
+        The contacts used for the analysis (see the module's Conventions).
+    path : str
+    format : str
+        The format actually read.
+    overlap_tol : float
+        Contact tolerance used (mean diameters).
+    contacts_source : {"geometry", "force-dump"}
+    residual_source : {"geometry", "file-forces", "none"}
+        Where ``packing.max_force_residual`` comes from: isostat's contact
+        model at ``stiffness`` on the file's positions, or the file's per-atom
+        ``fx fy`` (used when the positions are printed with fewer than
+        ``FULL_PRECISION_DIGITS`` digits, or the stiffness is unknown).
+    cross_check : ContactCrossCheck or None
+        Present when a force dump was read.
+    timestep : int or None
+        LAMMPS time step of the frame (dump files).
+    length_unit : float
+        Mean diameter in the file's length unit.
+    ids : ndarray, shape (n,), int64
+        Atom ids in the order of the packing's grains.
+    """
+
+    packing: Packing
+    contacts: PackingContacts
+    path: str
+    format: str
+    overlap_tol: float
+    contacts_source: str
+    residual_source: str
+    cross_check: ContactCrossCheck | None
+    timestep: int | None
+    length_unit: float
+    ids: np.ndarray
+
+
+# ----------------------------------------------------------------------------- helpers
+
+def _fail(path, line, field, message) -> ValueError:
+    where = f"{path}" if line is None else f"{path}:{line}"
+    return ValueError(f"{where}: field {field!r}: {message}")
+
+
+def _to_float(tok: str, path, line, field) -> float:
+    try:
+        value = float(tok)
+    except ValueError:
+        raise _fail(path, line, field, f"expected a number, got {tok!r}") from None
+    if not math.isfinite(value):
+        raise _fail(path, line, field, f"expected a finite number, got {tok!r}")
+    return value
+
+
+def _to_int(tok: str, path, line, field) -> int:
+    try:
+        return int(tok)
+    except ValueError:
+        raise _fail(path, line, field, f"expected an integer, got {tok!r}") from None
+
+
+def _significant_digits(tok: str) -> int:
+    mant = tok.lower().split("e")[0].lstrip("+-").replace(".", "").lstrip("0")
+    return max(len(mant), 1)
+
+
+def _resolution(tokens) -> float:
+    """Half a unit in the last printed place, 0 for full-precision columns.
+
+    The printing precision is the largest number of significant digits of
+    any token (``%g`` drops trailing zeros, so single tokens undercount).
+    """
+    if not tokens:
+        return 0.0
+    digits = max(_significant_digits(tok) for tok in tokens)
+    if digits >= FULL_PRECISION_DIGITS:
+        return 0.0
+    biggest = max(abs(float(tok)) for tok in tokens)
+    if biggest == 0:
+        return 0.0
+    return 0.5 * 10.0 ** (math.floor(math.log10(biggest)) - digits + 1)
+
+
+def _unit(values: np.ndarray) -> float:
+    mean = float(np.mean(values))
+    return 1.0 if abs(mean - 1.0) <= 1e-12 else mean
+
+
+def detect_format(path) -> str:
+    """The format of ``path``: from its suffix, else from its first line.
+
+    ``.npz`` → ``npz``, ``.csv`` → ``csv``; ``ITEM: TIMESTEP`` → ``lammps-dump``;
+    a file whose header has an ``atoms`` count line → ``lammps-data``.
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix == ".npz":
+        return "npz"
+    if suffix == ".csv":
+        return "csv"
+    try:
+        with open(path) as fh:
+            head = [fh.readline() for _ in range(30)]
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not a text file and not .npz: cannot tell its format") from None
+    if head and head[0].strip() == "ITEM: TIMESTEP":
+        return "lammps-dump"
+    if head and head[0].startswith("# isostat packing"):
+        return "csv"
+    for line in head[1:]:
+        parts = line.split("#")[0].split()
+        if len(parts) == 2 and parts[1] == "atoms":
+            return "lammps-data"
+    raise ValueError(f"{path}: cannot tell its format (not a LAMMPS dump or data file, "
+                     "no .csv/.npz suffix); pass format=")
+
+
+# ----------------------------------------------------------------------------- assembly
+
+def _assemble(path, fmt, *, x, y, radii, weights, ids, xlo, xhi, floor, stiffness,
+              force_tol, overlap_tol, resolution, timestep, atom_forces=None,
+              pair_dump=None) -> PackingFile:
+    """Rescale to isostat's units, build the Packing, find and cross-check contacts."""
+    n = len(x)
+    if n < 2:
+        raise _fail(path, None, "atoms", f"a packing needs at least 2 grains, got {n}")
+    if np.any(radii <= 0):
+        bad = int(np.argmax(radii <= 0))
+        raise _fail(path, None, "radius", f"must be > 0, got {radii[bad]} for atom id {ids[bad]}")
+    if np.any(weights <= 0):
+        bad = int(np.argmax(weights <= 0))
+        raise _fail(path, None, "mass", f"must be > 0, got {weights[bad]} for atom id {ids[bad]}")
+    if len(np.unique(ids)) != n:
+        raise _fail(path, None, "id", "atom ids are not unique")
+    if not xhi > xlo:
+        raise _fail(path, None, "box", f"xhi must exceed xlo, got [{xlo}, {xhi}]")
+    diam = 2.0 * radii
+    L = _unit(diam)
+    W = _unit(weights)
+    width = (xhi - xlo) / L
+    if not width >= 2.0 * (diam.max() / L + SKIN):
+        raise _fail(path, None, "box", f"the x period ({width:.6g} mean diameters) must be at "
+                    f"least 2 (d_max + {SKIN}) for the minimum image to be unique")
+    pos = np.column_stack([np.mod((x - xlo) / L, width), (y - floor) / L])
+    pos[pos[:, 0] >= width, 0] = 0.0
+    if np.any(pos[:, 1] < 0):
+        bad = int(np.argmin(pos[:, 1]))
+        raise _fail(path, None, "y", f"atom id {ids[bad]} lies below the floor "
+                    f"(y = {y[bad]} < floor = {floor})")
+    tol = max(float(overlap_tol), POSITION_RESOLUTION_FACTOR * resolution / L)
+    k = float("nan") if stiffness is None else float(stiffness)
+    d = diam / L
+    w = weights / W
+    base = Packing(positions=pos, diameters=d, weights=w, width=float(width), stiffness=k,
+                      polydispersity=float(np.std(d) / np.mean(d)), seed=0,
+                      force_tol=float(force_tol), max_force_residual=float("nan"),
+                      converged=False, steps=0, energy=float("nan"), uphill_rejections=0,
+                      stages=(k,), stage_steps=(0,))
+    geo = find_contacts(base)
+    keep = geo.overlap > tol
+    geo = _subset(geo, keep)
+    source, check, contacts = "geometry", None, geo
+    if pair_dump is not None:
+        pair_i, pair_j, pair_f, dump_path, entry_lines = pair_dump
+        index = {int(a): g for g, a in enumerate(ids)}
+        gi = np.empty(len(pair_i), dtype=np.int64)
+        gj = np.empty(len(pair_j), dtype=np.int64)
+        for e, (a, b) in enumerate(zip(pair_i, pair_j)):
+            for arr, atom in ((gi, a), (gj, b)):
+                if int(atom) not in index:
+                    raise _fail(dump_path, entry_lines[e], "id",
+                                f"atom id {int(atom)} is not in the atom file {path}")
+                arr[e] = index[int(atom)]
+        pair_f = pair_f / W
+        positive = pair_f > 0
+        k_est = k
+        contacts, check = _cross_check(base, geo, gi[positive], gj[positive], pair_f[positive],
+                                       tol, dump_path, entry_lines[positive], k)
+        if stiffness is None and contacts.n_contacts:
+            gg = contacts.j >= 0
+            deep = gg & (contacts.overlap > 10 * tol)
+            if deep.any():
+                k_est = float(np.median(contacts.force[deep] / contacts.overlap[deep]))
+                base = replace(base, stiffness=k_est, stages=(k_est,))
+                k = k_est
+                floor_c = ~gg
+                force = contacts.force.copy()
+                force[floor_c] = k * contacts.overlap[floor_c]
+                contacts = replace(contacts, force=force)
+                resolved = gg & (contacts.overlap > tol)
+                if resolved.any():
+                    check = replace(check, max_force_mismatch=float(np.max(np.abs(
+                        contacts.force[resolved] - k * contacts.overlap[resolved]))))
+        source = "force-dump"
+    else:
+        if math.isfinite(k):
+            contacts = replace(geo, force=k * geo.overlap)
+    # positions printed with few digits cannot resolve the force balance (an error of
+    # k × resolution per contact): then the file's own per-atom forces are the better measure
+    if atom_forces is not None and (resolution > 0 or not math.isfinite(k)):
+        residual = float(np.max(np.hypot(atom_forces[:, 0], atom_forces[:, 1]))) / W
+        residual_source = "file-forces"
+    elif math.isfinite(k):
+        residual = float(np.max(np.hypot(*packing_forces(base).T)))
+        residual_source = "geometry"
+    else:
+        residual, residual_source = float("nan"), "none"
+    packing = replace(base, max_force_residual=residual, converged=bool(residual <= force_tol))
+    return PackingFile(packing=packing, contacts=contacts, path=str(path), format=fmt,
+                       overlap_tol=tol, contacts_source=source, cross_check=check,
+                       residual_source=residual_source,
+                       timestep=timestep, length_unit=L, ids=np.asarray(ids, dtype=np.int64))
+
+
+def _subset(c: PackingContacts, keep: np.ndarray) -> PackingContacts:
+    return PackingContacts(i=c.i[keep], j=c.j[keep], force=c.force[keep],
+                              overlap=c.overlap[keep], normal=c.normal[keep])
+
+
+def _cross_check(base, geo, gi, gj, force, tol, dump_path, lines, k):
+    lo, hi = np.minimum(gi, gj), np.maximum(gi, gj)
+    if np.any(lo == hi):
+        e = int(np.argmax(lo == hi))
+        raise _fail(dump_path, lines[e], "id", "a contact of an atom with itself")
+    key = lo * base.n_grains + hi
+    order = np.argsort(key, kind="stable")
+    key, lo, hi, force, lines = key[order], lo[order], hi[order], force[order], lines[order]
+    dup = np.nonzero(np.diff(key) == 0)[0]
+    if len(dup):
+        raise _fail(dump_path, lines[dup[0] + 1], "id", "the same pair is listed twice")
+    # geometry of every dumped pair
+    v = base.positions[hi] - base.positions[lo]
+    v[:, 0] -= base.width * np.round(v[:, 0] / base.width)
+    dist = np.hypot(v[:, 0], v[:, 1])
+    overlap = 0.5 * (base.diameters[lo] + base.diameters[hi]) - dist
+    # below the file's resolution, and within rounding of the two engines' arithmetic,
+    # a contact is undecidable: "marginal", never a reason to refuse
+    band = max(tol, ROUNDING_ULPS * np.finfo(float).eps
+               * max(base.width, float(np.max(np.abs(base.positions)))))
+    separated = overlap < -band
+    if separated.any():
+        e = int(np.argmax(separated))
+        raise _fail(dump_path, lines[e], "force",
+                    f"the pair of grains {lo[e]}, {hi[e]} carries a force {force[e]:.6g} but is "
+                    f"{-overlap[e]:.3g} mean diameters apart (tolerance {band:.3g}): the force "
+                    "dump does not belong to this atom file")
+    gg = geo.j >= 0
+    gkey = geo.i[gg] * base.n_grains + geo.j[gg]
+    in_dump = np.isin(gkey, key)
+    missing = ~in_dump & (geo.overlap[gg] > band)
+    if missing.any():
+        m = int(np.argmax(missing))
+        raise _fail(dump_path, None, "entries",
+                    f"grains {geo.i[gg][m]} and {geo.j[gg][m]} overlap by "
+                    f"{geo.overlap[gg][m]:.3g} mean diameters (tolerance {band:.3g}) but the "
+                    "force dump lists no force between them")
+    common = np.isin(key, gkey)
+    marginal = int((~common).sum() + (~in_dump).sum())
+    mismatch = float("nan")
+    if math.isfinite(k) and common.any():
+        mismatch = float(np.max(np.abs(force[common] - k * overlap[common])))
+    floor = ~gg
+    normal = v / dist[:, None]
+    contacts = PackingContacts(
+        i=np.concatenate([lo, geo.i[floor]]).astype(np.int64),
+        j=np.concatenate([hi, geo.j[floor]]).astype(np.int64),
+        force=np.concatenate([force, geo.force[floor]]),
+        overlap=np.concatenate([overlap, geo.overlap[floor]]),
+        normal=np.concatenate([normal, geo.normal[floor]]).reshape(-1, 2))
+    check = ContactCrossCheck(dump_pairs=len(key), geometric_pairs=int(gg.sum()),
+                              common=int(common.sum()), marginal=marginal,
+                              max_force_mismatch=mismatch)
+    return contacts, check
+
+
+# ----------------------------------------------------------------------------- LAMMPS dump
+
+_X = (("x", "xu", "xs", "xsu"), ("y", "yu", "ys", "ysu"))
+
+
+class _Lines:
+    """Line reader that remembers line numbers and names the field at EOF."""
+
+    def __init__(self, path):
+        self.path = path
+        with open(path) as fh:
+            self.lines = fh.read().splitlines()
+        self.pos = 0
+
+    def next(self, field: str) -> tuple[int, str]:
+        if self.pos >= len(self.lines):
+            raise _fail(self.path, len(self.lines) + 1, field,
+                        "the file ends here (truncated)")
+        self.pos += 1
+        return self.pos, self.lines[self.pos - 1]
+
+    def expect(self, header: str) -> tuple[int, str]:
+        no, line = self.next(header)
+        if not line.startswith(f"ITEM: {header}"):
+            raise _fail(self.path, no, header, f"expected 'ITEM: {header}', got {line.strip()!r}")
+        return no, line
+
+    def done(self) -> bool:
+        while self.pos < len(self.lines) and not self.lines[self.pos].strip():
+            self.pos += 1
+        return self.pos >= len(self.lines)
+
+
+def _read_box(src: _Lines):
+    no, line = src.expect("BOX BOUNDS")
+    flags = line.split()[3:]
+    if flags[:3] and flags[0] in ("xy", "abc"):
+        raise _fail(src.path, no, "BOX BOUNDS", "triclinic boxes are not supported")
+    if len(flags) != 3 or any(len(f) != 2 or set(f) - set("pfsm") for f in flags):
+        raise _fail(src.path, no, "BOX BOUNDS",
+                    f"expected three boundary flags like 'pp fm pp', got {' '.join(flags)!r}")
+    bounds = []
+    for axis in "xyz":
+        no, line = src.next(f"BOX BOUNDS {axis}")
+        parts = line.split()
+        if len(parts) != 2:
+            raise _fail(src.path, no, f"BOX BOUNDS {axis}",
+                        f"expected '{axis}lo {axis}hi', got {line.strip()!r}")
+        bounds.append((_to_float(parts[0], src.path, no, f"{axis}lo"),
+                       _to_float(parts[1], src.path, no, f"{axis}hi")))
+    return flags, bounds, no
+
+
+def _read_dump_frames(path, kind: Literal["ATOMS", "ENTRIES"]):
+    src = _Lines(path)
+    count_item = "NUMBER OF ATOMS" if kind == "ATOMS" else "NUMBER OF ENTRIES"
+    frames = []
+    while not src.done():
+        src.expect("TIMESTEP")
+        no, line = src.next("TIMESTEP")
+        timestep = _to_int(line.strip(), path, no, "TIMESTEP")
+        src.expect(count_item)
+        no, line = src.next(count_item)
+        count = _to_int(line.strip(), path, no, count_item)
+        if count < 0:
+            raise _fail(path, no, count_item, f"must be >= 0, got {count}")
+        flags, bounds, _ = _read_box(src)
+        no, line = src.expect(kind)
+        columns = line.split()[2:]
+        if not columns:
+            raise _fail(path, no, kind, "no column names")
+        first = src.pos + 1
+        rows = src.lines[src.pos:src.pos + count]
+        if len(rows) < count:
+            raise _fail(path, len(src.lines) + 1, kind,
+                        f"the file ends after {len(rows)} of {count} rows (truncated)")
+        src.pos += count
+        frames.append(dict(timestep=timestep, flags=flags, bounds=bounds, columns=columns,
+                           rows=rows, first=first, header_line=no))
+    if not frames:
+        raise _fail(path, 1, "TIMESTEP", "empty file")
+    return frames
+
+
+def _table(path, frame, required_any, kind: str = "ATOMS"):
+    cols = frame["columns"]
+    rows = frame["rows"]
+    ncol = len(cols)
+    tokens = []
+    for r, row in enumerate(rows):
+        parts = row.split()
+        if len(parts) != ncol:
+            raise _fail(path, frame["first"] + r, cols[min(len(parts), ncol - 1)],
+                        f"expected {ncol} values ({' '.join(cols)}), got {len(parts)}")
+        tokens.append(parts)
+    table = {}
+    for c, name in enumerate(cols):
+        col = [t[c] for t in tokens]
+        try:
+            values = np.array(col, dtype=float)
+        except ValueError:
+            for r, tok in enumerate(col):
+                _to_float(tok, path, frame["first"] + r, name)
+            raise
+        bad = ~np.isfinite(values)
+        if bad.any():
+            r = int(np.argmax(bad))
+            raise _fail(path, frame["first"] + r, name, f"expected a finite number, got {col[r]!r}")
+        table[name] = (values, col)
+    for options in required_any:
+        if not any(o in table for o in options):
+            raise _fail(path, frame["header_line"], kind,
+                        f"needs a column {' or '.join(options)}; has {' '.join(cols)}")
+    return table
+
+
+def _read_pair_dump(path, timestep):
+    frames = _read_dump_frames(path, "ENTRIES")
+    match = [f for f in frames if f["timestep"] == timestep]
+    if not match:
+        raise _fail(path, frames[-1]["header_line"], "TIMESTEP",
+                    f"no frame at time step {timestep} (the atom dump's frame); has "
+                    f"{', '.join(str(f['timestep']) for f in frames)}")
+    frame = match[-1]
+    cols = frame["columns"]
+    names = {"id1", "id2"}
+    if names <= set(cols):
+        table = _table(path, frame, [], "ENTRIES")
+        a, b = table["id1"][0], table["id2"][0]
+        if "force" in table:
+            f = table["force"][0]
+        elif "fn" in table:
+            f = table["fn"][0]
+        elif {"fx", "fy"} <= set(table):
+            f = np.hypot(table["fx"][0], table["fy"][0])
+        else:
+            raise _fail(path, frame["header_line"], "ENTRIES",
+                        f"needs a column force, fn or fx fy; has {' '.join(cols)}")
+    else:
+        if len(cols) not in (3, 4, 5):
+            raise _fail(path, frame["header_line"], "ENTRIES",
+                        "unnamed columns must be 'id1 id2 force', 'id1 id2 fx fy' or "
+                        f"'id1 id2 fx fy fz' (or named with dump_modify colname); got {len(cols)}")
+        table = _table(path, frame, [], "ENTRIES")
+        vals = [table[c][0] for c in cols]
+        a, b = vals[0], vals[1]
+        f = vals[2] if len(cols) == 3 else np.hypot(vals[2], vals[3])
+    for arr, name in ((a, "id1"), (b, "id2")):
+        frac = arr != np.round(arr)
+        if frac.any():
+            r = int(np.argmax(frac))
+            raise _fail(path, frame["first"] + r, name, f"atom ids are integers, got {arr[r]}")
+    if np.any(f < 0):
+        r = int(np.argmax(f < 0))
+        raise _fail(path, frame["first"] + r, "force", f"a contact force magnitude must be >= 0, "
+                    f"got {f[r]}")
+    lines = frame["first"] + np.arange(len(a))
+    return a.astype(np.int64), b.astype(np.int64), f, str(path), lines
+
+
+def read_lammps_dump(path, *, forces=None, frame: int = -1, stiffness: float | None = None,
+                     gravity: float = 1.0, floor: float | None = None,
+                     force_tol: float = DEFAULT_FORCE_TOL,
+                     overlap_tol: float = DEFAULT_OVERLAP_TOL) -> PackingFile:
+    """Read one frame of a LAMMPS ``dump custom`` file of a 2D disk packing.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The atom dump: ``ITEM: ATOMS`` with ``id``, ``x`` (or ``xu``/``xs``),
+        ``y``, and ``radius`` or ``diameter``; optional ``mass`` (weights;
+        default ``∝ r^2``) and ``fx fy`` (per-atom forces, used for the
+        residual when ``stiffness`` is unknown).
+    forces : str or path-like, optional
+        A ``dump local`` of ``compute pair/local`` (with ``compute
+        property/local patom1 patom2``) at the same time step: columns named
+        ``id1 id2 force`` (``dump_modify colname``), or unnamed in the order
+        ``id1 id2 force`` / ``id1 id2 fx fy [fz]``.
+    frame : int
+        Which frame (Python index; default the last).
+    stiffness : float, optional
+        Contact stiffness ``k`` in isostat units (mean weight per mean
+        diameter).  Without it, and with a force dump, ``k`` is the median of
+        force / overlap over the deep contacts; otherwise NaN.
+    gravity : float
+        ``g`` in the file's units: weights are ``mass × g`` (forces are
+        divided by the mean weight).
+    floor : float, optional
+        Height of the rigid floor in the file's units (default: the lower
+        ``y`` bound when fixed).
+    force_tol : float
+        Tolerance for ``converged`` (units of the mean weight).
+    overlap_tol : float
+        Extra contact tolerance in mean diameters (see the module's Conventions).
+
+    Returns
+    -------
+    PackingFile
+
+    Raises
+    ------
+    ValueError
+        Malformed, truncated or inconsistent files, with the line and field.
+    """
+    frames = _read_dump_frames(path, "ATOMS")
+    try:
+        fr = frames[frame]
+    except IndexError:
+        raise ValueError(f"frame must index the {len(frames)} frames of {path}, got {frame}") from None
+    flags, bounds = fr["flags"], fr["bounds"]
+    box_line = fr["header_line"] - 4
+    if flags[0] != "pp":
+        raise _fail(path, box_line, "BOX BOUNDS",
+                    f"x must be periodic ('pp'): isostat's packings have periodic sides, "
+                    f"got {flags[0]!r} (side walls are not supported)")
+    table = _table(path, fr, [("id",), _X[0], _X[1], ("radius", "diameter")])
+    (xlo, xhi), (ylo, yhi) = bounds[0], bounds[1]
+    coords, tokens = [], []
+    for axis, names, lo, hi in ((0, _X[0], xlo, xhi), (1, _X[1], ylo, yhi)):
+        name = next(nm for nm in names if nm in table)
+        v, tok = table[name]
+        tokens += tok
+        if name.endswith("s") or name.endswith("su"):
+            v = lo + v * (hi - lo)
+        coords.append(v)
+    if "radius" in table:
+        radii, rtok = table["radius"]
+    else:
+        radii, rtok = 0.5 * table["diameter"][0], table["diameter"][1]
+    ids = table["id"][0]
+    if np.any(ids != np.round(ids)):
+        r = int(np.argmax(ids != np.round(ids)))
+        raise _fail(path, fr["first"] + r, "id", f"atom ids are integers, got {ids[r]}")
+    if floor is None:
+        if flags[1][0] not in "fm":
+            raise _fail(path, box_line, "BOX BOUNDS",
+                        f"the lower y bound is {flags[1]!r}, not fixed ('f' or 'm'): pass floor=")
+        floor = ylo
+    g = _check_positive("gravity", gravity)
+    weights = table["mass"][0] * g if "mass" in table else radii**2
+    atom_forces = None
+    if "fx" in table and "fy" in table:
+        atom_forces = np.column_stack([table["fx"][0], table["fy"][0]])
+    pair_dump = None
+    if forces is not None:
+        pair_dump = _read_pair_dump(forces, fr["timestep"])
+    return _assemble(path, "lammps-dump", x=coords[0], y=coords[1], radii=radii,
+                     weights=weights, ids=ids.astype(np.int64), xlo=xlo, xhi=xhi, floor=floor,
+                     stiffness=stiffness, force_tol=force_tol, overlap_tol=overlap_tol,
+                     resolution=_resolution(tokens + rtok), timestep=fr["timestep"],
+                     atom_forces=atom_forces, pair_dump=pair_dump)
+
+
+def _check_positive(name: str, value) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a finite number > 0, got {value!r}") from None
+    if not (v > 0 and math.isfinite(v)):
+        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+    return v
+
+
+# ----------------------------------------------------------------------------- LAMMPS data
+
+def read_lammps_data(path, *, stiffness: float | None = None, gravity: float = 1.0,
+                     floor: float | None = None, force_tol: float = DEFAULT_FORCE_TOL,
+                     overlap_tol: float = DEFAULT_OVERLAP_TOL) -> PackingFile:
+    """Read a LAMMPS data file (``atom_style sphere``) of a 2D disk packing.
+
+    The ``Atoms`` section has ``id type diameter density x y z [ix iy iz]``;
+    masses are ``density × 4/3 π r^3`` — LAMMPS' convention for
+    ``atom_style sphere`` in ``read_data``/``write_data``, in 2D too (only
+    the mass ratios matter here).  Data files
+    carry no boundary flags: periodic ``x`` and the floor at ``ylo`` are
+    assumed unless ``floor`` is given.  Parameters as :func:`read_lammps_dump`.
+    """
+    with open(path) as fh:
+        lines = fh.read().splitlines()
+    n_atoms = None
+    box = {}
+    k = 1
+    # header: after the title line, until the first section keyword
+    sections = ("Atoms", "Velocities", "Masses", "Bonds", "Angles", "Dihedrals", "Impropers",
+                "Ellipsoids", "Lines", "Triangles", "Bodies", "Pair Coeffs", "PairIJ Coeffs")
+    while k < len(lines):
+        text = lines[k].split("#")[0].strip()
+        if any(text.startswith(s) for s in sections):
+            break
+        parts = text.split()
+        if len(parts) == 2 and parts[1] == "atoms":
+            n_atoms = _to_int(parts[0], path, k + 1, "atoms")
+        elif len(parts) == 4 and parts[2].endswith("lo") and parts[3].endswith("hi"):
+            axis = parts[2][0]
+            box[axis] = (_to_float(parts[0], path, k + 1, parts[2]),
+                         _to_float(parts[1], path, k + 1, parts[3]))
+        elif len(parts) >= 3 and parts[-3:] == ["xy", "xz", "yz"]:
+            raise _fail(path, k + 1, "xy xz yz", "triclinic boxes are not supported")
+        k += 1
+    if n_atoms is None:
+        raise _fail(path, None, "atoms", "no 'N atoms' line in the header")
+    for axis in "xy":
+        if axis not in box:
+            raise _fail(path, None, f"{axis}lo {axis}hi", "missing from the header")
+    start = None
+    while k < len(lines):
+        text = lines[k].strip()
+        if text.startswith("Atoms"):
+            style = text.split("#")[1].strip() if "#" in text else "sphere"
+            if style != "sphere":
+                raise _fail(path, k + 1, "Atoms", f"atom_style must be sphere, got {style!r}")
+            start = k + 1
+            break
+        k += 1
+    if start is None:
+        raise _fail(path, None, "Atoms", "no Atoms section")
+    # skip the blank line after the section keyword
+    while start < len(lines) and not lines[start].strip():
+        start += 1
+    rows = []
+    r = start
+    while len(rows) < n_atoms:
+        if r >= len(lines):
+            raise _fail(path, len(lines) + 1, "Atoms",
+                        f"the file ends after {len(rows)} of {n_atoms} atoms (truncated)")
+        text = lines[r].split("#")[0].strip()
+        if not text:
+            raise _fail(path, r + 1, "Atoms",
+                        f"the section ends after {len(rows)} of {n_atoms} atoms")
+        parts = text.split()
+        if len(parts) not in (7, 10):
+            raise _fail(path, r + 1, "Atoms", "expected 'id type diameter density x y z "
+                        f"[ix iy iz]' (7 or 10 values), got {len(parts)}")
+        rows.append((r + 1, parts))
+        r += 1
+    names = ("id", "type", "diameter", "density", "x", "y", "z")
+    cols = {nm: [] for nm in names}
+    for no, parts in rows:
+        for c, nm in enumerate(names):
+            cols[nm].append(parts[c])
+        _to_int(parts[0], path, no, "id")
+    values = {}
+    for nm in names:
+        arr = np.empty(n_atoms)
+        for idx, tok in enumerate(cols[nm]):
+            arr[idx] = _to_float(tok, path, rows[idx][0], nm)
+        values[nm] = arr
+    radii = 0.5 * values["diameter"]
+    bad = radii <= 0
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise _fail(path, rows[i][0], "diameter", f"must be > 0, got {cols['diameter'][i]}")
+    bad = values["density"] <= 0
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise _fail(path, rows[i][0], "density", f"must be > 0, got {cols['density'][i]}")
+    g = _check_positive("gravity", gravity)
+    weights = values["density"] * (4.0 / 3.0) * math.pi * radii**3 * g
+    (xlo, xhi), (ylo, _) = box["x"], box["y"]
+    return _assemble(path, "lammps-data", x=values["x"], y=values["y"], radii=radii,
+                     weights=weights, ids=values["id"].astype(np.int64), xlo=xlo, xhi=xhi,
+                     floor=ylo if floor is None else floor, stiffness=stiffness,
+                     force_tol=force_tol, overlap_tol=overlap_tol,
+                     resolution=_resolution(cols["x"] + cols["y"] + cols["diameter"]),
+                     timestep=None)
+
+
+# ----------------------------------------------------------------------------- plain format
+
+def read_plain(path, *, format: Literal["auto", "csv", "npz"] = "auto",
+               stiffness: float | None = None, force_tol: float | None = None,
+               overlap_tol: float = DEFAULT_OVERLAP_TOL) -> PackingFile:
+    """Read the plain CSV or NPZ format (see the module docstring).
+
+    ``stiffness`` and ``force_tol`` override the file's values.
+    """
+    fmt = detect_format(path) if format == "auto" else format
+    if fmt == "npz":
+        meta, x, y, radii, weights, resolution = _read_npz(path)
+    elif fmt == "csv":
+        meta, x, y, radii, weights, resolution = _read_csv(path)
+    else:
+        raise ValueError(f"format must be one of auto, csv, npz, got {format!r}")
+    box = meta["box"]
+    periodic = meta["periodic"]
+    if not periodic[0]:
+        raise _fail(path, meta.get("_line_periodic"), "periodic",
+                    "x must be periodic: isostat's packings have periodic sides")
+    if periodic[1]:
+        raise _fail(path, meta.get("_line_periodic"), "periodic",
+                    "y must not be periodic: the packing rests on a floor")
+    if weights is None:
+        weights = radii**2
+    k = meta.get("stiffness") if stiffness is None else stiffness
+    tol = meta.get("force_tol", DEFAULT_FORCE_TOL) if force_tol is None else force_tol
+    return _assemble(path, fmt, x=x, y=y, radii=radii, weights=weights,
+                     ids=np.arange(1, len(x) + 1), xlo=box[0][0], xhi=box[0][1],
+                     floor=meta["floor"], stiffness=k, force_tol=tol, overlap_tol=overlap_tol,
+                     resolution=resolution, timestep=None)
+
+
+def _read_npz(path):
+    try:
+        data = np.load(path, allow_pickle=False)
+    except Exception as exc:  # zipfile.BadZipFile, EOFError, OSError ...
+        raise _fail(path, None, "npz", f"not a readable NumPy archive ({exc})") from None
+    with data:
+        keys = set(data.files)
+        for need in ("positions", "radii", "box", "floor"):
+            if need not in keys:
+                raise _fail(path, None, need, f"missing (has {', '.join(sorted(keys))})")
+        pos = np.asarray(data["positions"], dtype=float)
+        radii = np.asarray(data["radii"], dtype=float)
+        box = np.asarray(data["box"], dtype=float)
+        if pos.ndim != 2 or pos.shape[1] != 2:
+            raise _fail(path, None, "positions", f"expected shape (n, 2), got {pos.shape}")
+        n = len(pos)
+        if radii.shape != (n,):
+            raise _fail(path, None, "radii", f"expected shape ({n},), got {radii.shape}")
+        if box.shape != (2, 2):
+            raise _fail(path, None, "box", f"expected shape (2, 2), got {box.shape}")
+        weights = None
+        if "weights" in keys:
+            weights = np.asarray(data["weights"], dtype=float)
+            if weights.shape != (n,):
+                raise _fail(path, None, "weights", f"expected shape ({n},), got {weights.shape}")
+        meta = {"box": box.tolist(), "floor": float(data["floor"]),
+                "periodic": (tuple(bool(b) for b in data["periodic"]) if "periodic" in keys
+                             else (True, False))}
+        for name in ("stiffness", "force_tol"):
+            if name in keys:
+                meta[name] = float(data[name])
+        if "format_version" in keys and int(data["format_version"]) != PLAIN_VERSION:
+            raise _fail(path, None, "format_version",
+                        f"expected {PLAIN_VERSION}, got {int(data['format_version'])}")
+    for name, arr in (("positions", pos), ("radii", radii), ("box", box)):
+        if not np.all(np.isfinite(arr)):
+            raise _fail(path, None, name, "contains non-finite values")
+    return meta, pos[:, 0], pos[:, 1], radii, weights, 0.0
+
+
+def _read_csv(path):
+    with open(path) as fh:
+        lines = fh.read().splitlines()
+    meta = {}
+    k = 0
+    if not lines or not lines[0].startswith("# isostat packing"):
+        raise _fail(path, 1, "header", "the first line must be '# isostat packing v1'")
+    version = lines[0].split()[-1]
+    if version != f"v{PLAIN_VERSION}":
+        raise _fail(path, 1, "header", f"expected version v{PLAIN_VERSION}, got {version!r}")
+    k = 1
+    while k < len(lines) and lines[k].startswith("#"):
+        body = lines[k][1:]
+        if "=" not in body:
+            raise _fail(path, k + 1, "metadata", f"expected '# key = value', got {lines[k]!r}")
+        key, value = (s.strip() for s in body.split("=", 1))
+        parts = value.split()
+        if key == "box":
+            if len(parts) != 4:
+                raise _fail(path, k + 1, "box", f"expected 'xlo xhi ylo yhi', got {value!r}")
+            b = [_to_float(t, path, k + 1, "box") for t in parts]
+            meta["box"] = [[b[0], b[1]], [b[2], b[3]]]
+        elif key == "periodic":
+            axes = set(value.replace(",", " ").split()) - {"none"}
+            if axes - {"x", "y"}:
+                raise _fail(path, k + 1, "periodic", f"expected axes x and/or y, got {value!r}")
+            meta["periodic"] = ("x" in axes, "y" in axes)
+            meta["_line_periodic"] = k + 1
+        elif key in ("floor", "stiffness", "force_tol"):
+            meta[key] = _to_float(value, path, k + 1, key)
+        else:
+            raise _fail(path, k + 1, key, "unknown key (known: box, periodic, floor, "
+                        "stiffness, force_tol)")
+        k += 1
+    for need in ("box", "floor"):
+        if need not in meta:
+            raise _fail(path, k + 1, need, "missing from the '# key = value' header")
+    meta.setdefault("periodic", (True, False))
+    if k >= len(lines):
+        raise _fail(path, k + 1, "columns", "the file ends before the column header (truncated)")
+    header = [c.strip() for c in lines[k].split(",")]
+    if header[:3] != ["x", "y", "radius"] or header[3:] not in ([], ["weight"]):
+        raise _fail(path, k + 1, "columns", f"expected 'x,y,radius[,weight]', got {lines[k]!r}")
+    k += 1
+    rows = [(no + 1, line) for no, line in enumerate(lines) if no >= k and line.strip()]
+    if not rows:
+        raise _fail(path, k + 1, "x", "no grains (truncated?)")
+    ncol = len(header)
+    data = np.empty((len(rows), ncol))
+    tokens = []
+    for r, (no, line) in enumerate(rows):
+        parts = [p.strip() for p in line.split(",")]
+        if len(parts) != ncol:
+            raise _fail(path, no, header[min(len(parts), ncol - 1)],
+                        f"expected {ncol} values ({','.join(header)}), got {len(parts)}")
+        for c, tok in enumerate(parts):
+            data[r, c] = _to_float(tok, path, no, header[c])
+        tokens += parts[:3]
+    weights = data[:, 3] if ncol == 4 else None
+    return meta, data[:, 0], data[:, 1], data[:, 2], weights, _resolution(tokens)
+
+
+def write_packing(path, packing: Packing, *, format: Literal["auto", "csv", "npz"] = "auto"
+                  ) -> Path:
+    """Write ``packing`` in the plain format at full precision (suffix ``.csv`` or ``.npz``).
+
+    Reading the file back with :func:`read_packing` gives the same positions,
+    diameters, weights, width, stiffness and tolerance, bit for bit.
+    """
+    path = Path(path)
+    fmt = format
+    if fmt == "auto":
+        fmt = {".csv": "csv", ".npz": "npz"}.get(path.suffix.lower())
+        if fmt is None:
+            raise ValueError(f"path must end in .csv or .npz (or pass format=), got {str(path)!r}")
+    if fmt not in ("csv", "npz"):
+        raise ValueError(f"format must be one of auto, csv, npz, got {format!r}")
+    pos = np.asarray(packing.positions)
+    radii = 0.5 * np.asarray(packing.diameters)
+    top = float(pos[:, 1].max() + radii.max()) if len(pos) else 1.0
+    box = np.array([[0.0, packing.width], [0.0, top]])
+    if fmt == "npz":
+        with open(path, "wb") as fh:
+            np.savez(fh, positions=pos, radii=radii, weights=np.asarray(packing.weights), box=box,
+                     periodic=np.array([True, False]), floor=0.0,
+                     stiffness=float(packing.stiffness), force_tol=float(packing.force_tol),
+                     format_version=PLAIN_VERSION)
+        return path
+    with open(path, "w") as fh:
+        fh.write(f"# isostat packing v{PLAIN_VERSION}\n")
+        fh.write("# box = " + " ".join(repr(v) for v in box.ravel().tolist()) + "\n")
+        fh.write("# periodic = x\n# floor = 0.0\n")
+        fh.write(f"# stiffness = {float(packing.stiffness)!r}\n")
+        fh.write(f"# force_tol = {float(packing.force_tol)!r}\n")
+        fh.write("x,y,radius,weight\n")
+        for (x, y), r, w in zip(pos.tolist(), radii.tolist(), np.asarray(packing.weights).tolist()):
+            fh.write(f"{x!r},{y!r},{r!r},{w!r}\n")
+    return path
+
+
+def write_lammps_data(path, packing: Packing, *, height: float | None = None) -> Path:
+    """Write ``packing`` as a LAMMPS data file (``atom_style sphere``, full precision).
+
+    Masses are written as densities ``w / (4/3 π r^3)`` (LAMMPS' convention,
+    see :func:`read_lammps_data`), so that LAMMPS and :func:`read_lammps_data`
+    give back the weights.
+    """
+    path = Path(path)
+    pos = np.asarray(packing.positions)
+    radii = 0.5 * np.asarray(packing.diameters)
+    top = height if height is not None else float(pos[:, 1].max() + 2 * radii.max())
+    dens = np.asarray(packing.weights) / ((4.0 / 3.0) * math.pi * radii**3)
+    with open(path, "w") as fh:
+        fh.write("isostat packing (atom_style sphere)\n\n")
+        fh.write(f"{len(pos)} atoms\n1 atom types\n\n")
+        fh.write(f"0.0 {float(packing.width)!r} xlo xhi\n0.0 {top!r} ylo yhi\n-0.5 0.5 zlo zhi\n\n")
+        fh.write("Atoms # sphere\n\n")
+        for g, ((x, y), r, rho) in enumerate(zip(pos.tolist(), radii.tolist(), dens.tolist())):
+            fh.write(f"{g + 1} 1 {2 * r!r} {rho!r} {x!r} {y!r} 0.0\n")
+    return path
+
+
+# ----------------------------------------------------------------------------- dispatch
+
+def read_packing(path, format: PackingFormat = "auto", *, forces=None,
+                 stiffness: float | None = None, floor: float | None = None,
+                 force_tol: float | None = None,
+                 overlap_tol: float = DEFAULT_OVERLAP_TOL) -> PackingFile:
+    """Read a packing in any supported format (the one dispatch point).
+
+    Parameters
+    ----------
+    path : str or path-like
+    format : {"auto", "lammps-dump", "lammps-data", "csv", "npz"}
+        ``auto`` detects it (:func:`detect_format`).
+    forces : str or path-like, optional
+        A per-contact force dump (``lammps-dump`` only).
+    stiffness, floor, force_tol, overlap_tol
+        As :func:`read_lammps_dump`; ``None`` takes the file's value or the default.
+
+    Returns
+    -------
+    PackingFile
+    """
+    if format not in FORMATS:
+        raise ValueError(f"format must be one of {', '.join(FORMATS)}, got {format!r}")
+    if not Path(path).is_file():
+        raise ValueError(f"{path}: no such file")
+    fmt = detect_format(path) if format == "auto" else format
+    if forces is not None and fmt != "lammps-dump":
+        raise ValueError(f"forces= is a LAMMPS pair/local dump and goes with a lammps-dump atom "
+                         f"file, not {fmt}")
+    tol = DEFAULT_FORCE_TOL if force_tol is None else force_tol
+    if fmt == "lammps-dump":
+        return read_lammps_dump(path, forces=forces, stiffness=stiffness, floor=floor,
+                                force_tol=tol, overlap_tol=overlap_tol)
+    if fmt == "lammps-data":
+        return read_lammps_data(path, stiffness=stiffness, floor=floor, force_tol=tol,
+                                overlap_tol=overlap_tol)
+    if floor is not None:
+        raise ValueError("floor= applies to LAMMPS files; the plain format states its floor")
+    return read_plain(path, format=fmt, stiffness=stiffness, force_tol=force_tol,
+                      overlap_tol=overlap_tol)

@@ -1,0 +1,511 @@
+"""Isotropic packings at a target pressure: frictionless disks in a periodic box, no gravity.
+
+The protocol of the jamming literature (O'Hern, Silbert, Liu & Nagel 2003), so that the gravity
+piles of :mod:`isostat.packing` can be compared with it:
+
+* :func:`generate_isotropic_packing` — ``N`` disks (50:50 bidisperse with diameter ratio 1.4,
+  the standard, or uniformly polydisperse), random reduced positions in a square periodic box at
+  packing fraction ``INITIAL_PACKING_FRACTION`` (above jamming), then compressed or
+  decompressed to the target pressure ``p`` by FIRE on the enthalpy ``H = U + p A`` with the
+  box side as a degree of freedom (a barostat, :mod:`isostat.packing._isotropic_kernels`), to
+  ``max_i |F_i| <= force_tol · p d`` and ``|P - p| <= pressure_tol · p``.
+* :func:`relax_isotropic` — the same packing re-relaxed at another pressure (decompression
+  continuation, as in O'Hern et al.).
+* :func:`find_isotropic_contacts`, :func:`count_isotropic_contacts` — the contact network,
+  rattlers (grains with fewer than ``d + 1 = 3`` contacts, removed iteratively) and the Maxwell
+  count.
+* :func:`isotropic_rigidity` — the exact-rank verdict.
+
+Units
+-----
+Mean diameter ``d = 1``; contact stiffness ``k = 1``; the pressure ``p`` (force per length in
+2D) is therefore in units of ``k`` — harmonic contacts ``f = k δ``, Hertzian ``f = k δ^{3/2}``
+(``δ`` the overlap in mean diameters).  Masses (FIRE only) are proportional to the disk area,
+mean 1.  O'Hern et al. scale the stiffness of each pair with ``1/σ_ij^2``; here it is one ``k``
+for every pair (the exponents do not depend on it, prefactors differ slightly).
+
+Counting convention
+-------------------
+In a periodic box of fixed shape the contact network of ``n`` non-rattler grains has ``2 n``
+degrees of freedom less the 2 global translations; the box *size* is one more degree of freedom
+at fixed pressure, so the **Maxwell count is 2 n − 2 + 1 = 2 n − 1** (Goodrich, Liu & Nagel,
+PRL 109, 095704 (2012)).  ``excess_contacts = contacts − (2 n − 1)`` and
+``Δz = 2 excess_contacts / n`` (so ``z − 4 = Δz − 2/n``).  Rigidity: the exact rank ``r`` of the
+compatibility matrix at fixed box; the contact forces of a packing at pressure ``p > 0`` are a
+self-stress of the fixed-box network with virial ``Σ f r = 2 p A > 0``, so the box column
+(``δl_b = ε r_b`` for an isotropic strain ``ε``) is independent of the others and the rank with
+the box dof is ``r + 1``: ``redundant = m − r − 1``, ``floppy = 2 n − 2 − r``, isostatic when
+both vanish.
+
+References
+----------
+C. S. O'Hern, L. E. Silbert, A. J. Liu, S. R. Nagel, Phys. Rev. E 68, 011306 (2003);
+E. Bitzek et al., PRL 97, 170201 (2006) (FIRE); C. F. Moukarzel (1998) §2.1; model §8.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Literal
+
+import numpy as np
+
+from isostat.packing import _isotropic_kernels as _kern
+from isostat._validate import check_int, check_real
+from isostat.packing.contacts import ContactCount, PackingContacts
+from isostat.packing.gravity import DT_MAX, DT_MIN, DT_START, MAX_POLYDISPERSITY, SKIN
+
+__all__ = [
+    "ContactLaw", "Mixture", "CONTACT_LAWS", "MIXTURES", "IsotropicPacking",
+    "IsotropicRigidity", "generate_isotropic_packing", "relax_isotropic",
+    "find_isotropic_contacts", "count_isotropic_contacts", "isotropic_rigidity",
+    "isotropic_framework", "isotropic_forces", "DEFAULT_FORCE_TOL", "DEFAULT_PRESSURE_TOL",
+    "INITIAL_PACKING_FRACTION", "SIZE_RATIO", "MIN_PRESSURE", "MAX_PRESSURE",
+    "RATTLER_MIN_CONTACTS", "DEFAULT_MAX_STEPS",
+]
+
+ContactLaw = Literal["harmonic", "hertz"]
+Mixture = Literal["bidisperse", "polydisperse"]
+CONTACT_LAWS = ("harmonic", "hertz")
+MIXTURES = ("bidisperse", "polydisperse")
+#: Contact-law exponent ``α`` of the energy ``k δ^α / α``.
+_ALPHA = {"harmonic": 2.0, "hertz": 2.5}
+#: Diameter ratio of the standard 50:50 bidisperse mixture.
+SIZE_RATIO = 1.4
+#: Force tolerance in units of ``p d`` (the typical contact force at pressure ``p``).
+DEFAULT_FORCE_TOL = 1e-6
+#: Relative pressure tolerance ``|P - p| / p``.
+DEFAULT_PRESSURE_TOL = 1e-6
+#: Packing fraction of the random initial state (above jamming, φ_c ≈ 0.84).
+INITIAL_PACKING_FRACTION = 0.86
+#: Pressures accepted (units of ``k``): above 0.1 overlaps exceed ~10 % of a diameter; below
+#: 1e-8 the forces ``~ p`` approach the float64 resolution ``k ulp(L)`` of a box of ~100 d.
+MIN_PRESSURE = 1e-8
+MAX_PRESSURE = 0.1
+#: A grain with fewer contacts than this (``d + 1``) cannot be in stable force balance
+#: without gravity: a rattler.
+RATTLER_MIN_CONTACTS = 3
+#: Default cap on FIRE steps of one relaxation.
+DEFAULT_MAX_STEPS = 20_000_000
+
+
+@dataclass(frozen=True)
+class IsotropicPacking:
+    """A disk packing relaxed at a target pressure in a square periodic box.
+
+    Attributes
+    ----------
+    positions : ndarray, shape (n, 2)
+        Grain centres in ``[0, box)^2``.
+    diameters : ndarray, shape (n,)
+        Mean exactly 1.
+    masses : ndarray, shape (n,)
+        ``∝ d^2``, mean 1 (the FIRE dynamics only).
+    box : float
+        Side of the periodic box (mean diameters).
+    pressure : float
+        Target pressure ``p`` (units of ``k``).
+    internal_pressure : float
+        ``P = Σ_b f_b r_b / (2 A)`` of the final state.
+    contact : {"harmonic", "hertz"}
+    mixture : {"bidisperse", "polydisperse"}
+    polydispersity : float
+        Relative standard deviation of the diameters (measured).
+    seed : int
+        The realisation's seed (``-1`` when drawn from a SeedSequence).
+    force_tol, pressure_tol : float
+        Requested tolerances (units ``p d``; relative).
+    max_force_residual : float
+        ``max_i |F_i|`` (units of ``k``, absolute).
+    converged : bool
+        Both tolerances met and the state is physically sensible.
+    steps : int
+        FIRE steps, all relaxations together.
+    enthalpy : float
+        ``U + p A`` at the end.
+    uphill_rejections : int
+    reason : str
+        Why ``converged`` is False ("" otherwise).
+    pressures : tuple of float
+        Target pressures of the relaxations so far (continuation history).
+    """
+
+    positions: np.ndarray
+    diameters: np.ndarray
+    masses: np.ndarray
+    box: float
+    pressure: float
+    internal_pressure: float
+    contact: str
+    mixture: str
+    polydispersity: float
+    seed: int
+    force_tol: float
+    pressure_tol: float
+    max_force_residual: float
+    converged: bool
+    steps: int
+    enthalpy: float
+    uphill_rejections: int
+    reason: str = ""
+    pressures: tuple = ()
+
+    @property
+    def n_grains(self) -> int:
+        return self.positions.shape[0]
+
+    @property
+    def area(self) -> float:
+        return self.box * self.box
+
+    @property
+    def packing_fraction(self) -> float:
+        """``φ = Σ π d_i^2 / 4 / A``."""
+        return float(np.sum(np.pi * self.diameters**2) / 4.0 / self.area)
+
+    @property
+    def pressure_residual(self) -> float:
+        """``|P - p| / p``."""
+        return abs(self.internal_pressure - self.pressure) / self.pressure
+
+    @property
+    def stiffness(self) -> float:
+        """Contact stiffness ``k`` (= 1: the unit of pressure)."""
+        return 1.0
+
+    @property
+    def alpha(self) -> float:
+        """Exponent ``α`` of the contact energy ``k δ^α / α``."""
+        return _ALPHA[self.contact]
+
+
+def _check_choice(name, value, allowed):
+    if value not in allowed:
+        raise ValueError(f"{name} must be one of {', '.join(map(repr, allowed))}, got {value!r}")
+    return value
+
+
+def _check_pressure(pressure):
+    return check_real("pressure", pressure, MIN_PRESSURE, MAX_PRESSURE)
+
+
+def _check_tols(force_tol, pressure_tol, max_steps):
+    ft = check_real("force_tol", force_tol, 0.0, 1.0, strict_minimum=True)
+    pt = check_real("pressure_tol", pressure_tol, 0.0, 1.0, strict_minimum=True)
+    ms = check_int("max_steps", max_steps, minimum=1)
+    return ft, pt, ms
+
+
+def _rng(seed):
+    if isinstance(seed, np.random.SeedSequence):
+        return np.random.default_rng(seed), -1
+    seed = check_int("seed", seed, minimum=0)
+    return np.random.default_rng(seed), seed
+
+
+def _diameters(n, mixture, polydispersity, size_ratio, rng):
+    if mixture == "bidisperse":
+        d = np.where(np.arange(n) < n // 2, 1.0, size_ratio)
+        rng.shuffle(d)
+    else:
+        u = rng.random(n)
+        d = 1.0 + polydispersity * math.sqrt(3.0) * (2.0 * u - 1.0)
+    return d / d.mean()
+
+
+def generate_isotropic_packing(n_grains: int, pressure: float, *,
+                               contact: ContactLaw = "harmonic",
+                               mixture: Mixture = "bidisperse", size_ratio: float = SIZE_RATIO,
+                               polydispersity: float = 0.1, seed=0,
+                               force_tol: float = DEFAULT_FORCE_TOL,
+                               pressure_tol: float = DEFAULT_PRESSURE_TOL,
+                               max_steps: int = DEFAULT_MAX_STEPS) -> IsotropicPacking:
+    """``N`` frictionless disks in a square periodic box, relaxed at pressure ``p``.
+
+    Random reduced positions at packing fraction ``INITIAL_PACKING_FRACTION`` (overlapping),
+    then FIRE on the enthalpy with the box as a degree of freedom (the box expands or shrinks
+    until the virial pressure equals ``p``), to both tolerances.
+
+    Parameters
+    ----------
+    n_grains : int
+        Number of disks, >= 4.
+    pressure : float
+        Target pressure in units of the contact stiffness, in [1e-8, 0.1].
+    contact : {"harmonic", "hertz"}
+        One-sided harmonic (``f = k δ``) or Hertzian (``f = k δ^{3/2}``) contacts.
+    mixture : {"bidisperse", "polydisperse"}
+        50:50 mixture of diameter ratio ``size_ratio`` (standard), or uniform diameters of
+        relative standard deviation ``polydispersity``.
+    size_ratio : float
+        In [1, 3].
+    polydispersity : float
+        In [0, 0.3] (``"polydisperse"`` only).
+    seed : int or numpy.random.SeedSequence
+        The realisation (diameters and initial positions).
+    force_tol : float
+        ``max_i |F_i| <= force_tol · p d`` (units of the typical contact force), in (0, 1].
+    pressure_tol : float
+        ``|P - p| <= pressure_tol · p``, in (0, 1].
+    max_steps : int
+        Cap on FIRE steps.
+
+    Returns
+    -------
+    IsotropicPacking
+
+    Examples
+    --------
+    >>> pk = generate_isotropic_packing(64, 1e-3, seed=1)
+    >>> pk.converged, abs(pk.internal_pressure / 1e-3 - 1) <= 1e-6
+    (True, True)
+    """
+    n = check_int("n_grains", n_grains, minimum=4)
+    p = _check_pressure(pressure)
+    _check_choice("contact", contact, CONTACT_LAWS)
+    _check_choice("mixture", mixture, MIXTURES)
+    ratio = check_real("size_ratio", size_ratio, 1.0, 3.0)
+    poly = check_real("polydispersity", polydispersity, 0.0, MAX_POLYDISPERSITY)
+    ft, pt, ms = _check_tols(force_tol, pressure_tol, max_steps)
+    rng, seed_int = _rng(seed)
+    d = _diameters(n, mixture, poly, ratio, rng)
+    masses = d**2 / np.mean(d**2)
+    box = math.sqrt(np.sum(np.pi * d**2) / 4.0 / INITIAL_PACKING_FRACTION)
+    s = rng.random((n, 2))
+    measured_poly = float(np.std(d) / np.mean(d))
+    return _relax(s, box, d, masses, p, contact, mixture, measured_poly, seed_int, ft, pt, ms,
+                  ())
+
+
+def relax_isotropic(packing: IsotropicPacking, pressure: float, *,
+                    force_tol: float | None = None, pressure_tol: float | None = None,
+                    max_steps: int = DEFAULT_MAX_STEPS) -> IsotropicPacking:
+    """Re-relax a packing at another target pressure (compression or decompression
+    continuation), from its positions and box."""
+    p = _check_pressure(pressure)
+    ft, pt, ms = _check_tols(packing.force_tol if force_tol is None else force_tol,
+                             packing.pressure_tol if pressure_tol is None else pressure_tol,
+                             max_steps)
+    s = np.array(packing.positions) / packing.box
+    out = _relax(s, packing.box, packing.diameters, packing.masses, p, packing.contact,
+                 packing.mixture, packing.polydispersity, packing.seed, ft, pt, ms,
+                 packing.pressures)
+    return replace(out, steps=out.steps + packing.steps,
+                   uphill_rejections=out.uphill_rejections + packing.uphill_rejections)
+
+
+def _relax(s, box, diameters, masses, p, contact, mixture, poly, seed, ft, pt, ms, history):
+    radii = 0.5 * diameters
+    alpha = _ALPHA[contact]
+    # the stiffest contact sets the time step: harmonic k, Hertz k (3/2) δ^{1/2} with δ ~ p^{2/3}
+    kmax = 1.0 if contact == "harmonic" else max(1.5 * max(p, 1e-3) ** (1.0 / 3.0), 1e-2)
+    root = math.sqrt(float(masses.min()) / kmax)
+    s = np.ascontiguousarray(s, dtype=np.float64)
+    tol_f = ft * p
+    # a residual below k ulp(box) cannot be resolved in float64
+    floor = float(np.spacing(box))
+    if tol_f < 8 * floor:
+        raise ValueError(f"force_tol {ft:g} p d = {tol_f:.3g} k is below the float64 resolution "
+                         f"of the contact forces in a box of side {box:.3g} d (~{8 * floor:.3g} "
+                         f"k); use a larger force_tol or pressure")
+    box, steps, fmax, pint, H, _, up, conv = _kern.fire_barostat(
+        s, float(box), radii, masses, 1.0, alpha, float(p), tol_f, pt * p, int(ms),
+        DT_START * root, DT_MAX * root, DT_MIN * root, SKIN, False)
+    reason = "" if conv else (f"force residual {fmax:.3g} (tolerance {tol_f:.3g}) or pressure "
+                              f"residual {abs(pint - p) / p:.3g} (tolerance {pt:.3g}) not reached "
+                              f"after {steps} steps")
+    if not (np.all(np.isfinite(s)) and np.isfinite(box) and box > 0):
+        conv, reason = False, "the state is not finite"
+    pos = s * box
+    pos -= box * np.floor(pos / box)
+    for arr in (pos, diameters, masses):
+        arr.setflags(write=False)
+    return IsotropicPacking(
+        positions=pos, diameters=diameters, masses=masses, box=float(box), pressure=float(p),
+        internal_pressure=float(pint), contact=contact, mixture=mixture,
+        polydispersity=float(poly), seed=int(seed), force_tol=float(ft),
+        pressure_tol=float(pt), max_force_residual=float(fmax), converged=bool(conv),
+        steps=int(steps), enthalpy=float(H), uphill_rejections=int(up), reason=reason,
+        pressures=tuple(history) + (float(p),))
+
+
+def isotropic_forces(packing: IsotropicPacking) -> tuple[np.ndarray, float]:
+    """Net force on every grain, shape (n, 2) (units of ``k``), and the virial pressure ``P``,
+    evaluated afresh by the compiled kernel."""
+    s = np.ascontiguousarray(packing.positions / packing.box)
+    radii = 0.5 * packing.diameters
+    pi, pj, npairs = _kern.build_pairs_box(s, packing.box, radii, 0.0)
+    out = np.empty_like(s)
+    _, _, virial, _ = _kern.box_forces(s, packing.box, radii, 1.0, packing.alpha, pi, pj,
+                                       npairs, out)
+    return out, float(virial / (2.0 * packing.area))
+
+
+# ----------------------------------------------------------------------------- contacts
+
+def find_isotropic_contacts(packing: IsotropicPacking) -> PackingContacts:
+    """Force-bearing contacts (overlap > 0), sorted by ``(i, j)``; normals by minimum image."""
+    L = packing.box
+    s = np.ascontiguousarray(packing.positions / L)
+    radii = 0.5 * packing.diameters
+    pi, pj, npairs = _kern.build_pairs_box(s, L, radii, 0.0)
+    pi, pj = pi[:npairs], pj[:npairs]
+    v = packing.positions[pj] - packing.positions[pi]
+    v -= L * np.round(v / L)
+    dist = np.hypot(v[:, 0], v[:, 1])
+    overlap = radii[pi] + radii[pj] - dist
+    keep = overlap > 0
+    order = np.lexsort((pj[keep], pi[keep]))
+    ov = overlap[keep][order]
+    force = ov if packing.contact == "harmonic" else ov ** (packing.alpha - 1.0)
+    return PackingContacts(i=pi[keep][order].astype(np.int64),
+                           j=pj[keep][order].astype(np.int64), force=force, overlap=ov,
+                           normal=(v[keep][order] / dist[keep][order, None]).reshape(-1, 2))
+
+
+def _rattlers(n: int, c: PackingContacts) -> np.ndarray:
+    rattler = np.zeros(n, dtype=bool)
+    while True:
+        alive = ~rattler[c.i] & ~rattler[c.j]
+        deg = np.bincount(c.i[alive], minlength=n) + np.bincount(c.j[alive], minlength=n)
+        new = (deg < RATTLER_MIN_CONTACTS) & ~rattler
+        if not new.any():
+            return rattler
+        rattler |= new
+
+
+def count_isotropic_contacts(packing: IsotropicPacking,
+                             contacts: PackingContacts | None = None) -> ContactCount:
+    """Remove rattlers (< 3 contacts, iteratively) and compare with the Maxwell count
+    ``2 n - 2 + 1`` (translations removed, box size added; see the module docstring).
+
+    ``weak_contacts`` counts contacts whose force is below ``10 force_tol p d``.
+    """
+    if contacts is None:
+        contacts = find_isotropic_contacts(packing)
+    n = packing.n_grains
+    rattler = _rattlers(n, contacts)
+    alive = ~rattler[contacts.i] & ~rattler[contacts.j]
+    n_nr = int(n - rattler.sum())
+    m = int(alive.sum())
+    maxwell = 2 * n_nr - 2 + 1 if n_nr else 0
+    excess = m - maxwell
+    ov = contacts.overlap[alive]
+    return ContactCount(
+        n_grains=n, rattlers=rattler, n_rattlers=int(rattler.sum()), contacts=m,
+        floor_contacts=0, maxwell_count=maxwell, excess_contacts=excess,
+        excess_coordination=(2.0 * excess / n_nr) if n_nr else float("nan"),
+        weak_contacts=int((contacts.force[alive] < 10 * packing.force_tol
+                           * packing.pressure).sum()),
+        mean_overlap=float(ov.mean()) if m else 0.0,
+        max_overlap=float(ov.max()) if m else 0.0)
+
+
+@dataclass(frozen=True)
+class IsotropicNetwork:
+    """The non-rattler contact network as a doubly periodic framework.
+
+    Attributes
+    ----------
+    framework : isostat.elastic.framework.Framework
+        Joints = non-rattler grains (increasing index), one bar per contact between them,
+        ``period_x = period_y = box``, bar stiffness ``U''(δ)`` (``k`` harmonic,
+        ``(3/2) k δ^{1/2}`` Hertz); no fixed joint (translations are the declared zero modes).
+    grain : ndarray, shape (n_nr,)
+        Packing index of each joint.
+    force, overlap : ndarray, shape (m,)
+    bond_vectors : ndarray, shape (m, 2)
+        Minimum-image vectors ``r_b`` (from ``bonds[:, 0]`` to ``bonds[:, 1]``).
+    """
+
+    framework: object
+    grain: np.ndarray
+    force: np.ndarray
+    overlap: np.ndarray
+    bond_vectors: np.ndarray
+
+
+def isotropic_framework(packing: IsotropicPacking,
+                        contacts: PackingContacts | None = None) -> IsotropicNetwork:
+    """The non-rattler contact network of ``packing`` (:class:`IsotropicNetwork`)."""
+    from isostat.elastic.framework import Framework
+
+    if contacts is None:
+        contacts = find_isotropic_contacts(packing)
+    rattler = _rattlers(packing.n_grains, contacts)
+    alive = ~rattler[contacts.i] & ~rattler[contacts.j]
+    grain = np.nonzero(~rattler)[0]
+    joint = -np.ones(packing.n_grains, dtype=np.int64)
+    joint[grain] = np.arange(len(grain))
+    bonds = np.column_stack([joint[contacts.i[alive]], joint[contacts.j[alive]]])
+    ov = contacts.overlap[alive]
+    kb = np.ones(len(ov)) if packing.contact == "harmonic" else 1.5 * np.sqrt(ov)
+    fw = Framework(positions=np.asarray(packing.positions)[grain], bonds=bonds,
+                   period_x=packing.box, period_y=packing.box, stiffness=kb)
+    return IsotropicNetwork(framework=fw, grain=grain, force=contacts.force[alive], overlap=ov,
+                            bond_vectors=fw.bond_vectors())
+
+
+@dataclass(frozen=True)
+class IsotropicRigidity:
+    """Exact-rank rigidity of an isotropic packing's contact network (module docstring).
+
+    Attributes
+    ----------
+    rank : int
+        Exact rank of the fixed-box compatibility matrix (:func:`isostat.elastic.linalg.exact_rank`).
+    contacts, grains : int
+        ``m`` bars, ``n`` non-rattler grains.
+    maxwell_count : int
+        ``2 n - 2 + 1``.
+    n_redundant : int
+        Self-stresses with the box free: ``m - rank - 1`` (``m - rank`` when the fixed-box
+        network has no self-stress, see below).
+    floppy_modes : int
+        Mechanisms besides the translations, the box size included:
+        ``2 n - 1 - rank - 1`` (``2 n - 1 - rank``: then the box mode is floppy, the packing is
+        not jammed at the resolution of its forces).
+    virial : float
+        ``Σ f_b r_b``.  With a fixed-box self-stress (``m > rank``) the contact forces are one,
+        with ``Σ f r = 2 p A > 0``: the box column is independent and the rank with the box is
+        ``rank + 1``.
+    isostatic, rigid : bool
+    method : str
+    """
+
+    rank: int
+    contacts: int
+    grains: int
+    maxwell_count: int
+    n_redundant: int
+    floppy_modes: int
+    virial: float
+    isostatic: bool
+    rigid: bool
+    method: str = "exact-rank"
+
+
+def isotropic_rigidity(packing: IsotropicPacking,
+                       network: IsotropicNetwork | None = None) -> IsotropicRigidity:
+    """Rigidity verdict from the exact rank (slow reference-grade: ~seconds at 1000 grains)."""
+    from isostat.elastic.linalg import exact_rank
+
+    if network is None:
+        network = isotropic_framework(packing)
+    fw = network.framework
+    n, m = fw.n_joints, fw.n_bonds
+    rank = exact_rank(fw, joints="all") if m else 0
+    virial = float(np.sum(network.force * np.hypot(*network.bond_vectors.T)))
+    # the box column c_b = r_b is outside the column space of A iff some fixed-box
+    # self-stress s has s · c != 0; the contact forces are one (virial > 0) whenever the
+    # fixed-box network has a self-stress at all.  Without one (m == rank: the forces balance
+    # only to within the tolerance) c lies in the column space and the box adds no rank.
+    box_rank = 1 if (m > rank and virial > 0) else 0
+    redundant = m - rank - box_rank
+    floppy = max(2 * n - 2 + 1, 0) - rank - box_rank
+    return IsotropicRigidity(rank=int(rank), contacts=m, grains=n,
+                             maxwell_count=2 * n - 1 if n else 0, n_redundant=int(redundant),
+                             floppy_modes=int(floppy), virial=virial,
+                             isostatic=bool(redundant == 0 and floppy == 0),
+                             rigid=bool(floppy == 0))

@@ -1,0 +1,334 @@
+"""Jamming scalings of isotropic packings: ensembles over packings, fits with bootstrap errors.
+
+:class:`IsotropicPackingTask` is one ensemble sample (the task protocol of
+:mod:`isostat.ensemble.engine`): a fresh packing at the highest pressure, decompressed through a
+ladder of pressures (each relaxation starts from the previous state, as in O'Hern et al.), with
+the contact count, moduli and susceptibility at each.  :func:`jamming_sweep` runs it through
+:func:`isostat.ensemble.engine.run_ensemble`; :func:`jamming_scaling` fits
+
+* ``Δz ∝ p^a`` (harmonic: ``a = 1/2``; Hertz: ``1/3``),
+* ``φ = φ_c + C p^b`` (harmonic: ``b = 1``, i.e. ``p ∝ φ − φ_c``; Hertz ``2/3``) and
+  ``z = z_c + D p^a`` — the extrapolated ``φ_c`` and ``z_c``,
+* ``B ∝ p^c`` (harmonic ``0``; Hertz ``1/3``), ``G ∝ p^g`` (harmonic ``1/2``; Hertz ``2/3``),
+* ``G / B ∝ Δz^r`` (``r = 1``),
+
+each with its error from :func:`isostat.stats.bootstrap` over packings (the independent unit).
+
+References
+----------
+C. S. O'Hern, L. E. Silbert, A. J. Liu, S. R. Nagel, Phys. Rev. E 68, 011306 (2003):
+``z − z_c ∝ (φ − φ_c)^{1/2}``, ``p ∝ (φ − φ_c)^{α−1}``, ``B ∝ (φ − φ_c)^{α−2}``,
+``G ∝ (φ − φ_c)^{α−3/2}``; 2D 50:50 bidisperse 1:1.4: ``φ_c ≈ 0.842``, ``z_c = 4``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from isostat._validate import check_int, check_real
+from isostat.packing.isotropic import (CONTACT_LAWS, DEFAULT_FORCE_TOL, DEFAULT_PRESSURE_TOL,
+                                       MAX_PRESSURE, MIN_PRESSURE, MIXTURES, SIZE_RATIO,
+                                       count_isotropic_contacts, generate_isotropic_packing,
+                                       isotropic_framework, isotropic_rigidity, relax_isotropic)
+
+__all__ = ["IsotropicPackingTask", "jamming_sweep", "JammingScaling", "ScalingExponent",
+           "jamming_scaling", "PUBLISHED", "PHI_C_PUBLISHED", "EXPONENTS",
+           "EXACT_RIGIDITY_MAX_GRAINS"]
+
+#: O'Hern et al. (2003), 2D 50:50 bidisperse (diameter ratio 1.4): φ_c (N → ∞) and its
+#: spread quoted there, and z_c = 2d.
+PHI_C_PUBLISHED = (0.842, 0.002)
+Z_C_PUBLISHED = 4.0
+#: Exponents of p (O'Hern et al. 2003, with p ∝ (φ−φ_c)^{α−1}): per contact law.
+EXPONENTS = {
+    "harmonic": {"excess_coordination": 0.5, "packing_fraction": 1.0, "bulk_modulus": 0.0,
+                 "shear_modulus": 0.5},
+    "hertz": {"excess_coordination": 1.0 / 3.0, "packing_fraction": 2.0 / 3.0,
+              "bulk_modulus": 1.0 / 3.0, "shear_modulus": 2.0 / 3.0},
+}
+PUBLISHED = {"phi_c": PHI_C_PUBLISHED, "z_c": Z_C_PUBLISHED, "exponents": EXPONENTS,
+             "ratio_vs_excess": 1.0}
+#: The exact-rank rigidity verdict is recorded at the lowest pressure up to this size.
+EXACT_RIGIDITY_MAX_GRAINS = 1024
+
+_PER_PRESSURE = ("packing_fraction", "excess_coordination", "excess_contacts", "contacts",
+                 "coordination", "rattlers", "maxwell_count", "bulk_modulus", "shear_modulus",
+                 "affine_shear", "moduli_trusted", "susceptibility", "susceptibility_trusted",
+                 "mean_overlap", "internal_pressure", "max_force_residual", "pressure_residual",
+                 "converged", "steps")
+
+
+@dataclass(frozen=True)
+class IsotropicPackingTask:
+    """One sample: a packing decompressed through ``pressures`` (descending).
+
+    Per-sample fields are arrays over the pressures (in descending order): those of
+    ``_PER_PRESSURE``, plus the exact-rank verdict at the lowest pressure
+    (``lowest_isostatic``, ``lowest_redundant``, ``lowest_floppy``, ``lowest_excess``;
+    ``-1`` when ``n_grains > EXACT_RIGIDITY_MAX_GRAINS`` or ``rigidity`` is False).
+    """
+
+    n_grains: int
+    pressures: tuple
+    contact: str = "harmonic"
+    mixture: str = "bidisperse"
+    size_ratio: float = SIZE_RATIO
+    polydispersity: float = 0.1
+    force_tol: float = DEFAULT_FORCE_TOL
+    pressure_tol: float = DEFAULT_PRESSURE_TOL
+    moduli: bool = True
+    susceptibility: bool = True
+    rigidity: bool = True
+    name: str = field(default="isotropic_packing", init=False)
+
+    per_sample = _PER_PRESSURE + ("lowest_isostatic", "lowest_redundant", "lowest_floppy",
+                                  "lowest_excess")
+    summed = ()
+
+    def __post_init__(self) -> None:
+        check_int("n_grains", self.n_grains, minimum=4)
+        ps = sorted({check_real("pressure", p, MIN_PRESSURE, MAX_PRESSURE)
+                     for p in np.atleast_1d(np.asarray(self.pressures, dtype=float))},
+                    reverse=True)
+        if not ps:
+            raise ValueError("pressures must not be empty")
+        object.__setattr__(self, "pressures", tuple(float(p) for p in ps))
+        if self.contact not in CONTACT_LAWS:
+            raise ValueError(f"contact must be one of {CONTACT_LAWS}, got {self.contact!r}")
+        if self.mixture not in MIXTURES:
+            raise ValueError(f"mixture must be one of {MIXTURES}, got {self.mixture!r}")
+
+    def params(self) -> dict:
+        return {"n_grains": self.n_grains, "pressures": list(self.pressures),
+                "contact": self.contact, "mixture": self.mixture, "size_ratio": self.size_ratio,
+                "polydispersity": self.polydispersity, "force_tol": self.force_tol,
+                "pressure_tol": self.pressure_tol, "moduli": self.moduli,
+                "susceptibility": self.susceptibility, "rigidity": self.rigidity}
+
+    def sample(self, seed) -> dict:
+        from isostat.packing.moduli import isotropic_susceptibility, packing_moduli
+
+        ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+        out = {k: [] for k in _PER_PRESSURE}
+        pack = None
+        for p in self.pressures:
+            pack = (generate_isotropic_packing(
+                self.n_grains, p, contact=self.contact, mixture=self.mixture,
+                size_ratio=self.size_ratio, polydispersity=self.polydispersity, seed=ss,
+                force_tol=self.force_tol, pressure_tol=self.pressure_tol)
+                if pack is None else relax_isotropic(pack, p))
+            cc = count_isotropic_contacts(pack)
+            net = isotropic_framework(pack)
+            n_nr = cc.n_grains - cc.n_rattlers
+            B = G = Ga = chi = math.nan
+            mt = st = False
+            if self.moduli and n_nr:
+                m = packing_moduli(pack, network=net)
+                B, G, Ga, mt = m.bulk_modulus, m.shear_modulus, m.affine_shear, m.trusted
+            if self.susceptibility and n_nr:
+                s = isotropic_susceptibility(pack, network=net)
+                chi, st = (s.susceptibility if s.trusted else math.nan), s.trusted
+            row = {"packing_fraction": pack.packing_fraction,
+                   "excess_coordination": cc.excess_coordination,
+                   "excess_contacts": cc.excess_contacts, "contacts": cc.contacts,
+                   "coordination": 2.0 * cc.contacts / n_nr if n_nr else math.nan,
+                   "rattlers": cc.n_rattlers, "maxwell_count": cc.maxwell_count,
+                   "bulk_modulus": B, "shear_modulus": G, "affine_shear": Ga,
+                   "moduli_trusted": mt, "susceptibility": chi, "susceptibility_trusted": st,
+                   "mean_overlap": cc.mean_overlap, "internal_pressure": pack.internal_pressure,
+                   "max_force_residual": pack.max_force_residual,
+                   "pressure_residual": pack.pressure_residual, "converged": pack.converged,
+                   "steps": pack.steps}
+            for k in _PER_PRESSURE:
+                out[k].append(row[k])
+        res = {k: np.asarray(v) for k, v in out.items()}
+        iso, red, flop, exc = -1, -1, -1, int(res["excess_contacts"][-1])
+        if self.rigidity and self.n_grains <= EXACT_RIGIDITY_MAX_GRAINS:
+            r = isotropic_rigidity(pack)
+            iso, red, flop = int(r.isostatic), r.n_redundant, r.floppy_modes
+        res.update(lowest_isostatic=iso, lowest_redundant=red, lowest_floppy=flop,
+                   lowest_excess=exc)
+        return res
+
+
+def jamming_sweep(n_grains: int, pressures, *, samples: int = 8, seed: int = 0,
+                  contact: str = "harmonic", mixture: str = "bidisperse",
+                  moduli: bool = True, susceptibility: bool = True, rigidity: bool = True,
+                  **engine):
+    """Run :class:`IsotropicPackingTask` over ``samples`` packings through the ensemble engine.
+
+    ``engine`` keywords (``executor``, ``workers``, ``scheduler``, ``resume_dir``,
+    ``progress``, ...) go to :func:`isostat.ensemble.engine.run_ensemble`.  Returns its
+    :class:`~isostat.ensemble.engine.EnsembleResult` (``data[field]`` has shape (samples, pressures)).
+    """
+    from isostat.ensemble.engine import run_ensemble
+
+    task = IsotropicPackingTask(n_grains=n_grains, pressures=tuple(np.atleast_1d(pressures)),
+                                contact=contact, mixture=mixture, moduli=moduli,
+                                susceptibility=susceptibility, rigidity=rigidity)
+    return run_ensemble(task, samples, seed, **engine)
+
+
+# ----------------------------------------------------------------------------- fits
+
+@dataclass(frozen=True)
+class ScalingExponent:
+    """``y ∝ x^exponent`` (or ``y = y_c + C x^exponent``) with its bootstrap error.
+
+    ``published`` is the literature exponent, ``window`` the fitted ``x`` range, ``points``
+    the number of pressures, ``samples`` the packings resampled; ``offset``/``offset_err``
+    the extrapolated ``y_c`` (NaN for a pure power law).
+    """
+
+    quantity: str
+    exponent: float
+    exponent_err: float
+    published: float
+    window: tuple
+    points: int
+    samples: int
+    offset: float = math.nan
+    offset_err: float = math.nan
+
+
+@dataclass(frozen=True)
+class JammingScaling:
+    """All fits of :func:`jamming_scaling` (``exponents`` keyed by quantity)."""
+
+    contact: str
+    pressures: np.ndarray
+    exponents: dict
+    phi_c: float
+    phi_c_err: float
+    z_c: float
+    z_c_err: float
+    samples: int
+
+
+def _slope(x, y):
+    """The one fit behind every exponent: least squares of ``log y`` on ``log x``
+    (:func:`isostat.stats.weighted_linear_fit`, equal weights)."""
+    from isostat.stats import weighted_linear_fit
+
+    ok = np.isfinite(y) & (y > 0)
+    if ok.sum() < 2:
+        return math.nan
+    return weighted_linear_fit(np.log(x[ok]), np.log(y[ok])).slope
+
+
+def _offset_fit(x, y, exponent_guess):
+    """``y = y_c + C x^b``: ``(b, y_c)`` by nonlinear least squares (NaN if it fails)."""
+    from scipy.optimize import curve_fit
+
+    ok = np.isfinite(y)
+    x, y = x[ok], y[ok]
+    if len(x) < 4:
+        return math.nan, math.nan
+    i = np.argmin(x)
+    try:
+        popt, _ = curve_fit(lambda t, yc, c, b: yc + c * t**b, x, y,
+                            p0=(y[i], (y.max() - y[i]) / max(x.max()**exponent_guess, 1e-300),
+                                exponent_guess), maxfev=20000)
+    except (RuntimeError, ValueError):
+        return math.nan, math.nan
+    return float(popt[2]), float(popt[0])
+
+
+def jamming_scaling(result, *, min_excess: float = 10.0, n_boot: int = 500,
+                    seed: int = 0) -> JammingScaling:
+    """Fit the jamming scalings of a :func:`jamming_sweep` result (see the module docstring).
+
+    Pressures enter the ``Δz``, ``G`` and ``G/B`` fits only where the packing-mean excess
+    contacts is at least ``min_excess`` (below, the count is dominated by the finite-size
+    floor ``Δz ~ 1/N``); ``φ_c`` and ``z_c`` come from fits with an offset over all pressures.
+    Errors: :func:`isostat.stats.bootstrap` over packings (rows), ``n_boot`` resamples.
+
+    ``result`` is an :class:`~isostat.ensemble.engine.EnsembleResult` of
+    :class:`IsotropicPackingTask`, or anything with ``.task.pressures``, ``.task.contact``
+    and ``.data`` (e.g. arrays read back from a figure's data).
+    """
+    return _jamming_scaling(result, min_excess, n_boot, seed)
+
+
+def _jamming_scaling(result, min_excess, n_boot, seed) -> JammingScaling:
+    from isostat.stats import bootstrap
+
+    task = result.task
+    p = np.asarray(task.pressures, dtype=float)
+    d = result.data
+    ok = np.asarray(d["converged"], dtype=bool)
+    n = ok.shape[0]
+
+    def col(name):
+        return np.where(ok, np.asarray(d[name], dtype=float), np.nan)
+
+    exc = col("excess_contacts")
+    use = np.nanmean(exc, axis=0) >= min_excess
+    lit = EXPONENTS[task.contact]
+    exps = {}
+
+    def power(name, values, x=p, mask=use, published=None):
+        xs = x[mask]
+
+        def stat(v):
+            return _slope(xs, np.nanmean(v[:, mask], axis=0))
+
+        b = bootstrap(stat, values, n_boot=n_boot, seed=seed)
+        exps[name] = ScalingExponent(name, float(b.value), float(b.err),
+                                     math.nan if published is None else published,
+                                     (float(xs.min()), float(xs.max())) if len(xs) else
+                                     (math.nan, math.nan), int(mask.sum()), n)
+
+    dz = col("excess_coordination")
+    power("excess_coordination", dz, published=lit["excess_coordination"])
+    power("bulk_modulus", col("bulk_modulus"), mask=np.ones_like(use),
+          published=lit["bulk_modulus"])
+    power("shear_modulus", col("shear_modulus"), published=lit["shear_modulus"])
+    # G/B against Δz, packing by packing means
+    ratio = col("shear_modulus") / col("bulk_modulus")
+
+    def stat_ratio(r, z):
+        return _slope(np.nanmean(z[:, use], axis=0), np.nanmean(r[:, use], axis=0))
+
+    # Δz against the mean overlap <δ>/d: the matched "local load" of the gravity piles
+    ov = col("mean_overlap")
+
+    def stat_overlap(z, o):
+        return _slope(np.nanmean(o[:, use], axis=0), np.nanmean(z[:, use], axis=0))
+
+    bo = bootstrap(stat_overlap, dz, ov, n_boot=n_boot, seed=seed)
+    om = np.nanmean(ov[:, use], axis=0)
+    exps["excess_vs_overlap"] = ScalingExponent(
+        "excess_vs_overlap", float(bo.value), float(bo.err),
+        lit["excess_coordination"] * (1.0 if task.contact == "harmonic" else 1.5),
+        (float(np.nanmin(om)), float(np.nanmax(om))) if use.any() else (math.nan, math.nan),
+        int(use.sum()), n)
+    b = bootstrap(stat_ratio, ratio, dz, n_boot=n_boot, seed=seed)
+    zm = np.nanmean(dz[:, use], axis=0)
+    exps["ratio_vs_excess"] = ScalingExponent(
+        "ratio_vs_excess", float(b.value), float(b.err), 1.0,
+        (float(np.nanmin(zm)), float(np.nanmax(zm))) if use.any() else (math.nan, math.nan),
+        int(use.sum()), n)
+    # offsets: φ = φ_c + C p^b and z = z_c + D p^a over all pressures
+    for name, guess, key in (("packing_fraction", lit["packing_fraction"], "phi"),
+                             ("coordination", lit["excess_coordination"], "z")):
+        vals = col(name)
+
+        def stat_off(v, g=guess):
+            return np.array(_offset_fit(p, np.nanmean(v, axis=0), g))
+
+        bo = bootstrap(stat_off, vals, n_boot=max(20, n_boot // 5), seed=seed)
+        value, err = np.atleast_1d(bo.value), np.atleast_1d(bo.err)
+        exps[name] = ScalingExponent(name, float(value[0]), float(err[0]),
+                                     lit["packing_fraction"] if key == "phi"
+                                     else lit["excess_coordination"],
+                                     (float(p.min()), float(p.max())), len(p), n,
+                                     float(value[1]), float(err[1]))
+    return JammingScaling(contact=task.contact, pressures=p, exponents=exps,
+                          phi_c=exps["packing_fraction"].offset,
+                          phi_c_err=exps["packing_fraction"].offset_err,
+                          z_c=exps["coordination"].offset, z_c_err=exps["coordination"].offset_err,
+                          samples=n)

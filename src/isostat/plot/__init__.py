@@ -1,0 +1,15 @@
+"""Pictures: networks, packings and rigidity data (the only library code that imports matplotlib).
+
+Names are loaded on first use, and matplotlib only when something is drawn.
+"""
+
+import lazy_loader as _lazy
+
+#: Public names, by the module that defines them.
+_API = {
+    "network": ["draw_network"],
+    "packing": ["plot_contact_network"],
+    "rigidity": ["plot_backbone"],
+}
+
+__getattr__, __dir__, __all__ = _lazy.attach(__name__, submodules=set(_API), submod_attrs=_API)
