@@ -43,7 +43,7 @@ def run_case(width: int, method: str, ov: float, seed: int, rtol: float,
     kw = {"time_limit": time_limit} if method in ("cg", "pcg") else {}
     t = time.perf_counter()
     sol = solve_elastic(fw, boundary_displacement=ub, method=method, rtol=rtol,
-                           system=system, **kw)
+                        system=system, **kw)
     t_solve = time.perf_counter() - t
     return {
         "width": width, "method": sol.method, "n_dof": sol.n_dof, "nnz_K": int(system.K.nnz),

@@ -55,7 +55,7 @@ def sweep(n: int, seeds: int, tol: float = DEFAULT_FORCE_TOL) -> None:
                 t0 = time.perf_counter()
                 p = (generate_packing_lammps(n, stiffness=k, seed=s, force_tol=tol).packing
                      if tag == "lammps" else generate_packing(n, stiffness=k, seed=s,
-                                                                 force_tol=tol))
+                                                              force_tol=tol))
                 dt = time.perf_counter() - t0
                 c = count_contacts(p)
                 ex, rat, secs = rows[tag]

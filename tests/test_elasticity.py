@@ -239,7 +239,7 @@ def test_periodic_unpinned_framework_has_two_zero_modes():
 
 def test_pinned_framework_reports_no_zero_modes():
     sol = solve_elastic(generate_network(5, 5, ov=0.5, seed=0).framework(),
-                           rest_length_change=np.ones(generate_network(5, 5, ov=0.5, seed=0)
+                        rest_length_change=np.ones(generate_network(5, 5, ov=0.5, seed=0)
                                                       .bond_arrays().n_bonds))
     assert sol.zero_modes is None
 
@@ -331,7 +331,7 @@ def test_missing_optional_backend_gives_clear_message(monkeypatch):
     fw = generate_network(4, 4, ov=0.5, seed=0).framework()
     with pytest.raises(ValueError, match="pypardiso"):
         solve_elastic(fw, rest_length_change=np.ones(fw.n_bonds), method="direct",
-                         backend="pardiso")
+                      backend="pardiso")
     sol = solve_elastic(fw, rest_length_change=np.ones(fw.n_bonds), method="direct")
     assert sol.method == "direct:superlu" and sol.backend == "superlu" and sol.trusted
 

@@ -145,7 +145,9 @@ def test_the_runner_engine_reaches_every_figure(tmp_path, monkeypatch):
         seen.append((task.name, ens.active_engine(), kw.get("executor", "auto")))
         return real(task, samples, seed, **kw)
 
-    monkeypatch.setattr(ens, "run_ensemble", spy)      # the figures import it at call time
+    for module in figure_modules().values():           # each figure imports it by name
+        if hasattr(module, "run_ensemble"):
+            monkeypatch.setattr(module, "run_ensemble", spy)
     run_reproduce(tmp_path, figures=[3, 4], preset="test", workers=1)
     assert seen
     engines = {id(e) for _, e, _ in seen}
@@ -268,7 +270,7 @@ def test_figure4_legend_and_table_quote_one_fit(reproduce_test_run, monkeypatch)
 
         plt.close(fig)
 
-    monkeypatch.setattr(style, "save_figure", capture)
+    monkeypatch.setattr(divergence, "save_figure", capture)     # the name the figure calls
     divergence.plot(out / "fig04_divergence")
     rep = reports[4]
     slope = rep.claim("exponential_growth").measured[0]

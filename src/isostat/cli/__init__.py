@@ -15,7 +15,9 @@ import importlib
 import os
 import sys
 
-from isostat.cli._common import Parser
+from isostat import __version__
+from isostat.cli._common import Parser, run_context, warn
+from isostat.cli._sweep import dispatch
 
 __all__ = ["main", "console_main", "build_parser"]
 
@@ -46,8 +48,6 @@ class _Parser(Parser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from isostat import __version__
-
     parser = _Parser(
         prog="isostat",
         description="Isostatic granular contact networks: generation, exact and elastic "
@@ -96,9 +96,6 @@ def main(argv: list[str] | None = None) -> int:
     debug = args.debug or os.environ.get("ISOSTAT_DEBUG", "") not in ("", "0")
     name = f"isostat {args.command}"
     import warnings
-
-    from isostat.cli._common import run_context, warn
-    from isostat.cli._sweep import dispatch
 
     def show(message, category, filename, lineno, file=None, line=None):
         # On stderr as before, and in the JSON "warnings" list (code: the category).

@@ -8,6 +8,9 @@ import json
 import re
 import sys
 
+import isostat
+from isostat._validate import check_memory as _check
+
 
 def positive_int(text: str) -> int:
     """argparse type: an integer >= 1."""
@@ -141,20 +144,16 @@ def check_outputs(*, files=(), dirs=()) -> None:
 
     ``files``/``dirs``: ``(option, path)`` pairs; ``None`` paths are skipped.
     """
-    from isostat.io import check_output_dir, check_output_file
-
     for option, path in files:
         if path is not None:
-            check_output_file(path, option)
+            isostat.io.check_output_file(path, option)
     for option, path in dirs:
         if path is not None:
-            check_output_dir(path, option)
+            isostat.io.check_output_dir(path, option)
 
 
 def check_memory(needed_bytes: float, what: str) -> None:
     """Refuse a run whose memory estimate exceeds the available memory, before allocating."""
-    from isostat._validate import check_memory as _check
-
     _check(needed_bytes, what)
 
 

@@ -37,8 +37,8 @@ import sys
 from contextlib import redirect_stdout
 from dataclasses import dataclass, field
 
-from isostat.cli._common import (SCHEMA_VERSION, SweepValues, current_context, envelope,
-                                 run_context)
+from isostat import ensemble
+from isostat.cli._common import SCHEMA_VERSION, SweepValues, current_context, envelope, run_context
 
 #: Columns of the sweep table per command (the axes come first).  A command
 #: not listed shows every scalar field.
@@ -125,9 +125,7 @@ def _run_points(args, points, multi) -> tuple[list[dict], int]:
                                env={"NUMBA_NUM_THREADS": "1"})
         args.scheduler = cluster.scheduler_address
     elif args.workers != 1 and not getattr(args, "scheduler", None):
-        from isostat.ensemble.executors import WorkerPool
-
-        pool = WorkerPool(args.workers)     # started on first use, shared by every point
+        pool = ensemble.WorkerPool(args.workers)     # started on first use, shared by every point
     records, rc = [], 0
     try:
         if pool is not None:
@@ -148,12 +146,10 @@ def _run_points_as_ensemble(args, points, multi) -> tuple[list[dict], int]:
     """Commands without their own ensemble (ladder, percolation, packing): the points are
     the samples of one :class:`PointsTask`, run by :func:`isostat.ensemble.engine.run_ensemble`
     in this process or on one local pool, whichever its work estimate favours."""
-    from isostat.ensemble.engine import run_ensemble
-
     base = {k: v for k, v in vars(args).items()
             if k not in ("func", "check") and not isinstance(v, SweepValues)}
     task = PointsTask(args.command, tuple(json.dumps({**base, **p}) for p in points))
-    result = run_ensemble(task, len(points), 0, executor="auto", block_size=1)
+    result = ensemble.run_ensemble(task, len(points), 0, executor="auto", block_size=1)
     records, rc = [], 0
     outer = current_context()
     for point, text, code in zip(points, result.data["record"], result.data["status"]):

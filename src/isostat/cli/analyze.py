@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from isostat import packing, plot
 from isostat.cli._common import emit_json, nonnegative_real, positive_real
 
 #: Kept in step with isostat.packing.files.FORMATS (not imported: --help stays light).
@@ -49,15 +50,12 @@ def register(subparsers) -> None:
 def run(args) -> int:
     import time
 
-    from isostat.packing.analysis import analyze_packing
-    from isostat.packing.files import read_packing
-
     t0 = time.perf_counter()
-    pf = read_packing(args.file, args.format, forces=args.forces, stiffness=args.stiffness,
-                      floor=args.floor, force_tol=args.tol, overlap_tol=args.overlap_tol)
-    analysis = analyze_packing(pf.packing, pf.contacts, susceptibility=args.susceptibility,
-                               regions=args.regions,
-                               max_force_residual=pf.packing.max_force_residual)
+    pf = packing.read_packing(args.file, args.format, forces=args.forces, stiffness=args.stiffness,
+                              floor=args.floor, force_tol=args.tol, overlap_tol=args.overlap_tol)
+    analysis = packing.analyze_packing(pf.packing, pf.contacts, susceptibility=args.susceptibility,
+                                       regions=args.regions,
+                                       max_force_residual=pf.packing.max_force_residual)
     seconds = time.perf_counter() - t0
     pack = pf.packing
     record = {
@@ -79,9 +77,7 @@ def run(args) -> int:
     record.update(analysis.record())
     record["seconds"] = seconds
     if args.png is not None:
-        from isostat.plot.packing import plot_contact_network
-
-        plot_contact_network(pack, analysis, path=args.png)
+        plot.plot_contact_network(pack, analysis, path=args.png)
         record["png"] = args.png
     if args.json:
         emit_json(record)

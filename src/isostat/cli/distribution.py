@@ -4,9 +4,23 @@ from __future__ import annotations
 
 import argparse
 
-from isostat.cli._common import (add_ensemble_arguments, check_outputs, emit_json,
-                                 ensemble_options, float_list, int_at_least, int_list,
-                                 nonnegative_int, null_reason, positive_int, sweep_of, warn)
+import isostat
+from isostat import ensemble, lattice
+from isostat._validate import check_probability
+from isostat.cli._common import (
+    add_ensemble_arguments,
+    check_outputs,
+    emit_json,
+    ensemble_options,
+    float_list,
+    int_at_least,
+    int_list,
+    nonnegative_int,
+    null_reason,
+    positive_int,
+    sweep_of,
+    warn,
+)
 
 #: Below this many realisations the s.e.m. of log10 delta_M(h) (and its growth
 #: rate) rests on too few values to mean much.
@@ -45,14 +59,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from isostat._validate import check_probability
-    from isostat.lattice.observables import DistributionTask
-    from isostat.ensemble.engine import run_ensemble
-    from isostat.lattice.geometry import Lattice
-    from isostat.lattice.observables import analyse_distribution
-    from isostat.stats import growth_rate
-
-    Lattice(args.width, args.height)
+    lattice.Lattice(args.width, args.height)
     check_probability("p_sym", args.p_sym)
     heights = sorted(set(args.heights))
     if not heights or heights[0] < 1 or heights[-1] > args.height - 2:
@@ -60,18 +67,18 @@ def run(args: argparse.Namespace) -> int:
                          f"got {args.heights}")
     if args.save is not None:
         check_outputs(files=[("--save", args.save + ".npz"), ("--save", args.save + ".json")])
-    task = DistributionTask(args.width, args.height, tuple(heights), p_sym=args.p_sym,
-                            bins_per_decade=args.bins_per_decade)
+    task = lattice.DistributionTask(args.width, args.height, tuple(heights), p_sym=args.p_sym,
+                                    bins_per_decade=args.bins_per_decade)
     if args.fit_window is not None:
         _check_fit_window(args.fit_window, task.edges())
-    result = run_ensemble(task, args.samples, args.seed, **ensemble_options(args))
+    result = ensemble.run_ensemble(task, args.samples, args.seed, **ensemble_options(args))
     d = result.data
-    rows = analyse_distribution(heights, task.edges(), d["zero"], d["positive"], d["negative"],
-                                d["cone_sites"], d["log10_cutoff"], fit_window=args.fit_window)
+    rows = lattice.analyse_distribution(heights, task.edges(), d["zero"], d["positive"], d["negative"],
+                                        d["cone_sites"], d["log10_cutoff"], fit_window=args.fit_window)
     if args.save is not None:
         result.save(args.save + ".npz")
-    growth = growth_rate([r.height for r in rows], [r.log10_cutoff for r in rows],
-                         [r.log10_cutoff_err for r in rows])
+    growth = isostat.stats.growth_rate([r.height for r in rows], [r.log10_cutoff for r in rows],
+                                       [r.log10_cutoff_err for r in rows])
     growth_reason = _explain(args, task, rows, d, growth)
     record = {
         "width": args.width, "height": args.height, "samples": args.samples, "seed": args.seed,
@@ -203,10 +210,7 @@ def _explain(args, task, rows, d, growth) -> str | None:
 
 def check(args: argparse.Namespace) -> None:
     """Validate one point's parameters (a sweep checks every point before running any)."""
-    from isostat._validate import check_probability
-    from isostat.lattice.geometry import Lattice
-
-    Lattice(args.width, args.height)
+    lattice.Lattice(args.width, args.height)
     check_probability("p_sym", args.p_sym)
     if max(args.heights) > args.height - 2 or min(args.heights) < 1:
         raise ValueError(f"--heights must lie in [1, {args.height - 2}] (row 1 + h < H) at "

@@ -10,13 +10,9 @@ from __future__ import annotations
 
 import argparse
 
+from isostat import __version__
 from isostat.cli._common import emit_json
-
-#: Elastic direct back-ends, best first, and the module each needs.
-DIRECT_BACKENDS = {"pardiso": "pypardiso", "cholespy": "cholespy", "superlu": "scipy.sparse.linalg"}
-#: ``auto`` prefers cholespy up to this many degrees of freedom, pardiso above
-#: (the fallback when isostat.elastic.solvers, which owns this choice, is absent).
-SMALL_DIRECT_DOF = 200_000
+from isostat.elastic.solvers import SMALL_DIRECT_DOF, direct_backends
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -33,8 +29,6 @@ def collect() -> dict:
     """The facts ``isostat info`` reports, as a JSON-ready dict (schema ``info``)."""
     import platform
     import sys
-
-    from isostat import __version__
 
     record = {"isostat_version": __version__, "python": sys.version.split()[0],
               "python_implementation": platform.python_implementation(),
@@ -126,41 +120,12 @@ def _dummy():  # pragma: no cover - only its identity is used by numba's locator
 
 
 def _backend_facts() -> dict:
-    threshold = SMALL_DIRECT_DOF
-    try:            # isostat.elastic.solvers (the solver vocabulary) reports it where present
-        from isostat.elastic.solvers import direct_backends
-        from isostat.elastic.solvers import SMALL_DIRECT_DOF as threshold
-    except ImportError:
-        direct_backends = None
-    if direct_backends is not None:
-        small, large = direct_backends(threshold), direct_backends(None)
-        available, missing = list(small.available), dict(small.missing)
-        auto = {"small": small.auto, "large": large.auto}
-    else:
-        available, missing = [], {}
-        for backend, module in DIRECT_BACKENDS.items():
-            ok, why = _importable(module)
-            if ok:
-                available.append(backend)
-            else:
-                missing[backend] = why
-        prefer_small, prefer_large = ("cholespy", "pardiso"), ("pardiso", "cholespy")
-        auto = {"small": next((b for b in prefer_small if b in available), "superlu"),
-                "large": next((b for b in prefer_large if b in available), "superlu")}
-    return {"elastic_backends": available, "elastic_backends_missing": missing,
-            "elastic_auto": {**auto, "threshold_dof": threshold}}
-
-
-def _importable(module: str) -> tuple[bool, str]:
-    from importlib.util import find_spec
-
-    try:
-        if find_spec(module.split(".")[0]) is None:
-            return False, "not installed"
-        __import__(module)
-    except Exception as exc:  # ImportError, or a broken binary wheel
-        return False, f"{type(exc).__name__}: {exc}"
-    return True, ""
+    # isostat.elastic.solvers owns the back-end choice (light: no SciPy import to ask it)
+    small, large = direct_backends(SMALL_DIRECT_DOF), direct_backends(None)
+    return {"elastic_backends": list(small.available),
+            "elastic_backends_missing": dict(small.missing),
+            "elastic_auto": {"small": small.auto, "large": large.auto,
+                             "threshold_dof": SMALL_DIRECT_DOF}}
 
 
 def _locator_classes(caching) -> list:

@@ -5,8 +5,18 @@ from __future__ import annotations
 import argparse
 import math
 
-from isostat.cli._common import (add_ensemble_arguments, emit_json, ensemble_options, finite_real,
-                                 nonnegative_int, positive_int, sweep_of)
+import isostat
+from isostat import ensemble, lattice
+from isostat._validate import check_int, check_probability, check_real
+from isostat.cli._common import (
+    add_ensemble_arguments,
+    emit_json,
+    ensemble_options,
+    finite_real,
+    nonnegative_int,
+    positive_int,
+    sweep_of,
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -44,25 +54,19 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from isostat._validate import check_int, check_probability, check_real
-    from isostat.lattice.geometry import Lattice
-
     t0 = time.perf_counter()
-    Lattice(args.width, args.height)
+    lattice.Lattice(args.width, args.height)
     ov = check_probability("ov", args.ov)
     check_probability("p_sym", args.p_sym)
     check_real("overload", args.overload, minimum=-1.0, strict_minimum=True)
     check_int("samples", args.samples, minimum=1)
     if args.load_row is not None:
         check_int("load_row", args.load_row, 2, args.height - 1)
-    from isostat.ensemble.engine import run_ensemble
-    from isostat.lattice.instability import InstabilityTask
 
-    task = InstabilityTask(args.width, args.height, args.overload, ov=ov, p_sym=args.p_sym,
-                           load_row=args.load_row)
-    from isostat.stats import mean_sem
+    task = lattice.InstabilityTask(args.width, args.height, args.overload, ov=ov, p_sym=args.p_sym,
+                                   load_row=args.load_row)
 
-    res = run_ensemble(task, args.samples, args.seed, **ensemble_options(args))
+    res = ensemble.run_ensemble(task, args.samples, args.seed, **ensemble_options(args))
     d = res.data
     lg = np.asarray(d["log10_critical"], dtype=float)
     fin = lg[np.isfinite(lg)]
@@ -70,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
         m = fin.max()
         log10_mean = float(m + math.log10(np.mean(10.0 ** (fin - m))))
         log10_median = float(np.median(fin))
-        mean_log10, sem_log10, _ = mean_sem(fin)
+        mean_log10, sem_log10, _ = isostat.stats.mean_sem(fin)
     else:
         log10_mean = log10_median = mean_log10 = sem_log10 = math.nan
     sites = np.asarray(d["rearranged_sites"], dtype=float)
@@ -79,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
     depth_c = np.asarray(d["critical_depth"], dtype=float)
 
     def sem(v):
-        return mean_sem(v)[1]
+        return isostat.stats.mean_sem(v)[1]
 
     record = {
         "width": args.width, "height": args.height, "ov": ov, "overload": args.overload,

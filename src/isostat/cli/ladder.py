@@ -4,8 +4,16 @@ from __future__ import annotations
 
 import argparse
 
-from isostat.cli._common import (emit_json, int_at_least, nonnegative_int, null_reason,
-                                 sweep_of, warn)
+from isostat import lattice
+from isostat._validate import check_int, check_probability
+from isostat.cli._common import (
+    emit_json,
+    int_at_least,
+    nonnegative_int,
+    null_reason,
+    sweep_of,
+    warn,
+)
 
 #: A decay-length fit needs a window of at least this many sites.
 MIN_FIT_POINTS = 3
@@ -32,12 +40,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from isostat.lattice.ladder import KAPPA_SQUARED, ladder_ensemble
-
     if args.samples < 2:
         raise ValueError(f"--samples must be an integer >= 2, got {args.samples}")
-    ens = ladder_ensemble(args.length, args.ov, args.samples, args.seed,
-                          bootstrap=args.bootstrap)
+    ens = lattice.ladder_ensemble(args.length, args.ov, args.samples, args.seed,
+                                  bootstrap=args.bootstrap)
     record = {
         "length": ens.length, "ov": ens.ov, "samples": ens.samples, "seed": args.seed,
         "decay_length_mean": ens.mean_fit.decay_length,
@@ -51,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
         "mean_field_decay_length": ens.mean_field,
         "mean_field_decay_length_discrete": ens.mean_field_discrete,
         "gap_decay_length": ens.gap_prediction,
-        "kappa_squared": KAPPA_SQUARED,
+        "kappa_squared": lattice.ladder.KAPPA_SQUARED,
         "max_residual": ens.max_residual, "untrusted_samples": ens.untrusted,
     }
     _explain(args, ens)
@@ -106,7 +112,5 @@ def _explain(args, ens) -> None:
 
 def check(args: argparse.Namespace) -> None:
     """Validate one point's parameters (a sweep checks every point before running any)."""
-    from isostat._validate import check_int, check_probability
-
     check_int("length", args.length, minimum=4)
     check_probability("ov", args.ov)

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import argparse
 
+import isostat
+from isostat import lattice, plot
+from isostat._validate import check_memory
 from isostat.cli._common import check_outputs, emit_json, int_at_least, nonnegative_int
 
 #: Measured peak memory of ``isostat network`` per lattice site (bytes), and the extra of
@@ -35,11 +38,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from isostat.lattice.network import generate_network
-    from isostat.lattice.perturbation import BoundaryShift
-
     check_outputs(files=[("--out", args.out), ("--png", args.png)])
-    from isostat._validate import check_memory
 
     # Peak of this command (network, bond list, summary): measured ~184 bytes per site at
     # 1000^2 and 2000^2 sites; drawing adds more, so --png is refused earlier still.
@@ -47,31 +46,24 @@ def run(args: argparse.Namespace) -> int:
                  * float(args.width) * float(args.height),
                  f"a {args.width} x {args.height} network with its bond list")
     i0 = args.width // 2 if args.i0 is None else args.i0
-    pert = BoundaryShift(i0)
+    pert = lattice.BoundaryShift(i0)
     pert.validate(args.width, args.height) if args.width >= 2 else None
     if args.displacement and args.ov > 0:
         raise ValueError("--displacement uses the exact engine and needs --ov 0")
-    net = generate_network(args.width, args.height, ov=args.ov, p_sym=args.p_sym,
-                           weight_disorder=args.weight_disorder, seed=args.seed)
+    net = lattice.generate_network(args.width, args.height, ov=args.ov, p_sym=args.p_sym,
+                                   weight_disorder=args.weight_disorder, seed=args.seed)
     field = None
     if args.displacement:
-        from isostat.lattice.exact import displacements
-
-        field = displacements(net, pert)
+        field = lattice.displacements(net, pert)
     if args.out:
-        from isostat.lattice.io import save_network
-
-        save_network(args.out, net, seed=args.seed)
+        lattice.save_network(args.out, net, seed=args.seed)
     if args.png:
         import io
 
-        from isostat.io import atomic_write_bytes
-        from isostat.plot.network import draw_network
-
-        fig = draw_network(net, field=field, cone_apex=(i0, 1) if field is not None else None)
+        fig = plot.draw_network(net, field=field, cone_apex=(i0, 1) if field is not None else None)
         buf = io.BytesIO()
         fig.savefig(buf, format="png", dpi=150, bbox_inches="tight")
-        atomic_write_bytes(args.png, buf.getvalue())
+        isostat.io.atomic_write_bytes(args.png, buf.getvalue())
     counts = net.configuration_counts()
     record = {"width": net.width, "height": net.height, "ov": args.ov, "p_sym": args.p_sym,
               "seed": args.seed, "bonds": net.bond_arrays().n_bonds,

@@ -5,8 +5,17 @@ from __future__ import annotations
 
 import argparse
 
-from isostat.cli._common import (emit_json, int_at_least, nonnegative_int, null_reason,
-                                 positive_real, sweep_of, warn)
+from isostat import packing
+from isostat._validate import check_real
+from isostat.cli._common import (
+    emit_json,
+    int_at_least,
+    nonnegative_int,
+    null_reason,
+    positive_real,
+    sweep_of,
+    warn,
+)
 
 
 def register(subparsers) -> None:
@@ -71,8 +80,6 @@ def run(args) -> int:
 
     if getattr(args, "protocol", "gravity") == "isotropic":
         return run_isotropic(args)
-    from isostat.packing.contacts import rigidity_of_packing
-    from isostat.packing.gravity import DEFAULT_FORCE_TOL, generate_packing
 
     if args.grains < 2:
         raise ValueError(f"--grains must be an integer >= 2, got {args.grains}")
@@ -83,8 +90,7 @@ def run(args) -> int:
         if v is not None and (v != v or v == 0 or abs(v) == float("inf")):
             raise ValueError(f"--{name.replace('_', '-')} must be a finite non-zero number, "
                              f"got {v}")
-    tol = DEFAULT_FORCE_TOL if args.tol is None else args.tol
-    from isostat.packing.analysis import analyze_packing
+    tol = packing.gravity.DEFAULT_FORCE_TOL if args.tol is None else args.tol
 
     engine = getattr(args, "engine", "isostat")
     if args.save is not None and not args.save.lower().endswith((".npz", ".csv")):
@@ -92,23 +98,19 @@ def run(args) -> int:
     t0 = time.perf_counter()
     rank = 0
     if engine == "lammps":
-        from isostat.packing.lammps import generate_packing_lammps
-
-        run_ = generate_packing_lammps(args.grains, stiffness=args.stiffness,
+        run_ = packing.generate_packing_lammps(args.grains, stiffness=args.stiffness,
                                        polydispersity=args.polydispersity, width=args.width,
                                        seed=args.seed, force_tol=tol)
         pack, rank, ranks = run_.packing, run_.rank, run_.ranks
     else:
-        pack = generate_packing(args.grains, stiffness=args.stiffness,
+        pack = packing.generate_packing(args.grains, stiffness=args.stiffness,
                                    polydispersity=args.polydispersity, width=args.width,
                                    seed=args.seed, force_tol=tol)
-    analysis = analyze_packing(pack)
+    analysis = packing.analyze_packing(pack)
     count = analysis.count
     seconds = time.perf_counter() - t0
     if args.save is not None and rank == 0:
-        from isostat.packing.files import write_packing
-
-        write_packing(args.save, pack)
+        packing.write_packing(args.save, pack)
     record = {
         "grains": pack.n_grains,
         "stiffness": pack.stiffness,
@@ -143,11 +145,9 @@ def run(args) -> int:
                               f"{pack.force_tol:.3g} (in units of the mean weight), after "
                               f"{pack.steps} steps; its contact count is not trustworthy")
     if args.perturb_weight is not None or args.perturb_radius is not None:
-        from isostat.packing.instability import perturb_packing
-
         kind = "weight" if args.perturb_weight is not None else "radius"
         size = args.perturb_weight if kind == "weight" else args.perturb_radius
-        pr = perturb_packing(pack, kind, size)
+        pr = packing.perturb_packing(pack, kind, size)
         record.update({
             "perturbation": kind, "perturbation_size": pr.size, "perturbed_grain": pr.grain,
             "contacts_opened": pr.contacts_opened, "contacts_formed": pr.contacts_formed,
@@ -159,7 +159,7 @@ def run(args) -> int:
         })
         record["seconds"] = time.perf_counter() - t0
     if args.rigidity:
-        result = rigidity_of_packing(pack)
+        result = packing.rigidity_of_packing(pack)
         record["rigidity"] = None if result is None else _rigidity_fields(result)
     if rank != 0:  # MPI: rank 0 reports
         return 0 if pack.converged else 1
@@ -195,24 +195,20 @@ def run_isotropic(args) -> int:
     ``pressure, packing_fraction, bulk_modulus, shear_modulus``."""
     import time
 
-    from isostat.packing import isotropic as iso
-    from isostat.packing.moduli import packing_moduli
-
     check(args)
     t0 = time.perf_counter()
-    pack = iso.generate_isotropic_packing(
+    pack = packing.isotropic.generate_isotropic_packing(
         args.grains, args.pressure, contact=args.contact, mixture=args.mixture,
         polydispersity=args.polydispersity, seed=args.seed,
-        force_tol=iso.DEFAULT_FORCE_TOL if args.tol is None else args.tol,
-        pressure_tol=iso.DEFAULT_PRESSURE_TOL if args.pressure_tol is None else args.pressure_tol)
-    count = iso.count_isotropic_contacts(pack)
-    net = iso.isotropic_framework(pack)
-    from isostat.packing.jamming import EXACT_RIGIDITY_MAX_GRAINS
+        force_tol=packing.isotropic.DEFAULT_FORCE_TOL if args.tol is None else args.tol,
+        pressure_tol=packing.isotropic.DEFAULT_PRESSURE_TOL if args.pressure_tol is None else args.pressure_tol)
+    count = packing.isotropic.count_isotropic_contacts(pack)
+    net = packing.isotropic.isotropic_framework(pack)
 
-    exact = args.rigidity or pack.n_grains <= EXACT_RIGIDITY_MAX_GRAINS
-    rig = iso.isotropic_rigidity(pack, net) if net.framework.n_joints and exact else None
-    mod = packing_moduli(pack, network=net) if net.framework.n_joints else None
-    forces, _ = iso.isotropic_forces(pack)
+    exact = args.rigidity or pack.n_grains <= packing.jamming.EXACT_RIGIDITY_MAX_GRAINS
+    rig = packing.isotropic.isotropic_rigidity(pack, net) if net.framework.n_joints and exact else None
+    mod = packing.packing_moduli(pack, network=net) if net.framework.n_joints else None
+    forces, _ = packing.isotropic.isotropic_forces(pack)
     seconds = time.perf_counter() - t0
     record = {
         "grains": pack.n_grains, "stiffness": pack.stiffness, "load_ratio": None,
@@ -241,7 +237,7 @@ def run_isotropic(args) -> int:
     null_reason("/load_ratio", "no gravity: the control parameter is the pressure")
     if rig is None and not exact:
         for key in ("/redundant_bonds", "/floppy_modes", "/isostatic", "/rigid_clusters"):
-            null_reason(key, f"the exact rank is computed up to {EXACT_RIGIDITY_MAX_GRAINS} "
+            null_reason(key, f"the exact rank is computed up to {packing.jamming.EXACT_RIGIDITY_MAX_GRAINS} "
                              "grains (seconds there, ~N^2 beyond); ask with --rigidity")
     if rig is not None and not rig.rigid:
         null_reason("/rigid_clusters", "the network has floppy modes: no single rigid cluster")
@@ -265,18 +261,14 @@ def run_isotropic(args) -> int:
 
 def check(args: argparse.Namespace) -> None:
     """Validate one point's parameters (a sweep checks every point before running any)."""
-    from isostat._validate import check_real
-
     if args.grains < 2:
         raise ValueError(f"--grains must be an integer >= 2, got {args.grains}")
     check_real("polydispersity", args.polydispersity, minimum=0.0, maximum=0.3)
     if getattr(args, "protocol", "gravity") == "isotropic":
-        from isostat.packing.isotropic import MAX_PRESSURE, MIN_PRESSURE
-
         if args.grains < 4:
             raise ValueError(f"--grains must be an integer >= 4 with --protocol isotropic, "
                              f"got {args.grains}")
-        check_real("pressure", args.pressure, MIN_PRESSURE, MAX_PRESSURE)
+        check_real("pressure", args.pressure, packing.isotropic.MIN_PRESSURE, packing.isotropic.MAX_PRESSURE)
         if args.tol is not None:
             check_real("tol", args.tol, 0.0, 1.0, strict_minimum=True)
         if args.pressure_tol is not None:

@@ -4,9 +4,20 @@ from __future__ import annotations
 
 import argparse
 
+from isostat import rigidity
 from isostat.cli._common import (
-    add_ensemble_arguments, check_outputs, emit_json, ensemble_options, float_list, int_at_least,
-    int_list, nonnegative_int, null_reason, positive_int, sweep_of, warn,
+    add_ensemble_arguments,
+    check_outputs,
+    emit_json,
+    ensemble_options,
+    float_list,
+    int_at_least,
+    int_list,
+    nonnegative_int,
+    null_reason,
+    positive_int,
+    sweep_of,
+    warn,
 )
 
 
@@ -57,13 +68,11 @@ def run(args: argparse.Namespace) -> int:
 def _run_p(args: argparse.Namespace) -> int:
     import time
 
-    from isostat.rigidity.percolation import PC_REFERENCE, spanning_probability
-
     if not args.p:
         raise ValueError("--p needs at least one probability")
     t0 = time.perf_counter()
-    est = spanning_probability(args.size, args.p, args.samples, args.seed,
-                               **ensemble_options(args))
+    est = rigidity.spanning_probability(args.size, args.p, args.samples, args.seed,
+                                        **ensemble_options(args))
     seconds = time.perf_counter() - t0
     if est.samples < 2:
         warn("too_few_samples", f"{est.samples} sample: the errors of P_span and of the "
@@ -76,13 +85,13 @@ def _run_p(args: argparse.Namespace) -> int:
                                        est.mean_fraction, est.mean_fraction_error)]
     record = {"size": est.size, "samples": est.samples, "seed": est.seed,
               "boundary": est.boundary, "spanning": "bottom-to-top rigid cluster",
-              "fraction_of": "present bonds", "p_c_reference": PC_REFERENCE,
+              "fraction_of": "present bonds", "p_c_reference": rigidity.percolation.PC_REFERENCE,
               "results": rows, "seconds": seconds}
     if args.json:
         emit_json(record)
     else:
         print(f"L = {est.size}, {est.samples} samples, {est.boundary} boundaries "
-              f"(p_c reference {PC_REFERENCE})")
+              f"(p_c reference {rigidity.percolation.PC_REFERENCE})")
         print("     p   P_span  +-err   fraction")
         for r in rows:
             print(f"{r['p']:6.4f}  {r['spanning_probability']:6.3f}  {r['spanning_probability_error']:5.3f}"
@@ -93,16 +102,13 @@ def _run_p(args: argparse.Namespace) -> int:
 def _run_sweep(args: argparse.Namespace) -> int:
     import time
 
-    from isostat.rigidity.percolation import (PC_REFERENCE, PC_REFERENCE_ERROR,
-                                              finite_size_scaling, lattice_bonds, sweep_ensemble)
-
     sizes = sorted(set(args.sizes or []) | ({args.size} if args.size is not None else set()))
     if not sizes:
         raise ValueError("--sweep needs --size or --sizes")
     if args.sizes is not None and len(set(args.sizes)) < 2:
         raise ValueError(f"--sizes needs at least two distinct sizes, got {args.sizes}")
     for L in sizes:  # validate every size before any work starts
-        lattice_bonds(L, args.boundary)
+        rigidity.lattice_bonds(L, args.boundary)
     if args.sizes is not None and args.samples < 10:
         raise ValueError(f"--samples must be >= 10 for the finite-size-scaling fit, got {args.samples}")
     if args.save:
@@ -112,15 +118,15 @@ def _run_sweep(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     per_size = {}
     for L in sizes:
-        ens = sweep_ensemble(L, args.samples, args.seed, boundary=args.boundary, **opts)
+        ens = rigidity.sweep_ensemble(L, args.samples, args.seed, boundary=args.boundary, **opts)
         per_size[L] = ens
         if args.save:
             ens.ensemble.save(args.save if len(sizes) == 1 else f"{args.save}_L{L}")
     main = per_size[args.size if args.size is not None else max(sizes)]
     rows = [{"size": L, "mean": e.mean, "mean_error": e.mean_error, "width": e.width,
              "width_error": e.width_error,
-             "p_inf_bonds_at_reference": float(e.canonical([PC_REFERENCE], "p_inf_bonds")[0]),
-             "spanning_probability_at_reference": float(e.canonical([PC_REFERENCE])[0]),
+             "p_inf_bonds_at_reference": float(e.canonical([rigidity.percolation.PC_REFERENCE], "p_inf_bonds")[0]),
+             "spanning_probability_at_reference": float(e.canonical([rigidity.percolation.PC_REFERENCE])[0]),
              "seconds": e.seconds}
             for L, e in per_size.items()]
     record = {"size": main.size, "samples": main.samples, "seed": args.seed,
@@ -133,11 +139,11 @@ def _run_sweep(args: argparse.Namespace) -> int:
               "n_lattice_bonds": main.n_lattice_bonds,
               "pc_estimate": main.mean, "pc_error": main.mean_error,
               "pc_method": f"mean sample threshold at L = {main.size} (finite-size biased)",
-              "p_c_reference": PC_REFERENCE, "p_c_reference_error": PC_REFERENCE_ERROR,
+              "p_c_reference": rigidity.percolation.PC_REFERENCE, "p_c_reference_error": rigidity.percolation.PC_REFERENCE_ERROR,
               "by_size": rows}
     if args.sizes is not None:
-        fss = finite_size_scaling({L: e.thresholds for L, e in per_size.items()},
-                                  boundary=args.boundary, seed=args.seed)
+        fss = rigidity.finite_size_scaling({L: e.thresholds for L, e in per_size.items()},
+                                           boundary=args.boundary, seed=args.seed)
         record.update({
             "sizes": [int(L) for L in fss.sizes],
             "thresholds_by_size": {str(L): e.thresholds.tolist() for L, e in per_size.items()},
@@ -155,7 +161,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
         emit_json(record)
         return 0
     print(f"{args.boundary} boundaries, {main.samples} samples per size, seed {args.seed} "
-          f"(p_c reference {PC_REFERENCE} ± {PC_REFERENCE_ERROR})")
+          f"(p_c reference {rigidity.percolation.PC_REFERENCE} ± {rigidity.percolation.PC_REFERENCE_ERROR})")
     print("    L   mean p*     ±err     width    P_span(p_ref)  P_inf(p_ref)")
     for r in rows:
         print(f"{r['size']:5d}  {r['mean']:.5f}  {r['mean_error']:.5f}  {r['width']:.5f}"

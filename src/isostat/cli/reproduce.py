@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+import isostat
+from isostat import figures
 from isostat.cli._common import positive_int, positive_real
 
 
@@ -42,10 +44,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import sys
 
-    from isostat.figures.runner import list_figures, run_reproduce
-
     if args.list:
-        for number, name, title in list_figures():
+        for number, name, title in figures.list_figures():
             print(f"{number:3d}  {name:18s} {title}")
         return 0
 
@@ -53,10 +53,8 @@ def run(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(msg, file=sys.stderr, flush=True)
 
-    from isostat.io import check_output_dir
-
-    check_output_dir(args.out, "--out")
-    reports = run_reproduce(args.out, figures=args.figures, preset=args.preset, force=args.force,
+    isostat.io.check_output_dir(args.out, "--out")
+    reports = figures.run_reproduce(args.out, figures=args.figures, preset=args.preset, force=args.force,
                             log=log, workers=args.workers, dask=args.dask,
                             scheduler=args.scheduler, scheduler_timeout=args.scheduler_timeout)
     for rep in reports:

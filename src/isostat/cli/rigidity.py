@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from isostat import elastic, lattice, rigidity
+from isostat._validate import check_probability
 from isostat.cli._common import check_outputs, emit_json, int_at_least, nonnegative_int
 
 
@@ -41,23 +43,19 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import time
 
-    from isostat.rigidity.analysis import analyze_rigidity, read_graphml, write_graphml
-
     check_outputs(files=[("--out", args.out)])
     record: dict = {}
     if args.graph:
         if args.width is not None or args.height is not None:
             raise ValueError("give either --graph or --width/--height, not both")
-        framework = read_graphml(args.graph)
+        framework = rigidity.read_graphml(args.graph)
         record["source"] = args.graph
     else:
         if args.width is None or args.height is None:
             raise ValueError("--width and --height are required unless --graph is given")
-        from isostat._validate import check_probability
-        from isostat.lattice.network import generate_network
 
         ov = check_probability("ov", args.ov)
-        net = generate_network(args.width, args.height, ov=ov, seed=args.seed)
+        net = lattice.generate_network(args.width, args.height, ov=ov, seed=args.seed)
         framework = net.framework()
         record.update(width=net.width, height=net.height, ov=ov, seed=args.seed,
                       overconstrained_sites=net.n_overconstrained)
@@ -67,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     record["order"] = order
     _warm_up()
     t0 = time.perf_counter()
-    res = analyze_rigidity(framework, order=order)
+    res = rigidity.analyze_rigidity(framework, order=order)
     seconds = time.perf_counter() - t0
     sizes = res.cluster_sizes()
     record.update(
@@ -88,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
             overconstrained_bonds=int(union.sum()),
             region_seconds=time.perf_counter() - t1)
     if args.out:
-        write_graphml(framework, args.out, res)
+        rigidity.write_graphml(framework, args.out, res)
         record["out"] = args.out
     if args.json:
         emit_json(record)
@@ -111,8 +109,5 @@ def _warm_up() -> None:
     """Load the compiled kernels on a triangle, so ``seconds`` times the analysis only."""
     import numpy as np
 
-    from isostat.elastic.framework import Framework
-    from isostat.rigidity.analysis import analyze_rigidity
-
-    analyze_rigidity(Framework(np.array([[0.0, 0.0], [1.0, 0.0], [0.5, 1.0]]),
+    rigidity.analyze_rigidity(elastic.Framework(np.array([[0.0, 0.0], [1.0, 0.0], [0.5, 1.0]]),
                                np.array([[0, 1], [1, 2], [2, 0]]), fixed=np.array([1, 1, 0], bool)))

@@ -5,9 +5,20 @@ from __future__ import annotations
 import argparse
 import math
 
-from isostat.cli._common import (add_ensemble_arguments, emit_json, ensemble_options,
-                                 int_at_least, nonnegative_int, null_reason, positive_int,
-                                 sweep_of, warn)
+import isostat
+from isostat import elastic, ensemble, lattice
+from isostat._validate import check_int, check_probability
+from isostat.cli._common import (
+    add_ensemble_arguments,
+    emit_json,
+    ensemble_options,
+    int_at_least,
+    nonnegative_int,
+    null_reason,
+    positive_int,
+    sweep_of,
+    warn,
+)
 
 #: Fewer samples than this make the 95 % percentile-bootstrap interval of
 #: log10 <D_y> unreliable (its 2.5 % tails are then set by one or two samples).
@@ -50,28 +61,20 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from isostat._validate import check_int, check_probability
-    from isostat.lattice.geometry import Lattice
-    from isostat.stats import summarize_log_values
-    from isostat.elastic.solvers import plan
-
-    Lattice(args.width, args.height)               # validates width and height
+    lattice.Lattice(args.width, args.height)               # validates width and height
     ov = check_probability("ov", args.ov)
     check_probability("p_sym", args.p_sym)
     check_int("samples", args.samples, minimum=1)
-    plan(args.solver, isostatic=ov == 0.0, parameter="--solver")   # refuse before any work
-    from isostat.lattice.observables import SusceptibilityTask
-    from isostat.ensemble.engine import run_ensemble
-    from isostat.stats import bootstrap_log10_mean
+    elastic.plan(args.solver, isostatic=ov == 0.0, parameter="--solver")   # refuse before any work
 
-    task = SusceptibilityTask(args.width, args.height, ov=ov, p_sym=args.p_sym,
-                              solver=args.solver)
-    result = run_ensemble(task, args.samples, args.seed, **ensemble_options(args))
+    task = lattice.SusceptibilityTask(args.width, args.height, ov=ov, p_sym=args.p_sym,
+                                      solver=args.solver)
+    result = ensemble.run_ensemble(task, args.samples, args.seed, **ensemble_options(args))
     seconds = result.seconds
     data = result.data
-    dy = summarize_log_values(data["log10_Dy"])
-    d = summarize_log_values(data["log10_D"])
-    ci = bootstrap_log10_mean(data["log10_Dy"], seed=args.seed)
+    dy = isostat.stats.summarize_log_values(data["log10_Dy"])
+    d = isostat.stats.summarize_log_values(data["log10_D"])
+    ci = isostat.stats.bootstrap_log10_mean(data["log10_Dy"], seed=args.seed)
     # Uncertainty of log10 <D_y> in decades: first-order propagation of the s.e.m.,
     # sem / (<D_y> ln 10), formed in log space (D_y can exceed float64's range).
     log10_err = (10.0 ** (dy.log10_sem - dy.log10_mean) / math.log(10.0)
@@ -147,9 +150,6 @@ def _fmt(log10_value: float) -> str:
 
 def check(args: argparse.Namespace) -> None:
     """Validate one point's parameters (a sweep checks every point before running any)."""
-    from isostat._validate import check_probability
-    from isostat.lattice.geometry import Lattice
-
-    Lattice(args.width, args.height)
+    lattice.Lattice(args.width, args.height)
     check_probability("ov", args.ov)
     check_probability("p_sym", args.p_sym)

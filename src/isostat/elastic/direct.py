@@ -22,8 +22,13 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
 from isostat.elastic.linalg import FloppyNetworkError
-from isostat.elastic.solvers import (DIRECT_BACKENDS, UnsupportedValueError, _importable,
-                                     available_direct_backends, choose_direct_backend)
+from isostat.elastic.solvers import (
+    DIRECT_BACKENDS,
+    UnsupportedValueError,
+    _importable,
+    available_direct_backends,
+    choose_direct_backend,
+)
 
 if TYPE_CHECKING:  # the system record is defined by its user, isostat.elastic.system
     from isostat.elastic.system import ElasticSystem

@@ -14,14 +14,14 @@ from pathlib import Path
 
 import numpy as np
 
+from isostat.io import atomic_write_bytes, provenance
+
 __all__ = ["save_data", "load_data"]
 
 
 def save_data(workdir: Path, arrays: dict, meta: dict) -> None:
     """Write a compute stage's output: ``data.npz`` (arrays) and ``data.json`` (scalars)."""
     import io as _io
-
-    from isostat.io import atomic_write_bytes, provenance
 
     buf = _io.BytesIO()
     np.savez_compressed(buf, **{k: np.asarray(v) for k, v in arrays.items()})

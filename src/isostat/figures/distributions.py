@@ -13,6 +13,13 @@ from pathlib import Path
 
 import numpy as np
 
+from isostat.ensemble.engine import run_ensemble
+from isostat.figures import claims as C
+from isostat.figures._style import note_samples, pyplot, save_figure
+from isostat.figures.data import load_data, save_data
+from isostat.lattice.observables import DistributionTask, analyse_distribution
+from isostat.stats import bootstrap, growth_rate, histogram_power_law, mean_sem, pooled_count_error
+
 NUMBER = 5
 NAME = "distributions"
 TITLE = "Power-law distribution of induced displacements at O_v = 0"
@@ -47,10 +54,6 @@ PRESETS = {
 
 
 def compute(params: dict, workdir: Path, log=print) -> None:
-    from isostat.lattice.observables import DistributionTask
-    from isostat.ensemble.engine import run_ensemble
-    from isostat.figures.data import save_data
-
     L = params["size"]
     task = DistributionTask(L, L, tuple(params["heights"]), sample_histograms=True)
     res = run_ensemble(task, params["samples"], params["seed"],
@@ -69,8 +72,6 @@ def compute(params: dict, workdir: Path, log=print) -> None:
 
 
 def _analyse(a, m):
-    from isostat.lattice.observables import analyse_distribution
-
     return analyse_distribution(m["heights"], a["edges"], a["zero"], a["positive"],
                                 a["negative"], a["cone_sites"], a["log10_cutoff"],
                                 window_fraction=WINDOW_FRACTION)
@@ -80,8 +81,6 @@ def _theta(a, k: int, window) -> dict:
     """θ at height index ``k`` on ``window``: pooled fit, the fit's own error (Poisson
     weights, sites taken as independent, inflated by √(χ²/dof)) and the bootstrap error
     over realisations (the independent unit)."""
-    from isostat.stats import bootstrap, histogram_power_law
-
     edges = a["edges"]
     pos = np.asarray(a["sample_positive"][:, k], dtype=np.int64)
     cone = np.asarray(a["sample_cone_sites"][:, k], dtype=np.int64)
@@ -101,8 +100,6 @@ def _theta(a, k: int, window) -> dict:
 def _theta_claim_numbers(a, m, rows) -> dict:
     """θ at the top height: the paper's window where the cutoff reaches it, the scaled
     window otherwise; plus the window systematic (spread over shifted windows)."""
-    from isostat.stats import histogram_power_law
-
     top = len(rows) - 1
     r = rows[top]
     reach = r.log10_cutoff >= PAPER_WINDOW[1]
@@ -130,8 +127,6 @@ def _theta_claim_numbers(a, m, rows) -> dict:
 def theta_judgement(theta: float, err: float, syst: float):
     """Verdict on θ = 0.98: "yes" when the statistical error alone covers the difference
     (2σ), "partly" when only the window systematic makes it do so, "no" otherwise."""
-    from isostat.figures import claims as C
-
     stat = C.within(theta, err, PAPER_THETA)
     tot = C.within(theta, err, PAPER_THETA, systematic=syst if math.isfinite(syst) else 0.0,
                    partly=C.YES_SIGMA)
@@ -147,8 +142,6 @@ def theta_judgement(theta: float, err: float, syst: float):
 def _bin_errors(a, k: int, key: str, prefix: str = "sample_", suffix: str = "") -> np.ndarray:
     """σ(log10 pooled count) of each bin from the scatter over realisations
     (:func:`isostat.stats.pooled_count_error`)."""
-    from isostat.stats import pooled_count_error
-
     c = np.asarray(a[f"{prefix}{key}{suffix}"][:, k, 1:-1], dtype=float)
     tot = c.sum(axis=0)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -159,9 +152,6 @@ def _bin_errors(a, k: int, key: str, prefix: str = "sample_", suffix: str = "") 
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figures.data import load_data
-    from isostat.figures._style import note_samples, pyplot, save_figure
-
     a, m = load_data(workdir)
     rows = _analyse(a, m)
     n = int(m["samples"])
@@ -223,17 +213,12 @@ def plot(workdir: Path) -> Path:
 
 
 def report(workdir: Path):
-    from isostat.figures.data import load_data
-
     a, m = load_data(workdir)
     return build_report(a, m)
 
 
 def build_report(a, m):
     """The :class:`isostat.figures.claims.FigureReport` of the data ``a``, ``m`` (as saved)."""
-    from isostat.figures import claims as C
-    from isostat.stats import bootstrap, growth_rate, mean_sem
-
     rows = _analyse(a, m)
     n = int(m["samples"])
     top = rows[-1]

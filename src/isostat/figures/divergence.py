@@ -13,6 +13,14 @@ from pathlib import Path
 
 import numpy as np
 
+from isostat.ensemble.engine import run_ensemble
+from isostat.figures import claims
+from isostat.figures._style import note_samples, pyplot, save_figure
+from isostat.figures.claims import Claim, Measured, Sentence, says
+from isostat.figures.data import load_data, save_data
+from isostat.lattice.observables import SusceptibilityTask
+from isostat.stats import bootstrap_log10_mean, growth_rate, mean_sem, summarize_log_values
+
 NUMBER = 4
 NAME = "divergence"
 TITLE = "Exponential divergence of the susceptibility at O_v = 0"
@@ -31,10 +39,6 @@ LEVEL = 0.6827
 
 
 def compute(params: dict, workdir: Path, log=print) -> None:
-    from isostat.lattice.observables import SusceptibilityTask
-    from isostat.ensemble.engine import run_ensemble
-    from isostat.figures.data import save_data
-
     arrays = {}
     for H in params["heights"]:
         res = run_ensemble(SusceptibilityTask(H, H), params["samples"], params["seed"],
@@ -46,8 +50,6 @@ def compute(params: dict, workdir: Path, log=print) -> None:
 
 def _analysis(a, m) -> dict:
     """Per-height summaries and the two growth fits (used by both plot and report)."""
-    from isostat.stats import bootstrap_log10_mean, growth_rate, mean_sem, summarize_log_values
-
     rows = []
     for H in m["heights"]:
         lv = a[f"log10_Dy_H{H}"]
@@ -74,9 +76,6 @@ def _slope_text(f) -> str:
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figures.data import load_data
-    from isostat.figures._style import note_samples, pyplot, save_figure
-
     a, m = load_data(workdir)
     r = _analysis(a, m)
     rows, H, sel = r["rows"], r["H"], r["sel"]
@@ -108,10 +107,6 @@ def plot(workdir: Path) -> Path:
 
 
 def report(workdir: Path):
-    from isostat.figures import claims
-    from isostat.figures.claims import Claim, Measured, Sentence, says
-    from isostat.figures.data import load_data
-
     a, m = load_data(workdir)
     r = _analysis(a, m)
     rows, H, sel = r["rows"], r["H"], r["sel"]

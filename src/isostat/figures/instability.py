@@ -16,6 +16,16 @@ from pathlib import Path
 
 import numpy as np
 
+from isostat.ensemble.engine import run_ensemble
+from isostat.figures import claims
+from isostat.figures._style import note_samples, pyplot, save_figure
+from isostat.figures.claims import Claim, Measured, Sentence, says
+from isostat.figures.data import load_data, save_data
+from isostat.lattice.instability import InstabilityTask, fit_depth_decay
+from isostat.lattice.observables import DistributionTask
+from isostat.packing.instability import PackingPerturbationTask
+from isostat.stats import growth_rate, mean_sem, weighted_linear_fit
+
 NUMBER = 11
 NAME = "instability"
 TITLE = "The instability itself: critical overloads, rearrangement cascades, perturbed packings"
@@ -60,12 +70,6 @@ def _tag(x: float) -> str:
 
 def compute(params: dict, workdir: Path, log=print) -> None:
     import time
-
-    from isostat.lattice.observables import DistributionTask
-    from isostat.ensemble.engine import run_ensemble
-    from isostat.figures.data import save_data
-    from isostat.lattice.instability import InstabilityTask
-    from isostat.packing.instability import PackingPerturbationTask
 
     t0 = time.perf_counter()
     arrays = {}
@@ -122,8 +126,6 @@ def _cutoff_heights(params) -> tuple:
 
 def _mean_sem(v):
     """Mean and standard error over realisations (:func:`isostat.stats.mean_sem`)."""
-    from isostat.stats import mean_sem
-
     return mean_sem(v)[:2]
 
 
@@ -133,16 +135,11 @@ def _per_sample_rate(x, rows):
     Points of one realisation are correlated, so the error comes from the
     scatter of the per-realisation slopes (the independent unit).
     """
-    from isostat.stats import mean_sem, weighted_linear_fit
-
     slopes = [weighted_linear_fit(x, row).slope for row in np.asarray(rows, dtype=float)]
     return mean_sem(slopes)
 
 
 def _analysis(a, m) -> dict:
-    from isostat.lattice.instability import fit_depth_decay
-    from isostat.stats import growth_rate, weighted_linear_fit
-
     H = np.array(m["heights"], dtype=float)
     hmax = int(H.max())
     out = {"H": H}
@@ -235,9 +232,6 @@ def _int_formatter():
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figures.data import load_data
-    from isostat.figures._style import note_samples, pyplot, save_figure
-
     a, m = load_data(workdir)
     r = _analysis(a, m)
     n = r["n"]
@@ -329,10 +323,6 @@ def _join(values, fmt="{:.2f}") -> str:
 
 
 def report(workdir: Path):
-    from isostat.figures import claims
-    from isostat.figures.claims import Claim, Measured, Sentence, says
-    from isostat.figures.data import load_data
-
     a, m = load_data(workdir)
     r = _analysis(a, m)
     n = r["n"]

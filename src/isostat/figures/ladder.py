@@ -8,6 +8,19 @@ from pathlib import Path
 
 import numpy as np
 
+from isostat.ensemble.engine import run_ensemble
+from isostat.figures import claims as C
+from isostat.figures._style import note_samples, pyplot, save_figure
+from isostat.figures.data import load_data, save_data
+from isostat.lattice.ladder import (
+    U_FLOOR,
+    LadderTask,
+    decay_exponent,
+    gap_decay_length,
+    mean_field_decay_length,
+    summarise_ladder,
+)
+
 NUMBER = 1
 NAME = "ladder"
 TITLE = "Ladder toy model: decay of induced displacements, exact versus mean field"
@@ -32,11 +45,6 @@ D_EXACT_RTOL = 1e-12
 
 
 def compute(params: dict, workdir: Path, log=print) -> None:
-    from isostat.ensemble.engine import run_ensemble
-    from isostat.figures.data import save_data
-    from isostat.lattice.ladder import (LadderTask, decay_exponent, gap_decay_length,
-                                        mean_field_decay_length, summarise_ladder)
-
     arrays: dict = {}
     meta = dict(params)
     fits, ensembles = [], []
@@ -89,10 +97,6 @@ EXPONENT_BOOT = 200
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figures.data import load_data
-    from isostat.figures._style import note_samples, pyplot, save_figure
-    from isostat.lattice.ladder import U_FLOOR
-
     a, m = load_data(workdir)
     plt = pyplot()
     fig, (ax, bx, cx) = plt.subplots(1, 3, figsize=(15, 4.4))
@@ -153,9 +157,6 @@ def plot(workdir: Path) -> Path:
 
 
 def report(workdir: Path):
-    from isostat.figures import claims as C
-    from isostat.figures.data import load_data
-
     a, m = load_data(workdir)
     fits = m["fits"]
     n = int(fits[0]["samples"]) if fits else 0

@@ -8,6 +8,17 @@ from pathlib import Path
 
 import numpy as np
 
+from isostat.ensemble.engine import run_ensemble
+from isostat.figures import claims as C
+from isostat.figures._style import pyplot, save_figure
+from isostat.figures.data import load_data, save_data
+from isostat.lattice.exact import DisplacementField, displacements
+from isostat.lattice.geometry import Lattice
+from isostat.lattice.network import ContactNetwork, NetworkStatisticsTask, generate_network
+from isostat.lattice.perturbation import BoundaryShift
+from isostat.plot.network import draw_network
+from isostat.stats import bootstrap
+
 NUMBER = 2
 NAME = "model"
 TITLE = "The model: isostatic contact network, forces, influence cone, displacements"
@@ -26,13 +37,6 @@ BALANCE_TOL = 64 * float(np.finfo(float).eps)
 
 
 def compute(params: dict, workdir: Path, log=print) -> None:
-    from isostat.ensemble.engine import run_ensemble
-    from isostat.figures.data import save_data
-    from isostat.lattice.exact import displacements
-    from isostat.lattice.geometry import Lattice
-    from isostat.lattice.network import NetworkStatisticsTask, generate_network
-    from isostat.lattice.perturbation import BoundaryShift
-
     W, H = params["width"], params["height"]
     # The drawn network: one realisation, shown, not averaged.
     net = generate_network(W, H, seed=params["seed"])
@@ -53,14 +57,6 @@ def compute(params: dict, workdir: Path, log=print) -> None:
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figures._style import pyplot, save_figure
-    from isostat.lattice.exact import DisplacementField
-    from isostat.lattice.geometry import Lattice
-    from isostat.lattice.network import ContactNetwork
-    from isostat.lattice.perturbation import BoundaryShift
-    from isostat.figures.data import load_data
-    from isostat.plot.network import draw_network
-
     a, meta = load_data(workdir)
     plt = pyplot()
     H, W = a["config"].shape
@@ -78,10 +74,6 @@ def plot(workdir: Path) -> Path:
 
 
 def report(workdir: Path):
-    from isostat.figures import claims as C
-    from isostat.figures.data import load_data
-    from isostat.stats import bootstrap
-
     a, m = load_data(workdir)
     st = {k[len("stats_"):]: v for k, v in a.items() if k.startswith("stats_")}
     n = len(st["n_S"])

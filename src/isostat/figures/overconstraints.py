@@ -19,6 +19,14 @@ from pathlib import Path
 
 import numpy as np
 
+from isostat.ensemble.engine import run_ensemble
+from isostat.figures import claims as C
+from isostat.figures._style import note_samples, pyplot, save_figure
+from isostat.figures.data import load_data, save_data
+from isostat.lattice.observables import DistributionTask, analyse_distribution
+from isostat.lattice.stress import StressDecayTask
+from isostat.stats import bootstrap, growth_rate, pooled_count_error
+
 NUMBER = 6
 NAME = "overconstraints"
 TITLE = "Overconstraints kill criticality: P_h(δy) at O_v = 0.02 versus O_v = 0"
@@ -46,11 +54,6 @@ PRESETS = {
 
 
 def compute(params: dict, workdir: Path, log=print) -> None:
-    from isostat.lattice.observables import DistributionTask
-    from isostat.ensemble.engine import run_ensemble
-    from isostat.figures.data import save_data
-    from isostat.lattice.stress import StressDecayTask
-
     L = params["size"]
     arrays = {}
     for tag, ov in (("iso", 0.0), ("ov", params["ov"])):
@@ -78,9 +81,6 @@ def compute(params: dict, workdir: Path, log=print) -> None:
 
 
 def _analyse(a, m, tag):
-    from isostat.lattice.observables import analyse_distribution
-    from isostat.stats import growth_rate
-
     rows = analyse_distribution(m["heights"], a["edges"], a[f"zero_{tag}"], a[f"positive_{tag}"],
                                 a[f"negative_{tag}"], a[f"cone_sites_{tag}"],
                                 a[f"log10_cutoff_{tag}"], fit_window=(-20, -19))
@@ -92,8 +92,6 @@ def _analyse(a, m, tag):
 def _bin_errors(a, k: int, tag: str) -> np.ndarray:
     """σ(log10 pooled count) of each δy > 0 bin at height index ``k``, from the scatter
     over realisations (:func:`isostat.stats.pooled_count_error`)."""
-    from isostat.stats import pooled_count_error
-
     c = np.asarray(a[f"sample_positive_{tag}"][:, k, 1:-1], dtype=float)
     tot = c.sum(axis=0)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -103,8 +101,6 @@ def _bin_errors(a, k: int, tag: str) -> np.ndarray:
 def _layer_slope(values) -> float:
     """Slope of ``log10 <v>_h`` (mean over realisations, rows of ``values``) versus h for
     ``h >= FIT_H_MIN`` over the layers where the mean is positive."""
-    from isostat.stats import growth_rate
-
     v = np.asarray(values, dtype=float)
     with np.errstate(invalid="ignore"):
         mean = np.nanmean(v, axis=0) if np.isnan(v).any() else v.mean(axis=0)
@@ -118,8 +114,6 @@ def _layer_slope(values) -> float:
 def _stress(a, tag) -> dict:
     """Panel (c) numbers for one ensemble: per-layer means with their standard errors over
     realisations, and bootstrapped log10 slopes versus h."""
-    from isostat.stats import bootstrap
-
     u = np.asarray(a[f"stress_layer_displacement_{tag}"], dtype=float)
     f = np.asarray(a[f"stress_layer_force_change_{tag}"], dtype=float)
     n = len(u)
@@ -145,9 +139,6 @@ def _stress(a, tag) -> dict:
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figures.data import load_data
-    from isostat.figures._style import note_samples, pyplot, save_figure
-
     a, m = load_data(workdir)
     plt = pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(18, 5.4))
@@ -205,16 +196,12 @@ def plot(workdir: Path) -> Path:
 
 
 def report(workdir: Path):
-    from isostat.figures.data import load_data
-
     a, m = load_data(workdir)
     return build_report(a, m)
 
 
 def build_report(a, m):
     """The :class:`isostat.figures.claims.FigureReport` of the data ``a``, ``m`` (as saved)."""
-    from isostat.figures import claims as C
-
     n = int(m["samples"])
     ns = int(m["stress_samples"])
     rows_ov, g_ov = _analyse(a, m, "ov")

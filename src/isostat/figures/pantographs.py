@@ -16,6 +16,22 @@ from pathlib import Path
 
 import numpy as np
 
+from isostat.ensemble.engine import run_ensemble
+from isostat.figures import claims as C
+from isostat.figures._style import note_samples, pyplot, save_figure
+from isostat.figures.data import load_data, save_data
+from isostat.lattice.exact import displacements
+from isostat.lattice.geometry import N_BOUNDARY_ROWS
+from isostat.lattice.network import network_from_config
+from isostat.lattice.pantograph import (
+    PantographDensityTask,
+    _mechanism_sites,
+    amplification_statistics,
+    blocked_pantograph_demo,
+)
+from isostat.lattice.perturbation import BondStretch
+from isostat.stats import bootstrap, mean_sem
+
 NUMBER = 8
 NAME = "pantographs"
 TITLE = "Pantographs: factor-2 levers, blocked by one redundant bond, and their density"
@@ -42,11 +58,6 @@ _DEMOS = (("min", False), ("vert", True))
 
 def _demo(vertical: bool, sparse: bool) -> tuple[dict, dict]:
     """Arrays for drawing one free/blocked pantograph and its scalars."""
-    from isostat.lattice.exact import displacements
-    from isostat.lattice.network import network_from_config
-    from isostat.lattice.pantograph import _mechanism_sites, blocked_pantograph_demo
-    from isostat.lattice.perturbation import BondStretch
-
     demo = blocked_pantograph_demo(vertical=vertical, use_solve_elastic=sparse)
     emb = demo.embedded
     net = emb.network
@@ -106,11 +117,6 @@ RESPONSE_TOL = 1e-9
 def compute(params: dict, workdir: Path, log=print) -> None:
     import time
 
-    from isostat.ensemble.engine import run_ensemble
-    from isostat.figures.data import save_data
-    from isostat.lattice.pantograph import PantographDensityTask, amplification_statistics
-    from isostat.stats import bootstrap
-
     t0 = time.perf_counter()
     seed = params["seed"]
     arrays, meta = {}, {**params}
@@ -161,8 +167,6 @@ def compute(params: dict, workdir: Path, log=print) -> None:
 
 def _density(a):
     """Mean and standard error over networks of the pantograph share, per size."""
-    from isostat.stats import mean_sem
-
     rows = [mean_sem(fr) for fr in a["density_fraction"]]
     return np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
 
@@ -182,8 +186,6 @@ def _draw(ax, a, m, prefix: str, *, blocked: bool, arrow_scale: float = 0.4):
     """One pantograph network from saved arrays (bonds, displacement arrows, site A)."""
     import matplotlib as mpl
     from matplotlib.collections import LineCollection
-
-    from isostat.lattice.geometry import N_BOUNDARY_ROWS
 
     d = m[prefix]
     W, H = d["width"], d["height"]
@@ -240,9 +242,6 @@ def _draw(ax, a, m, prefix: str, *, blocked: bool, arrow_scale: float = 0.4):
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figures.data import load_data
-    from isostat.figures._style import note_samples, pyplot, save_figure
-
     a, m = load_data(workdir)
     plt = pyplot()
     fig = plt.figure(figsize=(17, 14))
@@ -342,9 +341,6 @@ def plot(workdir: Path) -> Path:
 
 
 def report(workdir: Path):
-    from isostat.figures import claims as C
-    from isostat.figures.data import load_data
-
     a, m = load_data(workdir)
     mn, vt = m["min"], m["vert"]
     amp = m["amp"]

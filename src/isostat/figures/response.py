@@ -15,6 +15,19 @@ from pathlib import Path
 
 import numpy as np
 
+from isostat.figures import claims as C
+from isostat.figures._style import note_samples, pyplot, save_figure
+from isostat.figures.data import load_data, save_data
+from isostat.lattice.instability import bond_critical_overload
+from isostat.lattice.network import generate_network
+from isostat.lattice.response import (
+    fit_tail,
+    force_distribution,
+    mean_response_scaling,
+    response_identity,
+)
+from isostat.stats import bootstrap, jackknife, pooled_count_error, power_law_fit
+
 NUMBER = 7
 NAME = "response"
 TITLE = "Displacements are stress response functions: <δy> ~ 1/H, <δy²> ~ exp(H), P(f)"
@@ -62,11 +75,6 @@ PRESETS = {
 
 def compute(params: dict, workdir: Path, log=print) -> None:
     import time
-
-    from isostat.figures.data import save_data
-    from isostat.lattice.network import generate_network
-    from isostat.lattice.response import (force_distribution, mean_response_scaling,
-                                          response_identity)
 
     t0 = time.perf_counter()
     L = params["identity_size"]
@@ -134,9 +142,6 @@ def _per_realisation(a, j: int) -> list:
 
 def _tail_fits(a, m) -> list[dict]:
     """Tail fits at each depth with jackknife errors over groups of realisations."""
-    from isostat.lattice.response import fit_tail
-    from isostat.stats import jackknife
-
     out = []
     for j, d in enumerate(a["fd_depths"]):
         q = a[f"fd_q{j}"]
@@ -162,8 +167,6 @@ def _tail_fits(a, m) -> list[dict]:
 
 def _scaling(a, m):
     """Per-height cone means, the trusted heights and the power-law fit over them."""
-    from isostat.stats import power_law_fit
-
     H = np.asarray(a["heights"], dtype=float)
     rounding = np.array([np.max(np.abs(a[f"sg_sum_H{h}"] - a[f"sg_force_H{h}"]))
                          / max(float(np.mean(a[f"sg_force_H{h}"])), 1e-300)
@@ -177,15 +180,11 @@ def _scaling(a, m):
 
 def _instability(a, h):
     """Critical single-site overload ``w_c = f_b / max(-δy_i)`` per sample (units of w)."""
-    from isostat.lattice.instability import bond_critical_overload
-
     return bond_critical_overload(a[f"sg_force_H{h}"], a[f"sg_maxneg_H{h}"])
 
 
 def _median_interval(a, h) -> tuple[float, float]:
     """±1σ bootstrap interval (over realisations) of the median positive ``w_c`` at ``h``."""
-    from isostat.stats import bootstrap
-
     wc, _ = _instability(a, h)
 
     def med(w):
@@ -200,8 +199,6 @@ def _median_interval(a, h) -> tuple[float, float]:
 
 def _density_errors(a, j: int) -> np.ndarray:
     """±1 s.e. of ``fd_density[j]`` from the scatter of the realisations' own histograms."""
-    from isostat.stats import pooled_count_error
-
     edges = a["fd_edges"]
     parts = _per_realisation(a, j)
     c = np.array([np.histogram(p, bins=edges)[0] for p in parts], dtype=float)
@@ -215,9 +212,6 @@ def _density_errors(a, j: int) -> np.ndarray:
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figures.data import load_data
-    from isostat.figures._style import note_samples, pyplot, save_figure
-
     a, m = load_data(workdir)
     n = int(m["samples"])
     plt = pyplot()
@@ -404,17 +398,12 @@ def plot(workdir: Path) -> Path:
 
 
 def report(workdir: Path):
-    from isostat.figures.data import load_data
-
     a, m = load_data(workdir)
     return build_report(a, m)
 
 
 def build_report(a, m):
     """The :class:`isostat.figures.claims.FigureReport` of the data ``a``, ``m`` (as saved)."""
-    from isostat.figures import claims as C
-    from isostat.stats import bootstrap
-
     M = C.Measured
     S = C.Sentence
     n = int(m["samples"])

@@ -11,6 +11,25 @@ from pathlib import Path
 
 import numpy as np
 
+from isostat.ensemble.engine import run_ensemble
+from isostat.figures import claims as C
+from isostat.figures._style import note_samples, pyplot, save_figure
+from isostat.figures.data import load_data, save_data
+from isostat.lattice.rigidity import NetworkRigidityTask
+from isostat.plot.rigidity import plot_backbone
+from isostat.rigidity.percolation import (
+    PC_REFERENCE,
+    PC_REFERENCE_ERROR,
+    BackboneData,
+    BackboneTask,
+    backbone_near_pc,
+    canonical_spanning,
+    finite_size_scaling,
+    measured_crossing,
+    sweep_ensemble,
+)
+from isostat.stats import bootstrap, mean_sem
+
 NUMBER = 9
 NAME = "rigidity_backbone"
 TITLE = "Rigidity: percolation backbone near p_c, threshold, isostatic contact networks"
@@ -42,15 +61,6 @@ CROSSING_RESOLVED = 0.9
 
 
 def compute(params: dict, workdir: Path, log=print) -> None:
-    from isostat.ensemble.engine import run_ensemble
-    from isostat.figures.data import save_data
-    from isostat.rigidity.percolation import (PC_REFERENCE, PC_REFERENCE_ERROR, BackboneTask,
-                                              backbone_near_pc, canonical_spanning,
-                                              finite_size_scaling, measured_crossing,
-                                              sweep_ensemble)
-    from isostat.lattice.rigidity import NetworkRigidityTask
-    from isostat.stats import bootstrap, mean_sem
-
     seed = params["seed"]
     runs = workdir / "runs"
     bb = backbone_near_pc(params["backbone_size"], seed=seed)
@@ -125,11 +135,6 @@ def compute(params: dict, workdir: Path, log=print) -> None:
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figures.data import load_data
-    from isostat.figures._style import note_samples, pyplot, save_figure
-    from isostat.rigidity.percolation import BackboneData
-    from isostat.plot.rigidity import plot_backbone
-
     a, m = load_data(workdir)
     plt = pyplot()
     fig, (ax, bx, cx) = plt.subplots(1, 3, figsize=(18, 5.6),
@@ -244,9 +249,6 @@ def _crossing_claim(C, m, bc):
 
 
 def report(workdir: Path):
-    from isostat.figures import claims as C
-    from isostat.figures.data import load_data
-
     a, m = load_data(workdir)
     iso, over = m["checks"]["0"], m["checks"][f"{m['network_ov']:g}"]
     nnet = len(iso["isostatic"])

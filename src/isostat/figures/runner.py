@@ -39,9 +39,26 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import isostat
+from isostat.ensemble.engine import engine
+
 # Records and data I/O live below the runner, in modules the figures import too.
 from isostat.figures import claims as _claims
+from isostat.figures import (
+    distributions,
+    divergence,
+    instability,
+    ladder,
+    model,
+    overconstraints,
+    pantographs,
+    response,
+    rigidity_backbone,
+    stiffness,
+    susceptibility,
+)
 from isostat.figures.data import _json_default
+from isostat.io import atomic_write_bytes, check_output_dir, provenance
 
 __all__ = ["FIGURES", "PRESETS", "list_figures", "run_reproduce", "figure_modules",
            "write_report", "check_report", "ReportContradiction"]
@@ -57,10 +74,6 @@ class ReportContradiction(RuntimeError):
 
 def figure_modules() -> dict[int, object]:
     """The figure modules, by number, in report order (an explicit, static registry)."""
-    from isostat.figures import (distributions, divergence, instability, ladder, model,
-                                 overconstraints, pantographs, response, rigidity_backbone,
-                                 stiffness, susceptibility)
-
     mods = (ladder, model, susceptibility, divergence, distributions, overconstraints, response,
             pantographs, rigidity_backbone, stiffness, instability)
     out = {m.NUMBER: m for m in mods}
@@ -130,8 +143,6 @@ def run_reproduce(out: str | Path, *, figures=None, preset: str = "quick", force
     ReportContradiction
         A figure's paragraph asserts a verdict its table does not have.
     """
-    from isostat.ensemble.engine import engine
-
     if dask and scheduler is not None:
         raise ValueError("dask and scheduler are mutually exclusive: --dask starts a local "
                          "Dask cluster, --scheduler ADDR connects to a running one; give one")
@@ -143,7 +154,6 @@ def run_reproduce(out: str | Path, *, figures=None, preset: str = "quick", force
     if unknown:
         raise ValueError(f"unknown figure number(s) {unknown}; available: {sorted(mods)} "
                          f"(isostat reproduce --list)")
-    from isostat.io import check_output_dir
 
     out = check_output_dir(out, "reproduce --out")
     executor = "dask" if (dask or scheduler is not None) else "auto"
@@ -155,9 +165,6 @@ def run_reproduce(out: str | Path, *, figures=None, preset: str = "quick", force
 
 def _run_reproduce(out: Path, mods: dict, chosen: list, *, preset: str, force: bool,
                    log) -> list:
-    from isostat import __version__
-    from isostat.io import atomic_write_bytes
-
     out.mkdir(parents=True, exist_ok=True)
     reports = []
     for k, number in enumerate(chosen, 1):
@@ -167,7 +174,7 @@ def _run_reproduce(out: Path, mods: dict, chosen: list, *, preset: str, force: b
         params = mod.PRESETS[preset]
         stamp = workdir / "params.json"
         # The stamp names the package version: data from other code are recomputed.
-        want = {"preset": preset, **_jsonable(params), "isostat_version": __version__}
+        want = {"preset": preset, **_jsonable(params), "isostat_version": isostat.__version__}
         fresh = not force and (workdir / "data.npz").exists() and _read_stamp(stamp) == want
         t = time.perf_counter()
         if fresh:
@@ -276,8 +283,6 @@ def _anchor(number: int) -> str:
 
 def write_report(out: Path, reports: list, preset: str) -> None:
     """``report.md``, ``report.html`` and ``report.json`` for ``reports`` (in order)."""
-    from isostat.io import atomic_write_bytes, provenance
-
     prov = provenance()
     mods = figure_modules()
     info = []

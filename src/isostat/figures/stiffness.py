@@ -29,6 +29,37 @@ from pathlib import Path
 
 import numpy as np
 
+from isostat.ensemble.engine import run_ensemble
+from isostat.figures._style import pyplot, save_figure
+from isostat.figures.claims import (
+    Claim,
+    FigureReport,
+    Judgement,
+    Measured,
+    Sentence,
+    at_least,
+    fraction_holds,
+    not_comparable,
+    says,
+    within,
+)
+from isostat.figures.data import load_data, save_data
+from isostat.packing.jamming import (
+    PHI_C_PUBLISHED,
+    Z_C_PUBLISHED,
+    IsotropicPackingTask,
+    jamming_scaling,
+)
+from isostat.packing.sweeps import (
+    StiffnessSweepTask,
+    SuperpositionDetailTask,
+    degenerate_outer_radius,
+    fit_excess_matrix,
+    seven_disk_cluster,
+    seven_disk_example,
+)
+from isostat.stats import bootstrap, mean_sem
+
 NUMBER = 10
 NAME = "stiffness"
 TITLE = "Stiff grains make isostatic networks"
@@ -91,13 +122,6 @@ def compute(params: dict, workdir: Path, log=print) -> None:
     isotropic packings (:class:`~isostat.packing.jamming.IsotropicPackingTask`) and the
     deterministic 7-disk cluster."""
     import time
-
-    from isostat.ensemble.engine import run_ensemble
-    from isostat.figures.data import save_data
-    from isostat.packing.jamming import IsotropicPackingTask
-    from isostat.packing.sweeps import (StiffnessSweepTask, SuperpositionDetailTask,
-                                        degenerate_outer_radius, seven_disk_cluster,
-                                        seven_disk_example)
 
     n = int(params["grains"])
     ks = np.unique(np.asarray(params["stiffnesses"], dtype=np.float64))
@@ -183,9 +207,6 @@ def _analyse(a: dict, m: dict) -> dict:
     """Every estimate the plot and the report use, from the saved arrays (library estimators
     only: :func:`isostat.packing.sweeps.fit_excess_matrix`, :func:`isostat.stats.bootstrap`,
     :func:`isostat.packing.jamming.jamming_scaling`)."""
-    from isostat.packing.sweeps import fit_excess_matrix
-    from isostat.stats import bootstrap, mean_sem
-
     ks = a["stiffness"]
     ex = a["excess_contacts"]
     dz = a["excess_coordination"]
@@ -241,9 +262,6 @@ def _analyse(a: dict, m: dict) -> dict:
 def _isotropic(a: dict, m: dict) -> dict:
     from types import SimpleNamespace
 
-    from isostat.packing.jamming import jamming_scaling
-    from isostat.stats import mean_sem
-
     iso = m["isotropic"]
     data = {k[4:]: v for k, v in a.items() if k.startswith("iso_")}
     res = SimpleNamespace(task=SimpleNamespace(pressures=a["iso_pressure"],
@@ -265,9 +283,6 @@ def plot(workdir: Path) -> Path:
     from matplotlib.collections import LineCollection
     from matplotlib.lines import Line2D
     from matplotlib.patches import Circle
-
-    from isostat.figures.data import load_data
-    from isostat.figures._style import pyplot, save_figure
 
     a, m = load_data(workdir)
     s = _analyse(a, m)
@@ -573,8 +588,6 @@ def _plot_isotropic(cx, a: dict, m: dict, s: dict) -> None:
 
 def _worst(*judgements):
     """The least favourable of several judgements of one claim (rules joined)."""
-    from isostat.figures.claims import Judgement
-
     order = {"no": 0, "partly": 1, "yes": 2, "not comparable": -1}
     js = [j for j in judgements if j is not None]
     worst = min(js, key=lambda j: order[j.verdict])
@@ -591,10 +604,6 @@ GRAVITY_BETA_PAPER = {"excess >= 10": (0.515, 0.007), "whole window": (0.57, Non
 
 def claim_report(workdir: Path):
     """Figure 10's comparison as claim records (:class:`isostat.figures.claims.FigureReport`)."""
-    from isostat.figures.claims import (FigureReport, Measured, Claim, Sentence, at_least,
-                                        fraction_holds, not_comparable, says, within)
-    from isostat.figures.data import load_data
-
     a, m = load_data(workdir)
     s = _analyse(a, m)
     ks = s["ks"]
@@ -760,9 +769,6 @@ def claim_report(workdir: Path):
 
 
 def _isotropic_claims(iso, m, s, claims, sentences, numbers, samples) -> None:
-    from isostat.figures.claims import Claim, Measured, fraction_holds, at_least, says, within
-    from isostat.packing.jamming import PHI_C_PUBLISHED, Z_C_PUBLISHED
-
     js, n = iso["scaling"], iso["samples"]
     e = js.exponents
     N = m["isotropic"]["grains"]

@@ -14,6 +14,14 @@ from pathlib import Path
 
 import numpy as np
 
+from isostat.ensemble.engine import run_ensemble
+from isostat.figures import claims
+from isostat.figures._style import note_samples, pyplot, save_figure
+from isostat.figures.claims import Claim, Measured, Sentence, says
+from isostat.figures.data import load_data, save_data
+from isostat.lattice.observables import SusceptibilityTask
+from isostat.stats import bootstrap_log10_mean, growth_rate, saturation, summarize_log_values
+
 NUMBER = 3
 NAME = "susceptibility"
 TITLE = "Susceptibility D_y versus overconstraint density and system size"
@@ -50,10 +58,6 @@ def _key(H, ov):
 
 
 def compute(params: dict, workdir: Path, log=print) -> None:
-    from isostat.lattice.observables import SusceptibilityTask
-    from isostat.ensemble.engine import run_ensemble
-    from isostat.figures.data import save_data
-
     arrays = {}
     for H, ov in _points(params):
         res = run_ensemble(SusceptibilityTask(H, H, ov=ov), params["samples"], params["seed"],
@@ -66,8 +70,6 @@ def compute(params: dict, workdir: Path, log=print) -> None:
 
 def _summary(a, H, ov) -> dict:
     """``log10 <D_y>`` of one point with its bootstrap interval over realisations."""
-    from isostat.stats import bootstrap_log10_mean, summarize_log_values
-
     lv = a[f"log10_Dy_{_key(H, ov)}"]
     trusted = a[f"trusted_{_key(H, ov)}"].astype(bool)
     s = summarize_log_values(lv)
@@ -79,8 +81,6 @@ def _summary(a, H, ov) -> dict:
 
 def _analysis(a, m) -> dict:
     """Every number the plot and the report use (one computation for both)."""
-    from isostat.stats import growth_rate, saturation
-
     pts = {p: _summary(a, *p) for p in _points(m)}
     n = sorted({s["n"] for s in pts.values()})
     top = max(m["a_ov"])
@@ -111,9 +111,6 @@ def _n_text(r) -> str:
 
 
 def plot(workdir: Path) -> Path:
-    from isostat.figures.data import load_data
-    from isostat.figures._style import note_samples, pyplot, save_figure
-
     a, m = load_data(workdir)
     r = _analysis(a, m)
     pts = r["points"]
@@ -151,10 +148,6 @@ def plot(workdir: Path) -> Path:
 
 
 def report(workdir: Path):
-    from isostat.figures import claims
-    from isostat.figures.claims import Claim, Measured, Sentence, says
-    from isostat.figures.data import load_data
-
     a, m = load_data(workdir)
     r = _analysis(a, m)
     pts, top, rise = r["points"], r["top_ov"], r["rise"]

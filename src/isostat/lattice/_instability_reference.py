@@ -17,14 +17,14 @@ from fractions import Fraction
 
 import numpy as np
 
-from isostat.lattice._kernels import CONFIG_L, CONFIG_R, CONFIG_S
+from isostat.lattice import _kernels
+from isostat.lattice._kernels import CONFIG_L, CONFIG_R, CONFIG_S, splitmix64, uniform53
 from isostat.lattice.geometry import N_BOUNDARY_ROWS
+from isostat.lattice.rational import generate_exact
 
 
 def fixed_config_forces(net, weights: np.ndarray) -> np.ndarray:
     """Bond forces (H, W, 3) of ``net``'s configurations under ``weights`` (top-down solve)."""
-    from isostat.lattice import _kernels
-
     H, W = net.height, net.width
     cfg = np.ascontiguousarray(net.config)
     forces = np.zeros((H, W, 3))
@@ -65,8 +65,6 @@ def tensile_bonds_after(net, i0: int, r0: int, overload: float) -> np.ndarray:
 
 def critical_overload_exact(width: int, height: int, keys, i0: int, r0: int, p_sym: float = 0.5):
     """Exact rationals: ``(forces, response, min ratio, argmin set)``; forces/response ``[r][i]``."""
-    from isostat.lattice.rational import generate_exact
-
     ex = generate_exact(width, height, keys, p_sym, 0.0, 1.0)
     W, H = width, height
     zero = (Fraction(0),) * 3
@@ -110,8 +108,6 @@ def cascade_reference(net, i0: int, r0: int, overload: float, p_sym: float = 0.5
 
     Returns ``(config, forces)`` of the rearranged network, shape (H, W), (H, W, 3).
     """
-    from isostat.lattice._kernels import splitmix64, uniform53
-
     H, W = net.height, net.width
     key = np.uint64(net.keys[0])
     cfg = np.array(net.config)

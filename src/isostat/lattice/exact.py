@@ -29,11 +29,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from isostat._validate import check_int, check_probability, check_real
-from isostat.lattice.geometry import N_BOUNDARY_ROWS, SQRT3, Lattice
-from isostat.lattice.network import ContactNetwork, network_keys
-from isostat.lattice.perturbation import (BondStretch, BoundaryShift, Perturbation,
-                                          default_perturbation)
 from isostat.elastic.solvers import check_choice, deprecated_alias
+from isostat.lattice import _kernels, _reference
+from isostat.lattice.geometry import N_BOUNDARY_ROWS, SQRT3, Lattice
+from isostat.lattice.network import SUPPORTS, ContactNetwork, network_keys
+from isostat.lattice.perturbation import (
+    BondStretch,
+    BoundaryShift,
+    Perturbation,
+    default_perturbation,
+)
+from isostat.lattice.rational import displacements_exact
 
 #: Engines of :func:`displacements`.
 DISPLACEMENT_METHODS = ("numba", "numpy", "rational")
@@ -99,8 +105,6 @@ def _kernel_args(perturbation: Perturbation, network_config: np.ndarray | None):
     if not isinstance(perturbation, BondStretch):
         raise TypeError(f"perturbation must be BoundaryShift or BondStretch, got {perturbation!r}")
     if network_config is not None:
-        from isostat.lattice.network import SUPPORTS
-
         c = int(network_config[perturbation.r, perturbation.i])
         if not SUPPORTS[c, perturbation.kind]:
             raise ValueError(f"bond {perturbation.kind_name} below site (i={perturbation.i}, "
@@ -150,17 +154,12 @@ def displacements(network: ContactNetwork, perturbation: Perturbation | None = N
     mode, ai, ar, amount, kind, eps = _kernel_args(perturbation, network.config)
     W, H = network.width, network.height
     if method == "numba":
-        from isostat.lattice import _kernels
-
         X = np.empty((H, W))
         Y = np.empty((H, W))
         _kernels.displace_full(network.config, W, H, mode, ai, ar, amount, kind, eps, X, Y)
     elif method == "numpy":
-        from isostat.lattice import _reference
-
         X, Y = _reference.displacements(network.config, mode, ai, ar, amount, kind, eps)
     else:  # rational
-        from isostat.lattice.rational import displacements_exact
 
         Xq, Yq = displacements_exact(network.config, W, H, mode=mode, apex_i=ai, apex_row=ar,
                                      amount=amount, bond_kind=kind, eps=eps)
@@ -275,7 +274,7 @@ PARALLEL_MIN_WIDTH = 8192
 
 def _row_threads(width: int, threads: int | None) -> int:
     """Threads for the row-parallel kernels (1: the serial kernels, the default)."""
-    import isostat.lattice.exact as this   # read at call time, so tests can lower the threshold
+    import isostat.lattice.exact as this  # read at call time, so tests can lower the threshold
 
     if threads is None or threads == 1 or width < this.PARALLEL_MIN_WIDTH:
         return 1                # decided without touching numba's thread pool
@@ -294,8 +293,6 @@ def _log10_sum(log2_terms: np.ndarray) -> float:
 
 
 def _check_stretched_bond_exists(packed, ai, ar, kind, perturbation) -> None:
-    from isostat.lattice.network import SUPPORTS
-
     c = (int(packed[ar, ai >> 2]) >> (2 * (ai & 3))) & 3
     if not SUPPORTS[c, kind]:
         raise ValueError(f"bond {perturbation.kind_name} below site (i={ai}, r={ar}) does "
@@ -388,8 +385,6 @@ def stream_realisation(width: int, height: int, *, p_sym: float = 0.5, weight: f
         hist_log10_max = max(40.0, 0.03 * H)
     edges = histogram_edges(hist_log10_min, hist_log10_max, bins_per_decade)
     nb = len(edges) + 1
-
-    from isostat.lattice import _kernels
 
     t0 = time.perf_counter()
     keys = [np.uint64(k) for k in network_keys(seed)]

@@ -47,7 +47,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from isostat._validate import check_int, check_probability, check_real
-from isostat.lattice.geometry import N_BOUNDARY_ROWS, Lattice
+from isostat.elastic.framework import Framework
+from isostat.elastic.system import bond_force_changes, solve_elastic
+from isostat.lattice import _instability_kernels as ik
+from isostat.lattice._kernels import _cone_delta, splitmix64, uniform53
+from isostat.lattice.geometry import BOND_UNIT_VECTORS, N_BOUNDARY_ROWS, Lattice
+from isostat.lattice.network import SUPPORTS, ContactNetwork, generate_network, network_keys
+from isostat.stats import mean_sem, weighted_linear_fit
 
 __all__ = [
     "CriticalOverload", "Cascade", "ElasticRearrangement", "InstabilityTask",
@@ -68,8 +74,6 @@ ACTIVE_SET_ITERATIONS_PER_ROW = 20
 
 
 def _keys(seed):
-    from isostat.lattice.network import network_keys
-
     return [np.uint64(k) for k in network_keys(seed)]
 
 
@@ -196,8 +200,6 @@ def critical_overload(width: int, height: int, *, load_row: int | None = None,
     >>> c.exact, c.found, 0 < c.value < 1e3
     (True, True, True)
     """
-    from isostat.lattice import _instability_kernels as ik
-
     p_sym, weight, weight_disorder = _check_common(width, height, p_sym, weight, weight_disorder)
     i0, r0 = _load_site(width, height, load_row, load_column)
     k = _keys(seed)
@@ -218,7 +220,6 @@ def critical_overload(width: int, height: int, *, load_row: int | None = None,
         q, e = float(bf[0]), int(bf[1])
         value = math.ldexp(q, -e)
         log10 = math.log10(q) - e * math.log10(2.0)
-        from isostat.lattice._kernels import _cone_delta
 
         lateral = 0.5 * float(_cone_delta(col, row, width, i0, r0))
         force = float(bf[2])
@@ -298,7 +299,6 @@ def fit_depth_decay(row_log10: np.ndarray, load_row: int, depth_min: int = 1,
         raise ValueError("fit window must hold at least two depths")
     v = a[:, load_row - depths]
     v = np.where(np.isfinite(v), v, np.nan)
-    from isostat.stats import mean_sem, weighted_linear_fit
 
     # One slope per realisation (the independent unit): their scatter is the error.
     slopes = [weighted_linear_fit(depths, row).slope for row in v]
@@ -394,8 +394,6 @@ def rearrangement_cascade(width: int, height: int, overload: float, *,
     >>> rearrangement_cascade(16, 16, 1e-12, seed=3, weight_disorder=0.5).n_rearranged
     0
     """
-    from isostat.lattice import _instability_kernels as ik
-
     p_sym, weight, weight_disorder = _check_common(width, height, p_sym, weight, weight_disorder)
     overload = check_real("overload", overload, minimum=-weight * (1 - weight_disorder),
                           strict_minimum=True)
@@ -424,8 +422,6 @@ def rearrangement_cascade(width: int, height: int, overload: float, *,
     loaded_depth = int(r0 - loaded_rows.min()) if len(loaded_rows) else -1
     net = None
     if store:
-        from isostat.lattice.network import ContactNetwork
-
         net = ContactNetwork(Lattice(W, H), config, np.zeros((H, W), dtype=bool), forces,
                              weights, p_sym, 0.0)
     return Cascade(overload=float(overload), load_row=r0, load_column=i0,
@@ -500,8 +496,6 @@ class ElasticRearrangement:
 
 def _net_force(W, H, weights, forces, lower_idx):
     """Net force on every site, shape (H*W, 2): weight + pushes from above - supports."""
-    from isostat.lattice.geometry import BOND_UNIT_VECTORS
-
     n = W * H
     net = np.zeros((n, 2))
     net[:, 1] -= weights.reshape(-1)
@@ -549,11 +543,6 @@ def elastic_rearrangement(network, overload: float, *, load_row: int | None = No
     -------
     ElasticRearrangement
     """
-    from isostat.lattice._kernels import _cone_delta, splitmix64, uniform53
-    from isostat.elastic.system import bond_force_changes, solve_elastic
-    from isostat.elastic.framework import Framework
-    from isostat.lattice.network import SUPPORTS
-
     W, H = network.width, network.height
     i0, r0 = _load_site(W, H, load_row, load_column)
     overload = check_real("overload", overload, minimum=-float(network.weights[r0, i0]),
@@ -661,8 +650,6 @@ def elastic_rearrangement(network, overload: float, *, load_row: int | None = No
 
 def _net_force_site(W, H, weights, forces, lower, r, i) -> float:
     """Horizontal force ``F_x`` on site (i, r) from its weight and the bonds above it."""
-    from isostat.lattice.geometry import BOND_UNIT_VECTORS
-
     s = r * W + i
     fx = 0.0
     f = forces.reshape(W * H, 3)
@@ -744,8 +731,6 @@ class InstabilityTask:
                        rearranged_extent=cas.lateral_extent, loaded_sites=cas.n_loaded,
                        loaded_depth=cas.loaded_depth_reach, converged=cas.compressive)
         else:
-            from isostat.lattice.network import generate_network
-
             net = generate_network(self.width, self.height, ov=self.ov, p_sym=self.p_sym,
                                    seed=np.random.default_rng(ss))
             er = elastic_rearrangement(net, self.overload, load_row=self.load_row)

@@ -43,8 +43,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from isostat._validate import check_int, check_probability, check_real
-from isostat.elastic.system import solve_elastic
 from isostat.elastic.framework import Framework
+from isostat.elastic.system import solve_elastic
+from isostat.ensemble.engine import run_ensemble
+from isostat.stats import Bootstrap, bootstrap_groups, mean_sem, weighted_linear_fit
+from isostat.stats import bootstrap as _bootstrap
 
 __all__ = [
     "KAPPA_SQUARED", "U_FLOOR", "LadderRealisation", "DecayFit", "LadderEnsemble",
@@ -166,8 +169,6 @@ def fit_decay_length(x: np.ndarray, u: np.ndarray) -> float:
     An unweighted straight line through ``(x, log u)``
     (:func:`isostat.stats.weighted_linear_fit`); ``xi = -1 / slope``.
     """
-    from isostat.stats import weighted_linear_fit
-
     slope = weighted_linear_fit(np.asarray(x, dtype=float),
                                 np.log(np.asarray(u, dtype=float))).slope
     if not math.isfinite(slope):
@@ -342,8 +343,6 @@ def ladder_ensemble(length: int, ov: float, samples: int, seed: int = 0, *,
     profile exceeds :data:`U_FLOOR` and ``x <= 0.9 L`` (the free right end flattens ``u``);
     the mean additionally needs its relative standard error ``<= max_rel_err``.
     """
-    from isostat.ensemble.engine import run_ensemble
-
     length = check_int("length", length, minimum=4)
     ov = check_probability("ov", ov)
     samples = check_int("samples", samples, minimum=2)
@@ -373,8 +372,6 @@ def summarise_ladder(length: int, ov: float, data: dict, *, bootstrap: int = 200
     bootstrap over realisations (:func:`isostat.stats.bootstrap`) with the fit
     windows held fixed.
     """
-    from isostat.stats import bootstrap as _bootstrap, mean_sem
-
     U = np.asarray(data["u"], dtype=float)
     samples = U.shape[0]
     with np.errstate(divide="ignore"):
@@ -428,8 +425,6 @@ def decay_exponent(ensembles, *, which: str = "mean", max_ov: float = 0.2,
     isostat.stats.Bootstrap
         ``value`` the exponent (``nan`` with fewer than 2 usable points).
     """
-    from isostat.stats import Bootstrap, bootstrap_groups, weighted_linear_fit
-
     if which not in ("mean", "typical"):
         raise ValueError(f"which must be 'mean' or 'typical', got {which!r}")
     rows = []

@@ -18,11 +18,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from isostat.lattice._kernels import CONFIG_BOUNDARY, CONFIG_L, CONFIG_R, CONFIG_S
 from isostat._validate import check_int, check_memory, check_probability, check_real
 from isostat.elastic.framework import Framework
-from isostat.lattice.geometry import BOND_KINDS, BOND_UNIT_VECTORS, N_BOUNDARY_ROWS, Lattice
 from isostat.elastic.solvers import check_choice, deprecated_alias
+from isostat.lattice import _kernels, _reference
+from isostat.lattice._kernels import CONFIG_BOUNDARY, CONFIG_L, CONFIG_R, CONFIG_S
+from isostat.lattice.geometry import BOND_KINDS, BOND_UNIT_VECTORS, N_BOUNDARY_ROWS, Lattice
+from isostat.lattice.rational import generate_exact
 
 __all__ = [
     "CONFIG_S", "CONFIG_L", "CONFIG_R", "CONFIG_BOUNDARY", "CONFIG_NAMES",
@@ -269,8 +271,6 @@ def generate_network(width: int, height: int, *, ov: float = 0.0, p_sym: float =
     check_memory(NETWORK_BYTES_PER_SITE * float(W) * float(H), f"a {W} x {H} network")
     keys = network_keys(seed)
     if method == "numba":
-        from isostat.lattice import _kernels
-
         config = np.full((H, W), CONFIG_BOUNDARY, dtype=np.uint8)
         over = np.zeros((H, W), dtype=bool)
         forces = np.zeros((H, W, 3))
@@ -279,14 +279,11 @@ def generate_network(width: int, height: int, *, ov: float = 0.0, p_sym: float =
         _kernels.generate_full(W, H, k[0], k[1], k[2], p_sym, ov, weight, weight_disorder,
                                np.zeros((0, 0), dtype=np.uint8), config, over, forces, weights)
     elif method == "numpy":
-        from isostat.lattice import _reference
-
         config, over, forces, weights = _reference.generate(W, H, keys, p_sym, ov, weight,
                                                             weight_disorder)
     else:
         if weight_disorder:
             raise ValueError("method='rational' supports uniform weights only (weight_disorder=0)")
-        from isostat.lattice.rational import generate_exact
 
         ex = generate_exact(W, H, keys, p_sym, ov, weight)
         config = np.array(ex.config, dtype=np.uint8)
@@ -331,7 +328,6 @@ def network_from_config(config: np.ndarray, *, overconstrained: np.ndarray | Non
     over = (np.zeros((H, W), dtype=bool) if overconstrained is None
             else np.array(overconstrained, dtype=bool))
     over[:N_BOUNDARY_ROWS] = False
-    from isostat.lattice import _kernels
 
     forces = np.zeros((H, W, 3))
     _kernels.generate_full(W, H, np.uint64(0), np.uint64(0), np.uint64(0), 0.0, 0.0, 1.0, 0.0,

@@ -53,12 +53,19 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from isostat._validate import check_int, check_real
-from isostat.lattice.stress import ElasticResponse, elastic_response
+from isostat.ensemble.engine import run_ensemble
 from isostat.lattice.exact import displacements
-from isostat.lattice.geometry import (BOND_KINDS, BOND_UNIT_VECTORS, N_BOUNDARY_ROWS, SQRT3,
-                                      lower_neighbours)
+from isostat.lattice.geometry import (
+    BOND_KINDS,
+    BOND_UNIT_VECTORS,
+    N_BOUNDARY_ROWS,
+    SQRT3,
+    lower_neighbours,
+)
 from isostat.lattice.network import SUPPORTS, ContactNetwork, generate_network, network_from_config
 from isostat.lattice.perturbation import BondStretch
+from isostat.lattice.stress import ElasticResponse, elastic_response
+from isostat.stats import bootstrap, mean_sem, weighted_linear_fit
 
 __all__ = [
     "PantographSearch", "Mechanism", "AmplificationStatistics", "BlockedPantograph",
@@ -821,8 +828,6 @@ def amplification_statistics(width: int, height: int, samples: int, seed: int = 
     -------
     AmplificationStatistics
     """
-    from isostat.ensemble.engine import run_ensemble
-
     width = check_int("width", width, minimum=2)
     height = check_int("height", height, minimum=N_BOUNDARY_ROWS + 2)
     samples = check_int("samples", samples, minimum=1)
@@ -844,8 +849,6 @@ def summarise_amplification(width: int, height: int, apex_row: int, data: dict, 
     (:func:`isostat.stats.bootstrap`): the steps of one front are correlated.
     """
     import warnings
-
-    from isostat.stats import bootstrap, weighted_linear_fit
 
     fronts = np.asarray(data["front"], dtype=float)
     row_max = np.asarray(data["row_max"], dtype=float)
@@ -934,8 +937,6 @@ def summarise_amplification(width: int, height: int, apex_row: int, data: dict, 
 
 
 def _sem(values) -> float:
-    from isostat.stats import mean_sem
-
     return mean_sem(values)[1]
 
 

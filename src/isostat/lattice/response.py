@@ -41,6 +41,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from isostat._validate import check_int, check_real
+from isostat.ensemble.engine import run_ensemble
+from isostat.lattice.exact import displacements
 from isostat.lattice.geometry import N_BOUNDARY_ROWS
 from isostat.lattice.network import SUPPORTS, ContactNetwork, generate_network
 from isostat.lattice.perturbation import BondStretch
@@ -118,8 +120,6 @@ def response_identity(network: ContactNetwork, *, eps: float = 1.0,
     >>> response_identity(net).max_rel_deviation < 1e-12
     True
     """
-    from isostat.lattice.exact import displacements
-
     eps = check_real("eps", eps)
     if eps == 0.0:
         raise ValueError("eps must be non-zero")
@@ -192,8 +192,6 @@ def cone_mean_response(network: ContactNetwork, i: int, r: int, kind: int) -> Co
     -------
     ConeResponse
     """
-    from isostat.lattice.exact import displacements
-
     dy = displacements(network, BondStretch(i, r, kind, 1.0)).dy
     return _cone_statistics(network, dy, network.lattice.cone_mask(i, r), i, r, kind)
 
@@ -350,8 +348,6 @@ class ResponseScalingTask:
         return 5.5e-8 * self.width * self.height + 4e-4
 
     def sample(self, seed) -> dict:
-        from isostat.lattice.exact import displacements
-
         W, H, r = self.width, self.height, self.apex_row
         i0 = W // 2
         rng = np.random.default_rng(seed)
@@ -448,8 +444,6 @@ def mean_response_scaling(heights, samples: int, seed: int = 0, *, widths=None,
     Moukarzel (1998), eq. "deltav": ``<δy_i^(b)>_H ~ H^-1`` because
     ``<f_b> = Σ_i W_i <δy_i^(b)>`` and stresses grow linearly with depth.
     """
-    from isostat.ensemble.engine import run_ensemble
-
     heights = np.array([check_int("heights", h, minimum=apex_row + 3) for h in heights],
                        dtype=np.int64)
     if heights.size < 2:
@@ -770,7 +764,6 @@ def force_distribution(width: int, height: int, depths, samples: int, seed: int 
         raise ValueError("kinds must name at least one bond kind")
     bins = check_int("bins", bins, minimum=1)
     q_max = check_real("q_max", q_max, minimum=0.0, strict_minimum=True)
-    from isostat.ensemble.engine import run_ensemble
 
     task = ForceDistributionTask(width, height, tuple(int(d) for d in depths), kinds,
                                  float(weight_disorder))

@@ -19,10 +19,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from isostat._validate import check_real
+from isostat.elastic.solvers import Solver, plan
 from isostat.elastic.system import solve_elastic
 from isostat.lattice.exact import displacements
 from isostat.lattice.perturbation import BondStretch, BoundaryShift, default_perturbation
-from isostat.elastic.solvers import Solver, plan
 
 __all__ = ["EXACT_AGREEMENT_TOL", "LatticeResponse", "perturbation_arrays", "lattice_response"]
 

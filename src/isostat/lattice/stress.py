@@ -12,9 +12,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from isostat._validate import check_int, check_real
-from isostat.elastic.system import (ElasticSolution, Method, bond_elongations, bond_force_changes,
-                                    solve_elastic)
 from isostat.elastic.framework import Framework
+from isostat.elastic.system import (
+    ElasticSolution,
+    Method,
+    bond_elongations,
+    bond_force_changes,
+    solve_elastic,
+)
+from isostat.lattice.geometry import N_BOUNDARY_ROWS
+from isostat.lattice.network import generate_network
 
 __all__ = ["ElasticResponse", "StressResponse", "DecayProfile", "StressDecayTask",
            "elastic_response", "stress_response", "decay_profile"]
@@ -225,8 +232,6 @@ class StressDecayTask:
     summed = ()
 
     def __post_init__(self) -> None:
-        from isostat.lattice.geometry import N_BOUNDARY_ROWS
-
         check_int("width", self.width, minimum=2)
         check_int("apex_row", self.apex_row, minimum=N_BOUNDARY_ROWS)
         check_int("height", self.height, minimum=self.apex_row + 2)
@@ -242,8 +247,6 @@ class StressDecayTask:
         return 1e-5 * sites * (max(sites, 1e4) / 1e4) ** 0.3 + 1e-3
 
     def sample(self, seed) -> dict:
-        from isostat.lattice.network import generate_network
-
         W, H, r = self.width, self.height, self.apex_row
         i0 = W // 2
         rng = np.random.default_rng(seed)

@@ -33,9 +33,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from isostat.packing.contacts import PackingContacts, contact_framework, count_contacts, find_contacts, packing_susceptibility
-from isostat.packing.gravity import Packing, generate_packing, packing_forces
 from isostat.elastic.framework import Framework
+from isostat.packing.contacts import (
+    PackingContacts,
+    contact_framework,
+    count_contacts,
+    find_contacts,
+    packing_susceptibility,
+)
+from isostat.packing.gravity import Packing, packing_forces
+from isostat.rigidity.analysis import analyze_rigidity
 
 __all__ = ["PackingAnalysis", "analyze_packing", "RECORD_FIELDS"]
 
@@ -157,13 +164,12 @@ def analyze_packing(packing: Packing, contacts: PackingContacts | None = None, *
 
     Examples
     --------
+    >>> from isostat.packing import generate_packing
     >>> p = generate_packing(30, stiffness=1e7, seed=3)
     >>> a = analyze_packing(p)
     >>> a.count.excess_contacts, a.redundant_bonds, a.isostatic
     (0, 0, True)
     """
-    from isostat.rigidity.analysis import analyze_rigidity
-
     if contacts is None:
         contacts = find_contacts(packing)
     count = count_contacts(packing, contacts)

@@ -17,14 +17,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from isostat.packing import _kernels as _kern
-from isostat.elastic.system import ElasticSolution, bond_force_changes, solve_elastic
 from isostat.elastic.framework import Framework
-from isostat.elastic.linalg import (MaxwellCount, compatibility_matrix, degrees_of_freedom,
-                                    exact_rank, maxwell_count, numerical_rank)
+from isostat.elastic.linalg import (
+    MaxwellCount,
+    compatibility_matrix,
+    degrees_of_freedom,
+    exact_rank,
+    maxwell_count,
+    numerical_rank,
+)
+from isostat.elastic.solvers import ElasticMethod, check_choice, deprecated_alias
+from isostat.elastic.system import ElasticSolution, bond_force_changes, solve_elastic
+from isostat.packing import _kernels as _kern
 from isostat.packing.gravity import Packing
 from isostat.rigidity.analysis import RigidityResult, analyze_rigidity
-from isostat.elastic.solvers import ElasticMethod, check_choice, deprecated_alias
 
 __all__ = [
     "PackingContacts", "ContactCount", "ContactFramework", "find_contacts", "count_contacts",

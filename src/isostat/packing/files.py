@@ -70,7 +70,7 @@ from typing import Literal
 import numpy as np
 
 from isostat.packing.contacts import PackingContacts, find_contacts
-from isostat.packing.gravity import DEFAULT_FORCE_TOL, Packing, SKIN, packing_forces
+from isostat.packing.gravity import DEFAULT_FORCE_TOL, SKIN, Packing, packing_forces
 
 __all__ = [
     "FORMATS", "PackingFormat", "DEFAULT_OVERLAP_TOL", "FULL_PRECISION_DIGITS",

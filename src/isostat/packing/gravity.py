@@ -18,8 +18,8 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from isostat.packing import _kernels as _kern
 from isostat._validate import check_int, check_real
+from isostat.packing import _kernels as _kern
 
 __all__ = [
     "DEFAULT_FORCE_TOL", "Packing", "generate_packing", "relax_packing", "packing_forces",

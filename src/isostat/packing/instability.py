@@ -52,6 +52,8 @@ from typing import Literal
 import numpy as np
 
 from isostat._validate import check_int, check_real
+from isostat.packing.contacts import count_contacts, find_contacts
+from isostat.packing.gravity import generate_packing, relax_packing
 
 __all__ = ["PackingPerturbation", "PackingPerturbationTask", "perturb_packing",
            "top_grain", "PerturbationKind"]
@@ -182,9 +184,6 @@ def perturb_packing(packing, kind: PerturbationKind = "weight", size: float = 1e
     >>> r.converged, r.residual_after <= r.force_tol
     (True, True)
     """
-    from isostat.packing.contacts import count_contacts, find_contacts
-    from isostat.packing.gravity import relax_packing
-
     if kind not in ("weight", "radius"):
         raise ValueError(f"kind must be 'weight' or 'radius', got {kind!r}")
     n = packing.n_grains
@@ -272,8 +271,6 @@ class PackingPerturbationTask:
                 "kind": self.kind, "polydispersity": self.polydispersity}
 
     def sample(self, seed) -> dict:
-        from isostat.packing.gravity import generate_packing
-
         ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
         pseed = int(ss.generate_state(1, dtype=np.uint32)[0])
         p = generate_packing(self.n_grains, stiffness=self.stiffness,

@@ -51,8 +51,10 @@ from typing import Literal
 
 import numpy as np
 
-from isostat.packing import _isotropic_kernels as _kern
 from isostat._validate import check_int, check_real
+from isostat.elastic.framework import Framework
+from isostat.elastic.linalg import exact_rank
+from isostat.packing import _isotropic_kernels as _kern
 from isostat.packing.contacts import ContactCount, PackingContacts
 from isostat.packing.gravity import DT_MAX, DT_MIN, DT_START, MAX_POLYDISPERSITY, SKIN
 
@@ -429,8 +431,6 @@ class IsotropicNetwork:
 def isotropic_framework(packing: IsotropicPacking,
                         contacts: PackingContacts | None = None) -> IsotropicNetwork:
     """The non-rattler contact network of ``packing`` (:class:`IsotropicNetwork`)."""
-    from isostat.elastic.framework import Framework
-
     if contacts is None:
         contacts = find_isotropic_contacts(packing)
     rattler = _rattlers(packing.n_grains, contacts)
@@ -489,8 +489,6 @@ class IsotropicRigidity:
 def isotropic_rigidity(packing: IsotropicPacking,
                        network: IsotropicNetwork | None = None) -> IsotropicRigidity:
     """Rigidity verdict from the exact rank (slow reference-grade: ~seconds at 1000 grains)."""
-    from isostat.elastic.linalg import exact_rank
-
     if network is None:
         network = isotropic_framework(packing)
     fw = network.framework

@@ -29,10 +29,23 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from isostat._validate import check_int, check_real
-from isostat.packing.isotropic import (CONTACT_LAWS, DEFAULT_FORCE_TOL, DEFAULT_PRESSURE_TOL,
-                                       MAX_PRESSURE, MIN_PRESSURE, MIXTURES, SIZE_RATIO,
-                                       count_isotropic_contacts, generate_isotropic_packing,
-                                       isotropic_framework, isotropic_rigidity, relax_isotropic)
+from isostat.ensemble.engine import run_ensemble
+from isostat.packing.isotropic import (
+    CONTACT_LAWS,
+    DEFAULT_FORCE_TOL,
+    DEFAULT_PRESSURE_TOL,
+    MAX_PRESSURE,
+    MIN_PRESSURE,
+    MIXTURES,
+    SIZE_RATIO,
+    count_isotropic_contacts,
+    generate_isotropic_packing,
+    isotropic_framework,
+    isotropic_rigidity,
+    relax_isotropic,
+)
+from isostat.packing.moduli import isotropic_susceptibility, packing_moduli
+from isostat.stats import bootstrap, weighted_linear_fit
 
 __all__ = ["IsotropicPackingTask", "jamming_sweep", "JammingScaling", "ScalingExponent",
            "jamming_scaling", "PUBLISHED", "PHI_C_PUBLISHED", "EXPONENTS",
@@ -109,8 +122,6 @@ class IsotropicPackingTask:
                 "susceptibility": self.susceptibility, "rigidity": self.rigidity}
 
     def sample(self, seed) -> dict:
-        from isostat.packing.moduli import isotropic_susceptibility, packing_moduli
-
         ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
         out = {k: [] for k in _PER_PRESSURE}
         pack = None
@@ -164,8 +175,6 @@ def jamming_sweep(n_grains: int, pressures, *, samples: int = 8, seed: int = 0,
     ``progress``, ...) go to :func:`isostat.ensemble.engine.run_ensemble`.  Returns its
     :class:`~isostat.ensemble.engine.EnsembleResult` (``data[field]`` has shape (samples, pressures)).
     """
-    from isostat.ensemble.engine import run_ensemble
-
     task = IsotropicPackingTask(n_grains=n_grains, pressures=tuple(np.atleast_1d(pressures)),
                                 contact=contact, mixture=mixture, moduli=moduli,
                                 susceptibility=susceptibility, rigidity=rigidity)
@@ -211,8 +220,6 @@ class JammingScaling:
 def _slope(x, y):
     """The one fit behind every exponent: least squares of ``log y`` on ``log x``
     (:func:`isostat.stats.weighted_linear_fit`, equal weights)."""
-    from isostat.stats import weighted_linear_fit
-
     ok = np.isfinite(y) & (y > 0)
     if ok.sum() < 2:
         return math.nan
@@ -254,8 +261,6 @@ def jamming_scaling(result, *, min_excess: float = 10.0, n_boot: int = 500,
 
 
 def _jamming_scaling(result, min_excess, n_boot, seed) -> JammingScaling:
-    from isostat.stats import bootstrap
-
     task = result.task
     p = np.asarray(task.pressures, dtype=float)
     d = result.data

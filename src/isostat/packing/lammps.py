@@ -70,8 +70,16 @@ from pathlib import Path
 
 import numpy as np
 
-from isostat.packing.gravity import (DEFAULT_FORCE_TOL, MAX_OVERLAP_FRACTION, MAX_POLYDISPERSITY,
-                                     SKIN, Packing, packing_forces)
+from isostat._validate import check_int, check_real
+from isostat.packing import gravity as relax
+from isostat.packing.gravity import (
+    DEFAULT_FORCE_TOL,
+    MAX_OVERLAP_FRACTION,
+    MAX_POLYDISPERSITY,
+    SKIN,
+    Packing,
+    packing_forces,
+)
 
 __all__ = ["load_lammps", "lammps_available", "LammpsRun", "generate_packing_lammps",
            "DT_FACTOR", "DAMPING_FACTOR", "CONTACT_DAMPING", "DEFAULT_MAX_STEPS",
@@ -186,8 +194,6 @@ class LammpsRun:
 def _draw(n, polydispersity, width, rng):
     """Diameters, box width and the initial grid: the random stream of
     :func:`isostat.packing.gravity.generate_packing`, from the same helpers."""
-    from isostat.packing import gravity as relax
-
     d = relax._draw_diameters(n, polydispersity, rng)
     if width is None:
         width = relax._default_width(n)
@@ -243,8 +249,6 @@ def generate_packing_lammps(n_grains: int, *, stiffness: float = 1e6,
     RuntimeError
         LAMMPS stopped with an error (its message is included).
     """
-    from isostat._validate import check_int, check_real
-
     n = check_int("n_grains", n_grains, minimum=2)
     k = check_real("stiffness", stiffness, 0.0, 1e10, strict_minimum=True)
     p = check_real("polydispersity", polydispersity, 0.0, MAX_POLYDISPERSITY)

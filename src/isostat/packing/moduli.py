@@ -33,6 +33,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from isostat.elastic.linalg import FloppyNetworkError, compatibility_matrix
+from isostat.elastic.system import assemble, bond_elongations, solve_elastic
+from isostat.packing.isotropic import isotropic_framework
+
 __all__ = ["ElasticModuli", "network_moduli", "packing_moduli", "STRAINS", "IsotropicSusceptibility",
            "isotropic_susceptibility"]
 
@@ -102,9 +106,6 @@ def network_moduli(framework, area: float, *, method: str = "direct") -> Elastic
     method : {"direct", "dense", "auto", "pcg", "cg"}
         The elastic method (:func:`isostat.elastic.system.solve_elastic`).
     """
-    from isostat.elastic.system import assemble, bond_elongations, solve_elastic
-    from isostat.elastic.linalg import FloppyNetworkError, compatibility_matrix
-
     if framework.period_x is None or framework.period_y is None:
         raise ValueError("framework must be periodic in x and y (period_x and period_y)")
     if not area > 0:
@@ -160,8 +161,6 @@ def network_moduli(framework, area: float, *, method: str = "direct") -> Elastic
 def packing_moduli(packing, *, method: str = "direct", network=None) -> ElasticModuli:
     """Bulk and shear moduli of an :class:`~isostat.packing.isotropic.IsotropicPacking`'s
     non-rattler contact network (module docstring)."""
-    from isostat.packing.isotropic import isotropic_framework
-
     if network is None:
         network = isotropic_framework(packing)
     return network_moduli(network.framework, packing.area, method=method)
@@ -202,10 +201,6 @@ def isotropic_susceptibility(packing, *, method: str = "direct",
                              network=None) -> IsotropicSusceptibility:
     """Susceptibility ``D`` of an isotropic packing's contact network (see
     :class:`IsotropicSusceptibility`), through :func:`isostat.elastic.system.solve_elastic`."""
-    from isostat.elastic.system import solve_elastic
-    from isostat.elastic.linalg import FloppyNetworkError
-    from isostat.packing.isotropic import isotropic_framework
-
     if network is None:
         network = isotropic_framework(packing)
     fw = network.framework

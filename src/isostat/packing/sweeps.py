@@ -8,19 +8,33 @@ Phys. Rev. E 68, 011306 (2003).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 import math
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 from scipy.optimize import brentq
 
-from isostat.packing import _kernels as _kern
 from isostat._validate import check_int, check_real
-from isostat.packing.contacts import (count_contacts, force_decomposition, packing_susceptibility,
-                                      rigidity_of_packing)
-from isostat.packing.gravity import (DEFAULT_FORCE_TOL, DEFAULT_MAX_STEPS, _fire, generate_packing,
-                                     relax_packing)
+from isostat.ensemble.engine import run_ensemble
+from isostat.packing import _kernels as _kern
+from isostat.packing.contacts import (
+    contact_framework,
+    count_contacts,
+    find_contacts,
+    force_decomposition,
+    packing_susceptibility,
+    rigidity_of_packing,
+    self_stress_count,
+)
+from isostat.packing.gravity import (
+    DEFAULT_FORCE_TOL,
+    DEFAULT_MAX_STEPS,
+    _fire,
+    generate_packing,
+    relax_packing,
+)
+from isostat.stats import bootstrap, weighted_linear_fit
 
 __all__ = [
     "JAMMING_EXPONENT", "SweepPoint", "StiffnessSweep", "ExcessScalingFit", "stiffness_sweep",
@@ -244,8 +258,6 @@ def stiffness_sweep(n_grains: int, stiffnesses, *, seeds=range(4), polydispersit
     -------
     StiffnessSweep
     """
-    from isostat.ensemble.engine import run_ensemble
-
     samples = seeds if isinstance(seeds, (int, np.integer)) else len(list(seeds))
     samples = check_int("seeds", samples, minimum=1) if samples else 0
     if not samples:
@@ -283,8 +295,6 @@ def sweep_from_ensemble(result, *, min_excess: float = 1.0) -> StiffnessSweep:
 def _loglog_fit(x, y):
     """``y = A x^β`` by least squares of ``log y`` on ``log x`` (:func:`isostat.stats.
     weighted_linear_fit`, equal weights): ``(β, A)``."""
-    from isostat.stats import weighted_linear_fit
-
     f = weighted_linear_fit(np.log(x), np.log(y))
     return f.slope, math.exp(f.intercept)
 
@@ -356,8 +366,6 @@ def fit_excess_matrix(stiffness, excess_coordination, excess_contacts, mean_over
     def slope(rows):
         m = np.nanmean(rows, axis=0)
         return _loglog_fit(x, m)[0] if np.all(m > 0) else float("nan")
-
-    from isostat.stats import bootstrap
 
     err = float(bootstrap(slope, d, n_boot=n_bootstrap, seed=seed).err) if n > 1 \
         else float("nan")
@@ -552,8 +560,6 @@ class SuperpositionDetailTask:
                 "probe_min_step": self.probe_min_step}
 
     def sample(self, seed) -> dict:
-        from isostat.packing.contacts import contact_framework, find_contacts, self_stress_count
-
         pseed = StiffnessSweepTask(self.n_grains, self.stiffnesses).packing_seed(seed)
         ks = np.asarray(self.stiffnesses)
         n = self.n_grains
@@ -609,8 +615,6 @@ class SuperpositionDetailTask:
 
 
 def _network(packing, tag: str) -> dict:
-    from isostat.packing.contacts import find_contacts
-
     c = find_contacts(packing)
     cc = count_contacts(packing, c)
     return {f"net_{tag}_pos": np.asarray(packing.positions),

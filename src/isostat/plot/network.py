@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from isostat.lattice.geometry import N_BOUNDARY_ROWS, SQRT3
+
 __all__ = ["draw_network", "CONFIG_COLOURS"]
 
 #: Bond colours by the configuration of the upper site (S, L, R) and for the
@@ -46,8 +48,6 @@ def draw_network(network, *, field=None, ax=None, cone_apex=None, max_linewidth:
     plt = _pyplot()
     from matplotlib.collections import LineCollection
     from matplotlib.lines import Line2D
-
-    from isostat.lattice.geometry import N_BOUNDARY_ROWS, SQRT3
 
     W, H = network.width, network.height
     if ax is None:

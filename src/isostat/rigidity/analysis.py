@@ -69,12 +69,20 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.linalg import svd
 
-from isostat.rigidity._pebble import build_adjacency, fundamental_circuits, pebble_game
-from isostat.rigidity._sweep import sweep_kernel
 from isostat._validate import check_int
 from isostat.elastic.framework import Framework
-from isostat.elastic.linalg import (RANK_RTOL, MaxwellCount, Verdict, compatibility_matrix,
-                                    declared_zero_modes, maxwell_count, numerical_rank_tolerance)
+from isostat.elastic.linalg import (
+    RANK_RTOL,
+    MaxwellCount,
+    Verdict,
+    compatibility_matrix,
+    declared_zero_modes,
+    maxwell_count,
+    numerical_rank_tolerance,
+)
+from isostat.io import atomic_write_bytes
+from isostat.rigidity._pebble import build_adjacency, fundamental_circuits, pebble_game
+from isostat.rigidity._sweep import sweep_kernel
 
 __all__ = [
     "Verdict", "MaxwellCount", "maxwell_count",
@@ -885,8 +893,6 @@ def write_graphml(framework: Framework, path, result: RigidityResult | None = No
     import io
 
     import networkx as nx
-
-    from isostat.io import atomic_write_bytes
 
     buf = io.BytesIO()
     nx.write_graphml(to_networkx(framework, result), buf)

@@ -59,8 +59,14 @@ from typing import Literal
 
 import numpy as np
 
+from isostat._random import sample_seed
 from isostat._validate import check_int, check_probability
 from isostat.elastic.framework import Framework
+from isostat.ensemble.engine import run_ensemble
+from isostat.rigidity._pebble import build_adjacency, pebble_game
+from isostat.rigidity._sweep import sweep_kernel
+from isostat.rigidity.analysis import _fan, analyze_rigidity, backbone
+from isostat.stats import bootstrap_groups, curve_crossing, weighted_linear_fit
 
 __all__ = [
     "PC_REFERENCE", "PC_REFERENCE_ERROR", "BOUNDARY",
@@ -123,7 +129,6 @@ def bond_uniforms(size: int, sample: int, seed: int) -> np.ndarray:
     L = check_int("size", size, minimum=2)
     sample = check_int("sample", sample, minimum=0)
     seed = check_int("seed", seed, minimum=0)
-    from isostat._random import sample_seed
 
     return _uniforms(L, sample_seed(seed, sample))
 
@@ -168,9 +173,6 @@ class SpanningSample:
 
 def _spanning_of(size: int, bonds: np.ndarray):
     """(spans, bonds of the largest spanning cluster, redundant, floppy modes, clusters)."""
-    from isostat.rigidity._pebble import build_adjacency
-    from isostat.rigidity._sweep import sweep_kernel
-
     L = size
     n = L * L
     ea = np.ascontiguousarray(bonds[:, 0], dtype=np.int64)
@@ -321,8 +323,6 @@ def spanning_probability(size: int, p_values, samples: int, seed: int = 0,
     :func:`isostat.ensemble.engine.run_ensemble`; ``engine`` is passed to it
     (``executor``, ``workers``, ``resume_dir``, ``progress``, ...).
     """
-    from isostat.ensemble.engine import run_ensemble
-
     L = check_int("size", size, minimum=2)
     samples = check_int("samples", samples, minimum=1)
     seed = check_int("seed", seed, minimum=0)
@@ -349,8 +349,6 @@ def spanning_thresholds(size: int, samples: int, seed: int = 0, **engine) -> np.
     The sample spans for ``p > p*`` and not for ``p <= p*``, so ``P_span(p)``
     is the fraction of samples with ``p* < p``.
     """
-    from isostat.ensemble.engine import run_ensemble
-
     L = check_int("size", size, minimum=2)
     samples = check_int("samples", samples, minimum=1)
     seed = check_int("seed", seed, minimum=0)
@@ -387,9 +385,6 @@ def _threshold(u: np.ndarray, bonds: np.ndarray, spans) -> float:
 
 def _bus_spans(size: int, bonds: np.ndarray) -> bool:
     """Are the bottom and top rows, as rigid bus bars, rigidly connected?"""
-    from isostat.rigidity._pebble import pebble_game
-    from isostat.rigidity.analysis import _fan
-
     L = size
     fa, fb = _fan(np.arange(L))
     ta, tb = _fan(np.arange(L * L - L, L * L))
@@ -459,8 +454,6 @@ def _ecdf(grid: np.ndarray):
 
 def threshold_crossing(a: np.ndarray, b: np.ndarray, *, n_boot: int = 200, seed: int = 0):
     """Measured crossing of the spanning curves of two sets of sample thresholds ``p*``."""
-    from isostat.stats import curve_crossing
-
     a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
     lo, hi = max(a.min(), b.min()), min(a.max(), b.max())
     grid = np.arange(lo, hi + CROSSING_GRID_STEP / 2, CROSSING_GRID_STEP) if hi > lo else \
@@ -549,8 +542,6 @@ def backbone_near_pc(size: int = 48, p: float | None = None, *, seed: int = 0,
     (Bus-bar spanning is stricter than the rigid-cluster spanning of
     :func:`spanning_probability`, which asks one cluster to touch both rows.)
     """
-    from isostat.rigidity.analysis import backbone
-
     L = check_int("size", size, minimum=4)
     seed = check_int("seed", seed, minimum=0)
     max_tries = check_int("max_tries", max_tries, minimum=1)
@@ -630,8 +621,6 @@ def lattice_bonds(size: int, boundary: Boundary = "open") -> tuple[np.ndarray, n
 def _sweep_arrays(L: int, boundary: str):
     """Kernel inputs of one lattice (cached per process: an ensemble reuses them; the
     kernel never writes to them)."""
-    from isostat.rigidity._pebble import build_adjacency
-
     bonds, cells = lattice_bonds(L, boundary)
     ea = np.ascontiguousarray(bonds[:, 0])
     eb = np.ascontiguousarray(bonds[:, 1])
@@ -751,8 +740,6 @@ def sweep(size: int, *, boundary: Boundary = "open", rng=0, order=None) -> Sweep
     """
     import time
 
-    from isostat.rigidity._sweep import sweep_kernel
-
     boundary = _check_boundary(boundary)
     L = check_int("size", size, minimum=2)
     ea, eb, cx, cy, ptr, adj, flag, mode = _sweep_arrays(L, boundary)
@@ -782,8 +769,6 @@ def sweep_state(size: int, order, n_bonds: int, *, boundary: Boundary = "open") 
     ``n_sites`` (per root, see :mod:`isostat.rigidity._sweep`), ``threshold`` (-1: no
     spanning yet).
     """
-    from isostat.rigidity._sweep import sweep_kernel
-
     boundary = _check_boundary(boundary)
     L = check_int("size", size, minimum=2)
     ea, eb, cx, cy, ptr, adj, flag, mode = _sweep_arrays(L, boundary)
@@ -969,8 +954,6 @@ def sweep_ensemble(size: int, samples: int, seed: int = 0, *, boundary: Boundary
     ``engine`` is passed to ``run_ensemble`` (``executor``, ``workers``,
     ``resume_dir``, ``block_size``, ``progress``, …).
     """
-    from isostat.ensemble.engine import run_ensemble
-
     samples = check_int("samples", samples, minimum=1)
     seed = check_int("seed", seed, minimum=0)
     task = SweepTask(int(size), _check_boundary(boundary))
@@ -1053,8 +1036,6 @@ class FiniteSizeScaling:
 
 def _fss_fit(sizes, th):
     """Both finite-size-scaling fits (:func:`isostat.stats.weighted_linear_fit`)."""
-    from isostat.stats import weighted_linear_fit
-
     L = np.asarray(sizes, dtype=np.float64)
     N = np.array([len(t) for t in th], dtype=np.float64)
     mu = np.array([t.mean() for t in th])
@@ -1089,8 +1070,6 @@ def finite_size_scaling(thresholds_by_size: dict, *, boundary: str = "open",
     seed : int
         Seed of the bootstrap.
     """
-    from isostat.stats import bootstrap_groups
-
     sizes = sorted(int(k) for k in thresholds_by_size)
     if len(sizes) < 2:
         raise ValueError(f"thresholds_by_size needs at least two sizes, got {sizes}")
@@ -1159,8 +1138,6 @@ def spanning_backbone(size: int, *, boundary: Boundary = "open", rng=0) -> Spann
     analysis of the ``n*`` present bonds.  Cost: the circuits' total size
     (use ``L <= 128``).
     """
-    from isostat.rigidity.analysis import analyze_rigidity
-
     res = sweep(size, boundary=boundary, rng=rng)
     st = sweep_state(size, res.order, res.threshold, boundary=boundary)
     bonds_all, _ = lattice_bonds(size, boundary)
@@ -1256,8 +1233,6 @@ def measured_crossing(a: "SweepEnsemble", b: "SweepEnsemble", *, bootstrap: int 
     error from a bootstrap over realisations, paired when both ensembles have
     the same number of samples).
     """
-    from isostat.stats import curve_crossing
-
     bootstrap = check_int("bootstrap", bootstrap, minimum=0)
     na = np.asarray(a.data["threshold"], dtype=np.int64)
     nb_ = np.asarray(b.data["threshold"], dtype=np.int64)
