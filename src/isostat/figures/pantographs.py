@@ -25,7 +25,7 @@ from isostat.lattice.geometry import N_BOUNDARY_ROWS
 from isostat.lattice.network import network_from_config
 from isostat.lattice.pantograph import (
     PantographDensityTask,
-    _mechanism_sites,
+    mechanism_sites,
     amplification_statistics,
     blocked_pantograph_demo,
 )
@@ -66,7 +66,7 @@ def _demo(vertical: bool, sparse: bool) -> tuple[dict, dict]:
     ia, ra = emb.site
     exact = displacements(net, BondStretch(mech.bond_i, mech.bond_r, mech.bond_kind, 1.0),
                           method="rational")
-    sites = _mechanism_sites(net, exact.X, exact.dy, (ra, ia), mech.bond_r)
+    sites = mechanism_sites(net, exact.X, exact.dy, (ra, ia), mech.bond_r)
     idx = {r * W + i for r, i in sites}
     b = net.bond_arrays()
     highlight = np.array([(u in idx) and (lo in idx or k == emb.bond)

@@ -45,7 +45,7 @@ _API = {
     "pantograph": ["PantographSearch", "Mechanism", "AmplificationStatistics",
                    "BlockedPantograph", "find_pantographs", "minimal_pantograph",
                    "embed_mechanism", "amplification_statistics", "blocked_pantograph_demo",
-                   "front_norms", "AmplificationTask", "PantographDensityTask",
+                   "front_norms", "mechanism_sites", "AmplificationTask", "PantographDensityTask",
                    "summarise_amplification"],
     "perturbation": ["BoundaryShift", "BondStretch", "Perturbation", "default_perturbation"],
     "rational": ["ExactNetwork", "generate_exact", "displacements_exact"],

@@ -70,7 +70,7 @@ from isostat.stats import bootstrap, mean_sem, weighted_linear_fit
 __all__ = [
     "PantographSearch", "Mechanism", "AmplificationStatistics", "BlockedPantograph",
     "find_pantographs", "minimal_pantograph", "embed_mechanism", "amplification_statistics",
-    "blocked_pantograph_demo", "front_norms", "AmplificationTask", "PantographDensityTask",
+    "blocked_pantograph_demo", "front_norms", "mechanism_sites", "AmplificationTask", "PantographDensityTask",
     "summarise_amplification", "PANTOGRAPH_WINDOW",
     # the generic elastic view lives in isostat.lattice.stress; re-exported for existing callers
     "ElasticResponse", "elastic_response",
@@ -100,8 +100,8 @@ def _transmitted(kind: int, X: float, Y: float) -> float:
     return 0.5 * (X - Y)
 
 
-def _mechanism_sites(network: ContactNetwork, X: np.ndarray, Y: np.ndarray,
-                     site: tuple[int, int], floor_row: int) -> list[tuple[int, int]]:
+def mechanism_sites(network: ContactNetwork, X: np.ndarray, Y: np.ndarray,
+                    site: tuple[int, int], floor_row: int) -> list[tuple[int, int]]:
     """Sites whose motion is transmitted to ``site`` (the mechanism of a pair, module docs).
 
     A support ``n`` of a mechanism site belongs to the mechanism when it moves
@@ -262,7 +262,7 @@ def find_pantographs(network: ContactNetwork, *, threshold: float = 2.0, max_hei
         hits = np.argwhere(np.abs(dy[r + 1:top]) >= threshold * (1 - 1e-12))
         for hr, ia in hits:
             ra = r + 1 + int(hr)
-            size = len(_mechanism_sites(network, field.X, field.dy, (ra, int(ia)), r))
+            size = len(mechanism_sites(network, field.X, field.dy, (ra, int(ia)), r))
             rows.append((int(k), i, r, int(b.kind[k]), int(ia), ra, ra - r, float(dx[ra, ia]),
                          float(dy[ra, ia]), size))
     cols = list(zip(*rows)) if rows else [()] * 10
@@ -632,7 +632,7 @@ def embed_mechanism(mechanism: Mechanism, *, seed: int = 0, max_attempts: int = 
         if ok:
             net = network_from_config(config, weights=weights)
             field = displacements(net, stretch)
-            size = len(_mechanism_sites(net, field.X, field.dy, site_ra, mechanism.bond_r))
+            size = len(mechanism_sites(net, field.X, field.dy, site_ra, mechanism.bond_r))
             # A completion may move a still site that then feeds A: reject it.
             if field.dy[site_ra] == mechanism.amplification and size == mechanism.size:
                 best = net
