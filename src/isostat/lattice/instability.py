@@ -46,6 +46,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from isostat._random import as_generator, as_seed_sequence
 from isostat._validate import check_int, check_probability, check_real
 from isostat.elastic.framework import Framework
 from isostat.elastic.system import bond_force_changes, solve_elastic
@@ -712,10 +713,10 @@ class InstabilityTask:
                 "profile": self.profile, "critical": self.critical}
 
     def sample(self, seed) -> dict:
-        ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+        ss = as_seed_sequence(seed)
         if self.critical or self.profile:
             c = critical_overload(self.width, self.height, load_row=self.load_row,
-                                  p_sym=self.p_sym, seed=np.random.default_rng(ss))
+                                  p_sym=self.p_sym, seed=as_generator(ss))
             out = {"log10_critical": c.log10, "critical_depth": c.depth,
                    "critical_lateral": c.lateral, "n_marginal": c.n_marginal, "exact": c.exact}
             if self.profile:
@@ -726,13 +727,13 @@ class InstabilityTask:
         if self.ov == 0.0:
             cas = rearrangement_cascade(self.width, self.height, self.overload,
                                         load_row=self.load_row, p_sym=self.p_sym,
-                                        seed=np.random.default_rng(ss))
+                                        seed=as_generator(ss))
             out.update(rearranged_sites=cas.n_rearranged, rearranged_depth=cas.depth_reach,
                        rearranged_extent=cas.lateral_extent, loaded_sites=cas.n_loaded,
                        loaded_depth=cas.loaded_depth_reach, converged=cas.compressive)
         else:
             net = generate_network(self.width, self.height, ov=self.ov, p_sym=self.p_sym,
-                                   seed=np.random.default_rng(ss))
+                                   seed=as_generator(ss))
             er = elastic_rearrangement(net, self.overload, load_row=self.load_row)
             out.update(rearranged_sites=er.n_rearranged, rearranged_depth=er.depth_reach,
                        rearranged_extent=er.lateral_extent, loaded_sites=er.n_loaded,

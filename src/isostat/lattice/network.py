@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from isostat._random import as_generator
 from isostat._validate import check_int, check_memory, check_probability, check_real
 from isostat.elastic.framework import Framework
 from isostat.elastic.solvers import check_choice, deprecated_alias
@@ -43,7 +44,7 @@ def network_keys(seed) -> tuple[int, int, int]:
     :class:`numpy.random.Generator`; the keys are drawn from it, so one
     realisation is a pure function of ``(parameters, seed)``.
     """
-    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    rng = as_generator(seed)
     keys = rng.integers(0, 2**64, size=3, dtype=np.uint64)
     return tuple(int(k) for k in keys)
 

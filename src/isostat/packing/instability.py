@@ -51,6 +51,7 @@ from typing import Literal
 
 import numpy as np
 
+from isostat._random import int_seed
 from isostat._validate import check_int, check_real
 from isostat.packing.contacts import count_contacts, find_contacts
 from isostat.packing.gravity import generate_packing, relax_packing
@@ -271,8 +272,7 @@ class PackingPerturbationTask:
                 "kind": self.kind, "polydispersity": self.polydispersity}
 
     def sample(self, seed) -> dict:
-        ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-        pseed = int(ss.generate_state(1, dtype=np.uint32)[0])
+        pseed = int_seed(seed)
         p = generate_packing(self.n_grains, stiffness=self.stiffness,
                              polydispersity=self.polydispersity, seed=pseed)
         r = perturb_packing(p, self.kind, self.size)

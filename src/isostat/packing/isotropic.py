@@ -51,6 +51,7 @@ from typing import Literal
 
 import numpy as np
 
+from isostat._random import as_generator
 from isostat._validate import check_int, check_real
 from isostat.elastic.framework import Framework
 from isostat.elastic.linalg import exact_rank
@@ -200,10 +201,14 @@ def _check_tols(force_tol, pressure_tol, max_steps):
 
 
 def _rng(seed):
+    """The generator of ``seed`` and the int recorded on the packing (``-1``: a SeedSequence).
+
+    ``check_int`` first: an int seed is recorded, and its message names the range.
+    """
     if isinstance(seed, np.random.SeedSequence):
-        return np.random.default_rng(seed), -1
+        return as_generator(seed), -1
     seed = check_int("seed", seed, minimum=0)
-    return np.random.default_rng(seed), seed
+    return as_generator(seed), seed
 
 
 def _diameters(n, mixture, polydispersity, size_ratio, rng):

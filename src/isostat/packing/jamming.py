@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from isostat._random import as_seed_sequence
 from isostat._validate import check_int, check_real
 from isostat.ensemble.engine import run_ensemble
 from isostat.packing.isotropic import (
@@ -122,7 +123,7 @@ class IsotropicPackingTask:
                 "susceptibility": self.susceptibility, "rigidity": self.rigidity}
 
     def sample(self, seed) -> dict:
-        ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+        ss = as_seed_sequence(seed)
         out = {k: [] for k in _PER_PRESSURE}
         pack = None
         for p in self.pressures:

@@ -15,6 +15,7 @@ from typing import Literal
 import numpy as np
 from scipy.optimize import brentq
 
+from isostat._random import int_seed
 from isostat._validate import check_int, check_real
 from isostat.ensemble.engine import run_ensemble
 from isostat.packing import _kernels as _kern
@@ -175,8 +176,7 @@ class StiffnessSweepTask:
 
     def packing_seed(self, seed) -> int:
         """The packing seed of a sample (an int for :func:`generate_packing`)."""
-        ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-        return int(ss.generate_state(1, dtype=np.uint32)[0])
+        return int_seed(seed)
 
     def points(self, seed) -> list:
         """The :class:`SweepPoint` of every stiffness for one sample."""

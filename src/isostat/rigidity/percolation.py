@@ -59,7 +59,7 @@ from typing import Literal
 
 import numpy as np
 
-from isostat._random import sample_seed
+from isostat._random import as_generator, sample_seed
 from isostat._validate import check_int, check_probability
 from isostat.elastic.framework import Framework
 from isostat.ensemble.engine import run_ensemble
@@ -633,16 +633,6 @@ def _sweep_arrays(L: int, boundary: str):
             ptr, adj, flag, 0 if boundary == "open" else 1)
 
 
-def _as_generator(rng) -> np.random.Generator:
-    if isinstance(rng, np.random.Generator):
-        return rng
-    if isinstance(rng, (np.random.SeedSequence, int, np.integer)) and not isinstance(rng, bool):
-        if isinstance(rng, (int, np.integer)) and rng < 0:
-            raise ValueError(f"rng as a seed must be >= 0, got {rng}")
-        return np.random.default_rng(rng)
-    raise ValueError(f"rng must be a numpy Generator, SeedSequence or non-negative int, got {rng!r}")
-
-
 @dataclass(frozen=True)
 class SweepResult:
     """One sample's whole rigidity-percolation curve from a single incremental sweep.
@@ -745,7 +735,7 @@ def sweep(size: int, *, boundary: Boundary = "open", rng=0, order=None) -> Sweep
     ea, eb, cx, cy, ptr, adj, flag, mode = _sweep_arrays(L, boundary)
     m = len(ea)
     if order is None:
-        perm = _as_generator(rng).permutation(m).astype(np.int64)
+        perm = as_generator(rng, "rng").permutation(m).astype(np.int64)
     else:
         perm = np.asarray(order)
         if (perm.shape != (m,) or perm.dtype.kind not in "iu"
