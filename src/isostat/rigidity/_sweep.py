@@ -67,58 +67,16 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+# numba's on-disk cache of sweep_kernel is keyed on this file only: after an edit of
+# these _pebble primitives, touch this file (or clear __pycache__) to recompile it.
+from isostat.rigidity._pebble import _find_pebble, _n_free
+
 __all__ = ["sweep_kernel", "FLAG_BOTTOM", "FLAG_TOP", "FLAG_WRAP_X", "FLAG_WRAP_Y"]
 
 FLAG_BOTTOM = 1
 FLAG_TOP = 2
 FLAG_WRAP_X = 4
 FLAG_WRAP_Y = 8
-
-
-@njit(cache=True, inline="always")
-def _nfree(tgt, v):
-    k = 0
-    if tgt[v, 0] < 0:
-        k += 1
-    if tgt[v, 1] < 0:
-        k += 1
-    return k
-
-
-@njit(cache=True)
-def _fetch(root, excl, tgt, vis, st, q, pv, ps):
-    """Breadth-first search for a free pebble from ``root`` (``excl`` blocked);
-    on success the path is reversed and the pebble sits on ``root``."""
-    vis[root] = st
-    if excl >= 0:
-        vis[excl] = st
-    q[0] = root
-    head = 0
-    tail = 1
-    while head < tail:
-        v = q[head]
-        head += 1
-        for s in range(2):
-            w = tgt[v, s]
-            if w < 0 or vis[w] == st:
-                continue
-            vis[w] = st
-            pv[w] = v
-            ps[w] = s
-            if tgt[w, 0] < 0 or tgt[w, 1] < 0:
-                f = 0 if tgt[w, 0] < 0 else 1
-                c = w
-                while c != root:
-                    p = pv[c]
-                    sp = ps[c]
-                    tgt[c, f] = p
-                    tgt[p, sp] = -1
-                    f = sp
-                    c = p
-                return True
-            q[tail] = w
-            tail += 1
-    return False
 
 
 @njit(cache=True)
@@ -250,6 +208,10 @@ def sweep_kernel(n, ea, eb, cx, cy, ptr, adj, order, site_flag, mode, n_steps, r
     m = ea.shape[0]
     present = np.zeros(m, dtype=np.bool_)
     tgt = -np.ones((n, 2), dtype=np.int64)
+    # The pebble search is the pebble game's (_pebble._find_pebble), which keeps the
+    # covered edge ids beside tgt; the sweep's state holds virtual edges
+    # (triangulation), so its ``cover`` is scratch the search writes and nothing reads.
+    cover = -np.ones((n, 2), dtype=np.int64)
     spar = np.arange(n)
     ssize = np.ones(n, dtype=np.int64)
     rpar = np.arange(m)
@@ -303,7 +265,7 @@ def sweep_kernel(n, ea, eb, cx, cy, ptr, adj, order, site_flag, mode, n_steps, r
             else:
                 x, y = (a, b) if ssize[sa] <= ssize[sb] else (b, a)
                 st += 1
-                _fetch(x, -1, tgt, vis, st, q, pv, ps)
+                _find_pebble(x, -1, cover, tgt, vis, st, q, pv, ps)
             s = 0 if tgt[x, 0] < 0 else 1
             tgt[x, s] = y
             if ssize[sa] < ssize[sb]:
@@ -358,12 +320,12 @@ def sweep_kernel(n, ea, eb, cx, cy, ptr, adj, order, site_flag, mode, n_steps, r
                 changed = r
             else:
                 # (3) rigidification
-                while _nfree(tgt, a) < 2:
+                while _n_free(tgt, a) < 2:
                     st += 1
-                    _fetch(a, -1, tgt, vis, st, q, pv, ps)
-                while _nfree(tgt, b) < 2:
+                    _find_pebble(a, -1, cover, tgt, vis, st, q, pv, ps)
+                while _n_free(tgt, b) < 2:
                     st += 1
-                    _fetch(b, a, tgt, vis, st, q, pv, ps)
+                    _find_pebble(b, a, cover, tgt, vis, st, q, pv, ps)
                 s = 0 if tgt[a, 0] < 0 else 1
                 tgt[a, s] = b
                 independent[k] = True
