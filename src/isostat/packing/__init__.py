@@ -23,7 +23,7 @@ import lazy_loader as _lazy
 #: Public names, by the module that defines them.
 _API = {
     "analysis": ["PackingAnalysis", "analyze_packing"],
-    "contacts": ["PackingContacts", "ContactCount", "ContactFramework", "find_contacts",
+    "contacts": ["PackingContacts", "ContactTotals", "ContactCount", "ContactFramework", "find_contacts",
                  "count_contacts", "contact_framework", "rigidity_of_packing",
                  "self_stress_count", "ForceDecomposition", "force_decomposition",
                  "PackingSusceptibility", "packing_susceptibility", "PackingRigidity"],

@@ -33,7 +33,7 @@ from isostat.packing.gravity import Packing
 from isostat.rigidity.analysis import RigidityResult, analyze_rigidity
 
 __all__ = [
-    "PackingContacts", "ContactCount", "ContactFramework", "find_contacts", "count_contacts",
+    "PackingContacts", "ContactTotals", "ContactCount", "ContactFramework", "find_contacts", "count_contacts",
     "contact_framework", "rigidity_of_packing", "self_stress_count", "ForceDecomposition",
     "force_decomposition", "PackingSusceptibility", "packing_susceptibility", "PackingRigidity",
     "SUSCEPTIBILITY_SOLVERS",
@@ -76,18 +76,16 @@ class PackingContacts:
 
 
 @dataclass(frozen=True)
-class ContactCount:
-    """Isostaticity count of a packing's contact network.
+class ContactTotals:
+    """The scalar contact totals of a packing, declared once: the base of
+    :class:`ContactCount` (a packing's full count) and of
+    :class:`isostat.packing.sweeps.SweepPoint` (one point of a stiffness sweep).
 
     Attributes
     ----------
     n_grains : int
-    rattlers : ndarray, shape (n,), bool
-        Grains with < 2 force-bearing contacts (iteratively).
-    n_rattlers : int
     contacts : int
         Force-bearing contacts among non-rattlers, floor contacts included.
-    floor_contacts : int
     maxwell_count : int
         ``2 n_nr - 1`` (``n_nr`` non-rattler grains; the -1 is the global
         horizontal translation that vertical floor bars cannot remove).
@@ -102,16 +100,31 @@ class ContactCount:
     """
 
     n_grains: int
-    rattlers: np.ndarray
-    n_rattlers: int
     contacts: int
-    floor_contacts: int
     maxwell_count: int
     excess_contacts: int
     excess_coordination: float
     weak_contacts: int
     mean_overlap: float
     max_overlap: float
+
+
+@dataclass(frozen=True)
+class ContactCount(ContactTotals):
+    """Isostaticity count of a packing's contact network: the :class:`ContactTotals`
+    and the rattlers and floor contacts behind them.
+
+    Attributes
+    ----------
+    rattlers : ndarray, shape (n,), bool
+        Grains with < 2 force-bearing contacts (iteratively).
+    n_rattlers : int
+    floor_contacts : int
+    """
+
+    rattlers: np.ndarray
+    n_rattlers: int
+    floor_contacts: int
 
     @property
     def is_isostatic_count(self) -> bool:

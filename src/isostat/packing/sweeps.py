@@ -20,6 +20,7 @@ from isostat._validate import check_int, check_real
 from isostat.ensemble.engine import run_ensemble
 from isostat.packing import _kernels as _kern
 from isostat.packing.contacts import (
+    ContactTotals,
     contact_framework,
     count_contacts,
     find_contacts,
@@ -54,9 +55,11 @@ EXACT_RIGIDITY_MAX_GRAINS = 1000
 # ----------------------------------------------------------------------------- sweep
 
 @dataclass(frozen=True)
-class SweepPoint:
-    """One packing of a stiffness sweep.
+class SweepPoint(ContactTotals):
+    """One packing of a stiffness sweep: its :class:`ContactTotals` (the count fields,
+    declared there) and the sweep's own fields below.
 
+    ``rattlers`` is the number of rattlers (:attr:`ContactCount.n_rattlers`);
     ``load_ratio = w / (k d) = 1 / k``; ``excess_coordination`` is ``Δz``
     (see :class:`ContactCount`); ``self_stress_fraction`` is ``|f^s| / |f|``
     (:func:`force_decomposition`), ``susceptibility`` the ``D`` of
@@ -69,15 +72,7 @@ class SweepPoint:
     seed: int
     stiffness: float
     load_ratio: float
-    n_grains: int
     rattlers: int
-    contacts: int
-    maxwell_count: int
-    excess_contacts: int
-    excess_coordination: float
-    weak_contacts: int
-    mean_overlap: float
-    max_overlap: float
     max_force_residual: float
     converged: bool
     stable: bool
