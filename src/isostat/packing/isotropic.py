@@ -65,7 +65,7 @@ __all__ = [
     "find_isotropic_contacts", "count_isotropic_contacts", "isotropic_rigidity",
     "isotropic_framework", "isotropic_forces", "DEFAULT_FORCE_TOL", "DEFAULT_PRESSURE_TOL",
     "INITIAL_PACKING_FRACTION", "SIZE_RATIO", "MIN_PRESSURE", "MAX_PRESSURE",
-    "RATTLER_MIN_CONTACTS", "DEFAULT_MAX_STEPS",
+    "RATTLER_MIN_CONTACTS", "ISOTROPIC_MAX_STEPS",
 ]
 
 ContactLaw = Literal["harmonic", "hertz"]
@@ -89,8 +89,10 @@ MAX_PRESSURE = 0.1
 #: A grain with fewer contacts than this (``d + 1``) cannot be in stable force balance
 #: without gravity: a rattler.
 RATTLER_MIN_CONTACTS = 3
-#: Default cap on FIRE steps of one relaxation.
-DEFAULT_MAX_STEPS = 20_000_000
+#: Default cap on FIRE steps of one isotropic relaxation (its own budget: one relaxation
+#: reaches the target pressure, where :data:`isostat.packing.gravity.DEFAULT_MAX_STEPS`
+#: caps one stage of a gravity deposit).
+ISOTROPIC_MAX_STEPS = 20_000_000
 
 
 @dataclass(frozen=True)
@@ -227,7 +229,7 @@ def generate_isotropic_packing(n_grains: int, pressure: float, *,
                                polydispersity: float = 0.1, seed=0,
                                force_tol: float = DEFAULT_FORCE_TOL,
                                pressure_tol: float = DEFAULT_PRESSURE_TOL,
-                               max_steps: int = DEFAULT_MAX_STEPS) -> IsotropicPacking:
+                               max_steps: int = ISOTROPIC_MAX_STEPS) -> IsotropicPacking:
     """``N`` frictionless disks in a square periodic box, relaxed at pressure ``p``.
 
     Random reduced positions at packing fraction ``INITIAL_PACKING_FRACTION`` (overlapping),
@@ -287,7 +289,7 @@ def generate_isotropic_packing(n_grains: int, pressure: float, *,
 
 def relax_isotropic(packing: IsotropicPacking, pressure: float, *,
                     force_tol: float | None = None, pressure_tol: float | None = None,
-                    max_steps: int = DEFAULT_MAX_STEPS) -> IsotropicPacking:
+                    max_steps: int = ISOTROPIC_MAX_STEPS) -> IsotropicPacking:
     """Re-relax a packing at another target pressure (compression or decompression
     continuation), from its positions and box."""
     p = _check_pressure(pressure)

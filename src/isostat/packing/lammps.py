@@ -74,6 +74,7 @@ from isostat._validate import check_int, check_real
 from isostat.packing import gravity as relax
 from isostat.packing.gravity import (
     DEFAULT_FORCE_TOL,
+    DEFAULT_MAX_STEPS,
     MAX_OVERLAP_FRACTION,
     MAX_POLYDISPERSITY,
     SKIN,
@@ -82,7 +83,7 @@ from isostat.packing.gravity import (
 )
 
 __all__ = ["load_lammps", "lammps_available", "LammpsRun", "generate_packing_lammps",
-           "DT_FACTOR", "DAMPING_FACTOR", "CONTACT_DAMPING", "DEFAULT_MAX_STEPS",
+           "DT_FACTOR", "DAMPING_FACTOR", "CONTACT_DAMPING",
            "HALT_EVERY"]
 
 #: Time step in units of ``sqrt(m_min / k)`` (velocity Verlet is stable below ~0.5).
@@ -91,8 +92,6 @@ DT_FACTOR = 0.2
 DAMPING_FACTOR = 0.2
 #: Normal contact damping ``γ_n`` in units of ``sqrt(k / m̄)`` (collisions while falling).
 CONTACT_DAMPING = 0.5
-#: Cap on time steps per stiffness stage.
-DEFAULT_MAX_STEPS = 2_000_000
 #: ``fix halt`` checks the force every this many steps.
 HALT_EVERY = 50
 #: Soft start and stage factor, as in :func:`isostat.packing.gravity.generate_packing`.
