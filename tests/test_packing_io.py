@@ -273,20 +273,15 @@ def test_contact_network_of_a_known_configuration_is_exact(tmp_path, suffix):
     assert (a.count.contacts, a.count.maxwell_count, a.count.excess_contacts) == (8, 9, -1)
     # the seam pair slides as a whole: one mechanism besides the global translation
     assert (a.redundant_bonds, a.floppy_modes, a.isostatic) == (0, 1, False)
-    # the pebble game (rigid clusters, with the anchor bar) agrees with the exact rank
-    assert (a.rigidity.n_redundant, a.rigidity.floppy_modes) == (0, 1)
 
 
 def test_redundant_bonds_are_the_self_stresses_of_the_real_network():
-    # hyperstatic soft packing: the exact-rank count against the SVD rank, and the pebble
-    # game with the anchor bar (kept for the rigid clusters) agrees with both
+    # hyperstatic soft packing: pebble game with the anchor bar against the SVD rank
     p = pk.generate_packing(40, stiffness=1e3, seed=5)
     a = analyze_packing(p)
     assert a.count.excess_contacts > 0
     assert a.redundant_bonds == pk.self_stress_count(pk.contact_framework(p))
     assert a.floppy_modes == 0
-    assert (a.rigidity.n_redundant, a.rigidity.floppy_modes) == (a.redundant_bonds, 0)
-    assert a.redundant_bonds == pk.rigidity_of_packing(p).n_redundant
 
 
 # ----------------------------------------------------------------------------- CLI

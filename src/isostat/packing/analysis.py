@@ -3,29 +3,24 @@
 :func:`analyze_packing` is what ``isostat packing`` (isostat's own packings, or
 ``--engine lammps``) and ``isostat analyze FILE`` (a packing read by
 :mod:`isostat.packing.files`) both report: the contact count against the Maxwell
-count, the redundant bonds and floppy modes of the exact rank (the verdict of
-:func:`isostat.packing.contacts.rigidity_of_packing`), the rigid clusters of the
-pebble game, the force
+count, the redundant bonds and rigid clusters of the pebble game, the force
 residual and, on demand, the susceptibility and the overconstrained regions.
 It uses only the public API of :mod:`isostat.packing` and
 :mod:`isostat.rigidity.analysis`.
 
 Counting convention
 -------------------
-``redundant_bonds`` is ``m - rank`` of the compatibility matrix at the actual
-positions (:func:`isostat.elastic.linalg.exact_rank`), the number of independent
-self-stresses (``excess_contacts`` for a rigid network), ``floppy_modes`` the
-mechanisms besides the horizontal translation (declared as a zero mode), and
-``isostatic`` means no redundant bond and no floppy mode: the one route of
-:func:`isostat.packing.contacts.rigidity_of_packing`.
-
-The floor bars of a packing are all vertical, so the horizontal translation of
-all grains is always a zero mode — a non-generic degeneracy the generic pebble
-game cannot see (it would spend one contact on it).  For the rigid clusters the
-pebble game therefore runs with one horizontal **anchor bar** from the first
-non-rattler grain to the floor, inserted first: it removes exactly that mode and
-carries no force (the weights have no horizontal part); its redundant count then
-agrees with the exact one on the test packings (checked in the tests).
+The floor bars of a packing are all vertical, so the horizontal translation
+of all grains is always a zero mode — a non-generic degeneracy the generic
+pebble game cannot see (it would spend one contact on it).  The rigidity
+analysis therefore adds one horizontal **anchor bar** from the first
+non-rattler grain to the floor, inserted first: it removes exactly that mode
+and carries no force (the weights have no horizontal part).  With it,
+``redundant_bonds`` is the number of independent self-stresses of the real
+network (``excess_contacts`` for a rigid one; checked against the SVD rank of
+the equilibrium matrix in the tests), ``floppy_modes`` the mechanisms besides
+the translation, and ``isostatic`` means no redundant bond and no floppy
+mode.
 
 References
 ----------
@@ -45,7 +40,6 @@ from isostat.packing.contacts import (
     count_contacts,
     find_contacts,
     packing_susceptibility,
-    rigidity_of_packing,
 )
 from isostat.packing.gravity import Packing, packing_forces
 from isostat.rigidity.analysis import analyze_rigidity
@@ -68,18 +62,16 @@ class PackingAnalysis:
     count : isostat.packing.contacts.ContactCount
         Rattlers removed, contacts against the Maxwell count ``2 n - 1``.
     rigidity : isostat.rigidity.analysis.RigidityResult or None
-        Pebble game on the contact framework plus the anchor bar (bond 0): the rigid
-        clusters and overconstrained regions; None
+        Pebble game on the contact framework plus the anchor bar (bond 0); None
         when the network has no non-rattler grain.
     framework : isostat.elastic.framework.Framework or None
         That framework (bond 0 the anchor, then the contacts of ``count``).
     grain : ndarray, shape (n_nr,), int64
         Packing index of each free joint.
     redundant_bonds : int
-        Independent self-stresses, ``m - rank`` (exact rank, as
-        :func:`isostat.packing.contacts.rigidity_of_packing`).
+        Independent self-stresses.
     floppy_modes : int
-        Mechanisms other than the horizontal translation (exact rank).
+        Mechanisms other than the horizontal translation.
     isostatic : bool
         ``redundant_bonds == 0 and floppy_modes == 0``.
     rigid_clusters : int
@@ -190,11 +182,8 @@ def analyze_packing(packing: Packing, contacts: PackingContacts | None = None, *
         grain = np.asarray(cf.grain)
         framework = _anchored_framework(cf)
         rigidity = analyze_rigidity(framework)
-        # the counts and the verdict: the exact rank, as rigidity_of_packing (one route);
-        # the pebble game above gives the rigid clusters and regions
-        exact = rigidity_of_packing(packing, contacts, generic=False)
-        redundant = int(exact.n_redundant)
-        floppy = int(exact.floppy_modes)
+        redundant = int(rigidity.n_redundant)
+        floppy = int(rigidity.floppy_modes)
         clusters = int(rigidity.n_clusters)
         if regions:
             reg = rigidity.overconstrained_regions()

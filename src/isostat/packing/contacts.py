@@ -301,7 +301,7 @@ class PackingRigidity:
         Declared zero modes (1: the translation along the floor), not floppy modes.
     maxwell : MaxwellCount
         The count ``2 n - 1`` (:func:`isostat.elastic.linalg.maxwell_count`).
-    generic : RigidityResult or None
+    generic : RigidityResult
         The pebble game's *generic* answer, for comparison: it cannot see that all
         floor bars are parallel, so on a hyperstatic packing it spends one excess
         contact on the translation (``n_redundant`` one lower, no floppy mode).
@@ -317,12 +317,11 @@ class PackingRigidity:
     rigid: bool
     zero_modes: int
     maxwell: MaxwellCount
-    generic: RigidityResult | None
+    generic: RigidityResult
     method: str = "exact-rank"
 
 
-def rigidity_of_packing(packing: Packing, contacts: PackingContacts | None = None, *,
-                        generic: bool = True) -> PackingRigidity:
+def rigidity_of_packing(packing: Packing) -> PackingRigidity:
     """Rigidity verdict of the contact network: exact rank, the floor as a known constraint.
 
     The vertical floor bars are non-generic (all parallel), so the generic pebble
@@ -330,11 +329,8 @@ def rigidity_of_packing(packing: Packing, contacts: PackingContacts | None = Non
     the actual positions does, with the sideways translation declared as a zero mode
     (:attr:`Framework.slides_x`).  ``isostatic`` then agrees with the contact count
     :func:`count_contacts` (``excess_contacts == 0``) whenever the network is rigid.
-
-    ``contacts`` as in :func:`contact_framework`; ``generic=False`` skips the pebble
-    game (``PackingRigidity.generic`` is then None).
     """
-    fw = contact_framework(packing, contacts).framework
+    fw = contact_framework(packing).framework
     mc = maxwell_count(fw) if fw.fixed.any() else maxwell_count(fw, pinned=False)
     rank = exact_rank(fw)
     redundant = fw.n_bonds - rank
@@ -342,7 +338,7 @@ def rigidity_of_packing(packing: Packing, contacts: PackingContacts | None = Non
     return PackingRigidity(rank=rank, n_independent=rank, n_redundant=redundant,
                            floppy_modes=floppy, isostatic=redundant == 0 and floppy == 0,
                            rigid=floppy == 0, zero_modes=mc.zero_modes, maxwell=mc,
-                           generic=analyze_rigidity(fw) if generic else None)
+                           generic=analyze_rigidity(fw))
 
 
 def self_stress_count(cf: ContactFramework) -> int:
