@@ -282,6 +282,8 @@ def test_redundant_bonds_are_the_self_stresses_of_the_real_network():
     assert a.count.excess_contacts > 0
     assert a.redundant_bonds == pk.self_stress_count(pk.contact_framework(p))
     assert a.floppy_modes == 0
+    # the exact-rank verdict of `isostat packing --rigidity` counts the same redundant bonds
+    assert a.redundant_bonds == pk.rigidity_of_packing(p).n_redundant
 
 
 # ----------------------------------------------------------------------------- CLI
