@@ -14,7 +14,6 @@ import os
 import site
 import sys
 from ctypes.util import find_library
-from typing import TYPE_CHECKING
 
 import numba
 import numpy as np
@@ -30,8 +29,6 @@ from isostat.elastic.solvers import (
     choose_direct_backend,
 )
 
-if TYPE_CHECKING:  # the system record is defined by its user, isostat.elastic.system
-    from isostat.elastic.system import ElasticSystem
 
 __all__ = ["nested_dissection_order", "estimated_factor_bytes"]
 
@@ -141,19 +138,22 @@ def _nested_dissection_kernel(xy, indptr, indices, leaf):  # pragma: no cover - 
     return perm
 
 
-def nested_dissection_order(system: ElasticSystem, leaf: int = 64) -> np.ndarray:
+def nested_dissection_order(positions: np.ndarray, K: sp.csr_matrix,
+                            period_x: float | None = None, leaf: int = 64) -> np.ndarray:
     """Fill-reducing DOF order (shape (2 n_free,)) by geometric nested dissection.
 
-    Uses the joint positions (x wrapped into ``[0, period_x)``); the two DOFs of a joint
-    stay together.  Computed in O(n log n); used as the user ordering of PARDISO
-    (measured faster than its internal METIS call on lattice matrices).
+    ``positions`` (shape (n_free, 2)) are the positions of the free joints in DOF order,
+    ``K`` the (2 n_free, 2 n_free) CSR stiffness matrix whose sparsity pattern is
+    dissected, ``period_x`` the horizontal period (``None``: not periodic; x is then
+    wrapped into ``[0, period_x)``); the two DOFs of a joint stay together.  Computed in
+    O(n log n); used as the user ordering of PARDISO (measured faster than its internal
+    METIS call on lattice matrices).
     """
-    fw = system.framework
-    xy = fw.positions[system.free_joints].copy()
-    if fw.period_x is not None:
-        xy[:, 0] = np.mod(xy[:, 0], fw.period_x)
-    order = _nested_dissection_kernel(xy, system.K.indptr.astype(np.int64),
-                                      system.K.indices.astype(np.int64), leaf)
+    xy = np.array(positions, dtype=float)
+    if period_x is not None:
+        xy[:, 0] = np.mod(xy[:, 0], period_x)
+    order = _nested_dissection_kernel(xy, K.indptr.astype(np.int64),
+                                      K.indices.astype(np.int64), leaf)
     return np.column_stack([2 * order, 2 * order + 1]).ravel()
 
 

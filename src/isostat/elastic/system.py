@@ -709,7 +709,8 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
         order = None
         if keep is None and (backend == "pardiso" or (
                 backend == "auto" and len(b_solve) > SMALL_DIRECT_DOF)):
-            order = nested_dissection_order(system)
+            order = nested_dissection_order(framework.positions[system.free_joints],
+                                            system.K, framework.period_x)
         factor = _factorize(K, backend, order)
         used, used_backend = f"direct:{factor.backend}", factor.backend
         notes += factor.notes
