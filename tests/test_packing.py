@@ -349,12 +349,10 @@ def test_susceptibility_solvers_agree_with_the_dense_reference(soft):
     assert abs(ref.displacements[:, 0].mean()) < 1e-12 * scale
 
 
-def test_susceptibility_old_solver_names_are_deprecated(soft):
-    with pytest.warns(DeprecationWarning, match="direct"):
-        a = pk.packing_susceptibility(soft, solver="scipy")
-    assert a.solver.startswith("direct")
-    with pytest.raises(ValueError, match="'auto', 'direct'"):
-        pk.packing_susceptibility(soft, solver="lu")
+def test_susceptibility_accepts_only_the_elastic_methods(soft):
+    for old in ("scipy", "elasticity", "lu"):                # the old spellings are gone
+        with pytest.raises(ValueError, match="'auto', 'direct'"):
+            pk.packing_susceptibility(soft, solver=old)
 
 
 # ----------------------------------------------------------------------------- sweep / fit

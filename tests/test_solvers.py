@@ -9,6 +9,8 @@ from isostat.elastic.system import FORWARD_ERROR_TOL, bond_force_changes, solve_
 from isostat.lattice.solve import lattice_response, perturbation_arrays
 from isostat.lattice.stress import stress_response
 from isostat import packing
+from isostat._validate import UnsupportedValueError
+import isostat.elastic as elastic_face
 from isostat.elastic import solvers
 from isostat.cli import susceptibility as cli_susceptibility
 from isostat.lattice.observables import DistributionTask, SusceptibilityTask
@@ -44,7 +46,7 @@ def test_cli_spells_the_one_vocabulary():
 ], ids=["solve_elastic", "backend", "lattice_response", "observables", "task", "dist_task",
         "displacements", "compatibility", "plan"])
 def test_unsupported_values_raise_the_shared_error(call):
-    with pytest.raises(solvers.UnsupportedValueError) as info:
+    with pytest.raises(UnsupportedValueError) as info:
         call()
     err = info.value
     assert isinstance(err, ValueError)
@@ -52,9 +54,15 @@ def test_unsupported_values_raise_the_shared_error(call):
     assert all(repr(a) in str(err) for a in err.allowed)
 
 
+def test_the_shared_error_is_offered_by_the_elastic_face():
+    assert elastic_face.UnsupportedValueError is UnsupportedValueError
+    assert "UnsupportedValueError" in elastic_face.__all__
+    assert "UnsupportedValueError" in dir(elastic_face)
+
+
 def test_packing_susceptibility_unsupported_solver(request):
     p = packing.generate_packing(12, stiffness=1e5, seed=1)
-    with pytest.raises(solvers.UnsupportedValueError, match="solver"):
+    with pytest.raises(UnsupportedValueError, match="solver"):
         packing.packing_susceptibility(p, solver="lu")
 
 
@@ -69,15 +77,15 @@ def test_plan_is_the_one_decision():
             solvers.plan(exact, isostatic=False)
 
 
-def test_rational_route_has_its_own_name_and_the_old_spelling_warns():
+def test_rational_route_has_its_own_name():
     net = generate_network(6, 8, seed=3)
     r = lattice_response(net, solver="rational")
     e = lattice_response(net, solver="exact")
     assert r.method == "rational" and e.method == "exact"
     np.testing.assert_array_equal(r.dy, e.dy)           # dyadic rationals: float64 is exact
-    with pytest.warns(DeprecationWarning, match="rational"):
-        old = displacements(net, method="exact")
-    np.testing.assert_array_equal(old.dy, r.dy)
+    np.testing.assert_array_equal(displacements(net, method="rational").dy, r.dy)
+    with pytest.raises(UnsupportedValueError, match="method"):
+        displacements(net, method="exact")             # the old spelling is gone
     with pytest.warns(DeprecationWarning, match="solver"):
         lattice_response(net, method="exact")
 

@@ -8,7 +8,37 @@ from __future__ import annotations
 
 import numbers
 
-__all__ = ["check_int", "check_probability", "check_real", "check_memory", "available_memory"]
+__all__ = ["UnsupportedValueError", "check_choice", "check_int", "check_probability", "check_real",
+           "check_memory", "available_memory"]
+
+
+class UnsupportedValueError(ValueError):
+    """An option value outside its allowed set (also offered as
+    ``isostat.elastic.UnsupportedValueError``).
+
+    >>> raise UnsupportedValueError("joints", "some", ("free", "all"))
+    Traceback (most recent call last):
+    ...
+    isostat._validate.UnsupportedValueError: joints must be one of 'free', 'all', got 'some'
+    """
+
+    def __init__(self, parameter: str, value, allowed) -> None:
+        self.parameter = parameter
+        self.value = value
+        self.allowed = tuple(allowed)
+        super().__init__(f"{parameter} must be one of {', '.join(map(repr, self.allowed))}, "
+                         f"got {value!r}")
+
+
+def check_choice(parameter: str, value, allowed) -> str:
+    """Return ``value`` if it is in ``allowed``, else raise :class:`UnsupportedValueError`.
+
+    >>> check_choice("joints", "free", ("free", "all"))
+    'free'
+    """
+    if not isinstance(value, str) or value not in allowed:
+        raise UnsupportedValueError(parameter, value, allowed)
+    return value
 
 
 def check_int(name: str, value, minimum: int | None = None, maximum: int | None = None) -> int:

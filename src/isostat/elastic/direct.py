@@ -20,10 +20,10 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
+from isostat._validate import UnsupportedValueError
 from isostat.elastic.linalg import FloppyNetworkError
 from isostat.elastic.solvers import (
     DIRECT_BACKENDS,
-    UnsupportedValueError,
     _importable,
     available_direct_backends,
     choose_direct_backend,

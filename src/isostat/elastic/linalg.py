@@ -46,8 +46,8 @@ from typing import Literal
 import numpy as np
 import scipy.sparse as sp
 
+from isostat._validate import UnsupportedValueError
 from isostat.elastic.framework import Framework
-from isostat.elastic.solvers import UnsupportedValueError
 
 __all__ = [
     "RANK_RTOL", "EXACT_RANK_PRIMES", "Joints", "Verdict", "MaxwellCount", "FloppyNetworkError",

@@ -12,14 +12,15 @@ takes ``solver`` from :data:`SOLVERS` and asks :func:`plan` what to run:
               (``direct`` while the factor fits in memory, else ``pcg``)
 ``exact``     bottom-up propagation in float64 (isostatic networks only; model §4)
 ``rational``  the same propagation in exact rational arithmetic, then rounded (small
-              systems; formerly ``isostatic.displacements(method="exact")``)
+              systems)
 ``direct``    sparse Cholesky (:data:`DIRECT_BACKENDS`; :func:`direct_backends` says which)
 ``pcg``       conjugate gradients, smoothed-aggregation AMG preconditioner
 ``cg``        plain conjugate gradients (the paper's method)
 ``dense``     dense eigen-decomposition of ``K``: the small-system reference
 ============  =============================================================================
 
-An unsupported value raises :class:`UnsupportedValueError` (a ``ValueError``) naming the
+An unsupported value raises :class:`isostat._validate.UnsupportedValueError` (a ``ValueError``,
+also offered as ``isostat.elastic.UnsupportedValueError``) naming the
 value, the parameter and the allowed set.
 
 Reproducibility
@@ -36,14 +37,15 @@ machines or library versions.
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 from typing import Literal
 
+from isostat._validate import check_choice
+
 __all__ = [
     "Solver", "SOLVERS", "ElasticMethod", "ELASTIC_METHODS", "DirectBackend",
-    "DIRECT_BACKENDS", "SMALL_DIRECT_DOF", "AMG_SETUP_SEED", "UnsupportedValueError",
-    "check_choice", "check_solver", "Plan", "plan", "DirectBackendReport",
+    "DIRECT_BACKENDS", "SMALL_DIRECT_DOF", "AMG_SETUP_SEED",
+    "check_solver", "Plan", "plan", "DirectBackendReport",
     "available_direct_backends", "direct_backends", "choose_direct_backend",
 ]
 
@@ -61,31 +63,6 @@ SMALL_DIRECT_DOF = 200_000
 AMG_SETUP_SEED = 20_260_101
 
 _IMPORT_NAME = {"pardiso": "pypardiso", "cholespy": "cholespy"}
-
-
-class UnsupportedValueError(ValueError):
-    """An option value outside its allowed set.
-
-    >>> raise UnsupportedValueError("solver", "lu", SOLVERS)
-    Traceback (most recent call last):
-    ...
-    isostat.elastic.solvers.UnsupportedValueError: solver must be one of 'auto', 'exact', 'rational', \
-'direct', 'pcg', 'cg', 'dense', got 'lu'
-    """
-
-    def __init__(self, parameter: str, value, allowed) -> None:
-        self.parameter = parameter
-        self.value = value
-        self.allowed = tuple(allowed)
-        super().__init__(f"{parameter} must be one of {', '.join(map(repr, self.allowed))}, "
-                         f"got {value!r}")
-
-
-def check_choice(parameter: str, value, allowed) -> str:
-    """Return ``value`` if it is in ``allowed``, else raise :class:`UnsupportedValueError`."""
-    if not isinstance(value, str) or value not in allowed:
-        raise UnsupportedValueError(parameter, value, allowed)
-    return value
 
 
 def check_solver(value, parameter: str = "solver", allowed=SOLVERS) -> str:
@@ -139,16 +116,6 @@ def plan(solver, *, isostatic: bool, parameter: str = "solver") -> Plan:
     if solver == "auto":
         return Plan("exact") if isostatic else Plan("elastic", "auto")
     return Plan("elastic", solver)
-
-
-def deprecated_alias(parameter: str, value, aliases: dict, stacklevel: int = 3):
-    """Map a deprecated spelling to its new name, with a ``DeprecationWarning``."""
-    if isinstance(value, str) and value in aliases:
-        warnings.warn(f"{parameter}={value!r} is deprecated; use {parameter}="
-                      f"{aliases[value]!r} (the old spelling goes in the next release)",
-                      DeprecationWarning, stacklevel=stacklevel)
-        return aliases[value]
-    return value
 
 
 # --------------------------------------------------------------------------- direct back-ends

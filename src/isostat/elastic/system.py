@@ -107,7 +107,7 @@ import numpy as np
 import scipy.linalg
 import scipy.sparse as sp
 
-from isostat._validate import check_int, check_real
+from isostat._validate import check_choice, check_int, check_real
 from isostat.elastic.direct import (
     _available_memory,
     _factorize,
@@ -131,7 +131,6 @@ from isostat.elastic.solvers import (
     SMALL_DIRECT_DOF,
     DirectBackend,
     ElasticMethod,
-    check_choice,
 )
 
 __all__ = [

@@ -28,8 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from isostat._validate import check_int, check_probability, check_real
-from isostat.elastic.solvers import check_choice, deprecated_alias
+from isostat._validate import check_choice, check_int, check_probability, check_real
 from isostat.lattice import _kernels, _reference
 from isostat.lattice.geometry import N_BOUNDARY_ROWS, SQRT3, Lattice
 from isostat.lattice.network import SUPPORTS, ContactNetwork, network_keys
@@ -126,10 +125,7 @@ def displacements(network: ContactNetwork, perturbation: Perturbation | None = N
         Default: boundary site ``(W // 2, 1)`` shifted by ``(0, 1)``.
     method : {"numba", "numpy", "rational"}
         Compiled kernel, NumPy reference, or exact rational arithmetic (then
-        converted to float64; only for small systems).  ``"exact"`` is the
-        deprecated spelling of ``"rational"`` (a ``DeprecationWarning``; it goes in
-        the next release): "exact" now names the float64 engine in the solver
-        vocabulary (:mod:`isostat.elastic.solvers`).
+        converted to float64; only for small systems).
 
     Returns
     -------
@@ -142,7 +138,6 @@ def displacements(network: ContactNetwork, perturbation: Perturbation | None = N
     >>> field.dy.shape
     (10, 8)
     """
-    method = deprecated_alias("method", method, {"exact": "rational"})
     check_choice("method", method, DISPLACEMENT_METHODS)
     if perturbation is None:
         perturbation = default_perturbation(network.width)

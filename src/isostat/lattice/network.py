@@ -18,9 +18,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from isostat._validate import check_int, check_memory, check_probability, check_real
+from isostat._validate import check_choice, check_int, check_memory, check_probability, check_real
 from isostat.elastic.framework import Framework
-from isostat.elastic.solvers import check_choice, deprecated_alias
 from isostat.lattice import _kernels, _reference
 from isostat.lattice._kernels import CONFIG_BOUNDARY, CONFIG_L, CONFIG_R, CONFIG_S
 from isostat.lattice.geometry import BOND_KINDS, BOND_UNIT_VECTORS, N_BOUNDARY_ROWS, Lattice
@@ -265,7 +264,6 @@ def generate_network(width: int, height: int, *, ov: float = 0.0, p_sym: float =
     if weight_disorder >= 1.0:
         raise ValueError(f"weight_disorder must be in [0, 1) so that weights stay > 0, "
                          f"got {weight_disorder}")
-    method = deprecated_alias("method", method, {"exact": "rational"})
     check_choice("method", method, ("numba", "numpy", "rational"))
     W, H = lattice.width, lattice.height
     check_memory(NETWORK_BYTES_PER_SITE * float(W) * float(H), f"a {W} x {H} network")

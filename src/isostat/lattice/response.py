@@ -107,8 +107,7 @@ def response_identity(network: ContactNetwork, *, eps: float = 1.0,
     eps : float
         Stretch used for each bond (non-zero; the identity is per unit stretch).
     method : {"numba", "numpy", "rational"}
-        Displacement engine (:func:`isostat.lattice.exact.displacements`; ``"exact"`` is the
-        deprecated spelling of ``"rational"``).
+        Displacement engine (:func:`isostat.lattice.exact.displacements`).
 
     Returns
     -------

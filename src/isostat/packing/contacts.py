@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from isostat._validate import check_choice
 from isostat.elastic.framework import Framework
 from isostat.elastic.linalg import (
     MaxwellCount,
@@ -26,7 +27,7 @@ from isostat.elastic.linalg import (
     maxwell_count,
     numerical_rank,
 )
-from isostat.elastic.solvers import ElasticMethod, check_choice, deprecated_alias
+from isostat.elastic.solvers import ElasticMethod
 from isostat.elastic.system import ElasticSolution, bond_force_changes, solve_elastic
 from isostat.packing import _kernels as _kern
 from isostat.packing.gravity import Packing
@@ -507,14 +508,12 @@ def packing_susceptibility(packing: Packing, *, solver: ElasticMethod = "auto"
     packing : Packing
     solver : {"auto", "direct", "pcg", "cg", "dense"}
         The elastic method (:data:`SUSCEPTIBILITY_SOLVERS`); ``"dense"`` is the
-        small-system reference.  The former ``"elasticity"`` and ``"scipy"`` are
-        deprecated spellings of ``"direct"``.
+        small-system reference.
 
     References
     ----------
     C. F. Moukarzel (1998), §3; model §4–5.
     """
-    solver = deprecated_alias("solver", solver, {"elasticity": "direct", "scipy": "direct"})
     solver = check_choice("solver", solver, SUSCEPTIBILITY_SOLVERS)
     cf = contact_framework(packing)
     fw = cf.framework

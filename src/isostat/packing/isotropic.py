@@ -51,7 +51,7 @@ from typing import Literal
 
 import numpy as np
 
-from isostat._validate import check_int, check_real
+from isostat._validate import check_choice, check_int, check_real
 from isostat.elastic.framework import Framework
 from isostat.elastic.linalg import exact_rank
 from isostat.packing import _isotropic_kernels as _kern
@@ -182,12 +182,6 @@ class IsotropicPacking:
         return _ALPHA[self.contact]
 
 
-def _check_choice(name, value, allowed):
-    if value not in allowed:
-        raise ValueError(f"{name} must be one of {', '.join(map(repr, allowed))}, got {value!r}")
-    return value
-
-
 def _check_pressure(pressure):
     return check_real("pressure", pressure, MIN_PRESSURE, MAX_PRESSURE)
 
@@ -265,8 +259,8 @@ def generate_isotropic_packing(n_grains: int, pressure: float, *,
     """
     n = check_int("n_grains", n_grains, minimum=4)
     p = _check_pressure(pressure)
-    _check_choice("contact", contact, CONTACT_LAWS)
-    _check_choice("mixture", mixture, MIXTURES)
+    check_choice("contact", contact, CONTACT_LAWS)
+    check_choice("mixture", mixture, MIXTURES)
     ratio = check_real("size_ratio", size_ratio, 1.0, 3.0)
     poly = check_real("polydispersity", polydispersity, 0.0, MAX_POLYDISPERSITY)
     ft, pt, ms = _check_tols(force_tol, pressure_tol, max_steps)
