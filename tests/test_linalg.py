@@ -79,8 +79,9 @@ def test_maxwell_count_conventions_table():
 
 
 def test_one_maxwell_count_for_elasticity_rigidity_and_packings(request):
-    assert maxwell_count is linalg.maxwell_count is rigidity.maxwell_count
-    assert rigidity.MaxwellCount is linalg.MaxwellCount
+    assert maxwell_count is linalg.maxwell_count
+    # one home: rigidity uses linalg's count and does not offer it as its own
+    assert not {"maxwell_count", "MaxwellCount", "Verdict"} & set(rigidity.__all__)
     # the periodic framework: one answer now, and it names its convention
     pos = np.array([[0.0, 0.0], [1.0, 0.1], [2.0, -0.1], [0.5, 0.9], [1.5, 1.0], [2.5, 0.8]])
     bonds = np.array([[0, 1], [1, 2], [2, 0], [3, 4], [4, 5], [5, 3], [0, 3], [1, 4], [2, 5],
@@ -112,7 +113,7 @@ def test_slides_x_is_checked():
 # ------------------------------------------------------------------ rank
 
 def test_one_numerical_rank_threshold():
-    assert rigidity.RANK_RTOL is linalg.RANK_RTOL
+    assert "RANK_RTOL" not in rigidity.__all__                # one home: linalg
     s = np.array([1.0, 0.5, 1e-15])
     assert linalg.numerical_rank_tolerance(s, (3, 7)) == pytest.approx(7 * linalg.RANK_RTOL)
     assert linalg.numerical_rank(np.diag(s)) == 2

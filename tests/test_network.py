@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 from conftest import ROUNDING
-from isostat.lattice.network import (CONFIG_L, CONFIG_R, CONFIG_S, generate_network,
-                                     network_from_config)
+from isostat.lattice._kernels import CONFIG_L, CONFIG_R, CONFIG_S
+from isostat.lattice.network import generate_network, network_from_config
 
 
 @pytest.mark.parametrize("seed", range(5))
@@ -176,7 +176,7 @@ def test_any_bad_input_is_refused_with_the_parameter_named(width, height, ov, p_
 def test_zero_force_bonds_are_the_oblique_supports_of_vertically_loaded_sites():
     """Every exactly-zero bond force: an L/R site whose incoming force is vertical."""
     from isostat.ensemble.engine import run_ensemble
-    from isostat.lattice.network import CONFIG_L, CONFIG_R, NetworkStatisticsTask, incoming_forces
+    from isostat.lattice.network import NetworkStatisticsTask, incoming_forces
     from isostat._random import sample_seed
 
     task = NetworkStatisticsTask(16, 16)

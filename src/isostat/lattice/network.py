@@ -26,7 +26,7 @@ from isostat.lattice.geometry import BOND_KINDS, BOND_UNIT_VECTORS, N_BOUNDARY_R
 from isostat.lattice.rational import generate_exact
 
 __all__ = [
-    "CONFIG_S", "CONFIG_L", "CONFIG_R", "CONFIG_BOUNDARY", "CONFIG_NAMES",
+    "CONFIG_NAMES",
     "BondArrays", "ContactNetwork", "generate_network", "network_keys", "network_from_config",
 ]
 

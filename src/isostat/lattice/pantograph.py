@@ -64,7 +64,7 @@ from isostat.lattice.geometry import (
 )
 from isostat.lattice.network import SUPPORTS, ContactNetwork, generate_network, network_from_config
 from isostat.lattice.perturbation import BondStretch
-from isostat.lattice.stress import ElasticResponse, elastic_response
+from isostat.lattice.stress import elastic_response
 from isostat.stats import bootstrap, mean_sem, weighted_linear_fit
 
 __all__ = [
@@ -72,8 +72,6 @@ __all__ = [
     "find_pantographs", "minimal_pantograph", "embed_mechanism", "amplification_statistics",
     "blocked_pantograph_demo", "front_norms", "mechanism_sites", "AmplificationTask", "PantographDensityTask",
     "summarise_amplification", "PANTOGRAPH_WINDOW",
-    # the generic elastic view lives in isostat.lattice.stress; re-exported for existing callers
-    "ElasticResponse", "elastic_response",
 ]
 
 #: Displacements within this many float64 ulps of the largest one count as zero

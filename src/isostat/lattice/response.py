@@ -49,7 +49,7 @@ from isostat.lattice.perturbation import BondStretch
 from isostat.stats import PowerLawFit, linear_slope, power_law_fit
 
 __all__ = [
-    "ResponseIdentity", "MeanResponseScaling", "ForceDistribution", "TailFit", "PowerLawFit",
+    "ResponseIdentity", "MeanResponseScaling", "ForceDistribution", "TailFit",
     "ResponseScalingTask", "ForceDistributionTask", "summarise_response_scaling",
     "summarise_force_distribution",
     "response_identity", "cone_mean_response", "mean_response_scaling", "force_distribution",

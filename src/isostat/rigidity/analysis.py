@@ -4,7 +4,7 @@ Tools to see the paper's structural-rigidity argument on any 2D network — a
 contact network of :mod:`isostat.lattice.network`, a packing's contact network, or a
 graph loaded from a file:
 
-* :func:`maxwell_count` — Maxwell's constraint counting, with the verdict
+* :func:`isostat.elastic.linalg.maxwell_count` — Maxwell's constraint counting, with the verdict
   isostatic / hyperstatic / hypostatic;
 * :func:`analyze_rigidity` — the (2,3) pebble game of Jacobs & Hendrickson (a
   compiled, iterative kernel in :mod:`isostat.rigidity._pebble`): independent and
@@ -72,9 +72,7 @@ from scipy.linalg import svd
 from isostat._validate import check_int
 from isostat.elastic.framework import Framework
 from isostat.elastic.linalg import (
-    RANK_RTOL,
     MaxwellCount,
-    Verdict,
     compatibility_matrix,
     declared_zero_modes,
     maxwell_count,
@@ -85,10 +83,9 @@ from isostat.rigidity._pebble import build_adjacency, fundamental_circuits, pebb
 from isostat.rigidity._sweep import sweep_kernel
 
 __all__ = [
-    "Verdict", "MaxwellCount", "maxwell_count",
     "RigidityResult", "OverconstrainedRegions", "analyze_rigidity",
     "Backbone", "backbone", "cutting_bonds",
-    "NumericalRigidity", "rigidity_matrix", "numerical_rigidity", "RANK_RTOL", "STRESS_ATOL",
+    "NumericalRigidity", "rigidity_matrix", "numerical_rigidity", "STRESS_ATOL",
     "framework_from_edges", "framework_from_networkx", "to_networkx",
     "write_graphml", "read_graphml", "to_pyrigi",
 ]
@@ -100,7 +97,7 @@ __all__ = [
 STRESS_ATOL = 1e-9
 
 # RANK_RTOL (the one numerical-rank threshold), MaxwellCount and maxwell_count live in
-# isostat.elastic.linalg, the linear-algebra core; they are re-exported here for existing callers.
+# isostat.elastic.linalg, the linear-algebra core.
 
 
 # --------------------------------------------------------------------------
