@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-from isostat.figures.runner import available_figures, run_reproduce
+from isostat.figures.runner import figure_modules, run_reproduce
 
 
 def _finite_numbers(obj):
@@ -28,16 +28,16 @@ def _rows(rep):
 
 
 def test_every_available_figure_has_all_presets():
-    for number, mod in available_figures().items():
+    for number, mod in figure_modules().items():
         assert {"quick", "paper", "large", "test"} <= set(mod.PRESETS), mod.NAME
         assert mod.NUMBER == number
 
 
 def test_every_figure_writes_data_png_and_rows(test_report):
     out, reports = test_report
-    assert [r.number for r in reports] == sorted(available_figures())
+    assert [r.number for r in reports] == sorted(figure_modules())
     for rep in reports:
-        mod = available_figures()[rep.number]
+        mod = figure_modules()[rep.number]
         d = out / f"fig{rep.number:02d}_{mod.NAME}"
         for f in ("data.npz", "data.json", "figure.png", "params.json"):
             assert (d / f).exists(), (mod.NAME, f)
@@ -79,7 +79,7 @@ def test_unknown_figure_and_preset():
 @pytest.mark.slow
 def test_quick_preset_end_to_end(tmp_path):
     reports = run_reproduce(tmp_path, preset="quick")
-    assert len(reports) == len(available_figures())
+    assert len(reports) == len(figure_modules())
     for rep in reports:
         assert all(math.isfinite(x) for x in _finite_numbers(rep.numbers))
 

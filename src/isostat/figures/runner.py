@@ -60,7 +60,7 @@ from isostat.figures import (
 from isostat.figures.data import _json_default
 from isostat.io import atomic_write_bytes, check_output_dir, provenance
 
-__all__ = ["FIGURES", "PRESETS", "list_figures", "run_reproduce", "figure_modules",
+__all__ = ["PRESETS", "list_figures", "run_reproduce", "figure_modules",
            "write_report", "check_report", "ReportContradiction"]
 
 PRESETS = ("quick", "paper", "large")
@@ -80,17 +80,6 @@ def figure_modules() -> dict[int, object]:
     if sorted(out) != list(range(1, len(mods) + 1)):
         raise RuntimeError(f"figure registry: numbers {sorted(out)} are not 1..{len(mods)}")
     return out
-
-
-#: Figure modules in report order (number -> module name under isostat.figures).
-FIGURES = {1: "ladder", 2: "model", 3: "susceptibility", 4: "divergence", 5: "distributions",
-           6: "overconstraints", 7: "response", 8: "pantographs", 9: "rigidity_backbone",
-           10: "stiffness", 11: "instability"}
-
-
-def available_figures() -> dict[int, object]:
-    """The figure modules (kept name; see :func:`figure_modules`)."""
-    return figure_modules()
 
 
 def _module(number: int):
