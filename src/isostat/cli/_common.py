@@ -87,10 +87,6 @@ def int_list(text: str) -> list[int]:
         raise argparse.ArgumentTypeError(f"must be comma-separated integers, got {text!r}") from None
 
 
-def eprint(*args) -> None:
-    print(*args, file=sys.stderr)
-
-
 def add_ensemble_arguments(p: argparse.ArgumentParser) -> None:
     """--workers, --scheduler, --dask, --resume, --block-size (see isostat.ensemble.engine)."""
     g = p.add_argument_group("ensemble execution")

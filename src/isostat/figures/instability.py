@@ -318,10 +318,6 @@ def plot(workdir: Path) -> Path:
 # --------------------------------------------------------------------------- report
 
 
-def _join(values, fmt="{:.2f}") -> str:
-    return ", ".join(fmt.format(v) for v in values)
-
-
 def report(workdir: Path):
     a, m = load_data(workdir)
     r = _analysis(a, m)

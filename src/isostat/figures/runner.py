@@ -82,10 +82,6 @@ def figure_modules() -> dict[int, object]:
     return out
 
 
-def _module(number: int):
-    return figure_modules()[number]
-
-
 def list_figures() -> list[tuple[int, str, str]]:
     return [(n, m.NAME, m.TITLE) for n, m in figure_modules().items()]
 
