@@ -107,7 +107,7 @@ import numpy as np
 import scipy.linalg
 import scipy.sparse as sp
 
-from isostat._validate import check_int, check_real
+from isostat._validate import check_choice, check_int, check_real
 from isostat.elastic.direct import (
     _available_memory,
     _factorize,
@@ -131,7 +131,6 @@ from isostat.elastic.solvers import (
     SMALL_DIRECT_DOF,
     DirectBackend,
     ElasticMethod,
-    check_choice,
 )
 
 __all__ = [
@@ -709,7 +708,8 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
         order = None
         if keep is None and (backend == "pardiso" or (
                 backend == "auto" and len(b_solve) > SMALL_DIRECT_DOF)):
-            order = nested_dissection_order(system)
+            order = nested_dissection_order(framework.positions[system.free_joints],
+                                            system.K, framework.period_x)
         factor = _factorize(K, backend, order)
         used, used_backend = f"direct:{factor.backend}", factor.backend
         notes += factor.notes

@@ -49,7 +49,7 @@ from isostat.lattice.perturbation import BondStretch
 from isostat.stats import PowerLawFit, linear_slope, power_law_fit
 
 __all__ = [
-    "ResponseIdentity", "MeanResponseScaling", "ForceDistribution", "TailFit", "PowerLawFit",
+    "ResponseIdentity", "MeanResponseScaling", "ForceDistribution", "TailFit",
     "ResponseScalingTask", "ForceDistributionTask", "summarise_response_scaling",
     "summarise_force_distribution",
     "response_identity", "cone_mean_response", "mean_response_scaling", "force_distribution",
@@ -107,8 +107,7 @@ def response_identity(network: ContactNetwork, *, eps: float = 1.0,
     eps : float
         Stretch used for each bond (non-zero; the identity is per unit stretch).
     method : {"numba", "numpy", "rational"}
-        Displacement engine (:func:`isostat.lattice.exact.displacements`; ``"exact"`` is the
-        deprecated spelling of ``"rational"``).
+        Displacement engine (:func:`isostat.lattice.exact.displacements`).
 
     Returns
     -------
