@@ -37,20 +37,21 @@ def main() -> None:
     import numba
 
     from isostat.lattice.observables import SusceptibilityTask
-    from isostat.ensemble.engine import run_ensemble
+    from isostat.ensemble.engine import EnsembleOptions, run_ensemble
     from isostat.lattice.exact import stream_realisation
 
     task = SusceptibilityTask(args.size, args.size)
     stream_realisation(64, 64, seed=0)          # compiled kernels loaded before timing
     numba.set_num_threads(1)
     t = time.perf_counter()
-    serial = run_ensemble(task, args.samples, args.seed, executor="serial")
+    serial = run_ensemble(task, args.samples, args.seed,
+                          options=EnsembleOptions(executor="serial"))
     t_serial = time.perf_counter() - t
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
 
     t = time.perf_counter()
-    pool = run_ensemble(task, args.samples, args.seed, executor="processes",
-                        workers=args.workers)
+    pool = run_ensemble(task, args.samples, args.seed, options=EnsembleOptions(
+        executor="processes", workers=args.workers))
     t_pool = time.perf_counter() - t
     out = {"size": args.size, "samples": args.samples, "workers": args.workers,
            "cpus": os.cpu_count(), "serial_seconds": t_serial, "pool_seconds": t_pool,
@@ -63,8 +64,8 @@ def main() -> None:
             out["dask"] = "not installed (pip install 'isostat[dask]')"
         else:
             t = time.perf_counter()
-            dask = run_ensemble(task, args.samples, args.seed, executor="dask",
-                                workers=args.workers)
+            dask = run_ensemble(task, args.samples, args.seed, options=EnsembleOptions(
+                executor="dask", workers=args.workers))
             t_dask = time.perf_counter() - t
             out.update(dask_seconds=t_dask, dask_overhead=t_dask / t_pool - 1.0,
                        dask_identical=bool(np.array_equal(serial.data["log10_Dy"],

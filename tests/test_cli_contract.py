@@ -425,7 +425,7 @@ def test_sweep_on_one_worker_pool_equals_the_serial_sweep(capsys):
 
     WorkerPool.executor = spy
     try:
-        import isostat.ensemble.engine as ens
+        import isostat.ensemble.executors as ens      # where _run_adaptive looks it up
 
         old = ens._pool_pays
         ens._pool_pays = lambda *a: True          # force the pool on this tiny work
@@ -441,7 +441,7 @@ def test_sweep_on_one_worker_pool_equals_the_serial_sweep(capsys):
 
 @pytest.mark.slow
 def test_points_of_a_ladder_sweep_on_a_pool_equal_the_points_run_here(capsys, monkeypatch):
-    import isostat.ensemble.engine as ens
+    import isostat.ensemble.executors as ens      # where _run_adaptive looks these up
 
     argv = ["ladder", "--length", "6,8", "--ov", "0.2,0.4", "--samples", "3", "--bootstrap",
             "4", "--json"]

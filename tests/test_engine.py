@@ -8,7 +8,7 @@ import pytest
 import isostat.ensemble.engine as ens
 from isostat.ensemble.task import EnsembleTask, check_task
 from isostat.lattice.observables import SusceptibilityTask
-from isostat.ensemble.engine import engine, run_ensemble
+from isostat.ensemble.engine import EnsembleOptions, engine, run_ensemble
 
 TASK = SusceptibilityTask(16, 20)
 
@@ -87,8 +87,8 @@ def test_run_ensemble_checks_the_task_before_any_work(tmp_path):
 
 
 def test_a_protocol_task_runs_and_merges_exactly():
-    a = run_ensemble(_Good(), 9, seed=5, executor="serial", block_size=2)
-    b = run_ensemble(_Good(), 9, seed=5, executor="serial", block_size=4)
+    a = run_ensemble(_Good(), 9, seed=5, options=EnsembleOptions(executor="serial", block_size=2))
+    b = run_ensemble(_Good(), 9, seed=5, options=EnsembleOptions(executor="serial", block_size=4))
     _same(a, b)
     assert a.data["counts"].sum() == 9 * 3
 
@@ -102,18 +102,19 @@ def test_progress_callback_sees_every_block_after_its_checkpoint(tmp_path):
     def progress(done, total):
         seen.append((done, total, len(list((tmp_path / "r" / "blocks").glob("block_*")))))
 
-    run_ensemble(TASK, 6, seed=1, executor="serial", block_size=2, resume_dir=tmp_path / "r",
-                 progress=progress)
+    run_ensemble(TASK, 6, seed=1, resume_dir=tmp_path / "r",
+                 options=EnsembleOptions(executor="serial", block_size=2, progress=progress))
     assert seen == [(2, 6, 1), (4, 6, 2), (6, 6, 3)]
     with pytest.raises(ValueError, match="progress"):
-        run_ensemble(TASK, 6, seed=1, progress="yes")
+        run_ensemble(TASK, 6, seed=1, options=EnsembleOptions(progress="yes"))
 
 
 # --------------------------------------------------------------------------- engine
 
 
 def test_engine_reaches_default_executor_calls(monkeypatch):
-    """Inside ``engine(executor="processes")`` a plain run_ensemble uses the engine's pool."""
+    """Inside ``engine(EnsembleOptions(executor="processes"))`` a run_ensemble without
+    options runs with the engine's options, on the engine's pool."""
     used = []
 
     def on_pool(task, seed, pending, pool, finished):
@@ -122,15 +123,18 @@ def test_engine_reaches_default_executor_calls(monkeypatch):
             finished(ens._run_block(task, seed, start, stop))
 
     monkeypatch.setattr(ens, "_run_on_pool", on_pool)
-    with engine(executor="processes", workers=3) as eng:
+    with engine(EnsembleOptions(executor="processes", workers=3, block_size=2)) as eng:
         assert ens.active_engine() is eng
-        a = run_ensemble(TASK, 4, seed=2, block_size=2)
-        b = run_ensemble(SusceptibilityTask(16, 24), 4, seed=2, block_size=2)
-        # explicit executor arguments are the caller's own
-        run_ensemble(TASK, 4, seed=2, block_size=2, executor="serial")
+        assert ens.current_options() is eng.options
+        a = run_ensemble(TASK, 4, seed=2)
+        b = run_ensemble(SusceptibilityTask(16, 24), 4, seed=2)
+        # explicit options are used as given (no merging with the engine's)
+        c = run_ensemble(TASK, 4, seed=2, options=EnsembleOptions(executor="serial"))
+    assert c.executor == "serial"
+    assert ens.current_options() == EnsembleOptions()
     assert ens.active_engine() is None
     assert len(used) == 2 and used[0] is used[1] is eng.pool and eng.pool.workers == 3
-    _same(a, run_ensemble(TASK, 4, seed=2, executor="serial"))
+    _same(a, run_ensemble(TASK, 4, seed=2, options=EnsembleOptions(executor="serial")))
     assert b.executor == "processes"
 
 
@@ -139,8 +143,8 @@ def test_engine_serial_never_starts_a_pool(monkeypatch):
         raise AssertionError("a pool was started inside engine('serial')")
 
     monkeypatch.setattr(ens.WorkerPool, "executor", no_pool)
-    with engine(executor="serial"):
-        res = run_ensemble(TASK, 8, seed=3, block_size=2)
+    with engine(EnsembleOptions(executor="serial", block_size=2)):
+        res = run_ensemble(TASK, 8, seed=3)
     assert res.executor == "serial"
 
 
@@ -150,19 +154,24 @@ def test_engine_auto_keeps_the_cost_estimate(monkeypatch):
         raise AssertionError("a pool was started for a millisecond of work")
 
     monkeypatch.setattr(ens.WorkerPool, "executor", no_pool)
-    with engine(workers=2) as eng:
-        run_ensemble(TASK, 16, seed=3, block_size=1)
+    with engine(EnsembleOptions(workers=2, block_size=1)) as eng:
+        run_ensemble(TASK, 16, seed=3)
         assert not eng.started
 
 
-def test_inner_worker_pool_block_wins(monkeypatch):
+def test_explicit_pool_wins_over_the_engines(monkeypatch):
     used = []
     monkeypatch.setattr(ens, "_run_on_pool", lambda task, seed, pending, pool, finished: (
         used.append(pool), [finished(ens._run_block(task, seed, *p)) for p in pending]))
-    with engine(executor="serial"):
+    opts = EnsembleOptions(executor="processes", block_size=2)
+    with engine(EnsembleOptions(executor="processes", workers=3)) as eng:
         with ens.WorkerPool(2) as inner:
-            run_ensemble(TASK, 4, seed=1, executor="processes", block_size=2)
-    assert used == [inner]
+            run_ensemble(TASK, 4, seed=1, options=opts, pool=inner)
+        run_ensemble(TASK, 4, seed=1, options=opts)       # explicit options, shared pool
+        # a worker count other than the shared pool's gets a pool of its own
+        run_ensemble(TASK, 4, seed=1, options=EnsembleOptions(
+            executor="processes", workers=2, block_size=2))
+    assert used[:2] == [inner, eng.pool] and used[2] is not eng.pool and used[2].workers == 2
 
 
 @pytest.mark.parametrize("kwargs, match", [
@@ -173,7 +182,7 @@ def test_inner_worker_pool_block_wins(monkeypatch):
 ])
 def test_engine_bad_arguments(kwargs, match):
     with pytest.raises(ValueError, match=match):
-        with engine(**kwargs):
+        with engine(EnsembleOptions(**kwargs)):
             pass
     assert ens.active_engine() is None
 
@@ -187,7 +196,7 @@ def test_engine_with_a_dead_scheduler_fails_before_any_work():
     port = s.getsockname()[1]
     s.close()                                   # nothing listens there now
     with pytest.raises(ConnectionError, match="refused"):
-        with engine(scheduler=f"tcp://127.0.0.1:{port}", scheduler_timeout=2):
+        with engine(EnsembleOptions(scheduler=f"tcp://127.0.0.1:{port}", scheduler_timeout=2)):
             raise AssertionError("entered the engine without a scheduler")
     assert ens.active_engine() is None
 
@@ -203,21 +212,24 @@ def test_engine_dask_starts_one_local_cluster_for_all_ensembles(monkeypatch):
         return real(*args)
 
     monkeypatch.setattr(ens, "_dask_client", counting)
-    with engine(executor="dask", workers=2):
-        a = run_ensemble(TASK, 6, seed=4, block_size=2)
-        b = run_ensemble(SusceptibilityTask(16, 24), 6, seed=4, block_size=3)
+    with engine(EnsembleOptions(executor="dask", workers=2, block_size=2)):
+        a = run_ensemble(TASK, 6, seed=4)
+        # explicit Dask options asking for no other workers share the engine's cluster
+        b = run_ensemble(SusceptibilityTask(16, 24), 6, seed=4,
+                         options=EnsembleOptions(executor="dask", block_size=3))
     assert len(starts) == 1
     assert a.executor == b.executor == "dask"
-    _same(a, run_ensemble(TASK, 6, seed=4, executor="serial"))
-    _same(b, run_ensemble(SusceptibilityTask(16, 24), 6, seed=4, executor="serial"))
+    _same(a, run_ensemble(TASK, 6, seed=4, options=EnsembleOptions(executor="serial")))
+    _same(b, run_ensemble(SusceptibilityTask(16, 24), 6, seed=4,
+                          options=EnsembleOptions(executor="serial")))
 
 
 @pytest.mark.slow
 def test_engine_processes_real_pool_is_bit_identical():
-    with engine(executor="processes", workers=2) as eng:
-        a = run_ensemble(TASK, 8, seed=6, block_size=2)
+    with engine(EnsembleOptions(executor="processes", workers=2, block_size=2)) as eng:
+        a = run_ensemble(TASK, 8, seed=6)
         assert eng.pool.started
-    _same(a, run_ensemble(TASK, 8, seed=6, executor="serial"))
+    _same(a, run_ensemble(TASK, 8, seed=6, options=EnsembleOptions(executor="serial")))
 
 
 def test_every_task_of_the_package_satisfies_the_protocol():

@@ -14,7 +14,7 @@ import pytest
 
 from isostat.lattice.observables import DistributionTask, SusceptibilityTask
 from isostat.ensemble.task import _merge, _run_block, default_block_size
-from isostat.ensemble.engine import run_ensemble
+from isostat.ensemble.engine import EnsembleOptions, run_ensemble
 from isostat.lattice.exact import stream_realisation
 from isostat._random import sample_seed
 
@@ -28,7 +28,7 @@ def _same(a, b):
 
 
 def test_sample_is_recomputable_alone():
-    res = run_ensemble(TASK, 7, seed=4, executor="serial")
+    res = run_ensemble(TASK, 7, seed=4, options=EnsembleOptions(executor="serial"))
     k = 5
     alone = stream_realisation(24, 30, seed=sample_seed(4, k))
     assert res.data["log10_Dy"][k] == alone.log10_Dy
@@ -36,8 +36,8 @@ def test_sample_is_recomputable_alone():
 
 
 def test_block_size_and_order_do_not_matter():
-    a = run_ensemble(TASK, 10, seed=1, executor="serial", block_size=1)
-    b = run_ensemble(TASK, 10, seed=1, executor="serial", block_size=4)
+    a = run_ensemble(TASK, 10, seed=1, options=EnsembleOptions(executor="serial", block_size=1))
+    b = run_ensemble(TASK, 10, seed=1, options=EnsembleOptions(executor="serial", block_size=4))
     _same(a, b)
     # merging blocks in a scrambled order gives the same state
     blocks = [_run_block(TASK, 1, s, min(10, s + 3)) for s in range(0, 10, 3)]
@@ -47,21 +47,23 @@ def test_block_size_and_order_do_not_matter():
 
 
 def test_one_vs_two_worker_processes_identical():
-    a = run_ensemble(TASK, 8, seed=2, executor="serial")
-    b = run_ensemble(TASK, 8, seed=2, executor="processes", workers=2, block_size=2)
+    a = run_ensemble(TASK, 8, seed=2, options=EnsembleOptions(executor="serial"))
+    b = run_ensemble(TASK, 8, seed=2,
+                     options=EnsembleOptions(executor="processes", workers=2, block_size=2))
     _same(a, b)
 
 
 def test_dask_local_cluster_identical():
     pytest.importorskip("distributed", reason="Dask is an optional extra (isostat[dask])")
-    a = run_ensemble(TASK, 6, seed=3, executor="serial")
-    b = run_ensemble(TASK, 6, seed=3, executor="dask", workers=2, block_size=2)
+    a = run_ensemble(TASK, 6, seed=3, options=EnsembleOptions(executor="serial"))
+    b = run_ensemble(TASK, 6, seed=3,
+                     options=EnsembleOptions(executor="dask", workers=2, block_size=2))
     _same(a, b)
 
 
 def test_histogram_merge_equals_histogram_of_union():
     task = DistributionTask(40, 60, (20, 50))
-    both = run_ensemble(task, 6, seed=5, executor="serial", block_size=6)
+    both = run_ensemble(task, 6, seed=5, options=EnsembleOptions(executor="serial", block_size=6))
     parts = [_run_block(task, 5, 0, 2), _run_block(task, 5, 2, 6)]
     merged = _merge(task, parts)
     for key in ("zero", "positive", "negative", "cone_sites"):
@@ -75,11 +77,13 @@ def test_histogram_merge_equals_histogram_of_union():
 
 
 def test_resume_directory_guards_parameters(tmp_path):
-    run_ensemble(TASK, 4, seed=0, executor="serial", resume_dir=tmp_path)
-    again = run_ensemble(TASK, 4, seed=0, executor="serial", resume_dir=tmp_path)
+    run_ensemble(TASK, 4, seed=0, resume_dir=tmp_path, options=EnsembleOptions(executor="serial"))
+    again = run_ensemble(TASK, 4, seed=0, resume_dir=tmp_path,
+                         options=EnsembleOptions(executor="serial"))
     assert again.computed_blocks == 0 and again.resumed_blocks == 4
     with pytest.raises(ValueError, match="different parameters"):
-        run_ensemble(TASK, 4, seed=1, executor="serial", resume_dir=tmp_path)
+        run_ensemble(TASK, 4, seed=1, resume_dir=tmp_path,
+                     options=EnsembleOptions(executor="serial"))
     assert (tmp_path / "result.npz").exists() and (tmp_path / "result.json").exists()
     meta = json.loads((tmp_path / "result.json").read_text())
     assert meta["params"]["width"] == 24 and meta["isostat_version"]
@@ -106,7 +110,8 @@ def test_killed_run_resumes_to_the_identical_result(tmp_path):
     rec = json.loads(out)
     assert rec["resumed_blocks"] == done_before
     assert rec["computed_blocks"] == samples - done_before
-    full = run_ensemble(SusceptibilityTask(120, 120), samples, seed=11, executor="serial")
+    full = run_ensemble(SusceptibilityTask(120, 120), samples, seed=11,
+                        options=EnsembleOptions(executor="serial"))
     resumed = np.load(tmp_path / "result.npz")
     assert np.array_equal(resumed["log10_Dy"], full.data["log10_Dy"])
     assert rec["log10_Dy_mean"] == pytest.approx(
@@ -141,11 +146,12 @@ def test_lost_dask_worker_loses_and_duplicates_nothing(tmp_path):
     cloudpickle.register_pickle_by_value(sys.modules[__name__])
     try:
         task = KillFirstWorker(TASK, str(tmp_path / "marker"))
-        res = run_ensemble(task, 6, seed=7, executor="dask", workers=2, block_size=1)
+        res = run_ensemble(task, 6, seed=7,
+                           options=EnsembleOptions(executor="dask", workers=2, block_size=1))
     finally:
         cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
     assert (tmp_path / "marker").exists(), "a worker must have been killed"
-    ref = run_ensemble(TASK, 6, seed=7, executor="serial")
+    ref = run_ensemble(TASK, 6, seed=7, options=EnsembleOptions(executor="serial"))
     assert np.array_equal(res.data["index"], np.arange(6))
     assert np.array_equal(res.data["log10_Dy"], ref.data["log10_Dy"])
 
@@ -158,11 +164,28 @@ def test_default_block_size_depends_on_samples_only():
 
 @pytest.mark.parametrize("kwargs, match", [
     (dict(samples=0), "samples"), (dict(samples=3, seed=-1), "seed"),
-    (dict(samples=3, executor="mpi"), "executor"), (dict(samples=3, workers=0), "workers"),
 ])
 def test_bad_arguments(kwargs, match):
     with pytest.raises(ValueError, match=match):
         run_ensemble(TASK, **kwargs)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(executor="mpi"), "executor"), (dict(workers=0), "workers"),
+    (dict(block_size=0), "block_size"), (dict(scheduler_timeout=0), "scheduler_timeout"),
+    (dict(on_version_change="keep"), "on_version_change"), (dict(dask_retries=-1), "dask_retries"),
+])
+def test_bad_options_fail_when_the_options_are_made(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        EnsembleOptions(**kwargs)
+
+
+def test_options_are_frozen_and_not_a_dict():
+    opts = EnsembleOptions(workers=2)
+    with pytest.raises(AttributeError):
+        opts.workers = 3
+    with pytest.raises(TypeError, match="EnsembleOptions"):
+        run_ensemble(TASK, 2, options={"executor": "serial"})
 
 
 def test_small_work_runs_in_process_without_starting_a_pool(monkeypatch):
@@ -172,12 +195,12 @@ def test_small_work_runs_in_process_without_starting_a_pool(monkeypatch):
         raise AssertionError("a pool was started for a millisecond of work")
 
     monkeypatch.setattr(ens.WorkerPool, "executor", no_pool)
-    res = run_ensemble(TASK, 64, seed=1, workers=2, block_size=1)      # executor="auto"
-    _same(res, run_ensemble(TASK, 64, seed=1, executor="serial"))
+    res = run_ensemble(TASK, 64, seed=1, options=EnsembleOptions(workers=2, block_size=1))  # auto
+    _same(res, run_ensemble(TASK, 64, seed=1, options=EnsembleOptions(executor="serial")))
     # a task without a cost estimate is timed on its first block, then stays here too
     untimed = _NoEstimate(24, 30)
     assert not hasattr(untimed, "estimated_sample_seconds")
-    run_ensemble(untimed, 16, seed=1, workers=2, block_size=4)
+    run_ensemble(untimed, 16, seed=1, options=EnsembleOptions(workers=2, block_size=4))
 
 
 @dataclass(frozen=True)
@@ -208,7 +231,7 @@ def test_pool_pays_only_when_the_work_outweighs_its_start_up():
     assert _pool_pays(POOL_START_SECONDS / 10, 20, pool)
 
 
-def test_one_pool_serves_every_ensemble_inside_a_worker_pool_block(monkeypatch):
+def test_one_shared_pool_serves_every_ensemble_given_it(monkeypatch):
     import isostat.ensemble.engine as ens
 
     starts = []
@@ -220,9 +243,11 @@ def test_one_pool_serves_every_ensemble_inside_a_worker_pool_block(monkeypatch):
         return real(self)
 
     monkeypatch.setattr(ens.WorkerPool, "executor", counting)
-    with ens.WorkerPool(2):
-        a = [run_ensemble(SusceptibilityTask(24, H), 4, seed=2, executor="processes",
-                          block_size=2) for H in (20, 30, 40)]
+    opts = EnsembleOptions(executor="processes", block_size=2)
+    with ens.WorkerPool(2) as pool:
+        a = [run_ensemble(SusceptibilityTask(24, H), 4, seed=2, options=opts, pool=pool)
+             for H in (20, 30, 40)]
     assert len(starts) == 1
     for H, res in zip((20, 30, 40), a):
-        _same(res, run_ensemble(SusceptibilityTask(24, H), 4, seed=2, executor="serial"))
+        _same(res, run_ensemble(SusceptibilityTask(24, H), 4, seed=2,
+                                options=EnsembleOptions(executor="serial")))

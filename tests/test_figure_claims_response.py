@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from isostat.ensemble.engine import EnsembleOptions
 from isostat.figures import claims as C
 from isostat.figures.data import load_data
 
@@ -153,7 +154,7 @@ def test_theta_bootstrap_error_matches_the_scatter_of_independent_ensembles():
     window = (1.0, 3.1)          # 0.3..0.9 of this size's mean log10 cutoff (~3.5)
     thetas, errs = [], []
     for s in range(runs):
-        d = run_ensemble(task, n, 100 + s, executor="serial").data
+        d = run_ensemble(task, n, 100 + s, options=EnsembleOptions(executor="serial")).data
         pos = d["sample_positive"][:, 0].astype(np.int64)
         cone = d["sample_cone_sites"][:, 0]
 

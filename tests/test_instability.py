@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from conftest import ROUNDING
+from isostat.ensemble.engine import EnsembleOptions
 from isostat.lattice import _instability_reference as ref
 from isostat.lattice.instability import (InstabilityTask, critical_overload, elastic_rearrangement,
                                          fit_depth_decay, rearrangement_cascade)
@@ -203,7 +204,7 @@ def test_task_through_the_ensemble_engine_and_depth_fit():
     from isostat.ensemble.engine import run_ensemble
 
     task = InstabilityTask(16, 30, 1.0, profile=True)
-    res = run_ensemble(task, 6, seed=3, executor="serial")
+    res = run_ensemble(task, 6, seed=3, options=EnsembleOptions(executor="serial"))
     lg = res.data["log10_critical"]
     assert lg.shape == (6,) and np.all(np.isfinite(lg))
     c = critical_overload(16, 30, seed=np.random.default_rng(
@@ -319,10 +320,10 @@ def test_task_on_a_process_pool_equals_serial_and_resumes(tmp_path):
     from isostat.ensemble.engine import run_ensemble
 
     task = InstabilityTask(20, 20, 0.5)
-    a = run_ensemble(task, 6, 1, executor="serial")
-    b = run_ensemble(task, 6, 1, executor="processes", workers=2, block_size=2,
-                     resume_dir=tmp_path)
-    c = run_ensemble(task, 6, 1, executor="processes", workers=2, block_size=2,
-                     resume_dir=tmp_path)
+    a = run_ensemble(task, 6, 1, options=EnsembleOptions(executor="serial"))
+    b = run_ensemble(task, 6, 1, resume_dir=tmp_path,
+                     options=EnsembleOptions(executor="processes", workers=2, block_size=2))
+    c = run_ensemble(task, 6, 1, resume_dir=tmp_path,
+                     options=EnsembleOptions(executor="processes", workers=2, block_size=2))
     assert all(np.array_equal(a.data[k], b.data[k]) for k in task.per_sample)
     assert c.resumed_blocks == 3 and c.computed_blocks == 0

@@ -23,7 +23,7 @@ import isostat
 from isostat.cli import main
 from isostat.ensemble.checkpoint import CheckpointWarning, _ResumeLock
 from isostat.lattice.observables import SusceptibilityTask
-from isostat.ensemble.engine import run_ensemble
+from isostat.ensemble.engine import EnsembleOptions, run_ensemble
 
 TASK = SusceptibilityTask(16, 20)
 
@@ -58,7 +58,7 @@ def _cli(argv):
 
 @pytest.fixture(scope="module")
 def fresh10():
-    return run_ensemble(TASK, 10, seed=3, executor="serial")
+    return run_ensemble(TASK, 10, seed=3, options=EnsembleOptions(executor="serial"))
 
 
 def _blocks(root):
@@ -75,12 +75,13 @@ def test_second_run_on_a_locked_resume_dir_is_refused_naming_the_holder(tmp_path
     holder.acquire()
     try:
         with pytest.raises(ValueError, match=rf"in use by another run \(pid {os.getpid()} "):
-            run_ensemble(TASK, 4, seed=1, executor="serial", resume_dir=tmp_path)
+            run_ensemble(TASK, 4, seed=1, resume_dir=tmp_path,
+                         options=EnsembleOptions(executor="serial"))
     finally:
         holder.release()
     # released: the directory is usable again, and a finished run releases it too
-    run_ensemble(TASK, 4, seed=1, executor="serial", resume_dir=tmp_path)
-    run_ensemble(TASK, 4, seed=1, executor="serial", resume_dir=tmp_path)
+    run_ensemble(TASK, 4, seed=1, resume_dir=tmp_path, options=EnsembleOptions(executor="serial"))
+    run_ensemble(TASK, 4, seed=1, resume_dir=tmp_path, options=EnsembleOptions(executor="serial"))
 
 
 def test_concurrent_cli_run_gets_one_clear_line(tmp_path):
@@ -96,9 +97,11 @@ def test_concurrent_cli_run_gets_one_clear_line(tmp_path):
 
 def test_duplicated_foreign_truncated_and_garbage_blocks_are_recomputed(tmp_path, fresh10):
     """A copied block, a block of another seed and broken files used to be merged silently."""
-    run_ensemble(TASK, 10, seed=3, executor="serial", resume_dir=tmp_path, block_size=2)
+    run_ensemble(TASK, 10, seed=3, resume_dir=tmp_path,
+                 options=EnsembleOptions(executor="serial", block_size=2))
     other = tmp_path / "other"
-    run_ensemble(TASK, 10, seed=4, executor="serial", resume_dir=other, block_size=2)
+    run_ensemble(TASK, 10, seed=4, resume_dir=other,
+                 options=EnsembleOptions(executor="serial", block_size=2))
     b = _blocks(tmp_path)
     assert len(b) == 5
     shutil.copy(b[0], b[1])                                   # duplicated (copied over)
@@ -106,8 +109,8 @@ def test_duplicated_foreign_truncated_and_garbage_blocks_are_recomputed(tmp_path
     b[3].write_bytes(b[3].read_bytes()[:100])                 # truncated
     b[4].write_bytes(b"garbage")                              # garbage
     with pytest.warns(CheckpointWarning) as rec:
-        res = run_ensemble(TASK, 10, seed=3, executor="serial", resume_dir=tmp_path,
-                           block_size=2)
+        res = run_ensemble(TASK, 10, seed=3, resume_dir=tmp_path,
+                           options=EnsembleOptions(executor="serial", block_size=2))
     text = "\n".join(str(w.message) for w in rec)
     for path in b[1:]:
         assert path.name in text
@@ -118,54 +121,61 @@ def test_duplicated_foreign_truncated_and_garbage_blocks_are_recomputed(tmp_path
     _same(res, fresh10)
     assert np.array_equal(res.data["index"], np.arange(10))
     assert len(list((tmp_path / "rejected").iterdir())) == 4
-    again = run_ensemble(TASK, 10, seed=3, executor="serial", resume_dir=tmp_path, block_size=2)
+    again = run_ensemble(TASK, 10, seed=3, resume_dir=tmp_path,
+                         options=EnsembleOptions(executor="serial", block_size=2))
     assert again.computed_blocks == 0 and not again.checkpoint_notes
 
 
 def test_edited_block_fails_its_checksum(tmp_path, fresh10):
-    run_ensemble(TASK, 10, seed=3, executor="serial", resume_dir=tmp_path, block_size=5)
+    run_ensemble(TASK, 10, seed=3, resume_dir=tmp_path,
+                 options=EnsembleOptions(executor="serial", block_size=5))
     path = _blocks(tmp_path)[0]
     with np.load(path) as d:
         arrays = {k: d[k] for k in d.files}
     arrays["log10_Dy"] = arrays["log10_Dy"] + 1.0             # a plausible but wrong value
     np.savez(path, **arrays)
     with pytest.warns(CheckpointWarning, match="checksum mismatch"):
-        res = run_ensemble(TASK, 10, seed=3, executor="serial", resume_dir=tmp_path,
-                           block_size=5)
+        res = run_ensemble(TASK, 10, seed=3, resume_dir=tmp_path,
+                           options=EnsembleOptions(executor="serial", block_size=5))
     _same(res, fresh10)
 
 
 @pytest.mark.parametrize("content", [b"{not json", b"[1, 2]", b"\xff\xfe"])
 def test_corrupt_manifest_is_an_error_naming_the_file(tmp_path, content):
-    run_ensemble(TASK, 2, seed=0, executor="serial", resume_dir=tmp_path)
+    run_ensemble(TASK, 2, seed=0, resume_dir=tmp_path, options=EnsembleOptions(executor="serial"))
     (tmp_path / "manifest.json").write_bytes(content)
     with pytest.raises(ValueError, match=r"manifest\.json: invalid manifest"):
-        run_ensemble(TASK, 2, seed=0, executor="serial", resume_dir=tmp_path)
+        run_ensemble(TASK, 2, seed=0, resume_dir=tmp_path,
+                     options=EnsembleOptions(executor="serial"))
     code, _, err = _cli(["susceptibility", "--width", "16", "--height", "20", "--samples", "2",
                          "--workers", "1", "--resume", str(tmp_path), "--json"])
     assert code == 2 and "manifest.json" in err and err.count("\n") == 1 and "Traceback" not in err
     # --force starts afresh
-    res = run_ensemble(TASK, 2, seed=0, executor="serial", resume_dir=tmp_path, force=True)
+    res = run_ensemble(TASK, 2, seed=0, resume_dir=tmp_path,
+                       options=EnsembleOptions(executor="serial", force=True))
     assert res.computed_blocks == 2
 
 
 def test_more_samples_compute_only_the_new_ones(tmp_path):
     """Growing --samples reuses the stored blocks by index, whatever the block layout."""
-    first = run_ensemble(TASK, 10, seed=3, executor="serial", resume_dir=tmp_path)
+    first = run_ensemble(TASK, 10, seed=3, resume_dir=tmp_path,
+                         options=EnsembleOptions(executor="serial"))
     assert first.computed_blocks == 10                        # default_block_size(10) == 1
-    grown = run_ensemble(TASK, 23, seed=3, executor="serial", resume_dir=tmp_path,
-                         block_size=4)
+    grown = run_ensemble(TASK, 23, seed=3, resume_dir=tmp_path,
+                         options=EnsembleOptions(executor="serial", block_size=4))
     assert grown.resumed_blocks == 10
     assert grown.computed_blocks == 4                         # 13 new samples in blocks of 4
-    _same(grown, run_ensemble(TASK, 23, seed=3, executor="serial"))
-    fewer = run_ensemble(TASK, 5, seed=3, executor="serial", resume_dir=tmp_path)
+    _same(grown, run_ensemble(TASK, 23, seed=3, options=EnsembleOptions(executor="serial")))
+    fewer = run_ensemble(TASK, 5, seed=3, resume_dir=tmp_path,
+                         options=EnsembleOptions(executor="serial"))
     assert fewer.computed_blocks == 0
-    _same(fewer, run_ensemble(TASK, 5, seed=3, executor="serial"))
+    _same(fewer, run_ensemble(TASK, 5, seed=3, options=EnsembleOptions(executor="serial")))
 
 
 def test_force_recomputes_everything(tmp_path):
-    run_ensemble(TASK, 4, seed=0, executor="serial", resume_dir=tmp_path)
-    res = run_ensemble(TASK, 4, seed=0, executor="serial", resume_dir=tmp_path, force=True)
+    run_ensemble(TASK, 4, seed=0, resume_dir=tmp_path, options=EnsembleOptions(executor="serial"))
+    res = run_ensemble(TASK, 4, seed=0, resume_dir=tmp_path,
+                       options=EnsembleOptions(executor="serial", force=True))
     assert res.computed_blocks == 4 and res.resumed_blocks == 0
     code, out, _ = _cli(["susceptibility", "--width", "16", "--height", "20", "--samples", "4",
                          "--workers", "1", "--resume", str(tmp_path), "--force", "--json"])
@@ -174,13 +184,14 @@ def test_force_recomputes_everything(tmp_path):
 
 def test_version_change_recomputes_or_refuses(tmp_path, monkeypatch, fresh10):
     """A code change used to be ignored: old blocks were merged into new results."""
-    run_ensemble(TASK, 10, seed=3, executor="serial", resume_dir=tmp_path)
+    run_ensemble(TASK, 10, seed=3, resume_dir=tmp_path, options=EnsembleOptions(executor="serial"))
     monkeypatch.setattr(isostat, "__version__", "999.0")
     with pytest.raises(ValueError, match="written by isostat 0.1.0, this is 999.0"):
-        run_ensemble(TASK, 10, seed=3, executor="serial", resume_dir=tmp_path,
-                     on_version_change="refuse")
+        run_ensemble(TASK, 10, seed=3, resume_dir=tmp_path,
+                     options=EnsembleOptions(executor="serial", on_version_change="refuse"))
     with pytest.warns(CheckpointWarning, match="every stored block is recomputed"):
-        res = run_ensemble(TASK, 10, seed=3, executor="serial", resume_dir=tmp_path)
+        res = run_ensemble(TASK, 10, seed=3, resume_dir=tmp_path,
+                           options=EnsembleOptions(executor="serial"))
     assert res.computed_blocks == 10 and res.resumed_blocks == 0
     _same(res, fresh10)
     meta = json.loads((tmp_path / "manifest.json").read_text())
@@ -189,32 +200,34 @@ def test_version_change_recomputes_or_refuses(tmp_path, monkeypatch, fresh10):
 
 def test_a_resume_dir_of_the_previous_format_is_recomputed(tmp_path, fresh10):
     """Directories written before block records existed: blocks without a record."""
-    run_ensemble(TASK, 10, seed=3, executor="serial", resume_dir=tmp_path)
+    run_ensemble(TASK, 10, seed=3, resume_dir=tmp_path, options=EnsembleOptions(executor="serial"))
     meta = json.loads((tmp_path / "manifest.json").read_text())
     meta["format"] = "isostat.ensemble.engine-run/1"
     (tmp_path / "manifest.json").write_text(json.dumps(meta))
     with pytest.warns(CheckpointWarning, match="every stored block is recomputed"):
-        res = run_ensemble(TASK, 10, seed=3, executor="serial", resume_dir=tmp_path)
+        res = run_ensemble(TASK, 10, seed=3, resume_dir=tmp_path,
+                           options=EnsembleOptions(executor="serial"))
     assert res.computed_blocks == 10
     _same(res, fresh10)
 
 
 def test_a_block_of_another_version_is_not_merged(tmp_path, monkeypatch):
-    run_ensemble(TASK, 4, seed=0, executor="serial", resume_dir=tmp_path)
+    run_ensemble(TASK, 4, seed=0, resume_dir=tmp_path, options=EnsembleOptions(executor="serial"))
     # a stale block slipped in under a current manifest (e.g. copied from elsewhere)
     monkeypatch.setattr(isostat, "__version__", "0.0.1")
     other = tmp_path / "old"
-    run_ensemble(TASK, 4, seed=0, executor="serial", resume_dir=other)
+    run_ensemble(TASK, 4, seed=0, resume_dir=other, options=EnsembleOptions(executor="serial"))
     monkeypatch.undo()
     shutil.copy(_blocks(other)[1], _blocks(tmp_path)[1])
     with pytest.warns(CheckpointWarning, match="written by isostat 0.0.1"):
-        res = run_ensemble(TASK, 4, seed=0, executor="serial", resume_dir=tmp_path)
+        res = run_ensemble(TASK, 4, seed=0, resume_dir=tmp_path,
+                           options=EnsembleOptions(executor="serial"))
     assert res.computed_blocks == 1
 
 
 def test_empty_resume_path_is_refused():
     with pytest.raises(ValueError, match="resume_dir"):
-        run_ensemble(TASK, 2, executor="serial", resume_dir="")
+        run_ensemble(TASK, 2, resume_dir="", options=EnsembleOptions(executor="serial"))
     code, _, err = _cli(["susceptibility", "--width", "8", "--height", "8", "--resume", ""])
     assert code == 2 and "--resume" in err and err.count("\n") == 1
 
@@ -392,8 +405,8 @@ def test_scheduler_timeouts_non_dask_and_refused_addresses():
     try:
         t0 = time.perf_counter()
         with pytest.raises(ConnectionError, match="no Dask scheduler answered"):
-            run_ensemble(TASK, 2, executor="dask", scheduler=f"tcp://127.0.0.1:{port}",
-                         scheduler_timeout=1.0)
+            run_ensemble(TASK, 2,
+                         options=EnsembleOptions(executor="dask", scheduler=f"tcp://127.0.0.1:{port}", scheduler_timeout=1.0))
         assert time.perf_counter() - t0 < 15, "a silent server must not hang the run"
     finally:
         srv.close()

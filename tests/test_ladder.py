@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from isostat.ensemble.engine import EnsembleOptions
 from isostat.elastic.linalg import maxwell_count
 from isostat.lattice import ladder as ld
 from isostat.cli import main
@@ -99,7 +100,7 @@ def test_ensemble_realisation_k_is_the_ladder_of_sample_seed_k():
     """The task route gives exactly the realisations of the one seeding scheme."""
     from isostat._random import sample_seed
 
-    e = ld.ladder_ensemble(25, 0.3, 4, 7, bootstrap=0, executor="serial")
+    e = ld.ladder_ensemble(25, 0.3, 4, 7, bootstrap=0, options=EnsembleOptions(executor="serial"))
     for k in range(4):
         r = ld.ladder_realisation(25, 0.3, np.random.default_rng(sample_seed(7, k)))
         assert np.array_equal(e.profiles[k], r.u)
@@ -139,7 +140,8 @@ def test_cli_bad_input(capsys):
 
 @pytest.mark.slow
 def test_decay_length_error_is_the_scatter_of_repeated_ensembles():
-    runs = [ld.ladder_ensemble(150, 0.1, 40, 50 + s, bootstrap=100, executor="serial")
+    runs = [ld.ladder_ensemble(150, 0.1, 40, 50 + s, bootstrap=100,
+                               options=EnsembleOptions(executor="serial"))
             for s in range(12)]
     xi = [r.mean_fit.decay_length for r in runs]
     ratio = np.mean([r.mean_fit.uncertainty for r in runs]) / np.std(xi, ddof=1)

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from conftest import ROUNDING
+from isostat.ensemble.engine import EnsembleOptions
 from isostat.lattice.network import (CONFIG_L, CONFIG_R, CONFIG_S, generate_network,
                                      network_from_config)
 
@@ -180,7 +181,7 @@ def test_zero_force_bonds_are_the_oblique_supports_of_vertically_loaded_sites():
     from isostat._random import sample_seed
 
     task = NetworkStatisticsTask(16, 16)
-    d = run_ensemble(task, 3, 2, executor="serial").data
+    d = run_ensemble(task, 3, 2, options=EnsembleOptions(executor="serial")).data
     assert np.all(d["n_negative"] == 0) and np.all(d["n_rule_violations"] == 0)
     assert np.all(d["n_zero"] > 0) and np.array_equal(d["n_zero"], d["n_zero_vertical_load"])
     for k in range(3):

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from conftest import ROUNDING
+from isostat.ensemble.engine import EnsembleOptions
 from isostat.lattice import _kernels
 from isostat.lattice.exact import displacements
 from isostat.lattice.network import SUPPORTS, generate_network, network_from_config
@@ -301,7 +302,8 @@ def test_bad_input_is_rejected_before_work():
 @pytest.mark.slow
 def test_growth_error_is_the_scatter_of_repeated_ensembles():
     """The bootstrap over realisations of <log10 a_h> against 12 independent ensembles."""
-    runs = [amplification_statistics(200, 100, 100, seed=100 + s, executor="serial")
+    runs = [amplification_statistics(200, 100, 100, seed=100 + s,
+                                     options=EnsembleOptions(executor="serial"))
             for s in range(12)]
     scatter = np.std([r.lyapunov_log10 for r in runs], ddof=1)
     ratio = np.mean([r.lyapunov_log10_se for r in runs]) / scatter
@@ -312,8 +314,8 @@ def test_amplification_summary_is_the_pooled_loop_over_the_tasks_records():
     from isostat.ensemble.engine import run_ensemble
     from isostat.lattice.pantograph import AmplificationTask
 
-    st = amplification_statistics(24, 14, 6, seed=3, executor="serial")
-    d = run_ensemble(AmplificationTask(24, 14), 6, 3, executor="serial").data
+    st = amplification_statistics(24, 14, 6, seed=3, options=EnsembleOptions(executor="serial"))
+    d = run_ensemble(AmplificationTask(24, 14), 6, 3, options=EnsembleOptions(executor="serial")).data
     steps = []
     for N in d["front"]:
         h = np.arange(1, len(N))

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from isostat.ensemble.engine import EnsembleOptions
 from isostat.elastic.framework import Framework
 from isostat.rigidity.percolation import (PC_REFERENCE, _bus_spans, backbone_near_pc,
                                           bond_uniforms, diluted_lattice, estimate_pc,
@@ -146,7 +147,8 @@ def test_bond_uniforms_follow_the_engines_seeding_and_the_tasks_use_them():
     for s in range(3):
         assert np.array_equal(bond_uniforms(L, s, seed),
                               np.random.default_rng(sample_seed(seed, s)).random(m))
-    d = run_ensemble(SpanningTask(L, (0.65, 0.8)), 3, seed, executor="serial").data
+    d = run_ensemble(SpanningTask(L, (0.65, 0.8)), 3, seed,
+                     options=EnsembleOptions(executor="serial")).data
     for s in range(3):
         for k, p in enumerate((0.65, 0.8)):
             ref = spanning_sample(L, p, sample=s, seed=seed)

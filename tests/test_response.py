@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from conftest import ROUNDING
+from isostat.ensemble.engine import EnsembleOptions
 from isostat.lattice.exact import displacements
 from isostat.lattice.network import SUPPORTS, generate_network, network_from_config
 from isostat.lattice.perturbation import BondStretch
@@ -192,7 +193,8 @@ def _loop_mean_response_scaling(heights, samples, seed, growth_h_min):
 def test_mean_response_scaling_task_equals_the_plain_loop_bit_for_bit():
     heights, samples, seed = [8, 12], 7, 3
     ref, fit, growth = _loop_mean_response_scaling(heights, samples, seed, 2)
-    ms = mean_response_scaling(heights, samples, seed, growth_h_min=2, executor="serial")
+    ms = mean_response_scaling(heights, samples, seed, growth_h_min=2,
+                               options=EnsembleOptions(executor="serial"))
     assert np.array_equal(ms.mean, ref["mean"]) and np.array_equal(ms.mean_se, ref["mean_se"])
     assert np.array_equal(ms.mean_force, ref["force"])
     assert np.array_equal(ms.mean_cone_sites, ref["cone"])
@@ -208,7 +210,8 @@ def test_mean_response_scaling_task_equals_the_plain_loop_bit_for_bit():
 def test_sign_statistics_come_from_the_same_realisations_as_the_cone_means():
     from isostat.lattice.geometry import Lattice
 
-    ms = mean_response_scaling([8, 10], 5, 2, growth_h_min=1, executor="serial")
+    ms = mean_response_scaling([8, 10], 5, 2, growth_h_min=1,
+                               options=EnsembleOptions(executor="serial"))
     for H, rec in zip(ms.heights, ms.records):
         n_cone = int(Lattice(int(H), int(H)).cone_mask(int(H) // 2, 2).sum())
         assert np.all(rec["npos"] + rec["nneg"] + rec["nzero"] == n_cone)
@@ -223,7 +226,8 @@ def test_force_distribution_task_equals_the_plain_loop_bit_for_bit():
     from isostat.lattice.network import generate_network
 
     W, H, depths, samples, seed = 10, 14, [0, 6, 11], 4, 8
-    fd = force_distribution(W, H, depths, samples, seed, weight_disorder=0.3, executor="serial")
+    fd = force_distribution(W, H, depths, samples, seed, weight_disorder=0.3,
+                            options=EnsembleOptions(executor="serial"))
     pooled = [[] for _ in depths]
     for k in range(samples):
         net = generate_network(W, H, seed=np.random.default_rng(
@@ -240,11 +244,11 @@ def test_force_distribution_task_equals_the_plain_loop_bit_for_bit():
 
 
 def test_engine_keywords_reach_the_ensemble_and_resume(tmp_path):
-    a = mean_response_scaling([8, 10], 4, 1, growth_h_min=1, executor="serial",
-                              resume_dir=tmp_path / "ms")
+    a = mean_response_scaling([8, 10], 4, 1, growth_h_min=1, resume_dir=tmp_path / "ms",
+                              options=EnsembleOptions(executor="serial"))
     assert sorted(p.name for p in (tmp_path / "ms").iterdir()) == ["H10_W10", "H8_W8"]
-    b = mean_response_scaling([8, 10], 4, 1, growth_h_min=1, executor="serial",
-                              resume_dir=tmp_path / "ms")
+    b = mean_response_scaling([8, 10], 4, 1, growth_h_min=1, resume_dir=tmp_path / "ms",
+                              options=EnsembleOptions(executor="serial"))
     assert np.array_equal(a.mean, b.mean)
     with pytest.raises(ValueError, match="executor"):
-        force_distribution(8, 8, [1], 2, executor="threads")
+        force_distribution(8, 8, [1], 2, options=EnsembleOptions(executor="threads"))

@@ -12,7 +12,7 @@ from isostat import packing
 from isostat.elastic import solvers
 from isostat.cli import susceptibility as cli_susceptibility
 from isostat.lattice.observables import DistributionTask, SusceptibilityTask
-from isostat.ensemble.engine import run_ensemble
+from isostat.ensemble.engine import EnsembleOptions, run_ensemble
 from isostat.elastic.framework import Framework
 from isostat.lattice.exact import displacements
 from isostat.elastic.linalg import compatibility_matrix, exact_rank
@@ -228,7 +228,8 @@ def test_amg_setup_leaves_the_global_random_state_alone():
 @pytest.mark.slow  # starts a process pool (~2 s)
 def test_pcg_is_bit_identical_across_worker_counts():
     task = SusceptibilityTask(12, 12, ov=0.1, solver="pcg")
-    one = run_ensemble(task, 4, seed=2, executor="serial")
-    two = run_ensemble(task, 4, seed=2, executor="processes", workers=2, block_size=1)
+    one = run_ensemble(task, 4, seed=2, options=EnsembleOptions(executor="serial"))
+    two = run_ensemble(task, 4, seed=2,
+                       options=EnsembleOptions(executor="processes", workers=2, block_size=1))
     assert np.array_equal(one.data["log10_Dy"], two.data["log10_Dy"])
     assert np.array_equal(one.data["residual"], two.data["residual"])

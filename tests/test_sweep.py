@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from isostat.ensemble.engine import EnsembleOptions
 from isostat.elastic.framework import Framework
 from isostat.rigidity.percolation import (SweepTask, bond_uniforms, canonical, curve_grid,
                                           lattice_bonds, spanning_thresholds, sweep,
@@ -219,8 +220,9 @@ def test_ensemble_task_records_are_exact_and_executor_independent(tmp_path):
     from isostat._random import sample_seed
 
     task = SweepTask(12, "open")
-    a = run_ensemble(task, 6, 3, executor="serial")
-    b = run_ensemble(task, 6, 3, executor="serial", block_size=2, resume_dir=tmp_path / "r")
+    a = run_ensemble(task, 6, 3, options=EnsembleOptions(executor="serial"))
+    b = run_ensemble(task, 6, 3, resume_dir=tmp_path / "r",
+                     options=EnsembleOptions(executor="serial", block_size=2))
     for key in task.per_sample + task.summed:
         assert np.array_equal(a.data[key], b.data[key])
     # per-sample record = a sweep with the sample's own Generator
@@ -228,12 +230,12 @@ def test_ensemble_task_records_are_exact_and_executor_independent(tmp_path):
     assert a.data["threshold"][4] == res.threshold
     grid = curve_grid(12)
     assert np.array_equal(a.data["spanning"], sum((grid >= t) for t in a.data["threshold"]))
-    ens = sweep_ensemble(12, 6, 3, executor="serial")
+    ens = sweep_ensemble(12, 6, 3, options=EnsembleOptions(executor="serial"))
     assert np.array_equal(ens.thresholds, a.data["threshold"] / res.n_lattice_bonds)
 
 
 def test_canonical_convolution():
-    ens = sweep_ensemble(8, 8, 0, executor="serial")
+    ens = sweep_ensemble(8, 8, 0, options=EnsembleOptions(executor="serial"))
     m = ens.n_lattice_bonds
     # exact spanning probability equals the binomial convolution of the microcanonical one
     p = [0.5, 0.66, 0.8]
@@ -302,7 +304,7 @@ def test_cli_sweep_json(capsys):
                 "seconds"):
         assert key in rec
     assert rec["boundary"] == "periodic" and len(rec["thresholds"]) == 4
-    ens = sweep_ensemble(8, 4, 2, boundary="periodic", executor="serial")
+    ens = sweep_ensemble(8, 4, 2, boundary="periodic", options=EnsembleOptions(executor="serial"))
     assert rec["thresholds"] == ens.thresholds.tolist()
     assert main(["percolation", "--sizes", "6,8", "--sweep", "--samples", "10", "--workers", "1",
                  "--json"]) == 0

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from isostat.ensemble.executors import WorkerPool
-from isostat.ensemble.engine import run_ensemble
+from isostat.ensemble.engine import EnsembleOptions, run_ensemble
 
 TASKS = []
 
@@ -84,9 +84,10 @@ def two_workers():
 
 @pytest.mark.parametrize("task, samples", TASKS)
 def test_serial_equals_two_worker_processes(task, samples, two_workers):
-    serial = run_ensemble(task, samples, seed=3, executor="serial", block_size=1)
-    procs = run_ensemble(task, samples, seed=3, executor="processes", pool=two_workers,
-                         block_size=1)
+    serial = run_ensemble(task, samples, seed=3,
+                          options=EnsembleOptions(executor="serial", block_size=1))
+    procs = run_ensemble(task, samples, seed=3, pool=two_workers,
+                         options=EnsembleOptions(executor="processes", block_size=1))
     assert procs.executor != "serial"
     _same(serial, procs)
 
@@ -95,19 +96,22 @@ def test_serial_equals_two_worker_processes(task, samples, two_workers):
 @pytest.mark.parametrize("task, samples", TASKS)
 def test_serial_equals_dask(task, samples):
     pytest.importorskip("distributed")
-    serial = run_ensemble(task, samples, seed=3, executor="serial", block_size=1)
-    dask = run_ensemble(task, samples, seed=3, executor="dask", workers=2, block_size=1)
+    serial = run_ensemble(task, samples, seed=3,
+                          options=EnsembleOptions(executor="serial", block_size=1))
+    dask = run_ensemble(task, samples, seed=3,
+                        options=EnsembleOptions(executor="dask", workers=2, block_size=1))
     _same(serial, dask)
 
 
 @pytest.mark.parametrize("task, samples", TASKS)
 def test_killed_and_resumed_equals_uninterrupted(task, samples, tmp_path):
-    full = run_ensemble(task, samples, seed=5, executor="serial", block_size=1)
+    full = run_ensemble(task, samples, seed=5,
+                        options=EnsembleOptions(executor="serial", block_size=1))
     # "killed" after half the samples: the checkpoint holds the first blocks only
-    half = run_ensemble(task, samples // 2, seed=5, executor="serial", block_size=1,
-                        resume_dir=tmp_path)
+    half = run_ensemble(task, samples // 2, seed=5, resume_dir=tmp_path,
+                        options=EnsembleOptions(executor="serial", block_size=1))
     assert half.computed_blocks == samples // 2
-    resumed = run_ensemble(task, samples, seed=5, executor="serial", block_size=1,
-                           resume_dir=tmp_path)
+    resumed = run_ensemble(task, samples, seed=5, resume_dir=tmp_path,
+                           options=EnsembleOptions(executor="serial", block_size=1))
     assert resumed.resumed_blocks == samples // 2
     _same(full, resumed)

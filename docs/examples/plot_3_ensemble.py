@@ -2,7 +2,8 @@
 
 ``run_ensemble`` runs independent samples (sample ``k`` has seed
 ``SeedSequence(S, spawn_key=(k,))``) in-process, on a process pool, or on a
-Dask cluster (``scheduler="tcp://HOST:8786"``) with bit-identical results.
+Dask cluster (``options=EnsembleOptions(scheduler="tcp://HOST:8786")``) with
+bit-identical results.
 """
 
 import sys

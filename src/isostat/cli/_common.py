@@ -9,6 +9,7 @@ import re
 import sys
 
 import isostat
+from isostat import ensemble
 from isostat._validate import check_memory as _check
 
 
@@ -124,19 +125,22 @@ def _nonempty_path(text: str) -> str:
     return text
 
 
-def ensemble_options(args: argparse.Namespace) -> dict:
-    """Keyword arguments of isostat.ensemble.engine.run_ensemble from the parsed options."""
+def ensemble_options(args: argparse.Namespace) -> ensemble.EnsembleOptions:
+    """The :class:`isostat.ensemble.EnsembleOptions` of the parsed options.
+
+    ``--resume`` is not among them: callers pass ``resume_dir=args.resume``.
+    """
     if args.scheduler or args.dask:
         executor = "dask"
     elif args.workers == 1:
         executor = "serial"
     else:
         executor = "auto"       # a pool only when the work is worth its start-up
-    return {"executor": executor, "workers": args.workers, "scheduler": args.scheduler,
-            "resume_dir": args.resume, "block_size": args.block_size, "force": args.force,
-            "on_version_change": args.on_version_change,
-            "scheduler_timeout": args.scheduler_timeout,
-            "progress": not (getattr(args, "quiet", False) or getattr(args, "json", False))}
+    return ensemble.EnsembleOptions(
+        executor=executor, workers=args.workers, scheduler=args.scheduler,
+        block_size=args.block_size, force=args.force,
+        on_version_change=args.on_version_change, scheduler_timeout=args.scheduler_timeout,
+        progress=not (getattr(args, "quiet", False) or getattr(args, "json", False)))
 
 
 def check_outputs(*, files=(), dirs=()) -> None:

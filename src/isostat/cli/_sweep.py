@@ -10,9 +10,10 @@ records are equal bit for bit (only timings differ).  A one-point grid is a
 plain run.
 
 * Ensemble commands (those with ``--workers``) run their points in turn
-  inside one :class:`isostat.ensemble.executors.WorkerPool`, so every point's samples
+  inside one ``with isostat.ensemble.engine(options)``, so every point's samples
   share one process pool (started only if the work is worth it);
-  ``--dask``/``--scheduler`` send every point to one cluster.  With
+  ``--dask``/``--scheduler`` send every point to one cluster (one
+  ``LocalCluster`` for the sweep, or one scheduler connection).  With
   ``--resume DIR`` point ``k`` checkpoints in ``DIR/<axis>=<value>,...`` (one
   resume directory for the study).
 * Other commands (ladder, percolation, packing) become one ensemble whose
@@ -38,7 +39,14 @@ from contextlib import redirect_stdout
 from dataclasses import dataclass, field
 
 from isostat import ensemble
-from isostat.cli._common import SCHEMA_VERSION, SweepValues, current_context, envelope, run_context
+from isostat.cli._common import (
+    SCHEMA_VERSION,
+    SweepValues,
+    current_context,
+    ensemble_options,
+    envelope,
+    run_context,
+)
 
 #: Columns of the sweep table per command (the axes come first).  A command
 #: not listed shows every scalar field.
@@ -109,36 +117,15 @@ def dispatch(args: argparse.Namespace) -> int:
 def _run_points(args, points, multi) -> tuple[list[dict], int]:
     if not hasattr(args, "workers"):
         return _run_points_as_ensemble(args, points, multi)
-    pool = cluster = None
-    args = copy.copy(args)
-    if getattr(args, "dask", False) and not getattr(args, "scheduler", None):
-        # One LocalCluster for the whole sweep: every point is sent to its scheduler.
-        try:
-            from distributed import LocalCluster
-        except ImportError:
-            raise ValueError("--dask needs the optional dependency: pip install "
-                             "'isostat[dask]'") from None
-        import os
-
-        cluster = LocalCluster(n_workers=args.workers or os.cpu_count() or 1,
-                               threads_per_worker=1, processes=True, dashboard_address=None,
-                               env={"NUMBA_NUM_THREADS": "1"})
-        args.scheduler = cluster.scheduler_address
-    elif args.workers != 1 and not getattr(args, "scheduler", None):
-        pool = ensemble.WorkerPool(args.workers)     # started on first use, shared by every point
+    # One engine for the whole sweep: every point's options are the sweep's (the
+    # execution flags are not sweepable), so every point runs on the engine's one
+    # local pool (started on first use), LocalCluster or scheduler connection.
     records, rc = [], 0
-    try:
-        if pool is not None:
-            pool.__enter__()
+    with ensemble.engine.engine(ensemble_options(args)):   # (ensemble.engine: the module)
         for point in points:
             rec, code = run_point(args, point, tag=label({k: point[k] for k in multi}))
             records.append(rec)
             rc = max(rc, code)
-    finally:
-        if pool is not None:
-            pool.__exit__(None, None, None)
-        if cluster is not None:
-            cluster.close()
     return records, rc
 
 
@@ -149,7 +136,8 @@ def _run_points_as_ensemble(args, points, multi) -> tuple[list[dict], int]:
     base = {k: v for k, v in vars(args).items()
             if k not in ("func", "check") and not isinstance(v, SweepValues)}
     task = PointsTask(args.command, tuple(json.dumps({**base, **p}) for p in points))
-    result = ensemble.run_ensemble(task, len(points), 0, executor="auto", block_size=1)
+    result = ensemble.run_ensemble(task, len(points), 0,
+                                   options=ensemble.EnsembleOptions(block_size=1))
     records, rc = [], 0
     outer = current_context()
     for point, text, code in zip(points, result.data["record"], result.data["status"]):

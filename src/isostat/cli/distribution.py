@@ -71,7 +71,8 @@ def run(args: argparse.Namespace) -> int:
                                     bins_per_decade=args.bins_per_decade)
     if args.fit_window is not None:
         _check_fit_window(args.fit_window, task.edges())
-    result = ensemble.run_ensemble(task, args.samples, args.seed, **ensemble_options(args))
+    result = ensemble.run_ensemble(task, args.samples, args.seed,
+                                   options=ensemble_options(args), resume_dir=args.resume)
     d = result.data
     rows = lattice.analyse_distribution(heights, task.edges(), d["zero"], d["positive"], d["negative"],
                                         d["cone_sites"], d["log10_cutoff"], fit_window=args.fit_window)

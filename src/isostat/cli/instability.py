@@ -66,7 +66,8 @@ def run(args: argparse.Namespace) -> int:
     task = lattice.InstabilityTask(args.width, args.height, args.overload, ov=ov, p_sym=args.p_sym,
                                    load_row=args.load_row)
 
-    res = ensemble.run_ensemble(task, args.samples, args.seed, **ensemble_options(args))
+    res = ensemble.run_ensemble(task, args.samples, args.seed, options=ensemble_options(args),
+                                resume_dir=args.resume)
     d = res.data
     lg = np.asarray(d["log10_critical"], dtype=float)
     fin = lg[np.isfinite(lg)]

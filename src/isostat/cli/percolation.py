@@ -72,7 +72,7 @@ def _run_p(args: argparse.Namespace) -> int:
         raise ValueError("--p needs at least one probability")
     t0 = time.perf_counter()
     est = rigidity.spanning_probability(args.size, args.p, args.samples, args.seed,
-                                        **ensemble_options(args))
+                                        options=ensemble_options(args), resume_dir=args.resume)
     seconds = time.perf_counter() - t0
     if est.samples < 2:
         warn("too_few_samples", f"{est.samples} sample: the errors of P_span and of the "
@@ -118,7 +118,8 @@ def _run_sweep(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     per_size = {}
     for L in sizes:
-        ens = rigidity.sweep_ensemble(L, args.samples, args.seed, boundary=args.boundary, **opts)
+        ens = rigidity.sweep_ensemble(L, args.samples, args.seed, boundary=args.boundary,
+                                      options=opts, resume_dir=args.resume)
         per_size[L] = ens
         if args.save:
             ens.ensemble.save(args.save if len(sizes) == 1 else f"{args.save}_L{L}")

@@ -69,7 +69,8 @@ def run(args: argparse.Namespace) -> int:
 
     task = lattice.SusceptibilityTask(args.width, args.height, ov=ov, p_sym=args.p_sym,
                                       solver=args.solver)
-    result = ensemble.run_ensemble(task, args.samples, args.seed, **ensemble_options(args))
+    result = ensemble.run_ensemble(task, args.samples, args.seed,
+                                   options=ensemble_options(args), resume_dir=args.resume)
     seconds = result.seconds
     data = result.data
     dy = isostat.stats.summarize_log_values(data["log10_Dy"])

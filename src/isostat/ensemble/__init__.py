@@ -10,6 +10,14 @@ their physics.
 ``executors``       this process, a local pool, a Dask cluster
 ==================  ============================================================
 
+How an ensemble runs is one frozen :class:`EnsembleOptions` (executor, workers,
+scheduler, block size, progress, checkpoint policy).  Which options apply is one
+rule: an explicit ``options`` argument is used as given; without one, the
+innermost ``with engine(...)`` block's options (and its shared pool / Dask
+client) apply; without either, ``EnsembleOptions()``.  No field-by-field
+merging.  ``resume_dir`` is a per-call argument (where that ensemble's
+checkpoints live), never an option.
+
 Names are loaded on first use.
 """
 
@@ -18,7 +26,8 @@ import lazy_loader as _lazy
 #: Public names, by the module that defines them.
 _API = {
     "checkpoint": ["CheckpointWarning", "VersionPolicy"],
-    "engine": ["EnsembleResult", "run_ensemble", "Executor", "Engine", "engine", "active_engine"],
+    "engine": ["EnsembleOptions", "EnsembleResult", "run_ensemble", "Executor", "Engine",
+               "engine", "active_engine", "current_options"],
     "executors": ["WorkerPool"],
     "task": ["EnsembleTask", "check_task", "default_block_size"],
 }

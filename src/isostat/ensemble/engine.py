@@ -26,14 +26,19 @@ Design
   ``estimated_sample_seconds()`` where it has one, otherwise by timing the
   first block here — and runs small work in this process.  A
   :class:`WorkerPool` is started on first use and can be shared by many
-  ensembles (``with WorkerPool(): ...`` makes it the default of every
-  :func:`run_ensemble` inside), so a command with many points starts at
-  most one pool.
-* One engine per command: ``with engine(executor, workers, scheduler):``
-  makes every default-executor :func:`run_ensemble` inside run on one local
-  pool, one Dask ``LocalCluster`` or one scheduler connection (``isostat
-  reproduce --workers N --dask`` wraps all figures in it), so library code and
-  figures never pass executor arguments.
+  ensembles (``run_ensemble(..., pool=pool)``), so a command with many points
+  starts at most one pool.
+* Settings travel in one frozen, validated :class:`EnsembleOptions`.  One
+  rule says which apply: an explicit ``options`` argument is used as given;
+  without one, the innermost ``with engine(...)`` block's options (and its
+  shared pool / Dask client) apply; without either, ``EnsembleOptions()``.
+  ``resume_dir`` is not a setting but a per-call argument: where *this*
+  ensemble's checkpoints live.
+* One engine per command: ``with engine(EnsembleOptions(workers=N)):``
+  makes every :func:`run_ensemble` inside that passes no ``options`` run on
+  one local pool, one Dask ``LocalCluster`` or one scheduler connection
+  (``isostat reproduce --workers N --dask`` wraps all figures in it), so
+  library code and figures never pass executor settings.
 * Tasks follow :class:`EnsembleTask`; :func:`check_task` says what a task
   lacks before any work starts.
 * Checkpoint/resume: with ``resume_dir`` every finished block is written
@@ -62,7 +67,7 @@ import time
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Callable, Literal
 
 import numpy as np
 
@@ -78,7 +83,6 @@ from isostat.ensemble.checkpoint import (
     _stored_blocks,
 )
 from isostat.ensemble.executors import (
-    _ACTIVE_POOLS,
     WorkerPool,
     _dask_client,
     _run_adaptive,
@@ -88,8 +92,8 @@ from isostat.ensemble.executors import (
 from isostat.ensemble.task import _merge, _run_block, check_task, default_block_size
 from isostat.io import atomic_write_bytes, check_output_dir, provenance
 
-__all__ = ["EnsembleResult", "run_ensemble", "Executor", "EXECUTORS", "Engine", "engine",
-           "active_engine"]
+__all__ = ["EnsembleOptions", "EnsembleResult", "run_ensemble", "Executor", "EXECUTORS",
+           "Engine", "engine", "active_engine", "current_options"]
 
 Executor = Literal["auto", "serial", "processes", "dask"]
 EXECUTORS: tuple[str, ...] = ("auto", "serial", "processes", "dask")
@@ -139,14 +143,139 @@ class EnsembleResult:
 
 
 
-def run_ensemble(task, samples: int, seed: int = 0, *, executor: Executor = "auto",
-                 workers: int | None = None, scheduler: str | None = None,
-                 resume_dir: str | os.PathLike | None = None, block_size: int | None = None,
-                 progress: bool = False, dask_retries: int = 3,
-                 pool: WorkerPool | None = None, force: bool = False,
-                 on_version_change: VersionPolicy = "recompute",
-                 scheduler_timeout: float = 10.0) -> EnsembleResult:
+@dataclass(frozen=True)
+class EnsembleOptions:
+    """How an ensemble runs: executor, workers, blocks, progress, checkpoint policy.
+
+    Frozen and validated when made, so bad settings fail before any work.  Pass
+    one to :func:`run_ensemble` (or to any library function that runs an
+    ensemble) as ``options=``, or to ``with engine(options):`` to make it the
+    default of every call inside that passes none.  The settings never change
+    the result: every executor, worker count, block size and resumption gives
+    the same ensemble, bit for bit.
+
+    Parameters
+    ----------
+    executor : {"auto", "serial", "processes", "dask"}
+        ``"auto"`` (default): a local pool of ``workers`` processes when the
+        estimated work is worth starting one, this process otherwise;
+        ``"serial"``: this process; ``"processes"``: always the local pool;
+        ``"dask"``: the Dask scheduler at ``scheduler``, or a ``LocalCluster``
+        of ``workers`` single-threaded workers (needs ``isostat[dask]``).
+    workers : int, optional
+        Local worker processes or ``LocalCluster`` workers (>= 1; default: all
+        cores, or the shared pool's count).  ``1`` runs in this process.
+    scheduler : str, optional
+        Address of a running Dask scheduler (``tcp://HOST:8786``); implies
+        ``executor="dask"`` (with ``"auto"``) and is refused with any other
+        executor.
+    scheduler_timeout : float
+        Seconds to wait for the scheduler at ``scheduler`` (> 0; default 10).
+    block_size : int, optional
+        Samples per block, the unit of work and of checkpoint (>= 1; default
+        :func:`isostat.ensemble.task.default_block_size`).
+    progress : bool or callable
+        ``True``: progress bar (rate, ETA) on stderr.  A callable
+        ``progress(done, total)`` is called after every finished block, once
+        the block is checkpointed (an exception it raises stops the run; the
+        finished blocks stay in ``resume_dir``).  Default ``False``.
+    dask_retries : int
+        Times Dask recomputes a block whose worker was lost (>= 0; default 3).
+    force : bool
+        With ``resume_dir``: discard every stored block and recompute.
+    on_version_change : {"recompute", "refuse"}
+        With ``resume_dir``: what to do with blocks written by another isostat
+        version (default ``"recompute"``).
+
+    Raises
+    ------
+    ValueError
+        A setting out of range, an unknown executor, a scheduler with a
+        non-Dask executor, or ``"dask"`` without the optional dependency.
+
+    Examples
+    --------
+    >>> opts = EnsembleOptions(workers=4, block_size=8)       # doctest: +SKIP
+    >>> run_ensemble(SusceptibilityTask(50, 50), 64, seed=1, options=opts)  # doctest: +SKIP
+    """
+
+    executor: Executor = "auto"
+    workers: int | None = None
+    scheduler: str | None = None
+    scheduler_timeout: float = 10.0
+    block_size: int | None = None
+    progress: bool | Callable[[int, int], Any] = False
+    dask_retries: int = 3
+    force: bool = False
+    on_version_change: VersionPolicy = "recompute"
+
+    def __post_init__(self) -> None:
+        executor = self.executor
+        if executor not in EXECUTORS:
+            raise ValueError(f"executor must be 'auto', 'serial', 'processes' or 'dask', "
+                             f"got {executor!r}")
+        if self.workers is not None:
+            object.__setattr__(self, "workers", check_int("workers", self.workers, minimum=1))
+        scheduler = self.scheduler
+        if scheduler is not None:
+            if not isinstance(scheduler, str) or not scheduler.strip():
+                raise ValueError(f"scheduler must be an address such as tcp://HOST:8786, "
+                                 f"got {scheduler!r}")
+            if executor == "auto":
+                executor = "dask"
+            elif executor != "dask":
+                raise ValueError(f"a scheduler address needs executor 'dask', got "
+                                 f"executor {executor!r}")
+        if executor == "dask":
+            try:
+                import distributed  # noqa: F401
+            except ImportError:
+                raise ValueError("executor 'dask' needs the optional dependency: "
+                                 "pip install 'isostat[dask]'") from None
+        object.__setattr__(self, "executor", executor)
+        object.__setattr__(self, "scheduler_timeout", check_real(
+            "scheduler_timeout", self.scheduler_timeout, 0.0, strict_minimum=True))
+        if self.block_size is not None:
+            object.__setattr__(self, "block_size",
+                               check_int("block_size", self.block_size, minimum=1))
+        if not (isinstance(self.progress, bool) or callable(self.progress)):
+            raise ValueError(f"progress must be a bool or a callable(done, total), "
+                             f"got {self.progress!r}")
+        object.__setattr__(self, "dask_retries",
+                           check_int("dask_retries", self.dask_retries, minimum=0))
+        if not isinstance(self.force, bool):
+            raise ValueError(f"force must be a bool, got {self.force!r}")
+        if self.on_version_change not in ("recompute", "refuse"):
+            raise ValueError(f"on_version_change must be 'recompute' or 'refuse', "
+                             f"got {self.on_version_change!r}")
+
+
+def current_options() -> EnsembleOptions:
+    """The options a :func:`run_ensemble` without ``options`` uses here and now.
+
+    The innermost ``with engine(...)`` block's options, or ``EnsembleOptions()``
+    outside every engine.  A caller that needs one setting of its own (a figure's
+    fixed checkpoint ``block_size``) derives it from these with
+    ``dataclasses.replace``, so it still runs where the command's engine runs.
+    """
+    eng = active_engine()
+    return eng.options if eng is not None else EnsembleOptions()
+
+
+def run_ensemble(task, samples: int, seed: int = 0, *, options: EnsembleOptions | None = None,
+                 resume_dir: str | os.PathLike | None = None,
+                 pool: WorkerPool | None = None) -> EnsembleResult:
     """Run ``samples`` realisations of ``task`` and merge them exactly.
+
+    Which options apply (one rule, no field-by-field merging): an explicit
+    ``options`` argument is used as given; without one, the innermost
+    ``with engine(...)`` block's options apply (and its shared pool / Dask
+    client); without either, ``EnsembleOptions()``.  Whatever the options'
+    origin, a run whose executor is local (``"auto"``, ``"processes"``) uses
+    an explicit ``pool`` or else the innermost engine's pool, and a ``"dask"``
+    run uses the innermost Dask engine's client, as long as the options ask for
+    no other worker count (or scheduler): a command starts at most one pool or
+    cluster.
 
     Parameters
     ----------
@@ -156,38 +285,20 @@ def run_ensemble(task, samples: int, seed: int = 0, *, executor: Executor = "aut
         Number of disorder realisations (>= 1).
     seed : int
         Master seed (>= 0).
-    executor : {"auto", "serial", "processes", "dask"}
-        Inside ``with engine(...)`` the default ``"auto"`` (with no explicit
-        ``workers``, ``scheduler`` or ``pool``) means the engine's executor:
-        that is how ``isostat reproduce --workers N --dask`` reaches every
-        figure's ensembles.  Otherwise ``"auto"`` runs on ``workers`` local
-        processes (default: all cores) when the estimated work is worth
-        starting a pool, in this process otherwise; ``"processes"`` always
-        uses the pool; ``"dask"`` connects to ``scheduler`` (an address) or
-        starts a ``LocalCluster`` with ``workers`` single-threaded workers.
+    options : EnsembleOptions, optional
+        How the ensemble runs (executor, workers, block size, progress,
+        checkpoint policy); see the rule above for the default.
     resume_dir : path, optional
-        Checkpoint directory, locked for the run: finished blocks are verified
-        and skipped on a re-run (also with a larger ``samples``: only the new
-        indices are computed); a block that fails verification is reported
-        (:class:`CheckpointWarning`, and in ``EnsembleResult.checkpoint_notes``)
-        and recomputed.
-    force : bool
-        Discard every stored block of ``resume_dir`` and recompute.
-    on_version_change : {"recompute", "refuse"}
-        What to do with blocks written by another isostat version.
-    scheduler_timeout : float
-        Seconds to wait for the Dask scheduler at ``scheduler``.
-    block_size : int, optional
-        Samples per block (default :func:`default_block_size`).
-    progress : bool or callable
-        ``True``: progress bar (rate, ETA) on stderr.  A callable
-        ``progress(done, total)`` is called after every finished block, once
-        the block is checkpointed (an exception it raises stops the run; the
-        finished blocks stay in ``resume_dir``).
+        Where this ensemble's checkpoints live, locked for the run: finished
+        blocks are verified and skipped on a re-run (also with a larger
+        ``samples``: only the new indices are computed); a block that fails
+        verification is reported (:class:`CheckpointWarning`, and in
+        ``EnsembleResult.checkpoint_notes``) and recomputed.
     pool : WorkerPool, optional
-        Local pool to use with ``"auto"`` and ``"processes"`` (default: the innermost
-        ``with WorkerPool()`` block, or a pool of this call's own, started
-        only if the work is worth it).
+        A shared local pool, used by executors ``"auto"`` and ``"processes"``
+        (unless ``options.workers`` asks for another count); default: the
+        innermost engine's pool, or a pool of this call's own, started only if
+        the work is worth it.
 
     Returns
     -------
@@ -196,45 +307,27 @@ def run_ensemble(task, samples: int, seed: int = 0, *, executor: Executor = "aut
     """
     samples = check_int("samples", samples, minimum=1)
     seed = check_int("seed", seed, minimum=0)
-    if executor not in EXECUTORS:
-        raise ValueError(f"executor must be 'auto', 'serial', 'processes' or 'dask', "
-                         f"got {executor!r}")
-    if workers is not None:
-        workers = check_int("workers", workers, minimum=1)
-    if not (isinstance(progress, bool) or callable(progress)):
-        raise ValueError(f"progress must be a bool or a callable(done, total), got {progress!r}")
+    if options is not None and not isinstance(options, EnsembleOptions):
+        raise TypeError(f"options must be an EnsembleOptions, got {type(options).__name__}")
+    if pool is not None and not isinstance(pool, WorkerPool):
+        raise TypeError(f"pool must be a WorkerPool, got {type(pool).__name__}")
     check_task(task)
-    client = None
+    opts = options if options is not None else current_options()
     eng = active_engine()
-    if eng is not None and len(_ACTIVE_POOLS) > eng._pools_below:
-        eng = None                   # an inner ``with WorkerPool()`` block wins
-    if eng is not None and pool is None and workers is None and scheduler is None:
-        # The innermost ``with engine(...)`` decides where default-executor work runs.
-        if executor == "auto":
-            executor = eng.executor
-            if executor == "dask":
-                client = eng.client()
-            else:
-                pool = eng.pool
-        elif executor == "dask" and eng.executor == "dask":
+    client = None
+    if opts.executor == "dask":
+        if (eng is not None and eng.options.executor == "dask"
+                and opts.workers in (None, eng.options.workers)
+                and opts.scheduler in (None, eng.options.scheduler)):
             client = eng.client()
-        elif executor == "processes" and eng.pool is not None:
+    elif opts.executor in ("auto", "processes"):
+        if pool is None and eng is not None:
             pool = eng.pool
-    block_size = default_block_size(samples) if block_size is None else check_int(
-        "block_size", block_size, minimum=1)
-    if executor == "dask":
-        try:
-            import distributed  # noqa: F401
-        except ImportError:
-            raise ValueError("executor 'dask' needs the optional dependency: "
-                             "pip install 'isostat[dask]'") from None
-    scheduler_timeout = check_real("scheduler_timeout", scheduler_timeout, 0.0,
-                                   strict_minimum=True)
-    if on_version_change not in ("recompute", "refuse"):
-        raise ValueError(f"on_version_change must be 'recompute' or 'refuse', "
-                         f"got {on_version_change!r}")
+        if pool is not None and opts.workers not in (None, pool.workers):
+            pool = None              # an explicit worker count other than the shared pool's
     if resume_dir is not None and str(resume_dir) == "":
         raise ValueError("resume_dir must be a directory path, got an empty string")
+    block_size = default_block_size(samples) if opts.block_size is None else opts.block_size
     lock = None
     try:
         if resume_dir is not None:
@@ -242,22 +335,21 @@ def run_ensemble(task, samples: int, seed: int = 0, *, executor: Executor = "aut
             root.mkdir(parents=True, exist_ok=True)
             lock = _ResumeLock(root)
             lock.acquire()
-        return _run_locked(task, samples, seed, executor, workers, scheduler,
-                           None if lock is None else root, block_size, progress, dask_retries,
-                           pool, force, on_version_change, scheduler_timeout, client)
+        return _run_locked(task, samples, seed, opts, None if lock is None else root,
+                           block_size, pool, client)
     finally:
         if lock is not None:
             lock.release()
 
 
-def _run_locked(task, samples, seed, executor, workers, scheduler, root, block_size, progress,
-                dask_retries, pool, force, on_version_change,
-                scheduler_timeout, client=None) -> EnsembleResult:
+def _run_locked(task, samples, seed, opts: EnsembleOptions, root, block_size, pool,
+                client) -> EnsembleResult:
+    executor, workers, progress = opts.executor, opts.workers, opts.progress
     notes: list[str] = []
     states: dict[int, dict] = {}
     if root is not None:
-        _open_resume_dir(root, _manifest(task, samples, seed, block_size), force=force,
-                         on_version_change=on_version_change, notes=notes)
+        _open_resume_dir(root, _manifest(task, samples, seed, block_size), force=opts.force,
+                         on_version_change=opts.on_version_change, notes=notes)
         states = _stored_blocks(root, task, seed, samples, notes)
     pending = _missing_blocks(samples, block_size, states)
     resumed = len(states)
@@ -278,15 +370,13 @@ def _run_locked(task, samples, seed, executor, workers, scheduler, root, block_s
                 callback(bar.done, samples)
 
         if executor == "dask":
-            _run_dask(task, seed, pending, workers, scheduler, finished, dask_retries,
-                      scheduler_timeout, client=client)
+            _run_dask(task, seed, pending, workers, opts.scheduler, finished, opts.dask_retries,
+                      opts.scheduler_timeout, client=client)
         elif executor == "serial" or workers == 1:
             for start, stop in pending:
                 finished(_run_block(task, seed, start, stop))
         else:
-            active = pool if pool is not None else _ACTIVE_POOLS[-1] if _ACTIVE_POOLS else None
-            if active is not None and workers is not None and workers != active.workers:
-                active = None        # an explicit worker count other than the shared pool's
+            active = pool
             own = active is None
             if own:
                 active = WorkerPool(workers)
@@ -318,14 +408,20 @@ _ACTIVE_ENGINES: list = []
 
 
 class Engine:
-    """Where every default-executor :func:`run_ensemble` inside ``with engine(...)`` runs.
+    """Where every :func:`run_ensemble` without ``options`` inside ``with engine(...)`` runs.
 
     Made by :func:`engine`; one per command (e.g. a whole ``isostat
     reproduce``), so a local pool, a ``LocalCluster`` or a scheduler
     connection is set up at most once for all the ensembles of all figures.
 
+    Parameters
+    ----------
+    options : EnsembleOptions, optional
+        The engine's options (default ``EnsembleOptions()``).
+
     Attributes
     ----------
+    options : EnsembleOptions
     executor : {"auto", "serial", "processes", "dask"}
     workers : int or None
     scheduler : str or None
@@ -335,37 +431,28 @@ class Engine:
         stays in this process).
     """
 
-    def __init__(self, executor: Executor = "auto", workers: int | None = None,
-                 scheduler: str | None = None, scheduler_timeout: float = 10.0):
-        if executor not in EXECUTORS:
-            raise ValueError(f"executor must be 'auto', 'serial', 'processes' or 'dask', "
-                             f"got {executor!r}")
-        if workers is not None:
-            workers = check_int("workers", workers, minimum=1)
-        if scheduler is not None:
-            if not isinstance(scheduler, str) or not scheduler.strip():
-                raise ValueError(f"scheduler must be an address such as tcp://HOST:8786, "
-                                 f"got {scheduler!r}")
-            if executor == "auto":
-                executor = "dask"
-            elif executor != "dask":
-                raise ValueError(f"a scheduler address needs executor 'dask', got "
-                                 f"executor {executor!r}")
-        if executor == "dask":
-            try:
-                import distributed  # noqa: F401
-            except ImportError:
-                raise ValueError("executor 'dask' needs the optional dependency: "
-                                 "pip install 'isostat[dask]'") from None
-        self.executor = executor
-        self.workers = workers
-        self.scheduler = scheduler
-        self.scheduler_timeout = check_real("scheduler_timeout", scheduler_timeout, 0.0,
-                                            strict_minimum=True)
-        self.pool = WorkerPool(workers) if executor in ("auto", "processes") else None
+    def __init__(self, options: EnsembleOptions | None = None):
+        if options is None:
+            options = EnsembleOptions()
+        elif not isinstance(options, EnsembleOptions):
+            raise TypeError(f"options must be an EnsembleOptions, got {type(options).__name__}")
+        self.options = options
+        self.pool = (WorkerPool(options.workers) if options.executor in ("auto", "processes")
+                     else None)
         self._client = None
         self._cluster = None
-        self._pools_below = 0        # len(_ACTIVE_POOLS) once entered (inner pools win)
+
+    @property
+    def executor(self) -> str:
+        return self.options.executor
+
+    @property
+    def workers(self) -> int | None:
+        return self.options.workers
+
+    @property
+    def scheduler(self) -> str | None:
+        return self.options.scheduler
 
     def client(self):
         """The Dask client: a ``LocalCluster`` started, or the scheduler connected, once."""
@@ -373,7 +460,7 @@ class Engine:
             raise ValueError(f"engine executor is {self.executor!r}, not 'dask'")
         if self._client is None:
             self._client, self._cluster = _dask_client(self.workers, self.scheduler,
-                                                       self.scheduler_timeout)
+                                                       self.options.scheduler_timeout)
         return self._client
 
     @property
@@ -408,26 +495,23 @@ def active_engine() -> Engine | None:
 
 
 @contextmanager
-def engine(executor: Executor = "auto", workers: int | None = None,
-           scheduler: str | None = None, *, scheduler_timeout: float = 10.0):
-    """Run every default-executor :func:`run_ensemble` inside on one engine.
+def engine(options: EnsembleOptions | None = None):
+    """Make ``options`` the default of every :func:`run_ensemble` inside, on one engine.
 
-    ``isostat reproduce --workers N [--dask | --scheduler ADDR]`` wraps all its
-    figures in one ``with engine(...)``, so no figure passes executor arguments.
+    A :func:`run_ensemble` (or library function) called without ``options``
+    inside the block runs with these options, on the engine's shared local pool
+    or Dask client.  ``isostat reproduce --workers N [--dask | --scheduler
+    ADDR]`` wraps all its figures in one ``with engine(...)``, so no figure
+    passes executor settings.
 
     Parameters
     ----------
-    executor : {"auto", "serial", "processes", "dask"}
-        ``"auto"``: a local pool of ``workers`` processes (default: all cores),
-        used when the work estimate says it pays (small ensembles stay in this
-        process); ``"processes"``: always that pool; ``"serial"``: this
-        process; ``"dask"``: a ``LocalCluster`` of ``workers`` single-threaded
-        workers started once on first use, or the scheduler at ``scheduler``
-        (connected once, now, so a wrong address fails before any work).
-    workers : int, optional
-    scheduler : str, optional
-        A Dask scheduler address (implies ``executor="dask"``).
-    scheduler_timeout : float
+    options : EnsembleOptions, optional
+        Default ``EnsembleOptions()``.  ``"auto"``/``"processes"``: one local
+        pool of ``options.workers`` processes, started on first use;
+        ``"dask"``: a ``LocalCluster`` started once on first use, or the
+        scheduler at ``options.scheduler`` (connected once, now, so a wrong
+        address fails before any work); ``"serial"``: this process.
 
     Yields
     ------
@@ -435,24 +519,17 @@ def engine(executor: Executor = "auto", workers: int | None = None,
 
     Examples
     --------
-    >>> with engine(workers=2):                    # doctest: +SKIP
+    >>> with engine(EnsembleOptions(workers=2)):          # doctest: +SKIP
     ...     run_ensemble(SusceptibilityTask(50, 50), 64, seed=1)
     """
-    eng = Engine(executor, workers, scheduler, scheduler_timeout)
+    eng = Engine(options)
     try:
         if eng.scheduler is not None:
             eng.client()
         _ACTIVE_ENGINES.append(eng)
-        if eng.pool is not None:
-            _ACTIVE_POOLS.append(eng.pool)
-        eng._pools_below = len(_ACTIVE_POOLS)
         try:
             yield eng
         finally:
             _ACTIVE_ENGINES.remove(eng)
-            if eng.pool is not None:
-                _ACTIVE_POOLS.remove(eng.pool)
     finally:
         eng.close()
-
-

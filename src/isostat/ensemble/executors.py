@@ -73,18 +73,14 @@ POOL_START_SECONDS = 1.5
 #: Per-run cost of shipping blocks to a started pool and collecting them.
 POOL_DISPATCH_SECONDS = 0.05
 
-#: Pools made the default by ``with WorkerPool():`` (innermost last).
-_ACTIVE_POOLS: list = []
-
-
 class WorkerPool:
     """A local process pool, started on first use and shared by many ensembles.
 
     Workers are spawned interpreters (numba's thread pool is not fork-safe),
-    each running the serial kernels with one numba thread.  Used as a context
-    manager it becomes the default pool of every :func:`run_ensemble` inside,
-    so a command that computes many points (a figure, a sweep) starts at most
-    one pool; it is shut down on exit.
+    each running the serial kernels with one numba thread.  Passed as
+    ``run_ensemble(..., pool=pool)`` to many ensembles, it is started at most
+    once; used as a context manager it is shut down on exit (it sets no
+    default: ``with engine(...)`` is the one context that does).
 
     Parameters
     ----------
@@ -95,7 +91,7 @@ class WorkerPool:
     --------
     >>> with WorkerPool(workers=2) as pool:      # doctest: +SKIP
     ...     for H in (50, 100):
-    ...         run_ensemble(SusceptibilityTask(H, H), 64, seed=1)
+    ...         run_ensemble(SusceptibilityTask(H, H), 64, seed=1, pool=pool)
     """
 
     def __init__(self, workers: int | None = None):
@@ -124,11 +120,9 @@ class WorkerPool:
             self._executor = None
 
     def __enter__(self) -> WorkerPool:
-        _ACTIVE_POOLS.append(self)
         return self
 
     def __exit__(self, *exc) -> None:
-        _ACTIVE_POOLS.remove(self)
         self.close()
 
 

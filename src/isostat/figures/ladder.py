@@ -4,11 +4,12 @@ random diagonals, solved exactly, against the paper's mean-field ``ξ ~ O_v^-1/2
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from isostat.ensemble.engine import run_ensemble
+from isostat.ensemble.engine import current_options, run_ensemble
 from isostat.figures import claims as C
 from isostat.figures._style import note_samples, pyplot, save_figure
 from isostat.figures.data import load_data, save_data
@@ -40,6 +41,13 @@ PRESETS = {
 #: and with the engine's default (about 64 blocks a run) writing checkpoints would cost more
 #: than computing.  Any block size gives the same bits; a kill loses at most one block.
 CHECKPOINT_BLOCK = 32
+
+
+def _checkpoint_options():
+    """The command's options (``with engine(...)``) with the fixed checkpoint block size."""
+    return replace(current_options(), block_size=CHECKPOINT_BLOCK)
+
+
 #: D = L at O_v = 0 is exact up to rounding: L unit terms of relative rounding ~eps each.
 D_EXACT_RTOL = 1e-12
 
@@ -53,7 +61,7 @@ def compute(params: dict, workdir: Path, log=print) -> None:
         # One master seed for every O_v: realisation k has nested diagonal sets across O_v
         # (coupled points), so the exponent's error resamples realisations in all of them.
         res = run_ensemble(LadderTask(L, ov), n, seed, resume_dir=workdir / "runs" / f"ov{ov:g}",
-                           block_size=CHECKPOINT_BLOCK)
+                           options=_checkpoint_options())
         ens = summarise_ladder(L, ov, res.data, seed=seed)
         ensembles.append(ens)
         tag = f"ov{ov:g}"

@@ -12,11 +12,12 @@ versus system size.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from isostat.ensemble.engine import run_ensemble
+from isostat.ensemble.engine import current_options, run_ensemble
 from isostat.figures import claims as C
 from isostat.figures._style import note_samples, pyplot, save_figure
 from isostat.figures.data import load_data, save_data
@@ -106,6 +107,13 @@ def _demo(vertical: bool, sparse: bool) -> tuple[dict, dict]:
 #: and with the engine's default (about 64 blocks a run) writing checkpoints would cost more
 #: than computing.  Any block size gives the same bits; a kill loses at most one block.
 CHECKPOINT_BLOCK = 32
+
+
+def _checkpoint_options():
+    """The command's options (``with engine(...)``) with the fixed checkpoint block size."""
+    return replace(current_options(), block_size=CHECKPOINT_BLOCK)
+
+
 #: Bootstrap replicates of the histogram's error bars (drawn only: ~7 % on the bar length).
 HIST_BOOT = 100
 #: Bins per unit of log2 a_h in the histogram of panel (e).
@@ -129,7 +137,7 @@ def compute(params: dict, workdir: Path, log=print) -> None:
     st = amplification_statistics(params["amp_width"], params["amp_height"],
                                   params["amp_samples"], seed,
                                   resume_dir=workdir / "runs" / "amplification",
-                                  block_size=CHECKPOINT_BLOCK)
+                                  options=_checkpoint_options())
     arrays["amp_log2_factor"] = st.log2_factor
     arrays["amp_mean_log10_front"] = st.mean_log10_front
     arrays["amp_mean_log10_front_se"] = st.mean_log10_front_se

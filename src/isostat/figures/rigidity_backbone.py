@@ -7,11 +7,12 @@ generated contact networks checked by the pebble game."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from isostat.ensemble.engine import run_ensemble
+from isostat.ensemble.engine import current_options, run_ensemble
 from isostat.figures import claims as C
 from isostat.figures._style import note_samples, pyplot, save_figure
 from isostat.figures.data import load_data, save_data
@@ -52,6 +53,13 @@ BOUNDARIES = ("open", "periodic")
 #: and with the engine's default (about 64 blocks a run) writing checkpoints would cost more
 #: than computing.  Any block size gives the same bits; a kill loses at most one block.
 CHECKPOINT_BLOCK = 32
+
+
+def _checkpoint_options():
+    """The command's options (``with engine(...)``) with the fixed checkpoint block size."""
+    return replace(current_options(), block_size=CHECKPOINT_BLOCK)
+
+
 #: Coarse grid of the spanning curves' bootstrap bands (the curves are drawn on a finer one).
 BAND_POINTS = 61
 BAND_BOOT = 100
@@ -75,7 +83,7 @@ def compute(params: dict, workdir: Path, log=print) -> None:
     for bc in BOUNDARIES:
         ens = {L: sweep_ensemble(L, params["pc_samples"], seed, boundary=bc,
                                  resume_dir=runs / f"sweep_{bc}_L{L}",
-                                 block_size=CHECKPOINT_BLOCK)
+                                 options=_checkpoint_options())
                for L in params["pc_sizes"]}
         for L, e in ens.items():
             n_star = e.data["threshold"]

@@ -40,7 +40,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import isostat
-from isostat.ensemble.engine import engine
+from isostat.ensemble.engine import EnsembleOptions, engine
 
 # Records and data I/O live below the runner, in modules the figures import too.
 from isostat.figures import claims as _claims
@@ -157,7 +157,9 @@ def run_reproduce(out: str | Path, *, figures=None, preset: str = "quick", force
 
     out = check_output_dir(out, "reproduce --out")
     executor = "dask" if (dask or scheduler is not None) else "auto"
-    with engine(executor, workers, scheduler, scheduler_timeout=scheduler_timeout) as eng:
+    options = EnsembleOptions(executor=executor, workers=workers, scheduler=scheduler,
+                              scheduler_timeout=scheduler_timeout)
+    with engine(options) as eng:
         log = log or (lambda msg: None)
         log(f"ensembles run on: {eng.describe()}")
         return _run_reproduce(out, mods, chosen, preset=preset, force=force, log=log)

@@ -45,7 +45,7 @@ import numpy as np
 from isostat._validate import check_int, check_probability, check_real
 from isostat.elastic.framework import Framework
 from isostat.elastic.system import solve_elastic
-from isostat.ensemble.engine import run_ensemble
+from isostat.ensemble.engine import EnsembleOptions, run_ensemble
 from isostat.stats import Bootstrap, bootstrap_groups, mean_sem, weighted_linear_fit
 from isostat.stats import bootstrap as _bootstrap
 
@@ -307,7 +307,7 @@ def _typical(logs: np.ndarray) -> np.ndarray:
 
 def ladder_ensemble(length: int, ov: float, samples: int, seed: int = 0, *,
                     bootstrap: int = 200, max_rel_err: float = 0.2,
-                    **engine) -> LadderEnsemble:
+                    options: EnsembleOptions | None = None, resume_dir=None) -> LadderEnsemble:
     """Disorder-averaged response of the ladder and its decay lengths (model §6).
 
     Build a :class:`LadderTask`, run it through
@@ -333,9 +333,10 @@ def ladder_ensemble(length: int, ov: float, samples: int, seed: int = 0, *,
     max_rel_err : float
         The mean's fit window ends where the standard error of ``<u(x)>`` exceeds this
         fraction of it (the mean is carried by rare realisations there).
-    **engine
-        Passed to ``run_ensemble`` (``executor``, ``workers``, ``scheduler``,
-        ``resume_dir``, ``progress``, ...).
+    options : EnsembleOptions, optional
+        How the ensemble runs (see :func:`isostat.ensemble.run_ensemble`).
+    resume_dir : path, optional
+        Checkpoint directory of the ensemble (see :func:`isostat.ensemble.run_ensemble`).
 
     Notes
     -----
@@ -352,7 +353,7 @@ def ladder_ensemble(length: int, ov: float, samples: int, seed: int = 0, *,
     seed = check_int("seed", seed, minimum=0)
     bootstrap = check_int("bootstrap", bootstrap, minimum=0)
     max_rel_err = check_real("max_rel_err", max_rel_err, minimum=0.0, strict_minimum=True)
-    res = run_ensemble(LadderTask(length, ov), samples, seed, **engine)
+    res = run_ensemble(LadderTask(length, ov), samples, seed, options=options, resume_dir=resume_dir)
     return summarise_ladder(length, ov, res.data, bootstrap=bootstrap, max_rel_err=max_rel_err,
                             seed=seed)
 

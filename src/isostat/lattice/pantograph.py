@@ -53,7 +53,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from isostat._validate import check_int, check_real
-from isostat.ensemble.engine import run_ensemble
+from isostat.ensemble.engine import EnsembleOptions, run_ensemble
 from isostat.lattice.exact import displacements
 from isostat.lattice.geometry import (
     BOND_KINDS,
@@ -804,12 +804,12 @@ class AmplificationTask:
 
 def amplification_statistics(width: int, height: int, samples: int, seed: int = 0, *,
                              apex_row: int = N_BOUNDARY_ROWS, h_min: int = 1,
-                             h_max: int | None = None, **engine) -> AmplificationStatistics:
+                             h_max: int | None = None,
+                             options: EnsembleOptions | None = None, resume_dir=None) -> AmplificationStatistics:
     """Distribution of row amplification factors over disorder (O_v = 0).
 
     Runs :class:`AmplificationTask` through :func:`isostat.ensemble.engine.run_ensemble`
-    (sample ``k`` uses ``isostat._random.sample_seed(seed, k)``; ``engine``:
-    ``executor``, ``workers``, ``resume_dir``, ...) and summarises
+    (sample ``k`` uses ``isostat._random.sample_seed(seed, k)``) and summarises
     (:func:`summarise_amplification`).
 
     Parameters
@@ -823,6 +823,10 @@ def amplification_statistics(width: int, height: int, samples: int, seed: int = 
         Row of the upper site of the stretched bond (default 2, the bottom free row).
     h_min, h_max : int
         Heights pooled (default ``1 … height - 1 - apex_row``).
+    options : EnsembleOptions, optional
+        How the ensemble runs (see :func:`isostat.ensemble.run_ensemble`).
+    resume_dir : path, optional
+        Checkpoint directory of the ensemble (see :func:`isostat.ensemble.run_ensemble`).
 
     Returns
     -------
@@ -835,7 +839,8 @@ def amplification_statistics(width: int, height: int, samples: int, seed: int = 
     top = height - 1 - apex_row
     h_max = top if h_max is None else check_int("h_max", h_max, minimum=1, maximum=top)
     h_min = check_int("h_min", h_min, minimum=1, maximum=h_max)
-    res = run_ensemble(AmplificationTask(width, height, apex_row), samples, seed, **engine)
+    res = run_ensemble(AmplificationTask(width, height, apex_row), samples, seed,
+                       options=options, resume_dir=resume_dir)
     return summarise_amplification(width, height, apex_row, res.data, h_min=h_min, h_max=h_max,
                                    seed=seed)
 

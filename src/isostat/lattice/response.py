@@ -36,12 +36,13 @@ distributions); model §5.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from isostat._validate import check_int, check_real
-from isostat.ensemble.engine import run_ensemble
+from isostat.ensemble.engine import EnsembleOptions, run_ensemble
 from isostat.lattice.exact import displacements
 from isostat.lattice.geometry import N_BOUNDARY_ROWS
 from isostat.lattice.network import SUPPORTS, ContactNetwork, generate_network
@@ -397,19 +398,14 @@ def _cone_statistics(network, dy_field, cone, i, r, kind) -> ConeResponse:
                         dy.sum(axis=1), (dy * dy).sum(axis=1), cone[r:].sum(axis=1))
 
 
-def _engine_dir(engine: dict, key: str) -> dict:
-    """``engine`` with its ``resume_dir`` (if any) pointed at the sub-directory ``key``."""
-    out = dict(engine)
-    if out.get("resume_dir") is not None:
-        from pathlib import Path
-
-        out["resume_dir"] = Path(out["resume_dir"]) / key
-    return out
+def _sub_dir(resume_dir, key: str):
+    """The sub-directory ``key`` of ``resume_dir``, or None without one."""
+    return None if resume_dir is None else Path(resume_dir) / key
 
 
 def mean_response_scaling(heights, samples: int, seed: int = 0, *, widths=None,
                           apex_row: int = N_BOUNDARY_ROWS, growth_h_min: int = 10,
-                          **engine) -> MeanResponseScaling:
+                          options: EnsembleOptions | None = None, resume_dir=None) -> MeanResponseScaling:
     """Measure ``<δy^(b)>_H`` for several heights and fit ``~ H^exponent``.
 
     One :class:`ResponseScalingTask` ensemble per height, run by
@@ -429,10 +425,10 @@ def mean_response_scaling(heights, samples: int, seed: int = 0, *, widths=None,
         Row of the upper site of the stretched bond.
     growth_h_min : int
         First layer used in the fit of the growth of ``<δy²>_h``.
-    **engine
-        Passed to :func:`isostat.ensemble.engine.run_ensemble` (``executor``, ``workers``,
-        ``scheduler``, ``progress``, ...); a ``resume_dir`` gets one sub-directory
-        ``H<height>_W<width>`` per height.
+    options : EnsembleOptions, optional
+        How the ensemble runs (see :func:`isostat.ensemble.run_ensemble`).
+    resume_dir : path, optional
+        Checkpoint directory: one sub-directory ``H<height>_W<width>`` per height.
 
     Returns
     -------
@@ -460,7 +456,8 @@ def mean_response_scaling(heights, samples: int, seed: int = 0, *, widths=None,
     records = []
     for H, W in zip(heights, widths):
         task = ResponseScalingTask(int(W), int(H), apex_row)
-        res = run_ensemble(task, samples, seed, **_engine_dir(engine, f"H{int(H)}_W{int(W)}"))
+        res = run_ensemble(task, samples, seed, options=options,
+                           resume_dir=_sub_dir(resume_dir, f"H{int(H)}_W{int(W)}"))
         records.append(res.data)
     return summarise_response_scaling(heights, widths, samples, apex_row, records, growth_h_min)
 
@@ -725,7 +722,8 @@ class ForceDistributionTask:
 
 def force_distribution(width: int, height: int, depths, samples: int, seed: int = 0, *,
                        kinds=(0, 1, 2), weight_disorder: float = 0.0, q_min: float = 1.0,
-                       bins: int = 60, q_max: float = 6.0, **engine) -> ForceDistribution:
+                       bins: int = 60, q_max: float = 6.0,
+                       options: EnsembleOptions | None = None, resume_dir=None) -> ForceDistribution:
     """Pooled ``P(f / <f>)`` of bond forces at given depths (O_v = 0 generation).
 
     Parameters
@@ -744,9 +742,10 @@ def force_distribution(width: int, height: int, depths, samples: int, seed: int 
         Start of the fitted tail.
     bins, q_max : int, float
         Histogram of ``q`` on ``[0, q_max]``.
-    **engine
-        Passed to :func:`isostat.ensemble.engine.run_ensemble` (``executor``, ``workers``,
-        ``scheduler``, ``resume_dir``, ``progress``, ...).
+    options : EnsembleOptions, optional
+        How the ensemble runs (see :func:`isostat.ensemble.run_ensemble`).
+    resume_dir : path, optional
+        Checkpoint directory of the ensemble (see :func:`isostat.ensemble.run_ensemble`).
 
     Returns
     -------
@@ -767,7 +766,7 @@ def force_distribution(width: int, height: int, depths, samples: int, seed: int 
 
     task = ForceDistributionTask(width, height, tuple(int(d) for d in depths), kinds,
                                  float(weight_disorder))
-    res = run_ensemble(task, samples, seed, **engine)
+    res = run_ensemble(task, samples, seed, options=options, resume_dir=resume_dir)
     return summarise_force_distribution(task, samples, res.data["forces"], q_min=q_min,
                                         bins=bins, q_max=q_max)
 

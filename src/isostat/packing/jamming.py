@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from isostat._validate import check_int, check_real
-from isostat.ensemble.engine import run_ensemble
+from isostat.ensemble.engine import EnsembleOptions, run_ensemble
 from isostat.packing.isotropic import (
     CONTACT_LAWS,
     DEFAULT_FORCE_TOL,
@@ -168,17 +168,23 @@ class IsotropicPackingTask:
 def jamming_sweep(n_grains: int, pressures, *, samples: int = 8, seed: int = 0,
                   contact: str = "harmonic", mixture: str = "bidisperse",
                   moduli: bool = True, susceptibility: bool = True, rigidity: bool = True,
-                  **engine):
+                  options: EnsembleOptions | None = None, resume_dir=None):
     """Run :class:`IsotropicPackingTask` over ``samples`` packings through the ensemble engine.
 
-    ``engine`` keywords (``executor``, ``workers``, ``scheduler``, ``resume_dir``,
-    ``progress``, ...) go to :func:`isostat.ensemble.engine.run_ensemble`.  Returns its
-    :class:`~isostat.ensemble.engine.EnsembleResult` (``data[field]`` has shape (samples, pressures)).
+    Returns its :class:`~isostat.ensemble.engine.EnsembleResult` (``data[field]`` has
+    shape (samples, pressures)).
+
+    Parameters
+    ----------
+    options : EnsembleOptions, optional
+        How the ensemble runs (see :func:`isostat.ensemble.run_ensemble`).
+    resume_dir : path, optional
+        Checkpoint directory of the ensemble (see :func:`isostat.ensemble.run_ensemble`).
     """
     task = IsotropicPackingTask(n_grains=n_grains, pressures=tuple(np.atleast_1d(pressures)),
                                 contact=contact, mixture=mixture, moduli=moduli,
                                 susceptibility=susceptibility, rigidity=rigidity)
-    return run_ensemble(task, samples, seed, **engine)
+    return run_ensemble(task, samples, seed, options=options, resume_dir=resume_dir)
 
 
 # ----------------------------------------------------------------------------- fits

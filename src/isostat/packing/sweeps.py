@@ -16,7 +16,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from isostat._validate import check_int, check_real
-from isostat.ensemble.engine import run_ensemble
+from isostat.ensemble.engine import EnsembleOptions, run_ensemble
 from isostat.packing import _kernels as _kern
 from isostat.packing.contacts import (
     contact_framework,
@@ -221,7 +221,8 @@ class StiffnessSweepTask:
 def stiffness_sweep(n_grains: int, stiffnesses, *, seeds=range(4), polydispersity: float = 0.1,
                     width: float | None = None, force_tol: float = DEFAULT_FORCE_TOL,
                     decompose: bool = True, susceptibility: bool = False,
-                    min_excess: float = 1.0, seed: int = 0, **engine) -> StiffnessSweep:
+                    min_excess: float = 1.0, seed: int = 0,
+                    options: EnsembleOptions | None = None, resume_dir=None) -> StiffnessSweep:
     """Excess contacts versus the load-to-stiffness ratio, by stiffness continuation.
 
     Each sample is one packing deposited at the smallest stiffness and then
@@ -250,9 +251,10 @@ def stiffness_sweep(n_grains: int, stiffnesses, *, seeds=range(4), polydispersit
         Fit only stiffnesses whose seed-mean excess contacts is >= this.
     seed : int
         Master seed of the ensemble.
-    **engine
-        ``executor``, ``workers``, ``scheduler``, ``resume_dir``, ``progress``, ... of
-        :func:`isostat.ensemble.engine.run_ensemble`.
+    options : EnsembleOptions, optional
+        How the ensemble runs (see :func:`isostat.ensemble.run_ensemble`).
+    resume_dir : path, optional
+        Checkpoint directory of the ensemble (see :func:`isostat.ensemble.run_ensemble`).
 
     Returns
     -------
@@ -265,7 +267,8 @@ def stiffness_sweep(n_grains: int, stiffnesses, *, seeds=range(4), polydispersit
     task = StiffnessSweepTask(n_grains=n_grains, stiffnesses=tuple(np.atleast_1d(
         np.asarray(stiffnesses, dtype=np.float64))), polydispersity=polydispersity, width=width,
         force_tol=force_tol, decompose=decompose, susceptibility=susceptibility)
-    res = run_ensemble(task, samples, check_int("seed", seed, minimum=0), **engine)
+    res = run_ensemble(task, samples, check_int("seed", seed, minimum=0),
+                       options=options, resume_dir=resume_dir)
     return sweep_from_ensemble(res, min_excess=min_excess)
 
 

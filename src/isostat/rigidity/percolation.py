@@ -55,6 +55,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import lru_cache
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
@@ -62,7 +63,7 @@ import numpy as np
 from isostat._random import sample_seed
 from isostat._validate import check_int, check_probability
 from isostat.elastic.framework import Framework
-from isostat.ensemble.engine import run_ensemble
+from isostat.ensemble.engine import EnsembleOptions, run_ensemble
 from isostat.rigidity._pebble import build_adjacency, pebble_game
 from isostat.rigidity._sweep import sweep_kernel
 from isostat.rigidity.analysis import _fan, analyze_rigidity, backbone
@@ -314,20 +315,29 @@ class ThresholdTask:
         return {"threshold": float(u[order[sweep(self.size, order=order).threshold - 1]])}
 
 
-def spanning_probability(size: int, p_values, samples: int, seed: int = 0,
-                         **engine) -> SpanningEstimate:
+def spanning_probability(size: int, p_values, samples: int, seed: int = 0, *,
+                         options: EnsembleOptions | None = None, resume_dir=None) -> SpanningEstimate:
     """Estimate ``P_span(p)`` and the spanning cluster's bond fraction on ``samples`` lattices.
 
     Samples are coupled across ``p`` (module docstring), which makes the
     curves monotone sample by sample.  Runs :class:`SpanningTask` through
-    :func:`isostat.ensemble.engine.run_ensemble`; ``engine`` is passed to it
-    (``executor``, ``workers``, ``resume_dir``, ``progress``, ...).
+    :func:`isostat.ensemble.engine.run_ensemble`.
+
+    Parameters
+    ----------
+    size : int
+    p_values : sequence of float
+    samples, seed : int
+    options : EnsembleOptions, optional
+        How the ensemble runs (see :func:`isostat.ensemble.run_ensemble`).
+    resume_dir : path, optional
+        Checkpoint directory of the ensemble (see :func:`isostat.ensemble.run_ensemble`).
     """
     L = check_int("size", size, minimum=2)
     samples = check_int("samples", samples, minimum=1)
     seed = check_int("seed", seed, minimum=0)
     task = SpanningTask(L, tuple(np.atleast_1d(np.asarray(p_values, dtype=np.float64))))
-    d = run_ensemble(task, samples, seed, **engine).data
+    d = run_ensemble(task, samples, seed, options=options, resume_dir=resume_dir).data
     ps = np.array(task.p_values)
     span = np.asarray(d["spans"], dtype=bool)
     frac = np.asarray(d["fraction"], dtype=np.float64)
@@ -339,20 +349,30 @@ def spanning_probability(size: int, p_values, samples: int, seed: int = 0,
     return SpanningEstimate(L, samples, seed, BOUNDARY, ps, P, err, fm, fe)
 
 
-def spanning_thresholds(size: int, samples: int, seed: int = 0, **engine) -> np.ndarray:
+def spanning_thresholds(size: int, samples: int, seed: int = 0, *,
+                        options: EnsembleOptions | None = None, resume_dir=None) -> np.ndarray:
     """Per-sample spanning threshold ``p*``, shape (samples,).
 
     ``p*`` is the ``u`` of the bond whose arrival makes the sample span: the
     bonds are swept in increasing ``u`` (:class:`ThresholdTask`, one pass per
-    sample, through :func:`isostat.ensemble.engine.run_ensemble` with ``engine``;
+    sample, through :func:`isostat.ensemble.engine.run_ensemble`;
     equal to the bisection over full analyses, :func:`_spanning_thresholds_bisection`).
     The sample spans for ``p > p*`` and not for ``p <= p*``, so ``P_span(p)``
     is the fraction of samples with ``p* < p``.
+
+    Parameters
+    ----------
+    size, samples, seed : int
+    options : EnsembleOptions, optional
+        How the ensemble runs (see :func:`isostat.ensemble.run_ensemble`).
+    resume_dir : path, optional
+        Checkpoint directory of the ensemble (see :func:`isostat.ensemble.run_ensemble`).
     """
     L = check_int("size", size, minimum=2)
     samples = check_int("samples", samples, minimum=1)
     seed = check_int("seed", seed, minimum=0)
-    return np.asarray(run_ensemble(ThresholdTask(L), samples, seed, **engine).data["threshold"],
+    return np.asarray(run_ensemble(ThresholdTask(L), samples, seed, options=options, resume_dir=resume_dir
+                                   ).data["threshold"],
                       dtype=np.float64)
 
 
@@ -463,7 +483,7 @@ def threshold_crossing(a: np.ndarray, b: np.ndarray, *, n_boot: int = 200, seed:
 
 
 def estimate_pc(sizes, samples: int, seed: int = 0, *, bootstrap: int = 200,
-                **engine) -> ThresholdEstimate:
+                options: EnsembleOptions | None = None, resume_dir=None) -> ThresholdEstimate:
     """Estimate ``p_c`` from the measured crossings of ``P_L(p)`` at several sizes.
 
     Parameters
@@ -475,15 +495,19 @@ def estimate_pc(sizes, samples: int, seed: int = 0, *, bootstrap: int = 200,
     seed : int
     bootstrap : int
         Bootstrap resamples of the realisations for the errors.
-    **engine
-        Passed to :func:`isostat.ensemble.engine.run_ensemble` (via :func:`spanning_thresholds`).
+    options : EnsembleOptions, optional
+        How the ensembles run (see :func:`isostat.ensemble.run_ensemble`).
+    resume_dir : path, optional
+        Checkpoint directory: one sub-directory ``L<size>`` per size.
     """
     sz = np.array([check_int("sizes[i]", s, minimum=4) for s in np.atleast_1d(sizes)])
     if sz.size < 2 or np.any(np.diff(sz) <= 0):
         raise ValueError(f"sizes must be at least two increasing sizes, got {sz.tolist()}")
     samples = check_int("samples", samples, minimum=10)
     bootstrap = check_int("bootstrap", bootstrap, minimum=10)
-    th = tuple(spanning_thresholds(int(L), samples, seed, **engine) for L in sz)
+    th = tuple(spanning_thresholds(int(L), samples, seed, options=options,
+                                   resume_dir=None if resume_dir is None
+                                   else Path(resume_dir) / f"L{int(L)}") for L in sz)
     recs = tuple(threshold_crossing(a, b, n_boot=bootstrap, seed=seed)
                  for a, b in zip(th[:-1], th[1:]))
     cross = np.array([r.x for r in recs])
@@ -948,16 +972,22 @@ class SweepEnsemble:
 
 
 def sweep_ensemble(size: int, samples: int, seed: int = 0, *, boundary: Boundary = "open",
-                   **engine) -> SweepEnsemble:
+                   options: EnsembleOptions | None = None, resume_dir=None) -> SweepEnsemble:
     """Run :class:`SweepTask` through :func:`isostat.ensemble.engine.run_ensemble` and summarise.
 
-    ``engine`` is passed to ``run_ensemble`` (``executor``, ``workers``,
-    ``resume_dir``, ``block_size``, ``progress``, …).
+    Parameters
+    ----------
+    size, samples, seed : int
+    boundary : {"open", "periodic"}
+    options : EnsembleOptions, optional
+        How the ensemble runs (see :func:`isostat.ensemble.run_ensemble`).
+    resume_dir : path, optional
+        Checkpoint directory of the ensemble (see :func:`isostat.ensemble.run_ensemble`).
     """
     samples = check_int("samples", samples, minimum=1)
     seed = check_int("seed", seed, minimum=0)
     task = SweepTask(int(size), _check_boundary(boundary))
-    res = run_ensemble(task, samples, seed, **engine)
+    res = run_ensemble(task, samples, seed, options=options, resume_dir=resume_dir)
     d = res.data
     m = len(lattice_bonds(task.size, task.boundary)[0])
     n = task.size * task.size
