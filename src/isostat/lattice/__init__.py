@@ -52,7 +52,7 @@ _API = {
     "response": ["ResponseIdentity", "MeanResponseScaling", "ForceDistribution", "TailFit",
                  "ResponseScalingTask", "ForceDistributionTask", "summarise_response_scaling",
                  "summarise_force_distribution", "response_identity", "cone_mean_response",
-                 "mean_response_scaling", "force_distribution", "fit_power_law", "fit_tail"],
+                 "mean_response_scaling", "force_distribution", "fit_tail"],
     "rigidity": ["NetworkRigidityTask"],
     "solve": ["LatticeResponse", "perturbation_arrays", "lattice_response"],
     "stress": ["ElasticResponse", "StressResponse", "DecayProfile", "StressDecayTask",

@@ -18,8 +18,8 @@ from fractions import Fraction
 import numpy as np
 
 from isostat.lattice import _kernels
-from isostat.lattice._kernels import CONFIG_L, CONFIG_R, CONFIG_S, splitmix64, uniform53
-from isostat.lattice.geometry import N_BOUNDARY_ROWS
+from isostat.lattice._kernels import splitmix64, uniform53
+from isostat.lattice.geometry import CONFIG_L, CONFIG_R, CONFIG_S, N_BOUNDARY_ROWS
 from isostat.lattice.rational import generate_exact
 
 

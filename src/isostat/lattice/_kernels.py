@@ -53,7 +53,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-CONFIG_S, CONFIG_L, CONFIG_R, CONFIG_BOUNDARY = 0, 1, 2, 3
+from isostat.lattice.geometry import CONFIG_BOUNDARY, CONFIG_L, CONFIG_R, CONFIG_S
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _MIX1 = np.uint64(0xBF58476D1CE4E5B9)

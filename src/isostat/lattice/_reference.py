@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from isostat.lattice._kernels import CONFIG_BOUNDARY, CONFIG_L, CONFIG_R, CONFIG_S
+from isostat.lattice.geometry import CONFIG_BOUNDARY, CONFIG_L, CONFIG_R, CONFIG_S
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _MIX1 = np.uint64(0xBF58476D1CE4E5B9)

@@ -35,7 +35,8 @@ from isostat._validate import check_int
 
 __all__ = [
     "SQRT3", "BOND_KINDS", "BOND_D", "BOND_LL", "BOND_LR", "BOND_UNIT_VECTORS",
-    "N_BOUNDARY_ROWS", "Lattice", "lower_neighbours",
+    "N_BOUNDARY_ROWS", "CONFIG_S", "CONFIG_L", "CONFIG_R", "CONFIG_BOUNDARY", "CONFIG_NAMES",
+    "Lattice", "lower_neighbours",
 ]
 
 SQRT3 = float(np.sqrt(3.0))
@@ -46,6 +47,10 @@ BOND_UNIT_VECTORS = np.array([[0.0, -1.0], [-SQRT3 / 2, -0.5], [SQRT3 / 2, -0.5]
 BOND_UNIT_VECTORS.setflags(write=False)
 #: Rows 0 and 1 are the fixed rigid boundary.
 N_BOUNDARY_ROWS = 2
+#: Configuration code of a site (model §2): which two lower bonds support it
+#: (S = {LL, LR}, L = {D, LL}, R = {D, LR}); the boundary rows carry CONFIG_BOUNDARY.
+CONFIG_S, CONFIG_L, CONFIG_R, CONFIG_BOUNDARY = 0, 1, 2, 3
+CONFIG_NAMES = ("S", "L", "R", "boundary")
 
 
 def lower_neighbours(i: int, r: int, width: int) -> tuple[tuple[int, int], ...]:

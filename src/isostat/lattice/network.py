@@ -22,16 +22,23 @@ from isostat._random import as_generator
 from isostat._validate import check_choice, check_int, check_memory, check_probability, check_real
 from isostat.elastic.framework import Framework
 from isostat.lattice import _kernels, _reference
-from isostat.lattice._kernels import CONFIG_BOUNDARY, CONFIG_L, CONFIG_R, CONFIG_S
-from isostat.lattice.geometry import BOND_KINDS, BOND_UNIT_VECTORS, N_BOUNDARY_ROWS, Lattice
+from isostat.lattice.geometry import (
+    BOND_KINDS,
+    BOND_UNIT_VECTORS,
+    CONFIG_BOUNDARY,
+    CONFIG_L,
+    CONFIG_NAMES,
+    CONFIG_R,
+    CONFIG_S,
+    N_BOUNDARY_ROWS,
+    Lattice,
+)
 from isostat.lattice.rational import generate_exact
 
 __all__ = [
-    "CONFIG_NAMES",
     "BondArrays", "ContactNetwork", "generate_network", "network_keys", "network_from_config",
 ]
 
-CONFIG_NAMES = ("S", "L", "R", "boundary")
 #: Support bonds (by kind) of each configuration: S = {LL, LR}, L = {D, LL}, R = {D, LR}.
 SUPPORTS = np.array([[False, True, True], [True, True, False], [True, False, True]])
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from fractions import Fraction
 
-from isostat.lattice._kernels import CONFIG_BOUNDARY, CONFIG_L, CONFIG_R, CONFIG_S
+from isostat.lattice.geometry import CONFIG_BOUNDARY, CONFIG_L, CONFIG_R, CONFIG_S
 
 __all__ = ["ExactNetwork", "generate_exact", "displacements_exact"]
 
