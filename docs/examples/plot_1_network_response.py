@@ -9,10 +9,8 @@ import sys
 
 import matplotlib.pyplot as plt
 
-from isostat.lattice.exact import displacements
-from isostat.lattice.network import generate_network
-from isostat.lattice.perturbation import BoundaryShift
-from isostat.plot.network import draw_network
+from isostat.lattice import BoundaryShift, displacements, generate_network
+from isostat.plot import draw_network
 
 net = generate_network(24, 24, ov=0.0, p_sym=0.5, seed=3)
 field = displacements(net, BoundaryShift(i0=12))

@@ -10,8 +10,7 @@ import sys
 import matplotlib.pyplot as plt
 import numpy as np
 
-from isostat.lattice.solve import lattice_response
-from isostat.lattice.network import generate_network
+from isostat.lattice import generate_network, lattice_response
 
 W = H = 24
 net = generate_network(W, H, ov=0.0, seed=5)

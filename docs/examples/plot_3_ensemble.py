@@ -10,8 +10,8 @@ import sys
 import matplotlib.pyplot as plt
 import numpy as np
 
-from isostat.lattice.observables import SusceptibilityTask
-from isostat.ensemble.engine import run_ensemble
+from isostat.ensemble import run_ensemble
+from isostat.lattice import SusceptibilityTask
 
 result = run_ensemble(SusceptibilityTask(width=16, height=32), samples=48, seed=1)
 log10_dy = np.asarray(result.data["log10_Dy"], dtype=float)

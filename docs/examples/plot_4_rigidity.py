@@ -12,9 +12,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.collections import LineCollection
 
-from isostat.lattice.network import generate_network
-from isostat.rigidity.analysis import analyze_rigidity
-from isostat.elastic.linalg import maxwell_count
+from isostat.elastic import maxwell_count
+from isostat.lattice import generate_network
+from isostat.rigidity import analyze_rigidity
 
 net = generate_network(20, 20, ov=0.05, seed=4)
 fw = net.framework()

@@ -9,9 +9,8 @@ import sys
 
 import matplotlib.pyplot as plt
 
-from isostat.packing.gravity import generate_packing
-from isostat.packing.analysis import analyze_packing
-from isostat.plot.packing import plot_contact_network
+from isostat.packing import analyze_packing, generate_packing
+from isostat.plot import plot_contact_network
 
 fig, axes = plt.subplots(1, 2, figsize=(10, 5.5))
 for ax, k in zip(axes, (1e2, 1e6)):

@@ -10,10 +10,8 @@ import sys
 
 import matplotlib.pyplot as plt
 
-from isostat.packing.lammps import generate_packing_lammps
-from isostat.packing.analysis import analyze_packing
-from isostat.packing.files import read_packing
-from isostat.plot.packing import plot_contact_network
+from isostat.packing import analyze_packing, generate_packing_lammps, read_packing
+from isostat.plot import plot_contact_network
 
 run = generate_packing_lammps(120, stiffness=1e4, seed=2, dump="pile")
 pf = read_packing("pile.dump", forces="pile.pairs")

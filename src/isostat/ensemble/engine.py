@@ -20,7 +20,7 @@ Design
   extra (``pip install isostat[dask]``).
 * Parallelism is **across samples**: every worker runs the serial kernels
   (one numba thread; see "Parallel strategy" in :mod:`isostat.lattice._kernels`).
-  A pool is only worth its start-up (:data:`POOL_START_SECONDS`: spawning
+  A pool is only worth its start-up (:data:`isostat.ensemble.executors.POOL_START_SECONDS`: spawning
   interpreters that import NumPy, numba and isostat) when the work is larger:
   ``"auto"`` estimates the work first — from the task's
   ``estimated_sample_seconds()`` where it has one, otherwise by timing the
@@ -34,8 +34,13 @@ Design
   pool, one Dask ``LocalCluster`` or one scheduler connection (``isostat
   reproduce --workers N --dask`` wraps all figures in it), so library code and
   figures never pass executor arguments.
-* Tasks follow :class:`EnsembleTask`; :func:`check_task` says what a task
-  lacks before any work starts.
+* Tasks follow :class:`isostat.ensemble.task.EnsembleTask` and live beside
+  their physics, not here (e.g. :class:`isostat.lattice.observables.SusceptibilityTask`,
+  :class:`isostat.packing.jamming.IsotropicPackingTask`);
+  :func:`isostat.ensemble.task.check_task` says what a task lacks before any
+  work starts.  The exact merge of blocks is :mod:`isostat.ensemble.task`'s,
+  the executors are in :mod:`isostat.ensemble.executors` and the checkpoints
+  in :mod:`isostat.ensemble.checkpoint`; this module runs them.
 * Checkpoint/resume: with ``resume_dir`` every finished block is written
   atomically to ``resume_dir/blocks/``; re-running the same command skips
   them.  A manifest guards against resuming with different parameters.
@@ -101,7 +106,9 @@ class EnsembleResult:
 
     Attributes
     ----------
-    task : SusceptibilityTask or DistributionTask
+    task : EnsembleTask
+        The task that was run (any :class:`isostat.ensemble.task.EnsembleTask`, e.g.
+        :class:`isostat.lattice.observables.SusceptibilityTask`).
     samples, seed : int
     data : dict of ndarray
         ``index`` (samples,), the task's per-sample fields (samples, …) and
@@ -435,6 +442,7 @@ def engine(executor: Executor = "auto", workers: int | None = None,
 
     Examples
     --------
+    >>> from isostat.lattice import SusceptibilityTask   # doctest: +SKIP
     >>> with engine(workers=2):                    # doctest: +SKIP
     ...     run_ensemble(SusceptibilityTask(50, 50), 64, seed=1)
     """

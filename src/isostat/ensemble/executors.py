@@ -93,6 +93,8 @@ class WorkerPool:
 
     Examples
     --------
+    >>> from isostat.ensemble import run_ensemble          # doctest: +SKIP
+    >>> from isostat.lattice import SusceptibilityTask     # doctest: +SKIP
     >>> with WorkerPool(workers=2) as pool:      # doctest: +SKIP
     ...     for H in (50, 100):
     ...         run_ensemble(SusceptibilityTask(H, H), 64, seed=1)

@@ -1,10 +1,24 @@
 """``isostat reproduce``: the paper's figures, the claims they test and the report.
 
-One module per figure, each a *compute* stage (ensemble tasks, then
-:func:`data.save_data`) and a *plot* stage that only reads the saved data;
-:mod:`.claims` holds claims as data and the verdict rules, :mod:`.runner`
-runs the figures and writes ``report.md``/``report.html``.  Names are loaded
-on first use.
+==================  ============================================================
+``runner``          runs the figures, writes ``report.md``/``.html``/``.json``
+                    (formerly ``isostat.reproduce``)
+``claims``          claims as data and the verdict rules (formerly ``isostat.claims``)
+``data``            a figure's ``data.npz``/``data.json`` (formerly
+                    ``isostat.figure_data``)
+``_style``          the shared matplotlib set-up of the plot stages
+==================  ============================================================
+
+and one module per figure (``ladder``, ``model``, ``susceptibility``,
+``divergence``, ``distributions``, ``overconstraints``, ``response``,
+``pantographs``, ``rigidity_backbone``, ``stiffness``, ``instability``;
+the registry is :func:`isostat.figures.runner.figure_modules`), each a
+*compute* stage (ensemble tasks of the library subpackages, run by
+:func:`isostat.ensemble.run_ensemble`, then
+:func:`isostat.figures.data.save_data`) and a *plot* stage that only reads the
+saved data.  Figures may import every library subpackage and :mod:`isostat.plot`,
+but no ``_``-prefixed name of another subpackage, and never the runner
+(``docs/architecture.md``).  Names are loaded on first use.
 """
 
 import lazy_loader as _lazy

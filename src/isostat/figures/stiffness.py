@@ -2,7 +2,7 @@
 "degenerate", model §8).
 
 Frictionless polydisperse disks under gravity on a flat floor, periodic sides
-(:mod:`isostat.packing`), are stiffened quasi-statically from ``k = 1e2`` to
+(:mod:`isostat.packing.gravity`), are stiffened quasi-statically from ``k = 1e2`` to
 ``1e8 w/d`` (:func:`~isostat.packing.sweeps.stiffness_sweep`).  Measured: the excess
 coordination ``Δz`` over the Maxwell count ``2 n - 1`` against the load ratio
 ``w/(k d) = 1/k`` and its scaling exponent (literature: 1/2, O'Hern et al.

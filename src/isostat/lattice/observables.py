@@ -67,7 +67,7 @@ def susceptibility_sample(width: int, height: int, *, ov: float = 0.0, p_sym: fl
     if how.engine == "exact":
         s = stream_realisation(width, height, p_sym=p_sym, seed=seed, perturbation=pert)
         return SampleSusceptibility(s.log10_Dy, s.log10_D)
-    # elasticity (scipy, ~0.2 s to import) only when an elastic or rational solve runs:
+    # the elastic route (scipy, ~0.2 s to import) only when an elastic or rational solve runs:
     # the O_v = 0 ensembles' workers never pay for it
     from isostat.lattice.solve import lattice_response
 

@@ -16,6 +16,38 @@
 
 Compiled kernels (``_kernels``, ``_isotropic_kernels``) are private; tuning
 constants stay in their modules.  Names are loaded on first use.
+
+Units
+-----
+Mean grain diameter ``d = 1``; grain weight ``w_i = m_i g`` with ``g = 1`` and
+masses proportional to the disk area, normalised so the mean weight is 1.
+Stiffness ``k`` is in units of ``w / d``; a contact force is ``k * overlap``.
+The control parameter is the **load-to-stiffness ratio** ``w / (k d) = 1 / k``:
+the overlap a single grain weight produces.  Under gravity the load grows with
+depth, so the local overlap at ``n`` layers below the surface is about
+``n w / (k d)``; :class:`~isostat.packing.sweeps.SweepPoint` also records the
+measured mean overlap.
+
+Resolution
+----------
+Positions are float64, so a contact force is resolved only to about
+``k ulp(y_max)`` per contact: at ``k = 1e8`` and a pile 20 diameters high that
+is ~4e-7 w, at ``k = 1e8`` and 70 diameters ~1.4e-6 w.  The default tolerance
+``1e-6 w`` is therefore reachable up to ``k ~ 1e8`` for piles of a few hundred
+grains and ``k ~ 1e7`` for ``N ~ 5000``; beyond that ``converged`` is False
+(stated, not hidden).
+
+Counting
+--------
+With a flat frictionless floor and periodic sides, a uniform horizontal
+translation of all grains is always a zero mode (floor contacts are vertical
+bars), so a rigid contact network of ``n`` non-rattler grains needs
+``2 n - 1`` contacts: the **Maxwell count** here is ``2 n - 1`` and the
+network is isostatic when it has exactly that many contacts and no
+self-stress.  Under gravity a grain is stable with two contacts (the weight is
+an external load), so a **rattler** is a grain left with fewer than two
+force-bearing contacts (the floor counts as one) after iteratively removing
+rattlers — in practice only grains resting alone on the floor.
 """
 
 import lazy_loader as _lazy

@@ -1,7 +1,7 @@
 """Finite perturbations of relaxed disk packings: contacts opened and formed (paper §4.1).
 
 The experiment the paper argues for: take a relaxed, compression-only packing
-(:mod:`isostat.packing`), perturb it slightly — an extra weight on one top
+(:mod:`isostat.packing.gravity`), perturb it slightly — an extra weight on one top
 grain, or a small change of one radius — and re-relax it with the same
 minimiser.  If stiff packings are isostatic and isostatic networks amplify
 perturbations, a vanishing perturbation should still open and form contacts,

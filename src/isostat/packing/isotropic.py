@@ -1,7 +1,7 @@
 """Isotropic packings at a target pressure: frictionless disks in a periodic box, no gravity.
 
 The protocol of the jamming literature (O'Hern, Silbert, Liu & Nagel 2003), so that the gravity
-piles of :mod:`isostat.packing` can be compared with it:
+piles of :mod:`isostat.packing.gravity` can be compared with it:
 
 * :func:`generate_isotropic_packing` — ``N`` disks (50:50 bidisperse with diameter ratio 1.4,
   the standard, or uniformly polydisperse), random reduced positions in a square periodic box at

@@ -99,8 +99,9 @@ __all__ = [
 #: frameworks have them).
 STRESS_ATOL = 1e-9
 
-# RANK_RTOL (the one numerical-rank threshold), MaxwellCount and maxwell_count live in
-# isostat.elastic.linalg, the linear-algebra core; they are re-exported here for existing callers.
+# RANK_RTOL (the one numerical-rank threshold), Verdict, MaxwellCount and maxwell_count live in
+# isostat.elastic.linalg, the linear-algebra core (and are offered by the face isostat.elastic);
+# this module imports them for its own records and lists them in __all__.
 
 
 # --------------------------------------------------------------------------
