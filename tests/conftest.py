@@ -1,17 +1,6 @@
-"""Shared test settings.
+"""Shared fixtures (tolerances live in :mod:`tests.tolerances`, a module tests import)."""
 
-Tolerances are derived from float64's machine epsilon and stated once here.
-"""
-
-import numpy as np
-
-EPS = np.finfo(np.float64).eps
-#: Force balance and virtual-work identities sum O(10) terms of magnitude up to
-#: the total weight above a site; allow 64 ulps of that scale.
-ROUNDING = 64 * EPS
-
-
-import pytest  # noqa: E402
+import pytest
 
 
 @pytest.fixture(scope="session")
@@ -19,8 +8,8 @@ def reproduce_test_run(tmp_path_factory):
     """Every figure's ``test`` preset, run once per session: ``(out_dir, {number: report})``.
 
     The runner's own contradiction check is off here so that one inconsistent
-    figure fails its own test (tests/test_report_claims.py), not every test
-    that uses this run; tests/test_reproduce.py checks the runner refuses.
+    figure fails its own test (tests/figures/test_report.py), not every test
+    that uses this run; tests/figures/test_runner.py checks the runner refuses.
     """
     import isostat.figures.runner as rp
 

@@ -39,14 +39,8 @@ from contextlib import redirect_stdout
 from dataclasses import dataclass, field
 
 from isostat import ensemble
-from isostat.cli._common import (
-    SCHEMA_VERSION,
-    SweepValues,
-    current_context,
-    ensemble_options,
-    envelope,
-    run_context,
-)
+from isostat.cli._common import (SCHEMA_VERSION, SweepValues, current_context, ensemble_options,
+                                 envelope, run_context)
 
 #: Columns of the sweep table per command (the axes come first).  A command
 #: not listed shows every scalar field.

@@ -7,20 +7,9 @@ import argparse
 import isostat
 from isostat import ensemble, lattice
 from isostat._validate import check_probability
-from isostat.cli._common import (
-    add_ensemble_arguments,
-    check_outputs,
-    emit_json,
-    ensemble_options,
-    float_list,
-    int_at_least,
-    int_list,
-    nonnegative_int,
-    null_reason,
-    positive_int,
-    sweep_of,
-    warn,
-)
+from isostat.cli._common import (add_ensemble_arguments, check_outputs, emit_json,
+                                 ensemble_options, float_list, int_at_least, int_list,
+                                 nonnegative_int, null_reason, positive_int, sweep_of, warn)
 
 #: Below this many realisations the s.e.m. of log10 delta_M(h) (and its growth
 #: rate) rests on too few values to mean much.

@@ -8,15 +8,8 @@ import math
 import isostat
 from isostat import ensemble, lattice
 from isostat._validate import check_int, check_probability, check_real
-from isostat.cli._common import (
-    add_ensemble_arguments,
-    emit_json,
-    ensemble_options,
-    finite_real,
-    nonnegative_int,
-    positive_int,
-    sweep_of,
-)
+from isostat.cli._common import (add_ensemble_arguments, emit_json, ensemble_options, finite_real,
+                                 nonnegative_int, positive_int, sweep_of)
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -6,14 +6,8 @@ import argparse
 
 from isostat import lattice
 from isostat._validate import check_int, check_probability
-from isostat.cli._common import (
-    emit_json,
-    int_at_least,
-    nonnegative_int,
-    null_reason,
-    sweep_of,
-    warn,
-)
+from isostat.cli._common import (emit_json, int_at_least, nonnegative_int, null_reason, sweep_of,
+                                 warn)
 
 #: A decay-length fit needs a window of at least this many sites.
 MIN_FIT_POINTS = 3

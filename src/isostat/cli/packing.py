@@ -7,15 +7,8 @@ import argparse
 
 from isostat import packing
 from isostat._validate import check_real
-from isostat.cli._common import (
-    emit_json,
-    int_at_least,
-    nonnegative_int,
-    null_reason,
-    positive_real,
-    sweep_of,
-    warn,
-)
+from isostat.cli._common import (emit_json, int_at_least, nonnegative_int, null_reason,
+                                 positive_real, sweep_of, warn)
 
 
 def register(subparsers) -> None:

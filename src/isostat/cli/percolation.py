@@ -5,20 +5,9 @@ from __future__ import annotations
 import argparse
 
 from isostat import rigidity
-from isostat.cli._common import (
-    add_ensemble_arguments,
-    check_outputs,
-    emit_json,
-    ensemble_options,
-    float_list,
-    int_at_least,
-    int_list,
-    nonnegative_int,
-    null_reason,
-    positive_int,
-    sweep_of,
-    warn,
-)
+from isostat.cli._common import (add_ensemble_arguments, check_outputs, emit_json,
+                                 ensemble_options, float_list, int_at_least, int_list,
+                                 nonnegative_int, null_reason, positive_int, sweep_of, warn)
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -8,24 +8,15 @@ import math
 import isostat
 from isostat import elastic, ensemble, lattice
 from isostat._validate import check_int, check_probability
-from isostat.cli._common import (
-    add_ensemble_arguments,
-    emit_json,
-    ensemble_options,
-    int_at_least,
-    nonnegative_int,
-    null_reason,
-    positive_int,
-    sweep_of,
-    warn,
-)
+from isostat.cli._common import (add_ensemble_arguments, emit_json, ensemble_options, int_at_least,
+                                 nonnegative_int, null_reason, positive_int, sweep_of, warn)
 
 #: Fewer samples than this make the 95 % percentile-bootstrap interval of
 #: log10 <D_y> unreliable (its 2.5 % tails are then set by one or two samples).
 MIN_SAMPLES_CI = 10
 
 # The solver vocabulary (isostat.elastic.solvers.SOLVERS), spelled here so that --help needs no import;
-# tests/test_cli.py checks the two agree.
+# tests/cli/test_cli.py checks the two agree.
 SOLVERS = ("auto", "exact", "rational", "direct", "pcg", "cg", "dense")
 
 

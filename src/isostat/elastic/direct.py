@@ -22,12 +22,8 @@ from scipy.sparse.linalg import splu
 
 from isostat._validate import UnsupportedValueError
 from isostat.elastic.linalg import FloppyNetworkError
-from isostat.elastic.solvers import (
-    DIRECT_BACKENDS,
-    _importable,
-    available_direct_backends,
-    choose_direct_backend,
-)
+from isostat.elastic.solvers import (DIRECT_BACKENDS, _importable, available_direct_backends,
+                                     choose_direct_backend)
 
 
 __all__ = ["nested_dissection_order", "estimated_factor_bytes"]

@@ -108,30 +108,15 @@ import scipy.linalg
 import scipy.sparse as sp
 
 from isostat._validate import check_choice, check_int, check_real
-from isostat.elastic.direct import (
-    _available_memory,
-    _factorize,
-    estimated_factor_bytes,
-    nested_dissection_order,
-)
+from isostat.elastic.direct import (_available_memory, _factorize, estimated_factor_bytes,
+                                    nested_dissection_order)
 from isostat.elastic.framework import Framework
 from isostat.elastic.krylov import _amg_preconditioner, _cg, _norm
-from isostat.elastic.linalg import (
-    FloppyNetworkError,
-    compatibility_matrix,
-    declared_zero_modes,
-    free_numbering,
-    maxwell_count,
-    numerical_rank_tolerance,
-    rigid_body_modes,
-)
-from isostat.elastic.solvers import (
-    DIRECT_BACKENDS,
-    ELASTIC_METHODS,
-    SMALL_DIRECT_DOF,
-    DirectBackend,
-    ElasticMethod,
-)
+from isostat.elastic.linalg import (FloppyNetworkError, compatibility_matrix, declared_zero_modes,
+                                    free_numbering, maxwell_count, numerical_rank_tolerance,
+                                    rigid_body_modes)
+from isostat.elastic.solvers import (DIRECT_BACKENDS, ELASTIC_METHODS, SMALL_DIRECT_DOF,
+                                     DirectBackend, ElasticMethod)
 
 __all__ = [
     "Method", "DENSE_MAX_DOF", "FORWARD_ERROR_TOL", "FORWARD_ERROR_SAFETY",

@@ -78,22 +78,11 @@ import numpy as np
 
 from isostat._progress import Progress
 from isostat._validate import check_int, check_real
-from isostat.ensemble.checkpoint import (
-    VersionPolicy,
-    _manifest,
-    _missing_blocks,
-    _open_resume_dir,
-    _ResumeLock,
-    _save_block,
-    _stored_blocks,
-)
-from isostat.ensemble.executors import (
-    WorkerPool,
-    _dask_client,
-    _run_adaptive,
-    _run_dask,
-    _run_on_pool,
-)
+from isostat.ensemble.checkpoint import (VersionPolicy, _manifest, _missing_blocks,
+                                         _open_resume_dir, _ResumeLock, _save_block,
+                                         _stored_blocks)
+from isostat.ensemble.executors import (WorkerPool, _dask_client, _run_adaptive, _run_dask,
+                                        _run_on_pool)
 from isostat.ensemble.task import _merge, _run_block, check_task, default_block_size
 from isostat.io import atomic_write_bytes, check_output_dir, provenance
 

@@ -13,14 +13,8 @@ from isostat.ensemble.engine import current_options, run_ensemble
 from isostat.figures import claims as C
 from isostat.figures._style import note_samples, pyplot, save_figure
 from isostat.figures.data import load_data, save_data
-from isostat.lattice.ladder import (
-    U_FLOOR,
-    LadderTask,
-    decay_exponent,
-    gap_decay_length,
-    mean_field_decay_length,
-    summarise_ladder,
-)
+from isostat.lattice.ladder import (U_FLOOR, LadderTask, decay_exponent, gap_decay_length,
+                                    mean_field_decay_length, summarise_ladder)
 
 NUMBER = 1
 NAME = "ladder"

@@ -24,12 +24,8 @@ from isostat.figures.data import load_data, save_data
 from isostat.lattice.exact import displacements
 from isostat.lattice.geometry import N_BOUNDARY_ROWS
 from isostat.lattice.network import network_from_config
-from isostat.lattice.pantograph import (
-    PantographDensityTask,
-    mechanism_sites,
-    amplification_statistics,
-    blocked_pantograph_demo,
-)
+from isostat.lattice.pantograph import (PantographDensityTask, mechanism_sites,
+                                        amplification_statistics, blocked_pantograph_demo)
 from isostat.lattice.perturbation import BondStretch
 from isostat.stats import bootstrap, mean_sem
 

@@ -18,17 +18,9 @@ from isostat.figures._style import note_samples, pyplot, save_figure
 from isostat.figures.data import load_data, save_data
 from isostat.lattice.rigidity import NetworkRigidityTask
 from isostat.plot.rigidity import plot_backbone
-from isostat.rigidity.percolation import (
-    PC_REFERENCE,
-    PC_REFERENCE_ERROR,
-    BackboneData,
-    BackboneTask,
-    backbone_near_pc,
-    canonical_spanning,
-    finite_size_scaling,
-    measured_crossing,
-    sweep_ensemble,
-)
+from isostat.rigidity.percolation import (PC_REFERENCE, PC_REFERENCE_ERROR, BackboneData,
+                                          BackboneTask, backbone_near_pc, canonical_spanning,
+                                          finite_size_scaling, measured_crossing, sweep_ensemble)
 from isostat.stats import bootstrap, mean_sem
 
 NUMBER = 9

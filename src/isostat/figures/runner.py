@@ -44,19 +44,9 @@ from isostat.ensemble.engine import EnsembleOptions, engine
 
 # Records and data I/O live below the runner, in modules the figures import too.
 from isostat.figures import claims as _claims
-from isostat.figures import (
-    distributions,
-    divergence,
-    instability,
-    ladder,
-    model,
-    overconstraints,
-    pantographs,
-    response,
-    rigidity_backbone,
-    stiffness,
-    susceptibility,
-)
+from isostat.figures import (distributions, divergence, instability, ladder, model,
+                             overconstraints, pantographs, response, rigidity_backbone, stiffness,
+                             susceptibility)
 from isostat.figures.data import _json_default
 from isostat.io import atomic_write_bytes, check_output_dir, provenance
 

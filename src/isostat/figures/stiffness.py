@@ -31,33 +31,14 @@ import numpy as np
 
 from isostat.ensemble.engine import run_ensemble
 from isostat.figures._style import pyplot, save_figure
-from isostat.figures.claims import (
-    Claim,
-    FigureReport,
-    Judgement,
-    Measured,
-    Sentence,
-    at_least,
-    fraction_holds,
-    not_comparable,
-    says,
-    within,
-)
+from isostat.figures.claims import (Claim, FigureReport, Judgement, Measured, Sentence, at_least,
+                                    fraction_holds, not_comparable, says, within)
 from isostat.figures.data import load_data, save_data
-from isostat.packing.jamming import (
-    PHI_C_PUBLISHED,
-    Z_C_PUBLISHED,
-    IsotropicPackingTask,
-    jamming_scaling,
-)
-from isostat.packing.sweeps import (
-    StiffnessSweepTask,
-    SuperpositionDetailTask,
-    degenerate_outer_radius,
-    fit_excess_matrix,
-    seven_disk_cluster,
-    seven_disk_example,
-)
+from isostat.packing.jamming import (PHI_C_PUBLISHED, Z_C_PUBLISHED, IsotropicPackingTask,
+                                     jamming_scaling)
+from isostat.packing.sweeps import (StiffnessSweepTask, SuperpositionDetailTask,
+                                    degenerate_outer_radius, fit_excess_matrix, seven_disk_cluster,
+                                    seven_disk_example)
 from isostat.stats import bootstrap, mean_sem
 
 NUMBER = 10

@@ -30,15 +30,8 @@ import math
 import numpy as np
 from numba import njit
 
-from isostat.lattice._kernels import (
-    CONFIG_S,
-    _cone_delta,
-    _incoming,
-    _rule,
-    _site_weight,
-    _support_forces,
-    splitmix64,
-)
+from isostat.lattice._kernels import (CONFIG_S, _cone_delta, _incoming, _rule, _site_weight,
+                                      _support_forces, splitmix64)
 
 #: Veltkamp splitter 2**27 + 1 (Dekker's exact product).
 _SPLIT = 134217729.0

@@ -32,12 +32,8 @@ from isostat._validate import check_choice, check_int, check_probability, check_
 from isostat.lattice import _kernels, _reference
 from isostat.lattice.geometry import N_BOUNDARY_ROWS, SQRT3, Lattice
 from isostat.lattice.network import SUPPORTS, ContactNetwork, network_keys
-from isostat.lattice.perturbation import (
-    BondStretch,
-    BoundaryShift,
-    Perturbation,
-    default_perturbation,
-)
+from isostat.lattice.perturbation import (BondStretch, BoundaryShift, Perturbation,
+                                          default_perturbation)
 from isostat.lattice.rational import displacements_exact
 
 #: Engines of :func:`displacements`.

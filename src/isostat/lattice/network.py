@@ -22,17 +22,8 @@ from isostat._random import as_generator
 from isostat._validate import check_choice, check_int, check_memory, check_probability, check_real
 from isostat.elastic.framework import Framework
 from isostat.lattice import _kernels, _reference
-from isostat.lattice.geometry import (
-    BOND_KINDS,
-    BOND_UNIT_VECTORS,
-    CONFIG_BOUNDARY,
-    CONFIG_L,
-    CONFIG_NAMES,
-    CONFIG_R,
-    CONFIG_S,
-    N_BOUNDARY_ROWS,
-    Lattice,
-)
+from isostat.lattice.geometry import (BOND_KINDS, BOND_UNIT_VECTORS, CONFIG_BOUNDARY, CONFIG_L,
+                                      CONFIG_NAMES, CONFIG_R, CONFIG_S, N_BOUNDARY_ROWS, Lattice)
 from isostat.lattice.rational import generate_exact
 
 __all__ = [

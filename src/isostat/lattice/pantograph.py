@@ -55,13 +55,8 @@ import numpy as np
 from isostat._validate import check_int, check_real
 from isostat.ensemble.engine import EnsembleOptions, run_ensemble
 from isostat.lattice.exact import displacements
-from isostat.lattice.geometry import (
-    BOND_KINDS,
-    BOND_UNIT_VECTORS,
-    N_BOUNDARY_ROWS,
-    SQRT3,
-    lower_neighbours,
-)
+from isostat.lattice.geometry import (BOND_KINDS, BOND_UNIT_VECTORS, N_BOUNDARY_ROWS, SQRT3,
+                                      lower_neighbours)
 from isostat.lattice.network import SUPPORTS, ContactNetwork, generate_network, network_from_config
 from isostat.lattice.perturbation import BondStretch
 from isostat.lattice.stress import elastic_response

@@ -13,13 +13,8 @@ import numpy as np
 
 from isostat._validate import check_int, check_real
 from isostat.elastic.framework import Framework
-from isostat.elastic.system import (
-    ElasticSolution,
-    Method,
-    bond_elongations,
-    bond_force_changes,
-    solve_elastic,
-)
+from isostat.elastic.system import (ElasticSolution, Method, bond_elongations, bond_force_changes,
+                                    solve_elastic)
 from isostat.lattice.geometry import N_BOUNDARY_ROWS
 from isostat.lattice.network import generate_network
 

@@ -21,15 +21,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from isostat.packing._kernels import (
-    ENERGY_ROUNDING_ULPS,
-    FIRE_ALPHA0,
-    FIRE_F_ALPHA,
-    FIRE_F_DEC,
-    FIRE_F_INC,
-    FIRE_N_MIN,
-    append_pair,
-)
+from isostat.packing._kernels import (ENERGY_ROUNDING_ULPS, FIRE_ALPHA0, FIRE_F_ALPHA, FIRE_F_DEC,
+                                      FIRE_F_INC, FIRE_N_MIN, append_pair)
 
 
 @njit(cache=True, fastmath=False, inline="always")

@@ -34,13 +34,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from isostat.elastic.framework import Framework
-from isostat.packing.contacts import (
-    PackingContacts,
-    contact_framework,
-    count_contacts,
-    find_contacts,
-    packing_susceptibility,
-)
+from isostat.packing.contacts import (PackingContacts, contact_framework, count_contacts,
+                                      find_contacts, packing_susceptibility)
 from isostat.packing.gravity import Packing, packing_forces
 from isostat.rigidity.analysis import analyze_rigidity
 

@@ -19,14 +19,8 @@ import numpy as np
 
 from isostat._validate import check_choice
 from isostat.elastic.framework import Framework
-from isostat.elastic.linalg import (
-    MaxwellCount,
-    compatibility_matrix,
-    degrees_of_freedom,
-    exact_rank,
-    maxwell_count,
-    numerical_rank,
-)
+from isostat.elastic.linalg import (MaxwellCount, compatibility_matrix, degrees_of_freedom,
+                                    exact_rank, maxwell_count, numerical_rank)
 from isostat.elastic.solvers import ElasticMethod
 from isostat.elastic.system import ElasticSolution, bond_force_changes, solve_elastic
 from isostat.packing import _kernels as _kern

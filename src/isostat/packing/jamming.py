@@ -31,20 +31,10 @@ import numpy as np
 from isostat._random import as_seed_sequence
 from isostat._validate import check_int, check_real
 from isostat.ensemble.engine import EnsembleOptions, run_ensemble
-from isostat.packing.isotropic import (
-    CONTACT_LAWS,
-    DEFAULT_FORCE_TOL,
-    DEFAULT_PRESSURE_TOL,
-    MAX_PRESSURE,
-    MIN_PRESSURE,
-    MIXTURES,
-    SIZE_RATIO,
-    count_isotropic_contacts,
-    generate_isotropic_packing,
-    isotropic_framework,
-    isotropic_rigidity,
-    relax_isotropic,
-)
+from isostat.packing.isotropic import (CONTACT_LAWS, DEFAULT_FORCE_TOL, DEFAULT_PRESSURE_TOL,
+                                       MAX_PRESSURE, MIN_PRESSURE, MIXTURES, SIZE_RATIO,
+                                       count_isotropic_contacts, generate_isotropic_packing,
+                                       isotropic_framework, isotropic_rigidity, relax_isotropic)
 from isostat.packing.moduli import isotropic_susceptibility, packing_moduli
 from isostat.stats import bootstrap, weighted_linear_fit
 

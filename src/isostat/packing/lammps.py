@@ -72,15 +72,8 @@ import numpy as np
 
 from isostat._validate import check_int, check_real
 from isostat.packing import gravity as relax
-from isostat.packing.gravity import (
-    DEFAULT_FORCE_TOL,
-    DEFAULT_MAX_STEPS,
-    MAX_OVERLAP_FRACTION,
-    MAX_POLYDISPERSITY,
-    SKIN,
-    Packing,
-    packing_forces,
-)
+from isostat.packing.gravity import (DEFAULT_FORCE_TOL, DEFAULT_MAX_STEPS, MAX_OVERLAP_FRACTION,
+                                     MAX_POLYDISPERSITY, SKIN, Packing, packing_forces)
 
 __all__ = ["load_lammps", "lammps_available", "LammpsRun", "generate_packing_lammps",
            "DT_FACTOR", "DAMPING_FACTOR", "CONTACT_DAMPING",

@@ -19,23 +19,11 @@ from isostat._random import int_seed
 from isostat._validate import check_int, check_real
 from isostat.ensemble.engine import EnsembleOptions, run_ensemble
 from isostat.packing import _kernels as _kern
-from isostat.packing.contacts import (
-    ContactTotals,
-    contact_framework,
-    count_contacts,
-    find_contacts,
-    force_decomposition,
-    packing_susceptibility,
-    rigidity_of_packing,
-    self_stress_count,
-)
-from isostat.packing.gravity import (
-    DEFAULT_FORCE_TOL,
-    DEFAULT_MAX_STEPS,
-    _fire,
-    generate_packing,
-    relax_packing,
-)
+from isostat.packing.contacts import (ContactTotals, contact_framework, count_contacts,
+                                      find_contacts, force_decomposition, packing_susceptibility,
+                                      rigidity_of_packing, self_stress_count)
+from isostat.packing.gravity import (DEFAULT_FORCE_TOL, DEFAULT_MAX_STEPS, _fire, generate_packing,
+                                     relax_packing)
 from isostat.stats import bootstrap, weighted_linear_fit
 
 __all__ = [

@@ -71,13 +71,8 @@ from scipy.linalg import svd
 
 from isostat._validate import check_int
 from isostat.elastic.framework import Framework
-from isostat.elastic.linalg import (
-    MaxwellCount,
-    compatibility_matrix,
-    declared_zero_modes,
-    maxwell_count,
-    numerical_rank_tolerance,
-)
+from isostat.elastic.linalg import (MaxwellCount, compatibility_matrix, declared_zero_modes,
+                                    maxwell_count, numerical_rank_tolerance)
 from isostat.io import atomic_write_bytes
 from isostat.rigidity._pebble import build_adjacency, fundamental_circuits, pebble_game
 from isostat.rigidity._sweep import sweep_kernel

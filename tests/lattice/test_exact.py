@@ -4,7 +4,7 @@ import numba
 import numpy as np
 import pytest
 
-from conftest import ROUNDING
+from tests.tolerances import ROUNDING
 from isostat.lattice.rational import displacements_exact
 from isostat.lattice.exact import displacements, stream_realisation
 from isostat.lattice.geometry import Lattice

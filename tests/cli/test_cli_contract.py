@@ -169,7 +169,7 @@ def test_the_cli_and_the_schemas_agree_on_the_version():
 
 
 def test_docs_page_is_the_rendered_schemas():
-    page = Path(__file__).resolve().parents[1] / "docs" / "cli-json.md"
+    page = Path(__file__).resolve().parents[2] / "docs" / "cli-json.md"
     assert page.read_text() == schemas.markdown(), "regenerate: isostat.cli.schemas.markdown()"
 
 

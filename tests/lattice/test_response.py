@@ -4,19 +4,14 @@ import math
 
 import numpy as np
 import pytest
-from conftest import ROUNDING
+from tests.tolerances import ROUNDING
 
 from isostat.ensemble.engine import EnsembleOptions
 from isostat.lattice.exact import displacements
 from isostat.lattice.network import SUPPORTS, generate_network, network_from_config
 from isostat.lattice.perturbation import BondStretch
-from isostat.lattice.response import (
-    cone_mean_response,
-    fit_tail,
-    force_distribution,
-    mean_response_scaling,
-    response_identity,
-)
+from isostat.lattice.response import (cone_mean_response, fit_tail, force_distribution,
+                                      mean_response_scaling, response_identity)
 from isostat.stats import power_law_fit
 
 

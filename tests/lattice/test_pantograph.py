@@ -5,7 +5,7 @@ import itertools
 import numpy as np
 import pytest
 
-from conftest import ROUNDING
+from tests.tolerances import ROUNDING
 from isostat.ensemble.engine import EnsembleOptions
 from isostat.lattice import _kernels
 from isostat.lattice.exact import displacements

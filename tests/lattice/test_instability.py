@@ -6,7 +6,7 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from conftest import ROUNDING
+from tests.tolerances import ROUNDING
 from isostat.ensemble.engine import EnsembleOptions
 from isostat.lattice import _instability_reference as ref
 from isostat.lattice.instability import (InstabilityTask, critical_overload, elastic_rearrangement,

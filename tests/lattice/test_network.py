@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from conftest import ROUNDING
+from tests.tolerances import ROUNDING
 from isostat.ensemble.engine import EnsembleOptions
 from isostat.lattice.geometry import CONFIG_L, CONFIG_R, CONFIG_S
 from isostat.lattice.network import generate_network, network_from_config

@@ -1,0 +1,1 @@
+"""The tests of isostat: one folder per subpackage, cross-cutting tests at the root."""
