@@ -16,6 +16,7 @@ A violation names the file, the line and the rule.
 from __future__ import annotations
 
 import ast
+import sys
 from pathlib import Path
 
 import pytest
@@ -119,7 +120,7 @@ def test_a_violation_names_the_file_the_line_and_the_rule(tmp_path, monkeypatch,
         (fake / sub / "__init__.py").write_text("")
     (fake / "__init__.py").write_text("")
     (fake / "elastic" / "planted.py").write_text("import numpy\n\n" + source)
-    monkeypatch.setattr(__import__(__name__), "PACKAGE", fake)
+    monkeypatch.setattr(sys.modules[__name__], "PACKAGE", fake)
     found = violations()
     assert len(found) == 1
     assert found[0].startswith(str(Path("isostat") / "elastic" / "planted.py") + ":")
