@@ -34,11 +34,25 @@ __version__ = "0.1.0"
 
 
 def _public_modules(packages_only: bool = False) -> frozenset:
-    """Subpackages (and public base modules) of this package, read from its folder."""
-    import pkgutil
+    """Subpackages (and public base modules) of this package, read from its folder.
 
-    return frozenset(m.name for m in pkgutil.iter_modules(__path__)
-                     if not m.name.startswith("_") and (m.ispkg or not packages_only))
+    A directory listing rather than ``pkgutil`` (which imports ``inspect``): this runs on
+    every ``from isostat import <subpackage>``, the command line's start-up included.
+    """
+    import os
+
+    here = __path__[0]
+    names = set()
+    for entry in os.scandir(here):
+        name = entry.name
+        if name.startswith(("_", ".")):
+            continue
+        if entry.is_dir():
+            if os.path.exists(os.path.join(entry.path, "__init__.py")):
+                names.add(name)
+        elif not packages_only and name.endswith(".py"):
+            names.add(name[:-3])
+    return frozenset(names)
 
 
 def _entry_points() -> dict:

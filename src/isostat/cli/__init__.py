@@ -17,7 +17,6 @@ import sys
 
 from isostat import __version__
 from isostat.cli._common import Parser, run_context, warn
-from isostat.cli._sweep import dispatch
 
 __all__ = ["main", "console_main", "build_parser"]
 
@@ -104,7 +103,11 @@ def main(argv: list[str] | None = None) -> int:
     with warnings.catch_warnings(), run_context(args.command):
         warnings.showwarning = show
         try:
-            # One run, a sweep over comma lists, or CSV (isostat.cli._sweep).
+            # One run, a sweep over comma lists, or CSV (isostat.cli._sweep).  Imported here,
+            # after parsing: its records are dataclasses, whose import (inspect) would cost
+            # `isostat --help` about 10 ms.
+            from isostat.cli._sweep import dispatch
+
             status = int(dispatch(args) or 0)
             sys.stdout.flush()            # a full or closed stdout fails here, not at exit
             return status

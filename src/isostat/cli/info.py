@@ -10,9 +10,8 @@ from __future__ import annotations
 
 import argparse
 
-from isostat import __version__
+from isostat import __version__, elastic
 from isostat.cli._common import emit_json
-from isostat.elastic.solvers import SMALL_DIRECT_DOF, direct_backends
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -120,12 +119,14 @@ def _dummy():  # pragma: no cover - only its identity is used by numba's locator
 
 
 def _backend_facts() -> dict:
-    # isostat.elastic.solvers owns the back-end choice (light: no SciPy import to ask it)
-    small, large = direct_backends(SMALL_DIRECT_DOF), direct_backends(None)
+    # isostat.elastic.solvers owns the back-end choice (read through the lazy face: only
+    # `isostat info` loads it)
+    threshold = elastic.solvers.SMALL_DIRECT_DOF
+    small, large = elastic.direct_backends(threshold), elastic.direct_backends(None)
     return {"elastic_backends": list(small.available),
             "elastic_backends_missing": dict(small.missing),
             "elastic_auto": {"small": small.auto, "large": large.auto,
-                             "threshold_dof": SMALL_DIRECT_DOF}}
+                             "threshold_dof": threshold}}
 
 
 def _locator_classes(caching) -> list:
