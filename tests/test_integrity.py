@@ -15,11 +15,13 @@ import subprocess
 import sys
 import threading
 import time
+import zipfile
 
 import numpy as np
 import pytest
 
 import isostat
+from isostat import packing
 from isostat.cli import main
 from isostat.ensemble.checkpoint import CheckpointWarning, _ResumeLock
 from isostat.lattice.observables import SusceptibilityTask
@@ -535,3 +537,44 @@ def test_graphml_bad_boolean_names_the_attribute(tmp_path, bad):
     path.write_text(GRAPHML.format(type="string", a="true", b="true", c=bad))
     code, _, err = _cli(["rigidity", "--graph", str(path)])
     assert code == 2 and "'fixed'" in err and "node 'c'" in err, err
+
+
+# ------------------------------------------------------------------ issue 23: bad packing files
+
+def _analyze_process(path, *extra):
+    return subprocess.run([sys.executable, "-m", "isostat.cli", "analyze", str(path), *extra],
+                          capture_output=True, text=True, timeout=120)
+
+
+def test_bad_packing_files_exit_2_with_the_file_and_field_named(tmp_path):
+    # a real process on real files: a %.6g dump of a stiff pile (overlaps below its digits),
+    # coincident grains, a non-finite floor and a declared 3.2 GB array -- exit 2, one line each
+    p = packing.generate_packing(20, seed=1)
+    dump = tmp_path / "six.dump"
+    with open(dump, "w") as fh:
+        fh.write(f"ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n{p.n_grains}\n"
+                 f"ITEM: BOX BOUNDS pp fm pp\n0 {p.width:.6g}\n0 30\n-0.5 0.5\n"
+                 "ITEM: ATOMS id type x y radius\n")
+        for g, ((x, y), d) in enumerate(zip(p.positions, p.diameters)):
+            fh.write(f"{g + 1} 1 {x:.6g} {y:.6g} {d / 2:.6g}\n")
+    plain = dict(positions=p.positions, radii=p.diameters / 2, box=[[0, p.width], [0, 30]],
+                 floor=0.0)
+    same = p.positions.copy()
+    same[3] = same[4]
+    np.savez(tmp_path / "same.npz", **{**plain, "positions": same})
+    np.savez(tmp_path / "floor.npz", **{**plain, "floor": -np.inf})
+    with zipfile.ZipFile(tmp_path / "bomb.npz", "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        with zf.open("positions.npy", "w", force_zip64=True) as fh:
+            np.lib.format.write_array_header_1_0(
+                fh, {"descr": "<f8", "fortran_order": False, "shape": (200_000_000, 2)})
+            fh.write(bytes(1 << 24))
+        for name, value in (("radii", np.ones(3)), ("box", np.eye(2)), ("floor", 0.0)):
+            with zf.open(f"{name}.npy", "w") as fh:
+                np.lib.format.write_array(fh, np.asarray(value))
+    for name, field in (("six.dump", "x y radius"), ("same.npz", "x y"), ("floor.npz", "floor"),
+                        ("bomb.npz", "positions")):
+        proc = _analyze_process(tmp_path / name, "--json")
+        assert proc.returncode == 2, (name, proc.stderr)
+        assert f"{name}: field '{field}'" in proc.stderr and "Traceback" not in proc.stderr
+        assert proc.stdout == ""
+    assert "--contact-tol" in _analyze_process(dump).stderr

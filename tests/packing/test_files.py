@@ -7,6 +7,7 @@ no hand-written fixture stands in for them.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -315,3 +316,151 @@ def test_analyze_options_and_png(tmp_path, capsys, lammps_files):
 def test_analyze_refuses_bad_input_cleanly(tmp_path, capsys):
     assert main(["analyze", str(tmp_path / "missing.npz")]) == 2
     assert "no such file" in capsys.readouterr().err
+
+
+# ----------------------------------------------------------------------------- issue 23: bad files
+
+@pytest.fixture(scope="module")
+def stiff_pile():
+    """The default stiff pile (k = 1e6): real overlaps <= 1e-5 mean diameters."""
+    return pk.generate_packing(50, seed=0)
+
+
+def _write_dump(path, p, fmt, box=None):
+    r = 0.5 * p.diameters
+    xlo, xhi = box if box is not None else (0.0, p.width)
+    with open(path, "w") as fh:
+        fh.write(f"ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n{p.n_grains}\n"
+                 "ITEM: BOX BOUNDS pp fm pp\n")
+        fh.write(f"{xlo:{fmt}} {xhi:{fmt}}\n0 {p.positions[:, 1].max() + 2:{fmt}}\n-0.5 0.5\n"
+                 "ITEM: ATOMS id type x y radius\n")
+        for g, ((x, y), rr) in enumerate(zip(p.positions, r)):
+            fh.write(f"{g + 1} 1 {x:{fmt}} {y:{fmt}} {rr:{fmt}}\n")
+    return path
+
+
+def _npz(path, **arrays):
+    with open(path, "wb") as fh:
+        np.savez(fh, **arrays)
+    return path
+
+
+def _plain(p):
+    return dict(positions=p.positions, radii=0.5 * p.diameters, weights=p.weights,
+                box=np.array([[0.0, p.width], [0.0, 20.0]]), periodic=np.array([True, False]),
+                floor=0.0, stiffness=p.stiffness, force_tol=1e-6)
+
+
+def _err(capsys, argv):
+    try:
+        rc = main(argv)
+    except SystemExit as exc:  # argparse refuses an option value itself
+        rc = exc.code
+    return rc, capsys.readouterr().err
+
+
+def test_six_digit_dump_of_a_stiff_pile_is_refused_with_the_numbers(stiff_pile, tmp_path, capsys):
+    # row 1: %.6g of coordinates ~7 resolves 5e-6, the overlaps are <= 1e-5
+    path = _write_dump(tmp_path / "p6.dump", stiff_pile, ".6g")
+    with pytest.raises(ValueError, match=r"p6\.dump: field 'x y radius'.*cannot resolve.*"
+                       r"threshold 3e-05.*--contact-tol"):
+        pio.read_packing(path)
+    rc, err = _err(capsys, ["analyze", str(path), "--json"])
+    assert rc == 2 and "overlap by at most" in err and "dump_modify format float" in err
+    # an explicit threshold is accepted, with a warning naming both numbers, never isostatic
+    with pytest.warns(pio.ResolutionWarning, match="3e-05"):
+        pf = pio.read_packing(path, contact_tol=0.0)
+    assert pf.overlap_tol == 0.0 and pf.contacts.n_contacts > 0
+
+
+def test_full_precision_dump_without_stiffness_is_analysed(stiff_pile, tmp_path, capsys):
+    # row 6: the pebble game does not need k; the susceptibility does and says which option
+    path = _write_dump(tmp_path / "full.dump", stiff_pile, ".17g")
+    assert main(["analyze", str(path), "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    assert (rec["contacts"], rec["rattlers"], rec["isostatic"]) == (99, 0, True)
+    rc, err = _err(capsys, ["analyze", str(path), "--susceptibility"])
+    assert rc == 2 and "full.dump" in err and "--stiffness" in err
+
+
+def test_zero_contacts_is_never_isostatic(stiff_pile):
+    # shrunken grains touch nothing: rattlers only, no network, not isostatic
+    apart = dataclasses.replace(stiff_pile, diameters=0.5 * stiff_pile.diameters)
+    a = analyze_packing(apart)
+    assert a.count.contacts == 0 and a.count.n_rattlers == 50 and not a.isostatic
+
+
+@pytest.mark.parametrize("change, field", [
+    (dict(floor=np.nan), "floor"), (dict(floor=-np.inf), "floor"),
+    (dict(floor=-1e300), "floor"),
+    (dict(weights=np.full(50, np.nan)), "weights"), (dict(weights=np.full(50, np.inf)), "weights"),
+    (dict(force_tol=np.nan), "force_tol"), (dict(force_tol=-1.0), "force_tol"),
+    (dict(stiffness=np.inf), "stiffness"),
+    (dict(box=np.array([[-1e300, 1e300], [0.0, 1.0]])), "box"),
+])
+def test_non_finite_or_absurd_npz_geometry_is_refused(stiff_pile, tmp_path, capsys, change, field):
+    # rows 2 and 10
+    path = _npz(tmp_path / "bad.npz", **{**_plain(stiff_pile), **change})
+    with pytest.raises(ValueError, match=rf"bad\.npz: field '{field}'"):
+        pio.read_packing(path)
+    rc, err = _err(capsys, ["analyze", str(path)])
+    assert rc == 2 and "bad.npz" in err and field in err
+
+
+def test_absurd_dump_box_and_options_are_refused(stiff_pile, tmp_path, capsys):
+    # row 2: a box of [-1e308, 1e308]; --floor nan; options out of range (row 10)
+    path = _write_dump(tmp_path / "box.dump", stiff_pile, ".17g", box=(-1e308, 1e308))
+    rc, err = _err(capsys, ["analyze", str(path)])
+    assert rc == 2 and "box.dump: field 'box'" in err
+    good = _write_dump(tmp_path / "good.dump", stiff_pile, ".17g")
+    rc, err = _err(capsys, ["analyze", str(good), "--floor", "nan"])
+    assert rc == 2 and "--floor" in err
+    for kw, option in (("force_tol", "--tol"), ("overlap_tol", "--overlap-tol"),
+                       ("floor", "--floor"), ("stiffness", "--stiffness")):
+        for bad in (float("nan"), -1.0 if kw != "floor" else float("inf")):
+            with pytest.raises(ValueError, match=rf"{kw}=.*{option}"):
+                pio.read_packing(good, **{kw: bad})
+
+
+@pytest.mark.parametrize("change, field", [
+    (dict(positions=np.zeros(3)), "positions"),
+    (dict(floor=np.zeros(3)), "floor"),
+    (dict(periodic=np.array(True)), "periodic"),
+    (dict(periodic=np.array([True])), "periodic"),
+    (dict(radii=np.array(["a"] * 50)), "radii"),
+    (dict(weights=np.zeros((50, 2))), "weights"),
+    ("coincident", "x y"),
+])
+def test_malformed_npz_or_coincident_grains_are_input_errors(stiff_pile, tmp_path, capsys,
+                                                           change, field):
+    # row 9: exit 2 with the array named, never an internal error
+    arrays = _plain(stiff_pile)
+    if change == "coincident":
+        pos = arrays["positions"].copy()
+        pos[1] = pos[0]
+        change = dict(positions=pos)
+    path = _npz(tmp_path / "bad.npz", **{**arrays, **change})
+    rc, err = _err(capsys, ["analyze", str(path)])
+    assert rc == 2 and f"bad.npz: field '{field}'" in err, err
+
+
+def test_npz_bomb_is_refused_before_decompressing(tmp_path, capsys):
+    # row 11: ~3 MB on disk, 3.2 GB declared; the zip directory and .npy header give it away
+    import time
+    import zipfile
+    path = tmp_path / "bomb.npz"
+    n = 200_000_000
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        with zf.open("positions.npy", "w", force_zip64=True) as fh:
+            np.lib.format.write_array_header_1_0(
+                fh, {"descr": "<f8", "fortran_order": False, "shape": (n, 2)})
+            block = bytes(1 << 24)
+            for _ in range(16 * n // (1 << 24) // 8):
+                fh.write(block)
+        for name, value in (("radii", np.ones(3)), ("box", np.eye(2)), ("floor", 0.0)):
+            with zf.open(f"{name}.npy", "w") as fh:
+                np.lib.format.write_array(fh, np.asarray(value))
+    t0 = time.perf_counter()
+    rc, err = _err(capsys, ["analyze", str(path)])
+    assert rc == 2 and "field 'positions'" in err and "limit" in err
+    assert time.perf_counter() - t0 < 10

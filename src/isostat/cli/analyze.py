@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from isostat import packing, plot
-from isostat.cli._common import emit_json, nonnegative_real, positive_real
+from isostat.cli._common import emit_json, finite_real, nonnegative_real, positive_real
 
 #: Kept in step with isostat.packing.files.FORMATS (not imported: --help stays light).
 _FORMATS = ("auto", "lammps-dump", "lammps-data", "csv", "npz")
@@ -28,7 +28,7 @@ def register(subparsers) -> None:
     p.add_argument("--stiffness", type=positive_real, default=None,
                    help="contact stiffness k in units of mean weight / mean diameter (default: "
                         "the file's, else estimated from --forces, else unknown)")
-    p.add_argument("--floor", type=float, default=None,
+    p.add_argument("--floor", type=finite_real, default=None,
                    help="height of the floor in the file's units (LAMMPS files; default: the "
                         "lower y bound of the box)")
     p.add_argument("--tol", type=positive_real, default=None,
@@ -37,6 +37,10 @@ def register(subparsers) -> None:
     p.add_argument("--overlap-tol", type=nonnegative_real, default=0.0,
                    help="extra contact tolerance in mean diameters, added to the file's "
                         "printing resolution (default 0)")
+    p.add_argument("--contact-tol", type=nonnegative_real, default=None,
+                   help="the contact threshold itself in mean diameters, replacing the one "
+                        "inferred from the file's printed digits (default: inferred; a file "
+                        "whose overlaps its digits cannot resolve is refused)")
     p.add_argument("--susceptibility", action="store_true",
                    help="also solve the elastic response to a unit floor shift (model §5)")
     p.add_argument("--regions", action="store_true",
@@ -52,7 +56,11 @@ def run(args) -> int:
 
     t0 = time.perf_counter()
     pf = packing.read_packing(args.file, args.format, forces=args.forces, stiffness=args.stiffness,
-                              floor=args.floor, force_tol=args.tol, overlap_tol=args.overlap_tol)
+                              floor=args.floor, force_tol=args.tol, overlap_tol=args.overlap_tol,
+                              contact_tol=args.contact_tol)
+    if args.susceptibility and not pf.packing.stiffness > 0:
+        raise ValueError(f"{pf.path}: field 'stiffness': unknown (the file states none and no "
+                         "force dump gives it), and --susceptibility needs it: pass --stiffness")
     analysis = packing.analyze_packing(pf.packing, pf.contacts, susceptibility=args.susceptibility,
                                        regions=args.regions,
                                        max_force_residual=pf.packing.max_force_residual)

@@ -29,7 +29,7 @@ C. F. Moukarzel (1998), §2.1; model §7, §8.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -68,7 +68,8 @@ class PackingAnalysis:
     floppy_modes : int
         Mechanisms other than the horizontal translation.
     isostatic : bool
-        ``redundant_bonds == 0 and floppy_modes == 0``.
+        ``redundant_bonds == 0 and floppy_modes == 0`` and at least one contact (a
+        packing of rattlers only is not isostatic).
     rigid_clusters : int
         Rigid clusters of the pebble game (the floor's cluster included).
     max_force_residual : float
@@ -172,8 +173,15 @@ def analyze_packing(packing: Packing, contacts: PackingContacts | None = None, *
     redundant = floppy = clusters = 0
     grain = np.zeros(0, dtype=np.int64)
     reg = None
+    if susceptibility and not (np.isfinite(packing.stiffness) and packing.stiffness > 0):
+        raise ValueError(f"the susceptibility needs the contact stiffness, and this packing's is "
+                         f"unknown ({packing.stiffness}): pass it (read_packing stiffness=, "
+                         "isostat analyze --stiffness)")
     if count.n_grains - count.n_rattlers > 0:
-        cf = contact_framework(packing, contacts)
+        # the pebble game is geometric: an unknown stiffness (a file without one) is no obstacle
+        rigid = packing if np.isfinite(packing.stiffness) and packing.stiffness > 0 else replace(
+            packing, stiffness=1.0)
+        cf = contact_framework(rigid, contacts)
         grain = np.asarray(cf.grain)
         framework = _anchored_framework(cf)
         rigidity = analyze_rigidity(framework)
@@ -190,7 +198,8 @@ def analyze_packing(packing: Packing, contacts: PackingContacts | None = None, *
     sus = packing_susceptibility(packing) if susceptibility else None
     return PackingAnalysis(count=count, rigidity=rigidity, framework=framework, grain=grain,
                            redundant_bonds=redundant, floppy_modes=floppy,
-                           isostatic=bool(redundant == 0 and floppy == 0),
+                           # no contact network at all is not an isostatic one
+                           isostatic=bool(redundant == 0 and floppy == 0 and count.contacts > 0),
                            rigid_clusters=clusters,
                            max_force_residual=residual,
                            susceptibility=sus, regions=reg)

@@ -54,6 +54,21 @@ Contacts
     against the geometry: a listed pair whose overlap is below ``-tolerance``,
     or a geometric contact deeper than the tolerance missing from the dump,
     refuses the files (they do not describe the same state).
+Precision
+    Without a force dump, overlaps in ``(0, tolerance]`` are contacts the
+    printed digits cannot decide.  When they are at least as many as the
+    resolved ones the file is refused (the message gives both numbers and the
+    fix: full-precision output, or ``contact_tol`` / ``--contact-tol``, the
+    threshold stated explicitly); when fewer, a :class:`ResolutionWarning`
+    gives the numbers.  A packing with no contact is never isostatic.
+Limits
+    Coordinates, radii, weights, box, floor and tolerances must be finite;
+    the box width and heights above the floor at most
+    ``MAX_EXTENT_PER_GRAIN`` mean diameters per grain; coincident centres
+    are refused.  An NPZ file's members are checked from the zip directory
+    and their ``.npy`` headers (shape, dtype, size) before anything is
+    decompressed: at most ``MAX_NPZ_GRAINS`` grains, each member at most
+    ``NPZ_SIZE_FACTOR`` × 8 bytes per value its shape needs.
 
 Errors
     Malformed, truncated and inconsistent files raise :class:`ValueError`
@@ -63,6 +78,8 @@ Errors
 from __future__ import annotations
 
 import math
+import warnings
+import zipfile
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Literal
@@ -76,7 +93,8 @@ __all__ = [
     "FORMATS", "PackingFormat", "DEFAULT_OVERLAP_TOL", "FULL_PRECISION_DIGITS",
     "POSITION_RESOLUTION_FACTOR", "ROUNDING_ULPS", "ContactCrossCheck", "PackingFile", "detect_format",
     "read_packing", "read_lammps_dump", "read_lammps_data", "read_plain", "write_packing",
-    "write_lammps_data",
+    "write_lammps_data", "MAX_EXTENT_PER_GRAIN", "MAX_NPZ_GRAINS", "NPZ_SIZE_FACTOR",
+    "ResolutionWarning",
 ]
 
 PackingFormat = Literal["auto", "lammps-dump", "lammps-data", "csv", "npz"]
@@ -94,6 +112,18 @@ POSITION_RESOLUTION_FACTOR = 6.0
 ROUNDING_ULPS = 64
 #: Version written in (and accepted from) plain files.
 PLAIN_VERSION = 1
+#: The box width and every height above the floor must be at most this many mean diameters
+#: per grain (a pile of n grains is at most n diameters tall): beyond, the geometry is absurd.
+MAX_EXTENT_PER_GRAIN = 1000.0
+#: Largest grain count an NPZ file may declare (its ``positions`` header), read before
+#: anything is decompressed.
+MAX_NPZ_GRAINS = 10_000_000
+#: An NPZ member may hold at most this many times the bytes its grain count needs.
+NPZ_SIZE_FACTOR = 4
+
+
+class ResolutionWarning(UserWarning):
+    """Some overlaps of a packing file lie below what its printed digits resolve."""
 
 
 @dataclass(frozen=True)
@@ -194,6 +224,32 @@ def _to_int(tok: str, path, line, field) -> int:
         raise _fail(path, line, field, f"expected an integer, got {tok!r}") from None
 
 
+def _check_option(name: str, value, *, minimum: float | None = None, strict: bool = False,
+                  option: str | None = None) -> float:
+    """A finite real option (``None`` passes through), naming the keyword and the CLI flag."""
+    if value is None:
+        return None
+    flag = f" (isostat analyze {option})" if option else ""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}={value!r}{flag}: must be a finite number") from None
+    bad = not math.isfinite(v) or (minimum is not None and (v <= minimum if strict
+                                                            else v < minimum))
+    if bad:
+        rng = "" if minimum is None else f" {'>' if strict else '>='} {minimum:g}"
+        raise ValueError(f"{name}={value!r}{flag}: must be a finite number{rng}")
+    return v
+
+
+def _check_finite(path, field, values, ids, what="") -> None:
+    bad = ~np.isfinite(values)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise _fail(path, None, field, f"must be finite, got {values[i]} for atom id {ids[i]}"
+                    f"{what}")
+
+
 def _significant_digits(tok: str) -> int:
     mant = tok.lower().split("e")[0].lstrip("+-").replace(".", "").lstrip("0")
     return max(len(mant), 1)
@@ -254,11 +310,30 @@ def detect_format(path) -> str:
 
 def _assemble(path, fmt, *, x, y, radii, weights, ids, xlo, xhi, floor, stiffness,
               force_tol, overlap_tol, resolution, timestep, atom_forces=None,
-              pair_dump=None) -> PackingFile:
+              pair_dump=None, contact_tol=None) -> PackingFile:
     """Rescale to isostat's units, build the Packing, find and cross-check contacts."""
     n = len(x)
     if n < 2:
         raise _fail(path, None, "atoms", f"a packing needs at least 2 grains, got {n}")
+    try:  # values from the file or the caller: the message names the file too
+        force_tol = _check_option("force_tol", force_tol, minimum=0.0, option="--tol")
+        overlap_tol = _check_option("overlap_tol", overlap_tol, minimum=0.0,
+                                    option="--overlap-tol")
+        contact_tol = _check_option("contact_tol", contact_tol, minimum=0.0,
+                                    option="--contact-tol")
+        if stiffness is not None and not (isinstance(stiffness, float) and math.isnan(stiffness)):
+            stiffness = _check_option("stiffness", stiffness, minimum=0.0, strict=True,
+                                      option="--stiffness")
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None
+    ids = np.asarray(ids)
+    for field, values in (("x", x), ("y", y), ("radius", radii), ("weight", weights)):
+        _check_finite(path, field, np.asarray(values, dtype=float), ids)
+    for field, value in (("xlo", xlo), ("xhi", xhi)):
+        if not math.isfinite(value):
+            raise _fail(path, None, "box", f"{field} must be finite, got {value}")
+    if not math.isfinite(floor):
+        raise _fail(path, None, "floor", f"must be finite, got {floor} (isostat analyze --floor)")
     if np.any(radii <= 0):
         bad = int(np.argmax(radii <= 0))
         raise _fail(path, None, "radius", f"must be > 0, got {radii[bad]} for atom id {ids[bad]}")
@@ -273,6 +348,11 @@ def _assemble(path, fmt, *, x, y, radii, weights, ids, xlo, xhi, floor, stiffnes
     L = _unit(diam)
     W = _unit(weights)
     width = (xhi - xlo) / L
+    extent = MAX_EXTENT_PER_GRAIN * max(n, 10)
+    if not (math.isfinite(width) and width <= extent):
+        raise _fail(path, None, "box", f"the x period [{xlo}, {xhi}] is {width:.6g} mean "
+                    f"diameters, more than {MAX_EXTENT_PER_GRAIN:g} per grain ({extent:.6g} for "
+                    f"{n} grains): not the box of this packing")
     if not width >= 2.0 * (diam.max() / L + SKIN):
         raise _fail(path, None, "box", f"the x period ({width:.6g} mean diameters) must be at "
                     f"least 2 (d_max + {SKIN}) for the minimum image to be unique")
@@ -282,7 +362,15 @@ def _assemble(path, fmt, *, x, y, radii, weights, ids, xlo, xhi, floor, stiffnes
         bad = int(np.argmin(pos[:, 1]))
         raise _fail(path, None, "y", f"atom id {ids[bad]} lies below the floor "
                     f"(y = {y[bad]} < floor = {floor})")
-    tol = max(float(overlap_tol), POSITION_RESOLUTION_FACTOR * resolution / L)
+    top = float(np.max(pos[:, 1]))
+    if not (math.isfinite(top) and top <= extent):
+        bad = int(np.argmax(pos[:, 1]))
+        raise _fail(path, None, "floor", f"atom id {ids[bad]} lies {top:.6g} mean diameters "
+                    f"above the floor (y = {y[bad]}, floor = {floor}), more than "
+                    f"{MAX_EXTENT_PER_GRAIN:g} per grain ({extent:.6g}): pass the floor's "
+                    "height (isostat analyze --floor)")
+    printed = POSITION_RESOLUTION_FACTOR * resolution / L
+    tol = max(float(overlap_tol), printed) if contact_tol is None else float(contact_tol)
     k = float("nan") if stiffness is None else float(stiffness)
     d = diam / L
     w = weights / W
@@ -291,8 +379,11 @@ def _assemble(path, fmt, *, x, y, radii, weights, ids, xlo, xhi, floor, stiffnes
                       force_tol=float(force_tol), max_force_residual=float("nan"),
                       converged=False, steps=0, energy=float("nan"), uphill_rejections=0,
                       stages=(k,), stage_steps=(0,))
+    _check_coincident(path, pos, d, float(width), ids)
     geo = find_contacts(base)
     keep = geo.overlap > tol
+    if pair_dump is None:
+        _check_resolution(path, geo.overlap, tol, printed, resolution / L, contact_tol)
     geo = _subset(geo, keep)
     source, check, contacts = "geometry", None, geo
     if pair_dump is not None:
@@ -345,6 +436,52 @@ def _assemble(path, fmt, *, x, y, radii, weights, ids, xlo, xhi, floor, stiffnes
                        overlap_tol=tol, contacts_source=source, cross_check=check,
                        residual_source=residual_source,
                        timestep=timestep, length_unit=L, ids=np.asarray(ids, dtype=np.int64))
+
+
+def _check_coincident(path, pos, d, width, ids) -> None:
+    """Refuse two grains whose centres coincide (no contact normal exists)."""
+    key = np.round(pos, 12)
+    order = np.lexsort((key[:, 1], key[:, 0]))
+    same = np.all(np.diff(key[order], axis=0) == 0, axis=1)
+    if same.any():
+        e = int(np.argmax(same))
+        a, b = ids[order[e]], ids[order[e + 1]]
+        raise _fail(path, None, "x y", f"atoms ids {a} and {b} have the same centre "
+                    f"({pos[order[e], 0]:.17g}, {pos[order[e], 1]:.17g} mean diameters): "
+                    "coincident grains have no contact normal")
+
+
+def _check_resolution(path, overlap, tol, printed, resolution, contact_tol) -> None:
+    """Refuse or warn when overlaps lie below what the printed digits resolve.
+
+    ``overlap`` are the positive overlaps (mean diameters); ``printed`` the
+    threshold the digits impose (``POSITION_RESOLUTION_FACTOR × resolution``).
+    """
+    small = (overlap > 0) & (overlap <= tol)
+    n_small, n_deep = int(small.sum()), int((overlap > tol).sum())
+    if contact_tol is not None and contact_tol < printed and n_small + n_deep:
+        warnings.warn(f"{path}: contacts are overlaps > {contact_tol:.3g} (contact_tol, "
+                      f"--contact-tol), below the file's printing resolution: the threshold its "
+                      f"digits support is {printed:.3g} mean diameters "
+                      f"({POSITION_RESOLUTION_FACTOR:g} × {resolution:.3g}); "
+                      f"{int(((overlap > contact_tol) & (overlap <= printed)).sum())} contacts "
+                      "are decided by digits the file does not hold", ResolutionWarning,
+                      stacklevel=3)
+        return
+    if not n_small:
+        return
+    largest = float(np.max(overlap[small]))
+    numbers = (f"{n_small} of the {n_small + n_deep} overlapping pairs overlap by at most "
+               f"{largest:.3g} mean diameters, not above the contact threshold {tol:.3g} "
+               f"({POSITION_RESOLUTION_FACTOR:g} × the printing resolution {resolution:.3g} "
+               "of the coordinates and radii)")
+    fix = ("write the file with full precision (LAMMPS: dump_modify format float %.17g), or "
+           "state the threshold with contact_tol= (isostat analyze --contact-tol)")
+    if n_small >= n_deep:
+        raise _fail(path, None, "x y radius", f"the file's digits cannot resolve its contacts: "
+                    f"{numbers}; {fix}")
+    warnings.warn(f"{path}: {numbers}: they are counted as not touching; {fix}",
+                  ResolutionWarning, stacklevel=3)
 
 
 def _subset(c: PackingContacts, keep: np.ndarray) -> PackingContacts:
@@ -571,7 +708,8 @@ def _read_pair_dump(path, timestep):
 def read_lammps_dump(path, *, forces=None, frame: int = -1, stiffness: float | None = None,
                      gravity: float = 1.0, floor: float | None = None,
                      force_tol: float = DEFAULT_FORCE_TOL,
-                     overlap_tol: float = DEFAULT_OVERLAP_TOL) -> PackingFile:
+                     overlap_tol: float = DEFAULT_OVERLAP_TOL,
+                     contact_tol: float | None = None) -> PackingFile:
     """Read one frame of a LAMMPS ``dump custom`` file of a 2D disk packing.
 
     Parameters
@@ -602,6 +740,11 @@ def read_lammps_dump(path, *, forces=None, frame: int = -1, stiffness: float | N
         Tolerance for ``converged`` (units of the mean weight).
     overlap_tol : float
         Extra contact tolerance in mean diameters (see the module's Conventions).
+    contact_tol : float, optional
+        The contact threshold itself (mean diameters), replacing the one inferred
+        from the printed digits (a :class:`ResolutionWarning` says when it is below
+        them).  Without it, a file whose overlaps are mostly below the inferred
+        threshold is refused, and one with a few such pairs warned about.
 
     Returns
     -------
@@ -658,7 +801,7 @@ def read_lammps_dump(path, *, forces=None, frame: int = -1, stiffness: float | N
                      weights=weights, ids=ids.astype(np.int64), xlo=xlo, xhi=xhi, floor=floor,
                      stiffness=stiffness, force_tol=force_tol, overlap_tol=overlap_tol,
                      resolution=_resolution(tokens + rtok), timestep=fr["timestep"],
-                     atom_forces=atom_forces, pair_dump=pair_dump)
+                     atom_forces=atom_forces, pair_dump=pair_dump, contact_tol=contact_tol)
 
 
 def _check_positive(name: str, value) -> float:
@@ -675,7 +818,8 @@ def _check_positive(name: str, value) -> float:
 
 def read_lammps_data(path, *, stiffness: float | None = None, gravity: float = 1.0,
                      floor: float | None = None, force_tol: float = DEFAULT_FORCE_TOL,
-                     overlap_tol: float = DEFAULT_OVERLAP_TOL) -> PackingFile:
+                     overlap_tol: float = DEFAULT_OVERLAP_TOL,
+                     contact_tol: float | None = None) -> PackingFile:
     """Read a LAMMPS data file (``atom_style sphere``) of a 2D disk packing.
 
     The ``Atoms`` section has ``id type diameter density x y z [ix iy iz]``;
@@ -772,14 +916,15 @@ def read_lammps_data(path, *, stiffness: float | None = None, gravity: float = 1
                      floor=ylo if floor is None else floor, stiffness=stiffness,
                      force_tol=force_tol, overlap_tol=overlap_tol,
                      resolution=_resolution(cols["x"] + cols["y"] + cols["diameter"]),
-                     timestep=None)
+                     timestep=None, contact_tol=contact_tol)
 
 
 # ----------------------------------------------------------------------------- plain format
 
 def read_plain(path, *, format: Literal["auto", "csv", "npz"] = "auto",
                stiffness: float | None = None, force_tol: float | None = None,
-               overlap_tol: float = DEFAULT_OVERLAP_TOL) -> PackingFile:
+               overlap_tol: float = DEFAULT_OVERLAP_TOL,
+               contact_tol: float | None = None) -> PackingFile:
     """Read the plain CSV or NPZ format (see the module docstring).
 
     ``stiffness`` and ``force_tol`` override the file's values.
@@ -806,46 +951,101 @@ def read_plain(path, *, format: Literal["auto", "csv", "npz"] = "auto",
     return _assemble(path, fmt, x=x, y=y, radii=radii, weights=weights,
                      ids=np.arange(1, len(x) + 1), xlo=box[0][0], xhi=box[0][1],
                      floor=meta["floor"], stiffness=k, force_tol=tol, overlap_tol=overlap_tol,
-                     resolution=resolution, timestep=None)
+                     resolution=resolution, timestep=None, contact_tol=contact_tol)
+
+
+def _npz_header(path, zf, name):
+    """Shape and dtype of member ``name`` from the zip directory and its .npy header."""
+    info = zf.getinfo(name + ".npy")
+    try:
+        with zf.open(info) as fh:
+            version = np.lib.format.read_magic(fh)
+            read = {(1, 0): np.lib.format.read_array_header_1_0,
+                    (2, 0): np.lib.format.read_array_header_2_0}.get(version)
+            if read is None:
+                raise ValueError(f"unsupported .npy format version {version}")
+            shape, _, dtype = read(fh)
+            header_bytes = fh.tell() if fh.seekable() else 128
+    except Exception as exc:  # noqa: BLE001 - a bad magic, a bad header, a corrupt stream
+        raise _fail(path, None, name, f"not a readable .npy array ({exc})") from None
+    if dtype.hasobject or dtype.kind not in "biuf" or dtype.fields is not None:
+        raise _fail(path, None, name, f"expected a real number array, got dtype {dtype}")
+    return info, shape, dtype, header_bytes
+
+
+def _npz_array(path, zf, name, shape, dtype, info, header_bytes, limit):
+    """Read one member after checking its declared sizes against ``limit`` bytes."""
+    nbytes = int(np.prod(shape, dtype=np.float64)) * dtype.itemsize
+    if nbytes > limit or info.file_size > limit + header_bytes + 4096:
+        raise _fail(path, None, name, f"declares {max(nbytes, info.file_size)} bytes "
+                    f"(shape {shape}, dtype {dtype}, {info.file_size} bytes uncompressed), more "
+                    f"than the limit of {limit} bytes for this packing: refused before "
+                    "decompressing")
+    try:
+        with zf.open(info) as fh:
+            arr = np.lib.format.read_array(fh, allow_pickle=False)
+    except Exception as exc:  # noqa: BLE001 - truncated or corrupt data (zlib, CRC, EOF)
+        raise _fail(path, None, name, f"cannot be read ({exc})") from None
+    return np.asarray(arr, dtype=float)
 
 
 def _read_npz(path):
     try:
-        data = np.load(path, allow_pickle=False)
-    except Exception as exc:  # zipfile.BadZipFile, EOFError, OSError ...
+        zf = zipfile.ZipFile(path)
+    except (zipfile.BadZipFile, OSError, EOFError, ValueError) as exc:
         raise _fail(path, None, "npz", f"not a readable NumPy archive ({exc})") from None
-    with data:
-        keys = set(data.files)
+    with zf:
+        keys = {nm[:-4] for nm in zf.namelist() if nm.endswith(".npy")}
         for need in ("positions", "radii", "box", "floor"):
             if need not in keys:
                 raise _fail(path, None, need, f"missing (has {', '.join(sorted(keys))})")
-        pos = np.asarray(data["positions"], dtype=float)
-        radii = np.asarray(data["radii"], dtype=float)
-        box = np.asarray(data["box"], dtype=float)
-        if pos.ndim != 2 or pos.shape[1] != 2:
-            raise _fail(path, None, "positions", f"expected shape (n, 2), got {pos.shape}")
-        n = len(pos)
-        if radii.shape != (n,):
-            raise _fail(path, None, "radii", f"expected shape ({n},), got {radii.shape}")
-        if box.shape != (2, 2):
-            raise _fail(path, None, "box", f"expected shape (2, 2), got {box.shape}")
-        weights = None
-        if "weights" in keys:
-            weights = np.asarray(data["weights"], dtype=float)
-            if weights.shape != (n,):
-                raise _fail(path, None, "weights", f"expected shape ({n},), got {weights.shape}")
-        meta = {"box": box.tolist(), "floor": float(data["floor"]),
-                "periodic": (tuple(bool(b) for b in data["periodic"]) if "periodic" in keys
-                             else (True, False))}
-        for name in ("stiffness", "force_tol"):
-            if name in keys:
-                meta[name] = float(data[name])
-        if "format_version" in keys and int(data["format_version"]) != PLAIN_VERSION:
-            raise _fail(path, None, "format_version",
-                        f"expected {PLAIN_VERSION}, got {int(data['format_version'])}")
-    for name, arr in (("positions", pos), ("radii", radii), ("box", box)):
-        if not np.all(np.isfinite(arr)):
+        heads = {nm: _npz_header(path, zf, nm) for nm in keys
+                 if nm in ("positions", "radii", "box", "floor", "weights", "periodic",
+                           "stiffness", "force_tol", "format_version")}
+        info, shape, dtype, hb = heads["positions"]
+        if len(shape) != 2 or shape[1] != 2:
+            raise _fail(path, None, "positions", f"expected shape (n, 2), got {shape}")
+        n = shape[0]
+        if n > MAX_NPZ_GRAINS:
+            raise _fail(path, None, "positions", f"declares {n} grains, more than the limit "
+                        f"of {MAX_NPZ_GRAINS}: refused before decompressing")
+        per_grain = {"positions": 2, "radii": 1, "weights": 1}
+        want = {"positions": (n, 2), "radii": (n,), "weights": (n,), "box": (2, 2),
+                "periodic": (2,)}
+        arrays = {}
+        for name, (info, shape, dtype, hb) in heads.items():
+            count = per_grain.get(name, 0) * n or int(np.prod(want.get(name, (1,))))
+            limit = NPZ_SIZE_FACTOR * 8 * max(count, 1)
+            if name in want and tuple(shape) != want[name]:
+                raise _fail(path, None, name, f"expected shape {want[name]}, got {shape}")
+            if name not in want and int(np.prod(shape)) != 1:
+                raise _fail(path, None, name, f"expected a scalar, got shape {shape}")
+            arrays[name] = _npz_array(path, zf, name, shape, dtype, info, hb, limit)
+    pos, radii, box = arrays["positions"], arrays["radii"], arrays["box"]
+    weights = arrays.get("weights")
+    periodic = (tuple(bool(b) for b in arrays["periodic"]) if "periodic" in arrays
+                else (True, False))
+    meta = {"box": box.tolist(), "floor": float(arrays["floor"].ravel()[0]),
+            "periodic": periodic}
+    for name in ("stiffness", "force_tol"):
+        if name in arrays:
+            meta[name] = float(arrays[name].ravel()[0])
+    if "format_version" in arrays:
+        version = float(arrays["format_version"].ravel()[0])
+        if version != PLAIN_VERSION:
+            raise _fail(path, None, "format_version", f"expected {PLAIN_VERSION}, got {version:g}")
+    for name, arr in (("positions", pos), ("radii", radii), ("box", box),
+                      ("weights", weights), ("floor", arrays["floor"])):
+        if arr is not None and not np.all(np.isfinite(arr)):
             raise _fail(path, None, name, "contains non-finite values")
+    if "force_tol" in meta and not (meta["force_tol"] >= 0 and math.isfinite(meta["force_tol"])):
+        raise _fail(path, None, "force_tol", f"must be a finite number >= 0, got "
+                    f"{meta['force_tol']} (override with isostat analyze --tol)")
+    if "stiffness" in meta and not (math.isnan(meta["stiffness"])
+                                    or (meta["stiffness"] > 0
+                                        and math.isfinite(meta["stiffness"]))):
+        raise _fail(path, None, "stiffness", f"must be a finite number > 0 (or NaN: unknown), got "
+                    f"{meta['stiffness']} (override with isostat analyze --stiffness)")
     return meta, pos[:, 0], pos[:, 1], radii, weights, 0.0
 
 
@@ -976,7 +1176,8 @@ def write_lammps_data(path, packing: Packing, *, height: float | None = None) ->
 def read_packing(path, format: PackingFormat = "auto", *, forces=None,
                  stiffness: float | None = None, floor: float | None = None,
                  force_tol: float | None = None,
-                 overlap_tol: float = DEFAULT_OVERLAP_TOL) -> PackingFile:
+                 overlap_tol: float = DEFAULT_OVERLAP_TOL,
+                 contact_tol: float | None = None) -> PackingFile:
     """Read a packing in any supported format (the one dispatch point).
 
     Parameters
@@ -986,7 +1187,7 @@ def read_packing(path, format: PackingFormat = "auto", *, forces=None,
         ``auto`` detects it (:func:`detect_format`).
     forces : str or path-like, optional
         A per-contact force dump (``lammps-dump`` only).
-    stiffness, floor, force_tol, overlap_tol
+    stiffness, floor, force_tol, overlap_tol, contact_tol
         As :func:`read_lammps_dump`; ``None`` takes the file's value or the default.
 
     Returns
@@ -1001,14 +1202,20 @@ def read_packing(path, format: PackingFormat = "auto", *, forces=None,
     if forces is not None and fmt != "lammps-dump":
         raise ValueError(f"forces= is a LAMMPS pair/local dump and goes with a lammps-dump atom "
                          f"file, not {fmt}")
+    stiffness = _check_option("stiffness", stiffness, minimum=0.0, strict=True,
+                              option="--stiffness")
+    floor = _check_option("floor", floor, option="--floor")
+    force_tol = _check_option("force_tol", force_tol, minimum=0.0, option="--tol")
+    overlap_tol = _check_option("overlap_tol", overlap_tol, minimum=0.0, option="--overlap-tol")
+    contact_tol = _check_option("contact_tol", contact_tol, minimum=0.0, option="--contact-tol")
     tol = DEFAULT_FORCE_TOL if force_tol is None else force_tol
     if fmt == "lammps-dump":
         return read_lammps_dump(path, forces=forces, stiffness=stiffness, floor=floor,
-                                force_tol=tol, overlap_tol=overlap_tol)
+                                force_tol=tol, overlap_tol=overlap_tol, contact_tol=contact_tol)
     if fmt == "lammps-data":
         return read_lammps_data(path, stiffness=stiffness, floor=floor, force_tol=tol,
-                                overlap_tol=overlap_tol)
+                                overlap_tol=overlap_tol, contact_tol=contact_tol)
     if floor is not None:
         raise ValueError("floor= applies to LAMMPS files; the plain format states its floor")
     return read_plain(path, format=fmt, stiffness=stiffness, force_tol=force_tol,
-                      overlap_tol=overlap_tol)
+                      overlap_tol=overlap_tol, contact_tol=contact_tol)
