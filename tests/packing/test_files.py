@@ -454,13 +454,22 @@ def test_npz_bomb_is_refused_before_decompressing(tmp_path, capsys):
         with zf.open("positions.npy", "w", force_zip64=True) as fh:
             np.lib.format.write_array_header_1_0(
                 fh, {"descr": "<f8", "fortran_order": False, "shape": (n, 2)})
-            block = bytes(1 << 24)
-            for _ in range(16 * n // (1 << 24) // 8):
-                fh.write(block)
+            fh.write(bytes(1 << 24))
         for name, value in (("radii", np.ones(3)), ("box", np.eye(2)), ("floor", 0.0)):
             with zf.open(f"{name}.npy", "w") as fh:
                 np.lib.format.write_array(fh, np.asarray(value))
     t0 = time.perf_counter()
     rc, err = _err(capsys, ["analyze", str(path)])
-    assert rc == 2 and "field 'positions'" in err and "limit" in err
+    assert rc == 2 and "field 'positions'" in err and "limit of 10000000" in err
     assert time.perf_counter() - t0 < 10
+    # a small header in front of a large member: the zip directory's file_size gives it away
+    lying = tmp_path / "lying.npz"
+    with zipfile.ZipFile(lying, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        for name, value in (("positions", np.zeros((3, 2))), ("box", np.eye(2)), ("floor", 0.0),
+                            ("radii", np.ones(3))):
+            with zf.open(f"{name}.npy", "w") as fh:
+                np.lib.format.write_array(fh, np.asarray(value))
+                if name == "radii":
+                    fh.write(bytes(1 << 24))
+    with pytest.raises(ValueError, match=r"lying\.npz: field 'radii': declares 16777\d+ bytes"):
+        pio.read_packing(lying)
