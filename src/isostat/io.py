@@ -26,8 +26,8 @@ import numpy as np
 import isostat
 
 __all__ = ["provenance", "atomic_write_bytes",
-           "check_output_file", "check_output_dir", "clean_stale_temporaries", "load",
-           "SavedResult"]
+           "check_output_file", "check_output_dir", "check_input_file", "DirectoryLock", "atomic_savefig",
+           "clean_stale_temporaries", "load", "SavedResult"]
 
 @functools.lru_cache(maxsize=1)
 def _git_revision() -> str | None:
@@ -116,6 +116,88 @@ def check_output_dir(path: str | os.PathLike, what: str = "output") -> Path:
     os.close(fd)
     os.unlink(probe)
     return target
+
+
+def check_input_file(path: str | os.PathLike, what: str = "input") -> Path:
+    """Check that ``path`` is a regular file that can be read, *before* opening it.
+
+    Opening a FIFO blocks until a writer comes, a device may never end (``/dev/zero``)
+    and a directory is no file: each is refused with ``ValueError`` naming ``what``
+    (the option or parameter), as are an empty path, a missing file and an unreadable
+    one.  A symlink is followed (the file it points to must be regular).  Returns the
+    path as given, as a :class:`~pathlib.Path`.
+    """
+    import stat
+
+    if str(path) == "":
+        raise ValueError(f"{what} path must not be empty")
+    try:
+        st = os.stat(path)              # stat never blocks, not even on a FIFO
+    except FileNotFoundError:
+        raise ValueError(f"{what}: {path}: no such file") from None
+    except OSError as exc:
+        raise ValueError(f"{what}: {path}: cannot be read ({exc.strerror})") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise ValueError(f"{what}: {path} is a directory, not a file")
+    if not stat.S_ISREG(st.st_mode):
+        kind = ("a FIFO" if stat.S_ISFIFO(st.st_mode) else "a socket"
+                if stat.S_ISSOCK(st.st_mode) else "a device")
+        raise ValueError(f"{what}: {path} is {kind}, not a regular file; only regular files "
+                         f"are read")
+    if not os.access(path, os.R_OK):
+        raise ValueError(f"{what}: {path} is not readable (permission denied)")
+    return Path(path)
+
+
+class DirectoryLock:
+    """An exclusive ``flock`` on ``root/<name>``, held while one run writes into ``root``.
+
+    The file records the holder (pid, host, command, start time) so that a second
+    run is refused at once with a message naming it (``ValueError``: "<what> ROOT is
+    in use by another run (HOLDER); ...").  The lock is the ``flock``, not the file:
+    the operating system releases it when the holder exits, however it ends, so a
+    crashed run's file never blocks the next run.  Where ``fcntl`` is missing
+    (Windows) the directory is not locked.  Also a context manager.
+    """
+
+    def __init__(self, root: str | os.PathLike, what: str = "directory",
+                 name: str = "lock") -> None:
+        self.path = Path(root) / name
+        self.what = what
+        self._fh = None
+
+    def acquire(self) -> None:
+        try:
+            import fcntl
+        except ImportError:  # pragma: no cover - not POSIX
+            return
+        fh = open(self.path, "a+")
+        try:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            fh.seek(0)
+            holder = fh.read().strip() or "another process"
+            fh.close()
+            raise ValueError(f"{self.what} {self.path.parent} is in use by another run "
+                             f"({holder}); wait for it or use another directory") from None
+        fh.seek(0)
+        fh.truncate()
+        fh.write(f"pid {os.getpid()} on {platform.node()}, command {' '.join(sys.argv)!r}, "
+                 f"since {time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())}")
+        fh.flush()
+        self._fh = fh
+
+    def release(self) -> None:
+        if self._fh is not None:
+            self._fh.close()           # closing the file releases the flock
+            self._fh = None
+
+    def __enter__(self) -> "DirectoryLock":
+        self.acquire()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.release()
 
 
 _CLEANED: set = set()
@@ -207,6 +289,26 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
         raise
 
 
+def atomic_savefig(fig, path: str | os.PathLike, *, format: str | None = None, **kwargs) -> None:
+    """Save a matplotlib figure to exactly ``path``, atomically (see :func:`atomic_write_bytes`).
+
+    The picture is rendered in memory, then renamed into place: never half a PNG.
+    Its format is ``format``, else the suffix of ``path`` when matplotlib knows it,
+    else PNG; no suffix is ever added (``fig.savefig("out")`` would write
+    ``out.png``).  A directory, device or FIFO at ``path`` raises ``ValueError``.
+    ``kwargs`` go to ``savefig`` (``bbox_inches="tight"`` by default).
+    """
+    import io
+
+    suffix = os.path.splitext(str(path))[1].lower().lstrip(".")
+    if format is None:
+        format = suffix if suffix in fig.canvas.get_supported_filetypes() else "png"
+    kwargs.setdefault("bbox_inches", "tight")
+    buf = io.BytesIO()
+    fig.savefig(buf, format=format, **kwargs)
+    atomic_write_bytes(path, buf.getvalue())
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
@@ -274,6 +376,9 @@ def load(path: str | os.PathLike) -> SavedResult:
     npz, sidecar = base.with_name(base.name + ".npz"), base.with_name(base.name + ".json")
     if not npz.exists():
         raise ValueError(f"path: no saved arrays at {npz} (looked for {npz} and {sidecar})")
+    check_input_file(npz, "path")
+    if sidecar.exists():
+        check_input_file(sidecar, "path")
     with np.load(npz, allow_pickle=False) as data:
         arrays = {}
         for key in data.files:

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import isostat
 from isostat import packing, plot
-from isostat.cli._common import emit_json, nonnegative_real, positive_real
+from isostat.cli._common import check_outputs, emit_json, nonnegative_real, positive_real
 
 #: Kept in step with isostat.packing.files.FORMATS (not imported: --help stays light).
 _FORMATS = ("auto", "lammps-dump", "lammps-data", "csv", "npz")
@@ -42,7 +43,8 @@ def register(subparsers) -> None:
     p.add_argument("--regions", action="store_true",
                    help="also find the overconstrained region of every redundant bond")
     p.add_argument("--png", metavar="PATH", default=None,
-                   help="draw the contact network coloured by rigid cluster to PATH")
+                   help="draw the contact network coloured by rigid cluster to exactly PATH (PNG, "
+                        "or the format its suffix names)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
@@ -50,6 +52,12 @@ def register(subparsers) -> None:
 def run(args) -> int:
     import time
 
+    # Inputs must be regular files (a FIFO would block, a device never end) and --png a
+    # writable file path: both refused before any work.
+    isostat.io.check_input_file(args.file, "FILE")
+    if args.forces is not None:
+        isostat.io.check_input_file(args.forces, "--forces")
+    check_outputs(files=[("--png", args.png)])
     t0 = time.perf_counter()
     pf = packing.read_packing(args.file, args.format, forces=args.forces, stiffness=args.stiffness,
                               floor=args.floor, force_tol=args.tol, overlap_tol=args.overlap_tol)

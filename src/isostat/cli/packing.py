@@ -7,7 +7,7 @@ import argparse
 
 from isostat import packing
 from isostat._validate import check_real
-from isostat.cli._common import (emit_json, int_at_least, nonnegative_int, null_reason,
+from isostat.cli._common import (check_outputs, emit_json, int_at_least, nonnegative_int, null_reason,
                                  positive_real, sweep_of, warn)
 
 
@@ -88,6 +88,9 @@ def run(args) -> int:
     engine = getattr(args, "engine", "isostat")
     if args.save is not None and not args.save.lower().endswith((".npz", ".csv")):
         raise ValueError(f"--save must end in .npz or .csv, got {args.save!r}")
+    # Before the (long) relaxation: a missing directory, a directory, a device, FIFO or a
+    # read-only place is refused now, not after the work.
+    check_outputs(files=[("--save", args.save)])
     t0 = time.perf_counter()
     rank = 0
     if engine == "lammps":

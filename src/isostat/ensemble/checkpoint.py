@@ -20,10 +20,7 @@ import hashlib
 import io
 import json
 import os
-import platform
 import re
-import sys
-import time
 import warnings
 from pathlib import Path
 from typing import Literal
@@ -31,7 +28,7 @@ from typing import Literal
 import numpy as np
 
 import isostat
-from isostat.io import atomic_write_bytes
+from isostat.io import DirectoryLock, atomic_write_bytes
 
 __all__ = ["CheckpointWarning", "VersionPolicy", "BLOCK_FORMAT", "MANIFEST"]
 
@@ -137,8 +134,8 @@ def _load_block(path: Path, task=None, seed: int | None = None) -> dict:
     return state
 
 
-class _ResumeLock:
-    """An exclusive ``flock`` on ``root/lock``, held for one run.
+class _ResumeLock(DirectoryLock):
+    """An exclusive ``flock`` on ``root/lock``, held for one run (:class:`isostat.io.DirectoryLock`).
 
     The file records the holder (pid, host, command, start time) so that a
     second run can say who owns the directory.  Where ``fcntl`` is missing
@@ -146,34 +143,7 @@ class _ResumeLock:
     """
 
     def __init__(self, root: Path) -> None:
-        self.path = root / "lock"
-        self._fh = None
-
-    def acquire(self) -> None:
-        try:
-            import fcntl
-        except ImportError:  # pragma: no cover - not POSIX
-            return
-        fh = open(self.path, "a+")
-        try:
-            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            fh.seek(0)
-            holder = fh.read().strip() or "another process"
-            fh.close()
-            raise ValueError(f"resume directory {self.path.parent} is in use by another run "
-                             f"({holder}); wait for it or use another directory") from None
-        fh.seek(0)
-        fh.truncate()
-        fh.write(f"pid {os.getpid()} on {platform.node()}, command {' '.join(sys.argv)!r}, "
-                 f"since {time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())}")
-        fh.flush()
-        self._fh = fh
-
-    def release(self) -> None:
-        if self._fh is not None:
-            self._fh.close()           # closing the file releases the flock
-            self._fh = None
+        super().__init__(root, "resume directory", "lock")
 
 
 def _reject(root: Path, path: Path, reason: str, notes: list) -> None:

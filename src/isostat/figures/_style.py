@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from isostat.io import atomic_savefig
+
 
 def pyplot():
     import matplotlib
@@ -21,7 +23,7 @@ def save_figure(fig, workdir):
 
     fig.tight_layout()
     out = workdir / "figure.png"
-    fig.savefig(out, bbox_inches="tight")
+    atomic_savefig(fig, out, bbox_inches="tight")
     plt.close(fig)
     return out
 

@@ -48,12 +48,14 @@ from isostat.figures import (distributions, divergence, instability, ladder, mod
                              overconstraints, pantographs, response, rigidity_backbone, stiffness,
                              susceptibility)
 from isostat.figures.data import _json_default
-from isostat.io import atomic_write_bytes, check_output_dir, provenance
+from isostat.io import DirectoryLock, atomic_write_bytes, check_output_dir, provenance
 
 __all__ = ["PRESETS", "list_figures", "run_reproduce", "figure_modules",
            "write_report", "check_report", "ReportContradiction"]
 
 PRESETS = ("quick", "paper", "large")
+#: The lock file of an output directory, flock-ed while a run writes there.
+OUT_LOCK = ".isostat-reproduce.lock"
 #: A tiny preset every figure also defines, for the unit tests (seconds in all).
 TEST_PRESET = "test"
 
@@ -134,10 +136,14 @@ def run_reproduce(out: str | Path, *, figures=None, preset: str = "quick", force
     executor = "dask" if (dask or scheduler is not None) else "auto"
     options = EnsembleOptions(executor=executor, workers=workers, scheduler=scheduler,
                               scheduler_timeout=scheduler_timeout)
-    with engine(options) as eng:
-        log = log or (lambda msg: None)
-        log(f"ensembles run on: {eng.describe()}")
-        return _run_reproduce(out, mods, chosen, preset=preset, force=force, log=log)
+    out.mkdir(parents=True, exist_ok=True)
+    # One run per output directory, as a whole (the checkpoint locks under runs/ guard
+    # only the ensembles): a second run is refused at once, naming the holder.
+    with DirectoryLock(out, "reproduce --out directory", OUT_LOCK):
+        with engine(options) as eng:
+            log = log or (lambda msg: None)
+            log(f"ensembles run on: {eng.describe()}")
+            return _run_reproduce(out, mods, chosen, preset=preset, force=force, log=log)
 
 
 def _run_reproduce(out: Path, mods: dict, chosen: list, *, preset: str, force: bool,

@@ -62,6 +62,7 @@ Errors
 
 from __future__ import annotations
 
+import io
 import math
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -69,6 +70,7 @@ from typing import Literal
 
 import numpy as np
 
+from isostat.io import atomic_write_bytes, check_input_file
 from isostat.packing.contacts import PackingContacts, find_contacts
 from isostat.packing.gravity import DEFAULT_FORCE_TOL, SKIN, Packing, packing_forces
 
@@ -612,6 +614,9 @@ def read_lammps_dump(path, *, forces=None, frame: int = -1, stiffness: float | N
     ValueError
         Malformed, truncated or inconsistent files, with the line and field.
     """
+    check_input_file(path, "path")
+    if forces is not None:
+        check_input_file(forces, "forces")
     frames = _read_dump_frames(path, "ATOMS")
     try:
         fr = frames[frame]
@@ -685,6 +690,7 @@ def read_lammps_data(path, *, stiffness: float | None = None, gravity: float = 1
     carry no boundary flags: periodic ``x`` and the floor at ``ylo`` are
     assumed unless ``floor`` is given.  Parameters as :func:`read_lammps_dump`.
     """
+    check_input_file(path, "path")
     with open(path) as fh:
         lines = fh.read().splitlines()
     n_atoms = None
@@ -784,6 +790,7 @@ def read_plain(path, *, format: Literal["auto", "csv", "npz"] = "auto",
 
     ``stiffness`` and ``force_tol`` override the file's values.
     """
+    check_input_file(path, "path")
     fmt = detect_format(path) if format == "auto" else format
     if fmt == "npz":
         meta, x, y, radii, weights, resolution = _read_npz(path)
@@ -930,22 +937,25 @@ def write_packing(path, packing: Packing, *, format: Literal["auto", "csv", "npz
     radii = 0.5 * np.asarray(packing.diameters)
     top = float(pos[:, 1].max() + radii.max()) if len(pos) else 1.0
     box = np.array([[0.0, packing.width], [0.0, top]])
+    # Built in memory, then written atomically (temporary file + rename): a full disk or
+    # a killed run leaves the old file or none, never a shorter packing that reads back.
     if fmt == "npz":
-        with open(path, "wb") as fh:
-            np.savez(fh, positions=pos, radii=radii, weights=np.asarray(packing.weights), box=box,
-                     periodic=np.array([True, False]), floor=0.0,
-                     stiffness=float(packing.stiffness), force_tol=float(packing.force_tol),
-                     format_version=PLAIN_VERSION)
+        buf = io.BytesIO()
+        np.savez(buf, positions=pos, radii=radii, weights=np.asarray(packing.weights), box=box,
+                 periodic=np.array([True, False]), floor=0.0,
+                 stiffness=float(packing.stiffness), force_tol=float(packing.force_tol),
+                 format_version=PLAIN_VERSION)
+        atomic_write_bytes(path, buf.getvalue())
         return path
-    with open(path, "w") as fh:
-        fh.write(f"# isostat packing v{PLAIN_VERSION}\n")
-        fh.write("# box = " + " ".join(repr(v) for v in box.ravel().tolist()) + "\n")
-        fh.write("# periodic = x\n# floor = 0.0\n")
-        fh.write(f"# stiffness = {float(packing.stiffness)!r}\n")
-        fh.write(f"# force_tol = {float(packing.force_tol)!r}\n")
-        fh.write("x,y,radius,weight\n")
-        for (x, y), r, w in zip(pos.tolist(), radii.tolist(), np.asarray(packing.weights).tolist()):
-            fh.write(f"{x!r},{y!r},{r!r},{w!r}\n")
+    lines = [f"# isostat packing v{PLAIN_VERSION}\n",
+             "# box = " + " ".join(repr(v) for v in box.ravel().tolist()) + "\n",
+             "# periodic = x\n# floor = 0.0\n",
+             f"# stiffness = {float(packing.stiffness)!r}\n",
+             f"# force_tol = {float(packing.force_tol)!r}\n",
+             "x,y,radius,weight\n"]
+    for (x, y), r, w in zip(pos.tolist(), radii.tolist(), np.asarray(packing.weights).tolist()):
+        lines.append(f"{x!r},{y!r},{r!r},{w!r}\n")
+    atomic_write_bytes(path, "".join(lines).encode())
     return path
 
 
@@ -961,13 +971,13 @@ def write_lammps_data(path, packing: Packing, *, height: float | None = None) ->
     radii = 0.5 * np.asarray(packing.diameters)
     top = height if height is not None else float(pos[:, 1].max() + 2 * radii.max())
     dens = np.asarray(packing.weights) / ((4.0 / 3.0) * math.pi * radii**3)
-    with open(path, "w") as fh:
-        fh.write("isostat packing (atom_style sphere)\n\n")
-        fh.write(f"{len(pos)} atoms\n1 atom types\n\n")
-        fh.write(f"0.0 {float(packing.width)!r} xlo xhi\n0.0 {top!r} ylo yhi\n-0.5 0.5 zlo zhi\n\n")
-        fh.write("Atoms # sphere\n\n")
-        for g, ((x, y), r, rho) in enumerate(zip(pos.tolist(), radii.tolist(), dens.tolist())):
-            fh.write(f"{g + 1} 1 {2 * r!r} {rho!r} {x!r} {y!r} 0.0\n")
+    lines = ["isostat packing (atom_style sphere)\n\n",
+             f"{len(pos)} atoms\n1 atom types\n\n",
+             f"0.0 {float(packing.width)!r} xlo xhi\n0.0 {top!r} ylo yhi\n-0.5 0.5 zlo zhi\n\n",
+             "Atoms # sphere\n\n"]
+    for g, ((x, y), r, rho) in enumerate(zip(pos.tolist(), radii.tolist(), dens.tolist())):
+        lines.append(f"{g + 1} 1 {2 * r!r} {rho!r} {x!r} {y!r} 0.0\n")
+    atomic_write_bytes(path, "".join(lines).encode())
     return path
 
 
@@ -995,8 +1005,9 @@ def read_packing(path, format: PackingFormat = "auto", *, forces=None,
     """
     if format not in FORMATS:
         raise ValueError(f"format must be one of {', '.join(FORMATS)}, got {format!r}")
-    if not Path(path).is_file():
-        raise ValueError(f"{path}: no such file")
+    check_input_file(path, "path")
+    if forces is not None:
+        check_input_file(forces, "forces")
     fmt = detect_format(path) if format == "auto" else format
     if forces is not None and fmt != "lammps-dump":
         raise ValueError(f"forces= is a LAMMPS pair/local dump and goes with a lammps-dump atom "

@@ -6,6 +6,8 @@ module only reads its record.
 
 from __future__ import annotations
 
+from isostat.io import atomic_savefig
+
 __all__ = ["plot_contact_network"]
 
 
@@ -75,6 +77,7 @@ def plot_contact_network(packing, analysis, ax=None, *, path=None, cmap: str = "
     ax.set_xticks([])
     ax.set_yticks([])
     if path is not None:
-        fig.savefig(path, dpi=120, bbox_inches="tight")
+        atomic_savefig(fig, path, dpi=120)
         plt.close(fig)
     return fig
+
