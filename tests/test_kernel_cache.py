@@ -35,7 +35,25 @@ def _unprivileged_prefix() -> list[str]:
     setpriv = shutil.which("setpriv")
     if setpriv is None:
         pytest.skip("running as root without setpriv: cannot make the package unwritable")
-    return [setpriv, "--reuid=nobody", "--regid=nogroup", "--clear-groups"]
+    prefix = [setpriv, "--reuid=nobody", "--regid=nogroup", "--clear-groups"]
+    # The interpreter must be usable by nobody: under a 0700 home (root's, typically) a
+    # virtual environment is not.  Depending on the system nobody cannot execute it, or it
+    # starts but cannot read pyvenv.cfg and runs as the bare base interpreter without the
+    # environment's packages; either way the probe would fail for that reason, not the cache.
+    check = "import sys, numba, numpy; print(sys.prefix)"
+    try:
+        probe = subprocess.run(prefix + [sys.executable, "-c", check], capture_output=True,
+                               text=True, timeout=120, cwd=tempfile.gettempdir())
+    except OSError as exc:
+        pytest.skip(f"cannot run {sys.executable} as nobody through setpriv: {exc}")
+    seen = probe.stdout.strip().splitlines()[-1:] if probe.returncode == 0 else []
+    if seen != [sys.prefix]:
+        why = (" ".join(probe.stderr.split())[-200:] or f"exit status {probe.returncode}"
+               if probe.returncode else f"it runs as sys.prefix {seen[0] if seen else '?'}, "
+                                        f"not {sys.prefix}")
+        pytest.skip(f"the unprivileged user 'nobody' cannot use this interpreter, "
+                    f"{sys.executable} (a virtual environment under a private home?): {why}")
+    return prefix
 
 
 def test_read_only_install_caches_kernels_in_the_user_cache_directory():

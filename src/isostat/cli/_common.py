@@ -97,7 +97,11 @@ def add_ensemble_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="run on an existing Dask cluster (e.g. tcp://host:8786; default: local)")
     g.add_argument("--dask", action="store_true",
-                   help="run on a Dask LocalCluster with --workers workers")
+                   help="run on a private Dask LocalCluster with --workers workers (TLS with "
+                        "a temporary certificate, on 127.0.0.1; no dashboard unless --dashboard)")
+    g.add_argument("--dashboard", action="store_true",
+                   help="with --dask: serve the cluster's dashboard on http://127.0.0.1:8787 "
+                        "(unauthenticated: readable by every local user)")
     g.add_argument("--scheduler-timeout", type=positive_real, default=10.0, metavar="SECONDS",
                    help="give up on --scheduler after this many seconds (default 10)")
     g.add_argument("--resume", metavar="DIR", type=_nonempty_path, default=None,
@@ -136,6 +140,7 @@ def ensemble_options(args: argparse.Namespace) -> ensemble.EnsembleOptions:
         executor=executor, workers=args.workers, scheduler=args.scheduler,
         block_size=args.block_size, force=args.force,
         on_version_change=args.on_version_change, scheduler_timeout=args.scheduler_timeout,
+        dashboard=getattr(args, "dashboard", False),
         progress=not (getattr(args, "quiet", False) or getattr(args, "json", False)))
 
 

@@ -30,13 +30,17 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "this process); with --dask the LocalCluster's workers")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--dask", action="store_true",
-                       help="run every figure's ensembles on one Dask LocalCluster (started "
-                            "once)")
+                       help="run every figure's ensembles on one private Dask LocalCluster "
+                            "(started once; TLS with a temporary certificate, on 127.0.0.1; no "
+                            "dashboard unless --dashboard)")
     where.add_argument("--scheduler", metavar="ADDRESS", default=None,
                        help="run every figure's ensembles on a running Dask cluster (e.g. "
                             "tcp://host:8786; connected once)")
     p.add_argument("--scheduler-timeout", type=positive_real, default=10.0, metavar="SECONDS",
                    help="give up on --scheduler after this many seconds (default 10)")
+    p.add_argument("--dashboard", action="store_true",
+                   help="with --dask: serve the cluster's dashboard on http://127.0.0.1:8787 "
+                        "(unauthenticated: readable by every local user)")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=run)
 
@@ -56,7 +60,8 @@ def run(args: argparse.Namespace) -> int:
     isostat.io.check_output_dir(args.out, "--out")
     reports = figures.run_reproduce(args.out, figures=args.figures, preset=args.preset, force=args.force,
                             log=log, workers=args.workers, dask=args.dask,
-                            scheduler=args.scheduler, scheduler_timeout=args.scheduler_timeout)
+                            scheduler=args.scheduler, scheduler_timeout=args.scheduler_timeout,
+                            dashboard=args.dashboard)
     for rep in reports:
         print(f"figure {rep.number:2d} {rep.title}: {', '.join(_verdicts(rep))}")
     print(f"report: {args.out}/report.md, {args.out}/report.html, {args.out}/report.json")

@@ -81,7 +81,7 @@ from isostat._validate import check_int, check_real
 from isostat.ensemble.checkpoint import (VersionPolicy, _manifest, _missing_blocks,
                                          _open_resume_dir, _ResumeLock, _save_block,
                                          _stored_blocks)
-from isostat.ensemble.executors import (WorkerPool, _dask_client, _run_adaptive, _run_dask,
+from isostat.ensemble.executors import (WorkerPool, _close_cluster, _dask_client, _run_adaptive, _run_dask,
                                         _run_on_pool)
 from isostat.ensemble.task import _merge, _run_block, check_task, default_block_size
 from isostat.io import atomic_write_bytes, check_output_dir, provenance
@@ -182,6 +182,12 @@ class EnsembleOptions:
     on_version_change : {"recompute", "refuse"}
         With ``resume_dir``: what to do with blocks written by another isostat
         version (default ``"recompute"``).
+    dashboard : bool
+        With ``executor="dask"`` and no ``scheduler``: serve the local
+        cluster's dashboard on http://127.0.0.1:8787 (plain HTTP, readable by
+        every local user; default off).  The local cluster is private either
+        way: its comms are mutual TLS with a temporary certificate, and without
+        ``dashboard`` its HTTP servers speak TLS and serve nothing.
 
     Raises
     ------
@@ -204,6 +210,7 @@ class EnsembleOptions:
     dask_retries: int = 3
     force: bool = False
     on_version_change: VersionPolicy = "recompute"
+    dashboard: bool = False
 
     def __post_init__(self) -> None:
         executor = self.executor
@@ -239,6 +246,11 @@ class EnsembleOptions:
                              f"got {self.progress!r}")
         object.__setattr__(self, "dask_retries",
                            check_int("dask_retries", self.dask_retries, minimum=0))
+        if not isinstance(self.dashboard, bool):
+            raise ValueError(f"dashboard must be a bool, got {self.dashboard!r}")
+        if self.dashboard and (executor != "dask" or self.scheduler is not None):
+            raise ValueError("dashboard (--dashboard) needs a local Dask cluster (--dask): "
+                             "a --scheduler has its own dashboard, the local pool none")
         if not isinstance(self.force, bool):
             raise ValueError(f"force must be a bool, got {self.force!r}")
         if self.on_version_change not in ("recompute", "refuse"):
@@ -367,7 +379,7 @@ def _run_locked(task, samples, seed, opts: EnsembleOptions, root, block_size, po
 
         if executor == "dask":
             _run_dask(task, seed, pending, workers, opts.scheduler, finished, opts.dask_retries,
-                      opts.scheduler_timeout, client=client)
+                      opts.scheduler_timeout, client=client, dashboard=opts.dashboard)
         elif executor == "serial" or workers == 1:
             for start, stop in pending:
                 finished(_run_block(task, seed, start, stop))
@@ -456,7 +468,8 @@ class Engine:
             raise ValueError(f"engine executor is {self.executor!r}, not 'dask'")
         if self._client is None:
             self._client, self._cluster = _dask_client(self.workers, self.scheduler,
-                                                       self.options.scheduler_timeout)
+                                                       self.options.scheduler_timeout,
+                                                       self.options.dashboard)
         return self._client
 
     @property
@@ -481,7 +494,7 @@ class Engine:
             self._client.close()
             self._client = None
         if self._cluster is not None:
-            self._cluster.close()
+            _close_cluster(self._cluster)
             self._cluster = None
 
 

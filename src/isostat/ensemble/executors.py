@@ -116,6 +116,27 @@ class WorkerPool:
                                                  initializer=_worker_init)
         return self._executor
 
+    def terminate(self) -> None:
+        """Stop the workers now, running blocks included (an interrupt must not wait for them).
+
+        ``shutdown(wait=True)`` waits for every running block, seconds at large
+        sizes; the workers are SIGTERMed (SIGKILLed if still alive after a
+        second) and the pool is started afresh on next use.
+        """
+        executor, self._executor = self._executor, None
+        if executor is None:
+            return
+        processes = list((getattr(executor, "_processes", None) or {}).values())
+        for proc in processes:
+            proc.terminate()
+        executor.shutdown(wait=False, cancel_futures=True)
+        deadline = time.monotonic() + 1.0
+        for proc in processes:
+            proc.join(max(0.0, deadline - time.monotonic()))
+            if proc.is_alive():
+                proc.kill()
+                proc.join(1.0)
+
     def close(self) -> None:
         if self._executor is not None:
             self._executor.shutdown(wait=True, cancel_futures=True)
@@ -172,6 +193,9 @@ def _run_on_pool(task, seed, pending, pool: WorkerPool, finished) -> None:
             done, futures = wait(futures, return_when=FIRST_COMPLETED)
             for fut in done:
                 finished(fut.result())
+    except (KeyboardInterrupt, SystemExit):
+        pool.terminate()            # running blocks are abandoned, not waited for
+        raise
     except BaseException:
         for fut in futures:
             fut.cancel()
@@ -236,32 +260,95 @@ def _refused_fast(scheduler: str, timeout: float) -> None:
 
 
 def _run_dask(task, seed, pending, workers, scheduler, finished, retries,
-              timeout: float = 10.0, client=None) -> None:
+              timeout: float = 10.0, client=None, dashboard: bool = False) -> None:
     if client is not None:           # an engine's client: shared, closed by the engine
         _submit_dask(client, task, seed, pending, finished, retries)
         return
-    client, cluster = _dask_client(workers, scheduler, timeout)
+    client, cluster = _dask_client(workers, scheduler, timeout, dashboard)
     try:
         _submit_dask(client, task, seed, pending, finished, retries)
     finally:
         client.close()
         if cluster is not None:
-            cluster.close()
+            _close_cluster(cluster)
 
 
-def _dask_client(workers, scheduler, timeout):
-    """``(client, cluster)``: a new ``LocalCluster`` (scheduler None) or a connection."""
-    from distributed import Client, LocalCluster
+def _close_cluster(cluster) -> None:
+    """Close a cluster of :func:`_dask_client` and remove its temporary key files."""
+    import shutil
+
+    try:
+        cluster.close()
+    finally:
+        keys = getattr(cluster, "_isostat_keys", None)
+        if keys is not None:
+            shutil.rmtree(keys, ignore_errors=True)
+
+
+def _dask_client(workers, scheduler, timeout, dashboard: bool = False):
+    """``(client, cluster)``: a new private ``LocalCluster`` (scheduler None) or a connection."""
+    from distributed import Client
 
     cluster = None
     if scheduler is None:
-        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                               processes=True, dashboard_address=None,
-                               env={"NUMBA_NUM_THREADS": "1"})
-        client = Client(cluster)
+        cluster = _private_local_cluster(workers or os.cpu_count() or 1, dashboard)
+        client = Client(cluster, security=cluster.security)
     else:
         client = _connect_dask(scheduler, timeout)
     return client, cluster
+
+
+def _private_local_cluster(n_workers: int, dashboard: bool = False):
+    """A ``LocalCluster`` only this process (and the workers it starts) can talk to.
+
+    Every comm is mutual TLS with a temporary, in-memory certificate
+    (``Security.temporary()``, ``require_encryption``): another local user who
+    finds the port cannot connect, so cannot submit code.  The scheduler and the
+    workers always start an HTTP server (``dashboard_address=None`` still binds
+    8787); without ``dashboard`` it serves no routes and speaks TLS only, on a
+    port chosen by the system.  With ``dashboard`` the scheduler's dashboard is
+    on http://127.0.0.1:8787 (plain HTTP, readable by any local user).
+    """
+    import shutil
+    import tempfile
+
+    import dask
+    from distributed import LocalCluster
+    from distributed.security import Security
+
+    try:
+        security = Security.temporary()
+    except ImportError:
+        raise ValueError("--dask needs the 'cryptography' package for its private (TLS) "
+                         "local cluster: pip install 'isostat[dask]'") from None
+    # The workers' HTTP servers (metrics only) always: TLS, no routes.  The scheduler's too,
+    # unless the dashboard was asked for.  Key files live in a 0700 directory for the
+    # cluster's life (a restarted worker loads them again); _close_cluster removes it.
+    keys = tempfile.mkdtemp(prefix="isostat-dask-")
+    cert, key = os.path.join(keys, "cert.pem"), os.path.join(keys, "key.pem")
+    for path, text in ((cert, security.tls_scheduler_cert), (key, security.tls_scheduler_key)):
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+    private_http = {"distributed.scheduler.dashboard.tls.cert": cert,
+                    "distributed.scheduler.dashboard.tls.key": key}
+    worker_config = {**private_http, "distributed.worker.http.routes": []}
+    scheduler_config = {} if dashboard else {**private_http,
+                                             "distributed.scheduler.http.routes": []}
+    try:
+        with dask.config.set(scheduler_config):
+            cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                                   protocol="tls", host="127.0.0.1", security=security,
+                                   dashboard_address="127.0.0.1:8787" if dashboard
+                                   else "127.0.0.1:0",
+                                   scheduler_kwargs={"dashboard": dashboard},
+                                   config=worker_config,      # to every Nanny, for its worker
+                                   env={"NUMBA_NUM_THREADS": "1"})
+    except BaseException:
+        shutil.rmtree(keys, ignore_errors=True)
+        raise
+    cluster._isostat_keys = keys
+    return cluster
 
 
 def _submit_dask(client, task, seed, pending, finished, retries) -> None:

@@ -78,7 +78,8 @@ def list_figures() -> list[tuple[int, str, str]]:
 
 def run_reproduce(out: str | Path, *, figures=None, preset: str = "quick", force: bool = False,
                   log=None, workers: int | None = None, dask: bool = False,
-                  scheduler: str | None = None, scheduler_timeout: float = 10.0) -> list:
+                  scheduler: str | None = None, scheduler_timeout: float = 10.0,
+                  dashboard: bool = False) -> list:
     """Compute, plot and report the chosen figures (default: all) into ``out``.
 
     Parameters
@@ -105,6 +106,9 @@ def run_reproduce(out: str | Path, *, figures=None, preset: str = "quick", force
         Address of a running Dask scheduler, connected once (excludes ``dask``).
     scheduler_timeout : float
         Seconds to wait for ``scheduler``.
+    dashboard : bool
+        With ``dask``: serve the private cluster's dashboard on
+        http://127.0.0.1:8787 (see :class:`isostat.ensemble.EnsembleOptions`).
 
     Returns
     -------
@@ -133,7 +137,7 @@ def run_reproduce(out: str | Path, *, figures=None, preset: str = "quick", force
     out = check_output_dir(out, "reproduce --out")
     executor = "dask" if (dask or scheduler is not None) else "auto"
     options = EnsembleOptions(executor=executor, workers=workers, scheduler=scheduler,
-                              scheduler_timeout=scheduler_timeout)
+                              scheduler_timeout=scheduler_timeout, dashboard=dashboard)
     with engine(options) as eng:
         log = log or (lambda msg: None)
         log(f"ensembles run on: {eng.describe()}")

@@ -1,0 +1,165 @@
+"""Never trust a bad file (issue 23, rows 12-14): a private local Dask cluster, an empty
+``--scheduler`` refused, and an interrupted pool run that stops its workers at once.
+
+Real processes throughout: the ``isostat`` command in a subprocess, the listening sockets
+of a real ``LocalCluster`` read from the kernel (psutil).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+psutil = pytest.importorskip("psutil")
+
+SRC = str(Path(__file__).resolve().parents[1] / "src")
+ENV = dict(os.environ, PYTHONPATH=SRC + os.pathsep + os.environ.get("PYTHONPATH", ""))
+
+
+def _isostat(*args, **kw):
+    return subprocess.Popen([sys.executable, "-m", "isostat.cli", *args], env=ENV,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
+
+
+@pytest.mark.parametrize("extra", [[], ["--workers", "1"], ["--dask"]])
+def test_empty_scheduler_is_refused_not_run_locally(extra):
+    """Row 13: ``--scheduler ''`` must not silently fall back to a local run."""
+    proc = _isostat("susceptibility", "--width", "20", "--height", "20", "--samples", "2",
+                    "--scheduler", "", *extra)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 2, (out, err)
+    assert "scheduler" in err and out == ""
+
+
+def test_empty_scheduler_is_refused_by_reproduce(tmp_path):
+    proc = _isostat("reproduce", "--scheduler", "", "--out", str(tmp_path / "out"))
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 2, (out, err)
+    assert "scheduler" in err
+
+
+@pytest.mark.parametrize("extra", [[], ["--scheduler", "tcp://127.0.0.1:1"]])
+def test_dashboard_needs_a_local_dask_cluster(extra):
+    proc = _isostat("susceptibility", "--width", "20", "--height", "20", "--samples", "2",
+                    "--dashboard", *extra)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 2, (out, err)
+    assert "--dashboard" in err
+
+
+def _listening(procs) -> set:
+    ports = set()
+    for p in procs:
+        try:
+            ports |= {c.laddr for c in p.net_connections("tcp") if c.status == psutil.CONN_LISTEN}
+        except psutil.NoSuchProcess:
+            pass
+    return ports
+
+
+def _answers_plain_http(host: str, port: int) -> bool:
+    with socket.create_connection((host, port), timeout=3) as s:
+        s.sendall(b"GET / HTTP/1.0\r\nHost: x\r\n\r\n")
+        try:
+            return s.recv(64).startswith(b"HTTP/")
+        except OSError:                 # reset: a TLS listener refused the plain request
+            return False
+
+
+PORTS_PROBE = r"""
+import json, sys
+sys.path.insert(0, sys.argv[1])
+import psutil
+from isostat.ensemble.executors import _dask_client
+
+def main():
+    client, cluster = _dask_client(2, None, 10.0, dashboard=sys.argv[2] == "1")
+    assert client.submit(sum, [40, 2]).result() == 42
+    me = psutil.Process()
+    pids = [me.pid] + [c.pid for c in me.children(recursive=True)]
+    print(json.dumps({"scheduler": cluster.scheduler_address, "pids": pids}), flush=True)
+    sys.stdin.readline()                 # the test reads the sockets meanwhile
+    client.close(); cluster.close()
+
+if __name__ == "__main__":
+    main()
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("dashboard", [False, True])
+def test_local_dask_cluster_is_private(tmp_path, dashboard):
+    """Row 12: every port of ``--dask``'s cluster speaks TLS; no dashboard unless asked."""
+    pytest.importorskip("distributed")
+    pytest.importorskip("cryptography")
+    import json
+
+    (tmp_path / "probe.py").write_text(PORTS_PROBE)
+    proc = subprocess.Popen([sys.executable, str(tmp_path / "probe.py"), SRC,
+                             "1" if dashboard else "0"], env=ENV, stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = proc.stdout.readline()
+        assert line, proc.stderr.read()
+        info = json.loads(line)
+        assert info["scheduler"].startswith("tls://127.0.0.1:")
+        ports = _listening([psutil.Process(pid) for pid in info["pids"]])
+        assert len(ports) >= 3                # scheduler + at least its workers
+        assert {host for host, _ in ports} == {"127.0.0.1"}
+        plain = {port for host, port in ports if _answers_plain_http(host, port)}
+        if dashboard:
+            assert plain == {8787}           # the dashboard, asked for; nothing else
+        else:
+            assert 8787 not in {port for _, port in ports}
+            assert plain == set(), f"plain-text listeners: {sorted(plain)}"
+        # A client without the cluster's temporary certificate cannot connect.
+        from distributed import Client
+        with pytest.raises(Exception):
+            Client(info["scheduler"], timeout=3)
+    finally:
+        proc.communicate("\n", timeout=60)
+
+
+def _workers(proc) -> list:
+    parent = psutil.Process(proc.pid)
+    return [c for c in parent.children(recursive=True)
+            if "spawn_main" in " ".join(c.cmdline())]
+
+
+def test_sigint_stops_the_pool_workers_within_two_seconds():
+    """Row 14: SIGINT of a ``--workers 2`` pool run exits 130 within 2 s, no worker left.
+
+    The run is large enough (1000 x 1000, 640 samples) for the cost estimate to start
+    the pool; its blocks take seconds each, which ``shutdown(wait=True)`` used to wait for.
+    """
+    proc = _isostat("susceptibility", "--width", "1000", "--height", "1000", "--samples", "640",
+                    "--workers", "2", "--seed", "1")
+    try:
+        deadline = time.monotonic() + 60
+        while len(_workers(proc)) < 2 and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        workers = _workers(proc)
+        children = psutil.Process(proc.pid).children(recursive=True)
+        assert len(workers) == 2, "the pool did not start"
+        time.sleep(1.0)                   # blocks are running now
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=30)
+        elapsed = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 130, err
+    assert "interrupted" in err
+    assert elapsed < 2.0, f"exited {elapsed:.2f} s after SIGINT"
+    time.sleep(0.3)                        # the resource tracker sees its pipe close
+    alive = [c.pid for c in children if c.is_running() and c.status() != psutil.STATUS_ZOMBIE]
+    assert alive == [], f"child processes survived: {alive}"
