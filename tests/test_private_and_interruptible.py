@@ -133,14 +133,16 @@ def _workers(proc) -> list:
             if "spawn_main" in " ".join(c.cmdline())]
 
 
-def test_sigint_stops_the_pool_workers_within_two_seconds():
+@pytest.mark.parametrize("group", [False, True], ids=["kill-parent", "ctrl-c-group"])
+def test_sigint_stops_the_pool_workers_within_two_seconds(group):
     """Row 14: SIGINT of a ``--workers 2`` pool run exits 130 within 2 s, no worker left.
 
     The run is large enough (1000 x 1000, 640 samples) for the cost estimate to start
     the pool; its blocks take seconds each, which ``shutdown(wait=True)`` used to wait for.
+    ``ctrl-c-group``: the signal reaches the whole process group, as Ctrl-C in a terminal.
     """
     proc = _isostat("susceptibility", "--width", "1000", "--height", "1000", "--samples", "640",
-                    "--workers", "2", "--seed", "1")
+                    "--workers", "2", "--seed", "1", start_new_session=group)
     try:
         deadline = time.monotonic() + 60
         while len(_workers(proc)) < 2 and proc.poll() is None and time.monotonic() < deadline:
@@ -150,7 +152,10 @@ def test_sigint_stops_the_pool_workers_within_two_seconds():
         assert len(workers) == 2, "the pool did not start"
         time.sleep(1.0)                   # blocks are running now
         t0 = time.monotonic()
-        proc.send_signal(signal.SIGINT)
+        if group:
+            os.killpg(proc.pid, signal.SIGINT)
+        else:
+            proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=30)
         elapsed = time.monotonic() - t0
     finally:
@@ -159,6 +164,7 @@ def test_sigint_stops_the_pool_workers_within_two_seconds():
             proc.communicate()
     assert proc.returncode == 130, err
     assert "interrupted" in err
+    assert "Traceback" not in err and "leaked" not in err, err
     assert elapsed < 2.0, f"exited {elapsed:.2f} s after SIGINT"
     time.sleep(0.3)                        # the resource tracker sees its pipe close
     alive = [c.pid for c in children if c.is_running() and c.status() != psutil.STATUS_ZOMBIE]

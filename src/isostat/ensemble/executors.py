@@ -10,6 +10,7 @@ results are stored by block index, so nothing is lost or counted twice.
 from __future__ import annotations
 
 import os
+import signal
 import sys
 import time
 
@@ -21,6 +22,9 @@ __all__ = ["WorkerPool", "POOL_START_SECONDS", "POOL_DISPATCH_SECONDS"]
 def _worker_init() -> None:
     # One process per core: numba's own threads would only oversubscribe the cores.
     os.environ["NUMBA_NUM_THREADS"] = "1"
+    # Ctrl-C reaches the whole process group: the parent stops the workers
+    # (WorkerPool.terminate); a worker's own KeyboardInterrupt would only print a traceback.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     _die_with_parent()
 
 
@@ -129,13 +133,29 @@ class WorkerPool:
         processes = list((getattr(executor, "_processes", None) or {}).values())
         for proc in processes:
             proc.terminate()
-        executor.shutdown(wait=False, cancel_futures=True)
         deadline = time.monotonic() + 1.0
         for proc in processes:
             proc.join(max(0.0, deadline - time.monotonic()))
             if proc.is_alive():
                 proc.kill()
                 proc.join(1.0)
+        # No worker reads the call queue any more: close its read end, so that its feeder
+        # thread (perhaps blocked on a full pipe) ends, then let the executor's manager
+        # thread release the queues and their semaphores (else the resource tracker
+        # warns of leaked semaphores when the command leaves with os._exit).
+        calls = getattr(executor, "_call_queue", None)       # shutdown() forgets them
+        results = getattr(executor, "_result_queue", None)
+        manager = getattr(executor, "_executor_manager_thread", None)
+        reader = getattr(calls, "_reader", None)
+        if reader is not None:
+            reader.close()
+        executor.shutdown(wait=False, cancel_futures=True)
+        if manager is not None:
+            manager.join(1.0)
+        feeder = getattr(calls, "_thread", None)
+        if feeder is not None:
+            feeder.join(1.0)
+        _release_semaphores(calls, results)
 
     def close(self) -> None:
         if self._executor is not None:
@@ -148,6 +168,28 @@ class WorkerPool:
     def __exit__(self, *exc) -> None:
         self.close()
 
+
+
+def _release_semaphores(*queues) -> None:
+    """Unlink the named semaphores of ``queues`` now (their users are dead).
+
+    They are released when the queues are garbage-collected, or at interpreter exit;
+    the command leaves with ``os._exit`` while the interrupted frames may still hold
+    them, and the resource tracker would warn of "leaked semaphore objects".
+    """
+    from multiprocessing import util
+
+    locks = {id(lock) for q in queues if q is not None
+             for lock in (getattr(q, "_rlock", None), getattr(q, "_wlock", None),
+                          getattr(q, "_sem", None)) if lock is not None}
+    for fin in list(getattr(util, "_finalizer_registry", {}).values()):
+        ref = getattr(fin, "_weakref", None)
+        obj = ref() if ref is not None else None
+        if obj is not None and id(obj) in locks:
+            try:
+                fin()
+            except Exception:  # pragma: no cover - already released
+                pass
 
 
 def _pool_pays(seconds_per_sample: float, samples_left: int, pool: WorkerPool) -> bool:
@@ -187,8 +229,10 @@ def _run_on_pool(task, seed, pending, pool: WorkerPool, finished) -> None:
     from concurrent.futures import FIRST_COMPLETED, wait
 
     executor = pool.executor()
-    futures = {executor.submit(_run_block, task, seed, start, stop, 1) for start, stop in pending}
+    futures = set()
     try:
+        for start, stop in pending:
+            futures.add(executor.submit(_run_block, task, seed, start, stop, 1))
         while futures:
             done, futures = wait(futures, return_when=FIRST_COMPLETED)
             for fut in done:
