@@ -77,7 +77,7 @@ PORTS_PROBE = r"""
 import json, sys
 sys.path.insert(0, sys.argv[1])
 import psutil
-from isostat.ensemble.executors import _dask_client
+from isostat.ensemble.executors import _close_cluster, _dask_client
 
 def main():
     client, cluster = _dask_client(2, None, 10.0, dashboard=sys.argv[2] == "1")
@@ -86,7 +86,7 @@ def main():
     pids = [me.pid] + [c.pid for c in me.children(recursive=True)]
     print(json.dumps({"scheduler": cluster.scheduler_address, "pids": pids}), flush=True)
     sys.stdin.readline()                 # the test reads the sockets meanwhile
-    client.close(); cluster.close()
+    client.close(); _close_cluster(cluster)
 
 if __name__ == "__main__":
     main()

@@ -139,16 +139,13 @@ class WorkerPool:
             if proc.is_alive():
                 proc.kill()
                 proc.join(1.0)
-        # No worker reads the call queue any more: close its read end, so that its feeder
-        # thread (perhaps blocked on a full pipe) ends, then let the executor's manager
-        # thread release the queues and their semaphores (else the resource tracker
-        # warns of leaked semaphores when the command leaves with os._exit).
+        # The executor's manager thread sees the dead workers and cleans up (it closes the
+        # call queue's read end, which ends the queue's feeder thread); the queues'
+        # semaphores are then released here, else the resource tracker warns of leaked
+        # semaphores when the command leaves with os._exit.
         calls = getattr(executor, "_call_queue", None)       # shutdown() forgets them
         results = getattr(executor, "_result_queue", None)
         manager = getattr(executor, "_executor_manager_thread", None)
-        reader = getattr(calls, "_reader", None)
-        if reader is not None:
-            reader.close()
         executor.shutdown(wait=False, cancel_futures=True)
         if manager is not None:
             manager.join(1.0)
