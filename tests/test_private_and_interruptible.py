@@ -84,7 +84,9 @@ def main():
     assert client.submit(sum, [40, 2]).result() == 42
     me = psutil.Process()
     pids = [me.pid] + [c.pid for c in me.children(recursive=True)]
-    print(json.dumps({"scheduler": cluster.scheduler_address, "pids": pids}), flush=True)
+    http = cluster.scheduler.http_server.port
+    print(json.dumps({"scheduler": cluster.scheduler_address, "pids": pids, "http": http}),
+          flush=True)
     sys.stdin.readline()                 # the test reads the sockets meanwhile
     client.close(); _close_cluster(cluster)
 
@@ -114,8 +116,8 @@ def test_local_dask_cluster_is_private(tmp_path, dashboard):
         assert len(ports) >= 3                # scheduler + at least its workers
         assert {host for host, _ in ports} == {"127.0.0.1"}
         plain = {port for host, port in ports if _answers_plain_http(host, port)}
-        if dashboard:
-            assert plain == {8787}           # the dashboard, asked for; nothing else
+        if dashboard:                     # the dashboard, asked for (8787 unless taken) only
+            assert plain == {info["http"]}
         else:
             assert 8787 not in {port for _, port in ports}
             assert plain == set(), f"plain-text listeners: {sorted(plain)}"
