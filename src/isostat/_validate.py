@@ -7,9 +7,22 @@ work starts, so that a bad call costs nothing and says exactly what is wrong.
 from __future__ import annotations
 
 import numbers
+from typing import NamedTuple
 
 __all__ = ["UnsupportedValueError", "check_choice", "check_int", "check_probability", "check_real",
-           "check_memory", "available_memory"]
+           "check_memory", "available_memory", "ResourceEstimate"]
+
+
+class ResourceEstimate(NamedTuple):
+    """What a run will cost, estimated before it starts: peak ``bytes`` of the arrays it
+    allocates and wall ``seconds`` on one core (the library's ``estimated_resources``
+    functions return one; the command line refuses or announces from it)."""
+
+    bytes: float
+    seconds: float
+
+    def __add__(self, other):   # a sweep: its points run in turn (memory is the largest)
+        return ResourceEstimate(max(self.bytes, other.bytes), self.seconds + other.seconds)
 
 
 class UnsupportedValueError(ValueError):

@@ -16,7 +16,7 @@ import os
 import sys
 
 from isostat import __version__
-from isostat.cli._common import Parser, run_context, warn
+from isostat.cli._common import Parser, add_force_size_argument, run_context, warn
 
 __all__ = ["main", "console_main", "build_parser"]
 
@@ -66,7 +66,11 @@ def build_parser() -> argparse.ArgumentParser:
                 continue
             raise
         module.register(sub)
-    for p in sub.choices.values():   # --csv wherever there is --json (isostat.cli._sweep)
+    for p in sub.choices.values():
+        # --force-size wherever a size estimate is checked before the run (isostat.cli._sweep)
+        if p.get_default("estimate") is not None and "--force-size" not in p._option_string_actions:
+            add_force_size_argument(p)
+        # --csv wherever there is --json (isostat.cli._sweep)
         if "--json" in p._option_string_actions and "--csv" not in p._option_string_actions:
             p.add_argument("--csv", action="store_true",
                            help="print CSV (one row per point, or per point and sub-row)")

@@ -10,6 +10,7 @@ import sys
 
 import isostat
 from isostat import ensemble
+from isostat._validate import available_memory
 from isostat._validate import check_memory as _check
 
 
@@ -155,6 +156,73 @@ def check_outputs(*, files=(), dirs=()) -> None:
 def check_memory(needed_bytes: float, what: str) -> None:
     """Refuse a run whose memory estimate exceeds the available memory, before allocating."""
     _check(needed_bytes, what)
+
+
+# ---------------------------------------------------------------------------
+# Size policy: estimates before work (memory always, time when long), refusal, --force-size.
+
+#: A run estimated to take longer than this (seconds) is refused unless --force-size.
+SIZE_TIME_LIMIT_S = 3600.0
+#: A run estimated to take longer than this (seconds) is announced before it starts.
+SIZE_NOTICE_S = 60.0
+
+
+def add_force_size_argument(p: argparse.ArgumentParser) -> None:
+    """``--force-size``: run even when the size estimate says it will not fit or is too long."""
+    p.add_argument("--force-size", action="store_true",
+                   help=f"run even when the estimate before the run says it needs more memory "
+                        f"than is available or more than {SIZE_TIME_LIMIT_S / 3600:g} h "
+                        f"(default: refuse, exit status 2)")
+
+
+def describe_resources(estimate) -> str:
+    """``about 1.2 GiB of memory and 3.4 h`` for an :class:`isostat._validate.ResourceEstimate`."""
+    return f"about {_bytes_text(estimate.bytes)} of memory and {_seconds_text(estimate.seconds)}"
+
+
+def _bytes_text(n: float) -> str:
+    for unit, scale in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
+        if n >= scale:
+            return f"{n / scale:.3g} {unit}"
+    return f"{n:.0f} B"
+
+
+def _seconds_text(s: float) -> str:
+    if s >= 86400 * 365:
+        return f"{s / (86400 * 365):.3g} years"
+    for unit, scale in (("days", 86400), ("h", 3600), ("min", 60)):
+        if s >= scale:
+            return f"{s / scale:.3g} {unit}"
+    return f"{s:.2g} s"
+
+
+def check_size(estimate, what: str, parameter: str, args: argparse.Namespace) -> None:
+    """The size policy, before any work: refuse (``ValueError``, exit 2) a run whose
+    estimated memory exceeds the available memory or whose estimated time exceeds
+    :data:`SIZE_TIME_LIMIT_S`, unless ``--force-size``; announce one longer than
+    :data:`SIZE_NOTICE_S` (on stderr, or only in the JSON ``warnings`` with --json/--quiet).
+
+    ``what``: the run (``"packing --grains 10000000"``); ``parameter``: the option(s) that
+    set the size, named in the refusal.
+    """
+    text = f"{what} needs {describe_resources(estimate)} (estimated before the run)"
+    force = bool(getattr(args, "force_size", False))
+    if not force:
+        limit = available_memory()
+        if estimate.bytes > limit:
+            raise ValueError(f"{text}: more memory than the {_bytes_text(limit)} available; "
+                             f"use a smaller {parameter}, or --force-size to run it anyway")
+        if estimate.seconds > SIZE_TIME_LIMIT_S:
+            raise ValueError(f"{text}: longer than the {_seconds_text(SIZE_TIME_LIMIT_S)} limit; "
+                             f"use a smaller {parameter}, or --force-size to run it anyway")
+    if estimate.seconds > SIZE_NOTICE_S:
+        ctx = current_context()
+        quiet = bool(getattr(args, "quiet", False) or getattr(args, "json", False))
+        echo, ctx.echo = ctx.echo, ctx.echo and not quiet
+        try:
+            warn("long_run", text)
+        finally:
+            ctx.echo = echo
 
 
 # ---------------------------------------------------------------------------

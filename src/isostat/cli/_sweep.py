@@ -39,8 +39,8 @@ from contextlib import redirect_stdout
 from dataclasses import dataclass, field
 
 from isostat import ensemble
-from isostat.cli._common import (SCHEMA_VERSION, SweepValues, current_context, ensemble_options,
-                                 envelope, run_context)
+from isostat.cli._common import (SCHEMA_VERSION, SweepValues, check_size, current_context,
+                                 ensemble_options, envelope, run_context)
 
 #: Columns of the sweep table per command (the axes come first).  A command
 #: not listed shows every scalar field.
@@ -86,6 +86,7 @@ def dispatch(args: argparse.Namespace) -> int:
     if len(points) == 1 and not want_csv:
         for key, value in points[0].items():
             setattr(args, key, value)
+        check_resources(args, [{}])
         return int(args.func(args) or 0)
     if len(points) > 1 and getattr(args, "save", None):
         raise ValueError("--save writes one run's arrays; give single values, not lists, or "
@@ -98,6 +99,7 @@ def dispatch(args: argparse.Namespace) -> int:
             for key, value in point.items():
                 setattr(ns, key, value)
             check(ns)
+    check_resources(args, points)
     records, rc = _run_points(args, points, multi)
     if want_csv:
         write_csv(records, sys.stdout)
@@ -106,6 +108,34 @@ def dispatch(args: argparse.Namespace) -> int:
     else:
         print_table(args.command, multi, records)
     return rc
+
+
+def check_resources(args: argparse.Namespace, points: list[dict]) -> None:
+    """The size policy (:func:`isostat.cli._common.check_size`) over every point, before any
+    runs: memory the largest point's, time the sum.  A command opts in by setting the parser
+    default ``estimate`` to a function of the namespace returning ``(ResourceEstimate, what,
+    parameter)`` (or ``None`` where the namespace is not valid: its run then says why)."""
+    estimate = getattr(args, "estimate", None)
+    if estimate is None:
+        return
+    total, what, parameter = None, None, None
+    for point in points:
+        ns = copy.copy(args)
+        for key, value in point.items():
+            setattr(ns, key, value)
+        got = estimate(ns)
+        if got is None:
+            continue
+        est, what_k, parameter = got
+        if total is None:
+            total, what = est, what_k
+        else:
+            total = total + est
+    if total is None:
+        return
+    if len(points) > 1:
+        what = f"the sweep of {len(points)} points ({args.command})"
+    check_size(total, what, parameter, args)
 
 
 def _run_points(args, points, multi) -> tuple[list[dict], int]:
@@ -128,7 +158,7 @@ def _run_points_as_ensemble(args, points, multi) -> tuple[list[dict], int]:
     the samples of one :class:`PointsTask`, run by :func:`isostat.ensemble.engine.run_ensemble`
     in this process or on one local pool, whichever its work estimate favours."""
     base = {k: v for k, v in vars(args).items()
-            if k not in ("func", "check") and not isinstance(v, SweepValues)}
+            if k not in ("func", "check", "estimate") and not isinstance(v, SweepValues)}
     task = PointsTask(args.command, tuple(json.dumps({**base, **p}) for p in points))
     result = ensemble.run_ensemble(task, len(points), 0,
                                    options=ensemble.EnsembleOptions(block_size=1))

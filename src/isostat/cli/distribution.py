@@ -44,7 +44,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--save", metavar="PATH", help="write PATH.npz + PATH.json (histograms)")
     p.add_argument("--json", action="store_true")
     p.add_argument("--quiet", action="store_true")
-    p.set_defaults(func=run, check=check)
+    p.set_defaults(func=run, check=check, estimate=estimate)
+
+
+def estimate(args: argparse.Namespace):
+    """``(ResourceEstimate, what, parameter)`` of this run, before it (isostat.cli._sweep)."""
+    try:
+        est = lattice.observables.estimated_resources(args.width, args.height, args.samples,
+                                                      distribution=True)
+    except (TypeError, ValueError):      # not a valid point: its run says why
+        return None
+    return (est, f"distribution --width {args.width} --height {args.height} --samples "
+                 f"{args.samples}", "--width, --height or --samples")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -39,7 +39,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_ensemble_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, estimate=estimate)
+
+
+def estimate(args: argparse.Namespace):
+    """``(ResourceEstimate, what, parameter)`` of this run, before it (isostat.cli._sweep)."""
+    try:
+        ov = float(args.ov)
+        est = lattice.instability.estimated_resources(args.width, args.height, args.samples,
+                                                      ov=ov)
+    except (TypeError, ValueError):      # not a valid point: its run says why
+        return None
+    return (est, f"instability --width {args.width} --height {args.height} --samples "
+                 f"{args.samples}" + (f" --ov {ov:g}" if ov else ""),
+            "--width, --height or --samples")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -30,7 +30,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--bootstrap", type=nonnegative_int, default=200,
                    help="bootstrap resamples for the uncertainties (default 200)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.set_defaults(func=run, check=check)
+    p.set_defaults(func=run, check=check, estimate=estimate)
+
+
+def estimate(args: argparse.Namespace):
+    """``(ResourceEstimate, what, parameter)`` of this run, before it (isostat.cli._sweep)."""
+    try:
+        est = lattice.ladder.estimated_resources(args.length, args.samples)
+    except (TypeError, ValueError):      # not a valid point: its run says why
+        return None
+    return (est, f"ladder --length {args.length} --samples {args.samples}",
+            "--length or --samples")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -65,7 +65,7 @@ def register(subparsers) -> None:
     p.add_argument("--perturb-radius", type=float, default=None, metavar="REL",
                    help="instead change the top grain's diameter by the factor 1 + REL")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.set_defaults(func=run, check=check)
+    p.set_defaults(func=run, check=check, estimate=estimate)
 
 
 def run(args) -> int:
@@ -162,6 +162,20 @@ def run(args) -> int:
         for key, value in record.items():
             print(f"{key:>20}: {value}")
     return 0 if pack.converged else 1
+
+
+def estimate(args: argparse.Namespace):
+    """``(ResourceEstimate, what, parameter)`` of this run, before it (isostat.cli._sweep)."""
+    try:
+        if getattr(args, "protocol", "gravity") == "isotropic":
+            exact = packing.jamming.EXACT_RIGIDITY_MAX_GRAINS
+            est = packing.isotropic.estimated_resources(
+                args.grains, exact_rank_grains=args.grains if args.rigidity else exact)
+        else:
+            est = packing.gravity.estimated_resources(args.grains, stiffness=args.stiffness)
+    except (TypeError, ValueError):      # not a valid point: its run says why
+        return None
+    return est, f"packing --grains {args.grains}", "--grains"
 
 
 def _rigidity_fields(result) -> dict:

@@ -41,7 +41,24 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "summed curves; PATH_L<L> for each size with --sizes)")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
     add_ensemble_arguments(p)
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, estimate=estimate)
+
+
+def estimate(args: argparse.Namespace):
+    """``(ResourceEstimate, what, parameter)`` of this run, before it (isostat.cli._sweep)."""
+    sizes = set(args.sizes or []) | ({args.size} if args.size is not None else set())
+    if not sizes:
+        return None
+    n_p = None if args.sweep else len(args.p or [1])
+    try:
+        total = None
+        for size in sorted(sizes):
+            est = rigidity.percolation.estimated_resources(size, args.samples, n_p=n_p)
+            total = est if total is None else total + est
+    except (TypeError, ValueError):      # not a valid point: its run says why
+        return None
+    what = f"percolation --size {max(sizes)} --samples {args.samples}"
+    return total, what, "--size/--sizes or --samples"
 
 
 def run(args: argparse.Namespace) -> int:

@@ -47,6 +47,9 @@ WARNING_CODES = {
     "fit_window_not_reached": "a fit window (distribution's power law, ladder's decay length) "
                               "holds too few data points, or extends beyond the data.",
     "not_converged": "packing: force balance was not reached within the step budget.",
+    "long_run": "the run's estimate before any work (memory, time) says it takes more than a "
+                "minute; runs estimated past the hour, or past the available memory, are "
+                "refused unless --force-size.",
 }
 
 #: Deprecated field -> (command, successor, note).  Kept for one release.

@@ -46,7 +46,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_ensemble_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
-    p.set_defaults(func=run, check=check)
+    p.set_defaults(func=run, check=check, estimate=estimate)
+
+
+def estimate(args: argparse.Namespace):
+    """``(ResourceEstimate, what, parameter)`` of this run, before it (isostat.cli._sweep)."""
+    try:
+        est = lattice.observables.estimated_resources(args.width, args.height, args.samples,
+                                                      ov=float(args.ov))
+    except (TypeError, ValueError):      # not a valid point: its run says why
+        return None
+    return (est, f"susceptibility --width {args.width} --height {args.height} --samples "
+                 f"{args.samples}", "--width, --height or --samples")
 
 
 def run(args: argparse.Namespace) -> int:

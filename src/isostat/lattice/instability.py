@@ -47,7 +47,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from isostat._random import as_generator, as_seed_sequence
-from isostat._validate import check_int, check_probability, check_real
+from isostat._validate import ResourceEstimate, check_int, check_probability, check_real
 from isostat.elastic.framework import Framework
 from isostat.elastic.system import bond_force_changes, solve_elastic
 from isostat.lattice import _instability_kernels as ik
@@ -59,7 +59,7 @@ from isostat.stats import mean_sem, weighted_linear_fit
 __all__ = [
     "CriticalOverload", "Cascade", "ElasticRearrangement", "InstabilityTask",
     "critical_overload", "rearrangement_cascade", "elastic_rearrangement",
-    "bond_critical_overload", "fit_depth_decay", "DepthDecayFit",
+    "bond_critical_overload", "fit_depth_decay", "DepthDecayFit", "estimated_resources",
 ]
 
 #: Rows whose response exceeds ``2**RESCALE_LOG2`` are divided by a power of two.
@@ -659,6 +659,47 @@ def _net_force_site(W, H, weights, forces, lower, r, i) -> float:
         up = up[up >= N_BOUNDARY_ROWS * W]
         fx += float(f[up, k].sum()) * BOND_UNIT_VECTORS[k, 0]
     return fx
+
+
+# --------------------------------------------------------------------------- resources
+
+#: ``O_v = 0`` (streaming): bytes per column (two rings of 3 x 3 x W doubles) and per row
+#: (the per-row minima, counts and cascade extents: seven 8-byte arrays of length H).
+STREAM_BYTES_PER_COLUMN = 2 * 9 * 8
+STREAM_BYTES_PER_ROW = 7 * 8
+#: ``O_v > 0``: the full network (measured 184 B per site by ``isostat network``), the
+#: elastic system's sparse matrix (~2 dofs, ~18 nonzeros each, 12 B) and its factor.
+FULL_BYTES_PER_SITE = 184 + 2 * 18 * 12
+#: Wall seconds per site and sample (critical pass + cascade, ``O_v = 0``), measured on the
+#: shared 2-core development machine (``--workers 1``, ~1.1 s start-up subtracted): 2000 x 2000
+#: x 4 samples 2.8 s (1.75e-7), 10 x 10^7 x 4: 40.5 s (1.0e-7); small sizes are dominated by
+#: the start-up (512 x 512 x 4: 0.56 s) -> 1.75e-7 s per site and sample, the larger rate.
+STREAM_SECONDS_PER_SITE = 1.75e-7
+#: ``O_v > 0``: a sparse factorisation per active-set iteration (~n log n); measured 32 x 32
+#: x 4 samples at O_v = 0.1: 1.65 s (0.41 s a sample) -> 4e-5 s per site and log2(sites).
+FULL_SECONDS_PER_SITE_LOG2 = 4.0e-5
+
+
+def estimated_resources(width: int, height: int, samples: int = 1, *,
+                        ov: float = 0.0) -> ResourceEstimate:
+    """Peak memory (bytes) and wall time (seconds, one core) of ``samples`` runs of
+    :class:`InstabilityTask` on a ``width`` x ``height`` network, before any work.
+
+    >>> estimated_resources(10**5, 10**5, 10).seconds > 3600
+    True
+    """
+    W, H, n = max(int(width), 1), max(int(height), 1), max(int(samples), 1)
+    sites = float(W) * float(H)
+    per_sample = 11 * 8 * n                         # the ensemble's per-sample fields
+    if ov == 0.0:
+        nbytes = STREAM_BYTES_PER_COLUMN * W + STREAM_BYTES_PER_ROW * H + per_sample
+        seconds = STREAM_SECONDS_PER_SITE * sites * n
+    else:
+        dofs = 2.0 * sites
+        factor = 12.0 * 4.0 * dofs * math.log2(max(dofs, 2.0))
+        nbytes = FULL_BYTES_PER_SITE * sites + factor + per_sample
+        seconds = FULL_SECONDS_PER_SITE_LOG2 * sites * math.log2(max(sites, 2.0)) * n
+    return ResourceEstimate(float(nbytes), float(seconds))
 
 
 # --------------------------------------------------------------------------- ensemble task

@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from isostat._validate import check_int, check_probability, check_real
+from isostat._validate import ResourceEstimate, check_int, check_probability, check_real
 from isostat.elastic.framework import Framework
 from isostat.elastic.system import solve_elastic
 from isostat.ensemble.engine import EnsembleOptions, run_ensemble
@@ -53,8 +53,25 @@ __all__ = [
     "KAPPA_SQUARED", "U_FLOOR", "LadderRealisation", "DecayFit", "LadderEnsemble",
     "ladder_framework", "ladder_realisation", "ladder_ensemble", "fit_decay_length",
     "mean_field_decay_length", "mean_field_decay_length_discrete", "gap_decay_length",
-    "LadderTask", "summarise_ladder", "decay_exponent",
+    "LadderTask", "summarise_ladder", "decay_exponent", "estimated_resources",
 ]
+
+#: Bytes per rung while one realisation is solved (the ladder framework's joints and bonds,
+#: its sparse elastic system and factor: ~2 kB), plus its profile kept per sample (8 B).
+BYTES_PER_RUNG = 2000
+#: Seconds per rung and sample, measured on the shared 2-core development machine (one
+#: process, ~1.1 s start-up subtracted): length 10^4 x 4 samples 4.5 s -> 1.1e-4.
+SECONDS_PER_RUNG = 1.1e-4
+
+
+def estimated_resources(length: int, samples: int) -> ResourceEstimate:
+    """Peak memory (bytes) and wall time (seconds, one core) of :func:`ladder_ensemble`.
+
+    >>> estimated_resources(10**7, 200).seconds > 3600
+    True
+    """
+    L, n = max(int(length), 1), max(int(samples), 1)
+    return ResourceEstimate(float(BYTES_PER_RUNG * L + 8 * L * n), SECONDS_PER_RUNG * L * n)
 
 #: Effective on-site stiffness a diagonal gives a top site's horizontal motion (see module doc).
 KAPPA_SQUARED = 1.0 / 3.0

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from isostat._validate import ResourceEstimate
 from isostat.elastic.solvers import Solver, check_solver, plan
 from isostat.lattice.exact import histogram_edges, stream_realisation
 from isostat.lattice.geometry import Lattice
@@ -28,7 +29,44 @@ from isostat.lattice.perturbation import BoundaryShift
 from isostat.stats import histogram_power_law, log_bin_density, mean_sem
 
 __all__ = ["SampleSusceptibility", "susceptibility_sample", "HeightDistribution",
-           "analyse_distribution", "histogram_field", "SusceptibilityTask", "DistributionTask"]
+           "analyse_distribution", "histogram_field", "SusceptibilityTask", "DistributionTask",
+           "estimated_resources"]
+
+#: Streaming (O_v = 0, susceptibility and distribution): a few rows of W sites in flight
+#: (forces, weights, configurations, response: ~24 doubles per column), per sample.
+STREAM_BYTES_PER_COLUMN = 24 * 8
+#: Full network (O_v > 0): 184 B per site (measured by ``isostat network``), the elastic
+#: system (2 dofs per site, ~18 nonzeros each, 12 B) and its factor (~4 n log2 n entries).
+FULL_BYTES_PER_SITE = 184 + 2 * 18 * 12
+#: Seconds per site and sample on the shared 2-core development machine (``--workers 1``,
+#: ~1.1 s start-up subtracted), O_v = 0: susceptibility 2000 x 2000 x 4 samples 0.5 s (3e-8);
+#: distribution 2000 x 2000 x 4: 0.5 s (3e-8), 10^4 x 10^4 x 10 on two workers 43 s (up to
+#: 8.6e-8 per core) -> the larger, 8e-8.
+SUSCEPTIBILITY_SECONDS_PER_SITE = 3e-8
+DISTRIBUTION_SECONDS_PER_SITE = 8e-8
+#: O_v > 0: one sparse solve per sample, ~n log2 n; measured susceptibility 64 x 64 x 4 at
+#: O_v = 0.1: 0.29 s -> 1.5e-6 s per site and log2(sites).
+FULL_SECONDS_PER_SITE_LOG2 = 1.5e-6
+
+
+def estimated_resources(width: int, height: int, samples: int = 1, *, ov: float = 0.0,
+                        distribution: bool = False) -> ResourceEstimate:
+    """Peak memory (bytes) and wall time (seconds, one core) of ``samples`` samples of
+    :class:`SusceptibilityTask` (or :class:`DistributionTask` with ``distribution``) on a
+    ``width`` x ``height`` network, before any work.
+
+    >>> estimated_resources(10**5, 10**5, 10).seconds > 3600
+    True
+    """
+    W, H, n = max(int(width), 1), max(int(height), 1), max(int(samples), 1)
+    sites = float(W) * float(H)
+    if ov == 0.0:
+        rate = DISTRIBUTION_SECONDS_PER_SITE if distribution else SUSCEPTIBILITY_SECONDS_PER_SITE
+        return ResourceEstimate(STREAM_BYTES_PER_COLUMN * W + 64.0 * n, rate * sites * n)
+    dofs = 2.0 * sites
+    factor = 12.0 * 4.0 * dofs * math.log2(max(dofs, 2.0))
+    return ResourceEstimate(FULL_BYTES_PER_SITE * sites + factor,
+                            FULL_SECONDS_PER_SITE_LOG2 * sites * math.log2(max(sites, 2.0)) * n)
 
 LN10 = math.log(10.0)
 

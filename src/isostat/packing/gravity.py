@@ -18,7 +18,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from isostat._validate import check_int, check_real
+from isostat._validate import ResourceEstimate, check_int, check_real
 from isostat.packing import _kernels as _kern
 
 __all__ = [
@@ -26,7 +26,7 @@ __all__ = [
     "DEFAULT_MAX_STEPS", "DT_MAX", "DT_MIN", "DT_START", "K_STAGE_FACTOR", "K_START_PER_LAYER",
     "MAX_POLYDISPERSITY", "MAX_SADDLE_ESCAPES", "NEWTON_BACKTRACKS", "NEWTON_FULL_TOL",
     "NEWTON_MAX_ITER", "NEWTON_MAX_STEP", "NEWTON_START_TOL", "SADDLE_CURVATURE_TOL",
-    "SADDLE_KICK", "SKIN", "STAGE_FORCE_TOL", "MAX_OVERLAP_FRACTION",
+    "SADDLE_KICK", "SKIN", "STAGE_FORCE_TOL", "MAX_OVERLAP_FRACTION", "estimated_resources",
 ]
 
 #: Default force-balance tolerance, in units of the mean grain weight.
@@ -324,6 +324,47 @@ def generate_packing(n_grains: int, *, stiffness: float = 1e6, polydispersity: f
     pos = _initial_positions(diameters, width, rng)
     k0 = K_START_PER_LAYER * max(1.0, _expected_layers(diameters, width))
     return _relax(pos, diameters, weights, width, _stage_stiffnesses(k0, k), p, seed, tol, steps)
+
+
+#: Bytes per grain of the arrays a run holds at once, read off the code: positions,
+#: diameters, radii, weights, FIRE's velocities, forces and old positions, the cell indices
+#: and Newton's saved/reference copies (~17 doubles = 136 B); the pair list (capacity
+#: 4 N + 16 doubling to 8 N, two int64 arrays, old and new alive while it grows: 192 B);
+#: Newton's Hessian at ~2 N contacts (16 (row, col, value) triplets per contact in lists,
+#: their concatenation, the CSC matrix and its pinned copy: ~1.1 kB per contact).
+BYTES_PER_GRAIN = 136 + 192 + 2 * 1100
+#: SuperLU's L + U of the 2 N-dof Hessian (COLAMD): ``nnz ~ 4 n log2 n`` per factor, as
+#: measured for the lattice factors (isostat.elastic.direct.estimated_factor_bytes), 12 B each.
+FACTOR_ENTRIES_PER_DOF_LOG2 = 2 * 4.0
+#: Wall time at the default stiffness (1e6 w/d) and tolerance, measured on the shared 2-core
+#: development machine (one process, numba cache warm, ~1.2 s start-up subtracted):
+#: N = 800: 2.2 s, 2000: 19.1 s, 5000: 41 s (N <= 400 is start-up bound) -> least-squares
+#: fit in log-log ``seconds ~ 6.8e-5 N^1.6`` (FIRE steps grow with the pile's height, each
+#: step O(N)).
+SECONDS_COEFF = 6.8e-5
+SECONDS_EXPONENT = 1.6
+#: Fixed start-up (imports, compiled-kernel loading) not counted in the per-grain law.
+SECONDS_FIXED = 1.0
+
+
+def estimated_resources(n_grains: int, *, stiffness: float = 1e6) -> ResourceEstimate:
+    """Peak memory (bytes) and wall time (seconds) of :func:`generate_packing`, before it runs.
+
+    Memory: :data:`BYTES_PER_GRAIN` per grain plus the Newton factor
+    (:data:`FACTOR_ENTRIES_PER_DOF_LOG2`); time: the measured law
+    ``SECONDS_COEFF * N**SECONDS_EXPONENT`` at ``stiffness = 1e6``, scaled by the number of
+    stiffness stages (one per decade above the start).
+
+    >>> estimated_resources(10**7).seconds > 3600
+    True
+    """
+    n = max(int(n_grains), 2)
+    n_dof = 2 * n
+    factor = 12.0 * FACTOR_ENTRIES_PER_DOF_LOG2 * n_dof * math.log2(n_dof)
+    k = max(float(stiffness), 1.0)
+    stages = max(1.0, math.log10(k) - 1.0) / 5.0      # 5 stages at the measured 1e6
+    seconds = SECONDS_FIXED + SECONDS_COEFF * n**SECONDS_EXPONENT * max(stages, 0.2)
+    return ResourceEstimate(float(BYTES_PER_GRAIN * n + factor), float(seconds))
 
 
 def relax_packing(packing: Packing, stiffness: float, *, force_tol: float | None = None,

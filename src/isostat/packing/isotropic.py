@@ -52,7 +52,7 @@ from typing import Literal
 import numpy as np
 
 from isostat._random import as_generator
-from isostat._validate import check_choice, check_int, check_real
+from isostat._validate import ResourceEstimate, check_choice, check_int, check_real
 from isostat.elastic.framework import Framework
 from isostat.elastic.linalg import exact_rank
 from isostat.packing import _isotropic_kernels as _kern
@@ -65,7 +65,7 @@ __all__ = [
     "find_isotropic_contacts", "count_isotropic_contacts", "isotropic_rigidity",
     "isotropic_framework", "isotropic_forces", "DEFAULT_FORCE_TOL", "DEFAULT_PRESSURE_TOL",
     "INITIAL_PACKING_FRACTION", "SIZE_RATIO", "MIN_PRESSURE", "MAX_PRESSURE",
-    "RATTLER_MIN_CONTACTS", "ISOTROPIC_MAX_STEPS",
+    "RATTLER_MIN_CONTACTS", "ISOTROPIC_MAX_STEPS", "estimated_resources",
 ]
 
 ContactLaw = Literal["harmonic", "hertz"]
@@ -215,6 +215,32 @@ def _diameters(n, mixture, polydispersity, size_ratio, rng):
         u = rng.random(n)
         d = 1.0 + polydispersity * math.sqrt(3.0) * (2.0 * u - 1.0)
     return d / d.mean()
+
+
+#: Bytes per grain of the arrays a run holds at once, read off the code as for
+#: :data:`isostat.packing.gravity.BYTES_PER_GRAIN` (positions, diameters, FIRE state, pair
+#: list, ~2 N contacts of Hessian/framework triplets and the elastic moduli's sparse system).
+BYTES_PER_GRAIN = 136 + 192 + 2 * 1100
+#: Wall time at the default pressure 1e-4, measured on the shared 2-core development machine
+#: (one process, numba cache warm, ~1.1 s start-up subtracted): N = 128: 0.1 s, 256: 0.4 s
+#: (rigidity and moduli included) -> ``seconds ~ A N^1.5``, A from N = 256.
+SECONDS_COEFF = 1.0e-4
+SECONDS_EXPONENT = 1.5
+
+
+def estimated_resources(n_grains: int, *, exact_rank_grains: int = 0) -> ResourceEstimate:
+    """Peak memory (bytes) and wall time (seconds) of :func:`generate_isotropic_packing` and
+    the command line's analysis of it, before it runs; ``exact_rank_grains``: when the exact
+    rank is asked, its dense (2 N) x (2 N) matrix (8 B per entry) is counted too.
+
+    >>> estimated_resources(10**7).seconds > 3600
+    True
+    """
+    n = max(int(n_grains), 2)
+    nbytes = BYTES_PER_GRAIN * n
+    if n <= exact_rank_grains:
+        nbytes += 8.0 * (2 * n) ** 2
+    return ResourceEstimate(float(nbytes), float(SECONDS_COEFF * n**SECONDS_EXPONENT))
 
 
 def generate_isotropic_packing(n_grains: int, pressure: float, *,

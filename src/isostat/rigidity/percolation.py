@@ -61,7 +61,7 @@ from typing import Literal
 import numpy as np
 
 from isostat._random import as_generator, sample_seed
-from isostat._validate import check_int, check_probability
+from isostat._validate import ResourceEstimate, check_int, check_probability
 from isostat.elastic.framework import Framework
 from isostat.ensemble.engine import EnsembleOptions, run_ensemble
 from isostat.rigidity._pebble import build_adjacency, pebble_game
@@ -72,7 +72,7 @@ from isostat.stats import bootstrap_groups, curve_crossing, weighted_linear_fit
 __all__ = [
     "PC_REFERENCE", "PC_REFERENCE_ERROR", "BOUNDARY",
     "triangular_lattice", "diluted_lattice", "bond_uniforms",
-    "SpanningSample", "spanning_sample", "SpanningEstimate", "spanning_probability",
+    "estimated_resources", "SpanningSample", "spanning_sample", "SpanningEstimate", "spanning_probability",
     "spanning_thresholds", "ThresholdEstimate", "estimate_pc",
     "BackboneData", "backbone_near_pc",
     "Boundary", "BOUNDARIES", "lattice_bonds", "SweepResult", "sweep", "sweep_state",
@@ -90,6 +90,30 @@ PC_REFERENCE_ERROR = 0.0004
 BOUNDARY = "open"
 
 SQRT3 = float(np.sqrt(3.0))
+
+
+#: Bytes per bond of an L x L lattice (3 L^2 bonds) while a sample runs: the bond list and
+#: its uniforms (two int64 ends, one float64), the pebble game's adjacency and pebble
+#: arrays (~6 int64 per bond-end pair), the cluster labels and the curve grid (~4 doubles).
+BYTES_PER_BOND = 3 * 8 + 6 * 8 + 4 * 8
+#: Seconds per bond and sample, measured on the shared 2-core development machine
+#: (``--workers 1``, ~1.1 s start-up subtracted), L = 128 x 4 samples: ``--sweep`` 1.9 s
+#: (whole curves; 1e-5 per bond), ``--p 0.6,0.7`` 0.45 s (1.1e-6 per bond and p).
+SWEEP_SECONDS_PER_BOND = 1e-5
+SECONDS_PER_BOND = 1.1e-6
+
+
+def estimated_resources(size: int, samples: int, *, n_p: int | None = None) -> ResourceEstimate:
+    """Peak memory (bytes) and wall time (seconds, one core) of ``samples`` lattices of side
+    ``size``: an incremental sweep each, or ``n_p`` probabilities each
+    (:func:`spanning_probability`), before any work.
+
+    >>> estimated_resources(10**5, 10).seconds > 3600
+    True
+    """
+    bonds = 3.0 * float(max(int(size), 2)) ** 2
+    rate = SWEEP_SECONDS_PER_BOND if n_p is None else SECONDS_PER_BOND * max(int(n_p), 1)
+    return ResourceEstimate(BYTES_PER_BOND * bonds, rate * bonds * max(int(samples), 1))
 
 
 def triangular_lattice(size: int) -> tuple[np.ndarray, np.ndarray]:
