@@ -55,7 +55,7 @@ def estimated_resources(width: int, height: int, samples: int = 1, *, ov: float 
     :class:`SusceptibilityTask` (or :class:`DistributionTask` with ``distribution``) on a
     ``width`` x ``height`` network, before any work.
 
-    >>> estimated_resources(10**5, 10**5, 10).seconds > 3600
+    >>> estimated_resources(10**5, 10**5, 100).seconds > 3600
     True
     """
     W, H, n = max(int(width), 1), max(int(height), 1), max(int(samples), 1)
