@@ -6,7 +6,8 @@ import argparse
 
 import isostat
 from isostat import figures
-from isostat.cli._common import positive_int, positive_real
+from isostat.cli._common import (_bytes_text,
+                                 describe_resources, positive_int, positive_real)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -15,7 +16,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "the numbered subset, keeping the others already in --out), "
                                    "writing one directory per figure plus report.md, "
                                    "report.html and report.json. A killed run resumes every "
-                                   "figure's ensembles when run again.")
+                                   "figure's ensembles when run again. Before any work the run's "
+                                   "size is estimated: refused (exit 2) only when its memory "
+                                   "will not fit (unless --force-size), announced when it "
+                                   "takes more than a minute; never refused for its time "
+                                   "(a reproduce run is resumable and expected to be long).")
     p.add_argument("figures", nargs="*", type=int, help="figure numbers (default: all)")
     p.add_argument("--preset", choices=("quick", "paper", "large"), default="quick",
                    help="quick: minutes on a laptop; paper: the paper's sizes (hours, "
@@ -41,6 +46,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--dashboard", action="store_true",
                    help="with --dask: serve the cluster's dashboard on http://127.0.0.1:8787 "
                         "(unauthenticated: readable by every local user)")
+    p.add_argument("--force-size", action="store_true",
+                   help="run even when the estimate before the run says it needs more memory "
+                        "than is available (default: refuse, exit status 2; the time is only "
+                        "announced, never refused)")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=run)
 
@@ -58,6 +67,7 @@ def run(args: argparse.Namespace) -> int:
             print(msg, file=sys.stderr, flush=True)
 
     isostat.io.check_output_dir(args.out, "--out")
+    check_reproduce_size(args)
     reports = figures.run_reproduce(args.out, figures=args.figures, preset=args.preset, force=args.force,
                             log=log, workers=args.workers, dask=args.dask,
                             scheduler=args.scheduler, scheduler_timeout=args.scheduler_timeout,
@@ -66,6 +76,34 @@ def run(args: argparse.Namespace) -> int:
         print(f"figure {rep.number:2d} {rep.title}: {', '.join(_verdicts(rep))}")
     print(f"report: {args.out}/report.md, {args.out}/report.html, {args.out}/report.json")
     return 0
+
+
+def check_reproduce_size(args: argparse.Namespace) -> None:
+    """The size policy of ``reproduce``, before any work: refuse (``ValueError``, exit 2) a
+    run whose estimated memory exceeds the available memory unless ``--force-size``; announce
+    one estimated past a minute (warning ``long_run``).  Unlike the other commands'
+    :func:`isostat.cli._common.check_size`, never refused on time: a reproduce run is
+    resumable and expected to be long."""
+    from isostat.cli import _common
+
+    est = figures.runner.estimated_resources(args.preset, args.figures or None)
+    chosen = " ".join(str(n) for n in args.figures) if args.figures else "all figures"
+    text = (f"reproduce --preset {args.preset} ({chosen}) needs {describe_resources(est)} "
+            f"(one core, estimated before the run)")
+    if not getattr(args, "force_size", False):
+        limit = _common.available_memory()
+        if est.bytes > limit:
+            raise ValueError(f"{text}: more memory than the {_bytes_text(limit)} available; "
+                             f"use a smaller --preset or fewer figure numbers, or "
+                             f"--force-size to run it anyway")
+    if est.seconds > _common.SIZE_NOTICE_S:
+        ctx = _common.current_context()
+        quiet = bool(getattr(args, "quiet", False) or getattr(args, "json", False))
+        echo, ctx.echo = ctx.echo, ctx.echo and not quiet
+        try:
+            _common.warn("long_run", text)
+        finally:
+            ctx.echo = echo
 
 
 def _verdicts(rep) -> list[str]:

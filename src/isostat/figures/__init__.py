@@ -29,7 +29,7 @@ _API = {
                "at_least", "at_most", "fraction_holds", "ordered", "not_comparable", "says",
                "contradictions", "fmt_pm"],
     "data": ["save_data", "load_data"],
-    "runner": ["list_figures", "run_reproduce", "figure_modules", "write_report", "check_report",
+    "runner": ["list_figures", "run_reproduce", "estimated_resources", "figure_modules", "write_report", "check_report",
                "ReportContradiction"],
 }
 

@@ -347,3 +347,18 @@ def build_report(a, m):
     return C.FigureReport(NUMBER, TITLE, claims, sentences, numbers,
                           {"realisations": n, "system": f"{m['size']}×{m['size']}"})
 
+
+
+# --------------------------------------------------------------------------- size estimate
+
+
+def estimated_resources(params: dict):
+    """Memory (largest single sample) and one-core seconds of :func:`compute` for ``params``,
+    before any work (:mod:`isostat.figures._estimate`; plot and report not counted)."""
+    from isostat.figures._estimate import ensemble, total
+    from isostat.lattice import observables
+
+    L = params["size"]
+    task = DistributionTask(L, L, tuple(params["heights"]), sample_histograms=True)
+    return total([ensemble(task, params["samples"],
+                           observables.estimated_resources(L, L, 1, distribution=True))])

@@ -487,3 +487,34 @@ def report(workdir: Path):
                "realisations of the depth profile and cutoff": n["profile"],
                "realisations per O_v point": n["ov"], "packings per stiffness": n["packings"]}
     return claims.FigureReport(NUMBER, TITLE, table, sentences, numbers, samples)
+
+
+# --------------------------------------------------------------------------- size estimate
+
+
+def estimated_resources(params: dict):
+    """Memory (largest single sample) and one-core seconds of :func:`compute` for ``params``,
+    before any work (:mod:`isostat.figures._estimate`; plot and report not counted)."""
+    from isostat.figures._estimate import ensemble, total
+    from isostat.lattice import instability as lib
+    from isostat.lattice import observables
+    from isostat.packing import gravity
+
+    parts = []
+    for H in params["heights"]:
+        parts += [ensemble(InstabilityTask(H, H, dw), params["samples"],
+                           lib.estimated_resources(H, H, 1)) for dw in params["overloads"]]
+    for ov in (0.0, params["ov"]):
+        parts += [ensemble(InstabilityTask(H, H, params["ov_overload"], ov=ov),
+                           params["ov_samples"], lib.estimated_resources(H, H, 1, ov=ov))
+                  for H in params["ov_heights"]]
+    hmax = max(params["heights"])
+    parts.append(ensemble(DistributionTask(hmax, hmax, _cutoff_heights(params)),
+                          params["samples"],
+                          observables.estimated_resources(hmax, hmax, 1, distribution=True)))
+    n_sizes = len(params["weight_sizes"]) + len(params["radius_sizes"])
+    for k in params["stiffnesses"]:
+        one = gravity.estimated_resources(params["grains"], stiffness=k)
+        parts += [ensemble(PackingPerturbationTask(params["grains"], k, 1e-3), params["packings"],
+                           one)] * n_sizes
+    return total(parts)

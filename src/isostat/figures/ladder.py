@@ -248,3 +248,20 @@ def report(workdir: Path):
     return C.FigureReport(NUMBER, TITLE, claims, sentences, numbers,
                           {"realisations per O_v": n,
                            "realisations at O_v = 0 (no disorder)": 1})
+
+
+# --------------------------------------------------------------------------- size estimate
+
+
+def estimated_resources(params: dict):
+    """Memory (largest single sample) and one-core seconds of :func:`compute` for ``params``,
+    before any work (:mod:`isostat.figures._estimate`; plot and report not counted)."""
+    from isostat.figures._estimate import ensemble, total
+    from isostat.lattice import ladder as lib
+
+    L, n = params["length"], params["samples"]
+    parts = [ensemble(LadderTask(L, ov), n, nbytes=lib.estimated_resources(L, n).bytes)
+             for ov in params["ov"]]
+    parts += [ensemble(LadderTask(Lz, 0.0), 1, nbytes=lib.estimated_resources(Lz, 1).bytes)
+              for Lz in params["lengths_ov0"]]
+    return total(parts)

@@ -192,3 +192,16 @@ def report(workdir: Path):
     numbers = {k: float(v) for k, v in numbers.items() if math.isfinite(float(v))}
     return C.FigureReport(NUMBER, TITLE, claims, sentences, numbers,
                           {f"networks of {L}×{L} (statistics)": n, "drawn network": 1})
+
+
+# --------------------------------------------------------------------------- size estimate
+
+
+def estimated_resources(params: dict):
+    """Memory (largest single sample) and one-core seconds of :func:`compute` for ``params``,
+    before any work (:mod:`isostat.figures._estimate`; plot and report not counted)."""
+    from isostat.figures._estimate import ensemble, network_bytes, total
+
+    L = params["stats_size"]
+    return total([ensemble(NetworkStatisticsTask(L, L), params["stats_samples"],
+                           nbytes=network_bytes(L, L))])

@@ -337,3 +337,26 @@ def build_report(a, m):
     return C.FigureReport(NUMBER, TITLE, claims, sentences, numbers,
                           {"realisations per O_v (P_h)": n,
                            "realisations per O_v (panel c)": ns})
+
+
+# --------------------------------------------------------------------------- size estimate
+
+
+def estimated_resources(params: dict):
+    """Memory (largest single sample) and one-core seconds of :func:`compute` for ``params``,
+    before any work (:mod:`isostat.figures._estimate`; plot and report not counted)."""
+    from isostat.figures._estimate import ensemble, network_bytes, total
+    from isostat.lattice import observables
+
+    L, Ls = params["size"], params["stress_size"]
+    parts = []
+    for ov in (0.0, params["ov"]):
+        task = DistributionTask(L, L, tuple(params["heights"]), ov=ov, hist_log10_min=-16,
+                                hist_log10_max=20, sample_histograms=True)
+        parts.append(ensemble(task, params["samples"],
+                              observables.estimated_resources(L, L, 1, ov=ov, distribution=True)))
+    for ov in (0.0, params["ov"]):
+        # a sparse direct solve of the whole network: the full-network memory of observables
+        parts.append(ensemble(StressDecayTask(Ls, Ls, ov=ov), params["stress_samples"],
+                              nbytes=observables.estimated_resources(Ls, Ls, 1, ov=1.0).bytes))
+    return total(parts)

@@ -498,3 +498,21 @@ def report(workdir: Path):
     samples = {"realisations (amplification fronts)": n_amp, "networks per size (density)": nd,
                "constructed networks (panels a–d)": 1}
     return C.FigureReport(NUMBER, TITLE, claims, sentences, numbers, samples)
+
+
+# --------------------------------------------------------------------------- size estimate
+
+
+def estimated_resources(params: dict):
+    """Memory (largest single sample) and one-core seconds of :func:`compute` for ``params``,
+    before any work (:mod:`isostat.figures._estimate`; plot and report not counted)."""
+    from isostat.figures._estimate import ensemble, network_bytes, total
+    from isostat.lattice.geometry import N_BOUNDARY_ROWS
+    from isostat.lattice.pantograph import AmplificationTask
+
+    W, H = params["amp_width"], params["amp_height"]
+    parts = [ensemble(AmplificationTask(W, H, N_BOUNDARY_ROWS), params["amp_samples"],
+                      nbytes=network_bytes(W, H))]
+    parts += [ensemble(PantographDensityTask(L, params["max_height"]), params["density_samples"],
+                       nbytes=network_bytes(L, L)) for L in params["density_sizes"]]
+    return total(parts)

@@ -634,3 +634,21 @@ def build_report(a, m):
     return C.FigureReport(NUMBER, TITLE, claims, sentences, numbers,
                           {"realisations per H": n, "force realisations": nf,
                            "identity networks": 2})
+
+
+# --------------------------------------------------------------------------- size estimate
+
+
+def estimated_resources(params: dict):
+    """Memory (largest single sample) and one-core seconds of :func:`compute` for ``params``,
+    before any work (:mod:`isostat.figures._estimate`; plot and report not counted)."""
+    from isostat.figures._estimate import ensemble, network_bytes, total
+    from isostat.lattice.geometry import N_BOUNDARY_ROWS
+    from isostat.lattice.response import ForceDistributionTask, ResponseScalingTask
+
+    parts = [ensemble(ResponseScalingTask(H, H, N_BOUNDARY_ROWS), params["samples"],
+                      nbytes=network_bytes(H, H)) for H in params["heights"]]
+    Lf = params["force_size"]
+    parts.append(ensemble(ForceDistributionTask(Lf, Lf, tuple(params["depths"]), (0,), 0.0),
+                          params["force_samples"], nbytes=network_bytes(Lf, Lf)))
+    return total(parts)

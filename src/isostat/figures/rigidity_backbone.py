@@ -366,3 +366,26 @@ def report(workdir: Path):
                "backbone samples per boundary": m["backbone_samples"],
                "contact networks per O_v": m["networks"]}
     return C.FigureReport(NUMBER, TITLE, claims, tuple(sentences), numbers, samples)
+
+
+# --------------------------------------------------------------------------- size estimate
+
+
+def estimated_resources(params: dict):
+    """Memory (largest single sample) and one-core seconds of :func:`compute` for ``params``,
+    before any work (:mod:`isostat.figures._estimate`; plot and report not counted)."""
+    from isostat.figures._estimate import ensemble, network_bytes, total
+    from isostat.rigidity import percolation
+    from isostat.rigidity.percolation import BackboneTask, SweepTask
+
+    Lb = params["backbone_size"]
+    parts = [ensemble(SweepTask(Lb, "open"), 1, percolation.estimated_resources(Lb, 1))]
+    for bc in BOUNDARIES:
+        parts += [ensemble(SweepTask(L, bc), params["pc_samples"],
+                           percolation.estimated_resources(L, 1)) for L in params["pc_sizes"]]
+        parts.append(ensemble(BackboneTask(Lb, bc), params["backbone_samples"],
+                              percolation.estimated_resources(Lb, 1)))
+    Ln = params["network_size"]
+    parts += [ensemble(NetworkRigidityTask(Ln, ov), params["networks"],
+                       nbytes=network_bytes(Ln, Ln)) for ov in (0.0, params["network_ov"])]
+    return total(parts)

@@ -50,7 +50,7 @@ from isostat.figures import (distributions, divergence, instability, ladder, mod
 from isostat.figures.data import _json_default
 from isostat.io import DirectoryLock, atomic_write_bytes, check_output_dir, provenance
 
-__all__ = ["PRESETS", "list_figures", "run_reproduce", "figure_modules",
+__all__ = ["PRESETS", "list_figures", "run_reproduce", "estimated_resources", "figure_modules",
            "write_report", "check_report", "ReportContradiction"]
 
 PRESETS = ("quick", "paper", "large")
@@ -76,6 +76,30 @@ def figure_modules() -> dict[int, object]:
 
 def list_figures() -> list[tuple[int, str, str]]:
     return [(n, m.NAME, m.TITLE) for n, m in figure_modules().items()]
+
+
+def estimated_resources(preset: str = "quick", figures=None, *, per_figure: bool = False):
+    """Memory and one-core seconds of computing the chosen figures (default: all) at
+    ``preset``, before any work: the sum of every figure module's
+    ``estimated_resources(params)`` (largest memory of one sample, summed seconds; plots and
+    reports not counted).  With ``per_figure``, also ``{number: estimate}``.
+
+    The command line announces the time and refuses only on memory (``isostat reproduce``
+    is resumable, so a long run is expected, not refused).
+    """
+    from isostat.figures._estimate import total
+
+    if preset not in PRESETS + (TEST_PRESET,):
+        raise ValueError(f"preset must be one of {PRESETS}, got {preset!r}")
+    mods = figure_modules()
+    chosen = sorted(mods) if not figures else sorted(set(figures))
+    unknown = [n for n in chosen if n not in mods]
+    if unknown:
+        raise ValueError(f"unknown figure number(s) {unknown}; available: {sorted(mods)} "
+                         f"(isostat reproduce --list)")
+    each = {n: mods[n].estimated_resources(mods[n].PRESETS[preset]) for n in chosen}
+    est = total(each.values())
+    return (est, each) if per_figure else est
 
 
 def run_reproduce(out: str | Path, *, figures=None, preset: str = "quick", force: bool = False,

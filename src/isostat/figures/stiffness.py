@@ -886,3 +886,26 @@ def report(workdir: Path):
     """Figure 10's report: the claim records of :func:`claim_report` (a
     :class:`isostat.figures.claims.FigureReport`; the runner checks its paragraph against its table)."""
     return claim_report(workdir)
+
+
+# --------------------------------------------------------------------------- size estimate
+
+
+def estimated_resources(params: dict):
+    """Memory (largest single sample) and one-core seconds of :func:`compute` for ``params``,
+    before any work (:mod:`isostat.figures._estimate`; plot and report not counted)."""
+    from isostat._validate import ResourceEstimate
+    from isostat.figures._estimate import total
+    from isostat.packing import gravity, isotropic
+
+    n, samples = int(params["grains"]), int(params["seeds"])
+    ks = np.unique(np.asarray(params["stiffnesses"], dtype=np.float64))
+    # a sweep sample: one gravity packing per stiffness (each the library's estimate)
+    sweep = total(gravity.estimated_resources(n, stiffness=float(k)) for k in ks)
+    parts = [ResourceEstimate(sweep.bytes, sweep.seconds * samples),
+             sweep]                                  # sample 0 again, in detail
+    iso = params.get("isotropic")
+    if iso:
+        one = isotropic.estimated_resources(int(iso["grains"]))
+        parts.append(ResourceEstimate(one.bytes, one.seconds * int(iso["samples"])))
+    return total(parts)

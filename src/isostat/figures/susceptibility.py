@@ -274,3 +274,17 @@ def report(workdir: Path):
     samples = {"realisations per point": n[0] if len(n) == 1 else f"{n[0]}–{n[-1]}",
                "points (H, O_v)": len(pts), "realisations in all": r["total"]}
     return claims.FigureReport(NUMBER, TITLE, table, sentences, numbers, samples)
+
+
+# --------------------------------------------------------------------------- size estimate
+
+
+def estimated_resources(params: dict):
+    """Memory (largest single sample) and one-core seconds of :func:`compute` for ``params``,
+    before any work (:mod:`isostat.figures._estimate`; plot and report not counted)."""
+    from isostat.figures._estimate import ensemble, total
+    from isostat.lattice import observables
+
+    return total(ensemble(SusceptibilityTask(H, H, ov=ov), params["samples"],
+                          observables.estimated_resources(H, H, 1, ov=ov))
+                 for H, ov in _points(params))
