@@ -14,8 +14,8 @@ from isostat.cli import _common, main
 from isostat.figures import runner
 
 #: Wall seconds of ``run_reproduce(preset="test", workers=1)``, all figures, measured on the
-#: shared 2-core development machine (plots and reports included), for the 10x check below.
-MEASURED_TEST_SECONDS = 90.0
+#: shared 2-core development machine (plots and reports included; 101 s with the lead sharing the cores), for the 10x check.
+MEASURED_TEST_SECONDS = 101.0
 
 
 def _run(argv):
