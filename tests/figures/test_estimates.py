@@ -62,7 +62,7 @@ def test_reproduce_announces_the_estimate_before_any_work(monkeypatch, tmp_path,
     monkeypatch.setattr(_common, "SIZE_NOTICE_S", 0.0)        # everything is "long"
     argv = ["reproduce", "1", "--out", str(tmp_path / "o")]
     code, _, err = _run(argv)
-    assert code == 0 and "warning: reproduce --preset quick (1) needs about" in err
+    assert code == 0 and "warning: reproduce --preset quick (1, one core) needs about" in err
     assert len(no_work) == 1
 
 

@@ -201,10 +201,11 @@ def _seconds_text(s: float) -> str:
     return f"{s:.2g} s"
 
 
-def check_size(estimate, what: str, parameter: str, args: argparse.Namespace) -> None:
+def check_size(estimate, what: str, parameter: str, args: argparse.Namespace, *,
+               refuse_time: bool = True) -> None:
     """The size policy, before any work: refuse (``ValueError``, exit 2) a run whose
-    estimated memory exceeds the available memory or whose estimated time exceeds
-    :data:`SIZE_TIME_LIMIT_S`, unless ``--force-size``; announce one longer than
+    estimated memory exceeds the available memory or (with ``refuse_time``) whose estimated
+    time exceeds :data:`SIZE_TIME_LIMIT_S`, unless ``--force-size``; announce one longer than
     :data:`SIZE_NOTICE_S` (on stderr, or only in the JSON ``warnings`` with --json/--quiet).
 
     ``what``: the run (``"packing --grains 10000000"``); ``parameter``: the option(s) that
@@ -217,7 +218,7 @@ def check_size(estimate, what: str, parameter: str, args: argparse.Namespace) ->
         if estimate.bytes > limit:
             raise ValueError(f"{text}: more memory than the {_bytes_text(limit)} available; "
                              f"use a smaller {parameter}, or --force-size to run it anyway")
-        if estimate.seconds > SIZE_TIME_LIMIT_S:
+        if refuse_time and estimate.seconds > SIZE_TIME_LIMIT_S:
             raise ValueError(f"{text}: longer than the {_seconds_text(SIZE_TIME_LIMIT_S)} limit; "
                              f"use a smaller {parameter}, or --force-size to run it anyway")
     if estimate.seconds > SIZE_NOTICE_S:

@@ -6,8 +6,7 @@ import argparse
 
 import isostat
 from isostat import figures
-from isostat.cli._common import (_bytes_text,
-                                 describe_resources, positive_int, positive_real)
+from isostat.cli._common import check_size, positive_int, positive_real
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -81,29 +80,12 @@ def run(args: argparse.Namespace) -> int:
 def check_reproduce_size(args: argparse.Namespace) -> None:
     """The size policy of ``reproduce``, before any work: refuse (``ValueError``, exit 2) a
     run whose estimated memory exceeds the available memory unless ``--force-size``; announce
-    one estimated past a minute (warning ``long_run``).  Unlike the other commands'
-    :func:`isostat.cli._common.check_size`, never refused on time: a reproduce run is
-    resumable and expected to be long."""
-    from isostat.cli import _common
-
+    one estimated past a minute (warning ``long_run``).  Unlike the other commands, never
+    refused on time: a reproduce run is resumable and expected to be long."""
     est = figures.runner.estimated_resources(args.preset, args.figures or None)
     chosen = " ".join(str(n) for n in args.figures) if args.figures else "all figures"
-    text = (f"reproduce --preset {args.preset} ({chosen}) needs {describe_resources(est)} "
-            f"(one core, estimated before the run)")
-    if not getattr(args, "force_size", False):
-        limit = _common.available_memory()
-        if est.bytes > limit:
-            raise ValueError(f"{text}: more memory than the {_bytes_text(limit)} available; "
-                             f"use a smaller --preset or fewer figure numbers, or "
-                             f"--force-size to run it anyway")
-    if est.seconds > _common.SIZE_NOTICE_S:
-        ctx = _common.current_context()
-        quiet = bool(getattr(args, "quiet", False) or getattr(args, "json", False))
-        echo, ctx.echo = ctx.echo, ctx.echo and not quiet
-        try:
-            _common.warn("long_run", text)
-        finally:
-            ctx.echo = echo
+    check_size(est, f"reproduce --preset {args.preset} ({chosen}, one core)",
+               "--preset or fewer figure numbers", args, refuse_time=False)
 
 
 def _verdicts(rep) -> list[str]:

@@ -15,8 +15,10 @@ import numpy as np
 
 from isostat.ensemble.engine import run_ensemble
 from isostat.figures import claims as C
+from isostat.figures._estimate import ensemble, total
 from isostat.figures._style import note_samples, pyplot, save_figure
 from isostat.figures.data import load_data, save_data
+from isostat.lattice import observables
 from isostat.lattice.observables import DistributionTask, analyse_distribution
 from isostat.stats import bootstrap, growth_rate, histogram_power_law, mean_sem, pooled_count_error
 
@@ -355,9 +357,6 @@ def build_report(a, m):
 def estimated_resources(params: dict):
     """Memory (largest single sample) and one-core seconds of :func:`compute` for ``params``,
     before any work (:mod:`isostat.figures._estimate`; plot and report not counted)."""
-    from isostat.figures._estimate import ensemble, total
-    from isostat.lattice import observables
-
     L = params["size"]
     task = DistributionTask(L, L, tuple(params["heights"]), sample_histograms=True)
     return total([ensemble(task, params["samples"],

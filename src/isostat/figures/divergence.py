@@ -15,9 +15,11 @@ import numpy as np
 
 from isostat.ensemble.engine import run_ensemble
 from isostat.figures import claims
+from isostat.figures._estimate import ensemble, total
 from isostat.figures._style import note_samples, pyplot, save_figure
 from isostat.figures.claims import Claim, Measured, Sentence, says
 from isostat.figures.data import load_data, save_data
+from isostat.lattice import observables
 from isostat.lattice.observables import SusceptibilityTask
 from isostat.stats import bootstrap_log10_mean, growth_rate, mean_sem, summarize_log_values
 
@@ -184,9 +186,6 @@ def report(workdir: Path):
 def estimated_resources(params: dict):
     """Memory (largest single sample) and one-core seconds of :func:`compute` for ``params``,
     before any work (:mod:`isostat.figures._estimate`; plot and report not counted)."""
-    from isostat.figures._estimate import ensemble, total
-    from isostat.lattice import observables
-
     return total(ensemble(SusceptibilityTask(H, H), params["samples"],
                           observables.estimated_resources(H, H, 1))
                  for H in params["heights"])

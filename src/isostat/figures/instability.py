@@ -18,11 +18,15 @@ import numpy as np
 
 from isostat.ensemble.engine import run_ensemble
 from isostat.figures import claims
+from isostat.figures._estimate import ensemble, total
 from isostat.figures._style import note_samples, pyplot, save_figure
 from isostat.figures.claims import Claim, Measured, Sentence, says
 from isostat.figures.data import load_data, save_data
+from isostat.lattice import instability as lib
+from isostat.lattice import observables
 from isostat.lattice.instability import InstabilityTask, fit_depth_decay
 from isostat.lattice.observables import DistributionTask
+from isostat.packing import gravity
 from isostat.packing.instability import PackingPerturbationTask
 from isostat.stats import growth_rate, mean_sem, weighted_linear_fit
 
@@ -495,11 +499,6 @@ def report(workdir: Path):
 def estimated_resources(params: dict):
     """Memory (largest single sample) and one-core seconds of :func:`compute` for ``params``,
     before any work (:mod:`isostat.figures._estimate`; plot and report not counted)."""
-    from isostat.figures._estimate import ensemble, total
-    from isostat.lattice import instability as lib
-    from isostat.lattice import observables
-    from isostat.packing import gravity
-
     parts = []
     for H in params["heights"]:
         parts += [ensemble(InstabilityTask(H, H, dw), params["samples"],

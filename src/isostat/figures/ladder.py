@@ -11,8 +11,10 @@ import numpy as np
 
 from isostat.ensemble.engine import current_options, run_ensemble
 from isostat.figures import claims as C
+from isostat.figures._estimate import ensemble, total
 from isostat.figures._style import note_samples, pyplot, save_figure
 from isostat.figures.data import load_data, save_data
+from isostat.lattice import ladder as lib
 from isostat.lattice.ladder import (U_FLOOR, LadderTask, decay_exponent, gap_decay_length,
                                     mean_field_decay_length, summarise_ladder)
 
@@ -256,9 +258,6 @@ def report(workdir: Path):
 def estimated_resources(params: dict):
     """Memory (largest single sample) and one-core seconds of :func:`compute` for ``params``,
     before any work (:mod:`isostat.figures._estimate`; plot and report not counted)."""
-    from isostat.figures._estimate import ensemble, total
-    from isostat.lattice import ladder as lib
-
     L, n = params["length"], params["samples"]
     parts = [ensemble(LadderTask(L, ov), n, nbytes=lib.estimated_resources(L, n).bytes)
              for ov in params["ov"]]

@@ -10,6 +10,7 @@ import numpy as np
 
 from isostat.ensemble.engine import run_ensemble
 from isostat.figures import claims as C
+from isostat.figures._estimate import ensemble, network_bytes, total
 from isostat.figures._style import pyplot, save_figure
 from isostat.figures.data import load_data, save_data
 from isostat.lattice.exact import DisplacementField, displacements
@@ -200,8 +201,6 @@ def report(workdir: Path):
 def estimated_resources(params: dict):
     """Memory (largest single sample) and one-core seconds of :func:`compute` for ``params``,
     before any work (:mod:`isostat.figures._estimate`; plot and report not counted)."""
-    from isostat.figures._estimate import ensemble, network_bytes, total
-
     L = params["stats_size"]
     return total([ensemble(NetworkStatisticsTask(L, L), params["stats_samples"],
                            nbytes=network_bytes(L, L))])

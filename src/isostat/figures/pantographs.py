@@ -19,13 +19,15 @@ import numpy as np
 
 from isostat.ensemble.engine import current_options, run_ensemble
 from isostat.figures import claims as C
+from isostat.figures._estimate import ensemble, network_bytes, total
 from isostat.figures._style import note_samples, pyplot, save_figure
 from isostat.figures.data import load_data, save_data
 from isostat.lattice.exact import displacements
 from isostat.lattice.geometry import N_BOUNDARY_ROWS
 from isostat.lattice.network import network_from_config
-from isostat.lattice.pantograph import (PantographDensityTask, mechanism_sites,
-                                        amplification_statistics, blocked_pantograph_demo)
+from isostat.lattice.pantograph import (AmplificationTask, PantographDensityTask,
+                                        amplification_statistics, blocked_pantograph_demo,
+                                        mechanism_sites)
 from isostat.lattice.perturbation import BondStretch
 from isostat.stats import bootstrap, mean_sem
 
@@ -506,10 +508,6 @@ def report(workdir: Path):
 def estimated_resources(params: dict):
     """Memory (largest single sample) and one-core seconds of :func:`compute` for ``params``,
     before any work (:mod:`isostat.figures._estimate`; plot and report not counted)."""
-    from isostat.figures._estimate import ensemble, network_bytes, total
-    from isostat.lattice.geometry import N_BOUNDARY_ROWS
-    from isostat.lattice.pantograph import AmplificationTask
-
     W, H = params["amp_width"], params["amp_height"]
     parts = [ensemble(AmplificationTask(W, H, N_BOUNDARY_ROWS), params["amp_samples"],
                       nbytes=network_bytes(W, H))]

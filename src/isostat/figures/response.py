@@ -16,12 +16,14 @@ from pathlib import Path
 import numpy as np
 
 from isostat.figures import claims as C
+from isostat.figures._estimate import ensemble, network_bytes, total
 from isostat.figures._style import note_samples, pyplot, save_figure
 from isostat.figures.data import load_data, save_data
+from isostat.lattice.geometry import N_BOUNDARY_ROWS
 from isostat.lattice.instability import bond_critical_overload
 from isostat.lattice.network import generate_network
-from isostat.lattice.response import (fit_tail, force_distribution, mean_response_scaling,
-                                      response_identity)
+from isostat.lattice.response import (ForceDistributionTask, ResponseScalingTask, fit_tail,
+                                      force_distribution, mean_response_scaling, response_identity)
 from isostat.stats import bootstrap, jackknife, pooled_count_error, power_law_fit
 
 NUMBER = 7
@@ -642,10 +644,6 @@ def build_report(a, m):
 def estimated_resources(params: dict):
     """Memory (largest single sample) and one-core seconds of :func:`compute` for ``params``,
     before any work (:mod:`isostat.figures._estimate`; plot and report not counted)."""
-    from isostat.figures._estimate import ensemble, network_bytes, total
-    from isostat.lattice.geometry import N_BOUNDARY_ROWS
-    from isostat.lattice.response import ForceDistributionTask, ResponseScalingTask
-
     parts = [ensemble(ResponseScalingTask(H, H, N_BOUNDARY_ROWS), params["samples"],
                       nbytes=network_bytes(H, H)) for H in params["heights"]]
     Lf = params["force_size"]

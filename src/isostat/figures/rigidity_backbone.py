@@ -14,13 +14,16 @@ import numpy as np
 
 from isostat.ensemble.engine import current_options, run_ensemble
 from isostat.figures import claims as C
+from isostat.figures._estimate import ensemble, network_bytes, total
 from isostat.figures._style import note_samples, pyplot, save_figure
 from isostat.figures.data import load_data, save_data
 from isostat.lattice.rigidity import NetworkRigidityTask
 from isostat.plot.rigidity import plot_backbone
+from isostat.rigidity import percolation
 from isostat.rigidity.percolation import (PC_REFERENCE, PC_REFERENCE_ERROR, BackboneData,
-                                          BackboneTask, backbone_near_pc, canonical_spanning,
-                                          finite_size_scaling, measured_crossing, sweep_ensemble)
+                                          BackboneTask, SweepTask, backbone_near_pc,
+                                          canonical_spanning, finite_size_scaling,
+                                          measured_crossing, sweep_ensemble)
 from isostat.stats import bootstrap, mean_sem
 
 NUMBER = 9
@@ -374,10 +377,6 @@ def report(workdir: Path):
 def estimated_resources(params: dict):
     """Memory (largest single sample) and one-core seconds of :func:`compute` for ``params``,
     before any work (:mod:`isostat.figures._estimate`; plot and report not counted)."""
-    from isostat.figures._estimate import ensemble, network_bytes, total
-    from isostat.rigidity import percolation
-    from isostat.rigidity.percolation import BackboneTask, SweepTask
-
     Lb = params["backbone_size"]
     parts = [ensemble(SweepTask(Lb, "open"), 1, percolation.estimated_resources(Lb, 1))]
     for bc in BOUNDARIES:

@@ -47,6 +47,7 @@ from isostat.figures import claims as _claims
 from isostat.figures import (distributions, divergence, instability, ladder, model,
                              overconstraints, pantographs, response, rigidity_backbone, stiffness,
                              susceptibility)
+from isostat.figures._estimate import total
 from isostat.figures.data import _json_default
 from isostat.io import DirectoryLock, atomic_write_bytes, check_output_dir, provenance
 
@@ -87,8 +88,6 @@ def estimated_resources(preset: str = "quick", figures=None, *, per_figure: bool
     The command line announces the time and refuses only on memory (``isostat reproduce``
     is resumable, so a long run is expected, not refused).
     """
-    from isostat.figures._estimate import total
-
     if preset not in PRESETS + (TEST_PRESET,):
         raise ValueError(f"preset must be one of {PRESETS}, got {preset!r}")
     mods = figure_modules()

@@ -29,11 +29,14 @@ from pathlib import Path
 
 import numpy as np
 
+from isostat._validate import ResourceEstimate
 from isostat.ensemble.engine import run_ensemble
+from isostat.figures._estimate import total
 from isostat.figures._style import pyplot, save_figure
 from isostat.figures.claims import (Claim, FigureReport, Judgement, Measured, Sentence, at_least,
                                     fraction_holds, not_comparable, says, within)
 from isostat.figures.data import load_data, save_data
+from isostat.packing import gravity, isotropic
 from isostat.packing.jamming import (PHI_C_PUBLISHED, Z_C_PUBLISHED, IsotropicPackingTask,
                                      jamming_scaling)
 from isostat.packing.sweeps import (StiffnessSweepTask, SuperpositionDetailTask,
@@ -894,10 +897,6 @@ def report(workdir: Path):
 def estimated_resources(params: dict):
     """Memory (largest single sample) and one-core seconds of :func:`compute` for ``params``,
     before any work (:mod:`isostat.figures._estimate`; plot and report not counted)."""
-    from isostat._validate import ResourceEstimate
-    from isostat.figures._estimate import total
-    from isostat.packing import gravity, isotropic
-
     n, samples = int(params["grains"]), int(params["seeds"])
     ks = np.unique(np.asarray(params["stiffnesses"], dtype=np.float64))
     # a sweep sample: one gravity packing per stiffness (each the library's estimate)
