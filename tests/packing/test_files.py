@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from isostat import packing as pk
+from isostat.packing import contacts as contacts_module
 from isostat.packing import files as pio
 from isostat.cli import main
 from isostat.packing.analysis import RECORD_FIELDS, analyze_packing
@@ -283,8 +284,26 @@ def test_redundant_bonds_are_the_self_stresses_of_the_real_network():
     assert a.count.excess_contacts > 0
     assert a.redundant_bonds == pk.self_stress_count(pk.contact_framework(p))
     assert a.floppy_modes == 0
-    # the exact-rank verdict of `isostat packing --rigidity` counts the same redundant bonds
-    assert a.redundant_bonds == pk.rigidity_of_packing(p).n_redundant
+    # one count: analyze reports the verdict of `isostat packing --rigidity` (exact rank here),
+    # and the anchored pebble game it keeps for the clusters counts the same
+    verdict = pk.rigidity_of_packing(p)
+    assert verdict.method == "exact-rank"
+    assert a.redundant_bonds == verdict.n_redundant
+    assert (a.rigidity.n_redundant, a.rigidity.floppy_modes) == (a.redundant_bonds, 0)
+
+
+@pytest.mark.parametrize("stiffness, seed", [(1e3, 5), (1e3, 6), (1e7, 3)])
+def test_above_the_exact_limit_the_anchored_pebble_game_gives_the_same_count(
+        monkeypatch, stiffness, seed):
+    """The count switches route by size; on the same packing both routes must agree."""
+    p = pk.generate_packing(60, stiffness=stiffness, seed=seed)
+    exact = pk.rigidity_of_packing(p)
+    monkeypatch.setattr(contacts_module, "EXACT_RANK_MAX_GRAINS", 10)
+    pebble = pk.rigidity_of_packing(p)
+    assert (exact.method, pebble.method) == ("exact-rank", "anchored-pebble-game")
+    assert (pebble.n_redundant, pebble.floppy_modes, pebble.isostatic) == \
+        (exact.n_redundant, exact.floppy_modes, exact.isostatic)
+    assert analyze_packing(p).redundant_bonds == exact.n_redundant
 
 
 # ----------------------------------------------------------------------------- CLI

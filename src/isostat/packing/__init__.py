@@ -55,9 +55,9 @@ import lazy_loader as _lazy
 #: Public names, by the module that defines them.
 _API = {
     "analysis": ["PackingAnalysis", "analyze_packing"],
-    "contacts": ["PackingContacts", "ContactTotals", "ContactCount", "ContactFramework", "find_contacts",
-                 "count_contacts", "contact_framework", "rigidity_of_packing",
-                 "self_stress_count", "ForceDecomposition", "force_decomposition",
+    "contacts": ["PackingContacts", "ContactTotals", "ContactCount", "ContactFramework",
+                 "find_contacts", "count_contacts", "contact_framework", "rigidity_of_packing",
+                 "anchored_framework", "self_stress_count", "ForceDecomposition", "force_decomposition",
                  "PackingSusceptibility", "packing_susceptibility", "PackingRigidity"],
     "files": ["PackingFormat", "ContactCrossCheck", "PackingFile", "detect_format",
               "read_packing", "read_lammps_dump", "read_lammps_data", "read_plain",

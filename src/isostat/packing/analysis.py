@@ -34,10 +34,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from isostat.elastic.framework import Framework
-from isostat.packing.contacts import (PackingContacts, contact_framework, count_contacts,
-                                      find_contacts, packing_susceptibility)
+from isostat.packing.contacts import (PackingContacts, anchored_framework, contact_framework,
+                                      count_contacts, find_contacts, packing_susceptibility,
+                                      rigidity_of_packing)
 from isostat.packing.gravity import Packing, packing_forces
-from isostat.rigidity.analysis import analyze_rigidity
 
 __all__ = ["PackingAnalysis", "analyze_packing", "RECORD_FIELDS"]
 
@@ -121,17 +121,6 @@ class PackingAnalysis:
         return out
 
 
-def _anchored_framework(cf) -> Framework:
-    """The contact framework with a horizontal anchor bar (bond 0) to an extra floor joint."""
-    fw = cf.framework
-    anchor = np.asarray(fw.positions[0]) + np.array([1.0, 0.0])
-    bonds = np.vstack([[[0, fw.n_joints]], np.asarray(fw.bonds)]).astype(np.int64)
-    return Framework(positions=np.vstack([fw.positions, anchor]), bonds=bonds,
-                     fixed=np.append(np.asarray(fw.fixed), True), period_x=fw.period_x,
-                     stiffness=np.append([float(np.asarray(fw.stiffness)[0])
-                                          if fw.n_bonds else 1.0], np.asarray(fw.stiffness)))
-
-
 def analyze_packing(packing: Packing, contacts: PackingContacts | None = None, *,
                     susceptibility: bool = False, regions: bool = False,
                     max_force_residual: float | None = None) -> PackingAnalysis:
@@ -183,10 +172,13 @@ def analyze_packing(packing: Packing, contacts: PackingContacts | None = None, *
             packing, stiffness=1.0)
         cf = contact_framework(rigid, contacts)
         grain = np.asarray(cf.grain)
-        framework = _anchored_framework(cf)
-        rigidity = analyze_rigidity(framework)
-        redundant = int(rigidity.n_redundant)
-        floppy = int(rigidity.floppy_modes)
+        framework = anchored_framework(cf)
+        # the one count of a packing (exact rank, or the anchored pebble game when large);
+        # the anchored pebble game also gives the rigid clusters and regions
+        verdict = rigidity_of_packing(rigid, contacts)
+        rigidity = verdict.anchored
+        redundant = int(verdict.n_redundant)
+        floppy = int(verdict.floppy_modes)
         clusters = int(rigidity.n_clusters)
         if regions:
             reg = rigidity.overconstrained_regions()

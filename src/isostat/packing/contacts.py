@@ -31,8 +31,15 @@ __all__ = [
     "PackingContacts", "ContactTotals", "ContactCount", "ContactFramework", "find_contacts", "count_contacts",
     "contact_framework", "rigidity_of_packing", "self_stress_count", "ForceDecomposition",
     "force_decomposition", "PackingSusceptibility", "packing_susceptibility", "PackingRigidity",
-    "SUSCEPTIBILITY_SOLVERS",
+    "anchored_framework", "SUSCEPTIBILITY_SOLVERS", "EXACT_RANK_MAX_GRAINS",
 ]
+
+#: The one redundant-bond count of a packing (:func:`rigidity_of_packing`) is the exact rank
+#: up to this many grains (non-generic geometry included) and the pebble game on the
+#: anchored contact framework above it (exact for generic positions, as relaxed packings
+#: have): the exact rank takes about 1.1 s at 1000 grains and grows about 4x per doubling,
+#: the pebble game stays well under a second at 10^4.  Tests check the two agree.
+EXACT_RANK_MAX_GRAINS = 1000
 
 #: Solvers of :func:`packing_susceptibility` (elastic methods of
 #: :func:`isostat.elastic.system.solve_elastic`; a packing has no exact engine).
@@ -275,13 +282,14 @@ def contact_framework(packing: Packing, contacts: PackingContacts | None = None)
 
 @dataclass(frozen=True)
 class PackingRigidity:
-    """Rigidity of a packing's contact network from the **exact** rank (:func:`rigidity_of_packing`).
+    """Rigidity of a packing's contact network (:func:`rigidity_of_packing`): the one count.
 
     Attributes
     ----------
     rank : int
-        Rank over the rationals of the compatibility matrix at the actual positions
-        (:func:`isostat.elastic.linalg.exact_rank`).
+        Rank of the compatibility matrix at the actual positions: over the rationals
+        (:func:`isostat.elastic.linalg.exact_rank`) with ``method == "exact-rank"``, the
+        generic rank of the anchored framework with ``method == "anchored-pebble-game"``.
     n_independent : int
         ``rank``.
     n_redundant : int
@@ -297,11 +305,16 @@ class PackingRigidity:
     maxwell : MaxwellCount
         The count ``2 n - 1`` (:func:`isostat.elastic.linalg.maxwell_count`).
     generic : RigidityResult
-        The pebble game's *generic* answer, for comparison: it cannot see that all
-        floor bars are parallel, so on a hyperstatic packing it spends one excess
-        contact on the translation (``n_redundant`` one lower, no floppy mode).
-    method : str
-        ``"exact-rank"``.
+        The pebble game's *generic* answer on the plain contact framework, for comparison:
+        it cannot see that all floor bars are parallel, so on a hyperstatic packing it
+        spends one excess contact on the translation (``n_redundant`` one lower, no floppy
+        mode).
+    anchored : RigidityResult
+        The pebble game on :func:`anchored_framework` (one horizontal anchor bar takes up the
+        translation the parallel floor bars leave): its rigid clusters and overconstrained
+        regions, and the count above :data:`EXACT_RANK_MAX_GRAINS`.
+    method : {"exact-rank", "anchored-pebble-game"}
+        Which route gave the count.
     """
 
     rank: int
@@ -313,27 +326,59 @@ class PackingRigidity:
     zero_modes: int
     maxwell: MaxwellCount
     generic: RigidityResult
+    anchored: RigidityResult
     method: str = "exact-rank"
 
 
-def rigidity_of_packing(packing: Packing) -> PackingRigidity:
-    """Rigidity verdict of the contact network: exact rank, the floor as a known constraint.
+def anchored_framework(cf: ContactFramework) -> Framework:
+    """The contact framework with a horizontal anchor bar (bond 0) to an extra fixed joint.
 
-    The vertical floor bars are non-generic (all parallel), so the generic pebble
-    game does not answer for a packing; the exact rank of the compatibility matrix at
-    the actual positions does, with the sideways translation declared as a zero mode
-    (:attr:`Framework.slides_x`).  ``isostatic`` then agrees with the contact count
-    :func:`count_contacts` (``excess_contacts == 0``) whenever the network is rigid.
+    The vertical floor bars are all parallel, so they leave the sideways translation free
+    however many there are; the anchor bar takes it up, and the pebble game (which assumes
+    generic bar directions) then counts the packing's real redundancy and floppy modes.
     """
-    fw = contact_framework(packing).framework
+    fw = cf.framework
+    anchor = np.asarray(fw.positions[0]) + np.array([1.0, 0.0])
+    bonds = np.vstack([[[0, fw.n_joints]], np.asarray(fw.bonds)]).astype(np.int64)
+    return Framework(positions=np.vstack([fw.positions, anchor]), bonds=bonds,
+                     fixed=np.append(np.asarray(fw.fixed), True), period_x=fw.period_x,
+                     stiffness=np.append([float(np.asarray(fw.stiffness)[0])
+                                          if fw.n_bonds else 1.0], np.asarray(fw.stiffness)))
+
+
+def rigidity_of_packing(packing: Packing, contacts: PackingContacts | None = None
+                        ) -> PackingRigidity:
+    """Rigidity verdict of the contact network, the floor as a known constraint: the one count.
+
+    The vertical floor bars are non-generic (all parallel), so the generic pebble game
+    does not answer for the plain contact framework.  Up to :data:`EXACT_RANK_MAX_GRAINS`
+    grains the exact rank of the compatibility matrix at the actual positions does, with
+    the sideways translation declared as a zero mode (:attr:`Framework.slides_x`); above
+    it the pebble game on :func:`anchored_framework` does (generic positions).
+    ``isostatic`` then agrees with the contact count :func:`count_contacts`
+    (``excess_contacts == 0``) whenever the network is rigid.  ``isostat analyze`` and
+    ``isostat packing --rigidity`` both report this count.
+
+    Parameters
+    ----------
+    packing : Packing
+    contacts : PackingContacts, optional
+        The contacts to analyse (default :func:`find_contacts`; a file's own list).
+    """
+    cf = contact_framework(packing, contacts)
+    fw = cf.framework
     mc = maxwell_count(fw) if fw.fixed.any() else maxwell_count(fw, pinned=False)
-    rank = exact_rank(fw)
+    anchored = analyze_rigidity(anchored_framework(cf))
+    if fw.n_joints - int(np.count_nonzero(fw.fixed)) <= EXACT_RANK_MAX_GRAINS:
+        rank, method = exact_rank(fw), "exact-rank"
+    else:
+        rank, method = fw.n_bonds - int(anchored.n_redundant), "anchored-pebble-game"
     redundant = fw.n_bonds - rank
     floppy = mc.degrees_of_freedom - rank
     return PackingRigidity(rank=rank, n_independent=rank, n_redundant=redundant,
                            floppy_modes=floppy, isostatic=redundant == 0 and floppy == 0,
                            rigid=floppy == 0, zero_modes=mc.zero_modes, maxwell=mc,
-                           generic=analyze_rigidity(fw))
+                           generic=analyze_rigidity(fw), anchored=anchored, method=method)
 
 
 def self_stress_count(cf: ContactFramework) -> int:
