@@ -74,8 +74,9 @@ def run(args: argparse.Namespace) -> int:
     result = ensemble.run_ensemble(task, args.samples, args.seed,
                                    options=ensemble_options(args), resume_dir=args.resume)
     d = result.data
-    rows = lattice.analyse_distribution(heights, task.edges(), d["zero"], d["positive"], d["negative"],
-                                        d["cone_sites"], d["log10_cutoff"], fit_window=args.fit_window)
+    rows = lattice.analyse_distribution(heights, task.edges(), d["zero"], d["positive"],
+                                        d["negative"], d["cone_sites"], d["log10_cutoff"],
+                                        fit_window=args.fit_window)
     if args.save is not None:
         result.save(args.save + ".npz")
     growth = isostat.stats.growth_rate([r.height for r in rows], [r.log10_cutoff for r in rows],

@@ -7,8 +7,8 @@ import argparse
 
 from isostat import packing
 from isostat._validate import check_real
-from isostat.cli._common import (check_outputs, emit_json, int_at_least, nonnegative_int, null_reason,
-                                 positive_real, sweep_of, warn)
+from isostat.cli._common import (check_outputs, emit_json, int_at_least, nonnegative_int,
+                                 null_reason, positive_real, sweep_of, warn)
 
 
 def register(subparsers) -> None:
@@ -211,12 +211,14 @@ def run_isotropic(args) -> int:
         args.grains, args.pressure, contact=args.contact, mixture=args.mixture,
         polydispersity=args.polydispersity, seed=args.seed,
         force_tol=packing.isotropic.DEFAULT_FORCE_TOL if args.tol is None else args.tol,
-        pressure_tol=packing.isotropic.DEFAULT_PRESSURE_TOL if args.pressure_tol is None else args.pressure_tol)
+        pressure_tol=(packing.isotropic.DEFAULT_PRESSURE_TOL if args.pressure_tol is None
+                      else args.pressure_tol))
     count = packing.isotropic.count_isotropic_contacts(pack)
     net = packing.isotropic.isotropic_framework(pack)
 
     exact = args.rigidity or pack.n_grains <= packing.jamming.EXACT_RIGIDITY_MAX_GRAINS
-    rig = packing.isotropic.isotropic_rigidity(pack, net) if net.framework.n_joints and exact else None
+    rig = (packing.isotropic.isotropic_rigidity(pack, net) if net.framework.n_joints and exact
+           else None)
     mod = packing.packing_moduli(pack, network=net) if net.framework.n_joints else None
     forces, _ = packing.isotropic.isotropic_forces(pack)
     seconds = time.perf_counter() - t0
@@ -246,9 +248,10 @@ def run_isotropic(args) -> int:
     }
     null_reason("/load_ratio", "no gravity: the control parameter is the pressure")
     if rig is None and not exact:
+        limit = packing.jamming.EXACT_RIGIDITY_MAX_GRAINS
         for key in ("/redundant_bonds", "/floppy_modes", "/isostatic", "/rigid_clusters"):
-            null_reason(key, f"the exact rank is computed up to {packing.jamming.EXACT_RIGIDITY_MAX_GRAINS} "
-                             "grains (seconds there, ~N^2 beyond); ask with --rigidity")
+            null_reason(key, f"the exact rank is computed up to {limit} grains (seconds there, "
+                             "~N^2 beyond); ask with --rigidity")
     if rig is not None and not rig.rigid:
         null_reason("/rigid_clusters", "the network has floppy modes: no single rigid cluster")
     if mod is not None and not mod.trusted:
@@ -278,7 +281,8 @@ def check(args: argparse.Namespace) -> None:
         if args.grains < 4:
             raise ValueError(f"--grains must be an integer >= 4 with --protocol isotropic, "
                              f"got {args.grains}")
-        check_real("pressure", args.pressure, packing.isotropic.MIN_PRESSURE, packing.isotropic.MAX_PRESSURE)
+        check_real("pressure", args.pressure, packing.isotropic.MIN_PRESSURE,
+                   packing.isotropic.MAX_PRESSURE)
         if args.tol is not None:
             check_real("tol", args.tol, 0.0, 1.0, strict_minimum=True)
         if args.pressure_tol is not None:

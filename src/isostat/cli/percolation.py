@@ -130,10 +130,11 @@ def _run_sweep(args: argparse.Namespace) -> int:
         if args.save:
             ens.ensemble.save(args.save if len(sizes) == 1 else f"{args.save}_L{L}")
     main = per_size[args.size if args.size is not None else max(sizes)]
+    pc_ref, pc_ref_err = rigidity.percolation.PC_REFERENCE, rigidity.percolation.PC_REFERENCE_ERROR
     rows = [{"size": L, "mean": e.mean, "mean_error": e.mean_error, "width": e.width,
              "width_error": e.width_error,
-             "p_inf_bonds_at_reference": float(e.canonical([rigidity.percolation.PC_REFERENCE], "p_inf_bonds")[0]),
-             "spanning_probability_at_reference": float(e.canonical([rigidity.percolation.PC_REFERENCE])[0]),
+             "p_inf_bonds_at_reference": float(e.canonical([pc_ref], "p_inf_bonds")[0]),
+             "spanning_probability_at_reference": float(e.canonical([pc_ref])[0]),
              "seconds": e.seconds}
             for L, e in per_size.items()]
     record = {"size": main.size, "samples": main.samples, "seed": args.seed,
@@ -146,7 +147,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
               "n_lattice_bonds": main.n_lattice_bonds,
               "pc_estimate": main.mean, "pc_error": main.mean_error,
               "pc_method": f"mean sample threshold at L = {main.size} (finite-size biased)",
-              "p_c_reference": rigidity.percolation.PC_REFERENCE, "p_c_reference_error": rigidity.percolation.PC_REFERENCE_ERROR,
+              "p_c_reference": pc_ref, "p_c_reference_error": pc_ref_err,
               "by_size": rows}
     if args.sizes is not None:
         fss = rigidity.finite_size_scaling({L: e.thresholds for L, e in per_size.items()},
@@ -168,7 +169,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
         emit_json(record)
         return 0
     print(f"{args.boundary} boundaries, {main.samples} samples per size, seed {args.seed} "
-          f"(p_c reference {rigidity.percolation.PC_REFERENCE} ± {rigidity.percolation.PC_REFERENCE_ERROR})")
+          f"(p_c reference {pc_ref} ± {pc_ref_err})")
     print("    L   mean p*     ±err     width    P_span(p_ref)  P_inf(p_ref)")
     for r in rows:
         print(f"{r['size']:5d}  {r['mean']:.5f}  {r['mean_error']:.5f}  {r['width']:.5f}"
