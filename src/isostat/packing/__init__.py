@@ -9,6 +9,7 @@
 ``jamming``         ensembles over isotropic packings, jamming scalings
 ``sweeps``          stiffness sweeps and the excess-contact scaling
 ``instability``     finite perturbations of a relaxed packing (paper §4.1)
+``stress``          Love–Weber stress, fabric and force chains of the contacts
 ``analysis``        one analysis of any packing's contact network
 ``files``           LAMMPS dump/data, CSV and NPZ packings in and out
 ``lammps``          packings made by LAMMPS itself
@@ -74,6 +75,7 @@ _API = {
     "lammps": ["load_lammps", "lammps_available", "LammpsRun", "generate_packing_lammps"],
     "moduli": ["ElasticModuli", "network_moduli", "packing_moduli", "IsotropicSusceptibility",
                "isotropic_susceptibility"],
+    "stress": ["PackingStress", "packing_stress", "ForceChains", "force_chains"],
     "sweeps": ["SweepPoint", "StiffnessSweep", "ExcessScalingFit", "stiffness_sweep",
                "fit_excess_scaling", "degenerate_outer_radius", "SevenDiskRecord",
                "seven_disk_cluster", "seven_disk_example", "StiffnessSweepTask",
