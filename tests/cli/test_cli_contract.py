@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from isostat import packing
 from isostat.cli import schemas
 from isostat.cli import build_parser, main
 
@@ -456,3 +457,19 @@ def test_points_of_a_ladder_sweep_on_a_pool_equal_the_points_run_here(capsys, mo
     # every pool decision is forced), then the other three points run on the pool.
     assert on_pool == [3, 3]
     assert without_timing(pooled) == without_timing(here)
+
+
+def test_analyze_stress_and_chains_agree_with_the_library(capsys, tmp_path):
+    pile = packing.generate_packing(60, stiffness=1e6, seed=4)
+    path = packing.write_packing(tmp_path / "pile.npz", pile)
+    rec, _ = run_json(capsys, ["analyze", str(path), "--stress", "--chains", "--json"])
+    assert schemas.validate(rec, schemas.schema_for("analyze")) == []
+    assert schemas.unexplained_nulls(rec) == []
+    back = packing.read_packing(path)
+    s = packing.packing_stress(back.packing, back.contacts)
+    ch = packing.force_chains(back.packing, back.contacts, stress=s)
+    for key, value in {**s.record(), **ch.record()}.items():
+        assert rec[key] == pytest.approx(value, rel=1e-12, nan_ok=True), key
+    assert rec["pressure"] > 0 and rec["stress_yy"] < 0
+    plain, _ = run_json(capsys, ["analyze", str(path), "--json"])
+    assert "pressure" not in plain and "chains" not in plain

@@ -5,7 +5,7 @@ from __future__ import annotations
 import isostat
 from isostat import packing, plot
 from isostat.cli._common import (check_outputs, emit_json, finite_real, nonnegative_real,
-                                 positive_real)
+                                 null_reason, positive_real)
 
 #: Kept in step with isostat.packing.files.FORMATS (not imported: --help stays light).
 _FORMATS = ("auto", "lammps-dump", "lammps-data", "csv", "npz")
@@ -47,6 +47,13 @@ def register(subparsers) -> None:
                    help="also solve the elastic response to a unit floor shift (model §5)")
     p.add_argument("--regions", action="store_true",
                    help="also find the overconstrained region of every redundant bond")
+    p.add_argument("--stress", action="store_true",
+                   help="also report the Love-Weber contact stress of the packing (tension "
+                        "positive, over width x pile height), its pressure and the fabric "
+                        "anisotropy and angle of the contact normals")
+    p.add_argument("--chains", action="store_true",
+                   help="also find the strong network (f > <f>) and the force chains of "
+                        "Peters et al. 2005 (45 degrees, at least 3 grains)")
     p.add_argument("--png", metavar="PATH", default=None,
                    help="draw the contact network coloured by rigid cluster to exactly PATH (PNG, "
                         "or the format its suffix names)")
@@ -73,6 +80,11 @@ def run(args) -> int:
     analysis = packing.analyze_packing(pf.packing, pf.contacts, susceptibility=args.susceptibility,
                                        regions=args.regions,
                                        max_force_residual=pf.packing.max_force_residual)
+    stress = chains = None
+    if args.stress or args.chains:
+        stress = packing.packing_stress(pf.packing, pf.contacts)
+    if args.chains:
+        chains = packing.force_chains(pf.packing, pf.contacts, stress=stress)
     seconds = time.perf_counter() - t0
     pack = pf.packing
     record = {
@@ -92,6 +104,12 @@ def run(args) -> int:
         record.update(dump_pairs=c.dump_pairs, geometric_pairs=c.geometric_pairs,
                       marginal_pairs=c.marginal, max_force_mismatch=c.max_force_mismatch)
     record.update(analysis.record())
+    if args.stress:
+        record.update(stress.record())
+    if chains is not None:
+        record.update(chains.record())
+        if chains.n_chains == 0:
+            null_reason("/chain_length_mean", "no force chain in this packing")
     record["seconds"] = seconds
     if args.png is not None:
         plot.plot_contact_network(pack, analysis, path=args.png)

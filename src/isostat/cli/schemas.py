@@ -251,6 +251,26 @@ ANALYZE = _command({
     "mean_overlap": _t(NUM), "max_overlap": _t(NUM), "redundant_bonds": _t(INT),
     "floppy_modes": _t(INT), "isostatic": _t(BOOL), "rigid_clusters": _t(INT),
     "max_force_residual": _t(NUM), "seconds": _t(NUM),
+    "stress_xx": _t(NUM, "--stress: Love-Weber contact stress sigma_xx = W_xx / A, tension "
+                         "positive (weight / diameter; A = width x height of the top grain)"),
+    "stress_xy": _t(NUM, "--stress: sigma_xy (symmetric: central contact forces)"),
+    "stress_yy": _t(NUM, "--stress: sigma_yy, tension positive (weight / diameter)"),
+    "pressure": _t(NUM, "--stress: -(sigma_xx + sigma_yy) / 2, compressive positive"),
+    "fabric_anisotropy": _t(NUM, "--stress: 2 (lambda_1 - lambda_2) of the fabric tensor "
+                                 "(1/N_c) sum n n over all contacts, floor included (0 "
+                                 "isotropic, 2 all parallel)"),
+    "fabric_angle": _t(NUM, "--stress: major direction of the fabric from the x axis, "
+                            "degrees in [0, 180) (90 vertical)"),
+    "chains": _t(INT, "--chains: force chains (Peters et al. 2005: links within 45 degrees "
+                      "of both grains' most compressive principal directions, both grains' "
+                      "principal stress above the mean, compressive contacts only; at least "
+                      "3 grains)"),
+    "chain_length_mean": _t(NUM, "--chains: mean chain length in grains (null without chains)"),
+    "chain_length_max": _t(INT, "--chains: longest chain in grains (0 without chains)"),
+    "strong_contact_share": _t(NUM, "--chains: share of contacts with f > <f> (mean over "
+                                    "compressive contacts)", minimum=0, maximum=1),
+    "grains_in_chains": _t(NUM, "--chains: share of grains in a force chain", minimum=0,
+                           maximum=1),
 }, ["file", "format", "grains", "contacts", "maxwell_count", "excess_contacts", "converged"],
     "The contact network of a packing read from a file (the same counts as packing).")
 
