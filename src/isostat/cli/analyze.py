@@ -9,6 +9,8 @@ from isostat.cli._common import (check_outputs, emit_json, finite_real, nonnegat
 
 #: Kept in step with isostat.packing.files.FORMATS (not imported: --help stays light).
 _FORMATS = ("auto", "lammps-dump", "lammps-data", "csv", "npz")
+#: Kept in step with isostat.packing.backbone.CONTACT_DEFINITIONS (plus the default "auto").
+_CONTACT_DEFINITIONS = ("auto", "overlap", "force", "file")
 
 
 def register(subparsers) -> None:
@@ -50,6 +52,17 @@ def register(subparsers) -> None:
     p.add_argument("--png", metavar="PATH", default=None,
                    help="draw the contact network coloured by rigid cluster to exactly PATH (PNG, "
                         "or the format its suffix names)")
+    p.add_argument("--contact-definition", choices=_CONTACT_DEFINITIONS, default="auto",
+                   help="which pairs are contacts: 'overlap' (geometric overlap above the "
+                        "contact tolerance), 'force' (force > 0: the --forces dump's, else "
+                        "k * overlap), 'file' (the --forces dump's contact list as given); "
+                        "default 'auto' = today's behaviour: 'file' with --forces, else "
+                        "'overlap'")
+    p.add_argument("--check", action="store_true",
+                   help="also run a physics check of the packing (force balance, Maxwell count "
+                        "vs exact rank vs pebble game, contact virial, contact-definition "
+                        "sensitivity) and the force-aware backbone; a failed check is reported, "
+                        "the exit status stays 0")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
@@ -70,9 +83,25 @@ def run(args) -> int:
     if args.susceptibility and not pf.packing.stiffness > 0:
         raise ValueError(f"{pf.path}: field 'stiffness': unknown (the file states none and no "
                          "force dump gives it), and --susceptibility needs it: pass --stiffness")
-    analysis = packing.analyze_packing(pf.packing, pf.contacts, susceptibility=args.susceptibility,
+    file_contacts = pf.contacts if pf.contacts_source != "geometry" else None
+    contacts = packing.select_contacts(pf.packing, args.contact_definition,
+                                       file_contacts=file_contacts, overlap_tol=pf.overlap_tol)
+    definition = args.contact_definition
+    if definition == "auto":
+        definition = "file" if file_contacts is not None else "overlap"
+    analysis = packing.analyze_packing(pf.packing, contacts, susceptibility=args.susceptibility,
                                        regions=args.regions,
                                        max_force_residual=pf.packing.max_force_residual)
+    checks = backbone = None
+    if args.check:
+        defs = [d for d in packing.CONTACT_DEFINITIONS if d != "file" or file_contacts is not None]
+        if "force" in defs and file_contacts is None and not pf.packing.stiffness > 0:
+            defs.remove("force")
+        by_def = {d: packing.select_contacts(pf.packing, d, file_contacts=file_contacts,
+                                             overlap_tol=pf.overlap_tol) for d in defs}
+        backbone = packing.force_backbone(pf.packing, contacts)
+        checks = packing.packing_checks(pf.packing, contacts, by_definition=by_def,
+                                        backbone=backbone)
     seconds = time.perf_counter() - t0
     pack = pf.packing
     record = {
@@ -82,6 +111,7 @@ def run(args) -> int:
         "width": pack.width,
         "overlap_tol": pf.overlap_tol,
         "contacts_source": pf.contacts_source,
+        "contact_definition": definition,
         "residual_source": pf.residual_source,
         "timestep": pf.timestep,
         "force_tol": pack.force_tol,
@@ -92,6 +122,9 @@ def run(args) -> int:
         record.update(dump_pairs=c.dump_pairs, geometric_pairs=c.geometric_pairs,
                       marginal_pairs=c.marginal, max_force_mismatch=c.max_force_mismatch)
     record.update(analysis.record())
+    if backbone is not None:
+        record.update(backbone.record())
+        record["checks"] = [c.record() for c in checks]
     record["seconds"] = seconds
     if args.png is not None:
         plot.plot_contact_network(pack, analysis, path=args.png)
@@ -100,5 +133,11 @@ def run(args) -> int:
         emit_json(record)
     else:
         for key, value in record.items():
-            print(f"{key:>22}: {value}")
+            if key != "checks":
+                print(f"{key:>26}: {value}")
+        if checks is not None:
+            print(f"\n{'check':<22} {'verdict':<8} {'value':>12} {'threshold':>12}  detail")
+            for c in checks:
+                print(f"{c.name:<22} {c.verdict:<8} {c.value:>12.4g} {c.threshold:>12.4g}  "
+                      f"{c.detail}")
     return 0

@@ -251,6 +251,34 @@ ANALYZE = _command({
     "mean_overlap": _t(NUM), "max_overlap": _t(NUM), "redundant_bonds": _t(INT),
     "floppy_modes": _t(INT), "isostatic": _t(BOOL), "rigid_clusters": _t(INT),
     "max_force_residual": _t(NUM), "seconds": _t(NUM),
+    "contact_definition": _t(STR, "which pairs are contacts: overlap, force or file (auto "
+                                  "resolved)", enum=["overlap", "force", "file"]),
+    "backbone_grains": _t(INT, "--check: non-rattlers after the count and force rules"),
+    "backbone_contacts": _t(INT, "--check: contacts with f > 0 between non-rattlers"),
+    "count_rattlers": _t(INT, "--check: rattlers of the contact-count rule (iterated)"),
+    "force_rattlers": _t(INT, "--check: further grains whose contacts cannot balance their "
+                              "load with compressive forces"),
+    "unbalanced_grains": _t(INT, "--check: backbone grains whose given forces leave a residual "
+                                 "above force_tol"),
+    "backbone_maxwell_count": _t(INT, "--check: 2 n - 1 of the backbone"),
+    "backbone_excess_contacts": _t(INT, "--check: backbone contacts - its Maxwell count"),
+    "backbone_rank": _t(INT, "--check: rank of the backbone's compatibility matrix"),
+    "backbone_rank_method": _t(STR, "--check: exact-rank or anchored-pebble-game"),
+    "backbone_redundant": _t(INT, "--check: self-stresses of the backbone"),
+    "backbone_floppy_modes": _t(INT, "--check: mechanisms of the backbone"),
+    "backbone_pebble_redundant": _t(INT, "--check: redundant bonds of the pebble game"),
+    "backbone_rigid_clusters": _t(INT, "--check: rigid clusters of the pebble game"),
+    "moduli_allowed": _t(BOOL, "--check: the backbone is rigid, so elastic moduli are defined"),
+    "moduli_reason": _t(STR, "--check: why moduli_allowed is false ('ok' when true)"),
+    "checks": {"type": "array", "description": "--check: one row per physics check (a failed "
+                                               "check does not change the exit status)",
+               "items": {"type": "object", "properties": {
+                   "name": _t(STR, "the check"),
+                   "verdict": _t(STR, "pass when value <= threshold", enum=["pass", "fail",
+                                                                            "skipped"]),
+                   "value": _t(NUM, "the number checked (null when skipped)"),
+                   "threshold": _t(NUM, "pass threshold"),
+                   "detail": _t(STR, "what was compared")}}},
 }, ["file", "format", "grains", "contacts", "maxwell_count", "excess_contacts", "converged"],
     "The contact network of a packing read from a file (the same counts as packing).")
 

@@ -10,6 +10,7 @@
 ``sweeps``          stiffness sweeps and the excess-contact scaling
 ``instability``     finite perturbations of a relaxed packing (paper §4.1)
 ``analysis``        one analysis of any packing's contact network
+``backbone``        contact definitions, the force-aware backbone, physics checks
 ``files``           LAMMPS dump/data, CSV and NPZ packings in and out
 ``lammps``          packings made by LAMMPS itself
 ==================  ============================================================
@@ -55,6 +56,8 @@ import lazy_loader as _lazy
 #: Public names, by the module that defines them.
 _API = {
     "analysis": ["PackingAnalysis", "analyze_packing"],
+    "backbone": ["CONTACT_DEFINITIONS", "DEFAULT_CONTACT_DEFINITION", "ForceBackbone",
+                 "PhysicsCheck", "select_contacts", "force_backbone", "packing_checks"],
     "contacts": ["PackingContacts", "ContactTotals", "ContactCount", "ContactFramework",
                  "find_contacts", "count_contacts", "contact_framework", "rigidity_of_packing",
                  "anchored_framework", "self_stress_count", "ForceDecomposition", "force_decomposition",

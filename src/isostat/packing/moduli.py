@@ -29,6 +29,7 @@ C. S. O'Hern, L. E. Silbert, A. J. Liu, S. R. Nagel, Phys. Rev. E 68, 011306 (20
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -149,6 +150,10 @@ def network_moduli(framework, area: float, *, method: str = "direct") -> Elastic
         used = sol.method
         if not sol.trusted:
             reasons.append(f"{name}: {sol.reason}")
+    if not trusted:
+        warnings.warn("the contact network is floppy or its solve untrusted, so its elastic "
+                      "moduli are not defined (returned as NaN): " + "; ".join(reasons),
+                      RuntimeWarning, stacklevel=2)
     g = 0.5 * (out["pure_shear"] + out["simple_shear"])
     return ElasticModuli(bulk_modulus=out["bulk"], shear_modulus=g,
                          shear_pure=out["pure_shear"], shear_simple=out["simple_shear"],
