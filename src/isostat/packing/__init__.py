@@ -11,6 +11,7 @@
 ``instability``     finite perturbations of a relaxed packing (paper §4.1)
 ``stress``          Love–Weber stress, fabric and force chains of the contacts
 ``analysis``        one analysis of any packing's contact network
+``backbone``        contact definitions, the force-aware backbone, physics checks
 ``files``           LAMMPS dump/data, CSV and NPZ packings in and out
 ``lammps``          packings made by LAMMPS itself
 ==================  ============================================================
@@ -56,9 +57,12 @@ import lazy_loader as _lazy
 #: Public names, by the module that defines them.
 _API = {
     "analysis": ["PackingAnalysis", "analyze_packing"],
+    "backbone": ["ForceBackbone", "PhysicsCheck", "select_contacts", "force_backbone",
+                 "packing_checks"],
     "contacts": ["PackingContacts", "ContactTotals", "ContactCount", "ContactFramework",
                  "find_contacts", "count_contacts", "contact_framework", "rigidity_of_packing",
-                 "anchored_framework", "self_stress_count", "ForceDecomposition", "force_decomposition",
+                 "anchored_framework", "self_stress_count", "ForceDecomposition",
+                 "force_decomposition",
                  "PackingSusceptibility", "packing_susceptibility", "PackingRigidity"],
     "files": ["PackingFormat", "ContactCrossCheck", "PackingFile", "detect_format",
               "read_packing", "read_lammps_dump", "read_lammps_data", "read_plain",
