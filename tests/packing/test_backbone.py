@@ -10,6 +10,7 @@ from isostat import packing as P
 from isostat.cli import schemas
 from isostat.cli import main
 from isostat.elastic.framework import Framework
+from isostat.figures.claims import VERDICTS
 from isostat.packing.gravity import Packing
 from isostat.packing.moduli import network_moduli
 
@@ -42,8 +43,9 @@ def test_gravity_pile_backbone_and_checks(pile):
                             by_definition={d: P.select_contacts(pile, d)
                                            for d in ("overlap", "force")})
     assert {r.name: r.verdict for r in rows} == {
-        "force_balance": "pass", "maxwell_calladine": "pass", "rank_vs_pebble_game": "pass",
-        "virial_symmetry": "pass", "virial_load": "pass", "contact_definitions": "pass"}
+        "force_balance": "yes", "maxwell_calladine": "yes", "rank_vs_pebble_game": "yes",
+        "stress_vs_virial": "yes",
+        "virial_symmetry": "yes", "virial_load": "yes", "contact_definitions": "yes"}
 
 
 def test_isotropic_backbone():
@@ -52,8 +54,8 @@ def test_isotropic_backbone():
     assert b.floppy_modes == 0 and b.moduli_allowed
     assert b.excess_contacts == b.n_redundant
     verdicts = {r.name: r.verdict for r in P.packing_checks(ip, P.select_contacts(ip, "overlap"))}
-    assert verdicts["virial_load"] == "pass" and verdicts["maxwell_calladine"] == "pass"
-    assert verdicts["rank_vs_pebble_game"] == "skipped"
+    assert verdicts["virial_load"] == "yes" and verdicts["maxwell_calladine"] == "yes"
+    assert verdicts["rank_vs_pebble_game"] == "not comparable"
 
 
 def test_force_rattler_with_two_collinear_contacts():
@@ -102,3 +104,10 @@ def test_cli_file_definition_needs_forces(tmp_path, capsys, pile):
     path = tmp_path / "pile.csv"
     P.write_packing(path, pile)
     assert main(["analyze", str(path), "--contact-definition", "file"]) != 0
+
+
+def test_check_verdicts_speak_the_report_claims_vocabulary():
+    """`analyze --check` rows use the verdicts the report's claims use (no second vocabulary)."""
+    p = P.generate_packing(40, stiffness=1e7, seed=2)
+    rows = P.packing_checks(p, P.find_contacts(p))
+    assert rows and {r.verdict for r in rows} <= set(VERDICTS)

@@ -294,8 +294,10 @@ ANALYZE = _command({
                                                "check does not change the exit status)",
                "items": {"type": "object", "properties": {
                    "name": _t(STR, "the check"),
-                   "verdict": _t(STR, "pass when value <= threshold", enum=["pass", "fail",
-                                                                            "skipped"]),
+                   "verdict": _t(STR, "yes when value <= threshold, no otherwise, not "
+                                      "comparable when the check could not be made (the "
+                                      "report's claims vocabulary)",
+                                 enum=["yes", "no", "not comparable"]),
                    "value": _t(NUM, "the number checked (null when skipped)"),
                    "threshold": _t(NUM, "pass threshold"),
                    "detail": _t(STR, "what was compared")}}},

@@ -41,8 +41,10 @@ force_tol``: reported (:attr:`ForceBackbone.n_unbalanced`), not removed.
 The **backbone** is then the contacts with ``f > 0`` between non-rattlers (floor contacts of
 non-rattlers included).
 
-The checks of :func:`packing_checks` are plain records (verdicts ``"pass"``, ``"fail"`` or
-``"skipped"``, the number and the threshold); the CLI prints them.
+The checks of :func:`packing_checks` are plain records in the verdict vocabulary of the
+report's claims (:data:`isostat.figures.claims.VERDICTS`): ``"yes"`` (the number is within
+its threshold), ``"no"``, or ``"not comparable"`` (the check could not be made), with the
+number and the threshold; the CLI prints them.
 """
 
 from __future__ import annotations
@@ -60,6 +62,7 @@ from isostat.packing.isotropic import (IsotropicPacking, find_isotropic_contacts
                                        isotropic_forces, isotropic_framework,
                                        isotropic_rigidity)
 from isostat.packing.isotropic import _rattlers as _iso_rattlers
+from isostat.packing.stress import packing_stress
 from isostat.rigidity.analysis import analyze_rigidity
 
 __all__ = ["CONTACT_DEFINITIONS", "DEFAULT_CONTACT_DEFINITION", "ForceBackbone",
@@ -76,6 +79,9 @@ ANGLE_TOL = 1e-9
 CONTACT_COUNT_RTOL = 0.01
 #: The contact virial is symmetric when ``|W_xy - W_yx| / |W|`` is at most this.
 SYMMETRY_RTOL = 1e-10
+#: The two routes to the packing stress (per-grain Love-Weber moments summed, the contact
+#: virial) add the same products in another order: rounding only.
+STRESS_VIRIAL_RTOL = 1e-10
 
 
 def _is_isotropic(packing) -> bool:
@@ -368,7 +374,8 @@ class PhysicsCheck:
     Attributes
     ----------
     name : str
-    verdict : {"pass", "fail", "skipped"}
+    verdict : {"yes", "no", "not comparable"}
+        ``"yes"`` when ``value <= threshold`` (the report's claims vocabulary).
     value : float
         The number checked (NaN when skipped).
     threshold : float
@@ -391,8 +398,8 @@ class PhysicsCheck:
 def _row(name, value, threshold, detail) -> PhysicsCheck:
     value = float(value)
     if not np.isfinite(value):
-        return PhysicsCheck(name, "skipped", float("nan"), float(threshold), detail)
-    return PhysicsCheck(name, "pass" if value <= threshold else "fail", value, float(threshold),
+        return PhysicsCheck(name, "not comparable", float("nan"), float(threshold), detail)
+    return PhysicsCheck(name, "yes" if value <= threshold else "no", value, float(threshold),
                         detail)
 
 
@@ -423,7 +430,9 @@ def packing_checks(packing, contacts: PackingContacts, *, by_definition: dict | 
     against ``force_tol``); ``maxwell_calladine`` (``|excess - (redundant - floppy)|`` of the
     backbone, 0); ``rank_vs_pebble_game`` (``|exact redundant - pebble redundant|``, 0; skipped
     above ``EXACT_RANK_MAX_GRAINS`` and in a periodic box); ``virial_symmetry``
-    (``|W_xy - W_yx| / |W|`` of the contact virial, :data:`SYMMETRY_RTOL`); ``virial_load``
+    (``|W_xy - W_yx| / |W|`` of the contact virial, :data:`SYMMETRY_RTOL`); ``stress_vs_virial``
+    (the per-grain Love–Weber stress moments of :func:`isostat.packing.stress.packing_stress`
+    summed, against the contact virial, relative, :data:`STRESS_VIRIAL_RTOL`); ``virial_load``
     (under gravity: ``|W_yy - sum_i w_i y_i| / sum_i w_i y_i``, which force balance makes 0,
     threshold ``force_tol sum_i y_i / sum_i w_i y_i``; in a box: the contact virial pressure
     ``tr W / 2A`` against :func:`isotropic_forces`' virial, relative, 1e-9);
@@ -466,6 +475,13 @@ def packing_checks(packing, contacts: PackingContacts, *, by_definition: dict | 
                                                "the pebble game's trivial motions differ)")))
     W = _virial(packing, b.contacts)
     norm = float(np.linalg.norm(W))
+    # Stress vs virial: the Love-Weber per-grain stress moments of packing_stress summed over
+    # grains, against this module's own contact virial (tension-positive vs compressive sign)
+    st = packing_stress(packing, b.contacts)
+    rows.append(_row("stress_vs_virial",
+                     float(np.linalg.norm(st.moment.sum(axis=0) + W)) / norm if norm else np.nan,
+                     STRESS_VIRIAL_RTOL,
+                     "|sum_i Love-Weber moment_i + W| / |W| (two routes to the packing stress)"))
     rows.append(_row("virial_symmetry", abs(W[0, 1] - W[1, 0]) / norm if norm else np.nan,
                      SYMMETRY_RTOL, "|W_xy - W_yx| / |W| of the backbone's contact virial"))
     if _is_isotropic(packing):
