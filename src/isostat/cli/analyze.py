@@ -59,6 +59,15 @@ def register(subparsers) -> None:
     p.add_argument("--png", metavar="PATH", default=None,
                    help="draw the contact network coloured by rigid cluster to exactly PATH (PNG, "
                         "or the format its suffix names)")
+    p.add_argument("--plot", metavar="PATH", default=None,
+                   help="draw the packing to exactly PATH (PNG, or the format its suffix names): "
+                        "contacts with line width proportional to |force| (tensile dashed), "
+                        "force chains in red, grains coloured by rigid cluster")
+    p.add_argument("--save-vtu", metavar="PATH", default=None,
+                   help="write the contact network for ParaView to exactly PATH, a VTK XML "
+                        "UnstructuredGrid (.vtu, ASCII): grains as points (radius, grain id, "
+                        "rattler, rigid cluster), contacts as lines (force, overlap, chain id, "
+                        "rigid cluster, floor)")
     p.add_argument("--contact-definition", choices=_CONTACT_DEFINITIONS, default="auto",
                    help="which pairs are contacts: 'overlap' (geometric overlap above the "
                         "contact tolerance), 'force' (force > 0: the --forces dump's, else "
@@ -82,7 +91,11 @@ def run(args) -> int:
     isostat.io.check_input_file(args.file, "FILE")
     if args.forces is not None:
         isostat.io.check_input_file(args.forces, "--forces")
-    check_outputs(files=[("--png", args.png)])
+    check_outputs(files=[("--png", args.png), ("--plot", args.plot),
+                         ("--save-vtu", args.save_vtu)])
+    if args.save_vtu is not None and not str(args.save_vtu).lower().endswith(".vtu"):
+        raise ValueError(f"--save-vtu path {args.save_vtu} must end in .vtu (ParaView picks "
+                         "its reader by the suffix)")
     t0 = time.perf_counter()
     pf = packing.read_packing(args.file, args.format, forces=args.forces, stiffness=args.stiffness,
                               floor=args.floor, force_tol=args.tol, overlap_tol=args.overlap_tol,
@@ -100,9 +113,9 @@ def run(args) -> int:
                                        regions=args.regions,
                                        max_force_residual=pf.packing.max_force_residual)
     stress = chains = None
-    if args.stress or args.chains:
+    if args.stress or args.chains or args.plot is not None or args.save_vtu is not None:
         stress = packing.packing_stress(pf.packing, contacts)
-    if args.chains:
+    if args.chains or args.plot is not None or args.save_vtu is not None:
         chains = packing.force_chains(pf.packing, contacts, stress=stress)
     checks = backbone = None
     if args.check:
@@ -137,7 +150,7 @@ def run(args) -> int:
     record.update(analysis.record())
     if args.stress:
         record.update(stress.record())
-    if chains is not None:
+    if args.chains:
         record.update(chains.record())
         if chains.n_chains == 0:
             null_reason("/chain_length_mean", "no force chain in this packing")
@@ -148,6 +161,15 @@ def run(args) -> int:
     if args.png is not None:
         plot.plot_contact_network(pack, analysis, path=args.png)
         record["png"] = args.png
+    if args.plot is not None:
+        plot.plot_forces_chains_clusters(pack, analysis, contacts, chains, path=args.plot)
+        record["plot"] = args.plot
+    if args.save_vtu is not None:
+        t1 = time.perf_counter()
+        packing.write_vtu(args.save_vtu, pack, contacts, chains=chains, clusters=analysis,
+                          rattlers=analysis.count.rattlers)
+        record["vtu"] = args.save_vtu
+        record["vtu_seconds"] = time.perf_counter() - t1
     if args.json:
         emit_json(record)
     else:

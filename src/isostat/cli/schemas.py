@@ -251,6 +251,12 @@ ANALYZE = _command({
     "mean_overlap": _t(NUM), "max_overlap": _t(NUM), "redundant_bonds": _t(INT),
     "floppy_modes": _t(INT), "isostatic": _t(BOOL), "rigid_clusters": _t(INT),
     "max_force_residual": _t(NUM), "seconds": _t(NUM),
+    "png": _t(STR, "--png: the contact-network picture, written exactly at this path"),
+    "plot": _t(STR, "--plot: the forces / force chains / rigid clusters picture, written "
+                    "exactly at this path"),
+    "vtu": _t(STR, "--save-vtu: the VTK XML UnstructuredGrid of the contact network, written "
+                   "exactly at this path"),
+    "vtu_seconds": _t(NUM, "--save-vtu: seconds to write it (not in 'seconds')"),
     "stress_xx": _t(NUM, "--stress: Love-Weber contact stress sigma_xx = W_xx / A, tension "
                          "positive (weight / diameter; A = width x height of the top grain)"),
     "stress_xy": _t(NUM, "--stress: sigma_xy (symmetric: central contact forces)"),

@@ -13,6 +13,7 @@
 ``analysis``        one analysis of any packing's contact network
 ``backbone``        contact definitions, the force-aware backbone, physics checks
 ``files``           LAMMPS dump/data, CSV and NPZ packings in and out
+``vtk``             the contact network as a VTK ``.vtu`` file for ParaView
 ``lammps``          packings made by LAMMPS itself
 ==================  ============================================================
 
@@ -80,6 +81,7 @@ _API = {
     "moduli": ["ElasticModuli", "network_moduli", "packing_moduli", "IsotropicSusceptibility",
                "isotropic_susceptibility"],
     "stress": ["PackingStress", "packing_stress", "ForceChains", "force_chains"],
+    "vtk": ["write_vtu", "contact_rigid_clusters", "grain_rigid_clusters"],
     "sweeps": ["SweepPoint", "StiffnessSweep", "ExcessScalingFit", "stiffness_sweep",
                "fit_excess_scaling", "degenerate_outer_radius", "SevenDiskRecord",
                "seven_disk_cluster", "seven_disk_example", "StiffnessSweepTask",

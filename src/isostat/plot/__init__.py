@@ -8,7 +8,7 @@ import lazy_loader as _lazy
 #: Public names, by the module that defines them.
 _API = {
     "network": ["draw_network"],
-    "packing": ["plot_contact_network"],
+    "packing": ["plot_contact_network", "plot_forces_chains_clusters"],
     "rigidity": ["plot_backbone"],
 }
 

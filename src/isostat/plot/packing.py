@@ -7,8 +7,9 @@ module only reads its record.
 from __future__ import annotations
 
 from isostat.io import atomic_savefig
+from isostat.packing.vtk import contact_rigid_clusters, grain_rigid_clusters
 
-__all__ = ["plot_contact_network"]
+__all__ = ["plot_contact_network", "plot_forces_chains_clusters"]
 
 
 def plot_contact_network(packing, analysis, ax=None, *, path=None, cmap: str = "tab20"):
@@ -81,3 +82,155 @@ def plot_contact_network(packing, analysis, ax=None, *, path=None, cmap: str = "
         plt.close(fig)
     return fig
 
+
+
+def plot_forces_chains_clusters(packing, analysis, contacts, chains=None, ax=None, *, path=None,
+                                cmap: str = "tab20"):
+    """One picture of a packing: contact forces, force chains and rigid clusters.
+
+    Grains are disks filled with the colour of their rigid cluster (light; grey when a
+    grain's contacts lie in several clusters, white with a dashed rim for a rattler).
+    Every contact is a line from centre to centre (to the floor below the grain for a
+    floor contact; across a periodic side from both ends, clipped at the sides, and a
+    grain that crosses a side is drawn on both) whose width is
+    proportional to ``|force|``: compressive contacts solid dark grey, tensile ones
+    dashed blue, force-chain links (``chains.contact_chain >= 0``) solid red on top.
+    The title gives the grains, the contacts against the Maxwell count and the
+    isostatic verdict.
+
+    Parameters
+    ----------
+    packing : isostat.packing.gravity.Packing
+    analysis : isostat.packing.analysis.PackingAnalysis
+        Of ``contacts``.
+    contacts : isostat.packing.contacts.PackingContacts
+    chains : isostat.packing.stress.ForceChains, optional
+        Of ``contacts``; no chain drawn when omitted.
+    ax : matplotlib Axes, optional
+    path : str or path-like, optional
+        Save the figure exactly there (format by suffix, else PNG) and close it.
+    cmap : str
+        Qualitative colour map cycling over the rigid clusters.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    import matplotlib
+
+    if ax is None and path is not None:
+        matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+    import numpy as np
+    from matplotlib.collections import LineCollection, PatchCollection
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Circle, Patch
+
+    pos = np.asarray(packing.positions, dtype=float)
+    d = np.asarray(packing.diameters, dtype=float)
+    width = float(packing.width)
+    n = len(pos)
+    top = float((pos[:, 1] + 0.5 * d).max()) if n else 1.0
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(8, 1.6 + 6.4 * max(0.3, min(3.0, top / width))))
+    else:
+        fig = ax.figure
+    rattler = np.asarray(analysis.count.rattlers, dtype=bool)
+    ccl = contact_rigid_clusters(analysis, contacts)
+    gcl = grain_rigid_clusters(n, contacts, ccl)
+    cm = plt.get_cmap(cmap)
+    ncol = getattr(cm, "N", 20)
+    face = np.tile(np.array([0.85, 0.85, 0.85, 1.0]), (n, 1))
+    inc = gcl >= 0
+    if inc.any():
+        face[inc] = cm(gcl[inc] % ncol)
+        face[inc, :3] = 0.45 * face[inc, :3] + 0.55       # light: the lines stay readable
+    face[rattler] = (1.0, 1.0, 1.0, 1.0)
+    # periodic sides: a grain that crosses one is drawn on both (clipped at x = 0, width)
+    xs, ds, fs, rs = [pos], [d], [face], [rattler]
+    for shift in (-width, width):
+        cross = (pos[:, 0] + shift - 0.5 * d < width) & (pos[:, 0] + shift + 0.5 * d > 0)
+        xs.append(pos[cross] + [shift, 0.0])
+        ds.append(d[cross])
+        fs.append(face[cross])
+        rs.append(rattler[cross])
+    xs, ds, fs, rs = (np.concatenate(v) for v in (xs, ds, fs, rs))
+    ax.add_collection(PatchCollection(
+        [Circle(xy, 0.5 * di) for xy, di in zip(xs, ds)], facecolors=fs,
+        edgecolors=np.where(rs[:, None], 0.3, 0.55).repeat(3, 1), linewidths=0.4,
+        linestyles=["--" if r else "-" for r in rs], zorder=1))
+    ci, cj = np.asarray(contacts.i), np.asarray(contacts.j)
+    force = np.asarray(contacts.force, dtype=float)
+    a = pos[ci] if len(ci) else np.zeros((0, 2))
+    b = np.empty_like(a)
+    fl = cj < 0
+    b[fl] = np.column_stack([a[fl, 0], np.zeros(int(fl.sum()))])
+    gg = ~fl
+    br = pos[cj[gg]] - a[gg]
+    br[:, 0] -= width * np.round(br[:, 0] / width)
+    b[gg] = a[gg] + br
+    segs = np.stack([a, b], axis=1)
+    # a contact across a periodic side is drawn from both ends (each half clipped at the side)
+    wrap = np.zeros(len(ci), dtype=bool)
+    wrap[np.nonzero(gg)[0]] = (b[gg, 0] < 0) | (b[gg, 0] > width)
+    back = np.stack([pos[cj[wrap]], pos[cj[wrap]] - (segs[wrap, 1] - segs[wrap, 0])], axis=1)
+    segs = np.concatenate([segs, back])
+    force = np.concatenate([force, force[wrap]])
+    src = np.concatenate([np.arange(len(ci)), np.nonzero(wrap)[0]])
+    fmax = float(np.max(np.abs(force))) if len(force) else 0.0
+    scale = 4.0 / fmax if fmax > 0 else 0.0
+    lw = np.clip(np.abs(force) * scale, 0.15, None)
+    in_chain = (np.asarray(chains.contact_chain)[src] >= 0) if chains is not None else \
+        np.zeros(len(force), dtype=bool)
+    tensile = force < 0
+    comp = ~tensile & ~in_chain
+    ax.add_collection(LineCollection(segs[comp], colors="0.2", linewidths=lw[comp], zorder=2,
+                                     capstyle="round"))
+    if tensile.any():
+        ax.add_collection(LineCollection(segs[tensile], colors="tab:blue", linewidths=lw[tensile],
+                                         linestyles="--", zorder=3))
+    chain_c = in_chain & ~tensile
+    if chain_c.any():
+        ax.add_collection(LineCollection(segs[chain_c], colors="crimson", linewidths=lw[chain_c],
+                                         zorder=4, capstyle="round"))
+    ax.axhline(0.0, color="k", lw=1.5, zorder=0)
+    # a periodic box: draw its sides so that the wrapped contacts read as such
+    ax.set_xlim(0.0, width)
+    ax.set_ylim(-0.4, top + 0.4)
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    c = analysis.count
+    verdict = "isostatic" if analysis.isostatic else (
+        f"not isostatic: {analysis.redundant_bonds} redundant, {analysis.floppy_modes} floppy")
+    ax.set_title(f"N = {c.n_grains} grains ({c.n_rattlers} rattlers), {c.contacts} contacts "
+                 f"(Maxwell count {c.maxwell_count}): {verdict}\n"
+                 f"{analysis.rigid_clusters} rigid cluster(s); line width \u221d |force|, "
+                 f"max {fmax:.3g} w", fontsize=9)
+    handles = [Line2D([], [], color="0.2", lw=2.5, label="compressive contact"),
+               Line2D([], [], color="tab:blue", lw=2.5, ls="--", label="tensile contact")]
+    if chains is not None:
+        handles.append(Line2D([], [], color="crimson", lw=2.5,
+                              label=f"force chain ({chains.n_chains})"))
+    sizes = np.bincount(gcl[inc], minlength=0) if inc.any() else np.zeros(0, dtype=np.int64)
+    for lab in np.argsort(-sizes, kind="stable")[:4]:
+        if sizes[lab] == 0:
+            break
+        col = np.array(cm(lab % ncol))
+        col[:3] = 0.45 * col[:3] + 0.55
+        handles.append(Patch(facecolor=col, edgecolor="0.55",
+                             label=f"rigid cluster {lab} ({sizes[lab]} grains)"))
+    if int(np.count_nonzero(sizes)) > 4:
+        handles.append(Patch(facecolor="none", edgecolor="none",
+                             label=f"... {int(np.count_nonzero(sizes)) - 4} more clusters"))
+    if (~inc & ~rattler).any():
+        handles.append(Patch(facecolor=(0.85, 0.85, 0.85), edgecolor="0.55",
+                             label="grain in several clusters / none"))
+    if rattler.any():
+        handles.append(Patch(facecolor="white", edgecolor="0.3", ls="--", label="rattler"))
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8,
+              frameon=False)
+    if path is not None:
+        atomic_savefig(fig, path, dpi=130)
+        plt.close(fig)
+    return fig
