@@ -70,6 +70,14 @@ def register(subparsers) -> None:
                         "vs exact rank vs pebble game, contact virial, contact-definition "
                         "sensitivity) and the force-aware backbone; a failed check is reported, "
                         "the exit status stays 0")
+    trace = p.add_mutually_exclusive_group()
+    trace.add_argument("--remove-contact", nargs=2, type=int, metavar=("I", "J"), default=None,
+                       help="remove the contact between grains I and J (J = -1: the floor) and "
+                            "trace floppy modes, lost rigid clusters, the mechanism's grains "
+                            "and the force changes (undefined for a mechanism)")
+    trace.add_argument("--add-load", nargs=3, metavar=("GRAIN", "FX", "FY"), default=None,
+                       help="add the force (FX, FY) (mean weights) on GRAIN and trace the exact "
+                            "change of every contact force")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
@@ -115,6 +123,14 @@ def run(args) -> int:
         backbone = packing.force_backbone(pf.packing, contacts)
         checks = packing.packing_checks(pf.packing, contacts, by_definition=by_def,
                                         backbone=backbone)
+    trace = None
+    if args.remove_contact is not None:
+        trace = packing.perturb_and_trace(pf.packing, contacts,
+                                          remove_contact=tuple(args.remove_contact))
+    elif args.add_load is not None:
+        g, fx, fy = args.add_load
+        trace = packing.perturb_and_trace(pf.packing, contacts,
+                                          add_load=(int(g), finite_real(fx), finite_real(fy)))
     seconds = time.perf_counter() - t0
     pack = pf.packing
     record = {
@@ -144,6 +160,13 @@ def run(args) -> int:
     if backbone is not None:
         record.update(backbone.record())
         record["checks"] = [c.record() for c in checks]
+    if trace is not None:
+        record.update(trace.record())
+        if not trace.forces_defined:
+            for key in ("trace_max_delta_force", "trace_balance_residual", "trace_decay_rate"):
+                null_reason("/" + key, trace.reason)
+        elif trace.decay_rate != trace.decay_rate:
+            null_reason("/trace_decay_rate", "fewer than 3 distance bins with a force change")
     record["seconds"] = seconds
     if args.png is not None:
         plot.plot_contact_network(pack, analysis, path=args.png)

@@ -299,6 +299,30 @@ ANALYZE = _command({
                    "value": _t(NUM, "the number checked (null when skipped)"),
                    "threshold": _t(NUM, "pass threshold"),
                    "detail": _t(STR, "what was compared")}}},
+    "trace_perturbation": _t(STR, "--remove-contact/--add-load: which perturbation",
+                             enum=["remove-contact", "add-load"]),
+    "trace_floppy_before": _t(INT, "--remove-contact/--add-load: floppy modes before (exact "
+                                   "rank to 1000 grains, else anchored pebble game)"),
+    "trace_floppy_after": _t(INT, "--remove-contact/--add-load: floppy modes after"),
+    "trace_redundant_before": _t(INT, "--remove-contact/--add-load: redundant contacts before"),
+    "trace_redundant_after": _t(INT, "--remove-contact/--add-load: redundant contacts after"),
+    "trace_clusters_lost": _t(INT, "--remove-contact: rigid clusters (pebble game on the "
+                                   "anchored framework, recomputed) that lose rigidity"),
+    "trace_mechanism_grains": _t(INT, "--remove-contact: grains moving in the new mechanism "
+                                      "(0 when none appears)"),
+    "trace_forces_defined": _t(BOOL, "--remove-contact/--add-load: the new forces are "
+                                     "determined (false for a mechanism or an unbalanced "
+                                     "sideways load)"),
+    "trace_reason": _t(STR, "--remove-contact/--add-load: which solve gave the forces, or why "
+                            "they are undefined"),
+    "trace_max_delta_force": _t(NUM, "--remove-contact/--add-load: max |delta f| over the "
+                                     "contacts (mean weights; null when undefined)"),
+    "trace_balance_residual": _t(NUM, "--remove-contact/--add-load: max over grains of "
+                                      "|A^T df + dF| / max |dF| (<= 1e-9, checked; null when "
+                                      "undefined)"),
+    "trace_decay_rate": _t(NUM, "--remove-contact/--add-load: -slope of log max|delta f| per "
+                                "unit distance bin vs distance from the perturbation (per "
+                                "diameter; null when undefined or < 3 bins)"),
 }, ["file", "format", "grains", "contacts", "maxwell_count", "excess_contacts", "converged"],
     "The contact network of a packing read from a file (the same counts as packing).")
 

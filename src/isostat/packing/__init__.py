@@ -14,6 +14,7 @@
 ``backbone``        contact definitions, the force-aware backbone, physics checks
 ``files``           LAMMPS dump/data, CSV and NPZ packings in and out
 ``lammps``          packings made by LAMMPS itself
+``trace``           remove a contact or add a load: rigidity and force changes traced
 ==================  ============================================================
 
 Compiled kernels (``_kernels``, ``_isotropic_kernels``) are private; tuning
@@ -84,6 +85,7 @@ _API = {
                "fit_excess_scaling", "degenerate_outer_radius", "SevenDiskRecord",
                "seven_disk_cluster", "seven_disk_example", "StiffnessSweepTask",
                "sweep_from_ensemble", "SuperpositionDetailTask", "fit_excess_matrix"],
+    "trace": ["PerturbationTrace", "perturb_and_trace"],
 }
 
 #: The names ``isostat.<name>`` offers at the top level.
