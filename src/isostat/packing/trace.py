@@ -37,8 +37,7 @@ from isostat.elastic.framework import Framework
 from isostat.elastic.linalg import compatibility_matrix, exact_rank, maxwell_count
 from isostat.elastic.system import bond_force_changes, solve_elastic
 from isostat.packing.contacts import (EXACT_RANK_MAX_GRAINS, ContactFramework, PackingContacts,
-                                      _alive, _rattlers, anchored_framework, contact_framework,
-                                      find_contacts)
+                                      _alive, _rattlers, contact_framework, find_contacts)
 from isostat.packing.gravity import Packing
 from isostat.rigidity.analysis import RigidityResult, analyze_rigidity
 
@@ -183,6 +182,19 @@ def _rigid_to_floor(res: RigidityResult, fw: Framework, n_free: int) -> np.ndarr
     return out
 
 
+def _anchored(cf: ContactFramework, joint: int) -> Framework:
+    """:func:`anchored_framework` with the horizontal anchor bar on ``joint`` (not joint 0):
+    the anchor must sit in the part that stays rigid to the floor, else it props a floppy
+    grain sideways and the pebble game misses the mechanism."""
+    fw = cf.framework
+    anchor = np.asarray(fw.positions[joint]) + np.array([1.0, 0.0])
+    bonds = np.vstack([[[joint, fw.n_joints]], np.asarray(fw.bonds)]).astype(np.int64)
+    return Framework(positions=np.vstack([fw.positions, anchor]), bonds=bonds,
+                     fixed=np.append(np.asarray(fw.fixed), True), period_x=fw.period_x,
+                     stiffness=np.append([float(np.asarray(fw.stiffness)[0])
+                                          if fw.n_bonds else 1.0], np.asarray(fw.stiffness)))
+
+
 def _without_bar(cf: ContactFramework, bar: int) -> ContactFramework:
     fw = cf.framework
     keep = np.ones(fw.n_bonds, dtype=bool)
@@ -226,6 +238,19 @@ def _isostatic_statics(A: sp.csr_matrix, dF: np.ndarray) -> np.ndarray:
     AT = sp.csc_matrix(A.T)
     rows = np.arange(1, AT.shape[0])            # drop the x row of the first free grain
     return spla.spsolve(sp.csc_matrix(AT[rows]), -dF[rows])
+
+
+def _bar_of(contacts, bar_contact, remove_contact) -> int:
+    a, b = (int(v) for v in remove_contact)
+    if a == -1:
+        a, b = b, a
+    elif b != -1 and a > b:
+        a, b = b, a
+    hit = np.flatnonzero((contacts.i[bar_contact] == a) & (contacts.j[bar_contact] == b))
+    if len(hit) == 0:
+        raise ValueError(f"remove_contact: ({a}, {b}) is not a contact between non-rattler "
+                         "grains of this network")
+    return int(hit[0])
 
 
 def perturb_and_trace(packing: Packing, contacts: PackingContacts | None = None, *,
@@ -292,7 +317,15 @@ def perturb_and_trace(packing: Packing, contacts: PackingContacts | None = None,
     joint_of = -np.ones(packing.n_grains, dtype=np.int64)
     joint_of[cf.grain] = np.arange(n)
 
-    anchored_before = analyze_rigidity(anchored_framework(cf))
+    origin = (points[_bar_of(contacts, bar_contact, remove_contact)] if remove_contact
+              is not None else packing.positions[int(add_load[0])])
+    # anchor on the floor grain farthest from the perturbation (see _anchored)
+    bonds = np.asarray(fw.bonds)
+    on_floor = np.unique(bonds[cf.is_floor, 0]) if cf.is_floor.any() else np.arange(min(n, 1))
+    dx = packing.positions[cf.grain[on_floor]] - origin
+    dx[:, 0] -= packing.width * np.round(dx[:, 0] / packing.width)
+    anchor = int(on_floor[np.argmax(np.hypot(dx[:, 0], dx[:, 1]))]) if len(on_floor) else 0
+    anchored_before = analyze_rigidity(_anchored(cf, anchor))
     floppy_b, redundant_b, method = _count(fw, anchored_before)
     A = compatibility_matrix(fw)                  # free joints 0 … n-1 first (contact_framework)
     k = float(packing.stiffness)
@@ -315,7 +348,7 @@ def perturb_and_trace(packing: Packing, contacts: PackingContacts | None = None,
         contact = (a, b)
         origin = points[bar]
         after = _without_bar(cf, bar)
-        anchored_after = analyze_rigidity(anchored_framework(after))
+        anchored_after = analyze_rigidity(_anchored(after, anchor))
         floppy_a, redundant_a, _ = _count(after.framework, anchored_after)
         # the bar's force, released: the load -a_b f_b on its ends
         dF = -np.asarray(A[bar].todense()).ravel() * cf.force[bar]
