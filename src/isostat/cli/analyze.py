@@ -29,6 +29,12 @@ def register(subparsers) -> None:
     p.add_argument("--forces", metavar="DUMP", default=None,
                    help="LAMMPS 'dump local' of compute pair/local: contacts and their forces "
                         "(columns id1 id2 force), cross-checked with the geometry")
+    p.add_argument("--forces-columns", metavar="ROLES", default=None,
+                   help="the roles of the --forces dump's columns when they cannot be inferred: "
+                        "comma-separated id1,id2,force,fx,fy,fz,skip (e.g. id1,id2,force), or "
+                        "liggghts[:KEYWORDS] for LIGGGHTS' compute pair/gran/local (e.g. "
+                        "liggghts:pos,id,force); a scalar force is signed (> 0 repulsive, < 0 "
+                        "tensile, kept negative), a force vector is projected on the branch")
     p.add_argument("--stiffness", type=positive_real, default=None,
                    help="contact stiffness k in units of mean weight / mean diameter (default: "
                         "the file's, else estimated from --forces, else unknown)")
@@ -86,7 +92,7 @@ def run(args) -> int:
     t0 = time.perf_counter()
     pf = packing.read_packing(args.file, args.format, forces=args.forces, stiffness=args.stiffness,
                               floor=args.floor, force_tol=args.tol, overlap_tol=args.overlap_tol,
-                              contact_tol=args.contact_tol)
+                              contact_tol=args.contact_tol, forces_columns=args.forces_columns)
     if args.susceptibility and not pf.packing.stiffness > 0:
         raise ValueError(f"{pf.path}: field 'stiffness': unknown (the file states none and no "
                          "force dump gives it), and --susceptibility needs it: pass --stiffness")

@@ -50,10 +50,34 @@ Contacts
     coordinates when the file was written with fewer than
     ``FULL_PRECISION_DIGITS`` significant digits (LAMMPS' default ``%g`` keeps
     six) and 0 otherwise.  With a force dump, grain–grain contacts are the
-    pairs it lists with a positive force, and they are **cross-checked**
+    pairs it lists with a nonzero force (see Sign convention), and they are **cross-checked**
     against the geometry: a listed pair whose overlap is below ``-tolerance``,
     or a geometric contact deeper than the tolerance missing from the dump,
     refuses the files (they do not describe the same state).
+Pair dumps
+    A ``dump local`` of per-contact values at the atom dump's time step.
+    Columns are found by name (``id1 id2`` or ``patom1 patom2``, ``force``
+    or ``fn``, ``fx fy [fz]``), else by position after an optional
+    ``index``: ``id1 id2 force``, ``id1 id2 fx fy``, ``id1 id2 fx fy fz`` —
+    LAMMPS' own headers such as ``c_1[1] c_1[2] c_2[1]`` (``compute
+    property/local patom1 patom2`` and ``compute pair/local force``) are
+    read so.  Any other layout needs ``forces_columns`` (``--forces-columns``):
+    one role per column, or ``liggghts[:KEYWORDS]`` for LIGGGHTS' ``compute
+    pair/gran/local`` (columns in its documented order ``pos`` (6), ``vel``
+    (6), ``id`` (id1 id2 periodic-flag), ``force`` (3), … whatever order the
+    keywords were given in; default keywords ``pos vel id force torque …``).
+Sign convention
+    A scalar ``force`` is the signed normal force as LAMMPS' ``pair/local``
+    writes it: ``> 0`` repulsive, ``< 0`` attractive (cohesive, tensile).  A
+    force vector (``fx fy``: LAMMPS' force on ``id1``, LIGGGHTS' force on
+    atom i) is projected on the branch ``x_id1 - x_id2`` (minimum image): the
+    signed normal force, same convention; a tangential part is not used
+    (isostat's contacts are central).  Pairs with zero force are neighbours
+    within the cutoff, not contacts, and are dropped; negative forces are kept
+    negative in the file's contact list (``contact_definition="file"``), while
+    the ``force`` definition counts only ``f > 0`` (:mod:`isostat.packing.backbone`).
+    Only repulsive pairs are cross-checked for overlap and enter the stiffness
+    estimate: a cohesive contact may hold slightly apart.
 Precision
     Without a force dump, overlaps in ``(0, tolerance]`` are contacts the
     printed digits cannot decide.  When they are at least as many as the
@@ -389,24 +413,35 @@ def _assemble(path, fmt, *, x, y, radii, weights, ids, xlo, xhi, floor, stiffnes
     geo = _subset(geo, keep)
     source, check, contacts = "geometry", None, geo
     if pair_dump is not None:
-        pair_i, pair_j, pair_f, dump_path, entry_lines = pair_dump
-        index = {int(a): g for g, a in enumerate(ids)}
-        gi = np.empty(len(pair_i), dtype=np.int64)
-        gj = np.empty(len(pair_j), dtype=np.int64)
-        for e, (a, b) in enumerate(zip(pair_i, pair_j)):
-            for arr, atom in ((gi, a), (gj, b)):
-                if int(atom) not in index:
-                    raise _fail(dump_path, entry_lines[e], "id",
-                                f"atom id {int(atom)} is not in the atom file {path}")
-                arr[e] = index[int(atom)]
+        pair_i, pair_j, pair_f, pair_vec, dump_path, entry_lines = pair_dump
+        order = np.argsort(ids, kind="stable")
+        sorted_ids = np.asarray(ids, dtype=np.int64)[order]
+        both = []
+        for atoms in (pair_i, pair_j):
+            at = np.searchsorted(sorted_ids, atoms).clip(0, n - 1)
+            absent = sorted_ids[at] != atoms
+            if absent.any():
+                e = int(np.argmax(absent))
+                raise _fail(dump_path, entry_lines[e], "id",
+                            f"atom id {int(atoms[e])} is not in the atom file {path}")
+            both.append(order[at])
+        gi, gj = both
+        if pair_f is None:  # a force vector on id1: its normal part, signed (> 0 repulsive)
+            v = base.positions[gi] - base.positions[gj]
+            v[:, 0] -= base.width * np.round(v[:, 0] / base.width)
+            dist = np.hypot(v[:, 0], v[:, 1])
+            dist[dist == 0] = 1.0
+            pair_f = np.einsum("ij,ij->i", pair_vec, v) / dist
         pair_f = pair_f / W
-        positive = pair_f > 0
+        # zero-force pairs are neighbours within the cutoff, not contacts; tensile
+        # (negative) forces are cohesive contacts and keep their sign
+        listed = pair_f != 0
+        contacts, check = _cross_check(base, geo, gi[listed], gj[listed], pair_f[listed],
+                                       tol, dump_path, entry_lines[listed], k)
         k_est = k
-        contacts, check = _cross_check(base, geo, gi[positive], gj[positive], pair_f[positive],
-                                       tol, dump_path, entry_lines[positive], k)
         if stiffness is None and contacts.n_contacts:
             gg = contacts.j >= 0
-            deep = gg & (contacts.overlap > 10 * tol)
+            deep = gg & (contacts.overlap > 10 * tol) & (contacts.force > 0)
             if deep.any():
                 k_est = float(np.median(contacts.force[deep] / contacts.overlap[deep]))
                 base = replace(base, stiffness=k_est, stages=(k_est,))
@@ -415,7 +450,7 @@ def _assemble(path, fmt, *, x, y, radii, weights, ids, xlo, xhi, floor, stiffnes
                 force = contacts.force.copy()
                 force[floor_c] = k * contacts.overlap[floor_c]
                 contacts = replace(contacts, force=force)
-                resolved = gg & (contacts.overlap > tol)
+                resolved = gg & (contacts.overlap > tol) & (contacts.force > 0)
                 if resolved.any():
                     check = replace(check, max_force_mismatch=float(np.max(np.abs(
                         contacts.force[resolved] - k * contacts.overlap[resolved]))))
@@ -511,7 +546,8 @@ def _cross_check(base, geo, gi, gj, force, tol, dump_path, lines, k):
     # a contact is undecidable: "marginal", never a reason to refuse
     band = max(tol, ROUNDING_ULPS * np.finfo(float).eps
                * max(base.width, float(np.max(np.abs(base.positions)))))
-    separated = overlap < -band
+    # a repulsive force needs an overlap; a cohesive (tensile) contact may hold apart
+    separated = (overlap < -band) & (force > 0)
     if separated.any():
         e = int(np.argmax(separated))
         raise _fail(dump_path, lines[e], "force",
@@ -531,8 +567,9 @@ def _cross_check(base, geo, gi, gj, force, tol, dump_path, lines, k):
     common = np.isin(key, gkey)
     marginal = int((~common).sum() + (~in_dump).sum())
     mismatch = float("nan")
-    if math.isfinite(k) and common.any():
-        mismatch = float(np.max(np.abs(force[common] - k * overlap[common])))
+    repulsive = common & (force > 0)
+    if math.isfinite(k) and repulsive.any():
+        mismatch = float(np.max(np.abs(force[repulsive] - k * overlap[repulsive])))
     floor = ~gg
     normal = v / dist[:, None]
     contacts = PackingContacts(
@@ -663,7 +700,96 @@ def _table(path, frame, required_any, kind: str = "ATOMS"):
     return table
 
 
-def _read_pair_dump(path, timestep):
+#: Roles a ``dump local`` column can play (``forces_columns`` / ``--forces-columns``).
+PAIR_ROLES = ("id1", "id2", "force", "fx", "fy", "fz", "skip")
+
+#: LIGGGHTS ``compute pair/gran/local``: the keywords' column counts, in the order LIGGGHTS
+#: writes them whatever order they are given in (its manual); the default set is
+#: ``pos vel id force torque history contactArea`` (history's count depends on the pair
+#: style, so only the columns up to ``force`` are located, and nothing after them is read).
+LIGGGHTS_KEYWORDS = (("pos", 6), ("vel", 6), ("id", 3), ("force", 3), ("force_normal", 3),
+                     ("force_tangential", 3), ("torque", 3))
+LIGGGHTS_DEFAULT = ("pos", "vel", "id", "force", "torque")
+
+
+def _liggghts_roles(spec: str) -> list[str]:
+    """Column roles of a LIGGGHTS ``compute pair/gran/local`` with the given keywords."""
+    _, _, kws = spec.partition(":")
+    given = [k for k in kws.split(",") if k] or list(LIGGGHTS_DEFAULT)
+    known = dict(LIGGGHTS_KEYWORDS)
+    bad = [k for k in given if k not in known]
+    if bad:
+        raise ValueError(f"forces_columns {spec!r}: LIGGGHTS keywords are "
+                         f"{', '.join(known)} (those up to the force), got {', '.join(bad)}")
+    if "id" not in given or not ({"force", "force_normal"} & set(given)):
+        raise ValueError(f"forces_columns {spec!r}: the compute must output id and force "
+                         "(or force_normal)")
+    # the normal component when given (exactly the central force), else the total force
+    use = "force_normal" if "force_normal" in given else "force"
+    roles: list[str] = []
+    for kw, count in LIGGGHTS_KEYWORDS:
+        if kw not in given:
+            continue
+        if kw == "id":
+            roles += ["id1", "id2", "skip"]  # the third is the periodic flag
+        elif kw == use:
+            roles += ["fx", "fy", "fz"]
+        else:
+            roles += ["skip"] * count
+    return roles
+
+
+def _pair_roles(path, frame, columns):
+    """The role of each column of a pair dump frame (module docstring, Pair dumps)."""
+    cols = frame["columns"]
+    if columns is not None:
+        spec = str(columns).strip()
+        if spec.lower().startswith("liggghts"):
+            roles = _liggghts_roles(spec)
+            if len(roles) > len(cols):
+                raise _fail(path, frame["header_line"], "ENTRIES",
+                            f"forces_columns {spec!r} needs at least {len(roles)} columns, the "
+                            f"dump has {len(cols)}")
+            return roles + ["skip"] * (len(cols) - len(roles))
+        roles = [r.strip() for r in spec.split(",")]
+        bad = [r for r in roles if r not in PAIR_ROLES]
+        if bad:
+            raise ValueError(f"forces_columns: roles are {', '.join(PAIR_ROLES)} (one per "
+                             f"column, comma-separated) or liggghts[:KEYWORDS], got "
+                             f"{', '.join(map(repr, bad))}")
+        if len(roles) > len(cols):
+            raise _fail(path, frame["header_line"], "ENTRIES",
+                        f"forces_columns names {len(roles)} columns, the dump has {len(cols)}")
+        return roles + ["skip"] * (len(cols) - len(roles))
+    # named columns (dump_modify colname, or compute property/local's own names)
+    alias = {"id1": "id1", "patom1": "id1", "id2": "id2", "patom2": "id2", "force": "force",
+             "fn": "force", "fx": "fx", "fy": "fy", "fz": "fz"}
+    named = [alias.get(c, "skip") for c in cols]
+    if "id1" in named and "id2" in named:
+        return named
+    # unnamed: LAMMPS' own c_ID[k] / c_ID names, positional after an optional 'index'
+    lead = 1 if cols and cols[0] == "index" else 0
+    body = len(cols) - lead
+    layouts = {3: ["id1", "id2", "force"], 4: ["id1", "id2", "fx", "fy"],
+               5: ["id1", "id2", "fx", "fy", "fz"]}
+    if body not in layouts:
+        raise _fail(path, frame["header_line"], "ENTRIES",
+                    "cannot tell which columns are the ids and the force: unnamed columns must "
+                    "be 'id1 id2 force', 'id1 id2 fx fy' or 'id1 id2 fx fy fz' (after an "
+                    f"optional index); got {len(cols)} ({' '.join(cols)}); name them with "
+                    "forces_columns (isostat analyze --forces-columns id1,id2,force,... or "
+                    "liggghts[:KEYWORDS] for compute pair/gran/local)")
+    return ["skip"] * lead + layouts[body]
+
+
+def _read_pair_dump(path, timestep, columns=None):
+    """Ids, signed scalar force or force vector, and line numbers of a pair dump's frame.
+
+    Returns ``(id1, id2, force, vector, path, lines)``: ``force`` is the signed normal
+    force when the dump gives a scalar (LAMMPS' ``pair/local force``: > 0 repulsive,
+    < 0 attractive) and None otherwise; ``vector`` (m, 2) the force on atom ``id1``
+    when the dump gives components (projected on the branch by the caller).
+    """
     frames = _read_dump_frames(path, "ENTRIES")
     match = [f for f in frames if f["timestep"] == timestep]
     if not match:
@@ -672,46 +798,36 @@ def _read_pair_dump(path, timestep):
                     f"{', '.join(str(f['timestep']) for f in frames)}")
     frame = match[-1]
     cols = frame["columns"]
-    names = {"id1", "id2"}
-    if names <= set(cols):
-        table = _table(path, frame, [], "ENTRIES")
-        a, b = table["id1"][0], table["id2"][0]
-        if "force" in table:
-            f = table["force"][0]
-        elif "fn" in table:
-            f = table["fn"][0]
-        elif {"fx", "fy"} <= set(table):
-            f = np.hypot(table["fx"][0], table["fy"][0])
-        else:
+    roles = _pair_roles(path, frame, columns)
+    for need in ("id1", "id2"):
+        if roles.count(need) != 1:
             raise _fail(path, frame["header_line"], "ENTRIES",
-                        f"needs a column force, fn or fx fy; has {' '.join(cols)}")
-    else:
-        if len(cols) not in (3, 4, 5):
-            raise _fail(path, frame["header_line"], "ENTRIES",
-                        "unnamed columns must be 'id1 id2 force', 'id1 id2 fx fy' or "
-                        f"'id1 id2 fx fy fz' (or named with dump_modify colname); got {len(cols)}")
-        table = _table(path, frame, [], "ENTRIES")
-        vals = [table[c][0] for c in cols]
-        a, b = vals[0], vals[1]
-        f = vals[2] if len(cols) == 3 else np.hypot(vals[2], vals[3])
+                        f"needs exactly one {need} column; roles {','.join(roles)}")
+    has_scalar = "force" in roles
+    has_vec = "fx" in roles and "fy" in roles
+    if not (has_scalar or has_vec):
+        raise _fail(path, frame["header_line"], "ENTRIES",
+                    f"needs a column force (fn) or fx fy; has {' '.join(cols)}")
+    table = _table(path, frame, [], "ENTRIES")
+    col = {r: table[cols[c]][0] for c, r in enumerate(roles) if r != "skip"}
+    a, b = col["id1"], col["id2"]
     for arr, name in ((a, "id1"), (b, "id2")):
         frac = arr != np.round(arr)
         if frac.any():
             r = int(np.argmax(frac))
             raise _fail(path, frame["first"] + r, name, f"atom ids are integers, got {arr[r]}")
-    if np.any(f < 0):
-        r = int(np.argmax(f < 0))
-        raise _fail(path, frame["first"] + r, "force", f"a contact force magnitude must be >= 0, "
-                    f"got {f[r]}")
+    f = col["force"] if has_scalar else None
+    vec = None if has_scalar else np.column_stack([col["fx"], col["fy"]])
     lines = frame["first"] + np.arange(len(a))
-    return a.astype(np.int64), b.astype(np.int64), f, str(path), lines
+    return a.astype(np.int64), b.astype(np.int64), f, vec, str(path), lines
 
 
 def read_lammps_dump(path, *, forces=None, frame: int = -1, stiffness: float | None = None,
                      gravity: float = 1.0, floor: float | None = None,
                      force_tol: float = DEFAULT_FORCE_TOL,
                      overlap_tol: float = DEFAULT_OVERLAP_TOL,
-                     contact_tol: float | None = None) -> PackingFile:
+                     contact_tol: float | None = None,
+                     forces_columns: str | None = None) -> PackingFile:
     """Read one frame of a LAMMPS ``dump custom`` file of a 2D disk packing.
 
     Parameters
@@ -725,7 +841,15 @@ def read_lammps_dump(path, *, forces=None, frame: int = -1, stiffness: float | N
         A ``dump local`` of ``compute pair/local`` (with ``compute
         property/local patom1 patom2``) at the same time step: columns named
         ``id1 id2 force`` (``dump_modify colname``), or unnamed in the order
-        ``id1 id2 force`` / ``id1 id2 fx fy [fz]``.
+        ``id1 id2 force`` / ``id1 id2 fx fy [fz]`` (LAMMPS' own names such as
+        ``c_1[1] c_1[2] c_2[1]``, and a leading ``index``, are read so), or
+        LIGGGHTS' ``compute pair/gran/local`` with ``forces_columns``; see the
+        module's Pair dumps.
+    forces_columns : str, optional
+        The role of each column of ``forces`` when it cannot be inferred:
+        comma-separated ``id1,id2,force,fx,fy,fz,skip`` (trailing columns are
+        skipped), or ``liggghts`` (the default ``pair/gran/local`` output) /
+        ``liggghts:pos,id,force`` (the keywords the compute was given).
     frame : int
         Which frame (Python index; default the last).
     stiffness : float, optional
@@ -801,7 +925,7 @@ def read_lammps_dump(path, *, forces=None, frame: int = -1, stiffness: float | N
         atom_forces = np.column_stack([table["fx"][0], table["fy"][0]])
     pair_dump = None
     if forces is not None:
-        pair_dump = _read_pair_dump(forces, fr["timestep"])
+        pair_dump = _read_pair_dump(forces, fr["timestep"], forces_columns)
     return _assemble(path, "lammps-dump", x=coords[0], y=coords[1], radii=radii,
                      weights=weights, ids=ids.astype(np.int64), xlo=xlo, xhi=xhi, floor=floor,
                      stiffness=stiffness, force_tol=force_tol, overlap_tol=overlap_tol,
@@ -1187,7 +1311,8 @@ def read_packing(path, format: PackingFormat = "auto", *, forces=None,
                  stiffness: float | None = None, floor: float | None = None,
                  force_tol: float | None = None,
                  overlap_tol: float = DEFAULT_OVERLAP_TOL,
-                 contact_tol: float | None = None) -> PackingFile:
+                 contact_tol: float | None = None,
+                 forces_columns: str | None = None) -> PackingFile:
     """Read a packing in any supported format (the one dispatch point).
 
     Parameters
@@ -1197,6 +1322,8 @@ def read_packing(path, format: PackingFormat = "auto", *, forces=None,
         ``auto`` detects it (:func:`detect_format`).
     forces : str or path-like, optional
         A per-contact force dump (``lammps-dump`` only).
+    forces_columns : str, optional
+        The roles of its columns (:func:`read_lammps_dump`).
     stiffness, floor, force_tol, overlap_tol, contact_tol
         As :func:`read_lammps_dump`; ``None`` takes the file's value or the default.
 
@@ -1210,6 +1337,8 @@ def read_packing(path, format: PackingFormat = "auto", *, forces=None,
     if forces is not None:
         check_input_file(forces, "forces")
     fmt = detect_format(path) if format == "auto" else format
+    if forces_columns is not None and forces is None:
+        raise ValueError("forces_columns names the columns of a force dump: pass forces= too")
     if forces is not None and fmt != "lammps-dump":
         raise ValueError(f"forces= is a LAMMPS pair/local dump and goes with a lammps-dump atom "
                          f"file, not {fmt}")
@@ -1222,7 +1351,8 @@ def read_packing(path, format: PackingFormat = "auto", *, forces=None,
     tol = DEFAULT_FORCE_TOL if force_tol is None else force_tol
     if fmt == "lammps-dump":
         return read_lammps_dump(path, forces=forces, stiffness=stiffness, floor=floor,
-                                force_tol=tol, overlap_tol=overlap_tol, contact_tol=contact_tol)
+                                force_tol=tol, overlap_tol=overlap_tol, contact_tol=contact_tol,
+                                forces_columns=forces_columns)
     if fmt == "lammps-data":
         return read_lammps_data(path, stiffness=stiffness, floor=floor, force_tol=tol,
                                 overlap_tol=overlap_tol, contact_tol=contact_tol)
