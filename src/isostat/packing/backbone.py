@@ -50,7 +50,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import nnls
 
 from isostat.packing.contacts import (EXACT_RANK_MAX_GRAINS, PackingContacts, _alive,
                                       _rattlers, contact_framework, find_contacts,
@@ -155,31 +154,66 @@ def _force_residuals(packing, c: PackingContacts) -> np.ndarray:
     return np.hypot(net[:, 0], net[:, 1])
 
 
+#: Radians: two pushes on either side of the load that span pi to within this are taken as
+#: antiparallel (rounding of the angles of exactly opposite pushes is ~1e-16).
+CONE_ROUNDING = 1e-12
+
+
 def _cannot_balance(packing, c: PackingContacts, candidates: np.ndarray, tol: float) -> np.ndarray:
-    """Grains among ``candidates`` whose contacts cannot balance their load (module docstring)."""
+    """Grains among ``candidates`` whose contacts cannot balance their load (module docstring).
+
+    Vectorised over grains, in closed form for 2D (the same answer as a non-negative least
+    squares per grain): the pushes ``u`` of a grain span a convex cone; a load ``b`` is
+    balanced when ``t = -b`` lies in it (the nearest pushes on either side of ``t`` less
+    than pi apart, by more than ``CONE_ROUNDING``), else its residual is the distance from ``t`` to the nearest ray
+    ``min_u |t - max(t.u, 0) u|`` (the projection on a 2D cone lies on a boundary ray).
+    Without a load: fewer than 3 pushes, or an angular gap of at least ``pi - ANGLE_TOL``.
+    """
     grain, push, _ = _pushes(packing, c)
-    order = np.argsort(grain, kind="stable")
-    grain, push = grain[order], push[order]
-    start = np.searchsorted(grain, np.arange(packing.n_grains))
-    stop = np.searchsorted(grain, np.arange(packing.n_grains), side="right")
+    n = packing.n_grains
     load = _loads(packing)
-    out = np.zeros(packing.n_grains, dtype=bool)
-    for g in np.nonzero(candidates)[0]:
-        u = push[start[g]:stop[g]]
-        b = load[g]
-        if not np.any(b):
-            if len(u) < 3:
-                out[g] = True
-                continue
-            ang = np.sort(np.arctan2(u[:, 1], u[:, 0]))
-            gaps = np.diff(np.append(ang, ang[0] + 2 * np.pi))
-            out[g] = gaps.max() >= np.pi - ANGLE_TOL
-        else:
-            if len(u) == 0:
-                out[g] = True
-                continue
-            _, res = nnls(u.T, -b)
-            out[g] = res > tol
+    cand = np.asarray(candidates, dtype=bool)
+    count = np.bincount(grain, minlength=n)
+    loaded = np.any(load != 0, axis=1)
+    out = np.zeros(n, dtype=bool)
+    # no load (a box): a cage of at least 3 pushes with no gap of pi
+    free = cand & ~loaded
+    out[free & (count < 3)] = True
+    sel = free[grain] & (count[grain] >= 3)
+    if sel.any():
+        g, u = grain[sel], push[sel]
+        ang = np.arctan2(u[:, 1], u[:, 0])
+        order = np.lexsort((ang, g))
+        g, ang = g[order], ang[order]
+        first = np.r_[True, g[1:] != g[:-1]]
+        last = np.r_[g[1:] != g[:-1], True]
+        gap = np.full(n, -np.inf)
+        inner = ~first
+        np.maximum.at(gap, g[inner], ang[inner] - ang[np.nonzero(inner)[0] - 1])
+        np.maximum.at(gap, g[first], ang[first] + 2 * np.pi - ang[last])
+        hit = np.unique(g)
+        out[hit] = gap[hit] >= np.pi - ANGLE_TOL
+    # a load: is -b in the cone of the pushes, and if not how far from it
+    heavy = cand & loaded
+    out[heavy & (count == 0)] = True
+    sel = heavy[grain]
+    if sel.any():
+        g, u = grain[sel], push[sel]
+        t = -load[g]
+        dot = np.einsum("ij,ij->i", u, t)
+        rest = t - np.maximum(dot, 0.0)[:, None] * u
+        dist = np.full(n, np.inf)
+        np.minimum.at(dist, g, np.hypot(rest[:, 0], rest[:, 1]))
+        theta = np.arctan2(t[:, 0] * u[:, 1] - t[:, 1] * u[:, 0], dot)  # from t to u
+        left = np.full(n, np.inf)
+        right = np.full(n, np.inf)
+        pos, neg = theta >= 0, theta <= 0
+        np.minimum.at(left, g[pos], theta[pos])
+        np.minimum.at(right, g[neg], -theta[neg])
+        # antiparallel pushes (a lattice) span pi up to rounding: a half-plane's edge, not a cone
+        inside = left + right < np.pi - CONE_ROUNDING
+        hit = np.unique(g)
+        out[hit] = ~inside[hit] & (dist[hit] > tol)
     return out
 
 

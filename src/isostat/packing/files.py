@@ -286,13 +286,18 @@ def _resolution(tokens) -> float:
 
     The printing precision is the largest number of significant digits of
     any token (``%g`` drops trailing zeros, so single tokens undercount).
+    Vectorised over the tokens (``numpy.char``): the same count as
+    :func:`_significant_digits` token by token.
     """
-    if not tokens:
+    if not len(tokens):
         return 0.0
-    digits = max(_significant_digits(tok) for tok in tokens)
+    arr = np.asarray(tokens, dtype=str)
+    mant = np.char.partition(np.char.lower(arr), "e")[:, 0]
+    mant = np.char.lstrip(np.char.replace(np.char.lstrip(mant, "+-"), ".", ""), "0")
+    digits = max(int(np.char.str_len(mant).max()), 1)
     if digits >= FULL_PRECISION_DIGITS:
         return 0.0
-    biggest = max(abs(float(tok)) for tok in tokens)
+    biggest = float(np.max(np.abs(arr.astype(float))))
     if biggest == 0:
         return 0.0
     return 0.5 * 10.0 ** (math.floor(math.log10(biggest)) - digits + 1)
@@ -672,16 +677,19 @@ def _table(path, frame, required_any, kind: str = "ATOMS"):
     cols = frame["columns"]
     rows = frame["rows"]
     ncol = len(cols)
-    tokens = []
-    for r, row in enumerate(rows):
-        parts = row.split()
-        if len(parts) != ncol:
-            raise _fail(path, frame["first"] + r, cols[min(len(parts), ncol - 1)],
-                        f"expected {ncol} values ({' '.join(cols)}), got {len(parts)}")
-        tokens.append(parts)
+    tokens = list(map(str.split, rows))
+    try:  # one 2-D array when every row has ncol values (a ragged table raises)
+        grid = np.array(tokens, dtype=str).reshape(len(rows), ncol)
+    except ValueError:
+        grid = None
+    if grid is None or (len(rows) and grid.shape[1] != ncol):
+        for r, parts in enumerate(tokens):
+            if len(parts) != ncol:
+                raise _fail(path, frame["first"] + r, cols[min(len(parts), ncol - 1)],
+                            f"expected {ncol} values ({' '.join(cols)}), got {len(parts)}")
     table = {}
     for c, name in enumerate(cols):
-        col = [t[c] for t in tokens]
+        col = grid[:, c].tolist() if len(rows) else []
         try:
             values = np.array(col, dtype=float)
         except ValueError:
