@@ -211,3 +211,16 @@ def test_bad_forces_columns_are_refused(tmp_path):
         pio.read_packing(a, forces=p, forces_columns="liggghts:pos,heatFlux")
     with pytest.raises(ValueError, match="forces= too"):
         pio.read_packing(a, forces_columns="id1,id2,force")
+
+
+def test_five_unnamed_columns_that_are_not_fx_fy_fz_must_be_named(tmp_path):
+    a, _ = _liggghts(tmp_path)
+    p = tmp_path / "five.dump"
+    body = LIGGGHTS_PAIRS.split("ITEM: ENTRIES")[0]
+    # compute pair/local force fx fy: the fifth column is fy, not a 2D fz
+    p.write_text(body + "ITEM: ENTRIES c_1[1] c_1[2] c_2[1] c_2[2] c_2[3]\n"
+                 "1 2 0.2 -0.2 0\n2 3 0.3 0.15 -0.26\n1 3 0.1 -0.05 -0.087\n")
+    with pytest.raises(ValueError, match="forces-columns"):
+        pio.read_packing(a, forces=p, stiffness=10.0)
+    pf = pio.read_packing(a, forces=p, stiffness=10.0, forces_columns="id1,id2,force")
+    assert sorted(pf.contacts.force[pf.contacts.j >= 0].round(12).tolist()) == [0.1, 0.2, 0.3]

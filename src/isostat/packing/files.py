@@ -826,6 +826,16 @@ def _read_pair_dump(path, timestep, columns=None):
             raise _fail(path, frame["first"] + r, name, f"atom ids are integers, got {arr[r]}")
     f = col["force"] if has_scalar else None
     vec = None if has_scalar else np.column_stack([col["fx"], col["fy"]])
+    if columns is None and "fz" in col and len(a):
+        # unnamed 'id1 id2 fx fy fz' in 2D has fz = 0; anything else (e.g. 'force fx fy')
+        # is another layout, which must be named rather than guessed
+        scale = float(np.max(np.abs(vec))) if vec.size else 0.0
+        if float(np.max(np.abs(col["fz"]))) > 1e-6 * max(scale, np.finfo(float).tiny):
+            raise _fail(path, frame["header_line"], "ENTRIES",
+                        f"read as 'id1 id2 fx fy fz' by position, but the fifth column is not "
+                        f"0 as fz is in 2D: another layout (e.g. 'id1 id2 force fx fy'); name the "
+                        f"columns with forces_columns (isostat analyze --forces-columns "
+                        f"id1,id2,force,skip,skip)")
     lines = frame["first"] + np.arange(len(a))
     return a.astype(np.int64), b.astype(np.int64), f, vec, str(path), lines
 
