@@ -7,7 +7,7 @@ periodic in x, bottom row on the floor) whose neighbours overlap a little, writt
 LAMMPS ``dump custom`` atom file plus a ``dump local`` pair file (``c_1[1] c_1[2] c_2[1]``)
 with forces ``k × overlap``.  It is **not in force balance** (the force-balance checks
 fail, by design): it is only for timing.  With ``--lammps N`` a real pile made by LAMMPS
-(:func:`isostat.packing.lammps.generate_packing_lammps`, ``dump=``) is timed too.
+(:func:`isostat.packing.lammps.generate_packing_lammps`, ``dump=``) is timed too (k = 1e3: about 2 min for N = 10^4 on one core here).
 
 For each input it prints the wall time and peak RSS of the whole command (``/usr/bin/time
 -v`` when present, else wall time only) and the JSON ``seconds`` (read to the end of the
@@ -95,7 +95,7 @@ def synthetic_packing(n: int, out: Path, seed: int = 0) -> tuple[Path, Path]:
 def lammps_pile(n: int, out: Path) -> tuple[Path, Path, float]:
     from isostat.packing.lammps import generate_packing_lammps
     t0 = time.perf_counter()
-    run = generate_packing_lammps(n, stiffness=1e4, seed=1, dump=str(out / f"lammps{n}"))
+    run = generate_packing_lammps(n, stiffness=1e3, seed=1, dump=str(out / f"lammps{n}"))
     secs = time.perf_counter() - t0
     print(f"# LAMMPS pile N={n}: {secs:.1f} s, converged={run.packing.converged}", flush=True)
     return out / f"lammps{n}.dump", out / f"lammps{n}.pairs", secs
