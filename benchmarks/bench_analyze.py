@@ -159,7 +159,7 @@ def main(argv=None) -> int:
         else:
             atoms, pairs, made = lammps_pile(n, out)
         r = time_analyze(atoms, pairs)
-        fails = [k for k, v in r["checks"].items() if v == "fail"]
+        fails = [k for k, v in r["checks"].items() if v == "no"]
         print(f"{kind:9s} N={n:7d} contacts={r['contacts']:7d}  input {made:6.1f} s  "
               f"analyze wall {r['wall']:7.2f} s  json seconds {r['seconds']:7.2f}  "
               f"peak RSS {r['rss_mib']:7.0f} MiB  failing checks: {','.join(fails) or '-'}",

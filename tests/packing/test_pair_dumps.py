@@ -103,11 +103,11 @@ def test_cli_file_definition_checks_stress_and_chains(lammps_files, capsys):
     rec = json.loads(capsys.readouterr().out)
     assert rec["contact_definition"] == "file" and rec["contacts_source"] == "force-dump"
     checks = {c["name"]: c for c in rec["checks"]}
-    assert all(c["verdict"] != "fail" for c in rec["checks"]), rec["checks"]
+    assert all(c["verdict"] != "no" for c in rec["checks"]), rec["checks"]
     detail = checks["contact_definitions"]["detail"]
     for d in ("overlap", "force", "file"):
         assert f"{d} " in detail, detail
-    assert checks["contact_definitions"]["verdict"] == "pass"
+    assert checks["contact_definitions"]["verdict"] == "yes"
     # the whole-packing stress from the file's forces is the contact virial over the area
     pf = pio.read_packing(atoms, forces=pairs)
     s = _stress_from(pf)

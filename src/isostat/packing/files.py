@@ -832,7 +832,7 @@ def _read_pair_dump(path, timestep, columns=None):
         scale = float(np.max(np.abs(vec))) if vec.size else 0.0
         if float(np.max(np.abs(col["fz"]))) > 1e-6 * max(scale, np.finfo(float).tiny):
             raise _fail(path, frame["header_line"], "ENTRIES",
-                        f"read as 'id1 id2 fx fy fz' by position, but the fifth column is not "
+                        "read as 'id1 id2 fx fy fz' by position, but the fifth column is not "
                         f"0 as fz is in 2D: another layout (e.g. 'id1 id2 force fx fy'); name the "
                         f"columns with forces_columns (isostat analyze --forces-columns "
                         f"id1,id2,force,skip,skip)")
