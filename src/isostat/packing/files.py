@@ -833,9 +833,9 @@ def _read_pair_dump(path, timestep, columns=None):
         if float(np.max(np.abs(col["fz"]))) > 1e-6 * max(scale, np.finfo(float).tiny):
             raise _fail(path, frame["header_line"], "ENTRIES",
                         "read as 'id1 id2 fx fy fz' by position, but the fifth column is not "
-                        f"0 as fz is in 2D: another layout (e.g. 'id1 id2 force fx fy'); name the "
-                        f"columns with forces_columns (isostat analyze --forces-columns "
-                        f"id1,id2,force,skip,skip)")
+                        "0 as fz is in 2D: another layout (e.g. 'id1 id2 force fx fy'); name the "
+                        "columns with forces_columns (isostat analyze --forces-columns "
+                        "id1,id2,force,skip,skip)")
     lines = frame["first"] + np.arange(len(a))
     return a.astype(np.int64), b.astype(np.int64), f, vec, str(path), lines
 
