@@ -106,7 +106,7 @@ def test_write_vtu_refuses_bad_arrays(pile, tmp_path):
 def test_cli_plot_and_vtu(pile, tmp_path, capsys):
     _, path = pile
     png, vtu = tmp_path / "fig.png", tmp_path / "net.vtu"
-    assert main(["analyze", str(path), "--plot", str(png), "--save-vtu", str(vtu),
+    assert main(["analyze", str(path), "--plot", str(png), "--save", str(vtu),
                  "--json"]) == 0
     capsys.readouterr()
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -119,13 +119,14 @@ def test_cli_plot_and_vtu(pile, tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fig.png", "net.vtu"]
 
 
-@pytest.mark.parametrize("option", ["--plot", "--save-vtu"])
+@pytest.mark.parametrize("option", ["--plot", "--save", "--save-vtu"])
 def test_cli_refuses_bad_paths(pile, tmp_path, capsys, option):
     _, path = pile
+    named = "--save" if option.startswith("--save") else option
     for bad in [str(tmp_path), str(tmp_path / "missing" / "x.vtu")]:
         assert main(["analyze", str(path), option, bad]) == 2
-        assert option in capsys.readouterr().err
-    if option == "--save-vtu":
+        assert named in capsys.readouterr().err
+    if option.startswith("--save"):
         assert main(["analyze", str(path), option, str(tmp_path / "net.txt")]) == 2
         assert ".vtu" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []

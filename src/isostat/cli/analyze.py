@@ -69,8 +69,8 @@ def register(subparsers) -> None:
                    help="draw the packing to exactly PATH (PNG, or the format its suffix names): "
                         "contacts with line width proportional to |force| (tensile dashed), "
                         "force chains in red, grains coloured by rigid cluster")
-    p.add_argument("--save-vtu", metavar="PATH", default=None,
-                   help="write the contact network for ParaView to exactly PATH, a VTK XML "
+    p.add_argument("--save", "--save-vtu", dest="save_vtu", metavar="FILE.vtu", default=None,
+                   help="write the contact network for ParaView to exactly FILE.vtu, a VTK XML "
                         "UnstructuredGrid (.vtu, ASCII): grains as points (radius, grain id, "
                         "rattler, rigid cluster), contacts as lines (force, overlap, chain id, "
                         "rigid cluster, floor)")
@@ -106,10 +106,10 @@ def run(args) -> int:
     if args.forces is not None:
         isostat.io.check_input_file(args.forces, "--forces")
     check_outputs(files=[("--png", args.png), ("--plot", args.plot),
-                         ("--save-vtu", args.save_vtu)])
+                         ("--save", args.save_vtu)])
     if args.save_vtu is not None and not str(args.save_vtu).lower().endswith(".vtu"):
-        raise ValueError(f"--save-vtu path {args.save_vtu} must end in .vtu (ParaView picks "
-                         "its reader by the suffix)")
+        raise ValueError(f"--save path {args.save_vtu} must end in .vtu, the one format analyze "
+                         "writes (ParaView picks its reader by the suffix)")
     t0 = time.perf_counter()
     pf = packing.read_packing(args.file, args.format, forces=args.forces, stiffness=args.stiffness,
                               floor=args.floor, force_tol=args.tol, overlap_tol=args.overlap_tol,
