@@ -8,18 +8,16 @@ in milliseconds), so they cost nothing.  ``analyze`` reads small generated files
 and corrupted; ``reproduce`` gets ``--list`` or invalid arguments only.
 """
 
-import contextlib
-import io
 import os
 import tempfile
 
 import pytest
 
+from tests.cli_helpers import run_cli
+
 hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
-from isostat.cli import main
 
 JUNK = st.sampled_from(["-1", "0", "nan", "inf", "-inf", "1e400", "abc", "", " ", "1.5", "-0",
                         "1,2", "NaN", "0x10", "1e-400"])
@@ -193,13 +191,7 @@ def argvs(draw):
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
 @given(argvs())
 def test_cli_fails_cleanly_on_any_arguments(argv):
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            code = main(argv)
-        except SystemExit as exc:
-            code = exc.code
-    text = err.getvalue()
+    code, _, text = run_cli(argv)
     assert "Traceback" not in text, (argv, text)
     assert code in (0, 2), (argv, code, text)
     if code != 0:

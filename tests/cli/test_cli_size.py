@@ -15,18 +15,8 @@ import pytest
 
 from isostat import lattice, packing, rigidity
 from isostat._validate import ResourceEstimate
-from isostat.cli import _common, _sweep, build_parser, main
-
-
-def _run(argv):
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            code = main(argv)
-        except SystemExit as exc:
-            code = exc.code
-    return code, out.getvalue(), err.getvalue()
-
+from isostat.cli import _common, _sweep, build_parser
+from tests.cli_helpers import run_cli
 
 #: The commands of the issue's row 8 that must be refused (too much memory or time).
 REFUSED = [
@@ -41,9 +31,9 @@ REFUSED = [
 
 @pytest.mark.parametrize("argv,parameter", REFUSED, ids=lambda v: " ".join(v)[:40])
 def test_oversized_runs_are_refused_fast_with_the_estimate(argv, parameter):
-    _run(argv[:1] + ["--help"])            # imports done: the refusal itself is timed
+    run_cli(argv[:1] + ["--help"])            # imports done: the refusal itself is timed
     t0 = time.perf_counter()
-    code, out, err = _run(argv)
+    code, out, err = run_cli(argv)
     seconds = time.perf_counter() - t0
     assert code == 2, err
     assert seconds < 3.0
@@ -68,9 +58,9 @@ def test_force_size_lifts_the_refusal(monkeypatch):
     monkeypatch.setattr(_common, "SIZE_TIME_LIMIT_S", 0.0)    # everything is "too long"
     argv = ["instability", "--width", "6", "--height", "6", "--overload", "1", "--samples", "2",
             "--workers", "1", "--json"]
-    code, _, err = _run(argv)
+    code, _, err = run_cli(argv)
     assert code == 2 and "longer than" in err and "--force-size" in err
-    code, out, err = _run(argv + ["--force-size"])
+    code, out, err = run_cli(argv + ["--force-size"])
     assert code == 0, err
     assert json.loads(out)["width"] == 6
 
@@ -79,22 +69,22 @@ def test_force_size_lifts_the_memory_refusal_too(monkeypatch):
     monkeypatch.setattr(_common, "available_memory", lambda: 1.0)
     argv = ["percolation", "--size", "4", "--p", "0.5", "--samples", "2", "--workers", "1",
             "--json"]
-    code, _, err = _run(argv)
+    code, _, err = run_cli(argv)
     assert code == 2 and "more memory than" in err
-    code, out, err = _run(argv + ["--force-size"])
+    code, out, err = run_cli(argv + ["--force-size"])
     assert code == 0, err
 
 
 def test_a_long_run_is_announced_on_stderr_or_only_in_the_json(monkeypatch):
     monkeypatch.setattr(_common, "SIZE_NOTICE_S", 0.0)        # everything is "long"
     base = ["ladder", "--length", "6", "--ov", "0.1", "--samples", "4"]
-    code, out, err = _run(base + ["--json"])
+    code, out, err = run_cli(base + ["--json"])
     assert code == 0
     assert "needs about" not in err                          # --json: in the document only
     warnings = json.loads(out)["warnings"]
     assert [w["code"] for w in warnings] == ["long_run"]
     assert "ladder --length 6" in warnings[0]["message"]
-    code, out, err = _run(base)
+    code, out, err = run_cli(base)
     assert code == 0 and "warning: ladder --length 6 --samples 4 needs about" in err
 
 
@@ -102,7 +92,7 @@ def test_a_sweep_is_estimated_as_a_whole_before_any_point_runs(monkeypatch):
     one = lattice.instability.estimated_resources(8, 8, 2).seconds
     # each point fits, the sum of the three does not
     monkeypatch.setattr(_common, "SIZE_TIME_LIMIT_S", 2.5 * one)
-    code, _, err = _run(["instability", "--width", "8", "--height", "8,8,8", "--overload", "1",
+    code, _, err = run_cli(["instability", "--width", "8", "--height", "8,8,8", "--overload", "1",
                          "--samples", "2", "--workers", "1", "--json"])
     assert code == 2 and "the sweep of 3 points" in err
 
@@ -137,7 +127,7 @@ def test_the_estimate_is_near_a_measured_run():
     # Rates are from measurements on the shared development machine; a factor of 10 either
     # way is the contract (an estimate to refuse hours, not a benchmark).
     t0 = time.perf_counter()
-    code, _, err = _run(["instability", "--width", "300", "--height", "300", "--overload", "1",
+    code, _, err = run_cli(["instability", "--width", "300", "--height", "300", "--overload", "1",
                          "--samples", "4", "--workers", "1", "--json"])
     seconds = time.perf_counter() - t0
     assert code == 0, err

@@ -2,30 +2,21 @@
 with the preset, the ``test`` preset's is near its measured time, and the command announces
 before work and refuses only on memory (``--force-size`` lifts it)."""
 
-import contextlib
-import io
-import json
 
 import pytest
 
 from isostat import figures
 from isostat._validate import ResourceEstimate
-from isostat.cli import _common, main
+from isostat.cli import _common
 from isostat.figures import runner
+from tests.cli_helpers import run_cli
 
 #: Wall seconds of ``run_reproduce(preset="test", workers=1)``, all figures, measured on the
 #: shared 2-core development machine (plots and reports included; 101 s with the lead sharing the cores), for the 10x check.
 MEASURED_TEST_SECONDS = 101.0
 
 
-def _run(argv):
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            code = main(argv)
-        except SystemExit as exc:
-            code = exc.code
-    return code, out.getvalue(), err.getvalue()
+
 
 
 def test_every_figure_module_has_an_estimate():
@@ -61,7 +52,7 @@ def no_work(monkeypatch):
 def test_reproduce_announces_the_estimate_before_any_work(monkeypatch, tmp_path, no_work):
     monkeypatch.setattr(_common, "SIZE_NOTICE_S", 0.0)        # everything is "long"
     argv = ["reproduce", "1", "--out", str(tmp_path / "o")]
-    code, _, err = _run(argv)
+    code, _, err = run_cli(argv)
     assert code == 0 and "warning: reproduce --preset quick (1, one core) needs about" in err
     assert len(no_work) == 1
 
@@ -70,11 +61,11 @@ def test_reproduce_refuses_only_on_memory_and_force_size_lifts_it(monkeypatch, t
                                                                  no_work):
     monkeypatch.setattr(_common, "SIZE_TIME_LIMIT_S", 0.0)    # time is never refused
     argv = ["reproduce", "--preset", "paper", "--out", str(tmp_path / "o")]
-    code, _, err = _run(argv)
+    code, _, err = run_cli(argv)
     assert code == 0 and len(no_work) == 1, err
     monkeypatch.setattr(_common, "available_memory", lambda: 1.0)
-    code, _, err = _run(argv)
+    code, _, err = run_cli(argv)
     assert code == 2 and "more memory than" in err and "--preset" in err
     assert len(no_work) == 1                                  # refused before any work
-    code, _, err = _run(argv + ["--force-size"])
+    code, _, err = run_cli(argv + ["--force-size"])
     assert code == 0 and len(no_work) == 2, err

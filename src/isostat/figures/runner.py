@@ -75,6 +75,19 @@ def figure_modules() -> dict[int, object]:
     return out
 
 
+def _chosen_figures(preset: str, figures) -> tuple[dict, list]:
+    """``(figure modules, chosen numbers)``; ValueError for an unknown preset or figure."""
+    if preset not in PRESETS + (TEST_PRESET,):
+        raise ValueError(f"preset must be one of {PRESETS}, got {preset!r}")
+    mods = figure_modules()
+    chosen = sorted(mods) if not figures else sorted(set(figures))
+    unknown = [n for n in chosen if n not in mods]
+    if unknown:
+        raise ValueError(f"unknown figure number(s) {unknown}; available: {sorted(mods)} "
+                         f"(isostat reproduce --list)")
+    return mods, chosen
+
+
 def list_figures() -> list[tuple[int, str, str]]:
     return [(n, m.NAME, m.TITLE) for n, m in figure_modules().items()]
 
@@ -88,14 +101,7 @@ def estimated_resources(preset: str = "quick", figures=None, *, per_figure: bool
     The command line announces the time and refuses only on memory (``isostat reproduce``
     is resumable, so a long run is expected, not refused).
     """
-    if preset not in PRESETS + (TEST_PRESET,):
-        raise ValueError(f"preset must be one of {PRESETS}, got {preset!r}")
-    mods = figure_modules()
-    chosen = sorted(mods) if not figures else sorted(set(figures))
-    unknown = [n for n in chosen if n not in mods]
-    if unknown:
-        raise ValueError(f"unknown figure number(s) {unknown}; available: {sorted(mods)} "
-                         f"(isostat reproduce --list)")
+    mods, chosen = _chosen_figures(preset, figures)
     each = {n: mods[n].estimated_resources(mods[n].PRESETS[preset]) for n in chosen}
     est = total(each.values())
     return (est, each) if per_figure else est
@@ -150,14 +156,7 @@ def run_reproduce(out: str | Path, *, figures=None, preset: str = "quick", force
     if dask and scheduler is not None:
         raise ValueError("dask and scheduler are mutually exclusive: --dask starts a local "
                          "Dask cluster, --scheduler ADDR connects to a running one; give one")
-    if preset not in PRESETS + (TEST_PRESET,):
-        raise ValueError(f"preset must be one of {PRESETS}, got {preset!r}")
-    mods = figure_modules()
-    chosen = sorted(mods) if not figures else sorted(set(figures))
-    unknown = [n for n in chosen if n not in mods]
-    if unknown:
-        raise ValueError(f"unknown figure number(s) {unknown}; available: {sorted(mods)} "
-                         f"(isostat reproduce --list)")
+    mods, chosen = _chosen_figures(preset, figures)
 
     out = check_output_dir(out, "reproduce --out")
     executor = "dask" if (dask or scheduler is not None) else "auto"

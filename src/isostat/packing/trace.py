@@ -241,6 +241,7 @@ def _isostatic_statics(A: sp.csr_matrix, dF: np.ndarray) -> np.ndarray:
 
 
 def _bar_of(contacts, bar_contact, remove_contact) -> int:
+    """The bar of the contact ``(i, j)`` (either order; ``-1`` is the floor), or ValueError."""
     a, b = (int(v) for v in remove_contact)
     if a == -1:
         a, b = b, a
@@ -335,17 +336,8 @@ def perturb_and_trace(packing: Packing, contacts: PackingContacts | None = None,
     bar = -1
     dF = np.zeros(2 * n)
     if remove_contact is not None:
-        a, b = (int(v) for v in remove_contact)
-        if a == -1:
-            a, b = b, a
-        elif b != -1 and a > b:
-            a, b = b, a
-        hit = np.flatnonzero((contacts.i[bar_contact] == a) & (contacts.j[bar_contact] == b))
-        if len(hit) == 0:
-            raise ValueError(f"remove_contact: ({a}, {b}) is not a contact between non-rattler "
-                             "grains of this network")
-        bar = int(hit[0])
-        contact = (a, b)
+        bar = _bar_of(contacts, bar_contact, remove_contact)
+        contact = (int(contacts.i[bar_contact][bar]), int(contacts.j[bar_contact][bar]))
         origin = points[bar]
         after = _without_bar(cf, bar)
         anchored_after = analyze_rigidity(_anchored(after, anchor))
