@@ -6,20 +6,23 @@ work starts, so that a bad call costs nothing and says exactly what is wrong.
 
 from __future__ import annotations
 
+import collections
 import numbers
-from typing import NamedTuple
 
 __all__ = ["UnsupportedValueError", "check_choice", "check_int", "check_probability", "check_real",
            "check_memory", "available_memory", "ResourceEstimate"]
 
 
-class ResourceEstimate(NamedTuple):
+class ResourceEstimate(collections.namedtuple("ResourceEstimate", ["bytes", "seconds"])):
     """What a run will cost, estimated before it starts: peak ``bytes`` of the arrays it
     allocates and wall ``seconds`` on one core (the library's ``estimated_resources``
-    functions return one; the command line refuses or announces from it)."""
+    functions return one; the command line refuses or announces from it).
 
-    bytes: float
-    seconds: float
+    A ``collections.namedtuple`` rather than ``typing.NamedTuple``: this module is on the
+    command line's start-up path, and ``typing`` costs ``isostat --help`` about 4 ms.
+    """
+
+    __slots__ = ()
 
     def __add__(self, other):   # a sweep: its points run in turn (memory is the largest)
         return ResourceEstimate(max(self.bytes, other.bytes), self.seconds + other.seconds)
