@@ -5,6 +5,7 @@ read-only mount, a second ``isostat reproduce`` racing the first.  Each test
 names the row of the issue it guards; each fails on the code before the fix.
 """
 
+import contextlib
 import errno
 import os
 import subprocess
@@ -49,22 +50,29 @@ def _leftovers(directory):
     return sorted(p.name for p in Path(directory).iterdir() if ".isostat-tmp-" in p.name)
 
 
-@pytest.fixture
-def tmpfs(tmp_path):
-    """A mounted 64 KiB tmpfs (root only); skipped, with the reason, where mounting fails."""
-    mnt = tmp_path / "small"
+@contextlib.contextmanager
+def _mounted_tmpfs(mnt, options: str, what: str):
+    """A tmpfs mounted at ``mnt`` with ``options`` (root only); the test is skipped, with the
+    reason, where mounting fails."""
     mnt.mkdir()
     try:
-        proc = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(mnt)],
+        proc = subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(mnt)],
                               capture_output=True, text=True, timeout=10)
     except (OSError, subprocess.SubprocessError) as exc:
-        pytest.skip(f"cannot mount a tmpfs here: {exc}")
+        pytest.skip(f"cannot mount {what} here: {exc}")
     if proc.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs here: {proc.stderr.strip()}")
+        pytest.skip(f"cannot mount {what} here: {proc.stderr.strip()}")
     try:
         yield mnt
     finally:
         subprocess.run(["umount", str(mnt)], capture_output=True, timeout=10)
+
+
+@pytest.fixture
+def tmpfs(tmp_path):
+    """A mounted 64 KiB tmpfs."""
+    with _mounted_tmpfs(tmp_path / "small", "size=64k", "a tmpfs") as mnt:
+        yield mnt
 
 
 def _fill(directory):
@@ -214,19 +222,8 @@ def test_atomic_savefig_refuses_a_directory_and_leaves_nothing(tmp_path):
 
 @pytest.fixture
 def readonly_mount(tmp_path):
-    mnt = tmp_path / "ro"
-    mnt.mkdir()
-    try:
-        proc = subprocess.run(["mount", "-t", "tmpfs", "-o", "ro,size=16k", "tmpfs", str(mnt)],
-                              capture_output=True, text=True, timeout=10)
-    except (OSError, subprocess.SubprocessError) as exc:
-        pytest.skip(f"cannot mount a read-only tmpfs here: {exc}")
-    if proc.returncode != 0:
-        pytest.skip(f"cannot mount a read-only tmpfs here: {proc.stderr.strip()}")
-    try:
+    with _mounted_tmpfs(tmp_path / "ro", "ro,size=16k", "a read-only tmpfs") as mnt:
         yield mnt
-    finally:
-        subprocess.run(["umount", str(mnt)], capture_output=True, timeout=10)
 
 
 @pytest.mark.parametrize("case", ["missing dir", "directory", "device symlink", "read-only"])

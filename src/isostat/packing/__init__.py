@@ -63,7 +63,7 @@ _API = {
                  "packing_checks"],
     "contacts": ["PackingContacts", "ContactTotals", "ContactCount", "ContactFramework",
                  "find_contacts", "count_contacts", "contact_framework", "rigidity_of_packing",
-                 "anchored_framework", "self_stress_count", "ForceDecomposition",
+                 "anchored_framework", "packing_rank", "self_stress_count", "ForceDecomposition",
                  "force_decomposition",
                  "PackingSusceptibility", "packing_susceptibility", "PackingRigidity"],
     "files": ["PackingFormat", "ContactCrossCheck", "PackingFile", "detect_format",

@@ -31,7 +31,7 @@ __all__ = [
     "PackingContacts", "ContactTotals", "ContactCount", "ContactFramework", "find_contacts", "count_contacts",
     "contact_framework", "rigidity_of_packing", "self_stress_count", "ForceDecomposition",
     "force_decomposition", "PackingSusceptibility", "packing_susceptibility", "PackingRigidity",
-    "anchored_framework", "SUSCEPTIBILITY_SOLVERS", "EXACT_RANK_MAX_GRAINS",
+    "anchored_framework", "packing_rank", "SUSCEPTIBILITY_SOLVERS", "EXACT_RANK_MAX_GRAINS",
 ]
 
 #: The one redundant-bond count of a packing (:func:`rigidity_of_packing`) is the exact rank
@@ -330,20 +330,35 @@ class PackingRigidity:
     method: str = "exact-rank"
 
 
-def anchored_framework(cf: ContactFramework) -> Framework:
-    """The contact framework with a horizontal anchor bar (bond 0) to an extra fixed joint.
+def anchored_framework(cf: ContactFramework, joint: int = 0) -> Framework:
+    """The contact framework with a horizontal anchor bar (bond 0) from free ``joint`` to an
+    extra fixed joint.
 
     The vertical floor bars are all parallel, so they leave the sideways translation free
     however many there are; the anchor bar takes it up, and the pebble game (which assumes
     generic bar directions) then counts the packing's real redundancy and floppy modes.
+    The counts do not depend on ``joint``; which grains the pebble game reports as floppy
+    does, so a caller that changes the network (:mod:`isostat.packing.trace`) anchors on a
+    grain that stays rigid to the floor.
     """
     fw = cf.framework
-    anchor = np.asarray(fw.positions[0]) + np.array([1.0, 0.0])
-    bonds = np.vstack([[[0, fw.n_joints]], np.asarray(fw.bonds)]).astype(np.int64)
+    anchor = np.asarray(fw.positions[joint]) + np.array([1.0, 0.0])
+    bonds = np.vstack([[[joint, fw.n_joints]], np.asarray(fw.bonds)]).astype(np.int64)
     return Framework(positions=np.vstack([fw.positions, anchor]), bonds=bonds,
                      fixed=np.append(np.asarray(fw.fixed), True), period_x=fw.period_x,
                      stiffness=np.append([float(np.asarray(fw.stiffness)[0])
                                           if fw.n_bonds else 1.0], np.asarray(fw.stiffness)))
+
+
+def packing_rank(fw: Framework, anchored: RigidityResult) -> tuple[int, str]:
+    """``(rank, method)`` of a packing's contact framework ``fw``: the one route of the count.
+
+    The exact rank up to :data:`EXACT_RANK_MAX_GRAINS` free grains, else the generic rank
+    from the pebble game on the anchored framework (``anchored``, its result).
+    """
+    if fw.n_joints - int(np.count_nonzero(fw.fixed)) <= EXACT_RANK_MAX_GRAINS:
+        return exact_rank(fw), "exact-rank"
+    return fw.n_bonds - int(anchored.n_redundant), "anchored-pebble-game"
 
 
 def rigidity_of_packing(packing: Packing, contacts: PackingContacts | None = None
@@ -369,10 +384,7 @@ def rigidity_of_packing(packing: Packing, contacts: PackingContacts | None = Non
     fw = cf.framework
     mc = maxwell_count(fw) if fw.fixed.any() else maxwell_count(fw, pinned=False)
     anchored = analyze_rigidity(anchored_framework(cf))
-    if fw.n_joints - int(np.count_nonzero(fw.fixed)) <= EXACT_RANK_MAX_GRAINS:
-        rank, method = exact_rank(fw), "exact-rank"
-    else:
-        rank, method = fw.n_bonds - int(anchored.n_redundant), "anchored-pebble-game"
+    rank, method = packing_rank(fw, anchored)
     redundant = fw.n_bonds - rank
     floppy = mc.degrees_of_freedom - rank
     return PackingRigidity(rank=rank, n_independent=rank, n_redundant=redundant,

@@ -34,10 +34,11 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from isostat.elastic.framework import Framework
-from isostat.elastic.linalg import compatibility_matrix, exact_rank, maxwell_count
+from isostat.elastic.linalg import compatibility_matrix, maxwell_count
 from isostat.elastic.system import bond_force_changes, solve_elastic
-from isostat.packing.contacts import (EXACT_RANK_MAX_GRAINS, ContactFramework, PackingContacts,
-                                      _alive, _rattlers, contact_framework, find_contacts)
+from isostat.packing.contacts import (ContactFramework, PackingContacts, _alive, _rattlers,
+                                      anchored_framework, contact_framework, find_contacts,
+                                      packing_rank)
 from isostat.packing.gravity import Packing
 from isostat.rigidity.analysis import RigidityResult, analyze_rigidity
 
@@ -164,10 +165,7 @@ class PerturbationTrace:
 def _count(fw: Framework, anchored: RigidityResult) -> tuple[int, int, str]:
     """``(floppy, redundant, method)``: the one count of ``rigidity_of_packing``."""
     mc = maxwell_count(fw) if fw.fixed.any() else maxwell_count(fw, pinned=False)
-    if fw.n_joints - int(np.count_nonzero(fw.fixed)) <= EXACT_RANK_MAX_GRAINS:
-        rank, method = exact_rank(fw), "exact-rank"
-    else:
-        rank, method = fw.n_bonds - int(anchored.n_redundant), "anchored-pebble-game"
+    rank, method = packing_rank(fw, anchored)
     return mc.degrees_of_freedom - rank, fw.n_bonds - rank, method
 
 
@@ -180,19 +178,6 @@ def _rigid_to_floor(res: RigidityResult, fw: Framework, n_free: int) -> np.ndarr
     ends = bonds[np.asarray(res.cluster_labels)[1:] == res.boundary_cluster].ravel()
     out[ends[ends < n_free]] = True
     return out
-
-
-def _anchored(cf: ContactFramework, joint: int) -> Framework:
-    """:func:`anchored_framework` with the horizontal anchor bar on ``joint`` (not joint 0):
-    the anchor must sit in the part that stays rigid to the floor, else it props a floppy
-    grain sideways and the pebble game misses the mechanism."""
-    fw = cf.framework
-    anchor = np.asarray(fw.positions[joint]) + np.array([1.0, 0.0])
-    bonds = np.vstack([[[joint, fw.n_joints]], np.asarray(fw.bonds)]).astype(np.int64)
-    return Framework(positions=np.vstack([fw.positions, anchor]), bonds=bonds,
-                     fixed=np.append(np.asarray(fw.fixed), True), period_x=fw.period_x,
-                     stiffness=np.append([float(np.asarray(fw.stiffness)[0])
-                                          if fw.n_bonds else 1.0], np.asarray(fw.stiffness)))
 
 
 def _without_bar(cf: ContactFramework, bar: int) -> ContactFramework:
@@ -326,7 +311,7 @@ def perturb_and_trace(packing: Packing, contacts: PackingContacts | None = None,
     dx = packing.positions[cf.grain[on_floor]] - origin
     dx[:, 0] -= packing.width * np.round(dx[:, 0] / packing.width)
     anchor = int(on_floor[np.argmax(np.hypot(dx[:, 0], dx[:, 1]))]) if len(on_floor) else 0
-    anchored_before = analyze_rigidity(_anchored(cf, anchor))
+    anchored_before = analyze_rigidity(anchored_framework(cf, anchor))
     floppy_b, redundant_b, method = _count(fw, anchored_before)
     A = compatibility_matrix(fw)                  # free joints 0 … n-1 first (contact_framework)
     k = float(packing.stiffness)
@@ -340,7 +325,7 @@ def perturb_and_trace(packing: Packing, contacts: PackingContacts | None = None,
         contact = (int(contacts.i[bar_contact][bar]), int(contacts.j[bar_contact][bar]))
         origin = points[bar]
         after = _without_bar(cf, bar)
-        anchored_after = analyze_rigidity(_anchored(after, anchor))
+        anchored_after = analyze_rigidity(anchored_framework(after, anchor))
         floppy_a, redundant_a, _ = _count(after.framework, anchored_after)
         # the bar's force, released: the load -a_b f_b on its ends
         dF = -np.asarray(A[bar].todense()).ravel() * cf.force[bar]
