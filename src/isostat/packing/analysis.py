@@ -175,7 +175,7 @@ def analyze_packing(packing: Packing, contacts: PackingContacts | None = None, *
         framework = anchored_framework(cf)
         # the one count of a packing (exact rank, or the anchored pebble game when large);
         # the anchored pebble game also gives the rigid clusters and regions
-        verdict = rigidity_of_packing(rigid, contacts)
+        verdict = rigidity_of_packing(rigid, contacts, generic=False)
         rigidity = verdict.anchored
         redundant = int(verdict.n_redundant)
         floppy = int(verdict.floppy_modes)

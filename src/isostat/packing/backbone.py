@@ -371,7 +371,7 @@ def force_backbone(packing, contacts: PackingContacts | None = None, *,
         peb = analyze_rigidity(net.framework)
         pebble, clusters = int(peb.n_redundant), int(peb.n_clusters)
     else:
-        rig = rigidity_of_packing(packing, backbone)
+        rig = rigidity_of_packing(packing, backbone, generic=False)
         rank, method = int(rig.rank), rig.method
         redundant, floppy = int(rig.n_redundant), int(rig.floppy_modes)
         maxwell = int(rig.maxwell.degrees_of_freedom)

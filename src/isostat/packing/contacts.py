@@ -304,8 +304,9 @@ class PackingRigidity:
         Declared zero modes (1: the translation along the floor), not floppy modes.
     maxwell : MaxwellCount
         The count ``2 n - 1`` (:func:`isostat.elastic.linalg.maxwell_count`).
-    generic : RigidityResult
-        The pebble game's *generic* answer on the plain contact framework, for comparison:
+    generic : RigidityResult or None
+        The pebble game's *generic* answer on the plain contact framework, for comparison
+        (None when asked with ``generic=False``):
         it cannot see that all floor bars are parallel, so on a hyperstatic packing it
         spends one excess contact on the translation (``n_redundant`` one lower, no floppy
         mode).
@@ -361,8 +362,8 @@ def packing_rank(fw: Framework, anchored: RigidityResult) -> tuple[int, str]:
     return fw.n_bonds - int(anchored.n_redundant), "anchored-pebble-game"
 
 
-def rigidity_of_packing(packing: Packing, contacts: PackingContacts | None = None
-                        ) -> PackingRigidity:
+def rigidity_of_packing(packing: Packing, contacts: PackingContacts | None = None, *,
+                        generic: bool = True) -> PackingRigidity:
     """Rigidity verdict of the contact network, the floor as a known constraint: the one count.
 
     The vertical floor bars are non-generic (all parallel), so the generic pebble game
@@ -379,6 +380,9 @@ def rigidity_of_packing(packing: Packing, contacts: PackingContacts | None = Non
     packing : Packing
     contacts : PackingContacts, optional
         The contacts to analyse (default :func:`find_contacts`; a file's own list).
+    generic : bool
+        Also run the pebble game on the plain framework (``PackingRigidity.generic``, a
+        comparison only); callers that need just the count skip it (``generic=None``).
     """
     cf = contact_framework(packing, contacts)
     fw = cf.framework
@@ -390,7 +394,8 @@ def rigidity_of_packing(packing: Packing, contacts: PackingContacts | None = Non
     return PackingRigidity(rank=rank, n_independent=rank, n_redundant=redundant,
                            floppy_modes=floppy, isostatic=redundant == 0 and floppy == 0,
                            rigid=floppy == 0, zero_modes=mc.zero_modes, maxwell=mc,
-                           generic=analyze_rigidity(fw), anchored=anchored, method=method)
+                           generic=analyze_rigidity(fw) if generic else None,
+                           anchored=anchored, method=method)
 
 
 def self_stress_count(cf: ContactFramework) -> int:
