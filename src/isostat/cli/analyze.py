@@ -8,7 +8,7 @@ from isostat.cli._common import (check_outputs, emit_json, finite_real, nonnegat
                                  null_reason, positive_real)
 
 #: Kept in step with isostat.packing.files.FORMATS (not imported: --help stays light).
-_FORMATS = ("auto", "lammps-dump", "lammps-data", "csv", "npz")
+_FORMATS = ("auto", "lammps-dump", "lammps-data", "csv", "npz", "xyz", "gsd")
 #: Kept in step with isostat.packing.backbone.CONTACT_DEFINITIONS (plus the default "auto").
 _CONTACT_DEFINITIONS = ("auto", "overlap", "force", "file")
 
@@ -17,8 +17,9 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "analyze",
         help="count contacts, rattlers and rigid clusters of a packing read from a file",
-        description="Read a 2D disk packing (a LAMMPS dump or data file, or isostat's plain "
-                    "CSV/NPZ format, e.g. from 'isostat packing --save'), find its contact "
+        description="Read a 2D disk packing (a LAMMPS dump or data file, extended XYZ, "
+                    "HOOMD-blue GSD, or isostat's plain CSV/NPZ format, e.g. from 'isostat "
+                    "packing --save', either protocol), find its contact "
                     "network (from the geometry with the stated overlap tolerance, or from a "
                     "per-contact force dump, cross-checked), and report the same record as "
                     "'isostat packing': contacts against the Maxwell count 2 n - 1, rattlers, "
@@ -26,6 +27,20 @@ def register(subparsers) -> None:
     p.add_argument("file", metavar="FILE", help="the packing file")
     p.add_argument("--format", choices=_FORMATS, default="auto",
                    help="file format (default: from the suffix, then the first line)")
+    p.add_argument("--protocol", choices=("gravity", "isotropic"), default=None,
+                   help="gravity: a pile on a floor, periodic in x; isotropic: a square box "
+                        "periodic in x and y, the record of 'isostat packing --protocol "
+                        "isotropic' (default: the file's metadata, else gravity; GSD, and "
+                        "extended XYZ with pbc periodic in y: isotropic)")
+    p.add_argument("--pressure", type=positive_real, default=None,
+                   help="isotropic: target pressure in units of the contact stiffness "
+                        "(default: the file's; needed for a file that states none)")
+    p.add_argument("--contact", choices=("harmonic", "hertz"), default=None,
+                   help="isotropic: contact law (default: the file's; needed for a file that "
+                        "states none)")
+    p.add_argument("--pressure-tol", type=positive_real, default=None,
+                   help="isotropic: relative pressure tolerance for 'converged' (default: the "
+                        "file's, else 1e-6)")
     p.add_argument("--forces", metavar="DUMP", default=None,
                    help="LAMMPS 'dump local' of compute pair/local: contacts and their forces "
                         "(columns id1 id2 force), cross-checked with the geometry")
@@ -113,10 +128,24 @@ def run(args) -> int:
     t0 = time.perf_counter()
     pf = packing.read_packing(args.file, args.format, forces=args.forces, stiffness=args.stiffness,
                               floor=args.floor, force_tol=args.tol, overlap_tol=args.overlap_tol,
-                              contact_tol=args.contact_tol, forces_columns=args.forces_columns)
-    if args.susceptibility and not pf.packing.stiffness > 0:
-        raise ValueError(f"{pf.path}: field 'stiffness': unknown (the file states none and no "
-                         "force dump gives it), and --susceptibility needs it: pass --stiffness")
+                              contact_tol=args.contact_tol, forces_columns=args.forces_columns,
+                              protocol=args.protocol, pressure=args.pressure,
+                              contact=args.contact, pressure_tol=args.pressure_tol)
+    if isinstance(pf.packing, packing.IsotropicPacking):
+        return _run_isotropic(args, pf, t0)
+    if not pf.packing.stiffness > 0:
+        needs = [flag for flag, given in (("--susceptibility", args.susceptibility),
+                                          ("--remove-contact", args.remove_contact is not None),
+                                          ("--add-load", args.add_load is not None)) if given]
+        if needs:
+            raise ValueError(f"{pf.path}: field 'stiffness': unknown (the file states none and "
+                             f"no force dump gives it), and {' and '.join(needs)} need"
+                             f"{'s' if len(needs) == 1 else ''} it: pass --stiffness K (units "
+                             "of mean weight / mean diameter)")
+        null_reason("/stiffness", "the file states no contact stiffness (isostat's own files "
+                                  "do) and no force dump gives it: pass --stiffness K")
+        null_reason("/max_force_residual", "unknown without the contact stiffness: pass "
+                                           "--stiffness K (or --forces with a force dump)")
     file_contacts = pf.contacts if pf.contacts_source != "geometry" else None
     contacts = packing.select_contacts(pf.packing, args.contact_definition,
                                        file_contacts=file_contacts, overlap_tol=pf.overlap_tol)
@@ -155,6 +184,7 @@ def run(args) -> int:
     record = {
         "file": pf.path,
         "format": pf.format,
+        "protocol": "gravity",
         "stiffness": pack.stiffness,
         "width": pack.width,
         "overlap_tol": pf.overlap_tol,
@@ -210,4 +240,44 @@ def run(args) -> int:
             for c in checks:
                 print(f"{c.name:<22} {c.verdict:<8} {c.value:>12.4g} {c.threshold:>12.4g}  "
                       f"{c.detail}")
+    return 0
+
+
+#: analyze options that apply to gravity piles only (their analyses assume a floor).
+_GRAVITY_ONLY = (("--forces", "forces"), ("--susceptibility", "susceptibility"),
+                 ("--regions", "regions"), ("--stress", "stress"), ("--chains", "chains"),
+                 ("--png", "png"), ("--plot", "plot"), ("--save", "save_vtu"),
+                 ("--check", "check"), ("--remove-contact", "remove_contact"),
+                 ("--add-load", "add_load"))
+
+
+def _run_isotropic(args, pf, t0) -> int:
+    """An isotropic packing read from a file: the record of ``isostat packing --protocol
+    isotropic`` (contacts, rattlers, exact-rank rigidity, moduli), less what only the run
+    that made it knows (seed, steps, engine)."""
+    import time
+
+    from isostat.cli.packing import isotropic_record
+
+    for flag, name in _GRAVITY_ONLY:
+        if getattr(args, name) not in (None, False):
+            raise ValueError(f"{flag} applies to gravity piles; {pf.path} is read as an "
+                             "isotropic packing (--protocol gravity reads it as a pile)")
+    if args.contact_definition not in ("auto", "overlap"):
+        raise ValueError("--contact-definition: an isotropic packing's contacts are its "
+                         "overlaps (overlap)")
+    made = isotropic_record(pf.packing, pf.contacts)
+    record = {"file": pf.path, "format": pf.format, "protocol": "isotropic",
+              "overlap_tol": pf.overlap_tol, "contacts_source": pf.contacts_source,
+              "contact_definition": "overlap", "residual_source": pf.residual_source,
+              "timestep": pf.timestep}
+    for key, value in made.items():
+        if key not in ("seed", "steps", "engine", "reason", "load_ratio"):
+            record.setdefault(key, value)
+    record["seconds"] = time.perf_counter() - t0
+    if args.json:
+        emit_json(record)
+    else:
+        for key, value in record.items():
+            print(f"{key:>26}: {value}")
     return 0

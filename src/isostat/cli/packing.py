@@ -11,6 +11,10 @@ from isostat.cli._common import (check_outputs, emit_json, int_at_least, nonnega
                                  null_reason, positive_real, sweep_of, warn)
 
 
+#: Kept in step with isostat.packing.formats.SAVE_FORMATS (not imported: --help stays light).
+_SAVE_FORMATS = ("auto", "csv", "npz", "lammps-data", "xyz", "gsd")
+
+
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "packing",
@@ -54,8 +58,13 @@ def register(subparsers) -> None:
                    help="who relaxes the packing: isostat's FIRE + Newton (default) or LAMMPS "
                         "(damped granular dynamics; needs the dem extra; runs under mpirun -np N)")
     p.add_argument("--save", metavar="FILE", default=None,
-                   help="write the packing to FILE (.npz or .csv, the plain format that "
-                        "isostat analyze reads)")
+                   help="write the packing to FILE, both protocols, in the format its suffix "
+                        "(or --format) names: .data/.lmp LAMMPS data (atom_style sphere), "
+                        ".xyz/.extxyz extended XYZ (ASE, OVITO), .gsd HOOMD-blue GSD (needs "
+                        "the gsd extra), .npz or .csv (isostat's plain format); every one "
+                        "carries the metadata isostat analyze needs to read it back alone")
+    p.add_argument("--format", choices=_SAVE_FORMATS, default="auto",
+                   help="format of --save FILE (default auto: from its suffix)")
     p.add_argument("--rigidity", action="store_true",
                    help="also give the rigidity verdict of the contact network (exact rank, the "
                         "floor's sideways translation a declared zero mode)")
@@ -86,11 +95,7 @@ def run(args) -> int:
     tol = packing.gravity.DEFAULT_FORCE_TOL if args.tol is None else args.tol
 
     engine = getattr(args, "engine", "isostat")
-    if args.save is not None and not args.save.lower().endswith((".npz", ".csv")):
-        raise ValueError(f"--save must end in .npz or .csv, got {args.save!r}")
-    # Before the (long) relaxation: a missing directory, a directory, a device, FIFO or a
-    # read-only place is refused now, not after the work.
-    check_outputs(files=[("--save", args.save)])
+    _check_save(args)
     t0 = time.perf_counter()
     rank = 0
     if engine == "lammps":
@@ -106,7 +111,7 @@ def run(args) -> int:
     count = analysis.count
     seconds = time.perf_counter() - t0
     if args.save is not None and rank == 0:
-        packing.write_packing(args.save, pack)
+        packing.write_packing(args.save, pack, format=getattr(args, "format", "auto"))
     record = {
         "grains": pack.n_grains,
         "stiffness": pack.stiffness,
@@ -191,9 +196,27 @@ def _rigidity_fields(result) -> dict:
     return out
 
 
+def _check_save(args) -> None:
+    """``--save FILE`` and ``--format``: a known format (the gsd package there for GSD) and a
+    writable path, refused before the (long) relaxation, not after it."""
+    fmt = getattr(args, "format", "auto")
+    if args.save is None:
+        if fmt != "auto":
+            raise ValueError(f"--format {fmt} is the format of --save FILE: pass --save too")
+        return
+    try:
+        packing.formats.save_format(args.save, fmt)
+    except ImportError as exc:
+        raise ValueError(f"--save {args.save}: {exc}") from None
+    except ValueError as exc:
+        raise ValueError(f"--save: {exc}") from None
+    # a missing directory, a directory, a device, FIFO or a read-only place is refused now
+    check_outputs(files=[("--save", args.save)])
+
+
 def _isotropic_refusals(args) -> None:
     for flag, given in (("--engine lammps", getattr(args, "engine", "isostat") != "isostat"),
-                        ("--save", args.save is not None), ("--width", args.width is not None),
+                        ("--width", args.width is not None),
                         ("--perturb-weight", args.perturb_weight is not None),
                         ("--perturb-radius", args.perturb_radius is not None)):
         if given:
@@ -206,6 +229,7 @@ def run_isotropic(args) -> int:
     import time
 
     check(args)
+    _check_save(args)
     t0 = time.perf_counter()
     pack = packing.isotropic.generate_isotropic_packing(
         args.grains, args.pressure, contact=args.contact, mixture=args.mixture,
@@ -213,15 +237,33 @@ def run_isotropic(args) -> int:
         force_tol=packing.isotropic.DEFAULT_FORCE_TOL if args.tol is None else args.tol,
         pressure_tol=(packing.isotropic.DEFAULT_PRESSURE_TOL if args.pressure_tol is None
                       else args.pressure_tol))
-    count = packing.isotropic.count_isotropic_contacts(pack)
-    net = packing.isotropic.isotropic_framework(pack)
+    record = isotropic_record(pack, rigidity=args.rigidity)
+    null_reason("/load_ratio", "no gravity: the control parameter is the pressure")
+    record["seconds"] = time.perf_counter() - t0
+    if args.save is not None:
+        packing.write_packing(args.save, pack, format=getattr(args, "format", "auto"))
+    if not pack.converged:
+        warn("not_converged", f"the packing did not reach force and pressure balance "
+                              f"({pack.reason}); its contact count is not trustworthy")
+    if args.json:
+        emit_json(record)
+    else:
+        for key, value in record.items():
+            print(f"{key:>20}: {value}")
+    return 0 if pack.converged else 1
 
-    exact = args.rigidity or pack.n_grains <= packing.jamming.EXACT_RIGIDITY_MAX_GRAINS
+
+def isotropic_record(pack, contacts=None, *, rigidity: bool = False) -> dict:
+    """The record of an isotropic packing (its null reasons noted), made or read from a
+    file: ``isostat packing --protocol isotropic`` and ``isostat analyze`` share it."""
+    count = packing.isotropic.count_isotropic_contacts(pack, contacts)
+    net = packing.isotropic.isotropic_framework(pack, contacts)
+
+    exact = rigidity or pack.n_grains <= packing.jamming.EXACT_RIGIDITY_MAX_GRAINS
     rig = (packing.isotropic.isotropic_rigidity(pack, net) if net.framework.n_joints and exact
            else None)
     mod = packing.packing_moduli(pack, network=net) if net.framework.n_joints else None
     forces, _ = packing.isotropic.isotropic_forces(pack)
-    seconds = time.perf_counter() - t0
     record = {
         "grains": pack.n_grains, "stiffness": pack.stiffness, "load_ratio": None,
         "polydispersity": pack.polydispersity, "width": pack.box, "seed": pack.seed,
@@ -244,9 +286,7 @@ def run_isotropic(args) -> int:
         "shear_modulus": None if mod is None else mod.shear_modulus,
         "moduli_trusted": None if mod is None else mod.trusted,
         "recomputed_max_force": float(abs(forces).max()),
-        "seconds": seconds,
     }
-    null_reason("/load_ratio", "no gravity: the control parameter is the pressure")
     if rig is None and not exact:
         limit = packing.jamming.EXACT_RIGIDITY_MAX_GRAINS
         for key in ("/redundant_bonds", "/floppy_modes", "/isostatic", "/rigid_clusters"):
@@ -257,19 +297,11 @@ def run_isotropic(args) -> int:
     if mod is not None and not mod.trusted:
         for key in ("/bulk_modulus", "/shear_modulus"):
             null_reason(key, f"elastic solve not trusted: {mod.reason}")
-    if args.rigidity and rig is not None:
+    if rigidity and rig is not None:
         record["rigidity"] = {"n_independent": rig.rank, "n_redundant": rig.n_redundant,
                               "floppy_modes": rig.floppy_modes, "isostatic": rig.isostatic,
                               "rigid": rig.rigid, "zero_modes": 2, "method": rig.method}
-    if not pack.converged:
-        warn("not_converged", f"the packing did not reach force and pressure balance "
-                              f"({pack.reason}); its contact count is not trustworthy")
-    if args.json:
-        emit_json(record)
-    else:
-        for key, value in record.items():
-            print(f"{key:>20}: {value}")
-    return 0 if pack.converged else 1
+    return record
 
 
 def check(args: argparse.Namespace) -> None:

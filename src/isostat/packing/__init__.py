@@ -13,6 +13,7 @@
 ``analysis``        one analysis of any packing's contact network
 ``backbone``        contact definitions, the force-aware backbone, physics checks
 ``files``           LAMMPS dump/data, CSV and NPZ packings in and out
+``formats``         LAMMPS data, extended XYZ and GSD writers; their metadata
 ``vtk``             the contact network as a VTK ``.vtu`` file for ParaView
 ``lammps``          packings made by LAMMPS itself
 ``trace``           remove a contact or add a load: rigidity and force changes traced
@@ -68,7 +69,8 @@ _API = {
                  "PackingSusceptibility", "packing_susceptibility", "PackingRigidity"],
     "files": ["PackingFormat", "ContactCrossCheck", "PackingFile", "detect_format",
               "read_packing", "read_lammps_dump", "read_lammps_data", "read_plain",
-              "write_packing", "write_lammps_data"],
+              "read_extxyz", "read_gsd", "write_packing", "write_lammps_data"],
+    "formats": ["save_format", "gsd_available", "packing_metadata"],
     "gravity": ["Packing", "generate_packing", "relax_packing", "packing_forces"],
     "instability": ["PackingPerturbation", "PackingPerturbationTask", "perturb_packing",
                     "top_grain", "PerturbationKind"],

@@ -17,7 +17,18 @@ Formats
                           (``Atoms # sphere``: ``id type diameter density x y z [ix iy iz]``).
 ``csv``                   the plain format below, as text.
 ``npz``                   the plain format below, as a NumPy archive.
+``xyz``                   extended XYZ (``.xyz``/``.extxyz``: ASE, OVITO).
+``gsd``                   HOOMD-blue's GSD (``.gsd``; the ``gsd`` extra).
 ========================  =====================================================================
+
+Every format holds a gravity pile or an isotropic packing
+(:class:`~isostat.packing.isotropic.IsotropicPacking`, periodic in both directions): the
+standard formats' conventions and the metadata isostat writes into them are in
+:mod:`isostat.packing.formats`.  The protocol is ``protocol=`` (``isostat analyze
+--protocol``), else the file's metadata, else gravity — except a GSD file (HOOMD's boxes are
+periodic: isotropic) and an extended XYZ file whose ``pbc`` makes ``y`` periodic.  An isotropic
+packing needs its contact law and target pressure (``contact=``, ``pressure=``, or the file's
+metadata) and is read in the units of its contact stiffness.
 
 Plain format (version 1)
     ``positions`` (n, 2) grain centres; ``radii`` (n,); ``box`` (2, 2)
@@ -102,6 +113,7 @@ Errors
 from __future__ import annotations
 
 import io
+import json
 import math
 import warnings
 import zipfile
@@ -112,20 +124,24 @@ from typing import Literal
 import numpy as np
 
 from isostat.io import atomic_write_bytes, check_input_file
+from isostat.packing import formats as _formats
+from isostat.packing import isotropic as _iso
 from isostat.packing.contacts import PackingContacts, find_contacts
 from isostat.packing.gravity import DEFAULT_FORCE_TOL, SKIN, Packing, packing_forces
 
 __all__ = [
     "FORMATS", "PackingFormat", "DEFAULT_OVERLAP_TOL", "FULL_PRECISION_DIGITS",
     "POSITION_RESOLUTION_FACTOR", "ROUNDING_ULPS", "ContactCrossCheck", "PackingFile", "detect_format",
-    "read_packing", "read_lammps_dump", "read_lammps_data", "read_plain", "write_packing",
-    "write_lammps_data", "MAX_EXTENT_PER_GRAIN", "MAX_NPZ_GRAINS", "NPZ_SIZE_FACTOR",
-    "ResolutionWarning",
+    "read_packing", "read_lammps_dump", "read_lammps_data", "read_plain", "read_extxyz",
+    "read_gsd", "write_packing", "write_lammps_data", "MAX_EXTENT_PER_GRAIN", "MAX_NPZ_GRAINS",
+    "NPZ_SIZE_FACTOR", "ResolutionWarning", "PROTOCOLS",
 ]
 
-PackingFormat = Literal["auto", "lammps-dump", "lammps-data", "csv", "npz"]
+PackingFormat = Literal["auto", "lammps-dump", "lammps-data", "csv", "npz", "xyz", "gsd"]
 #: Accepted ``format`` values (``auto``: from the suffix, then the first line).
-FORMATS = ("auto", "lammps-dump", "lammps-data", "csv", "npz")
+FORMATS = ("auto", "lammps-dump", "lammps-data", "csv", "npz", "xyz", "gsd")
+#: Accepted ``protocol`` values of the readers (``None``: the file's, else the format's default).
+PROTOCOLS = ("gravity", "isotropic")
 #: Default overlap tolerance (mean diameters) added to the printing resolution.
 DEFAULT_OVERLAP_TOL = 0.0
 #: A coordinate column printed with at least this many significant digits is exact.
@@ -146,6 +162,8 @@ MAX_EXTENT_PER_GRAIN = 1000.0
 MAX_NPZ_GRAINS = 10_000_000
 #: An NPZ member may hold at most this many times the bytes its grain count needs.
 NPZ_SIZE_FACTOR = 4
+#: Largest ``metadata`` member (JSON text) of an NPZ file, in bytes.
+NPZ_METADATA_BYTES = 4096
 
 
 class ResolutionWarning(UserWarning):
@@ -311,15 +329,14 @@ def _unit(values: np.ndarray) -> float:
 def detect_format(path) -> str:
     """The format of ``path``: from its suffix, else from its first line.
 
-    ``.npz`` → ``npz``, ``.csv`` → ``csv``; ``ITEM: TIMESTEP`` → ``lammps-dump``;
+    ``.npz`` → ``npz``, ``.csv`` → ``csv``, ``.xyz``/``.extxyz`` → ``xyz``, ``.gsd`` →
+    ``gsd``; ``ITEM: TIMESTEP`` → ``lammps-dump``;
     a file whose header has an ``atoms`` count line → ``lammps-data``.
     """
     path = Path(path)
     suffix = path.suffix.lower()
-    if suffix == ".npz":
-        return "npz"
-    if suffix == ".csv":
-        return "csv"
+    if suffix in (".npz", ".csv", ".xyz", ".extxyz", ".gsd"):
+        return _formats.SUFFIXES[suffix]
     try:
         with open(path) as fh:
             head = [fh.readline() for _ in range(30)]
@@ -964,9 +981,11 @@ def _check_positive(name: str, value) -> float:
 # ----------------------------------------------------------------------------- LAMMPS data
 
 def read_lammps_data(path, *, stiffness: float | None = None, gravity: float = 1.0,
-                     floor: float | None = None, force_tol: float = DEFAULT_FORCE_TOL,
+                     floor: float | None = None, force_tol: float | None = None,
                      overlap_tol: float = DEFAULT_OVERLAP_TOL,
-                     contact_tol: float | None = None) -> PackingFile:
+                     contact_tol: float | None = None, protocol: str | None = None,
+                     pressure: float | None = None, contact: str | None = None,
+                     pressure_tol: float | None = None) -> PackingFile:
     """Read a LAMMPS data file (``atom_style sphere``) of a 2D disk packing.
 
     The ``Atoms`` section has ``id type diameter density x y z [ix iy iz]``;
@@ -1058,13 +1077,15 @@ def read_lammps_data(path, *, stiffness: float | None = None, gravity: float = 1
         raise _fail(path, rows[i][0], "density", f"must be > 0, got {cols['density'][i]}")
     g = _check_positive("gravity", gravity)
     weights = values["density"] * (4.0 / 3.0) * math.pi * radii**3 * g
-    (xlo, xhi), (ylo, _) = box["x"], box["y"]
-    return _assemble(path, "lammps-data", x=values["x"], y=values["y"], radii=radii,
-                     weights=weights, ids=values["id"].astype(np.int64), xlo=xlo, xhi=xhi,
-                     floor=ylo if floor is None else floor, stiffness=stiffness,
-                     force_tol=force_tol, overlap_tol=overlap_tol,
-                     resolution=_resolution(cols["x"] + cols["y"] + cols["diameter"]),
-                     timestep=None, contact_tol=contact_tol)
+    meta = _formats.read_metadata_comments(path, lines)
+    return _finish(path, "lammps-data", meta=meta, x=values["x"], y=values["y"], radii=radii,
+                   masses=weights, ids=values["id"].astype(np.int64),
+                   box=(box["x"], box["y"]),
+                   resolution=_resolution(cols["x"] + cols["y"] + cols["diameter"]),
+                   default_protocol="gravity", protocol=protocol, stiffness=stiffness,
+                   force_tol=force_tol, floor=floor, overlap_tol=overlap_tol,
+                   contact_tol=contact_tol, pressure=pressure, contact=contact,
+                   pressure_tol=pressure_tol)
 
 
 # ----------------------------------------------------------------------------- plain format
@@ -1072,10 +1093,13 @@ def read_lammps_data(path, *, stiffness: float | None = None, gravity: float = 1
 def read_plain(path, *, format: Literal["auto", "csv", "npz"] = "auto",
                stiffness: float | None = None, force_tol: float | None = None,
                overlap_tol: float = DEFAULT_OVERLAP_TOL,
-               contact_tol: float | None = None) -> PackingFile:
+               contact_tol: float | None = None, protocol: str | None = None,
+               pressure: float | None = None, contact: str | None = None,
+               pressure_tol: float | None = None) -> PackingFile:
     """Read the plain CSV or NPZ format (see the module docstring).
 
-    ``stiffness`` and ``force_tol`` override the file's values.
+    ``stiffness``, ``force_tol`` (and for isotropic packings ``pressure``, ``contact``,
+    ``pressure_tol``) override the file's values.
     """
     check_input_file(path, "path")
     fmt = detect_format(path) if format == "auto" else format
@@ -1085,22 +1109,188 @@ def read_plain(path, *, format: Literal["auto", "csv", "npz"] = "auto",
         meta, x, y, radii, weights, resolution = _read_csv(path)
     else:
         raise ValueError(f"format must be one of auto, csv, npz, got {format!r}")
-    box = meta["box"]
-    periodic = meta["periodic"]
+    box = meta.pop("box")
+    periodic = meta.pop("periodic")
+    line = meta.pop("_line_periodic", None)
     if not periodic[0]:
-        raise _fail(path, meta.get("_line_periodic"), "periodic",
+        raise _fail(path, line, "periodic",
                     "x must be periodic: isostat's packings have periodic sides")
-    if periodic[1]:
-        raise _fail(path, meta.get("_line_periodic"), "periodic",
-                    "y must not be periodic: the packing rests on a floor")
-    if weights is None:
-        weights = radii**2
+    proto = protocol or meta.get("protocol") or ("isotropic" if periodic[1] else "gravity")
+    if periodic[1] != (proto == "isotropic"):
+        raise _fail(path, line, "periodic",
+                    "y must not be periodic: the packing rests on a floor" if periodic[1] else
+                    "y must be periodic in an isotropic packing (periodic = x y)")
+    if proto == "gravity" and "floor" not in meta:
+        raise _fail(path, None, "floor", "missing: a gravity pile states its floor")
+    return _finish(path, fmt, meta=meta, x=x, y=y, radii=radii, masses=weights,
+                   ids=np.arange(1, len(x) + 1), box=box, resolution=resolution,
+                   default_protocol="gravity", protocol=proto, stiffness=stiffness,
+                   force_tol=force_tol, floor=None, overlap_tol=overlap_tol,
+                   contact_tol=contact_tol, pressure=pressure, contact=contact,
+                   pressure_tol=pressure_tol)
+
+
+def read_extxyz(path, **options) -> PackingFile:
+    """Read the last frame of an extended XYZ file (:mod:`isostat.packing.formats`).
+
+    ``pos`` and ``radius`` (or ``diameter``) columns and a ``Lattice`` are required; ``mass``
+    is optional (default ``∝ r^2``).  Options as :func:`read_packing`.
+    """
+    check_input_file(path, "path")
+    meta, x, y, radii, masses, box, pbc, tokens = _formats.read_extxyz_columns(path)
+    default = "isotropic" if pbc is not None and pbc[1] else "gravity"
+    if pbc is not None and not pbc[0]:
+        raise _fail(path, 2, "pbc", "x must be periodic: isostat's packings have periodic sides")
+    return _finish(path, "xyz", meta=meta, x=x, y=y, radii=radii, masses=masses,
+                   ids=np.arange(1, len(x) + 1), box=box, resolution=_resolution(tokens),
+                   default_protocol=default, **options)
+
+
+def read_gsd(path, **options) -> PackingFile:
+    """Read the last frame of a GSD file (HOOMD-blue; :mod:`isostat.packing.formats`).
+
+    Needs the ``gsd`` package.  Options as :func:`read_packing`; a foreign file's gravity
+    floor defaults to the box's lower ``y`` bound ``-Ly/2``.
+    """
+    check_input_file(path, "path")
+    meta, x, y, radii, masses, box, resolution = _formats.read_gsd_columns(path)
+    return _finish(path, "gsd", meta=meta, x=x, y=y, radii=radii, masses=masses,
+                   ids=np.arange(1, len(x) + 1), box=box, resolution=resolution,
+                   default_protocol="isotropic", **options)
+
+
+def _finish(path, fmt, *, meta, x, y, radii, masses, ids, box, resolution, default_protocol,
+            protocol=None, stiffness=None, force_tol=None, floor=None,
+            overlap_tol=DEFAULT_OVERLAP_TOL, contact_tol=None, pressure=None, contact=None,
+            pressure_tol=None) -> PackingFile:
+    """The options, else the file's metadata, else the defaults: one packing of either
+    protocol."""
+    proto = protocol or meta.get("protocol") or default_protocol
+    if proto not in PROTOCOLS:
+        raise ValueError(f"protocol must be one of {', '.join(PROTOCOLS)}, got {proto!r}")
+    if proto == "isotropic":
+        for name, value, flag in (("stiffness", stiffness, "--stiffness"),
+                                  ("floor", floor, "--floor")):
+            if value is not None:
+                raise ValueError(f"{path}: {name}= ({flag}) applies to gravity piles; an "
+                                 "isotropic packing is read in units of its contact stiffness")
+        return _assemble_isotropic(path, fmt, meta=meta, x=x, y=y, radii=radii, masses=masses,
+                                   ids=ids, box=box, resolution=resolution,
+                                   force_tol=force_tol, overlap_tol=overlap_tol,
+                                   contact_tol=contact_tol, pressure=pressure, contact=contact,
+                                   pressure_tol=pressure_tol)
+    for name, value, flag in (("pressure", pressure, "--pressure"),
+                              ("contact", contact, "--contact"),
+                              ("pressure_tol", pressure_tol, "--pressure-tol")):
+        if value is not None:
+            raise ValueError(f"{path}: {name}= ({flag}) applies to isotropic packings "
+                             "(--protocol isotropic); this one is a gravity pile")
     k = meta.get("stiffness") if stiffness is None else stiffness
     tol = meta.get("force_tol", DEFAULT_FORCE_TOL) if force_tol is None else force_tol
-    return _assemble(path, fmt, x=x, y=y, radii=radii, weights=weights,
-                     ids=np.arange(1, len(x) + 1), xlo=box[0][0], xhi=box[0][1],
-                     floor=meta["floor"], stiffness=k, force_tol=tol, overlap_tol=overlap_tol,
-                     resolution=resolution, timestep=None, contact_tol=contact_tol)
+    fl = meta.get("floor", box[1][0]) if floor is None else floor
+    weights = radii**2 if masses is None else masses
+    return _assemble(path, fmt, x=x, y=y, radii=radii, weights=weights, ids=ids,
+                     xlo=box[0][0], xhi=box[0][1], floor=fl, stiffness=k, force_tol=tol,
+                     overlap_tol=overlap_tol, resolution=resolution, timestep=None,
+                     contact_tol=contact_tol)
+
+
+def _assemble_isotropic(path, fmt, *, meta, x, y, radii, masses, ids, box, resolution,
+                        force_tol, overlap_tol, contact_tol, pressure, contact,
+                        pressure_tol) -> PackingFile:
+    """An :class:`~isostat.packing.isotropic.IsotropicPacking` from a file's columns: square
+    periodic box, lengths in mean diameters, forces and pressure in units of the stiffness;
+    residual and internal pressure evaluated afresh."""
+    n = len(x)
+    if n < 2:
+        raise _fail(path, None, "atoms", f"a packing needs at least 2 grains, got {n}")
+    ids = np.asarray(ids)
+    for field, values in (("x", x), ("y", y), ("radius", radii)):
+        _check_finite(path, field, np.asarray(values, dtype=float), ids)
+    if np.any(radii <= 0):
+        bad = int(np.argmax(radii <= 0))
+        raise _fail(path, None, "radius", f"must be > 0, got {radii[bad]} for atom id {ids[bad]}")
+    if masses is not None and np.any(~(masses > 0)):
+        bad = int(np.argmax(~(masses > 0)))
+        raise _fail(path, None, "mass", f"must be > 0, got {masses[bad]} for atom id {ids[bad]}")
+    (xlo, xhi), (ylo, yhi) = box
+    for field, value in (("xlo", xlo), ("xhi", xhi), ("ylo", ylo), ("yhi", yhi)):
+        if not math.isfinite(value):
+            raise _fail(path, None, "box", f"{field} must be finite, got {value}")
+    lx, ly = xhi - xlo, yhi - ylo
+    if not (lx > 0 and ly > 0):
+        raise _fail(path, None, "box", f"the box [{xlo}, {xhi}] x [{ylo}, {yhi}] is empty")
+    if abs(lx - ly) > 1e-12 * max(lx, ly):
+        raise _fail(path, None, "box", f"an isotropic packing is in a square periodic box, "
+                    f"got {lx:.17g} x {ly:.17g} (a pile on a floor? --protocol gravity)")
+    diam = 2.0 * radii
+    L = _unit(diam)
+    side = lx / L
+    extent = MAX_EXTENT_PER_GRAIN * max(n, 10)
+    if not side <= extent:
+        raise _fail(path, None, "box", f"the box side is {side:.6g} mean diameters, more than "
+                    f"{MAX_EXTENT_PER_GRAIN:g} per grain ({extent:.6g}): not this packing's box")
+    if not side >= 2.0 * (diam.max() / L + SKIN):
+        raise _fail(path, None, "box", f"the box side ({side:.6g} mean diameters) must be at "
+                    f"least 2 (d_max + {SKIN}) for the minimum image to be unique")
+    pos = np.column_stack([np.mod((x - xlo) / L, side), np.mod((y - ylo) / L, side)])
+    pos[pos >= side] = 0.0
+    d = diam / L
+    _check_coincident(path, pos, d, side, ids)
+    try:
+        law = contact if contact is not None else meta.get("contact")
+        if law is None:
+            raise ValueError("the contact law is unknown (the file states none): pass "
+                             "contact= (isostat analyze --contact harmonic|hertz)")
+        if law not in _iso.CONTACT_LAWS:
+            raise ValueError(f"contact must be one of {', '.join(_iso.CONTACT_LAWS)}, got "
+                             f"{law!r} (isostat analyze --contact)")
+        p = pressure if pressure is not None else meta.get("pressure")
+        if p is None:
+            raise ValueError("the target pressure is unknown (the file states none): pass "
+                             "pressure= (isostat analyze --pressure P, units of the contact "
+                             "stiffness)")
+        p = _check_option("pressure", p, minimum=0.0, strict=True, option="--pressure")
+        ft = force_tol if force_tol is not None else meta.get("force_tol",
+                                                              _iso.DEFAULT_FORCE_TOL)
+        ft = _check_option("force_tol", ft, minimum=0.0, strict=True, option="--tol")
+        pt = pressure_tol if pressure_tol is not None else meta.get("pressure_tol",
+                                                                    _iso.DEFAULT_PRESSURE_TOL)
+        pt = _check_option("pressure_tol", pt, minimum=0.0, strict=True,
+                           option="--pressure-tol")
+        for name, value in (("overlap_tol", overlap_tol), ("contact_tol", contact_tol)):
+            _check_option(name, value, minimum=0.0, option="--" + name.replace("_", "-"))
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None
+    m = d**2 if masses is None else np.asarray(masses, dtype=float)
+    m = m / np.mean(m)
+    sizes = np.unique(d)
+    mixture = meta.get("mixture", "bidisperse" if len(sizes) == 2 else "polydisperse")
+    for arr in (pos, d, m):
+        arr.setflags(write=False)
+    base = _iso.IsotropicPacking(
+        positions=pos, diameters=d, masses=m, box=float(side), pressure=float(p),
+        internal_pressure=float("nan"), contact=law, mixture=mixture,
+        polydispersity=float(np.std(d) / np.mean(d)), seed=0, force_tol=float(ft),
+        pressure_tol=float(pt), max_force_residual=float("nan"), converged=False, steps=0,
+        enthalpy=float("nan"), uphill_rejections=0, reason="", pressures=(float(p),))
+    forces, pint = _iso.isotropic_forces(base)
+    fmax = float(np.max(np.hypot(forces[:, 0], forces[:, 1])))
+    conv = bool(fmax <= ft * p and abs(pint - p) <= pt * p)
+    reason = "" if conv else (f"force residual {fmax:.3g} (tolerance {ft * p:.3g}) or pressure "
+                              f"residual {abs(pint - p) / p:.3g} (tolerance {pt:.3g}) of the "
+                              "state read from the file")
+    pack = replace(base, internal_pressure=float(pint), max_force_residual=fmax, converged=conv,
+                   reason=reason)
+    printed = POSITION_RESOLUTION_FACTOR * resolution / L
+    tol = max(float(overlap_tol), printed) if contact_tol is None else float(contact_tol)
+    geo = _iso.find_isotropic_contacts(pack)
+    _check_resolution(path, geo.overlap, tol, printed, resolution / L, contact_tol)
+    contacts = _subset(geo, geo.overlap > tol)
+    return PackingFile(packing=pack, contacts=contacts, path=str(path), format=fmt,
+                       overlap_tol=tol, contacts_source="geometry", cross_check=None,
+                       residual_source="geometry", timestep=None, length_unit=L,
+                       ids=np.asarray(ids, dtype=np.int64))
 
 
 def _npz_header(path, zf, name):
@@ -1145,12 +1335,28 @@ def _read_npz(path):
         raise _fail(path, None, "npz", f"not a readable NumPy archive ({exc})") from None
     with zf:
         keys = {nm[:-4] for nm in zf.namelist() if nm.endswith(".npy")}
-        for need in ("positions", "radii", "box", "floor"):
+        for need in ("positions", "radii", "box"):
             if need not in keys:
                 raise _fail(path, None, need, f"missing (has {', '.join(sorted(keys))})")
         heads = {nm: _npz_header(path, zf, nm) for nm in keys
                  if nm in ("positions", "radii", "box", "floor", "weights", "periodic",
-                           "stiffness", "force_tol", "format_version")}
+                           "stiffness", "force_tol", "format_version", "pressure",
+                           "pressure_tol")}
+        text = None
+        if "metadata" in keys:  # protocol, contact law, mixture: JSON text as uint8
+            info = zf.getinfo("metadata.npy")
+            if info.file_size > NPZ_METADATA_BYTES:
+                raise _fail(path, None, "metadata", f"declares {info.file_size} bytes, more "
+                            f"than the limit of {NPZ_METADATA_BYTES}")
+            try:
+                with zf.open(info) as fh:
+                    raw = np.lib.format.read_array(fh, allow_pickle=False)
+                text = json.loads(bytes(np.asarray(raw, dtype=np.uint8)))
+            except Exception as exc:  # noqa: BLE001 - not an array, not uint8 JSON
+                raise _fail(path, None, "metadata", f"not JSON text as uint8 ({exc})") from None
+            if not isinstance(text, dict) or set(text) - {"protocol", "contact", "mixture"}:
+                raise _fail(path, None, "metadata", "expected a JSON object with keys "
+                            "protocol, contact, mixture")
         info, shape, dtype, hb = heads["positions"]
         if len(shape) != 2 or shape[1] != 2:
             raise _fail(path, None, "positions", f"expected shape (n, 2), got {shape}")
@@ -1174,9 +1380,10 @@ def _read_npz(path):
     weights = arrays.get("weights")
     periodic = (tuple(bool(b) for b in arrays["periodic"]) if "periodic" in arrays
                 else (True, False))
-    meta = {"box": box.tolist(), "floor": float(arrays["floor"].ravel()[0]),
-            "periodic": periodic}
-    for name in ("stiffness", "force_tol"):
+    meta = {"box": box.tolist(), "periodic": periodic}
+    for name, value in (text or {}).items():
+        meta[name] = _formats._check_value(path, name, value)
+    for name in ("floor", "stiffness", "force_tol", "pressure", "pressure_tol"):
         if name in arrays:
             meta[name] = float(arrays[name].ravel()[0])
     if "format_version" in arrays:
@@ -1184,7 +1391,7 @@ def _read_npz(path):
         if version != PLAIN_VERSION:
             raise _fail(path, None, "format_version", f"expected {PLAIN_VERSION}, got {version:g}")
     for name, arr in (("positions", pos), ("radii", radii), ("box", box),
-                      ("weights", weights), ("floor", arrays["floor"])):
+                      ("weights", weights), ("floor", arrays.get("floor"))):
         if arr is not None and not np.all(np.isfinite(arr)):
             raise _fail(path, None, name, "contains non-finite values")
     if "force_tol" in meta and not (meta["force_tol"] >= 0 and math.isfinite(meta["force_tol"])):
@@ -1226,13 +1433,16 @@ def _read_csv(path):
                 raise _fail(path, k + 1, "periodic", f"expected axes x and/or y, got {value!r}")
             meta["periodic"] = ("x" in axes, "y" in axes)
             meta["_line_periodic"] = k + 1
-        elif key in ("floor", "stiffness", "force_tol"):
+        elif key in ("floor", "stiffness", "force_tol", "pressure", "pressure_tol"):
             meta[key] = _to_float(value, path, k + 1, key)
+        elif key in ("protocol", "contact", "mixture"):
+            meta[key] = _formats._check_value(f"{path}:{k + 1}", key, value)
         else:
             raise _fail(path, k + 1, key, "unknown key (known: box, periodic, floor, "
-                        "stiffness, force_tol)")
+                        "stiffness, force_tol, protocol, contact, mixture, pressure, "
+                        "pressure_tol)")
         k += 1
-    for need in ("box", "floor"):
+    for need in ("box",):
         if need not in meta:
             raise _fail(path, k + 1, need, "missing from the '# key = value' header")
     meta.setdefault("periodic", (True, False))
@@ -1260,62 +1470,80 @@ def _read_csv(path):
     return meta, data[:, 0], data[:, 1], data[:, 2], weights, _resolution(tokens)
 
 
-def write_packing(path, packing: Packing, *, format: Literal["auto", "csv", "npz"] = "auto"
-                  ) -> Path:
-    """Write ``packing`` in the plain format at full precision (suffix ``.csv`` or ``.npz``).
+def write_packing(path, packing, *, format: str = "auto") -> Path:
+    """Write ``packing`` (a gravity pile or an isotropic packing) at full precision.
 
-    Reading the file back with :func:`read_packing` gives the same positions,
-    diameters, weights, width, stiffness and tolerance, bit for bit.
+    ``format`` is ``auto`` (from the suffix: ``.csv``, ``.npz``, ``.data``/``.lmp``,
+    ``.xyz``/``.extxyz``, ``.gsd``) or one of ``csv, npz, lammps-data, xyz, gsd``
+    (:mod:`isostat.packing.formats`).  The file is written atomically and carries the metadata
+    :func:`read_packing` needs: reading it back gives the same positions, diameters, box,
+    stiffness (or contact law and pressure) and tolerances, hence the same contacts.
     """
+    fmt = _formats.save_format(path, format)
     path = Path(path)
-    fmt = format
-    if fmt == "auto":
-        fmt = {".csv": "csv", ".npz": "npz"}.get(path.suffix.lower())
-        if fmt is None:
-            raise ValueError(f"path must end in .csv or .npz (or pass format=), got {str(path)!r}")
-    if fmt not in ("csv", "npz"):
-        raise ValueError(f"format must be one of auto, csv, npz, got {format!r}")
+    if fmt == "lammps-data":
+        return _formats.write_lammps_data_file(path, packing)
+    if fmt == "xyz":
+        return _formats.write_extxyz(path, packing)
+    if fmt == "gsd":
+        return _formats.write_gsd(path, packing)
+    meta = _formats.packing_metadata(packing)
+    isotropic = meta["protocol"] == "isotropic"
     pos = np.asarray(packing.positions)
     radii = 0.5 * np.asarray(packing.diameters)
-    top = float(pos[:, 1].max() + radii.max()) if len(pos) else 1.0
-    box = np.array([[0.0, packing.width], [0.0, top]])
+    if isotropic:
+        box = np.array([[0.0, packing.box], [0.0, packing.box]])
+        weights = np.asarray(packing.masses)
+    else:
+        top = float(pos[:, 1].max() + radii.max()) if len(pos) else 1.0
+        box = np.array([[0.0, packing.width], [0.0, top]])
+        weights = np.asarray(packing.weights)
     # Built in memory, then written atomically (temporary file + rename): a full disk or
     # a killed run leaves the old file or none, never a shorter packing that reads back.
     if fmt == "npz":
         buf = io.BytesIO()
-        np.savez(buf, positions=pos, radii=radii, weights=np.asarray(packing.weights), box=box,
-                 periodic=np.array([True, False]), floor=0.0,
-                 stiffness=float(packing.stiffness), force_tol=float(packing.force_tol),
-                 format_version=PLAIN_VERSION)
+        scalars = {k: v for k, v in meta.items()
+                   if k in ("floor", "stiffness", "force_tol", "pressure", "pressure_tol")}
+        extra = {}
+        if isotropic:
+            text = {k: meta[k] for k in ("protocol", "contact", "mixture")}
+            extra["metadata"] = np.frombuffer(json.dumps(text).encode(), dtype=np.uint8)
+        np.savez(buf, positions=pos, radii=radii, weights=weights, box=box,
+                 periodic=np.array([True, isotropic]), format_version=PLAIN_VERSION,
+                 **scalars, **extra)
         atomic_write_bytes(path, buf.getvalue())
         return path
     lines = [f"# isostat packing v{PLAIN_VERSION}\n",
              "# box = " + " ".join(repr(v) for v in box.ravel().tolist()) + "\n",
-             "# periodic = x\n# floor = 0.0\n",
-             f"# stiffness = {float(packing.stiffness)!r}\n",
-             f"# force_tol = {float(packing.force_tol)!r}\n",
-             "x,y,radius,weight\n"]
-    for (x, y), r, w in zip(pos.tolist(), radii.tolist(), np.asarray(packing.weights).tolist()):
+             f"# periodic = {'x y' if isotropic else 'x'}\n"]
+    for key, value in meta.items():
+        if key != "format_version":
+            lines.append(f"# {key} = {value if isinstance(value, str) else repr(value)}\n")
+    lines.append("x,y,radius,weight\n")
+    for (x, y), r, w in zip(pos.tolist(), radii.tolist(), weights.tolist()):
         lines.append(f"{x!r},{y!r},{r!r},{w!r}\n")
     atomic_write_bytes(path, "".join(lines).encode())
     return path
 
 
-def write_lammps_data(path, packing: Packing, *, height: float | None = None) -> Path:
+def write_lammps_data(path, packing, *, height: float | None = None) -> Path:
     """Write ``packing`` as a LAMMPS data file (``atom_style sphere``, full precision).
 
     Masses are written as densities ``w / (4/3 π r^3)`` (LAMMPS' convention,
     see :func:`read_lammps_data`), so that LAMMPS and :func:`read_lammps_data`
-    give back the weights.
+    give back the weights.  ``height`` (gravity piles) sets ``yhi``; without it the file is
+    :func:`write_packing`'s, metadata included.
     """
     path = Path(path)
+    if height is None:
+        return _formats.write_lammps_data_file(path, packing)
     pos = np.asarray(packing.positions)
     radii = 0.5 * np.asarray(packing.diameters)
-    top = height if height is not None else float(pos[:, 1].max() + 2 * radii.max())
     dens = np.asarray(packing.weights) / ((4.0 / 3.0) * math.pi * radii**3)
     lines = ["isostat packing (atom_style sphere)\n\n",
              f"{len(pos)} atoms\n1 atom types\n\n",
-             f"0.0 {float(packing.width)!r} xlo xhi\n0.0 {top!r} ylo yhi\n-0.5 0.5 zlo zhi\n\n",
+             f"0.0 {float(packing.width)!r} xlo xhi\n0.0 {float(height)!r} ylo yhi\n"
+             "-0.5 0.5 zlo zhi\n\n",
              "Atoms # sphere\n\n"]
     for g, ((x, y), r, rho) in enumerate(zip(pos.tolist(), radii.tolist(), dens.tolist())):
         lines.append(f"{g + 1} 1 {2 * r!r} {rho!r} {x!r} {y!r} 0.0\n")
@@ -1330,13 +1558,15 @@ def read_packing(path, format: PackingFormat = "auto", *, forces=None,
                  force_tol: float | None = None,
                  overlap_tol: float = DEFAULT_OVERLAP_TOL,
                  contact_tol: float | None = None,
-                 forces_columns: str | None = None) -> PackingFile:
+                 forces_columns: str | None = None, protocol: str | None = None,
+                 pressure: float | None = None, contact: str | None = None,
+                 pressure_tol: float | None = None) -> PackingFile:
     """Read a packing in any supported format (the one dispatch point).
 
     Parameters
     ----------
     path : str or path-like
-    format : {"auto", "lammps-dump", "lammps-data", "csv", "npz"}
+    format : {"auto", "lammps-dump", "lammps-data", "csv", "npz", "xyz", "gsd"}
         ``auto`` detects it (:func:`detect_format`).
     forces : str or path-like, optional
         A per-contact force dump (``lammps-dump`` only).
@@ -1344,13 +1574,22 @@ def read_packing(path, format: PackingFormat = "auto", *, forces=None,
         The roles of its columns (:func:`read_lammps_dump`).
     stiffness, floor, force_tol, overlap_tol, contact_tol
         As :func:`read_lammps_dump`; ``None`` takes the file's value or the default.
+    protocol : {"gravity", "isotropic"}, optional
+        ``None``: the file's metadata, else the format's default (module docstring).
+    pressure, contact, pressure_tol
+        Isotropic packings: target pressure (units of the contact stiffness), contact law
+        (``harmonic``/``hertz``) and relative pressure tolerance; ``None`` takes the file's.
 
     Returns
     -------
     PackingFile
+        ``packing`` is a :class:`~isostat.packing.gravity.Packing` or, for the isotropic
+        protocol, an :class:`~isostat.packing.isotropic.IsotropicPacking`.
     """
     if format not in FORMATS:
         raise ValueError(f"format must be one of {', '.join(FORMATS)}, got {format!r}")
+    if protocol is not None and protocol not in PROTOCOLS:
+        raise ValueError(f"protocol must be one of {', '.join(PROTOCOLS)}, got {protocol!r}")
     check_input_file(path, "path")
     if forces is not None:
         check_input_file(forces, "forces")
@@ -1366,15 +1605,30 @@ def read_packing(path, format: PackingFormat = "auto", *, forces=None,
     force_tol = _check_option("force_tol", force_tol, minimum=0.0, option="--tol")
     overlap_tol = _check_option("overlap_tol", overlap_tol, minimum=0.0, option="--overlap-tol")
     contact_tol = _check_option("contact_tol", contact_tol, minimum=0.0, option="--contact-tol")
-    tol = DEFAULT_FORCE_TOL if force_tol is None else force_tol
+    pressure = _check_option("pressure", pressure, minimum=0.0, strict=True, option="--pressure")
+    pressure_tol = _check_option("pressure_tol", pressure_tol, minimum=0.0, strict=True,
+                                 option="--pressure-tol")
+    if contact is not None and contact not in _iso.CONTACT_LAWS:
+        raise ValueError(f"contact must be one of {', '.join(_iso.CONTACT_LAWS)}, got "
+                         f"{contact!r} (isostat analyze --contact)")
+    iso = dict(protocol=protocol, pressure=pressure, contact=contact, pressure_tol=pressure_tol)
     if fmt == "lammps-dump":
+        if protocol == "isotropic" or any(v is not None for v in iso.values()):
+            raise ValueError("LAMMPS dumps are read as gravity piles; an isotropic packing "
+                             "is read from a data file, extended XYZ, GSD, CSV or NPZ")
+        tol = DEFAULT_FORCE_TOL if force_tol is None else force_tol
         return read_lammps_dump(path, forces=forces, stiffness=stiffness, floor=floor,
                                 force_tol=tol, overlap_tol=overlap_tol, contact_tol=contact_tol,
                                 forces_columns=forces_columns)
+    common = dict(stiffness=stiffness, force_tol=force_tol, overlap_tol=overlap_tol,
+                  contact_tol=contact_tol, **iso)
     if fmt == "lammps-data":
-        return read_lammps_data(path, stiffness=stiffness, floor=floor, force_tol=tol,
-                                overlap_tol=overlap_tol, contact_tol=contact_tol)
+        return read_lammps_data(path, floor=floor, **common)
+    if fmt == "xyz":
+        return read_extxyz(path, floor=floor, **common)
+    if fmt == "gsd":
+        return read_gsd(path, floor=floor, **common)
     if floor is not None:
-        raise ValueError("floor= applies to LAMMPS files; the plain format states its floor")
-    return read_plain(path, format=fmt, stiffness=stiffness, force_tol=force_tol,
-                      overlap_tol=overlap_tol, contact_tol=contact_tol)
+        raise ValueError("floor= applies to LAMMPS, XYZ and GSD files; the plain format states "
+                         "its floor")
+    return read_plain(path, format=fmt, **common)
