@@ -234,7 +234,7 @@ def test_plain_format_refusals(tmp_path):
     with pytest.raises(ValueError, match=r"junk\.npz: field 'npz'"):
         pio.read_packing(tmp_path / "junk.npz")
     with pytest.raises(ValueError, match="format must be one of"):
-        pio.read_packing(good, format="xyz")
+        pio.read_packing(good, format="pdb")
 
 
 # ----------------------------------------------------------------------------- known network

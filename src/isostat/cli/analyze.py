@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import time
+
 import isostat
 from isostat import packing, plot
 from isostat.cli._common import (check_outputs, emit_json, finite_real, nonnegative_real,
                                  null_reason, positive_real)
+from isostat.cli.packing import isotropic_record
 
 #: Kept in step with isostat.packing.files.FORMATS (not imported: --help stays light).
 _FORMATS = ("auto", "lammps-dump", "lammps-data", "csv", "npz", "xyz", "gsd")
@@ -57,8 +60,8 @@ def register(subparsers) -> None:
                    help="height of the floor in the file's units (LAMMPS files; default: the "
                         "lower y bound of the box)")
     p.add_argument("--tol", type=positive_real, default=None,
-                   help="force-balance tolerance for 'converged' (units of the mean weight, "
-                        "default the file's or 1e-6)")
+                   help="force-balance tolerance for 'converged' (units of the mean weight; "
+                        "isotropic: of p d; default the file's or 1e-6)")
     p.add_argument("--overlap-tol", type=nonnegative_real, default=0.0,
                    help="extra contact tolerance in mean diameters, added to the file's "
                         "printing resolution (default 0)")
@@ -113,8 +116,6 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    import time
-
     # Inputs must be regular files (a FIFO would block, a device never end) and --png a
     # writable file path: both refused before any work.
     isostat.io.check_input_file(args.file, "FILE")
@@ -255,10 +256,6 @@ def _run_isotropic(args, pf, t0) -> int:
     """An isotropic packing read from a file: the record of ``isostat packing --protocol
     isotropic`` (contacts, rattlers, exact-rank rigidity, moduli), less what only the run
     that made it knows (seed, steps, engine)."""
-    import time
-
-    from isostat.cli.packing import isotropic_record
-
     for flag, name in _GRAVITY_ONLY:
         if getattr(args, name) not in (None, False):
             raise ValueError(f"{flag} applies to gravity piles; {pf.path} is read as an "

@@ -248,9 +248,30 @@ ANALYZE = _command({
     "converged": _t(BOOL), "grains": _t(INT), "contacts": _t(INT),
     "floor_contacts": _t(INT), "rattlers": _t(INT), "maxwell_count": _t(INT),
     "excess_contacts": _t(INT), "excess_coordination": _t(NUM), "weak_contacts": _t(INT),
-    "mean_overlap": _t(NUM), "max_overlap": _t(NUM), "redundant_bonds": _t(INT),
-    "floppy_modes": _t(INT), "isostatic": _t(BOOL), "rigid_clusters": _t(INT),
+    "mean_overlap": _t(NUM), "max_overlap": _t(NUM),
+    "redundant_bonds": _t([INT, "null"], "pebble game (isotropic: exact rank, null above its "
+                                         "grain limit)"),
+    "floppy_modes": _t([INT, "null"]), "isostatic": _t([BOOL, "null"]),
+    "rigid_clusters": _t([INT, "null"]),
     "max_force_residual": _t(NUM), "seconds": _t(NUM),
+    "protocol": _t(STR, "how the file is read: gravity (a pile on a floor, periodic in x) or "
+                        "isotropic (a square box periodic in x and y): --protocol, else the "
+                        "file's metadata, else the format's default",
+                   enum=["gravity", "isotropic"]),
+    "contact": _t(STR, "isotropic: contact law (--contact, else the file's)",
+                  enum=["harmonic", "hertz"]),
+    "mixture": _t(STR, "isotropic: diameter mixture (the file's, else bidisperse when there "
+                       "are two diameters)", enum=["bidisperse", "polydisperse"]),
+    "polydispersity": _t(NUM, "isotropic: relative std of the diameters"),
+    "internal_pressure": _t(NUM, "isotropic: virial pressure of the state read, evaluated "
+                                 "afresh (units of the contact stiffness)"),
+    "pressure_tol": _t(NUM, "isotropic: relative pressure tolerance for 'converged'"),
+    "pressure_residual": _t(NUM, "isotropic: |P - p| / p"),
+    "packing_fraction": _t(NUM, "isotropic: area fraction of the disks"),
+    "bulk_modulus": _t([NUM, "null"], "isotropic: B, as isostat packing --protocol isotropic"),
+    "shear_modulus": _t([NUM, "null"], "isotropic: G, as isostat packing --protocol isotropic"),
+    "moduli_trusted": _t([BOOL, "null"], "isotropic: every elastic solve trusted"),
+    "recomputed_max_force": _t(NUM, "isotropic: max |F_i| evaluated afresh (units of k)"),
     "png": _t(STR, "--png: the contact-network picture, written exactly at this path"),
     "plot": _t(STR, "--plot: the forces / force chains / rigid clusters picture, written "
                     "exactly at this path"),
@@ -261,7 +282,9 @@ ANALYZE = _command({
                          "positive (weight / diameter; A = width x height of the top grain)"),
     "stress_xy": _t(NUM, "--stress: sigma_xy (symmetric: central contact forces)"),
     "stress_yy": _t(NUM, "--stress: sigma_yy, tension positive (weight / diameter)"),
-    "pressure": _t(NUM, "--stress: -(sigma_xx + sigma_yy) / 2, compressive positive"),
+    "pressure": _t(NUM, "--stress: -(sigma_xx + sigma_yy) / 2, compressive positive; "
+                        "isotropic: the target pressure (--pressure, else the file's; units "
+                        "of the contact stiffness)"),
     "fabric_anisotropy": _t(NUM, "--stress: 2 (lambda_1 - lambda_2) of the fabric tensor "
                                  "(1/N_c) sum n n over all contacts, floor included (0 "
                                  "isotropic, 2 all parallel)"),

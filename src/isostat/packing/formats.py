@@ -9,26 +9,21 @@ XYZ and GSD, and the metadata isostat writes so that reading its own files needs
 
 Formats
 -------
-===============  =================  ==========================================================
-format           suffixes           contents
-===============  =================  ==========================================================
-``lammps-data``  ``.data``, ``.lmp``  ``write_data`` text, ``atom_style sphere``: ``Atoms #
-                                    sphere`` rows ``id type diameter density x y z`` (2D: ``z =
-                                    0`` in a thin box ``-0.5 0.5 zlo zhi``, read with
-                                    ``dimension 2``); densities ``m / (4/3 π r^3)``, LAMMPS'
-                                    convention for ``atom_style sphere`` in 2D too (checked by
-                                    LAMMPS itself in the tests).
-``xyz``          ``.xyz``, ``.extxyz``  extended XYZ (ASE, OVITO): ``Lattice="Lx 0 0 0 Ly 0 0 0
-                                    Lz"``, ``Properties=species:S:1:pos:R:3:radius:R:1:
-                                    mass:R:1``, ``pbc="T T F"`` (isotropic) or ``"T F F"``
-                                    (gravity); species ``X`` (ASE's dummy element).
-``gsd``          ``.gsd``           HOOMD-blue's GSD (the ``gsd`` package, the ``gsd`` extra):
-                                    ``configuration/box = [Lx, Ly, 0, 0, 0, 0]``,
-                                    ``dimensions = 2``, ``particles/position`` (centred on the
-                                    origin, HOOMD's convention), ``diameter``, ``mass``,
-                                    ``typeid`` 0 of type ``A``.
-``csv``, ``npz``  ``.csv``, ``.npz``  isostat's plain format (:mod:`isostat.packing.files`).
-===============  =================  ==========================================================
+``lammps-data`` (``.data``, ``.lmp``)
+    ``write_data`` text, ``atom_style sphere``: ``Atoms # sphere`` rows ``id type diameter
+    density x y z`` (2D: ``z = 0`` in a thin box ``-0.5 0.5 zlo zhi``, read with ``dimension
+    2``); densities ``m / (4/3 π r^3)``, LAMMPS' convention for ``atom_style sphere`` in 2D
+    too (checked by LAMMPS itself in the tests).
+``xyz`` (``.xyz``, ``.extxyz``)
+    Extended XYZ (ASE, OVITO): ``Lattice="Lx 0 0 0 Ly 0 0 0 Lz"``,
+    ``Properties=species:S:1:pos:R:3:radius:R:1:mass:R:1``, ``pbc="T T F"`` (isotropic) or
+    ``"T F F"`` (gravity); species ``X`` (ASE's dummy element).
+``gsd`` (``.gsd``)
+    HOOMD-blue's GSD (the ``gsd`` package, the ``gsd`` extra): ``configuration/box = [Lx, Ly,
+    0, 0, 0, 0]``, ``dimensions = 2``, ``particles/position`` (centred on the origin, HOOMD's
+    convention), ``diameter``, ``mass``, ``typeid`` 0 of type ``A``.
+``csv``, ``npz`` (``.csv``, ``.npz``)
+    isostat's plain format (:mod:`isostat.packing.files`).
 
 Everything is written at full precision: text with ``repr`` (17 significant digits), GSD's
 standard ``float32`` fields plus float64 copies of the positions, diameters, masses and box in
@@ -95,7 +90,7 @@ def _fail(path, line, field, message) -> ValueError:
 def gsd_available() -> bool:
     """Whether the ``gsd`` package (the ``gsd`` extra) can be imported."""
     try:
-        import gsd.hoomd  # noqa: F401 - an optional dependency, probed
+        _gsd_hoomd()
     except ImportError:
         return False
     return True
