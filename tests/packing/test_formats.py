@@ -287,8 +287,8 @@ def test_a_foreign_data_file_names_the_options_it_needs(packings, tmp_path):
     own = _json(["analyze", str(text), "--json"])
     for key in ISOTROPIC_KEYS:
         assert got[key] == own[key], key
-    # read as a pile, the same file is refused for its periodic overlaps across y or counted
-    # as a pile: never silently as an isotropic packing
+    # without --protocol a data file is a pile (LAMMPS data files carry no boundary flags),
+    # and the record says which reading it is
     assert _json(["analyze", str(stripped), "--stiffness", "1", "--json"])["protocol"] == \
         "gravity"
 
@@ -318,3 +318,27 @@ def test_a_foreign_extxyz_without_radius_or_box_is_refused(tmp_path):
                       '\nX 0 0 0 0.5\nX 1 1 0 0.5\n')
     with pytest.raises(ValueError, match="tilted"):
         pk.read_packing(tilted)
+
+
+def test_bad_gsd_and_truncated_xyz_files_are_refused_naming_the_field(packings, tmp_path):
+    hoomd = pytest.importorskip("gsd.hoomd")
+    junk = tmp_path / "junk.gsd"
+    junk.write_bytes(b"not a gsd file at all")
+    with pytest.raises(ValueError, match=r"junk\.gsd: field 'gsd'"):
+        pk.read_packing(junk)
+    frame = hoomd.Frame()
+    frame.configuration.box = [4, 4, 4, 0, 0, 0]
+    frame.particles.N = 2
+    frame.particles.position = [[0, 0, 0], [1, 1, 1]]
+    frame.particles.types = ["A"]
+    three_d = tmp_path / "3d.gsd"
+    with hoomd.open(str(three_d), "w") as traj:
+        traj.append(frame)
+    with pytest.raises(ValueError, match="dimensions"):
+        pk.read_packing(three_d)
+    path = pk.write_packing(tmp_path / "p.xyz", packings["isotropic"])
+    lines = path.read_text().splitlines(True)
+    cut = tmp_path / "cut.xyz"
+    cut.write_text("".join(lines[:-3]))
+    with pytest.raises(ValueError, match=r"cut\.xyz.*truncated"):
+        pk.read_packing(cut)
