@@ -336,6 +336,14 @@ def test_bad_gsd_and_truncated_xyz_files_are_refused_naming_the_field(packings, 
         traj.append(frame)
     with pytest.raises(ValueError, match="dimensions"):
         pk.read_packing(three_d)
+    # a chunk declaring 2^40 values is refused from the index, before gsd allocates it
+    good = bytearray(pk.write_packing(tmp_path / "p.gsd", packings["isotropic"]).read_bytes())
+    index_at = int.from_bytes(good[8:16], "little")     # header: magic, index_location, ...
+    good[index_at + 8:index_at + 16] = (1 << 40).to_bytes(8, "little")   # entry 0: frame, N
+    bomb = tmp_path / "bomb.gsd"
+    bomb.write_bytes(bytes(good))
+    with pytest.raises(ValueError, match=r"bomb\.gsd: field 'gsd': corrupt.*beyond the end"):
+        pk.read_packing(bomb)
     path = pk.write_packing(tmp_path / "p.xyz", packings["isotropic"])
     lines = path.read_text().splitlines(True)
     cut = tmp_path / "cut.xyz"

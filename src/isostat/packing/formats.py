@@ -29,7 +29,9 @@ Everything is written at full precision: text with ``repr`` (17 significant digi
 standard ``float32`` fields plus float64 copies of the positions, diameters, masses and box in
 the frame's log (``log/isostat/position`` …), which isostat reads in preference, so that a
 packing read back has the same contacts bit for bit.  A foreign GSD file is read from its
-``float32`` fields, its contact threshold set by their resolution.
+``float32`` fields, its contact threshold set by their resolution.  Before ``gsd`` reads a
+file, its header, index and every chunk's declared size are checked against the file's length
+(gsd's documented layout), so a corrupt count is refused rather than allocated.
 
 Boundaries
     Isotropic packings: a square periodic box ``[0, L)^2`` (GSD: ``[-L/2, L/2)^2``, HOOMD's).
@@ -54,7 +56,9 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import shlex
+import struct
 import tempfile
 from pathlib import Path
 
@@ -80,6 +84,12 @@ _META_TYPES = {"protocol": str, "stiffness": float, "force_tol": float, "floor":
                "contact": str, "mixture": str, "pressure": float, "pressure_tol": float,
                "format_version": int}
 _PROTOCOLS = ("gravity", "isotropic")
+#: GSD's on-disk header and index entry (gsd's documented layout, little-endian).
+_GSD_HEADER = struct.Struct("<QQQQQII64s64s80s")
+_GSD_ENTRY = struct.Struct("<QQqIHBB")
+_GSD_MAGIC = 0x65DF65DF65DF65DF
+#: Bytes per value of GSD's type codes (uint8 … float64, str).
+_GSD_ITEMSIZE = {1: 1, 2: 2, 3: 4, 4: 8, 5: 1, 6: 2, 7: 4, 8: 8, 9: 4, 10: 8, 11: 1}
 
 
 def _fail(path, line, field, message) -> ValueError:
@@ -394,23 +404,70 @@ def read_gsd_columns(path):
     ulp of the largest coordinate, or 0 when the float64 copies of isostat's log are read.
     """
     hoomd = _gsd_hoomd()
+    _check_gsd_index(path)
     try:
-        traj = hoomd.open(str(path), "r")
-    except Exception as exc:  # noqa: BLE001 - gsd raises RuntimeError/OSError/ValueError
-        raise _fail(path, None, "gsd", f"not a readable GSD file ({exc})") from None
-    with traj:
-        if len(traj) == 0:
-            raise _fail(path, None, "frames", "the file has no frame")
-        frame = traj[len(traj) - 1]
-    cfg = frame.configuration
-    if int(cfg.dimensions) != 2:
-        raise _fail(path, None, "configuration/dimensions",
-                    f"must be 2 (disks), got {int(cfg.dimensions)}")
-    lx, ly, _, xy, xz, yz = (float(v) for v in cfg.box)
+        with hoomd.open(str(path), "r") as traj:
+            nframes = len(traj)
+            frame = traj[nframes - 1] if nframes else None
+            if frame is None:
+                raise EOFError("the file has no frame")
+            n = int(frame.particles.N)
+            cfg = frame.configuration
+            box = [float(v) for v in np.asarray(cfg.box, dtype=float).ravel()]
+            dimensions = int(cfg.dimensions)
+            log = {k: np.asarray(v) for k, v in frame.log.items()}
+            fields = {k: np.asarray(getattr(frame.particles, k), dtype=float)
+                      for k in ("position", "diameter", "mass")}
+    except Exception as exc:  # noqa: BLE001 - gsd raises RuntimeError/OSError/KeyError/TypeError
+        raise _fail(path, None, "gsd", f"not a readable GSD file ({type(exc).__name__}: "
+                    f"{exc})") from None
+    return _gsd_columns(path, n, box, dimensions, log, fields)
+
+
+def _check_gsd_index(path) -> None:
+    """Refuse a GSD file whose header, index or chunks point past its end, before gsd
+    allocates what they declare (a corrupt ``N`` would ask for petabytes)."""
+    size = os.path.getsize(path)
+    with open(path, "rb") as fh:
+        raw = fh.read(_GSD_HEADER.size)
+        if len(raw) < _GSD_HEADER.size:
+            raise _fail(path, None, "gsd", f"not a GSD file ({size} bytes, shorter than the "
+                        f"{_GSD_HEADER.size}-byte header)")
+        magic, index_at, index_n, names_at, names_n = _GSD_HEADER.unpack(raw)[:5]
+        if magic != _GSD_MAGIC:
+            raise _fail(path, None, "gsd", "not a GSD file (bad magic number)")
+        for what, at, count, width in (("index", index_at, index_n, _GSD_ENTRY.size),
+                                       ("name list", names_at, names_n, 64)):
+            if at < _GSD_HEADER.size or at + count * width > size:
+                raise _fail(path, None, "gsd", f"corrupt: its {what} ({count} entries at byte "
+                            f"{at}) lies beyond the end of the file ({size} bytes)")
+        fh.seek(index_at)
+        block = fh.read(index_n * _GSD_ENTRY.size)
+    for k in range(index_n):
+        frame, n, location, m, _, kind, _ = _GSD_ENTRY.unpack_from(block, k * _GSD_ENTRY.size)
+        if location == 0:
+            break
+        nbytes = n * m * _GSD_ITEMSIZE.get(kind, 0)
+        if kind not in _GSD_ITEMSIZE or location < 0 or location + nbytes > size:
+            raise _fail(path, None, "gsd", f"corrupt: index entry {k} (frame {frame}) declares "
+                        f"{n} x {m} values of type {kind} at byte {location}, beyond the end of "
+                        f"the file ({size} bytes)")
+
+
+def _gsd_columns(path, n, box, dimensions, log, fields):
+    if dimensions != 2:
+        raise _fail(path, None, "configuration/dimensions", f"must be 2 (disks), got {dimensions}")
+    if len(box) != 6:
+        raise _fail(path, None, "configuration/box", f"expected 6 values, got {len(box)}")
+    lx, ly, _, xy, xz, yz = box
     if xy != 0 or xz != 0 or yz != 0:
         raise _fail(path, None, "configuration/box", f"tilted boxes are not supported (xy = "
                     f"{xy:g}, xz = {xz:g}, yz = {yz:g})")
-    log = frame.log
+    shapes = {"position": (n, 3), "diameter": (n,), "mass": (n,)}
+    for name, shape in shapes.items():
+        if fields[name].shape != shape:
+            raise _fail(path, None, f"particles/{name}", f"expected shape {shape} for N = {n}, "
+                        f"got {fields[name].shape}")
     meta = {}
     if "isostat/metadata" in log:
         try:
@@ -424,20 +481,18 @@ def read_gsd_columns(path):
                 raise _fail(path, None, "log/isostat/metadata",
                             f"unknown key {key!r} (known: {', '.join(_META_TYPES)})")
             meta[key] = _check_value(path, key, value)
-    n = int(frame.particles.N)
     exact = all(f"isostat/{k}" in log for k in ("position", "diameter", "mass", "box"))
     if exact:
+        sizes = {k: log[f"isostat/{k}"].size for k in ("position", "diameter", "mass", "box")}
+        if sizes != {"position": 2 * n, "diameter": n, "mass": n, "box": 2}:
+            raise _fail(path, None, "log/isostat", f"expected {2 * n} position, {n} diameter "
+                        f"and mass and 2 box values for N = {n}, got {sizes}")
         pos = np.asarray(log["isostat/position"], dtype=float).reshape(-1, 2)
         diam = np.asarray(log["isostat/diameter"], dtype=float).ravel()
         masses = np.asarray(log["isostat/mass"], dtype=float).ravel()
         lx, ly = (float(v) for v in np.asarray(log["isostat/box"], dtype=float).ravel()[:2])
-        if not (len(pos) == len(diam) == len(masses) == n):
-            raise _fail(path, None, "log/isostat/position", f"expected {n} grains, got "
-                        f"{len(pos)} positions, {len(diam)} diameters, {len(masses)} masses")
         return meta, pos[:, 0], pos[:, 1], 0.5 * diam, masses, ((0.0, lx), (0.0, ly)), 0.0
-    pos = np.asarray(frame.particles.position, dtype=float).reshape(-1, 3)
-    diam = np.asarray(frame.particles.diameter, dtype=float).ravel()
-    masses = np.asarray(frame.particles.mass, dtype=float).ravel()
+    pos, diam, masses = fields["position"], fields["diameter"], fields["mass"]
     biggest = max(float(np.max(np.abs(pos[:, :2]))) if n else 0.0, 0.5 * max(lx, ly))
     resolution = 0.5 * float(np.spacing(np.float32(biggest)))
     return (meta, pos[:, 0], pos[:, 1], 0.5 * diam, masses,
