@@ -97,10 +97,13 @@ COMMANDS.update({
                   "--out": st.sampled_from(["", os.path.join(_BLOCKER, "sub")]),
                   "figures": st.lists(st.sampled_from(["0", "99", "-3", "x", "1.5"]),
                                       min_size=1, max_size=3)},
-    "analyze": {"--format": st.sampled_from(["auto", "csv", "npz", "lammps-dump", "bogus"]),
+    "analyze": {"--format": st.sampled_from(["auto", "csv", "npz", "lammps-dump", "xyz", "gsd",
+                                             "lammps-data", "bogus"]),
                 "--stiffness": _reals(1e2, 1e7), "--tol": _reals(1e-8, 1e-2),
                 "--overlap-tol": _reals(0, 0.1), "--floor": _reals(-1, 1),
-                "--regions": None, "--susceptibility": None},
+                "--regions": None, "--susceptibility": None,
+                "--protocol": st.sampled_from(["gravity", "isotropic", "bogus"]),
+                "--pressure": _reals(1e-8, 1e-1), "--contact": st.sampled_from(["hertz", "x"])},
 })
 #: Options present in every draw (the rest are drawn at random).
 REQUIRED = {"network": ["--width", "--height"], "susceptibility": ["--width", "--height"],
@@ -167,7 +170,7 @@ def argvs(draw):
                                                max_size=3))
     argv = command.split()
     if command == "analyze":
-        suffix = draw(st.sampled_from([".csv", ".npz", ".dump", ""]))
+        suffix = draw(st.sampled_from([".csv", ".npz", ".dump", ".xyz", ".gsd", ".data", ""]))
         path = os.path.join(_FILES, f"f{len(os.listdir(_FILES))}{suffix}")
         with open(path, "w", encoding="latin-1", errors="replace") as fh:
             fh.write(_edited(draw(FILE_EDITS)))
