@@ -320,7 +320,7 @@ def sweep_of(convert, what: str = "number"):
 
 #: Version of the JSON contract (docs/cli-json.md); equal to isostat.cli.schemas.SCHEMA_VERSION
 #: (a test checks), not imported from there so that ``--help`` does not build the schemas.
-SCHEMA_VERSION = "1.1"
+SCHEMA_VERSION = "1.2"
 
 
 class RunContext:

@@ -67,8 +67,9 @@ def run(args: argparse.Namespace) -> int:
                          f"got {args.heights}")
     if args.save is not None:
         check_outputs(files=[("--save", args.save + ".npz"), ("--save", args.save + ".json")])
+    # Each realisation's own histograms: every error below is bootstrapped over realisations.
     task = lattice.DistributionTask(args.width, args.height, tuple(heights), p_sym=args.p_sym,
-                                    bins_per_decade=args.bins_per_decade)
+                                    bins_per_decade=args.bins_per_decade, sample_histograms=True)
     if args.fit_window is not None:
         _check_fit_window(args.fit_window, task.edges())
     result = ensemble.run_ensemble(task, args.samples, args.seed,
@@ -77,11 +78,13 @@ def run(args: argparse.Namespace) -> int:
     rows = lattice.analyse_distribution(heights, task.edges(), d["zero"], d["positive"],
                                         d["negative"], d["cone_sites"], d["log10_cutoff"],
                                         fit_window=args.fit_window)
+    study = _study(task, heights, d, args.fit_window)
     if args.save is not None:
         result.save(args.save + ".npz")
     growth = isostat.stats.growth_rate([r.height for r in rows], [r.log10_cutoff for r in rows],
                                        [r.log10_cutoff_err for r in rows])
     growth_reason = _explain(args, task, rows, d, growth)
+    _explain_study(args, study)
     record = {
         "width": args.width, "height": args.height, "samples": args.samples, "seed": args.seed,
         "p_sym": args.p_sym,
@@ -93,7 +96,12 @@ def run(args: argparse.Namespace) -> int:
             "theta_negative_reason": r.theta_negative_reason or None,
             "log10_cutoff": r.log10_cutoff, "log10_cutoff_err": r.log10_cutoff_err,
             "positive_fraction": r.positive_fraction,
-        } for r in rows],
+            "theta_bootstrap_err": q.theta_err, "theta_window_syst": q.theta_window_syst,
+            "zero_weight_err": q.zero_weight_err, "zero_weight_moving": q.zero_weight_moving,
+            "rho_local": q.rho_local, "rho_local_err": q.rho_local_err,
+        } for r, q in zip(rows, study.heights)],
+        "rho": study.rho, "rho_err": study.rho_err, "rho_window_syst": study.rho_window_syst,
+        "rho_heights": list(study.rho_heights),
         "log10_cutoff_growth_per_row": growth.slope,
         "log10_cutoff_growth_per_row_err": growth.slope_err,
         "log10_cutoff_growth_per_row_reason": None if growth.slope == growth.slope else
@@ -116,8 +124,69 @@ def run(args: argparse.Namespace) -> int:
         for r in rows:
             if r.theta != r.theta:
                 print(f"  h = {r.height}: theta is nan: {r.theta_reason}")
+        print(f"{'h':>6} {'theta (bootstrap, window syst)':>32} {'zero weight':>15} "
+              f"{'rho_local (h, next h)':>22}")
+        for q in study.heights:
+            print(f"{q.height:6d} {q.theta:9.4f} ± {q.theta_err:<7.4f} syst {q.theta_window_syst:<7.4f}"
+                  f" {q.zero_weight:7.4f} ± {q.zero_weight_err:<6.4f} "
+                  f"{q.rho_local:9.3f} ± {q.rho_local_err:<6.3f}")
+        print(f"rho = {study.rho:.4g} ± {study.rho_err:.2g} (window systematic "
+              f"{study.rho_window_syst:.2g}; P_h at fixed dy, heights "
+              f"{', '.join(map(str, study.rho_heights)) or 'none'})"
+              + (f": {study.rho_reason}" if study.rho_reason else ""))
 
     return 0
+
+
+def _study(task, heights, d, fit_window):
+    """θ with bootstrap errors, window systematic, zero-weight errors and ρ
+    (:func:`isostat.lattice.scaling.analyse_theta_study`) from the per-realisation histograms."""
+    import numpy as np
+
+    k = len(heights)
+    cone = np.asarray(d["sample_cone_sites"], dtype=np.int64).reshape(-1, k)
+    zero = np.rint(np.asarray(d["zero_fraction"], dtype=float).reshape(-1, k) * cone)
+    pos = np.asarray(d["sample_positive"]).reshape(len(cone), k, -1)
+    neg = np.asarray(d["sample_negative"]).reshape(len(cone), k, -1)
+    edges = task.edges()
+    return lattice.scaling.analyse_theta_study(
+        heights, [edges] * k, [pos[:, i] for i in range(k)], [neg[:, i] for i in range(k)],
+        zero.astype(np.int64), cone[0], d["log10_cutoff"], fit_window=fit_window)
+
+
+def _explain_study(args, study) -> None:
+    """Null reasons of the study's fields (θ's bootstrap and window errors, zero weight, ρ)."""
+    import math
+
+    few = "needs at least 2 samples" if args.samples < 2 else None
+    for k, q in enumerate(study.heights):
+        base = f"/heights/{k}"
+        no_theta = f"h = {q.height}: {q.theta_reason}" if q.theta_reason else None
+        reasons = {
+            "theta_bootstrap_err": no_theta or few or "the bootstrap failed on every resample",
+            "theta_window_syst": no_theta or ("an explicit --fit-window: no window systematic"
+                                              if args.fit_window is not None else
+                                              "no shifted window could be fitted"),
+            "zero_weight_err": few or "undefined",
+            "zero_weight_moving": "no realisation's row moved at this height",
+            "rho_local": ("the top height has no next height" if k == len(study.heights) - 1
+                          else f"the fit windows of h = {q.height} and the next height share "
+                               "no decade of dy (or one has no window)"),
+        }
+        reasons["rho_local_err"] = (reasons["rho_local"] if not math.isfinite(q.rho_local)
+                                    else few or "the bootstrap failed on every resample")
+        for key, why in reasons.items():
+            if not math.isfinite(getattr(q, "theta_err" if key == "theta_bootstrap_err" else key)):
+                null_reason(f"{base}/{key}", why)
+    if not math.isfinite(study.rho):
+        for key in ("rho", "rho_err", "rho_window_syst"):
+            null_reason(f"/{key}", study.rho_reason)
+    else:
+        if not math.isfinite(study.rho_err):
+            null_reason("/rho_err", few or "the bootstrap failed on every resample")
+        if not math.isfinite(study.rho_window_syst):
+            null_reason("/rho_window_syst", "an explicit --fit-window: no window systematic"
+                        if args.fit_window is not None else "no shifted window could be fitted")
 
 
 def _check_fit_window(window: list, edges) -> None:

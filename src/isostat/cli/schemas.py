@@ -35,7 +35,7 @@ __all__ = ["SCHEMA_VERSION", "SCHEMAS", "WARNING_CODES", "DEPRECATED", "schema_f
 
 #: Version of the JSON contract (``isostat.cli._common.SCHEMA_VERSION`` repeats it; a test
 #: keeps the two equal).
-SCHEMA_VERSION = "1.1"
+SCHEMA_VERSION = "1.2"
 
 #: Warning codes and when they are raised.
 WARNING_CODES = {
@@ -138,8 +138,9 @@ SUSCEPTIBILITY = _command({
     "untrusted_samples", "seconds"],
     "Disorder-averaged susceptibility D_y = sum dy^2 of the boundary shift (model §5).")
 
-_HEIGHT_ROW = {"type": "object", "required": ["h", "cone_sites", "zero_weight", "theta",
-                                              "theta_err", "fit_window", "log10_cutoff"],
+_HEIGHT_ROW = {"type": "object", "required": ["h", "cone_sites", "zero_weight", "zero_weight_err",
+                                              "theta", "theta_err", "theta_bootstrap_err",
+                                              "fit_window", "log10_cutoff"],
                "properties": {
                    "h": _t(INT, "height above the perturbed site (rows)"),
                    "cone_sites": _t(INT, "cone sites pooled: min(h + 1, W) x samples"),
@@ -153,7 +154,19 @@ _HEIGHT_ROW = {"type": "object", "required": ["h", "cone_sites", "zero_weight", 
                    "fit_window": dict(PAIR, description="log10 |dy| limits of the fit"),
                    "log10_cutoff": _t(NUM, "mean over samples of log10 max |dy| (delta_M(h))"),
                    "log10_cutoff_err": _t(NUM, "its standard error (decades)"),
-                   "positive_fraction": _t(NUM, "fraction of moving sites with dy > 0")}}
+                   "positive_fraction": _t(NUM, "fraction of moving sites with dy > 0"),
+                   "theta_bootstrap_err": _t(NUM, "error of theta bootstrapped over "
+                                                  "realisations (the independent unit)"),
+                   "theta_window_syst": _t(NUM, "window systematic of theta: largest change "
+                                                "over shifted fit windows (fractions 0.24..0.96 "
+                                                "of the mean log10 cutoff)"),
+                   "zero_weight_err": _t(NUM, "standard error of zero_weight over "
+                                              "realisations"),
+                   "zero_weight_moving": _t(NUM, "weight at dy = 0 over the realisations whose "
+                                                 "row moved"),
+                   "rho_local": _t(NUM, "rho from this height and the next one up only "
+                                        "(P_h at fixed dy)"),
+                   "rho_local_err": _t(NUM, "its bootstrap error over realisations")}}
 
 DISTRIBUTION = _command({
     "width": _t(INT, "sites per row W"), "height": _t(INT, "rows H"),
@@ -163,9 +176,16 @@ DISTRIBUTION = _command({
     "log10_cutoff_growth_per_row": _t(NUM, "slope of log10 delta_M(h) against h (decades/row)"),
     "log10_cutoff_growth_per_row_err": _t(NUM, "its standard error"),
     "log10_cutoff_growth_per_row_reason": _t([STR, "null"], "why the growth rate is null"),
+    "rho": _t(NUM, "exponent of P_h(dy) ~ h^-rho at fixed dy: one slope of log10 P_h against "
+                   "log10 h fitted over every whole decade of dy inside the theta fit windows "
+                   "of at least two heights (one intercept per decade)"),
+    "rho_err": _t(NUM, "error of rho bootstrapped over realisations"),
+    "rho_window_syst": _t(NUM, "window systematic of rho (the same shifted windows as theta)"),
+    "rho_heights": {"type": "array", "items": {"type": "integer"},
+                    "description": "heights that enter the rho fit"},
     "seconds": _t(NUM, "wall time (s)"),
 }, ["width", "height", "samples", "seed", "p_sym", "heights", "log10_cutoff_growth_per_row",
-    "seconds"], "P_h(dy) over the influence cone at chosen heights (model §5).")
+    "rho", "rho_err", "seconds"], "P_h(dy) over the influence cone at chosen heights (model §5).")
 
 LADDER = _command({
     "length": _t(INT, "cells L"), "ov": _t(NUM, "probability of a diagonal per cell"),

@@ -8,6 +8,7 @@
                     (model §4–5); ``rational``: the same in exact arithmetic
 ``solve``           the displacement response: exact engine or elastic solve
 ``observables``     ``D_y``, ``P_h(δy)`` and their ensemble tasks (model §5)
+``scaling``         θ(h), ρ and the weight at δy = 0 at large heights (issue 26)
 ``response``        response functions and stress statistics (paper §4.1)
 ``stress``          the stress response to one stretched bond (paper §3)
 ``pantograph``      lever mechanisms that amplify a stretch (paper §4.2)
@@ -54,6 +55,8 @@ _API = {
                  "summarise_force_distribution", "response_identity", "cone_mean_response",
                  "mean_response_scaling", "force_distribution", "fit_tail"],
     "rigidity": ["NetworkRigidityTask"],
+    "scaling": ["StudyBins", "study_bins", "ThetaStudyTask", "HeightScaling", "ThetaStudy",
+                "analyse_theta_study", "analyse_task_data", "theta_study", "rho_fixed_delta"],
     "solve": ["LatticeResponse", "perturbation_arrays", "lattice_response"],
     "stress": ["ElasticResponse", "StressResponse", "DecayProfile", "StressDecayTask",
                "elastic_response", "stress_response", "decay_profile"],
