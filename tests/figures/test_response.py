@@ -70,9 +70,11 @@ def _flip(mod, d, edit, claim_id):
 def test_figure5_zero_weight_text_follows_the_data(figure_dirs):
     mod, d = figure_dirs[5]
 
-    def at(value):
+    def at(value, lower=None):
         def edit(a, m):
             zf = np.array(a["zero_fraction"], dtype=float)
+            zf[:, :] = (value if lower is None else lower) + np.linspace(-0.01, 0.01,
+                                                                         len(zf))[:, None]
             zf[:, -1] = value + np.linspace(-0.01, 0.01, len(zf))
             a["zero_fraction"] = zf
         return edit
@@ -81,6 +83,9 @@ def test_figure5_zero_weight_text_follows_the_data(figure_dirs):
     no, tn = _flip(mod, d, at(0.9), "zero_weight")
     assert (yes.verdict, no.verdict) == ("yes", "no")
     assert "within errors" in ty and "not the paper's 0.47" in tn
+    # "at any height": 0.47 at the top but 0.7 below it is a "no"
+    low, tl = _flip(mod, d, at(0.47, lower=0.7), "zero_weight")
+    assert low.verdict == "no" and "h = " in low.reason
 
 
 def test_figure5_theta_rule():

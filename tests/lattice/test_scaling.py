@@ -74,8 +74,36 @@ def test_rho_fit_recovers_a_known_h_exponent_at_fixed_delta():
                             np.array(lcs).T, n_boot=100)
     assert s.rho_decades >= 4 and len(s.rho_heights) == k
     assert abs(s.rho - rho) < 4 * s.rho_err and s.rho_err < 0.2, (s.rho, s.rho_err)
+    # θ the same at every height: the prefactor's exponent is the same ρ
+    assert abs(s.rho_prefactor - rho) < 4 * s.rho_prefactor_err, (s.rho_prefactor,
+                                                                   s.rho_prefactor_err)
     for r in s.heights:
         assert abs(r.theta - theta) < 4 * r.theta_err + 0.01
+
+
+def test_rho_at_fixed_delta_and_of_the_prefactor_differ_when_theta_depends_on_h():
+    """P_h = A h^-ρ δ^-θ(h) with θ(h) = 1 − 60/h (noiseless): ``rho_prefactor`` is ρ, while
+    P_h at fixed δ falls faster, by ≈ log10 δ · dθ/d log10 h."""
+    rho, heights = 1.0, [500, 700, 1000, 1400, 2000]
+    edges, pos, lcs = [], [], []
+    for h in heights:
+        theta, lc = 1.0 - 60.0 / h, 0.02 * h
+        e = -4.0 + np.arange(int((lc + 14) * 4) + 1) / 4.0
+        centre = 0.5 * (e[1:] + e[:-1])
+        lo, hi = 10.0 ** e[:-1], 10.0 ** e[1:]
+        a = 1.0 - theta
+        mean = 1e15 * h ** -rho * (hi ** a - lo ** a) / a * (centre < lc)   # exact integral
+        pos.append(np.concatenate([[0], np.rint(mean), [0]])[None, :].repeat(2, axis=0))
+        edges.append(e)
+        lcs.append(np.full(2, lc))
+    k = len(heights)
+    s = analyse_theta_study(heights, edges, pos, [np.zeros_like(p) for p in pos],
+                            np.zeros((2, k), int), np.full(k, 10 ** 9), np.array(lcs).T,
+                            n_boot=10)
+    for h, r in zip(heights, s.heights):
+        assert r.theta == pytest.approx(1.0 - 60.0 / h, abs=2e-3)
+    assert s.rho_prefactor == pytest.approx(rho, abs=0.02)
+    assert s.rho > rho + 0.5          # ≈ 1 + 0.6 lc ln10 (1 − θ) = 1 + 1.7 here
 
 
 def test_rho_fixed_delta_is_exact_on_noiseless_power_laws():

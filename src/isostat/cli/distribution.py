@@ -102,6 +102,7 @@ def run(args: argparse.Namespace) -> int:
         } for r, q in zip(rows, study.heights)],
         "rho": study.rho, "rho_err": study.rho_err, "rho_window_syst": study.rho_window_syst,
         "rho_heights": list(study.rho_heights),
+        "rho_prefactor": study.rho_prefactor, "rho_prefactor_err": study.rho_prefactor_err,
         "log10_cutoff_growth_per_row": growth.slope,
         "log10_cutoff_growth_per_row_err": growth.slope_err,
         "log10_cutoff_growth_per_row_reason": None if growth.slope == growth.slope else
@@ -134,6 +135,8 @@ def run(args: argparse.Namespace) -> int:
               f"{study.rho_window_syst:.2g}; P_h at fixed dy, heights "
               f"{', '.join(map(str, study.rho_heights)) or 'none'})"
               + (f": {study.rho_reason}" if study.rho_reason else ""))
+        print(f"rho of the amplitude A_h of P_h = A_h dy^-theta_h: {study.rho_prefactor:.4g} ± "
+              f"{study.rho_prefactor_err:.2g}")
 
     return 0
 
@@ -179,11 +182,17 @@ def _explain_study(args, study) -> None:
             if not math.isfinite(getattr(q, "theta_err" if key == "theta_bootstrap_err" else key)):
                 null_reason(f"{base}/{key}", why)
     if not math.isfinite(study.rho):
-        for key in ("rho", "rho_err", "rho_window_syst"):
+        for key in ("rho", "rho_err", "rho_window_syst", "rho_prefactor", "rho_prefactor_err"):
             null_reason(f"/{key}", study.rho_reason)
     else:
         if not math.isfinite(study.rho_err):
             null_reason("/rho_err", few or "the bootstrap failed on every resample")
+        if not math.isfinite(study.rho_prefactor):
+            null_reason("/rho_prefactor", "a height in the fit has no theta")
+        if not math.isfinite(study.rho_prefactor_err):
+            null_reason("/rho_prefactor_err", few or "the bootstrap failed on every resample"
+                        if math.isfinite(study.rho_prefactor) else "a height in the fit has no "
+                        "theta")
         if not math.isfinite(study.rho_window_syst):
             null_reason("/rho_window_syst", "an explicit --fit-window: no window systematic"
                         if args.fit_window is not None else "no shifted window could be fitted")

@@ -183,6 +183,9 @@ DISTRIBUTION = _command({
     "rho_window_syst": _t(NUM, "window systematic of rho (the same shifted windows as theta)"),
     "rho_heights": {"type": "array", "items": {"type": "integer"},
                     "description": "heights that enter the rho fit"},
+    "rho_prefactor": _t(NUM, "exponent of the amplitude A_h of P_h = A_h dy^-theta_h (each "
+                             "height's own theta, dy in units of the shift) on the same decades"),
+    "rho_prefactor_err": _t(NUM, "its bootstrap error (theta refitted on every resample)"),
     "seconds": _t(NUM, "wall time (s)"),
 }, ["width", "height", "samples", "seed", "p_sym", "heights", "log10_cutoff_growth_per_row",
     "rho", "rho_err", "seconds"], "P_h(dy) over the influence cone at chosen heights (model §5).")

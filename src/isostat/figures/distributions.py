@@ -248,21 +248,22 @@ def build_report(a, m):
     c_theta = C.Claim.judged("theta", f"P_h(δy) ~ |δy|^-θ with θ = {PAPER_THETA} (fit at "
                              "h = 2000 on 1e10 < δy < 1e30), suggesting θ → 1", theta_m, j)
 
-    # (2) weight at zero
-    zf = np.asarray(a["zero_fraction"], dtype=float)[:, -1]
+    # (2) weight at zero, judged at every measured height ("at any height")
+    zf_all = np.asarray(a["zero_fraction"], dtype=float)
+    zf = zf_all[:, -1]
     zmean, zerr, _ = mean_sem(zf)
     alive = zf < 1.0
     za, za_err, _ = mean_sem(zf[alive]) if alive.sum() > 1 else (math.nan, math.nan, 0)
+    per_height = [mean_sem(zf_all[:, k])[:2] for k in range(len(rows))]
     c_zero = C.Claim.judged(
         "zero_weight", f"Weight {PAPER_ZERO_WEIGHT} at δy = 0: at any height about half the "
-        "cone sites do not move (judged at the top height)",
-        (C.Measured(f"weight at δy = 0 (h = {top.height}, all realisations)", zmean, zerr, n),
-         C.Measured("the same over realisations whose row moves", za, za_err,
-                    int(alive.sum())),
-         C.Measured(f"weight at δy = 0 at the lowest height h = {rows[0].height} (not "
-                    "judged)", *mean_sem(
-                        np.asarray(a["zero_fraction"], dtype=float)[:, 0])[:2], n)),
-        C.within(zmean, zerr, PAPER_ZERO_WEIGHT))
+        "cone sites do not move (judged at every measured height)",
+        tuple(C.Measured(f"weight at δy = 0 (h = {r.height}, all realisations)", w, e, n)
+              for r, (w, e) in zip(rows, per_height))
+        + (C.Measured(f"the same over realisations whose row moves (h = {top.height})", za,
+                      za_err, int(alive.sum())),),
+        C.all_of([C.within(w, e, PAPER_ZERO_WEIGHT) for w, e in per_height],
+                 [f"h = {r.height}" for r in rows], what="measured heights"))
 
     # (3) symmetry
     pos = np.asarray(a["sample_positive"][:, kt], dtype=np.int64).sum(axis=1)
@@ -309,11 +310,11 @@ def build_report(a, m):
           f"{t['err']:.2g}."
           if math.isfinite(t["err"]) else ""),
         C.says(c_zero,
-               yes="The weight at δy = 0 is {value:.3f} ± {error:.3f}, the paper's 0.47 within "
-                   "errors ({reason}).",
-               partly="The weight at δy = 0 is {value:.3f} ± {error:.3f}, near the paper's "
-                      "0.47 ({reason}).",
-               no="The weight at δy = 0 is {value:.3f} ± {error:.3f}, not the paper's 0.47 "
+               yes="The weight at δy = 0 is the paper's 0.47 within errors at every measured "
+                   "height ({reason}).",
+               partly="The weight at δy = 0 is near the paper's 0.47 at every measured height, "
+                      "within errors at some ({reason}).",
+               no="The weight at δy = 0 is not the paper's 0.47 at every measured height "
                   "({reason}).",
                not_comparable="The weight at δy = 0 could not be measured ({reason})."),
         S(f"Realisations in which the perturbation dies out contribute a whole row of zeros; "

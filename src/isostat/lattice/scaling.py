@@ -311,6 +311,12 @@ class ThetaStudy:
         Decades (fixed ``δy`` values) in the fit.
     rho_reason : str
         Why ρ is NaN ("" when fitted).
+    rho_prefactor, rho_prefactor_err : float
+        ρ of the amplitude ``A_h`` of ``P_h(δy) = A_h δy^-θ_h`` (``δy`` in units of the
+        perturbation) on the same decades, with θ_h each height's own fitted θ, and its
+        bootstrap error (θ refitted on every resample): where θ depends on h, P_h at fixed
+        δy changes also through ``δy^-θ_h``, so this exponent and ``rho`` differ by about
+        ``log10 δy · dθ/d log10 h``; the paper's normalisation argument concerns this one.
     width, height, samples, seed : int
     """
 
@@ -321,6 +327,8 @@ class ThetaStudy:
     rho_heights: tuple
     rho_decades: int
     rho_reason: str
+    rho_prefactor: float = math.nan
+    rho_prefactor_err: float = math.nan
     width: int = 0
     height: int = 0
     samples: int = 0
@@ -343,8 +351,14 @@ def _decade_counts(edges: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, n
     return lo + np.arange(n), per
 
 
-def rho_fixed_delta(heights, decades, counts, cone_sites, windows) -> tuple[float, int, tuple]:
+def rho_fixed_delta(heights, decades, counts, cone_sites, windows, thetas=None
+                    ) -> tuple[float, int, tuple]:
     """ρ from ``log10 f_h(j) = c_j − ρ log10 h`` over decades inside each height's window.
+
+    With ``thetas`` (one θ per height) the prefactor's exponent instead: each decade's
+    fraction is turned into the amplitude ``A_h`` of ``P_h = A_h δy^-θ_h`` it implies,
+    ``log10 A_h = log10 f_h(j) − (1 − θ_h) j − log10((10^(1−θ_h) − 1) / (1 − θ_h))``
+    (``δy`` in units of the perturbation), and ``log10 A_h = c_j − ρ log10 h`` is fitted.
 
     Parameters
     ----------
@@ -359,7 +373,8 @@ def rho_fixed_delta(heights, decades, counts, cone_sites, windows) -> tuple[floa
     (rho, decades used, heights used)
     """
     js, xs, ys, ws, hs = [], [], [], [], []
-    for h, j, c, n, (lo, hi) in zip(heights, decades, counts, cone_sites, windows):
+    thetas = [None] * len(heights) if thetas is None else thetas
+    for h, j, c, n, (lo, hi), t in zip(heights, decades, counts, cone_sites, windows, thetas):
         if not (math.isfinite(lo) and math.isfinite(hi)) or n <= 0:
             continue
         c = np.asarray(c, dtype=float)
@@ -367,7 +382,14 @@ def rho_fixed_delta(heights, decades, counts, cone_sites, windows) -> tuple[floa
         m = int(inside.sum())
         js.append(j[inside])
         xs.append(np.full(m, math.log10(h)))
-        ys.append(np.log10(c[inside] / n))
+        y = np.log10(c[inside] / n)
+        if t is not None:
+            if not math.isfinite(t):
+                return math.nan, 0, ()
+            a = 1.0 - t
+            y = y - a * j[inside] - (math.log10((10.0 ** a - 1.0) / a) if a != 0 else
+                                     math.log10(math.log(10.0)))
+        ys.append(y)
         ws.append(c[inside])
         hs.append(np.full(m, int(h)))
     if not js:
@@ -478,8 +500,33 @@ def analyse_theta_study(heights, edges, sample_positive, sample_negative, sample
         pair = [w if q in (i, i + 1) else (math.nan, math.nan) for q, w in enumerate(windows)]
         r, e = _rho(heights, edges, pos, cone, lcs, pair, pair, (), n_boot, boot_seed)[:2]
         out[i] = dataclasses.replace(out[i], rho_local=r, rho_local_err=e)
+    rho_a, rho_a_err = (_rho_prefactor(heights, edges, pos, cone, windows, n_boot, boot_seed)
+                        if math.isfinite(rho) else (math.nan, math.nan))
     return ThetaStudy(tuple(out), rho, rho_err, rho_syst, rho_h, rho_d, rho_reason,
-                      samples=n)
+                      rho_prefactor=rho_a, rho_prefactor_err=rho_a_err, samples=n)
+
+
+def _rho_prefactor(heights, edges, pos, cone, windows, n_boot, boot_seed) -> tuple:
+    """ρ of the amplitude of ``P_h = A_h δy^-θ_h`` (θ_h refitted on every resample)."""
+    dec = [_decade_counts(np.asarray(e, dtype=float), p) for e, p in zip(edges, pos)]
+    decades = [d[0] for d in dec]
+    use = [all(math.isfinite(w) for w in win) for win in windows]
+
+    def stat(*ps):
+        m = len(ps[0])
+        thetas = [histogram_power_law(np.asarray(e, dtype=float), p.sum(axis=0), win,
+                                      total=int(c) * m)[0] if u else math.nan
+                  for e, p, win, c, u in zip(edges, ps, windows, cone, use)]
+        counts = [_decade_counts(np.asarray(e, dtype=float), p.sum(axis=0))[1]
+                  for e, p in zip(edges, ps)]
+        wins = [w if u else (math.nan, math.nan) for w, u in zip(windows, use)]
+        return rho_fixed_delta(heights, decades, counts, cone * m, wins,
+                               [t if u else 0.0 for t, u in zip(thetas, use)])[0]
+
+    value = stat(*pos)
+    if not math.isfinite(value):
+        return math.nan, math.nan
+    return value, float(bootstrap(stat, *pos, n_boot=n_boot, seed=boot_seed).err)
 
 
 def _rho(heights, edges, pos, cone, lcs, windows, fit_window, window_shifts, n_boot, boot_seed):
