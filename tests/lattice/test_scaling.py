@@ -176,3 +176,19 @@ def test_distribution_record_has_rho_and_the_per_height_study_fields(capsys):
                     "zero_weight_moving", "rho_local", "rho_local_err"):
             assert key in row
     assert rec["heights"][0]["zero_weight_err"] > 0
+
+
+def test_theta_extrapolation_recovers_the_limit_of_the_scaling_form():
+    from isostat.lattice.scaling import HeightScaling, theta_extrapolation
+
+    def point(h, lc, theta):
+        nan = math.nan
+        return HeightScaling(h, 10, h + 1, nan, nan, nan, nan, 10, lc, 0.1, theta, 0.002, nan,
+                             0.001, (0.3 * lc, 0.9 * lc), "", 0.5, 0, 0)
+
+    pts = [point(h, 0.0165 * h, 0.998 - 1.2 / (0.0165 * h)) for h in (1000, 2000, 4000, 8000)]
+    out = theta_extrapolation(pts)
+    assert out["theta_inf_heights"] == (2000, 4000, 8000)        # cutoff >= 10^30 only
+    assert out["theta_inf"] == pytest.approx(0.998, abs=1e-9)
+    assert out["theta_inf_kappa"] == pytest.approx(1.2, abs=1e-7)
+    assert math.isnan(theta_extrapolation(pts[:3])["theta_inf"])  # two heights: no fit

@@ -101,6 +101,12 @@ def plot(workdir: Path) -> Path:
                     fmt="o", color=f"C{i}", alpha=0.35, capsize=0, lw=3)
         ax.errorbar(h, [r.theta for r in q], yerr=[r.theta_err for r in q], fmt="o-",
                     color=f"C{i}", capsize=3, label=lab)
+        if math.isfinite(s.theta_inf):
+            qi = [r for r in s.heights if r.height in s.theta_inf_heights]
+            ax.plot([r.height for r in qi],
+                    [s.theta_inf - s.theta_inf_kappa / r.log10_cutoff for r in qi], "--",
+                    color=f"C{i}", lw=1,
+                    label=f"θ_∞ − κ/log10 δ_M: θ_∞ = {C.fmt_pm(s.theta_inf, s.theta_inf_err, 4)}")
         hz = np.array([r.height for r in s.heights], dtype=float)
         bx.errorbar(hz, [r.zero_weight for r in s.heights],
                     yerr=[r.zero_weight_err for r in s.heights], fmt="s-", color=f"C{i}",
@@ -194,6 +200,10 @@ def build_report(a, m):
                     for h, t, e, s in fitted[-TREND_POINTS:])
     theta_m += (C.Measured(f"window systematic of θ at h = {top[0]}" if top else
                            "window systematic", top[3] if top else math.nan, digits=4),)
+    ext = max(studies, key=lambda s: len(s.theta_inf_heights))
+    theta_m += (C.Measured("θ_∞ of θ(h) = θ_∞ − κ / log10 δ_M(h) (h = "
+                           f"{', '.join(map(str, ext.theta_inf_heights)) or '–'}; not judged)",
+                           ext.theta_inf, ext.theta_inf_err, ext.samples, digits=4),)
     c_theta = C.Claim.judged(
         "theta_to_1", "θ = 0.98 at h = 2000 suggests that θ → 1 asymptotically",
         theta_m, theta_to_one_judgement(fitted))
@@ -269,10 +279,22 @@ def build_report(a, m):
           + ", ".join(f"{C.fmt_pm(w, e, 3)} (h = {h})" for h, w, e in moving[::max(1, len(moving) // 5)])
           + "; the rest of the pooled weight comes from realisations in which the perturbation "
             "died out."),
-        S("No extrapolation of θ(h) to h → ∞ is made: no form for the approach is derived "
-          "from the model or given by the paper."),
+        S(f"If log10|δy| / log10 δ_M(h) has a limiting distribution, 1 − θ(h) = κ / log10 "
+          f"δ_M(h) on the window; fitted to the heights whose cutoff reaches 10^30 (h = "
+          f"{', '.join(map(str, ext.theta_inf_heights))}), θ(h) = θ_∞ − κ / log10 δ_M(h) gives "
+          f"θ_∞ = {C.fmt_pm(ext.theta_inf, ext.theta_inf_err, 4)} and κ = "
+          f"{ext.theta_inf_kappa:.3f} (χ²/dof = {ext.theta_inf_chi2_dof:.2g}, errors "
+          "combining the bootstrap and the window systematic of each height; the heights share "
+          "realisations, so the χ² is indicative). The same form makes ρ at fixed δy inside "
+          "the window about 1 + u κ ln 10 for δy = δ_M^u, tending to 1 only at fixed δy as "
+          "h → ∞." if math.isfinite(ext.theta_inf) else
+          "θ(h) is not extrapolated: fewer than three heights have a cutoff beyond 10^30."),
     )
-    numbers = {"rho": s0.rho, "rho_err": s0.rho_err, "rho_window_syst": s0.rho_window_syst}
+    numbers = {"rho": s0.rho, "rho_err": s0.rho_err, "rho_window_syst": s0.rho_window_syst,
+               "rho_prefactor": s0.rho_prefactor, "rho_prefactor_err": s0.rho_prefactor_err,
+               "theta_inf": ext.theta_inf, "theta_inf_err": ext.theta_inf_err,
+               "theta_inf_kappa": ext.theta_inf_kappa,
+               "theta_inf_chi2_dof": ext.theta_inf_chi2_dof}
     for i, q in pts:
         tag = f"h{q.height}" + (f"_run{i}" if len(studies) > 1 else "")
         numbers.update({f"theta_{tag}": q.theta, f"theta_err_{tag}": q.theta_err,

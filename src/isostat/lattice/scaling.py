@@ -47,9 +47,16 @@ Definitions (model §5; notation paper → code: ``δ_M(h) → cutoff``, ``θ �
   that edge ``P_h`` falls to zero, which is not the power-law regime the paper's relation
   describes.
 
-No extrapolation of θ(h) to ``h → ∞`` is made: neither the paper nor the model offers a
-form for the approach (a fit of ``1 − c h^-ω`` or ``θ_∞ − c / log h`` to a handful of
-heights would pick the limit by the choice of form).
+**Extrapolation of θ(h)** (:data:`THETA_INF_MIN_CUTOFF`): if the distribution of
+``u = log10|δy| / log10 δ_M(h)`` tends to a fixed shape (a scaling form: density per decade
+``(1 / log10 δ_M) F(u)``), the local slope on the window (fixed fractions of ``u``) is
+``1 − θ(h) = κ / log10 δ_M(h)`` with ``κ`` the mean slope of ``log10 F`` there; so
+``θ(h) = θ_∞ − κ / log10 δ_M(h)`` is fitted (weighted least squares, each height's
+bootstrap error and window systematic combined in quadrature, heights whose mean cutoff
+reaches 10^30, the paper's window) and its χ² says whether the form holds.  The same form
+predicts ρ at fixed ``δy`` inside the window ``≈ 1 + u κ ln 10`` (not 1), tending to 1 only
+as ``u → 0``, i.e. at fixed ``δy`` and ``h → ∞``.  The θ errors of different heights come
+from the same realisations (correlated), so the χ² is indicative.
 
 References
 ----------
@@ -68,10 +75,12 @@ import numpy as np
 from isostat._validate import check_int, check_probability
 from isostat.ensemble.engine import run_ensemble
 from isostat.lattice.exact import stream_realisation
-from isostat.stats import bootstrap, histogram_power_law, mean_sem
+from isostat.stats import (bootstrap, histogram_power_law, log_bin_density, mean_sem,
+                           weighted_linear_fit)
 
 __all__ = ["StudyBins", "study_bins", "ThetaStudyTask", "HeightScaling", "ThetaStudy",
-           "analyse_theta_study", "analyse_task_data", "theta_study", "rho_fixed_delta"]
+           "analyse_theta_study", "analyse_task_data", "theta_study", "rho_fixed_delta",
+           "theta_extrapolation"]
 
 #: Growth of ``log10 δ_M(h)`` per row used only to *choose* the resolution at each height:
 #: measured 34.6 / 2000 = 0.017 at h = 2000 (20 realisations of 2002 × 2002, mean of
@@ -99,6 +108,9 @@ WINDOW_SHIFTS = tuple((lo / 33.3, hi / 33.3) for lo, hi in
                       ((8, 28), (12, 32), (10, 25), (15, 30), (10, 20), (20, 30)))
 #: No θ fit below this mean log10 cutoff (decades).
 MIN_CUTOFF_DECADES = 3.0
+#: θ(h) is extrapolated from heights whose mean log10 cutoff reaches this (the paper's
+#: window top, 10^30: h ≳ 2000).
+THETA_INF_MIN_CUTOFF = 30.0
 #: Bootstrap replicates over realisations, and the resampling seed.
 N_BOOT = 400
 BOOT_SEED = 26
@@ -317,6 +329,10 @@ class ThetaStudy:
         bootstrap error (θ refitted on every resample): where θ depends on h, P_h at fixed
         δy changes also through ``δy^-θ_h``, so this exponent and ``rho`` differ by about
         ``log10 δy · dθ/d log10 h``; the paper's normalisation argument concerns this one.
+    theta_inf, theta_inf_err, theta_inf_kappa, theta_inf_chi2_dof : float
+        Fit of ``θ(h) = θ_∞ − κ / log10 δ_M(h)`` (module docstring): ``θ_∞``, its error,
+        ``κ`` and ``χ²/dof`` (NaN with fewer than 3 heights of cutoff ≥ 10^30).
+    theta_inf_heights : tuple of int
     width, height, samples, seed : int
     """
 
@@ -329,6 +345,11 @@ class ThetaStudy:
     rho_reason: str
     rho_prefactor: float = math.nan
     rho_prefactor_err: float = math.nan
+    theta_inf: float = math.nan
+    theta_inf_err: float = math.nan
+    theta_inf_kappa: float = math.nan
+    theta_inf_chi2_dof: float = math.nan
+    theta_inf_heights: tuple = ()
     width: int = 0
     height: int = 0
     samples: int = 0
@@ -480,9 +501,7 @@ def analyse_theta_study(heights, edges, sample_positive, sample_negative, sample
         moving = np.isfinite(cut[:, i])
         zm, zm_err, nm = mean_sem(zf[moving])
         npos, nneg = int(pooled[1:-1].sum()), int(neg[i][:, 1:-1].sum())
-        with np.errstate(divide="ignore", invalid="ignore"):
-            width = np.diff(10.0 ** e)
-            dens = np.log10(pooled[1:-1] / (max(total, 1) * width))
+        centre, dens, _ = log_bin_density(e, pooled, max(total, 1))     # log space: 10^1000 ok
         out.append(HeightScaling(
             height=h, samples=n, cone_sites=int(cone[i]), zero_weight=zw, zero_weight_err=zw_err,
             zero_weight_moving=zm, zero_weight_moving_err=zm_err, moving_samples=int(nm),
@@ -492,7 +511,7 @@ def analyse_theta_study(heights, edges, sample_positive, sample_negative, sample
             positive_fraction=npos / (npos + nneg) if npos + nneg else math.nan,
             underflow=int(pooled[0] + neg[i][:, 0].sum()),
             overflow=int(pooled[-1] + neg[i][:, -1].sum()),
-            log10_centre=0.5 * (e[1:] + e[:-1]), log10_density=dens))
+            log10_centre=centre, log10_density=dens))
 
     rho, rho_err, rho_syst, rho_h, rho_d, rho_reason = _rho(
         heights, edges, pos, cone, lcs, windows, fit_window, window_shifts, n_boot, boot_seed)
@@ -503,7 +522,23 @@ def analyse_theta_study(heights, edges, sample_positive, sample_negative, sample
     rho_a, rho_a_err = (_rho_prefactor(heights, edges, pos, cone, windows, n_boot, boot_seed)
                         if math.isfinite(rho) else (math.nan, math.nan))
     return ThetaStudy(tuple(out), rho, rho_err, rho_syst, rho_h, rho_d, rho_reason,
-                      rho_prefactor=rho_a, rho_prefactor_err=rho_a_err, samples=n)
+                      rho_prefactor=rho_a, rho_prefactor_err=rho_a_err, samples=n,
+                      **theta_extrapolation(out))
+
+
+def theta_extrapolation(points, min_cutoff: float = THETA_INF_MIN_CUTOFF) -> dict:
+    """``θ(h) = θ_∞ − κ / log10 δ_M(h)`` fitted to :class:`HeightScaling` ``points``."""
+    use = [q for q in points if math.isfinite(q.theta) and math.isfinite(q.theta_err)
+           and q.log10_cutoff >= min_cutoff]
+    nan = {"theta_inf": math.nan, "theta_inf_err": math.nan, "theta_inf_kappa": math.nan,
+           "theta_inf_chi2_dof": math.nan, "theta_inf_heights": tuple(q.height for q in use)}
+    if len(use) < 3:
+        return nan
+    sig = [math.hypot(q.theta_err, q.theta_window_syst if math.isfinite(q.theta_window_syst)
+                      else 0.0) for q in use]
+    fit = weighted_linear_fit([1.0 / q.log10_cutoff for q in use], [q.theta for q in use], sig)
+    return {**nan, "theta_inf": fit.intercept, "theta_inf_err": fit.intercept_err,
+            "theta_inf_kappa": -fit.slope, "theta_inf_chi2_dof": fit.chi2_dof}
 
 
 def _rho_prefactor(heights, edges, pos, cone, windows, n_boot, boot_seed) -> tuple:
