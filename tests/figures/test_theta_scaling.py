@@ -66,6 +66,13 @@ def test_theta_to_one_rule():
     assert "σ_window" in fig.theta_to_one_judgement(rising).rule
 
 
+def test_rho_rule_lets_the_window_spread_give_partly_at_most():
+    assert fig.rho_judgement(1.02, 0.03, 0.5).verdict == "yes"
+    assert fig.rho_judgement(2.45, 0.034, 0.69).verdict == "no"       # the h <= 10^4 numbers
+    assert fig.rho_judgement(2.66, 0.034, 1.13).verdict == "partly"
+    assert fig.rho_judgement(2.45, 0.034, math.nan).verdict == "no"
+
+
 def test_figure12_presets_reach_the_issue_heights_and_estimates_exist():
     paper = fig.PRESETS["paper"]["runs"]
     big = [r for r in paper if 10 ** 5 in r["heights"]]

@@ -178,6 +178,22 @@ def theta_to_one_judgement(points) -> C.Judgement:
     return C.Judgement(verdict, rule, f"at h = {h}: {top.reason}; trend: {trend.reason}")
 
 
+def rho_judgement(rho: float, err: float, syst: float) -> C.Judgement:
+    """Verdict on ρ = 1 (figure 5's rule for θ): "yes" when the statistical error alone covers
+    the difference (2σ), "partly" when only the window systematic makes it do so, "no"
+    otherwise.  The window systematic of ρ at fixed δy is mostly physics, not noise (ρ there
+    depends on where in the distribution δy sits), so it may not turn a miss into a hit."""
+    stat = C.within(rho, err, 1.0)
+    tot = C.within(rho, err, 1.0, systematic=syst if math.isfinite(syst) else 0.0,
+                   partly=C.YES_SIGMA)
+    verdict = ("yes" if stat.verdict == "yes" else "partly" if tot.verdict == "yes" else "no")
+    rule = (f"yes if |ρ − 1| ≤ {C.YES_SIGMA:g}σ_stat (bootstrap over realisations); partly if "
+            f"only ≤ {C.YES_SIGMA:g}·sqrt(σ_stat² + σ_window²) (σ_window: largest change of ρ "
+            "over shifted fit windows); no otherwise")
+    return C.Judgement(verdict, rule, f"statistical: {stat.reason}; with the window "
+                                      f"systematic: {tot.reason}")
+
+
 def report(workdir: Path):
     a, m = load_data(workdir)
     return build_report(a, m)
@@ -219,9 +235,8 @@ def build_report(a, m):
         i, q = locs[-1]
         rho_m += (C.Measured(f"local ρ between h = {q.height} and the next height (not judged)",
                              q.rho_local, q.rho_local_err, studies[i].samples),)
-    j_rho = (C.within(s0.rho, s0.rho_err, 1.0,
-                      systematic=s0.rho_window_syst if math.isfinite(s0.rho_window_syst) else 0.0)
-             if math.isfinite(s0.rho) else C.not_comparable(s0.rho_reason or "no ρ fit"))
+    j_rho = rho_judgement(s0.rho, s0.rho_err, s0.rho_window_syst) if math.isfinite(s0.rho) \
+        else C.not_comparable(s0.rho_reason or "no ρ fit")
     c_rho = C.Claim.judged("rho_1", "Normalization then requires ρ = 1 (P_h(δy) ~ h^-ρ "
                                     "|δy|^-θ, with θ → 1 and δ_M(h) growing exponentially)",
                            rho_m, j_rho)
@@ -259,8 +274,8 @@ def build_report(a, m):
         C.says(c_rho,
                yes="ρ from P_h at fixed δy is {value:.3f} ± {error:.3f}: 1 within errors "
                    "({reason}).",
-               partly="ρ from P_h at fixed δy is {value:.3f} ± {error:.3f}, near 1 "
-                      "({reason}).",
+               partly="ρ from P_h at fixed δy is {value:.3f} ± {error:.3f}: not 1 beyond its "
+                      "statistical error, but within the spread over fit windows ({reason}).",
                no="ρ from P_h at fixed δy is {value:.3f} ± {error:.3f}, not 1 ({reason}).",
                not_comparable="ρ cannot be measured here ({reason})."),
         S(f"The amplitude A_h of P_h = A_h δy^-θ_h (each height's own θ, δy in units of the "
