@@ -103,6 +103,9 @@ def run(args: argparse.Namespace) -> int:
         "rho": study.rho, "rho_err": study.rho_err, "rho_window_syst": study.rho_window_syst,
         "rho_heights": list(study.rho_heights),
         "rho_prefactor": study.rho_prefactor, "rho_prefactor_err": study.rho_prefactor_err,
+        "theta_inf": study.theta_inf, "theta_inf_err": study.theta_inf_err,
+        "theta_inf_kappa": study.theta_inf_kappa, "theta_inf_chi2_dof": study.theta_inf_chi2_dof,
+        "theta_inf_heights": list(study.theta_inf_heights),
         "log10_cutoff_growth_per_row": growth.slope,
         "log10_cutoff_growth_per_row_err": growth.slope_err,
         "log10_cutoff_growth_per_row_reason": None if growth.slope == growth.slope else
@@ -137,6 +140,10 @@ def run(args: argparse.Namespace) -> int:
               + (f": {study.rho_reason}" if study.rho_reason else ""))
         print(f"rho of the amplitude A_h of P_h = A_h dy^-theta_h: {study.rho_prefactor:.4g} ± "
               f"{study.rho_prefactor_err:.2g}")
+        print(f"theta(h) = theta_inf - kappa / log10 delta_M(h) over h = "
+              f"{', '.join(map(str, study.theta_inf_heights)) or 'none'}: theta_inf = "
+              f"{study.theta_inf:.4f} ± {study.theta_inf_err:.2g}, kappa = "
+              f"{study.theta_inf_kappa:.3g}, chi2/dof = {study.theta_inf_chi2_dof:.2g}")
 
     return 0
 
@@ -181,6 +188,11 @@ def _explain_study(args, study) -> None:
         for key, why in reasons.items():
             if not math.isfinite(getattr(q, "theta_err" if key == "theta_bootstrap_err" else key)):
                 null_reason(f"{base}/{key}", why)
+    for key in ("theta_inf", "theta_inf_err", "theta_inf_kappa", "theta_inf_chi2_dof"):
+        if not math.isfinite(getattr(study, key)):
+            null_reason(f"/{key}", "needs at least 3 heights with a theta whose mean cutoff "
+                                   "reaches 10^30" if not math.isfinite(study.theta_inf) else
+                        "needs a degree of freedom (4 heights)")
     if not math.isfinite(study.rho):
         for key in ("rho", "rho_err", "rho_window_syst", "rho_prefactor", "rho_prefactor_err"):
             null_reason(f"/{key}", study.rho_reason)

@@ -186,6 +186,16 @@ DISTRIBUTION = _command({
     "rho_prefactor": _t(NUM, "exponent of the amplitude A_h of P_h = A_h dy^-theta_h (each "
                              "height's own theta, dy in units of the shift) on the same decades"),
     "rho_prefactor_err": _t(NUM, "its bootstrap error (theta refitted on every resample)"),
+    "theta_inf": _t(NUM, "theta_inf of the fit theta(h) = theta_inf - kappa / log10 delta_M(h) "
+                         "(the scaling form of log10|dy| / log10 delta_M) over the heights whose "
+                         "mean cutoff reaches 10^30"),
+    "theta_inf_err": _t(NUM, "its standard error (each height's bootstrap error and window "
+                             "systematic combined)"),
+    "theta_inf_kappa": _t(NUM, "kappa of that fit"),
+    "theta_inf_chi2_dof": _t(NUM, "chi2/dof of that fit (indicative: the heights share "
+                                  "realisations)"),
+    "theta_inf_heights": {"type": "array", "items": {"type": "integer"},
+                          "description": "heights that enter the theta_inf fit"},
     "seconds": _t(NUM, "wall time (s)"),
 }, ["width", "height", "samples", "seed", "p_sym", "heights", "log10_cutoff_growth_per_row",
     "rho", "rho_err", "seconds"], "P_h(dy) over the influence cone at chosen heights (model §5).")
