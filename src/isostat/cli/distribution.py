@@ -99,6 +99,7 @@ def run(args: argparse.Namespace) -> int:
             "theta_bootstrap_err": q.theta_err, "theta_window_syst": q.theta_window_syst,
             "zero_weight_err": q.zero_weight_err, "zero_weight_moving": q.zero_weight_moving,
             "rho_local": q.rho_local, "rho_local_err": q.rho_local_err,
+            "log10_spread": q.log10_spread, "range_exceeded": q.range_exceeded,
         } for r, q in zip(rows, study.heights)],
         "rho": study.rho, "rho_err": study.rho_err, "rho_window_syst": study.rho_window_syst,
         "rho_heights": list(study.rho_heights),
@@ -169,6 +170,13 @@ def _explain_study(args, study) -> None:
     import math
 
     few = "needs at least 2 samples" if args.samples < 2 else None
+    over = [q.height for q in study.heights if q.range_exceeded]
+    if over:
+        warn("range_exceeded", f"at h = {', '.join(map(str, over))} the nonzero |dy| of one "
+                               "realisation span more than "
+                               f"{lattice.scaling.RANGE_LIMIT_DECADES:g} decades, beyond what "
+                               "float64 row scaling holds: the smallest values are flushed to "
+                               "zero, so zero_weight and the low part of P_h are not exact there")
     for k, q in enumerate(study.heights):
         base = f"/heights/{k}"
         no_theta = f"h = {q.height}: {q.theta_reason}" if q.theta_reason else None
@@ -179,6 +187,7 @@ def _explain_study(args, study) -> None:
                                               "no shifted window could be fitted"),
             "zero_weight_err": few or "undefined",
             "zero_weight_moving": "no realisation's row moved at this height",
+            "log10_spread": "no site of this row moved in any sample",
             "rho_local": ("the top height has no next height" if k == len(study.heights) - 1
                           else f"the fit windows of h = {q.height} and the next height share "
                                "no decade of dy (or one has no window)"),

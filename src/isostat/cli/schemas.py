@@ -46,6 +46,10 @@ WARNING_CODES = {
                        "cutoff errors 5).",
     "fit_window_not_reached": "a fit window (distribution's power law, ladder's decay length) "
                               "holds too few data points, or extends beyond the data.",
+    "range_exceeded": "distribution: at a requested height the nonzero |dy| of one "
+                      "realisation span more decades (about 300) than float64 row scaling "
+                      "holds; the smallest values are flushed to zero, so the weight at dy = 0 "
+                      "and the low part of P_h are not exact there.",
     "not_converged": "packing: force balance was not reached within the step budget.",
     "long_run": "the run's estimate before any work (memory, time) says it takes more than a "
                 "minute; runs estimated past the hour, or past the available memory, are "
@@ -166,7 +170,13 @@ _HEIGHT_ROW = {"type": "object", "required": ["h", "cone_sites", "zero_weight", 
                                                  "row moved"),
                    "rho_local": _t(NUM, "rho from this height and the next one up only "
                                         "(P_h at fixed dy)"),
-                   "rho_local_err": _t(NUM, "its bootstrap error over realisations")}}
+                   "rho_local_err": _t(NUM, "its bootstrap error over realisations"),
+                   "log10_spread": _t(NUM, "largest spread (decades) between the largest and "
+                                           "smallest nonzero |dy| of the row in one "
+                                           "realisation"),
+                   "range_exceeded": _t(BOOL, "log10_spread >= 300: float64 row scaling cannot "
+                                              "hold the row exactly (zero weight and the low "
+                                              "part of P_h not exact)")}}
 
 DISTRIBUTION = _command({
     "width": _t(INT, "sites per row W"), "height": _t(INT, "rows H"),

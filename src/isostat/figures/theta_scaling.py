@@ -202,8 +202,10 @@ def report(workdir: Path):
 def build_report(a, m):
     studies = _analyse(a, m)
     pts = _points(studies)
+    # heights beyond float64 row scaling's range are reported, never judged
+    over = sorted({q.height for _, q in pts if q.range_exceeded})
     fitted = [(q.height, q.theta, q.theta_err, q.theta_window_syst) for _, q in pts
-              if math.isfinite(q.theta) and math.isfinite(q.theta_err)]
+              if math.isfinite(q.theta) and math.isfinite(q.theta_err) and not q.range_exceeded]
     # one θ per height: the run with the smaller error where two runs share a height
     best = {}
     for p in fitted:
@@ -243,7 +245,10 @@ def build_report(a, m):
 
     zj, zl, zm = [], [], []
     for i, q in pts:
-        zj.append(C.within(q.zero_weight, q.zero_weight_err, PAPER_ZERO_WEIGHT))
+        zj.append(C.not_comparable(f"|δy| spans {q.log10_spread:.0f} decades in one "
+                                   "realisation, beyond float64 row scaling: zeros not exact")
+                  if q.range_exceeded else
+                  C.within(q.zero_weight, q.zero_weight_err, PAPER_ZERO_WEIGHT))
         zl.append(f"h = {q.height}" + (f" (run {i})" if len(studies) > 1 else ""))
         zm.append(C.Measured(f"weight at δy = 0, h = {q.height}", q.zero_weight,
                              q.zero_weight_err, studies[i].samples))
@@ -265,6 +270,10 @@ def build_report(a, m):
           "windows (fractions 0.24–0.96 of log10 δ_M)."),
         S(f"θ at the largest heights: {theta_text}." if fitted else
           "No height has a cutoff beyond 3 decades, so θ is not fitted."),
+        S(f"At h = {', '.join(map(str, over))} the nonzero |δy| of one realisation span more "
+          "than 300 decades, beyond what the engine's float64 rows (rescaled by powers of two) "
+          "hold: the smallest values are flushed to zero, so those heights are shown but not "
+          "used for any verdict or fit." if over else ""),
         C.says(c_theta,
                yes="θ reaches 1 within its errors at the largest height ({reason}).",
                partly="θ still increases with h but is not 1 within its errors at the "

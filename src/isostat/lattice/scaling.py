@@ -53,7 +53,8 @@ Definitions (model §5; notation paper → code: ``δ_M(h) → cutoff``, ``θ �
 ``1 − θ(h) = κ / log10 δ_M(h)`` with ``κ`` the mean slope of ``log10 F`` there; so
 ``θ(h) = θ_∞ − κ / log10 δ_M(h)`` is fitted (weighted least squares, each height's
 bootstrap error and window systematic combined in quadrature, heights whose mean cutoff
-reaches 10^30, the paper's window) and its χ² says whether the form holds.  The same form
+reaches 10^30, the paper's window, and not ``range_exceeded``) and its χ² says whether
+the form holds.  The same form
 predicts ρ at fixed ``δy`` inside the window ``≈ 1 + u κ ln 10`` (not 1), tending to 1 only
 as ``u → 0``, i.e. at fixed ``δy`` and ``h → ∞``.  The θ errors of different heights come
 from the same realisations (correlated), so the χ² is indicative.
@@ -111,6 +112,15 @@ MIN_CUTOFF_DECADES = 3.0
 #: θ(h) is extrapolated from heights whose mean log10 cutoff reaches this (the paper's
 #: window top, 10^30: h ≳ 2000).
 THETA_INF_MIN_CUTOFF = 30.0
+#: The streaming engine keeps each row in float64 scaled by a power of two so that its
+#: largest |δy| is below 2^400 (rescaled to ~1 when it passes it): a value more than
+#: ~2^1022 (307.7 decades) below its row's largest loses precision as a subnormal, and one
+#: more than 2^1074 (323.3 decades) below is flushed to zero (then counted at δy = 0, and
+#: propagated as 0).  A height whose largest spread of nonzero |δy| within one realisation
+#: reaches RANGE_LIMIT_DECADES is flagged ``range_exceeded``: its zero weight and the low
+#: part of its distribution are not exact there (measured: spread 244 decades at h = 2 × 10^4,
+#: 327 at 3 × 10^4, growing ~0.012 decades per row).
+RANGE_LIMIT_DECADES = 300.0
 #: Bootstrap replicates over realisations, and the resampling seed.
 N_BOOT = 400
 BOOT_SEED = 26
@@ -279,6 +289,12 @@ class HeightScaling:
         ρ from this height and the next one up only (the same fixed-``δy`` fit), and its
         bootstrap error: the local exponent ``-d log P_h(δy) / d log h`` (NaN at the top
         height, or when the two windows share no decade).
+    log10_spread : float
+        Largest spread (decades, to a bin) between the largest and the smallest nonzero
+        ``|δy|`` of the row within one realisation.
+    range_exceeded : bool
+        ``log10_spread >= RANGE_LIMIT_DECADES``: float64 row scaling cannot hold the row
+        exactly; the zero weight and the low part of ``P_h`` are not exact.
     log10_centre, log10_density : ndarray
         Pooled log-binned density of ``δy > 0`` (per unit ``δy``, normalised by cone sites).
     """
@@ -304,6 +320,8 @@ class HeightScaling:
     overflow: int
     rho_local: float = math.nan
     rho_local_err: float = math.nan
+    log10_spread: float = math.nan
+    range_exceeded: bool = False
     log10_centre: np.ndarray = field(repr=False, default=None)
     log10_density: np.ndarray = field(repr=False, default=None)
 
@@ -360,6 +378,18 @@ def _windows(lc: float, fraction) -> tuple:
     if math.isfinite(lc) and lc > MIN_CUTOFF_DECADES:
         return (fraction[0] * lc, fraction[1] * lc)
     return (math.nan, math.nan)
+
+
+def _max_spread(edges: np.ndarray, counts: np.ndarray) -> float:
+    """Largest (top − bottom nonempty bin edge) over realisations, ``counts`` (n, nbins + 2)."""
+    reg = counts[:, 1:-1] > 0
+    if not reg.any():
+        return math.nan
+    any_ = reg.any(axis=1)
+    lo = np.argmax(reg, axis=1)
+    hi = reg.shape[1] - 1 - np.argmax(reg[:, ::-1], axis=1)
+    spread = edges[hi + 1] - edges[lo]
+    return float(spread[any_].max())
 
 
 def _decade_counts(edges: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -502,6 +532,7 @@ def analyse_theta_study(heights, edges, sample_positive, sample_negative, sample
         zm, zm_err, nm = mean_sem(zf[moving])
         npos, nneg = int(pooled[1:-1].sum()), int(neg[i][:, 1:-1].sum())
         centre, dens, _ = log_bin_density(e, pooled, max(total, 1))     # log space: 10^1000 ok
+        spread = _max_spread(e, pos[i] + neg[i])
         out.append(HeightScaling(
             height=h, samples=n, cone_sites=int(cone[i]), zero_weight=zw, zero_weight_err=zw_err,
             zero_weight_moving=zm, zero_weight_moving_err=zm_err, moving_samples=int(nm),
@@ -511,7 +542,8 @@ def analyse_theta_study(heights, edges, sample_positive, sample_negative, sample
             positive_fraction=npos / (npos + nneg) if npos + nneg else math.nan,
             underflow=int(pooled[0] + neg[i][:, 0].sum()),
             overflow=int(pooled[-1] + neg[i][:, -1].sum()),
-            log10_centre=centre, log10_density=dens))
+            log10_centre=centre, log10_density=dens, log10_spread=spread,
+            range_exceeded=bool(spread >= RANGE_LIMIT_DECADES)))
 
     rho, rho_err, rho_syst, rho_h, rho_d, rho_reason = _rho(
         heights, edges, pos, cone, lcs, windows, fit_window, window_shifts, n_boot, boot_seed)
@@ -529,7 +561,7 @@ def analyse_theta_study(heights, edges, sample_positive, sample_negative, sample
 def theta_extrapolation(points, min_cutoff: float = THETA_INF_MIN_CUTOFF) -> dict:
     """``θ(h) = θ_∞ − κ / log10 δ_M(h)`` fitted to :class:`HeightScaling` ``points``."""
     use = [q for q in points if math.isfinite(q.theta) and math.isfinite(q.theta_err)
-           and q.log10_cutoff >= min_cutoff]
+           and q.log10_cutoff >= min_cutoff and not q.range_exceeded]
     nan = {"theta_inf": math.nan, "theta_inf_err": math.nan, "theta_inf_kappa": math.nan,
            "theta_inf_chi2_dof": math.nan, "theta_inf_heights": tuple(q.height for q in use)}
     if len(use) < 3:
