@@ -294,7 +294,8 @@ class HeightScaling:
         ``|δy|`` of the row within one realisation.
     range_exceeded : bool
         ``log10_spread >= RANGE_LIMIT_DECADES``: float64 row scaling cannot hold the row
-        exactly; the zero weight and the low part of ``P_h`` are not exact.
+        exactly; the zero weight and the low part of ``P_h`` are not exact (the height is
+        left out of every ρ fit and of the θ extrapolation).
     log10_centre, log10_density : ndarray
         Pooled log-binned density of ``δy > 0`` (per unit ``δy``, normalised by cone sites).
     """
@@ -545,6 +546,9 @@ def analyse_theta_study(heights, edges, sample_positive, sample_negative, sample
             log10_centre=centre, log10_density=dens, log10_spread=spread,
             range_exceeded=bool(spread >= RANGE_LIMIT_DECADES)))
 
+    # a height beyond float64 row scaling's range has lost the low part of its window
+    windows = [(math.nan, math.nan) if q.range_exceeded else w for q, w in zip(out, windows)]
+    lcs = [math.nan if q.range_exceeded else lc for q, lc in zip(out, lcs)]
     rho, rho_err, rho_syst, rho_h, rho_d, rho_reason = _rho(
         heights, edges, pos, cone, lcs, windows, fit_window, window_shifts, n_boot, boot_seed)
     for i in range(k - 1):
