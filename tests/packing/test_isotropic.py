@@ -185,10 +185,12 @@ def _fd_modulus(net, area, strain, h=1e-4):
     return (energy(h) + energy(-h)) / (h * h) / area  # = 2 E(h) / (h^2 A) = 2 × energy density / h^2
 
 
-def test_moduli_from_the_solver_equal_finite_differences():
+def test_unstressed_moduli_from_the_solver_equal_finite_differences():
+    # the contact network at rest (stiffness term only: packing_moduli(...).unstressed); the
+    # packing's own moduli, with the contact-force term, are tested in test_moduli.py
     pack = generate_isotropic_packing(24, 1e-2, seed=4)
     net = isotropic_framework(pack)
-    m = packing_moduli(pack, network=net)
+    m = packing_moduli(pack, network=net).unstressed
     assert m.trusted
     # energy density: 2 B h^2 (unit isotropic strain), G h^2 / 2 (simple shear)
     bulk = 0.25 * _fd_modulus(net, pack.area, np.eye(2))
@@ -219,8 +221,7 @@ def test_bad_arguments_are_refused(kwargs, match):
 def test_cli_isotropic_record_validates_against_its_schema(capsys):
     import json
 
-    from isostat.cli import schemas
-    from isostat.cli import main
+    from isostat.cli import main, schemas
 
     assert main(["packing", "--protocol", "isotropic", "--grains", "24", "--pressure", "1e-3",
                  "--seed", "2", "--json"]) == 0

@@ -13,6 +13,11 @@ the contact count, moduli and susceptibility at each.  :func:`jamming_sweep` run
 * ``G / B ∝ Δz^r`` (``r = 1``),
 
 each with its error from :func:`isostat.stats.bootstrap` over packings (the independent unit).
+``B`` and ``G`` are the packing's moduli (:func:`isostat.packing.moduli.packing_moduli`: full
+Hessian with the contact-force term, stress–strain convention); the unstressed contact
+network's (stiffness term only, what was fitted before issue 24) are recorded beside them
+(``bulk_modulus_unstressed``, ``shear_modulus_unstressed``) and fitted for comparison
+(``shear_modulus_unstressed``, ``ratio_vs_excess_unstressed``).
 
 References
 ----------
@@ -60,9 +65,10 @@ EXACT_RIGIDITY_MAX_GRAINS = 1024
 
 _PER_PRESSURE = ("packing_fraction", "excess_coordination", "excess_contacts", "contacts",
                  "coordination", "rattlers", "maxwell_count", "bulk_modulus", "shear_modulus",
-                 "affine_shear", "moduli_trusted", "susceptibility", "susceptibility_trusted",
-                 "mean_overlap", "internal_pressure", "max_force_residual", "pressure_residual",
-                 "converged", "steps")
+                 "shear_pure", "shear_simple", "affine_shear", "bulk_modulus_unstressed",
+                 "shear_modulus_unstressed", "moduli_trusted", "susceptibility",
+                 "susceptibility_trusted", "mean_overlap", "internal_pressure",
+                 "max_force_residual", "pressure_residual", "converged", "steps")
 
 
 @dataclass(frozen=True)
@@ -125,11 +131,13 @@ class IsotropicPackingTask:
             cc = count_isotropic_contacts(pack)
             net = isotropic_framework(pack)
             n_nr = cc.n_grains - cc.n_rattlers
-            B = G = Ga = chi = math.nan
+            B = G = Gp = Gs = Ga = Bu = Gu = chi = math.nan
             mt = st = False
             if self.moduli and n_nr:
                 m = packing_moduli(pack, network=net)
-                B, G, Ga, mt = m.bulk_modulus, m.shear_modulus, m.affine_shear, m.trusted
+                B, G, Gp, Gs, Ga, mt = (m.bulk_modulus, m.shear_modulus, m.shear_pure,
+                                        m.shear_simple, m.affine_shear, m.trusted)
+                Bu, Gu = m.bulk_modulus_unstressed, m.shear_modulus_unstressed
             if self.susceptibility and n_nr:
                 s = isotropic_susceptibility(pack, network=net)
                 chi, st = (s.susceptibility if s.trusted else math.nan), s.trusted
@@ -138,7 +146,9 @@ class IsotropicPackingTask:
                    "excess_contacts": cc.excess_contacts, "contacts": cc.contacts,
                    "coordination": 2.0 * cc.contacts / n_nr if n_nr else math.nan,
                    "rattlers": cc.n_rattlers, "maxwell_count": cc.maxwell_count,
-                   "bulk_modulus": B, "shear_modulus": G, "affine_shear": Ga,
+                   "bulk_modulus": B, "shear_modulus": G, "shear_pure": Gp,
+                   "shear_simple": Gs, "affine_shear": Ga, "bulk_modulus_unstressed": Bu,
+                   "shear_modulus_unstressed": Gu,
                    "moduli_trusted": mt, "susceptibility": chi, "susceptibility_trusted": st,
                    "mean_overlap": cc.mean_overlap, "internal_pressure": pack.internal_pressure,
                    "max_force_residual": pack.max_force_residual,
@@ -308,12 +318,20 @@ def _jamming_scaling(result, min_excess, n_boot, seed) -> JammingScaling:
         lit["excess_coordination"] * (1.0 if task.contact == "harmonic" else 1.5),
         (float(np.nanmin(om)), float(np.nanmax(om))) if use.any() else (math.nan, math.nan),
         int(use.sum()), n)
-    b = bootstrap(stat_ratio, ratio, dz, n_boot=n_boot, seed=seed)
     zm = np.nanmean(dz[:, use], axis=0)
+    window = (float(np.nanmin(zm)), float(np.nanmax(zm))) if use.any() else (math.nan, math.nan)
+    b = bootstrap(stat_ratio, ratio, dz, n_boot=n_boot, seed=seed)
     exps["ratio_vs_excess"] = ScalingExponent(
-        "ratio_vs_excess", float(b.value), float(b.err), 1.0,
-        (float(np.nanmin(zm)), float(np.nanmax(zm))) if use.any() else (math.nan, math.nan),
-        int(use.sum()), n)
+        "ratio_vs_excess", float(b.value), float(b.err), 1.0, window, int(use.sum()), n)
+    # the unstressed contact network's moduli (stiffness term only), where recorded: the
+    # values reported before issue 24, kept for comparison (no published exponent)
+    if "shear_modulus_unstressed" in d and "bulk_modulus_unstressed" in d:
+        power("shear_modulus_unstressed", col("shear_modulus_unstressed"))
+        ratio_u = col("shear_modulus_unstressed") / col("bulk_modulus_unstressed")
+        b = bootstrap(stat_ratio, ratio_u, dz, n_boot=n_boot, seed=seed)
+        exps["ratio_vs_excess_unstressed"] = ScalingExponent(
+            "ratio_vs_excess_unstressed", float(b.value), float(b.err), math.nan, window,
+            int(use.sum()), n)
     # offsets: φ = φ_c + C p^b and z = z_c + D p^a over all pressures
     for name, guess, key in (("packing_fraction", lit["packing_fraction"], "phi"),
                              ("coordination", lit["excess_coordination"], "z")):
