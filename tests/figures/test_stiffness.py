@@ -65,3 +65,11 @@ def test_figure_has_the_isotropic_row_and_isostatic_fraction_errors(workdir):
     assert np.all(err[(frac == 0) | (frac == 1)] == 0)
     assert np.all(err[(frac > 0) & (frac < 1)] > 0)
     assert math.isfinite(s["iso"]["scaling"].phi_c)
+
+
+def test_report_says_the_moduli_are_the_packings_not_the_unstressed_networks(workdir):
+    # issue 24: B and G from the full Hessian; the unstressed network's G beside them, larger
+    rep = fig10.claim_report(workdir)
+    assert any("issue 24" in s.text and "contact-force term" in s.text for s in rep.sentences)
+    assert rep.numbers["iso_unstressed_over_packing_shear"] > 1
+    assert "iso_shear_modulus_unstressed_exponent" in rep.numbers

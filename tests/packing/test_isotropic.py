@@ -228,8 +228,14 @@ def test_cli_isotropic_record_validates_against_its_schema(capsys):
     rec = json.loads(capsys.readouterr().out)
     assert schemas.validate(rec, schemas.SCHEMAS["packing"]) == []
     assert schemas.unexplained_nulls(rec) == []
-    for key in ("pressure", "packing_fraction", "bulk_modulus", "shear_modulus"):
+    for key in ("pressure", "packing_fraction", "bulk_modulus", "shear_modulus", "shear_pure",
+                "shear_simple", "bulk_modulus_fixed_box", "shear_modulus_fixed_box",
+                "bulk_modulus_unstressed", "shear_modulus_unstressed"):
         assert isinstance(rec[key], float)
+    # the packing's moduli (full Hessian) and the fixed-box curvatures differ by P/2
+    assert rec["bulk_modulus"] - rec["bulk_modulus_fixed_box"] == pytest.approx(
+        rec["internal_pressure"] / 2, rel=1e-4)
+    assert rec["unstable_modes"] == 0
     assert rec["maxwell_count"] == 2 * (rec["grains"] - rec["rattlers"]) - 1
     assert rec["excess_contacts"] == rec["contacts"] - rec["maxwell_count"]
     assert main(["packing", "--protocol", "isotropic", "--grains", "24", "--width", "5"]) != 0

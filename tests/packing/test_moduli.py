@@ -254,7 +254,10 @@ def test_moduli_equal_the_curvature_of_the_true_energy(n, pressure, contact, see
 def test_moduli_equal_the_true_energy_at_large_n(n, pressure, contact, seed):
     pack = generate_isotropic_packing(n, pressure, contact=contact, seed=seed)
     assert pack.converged
-    _check_against_true_energy(pack, h=1e-7 if pressure <= 1e-4 else 1e-6)
+    # 1e-7: near a shear instability (a packing relaxed at fixed box shape can have G < 0,
+    # Dagois-Bohy et al. 2012; N = 1000 Hertz seed 4 has G_simple < 0) the O(h^2) terms are
+    # large: 1e-6 misses by 1.7e-2, 1e-7 by 1.5e-4, 3e-8 by 1.3e-5
+    _check_against_true_energy(pack, h=1e-7)
 
 
 @pytest.fixture(scope="module")

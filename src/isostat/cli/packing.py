@@ -202,7 +202,8 @@ def _isotropic_refusals(args) -> None:
 
 def run_isotropic(args) -> int:
     """``--protocol isotropic``: one packing at a target pressure, the gravity record plus
-    ``pressure, packing_fraction, bulk_modulus, shear_modulus``."""
+    ``pressure, packing_fraction`` and the packing's moduli (full Hessian, issue 24) beside the
+    unstressed contact network's."""
     import time
 
     check(args)
@@ -242,7 +243,14 @@ def run_isotropic(args) -> int:
         "packing_fraction": pack.packing_fraction,
         "bulk_modulus": None if mod is None else mod.bulk_modulus,
         "shear_modulus": None if mod is None else mod.shear_modulus,
+        "shear_pure": None if mod is None else mod.shear_pure,
+        "shear_simple": None if mod is None else mod.shear_simple,
+        "bulk_modulus_fixed_box": None if mod is None else mod.bulk_modulus_fixed_box,
+        "shear_modulus_fixed_box": None if mod is None else mod.shear_modulus_fixed_box,
+        "bulk_modulus_unstressed": None if mod is None else mod.bulk_modulus_unstressed,
+        "shear_modulus_unstressed": None if mod is None else mod.shear_modulus_unstressed,
         "moduli_trusted": None if mod is None else mod.trusted,
+        "unstable_modes": None if mod is None else mod.unstable_modes,
         "recomputed_max_force": float(abs(forces).max()),
         "seconds": seconds,
     }
@@ -255,8 +263,18 @@ def run_isotropic(args) -> int:
     if rig is not None and not rig.rigid:
         null_reason("/rigid_clusters", "the network has floppy modes: no single rigid cluster")
     if mod is not None and not mod.trusted:
-        for key in ("/bulk_modulus", "/shear_modulus"):
+        for key in ("/bulk_modulus", "/shear_modulus", "/shear_pure", "/shear_simple",
+                    "/bulk_modulus_fixed_box", "/shear_modulus_fixed_box"):
             null_reason(key, f"elastic solve not trusted: {mod.reason}")
+    if mod is not None and not (mod.unstressed is not None and mod.unstressed.trusted):
+        for key in ("/bulk_modulus_unstressed", "/shear_modulus_unstressed"):
+            null_reason(key, "the unstressed contact network is floppy or its solve untrusted")
+    if mod is None:
+        for key in ("/bulk_modulus", "/shear_modulus", "/shear_pure", "/shear_simple",
+                    "/bulk_modulus_fixed_box", "/shear_modulus_fixed_box",
+                    "/bulk_modulus_unstressed", "/shear_modulus_unstressed",
+                    "/moduli_trusted", "/unstable_modes"):
+            null_reason(key, "every grain is a rattler: no contact network")
     if args.rigidity and rig is not None:
         record["rigidity"] = {"n_independent": rig.rank, "n_redundant": rig.n_redundant,
                               "floppy_modes": rig.floppy_modes, "isostatic": rig.isostatic,

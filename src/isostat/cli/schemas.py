@@ -231,10 +231,31 @@ PACKING = _command({
     "pressure_tol": _t(NUM, "isotropic: relative pressure tolerance"),
     "pressure_residual": _t(NUM, "isotropic: |P - p| / p"),
     "packing_fraction": _t(NUM, "isotropic: area fraction of the disks"),
-    "bulk_modulus": _t([NUM, "null"], "isotropic: B (units of the stiffness), affine + "
-                                      "non-affine relaxation of the contact network"),
-    "shear_modulus": _t([NUM, "null"], "isotropic: G, mean of pure and simple shear"),
+    "bulk_modulus": _t([NUM, "null"], "isotropic: the packing's bulk modulus B = -A dP/dA "
+                                      "(units of the stiffness): full Hessian (stiffness and "
+                                      "contact-force terms) with non-affine relaxation, rattlers "
+                                      "left out (issue 24; before 0.2.0 this field was the "
+                                      "unstressed network's, now bulk_modulus_unstressed)"),
+    "shear_modulus": _t([NUM, "null"], "isotropic: the packing's shear modulus G (stress-strain, "
+                                       "area-preserving shear), mean of shear_pure and "
+                                       "shear_simple (before 0.2.0: the unstressed network's, "
+                                       "now shear_modulus_unstressed)"),
+    "shear_pure": _t([NUM, "null"], "isotropic: G for pure shear diag(1/2, -1/2)"),
+    "shear_simple": _t([NUM, "null"], "isotropic: G for simple shear [[0, 1/2], [1/2, 0]]"),
+    "bulk_modulus_fixed_box": _t([NUM, "null"], "isotropic: curvature of the energy per area at "
+                                                "the prescribed box along (1 + g) I, over 4: "
+                                                "B - P/2"),
+    "shear_modulus_fixed_box": _t([NUM, "null"], "isotropic: curvature of the energy per area "
+                                                 "at the prescribed box along I + g S (mean of "
+                                                 "the two shears): G + P/2"),
+    "bulk_modulus_unstressed": _t([NUM, "null"], "isotropic: B of the contact network at rest "
+                                                 "(stiffness term only, no contact-force term)"),
+    "shear_modulus_unstressed": _t([NUM, "null"], "isotropic: G of the contact network at rest "
+                                                  "(stiffness term only)"),
     "moduli_trusted": _t([BOOL, "null"], "isotropic: every elastic solve trusted"),
+    "unstable_modes": _t([INT, "null"], "isotropic: negative eigenvalues of the fixed-box "
+                                        "Hessian besides the translations (0: a stable "
+                                        "packing; -1: not counted)"),
     "recomputed_max_force": _t(NUM, "isotropic: max |F_i| evaluated afresh (units of k)"),
 }, ["grains", "stiffness", "seed", "contacts", "maxwell_count", "excess_contacts", "converged"],
     "One disk packing (under gravity, or with --protocol isotropic at a target pressure in a "

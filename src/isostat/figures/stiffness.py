@@ -14,7 +14,9 @@ one packing's contact network at the softest and stiffest point.
 Row 3 (issue 18): the jamming literature's test on isotropic packings at fixed pressure in a
 periodic box (:mod:`isostat.packing.isotropic`, :mod:`isostat.packing.jamming`): ``Δz`` and
 ``φ − φ_c`` against ``p``, the piles and the isotropic packings at matched local load (``Δz``
-against the mean overlap), the bulk and shear moduli, and ``D`` near jamming.
+against the mean overlap), the bulk and shear moduli of the packings (full Hessian with the
+contact-force term, :func:`isostat.packing.moduli.packing_moduli`; issue 24: before, those of the
+unstressed contact network, still shown faint for comparison), and ``D`` near jamming.
 
 The compute stage is ensemble tasks plus saving; every estimate is made from the saved arrays
 by library estimators (:mod:`isostat.stats`, :func:`isostat.packing.sweeps.fit_excess_matrix`,
@@ -543,12 +545,20 @@ def _plot_isotropic(cx, a: dict, m: dict, s: dict) -> None:
     p.plot(P, G / B, "d--", color="C5", ms=4,
            label=rf"$G/B\propto\Delta z^{{{e['ratio_vs_excess'].exponent:.2f}\pm "
                  rf"{e['ratio_vs_excess'].exponent_err:.2f}}}$")
+    if "shear_modulus_unstressed" in e:
+        # the contact network at rest (no contact-force term): what was plotted before
+        # issue 24, kept faint for comparison
+        Gu, _ = mean_err("shear_modulus_unstressed")
+        fu = e["shear_modulus_unstressed"]
+        p.plot(P, Gu, "s:", color="C4", alpha=0.4, ms=3, mfc="none",
+               label=rf"$G$ unstressed network $\propto p^{{{fu.exponent:.2f}\pm "
+                     rf"{fu.exponent_err:.2f}}}$")
     p.plot(g, G[0] * (g / P[0]) ** 0.5, "k:", lw=1, label=r"slope 1/2")
     p.set_xscale("log")
     p.set_yscale("log")
     p.set_xlabel(r"pressure $p/k$")
     p.set_ylabel(r"modulus ($k$)")
-    p.set_title(f"(k) bulk and shear moduli (mean ± s.e., n = {n})")
+    p.set_title(f"(k) moduli of the packings, full Hessian (mean ± s.e., n = {n})")
     p.legend(fontsize=7)
 
     # (l) susceptibility
@@ -761,8 +771,10 @@ def _isotropic_claims(iso, m, s, claims, sentences, numbers, samples) -> None:
     rows = (
         ("iso_dz", "excess_coordination", f"Δz ∝ p^{{1/2}} (harmonic; {ref})"),
         ("iso_phi", "packing_fraction", f"φ − φ_c ∝ p (harmonic: p ∝ (φ − φ_c)^{{α−1}}; {ref})"),
-        ("iso_bulk", "bulk_modulus", f"B ∝ p^0 (harmonic; {ref})"),
-        ("iso_shear", "shear_modulus", f"G ∝ p^{{1/2}} (harmonic; {ref})"),
+        ("iso_bulk", "bulk_modulus", f"B ∝ p^0 (harmonic; {ref}; B of the packing, "
+                                     "contact-force term included)"),
+        ("iso_shear", "shear_modulus", f"G ∝ p^{{1/2}} (harmonic; {ref}; G of the packing, "
+                                       "contact-force term included)"),
         ("iso_ratio", "ratio_vs_excess", f"G/B ∝ Δz ({ref})"),
     )
     for cid, key, paper in rows:
@@ -788,6 +800,28 @@ def _isotropic_claims(iso, m, s, claims, sentences, numbers, samples) -> None:
             not_comparable="No exponent could be fitted ({reason})."))
         numbers[f"iso_{key}_exponent"] = f.exponent
         numbers[f"iso_{key}_exponent_err"] = f.exponent_err
+    if "shear_modulus_unstressed" in e:
+        fu, fr = e["shear_modulus_unstressed"], e["ratio_vs_excess_unstressed"]
+        d = iso["data"]
+        ok = np.asarray(d["converged"], dtype=bool)
+        g = np.where(ok, np.asarray(d["shear_modulus"], dtype=float), np.nan)
+        gu = np.where(ok, np.asarray(d["shear_modulus_unstressed"], dtype=float), np.nan)
+        excess = np.nanmean(np.where(ok, np.asarray(d["excess_contacts"], float), np.nan), 0)
+        fitted = np.nonzero(excess >= m["isotropic"].get("min_excess", 10.0))[0]
+        j = int(fitted[-1]) if len(fitted) else int(np.argmin(js.pressures))
+        over = float(np.nanmean(gu[:, j]) / np.nanmean(g[:, j]))
+        sentences.append(Sentence(
+            f"What changed (issue 24): B and G are the moduli of the packing, from the full "
+            f"Hessian (the contact-force term −(f/r)(I − nnᵀ) included) with the non-affine "
+            f"relaxation (B = −A dP/dA, G the stress–strain shear modulus); before, they were "
+            f"the unstressed contact network's (stiffness term only), whose G is {over:.2f} "
+            f"times larger at p = {js.pressures[j]:.2g} and scales as p^{fu.exponent:.2f} ± "
+            f"{fu.exponent_err:.2f} (G/B ∝ Δz^{fr.exponent:.2f} ± {fr.exponent_err:.2f})."))
+        numbers.update({"iso_shear_modulus_unstressed_exponent": fu.exponent,
+                        "iso_shear_modulus_unstressed_exponent_err": fu.exponent_err,
+                        "iso_ratio_unstressed_exponent": fr.exponent,
+                        "iso_ratio_unstressed_exponent_err": fr.exponent_err,
+                        "iso_unstressed_over_packing_shear": over})
     c = Claim.judged("iso_phi_c", f"φ_c ≈ {PHI_C_PUBLISHED[0]} for 2D 50:50 bidisperse 1:1.4 ({ref})",
                      [Measured("φ_c (fit φ = φ_c + C p^b)", js.phi_c, js.phi_c_err, n)],
                      within(js.phi_c, js.phi_c_err, PHI_C_PUBLISHED[0],
