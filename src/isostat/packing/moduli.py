@@ -50,6 +50,14 @@ only the grains relax.  ``affine_*``: the same without the relaxation (``Ξ`` dr
 Rattlers (fewer than ``d + 1 = 3`` contacts, removed iteratively) and their contacts are left
 out: in a packing converged to ``max|F| ≤ force_tol p d`` they carry forces of that order only.
 
+A packing relaxed with the box *size* free but its *shape* fixed is stable against grain
+displacements (``unstable_modes = 0``: the fixed-box Hessian has no negative eigenvalue, counted
+from the inertia of its LU) but may be unstable to shear: a shear modulus can be negative
+(Dagois-Bohy et al., PRL 109, 095703 (2012); e.g. ``N = 1000`` Hertz at ``p = 1e-3``, seed 4).
+Near such an instability the linear response holds only for very small strains.  The moduli are
+those of the state given; near jamming the smallest (``G_pure`` of a Hertzian packing at
+``p = 1e-4``) move by ~1e-3 relative within the packing's own force tolerance.
+
 The unstressed network
 ----------------------
 :func:`network_moduli`: the same deformation of a spring network at rest (bar stiffness
