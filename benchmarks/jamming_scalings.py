@@ -57,7 +57,9 @@ def _table(p, d):
             "shear_modulus_unstressed": ms("shear_modulus_unstressed"),
             "G_over_B": float(np.mean(g / b)) if n else math.nan,
             "G_over_B_unstressed": float(np.mean(gu / bu)) if n else math.nan,
-            "G_unstressed_over_G": float(np.mean(gu / g)) if n else math.nan})
+            "G_unstressed_over_G": float(np.mean(gu) / np.mean(g)) if n else math.nan,
+            "negative_shear": int(np.sum(np.minimum(*(np.asarray(d[k], float)[sel, j] for k in
+                                                      ("shear_pure", "shear_simple"))) < 0))})
     return rows
 
 
@@ -104,7 +106,7 @@ def main() -> None:
     print(f"converged: {int(conv.sum())}/{conv.size} (packing, pressure) points; moduli "
           f"trusted: {int(trusted.sum())}/{trusted.size}")
     print(f"{'p':>9} {'n':>3} {'dz':>16} {'phi':>9} {'B':>18} {'G':>20} {'G_unstr':>20} "
-          f"{'G/B':>9} {'Gu/Bu':>9} {'Gu/G':>6}")
+          f"{'G/B':>9} {'Gu/Bu':>9} {'<Gu>/<G>':>8} {'G<0':>4}")
     for r in rows:
         print(f"{r['pressure']:9.3g} {r['packings']:3d} "
               f"{r['excess_coordination'][0]:8.4f}±{r['excess_coordination'][1]:<7.4f}"
@@ -113,8 +115,10 @@ def main() -> None:
               f"{r['shear_modulus'][0]:10.3e}±{r['shear_modulus'][1]:<9.2e}"
               f"{r['shear_modulus_unstressed'][0]:10.3e}±{r['shear_modulus_unstressed'][1]:<9.2e}"
               f"{r['G_over_B']:9.3e} {r['G_over_B_unstressed']:9.3e} "
-              f"{r['G_unstressed_over_G']:6.2f}")
+              f"{r['G_unstressed_over_G']:8.2f} {r['negative_shear']:4d}")
     e = js.exponents
+    print("(G/B: mean over packings of G/B; <Gu>/<G>: ratio of the means; G<0: packings with a "
+          "negative pure or simple shear modulus, unstable to that shear at fixed box shape)")
     print(f"fits (bootstrap over {js.samples} packings, {args.n_boot} resamples; Δz, G and G/B "
           f"where mean excess contacts >= {args.min_excess:g}):")
     lines = [("Δz ∝ p^a", "excess_coordination"), ("B ∝ p^c", "bulk_modulus"),
