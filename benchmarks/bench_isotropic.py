@@ -5,14 +5,34 @@ state to the default tolerances (max |F| <= 1e-6 p d, |P - p| <= 1e-6 p).
 Prints: wall time, FIRE steps, time per grain per step, the achieved residuals, φ and Δz; and
 the same packing reached by decompression continuation (1e-2 -> 1e-5 in half decades).
 Usage: python benchmarks/bench_isotropic.py [--sizes 1000,4096] [--seed 0]
+
+Peer side by side (issue 24, part 3): ``--peer-only`` (or after the above) the same protocol run
+by isostat and by jax-md's FIRE on CPU, per (N, seed): see :func:`peer_comparison`.
+    python benchmarks/bench_isotropic.py --peer-only --peer-sizes 256,1000 --peer-seeds 1,2,3 \
+        --jaxmd-python /tmp/jaxmd-venv/bin/python
+jax-md is a benchmark-only dependency in its own environment (``python3 -m venv /tmp/jaxmd-venv
+&& /tmp/jaxmd-venv/bin/pip install jax jax-md``); without it the section says so and how to
+install it.  isostat never imports jax.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import math
+import os
+import resource
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
+
+from isostat.packing import _isotropic_kernels as _kern
+from isostat.packing import isotropic as _iso
+from isostat.packing.gravity import DT_MAX, DT_MIN, DT_START, SKIN
 
 
 def main() -> None:
@@ -20,7 +40,11 @@ def main() -> None:
     ap.add_argument("--sizes", default="1000,4096")
     ap.add_argument("--pressure", type=float, default=1e-5)
     ap.add_argument("--seed", type=int, default=0)
+    _add_peer_arguments(ap)
     args = ap.parse_args()
+    if args.peer_only:
+        peer_comparison(args)
+        return
     from isostat.packing.isotropic import (count_isotropic_contacts, generate_isotropic_packing,
                                            relax_isotropic)
 
@@ -45,6 +69,221 @@ def main() -> None:
         print(f"N = {n:5d}  p = {args.pressure:g}  ladder: {dt:7.2f} s  {pk.steps:8d} steps  "
               f"{1e9 * dt / (n * pk.steps):6.1f} ns/grain/step  converged={pk.converged}  "
               f"phi = {pk.packing_fraction:.5f}  dz = {cc.excess_coordination:.4f}")
+    if args.peer != "none":
+        peer_comparison(args)
+
+
+# ------------------------------------------------------------------ peer: jax-md (issue 24.3)
+
+#: How to get the peer (a separate environment: jax is never a dependency of isostat).
+JAXMD_INSTALL = ("python3 -m venv /tmp/jaxmd-venv && /tmp/jaxmd-venv/bin/pip install jax jax-md; "
+                 "then pass --jaxmd-python /tmp/jaxmd-venv/bin/python (or set "
+                 "ISOSTAT_JAXMD_PYTHON)")
+_PEER_SCRIPT = Path(__file__).with_name("_jaxmd_peer.py")
+
+
+def _add_peer_arguments(ap: argparse.ArgumentParser) -> None:
+    ap.add_argument("--peer", choices=("jaxmd", "none"), default="jaxmd",
+                    help="run the jax-md side by side after the isostat benchmark")
+    ap.add_argument("--peer-only", action="store_true", help="only the side by side")
+    ap.add_argument("--peer-sizes", default="256,1000")
+    ap.add_argument("--peer-seeds", default="1,2,3")
+    ap.add_argument("--peer-modes", default="pressure,fixed",
+                    help="pressure: both barostat FIRE from the same random state; fixed: both "
+                         "fixed-box FIRE at the box isostat ends at, same initial positions")
+    ap.add_argument("--peer-max-steps", type=int, default=3_000_000)
+    ap.add_argument("--jaxmd-python", default=os.environ.get("ISOSTAT_JAXMD_PYTHON", ""),
+                    help="Python of an environment with jax and jax-md (default "
+                         "$ISOSTAT_JAXMD_PYTHON)")
+    ap.add_argument("--jaxmd-threads", type=int, default=1,
+                    help="XLA CPU threads for the peer (1: single-threaded like isostat's "
+                         "numba kernels; 0: XLA's default)")
+
+
+def jaxmd_available(python: str) -> str:
+    """"" when ``python`` imports jax_md, else why not."""
+    if not python:
+        return "no --jaxmd-python given"
+    try:
+        r = subprocess.run([python, "-c", "import jax, jax_md"], capture_output=True, text=True,
+                           timeout=600)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        return f"{python}: {exc}"
+    return "" if r.returncode == 0 else f"{python}: {r.stderr.strip().splitlines()[-1:]}"
+
+
+def initial_state(n: int, seed: int):
+    """The random initial state of ``generate_isotropic_packing(n, pressure, seed=seed)``
+    (default bidisperse mixture): reduced positions, box, diameters, masses, redrawn from the
+    same generator in the same order as :mod:`isostat.packing.isotropic` does."""
+    rng, _ = _iso._rng(seed)
+    d = _iso._diameters(n, "bidisperse", 0.1, _iso.SIZE_RATIO, rng)
+    masses = d**2 / np.mean(d**2)
+    box = math.sqrt(np.sum(np.pi * d**2) / 4.0 / _iso.INITIAL_PACKING_FRACTION)
+    return rng.random((n, 2)), box, d, masses
+
+
+def fire_time_steps(masses) -> tuple[float, float]:
+    """isostat's FIRE ``dt_start`` and ``dt_max`` for harmonic contacts (``k = 1``)."""
+    root = math.sqrt(float(np.min(masses)))
+    return DT_START * root, DT_MAX * root
+
+
+def run_jaxmd(python: str, mode: str, s0, box0: float, diameters, masses, pressure: float,
+              force_tol: float, pressure_tol: float, max_steps: int, threads: int = 1,
+              chunk: int = 20_000) -> dict:
+    """Run :mod:`_jaxmd_peer` in a subprocess (``python``) and return its record plus
+    ``wall_s`` (the whole subprocess, interpreter start and jax import included) and
+    ``cpu_s`` (its user + system time).  Tolerances as isostat's (units of ``p d``, relative)."""
+    dt_start, dt_max = fire_time_steps(masses)
+    env = dict(os.environ)
+    env["JAX_PLATFORMS"] = "cpu"
+    if threads > 0:
+        env["XLA_FLAGS"] = (env.get("XLA_FLAGS", "") + " --xla_cpu_multi_thread_eigen=false "
+                            f"intra_op_parallelism_threads={threads}").strip()
+    with tempfile.TemporaryDirectory(prefix="isostat-jaxmd-") as tmp:
+        fin, fout = os.path.join(tmp, "in.npz"), os.path.join(tmp, "out.npz")
+        np.savez(fin, mode=mode, s0=np.asarray(s0, dtype=np.float64), box0=float(box0),
+                 diameters=np.asarray(diameters), masses=np.asarray(masses),
+                 pressure=float(pressure), force_tol_abs=force_tol * pressure,
+                 pressure_tol_abs=pressure_tol * pressure, max_steps=int(max_steps),
+                 chunk=int(chunk), skin=float(SKIN), dt_start=dt_start, dt_max=dt_max)
+        ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t0 = time.perf_counter()
+        r = subprocess.run([python, str(_PEER_SCRIPT), fin, fout], env=env, capture_output=True,
+                           text=True)
+        wall = time.perf_counter() - t0
+        ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        if r.returncode != 0:
+            raise RuntimeError(f"jax-md peer failed ({r.returncode}):\n{r.stderr[-3000:]}")
+        with np.load(fout) as f:
+            out = {k: f[k][()] if f[k].ndim == 0 else np.array(f[k]) for k in f.files}
+    out["wall_s"] = wall
+    out["cpu_s"] = (ru1.ru_utime - ru0.ru_utime) + (ru1.ru_stime - ru0.ru_stime)
+    return out
+
+
+def packing_summary(template, positions, box: float) -> dict:
+    """φ, z, Δz, energy per grain, max|F|/(p d) and |P/p - 1| of a state, by isostat's own
+    functions: the one definition applied to both codes' results (``template``: an isostat
+    packing of the same grains, whose positions and box are replaced)."""
+    L = float(box)
+    pos = np.asarray(positions, dtype=np.float64) % L
+    pos.setflags(write=False)
+    pk = dataclasses.replace(template, positions=pos, box=L)
+    c = _iso.find_isotropic_contacts(pk)
+    cc = _iso.count_isotropic_contacts(pk, c)
+    forces, pint = _iso.isotropic_forces(pk)
+    n_nr = pk.n_grains - cc.n_rattlers
+    # harmonic: U = Σ δ^2 / 2 (k = 1); Hertz: Σ δ^{5/2} / (5/2)
+    u = float(np.sum(c.overlap ** pk.alpha) / pk.alpha)
+    return dict(phi=pk.packing_fraction, z=2.0 * cc.contacts / n_nr if n_nr else float("nan"),
+                dz=cc.excess_coordination, rattlers=cc.n_rattlers, energy_per_grain=u / pk.n_grains,
+                fmax_pd=float(np.max(np.hypot(*forces.T))) / pk.pressure,
+                dp=abs(pint - pk.pressure) / pk.pressure)
+
+
+def _fmt_row(name, wall, cpu, steps, summ, conv, extra=""):
+    return (f"  {name:<14s} {wall:8.2f} {cpu:8.2f} {steps:9d} {1e6 * wall / max(steps, 1):8.1f}  "
+            f"{summ['phi']:.6f} {summ['z']:7.4f} {summ['dz']:7.4f} {summ['rattlers']:4d} "
+            f"{summ['energy_per_grain']:11.5e} {summ['fmax_pd']:8.2g} {summ['dp']:8.2g} "
+            f"{'yes' if conv else 'NO':>4s}{extra}")
+
+
+def peer_comparison(args) -> None:
+    """isostat and jax-md side by side on the same protocol, per (N, seed) and mode.
+
+    * ``pressure``: isostat's :func:`generate_isotropic_packing` (FIRE on the enthalpy, box
+      dof) against jax-md's ``fire_descent_box(scalar_pressure=p, hydrostatic_strain=True)``,
+      from the same random initial state (same diameters, reduced positions, box at
+      φ = 0.86, masses, dt_start, dt_max), to the same tolerances
+      ``max|F| <= force_tol p d`` and ``|P - p| <= pressure_tol p``.
+    * ``fixed``: both codes' fixed-box FIRE (isostat's kernel with ``fixed_box=True``, jax-md's
+      ``fire_descent``) at the box isostat's pressure run ends at, from the same initial
+      reduced positions, to ``max|F| <= force_tol p d``: the minimisers alone, no barostat.
+
+    φ, z (contacts per non-rattler grain), Δz, E/N, max|F|/(p d) and |P/p - 1| are computed by
+    :func:`packing_summary` for both results.  Times: isostat in this process (numba kernels
+    loaded from the cache by a warm-up); jax-md ``total`` = the whole subprocess (interpreter,
+    jax import, tracing, XLA compilation, run), ``run`` = the compiled FIRE loop only.
+    """
+    p = args.pressure
+    ft, pt = _iso.DEFAULT_FORCE_TOL, _iso.DEFAULT_PRESSURE_TOL
+    sizes = [int(s) for s in args.peer_sizes.split(",")]
+    seeds = [int(s) for s in args.peer_seeds.split(",")]
+    modes = [m for m in args.peer_modes.split(",") if m]
+    print(f"\n== peer side by side: isostat vs jax-md FIRE (CPU), p = {p:g}, bidisperse 1:1.4, "
+          f"harmonic k = 1, max|F| <= {ft:g} p d, |P/p - 1| <= {pt:g}")
+    why = jaxmd_available(args.jaxmd_python) if args.peer == "jaxmd" or args.peer_only else "off"
+    if why:
+        print(f"jax-md peer absent ({why}).  To run it: {JAXMD_INSTALL}")
+        return
+    print(f"load average {os.getloadavg()[0]:.2f} at start; jax-md XLA threads: "
+          f"{args.jaxmd_threads or 'default'}; python {sys.version.split()[0]}")
+    _iso.generate_isotropic_packing(16, 1e-2, seed=0)  # numba kernels from the cache
+    head = (f"  {'':<14s} {'wall_s':>8s} {'cpu_s':>8s} {'steps':>9s} {'us/step':>8s}  "
+            f"{'phi':>8s} {'z':>7s} {'dz':>7s} {'ratt':>4s} {'E/N':>11s} {'|F|/pd':>8s} "
+            f"{'|P/p-1|':>8s} {'conv':>4s}")
+    ratios = {m: [] for m in modes}
+    for n in sizes:
+        for seed in seeds:
+            s0, box0, d, masses = initial_state(n, seed)
+            c0 = time.process_time()
+            t0 = time.perf_counter()
+            pk = _iso.generate_isotropic_packing(n, p, seed=seed)
+            iso_wall, iso_cpu = time.perf_counter() - t0, time.process_time() - c0
+            if not np.array_equal(pk.diameters, d):
+                raise RuntimeError("initial_state no longer reproduces isostat's diameters")
+            for mode in modes:
+                print(f"N = {n}  seed = {seed}  mode = {mode}   (load {os.getloadavg()[0]:.2f})")
+                print(head)
+                if mode == "pressure":
+                    iso = dict(wall=iso_wall, cpu=iso_cpu, steps=pk.steps, conv=pk.converged,
+                               summ=packing_summary(pk, pk.positions, pk.box))
+                    jx = run_jaxmd(args.jaxmd_python, "pressure", s0, box0, d, masses, p, ft,
+                                   pt, args.peer_max_steps, args.jaxmd_threads)
+                else:
+                    s = np.array(s0)
+                    root = math.sqrt(float(masses.min()))
+                    c0 = time.process_time()
+                    t0 = time.perf_counter()
+                    _, steps, fmax, _, _, _, _, conv = _kern.fire_barostat(
+                        s, float(pk.box), 0.5 * d, masses, 1.0, 2.0, p, ft * p, pt * p,
+                        args.peer_max_steps, DT_START * root, DT_MAX * root, DT_MIN * root,
+                        SKIN, True)
+                    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+                    iso = dict(wall=wall, cpu=cpu, steps=int(steps), conv=bool(conv),
+                               summ=packing_summary(pk, s * pk.box, pk.box))
+                    jx = run_jaxmd(args.jaxmd_python, "fixed", s0, pk.box, d, masses, p, ft, pt,
+                                   args.peer_max_steps, args.jaxmd_threads)
+                js = packing_summary(pk, np.asarray(jx["s"]) * float(jx["box"]), jx["box"])
+                jconv = bool(js["fmax_pd"] <= ft and (mode == "fixed" or js["dp"] <= pt))
+                print(_fmt_row("isostat", iso["wall"], iso["cpu"], iso["steps"], iso["summ"],
+                               iso["conv"]))
+                print(_fmt_row("jax-md total", jx["wall_s"], jx["cpu_s"], int(jx["steps"]), js,
+                               jconv))
+                print(f"  {'jax-md run':<14s} {jx['run_s']:8.2f} {'':>8s} {int(jx['steps']):9d} "
+                      f"{1e6 * jx['run_s'] / max(int(jx['steps']), 1):8.1f}  (compiled FIRE loop "
+                      f"only; import {jx['import_s']:.1f} s, setup {jx['setup_s']:.1f} s, "
+                      f"compile {jx['compile_s']:.1f} s, {int(jx['reallocations'])} list "
+                      f"reallocations; jax-md's own max|F|/pd {jx['max_force'] / p:.2g}, "
+                      f"E/N {jx['energy'] / n:.5e})")
+                r_run = jx["run_s"] / iso["wall"]
+                r_tot = jx["wall_s"] / iso["wall"]
+                r_step = (jx["run_s"] / max(int(jx["steps"]), 1)) / (iso["wall"] / iso["steps"])
+                ratios[mode].append((n, seed, r_run, r_tot, r_step))
+                print(f"  ratio jax-md / isostat: run {r_run:.2f}x, total {r_tot:.2f}x, "
+                      f"steps {int(jx['steps']) / iso['steps']:.2f}x, time per step "
+                      f"{r_step:.2f}x")
+    print("\nsummary (jax-md time / isostat time; > 1: isostat faster)")
+    for mode in modes:
+        for n in sizes:
+            rs = [r for r in ratios[mode] if r[0] == n]
+            if rs:
+                print(f"  {mode:<8s} N = {n:5d}: run {np.median([r[2] for r in rs]):.2f}x  "
+                      f"total {np.median([r[3] for r in rs]):.2f}x  per step "
+                      f"{np.median([r[4] for r in rs]):.2f}x  (median of {len(rs)} seeds)")
+    print(f"load average {os.getloadavg()[0]:.2f} at end")
 
 
 if __name__ == "__main__":

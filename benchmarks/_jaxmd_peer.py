@@ -1,0 +1,195 @@
+"""The jax-md side of the peer comparison in ``bench_isotropic.py`` (issue 24, part 3).
+
+Run by ``bench_isotropic.py`` in a subprocess with the Python of a separate environment that has
+``jax`` and ``jax-md`` (a benchmark-only dependency: isostat never imports jax):
+
+    python _jaxmd_peer.py IN.npz OUT.npz
+
+``IN.npz`` holds the protocol (arrays written by :func:`bench_isotropic.run_jaxmd`), ``OUT.npz``
+receives the result.  This file imports neither isostat nor numba.
+
+What it runs (float64: ``jax_enable_x64``):
+
+* ``mode = "pressure"``: :func:`jax_md.minimize.fire_descent_box` with ``scalar_pressure = p`` and
+  ``hydrostatic_strain=True`` (FIRE on the enthalpy ``U + p A`` with an isotropic box degree of
+  freedom: jax-md's own barostat FIRE, its default box mass 1 and box preconditioner ``N``),
+  stopped when ``max_i |F_i| <= force_tol`` and ``|P - p| <= pressure_tol`` (absolute, the same
+  numbers isostat uses).
+* ``mode = "fixed"``: :func:`jax_md.minimize.fire_descent` at a fixed box, stopped when
+  ``max_i |F_i| <= force_tol``.
+
+Energy: :func:`jax_md.energy.soft_sphere_neighbor_list` (``U = ε/α (1 - r/σ)^α``) with two
+species, ``σ_ab = (d_a + d_b)/2`` and ``ε_ab = σ_ab^2``, ``α = 2``: then
+``U = (1/2) (σ - r)^2``, isostat's one-sided harmonic contact with ``k = 1`` on every pair.
+Positions are fractional (``space.periodic_general``), the neighbour list a cell list with
+``dr_threshold`` = isostat's skin, rebuilt by jax-md when a grain has moved half of it; an
+overflow of its fixed capacity is caught after each chunk of steps and the chunk redone with a
+larger list.  Masses and the FIRE time steps (``dt_start``, ``dt_max``) are isostat's; the other
+FIRE constants (``n_min = 5``, ``f_inc = 1.1``, ``f_dec = 0.5``, ``α_start = 0.1``,
+``f_α = 0.99``) are the same in both codes by default.
+
+Timing: ``compile_s`` is the time spent in ``jit(...).lower(...).compile()`` (once, plus once
+more after each neighbour-list reallocation); ``run_s`` the time of the compiled chunks (with
+``block_until_ready``); ``setup_s`` building the energy and the first neighbour list.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+
+
+def _run(inp: dict) -> dict:
+    t_import = time.perf_counter()
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    import jax.numpy as jnp
+    from jax_md import energy, minimize, space
+
+    t0 = time.perf_counter()
+    import_s = t0 - t_import
+    mode = str(inp["mode"])
+    s0 = np.asarray(inp["s0"], dtype=np.float64)
+    box0 = float(inp["box0"])
+    diam = np.asarray(inp["diameters"], dtype=np.float64)
+    masses = np.asarray(inp["masses"], dtype=np.float64)
+    p = float(inp["pressure"])
+    ftol = float(inp["force_tol_abs"])
+    ptol = float(inp["pressure_tol_abs"])
+    max_steps = int(inp["max_steps"])
+    chunk = int(inp["chunk"])
+    skin = float(inp["skin"])
+    sizes = np.unique(diam)
+    if len(sizes) > 2:
+        raise SystemExit("the jax-md peer supports the bidisperse mixture only "
+                         f"({len(sizes)} distinct diameters given)")
+    species = np.searchsorted(sizes, diam).astype(np.int32)
+    sig = 0.5 * (sizes[:, None] + sizes[None, :])
+    eps = sig**2   # ε/α (1 - r/σ)^α = (1/2)(σ - r)^2 for α = 2: k = 1 on every pair
+
+    box_mat = jnp.eye(2, dtype=jnp.float64) * box0
+    displacement, shift = space.periodic_general(box_mat, fractional_coordinates=True)
+    neighbor_fn, energy_fn = energy.soft_sphere_neighbor_list(
+        displacement, box_mat, species=jnp.asarray(species), sigma=jnp.asarray(sig),
+        epsilon=jnp.asarray(eps), alpha=2.0, dr_threshold=skin, fractional_coordinates=True)
+    R = jnp.asarray(s0 % 1.0)
+    mass = jnp.asarray(masses)
+    nbrs = neighbor_fn.allocate(R, box=box_mat)
+    dt_start, dt_max = float(inp["dt_start"]), float(inp["dt_max"])
+
+    if mode == "pressure":
+        init_fn, apply_fn = minimize.fire_descent_box(
+            energy_fn, shift, dt_start=dt_start, dt_max=dt_max, scalar_pressure=p,
+            hydrostatic_strain=True)
+        state = init_fn(R, box_mat, mass=mass, neighbor=nbrs)
+
+        def residuals(st):
+            # box_force = v F^{-T} / box_factor with v = (W - 2 p A)/2 I (hydrostatic) and
+            # F = (L / L0) I, so P - p = tr(v) / (2 A)
+            L = st.box[0, 0]
+            v = st.box_force * st.box_factor * (L / box0)
+            dp = jnp.trace(v) / (2.0 * L * L)
+            fmax = jnp.sqrt(jnp.max(jnp.sum(st.force**2, axis=1)))
+            return fmax, dp
+
+        def done(st):
+            fmax, dp = residuals(st)
+            return (fmax <= ftol) & (jnp.abs(dp) <= ptol)
+
+        def step(st, nb):
+            nb = nb.update(st.position, box=st.box)
+            st = apply_fn(st, neighbor=nb)
+            return st, nb
+    elif mode == "fixed":
+        init_fn, apply_fn = minimize.fire_descent(
+            lambda r, **kw: energy_fn(r, box=box_mat, **kw), shift, dt_start=dt_start,
+            dt_max=dt_max)
+        state = init_fn(R, mass=mass, neighbor=nbrs)
+
+        def residuals(st):
+            fmax = jnp.sqrt(jnp.max(jnp.sum(st.force**2, axis=1)))
+            return fmax, jnp.zeros(())
+
+        def done(st):
+            return residuals(st)[0] <= ftol
+
+        def step(st, nb):
+            nb = nb.update(st.position, box=box_mat)
+            st = apply_fn(st, neighbor=nb)
+            return st, nb
+    else:
+        raise SystemExit(f"unknown mode {mode!r}")
+    # while_loop carries need fixed dtypes: dt and alpha start as Python floats
+    state = state.set(dt=jnp.asarray(dt_start, jnp.float64),
+                      alpha=jnp.asarray(0.1, jnp.float64))
+
+    def run_chunk(st, nb, budget):
+        def cond(c):
+            st, nb, i = c
+            return (i < budget) & ~done(st) & (nb.did_buffer_overflow == 0)
+
+        def body(c):
+            st, nb, i = c
+            st, nb = step(st, nb)
+            return st, nb, i + 1
+
+        return jax.lax.while_loop(cond, body, (st, nb, jnp.zeros((), jnp.int64)))
+
+    jit_chunk = jax.jit(run_chunk)
+    setup_s = time.perf_counter() - t0
+    compile_s = 0.0
+    run_s = 0.0
+    compiled = None
+    steps = 0
+    reallocations = 0
+    while steps < max_steps:
+        if compiled is None:
+            tc = time.perf_counter()
+            compiled = jit_chunk.lower(state, nbrs, jnp.int64(chunk)).compile()
+            compile_s += time.perf_counter() - tc
+        tr = time.perf_counter()
+        budget = min(chunk, max_steps - steps)
+        new_state, new_nbrs, k = compiled(state, nbrs, jnp.int64(budget))
+        jax.block_until_ready(new_state.position)
+        run_s += time.perf_counter() - tr
+        if int(new_nbrs.did_buffer_overflow) != 0:
+            # redo the chunk from its start with a larger list (jax-md's documented recipe)
+            tr = time.perf_counter()
+            box_now = state.box if mode == "pressure" else box_mat
+            nbrs = neighbor_fn.allocate(state.position, box=box_now)
+            run_s += time.perf_counter() - tr
+            reallocations += 1
+            compiled = None
+            continue
+        state, nbrs = new_state, new_nbrs
+        steps += int(k)
+        if bool(done(state)):
+            break
+    fmax, dp = (float(x) for x in residuals(state))
+    box = float(state.box[0, 0]) if mode == "pressure" else box0
+    e = float(energy_fn(state.position, neighbor=neighbor_fn.allocate(
+        state.position, box=state.box if mode == "pressure" else box_mat),
+        box=state.box if mode == "pressure" else box_mat))
+    return dict(s=np.asarray(state.position), box=box, steps=steps,
+                converged=bool(fmax <= ftol and (mode == "fixed" or abs(dp) <= ptol)),
+                max_force=fmax, pressure_error=dp, energy=e, import_s=import_s,
+                setup_s=setup_s, compile_s=compile_s, run_s=run_s,
+                reallocations=reallocations, jax_version=jax.__version__,
+                x64=bool(jax.config.read("jax_enable_x64")),
+                backend=jax.default_backend())
+
+
+def main(argv: list[str]) -> None:
+    if len(argv) != 3:
+        raise SystemExit(__doc__)
+    with np.load(argv[1], allow_pickle=False) as f:
+        inp = {k: f[k] for k in f.files}
+    out = _run(inp)
+    np.savez(argv[2], **{k: np.asarray(v) for k, v in out.items()})
+
+
+if __name__ == "__main__":
+    main(sys.argv)
