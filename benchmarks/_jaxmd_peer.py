@@ -30,7 +30,7 @@ FIRE constants (``n_min = 5``, ``f_inc = 1.1``, ``f_dec = 0.5``, ``α_start = 0.
 
 Timing: ``compile_s`` is the time spent in ``jit(...).lower(...).compile()`` (once, plus once
 more after each neighbour-list reallocation); ``run_s`` the time of the compiled chunks (with
-``block_until_ready``); ``setup_s`` building the energy and the first neighbour list.
+``block_until_ready``; ``run_cpu_s`` their process CPU time, all threads); ``setup_s`` building the energy and the first neighbour list.
 """
 
 from __future__ import annotations
@@ -142,6 +142,7 @@ def _run(inp: dict) -> dict:
     setup_s = time.perf_counter() - t0
     compile_s = 0.0
     run_s = 0.0
+    run_cpu_s = 0.0
     compiled = None
     steps = 0
     reallocations = 0
@@ -150,11 +151,12 @@ def _run(inp: dict) -> dict:
             tc = time.perf_counter()
             compiled = jit_chunk.lower(state, nbrs, jnp.int64(chunk)).compile()
             compile_s += time.perf_counter() - tc
-        tr = time.perf_counter()
+        tr, cr = time.perf_counter(), time.process_time()
         budget = min(chunk, max_steps - steps)
         new_state, new_nbrs, k = compiled(state, nbrs, jnp.int64(budget))
         jax.block_until_ready(new_state.position)
         run_s += time.perf_counter() - tr
+        run_cpu_s += time.process_time() - cr
         if int(new_nbrs.did_buffer_overflow) != 0:
             # redo the chunk from its start with a larger list (jax-md's documented recipe)
             tr = time.perf_counter()
@@ -176,7 +178,7 @@ def _run(inp: dict) -> dict:
     return dict(s=np.asarray(state.position), box=box, steps=steps,
                 converged=bool(fmax <= ftol and (mode == "fixed" or abs(dp) <= ptol)),
                 max_force=fmax, pressure_error=dp, energy=e, import_s=import_s,
-                setup_s=setup_s, compile_s=compile_s, run_s=run_s,
+                setup_s=setup_s, compile_s=compile_s, run_s=run_s, run_cpu_s=run_cpu_s,
                 reallocations=reallocations, jax_version=jax.__version__,
                 x64=bool(jax.config.read("jax_enable_x64")),
                 backend=jax.default_backend())

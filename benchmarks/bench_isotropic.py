@@ -262,7 +262,8 @@ def peer_comparison(args) -> None:
                                iso["conv"]))
                 print(_fmt_row("jax-md total", jx["wall_s"], jx["cpu_s"], int(jx["steps"]), js,
                                jconv))
-                print(f"  {'jax-md run':<14s} {jx['run_s']:8.2f} {'':>8s} {int(jx['steps']):9d} "
+                print(f"  {'jax-md run':<14s} {jx['run_s']:8.2f} {jx['run_cpu_s']:8.2f} "
+                      f"{int(jx['steps']):9d} "
                       f"{1e6 * jx['run_s'] / max(int(jx['steps']), 1):8.1f}  (compiled FIRE loop "
                       f"only; import {jx['import_s']:.1f} s, setup {jx['setup_s']:.1f} s, "
                       f"compile {jx['compile_s']:.1f} s, {int(jx['reallocations'])} list "
@@ -271,18 +272,21 @@ def peer_comparison(args) -> None:
                 r_run = jx["run_s"] / iso["wall"]
                 r_tot = jx["wall_s"] / iso["wall"]
                 r_step = (jx["run_s"] / max(int(jx["steps"]), 1)) / (iso["wall"] / iso["steps"])
-                ratios[mode].append((n, seed, r_run, r_tot, r_step))
-                print(f"  ratio jax-md / isostat: run {r_run:.2f}x, total {r_tot:.2f}x, "
-                      f"steps {int(jx['steps']) / iso['steps']:.2f}x, time per step "
-                      f"{r_step:.2f}x")
+                r_cpu = jx["run_cpu_s"] / iso["cpu"]
+                r_cstep = r_cpu * iso["steps"] / max(int(jx["steps"]), 1)
+                ratios[mode].append((n, seed, r_run, r_tot, r_step, r_cpu, r_cstep))
+                print(f"  ratio jax-md / isostat: wall: run {r_run:.2f}x, total {r_tot:.2f}x, "
+                      f"per step {r_step:.2f}x; cpu: run {r_cpu:.2f}x, per step {r_cstep:.2f}x; "
+                      f"steps {int(jx['steps']) / iso['steps']:.2f}x")
     print("\nsummary (jax-md time / isostat time; > 1: isostat faster)")
     for mode in modes:
         for n in sizes:
             rs = [r for r in ratios[mode] if r[0] == n]
             if rs:
-                print(f"  {mode:<8s} N = {n:5d}: run {np.median([r[2] for r in rs]):.2f}x  "
-                      f"total {np.median([r[3] for r in rs]):.2f}x  per step "
-                      f"{np.median([r[4] for r in rs]):.2f}x  (median of {len(rs)} seeds)")
+                med = np.median(np.array([r[2:] for r in rs]), axis=0)
+                print(f"  {mode:<8s} N = {n:5d}: wall: run {med[0]:.2f}x  total {med[1]:.2f}x  "
+                      f"per step {med[2]:.2f}x;  cpu: run {med[3]:.2f}x  per step {med[4]:.2f}x  "
+                      f"(median of {len(rs)} seeds)")
     print(f"load average {os.getloadavg()[0]:.2f} at end")
 
 
