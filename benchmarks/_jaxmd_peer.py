@@ -4,6 +4,7 @@ Run by ``bench_isotropic.py`` in a subprocess with the Python of a separate envi
 ``jax`` and ``jax-md`` (a benchmark-only dependency: isostat never imports jax):
 
     python _jaxmd_peer.py IN.npz OUT.npz
+    python _jaxmd_peer.py --profile N      (where a jax-md FIRE step goes)
 
 ``IN.npz`` holds the protocol (arrays written by :func:`bench_isotropic.run_jaxmd`), ``OUT.npz``
 receives the result.  This file imports neither isostat nor numba.
@@ -184,7 +185,74 @@ def _run(inp: dict) -> dict:
                 backend=jax.default_backend())
 
 
+def profile(n: int, reps: int = 2000) -> None:
+    """Where a jax-md FIRE step goes (float64, one XLA thread if so configured): microseconds
+    per call of the pieces, each in a compiled ``fori_loop`` of ``reps`` calls on a random
+    bidisperse state at φ = 0.845 (``python _jaxmd_peer.py --profile N``)."""
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    import jax.numpy as jnp
+    from jax_md import energy, minimize, space
+
+    rng = np.random.default_rng(0)
+    d = np.where(np.arange(n) < n // 2, 1.0, 1.4)
+    d /= d.mean()
+    box0 = float(np.sqrt(np.sum(np.pi * d**2) / 4.0 / 0.845))
+    sizes = np.unique(d)
+    species = jnp.asarray(np.searchsorted(sizes, d).astype(np.int32))
+    sig = 0.5 * (sizes[:, None] + sizes[None, :])
+    box = jnp.eye(2) * box0
+    disp, shift = space.periodic_general(box, fractional_coordinates=True)
+    nfn, efn = energy.soft_sphere_neighbor_list(disp, box, species=species,
+                                                sigma=jnp.asarray(sig),
+                                                epsilon=jnp.asarray(sig**2), alpha=2.0,
+                                                dr_threshold=0.2, fractional_coordinates=True)
+    R = jnp.asarray(rng.random((n, 2)))
+    nb = nfn.allocate(R, box=box)
+    force = jax.grad(lambda r: -efn(r, neighbor=nb, box=box))
+    eye = jnp.eye(2)
+
+    def virial(r):
+        return jax.grad(lambda e: efn(r, neighbor=nb, box=box, perturbation=eye + e))(
+            jnp.zeros((2, 2)))
+
+    init_b, apply_b = minimize.fire_descent_box(efn, shift, scalar_pressure=1e-5,
+                                                hydrostatic_strain=True)
+    init_f, apply_f = minimize.fire_descent(lambda r, **kw: efn(r, box=box, **kw), shift)
+    sb = init_b(R, box, neighbor=nb)
+    sb = sb.set(dt=jnp.asarray(0.05), alpha=jnp.asarray(0.1))
+    sf = init_f(R, neighbor=nb)
+    sf = sf.set(dt=jnp.asarray(0.05), alpha=jnp.asarray(0.1))
+    pieces = {
+        "energy": (lambda c: (c[0] + 1e-12, c[1] + efn(c[0], neighbor=nb, box=box)),
+                   (R, jnp.zeros(()))),
+        "force (grad)": (lambda c: (c[0] + 1e-12 * force(c[0]), c[1]), (R, jnp.zeros(()))),
+        "force + strain virial": (lambda c: (c[0] + 1e-12 * force(c[0]),
+                                             c[1] + virial(c[0])[0, 0]), (R, jnp.zeros(()))),
+        "neighbour-list update check": (lambda c: (c[0], nfn.update(c[0], c[1], box=box)),
+                                        (R, nb)),
+        "fire_descent step (fixed box)": (lambda c: (apply_f(c[0], neighbor=c[1]), c[1]),
+                                          (sf, nb)),
+        "fire_descent_box step": (lambda c: (apply_b(c[0], neighbor=c[1]), c[1]), (sb, nb)),
+    }
+    print(f"jax-md pieces at N = {n} (float64, {jax.default_backend()}), {reps} calls each:")
+    for name, (fn, c0) in pieces.items():
+        loop = jax.jit(lambda c: jax.lax.fori_loop(0, reps, lambda i, c: fn(c), c))
+        t0 = time.perf_counter()
+        comp = loop.lower(c0).compile()
+        tc = time.perf_counter() - t0
+        t0, c0_cpu = time.perf_counter(), time.process_time()
+        jax.block_until_ready(comp(c0))
+        dt, dc = time.perf_counter() - t0, time.process_time() - c0_cpu
+        print(f"  {name:<32s} {1e6 * dt / reps:9.1f} us/call wall {1e6 * dc / reps:9.1f} us/call "
+              f"cpu   (compile {tc:.1f} s)")
+
+
 def main(argv: list[str]) -> None:
+    if len(argv) == 3 and argv[1] == "--profile":
+        profile(int(argv[2]))
+        return
     if len(argv) != 3:
         raise SystemExit(__doc__)
     with np.load(argv[1], allow_pickle=False) as f:
