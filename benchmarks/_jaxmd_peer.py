@@ -42,6 +42,29 @@ import time
 import numpy as np
 
 
+def _fire(minimize, fnorm_eps: float):
+    """jax-md's ``fire_descent`` and ``fire_descent_box``; with ``fnorm_eps >= 0`` (an
+    experiment, not jax-md as shipped) the ``1e-6`` that both add to ``|F|^2`` in the FIRE
+    mixing ``v <- (1 - a) v + a |v| F / |F|`` is replaced by ``fnorm_eps``.  At ``p = 1e-5``
+    ``sum_i |F_i|^2`` falls far below ``1e-6`` long before convergence, and the mixing then
+    only damps the velocity instead of turning it along the force."""
+    if fnorm_eps < 0:
+        return minimize.fire_descent, minimize.fire_descent_box
+    import inspect
+    import textwrap
+
+    out = []
+    for fn in (minimize.fire_descent, minimize.fire_descent_box):
+        src = textwrap.dedent(inspect.getsource(fn))
+        code = [ln for ln in src.splitlines() if "1e-6" in ln and ("sqrt" in ln or "f**2" in ln)]
+        if len(code) != 1 or code[0].count("1e-6") != 1:
+            raise SystemExit(f"jax-md's {fn.__name__} changed: cannot patch its |F| epsilon")
+        ns = dict(vars(minimize))
+        exec(src.replace(code[0], code[0].replace("1e-6", repr(float(fnorm_eps)))), ns)
+        out.append(ns[fn.__name__])
+    return tuple(out)
+
+
 def _run(inp: dict) -> dict:
     t_import = time.perf_counter()
     import jax
@@ -81,8 +104,9 @@ def _run(inp: dict) -> dict:
     nbrs = neighbor_fn.allocate(R, box=box_mat)
     dt_start, dt_max = float(inp["dt_start"]), float(inp["dt_max"])
 
+    fire_descent, fire_descent_box = _fire(minimize, float(inp.get("fnorm_eps", -1.0)))
     if mode == "pressure":
-        init_fn, apply_fn = minimize.fire_descent_box(
+        init_fn, apply_fn = fire_descent_box(
             energy_fn, shift, dt_start=dt_start, dt_max=dt_max, scalar_pressure=p,
             hydrostatic_strain=True)
         state = init_fn(R, box_mat, mass=mass, neighbor=nbrs)
@@ -105,7 +129,7 @@ def _run(inp: dict) -> dict:
             st = apply_fn(st, neighbor=nb)
             return st, nb
     elif mode == "fixed":
-        init_fn, apply_fn = minimize.fire_descent(
+        init_fn, apply_fn = fire_descent(
             lambda r, **kw: energy_fn(r, box=box_mat, **kw), shift, dt_start=dt_start,
             dt_max=dt_max)
         state = init_fn(R, mass=mass, neighbor=nbrs)

@@ -95,6 +95,9 @@ def _add_peer_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--jaxmd-python", default=os.environ.get("ISOSTAT_JAXMD_PYTHON", ""),
                     help="Python of an environment with jax and jax-md (default "
                          "$ISOSTAT_JAXMD_PYTHON)")
+    ap.add_argument("--jaxmd-fnorm-eps", type=float, default=-1.0,
+                    help="experiment: replace the 1e-6 jax-md's FIRE adds to |F|^2 in its "
+                         "mixing by this (< 0: jax-md as shipped)")
     ap.add_argument("--jaxmd-threads", type=int, default=1,
                     help="XLA CPU threads for the peer (1: single-threaded like isostat's "
                          "numba kernels; 0: XLA's default)")
@@ -131,7 +134,7 @@ def fire_time_steps(masses) -> tuple[float, float]:
 
 def run_jaxmd(python: str, mode: str, s0, box0: float, diameters, masses, pressure: float,
               force_tol: float, pressure_tol: float, max_steps: int, threads: int = 1,
-              chunk: int = 20_000) -> dict:
+              chunk: int = 20_000, fnorm_eps: float = -1.0) -> dict:
     """Run :mod:`_jaxmd_peer` in a subprocess (``python``) and return its record plus
     ``wall_s`` (the whole subprocess, interpreter start and jax import included) and
     ``cpu_s`` (its user + system time).  Tolerances as isostat's (units of ``p d``, relative)."""
@@ -147,7 +150,8 @@ def run_jaxmd(python: str, mode: str, s0, box0: float, diameters, masses, pressu
                  diameters=np.asarray(diameters), masses=np.asarray(masses),
                  pressure=float(pressure), force_tol_abs=force_tol * pressure,
                  pressure_tol_abs=pressure_tol * pressure, max_steps=int(max_steps),
-                 chunk=int(chunk), skin=float(SKIN), dt_start=dt_start, dt_max=dt_max)
+                 chunk=int(chunk), skin=float(SKIN), dt_start=dt_start, dt_max=dt_max,
+                 fnorm_eps=float(fnorm_eps))
         ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         r = subprocess.run([python, str(_PEER_SCRIPT), fin, fout], env=env, capture_output=True,
@@ -219,7 +223,9 @@ def peer_comparison(args) -> None:
         print(f"jax-md peer absent ({why}).  To run it: {JAXMD_INSTALL}")
         return
     print(f"load average {os.getloadavg()[0]:.2f} at start; jax-md XLA threads: "
-          f"{args.jaxmd_threads or 'default'}; python {sys.version.split()[0]}")
+          f"{args.jaxmd_threads or 'default'}; python {sys.version.split()[0]}"
+          + (f"; EXPERIMENT: jax-md FIRE |F|^2 epsilon {args.jaxmd_fnorm_eps:g} (shipped: 1e-6)"
+             if args.jaxmd_fnorm_eps >= 0 else ""))
     _iso.generate_isotropic_packing(16, 1e-2, seed=0)  # numba kernels from the cache
     head = (f"  {'':<14s} {'wall_s':>8s} {'cpu_s':>8s} {'steps':>9s} {'us/step':>8s}  "
             f"{'phi':>8s} {'z':>7s} {'dz':>7s} {'ratt':>4s} {'E/N':>11s} {'|F|/pd':>8s} "
@@ -241,7 +247,8 @@ def peer_comparison(args) -> None:
                     iso = dict(wall=iso_wall, cpu=iso_cpu, steps=pk.steps, conv=pk.converged,
                                summ=packing_summary(pk, pk.positions, pk.box))
                     jx = run_jaxmd(args.jaxmd_python, "pressure", s0, box0, d, masses, p, ft,
-                                   pt, args.peer_max_steps, args.jaxmd_threads)
+                                   pt, args.peer_max_steps, args.jaxmd_threads,
+                                   fnorm_eps=args.jaxmd_fnorm_eps)
                 else:
                     s = np.array(s0)
                     root = math.sqrt(float(masses.min()))
@@ -255,7 +262,8 @@ def peer_comparison(args) -> None:
                     iso = dict(wall=wall, cpu=cpu, steps=int(steps), conv=bool(conv),
                                summ=packing_summary(pk, s * pk.box, pk.box))
                     jx = run_jaxmd(args.jaxmd_python, "fixed", s0, pk.box, d, masses, p, ft, pt,
-                                   args.peer_max_steps, args.jaxmd_threads)
+                                   args.peer_max_steps, args.jaxmd_threads,
+                                   fnorm_eps=args.jaxmd_fnorm_eps)
                 js = packing_summary(pk, np.asarray(jx["s"]) * float(jx["box"]), jx["box"])
                 jconv = bool(js["fmax_pd"] <= ft and (mode == "fixed" or js["dp"] <= pt))
                 print(_fmt_row("isostat", iso["wall"], iso["cpu"], iso["steps"], iso["summ"],
