@@ -29,6 +29,17 @@ larger list.  Masses and the FIRE time steps (``dt_start``, ``dt_max``) are isos
 FIRE constants (``n_min = 5``, ``f_inc = 1.1``, ``f_dec = 0.5``, ``α_start = 0.1``,
 ``f_α = 0.99``) are the same in both codes by default.
 
+Matched with isostat: N, diameters, random initial state (reduced positions and box at
+φ = 0.86), masses, contact law, pressure, both tolerances (checked every step in both codes),
+``dt_start``, ``dt_max`` and the FIRE constants above.  Not matched (each code as it ships):
+the integrator (jax-md velocity Verlet in momenta, isostat semi-implicit Euler); the box degree
+of freedom (jax-md: deformation gradient scaled by ``N``, box mass 1; isostat: ``y = L ln L``
+with the mean grain mass); isostat's rejection of uphill steps and its ``dt_min``, which jax-md
+lacks; jax-md's ``1e-6`` added to ``|F|^2`` in the FIRE mixing (see :func:`_fire`); the
+neighbour-list rebuild rule (jax-md: a grain moved half the skin, box changes not counted;
+isostat: twice the largest drift plus the box shrinkage exceeds the skin).  The final states
+are therefore different minima of the same landscape; φ, z and E/N compare as samples.
+
 Timing: ``compile_s`` is the time spent in ``jit(...).lower(...).compile()`` (once, plus once
 more after each neighbour-list reallocation); ``run_s`` the time of the compiled chunks (with
 ``block_until_ready``; ``run_cpu_s`` their process CPU time, all threads); ``setup_s`` building the energy and the first neighbour list.
