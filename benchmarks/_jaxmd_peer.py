@@ -220,7 +220,7 @@ def _run(inp: dict) -> dict:
                 backend=jax.default_backend())
 
 
-def profile(n: int, reps: int = 2000) -> None:
+def profile(n: int, reps: int = 1000) -> None:
     """Where a jax-md FIRE step goes (float64, one XLA thread if so configured): microseconds
     per call of the pieces, each in a compiled ``fori_loop`` of ``reps`` calls on a random
     bidisperse state at φ = 0.845 (``python _jaxmd_peer.py --profile N``)."""

@@ -92,6 +92,9 @@ def _add_peer_arguments(ap: argparse.ArgumentParser) -> None:
                     help="pressure: both barostat FIRE from the same random state; fixed: both "
                          "fixed-box FIRE at the box isostat ends at, same initial positions")
     ap.add_argument("--peer-max-steps", type=int, default=3_000_000)
+    ap.add_argument("--peer-profile", default="",
+                    help="sizes at which to time one FIRE step of each code (isostat: 2000 steps "
+                         "from the random state; jax-md: _jaxmd_peer.py --profile), e.g. 4096")
     ap.add_argument("--jaxmd-python", default=os.environ.get("ISOSTAT_JAXMD_PYTHON", ""),
                     help="Python of an environment with jax and jax-md (default "
                          "$ISOSTAT_JAXMD_PYTHON)")
@@ -194,6 +197,25 @@ def _fmt_row(name, wall, cpu, steps, summ, conv, extra=""):
             f"{'yes' if conv else 'NO':>4s}{extra}")
 
 
+def profile_step(args, n: int, steps: int = 2000) -> None:
+    """Time per FIRE step of both codes at ``N = n`` without relaxing to the end: isostat's
+    barostat FIRE for ``steps`` steps from the random state (seed 1), and the pieces of a jax-md
+    step (:func:`_jaxmd_peer.profile`)."""
+    c0, t0 = time.process_time(), time.perf_counter()
+    pk = _iso.generate_isotropic_packing(n, args.pressure, seed=1, max_steps=steps)
+    print(f"isostat N = {n}: {pk.steps} barostat FIRE steps from the random state: "
+          f"{1e6 * (time.perf_counter() - t0) / pk.steps:.1f} us/step wall, "
+          f"{1e6 * (time.process_time() - c0) / pk.steps:.1f} us/step cpu "
+          f"(load {os.getloadavg()[0]:.2f})")
+    env = dict(os.environ, JAX_PLATFORMS="cpu")
+    if args.jaxmd_threads > 0:
+        env["XLA_FLAGS"] = ("--xla_cpu_multi_thread_eigen=false "
+                            f"intra_op_parallelism_threads={args.jaxmd_threads}")
+    r = subprocess.run([args.jaxmd_python, str(_PEER_SCRIPT), "--profile", str(n)], env=env,
+                       capture_output=True, text=True)
+    print(r.stdout.rstrip() if r.returncode == 0 else f"jax-md profile failed: {r.stderr[-2000:]}")
+
+
 def peer_comparison(args) -> None:
     """isostat and jax-md side by side on the same protocol, per (N, seed) and mode.
 
@@ -286,6 +308,8 @@ def peer_comparison(args) -> None:
                 print(f"  ratio jax-md / isostat: wall: run {r_run:.2f}x, total {r_tot:.2f}x, "
                       f"per step {r_step:.2f}x; cpu: run {r_cpu:.2f}x, per step {r_cstep:.2f}x; "
                       f"steps {int(jx['steps']) / iso['steps']:.2f}x")
+    for n in [int(x) for x in args.peer_profile.split(",") if x]:
+        profile_step(args, n)
     print("\nsummary (jax-md time / isostat time; > 1: isostat faster)")
     for mode in modes:
         for n in sizes:
