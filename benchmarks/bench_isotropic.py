@@ -88,9 +88,10 @@ def _add_peer_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--peer-only", action="store_true", help="only the side by side")
     ap.add_argument("--peer-sizes", default="256,1000")
     ap.add_argument("--peer-seeds", default="1,2,3")
-    ap.add_argument("--peer-modes", default="pressure,fixed",
+    ap.add_argument("--peer-modes", default="pressure",
                     help="pressure: both barostat FIRE from the same random state; fixed: both "
-                         "fixed-box FIRE at the box isostat ends at, same initial positions")
+                         "fixed-box FIRE at the box isostat ends at, same initial positions (the "
+                         "two often end in different basins, jammed or not)")
     ap.add_argument("--peer-max-steps", type=int, default=3_000_000)
     ap.add_argument("--peer-profile", default="",
                     help="sizes at which to time one FIRE step of each code (isostat: 2000 steps "
@@ -304,6 +305,11 @@ def peer_comparison(args) -> None:
                 r_step = (jx["run_s"] / max(int(jx["steps"]), 1)) / (iso["wall"] / iso["steps"])
                 r_cpu = jx["run_cpu_s"] / iso["cpu"]
                 r_cstep = r_cpu * iso["steps"] / max(int(jx["steps"]), 1)
+                if not (iso["conv"] and jconv):
+                    print(f"  no ratio: not converged ({'isostat' if not iso['conv'] else ''}"
+                          f"{' ' if not (iso['conv'] or jconv) else ''}"
+                          f"{'jax-md' if not jconv else ''})")
+                    continue
                 ratios[mode].append((n, seed, r_run, r_tot, r_step, r_cpu, r_cstep))
                 print(f"  ratio jax-md / isostat: wall: run {r_run:.2f}x, total {r_tot:.2f}x, "
                       f"per step {r_step:.2f}x; cpu: run {r_cpu:.2f}x, per step {r_cstep:.2f}x; "
