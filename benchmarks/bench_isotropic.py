@@ -236,8 +236,8 @@ def peer_comparison(args) -> None:
     """
     p = args.pressure
     ft, pt = _iso.DEFAULT_FORCE_TOL, _iso.DEFAULT_PRESSURE_TOL
-    sizes = [int(s) for s in args.peer_sizes.split(",")]
-    seeds = [int(s) for s in args.peer_seeds.split(",")]
+    sizes = [int(s) for s in args.peer_sizes.split(",") if s]
+    seeds = [int(s) for s in args.peer_seeds.split(",") if s]
     modes = [m for m in args.peer_modes.split(",") if m]
     print(f"\n== peer side by side: isostat vs jax-md FIRE (CPU), p = {p:g}, bidisperse 1:1.4, "
           f"harmonic k = 1, max|F| <= {ft:g} p d, |P/p - 1| <= {pt:g}")
