@@ -25,6 +25,7 @@ __all__ = ["main", "console_main", "build_parser"]
 COMMANDS = (
     "network",
     "susceptibility",
+    "crossover",
     "distribution",
     "ladder",
     "rigidity",

@@ -47,6 +47,10 @@ WARNING_CODES = {
     "fit_window_not_reached": "a fit window (distribution's power law, ladder's decay length) "
                               "holds too few data points, or extends beyond the data.",
     "not_converged": "packing: force balance was not reached within the step budget.",
+    "not_saturated": "crossover: an O_v's largest height is below 2 saturation lengths, so its "
+                     "plateau and l are extrapolated (raise --max-height).",
+    "untrusted_solves": "crossover: samples whose accurate solve failed its trust check "
+                        "(refinement not converging); they are kept in the averages.",
     "long_run": "the run's estimate before any work (memory, time) says it takes more than a "
                 "minute; runs estimated past the hour, or past the available memory, are "
                 "refused unless --force-size.",

@@ -7,6 +7,9 @@
 ``exact``           the exact bottom-up engine and the streaming realisation
                     (model §4–5); ``rational``: the same in exact arithmetic
 ``solve``           the displacement response: exact engine or elastic solve
+``accurate``        accurate elastic solves near the isostatic limit (exact matrix,
+                    double-double refinement)
+``crossover``       the saturation length ℓ(O_v) of the isostatic transition
 ``observables``     ``D_y``, ``P_h(δy)`` and their ensemble tasks (model §5)
 ``response``        response functions and stress statistics (paper §4.1)
 ``stress``          the stress response to one stretched bond (paper §3)
@@ -26,6 +29,11 @@ import lazy_loader as _lazy
 
 #: Public names, by the module that defines them.
 _API = {
+    "accurate": ["ExactStiffness", "AccurateResponse", "exact_stiffness", "accurate_response",
+                 "exact_residual"],
+    "crossover": ["CrossoverTask", "CrossoverPoint", "CrossoverStudy", "crossover_heights",
+                  "crossover_study", "summarise_crossover", "saturation_fit", "study_resources",
+                  "check_study_memory"],
     "exact": ["DisplacementField", "StreamResult", "HeightHistograms", "displacements",
               "stream_realisation", "histogram_edges", "perturbation_apex"],
     "geometry": ["Lattice", "lower_neighbours"],
@@ -48,7 +56,8 @@ _API = {
                    "front_norms", "mechanism_sites", "AmplificationTask", "PantographDensityTask",
                    "summarise_amplification"],
     "perturbation": ["BoundaryShift", "BondStretch", "Perturbation", "default_perturbation"],
-    "rational": ["ExactNetwork", "generate_exact", "displacements_exact"],
+    "rational": ["ExactNetwork", "generate_exact", "displacements_exact",
+                 "elastic_displacements_exact"],
     "response": ["ResponseIdentity", "MeanResponseScaling", "ForceDistribution", "TailFit",
                  "ResponseScalingTask", "ForceDistributionTask", "summarise_response_scaling",
                  "summarise_force_distribution", "response_identity", "cone_mean_response",

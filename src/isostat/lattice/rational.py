@@ -19,7 +19,7 @@ from fractions import Fraction
 
 from isostat.lattice.geometry import CONFIG_BOUNDARY, CONFIG_L, CONFIG_R, CONFIG_S
 
-__all__ = ["ExactNetwork", "generate_exact", "displacements_exact"]
+__all__ = ["ExactNetwork", "generate_exact", "displacements_exact", "elastic_displacements_exact"]
 
 _MASK = (1 << 64) - 1
 
@@ -130,4 +130,86 @@ def displacements_exact(config, width: int, height: int, *, mode: int = 0, apex_
                 X[r][i], Y[r][i] = 2 * c_lr - c_d, -c_d
             else:
                 raise ValueError(f"site ({i}, {r}) has no isostatic configuration ({c})")
+    return X, Y
+
+
+#: Scaled compatibility coefficients ``(d_x / sqrt(3), d_y)`` of bond kinds D, LL, LR on the
+#: lower site (the upper site gets the negatives): exact rationals.
+_EXACT_COEFF = ((Fraction(0), Fraction(-1)), (Fraction(-1, 2), Fraction(-1, 2)),
+                (Fraction(1, 2), Fraction(-1, 2)))
+
+
+def elastic_displacements_exact(width: int, height: int, bonds, *, apex_i: int, apex_row: int = 1,
+                                amount=1):
+    """Exact rational minimiser of the elastic energy (model §4), any ``O_v``: small systems.
+
+    Minimises ``E = 1/2 sum_b dl_b^2`` (unit stiffness) over the free sites with boundary
+    site ``(apex_i, apex_row)`` moved by ``(0, amount)``, in the variables ``X = sqrt(3) u_x``
+    and ``Y = u_y`` where every coefficient is rational: ``K' u = b'`` assembled here in
+    Fractions (independently of the float assembly) and solved by Gaussian elimination in
+    the band of the natural order (free sites row by row; bonds reach two rows down, so the
+    band is ``4 W + 2`` DOFs).  Cost ``O(n (4W)^2)`` Fraction operations: ``W x H`` up to a
+    few hundred sites.
+
+    Parameters
+    ----------
+    width, height : int
+    bonds : iterable of (upper, lower, kind)
+        Site indices ``r * W + i`` and bond kind (0 = D, 1 = LL, 2 = LR), e.g. from
+        :meth:`ContactNetwork.bond_arrays` (``zip(b.upper, b.lower, b.kind)``).
+
+    Returns
+    -------
+    X, Y : lists of lists of Fraction, ``[r][i]``
+    """
+    W, H = width, height
+    nb = 2 * W
+    n = 2 * (W * H - nb)
+    K = [dict() for _ in range(n)]
+    rhs = [Fraction(0)] * n
+    fixed_y = {apex_row * W + apex_i: Fraction(amount)}
+    for upper, lower, kind in bonds:
+        cx, cy = _EXACT_COEFF[int(kind)]
+        terms, e = [], Fraction(0)
+        for site, sign in ((int(lower), 1), (int(upper), -1)):
+            if site >= nb:
+                f = site - nb
+                terms.append((2 * f, sign * cx))
+                terms.append((2 * f + 1, sign * cy))
+            else:
+                e -= sign * cy * fixed_y.get(site, 0)
+        terms = [(j, c) for j, c in terms if c != 0]
+        for j, cj in terms:
+            rhs[j] += cj * e
+            row = K[j]
+            for k, ck in terms:
+                row[k] = row.get(k, Fraction(0)) + cj * ck
+    band = 4 * W + 2
+    for k in range(n):
+        pivot = K[k][k]
+        row_k = K[k]
+        for i in range(k + 1, min(n, k + band + 1)):
+            a = K[i].get(k)
+            if not a:
+                continue
+            m = a / pivot
+            row_i = K[i]
+            for j, v in row_k.items():
+                if j >= k:
+                    row_i[j] = row_i.get(j, Fraction(0)) - m * v
+            rhs[i] -= m * rhs[k]
+    u = [Fraction(0)] * n
+    for k in range(n - 1, -1, -1):
+        s = rhs[k]
+        for j, v in K[k].items():
+            if j > k:
+                s -= v * u[j]
+        u[k] = s / K[k][k]
+    X = [[Fraction(0)] * W for _ in range(H)]
+    Y = [[Fraction(0)] * W for _ in range(H)]
+    for site, v in fixed_y.items():
+        Y[site // W][site % W] = v
+    for f in range(n // 2):
+        r, i = divmod(f + nb, W)
+        X[r][i], Y[r][i] = u[2 * f], u[2 * f + 1]
     return X, Y
