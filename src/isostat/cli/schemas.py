@@ -142,6 +142,74 @@ SUSCEPTIBILITY = _command({
     "untrusted_samples", "seconds"],
     "Disorder-averaged susceptibility D_y = sum dy^2 of the boundary shift (model §5).")
 
+_NUMS = {"type": "array", "items": {"type": ["number", "null"]}}
+_INTS = {"type": "array", "items": {"type": "integer"}}
+_CROSSOVER_POINT = {
+    "type": "object",
+    "required": ["ov", "saturation_length", "saturation_length_err", "log10_Dy_plateau",
+                 "samples"],
+    "properties": {
+        "ov": _t(NUM, "density of overconstraints O_v"),
+        "heights": dict(_INTS, description="heights H of the D_y(H) curve (rows in all)"),
+        "widths": dict(_INTS, description="width W of the networks at each height"),
+        "samples": _t(INT, "realisations per height"),
+        "log10_Dy_typical": dict(_NUMS, description="<log10 D_y> over realisations with "
+                                                    "D_y > 0, per height (the typical curve)"),
+        "log10_Dy_typical_err": dict(_NUMS, description="its bootstrap error (decades)"),
+        "log10_Dy_mean": dict(_NUMS, description="log10 <D_y> over all realisations, per "
+                                                 "height (the mean curve)"),
+        "log10_Dy_mean_err": dict(_NUMS, description="its bootstrap error (decades)"),
+        "zero_fraction": dict(_NUMS, description="share of realisations with D_y = 0, per "
+                                                 "height"),
+        "saturation_length": _t(NUM, "l (free rows): fit of the typical curve to "
+                                     "P (1 - exp(-(H-2)/l))"),
+        "saturation_length_err": _t(NUM, "its bootstrap error (free rows)"),
+        "log10_Dy_plateau": _t(NUM, "P = log10 D_max of that fit (typical)"),
+        "log10_Dy_plateau_err": _t(NUM, "its bootstrap error (decades)"),
+        "saturation_length_mean": _t(NUM, "l of the same fit to the mean curve"),
+        "saturation_length_mean_err": _t(NUM, "its bootstrap error"),
+        "log10_Dy_plateau_mean": _t(NUM, "P of the mean curve's fit"),
+        "saturation_length_half": _t(NUM, "second definition: free rows where the typical "
+                                          "curve first reaches half its top value "
+                                          "(= l ln 2 for the fit's form)"),
+        "saturation_length_half_err": _t(NUM, "its bootstrap error"),
+        "saturated": _t(BOOL, "the largest height is at least 2 l (free rows)"),
+        "untrusted_samples": _t(INT, "samples whose accurate solve failed its trust check"),
+        "max_float64_error": _t(NUM, "largest relative error of a plain float64 solve of "
+                                     "the exact matrix (first refinement correction)"),
+    }}
+
+CROSSOVER = _command({
+    "samples": _t(INT, "realisations per (O_v, H) point"), "seed": _t(INT, "master seed"),
+    "max_height": _t(INT, "largest H (rows in all)"),
+    "heights": dict(_INTS, description="heights of every curve"),
+    "points": {"type": "array", "items": _CROSSOVER_POINT, "description": "one per O_v"},
+    "nu": _t(NUM, "exponent of l ~ O_v^-nu (weighted fit of ln l on ln O_v)"),
+    "nu_err": _t(NUM, "bootstrap error of nu"),
+    "nu_half": _t(NUM, "nu from the second definition of l"),
+    "nu_half_err": _t(NUM, "its bootstrap error"),
+    "nu_mean": _t(NUM, "nu from the mean curve's l"),
+    "nu_mean_err": _t(NUM, "its bootstrap error"),
+    "nu_fit_range": dict(PAIR, description="smallest and largest nu over fits that drop the "
+                                           "smallest or largest O_v (fit-range systematic)"),
+    "plateau_exponent": _t(NUM, "mu of log10 D_max ~ O_v^-mu (typical plateau)"),
+    "plateau_exponent_err": _t(NUM, "its bootstrap error"),
+    "collapse_rms": _t(NUM, "rms distance of log10 D_y / log10 D_max against (H-2)/l from "
+                            "1 - exp(-x), all points"),
+    "width_ratio": _t(NUM, "W / H of every network"),
+    "ladder_nu_typical": _t(NUM, "the exact ladder's typical decay exponent (0.67)"),
+    "ladder_nu_mean": _t(NUM, "the exact ladder's mean decay exponent (0.86)"),
+    "mean_field_nu": _t(NUM, "mean field (1/2)"),
+    "untrusted_samples": _t(INT, "samples, all points, whose accurate solve was not trusted"),
+    "max_float64_error": _t(NUM, "largest plain-float64 error over all samples"),
+    "bytes_per_worker": _t(NUM, "estimated peak memory of one worker (largest sample), "
+                                "bytes"),
+    "workers": _t(INT, "local workers the memory check assumed"),
+    **_ENSEMBLE, "seconds": _t(NUM, "wall time of the ensembles (s)"),
+}, ["samples", "seed", "max_height", "heights", "points", "nu", "nu_err", "nu_fit_range",
+    "collapse_rms", "untrusted_samples", "seconds"],
+    "The saturation length l(O_v) of D_y(H) and its exponent nu (issue 27).")
+
 _HEIGHT_ROW = {"type": "object", "required": ["h", "cone_sites", "zero_weight", "theta",
                                               "theta_err", "fit_window", "log10_cutoff"],
                "properties": {
@@ -407,9 +475,10 @@ SWEEP = {"$schema": "https://json-schema.org/draft/2020-12/schema", "type": "obj
          "required": list(ENVELOPE) + ["sweep", "points"]}
 
 #: Schema of each command's ``--json`` document.
-SCHEMAS = {"susceptibility": SUSCEPTIBILITY, "distribution": DISTRIBUTION, "ladder": LADDER,
-           "percolation": PERCOLATION, "packing": PACKING, "analyze": ANALYZE, "network": NETWORK,
-           "rigidity": RIGIDITY, "instability": INSTABILITY, "info": INFO, "sweep": SWEEP}
+SCHEMAS = {"susceptibility": SUSCEPTIBILITY, "crossover": CROSSOVER, "distribution": DISTRIBUTION,
+           "ladder": LADDER, "percolation": PERCOLATION, "packing": PACKING, "analyze": ANALYZE,
+           "network": NETWORK, "rigidity": RIGIDITY, "instability": INSTABILITY, "info": INFO,
+           "sweep": SWEEP}
 
 #: Schema of a command without its own entry: the envelope only.
 GENERIC = _command({}, [], "A command without a detailed schema yet: the envelope only.")

@@ -33,7 +33,7 @@ _API = {
                  "exact_residual"],
     "crossover": ["CrossoverTask", "CrossoverPoint", "CrossoverStudy", "crossover_heights",
                   "crossover_study", "summarise_crossover", "saturation_fit", "study_resources",
-                  "check_study_memory"],
+                  "check_study_memory", "crossover_ensembles", "summarise_ensembles"],
     "exact": ["DisplacementField", "StreamResult", "HeightHistograms", "displacements",
               "stream_realisation", "histogram_edges", "perturbation_apex"],
     "geometry": ["Lattice", "lower_neighbours"],

@@ -50,7 +50,7 @@ import numba
 import numpy as np
 import scipy.sparse as sp
 
-from isostat._validate import check_int, check_real
+from isostat._validate import check_int
 from isostat.elastic.direct import _factorize
 from isostat.lattice.geometry import N_BOUNDARY_ROWS, SQRT3
 from isostat.lattice.perturbation import BondStretch, BoundaryShift, default_perturbation

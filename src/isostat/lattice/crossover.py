@@ -67,7 +67,7 @@ from isostat.lattice.network import generate_network
 
 __all__ = ["CrossoverTask", "CrossoverPoint", "CrossoverStudy", "crossover_heights",
            "crossover_study", "summarise_crossover", "saturation_fit", "estimated_resources",
-           "study_resources", "check_study_memory",
+           "study_resources", "check_study_memory", "crossover_ensembles", "summarise_ensembles",
            "LADDER_NU_TYPICAL", "LADDER_NU_MEAN", "MEAN_FIELD_NU"]
 
 #: The exact ladder's decay-length exponents (issue 27, from :mod:`isostat.lattice.ladder`) and
@@ -203,14 +203,26 @@ def saturation_fit(heights, log10_values, errors=None) -> tuple[float, float]:
         return math.nan, math.nan
     h, y, s = h[ok], y[ok], s[ok]
     s = np.where(s > 0, s, max(float(np.min(s[s > 0])) if np.any(s > 0) else 1.0, 1e-3))
-    p0 = float(y.max())
-    # initial ℓ: where the curve reaches 1 - 1/e of its top
-    reach = h[np.argmax(y >= (1 - math.exp(-1)) * p0)]
-    try:
-        (P, ell), _ = scipy.optimize.curve_fit(
-            lambda x, P, ell: P * (1.0 - np.exp(-x / ell)), h, y, p0=(p0, max(reach, 1.0)),
-            sigma=s, absolute_sigma=False, bounds=([0.0, 1e-3], [np.inf, 1e7]), maxfev=5000)
-    except (RuntimeError, ValueError):
+    w = 1.0 / s**2
+    # variable projection: for a fixed ℓ the best P is linear least squares, so only ln ℓ
+    # is searched (bounded, 1-D): fast enough for every bootstrap replicate
+
+    def best(log_ell):
+        f = 1.0 - np.exp(-h / math.exp(log_ell))
+        P = max(float(np.sum(w * y * f) / np.sum(w * f * f)), 0.0)
+        return P, float(np.sum(w * (y - P * f) ** 2))
+
+    lo, hi = math.log(0.05), math.log(1e3 * float(h.max()))
+    grid = np.linspace(lo, hi, 48)
+    F = 1.0 - np.exp(-h[None, :] / np.exp(grid)[:, None])          # (48, n), all at once
+    Pg = np.maximum((F * (w * y)).sum(1) / (F * F * w).sum(1), 0.0)
+    k = int(np.argmin((w * (y - Pg[:, None] * F) ** 2).sum(1)))
+    res = scipy.optimize.minimize_scalar(lambda g: best(g)[1], method="bounded",
+                                         bounds=(grid[max(k - 1, 0)], grid[min(k + 1, 47)]),
+                                         options={"xatol": 1e-9})
+    ell = math.exp(float(res.x))
+    P = best(float(res.x))[0]
+    if not (math.isfinite(P) and P > 0) or ell >= 0.999 * math.exp(hi):
         return math.nan, math.nan
     return float(P), float(ell)
 
@@ -522,6 +534,81 @@ def check_study_memory(ovs, heights, width_ratio: float, workers: int) -> float:
     return per_worker
 
 
+def _check_study(ovs, samples, seed, max_height, heights, width_ratio):
+    ovs = [check_probability("ov", v) for v in ovs]
+    if not ovs or any(v <= 0 for v in ovs):
+        raise ValueError(f"ov must be a non-empty list of densities in (0, 1], got {ovs}")
+    if len(set(ovs)) != len(ovs):
+        raise ValueError(f"ov values must be distinct, got {ovs}")
+    samples = check_int("samples", samples, minimum=2)
+    seed = check_int("seed", seed, minimum=0)
+    width_ratio = check_real("width_ratio", width_ratio, minimum=0.0, strict_minimum=True)
+    if heights is None:
+        heights = crossover_heights(100 if max_height is None else max_height)
+    else:
+        heights = sorted({check_int("heights", h, minimum=N_BOUNDARY_ROWS + 1) for h in heights})
+        if len(heights) < 3:
+            raise ValueError(f"heights needs at least 3 distinct heights, got {heights}")
+    return ovs, samples, seed, heights, width_ratio
+
+
+def crossover_ensembles(ovs, samples: int, seed: int = 0, *, max_height: int | None = None,
+                        heights=None, width_ratio: float = 1.0, p_sym: float = 0.5,
+                        resume_dir: str | os.PathLike | None = None,
+                        options: EnsembleOptions | None = None, log=None) -> dict:
+    """Run the study's ensembles (one per ``(O_v, H)``, all on one engine) and return their
+    raw data: ``ovs``, ``heights``, ``widths`` (per ``O_v``), ``log10_Dy`` (per ``O_v``, per
+    height, an array over samples), ``trusted`` and ``float64_error`` (the same shape),
+    and the run's facts ``executor``, ``computed_blocks``, ``resumed_blocks``, ``seconds``,
+    ``bytes_per_worker``, ``workers``.  Parameters as :func:`crossover_study`."""
+    ovs, samples, seed, heights, width_ratio = _check_study(ovs, samples, seed, max_height,
+                                                            heights, width_ratio)
+    check_probability("p_sym", p_sym)
+    opts = options if options is not None else current_options()
+    workers = 1 if opts.executor == "serial" else (opts.workers or os.cpu_count() or 1)
+    per_worker = check_study_memory(ovs, heights, width_ratio,
+                                    1 if opts.scheduler is not None else workers)
+    out = {"ovs": ovs, "heights": heights, "widths": [], "log10_Dy": [], "trusted": [],
+           "float64_error": [], "executor": "", "computed_blocks": 0, "resumed_blocks": 0,
+           "seconds": 0.0, "bytes_per_worker": per_worker, "workers": workers}
+    executors = set()
+    # one engine (one pool or cluster) for all points; inside a caller's engine, that one
+    with engine(opts) if options is not None or active_engine() is None else nullcontext():
+        for ov in ovs:
+            rows = {"log10_Dy": [], "trusted": [], "float64_error": []}
+            ws = []
+            for H in heights:
+                W = max(2, int(round(width_ratio * H)))
+                task = CrossoverTask(W, H, ov, p_sym)
+                sub = None if resume_dir is None else Path(resume_dir) / f"ov{ov:g}_H{H}"
+                res = run_ensemble(task, samples, _point_seed(seed, ov, H), resume_dir=sub)
+                for k in rows:
+                    rows[k].append(np.asarray(res.data[k]))
+                ws.append(W)
+                executors.add(res.executor)
+                out["computed_blocks"] += res.computed_blocks
+                out["resumed_blocks"] += res.resumed_blocks
+                out["seconds"] += res.seconds
+                if log is not None:
+                    log(f"O_v = {ov:g}, W x H = {W} x {H}: {res.seconds:.1f} s")
+            out["widths"].append(ws)
+            for k in rows:
+                out[k].append(rows[k])
+    out["executor"] = ",".join(sorted(executors))
+    return out
+
+
+def summarise_ensembles(raw: dict, *, width_ratio: float, seed: int = 0,
+                        n_boot: int = N_BOOT) -> CrossoverStudy:
+    """:func:`summarise_crossover` of :func:`crossover_ensembles`' raw data."""
+    extra = [{"untrusted": int(sum(np.sum(~np.asarray(t, dtype=bool)) for t in tr)),
+              "max_float64_error": float(max(np.max(f) for f in fe))}
+             for tr, fe in zip(raw["trusted"], raw["float64_error"])]
+    return summarise_crossover(raw["ovs"], [raw["heights"]] * len(raw["ovs"]), raw["widths"],
+                               raw["log10_Dy"], width_ratio=width_ratio, seed=seed,
+                               n_boot=n_boot, extra_by_ov=extra)
+
+
 def crossover_study(ovs, samples: int, seed: int = 0, *, max_height: int | None = None,
                     heights=None, width_ratio: float = 1.0, p_sym: float = 0.5,
                     resume_dir: str | os.PathLike | None = None,
@@ -546,6 +633,8 @@ def crossover_study(ovs, samples: int, seed: int = 0, *, max_height: int | None 
         Checkpoints, one sub-directory per point (``ov<O_v>_H<H>``).
     options : EnsembleOptions, optional
         How the ensembles run (default: the current engine's); all points share one engine.
+        The memory of one worker (the largest sample) is checked before any work: refused
+        when ``workers`` of them do not fit.
     log : callable, optional
         Called with one line per finished point.
 
@@ -555,53 +644,10 @@ def crossover_study(ovs, samples: int, seed: int = 0, *, max_height: int | None 
         The analysis, and the run's facts: ``executor``, ``computed_blocks``,
         ``resumed_blocks``, ``seconds``, ``bytes_per_worker``, ``workers``.
     """
-    ovs = [check_probability("ov", v) for v in ovs]
-    if not ovs or any(v <= 0 for v in ovs):
-        raise ValueError(f"ov must be a non-empty list of densities in (0, 1], got {ovs}")
-    if len(set(ovs)) != len(ovs):
-        raise ValueError(f"ov values must be distinct, got {ovs}")
-    samples = check_int("samples", samples, minimum=2)
-    seed = check_int("seed", seed, minimum=0)
-    width_ratio = check_real("width_ratio", width_ratio, minimum=0.0, strict_minimum=True)
-    if heights is None:
-        heights = crossover_heights(100 if max_height is None else max_height)
-    else:
-        heights = sorted({check_int("heights", h, minimum=N_BOUNDARY_ROWS + 1) for h in heights})
-        if len(heights) < 3:
-            raise ValueError(f"heights needs at least 3 distinct heights, got {heights}")
-    opts = options if options is not None else current_options()
-    workers = 1 if opts.executor == "serial" else (opts.workers or os.cpu_count() or 1)
-    per_worker = check_study_memory(ovs, heights, width_ratio,
-                                    1 if opts.scheduler is not None else workers)
-    facts = {"executor": "", "computed_blocks": 0, "resumed_blocks": 0, "seconds": 0.0,
-             "bytes_per_worker": per_worker, "workers": workers}
-    data, widths_by_ov, extra = [], [], []
-    executors = set()
-    # one engine (one pool or cluster) for all points; inside a caller's engine, that one
-    with engine(opts) if options is not None or active_engine() is None else nullcontext():
-        for ov in ovs:
-            per_h, ws = [], []
-            untrusted, f64 = 0, 0.0
-            for H in heights:
-                W = max(2, int(round(width_ratio * H)))
-                task = CrossoverTask(W, H, ov, p_sym)
-                sub = None if resume_dir is None else Path(resume_dir) / f"ov{ov:g}_H{H}"
-                res = run_ensemble(task, samples, _point_seed(seed, ov, H), resume_dir=sub)
-                per_h.append(np.asarray(res.data["log10_Dy"], dtype=float))
-                untrusted += int(np.sum(~np.asarray(res.data["trusted"], dtype=bool)))
-                f64 = max(f64, float(np.max(res.data["float64_error"])))
-                ws.append(W)
-                executors.add(res.executor)
-                facts["computed_blocks"] += res.computed_blocks
-                facts["resumed_blocks"] += res.resumed_blocks
-                facts["seconds"] += res.seconds
-                if log is not None:
-                    log(f"O_v = {ov:g}, W x H = {W} x {H}: {res.seconds:.1f} s")
-            data.append(per_h)
-            widths_by_ov.append(ws)
-            extra.append({"untrusted": untrusted, "max_float64_error": f64})
-    facts["executor"] = ",".join(sorted(executors))
-    study = summarise_crossover(ovs, [heights] * len(ovs), widths_by_ov, data,
-                                width_ratio=width_ratio, seed=seed, n_boot=n_boot,
-                                extra_by_ov=extra)
+    raw = crossover_ensembles(ovs, samples, seed, max_height=max_height, heights=heights,
+                              width_ratio=width_ratio, p_sym=p_sym, resume_dir=resume_dir,
+                              options=options, log=log)
+    study = summarise_ensembles(raw, width_ratio=width_ratio, seed=seed, n_boot=n_boot)
+    facts = {k: raw[k] for k in ("executor", "computed_blocks", "resumed_blocks", "seconds",
+                                 "bytes_per_worker", "workers")}
     return study, facts
