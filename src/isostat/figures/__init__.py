@@ -11,7 +11,7 @@
 
 and one module per figure (``ladder``, ``model``, ``susceptibility``,
 ``divergence``, ``distributions``, ``overconstraints``, ``response``,
-``pantographs``, ``rigidity_backbone``, ``stiffness``, ``instability``;
+``pantographs``, ``rigidity_backbone``, ``stiffness``, ``instability``, ``crossover``;
 the registry is :func:`isostat.figures.runner.figure_modules`), each a
 *compute* stage (ensemble tasks of the library subpackages, run by
 :func:`isostat.ensemble.run_ensemble`, then

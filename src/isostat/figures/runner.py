@@ -44,7 +44,7 @@ from isostat.ensemble.engine import EnsembleOptions, engine
 
 # Records and data I/O live below the runner, in modules the figures import too.
 from isostat.figures import claims as _claims
-from isostat.figures import (distributions, divergence, instability, ladder, model,
+from isostat.figures import (crossover, distributions, divergence, instability, ladder, model,
                              overconstraints, pantographs, response, rigidity_backbone, stiffness,
                              susceptibility)
 from isostat.figures._estimate import total
@@ -68,7 +68,7 @@ class ReportContradiction(RuntimeError):
 def figure_modules() -> dict[int, object]:
     """The figure modules, by number, in report order (an explicit, static registry)."""
     mods = (ladder, model, susceptibility, divergence, distributions, overconstraints, response,
-            pantographs, rigidity_backbone, stiffness, instability)
+            pantographs, rigidity_backbone, stiffness, instability, crossover)
     out = {m.NUMBER: m for m in mods}
     if sorted(out) != list(range(1, len(mods) + 1)):
         raise RuntimeError(f"figure registry: numbers {sorted(out)} are not 1..{len(mods)}")
