@@ -107,3 +107,22 @@ def test_accurate_equals_the_rational_solve_on_an_ill_conditioned_small_system()
     Yf = np.array([[float(v) for v in row] for row in Y])
     a = accurate_response(net)
     assert a.trusted and _rel(a.dy, Yf) <= 16 * EPS
+
+
+def test_lattice_response_refine_is_the_accurate_route_and_checks_the_exact_engine():
+    net = generate_network(40, 200, seed=1)
+    r = lattice_response(net, solver="direct", refine=True)
+    assert r.method.startswith("accurate:") and r.trusted and r.iterations >= 2
+    assert r.exact_difference <= 16 * EPS
+    with pytest.raises(ValueError, match="refine"):
+        lattice_response(generate_network(6, 6, ov=0.3, seed=1), solver="cg", refine=True)
+
+
+def test_susceptibility_task_refine_changes_only_the_route():
+    from isostat.lattice.observables import SusceptibilityTask
+    plain, refined = SusceptibilityTask(10, 12, ov=0.2), SusceptibilityTask(10, 12, ov=0.2,
+                                                                           refine=True)
+    assert "refine" not in plain.params() and refined.params()["refine"] is True
+    a, b = plain.sample(4), refined.sample(4)
+    assert b["solver"].startswith("accurate:") and b["trusted"]
+    assert abs(a["log10_Dy"] - b["log10_Dy"]) <= 1e-9

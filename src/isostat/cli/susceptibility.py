@@ -43,6 +43,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--solver", choices=SOLVERS, default="auto",
                    help="exact engine (O_v = 0; rational: exact fractions), or an elastic "
                         "method (default: auto = exact at O_v = 0, else direct or pcg)")
+    p.add_argument("--refine", action="store_true",
+                   help="elastic solves with the exact stiffness and double-double iterative "
+                        "refinement (accurate near the isostatic limit, e.g. O_v < 0.01 at "
+                        "large H; about 1.5x the time; default: plain float64)")
     add_ensemble_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
@@ -69,8 +73,12 @@ def run(args: argparse.Namespace) -> int:
     check_int("samples", args.samples, minimum=1)
     elastic.plan(args.solver, isostatic=ov == 0.0, parameter="--solver")   # refuse before any work
 
+    if args.refine:
+        if args.solver not in ("auto", "direct"):
+            raise ValueError(f"--refine refines the direct solve: --solver must be auto or "
+                             f"direct, got {args.solver}")
     task = lattice.SusceptibilityTask(args.width, args.height, ov=ov, p_sym=args.p_sym,
-                                      solver=args.solver)
+                                      solver=args.solver, refine=args.refine)
     result = ensemble.run_ensemble(task, args.samples, args.seed,
                                    options=ensemble_options(args), resume_dir=args.resume)
     seconds = result.seconds

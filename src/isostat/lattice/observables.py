@@ -83,8 +83,8 @@ class SampleSusceptibility:
 
 
 def susceptibility_sample(width: int, height: int, *, ov: float = 0.0, p_sym: float = 0.5,
-                          seed=0, i0: int | None = None, solver: Solver = "auto"
-                          ) -> SampleSusceptibility:
+                          seed=0, i0: int | None = None, solver: Solver = "auto",
+                          refine: bool = False) -> SampleSusceptibility:
     """Susceptibility of one realisation to the default boundary shift (model §4–5).
 
     Parameters
@@ -99,6 +99,9 @@ def susceptibility_sample(width: int, height: int, *, ov: float = 0.0, p_sym: fl
         ``"auto"`` / ``"exact"`` use the exact streaming engine at ``ov == 0``; an
         elastic method (or ``"auto"`` at ``ov > 0``) the elastic solver of
         :mod:`isostat.elastic`; ``"rational"`` the exact rational engine.
+    refine : bool
+        Elastic solves by :func:`isostat.lattice.accurate.accurate_response` (exact
+        stiffness, double-double refinement; see :func:`lattice_response`).
     """
     pert = BoundaryShift(width // 2 if i0 is None else i0)
     how = plan(solver, isostatic=ov == 0.0)
@@ -110,7 +113,7 @@ def susceptibility_sample(width: int, height: int, *, ov: float = 0.0, p_sym: fl
     from isostat.lattice.solve import lattice_response
 
     net = generate_network(width, height, ov=ov, p_sym=p_sym, seed=seed)
-    resp = lattice_response(net, pert, solver=solver)
+    resp = lattice_response(net, pert, solver=solver, refine=refine)
     dy2 = float(np.sum(resp.dy[2:] ** 2))
     d2 = dy2 + float(np.sum(resp.dx[2:] ** 2))
     return SampleSusceptibility(math.log10(dy2) if dy2 > 0 else -math.inf,
@@ -268,7 +271,8 @@ def histogram_field(dy: np.ndarray, apex_i: int, apex_row: int, heights, edges: 
 class SusceptibilityTask:
     """``D_y``, ``D`` of the default boundary shift, per sample (model §5).
 
-    Per-sample fields: ``log10_Dy``, ``log10_D``, ``residual``, ``trusted``.
+    Per-sample fields: ``log10_Dy``, ``log10_D``, ``residual``, ``trusted``.  With
+    ``refine`` the elastic solves are accurate ones (:func:`lattice_response`).
     """
 
     width: int
@@ -276,6 +280,7 @@ class SusceptibilityTask:
     ov: float = 0.0
     p_sym: float = 0.5
     solver: str = "auto"
+    refine: bool = False
     name: str = field(default="susceptibility", init=False)
 
     per_sample = ("log10_Dy", "log10_D", "residual", "trusted")
@@ -285,8 +290,11 @@ class SusceptibilityTask:
         check_solver(self.solver)
 
     def params(self) -> dict:
-        return {"width": self.width, "height": self.height, "ov": self.ov, "p_sym": self.p_sym,
-                "solver": self.solver}
+        p = {"width": self.width, "height": self.height, "ov": self.ov, "p_sym": self.p_sym,
+             "solver": self.solver}
+        if self.refine:               # only then: older manifests stay valid
+            p["refine"] = True
+        return p
 
     def estimated_sample_seconds(self) -> float:
         """Rough wall time of one sample on one core (decides pool versus in-process)."""
@@ -294,7 +302,7 @@ class SusceptibilityTask:
 
     def sample(self, seed) -> dict:
         s = susceptibility_sample(self.width, self.height, ov=self.ov, p_sym=self.p_sym,
-                                  seed=seed, solver=self.solver)
+                                  seed=seed, solver=self.solver, refine=self.refine)
         return {"log10_Dy": s.log10_Dy, "log10_D": s.log10_D, "residual": s.residual,
                 "trusted": s.trusted, "solver": s.solver}
 

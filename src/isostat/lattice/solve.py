@@ -21,6 +21,7 @@ import numpy as np
 from isostat._validate import check_real
 from isostat.elastic.solvers import Solver, plan
 from isostat.elastic.system import solve_elastic
+from isostat.lattice.accurate import accurate_response
 from isostat.lattice.exact import displacements
 from isostat.lattice.perturbation import BondStretch, BoundaryShift, default_perturbation
 
@@ -91,7 +92,7 @@ def perturbation_arrays(network, perturbation) -> tuple[np.ndarray | None, np.nd
 
 def lattice_response(network, perturbation=None, *, solver: Solver = "auto",
                      rtol: float = 1e-10, check_exact: bool = True, method=None,
-                     **solver_options) -> LatticeResponse:
+                     refine: bool = False, **solver_options) -> LatticeResponse:
     """Displacement response of a contact network to a perturbation (model §4).
 
     Parameters
@@ -111,6 +112,13 @@ def lattice_response(network, perturbation=None, *, solver: Solver = "auto",
         the answer untrusted beyond ``EXACT_AGREEMENT_TOL`` (default True).
     method : str, optional
         Deprecated spelling of ``solver``.
+    refine : bool
+        With an elastic method (``"direct"``, or ``"auto"`` at ``O_v > 0``): solve by
+        :func:`isostat.lattice.accurate.accurate_response` instead — the exact stiffness in
+        ``(X, δy)`` and iterative refinement with double-double residuals, accurate where
+        the plain float64 solve loses digits (small ``O_v``, heights of many decades of
+        growth); ``trusted`` then comes from the refinement's measured contraction.
+        ``method`` reads ``"accurate:<backend>"``, ``iterations`` the refinement steps.
     **solver_options
         Passed to :func:`solve_elastic` (``maxiter``, ``time_limit``, ``backend``).
 
@@ -145,18 +153,39 @@ def lattice_response(network, perturbation=None, *, solver: Solver = "auto",
         return LatticeResponse(exact.dx, exact.dy, 0.0, 0, how.engine, time.perf_counter() - t0,
                                ok, "ok" if ok else "non-finite displacements (overflow)")
     exact = displacements(network, perturbation) if network.is_isostatic and check_exact else None
+    if refine:
+        if how.method not in ("auto", "direct"):
+            raise ValueError(f"refine=True refines a direct factorisation: solver must be "
+                             f"'auto' or 'direct', got {solver!r}")
+        acc = accurate_response(network, perturbation,
+                                backend=solver_options.get("backend", "auto"))
+        trusted, reason, diff = acc.trusted, acc.reason, float("nan")
+        if exact is not None:
+            diff = _relative_difference(acc.dx, acc.dy, exact)
+            if not diff <= EXACT_AGREEMENT_TOL:
+                trusted = False
+                reason = (f"disagrees with the exact engine by {diff:.3g} (relative, max norm) "
+                          f"> {EXACT_AGREEMENT_TOL:g}; " + reason)
+        return LatticeResponse(acc.dx, acc.dy, acc.residual, acc.steps,
+                               f"accurate:{acc.backend}", time.perf_counter() - t0, trusted,
+                               reason, diff)
     sol = solve_elastic(network.framework(), boundary_displacement=ub, rest_length_change=eps,
                         method=how.method, rtol=rtol, **solver_options)
     dx = sol.displacements[:, 0].reshape(H, W)
     dy = sol.displacements[:, 1].reshape(H, W)
     trusted, reason, diff = sol.trusted, sol.reason, float("nan")
     if exact is not None:
-        scale = max(float(np.max(np.abs(exact.dx))), float(np.max(np.abs(exact.dy))))
-        err = max(float(np.max(np.abs(dx - exact.dx))), float(np.max(np.abs(dy - exact.dy))))
-        diff = err / scale if scale > 0 else err
+        diff = _relative_difference(dx, dy, exact)
         if not diff <= EXACT_AGREEMENT_TOL:
             trusted = False
             reason = (f"disagrees with the exact engine by {diff:.3g} (relative, max norm) > "
                       f"{EXACT_AGREEMENT_TOL:g}; " + reason)
     return LatticeResponse(dx, dy, sol.residual, sol.iterations, sol.method,
                            time.perf_counter() - t0, trusted, reason, diff)
+
+
+def _relative_difference(dx, dy, exact) -> float:
+    """``max |u - u_exact| / max |u_exact|`` (max norm over both components)."""
+    scale = max(float(np.max(np.abs(exact.dx))), float(np.max(np.abs(exact.dy))))
+    err = max(float(np.max(np.abs(dx - exact.dx))), float(np.max(np.abs(dy - exact.dy))))
+    return err / scale if scale > 0 else err
