@@ -21,7 +21,7 @@ TIMING = {"seconds", "executor", "computed_blocks", "resumed_blocks"}
 #: One tiny invocation per command with --json (the sweep cases below add grids).
 CASES = {
     "susceptibility": ["--width", "8", "--height", "10", "--samples", "3", "--seed", "1"],
-    "crossover": ["--ov", "0.1,0.3", "--samples", "3", "--max-height", "10", "--heights", "3",
+    "crossover": ["--ov", "0.1,0.3", "--samples", "3", "--max-height", "10", "--n-heights", "3",
                   "--bootstrap", "10", "--workers", "1"],
     "distribution": ["--width", "12", "--height", "16", "--heights", "3,9", "--samples", "3"],
     "ladder": ["--length", "6", "--ov", "0.3", "--samples", "3", "--bootstrap", "5"],

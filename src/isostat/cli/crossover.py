@@ -44,7 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=nonnegative_int, default=0, help="master seed")
     p.add_argument("--max-height", type=int_at_least(8), default=100,
                    help="largest H, rows in all (>= 8); should be a few l of the smallest O_v")
-    p.add_argument("--heights", type=int_at_least(3), default=9, metavar="N",
+    p.add_argument("--n-heights", type=int_at_least(3), default=9, metavar="N",
                    help="number of heights per O_v, roughly geometric from 6 to --max-height")
     p.add_argument("--width-ratio", type=positive_real, default=1.0,
                    help="W / H of every network (W = H: the paper's square systems)")
@@ -57,7 +57,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _heights(args):
-    return lattice.crossover.crossover_heights(args.max_height, args.heights)
+    return lattice.crossover.crossover_heights(args.max_height, args.n_heights)
 
 
 def estimate(args: argparse.Namespace):
