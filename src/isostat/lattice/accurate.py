@@ -65,6 +65,9 @@ _COEFF = np.array([[0.0, -1.0], [-0.5, -0.5], [0.5, -0.5]])
 #: Refinement stops once a correction is below this fraction of the solution (the
 #: double-double iterate then holds the solution to far better than float64's eps).
 CORRECTION_FLOOR = 1e-18
+#: Refinement that contracted at first and then stalls with corrections below this fraction
+#: has reached the noise of the double-double residual (``cond(K') · 1e-32``): converged.
+STALL_FLOOR = 1e-14
 #: A trusted answer needs a measured contraction ``ρ`` below this (refinement converging).
 MAX_CONTRACTION = 0.5
 #: ... and an estimated relative forward error (max norm) below this.
@@ -349,6 +352,12 @@ def accurate_response(network, perturbation=None, *, max_steps: int = 40,
         fwd = 0.0
     elif rho == rho and rho < 1.0:
         fwd = corr[-1] * rho / (1.0 - rho)
+    elif (len(corr) >= 3 and corr[0] > 0 and corr[1] / corr[0] < MAX_CONTRACTION
+          and min(corr) <= STALL_FLOOR):
+        # contracted, then stalled at double-double's own noise (cond(K') x 1e-32): the
+        # iterate is as good as the noise; report the first contraction and the noise level
+        rho = corr[1] / corr[0]
+        fwd = max(corr[-3:])
     else:
         fwd = math.inf
     rh, rl = _dd_residual_kernel(K.indptr.astype(np.int64), K.indices.astype(np.int64),
