@@ -99,7 +99,9 @@ def test_accurate_says_untrusted_when_the_float64_factor_cannot_contract():
 
 
 @pytest.mark.slow
-def test_accurate_equals_the_rational_solve_on_an_ill_conditioned_small_system():
+def test_accurate_equals_the_rational_solve_on_a_tall_narrow_system():
+    # (narrow systems grow little: plain float64 is still good to ~1e-12 here; the
+    # ill-conditioned checks are against the exact engine at O_v = 0, above)
     W, H = 4, 120
     net = generate_network(W, H, ov=0.01, seed=7)
     b = net.bond_arrays()
