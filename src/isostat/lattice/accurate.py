@@ -26,7 +26,7 @@ This module removes both errors:
 The result carries what a user must know: the steps, the measured contraction ``ρ`` (the
 ratio of successive corrections), the forward-error estimate ``|last correction| · ρ/(1-ρ)``
 and ``trusted``.  Where the factor no longer contracts (``cond(K) ≳ 1/eps``: at ``O_v = 0``
-beyond ``H ≈ 400``), the refinement stalls or diverges and the answer is *untrusted*, not
+``W = 100``, ``H = 350``), the refinement stalls or diverges and the answer is *untrusted*, not
 silently wrong.
 
 Checked against the exact rational elastic solve (:func:`isostat.lattice.rational.elastic_displacements_exact`)
