@@ -1,113 +1,205 @@
-"""Benchmark of the elastic solvers on lattice networks (issue #3, model §4).
+"""Benchmark of the elastic solvers on lattice networks (issues #3 and #27, model §4).
 
-W = H, O_v = 0.02 by default, the paper's boundary-shift perturbation, target
-relative residual 1e-10.  Every (size, method) runs in its own subprocess so
-that the peak RSS printed is that solve's own.  Prints absolute times on this
-machine and the speed-up of the best method over plain CG, measured side by side.
+W = H, O_v = 0.02 by default, the paper's boundary-shift perturbation, target relative
+residual 1e-10.  Every (code, size, back-end) runs in its own subprocess, so the peak RSS
+printed is that process's own.  In one process it solves ``--samples`` realisations of the
+same size one after the other (seeds ``seed, seed+1, ...``, as an ensemble does) and prints
+the first sample (cold: imports, compiled-kernel cache loads, library start-up) and the
+median of the later ones separately, each split into its stages:
+
+  network   generate the contact network and its framework
+  assemble  K = A^T diag(k) A
+  order     the geometric nested-dissection order (back-ends that take one)
+  factor    symbolic analysis + numeric factorisation (inside the back-end)
+  solve     the whole solve_elastic call: assembly reused, the ordering, the factorisation,
+            the solve, one step of iterative refinement, the residual and forward-error checks
+
+``--baseline DIR`` runs the same cases with the package under ``DIR/src`` too (e.g. a
+worktree of the old code), side by side in the same call; ``--busy N`` keeps N extra
+processes spinning on the CPU during every case (a busy core).  ``--backends`` takes
+``direct`` back-ends (``cholmod``, ``pardiso``, ``cholespy``, ``superlu``, ``auto``) and the
+Krylov methods ``cg``/``pcg``.  A case that needs more memory than is free is skipped with a
+note (a 2000² direct solve needs 6-12 GB).
 
 Usage::
 
-    python benchmarks/bench_elasticity.py                      # 1000 and 2000
-    python benchmarks/bench_elasticity.py --sizes 200,400 --cg-time-limit 60   # quick
+    python benchmarks/bench_elasticity.py --sizes 500,1000 --backends cholmod,pardiso,cholespy
+    python benchmarks/bench_elasticity.py --sizes 1000 --baseline ../base --busy 1
+    python benchmarks/bench_elasticity.py --sizes 2000 --backends cholmod --samples 2
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
+import statistics
 import subprocess
 import sys
 import time
 
 
-def run_case(width: int, method: str, ov: float, seed: int, rtol: float,
-             time_limit: float | None) -> dict:
-
+def run_case(width: int, backend: str, ov: float, seed: int, rtol: float, samples: int,
+             cg_time_limit: float) -> dict:
+    from isostat.elastic import direct
     from isostat.elastic.system import assemble, solve_elastic
-    from isostat.lattice.solve import perturbation_arrays
     from isostat.lattice.network import generate_network
     from isostat.lattice.perturbation import default_perturbation
+    from isostat.lattice.solve import perturbation_arrays
 
-    t = time.perf_counter()
-    net = generate_network(width, width, ov=ov, seed=seed)
-    t_gen = time.perf_counter() - t
-    t = time.perf_counter()
-    fw = net.framework()
-    t_fw = time.perf_counter() - t
-    assemble(fw)  # warm the compiled kernel's cache and the page allocator
-    t = time.perf_counter()
-    system = assemble(fw)
-    t_asm = time.perf_counter() - t
-    ub, _ = perturbation_arrays(net, default_perturbation(width))
-    kw = {"time_limit": time_limit} if method in ("cg", "pcg") else {}
-    t = time.perf_counter()
-    sol = solve_elastic(fw, boundary_displacement=ub, method=method, rtol=rtol,
-                        system=system, **kw)
-    t_solve = time.perf_counter() - t
-    return {
-        "width": width, "method": sol.method, "n_dof": sol.n_dof, "nnz_K": int(system.K.nnz),
-        "generate_s": t_gen, "framework_s": t_fw, "assemble_s": t_asm, "solve_s": t_solve,
-        "iterations": sol.iterations, "residual": sol.residual,
-        "forward_error": sol.forward_error, "converged": sol.converged,
-        "trusted": sol.trusted, "reason": sol.reason,
-        "peak_rss_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024**2,
-    }
+    stage = {"order": 0.0, "factor": 0.0}
+    if hasattr(direct, "nested_dissection_order"):
+        # time the stages inside solve_elastic by wrapping the module-level functions
+        import isostat.elastic.system as system_mod
+
+        nd, fac = system_mod.nested_dissection_order, system_mod._factorize
+
+        def timed_nd(*a, **k):
+            t = time.perf_counter()
+            try:
+                return nd(*a, **k)
+            finally:
+                stage["order"] += time.perf_counter() - t
+
+        def timed_factorize(*a, **k):
+            t = time.perf_counter()
+            try:
+                return fac(*a, **k)
+            finally:
+                stage["factor"] += time.perf_counter() - t
+
+        system_mod.nested_dissection_order = timed_nd
+        system_mod._factorize = timed_factorize
+    if backend in ("cg", "pcg"):
+        method, kw = backend, {"time_limit": cg_time_limit}
+    else:
+        method, kw = "direct", {"backend": backend}
+    recs = []
+    for k in range(samples):
+        stage["order"] = stage["factor"] = 0.0
+        t = time.perf_counter()
+        net = generate_network(width, width, ov=ov, seed=seed + k)
+        fw = net.framework()
+        t_net = time.perf_counter() - t
+        t = time.perf_counter()
+        system = assemble(fw)
+        t_asm = time.perf_counter() - t
+        ub, _ = perturbation_arrays(net, default_perturbation(width))
+        t = time.perf_counter()
+        sol = solve_elastic(fw, boundary_displacement=ub, method=method, rtol=rtol,
+                            system=system, **kw)
+        t_solve = time.perf_counter() - t
+        recs.append({"network_s": t_net, "assemble_s": t_asm, "order_s": stage["order"],
+                     "factor_s": stage["factor"], "solve_s": t_solve,
+                     "residual": sol.residual, "forward_error": sol.forward_error,
+                     "trusted": bool(sol.trusted), "reason": sol.reason,
+                     "method": sol.method})
+        del net, fw, system, sol
+    return {"width": width, "n_dof": 2 * width * (width - 2), "samples": recs,
+            "peak_rss_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024**2}
+
+
+def _available_gb() -> float:
+    with open("/proc/meminfo") as fh:
+        for line in fh:
+            if line.startswith("MemAvailable:"):
+                return int(line.split()[1]) / 1024**2
+    return float("inf")
+
+
+def _needed_gb(width: int, backend: str) -> float:
+    """Peak RSS to expect (measured: 2000² cholmod 6.2 GB, pardiso 11.5 GB), with margin."""
+    n = 2 * width * width
+    per_dof = {"pardiso": 1450.0, "cholespy": 1200.0, "superlu": 3000.0}.get(backend, 900.0)
+    return 1.0 + 1.2 * per_dof * n / 1e9 * (1 + 0.05 * max(0, (width - 1000) / 1000))
+
+
+def _spin():  # pragma: no cover - a busy core for the "busy" runs
+    while True:
+        pass
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--sizes", default="1000,2000", help="comma-separated W (= H)")
-    ap.add_argument("--methods", default="direct,cg", help="comma-separated methods")
+    ap.add_argument("--sizes", default="500,1000", help="comma-separated W (= H)")
+    ap.add_argument("--backends", default="cholmod,pardiso,cholespy",
+                    help="comma-separated direct back-ends and/or cg, pcg")
     ap.add_argument("--ov", type=float, default=0.02)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--rtol", type=float, default=1e-10)
-    ap.add_argument("--cg-time-limit", type=float, default=600.0,
-                    help="wall-time cap (s) of the CG/PCG runs")
-    ap.add_argument("--case", nargs=2, metavar=("W", "METHOD"), help=argparse.SUPPRESS)
+    ap.add_argument("--samples", type=int, default=3,
+                    help="realisations per process (first = cold, the rest = later samples)")
+    ap.add_argument("--baseline", default=None,
+                    help="a checkout of the old code (DIR/src on PYTHONPATH), run side by side")
+    ap.add_argument("--busy", type=int, default=0, help="extra spinning processes")
+    ap.add_argument("--cg-time-limit", type=float, default=600.0)
+    ap.add_argument("--case", nargs=2, metavar=("W", "BACKEND"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.case:
         rec = run_case(int(args.case[0]), args.case[1], args.ov, args.seed, args.rtol,
-                       args.cg_time_limit)
+                       args.samples, args.cg_time_limit)
         print("RESULT " + json.dumps(rec))
         return 0
     sizes = [int(s) for s in args.sizes.split(",") if s]
-    methods = [m for m in args.methods.split(",") if m]
-    print(f"# bench_elasticity: W=H in {sizes}, O_v={args.ov}, seed={args.seed}, "
-          f"rtol={args.rtol:g}, CG cap {args.cg_time_limit:g} s")
-    print(f"{'W':>5} {'method':>15} {'n_dof':>9} {'assemble_s':>10} {'solve_s':>9} "
-          f"{'iters':>7} {'residual':>9} {'fwd_err':>9} {'trusted':>7} {'RSS_GB':>7}")
-    results: dict[tuple[int, str], dict] = {}
-    for w in sizes:
-        for m in methods:
-            cmd = [sys.executable, __file__, "--case", str(w), m, "--ov", str(args.ov),
-                   "--seed", str(args.seed), "--rtol", str(args.rtol),
-                   "--cg-time-limit", str(args.cg_time_limit)]
-            out = subprocess.run(cmd, capture_output=True, text=True)
-            line = [ln for ln in out.stdout.splitlines() if ln.startswith("RESULT ")]
-            if out.returncode or not line:
-                print(f"{w:>5} {m:>15} FAILED rc={out.returncode}: {out.stderr[-400:]}")
-                continue
-            r = json.loads(line[0][7:])
-            results[(w, m)] = r
-            print(f"{w:>5} {r['method']:>15} {r['n_dof']:>9} {r['assemble_s']:>10.2f} "
-                  f"{r['solve_s']:>9.2f} {r['iterations']:>7} {r['residual']:>9.1e} "
-                  f"{r['forward_error']:>9.1e} {str(r['trusted']):>7} {r['peak_rss_gb']:>7.2f}",
-                  flush=True)
-            if not r["trusted"]:
-                print(f"      reason: {r['reason']}")
-    for w in sizes:
-        best = [r for (ww, m), r in results.items() if ww == w and m != "cg" and r["trusted"]]
-        cg = results.get((w, "cg"))
-        if best and cg:
-            b = min(best, key=lambda r: r["solve_s"])
-            if cg["converged"]:
-                print(f"W={w}: speed-up of {b['method']} over plain CG: "
-                      f"{cg['solve_s'] / b['solve_s']:.1f}x ({cg['iterations']} CG iterations)")
-            else:
-                print(f"W={w}: plain CG did not converge within {cg['solve_s']:.0f} s "
-                      f"({cg['iterations']} iterations, residual {cg['residual']:.1e}); speed-up "
-                      f"of {b['method']} > {cg['solve_s'] / b['solve_s']:.1f}x (lower bound)")
+    backends = [b for b in args.backends.split(",") if b]
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    codes = [("new", os.path.join(here, "src"))]
+    if args.baseline:
+        codes.append(("old", os.path.join(os.path.abspath(args.baseline), "src")))
+    print(f"# bench_elasticity: W=H in {sizes}, O_v={args.ov}, seeds {args.seed}.."
+          f"{args.seed + args.samples - 1}, rtol={args.rtol:g}, busy={args.busy}, "
+          f"load {os.getloadavg()[0]:.2f}, {os.cpu_count()} CPUs")
+    print(f"{'code':>4} {'W':>5} {'backend':>16} {'n_dof':>9} {'sample':>6} {'network':>8} "
+          f"{'assemble':>8} {'order':>6} {'factor':>7} {'solve':>7} {'residual':>8} "
+          f"{'fwd_err':>8} {'trusted':>7} {'RSS_GB':>6}")
+    spinners = []
+    try:
+        if args.busy:
+            import multiprocessing as mp
+            spinners = [mp.Process(target=_spin, daemon=True) for _ in range(args.busy)]
+            for p in spinners:
+                p.start()
+        for w in sizes:
+            for b in backends:
+                for code, src in codes:
+                    if code == "old" and b == "cholmod":
+                        continue  # the old code has no cholmod back-end
+                    need, have = _needed_gb(w, b), _available_gb()
+                    if need > have:
+                        print(f"{code:>4} {w:>5} {b:>16} skipped: needs ~{need:.1f} GB, "
+                              f"{have:.1f} GB available")
+                        continue
+                    env = dict(os.environ, PYTHONPATH=src)
+                    cmd = [sys.executable, os.path.abspath(__file__), "--case", str(w), b,
+                           "--ov", str(args.ov), "--seed", str(args.seed), "--rtol",
+                           str(args.rtol), "--samples", str(args.samples),
+                           "--cg-time-limit", str(args.cg_time_limit)]
+                    out = subprocess.run(cmd, capture_output=True, text=True, env=env)
+                    line = [ln for ln in out.stdout.splitlines() if ln.startswith("RESULT ")]
+                    if out.returncode or not line:
+                        print(f"{code:>4} {w:>5} {b:>16} FAILED rc={out.returncode}: "
+                              f"{out.stderr[-400:]}")
+                        continue
+                    r = json.loads(line[0][7:])
+                    rows = [("first", r["samples"][0])]
+                    if len(r["samples"]) > 1:
+                        later = r["samples"][1:]
+                        med = {k: statistics.median(s[k] for s in later)
+                               for k in ("network_s", "assemble_s", "order_s", "factor_s",
+                                         "solve_s", "residual", "forward_error")}
+                        med.update(trusted=all(s["trusted"] for s in later),
+                                   method=later[0]["method"])
+                        rows.append((f"later{len(later)}", med))
+                    for name, s in rows:
+                        print(f"{code:>4} {w:>5} {s['method']:>16} {r['n_dof']:>9} {name:>6} "
+                              f"{s['network_s']:>8.2f} {s['assemble_s']:>8.2f} "
+                              f"{s['order_s']:>6.2f} {s['factor_s']:>7.2f} {s['solve_s']:>7.2f} "
+                              f"{s['residual']:>8.1e} {s['forward_error']:>8.1e} "
+                              f"{str(s['trusted']):>7} {r['peak_rss_gb']:>6.2f}", flush=True)
+    finally:
+        for p in spinners:
+            p.terminate()
     return 0
 
 

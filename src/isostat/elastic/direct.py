@@ -45,19 +45,64 @@ class _Factor:
 
 
 @numba.njit(cache=True, fastmath=False)
+def _cut_separator(perm, lo, hi, xy, axis, side, cdeg, indptr, indices):  # pragma: no cover
+    """Split ``perm[lo:hi]`` at the median of ``axis`` and mark a separator of the cut.
+
+    On return ``side[j]`` is 1 or 2 (below / above the median) or 3 (separator) for every
+    joint of the part; returns the separator size.  The separator is the smaller of the
+    two one-sided covers of the cut bonds (the side-1 joints with a side-2 neighbour, or
+    the side-2 joints with a side-1 neighbour), so no bond joins the sides once it is out.
+    ``cdeg`` is workspace.
+    """
+    m = hi - lo
+    vals = np.empty(m)
+    for q in range(m):
+        vals[q] = xy[perm[lo + q], axis]
+    med = np.median(vals)
+    na = 0
+    for q in range(lo, hi):
+        j = perm[q]
+        if xy[j, axis] < med:
+            side[j] = 1
+            na += 1
+        else:
+            side[j] = 2
+    if na == 0 or na == m:  # degenerate coordinates: split by position in the list
+        for q in range(lo, hi):
+            side[perm[q]] = 1 if q - lo < m // 2 else 2
+    count = np.zeros(3, dtype=np.int64)
+    for q in range(lo, hi):
+        j = perm[q]
+        cdeg[j] = 0
+        for p in range(indptr[2 * j], indptr[2 * j + 1], 2):
+            g = indices[p] // 2
+            if side[g] != 0 and side[g] != side[j]:
+                cdeg[j] = 1
+                count[side[j]] += 1
+                break
+    keep = 1 if count[1] <= count[2] else 2
+    for q in range(lo, hi):
+        j = perm[q]
+        if cdeg[j] == 1 and side[j] == keep:
+            side[j] = 3
+    return count[keep]
+
+
+@numba.njit(cache=True, fastmath=False)
 def _nested_dissection_kernel(xy, indptr, indices, leaf):  # pragma: no cover - compiled
     """Geometric nested dissection of the free joints (2x2-block CSR of K given).
 
-    A part is cut at the median of its longer coordinate; the joints of one side that
-    touch the other form the separator, numbered after both sides (recursively).
-    Returns the elimination order of the joints.
+    A part is cut at the median of either coordinate, whichever gives the smaller
+    separator (:func:`_cut_separator`; the longer extent alone, the former rule, misjudges
+    the lattice, whose vertical bonds skip a row); the separator is numbered after both
+    sides, which are dissected in turn.  Returns the elimination order of the joints.
     """
     n = xy.shape[0]
     perm = np.arange(n)
     side = np.zeros(n, dtype=np.int8)
+    cdeg = np.zeros(n, dtype=np.int64)
     stack_lo = np.empty(256, dtype=np.int64)
     stack_hi = np.empty(256, dtype=np.int64)
-    top = 0
     stack_lo[0] = 0
     stack_hi[0] = n
     top = 1
@@ -69,41 +114,10 @@ def _nested_dissection_kernel(xy, indptr, indices, leaf):  # pragma: no cover - 
         m = hi - lo
         if m <= leaf:
             continue
-        xmin = np.inf
-        xmax = -np.inf
-        ymin = np.inf
-        ymax = -np.inf
-        for q in range(lo, hi):
-            j = perm[q]
-            xmin = min(xmin, xy[j, 0])
-            xmax = max(xmax, xy[j, 0])
-            ymin = min(ymin, xy[j, 1])
-            ymax = max(ymax, xy[j, 1])
-        axis = 0 if xmax - xmin >= ymax - ymin else 1
-        vals = np.empty(m)
-        for q in range(m):
-            vals[q] = xy[perm[lo + q], axis]
-        med = np.median(vals)
-        na = 0
-        for q in range(lo, hi):
-            j = perm[q]
-            if xy[j, axis] < med:
-                side[j] = 1
-                na += 1
-            else:
-                side[j] = 2
-        if na == 0 or na == m:  # degenerate coordinates: split by position in the list
-            for q in range(lo, hi):
-                side[perm[q]] = 1 if q - lo < m // 2 else 2
-        # separator: side-1 joints with a side-2 neighbour
-        for q in range(lo, hi):
-            j = perm[q]
-            if side[j] == 1:
-                for p in range(indptr[2 * j], indptr[2 * j + 1], 2):
-                    g = indices[p] // 2
-                    if side[g] == 2:
-                        side[j] = 3
-                        break
+        s0 = _cut_separator(perm, lo, hi, xy, 0, side, cdeg, indptr, indices)
+        s1 = _cut_separator(perm, lo, hi, xy, 1, side, cdeg, indptr, indices)
+        if s0 < s1:  # the y cut is marked now: redo the x cut
+            _cut_separator(perm, lo, hi, xy, 0, side, cdeg, indptr, indices)
         k = 0
         for want in (1, 2, 3):
             for q in range(lo, hi):
@@ -259,6 +273,57 @@ class _CholespyFactor(_Factor):
         return x
 
 
+class _CholmodFactor(_Factor):
+    """Supernodal CHOLMOD (SuiteSparse) with OpenBLAS, through cvxopt's pip wheel.
+
+    ``order`` (a fill-reducing DOF permutation) is used as given (``nmethods = 1``);
+    without one CHOLMOD's default runs (AMD, and the better of the tries).  The factor is
+    ``L L^T`` in float64; a matrix that is not numerically positive definite raises
+    :class:`_NotPositiveDefinite` (the caller falls back).
+    """
+
+    backend = "cholmod"
+
+    def __init__(self, K: sp.csr_matrix, order: np.ndarray | None = None) -> None:
+        super().__init__()
+        from cvxopt import cholmod, matrix, spmatrix
+
+        self._cholmod, self._matrix = cholmod, matrix
+        n = K.shape[0]
+        # K is symmetric: its upper triangle in CSR is the lower triangle in CSC, which is
+        # what cvxopt stores, so the triplets come out in column order without a sort.
+        U = sp.triu(K, format="csr")
+        U.sort_indices()
+        cols = np.repeat(np.arange(n, dtype=np.int64), np.diff(U.indptr))
+        A = spmatrix(matrix(np.ascontiguousarray(U.data)),
+                     matrix(U.indices.astype(np.int64)), matrix(cols), (n, n))
+        options = cholmod.options
+        saved = dict(options)
+        options.clear()
+        options.update({"supernodal": 2, "postorder": True, "print": 0,
+                        "nmethods": 0 if order is None else 1})
+        try:
+            if order is None:
+                F = cholmod.symbolic(A, uplo="L")
+            else:
+                F = cholmod.symbolic(A, p=matrix(np.asarray(order, dtype=np.int64)), uplo="L")
+            cholmod.numeric(A, F)
+        except ArithmeticError as exc:
+            raise _NotPositiveDefinite(str(exc)) from None
+        finally:
+            options.clear()
+            options.update(saved)
+        self._A, self._F = A, F
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        B = self._matrix(np.ascontiguousarray(b, dtype=np.float64).reshape(len(b), -1))
+        self._cholmod.solve(self._F, B)
+        return np.asarray(B).reshape(b.shape)
+
+    def free(self) -> None:
+        self._F = self._A = None
+
+
 class _SuperLUFactor(_Factor):
     backend = "superlu"
 
@@ -290,6 +355,17 @@ def _factorize(K: sp.csr_matrix, backend: str, order: np.ndarray | None = None) 
                              "(pip install 'isostat[pardiso]', or pip install pypardiso); available: "
                              f"{', '.join(available_direct_backends())}")
         return _PardisoFactor(K, order)
+    if backend == "cholmod":
+        if not _importable("cvxopt")[0]:
+            raise ValueError("direct backend 'cholmod' needs the package cvxopt "
+                             "(pip install 'isostat[elastic]', or pip install cvxopt); available: "
+                             f"{', '.join(available_direct_backends())}")
+        try:
+            return _CholmodFactor(K, order)
+        except _NotPositiveDefinite:
+            f = _SuperLUFactor(K)
+            f.notes.append("CHOLMOD: K not numerically positive definite; fell back to SuperLU")
+            return f
     if backend == "cholespy":
         if not _importable("cholespy")[0]:
             raise ValueError("direct backend 'cholespy' needs the optional package cholespy "

@@ -44,7 +44,8 @@ from isostat._validate import check_choice
 
 __all__ = [
     "Solver", "SOLVERS", "ElasticMethod", "ELASTIC_METHODS", "DirectBackend",
-    "DIRECT_BACKENDS", "SMALL_DIRECT_DOF", "AMG_SETUP_SEED",
+    "DIRECT_BACKENDS", "ORDERED_BACKENDS", "SMALL_DIRECT_DOF", "SMALL_PREFERENCE",
+    "LARGE_PREFERENCE", "AMG_SETUP_SEED",
     "check_solver", "Plan", "plan", "DirectBackendReport",
     "available_direct_backends", "direct_backends", "choose_direct_backend",
 ]
@@ -53,16 +54,24 @@ Solver = Literal["auto", "exact", "rational", "direct", "pcg", "cg", "dense"]
 SOLVERS: tuple[str, ...] = ("auto", "exact", "rational", "direct", "pcg", "cg", "dense")
 ElasticMethod = Literal["auto", "direct", "pcg", "cg", "dense"]
 ELASTIC_METHODS: tuple[str, ...] = ("auto", "direct", "pcg", "cg", "dense")
-DirectBackend = Literal["auto", "pardiso", "cholespy", "superlu"]
-DIRECT_BACKENDS: tuple[str, ...] = ("auto", "pardiso", "cholespy", "superlu")
+DirectBackend = Literal["auto", "cholmod", "pardiso", "cholespy", "superlu"]
+DIRECT_BACKENDS: tuple[str, ...] = ("auto", "cholmod", "pardiso", "cholespy", "superlu")
 
-#: At or below this many DOFs CHOLMOD (cholespy) is preferred to PARDISO, whose start-up
-#: costs ~0.5 s (measured: 80 k DOF 0.58 s vs 0.79 s; 2 M DOF 48 s vs 14 s).
+#: At or below this many DOFs the start-up of a back-end matters more than its speed: ``auto``
+#: prefers :data:`SMALL_PREFERENCE` there, :data:`LARGE_PREFERENCE` above (measurements in
+#: :mod:`isostat.elastic.direct`).
 SMALL_DIRECT_DOF = 200_000
+#: ``auto``'s order of preference up to :data:`SMALL_DIRECT_DOF` DOFs.
+SMALL_PREFERENCE: tuple[str, ...] = ("cholmod", "cholespy", "pardiso")
+#: ``auto``'s order of preference above :data:`SMALL_DIRECT_DOF` DOFs.
+LARGE_PREFERENCE: tuple[str, ...] = ("cholmod", "pardiso", "cholespy")
+#: Back-ends fed this package's geometric nested-dissection order (measured faster than
+#: their own orderings on lattice matrices: see :mod:`isostat.elastic.direct`).
+ORDERED_BACKENDS: tuple[str, ...] = ("cholmod", "pardiso")
 #: Seed of the AMG set-up's one random draw (see Reproducibility).
 AMG_SETUP_SEED = 20_260_101
 
-_IMPORT_NAME = {"pardiso": "pypardiso", "cholespy": "cholespy"}
+_IMPORT_NAME = {"cholmod": "cvxopt", "pardiso": "pypardiso", "cholespy": "cholespy"}
 
 
 def check_solver(value, parameter: str = "solver", allowed=SOLVERS) -> str:
@@ -137,8 +146,9 @@ class DirectBackendReport:
     available : tuple of str
         Importable back-ends, best first (``superlu``, SciPy's, is always there).
     missing : dict
-        Back-end -> why it is not importable (``pardiso`` needs the ``isostat[pardiso]``
-        extra, i.e. pypardiso/MKL; ``cholespy`` the ``isostat[elastic]`` extra).
+        Back-end -> why it is not importable (``cholmod`` needs cvxopt, the
+        ``isostat[elastic]`` extra; ``pardiso`` the ``isostat[pardiso]`` extra, i.e.
+        pypardiso/MKL; ``cholespy`` the package cholespy).
     n_dof : int or None
         The system size asked about.
     auto : str
@@ -153,15 +163,15 @@ class DirectBackendReport:
 
 def available_direct_backends() -> tuple[str, ...]:
     """Direct back-ends importable here, best first (``superlu`` is always present)."""
-    return tuple(b for b in ("pardiso", "cholespy") if _importable(_IMPORT_NAME[b])[0]) + (
+    return tuple(b for b in LARGE_PREFERENCE if _importable(_IMPORT_NAME[b])[0]) + (
         "superlu",)
 
 
 def choose_direct_backend(n_dof: int, available: tuple[str, ...] | None = None) -> str:
-    """``backend="auto"``: cholespy up to :data:`SMALL_DIRECT_DOF` DOFs, pardiso above,
-    each falling back to the other, then to superlu."""
+    """``backend="auto"``: the first importable of :data:`SMALL_PREFERENCE` (up to
+    :data:`SMALL_DIRECT_DOF` DOFs) or :data:`LARGE_PREFERENCE` (above), else superlu."""
     have = available_direct_backends() if available is None else available
-    prefer = ("cholespy", "pardiso") if n_dof <= SMALL_DIRECT_DOF else ("pardiso", "cholespy")
+    prefer = SMALL_PREFERENCE if n_dof <= SMALL_DIRECT_DOF else LARGE_PREFERENCE
     return next((b for b in prefer if b in have), "superlu")
 
 
@@ -177,6 +187,6 @@ def direct_backends(n_dof: int | None = None) -> DirectBackendReport:
         ok, why = _importable(mod)
         if not ok:
             missing[b] = why
-    available = tuple(b for b in ("pardiso", "cholespy") if b not in missing) + ("superlu",)
+    available = tuple(b for b in LARGE_PREFERENCE if b not in missing) + ("superlu",)
     size = SMALL_DIRECT_DOF + 1 if n_dof is None else int(n_dof)
     return DirectBackendReport(available, missing, n_dof, choose_direct_backend(size, available))

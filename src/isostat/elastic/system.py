@@ -115,8 +115,8 @@ from isostat.elastic.krylov import _amg_preconditioner, _cg, _norm
 from isostat.elastic.linalg import (FloppyNetworkError, compatibility_matrix, declared_zero_modes,
                                     free_numbering, maxwell_count, numerical_rank_tolerance,
                                     rigid_body_modes)
-from isostat.elastic.solvers import (DIRECT_BACKENDS, ELASTIC_METHODS, SMALL_DIRECT_DOF,
-                                     DirectBackend, ElasticMethod)
+from isostat.elastic.solvers import (DIRECT_BACKENDS, ELASTIC_METHODS, ORDERED_BACKENDS,
+                                     DirectBackend, ElasticMethod, choose_direct_backend)
 
 __all__ = [
     "Method", "DENSE_MAX_DOF", "FORWARD_ERROR_TOL", "FORWARD_ERROR_SAFETY",
@@ -691,8 +691,9 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
         used_backend = "lapack"
     elif method == "direct":
         order = None
-        if keep is None and (backend == "pardiso" or (
-                backend == "auto" and len(b_solve) > SMALL_DIRECT_DOF)):
+        if backend == "auto":
+            backend = choose_direct_backend(len(b_solve))
+        if keep is None and backend in ORDERED_BACKENDS:
             order = nested_dissection_order(framework.positions[system.free_joints],
                                             system.K, framework.period_x)
         factor = _factorize(K, backend, order)

@@ -1,0 +1,111 @@
+"""Tests of isostat.elastic.direct: the back-ends and the nested-dissection order."""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from isostat.elastic import solvers
+from isostat.elastic.direct import _cut_separator, _factorize, nested_dissection_order
+from isostat.elastic.system import assemble, load_vector, solve_elastic
+from isostat.lattice.network import generate_network
+from isostat.lattice.perturbation import default_perturbation
+from isostat.lattice.solve import perturbation_arrays
+
+EPS = np.finfo(float).eps
+needs_cvxopt = pytest.mark.skipif(not solvers._importable("cvxopt")[0],
+                                  reason="cvxopt (isostat[elastic]) not installed")
+
+
+def _lattice_system(width=40, height=40, ov=0.05, seed=3):
+    net = generate_network(width, height, ov=ov, seed=seed)
+    fw = net.framework()
+    system = assemble(fw)
+    ub, _ = perturbation_arrays(net, default_perturbation(width))
+    return net, fw, system, ub
+
+
+def test_nested_dissection_order_is_a_permutation_keeping_joint_pairs():
+    _, fw, system, _ = _lattice_system()
+    order = nested_dissection_order(fw.positions[system.free_joints], system.K, fw.period_x)
+    assert np.array_equal(np.sort(order), np.arange(system.n_dof))
+    assert np.array_equal(order[1::2], order[0::2] + 1) and np.all(order[0::2] % 2 == 0)
+
+
+@pytest.mark.parametrize("axis", [0, 1])
+def test_cut_separator_is_a_vertex_cover_of_the_cut(axis):
+    """No bond may join the two sides once the separator is out (else the order is
+    not a dissection and the fill grows); and the separator is no larger than the
+    one-sided one of the former kernel (every side-1 joint with a side-2 neighbour)."""
+    _, fw, system, _ = _lattice_system(60, 60, ov=0.02, seed=1)
+    xy = fw.positions[system.free_joints].copy()
+    xy[:, 0] = np.mod(xy[:, 0], fw.period_x)
+    n = len(xy)
+    side = np.zeros(n, dtype=np.int8)
+    K = system.K
+    nsep = _cut_separator(np.arange(n), 0, n, xy, axis, side, np.zeros(n, dtype=np.int64),
+                          K.indptr.astype(np.int64), K.indices.astype(np.int64))
+    G = K[::2, ::2].tocoo()
+    assert nsep == int((side == 3).sum()) and set(np.unique(side)) == {1, 2, 3}
+    a, b = side[G.row], side[G.col]
+    assert not np.any((a == 1) & (b == 2))
+    below = xy[:, axis] < np.median(xy[:, axis])
+    one_sided = np.zeros(n, dtype=bool)
+    one_sided[G.row[below[G.row] & ~below[G.col]]] = True
+    assert 0 < nsep <= one_sided.sum()
+
+
+@needs_cvxopt
+def test_cholmod_matches_scipy_spsolve_with_and_without_the_order():
+    _, fw, system, ub = _lattice_system()
+    K = system.K
+    b = load_vector(fw, ub, None, system=system)
+    ref = spla.spsolve(K.tocsc(), b)
+    order = nested_dissection_order(fw.positions[system.free_joints], K, fw.period_x)
+    for o in (order, None):
+        f = _factorize(K, "cholmod", o)
+        assert f.backend == "cholmod"
+        x = f.solve(b)
+        assert np.linalg.norm(K @ x - b) <= 1e3 * EPS * np.linalg.norm(b) * np.sqrt(len(b))
+        assert np.abs(x - ref).max() <= 1e-8 * np.abs(ref).max()
+        two = f.solve(np.column_stack([b, 2 * b]))
+        assert two.shape == (len(b), 2) and np.array_equal(two[:, 0], x)
+        f.free()
+
+
+@needs_cvxopt
+def test_cholmod_solve_is_bit_identical_run_to_run():
+    net, fw, system, ub = _lattice_system(30, 30, ov=0.1, seed=5)
+    a = solve_elastic(fw, boundary_displacement=ub, method="direct", backend="cholmod")
+    b = solve_elastic(fw, boundary_displacement=ub, method="direct", backend="cholmod")
+    assert a.backend == "cholmod" and a.trusted, a.reason
+    assert np.array_equal(a.displacements, b.displacements)
+
+
+@needs_cvxopt
+def test_cholmod_not_positive_definite_falls_back_to_superlu():
+    K = sp.csr_matrix(np.array([[1.0, 2.0], [2.0, 1.0]]))  # indefinite
+    f = _factorize(K, "cholmod")
+    assert f.backend == "superlu" and any("fell back" in n for n in f.notes)
+    assert np.allclose(K @ f.solve(np.array([1.0, 0.0])), [1.0, 0.0])
+
+
+def test_auto_prefers_cholmod_and_says_why_it_is_missing(monkeypatch):
+    have = ("cholmod", "pardiso", "cholespy", "superlu")
+    assert solvers.choose_direct_backend(1000, have) == "cholmod"
+    assert solvers.choose_direct_backend(10**7, have) == "cholmod"
+    assert solvers.choose_direct_backend(1000, ("pardiso", "cholespy", "superlu")) == "cholespy"
+    assert solvers.choose_direct_backend(10**7, ("pardiso", "cholespy", "superlu")) == "pardiso"
+    for key in [k for k in sys.modules if k == "cvxopt" or k.startswith("cvxopt.")]:
+        monkeypatch.delitem(sys.modules, key)
+    monkeypatch.setitem(sys.modules, "cvxopt", None)
+    rep = solvers.direct_backends(1000)
+    assert "cholmod" in rep.missing and "cholmod" not in rep.available
+    fw = generate_network(4, 4, ov=0.5, seed=0).framework()
+    with pytest.raises(ValueError, match="cvxopt"):
+        solve_elastic(fw, rest_length_change=np.ones(fw.n_bonds), method="direct",
+                      backend="cholmod")
