@@ -78,6 +78,7 @@ def run_case(width: int, backend: str, ov: float, seed: int, rtol: float, sample
     recs = []
     for k in range(samples):
         stage["order"] = stage["factor"] = 0.0
+        c0 = _cpu()
         t = time.perf_counter()
         net = generate_network(width, width, ov=ov, seed=seed + k)
         fw = net.framework()
@@ -90,7 +91,7 @@ def run_case(width: int, backend: str, ov: float, seed: int, rtol: float, sample
         sol = solve_elastic(fw, boundary_displacement=ub, method=method, rtol=rtol,
                             system=system, **kw)
         t_solve = time.perf_counter() - t
-        recs.append({"network_s": t_net, "assemble_s": t_asm, "order_s": stage["order"],
+        recs.append({"cpu_s": _cpu() - c0, "network_s": t_net, "assemble_s": t_asm, "order_s": stage["order"],
                      "factor_s": stage["factor"], "solve_s": t_solve,
                      "residual": sol.residual, "forward_error": sol.forward_error,
                      "trusted": bool(sol.trusted), "reason": sol.reason,
@@ -98,6 +99,12 @@ def run_case(width: int, backend: str, ov: float, seed: int, rtol: float, sample
         del net, fw, system, sol
     return {"width": width, "n_dof": 2 * width * (width - 2), "samples": recs,
             "peak_rss_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024**2}
+
+
+def _cpu() -> float:
+    """CPU seconds of this process, all its threads (robust where the wall clock is not)."""
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
 
 
 def _available_gb() -> float:
@@ -142,6 +149,8 @@ def main(argv=None) -> int:
         print("RESULT " + json.dumps(rec))
         return 0
     sizes = [int(s) for s in args.sizes.split(",") if s]
+    if args.samples < 1:
+        ap.error("--samples must be >= 1")
     backends = [b for b in args.backends.split(",") if b]
     here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     codes = [("new", os.path.join(here, "src"))]
@@ -152,7 +161,7 @@ def main(argv=None) -> int:
           f"load {os.getloadavg()[0]:.2f}, {os.cpu_count()} CPUs")
     print(f"{'code':>4} {'W':>5} {'backend':>16} {'n_dof':>9} {'sample':>6} {'network':>8} "
           f"{'assemble':>8} {'order':>6} {'factor':>7} {'solve':>7} {'residual':>8} "
-          f"{'fwd_err':>8} {'trusted':>7} {'RSS_GB':>6}")
+          f"{'fwd_err':>8} {'trusted':>7} {'RSS_GB':>6} {'cpu_s':>7}")
     spinners = []
     try:
         if args.busy:
@@ -187,7 +196,7 @@ def main(argv=None) -> int:
                         later = r["samples"][1:]
                         med = {k: statistics.median(s[k] for s in later)
                                for k in ("network_s", "assemble_s", "order_s", "factor_s",
-                                         "solve_s", "residual", "forward_error")}
+                                         "solve_s", "residual", "forward_error", "cpu_s")}
                         med.update(trusted=all(s["trusted"] for s in later),
                                    method=later[0]["method"])
                         rows.append((f"later{len(later)}", med))
@@ -196,7 +205,8 @@ def main(argv=None) -> int:
                               f"{s['network_s']:>8.2f} {s['assemble_s']:>8.2f} "
                               f"{s['order_s']:>6.2f} {s['factor_s']:>7.2f} {s['solve_s']:>7.2f} "
                               f"{s['residual']:>8.1e} {s['forward_error']:>8.1e} "
-                              f"{str(s['trusted']):>7} {r['peak_rss_gb']:>6.2f}", flush=True)
+                              f"{str(s['trusted']):>7} {r['peak_rss_gb']:>6.2f} {s['cpu_s']:>7.1f}",
+                              flush=True)
     finally:
         for p in spinners:
             p.terminate()

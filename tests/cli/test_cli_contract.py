@@ -357,10 +357,11 @@ def test_info_lists_the_backends_actually_importable(capsys):
 
     started = parallel._is_initialized
     rec, _ = run_json(capsys, ["info", "--json"])
-    expected = [b for b, m in (("pardiso", "pypardiso"), ("cholespy", "cholespy"))
-                if _importable(m)] + ["superlu"]
+    expected = [b for b, m in (("cholmod", "cvxopt"), ("pardiso", "pypardiso"),
+                               ("cholespy", "cholespy")) if _importable(m)] + ["superlu"]
     assert rec["elastic_backends"] == expected
-    assert set(rec["elastic_backends_missing"]) == {"pardiso", "cholespy"} - set(expected)
+    assert set(rec["elastic_backends_missing"]) == {"cholmod", "pardiso", "cholespy"} - set(
+        expected)
     assert rec["elastic_auto"]["small"] in expected and rec["elastic_auto"]["large"] in expected
     assert rec["dask"] == _importable("distributed")
     assert parallel._is_initialized == started        # info never starts numba's thread pool

@@ -326,7 +326,7 @@ def _hide_modules(monkeypatch, *names):
 
 
 def test_missing_optional_backend_gives_clear_message(monkeypatch):
-    _hide_modules(monkeypatch, "pypardiso", "cholespy")
+    _hide_modules(monkeypatch, "pypardiso", "cholespy", "cvxopt")
     assert available_direct_backends() == ("superlu",)
     fw = generate_network(4, 4, ov=0.5, seed=0).framework()
     with pytest.raises(ValueError, match="pypardiso"):
@@ -337,25 +337,27 @@ def test_missing_optional_backend_gives_clear_message(monkeypatch):
 
 
 def test_without_pypardiso_everything_degrades_to_the_other_backends(monkeypatch):
-    """The pardiso extra is optional: with pypardiso absent, auto picks cholespy at every
-    size, the report says why pardiso is missing, and large solves still run."""
+    """The pardiso extra is optional: with pypardiso absent, auto picks the first of the
+    others at every size, the report says why pardiso is missing, and large solves run."""
     _hide_modules(monkeypatch, "pypardiso")
     rep = solvers.direct_backends(10**7)
     assert "pardiso" in rep.missing and "pardiso" not in rep.available
-    assert rep.auto == "cholespy" and solvers.choose_direct_backend(10**7) == "cholespy"
+    want = rep.available[0]
+    assert rep.auto == want and solvers.choose_direct_backend(10**7) == want
+    assert want in ("cholmod", "cholespy", "superlu")
     net = generate_network(20, 20, ov=0.1, seed=1)
     ub, _ = perturbation_arrays(net, default_perturbation(20))
     sol = solve_elastic(net.framework(), boundary_displacement=ub)
-    assert sol.backend == "cholespy" and sol.trusted
+    assert sol.backend == want and sol.trusted
 
 
 def test_backend_report_names_what_auto_picks():
     rep = solvers.direct_backends(1000)
     assert rep.available[-1] == "superlu"
-    assert set(rep.available) | set(rep.missing) == {"pardiso", "cholespy", "superlu"}
-    small = "cholespy" if "cholespy" in rep.available else rep.available[0]
+    assert set(rep.available) | set(rep.missing) == {"cholmod", "pardiso", "cholespy", "superlu"}
+    small = next(b for b in (*solvers.SMALL_PREFERENCE, "superlu") if b in rep.available)
     assert solvers.direct_backends(1000).auto == small
-    big = "pardiso" if "pardiso" in rep.available else rep.available[0]
+    big = next(b for b in (*solvers.LARGE_PREFERENCE, "superlu") if b in rep.available)
     assert solvers.direct_backends(solvers.SMALL_DIRECT_DOF + 1).auto == big
     net = generate_network(8, 8, ov=0.2, seed=0)
     ub, _ = perturbation_arrays(net, default_perturbation(8))

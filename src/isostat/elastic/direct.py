@@ -149,7 +149,7 @@ def _nested_dissection_kernel(xy, indptr, indices, leaf):  # pragma: no cover - 
 
 
 def nested_dissection_order(positions: np.ndarray, K: sp.csr_matrix,
-                            period_x: float | None = None, leaf: int = 64) -> np.ndarray:
+                            period_x: float | None = None, leaf: int = 4) -> np.ndarray:
     """Fill-reducing DOF order (shape (2 n_free,)) by geometric nested dissection.
 
     ``positions`` (shape (n_free, 2)) are the positions of the free joints in DOF order,
@@ -297,6 +297,7 @@ class _CholmodFactor(_Factor):
         cols = np.repeat(np.arange(n, dtype=np.int64), np.diff(U.indptr))
         A = spmatrix(matrix(np.ascontiguousarray(U.data)),
                      matrix(U.indices.astype(np.int64)), matrix(cols), (n, n))
+        del U, cols  # before the factor is allocated: the peak memory is the factor's
         options = cholmod.options
         saved = dict(options)
         options.clear()
@@ -313,7 +314,7 @@ class _CholmodFactor(_Factor):
         finally:
             options.clear()
             options.update(saved)
-        self._A, self._F = A, F
+        self._F = F  # A is not kept: the solves need only the factor
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         B = self._matrix(np.ascontiguousarray(b, dtype=np.float64).reshape(len(b), -1))
@@ -321,7 +322,7 @@ class _CholmodFactor(_Factor):
         return np.asarray(B).reshape(b.shape)
 
     def free(self) -> None:
-        self._F = self._A = None
+        self._F = None
 
 
 class _SuperLUFactor(_Factor):
