@@ -1,9 +1,55 @@
-"""Direct factorisations of the stiffness matrix: PARDISO, CHOLMOD, SuperLU, nested dissection.
+"""Direct factorisations of the stiffness matrix: CHOLMOD, PARDISO, SuperLU, nested dissection.
 
 The back-ends of ``solve_elastic(method="direct")`` (:mod:`isostat.elastic.system`); which are
-importable and which ``auto`` picks: :func:`isostat.elastic.solvers.direct_backends`.  pypardiso
-(the ``isostat[pardiso]`` extra) and cholespy (``isostat[elastic]``) are optional and imported
-only when used (pypardiso loads ~1 GB of MKL); SciPy's SuperLU is always there.
+importable and which ``auto`` picks: :func:`isostat.elastic.solvers.direct_backends`.
+
+============  ==================================================================================
+back-end      what runs
+============  ==================================================================================
+``cholmod``   supernodal CHOLMOD (SuiteSparse 5) on OpenBLAS, both bundled in cvxopt's pip wheels
+              (the ``isostat[elastic]`` extra), fed :func:`nested_dissection_order`; ``auto``'s
+              first choice at every size
+``pardiso``   MKL PARDISO through pypardiso (``isostat[pardiso]``, ~1 GB of MKL), fed the same order
+``cholespy``  CHOLMOD as bundled in cholespy, AMD order (the former ``isostat[elastic]``)
+``superlu``   SciPy's SuperLU, symmetric mode, minimum degree on ``K + K^T``: always there
+============  ==================================================================================
+
+Why (issue 27; ``O_v = 0.02``, ``W = H``, seed 1; figures from ``benchmarks/bench_elasticity.py``
+and from PARDISO's symbolic analysis, which reports ``nnz(L)`` and the factorisation's flops for
+any given order, so that orders can be compared independently of the machine's load):
+
+* **Where the time went.**  At 400² (318 400 DOF) the factorisation is ~90 % of a solve;
+  assembly, the load vector, the solves and the refinement step are each a few per cent.  cholespy
+  compiles CHOLMOD's supernodal code but links the *reference* BLAS/LAPACK 3.8 that it bundles
+  (``cholespy.libs/libblas-*.so.3.8.0``), so the dense supernode updates run unblocked: one core,
+  a few GFlop/s.  cvxopt bundles the same CHOLMOD with OpenBLAS (blocked, threaded).  Same run,
+  load ~10 on 2 cores: whole solve 6.7 s (cholmod) vs 10.2 s (pardiso) vs 21.6 s (cholespy).
+* **Orders** (``nnz(L)`` / factor flops): 400²: this module's geometric nested dissection
+  19.8 M / 6.3 GFlop (before issue 27: 24.2 M / 7.0 GFlop: 64-joint leaves in natural order and
+  the cut axis chosen by the longer extent), METIS (pymetis) 14.2 M / 3.6 GFlop, PARDISO's own
+  METIS 14.6 M / 3.8 GFlop, AMD 16.3 M / 6.7 GFlop.  1000² (2 M DOF): geometric 151.5 M / 101 GFlop
+  in 2.6 s CPU, METIS 109.6 M / 60 GFlop in 11.7 s CPU, AMD 136.9 M / 143 GFlop.  METIS's
+  separators follow the missing bonds and save 40 % of the flops, but computing them costs more
+  than they save on 2 cores (and pymetis would be one more dependency); the geometric order is
+  computed in O(n log n) from the positions and stays the default.
+* **Reuse across an ensemble.**  The full-lattice pattern with absent bonds as explicit zeros
+  (one ordering and one symbolic analysis for every realisation) has 34 % more fill than each
+  realisation's own pattern (400²: 32.5 M vs 24.2 M with the same order), more than the ordering
+  and symbolic analysis it would save (together ~15 % of a solve): not used.  What is reused is
+  what is sample-independent and costly: the compiled kernels (numba cache), the loaded libraries,
+  MKL's location (:func:`_locate_mkl_rt`).
+* **Mixed precision** is not usable here: ``K`` of a near-isostatic network is beyond single
+  precision.  PARDISO's float32 Cholesky (``iparm[27] = 1``) stops on a zero pivot already at
+  200² (error -4), and its float32 LDLᵀ perturbs 1488 pivots, after which float64 iterative
+  refinement diverges (NaN).
+* **Not counted for the default install**: scikit-sparse (CHOLMOD) has no wheels on PyPI (an
+  sdist needing ``libsuitesparse-dev``); MUMPS: the only wheel of python-mumps for CPython 3.11
+  (0.0.2) was built against NumPy 1 and fails to import under NumPy 2, mumpspy needs a system
+  MUMPS.
+
+Bit-reproducibility: every back-end is deterministic on one machine and library build (same input
+-> same bits, tested for ``cholmod``; also the same bits with 1 and 2 OpenBLAS threads, checked at
+150²); the order is a pure function of the positions and the pattern.
 """
 
 from __future__ import annotations

@@ -23,16 +23,14 @@ and ``2f + 1`` (y), free joints numbered in increasing joint index.
 Solvers (one entry, :func:`solve_elastic`):
 
 ``direct``
-    Sparse Cholesky with a nested-dissection ordering.  Backends measured on
-    our matrices (see ``benchmarks/bench_elasticity.py``): Intel MKL PARDISO
-    through :mod:`pypardiso` (pip wheel, parallel supernodal Cholesky) is
-    preferred for large systems, fed a *geometric* nested-dissection ordering
-    computed here from the joint positions (:func:`nested_dissection_order`:
-    at 2 M DOF analysis + factorisation 3.9 s vs 9.3 s with PARDISO's own
-    METIS, despite 40 % more fill); ``cholespy`` (bundled CHOLMOD, AMD
-    ordering) is preferred up to ``SMALL_DIRECT_DOF`` DOFs, where PARDISO's
-    start-up dominates; SciPy's SuperLU (``splu``, minimum degree on
-    ``K + K^T``, symmetric mode) is the always-present fallback.
+    Sparse Cholesky with a nested-dissection ordering (back-ends and the measurements
+    behind the choice: :mod:`isostat.elastic.direct`).  Supernodal CHOLMOD on OpenBLAS
+    (cvxopt's wheels, the ``isostat[elastic]`` extra) is ``auto``'s first choice, MKL
+    PARDISO (:mod:`pypardiso`) the next; both are fed a *geometric* nested-dissection
+    ordering computed here from the joint positions (:func:`nested_dissection_order`);
+    cholespy (CHOLMOD on the reference BLAS, AMD order) is still used when it is all
+    there is; SciPy's SuperLU (``splu``, minimum degree on ``K + K^T``, symmetric mode)
+    is the always-present fallback.
 ``pcg``
     Conjugate gradients preconditioned by PyAMG smoothed aggregation with the
     rigid-body modes as near-null space.
@@ -479,7 +477,7 @@ class ElasticSolution:
     n_dof : int
         Number of free DOFs.
     backend : str
-        The direct back-end that factorised ``K`` (``"pardiso"``, ``"cholespy"``,
+        The direct back-end that factorised ``K`` (``"cholmod"``, ``"pardiso"``, ``"cholespy"``,
         ``"superlu"``), ``"lapack"`` for ``dense``, ``""`` for the Krylov methods.
     """
 
@@ -597,7 +595,7 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
         Iteration cap of the Krylov methods (default ``max(1000, 10 n_dof)``).
     time_limit : float, optional
         Wall-time cap (s) of the Krylov methods; stopping early gives ``converged=False``.
-    backend : {"auto", "pardiso", "cholespy", "superlu"}
+    backend : {"auto", "cholmod", "pardiso", "cholespy", "superlu"}
         Factorisation used by ``direct`` (``auto``: :func:`isostat.elastic.solvers.choose_direct_backend`).
     system : ElasticSystem, optional
         A previously assembled system of the same framework (reuses ``K``).
