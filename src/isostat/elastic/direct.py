@@ -25,8 +25,8 @@ any given order, so that orders can be compared independently of the machine's l
   a few GFlop/s.  cvxopt bundles the same CHOLMOD with OpenBLAS (blocked, threaded).  Same run,
   load ~10 on 2 cores: whole solve 6.7 s (cholmod) vs 10.2 s (pardiso) vs 21.6 s (cholespy).
 * **Orders** (``nnz(L)`` / factor flops): 400²: this module's geometric nested dissection
-  19.8 M / 6.3 GFlop (before issue 27: 24.2 M / 7.0 GFlop: 64-joint leaves in natural order and
-  the cut axis chosen by the longer extent), METIS (pymetis) 14.2 M / 3.6 GFlop, PARDISO's own
+  19.8 M / 6.3 GFlop (before issue 27: 24.2 M / 6.8 GFlop, with 64-joint leaves in natural order
+  and the separator always on the lower side of the cut), METIS (pymetis) 14.2 M / 3.6 GFlop, PARDISO's own
   METIS 14.6 M / 3.8 GFlop, AMD 16.3 M / 6.7 GFlop.  1000² (2 M DOF): geometric 151.5 M / 101 GFlop
   in 2.6 s CPU, METIS 109.6 M / 60 GFlop in 11.7 s CPU, AMD 136.9 M / 143 GFlop.  METIS's
   separators follow the missing bonds and save 40 % of the flops, but computing them costs more
@@ -138,10 +138,10 @@ def _cut_separator(perm, lo, hi, xy, axis, side, cdeg, indptr, indices):  # prag
 def _nested_dissection_kernel(xy, indptr, indices, leaf):  # pragma: no cover - compiled
     """Geometric nested dissection of the free joints (2x2-block CSR of K given).
 
-    A part is cut at the median of either coordinate, whichever gives the smaller
-    separator (:func:`_cut_separator`; the longer extent alone, the former rule, misjudges
-    the lattice, whose vertical bonds skip a row); the separator is numbered after both
-    sides, which are dissected in turn.  Returns the elimination order of the joints.
+    A part is cut at the median of its longer coordinate (:func:`_cut_separator`; choosing
+    instead the axis with the smaller separator, at twice the cost, gave the same fill at
+    400²); the separator is numbered after both sides, which are dissected in turn.
+    Returns the elimination order of the joints.
     """
     n = xy.shape[0]
     perm = np.arange(n)
@@ -160,10 +160,18 @@ def _nested_dissection_kernel(xy, indptr, indices, leaf):  # pragma: no cover - 
         m = hi - lo
         if m <= leaf:
             continue
-        s0 = _cut_separator(perm, lo, hi, xy, 0, side, cdeg, indptr, indices)
-        s1 = _cut_separator(perm, lo, hi, xy, 1, side, cdeg, indptr, indices)
-        if s0 < s1:  # the y cut is marked now: redo the x cut
-            _cut_separator(perm, lo, hi, xy, 0, side, cdeg, indptr, indices)
+        xmin = np.inf
+        xmax = -np.inf
+        ymin = np.inf
+        ymax = -np.inf
+        for q in range(lo, hi):
+            j = perm[q]
+            xmin = min(xmin, xy[j, 0])
+            xmax = max(xmax, xy[j, 0])
+            ymin = min(ymin, xy[j, 1])
+            ymax = max(ymax, xy[j, 1])
+        axis = 0 if xmax - xmin >= ymax - ymin else 1
+        _cut_separator(perm, lo, hi, xy, axis, side, cdeg, indptr, indices)
         k = 0
         for want in (1, 2, 3):
             for q in range(lo, hi):
@@ -201,9 +209,9 @@ def nested_dissection_order(positions: np.ndarray, K: sp.csr_matrix,
     ``positions`` (shape (n_free, 2)) are the positions of the free joints in DOF order,
     ``K`` the (2 n_free, 2 n_free) CSR stiffness matrix whose sparsity pattern is
     dissected, ``period_x`` the horizontal period (``None``: not periodic; x is then
-    wrapped into ``[0, period_x)``); the two DOFs of a joint stay together.  Computed in
-    O(n log n); used as the user ordering of PARDISO (measured faster than its internal
-    METIS call on lattice matrices).
+    wrapped into ``[0, period_x)``); the two DOFs of a joint stay together; parts of at most
+    ``leaf`` joints are not dissected further.  Computed in O(n log n); the user ordering
+    of CHOLMOD and PARDISO (measurements in the module docstring).
     """
     xy = np.array(positions, dtype=float)
     if period_x is not None:
