@@ -19,7 +19,7 @@ worktree of the old code), side by side in the same call; ``--busy N`` keeps N e
 processes spinning on the CPU during every case (a busy core).  ``--backends`` takes
 ``direct`` back-ends (``cholmod``, ``pardiso``, ``cholespy``, ``superlu``, ``auto``) and the
 Krylov methods ``cg``/``pcg``.  A case that needs more memory than is free is skipped with a
-note (a 2000² direct solve needs 6-12 GB).
+note (a 2000² direct solve needs ~12 GB).
 
 Usage::
 
@@ -91,7 +91,8 @@ def run_case(width: int, backend: str, ov: float, seed: int, rtol: float, sample
         sol = solve_elastic(fw, boundary_displacement=ub, method=method, rtol=rtol,
                             system=system, **kw)
         t_solve = time.perf_counter() - t
-        recs.append({"cpu_s": _cpu() - c0, "network_s": t_net, "assemble_s": t_asm, "order_s": stage["order"],
+        recs.append({"cpu_s": _cpu() - c0, "network_s": t_net, "assemble_s": t_asm,
+                     "order_s": stage["order"],
                      "factor_s": stage["factor"], "solve_s": t_solve,
                      "residual": sol.residual, "forward_error": sol.forward_error,
                      "trusted": bool(sol.trusted), "reason": sol.reason,
@@ -116,10 +117,11 @@ def _available_gb() -> float:
 
 
 def _needed_gb(width: int, backend: str) -> float:
-    """Peak RSS to expect (measured: 2000² cholmod 6.2 GB, pardiso 11.5 GB), with margin."""
+    """Peak RSS to expect, with margin (measured at 2000²: cholmod 11.2 GiB, pardiso 11.5 GB;
+    about 1.5 kB per DOF, network and framework included)."""
     n = 2 * width * width
-    per_dof = {"pardiso": 1450.0, "cholespy": 1200.0, "superlu": 3000.0}.get(backend, 900.0)
-    return 1.0 + 1.2 * per_dof * n / 1e9 * (1 + 0.05 * max(0, (width - 1000) / 1000))
+    per_dof = {"superlu": 3000.0, "cg": 400.0, "pcg": 800.0}.get(backend, 1500.0)
+    return 0.5 + 1.1 * per_dof * n / 2**30
 
 
 def _spin():  # pragma: no cover - a busy core for the "busy" runs

@@ -32,6 +32,12 @@ any given order, so that orders can be compared independently of the machine's l
   separators follow the missing bonds and save 40 % of the flops, but computing them costs more
   than they save on 2 cores (and pymetis would be one more dependency); the geometric order is
   computed in O(n log n) from the positions and stays the default.
+* **At 2000²** (8 M DOF) one ``cholmod`` sample (generation, assembly, order, factorisation,
+  solves, checks) took 89 CPU seconds and 11.2 GiB peak RSS (residual 5e-16, trusted), with the
+  machine loaded (load average 14-20 on 2 cores, so the wall time, 736 s, says nothing).  The
+  factor alone is ~5 GB in float64 with this order (~4 n log2 n entries), and a METIS order would
+  save about a quarter of it: the 6 GB of the issue's target needs a different method, not a
+  different back-end.
 * **Reuse across an ensemble.**  The full-lattice pattern with absent bonds as explicit zeros
   (one ordering and one symbolic analysis for every realisation) has 34 % more fill than each
   realisation's own pattern (400²: 32.5 M vs 24.2 M with the same order), more than the ordering
