@@ -18,30 +18,33 @@ Why (issue 27; ``O_v = 0.02``, ``W = H``, seed 1; figures from ``benchmarks/benc
 and from PARDISO's symbolic analysis, which reports ``nnz(L)`` and the factorisation's flops for
 any given order, so that orders can be compared independently of the machine's load):
 
-* **Where the time went.**  At 400² (318 400 DOF) the factorisation is ~90 % of a solve;
-  assembly, the load vector, the solves and the refinement step are each a few per cent.  cholespy
+* **Where the time went.**  At 400² (318 400 DOF) with cholespy the factorisation was 6.0 s of a
+  6.9 s solve (assembly 0.28 s, ordering 0.16 s, solves 0.10 s; quiet machine); with ``cholmod``
+  it is ~70 % and the geometric order ~15 % (wall, loaded machine; the rest assembly, load vector,
+  the two solves of the refinement step and the residual checks, a few per cent each).  cholespy
   compiles CHOLMOD's supernodal code but links the *reference* BLAS/LAPACK 3.8 that it bundles
   (``cholespy.libs/libblas-*.so.3.8.0``), so the dense supernode updates run unblocked: one core,
   a few GFlop/s.  cvxopt bundles the same CHOLMOD with OpenBLAS (blocked, threaded).  Same run,
   load ~10 on 2 cores: whole solve 6.7 s (cholmod) vs 10.2 s (pardiso) vs 21.6 s (cholespy).
 * **Orders** (``nnz(L)`` / factor flops): 400²: this module's geometric nested dissection
   19.8 M / 6.3 GFlop (before issue 27: 24.2 M / 6.8 GFlop, with 64-joint leaves in natural order
-  and the separator always on the lower side of the cut), METIS (pymetis) 14.2 M / 3.6 GFlop, PARDISO's own
-  METIS 14.6 M / 3.8 GFlop, AMD 16.3 M / 6.7 GFlop.  1000² (2 M DOF): geometric 151.5 M / 101 GFlop
-  in 2.6 s CPU, METIS 109.6 M / 60 GFlop in 11.7 s CPU, AMD 136.9 M / 143 GFlop.  METIS's
-  separators follow the missing bonds and save 40 % of the flops, but computing them costs more
-  than they save on 2 cores (and pymetis would be one more dependency); the geometric order is
-  computed in O(n log n) from the positions and stays the default.
+  and the separator always on the lower side of the cut), METIS (pymetis) 14.2 M / 3.6 GFlop,
+  PARDISO's own METIS 14.6 M / 3.8 GFlop, AMD 16.3 M / 6.7 GFlop.  1000² (2 M DOF): geometric
+  152.0 M / 101 GFlop in 1.4 s CPU (before: 178.3 M / 103 GFlop), METIS 109.6 M / 60 GFlop in
+  11.7 s CPU, AMD 136.9 M / 143 GFlop.  METIS's separators follow the missing bonds and save 40 %
+  of the flops, but computing them costs more than they save on 2 cores (and pymetis would be one
+  more dependency); the geometric order is computed in O(n log n) from the positions and stays
+  the default.
 * **At 2000²** (8 M DOF) one ``cholmod`` sample (generation, assembly, order, factorisation,
   solves, checks) took 89 CPU seconds and 11.2 GiB peak RSS (residual 5e-16, trusted), with the
   machine loaded (load average 14-20 on 2 cores, so the wall time, 736 s, says nothing).  The
-  factor alone is ~5 GB in float64 with this order (~4 n log2 n entries), and a METIS order would
+  factor alone is an estimated ~5 GB in float64 with this order (~4 n log2 n entries), and a METIS order would
   save about a quarter of it: the 6 GB of the issue's target needs a different method, not a
   different back-end.
 * **Reuse across an ensemble.**  The full-lattice pattern with absent bonds as explicit zeros
   (one ordering and one symbolic analysis for every realisation) has 34 % more fill than each
-  realisation's own pattern (400²: 32.5 M vs 24.2 M with the same order), more than the ordering
-  and symbolic analysis it would save (together ~15 % of a solve): not used.  What is reused is
+  realisation's own pattern (400²: 32.5 M vs 24.2 M, both with the pre-issue-27 order), more than the ordering
+  and symbolic analysis it would save (the order ~15 % of a solve): not used.  What is reused is
   what is sample-independent and costly: the compiled kernels (numba cache), the loaded libraries,
   MKL's location (:func:`_locate_mkl_rt`).
 * **Mixed precision** is not usable here: ``K`` of a near-isostatic network is beyond single
