@@ -37,16 +37,16 @@ any given order, so that orders can be compared independently of the machine's l
   the default.
 * **At 2000²** (8 M DOF) one ``cholmod`` sample (generation, assembly, order, factorisation,
   solves, checks) took 89 CPU seconds and 11.2 GiB peak RSS (residual 5e-16, trusted), with the
-  machine loaded (load average 14-20 on 2 cores, so the wall time, 736 s, says nothing).  The
-  factor alone is an estimated ~5 GB in float64 with this order (~4 n log2 n entries), and a METIS order would
-  save about a quarter of it: the 6 GB of the issue's target needs a different method, not a
-  different back-end.
-* **Reuse across an ensemble.**  The full-lattice pattern with absent bonds as explicit zeros
-  (one ordering and one symbolic analysis for every realisation) has 34 % more fill than each
-  realisation's own pattern (400²: 32.5 M vs 24.2 M, both with the pre-issue-27 order), more than the ordering
-  and symbolic analysis it would save (the order ~15 % of a solve): not used.  What is reused is
-  what is sample-independent and costly: the compiled kernels (numba cache), the loaded libraries,
-  MKL's location (:func:`_locate_mkl_rt`).
+  machine loaded (load average 14-20 on 2 cores, so the wall time, 736 s, says nothing). The
+  factor alone is an estimated ~5 GB in float64 with this order (~4 n log2 n entries), and a METIS
+  order would save about a quarter of it: the 6 GB of the issue's target needs a different method,
+  not a different back-end.
+* **Reuse across an ensemble.** The full-lattice pattern with absent bonds as explicit zeros (one
+  ordering and one symbolic analysis for every realisation) has 34 % more fill than each
+  realisation's own pattern (400²: 32.5 M vs 24.2 M, both with the pre-issue-27 order), more than
+  the ordering and symbolic analysis it would save (the order ~15 % of a solve): not used. What is
+  reused is what is sample-independent and costly: the compiled kernels (numba cache), the loaded
+  libraries, MKL's location (:func:`_locate_mkl_rt`).
 * **Mixed precision** is not usable here: ``K`` of a near-isostatic network is beyond single
   precision.  PARDISO's float32 Cholesky (``iparm[27] = 1``) stops on a zero pivot already at
   200² (error -4), and its float32 LDLᵀ perturbs 1488 pivots, after which float64 iterative
