@@ -1,9 +1,64 @@
-"""Direct factorisations of the stiffness matrix: PARDISO, CHOLMOD, SuperLU, nested dissection.
+"""Direct factorisations of the stiffness matrix: CHOLMOD, PARDISO, SuperLU, nested dissection.
 
 The back-ends of ``solve_elastic(method="direct")`` (:mod:`isostat.elastic.system`); which are
-importable and which ``auto`` picks: :func:`isostat.elastic.solvers.direct_backends`.  pypardiso
-(the ``isostat[pardiso]`` extra) and cholespy (``isostat[elastic]``) are optional and imported
-only when used (pypardiso loads ~1 GB of MKL); SciPy's SuperLU is always there.
+importable and which ``auto`` picks: :func:`isostat.elastic.solvers.direct_backends`.
+
+============  ==================================================================================
+back-end      what runs
+============  ==================================================================================
+``cholmod``   supernodal CHOLMOD (SuiteSparse 5) on OpenBLAS, both bundled in cvxopt's pip wheels
+              (the ``isostat[elastic]`` extra), fed :func:`nested_dissection_order`; ``auto``'s
+              first choice at every size
+``pardiso``   MKL PARDISO through pypardiso (``isostat[pardiso]``, ~1 GB of MKL), fed the same order
+``cholespy``  CHOLMOD as bundled in cholespy, AMD order (the former ``isostat[elastic]``)
+``superlu``   SciPy's SuperLU, symmetric mode, minimum degree on ``K + K^T``: always there
+============  ==================================================================================
+
+Why (issue 27; ``O_v = 0.02``, ``W = H``, seed 1; figures from ``benchmarks/bench_elasticity.py``
+and from PARDISO's symbolic analysis, which reports ``nnz(L)`` and the factorisation's flops for
+any given order, so that orders can be compared independently of the machine's load):
+
+* **Where the time went.**  At 400² (318 400 DOF) with cholespy the factorisation was 6.0 s of a
+  6.9 s solve (assembly 0.28 s, ordering 0.16 s, solves 0.10 s; quiet machine); with ``cholmod``
+  it is ~70 % and the geometric order ~15 % (wall, loaded machine; the rest assembly, load vector,
+  the two solves of the refinement step and the residual checks, a few per cent each).  cholespy
+  compiles CHOLMOD's supernodal code but links the *reference* BLAS/LAPACK 3.8 that it bundles
+  (``cholespy.libs/libblas-*.so.3.8.0``), so the dense supernode updates run unblocked: one core,
+  a few GFlop/s.  cvxopt bundles the same CHOLMOD with OpenBLAS (blocked, threaded).  Same run,
+  load ~10 on 2 cores: whole solve 6.7 s (cholmod) vs 10.2 s (pardiso) vs 21.6 s (cholespy).
+* **Orders** (``nnz(L)`` / factor flops): 400²: this module's geometric nested dissection
+  19.8 M / 6.3 GFlop (before issue 27: 24.2 M / 6.8 GFlop, with 64-joint leaves in natural order
+  and the separator always on the lower side of the cut), METIS (pymetis) 14.2 M / 3.6 GFlop,
+  PARDISO's own METIS 14.6 M / 3.8 GFlop, AMD 16.3 M / 6.7 GFlop.  1000² (2 M DOF): geometric
+  152.0 M / 101 GFlop in 1.4 s CPU (before: 178.3 M / 103 GFlop), METIS 109.6 M / 60 GFlop in
+  11.7 s CPU, AMD 136.9 M / 143 GFlop.  METIS's separators follow the missing bonds and save 40 %
+  of the flops, but computing them costs more than they save on 2 cores (and pymetis would be one
+  more dependency); the geometric order is computed in O(n log n) from the positions and stays
+  the default.
+* **At 2000²** (8 M DOF) one ``cholmod`` sample (generation, assembly, order, factorisation,
+  solves, checks) took 89 CPU seconds and 11.2 GiB peak RSS (residual 5e-16, trusted), with the
+  machine loaded (load average 14-20 on 2 cores, so the wall time, 736 s, says nothing). The
+  factor alone is an estimated ~5 GB in float64 with this order (~4 n log2 n entries), and a METIS
+  order would save about a quarter of it: the 6 GB of the issue's target needs a different method,
+  not a different back-end.
+* **Reuse across an ensemble.** The full-lattice pattern with absent bonds as explicit zeros (one
+  ordering and one symbolic analysis for every realisation) has 34 % more fill than each
+  realisation's own pattern (400²: 32.5 M vs 24.2 M, both with the pre-issue-27 order), more than
+  the ordering and symbolic analysis it would save (the order ~15 % of a solve): not used. What is
+  reused is what is sample-independent and costly: the compiled kernels (numba cache), the loaded
+  libraries, MKL's location (:func:`_locate_mkl_rt`).
+* **Mixed precision** is not usable here: ``K`` of a near-isostatic network is beyond single
+  precision.  PARDISO's float32 Cholesky (``iparm[27] = 1``) stops on a zero pivot already at
+  200² (error -4), and its float32 LDLᵀ perturbs 1488 pivots, after which float64 iterative
+  refinement diverges (NaN).
+* **Not counted for the default install**: scikit-sparse (CHOLMOD) has no wheels on PyPI (an
+  sdist needing ``libsuitesparse-dev``); MUMPS: the only wheel of python-mumps for CPython 3.11
+  (0.0.2) was built against NumPy 1 and fails to import under NumPy 2, mumpspy needs a system
+  MUMPS.
+
+Bit-reproducibility: every back-end is deterministic on one machine and library build (same input
+-> same bits, tested for ``cholmod``; also the same bits with 1 and 2 OpenBLAS threads, checked at
+150²); the order is a pure function of the positions and the pattern.
 """
 
 from __future__ import annotations
@@ -45,19 +100,64 @@ class _Factor:
 
 
 @numba.njit(cache=True, fastmath=False)
+def _cut_separator(perm, lo, hi, xy, axis, side, cdeg, indptr, indices):  # pragma: no cover
+    """Split ``perm[lo:hi]`` at the median of ``axis`` and mark a separator of the cut.
+
+    On return ``side[j]`` is 1 or 2 (below / above the median) or 3 (separator) for every
+    joint of the part; returns the separator size.  The separator is the smaller of the
+    two one-sided covers of the cut bonds (the side-1 joints with a side-2 neighbour, or
+    the side-2 joints with a side-1 neighbour), so no bond joins the sides once it is out.
+    ``cdeg`` is workspace.
+    """
+    m = hi - lo
+    vals = np.empty(m)
+    for q in range(m):
+        vals[q] = xy[perm[lo + q], axis]
+    med = np.median(vals)
+    na = 0
+    for q in range(lo, hi):
+        j = perm[q]
+        if xy[j, axis] < med:
+            side[j] = 1
+            na += 1
+        else:
+            side[j] = 2
+    if na == 0 or na == m:  # degenerate coordinates: split by position in the list
+        for q in range(lo, hi):
+            side[perm[q]] = 1 if q - lo < m // 2 else 2
+    count = np.zeros(3, dtype=np.int64)
+    for q in range(lo, hi):
+        j = perm[q]
+        cdeg[j] = 0
+        for p in range(indptr[2 * j], indptr[2 * j + 1], 2):
+            g = indices[p] // 2
+            if side[g] != 0 and side[g] != side[j]:
+                cdeg[j] = 1
+                count[side[j]] += 1
+                break
+    keep = 1 if count[1] <= count[2] else 2
+    for q in range(lo, hi):
+        j = perm[q]
+        if cdeg[j] == 1 and side[j] == keep:
+            side[j] = 3
+    return count[keep]
+
+
+@numba.njit(cache=True, fastmath=False)
 def _nested_dissection_kernel(xy, indptr, indices, leaf):  # pragma: no cover - compiled
     """Geometric nested dissection of the free joints (2x2-block CSR of K given).
 
-    A part is cut at the median of its longer coordinate; the joints of one side that
-    touch the other form the separator, numbered after both sides (recursively).
+    A part is cut at the median of its longer coordinate (:func:`_cut_separator`; choosing
+    instead the axis with the smaller separator, at twice the cost, gave the same fill at
+    400²); the separator is numbered after both sides, which are dissected in turn.
     Returns the elimination order of the joints.
     """
     n = xy.shape[0]
     perm = np.arange(n)
     side = np.zeros(n, dtype=np.int8)
+    cdeg = np.zeros(n, dtype=np.int64)
     stack_lo = np.empty(256, dtype=np.int64)
     stack_hi = np.empty(256, dtype=np.int64)
-    top = 0
     stack_lo[0] = 0
     stack_hi[0] = n
     top = 1
@@ -80,30 +180,7 @@ def _nested_dissection_kernel(xy, indptr, indices, leaf):  # pragma: no cover - 
             ymin = min(ymin, xy[j, 1])
             ymax = max(ymax, xy[j, 1])
         axis = 0 if xmax - xmin >= ymax - ymin else 1
-        vals = np.empty(m)
-        for q in range(m):
-            vals[q] = xy[perm[lo + q], axis]
-        med = np.median(vals)
-        na = 0
-        for q in range(lo, hi):
-            j = perm[q]
-            if xy[j, axis] < med:
-                side[j] = 1
-                na += 1
-            else:
-                side[j] = 2
-        if na == 0 or na == m:  # degenerate coordinates: split by position in the list
-            for q in range(lo, hi):
-                side[perm[q]] = 1 if q - lo < m // 2 else 2
-        # separator: side-1 joints with a side-2 neighbour
-        for q in range(lo, hi):
-            j = perm[q]
-            if side[j] == 1:
-                for p in range(indptr[2 * j], indptr[2 * j + 1], 2):
-                    g = indices[p] // 2
-                    if side[g] == 2:
-                        side[j] = 3
-                        break
+        _cut_separator(perm, lo, hi, xy, axis, side, cdeg, indptr, indices)
         k = 0
         for want in (1, 2, 3):
             for q in range(lo, hi):
@@ -135,15 +212,15 @@ def _nested_dissection_kernel(xy, indptr, indices, leaf):  # pragma: no cover - 
 
 
 def nested_dissection_order(positions: np.ndarray, K: sp.csr_matrix,
-                            period_x: float | None = None, leaf: int = 64) -> np.ndarray:
+                            period_x: float | None = None, leaf: int = 4) -> np.ndarray:
     """Fill-reducing DOF order (shape (2 n_free,)) by geometric nested dissection.
 
     ``positions`` (shape (n_free, 2)) are the positions of the free joints in DOF order,
     ``K`` the (2 n_free, 2 n_free) CSR stiffness matrix whose sparsity pattern is
     dissected, ``period_x`` the horizontal period (``None``: not periodic; x is then
-    wrapped into ``[0, period_x)``); the two DOFs of a joint stay together.  Computed in
-    O(n log n); used as the user ordering of PARDISO (measured faster than its internal
-    METIS call on lattice matrices).
+    wrapped into ``[0, period_x)``); the two DOFs of a joint stay together; parts of at most
+    ``leaf`` joints are not dissected further.  Computed in O(n log n); the user ordering
+    of CHOLMOD and PARDISO (measurements in the module docstring).
     """
     xy = np.array(positions, dtype=float)
     if period_x is not None:
@@ -259,6 +336,58 @@ class _CholespyFactor(_Factor):
         return x
 
 
+class _CholmodFactor(_Factor):
+    """Supernodal CHOLMOD (SuiteSparse) with OpenBLAS, through cvxopt's pip wheel.
+
+    ``order`` (a fill-reducing DOF permutation) is used as given (``nmethods = 1``);
+    without one CHOLMOD's default runs (AMD, and the better of the tries).  The factor is
+    ``L L^T`` in float64; a matrix that is not numerically positive definite raises
+    :class:`_NotPositiveDefinite` (the caller falls back).
+    """
+
+    backend = "cholmod"
+
+    def __init__(self, K: sp.csr_matrix, order: np.ndarray | None = None) -> None:
+        super().__init__()
+        from cvxopt import cholmod, matrix, spmatrix
+
+        self._cholmod, self._matrix = cholmod, matrix
+        n = K.shape[0]
+        # K is symmetric: its upper triangle in CSR is the lower triangle in CSC, which is
+        # what cvxopt stores, so the triplets come out in column order without a sort.
+        U = sp.triu(K, format="csr")
+        U.sort_indices()
+        cols = np.repeat(np.arange(n, dtype=np.int64), np.diff(U.indptr))
+        A = spmatrix(matrix(np.ascontiguousarray(U.data)),
+                     matrix(U.indices.astype(np.int64)), matrix(cols), (n, n))
+        del U, cols  # before the factor is allocated: the peak memory is the factor's
+        options = cholmod.options
+        saved = dict(options)
+        options.clear()
+        options.update({"supernodal": 2, "postorder": True, "print": 0,
+                        "nmethods": 0 if order is None else 1})
+        try:
+            if order is None:
+                F = cholmod.symbolic(A, uplo="L")
+            else:
+                F = cholmod.symbolic(A, p=matrix(np.asarray(order, dtype=np.int64)), uplo="L")
+            cholmod.numeric(A, F)
+        except ArithmeticError as exc:
+            raise _NotPositiveDefinite(str(exc)) from None
+        finally:
+            options.clear()
+            options.update(saved)
+        self._F = F  # A is not kept: the solves need only the factor
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        B = self._matrix(np.ascontiguousarray(b, dtype=np.float64).reshape(len(b), -1))
+        self._cholmod.solve(self._F, B)
+        return np.asarray(B).reshape(b.shape)
+
+    def free(self) -> None:
+        self._F = None
+
+
 class _SuperLUFactor(_Factor):
     backend = "superlu"
 
@@ -290,6 +419,17 @@ def _factorize(K: sp.csr_matrix, backend: str, order: np.ndarray | None = None) 
                              "(pip install 'isostat[pardiso]', or pip install pypardiso); available: "
                              f"{', '.join(available_direct_backends())}")
         return _PardisoFactor(K, order)
+    if backend == "cholmod":
+        if not _importable("cvxopt")[0]:
+            raise ValueError("direct backend 'cholmod' needs the package cvxopt "
+                             "(pip install 'isostat[elastic]', or pip install cvxopt); available: "
+                             f"{', '.join(available_direct_backends())}")
+        try:
+            return _CholmodFactor(K, order)
+        except _NotPositiveDefinite:
+            f = _SuperLUFactor(K)
+            f.notes.append("CHOLMOD: K not numerically positive definite; fell back to SuperLU")
+            return f
     if backend == "cholespy":
         if not _importable("cholespy")[0]:
             raise ValueError("direct backend 'cholespy' needs the optional package cholespy "
