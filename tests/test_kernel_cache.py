@@ -21,10 +21,10 @@ import isostat.lattice.exact as iso
 from isostat.lattice import _kernels
 assert iso.__file__.startswith(sys.argv[1]), iso.__file__
 iso.stream_realisation(50, 50, seed=0)
-print(json.dumps({"hits": sum(_kernels.generate_packed.stats.cache_hits.values())
-                          + sum(_kernels.displace_stream.stats.cache_hits.values()),
-                  "misses": sum(_kernels.generate_packed.stats.cache_misses.values())
-                            + sum(_kernels.displace_stream.stats.cache_misses.values())}))
+print(json.dumps({"hits": sum(_kernels.stream_generate.stats.cache_hits.values())
+                          + sum(_kernels.stream_displace.stats.cache_hits.values()),
+                  "misses": sum(_kernels.stream_generate.stats.cache_misses.values())
+                            + sum(_kernels.stream_displace.stats.cache_misses.values())}))
 """
 
 

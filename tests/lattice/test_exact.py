@@ -169,7 +169,7 @@ def test_stream_bond_stretch_matches_full():
         displacements(net, BondStretch(i, r, missing))
 
 
-def test_thread_count_does_not_change_the_result(monkeypatch):
+def test_previous_engine_thread_count_does_not_change_the_result(monkeypatch):
     import isostat.lattice.exact
 
     monkeypatch.setattr(isostat.lattice.exact, "PARALLEL_MIN_WIDTH", 0)   # row-parallel at W = 2500
@@ -179,13 +179,101 @@ def test_thread_count_does_not_change_the_result(monkeypatch):
     # parallel rescale loop too.
     for threads in sorted({None, 1, 2, numba.config.NUMBA_NUM_THREADS}, key=str):
         s = stream_realisation(2500, 120, seed=5, hist_heights=[100], rescale_log2=8,
-                               threads=threads)
+                               threads=threads, engine="previous")
         results.append((s.log10_Dy, s.row_log10_sum_dy2.tobytes(),
                         s.histograms.positive.tobytes()))
     assert all(r == results[0] for r in results)
     assert numba.get_num_threads() == before          # the opt-in does not leak
     assert isostat.lattice.exact._row_threads(2500, None) == 1
     assert isostat.lattice.exact._row_threads(2500, 2) == min(2, numba.config.NUMBA_NUM_THREADS)
+
+
+_STREAM_FIELDS = ("log10_Dy", "log10_D", "row_log10_sum_dy2", "row_log10_max_dy", "row_cone",
+                  "row_zero", "row_positive", "boundary_reaction", "log2_scale", "last_rows_dy")
+
+
+def _stream_differences(a, b) -> list[str]:
+    """Fields of two StreamResults that differ in any bit (NaN-free: array_equal is bitwise
+    up to the sign of zero, which these fields never carry)."""
+    bad = [f for f in _STREAM_FIELDS
+           if np.asarray(getattr(a, f)).tobytes() != np.asarray(getattr(b, f)).tobytes()]
+    if (a.histograms is None) != (b.histograms is None):
+        return bad + ["histograms"]
+    if a.histograms is not None:
+        bad += [f"histograms.{f}" for f in ("zero", "positive", "negative", "cone_sites")
+                if not np.array_equal(getattr(a.histograms, f), getattr(b.histograms, f))]
+    return bad
+
+
+_ENGINE_CASES = [
+    dict(width=24, height=60, seed=1, hist_heights=[10, 40], rescale_log2=4),
+    dict(width=37, height=200, seed=2, hist_heights=[3, 100], rescale_log2=6,
+         weight_disorder=0.3),
+    dict(width=2500, height=60, seed=5, hist_heights=[50], rescale_log2=8),   # 3 chunks a row
+    dict(width=50, height=300, seed=3, p_sym=0.3, rescale_log2=5),
+    dict(width=5, height=400, seed=4, rescale_log2=3, hist_heights=[398]),   # cone wraps
+    dict(width=16, height=40, seed=2, perturbation=BoundaryShift(0, row=0)),
+    dict(width=16, height=40, seed=2, perturbation=BoundaryShift(15)),
+    dict(width=9, height=30, seed=6, p_sym=1.0),
+    dict(width=9, height=30, seed=6, p_sym=0.0),
+]
+
+
+@pytest.mark.parametrize("case", _ENGINE_CASES)
+def test_segmented_engine_equals_previous_engine_bit_for_bit(case):
+    """The vectorised, checkpointed engine computes the 0.1 engine's numbers, every bit:
+    same draws, same operations, sums in the same order — whatever the segment length and
+    thread count (checkpointed == full storage)."""
+    ref = stream_realisation(**case, engine="previous")
+    for checkpoint_rows in (None, 2, 7, 1000):
+        for threads in (None, 2):
+            new = stream_realisation(**case, checkpoint_rows=checkpoint_rows, threads=threads)
+            assert _stream_differences(ref, new) == [], (checkpoint_rows, threads)
+
+
+def test_checkpointed_bond_stretch_equals_full_storage():
+    W, H = 16, 90
+    net = generate_network(W, H, seed=2)
+    i, r = 5, 47                       # in a segment regenerated from its checkpoint
+    kind = int(np.flatnonzero(SUPPORTS[net.config[r, i]])[0])
+    pert = BondStretch(i, r, kind)
+    full = stream_realisation(W, H, seed=2, perturbation=pert, rescale_log2=3)
+    ref = stream_realisation(W, H, seed=2, perturbation=pert, rescale_log2=3, engine="previous")
+    assert _stream_differences(ref, full) == []
+    for k in (2, 5, 30):
+        seg = stream_realisation(W, H, seed=2, perturbation=pert, rescale_log2=3,
+                                 checkpoint_rows=k, threads=2)
+        assert _stream_differences(full, seg) == []
+    assert full.log10_Dy == pytest.approx(math.log10(displacements(net, pert).susceptibility_y),
+                                          abs=1e-12)
+    missing = int(np.flatnonzero(~SUPPORTS[net.config[r, i]])[0])
+    with pytest.raises(ValueError, match="does not exist"):
+        stream_realisation(W, H, seed=2, perturbation=BondStretch(i, r, missing),
+                           checkpoint_rows=5)
+
+
+def test_stream_plan_memory_grows_like_width_times_sqrt_height():
+    from isostat.lattice.exact import FULL_STORAGE_BYTES, stream_plan
+
+    small = stream_plan(2000, 2000)
+    assert not small.checkpointed and small.segment_rows == 1998
+    big = stream_plan(10**5, 10**5)
+    assert big.checkpointed and big.nbytes < 2**30           # issue 26: 10^5 x 10^5 in 1 GiB
+    # O(W sqrt H): quadrupling H doubles the (checkpoint + buffer) memory, near enough
+    a, b = stream_plan(10**5, 10**6).nbytes, stream_plan(10**5, 4 * 10**6).nbytes
+    assert 1.8 < b / a < 2.3
+    assert stream_plan(10**6, 10**6).nbytes < 16 * 2**30     # issue 26: 10^12 sites in 16 GiB
+    assert stream_plan(10**6, 10**6, threads=2).nbytes < 16 * 2**30
+    # all rows kept up to FULL_STORAGE_BYTES of packed configurations, checkpoints beyond
+    assert not stream_plan(4096, FULL_STORAGE_BYTES // 1024).checkpointed
+    assert stream_plan(4096, FULL_STORAGE_BYTES // 1024 + 3).checkpointed
+    with pytest.raises(ValueError, match="checkpoint_rows"):
+        stream_plan(10, 10, checkpoint_rows=1)
+
+
+def test_stream_refuses_what_will_not_fit_before_any_work():
+    with pytest.raises(ValueError, match="GiB of memory"):
+        stream_realisation(10**7, 10**7)
 
 
 def test_large_heights_beyond_float64_range():

@@ -63,6 +63,7 @@ _S27 = np.uint64(27)
 _S31 = np.uint64(31)
 _S11 = np.uint64(11)
 _ONE = np.uint64(1)
+_ZERO = np.uint64(0)
 _TWO_M53 = 1.0 / 9007199254740992.0
 
 #: Perturbation modes of the displacement kernels.
@@ -530,3 +531,311 @@ def _make_displace_stream(parallel):
 
 displace_stream = _make_displace_stream(False)
 displace_stream_parallel = _make_displace_stream(True)
+
+
+# ---------------------------------------------------------------------------
+# The streaming engine: row-vectorised spans, segments regenerated from checkpoints.
+#
+# Same arithmetic, operation for operation, as ``generate_packed`` / ``displace_stream``
+# above (which are kept as the previous engine: the benchmark's baseline and the
+# bit-identity tests), reorganised so that LLVM vectorises the inner loops: every row
+# is a contiguous span over arrays with one ghost cell each side (index ``i + 1``;
+# the periodic images are copied into the ghosts after each row), the random draw
+# walks the SplitMix64 state by additions (``z += golden``), the S test is an integer
+# comparison, and order-dependent reductions (the row sums of squares) run in a loop
+# of their own, in the old chunk order.
+
+_MASK_ABS = np.int64(0x7FFFFFFFFFFFFFFF)
+
+
+def s_threshold(p_sym: float) -> np.uint64:
+    """Integer form of the S test: ``uniform53(h) >= p_sym`` iff ``h >> 11 >= threshold``.
+
+    ``uniform53(h) = m 2**-53`` with the integer ``m = h >> 11`` exactly, and ``p 2**53``
+    is exact (a power-of-two scaling), so ``m 2**-53 >= p`` iff ``m >= ceil(p 2**53)``.
+    """
+    return np.uint64(math.ceil(float(p_sym) * 9007199254740992.0))
+
+
+@njit(cache=True, nogil=True)
+def _generate_span(k0, k1, z, thr, wts, D2, LL1, LR1, dll, dlr, outD, outLL, outLR, codes):
+    """Sites ``k0 <= k < k1`` of one row (local index, ghost-padded arrays).
+
+    ``z`` is the SplitMix64 state (``key + counter * golden``) of site ``k0``.
+    Arithmetic identical to ``_incoming`` + ``_rule``.
+    """
+    for k in range(k0, k1):
+        a = LL1[k + dll]
+        b = LR1[k + dlr]
+        g = 0.5 * (b - a)
+        fy = -wts[k] - D2[k] - 0.5 * (a + b)
+        y = (z ^ (z >> _S30)) * _MIX1
+        y = (y ^ (y >> _S27)) * _MIX2
+        h = y ^ (y >> _S31)
+        z += _GOLDEN
+        not_s = (h >> _S11) >= thr
+        right = not_s & ((g > 0.0) | ((g == 0.0) & ((h & _ONE) != _ZERO)))
+        left = not_s & ~right
+        fs = 0.0 if not_s else 1.0
+        fl = 1.0 if left else 0.0
+        fr = 1.0 if right else 0.0
+        aa = -fy - g
+        bb = -fy + g
+        outD[k] = fl * bb + fr * aa
+        outLL[k] = fs * aa - fl * 2.0 * g
+        outLR[k] = fs * bb + fr * 2.0 * g
+        codes[k] = np.uint8(left) + np.uint8(2) * np.uint8(right)
+
+
+@njit(cache=True, nogil=True)
+def _pack_row(codes, k0, n, out):
+    """Pack ``codes[k0 : k0 + n]`` (values 0-2) four to a byte into ``out``."""
+    nb = n // 4
+    for b in range(nb):
+        k = k0 + 4 * b
+        out[b] = codes[k] | (codes[k + 1] << 2) | (codes[k + 2] << 4) | (codes[k + 3] << 6)
+    rem = n - 4 * nb
+    if rem:
+        byte = np.uint8(0)
+        for j in range(rem):
+            byte |= codes[k0 + 4 * nb + j] << (2 * j)
+        out[nb] = byte
+
+
+@njit(cache=True, nogil=True)
+def stream_generate(W, r_top, r_bot, key_config, key_weight, thr, weight, weight_disorder,
+                    D, LL, LR, wts, codes, packed, prow0, reaction):
+    """Generate rows ``r_top`` down to ``r_bot`` (inclusive) from the ring state.
+
+    ``D`` (3, W + 2) holds the D forces of rows ``r % 3``; ``LL``, ``LR`` (2, W + 2)
+    those of rows ``r % 2``, ghost-padded.  On entry they hold rows ``r_top + 1``
+    (D, LL, LR) and ``r_top + 2`` (D); on exit rows ``r_bot`` and ``r_bot + 1``.
+    ``wts`` (W + 2) is the weight row (constant ``weight`` when there is no disorder,
+    filled by the caller).  If ``packed.shape[0] > 0`` row ``r``'s codes go to
+    ``packed[r - prow0]``.  Returns ``reaction`` plus the forces that rows
+    ``r <= 3`` pass into the boundary, summed in the order of ``generate_packed``.
+    """
+    keep = packed.shape[0] > 0
+    for r in range(r_top, r_bot - 1, -1):
+        c3 = r % 3
+        u3 = (r + 2) % 3
+        c2 = r & 1
+        u2 = (r + 1) & 1
+        if weight_disorder != 0.0:
+            for i in range(W):
+                wts[i + 1] = _site_weight(key_weight, r * W + i, weight, weight_disorder)
+        p1 = (r + 1) & 1
+        z = key_config + np.uint64(r * W) * _GOLDEN
+        _generate_span(1, W + 1, z, thr, wts, D[u3], LL[u2], LR[u2], 1 - p1, -p1,
+                       D[c3], LL[c2], LR[c2], codes)
+        LL[c2, 0] = LL[c2, W]
+        LL[c2, W + 1] = LL[c2, 1]
+        LR[c2, 0] = LR[c2, W]
+        LR[c2, W + 1] = LR[c2, 1]
+        if keep:
+            _pack_row(codes, 1, W, packed[r - prow0])
+        if r <= 3:
+            for i in range(1, W + 1):
+                reaction += D[c3, i]
+                if r == 2:
+                    reaction += 0.5 * (LL[c2, i] + LR[c2, i])
+    return reaction
+
+
+@njit(cache=True, nogil=True)
+def _unpack_span(prow, i0, i1, codes):
+    """Codes of columns ``[i0, i1)`` (whole bytes around them) into ``codes[i]``."""
+    for b in range(i0 >> 2, (i1 + 3) >> 2):
+        v = prow[b]
+        codes[4 * b] = v & 3
+        codes[4 * b + 1] = (v >> 2) & 3
+        codes[4 * b + 2] = (v >> 4) & 3
+        codes[4 * b + 3] = v >> 6
+
+
+@njit(cache=True, nogil=True)
+def _displace_span(k0, k1, p, s1, s2, X1, Y1, Y2, codes, Xc, Yc):
+    """Columns ``k0 - 1 <= i < k1 - 1`` of a row (ghost-padded, no stretched bond).
+
+    The arithmetic of ``_site_displacement`` with ``eps = 0`` (``v - 0.0 == v``
+    exactly, signed zeros included); the row ``r - 2`` X is never needed.
+    """
+    for k in range(k0, k1):
+        c = codes[k - 1]
+        yd = s2 * Y2[k]
+        xll = s1 * X1[k + p - 1]
+        yll = s1 * Y1[k + p - 1]
+        xlr = s1 * X1[k + p]
+        ylr = s1 * Y1[k + p]
+        cd = -yd - 0.0
+        cll = -0.5 * (xll + yll) - 0.0
+        clr = 0.5 * (xlr - ylr) - 0.0
+        xs = clr - cll
+        xl = cd - 2.0 * cll
+        xr = 2.0 * clr - cd
+        Xc[k] = xs if c == CONFIG_S else (xl if c == CONFIG_L else xr)
+        Yc[k] = -(cll + clr) if c == CONFIG_S else -cd
+
+
+@njit(cache=True, nogil=True)
+def _count_span(i0, i1, W, r, apex_i, apex_row, h, check_cone, Yc):
+    """Cone sites, and those with δy == 0 and δy > 0, among columns ``[i0, i1)``."""
+    n_cone = 0
+    n_zero = 0
+    n_pos = 0
+    Yi = Yc.view(np.int64)
+    for i in range(i0, i1):
+        delta = 2 * (i - apex_i) + ((r & 1) - (apex_row & 1))
+        if delta >= W:
+            delta -= 2 * W
+        elif delta < -W:
+            delta += 2 * W
+        inside = (not check_cone) or (abs(delta) <= h)
+        bits = Yi[i + 1]
+        n_cone += 1 if inside else 0
+        n_zero += 1 if inside and (bits & _MASK_ABS) == 0 else 0
+        n_pos += 1 if inside and bits > 0 else 0
+    return n_cone, n_zero, n_pos
+
+
+@njit(cache=True, nogil=True)
+def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bond_kind, eps,
+                    rescale_log2, hist_rows, hist_log10_min, bins_per_decade, X, Y, exps, codes,
+                    hist_state, row_log2_sum_y2, row_log2_sum_x2, row_log2_max_y, row_exponent,
+                    row_cone, row_zero, row_positive, hist_zero, hist_positive, hist_negative,
+                    last_rows):
+    """Bottom-up displacements of rows ``r_lo .. r_hi`` (inclusive), codes ``packed[r - prow0]``.
+
+    The ring ``X``, ``Y`` (3, W + 2, ghost-padded, row ``r`` at ``r % 3``) and
+    ``exps`` (3,) carry the state from one call to the next; ``hist_state[0]``
+    is the next histogram row's index.  Outputs as ``displace_stream``, bit for bit.
+    """
+    nb = hist_positive.shape[1]
+    inv_bin = float(bins_per_decade)
+    log10_2 = math.log10(2.0)
+    for r in range(r_lo, r_hi + 1):
+        cur = r % 3
+        a1 = (r - 1) % 3
+        a2 = (r - 2) % 3
+        e_new = max(exps[a1], exps[a2])
+        s1 = math.ldexp(1.0, int(exps[a1] - e_new))
+        s2 = math.ldexp(1.0, int(exps[a2] - e_new))
+        eps_scaled = math.ldexp(eps, int(-e_new)) if mode == MODE_BOND_STRETCH else 0.0
+        h = r - apex_row
+        p = r & 1
+        xc = X[cur]
+        yc = Y[cur]
+        if h < 0:
+            n_visit = 0
+            start = 0
+        elif h >= W - 1:
+            n_visit = W
+            start = 0
+        else:
+            n_visit = h + 2 if h + 2 < W else W
+            start = apex_i - (h + 2) // 2
+            if start < 0:
+                start += W
+        check_cone = h < W
+        # The visited run as at most two contiguous pieces [start, end1) and [0, end2).
+        end1 = min(start + n_visit, W)
+        end2 = start + n_visit - W if start + n_visit > W else 0
+        prow = packed[r - prow0]
+        if n_visit > 0:
+            _unpack_span(prow, start, end1, codes)
+            _displace_span(start + 1, end1 + 1, p, s1, s2, X[a1], Y[a1], Y[a2], codes, xc, yc)
+            if end2 > 0:
+                _unpack_span(prow, 0, end2, codes)
+                _displace_span(1, end2 + 1, p, s1, s2, X[a1], Y[a1], Y[a2], codes, xc, yc)
+            if mode == MODE_BOND_STRETCH and r == apex_row:
+                i = apex_i
+                ill, ilr = _lower_columns(i, p, W)
+                e_d, e_ll, e_lr = _stretch(mode, r, i, apex_row, apex_i, bond_kind, eps_scaled)
+                x, y = _site_displacement(_packed_config(packed, r - prow0, i),
+                                          s2 * X[a2, i + 1], s2 * Y[a2, i + 1],
+                                          s1 * X[a1, ill + 1], s1 * Y[a1, ill + 1],
+                                          s1 * X[a1, ilr + 1], s1 * Y[a1, ilr + 1],
+                                          e_d, e_ll, e_lr)
+                xc[i + 1] = x
+                yc[i + 1] = y
+        # Sums of squares in the order of displace_stream: sequential within CHUNK-site
+        # chunks of the visit order, chunk sums added in order.
+        sy = 0.0
+        sx = 0.0
+        vmax = 0.0
+        ymax = 0.0
+        for c0 in range(0, n_visit, CHUNK):
+            py = 0.0
+            px = 0.0
+            for k in range(c0, min(n_visit, c0 + CHUNK)):
+                i = start + k
+                if i >= W:
+                    i -= W
+                x = xc[i + 1]
+                y = yc[i + 1]
+                ax = abs(x)
+                ay = abs(y)
+                vmax = max(vmax, max(ax, ay))
+                ymax = max(ymax, ay)
+                px += x * x
+                py += y * y
+            sy += py
+            sx += px
+        n_cone, n_zero, n_pos = _count_span(start, end1, W, r, apex_i, apex_row, h,
+                                            check_cone, yc)
+        if end2 > 0:
+            m_cone, m_zero, m_pos = _count_span(0, end2, W, r, apex_i, apex_row, h,
+                                                check_cone, yc)
+            n_cone += m_cone
+            n_zero += m_zero
+            n_pos += m_pos
+        e_row = e_new
+        if vmax > math.ldexp(1.0, rescale_log2):
+            _, k2 = math.frexp(vmax)
+            for k in range(n_visit):
+                i = start + k
+                if i >= W:
+                    i -= W
+                xc[i + 1] = math.ldexp(xc[i + 1], -k2)
+                yc[i + 1] = math.ldexp(yc[i + 1], -k2)
+            e_row = e_new + k2
+        xc[0] = xc[W]
+        xc[W + 1] = xc[1]
+        yc[0] = yc[W]
+        yc[W + 1] = yc[1]
+        exps[cur] = e_row
+        row_exponent[r] = e_row
+        row_log2_sum_y2[r] = math.log2(sy) + 2 * e_new if sy > 0.0 else -np.inf
+        row_log2_sum_x2[r] = math.log2(sx) + 2 * e_new if sx > 0.0 else -np.inf
+        row_log2_max_y[r] = _log2_abs(ymax, e_new) if ymax > 0.0 else -np.inf
+        row_cone[r] = n_cone
+        row_zero[r] = n_zero
+        row_positive[r] = n_pos
+        hi = hist_state[0]
+        if hi < hist_rows.shape[0] and hist_rows[hi] == r:
+            for k in range(n_visit):
+                i = start + k
+                if i >= W:
+                    i -= W
+                if check_cone and abs(_cone_delta(i, r, W, apex_i, apex_row)) > h:
+                    continue
+                y = yc[i + 1]
+                if y == 0.0:
+                    hist_zero[hi] += 1
+                    continue
+                lg = _log2_abs(y, e_row) * log10_2
+                b = int(math.floor((lg - hist_log10_min) * inv_bin)) + 1
+                if b < 0:
+                    b = 0
+                if b > nb - 1:
+                    b = nb - 1
+                if y > 0.0:
+                    hist_positive[hi, b] += 1
+                else:
+                    hist_negative[hi, b] += 1
+            hist_state[0] = hi + 1
+        if r >= H - 2:
+            j = r - (H - 2)
+            for i in range(W):
+                last_rows[j, 0, i] = xc[i + 1]
+                last_rows[j, 1, i] = yc[i + 1]

@@ -24,11 +24,14 @@ from __future__ import annotations
 
 import math
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
-from isostat._validate import check_choice, check_int, check_probability, check_real
+from isostat._progress import Progress
+from isostat._validate import (check_choice, check_int, check_memory, check_probability,
+                                check_real)
 from isostat.lattice import _kernels, _reference
 from isostat.lattice.geometry import N_BOUNDARY_ROWS, SQRT3, Lattice
 from isostat.lattice.network import SUPPORTS, ContactNetwork, network_keys
@@ -38,11 +41,13 @@ from isostat.lattice.rational import displacements_exact
 
 #: Engines of :func:`displacements`.
 DISPLACEMENT_METHODS = ("numba", "numpy", "rational")
+#: Engines of :func:`stream_realisation`.
+STREAM_ENGINES = ("segmented", "previous")
 
 __all__ = [
     "DisplacementField", "StreamResult", "HeightHistograms",
-    "DISPLACEMENT_METHODS", "displacements", "stream_realisation", "histogram_edges",
-    "perturbation_apex",
+    "DISPLACEMENT_METHODS", "STREAM_ENGINES", "displacements", "stream_realisation",
+    "histogram_edges", "perturbation_apex", "StreamPlan", "stream_plan", "FULL_STORAGE_BYTES",
 ]
 
 LOG10_2 = math.log10(2.0)
@@ -304,18 +309,234 @@ def _stream_outputs(H: int, W: int, n_hist: int, nb: int) -> tuple:
     return (sy2, sx2, ymax, *counts, hz, hp, hn, np.zeros((2, 2, W)))
 
 
+#: Below this many bytes of packed configurations (2 bits per site) a realisation keeps
+#: them all (one generation pass); above it, it keeps row checkpoints every
+#: ``checkpoint_rows`` rows and regenerates each segment for the bottom-up pass.
+FULL_STORAGE_BYTES = 256 * 2**20
+
+
+@dataclass(frozen=True)
+class StreamPlan:
+    """How :func:`stream_realisation` lays out one realisation in memory.
+
+    ``segment_rows`` rows of packed configurations per buffer (``buffers`` of them),
+    ``segments`` segments; the top-down state is checkpointed at the top of each
+    segment but the first (4 rows of doubles, ``32 (W + 2)`` bytes each checkpoint).
+    ``nbytes`` is the total of the arrays the engine allocates (outputs included).
+    """
+
+    width: int
+    height: int
+    segment_rows: int
+    segments: int
+    buffers: int
+    nbytes: int
+
+    @property
+    def checkpointed(self) -> bool:
+        return self.segments > 1
+
+
+def stream_plan(width: int, height: int, *, checkpoint_rows: int | None = None,
+                threads: int | None = None) -> StreamPlan:
+    """The memory layout (and its size) :func:`stream_realisation` uses, before any work.
+
+    Automatic (``checkpoint_rows=None``): all rows at once while the packed
+    configurations take at most :data:`FULL_STORAGE_BYTES`; otherwise segments of
+    ``sqrt(128 (H - 2) / buffers)`` rows, which minimises checkpoints plus buffers:
+    memory ``~ 2 W sqrt(32 H buffers)`` bytes, O(W sqrt(H)).
+
+    >>> stream_plan(10**5, 10**5).nbytes < 2**30
+    True
+    """
+    W, H = int(width), int(height)
+    nbytes_row = (W + 3) // 4
+    free = max(H - N_BOUNDARY_ROWS, 1)
+    buffers = 2 if (threads or 1) > 1 else 1
+    if checkpoint_rows is None:
+        if free * nbytes_row <= FULL_STORAGE_BYTES:
+            K = free
+        else:
+            K = max(2, int(round(math.sqrt(128.0 * free / buffers))))
+    else:
+        K = check_int("checkpoint_rows", checkpoint_rows, minimum=2)
+    K = min(K, free)
+    segments = -(-free // K)
+    if segments == 1:
+        buffers = 1
+    per_row_outputs = 8 * 8 * H
+    rings = 8 * (7 + 6) * (W + 2) * buffers + 3 * (W + 8) * buffers + 32 * W
+    nbytes = ((segments - 1) * 32 * (W + 2) + buffers * K * nbytes_row + rings
+              + per_row_outputs)
+    return StreamPlan(W, H, K, segments, buffers, int(nbytes))
+
+
+def _segments(H: int, K: int) -> list[tuple[int, int]]:
+    """(bottom, top) rows, inclusive, of each segment from the bottom up."""
+    out = []
+    b = N_BOUNDARY_ROWS
+    while b < H:
+        t = min(b + K, H) - 1
+        out.append((b, t))
+        b = t + 1
+    return out
+
+
+class _GenState:
+    """The top-down ring state of one generator (forces of three rows) and its scratch rows."""
+
+    def __init__(self, W: int, weight: float) -> None:
+        self.D = np.zeros((3, W + 2))
+        self.LL = np.zeros((2, W + 2))
+        self.LR = np.zeros((2, W + 2))
+        self.wts = np.full(W + 2, weight)
+        self.codes = np.zeros(W + 8, dtype=np.uint8)
+
+    def checkpoint(self, top: int) -> np.ndarray:
+        """Rows ``top + 1`` (D, LL, LR) and ``top + 2`` (D): what generating ``top`` needs."""
+        return np.stack([self.D[(top + 1) % 3], self.D[(top + 2) % 3],
+                         self.LL[(top + 1) % 2], self.LR[(top + 1) % 2]])
+
+    def restore(self, top: int, ck: np.ndarray) -> None:
+        self.D[(top + 1) % 3] = ck[0]
+        self.D[(top + 2) % 3] = ck[1]
+        self.LL[(top + 1) % 2] = ck[2]
+        self.LR[(top + 1) % 2] = ck[3]
+
+
+def _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs, rescale_log2,
+                rows, edges0, bins_per_decade, outputs, plan: StreamPlan, progress: bool) -> float:
+    """Generation (with checkpoints) and the bottom-up pass, segment by segment.
+
+    Pass 1 generates every row top-down, keeping the state at the top of each segment
+    and the configurations of the lowest segment; pass 2 goes up segment by segment,
+    regenerating each from its checkpoint (counter-based draws: the same network) and
+    propagating the displacements through it.  With two buffers the next segment is
+    regenerated on a second thread while this one is propagated.
+    """
+    mode, ai, ar, amount, kind, eps = kargs
+    sy2, sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last = outputs
+    key_c, key_w = keys[0], keys[2]
+    thr = _kernels.s_threshold(p_sym)
+    K = plan.segment_rows
+    segs = _segments(H, K)
+    nbytes_row = (W + 3) // 4
+    buffers = [np.zeros((K, nbytes_row), dtype=np.uint8) for _ in range(plan.buffers)]
+    no_pack = np.zeros((0, nbytes_row), dtype=np.uint8)
+    total_rows = 2 * (H - N_BOUNDARY_ROWS) + sum(t - b + 1 for b, t in segs[1:])
+    bar = Progress(total_rows, "rows", enabled=progress)
+
+    def generate(state, b, t, buf, reaction=0.0):
+        out = _kernels.stream_generate(W, t, b, key_c, key_w, thr, weight, weight_disorder,
+                                       state.D, state.LL, state.LR, state.wts, state.codes,
+                                       buf, b, reaction)
+        bar.update(t - b + 1)
+        return out
+
+    # Pass 1: top-down, checkpoints at the top of every segment but the lowest.
+    gen = _GenState(W, weight)
+    checkpoints = {}
+    reaction = 0.0
+    for j in range(len(segs) - 1, -1, -1):
+        b, t = segs[j]
+        if j > 0:
+            checkpoints[j] = gen.checkpoint(t)
+        reaction = generate(gen, b, t, buffers[0] if j == 0 else no_pack, reaction)
+    del gen
+
+    # Pass 2: bottom-up, segment by segment.
+    X = np.zeros((3, W + 2))
+    Y = np.zeros((3, W + 2))
+    if mode == _kernels.MODE_BOUNDARY_SHIFT:
+        Y[ar % 3, ai + 1] = amount
+        Y[ar % 3, 0] = Y[ar % 3, W]
+        Y[ar % 3, W + 1] = Y[ar % 3, 1]
+    exps = np.zeros(3, dtype=np.int64)
+    dcodes = np.zeros(W + 8, dtype=np.uint8)
+    hist_state = np.zeros(1, dtype=np.int64)
+
+    def regenerate(j, buf):
+        b, t = segs[j]
+        state = _GenState(W, weight)
+        state.restore(t, checkpoints.pop(j))
+        generate(state, b, t, buf)
+
+    def displace(j, buf):
+        b, t = segs[j]
+        if mode == 1 and b <= ar <= t:
+            _check_stretched_bond_exists(buf, ai, ar - b, kind, perturbation)
+        _kernels.stream_displace(W, H, b, t, buf, b, mode, ai, ar, kind, eps, rescale_log2, rows,
+                                 edges0, bins_per_decade, X, Y, exps, dcodes, hist_state, sy2,
+                                 sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last)
+        bar.update(t - b + 1)
+
+    with bar:
+        if plan.buffers == 1:
+            for j in range(len(segs)):
+                if j > 0:
+                    regenerate(j, buffers[0])
+                displace(j, buffers[0])
+        else:
+            with ThreadPoolExecutor(max_workers=1) as pool:
+                pending = None
+                for j in range(len(segs)):
+                    buf = buffers[j % 2]
+                    if pending is not None:
+                        pending.result()
+                    pending = (pool.submit(regenerate, j + 1, buffers[(j + 1) % 2])
+                               if j + 1 < len(segs) else None)
+                    displace(j, buf)
+                if pending is not None:
+                    pending.result()
+    return reaction
+
+
+def _run_previous(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs, rescale_log2,
+                  rows, edges0, bins_per_decade, outputs, threads) -> float:
+    """The 0.1 engine: all packed configurations, then one bottom-up pass (the baseline)."""
+    mode, ai, ar, amount, kind, eps = kargs
+    sy2, sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last = outputs
+    packed = np.empty((H, (W + 3) // 4), dtype=np.uint8)
+    packed[:N_BOUNDARY_ROWS] = 0
+    n_threads = _row_threads(W, threads)
+    if n_threads > 1:
+        import numba
+
+        threads_before = numba.get_num_threads()
+        numba.set_num_threads(n_threads)
+        generate, displace = _kernels.generate_packed_parallel, _kernels.displace_stream_parallel
+    else:
+        generate, displace = _kernels.generate_packed, _kernels.displace_stream
+    try:
+        reaction = generate(W, H, keys[0], keys[2], p_sym, weight, weight_disorder, packed)
+        if mode == 1:
+            _check_stretched_bond_exists(packed, ai, ar, kind, perturbation)
+        displace(packed, W, H, mode, ai, ar, amount, kind, eps, rescale_log2, rows, edges0,
+                 bins_per_decade, sy2, sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last)
+    finally:
+        if n_threads > 1:
+            numba.set_num_threads(threads_before)
+    return reaction
+
+
 def stream_realisation(width: int, height: int, *, p_sym: float = 0.5, weight: float = 1.0,
                        weight_disorder: float = 0.0, seed=0,
                        perturbation: Perturbation | None = None,
                        hist_heights=(), hist_log10_min: float = -20.0,
                        hist_log10_max: float | None = None, bins_per_decade: int = 4,
                        rescale_log2: int = RESCALE_LOG2,
-                       threads: int | None = None) -> StreamResult:
+                       threads: int | None = None, checkpoint_rows: int | None = None,
+                       progress: bool = False, engine: str = "segmented") -> StreamResult:
     """Generate an isostatic network and propagate a perturbation, streaming (O_v = 0).
 
-    Memory is ``H · ceil(W/4)`` bytes of packed configurations plus O(W);
-    the network is identical to ``generate_network(width, height, seed=seed,
-    p_sym=p_sym, ...)`` (same random streams), so results can be cross-checked.
+    Memory: the packed configurations (``ceil(W/4)`` bytes per row) of all rows
+    while they fit in :data:`FULL_STORAGE_BYTES`, else O(W sqrt(H)): row
+    checkpoints of the top-down state every ``checkpoint_rows`` rows, and one
+    segment's configurations at a time, regenerated for the bottom-up pass
+    (:func:`stream_plan` gives the layout and its size).  The result is the
+    same, bit for bit, for every layout and thread count, and the network is
+    identical to ``generate_network(width, height, seed=seed, p_sym=p_sym, ...)``
+    (same random streams), so results can be cross-checked.
 
     Parameters
     ----------
@@ -335,11 +556,21 @@ def stream_realisation(width: int, height: int, *, p_sym: float = 0.5, weight: f
         Rows are rescaled by a power of two when they exceed ``2**rescale_log2``
         (tests lower it to exercise rescaling on small systems).
     threads : int, optional
-        Row-parallel threads for one very wide realisation (opt-in; rows
-        narrower than :data:`PARALLEL_MIN_WIDTH` ignore it).  The default runs
-        the serial kernels, which never start a thread pool: ensembles
-        parallelise across samples instead (``benchmarks/bench_isostatic.py
-        --wide`` measures both).  The result is identical for any value.
+        ``threads >= 2`` on a checkpointed realisation: regenerate the next segment
+        on a second thread while this one is propagated (opt-in; the default runs
+        on the calling thread only and never starts a thread pool: ensembles
+        parallelise across samples instead).  The result is identical for any value.
+    checkpoint_rows : int, optional
+        Rows per segment (``>= 2``); default automatic (see :func:`stream_plan`).
+        ``checkpoint_rows >= height`` keeps every row's configurations.
+    progress : bool
+        A progress line (rows generated and propagated) on stderr.
+    engine : {"segmented", "previous"}
+        ``"previous"``: the engine of isostat 0.1 (every row's configurations kept,
+        kernels not vectorised; ``threads`` then selects its row-parallel kernels
+        for rows of at least :data:`PARALLEL_MIN_WIDTH` sites).  Kept as the
+        benchmarks' baseline and to check, bit for bit, that the default engine
+        computes the same numbers.
 
     Returns
     -------
@@ -353,6 +584,7 @@ def stream_realisation(width: int, height: int, *, p_sym: float = 0.5, weight: f
     """
     lattice = Lattice(width, height)
     W, H = lattice.width, lattice.height
+    check_choice("engine", engine, STREAM_ENGINES)
     p_sym = check_probability("p_sym", p_sym)
     weight = check_real("weight", weight, minimum=0.0, strict_minimum=True)
     weight_disorder = check_real("weight_disorder", weight_disorder, minimum=0.0, maximum=1.0)
@@ -377,32 +609,25 @@ def stream_realisation(width: int, height: int, *, p_sym: float = 0.5, weight: f
     edges = histogram_edges(hist_log10_min, hist_log10_max, bins_per_decade)
     nb = len(edges) + 1
 
+    if engine == "previous":
+        plan = StreamPlan(W, H, H - N_BOUNDARY_ROWS, 1, 1, H * ((W + 3) // 4) + 200 * W)
+    else:
+        plan = stream_plan(W, H, checkpoint_rows=checkpoint_rows, threads=threads)
+    check_memory(plan.nbytes, f"a {W} x {H} streamed realisation")
+
     t0 = time.perf_counter()
     keys = [np.uint64(k) for k in network_keys(seed)]
-    packed = np.empty((H, (W + 3) // 4), dtype=np.uint8)
-    packed[:N_BOUNDARY_ROWS] = 0
-    n_threads = _row_threads(W, threads)
-    if n_threads > 1:
-        import numba
-
-        threads_before = numba.get_num_threads()
-        numba.set_num_threads(n_threads)
-        generate, displace = _kernels.generate_packed_parallel, _kernels.displace_stream_parallel
+    outputs = _stream_outputs(H, W, len(rows), nb)
+    kargs = (mode, ai, ar, amount, kind, eps)
+    if engine == "previous":
+        reaction = _run_previous(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs,
+                                 rescale_log2, rows, float(edges[0]), bins_per_decade, outputs,
+                                 threads)
     else:
-        generate, displace = _kernels.generate_packed, _kernels.displace_stream
-    try:
-        reaction = generate(W, H, keys[0], keys[2], p_sym, weight, weight_disorder, packed)
-        if mode == 1:
-            _check_stretched_bond_exists(packed, ai, ar, kind, perturbation)
-        sy2, sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last = _stream_outputs(H, W, len(rows),
-                                                                                nb)
-        displace(packed, W, H, mode, ai, ar, amount, kind, eps, rescale_log2, rows,
-                 float(edges[0]), bins_per_decade, sy2, sx2, ymax, expo, cone, zero, pos, hz, hp,
-                 hn, last)
-    finally:
-        if n_threads > 1:
-            numba.set_num_threads(threads_before)
-    del packed
+        reaction = _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs,
+                               rescale_log2, rows, float(edges[0]), bins_per_decade, outputs,
+                               plan, progress)
+    sy2, sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last = outputs
     seconds = time.perf_counter() - t0
     # D = Σ (δx² + δy²) with δx = X / sqrt(3): log2 of the x part gets - log2(3).
     log10_Dy = _log10_sum(sy2[N_BOUNDARY_ROWS:])
