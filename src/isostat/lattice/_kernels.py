@@ -19,6 +19,52 @@ Conventions (model §3–4)
   hold :data:`CONFIG_BOUNDARY` = 3.  Streaming kernels pack four 2-bit codes
   per byte.
 
+Streaming engine (issue 26): where the time goes
+-------------------------------------------------
+``stream_generate`` / ``stream_displace`` are the engine of
+:func:`isostat.lattice.exact.stream_realisation`; ``generate_packed`` /
+``displace_stream`` (further up) are the previous engine, kept as the benchmarks'
+baseline and as the reference the new one is checked against, bit for bit
+(``stream_realisation(..., engine="previous")``).  The new kernels do the same
+floating-point operations in the same order (the draws, the rule, the 2x2 solves,
+the row sums of squares chunk by chunk), reorganised so that LLVM vectorises the
+row loops: contiguous ghost-padded rows rotated by reference, the SplitMix64 state
+advanced by additions, the S test as an integer comparison, the order-dependent sums
+in a loop of their own (two chunks side by side), the order-free maxima and counts as
+integer reductions.
+
+Measured on the shared 2-core AMD EPYC (Zen 2, AVX2) development machine, W = H = 2000,
+seed 0 (``benchmarks/bench_isostatic.py``; run under ``chrt -f`` because the machine's
+load average was 15-22 from other work: the figures are best-of-5 medians and vary by
+~30 %):
+
+=======================================  ===================  ==================
+part                                     new kernels          previous kernels
+=======================================  ===================  ==================
+whole realisation                        ~0.06 s, 68 M/s      ~0.076 s, 53 M/s
+generation pass (all W H sites)          4-6 ns/site          8.4-8.9 ns/site
+  of which the SplitMix64 draws alone    0.75 ns/site
+  of which packing 2 bits/site           0.15 ns/site
+bottom-up pass (W H / 2 cone sites)      15-18 ns/cone site   ~25 ns/cone site
+  the 2x2 solves (vectorised span)       1 ns/site in isolation, 6-12 in the pass
+  sums of squares (in chunk order)       1.4 ns/site (FP-add latency bound)
+  maxima, counts, copies                 ~3 ns/site
+rescaling, histogram rows                negligible (one row in ~10^3)
+=======================================  ===================  ==================
+
+So the draws are not the bottleneck (one SplitMix64 per site costs 0.75 ns even with
+AVX2's emulated 64-bit multiply); the generation span is (the rule's float arithmetic
+and three 8-byte stores per site).  The bottom-up pass is the largest part and is far
+from what its span costs in isolation (1 ns/site on the same rows and codes): inside
+the propagating row loop the vectorised span runs 6-12x slower and its time depends
+on the codes (it behaves like the scalar, branching loop), for a reason not found.
+Memory bandwidth is not the limit at these widths: the three rows of forces or
+displacements per row stay in L2 (a NumPy copy of the 68 B/site the engine moves
+through cache takes ~5 ms at 2000 x 2000, ~53 GB/s; the packed configurations through
+memory 0.1 ms at ~28 GB/s), so the engine runs ~12x above the bandwidth floor.  At
+W = 10^6 the rows (56 MB) no longer fit in the cache and the generation pass becomes
+memory bound (~27 M sites/s measured); column tiling would fix that and is not done.
+
 Parallel strategy
 -----------------
 Every kernel runs **serial** by default: it never starts or wakes a thread
@@ -33,13 +79,14 @@ default two threads and one core busy: 3.5 s, against 0.32 s serial).  At
 W = 65536 (``benchmarks/bench_isostatic.py --wide``, 2 cores) two threads are
 1.6x faster than one on an idle machine but 2.5x *slower* while another
 process keeps one core busy, which is the usual state of a user's machine.
-The streaming kernels
-therefore come in two variants compiled from one source: ``generate_packed``
+The previous engine's streaming
+kernels therefore come in two variants compiled from one source: ``generate_packed``
 / ``displace_stream`` (serial, the default) and ``*_parallel``
 (row-parallel), used only when a caller opts in with
-``stream_realisation(..., threads=N)`` for rows of at least
-:data:`isostat.lattice.exact.PARALLEL_MIN_WIDTH` sites — one very wide
-realisation on an otherwise idle machine.  Both variants cut rows into the
+``stream_realisation(..., threads=N, engine="previous")`` for rows of at least
+:data:`isostat.lattice.exact.PARALLEL_MIN_WIDTH` sites.  The new engine's
+opt-in ``threads >= 2`` uses no numba thread pool: a Python thread regenerates
+the next segment (``nogil`` kernels) while this one is propagated.  Both variants cut rows into the
 same chunks and combine the chunk partial sums in chunk order, so they return
 bit-identical results.  The full-storage kernels (``generate_full``,
 ``displace_full``) are serial only: they serve networks small enough to hold
@@ -50,10 +97,17 @@ from __future__ import annotations
 
 import math
 
+import llvmlite.binding as _llvm
 import numpy as np
 from numba import njit, prange
 
 from isostat.lattice.geometry import CONFIG_BOUNDARY, CONFIG_L, CONFIG_R, CONFIG_S
+
+# The row spans of the streaming kernels read and write 6-8 distinct arrays; LLVM vectorises
+# a loop only after runtime checks that they do not overlap, and by default gives up beyond
+# 8 such checks (then the generation span runs 2x slower, scalar).  Raising the limit changes
+# no result: vectorising never reorders floating-point operations without fast-math.
+_llvm.set_option("", "-runtime-memory-check-threshold=64")
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _MIX1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -604,41 +658,54 @@ def _pack_row(codes, k0, n, out):
 
 @njit(cache=True, nogil=True)
 def stream_generate(W, r_top, r_bot, key_config, key_weight, thr, weight, weight_disorder,
-                    D, LL, LR, wts, codes, packed, prow0, reaction):
+                    state, wts, codes, packed, prow0, reaction):
     """Generate rows ``r_top`` down to ``r_bot`` (inclusive) from the ring state.
 
-    ``D`` (3, W + 2) holds the D forces of rows ``r % 3``; ``LL``, ``LR`` (2, W + 2)
-    those of rows ``r % 2``, ghost-padded.  On entry they hold rows ``r_top + 1``
-    (D, LL, LR) and ``r_top + 2`` (D); on exit rows ``r_bot`` and ``r_bot + 1``.
-    ``wts`` (W + 2) is the weight row (constant ``weight`` when there is no disorder,
-    filled by the caller).  If ``packed.shape[0] > 0`` row ``r``'s codes go to
-    ``packed[r - prow0]``.  Returns ``reaction`` plus the forces that rows
-    ``r <= 3`` pass into the boundary, summed in the order of ``generate_packed``.
+    ``state`` (7, W + 2), ghost-padded rows: on entry ``state[0]`` = D of row
+    ``r_top + 1``, ``[1]`` = D of ``r_top + 2``, ``[2]`` = LL and ``[3]`` = LR of
+    ``r_top + 1``, ``[4:7]`` scratch; on exit the same for ``r_bot - 1``'s needs
+    (D of ``r_bot`` and ``r_bot + 1``, LL/LR of ``r_bot``).  ``wts`` (W + 2) is the weight
+    row (constant ``weight`` when there is no disorder, filled by the caller).  If
+    ``packed.shape[0] > 0`` row ``r``'s codes go to ``packed[r - prow0]``.  Returns
+    ``reaction`` plus the forces that rows ``r <= 3`` pass into the boundary, summed in
+    the order of ``generate_packed``.
+
+    The rows rotate as separate one-dimensional arrays (copies of the references):
+    rows of one two-dimensional ring array made LLVM's vectorised loop 2.5-4x slower.
     """
     keep = packed.shape[0] > 0
+    d1 = state[0].copy()
+    d2 = state[1].copy()
+    l1 = state[2].copy()
+    q1 = state[3].copy()
+    d0 = np.zeros(W + 2)
+    l0 = np.zeros(W + 2)
+    q0 = np.zeros(W + 2)
     for r in range(r_top, r_bot - 1, -1):
-        c3 = r % 3
-        u3 = (r + 2) % 3
-        c2 = r & 1
-        u2 = (r + 1) & 1
         if weight_disorder != 0.0:
             for i in range(W):
                 wts[i + 1] = _site_weight(key_weight, r * W + i, weight, weight_disorder)
         p1 = (r + 1) & 1
         z = key_config + np.uint64(r * W) * _GOLDEN
-        _generate_span(1, W + 1, z, thr, wts, D[u3], LL[u2], LR[u2], 1 - p1, -p1,
-                       D[c3], LL[c2], LR[c2], codes)
-        LL[c2, 0] = LL[c2, W]
-        LL[c2, W + 1] = LL[c2, 1]
-        LR[c2, 0] = LR[c2, W]
-        LR[c2, W + 1] = LR[c2, 1]
+        _generate_span(1, W + 1, z, thr, wts, d2, l1, q1, 1 - p1, -p1, d0, l0, q0, codes)
+        l0[0] = l0[W]
+        l0[W + 1] = l0[1]
+        q0[0] = q0[W]
+        q0[W + 1] = q0[1]
         if keep:
             _pack_row(codes, 1, W, packed[r - prow0])
         if r <= 3:
             for i in range(1, W + 1):
-                reaction += D[c3, i]
+                reaction += d0[i]
                 if r == 2:
-                    reaction += 0.5 * (LL[c2, i] + LR[c2, i])
+                    reaction += 0.5 * (l0[i] + q0[i])
+        d0, d1, d2 = d2, d0, d1
+        l0, l1 = l1, l0
+        q0, q1 = q1, q0
+    state[0] = d1
+    state[1] = d2
+    state[2] = l1
+    state[3] = q1
     return reaction
 
 
@@ -653,28 +720,45 @@ def _unpack_span(prow, i0, i1, codes):
         codes[4 * b + 3] = v >> 6
 
 
+def _make_displace_span(p):
+    """``_displace_span`` for rows of parity ``p`` (a constant: the neighbour offsets are
+    then known to LLVM, which vectorises the loop)."""
+
+    def displace_span(k0, k1, s1, s2, X1, Y1, Y2, codes, Xc, Yc):
+        """Columns ``k0 - 1 <= i < k1 - 1`` of a row (ghost-padded, no stretched bond).
+
+        The arithmetic of ``_site_displacement`` with ``eps = 0`` (``v - 0.0 == v``
+        exactly, signed zeros included); the row ``r - 2`` X is never needed.
+        """
+        for k in range(k0, k1):
+            c = codes[k - 1]
+            yd = s2 * Y2[k]
+            xll = s1 * X1[k + p - 1]
+            yll = s1 * Y1[k + p - 1]
+            xlr = s1 * X1[k + p]
+            ylr = s1 * Y1[k + p]
+            cd = -yd - 0.0
+            cll = -0.5 * (xll + yll) - 0.0
+            clr = 0.5 * (xlr - ylr) - 0.0
+            xs = clr - cll
+            xl = cd - 2.0 * cll
+            xr = 2.0 * clr - cd
+            Xc[k] = xs if c == CONFIG_S else (xl if c == CONFIG_L else xr)
+            Yc[k] = -(cll + clr) if c == CONFIG_S else -cd
+
+    return njit(cache=True, nogil=True)(displace_span)
+
+
+_displace_span_even = _make_displace_span(0)
+_displace_span_odd = _make_displace_span(1)
+
+
 @njit(cache=True, nogil=True)
 def _displace_span(k0, k1, p, s1, s2, X1, Y1, Y2, codes, Xc, Yc):
-    """Columns ``k0 - 1 <= i < k1 - 1`` of a row (ghost-padded, no stretched bond).
-
-    The arithmetic of ``_site_displacement`` with ``eps = 0`` (``v - 0.0 == v``
-    exactly, signed zeros included); the row ``r - 2`` X is never needed.
-    """
-    for k in range(k0, k1):
-        c = codes[k - 1]
-        yd = s2 * Y2[k]
-        xll = s1 * X1[k + p - 1]
-        yll = s1 * Y1[k + p - 1]
-        xlr = s1 * X1[k + p]
-        ylr = s1 * Y1[k + p]
-        cd = -yd - 0.0
-        cll = -0.5 * (xll + yll) - 0.0
-        clr = 0.5 * (xlr - ylr) - 0.0
-        xs = clr - cll
-        xl = cd - 2.0 * cll
-        xr = 2.0 * clr - cd
-        Xc[k] = xs if c == CONFIG_S else (xl if c == CONFIG_L else xr)
-        Yc[k] = -(cll + clr) if c == CONFIG_S else -cd
+    if p == 0:
+        _displace_span_even(k0, k1, s1, s2, X1, Y1, Y2, codes, Xc, Yc)
+    else:
+        _displace_span_odd(k0, k1, s1, s2, X1, Y1, Y2, codes, Xc, Yc)
 
 
 @njit(cache=True, nogil=True)
@@ -698,12 +782,96 @@ def _count_span(i0, i1, W, r, apex_i, apex_row, h, check_cone, Yc):
     return n_cone, n_zero, n_pos
 
 
+@njit(cache=True, inline="always")
+def _visit_run(r, W, apex_i, apex_row):
+    """(n_visit, start) of row ``r``: the columns with ``|delta| <= h + 1``, one periodic run."""
+    h = r - apex_row
+    if h < 0:
+        return 0, 0
+    if h >= W - 1:
+        return W, 0
+    n_visit = h + 2 if h + 2 < W else W
+    start = apex_i - (h + 2) // 2
+    if start < 0:
+        start += W
+    return n_visit, start
+
+
+@njit(cache=True, nogil=True)
+def _unpack_run(prow, r, W, apex_i, apex_row, codes):
+    """Codes of row ``r``'s visited run (both pieces) into ``codes[i]``."""
+    n_visit, start = _visit_run(r, W, apex_i, apex_row)
+    if n_visit > 0:
+        end1 = min(start + n_visit, W)
+        _unpack_span(prow, start, end1, codes)
+        if start + n_visit > W:
+            _unpack_span(prow, 0, start + n_visit - W, codes)
+
+
+@njit(cache=True, nogil=True)
+def _chunk_sums(y, x, n):
+    """(Σ y², Σ x²) over ``[0, n)`` in the order of ``displace_stream``.
+
+    Sequential within each :data:`CHUNK` and chunk sums added in order, as the 0.1
+    kernel does; two chunks are summed side by side (independent dependency chains:
+    the sums run at twice the speed of one floating-point addition's latency).
+    """
+    sy = 0.0
+    sx = 0.0
+    c0 = 0
+    while c0 + 2 * CHUNK <= n:
+        ya = 0.0
+        xa = 0.0
+        yb = 0.0
+        xb = 0.0
+        for k in range(c0, c0 + CHUNK):
+            ya += y[k] * y[k]
+            xa += x[k] * x[k]
+            yb += y[k + CHUNK] * y[k + CHUNK]
+            xb += x[k + CHUNK] * x[k + CHUNK]
+        sy += ya
+        sx += xa
+        sy += yb
+        sx += xb
+        c0 += 2 * CHUNK
+    while c0 < n:
+        ya = 0.0
+        xa = 0.0
+        for k in range(c0, min(n, c0 + CHUNK)):
+            ya += y[k] * y[k]
+            xa += x[k] * x[k]
+        sy += ya
+        sx += xa
+        c0 += CHUNK
+    return sy, sx
+
+
+@njit(cache=True, nogil=True)
+def _abs_max(x, y, n):
+    """(max(|x|, |y|), max |y|) over ``[0, n)``: compared as integers (the bits of
+    non-negative doubles order like their values), so that the loop vectorises."""
+    xi = x.view(np.int64)
+    yi = y.view(np.int64)
+    m = np.int64(0)
+    my = np.int64(0)
+    for k in range(n):
+        ax = xi[k] & _MASK_ABS
+        ay = yi[k] & _MASK_ABS
+        m = max(m, max(ax, ay))
+        my = max(my, ay)
+    out = np.empty(2, dtype=np.int64)
+    out[0] = m
+    out[1] = my
+    f = out.view(np.float64)
+    return f[0], f[1]
+
+
 @njit(cache=True, nogil=True)
 def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bond_kind, eps,
                     rescale_log2, hist_rows, hist_log10_min, bins_per_decade, X, Y, exps, codes,
                     hist_state, row_log2_sum_y2, row_log2_sum_x2, row_log2_max_y, row_exponent,
                     row_cone, row_zero, row_positive, hist_zero, hist_positive, hist_negative,
-                    last_rows):
+                    last_rows, sx_buf, sy_buf):
     """Bottom-up displacements of rows ``r_lo .. r_hi`` (inclusive), codes ``packed[r - prow0]``.
 
     The ring ``X``, ``Y`` (3, W + 2, ghost-padded, row ``r`` at ``r % 3``) and
@@ -713,18 +881,32 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
     nb = hist_positive.shape[1]
     inv_bin = float(bins_per_decade)
     log10_2 = math.log10(2.0)
+    # Separate one-dimensional rows, rotated by reference (see stream_generate).
+    r0 = r_lo
+    x0 = X[r0 % 3].copy()
+    x1 = X[(r0 - 1) % 3].copy()
+    x2 = X[(r0 - 2) % 3].copy()
+    y0 = Y[r0 % 3].copy()
+    y1 = Y[(r0 - 1) % 3].copy()
+    y2 = Y[(r0 - 2) % 3].copy()
+    e1 = exps[(r0 - 1) % 3]
+    e2 = exps[(r0 - 2) % 3]
+    # Codes are unpacked one row ahead: reading bytes just stored by the unpacking loop in
+    # wider, misaligned loads defeats store-to-load forwarding and stalled the span ~10x.
+    codes_next = np.zeros_like(codes)
+    if r_hi >= r_lo:
+        _unpack_run(packed[r_lo - prow0], r_lo, W, apex_i, apex_row, codes)
     for r in range(r_lo, r_hi + 1):
-        cur = r % 3
-        a1 = (r - 1) % 3
-        a2 = (r - 2) % 3
-        e_new = max(exps[a1], exps[a2])
-        s1 = math.ldexp(1.0, int(exps[a1] - e_new))
-        s2 = math.ldexp(1.0, int(exps[a2] - e_new))
+        if r + 1 <= r_hi:
+            _unpack_run(packed[r + 1 - prow0], r + 1, W, apex_i, apex_row, codes_next)
+        e_new = max(e1, e2)
+        s1 = math.ldexp(1.0, int(e1 - e_new))
+        s2 = math.ldexp(1.0, int(e2 - e_new))
         eps_scaled = math.ldexp(eps, int(-e_new)) if mode == MODE_BOND_STRETCH else 0.0
         h = r - apex_row
         p = r & 1
-        xc = X[cur]
-        yc = Y[cur]
+        xc = x0
+        yc = y0
         if h < 0:
             n_visit = 0
             start = 0
@@ -740,47 +922,30 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
         # The visited run as at most two contiguous pieces [start, end1) and [0, end2).
         end1 = min(start + n_visit, W)
         end2 = start + n_visit - W if start + n_visit > W else 0
-        prow = packed[r - prow0]
         if n_visit > 0:
-            _unpack_span(prow, start, end1, codes)
-            _displace_span(start + 1, end1 + 1, p, s1, s2, X[a1], Y[a1], Y[a2], codes, xc, yc)
+            _displace_span(start + 1, end1 + 1, p, s1, s2, x1, y1, y2, codes, xc, yc)
             if end2 > 0:
-                _unpack_span(prow, 0, end2, codes)
-                _displace_span(1, end2 + 1, p, s1, s2, X[a1], Y[a1], Y[a2], codes, xc, yc)
+                _displace_span(1, end2 + 1, p, s1, s2, x1, y1, y2, codes, xc, yc)
             if mode == MODE_BOND_STRETCH and r == apex_row:
                 i = apex_i
                 ill, ilr = _lower_columns(i, p, W)
                 e_d, e_ll, e_lr = _stretch(mode, r, i, apex_row, apex_i, bond_kind, eps_scaled)
                 x, y = _site_displacement(_packed_config(packed, r - prow0, i),
-                                          s2 * X[a2, i + 1], s2 * Y[a2, i + 1],
-                                          s1 * X[a1, ill + 1], s1 * Y[a1, ill + 1],
-                                          s1 * X[a1, ilr + 1], s1 * Y[a1, ilr + 1],
+                                          s2 * x2[i + 1], s2 * y2[i + 1],
+                                          s1 * x1[ill + 1], s1 * y1[ill + 1],
+                                          s1 * x1[ilr + 1], s1 * y1[ilr + 1],
                                           e_d, e_ll, e_lr)
                 xc[i + 1] = x
                 yc[i + 1] = y
-        # Sums of squares in the order of displace_stream: sequential within CHUNK-site
-        # chunks of the visit order, chunk sums added in order.
-        sy = 0.0
-        sx = 0.0
-        vmax = 0.0
-        ymax = 0.0
-        for c0 in range(0, n_visit, CHUNK):
-            py = 0.0
-            px = 0.0
-            for k in range(c0, min(n_visit, c0 + CHUNK)):
-                i = start + k
-                if i >= W:
-                    i -= W
-                x = xc[i + 1]
-                y = yc[i + 1]
-                ax = abs(x)
-                ay = abs(y)
-                vmax = max(vmax, max(ax, ay))
-                ymax = max(ymax, ay)
-                px += x * x
-                py += y * y
-            sy += py
-            sx += px
+        # The visited run, contiguous in visit order, for the order-dependent sums.
+        n1 = end1 - start
+        sx_buf[:n1] = xc[start + 1:end1 + 1]
+        sy_buf[:n1] = yc[start + 1:end1 + 1]
+        if end2 > 0:
+            sx_buf[n1:n_visit] = xc[1:end2 + 1]
+            sy_buf[n1:n_visit] = yc[1:end2 + 1]
+        sy, sx = _chunk_sums(sy_buf, sx_buf, n_visit)
+        vmax, ymax = _abs_max(sx_buf, sy_buf, n_visit)
         n_cone, n_zero, n_pos = _count_span(start, end1, W, r, apex_i, apex_row, h,
                                             check_cone, yc)
         if end2 > 0:
@@ -803,7 +968,6 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
         xc[W + 1] = xc[1]
         yc[0] = yc[W]
         yc[W + 1] = yc[1]
-        exps[cur] = e_row
         row_exponent[r] = e_row
         row_log2_sum_y2[r] = math.log2(sy) + 2 * e_new if sy > 0.0 else -np.inf
         row_log2_sum_x2[r] = math.log2(sx) + 2 * e_new if sx > 0.0 else -np.inf
@@ -839,3 +1003,33 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
             for i in range(W):
                 last_rows[j, 0, i] = xc[i + 1]
                 last_rows[j, 1, i] = yc[i + 1]
+        # rotate: row r becomes r - 1 of the next row; the old r - 2 is the next scratch
+        x0, x1, x2 = x2, x0, x1
+        y0, y1, y2 = y2, y0, y1
+        e1, e2 = e_row, e1
+        codes, codes_next = codes_next, codes
+    r1 = r_hi + 1
+    X[r1 % 3] = x0
+    X[(r1 - 1) % 3] = x1
+    X[(r1 - 2) % 3] = x2
+    Y[r1 % 3] = y0
+    Y[(r1 - 1) % 3] = y1
+    Y[(r1 - 2) % 3] = y2
+    exps[(r1 - 1) % 3] = e1
+    exps[(r1 - 2) % 3] = e2
+
+
+@njit(cache=True, nogil=True)
+def draw_bits(n, key, out):
+    """The S bits of sites ``0 .. n-1`` (``h >> 63`` of their SplitMix64 draws), packed eight
+    to a byte into ``out``: the draws alone, for the benchmark's breakdown of the time."""
+    z = key
+    for b in range(n // 8):
+        byte = np.uint8(0)
+        for j in range(8):
+            y = (z ^ (z >> _S30)) * _MIX1
+            y = (y ^ (y >> _S27)) * _MIX2
+            h = y ^ (y >> _S31)
+            z += _GOLDEN
+            byte |= np.uint8(h >> np.uint64(63)) << j
+        out[b] = byte

@@ -12,7 +12,10 @@ solve, bottom-up, with no iteration and no round-off beyond float64's own
   row: configurations packed at 2 bits/site, three rows of forces and
   displacements in memory, rows rescaled by powers of two (exact) so that
   heights far beyond float64's range work; returns logarithms and per-height
-  statistics.
+  statistics.  Large lattices keep only row checkpoints of the top-down state
+  (every ~sqrt(128 H) rows) and regenerate each segment for the bottom-up pass
+  (the draws are counter based, so the network is the same): memory
+  O(W sqrt(H)) (:func:`stream_plan`), about 1.5-2x the generation work.
 
 References
 ----------
@@ -383,25 +386,20 @@ def _segments(H: int, K: int) -> list[tuple[int, int]]:
 
 
 class _GenState:
-    """The top-down ring state of one generator (forces of three rows) and its scratch rows."""
+    """The top-down state of one generator (forces of rows ``r + 1``, ``r + 2``) and its
+    scratch rows; see :func:`isostat.lattice._kernels.stream_generate` for the layout."""
 
     def __init__(self, W: int, weight: float) -> None:
-        self.D = np.zeros((3, W + 2))
-        self.LL = np.zeros((2, W + 2))
-        self.LR = np.zeros((2, W + 2))
+        self.rows = np.zeros((7, W + 2))
         self.wts = np.full(W + 2, weight)
         self.codes = np.zeros(W + 8, dtype=np.uint8)
 
-    def checkpoint(self, top: int) -> np.ndarray:
-        """Rows ``top + 1`` (D, LL, LR) and ``top + 2`` (D): what generating ``top`` needs."""
-        return np.stack([self.D[(top + 1) % 3], self.D[(top + 2) % 3],
-                         self.LL[(top + 1) % 2], self.LR[(top + 1) % 2]])
+    def checkpoint(self) -> np.ndarray:
+        """What generating the next row down needs: D of the two rows above, LL/LR of one."""
+        return self.rows[:4].copy()
 
-    def restore(self, top: int, ck: np.ndarray) -> None:
-        self.D[(top + 1) % 3] = ck[0]
-        self.D[(top + 2) % 3] = ck[1]
-        self.LL[(top + 1) % 2] = ck[2]
-        self.LR[(top + 1) % 2] = ck[3]
+    def restore(self, ck: np.ndarray) -> None:
+        self.rows[:4] = ck
 
 
 def _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs, rescale_log2,
@@ -428,8 +426,7 @@ def _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs,
 
     def generate(state, b, t, buf, reaction=0.0):
         out = _kernels.stream_generate(W, t, b, key_c, key_w, thr, weight, weight_disorder,
-                                       state.D, state.LL, state.LR, state.wts, state.codes,
-                                       buf, b, reaction)
+                                       state.rows, state.wts, state.codes, buf, b, reaction)
         bar.update(t - b + 1)
         return out
 
@@ -440,7 +437,7 @@ def _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs,
     for j in range(len(segs) - 1, -1, -1):
         b, t = segs[j]
         if j > 0:
-            checkpoints[j] = gen.checkpoint(t)
+            checkpoints[j] = gen.checkpoint()
         reaction = generate(gen, b, t, buffers[0] if j == 0 else no_pack, reaction)
     del gen
 
@@ -454,11 +451,13 @@ def _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs,
     exps = np.zeros(3, dtype=np.int64)
     dcodes = np.zeros(W + 8, dtype=np.uint8)
     hist_state = np.zeros(1, dtype=np.int64)
+    sx_buf = np.zeros(W)
+    sy_buf = np.zeros(W)
 
     def regenerate(j, buf):
         b, t = segs[j]
         state = _GenState(W, weight)
-        state.restore(t, checkpoints.pop(j))
+        state.restore(checkpoints.pop(j))
         generate(state, b, t, buf)
 
     def displace(j, buf):
@@ -467,7 +466,8 @@ def _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs,
             _check_stretched_bond_exists(buf, ai, ar - b, kind, perturbation)
         _kernels.stream_displace(W, H, b, t, buf, b, mode, ai, ar, kind, eps, rescale_log2, rows,
                                  edges0, bins_per_decade, X, Y, exps, dcodes, hist_state, sy2,
-                                 sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last)
+                                 sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last, sx_buf,
+                                 sy_buf)
         bar.update(t - b + 1)
 
     with bar:

@@ -22,7 +22,7 @@ import numpy as np
 
 from isostat._validate import ResourceEstimate
 from isostat.elastic.solvers import Solver, check_solver, plan
-from isostat.lattice.exact import histogram_edges, stream_realisation
+from isostat.lattice.exact import histogram_edges, stream_plan, stream_realisation
 from isostat.lattice.geometry import Lattice
 from isostat.lattice.network import generate_network
 from isostat.lattice.perturbation import BoundaryShift
@@ -32,8 +32,9 @@ __all__ = ["SampleSusceptibility", "susceptibility_sample", "HeightDistribution"
            "analyse_distribution", "histogram_field", "SusceptibilityTask", "DistributionTask",
            "estimated_resources"]
 
-#: Streaming (O_v = 0, susceptibility and distribution): a few rows of W sites in flight
-#: (forces, weights, configurations, response: ~24 doubles per column), per sample.
+#: Streaming (O_v = 0, susceptibility and distribution): the rings of rows in flight
+#: (forces, weights, configurations, response: ~24 doubles per column), per sample; the
+#: packed configurations and row checkpoints come on top (:func:`isostat.lattice.exact.stream_plan`).
 STREAM_BYTES_PER_COLUMN = 24 * 8
 #: Full network (O_v > 0): 184 B per site (measured by ``isostat network``), the elastic
 #: system (2 dofs per site, ~18 nonzeros each, 12 B) and its factor (~4 n log2 n entries).
@@ -62,7 +63,9 @@ def estimated_resources(width: int, height: int, samples: int = 1, *, ov: float 
     sites = float(W) * float(H)
     if ov == 0.0:
         rate = DISTRIBUTION_SECONDS_PER_SITE if distribution else SUSCEPTIBILITY_SECONDS_PER_SITE
-        return ResourceEstimate(STREAM_BYTES_PER_COLUMN * W + 64.0 * n, rate * sites * n)
+        layout = stream_plan(W, max(H, 3)).nbytes
+        return ResourceEstimate(max(layout, STREAM_BYTES_PER_COLUMN * W) + 64.0 * n,
+                                rate * sites * n)
     dofs = 2.0 * sites
     factor = 12.0 * 4.0 * dofs * math.log2(max(dofs, 2.0))
     return ResourceEstimate(FULL_BYTES_PER_SITE * sites + factor,
