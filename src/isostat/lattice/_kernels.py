@@ -710,9 +710,9 @@ def stream_generate(W, r_top, r_bot, key_config, key_weight, thr, weight, weight
 
 
 @njit(cache=True, nogil=True)
-def _unpack_span(prow, i0, i1, codes):
-    """Codes of columns ``[i0, i1)`` (whole bytes around them) into ``codes[i]``."""
-    for b in range(i0 >> 2, (i1 + 3) >> 2):
+def _unpack_bytes(n, prow, codes):
+    """Bytes ``prow[0:n]`` into ``codes[0:4 n]`` (views: loops that start at 0 vectorise)."""
+    for b in range(n):
         v = prow[b]
         codes[4 * b] = v & 3
         codes[4 * b + 1] = (v >> 2) & 3
@@ -720,23 +720,40 @@ def _unpack_span(prow, i0, i1, codes):
         codes[4 * b + 3] = v >> 6
 
 
+@njit(cache=True, nogil=True)
+def _unpack_span(prow, i0, i1, codes):
+    """Codes of columns ``[i0, i1)`` (whole bytes around them) into ``codes[i]``."""
+    b0 = i0 >> 2
+    _unpack_bytes(((i1 + 3) >> 2) - b0, prow[b0:], codes[4 * b0:])
+
+
+@njit(cache=True, nogil=True)
+def _copy(n, src, dst):
+    for k in range(n):
+        dst[k] = src[k]
+
+
 def _make_displace_span(p):
     """``_displace_span`` for rows of parity ``p`` (a constant: the neighbour offsets are
     then known to LLVM, which vectorises the loop)."""
 
-    def displace_span(k0, k1, s1, s2, X1, Y1, Y2, codes, Xc, Yc):
-        """Columns ``k0 - 1 <= i < k1 - 1`` of a row (ghost-padded, no stretched bond).
+    def displace_span(n, s1, s2, X1, Y1, Y2, codes, Xc, Yc):
+        """Sites ``0 <= k < n`` of a run of columns ``i0 + k``, on views that start there:
+        ``X1 = x1[i0:]``, ``Y1 = y1[i0:]`` (so ``k + p`` is column ``i0 + k + p - 1``,
+        ghost-padded), ``Y2 = y2[i0 + 1:]``, ``codes = codes[i0:]``, ``Xc = xc[i0 + 1:]``.
 
+        Views rather than a start index: with a loop that starts at a run-time index the
+        vectorised loop ran ~5x slower (measured; LLVM's code for an unknown start).
         The arithmetic of ``_site_displacement`` with ``eps = 0`` (``v - 0.0 == v``
         exactly, signed zeros included); the row ``r - 2`` X is never needed.
         """
-        for k in range(k0, k1):
-            c = codes[k - 1]
+        for k in range(n):
+            c = codes[k]
             yd = s2 * Y2[k]
-            xll = s1 * X1[k + p - 1]
-            yll = s1 * Y1[k + p - 1]
-            xlr = s1 * X1[k + p]
-            ylr = s1 * Y1[k + p]
+            xll = s1 * X1[k + p]
+            yll = s1 * Y1[k + p]
+            xlr = s1 * X1[k + p + 1]
+            ylr = s1 * Y1[k + p + 1]
             cd = -yd - 0.0
             cll = -0.5 * (xll + yll) - 0.0
             clr = 0.5 * (xlr - ylr) - 0.0
@@ -754,32 +771,44 @@ _displace_span_odd = _make_displace_span(1)
 
 
 @njit(cache=True, nogil=True)
-def _displace_span(k0, k1, p, s1, s2, X1, Y1, Y2, codes, Xc, Yc):
+def _displace_span(i0, i1, p, s1, s2, x1, y1, y2, codes, xc, yc):
+    """Columns ``[i0, i1)`` of a row (ghost-padded rows, no stretched bond)."""
+    n = i1 - i0
     if p == 0:
-        _displace_span_even(k0, k1, s1, s2, X1, Y1, Y2, codes, Xc, Yc)
+        _displace_span_even(n, s1, s2, x1[i0:], y1[i0:], y2[i0 + 1:], codes[i0:], xc[i0 + 1:],
+                            yc[i0 + 1:])
     else:
-        _displace_span_odd(k0, k1, s1, s2, X1, Y1, Y2, codes, Xc, Yc)
+        _displace_span_odd(n, s1, s2, x1[i0:], y1[i0:], y2[i0 + 1:], codes[i0:], xc[i0 + 1:],
+                           yc[i0 + 1:])
 
 
 @njit(cache=True, nogil=True)
-def _count_span(i0, i1, W, r, apex_i, apex_row, h, check_cone, Yc):
-    """Cone sites, and those with δy == 0 and δy > 0, among columns ``[i0, i1)``."""
+def _count_run(n, i0, W, r, apex_i, apex_row, h, check_cone, Yv):
+    """Cone sites, and those with δy == 0 and δy > 0, among columns ``i0 + k``, ``k < n``
+    (``Yv = yc[i0 + 1:]``: a loop from 0, which vectorises)."""
     n_cone = 0
     n_zero = 0
     n_pos = 0
-    Yi = Yc.view(np.int64)
-    for i in range(i0, i1):
-        delta = 2 * (i - apex_i) + ((r & 1) - (apex_row & 1))
+    Yi = Yv.view(np.int64)
+    q = (r & 1) - (apex_row & 1)
+    for k in range(n):
+        delta = 2 * (i0 + k - apex_i) + q
         if delta >= W:
             delta -= 2 * W
         elif delta < -W:
             delta += 2 * W
         inside = (not check_cone) or (abs(delta) <= h)
-        bits = Yi[i + 1]
+        bits = Yi[k]
         n_cone += 1 if inside else 0
         n_zero += 1 if inside and (bits & _MASK_ABS) == 0 else 0
         n_pos += 1 if inside and bits > 0 else 0
     return n_cone, n_zero, n_pos
+
+
+@njit(cache=True, nogil=True)
+def _count_span(i0, i1, W, r, apex_i, apex_row, h, check_cone, Yc):
+    """Cone sites, and those with δy == 0 and δy > 0, among columns ``[i0, i1)``."""
+    return _count_run(i1 - i0, i0, W, r, apex_i, apex_row, h, check_cone, Yc[i0 + 1:])
 
 
 @njit(cache=True, inline="always")
@@ -923,9 +952,9 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
         end1 = min(start + n_visit, W)
         end2 = start + n_visit - W if start + n_visit > W else 0
         if n_visit > 0:
-            _displace_span(start + 1, end1 + 1, p, s1, s2, x1, y1, y2, codes, xc, yc)
+            _displace_span(start, end1, p, s1, s2, x1, y1, y2, codes, xc, yc)
             if end2 > 0:
-                _displace_span(1, end2 + 1, p, s1, s2, x1, y1, y2, codes, xc, yc)
+                _displace_span(0, end2, p, s1, s2, x1, y1, y2, codes, xc, yc)
             if mode == MODE_BOND_STRETCH and r == apex_row:
                 i = apex_i
                 ill, ilr = _lower_columns(i, p, W)
@@ -939,11 +968,11 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
                 yc[i + 1] = y
         # The visited run, contiguous in visit order, for the order-dependent sums.
         n1 = end1 - start
-        sx_buf[:n1] = xc[start + 1:end1 + 1]
-        sy_buf[:n1] = yc[start + 1:end1 + 1]
+        _copy(n1, xc[start + 1:], sx_buf)
+        _copy(n1, yc[start + 1:], sy_buf)
         if end2 > 0:
-            sx_buf[n1:n_visit] = xc[1:end2 + 1]
-            sy_buf[n1:n_visit] = yc[1:end2 + 1]
+            _copy(end2, xc[1:], sx_buf[n1:])
+            _copy(end2, yc[1:], sy_buf[n1:])
         sy, sx = _chunk_sums(sy_buf, sx_buf, n_visit)
         vmax, ymax = _abs_max(sx_buf, sy_buf, n_visit)
         n_cone, n_zero, n_pos = _count_span(start, end1, W, r, apex_i, apex_row, h,
