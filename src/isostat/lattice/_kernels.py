@@ -611,34 +611,44 @@ def s_threshold(p_sym: float) -> np.uint64:
     return np.uint64(math.ceil(float(p_sym) * 9007199254740992.0))
 
 
-@njit(cache=True, nogil=True)
-def _generate_span(k0, k1, z, thr, wts, D2, LL1, LR1, dll, dlr, outD, outLL, outLR, codes):
-    """Sites ``k0 <= k < k1`` of one row (local index, ghost-padded arrays).
+def _make_generate_span(dll, dlr):
+    """``_generate_span`` with the neighbour offsets of one row parity as constants (LLVM
+    vectorises a loop with constant offsets better: measured ~1.5x)."""
 
-    ``z`` is the SplitMix64 state (``key + counter * golden``) of site ``k0``.
-    Arithmetic identical to ``_incoming`` + ``_rule``.
-    """
-    for k in range(k0, k1):
-        a = LL1[k + dll]
-        b = LR1[k + dlr]
-        g = 0.5 * (b - a)
-        fy = -wts[k] - D2[k] - 0.5 * (a + b)
-        y = (z ^ (z >> _S30)) * _MIX1
-        y = (y ^ (y >> _S27)) * _MIX2
-        h = y ^ (y >> _S31)
-        z += _GOLDEN
-        not_s = (h >> _S11) >= thr
-        right = not_s & ((g > 0.0) | ((g == 0.0) & ((h & _ONE) != _ZERO)))
-        left = not_s & ~right
-        fs = 0.0 if not_s else 1.0
-        fl = 1.0 if left else 0.0
-        fr = 1.0 if right else 0.0
-        aa = -fy - g
-        bb = -fy + g
-        outD[k] = fl * bb + fr * aa
-        outLL[k] = fs * aa - fl * 2.0 * g
-        outLR[k] = fs * bb + fr * 2.0 * g
-        codes[k] = np.uint8(left) + np.uint8(2) * np.uint8(right)
+    def generate_span(n, z, thr, wts, D2, LL1, LR1, outD, outLL, outLR, codes):
+        """Sites ``1 <= k <= n`` of one row (ghost-padded arrays, index ``i + 1``).
+
+        ``z`` is the SplitMix64 state (``key + counter * golden``) of site ``k = 1``.
+        Arithmetic identical to ``_incoming`` + ``_rule``.
+        """
+        for k in range(1, n + 1):
+            a = LL1[k + dll]
+            b = LR1[k + dlr]
+            g = 0.5 * (b - a)
+            fy = -wts[k] - D2[k] - 0.5 * (a + b)
+            y = (z ^ (z >> _S30)) * _MIX1
+            y = (y ^ (y >> _S27)) * _MIX2
+            h = y ^ (y >> _S31)
+            z += _GOLDEN
+            not_s = (h >> _S11) >= thr
+            right = not_s & ((g > 0.0) | ((g == 0.0) & ((h & _ONE) != _ZERO)))
+            left = not_s & ~right
+            fs = 0.0 if not_s else 1.0
+            fl = 1.0 if left else 0.0
+            fr = 1.0 if right else 0.0
+            aa = -fy - g
+            bb = -fy + g
+            outD[k] = fl * bb + fr * aa
+            outLL[k] = fs * aa - fl * 2.0 * g
+            outLR[k] = fs * bb + fr * 2.0 * g
+            codes[k] = np.uint8(left) + np.uint8(2) * np.uint8(right)
+
+    return njit(cache=True, nogil=True)(generate_span)
+
+
+# Row r reads LL of site i + 1 - p1 and LR of site i - p1 in row r + 1, p1 = (r + 1) % 2.
+_generate_span_p0 = _make_generate_span(1, 0)
+_generate_span_p1 = _make_generate_span(0, -1)
 
 
 @njit(cache=True, nogil=True)
@@ -685,9 +695,11 @@ def stream_generate(W, r_top, r_bot, key_config, key_weight, thr, weight, weight
         if weight_disorder != 0.0:
             for i in range(W):
                 wts[i + 1] = _site_weight(key_weight, r * W + i, weight, weight_disorder)
-        p1 = (r + 1) & 1
         z = key_config + np.uint64(r * W) * _GOLDEN
-        _generate_span(1, W + 1, z, thr, wts, d2, l1, q1, 1 - p1, -p1, d0, l0, q0, codes)
+        if (r + 1) & 1:
+            _generate_span_p1(W, z, thr, wts, d2, l1, q1, d0, l0, q0, codes)
+        else:
+            _generate_span_p0(W, z, thr, wts, d2, l1, q1, d0, l0, q0, codes)
         l0[0] = l0[W]
         l0[W + 1] = l0[1]
         q0[0] = q0[W]
