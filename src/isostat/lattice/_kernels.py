@@ -29,41 +29,47 @@ baseline and as the reference the new one is checked against, bit for bit
 floating-point operations in the same order (the draws, the rule, the 2x2 solves,
 the row sums of squares chunk by chunk), reorganised so that LLVM vectorises the
 row loops: contiguous ghost-padded rows rotated by reference, the SplitMix64 state
-advanced by additions, the S test as an integer comparison, the order-dependent sums
-in a loop of their own (two chunks side by side), the order-free maxima and counts as
-integer reductions.
+advanced by additions, the S test as an integer comparison, every vectorised loop on
+array views that start at index 0 with its neighbour offsets as compile-time constants
+(one compiled variant per row parity), the order-dependent sums in a loop of their own
+(two chunks side by side), the order-free maxima and counts as integer reductions.
 
-Measured on the shared 2-core AMD EPYC (Zen 2, AVX2) development machine, W = H = 2000,
-seed 0 (``benchmarks/bench_isostatic.py``; run under ``chrt -f`` because the machine's
-load average was 15-22 from other work: the figures are best-of-5 medians and vary by
-~30 %):
+Measured on the shared 2-core AMD EPYC (Zen 2, AVX2, ~2.85 GHz) development machine,
+W = H = 2000, seed 0, single thread (``benchmarks/bench_isostatic.py``, run under
+``chrt -f`` because other work kept the load average at 10-22; medians of 5):
 
 =======================================  ===================  ==================
-part                                     new kernels          previous kernels
+part                                     this engine          previous engine
 =======================================  ===================  ==================
-whole realisation                        ~0.06 s, 68 M/s      ~0.076 s, 53 M/s
-generation pass (all W H sites)          4-6 ns/site          8.4-8.9 ns/site
-  of which the SplitMix64 draws alone    0.75 ns/site
+whole realisation, 2000 x 2000           0.024-0.031 s        0.076-0.111 s
+                                         128-164 M sites/s    36-53 M sites/s
+whole realisation, 20000 x 20000         2.36-2.38 s, 168 M/s 7.5-7.8 s, 52 M/s
+generation pass (all W H sites)          3.8-4.3 ns/site      8.4-8.9 ns/site
+  of which the SplitMix64 draws alone    0.8 ns/site
   of which packing 2 bits/site           0.15 ns/site
-bottom-up pass (W H / 2 cone sites)      15-18 ns/cone site   ~25 ns/cone site
-  the 2x2 solves (vectorised span)       1 ns/site in isolation, 6-12 in the pass
-  sums of squares (in chunk order)       1.4 ns/site (FP-add latency bound)
-  maxima, counts, copies                 ~3 ns/site
+bottom-up pass (W H / 2 cone sites)      4.1-4.9 ns/cone site ~25 ns/cone site
+  the 2x2 solves (vectorised span)       ~1 ns/site
+  sums of squares (chunk order)          ~1.4 ns/site (FP-add latency bound)
+  maxima, counts, copies                 ~1.5 ns/site
 rescaling, histogram rows                negligible (one row in ~10^3)
 =======================================  ===================  ==================
 
-So the draws are not the bottleneck (one SplitMix64 per site costs 0.75 ns even with
-AVX2's emulated 64-bit multiply); the generation span is (the rule's float arithmetic
-and three 8-byte stores per site).  The bottom-up pass is the largest part and is far
-from what its span costs in isolation (1 ns/site on the same rows and codes): inside
-the propagating row loop the vectorised span runs 6-12x slower and its time depends
-on the codes (it behaves like the scalar, branching loop), for a reason not found.
-Memory bandwidth is not the limit at these widths: the three rows of forces or
-displacements per row stay in L2 (a NumPy copy of the 68 B/site the engine moves
-through cache takes ~5 ms at 2000 x 2000, ~53 GB/s; the packed configurations through
-memory 0.1 ms at ~28 GB/s), so the engine runs ~12x above the bandwidth floor.  At
-W = 10^6 the rows (56 MB) no longer fit in the cache and the generation pass becomes
-memory bound (~27 M sites/s measured); column tiling would fix that and is not done.
+The draws are not the bottleneck (one SplitMix64 per site costs 0.8 ns even with AVX2's
+emulated 64-bit multiply; a stream of one draw per 64 sites would save at most that), so
+the stream is unchanged and results are bit-identical.  The generation span is the largest
+part: the rule's float arithmetic and three 8-byte stores per site.  Two findings made the
+difference (each measured, 1.5-5x on its loop): LLVM vectorises a loop only after
+run-time checks that its arrays do not overlap and gives up beyond 8 checks (the spans
+touch 6-8 arrays: the limit is raised below); and a vectorised loop whose start index or
+neighbour offsets are run-time values ran several times slower than the same loop on views
+starting at 0 with constant offsets.  Memory bandwidth is not the limit at these widths:
+the rows of forces or displacements stay in L2 -- a NumPy copy of the ~68 B/site the
+engine moves through cache takes ~5-7 ms at 2000 x 2000 (40-55 GB/s), the packed
+configurations through memory 0.1 ms (22-28 GB/s) -- so the engine runs ~4x above the
+floor of its cache traffic.  At W = 10^6 the rows (56 MB) do not fit in the cache and
+the generation pass becomes memory bound (27 M sites/s measured under load, before the
+last two changes); tiling the columns would fix that and is not done.  Checkpointed
+(segments regenerated): 1.5x the full-storage time at 2000^2 and 20000^2.
 
 Parallel strategy
 -----------------
