@@ -633,8 +633,10 @@ def stream_realisation(width: int, height: int, *, p_sym: float = 0.5, weight: f
     log10_Dy = _log10_sum(sy2[N_BOUNDARY_ROWS:])
     log10_D = _log10_sum(np.concatenate([sy2[N_BOUNDARY_ROWS:],
                                          sx2[N_BOUNDARY_ROWS:] - math.log2(3.0)]))
-    with np.errstate(over="ignore"):
-        last_dy = last[:, 1, :] * np.exp2(expo[H - 2:, None].astype(float))
+    with np.errstate(over="ignore", invalid="ignore"):
+        # a zero stays zero (not 0 * inf = nan, with a RuntimeWarning, beyond 2**1024)
+        last_dy = np.where(last[:, 1, :] == 0.0, last[:, 1, :],
+                           last[:, 1, :] * np.exp2(expo[H - 2:, None].astype(float)))
     hist = None
     if len(rows):
         hist = HeightHistograms(heights, rows, edges, hz, hp, hn, cone[rows].copy())
