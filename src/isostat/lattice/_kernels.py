@@ -66,10 +66,11 @@ starting at 0 with constant offsets.  Memory bandwidth is not the limit at these
 the rows of forces or displacements stay in L2 -- a NumPy copy of the ~68 B/site the
 engine moves through cache takes ~5-7 ms at 2000 x 2000 (40-55 GB/s), the packed
 configurations through memory 0.1 ms (22-28 GB/s) -- so the engine runs ~4x above the
-floor of its cache traffic.  At W = 10^6 the rows (56 MB) do not fit in the cache and
-the generation pass becomes memory bound (27 M sites/s measured under load, before the
-last two changes); tiling the columns would fix that and is not done.  Checkpointed
-(segments regenerated): 1.5x the full-storage time at 2000^2 and 20000^2.
+floor of its cache traffic.  At W = 10^6 the rows (56 MB) do not fit in the cache; the
+generation pass still ran at 150-200 M sites/s there (10^6 x 10^4, load average 3-6),
+against 27 M sites/s before the last two changes, so it is not bandwidth bound yet (no
+column tiling is done).  Checkpointed (segments regenerated): 1.5x the full-storage time
+at 2000^2 and 20000^2.  Unmeasured here: a quiet machine (the lead re-measures).
 
 Parallel strategy
 -----------------
