@@ -35,15 +35,15 @@ array views that start at index 0 with its neighbour offsets as compile-time con
 (two chunks side by side), the order-free maxima and counts as integer reductions.
 
 Measured on the shared 2-core AMD EPYC (Zen 2, AVX2, ~2.85 GHz) development machine,
-W = H = 2000, seed 0, single thread (``benchmarks/bench_isostatic.py``, run under
-``chrt -f`` because other work kept the load average at 10-22; medians of 5):
+W = H = 2000, seed 0, single thread (``benchmarks/bench_isostatic.py``; medians of 5, once
+at load average ~1 and, while other work kept it at 10-22, under ``chrt -f``):
 
 =======================================  ===================  ==================
 part                                     this engine          previous engine
 =======================================  ===================  ==================
-whole realisation, 2000 x 2000           0.024-0.031 s        0.076-0.111 s
-                                         128-164 M sites/s    36-53 M sites/s
-whole realisation, 20000 x 20000         2.36-2.38 s, 168 M/s 7.5-7.8 s, 52 M/s
+whole realisation, 2000 x 2000           0.024-0.031 s        0.074-0.111 s
+                                         128-166 M sites/s    36-54 M sites/s
+whole realisation, 20000 x 20000         2.28-2.38 s, 175 M/s 7.5-7.9 s, 51 M/s
 generation pass (all W H sites)          3.8-4.3 ns/site      8.4-8.9 ns/site
   of which the SplitMix64 draws alone    0.8 ns/site
   of which packing 2 bits/site           0.15 ns/site
