@@ -27,7 +27,8 @@ import lazy_loader as _lazy
 #: Public names, by the module that defines them.
 _API = {
     "exact": ["DisplacementField", "StreamResult", "HeightHistograms", "displacements",
-              "stream_realisation", "histogram_edges", "perturbation_apex"],
+              "stream_realisation", "histogram_edges", "perturbation_apex", "StreamPlan",
+              "stream_plan"],
     "geometry": ["Lattice", "lower_neighbours"],
     "instability": ["CriticalOverload", "Cascade", "ElasticRearrangement", "InstabilityTask",
                     "critical_overload", "rearrangement_cascade", "elastic_rearrangement",
