@@ -19,6 +19,59 @@ Conventions (model §3–4)
   hold :data:`CONFIG_BOUNDARY` = 3.  Streaming kernels pack four 2-bit codes
   per byte.
 
+Streaming engine (issue 26): where the time goes
+-------------------------------------------------
+``stream_generate`` / ``stream_displace`` are the engine of
+:func:`isostat.lattice.exact.stream_realisation`; ``generate_packed`` /
+``displace_stream`` (further up) are the previous engine, kept as the benchmarks'
+baseline and as the reference the new one is checked against, bit for bit
+(``stream_realisation(..., engine="previous")``).  The new kernels do the same
+floating-point operations in the same order (the draws, the rule, the 2x2 solves,
+the row sums of squares chunk by chunk), reorganised so that LLVM vectorises the
+row loops: contiguous ghost-padded rows rotated by reference, the SplitMix64 state
+advanced by additions, the S test as an integer comparison, every vectorised loop on
+array views that start at index 0 with its neighbour offsets as compile-time constants
+(one compiled variant per row parity), the order-dependent sums in a loop of their own
+(two chunks side by side), the order-free maxima and counts as integer reductions.
+
+Measured on the shared 2-core AMD EPYC (Zen 2, AVX2, ~2.85 GHz) development machine,
+W = H = 2000, seed 0, single thread (``benchmarks/bench_isostatic.py``; medians of 5, once
+at load average ~1 and, while other work kept it at 10-22, under ``chrt -f``):
+
+=======================================  ===================  ==================
+part                                     this engine          previous engine
+=======================================  ===================  ==================
+whole realisation, 2000 x 2000           0.024-0.031 s        0.074-0.111 s
+                                         128-166 M sites/s    36-54 M sites/s
+whole realisation, 20000 x 20000         2.28-2.38 s, 175 M/s 7.5-7.9 s, 51 M/s
+generation pass (all W H sites)          3.8-4.3 ns/site      8.4-8.9 ns/site
+  of which the SplitMix64 draws alone    0.8 ns/site
+  of which packing 2 bits/site           0.15 ns/site
+bottom-up pass (W H / 2 cone sites)      4.1-4.9 ns/cone site ~25 ns/cone site
+  the 2x2 solves (vectorised span)       ~1 ns/site
+  sums of squares (chunk order)          ~1.4 ns/site (FP-add latency bound)
+  maxima, counts, copies                 ~1.5 ns/site
+rescaling, histogram rows                negligible (one row in ~10^3)
+=======================================  ===================  ==================
+
+The draws are not the bottleneck (one SplitMix64 per site costs 0.8 ns even with AVX2's
+emulated 64-bit multiply; a stream of one draw per 64 sites would save at most that), so
+the stream is unchanged and results are bit-identical.  The generation span is the largest
+part: the rule's float arithmetic and three 8-byte stores per site.  Two findings made the
+difference (each measured, 1.5-5x on its loop): LLVM vectorises a loop only after
+run-time checks that its arrays do not overlap and gives up beyond 8 checks (the spans
+touch 6-8 arrays: the limit is raised below); and a vectorised loop whose start index or
+neighbour offsets are run-time values ran several times slower than the same loop on views
+starting at 0 with constant offsets.  Memory bandwidth is not the limit at these widths:
+the rows of forces or displacements stay in L2 -- a NumPy copy of the ~68 B/site the
+engine moves through cache takes ~5-7 ms at 2000 x 2000 (40-55 GB/s), the packed
+configurations through memory 0.1 ms (22-28 GB/s) -- so the engine runs ~4x above the
+floor of its cache traffic.  At W = 10^6 the rows (56 MB) do not fit in the cache; the
+generation pass still ran at 150-200 M sites/s there (10^6 x 10^4, load average 3-6),
+against 27 M sites/s before the last two changes, so it is not bandwidth bound yet (no
+column tiling is done).  Checkpointed (segments regenerated): 1.5x the full-storage time
+at 2000^2 and 20000^2.  Unmeasured here: a quiet machine (the lead re-measures).
+
 Parallel strategy
 -----------------
 Every kernel runs **serial** by default: it never starts or wakes a thread
@@ -33,13 +86,14 @@ default two threads and one core busy: 3.5 s, against 0.32 s serial).  At
 W = 65536 (``benchmarks/bench_isostatic.py --wide``, 2 cores) two threads are
 1.6x faster than one on an idle machine but 2.5x *slower* while another
 process keeps one core busy, which is the usual state of a user's machine.
-The streaming kernels
-therefore come in two variants compiled from one source: ``generate_packed``
+The previous engine's streaming
+kernels therefore come in two variants compiled from one source: ``generate_packed``
 / ``displace_stream`` (serial, the default) and ``*_parallel``
 (row-parallel), used only when a caller opts in with
-``stream_realisation(..., threads=N)`` for rows of at least
-:data:`isostat.lattice.exact.PARALLEL_MIN_WIDTH` sites — one very wide
-realisation on an otherwise idle machine.  Both variants cut rows into the
+``stream_realisation(..., threads=N, engine="previous")`` for rows of at least
+:data:`isostat.lattice.exact.PARALLEL_MIN_WIDTH` sites.  The new engine's
+opt-in ``threads >= 2`` uses no numba thread pool: a Python thread regenerates
+the next segment (``nogil`` kernels) while this one is propagated.  Both variants cut rows into the
 same chunks and combine the chunk partial sums in chunk order, so they return
 bit-identical results.  The full-storage kernels (``generate_full``,
 ``displace_full``) are serial only: they serve networks small enough to hold
@@ -50,10 +104,17 @@ from __future__ import annotations
 
 import math
 
+import llvmlite.binding as _llvm
 import numpy as np
 from numba import njit, prange
 
 from isostat.lattice.geometry import CONFIG_BOUNDARY, CONFIG_L, CONFIG_R, CONFIG_S
+
+# The row spans of the streaming kernels read and write 6-8 distinct arrays; LLVM vectorises
+# a loop only after runtime checks that they do not overlap, and by default gives up beyond
+# 8 such checks (then the generation span runs 2x slower, scalar).  Raising the limit changes
+# no result: vectorising never reorders floating-point operations without fast-math.
+_llvm.set_option("", "-runtime-memory-check-threshold=64")
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _MIX1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -63,6 +124,7 @@ _S27 = np.uint64(27)
 _S31 = np.uint64(31)
 _S11 = np.uint64(11)
 _ONE = np.uint64(1)
+_ZERO = np.uint64(0)
 _TWO_M53 = 1.0 / 9007199254740992.0
 
 #: Perturbation modes of the displacement kernels.
@@ -530,3 +592,492 @@ def _make_displace_stream(parallel):
 
 displace_stream = _make_displace_stream(False)
 displace_stream_parallel = _make_displace_stream(True)
+
+
+# ---------------------------------------------------------------------------
+# The streaming engine: row-vectorised spans, segments regenerated from checkpoints.
+#
+# Same arithmetic, operation for operation, as ``generate_packed`` / ``displace_stream``
+# above (which are kept as the previous engine: the benchmark's baseline and the
+# bit-identity tests), reorganised so that LLVM vectorises the inner loops: every row
+# is a contiguous span over arrays with one ghost cell each side (index ``i + 1``;
+# the periodic images are copied into the ghosts after each row), the random draw
+# walks the SplitMix64 state by additions (``z += golden``), the S test is an integer
+# comparison, and order-dependent reductions (the row sums of squares) run in a loop
+# of their own, in the old chunk order.
+
+_MASK_ABS = np.int64(0x7FFFFFFFFFFFFFFF)
+
+
+def s_threshold(p_sym: float) -> np.uint64:
+    """Integer form of the S test: ``uniform53(h) >= p_sym`` iff ``h >> 11 >= threshold``.
+
+    ``uniform53(h) = m 2**-53`` with the integer ``m = h >> 11`` exactly, and ``p 2**53``
+    is exact (a power-of-two scaling), so ``m 2**-53 >= p`` iff ``m >= ceil(p 2**53)``.
+    """
+    return np.uint64(math.ceil(float(p_sym) * 9007199254740992.0))
+
+
+def _make_generate_span(dll, dlr):
+    """``_generate_span`` with the neighbour offsets of one row parity as constants (LLVM
+    vectorises a loop with constant offsets better: measured ~1.5x)."""
+
+    def generate_span(n, z, thr, wts, D2, LL1, LR1, outD, outLL, outLR, codes):
+        """Sites ``1 <= k <= n`` of one row (ghost-padded arrays, index ``i + 1``).
+
+        ``z`` is the SplitMix64 state (``key + counter * golden``) of site ``k = 1``.
+        Arithmetic identical to ``_incoming`` + ``_rule``.
+        """
+        for k in range(1, n + 1):
+            a = LL1[k + dll]
+            b = LR1[k + dlr]
+            g = 0.5 * (b - a)
+            fy = -wts[k] - D2[k] - 0.5 * (a + b)
+            y = (z ^ (z >> _S30)) * _MIX1
+            y = (y ^ (y >> _S27)) * _MIX2
+            h = y ^ (y >> _S31)
+            z += _GOLDEN
+            not_s = (h >> _S11) >= thr
+            right = not_s & ((g > 0.0) | ((g == 0.0) & ((h & _ONE) != _ZERO)))
+            left = not_s & ~right
+            fs = 0.0 if not_s else 1.0
+            fl = 1.0 if left else 0.0
+            fr = 1.0 if right else 0.0
+            aa = -fy - g
+            bb = -fy + g
+            outD[k] = fl * bb + fr * aa
+            outLL[k] = fs * aa - fl * 2.0 * g
+            outLR[k] = fs * bb + fr * 2.0 * g
+            codes[k] = np.uint8(left) + np.uint8(2) * np.uint8(right)
+
+    return njit(cache=True, nogil=True)(generate_span)
+
+
+# Row r reads LL of site i + 1 - p1 and LR of site i - p1 in row r + 1, p1 = (r + 1) % 2.
+_generate_span_p0 = _make_generate_span(1, 0)
+_generate_span_p1 = _make_generate_span(0, -1)
+
+
+@njit(cache=True, nogil=True)
+def _pack_row(codes, k0, n, out):
+    """Pack ``codes[k0 : k0 + n]`` (values 0-2) four to a byte into ``out``."""
+    nb = n // 4
+    for b in range(nb):
+        k = k0 + 4 * b
+        out[b] = codes[k] | (codes[k + 1] << 2) | (codes[k + 2] << 4) | (codes[k + 3] << 6)
+    rem = n - 4 * nb
+    if rem:
+        byte = np.uint8(0)
+        for j in range(rem):
+            byte |= codes[k0 + 4 * nb + j] << (2 * j)
+        out[nb] = byte
+
+
+@njit(cache=True, nogil=True)
+def stream_generate(W, r_top, r_bot, key_config, key_weight, thr, weight, weight_disorder,
+                    state, wts, codes, packed, prow0, reaction):
+    """Generate rows ``r_top`` down to ``r_bot`` (inclusive) from the ring state.
+
+    ``state`` (7, W + 2), ghost-padded rows: on entry ``state[0]`` = D of row
+    ``r_top + 1``, ``[1]`` = D of ``r_top + 2``, ``[2]`` = LL and ``[3]`` = LR of
+    ``r_top + 1``, ``[4:7]`` scratch; on exit the same for ``r_bot - 1``'s needs
+    (D of ``r_bot`` and ``r_bot + 1``, LL/LR of ``r_bot``).  ``wts`` (W + 2) is the weight
+    row (constant ``weight`` when there is no disorder, filled by the caller).  If
+    ``packed.shape[0] > 0`` row ``r``'s codes go to ``packed[r - prow0]``.  Returns
+    ``reaction`` plus the forces that rows ``r <= 3`` pass into the boundary, summed in
+    the order of ``generate_packed``.
+
+    The rows rotate as separate one-dimensional arrays (copies of the references):
+    rows of one two-dimensional ring array made LLVM's vectorised loop 2.5-4x slower.
+    """
+    keep = packed.shape[0] > 0
+    d1 = state[0].copy()
+    d2 = state[1].copy()
+    l1 = state[2].copy()
+    q1 = state[3].copy()
+    d0 = np.zeros(W + 2)
+    l0 = np.zeros(W + 2)
+    q0 = np.zeros(W + 2)
+    for r in range(r_top, r_bot - 1, -1):
+        if weight_disorder != 0.0:
+            for i in range(W):
+                wts[i + 1] = _site_weight(key_weight, r * W + i, weight, weight_disorder)
+        z = key_config + np.uint64(r * W) * _GOLDEN
+        if (r + 1) & 1:
+            _generate_span_p1(W, z, thr, wts, d2, l1, q1, d0, l0, q0, codes)
+        else:
+            _generate_span_p0(W, z, thr, wts, d2, l1, q1, d0, l0, q0, codes)
+        l0[0] = l0[W]
+        l0[W + 1] = l0[1]
+        q0[0] = q0[W]
+        q0[W + 1] = q0[1]
+        if keep:
+            _pack_row(codes, 1, W, packed[r - prow0])
+        if r <= 3:
+            for i in range(1, W + 1):
+                reaction += d0[i]
+                if r == 2:
+                    reaction += 0.5 * (l0[i] + q0[i])
+        d0, d1, d2 = d2, d0, d1
+        l0, l1 = l1, l0
+        q0, q1 = q1, q0
+    state[0] = d1
+    state[1] = d2
+    state[2] = l1
+    state[3] = q1
+    return reaction
+
+
+@njit(cache=True, nogil=True)
+def _unpack_bytes(n, prow, codes):
+    """Bytes ``prow[0:n]`` into ``codes[0:4 n]`` (views: loops that start at 0 vectorise)."""
+    for b in range(n):
+        v = prow[b]
+        codes[4 * b] = v & 3
+        codes[4 * b + 1] = (v >> 2) & 3
+        codes[4 * b + 2] = (v >> 4) & 3
+        codes[4 * b + 3] = v >> 6
+
+
+@njit(cache=True, nogil=True)
+def _unpack_span(prow, i0, i1, codes):
+    """Codes of columns ``[i0, i1)`` (whole bytes around them) into ``codes[i]``."""
+    b0 = i0 >> 2
+    _unpack_bytes(((i1 + 3) >> 2) - b0, prow[b0:], codes[4 * b0:])
+
+
+@njit(cache=True, nogil=True)
+def _copy(n, src, dst):
+    for k in range(n):
+        dst[k] = src[k]
+
+
+def _make_displace_span(p):
+    """``_displace_span`` for rows of parity ``p`` (a constant: the neighbour offsets are
+    then known to LLVM, which vectorises the loop)."""
+
+    def displace_span(n, s1, s2, X1, Y1, Y2, codes, Xc, Yc):
+        """Sites ``0 <= k < n`` of a run of columns ``i0 + k``, on views that start there:
+        ``X1 = x1[i0:]``, ``Y1 = y1[i0:]`` (so ``k + p`` is column ``i0 + k + p - 1``,
+        ghost-padded), ``Y2 = y2[i0 + 1:]``, ``codes = codes[i0:]``, ``Xc = xc[i0 + 1:]``.
+
+        Views rather than a start index: with a loop that starts at a run-time index the
+        vectorised loop ran ~5x slower (measured; LLVM's code for an unknown start).
+        The arithmetic of ``_site_displacement`` with ``eps = 0`` (``v - 0.0 == v``
+        exactly, signed zeros included); the row ``r - 2`` X is never needed.
+        """
+        for k in range(n):
+            c = codes[k]
+            yd = s2 * Y2[k]
+            xll = s1 * X1[k + p]
+            yll = s1 * Y1[k + p]
+            xlr = s1 * X1[k + p + 1]
+            ylr = s1 * Y1[k + p + 1]
+            cd = -yd - 0.0
+            cll = -0.5 * (xll + yll) - 0.0
+            clr = 0.5 * (xlr - ylr) - 0.0
+            xs = clr - cll
+            xl = cd - 2.0 * cll
+            xr = 2.0 * clr - cd
+            Xc[k] = xs if c == CONFIG_S else (xl if c == CONFIG_L else xr)
+            Yc[k] = -(cll + clr) if c == CONFIG_S else -cd
+
+    return njit(cache=True, nogil=True)(displace_span)
+
+
+_displace_span_even = _make_displace_span(0)
+_displace_span_odd = _make_displace_span(1)
+
+
+@njit(cache=True, nogil=True)
+def _displace_span(i0, i1, p, s1, s2, x1, y1, y2, codes, xc, yc):
+    """Columns ``[i0, i1)`` of a row (ghost-padded rows, no stretched bond)."""
+    n = i1 - i0
+    if p == 0:
+        _displace_span_even(n, s1, s2, x1[i0:], y1[i0:], y2[i0 + 1:], codes[i0:], xc[i0 + 1:],
+                            yc[i0 + 1:])
+    else:
+        _displace_span_odd(n, s1, s2, x1[i0:], y1[i0:], y2[i0 + 1:], codes[i0:], xc[i0 + 1:],
+                           yc[i0 + 1:])
+
+
+@njit(cache=True, nogil=True)
+def _count_run(n, i0, W, r, apex_i, apex_row, h, check_cone, Yv):
+    """Cone sites, and those with δy == 0 and δy > 0, among columns ``i0 + k``, ``k < n``
+    (``Yv = yc[i0 + 1:]``: a loop from 0, which vectorises)."""
+    n_cone = 0
+    n_zero = 0
+    n_pos = 0
+    Yi = Yv.view(np.int64)
+    q = (r & 1) - (apex_row & 1)
+    for k in range(n):
+        delta = 2 * (i0 + k - apex_i) + q
+        if delta >= W:
+            delta -= 2 * W
+        elif delta < -W:
+            delta += 2 * W
+        inside = (not check_cone) or (abs(delta) <= h)
+        bits = Yi[k]
+        n_cone += 1 if inside else 0
+        n_zero += 1 if inside and (bits & _MASK_ABS) == 0 else 0
+        n_pos += 1 if inside and bits > 0 else 0
+    return n_cone, n_zero, n_pos
+
+
+@njit(cache=True, nogil=True)
+def _count_span(i0, i1, W, r, apex_i, apex_row, h, check_cone, Yc):
+    """Cone sites, and those with δy == 0 and δy > 0, among columns ``[i0, i1)``."""
+    return _count_run(i1 - i0, i0, W, r, apex_i, apex_row, h, check_cone, Yc[i0 + 1:])
+
+
+@njit(cache=True, inline="always")
+def _visit_run(r, W, apex_i, apex_row):
+    """(n_visit, start) of row ``r``: the columns with ``|delta| <= h + 1``, one periodic run."""
+    h = r - apex_row
+    if h < 0:
+        return 0, 0
+    if h >= W - 1:
+        return W, 0
+    n_visit = h + 2 if h + 2 < W else W
+    start = apex_i - (h + 2) // 2
+    if start < 0:
+        start += W
+    return n_visit, start
+
+
+@njit(cache=True, nogil=True)
+def _unpack_run(prow, r, W, apex_i, apex_row, codes):
+    """Codes of row ``r``'s visited run (both pieces) into ``codes[i]``."""
+    n_visit, start = _visit_run(r, W, apex_i, apex_row)
+    if n_visit > 0:
+        end1 = min(start + n_visit, W)
+        _unpack_span(prow, start, end1, codes)
+        if start + n_visit > W:
+            _unpack_span(prow, 0, start + n_visit - W, codes)
+
+
+@njit(cache=True, nogil=True)
+def _chunk_sums(y, x, n):
+    """(Σ y², Σ x²) over ``[0, n)`` in the order of ``displace_stream``.
+
+    Sequential within each :data:`CHUNK` and chunk sums added in order, as the 0.1
+    kernel does; two chunks are summed side by side (independent dependency chains:
+    the sums run at twice the speed of one floating-point addition's latency).
+    """
+    sy = 0.0
+    sx = 0.0
+    c0 = 0
+    while c0 + 2 * CHUNK <= n:
+        ya = 0.0
+        xa = 0.0
+        yb = 0.0
+        xb = 0.0
+        for k in range(c0, c0 + CHUNK):
+            ya += y[k] * y[k]
+            xa += x[k] * x[k]
+            yb += y[k + CHUNK] * y[k + CHUNK]
+            xb += x[k + CHUNK] * x[k + CHUNK]
+        sy += ya
+        sx += xa
+        sy += yb
+        sx += xb
+        c0 += 2 * CHUNK
+    while c0 < n:
+        ya = 0.0
+        xa = 0.0
+        for k in range(c0, min(n, c0 + CHUNK)):
+            ya += y[k] * y[k]
+            xa += x[k] * x[k]
+        sy += ya
+        sx += xa
+        c0 += CHUNK
+    return sy, sx
+
+
+@njit(cache=True, nogil=True)
+def _abs_max(x, y, n):
+    """(max(|x|, |y|), max |y|) over ``[0, n)``: compared as integers (the bits of
+    non-negative doubles order like their values), so that the loop vectorises."""
+    xi = x.view(np.int64)
+    yi = y.view(np.int64)
+    m = np.int64(0)
+    my = np.int64(0)
+    for k in range(n):
+        ax = xi[k] & _MASK_ABS
+        ay = yi[k] & _MASK_ABS
+        m = max(m, max(ax, ay))
+        my = max(my, ay)
+    out = np.empty(2, dtype=np.int64)
+    out[0] = m
+    out[1] = my
+    f = out.view(np.float64)
+    return f[0], f[1]
+
+
+@njit(cache=True, nogil=True)
+def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bond_kind, eps,
+                    rescale_log2, hist_rows, hist_log10_min, bins_per_decade, X, Y, exps, codes,
+                    hist_state, row_log2_sum_y2, row_log2_sum_x2, row_log2_max_y, row_exponent,
+                    row_cone, row_zero, row_positive, hist_zero, hist_positive, hist_negative,
+                    last_rows, sx_buf, sy_buf):
+    """Bottom-up displacements of rows ``r_lo .. r_hi`` (inclusive), codes ``packed[r - prow0]``.
+
+    The ring ``X``, ``Y`` (3, W + 2, ghost-padded, row ``r`` at ``r % 3``) and
+    ``exps`` (3,) carry the state from one call to the next; ``hist_state[0]``
+    is the next histogram row's index.  Outputs as ``displace_stream``, bit for bit.
+    """
+    nb = hist_positive.shape[1]
+    inv_bin = float(bins_per_decade)
+    log10_2 = math.log10(2.0)
+    # Separate one-dimensional rows, rotated by reference (see stream_generate).
+    r0 = r_lo
+    x0 = X[r0 % 3].copy()
+    x1 = X[(r0 - 1) % 3].copy()
+    x2 = X[(r0 - 2) % 3].copy()
+    y0 = Y[r0 % 3].copy()
+    y1 = Y[(r0 - 1) % 3].copy()
+    y2 = Y[(r0 - 2) % 3].copy()
+    e1 = exps[(r0 - 1) % 3]
+    e2 = exps[(r0 - 2) % 3]
+    # Codes are unpacked one row ahead: reading bytes just stored by the unpacking loop in
+    # wider, misaligned loads defeats store-to-load forwarding and stalled the span ~10x.
+    codes_next = np.zeros_like(codes)
+    if r_hi >= r_lo:
+        _unpack_run(packed[r_lo - prow0], r_lo, W, apex_i, apex_row, codes)
+    for r in range(r_lo, r_hi + 1):
+        if r + 1 <= r_hi:
+            _unpack_run(packed[r + 1 - prow0], r + 1, W, apex_i, apex_row, codes_next)
+        e_new = max(e1, e2)
+        s1 = math.ldexp(1.0, int(e1 - e_new))
+        s2 = math.ldexp(1.0, int(e2 - e_new))
+        eps_scaled = math.ldexp(eps, int(-e_new)) if mode == MODE_BOND_STRETCH else 0.0
+        h = r - apex_row
+        p = r & 1
+        xc = x0
+        yc = y0
+        if h < 0:
+            n_visit = 0
+            start = 0
+        elif h >= W - 1:
+            n_visit = W
+            start = 0
+        else:
+            n_visit = h + 2 if h + 2 < W else W
+            start = apex_i - (h + 2) // 2
+            if start < 0:
+                start += W
+        check_cone = h < W
+        # The visited run as at most two contiguous pieces [start, end1) and [0, end2).
+        end1 = min(start + n_visit, W)
+        end2 = start + n_visit - W if start + n_visit > W else 0
+        if n_visit > 0:
+            _displace_span(start, end1, p, s1, s2, x1, y1, y2, codes, xc, yc)
+            if end2 > 0:
+                _displace_span(0, end2, p, s1, s2, x1, y1, y2, codes, xc, yc)
+            if mode == MODE_BOND_STRETCH and r == apex_row:
+                i = apex_i
+                ill, ilr = _lower_columns(i, p, W)
+                e_d, e_ll, e_lr = _stretch(mode, r, i, apex_row, apex_i, bond_kind, eps_scaled)
+                x, y = _site_displacement(_packed_config(packed, r - prow0, i),
+                                          s2 * x2[i + 1], s2 * y2[i + 1],
+                                          s1 * x1[ill + 1], s1 * y1[ill + 1],
+                                          s1 * x1[ilr + 1], s1 * y1[ilr + 1],
+                                          e_d, e_ll, e_lr)
+                xc[i + 1] = x
+                yc[i + 1] = y
+        # The visited run, contiguous in visit order, for the order-dependent sums.
+        n1 = end1 - start
+        _copy(n1, xc[start + 1:], sx_buf)
+        _copy(n1, yc[start + 1:], sy_buf)
+        if end2 > 0:
+            _copy(end2, xc[1:], sx_buf[n1:])
+            _copy(end2, yc[1:], sy_buf[n1:])
+        sy, sx = _chunk_sums(sy_buf, sx_buf, n_visit)
+        vmax, ymax = _abs_max(sx_buf, sy_buf, n_visit)
+        n_cone, n_zero, n_pos = _count_span(start, end1, W, r, apex_i, apex_row, h,
+                                            check_cone, yc)
+        if end2 > 0:
+            m_cone, m_zero, m_pos = _count_span(0, end2, W, r, apex_i, apex_row, h,
+                                                check_cone, yc)
+            n_cone += m_cone
+            n_zero += m_zero
+            n_pos += m_pos
+        e_row = e_new
+        if vmax > math.ldexp(1.0, rescale_log2):
+            _, k2 = math.frexp(vmax)
+            for k in range(n_visit):
+                i = start + k
+                if i >= W:
+                    i -= W
+                xc[i + 1] = math.ldexp(xc[i + 1], -k2)
+                yc[i + 1] = math.ldexp(yc[i + 1], -k2)
+            e_row = e_new + k2
+        xc[0] = xc[W]
+        xc[W + 1] = xc[1]
+        yc[0] = yc[W]
+        yc[W + 1] = yc[1]
+        row_exponent[r] = e_row
+        row_log2_sum_y2[r] = math.log2(sy) + 2 * e_new if sy > 0.0 else -np.inf
+        row_log2_sum_x2[r] = math.log2(sx) + 2 * e_new if sx > 0.0 else -np.inf
+        row_log2_max_y[r] = _log2_abs(ymax, e_new) if ymax > 0.0 else -np.inf
+        row_cone[r] = n_cone
+        row_zero[r] = n_zero
+        row_positive[r] = n_pos
+        hi = hist_state[0]
+        if hi < hist_rows.shape[0] and hist_rows[hi] == r:
+            for k in range(n_visit):
+                i = start + k
+                if i >= W:
+                    i -= W
+                if check_cone and abs(_cone_delta(i, r, W, apex_i, apex_row)) > h:
+                    continue
+                y = yc[i + 1]
+                if y == 0.0:
+                    hist_zero[hi] += 1
+                    continue
+                lg = _log2_abs(y, e_row) * log10_2
+                b = int(math.floor((lg - hist_log10_min) * inv_bin)) + 1
+                if b < 0:
+                    b = 0
+                if b > nb - 1:
+                    b = nb - 1
+                if y > 0.0:
+                    hist_positive[hi, b] += 1
+                else:
+                    hist_negative[hi, b] += 1
+            hist_state[0] = hi + 1
+        if r >= H - 2:
+            j = r - (H - 2)
+            for i in range(W):
+                last_rows[j, 0, i] = xc[i + 1]
+                last_rows[j, 1, i] = yc[i + 1]
+        # rotate: row r becomes r - 1 of the next row; the old r - 2 is the next scratch
+        x0, x1, x2 = x2, x0, x1
+        y0, y1, y2 = y2, y0, y1
+        e1, e2 = e_row, e1
+        codes, codes_next = codes_next, codes
+    r1 = r_hi + 1
+    X[r1 % 3] = x0
+    X[(r1 - 1) % 3] = x1
+    X[(r1 - 2) % 3] = x2
+    Y[r1 % 3] = y0
+    Y[(r1 - 1) % 3] = y1
+    Y[(r1 - 2) % 3] = y2
+    exps[(r1 - 1) % 3] = e1
+    exps[(r1 - 2) % 3] = e2
+
+
+@njit(cache=True, nogil=True)
+def draw_bits(n, key, out):
+    """The S bits of sites ``0 .. n-1`` (``h >> 63`` of their SplitMix64 draws), packed eight
+    to a byte into ``out``: the draws alone, for the benchmark's breakdown of the time."""
+    z = key
+    for b in range(n // 8):
+        byte = np.uint8(0)
+        for j in range(8):
+            y = (z ^ (z >> _S30)) * _MIX1
+            y = (y ^ (y >> _S27)) * _MIX2
+            h = y ^ (y >> _S31)
+            z += _GOLDEN
+            byte |= np.uint8(h >> np.uint64(63)) << j
+        out[b] = byte
