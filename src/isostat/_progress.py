@@ -18,6 +18,8 @@ class Progress:
         self.interval = interval
         self.stream = stream or sys.stderr
         self.done = 0
+        #: Free text drawn after the counts (e.g. a solver's residual).
+        self.note = ""
         self._t0 = time.perf_counter()
         self._last = -1e9
 
@@ -36,7 +38,8 @@ class Progress:
         bar = "#" * int(24 * frac)
         eta_text = f"{eta:6.0f}s" if eta != float("inf") else "     ?s"
         self.stream.write(f"\r[{bar:<24}] {self.done}/{self.total} {self.unit} "
-                          f"{rate:8.3g} {self.unit}/s ETA {eta_text}")
+                          f"{rate:8.3g} {self.unit}/s ETA {eta_text}"
+                          + (f"  {self.note}" if self.note else ""))
         self.stream.flush()
 
     def __enter__(self) -> Progress:

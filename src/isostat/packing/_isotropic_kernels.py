@@ -21,8 +21,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from isostat.packing._kernels import (ENERGY_ROUNDING_ULPS, FIRE_ALPHA0, FIRE_F_ALPHA, FIRE_F_DEC,
-                                      FIRE_F_INC, FIRE_N_MIN, append_pair)
+from isostat.packing._kernels import ENERGY_ROUNDING_ULPS, append_pair
 
 
 @njit(cache=True, fastmath=False, inline="always")
@@ -132,20 +131,177 @@ def box_forces(s, box, radii, k, alpha, pi, pj, npairs, out):
 
 
 @njit(cache=True, fastmath=False)
+def enthalpy_system(s, box, radii, k, alpha, pressure, pi, pj, npairs):
+    """Gradient and Hessian of the enthalpy ``H = U + p L^2`` at ``(s, box)`` (Newton polish).
+
+    Variables: ``u = L0 s`` (length units at the current box ``L0 = box``) for the grains,
+    dofs ``2 i, 2 i + 1``, and the box stretch ``λ = L / L0`` (at 1 now), dof ``2 n``; a pair
+    vector is ``r = λ Δu``.  With ``κ = U''(δ) = (α - 1) k δ^{α-2}`` and ``f = k δ^{α-1}``:
+
+    * grain–grain block of a contact ``κ n n^T - (f / r)(I - n n^T)``;
+    * grain–box ``±(κ r - f) n`` (``+`` on the ``j`` end);
+    * box–box ``Σ κ r^2 + 2 p L0^2``; gradient ``∂H/∂u_j = -f n``, ``∂H/∂λ = 2 p L0^2 - W``.
+
+    Returns ``(rows, cols, vals, grad, degree, n_entries)``: COO triplets (the first
+    ``n_entries`` valid; duplicates are summed by the sparse constructor), the gradient
+    (2 n + 1,) and the number of force-bearing contacts of every grain.
+    """
+    n = s.shape[0]
+    nb = 2 * n
+    cap = 20 * npairs + 1
+    rows = np.empty(cap, dtype=np.int64)
+    cols = np.empty(cap, dtype=np.int64)
+    vals = np.empty(cap)
+    grad = np.zeros(nb + 1)
+    degree = np.zeros(n, dtype=np.int64)
+    e = 0
+    bb = 2.0 * pressure * box * box
+    virial = 0.0
+    for p in range(npairs):
+        i = pi[p]
+        j = pj[p]
+        dx = s[j, 0] - s[i, 0]
+        dy = s[j, 1] - s[i, 1]
+        dx = box * (dx - np.round(dx))
+        dy = box * (dy - np.round(dy))
+        sigma = radii[i] + radii[j]
+        d2 = dx * dx + dy * dy
+        if d2 >= sigma * sigma:
+            continue
+        dist = np.sqrt(d2)
+        overlap = sigma - dist
+        if alpha == 2.0:
+            f = k * overlap
+            kap = k
+        else:
+            f = k * overlap ** (alpha - 1.0)
+            kap = (alpha - 1.0) * k * overlap ** (alpha - 2.0)
+        degree[i] += 1
+        degree[j] += 1
+        nx = dx / dist
+        ny = dy / dist
+        g = f / dist
+        kxx = kap * nx * nx - g * (1.0 - nx * nx)
+        kyy = kap * ny * ny - g * (1.0 - ny * ny)
+        kxy = (kap + g) * nx * ny
+        grad[2 * j] -= f * nx
+        grad[2 * j + 1] -= f * ny
+        grad[2 * i] += f * nx
+        grad[2 * i + 1] += f * ny
+        virial += f * dist
+        bb += kap * d2
+        c = kap * dist - f
+        for a in range(2):
+            for b in range(2):
+                kv = kxx if (a == 0 and b == 0) else (kyy if (a == 1 and b == 1) else kxy)
+                rows[e] = 2 * i + a
+                cols[e] = 2 * i + b
+                vals[e] = kv
+                rows[e + 1] = 2 * j + a
+                cols[e + 1] = 2 * j + b
+                vals[e + 1] = kv
+                rows[e + 2] = 2 * i + a
+                cols[e + 2] = 2 * j + b
+                vals[e + 2] = -kv
+                rows[e + 3] = 2 * j + a
+                cols[e + 3] = 2 * i + b
+                vals[e + 3] = -kv
+                e += 4
+        for a in range(2):
+            na = nx if a == 0 else ny
+            rows[e] = 2 * j + a
+            cols[e] = nb
+            vals[e] = c * na
+            rows[e + 1] = nb
+            cols[e + 1] = 2 * j + a
+            vals[e + 1] = c * na
+            rows[e + 2] = 2 * i + a
+            cols[e + 2] = nb
+            vals[e + 2] = -c * na
+            rows[e + 3] = nb
+            cols[e + 3] = 2 * i + a
+            vals[e + 3] = -c * na
+            e += 4
+    rows[e] = nb
+    cols[e] = nb
+    vals[e] = bb
+    e += 1
+    grad[nb] = 2.0 * pressure * box * box - virial
+    return rows, cols, vals, grad, degree, e
+
+
+@njit(cache=True, fastmath=False, inline="always")
+def _wrap(d):
+    """Minimum image of a reduced difference (``d - round(d)``; ties are never within reach)."""
+    return d - np.floor(d + 0.5)
+
+
+@njit(cache=True, fastmath=False)
+def _forces_power(s, box, radii, k, alpha, pi, pj, npairs, out, v):
+    """:func:`box_forces` fused with what FIRE needs next: returns ``(energy, virial,
+    max_force, power, force_norm2)`` with ``power = Σ F · v`` and ``force_norm2 = Σ |F|^2``
+    over the grains (one pass over the pairs, one over the grains)."""
+    n = s.shape[0]
+    out[:, :] = 0.0
+    energy = 0.0
+    virial = 0.0
+    harmonic = alpha == 2.0
+    for p in range(npairs):
+        i = pi[p]
+        j = pj[p]
+        dx = box * _wrap(s[j, 0] - s[i, 0])
+        dy = box * _wrap(s[j, 1] - s[i, 1])
+        sigma = radii[i] + radii[j]
+        d2 = dx * dx + dy * dy
+        if d2 < sigma * sigma:
+            dist = np.sqrt(d2)
+            overlap = sigma - dist
+            if harmonic:
+                f = k * overlap
+            else:
+                f = k * overlap ** (alpha - 1.0)
+            g = f / dist
+            fx = g * dx
+            fy = g * dy
+            out[i, 0] -= fx
+            out[i, 1] -= fy
+            out[j, 0] += fx
+            out[j, 1] += fy
+            energy += f * overlap
+            virial += f * dist
+    fmax2 = 0.0
+    power = 0.0
+    fn2 = 0.0
+    for i in range(n):
+        f2 = out[i, 0] * out[i, 0] + out[i, 1] * out[i, 1]
+        fn2 += f2
+        power += out[i, 0] * v[i, 0] + out[i, 1] * v[i, 1]
+        if f2 > fmax2:
+            fmax2 = f2
+    return energy / alpha, virial, np.sqrt(fmax2), power, fn2
+
+
+@njit(cache=True, fastmath=False)
 def fire_barostat(s, box, radii, mass, k, alpha, pressure, force_tol, pressure_tol, max_steps,
-                  dt_start, dt_max, dt_min, skin, fixed_box, n_min=FIRE_N_MIN,
-                  f_inc=FIRE_F_INC, f_dec=FIRE_F_DEC, alpha0=FIRE_ALPHA0,
-                  f_alpha=FIRE_F_ALPHA):
-    """FIRE on the enthalpy ``H = U + p L^2`` over grain positions and box size.
+                   dt_max, dt_min, skin, fixed_box, v, state, n_delay, f_inc, f_dec, alpha0,
+                   f_alpha, inertia_correction):
+    """FIRE 2.0 (Guénolé et al. 2020) on the enthalpy ``H = U + p L^2``, resumable.
 
     Semi-implicit Euler (masses ``mass``; the box coordinate ``y = L ln L`` has the mean mass),
-    the FIRE velocity mixing over all ``2 n + 1`` dofs, and the energy safeguard of
-    :func:`isostat.packing._kernels.fire_minimise` (a step that raises ``H`` beyond its
-    rounding floor is undone).  With ``fixed_box`` the box is held (plain FIRE on ``U``).
+    the FIRE velocity mixing over all ``2 n + 1`` dofs after the kick, and the energy safeguard
+    of :func:`isostat.packing._kernels.fire_minimise` (a step that raises ``H`` beyond its
+    rounding floor is undone); with ``fixed_box`` the box is held (plain FIRE on ``U``).
     Converged: ``max_i |F_i| <= force_tol`` and ``|P - p| <= pressure_tol`` (absolute).
+    FIRE 2.0's rules:
+    ``dt`` grows and ``α`` decays only after ``n_delay`` steps of positive power; on negative
+    power ``dt`` is cut, ``α`` reset, the velocities zeroed and, with
+    ``inertia_correction``, the positions taken back half a step (``x -= dt v / 2``).  One
+    fused pass over the pairs per step (forces, energy, virial, power, ``|F|^2``).
 
-    ``s`` is updated in place.  Returns ``(box, steps, max_force, internal_pressure,
-    enthalpy, n_rebuilds, n_uphill, converged)``.
+    ``s`` (in place), ``v`` (n, 2) and ``state = [w, dt, α, n_pos]`` carry the dynamics from
+    one call to the next, so a long relaxation can be run in chunks (progress between them).
+    Returns ``(box, steps, max_force, internal_pressure, enthalpy, n_rebuilds, n_uphill,
+    converged)``.
     """
     n = s.shape[0]
     mbar = 0.0
@@ -154,52 +310,60 @@ def fire_barostat(s, box, radii, mass, k, alpha, pressure, force_tol, pressure_t
         mbar += mass[i]
         rmax = max(rmax, radii[i])
     mbar /= n
-    v = np.zeros((n, 2))
+    inv_m = np.empty(n)
+    for i in range(n):
+        inv_m[i] = 1.0 / mass[i]
     F = np.empty((n, 2))
     s_old = np.empty((n, 2))
     s_ref = s.copy()
     box_ref = box
     pi, pj, npairs = build_pairs_box(s, box, radii, skin)
     n_rebuilds = 1
-    energy, eabs, virial, fmax = box_forces(s, box, radii, k, alpha, pi, pj, npairs, F)
+    w = state[0]
+    dt = state[1]
+    mix = state[2]
+    n_pos = int(state[3])
+    p_target = 0.0 if fixed_box else pressure
+    energy, virial, fmax, power, fn2 = _forces_power(s, box, radii, k, alpha, pi, pj, npairs,
+                                                     F, v)
     area = box * box
-    if fixed_box:
-        p_target = 0.0
-    else:
-        p_target = pressure
     H = energy + p_target * area
     Fy = 0.0 if fixed_box else (virial - 2.0 * p_target * area) / box
-    w = 0.0
-    dt = dt_start
-    mix = alpha0
-    n_pos = 0
     n_uphill = 0
     steps = 0
     eps_floor = ENERGY_ROUNDING_ULPS * 2.220446049250313e-16
     pint = virial / (2.0 * area)
     converged = fmax <= force_tol and (fixed_box or abs(pint - pressure) <= pressure_tol)
     while not converged and steps < max_steps:
-        power = Fy * w
-        for i in range(n):
-            power += F[i, 0] * v[i, 0] + F[i, 1] * v[i, 1]
+        power += Fy * w
         if power > 0.0:
             n_pos += 1
-            if n_pos > n_min:
+            if n_pos > n_delay:
                 dt = min(dt * f_inc, dt_max)
                 mix *= f_alpha
         elif power < 0.0:
             n_pos = 0
             dt = max(dt * f_dec, dt_min)
             mix = alpha0
+            if inertia_correction:
+                # FIRE 2.0: the step that overshot is taken half back
+                h = 0.5 * dt / box
+                for i in range(n):
+                    s[i, 0] -= h * v[i, 0]
+                    s[i, 1] -= h * v[i, 1]
+                if not fixed_box:
+                    box = box * np.exp(-0.5 * dt * w / box)
             v[:, :] = 0.0
             w = 0.0
         vn2 = 0.0
-        fn2 = Fy * Fy
         for i in range(n):
-            v[i, 0] += dt * F[i, 0] / mass[i]
-            v[i, 1] += dt * F[i, 1] / mass[i]
-            vn2 += v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1]
-            fn2 += F[i, 0] * F[i, 0] + F[i, 1] * F[i, 1]
+            a = dt * inv_m[i]
+            vx = v[i, 0] + a * F[i, 0]
+            vy = v[i, 1] + a * F[i, 1]
+            v[i, 0] = vx
+            v[i, 1] = vy
+            vn2 += vx * vx + vy * vy
+        fn2 += Fy * Fy
         if not fixed_box:
             w += dt * Fy / mbar
             vn2 += w * w
@@ -207,15 +371,20 @@ def fire_barostat(s, box, radii, mass, k, alpha, pressure, force_tol, pressure_t
         keep = 1.0 - mix if fn2 > 0.0 else 1.0
         box_old = box
         drift2 = 0.0
+        h = dt / box
         for i in range(n):
-            v[i, 0] = keep * v[i, 0] + scale * F[i, 0]
-            v[i, 1] = keep * v[i, 1] + scale * F[i, 1]
+            vx = keep * v[i, 0] + scale * F[i, 0]
+            vy = keep * v[i, 1] + scale * F[i, 1]
+            v[i, 0] = vx
+            v[i, 1] = vy
             s_old[i, 0] = s[i, 0]
             s_old[i, 1] = s[i, 1]
-            s[i, 0] += dt * v[i, 0] / box
-            s[i, 1] += dt * v[i, 1] / box
-            ddx = s[i, 0] - s_ref[i, 0]
-            ddy = s[i, 1] - s_ref[i, 1]
+            sx = s[i, 0] + h * vx
+            sy = s[i, 1] + h * vy
+            s[i, 0] = sx
+            s[i, 1] = sy
+            ddx = sx - s_ref[i, 0]
+            ddy = sy - s_ref[i, 1]
             drift2 = max(drift2, ddx * ddx + ddy * ddy)
         if not fixed_box:
             w = keep * w + scale * Fy
@@ -229,16 +398,18 @@ def fire_barostat(s, box, radii, mass, k, alpha, pressure, force_tol, pressure_t
             s_ref[:, :] = s
             box_ref = box
         H_old = H
-        energy, eabs, virial, fmax = box_forces(s, box, radii, k, alpha, pi, pj, npairs, F)
+        energy, virial, fmax, power, fn2 = _forces_power(s, box, radii, k, alpha, pi, pj,
+                                                         npairs, F, v)
         area = box * box
         H = energy + p_target * area
-        if H > H_old + eps_floor * (eabs + p_target * area):
+        if H > H_old + eps_floor * H:
             n_uphill += 1
             s[:, :] = s_old
             box = box_old
             v[:, :] = 0.0
             w = 0.0
-            energy, eabs, virial, fmax = box_forces(s, box, radii, k, alpha, pi, pj, npairs, F)
+            energy, virial, fmax, power, fn2 = _forces_power(s, box, radii, k, alpha, pi, pj,
+                                                             npairs, F, v)
             area = box * box
             H = energy + p_target * area
             dt = max(dt * f_dec, dt_min)
@@ -248,6 +419,10 @@ def fire_barostat(s, box, radii, mass, k, alpha, pressure, force_tol, pressure_t
         pint = virial / (2.0 * area)
         steps += 1
         converged = fmax <= force_tol and (fixed_box or abs(pint - pressure) <= pressure_tol)
+    state[0] = w
+    state[1] = dt
+    state[2] = mix
+    state[3] = n_pos
     for i in range(n):
         s[i, 0] -= np.floor(s[i, 0])
         s[i, 1] -= np.floor(s[i, 1])

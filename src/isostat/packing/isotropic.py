@@ -50,14 +50,19 @@ from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
+from isostat._progress import Progress
 from isostat._random import as_generator
 from isostat._validate import ResourceEstimate, check_choice, check_int, check_real
 from isostat.elastic.framework import Framework
 from isostat.elastic.linalg import exact_rank
 from isostat.packing import _isotropic_kernels as _kern
+from isostat.packing._kernels import FIRE_ALPHA0, FIRE_F_ALPHA, FIRE_F_DEC, FIRE_F_INC, FIRE_N_MIN
 from isostat.packing.contacts import ContactCount, PackingContacts
-from isostat.packing.gravity import DT_MAX, DT_MIN, DT_START, MAX_POLYDISPERSITY, SKIN
+from isostat.packing.gravity import (DT_MAX, DT_MIN, DT_START, MAX_POLYDISPERSITY,
+                                    NEWTON_BACKTRACKS, NEWTON_MAX_STEP, SKIN)
 
 __all__ = [
     "ContactLaw", "Mixture", "CONTACT_LAWS", "MIXTURES", "IsotropicPacking",
@@ -65,7 +70,9 @@ __all__ = [
     "find_isotropic_contacts", "count_isotropic_contacts", "isotropic_rigidity",
     "isotropic_framework", "isotropic_forces", "DEFAULT_FORCE_TOL", "DEFAULT_PRESSURE_TOL",
     "INITIAL_PACKING_FRACTION", "SIZE_RATIO", "MIN_PRESSURE", "MAX_PRESSURE",
-    "RATTLER_MIN_CONTACTS", "ISOTROPIC_MAX_STEPS", "estimated_resources",
+    "RATTLER_MIN_CONTACTS", "ISOTROPIC_MAX_STEPS", "LADDER_START_PRESSURE", "LADDER_FACTOR",
+    "LADDER_TOL", "NEWTON_START_TOL", "NEWTON_MAX_ITER", "NEWTON_MAX_ATTEMPTS", "FIRE_CHUNK_STEPS",
+    "RATTLER_SHIFT", "FIRE_INERTIA_CORRECTION", "estimated_resources",
 ]
 
 ContactLaw = Literal["harmonic", "hertz"]
@@ -93,6 +100,33 @@ RATTLER_MIN_CONTACTS = 3
 #: reaches the target pressure, where :data:`isostat.packing.gravity.DEFAULT_MAX_STEPS`
 #: caps one stage of a gravity deposit).
 ISOTROPIC_MAX_STEPS = 20_000_000
+#: Decompression ladder of the default path from the random state: converge loosely (to
+#: ``LADDER_TOL`` in both residuals) at ``LADDER_START_PRESSURE``, then at pressures lower by
+#: ``LADDER_FACTOR`` each, then at the target to the full tolerances.  A quench from the
+#: random state straight to ``p = 1e-5`` expands the box far below jamming (φ ≈ 0.79 at
+#: N = 1000) and lets the pressure ``p`` re-compress it at a rate ``~ p``: 256,179 FIRE
+#: steps at N = 1000, against ~30,000-80,000 down the ladder (see ``_isotropic_kernels``).
+LADDER_START_PRESSURE = 1e-2
+LADDER_FACTOR = 10.0
+LADDER_TOL = 1e-2
+#: Newton polish of the final stage: tried when ``max|F| <= NEWTON_START_TOL p d`` (at the end
+#: of a chunk of ``FIRE_CHUNK_STEPS`` FIRE steps), at most ``NEWTON_MAX_ATTEMPTS`` times,
+#: each of at most ``NEWTON_MAX_ITER`` iterations (given up sooner when the residual does not
+#: fall by 100 in 4); rattler dofs are held by a spring ``RATTLER_SHIFT p / d`` (above their
+#: prestress softening ``f / r ~ p``, far below their contact stiffness ``k``).
+#: Off by default (``polish=False``): on the default path it never converged before FIRE did
+#: (N = 1000, p = 1e-5, seeds 1 and 3: every attempt from ``max|F| <= 1e-3 p d`` failed its
+#: line search; see :mod:`isostat.packing._isotropic_kernels`).
+NEWTON_START_TOL = 1e-3
+NEWTON_MAX_ITER = 12
+NEWTON_MAX_ATTEMPTS = 5
+FIRE_CHUNK_STEPS = 2000
+RATTLER_SHIFT = 10.0
+#: FIRE 2.0's inertia correction (half a step back on negative power): 1.6 times fewer steps
+#: on the default path (N = 1000, p = 1e-5, seeds 1-11: 392,160 against 617,454 FIRE steps).
+FIRE_INERTIA_CORRECTION = True
+#: An enthalpy change below this many ulps of ``H`` is rounding (Newton's line search).
+ENERGY_FLOOR_ULPS = 64.0
 
 
 @dataclass(frozen=True)
@@ -133,7 +167,10 @@ class IsotropicPacking:
     reason : str
         Why ``converged`` is False ("" otherwise).
     pressures : tuple of float
-        Target pressures of the relaxations so far (continuation history).
+        Target pressures of the relaxations so far (continuation history, the decompression
+        ladder included).
+    newton_iterations : int
+        Newton iterations of the polish (failed attempts included).
     """
 
     positions: np.ndarray
@@ -155,6 +192,7 @@ class IsotropicPacking:
     uphill_rejections: int
     reason: str = ""
     pressures: tuple = ()
+    newton_iterations: int = 0
 
     @property
     def n_grains(self) -> int:
@@ -249,7 +287,9 @@ def generate_isotropic_packing(n_grains: int, pressure: float, *,
                                polydispersity: float = 0.1, seed=0,
                                force_tol: float = DEFAULT_FORCE_TOL,
                                pressure_tol: float = DEFAULT_PRESSURE_TOL,
-                               max_steps: int = ISOTROPIC_MAX_STEPS) -> IsotropicPacking:
+                               max_steps: int = ISOTROPIC_MAX_STEPS, ladder: bool = True,
+                               polish: bool = False,
+                               progress: bool = False) -> IsotropicPacking:
     """``N`` frictionless disks in a square periodic box, relaxed at pressure ``p``.
 
     Random reduced positions at packing fraction ``INITIAL_PACKING_FRACTION`` (overlapping),
@@ -278,7 +318,17 @@ def generate_isotropic_packing(n_grains: int, pressure: float, *,
     pressure_tol : float
         ``|P - p| <= pressure_tol · p``, in (0, 1].
     max_steps : int
-        Cap on FIRE steps.
+        Cap on FIRE steps (all stages together).
+    ladder : bool
+        Relax at ``LADDER_START_PRESSURE`` first and step down by ``LADDER_FACTOR`` to ``p``
+        (default; each intermediate stage to ``LADDER_TOL``); False: straight from the random
+        state to ``p`` (the path before 0.2.0: several times more FIRE steps at low ``p``, and
+        a packing of slightly lower φ, see the CHANGELOG).
+    polish : bool
+        Try Newton iterations on the enthalpy once FIRE is within ``NEWTON_START_TOL``
+        (off by default: it did not win on this path, see ``NEWTON_START_TOL``).
+    progress : bool
+        A progress line on stderr (stage, FIRE steps, residual).
 
     Returns
     -------
@@ -303,15 +353,23 @@ def generate_isotropic_packing(n_grains: int, pressure: float, *,
     box = math.sqrt(np.sum(np.pi * d**2) / 4.0 / INITIAL_PACKING_FRACTION)
     s = rng.random((n, 2))
     measured_poly = float(np.std(d) / np.mean(d))
+    ladder_p = []
+    if ladder:
+        q = LADDER_START_PRESSURE
+        while q > p * (1.0 + 1e-9):
+            ladder_p.append(q)
+            q /= LADDER_FACTOR
     return _relax(s, box, d, masses, p, contact, mixture, measured_poly, seed_int, ft, pt, ms,
-                  ())
+                  (), ladder_p, polish, progress)
 
 
 def relax_isotropic(packing: IsotropicPacking, pressure: float, *,
                     force_tol: float | None = None, pressure_tol: float | None = None,
-                    max_steps: int = ISOTROPIC_MAX_STEPS) -> IsotropicPacking:
+                    max_steps: int = ISOTROPIC_MAX_STEPS, polish: bool = False,
+                    progress: bool = False) -> IsotropicPacking:
     """Re-relax a packing at another target pressure (compression or decompression
-    continuation), from its positions and box."""
+    continuation), from its positions and box (``polish``, ``progress``: as in
+    :func:`generate_isotropic_packing`)."""
     p = _check_pressure(pressure)
     ft, pt, ms = _check_tols(packing.force_tol if force_tol is None else force_tol,
                              packing.pressure_tol if pressure_tol is None else pressure_tol,
@@ -319,12 +377,14 @@ def relax_isotropic(packing: IsotropicPacking, pressure: float, *,
     s = np.array(packing.positions) / packing.box
     out = _relax(s, packing.box, packing.diameters, packing.masses, p, packing.contact,
                  packing.mixture, packing.polydispersity, packing.seed, ft, pt, ms,
-                 packing.pressures)
+                 packing.pressures, [], polish, progress)
     return replace(out, steps=out.steps + packing.steps,
-                   uphill_rejections=out.uphill_rejections + packing.uphill_rejections)
+                   uphill_rejections=out.uphill_rejections + packing.uphill_rejections,
+                   newton_iterations=out.newton_iterations + packing.newton_iterations)
 
 
-def _relax(s, box, diameters, masses, p, contact, mixture, poly, seed, ft, pt, ms, history):
+def _relax(s, box, diameters, masses, p, contact, mixture, poly, seed, ft, pt, ms, history,
+           ladder, polish, progress):
     radii = 0.5 * diameters
     alpha = _ALPHA[contact]
     # the stiffest contact sets the time step: harmonic k, Hertz k (3/2) δ^{1/2} with δ ~ p^{2/3}
@@ -338,9 +398,39 @@ def _relax(s, box, diameters, masses, p, contact, mixture, poly, seed, ft, pt, m
         raise ValueError(f"force_tol {ft:g} p d = {tol_f:.3g} k is below the float64 resolution "
                          f"of the contact forces in a box of side {box:.3g} d (~{8 * floor:.3g} "
                          f"k); use a larger force_tol or pressure")
-    box, steps, fmax, pint, H, _, up, conv = _kern.fire_barostat(
-        s, float(box), radii, masses, 1.0, alpha, float(p), tol_f, pt * p, int(ms),
-        DT_START * root, DT_MAX * root, DT_MIN * root, SKIN, False)
+    stages = [(float(q), LADDER_TOL, LADDER_TOL) for q in ladder] + [(float(p), ft, pt)]
+    steps = up = newton_iterations = 0
+    box = float(box)
+    with Progress(len(stages), "stages", enabled=progress) as bar:
+        for number, (q, f_rel, p_rel) in enumerate(stages):
+            final = number == len(stages) - 1
+            v = np.zeros_like(s)
+            state = np.array([0.0, DT_START * root, FIRE_ALPHA0, 0.0])
+            attempts = 0
+            while True:
+                chunk = max(1, min(FIRE_CHUNK_STEPS, ms - steps))
+                box, more, fmax, pint, H, _, n_up, conv = _kern.fire_barostat(
+                    s, box, radii, masses, 1.0, alpha, q, f_rel * q, p_rel * q, chunk,
+                    DT_MAX * root, DT_MIN * root, SKIN, False, v, state, FIRE_N_MIN,
+                    FIRE_F_INC, FIRE_F_DEC, FIRE_ALPHA0, FIRE_F_ALPHA, FIRE_INERTIA_CORRECTION)
+                steps += more
+                up += n_up
+                bar.note = (f"p = {q:.3g}: {steps} FIRE steps, max|F| = {fmax / q:.2g} p d, "
+                            f"|P/p - 1| = {abs(pint / q - 1):.2g}")
+                bar.update(0)
+                if conv or steps >= ms:
+                    break
+                if (final and polish and fmax <= NEWTON_START_TOL * q
+                        and attempts < NEWTON_MAX_ATTEMPTS):
+                    attempts += 1
+                    its, result = _newton_polish(s, box, radii, alpha, q, f_rel * q, p_rel * q)
+                    newton_iterations += its
+                    if result is not None:
+                        # the kernel's own verdict on the polished state (0 steps if balanced)
+                        s[:, :], box = result
+                        v[:, :] = 0.0
+                        state[:] = (0.0, DT_START * root, FIRE_ALPHA0, 0.0)
+            bar.update()
     reason = "" if conv else (f"force residual {fmax:.3g} (tolerance {tol_f:.3g}) or pressure "
                               f"residual {abs(pint - p) / p:.3g} (tolerance {pt:.3g}) not reached "
                               f"after {steps} steps")
@@ -356,7 +446,103 @@ def _relax(s, box, diameters, masses, p, contact, mixture, poly, seed, ft, pt, m
         polydispersity=float(poly), seed=int(seed), force_tol=float(ft),
         pressure_tol=float(pt), max_force_residual=float(fmax), converged=bool(conv),
         steps=int(steps), enthalpy=float(H), uphill_rejections=int(up), reason=reason,
-        pressures=tuple(history) + (float(p),))
+        pressures=tuple(history) + tuple(float(q) for q in ladder) + (float(p),),
+        newton_iterations=int(newton_iterations))
+
+
+def _balance(s, box, radii, alpha, p):
+    """Pair list (skin ``SKIN``), forces, enthalpy, virial pressure and ``max|F|`` at a state."""
+    pairs = _kern.build_pairs_box(s, box, radii, SKIN)
+    F = np.empty_like(s)
+    energy, _, virial, fmax = _kern.box_forces(s, box, radii, 1.0, alpha, *pairs, F)
+    return pairs, F, energy + p * box * box, virial / (2.0 * box * box), fmax
+
+
+def _contact_rattlers(n, s, box, radii):
+    """Force-bearing contacts ``(i, j)`` and the rattler mask (fewer than 3, iteratively)."""
+    pi, pj, npairs = _kern.build_pairs_box(s, box, radii, 0.0)
+    pi, pj = pi[:npairs], pj[:npairs]
+    rattler = np.zeros(n, dtype=bool)
+    while True:
+        alive = ~rattler[pi] & ~rattler[pj]
+        deg = np.bincount(pi[alive], minlength=n) + np.bincount(pj[alive], minlength=n)
+        new = (deg < RATTLER_MIN_CONTACTS) & ~rattler
+        if not new.any():
+            return (pi, pj), rattler
+        rattler |= new
+
+
+def _newton_polish(s, box, radii, alpha, p, tol_f, tol_p):
+    """Newton iterations on the enthalpy over the positions and the box (fixed pressure).
+
+    The sparse Hessian of :func:`isostat.packing._isotropic_kernels.enthalpy_system`
+    (stiffness and contact-force terms), one grain pinned (the translations), rattler dofs
+    held by a spring ``RATTLER_SHIFT p``; the dense box row and column are eliminated by a
+    Schur complement (two solves with one sparse LU of the grain block).  Steps are
+    backtracked to an Armijo decrease of ``H`` (or, at its rounding floor, of the residual).
+    Returns ``(iterations, (s, box))`` on success and ``(iterations, None)`` when a step is
+    not a descent direction (the Hessian is indefinite: FIRE has not found the basin yet),
+    the line search fails, or the residual falls too slowly (the contact set is changing);
+    ``s`` is not modified.
+    """
+    n = len(s)
+    nb = 2 * n
+    s = s.copy()
+    pairs, F, H, pint, fmax = _balance(s, box, radii, alpha, p)
+    it = 0
+    f_start = fmax
+    while fmax > tol_f or abs(pint - p) > tol_p:
+        if it >= NEWTON_MAX_ITER or (it >= 4 and fmax > 1e-2 * f_start):
+            return it, None
+        it += 1
+        rows, cols, vals, grad, deg, ne = _kern.enthalpy_system(s, box, radii, 1.0, alpha, p,
+                                                                *pairs)
+        rows, cols, vals = rows[:ne], cols[:ne], vals[:ne]
+        _, rattler = _contact_rattlers(n, s, box, radii)
+        grain = (rows < nb) & (cols < nb)
+        A = sp.csc_matrix((vals[grain], (rows[grain], cols[grain])), shape=(nb, nb))
+        A = A + sp.diags(np.repeat(rattler, 2) * (RATTLER_SHIFT * p), format="csc")
+        col = (cols == nb) & (rows < nb)
+        b = np.bincount(rows[col], vals[col], nb)
+        c = float(vals[(rows == nb) & (cols == nb)].sum())
+        pin = int(np.argmax(np.where(rattler, -1, deg)))
+        keep = np.ones(nb, dtype=bool)
+        keep[2 * pin:2 * pin + 2] = False
+        kk = np.nonzero(keep)[0]
+        try:
+            y = spla.splu(A[kk][:, kk].tocsc(), permc_spec="COLAMD").solve(
+                np.column_stack([-grad[kk], b[kk]]))
+        except RuntimeError:        # exactly singular: a floppy grain
+            return it, None
+        schur = c - float(b[kk] @ y[:, 1])
+        dq = np.zeros(nb + 1)
+        dq[nb] = (-grad[nb] - float(b[kk] @ y[:, 0])) / schur
+        dq[kk] = y[:, 0] - y[:, 1] * dq[nb]
+        slope = float(grad @ dq)
+        if not (np.all(np.isfinite(dq)) and slope < 0.0 and schur > 0.0):
+            return it, None
+        big = max(float(np.abs(dq[:nb]).max()), box * abs(float(dq[nb])))
+        step = min(1.0, NEWTON_MAX_STEP / max(big, 1e-300))
+        g0 = math.hypot(float(np.linalg.norm(F)), 2.0 * box * (pint - p))
+        floor = ENERGY_FLOOR_ULPS * np.finfo(float).eps * H
+        for _ in range(NEWTON_BACKTRACKS):
+            st = s + (step / box) * dq[:nb].reshape(n, 2)
+            bt = box * (1.0 + step * float(dq[nb]))
+            trial = _balance(st, bt, radii, alpha, p)
+            if -step * slope > 1e3 * floor:
+                ok = trial[2] <= H + 1e-4 * step * slope
+            else:
+                g1 = math.hypot(float(np.linalg.norm(trial[1])), 2.0 * bt * (trial[3] - p))
+                ok = trial[2] <= H + floor and g1 < (1.0 - 1e-4 * step) * g0
+            if ok:
+                break
+            step *= 0.5
+        else:
+            return it, None
+        s, box = st, bt
+        pairs, F, H, pint, fmax = trial
+    s -= np.floor(s)
+    return it, (s, box)
 
 
 def isotropic_forces(packing: IsotropicPacking) -> tuple[np.ndarray, float]:
