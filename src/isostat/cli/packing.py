@@ -212,7 +212,8 @@ def run_isotropic(args) -> int:
         polydispersity=args.polydispersity, seed=args.seed,
         force_tol=packing.isotropic.DEFAULT_FORCE_TOL if args.tol is None else args.tol,
         pressure_tol=(packing.isotropic.DEFAULT_PRESSURE_TOL if args.pressure_tol is None
-                      else args.pressure_tol))
+                      else args.pressure_tol),
+        progress=not (getattr(args, "quiet", False) or args.json))
     count = packing.isotropic.count_isotropic_contacts(pack)
     net = packing.isotropic.isotropic_framework(pack)
 

@@ -14,6 +14,42 @@ Conventions
 * FIRE with a barostat minimises the enthalpy ``H = U + p A`` over the grain positions and the
   box strain ``ε = ln L`` (the box dof is given the length scale ``L``: coordinate ``y = L ε``,
   generalised force ``F_y = (W - 2 p A) / L``, mass = the mean grain mass).
+
+Where the steps and the time go (issue 24; N = 1000, p = 1e-5, bidisperse, harmonic)
+--------------------------------------------------------------------------------------
+Measured on the shared 2-core machine, FIRE steps being independent of its load:
+
+* **The direct quench** (the path before 0.2.0): 256,179 steps (seed 1).  Followed in chunks,
+  the barostat first blows the box up from φ = 0.86 to φ ≈ 0.79 (about 10,000 steps: the random
+  state's pressure is ~1e3 p), then the target pressure re-compresses the unjammed system at a
+  rate ``~ p`` through ~350,000 steps at ``max|F| ~ 0.1-1 p d`` until it jams at φ = 0.839;
+  the final convergence from ``1e-2`` to ``1e-6 p d`` is ~20,000 steps.  The re-compression,
+  not the tail, is the cost.
+* **The decompression ladder** (now the default, :mod:`isostat.packing.isotropic`): relax at
+  ``1e-2`` (where the random state jams in ~1,200-3,500 steps), then ``1e-3``, ``1e-4`` (each
+  ~1,000-5,000 steps, to ``1e-2`` relative), then the target.  Seeds 1-11: 617,454 steps in all
+  with the FIRE of Bitzek et al. (min 27,796, max 92,319 per packing), 90 % of them in the final
+  stage.  There the contact set keeps changing (17-75 of ~1,900 contacts per 2,000 steps at
+  ``max|F| ~ 1e-2 p d``: contacts of overlap ``~ 1e-7`` opening and closing while the
+  marginal network rearranges) until, in the last ~1,000-15,000 steps, it settles and FIRE
+  converges geometrically.
+* **FIRE 2.0** (Guénolé et al. 2020): its inertia correction (half a step back when the power
+  turns negative) takes the same eleven seeds in 392,160 steps (1.6 times fewer, min 16,901,
+  max 53,764): kept.  FIRE 2.0's ``N_delay = 20`` and ``α_0 = 0.25`` on top of it lost
+  (565,857 steps on the same seeds): the Bitzek values of ``N_delay`` and ``α`` stay.
+* **Newton polish** (:func:`enthalpy_system`, ``polish=True``): exact and quadratically
+  convergent once the contact set is fixed (a 1 % pressure step: 7 iterations, no FIRE
+  step), but on the default path its attempts from ``max|F| <= 1e-3 p d`` failed the line
+  search (the full step opens and closes contacts: the residual *grew* to ~1-5 p d) on seeds 3
+  and 5 and saved 284 of 41,876 steps on seed 1, at a cost of ~0.1-0.2 s per sparse LU: off.
+* **Time per step**: one fused pass over the pair list (forces, energy, virial, power,
+  ``|F|^2``) plus two passes over the grains; the integrator is a few percent of it.  A
+  neighbour-list rebuild (cell lists, skin 0.2 d) costs ~20-25 force evaluations; there are
+  ~100 of them while the random state is relaxed at ``1e-2`` (there they cost twice the
+  steps) and a handful afterwards, so rebuilds are ~5-7 % of the whole: a better cell list or
+  skin cannot win much.
+  (Measured under a load of 14-20 on 2 cores, in one process: the ratios, not the absolute
+  microseconds, are the finding.)
 """
 
 from __future__ import annotations

@@ -59,10 +59,23 @@ from isostat._validate import ResourceEstimate, check_choice, check_int, check_r
 from isostat.elastic.framework import Framework
 from isostat.elastic.linalg import exact_rank
 from isostat.packing import _isotropic_kernels as _kern
-from isostat.packing._kernels import FIRE_ALPHA0, FIRE_F_ALPHA, FIRE_F_DEC, FIRE_F_INC, FIRE_N_MIN
+from isostat.packing._kernels import (
+    FIRE_ALPHA0,
+    FIRE_F_ALPHA,
+    FIRE_F_DEC,
+    FIRE_F_INC,
+    FIRE_N_MIN,
+)
 from isostat.packing.contacts import ContactCount, PackingContacts
-from isostat.packing.gravity import (DT_MAX, DT_MIN, DT_START, MAX_POLYDISPERSITY,
-                                    NEWTON_BACKTRACKS, NEWTON_MAX_STEP, SKIN)
+from isostat.packing.gravity import (
+    DT_MAX,
+    DT_MIN,
+    DT_START,
+    MAX_POLYDISPERSITY,
+    NEWTON_BACKTRACKS,
+    NEWTON_MAX_STEP,
+    SKIN,
+)
 
 __all__ = [
     "ContactLaw", "Mixture", "CONTACT_LAWS", "MIXTURES", "IsotropicPacking",
@@ -407,8 +420,12 @@ def _relax(s, box, diameters, masses, p, contact, mixture, poly, seed, ft, pt, m
             v = np.zeros_like(s)
             state = np.array([0.0, DT_START * root, FIRE_ALPHA0, 0.0])
             attempts = 0
+            # with the polish, the final stage is measured first (0 steps): a state already
+            # near balance (a small pressure change) goes to Newton at once
+            first = final and polish
             while True:
-                chunk = max(1, min(FIRE_CHUNK_STEPS, ms - steps))
+                chunk = 0 if first else max(1, min(FIRE_CHUNK_STEPS, ms - steps))
+                first = False
                 box, more, fmax, pint, H, _, n_up, conv = _kern.fire_barostat(
                     s, box, radii, masses, 1.0, alpha, q, f_rel * q, p_rel * q, chunk,
                     DT_MAX * root, DT_MIN * root, SKIN, False, v, state, FIRE_N_MIN,
@@ -490,9 +507,10 @@ def _newton_polish(s, box, radii, alpha, p, tol_f, tol_p):
     s = s.copy()
     pairs, F, H, pint, fmax = _balance(s, box, radii, alpha, p)
     it = 0
-    f_start = fmax
+    start = max(fmax / tol_f, abs(pint - p) / tol_p)
     while fmax > tol_f or abs(pint - p) > tol_p:
-        if it >= NEWTON_MAX_ITER or (it >= 4 and fmax > 1e-2 * f_start):
+        if it >= NEWTON_MAX_ITER or (it >= 4 and max(fmax / tol_f, abs(pint - p) / tol_p)
+                                     > 1e-2 * start):
             return it, None
         it += 1
         rows, cols, vals, grad, deg, ne = _kern.enthalpy_system(s, box, radii, 1.0, alpha, p,
