@@ -5,10 +5,12 @@ piles of :mod:`isostat.packing.gravity` can be compared with it:
 
 * :func:`generate_isotropic_packing` — ``N`` disks (50:50 bidisperse with diameter ratio 1.4,
   the standard, or uniformly polydisperse), random reduced positions in a square periodic box at
-  packing fraction ``INITIAL_PACKING_FRACTION`` (above jamming), then compressed or
-  decompressed to the target pressure ``p`` by FIRE on the enthalpy ``H = U + p A`` with the
-  box side as a degree of freedom (a barostat, :mod:`isostat.packing._isotropic_kernels`), to
-  ``max_i |F_i| <= force_tol · p d`` and ``|P - p| <= pressure_tol · p``.
+  packing fraction ``INITIAL_PACKING_FRACTION`` (above jamming), then relaxed by FIRE on the
+  enthalpy ``H = U + p A`` with the box side as a degree of freedom (a barostat,
+  :mod:`isostat.packing._isotropic_kernels`) down a decompression ladder (loosely at
+  ``LADDER_START_PRESSURE``, then pressures lower by ``LADDER_FACTOR``, then ``p``) to
+  ``max_i |F_i| <= force_tol · p d`` and ``|P - p| <= pressure_tol · p``.  Why the ladder, and
+  what did not win (FIRE 2.0's other rules, a Newton polish, cell lists): the kernel module.
 * :func:`relax_isotropic` — the same packing re-relaxed at another pressure (decompression
   continuation, as in O'Hern et al.).
 * :func:`find_isotropic_contacts`, :func:`count_isotropic_contacts` — the contact network,
@@ -274,7 +276,12 @@ def _diameters(n, mixture, polydispersity, size_ratio, rng):
 BYTES_PER_GRAIN = 136 + 192 + 2 * 1100
 #: Wall time at the default pressure 1e-4, measured on the shared 2-core development machine
 #: (one process, numba cache warm, ~1.1 s start-up subtracted): N = 128: 0.1 s, 256: 0.4 s
-#: (rigidity and moduli included) -> ``seconds ~ A N^1.5``, A from N = 256.
+#: (rigidity and moduli included) -> ``seconds ~ A N^1.5``, A from N = 256.  Kept for 0.2.0:
+#: the ladder makes the generation 4-5 times faster at p = 1e-4 (N = 256: 8,971 against
+#: 30,755 FIRE steps, 1.13 s against 4.71 s; N = 1000: 14,856 against 79,743 steps, 8.5 s
+#: against 43.8 s, mean of seeds 1-3 under a load of ~14), which brings the old law's
+#: under-estimate at N = 1000 (measured ~10 s, where the exact rank alone is ~2.5 s) back to
+#: about 5 s against its 3.2 s.
 SECONDS_COEFF = 1.0e-4
 SECONDS_EXPONENT = 1.5
 
