@@ -9,15 +9,14 @@ without the peer the benchmark says so and how to install it.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import math
+import importlib.util
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from isostat.packing import _isotropic_kernels as kern
-from isostat.packing.gravity import DT_MAX, DT_MIN, DT_START, SKIN
+from isostat.packing import isotropic as iso
 from isostat.packing.isotropic import generate_isotropic_packing
 
 _BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_isotropic.py"
@@ -32,19 +31,18 @@ def bench():
 
 
 def test_peer_initial_state_is_isostats_own(bench):
-    # relaxing the benchmark's initial state with isostat's kernel reproduces
-    # generate_isotropic_packing bit for bit: the peer starts where isostat starts
+    # relaxing the benchmark's initial state with isostat's own relaxation reproduces the
+    # direct quench of generate_isotropic_packing bit for bit: the peer starts where isostat
+    # starts (the peer comparison runs isostat with ladder=False, jax-md's one-stage protocol)
     n, p = 24, 1e-2
     s, box, d, masses = bench.initial_state(n, seed=3)
-    pk = generate_isotropic_packing(n, p, seed=3)
-    root = math.sqrt(float(masses.min()))
-    out = kern.fire_barostat(s, box, 0.5 * d, masses, 1.0, 2.0, p, pk.force_tol * p,
-                             pk.pressure_tol * p, 10**6, DT_START * root, DT_MAX * root,
-                             DT_MIN * root, SKIN, False)
+    pk = generate_isotropic_packing(n, p, seed=3, ladder=False)
     assert np.array_equal(d, pk.diameters)
-    assert out[1] == pk.steps
-    pos = s * out[0]
-    np.testing.assert_array_equal(pos - out[0] * np.floor(pos / out[0]), pk.positions)
+    assert np.array_equal(masses, pk.masses)
+    out = iso._relax(s, box, d, masses, p, pk.contact, pk.mixture, pk.polydispersity, 3,
+                     pk.force_tol, pk.pressure_tol, 10**6, (), [], False, False)
+    assert out.steps == pk.steps
+    np.testing.assert_array_equal(out.positions, pk.positions)
 
 
 def test_peer_summary_matches_all_pairs_numpy(bench):
