@@ -164,12 +164,17 @@ def run(args) -> int:
         record["rigidity"] = None if result is None else _rigidity_fields(result)
     if rank != 0:  # MPI: rank 0 reports
         return 0 if pack.converged else 1
-    if args.json:
+    return _emit(record, args.json, pack.converged)
+
+
+def _emit(record: dict, as_json: bool, converged: bool) -> int:
+    """Print the record (JSON or one aligned line per field); exit status 1 if not converged."""
+    if as_json:
         emit_json(record)
     else:
         for key, value in record.items():
             print(f"{key:>20}: {value}")
-    return 0 if pack.converged else 1
+    return 0 if converged else 1
 
 
 def estimate(args: argparse.Namespace):
@@ -247,12 +252,7 @@ def run_isotropic(args) -> int:
     if not pack.converged:
         warn("not_converged", f"the packing did not reach force and pressure balance "
                               f"({pack.reason}); its contact count is not trustworthy")
-    if args.json:
-        emit_json(record)
-    else:
-        for key, value in record.items():
-            print(f"{key:>20}: {value}")
-    return 0 if pack.converged else 1
+    return _emit(record, args.json, pack.converged)
 
 
 def isotropic_record(pack, contacts=None, *, rigidity: bool = False) -> dict:
