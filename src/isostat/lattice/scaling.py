@@ -93,7 +93,7 @@ PREDICTED_GROWTH_PER_ROW = 0.018
 #: small h (beyond: the overflow bin, counted and reported, never fitted).
 HIST_TOP_PER_ROW = 0.03
 HIST_TOP_MARGIN = 10.0
-#: Lower end (log10 |δy|): the smallest nonzero |δy| seen is 1/2 (dyadic values start at
+#: Lower end (``log10 |δy|``): the smallest nonzero ``|δy|`` seen is 1/2 (dyadic values start at
 #: the perturbation's own size); anything below goes to the underflow bin (counted).
 HIST_LOG10_LOW = -4.0
 #: Resolution rule: at least this many bins in the default fit window (0.6 of the
@@ -113,10 +113,10 @@ MIN_CUTOFF_DECADES = 3.0
 #: window top, 10^30: h ≳ 2000).
 THETA_INF_MIN_CUTOFF = 30.0
 #: The streaming engine keeps each row in float64 scaled by a power of two so that its
-#: largest |δy| is below 2^400 (rescaled to ~1 when it passes it): a value more than
+#: largest ``|δy|`` is below 2^400 (rescaled to ~1 when it passes it): a value more than
 #: ~2^1022 (307.7 decades) below its row's largest loses precision as a subnormal, and one
 #: more than 2^1074 (323.3 decades) below is flushed to zero (then counted at δy = 0, and
-#: propagated as 0).  A height whose largest spread of nonzero |δy| within one realisation
+#: propagated as 0).  A height whose largest spread of nonzero ``|δy|`` within one realisation
 #: reaches RANGE_LIMIT_DECADES is flagged ``range_exceeded``: its zero weight and the low
 #: part of its distribution are not exact there (measured: spread 244 decades at h = 2 × 10^4,
 #: 327 at 3 × 10^4, growing ~0.012 decades per row).
