@@ -215,6 +215,123 @@ def compute_forces(pos, radii, weight, k, pi, pj, npairs, period, field, centre,
 
 
 @njit(cache=True, fastmath=False)
+def pair_shifts(pos, period, reach, radii, skin):
+    """The Verlet list of :func:`build_pairs` plus each pair's periodic image offset.
+
+    Returns ``(pi, pj, count, shift)``: ``shift[p]`` is the multiple of ``period`` that
+    :func:`_min_image` subtracts for the pair at the listing positions (0.0 for all pairs
+    but those across the seam).  While every grain stays within ``skin / 2`` of those
+    positions the choice cannot change for a pair in contact (with ``period >= 2 (d_max +
+    skin)`` the other image is farther than ``d_max``), so ``dx - shift`` is bit for bit
+    the minimum image of every contact, without the two tests per pair.
+    """
+    pi, pj, npairs = build_pairs(pos, period, reach, radii, skin)
+    shift = np.empty(npairs)
+    half = 0.5 * period
+    for p in range(npairs):
+        # the offset exactly as _min_image forms it (``dx - period * m``, m integral)
+        raw = pos[pj[p], 0] - pos[pi[p], 0]
+        s = 0.0
+        if period > 0.0 and (raw > half or raw < -half):
+            s = period * np.floor(raw / period + 0.5)
+        shift[p] = s
+    return pi, pj, npairs, shift
+
+
+@njit(cache=True, fastmath=False)
+def compute_forces_shifted(pos, radii, weight, k, pi, pj, npairs, shift, field, centre, out, v):
+    """:func:`compute_forces` with the image offsets of :func:`pair_shifts` in place of the
+    minimum-image test: the same results, bit for bit, while the list is valid."""
+    n = pos.shape[0]
+    energy = 0.0
+    energy_abs = 0.0
+    for i in range(n):
+        if field == FIELD_GRAVITY:
+            out[i, 0] = 0.0
+            out[i, 1] = -weight[i]
+            e = weight[i] * pos[i, 1]
+            energy += e
+            energy_abs += abs(e)
+            d = radii[i] - pos[i, 1]
+            if d > 0.0:
+                out[i, 1] += k * d
+                e = 0.5 * k * d * d
+                energy += e
+                energy_abs += e
+        else:
+            dx = pos[i, 0] - centre[0]
+            dy = pos[i, 1] - centre[1]
+            out[i, 0] = -weight[i] * dx
+            out[i, 1] = -weight[i] * dy
+            e = 0.5 * weight[i] * (dx * dx + dy * dy)
+            energy += e
+            energy_abs += e
+    for p in range(npairs):
+        i = pi[p]
+        j = pj[p]
+        dx = (pos[j, 0] - pos[i, 0]) - shift[p]
+        dy = pos[j, 1] - pos[i, 1]
+        sigma = radii[i] + radii[j]
+        d2 = dx * dx + dy * dy
+        if d2 < sigma * sigma:
+            dist = np.sqrt(d2)
+            overlap = sigma - dist
+            f = k * overlap / dist
+            out[i, 0] -= f * dx
+            out[i, 1] -= f * dy
+            out[j, 0] += f * dx
+            out[j, 1] += f * dy
+            e = 0.5 * k * overlap * overlap
+            energy += e
+            energy_abs += e
+    fmax2 = 0.0
+    power = 0.0
+    fn2 = 0.0
+    for i in range(n):
+        f2 = out[i, 0] * out[i, 0] + out[i, 1] * out[i, 1]
+        fn2 += f2
+        power += out[i, 0] * v[i, 0] + out[i, 1] * v[i, 1]
+        if f2 > fmax2:
+            fmax2 = f2
+    return energy, energy_abs, np.sqrt(fmax2), power, fn2
+
+
+@njit(cache=True, fastmath=False)
+def _kick(v, F, weight, dt):
+    """``v += dt F / m`` (element-wise, vectorisable); returns ``|v|^2`` summed in grain order."""
+    vf = v.reshape(-1)
+    ff = F.reshape(-1)
+    n = weight.shape[0]
+    for i in range(n):
+        vf[2 * i] += dt * ff[2 * i] / weight[i]
+        vf[2 * i + 1] += dt * ff[2 * i + 1] / weight[i]
+    vn2 = 0.0
+    for i in range(n):
+        vn2 += v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1]
+    return vn2
+
+
+@njit(cache=True, fastmath=False)
+def _mix_drift(v, F, pos, pos_old, pos_ref, keep, scale, dt):
+    """FIRE mix and drift (element-wise, vectorisable); returns the largest squared
+    displacement from ``pos_ref`` (a maximum: independent of the order)."""
+    vf = v.reshape(-1)
+    ff = F.reshape(-1)
+    xf = pos.reshape(-1)
+    of = pos_old.reshape(-1)
+    for t in range(vf.shape[0]):
+        vf[t] = keep * vf[t] + scale * ff[t]
+        of[t] = xf[t]
+        xf[t] += dt * vf[t]
+    drift2 = 0.0
+    for i in range(pos.shape[0]):
+        ddx = pos[i, 0] - pos_ref[i, 0]
+        ddy = pos[i, 1] - pos_ref[i, 1]
+        drift2 = max(drift2, ddx * ddx + ddy * ddy)
+    return drift2
+
+
+@njit(cache=True, fastmath=False)
 def fire_minimise(pos, radii, weight, k, period, field, centre, force_tol, max_steps,
                   dt_start, dt_max, dt_min, skin, trace_len, n_min=FIRE_N_MIN,
                   f_inc=FIRE_F_INC, f_dec=FIRE_F_DEC, alpha0=FIRE_ALPHA0,
@@ -240,10 +357,10 @@ def fire_minimise(pos, radii, weight, k, period, field, centre, force_tol, max_s
     F = np.empty((n, 2))
     pos_old = np.empty((n, 2))
     pos_ref = pos.copy()
-    pi, pj, npairs = build_pairs(pos, period, reach, radii, skin)
+    pi, pj, npairs, shift = pair_shifts(pos, period, reach, radii, skin)
     n_rebuilds = 1
-    energy, eabs, fmax, power, fn2 = compute_forces(pos, radii, weight, k, pi, pj, npairs,
-                                                    period, field, centre, F, v)
+    energy, eabs, fmax, power, fn2 = compute_forces_shifted(pos, radii, weight, k, pi, pj,
+                                                            npairs, shift, field, centre, F, v)
     trace = np.empty(trace_len)
     dt = dt_start
     alpha = alpha0
@@ -263,32 +380,21 @@ def fire_minimise(pos, radii, weight, k, period, field, centre, force_tol, max_s
             dt = max(dt * f_dec, dt_min)
             alpha = alpha0
             v[:, :] = 0.0
-        # semi-implicit Euler: kick, mix (FIRE), drift
-        vn2 = 0.0
-        for i in range(n):
-            v[i, 0] += dt * F[i, 0] / weight[i]
-            v[i, 1] += dt * F[i, 1] / weight[i]
-            vn2 += v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1]
+        # semi-implicit Euler: kick, mix (FIRE), drift.  The element-wise updates are kept
+        # apart from the ordered sums so that they vectorise (SIMD division and
+        # multiplication are the same IEEE operations: bit-identical results)
+        vn2 = _kick(v, F, weight, dt)
         scale = alpha * np.sqrt(vn2 / fn2) if fn2 > 0.0 else 0.0
         keep = 1.0 - alpha if fn2 > 0.0 else 1.0
-        drift2 = 0.0
-        for i in range(n):
-            v[i, 0] = keep * v[i, 0] + scale * F[i, 0]
-            v[i, 1] = keep * v[i, 1] + scale * F[i, 1]
-            pos_old[i, 0] = pos[i, 0]
-            pos_old[i, 1] = pos[i, 1]
-            pos[i, 0] += dt * v[i, 0]
-            pos[i, 1] += dt * v[i, 1]
-            ddx = pos[i, 0] - pos_ref[i, 0]
-            ddy = pos[i, 1] - pos_ref[i, 1]
-            drift2 = max(drift2, ddx * ddx + ddy * ddy)
+        drift2 = _mix_drift(v, F, pos, pos_old, pos_ref, keep, scale, dt)
         if drift2 > half_skin2:
-            pi, pj, npairs = build_pairs(pos, period, reach, radii, skin)
+            pi, pj, npairs, shift = pair_shifts(pos, period, reach, radii, skin)
             n_rebuilds += 1
             pos_ref[:, :] = pos
         e_old = energy
-        energy, eabs, fmax, power, fn2 = compute_forces(pos, radii, weight, k, pi, pj, npairs,
-                                                        period, field, centre, F, v)
+        energy, eabs, fmax, power, fn2 = compute_forces_shifted(pos, radii, weight, k, pi, pj,
+                                                                npairs, shift, field, centre,
+                                                                F, v)
         if energy > e_old + eps_floor * eabs:
             # uphill: undo the step.  The pair list (possibly rebuilt at the trial
             # positions) still covers the restored ones, which lie within one
@@ -296,8 +402,9 @@ def fire_minimise(pos, radii, weight, k, period, field, centre, force_tol, max_s
             n_uphill += 1
             pos[:, :] = pos_old
             v[:, :] = 0.0
-            energy, eabs, fmax, power, fn2 = compute_forces(pos, radii, weight, k, pi, pj,
-                                                            npairs, period, field, centre, F, v)
+            energy, eabs, fmax, power, fn2 = compute_forces_shifted(pos, radii, weight, k, pi,
+                                                                    pj, npairs, shift, field,
+                                                                    centre, F, v)
             dt = max(dt * f_dec, dt_min)
             alpha = alpha0
             n_pos = 0
