@@ -460,3 +460,27 @@ def test_cli_bad_polydispersity_exits_2(capsys):
 
     assert main(["packing", "--grains", "10", "--polydispersity", "0.9"]) == 2
     assert "polydispersity" in capsys.readouterr().err
+
+
+def test_shifted_forces_are_bit_identical_to_minimum_image_forces():
+    # the FIRE kernel stores each pair's periodic image offset at a list rebuild; after
+    # moves below skin / 2 per grain its forces must be exactly those of the minimum image
+    rng = np.random.default_rng(7)
+    for width in (2.9, 4.5, 11.0):                # 1, 1-2 and many cell columns
+        n = 60
+        pos = np.column_stack([rng.uniform(0, width, n), rng.uniform(0.2, 6.0, n)])
+        pos[0] = [0.02, 1.0]
+        pos[1] = [width - 0.05, 1.3]              # in contact across the seam
+        diam = rng.uniform(0.9, 1.1, n)
+        w = rng.uniform(0.5, 1.5, n)
+        r = 0.5 * diam
+        pi, pj, m, shift = kern.pair_shifts(pos, width, 2 * r.max() + 0.2, r, 0.2)
+        assert np.any(shift[:m] != 0.0)
+        moved = pos + rng.uniform(-0.07, 0.07, pos.shape)   # |move| < skin / 2
+        F1, F2 = np.empty_like(pos), np.empty_like(pos)
+        v = rng.normal(size=pos.shape)
+        a = kern.compute_forces(moved, r, w, 1e4, pi, pj, m, width, kern.FIELD_GRAVITY,
+                                np.zeros(2), F1, v)
+        b = kern.compute_forces_shifted(moved, r, w, 1e4, pi, pj, m, shift, kern.FIELD_GRAVITY,
+                                        np.zeros(2), F2, v)
+        assert a == b and np.array_equal(F1, F2)
