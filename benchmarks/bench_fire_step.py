@@ -3,7 +3,8 @@
 Times, on one relaxed pile (default N = 5000, seed 1, relaxed at ``k = 1e5``, then stepped at
 the same ``k`` with ``force_tol = 0`` so every step is taken), the pieces of
 :func:`isostat.packing._kernels.fire_minimise`: the whole step, one force evaluation
-(:func:`~isostat.packing._kernels.compute_forces`: field pass, pair pass, reductions), one
+(:func:`~isostat.packing._kernels.compute_forces_shifted`: field pass, pair pass, reductions;
+and 0.1's :func:`~isostat.packing._kernels.compute_forces` beside it), one
 Verlet-list rebuild (:func:`~isostat.packing._kernels.build_pairs`), and, for comparison, the
 force evaluation with the grains re-labelled in cell order (what a cell sort would give; it
 changes the summation order, so it is not used).  The integrator (kick, FIRE mix, drift) is
@@ -47,8 +48,11 @@ def main(argv: list[str]) -> int:
     F, v, c = np.empty_like(pos), np.zeros_like(pos), np.zeros(2)
     print(f"# N={n}, k={k:.0e}, {m / n:.2f} listed pairs per grain, load average "
           f"{os.getloadavg()[0]:.1f} (2-core shared machine: absolute figures scale with it)")
-    force = _per_grain(lambda: kern.compute_forces(pos, r, w, k, pi, pj, m, width, 0, c, F, v),
-                       n, 2000)
+    force_old = _per_grain(
+        lambda: kern.compute_forces(pos, r, w, k, pi, pj, m, width, 0, c, F, v), n, 2000)
+    _, _, _, shift = kern.pair_shifts(pos, width, reach, r, gr.SKIN)
+    force = _per_grain(
+        lambda: kern.compute_forces_shifted(pos, r, w, k, pi, pj, m, shift, 0, c, F, v), n, 2000)
     build = _per_grain(lambda: kern.build_pairs(pos, width, reach, r, gr.SKIN), n, 200)
     root = np.sqrt(w.min() / k)
 
@@ -69,7 +73,8 @@ def main(argv: list[str]) -> int:
     sorted_force = _per_grain(
         lambda: kern.compute_forces(ps, rs, ws, k, si, sj, sm, width, 0, c, F, v), n, 2000)
     print(f"FIRE step            {step:6.1f} ns/grain  ({steps} steps, {out[3]} rebuilds)")
-    print(f"  force evaluation   {force:6.1f} ns/grain  ({100 * force / step:.0f} % of a step)")
+    print(f"  force evaluation   {force:6.1f} ns/grain  ({100 * force / step:.0f} % of a step; "
+          f"with the minimum-image tests of 0.1: {force_old:.1f})")
     print(f"  integrator (rest)  {step - force:6.1f} ns/grain  ({100 * (step - force) / step:.0f} %)")
     print(f"list rebuild         {build:6.1f} ns/grain  (= {build / force:.0f} force evaluations)")
     print(f"force eval, cell-sorted grains {sorted_force:6.1f} ns/grain "

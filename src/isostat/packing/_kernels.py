@@ -12,6 +12,43 @@ Conventions
   harmonic, same stiffness as the grains); ``field`` 1: a harmonic trap
   ``-weight * (x - centre)`` with no floor (used for free clusters).
 * Contact force magnitude ``k * overlap`` (compression), zero when apart.
+
+Where a gravity pile's time goes (issue 24; N = 5000, k = 1e7, seed 1)
+-----------------------------------------------------------------------
+Measured on the shared 2-core machine (AMD EPYC, Zen 2, 2.2 GHz, 512 KB L2 per core) at a
+load average of 4.4-5.2, CPU time of one process; the ratios are the finding.
+
+* **Whole run** (``generate_packing``): 299,707 FIRE steps in five stiffness stages
+  (12,606 / 23,402 / 26,037 / 63,800 / 173,862), 569 list rebuilds; FIRE is 96.6 % of the
+  wall time (91.2 of 94.4 s), the Newton polish 2.7 %, the saddle test (shift-invert
+  eigensolve) 0.7 %.
+* **One FIRE step** (``benchmarks/bench_fire_step.py``, N = 5000, 2.64 listed pairs per
+  grain, about 2 in contact): ~37 ns per grain, of which the force evaluation is ~86 %
+  (~32 ns: ~12 ns per listed pair, i.e. ~27 cycles) and the integrator (kick, FIRE mix,
+  drift, the ordered sums) ~14 %.  A rebuild costs ~720 ns per grain (~23 force
+  evaluations): at 569 rebuilds in 299,707 steps that is ~1.4 ns per grain per step (~3 %).
+  No per-step allocation (all buffers are made once per call).
+* **Kept** (bit-identical to 0.1, checked on fixed-step runs against 0.1's kernel):
+  the periodic image offset of each pair is stored at the rebuild (:func:`pair_shifts`)
+  instead of two minimum-image tests per pair and step, and the element-wise kick and drift
+  are split from their ordered sums (``|v|^2``, max drift) so that they vectorise: together
+  36.2-36.9 against 38.6-40.4 ns per grain per step (CPU, alternating runs, load 4.7), ~8 %.
+* **Tried, bit-identical, no gain**: the Verlet list as per-grain rows (int32 partners),
+  each row's force sum in registers and the reductions fused into the pair pass (one pass
+  fewer, no store-forwarding chain on ``out[i]``): *slower*, 50-53 against 40-43 ns, the
+  unpredictable row-length loop exit costs more than it saves; the external field fused
+  into the drift pass: no measurable change; int32 pair indices: none (33-35 against
+  29-32 ns per force evaluation); a branch-free contact test (a square root and division
+  for every listed pair): none (35-36 against 34-35 ns).
+* **Tried, not bit-identical, not used**: re-labelling the grains in cell order (the
+  classic locality win) changes the force summation order and gave a factor 1.00-1.07 on
+  the force evaluation: at N = 5000 the working set (~0.5 MB with the pair list) already
+  sits in L2, so there is no locality to win.  Multiplying by ``1 / m`` instead of dividing
+  would change the rounding too (~2 divisions per grain per step, a few %).
+* **Verdict**: the pair pass is bound by its dependent chain (gathered loads, square root,
+  division, read-modify-write of two force rows, an unpredictable contact branch), not by
+  memory; the issue's target of 20 ns per grain per step (wall, whole run) is not reached
+  with bit-identical results.
 """
 
 from __future__ import annotations
