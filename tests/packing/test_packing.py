@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from isostat.packing import _kernels as kern
 from isostat import packing as pk
+from isostat.packing import _kernels as kern
 from isostat.packing import gravity as pr
 
 #: Rounding allowance of a force sum: a few ulps of the largest term, times the terms.
