@@ -72,13 +72,15 @@ def main(argv: list[str]) -> int:
     si, sj, sm = kern.build_pairs(ps, width, reach, rs, gr.SKIN)
     sorted_force = _per_grain(
         lambda: kern.compute_forces(ps, rs, ws, k, si, sj, sm, width, 0, c, F, v), n, 2000)
+    force_old = _per_grain(   # again, beside the sorted run, for the ratio
+        lambda: kern.compute_forces(pos, r, w, k, pi, pj, m, width, 0, c, F, v), n, 2000)
     print(f"FIRE step            {step:6.1f} ns/grain  ({steps} steps, {out[3]} rebuilds)")
     print(f"  force evaluation   {force:6.1f} ns/grain  ({100 * force / step:.0f} % of a step; "
           f"with the minimum-image tests of 0.1: {force_old:.1f})")
     print(f"  integrator (rest)  {step - force:6.1f} ns/grain  ({100 * (step - force) / step:.0f} %)")
     print(f"list rebuild         {build:6.1f} ns/grain  (= {build / force:.0f} force evaluations)")
-    print(f"force eval, cell-sorted grains {sorted_force:6.1f} ns/grain "
-          f"(x{force / sorted_force:.2f}; not bit-identical, not used)")
+    print(f"0.1's force eval, cell-sorted grains {sorted_force:6.1f} ns/grain against "
+          f"{force_old:.1f} unsorted (x{force_old / sorted_force:.2f}; not bit-identical, not used)")
     print(f"# load average at the end {os.getloadavg()[0]:.1f}")
     return 0
 
