@@ -273,10 +273,12 @@ def _wrap(d):
 
 
 @njit(cache=True, fastmath=False)
-def _forces_power(s, box, radii, k, alpha, pi, pj, npairs, out, v):
+def _forces_power(s, box, radii, k, alpha, pi, pj, npairs, out, v, inv_m):
     """:func:`box_forces` fused with what FIRE needs next: returns ``(energy, virial,
-    max_force, power, force_norm2)`` with ``power = Σ F · v`` and ``force_norm2 = Σ |F|^2``
-    over the grains (one pass over the pairs, one over the grains)."""
+    max_force, power, force_norm2, v2, vf, ff)`` with ``power = Σ F · v``,
+    ``force_norm2 = Σ |F|^2``, and the sums ``Σ |v|^2``, ``Σ v · F / m``, ``Σ |F|^2 / m^2``
+    from which :func:`fire_barostat` gets ``|v + dt F / m|^2`` after the kick without a pass
+    of its own (one pass over the pairs, one over the grains)."""
     n = s.shape[0]
     out[:, :] = 0.0
     energy = 0.0
@@ -308,13 +310,21 @@ def _forces_power(s, box, radii, k, alpha, pi, pj, npairs, out, v):
     fmax2 = 0.0
     power = 0.0
     fn2 = 0.0
+    v2 = 0.0
+    vf = 0.0
+    ff = 0.0
     for i in range(n):
         f2 = out[i, 0] * out[i, 0] + out[i, 1] * out[i, 1]
         fn2 += f2
-        power += out[i, 0] * v[i, 0] + out[i, 1] * v[i, 1]
+        pw = out[i, 0] * v[i, 0] + out[i, 1] * v[i, 1]
+        power += pw
+        im = inv_m[i]
+        v2 += v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1]
+        vf += im * pw
+        ff += im * im * f2
         if f2 > fmax2:
             fmax2 = f2
-    return energy / alpha, virial, np.sqrt(fmax2), power, fn2
+    return energy / alpha, virial, np.sqrt(fmax2), power, fn2, v2, vf, ff
 
 
 @njit(cache=True, fastmath=False)
@@ -360,8 +370,8 @@ def fire_barostat(s, box, radii, mass, k, alpha, pressure, force_tol, pressure_t
     mix = state[2]
     n_pos = int(state[3])
     p_target = 0.0 if fixed_box else pressure
-    energy, virial, fmax, power, fn2 = _forces_power(s, box, radii, k, alpha, pi, pj, npairs,
-                                                     F, v)
+    energy, virial, fmax, power, fn2, v2, vf, ff = _forces_power(s, box, radii, k, alpha, pi,
+                                                                 pj, npairs, F, v, inv_m)
     area = box * box
     H = energy + p_target * area
     Fy = 0.0 if fixed_box else (virial - 2.0 * p_target * area) / box
@@ -372,6 +382,7 @@ def fire_barostat(s, box, radii, mass, k, alpha, pressure, force_tol, pressure_t
     converged = fmax <= force_tol and (fixed_box or abs(pint - pressure) <= pressure_tol)
     while not converged and steps < max_steps:
         power += Fy * w
+        zeroed = False
         if power > 0.0:
             n_pos += 1
             if n_pos > n_delay:
@@ -391,14 +402,13 @@ def fire_barostat(s, box, radii, mass, k, alpha, pressure, force_tol, pressure_t
                     box = box * np.exp(-0.5 * dt * w / box)
             v[:, :] = 0.0
             w = 0.0
-        vn2 = 0.0
-        for i in range(n):
-            a = dt * inv_m[i]
-            vx = v[i, 0] + a * F[i, 0]
-            vy = v[i, 1] + a * F[i, 1]
-            v[i, 0] = vx
-            v[i, 1] = vy
-            vn2 += vx * vx + vy * vy
+            zeroed = True
+        # the kick v += dt F / m is fused into the mixing pass below; its |v|^2 comes from
+        # the sums of the force pass (rounding aside, the same number)
+        if zeroed:
+            vn2 = dt * dt * ff
+        else:
+            vn2 = max(0.0, v2 + 2.0 * dt * vf + dt * dt * ff)
         fn2 += Fy * Fy
         if not fixed_box:
             w += dt * Fy / mbar
@@ -409,8 +419,9 @@ def fire_barostat(s, box, radii, mass, k, alpha, pressure, force_tol, pressure_t
         drift2 = 0.0
         h = dt / box
         for i in range(n):
-            vx = keep * v[i, 0] + scale * F[i, 0]
-            vy = keep * v[i, 1] + scale * F[i, 1]
+            a = dt * inv_m[i]
+            vx = keep * (v[i, 0] + a * F[i, 0]) + scale * F[i, 0]
+            vy = keep * (v[i, 1] + a * F[i, 1]) + scale * F[i, 1]
             v[i, 0] = vx
             v[i, 1] = vy
             s_old[i, 0] = s[i, 0]
@@ -434,8 +445,8 @@ def fire_barostat(s, box, radii, mass, k, alpha, pressure, force_tol, pressure_t
             s_ref[:, :] = s
             box_ref = box
         H_old = H
-        energy, virial, fmax, power, fn2 = _forces_power(s, box, radii, k, alpha, pi, pj,
-                                                         npairs, F, v)
+        energy, virial, fmax, power, fn2, v2, vf, ff = _forces_power(
+            s, box, radii, k, alpha, pi, pj, npairs, F, v, inv_m)
         area = box * box
         H = energy + p_target * area
         if H > H_old + eps_floor * H:
@@ -444,8 +455,8 @@ def fire_barostat(s, box, radii, mass, k, alpha, pressure, force_tol, pressure_t
             box = box_old
             v[:, :] = 0.0
             w = 0.0
-            energy, virial, fmax, power, fn2 = _forces_power(s, box, radii, k, alpha, pi, pj,
-                                                             npairs, F, v)
+            energy, virial, fmax, power, fn2, v2, vf, ff = _forces_power(
+                s, box, radii, k, alpha, pi, pj, npairs, F, v, inv_m)
             area = box * box
             H = energy + p_target * area
             dt = max(dt * f_dec, dt_min)

@@ -421,6 +421,10 @@ def _relax(s, box, diameters, masses, p, contact, mixture, poly, seed, ft, pt, m
     stages = [(float(q), LADDER_TOL, LADDER_TOL) for q in ladder] + [(float(p), ft, pt)]
     steps = up = newton_iterations = 0
     box = float(box)
+    # the kernels work on the grains in cell order (re-sorted before every chunk), so that a
+    # pair's two grains are near in memory; ``order[k]`` is the caller's index of grain k
+    order = np.arange(len(s))
+    work_masses = np.array(masses, dtype=np.float64)
     with Progress(len(stages), "stages", enabled=progress) as bar:
         for number, (q, f_rel, p_rel) in enumerate(stages):
             final = number == len(stages) - 1
@@ -433,8 +437,11 @@ def _relax(s, box, diameters, masses, p, contact, mixture, poly, seed, ft, pt, m
             while True:
                 chunk = 0 if first else max(1, min(FIRE_CHUNK_STEPS, ms - steps))
                 first = False
+                perm = _cell_order(s)
+                s, v, radii, work_masses = s[perm], v[perm], radii[perm], work_masses[perm]
+                order = order[perm]
                 box, more, fmax, pint, H, _, n_up, conv = _kern.fire_barostat(
-                    s, box, radii, masses, 1.0, alpha, q, f_rel * q, p_rel * q, chunk,
+                    s, box, radii, work_masses, 1.0, alpha, q, f_rel * q, p_rel * q, chunk,
                     DT_MAX * root, DT_MIN * root, SKIN, False, v, state, FIRE_N_MIN,
                     FIRE_F_INC, FIRE_F_DEC, FIRE_ALPHA0, FIRE_F_ALPHA, FIRE_INERTIA_CORRECTION)
                 steps += more
@@ -460,7 +467,8 @@ def _relax(s, box, diameters, masses, p, contact, mixture, poly, seed, ft, pt, m
                               f"after {steps} steps")
     if not (np.all(np.isfinite(s)) and np.isfinite(box) and box > 0):
         conv, reason = False, "the state is not finite"
-    pos = s * box
+    pos = np.empty_like(s)
+    pos[order] = s * box
     pos -= box * np.floor(pos / box)
     for arr in (pos, diameters, masses):
         arr.setflags(write=False)
@@ -472,6 +480,18 @@ def _relax(s, box, diameters, masses, p, contact, mixture, poly, seed, ft, pt, m
         steps=int(steps), enthalpy=float(H), uphill_rejections=int(up), reason=reason,
         pressures=tuple(history) + tuple(float(q) for q in ladder) + (float(p),),
         newton_iterations=int(newton_iterations))
+
+
+def _cell_order(s):
+    """A permutation of the grains (reduced positions ``s``) by cells of about one mean
+    diameter, rows of cells in turn: neighbours in space become near in memory, so the pair
+    pass reads and writes cached lines (the grains' indices are otherwise random)."""
+    n = len(s)
+    nc = max(1, int(math.sqrt(n)))
+    c = np.minimum((np.mod(s, 1.0) * nc).astype(np.int64), nc - 1)
+    # serpentine rows: the last cell of a row is next to the first of the next one
+    cx = np.where(c[:, 1] % 2 == 0, c[:, 0], nc - 1 - c[:, 0])
+    return np.lexsort((cx, c[:, 1]))
 
 
 def _balance(s, box, radii, alpha, p):
