@@ -171,3 +171,23 @@ def test_declared_zero_modes_are_zero_modes():
         np.testing.assert_allclose(Z.reshape(len(Z), -1) @ Z.reshape(len(Z), -1).T,
                                    np.eye(len(Z)), atol=1e3 * EPS)
     assert linalg.declared_zero_modes(generate_network(5, 5, seed=0).framework()) is None
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_compiled_rank_mod_p_equals_the_numpy_reference(seed):
+    from isostat.elastic import linalg
+    rng = np.random.default_rng(seed)
+    p = linalg.EXACT_RANK_PRIMES[seed % 3]
+    # a product of thin random factors: rank known (r), entries large, with zero columns,
+    # and a sparse banded block (the pattern exact_rank eliminates)
+    r = int(rng.integers(1, 30))
+    a = rng.integers(-1000, 1000, (60, r)) @ rng.integers(-1000, 1000, (r, 45))
+    a[:, rng.integers(0, 45, 5)] = 0
+    band = np.zeros((50, 50), dtype=np.int64)
+    for i in range(50):
+        for j in range(max(0, i - 3), min(50, i + 4)):
+            if rng.random() < 0.5:
+                band[i, j] = int(rng.integers(-(2**40), 2**40))
+    for m in (a, band, np.zeros((3, 4), dtype=np.int64)):
+        assert linalg._rank_mod_p(m, p) == linalg._rank_mod_p_numpy(m, p)
+    assert linalg._rank_mod_p(a, p) == np.linalg.matrix_rank(a.astype(float)) == r

@@ -47,6 +47,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from isostat._validate import UnsupportedValueError
+from isostat.elastic import _linalg_kernels as _lk
 from isostat.elastic.framework import Framework
 
 __all__ = [
@@ -315,7 +316,13 @@ def numerical_rank(M) -> int:
 # --------------------------------------------------------------------------- exact rank
 
 def _rank_mod_p(M: np.ndarray, p: int) -> int:
-    """Rank of an int64 matrix modulo the prime ``p < 2^31`` (Gaussian elimination)."""
+    """Rank of an int64 matrix modulo the prime ``p < 2^31`` (Gaussian elimination, the
+    compiled kernel :func:`isostat.elastic._linalg_kernels.rank_mod_p`)."""
+    return int(_lk.rank_mod_p(np.array(M, dtype=np.int64) % p, p))
+
+
+def _rank_mod_p_numpy(M: np.ndarray, p: int) -> int:
+    """:func:`_rank_mod_p` in plain NumPy (the slow reference the kernel is tested against)."""
     M = np.array(M, dtype=np.int64) % p
     rows, cols = M.shape
     r = 0
