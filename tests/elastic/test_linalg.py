@@ -5,14 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from isostat import packing
+from isostat.elastic import linalg
+from isostat.elastic.framework import Framework
 from isostat.elastic.linalg import compatibility_matrix, maxwell_count, rigid_body_modes
 from isostat.elastic.system import stiffness_matrix
-from isostat.elastic import linalg
-from isostat import packing
 from isostat.lattice import pantograph
-from isostat.rigidity import analysis as rigidity
-from isostat.elastic.framework import Framework
 from isostat.lattice.network import generate_network
+from isostat.rigidity import analysis as rigidity
 
 EPS = np.finfo(float).eps
 #: Finite-difference step of the length-change check, and its O(h) tolerance.
@@ -175,7 +175,6 @@ def test_declared_zero_modes_are_zero_modes():
 
 @pytest.mark.parametrize("seed", range(4))
 def test_compiled_rank_mod_p_equals_the_numpy_reference(seed):
-    from isostat.elastic import linalg
     rng = np.random.default_rng(seed)
     p = linalg.EXACT_RANK_PRIMES[seed % 3]
     # a product of thin random factors: rank known (r), entries large, with zero columns,

@@ -50,6 +50,26 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   skin cannot win much.
   (Measured under a load of 14-20 on 2 cores, in one process: the ratios, not the absolute
   microseconds, are the finding.)
+* **Memory order** (kept): the caller (:func:`isostat.packing.isotropic._relax`) hands the
+  grains to :func:`fire_barostat` in cell order (cells of ~1 d, rows of cells in serpentine
+  order), re-sorted before every chunk of ``FIRE_CHUNK_STEPS`` steps.  The force pass over a
+  jammed packing's pair list (2.7 pairs per grain) went from 45.8 to 35.2 ns per grain at
+  N = 16384 and is unchanged at N = 4096 (32.2 against 34.4: 4096 grains fit in L2 either way);
+  load ~3.7 on 2 cores, one process, ``_forces_power`` called 200 times.
+* **Kick fused into the mixing pass** (kept): ``|v + dt F / m|^2`` comes from three sums the
+  force pass accumulates anyway (``Σ v^2``, ``Σ v · F / m``, ``Σ F^2 / m^2``), so a step has one
+  pass over the grains fewer.  With the memory order: the first 20,000 FIRE steps at
+  N = 4096 (the relaxation of the random state, rebuild-heavy) take 0.96 of the time, and at
+  N = 1000 (seeds 1-5, whole generations) a step takes 0.81 of the time (load ~5).
+* **Step counts are chaotic**: both changes alter only the order of floating-point sums, yet
+  the FIRE trajectory through the marginal final stage diverges and its length with it (N = 1000
+  seeds 1-5: 41,518 / 44,721 / 78,471 / 23,559 / 44,344 steps against 42,160 / 45,434 / 26,635 /
+  47,735 / 31,497 before; N = 4096 seed 1: 75,430 against 126,609).  A step-count difference
+  between two codes on a few seeds is therefore no evidence of a better method.  The ladder's
+  settings were tried on the same footing (N = 1000, seeds 1-5, total steps; 193,461 with the
+  defaults): ``LADDER_FACTOR`` 3 207,746, 100 357,278; ``LADDER_TOL`` 1e-1 559,079, 1e-3
+  204,739, 1e-4 173,408 (0.90: inside the chaos above, not established);
+  ``LADDER_START_PRESSURE`` 1e-3 331,265.  The defaults stay.
 """
 
 from __future__ import annotations
