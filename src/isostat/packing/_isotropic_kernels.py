@@ -60,7 +60,10 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   force pass accumulates anyway (``Σ v^2``, ``Σ v · F / m``, ``Σ F^2 / m^2``), so a step has one
   pass over the grains fewer.  With the memory order: the first 20,000 FIRE steps at
   N = 4096 (the relaxation of the random state, rebuild-heavy) take 0.96 of the time, and at
-  N = 1000 (seeds 1-5, whole generations) a step takes 0.81 of the time (load ~5).
+  N = 1000 (seeds 1-5, whole generations) a step takes 0.81 of the time (load ~5); at
+  N = 16384 on a packing jammed at p = 1e-3, 3,000 steps toward 1e-4 (1-2 rebuilds), a whole
+  step takes 45.9-46.8 against 50.2-50.5 ns per grain (0.92; load ~0.5).  The wall time at
+  large N is the step count, not the step.
 * **Step counts are chaotic**: both changes alter only the order of floating-point sums, yet
   the FIRE trajectory through the marginal final stage diverges and its length with it (N = 1000
   seeds 1-5: 41,518 / 44,721 / 78,471 / 23,559 / 44,344 steps against 42,160 / 45,434 / 26,635 /
