@@ -6,6 +6,8 @@ The folders are the architecture (``docs/architecture.md``); these rules keep th
 * ``rigidity/`` imports only ``elastic/``, ``ensemble/`` and the base modules;
 * ``ensemble/`` (the engine, which knows only the task protocol) imports only the base modules;
 * ``lattice/`` and ``packing/`` never import each other;
+* ``lattice3d/`` (the 3D pile) may import ``lattice/``'s generic helpers, ``lattice/`` never
+  imports it, and ``packing/`` and ``lattice3d/`` never import each other;
 * no library subpackage imports ``plot/``, ``figures/`` or ``cli/``;
 * ``figures/`` and ``cli/`` use no ``_``-prefixed name of another subpackage;
 * the base modules (``io``, ``stats``, ``_validate``, ``_random``, ``_progress``) import no subpackage.
@@ -23,7 +25,7 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "isostat"
 SUBPACKAGES = sorted(p.name for p in PACKAGE.iterdir() if (p / "__init__.py").exists())
-LIBRARY = {"lattice", "elastic", "rigidity", "ensemble", "packing"}
+LIBRARY = {"lattice", "lattice3d", "elastic", "rigidity", "ensemble", "packing"}
 PRESENTATION = {"plot", "figures", "cli"}
 #: Which subpackages each may import (besides itself and the base modules).
 ALLOWED = {
@@ -31,8 +33,9 @@ ALLOWED = {
     "ensemble": set(),
     "rigidity": {"elastic", "ensemble"},
     "lattice": {"elastic", "rigidity", "ensemble"},
+    "lattice3d": {"lattice", "elastic", "rigidity", "ensemble"},
     "packing": {"elastic", "rigidity", "ensemble"},
-    "plot": {"lattice", "elastic", "rigidity", "packing"},
+    "plot": {"lattice", "lattice3d", "elastic", "rigidity", "packing"},
     "figures": set(SUBPACKAGES) - {"cli"},
     "cli": set(SUBPACKAGES),
 }

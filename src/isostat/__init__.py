@@ -12,6 +12,8 @@ The folders are the architecture:
 ``lattice``         the paper's model: triangular lattice, generation, exact
                     engine, observables, response, stress, pantographs, ladder,
                     instability
+``lattice3d``       the 3D pile on the body-centred lattice (model §9): generation,
+                    exact engine, observables
 ``elastic``         generic bar-joint frameworks: linear algebra, solvers
 ``rigidity``        pebble game, incremental sweep, rigidity percolation
 ``ensemble``        the engine: disorder ensembles, checkpoints, executors

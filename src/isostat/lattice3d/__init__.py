@@ -26,7 +26,8 @@ _API = {
                 "framework_arrays", "to_framework", "incoming_forces"],
     "observables": ["SusceptibilityTask3D", "DistributionTask3D", "estimated_resources",
                     "susceptibility_profile", "force_distribution", "zero_force_share",
-                    "histogram_field", "growth_rate"],
+                    "histogram_field", "growth_rate", "GrowthRate",
+                    "ForceDistribution3D"],
     "rational": ["ExactPile", "generate_exact", "displacements_exact"],
 }
 
