@@ -7,6 +7,7 @@ import argparse
 import isostat
 from isostat import ensemble, lattice
 from isostat._validate import check_probability
+from isostat.cli import _dim3
 from isostat.cli._common import (add_ensemble_arguments, check_outputs, emit_json,
                                  ensemble_options, float_list, int_at_least, int_list,
                                  nonnegative_int, null_reason, positive_int, sweep_of, warn)
@@ -40,6 +41,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "shift (default: 0.3..0.9 of the mean log10 cutoff at each h)")
     p.add_argument("--bins-per-decade", type=positive_int, default=4,
                    help="histogram bins per decade of |dy|")
+    _dim3.add_dim_argument(p)
     add_ensemble_arguments(p)
     p.add_argument("--save", metavar="PATH", help="write PATH.npz + PATH.json (histograms)")
     p.add_argument("--json", action="store_true")
@@ -49,6 +51,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def estimate(args: argparse.Namespace):
     """``(ResourceEstimate, what, parameter)`` of this run, before it (isostat.cli._sweep)."""
+    if args.dim == 3:
+        return _dim3.estimate(args, "distribution")
     try:
         est = lattice.observables.estimated_resources(args.width, args.height, args.samples,
                                                       distribution=True)
@@ -59,7 +63,10 @@ def estimate(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
-    lattice.Lattice(args.width, args.height)
+    if args.dim == 3:
+        _dim3.check_point(args)
+    else:
+        lattice.Lattice(args.width, args.height)
     check_probability("p_sym", args.p_sym)
     heights = sorted(set(args.heights))
     if not heights or heights[0] < 1 or heights[-1] > args.height - 2:
@@ -67,6 +74,8 @@ def run(args: argparse.Namespace) -> int:
                          f"got {args.heights}")
     if args.save is not None:
         check_outputs(files=[("--save", args.save + ".npz"), ("--save", args.save + ".json")])
+    if args.dim == 3:
+        return _dim3.run_distribution(args, heights, _check_fit_window)
     # Each realisation's own histograms: every error below is bootstrapped over realisations.
     task = lattice.DistributionTask(args.width, args.height, tuple(heights), p_sym=args.p_sym,
                                     bins_per_decade=args.bins_per_decade, sample_histograms=True)
@@ -311,7 +320,10 @@ def _explain(args, task, rows, d, growth) -> str | None:
 
 def check(args: argparse.Namespace) -> None:
     """Validate one point's parameters (a sweep checks every point before running any)."""
-    lattice.Lattice(args.width, args.height)
+    if args.dim == 3:
+        _dim3.check_point(args)
+    else:
+        lattice.Lattice(args.width, args.height)
     check_probability("p_sym", args.p_sym)
     if max(args.heights) > args.height - 2 or min(args.heights) < 1:
         raise ValueError(f"--heights must lie in [1, {args.height - 2}] (row 1 + h < H) at "

@@ -282,6 +282,83 @@ DISTRIBUTION = _command({
 }, ["width", "height", "samples", "seed", "p_sym", "heights", "log10_cutoff_growth_per_row",
     "rho", "rho_err", "seconds"], "P_h(dy) over the influence cone at chosen heights (model §5).")
 
+SUSCEPTIBILITY_3D = _command({
+    "width": _t(INT, "sites per layer edge W (W x W x H)"),
+    "height": _t(INT, "layers H (boundary layers 0-1 included)"),
+    "ov": _t(NUM, "density of overconstraints O_v (0: the exact engine)"),
+    "p_sym": _t(NUM, "probability of an oblique triple (model §9)"),
+    "samples": _t(INT, "disorder realisations"), "seed": _t(INT, "master seed"),
+    "dim": _t(INT, "dimension: 3 (the body-centred pile of model §9)", minimum=3, maximum=3),
+    "Dz_mean": _t(NUM, "<D_z>, D_z = sum over free sites of dz^2 (null when beyond float64: "
+                       "use log10_Dz_mean)"),
+    "Dz_median": _t(NUM, "median of D_z"),
+    "log10_Dz_mean": _t(NUM, "log10 <D_z>"),
+    "Dz_sem": _t(NUM, "standard error of the mean <D_z> (same units as D_z)"),
+    "log10_Dz_mean_err": _t(NUM, "uncertainty of log10_Dz_mean in decades: "
+                                 "Dz_sem / (<D_z> ln 10)"),
+    "log10_Dz_median": _t(NUM, "log10 of the median D_z"),
+    "mean_log10_Dz": _t(NUM, "<log10 D_z> over samples with D_z > 0 (typical value)"),
+    "std_log10_Dz": _t(NUM, "standard deviation of log10 D_z over those samples"),
+    "D_mean": _t(NUM, "<D>, D = sum |delta|^2"), "log10_D_mean": _t(NUM, "log10 <D>"),
+    "zero_fraction": _t(NUM, "fraction of samples with D_z = 0", minimum=0, maximum=1),
+    "log10_Dz_mean_ci95": dict(PAIR, description="95% percentile-bootstrap interval of "
+                                                 "log10 <D_z> (decades)"),
+    "log10_Dz_growth_per_layer": _t(NUM, "slope of log10 <sum of dz^2 over one layer> against "
+                                         "the layer, along the pile, over growth_layers "
+                                         "(decades per layer)"),
+    "log10_Dz_growth_per_layer_err": _t(NUM, "its error, bootstrapped over realisations"),
+    "growth_layers": dict(_INTS, description="first and last layer of that fit (H/4 .. H-1)"),
+    "zero_force_share": _t(NUM, "mean share of support bonds that carry exactly zero force",
+                           minimum=0, maximum=1),
+    "oblique_fraction": _t(NUM, "mean share of free sites on an oblique triple (p_sym in "
+                                "expectation)", minimum=0, maximum=1),
+    "solver": _t(STR, "exact (the 3D exact streaming engine)"),
+    "max_residual": _t(NUM, "largest relative mismatch of the boundary reaction and the total "
+                            "weight"),
+    "untrusted_samples": _t(INT, "samples that failed a trust check (0 for the exact engine)"),
+    **_ENSEMBLE, "seconds": _t(NUM, "wall time of this invocation (s)"),
+}, ["width", "height", "ov", "p_sym", "samples", "seed", "dim", "Dz_mean", "log10_Dz_mean",
+    "Dz_sem", "log10_Dz_mean_err", "log10_Dz_mean_ci95", "D_mean", "zero_fraction",
+    "log10_Dz_growth_per_layer", "zero_force_share", "solver", "untrusted_samples", "seconds"],
+    "isostat susceptibility --dim 3: D_z = sum dz^2 of the boundary shift (0, 0, 1) of site "
+    "(W//2, W//2, 1) in the 3D pile (model §9), O_v = 0.")
+
+_HEIGHT_ROW_3D = {"type": "object", "required": ["h", "cone_sites", "zero_weight", "theta",
+                                                 "theta_err", "fit_window", "log10_cutoff"],
+                  "properties": {
+                      "h": _t(INT, "height above the perturbed site (layers)"),
+                      "cone_sites": _t(INT, "cone sites pooled: min(h + 1, W)^2 x samples "
+                                            "(the square pyramid of the Q directions)"),
+                      "zero_weight": _t(NUM, "fraction of cone sites with dz = 0 exactly"),
+                      "theta": _t(NUM, "exponent of P_h(|dz|) ~ |dz|^-theta, dz > 0"),
+                      "theta_err": _t(NUM, "standard error of theta"),
+                      "theta_negative": _t(NUM, "the same for dz < 0"),
+                      "theta_negative_err": _t(NUM, "its standard error"),
+                      "theta_reason": _t([STR, "null"], "why theta is null"),
+                      "theta_negative_reason": _t([STR, "null"], "why theta_negative is null"),
+                      "fit_window": dict(PAIR, description="log10 |dz| limits of the fit"),
+                      "log10_cutoff": _t(NUM, "mean over samples of log10 max |dz| of the "
+                                              "layer (delta_M(h))"),
+                      "log10_cutoff_err": _t(NUM, "its standard error (decades)"),
+                      "positive_fraction": _t(NUM, "fraction of moving sites with dz > 0")}}
+
+DISTRIBUTION_3D = _command({
+    "width": _t(INT, "sites per layer edge W"), "height": _t(INT, "layers H"),
+    "samples": _t(INT, "disorder realisations"), "seed": _t(INT, "master seed"),
+    "p_sym": _t(NUM, "probability of an oblique triple"),
+    "dim": _t(INT, "dimension: 3", minimum=3, maximum=3),
+    "heights": {"type": "array", "items": _HEIGHT_ROW_3D, "description": "one row per height h"},
+    "log10_cutoff_growth_per_layer": _t(NUM, "slope of log10 delta_M(h) against h "
+                                             "(decades/layer)"),
+    "log10_cutoff_growth_per_layer_err": _t(NUM, "its standard error"),
+    "log10_cutoff_growth_per_layer_reason": _t([STR, "null"], "why the growth rate is null"),
+    "zero_force_share": _t(NUM, "mean share of support bonds that carry exactly zero force",
+                           minimum=0, maximum=1),
+    "seconds": _t(NUM, "wall time (s)"),
+}, ["width", "height", "samples", "seed", "p_sym", "dim", "heights",
+    "log10_cutoff_growth_per_layer", "zero_force_share", "seconds"],
+    "isostat distribution --dim 3: P_h(dz) over the influence cone of the 3D pile (model §9).")
+
 LADDER = _command({
     "length": _t(INT, "cells L"), "ov": _t(NUM, "probability of a diagonal per cell"),
     "samples": _t(INT, "realisations"), "seed": _t(INT, "master seed"),
@@ -566,14 +643,18 @@ SWEEP = {"$schema": "https://json-schema.org/draft/2020-12/schema", "type": "obj
 SCHEMAS = {"susceptibility": SUSCEPTIBILITY, "crossover": CROSSOVER, "distribution": DISTRIBUTION,
            "ladder": LADDER, "percolation": PERCOLATION, "packing": PACKING, "analyze": ANALYZE,
            "network": NETWORK, "rigidity": RIGIDITY, "instability": INSTABILITY, "info": INFO,
-           "sweep": SWEEP}
+           "sweep": SWEEP, "susceptibility --dim 3": SUSCEPTIBILITY_3D,
+           "distribution --dim 3": DISTRIBUTION_3D}
 
 #: Schema of a command without its own entry: the envelope only.
 GENERIC = _command({}, [], "A command without a detailed schema yet: the envelope only.")
 
 
-def schema_for(command: str) -> dict:
-    """The schema of ``isostat <command> --json`` (the bare envelope if none is written)."""
+def schema_for(command: str, dim: int = 2) -> dict:
+    """The schema of ``isostat <command> --json`` (the bare envelope if none is written);
+    ``dim=3``: of ``isostat <command> --dim 3 --json`` (records with ``dim: 3``)."""
+    if dim == 3:
+        return SCHEMAS.get(f"{command} --dim 3", GENERIC)
     return SCHEMAS.get(command, GENERIC)
 
 

@@ -8,6 +8,7 @@ import math
 import isostat
 from isostat import elastic, ensemble, lattice
 from isostat._validate import check_int, check_probability
+from isostat.cli import _dim3
 from isostat.cli._common import (add_ensemble_arguments, emit_json, ensemble_options, int_at_least,
                                  nonnegative_int, null_reason, positive_int, sweep_of, warn)
 
@@ -47,6 +48,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="elastic solves with the exact stiffness and double-double iterative "
                         "refinement (accurate near the isostatic limit, e.g. O_v < 0.01 at "
                         "large H; about 1.5x the time; default: plain float64)")
+    _dim3.add_dim_argument(p)
     add_ensemble_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
@@ -55,6 +57,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def estimate(args: argparse.Namespace):
     """``(ResourceEstimate, what, parameter)`` of this run, before it (isostat.cli._sweep)."""
+    if args.dim == 3:
+        return _dim3.estimate(args, "susceptibility")
     try:
         est = lattice.observables.estimated_resources(args.width, args.height, args.samples,
                                                       ov=float(args.ov))
@@ -67,6 +71,8 @@ def estimate(args: argparse.Namespace):
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
+    if args.dim == 3:
+        return _dim3.run_susceptibility(args)
     lattice.Lattice(args.width, args.height)               # validates width and height
     ov = check_probability("ov", args.ov)
     check_probability("p_sym", args.p_sym)
@@ -161,6 +167,8 @@ def _fmt(log10_value: float) -> str:
 
 def check(args: argparse.Namespace) -> None:
     """Validate one point's parameters (a sweep checks every point before running any)."""
+    if args.dim == 3:
+        return _dim3.check_point(args)
     lattice.Lattice(args.width, args.height)
     check_probability("ov", args.ov)
     check_probability("p_sym", args.p_sym)
