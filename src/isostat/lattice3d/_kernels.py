@@ -84,6 +84,8 @@ def _tables():
 
 
 _G, _P = _tables()
+_GF = _G.ravel().copy()
+_PF = _P.ravel().copy()
 
 
 @njit(cache=True)
@@ -109,16 +111,28 @@ def generate_layers(W, r_top, r_bottom, key_c, key_ov, p_sym, ov, weight, fD, fQ
         for j in range(W):
             ja = _wrap(j - pu + 1, W)      # upper site whose Q(., -) lands here
             jb = _wrap(j - pu, W)          # upper site whose Q(., +) lands here
+            # one-dimensional row views: the inner loop then indexes with one integer
+            # (four-index accesses cost more integer work than the rule itself)
+            q0 = fQ[up1, 0, ja]
+            q1 = fQ[up1, 1, ja]
+            q2 = fQ[up1, 2, jb]
+            q3 = fQ[up1, 3, jb]
+            dd = fD[up2, j]
+            oD = fD[slot, j]
+            oQ0 = fQ[slot, 0, j]
+            oQ1 = fQ[slot, 1, j]
+            oQ2 = fQ[slot, 2, j]
+            oQ3 = fQ[slot, 3, j]
             for i in range(W):
                 ia = _wrap(i - pu + 1, W)  # upper site whose Q(-, .) lands here
                 ib = _wrap(i - pu, W)      # upper site whose Q(+, .) lands here
-                f0 = fQ[up1, 0, ja, ia]
-                f1 = fQ[up1, 1, ja, ib]
-                f2 = fQ[up1, 2, jb, ia]
-                f3 = fQ[up1, 3, jb, ib]
+                f0 = q0[ia]
+                f1 = q1[ib]
+                f2 = q2[ia]
+                f3 = q3[ib]
                 gx = 0.5 * ((f1 + f3) - (f0 + f2))
                 gy = 0.5 * ((f2 + f3) - (f0 + f1))
-                fz = (-weight - fD[up2, j, i]) - 0.5 * ((f0 + f1) + (f2 + f3))
+                fz = (-weight - dd[i]) - 0.5 * ((f0 + f1) + (f2 + f3))
                 s = np.uint64(base + j * W + i)
                 h = splitmix64(key_c, s)
                 # the rule, branch free (the choice is random: a branch on it is mispredicted
@@ -128,27 +142,30 @@ def generate_layers(W, r_top, r_bottom, key_c, key_ov, p_sym, ov, weight, fD, fQ
                 d1 = gx + gy
                 c0 = 1 + (np.int64(d0 > 0.0) | (np.int64(d0 == 0.0) & bit1))
                 c1 = 3 * (1 - (np.int64(d1 > 0.0) | (np.int64(d1 == 0.0) & bit1)))
-                c_obl = c1 if (h & _ONE) == 1 else c0
+                plane = np.int64(h & _ONE)
+                c_obl = c0 + (c1 - c0) * plane
                 ax = abs(gx)
                 ay = abs(gy)
                 cx = 5 - np.int64(gx > 0.0)
                 cy = 7 - np.int64(gy > 0.0)
                 use_y = np.int64(ay > ax) | (np.int64(ay == ax) & bit1)
-                c_v = cy if use_y == 1 else cx
+                c_v = cx + (cy - cx) * use_y
                 if ax == 0.0 and ay == 0.0:
                     c_v = 4 + np.int64((h >> _ONE) & _THREE)
-                c = c_obl if uniform53(h) < p_sym else c_v
+                obl = np.int64(uniform53(h) < p_sym)
+                c = c_v + (c_obl - c_v) * obl      # integer blends: no branch to mispredict
                 nfz = -fz
-                o0 = (_G[c, 0, 0] * nfz + _G[c, 0, 1] * gx) + _G[c, 0, 2] * gy
-                o1 = (_G[c, 1, 0] * nfz + _G[c, 1, 1] * gx) + _G[c, 1, 2] * gy
-                o2 = (_G[c, 2, 0] * nfz + _G[c, 2, 1] * gx) + _G[c, 2, 2] * gy
-                o3 = (_G[c, 3, 0] * nfz + _G[c, 3, 1] * gx) + _G[c, 3, 2] * gy
-                o4 = (_G[c, 4, 0] * nfz + _G[c, 4, 1] * gx) + _G[c, 4, 2] * gy
-                fD[slot, j, i] = o0
-                fQ[slot, 0, j, i] = o1
-                fQ[slot, 1, j, i] = o2
-                fQ[slot, 2, j, i] = o3
-                fQ[slot, 3, j, i] = o4
+                t = c * 15                  # _GF[c * 15 + 3 k + term] = _G[c, k, term]
+                o0 = (_GF[t] * nfz + _GF[t + 1] * gx) + _GF[t + 2] * gy
+                o1 = (_GF[t + 3] * nfz + _GF[t + 4] * gx) + _GF[t + 5] * gy
+                o2 = (_GF[t + 6] * nfz + _GF[t + 7] * gx) + _GF[t + 8] * gy
+                o3 = (_GF[t + 9] * nfz + _GF[t + 10] * gx) + _GF[t + 11] * gy
+                o4 = (_GF[t + 12] * nfz + _GF[t + 13] * gx) + _GF[t + 14] * gy
+                oD[i] = o0
+                oQ0[i] = o1
+                oQ1[i] = o2
+                oQ2[i] = o3
+                oQ3[i] = o4
                 stats[c] += 1
                 stats[9] += 3
                 # the two unused bonds hold exact zeros: the rest are the supports' zeros
@@ -215,6 +232,8 @@ def propagate_layers(W, r_lo, r_hi, packed, pack_row0, X, Y, Z, exps, i0, j0, re
     threshold = 2.0 ** rescale_log2
     mx = np.zeros(W, dtype=np.bool_)
     my = np.zeros(W, dtype=np.bool_)
+    il = np.zeros(W, dtype=np.int64)
+    jl = np.zeros(W, dtype=np.int64)
     keep = store.shape[0] > 0
     for r in range(r_lo, r_hi + 1):
         p = r & 1
@@ -224,29 +243,65 @@ def propagate_layers(W, r_lo, r_hi, packed, pack_row0, X, Y, Z, exps, i0, j0, re
         e1 = exps[lo1]
         factor = 2.0 ** (exps[lo2] - e1)
         row = r - pack_row0
+        # Only the influence cone moves (its sites' supports lie in the cones below), and
+        # the cone grows upwards, so the ring slot's other entries are zeros already; the
+        # cone is visited in site order, so its sums equal whole-layer sums bit for bit
+        # (the skipped terms are exact zeros).
+        h = r - 1
+        ni = 0
+        nj = 0
+        for i in range(W):
+            d = (2 * i + p - 2 * i0 - 1) % (2 * W)
+            if d > W:
+                d -= 2 * W
+            mx[i] = abs(d) <= h
+            if mx[i]:
+                il[ni] = i
+                ni += 1
+            d = (2 * i + p - 2 * j0 - 1) % (2 * W)
+            if d > W:
+                d -= 2 * W
+            my[i] = abs(d) <= h
+            if my[i]:
+                jl[nj] = i
+                nj += 1
         top = 0.0
-        for j in range(W):
+        for jj in range(nj):
+            j = jl[jj]
             jm = _wrap(j + p - 1, W)
             jp = _wrap(j + p, W)
-            for i in range(W):
+            xm = X[lo1, jm]
+            ym = Y[lo1, jm]
+            zm = Z[lo1, jm]
+            xp = X[lo1, jp]
+            yp = Y[lo1, jp]
+            zp = Z[lo1, jp]
+            z2 = Z[lo2, j]
+            xo = X[slot, j]
+            yo = Y[slot, j]
+            zo = Z[slot, j]
+            prow = packed[row]
+            for ii in range(ni):
+                i = il[ii]
                 im = _wrap(i + p - 1, W)
                 ip = _wrap(i + p, W)
                 sl = j * W + i
-                c = (packed[row, sl >> 1] >> (4 * (sl & 1))) & 15
-                q0 = (-X[lo1, jm, im] - Y[lo1, jm, im]) - Z[lo1, jm, im]
-                q1 = (X[lo1, jm, ip] - Y[lo1, jm, ip]) - Z[lo1, jm, ip]
-                q2 = (-X[lo1, jp, im] + Y[lo1, jp, im]) - Z[lo1, jp, im]
-                q3 = (X[lo1, jp, ip] + Y[lo1, jp, ip]) - Z[lo1, jp, ip]
-                zd = Z[lo2, j, i] * factor
-                x = (((_P[c, 0, 0] * q0 + _P[c, 0, 1] * q1) + _P[c, 0, 2] * q2)
-                     + _P[c, 0, 3] * q3) + _P[c, 0, 4] * zd
-                y = (((_P[c, 1, 0] * q0 + _P[c, 1, 1] * q1) + _P[c, 1, 2] * q2)
-                     + _P[c, 1, 3] * q3) + _P[c, 1, 4] * zd
-                z = (((_P[c, 2, 0] * q0 + _P[c, 2, 1] * q1) + _P[c, 2, 2] * q2)
-                     + _P[c, 2, 3] * q3) + _P[c, 2, 4] * zd
-                X[slot, j, i] = x
-                Y[slot, j, i] = y
-                Z[slot, j, i] = z
+                c = (prow[sl >> 1] >> (4 * (sl & 1))) & 15
+                q0 = (-xm[im] - ym[im]) - zm[im]
+                q1 = (xm[ip] - ym[ip]) - zm[ip]
+                q2 = (-xp[im] + yp[im]) - zp[im]
+                q3 = (xp[ip] + yp[ip]) - zp[ip]
+                zd = z2[i] * factor
+                t = c * 15                  # _PF[c * 15 + 5 v + term] = _P[c, v, term]
+                x = (((_PF[t] * q0 + _PF[t + 1] * q1) + _PF[t + 2] * q2)
+                     + _PF[t + 3] * q3) + _PF[t + 4] * zd
+                y = (((_PF[t + 5] * q0 + _PF[t + 6] * q1) + _PF[t + 7] * q2)
+                     + _PF[t + 8] * q3) + _PF[t + 9] * zd
+                z = (((_PF[t + 10] * q0 + _PF[t + 11] * q1) + _PF[t + 12] * q2)
+                     + _PF[t + 13] * q3) + _PF[t + 14] * zd
+                xo[i] = x
+                yo[i] = y
+                zo[i] = z
                 m = max(abs(x), max(abs(y), abs(z)))
                 if m > top:
                     top = m
@@ -254,50 +309,42 @@ def propagate_layers(W, r_lo, r_hi, packed, pack_row0, X, Y, Z, exps, i0, j0, re
         if top > threshold:
             k = math.frexp(top)[1]
             scale = 2.0 ** (-k)
-            for j in range(W):
-                for i in range(W):
+            for jj in range(nj):
+                j = jl[jj]
+                for ii in range(ni):
+                    i = il[ii]
                     X[slot, j, i] *= scale
                     Y[slot, j, i] *= scale
                     Z[slot, j, i] *= scale
             e = e1 + k
         exps[slot] = e
         layer_exp[r] = e
-        h = r - 1
-        for i in range(W):
-            d = (2 * i + p - 2 * i0 - 1) % (2 * W)
-            if d > W:
-                d -= 2 * W
-            mx[i] = abs(d) <= h
-            d = (2 * i + p - 2 * j0 - 1) % (2 * W)
-            if d > W:
-                d -= 2 * W
-            my[i] = abs(d) <= h
         sz = 0.0
         sxy = 0.0
         zmax = 0.0
-        nc = 0
         nz = 0
         npos = 0
-        for j in range(W):
-            for i in range(W):
-                z = Z[slot, j, i]
-                x = X[slot, j, i]
-                y = Y[slot, j, i]
+        for jj in range(nj):
+            j = jl[jj]
+            xo = X[slot, j]
+            yo = Y[slot, j]
+            zo = Z[slot, j]
+            for ii in range(ni):
+                i = il[ii]
+                z = zo[i]
+                x = xo[i]
+                y = yo[i]
                 sz += z * z
                 sxy += x * x + y * y
                 az = abs(z)
                 if az > zmax:
                     zmax = az
-                if mx[i] and my[j]:
-                    nc += 1
-                    if z == 0.0:
-                        nz += 1
-                    elif z > 0.0:
-                        npos += 1
+                nz += np.int64(z == 0.0)
+                npos += np.int64(z > 0.0)
         sum_z2[r] = math.log2(sz) + 2 * e if sz > 0.0 else -np.inf
         sum_xy2[r] = math.log2(sxy) + 2 * e if sxy > 0.0 else -np.inf
         max_z[r] = _log2_abs(zmax, e) if zmax > 0.0 else -np.inf
-        n_cone[r] = nc
+        n_cone[r] = ni * nj
         n_zero[r] = nz
         n_pos[r] = npos
         hi = hist_state[0]
@@ -324,8 +371,10 @@ def propagate_layers(W, r_lo, r_hi, packed, pack_row0, X, Y, Z, exps, i0, j0, re
                         hist_neg[hi, b] += 1
             hist_state[0] = hi + 1
         if keep:
-            for j in range(W):
-                for i in range(W):
+            for jj in range(nj):
+                j = jl[jj]
+                for ii in range(ni):
+                    i = il[ii]
                     store[r, j, i, 0] = X[slot, j, i]
                     store[r, j, i, 1] = Y[slot, j, i]
                     store[r, j, i, 2] = Z[slot, j, i]

@@ -33,7 +33,8 @@ from isostat.lattice.exact import histogram_edges
 from isostat.lattice3d.exact import stream_plan, stream_realisation
 from isostat.lattice3d.geometry import N_BOUNDARY_LAYERS, SUPPORTS, Lattice3D
 from isostat.lattice3d.network import Pile
-from isostat.stats import bootstrap, growth_rate as _fit_growth
+from isostat.stats import bootstrap
+from isostat.stats import growth_rate as _fit_growth
 
 __all__ = ["SusceptibilityTask3D", "DistributionTask3D", "estimated_resources",
            "susceptibility_profile", "growth_rate", "GrowthRate", "force_distribution",
