@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+import isostat.lattice3d.exact as ex
 from isostat.lattice3d.exact import displacements, stream_plan, stream_realisation
 from isostat.lattice3d.geometry import N_BOUNDARY_LAYERS, SUPPORTS
 from isostat.lattice3d.network import generate_pile
@@ -159,3 +160,14 @@ def test_non_isostatic_piles_are_refused_with_a_reason():
 def test_stream_bad_input_names_the_parameter(kwargs, match):
     with pytest.raises(ValueError, match=match):
         stream_realisation(4, 8, **kwargs)
+
+
+def test_cutting_the_layers_into_kernel_calls_changes_nothing(monkeypatch):
+    kwargs = dict(seed=4, rescale_log2=3, hist_heights=(5, 30))
+    whole = stream_realisation(6, 40, **kwargs)
+    monkeypatch.setattr(ex, "_CHUNK_SITES", 3 * 36)          # three layers per kernel call
+    cut = stream_realisation(6, 40, **kwargs)
+    for name in ("log10_Dz", "layer_log10_sum_dz2", "layer_zero", "config_counts",
+                 "zero_force_bonds", "boundary_reaction", "log2_scale"):
+        assert np.array_equal(getattr(whole, name), getattr(cut, name)), name
+    assert np.array_equal(whole.histograms.positive, cut.histograms.positive)
