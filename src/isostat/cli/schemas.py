@@ -234,8 +234,9 @@ _HEIGHT_ROW = {"type": "object", "required": ["h", "cone_sites", "zero_weight", 
                    "theta_bootstrap_err": _t(NUM, "error of theta bootstrapped over "
                                                   "realisations (the independent unit)"),
                    "theta_window_syst": _t(NUM, "window systematic of theta: largest change "
-                                                "over shifted fit windows (fractions 0.24..0.96 "
-                                                "of the mean log10 cutoff)"),
+                                                "over fit windows 0.6 of the mean log10 cutoff "
+                                                "wide whose lower edge runs from 0.15 to 0.30 "
+                                                "of it"),
                    "zero_weight_err": _t(NUM, "standard error of zero_weight over "
                                               "realisations"),
                    "zero_weight_moving": _t(NUM, "weight at dy = 0 over the realisations whose "
@@ -262,7 +263,7 @@ DISTRIBUTION = _command({
                    "log10 h fitted over every whole decade of dy inside the theta fit windows "
                    "of at least two heights (one intercept per decade)"),
     "rho_err": _t(NUM, "error of rho bootstrapped over realisations"),
-    "rho_window_syst": _t(NUM, "window systematic of rho (the same shifted windows as theta)"),
+    "rho_window_syst": _t(NUM, "window systematic of rho (the same family of windows as theta)"),
     "rho_heights": {"type": "array", "items": {"type": "integer"},
                     "description": "heights that enter the rho fit"},
     "rho_prefactor": _t(NUM, "exponent of the amplitude A_h of P_h = A_h dy^-theta_h (each "

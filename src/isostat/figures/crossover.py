@@ -28,6 +28,8 @@ from isostat.lattice.crossover import CrossoverTask, crossover_ensembles, summar
 NUMBER = 13
 NAME = "crossover"
 TITLE = "The saturation length of the isostatic transition, l(O_v)"
+#: The figure of Moukarzel (1998) this one reproduces (numbered as in the paper).
+PAPER_FIGURE = "beyond the paper"
 PRESETS = {
     "test": {"ovs": [0.1, 0.3], "heights": [5, 8, 12], "samples": 4, "width_ratio": 1.0,
              "seed": 12, "n_boot": 20},
@@ -164,30 +166,36 @@ def report(workdir: Path):
         "saturation", "For any O_v > 0, D_y saturates at a finite plateau as H grows",
         [Measured(f"O_v = {p.ov:g}: ℓ", p.saturation_length, p.saturation_length_err, n,
                   "free rows", 1) for p in st.points],
-        claims.fraction_holds(sat, len(st.points), what="O_v values with H_max ≥ 2ℓ"))
+        # a curve that has not saturated by the largest H is undecided, not a counterexample
+        claims.fraction_holds(sat, len(st.points), partly=1 / max(1, len(st.points)),
+                              otherwise="inconclusive", what="O_v values with H_max ≥ 2ℓ"))
     c_mf = Claim.judged(
-        "nu_mean_field", "(mean field, the paper's §4) ℓ ∝ O_v^-1/2", [m_nu, m_syst],
-        claims.within(st.nu, st.nu_err, st.mean_field_nu, systematic=syst))
+        "nu_mean_field", "ℓ ∝ O_v^-1/2, the exponent of the paper's mean-field argument "
+        "(made for the ladder)", [m_nu, m_syst],
+        claims.within(st.nu, st.nu_err, st.mean_field_nu, systematic=syst), kind="our check")
     c_lt = Claim.judged(
-        "nu_ladder_typical", "(our comparison) ℓ scales like the exact ladder's typical decay "
-        "length, O_v^-0.67", [m_nu, m_syst],
-        claims.within(st.nu, st.nu_err, st.ladder_nu_typical, systematic=syst))
+        "nu_ladder_typical", "ℓ scales like the exact ladder's typical decay length, "
+        "O_v^-0.67", [m_nu, m_syst],
+        claims.within(st.nu, st.nu_err, st.ladder_nu_typical, systematic=syst),
+        kind="our check")
     c_lm = Claim.judged(
-        "nu_ladder_mean", "(our comparison) the mean curve's ℓ scales like the ladder's mean "
-        "decay length, O_v^-0.86", [m_nu_mean, m_syst],
-        claims.within(st.nu_mean, st.nu_mean_err, st.ladder_nu_mean, systematic=syst))
+        "nu_ladder_mean", "The mean curve's ℓ scales like the ladder's mean decay length, "
+        "O_v^-0.86", [m_nu_mean, m_syst],
+        claims.within(st.nu_mean, st.nu_mean_err, st.ladder_nu_mean, systematic=syst),
+        kind="our check")
     rms = st.collapse_rms
-    rule = (f"rms distance ≤ {COLLAPSE_RMS:g}: yes, ≤ {2 * COLLAPSE_RMS:g}: partly, else no "
-            "(decades relative to the plateau)")
+    rule = (f"rms distance ≤ {COLLAPSE_RMS:g}: yes, ≤ {2 * COLLAPSE_RMS:g}: inconclusive, "
+            "else no (decades relative to the plateau)")
     if not math.isfinite(rms):
         collapse = claims.not_comparable("no finite ℓ and plateau to scale by", rule)
     else:
         collapse = claims.Judgement("yes" if rms <= COLLAPSE_RMS else
-                                    "partly" if rms <= 2 * COLLAPSE_RMS else "no", rule,
+                                    "inconclusive" if rms <= 2 * COLLAPSE_RMS else "no", rule,
                                     f"rms {rms:.3f} over {len(st.points)} curves")
     c_col = Claim.judged(
-        "collapse", "(our check) log D_y / log D_max is one function of H/ℓ for all O_v",
-        [Measured("rms distance from 1 − exp(−x)", rms, math.nan, n, digits=3)], collapse)
+        "collapse", "log D_y / log D_max is one function of H/ℓ for all O_v",
+        [Measured("rms distance from 1 − exp(−x)", rms, math.nan, n, digits=3)], collapse,
+        kind="our check")
     table = (c_sat, c_mf, c_lt, c_lm, c_col)
     untrusted = sum(p.untrusted_samples for p in st.points)
     sentences = [
@@ -196,23 +204,35 @@ def report(workdir: Path):
                  f"realisations per point, every solve accurate (exact stiffness and "
                  f"double-double refinement; {untrusted} untrusted)."),
         says(c_sat, yes="Every curve reaches its plateau within the heights computed ({reason}).",
-             partly="Most curves reach their plateau ({reason}); the others need larger H.",
-             no="Several curves do not reach a plateau within the heights computed ({reason}).",
+             partly="Some curves reach their plateau ({reason}); the others need larger H.",
+             inconclusive="No curve reaches its plateau within the heights computed "
+                          "({reason}).",
+             no="",
              not_comparable="Saturation cannot be judged ({reason})."),
         says(c_mf, yes="ν agrees with mean field's 1/2 ({reason}).",
-             partly="ν is marginally compatible with mean field's 1/2 ({reason}).",
+             partly="ν is 1/2 only within the fit-range systematic ({reason}).",
+             inconclusive="ν is two to three combined errors from mean field's 1/2 "
+                          "({reason}).",
              no="ν differs from mean field's 1/2 ({reason}).",
              not_comparable="ν could not be measured ({reason})."),
         says(c_lt, yes="ν agrees with the ladder's typical 0.67 ({reason}).",
-             partly="ν is marginally compatible with the ladder's typical 0.67 ({reason}).",
+             partly="ν is the ladder's typical 0.67 only within the fit-range systematic "
+                    "({reason}).",
+             inconclusive="ν is two to three combined errors from the ladder's typical 0.67 "
+                          "({reason}).",
              no="ν differs from the ladder's typical 0.67 ({reason}).",
              not_comparable="ν could not be measured ({reason})."),
         says(c_lm, yes="The mean curve's ν agrees with the ladder's mean 0.86 ({reason}).",
-             partly="The mean curve's ν is marginally compatible with 0.86 ({reason}).",
+             partly="The mean curve's ν is 0.86 only within the fit-range systematic "
+                    "({reason}).",
+             inconclusive="The mean curve's ν is two to three combined errors from 0.86 "
+                          "({reason}).",
              no="The mean curve's ν differs from the ladder's mean 0.86 ({reason}).",
              not_comparable="The mean curve's ν could not be measured ({reason})."),
         says(c_col, yes="The curves collapse onto 1 − exp(−(H−2)/ℓ) ({reason}).",
-             partly="The collapse is approximate ({reason}).",
+             partly="",
+             inconclusive="The collapse is approximate: the rms distance lies between the "
+                          "tolerance and twice it ({reason}).",
              no="The curves do not collapse onto one form ({reason}).",
              not_comparable="The collapse cannot be judged ({reason})."),
     ]

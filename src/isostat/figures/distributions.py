@@ -20,11 +20,14 @@ from isostat.figures._style import note_samples, pyplot, save_figure
 from isostat.figures.data import load_data, save_data
 from isostat.lattice import observables
 from isostat.lattice.observables import DistributionTask, analyse_distribution
+from isostat.lattice.scaling import WINDOW_SHIFTS, WINDOW_SYSTEMATIC_TEXT
 from isostat.stats import bootstrap, growth_rate, histogram_power_law, mean_sem, pooled_count_error
 
 NUMBER = 5
 NAME = "distributions"
 TITLE = "Power-law distribution of induced displacements at O_v = 0"
+#: The figure of Moukarzel (1998) this one reproduces (numbered as in the paper).
+PAPER_FIGURE = "Fig. 9 b"
 #: The paper's fit: h = 2000, 1e10 < δy < 1e30, θ = 0.98; weight 0.47 at δy = 0.
 PAPER_WINDOW = (10.0, 30.0)
 PAPER_THETA = 0.98
@@ -32,11 +35,13 @@ PAPER_ZERO_WEIGHT = 0.47
 #: Scaled fit window (fractions of the mean log10 cutoff) where the paper's is out of reach:
 #: the paper's 1e10..1e30 at a cutoff of ~1e33 is 0.3..0.9 of it.
 WINDOW_FRACTION = (0.3, 0.9)
-#: Windows refitted to estimate the window systematic (the largest |θ_shifted − θ|).
-PAPER_WINDOW_SHIFTS = ((8, 28), (12, 32), (10, 25), (15, 30), (10, 20), (20, 30))
-#: The scaled-window shifts are the paper-window shifts in units of a cutoff of 10^33.3
-#: (where 1e10..1e30 is 0.3..0.9), so both cases probe the same relative displacement.
-FRACTION_SHIFTS = tuple((lo / 33.3, hi / 33.3) for lo, hi in PAPER_WINDOW_SHIFTS)
+#: Windows refitted for the window systematic (the largest |θ_w − θ| over them): the
+#: family of :data:`isostat.lattice.scaling.WINDOW_SHIFTS` (the nominal width, lower edge
+#: over the range where the power law holds), as fractions of the mean log10 cutoff ...
+FRACTION_SHIFTS = WINDOW_SHIFTS
+#: ... and, where the paper's window is reached, the same windows in decades at the paper's
+#: cutoff 10^33.3 (where 1e10..1e30 is 0.3..0.9 of it).
+PAPER_WINDOW_SHIFTS = tuple((lo * 33.3, hi * 33.3) for lo, hi in WINDOW_SHIFTS)
 #: "Approximately symmetric": the share of moving sites with δy > 0 is within this of 1/2.
 SYMMETRY_TOLERANCE = 0.05
 #: Bootstrap replicates (over realisations) and the resampling seed.
@@ -127,18 +132,13 @@ def _theta_claim_numbers(a, m, rows) -> dict:
 
 
 def theta_judgement(theta: float, err: float, syst: float):
-    """Verdict on θ = 0.98: "yes" when the statistical error alone covers the difference
-    (2σ), "partly" when only the window systematic makes it do so, "no" otherwise."""
-    stat = C.within(theta, err, PAPER_THETA)
-    tot = C.within(theta, err, PAPER_THETA, systematic=syst if math.isfinite(syst) else 0.0,
-                   partly=C.YES_SIGMA)
-    verdict = ("yes" if stat.verdict == "yes" else
-               "partly" if tot.verdict == "yes" else "no")
-    rule = (f"yes if |θ − {PAPER_THETA}| ≤ {C.YES_SIGMA:g}σ_stat (bootstrap over "
-            f"realisations); partly if only ≤ {C.YES_SIGMA:g}·sqrt(σ_stat² + σ_window²) "
-            "(σ_window: largest change of θ over shifted fit windows); no otherwise")
-    return C.Judgement(verdict, rule, f"statistical: {stat.reason}; with the window "
-                                      f"systematic: {tot.reason}")
+    """Verdict on θ = 0.98 where the paper's window is reached (:func:`claims.within` with
+    the window systematic): "yes" when the statistical error alone covers the difference
+    (2σ), "partly" when only the window systematic makes it do so, "inconclusive" within
+    3σ of both, "no" otherwise."""
+    j = C.within(theta, err, PAPER_THETA, systematic=syst if math.isfinite(syst) else 0.0)
+    return C.Judgement(j.verdict, j.rule + f"; σ_stat: bootstrap over realisations; "
+                                           f"systematic: {WINDOW_SYSTEMATIC_TEXT}", j.reason)
 
 
 def _bin_errors(a, k: int, key: str, prefix: str = "sample_", suffix: str = "") -> np.ndarray:
@@ -233,13 +233,23 @@ def build_report(a, m):
     else:
         where = (f"on the reachable window 10^{t['window'][0]:.1f}..10^{t['window'][1]:.1f} "
                  f"({WINDOW_FRACTION[0]:g}–{WINDOW_FRACTION[1]:g} of log10 δ_M) at "
-                 f"h = {t['height']}; the paper's window 1e10..1e30 needs a cutoff beyond "
-                 f"1e30 (here 10^{top.log10_cutoff:.1f})")
+                 f"h = {t['height']}")
     theta_m = (C.Measured(f"θ (h = {t['height']}, bootstrap over realisations)", t["theta"],
                           t["err"], n),
-               C.Measured("window systematic (spread over shifted windows)", t["syst"],
-                          samples=n))
-    if math.isfinite(t["theta"]) and math.isfinite(t["err"]):
+               C.Measured("window systematic (largest change over the window family)",
+                          t["syst"], samples=n))
+    if not t["reach"]:
+        # The paper's θ is a fit at h ≈ 2000 on 1e10..1e30; ours at a smaller height on a
+        # scaled window is another quantity (θ depends on h: figure 12), not a test of it.
+        j = C.not_comparable(
+            f"the paper's window 1e10 < δy < 1e30 (at h ≈ 2000) is not reached: the largest "
+            f"height here, h = {t['height']}, has a cutoff of 10^{top.log10_cutoff:.1f}; θ "
+            f"measured {where}" if math.isfinite(t["theta"]) else
+            f"no power-law fit possible at h = {t['height']}: cutoff "
+            f"10^{top.log10_cutoff:.1f} too small for a window",
+            rule="compared with the paper's θ only on the paper's window 1e10..1e30 (a cutoff "
+                 "beyond 1e30); then " + theta_judgement(1.0, 0.1, 0.0).rule)
+    elif math.isfinite(t["theta"]) and math.isfinite(t["err"]):
         j = theta_judgement(t["theta"], t["err"], t["syst"])
         j = C.Judgement(j.verdict, j.rule, j.reason + f"; fitted {where}")
     else:
@@ -300,11 +310,17 @@ def build_report(a, m):
                yes="θ = {value:.3f} ± {error:.3f} matches the paper's 0.98 within its "
                    "statistical error ({reason}).",
                partly="θ = {value:.3f} ± {error:.3f} differs from the paper's 0.98 beyond "
-                      "its statistical error, by less than the spread over fit windows "
+                      "its statistical error, by less than the window systematic "
                       "({reason}).",
+               inconclusive="θ = {value:.3f} ± {error:.3f} lies between two and three "
+                            "combined errors from the paper's 0.98 ({reason}).",
                no="θ = {value:.3f} ± {error:.3f} differs from the paper's 0.98 beyond the "
                   "statistical and window errors ({reason}).",
-               not_comparable="θ cannot be measured at this size ({reason})."),
+               not_comparable=(f"Our θ here is {C.fmt_pm(t['theta'], t['err'], 3)} (window "
+                               f"systematic {t['syst']:.3f}), but it is not set against the "
+                               "paper's 0.98: {reason}. Figure 12 measures θ(h) up to larger "
+                               "heights." if math.isfinite(t["theta"]) else
+                               "θ cannot be measured at this size ({reason}).")),
         S(f"The fit's own error (Poisson weights, every site taken as independent, inflated "
           f"by √(χ²/dof)) is {t['poisson_err']:.2g}; the bootstrap over realisations gives "
           f"{t['err']:.2g}."
@@ -312,8 +328,10 @@ def build_report(a, m):
         C.says(c_zero,
                yes="The weight at δy = 0 is the paper's 0.47 within errors at every measured "
                    "height ({reason}).",
-               partly="The weight at δy = 0 is near the paper's 0.47 at every measured height, "
-                      "within errors at some ({reason}).",
+               partly="The weight at δy = 0 is the paper's 0.47 within errors at some "
+                      "measured heights and undecided at the others ({reason}).",
+               inconclusive="The weight at δy = 0 is neither clearly the paper's 0.47 nor "
+                            "clearly not at the measured heights ({reason}).",
                no="The weight at δy = 0 is not the paper's 0.47 at every measured height "
                   "({reason}).",
                not_comparable="The weight at δy = 0 could not be measured ({reason})."),
@@ -323,15 +341,17 @@ def build_report(a, m):
         C.says(c_sym,
                yes="Positive and negative displacements are equally frequent to within "
                    f"{SYMMETRY_TOLERANCE:g} ({{reason}}).",
-               partly="The sign balance cannot be decided at this ensemble size "
-                      "({reason}).",
+               partly="",
+               inconclusive="The sign balance cannot be decided at this ensemble size "
+                            "({reason}).",
                no=f"The sign imbalance exceeds {SYMMETRY_TOLERANCE:g} ({{reason}}).",
                not_comparable="No site moves, so symmetry is undefined."),
         C.says(c_growth,
                yes="log10 δ_M grows linearly with h ({value:.4f} ± {error:.4f} per row): the "
                    "cutoff grows exponentially.",
-               partly="The growth of log10 δ_M is not resolved ({value:.4f} ± {error:.4f} per "
-                      "row).",
+               partly="",
+               inconclusive="The growth of log10 δ_M is not resolved ({value:.4f} ± "
+                            "{error:.4f} per row).",
                no="log10 δ_M does not grow with h ({value:.4f} ± {error:.4f} per row).",
                not_comparable="The cutoff could not be measured."),
         S("Note h ≤ H − 2 on an H-row system with the perturbation on row 1, so the top "

@@ -26,6 +26,8 @@ from isostat.stats import bootstrap_log10_mean, growth_rate, mean_sem, summarize
 NUMBER = 4
 NAME = "divergence"
 TITLE = "Exponential divergence of the susceptibility at O_v = 0"
+#: The figure of Moukarzel (1998) this one reproduces (numbered as in the paper).
+PAPER_FIGURE = "Fig. 9 a"
 PRESETS = {
     "test": {"heights": [12, 24, 50], "samples": 6, "seed": 4, "fit_min_height": 12},
     "quick": {"heights": [12, 24, 50, 100, 200, 400], "samples": 60, "seed": 4,
@@ -132,14 +134,15 @@ def report(workdir: Path):
         claims.fits_line(fm.chi2_dof, fm.n_points - 2))
     c_typ = Claim.judged(
         "typical_rate",
-        "(our check, not the paper's claim) the disorder average <D_y> the paper plots grows "
-        "at the rate of a typical realisation, <log10 D_y>",
+        "The disorder average <D_y> the paper plots grows at the rate of a typical "
+        "realisation, <log10 D_y>",
         [m_mean, m_typ,
          Measured(f"log10 <D_y> − log10 median D_y at H = {last['H']}",
                   last["log10_mean"] - last["log10_median"], math.nan, last["n"], "decades", 1),
          Measured(f"fraction of realisations with D_y = 0 at H = {last['H']}",
                   last["zero_fraction"], math.nan, last["n"], digits=3)],
-        claims.within(fm.slope, fm.slope_err, ft.slope, target_error=ft.slope_err, digits=4))
+        claims.within(fm.slope, fm.slope_err, ft.slope, target_error=ft.slope_err, digits=4),
+        kind="our check")
     table = (c_growth, c_form, c_typ)
     n = r["n"]
     sentences = [
@@ -148,16 +151,22 @@ def report(workdir: Path):
                  f"lines are weighted fits for {window}, and the legend quotes the same fits."),
         says(c_growth, yes="log10 <D_y> grows by {value:.4f} ± {error:.4f} decades per row: "
                            "D_y grows exponentially with system size.",
-             partly="The growth of log10 <D_y> with H is not resolved beyond two errors.",
+             partly="",
+             inconclusive="The growth of log10 <D_y> with H is not resolved beyond two errors "
+                          "({reason}).",
              no="log10 <D_y> does not grow with H here.",
              not_comparable="The growth with H cannot be judged ({reason})."),
         says(c_form, yes="A straight line describes log10 <D_y> within its errors ({reason}).",
-             partly="A straight line describes log10 <D_y> only marginally ({reason}): the "
-                    "points scatter about it more than their errors.",
+             partly="",
+             inconclusive="The χ² test neither accepts nor rejects a straight line through "
+                          "log10 <D_y> ({reason}): the points scatter about it somewhat more "
+                          "than their errors.",
              no="log10 <D_y> is not a straight line in H within its errors ({reason}).",
              not_comparable="Too few heights in the fit window to test the form."),
         says(c_typ, yes="The typical value grows at the same rate as the mean ({reason}).",
-             partly="The typical value grows at a rate close to the mean's ({reason}).",
+             partly="",
+             inconclusive="The typical and the mean rates differ by two to three errors, "
+                          "which does not decide ({reason}).",
              no="The mean grows at a different rate from the typical value ({reason}): "
                 "<D_y> is dominated by rare realisations.",
              not_comparable="The two rates cannot be compared ({reason})."),

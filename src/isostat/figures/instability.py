@@ -33,6 +33,8 @@ from isostat.stats import growth_rate, mean_sem, weighted_linear_fit
 NUMBER = 11
 NAME = "instability"
 TITLE = "The instability itself: critical overloads, rearrangement cascades, perturbed packings"
+#: The figure of Moukarzel (1998) this one reproduces (numbered as in the paper).
+PAPER_FIGURE = "no figure of the paper (its §4.2 text); packings beyond the paper"
 
 PRESETS = {
     "test": {"heights": [10, 16], "samples": 4, "overloads": [1e-3, 1.0],
@@ -342,20 +344,25 @@ def report(workdir: Path):
         claims.at_most(hf.slope, hf.slope_err, 0.0, digits=4))
     c_rate = Claim.judged(
         "rate_equals_cutoff_growth",
-        "(implied by the response identity f_b = Σ_i W_i δy_i^(b)) the critical overload "
-        "falls with depth at the rate the displacement cutoff δ_M(h) grows",
+        "The critical overload falls with depth at the rate the displacement cutoff δ_M(h) "
+        "grows (our reading of the response identity f_b = Σ_i W_i δy_i^(b))",
         [Measured(f"fall of <log10 Δw_c(depth)> (depths {fit.depth_min}–{fit.depth_max}, "
                   f"H = {hmax})", fit.rate, fit.rate_err, fit.samples, "decades/row", 4),
          Measured(f"growth of <log10 δ_M(h)> (h = {int(r['cutoff_h'][0])}–"
                   f"{int(r['cutoff_h'][-1])}, same H)", r["cutoff_rate"], r["cutoff_rate_err"],
                   n["profile"], "decades/row", 4)],
         claims.within(fit.rate, fit.rate_err, r["cutoff_rate"],
-                      target_error=r["cutoff_rate_err"], digits=4))
+                      target_error=r["cutoff_rate_err"], digits=4), kind="our check")
+    rate_sigma = math.hypot(fit.rate_err, r["cutoff_rate_err"])
+    # the smallest relative difference of the two rates this test would see at 2σ
+    rate_resolution = (2 * rate_sigma / abs(r["cutoff_rate"])
+                       if math.isfinite(rate_sigma) and r["cutoff_rate"] else math.nan)
+    rate_test = (f"the test's σ = {rate_sigma:.4f} decades/row combines the depth fit "
+                 f"({fit.samples} realisations) and the cutoff growth ({n['profile']} "
+                 f"realisations); at 2σ it resolves only differences above "
+                 f"{100 * rate_resolution:.0f} % of the rate")
     dw_small = min(m["overloads"])
     cs = r["cascade"][dw_small]
-    d_first, d_last = cs["ldepth"][0], cs["ldepth"][-1]
-    grow = float(d_last[0] - d_first[0])
-    grow_err = float(math.hypot(*np.nan_to_num([d_first[1], d_last[1]])))
     c_cascade = Claim.judged(
         "tiny_overload_rearranges",
         f"Isostatic piles reorganise on the slightest change in load: a fixed tiny overload "
@@ -364,7 +371,8 @@ def report(workdir: Path):
          for h, (d, e) in zip(H.astype(int), cs["ldepth"])]
         + [Measured(f"fraction of piles with a loaded contact opened, H = {hmax}",
                     cs["lfraction"][-1], math.nan, n["pile"], digits=2)],
-        claims.at_least(grow, grow_err, 0.0, digits=1))
+        claims.ordered([d for d, _ in cs["ldepth"]], [e for _, e in cs["ldepth"]],
+                       increasing=True, labels=[f"H = {h}" for h in H.astype(int)]))
     ov0, ov1 = r["ov"][0.0], r["ov"][m["ov"]]
     Ho = [int(h) for h in m["ov_heights"]]
     if len(Ho) > 1:
@@ -418,26 +426,32 @@ def report(workdir: Path):
                  "it into tension falls exponentially with pile height ({value:.4f} ± "
                  "{error:.4f} decades per row), so large piles rearrange under vanishing "
                  "overloads.",
-             partly="The critical overload of a top site decreases with H, but by less than "
-                    "two errors.",
+             partly="",
+             inconclusive="The critical overload of a top site is not resolved to decrease "
+                          "with H: the slope is within two errors of zero ({reason}).",
              no="The critical overload of a top site does not decrease with H here.",
              not_comparable="The critical overload cannot be judged ({reason})."),
         says(c_rate,
-             yes="Its fall with depth matches the growth of the displacement cutoff in the "
-                 "same piles ({reason}), as the response identity implies.",
-             partly="Its fall with depth is close to the growth of the displacement cutoff in "
-                    "the same piles ({reason}).",
+             yes="Its fall with depth and the growth of the displacement cutoff in the same "
+                 "piles are equal within two combined errors ({reason}); " + rate_test + ".",
+             partly="",
+             inconclusive="Its fall with depth and the growth of the displacement cutoff in "
+                          "the same piles differ by two to three combined errors ({reason}); "
+                          + rate_test + ".",
              no="Its fall with depth differs from the growth of the displacement cutoff in "
                 "the same piles ({reason}): the critical overload follows the largest "
                 "response of one bond, the cutoff the largest displacement of a row.",
              not_comparable="The two rates cannot be compared ({reason})."),
         says(c_cascade,
-             yes="A fixed tiny overload opens loaded contacts deeper in taller piles (the "
-                 "reach grows from the smallest to the tallest pile by {reason} rows).",
-             partly="A fixed tiny overload opens loaded contacts somewhat deeper in taller "
-                    "piles, within two errors ({reason}).",
-             no="A fixed tiny overload does not open loaded contacts deeper in taller piles "
-                "here ({reason}).",
+             yes="A fixed tiny overload opens loaded contacts deeper in every taller pile "
+                 "({reason}).",
+             partly="A fixed tiny overload opens loaded contacts deeper in taller piles only "
+                    "at some steps of H; at the others the reach does not change beyond two "
+                    "errors ({reason}).",
+             inconclusive="No step of H changes the depth reached by a fixed tiny overload "
+                          "beyond two errors ({reason}).",
+             no="A fixed tiny overload opens loaded contacts less deep in some taller pile "
+                "than in a smaller one ({reason}).",
              not_comparable="The cascade cannot be judged ({reason})."),
         Sentence("With unit weights many grains sit at exact ties of the rule and carry a "
                  "zero-force contact; any overload flips them (no force jump), so even Δw → 0 "
@@ -447,8 +461,9 @@ def report(workdir: Path):
                  "(docs/model.md §9)."),
         says(c_ov,
              yes="With overconstraints the loaded openings grow less with H ({reason}).",
-             partly="With overconstraints the loaded openings do not grow measurably "
-                    "differently with H at these small sizes ({reason}).",
+             partly="",
+             inconclusive="With overconstraints the loaded openings do not grow measurably "
+                          "differently with H at these small sizes ({reason}).",
              no="With overconstraints the loaded openings grow more with H at these small "
                 "sizes ({reason}): the elastic response spreads beyond the isostatic cone.",
              not_comparable="Overconstraints cannot be judged here ({reason})."),
@@ -459,6 +474,7 @@ def report(workdir: Path):
              yes="Every stiff packing rearranged under the small extra weight.",
              partly="Some of the stiff packings rearranged under the small extra weight "
                     "(rearranged: {reason}).",
+             inconclusive="",
              no=f"At N = {m['grains']} grains the stiff packings did not rearrange under the "
                 "small extra weight (rearranged: {reason}), although their displacements are "
                 "amplified: at this size the perturbation is below what they need to "

@@ -21,6 +21,8 @@ from isostat.lattice.ladder import (U_FLOOR, LadderTask, decay_exponent, gap_dec
 NUMBER = 1
 NAME = "ladder"
 TITLE = "Ladder toy model: decay of induced displacements, exact versus mean field"
+#: The figure of Moukarzel (1998) this one reproduces (numbered as in the paper).
+PAPER_FIGURE = "Fig. 6 (the ladder toy model)"
 PRESETS = {
     "test": {"length": 40, "ov": [0.05, 0.2], "samples": 6, "lengths_ov0": [10, 20],
              "seed": 1},
@@ -187,19 +189,20 @@ def report(workdir: Path):
         tuple(C.Measured(f"D(L = {int(x)})", d, math.nan, 1, digits=6) for x, d in zip(L, D)),
         C.fraction_holds(n_exact, len(L), what=f"lengths with D = L to {D_EXACT_RTOL:g}"))
     solved = C.Claim.judged(
-        "solved", "(method) every realisation is solved to float64 accuracy",
+        "solved", "Every realisation is solved to float64 accuracy",
         (C.Measured("untrusted realisations", untrusted, math.nan, n * len(fits), digits=0),
          C.Measured("max relative residual", max(f["max_residual"] for f in fits), math.nan,
                     n * len(fits), digits=1)),
-        C.fraction_holds(n * len(fits) - untrusted, n * len(fits), what="realisations"))
+        C.fraction_holds(n * len(fits) - untrusted, n * len(fits), what="realisations"),
+        kind="method check")
     claims = (exponent, diverges, linear, solved)
     S = C.Sentence
     sentences = (
         S("The ladder is solved exactly, realisation by realisation, by a sparse direct "
           "solve of its elastic equations (no mean-field step)."),
         C.says(solved, yes="Every realisation is solved to float64 accuracy ({measurement}).",
-               partly="Some realisations were not solved to float64 accuracy ({reason}).",
-               no="Many realisations were not solved to float64 accuracy ({reason}).",
+               partly="", inconclusive="",
+               no="Not every realisation was solved to float64 accuracy ({reason}).",
                not_comparable=""),
         S("Each diagonal acts on the horizontal displacement of its top site like an on-site "
           "spring of stiffness κ² = 1/3; replacing the random springs by their average gives "
@@ -219,21 +222,25 @@ def report(workdir: Path):
                yes="ξ grows monotonically as O_v falls ({reason}): O_v = 0 is a critical "
                    "point, as the paper says.",
                partly="ξ grows as O_v falls, but not every step is resolved ({reason}).",
+               inconclusive="No step of ξ between neighbouring O_v is resolved beyond two "
+                            "errors ({reason}).",
                no="ξ does not grow monotonically as O_v falls ({reason}).",
                not_comparable="ξ is not measured at enough O_v ({reason})."),
         C.says(linear, yes="At O_v = 0 every top site moves by Δl, so D = L exactly: the "
                            "linear divergence the paper states.",
-               partly="At O_v = 0, D = L only at some lengths ({reason}).",
-               no="At O_v = 0, D is not L ({reason}).", not_comparable=""),
+               partly="", inconclusive="",
+               no="At O_v = 0, D is not L at every length ({reason}).", not_comparable=""),
         C.says(exponent,
                yes="The effective exponent of ξ_mean is {value:.2f} ± {error:.2f}, "
                    "compatible with the mean-field -1/2.",
-               partly="The effective exponent of ξ_mean is {value:.2f} ± {error:.2f}, "
-                      "marginally compatible with the mean-field -1/2 ({reason}).",
+               partly="",
+               inconclusive="The effective exponent of ξ_mean is {value:.2f} ± {error:.2f}: "
+                            "between two and three errors from the mean-field -1/2, so the "
+                            "errors do not decide ({reason}).",
                no=f"ξ diverges faster than O_v^-1/2: effective exponents "
                   f"{em['value']:.2f} ± {em['err']:.2f} (mean) and {et['value']:.2f} ± "
                   f"{et['err']:.2f} (typical) over {window}, drifting towards -1 with "
-                  "logarithmic corrections as O_v → 0 ({{reason}}). The mean-field equation "
+                  "logarithmic corrections as O_v → 0 ({reason}). The mean-field equation "
                   "describes a weakly disordered medium, which this ladder is not; the "
                   "difference is a property of the exact model, not of the solver.",
                not_comparable="The exponent is not measured ({reason})."),

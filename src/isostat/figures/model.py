@@ -23,6 +23,8 @@ from isostat.stats import bootstrap
 NUMBER = 2
 NAME = "model"
 TITLE = "The model: isostatic contact network, forces, influence cone, displacements"
+#: The figure of Moukarzel (1998) this one reproduces (numbered as in the paper).
+PAPER_FIGURE = "Fig. 7 (the model)"
 PRESETS = {
     "test": {"width": 8, "height": 9, "seed": 4, "stats_size": 20, "stats_samples": 4,
              "stats_seed": 1},
@@ -112,7 +114,7 @@ def report(workdir: Path):
                     float(np.max(np.abs(st["reaction_over_weight"] - 1))), math.nan, n,
                     digits=1)),
         C.at_most(max(worst, float(np.max(np.abs(st["reaction_over_weight"] - 1)))), 0.0,
-                  BALANCE_TOL, digits=1))
+                  BALANCE_TOL, digits=1), kind="method check")
     tot = st["n_S"] + st["n_L"] + st["n_R"]
     fs = bootstrap(lambda s_, t_: s_.sum() / t_.sum(), st["n_S"], tot, seed=1)
     fl = bootstrap(lambda s_, t_: s_.sum() / t_.sum(), st["n_L"], tot, seed=1)
@@ -120,7 +122,7 @@ def report(workdir: Path):
     p_s = C.Claim.judged(
         "p_S", "Configuration S is chosen with probability 1/2",
         (C.Measured("fraction of S sites", fs.value, fs.err, n, digits=4),),
-        C.within(fs.value, fs.err, 0.5, digits=4))
+        C.within(fs.value, fs.err, 0.5, digits=4), kind="method check")
     viol = int(st["n_rule_violations"].sum())
     n_lr = int(st["n_L"].sum() + st["n_R"].sum())
     rule = C.Claim.judged(
@@ -128,7 +130,8 @@ def report(workdir: Path):
         (C.Measured("fraction of L sites", fl.value, fl.err, n, digits=4),
          C.Measured("fraction of R sites", fr.value, fr.err, n, digits=4),
          C.Measured("L/R sites against the sign of F_x", viol, math.nan, n, digits=0)),
-        C.fraction_holds(n_lr - viol, n_lr, what="L and R sites on the side of F_x"))
+        C.fraction_holds(n_lr - viol, n_lr, what="L and R sites on the side of F_x"),
+        kind="method check")
     cone = C.Claim.judged(
         "cone", "If a site is shifted, only particles within its cone of influence can be "
                 "displaced",
@@ -146,14 +149,13 @@ def report(workdir: Path):
           "to force; panel (b) the exact displacement field induced by shifting one boundary "
           "site upwards, with its 120° influence cone."),
         C.says(compressive, yes="No bond is tensile in any generated network ({reason}).",
-               partly="A few bonds are tensile ({reason}).", no="Bonds are tensile ({reason}).",
+               partly="", inconclusive="", no="Some bonds are tensile ({reason}).",
                not_comparable=""),
         C.says(positive,
                yes="Every bond carries a nonzero compression.",
-               partly=f"But not every bond carries a nonzero force: {100 * zf.value:.2f} ± "
-                      f"{100 * zf.err:.2f}% of the bonds carry exactly zero ({{reason}}).",
-               no=f"But many bonds carry no force: {100 * zf.value:.2f} ± {100 * zf.err:.2f}% "
-                  "carry exactly zero ({reason}).",
+               partly="", inconclusive="",
+               no=f"But not every bond carries a nonzero force: {100 * zf.value:.2f} ± "
+                  f"{100 * zf.err:.2f}% of the bonds carry exactly zero ({{reason}}).",
                not_comparable=""),
         S((f"All {zero} zero-force bonds are" if zero_v == zero else
            f"{zero_v} of the {zero} zero-force bonds are (the other {zero - zero_v} are not "
@@ -168,20 +170,22 @@ def report(workdir: Path):
           if zero else "No bond carries exactly zero force."),
         C.says(balance, yes="Every site is in equilibrium and the reactions on the rigid "
                             "boundary add up to the total weight, to float64 rounding.",
-               partly="", no="Force balance is violated beyond rounding ({reason}).",
+               partly="", inconclusive="",
+               no="Force balance is violated beyond rounding ({reason}).",
                not_comparable=""),
         C.says(p_s, yes="S is chosen at rate {value:.4f} ± {error:.4f}, the rule's 1/2.",
-               partly="S is chosen at rate {value:.4f} ± {error:.4f}, marginally off 1/2 "
-                      "({reason}).",
+               partly="",
+               inconclusive="S is chosen at rate {value:.4f} ± {error:.4f}, between two and "
+                            "three errors from 1/2 ({reason}).",
                no="S is chosen at rate {value:.4f} ± {error:.4f}, off 1/2 ({reason}).",
                not_comparable=""),
         C.says(rule, yes="Every L and R site sits on the side the sign of F_x prescribes; L and "
                          "R are equally frequent by the rule's mirror symmetry and less "
                          "frequent than S because S is drawn first.",
-               partly="Some L/R sites are on the wrong side of F_x ({reason}).",
-               no="The L/R choice does not follow F_x ({reason}).", not_comparable=""),
+               partly="", inconclusive="",
+               no="Some L/R sites are on the wrong side of F_x ({reason}).", not_comparable=""),
         C.says(cone, yes="No site outside the influence cone moves.",
-               partly="A few sites outside the cone move ({reason}).",
+               partly="", inconclusive="",
                no="Sites outside the cone move ({reason}).",
                not_comparable="Nothing moves in the drawn network."),
     )

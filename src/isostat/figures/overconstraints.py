@@ -32,6 +32,8 @@ from isostat.stats import bootstrap, growth_rate, pooled_count_error
 NUMBER = 6
 NAME = "overconstraints"
 TITLE = "Overconstraints kill criticality: P_h(δy) at O_v = 0.02 versus O_v = 0"
+#: The figure of Moukarzel (1998) this one reproduces (numbered as in the paper).
+PAPER_FIGURE = "Fig. 11"
 #: Force changes below this (units of k ε) are float64 rounding of an exact zero: the
 #: elastic solve of an isostatic network reproduces δf = 0 to ~1e3 ulps of the
 #: displacements it sums (|δ| ≲ 10^2 at these sizes), far below any real change (≥ 1e-4).
@@ -260,9 +262,9 @@ def build_report(a, m):
         int(np.sum(s_iso["trusted"]))
     total = len(a["trusted_ov"]) + len(s_ov["trusted"]) + len(s_iso["trusted"])
     c_trust = C.Claim.judged(
-        "trusted", "(method) every elastic solution is trusted (residual and forward error "
-        "checked)", (M("trusted elastic solutions", trusted, samples=total, digits=0),),
-        C.fraction_holds(trusted, total, what="elastic solutions"))
+        "trusted", "Every elastic solution is trusted (residual and forward error checked)",
+        (M("trusted elastic solutions", trusted, samples=total, digits=0),),
+        C.fraction_holds(trusted, total, what="elastic solutions"), kind="method check")
     claims = (c_bound, c_decrease, c_broader, c_cone, c_uncorr, c_order, c_trust)
 
     S = C.Sentence
@@ -273,20 +275,24 @@ def build_report(a, m):
         C.says(c_bound,
                yes="The cutoff of P_h(δy) grows with h at O_v = 0 and not (or much less) at "
                    f"O_v = {ov:g} ({{reason}}).",
-               partly="The growth rates of the cutoff at the two densities are not resolved "
-                      "apart at this size ({reason}).",
+               partly="",
+               inconclusive="The growth rates of the cutoff at the two densities are not "
+                            "resolved apart at this size ({reason}).",
                no="The overconstrained cutoff grows at least as fast as the isostatic one "
                   "({reason}).",
                not_comparable="The cutoffs could not be measured ({reason})."),
         C.says(c_decrease,
                yes=f"At O_v = {ov:g} the cutoff decreases with h ({{reason}}).",
-               partly=f"At O_v = {ov:g} the cutoff is flat within two standard errors, "
-                      "bounded but not visibly decreasing at this size ({reason}).",
+               partly="",
+               inconclusive=f"At O_v = {ov:g} the cutoff is flat within two standard errors: "
+                            "bounded, but whether it decreases is not decided at this size "
+                            "({reason}).",
                no=f"At O_v = {ov:g} the cutoff still grows with h at this size ({{reason}}).",
                not_comparable="The cutoff could not be measured ({reason})."),
         C.says(c_broader,
                yes="At O_v = 0 the cutoff grows exponentially with h ({reason}).",
-               partly="At O_v = 0 the growth of the cutoff is not resolved ({reason}).",
+               partly="",
+               inconclusive="At O_v = 0 the growth of the cutoff is not resolved ({reason}).",
                no="At O_v = 0 the cutoff does not grow with h ({reason}).",
                not_comparable="The cutoff could not be measured ({reason})."),
         S(f"Panel (c) stretches one bond at the bottom of {m['stress_size']} × "
@@ -299,6 +305,9 @@ def build_report(a, m):
                    "overconstrained ones decay ({reason}).",
                partly="Inside the cone the growth of the isostatic and the decay of the "
                       "overconstrained displacements are not both resolved ({reason}).",
+               inconclusive="Inside the cone neither the growth of the isostatic nor the "
+                            "decay of the overconstrained displacements is resolved "
+                            "({reason}).",
                no="Inside the cone the displacements do not grow at O_v = 0 and decay at "
                   f"O_v = {ov:g} ({{reason}}).",
                not_comparable="The cone displacements could not be compared ({reason})."),
@@ -306,23 +315,23 @@ def build_report(a, m):
                yes="On every isostatic network no other bond's force changes: the elastic "
                    f"solve gives |δf| ≤ {far_iso:.0e} k ε, the rounding of an exact zero, "
                    "drawn as markers at the floor of panel (c), not as data.",
-               partly="A few isostatic networks show force changes above rounding "
-                      "({reason}).",
-               no="Isostatic networks show force changes above rounding ({reason}).",
+               partly="", inconclusive="",
+               no="Some isostatic networks show force changes above rounding ({reason}).",
                not_comparable="No isostatic network was solved."),
         C.says(c_order,
                yes=f"At O_v = {ov:g} the displacements decay faster with h than the stress "
                    "changes ({reason}).",
-               partly=f"At O_v = {ov:g} the decay rates of displacements and stress changes "
-                      "are not resolved apart ({reason}).",
+               partly="",
+               inconclusive=f"At O_v = {ov:g} the decay rates of displacements and stress "
+                            "changes are not resolved apart ({reason}).",
                no=f"At O_v = {ov:g} the stress changes decay faster with h than the "
                   "displacements, the opposite ordering; they are nevertheless non-zero "
                   "far away, where they vanish exactly at O_v = 0 ({reason}).",
                not_comparable="The decay rates could not be measured ({reason})."),
         C.says(c_trust,
                yes="Every elastic solution passed its residual and forward-error checks.",
-               partly="Some elastic solutions failed their checks ({reason}).",
-               no="Many elastic solutions failed their checks ({reason}).",
+               partly="", inconclusive="",
+               no="Some elastic solutions failed their checks ({reason}).",
                not_comparable="No elastic solution was computed."),
     )
     numbers = {"cutoff_growth_ov": g_ov.slope, "cutoff_growth_ov_err": g_ov.slope_err,

@@ -34,6 +34,8 @@ from isostat.stats import bootstrap, mean_sem
 NUMBER = 8
 NAME = "pantographs"
 TITLE = "Pantographs: factor-2 levers, blocked by one redundant bond, and their density"
+#: The figure of Moukarzel (1998) this one reproduces (numbered as in the paper).
+PAPER_FIGURE = "Fig. 10"
 #: Weight increment for the linear stress response Δf_B / Δw_A (forces are linear in weights).
 DELTA_W = 2.0**-10
 #: A free-versus-blocked ratio |δy_A(blocked) / δy_A(free)| below this counts as "blocked".
@@ -421,8 +423,8 @@ def report(workdir: Path):
           "vertical motion. Requiring A to move straight up or down, as in the paper's figure, "
           f"needs {vt['mechanism_size']} sites and {vt['bond_height']} rows."),
         C.says(two, yes="In both, A moves by exactly 2ε (exact rational arithmetic).",
-               partly="Only one of the two constructions moves A by exactly 2ε ({reason}).",
-               no="Neither construction moves A by 2ε ({reason}).", not_comparable=""),
+               partly="", inconclusive="",
+               no="Not both constructions move A by exactly 2ε ({reason}).", not_comparable=""),
         S("Both are completed into strictly compressive networks"
           + ("." if mn["isolated"] and vt["isolated"] else
              " (in the completions some sites outside the mechanism move too, without passing "
@@ -432,8 +434,8 @@ def report(workdir: Path):
                    "Δf_B/Δw_A = ±2, checked by re-solving the stresses"
                    + (", and a single extra grain weight on A would already make a bond "
                       "tensile." if any(tensile) else "."),
-               partly="Δf_B/Δw_A is ±2 in only one construction ({reason}).",
-               no="Δf_B/Δw_A is not ±2 ({reason}).", not_comparable=""),
+               partly="", inconclusive="",
+               no="Δf_B/Δw_A is not ±2 in both constructions ({reason}).", not_comparable=""),
         C.says(blocked,
                yes="One redundant bond between A and the site below turns the mechanism into "
                    "an overconstrained graph: the elastic solution spreads the stretch over it "
@@ -442,8 +444,8 @@ def report(workdir: Path):
                    f"(vertical pantograph: {abs(ratios[1]):.2f}) times as far as without the "
                    "block" + ("; the blocked vertical one even moves the other way."
                               if ratios[1] < 0 else "."),
-               partly="The redundant bond blocks only one of the two pantographs ({reason}).",
-               no="The redundant bond does not block the pantographs ({reason}).",
+               partly="", inconclusive="",
+               no="The redundant bond does not block both pantographs ({reason}).",
                not_comparable=""),
         C.says(density,
                yes=f"In generated isostatic networks such levers are common and their share is "
@@ -453,6 +455,8 @@ def report(workdir: Path):
                partly=f"Such levers are found at every size ({100 * mean[-1]:.2f} ± "
                       f"{100 * se[-1]:.2f}% of bonds at L = {sizes[-1]}), but the share still "
                       "changes with size ({reason}).",
+               inconclusive="The share of pantographs at the largest size is not resolved "
+                            "from zero ({reason}).",
                no="No finite share of pantographs is resolved ({reason}).",
                not_comparable="The share of pantographs is not resolved ({reason})."),
         S(f"Along the displacement front the per-row factor exceeds 1 in "
@@ -464,8 +468,9 @@ def report(workdir: Path):
                yes="Their product grows by {value:.4f} ± {error:.4f} decades per row: "
                    "displacements grow exponentially with height, the multiplicative effect of "
                    "a finite density of pantographs the paper describes.",
-               partly="Their product grows by {value:.4f} ± {error:.4f} decades per row, not "
-                      "resolved from zero at this size.",
+               partly="",
+               inconclusive="Their product grows by {value:.4f} ± {error:.4f} decades per row, "
+                            "not resolved from zero at this size.",
                no="Their product does not grow ({reason}).",
                not_comparable="The growth is not measured ({reason})."),
         S(f"In the same fronts the cutoff δ_M(h) = max |δy| of row h grows by "

@@ -29,6 +29,8 @@ from isostat.stats import bootstrap, jackknife, pooled_count_error, power_law_fi
 NUMBER = 7
 NAME = "response"
 TITLE = "Displacements are stress response functions: <δy> ~ 1/H, <δy²> ~ exp(H), P(f)"
+#: The figure of Moukarzel (1998) this one reproduces (numbered as in the paper).
+PAPER_FIGURE = "no figure of the paper (its §4.2 text and equations)"
 #: Relative rounding of ``Σ_cone δy`` against ``f_b`` above which a height's cone mean is
 #: not trusted (the sum cancels numbers that grow as 10^(0.02 h); beyond H ~ 800 the
 #: float64 sum of the displacements no longer resolves f_b).
@@ -540,15 +542,14 @@ def build_report(a, m):
         C.says(c_exact,
                yes="With unit weights the two are bit-for-bit equal on every bond ({reason}): "
                    "all quantities are dyadic rationals.",
-               partly="With unit weights most but not all bonds agree bit for bit "
-                      "({reason}).",
-               no="With unit weights the two sides differ on many bonds ({reason}).",
+               partly="", inconclusive="",
+               no="With unit weights the two sides are not bit-for-bit equal on every bond "
+                  "({reason}).",
                not_comparable="No bond was checked."),
         C.says(c_round,
                yes="With random weights they agree to rounding ({reason}): δy_i^(b) is the "
                    "response of f_b to an overload on site i.",
-               partly="With random weights the agreement is at the rounding bound "
-                      "({reason}).",
+               partly="", inconclusive="",
                no="With random weights the deviation exceeds rounding ({reason}).",
                not_comparable="The random-weight check is missing."),
         S("Averaged over disorder the cone mean <δy^(b)> is therefore <f_b>/N_cone; <f_b> "
@@ -557,29 +558,34 @@ def build_report(a, m):
         C.says(c_mean,
                yes="The measured exponent is {value:.3f} ± {error:.3f}, the paper's −1 within "
                    "errors ({reason}).",
-               partly="The measured exponent is {value:.3f} ± {error:.3f}, between two and "
-                      "three standard errors from −1 ({reason}).",
+               partly="",
+               inconclusive="The measured exponent is {value:.3f} ± {error:.3f}, between two "
+                            "and three standard errors from −1 ({reason}).",
                no="The measured exponent is {value:.3f} ± {error:.3f}, not −1 ({reason}).",
                not_comparable="The exponent cannot be measured ({reason})."),
         C.says(c_m2,
                yes="The second moment grows exponentially: the typical log10 <δy²> by "
                    "{value:.4f} ± {error:.4f} per row, |δy| by half that in decades.",
-               partly="The growth of the second moment is not resolved ({reason}).",
+               partly="",
+               inconclusive="The growth of the second moment is not resolved ({reason}).",
                no="The second moment does not grow with h at this size ({reason}).",
                not_comparable="The second moment could not be measured."),
         C.says(c_sym,
                yes=f"The mean is a tiny remainder of large positive and negative responses: "
                    f"the share of δy > 0 among moving sites is within {SYMMETRY_TOLERANCE:g} "
                    "of 1/2 ({reason}).",
-               partly="The sign balance is not decided at this ensemble size ({reason}).",
+               partly="",
+               inconclusive="The sign balance is not decided at this ensemble size "
+                            "({reason}).",
                no=f"The sign imbalance exceeds {SYMMETRY_TOLERANCE:g} ({{reason}}).",
                not_comparable="No cone site moves."),
         S(f"At H = {Htop}, {100 * still:.0f} % of the cone sites do not move."),
         C.says(c_neg,
                yes="Most stretched bonds have sites of negative response ({reason}), so a "
                    "positive overload there makes the bond's stress fall.",
-               partly="The share of bonds with a negative response is not resolved from one "
-                      "half ({reason}).",
+               partly="",
+               inconclusive="The share of bonds with a negative response is not resolved "
+                            "from one half ({reason}).",
                no="Fewer than half of the stretched bonds have sites of negative response "
                   "({reason}).",
                not_comparable="No response was measured."),
@@ -588,8 +594,9 @@ def build_report(a, m):
                    f"bond tensile falls from H = {H0} to H = {Htop} ({{reason}}; panel d): "
                    "the isostatic network cannot bear a generic load change without "
                    "rearranging.",
-               partly=f"The change of w_c between H = {H0} and H = {Htop} is not resolved "
-                      "({reason}).",
+               partly="",
+               inconclusive=f"The change of w_c between H = {H0} and H = {Htop} is not "
+                            "resolved ({reason}).",
                no=f"w_c does not fall from H = {H0} to H = {Htop} ({{reason}}).",
                not_comparable="w_c could not be measured."),
         S(f"At H = {', '.join(map(str, untrusted))} the float64 sum Σ_cone δy no longer "
@@ -597,8 +604,10 @@ def build_report(a, m):
           "but not fitted." if untrusted else ""),
         C.says(c_tail,
                yes="Deep in the pile the tail of P(f/<f>) is exponential ({reason}).",
-               partly="Deep in the pile the tail of P(f/<f>) is near-exponential but not "
-                      "within two standard errors of β = 1 ({reason}).",
+               partly="",
+               inconclusive="Deep in the pile the stretched exponent of the tail of P(f/<f>) "
+                            "lies between two and three standard errors from β = 1 "
+                            "({reason}).",
                no="The tail of P(f/<f>) is not exponential at these depths ({reason}).",
                not_comparable="The tail shape is not resolved at this size ({reason})."),
         S(f"The distribution normalised at each depth changes with depth: var(q) "

@@ -29,6 +29,8 @@ from isostat.stats import bootstrap, mean_sem
 NUMBER = 9
 NAME = "rigidity_backbone"
 TITLE = "Rigidity: percolation backbone near p_c, threshold, isostatic contact networks"
+#: The figure of Moukarzel (1998) this one reproduces (numbered as in the paper).
+PAPER_FIGURE = "Figs. 2 and 5"
 PRESETS = {
     "test": {"backbone_size": 16, "pc_sizes": [8, 16, 32], "pc_samples": 30,
              "backbone_samples": 3, "network_size": 12, "network_ov": 0.1, "networks": 3,
@@ -202,8 +204,7 @@ def _pc_claim(C, m, bc):
                            f["p_c"], f["p_c_error"], n, digits=4),
                 C.Measured(f"{bc}: ν", f["nu"], f["nu_error"], n, digits=2))
     paper = (f"Rigidity percolation threshold of the bond-diluted triangular lattice: "
-             f"p_c = {ref} ± {ref_err} (Jacobs & Thorpe 1995, reproduced as a check; {bc} "
-             "boundaries)")
+             f"p_c = {ref} ± {ref_err} (Jacobs & Thorpe 1995; {bc} boundaries)")
     z = abs(f["p_c"] - ref) / math.hypot(f["p_c_error"], ref_err)
     if not f["trusted"]:
         j = C.not_comparable(
@@ -216,7 +217,7 @@ def _pc_claim(C, m, bc):
         syst = f["p_c_systematic"] if math.isfinite(f["p_c_systematic"]) else 0.0
         j = C.within(f["p_c"], f["p_c_error"], ref, target_error=ref_err, systematic=syst,
                      digits=4)
-    return C.Claim.judged(f"p_c_{bc}", paper, measured, j)
+    return C.Claim.judged(f"p_c_{bc}", paper, measured, j, kind="literature check")
 
 
 def _crossing_claim(C, m, bc):
@@ -248,7 +249,7 @@ def _crossing_claim(C, m, bc):
         j = C.Judgement(j.verdict, j.rule + "; only where the measured curves cross",
                         j.reason + f" ({100 * last['bootstrap_fraction']:.0f}% of bootstrap "
                         f"replicates cross; {last['n_sign_changes']} sign change(s))")
-    return C.Claim.judged(f"crossing_{bc}", paper, measured, j)
+    return C.Claim.judged(f"crossing_{bc}", paper, measured, j, kind="literature check")
 
 
 def report(workdir: Path):
@@ -268,7 +269,7 @@ def report(workdir: Path):
         (C.Measured(f"max redundant bonds ({L}×{L})", max(iso["n_redundant"]), math.nan, nnet,
                     digits=0),
          C.Measured("max floppy modes", max(iso["floppy_modes"]), math.nan, nnet, digits=0)),
-        C.fraction_holds(n_iso, nnet, what="networks (pebble game)"))
+        C.fraction_holds(n_iso, nnet, what="networks (pebble game)"), kind="method check")
     third = C.Claim.judged(
         "third_bond", "Each third bond creates an overconstrained subgraph that extends all the "
                       "way down to the rigid boundary",
@@ -303,24 +304,25 @@ def report(workdir: Path):
     sentences = [
         C.says(isostatic, yes="The (2,3) pebble game finds every generated O_v = 0 contact "
                               "network exactly isostatic with respect to the rigid boundary.",
-               partly="Some generated O_v = 0 networks are not isostatic ({reason}).",
-               no="The generated O_v = 0 networks are not isostatic ({reason}).",
+               partly="", inconclusive="",
+               no="Not every generated O_v = 0 network is isostatic ({reason}).",
                not_comparable=""),
         C.says(third, yes="Each overconstrained site adds exactly one redundant bond whose "
                           "Laman circuit reaches the boundary, as the paper states.",
-               partly="Not every overconstrained site adds a redundant bond reaching the "
-                      "boundary ({reason}).",
-               no="Overconstrained sites do not add one boundary-reaching redundant bond "
-                  "each ({reason}).", not_comparable=""),
+               partly="", inconclusive="",
+               no="Not every overconstrained site adds a redundant bond reaching the "
+                  "boundary ({reason}).", not_comparable=""),
         C.says(backbone, yes="For contrast, the bond-diluted triangular lattice at its "
                              "rigidity threshold has a backbone of overconstrained clusters "
                              "joined by cutting bonds (panel a).",
-               partly="", no="The sample's backbone lacks overconstrained clusters or cutting "
-                             "bonds ({reason}).", not_comparable=""),
+               partly="", inconclusive="",
+               no="The sample's backbone lacks overconstrained clusters or cutting "
+                  "bonds ({reason}).", not_comparable=""),
         C.says(stressed, yes="At their thresholds all sampled spanning clusters carry a "
                              "stressed backbone.",
-               partly="Most sampled spanning clusters carry a stressed backbone ({reason}).",
-               no="Few sampled spanning clusters carry a stressed backbone ({reason}).",
+               partly="", inconclusive="",
+               no="Not every sampled spanning cluster carries a stressed backbone "
+                  "({reason}).",
                not_comparable=""),
         S(f"In that sample {m['n_cutting']} of the {len(a['bonds'])} present bonds "
           f"({100 * m['n_cutting'] / max(len(a['bonds']), 1):.0f}%) are cutting bonds, the "
@@ -336,8 +338,12 @@ def report(workdir: Path):
             c, yes=f"Finite-size scaling of the {bc}-boundary thresholds gives "
                    f"p_c = {f['p_c']:.4f} ± {f['p_c_error']:.4f}, the published value.",
             partly=f"Finite-size scaling of the {bc}-boundary thresholds gives "
-                   f"p_c = {f['p_c']:.4f} ± {f['p_c_error']:.4f}, marginally off the published "
-                   "value ({reason}).",
+                   f"p_c = {f['p_c']:.4f} ± {f['p_c_error']:.4f}: off the published value "
+                   "beyond its statistical error, within the drop-smallest-size systematic "
+                   "({reason}).",
+            inconclusive=f"Finite-size scaling of the {bc}-boundary thresholds gives "
+                         f"p_c = {f['p_c']:.4f} ± {f['p_c_error']:.4f}, two to three errors "
+                         "from the published value ({reason}).",
             no=f"Finite-size scaling of the {bc}-boundary thresholds gives "
                f"p_c = {f['p_c']:.4f} ± {f['p_c_error']:.4f}, off the published value "
                "({reason}).",
@@ -347,8 +353,9 @@ def report(workdir: Path):
         sentences.append(C.says(
             c, yes=f"The largest {bc}-boundary pair's measured curves cross at the published "
                    "threshold ({reason}).",
-            partly=f"The largest {bc}-boundary pair's measured curves cross near, but not at, "
-                   "the published threshold ({reason}).",
+            partly="",
+            inconclusive=f"The largest {bc}-boundary pair's measured curves cross two to three "
+                         "errors from the published threshold ({reason}).",
             no=f"The largest {bc}-boundary pair's measured curves cross away from the "
                "published threshold ({reason}): a finite-size shift of the crossing.",
             not_comparable=f"No {bc}-boundary crossing is reported: {{reason}}."))

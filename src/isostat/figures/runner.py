@@ -35,6 +35,7 @@ from __future__ import annotations
 import base64
 import html
 import json
+import re
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -261,6 +262,7 @@ class _Row:
     """One table row: a claim record flattened to text."""
 
     claim_id: str
+    kind: str               # one of claims.KINDS
     paper: str
     measurement: str
     verdict: str            # one of claims.VERDICTS
@@ -269,8 +271,41 @@ class _Row:
 
 
 def _rows(rep) -> list[_Row]:
-    return [_Row(c.claim_id, c.paper, c.measurement, c.verdict, f"{c.reason} (rule: {c.rule})",
+    return [_Row(c.claim_id, c.kind, c.paper, c.measurement, c.verdict,
+                 f"{c.reason} (rule: {c.rule})",
                  ", ".join(str(n) for n in c.samples) or "—") for c in rep.claims]
+
+
+def paper_figure(number: int) -> str:
+    """Which figure of the paper figure ``number`` reproduces, in words (its module's
+    ``PAPER_FIGURE``: e.g. "Fig. 8", "no figure of the paper (§4.2 text)", "beyond the
+    paper")."""
+    return str(getattr(figure_modules()[number], "PAPER_FIGURE", "—"))
+
+
+def verdict_counts(reports) -> dict:
+    """``{kind: {verdict: rows}}`` over every claim of ``reports`` (kinds and verdicts in
+    their fixed order, zero counts kept)."""
+    counts = {k: {v: 0 for v in _claims.VERDICTS} for k in _claims.KINDS}
+    for rep in reports:
+        for c in rep.claims:
+            counts[c.kind][c.verdict] += 1
+    return counts
+
+
+def _counts_lines(reports) -> list[str]:
+    """The summary's counts: paper claims first, then the other kinds of row."""
+    counts = verdict_counts(reports)
+    out = []
+    for kind in _claims.KINDS:
+        total = sum(counts[kind].values())
+        if not total:
+            continue
+        split = ", ".join(f"{v} {n}" for v, n in counts[kind].items() if n)
+        label = {"paper claim": "Paper claims", "method check": "Method checks",
+                 "literature check": "Literature checks", "our check": "Our own checks"}[kind]
+        out.append(f"{label}: {total} rows ({split}).")
+    return out
 
 
 def _samples_line(rep) -> str:
@@ -282,8 +317,19 @@ def _fmt_cell(text: str) -> str:
     return str(text).replace("|", "\\|").replace("\n", " ")
 
 
-_VERDICT_COLOURS = {"yes": "#c8e6c9", "partly": "#fff3b0", "no": "#ffcdd2",
-                    "not comparable": "#e0e0e0", "": "#ffffff"}
+_VERDICT_COLOURS = {"yes": "#c8e6c9", "partly": "#fff3b0", "inconclusive": "#bbdefb",
+                    "no": "#ffcdd2", "not comparable": "#e0e0e0", "": "#ffffff"}
+
+#: What the verdicts and the kinds of row mean, printed above the summary.
+_LEGEND = ("Verdicts: *yes* — the numbers support the claim beyond the rule's threshold; "
+           "*partly* — it holds at some of the measured cases (heights, curves, sizes) and is "
+           "undecided at the others, or only within a stated systematic error; *inconclusive* "
+           "— the errors admit both the claim and its negation; *no* — the numbers contradict "
+           "it; *not comparable* — the claim lies outside what was measured (the reason says "
+           "why). Rows: *paper claim* — a statement of Moukarzel (1998); *method check* — a "
+           "check of our computation (solver accuracy, exactness); *literature check* — "
+           "against another paper; *our check* — a test of our own that the paper does not "
+           "make.")
 
 
 def _anchor(number: int) -> str:
@@ -304,10 +350,11 @@ def write_report(out: Path, reports: list, preset: str) -> None:
     atomic_write_bytes(out / "report.html", _html(out, info, preset, prov).encode())
     summary = {}
     for rep, rel, rows, fig_preset in info:
-        entry = {"title": rep.title, "preset": fig_preset, "figure": rel,
+        entry = {"title": rep.title, "paper_figure": paper_figure(rep.number),
+                 "preset": fig_preset, "figure": rel,
                  "numbers": rep.numbers, "samples": dict(rep.samples),
                  "paragraph": rep.paragraph,
-                 "rows": [{"claim": r.paper, "measurement": r.measurement,
+                 "rows": [{"kind": r.kind, "claim": r.paper, "measurement": r.measurement,
                            "agreement": f"{r.verdict}: {r.why}", "verdict": r.verdict,
                            "samples": r.samples} for r in rows]}
         d = rep.to_dict()
@@ -322,14 +369,16 @@ def _markdown(info, preset, prov) -> str:
     md = ["# isostat — reproduction of Moukarzel (1998)", "",
           f"Preset `{preset}`; isostat {prov['isostat_version']} (git {prov['git_revision']}), "
           f"{prov['time_utc']}, {prov['cpus']} CPUs.", "",
-          "Each figure: the picture (linked to its full-size PNG), a table *paper's claim | our "
+          "Each figure: the picture (linked to its full-size PNG), a table *row | claim | our "
           "measurement | realisations | verdict | why*, and an interpretation. Uncertainties "
           "are one standard error unless stated; verdicts are computed from the numbers by the "
-          "rule stated in each row.", "", "## Verdicts", "",
-          "| figure | paper's claim | verdict |", "|---|---|---|"]
+          "rule stated in each row.", "", _LEGEND, "", "## Verdicts", ""]
+    md += _counts_lines([rep for rep, _, _, _ in info])
+    md += ["", "| figure | paper's figure | row | claim | verdict |", "|---|---|---|---|---|"]
     for rep, _, rows, _ in info:
         for r in rows:
-            md.append(f"| [{rep.number}](#{_anchor(rep.number)}) | {_fmt_cell(r.paper)} | "
+            md.append(f"| [{rep.number}](#{_anchor(rep.number)}) | "
+                      f"{_fmt_cell(paper_figure(rep.number))} | {r.kind} | {_fmt_cell(r.paper)} | "
                       f"**{r.verdict or '—'}** |")
     md += ["", "## Contents", ""]
     md += [f"{k}. [Figure {rep.number}: {rep.title}](#{_anchor(rep.number)})"
@@ -338,11 +387,12 @@ def _markdown(info, preset, prov) -> str:
     for rep, rel, rows, fig_preset in info:
         md += [f'<a id="{_anchor(rep.number)}"></a>', "",
                f"## Figure {rep.number}: {rep.title}", "",
+               f"Paper's figure: {paper_figure(rep.number)}.", "",
                f"[![{rep.title}]({rel})]({rel})", "", f"Preset `{fig_preset}`."
                + (f" Samples: {_samples_line(rep)}." if _samples_line(rep) else ""), ""]
-        md += ["| paper's claim | our measurement | realisations | verdict | why |",
-               "|---|---|---|---|---|"]
-        md += [f"| {_fmt_cell(r.paper)} | {_fmt_cell(r.measurement)} | {r.samples} | "
+        md += ["| row | claim | our measurement | realisations | verdict | why |",
+               "|---|---|---|---|---|---|"]
+        md += [f"| {r.kind} | {_fmt_cell(r.paper)} | {_fmt_cell(r.measurement)} | {r.samples} | "
                f"**{r.verdict}** | {_fmt_cell(r.why)} |" for r in rows]
         md += ["", rep.paragraph, ""]
     return "\n".join(md)
@@ -360,15 +410,21 @@ _CSS = ("body{font-family:sans-serif;margin:0 auto;padding:1em 2em;max-width:non
         "td.why{font-size:88%;color:#333}")
 
 
+def _legend_html() -> str:
+    return re.sub(r"\*([^*]+)\*", r"<em>\1</em>", html.escape(_LEGEND))
+
+
 def _html(out: Path, info, preset, prov) -> str:
     esc = html.escape
     summary = []
     for rep, _, rows, _ in info:
         for k, r in enumerate(rows):
             fig = (f"<td rowspan='{len(rows)}'><a href='#{_anchor(rep.number)}'>Figure "
-                   f"{rep.number}</a></td>" if k == 0 else "")
+                   f"{rep.number}</a></td><td rowspan='{len(rows)}'>"
+                   f"{esc(paper_figure(rep.number))}</td>" if k == 0 else "")
             target = f"{_anchor(rep.number)}-{r.claim_id}"
-            summary.append(f"<tr>{fig}<td><a href='#{esc(target)}'>{esc(r.paper)}</a>"
+            summary.append(f"<tr>{fig}<td>{esc(r.kind)}</td>"
+                           f"<td><a href='#{esc(target)}'>{esc(r.paper)}</a>"
                            f"</td><td class='v' style='background:"
                            f"{_VERDICT_COLOURS.get(r.verdict, '#fff')}'>"
                            f"{esc(r.verdict or '—')}</td></tr>")
@@ -378,9 +434,10 @@ def _html(out: Path, info, preset, prov) -> str:
     for rep, rel, rows, fig_preset in info:
         png = out / rel
         img = base64.b64encode(png.read_bytes()).decode() if png.exists() else ""
-        head = ("<tr><th>paper's claim</th><th>our measurement</th><th>realisations</th>"
+        head = ("<tr><th>row</th><th>claim</th><th>our measurement</th><th>realisations</th>"
                 "<th>verdict</th><th>why</th></tr>")
         trs = "".join(f"<tr id='{_anchor(rep.number)}-{esc(r.claim_id)}'>"
+                      f"<td>{esc(r.kind)}</td>"
                       f"<td>{esc(r.paper)}</td><td>{esc(r.measurement)}</td>"
                       f"<td>{esc(r.samples)}</td><td class='v' style='background:"
                       f"{_VERDICT_COLOURS.get(r.verdict, '#fff')}'>{esc(r.verdict)}</td>"
@@ -388,7 +445,7 @@ def _html(out: Path, info, preset, prov) -> str:
         samples = _samples_line(rep)
         body.append(
             f"<section id='{_anchor(rep.number)}'><h2>Figure {rep.number}: {esc(rep.title)}</h2>"
-            f"<figure><a href='{esc(rel)}' title='open the full-size PNG'>"
+            f"<p>Paper's figure: {esc(paper_figure(rep.number))}.</p><figure><a href='{esc(rel)}' title='open the full-size PNG'>"
             f"<img alt='{esc(rep.title)}' src='data:image/png;base64,{img}'></a>"
             f"<figcaption>Click the figure for the full-size PNG (<code>{esc(rel)}</code>). "
             f"Preset <code>{esc(str(fig_preset))}</code>."
@@ -402,6 +459,9 @@ def _html(out: Path, info, preset, prov) -> str:
             f"{esc(str(prov['git_revision']))}), {esc(prov['time_utc'])}, {prov['cpus']} CPUs. "
             "Verdicts are computed from the numbers by the rule stated in each row; "
             "uncertainties are one standard error unless stated.</p>"
-            "<h2>Verdicts</h2><table><tr><th>figure</th><th>paper's claim</th><th>verdict</th>"
-            f"</tr>{''.join(summary)}</table><h2>Contents</h2><ol>{contents}</ol>"
+            f"<p>{_legend_html()}</p>"
+            "<h2>Verdicts</h2>"
+            + "".join(f"<p>{esc(line)}</p>" for line in _counts_lines([i[0] for i in info]))
+            + "<table><tr><th>figure</th><th>paper's figure</th><th>row</th><th>claim</th>"
+            f"<th>verdict</th></tr>{''.join(summary)}</table><h2>Contents</h2><ol>{contents}</ol>"
             + "".join(body) + "</body></html>")

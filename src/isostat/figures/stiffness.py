@@ -49,6 +49,8 @@ from isostat.stats import bootstrap, mean_sem
 NUMBER = 10
 NAME = "stiffness"
 TITLE = "Stiff grains make isostatic networks"
+#: The figure of Moukarzel (1998) this one reproduces (numbered as in the paper).
+PAPER_FIGURE = "Figs. 3 and 4 (packings beyond the paper: its §2.1 text)"
 #: |f^s| / |f| below this is rounding (the force tolerance is 1e-6 w on ~N contacts).
 ROUNDING_SHARE = 1e-6
 #: Detunings of the tuned 7-disk radius (relative), stiffness of that cluster (units w/d).
@@ -582,7 +584,7 @@ def _plot_isotropic(cx, a: dict, m: dict, s: dict) -> None:
 
 def _worst(*judgements):
     """The least favourable of several judgements of one claim (rules joined)."""
-    order = {"no": 0, "partly": 1, "yes": 2, "not comparable": -1}
+    order = {"no": 0, "inconclusive": 1, "partly": 2, "yes": 3, "not comparable": -1}
     js = [j for j in judgements if j is not None]
     worst = min(js, key=lambda j: order[j.verdict])
     return Judgement(worst.verdict, " and ".join(dict.fromkeys(j.rule for j in js)),
@@ -590,9 +592,9 @@ def _worst(*judgements):
 
 
 #: Probe slopes within this of the linear prediction count as one standard error (the
-#: geometric nonlinearity of a finite stiffening step): yes within 2x, partly within 3x.
+#: geometric nonlinearity of a finite stiffening step): yes within 2x, inconclusive within 3x.
 PROBE_TOLERANCE = 0.05
-#: The gravity piles' β of the paper preset (N = 500, 16 packings; README / issue 18).
+#: The gravity piles' β of the paper preset (N = 500, 16 packings; README).
 GRAVITY_BETA_PAPER = {"excess >= 10": (0.515, 0.007), "whole window": (0.57, None)}
 
 
@@ -625,9 +627,9 @@ def claim_report(workdir: Path):
     sentences.append(says(
         c, yes=f"At k = {ks[-1]:.0e} w/d every one of the {ns} packings (N = {N}) is exactly "
                "isostatic, as the paper says.",
-        partly=f"At k = {ks[-1]:.0e} w/d {iso_top} of {ns} packings are exactly isostatic: the "
-               "paper's limit is approached but not reached by all.",
-        no=f"At k = {ks[-1]:.0e} w/d only {iso_top} of {ns} packings are exactly isostatic.",
+        partly="", inconclusive="",
+        no=f"At k = {ks[-1]:.0e} w/d only {iso_top} of {ns} packings are exactly isostatic "
+           "({reason}).",
         not_comparable="No packing to count."))
     numbers.update({"iso_fraction_stiffest": float(s["iso_frac"][-1]),
                     "mean_excess_softest": float(ex[:, 0].mean()),
@@ -644,12 +646,14 @@ def claim_report(workdir: Path):
         meas += [Measured(f"β, {nm} half of the window", b, e, ns) for nm, b, e, _, _ in s["split"]]
         numbers.update({"exponent": fit.exponent, "exponent_err": fit.exponent_err})
     c = Claim.judged("beta_gravity",
-                     "Δz ∝ (w/kd)^{1/2} (O'Hern et al. 2003 for jammed packings; not a claim "
-                     "of the paper, which predicts only Δz → 0)", meas, j)
+                     "Δz ∝ (w/kd)^{1/2} (O'Hern et al. 2003 for jammed packings; the paper "
+                     "predicts only Δz → 0)", meas, j, kind="literature check")
     claims.append(c)
     sentences.append(says(
         c, yes="The gravity piles' exponent β {measurement} is 1/2 within the errors.",
-        partly="The gravity piles' exponent ({measurement}) is marginally off 1/2 ({reason}).",
+        partly="",
+        inconclusive="The gravity piles' exponent ({measurement}) lies two to three errors "
+                     "from 1/2 ({reason}).",
         no="The gravity piles' exponent ({measurement}) is not 1/2 ({reason}). Under gravity "
            "the overlap grows with depth, so 1/k is a global, not a local, load ratio; whether "
            "that explains the difference is tested below against isotropic packings.",
@@ -680,8 +684,9 @@ def claim_report(workdir: Path):
         c, yes="Stiffening a packing slightly without changing its contacts scales the "
                "self-stress with k and leaves the load part unchanged ({measurement}), and no "
                "isostatic packing keeps a self-stress: the paper's superposition argument holds.",
-        partly="The fixed-network probe ({measurement}) is only approximately the linear "
-               "prediction ({reason}).",
+        partly="",
+        inconclusive="The fixed-network probe ({measurement}) is two to three tolerances from "
+                     "the linear prediction ({reason}).",
         no="The fixed-network probe contradicts the linear prediction ({reason}).",
         not_comparable="The superposition argument could not be probed here ({reason})."))
 
@@ -693,19 +698,19 @@ def claim_report(workdir: Path):
     held = s["iso_without_ss"] + s["hyper_with_ss"] + svd_agree + int(same)
     total = s["iso_points"] + s["hyper_points"] + int(checked.sum()) + 1
     c = Claim.judged("count_vs_self_stress",
-                     "(method) isostatic by count (m = 2n - 1) <=> no self-stress",
+                     "Isostatic by count (m = 2n - 1) <=> no self-stress",
                      [Measured("counted-isostatic packings without self-stress",
                                s["iso_without_ss"], samples=s["iso_points"], digits=0),
                       Measured("hyperstatic packings with a resolved self-stress",
                                s["hyper_with_ss"], samples=s["hyper_points"], digits=0),
                       Measured("dense-SVD self-stress count = excess contacts",
                                svd_agree, samples=int(checked.sum()), digits=0)],
-                     fraction_holds(held, total, what="checks"))
+                     fraction_holds(held, total, what="checks"), kind="method check")
     claims.append(c)
     sentences.append(says(
         c, yes="Counting and the force split agree on every packing ({reason}).",
-        partly="Counting and the force split disagree on a few packings ({reason}).",
-        no="Counting and the force split disagree ({reason}).",
+        partly="", inconclusive="",
+        no="Counting and the force split disagree on some packings ({reason}).",
         not_comparable="No packing to check."))
 
     # 5. seven disks
@@ -727,8 +732,8 @@ def claim_report(workdir: Path):
     claims.append(c)
     sentences.append(says(
         c, yes="The degenerate 7-disk cluster behaves as in Fig. \"degenerate\".",
-        partly="The 7-disk cluster meets only some of the paper's conditions ({reason}).",
-        no="The 7-disk cluster does not behave as in the paper ({reason}).",
+        partly="", inconclusive="",
+        no="The 7-disk cluster does not meet every one of the paper's conditions ({reason}).",
         not_comparable="The 7-disk cluster was not computed."))
 
     # 6. susceptibility of the piles
@@ -742,7 +747,8 @@ def claim_report(workdir: Path):
     claims.append(c)
     sentences.append(says(
         c, yes="The susceptibility to a floor shift grows towards isostaticity ({measurement}).",
-        partly="D grows on average but not resolved from zero ({measurement}).",
+        partly="",
+        inconclusive="D grows on average but not resolved from zero ({measurement}).",
         no="D does not grow towards isostaticity ({measurement}).",
         not_comparable="D could not be compared ({reason})."))
     numbers.update({"logD_growth": g, "logD_growth_err": ge})
@@ -782,12 +788,14 @@ def _isotropic_claims(iso, m, s, claims, sentences, numbers, samples) -> None:
         c = Claim.judged(cid, paper,
                          [Measured(f"exponent of {key.replace('_', ' ')}", f.exponent,
                                    f.exponent_err, n)],
-                         within(f.exponent, f.exponent_err, f.published))
+                         within(f.exponent, f.exponent_err, f.published),
+                         kind="literature check")
         claims.append(c)
         sentences.append(says(
             c, yes=f"Isotropic packings (N = {N}): {{measurement}}, the published {f.published:.3g}.",
-            partly=f"Isotropic packings (N = {N}): {{measurement}} vs the published "
-                   f"{f.published:.3g} ({{reason}}).",
+            partly="",
+            inconclusive=f"Isotropic packings (N = {N}): {{measurement}}, two to three errors "
+                         f"from the published {f.published:.3g} ({{reason}}).",
             no=f"Isotropic packings (N = {N}): {{measurement}}, not the published "
                f"{f.published:.3g} ({{reason}})" + (
                    ": towards p → 0 the last excess contacts of a finite packing vanish in "
@@ -811,11 +819,11 @@ def _isotropic_claims(iso, m, s, claims, sentences, numbers, samples) -> None:
         j = int(fitted[-1]) if len(fitted) else int(np.argmin(js.pressures))
         over = float(np.nanmean(gu[:, j]) / np.nanmean(g[:, j]))
         sentences.append(Sentence(
-            f"What changed (issue 24): B and G are the moduli of the packing, from the full "
-            f"Hessian (the contact-force term −(f/r)(I − nnᵀ) included) with the non-affine "
-            f"relaxation (B = −A dP/dA, G the stress–strain shear modulus); before, they were "
-            f"the unstressed contact network's (stiffness term only), whose G is {over:.2f} "
-            f"times larger at p = {js.pressures[j]:.2g} and scales as p^{fu.exponent:.2f} ± "
+            f"B and G are the moduli of the packing, from the full Hessian (the contact-force "
+            f"term −(f/r)(I − nnᵀ) included) with the non-affine relaxation (B = −A dP/dA, G "
+            f"the stress–strain shear modulus); the unstressed contact network's moduli "
+            f"(stiffness term only, drawn faint) give a G {over:.2f} "
+            f"times larger at p = {js.pressures[j]:.2g} that scales as p^{fu.exponent:.2f} ± "
             f"{fu.exponent_err:.2f} (G/B ∝ Δz^{fr.exponent:.2f} ± {fr.exponent_err:.2f})."))
         numbers.update({"iso_shear_modulus_unstressed_exponent": fu.exponent,
                         "iso_shear_modulus_unstressed_exponent_err": fu.exponent_err,
@@ -825,12 +833,14 @@ def _isotropic_claims(iso, m, s, claims, sentences, numbers, samples) -> None:
     c = Claim.judged("iso_phi_c", f"φ_c ≈ {PHI_C_PUBLISHED[0]} for 2D 50:50 bidisperse 1:1.4 ({ref})",
                      [Measured("φ_c (fit φ = φ_c + C p^b)", js.phi_c, js.phi_c_err, n)],
                      within(js.phi_c, js.phi_c_err, PHI_C_PUBLISHED[0],
-                            target_error=PHI_C_PUBLISHED[1]))
+                            target_error=PHI_C_PUBLISHED[1]), kind="literature check")
     claims.append(c)
     sentences.append(says(
         c, yes="The extrapolated {measurement} is the published jamming density.",
-        partly="The extrapolated {measurement} is near the published 0.842 ({reason}); at "
-               f"N = {N} finite-size shifts of φ_c are expected.",
+        partly="",
+        inconclusive="The extrapolated {measurement} lies two to three errors from the "
+                     f"published 0.842 ({{reason}}); at N = {N} finite-size shifts of φ_c are "
+                     "expected.",
         no="The extrapolated {measurement} is not the published 0.842 ({reason}); at "
            f"N = {N} finite-size shifts of φ_c are expected.",
         not_comparable="φ_c could not be extrapolated ({reason})."))
@@ -841,11 +851,13 @@ def _isotropic_claims(iso, m, s, claims, sentences, numbers, samples) -> None:
                      "the isostatic count gives 4 − 2/n",
                      [Measured("z_c (fit z = z_c + D p^a)", js.z_c, js.z_c_err, n),
                       Measured("4 − 2/n (non-rattlers at the lowest p)", z_iso)],
-                     within(js.z_c, js.z_c_err, z_iso))
+                     within(js.z_c, js.z_c_err, z_iso), kind="literature check")
     claims.append(c)
     sentences.append(says(
         c, yes="The extrapolated z_c is the isostatic value ({measurement}).",
-        partly="The extrapolated z_c is near the isostatic value ({measurement}; {reason}).",
+        partly="",
+        inconclusive="The extrapolated z_c lies two to three errors from the isostatic value "
+                     "({measurement}; {reason}).",
         no="The extrapolated z_c is not the isostatic value ({measurement}; {reason}): the "
            "fit z_c + D p^a absorbs the curvature of the finite-size crossover.",
         not_comparable="z_c could not be extrapolated ({reason})."))
@@ -853,16 +865,16 @@ def _isotropic_claims(iso, m, s, claims, sentences, numbers, samples) -> None:
                     "iso_z_c_err": js.z_c_err})
     checked, agree = iso["rigidity_checked"], iso["rigidity_agree"]
     c = Claim.judged("iso_rigidity",
-                     "(method) at the lowest pressure the Maxwell count 2n − 2 + 1 and the "
+                     "At the lowest pressure the Maxwell count 2n − 2 + 1 and the "
                      "exact-rank rigidity verdict agree",
                      [Measured("packings where count and verdict agree", agree, samples=checked, digits=0)],
-                     fraction_holds(agree, checked, what="packings"))
+                     fraction_holds(agree, checked, what="packings"), kind="method check")
     claims.append(c)
     sentences.append(says(
         c, yes="At the lowest pressure the contact count and the exact-rank verdict agree on "
                "every packing ({reason}).",
-        partly="Count and verdict disagree on a few packings ({reason}).",
-        no="Count and verdict disagree ({reason}).",
+        partly="", inconclusive="",
+        no="Count and verdict disagree on some packings ({reason}).",
         not_comparable="The exact-rank verdict was not computed at this size."))
     c = Claim.judged("iso_susceptibility",
                      "D diverges as the network approaches isostaticity (§3), here as p → 0",
@@ -873,10 +885,11 @@ def _isotropic_claims(iso, m, s, claims, sentences, numbers, samples) -> None:
     sentences.append(says(
         c, yes="The susceptibility of the isotropic packings grows towards jamming "
                "({measurement}).",
-        partly="D grows towards jamming but not resolved from zero ({measurement}).",
+        partly="",
+        inconclusive="D grows towards jamming but not resolved from zero ({measurement}).",
         no="D does not grow towards jamming ({measurement}).",
         not_comparable="D was not computed ({reason})."))
-    # the one comparison issue 18 asks: β of the piles against the isotropic exponent
+    # β of the piles against the isotropic exponent at matched local load
     fg = s["fit_overlap"]
     fi = e["excess_vs_overlap"]
     meas = [Measured("isotropic: Δz ∝ <δ>^a", fi.exponent, fi.exponent_err, n)]
@@ -891,14 +904,17 @@ def _isotropic_claims(iso, m, s, claims, sentences, numbers, samples) -> None:
     b0, b0e = GRAVITY_BETA_PAPER["excess >= 10"]
     b1, _ = GRAVITY_BETA_PAPER["whole window"]
     c = Claim.judged("beta_vs_isotropic",
-                     f"(issue 18) the gravity piles' β ({b0} ± {b0e} at N = 500, excess ≥ 10; "
+                     f"The gravity piles' β ({b0} ± {b0e} at N = 500, excess ≥ 10; "
                      f"{b1} over the whole window) is the isotropic jamming exponent once the "
-                     "load is matched locally (Δz against the mean overlap <δ>)", meas, j)
+                     "load is matched locally (Δz against the mean overlap <δ>)", meas, j,
+                     kind="our check")
     claims.append(c)
     sentences.append(says(
         c, yes="At matched local load the piles and the isotropic packings share the exponent "
                "({measurement}).",
-        partly="At matched local load the two exponents differ marginally ({reason}).",
+        partly="",
+        inconclusive="At matched local load the two exponents differ by two to three errors "
+                     "({reason}).",
         no="At matched local load the exponents still differ ({reason}): the depth-dependent "
            "pressure is not the whole story of the piles' β.",
         not_comparable="The exponents could not be compared ({reason})."))
@@ -908,9 +924,10 @@ def _isotropic_claims(iso, m, s, claims, sentences, numbers, samples) -> None:
         sentences.append(says(
             iso_dz, yes="With the isotropic exponent at 1/2, the piles' departure from 1/2 "
                         "against 1/k comes from the depth-dependent load.",
-            partly="So the piles' departure from 1/2 is not an effect of gravity's "
-                   "depth-dependent load: isotropic packings of the same size depart from 1/2 "
-                   "about as much (finite size).",
+            partly="",
+            inconclusive="So the piles' departure from 1/2 is not an effect of gravity's "
+                         "depth-dependent load: isotropic packings of the same size depart "
+                         "from 1/2 about as much (finite size).",
             no="So the piles' departure from 1/2 is not an effect of gravity's depth-dependent "
                "load: isotropic packings of the same size, without gravity, depart from 1/2 as "
                "much (finite size: the Δz ∝ p^a row).",

@@ -27,6 +27,8 @@ from isostat.stats import bootstrap_log10_mean, growth_rate, saturation, summari
 NUMBER = 3
 NAME = "susceptibility"
 TITLE = "Susceptibility D_y versus overconstraint density and system size"
+#: The figure of Moukarzel (1998) this one reproduces (numbered as in the paper).
+PAPER_FIGURE = "Fig. 8 a, b"
 PRESETS = {
     "test": {"a_heights": [12], "a_ov": [0.0, 0.1, 1.0], "b_ov": [0.0, 1.0], "b_heights": [12, 16],
              "samples": 3, "seed": 3},
@@ -187,10 +189,12 @@ def report(workdir: Path):
                                  sat.plateau_log10_err if sat.saturated else c["e"][-1], nb))
     rising = ", ".join(f"{ov:g}" for ov in sat_curves
                        if not r["curves"][ov]["saturation"].saturated) or "none"
-    j_sat = claims.fraction_holds(holding, len(sat_curves), partly=0.5,
-                                  what=f"O_v > 0 curves with a plateau (stats.saturation: the "
-                                       f"last points within {PLATEAU_TOLERANCE:g} decades or 2σ "
-                                       f"of the last)")
+    # a curve still rising at the largest H computed is undecided, not a counterexample
+    j_sat = claims.fraction_holds(holding, len(sat_curves),
+                                  partly=1 / max(1, len(sat_curves)),
+                                  otherwise="inconclusive",
+                                  what=f"O_v > 0 curves with a plateau (the last points within "
+                                       f"{PLATEAU_TOLERANCE:g} decades or 2σ of the last)")
     c_sat = Claim.judged("saturation",
                          "For any O_v ≠ 0, D_y goes to a finite limit for large sizes (Fig. b)",
                          measured, j_sat)
@@ -208,12 +212,14 @@ def report(workdir: Path):
     bad_el = sum(pts[p]["untrusted"] for p in elastic)
     c_acc = Claim.judged(
         "elastic_accuracy",
-        "(method) the O_v > 0 points solve the linear elastic equations accurately (the paper: "
-        "conjugate gradients, cross-checked against the exact solver)",
+        "The O_v > 0 points solve the linear elastic equations accurately: every sample's "
+        "solve passes its residual and forward-error checks (the exact-versus-elastic "
+        "cross-check the paper made is not part of this figure)",
         [Measured("samples whose solution is flagged untrusted", bad_el, math.nan, n_el,
                   digits=0),
          Measured("largest relative residual", r["max_residual"], math.nan, n_el, digits=1)],
-        claims.fraction_holds(n_el - bad_el, n_el, what="O_v > 0 samples with a trusted solve"))
+        claims.fraction_holds(n_el - bad_el, n_el, what="O_v > 0 samples with a trusted solve"),
+        kind="method check")
     table = (c_rise, c_faster, c_sat, c_div, c_acc)
 
     n = r["n"]
@@ -227,28 +233,37 @@ def report(workdir: Path):
                          "more than twice its error.",
              partly="D_y rises as overconstraints are removed at some heights, but the rise "
                     "is within two errors at others ({reason}).",
+             inconclusive="The rise of D_y as overconstraints are removed is within two "
+                          "errors at every height ({reason}).",
              no="At some height D_y does not rise towards O_v = 0 ({reason}).",
              not_comparable="The rise towards O_v = 0 cannot be judged ({reason})."),
         says(c_faster, yes="The rise grows with H at every step, as the paper says.",
-             partly="The rise is larger for the tallest system, but not every step between "
-                    "heights is resolved beyond two errors ({reason}).",
+             partly="The rise grows with H where the steps are resolved, but not every step "
+                    "between heights is resolved beyond two errors ({reason}).",
+             inconclusive="No step of the rise between heights is resolved beyond two errors "
+                          "({reason}).",
              no="The rise does not grow with H at every step ({reason}).",
              not_comparable="Whether the rise grows with H cannot be judged here ({reason})."),
         says(c_sat, yes="Every O_v > 0 curve reaches a plateau within the heights computed.",
              partly=f"Some O_v > 0 curves reach a plateau; the curve(s) at O_v = {rising} "
                     f"still rise at H = {Hb[-1]}, the largest height computed here.",
-             no=f"The curve(s) at O_v = {rising} have not reached a plateau by H = {Hb[-1]}, "
-                "the largest height computed here.",
+             inconclusive=f"No O_v > 0 curve has reached a plateau by H = {Hb[-1]}, the "
+                          "largest height computed here.",
+             no="",
              not_comparable="No O_v > 0 curve to judge."),
         says(c_div, yes="At O_v = 0 log10 <D_y> grows with H (slope {value:.4f} ± {error:.4f} "
                         "per row).",
-             partly="At O_v = 0 the growth with H is not resolved beyond two errors.",
+             partly="",
+             inconclusive="At O_v = 0 the growth with H is not resolved beyond two errors "
+                          "({reason}).",
              no="At O_v = 0 log10 <D_y> does not grow with H here.",
              not_comparable="The O_v = 0 growth cannot be judged ({reason})."),
-        says(c_acc, yes="Every elastic solve passed its residual check.",
-             partly="A few elastic solves were flagged untrusted ({reason}).",
-             no="Many elastic solves were flagged untrusted ({reason}).",
+        says(c_acc, yes="Every elastic solve passed its residual and forward-error checks.",
+             partly="", inconclusive="",
+             no="Not every elastic solve passed its checks ({reason}).",
              not_comparable="No elastic solves in this preset."),
+        Sentence("The elastic solver itself is cross-checked against the exact engine at "
+                 "O_v = 0 by the package's tests, not in this figure."),
         Sentence("D_y is broadly distributed at small O_v (a few realisations dominate the "
                  "mean), so its errors there are large. O_v = 0 points are drawn at the left "
                  "edge of the logarithmic O_v axis."),

@@ -23,11 +23,14 @@ from isostat.figures._estimate import ensemble, total
 from isostat.figures._style import note_samples, pyplot, save_figure
 from isostat.figures.data import load_data, save_data
 from isostat.lattice import observables
-from isostat.lattice.scaling import WINDOW_FRACTION, ThetaStudyTask, analyse_task_data
+from isostat.lattice.scaling import (WINDOW_FRACTION, WINDOW_SYSTEMATIC_TEXT, ThetaStudyTask,
+                                     analyse_task_data)
 
 NUMBER = 12
 NAME = "theta_scaling"
 TITLE = "θ(h), ρ and the weight at δy = 0 at large heights (O_v = 0)"
+#: The figure of Moukarzel (1998) this one reproduces (numbered as in the paper).
+PAPER_FIGURE = "beyond the paper (its Fig. 9 b claims at larger heights)"
 PAPER_ZERO_WEIGHT = 0.47
 #: θ(h) "increases towards 1" is judged on the last TREND_POINTS heights with a θ.
 TREND_POINTS = 4
@@ -151,12 +154,14 @@ def plot(workdir: Path) -> Path:
 
 def theta_to_one_judgement(points) -> C.Judgement:
     """Verdict on "θ → 1" from ``(h, θ, σ_stat, σ_window)`` of the fitted heights."""
-    rule = (f"judged only with θ beyond the paper's h = {PAPER_HEIGHT}; "
-            f"yes if θ at the largest height is 1 within {C.YES_SIGMA:g}·sqrt(σ_stat² + "
-            f"σ_window²) and θ over the last {TREND_POINTS} heights does not decrease "
-            f"(no step down by > {C.YES_SIGMA:g}σ_stat); partly if θ there increases (every "
-            f"step up by > {C.YES_SIGMA:g}σ_stat) but is still not 1 within that band; no "
-            "otherwise")
+    rule = (f"judged only with θ beyond the paper's h = {PAPER_HEIGHT}; with θ over the "
+            f"last {TREND_POINTS} heights not decreasing (no step down by > "
+            f"{C.YES_SIGMA:g}σ_stat): yes if θ at the largest height is 1 within "
+            f"{C.YES_SIGMA:g}σ_stat, partly if only within {C.YES_SIGMA:g}·sqrt(σ_stat² + "
+            f"σ_window²) or if θ still increases there (every step up by > "
+            f"{C.YES_SIGMA:g}σ_stat) without being 1; no if θ decreases, or is more than "
+            f"{C.NO_SIGMA:g}σ from 1 with no step up resolved; inconclusive otherwise "
+            f"(σ_window: {WINDOW_SYSTEMATIC_TEXT})")
     if not points:
         return C.not_comparable("no height with a θ fit", rule)
     h, t, e, s = points[-1]
@@ -168,30 +173,30 @@ def theta_to_one_judgement(points) -> C.Judgement:
     trend = C.ordered([p[1] for p in last], [p[2] for p in last], increasing=True,
                       labels=[f"h = {p[0]}" for p in last])
     if len(last) < 2:
-        trend = C.Judgement("partly", trend.rule, "one height: no trend")
-    if top.verdict == "yes" and trend.verdict != "no":
-        verdict = "yes"
-    elif trend.verdict == "yes":
-        verdict = "partly"
-    else:
+        trend = C.Judgement("inconclusive", trend.rule, "one height: no trend")
+    if trend.verdict == "no":
         verdict = "no"
+    elif top.verdict == "yes":
+        verdict = "yes"
+    elif top.verdict == "partly" or trend.verdict == "yes":
+        verdict = "partly"
+    elif top.verdict == "no" and trend.verdict == "inconclusive":
+        verdict = "no"
+    else:
+        verdict = "inconclusive"
     return C.Judgement(verdict, rule, f"at h = {h}: {top.reason}; trend: {trend.reason}")
 
 
 def rho_judgement(rho: float, err: float, syst: float) -> C.Judgement:
-    """Verdict on ρ = 1 (figure 5's rule for θ): "yes" when the statistical error alone covers
-    the difference (2σ), "partly" when only the window systematic makes it do so, "no"
-    otherwise.  The window systematic of ρ at fixed δy is mostly physics, not noise (ρ there
-    depends on where in the distribution δy sits), so it may not turn a miss into a hit."""
-    stat = C.within(rho, err, 1.0)
-    tot = C.within(rho, err, 1.0, systematic=syst if math.isfinite(syst) else 0.0,
-                   partly=C.YES_SIGMA)
-    verdict = ("yes" if stat.verdict == "yes" else "partly" if tot.verdict == "yes" else "no")
-    rule = (f"yes if |ρ − 1| ≤ {C.YES_SIGMA:g}σ_stat (bootstrap over realisations); partly if "
-            f"only ≤ {C.YES_SIGMA:g}·sqrt(σ_stat² + σ_window²) (σ_window: largest change of ρ "
-            "over shifted fit windows); no otherwise")
-    return C.Judgement(verdict, rule, f"statistical: {stat.reason}; with the window "
-                                      f"systematic: {tot.reason}")
+    """Verdict on ρ = 1 (figure 5's rule for θ, :func:`claims.within` with the window
+    systematic): "yes" when the statistical error alone covers the difference (2σ),
+    "partly" when only the window systematic makes it do so, "inconclusive" within 3σ of
+    both, "no" otherwise.  The window systematic of ρ at fixed δy is mostly physics, not
+    noise (ρ there depends on where in the distribution δy sits), so it may not turn a miss
+    into a hit."""
+    j = C.within(rho, err, 1.0, systematic=syst if math.isfinite(syst) else 0.0)
+    return C.Judgement(j.verdict, j.rule + f"; σ_stat: bootstrap over realisations; "
+                                           f"systematic: {WINDOW_SYSTEMATIC_TEXT}", j.reason)
 
 
 def report(workdir: Path):
@@ -266,8 +271,7 @@ def build_report(a, m):
           f"so the cone never wraps), {', '.join(str(s.samples) for s in studies)} "
           "realisations, histograms of δy streamed at every height; every error is one "
           "standard error over realisations (θ and ρ by a bootstrap resampling whole "
-          "realisations), and the window systematic is the largest change over shifted fit "
-          "windows (fractions 0.24–0.96 of log10 δ_M)."),
+          f"realisations), and the window systematic is the {WINDOW_SYSTEMATIC_TEXT}."),
         S(f"θ at the largest heights: {theta_text}." if fitted else
           "No height has a cutoff beyond 3 decades, so θ is not fitted."),
         S(f"At h = {', '.join(map(str, over))} the nonzero |δy| of one realisation span more "
@@ -276,15 +280,19 @@ def build_report(a, m):
           "used for any verdict or fit." if over else ""),
         C.says(c_theta,
                yes="θ reaches 1 within its errors at the largest height ({reason}).",
-               partly="θ still increases with h but is not 1 within its errors at the "
-                      "largest height ({reason}).",
+               partly="θ still increases with h, or is 1 only within the window "
+                      "systematic, at the largest heights ({reason}).",
+               inconclusive="Whether θ tends to 1 is not decided by the measured heights "
+                            "({reason}).",
                no="θ does not approach 1 over the measured heights ({reason}).",
                not_comparable="θ → 1 cannot be judged here ({reason})."),
         C.says(c_rho,
                yes="ρ from P_h at fixed δy is {value:.3f} ± {error:.3f}: 1 within errors "
                    "({reason}).",
                partly="ρ from P_h at fixed δy is {value:.3f} ± {error:.3f}: not 1 beyond its "
-                      "statistical error, but within the spread over fit windows ({reason}).",
+                      "statistical error, but within the window systematic ({reason}).",
+               inconclusive="ρ from P_h at fixed δy is {value:.3f} ± {error:.3f}: two to three "
+                            "combined errors from 1 ({reason}).",
                no="ρ from P_h at fixed δy is {value:.3f} ± {error:.3f}, not 1 ({reason}).",
                not_comparable="ρ cannot be measured here ({reason})."),
         S(f"The amplitude A_h of P_h = A_h δy^-θ_h (each height's own θ, δy in units of the "
@@ -294,8 +302,10 @@ def build_report(a, m):
           if math.isfinite(s0.rho_prefactor) else ""),
         C.says(c_zero,
                yes="The weight at δy = 0 is 0.47 within errors at every measured height.",
-               partly="The weight at δy = 0 is 0.47 within errors at some heights only "
-                      "({reason}).",
+               partly="The weight at δy = 0 is 0.47 within errors at some heights and "
+                      "undecided at the others ({reason}).",
+               inconclusive="The weight at δy = 0 is neither clearly 0.47 nor clearly not at "
+                            "the measured heights ({reason}).",
                no="The weight at δy = 0 differs from 0.47 at some measured heights "
                   "({reason}).",
                not_comparable="The weight at δy = 0 was not measured."),

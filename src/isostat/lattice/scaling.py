@@ -29,8 +29,9 @@ Definitions (model §5; notation paper → code: ``δ_M(h) → cutoff``, ``θ �
   shows ``δy > 0`` only) on the window ``WINDOW_FRACTION`` = 0.3–0.9 of the mean
   ``log10 δ_M(h)`` (the paper's 10^10–10^30 at a cutoff of ~10^33); error: bootstrap over
   realisations; **window systematic**: the largest change of θ over the windows
-  :data:`WINDOW_SHIFTS` (the paper's window moved by ±2 decades at each end, shortened to
-  15 and 10 decades, at either end, in units of its cutoff 10^33.3: fractions 0.24–0.96).
+  :data:`WINDOW_SHIFTS` (windows of the same width, 0.6 of ``log10 δ_M``, whose lower edge
+  runs from 0.15 to 0.30 of it: the range where the fit is valid, above the lower edge of
+  ``P_h`` and no closer to the cutoff than the paper's window).
   No fit where the mean cutoff is below :data:`MIN_CUTOFF_DECADES` (the distribution then
   spans about a decade of dyadic values: at h = 50, ``log10 δ_M`` ≈ 0.4).
 * **ρ**: ``P_h(δy)`` at *fixed* ``δy`` against ``h``.  For every whole decade
@@ -103,10 +104,17 @@ MIN_WINDOW_BINS = 48
 MAX_BINS_PER_DECADE = 64
 #: θ's default window: fractions of the mean log10 cutoff (the paper's 10^10..10^30 at ~10^33).
 WINDOW_FRACTION = (0.3, 0.9)
-#: Windows refitted for the window systematic: the paper's window (10, 30) moved to
-#: (8, 28), (12, 32), (10, 25), (15, 30), (10, 20), (20, 30), in units of its cutoff 10^33.3.
-WINDOW_SHIFTS = tuple((lo / 33.3, hi / 33.3) for lo, hi in
-                      ((8, 28), (12, 32), (10, 25), (15, 30), (10, 20), (20, 30)))
+#: Windows refitted for the window systematic: windows of the default width (0.6 of the
+#: mean log10 cutoff: the paper's 20 decades at its cutoff 10^33.3) whose lower edge runs
+#: from 0.15 to 0.30 of it in steps of 0.05 — the range where the fit is valid: above the
+#: lower edge of P_h (no |δy| below ~0.12 of log10 δ_M at h = 2000) and with the upper edge
+#: no closer to the cutoff than the paper's window (0.9), where the cutoff's fall steepens
+#: the slope.  The default window (0.3, 0.9) is the last of them.
+WINDOW_SHIFTS = tuple((round(lo, 2), round(lo + 0.6, 2)) for lo in (0.15, 0.20, 0.25, 0.30))
+#: The window systematic in words, for reports.
+WINDOW_SYSTEMATIC_TEXT = ("largest change of the fitted exponent over windows 0.6 log10 δ_M "
+                          "wide whose lower edge runs from 0.15 to 0.30 of log10 δ_M (upper "
+                          "edge 0.75–0.9), the range where the power-law fit is valid")
 #: No θ fit below this mean log10 cutoff (decades).
 MIN_CUTOFF_DECADES = 3.0
 #: θ(h) is extrapolated from heights whose mean log10 cutoff reaches this (the paper's
