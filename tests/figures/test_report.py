@@ -1,6 +1,7 @@
 """The report above the figures: claims consistency for every figure, report files, resume."""
 
 import json
+import math
 import re
 
 import pytest
@@ -108,11 +109,12 @@ def test_write_report_renders_claim_records(tmp_path):
     m = claims.Measured("x", 1.0, 0.1, 12)
     c = claims.Claim.judged("x", "x = 1", (m,), claims.within(1.0, 0.1, 1.0))
     new = claims.FigureReport(3, "new", (c,), (claims.says(c, yes="x is 1.", partly="",
-                                                           no="", not_comparable=""),),
+                                                           inconclusive="", no="",
+                                                           not_comparable=""),),
                               {"x": 1.0}, {"realisations": 12})
     write_report(tmp_path, [new], "test")
     md = (tmp_path / "report.md").read_text()
-    assert "| x = 1 | x = 1.000 ± 0.100 (n = 12) | 12 | **yes** |" in md
+    assert "| paper claim | x = 1 | x = 1.000 ± 0.100 (n = 12) | 12 | **yes** |" in md
     page = (tmp_path / "report.html").read_text()
     assert "background:#c8e6c9'>yes</td>" in page
     data = json.loads((tmp_path / "report.json").read_text())
@@ -311,3 +313,79 @@ def test_reproduce_on_a_dask_local_cluster_gives_the_same_report(tmp_path, repro
     assert any("dask LocalCluster (2 workers)" in m for m in messages)
     full, _ = reproduce_test_run
     assert _report_entries(tmp_path, [3, 4]) == _report_entries(full, [3, 4])
+
+
+# --------------------------------------------------------------------------- what each row is
+
+
+def _report_texts(out):
+    """report.md, and report.html with its embedded images and markup removed."""
+    md = (out / "report.md").read_text()
+    page = (out / "report.html").read_text()
+    page = re.sub(r"src='data:image/png;base64,[^']*'", "", page)
+    page = re.sub(r"<style>.*?</style>", "", page, flags=re.S)
+    text = re.sub(r"<[^>]+>", " ", page)
+    return md, text
+
+
+def test_the_report_has_no_unfilled_template_text(reproduce_test_run):
+    out, _ = reproduce_test_run
+    for name, text in zip(("report.md", "report.html"), _report_texts(out)):
+        left = claims.UNFILLED.findall(text)
+        assert not left, f"{name}: unfilled template text {left[:5]}"
+
+
+def test_the_report_has_no_internal_references(reproduce_test_run):
+    out, _ = reproduce_test_run
+    for name, text in zip(("report.md", "report.html"), _report_texts(out)):
+        hit = re.search(r"\b(?:issue|PR|ticket)s? ?#?\d+", text, re.IGNORECASE)
+        assert hit is None, f"{name}: internal reference {hit.group(0)!r}"
+
+
+def test_counts_print_as_integers_in_the_report(reproduce_test_run):
+    out, reports = reproduce_test_run
+    md, _ = _report_texts(out)
+    assert not re.search(r"\b\de[+-]0\d = \de[+-]0\d\b", md)
+    for rep in reports.values():
+        for c in rep.claims:
+            for m in c.measured:
+                if m.digits == 0 and math.isfinite(m.value) and m.value == int(m.value):
+                    assert f"{m.name} = {int(m.value)}" in c.measurement, (rep.number, m.name)
+
+
+def test_rows_say_what_they_are_and_the_summary_counts_paper_claims_apart(reproduce_test_run):
+    from isostat.figures.runner import paper_figure, verdict_counts
+
+    out, reports = reproduce_test_run
+    md = (out / "report.md").read_text()
+    counts = verdict_counts(reports.values())
+    n_paper = sum(counts["paper claim"].values())
+    assert n_paper and f"Paper claims: {n_paper} rows" in md
+    others = sum(sum(v.values()) for k, v in counts.items() if k != "paper claim")
+    assert others, "the figures have method, literature or own checks"
+    assert n_paper + others == sum(len(r.claims) for r in reports.values())
+    summary = md[md.index("## Verdicts"):md.index("## Contents")]
+    for number, rep in reports.items():
+        fig = paper_figure(number)
+        assert fig and fig != "—"
+        assert f"Paper's figure: {fig}." in md
+        for c in rep.claims:
+            assert c.kind in claims.KINDS
+            assert (f"| [{number}](#fig{number:02d}) | {fig} | {c.kind} | "
+                    f"{c.paper.replace('|', chr(92) + '|')} | **{c.verdict}** |") in summary
+            # the old "(method)" / "(our check)" prefixes are the kind column now
+            assert not re.match(r"\((?:method|our \w+|issue \d+)", c.paper), c.paper
+    page = (out / "report.html").read_text()
+    assert "<th>paper's figure</th><th>row</th><th>claim</th>" in page
+    assert "<em>inconclusive</em>" in page                     # the legend
+
+
+def test_every_figure_names_the_papers_figure():
+    numbers = {n: getattr(mod, "PAPER_FIGURE", None) for n, mod in figure_modules().items()}
+    assert all(isinstance(v, str) and v for v in numbers.values()), numbers
+    # read from the paper's LaTeX (figure environments in order): onedim is its 6th figure,
+    # results_ab the 8th, results_cd the 9th, deltaov the 11th
+    assert numbers[1].startswith("Fig. 6") and numbers[3].startswith("Fig. 8")
+    assert numbers[4].startswith("Fig. 9 a") and numbers[5].startswith("Fig. 9 b")
+    assert numbers[6] == "Fig. 11" and numbers[8] == "Fig. 10"
+    assert numbers[12].startswith("beyond the paper") and numbers[13] == "beyond the paper"

@@ -25,12 +25,12 @@ import lazy_loader as _lazy
 
 #: Public names, by the module that defines them.
 _API = {
-    "claims": ["Verdict", "Measured", "Judgement", "Claim", "Sentence", "FigureReport", "within",
-               "at_least", "at_most", "fraction_holds", "ordered", "not_comparable", "says",
-               "contradictions", "fmt_pm"],
+    "claims": ["Verdict", "Kind", "Measured", "Judgement", "Claim", "Sentence", "FigureReport",
+               "within", "at_least", "at_most", "fraction_holds", "ordered", "all_of",
+               "fits_line", "not_comparable", "says", "contradictions", "fmt_pm", "fmt_count"],
     "data": ["save_data", "load_data"],
     "runner": ["list_figures", "run_reproduce", "estimated_resources", "figure_modules", "write_report", "check_report",
-               "ReportContradiction"],
+               "ReportContradiction", "paper_figure", "verdict_counts"],
 }
 
 #: The names ``isostat.<name>`` offers at the top level.

@@ -53,7 +53,8 @@ from isostat.figures.data import _json_default
 from isostat.io import DirectoryLock, atomic_write_bytes, check_output_dir, provenance
 
 __all__ = ["PRESETS", "list_figures", "run_reproduce", "estimated_resources", "figure_modules",
-           "write_report", "check_report", "ReportContradiction"]
+           "write_report", "check_report", "ReportContradiction", "paper_figure",
+           "verdict_counts"]
 
 PRESETS = ("quick", "paper", "large")
 #: The lock file of an output directory, flock-ed while a run writes there.
