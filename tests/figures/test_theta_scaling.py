@@ -56,8 +56,17 @@ def test_theta_to_one_rule():
     rising = [(1000, 0.92, 0.003, 0.02), (2000, 0.96, 0.001, 0.01), (3000, 0.977, 0.001, 0.007),
               (4000, 0.983, 0.0005, 0.005)]
     assert fig.theta_to_one_judgement(rising).verdict == "partly"     # up, not yet 1
-    arrived = rising[:-1] + [(4000, 0.995, 0.002, 0.004)]
+    arrived = rising[:-1] + [(4000, 0.997, 0.002, 0.004)]             # 1.5σ_stat from 1
     assert fig.theta_to_one_judgement(arrived).verdict == "yes"
+    # 1 only within the window systematic (2.5σ_stat, 1.1σ with it): partly, not yes
+    nearly = rising[:-1] + [(4000, 0.995, 0.002, 0.004)]
+    assert fig.theta_to_one_judgement(nearly).verdict == "partly"
+    # no step resolved and θ 2.5σ from 1: the heights do not decide
+    undecided = [(h, 0.95, 0.02, 0.0) for h in (3000, 4000, 5000, 6000)]
+    assert fig.theta_to_one_judgement(undecided).verdict == "inconclusive"
+    # a resolved step down: no
+    falling = rising[:-1] + [(4000, 0.95, 0.001, 0.0)]
+    assert fig.theta_to_one_judgement(falling).verdict == "no"
     flat = [(h, 0.9, 0.001, 0.002) for h in (1000, 2000, 3000, 4000)]
     assert fig.theta_to_one_judgement(flat).verdict == "no"
     assert fig.theta_to_one_judgement([]).verdict == "not comparable"
@@ -68,7 +77,9 @@ def test_theta_to_one_rule():
 
 def test_rho_rule_lets_the_window_spread_give_partly_at_most():
     assert fig.rho_judgement(1.02, 0.03, 0.5).verdict == "yes"
-    assert fig.rho_judgement(2.45, 0.034, 0.69).verdict == "no"       # the h <= 10^4 numbers
+    # the h <= 10^4 numbers of the old window family: 2.1σ with its systematic
+    assert fig.rho_judgement(2.45, 0.034, 0.69).verdict == "inconclusive"
+    assert fig.rho_judgement(2.45, 0.034, 0.3).verdict == "no"
     assert fig.rho_judgement(2.66, 0.034, 1.13).verdict == "partly"
     assert fig.rho_judgement(2.45, 0.034, math.nan).verdict == "no"
 

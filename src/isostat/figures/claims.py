@@ -70,8 +70,6 @@ KINDS: tuple[str, ...] = ("paper claim", "method check", "literature check", "ou
 #: ("inconclusive").
 YES_SIGMA = 2.0
 NO_SIGMA = 3.0
-#: The former name of NO_SIGMA (the "partly" band of the old vocabulary).
-PARTLY_SIGMA = NO_SIGMA
 
 
 def fmt_pm(value: float, err: float, digits: int = 2) -> str:
@@ -602,8 +600,6 @@ def all_of(judgements, labels=None, *, what: str = "cases") -> Judgement:
 #: not decide ("inconclusive") in between.
 FIT_YES_P = 0.05
 FIT_NO_P = 0.001
-#: The former name of FIT_NO_P.
-FIT_PARTLY_P = FIT_NO_P
 
 
 def fits_line(chi2_dof: float, dof: int, *, yes_p: float = FIT_YES_P,

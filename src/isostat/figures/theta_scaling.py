@@ -23,8 +23,12 @@ from isostat.figures._estimate import ensemble, total
 from isostat.figures._style import note_samples, pyplot, save_figure
 from isostat.figures.data import load_data, save_data
 from isostat.lattice import observables
-from isostat.lattice.scaling import (WINDOW_FRACTION, WINDOW_SYSTEMATIC_TEXT, ThetaStudyTask,
-                                     analyse_task_data)
+from isostat.lattice.scaling import (
+    WINDOW_FRACTION,
+    WINDOW_SYSTEMATIC_TEXT,
+    ThetaStudyTask,
+    analyse_task_data,
+)
 
 NUMBER = 12
 NAME = "theta_scaling"
