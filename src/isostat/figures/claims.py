@@ -208,10 +208,14 @@ def within(value: float, error: float, target: float, *, target_error: float = 0
         verdict = "inconclusive"
     else:
         verdict = "no"
+    def k(x):
+        # one decimal, two where one would round onto a threshold (2.04σ is not "2.0σ")
+        return f"{x:.2f}" if round(x, 1) in (yes, no) and x not in (yes, no) else f"{x:.1f}"
+
     reason = (f"{_fmt_num(value, digits)} vs {_fmt_num(target, digits)}: "
-              + (f"{d / s_stat:.1f}σ_stat apart (σ_stat = {_fmt_num(s_stat, digits)}), "
+              + (f"{k(d / s_stat)}σ_stat apart (σ_stat = {_fmt_num(s_stat, digits)}), "
                  if systematic and s_stat > 0 else "")
-              + f"{d / s:.1f}σ apart (σ = {_fmt_num(s, digits)})")
+              + f"{k(d / s)}σ apart (σ = {_fmt_num(s, digits)})")
     return Judgement(verdict, rule, reason)
 
 
