@@ -389,3 +389,14 @@ def test_every_figure_names_the_papers_figure():
     assert numbers[4].startswith("Fig. 9 a") and numbers[5].startswith("Fig. 9 b")
     assert numbers[6] == "Fig. 11" and numbers[8] == "Fig. 10"
     assert numbers[12].startswith("beyond the paper") and numbers[13] == "beyond the paper"
+
+
+def test_figure5_theta_is_not_compared_outside_the_papers_window(reproduce_test_run):
+    _, reports = reproduce_test_run
+    c = reports[5].claim("theta")
+    # the test preset's cutoff is far below 1e30: the paper's window is not reached (at this
+    # size not even a scaled window has bins; the quick preset's h = 398 says "not reached")
+    assert c.verdict == "not comparable"
+    assert ("is not reached" in c.reason or "no power-law fit" in c.reason) and \
+        "1e10..1e30" in c.rule
+    assert "0.15 to 0.30" in c.rule                      # the window family, stated

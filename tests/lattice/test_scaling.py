@@ -205,3 +205,15 @@ def test_heights_beyond_float64_row_range_are_flagged():
                             np.zeros((3, 2), int), [100, 100], np.full((3, 2), 20.0), n_boot=10)
     assert [q.range_exceeded for q in s.heights] == [False, True]
     assert s.heights[0].log10_spread == pytest.approx(25.0)
+
+
+def test_the_window_systematic_is_a_stated_family_of_equal_width_windows():
+    from isostat.lattice.scaling import WINDOW_FRACTION, WINDOW_SHIFTS, WINDOW_SYSTEMATIC_TEXT
+
+    width = WINDOW_FRACTION[1] - WINDOW_FRACTION[0]
+    assert all(abs((hi - lo) - width) < 1e-12 for lo, hi in WINDOW_SHIFTS)
+    lows = [lo for lo, _ in WINDOW_SHIFTS]
+    assert lows == sorted(lows) and lows[0] == 0.15 and WINDOW_SHIFTS[-1] == WINDOW_FRACTION
+    # no window reaches closer to the cutoff than the default one
+    assert max(hi for _, hi in WINDOW_SHIFTS) <= WINDOW_FRACTION[1]
+    assert "0.15 to 0.30" in WINDOW_SYSTEMATIC_TEXT

@@ -247,8 +247,10 @@ def build_report(a, m):
             f"measured {where}" if math.isfinite(t["theta"]) else
             f"no power-law fit possible at h = {t['height']}: cutoff "
             f"10^{top.log10_cutoff:.1f} too small for a window",
-            rule="compared with the paper's θ only on the paper's window 1e10..1e30 (a cutoff "
-                 "beyond 1e30); then " + theta_judgement(1.0, 0.1, 0.0).rule)
+            rule=f"compared with the paper's θ only on the paper's window 1e10..1e30 (a cutoff "
+                 f"beyond 1e30); then |θ − {PAPER_THETA}| ≤ {C.YES_SIGMA:g}σ_stat: yes, ≤ "
+                 f"{C.YES_SIGMA:g}σ with the window systematic: partly, ≤ {C.NO_SIGMA:g}σ: "
+                 f"inconclusive, else no (systematic: {WINDOW_SYSTEMATIC_TEXT})")
     elif math.isfinite(t["theta"]) and math.isfinite(t["err"]):
         j = theta_judgement(t["theta"], t["err"], t["syst"])
         j = C.Judgement(j.verdict, j.rule, j.reason + f"; fitted {where}")
