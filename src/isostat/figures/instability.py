@@ -34,7 +34,7 @@ NUMBER = 11
 NAME = "instability"
 TITLE = "The instability itself: critical overloads, rearrangement cascades, perturbed packings"
 #: The figure of Moukarzel (1998) this one reproduces (numbered as in the paper).
-PAPER_FIGURE = "no figure of the paper (its §4.2 text); packings beyond the paper"
+PAPER_FIGURE = "no figure of the paper (its §3.2 text); the perturbed packings beyond the paper"
 
 PRESETS = {
     "test": {"heights": [10, 16], "samples": 4, "overloads": [1e-3, 1.0],

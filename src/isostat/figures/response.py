@@ -30,7 +30,7 @@ NUMBER = 7
 NAME = "response"
 TITLE = "Displacements are stress response functions: <δy> ~ 1/H, <δy²> ~ exp(H), P(f)"
 #: The figure of Moukarzel (1998) this one reproduces (numbered as in the paper).
-PAPER_FIGURE = "no figure of the paper (its §4.2 text and equations)"
+PAPER_FIGURE = "no figure of the paper (its §3.2 text and equations)"
 #: Relative rounding of ``Σ_cone δy`` against ``f_b`` above which a height's cone mean is
 #: not trusted (the sum cancels numbers that grow as 10^(0.02 h); beyond H ~ 800 the
 #: float64 sum of the displacements no longer resolves f_b).

@@ -50,7 +50,7 @@ NUMBER = 10
 NAME = "stiffness"
 TITLE = "Stiff grains make isostatic networks"
 #: The figure of Moukarzel (1998) this one reproduces (numbered as in the paper).
-PAPER_FIGURE = "Figs. 3 and 4 (packings beyond the paper: its §2.1 text)"
+PAPER_FIGURE = "Figs. 3 and 4 (§2.1); the isotropic packings beyond the paper"
 #: |f^s| / |f| below this is rounding (the force tolerance is 1e-6 w on ~N contacts).
 ROUNDING_SHARE = 1e-6
 #: Detunings of the tuned 7-disk radius (relative), stiffness of that cluster (units w/d).
