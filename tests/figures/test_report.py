@@ -400,3 +400,22 @@ def test_figure5_theta_is_not_compared_outside_the_papers_window(reproduce_test_
     assert ("is not reached" in c.reason or "no power-law fit" in c.reason) and \
         "1e10..1e30" in c.rule
     assert "0.15 to 0.30" in c.rule                      # the window family, stated
+
+
+def test_universal_claims_use_every_case(reproduce_test_run):
+    _, reports = reproduce_test_run
+    # figure 2: "every contact carries a nonzero force" is "no" with any zero-force bond
+    rep2 = reports[2]
+    zero = rep2.numbers["zero_force_bonds"]
+    assert rep2.claim("positive").verdict == ("yes" if zero == 0 else "no")
+    # figure 11: "deeper in taller piles" looks at every step of H, not first against last
+    c = reports[11].claim("tiny_overload_rearranges")
+    heights = [m.name.split("H = ")[1] for m in c.measured if m.name.startswith("depth reach")]
+    steps = re.findall(r"H = (\d+)→H = (\d+):", c.reason)
+    assert "every step" in c.rule and steps == list(zip(heights, heights[1:]))
+    # figure 11: the rate sentence states its σ and the realisations behind it
+    rate = reports[11].claim("rate_equals_cutoff_growth")
+    text = next(s.text for s in reports[11].sentences if s.about == rate.claim_id)
+    if rate.verdict in ("yes", "inconclusive"):
+        assert "the test's σ =" in text and "realisations" in text and "resolves only" in text
+    assert "matches" not in text and "implies" not in text
