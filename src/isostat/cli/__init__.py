@@ -12,11 +12,22 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.metadata
 import os
+import shlex
 import sys
+import time
 
-from isostat import __version__
-from isostat.cli._common import Parser, add_force_size_argument, run_context, warn
+import isostat
+from isostat import __version__, _progress
+from isostat.cli import _common
+from isostat.cli._common import (
+    Parser,
+    add_force_size_argument,
+    add_output_arguments,
+    run_context,
+    warn,
+)
 
 __all__ = ["main", "console_main", "build_parser"]
 
@@ -75,6 +86,8 @@ def build_parser() -> argparse.ArgumentParser:
         if "--json" in p._option_string_actions and "--csv" not in p._option_string_actions:
             p.add_argument("--csv", action="store_true",
                            help="print CSV (one row per point, or per point and sub-row)")
+        # --quiet, --progress and --log FILE everywhere (progress on stderr, the run log)
+        add_output_arguments(p)
     return parser
 
 
@@ -99,13 +112,92 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     debug = args.debug or os.environ.get("ISOSTAT_DEBUG", "") not in ("", "0")
     name = f"isostat {args.command}"
+    t0 = time.perf_counter()
+    try:
+        log = _open_log(args, sys.argv[1:] if argv is None else argv)
+    except ValueError as exc:
+        _error(f"{name}: error: {_one_line(exc)}")
+        return 2
+    quiet = bool(getattr(args, "quiet", False))
+    display = not quiet and (bool(getattr(args, "progress", False)) or _isatty(sys.stderr))
+    _progress.configure(display=display, log=log)
+    _common.QUIET[0] = quiet
+    status = None
+    try:
+        status = _run(args, name, debug)
+        return status
+    finally:
+        _progress.break_line()
+        _close_log(log, status, time.perf_counter() - t0)
+        _progress.reset()
+        _common.QUIET[0] = False
+
+
+def _isatty(stream) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError, OSError):
+        return False
+
+
+#: Exit statuses in words, for the run log.
+_STATUS = {0: "success", 1: "failure", 2: "bad input", 130: "interrupted"}
+
+
+def _open_log(args, argv) -> object:
+    """``--log FILE``: open it for appending (refused before any work when unwritable) and
+    write the run's header: command line, start time, provenance, seed."""
+    path = getattr(args, "log", None)
+    if path is None:
+        return None
+    isostat.io.check_output_file(path, "--log")
+    try:
+        log = open(path, "a", encoding="utf-8")
+    except OSError as exc:
+        raise ValueError(f"--log {path}: {exc.strerror or exc}") from None
+    prov = isostat.io.provenance()
+    try:                         # its metadata, not the module: no numba start-up here
+        numba_version = importlib.metadata.version("numba")
+    except importlib.metadata.PackageNotFoundError:     # pragma: no cover - a dependency
+        numba_version = "absent"
+    lines = [f"# isostat run log, started {prov['time_utc']}",
+             f"command: isostat {shlex.join(str(a) for a in argv)}",
+             f"cwd: {os.getcwd()}",
+             f"isostat: {prov['isostat_version']} (git {prov['git_revision'] or 'unknown'})",
+             f"python: {prov['python']}, numpy: {prov['numpy']}, numba: {numba_version}",
+             f"machine: {prov['node']} ({prov['machine']}, {prov['cpus']} cpus), pid "
+             f"{os.getpid()}"]
+    if getattr(args, "seed", None) is not None:
+        lines.append(f"seed: {args.seed}")
+    log.write("\n".join(lines) + "\n")
+    log.flush()
+    return log
+
+
+def _close_log(log, status, seconds: float) -> None:
+    if log is None:
+        return
+    try:
+        if status is None:
+            word = "ended by an exception (its traceback on stderr)"
+        else:
+            word = f"{status} ({_STATUS.get(status, 'failure')})"
+        log.write(f"status: {word}, elapsed {seconds:.3f} s, ended "
+                  f"{time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())}\n\n")
+        log.close()
+    except (OSError, ValueError):
+        pass
+
+
+def _run(args, name: str, debug: bool) -> int:
     import warnings
 
     def show(message, category, filename, lineno, file=None, line=None):
         # On stderr as before, and in the JSON "warnings" list (code: the category).
         warn(category.__name__, str(message))
 
-    with warnings.catch_warnings(), run_context(args.command):
+    with warnings.catch_warnings(), run_context(args.command,
+                                                 echo=not getattr(args, "quiet", False)):
         warnings.showwarning = show
         try:
             # One run, a sweep over comma lists, or CSV (isostat.cli._sweep).  Imported here,
@@ -164,6 +256,8 @@ def _os_message(exc: OSError) -> str:
 
 
 def _error(line: str) -> None:
+    _progress.break_line()
+    _progress.log_line(line)
     try:
         print(line, file=sys.stderr, flush=True)
     except OSError:  # stderr closed too: nothing left to tell

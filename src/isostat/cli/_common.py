@@ -9,7 +9,7 @@ import re
 import sys
 
 import isostat
-from isostat import ensemble
+from isostat import _progress, ensemble
 from isostat._validate import available_memory
 from isostat._validate import check_memory as _check
 
@@ -141,8 +141,54 @@ def ensemble_options(args: argparse.Namespace) -> ensemble.EnsembleOptions:
         executor=executor, workers=args.workers, scheduler=args.scheduler,
         block_size=args.block_size, force=args.force,
         on_version_change=args.on_version_change, scheduler_timeout=args.scheduler_timeout,
-        dashboard=getattr(args, "dashboard", False),
-        progress=not (getattr(args, "quiet", False) or getattr(args, "json", False)))
+        dashboard=getattr(args, "dashboard", False), progress=progress_wanted())
+
+
+def progress_wanted() -> bool:
+    """Whether long work should report progress: on stderr (a terminal, or ``--progress``;
+    never with ``--quiet``) or into the ``--log`` file (:func:`isostat._progress.configure`,
+    set by :func:`isostat.cli.main`).  Progress never goes to stdout, so ``--json`` and
+    ``--csv`` do not turn it off."""
+    return _progress.wanted()
+
+
+def add_output_arguments(p: argparse.ArgumentParser) -> None:
+    """``--quiet``, ``--progress`` and ``--log FILE``: every sub-command has them
+    (:func:`isostat.cli.build_parser`)."""
+    g = p.add_argument_group("progress and run log")
+    shown = g.add_mutually_exclusive_group()
+    shown.add_argument("--quiet", action="store_true",
+                       help="nothing on stderr but errors: no progress, notes or warnings "
+                            "(warnings stay in the JSON 'warnings' and in --log)")
+    shown.add_argument("--progress", action="store_true",
+                       help="show progress on stderr even when it is not a terminal (a line "
+                            "every 10 s; default: only on a terminal, redrawn in place)")
+    g.add_argument("--log", metavar="FILE", default=None, type=_nonempty_path,
+                   help="append to FILE the command line, provenance (versions, git commit, "
+                        "seed, start time), every progress line, the warnings and the final "
+                        "status and elapsed time, as LAMMPS writes log.lammps")
+
+
+#: Suffixes --plot FILE understands (the format is the suffix's).
+PLOT_SUFFIXES = (".png", ".pdf", ".svg")
+
+
+def add_plot_argument(p: argparse.ArgumentParser, what: str) -> None:
+    """``--plot FILE``: draw the command's result (``what``) as PNG, PDF or SVG."""
+    p.add_argument("--plot", metavar="FILE", default=None,
+                   help=f"draw {what} to FILE, PNG, PDF or SVG by its suffix (matplotlib)")
+
+
+def check_plot_path(path) -> None:
+    """Refuse an unknown --plot suffix or an unwritable path before any work (``ValueError``)."""
+    if path is None:
+        return
+    text = str(path)
+    suffix = text[text.rfind("."):].lower() if "." in text.rsplit("/", 1)[-1] else ""
+    if suffix not in PLOT_SUFFIXES:
+        raise ValueError(f"--plot {text}: the suffix must be .png, .pdf or .svg (the format "
+                         f"is the suffix's), got {suffix or 'none'}")
+    check_outputs(files=[("--plot", text)])
 
 
 def check_outputs(*, files=(), dirs=()) -> None:
@@ -331,6 +377,7 @@ class RunContext:
         self.warnings: list[dict] = []
         self.null_reasons: dict[str, str] = {}
         self.echo = True            # print warnings on stderr as they are raised
+        self.log = True             # and write them in the --log file (even when not echoed)
 
 
 _CONTEXT: list[RunContext] = [RunContext()]
@@ -343,9 +390,10 @@ def current_context() -> RunContext:
 class run_context:
     """``with run_context(command) as ctx:`` — a fresh warnings/null-reasons collector."""
 
-    def __init__(self, command: str | None, *, echo: bool = True):
+    def __init__(self, command: str | None, *, echo: bool = True, log: bool = True):
         self.ctx = RunContext(command)
         self.ctx.echo = echo
+        self.ctx.log = log
 
     def __enter__(self) -> RunContext:
         _CONTEXT.append(self.ctx)
@@ -366,9 +414,22 @@ def warn(code: str, message: str) -> None:
     if entry in ctx.warnings:
         return
     ctx.warnings.append(entry)
-    if ctx.echo:
-        print(f"isostat {ctx.command or ''}: warning: {message}".replace("  ", " "),
-              file=sys.stderr)
+    if ctx.echo or ctx.log:
+        say(f"isostat {ctx.command or ''}: warning: {message}".replace("  ", " "),
+            echo=ctx.echo)
+
+
+def say(line: str, *, echo: bool = True) -> None:
+    """A note or warning line: into the ``--log`` file, and on stderr unless ``--quiet``
+    (``echo`` False: the log only).  A progress line drawn in place is ended first."""
+    _progress.log_line(line)
+    if echo and not QUIET[0]:
+        _progress.break_line()
+        print(line, file=sys.stderr)
+
+
+#: ``[True]`` while a ``--quiet`` command runs (set by :func:`isostat.cli.main`).
+QUIET = [False]
 
 
 def null_reason(path: str, reason: str) -> None:

@@ -38,9 +38,10 @@ import sys
 from contextlib import redirect_stdout
 from dataclasses import dataclass, field
 
-from isostat import ensemble
-from isostat.cli._common import (SCHEMA_VERSION, SweepValues, check_size, current_context,
-                                 ensemble_options, envelope, run_context)
+from isostat import _progress, ensemble
+from isostat.cli._common import (SCHEMA_VERSION, SweepValues, check_plot_path, check_size,
+                                 current_context, ensemble_options, envelope, progress_wanted,
+                                 run_context, say)
 
 #: Columns of the sweep table per command (the axes come first).  A command
 #: not listed shows every scalar field.
@@ -83,11 +84,17 @@ def dispatch(args: argparse.Namespace) -> int:
     axes = sweep_axes(args)
     points = grid(axes)
     want_csv = bool(getattr(args, "csv", False))
+    plot_to = getattr(args, "plot", None)
+    check_plot_path(plot_to)            # a bad suffix or path is refused before any work
+    draw = getattr(args, "plot_records", None)
     if len(points) == 1 and not want_csv:
         for key, value in points[0].items():
             setattr(args, key, value)
         check_resources(args, [{}])
         return int(args.func(args) or 0)
+    if plot_to is not None and draw is None:
+        raise ValueError(f"--plot draws one {args.command} run; give single values, not lists "
+                         "(or plot each point separately)")
     if len(points) > 1 and getattr(args, "save", None):
         raise ValueError("--save writes one run's arrays; give single values, not lists, or "
                          "save each point separately")
@@ -101,6 +108,8 @@ def dispatch(args: argparse.Namespace) -> int:
             check(ns)
     check_resources(args, points)
     records, rc = _run_points(args, points, multi)
+    if plot_to is not None:
+        draw(records, plot_to)
     if want_csv:
         write_csv(records, sys.stdout)
     elif getattr(args, "json", False):
@@ -145,12 +154,36 @@ def _run_points(args, points, multi) -> tuple[list[dict], int]:
     # execution flags are not sweepable), so every point runs on the engine's one
     # local pool (started on first use), LocalCluster or scheduler connection.
     records, rc = [], 0
-    with ensemble.engine.engine(ensemble_options(args)):   # (ensemble.engine: the module)
+    with ensemble.engine.engine(ensemble_options(args)), \
+            _progress.Progress(len(points), "points", label="sweep",
+                               weights=_point_weights(args, points),
+                               enabled=progress_wanted()) as bar:
         for point in points:
-            rec, code = run_point(args, point, tag=label({k: point[k] for k in multi}))
+            tag = label({k: point[k] for k in multi})
+            bar.note = tag
+            rec, code = run_point(args, point, tag=tag)
             records.append(rec)
             rc = max(rc, code)
+            bar.update()
     return records, rc
+
+
+def _point_weights(args, points) -> list | None:
+    """Each point's estimated seconds (the command's ``estimate``), so that the sweep's ETA
+    weighs a 50-row point above a 12-row one; None where a point has no estimate."""
+    estimate = getattr(args, "estimate", None)
+    if estimate is None:
+        return None
+    out = []
+    for point in points:
+        ns = copy.copy(args)
+        for key, value in point.items():
+            setattr(ns, key, value)
+        got = estimate(ns)
+        if got is None or not got[0].seconds > 0:
+            return None
+        out.append(float(got[0].seconds))
+    return out
 
 
 def _run_points_as_ensemble(args, points, multi) -> tuple[list[dict], int]:
@@ -158,17 +191,18 @@ def _run_points_as_ensemble(args, points, multi) -> tuple[list[dict], int]:
     the samples of one :class:`PointsTask`, run by :func:`isostat.ensemble.engine.run_ensemble`
     in this process or on one local pool, whichever its work estimate favours."""
     base = {k: v for k, v in vars(args).items()
-            if k not in ("func", "check", "estimate") and not isinstance(v, SweepValues)}
+            if not callable(v) and not isinstance(v, SweepValues)}
     task = PointsTask(args.command, tuple(json.dumps({**base, **p}) for p in points))
     result = ensemble.run_ensemble(task, len(points), 0,
-                                   options=ensemble.EnsembleOptions(block_size=1))
+                                   options=ensemble.EnsembleOptions(block_size=1,
+                                                                    progress=progress_wanted()))
     records, rc = [], 0
     outer = current_context()
     for point, text, code in zip(points, result.data["record"], result.data["status"]):
         rec = json.loads(str(text))
         tag = label({k: point[k] for k in multi})
         for w in rec.get("warnings", []):
-            print(f"isostat {args.command} [{tag}]: warning: {w['message']}", file=sys.stderr)
+            say(f"isostat {args.command} [{tag}]: warning: {w['message']}")
             outer.warnings.append({**w, "point": tag})
         records.append(rec)
         rc = max(rc, int(code))
@@ -197,6 +231,8 @@ class PointsTask:
     def sample(self, seed) -> dict:
         import importlib
 
+        if not _progress.configured():           # a pool worker: the main process reports
+            _progress.configure(display=False)
         k = int(seed.spawn_key[-1])              # sample index = point index (sample_seed)
         ns = argparse.Namespace(**json.loads(self.points[k]))
         module = importlib.import_module(f"isostat.cli.{self.command}")
@@ -218,17 +254,20 @@ def run_point(args: argparse.Namespace, point: dict, *, tag: str = "",
     ns.json, ns.csv = True, False
     if hasattr(ns, "quiet"):
         ns.quiet = True
+    if hasattr(ns, "plot"):             # a sweep is drawn as a whole (dispatch)
+        ns.plot = None
     if getattr(args, "resume", None) and tag:
         import os
 
         ns.resume = os.path.join(args.resume, tag)
     buf = io.StringIO()
     outer = current_context()
-    with run_context(args.command, echo=False) as ctx, redirect_stdout(buf):
+    # the point's warnings are echoed (and logged) below, naming the point
+    with run_context(args.command, echo=False, log=False) as ctx, redirect_stdout(buf):
         code = int(ns.func(ns) or 0)
     for w in ctx.warnings if echo else ():   # echo on stderr, naming the point
         where = f" [{tag}]" if tag else ""
-        print(f"isostat {args.command}{where}: warning: {w['message']}", file=sys.stderr)
+        say(f"isostat {args.command}{where}: warning: {w['message']}")
         outer.warnings.append({**w, "point": tag} if tag else w)
     lines = [ln for ln in buf.getvalue().splitlines() if ln.strip()]
     if not lines:

@@ -82,11 +82,13 @@ def register(subparsers) -> None:
                         "Peters et al. 2005 (45 degrees, at least 3 grains)")
     p.add_argument("--png", metavar="PATH", default=None,
                    help="draw the contact network coloured by rigid cluster to exactly PATH (PNG, "
-                        "or the format its suffix names)")
-    p.add_argument("--plot", metavar="PATH", default=None,
-                   help="draw the packing to exactly PATH (PNG, or the format its suffix names): "
+                        "or the format its suffix names; with --regions the overconstrained "
+                        "regions in orange)")
+    p.add_argument("--plot", metavar="FILE", default=None,
+                   help="draw the packing to exactly FILE, PNG, PDF or SVG by its suffix: "
                         "contacts with line width proportional to |force| (tensile dashed), "
-                        "force chains in red, grains coloured by rigid cluster")
+                        "force chains in red, grains coloured by rigid cluster, with --regions "
+                        "the overconstrained regions in orange")
     p.add_argument("--save", "--save-vtu", dest="save_vtu", metavar="FILE.vtu", default=None,
                    help="write the contact network for ParaView to exactly FILE.vtu, a VTK XML "
                         "UnstructuredGrid (.vtu, ASCII): grains as points (radius, grain id, "

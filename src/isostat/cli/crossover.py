@@ -52,7 +52,6 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="bootstrap replicates of every error")
     add_ensemble_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(func=run, estimate=estimate)
 
 

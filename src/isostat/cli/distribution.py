@@ -5,10 +5,10 @@ from __future__ import annotations
 import argparse
 
 import isostat
-from isostat import ensemble, lattice
+from isostat import ensemble, lattice, plot
 from isostat._validate import check_probability
-from isostat.cli._common import (add_ensemble_arguments, check_outputs, emit_json,
-                                 ensemble_options, float_list, int_at_least, int_list,
+from isostat.cli._common import (add_ensemble_arguments, add_plot_argument, check_outputs,
+                                 emit_json, ensemble_options, float_list, int_at_least, int_list,
                                  nonnegative_int, null_reason, positive_int, sweep_of, warn)
 
 #: Below this many realisations the s.e.m. of log10 delta_M(h) (and its growth
@@ -42,8 +42,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="histogram bins per decade of |dy|")
     add_ensemble_arguments(p)
     p.add_argument("--save", metavar="PATH", help="write PATH.npz + PATH.json (histograms)")
+    add_plot_argument(p, "P_h(|dy|) at every --heights h with the fitted power law over its "
+                         "window (one run, not a sweep)")
     p.add_argument("--json", action="store_true")
-    p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=run, check=check, estimate=estimate)
 
 
@@ -113,6 +114,10 @@ def run(args: argparse.Namespace) -> int:
         (growth_reason or "needs at least two heights with a finite cutoff"),
         "seconds": result.seconds,
     }
+    if getattr(args, "plot", None):
+        plot.plot_distribution(rows, path=args.plot,
+                               title=f"W x H = {args.width} x {args.height}, {args.samples} "
+                                     f"samples, $p_S = {args.p_sym:g}$")
     if args.json:
         emit_json(record)
     else:

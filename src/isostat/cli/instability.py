@@ -6,10 +6,11 @@ import argparse
 import math
 
 import isostat
-from isostat import ensemble, lattice
+from isostat import ensemble, lattice, plot
 from isostat._validate import check_int, check_probability, check_real
-from isostat.cli._common import (add_ensemble_arguments, emit_json, ensemble_options, finite_real,
-                                 nonnegative_int, positive_int, sweep_of)
+from isostat.cli._common import (add_ensemble_arguments, add_plot_argument, emit_json,
+                                 ensemble_options, finite_real, nonnegative_int, positive_int,
+                                 sweep_of)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -37,9 +38,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--load-row", type=int, default=None,
                    help="row of the loaded site (default: the top row H-1)")
     add_ensemble_arguments(p)
+    add_plot_argument(p, "the critical overload and the cascade size against H, one curve per "
+                         "O_v (a sweep over --height draws the curves)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
-    p.set_defaults(func=run, estimate=estimate)
+    p.set_defaults(func=run, estimate=estimate, plot_records=draw)
+
+
+def draw(records: list, path: str) -> None:
+    """``--plot``: one run's or a sweep's records (isostat.plot.plot_instability)."""
+    plot.plot_instability(records, path=path)
 
 
 def estimate(args: argparse.Namespace):
@@ -114,6 +121,8 @@ def run(args: argparse.Namespace) -> int:
         "executor": res.executor,
         "seconds": time.perf_counter() - t0,
     }
+    if getattr(args, "plot", None):
+        draw([record], args.plot)
     if args.json:
         emit_json(record)
     else:

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import argparse
 
-from isostat import lattice
+from isostat import lattice, plot
 from isostat._validate import check_int, check_probability
-from isostat.cli._common import (emit_json, int_at_least, nonnegative_int, null_reason, sweep_of,
-                                 warn)
+from isostat.cli._common import (add_plot_argument, emit_json, int_at_least, nonnegative_int,
+                                 null_reason, sweep_of, warn)
 
 #: A decay-length fit needs a window of at least this many sites.
 MIN_FIT_POINTS = 3
@@ -29,8 +29,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=nonnegative_int, default=0, help="master seed")
     p.add_argument("--bootstrap", type=nonnegative_int, default=200,
                    help="bootstrap resamples for the uncertainties (default 200)")
+    add_plot_argument(p, "the response profile u(x) with the fitted decay (a sweep over --ov: "
+                         "the decay lengths against O_v with the mean field)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.set_defaults(func=run, check=check, estimate=estimate)
+    p.set_defaults(func=run, check=check, estimate=estimate, plot_records=draw)
+
+
+def draw(records: list, path: str) -> None:
+    """``--plot`` of a sweep: decay lengths against O_v (isostat.plot.plot_ladder)."""
+    plot.plot_ladder(records, path=path)
 
 
 def estimate(args: argparse.Namespace):
@@ -65,6 +72,8 @@ def run(args: argparse.Namespace) -> int:
         "max_residual": ens.max_residual, "untrusted_samples": ens.untrusted,
     }
     _explain(args, ens)
+    if getattr(args, "plot", None):
+        plot.plot_ladder_profile(ens, path=args.plot)
     if args.json:
         emit_json(record)
         return 0

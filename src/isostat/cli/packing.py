@@ -5,10 +5,11 @@ from __future__ import annotations
 
 import argparse
 
-from isostat import packing
+from isostat import packing, plot
 from isostat._validate import check_real
-from isostat.cli._common import (check_outputs, emit_json, int_at_least, nonnegative_int,
-                                 null_reason, positive_real, sweep_of, warn)
+from isostat.cli._common import (add_plot_argument, check_outputs, emit_json, int_at_least,
+                                 nonnegative_int, null_reason, positive_real, progress_wanted,
+                                 sweep_of, warn)
 
 
 #: Kept in step with isostat.packing.formats.SAVE_FORMATS (not imported: --help stays light).
@@ -73,6 +74,8 @@ def register(subparsers) -> None:
                         "report the contacts opened and formed (isostat.packing.instability)")
     p.add_argument("--perturb-radius", type=float, default=None, metavar="REL",
                    help="instead change the top grain's diameter by the factor 1 + REL")
+    add_plot_argument(p, "the packing, contact forces as line widths (gravity: grains coloured "
+                         "by rigid cluster, force chains red; one packing, not a sweep)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run, check=check, estimate=estimate)
 
@@ -106,7 +109,7 @@ def run(args) -> int:
     else:
         pack = packing.generate_packing(args.grains, stiffness=args.stiffness,
                                    polydispersity=args.polydispersity, width=args.width,
-                                   seed=args.seed, force_tol=tol)
+                                   seed=args.seed, force_tol=tol, progress=progress_wanted())
     analysis = packing.analyze_packing(pack)
     count = analysis.count
     seconds = time.perf_counter() - t0
@@ -162,6 +165,10 @@ def run(args) -> int:
     if args.rigidity:
         result = packing.rigidity_of_packing(pack)
         record["rigidity"] = None if result is None else _rigidity_fields(result)
+    if getattr(args, "plot", None) and rank == 0:
+        contacts = packing.find_contacts(pack)
+        plot.plot_forces_chains_clusters(pack, analysis, contacts,
+                                         packing.force_chains(pack, contacts), path=args.plot)
     if rank != 0:  # MPI: rank 0 reports
         return 0 if pack.converged else 1
     return _emit(record, args.json, pack.converged)
@@ -243,12 +250,14 @@ def run_isotropic(args) -> int:
         force_tol=packing.isotropic.DEFAULT_FORCE_TOL if args.tol is None else args.tol,
         pressure_tol=(packing.isotropic.DEFAULT_PRESSURE_TOL if args.pressure_tol is None
                       else args.pressure_tol),
-        progress=not (getattr(args, "quiet", False) or args.json))
+        progress=progress_wanted())
     record = isotropic_record(pack, rigidity=args.rigidity)
     null_reason("/load_ratio", "no gravity: the control parameter is the pressure")
     record["seconds"] = time.perf_counter() - t0
     if args.save is not None:
         packing.write_packing(args.save, pack, format=getattr(args, "format", "auto"))
+    if getattr(args, "plot", None):
+        plot.plot_isotropic_packing(pack, path=args.plot)
     if not pack.converged:
         warn("not_converged", f"the packing did not reach force and pressure balance "
                               f"({pack.reason}); its contact count is not trustworthy")

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import argparse
 
-from isostat import rigidity
-from isostat.cli._common import (add_ensemble_arguments, check_outputs, emit_json,
-                                 ensemble_options, float_list, int_at_least, int_list,
+from isostat import plot, rigidity
+from isostat.cli._common import (add_ensemble_arguments, add_plot_argument, check_outputs,
+                                 emit_json, ensemble_options, float_list, int_at_least, int_list,
                                  nonnegative_int, null_reason, positive_int, sweep_of, warn)
 
 
@@ -39,9 +39,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--save", metavar="PATH",
                    help="with --sweep: write PATH.npz + PATH.json (per-sample records and "
                         "summed curves; PATH_L<L> for each size with --sizes)")
+    add_plot_argument(p, "the spanning probability against p per size and p_c (--sweep: from "
+                         "the sample thresholds; with --sizes also the finite-size scaling)")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
     add_ensemble_arguments(p)
-    p.set_defaults(func=run, estimate=estimate)
+    p.set_defaults(func=run, estimate=estimate, plot_records=draw)
+
+
+def draw(records: list, path: str) -> None:
+    """``--plot``: one run's or a sweep's records (isostat.plot.plot_percolation)."""
+    plot.plot_percolation(records, path=path)
 
 
 def estimate(args: argparse.Namespace):
@@ -93,6 +100,8 @@ def _run_p(args: argparse.Namespace) -> int:
               "boundary": est.boundary, "spanning": "bottom-to-top rigid cluster",
               "fraction_of": "present bonds", "p_c_reference": rigidity.percolation.PC_REFERENCE,
               "results": rows, "seconds": seconds}
+    if getattr(args, "plot", None):
+        draw([record], args.plot)
     if args.json:
         emit_json(record)
     else:
@@ -165,6 +174,8 @@ def _run_sweep(args: argparse.Namespace) -> int:
                     "trusted": fss.trusted, "p_c_without_smallest": fss.p_c_without_smallest,
                     "p_c_systematic": fss.p_c_systematic}})
     record["seconds"] = time.perf_counter() - t0
+    if getattr(args, "plot", None):
+        draw([record], args.plot)
     if args.json:
         emit_json(record)
         return 0

@@ -3,10 +3,18 @@
 from __future__ import annotations
 
 import argparse
+import re
 
 import isostat
 from isostat import figures
-from isostat.cli._common import check_size, positive_int, positive_real
+from isostat._progress import Progress
+from isostat.cli._common import (
+    check_size,
+    positive_int,
+    positive_real,
+    progress_wanted,
+    say,
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -49,28 +57,44 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="run even when the estimate before the run says it needs more memory "
                         "than is available (default: refuse, exit status 2; the time is only "
                         "announced, never refused)")
-    p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=run)
 
 
-def run(args: argparse.Namespace) -> int:
-    import sys
+#: The runner's per-figure messages: ``[k/n] figure N (name): computing (quick)...``.
+_FIGURE_LINE = re.compile(r"\[(\d+)/(\d+)\] figure (\d+) \(([^)]*)\): (.*)")
 
+
+def run(args: argparse.Namespace) -> int:
     if args.list:
         for number, name, title in figures.list_figures():
             print(f"{number:3d}  {name:18s} {title}")
         return 0
 
-    def log(msg: str) -> None:
-        if not args.quiet:
-            print(msg, file=sys.stderr, flush=True)
-
     isostat.io.check_output_dir(args.out, "--out")
-    check_reproduce_size(args)
-    reports = figures.run_reproduce(args.out, figures=args.figures, preset=args.preset, force=args.force,
-                            log=log, workers=args.workers, dask=args.dask,
-                            scheduler=args.scheduler, scheduler_timeout=args.scheduler_timeout,
-                            dashboard=args.dashboard)
+    each = check_reproduce_size(args)
+    # One progress line over the figures (the elapsed time of the one in hand moves, the
+    # ETA from the measured rate, each figure weighted by its estimated seconds).
+    weights = [max(e.seconds, 1e-3) for e in each.values()]
+    with Progress(len(each), "figures", label="reproduce", weights=weights, ticker=True,
+                  enabled=progress_wanted()) as bar:
+
+        def log(msg: str) -> None:
+            say(msg)
+            m = _FIGURE_LINE.match(msg)
+            if m is None:
+                return
+            if m.group(5).startswith("done"):
+                bar.note = ""
+                bar.update()
+            else:
+                bar.note = f"figure {m.group(3)} ({m.group(4)}): {m.group(5).rstrip('.')}"
+                bar.update(0)
+
+        reports = figures.run_reproduce(args.out, figures=args.figures, preset=args.preset,
+                                        force=args.force, log=log, workers=args.workers,
+                                        dask=args.dask, scheduler=args.scheduler,
+                                        scheduler_timeout=args.scheduler_timeout,
+                                        dashboard=args.dashboard)
     for rep in reports:
         print(f"figure {rep.number:2d} {rep.title}: {', '.join(_verdicts(rep))}")
     print(f"report: {args.out}/report.md, {args.out}/report.html, {args.out}/report.json")
@@ -81,11 +105,14 @@ def check_reproduce_size(args: argparse.Namespace) -> None:
     """The size policy of ``reproduce``, before any work: refuse (``ValueError``, exit 2) a
     run whose estimated memory exceeds the available memory unless ``--force-size``; announce
     one estimated past a minute (warning ``long_run``).  Unlike the other commands, never
-    refused on time: a reproduce run is resumable and expected to be long."""
-    est = figures.runner.estimated_resources(args.preset, args.figures or None)
+    refused on time: a reproduce run is resumable and expected to be long.  Returns each
+    chosen figure's estimate (``{number: ResourceEstimate}``)."""
+    est, each = figures.runner.estimated_resources(args.preset, args.figures or None,
+                                                   per_figure=True)
     chosen = " ".join(str(n) for n in args.figures) if args.figures else "all figures"
     check_size(est, f"reproduce --preset {args.preset} ({chosen}, one core)",
                "--preset or fewer figure numbers", args, refuse_time=False)
+    return each
 
 
 def _verdicts(rep) -> list[str]:

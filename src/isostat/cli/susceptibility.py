@@ -6,10 +6,11 @@ import argparse
 import math
 
 import isostat
-from isostat import elastic, ensemble, lattice
+from isostat import elastic, ensemble, lattice, plot
 from isostat._validate import check_int, check_probability
-from isostat.cli._common import (add_ensemble_arguments, emit_json, ensemble_options, int_at_least,
-                                 nonnegative_int, null_reason, positive_int, sweep_of, warn)
+from isostat.cli._common import (add_ensemble_arguments, add_plot_argument, emit_json,
+                                 ensemble_options, int_at_least, nonnegative_int, null_reason,
+                                 positive_int, sweep_of, warn)
 
 #: Fewer samples than this make the 95 % percentile-bootstrap interval of
 #: log10 <D_y> unreliable (its 2.5 % tails are then set by one or two samples).
@@ -48,9 +49,15 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "refinement (accurate near the isostatic limit, e.g. O_v < 0.01 at "
                         "large H; about 1.5x the time; default: plain float64)")
     add_ensemble_arguments(p)
+    add_plot_argument(p, "<D_y> against H on a log scale with error bars, one curve per O_v "
+                         "(a sweep over --height and --ov draws the curves)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
-    p.set_defaults(func=run, check=check, estimate=estimate)
+    p.set_defaults(func=run, check=check, estimate=estimate, plot_records=draw)
+
+
+def draw(records: list, path: str) -> None:
+    """``--plot``: one run's or a sweep's records (isostat.plot.plot_susceptibility)."""
+    plot.plot_susceptibility(records, path=path)
 
 
 def estimate(args: argparse.Namespace):
@@ -109,6 +116,8 @@ def run(args: argparse.Namespace) -> int:
         "resumed_blocks": result.resumed_blocks,
         "seconds": seconds,
     }
+    if getattr(args, "plot", None):
+        draw([record], args.plot)
     if args.json:
         emit_json(record)
     else:

@@ -363,8 +363,8 @@ def _run_locked(task, samples, seed, opts: EnsembleOptions, root, block_size, po
     resumed = len(states)
     t0 = time.perf_counter()
     callback = progress if callable(progress) else None
-    with Progress(samples, "samples", enabled=progress is True) as bar:
-        bar.update(sum(len(s["index"]) for s in states.values()))
+    with Progress(samples, "samples", enabled=progress is True, ticker=True) as bar:
+        bar.skip(sum(len(s["index"]) for s in states.values()))   # resumed: not in the rate
 
         def finished(state):
             start = int(state["index"][0])

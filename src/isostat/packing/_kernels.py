@@ -368,7 +368,7 @@ def _mix_drift(v, F, pos, pos_old, pos_ref, keep, scale, dt):
     return drift2
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, nogil=True)
 def fire_minimise(pos, radii, weight, k, period, field, centre, force_tol, max_steps,
                   dt_start, dt_max, dt_min, skin, trace_len, n_min=FIRE_N_MIN,
                   f_inc=FIRE_F_INC, f_dec=FIRE_F_DEC, alpha0=FIRE_ALPHA0,

@@ -18,6 +18,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from isostat._progress import Progress
 from isostat._validate import ResourceEstimate, check_int, check_real
 from isostat.packing import _kernels as _kern
 
@@ -265,7 +266,7 @@ def _physical_problem(pos, radii, width, y_top) -> str:
 def generate_packing(n_grains: int, *, stiffness: float = 1e6, polydispersity: float = 0.1,
                      width: float | None = None, seed: int = 0,
                      force_tol: float = DEFAULT_FORCE_TOL,
-                     max_steps: int = DEFAULT_MAX_STEPS) -> Packing:
+                     max_steps: int = DEFAULT_MAX_STEPS, progress: bool = False) -> Packing:
     """Deposit ``n_grains`` polydisperse disks under gravity and relax to static equilibrium.
 
     Protocol: grains on a jittered grid above the floor (no overlaps) fall and
@@ -298,6 +299,10 @@ def generate_packing(n_grains: int, *, stiffness: float = 1e6, polydispersity: f
         Force-balance tolerance in units of the mean grain weight, in (0, 1].
     max_steps : int
         Cap on FIRE steps per continuation stage.
+    progress : bool
+        A progress line on stderr: the stiffness stage, FIRE steps and the force
+        residual after each FIRE run and Newton polish (the elapsed time moves during
+        a FIRE run).  Does not change the result.
 
     Returns
     -------
@@ -323,7 +328,8 @@ def generate_packing(n_grains: int, *, stiffness: float = 1e6, polydispersity: f
     _check_load(k, diameters, weights, width, tol)
     pos = _initial_positions(diameters, width, rng)
     k0 = K_START_PER_LAYER * max(1.0, _expected_layers(diameters, width))
-    return _relax(pos, diameters, weights, width, _stage_stiffnesses(k0, k), p, seed, tol, steps)
+    return _relax(pos, diameters, weights, width, _stage_stiffnesses(k0, k), p, seed, tol, steps,
+                  progress=progress)
 
 
 #: Bytes per grain of the arrays a run holds at once, read off the code: positions,
@@ -566,7 +572,7 @@ def _lowest_mode(pos, radii, k, width, pairs):
     return float(shift + 1.0 / mu[0]), full.reshape(n, 2)
 
 
-def _relax_stage(pos, radii, weights, k, width, stage_tol, max_steps):
+def _relax_stage(pos, radii, weights, k, width, stage_tol, max_steps, bar=None):
     """FIRE, then Newton once FIRE has converged a few decades (see ``_newton_polish``).
 
     If Newton fails, FIRE goes a decade further first.  (Newton straight after
@@ -575,24 +581,44 @@ def _relax_stage(pos, radii, weights, k, width, stage_tol, max_steps):
     """
     steps, n_up = 0, 0
     fire_tol = NEWTON_START_TOL
+    head = "" if bar is None else bar.note
     while True:
         fire_tol = max(fire_tol, stage_tol)
+        if bar is not None:
+            bar.note = f"{head}: FIRE to max|F| {fire_tol:.2g} w (after {steps} steps)"
+            bar.update(0)
         more, fmax, energy, _, up, _, converged = _fire(
             pos, radii, weights, k, width, _kern.FIELD_GRAVITY, fire_tol,
             max(1, max_steps - steps))
         steps += more
         n_up += up
+        if bar is not None:
+            bar.note = f"{head}: {steps} FIRE steps, max|F| = {fmax:.2g} w"
+            bar.update(0)
         if not converged or fmax <= stage_tol:
             return steps, fmax, energy, converged, n_up
         saved = pos.copy()
-        _, fmax_n, energy_n, conv_n = _newton_polish(pos, radii, weights, k, width, stage_tol)
+        its, fmax_n, energy_n, conv_n = _newton_polish(pos, radii, weights, k, width, stage_tol)
+        if bar is not None:
+            bar.note = (f"{head}: {steps} FIRE steps, Newton {its} iterations, max|F| = "
+                        f"{fmax_n:.2g} w{'' if conv_n else ' (failed: FIRE goes further)'}")
+            bar.update(0)
         if conv_n:
             return steps, fmax_n, energy_n, True, n_up
         pos[:, :] = saved
         fire_tol *= 0.1
 
 
-def _relax(pos, diameters, weights, width, stages, polydispersity, seed, tol, max_steps):
+def _relax(pos, diameters, weights, width, stages, polydispersity, seed, tol, max_steps,
+           progress: bool = False):
+    with Progress(len(stages), "stages", enabled=progress, label="packing", ticker=True,
+                  show_rate=False) as bar:
+        return _relax_stages(pos, diameters, weights, width, stages, polydispersity, seed, tol,
+                             max_steps, bar if bar.enabled else None)
+
+
+def _relax_stages(pos, diameters, weights, width, stages, polydispersity, seed, tol, max_steps,
+                  bar):
     radii = 0.5 * diameters
     # Energy descent under gravity only lowers grains: above the start is out of the box.
     y_top = float(np.max(pos[:, 1] + radii)) + float(diameters.max())
@@ -604,8 +630,10 @@ def _relax(pos, diameters, weights, width, stages, polydispersity, seed, tol, ma
     for s, k in enumerate(stages):
         last = s == len(stages) - 1
         stage_tol = tol if last else max(tol, STAGE_FORCE_TOL)
+        if bar is not None:
+            bar.note = f"k = {k:.3g} w/d"
         steps, fmax, energy, converged, n_up = _relax_stage(pos, radii, weights, k, width,
-                                                            stage_tol, max_steps)
+                                                            stage_tol, max_steps, bar)
         while last and converged:
             # a force-balanced state may be a saddle: a compressed mechanism (e.g.
             # at the free surface) has negative curvature -sum f |du_perp|^2 / r.
@@ -616,13 +644,18 @@ def _relax(pos, diameters, weights, width, stages, polydispersity, seed, tol, ma
                 break
             escapes += 1
             pos += SADDLE_KICK * mode / np.abs(mode).max()
+            if bar is not None:
+                bar.note = f"k = {k:.3g} w/d, saddle escape {escapes}"
             more, fmax, energy, converged, up = _relax_stage(pos, radii, weights, k, width,
-                                                             stage_tol, max_steps)
+                                                             stage_tol, max_steps, bar)
             steps += more
             n_up += up
         total_steps += steps
         stage_steps.append(int(steps))
         uphill += n_up
+        if bar is not None:
+            bar.note = f"k = {k:.3g} w/d: {steps} FIRE steps, max|F| = {fmax:.2g} w"
+            bar.update()
     reason = "" if converged else (f"force residual {fmax:.3g} w above the tolerance {tol:.3g} "
                                    f"after {total_steps} steps")
     problem = _physical_problem(pos, radii, width, y_top)

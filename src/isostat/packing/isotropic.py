@@ -425,7 +425,8 @@ def _relax(s, box, diameters, masses, p, contact, mixture, poly, seed, ft, pt, m
     # pair's two grains are near in memory; ``order[k]`` is the caller's index of grain k
     order = np.arange(len(s))
     work_masses = np.array(masses, dtype=np.float64)
-    with Progress(len(stages), "stages", enabled=progress) as bar:
+    with Progress(len(stages), "stages", enabled=progress, label="packing",
+                  show_rate=False) as bar:
         for number, (q, f_rel, p_rel) in enumerate(stages):
             final = number == len(stages) - 1
             v = np.zeros_like(s)

@@ -7,9 +7,10 @@ module only reads its record.
 from __future__ import annotations
 
 from isostat.io import atomic_savefig
+from isostat.packing.isotropic import count_isotropic_contacts, find_isotropic_contacts
 from isostat.packing.vtk import contact_rigid_clusters, grain_rigid_clusters
 
-__all__ = ["plot_contact_network", "plot_forces_chains_clusters"]
+__all__ = ["plot_contact_network", "plot_forces_chains_clusters", "plot_isotropic_packing"]
 
 
 def plot_contact_network(packing, analysis, ax=None, *, path=None, cmap: str = "tab20"):
@@ -32,9 +33,14 @@ def plot_contact_network(packing, analysis, ax=None, *, path=None, cmap: str = "
     -------
     matplotlib.figure.Figure
 
+    Notes
+    -----
+    An analysis made with ``regions=True`` (``isostat analyze --regions``) also draws
+    the overconstrained region of every redundant contact as an orange halo.
+
     References
     ----------
-    Moukarzel (1998), Fig. "packs".
+    Moukarzel (1998), Fig. "packs" and Fig. "networks"b (overconstrained regions).
     """
     import matplotlib
 
@@ -43,6 +49,7 @@ def plot_contact_network(packing, analysis, ax=None, *, path=None, cmap: str = "
     import matplotlib.pyplot as plt
     import numpy as np
     from matplotlib.collections import EllipseCollection, LineCollection
+    from matplotlib.lines import Line2D
 
     pos = np.asarray(packing.positions)
     width = float(packing.width)
@@ -67,7 +74,20 @@ def plot_contact_network(packing, analysis, ax=None, *, path=None, cmap: str = "
         redundant = np.zeros(fw.n_bonds, dtype=bool)
         redundant[np.asarray(analysis.rigidity.redundant, dtype=np.int64)] = True
         lw = np.where(redundant[1:], 2.2, 1.1)
+        in_region = _region_bonds(analysis, fw.n_bonds)[1:]
+        if in_region.any():             # --regions: the overconstrained regions, under a halo
+            ax.add_collection(LineCollection(segs[in_region], colors="orange",
+                                             linewidths=6.0, alpha=0.55, zorder=0.5))
         ax.add_collection(LineCollection(segs, colors=colours, linewidths=lw))
+        if analysis.regions is not None:
+            ax.legend(handles=[
+                Line2D([], [], color="0.3", lw=1.1, label="contact (colour: rigid cluster)"),
+                Line2D([], [], color="0.3", lw=2.2, label="redundant contact"),
+                Line2D([], [], color="orange", lw=6, alpha=0.55,
+                       label=(f"overconstrained regions ({len(analysis.regions)}, "
+                              f"{int(in_region.sum())} contacts)" if len(analysis.regions)
+                              else "overconstrained regions: none"))],
+                loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
     ax.axhline(0.0, color="k", lw=1.5)
     ax.set_xlim(-0.5, width + 0.5)
     ax.set_ylim(-0.3, top + 0.3)
@@ -184,6 +204,11 @@ def plot_forces_chains_clusters(packing, analysis, contacts, chains=None, ax=Non
         np.zeros(len(force), dtype=bool)
     tensile = force < 0
     comp = ~tensile & ~in_chain
+    in_region = _region_contacts(analysis, contacts, rattler)
+    halo = in_region[src]
+    if halo.any():                      # --regions: the overconstrained regions
+        ax.add_collection(LineCollection(segs[halo], colors="orange", linewidths=lw[halo] + 5,
+                                         alpha=0.5, zorder=1.5, capstyle="round"))
     ax.add_collection(LineCollection(segs[comp], colors="0.2", linewidths=lw[comp], zorder=2,
                                      capstyle="round"))
     if tensile.any():
@@ -228,6 +253,139 @@ def plot_forces_chains_clusters(packing, analysis, contacts, chains=None, ax=Non
                              label="grain in several clusters / none"))
     if rattler.any():
         handles.append(Patch(facecolor="white", edgecolor="0.3", ls="--", label="rattler"))
+    if analysis.regions is not None:
+        handles.append(Line2D([], [], color="orange", lw=6, alpha=0.5,
+                              label=(f"overconstrained regions ({len(analysis.regions)}, "
+                                     f"{int(in_region.sum())} contacts)"
+                                     if len(analysis.regions)
+                                     else "overconstrained regions: none")))
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8,
+              frameon=False)
+    if path is not None:
+        atomic_savefig(fig, path, dpi=130)
+        plt.close(fig)
+    return fig
+
+
+def _region_bonds(analysis, n_bonds: int):
+    """Bonds of the framework in some overconstrained region, shape (n_bonds,), bool."""
+    import numpy as np
+
+    out = np.zeros(n_bonds, dtype=bool)
+    if getattr(analysis, "regions", None) is not None and len(analysis.regions):
+        out[np.asarray(analysis.regions.bonds, dtype=np.int64)] = True
+    return out
+
+
+def _region_contacts(analysis, contacts, rattler):
+    """Contacts in some overconstrained region, shape (m,), bool: the framework's bonds
+    after the anchor (bond 0) are the contacts between non-rattlers, in order."""
+    import numpy as np
+
+    ci, cj = np.asarray(contacts.i), np.asarray(contacts.j)
+    out = np.zeros(len(ci), dtype=bool)
+    fw = analysis.framework
+    if getattr(analysis, "regions", None) is None or fw is None or not len(ci):
+        return out
+    alive = ~rattler[ci] & ((cj < 0) | ~rattler[np.maximum(cj, 0)])
+    bonds = _region_bonds(analysis, fw.n_bonds)[1:]
+    if len(bonds) == int(alive.sum()):
+        out[np.nonzero(alive)[0][bonds]] = True
+    return out
+
+
+def plot_isotropic_packing(packing, contacts=None, ax=None, *, path=None):
+    """An isotropic packing in its periodic box, contact forces as line widths.
+
+    Grains are disks (their periodic images drawn where they cross the box, clipped at
+    its sides; rattlers white with a dashed rim); every contact is a line from centre
+    to centre along the minimum image, drawn from both ends where it crosses a side,
+    of width proportional to its force.
+
+    Parameters
+    ----------
+    packing : isostat.packing.isotropic.IsotropicPacking
+    contacts : isostat.packing.contacts.PackingContacts, optional
+        Default :func:`isostat.packing.isotropic.find_isotropic_contacts`.
+    ax : matplotlib Axes, optional
+    path : str or path-like, optional
+        Save the figure exactly there (format by suffix) and close it.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    References
+    ----------
+    O'Hern, Silbert, Liu & Nagel, Phys. Rev. E 68, 011306 (2003).
+    """
+    import matplotlib
+
+    if ax is None and path is not None:
+        matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+    import numpy as np
+    from matplotlib.collections import LineCollection, PatchCollection
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Circle, Patch
+
+    if contacts is None:
+        contacts = find_isotropic_contacts(packing)
+    count = count_isotropic_contacts(packing, contacts)
+    L = float(packing.box)
+    pos = np.asarray(packing.positions, dtype=float) % L
+    d = np.asarray(packing.diameters, dtype=float)
+    rattler = np.asarray(count.rattlers, dtype=bool)
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(7.8, 6.4))
+    else:
+        fig = ax.figure
+    circles, faces, dashed = [], [], []
+    for sx in (-L, 0.0, L):
+        for sy in (-L, 0.0, L):
+            shifted = pos + [sx, sy]
+            inside = ((shifted[:, 0] + 0.5 * d > 0) & (shifted[:, 0] - 0.5 * d < L)
+                      & (shifted[:, 1] + 0.5 * d > 0) & (shifted[:, 1] - 0.5 * d < L))
+            for g in np.nonzero(inside)[0]:
+                circles.append(Circle(shifted[g], 0.5 * d[g]))
+                faces.append("white" if rattler[g] else ("0.80" if d[g] > d.min() * 1.2
+                                                         else "0.90"))
+                dashed.append(bool(rattler[g]))
+    ax.add_collection(PatchCollection(circles, facecolors=faces, edgecolors="0.45",
+                                      linewidths=0.4,
+                                      linestyles=["--" if r else "-" for r in dashed],
+                                      zorder=1))
+    ci, cj = np.asarray(contacts.i), np.asarray(contacts.j)
+    force = np.asarray(contacts.force, dtype=float)
+    branch = pos[cj] - pos[ci]
+    branch -= L * np.round(branch / L)
+    a = pos[ci]
+    segs = np.stack([a, a + branch], axis=1)
+    out = ((a + branch) < 0).any(axis=1) | ((a + branch) > L).any(axis=1)
+    back = np.stack([pos[cj[out]], pos[cj[out]] - branch[out]], axis=1)
+    segs = np.concatenate([segs, back])
+    f = np.concatenate([force, force[out]])
+    fmax = float(f.max()) if len(f) else 0.0
+    lw = np.clip(4.0 * f / fmax, 0.15, None) if fmax > 0 else np.full(len(f), 0.5)
+    ax.add_collection(LineCollection(segs, colors="0.15", linewidths=lw, capstyle="round",
+                                     zorder=2))
+    ax.plot([0, L, L, 0, 0], [0, 0, L, L, 0], color="k", lw=1.0, zorder=3)
+    ax.set_xlim(0, L)
+    ax.set_ylim(0, L)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (mean grain diameters)")
+    ax.set_ylabel("y (mean grain diameters)")
+    unit = "k d" if packing.contact == "harmonic" else "k d^{3/2}"
+    ax.set_title(f"N = {count.n_grains} grains ({count.n_rattlers} rattlers), "
+                 f"{count.contacts} contacts (Maxwell count {count.maxwell_count}); "
+                 f"p = {packing.pressure:.3g} k, $\\phi$ = {packing.packing_fraction:.4f}\n"
+                 f"periodic box; line width \u221d contact force (max {fmax:.3g} ${unit}$)",
+                 fontsize=9)
+    handles = [Line2D([], [], color="0.15", lw=3, label="contact (width \u221d force)"),
+               Patch(facecolor="0.80", edgecolor="0.45", label="large grain"),
+               Patch(facecolor="0.90", edgecolor="0.45", label="small grain")]
+    if rattler.any():
+        handles.append(Patch(facecolor="white", edgecolor="0.45", ls="--", label="rattler"))
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8,
               frameon=False)
     if path is not None:

@@ -1,0 +1,102 @@
+"""How good are the progress line's ETAs?  The old code against this one, on one command.
+
+Runs ``isostat ARGS`` with stderr on a pseudo-terminal (so both draw their redrawn line),
+time-stamps every redraw, and compares each shown ETA with the time the run actually had
+left (its end minus the redraw's time).  Prints, per code: the wall time, the first ETA
+shown and when, the ratio first ETA / true time left, and the median and worst ratio over
+the ETAs shown in the first, middle and last third of the run.
+
+    python benchmarks/bench_eta.py --old /work/base-showwork/src --new src -- \\
+        instability --width 64 --height 64 --overload 0.1 --samples 64
+
+The old code showed an ETA from the first finished block on (a rate including numba's
+start-up and the pool's); this one waits for two blocks after the first and smooths.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import pty
+import re
+import select
+import statistics
+import subprocess
+import sys
+import time
+
+#: ``ETA  1082s`` (0.1) or ``ETA 18 s`` / ``ETA 2.1 min`` / ``ETA 1.2 h`` (0.2).
+ETA = re.compile(r"ETA\s+(\?|[0-9.]+)\s*(s|min|h)?")
+SCALE = {"s": 1.0, None: 1.0, "min": 60.0, "h": 3600.0}
+
+
+def run(src: str, args: list[str]) -> tuple[float, list[tuple[float, float]]]:
+    """``(wall seconds, [(t, eta seconds)])`` of one run with stderr on a pty."""
+    master, slave = pty.openpty()
+    env = dict(os.environ, PYTHONPATH=os.path.abspath(src), COLUMNS="200")
+    t0 = time.perf_counter()
+    proc = subprocess.Popen([sys.executable, "-m", "isostat.cli", *args],
+                            stdout=subprocess.DEVNULL, stderr=slave, env=env)
+    os.close(slave)
+    buf, seen = b"", []
+    while True:
+        ready, _, _ = select.select([master], [], [], 0.2)
+        if ready:
+            try:
+                chunk = os.read(master, 65536)
+            except OSError:
+                chunk = b""
+            if not chunk:
+                break
+            now = time.perf_counter() - t0
+            buf += chunk
+            *lines, buf = re.split(rb"[\r\n]", buf)
+            for line in lines:
+                m = ETA.search(line.decode(errors="replace"))
+                if m and m.group(1) != "?":
+                    seen.append((now, float(m.group(1)) * SCALE[m.group(2)]))
+        elif proc.poll() is not None:
+            break
+    proc.wait()
+    wall = time.perf_counter() - t0
+    os.close(master)
+    return wall, seen
+
+
+def summary(name: str, wall: float, seen: list) -> None:
+    print(f"{name}: wall {wall:.1f} s, {len(seen)} ETAs shown")
+    if not seen:
+        return
+    t, eta = seen[0]
+    left = wall - t
+    print(f"  first ETA {eta:.0f} s at t = {t:.1f} s; true time left {left:.1f} s; "
+          f"ratio {eta / left:.2f}")
+    for part, lo, hi in (("first third", 0, 1 / 3), ("middle third", 1 / 3, 2 / 3),
+                         ("last third", 2 / 3, 1.0)):
+        ratios = [e / (wall - s) for s, e in seen
+                  if lo * wall <= s < hi * wall and wall - s > 1.0]
+        if ratios:
+            worst = max(ratios, key=lambda r: abs(r - 1.0) if r >= 1 else abs(1 / r - 1.0))
+            print(f"  {part:12s}: {len(ratios):4d} ETAs, median ratio "
+                  f"{statistics.median(ratios):.2f}, worst {worst:.2f}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--old", required=True, help="src directory of the old code")
+    ap.add_argument("--new", required=True, help="src directory of the new code")
+    ap.add_argument("--new-flags", default="--progress",
+                    help="flags added to the new code's command (default --progress)")
+    ap.add_argument("command", nargs=argparse.REMAINDER)
+    a = ap.parse_args()
+    cmd = [c for c in a.command if c != "--"]
+    print(f"isostat {' '.join(cmd)}  (load {os.getloadavg()[0]:.2f})")
+    wall, seen = run(a.old, cmd)
+    summary("old", wall, seen)
+    wall, seen = run(a.new, cmd + a.new_flags.split())
+    summary("new", wall, seen)
+    print(f"load at the end {os.getloadavg()[0]:.2f}")
+
+
+if __name__ == "__main__":
+    main()
