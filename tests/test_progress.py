@@ -51,18 +51,35 @@ def test_first_eta_ignores_the_compile_bound_first_item(clock):
     assert old_eta / true_left > 30
 
 
-def test_eta_is_a_moving_average_that_follows_a_change_of_rate(clock):
+def test_eta_is_not_fooled_by_blocks_that_finish_in_bursts(clock):
+    # two workers: their blocks (2 s each) finish in pairs, 1 ms apart; a per-increment
+    # moving average read the 1 ms gaps as a rate ~1000x too high
+    bar = Progress(41, "samples", stream=io.StringIO())
+    clock.t += 8.0
+    bar.update()                              # the first block, after the pool's start-up
+    for _ in range(10):
+        clock.t += 1.999
+        bar.update()
+        clock.t += 0.001
+        bar.update()
+    true_left = 20 / 2 * 2.0                  # 20 blocks, 2 at a time, 2 s each
+    assert bar.eta() == pytest.approx(true_left, rel=0.02)
+
+
+def test_eta_follows_a_change_of_rate(clock):
     bar = Progress(60, "samples", stream=io.StringIO())
     clock.t += 5.0
     bar.update()
     for _ in range(9):                        # 1 s per item ...
         clock.t += 1.0
         bar.update()
-    for _ in range(30):                       # ... then 0.2 s per item
+    for _ in range(30):                       # ... then 0.2 s per item (true left: 4 s)
         clock.t += 0.2
         bar.update()
-    # after 30 increments the slow ones weigh (1 - SMOOTHING)^30 < 1e-4
-    assert bar.eta() == pytest.approx(20 * 0.2, rel=1e-3)
+    # measured over the latest half of the 15 s since the first item: 25 % long, where
+    # the whole span's rate (1.9x) or the 0.1 rate from the start (2.5x) would be worse
+    assert bar.eta() == pytest.approx(20 / (32 / 8), rel=1e-9)
+    assert 4.0 < bar.eta() < 1.3 * 4.0
 
 
 def test_weighted_eta_counts_the_work_left_not_the_items(clock):

@@ -15,9 +15,11 @@ Rates and ETAs come from the measured rate of the work done *after* the first
 item: the first item of a run pays the one-off costs (numba's compiled-code
 cache, a pool's start-up), and a rate that includes it made the first ETA 5-20x
 too long.  No ETA is shown until two items after the first are done; the rate
-is then an exponential moving average of the increments (work and time
-averaged separately, as tqdm does), weighted by each item's work where the
-caller gives weights (e.g. the estimated seconds of each point of a sweep).
+is then the work done over the most recent half of the time measured since the
+first item (a window, not a per-item average: a pool's blocks finish in bursts,
+and a moving average of the increments, tried first, read a burst as a huge rate
+and showed ETAs 10-25x too short), weighted by each item's work where the caller
+gives weights (e.g. the estimated seconds of each point of a sweep).
 
 Bars nest: a bar started while another is running (a sweep point's ensemble
 inside the sweep) draws its parents' position in front of its own line.
@@ -25,6 +27,7 @@ inside the sweep) draws its parents' position in front of its own line.
 
 from __future__ import annotations
 
+import bisect
 import os
 import shutil
 import sys
@@ -35,8 +38,8 @@ import time
 LINE_INTERVAL = 10.0
 #: Seconds between two lines of one bar in the run log.
 LOG_INTERVAL = 10.0
-#: Weight of the newest increment in the moving averages of the rate.
-SMOOTHING = 0.3
+#: The rate is measured over this fraction of the time since the first item (the latest part).
+RATE_WINDOW = 0.5
 #: Increments after the first item needed before an ETA is shown.
 MIN_INCREMENTS_FOR_ETA = 2
 
@@ -185,7 +188,8 @@ class Progress:
         self._skipped = 0
         self._base = None            # (time, work) after the first item
         self._prev = None
-        self._ema_dt = self._ema_dw = None
+        self._times: list[float] = []     # (time, work) of every update after the first
+        self._works: list[float] = []
         self._increments = 0
         self._ticker = None
         self._stop = threading.Event()
@@ -224,21 +228,25 @@ class Progress:
         work = self._work(self.done)
         if self._base is None:       # the first item pays the one-off costs: not in the rate
             self._base = self._prev = (now, work)
+            self._times.append(now)
+            self._works.append(work)
             return
-        dt, dw = now - self._prev[0], work - self._prev[1]
         self._prev = (now, work)
-        if self._ema_dt is None:
-            self._ema_dt, self._ema_dw = dt, dw
-        else:
-            self._ema_dt = SMOOTHING * dt + (1 - SMOOTHING) * self._ema_dt
-            self._ema_dw = SMOOTHING * dw + (1 - SMOOTHING) * self._ema_dw
+        self._times.append(now)
+        self._works.append(work)
         self._increments += 1
 
     def rate(self) -> float:
-        """Measured work per second after the first item (NaN until one increment)."""
-        if self._ema_dt is None or self._ema_dt <= 0:
+        """Measured work per second after the first item, over the latest
+        :data:`RATE_WINDOW` of the time since it (NaN until one increment)."""
+        if self._increments < 1:
             return float("nan")
-        return self._ema_dw / self._ema_dt
+        now, work = self._prev
+        start = now - RATE_WINDOW * (now - self._times[0])
+        # the latest update at or before the window's start (the first item's at worst)
+        k = max(0, bisect.bisect_right(self._times, start) - 1)
+        dt = now - self._times[k]
+        return (work - self._works[k]) / dt if dt > 0 else float("nan")
 
     def eta(self, now: float | None = None) -> float:
         """Seconds left, from the measured rate (NaN until :data:`MIN_INCREMENTS_FOR_ETA`)."""

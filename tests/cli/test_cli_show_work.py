@@ -187,3 +187,20 @@ def test_plot_functions_draw_regions_in_orange(tmp_path):
     assert orange(plot.plot_forces_chains_clusters(pack, with_regions, contacts))
     assert not orange(plot.plot_forces_chains_clusters(pack, without, contacts))
     matplotlib.pyplot.close("all")
+
+
+def test_matplotlib_is_imported_only_when_a_plot_is_asked_for(tmp_path):
+    import subprocess
+    import sys
+
+    script = ("import sys; from isostat.cli import main; "
+              "code = main(sys.argv[1:]); print(code, 'matplotlib' in sys.modules)")
+    argv = ["ladder", "--length", "8", "--ov", "0.3", "--samples", "4", "--bootstrap", "5",
+            "--quiet"]
+    plain = subprocess.run([sys.executable, "-c", script, *argv], capture_output=True,
+                           text=True, check=True).stdout.split()[-2:]
+    drawn = subprocess.run([sys.executable, "-c", script, *argv, "--plot",
+                            str(tmp_path / "l.png")], capture_output=True, text=True,
+                           check=True).stdout.split()[-2:]
+    assert plain == ["0", "False"]
+    assert drawn == ["0", "True"]

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 
 from isostat import lattice
 from isostat.cli._common import (add_ensemble_arguments, emit_json, ensemble_options, int_at_least,
-                                 nonnegative_int, positive_real, warn)
+                                 nonnegative_int, positive_real, say, warn)
 
 
 def _ov_list(text: str) -> list[float]:
@@ -78,14 +77,13 @@ def run(args: argparse.Namespace) -> int:
     # memory per worker, stated before any work and refused when the workers do not fit
     per_worker = lattice.crossover.check_study_memory(
         args.ov, heights, args.width_ratio, 1 if opts.scheduler else workers)
-    quiet = args.quiet or args.json
-    if not quiet:
-        print(f"isostat crossover: about {per_worker / 2**20:.0f} MiB per worker (largest "
-              f"sample), up to {workers} worker(s)", file=sys.stderr, flush=True)
+    quiet = args.quiet or args.json      # the notes: on stderr unless so, always in --log
+    say(f"isostat crossover: about {per_worker / 2**20:.0f} MiB per worker (largest sample), "
+        f"up to {workers} worker(s)", echo=not quiet)
     study, facts = lattice.crossover_study(
         args.ov, args.samples, args.seed, heights=heights, width_ratio=args.width_ratio,
         resume_dir=args.resume, options=opts, n_boot=args.bootstrap,
-        log=None if quiet else (lambda line: print(f"  {line}", file=sys.stderr, flush=True)))
+        log=lambda line: say(f"  {line}", echo=not quiet))
     record = {"samples": args.samples, "seed": args.seed, "max_height": args.max_height,
               "heights": heights, **study.record(),
               "untrusted_samples": int(sum(p.untrusted_samples for p in study.points)),

@@ -184,13 +184,14 @@ def plot_distribution(rows, ax=None, *, title: str = "", path=None):
         dn = np.asarray(row.log10_density_negative, dtype=float)
         okp, okn = np.isfinite(dp), np.isfinite(dn)
         theta, err = _num(row.theta), _num(row.theta_err)
+        lo, hi = (_num(v) for v in row.fit_window)
         fit = (f"$\\theta = {theta:.3f} \\pm {err:.3f}$" if math.isfinite(theta)
-               else "no fit")
+               else "no fit (cutoff below $10^3$: no window)" if not math.isfinite(lo)
+               else "no fit (< 3 bins in the window)")
         label = f"h = {row.height}: {fit}, $P(\\delta y = 0) = {_num(row.zero_weight):.3f}$"
         (line,) = ax.plot(c[okp], dp[okp], "o-", ms=3.5, lw=0.8, label=label)
         colour = line.get_color()
         ax.plot(c[okn], dn[okn], "o", ms=4, mfc="none", color=colour, lw=0)
-        lo, hi = (_num(v) for v in row.fit_window)
         if math.isfinite(theta) and math.isfinite(lo) and math.isfinite(hi):
             sel = okp & (c >= lo) & (c <= hi)
             if sel.any():
