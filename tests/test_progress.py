@@ -142,3 +142,17 @@ def test_the_log_gets_time_stamped_lines_and_a_child_names_its_parent(clock):
 def test_bad_weights_are_refused():
     with pytest.raises(ValueError, match="weights must have one entry per item"):
         Progress(3, weights=[1.0, 2.0])
+
+
+def test_a_stall_makes_the_eta_grow_instead_of_counting_down(clock):
+    # a heavy tail: 20 quick samples, then the slow ones in flight finish late
+    bar = Progress(24, "samples", stream=io.StringIO())
+    clock.t += 5.0
+    bar.update()
+    for _ in range(20):
+        clock.t += 0.5
+        bar.update()
+    at_last_update = bar.eta()
+    assert at_last_update == pytest.approx(3 * 0.5)
+    clock.t += 20.0                           # nothing finishes for 20 s
+    assert bar.eta() > 4 * at_last_update

@@ -15,8 +15,9 @@ Rates and ETAs come from the measured rate of the work done *after* the first
 item: the first item of a run pays the one-off costs (numba's compiled-code
 cache, a pool's start-up), and a rate that includes it made the first ETA 5-20x
 too long.  No ETA is shown until two items after the first are done; the rate
-is then the work done over the most recent half of the time measured since the
-first item (a window, not a per-item average: a pool's blocks finish in bursts,
+is then the work done over the most recent half of the time from the first item
+to now (so that a stall, slow items in flight, makes the ETA grow rather than
+count down to 0 s; a window, not a per-item average: a pool's blocks finish in bursts,
 and a moving average of the increments, tried first, read a burst as a huge rate
 and showed ETAs 10-25x too short), weighted by each item's work where the caller
 gives weights (e.g. the estimated seconds of each point of a sweep).
@@ -236,15 +237,22 @@ class Progress:
         self._works.append(work)
         self._increments += 1
 
-    def rate(self) -> float:
+    def rate(self, now: float | None = None) -> float:
         """Measured work per second after the first item, over the latest
-        :data:`RATE_WINDOW` of the time since it (NaN until one increment)."""
+        :data:`RATE_WINDOW` of the time from it to ``now`` (NaN until one increment).
+
+        Measured up to ``now``, not to the last update: while the items in flight
+        take longer than the ones before (a heavy tail of slow samples), the rate
+        falls and the ETA grows, instead of counting down to 0 s.
+        """
         if self._increments < 1:
             return float("nan")
-        now, work = self._prev
+        now = time.perf_counter() if now is None else now
+        work = self._prev[1]
         start = now - RATE_WINDOW * (now - self._times[0])
-        # the latest update at or before the window's start (the first item's at worst)
-        k = max(0, bisect.bisect_right(self._times, start) - 1)
+        # the latest update at or before the window's start (the first item's at worst),
+        # and at least one increment inside the window (a stall longer than it)
+        k = min(max(0, bisect.bisect_right(self._times, start) - 1), len(self._times) - 2)
         dt = now - self._times[k]
         return (work - self._works[k]) / dt if dt > 0 else float("nan")
 
@@ -252,13 +260,11 @@ class Progress:
         """Seconds left, from the measured rate (NaN until :data:`MIN_INCREMENTS_FOR_ETA`)."""
         if self._increments < MIN_INCREMENTS_FOR_ETA:
             return float("nan")
-        rate = self.rate()
+        now = time.perf_counter() if now is None else now
+        rate = self.rate(now)
         if not rate > 0:
             return float("nan")
-        now = time.perf_counter() if now is None else now
-        left = (self.total_work() - self._work(self.done)) / rate
-        # the time already spent on the items in flight counts against what is left
-        return max(0.0, left - (now - self._prev[0]))
+        return (self.total_work() - self._work(self.done)) / rate
 
     def fraction(self) -> float:
         tw = self.total_work()
@@ -274,7 +280,7 @@ class Progress:
             filled = int(20 * min(1.0, self.fraction()))
             parts.append(f"[{'#' * filled:<20}]")
         parts.append(f"{self.done}/{self.total} {self.unit}")
-        items_rate = self.rate()
+        items_rate = self.rate(now)
         if self.show_rate and self.weights is None and items_rate == items_rate:
             parts.append(f"{items_rate:.3g} {self.unit}/s")
         parts.append(f"elapsed {_seconds(elapsed)}")

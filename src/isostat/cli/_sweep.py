@@ -92,7 +92,7 @@ def dispatch(args: argparse.Namespace) -> int:
             setattr(args, key, value)
         check_resources(args, [{}])
         return int(args.func(args) or 0)
-    if plot_to is not None and draw is None:
+    if plot_to is not None and draw is None and len(points) > 1:
         raise ValueError(f"--plot draws one {args.command} run; give single values, not lists "
                          "(or plot each point separately)")
     if len(points) > 1 and getattr(args, "save", None):
@@ -192,6 +192,8 @@ def _run_points_as_ensemble(args, points, multi) -> tuple[list[dict], int]:
     in this process or on one local pool, whichever its work estimate favours."""
     base = {k: v for k, v in vars(args).items()
             if not callable(v) and not isinstance(v, SweepValues)}
+    if getattr(args, "plot_records", None) is not None:
+        base["plot"] = None             # the sweep is drawn as a whole (dispatch)
     task = PointsTask(args.command, tuple(json.dumps({**base, **p}) for p in points))
     result = ensemble.run_ensemble(task, len(points), 0,
                                    options=ensemble.EnsembleOptions(block_size=1,
@@ -254,8 +256,9 @@ def run_point(args: argparse.Namespace, point: dict, *, tag: str = "",
     ns.json, ns.csv = True, False
     if hasattr(ns, "quiet"):
         ns.quiet = True
-    if hasattr(ns, "plot"):             # a sweep is drawn as a whole (dispatch)
-        ns.plot = None
+    if getattr(args, "plot_records", None) is not None:
+        ns.plot = None                  # the sweep is drawn as a whole (dispatch); a command
+        #                                 without a sweep plot draws its one point itself
     if getattr(args, "resume", None) and tag:
         import os
 

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import argparse
 
-from isostat import lattice, plot
+from isostat import ensemble, lattice, plot
 from isostat._validate import check_int, check_probability
 from isostat.cli._common import (add_plot_argument, emit_json, int_at_least, nonnegative_int,
-                                 null_reason, sweep_of, warn)
+                                 null_reason, progress_wanted, sweep_of, warn)
 
 #: A decay-length fit needs a window of at least this many sites.
 MIN_FIT_POINTS = 3
@@ -54,7 +54,8 @@ def run(args: argparse.Namespace) -> int:
     if args.samples < 2:
         raise ValueError(f"--samples must be an integer >= 2, got {args.samples}")
     ens = lattice.ladder_ensemble(args.length, args.ov, args.samples, args.seed,
-                                  bootstrap=args.bootstrap)
+                                  bootstrap=args.bootstrap,
+                                  options=ensemble.EnsembleOptions(progress=progress_wanted()))
     record = {
         "length": ens.length, "ov": ens.ov, "samples": ens.samples, "seed": args.seed,
         "decay_length_mean": ens.mean_fit.decay_length,

@@ -5,9 +5,11 @@ from __future__ import annotations
 import argparse
 
 from isostat import plot, rigidity
+from isostat._progress import Progress
 from isostat.cli._common import (add_ensemble_arguments, add_plot_argument, check_outputs,
                                  emit_json, ensemble_options, float_list, int_at_least, int_list,
-                                 nonnegative_int, null_reason, positive_int, sweep_of, warn)
+                                 nonnegative_int, null_reason, positive_int, progress_wanted,
+                                 sweep_of, warn)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -132,12 +134,20 @@ def _run_sweep(args: argparse.Namespace) -> int:
     opts = ensemble_options(args)
     t0 = time.perf_counter()
     per_size = {}
-    for L in sizes:
-        ens = rigidity.sweep_ensemble(L, args.samples, args.seed, boundary=args.boundary,
-                                      options=opts, resume_dir=args.resume)
-        per_size[L] = ens
-        if args.save:
-            ens.ensemble.save(args.save if len(sizes) == 1 else f"{args.save}_L{L}")
+    # one line over the sizes (ETA weighted by each size's estimated seconds), each size's
+    # ensemble bar after it
+    weights = [rigidity.percolation.estimated_resources(L, args.samples).seconds
+               for L in sizes]
+    with Progress(len(sizes), "sizes", label="percolation", weights=weights,
+                  enabled=progress_wanted() and len(sizes) > 1) as bar:
+        for L in sizes:
+            bar.note = f"L = {L}"
+            ens = rigidity.sweep_ensemble(L, args.samples, args.seed, boundary=args.boundary,
+                                          options=opts, resume_dir=args.resume)
+            per_size[L] = ens
+            if args.save:
+                ens.ensemble.save(args.save if len(sizes) == 1 else f"{args.save}_L{L}")
+            bar.update()
     main = per_size[args.size if args.size is not None else max(sizes)]
     pc_ref, pc_ref_err = rigidity.percolation.PC_REFERENCE, rigidity.percolation.PC_REFERENCE_ERROR
     rows = [{"size": L, "mean": e.mean, "mean_error": e.mean_error, "width": e.width,
