@@ -28,6 +28,8 @@ import time
 
 #: ``ETA  1082s`` (0.1) or ``ETA 18 s`` / ``ETA 2.1 min`` / ``ETA 1.2 h`` (0.2).
 ETA = re.compile(r"ETA\s+(\?|[0-9.]+)\s*(s|min|h)?")
+#: ``12/40 samples``: the items done (the last count of a line: the innermost bar's).
+DONE = re.compile(r"(\d+)/(\d+) (samples|points|figures|stages)")
 SCALE = {"s": 1.0, None: 1.0, "min": 60.0, "h": 3600.0}
 
 
@@ -55,9 +57,15 @@ def run(src: str, args: list[str], eta=ETA) -> tuple[float, list[tuple[float, fl
             buf += chunk
             *lines, buf = re.split(rb"[\r\n]", buf)
             for line in lines:
-                m = eta.search(line.decode(errors="replace"))
+                text = line.decode(errors="replace")
+                m = eta.search(text)
                 if m and m.group(1) != "?":
                     seen.append((now, float(m.group(1)) * SCALE[m.group(2)]))
+                counts = DONE.findall(text)
+                if counts:
+                    done, total = int(counts[-1][0]), int(counts[-1][1])
+                    if not DONE_AT or DONE_AT[-1][1] != done:
+                        DONE_AT.append((now, done, total))
         elif proc.poll() is not None:
             break
     proc.wait()
@@ -66,9 +74,22 @@ def run(src: str, args: list[str], eta=ETA) -> tuple[float, list[tuple[float, fl
     return wall, seen, max(silence, wall - last)
 
 
+#: ``(t, done, total)`` whenever the innermost bar's count changed (the last run's).
+DONE_AT: list = []
+
+
 def summary(name: str, wall: float, seen: list, silence: float) -> None:
     print(f"{name}: wall {wall:.1f} s, {len(seen)} ETAs shown, longest silence on stderr "
           f"{silence:.1f} s")
+    if DONE_AT:
+        total = DONE_AT[-1][2]
+        marks = []
+        for frac in (0.25, 0.5, 0.75, 0.9, 1.0):
+            t = next((t for t, d, n in DONE_AT if n == total and d >= frac * total), None)
+            if t is not None:
+                marks.append(f"{frac:.0%} at {t:.0f} s")
+        print(f"  items done (innermost bar, {total} in all): " + ", ".join(marks))
+    DONE_AT.clear()
     if not seen:
         return
     t, eta = seen[0]

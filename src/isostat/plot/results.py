@@ -60,6 +60,21 @@ def _finish(fig, path, plt):
     return fig
 
 
+def _plain_log_ticks(ax, which: str = "xy") -> None:
+    """Plain numbers (0.2, 0.3, 4, 6) on log axes spanning less than two decades, where
+    matplotlib would write ``2 x 10^-1`` on minor ticks."""
+    from matplotlib.ticker import FuncFormatter
+
+    fmt = FuncFormatter(lambda v, _: f"{v:g}")
+    for name in which:
+        axis = ax.xaxis if name == "x" else ax.yaxis
+        lo, hi = (ax.get_xlim() if name == "x" else ax.get_ylim())
+        scale = ax.get_xscale() if name == "x" else ax.get_yscale()
+        if scale == "log" and lo > 0 and hi / lo < 100:
+            axis.set_major_formatter(fmt)
+            axis.set_minor_formatter(fmt)
+
+
 def _groups(records, keys):
     """``{key tuple: [records sorted by insertion]}`` of the records, keys in first-seen order."""
     out: dict = {}
@@ -132,6 +147,7 @@ def plot_susceptibility(records, ax=None, *, path=None):
             ax.plot(h[okm], 10.0 ** med[okm], "o", mfc="none", color=line[0].get_color(), ms=7)
     if not as_log10:
         ax.set_yscale("log")
+        _plain_log_ticks(ax, "y")
         ax.set_ylabel(r"$\langle D_y\rangle = \langle\sum_i \delta y_i^2\rangle$"
                       " (units of the boundary shift$^2$)")
     else:
@@ -319,6 +335,7 @@ def plot_ladder(records, ax=None, *, path=None):
     if positive:
         ax.set_xscale("log")
         ax.set_yscale("log")
+        _plain_log_ticks(ax)
     ax.set_xlabel(r"density of overconstraints $O_v$")
     ax.set_ylabel(r"decay length $\xi$ (bond lengths)")
     ax.set_title("ladder toy model: decay length of the response", fontsize=9)
@@ -502,6 +519,7 @@ def plot_instability(records, *, path=None):
         a.grid(True, which="major", alpha=0.3)
         a.legend(fontsize=8)
     ax.set_yscale("log")
+    _plain_log_ticks(ax, "y")
     ax.set_ylabel(r"critical overload $\Delta W_c / w$ (top-middle site)")
     ax.set_title("(a) smallest extra weight that makes a bond tensile;\nfilled: geometric "
                  "mean (error bar: s.e.), open: median", fontsize=9)
