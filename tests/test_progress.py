@@ -156,3 +156,21 @@ def test_a_stall_makes_the_eta_grow_instead_of_counting_down(clock):
     assert at_last_update == pytest.approx(3 * 0.5)
     clock.t += 20.0                           # nothing finishes for 20 s
     assert bar.eta() > 4 * at_last_update
+
+
+def test_a_parent_counts_the_part_of_its_item_that_its_child_has_done(clock):
+    _progress.configure(display=False, log=io.StringIO())
+    with Progress(4, "points", label="sweep", weights=[1, 1, 1, 1]) as outer:
+        for _ in range(3):                    # points 1-3, 10 s each
+            with Progress(10, "samples") as inner:
+                for _ in range(10):
+                    clock.t += 1.0
+                    inner.update()
+            outer.update()
+        before = outer.eta()
+        assert before == pytest.approx(10.0)
+        with Progress(10, "samples") as inner:  # the last point, half done
+            for _ in range(5):
+                clock.t += 1.0
+                inner.update()
+            assert outer.eta() == pytest.approx(5.0)

@@ -248,7 +248,7 @@ class Progress:
         if self._increments < 1:
             return float("nan")
         now = time.perf_counter() if now is None else now
-        work = self._prev[1]
+        work = self._prev[1] + self._partial()
         start = now - RATE_WINDOW * (now - self._times[0])
         # the latest update at or before the window's start (the first item's at worst),
         # and at least one increment inside the window (a stall longer than it)
@@ -264,7 +264,19 @@ class Progress:
         rate = self.rate(now)
         if not rate > 0:
             return float("nan")
-        return (self.total_work() - self._work(self.done)) / rate
+        return max(0.0, self.total_work() - self._work(self.done) - self._partial()) / rate
+
+    def _partial(self) -> float:
+        """The work of the item in hand already done, from the bar nested in this one (a
+        sweep point's ensemble): its fraction of this item's weight, else 0."""
+        if self.done >= self.total or self not in _stack:
+            return 0.0
+        i = _stack.index(self)
+        if i + 1 >= len(_stack):
+            return 0.0
+        child = _stack[i + 1]
+        weight = 1.0 if self.weights is None else self.weights[self.done]
+        return weight * min(1.0, max(0.0, child.fraction()))
 
     def fraction(self) -> float:
         tw = self.total_work()
