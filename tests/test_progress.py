@@ -34,21 +34,22 @@ def clock(monkeypatch):
 
 def test_first_eta_ignores_the_compile_bound_first_item(clock):
     # item 1 pays a 10 s start-up (numba's cache, a pool), the other 99 take 0.1 s each:
-    # the old rate (done / elapsed) put the first ETA at 99 x 10 s; the true time left
-    # after item 3 is 97 x 0.1 s = 9.7 s.
+    # the old rate (done / elapsed) put the first ETA at ~96 x 10 s / 4; the true time
+    # left after item 4 is 96 x 0.1 s = 9.6 s.
     bar = Progress(100, "samples", stream=io.StringIO())
     clock.t += 10.0
     bar.update()
     assert bar.eta() != bar.eta()             # NaN: no ETA from the first item
+    for _ in range(2):
+        clock.t += 0.1
+        bar.update()
+        assert bar.eta() != bar.eta()         # fewer than 3 increments after it: none
     clock.t += 0.1
     bar.update()
-    assert bar.eta() != bar.eta()             # one increment after the first: still none
-    clock.t += 0.1
-    bar.update()
-    true_left = 97 * 0.1
+    true_left = 96 * 0.1
     assert bar.eta() == pytest.approx(true_left, rel=1e-9)
-    old_eta = (100 - 3) / (3 / 10.2)          # the 0.1 formula, for the record
-    assert old_eta / true_left > 30
+    old_eta = (100 - 4) / (4 / 10.3)          # the 0.1 formula, for the record
+    assert old_eta / true_left > 20
 
 
 def test_eta_is_not_fooled_by_blocks_that_finish_in_bursts(clock):
@@ -76,30 +77,29 @@ def test_eta_follows_a_change_of_rate(clock):
     for _ in range(30):                       # ... then 0.2 s per item (true left: 4 s)
         clock.t += 0.2
         bar.update()
-    # measured over the latest half of the 15 s since the first item: 25 % long, where
-    # the whole span's rate (1.9x) or the 0.1 rate from the start (2.5x) would be worse
-    assert bar.eta() == pytest.approx(20 / (32 / 8), rel=1e-9)
-    assert 4.0 < bar.eta() < 1.3 * 4.0
+    # measured over the latest half of the 39 increments, all of them fast: exact, where
+    # the whole span's rate (1.9x) or the 0.1 rate from the start (2.5x) would be long
+    assert bar.eta() == pytest.approx(4.0, rel=1e-9)
 
 
 def test_weighted_eta_counts_the_work_left_not_the_items(clock):
-    # items of work 1, 1, 1, 10, 10: after the first three at 1 s per unit of work,
+    # items of work 1, 1, 1, 1, 10, 10: after the first four at 1 s per unit of work,
     # 20 units are left: 20 s, not 2 items x 1 s
-    bar = Progress(5, "points", weights=[1, 1, 1, 10, 10], stream=io.StringIO())
-    for _ in range(3):
+    bar = Progress(6, "points", weights=[1, 1, 1, 1, 10, 10], stream=io.StringIO())
+    for _ in range(4):
         clock.t += 1.0
         bar.update()
     assert bar.eta() == pytest.approx(20.0)
 
 
 def test_resumed_items_are_not_in_the_rate(clock):
-    bar = Progress(10, "samples", stream=io.StringIO())
+    bar = Progress(12, "samples", stream=io.StringIO())
     bar.skip(5)                               # checkpointed blocks, found at once
-    for _ in range(3):
+    for _ in range(4):
         clock.t += 2.0
         bar.update()
-    assert bar.done == 8
-    assert bar.eta() == pytest.approx(2 * 2.0)
+    assert bar.done == 9
+    assert bar.eta() == pytest.approx(3 * 2.0)
 
 
 def test_a_terminal_is_redrawn_in_place_a_file_gets_lines(clock):
@@ -160,8 +160,8 @@ def test_a_stall_makes_the_eta_grow_instead_of_counting_down(clock):
 
 def test_a_parent_counts_the_part_of_its_item_that_its_child_has_done(clock):
     _progress.configure(display=False, log=io.StringIO())
-    with Progress(4, "points", label="sweep", weights=[1, 1, 1, 1]) as outer:
-        for _ in range(3):                    # points 1-3, 10 s each
+    with Progress(5, "points", label="sweep", weights=[1, 1, 1, 1, 1]) as outer:
+        for _ in range(4):                    # points 1-4, 10 s each
             with Progress(10, "samples") as inner:
                 for _ in range(10):
                     clock.t += 1.0

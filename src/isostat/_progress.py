@@ -14,13 +14,13 @@ Library code only says ``Progress(total, unit, enabled=...)``; unconfigured
 Rates and ETAs come from the measured rate of the work done *after* the first
 item: the first item of a run pays the one-off costs (numba's compiled-code
 cache, a pool's start-up), and a rate that includes it made the first ETA 5-20x
-too long.  No ETA is shown until two items after the first are done; the rate
-is then the work done over the most recent half of the time from the first item
-to now (so that a stall, slow items in flight, makes the ETA grow rather than
-count down to 0 s; a window, not a per-item average: a pool's blocks finish in bursts,
-and a moving average of the increments, tried first, read a burst as a huge rate
-and showed ETAs 10-25x too short), weighted by each item's work where the caller
-gives weights (e.g. the estimated seconds of each point of a sweep).
+too long.  No ETA is shown until three items after the first are done; the rate
+is then the work of the latest half of the increments over the time from their
+start to now (so that a stall, slow items in flight, makes the ETA grow rather than
+count down to 0 s; a window of several increments, not a per-item average: a
+pool's blocks finish in bursts, and a moving average of the increments, tried
+first, read a burst as a huge rate), weighted by each item's work where the
+caller gives weights (e.g. the estimated seconds of each point of a sweep).
 
 Bars nest: a bar started while another is running (a sweep point's ensemble
 inside the sweep) draws its parents' position in front of its own line.
@@ -28,7 +28,6 @@ inside the sweep) draws its parents' position in front of its own line.
 
 from __future__ import annotations
 
-import bisect
 import os
 import shutil
 import sys
@@ -39,10 +38,14 @@ import time
 LINE_INTERVAL = 10.0
 #: Seconds between two lines of one bar in the run log.
 LOG_INTERVAL = 10.0
-#: The rate is measured over this fraction of the time since the first item (the latest part).
+#: The rate is measured over this fraction of the increments since the first item (the
+#: latest ones, at least :data:`MIN_WINDOW`), from the start of the window to now.
 RATE_WINDOW = 0.5
-#: Increments after the first item needed before an ETA is shown.
-MIN_INCREMENTS_FOR_ETA = 2
+#: The fewest increments in the rate's window.
+MIN_WINDOW = 2
+#: Increments after the first item needed before an ETA is shown (the window then leaves
+#: out the first increment too: a pool's second worker pays its start-up as well).
+MIN_INCREMENTS_FOR_ETA = 3
 
 _lock = threading.RLock()
 _state = {"configured": False, "display": True, "log": None, "log_t0": None,
@@ -238,8 +241,9 @@ class Progress:
         self._increments += 1
 
     def rate(self, now: float | None = None) -> float:
-        """Measured work per second after the first item, over the latest
-        :data:`RATE_WINDOW` of the time from it to ``now`` (NaN until one increment).
+        """Measured work per second after the first item: the work of the latest
+        :data:`RATE_WINDOW` of the increments (at least :data:`MIN_WINDOW`) over the time
+        from the window's start to ``now`` (NaN until one increment).
 
         Measured up to ``now``, not to the last update: while the items in flight
         take longer than the ones before (a heavy tail of slow samples), the rate
@@ -249,10 +253,8 @@ class Progress:
             return float("nan")
         now = time.perf_counter() if now is None else now
         work = self._prev[1] + self._partial()
-        start = now - RATE_WINDOW * (now - self._times[0])
-        # the latest update at or before the window's start (the first item's at worst),
-        # and at least one increment inside the window (a stall longer than it)
-        k = min(max(0, bisect.bisect_right(self._times, start) - 1), len(self._times) - 2)
+        n = self._increments
+        k = n - min(n, max(MIN_WINDOW, int(RATE_WINDOW * n)))   # the window's first update
         dt = now - self._times[k]
         return (work - self._works[k]) / dt if dt > 0 else float("nan")
 
@@ -377,6 +379,8 @@ class Progress:
 
 def _terminal_width(stream) -> int:
     try:
-        return os.get_terminal_size(stream.fileno()).columns
+        columns = os.get_terminal_size(stream.fileno()).columns
     except (AttributeError, ValueError, OSError):
-        return shutil.get_terminal_size().columns
+        columns = 0
+    # a terminal that reports no size (a bare pseudo-terminal): $COLUMNS, else 80
+    return columns if columns > 0 else shutil.get_terminal_size().columns
