@@ -29,7 +29,6 @@ inside the sweep) draws its parents' position in front of its own line.
 from __future__ import annotations
 
 import os
-import shutil
 import sys
 import threading
 import time
@@ -382,5 +381,11 @@ def _terminal_width(stream) -> int:
         columns = os.get_terminal_size(stream.fileno()).columns
     except (AttributeError, ValueError, OSError):
         columns = 0
-    # a terminal that reports no size (a bare pseudo-terminal): $COLUMNS, else 80
-    return columns if columns > 0 else shutil.get_terminal_size().columns
+    if columns > 0:
+        return columns
+    # a terminal that reports no size (a bare pseudo-terminal): $COLUMNS, else 80 (as
+    # shutil.get_terminal_size, whose import would cost `isostat --help` ~10 ms)
+    try:
+        return max(20, int(os.environ.get("COLUMNS", "80")))
+    except ValueError:
+        return 80

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import importlib.metadata
 import os
 import shlex
 import sys
@@ -156,6 +155,10 @@ def _open_log(args, argv) -> object:
     except OSError as exc:
         raise ValueError(f"--log {path}: {exc.strerror or exc}") from None
     prov = isostat.io.provenance()
+    # importlib.metadata costs ~50 ms to import (as much again as the whole of `isostat
+    # --help`): imported here, where a log is asked for, not at the top
+    import importlib.metadata
+
     try:                         # its metadata, not the module: no numba start-up here
         numba_version = importlib.metadata.version("numba")
     except importlib.metadata.PackageNotFoundError:     # pragma: no cover - a dependency
