@@ -65,14 +65,17 @@ def _plain_log_ticks(ax, which: str = "xy") -> None:
     matplotlib would write ``2 x 10^-1`` on minor ticks."""
     from matplotlib.ticker import FuncFormatter
 
-    fmt = FuncFormatter(lambda v, _: f"{v:g}")
+    def minor(value, _):                 # 2, 3 and 5 of each decade only
+        lead = value / 10.0 ** math.floor(math.log10(value) + 1e-9)
+        return f"{value:g}" if min(abs(lead - d) for d in (2, 3, 5)) < 1e-6 else ""
+
     for name in which:
         axis = ax.xaxis if name == "x" else ax.yaxis
         lo, hi = (ax.get_xlim() if name == "x" else ax.get_ylim())
         scale = ax.get_xscale() if name == "x" else ax.get_yscale()
         if scale == "log" and lo > 0 and hi / lo < 100:
-            axis.set_major_formatter(fmt)
-            axis.set_minor_formatter(fmt)
+            axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+            axis.set_minor_formatter(FuncFormatter(minor))
 
 
 def _groups(records, keys):
