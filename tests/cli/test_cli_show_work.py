@@ -141,6 +141,7 @@ def test_ladder_plot_of_one_run_and_of_a_sweep(tmp_path):
                         "--bootstrap", "5"], ".pdf")
 
 
+@pytest.mark.slow
 def test_percolation_plots(tmp_path):
     _plotted(tmp_path, ["percolation", "--size", "4", "--p", "0.5,0.8", "--samples", "3",
                         "--workers", "1"], ".png")
@@ -148,11 +149,13 @@ def test_percolation_plots(tmp_path):
                         "--workers", "1"], ".svg")
 
 
+@pytest.mark.slow
 def test_packing_plots_both_protocols(tmp_path):
     _plotted(tmp_path, ["packing", "--grains", "8"], ".png")
     _plotted(tmp_path, ["packing", "--protocol", "isotropic", "--grains", "8"], ".svg")
 
 
+@pytest.mark.slow
 def test_analyze_plot_honours_regions(tmp_path):
     pile = tmp_path / "pile.csv"
     code, _, err = run_cli(["packing", "--grains", "8", "--save", str(pile), "--quiet"])
@@ -161,6 +164,7 @@ def test_analyze_plot_honours_regions(tmp_path):
     assert "overconstrained_regions" in json.loads(out)
 
 
+@pytest.mark.slow
 def test_plot_functions_draw_regions_in_orange(tmp_path):
     """--regions is honoured: the region's contacts get the orange halo (not in a run without)."""
     import matplotlib
@@ -189,6 +193,7 @@ def test_plot_functions_draw_regions_in_orange(tmp_path):
     matplotlib.pyplot.close("all")
 
 
+@pytest.mark.slow
 def test_matplotlib_is_imported_only_when_a_plot_is_asked_for(tmp_path):
     import subprocess
     import sys
