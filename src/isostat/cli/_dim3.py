@@ -45,6 +45,9 @@ def check_ov(ov: float, solver: str = "auto") -> None:
 
 
 def check_point(args: argparse.Namespace) -> None:
+    if getattr(args, "plot", None):
+        raise ValueError("--plot draws the 2D records; with --dim 3 use `isostat reproduce 14` "
+                         "or isostat.lattice3d's observables")
     lattice3d.Lattice3D(args.width, args.height)
     check_ov(check_probability("ov", getattr(args, "ov", 0.0)), getattr(args, "solver", "auto"))
     check_probability("p_sym", args.p_sym)

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import argparse
 
-from isostat import rigidity
-from isostat.cli._common import (add_ensemble_arguments, check_outputs, emit_json,
-                                 ensemble_options, float_list, int_at_least, int_list,
-                                 nonnegative_int, null_reason, positive_int, sweep_of, warn)
+from isostat import plot, rigidity
+from isostat._progress import Progress
+from isostat.cli._common import (add_ensemble_arguments, add_plot_argument, check_outputs,
+                                 emit_json, ensemble_options, float_list, int_at_least, int_list,
+                                 nonnegative_int, null_reason, positive_int, progress_wanted,
+                                 sweep_of, warn)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -39,9 +41,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--save", metavar="PATH",
                    help="with --sweep: write PATH.npz + PATH.json (per-sample records and "
                         "summed curves; PATH_L<L> for each size with --sizes)")
+    add_plot_argument(p, "the spanning probability against p per size and p_c (--sweep: from "
+                         "the sample thresholds; with --sizes also the finite-size scaling)")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
     add_ensemble_arguments(p)
-    p.set_defaults(func=run, estimate=estimate)
+    p.set_defaults(func=run, estimate=estimate, plot_records=draw)
+
+
+def draw(records: list, path: str) -> None:
+    """``--plot``: one run's or a sweep's records (isostat.plot.plot_percolation)."""
+    plot.plot_percolation(records, path=path)
 
 
 def estimate(args: argparse.Namespace):
@@ -93,6 +102,8 @@ def _run_p(args: argparse.Namespace) -> int:
               "boundary": est.boundary, "spanning": "bottom-to-top rigid cluster",
               "fraction_of": "present bonds", "p_c_reference": rigidity.percolation.PC_REFERENCE,
               "results": rows, "seconds": seconds}
+    if getattr(args, "plot", None):
+        draw([record], args.plot)
     if args.json:
         emit_json(record)
     else:
@@ -123,12 +134,20 @@ def _run_sweep(args: argparse.Namespace) -> int:
     opts = ensemble_options(args)
     t0 = time.perf_counter()
     per_size = {}
-    for L in sizes:
-        ens = rigidity.sweep_ensemble(L, args.samples, args.seed, boundary=args.boundary,
-                                      options=opts, resume_dir=args.resume)
-        per_size[L] = ens
-        if args.save:
-            ens.ensemble.save(args.save if len(sizes) == 1 else f"{args.save}_L{L}")
+    # one line over the sizes (ETA weighted by each size's estimated seconds), each size's
+    # ensemble bar after it
+    weights = [rigidity.percolation.estimated_resources(L, args.samples).seconds
+               for L in sizes]
+    with Progress(len(sizes), "sizes", label="percolation", weights=weights,
+                  enabled=progress_wanted() and len(sizes) > 1) as bar:
+        for L in sizes:
+            bar.note = f"L = {L}"
+            ens = rigidity.sweep_ensemble(L, args.samples, args.seed, boundary=args.boundary,
+                                          options=opts, resume_dir=args.resume)
+            per_size[L] = ens
+            if args.save:
+                ens.ensemble.save(args.save if len(sizes) == 1 else f"{args.save}_L{L}")
+            bar.update()
     main = per_size[args.size if args.size is not None else max(sizes)]
     pc_ref, pc_ref_err = rigidity.percolation.PC_REFERENCE, rigidity.percolation.PC_REFERENCE_ERROR
     rows = [{"size": L, "mean": e.mean, "mean_error": e.mean_error, "width": e.width,
@@ -165,6 +184,8 @@ def _run_sweep(args: argparse.Namespace) -> int:
                     "trusted": fss.trusted, "p_c_without_smallest": fss.p_c_without_smallest,
                     "p_c_systematic": fss.p_c_systematic}})
     record["seconds"] = time.perf_counter() - t0
+    if getattr(args, "plot", None):
+        draw([record], args.plot)
     if args.json:
         emit_json(record)
         return 0
