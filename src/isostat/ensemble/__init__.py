@@ -26,8 +26,9 @@ import lazy_loader as _lazy
 #: Public names, by the module that defines them.
 _API = {
     "checkpoint": ["CheckpointWarning", "VersionPolicy"],
-    "engine": ["EnsembleOptions", "EnsembleResult", "run_ensemble", "Executor", "Engine",
-               "engine", "active_engine", "current_options"],
+    "engine": ["EnsembleOptions", "EnsembleResult", "run_ensemble", "EnsembleJob", "run_ensembles",
+               "concurrently", "Executor", "Engine", "engine", "active_engine",
+               "current_options"],
     "executors": ["WorkerPool"],
     "task": ["EnsembleTask", "check_task", "default_block_size"],
 }

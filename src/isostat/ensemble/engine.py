@@ -67,6 +67,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import os
 import time
 from contextlib import contextmanager
@@ -81,12 +82,15 @@ from isostat._validate import check_int, check_real
 from isostat.ensemble.checkpoint import (VersionPolicy, _manifest, _missing_blocks,
                                          _open_resume_dir, _ResumeLock, _save_block,
                                          _stored_blocks)
-from isostat.ensemble.executors import (WorkerPool, _close_cluster, _dask_client, _run_adaptive, _run_dask,
-                                        _run_on_pool)
+from isostat.ensemble.executors import (WorkerPool, _close_cluster, _dask_client, _pool_pays,
+                                        _run_adaptive, _run_dask, _run_many_dask,
+                                        _run_many_on_pool, _run_on_pool)
 from isostat.ensemble.task import _merge, _run_block, check_task, default_block_size
 from isostat.io import atomic_write_bytes, check_output_dir, provenance
 
-__all__ = ["EnsembleOptions", "EnsembleResult", "run_ensemble", "Executor", "EXECUTORS",
+__all__ = ["EnsembleOptions", "EnsembleResult", "run_ensemble", "EnsembleJob", "run_ensembles",
+           "concurrently",
+           "Executor", "EXECUTORS",
            "Engine", "engine", "active_engine", "current_options"]
 
 Executor = Literal["auto", "serial", "processes", "dask"]
@@ -283,7 +287,8 @@ def run_ensemble(task, samples: int, seed: int = 0, *, options: EnsembleOptions 
     an explicit ``pool`` or else the innermost engine's pool, and a ``"dask"``
     run uses the innermost Dask engine's client, as long as the options ask for
     no other worker count (or scheduler): a command starts at most one pool or
-    cluster.
+    cluster.  Once that pool is started, ``"auto"`` runs every later ensemble on
+    it (its start-up is paid).
 
     Parameters
     ----------
@@ -312,7 +317,176 @@ def run_ensemble(task, samples: int, seed: int = 0, *, options: EnsembleOptions 
     -------
     EnsembleResult
         Identical (bit for bit) for any executor, worker count and resumption.
+
+    See Also
+    --------
+    run_ensembles : several independent ensembles at once, on one pool.
     """
+    call = _checked_call(task, samples, seed, options, resume_dir, pool)
+    lock = None
+    try:
+        if call.root is not None:
+            lock = _lock(call.root)
+        return _run_locked(call.task, call.samples, call.seed, call.opts, call.root,
+                           call.block_size, call.pool, call.client)
+    finally:
+        if lock is not None:
+            lock.release()
+
+
+@dataclass(frozen=True)
+class EnsembleJob:
+    """One ensemble of a batch for :func:`run_ensembles`: the arguments of :func:`run_ensemble`.
+
+    Attributes
+    ----------
+    task : EnsembleTask
+    samples : int
+    seed : int
+    resume_dir : path, optional
+        This ensemble's own checkpoint directory (two jobs of a batch may not share one).
+    options : EnsembleOptions, optional
+        As for :func:`run_ensemble` (default: the innermost engine's).
+    """
+
+    task: Any
+    samples: int
+    seed: int = 0
+    resume_dir: str | os.PathLike | None = None
+    options: EnsembleOptions | None = None
+
+
+def run_ensembles(jobs, *, pool: WorkerPool | None = None) -> list[EnsembleResult]:
+    """Run several independent ensembles at once and return their results in order.
+
+    Each result is the one :func:`run_ensemble` gives for the same job, bit for
+    bit; only the schedule differs.  Jobs that run on the same local pool (or
+    the same Dask client) have all their blocks submitted together, the longest
+    expected first, so a figure's heights or points keep every worker busy
+    instead of waiting for each ensemble's last block.  With ``"auto"`` the
+    decision pool-or-here is taken once, for the batch's whole work (a started
+    pool is always used).  Jobs that would run in this process (``"serial"``,
+    one worker), or on different executors, run one after another.
+
+    Parameters
+    ----------
+    jobs : iterable of EnsembleJob
+    pool : WorkerPool, optional
+        As for :func:`run_ensemble`.
+
+    Returns
+    -------
+    list of EnsembleResult
+        In the order of ``jobs``.  ``seconds`` of each is the wall time from the
+        batch's start to that ensemble's last block.
+
+    Raises
+    ------
+    ValueError
+        A bad job (checked, all of them, before any work), or two jobs with the
+        same ``resume_dir``.
+
+    Examples
+    --------
+    >>> jobs = [EnsembleJob(SusceptibilityTask(H, H), 64, seed=1)     # doctest: +SKIP
+    ...         for H in (50, 100, 200)]
+    >>> results = run_ensembles(jobs)                                 # doctest: +SKIP
+    """
+    jobs = list(jobs)
+    for k, job in enumerate(jobs):
+        if not isinstance(job, EnsembleJob):
+            raise TypeError(f"jobs[{k}] must be an EnsembleJob, got {type(job).__name__}")
+    calls = [_checked_call(j.task, j.samples, j.seed, j.options, j.resume_dir, pool)
+             for j in jobs]
+    roots = [str(c.root) for c in calls if c.root is not None]
+    if len(set(roots)) != len(roots):
+        twice = sorted({r for r in roots if roots.count(r) > 1})
+        raise ValueError(f"two jobs of one batch share the resume_dir {twice[0]!r}: each "
+                         f"ensemble needs its own checkpoint directory")
+    routes = {_route(c) for c in calls}
+    if len(calls) <= 1 or len(routes) != 1 or next(iter(routes))[0] == "here":
+        return [run_ensemble(j.task, j.samples, j.seed, options=j.options,
+                             resume_dir=j.resume_dir, pool=pool) for j in jobs]
+    locks = []
+    try:
+        for c in calls:
+            if c.root is not None:
+                locks.append(_lock(c.root))
+        return _run_batch(calls, next(iter(routes)))
+    finally:
+        for lock in locks:
+            lock.release()
+
+
+def concurrently(*calls: Callable[[], Any]) -> list:
+    """Call each of ``calls`` (no arguments) at once and return their results in order.
+
+    For independent stages that each run ensembles (a figure's scaling and its
+    force distribution): each call runs in a thread of this process and
+    submits its blocks to the same shared pool, so the pool's workers are kept
+    busy by all of them together.  The results are those of calling them one
+    after another, bit for bit (every ensemble's merge is exact; the calls must
+    not share mutable state).  Where the innermost engine would run ensembles in
+    this process (no engine with a local pool or Dask client, ``"serial"``, one
+    worker), or its pool is not started, the calls simply run one after
+    another, here.  The first exception raised, in the order of ``calls``, is
+    re-raised once every call has ended.
+
+    Parameters
+    ----------
+    *calls : callable
+        Zero-argument callables (e.g. ``functools.partial`` or ``lambda``).
+
+    Returns
+    -------
+    list
+        ``[calls[0](), calls[1](), ...]``.
+    """
+    for k, call in enumerate(calls):
+        if not callable(call):
+            raise TypeError(f"calls[{k}] must be callable, got {type(call).__name__}")
+    eng = active_engine()
+    shared = eng is not None and (eng._client is not None or (
+        eng.pool is not None and eng.pool.started and eng.pool.workers > 1))
+    if len(calls) <= 1 or not shared:
+        return [call() for call in calls]
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=len(calls) - 1,
+                            thread_name_prefix="isostat-concurrently") as threads:
+        futures = [threads.submit(call) for call in calls[1:]]
+        outcomes = []
+        for call in (calls[0],):
+            try:
+                outcomes.append((True, call()))
+            except BaseException as exc:  # re-raised below, after the others ended
+                outcomes.append((False, exc))
+        for fut in futures:
+            try:
+                outcomes.append((True, fut.result()))
+            except BaseException as exc:
+                outcomes.append((False, exc))
+    for ok, value in outcomes:
+        if not ok:
+            raise value
+    return [value for _, value in outcomes]
+
+
+@dataclass(frozen=True)
+class _Call:
+    """One ensemble's validated arguments and where it runs."""
+
+    task: Any
+    samples: int
+    seed: int
+    opts: EnsembleOptions
+    root: Path | None
+    block_size: int
+    pool: WorkerPool | None
+    client: Any
+
+
+def _checked_call(task, samples, seed, options, resume_dir, pool) -> _Call:
     samples = check_int("samples", samples, minimum=1)
     seed = check_int("seed", seed, minimum=0)
     if options is not None and not isinstance(options, EnsembleOptions):
@@ -333,50 +507,92 @@ def run_ensemble(task, samples: int, seed: int = 0, *, options: EnsembleOptions 
             pool = eng.pool
         if pool is not None and opts.workers not in (None, pool.workers):
             pool = None              # an explicit worker count other than the shared pool's
+    else:
+        pool = None
     if resume_dir is not None and str(resume_dir) == "":
         raise ValueError("resume_dir must be a directory path, got an empty string")
+    root = None
+    if resume_dir is not None:
+        root = check_output_dir(resume_dir, "resume")
     block_size = default_block_size(samples) if opts.block_size is None else opts.block_size
-    lock = None
-    try:
-        if resume_dir is not None:
-            root = check_output_dir(resume_dir, "resume")
-            root.mkdir(parents=True, exist_ok=True)
-            lock = _ResumeLock(root)
-            lock.acquire()
-        return _run_locked(task, samples, seed, opts, None if lock is None else root,
-                           block_size, pool, client)
-    finally:
-        if lock is not None:
-            lock.release()
+    return _Call(task, samples, seed, opts, root, block_size, pool, client)
+
+
+def _lock(root: Path) -> _ResumeLock:
+    root.mkdir(parents=True, exist_ok=True)
+    lock = _ResumeLock(root)
+    lock.acquire()
+    return lock
+
+
+def _route(call: _Call) -> tuple:
+    """Where ``call``'s blocks run: jobs of one batch with the same route share it."""
+    opts = call.opts
+    if opts.executor == "dask":
+        return ("dask", id(call.client)) if call.client is not None else ("here",)
+    if opts.executor == "serial" or opts.workers == 1:
+        return ("here",)
+    if call.pool is not None:
+        return ("pool", id(call.pool), opts.executor)
+    return ("own pool", opts.workers, opts.executor)
+
+
+class _Run:
+    """One ensemble's checkpoint directory, stored and finished blocks, and its result."""
+
+    def __init__(self, call: _Call, bar: Progress):
+        self.call, self.bar = call, bar
+        self.notes: list[str] = []
+        self.states: dict[int, dict] = {}
+        task, opts = call.task, call.opts
+        if call.root is not None:
+            _open_resume_dir(call.root, _manifest(task, call.samples, call.seed, call.block_size),
+                             force=opts.force, on_version_change=opts.on_version_change,
+                             notes=self.notes)
+            self.states = _stored_blocks(call.root, task, call.seed, call.samples, self.notes)
+        self.pending = _missing_blocks(call.samples, call.block_size, self.states)
+        self.resumed = len(self.states)
+        self.done = sum(len(s["index"]) for s in self.states.values())
+        bar.update(self.done)
+        self.callback = opts.progress if callable(opts.progress) else None
+        self.t0 = self.t_end = time.perf_counter()
+
+    def finished(self, state) -> None:
+        start = int(state["index"][0])
+        if start in self.states:          # a duplicate (e.g. a retried Dask task): ignore
+            return
+        self.states[start] = state
+        if self.call.root is not None:
+            _save_block(self.call.root, state, self.call.task, self.call.seed)
+        self.done += len(state["index"])
+        self.bar.update(len(state["index"]))
+        self.t_end = time.perf_counter()
+        if self.callback is not None:     # after the checkpoint: a raising callback loses nothing
+            self.callback(self.done, self.call.samples)
+
+    def result(self) -> EnsembleResult:
+        call = self.call
+        data = _merge(call.task, list(self.states.values()))
+        # The merged set must be exactly range(samples), each index once (never a silent mix).
+        if not np.array_equal(data["index"], np.arange(call.samples)):
+            raise RuntimeError(f"internal error: merged sample indices are not "
+                               f"0..{call.samples - 1} exactly once ({len(data['index'])} "
+                               f"indices)")
+        result = EnsembleResult(call.task, call.samples, call.seed, data,
+                                self.t_end - self.t0, len(self.pending), self.resumed,
+                                call.opts.executor, provenance(), tuple(self.notes))
+        if call.root is not None:
+            result.save(call.root / "result")
+        return result
 
 
 def _run_locked(task, samples, seed, opts: EnsembleOptions, root, block_size, pool,
                 client) -> EnsembleResult:
     executor, workers, progress = opts.executor, opts.workers, opts.progress
-    notes: list[str] = []
-    states: dict[int, dict] = {}
-    if root is not None:
-        _open_resume_dir(root, _manifest(task, samples, seed, block_size), force=opts.force,
-                         on_version_change=opts.on_version_change, notes=notes)
-        states = _stored_blocks(root, task, seed, samples, notes)
-    pending = _missing_blocks(samples, block_size, states)
-    resumed = len(states)
-    t0 = time.perf_counter()
-    callback = progress if callable(progress) else None
+    call = _Call(task, samples, seed, opts, root, block_size, pool, client)
     with Progress(samples, "samples", enabled=progress is True) as bar:
-        bar.update(sum(len(s["index"]) for s in states.values()))
-
-        def finished(state):
-            start = int(state["index"][0])
-            if start in states:           # a duplicate (e.g. a retried Dask task): ignore
-                return
-            states[start] = state
-            if root is not None:
-                _save_block(root, state, task, seed)
-            bar.update(len(state["index"]))
-            if callback is not None:      # after the checkpoint: a raising callback loses nothing
-                callback(bar.done, samples)
-
+        run = _Run(call, bar)
+        pending, finished = run.pending, run.finished
         if executor == "dask":
             _run_dask(task, seed, pending, workers, opts.scheduler, finished, opts.dask_retries,
                       opts.scheduler_timeout, client=client, dashboard=opts.dashboard)
@@ -398,17 +614,62 @@ def _run_locked(task, samples, seed, opts: EnsembleOptions, root, block_size, po
             finally:
                 if own:
                     active.close()
-    seconds = time.perf_counter() - t0
-    data = _merge(task, list(states.values()))
-    # The merged set must be exactly range(samples), each index once (never a silent mix).
-    if not np.array_equal(data["index"], np.arange(samples)):
-        raise RuntimeError(f"internal error: merged sample indices are not 0..{samples - 1} "
-                           f"exactly once ({len(data['index'])} indices)")
-    result = EnsembleResult(task, samples, seed, data, seconds, len(pending), resumed,
-                            executor, provenance(), tuple(notes))
-    if root is not None:
-        result.save(root / "result")
-    return result
+        run.t_end = time.perf_counter()
+    return run.result()
+
+
+def _run_batch(calls: list[_Call], route: tuple) -> list[EnsembleResult]:
+    """The ensembles of ``calls`` (one route, not "here") with their blocks run together."""
+    total = sum(c.samples for c in calls if c.opts.progress is True)
+    with Progress(total, "samples", enabled=total > 0) as shown, \
+            Progress(0, "samples", enabled=False) as silent:
+        runs = [_Run(c, shown if c.opts.progress is True else silent) for c in calls]
+        jobs = [(r.call.task, r.call.seed, r.pending, r.finished) for r in runs]
+        first = calls[0]
+        if route[0] == "dask":
+            _run_many_dask(first.client, jobs, first.opts.dask_retries)
+        else:
+            pool = first.pool
+            own = pool is None
+            if own:
+                pool = WorkerPool(first.opts.workers)
+            try:
+                if first.opts.executor == "processes" or _batch_pays(runs, pool):
+                    _run_many_on_pool([j for j in jobs if j[2]], pool)
+                else:
+                    for task, seed, pending, finished in jobs:
+                        for start, stop in pending:
+                            finished(_run_block(task, seed, start, stop))
+            finally:
+                if own:
+                    pool.close()
+        return [r.result() for r in runs]
+
+
+def _batch_pays(runs: list[_Run], pool: WorkerPool) -> bool:
+    """``"auto"`` for a batch: its whole work decides once whether the pool pays.
+
+    A task without ``estimated_sample_seconds`` has its first pending block run
+    here and timed (as :func:`isostat.ensemble.executors._run_adaptive` does).
+    """
+    n_left = sum(stop - start for r in runs for start, stop in r.pending)
+    if pool.started:
+        return _pool_pays(math.nan, n_left, pool)
+    seconds = 0.0
+    for r in runs:
+        estimate = getattr(r.call.task, "estimated_sample_seconds", None)
+        if estimate is not None:
+            seconds += float(estimate()) * sum(b - a for a, b in r.pending)
+        elif r.pending:
+            start, stop = r.pending.pop(0)
+            t0 = time.perf_counter()
+            r.finished(_run_block(r.call.task, r.call.seed, start, stop))
+            per_sample = (time.perf_counter() - t0) / (stop - start)
+            seconds += per_sample * sum(b - a for a, b in r.pending)
+            n_left -= stop - start
+    if n_left < 1:
+        return False
+    return _pool_pays(seconds / n_left, n_left, pool)
 
 
 #: Engines made the default by ``with engine(...):`` (innermost last).

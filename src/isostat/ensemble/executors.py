@@ -1,23 +1,68 @@
 """Where blocks run: this process, a local pool of spawned workers, or a Dask cluster.
 
 Parallelism is across samples: every worker runs the serial kernels (one numba
-thread).  A pool is only worth its start-up (:data:`POOL_START_SECONDS`) when the
-work is larger, so the ``"auto"`` executor estimates the work first
-(:func:`_run_adaptive`).  A lost Dask worker's blocks are recomputed (``retries``);
-results are stored by block index, so nothing is lost or counted twice.
+thread, one OpenBLAS/OpenMP/MKL thread unless the user's environment says
+otherwise: :data:`WORKER_THREAD_VARIABLES`).  A pool is only worth its start-up
+(:data:`POOL_START_SECONDS`) when the work is larger, so the ``"auto"`` executor
+estimates the work first (:func:`_run_adaptive`); once a pool is started its
+start-up is paid, and every later ensemble given it runs there.  Several
+ensembles can share the pool at once (:func:`_run_many_on_pool`), their blocks
+interleaved.  A lost Dask worker's blocks are recomputed (``retries``); results
+are stored by block index, so nothing is lost or counted twice.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import signal
 import sys
+import threading
 import time
+from contextlib import contextmanager
 
 from isostat._validate import check_int
 from isostat.ensemble.task import _run_block
 
-__all__ = ["WorkerPool", "POOL_START_SECONDS", "POOL_DISPATCH_SECONDS"]
+__all__ = ["WorkerPool", "POOL_START_SECONDS", "POOL_DISPATCH_SECONDS",
+           "WORKER_THREAD_VARIABLES"]
+
+#: Thread counts of the libraries a worker may load, set to 1 in the environment the pool's
+#: workers are spawned with (where the user has not set them): one process per core, so
+#: a worker's own threads would only oversubscribe the cores.  They must be in the
+#: environment *before* the worker starts: NumPy loads OpenBLAS (and sizes its thread
+#: pool) when the worker unpickles its first function, before any initializer runs.
+WORKER_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
+                           "NUMBA_NUM_THREADS")
+
+#: Serialises the temporary change of ``os.environ`` while workers are spawned.
+_SPAWN_LOCK = threading.Lock()
+
+
+@contextmanager
+def _single_threaded_environment():
+    """``os.environ`` with :data:`WORKER_THREAD_VARIABLES` defaulted to 1, restored after.
+
+    The spawned interpreter inherits the environment at ``Process.start``; the
+    parent's own libraries are already loaded and do not read it again.
+    """
+    with _SPAWN_LOCK:
+        added = [k for k in WORKER_THREAD_VARIABLES if k not in os.environ]
+        for k in added:
+            os.environ[k] = "1"
+        try:
+            yield
+        finally:
+            for k in added:
+                os.environ.pop(k, None)
+
+
+def _worker_ready() -> int:
+    """The warm-up call of a new worker: load NumPy and numba now, return the pid."""
+    import numba  # noqa: F401  (the import every block needs, paid while the parent works)
+
+    return os.getpid()
+
 
 def _worker_init() -> None:
     # One process per core: numba's own threads would only oversubscribe the cores.
@@ -104,21 +149,38 @@ class WorkerPool:
         self.workers = (check_int("workers", workers, minimum=1) if workers is not None
                         else os.cpu_count() or 1)
         self._executor = None
+        self._ready: list = []
 
     @property
     def started(self) -> bool:
         return self._executor is not None
 
     def executor(self):
-        """The ``concurrent.futures`` executor, started now if it is not yet."""
+        """The ``concurrent.futures`` executor, started now if it is not yet.
+
+        All ``workers`` processes are spawned at once (each given a warm-up call
+        that loads NumPy and numba), in an environment with one thread per
+        library (:data:`WORKER_THREAD_VARIABLES`); this returns without waiting
+        for them to be ready.
+        """
         if self._executor is None:
             import multiprocessing as mp
             from concurrent.futures import ProcessPoolExecutor
 
-            self._executor = ProcessPoolExecutor(max_workers=self.workers,
-                                                 mp_context=mp.get_context("spawn"),
-                                                 initializer=_worker_init)
+            with _single_threaded_environment():
+                executor = ProcessPoolExecutor(max_workers=self.workers,
+                                               mp_context=mp.get_context("spawn"),
+                                               initializer=_worker_init)
+                # A spawn pool starts a process per submit while none is idle: these
+                # calls start every worker now, under the environment above.
+                self._ready = [executor.submit(_worker_ready) for _ in range(self.workers)]
+            self._executor = executor
         return self._executor
+
+    def start(self) -> WorkerPool:
+        """Start the workers now (in the background) rather than on first use."""
+        self.executor()
+        return self
 
     def terminate(self) -> None:
         """Stop the workers now, running blocks included (an interrupt must not wait for them).
@@ -190,12 +252,23 @@ def _release_semaphores(*queues) -> None:
 
 
 def _pool_pays(seconds_per_sample: float, samples_left: int, pool: WorkerPool) -> bool:
-    """Whether ``samples_left`` samples finish sooner on ``pool`` than in this process."""
-    if pool.workers <= 1 or samples_left <= 1:
+    """Whether ``samples_left`` samples should run on ``pool`` rather than in this process.
+
+    A pool not yet started must win back its start-up; a started pool is
+    always used (its start-up is paid, and while it computes this process is
+    free for other work: the next figure stage, a plot).
+    """
+    if pool.workers <= 1 or samples_left < 1:
+        return False
+    if pool.started:
+        return True
+    if samples_left <= 1 or threading.current_thread() is not threading.main_thread():
+        # Workers die with the thread that spawned them (PR_SET_PDEATHSIG): only the
+        # main thread starts a pool; a thread of ``concurrently`` runs here instead.
         return False
     here = seconds_per_sample * samples_left
-    start = 0.0 if pool.started else POOL_START_SECONDS
-    return start + POOL_DISPATCH_SECONDS + here / min(pool.workers, samples_left) < here
+    return POOL_START_SECONDS + POOL_DISPATCH_SECONDS + here / min(pool.workers,
+                                                                    samples_left) < here
 
 
 def _run_adaptive(task, seed, pending, pool: WorkerPool, finished) -> None:
@@ -207,7 +280,9 @@ def _run_adaptive(task, seed, pending, pool: WorkerPool, finished) -> None:
     """
     pending = list(pending)
     estimate = getattr(task, "estimated_sample_seconds", None)
-    if estimate is not None:
+    if pool.started and pool.workers > 1:
+        per_sample = math.nan                # a started pool takes every block: no estimate
+    elif estimate is not None:
         per_sample = float(estimate())
     elif pending:
         start, stop = pending.pop(0)
@@ -234,6 +309,52 @@ def _run_on_pool(task, seed, pending, pool: WorkerPool, finished) -> None:
             done, futures = wait(futures, return_when=FIRST_COMPLETED)
             for fut in done:
                 finished(fut.result())
+    except (KeyboardInterrupt, SystemExit):
+        pool.terminate()            # running blocks are abandoned, not waited for
+        raise
+    except BaseException:
+        for fut in futures:
+            fut.cancel()
+        raise
+
+
+def _block_order(jobs) -> list:
+    """``(job, start, stop)`` of every pending block, the longest expected first.
+
+    ``jobs`` are ``(task, seed, pending, finished)``.  Longest first keeps the
+    last blocks short, so the workers finish together (the order never changes a
+    result: the merge is exact).  A block of a task without
+    ``estimated_sample_seconds`` counts as longest; ties keep the given order.
+    """
+    blocks = []
+    for j, (task, _, pending, _) in enumerate(jobs):
+        est = getattr(task, "estimated_sample_seconds", None)
+        per_sample = math.inf if est is None else float(est())
+        blocks += [(j, start, stop, per_sample * (stop - start)) for start, stop in pending]
+    blocks.sort(key=lambda b: -b[3])
+    return [(j, start, stop) for j, start, stop, _ in blocks]
+
+
+def _run_many_on_pool(jobs, pool: WorkerPool) -> None:
+    """Run the pending blocks of several ensembles at once on ``pool``.
+
+    ``jobs`` are ``(task, seed, pending, finished)``; every block is submitted
+    now (:func:`_block_order`) and each finished block is handed to its own
+    ensemble's ``finished`` as it arrives.
+    """
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    executor = pool.executor()
+    futures = {}
+    try:
+        for j, start, stop in _block_order(jobs):
+            task, seed = jobs[j][0], jobs[j][1]
+            futures[executor.submit(_run_block, task, seed, start, stop, 1)] = j
+        waiting = set(futures)
+        while waiting:
+            done, waiting = wait(waiting, return_when=FIRST_COMPLETED)
+            for fut in done:
+                jobs[futures[fut]][3](fut.result())
     except (KeyboardInterrupt, SystemExit):
         pool.terminate()            # running blocks are abandoned, not waited for
         raise
@@ -407,3 +528,23 @@ def _submit_dask(client, task, seed, pending, finished, retries) -> None:
             fut.cancel()
         raise
 
+
+
+def _run_many_dask(client, jobs, retries) -> None:
+    """The pending blocks of several ensembles (``(task, seed, pending, finished)``) on one client."""
+    from distributed import as_completed
+
+    futures = {}
+    for j, start, stop in _block_order(jobs):
+        task, seed = jobs[j][0], jobs[j][1]
+        fut = client.submit(_run_block, task, seed, start, stop, 1, pure=False, retries=retries,
+                            key=f"isostat-block-{seed}-{start}-{stop}-{os.getpid()}-"
+                                f"{time.time_ns()}-{j}")
+        futures[fut] = j
+    try:
+        for fut in as_completed(list(futures)):
+            jobs[futures[fut]][3](fut.result())
+    except BaseException:
+        for fut in futures:          # a shared client outlives this batch: free its work
+            fut.cancel()
+        raise

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from isostat.ensemble.engine import run_ensemble
+from isostat.ensemble.engine import EnsembleJob, run_ensembles
 from isostat.figures import claims
 from isostat.figures._estimate import ensemble, total
 from isostat.figures._style import note_samples, pyplot, save_figure
@@ -42,9 +42,10 @@ LEVEL = 0.6827
 
 def compute(params: dict, workdir: Path, log=print) -> None:
     arrays = {}
-    for H in params["heights"]:
-        res = run_ensemble(SusceptibilityTask(H, H), params["samples"], params["seed"],
-                           resume_dir=workdir / "runs" / f"H{H}")
+    results = run_ensembles([EnsembleJob(SusceptibilityTask(H, H), params["samples"],
+                                         params["seed"], workdir / "runs" / f"H{H}")
+                             for H in params["heights"]])
+    for H, res in zip(params["heights"], results):
         arrays[f"log10_Dy_H{H}"] = res.data["log10_Dy"]
         log(f"    H = {H}: {params['samples']} samples in {res.seconds:.1f} s")
     save_data(workdir, arrays, dict(params))

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from isostat.ensemble.engine import run_ensemble
+from isostat.ensemble.engine import EnsembleJob, run_ensembles
 from isostat.figures import claims
 from isostat.figures._estimate import ensemble, total
 from isostat.figures._style import note_samples, pyplot, save_figure
@@ -78,42 +78,55 @@ def compute(params: dict, workdir: Path, log=print) -> None:
     t0 = time.perf_counter()
     arrays = {}
     hmax = max(params["heights"])
+    runs = workdir / "runs"
+    # Every ensemble of the figure is independent of the others: one batch (run together on
+    # a shared pool, at once), then the arrays, key by key as before.
+    jobs, keep = [], []
     for H in params["heights"]:
         for dw in params["overloads"]:
             first = dw == params["profile_overload"]
             prof = H == hmax and first
             task = InstabilityTask(H, H, dw, profile=prof, critical=first)
-            res = run_ensemble(task, params["samples"], params["seed"],
-                               resume_dir=workdir / "runs" / f"H{H}_dw{_tag(dw)}")
-            for k in _FIELDS:
-                arrays[f"{k}_H{H}_dw{_tag(dw)}"] = res.data[k]
-            if prof:
-                arrays["profile"] = res.data["row_log10_critical"]
-        log(f"    O_v = 0, H = {H}: {params['samples']} samples x {len(params['overloads'])} "
-            f"overloads ({time.perf_counter() - t0:.1f} s so far)")
+            jobs.append(EnsembleJob(task, params["samples"], params["seed"],
+                                    runs / f"H{H}_dw{_tag(dw)}"))
+            keep.append(("pile", f"_H{H}_dw{_tag(dw)}", prof))
     for ov in (0.0, params["ov"]):
         for H in params["ov_heights"]:
             task = InstabilityTask(H, H, params["ov_overload"], ov=ov)
-            res = run_ensemble(task, params["ov_samples"], params["seed"],
-                               resume_dir=workdir / "runs" / f"ov{ov:g}_H{H}")
-            for k in _FIELDS:
-                arrays[f"ov_{k}_ov{ov:g}_H{H}"] = res.data[k]
+            jobs.append(EnsembleJob(task, params["ov_samples"], params["seed"],
+                                    runs / f"ov{ov:g}_H{H}"))
+            keep.append(("ov", f"_ov{ov:g}_H{H}", False))
     # The displacement cutoff δ_M(h) of the same pile size, for panel (a)'s comparison.
     heights = _cutoff_heights(params)
-    res = run_ensemble(DistributionTask(hmax, hmax, heights), params["samples"],
-                       params["seed"], resume_dir=workdir / "runs" / f"cutoff_H{hmax}")
-    arrays["cutoff_heights"] = np.array(heights)
-    arrays["cutoff_log10"] = res.data["log10_cutoff"]
-    log(f"    O_v = {params['ov']:g} elastic active set done ({time.perf_counter() - t0:.1f} s)")
+    jobs.append(EnsembleJob(DistributionTask(hmax, hmax, heights), params["samples"],
+                            params["seed"], runs / f"cutoff_H{hmax}"))
+    keep.append(("cutoff", "", False))
     for kind, sizes in (("weight", params["weight_sizes"]), ("radius", params["radius_sizes"])):
         for size in sizes:
             for k in params["stiffnesses"]:
                 task = PackingPerturbationTask(params["grains"], k, size, kind=kind)
-                res = run_ensemble(task, params["packings"], params["seed"],
-                                   resume_dir=workdir / "runs" / f"{kind}{_tag(size)}_k{_tag(k)}")
-                for f in _PACK_FIELDS:
-                    arrays[f"pk_{f}_{kind}{_tag(size)}_k{_tag(k)}"] = res.data[f]
-    log(f"    packings done ({time.perf_counter() - t0:.1f} s)")
+                jobs.append(EnsembleJob(task, params["packings"], params["seed"],
+                                        runs / f"{kind}{_tag(size)}_k{_tag(k)}"))
+                keep.append(("packing", f"_{kind}{_tag(size)}_k{_tag(k)}", False))
+    for (what, key, prof), res in zip(keep, run_ensembles(jobs)):
+        if what == "pile":
+            for k in _FIELDS:
+                arrays[f"{k}{key}"] = res.data[k]
+            if prof:
+                arrays["profile"] = res.data["row_log10_critical"]
+        elif what == "ov":
+            for k in _FIELDS:
+                arrays[f"ov_{k}{key}"] = res.data[k]
+        elif what == "cutoff":
+            arrays["cutoff_heights"] = np.array(heights)
+            arrays["cutoff_log10"] = res.data["log10_cutoff"]
+        else:
+            for f in _PACK_FIELDS:
+                arrays[f"pk_{f}{key}"] = res.data[f]
+    log(f"    O_v = 0 piles (H = {', '.join(str(H) for H in params['heights'])}, "
+        f"{params['samples']} samples x {len(params['overloads'])} overloads), O_v = "
+        f"{params['ov']:g} elastic active set and packings done "
+        f"({time.perf_counter() - t0:.1f} s)")
     save_data(workdir, arrays, {**params, "seconds": time.perf_counter() - t0})
 
 

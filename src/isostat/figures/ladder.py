@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from isostat.ensemble.engine import current_options, run_ensemble
+from isostat.ensemble.engine import EnsembleJob, current_options, run_ensembles
 from isostat.figures import claims as C
 from isostat.figures._estimate import ensemble, total
 from isostat.figures._style import note_samples, pyplot, save_figure
@@ -53,11 +53,17 @@ def compute(params: dict, workdir: Path, log=print) -> None:
     meta = dict(params)
     fits, ensembles = [], []
     L, n, seed = params["length"], params["samples"], params["seed"]
-    for ov in params["ov"]:
-        # One master seed for every O_v: realisation k has nested diagonal sets across O_v
-        # (coupled points), so the exponent's error resamples realisations in all of them.
-        res = run_ensemble(LadderTask(L, ov), n, seed, resume_dir=workdir / "runs" / f"ov{ov:g}",
-                           options=_checkpoint_options())
+    # One master seed for every O_v: realisation k has nested diagonal sets across O_v
+    # (coupled points), so the exponent's error resamples realisations in all of them.
+    # Every ensemble (each O_v, each O_v = 0 length) is independent: one batch, run together.
+    lengths = params["lengths_ov0"]
+    results = run_ensembles(
+        [EnsembleJob(LadderTask(L, ov), n, seed, workdir / "runs" / f"ov{ov:g}",
+                     _checkpoint_options()) for ov in params["ov"]]
+        # No disorder at O_v = 0 (no diagonals): one realisation is the ensemble.
+        + [EnsembleJob(LadderTask(Lz, 0.0), 1, seed, workdir / "runs" / f"ov0_L{Lz}")
+           for Lz in lengths])
+    for ov, res in zip(params["ov"], results):
         ens = summarise_ladder(L, ov, res.data, seed=seed)
         ensembles.append(ens)
         tag = f"ov{ov:g}"
@@ -83,12 +89,7 @@ def compute(params: dict, workdir: Path, log=print) -> None:
                             seed=seed)
         meta[f"exponent_{which}"] = {"value": ex.value, "err": ex.err,
                                      "failed": ex.failed, "n_realisations": ex.n_realisations}
-    D0 = []
-    for Lz in params["lengths_ov0"]:
-        # No disorder at O_v = 0 (no diagonals): one realisation is the ensemble.
-        res = run_ensemble(LadderTask(Lz, 0.0), 1, seed,
-                           resume_dir=workdir / "runs" / f"ov0_L{Lz}")
-        D0.append(float(res.data["susceptibility"][0]))
+    D0 = [float(res.data["susceptibility"][0]) for res in results[len(params["ov"]):]]
     arrays["lengths_ov0"] = np.array(params["lengths_ov0"])
     arrays["D_ov0"] = np.array(D0)
     save_data(workdir, arrays, meta)

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from isostat.ensemble.engine import run_ensemble
+from isostat.ensemble.engine import EnsembleJob, run_ensembles
 from isostat.figures import claims as C
 from isostat.figures._estimate import ensemble, network_bytes, total
 from isostat.figures._style import note_samples, pyplot, save_figure
@@ -58,21 +58,24 @@ PRESETS = {
 def compute(params: dict, workdir: Path, log=print) -> None:
     L = params["size"]
     arrays = {}
-    for tag, ov in (("iso", 0.0), ("ov", params["ov"])):
-        task = DistributionTask(L, L, tuple(params["heights"]), ov=ov, hist_log10_min=-16,
-                                hist_log10_max=20, sample_histograms=True)
-        res = run_ensemble(task, params["samples"], params["seed"],
-                           resume_dir=workdir / "runs" / tag)
+    cases = (("iso", 0.0), ("ov", params["ov"]))
+    dist = [DistributionTask(L, L, tuple(params["heights"]), ov=ov, hist_log10_min=-16,
+                             hist_log10_max=20, sample_histograms=True) for _, ov in cases]
+    Ls = params["stress_size"]
+    stress = [StressDecayTask(Ls, Ls, ov=ov) for _, ov in cases]
+    # The four ensembles are independent: run together (on a shared pool, at once).
+    results = run_ensembles(
+        [EnsembleJob(task, params["samples"], params["seed"], workdir / "runs" / tag)
+         for (tag, _), task in zip(cases, dist)]
+        + [EnsembleJob(task, params["stress_samples"], params["seed"] + 1,
+                       workdir / "runs" / f"stress_{tag}") for (tag, _), task in zip(cases, stress)])
+    for (tag, ov), task, res in zip(cases, dist, results[:2]):
         arrays["edges"] = task.edges()
         for k in ("zero", "positive", "negative", "cone_sites", "log10_cutoff", "trusted",
                   "sample_positive"):
             arrays[f"{k}_{tag}"] = res.data[k]
         log(f"    O_v = {ov:g}: {res.seconds:.1f} s")
-    Ls = params["stress_size"]
-    for tag, ov in (("iso", 0.0), ("ov", params["ov"])):
-        task = StressDecayTask(Ls, Ls, ov=ov)
-        res = run_ensemble(task, params["stress_samples"], params["seed"] + 1,
-                           resume_dir=workdir / "runs" / f"stress_{tag}")
+    for (tag, ov), task, res in zip(cases, stress, results[2:]):
         for k in task.per_sample:
             arrays[f"stress_{k}_{tag}"] = res.data[k]
         log(f"    stress response, O_v = {ov:g}: {res.seconds:.1f} s")

@@ -13,11 +13,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
-from isostat.ensemble.engine import current_options, run_ensemble
+from isostat.ensemble.engine import EnsembleJob, concurrently, current_options, run_ensembles
 from isostat.figures import claims as C
 from isostat.figures._estimate import ensemble, network_bytes, total
 from isostat.figures._style import note_samples, pyplot, save_figure
@@ -126,16 +127,23 @@ def compute(params: dict, workdir: Path, log=print) -> None:
     t0 = time.perf_counter()
     seed = params["seed"]
     arrays, meta = {}, {**params}
-    for prefix, vertical in _DEMOS:
-        arr, m = _demo(vertical, params["sparse_solver"])
+    sizes = params["density_sizes"]
+    # The two constructed demos are computed here while the amplification ensemble and the
+    # density ensembles (all independent) share the command's pool.
+    demos, st, dens_res = concurrently(
+        lambda: [_demo(vertical, params["sparse_solver"]) for _, vertical in _DEMOS],
+        partial(amplification_statistics, params["amp_width"], params["amp_height"],
+                params["amp_samples"], seed, resume_dir=workdir / "runs" / "amplification",
+                options=_checkpoint_options()),
+        partial(run_ensembles, [EnsembleJob(PantographDensityTask(L, params["max_height"]),
+                                            params["density_samples"], seed,
+                                            workdir / "runs" / f"density_L{L}")
+                                for L in sizes]))
+    for (prefix, vertical), (arr, m) in zip(_DEMOS, demos):
         arrays.update({f"{prefix}_{k}": v for k, v in arr.items()})
         meta[prefix] = m
         log(f"    {'vertical' if vertical else 'minimal'} pantograph: δy_A = {m['exact_dy_A']:g}, "
             f"blocked {m['blocked_dy_A']:.3g}")
-    st = amplification_statistics(params["amp_width"], params["amp_height"],
-                                  params["amp_samples"], seed,
-                                  resume_dir=workdir / "runs" / "amplification",
-                                  options=_checkpoint_options())
     arrays["amp_log2_factor"] = st.log2_factor
     arrays["amp_mean_log10_front"] = st.mean_log10_front
     arrays["amp_mean_log10_front_se"] = st.mean_log10_front_se
@@ -155,10 +163,7 @@ def compute(params: dict, workdir: Path, log=print) -> None:
     meta["amp"]["lyapunov_log10_se"] = st.lyapunov_log10_se
     log(f"    amplification factors: <log10 a> = {st.lyapunov_log10:.4f} per row")
     fractions, sizes_hist, heights_hist = [], None, None
-    for L in params["density_sizes"]:
-        res = run_ensemble(PantographDensityTask(L, params["max_height"]),
-                           params["density_samples"], seed,
-                           resume_dir=workdir / "runs" / f"density_L{L}")
+    for L, res in zip(sizes, dens_res):
         fractions.append(res.data["fraction"])
         sizes_hist = res.data["mechanism_sizes"] + (0 if sizes_hist is None else sizes_hist)
         heights_hist = res.data["heights"] + (0 if heights_hist is None else heights_hist)

@@ -11,10 +11,12 @@ few depths (semi-log) with exponential tail fits; (f) the shape of the tail vers
 from __future__ import annotations
 
 import math
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
+from isostat.ensemble.engine import concurrently
 from isostat.figures import claims as C
 from isostat.figures._estimate import ensemble, network_bytes, total
 from isostat.figures._style import note_samples, pyplot, save_figure
@@ -76,21 +78,22 @@ def compute(params: dict, workdir: Path, log=print) -> None:
 
     t0 = time.perf_counter()
     L = params["identity_size"]
-    # (a) is one constructed network per weight law (not an ensemble).
-    net = generate_network(L, L, seed=params["seed"],
-                           weight_disorder=params["identity_weight_disorder"])
-    ri = response_identity(net)
-    ri_unit = response_identity(generate_network(L, L, seed=params["seed"]))
+    # (a) is one constructed network per weight law (not an ensemble), computed here while
+    # (b)-(d), one ResponseScalingTask ensemble per height (its per-sample record holds the
+    # sign statistics too, so every realisation is generated and solved once), and the
+    # independent (e)-(f) share the command's pool at once.
+    (ri, ri_unit), sc, fd = concurrently(
+        partial(_identities, L, params["seed"], params["identity_weight_disorder"]),
+        partial(mean_response_scaling, params["heights"], params["samples"], params["seed"],
+                growth_h_min=params["growth_h_min"], resume_dir=workdir / "runs" / "scaling"),
+        partial(force_distribution, params["force_size"], params["force_size"],
+                params["depths"], params["force_samples"], params["seed"], q_min=Q_MIN,
+                bins=params["bins"], q_max=params["q_max"],
+                resume_dir=workdir / "runs" / "forces"))
     log(f"    identity on {L} x {L}: {ri.n_bonds} bonds, max rel. deviation "
         f"{ri.max_rel_deviation:.2g}")
     arrays = {"id_force": ri.force, "id_vw": ri.virtual_work, "id_scale": ri.scale,
               "id_unit_force": ri_unit.force, "id_unit_vw": ri_unit.virtual_work}
-
-    # (b)-(d): one ResponseScalingTask ensemble per height; its per-sample record holds
-    # the sign statistics too, so every realisation is generated and solved once.
-    sc = mean_response_scaling(params["heights"], params["samples"], params["seed"],
-                               growth_h_min=params["growth_h_min"],
-                               resume_dir=workdir / "runs" / "scaling")
     log(f"    <δy> vs H: exponent {sc.fit.exponent:.3f} ± {sc.fit.exponent_se:.3f}")
     arrays.update({"heights": sc.heights, "sc_mean": sc.mean, "sc_mean_se": sc.mean_se,
                    "sc_mean_force": sc.mean_force, "sc_mean_cone": sc.mean_cone_sites,
@@ -107,11 +110,6 @@ def compute(params: dict, workdir: Path, log=print) -> None:
         for key in SIGN_FIELDS:
             arrays[f"sg_{key}_H{H}"] = rec[key]
 
-    # (e)-(f)
-    fd = force_distribution(params["force_size"], params["force_size"], params["depths"],
-                            params["force_samples"], params["seed"], q_min=Q_MIN,
-                            bins=params["bins"], q_max=params["q_max"],
-                            resume_dir=workdir / "runs" / "forces")
     arrays.update({"fd_depths": fd.depths, "fd_edges": fd.edges, "fd_density": fd.density,
                    "fd_overflow": fd.overflow, "fd_zero": fd.zero_fraction,
                    "fd_mean_force": fd.mean_force, "fd_sample_counts": fd.sample_counts})
@@ -126,6 +124,12 @@ def compute(params: dict, workdir: Path, log=print) -> None:
                          "unit_exact_matches": ri_unit.exact_matches},
             "seconds": time.perf_counter() - t0}
     save_data(workdir, arrays, meta)
+
+
+def _identities(size: int, seed: int, weight_disorder: float) -> tuple:
+    """Panel (a): the identity on one network with random weights and one with unit weights."""
+    net = generate_network(size, size, seed=seed, weight_disorder=weight_disorder)
+    return (response_identity(net), response_identity(generate_network(size, size, seed=seed)))
 
 
 # --------------------------------------------------------------------------- analysis

@@ -8,11 +8,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
-from isostat.ensemble.engine import current_options, run_ensemble
+from isostat.ensemble.engine import EnsembleJob, concurrently, current_options, run_ensembles
 from isostat.figures import claims as C
 from isostat.figures._estimate import ensemble, network_bytes, total
 from isostat.figures._style import note_samples, pyplot, save_figure
@@ -66,7 +67,26 @@ CROSSING_RESOLVED = 0.9
 def compute(params: dict, workdir: Path, log=print) -> None:
     seed = params["seed"]
     runs = workdir / "runs"
-    bb = backbone_near_pc(params["backbone_size"], seed=seed)
+    # Every stage is independent of the others: the drawn backbone is found here while the
+    # sweeps, the backbone ensembles and the network checks share the command's pool.
+    sizes = list(params["pc_sizes"])
+    sweeps = [partial(sweep_ensemble, L, params["pc_samples"], seed, boundary=bc,
+                      resume_dir=runs / f"sweep_{bc}_L{L}", options=_checkpoint_options())
+              for bc in BOUNDARIES for L in sizes]
+    ovs = (0.0, params["network_ov"])
+    batch = partial(run_ensembles,
+                    [EnsembleJob(BackboneTask(params["backbone_size"], bc),
+                                 params["backbone_samples"], seed, runs / f"backbone_{bc}")
+                     for bc in BOUNDARIES]
+                    + [EnsembleJob(NetworkRigidityTask(params["network_size"], ov),
+                                   params["networks"], seed, runs / f"networks_ov{ov:g}")
+                       for ov in ovs])
+    bb, batched, *swept = concurrently(partial(backbone_near_pc, params["backbone_size"],
+                                               seed=seed), batch, *sweeps)
+    backs = dict(zip(BOUNDARIES, batched[:len(BOUNDARIES)]))
+    nets = batched[len(BOUNDARIES):]
+    swept = iter(swept)
+    sweeps_by_bc = {bc: {L: next(swept) for L in sizes} for bc in BOUNDARIES}
     log(f"    backbone at p* = {bb.p:.4f}: {int(bb.overconstrained.sum())} overconstrained, "
         f"{bb.n_cutting} cutting bonds")
     arrays: dict = {}
@@ -76,10 +96,7 @@ def compute(params: dict, workdir: Path, log=print) -> None:
     arrays["p_grid"] = p_grid
     arrays["band_grid"] = band_grid
     for bc in BOUNDARIES:
-        ens = {L: sweep_ensemble(L, params["pc_samples"], seed, boundary=bc,
-                                 resume_dir=runs / f"sweep_{bc}_L{L}",
-                                 options=_checkpoint_options())
-               for L in params["pc_sizes"]}
+        ens = sweeps_by_bc[bc]
         for L, e in ens.items():
             n_star = e.data["threshold"]
             m = e.n_lattice_bonds
@@ -94,8 +111,7 @@ def compute(params: dict, workdir: Path, log=print) -> None:
         sizes = sorted(ens)
         crossings = [measured_crossing(ens[a], ens[b], seed=seed)
                      for a, b in zip(sizes[:-1], sizes[1:])]
-        back = run_ensemble(BackboneTask(params["backbone_size"], bc), params["backbone_samples"],
-                            seed, resume_dir=runs / f"backbone_{bc}")
+        back = backs[bc]
         dens, dens_se, n_bb = mean_sem(back.data["backbone_density"])
         meta[bc] = {
             "mean": fss.mean.tolist(), "mean_error": fss.mean_error.tolist(),
@@ -122,9 +138,7 @@ def compute(params: dict, workdir: Path, log=print) -> None:
         log(f"    {bc}: FSS p_c = {fss.p_c:.4f} ± {fss.p_c_error:.4f}, nu = {fss.nu:.2f}; "
             f"crossings {cross_txt}")
     checks = {}
-    for ov in (0.0, params["network_ov"]):
-        res = run_ensemble(NetworkRigidityTask(params["network_size"], ov), params["networks"],
-                           seed, resume_dir=runs / f"networks_ov{ov:g}")
+    for ov, res in zip(ovs, nets):
         checks[f"{ov:g}"] = {k: np.asarray(res.data[k]).astype(int).tolist()
                              for k in NetworkRigidityTask.per_sample}
     arrays.update({"positions": bb.positions, "bonds": bb.bonds, "backbone": bb.backbone,

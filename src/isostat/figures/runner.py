@@ -36,11 +36,13 @@ import base64
 import html
 import json
 import time
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
 import isostat
-from isostat.ensemble.engine import EnsembleOptions, engine
+from isostat.ensemble.engine import EnsembleOptions, active_engine, engine
+from isostat.ensemble.executors import POOL_START_SECONDS
 
 # Records and data I/O live below the runner, in modules the figures import too.
 from isostat.figures import claims as _claims
@@ -169,43 +171,52 @@ def run_reproduce(out: str | Path, *, figures=None, preset: str = "quick", force
         with engine(options) as eng:
             log = log or (lambda msg: None)
             log(f"ensembles run on: {eng.describe()}")
+            _start_pool_early(eng, preset, chosen)
             return _run_reproduce(out, mods, chosen, preset=preset, force=force, log=log)
+
+
+def _start_pool_early(eng, preset: str, chosen: list) -> None:
+    """Start the command's local pool now when the chosen figures' estimated work pays for it.
+
+    The workers then start (importing NumPy and numba) while the first figure's serial
+    stages run, and every ensemble and stage of every figure uses them: the pool's
+    start-up is paid once, so no ensemble is left in this process for being below the
+    break-even of a pool of its own.
+    """
+    pool = eng.pool
+    if eng.executor != "auto" or pool is None or pool.workers <= 1 or pool.started:
+        return
+    seconds = estimated_resources(preset, chosen).seconds
+    if seconds > POOL_START_SECONDS * pool.workers:
+        pool.start()
 
 
 def _run_reproduce(out: Path, mods: dict, chosen: list, *, preset: str, force: bool,
                    log) -> list:
     out.mkdir(parents=True, exist_ok=True)
-    reports = []
-    for k, number in enumerate(chosen, 1):
-        mod = mods[number]
-        workdir = out / f"fig{number:02d}_{mod.NAME}"
-        workdir.mkdir(exist_ok=True)
-        params = mod.PRESETS[preset]
-        stamp = workdir / "params.json"
-        # The stamp names the package version: data from other code are recomputed.
-        want = {"preset": preset, **_jsonable(params), "isostat_version": isostat.__version__}
-        fresh = not force and (workdir / "data.npz").exists() and _read_stamp(stamp) == want
-        t = time.perf_counter()
-        if fresh:
-            log(f"[{k}/{len(chosen)}] figure {number} ({mod.NAME}): data present, not recomputed")
-        else:
-            if force and (workdir / "runs").exists():
-                # --force means the ensembles too, not just the figure's summary.  Without
-                # it the checkpoints under runs/ are kept: a killed run resumes them.
-                import shutil
-
-                shutil.rmtree(workdir / "runs")
-            # The stamp goes first: a run killed during compute must not look finished.
-            stamp.unlink(missing_ok=True)
-            log(f"[{k}/{len(chosen)}] figure {number} ({mod.NAME}): computing ({preset})...")
-            mod.compute(params, workdir, log=log)
-            atomic_write_bytes(stamp, json.dumps(want, default=_json_default).encode())
-        mod.plot(workdir)
-        rep = mod.report(workdir)
-        check_report(rep)
-        reports.append(rep)
-        log(f"[{k}/{len(chosen)}] figure {number} ({mod.NAME}): done in "
-            f"{time.perf_counter() - t:.1f} s")
+    eng = active_engine()
+    overlap = eng is not None and eng.started
+    # With a started pool the plot and report of one figure (this process's work) run in a
+    # thread while the next figure's ensembles run on the pool; alone, one after another.
+    # They only read the figure's saved files, so the numbers are the same either way.
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="isostat-plot") as plotter:
+        pending = []
+        try:
+            for k, number in enumerate(chosen, 1):
+                stage = _compute_figure(out, mods[number], k, len(chosen), preset=preset,
+                                        force=force, log=log)
+                if overlap:
+                    for fut in pending:          # a failed plot or report stops the run now
+                        if fut.done() and fut.exception() is not None:
+                            raise fut.exception()
+                    pending.append(plotter.submit(stage))
+                else:
+                    pending.append(_done(stage()))
+            reports = [fut.result() for fut in pending]
+        except BaseException:
+            for fut in pending:
+                fut.cancel()
+            raise
     # A partial run updates its figures and keeps the others already in ``out``.
     kept = []
     for number in sorted(set(mods) - set(chosen)):
@@ -222,6 +233,50 @@ def _run_reproduce(out: Path, mods: dict, chosen: list, *, preset: str, force: b
             kept.append(rep)
     write_report(out, sorted(reports + kept, key=lambda r: r.number), preset)
     return reports
+
+
+def _done(value):
+    """``value`` as a finished future (the one-after-another path of :func:`_run_reproduce`)."""
+    fut = Future()
+    fut.set_result(value)
+    return fut
+
+
+def _compute_figure(out: Path, mod, k: int, n: int, *, preset: str, force: bool, log):
+    """Compute one figure (or find its data) here; return its plot-and-report stage."""
+    number = mod.NUMBER
+    workdir = out / f"fig{number:02d}_{mod.NAME}"
+    workdir.mkdir(exist_ok=True)
+    params = mod.PRESETS[preset]
+    stamp = workdir / "params.json"
+    # The stamp names the package version: data from other code are recomputed.
+    want = {"preset": preset, **_jsonable(params), "isostat_version": isostat.__version__}
+    fresh = not force and (workdir / "data.npz").exists() and _read_stamp(stamp) == want
+    t = time.perf_counter()
+    if fresh:
+        log(f"[{k}/{n}] figure {number} ({mod.NAME}): data present, not recomputed")
+    else:
+        if force and (workdir / "runs").exists():
+            # --force means the ensembles too, not just the figure's summary.  Without
+            # it the checkpoints under runs/ are kept: a killed run resumes them.
+            import shutil
+
+            shutil.rmtree(workdir / "runs")
+        # The stamp goes first: a run killed during compute must not look finished.
+        stamp.unlink(missing_ok=True)
+        log(f"[{k}/{n}] figure {number} ({mod.NAME}): computing ({preset})...")
+        mod.compute(params, workdir, log=log)
+        atomic_write_bytes(stamp, json.dumps(want, default=_json_default).encode())
+
+    def plot_and_report():
+        mod.plot(workdir)
+        rep = mod.report(workdir)
+        check_report(rep)
+        log(f"[{k}/{n}] figure {number} ({mod.NAME}): done in "
+            f"{time.perf_counter() - t:.1f} s")
+        return rep
+
+    return plot_and_report
 
 
 def check_report(rep) -> None:

@@ -27,12 +27,13 @@ by library estimators (:mod:`isostat.stats`, :func:`isostat.packing.sweeps.fit_e
 from __future__ import annotations
 
 import math
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
 from isostat._validate import ResourceEstimate
-from isostat.ensemble.engine import run_ensemble
+from isostat.ensemble.engine import EnsembleJob, concurrently, run_ensembles
 from isostat.figures._estimate import total
 from isostat.figures._style import pyplot, save_figure
 from isostat.figures.claims import (Claim, FigureReport, Judgement, Measured, Sentence, at_least,
@@ -115,24 +116,36 @@ def compute(params: dict, workdir: Path, log=print) -> None:
     poly = float(params["polydispersity"])
     seed = int(params.get("seed", 0))
     t0 = time.perf_counter()
-    sweep = run_ensemble(StiffnessSweepTask(n_grains=n, stiffnesses=tuple(ks),
-                                            polydispersity=poly, susceptibility=True),
-                         samples, seed)
-    t_sweep = time.perf_counter() - t0
+    # The stiffness sweep, sample 0 of it in detail (same SeedSequence, same packing), the
+    # isotropic packings and the deterministic 7-disk cluster are independent: the cluster
+    # is computed here while the three ensembles share the command's pool.
+    iso = params.get("isotropic")
+    iso_task = (IsotropicPackingTask(n_grains=int(iso["grains"]),
+                                     pressures=tuple(float(p) for p in iso["pressures"]),
+                                     contact=iso.get("contact", "harmonic")) if iso else None)
+    jobs = [EnsembleJob(StiffnessSweepTask(n_grains=n, stiffnesses=tuple(ks),
+                                           polydispersity=poly, susceptibility=True),
+                        samples, seed),
+            EnsembleJob(SuperpositionDetailTask(n_grains=n, stiffnesses=tuple(ks),
+                                                polydispersity=poly,
+                                                svd_max_grains=SVD_MAX_GRAINS,
+                                                svd_points=SVD_POINTS,
+                                                probe_factor=PROBE_FACTOR,
+                                                probe_min_step=PROBE_MIN_STEP), 1, seed)]
+    if iso_task is not None:
+        jobs.append(EnsembleJob(iso_task, int(iso["samples"]), seed))
+    (recs, stiffer), (sweep, detail, *iso_res) = concurrently(
+        lambda: (seven_disk_example(SEVEN_DETUNINGS, stiffness=SEVEN_STIFFNESS),
+                 seven_disk_example(SEVEN_SMALL, stiffness=SEVEN_STIFFER,
+                                    force_tol=SEVEN_STIFFER_TOL)),
+        partial(run_ensembles, jobs))
+    t_sweep = sweep.seconds
     log(f"    sweep: {samples} packings x {len(ks)} stiffnesses, N = {n}, {t_sweep:.1f} s")
     arrays: dict = {"stiffness": ks}
     for name in _SWEEP_FIELDS + ("seed",):
         arrays[name] = np.asarray(sweep.data[name])  # sample-major, k ascending
     meta: dict = {**params, "sweep_seconds": t_sweep}
 
-    # sample 0 of the same ensemble (same SeedSequence, same packing), in detail
-    t1 = time.perf_counter()
-    detail = run_ensemble(SuperpositionDetailTask(n_grains=n, stiffnesses=tuple(ks),
-                                                  polydispersity=poly,
-                                                  svd_max_grains=SVD_MAX_GRAINS,
-                                                  svd_points=SVD_POINTS,
-                                                  probe_factor=PROBE_FACTOR,
-                                                  probe_min_step=PROBE_MIN_STEP), 1, seed)
     for key in SuperpositionDetailTask.per_sample:
         value = np.asarray(detail.data[key])[0]
         arrays[key if key.startswith(("net_", "scan_", "pebble_", "probe")) else
@@ -144,25 +157,19 @@ def compute(params: dict, workdir: Path, log=print) -> None:
                            else float(arrays["ex_lambda_star"]))
     meta["width"] = float(arrays.pop("ex_width"))
     meta["probe_factor"] = PROBE_FACTOR
-    log(f"    sample 0 followed in detail in {time.perf_counter() - t1:.1f} s")
+    log(f"    sample 0 followed in detail, {detail.seconds:.1f} s")
 
     # isotropic packings at fixed pressure (issue 18), decompressed through the pressures
-    iso = params.get("isotropic")
-    if iso:
-        t2 = time.perf_counter()
-        task = IsotropicPackingTask(n_grains=int(iso["grains"]),
-                                    pressures=tuple(float(p) for p in iso["pressures"]),
-                                    contact=iso.get("contact", "harmonic"))
-        res = run_ensemble(task, int(iso["samples"]), seed)
+    if iso_task is not None:
+        task, res = iso_task, iso_res[0]
         arrays["iso_pressure"] = np.asarray(task.pressures)
         for key in task.per_sample:
             arrays[f"iso_{key}"] = np.asarray(res.data[key])
-        meta["iso_seconds"] = time.perf_counter() - t2
+        meta["iso_seconds"] = res.seconds
         log(f"    isotropic: {iso['samples']} packings x {len(task.pressures)} pressures, "
             f"N = {iso['grains']}, {meta['iso_seconds']:.1f} s")
 
     # the degenerate 7-disk cluster of Fig. "degenerate" (deterministic: not sampled)
-    recs = seven_disk_example(SEVEN_DETUNINGS, stiffness=SEVEN_STIFFNESS)
     outer = [0.52, 0.47, 0.55, 0.5, 0.45, 0.53]  # the library's default radii, index 1 tuned
     r_star = degenerate_outer_radius(0.5, outer, 1)
     outer[1] = r_star
@@ -179,8 +186,7 @@ def compute(params: dict, workdir: Path, log=print) -> None:
                               "open_central": list(r.open_central),
                               "open_ring": [list(p) for p in r.open_ring],
                               "converged": r.converged}
-                             for r in seven_disk_example(SEVEN_SMALL, stiffness=SEVEN_STIFFER,
-                                                        force_tol=SEVEN_STIFFER_TOL)]
+                             for r in stiffer]
     meta["seven_stiffer_k"] = SEVEN_STIFFER
     meta["seven_tuned_radius"] = r_star
     meta["seconds"] = time.perf_counter() - t0

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from isostat.ensemble.engine import run_ensemble
+from isostat.ensemble.engine import EnsembleJob, run_ensembles
 from isostat.figures import claims
 from isostat.figures._estimate import ensemble, total
 from isostat.figures._style import note_samples, pyplot, save_figure
@@ -61,9 +61,12 @@ def _key(H, ov):
 
 def compute(params: dict, workdir: Path, log=print) -> None:
     arrays = {}
-    for H, ov in _points(params):
-        res = run_ensemble(SusceptibilityTask(H, H, ov=ov), params["samples"], params["seed"],
-                           resume_dir=workdir / "runs" / _key(H, ov))
+    points = _points(params)
+    # The points are independent ensembles: run together (on a shared pool, at once).
+    results = run_ensembles([EnsembleJob(SusceptibilityTask(H, H, ov=ov), params["samples"],
+                                         params["seed"], workdir / "runs" / _key(H, ov))
+                             for H, ov in points])
+    for (H, ov), res in zip(points, results):
         for f in ("log10_Dy", "trusted", "residual"):
             arrays[f"{f}_{_key(H, ov)}"] = res.data[f]
         log(f"    H = {H}, O_v = {ov:g}: {res.seconds:.1f} s")

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from isostat.ensemble.engine import run_ensemble
+from isostat.ensemble.engine import EnsembleJob, run_ensembles
 from isostat.figures import claims as C
 from isostat.figures._estimate import ensemble, total
 from isostat.figures._style import note_samples, pyplot, save_figure
@@ -58,10 +58,11 @@ def _task(run: dict) -> ThetaStudyTask:
 
 def compute(params: dict, workdir: Path, log=print) -> None:
     arrays = {}
-    for i, run in enumerate(params["runs"]):
-        task = _task(run)
-        res = run_ensemble(task, run["samples"], params["seed"] + i,
-                           resume_dir=workdir / "runs" / f"run{i}")
+    tasks = [_task(run) for run in params["runs"]]
+    results = run_ensembles([EnsembleJob(task, run["samples"], params["seed"] + i,
+                                         workdir / "runs" / f"run{i}")
+                             for i, (task, run) in enumerate(zip(tasks, params["runs"]))])
+    for i, (run, task, res) in enumerate(zip(params["runs"], tasks, results)):
         for key in task.per_sample:
             arrays[f"run{i}_{key}"] = res.data[key]
         log(f"    {task.width} x {task.height}: {run['samples']} samples in {res.seconds:.1f} s")

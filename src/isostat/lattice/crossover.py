@@ -59,8 +59,8 @@ import scipy.optimize
 
 from isostat._validate import (ResourceEstimate, available_memory, check_int, check_probability,
                                check_real)
-from isostat.ensemble.engine import (EnsembleOptions, active_engine, current_options, engine,
-                                     run_ensemble)
+from isostat.ensemble.engine import (EnsembleJob, EnsembleOptions, active_engine,
+                                     current_options, engine, run_ensembles)
 from isostat.lattice.accurate import accurate_response
 from isostat.lattice.geometry import N_BOUNDARY_ROWS
 from isostat.lattice.network import generate_network
@@ -574,26 +574,33 @@ def crossover_ensembles(ovs, samples: int, seed: int = 0, *, max_height: int | N
     executors = set()
     # one engine (one pool or cluster) for all points; inside a caller's engine, that one
     with engine(opts) if options is not None or active_engine() is None else nullcontext():
+        points = [(ov, H, max(2, int(round(width_ratio * H)))) for ov in ovs for H in heights]
+        # The points are independent ensembles: run together (on a shared pool, at once).
+        results = run_ensembles([
+            EnsembleJob(CrossoverTask(W, H, ov, p_sym), samples, _point_seed(seed, ov, H),
+                        None if resume_dir is None else Path(resume_dir) / f"ov{ov:g}_H{H}")
+            for ov, H, W in points])
+        by_point = dict(zip(((ov, H) for ov, H, _ in points), results))
         for ov in ovs:
             rows = {"log10_Dy": [], "trusted": [], "float64_error": []}
             ws = []
             for H in heights:
                 W = max(2, int(round(width_ratio * H)))
-                task = CrossoverTask(W, H, ov, p_sym)
-                sub = None if resume_dir is None else Path(resume_dir) / f"ov{ov:g}_H{H}"
-                res = run_ensemble(task, samples, _point_seed(seed, ov, H), resume_dir=sub)
+                res = by_point[(ov, H)]
                 for k in rows:
                     rows[k].append(np.asarray(res.data[k]))
                 ws.append(W)
                 executors.add(res.executor)
                 out["computed_blocks"] += res.computed_blocks
                 out["resumed_blocks"] += res.resumed_blocks
-                out["seconds"] += res.seconds
                 if log is not None:
-                    log(f"O_v = {ov:g}, W x H = {W} x {H}: {res.seconds:.1f} s")
+                    log(f"O_v = {ov:g}, W x H = {W} x {H}: done {res.seconds:.1f} s after "
+                        f"the start")
             out["widths"].append(ws)
             for k in rows:
                 out[k].append(rows[k])
+        # wall time of the batch: each result's seconds run from its start
+        out["seconds"] = max((res.seconds for res in results), default=0.0)
     out["executor"] = ",".join(sorted(executors))
     return out
 

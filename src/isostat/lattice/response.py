@@ -42,7 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from isostat._validate import check_int, check_real
-from isostat.ensemble.engine import EnsembleOptions, run_ensemble
+from isostat.ensemble.engine import EnsembleJob, EnsembleOptions, run_ensemble, run_ensembles
 from isostat.lattice.exact import displacements
 from isostat.lattice.geometry import N_BOUNDARY_ROWS
 from isostat.lattice.network import SUPPORTS, ContactNetwork, generate_network
@@ -405,8 +405,8 @@ def mean_response_scaling(heights, samples: int, seed: int = 0, *, widths=None,
                           options: EnsembleOptions | None = None, resume_dir=None) -> MeanResponseScaling:
     """Measure ``<δy^(b)>_H`` for several heights and fit ``~ H^exponent``.
 
-    One :class:`ResponseScalingTask` ensemble per height, run by
-    :func:`isostat.ensemble.engine.run_ensemble`, then summarised.
+    One :class:`ResponseScalingTask` ensemble per height, run together by
+    :func:`isostat.ensemble.engine.run_ensembles`, then summarised.
 
     Parameters
     ----------
@@ -450,12 +450,12 @@ def mean_response_scaling(heights, samples: int, seed: int = 0, *, widths=None,
         raise ValueError(f"widths must have one entry per height ({heights.size}), "
                          f"got {widths.size}")
     growth_h_min = check_int("growth_h_min", growth_h_min, minimum=0)
-    records = []
-    for H, W in zip(heights, widths):
-        task = ResponseScalingTask(int(W), int(H), apex_row)
-        res = run_ensemble(task, samples, seed, options=options,
-                           resume_dir=_sub_dir(resume_dir, f"H{int(H)}_W{int(W)}"))
-        records.append(res.data)
+    # The heights are independent ensembles: run together (on a shared pool, at once).
+    results = run_ensembles([EnsembleJob(ResponseScalingTask(int(W), int(H), apex_row), samples,
+                                         seed, _sub_dir(resume_dir, f"H{int(H)}_W{int(W)}"),
+                                         options)
+                             for H, W in zip(heights, widths)])
+    records = [res.data for res in results]
     return summarise_response_scaling(heights, widths, samples, apex_row, records, growth_h_min)
 
 
