@@ -1,22 +1,24 @@
-"""Wall time of the main job, ``isostat reproduce --preset quick``, quiet and loaded.
+"""Wall and CPU time of the main job, ``isostat reproduce --preset quick``, 1 worker vs 2.
 
-Runs the command line exactly as the README does (a fresh output directory,
-default settings: no thread count, no worker count, no environment variable),
-once on a quiet machine and once while a competitor process keeps one core
-busy, and prints the total and each figure's time (from the command's own
-progress lines).  The compiled-kernel cache is warmed first by an untimed run
-of the tiny ``figure 2`` stage.
+Each run is a fresh interpreter running the runner exactly as the command line does
+(``isostat.cli`` with ``reproduce --preset quick --workers N --out DIR --force``), with
+timers wrapped round every figure's stages: for each figure the wall time of its compute
+stage, the CPU of this process's threads (compute in the main thread, plot and report in
+whichever thread ran them) and the CPU the pool's workers spent meanwhile, and the wall
+and CPU of its plot and report stages; for the run, the wall time, the CPU of the whole
+process tree (``getrusage`` of the reaped children), the time numba spent loading or
+compiling kernels in this process, and when the pool's workers were ready.
+
+Runs alternate (1 worker, 2 workers, 1, 2, ...) so that a drifting load on a shared
+machine hits both alike; ratios are taken pair by pair and the median printed.  The
+numbers of the report are compared between the runs (``compare_reports``: every number,
+row and paragraph of ``report.json``).  ``--baseline SRC`` adds the same runs of another
+checkout (its ``src`` directory, e.g. a worktree of main), side by side.
 
 Usage::
 
-    python benchmarks/bench_reproduce.py [--figures 7] [--workers N] [--no-loaded]
-    python benchmarks/bench_reproduce.py --worker-ratio 7 [--runs 5]
-
-``--worker-ratio FIG`` (issue 12) times ``isostat reproduce FIG --preset quick
---workers 2 --out DIR --force`` against the same with ``--workers 1``, paired run
-by run through ``farm-bench`` when it is installed (A B A B ...; the ratio is taken
-pair by pair, so drifting load on a shared machine cancels), otherwise by
-alternating runs here; prints the median wall times and the median ratio.
+    python benchmarks/bench_reproduce.py [--runs 1] [--figures 7] [--baseline ../base/src]
+    python benchmarks/bench_reproduce.py --figures 7 --runs 5        # figure 7: 2 vs 1 worker
 """
 
 from __future__ import annotations
@@ -24,126 +26,231 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import re
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
+import threading
 import time
+from pathlib import Path
 
-sys.path.insert(0, os.path.dirname(__file__))
-from bench_isostatic import busy_core  # noqa: E402
-from bench_startup import _isostat_command  # noqa: E402
-
-_DONE = re.compile(r"figure (\d+) \((\w+)\): done in ([0-9.]+) s")
+HERE = Path(__file__).resolve().parent
 
 
-def run_quick(figures: list[str], workers: int | None, loaded: bool) -> dict:
-    out = tempfile.mkdtemp(prefix="isostat-bench-reproduce-")
-    cmd = _isostat_command() + ["reproduce", *figures, "--preset", "quick", "--out", out]
-    if workers is not None:
-        cmd += ["--workers", str(workers)]
-    try:
-        with busy_core(loaded):
-            t = time.perf_counter()
-            proc = subprocess.run(cmd, capture_output=True, text=True)
-            wall = time.perf_counter() - t
-    finally:
-        shutil.rmtree(out, ignore_errors=True)
+# --------------------------------------------------------------------------- inner run
+
+
+def _worker_cpu(pids: set) -> float:
+    """CPU seconds (user + system) of the live processes ``pids`` (from /proc)."""
+    tick = os.sysconf("SC_CLK_TCK")
+    total = 0.0
+    for pid in pids:
+        try:
+            fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+            total += (int(fields[11]) + int(fields[12])) / tick
+        except (OSError, IndexError, ValueError):
+            pass
+    return total
+
+
+def _children() -> set:
+    me = str(os.getpid())
+    out = set()
+    for p in Path("/proc").iterdir():
+        if p.name.isdigit():
+            try:
+                if p.joinpath("stat").read_text().rsplit(")", 1)[1].split()[1] == me:
+                    out.add(int(p.name))
+            except (OSError, IndexError):
+                pass
+    return out
+
+
+def inner(args) -> None:
+    """One instrumented ``isostat reproduce`` in this process; a JSON record to --json."""
+    import numba.core.dispatcher as nd
+
+    import isostat.ensemble.executors as ex
+    import isostat.figures.runner as runner
+    from isostat.cli import main
+
+    t_start = time.perf_counter()
+    numba_s = [0.0]
+    real_compile = nd.Dispatcher.compile
+
+    def compile_(self, sig):                       # a cache load or a compilation
+        t = time.perf_counter()
+        try:
+            return real_compile(self, sig)
+        finally:
+            if threading.current_thread() is threading.main_thread():
+                numba_s[0] += time.perf_counter() - t
+
+    nd.Dispatcher.compile = compile_
+    pool_ready: dict = {}
+    real_start = getattr(ex.WorkerPool, "start", None)     # absent before issue 25 part 7
+
+    def start(self):
+        t = time.perf_counter()
+        out = real_start(self)
+
+        def wait():
+            for f in self._ready:
+                f.result()
+            pool_ready["start_s"] = t - t_start
+            pool_ready["ready_after_s"] = time.perf_counter() - t
+
+        threading.Thread(target=wait, daemon=True).start()
+        return out
+
+    if real_start is not None:
+        ex.WorkerPool.start = start
+    stages: dict = {}
+    workers_seen: set = set()
+
+    def wrap(mod, stage):
+        real = getattr(mod, stage)
+
+        def timed(*a, **k):
+            kids = _children()
+            workers_seen.update(kids)
+            t, c, w = time.perf_counter(), time.thread_time(), _worker_cpu(kids)
+            try:
+                return real(*a, **k)
+            finally:
+                rec = stages.setdefault(str(mod.NUMBER), {})
+                rec[stage] = {"wall": time.perf_counter() - t, "cpu": time.thread_time() - c,
+                              "worker_cpu": _worker_cpu(kids) - w if stage == "compute"
+                              else 0.0, "end": time.perf_counter() - t_start}
+
+        setattr(mod, stage, timed)
+
+    for mod in runner.figure_modules().values():
+        for stage in ("compute", "plot", "report"):
+            wrap(mod, stage)
+    argv = ["reproduce", *args.figures, "--preset", args.preset, "--workers", str(args.workers),
+            "--out", args.out, "--force", "--quiet"]
+    status = main(argv)
+    wall = time.perf_counter() - t_start
+    Path(args.json).write_text(json.dumps({"status": status, "wall": wall, "stages": stages,
+                                           "numba_main_s": numba_s[0], "pool": pool_ready}))
+
+
+# --------------------------------------------------------------------------- outer runs
+
+
+def run_once(src: str, workers: int, figures: list, preset: str) -> dict:
+    out = tempfile.mkdtemp(prefix=f"isostat-bench-w{workers}-")
+    rec_file = Path(out) / "bench.json"
+    env = {**os.environ, "PYTHONPATH": src}
+    cmd = [sys.executable, str(Path(__file__)), "--inner", "--workers", str(workers),
+           "--preset", preset, "--out", str(Path(out) / "run"), "--json", str(rec_file),
+           "--figures", ",".join(figures)]
+    before = os.times()
+    t = time.perf_counter()
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    wall = time.perf_counter() - t
+    after = os.times()
     if proc.returncode != 0:
-        raise SystemExit(f"reproduce failed:\n{proc.stderr[-2000:]}")
-    per_figure = {f"{m.group(1)}_{m.group(2)}": float(m.group(3))
-                  for m in _DONE.finditer(proc.stderr)}
-    return {"wall_s": wall, "per_figure_s": per_figure, "loaded": loaded, "workers": workers,
-            "figures": figures or "all"}
+        raise SystemExit(f"run failed ({' '.join(cmd)}):\n{proc.stderr[-3000:]}")
+    rec = json.loads(rec_file.read_text())
+    rec["outer_wall"] = wall
+    rec["cpu"] = (after.children_user - before.children_user
+                  + after.children_system - before.children_system)
+    rec["out"] = str(Path(out) / "run")
+    rec["load"] = os.getloadavg()
+    return rec
 
 
-def worker_ratio(figure: str, runs: int = 5, timeout: int = 900) -> dict:
-    """Median wall time of ``reproduce FIG --preset quick --force`` with 1 and 2 workers."""
-    outs = {w: tempfile.mkdtemp(prefix=f"isostat-bench-w{w}-") for w in (1, 2)}
-    cmds = {w: _isostat_command() + ["reproduce", figure, "--preset", "quick", "--workers",
-                                     str(w), "--out", outs[w], "--force", "--quiet"]
-            for w in (1, 2)}
-    try:
-        farm = shutil.which("farm-bench")
-        if farm:
-            import shlex
-
-            cmd = [farm, "-n", str(runs), "--timeout", str(timeout), "--vs",
-                   shlex.join(cmds[1]), "--", *cmds[2]]
-            proc = subprocess.run(cmd, capture_output=True, text=True)
-            print(proc.stdout + proc.stderr)
-            return {"figure": figure, "runs": runs, "tool": "farm-bench (A = 2 workers, "
-                    "B = 1 worker)", "output": proc.stdout}
-        walls = {1: [], 2: []}
-        ratios = []
-        for _ in range(runs):
-            pair = {}
-            for w in (1, 2):
-                t = time.perf_counter()
-                subprocess.run(cmds[w], capture_output=True, check=True)
-                pair[w] = time.perf_counter() - t
-                walls[w].append(pair[w])
-            ratios.append(pair[2] / pair[1])
-        import statistics
-
-        rec = {"figure": figure, "runs": runs, "tool": "alternating runs",
-               "median_1_worker_s": statistics.median(walls[1]),
-               "median_2_workers_s": statistics.median(walls[2]),
-               "median_ratio_2_over_1": statistics.median(ratios)}
-        print(json.dumps(rec))
-        return rec
-    finally:
-        for d in outs.values():
-            shutil.rmtree(d, ignore_errors=True)
+def _median(xs):
+    return statistics.median(xs) if xs else float("nan")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--figures", default="", help="comma-separated figure numbers (default all)")
-    ap.add_argument("--workers", default=None,
-                    help="comma-separated worker counts to compare (default: the default)")
-    ap.add_argument("--no-loaded", action="store_true", help="skip the loaded run")
-    ap.add_argument("--worker-ratio", metavar="FIG", default=None,
-                    help="time reproduce FIG --preset quick with 2 workers against 1 worker "
-                         "(paired runs) and exit")
-    ap.add_argument("--runs", type=int, default=5, help="pairs for --worker-ratio (default 5)")
+    ap.add_argument("--inner", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--json", help=argparse.SUPPRESS)
+    ap.add_argument("--out", help=argparse.SUPPRESS)
+    ap.add_argument("--workers", default="1,2", help="worker counts, compared in turn (1,2)")
+    ap.add_argument("--figures", default="", help="comma-separated figure numbers (all)")
+    ap.add_argument("--preset", default="quick")
+    ap.add_argument("--runs", type=int, default=1, help="runs of each worker count (1)")
+    ap.add_argument("--baseline", default=None, metavar="SRC",
+                    help="the src directory of another checkout, run the same way")
     args = ap.parse_args()
-    if args.worker_ratio:
-        worker_ratio(args.worker_ratio, args.runs)
+    args.figures = [f for f in args.figures.split(",") if f]
+    if args.inner:
+        args.workers = int(args.workers)
+        inner(args)
         return
-    figures = [f for f in args.figures.split(",") if f]
-    workers = [int(w) for w in args.workers.split(",")] if args.workers else [None]
-    print(f"# machine: {os.cpu_count()} cpus; python {sys.version.split()[0]}")
-    warm = tempfile.mkdtemp(prefix="isostat-bench-warm-")
-    subprocess.run(_isostat_command() + ["reproduce", "2", "--preset", "test", "--out", warm],
-                   capture_output=True)
-    shutil.rmtree(warm, ignore_errors=True)
-    rows = []
-    for loaded in ([False] if args.no_loaded else [False, True]):
-        for w in workers:
-            rec = run_quick(figures, w, loaded)
-            rows.append(rec)
-            print(json.dumps(rec))
-            slowest = sorted(rec["per_figure_s"].items(), key=lambda kv: -kv[1])[:3]
-            print(f"quick preset ({rec['figures']}), workers {w or 'default'}, "
-                  f"{'loaded' if loaded else 'quiet'}: {rec['wall_s']:.1f} s "
-                  f"(slowest: {', '.join(f'{k} {v:.1f} s' for k, v in slowest)})")
-    if len(workers) > 1:
-        for loaded in sorted({r["loaded"] for r in rows}):
-            sel = [r for r in rows if r["loaded"] == loaded]
-            base = sel[0]["wall_s"]
-            print(f"{'loaded' if loaded else 'quiet'}: " + ", ".join(
-                f"workers {r['workers']}: {r['wall_s']:.1f} s ({base / r['wall_s']:.2f}x vs "
-                f"workers {sel[0]['workers']})" for r in sel))
-            # Chosen figures with 1 and 2 workers (``--figures 3,4,11 --workers 1,2
-            # --no-loaded``): the ratio of each figure's own "done in" time too.
-            for fig in sel[0]["per_figure_s"]:
-                t0 = sel[0]["per_figure_s"][fig]
-                print(f"  figure {fig}: " + ", ".join(
-                    f"workers {r['workers']}: {r['per_figure_s'].get(fig, float('nan')):.1f} s "
-                    f"({t0 / r['per_figure_s'][fig]:.2f}x)" if r["per_figure_s"].get(fig)
-                    else f"workers {r['workers']}: n/a" for r in sel))
+    counts = [int(w) for w in args.workers.split(",")]
+    variants = [("new", str(HERE.parent / "src"))]
+    if args.baseline:
+        variants.append(("baseline", str(Path(args.baseline).resolve())))
+    print(f"# {os.cpu_count()} cpus; load before {os.getloadavg()}; preset {args.preset}; "
+          f"figures {args.figures or 'all'}; {args.runs} run(s) of each")
+    # warm the compiled-kernel caches of every variant (untimed)
+    for name, src in variants:
+        run_once(src, counts[-1], args.figures, args.preset)
+    runs: dict = {}
+    for _ in range(args.runs):
+        for name, src in variants:
+            for w in counts:
+                rec = run_once(src, w, args.figures, args.preset)
+                runs.setdefault((name, w), []).append(rec)
+                print(f"{name} workers {w}: wall {rec['outer_wall']:.1f} s, cpu "
+                      f"{rec['cpu']:.1f} s, load {rec['load'][0]:.1f}", flush=True)
+    figs = sorted({f for recs in runs.values() for r in recs for f in r["stages"]}, key=int)
+    keys = list(runs)
+    head = " ".join(f"{n[:4]}/w{w}".rjust(21) for n, w in keys)
+    print("\nper figure (median over runs): compute wall s | main CPU s + workers CPU s | "
+          "plot+report wall s")
+    print(f"{'fig':>3} {head}")
+    for f in figs:
+        cells = []
+        for k in keys:
+            st = [r["stages"].get(f, {}) for r in runs[k]]
+            cw = _median([s["compute"]["wall"] for s in st if "compute" in s])
+            cc = _median([s["compute"]["cpu"] for s in st if "compute" in s])
+            wc = _median([s["compute"]["worker_cpu"] for s in st if "compute" in s])
+            pr = _median([s["plot"]["wall"] + s["report"]["wall"] for s in st if "plot" in s])
+            cells.append(f"{cw:5.1f}|{cc:5.1f}+{wc:5.1f}|{pr:4.1f}")
+        print(f"{f:>3} " + " ".join(c.rjust(21) for c in cells))
+    print("\nwhole run (median): wall s, CPU s of the process tree, numba loads in the main "
+          "process s, pool ready after s")
+    for k in keys:
+        recs = runs[k]
+        print(f"  {k[0]} workers {k[1]}: wall {_median([r['outer_wall'] for r in recs]):.1f}, "
+              f"cpu {_median([r['cpu'] for r in recs]):.1f}, numba "
+              f"{_median([r['numba_main_s'] for r in recs]):.1f}, pool "
+              + (f"{_median([r['pool'].get('ready_after_s', float('nan')) for r in recs]):.1f}"
+                 if any(r["pool"] for r in recs) else "not started"))
+    for name, _ in variants:
+        if len(counts) >= 2 and (name, counts[0]) in runs and (name, counts[1]) in runs:
+            pairs = [b["outer_wall"] / a["outer_wall"]
+                     for a, b in zip(runs[(name, counts[0])], runs[(name, counts[1])])]
+            print(f"  {name}: wall ratio workers {counts[1]} / workers {counts[0]}, median of "
+                  f"{len(pairs)} pair(s): {_median(pairs):.3f} (pairs {[round(p, 3) for p in pairs]})")
+    if len(variants) > 1:
+        for w in counts:
+            pairs = [b["outer_wall"] / a["outer_wall"]
+                     for a, b in zip(runs[("baseline", w)], runs[("new", w)])]
+            print(f"  workers {w}: wall ratio new / baseline, median of {len(pairs)} pair(s): "
+                  f"{_median(pairs):.3f}")
+    from isostat.figures.runner import compare_reports
+
+    first = runs[keys[0]][0]["out"]
+    for k in keys:
+        for r in runs[k]:
+            same, total, diffs = compare_reports(first, r["out"])
+            print(f"numbers: {k[0]} workers {k[1]} vs {keys[0][0]} workers {keys[0][1]}: "
+                  f"{same} of {total} identical" + (f"; {len(diffs)} differences, first: "
+                                                    f"{diffs[0]}" if diffs else ""))
+    for recs in runs.values():
+        for r in recs:
+            shutil.rmtree(Path(r["out"]).parent, ignore_errors=True)
+    print(f"# load after {os.getloadavg()}")
 
 
 if __name__ == "__main__":

@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-from isostat.figures.runner import figure_modules, run_reproduce
+from isostat.figures.runner import compare_reports, figure_modules, run_reproduce
 
 
 def _finite_numbers(obj):
@@ -135,3 +135,51 @@ def test_corrupt_figure_data_is_a_clear_error(tmp_path):
 def test_unwritable_out_is_refused_before_any_work():
     with pytest.raises(ValueError, match="not writable|not a directory"):
         run_reproduce("/proc/isostat-reproduce", figures=[2], preset="test")
+
+
+@pytest.mark.slow
+def test_one_worker_and_a_shared_pool_give_the_same_numbers(tmp_path, monkeypatch):
+    """Issue 25 part 7: the whole preset with every ensemble, batch and stage on a started
+    pool of 2 workers (plots overlapping the next figure) against 1 worker in this process:
+    every number, claim row and paragraph of report.json identical."""
+    import isostat.ensemble.engine as ens
+    import isostat.figures.runner as rp
+
+    run_reproduce(tmp_path / "one", preset="test", workers=1)
+    started = []
+    real = rp._start_pool_early
+
+    def early(eng, preset, chosen):
+        real(eng, preset, chosen)
+        started.append(eng.started)
+
+    monkeypatch.setattr(rp, "POOL_START_SECONDS", 0.0)      # start it even for tiny work
+    monkeypatch.setattr(rp, "_start_pool_early", early)
+    batches = []
+    real_batch = ens._run_batch
+    monkeypatch.setattr(ens, "_run_batch", lambda calls, route: (
+        batches.append((len(calls), route[0])), real_batch(calls, route))[1])
+    run_reproduce(tmp_path / "two", preset="test", workers=2)
+    assert started == [True]
+    assert len(batches) >= 10 and all(where == "pool" for _, where in batches)
+    same, total, diffs = compare_reports(tmp_path / "one", tmp_path / "two")
+    assert diffs == [] and same == total > 200
+
+
+def test_compare_reports_finds_every_difference(test_report, tmp_path):
+    out, _ = test_report
+    summary = json.loads((out / "report.json").read_text())
+    (tmp_path / "same").mkdir()
+    (tmp_path / "same" / "report.json").write_text(json.dumps(summary))
+    same, total, diffs = compare_reports(out, tmp_path / "same")
+    assert diffs == [] and same == total == sum(len(f["numbers"]) for f in summary.values())
+    fig = sorted(summary, key=int)[0]
+    key = sorted(summary[fig]["numbers"])[0]
+    x = summary[fig]["numbers"][key]
+    summary[fig]["numbers"][key] = x + abs(x) * 2.3e-16 + 1e-300     # the last digit only
+    summary[fig]["rows"][0]["verdict"] += "?"
+    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / "report.json").write_text(json.dumps(summary))
+    same, total, diffs = compare_reports(out, tmp_path / "other")
+    assert same == total - 1
+    assert len(diffs) == 2 and key in diffs[0] and "row" in diffs[1]

@@ -634,7 +634,10 @@ def _run_batch(calls: list[_Call], route: tuple) -> list[EnsembleResult]:
             if own:
                 pool = WorkerPool(first.opts.workers)
             try:
-                if first.opts.executor == "processes" or _batch_pays(runs, pool):
+                busy = [j for j in jobs if j[2]]
+                if not busy:
+                    pass                          # every block was resumed: nothing to start
+                elif first.opts.executor == "processes" or _batch_pays(runs, pool):
                     _run_many_on_pool([j for j in jobs if j[2]], pool)
                 else:
                     for task, seed, pending, finished in jobs:

@@ -30,7 +30,7 @@ _API = {
                "contradictions", "fmt_pm"],
     "data": ["save_data", "load_data"],
     "runner": ["list_figures", "run_reproduce", "estimated_resources", "figure_modules", "write_report", "check_report",
-               "ReportContradiction"],
+               "ReportContradiction", "compare_reports"],
 }
 
 #: The names ``isostat.<name>`` offers at the top level.

@@ -54,7 +54,7 @@ from isostat.figures.data import _json_default
 from isostat.io import DirectoryLock, atomic_write_bytes, check_output_dir, provenance
 
 __all__ = ["PRESETS", "list_figures", "run_reproduce", "estimated_resources", "figure_modules",
-           "write_report", "check_report", "ReportContradiction"]
+           "write_report", "check_report", "ReportContradiction", "compare_reports"]
 
 PRESETS = ("quick", "paper", "large")
 #: The lock file of an output directory, flock-ed while a run writes there.
@@ -277,6 +277,40 @@ def _compute_figure(out: Path, mod, k: int, n: int, *, preset: str, force: bool,
         return rep
 
     return plot_and_report
+
+
+def compare_reports(first: str | Path, second: str | Path) -> tuple[int, int, list[str]]:
+    """Diff two runs' ``report.json``: ``(identical numbers, numbers compared, differences)``.
+
+    Every entry of every figure's ``numbers`` is compared exactly (the float's
+    ``repr``), and so are the claim rows (claim, measurement, verdict, why) and
+    the paragraph; ``differences`` has one line per mismatch (empty when the
+    runs agree to the last digit, e.g. 1 worker against a pool of 2).
+    """
+    a = json.loads((Path(first) / "report.json").read_text())
+    b = json.loads((Path(second) / "report.json").read_text())
+    same = compared = 0
+    diffs: list[str] = []
+    for fig in sorted(set(a) | set(b), key=int):
+        if fig not in a or fig not in b:
+            diffs.append(f"figure {fig}: only in {'the first' if fig in a else 'the second'} run")
+            continue
+        na, nb = a[fig]["numbers"], b[fig]["numbers"]
+        for key in sorted(set(na) | set(nb)):
+            compared += 1
+            va, vb = na.get(key), nb.get(key)
+            if va is not None and vb is not None and repr(float(va)) == repr(float(vb)):
+                same += 1
+            else:
+                diffs.append(f"figure {fig} number {key}: {va!r} != {vb!r}")
+        rows = [[(r["claim"], r["measurement"], r["verdict"], r["agreement"]) for r in x[fig]["rows"]]
+                for x in (a, b)]
+        diffs += [f"figure {fig} row: {x} != {y}" for x, y in zip(*rows) if x != y]
+        if len(rows[0]) != len(rows[1]):
+            diffs.append(f"figure {fig}: {len(rows[0])} rows != {len(rows[1])} rows")
+        if a[fig]["paragraph"] != b[fig]["paragraph"]:
+            diffs.append(f"figure {fig}: the paragraphs differ")
+    return same, compared, diffs
 
 
 def check_report(rep) -> None:
