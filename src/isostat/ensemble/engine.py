@@ -27,7 +27,12 @@ Design
   first block here — and runs small work in this process.  A
   :class:`WorkerPool` is started on first use and can be shared by many
   ensembles (``run_ensemble(..., pool=pool)``), so a command with many points
-  starts at most one pool.
+  starts at most one pool; once started it takes every later ensemble (its
+  start-up is paid).  Independent ensembles run *together* on it:
+  :func:`run_ensembles` submits the blocks of several ensembles at once
+  (longest first), and :func:`concurrently` runs independent stages that each
+  run ensembles in threads of this process, all submitting to the one pool.
+  Neither changes a result (the merge is exact).
 * Settings travel in one frozen, validated :class:`EnsembleOptions`.  One
   rule says which apply: an explicit ``options`` argument is used as given;
   without one, the innermost ``with engine(...)`` block's options (and its
@@ -82,9 +87,10 @@ from isostat._validate import check_int, check_real
 from isostat.ensemble.checkpoint import (VersionPolicy, _manifest, _missing_blocks,
                                          _open_resume_dir, _ResumeLock, _save_block,
                                          _stored_blocks)
-from isostat.ensemble.executors import (WorkerPool, _close_cluster, _dask_client, _pool_pays,
-                                        _run_adaptive, _run_dask, _run_many_dask,
-                                        _run_many_on_pool, _run_on_pool)
+from isostat.ensemble import executors as _executors
+from isostat.ensemble.executors import (WorkerPool, _close_cluster, _dask_client, _run_adaptive,
+                                        _run_dask, _run_many_dask, _run_many_on_pool,
+                                        _run_on_pool)
 from isostat.ensemble.task import _merge, _run_block, check_task, default_block_size
 from isostat.io import atomic_write_bytes, check_output_dir, provenance
 
@@ -657,7 +663,7 @@ def _batch_pays(runs: list[_Run], pool: WorkerPool) -> bool:
     """
     n_left = sum(stop - start for r in runs for start, stop in r.pending)
     if pool.started:
-        return _pool_pays(math.nan, n_left, pool)
+        return _executors._pool_pays(math.nan, n_left, pool)
     seconds = 0.0
     for r in runs:
         estimate = getattr(r.call.task, "estimated_sample_seconds", None)
@@ -672,7 +678,7 @@ def _batch_pays(runs: list[_Run], pool: WorkerPool) -> bool:
             n_left -= stop - start
     if n_left < 1:
         return False
-    return _pool_pays(seconds / n_left, n_left, pool)
+    return _executors._pool_pays(seconds / n_left, n_left, pool)
 
 
 #: Engines made the default by ``with engine(...):`` (innermost last).
