@@ -462,16 +462,24 @@ def concurrently(*calls: Callable[[], Any]) -> list:
                             thread_name_prefix="isostat-concurrently") as threads:
         futures = [threads.submit(call) for call in calls[1:]]
         outcomes = []
-        for call in (calls[0],):
+        try:
             try:
-                outcomes.append((True, call()))
-            except BaseException as exc:  # re-raised below, after the others ended
+                outcomes.append((True, calls[0]()))
+            except Exception as exc:      # re-raised below, after the others ended
                 outcomes.append((False, exc))
-        for fut in futures:
-            try:
-                outcomes.append((True, fut.result()))
-            except BaseException as exc:
-                outcomes.append((False, exc))
+            for fut in futures:
+                try:
+                    outcomes.append((True, fut.result()))
+                except Exception as exc:
+                    outcomes.append((False, exc))
+        except (KeyboardInterrupt, SystemExit):
+            # The threads wait on the pool's blocks: stop the workers so that they end now
+            # (their waits fail), rather than when every submitted block has run.
+            for fut in futures:
+                fut.cancel()
+            if eng.pool is not None:
+                eng.pool.terminate()
+            raise
     for ok, value in outcomes:
         if not ok:
             raise value
