@@ -49,6 +49,7 @@ from isostat.figures import claims as _claims
 from isostat.figures import (crossover, distributions, divergence, instability, ladder, model,
                              overconstraints, pantographs, response, rigidity_backbone, stiffness,
                              susceptibility, theta_scaling)
+from isostat.figures import _style
 from isostat.figures._estimate import total
 from isostat.figures.data import _json_default
 from isostat.io import DirectoryLock, atomic_write_bytes, check_output_dir, provenance
@@ -201,6 +202,9 @@ def _run_reproduce(out: Path, mods: dict, chosen: list, *, preset: str, force: b
     # They only read the figure's saved files, so the numbers are the same either way.
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="isostat-plot") as plotter:
         pending = []
+        if overlap:
+            # matplotlib's import (about a second) is paid while the first figure computes
+            plotter.submit(_style.pyplot)
         try:
             for k, number in enumerate(chosen, 1):
                 stage = _compute_figure(out, mods[number], k, len(chosen), preset=preset,
