@@ -84,10 +84,10 @@ import numpy as np
 
 from isostat._progress import Progress
 from isostat._validate import check_int, check_real
+from isostat.ensemble import executors as _executors
 from isostat.ensemble.checkpoint import (VersionPolicy, _manifest, _missing_blocks,
                                          _open_resume_dir, _ResumeLock, _save_block,
                                          _stored_blocks)
-from isostat.ensemble import executors as _executors
 from isostat.ensemble.executors import (WorkerPool, _close_cluster, _dask_client, _run_adaptive,
                                         _run_dask, _run_many_dask, _run_many_on_pool,
                                         _run_on_pool)

@@ -46,10 +46,9 @@ from isostat.ensemble.executors import POOL_START_SECONDS
 
 # Records and data I/O live below the runner, in modules the figures import too.
 from isostat.figures import claims as _claims
-from isostat.figures import (crossover, distributions, divergence, instability, ladder, model,
-                             overconstraints, pantographs, response, rigidity_backbone, stiffness,
-                             susceptibility, theta_scaling)
-from isostat.figures import _style
+from isostat.figures import (_style, crossover, distributions, divergence, instability, ladder,
+                             model, overconstraints, pantographs, response, rigidity_backbone,
+                             stiffness, susceptibility, theta_scaling)
 from isostat.figures._estimate import total
 from isostat.figures.data import _json_default
 from isostat.io import DirectoryLock, atomic_write_bytes, check_output_dir, provenance
