@@ -183,3 +183,18 @@ def test_compare_reports_finds_every_difference(test_report, tmp_path):
     same, total, diffs = compare_reports(out, tmp_path / "other")
     assert same == total - 1
     assert len(diffs) == 2 and key in diffs[0] and "row" in diffs[1]
+
+
+def test_a_rerun_with_every_figures_data_present_starts_no_pool(test_report, monkeypatch):
+    """The early pool start counts only the figures that will be computed (figure 11's test
+    preset alone is estimated past the start-up of a 2-worker pool)."""
+    from isostat.ensemble.executors import WorkerPool
+    from isostat.figures.runner import estimated_resources
+
+    out, _ = test_report
+    assert estimated_resources("test", [11]).seconds > 2 * 1.5
+    monkeypatch.setattr(WorkerPool, "executor", lambda self: (_ for _ in ()).throw(
+        AssertionError("a pool was started for figures whose data are present")))
+    messages = []
+    run_reproduce(out, figures=[11], preset="test", workers=2, log=messages.append)
+    assert any("not recomputed" in m for m in messages)

@@ -171,7 +171,8 @@ def run_reproduce(out: str | Path, *, figures=None, preset: str = "quick", force
         with engine(options) as eng:
             log = log or (lambda msg: None)
             log(f"ensembles run on: {eng.describe()}")
-            _start_pool_early(eng, preset, chosen)
+            _start_pool_early(eng, preset, [n for n in chosen
+                                            if not _fresh(out, mods[n], preset, force)[0]])
             return _run_reproduce(out, mods, chosen, preset=preset, force=force, log=log)
 
 
@@ -184,7 +185,7 @@ def _start_pool_early(eng, preset: str, chosen: list) -> None:
     break-even of a pool of its own.
     """
     pool = eng.pool
-    if eng.executor != "auto" or pool is None or pool.workers <= 1 or pool.started:
+    if eng.executor != "auto" or pool is None or pool.workers <= 1 or pool.started or not chosen:
         return
     seconds = estimated_resources(preset, chosen).seconds
     if seconds > POOL_START_SECONDS * pool.workers:
@@ -245,6 +246,17 @@ def _done(value):
     return fut
 
 
+def _fresh(out: Path, mod, preset: str, force: bool) -> tuple[bool, dict]:
+    """``(data present for these parameters, the stamp they need)`` of one figure in ``out``."""
+    workdir = out / f"fig{mod.NUMBER:02d}_{mod.NAME}"
+    # The stamp names the package version: data from other code are recomputed.
+    want = {"preset": preset, **_jsonable(mod.PRESETS[preset]),
+            "isostat_version": isostat.__version__}
+    fresh = (not force and (workdir / "data.npz").exists()
+             and _read_stamp(workdir / "params.json") == want)
+    return fresh, want
+
+
 def _compute_figure(out: Path, mod, k: int, n: int, *, preset: str, force: bool, log):
     """Compute one figure (or find its data) here; return its plot-and-report stage."""
     number = mod.NUMBER
@@ -252,9 +264,7 @@ def _compute_figure(out: Path, mod, k: int, n: int, *, preset: str, force: bool,
     workdir.mkdir(exist_ok=True)
     params = mod.PRESETS[preset]
     stamp = workdir / "params.json"
-    # The stamp names the package version: data from other code are recomputed.
-    want = {"preset": preset, **_jsonable(params), "isostat_version": isostat.__version__}
-    fresh = not force and (workdir / "data.npz").exists() and _read_stamp(stamp) == want
+    fresh, want = _fresh(out, mod, preset, force)
     t = time.perf_counter()
     if fresh:
         log(f"[{k}/{n}] figure {number} ({mod.NAME}): data present, not recomputed")
