@@ -30,7 +30,7 @@ _API = {
                "fits_line", "not_comparable", "says", "contradictions", "fmt_pm", "fmt_count"],
     "data": ["save_data", "load_data"],
     "runner": ["list_figures", "run_reproduce", "estimated_resources", "figure_modules", "write_report", "check_report",
-               "ReportContradiction", "paper_figure", "verdict_counts"],
+               "ReportContradiction", "paper_figure", "verdict_counts", "compare_reports"],
 }
 
 #: The names ``isostat.<name>`` offers at the top level.
