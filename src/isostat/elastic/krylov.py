@@ -99,7 +99,7 @@ def _cg(K, b, rtol, maxiter, time_limit, M=None) -> _IterResult:
     return _IterResult(x, it, converged, energy_error, note)
 
 
-def _amg_preconditioner(K: sp.csr_matrix, near_null: np.ndarray):
+def _amg_preconditioner(K: sp.csr_matrix, near_null: np.ndarray, block: int = 2):
     """One smoothed-aggregation V-cycle as ``M(r)``, set up reproducibly.
 
     PyAMG estimates the prolongation smoother's spectral radius by a power iteration from
@@ -108,11 +108,13 @@ def _amg_preconditioner(K: sp.csr_matrix, near_null: np.ndarray):
     saved and restored, so the preconditioner, hence every PCG iterate, is bit-identical
     from run to run.  The cycle is walked here rather than through
     ``MultilevelSolver.aspreconditioner``, whose per-call residual norms go through BLAS
-    (slow under a loaded thread pool).
+    (slow under a loaded thread pool).  ``block`` is the number of DOFs per joint (2 or 3):
+    PyAMG aggregates joints as ``block x block`` BSR blocks; the near-null space is the
+    rigid-body modes (in 3D up to three translations and three rotations).
     """
     import pyamg  # ~0.2 s to import: only when pcg runs
 
-    A = K.tobsr(blocksize=(2, 2)) if K.shape[0] % 2 == 0 else K.tocsr()
+    A = K.tobsr(blocksize=(block, block)) if K.shape[0] % block == 0 else K.tocsr()
     state = np.random.get_state()
     np.random.seed(AMG_SETUP_SEED)
     try:

@@ -7,20 +7,26 @@ conventions:
 =====================  ==============================================================
 Quantity               Convention
 =====================  ==============================================================
-DOF numbering          interleaved per joint, ``(u_x, u_y)``; the *free* form numbers
-                       the free joints in increasing joint index (free joint ``f``
-                       owns DOFs ``2f, 2f+1``), the *all* form every joint
-                       (joint ``j`` owns ``2j, 2j+1``)
+DOF numbering          interleaved per joint, ``(u_x, u_y)`` in 2D and
+                       ``(u_x, u_y, u_z)`` in 3D (``d`` = :attr:`Framework.dim`);
+                       the *free* form numbers the free joints in increasing joint
+                       index (free joint ``f`` owns DOFs ``d f … d f + d - 1``), the
+                       *all* form every joint (joint ``j`` owns ``d j … d j + d - 1``)
 compatibility ``A``    ``δl = A u``; row ``b`` holds ``-d_b`` on ``bonds[b, 0]`` and
                        ``+d_b`` on ``bonds[b, 1]``, ``d_b`` the unit vector from
                        ``bonds[b, 0]`` to ``bonds[b, 1]`` (minimum image; model §4).
                        Its transpose is the equilibrium matrix: ``A^T t`` is the
                        net force of bar tensions ``t`` (``-A^T f`` for compressions)
 pinned                 all fixed joints form **one** rigid body held in place
-                       (model §7): ``2 n_free`` degrees of freedom
-free body              ``2 n - 3`` (``2 n - 2`` when periodic in x with a fixed
-                       period: no rotation survives; ``periodic=False`` asks for the
-                       finite-graph count that the pebble game answers)
+                       (model §7): ``d n_free`` degrees of freedom (``2 n_free``,
+                       ``3 n_free``)
+free body, 2D          ``2 n - 3`` (``2 n - 2`` when periodic with a fixed period: no
+                       rotation survives; ``periodic=False`` asks for the finite-graph
+                       count that the pebble game answers)
+free body, 3D          ``3 n - 6`` (``n >= 3``; 1 for two joints, 0 for one); periodic
+                       in one lateral coordinate ``3 n - 4`` (the rotation about the
+                       periodic axis survives, the other two do not), in both
+                       ``3 n - 3`` (translations only)
 floor                  ``Framework.slides_x``: the fixed joints hold the free ones only
                        vertically (a frictionless floor), so the uniform x-translation
                        of the free joints is a **declared zero mode**:
@@ -95,9 +101,10 @@ def compatibility_matrix(framework: Framework, joints: Joints = "free") -> sp.cs
     Parameters
     ----------
     framework : Framework
+        Of dimension ``d`` (2 or 3).
     joints : {"free", "all"}
-        ``"free"``: columns of the free joints only, shape (m, 2 n_free) (the boundary
-        held: the elastic problem); ``"all"``: every joint, shape (m, 2 n).
+        ``"free"``: columns of the free joints only, shape (m, d n_free) (the boundary
+        held: the elastic problem); ``"all"``: every joint, shape (m, d n).
 
     Examples
     --------
@@ -107,16 +114,17 @@ def compatibility_matrix(framework: Framework, joints: Joints = "free") -> sp.cs
     """
     _check_joints(joints)
     m = framework.n_bonds
-    unit = framework.unit_vectors() if m else np.zeros((0, 2))
+    d = framework.dim
+    unit = framework.unit_vectors() if m else np.zeros((0, d))
     if joints == "all":
         ends = framework.bonds
-        ncol = 2 * framework.n_joints
+        ncol = d * framework.n_joints
     else:
         free_joints, joint_dof = free_numbering(framework)
         ends = joint_dof[framework.bonds]
-        ncol = 2 * len(free_joints)
-    rows = np.repeat(np.arange(m), 4).reshape(m, 2, 2)
-    cols = 2 * ends[:, :, None] + np.arange(2)[None, None, :]
+        ncol = d * len(free_joints)
+    rows = np.repeat(np.arange(m), 2 * d).reshape(m, 2, d)
+    cols = d * ends[:, :, None] + np.arange(d)[None, None, :]
     vals = np.array([-1.0, 1.0])[None, :, None] * unit[:, None, :]
     keep = np.broadcast_to((ends >= 0)[:, :, None], cols.shape)
     A = sp.csr_matrix((vals[keep], (rows[keep], cols[keep])), shape=(m, ncol))
@@ -124,28 +132,51 @@ def compatibility_matrix(framework: Framework, joints: Joints = "free") -> sp.cs
     return A
 
 
-def rigid_body_modes(framework: Framework, *, restrict_to_free: bool = False) -> np.ndarray:
-    """Orthonormal rigid-body motions, shape (k, n, 2) (``k`` = 3, or 2 if periodic in x).
+def _rotation_axes(framework: Framework) -> list[int]:
+    """Axes of the infinitesimal rotations that survive the periods (in 3D the rotation
+    about axis ``a`` moves a joint by ``e_a x (r - c)``, periodic along ``e_a`` only; in 2D
+    the one rotation, about ``z``, survives no period)."""
+    if framework.dim == 2:
+        return [] if framework.is_periodic else [2]
+    if framework.period_x is not None and framework.period_y is not None:
+        return []
+    if framework.period_x is not None:
+        return [0]
+    if framework.period_y is not None:
+        return [1]
+    return [0, 1, 2]
 
-    Translations along x and y, and (for a non-periodic framework) the infinitesimal
-    rotation about the centroid.  With ``restrict_to_free`` the fixed joints' entries
-    are zeroed (the near-null space of the pinned stiffness, for AMG).
+
+def rigid_body_modes(framework: Framework, *, restrict_to_free: bool = False) -> np.ndarray:
+    """Orthonormal rigid-body motions, shape (k, n, d).
+
+    2D: translations along x and y, and (for a non-periodic framework) the infinitesimal
+    rotation about the centroid: ``k`` = 3, or 2 if periodic.  3D: translations along x, y
+    and z, and the rotations about the centroid that the periods allow: ``k`` = 6, 4 with one
+    lateral period (the rotation about that axis survives), 3 with both.  With
+    ``restrict_to_free`` the fixed joints' entries are zeroed (the near-null space of the
+    pinned stiffness, for AMG).
     """
     pos = framework.positions
-    n = len(pos)
-    modes = [np.tile([1.0, 0.0], (n, 1)), np.tile([0.0, 1.0], (n, 1))]
-    if not framework.is_periodic:
+    n, d = pos.shape
+    modes = [np.tile(np.eye(d)[a], (n, 1)) for a in range(d)]
+    axes = _rotation_axes(framework)
+    if axes:
         c = pos - pos.mean(axis=0)
-        modes.append(np.column_stack([-c[:, 1], c[:, 0]]))
+        if d == 2:
+            modes.append(np.column_stack([-c[:, 1], c[:, 0]]))
+        else:
+            for a in axes:
+                modes.append(np.cross(np.eye(3)[a][None, :], c))
     Z = np.stack(modes)
     if restrict_to_free:
         Z[:, framework.fixed] = 0.0
     q, _ = np.linalg.qr(Z.reshape(len(Z), -1).T)
-    return q.T.reshape(len(Z), n, 2)
+    return q.T.reshape(len(Z), n, d)
 
 
 def declared_zero_modes(framework: Framework) -> np.ndarray | None:
-    """The zero modes a framework declares, orthonormal, shape (k, n, 2), or None.
+    """The zero modes a framework declares, orthonormal, shape (k, n, d), or None.
 
     * no fixed joint: the rigid-body motions (:func:`rigid_body_modes`);
     * ``framework.slides_x``: the uniform x-translation of the free joints (k = 1);
@@ -154,7 +185,7 @@ def declared_zero_modes(framework: Framework) -> np.ndarray | None:
     if not framework.fixed.any():
         return rigid_body_modes(framework)
     if framework.slides_x:
-        z = np.zeros((1, framework.n_joints, 2))
+        z = np.zeros((1, framework.n_joints, 2))                 # slides_x is 2D only
         z[0, ~framework.fixed, 0] = 1.0
         return z / np.linalg.norm(z)
     return None
@@ -174,8 +205,9 @@ class MaxwellCount:
     n_boundary_bonds : int
         Bonds between two fixed joints when pinned (they constrain nothing).
     degrees_of_freedom : int
-        ``2 n_free - z`` (pinned, ``z`` declared zero modes: 1 for a floor) or
-        ``2 n - 3`` (free body; ``2 n - 2`` periodic; 0 for ``n < 2``).
+        ``d n_free - z`` (pinned, ``z`` declared zero modes: 1 for a floor) or, free body,
+        ``2 n - 3`` in 2D (``2 n - 2`` periodic; 0 for ``n < 2``) and ``3 n - 6`` in 3D
+        (``3 n - 4`` with one period, ``3 n - 3`` with two; module docstring).
     excess : int
         ``n_constraints - degrees_of_freedom``.  Calladine's index theorem:
         ``floppy_modes - n_redundant = -excess``.
@@ -184,6 +216,8 @@ class MaxwellCount:
         Whether the free-body count took the fixed period into account.
     zero_modes : int
         Declared zero modes removed from the pinned count (``Framework.slides_x``).
+    dim : int
+        The framework's dimension ``d``.
     verdict : {"isostatic", "hyperstatic", "hypostatic"}
         ``excess`` zero, positive or negative (counting alone).
     """
@@ -199,6 +233,7 @@ class MaxwellCount:
     verdict: Verdict
     periodic: bool = False
     zero_modes: int = 0
+    dim: int = 2
 
     @property
     def is_isostatic(self) -> bool:
@@ -211,23 +246,42 @@ class MaxwellCount:
         return self.excess - self.n_boundary_bonds
 
 
-def degrees_of_freedom(n_joints: int, n_fixed: int = 0, *, periodic: bool = False,
-                       slides_x: bool = False, pinned: bool | None = None) -> int:
+def degrees_of_freedom(n_joints: int, n_fixed: int = 0, *, periodic: bool | int = False,
+                       slides_x: bool = False, pinned: bool | None = None, dim: int = 2) -> int:
     """Degrees of freedom a rigid framework must constrain (the table in the module docstring).
+
+    ``periodic`` is the number of periodic coordinates (``True`` counts as one; in 2D any
+    period removes the rotation, in 3D one period leaves the rotation about its axis, two
+    leave none); ``dim`` is 2 or 3.
 
     >>> degrees_of_freedom(5), degrees_of_freedom(5, periodic=True)
     (7, 8)
     >>> degrees_of_freedom(7, 3), degrees_of_freedom(7, 3, slides_x=True)
     (8, 7)
+    >>> degrees_of_freedom(4, dim=3), degrees_of_freedom(7, 3, dim=3)
+    (6, 12)
+    >>> degrees_of_freedom(5, dim=3, periodic=1), degrees_of_freedom(5, dim=3, periodic=2)
+    (11, 12)
     """
+    if dim not in (2, 3):
+        raise ValueError(f"dim must be 2 or 3, got {dim!r}")
     if pinned is None:
         pinned = n_fixed > 0
     if pinned:
         n_free = n_joints - n_fixed
-        return max(2 * n_free - (1 if slides_x else 0), 0)
+        if slides_x and dim != 2:
+            raise ValueError("slides_x is defined for two-dimensional frameworks only")
+        return max(dim * n_free - (1 if slides_x else 0), 0)
     if n_joints < 2:
         return 0
-    return 2 * n_joints - (2 if periodic else 3)
+    if dim == 2:
+        return 2 * n_joints - (2 if periodic else 3)
+    periods = int(periodic)
+    if periods not in (0, 1, 2):
+        raise ValueError(f"periodic must count 0, 1 or 2 periodic coordinates, got {periodic!r}")
+    if periods == 0 and n_joints == 2:
+        return 1                                     # a lone bar: 6 - 5 rigid motions
+    return 3 * n_joints - (6, 4, 3)[periods]
 
 
 def maxwell_count(framework: Framework, pinned: bool | None = None, *,
@@ -241,8 +295,9 @@ def maxwell_count(framework: Framework, pinned: bool | None = None, *,
         Count with respect to the rigid boundary (the fixed joints held in place) or as a
         free body.  Default: pinned iff the framework has fixed joints.
     periodic : bool or None
-        Free body only: count the fixed period (``2 n - 2``) or not (``2 n - 3``, the
-        finite-graph count of the pebble game).  Default: ``period_x is not None``.
+        Free body only: count the fixed periods (2D: ``2 n - 2``; 3D: ``3 n - 4`` with one
+        period, ``3 n - 3`` with two) or not (``2 n - 3``, the finite-graph count of the
+        pebble game; ``3 n - 6`` in 3D).  Default: whether the framework is periodic.
 
     Returns
     -------
@@ -274,21 +329,23 @@ def maxwell_count(framework: Framework, pinned: bool | None = None, *,
         periodic = framework.is_periodic
     elif not isinstance(periodic, (bool, np.bool_)):
         raise ValueError(f"periodic must be True, False or None, got {periodic!r}")
+    dim = framework.dim
     if pinned:
         if n_fixed == 0:
             raise ValueError("pinned=True needs fixed joints (framework.fixed is all False)")
         n_boundary = int((fixed[framework.bonds[:, 0]] & fixed[framework.bonds[:, 1]]).sum())
         slides = bool(framework.slides_x)
-        dof = degrees_of_freedom(n, n_fixed, slides_x=slides, pinned=True)
+        dof = degrees_of_freedom(n, n_fixed, slides_x=slides, pinned=True, dim=dim)
         periodic, zero = False, int(slides)
     else:
         n_boundary, zero = 0, 0
-        dof = degrees_of_freedom(n, periodic=bool(periodic), pinned=False)
+        periods = (framework.n_periods or 1) if periodic else 0
+        dof = degrees_of_freedom(n, periodic=periods, pinned=False, dim=dim)
     excess = m - dof
     verdict: Verdict = ("isostatic" if excess == 0 else
                         ("hyperstatic" if excess > 0 else "hypostatic"))
     return MaxwellCount(n, n - n_fixed if pinned else n, m, m, n_boundary, dof, excess, pinned,
-                        verdict, bool(periodic), zero)
+                        verdict, bool(periodic), zero, dim)
 
 
 # --------------------------------------------------------------------------- numerical rank
@@ -357,11 +414,11 @@ def _exact_integers(values: np.ndarray) -> list[int]:
 
 def _bar_vectors_mod_p(framework: Framework, positions: str, p: int,
                        rng: np.random.Generator) -> np.ndarray:
-    """Bar vectors ``p_b1 - p_b0`` (minimum image) modulo ``p``, shape (m, 2), int64.
+    """Bar vectors ``p_b1 - p_b0`` (minimum image) modulo ``p``, shape (m, d), int64.
 
     Rank is invariant under row scaling, so bar vectors replace the unit vectors.
     """
-    n, m = framework.n_joints, framework.n_bonds
+    n, m, d = framework.n_joints, framework.n_bonds, framework.dim
     b0, b1 = framework.bonds[:, 0], framework.bonds[:, 1]
     wind = np.zeros(m, dtype=np.int64)
     wind_y = np.zeros(m, dtype=np.int64)
@@ -375,11 +432,11 @@ def _bar_vectors_mod_p(framework: Framework, positions: str, p: int,
         ints = _exact_integers(np.concatenate([framework.positions.ravel(),
                                                [framework.period_x or 0.0,
                                                 framework.period_y or 0.0]]))
-        P = np.array([v % p for v in ints[:-2]], dtype=np.int64).reshape(n, 2)
+        P = np.array([v % p for v in ints[:-2]], dtype=np.int64).reshape(n, d)
         L = ints[-2] % p
         Ly = ints[-1] % p
     else:
-        P = rng.integers(0, p, size=(n, 2), dtype=np.int64)
+        P = rng.integers(0, p, size=(n, d), dtype=np.int64)
         L = int(rng.integers(1, p))
         Ly = int(rng.integers(1, p)) if framework.period_y is not None else 0
     v = (P[b1] - P[b0]) % p
@@ -397,7 +454,8 @@ def exact_rank(framework: Framework, *, joints: Joints = "free",
 
     The slow exact reference for the pebble game and for the numerical rank, and the
     answer for non-generic frameworks (collinear lattice bars, vertical floor bars) where
-    the pebble game's generic count is not the framework's.
+    the pebble game's generic count is not the framework's.  In 3D, where no counting
+    characterises rigidity (no Laman theorem; model §9), it is *the* rigidity test.
 
     Parameters
     ----------
@@ -430,20 +488,22 @@ def exact_rank(framework: Framework, *, joints: Joints = "free",
     if positions not in ("actual", "generic"):
         raise UnsupportedValueError("positions", positions, ("actual", "generic"))
     m = framework.n_bonds
+    d = framework.dim
     if m == 0:
         return 0
     if joints == "all":
-        ends, ncol = framework.bonds, 2 * framework.n_joints
+        ends, ncol = framework.bonds, d * framework.n_joints
     else:
         free_joints, joint_dof = free_numbering(framework)
-        ends, ncol = joint_dof[framework.bonds], 2 * len(free_joints)
+        ends, ncol = joint_dof[framework.bonds], d * len(free_joints)
     if ncol == 0:
         return 0
-    # rank is invariant under row and column permutations: order the joints by height and
-    # the bars by their lowest column, so that the elimination stays banded in 2D networks
+    # rank is invariant under row and column permutations: order the joints by height (the
+    # last coordinate) and the bars by their lowest column, so that the elimination stays
+    # banded in layered networks (2D: a band of ~2 rows; 3D: of ~2 layers)
     pos = framework.positions
     joint_rank = np.empty(framework.n_joints, dtype=np.int64)
-    joint_rank[np.lexsort((pos[:, 0], pos[:, 1]))] = np.arange(framework.n_joints)
+    joint_rank[np.lexsort(tuple(pos[:, c] for c in range(d)))] = np.arange(framework.n_joints)
     if joints == "all":
         col_joint = joint_rank
     else:
@@ -462,8 +522,8 @@ def exact_rank(framework: Framework, *, joints: Joints = "free",
         rows = np.arange(m)
         for end, sign in ((0, -1), (1, 1)):
             ok = ends[:, end] >= 0
-            for c in range(2):
-                M[rows[ok], 2 * ends[ok, end] + c] += sign * v[ok, c]
+            for c in range(d):
+                M[rows[ok], d * ends[ok, end] + c] += sign * v[ok, c]
         best = max(best, _rank_mod_p(M, p))
         if best == min(m, ncol):
             break

@@ -18,7 +18,9 @@ neighbour, model §4) and ``eps_b`` a rest-length change.  Writing
            \\qquad b = A^T \\operatorname{diag}(k)\\,(\\varepsilon - \\delta l_{\\rm fixed}).
 
 Free DOFs are interleaved per joint: free joint ``f`` owns DOFs ``2f`` (x)
-and ``2f + 1`` (y), free joints numbered in increasing joint index.
+and ``2f + 1`` (y), free joints numbered in increasing joint index; in three
+dimensions (``Framework.dim == 3``, model §9) it owns ``3f, 3f + 1, 3f + 2``
+(x, y, z), and every shape ``(n, 2)`` below reads ``(n, 3)``.
 
 Solvers (one entry, :func:`solve_elastic`):
 
@@ -33,7 +35,8 @@ Solvers (one entry, :func:`solve_elastic`):
     is the always-present fallback.
 ``pcg``
     Conjugate gradients preconditioned by PyAMG smoothed aggregation with the
-    rigid-body modes as near-null space.
+    rigid-body modes as near-null space (3 in 2D; in 3D the three translations and
+    the rotations the periods allow).
 ``cg``
     Plain conjugate gradients, the paper's method, kept for comparison.
 ``dense``
@@ -147,12 +150,12 @@ class ElasticSystem:
     ----------
     framework : Framework
     free_joints : ndarray, shape (n_free,), int64
-        Joint index of every free joint; free joint ``f`` owns DOFs ``2f, 2f+1``.
+        Joint index of every free joint; free joint ``f`` owns DOFs ``d f … d f + d - 1``.
     joint_dof : ndarray, shape (n,), int64
         Free-joint number of every joint, ``-1`` for fixed joints.
-    unit : ndarray, shape (m, 2)
+    unit : ndarray, shape (m, d)
         Unit bond vectors ``d_b`` (from ``bonds[:, 0]`` to ``bonds[:, 1]``, minimum image).
-    K : scipy.sparse.csr_matrix, shape (2 n_free, 2 n_free)
+    K : scipy.sparse.csr_matrix, shape (d n_free, d n_free)
         Stiffness ``A^T diag(k) A``; symmetric positive semi-definite.
     """
 
@@ -164,7 +167,7 @@ class ElasticSystem:
 
     @property
     def n_dof(self) -> int:
-        return 2 * len(self.free_joints)
+        return self.framework.dim * len(self.free_joints)
 
 
 @numba.njit(cache=True, fastmath=False)
@@ -271,18 +274,117 @@ def _assemble_kernel(n_free, fa, fb, kxx, kxy, kyy):  # pragma: no cover - compi
     return indptr, indices, data
 
 
+@numba.njit(cache=True, fastmath=False)
+def _assemble_kernel_3d(n_free, fa, fb, kc):  # pragma: no cover - compiled
+    """CSR of K in 3D directly from the bonds: 3x3 blocks per joint pair, duplicates merged.
+
+    ``kc`` (m, 6) holds the six independent entries of ``k_b d_b d_b^T`` in the order
+    ``xx, xy, xz, yy, yz, zz`` (entry ``(r, c)``, ``r <= c``, at ``3 r - r (r - 1) / 2 + c - r``).
+    The same two passes as :func:`_assemble_kernel`, block size 3.
+    """
+    m = fa.shape[0]
+    diag = np.zeros((n_free, 6))
+    deg = np.zeros(n_free + 1, dtype=np.int64)
+    for e in range(m):
+        a = fa[e]
+        b = fb[e]
+        if a >= 0:
+            for q in range(6):
+                diag[a, q] += kc[e, q]
+        if b >= 0:
+            for q in range(6):
+                diag[b, q] += kc[e, q]
+        if a >= 0 and b >= 0:
+            deg[a + 1] += 1
+            deg[b + 1] += 1
+    for f in range(n_free):
+        deg[f + 1] += deg[f]
+    nbr = np.empty(deg[n_free], dtype=np.int64)
+    nbe = np.empty(deg[n_free], dtype=np.int64)
+    fill = deg[:-1].copy()
+    for e in range(m):
+        a = fa[e]
+        b = fb[e]
+        if a >= 0 and b >= 0:
+            nbr[fill[a]] = b
+            nbe[fill[a]] = e
+            fill[a] += 1
+            nbr[fill[b]] = a
+            nbe[fill[b]] = e
+            fill[b] += 1
+    nblock = np.empty(n_free, dtype=np.int64)
+    for f in range(n_free):
+        s, t = deg[f], deg[f + 1]
+        for j in range(s + 1, t):       # insertion sort: a pile joint has at most ten neighbours
+            key = nbr[j]
+            kb = nbe[j]
+            q = j - 1
+            while q >= s and nbr[q] > key:
+                nbr[q + 1] = nbr[q]
+                nbe[q + 1] = nbe[q]
+                q -= 1
+            nbr[q + 1] = key
+            nbe[q + 1] = kb
+        cnt = 1
+        prev = -1
+        for j in range(s, t):
+            if nbr[j] != prev:
+                cnt += 1
+                prev = nbr[j]
+        nblock[f] = cnt
+    indptr = np.empty(3 * n_free + 1, dtype=np.int64)
+    indptr[0] = 0
+    for f in range(n_free):
+        w = 3 * nblock[f]
+        for r in range(3):
+            indptr[3 * f + r + 1] = indptr[3 * f + r] + w
+    nnz = indptr[3 * n_free]
+    indices = np.empty(nnz, dtype=np.int32)
+    data = np.empty(nnz)
+    blk = np.empty(6)
+    for f in range(n_free):
+        s, t = deg[f], deg[f + 1]
+        p0 = indptr[3 * f]
+        w = indptr[3 * f + 1] - p0
+        diag_done = False
+        j = s
+        while j < t or not diag_done:
+            if j < t and (diag_done or nbr[j] < f):
+                g = nbr[j]
+                for q in range(6):
+                    blk[q] = 0.0
+                while j < t and nbr[j] == g:
+                    e = nbe[j]
+                    for q in range(6):
+                        blk[q] -= kc[e, q]
+                    j += 1
+            else:
+                g = f
+                for q in range(6):
+                    blk[q] = diag[f, q]
+                diag_done = True
+            for r in range(3):
+                for c in range(3):
+                    lo = min(r, c)
+                    indices[p0 + r * w + c] = 3 * g + c
+                    data[p0 + r * w + c] = blk[3 * lo - lo * (lo - 1) // 2 + abs(c - r)]
+            p0 += 3
+    return indptr, indices, data
+
+
 def assemble(framework: Framework) -> ElasticSystem:
     """Assemble the stiffness matrix ``K = A^T diag(k) A`` of a framework (vectorised).
 
-    Each bond contributes the 2x2 block ``k_b d_b d_b^T`` to its free
+    Each bond contributes the ``d x d`` block ``k_b d_b d_b^T`` to its free
     endpoints' diagonal blocks and ``-k_b d_b d_b^T`` to the off-diagonal block
     between them; a compiled kernel writes the CSR arrays directly (no Python
-    loop over bonds, no COO intermediate).
+    loop over bonds, no COO intermediate).  In 3D the block has six independent
+    components (``xx, xy, xz, yy, yz, zz``).
 
     Parameters
     ----------
     framework : Framework
-        Any bar-joint framework; fixed joints carry no DOFs.
+        Any bar-joint framework, 2D or 3D; fixed joints carry no DOFs.
 
     Returns
     -------
@@ -298,14 +400,21 @@ def assemble(framework: Framework) -> ElasticSystem:
            [0., 1.]])
     """
     free_joints, joint_dof = free_numbering(framework)
-    unit = framework.unit_vectors() if framework.n_bonds else np.zeros((0, 2))
+    d = framework.dim
+    unit = framework.unit_vectors() if framework.n_bonds else np.zeros((0, d))
     k = framework.stiffness
     fa = joint_dof[framework.bonds[:, 0]]
     fb = joint_dof[framework.bonds[:, 1]]
-    indptr, indices, data = _assemble_kernel(
-        len(free_joints), fa, fb, k * unit[:, 0] * unit[:, 0], k * unit[:, 0] * unit[:, 1],
-        k * unit[:, 1] * unit[:, 1])
-    n_dof = 2 * len(free_joints)
+    if d == 2:
+        indptr, indices, data = _assemble_kernel(
+            len(free_joints), fa, fb, k * unit[:, 0] * unit[:, 0], k * unit[:, 0] * unit[:, 1],
+            k * unit[:, 1] * unit[:, 1])
+    else:
+        kc = np.column_stack([k * unit[:, r] * unit[:, c]
+                              for r, c in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))])
+        indptr, indices, data = _assemble_kernel_3d(len(free_joints), fa, fb,
+                                                    np.ascontiguousarray(kc))
+    n_dof = d * len(free_joints)
     if indptr[-1] < 2**31 - 1:
         indptr = indptr.astype(np.int32)
     else:  # pragma: no cover - beyond ~ 200 M nonzeros
@@ -316,14 +425,14 @@ def assemble(framework: Framework) -> ElasticSystem:
 
 
 def stiffness_matrix(framework: Framework) -> sp.csr_matrix:
-    """``K = A^T diag(k) A`` restricted to free DOFs, shape (2 n_free, 2 n_free)."""
+    """``K = A^T diag(k) A`` restricted to free DOFs, shape (d n_free, d n_free)."""
     return assemble(framework).K
 
 
-def _check_displacement_field(name: str, value, n: int) -> np.ndarray:
+def _check_displacement_field(name: str, value, n: int, d: int = 2) -> np.ndarray:
     arr = np.asarray(value, dtype=np.float64)
-    if arr.shape != (n, 2):
-        raise ValueError(f"{name} must have shape ({n}, 2), got {arr.shape}")
+    if arr.shape != (n, d):
+        raise ValueError(f"{name} must have shape ({n}, {d}), got {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite")
     return arr
@@ -343,7 +452,7 @@ def _bond_mismatch(framework: Framework, unit: np.ndarray, boundary_displacement
         e += eps
     if boundary_displacement is not None:
         ub = _check_displacement_field("boundary_displacement", boundary_displacement,
-                                       framework.n_joints)
+                                       framework.n_joints, framework.dim)
         if np.any(ub[~framework.fixed] != 0):
             raise ValueError("boundary_displacement must be zero on free joints "
                              "(it prescribes the motion of fixed joints only)")
@@ -354,27 +463,28 @@ def _bond_mismatch(framework: Framework, unit: np.ndarray, boundary_displacement
 
 
 def _force_vector(system: ElasticSystem, ke: np.ndarray) -> np.ndarray:
-    """``A^T w`` for a bond vector ``w``, shape (2 n_free,), without forming ``A``."""
+    """``A^T w`` for a bond vector ``w``, shape (d n_free,), without forming ``A``."""
     fw = system.framework
     nf = len(system.free_joints)
-    out = np.zeros(2 * nf)
+    d = fw.dim
+    out = np.zeros(d * nf)
     for col, sgn in ((1, 1.0), (0, -1.0)):
         f = system.joint_dof[fw.bonds[:, col]]
         keep = f >= 0
-        for c in range(2):
-            out[c::2] += sgn * np.bincount(f[keep], weights=ke[keep] * system.unit[keep, c],
+        for c in range(d):
+            out[c::d] += sgn * np.bincount(f[keep], weights=ke[keep] * system.unit[keep, c],
                                            minlength=nf)
     return out
 
 
 def load_vector(framework: Framework, boundary_displacement=None, rest_length_change=None,
                 *, system: ElasticSystem | None = None) -> np.ndarray:
-    """Right-hand side ``b = A^T diag(k) (eps - δl_fixed)``, shape (2 n_free,).
+    """Right-hand side ``b = A^T diag(k) (eps - δl_fixed)``, shape (d n_free,).
 
     Parameters
     ----------
     framework : Framework
-    boundary_displacement : ndarray, shape (n, 2), optional
+    boundary_displacement : ndarray, shape (n, d), optional
         Prescribed displacement of the fixed joints (zero on free joints); e.g. the
         paper's perturbation moves one boundary site by ``(0, 1)``.
     rest_length_change : ndarray, shape (m,), optional
@@ -390,16 +500,17 @@ def load_vector(framework: Framework, boundary_displacement=None, rest_length_ch
 
 def _numbering_only(framework: Framework) -> ElasticSystem:
     free_joints, joint_dof = free_numbering(framework)
-    unit = framework.unit_vectors() if framework.n_bonds else np.zeros((0, 2))
+    unit = framework.unit_vectors() if framework.n_bonds else np.zeros((0, framework.dim))
     return ElasticSystem(framework, free_joints, joint_dof, unit, None)  # type: ignore[arg-type]
 
 
 def bond_elongations(framework: Framework, displacements: np.ndarray) -> np.ndarray:
     """Length change ``δl_b = d_b · (u_{b1} - u_{b0})`` of every bond, shape (m,).
 
-    ``displacements`` has shape (n, 2) over **all** joints (fixed ones included).
+    ``displacements`` has shape (n, d) over **all** joints (fixed ones included).
     """
-    u = _check_displacement_field("displacements", displacements, framework.n_joints)
+    u = _check_displacement_field("displacements", displacements, framework.n_joints,
+                                  framework.dim)
     unit = framework.unit_vectors()
     return np.einsum("ij,ij->i", unit, u[framework.bonds[:, 1]] - u[framework.bonds[:, 0]])
 
@@ -427,10 +538,10 @@ def _check_not_floppy(framework: Framework) -> None:
             "mode(s), so the elastic problem has no unique solution")
     free = ~fw.fixed
     deg = np.bincount(fw.bonds.ravel(), minlength=fw.n_joints)
-    low = np.flatnonzero(free & (deg < 2))
+    low = np.flatnonzero(free & (deg < fw.dim))
     if len(low) and fw.n_joints > 1:
         raise FloppyNetworkError(
-            f"network is floppy: {len(low)} free joint(s) have fewer than 2 bonds "
+            f"network is floppy: {len(low)} free joint(s) have fewer than {fw.dim} bonds "
             f"(first: joint {int(low[0])}), each a floppy mode")
 
 #: auto: use ``direct`` while the estimated factor needs at most this share of free memory.
@@ -447,7 +558,7 @@ class ElasticSolution:
 
     Attributes
     ----------
-    displacements : ndarray, shape (n, 2)
+    displacements : ndarray, shape (n, d)
         Displacement of every joint (the prescribed one on fixed joints), units of the
         bond length per unit perturbation.
     residual : float
@@ -470,7 +581,7 @@ class ElasticSolution:
         ``forward_error * FORWARD_ERROR_SAFETY <= FORWARD_ERROR_TOL``.
     reason : str
         Why ``trusted`` is what it is (and notes such as a Cholesky fallback).
-    zero_modes : ndarray, shape (k, n, 2) or None
+    zero_modes : ndarray, shape (k, n, d) or None
         Orthonormal known zero modes (rigid motions of an unpinned framework, the floor's
         x-translation of a ``slides_x`` one, and any passed in): the solution is
         orthogonal to them.  None when the boundary pins everything.
@@ -496,15 +607,15 @@ class ElasticSolution:
 
 
 def _zero_mode_basis(framework: Framework, system: ElasticSystem, extra) -> np.ndarray | None:
-    """Declared plus extra zero modes, orthonormal over all joints, shape (k, n, 2)."""
+    """Declared plus extra zero modes, orthonormal over all joints, shape (k, n, d)."""
     modes = [] if (d := declared_zero_modes(framework)) is None else [d]
     if extra is not None:
         z = np.asarray(extra, dtype=np.float64)
         if z.ndim == 2:
             z = z[None]
-        if z.ndim != 3 or z.shape[1:] != (framework.n_joints, 2):
-            raise ValueError(f"zero_modes must have shape (k, {framework.n_joints}, 2), "
-                             f"got {z.shape}")
+        if z.ndim != 3 or z.shape[1:] != (framework.n_joints, framework.dim):
+            raise ValueError(f"zero_modes must have shape (k, {framework.n_joints}, "
+                             f"{framework.dim}), got {z.shape}")
         if not np.all(np.isfinite(z)) or np.any(z[:, framework.fixed] != 0):
             raise ValueError("zero_modes must be finite and zero on fixed joints")
         zf = z[:, system.free_joints].reshape(len(z), -1)
@@ -524,7 +635,7 @@ def _zero_mode_basis(framework: Framework, system: ElasticSystem, extra) -> np.n
     flat = Z.reshape(len(Z), -1)
     u, s, vt = np.linalg.svd(flat, full_matrices=False)
     keep = s > numerical_rank_tolerance(s, flat.shape)
-    return vt[keep].reshape(-1, framework.n_joints, 2)
+    return vt[keep].reshape(-1, framework.n_joints, framework.dim)
 
 
 def _pin_dofs(Z: np.ndarray, system: ElasticSystem) -> np.ndarray:
@@ -576,12 +687,13 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
     Parameters
     ----------
     framework : Framework
-        Any bar-joint framework (e.g. ``ContactNetwork.framework()``).
-    boundary_displacement : ndarray, shape (n, 2), optional
+        Any bar-joint framework (e.g. ``ContactNetwork.framework()``), of dimension
+        ``d = framework.dim`` (2 or 3).
+    boundary_displacement : ndarray, shape (n, d), optional
         Prescribed displacement of the fixed joints (zero on free joints).
     rest_length_change : ndarray, shape (m,), optional
         Rest-length change ``eps_b`` of every bond.
-    loads : ndarray, shape (n, 2), optional
+    loads : ndarray, shape (n, d), optional
         External force ``F_j`` on every joint (units of ``k`` times length; ignored on
         fixed joints), e.g. the grain weights ``(0, -w)``.  Bar forces follow from
         :func:`bond_force_changes`.
@@ -599,7 +711,7 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
         Factorisation used by ``direct`` (``auto``: :func:`isostat.elastic.solvers.choose_direct_backend`).
     system : ElasticSystem, optional
         A previously assembled system of the same framework (reuses ``K``).
-    zero_modes : ndarray, shape (k, n, 2), optional
+    zero_modes : ndarray, shape (k, n, d), optional
         Known zero modes of ``K`` beyond the framework's declared ones
         (:func:`isostat.elastic.linalg.declared_zero_modes`); zero on fixed joints.  All are
         projected out of the solution and reported.
@@ -611,7 +723,7 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
     Raises
     ------
     FloppyNetworkError
-        Negative Maxwell count, a free joint with fewer than two bonds, or an
+        Negative Maxwell count, a free joint with fewer than ``d`` bonds, or an
         exactly singular stiffness matrix.
     UnsupportedValueError
         ``method`` or ``backend`` outside its set.
@@ -641,11 +753,11 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
         time_limit = check_real("time_limit", time_limit, minimum=0.0, strict_minimum=True)
     if system is not None and system.framework is not framework:
         raise ValueError("system was assembled for a different framework")
-    n = framework.n_joints
-    F = None if loads is None else _check_displacement_field("loads", loads, n)
+    n, d = framework.n_joints, framework.dim
+    F = None if loads is None else _check_displacement_field("loads", loads, n, d)
     if system is None:
         # validate the perturbation shapes before assembling anything
-        _bond_mismatch(framework, np.zeros((framework.n_bonds, 2)), boundary_displacement,
+        _bond_mismatch(framework, np.zeros((framework.n_bonds, d)), boundary_displacement,
                        rest_length_change)
     _check_not_floppy(framework)
     if system is None:
@@ -675,7 +787,8 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
             b_solve = b[keep]
     iterations, converged, fwd = 0, True, float("nan")
     if method == "auto":
-        fits = estimated_factor_bytes(len(b_solve)) <= _DIRECT_MEMORY_SHARE * _available_memory()
+        fits = (estimated_factor_bytes(len(b_solve), dim=d)
+                <= _DIRECT_MEMORY_SHARE * _available_memory())
         method = "direct" if fits else "pcg"
         if not fits:
             notes.append("auto chose pcg: the direct factor would not fit in memory")
@@ -692,8 +805,11 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
         if backend == "auto":
             backend = choose_direct_backend(len(b_solve))
         if keep is None and backend in ORDERED_BACKENDS:
+            # 2D dissects with the x period only (as it always has: the 2D orders, hence
+            # factors, stay bit for bit); 3D wraps both lateral periods
             order = nested_dissection_order(framework.positions[system.free_joints],
-                                            system.K, framework.period_x)
+                                            system.K, framework.period_x,
+                                            period_y=framework.period_y if d == 3 else None)
         factor = _factorize(K, backend, order)
         used, used_backend = f"direct:{factor.backend}", factor.backend
         notes += factor.notes
@@ -715,7 +831,7 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
             B = nn.reshape(len(nn), -1).T
             if keep is not None:
                 B = B[keep]
-            M = _amg_preconditioner(K, np.ascontiguousarray(B))
+            M = _amg_preconditioner(K, np.ascontiguousarray(B), block=d)
         res = _cg(K, b_solve, rtol, maxiter, time_limit, M)
         x, iterations, converged, fwd = res.x, res.iterations, res.converged, res.energy_error
         if res.note:
@@ -725,9 +841,9 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
         full[:] = x
     else:
         full[keep] = x
-    u = np.zeros((n, 2)) if boundary_displacement is None else np.array(
+    u = np.zeros((n, d)) if boundary_displacement is None else np.array(
         boundary_displacement, dtype=np.float64)
-    u[system.free_joints] = full.reshape(-1, 2)
+    u[system.free_joints] = full.reshape(-1, d)
     if Z is not None:
         coeff = np.einsum("kij,ij->k", Z, u)
         u = u - np.einsum("k,kij->ij", coeff, Z)

@@ -1,4 +1,4 @@
-"""Structural rigidity of two-dimensional bar-joint frameworks (model §7).
+"""Structural rigidity of bar-joint frameworks: the 2D pebble game, and rank-based tools in 2D and 3D (model §7, §9).
 
 Tools to see the paper's structural-rigidity argument on any 2D network — a
 contact network of :mod:`isostat.lattice.network`, a packing's contact network, or a
@@ -14,13 +14,22 @@ graph loaded from a file:
   split into overconstrained bonds and **cutting bonds** (the paper's Fig.
   "backbone");
 * :func:`numerical_rigidity` — self-stresses and floppy modes from the sparse
-  rigidity (compatibility) matrix, the slow independent reference;
+  rigidity (compatibility) matrix, the slow independent reference (2D and 3D);
 * interop: :func:`framework_from_edges`, :func:`framework_from_networkx`,
   :func:`to_networkx`, :func:`write_graphml`, :func:`read_graphml`,
   :func:`to_pyrigi`.
 
 Conventions
 -----------
+Dimension.
+    The pebble game (:func:`analyze_rigidity`, :func:`backbone`,
+    :func:`cutting_bonds`) is the (2,3) game of the plane, exact for generic 2D
+    frameworks by Laman's theorem.  Three dimensions have no such theorem (no
+    counting characterises generic rigidity in 3D; model §9): those functions
+    refuse a 3D framework, naming the rank-based tools that take it —
+    :func:`isostat.elastic.linalg.maxwell_count` (``3 n - 6`` free,
+    ``3 n_free`` pinned), :func:`isostat.elastic.linalg.exact_rank` and
+    :func:`numerical_rigidity`.
 Generic rigidity.
     The pebble game answers for *generic* positions: it depends on the graph
     only.  Lattices are special (collinear bars); the numerical reference uses
@@ -342,6 +351,16 @@ def _check_framework(framework) -> None:
         raise ValueError(f"framework must be an isostat.elastic.framework.Framework, got {type(framework).__name__}")
 
 
+def _check_planar(framework: Framework, what: str) -> None:
+    if framework.dim != 2:
+        raise ValueError(
+            f"{what} is the two-dimensional (2,3) pebble game and needs a 2D framework, got "
+            f"framework.dim = {framework.dim}: in 3D no Laman theorem holds (no counting "
+            "characterises rigidity, model §9); use the rank of the rigidity matrix instead "
+            "(isostat.elastic.linalg.exact_rank, isostat.rigidity.numerical_rigidity; Maxwell "
+            "counting: isostat.elastic.linalg.maxwell_count)")
+
+
 def _fan(joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Virtual bars of a minimally rigid fan over ``joints`` (2k - 3 bars, k >= 2)."""
     joints = np.asarray(joints, dtype=np.int64)
@@ -438,6 +457,7 @@ def analyze_rigidity(framework: Framework, *, order="index") -> RigidityResult:
     [0, 1, 2, 3, 4, 5]
     """
     _check_framework(framework)
+    _check_planar(framework, "analyze_rigidity")
     n, m = framework.n_joints, framework.n_bonds
     fixed = framework.fixed
     fixed_idx = np.flatnonzero(fixed)
@@ -550,6 +570,7 @@ def backbone(framework: Framework, source, sink) -> Backbone:
         All-False masks when the buses are not rigidly connected.
     """
     _check_framework(framework)
+    _check_planar(framework, "backbone")
     n, m = framework.n_joints, framework.n_bonds
     src = _joint_set("source", source, n)
     snk = _joint_set("sink", sink, n)
@@ -619,9 +640,9 @@ class NumericalRigidity:
         (pinned: no rigid motion survives).
     self_stresses : ndarray, shape (m, n_redundant)
         Orthonormal basis of ``ker R^T`` (bond tensions with zero net force).
-    floppy_motions : ndarray, shape (2n, floppy_modes)
-        Orthonormal motions ``(u_x0, u_y0, u_x1, …)``, zero on fixed joints
-        when pinned, orthogonal to the rigid motions.
+    floppy_motions : ndarray, shape (d n, floppy_modes)
+        Orthonormal motions ``(u_x0, u_y0, u_x1, …)`` (``(u_x0, u_y0, u_z0, …)`` in
+        3D), zero on fixed joints when pinned, orthogonal to the rigid motions.
     singular_values : ndarray
     tolerance : float
         Singular values below it count as zero.
@@ -646,7 +667,7 @@ class NumericalRigidity:
 
 def rigidity_matrix(framework: Framework):
     """Alias of :func:`isostat.elastic.linalg.compatibility_matrix` ``(framework, joints="all")``,
-    shape (m, 2n), CSR — kept for existing callers; its transpose is the equilibrium
+    shape (m, d n), CSR — kept for existing callers; its transpose is the equilibrium
     matrix, so ``ker R^T`` are the self-stresses."""
     _check_framework(framework)
     return compatibility_matrix(framework, "all")
@@ -657,7 +678,8 @@ def numerical_rigidity(framework: Framework, *, max_joints: int = 1500) -> Numer
 
     The slow, independent reference for :func:`analyze_rigidity`: it uses the
     actual positions (compare on generic ones).  Fixed joints are pinned
-    (their columns removed) when there are any.
+    (their columns removed) when there are any.  Takes 2D and 3D frameworks (in
+    3D the rigid motions are three translations and three rotations).
 
     Parameters
     ----------
@@ -672,9 +694,10 @@ def numerical_rigidity(framework: Framework, *, max_joints: int = 1500) -> Numer
         raise ValueError(f"numerical_rigidity is a dense reference for small frameworks: "
                          f"n_joints = {n} > max_joints = {max_joints}")
     fixed = framework.fixed
+    d = framework.dim
     pinned = bool(fixed.any())
-    full = rigidity_matrix(framework).toarray() if m else np.zeros((0, 2 * n))
-    free_cols = np.flatnonzero(np.repeat(~fixed, 2))
+    full = rigidity_matrix(framework).toarray() if m else np.zeros((0, d * n))
+    free_cols = np.flatnonzero(np.repeat(~fixed, d))
     R = full[:, free_cols] if pinned else full
     ncol = R.shape[1]
     if m == 0 or ncol == 0:
@@ -695,11 +718,19 @@ def numerical_rigidity(framework: Framework, *, max_joints: int = 1500) -> Numer
                              Zd[:, ~fixed].reshape(len(Zd), -1).T)
     else:
         pos = framework.positions - framework.positions.mean(axis=0)
-        T = np.zeros((2 * n, 3))
-        T[0::2, 0] = 1.0
-        T[1::2, 1] = 1.0
-        T[0::2, 2] = -pos[:, 1]
-        T[1::2, 2] = pos[:, 0]
+        if d == 2:
+            T = np.zeros((2 * n, 3))
+            T[0::2, 0] = 1.0
+            T[1::2, 1] = 1.0
+            T[0::2, 2] = -pos[:, 1]
+            T[1::2, 2] = pos[:, 0]
+        else:
+            # three translations, three rotations e_a x r (the periodic ones drop out
+            # below, as rigid motions that are not motions of the framework)
+            T = np.zeros((3 * n, 6))
+            for a in range(3):
+                T[a::3, a] = 1.0
+                T[:, 3 + a] = np.cross(np.eye(3)[a][None, :], pos).ravel()
         Ut, sT, _ = np.linalg.svd(T, full_matrices=False)
         T = Ut[:, sT > numerical_rank_tolerance(sT, T.shape)] if n else Ut[:, :0]  # lone joint: 2
         if m == 0:
@@ -717,7 +748,7 @@ def numerical_rigidity(framework: Framework, *, max_joints: int = 1500) -> Numer
     else:
         modes = np.zeros((ncol, 0))
     if pinned:
-        motions = np.zeros((2 * n, modes.shape[1]))
+        motions = np.zeros((d * n, modes.shape[1]))
         motions[free_cols] = modes
     else:
         motions = modes
@@ -735,7 +766,7 @@ def framework_from_edges(edges, positions=None, *, n_joints: int | None = None, 
     Parameters
     ----------
     edges : array_like, shape (m, 2), int, or a pair ``(i, j)`` of (m,) arrays
-    positions : array_like, shape (n, 2), optional
+    positions : array_like, shape (n, 2) or (n, 3), optional
         Joint positions; default: generic random positions in the unit square
         (drawn from ``numpy.random.default_rng(seed)``) — the pebble game does
         not need positions, the numerical reference does.
@@ -857,7 +888,7 @@ def _as_pair(value, name: str, node) -> tuple:
 def to_networkx(framework: Framework, result: RigidityResult | None = None):
     """A networkx graph of the framework (a MultiGraph if a bar is doubled).
 
-    Node ``k`` carries ``x``, ``y`` and ``fixed``; every edge carries ``bond``
+    Node ``k`` carries ``x``, ``y`` (and ``z`` in 3D) and ``fixed``; every edge carries ``bond``
     (its index) and ``stiffness``, and with ``result`` also ``redundant`` and
     ``cluster``.  The graph attribute ``period_x`` is set when periodic.
     """
@@ -869,8 +900,9 @@ def to_networkx(framework: Framework, result: RigidityResult | None = None):
     g = nx.MultiGraph() if multi else nx.Graph()
     if framework.period_x is not None:
         g.graph["period_x"] = float(framework.period_x)
-    for k, (x, y) in enumerate(framework.positions):
-        g.add_node(k, x=float(x), y=float(y), fixed=bool(framework.fixed[k]))
+    for k, r in enumerate(framework.positions):
+        xyz = dict(zip("xyz", map(float, r)))
+        g.add_node(k, **xyz, fixed=bool(framework.fixed[k]))
     for e, (i, j) in enumerate(framework.bonds):
         attrs = {"bond": e, "stiffness": float(framework.stiffness[e])}
         if result is not None:
@@ -914,7 +946,8 @@ def to_pyrigi(framework: Framework, *, pin_boundary: bool = False):
     tied into one rigid body by the same virtual fan :func:`analyze_rigidity`
     uses, so that PyRigi's free-body answers match ours with respect to the
     boundary (up to the fan's bars).  Parallel bars collapse (PyRigi graphs
-    are simple).
+    are simple).  The fan is minimally rigid in the plane only: ``pin_boundary``
+    refuses a 3D framework.
 
     Raises
     ------
@@ -926,6 +959,8 @@ def to_pyrigi(framework: Framework, *, pin_boundary: bool = False):
     except ImportError as exc:
         raise ImportError("to_pyrigi needs the optional package PyRigi: pip install pyrigi") from exc
     _check_framework(framework)
+    if pin_boundary:
+        _check_planar(framework, "to_pyrigi(pin_boundary=True)")
     edges = [tuple(map(int, e)) for e in framework.bonds]
     if pin_boundary:
         fa, fb = _fan(np.flatnonzero(framework.fixed))
