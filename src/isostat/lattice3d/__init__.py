@@ -8,6 +8,8 @@
                     exact arithmetic
 ``observables``     ``D_z``, ``P_h(δz)``, the zero-force share, ``P(f)`` and their
                     ensemble tasks
+``elastic``         the elastic response (``O_v > 0``; at ``O_v = 0`` checked against the
+                    exact engine) and its ensemble task
 ==================  ============================================================
 
 A peer of :mod:`isostat.lattice` (which never imports it); it reuses the 2D engine's
@@ -19,6 +21,8 @@ import lazy_loader as _lazy
 
 #: Public names, by the module that defines them.
 _API = {
+    "elastic": ["PileResponse3D", "boundary_shift", "pile_response",
+                "ElasticSusceptibilityTask3D"],
     "exact": ["DisplacementField3D", "StreamResult3D", "StreamPlan3D", "displacements",
               "stream_realisation", "stream_plan"],
     "geometry": ["Lattice3D"],
