@@ -43,15 +43,40 @@ def test_distribution_dim3_record_validates():
 
 
 @pytest.mark.parametrize("command", ["susceptibility", "distribution"])
-def test_dim3_refuses_overconstraints_until_the_3d_elastic_solve_exists(command):
+def test_dim3_refuses_what_it_cannot_do_before_any_work(command):
     argv = [command, "--dim", "3", "--width", "6", "--height", "10"]
     if command == "distribution":
         argv += ["--heights", "2"]
         code, _, err = run_cli(argv + ["--p-sym", "2"])
         assert code == 2 and "p_sym" in err
         return
-    code, _, err = run_cli(argv + ["--ov", "0.1"])
-    assert code == 2 and "--dim 3" in err and "elastic" in err
+    code, _, err = run_cli(argv + ["--ov", "0.1", "--solver", "exact"])
+    assert code == 2 and "isostatic" in err and "elastic" in err
+
+
+def test_susceptibility_dim3_overconstrained_runs_the_elastic_solve():
+    """``--dim 3 --ov 0.05 --solver direct``: the record validates, every solve is trusted, and
+    it matches the library's elastic response sample by sample."""
+    from isostat.lattice3d.elastic import pile_response
+    from isostat.lattice3d.network import generate_pile
+
+    rec = _json(["susceptibility", "--dim", "3", "--width", "5", "--height", "8", "--ov", "0.05",
+                 "--solver", "direct", "--samples", "3", "--seed", "4"])
+    assert rec["dim"] == 3 and rec["solver"] == "direct" and rec["untrusted_samples"] == 0
+    assert schemas.validate(rec, schemas.schema_for("susceptibility", dim=3)) == []
+    assert 0 < rec["max_residual"] < 1e-10
+    logs = [np.log10(pile_response(generate_pile(5, 8, ov=0.05, seed=sample_seed(4, k)),
+                                   solver="direct").susceptibility_z) for k in range(3)]
+    assert rec["log10_Dz_mean"] == pytest.approx(stats.summarize_log_values(logs).log10_mean,
+                                                 abs=1e-12)
+
+
+def test_susceptibility_dim3_elastic_at_ov_0_equals_the_exact_engine():
+    base = ["susceptibility", "--dim", "3", "--width", "5", "--height", "8", "--samples", "3"]
+    exact, direct = _json(base), _json(base + ["--solver", "direct"])
+    assert exact["solver"] == "exact" and direct["solver"] == "direct"
+    assert direct["untrusted_samples"] == 0
+    assert direct["log10_Dz_mean"] == pytest.approx(exact["log10_Dz_mean"], abs=1e-9)
 
 
 def test_default_dim_is_2_and_leaves_2d_records_as_they_were():

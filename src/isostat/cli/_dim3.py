@@ -3,9 +3,10 @@
 The records mirror the 2D ones with ``Dz_*`` in place of ``Dy_*`` and carry ``dim: 3``
 (schemas ``susceptibility --dim 3`` and ``distribution --dim 3`` in
 :mod:`isostat.cli.schemas`).  ``O_v = 0`` runs the exact streaming engine of
-:mod:`isostat.lattice3d.exact`; ``O_v > 0`` needs the 3D elastic solve, refused here with a
-clear error until ``isostat.lattice3d.elastic`` exists (the dispatch point is
-:func:`check_ov`).
+:mod:`isostat.lattice3d.exact`; ``O_v > 0`` (or an elastic ``--solver`` at ``O_v = 0``) runs
+the 3D elastic solve of :mod:`isostat.lattice3d.elastic` for ``susceptibility`` (the dispatch
+point is :func:`check_ov` / :func:`uses_elastic`); ``distribution --dim 3`` stays at
+``O_v = 0``.
 """
 
 from __future__ import annotations
@@ -14,27 +15,44 @@ import argparse
 import math
 
 import isostat
-from isostat import ensemble, lattice, lattice3d
+from isostat import elastic, ensemble, lattice, lattice3d
 from isostat._validate import check_probability
 from isostat.cli._common import emit_json, ensemble_options, null_reason, warn
 
 #: Solvers of the 3D exact engine (``auto`` = ``exact`` at O_v = 0).
 SOLVERS_3D = ("auto", "exact")
+#: Solvers of ``susceptibility --dim 3`` through the elastic route (the 2D vocabulary).
+ELASTIC_SOLVERS_3D = ("auto", "exact", "rational", "direct", "pcg", "cg", "dense")
+
+
+def uses_elastic(ov: float, solver: str) -> bool:
+    """Whether ``susceptibility --dim 3`` runs the elastic route (:mod:`isostat.lattice3d.elastic`):
+    ``O_v > 0``, or a solver other than the exact streaming engine's."""
+    return ov > 0.0 or solver not in SOLVERS_3D
 
 
 def add_dim_argument(p: argparse.ArgumentParser) -> None:
     p.add_argument("--dim", type=int, choices=(2, 3), default=2,
                    help="dimension: 2 = the paper's triangular lattice (default), 3 = the "
-                        "body-centred pile of model §9 (W x W x H; O_v = 0, exact engine)")
+                        "body-centred pile of model §9 (W x W x H; O_v = 0: exact engine; "
+                        "O_v > 0 in susceptibility: the 3D elastic solve)")
 
 
-def check_ov(ov: float, solver: str = "auto") -> None:
-    """Refuse what the 3D route cannot do yet, before any work.
+def check_ov(ov: float, solver: str = "auto", *, elastic: bool = False) -> None:
+    """Refuse what the 3D route cannot do, before any work.
 
-    ``O_v > 0`` in 3D is the elastic solve of the 3D bar-joint framework (issue 28 part 3,
-    ``isostat.lattice3d.elastic``); when it lands, its dispatch goes here and in
-    :func:`run_susceptibility` / :func:`run_distribution`.
+    ``O_v > 0`` in 3D is the elastic solve of the 3D bar-joint framework
+    (:mod:`isostat.lattice3d.elastic`), offered where ``elastic`` (``susceptibility``); the
+    solver vocabulary is then the 2D one, ``exact`` and ``rational`` only at ``O_v = 0``.
     """
+    if elastic:
+        if solver not in ELASTIC_SOLVERS_3D:
+            raise ValueError(f"--solver must be one of {', '.join(ELASTIC_SOLVERS_3D)} with "
+                             f"--dim 3, got {solver}")
+        if ov > 0.0 and solver in ("exact", "rational"):
+            raise ValueError(f"--solver {solver} needs an isostatic pile (--ov 0); with --dim 3 "
+                             f"--ov {ov} use auto or an elastic method (direct, pcg, cg, dense)")
+        return
     if ov > 0.0:
         raise ValueError(f"--dim 3 with --ov {ov} needs the 3D elastic solve "
                          f"(isostat.lattice3d.elastic, issue 28 part 3), which is not available "
@@ -44,15 +62,20 @@ def check_ov(ov: float, solver: str = "auto") -> None:
                          f"O_v = 0 (the exact engine), got {solver}")
 
 
-def check_point(args: argparse.Namespace) -> None:
+def check_point(args: argparse.Namespace, *, elastic: bool = False) -> None:
     lattice3d.Lattice3D(args.width, args.height)
-    check_ov(check_probability("ov", getattr(args, "ov", 0.0)), getattr(args, "solver", "auto"))
+    check_ov(check_probability("ov", getattr(args, "ov", 0.0)), getattr(args, "solver", "auto"),
+             elastic=elastic)
     check_probability("p_sym", args.p_sym)
 
 
 def estimate(args: argparse.Namespace, what: str):
     try:
-        est = lattice3d.estimated_resources(args.width, args.height, args.samples)
+        if what == "susceptibility" and uses_elastic(float(args.ov), args.solver):
+            est = lattice3d.estimated_elastic_resources(args.width, args.height, args.samples,
+                                                        ov=float(args.ov), solver=args.solver)
+        else:
+            est = lattice3d.estimated_resources(args.width, args.height, args.samples)
     except (TypeError, ValueError):
         return None
     return (est, f"{what} --dim 3 --width {args.width} --height {args.height} --samples "
@@ -62,10 +85,15 @@ def estimate(args: argparse.Namespace, what: str):
 def run_susceptibility(args: argparse.Namespace) -> int:
     import numpy as np
 
-    check_point(args)
+    check_point(args, elastic=True)
     if getattr(args, "refine", False):
-        raise ValueError("--refine refines elastic solves: not with --dim 3 at O_v = 0")
-    task = lattice3d.SusceptibilityTask3D(args.width, args.height, p_sym=args.p_sym)
+        raise ValueError("--refine (the accurate 2D solve) is not available with --dim 3")
+    elastic_route = uses_elastic(float(args.ov), args.solver)
+    if elastic_route:
+        task = lattice3d.ElasticSusceptibilityTask3D(args.width, args.height, ov=float(args.ov),
+                                                     p_sym=args.p_sym, solver=args.solver)
+    else:
+        task = lattice3d.SusceptibilityTask3D(args.width, args.height, p_sym=args.p_sym)
     result = ensemble.run_ensemble(task, args.samples, args.seed,
                                    options=ensemble_options(args), resume_dir=args.resume)
     data = result.data
@@ -105,7 +133,7 @@ def run_susceptibility(args: argparse.Namespace) -> int:
         "growth_layers": [first, args.height - 1],
         "zero_force_share": float(np.mean(data["zero_force_share"])),
         "oblique_fraction": float(np.mean(data["oblique_fraction"])),
-        "solver": "exact",
+        "solver": _solver_label(args) if elastic_route else "exact",
         "max_residual": float(np.max(data["residual"])),
         "untrusted_samples": int(np.sum(~np.asarray(data["trusted"]).astype(bool))),
         "executor": result.executor, "computed_blocks": result.computed_blocks,
@@ -114,8 +142,9 @@ def run_susceptibility(args: argparse.Namespace) -> int:
     if args.json:
         emit_json(record)
     else:
-        print(f"3D pile W x W x H = {args.width} x {args.width} x {args.height}, O_v = 0, "
-              f"{args.samples} samples, seed {args.seed} ({result.seconds:.2f} s)")
+        print(f"3D pile W x W x H = {args.width} x {args.width} x {args.height}, O_v = "
+              f"{float(args.ov):g}, {args.samples} samples, seed {args.seed}, solver "
+              f"{record['solver']} ({result.seconds:.2f} s)")
         print(f"  log10 <D_z>  = {dz.log10_mean:.4g} (± {log10_err:.2g} decades; 95% bootstrap "
               f"CI {ci[0]:.4g} .. {ci[1]:.4g})")
         print(f"  <log10 D_z>  = {dz.mean_log10:.4g} over samples with D_z > 0")
@@ -123,7 +152,16 @@ def run_susceptibility(args: argparse.Namespace) -> int:
               f"per layer (layers {first}..{args.height - 1})")
         print(f"  D_z = 0 in a fraction {dz.zero_fraction:.3g} of samples; zero-force share of "
               f"support bonds {record['zero_force_share']:.4g}")
+        if record["untrusted_samples"]:
+            print(f"  WARNING: {record['untrusted_samples']} samples failed the solver's trust "
+                  f"checks (max relative residual {record['max_residual']:.3g})")
     return 0
+
+
+def _solver_label(args: argparse.Namespace) -> str:
+    """What the elastic route ran, in the 2D vocabulary (``exact`` at O_v = 0 under ``auto``)."""
+    p = elastic.plan(args.solver, isostatic=float(args.ov) == 0.0, parameter="--solver")
+    return p.engine if p.engine != "elastic" else p.method
 
 
 def run_distribution(args: argparse.Namespace, heights: list, check_fit_window) -> int:

@@ -312,16 +312,22 @@ SUSCEPTIBILITY_3D = _command({
                            minimum=0, maximum=1),
     "oblique_fraction": _t(NUM, "mean share of free sites on an oblique triple (p_sym in "
                                 "expectation)", minimum=0, maximum=1),
-    "solver": _t(STR, "exact (the 3D exact streaming engine)"),
-    "max_residual": _t(NUM, "largest relative mismatch of the boundary reaction and the total "
-                            "weight"),
-    "untrusted_samples": _t(INT, "samples that failed a trust check (0 for the exact engine)"),
+    "solver": _t(STR, "exact (the 3D exact streaming engine, O_v = 0 with --solver auto or "
+                      "exact), else the elastic route's solver: rational, direct, pcg, cg, "
+                      "dense or auto (isostat.lattice3d.elastic)"),
+    "max_residual": _t(NUM, "exact engine: largest relative mismatch of the boundary reaction "
+                            "and the total weight; elastic route: largest relative residual of "
+                            "the solves"),
+    "untrusted_samples": _t(INT, "samples that failed a trust check (0 for the exact engine; "
+                                 "elastic: residual, forward error and, at O_v = 0, agreement "
+                                 "with the exact engine)"),
     **_ENSEMBLE, "seconds": _t(NUM, "wall time of this invocation (s)"),
 }, ["width", "height", "ov", "p_sym", "samples", "seed", "dim", "Dz_mean", "log10_Dz_mean",
     "Dz_sem", "log10_Dz_mean_err", "log10_Dz_mean_ci95", "D_mean", "zero_fraction",
     "log10_Dz_growth_per_layer", "zero_force_share", "solver", "untrusted_samples", "seconds"],
     "isostat susceptibility --dim 3: D_z = sum dz^2 of the boundary shift (0, 0, 1) of site "
-    "(W//2, W//2, 1) in the 3D pile (model §9), O_v = 0.")
+    "(W//2, W//2, 1) in the 3D pile (model §9); O_v = 0 by the exact engine, O_v > 0 by the "
+    "3D elastic solve.")
 
 _HEIGHT_ROW_3D = {"type": "object", "required": ["h", "cone_sites", "zero_weight", "theta",
                                                  "theta_err", "fit_window", "log10_cutoff"],

@@ -168,7 +168,7 @@ def _fmt(log10_value: float) -> str:
 def check(args: argparse.Namespace) -> None:
     """Validate one point's parameters (a sweep checks every point before running any)."""
     if args.dim == 3:
-        return _dim3.check_point(args)
+        return _dim3.check_point(args, elastic=True)
     lattice.Lattice(args.width, args.height)
     check_probability("ov", args.ov)
     check_probability("p_sym", args.p_sym)

@@ -22,7 +22,7 @@ import lazy_loader as _lazy
 #: Public names, by the module that defines them.
 _API = {
     "elastic": ["PileResponse3D", "boundary_shift", "pile_response",
-                "ElasticSusceptibilityTask3D"],
+                "ElasticSusceptibilityTask3D", "estimated_elastic_resources"],
     "exact": ["DisplacementField3D", "StreamResult3D", "StreamPlan3D", "displacements",
               "stream_realisation", "stream_plan"],
     "geometry": ["Lattice3D"],

@@ -32,7 +32,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from isostat._validate import check_int, check_probability, check_real
+from isostat._validate import ResourceEstimate, check_int, check_probability, check_real
+from isostat.elastic.direct import estimated_factor_bytes
 from isostat.elastic.solvers import DIRECT_BACKENDS, DirectBackend, Solver, check_solver, plan
 from isostat.elastic.system import solve_elastic
 from isostat.lattice3d.exact import _check_apex, displacements
@@ -41,7 +42,7 @@ from isostat.lattice3d.network import Pile, generate_pile, to_framework
 from isostat.lattice3d.observables import zero_force_share
 
 __all__ = ["EXACT_AGREEMENT_TOL", "PileResponse3D", "boundary_shift", "pile_response",
-           "ElasticSusceptibilityTask3D"]
+           "ElasticSusceptibilityTask3D", "estimated_elastic_resources"]
 
 #: At ``O_v = 0`` an elastic solve must match the exact engine to this relative (max-norm)
 #: accuracy, or it is flagged untrusted (the 2D value,
@@ -199,6 +200,34 @@ def pile_response(pile: Pile, *, i0: int | None = None, j0: int | None = None,
                           time.perf_counter() - t0, bool(trusted), reason, diff, sol.n_dof)
 
 
+#: Direct (CHOLMOD, geometric nested dissection) solve of the pile at ``W = H = 40``
+#: (182 400 DOF), seconds on one core of the development machine
+#: (``benchmarks/bench_elastic3d.py``); nested dissection in 3D costs ``~ n^2`` flops.
+_DIRECT_SECONDS_40 = 30.0
+
+
+def _direct_seconds(width: int, height: int) -> float:
+    n = 3.0 * float(width) ** 2 * max(int(height) - N_BOUNDARY_LAYERS, 1)
+    return _DIRECT_SECONDS_40 * (n / 182_400.0) ** 2 + 1e-3
+
+
+def estimated_elastic_resources(width: int, height: int, samples: int = 1, *, ov: float = 0.05,
+                                solver: str = "auto") -> ResourceEstimate:
+    """Peak memory (bytes) and wall time (s, one core) of ``samples`` elastic solves of the
+    pile (the direct factor's fill, :func:`isostat.elastic.direct.estimated_factor_bytes` in
+    3D, plus the stiffness matrix and the pile's arrays).
+
+    >>> estimated_elastic_resources(40, 40).bytes > 1e8
+    True
+    """
+    W, H, k = max(int(width), 2), max(int(height), 3), max(int(samples), 1)
+    check_solver(solver)
+    n_dof = 3 * W * W * (H - N_BOUNDARY_LAYERS)
+    matrix = 12.0 * 33.0 * n_dof + 400.0 * W * W * H     # K (~33 nonzeros a row), pile, framework
+    factor = estimated_factor_bytes(n_dof, dim=3) if solver in ("auto", "direct") else 0.0
+    return ResourceEstimate(matrix + factor, k * _direct_seconds(W, H))
+
+
 def _log10(x: float) -> float:
     return math.log10(x) if x > 0 else -math.inf
 
@@ -241,10 +270,7 @@ class ElasticSusceptibilityTask3D:
                 "p_sym": self.p_sym, "solver": self.solver, "dim": 3}
 
     def estimated_sample_seconds(self) -> float:
-        # direct solve of 3 W^2 H DOFs, measured ~1.5e-5 s per site at 40^3 on the
-        # development machine (benchmarks/bench_elastic3d.py), superlinear beyond
-        n = float(self.width) ** 2 * self.height
-        return 1.5e-5 * n * max(1.0, n / 64_000.0) ** (1.0 / 3.0) + 1e-3
+        return _direct_seconds(self.width, self.height)
 
     def sample(self, seed) -> dict:
         pile = generate_pile(self.width, self.height, ov=self.ov, p_sym=self.p_sym, seed=seed)
