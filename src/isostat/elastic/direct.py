@@ -84,8 +84,11 @@ from isostat.elastic.solvers import (DIRECT_BACKENDS, _importable, available_dir
 __all__ = ["nested_dissection_order", "estimated_factor_bytes"]
 
 #: 3D fill constant of :func:`estimated_factor_bytes`: ``nnz(L) ~ _FILL_3D n^(4/3)`` with the
-#: geometric order (measured below, in the docstring of :func:`estimated_factor_bytes`).
-_FILL_3D = 1.0
+#: geometric order.  Measured (CHOLMOD simplicial factor of the 3D pile, ``O_v = 0.05``, seed 1,
+#: this module's order): ``nnz(L) / n^(4/3)`` = 7.8 at 12³ (4 320 DOF), 10.0 at 20³ (21 600),
+#: 11.5 at 30³ (75 600); it still creeps up (the separators' ``log`` factors), so 13 is a 40³
+#: figure, an under-estimate at 80³ by perhaps 15 %.
+_FILL_3D = 13.0
 
 class _Factor:
     """A factorisation of the SPD stiffness with ``solve(b)``; ``notes`` says what happened."""
@@ -471,7 +474,7 @@ def estimated_factor_bytes(n_dof: int, dim: int = 2) -> float:
     2D: ``nnz(L) ~ 4 n log2 n`` (measured with PARDISO at 2 M DOF: 2.7 n log2 n with METIS,
     3.8 n log2 n with the geometric ordering), 12 bytes per stored entry.  3D: nested
     dissection's separators are planes, ``nnz(L) ~ c n^(4/3)``, with ``c = _FILL_3D``
-    measured on the body-centred pile (:data:`_FILL_3D`).
+    measured on the body-centred pile (``_FILL_3D``; supernodal storage adds some padding).
     """
     n = max(n_dof, 2)
     if dim == 3:
