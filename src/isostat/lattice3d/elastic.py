@@ -201,9 +201,11 @@ def pile_response(pile: Pile, *, i0: int | None = None, j0: int | None = None,
 
 
 #: Direct (CHOLMOD, geometric nested dissection) solve of the pile at ``W = H = 40``
-#: (182 400 DOF), seconds on one core of the development machine
-#: (``benchmarks/bench_elastic3d.py``); nested dissection in 3D costs ``~ n^2`` flops.
-_DIRECT_SECONDS_40 = 30.0
+#: (182 400 DOF), seconds; nested dissection in 3D costs ``~ n^2`` flops.  Measured by
+#: ``benchmarks/bench_elastic3d.py``: 438 s wall at load average 18 on the 2-core development
+#: machine (peak RSS 1.86 GiB); the figure here assumes about a tenth of that on a quiet core
+#: and is to be re-measured there.
+_DIRECT_SECONDS_40 = 60.0
 
 
 def _direct_seconds(width: int, height: int) -> float:
