@@ -16,7 +16,9 @@ from tests.tolerances import EPS
 
 
 @pytest.mark.parametrize("seed, solver", [(0, "direct"), (1, "direct"), (2, "direct"),
-                                          (0, "pcg"), (1, "cg"), (2, "dense")])
+                                          (0, "pcg"), (1, "cg"),
+                                          # dense eigh: seconds on a loaded 2-core machine
+                                          pytest.param(2, "dense", marks=pytest.mark.slow)])
 def test_elastic_solve_equals_the_exact_engine_at_ov_0(seed, solver):
     pile = generate_pile(4, 8, ov=0.0, seed=seed)
     ex = displacements(pile)
@@ -40,7 +42,9 @@ def test_auto_runs_the_exact_engine_when_isostatic_and_elastic_otherwise():
 def test_overconstrained_solves_are_trusted_and_agree(ov):
     pile = generate_pile(4, 9, ov=ov, seed=3)
     assert pile.n_overconstrained > 0
-    ref = pile_response(pile, solver="dense")
+    # reference: SuperLU (minimum degree, LU); against CHOLMOD's Cholesky (nested
+    # dissection) and the Krylov methods (the dense reference is exercised at O_v = 0 above)
+    ref = pile_response(pile, solver="direct", backend="superlu")
     assert ref.trusted, ref.reason
     scale = np.abs(ref.dz).max()
     for solver in ("direct", "pcg", "cg"):
