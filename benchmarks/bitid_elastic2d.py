@@ -3,7 +3,8 @@ rigid modes, load vectors, nested-dissection orders, every solver's displacement
 and pebble counts on lattice networks and random free / doubly periodic frameworks.  Run it under
 both trees and diff: PYTHONPATH=<tree>/src python benchmarks/bitid_elastic2d.py > <tree>.txt
 """
-import sys, numpy as np, hashlib
+import hashlib
+import numpy as np
 from isostat.lattice import generate_network
 from isostat.lattice.solve import perturbation_arrays
 from isostat.lattice.perturbation import default_perturbation
