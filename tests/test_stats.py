@@ -204,3 +204,44 @@ def test_bootstrap_groups_pairs_equal_ensembles_and_resamples_others_alone():
     assert alone.err > 5 * diff.err                 # pairing keeps the correlation
     short = bootstrap_groups(lambda x, y: y.mean() - x.mean(), a, b[:40], seed=2)
     assert short.n_realisations == 40 and short.err == pytest.approx(alone.err, rel=0.3)
+
+
+# --------------------------------------------------------------------------- log10 <v> errors (issue 25)
+
+def test_log10_mean_error_is_the_bootstrap_for_light_tails():
+    rng = np.random.default_rng(3)
+    lv = rng.normal(2.0, 0.2, 400)          # v within a factor of ~3: a light tail
+    r = stats.log10_mean_error(lv, n_boot=400, seed=1)
+    s = stats.summarize_log_values(lv)
+    assert r.value == s.log10_mean
+    assert r.delta_err == pytest.approx(10 ** (s.log10_sem - s.log10_mean) / math.log(10))
+    assert r.err >= r.bootstrap_err
+    assert r.err == pytest.approx(r.delta_err, rel=0.2)
+    assert r.exponent == pytest.approx(0.5, abs=0.1)
+    assert r.method == "m-out-of-n bootstrap extrapolation"
+
+
+def test_log10_mean_error_needs_two_samples_and_a_nonzero_one():
+    assert math.isnan(stats.log10_mean_error([1.0]).err)
+    assert math.isnan(stats.log10_mean_error([-np.inf, -np.inf]).err)
+    few = stats.log10_mean_error([0.0, 1.0, 2.0], seed=0)
+    assert few.method == "bootstrap" and few.err == few.bootstrap_err
+
+
+@pytest.mark.slow
+def test_log10_mean_error_matches_the_scatter_of_independent_replicas_where_few_samples_dominate():
+    # A broad, left-skewed log10 v bounded above (the shape of log10 D_y at 70 x 500): 300
+    # independent replicas of n = 300; the quoted error of each against their scatter.
+    rng = np.random.default_rng(11)
+    recs = [stats.log10_mean_error(60.0 * rng.beta(3.0, 1.5, 300), n_boot=300, seed=k)
+            for k in range(300)]
+    sd = np.std([r.value for r in recs], ddof=1)
+
+    def ratio(errs):
+        return sd / math.sqrt(np.mean(np.square(errs)))
+
+    # An honest error gives 1 within ~0.04 (300 replicas).  Measured: 0.71 (conservative:
+    # on a tail bounded this sharply the subsamples over-weight it), the delta method
+    # above 1.15 (optimistic).  The claim tested: never optimistic, at most 1.5x conservative.
+    assert 0.67 < ratio([r.err for r in recs]) < 1.05
+    assert ratio([r.delta_err for r in recs]) > 1.15

@@ -9,8 +9,9 @@ has one implementation, one docstring and one set of tests:
 * power laws of binned counts — :func:`histogram_power_law` (the exponent θ of
   ``P_h(δy) ~ |δy|^-θ``, model §5), :func:`log_bin_density`;
 * broad positive observables given by their ``log10`` values —
-  :func:`summarize_log_values`, :func:`bootstrap_log10_mean`
-  (``D_y`` spans hundreds of decades between realisations);
+  :func:`summarize_log_values`, :func:`bootstrap_log10_mean`,
+  :func:`log10_mean_error` (``D_y`` spans hundreds of decades between realisations, so
+  ``log10 <D_y>`` is set by its few largest samples and needs a tail-aware error);
 * plateaus — :func:`saturation`;
 * resampling — :func:`bootstrap`, which resamples *realisations* (rows of its
   arrays), the independent unit of every ensemble: sites, bonds or heights of
@@ -33,7 +34,7 @@ import numpy as np
 
 __all__ = ["LinearFit", "weighted_linear_fit", "growth_rate", "PowerLawFit", "power_law_fit",
            "log_bin_density", "histogram_power_law", "LogSummary", "summarize_log_values",
-           "bootstrap_log10_mean", "Saturation", "saturation", "Bootstrap", "bootstrap",
+           "bootstrap_log10_mean", "Log10MeanError", "log10_mean_error", "Saturation", "saturation", "Bootstrap", "bootstrap",
            "mean_sem", "linear_slope"]
 
 
@@ -312,6 +313,109 @@ def bootstrap_log10_mean(log10_values, *, n_boot: int = 2000, level: float = 0.9
     k_lo = int(math.floor(a * (n_boot - 1)))
     k_hi = int(math.ceil((1 - a) * (n_boot - 1)))
     return (float(logs[k_lo]), float(logs[k_hi]))
+
+
+@dataclass(frozen=True)
+class Log10MeanError:
+    """``log10 <v>`` of broad positive samples and an error that matches run-to-run scatter.
+
+    Attributes
+    ----------
+    value : float
+        ``log10 <v>`` (zeros included).
+    err : float
+        Its standard error (decades): the m-out-of-n bootstrap extrapolation (see
+        :func:`log10_mean_error`), never below ``bootstrap_err``.
+    bootstrap_err : float
+        Standard deviation of ``log10`` of the mean over ordinary (n-out-of-n) bootstrap
+        resamples.
+    delta_err : float
+        First-order propagation of the s.e.m., ``sem / (<v> ln 10)`` (what the CLI quoted
+        before issue 25).
+    exponent : float
+        ``b`` of ``SD(m) ∝ m^-b`` over the subsample sizes (1/2 for a light-tailed ``v``;
+        smaller when a few samples set the mean); ``nan`` where too few samples.
+    effective_samples : float
+        ``(Σ v)² / Σ v²``: how many samples the mean effectively rests on.
+    method : str
+        ``"m-out-of-n bootstrap extrapolation"`` or ``"bootstrap"`` (too few samples to
+        extrapolate).
+    """
+
+    value: float
+    err: float
+    bootstrap_err: float
+    delta_err: float
+    exponent: float
+    effective_samples: float
+    method: str
+
+
+#: Smallest subsample of the m-out-of-n extrapolation of :func:`log10_mean_error`.
+LOG10_MEAN_MIN_SUBSAMPLE = 8
+
+
+def log10_mean_error(log10_values, *, n_boot: int = 1000, seed: int = 0) -> Log10MeanError:
+    """``log10 <v>`` and a standard error for it that holds when a few samples dominate.
+
+    Why not the delta method or the plain bootstrap: ``D_y`` is broad (at 70 × 500 its
+    ``log10`` spreads over eight decades), so ``<v>`` rests on its largest few samples and a
+    run that happens to hold no extreme one quotes a small error; both the s.e.m. and the
+    n-out-of-n bootstrap then fall short of the scatter of independent runs (0.14 against
+    0.21 decades at 70 × 500, 500 samples, 16 seeds; ``benchmarks/validate_errors.py``).
+    Here the standard deviation ``SD(m)`` of ``log10`` of the mean of ``m`` samples drawn with
+    replacement is measured at ``m = n/16, n/8, n/4`` (at least
+    :data:`LOG10_MEAN_MIN_SUBSAMPLE`; m-out-of-n bootstrap, consistent for heavy tails), the
+    decay ``SD ∝ m^-b`` fitted (``b`` clipped to ``[0, 1/2]``) and extrapolated to ``m = n``.
+    For light tails ``b = 1/2`` and the result is the ordinary bootstrap error; it is never
+    below it.
+
+    Parameters
+    ----------
+    log10_values : array_like, shape (n,)
+        ``log10 v`` per sample (``-inf`` for ``v = 0``).
+    n_boot : int
+        Resamples per subsample size.
+    seed : int
+        Seed of the resampling.
+
+    Returns
+    -------
+    Log10MeanError
+        ``nan`` errors for fewer than 2 samples or when every sample is zero.
+    """
+    lv = np.asarray(log10_values, dtype=float)
+    s = summarize_log_values(lv)
+    n = lv.size
+    delta = (10.0 ** (s.log10_sem - s.log10_mean) / math.log(10.0)
+             if math.isfinite(s.log10_mean) and not math.isnan(s.log10_sem) else math.nan)
+    finite = np.isfinite(lv)
+    if n < 2 or not finite.any():
+        return Log10MeanError(s.log10_mean, math.nan, math.nan, delta, math.nan,
+                              float(finite.sum()), "bootstrap")
+    rel = np.where(finite, 10.0 ** (np.where(finite, lv, 0.0) - lv[finite].max()), 0.0)
+    n_eff = float(rel.sum() ** 2 / (rel ** 2).sum())
+    rng = np.random.default_rng(seed)
+
+    def sd_at(m):
+        means = rel[rng.integers(0, n, size=(n_boot, m))].mean(axis=1)
+        with np.errstate(divide="ignore"):
+            logs = np.log10(means)
+        logs = logs[np.isfinite(logs)]      # a resample of zeros only has no log
+        return float(logs.std(ddof=1)) if logs.size > 1 else math.nan
+
+    boot = sd_at(n)
+    ms = [m for m in (n // 16, n // 8, n // 4) if m >= LOG10_MEAN_MIN_SUBSAMPLE]
+    if len(ms) < 2 or not math.isfinite(boot):
+        return Log10MeanError(s.log10_mean, boot, boot, delta, math.nan, n_eff, "bootstrap")
+    sds = np.array([sd_at(m) for m in ms])
+    if not np.all(np.isfinite(sds) & (sds > 0)):
+        return Log10MeanError(s.log10_mean, boot, boot, delta, math.nan, n_eff, "bootstrap")
+    b = -float(np.polyfit(np.log(ms), np.log(sds), 1)[0])
+    b = min(max(b, 0.0), 0.5)
+    extrapolated = float(sds[-1] * (ms[-1] / n) ** b)
+    return Log10MeanError(s.log10_mean, max(extrapolated, boot), boot, delta, b, n_eff,
+                          "m-out-of-n bootstrap extrapolation")
 
 
 # --------------------------------------------------------------------------- plateaus

@@ -153,8 +153,10 @@ def test_deprecated_names_are_aliases_with_their_successors(capsys):
     rec, _ = run_json(capsys, ["susceptibility", *CASES["susceptibility"], "--json"])
     # log10_Dy_sem is log10 of the standard error, not an uncertainty in decades.
     assert rec["log10_Dy_sem"] == pytest.approx(math.log10(rec["Dy_sem"]), rel=1e-12)
-    assert rec["log10_Dy_mean_err"] == pytest.approx(
+    # log10_Dy_mean_err is the tail-aware error (issue 25); the delta method is kept beside it.
+    assert rec["log10_Dy_mean_err_delta"] == pytest.approx(
         rec["Dy_sem"] / (rec["Dy_mean"] * math.log(10)), rel=1e-12)
+    assert rec["log10_Dy_mean_err"] >= rec["log10_Dy_mean_err_bootstrap"] > 0
     lo, hi = rec["log10_Dy_mean_ci95"]
     assert lo <= rec["log10_Dy_mean"] <= hi
     lad, _ = run_json(capsys, ["ladder", *CASES["ladder"], "--json"])

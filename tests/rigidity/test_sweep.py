@@ -276,6 +276,29 @@ def test_finite_size_scaling_recovers_synthetic_pc_and_nu():
         finite_size_scaling({16: th[16], 32: th[32][:5]})
 
 
+def test_finite_size_scaling_says_why_it_is_not_trusted():
+    from isostat.rigidity.percolation import finite_size_scaling
+
+    rng = np.random.default_rng(5)
+    pc, x, sizes = 0.66, 0.75, (16, 32, 64, 128)
+    good = finite_size_scaling({L: pc + L ** -x * (0.3 + 0.5 * rng.standard_normal(400))
+                                for L in sizes}, bootstrap=100)
+    assert good.trusted and good.warnings == ()
+    assert "bootstrap" in good.p_c_error_method and 0.05 <= good.p_chi2_mean <= 1
+    # a strong correction to scaling (L^(-2x), the mean only): the fit misses it
+    bent = finite_size_scaling({L: pc + L ** -x * (0.3 + 20 * L ** -x
+                                                   + 0.5 * rng.standard_normal(4000))
+                                for L in sizes}, bootstrap=100)
+    assert not bent.trusted and any("chi2" in w or "smallest" in w for w in bent.warnings)
+    # widths too noisy (20 samples): 1/nu poorly constrained
+    noisy = finite_size_scaling({L: pc + L ** -x * (0.3 + 0.5 * rng.standard_normal(20))
+                                 for L in sizes}, bootstrap=100)
+    assert not noisy.trusted and any("poorly constrained" in w for w in noisy.warnings)
+    few = finite_size_scaling({L: pc + L ** -x * rng.standard_normal(100) for L in sizes[:3]},
+                              bootstrap=20)
+    assert not few.trusted and any("4 are needed" in w for w in few.warnings)
+
+
 @pytest.mark.parametrize("boundary", ["open", "periodic"])
 def test_spanning_backbone_is_the_stressed_part_of_the_spanning_cluster(boundary):
     from isostat.rigidity.percolation import spanning_backbone

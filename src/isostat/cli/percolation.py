@@ -158,12 +158,23 @@ def _run_sweep(args: argparse.Namespace) -> int:
             "pc_estimate": fss.p_c, "pc_error": fss.p_c_error,
             "pc_method": "finite-size scaling: mean threshold = p_c + A L^(-1/nu), "
                          "width = B L^(-1/nu); bootstrap errors",
+            "pc_err_method": fss.p_c_error_method,
             "fss": {"p_c": fss.p_c, "p_c_error": fss.p_c_error, "nu": fss.nu,
                     "nu_error": fss.nu_error, "inv_nu": fss.inv_nu,
                     "inv_nu_error": fss.inv_nu_error, "amplitude": fss.amplitude,
                     "chi2_mean": fss.chi2_mean, "chi2_width": fss.chi2_width, "dof": fss.dof,
                     "trusted": fss.trusted, "p_c_without_smallest": fss.p_c_without_smallest,
-                    "p_c_systematic": fss.p_c_systematic}})
+                    "p_c_systematic": fss.p_c_systematic,
+                    "p_c_shift_error": fss.p_c_shift_error, "p_chi2_mean": fss.p_chi2_mean,
+                    "p_chi2_width": fss.p_chi2_width, "warnings": list(fss.warnings)}})
+        for w in fss.warnings:
+            warn("fss_not_trusted", f"finite-size scaling not trusted: {w}")
+        if fss.dof < 1:
+            for key in ("p_chi2_mean", "p_chi2_width"):
+                null_reason(f"/fss/{key}", "two sizes: the fits pass through both points")
+        if len(fss.sizes) < 4:
+            for key in ("p_c_without_smallest", "p_c_systematic", "p_c_shift_error"):
+                null_reason(f"/fss/{key}", "needs at least 4 sizes")
     record["seconds"] = time.perf_counter() - t0
     if args.json:
         emit_json(record)
@@ -181,7 +192,11 @@ def _run_sweep(args: argparse.Namespace) -> int:
               f"nu = {f['nu']:.3f} ± {f['nu_error']:.3f} (chi2 {f['chi2_mean']:.1f}/{f['dof']}, "
               f"{'trusted' if f['trusted'] else 'NOT trusted'})")
         print(f"  without the smallest size: p_c = {f['p_c_without_smallest']:.5f} "
-              f"(shift {f['p_c_systematic']:.5f}, a gauge of corrections to scaling)")
+              f"(shift {f['p_c_systematic']:.5f} ± {f['p_c_shift_error']:.5f}, a gauge of "
+              f"corrections to scaling)")
+        print(f"  error: {record['pc_err_method']}")
+        for w in f["warnings"]:
+            print(f"  not trusted: {w}")
     else:
         print(f"p_c estimate (mean threshold at L = {main.size}): "
               f"{record['pc_estimate']:.5f} ± {record['pc_error']:.5f}")

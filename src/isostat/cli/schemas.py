@@ -127,8 +127,20 @@ SUSCEPTIBILITY = _command({
     "Dy_median": _t(NUM, "median of D_y"),
     "log10_Dy_mean": _t(NUM, "log10 <D_y>"),
     "Dy_sem": _t(NUM, "standard error of the mean <D_y> (same units as D_y)"),
-    "log10_Dy_mean_err": _t(NUM, "uncertainty of log10_Dy_mean in decades: "
-                                 "Dy_sem / (<D_y> ln 10)"),
+    "log10_Dy_mean_err": _t(NUM, "standard error of log10_Dy_mean in decades: m-out-of-n "
+                                 "bootstrap extrapolation (isostat.stats.log10_mean_error), "
+                                 "never below the ordinary bootstrap; matches the scatter of "
+                                 "independent seeds where a few samples set <D_y> (issue 25)"),
+    "log10_Dy_mean_err_method": _t(STR, "how log10_Dy_mean_err was obtained: 'm-out-of-n "
+                                        "bootstrap extrapolation' or 'bootstrap' (too few "
+                                        "samples to extrapolate)"),
+    "log10_Dy_mean_err_delta": _t(NUM, "first-order (delta-method) error Dy_sem / (<D_y> ln "
+                                       "10), decades: the value quoted before issue 25, "
+                                       "optimistic when a few samples dominate"),
+    "log10_Dy_mean_err_bootstrap": _t(NUM, "standard deviation of log10 of the mean over "
+                                           "ordinary bootstrap resamples (decades)"),
+    "Dy_effective_samples": _t(NUM, "(sum D_y)^2 / sum D_y^2: how many samples <D_y> "
+                                    "effectively rests on (below 10: warning)"),
     "log10_Dy_sem": _deprecated("log10_Dy_sem", NUM),
     "log10_Dy_median": _t(NUM, "log10 of the median D_y"),
     "mean_log10_Dy": _t(NUM, "<log10 D_y> over samples with D_y > 0 (typical value)"),
@@ -312,8 +324,32 @@ _P_ROW = {"type": "object",
                                                   "spanning cluster"),
                          "mean_fraction_error": _t(NUM, "its standard error")}}
 
+#: ``percolation --sweep --sizes``: how p_c's error is obtained and when the fit is not trusted
+#: (issue 25; the other --sweep fields are described beside them).
+_PERCOLATION_FSS_ERRORS = {
+    "pc_err_method": _t(STR, "how pc_error was obtained (with --sizes: the joint bootstrap "
+                             "over samples that refits 1/nu and p_c in every resample; "
+                             "validated against independent seeds by "
+                             "benchmarks/validate_errors.py)"),
+    "fss": {"type": "object", "description": "the finite-size-scaling fit (--sizes)",
+            "properties": {
+                "trusted": _t(BOOL, "false when any of the fit's own diagnostics fails "
+                                    "(listed in fss.warnings)"),
+                "warnings": {"type": "array", "items": {"type": "string"},
+                             "description": "why the fit is not trusted: fewer than 4 sizes, "
+                                            "a chi2 p-value below 0.05, 1/nu's relative error "
+                                            "above 10 %, p_c moving by more than 2 bootstrap "
+                                            "errors without the smallest size, failed "
+                                            "resamples (empty when trusted)"},
+                "p_c_shift_error": _t(NUM, "bootstrap standard deviation of p_c - "
+                                           "p_c_without_smallest (4 or more sizes)"),
+                "p_chi2_mean": _t(NUM, "chi2 upper-tail p-value of the mean-threshold fit"),
+                "p_chi2_width": _t(NUM, "chi2 upper-tail p-value of the width fit")}},
+}
+
 PERCOLATION = _command({
     "size": _t(INT, "lattice size L"), "samples": _t(INT), "seed": _t(INT),
+    **_PERCOLATION_FSS_ERRORS,
     "boundary": _t(STR), "spanning": _t(STR), "fraction_of": _t(STR),
     "p_c_reference": _t(NUM, "published threshold"),
     "results": {"type": "array", "items": _P_ROW, "description": "one row per p"},

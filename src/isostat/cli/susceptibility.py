@@ -86,16 +86,25 @@ def run(args: argparse.Namespace) -> int:
     dy = isostat.stats.summarize_log_values(data["log10_Dy"])
     d = isostat.stats.summarize_log_values(data["log10_D"])
     ci = isostat.stats.bootstrap_log10_mean(data["log10_Dy"], seed=args.seed)
-    # Uncertainty of log10 <D_y> in decades: first-order propagation of the s.e.m.,
-    # sem / (<D_y> ln 10), formed in log space (D_y can exceed float64's range).
-    log10_err = (10.0 ** (dy.log10_sem - dy.log10_mean) / math.log(10.0)
-                 if math.isfinite(dy.log10_mean) and not math.isnan(dy.log10_sem) else math.nan)
+    # Uncertainty of log10 <D_y> in decades.  Not the delta method (sem / (<D_y> ln 10)): a
+    # few samples set <D_y>, and that error was 0.64 of the seed-to-seed scatter at 70 x 500
+    # (issue 25); the m-out-of-n bootstrap extrapolation of isostat.stats.log10_mean_error.
+    lme = isostat.stats.log10_mean_error(data["log10_Dy"], seed=args.seed)
+    log10_err = lme.err
     _explain(args.samples, dy, log10_err)
+    if math.isfinite(lme.effective_samples) and 2 <= args.samples and lme.effective_samples < 10:
+        warn("few_effective_samples",
+             f"<D_y> rests on about {lme.effective_samples:.1f} samples ((sum D_y)^2 / sum "
+             f"D_y^2): log10 <D_y> and its error are themselves uncertain; more samples help")
     record = {
         "width": args.width, "height": args.height, "ov": ov, "p_sym": args.p_sym,
         "samples": args.samples, "seed": args.seed,
         "Dy_mean": dy.mean, "Dy_median": dy.median, "log10_Dy_mean": dy.log10_mean,
         "Dy_sem": dy.sem, "log10_Dy_mean_err": log10_err,
+        "log10_Dy_mean_err_method": lme.method,
+        "log10_Dy_mean_err_delta": lme.delta_err,
+        "log10_Dy_mean_err_bootstrap": lme.bootstrap_err,
+        "Dy_effective_samples": lme.effective_samples,
         "log10_Dy_sem": dy.log10_sem,     # deprecated alias: log10(Dy_sem), not an uncertainty
         "log10_Dy_median": dy.log10_median,
         "mean_log10_Dy": dy.mean_log10, "std_log10_Dy": dy.std_log10,
@@ -131,7 +140,8 @@ def _explain(samples: int, dy, log10_err: float) -> None:
     if samples < 2:
         warn("too_few_samples", f"{samples} sample: the standard error and the bootstrap "
                                 "interval need at least 2 samples (they are null)")
-        for key in ("Dy_sem", "log10_Dy_sem", "log10_Dy_mean_err", "log10_Dy_mean_ci95"):
+        for key in ("Dy_sem", "log10_Dy_sem", "log10_Dy_mean_err", "log10_Dy_mean_ci95",
+                    "log10_Dy_mean_err_delta", "log10_Dy_mean_err_bootstrap"):
             null_reason(f"/{key}", "needs at least 2 samples")
         null_reason("/log10_Dy_mean_ci95/0", "needs at least 2 samples")
         null_reason("/log10_Dy_mean_ci95/1", "needs at least 2 samples")
@@ -142,7 +152,8 @@ def _explain(samples: int, dy, log10_err: float) -> None:
         for key in ("log10_Dy_mean", "log10_Dy_median", "log10_Dy_mean_ci95/0",
                     "log10_Dy_mean_ci95/1", "log10_Dy_sem"):
             null_reason(f"/{key}", "-inf: D_y = 0 in every sample (log10 of zero)")
-        for key in ("mean_log10_Dy", "std_log10_Dy", "log10_Dy_mean_err"):
+        for key in ("mean_log10_Dy", "std_log10_Dy", "log10_Dy_mean_err",
+                    "log10_Dy_mean_err_delta", "log10_Dy_mean_err_bootstrap"):
             null_reason(f"/{key}", "no sample with D_y > 0")
     elif dy.zero_fraction > 0:
         null_reason("/log10_Dy_median", "-inf: D_y = 0 in at least half of the samples")

@@ -284,8 +284,9 @@ def plot(workdir: Path) -> Path:
     cx.set_ylabel("mean depth reach / H")
     cx.set_title("(c) O_v = 0: rearrangement cascade of an overload on a top site",
                  fontsize=10)
-    cx.legend(fontsize=7, loc="upper left")
-    note_samples(cx, f"n = {n['pile']} realisations per point")
+    # the ensemble size in the legend's title: a corner box would sit on the curves
+    cx.legend(fontsize=7, loc="upper left", title=f"n = {n['pile']} realisations per point",
+              title_fontsize=7)
 
     Ho = np.array(m["ov_heights"], dtype=float)
     for j, (ov, c) in enumerate(r["ov"].items()):
@@ -298,23 +299,31 @@ def plot(workdir: Path) -> Path:
     dx.set_ylabel("depth reach (rows)")
     dx.set_title(f"(d) overload Δw = {m['ov_overload']:g}: O_v = {m['ov']:g} (elastic active "
                  f"set) vs O_v = 0", fontsize=10)
-    dx.legend(fontsize=7, loc="upper left")
-    note_samples(dx, f"n = {n['ov']} realisations per point")
+    dx.legend(fontsize=7, loc="upper left", title=f"n = {n['ov']} realisations per point",
+              title_fontsize=7)
 
     K = r["K"]
-    for j, ((kind, size), rows) in enumerate(r["packings"].items()):
-        ex.errorbar(K, rows[:, 0], yerr=np.nan_to_num(rows[:, 1]), fmt="o-", color=f"C{j}",
-                    capsize=3, label=f"{kind} {size:g}")
-        fx.errorbar(K, rows[:, 3], yerr=np.nan_to_num(rows[:, 4]), fmt="o-", color=f"C{j}",
-                    capsize=3, label=f"{kind} {size:g}")
-    for z in (ex, fx):
+    curves = list(r["packings"].items())
+    # Curves that coincide point for point would hide one another: each gets its own marker
+    # and line style, drawn largest first, and the legend says which coincide.
+    marks = [("o", "-", 9), ("s", "--", 6.5), ("^", ":", 4.5), ("D", "-.", 3.5)]
+    for z, col in ((ex, (0, 1)), (fx, (3, 4))):
+        values = [np.asarray(rows[:, col[0]], dtype=float) for _, rows in curves]
+        for j, ((kind, size), rows) in enumerate(curves):
+            same = [f"{k2} {s2:g}" for i, ((k2, s2), _) in enumerate(curves)
+                    if i != j and np.array_equal(values[i], values[j], equal_nan=True)]
+            mk, ls, ms = marks[j % len(marks)]
+            z.errorbar(K, rows[:, col[0]], yerr=np.nan_to_num(rows[:, col[1]]), fmt=mk + ls,
+                       color=f"C{j}", ms=ms, mfc="none" if j else f"C{j}", capsize=3,
+                       label=f"{kind} {size:g}" + (f" (coincides with {', '.join(same)})"
+                                                   if same else ""))
         z.set_xscale("log")
         z.set_xlabel("contact stiffness k (units w/d)")
-        z.legend(fontsize=8, loc="upper left")
-        note_samples(z, f"n = {n['packings']} packings per point")
+        z.legend(fontsize=8, loc="upper left", title=f"n = {n['packings']} packings per point",
+                 title_fontsize=8)
     ex.set_ylabel("contacts opened + formed per perturbation")
     ex.set_title(f"(e) perturbed packings (N = {m['grains']} grains)", fontsize=10)
-    fx.set_ylabel(r"$\langle\log_{10}$ amplification$\rangle$ = max|Δx| / (Δw/k or Δd/2)")
+    fx.set_ylabel(r"$\langle\log_{10} A\rangle$,  $A$ = max|Δx| / (Δw/k or Δd/2)")
     fx.set_title("(f) displacement amplification of the perturbation", fontsize=10)
     return save_figure(fig, workdir)
 

@@ -65,12 +65,24 @@ def plot(workdir: Path) -> Path:
                          a["weights"])
     field = DisplacementField(a["dx"], a["dy"], a["dx"] * np.sqrt(3), BoundaryShift(meta["i0"]),
                               "data")
-    fig, axes = plt.subplots(1, 2, figsize=(13, 6.2))
+    # one panel above the other: the networks are wide and flat, and (b)'s colour bar then
+    # sits beside its own panel, clear of every title
+    fig, axes = plt.subplots(2, 1, figsize=(12, 9.5))
     draw_network(net, ax=axes[0],
                  title="(a) one realisation: configurations S, L, R; line width ∝ force")
     draw_network(net, field=field, ax=axes[1], cone_apex=(meta["i0"], 1),
-                 title="(b) the same realisation: displacements of a unit boundary shift; "
-                       "120° cone")
+                 title="(b) the same realisation: colour = δy of a unit boundary shift at the "
+                       "star; dotted: its 120° cone")
+    for ax in axes:
+        # the legend below the panel, where it hides no bond
+        handles = ax.get_legend().legend_handles
+        ax.get_legend().remove()
+        handles += ax.plot([], [], "s", color="#444444", ms=6, label="fixed boundary (rows 0, 1)")
+        if ax is axes[1]:
+            handles += ax.plot([], [], "*", color="gold", mec="k", ms=12,
+                               label="perturbed site (shifted by 1)")
+        ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.16),
+                  ncol=len(handles), fontsize=9, frameon=False)
     return save_figure(fig, workdir)
 
 

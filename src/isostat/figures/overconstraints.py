@@ -1,11 +1,11 @@
 """Figure 6 — overconstraints kill criticality (paper Fig. "deltaov"): P_h(δy) at
-O_v = 0.02 versus O_v = 0 on systems of height 100, and (c) the response to one stretched
+O_v = 0.02 versus O_v = 0 on systems of height 100, and (c, d) the response to one stretched
 bond inside its influence cone.
 
 Compute: two :class:`isostat.lattice.observables.DistributionTask` ensembles (O_v = 0.02 and 0) and two
-:class:`isostat.lattice.stress.StressDecayTask` ensembles, saved.  Panel (c) stretches a bond at
+:class:`isostat.lattice.stress.StressDecayTask` ensembles, saved.  Panels (c, d) stretch a bond at
 the bottom of the network (below site ``(W/2, 2)``, the apex of figure 5's cone) and
-measures, layer by layer at height h above it and over the cone sites of that layer only,
+measure, layer by layer at height h above it and over the cone sites of that layer only,
 the mean ``|δ|`` of the sites and the mean ``|δf|`` of the bonds below them: the paper's
 statement (§3, Fig. "deltaov" and the conclusions) is that displacements grow with distance
 on an isostatic network and decay on an overconstrained one, while stresses change far away
@@ -143,7 +143,8 @@ def _stress(a, tag) -> dict:
 def plot(workdir: Path) -> Path:
     a, m = load_data(workdir)
     plt = pyplot()
-    fig, axes = plt.subplots(1, 3, figsize=(18, 5.4))
+    fig, grid = plt.subplots(2, 2, figsize=(14, 10))
+    axes = grid.ravel()
     cmap = plt.get_cmap("viridis")
     n = int(m["samples"])
     for ax, tag, label in ((axes[0], "ov", f"$O_v$ = {m['ov']:g}"), (axes[1], "iso", "$O_v$ = 0")):
@@ -156,41 +157,50 @@ def plot(workdir: Path) -> Path:
                         fmt="-", color=c, lw=1.1, elinewidth=0.6, capsize=1.5,
                         label=f"h = {r.height}")
         ax.set_xlabel(r"$\log_{10}\delta y$ ($\delta y > 0$)")
+        ax.set_ylabel(r"$\log_{10} P_h(\delta y)$")
         ax.set_title(f"({'a' if tag == 'ov' else 'b'}) {label}, H = W = {m['size']} "
                      "(error bars: ±1 s.e. over realisations)", fontsize=10)
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=8, loc="upper right")
         note_samples(ax, f"n = {n} realisations", loc="lower left")
-    axes[0].set_ylabel(r"$\log_{10} P_h(\delta y)$")
 
-    cx = axes[2]
-    floor = None
-    for tag, c, label in (("iso", "C0", "$O_v$ = 0"), ("ov", "C3", f"$O_v$ = {m['ov']:g}")):
+    # (c) displacements and (d) force changes: two quantities with two units, two panels
+    cx, dx = axes[2], axes[3]
+    colours = {"iso": ("C0", "$O_v$ = 0"), "ov": ("C3", f"$O_v$ = {m['ov']:g}")}
+    zero_force = []
+    for tag in ("iso", "ov"):
+        c, label = colours[tag]
         s = _stress(a, tag)
         h = np.arange(s["u_mean"].size)
-        cx.errorbar(h, s["u_mean"], yerr=s["u_se"], fmt="--s", color=c, ms=3, capsize=2,
+        cx.errorbar(h, s["u_mean"], yerr=s["u_se"], fmt="-s", color=c, ms=3, capsize=2,
                     label=rf"$\langle|\delta|\rangle_h$, {label}")
         if s["exact_zero_force"]:
-            floor = (tag, c, label, float(np.max(s["max_other"])))
+            zero_force.append((h, c, label, float(np.max(s["max_other"]))))
             continue
         ok = np.isfinite(s["f_mean"]) & (s["f_mean"] > 0)
-        cx.errorbar(h[ok], s["f_mean"][ok], yerr=np.nan_to_num(s["f_se"][ok]), fmt="-o",
+        dx.errorbar(h[ok], s["f_mean"][ok], yerr=np.nan_to_num(s["f_se"][ok]), fmt="-o",
                     color=c, ms=3, capsize=2, label=rf"$\langle|\delta f|\rangle_h$, {label}")
-    cx.set_yscale("log")
-    if floor is not None:
-        lo = cx.get_ylim()[0]
-        tag, c, label, mx = floor
-        h = np.arange(_stress(a, tag)["u_mean"].size)
-        cx.plot(h[::3], np.full(h[::3].size, lo), "v", color=c, ms=5, clip_on=False,
-                label=rf"$\delta f \equiv 0$ exactly, {label} (not drawn: elastic-solve "
-                      f"rounding ≤ {mx:.0e})")
-        cx.set_ylim(bottom=lo)
-    cx.set_xlabel("h: rows above the stretched bond (its upper site is layer 0)")
-    cx.set_ylabel(r"mean $|\delta|$ (units of ε), mean $|\delta f|$ (units of $k\,ε$)")
-    cx.set_title(f"(c) one bottom bond stretched, {m['stress_size']}×{m['stress_size']}: means "
-                 "over the cone sites of layer h\n(|δf|: bonds below those sites; error bars: "
-                 "±1 s.e. over realisations)", fontsize=10)
-    cx.legend(fontsize=7, loc="lower left")
-    note_samples(cx, f"n = {m['stress_samples']} realisations per curve", loc="upper right")
+    for ax in (cx, dx):
+        ax.set_yscale("log")
+        ax.set_xlabel("h: rows above the stretched bond (its upper site is layer 0)")
+    dx.set_ylim(bottom=dx.get_ylim()[0] / 3)       # room for the zero-force markers
+    for h, c, label, mx in zero_force:
+        # δf = 0 exactly cannot sit on a log axis: marked at its floor, and said so
+        lo = dx.get_ylim()[0]
+        dx.plot(h[::3], np.full(h[::3].size, lo), "v", color=c, ms=5, clip_on=False,
+                label=rf"{label}: $\delta f \equiv 0$ exactly (marked at the axis floor; "
+                      f"elastic-solve rounding ≤ {mx:.0e})")
+    cx.set_ylabel(r"mean displacement $\langle|\delta|\rangle_h$ (units of ε)")
+    dx.set_ylabel(r"mean force change $\langle|\delta f|\rangle_h$ (units of $k\,ε$)")
+    cx.set_title(f"(c) one bottom bond stretched, {m['stress_size']}×{m['stress_size']}: "
+                 "displacements,\nmean over the cone sites of layer h (error bars: ±1 s.e. over "
+                 "realisations)", fontsize=10)
+    dx.set_title("(d) the same stretch: force changes of the bonds below the cone sites of "
+                 "layer h\n(error bars: ±1 s.e. over realisations)", fontsize=10)
+    cx.legend(fontsize=8, loc="upper left")
+    note_samples(cx, f"n = {m['stress_samples']} realisations per curve", loc="lower left")
+    # (d)'s lower corners hold the floor markers: the ensemble size goes in the legend
+    dx.legend(fontsize=8, loc="upper right", title_fontsize=8,
+              title=f"n = {m['stress_samples']} realisations per curve")
     return save_figure(fig, workdir)
 
 
@@ -289,9 +299,10 @@ def build_report(a, m):
                partly="At O_v = 0 the growth of the cutoff is not resolved ({reason}).",
                no="At O_v = 0 the cutoff does not grow with h ({reason}).",
                not_comparable="The cutoff could not be measured ({reason})."),
-        S(f"Panel (c) stretches one bond at the bottom of {m['stress_size']} × "
-          f"{m['stress_size']} networks ({ns} realisations each) and averages |δ| over the "
-          "cone sites of each layer h above it, and |δf| over the bonds below those sites; "
+        S(f"Panels (c) and (d) stretch one bond at the bottom of {m['stress_size']} × "
+          f"{m['stress_size']} networks ({ns} realisations each) and average |δ| over the "
+          "cone sites of each layer h above it (c), and |δf| over the bonds below those sites "
+          "(d); "
           f"slopes are fitted to log10 of the means for h ≥ {FIT_H_MIN}, errors bootstrapped "
           "over realisations."),
         C.says(c_cone,
@@ -305,7 +316,7 @@ def build_report(a, m):
         C.says(c_uncorr,
                yes="On every isostatic network no other bond's force changes: the elastic "
                    f"solve gives |δf| ≤ {far_iso:.0e} k ε, the rounding of an exact zero, "
-                   "drawn as markers at the floor of panel (c), not as data.",
+                   "marked at the floor of panel (d), not drawn as data.",
                partly="A few isostatic networks show force changes above rounding "
                       "({reason}).",
                no="Isostatic networks show force changes above rounding ({reason}).",

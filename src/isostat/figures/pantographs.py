@@ -239,8 +239,11 @@ def _draw(ax, a, m, prefix: str, *, blocked: bool, arrow_scale: float = 0.4):
                zorder=6)
     ax.annotate("A", (xa, ya), xytext=(7, 5), textcoords="offset points", fontsize=12,
                 color="#ff7f0e", weight="bold")
-    ax.set_xlim(-1.0, W * math.sqrt(3) + 0.3)
-    ax.set_ylim(-0.5, 0.5 * H + 0.3)
+    # room for every arrow tip, and a strip above the network for the panel's note box
+    tips = pos[mov] + arrow_scale * u[mov]
+    ax.set_xlim(min(-1.0, float(tips[:, 0].min(initial=0.0)) - 0.3),
+                max(W * math.sqrt(3) + 0.3, float(tips[:, 0].max(initial=0.0)) + 0.3))
+    ax.set_ylim(-0.5, max(0.5 * H + 0.3, float(tips[:, 1].max(initial=0.0)) + 0.3) + 0.8)
     ax.set_aspect("equal")
     ax.grid(False)
     ax.set_xlabel("x (bond lengths)")
@@ -296,7 +299,7 @@ def plot(workdir: Path) -> Path:
                  f"P(a>1) = {amp['fraction_amplifying']:.2f}, "
                  f"P(a=1) = {amp['fraction_equal']:.2f}, P(a<1) = {amp['fraction_reducing']:.2f}, "
                  f"P(a≥2) = {amp['fraction_at_least_2']:.3f}", fontsize=9)
-    ex.legend(fontsize=7, loc="upper right")
+    ex.legend(fontsize=7, loc="upper left")
     note_samples(ex, f"n = {amp['samples']} realisations (fronts)", loc="lower left")
 
     fx = fig.add_subplot(gs[2, 2:4])

@@ -322,16 +322,21 @@ def plot(workdir: Path) -> Path:
                 label=r"median $w_c = f_b / \max_i(-\delta y_i^{(b)})$ (±1σ bootstrap)")
     dx.set_yscale("log")
     dx.axhline(1.0, color="k", lw=0.8, ls=":", label="one grain weight")
-    for hx, mx, fr in zip(H, med, frac):
-        if np.isfinite(mx):
-            dx.annotate(f"{100 * fr:.0f}%", (hx, mx), xytext=(4, 6), textcoords="offset points",
-                        fontsize=7, color="C3")
+    # the share of samples with w_c < w on its own axis (labels beside the markers sat on
+    # the neighbouring markers at H = 12, 24, 50)
+    sx = dx.twinx()
+    sx.plot(H, 100 * np.asarray(frac), "D--", color="0.35", ms=4, lw=0.9, mfc="white",
+            label="share of samples with $w_c < w$ (right axis)")
+    sx.set_ylim(0, 100)
+    sx.set_ylabel("share of samples with $w_c < w$ (%)", color="0.35")
+    sx.grid(False)
     dx.set_xlabel("system height H (rows)")
     dx.set_ylabel(r"overload at one site making $b$ tensile, $w_c$  (units of w)")
     dx.set_title("(d) instability: smallest single-site overload that makes the stretched\n"
-                 "bond tensile (labels: share of samples with w_c < w; linear response)",
-                 fontsize=9)
-    dx.legend(fontsize=8, loc="lower left")
+                 "bond tensile (linear response)", fontsize=9)
+    h1, l1 = dx.get_legend_handles_labels()
+    h2, l2 = sx.get_legend_handles_labels()
+    dx.legend(h1 + h2, l1 + l2, fontsize=8, loc="lower left")
     note_samples(dx, f"n = {n} realisations per H", loc="upper right")
 
     # (e) P(f / <f>)

@@ -151,7 +151,18 @@ def plot(workdir: Path) -> Path:
                  "overconstrained clusters (thick), cutting bonds (red)", fontsize=9)
     ax.set_xlabel("x (bond lengths)")
     ax.set_ylabel("y (bond lengths)")
-    note_samples(ax, "one sample (at its own threshold)")
+    # what the colours mean (the cluster colours only tell clusters apart), below the drawing
+    tab = plt.get_cmap("tab20")
+    handles = [ax.plot([], [], color=tab(k), lw=2.2)[0] for k in (0, 4, 8)]
+    labels = ["overconstrained (stressed) rigid clusters: thick, one colour per cluster",
+              "cutting bonds: thin crimson (join the clusters; carry no self-stress)",
+              "other present bonds: light grey"]
+    from matplotlib.legend_handler import HandlerTuple
+    ax.legend([tuple(handles), ax.plot([], [], color="crimson", lw=0.9)[0],
+               ax.plot([], [], color="0.85", lw=0.5)[0]], labels,
+              handler_map={tuple: HandlerTuple(ndivide=None, pad=0)},
+              loc="upper center", bbox_to_anchor=(0.5, 0.0), fontsize=8, frameon=False,
+              title="one sample, at its own threshold", title_fontsize=8)
     p = a["p_grid"]
     pb = a["band_grid"]
     styles = {"open": "-", "periodic": "--"}

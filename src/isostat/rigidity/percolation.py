@@ -59,6 +59,7 @@ from pathlib import Path
 from typing import Literal
 
 import numpy as np
+from scipy import stats as _sps
 
 from isostat._random import as_generator, sample_seed
 from isostat._validate import ResourceEstimate, check_int, check_probability
@@ -101,6 +102,14 @@ BYTES_PER_BOND = 3 * 8 + 6 * 8 + 4 * 8
 #: (whole curves; 1e-5 per bond), ``--p 0.6,0.7`` 0.45 s (1.1e-6 per bond and p).
 SWEEP_SECONDS_PER_BOND = 1e-5
 SECONDS_PER_BOND = 1.1e-6
+#: The finite-size-scaling fit is not trusted below this chi² p-value (either fit).
+FSS_MIN_P_VALUE = 0.05
+#: ... nor when 1/ν's relative bootstrap error exceeds this (ν too poorly constrained for
+#: an extrapolation in L^(-1/ν)).
+FSS_MAX_INV_NU_RELATIVE_ERROR = 0.1
+#: ... nor when dropping the smallest size moves p_c by more than this many bootstrap
+#: standard deviations of that shift (corrections to scaling the fit does not model).
+FSS_MAX_SHIFT_SIGMAS = 2.0
 
 
 def estimated_resources(size: int, samples: int, *, n_p: int | None = None) -> ResourceEstimate:
@@ -1042,14 +1051,27 @@ class FiniteSizeScaling:
         Weighted residuals of the two fits; ``dof_mean = dof_width = k - 2``.
     dof : int
     trusted : bool
-        At least 4 sizes (``dof >= 2``) and both ``chi2/dof < 3``: with fewer
-        sizes nothing tests the model against corrections to scaling.
+        ``warnings`` is empty: at least 4 sizes (``dof >= 2``; with fewer nothing
+        tests the model against corrections to scaling), both fits' chi² p-values
+        at least :data:`FSS_MIN_P_VALUE`, ``inv_nu_error / inv_nu`` at most
+        :data:`FSS_MAX_INV_NU_RELATIVE_ERROR`, the shift of ``p_c`` without the
+        smallest size within :data:`FSS_MAX_SHIFT_SIGMAS` of its bootstrap error,
+        and no failed bootstrap resample.
     p_c_without_smallest : float
         The same fit without the smallest size (NaN with fewer than 4 sizes).
     p_c_systematic : float
         ``|p_c - p_c_without_smallest|``: a gauge of the corrections to
         scaling that the statistical ``p_c_error`` does not contain (NaN with
         fewer than 4 sizes).
+    p_c_shift_error : float
+        Bootstrap standard deviation of ``p_c - p_c_without_smallest`` (the same
+        resamples; NaN with fewer than 4 sizes).
+    p_chi2_mean, p_chi2_width : float
+        chi² upper-tail p-values of the two fits (NaN with two sizes).
+    p_c_error_method : str
+        How ``p_c_error`` (and ``inv_nu_error``) were obtained.
+    warnings : tuple of str
+        Why the fit is not trusted (empty when it is).
     reference, reference_error : float
         Jacobs & Thorpe: 0.6602 ± 0.0004.
     boundary : str
@@ -1076,6 +1098,11 @@ class FiniteSizeScaling:
     reference: float
     reference_error: float
     boundary: str
+    p_c_shift_error: float = float("nan")
+    p_chi2_mean: float = float("nan")
+    p_chi2_width: float = float("nan")
+    p_c_error_method: str = ""
+    warnings: tuple = ()
 
 
 def _fss_fit(sizes, th):
@@ -1123,20 +1150,57 @@ def finite_size_scaling(thresholds_by_size: dict, *, boundary: str = "open",
             raise ValueError(f"size {L} has {t.size} thresholds; at least 10 are needed")
     bootstrap = check_int("bootstrap", bootstrap, minimum=10)
     mu, mu_e, sd, sd_e, inv_nu, pc, amp, chi_m, chi_w = _fss_fit(sizes, th)
-    bs = bootstrap_groups(lambda *t: np.array(_fss_fit(sizes, t)[4:6]), *th, n_boot=bootstrap,
+    drop = len(sizes) >= 4
+
+    def statistic(*t):
+        fit = _fss_fit(sizes, t)
+        if not drop:
+            return np.array(fit[4:6])
+        return np.array([fit[4], fit[5], fit[5] - _fss_fit(sizes[1:], t[1:])[5]])
+
+    # Joint bootstrap: each resample refits 1/ν (from the widths) and then p_c with that
+    # exponent, so ν's uncertainty and its correlation with p_c propagate.  Validated
+    # against independent seeds by benchmarks/validate_errors.py (issue 25).
+    bs = bootstrap_groups(statistic, *th, n_boot=bootstrap,
                           seed=check_int("seed", seed, minimum=0))
     inv_nu_err, pc_err = float(bs.err[0]), float(bs.err[1])
+    shift_err = float(bs.err[2]) if drop else float("nan")
+    paired = len({len(t) for t in th}) == 1
+    method = (f"{'paired' if paired else 'per-size'} bootstrap over samples ({bootstrap} "
+              "resamples), 1/nu and p_c refitted together in each")
     dof = len(sizes) - 2
-    trusted = bool(dof >= 2 and chi_m / dof < 3 and chi_w / dof < 3)
+    p_m = float(_sps.chi2.sf(chi_m, dof)) if dof > 0 else float("nan")
+    p_w = float(_sps.chi2.sf(chi_w, dof)) if dof > 0 else float("nan")
     nu = 1.0 / inv_nu if inv_nu != 0 else float("inf")
-    pc_drop = _fss_fit(sizes[1:], th[1:])[5] if len(sizes) >= 4 else float("nan")
+    pc_drop = _fss_fit(sizes[1:], th[1:])[5] if drop else float("nan")
+    warns = []
+    if dof < 2:
+        warns.append(f"{len(sizes)} sizes: at least 4 are needed for the fit to test its "
+                     f"model against corrections to scaling")
+    for name, p in (("mean threshold", p_m), ("width", p_w)):
+        if p < FSS_MIN_P_VALUE:
+            warns.append(f"the {name} fit's chi2 has p = {p:.3g} < {FSS_MIN_P_VALUE} on {dof} "
+                         f"dof: the scaling form does not describe these sizes")
+    rel = inv_nu_err / abs(inv_nu) if inv_nu != 0 else float("inf")
+    if not rel <= FSS_MAX_INV_NU_RELATIVE_ERROR:
+        warns.append(f"1/nu = {inv_nu:.3f} ± {inv_nu_err:.3f} ({100 * rel:.0f} %, above "
+                     f"{100 * FSS_MAX_INV_NU_RELATIVE_ERROR:.0f} %): nu is too poorly "
+                     f"constrained for the extrapolation of p_c")
+    if drop and abs(pc - pc_drop) > FSS_MAX_SHIFT_SIGMAS * shift_err:
+        warns.append(f"without the smallest size p_c moves by {pc_drop - pc:+.5f}, "
+                     f"{abs(pc - pc_drop) / shift_err:.1f} times its bootstrap error "
+                     f"{shift_err:.5f} (above {FSS_MAX_SHIFT_SIGMAS:g}): corrections to "
+                     f"scaling")
+    if bs.failed > 0:
+        warns.append(f"{100 * bs.failed:.1f} % of the bootstrap resamples failed")
     return FiniteSizeScaling(
         sizes=np.array(sizes), mean=mu, mean_error=mu_e, width=sd, width_error=sd_e,
         inv_nu=inv_nu, inv_nu_error=inv_nu_err, nu=nu, nu_error=inv_nu_err / inv_nu ** 2,
         p_c=pc, p_c_error=pc_err, amplitude=amp, chi2_mean=chi_m, chi2_width=chi_w, dof=dof,
-        trusted=trusted, p_c_without_smallest=pc_drop, p_c_systematic=abs(pc - pc_drop),
+        trusted=not warns, p_c_without_smallest=pc_drop, p_c_systematic=abs(pc - pc_drop),
         reference=PC_REFERENCE, reference_error=PC_REFERENCE_ERROR,
-        boundary=boundary)
+        boundary=boundary, p_c_shift_error=shift_err, p_chi2_mean=p_m, p_chi2_width=p_w,
+        p_c_error_method=method, warnings=tuple(warns))
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,188 @@
+"""Do the quoted errors match the scatter of independent runs?  (issue 25, part 2)
+
+For each estimator, ``--seeds K`` independent master seeds are run (each one exactly what the
+CLI command of the row runs with ``--seed``), and the table prints, side by side:
+
+* ``mean quoted``: the mean over the K runs of the error each run quotes for itself;
+* ``observed SD``: the standard deviation (ddof = 1) of the K estimates;
+* ``ratio``: observed SD / RMS quoted error (1 when the quoted error is honest; the 68 % range of
+  this ratio for an honest error is about 1 ± 1/sqrt(2(K-1)));
+* ``chi2/dof``: ``sum_k (x_k - x_w)^2 / err_k^2`` over K - 1 degrees of freedom, with ``x_w``
+  the weighted mean, and its p-value (chi² upper tail).
+
+Every estimator is printed twice where it changed: ``old`` (the error as main quoted it before
+issue 25) and ``new`` (the error the package quotes now), on the *same* runs.
+
+Per-seed data are cached under ``--cache`` (default ``benchmarks/out/validate_errors``): a rerun
+with the same arguments only re-evaluates the estimators; a larger ``--seeds`` computes only the
+new seeds.
+
+Usage::
+
+    python benchmarks/validate_errors.py percolation --seeds 16
+    python benchmarks/validate_errors.py susceptibility --seeds 16 --width 70 --height 70 --samples 500
+    python benchmarks/validate_errors.py all --seeds 8 --quick
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy import stats as sps
+
+from isostat import ensemble, lattice, rigidity
+from isostat import stats as istats
+from isostat.ensemble import EnsembleOptions
+
+
+def _table_row(name: str, values, errors) -> dict:
+    x = np.asarray(values, dtype=float)
+    e = np.asarray(errors, dtype=float)
+    ok = np.isfinite(x) & np.isfinite(e) & (e > 0)
+    x, e = x[ok], e[ok]
+    k = len(x)
+    if k < 2:
+        return {"estimator": name, "K": k}
+    w = 1.0 / e ** 2
+    xw = float(np.sum(w * x) / np.sum(w))
+    chi2 = float(np.sum((x - xw) ** 2 * w))
+    sd = float(x.std(ddof=1))
+    rms = float(np.sqrt(np.mean(e ** 2)))
+    return {"estimator": name, "K": k, "mean": float(x.mean()), "mean_quoted": float(e.mean()),
+            "observed_sd": sd, "ratio": sd / rms, "chi2": chi2, "dof": k - 1,
+            "p_value": float(sps.chi2.sf(chi2, k - 1))}
+
+
+def _print(rows) -> None:
+    print(f"{'estimator':<46} {'K':>3} {'mean':>11} {'mean quoted':>12} {'observed SD':>12} "
+          f"{'ratio':>6} {'chi2/dof':>10} {'p':>7}")
+    for r in rows:
+        if "chi2" not in r:
+            print(f"{r['estimator']:<46} {r['K']:>3}  (too few finite estimates)")
+            continue
+        print(f"{r['estimator']:<46} {r['K']:>3} {r['mean']:>11.5g} {r['mean_quoted']:>12.3g} "
+              f"{r['observed_sd']:>12.3g} {r['ratio']:>6.2f} "
+              f"{r['chi2']:>6.1f}/{r['dof']:<3d} {r['p_value']:>7.3f}")
+
+
+# --------------------------------------------------------------------------- percolation
+
+def _percolation_data(cache: Path, sizes, samples: int, seeds, boundary: str, opts,
+                      cached_only: bool = False):
+    out = {}
+    for s in seeds:
+        files = [cache / f"perc_{boundary}_L{L}_n{samples}_s{s}.npy" for L in sizes]
+        if cached_only and not all(f.exists() for f in files):
+            continue
+        out[s] = {}
+        for L, f in zip(sizes, files):
+            if not f.exists():
+                t0 = time.perf_counter()
+                ens = rigidity.sweep_ensemble(L, samples, s, boundary=boundary, options=opts)
+                np.save(f, ens.thresholds)
+                print(f"  [percolation] seed {s} L {L}: {time.perf_counter() - t0:.1f} s",
+                      flush=True)
+            out[s][L] = np.load(f)
+    return out
+
+
+def _old_fss(th_by_size, seed):
+    """main before issue 25: the paired bootstrap's SD, 400 resamples (kept for the table)."""
+    from isostat.rigidity.percolation import _fss_fit
+    sizes = sorted(th_by_size)
+    th = [th_by_size[L] for L in sizes]
+    fit = _fss_fit(sizes, th)
+    bs = istats.bootstrap_groups(lambda *t: np.array(_fss_fit(sizes, t)[4:6]), *th,
+                                 n_boot=400, seed=seed)
+    return fit[5], float(bs.err[1]), 1.0 / fit[4], float(bs.err[0]) * fit[4] ** -2
+
+
+def percolation(args, cache: Path) -> list[dict]:
+    sizes = [int(x) for x in args.sizes.split(",")]
+    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
+    opts = EnsembleOptions(workers=args.workers)
+    data = _percolation_data(cache, sizes, args.perc_samples, seeds, args.boundary, opts,
+                             args.cached_only)
+    seeds = sorted(data)
+    old_pc, old_pe, old_nu, old_ne = [], [], [], []
+    new_pc, new_pe, new_nu, new_ne, trusted = [], [], [], [], []
+    for s in seeds:
+        a, ae, n, ne = _old_fss(data[s], s)
+        old_pc.append(a), old_pe.append(ae), old_nu.append(n), old_ne.append(ne)
+        f = rigidity.finite_size_scaling(data[s], boundary=args.boundary, seed=s)
+        new_pc.append(f.p_c), new_pe.append(f.p_c_error), new_nu.append(f.nu)
+        new_ne.append(f.nu_error), trusted.append(f.trusted)
+    tag = f"L={args.sizes} N={args.perc_samples} {args.boundary}"
+    print(f"percolation {tag}: trusted (new) in {sum(trusted)} of {len(trusted)} runs")
+    return [_table_row(f"p_c old ({tag})", old_pc, old_pe),
+            _table_row("p_c new", new_pc, new_pe),
+            _table_row("nu old", old_nu, old_ne),
+            _table_row("nu new", new_nu, new_ne)]
+
+
+# --------------------------------------------------------------------------- susceptibility
+
+def susceptibility(args, cache: Path) -> list[dict]:
+    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
+    old_v, old_e, new_v, new_e = [], [], [], []
+    for s in seeds:
+        f = cache / f"sus_W{args.width}_H{args.height}_n{args.samples}_s{s}.npy"
+        if args.cached_only and not f.exists():
+            continue
+        if not f.exists():
+            t0 = time.perf_counter()
+            task = lattice.SusceptibilityTask(args.width, args.height)
+            res = ensemble.run_ensemble(task, args.samples, s,
+                                        options=EnsembleOptions(workers=args.workers))
+            np.save(f, np.asarray(res.data["log10_Dy"], dtype=float))
+            print(f"  [susceptibility] seed {s}: {time.perf_counter() - t0:.1f} s", flush=True)
+        lv = np.load(f)
+        dy = istats.summarize_log_values(lv)
+        old_v.append(dy.log10_mean)
+        old_e.append(10.0 ** (dy.log10_sem - dy.log10_mean) / math.log(10.0))
+        est = istats.log10_mean_error(lv, seed=s)
+        new_v.append(est.value), new_e.append(est.err)
+    tag = f"{args.width}x{args.height} N={args.samples}"
+    return [_table_row(f"log10<D_y> old, delta method ({tag})", old_v, old_e),
+            _table_row("log10<D_y> new", new_v, new_e)]
+
+
+ESTIMATORS = {"percolation": percolation, "susceptibility": susceptibility}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("which", choices=[*ESTIMATORS, "all"])
+    ap.add_argument("--seeds", type=int, default=8, help="independent master seeds K")
+    ap.add_argument("--first-seed", type=int, default=11)
+    ap.add_argument("--sizes", default="16,32,64,128", help="percolation sizes")
+    ap.add_argument("--perc-samples", type=int, default=300, help="percolation samples per size")
+    ap.add_argument("--boundary", default="periodic")
+    ap.add_argument("--width", type=int, default=70)
+    ap.add_argument("--height", type=int, default=70)
+    ap.add_argument("--samples", type=int, default=500, help="susceptibility samples")
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--cache", type=Path, default=Path("benchmarks/out/validate_errors"))
+    ap.add_argument("--cached-only", action="store_true",
+                    help="evaluate only the seeds already in --cache (compute nothing)")
+    ap.add_argument("--json", type=Path, help="write the table as JSON")
+    args = ap.parse_args(argv)
+    args.cache.mkdir(parents=True, exist_ok=True)
+    names = list(ESTIMATORS) if args.which == "all" else [args.which]
+    rows = []
+    for n in names:
+        rows += ESTIMATORS[n](args, args.cache)
+    print()
+    _print(rows)
+    if args.json:
+        args.json.write_text(json.dumps(rows, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
