@@ -119,10 +119,26 @@ def percolation(args, cache: Path) -> list[dict]:
         new_ne.append(f.nu_error), trusted.append(f.trusted)
     tag = f"L={args.sizes} N={args.perc_samples} {args.boundary}"
     print(f"percolation {tag}: trusted (new) in {sum(trusted)} of {len(trusted)} runs")
-    return [_table_row(f"p_c old ({tag})", old_pc, old_pe),
+    rows = [_table_row(f"p_c old ({tag})", old_pc, old_pe),
             _table_row("p_c new", new_pc, new_pe),
             _table_row("nu old", old_nu, old_ne),
             _table_row("nu new", new_nu, new_ne)]
+    if args.pool_replicas:
+        # Many more "independent runs" than seeds: N thresholds per size drawn from the pool
+        # of every seed's real thresholds (their true, non-Gaussian distribution), fitted and
+        # bootstrapped as a run would be.  Tests the estimator, not the generator.
+        pool = {L: np.concatenate([data[s][L] for s in seeds]) for L in sizes}
+        rng = np.random.default_rng(2025)
+        pc, pe, nu, ne = [], [], [], []
+        for r in range(args.pool_replicas):
+            th = {L: pool[L][rng.integers(0, len(pool[L]), args.perc_samples)] for L in sizes}
+            f = rigidity.finite_size_scaling(th, boundary=args.boundary, bootstrap=200, seed=r)
+            pc.append(f.p_c), pe.append(f.p_c_error), nu.append(f.nu), ne.append(f.nu_error)
+        n_pool = {L: len(pool[L]) for L in sizes}
+        rows += [_table_row(f"p_c, {args.pool_replicas} replicas from the pool {n_pool}",
+                            pc, pe),
+                 _table_row("nu, the same replicas", nu, ne)]
+    return rows
 
 
 # --------------------------------------------------------------------------- susceptibility
@@ -168,6 +184,9 @@ def main(argv=None) -> int:
     ap.add_argument("--samples", type=int, default=500, help="susceptibility samples")
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--cache", type=Path, default=Path("benchmarks/out/validate_errors"))
+    ap.add_argument("--pool-replicas", type=int, default=0,
+                    help="percolation: also fit this many replicas drawn from the pooled "
+                         "thresholds of all seeds")
     ap.add_argument("--cached-only", action="store_true",
                     help="evaluate only the seeds already in --cache (compute nothing)")
     ap.add_argument("--json", type=Path, help="write the table as JSON")

@@ -58,6 +58,10 @@ PRESETS = {
               "weight_sizes": [1e-4, 1e-2, 1e-1], "radius_sizes": [1e-4, 1e-3], "seed": 11},
 }
 
+#: Panels (e, f): curves whose every point lies within this fraction of the panel's range of
+#: another's are said to coincide in the legend (they would hide under one another).
+COINCIDE_FRACTION = 0.005
+
 _FIELDS = ("log10_critical", "critical_depth", "n_marginal", "rearranged_sites",
            "rearranged_depth", "rearranged_extent", "loaded_sites", "loaded_depth", "exact",
            "converged")
@@ -309,9 +313,21 @@ def plot(workdir: Path) -> Path:
     marks = [("o", "-", 9), ("s", "--", 6.5), ("^", ":", 4.5), ("D", "-.", 3.5)]
     for z, col in ((ex, (0, 1)), (fx, (3, 4))):
         values = [np.asarray(rows[:, col[0]], dtype=float) for _, rows in curves]
+        finite = np.concatenate([v[np.isfinite(v)] for v in values] + [np.zeros(1)])
+        # "coincide": every point within 0.5 % of the panel's range (under one marker)
+        tol = COINCIDE_FRACTION * max(float(np.ptp(finite)), 1e-300)
+
+        def coincide(u, v):
+            both = np.isfinite(u) & np.isfinite(v)
+            return (np.array_equal(np.isfinite(u), np.isfinite(v))
+                    and bool(np.all(np.abs(u[both] - v[both]) <= tol)))
+
         for j, ((kind, size), rows) in enumerate(curves):
-            same = [f"{k2} {s2:g}" for i, ((k2, s2), _) in enumerate(curves)
-                    if i != j and np.array_equal(values[i], values[j], equal_nan=True)]
+            same = []
+            for i, ((k2, s2), _) in enumerate(curves):
+                if i != j and coincide(values[i], values[j]):
+                    d = float(np.nanmax(np.abs(values[i] - values[j]), initial=0.0))
+                    same.append(f"{k2} {s2:g}" + (f", largest difference {d:.1g}" if d else ""))
             mk, ls, ms = marks[j % len(marks)]
             z.errorbar(K, rows[:, col[0]], yerr=np.nan_to_num(rows[:, col[1]]), fmt=mk + ls,
                        color=f"C{j}", ms=ms, mfc="none" if j else f"C{j}", capsize=3,

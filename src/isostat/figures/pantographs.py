@@ -232,7 +232,7 @@ def _draw(ax, a, m, prefix: str, *, blocked: bool, arrow_scale: float = 0.4):
     mov = np.flatnonzero(np.hypot(u[:, 0], u[:, 1]) > 1e-9)
     ax.quiver(pos[mov, 0], pos[mov, 1], u[mov, 0], u[mov, 1], angles="xy", scale_units="xy",
               scale=1.0 / arrow_scale, color="#2ca02c", width=0.006, zorder=5,
-              label=f"displacement (×{arrow_scale:g} bond lengths per ε)")
+              label=f"displacement, drawn ×{arrow_scale:g} per ε")
     ia, ra = d["site_A"]
     xa, ya = pos[ra * W + ia]
     ax.scatter([xa], [ya], s=170, facecolors="none", edgecolors="#ff7f0e", linewidths=2.0,
@@ -256,6 +256,7 @@ def plot(workdir: Path) -> Path:
     fig = plt.figure(figsize=(17, 14))
     gs = fig.add_gridspec(3, 6, height_ratios=[1.0, 1.0, 1.1])
     letters = iter("abcdefg")
+    handles = {}
     for row, (prefix, vertical) in enumerate(_DEMOS):
         d = m[prefix]
         kind = "vertical" if vertical else "smallest"
@@ -271,15 +272,17 @@ def plot(workdir: Path) -> Path:
                      f"δy_A = {d['blocked_dy_A']:.3g} ε\n(elastic solve, k = 1; B stretches "
                      f"{d['blocked_dl_B']:.3g} ε; {d['n_stressed_bonds']} bonds stressed)",
                      fontsize=9)
-        # One legend per row, in the gap between the free and the blocked panel.
-        handles = {}
+        # One legend for both rows, above the figure (in the gap between the panels it ran
+        # into the next panel's axis label where the networks are wide)
         for axis in (ax, bx):
             for hd, lb in zip(*axis.get_legend_handles_labels()):
                 handles.setdefault(lb, hd)
-        ax.legend(list(handles.values()), list(handles), loc="center left",
-                  bbox_to_anchor=(1.01, 0.5), fontsize=7, framealpha=0.9)
         note_samples(ax, "one constructed network (exact)", loc="upper left")
         note_samples(bx, "one constructed network (elastic solve)", loc="upper left")
+
+    fig.legend(list(handles.values()), list(handles), loc="lower center",
+               bbox_to_anchor=(0.5, 1.0), ncol=len(handles), fontsize=9, frameon=False,
+               title="panels (a)–(d)", title_fontsize=9)
 
     amp = m["amp"]
     ex = fig.add_subplot(gs[2, :2])

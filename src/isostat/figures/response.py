@@ -336,7 +336,9 @@ def plot(workdir: Path) -> Path:
                  "bond tensile (linear response)", fontsize=9)
     h1, l1 = dx.get_legend_handles_labels()
     h2, l2 = sx.get_legend_handles_labels()
-    dx.legend(h1 + h2, l1 + l2, fontsize=8, loc="lower left")
+    # below the panel: inside, every corner holds data of one axis or the other
+    sx.legend(h1 + h2, l1 + l2, fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.14),
+              ncol=2, frameon=False)
     note_samples(dx, f"n = {n} realisations per H", loc="upper right")
 
     # (e) P(f / <f>)
@@ -389,10 +391,11 @@ def plot(workdir: Path) -> Path:
     fx.xaxis.set_major_formatter(ScalarFormatter())
     fx.xaxis.set_minor_formatter(NullFormatter())
     l1, l2 = fx.get_legend_handles_labels(), fx2.get_legend_handles_labels()
-    fx.legend(l1[0] + l2[0], l1[1] + l2[1], fontsize=7, loc="upper center")
+    # the ensemble size in the legend's title: a corner box sat on the first marker
+    fx.legend(l1[0] + l2[0], l1[1] + l2[1], fontsize=7, loc="upper center", title_fontsize=7,
+              title=f"n = {m['force_samples']} realisations; jackknife over "
+                    f"{JACKKNIFE_GROUPS} groups of them")
     fx.set_ylim(0, max(2.6, float(np.nanmax(beta + np.nan_to_num(bse))) + 0.3))
-    note_samples(fx, f"n = {m['force_samples']} realisations; jackknife over "
-                     f"{JACKKNIFE_GROUPS} groups of them", loc="lower left")
 
     return save_figure(fig, workdir)
 

@@ -195,7 +195,7 @@ def plot(workdir: Path) -> Path:
         cx.plot(xx, f["p_c"] + f["amplitude"] * xx, ":", color=col,
                 label=f"{bc} fit: p_c = {f['p_c']:.4f} ± {f['p_c_error']:.4f}, "
                       f"ν = {f['nu']:.2f}")
-    cx.axhline(m["reference"], color="k", lw=0.8)
+    cx.axhline(m["reference"], color="k", lw=0.8, label=f"Jacobs & Thorpe: {m['reference']}")
     cx.set_xlabel("L^(-1/ν)  (ν fitted per boundary from the threshold widths)")
     cx.set_ylabel("mean sample threshold p*(L)")
     cx.set_title("(c) finite-size scaling of the thresholds", fontsize=9)

@@ -1069,7 +1069,7 @@ class FiniteSizeScaling:
     p_chi2_mean, p_chi2_width : float
         chi² upper-tail p-values of the two fits (NaN with two sizes).
     p_c_error_method : str
-        How ``p_c_error`` (and ``inv_nu_error``) were obtained.
+        How ``p_c_error`` (and ``inv_nu_error``, ``nu_error``) were obtained.
     warnings : tuple of str
         Why the fit is not trusted (empty when it is).
     reference, reference_error : float
@@ -1154,20 +1154,23 @@ def finite_size_scaling(thresholds_by_size: dict, *, boundary: str = "open",
 
     def statistic(*t):
         fit = _fss_fit(sizes, t)
+        # ν itself, not only 1/ν: its error from the replicates, not the linearised
+        # inv_nu_error / inv_nu² (0.91 of the scatter of 200 replica runs, issue 25)
+        nu_b = 1.0 / fit[4] if fit[4] != 0 else np.nan
         if not drop:
-            return np.array(fit[4:6])
-        return np.array([fit[4], fit[5], fit[5] - _fss_fit(sizes[1:], t[1:])[5]])
+            return np.array([fit[4], fit[5], nu_b])
+        return np.array([fit[4], fit[5], nu_b, fit[5] - _fss_fit(sizes[1:], t[1:])[5]])
 
     # Joint bootstrap: each resample refits 1/ν (from the widths) and then p_c with that
     # exponent, so ν's uncertainty and its correlation with p_c propagate.  Validated
     # against independent seeds by benchmarks/validate_errors.py (issue 25).
     bs = bootstrap_groups(statistic, *th, n_boot=bootstrap,
                           seed=check_int("seed", seed, minimum=0))
-    inv_nu_err, pc_err = float(bs.err[0]), float(bs.err[1])
-    shift_err = float(bs.err[2]) if drop else float("nan")
+    inv_nu_err, pc_err, nu_err = float(bs.err[0]), float(bs.err[1]), float(bs.err[2])
+    shift_err = float(bs.err[3]) if drop else float("nan")
     paired = len({len(t) for t in th}) == 1
     method = (f"{'paired' if paired else 'per-size'} bootstrap over samples ({bootstrap} "
-              "resamples), 1/nu and p_c refitted together in each")
+              "resamples), 1/nu and p_c refitted together in each; standard deviations")
     dof = len(sizes) - 2
     p_m = float(_sps.chi2.sf(chi_m, dof)) if dof > 0 else float("nan")
     p_w = float(_sps.chi2.sf(chi_w, dof)) if dof > 0 else float("nan")
@@ -1195,7 +1198,7 @@ def finite_size_scaling(thresholds_by_size: dict, *, boundary: str = "open",
         warns.append(f"{100 * bs.failed:.1f} % of the bootstrap resamples failed")
     return FiniteSizeScaling(
         sizes=np.array(sizes), mean=mu, mean_error=mu_e, width=sd, width_error=sd_e,
-        inv_nu=inv_nu, inv_nu_error=inv_nu_err, nu=nu, nu_error=inv_nu_err / inv_nu ** 2,
+        inv_nu=inv_nu, inv_nu_error=inv_nu_err, nu=nu, nu_error=nu_err,
         p_c=pc, p_c_error=pc_err, amplitude=amp, chi2_mean=chi_m, chi2_width=chi_w, dof=dof,
         trusted=not warns, p_c_without_smallest=pc_drop, p_c_systematic=abs(pc - pc_drop),
         reference=PC_REFERENCE, reference_error=PC_REFERENCE_ERROR,
