@@ -129,15 +129,17 @@ def percolation(args, cache: Path) -> list[dict]:
         # bootstrapped as a run would be.  Tests the estimator, not the generator.
         pool = {L: np.concatenate([data[s][L] for s in seeds]) for L in sizes}
         rng = np.random.default_rng(2025)
-        pc, pe, nu, ne = [], [], [], []
+        pc, pe, nu, ne, ne_old = [], [], [], [], []
         for r in range(args.pool_replicas):
             th = {L: pool[L][rng.integers(0, len(pool[L]), args.perc_samples)] for L in sizes}
             f = rigidity.finite_size_scaling(th, boundary=args.boundary, bootstrap=200, seed=r)
             pc.append(f.p_c), pe.append(f.p_c_error), nu.append(f.nu), ne.append(f.nu_error)
+            ne_old.append(f.inv_nu_error / f.inv_nu ** 2)     # main's linearised nu_error
         n_pool = {L: len(pool[L]) for L in sizes}
         rows += [_table_row(f"p_c, {args.pool_replicas} replicas from the pool {n_pool}",
                             pc, pe),
-                 _table_row("nu, the same replicas", nu, ne)]
+                 _table_row("nu old (inv_nu_error / inv_nu^2), the same replicas", nu, ne_old),
+                 _table_row("nu new, the same replicas", nu, ne)]
     return rows
 
 
@@ -168,7 +170,77 @@ def susceptibility(args, cache: Path) -> list[dict]:
             _table_row("log10<D_y> new", new_v, new_e)]
 
 
-ESTIMATORS = {"percolation": percolation, "susceptibility": susceptibility}
+# --------------------------------------------------------------------------- distribution θ
+
+def distribution(args, cache: Path) -> list[dict]:
+    """θ of ``isostat distribution`` at the top height: the Poisson-count fit error of the
+    pooled histogram (``theta_err``; the sites of one realisation are correlated) and the
+    bootstrap over realisations (``theta_bootstrap_err``), each against the scatter."""
+    import contextlib
+    import io
+
+    from isostat.cli import main as cli_main
+
+    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
+    W, hs, n = args.dist_width, args.dist_heights, args.dist_samples
+    tag = f"W=H={W} h={hs} N={n}"
+    th, e_poisson, e_boot = [], [], []
+    for s in seeds:
+        f = cache / f"dist_W{W}_h{hs.replace(',', '-')}_n{n}_s{s}.json"
+        if args.cached_only and not f.exists():
+            continue
+        if not f.exists():
+            t0 = time.perf_counter()
+            buf = io.StringIO()
+            with contextlib.redirect_stdout(buf):
+                cli_main(["distribution", "--width", str(W), "--height", str(W), "--heights", hs,
+                          "--samples", str(n), "--seed", str(s), "--json", "--quiet",
+                          "--workers", str(args.workers)])
+            f.write_text(buf.getvalue())
+            print(f"  [distribution] seed {s}: {time.perf_counter() - t0:.1f} s", flush=True)
+        top = json.loads(f.read_text())["heights"][-1]
+        if top["theta"] is None:
+            continue
+        th.append(top["theta"]), e_poisson.append(top["theta_err"])
+        e_boot.append(top["theta_bootstrap_err"])
+    return [_table_row(f"theta, Poisson fit error theta_err ({tag})", th, e_poisson),
+            _table_row("theta, bootstrap theta_bootstrap_err", th, e_boot)]
+
+
+# --------------------------------------------------------------------------- ladder exponent
+
+def ladder(args, cache: Path) -> list[dict]:
+    """The ladder's effective exponent d log ξ / d log O_v (figure 1's fit: O_v = 0.01-0.2,
+    length 400, 60 samples per O_v, one master seed for all O_v, bootstrap 200)."""
+    from isostat.lattice.ladder import decay_exponent, ladder_ensemble
+
+    ovs = (0.01, 0.02, 0.05, 0.1, 0.2)
+    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
+    vals = {"mean": ([], []), "typical": ([], [])}
+    for s in seeds:
+        f = cache / f"ladder_L{args.ladder_length}_n{args.ladder_samples}_s{s}.json"
+        if args.cached_only and not f.exists():
+            continue
+        if not f.exists():
+            t0 = time.perf_counter()
+            ens = [ladder_ensemble(args.ladder_length, ov, args.ladder_samples, s,
+                                   options=EnsembleOptions(workers=args.workers)) for ov in ovs]
+            rec = {}
+            for which in vals:
+                ex = decay_exponent(ens, which=which, max_ov=0.2, n_boot=200, seed=s)
+                rec[which] = [float(ex.value), float(ex.err)]
+            f.write_text(json.dumps(rec))
+            print(f"  [ladder] seed {s}: {time.perf_counter() - t0:.1f} s", flush=True)
+        rec = json.loads(f.read_text())
+        for which, (v, e) in vals.items():
+            v.append(rec[which][0]), e.append(rec[which][1])
+    tag = f"L={args.ladder_length} N={args.ladder_samples}"
+    return [_table_row(f"ladder exponent, mean ({tag})", *vals["mean"]),
+            _table_row("ladder exponent, typical", *vals["typical"])]
+
+
+ESTIMATORS = {"percolation": percolation, "susceptibility": susceptibility,
+              "distribution": distribution, "ladder": ladder}
 
 
 def main(argv=None) -> int:
@@ -182,6 +254,11 @@ def main(argv=None) -> int:
     ap.add_argument("--width", type=int, default=70)
     ap.add_argument("--height", type=int, default=70)
     ap.add_argument("--samples", type=int, default=500, help="susceptibility samples")
+    ap.add_argument("--dist-width", type=int, default=250, help="distribution: W = H")
+    ap.add_argument("--dist-heights", default="150,240", help="distribution: heights h")
+    ap.add_argument("--dist-samples", type=int, default=60, help="distribution samples")
+    ap.add_argument("--ladder-length", type=int, default=400)
+    ap.add_argument("--ladder-samples", type=int, default=60)
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--cache", type=Path, default=Path("benchmarks/out/validate_errors"))
     ap.add_argument("--pool-replicas", type=int, default=0,

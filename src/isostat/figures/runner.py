@@ -357,6 +357,7 @@ _CSS = ("body{font-family:sans-serif;margin:0 auto;padding:1em 2em;max-width:non
         "table{border-collapse:collapse;margin:1em 0}"
         "td,th{border:1px solid #999;padding:.3em .6em;vertical-align:top;text-align:left}"
         "th{background:#eee}td.v{font-weight:bold;white-space:nowrap}"
+        "td[rowspan]{white-space:nowrap}"
         "td.why{font-size:88%;color:#333}")
 
 
