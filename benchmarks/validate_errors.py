@@ -211,32 +211,41 @@ def distribution(args, cache: Path) -> list[dict]:
 
 def ladder(args, cache: Path) -> list[dict]:
     """The ladder's effective exponent d log ξ / d log O_v (figure 1's fit: O_v = 0.01-0.2,
-    length 400, 60 samples per O_v, one master seed for all O_v, bootstrap 200)."""
-    from isostat.lattice.ladder import decay_exponent, ladder_ensemble
+    length 400, 60 samples per O_v, one master seed for all O_v, bootstrap 200), with the
+    fit windows held fixed in the replicates (old) and chosen again in each (new)."""
+    from isostat.lattice.ladder import LadderTask, decay_exponent, summarise_ladder
 
     ovs = (0.01, 0.02, 0.05, 0.1, 0.2)
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
-    vals = {"mean": ([], []), "typical": ([], [])}
+    vals = {k: ([], []) for k in ("mean old", "mean new", "typical old", "typical new")}
+    L, n = args.ladder_length, args.ladder_samples
     for s in seeds:
-        f = cache / f"ladder_L{args.ladder_length}_n{args.ladder_samples}_s{s}.json"
+        f = cache / f"ladder_L{L}_n{n}_s{s}.npz"
         if args.cached_only and not f.exists():
             continue
         if not f.exists():
             t0 = time.perf_counter()
-            ens = [ladder_ensemble(args.ladder_length, ov, args.ladder_samples, s,
-                                   options=EnsembleOptions(workers=args.workers)) for ov in ovs]
-            rec = {}
-            for which in vals:
-                ex = decay_exponent(ens, which=which, max_ov=0.2, n_boot=200, seed=s)
-                rec[which] = [float(ex.value), float(ex.err)]
-            f.write_text(json.dumps(rec))
+            arrays = {}
+            for ov in ovs:
+                res = ensemble.run_ensemble(LadderTask(L, ov), n, s,
+                                            options=EnsembleOptions(workers=args.workers))
+                for k in ("u", "v", "susceptibility", "residual", "trusted"):
+                    arrays[f"{k}_{ov:g}"] = np.asarray(res.data[k])
+            np.savez(f, **arrays)
             print(f"  [ladder] seed {s}: {time.perf_counter() - t0:.1f} s", flush=True)
-        rec = json.loads(f.read_text())
-        for which, (v, e) in vals.items():
-            v.append(rec[which][0]), e.append(rec[which][1])
-    tag = f"L={args.ladder_length} N={args.ladder_samples}"
-    return [_table_row(f"ladder exponent, mean ({tag})", *vals["mean"]),
-            _table_row("ladder exponent, typical", *vals["typical"])]
+        z = np.load(f)
+        ens = [summarise_ladder(L, ov, {k: z[f"{k}_{ov:g}"] for k in
+                                        ("u", "v", "susceptibility", "residual", "trusted")},
+                                seed=s) for ov in ovs]
+        for which in ("mean", "typical"):
+            for tag, rw in (("old", False), ("new", True)):
+                ex = decay_exponent(ens, which=which, max_ov=0.2, n_boot=200, seed=s,
+                                    rewindow=rw)
+                vals[f"{which} {tag}"][0].append(float(ex.value))
+                vals[f"{which} {tag}"][1].append(float(ex.err))
+    tag = f"L={L} N={n}"
+    return [_table_row(f"ladder exponent, {k}" + (f" ({tag})" if i == 0 else ""), *v)
+            for i, (k, v) in enumerate(vals.items())]
 
 
 ESTIMATORS = {"percolation": percolation, "susceptibility": susceptibility,

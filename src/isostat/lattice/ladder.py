@@ -420,7 +420,8 @@ def summarise_ladder(length: int, ov: float, data: dict, *, bootstrap: int = 200
 
 
 def decay_exponent(ensembles, *, which: str = "mean", max_ov: float = 0.2,
-                   n_boot: int = 1000, seed: int = 0):
+                   n_boot: int = 1000, seed: int = 0, max_rel_err: float = 0.2,
+                   rewindow: bool = True):
     """Effective exponent ``d log xi / d log O_v`` over the ensembles with ``O_v <= max_ov``.
 
     A weighted straight line through ``(log O_v, log xi)`` (weights from each
@@ -437,6 +438,12 @@ def decay_exponent(ensembles, *, which: str = "mean", max_ov: float = 0.2,
     which : {"mean", "typical"}
     max_ov : float
     n_boot, seed : int
+    max_rel_err : float
+        The window rule of :func:`ladder_ensemble` (give the value its ensembles used).
+    rewindow : bool
+        Choose each point's fit window again on every replicate (default; the window is
+        part of the estimator).  ``False``: hold the data's windows fixed (the error before
+        issue 25, optimistic).
 
     Returns
     -------
@@ -464,9 +471,20 @@ def decay_exponent(ensembles, *, which: str = "mean", max_ov: float = 0.2,
         with np.errstate(divide="ignore"):
             return _typical(np.log(np.abs(U)))
 
+    def window(e, U, prof):
+        # The fit window is chosen again on every replicate, by the rule that chose it on the
+        # data (summarise_ladder): held fixed, the window's own variation between ensembles is
+        # missing from the error (0.78 of the scatter of 24 master seeds, issue 25).
+        stderr = U.std(axis=0, ddof=1) / math.sqrt(len(U)) if which == "mean" else None
+        return _window(e.x, prof, stderr, 1, int(0.9 * e.length), max_rel_err)
+
     def stat(*profiles):
-        xi = np.array([_fit_profile(e.x, profile(e, U), f.window)
-                       for (e, f), U in zip(rows, profiles)])
+        xi = []
+        for (e, f), U in zip(rows, profiles):
+            prof = profile(e, U)
+            xi.append(_fit_profile(e.x, prof, window(e, U, prof)) if rewindow else
+                      _fit_profile(e.x, prof, f.window))
+        xi = np.array(xi)
         if not np.all(np.isfinite(xi) & (xi > 0)):
             return math.nan
         return weighted_linear_fit(log_ov, np.log(xi), sigma).slope
