@@ -17,11 +17,20 @@ Per-seed data are cached under ``--cache`` (default ``benchmarks/out/validate_er
 with the same arguments only re-evaluates the estimators; a larger ``--seeds`` computes only the
 new seeds.
 
-Usage::
+Usage (the runs behind the CHANGELOG's table; each caches its seeds, ``--cached-only`` only
+re-evaluates)::
 
-    python benchmarks/validate_errors.py percolation --seeds 16
-    python benchmarks/validate_errors.py susceptibility --seeds 16 --width 70 --height 70 --samples 500
-    python benchmarks/validate_errors.py all --seeds 8 --quick
+    python benchmarks/validate_errors.py percolation --seeds 7 --sizes 16,32,64,128 --pool-replicas 200
+    python benchmarks/validate_errors.py percolation --seeds 24 --sizes 8,16,32,64
+    python benchmarks/validate_errors.py susceptibility --seeds 16 --width 70 --height 500 --samples 500
+    python benchmarks/validate_errors.py susceptibility --seeds 24 --width 70 --height 70 --samples 500
+    python benchmarks/validate_errors.py distribution --seeds 10
+    python benchmarks/validate_errors.py ladder --seeds 24
+    python benchmarks/validate_errors.py all --seeds 7 --pool-replicas 200    # one table, defaults
+
+The default sizes are the issue's cases (percolation 16-128 periodic, 300 samples; W = 70,
+H = 500, 500 samples).  Percolation at 16-128 costs about 1-2 min of CPU per seed (L = 128),
+the rest seconds to a minute per seed.
 """
 
 from __future__ import annotations
@@ -261,7 +270,7 @@ def main(argv=None) -> int:
     ap.add_argument("--perc-samples", type=int, default=300, help="percolation samples per size")
     ap.add_argument("--boundary", default="periodic")
     ap.add_argument("--width", type=int, default=70)
-    ap.add_argument("--height", type=int, default=70)
+    ap.add_argument("--height", type=int, default=500)
     ap.add_argument("--samples", type=int, default=500, help="susceptibility samples")
     ap.add_argument("--dist-width", type=int, default=250, help="distribution: W = H")
     ap.add_argument("--dist-heights", default="150,240", help="distribution: heights h")
