@@ -328,16 +328,23 @@ def plot(workdir: Path) -> Path:
                 label=r"median $w_c = f_b / \max_i(-\delta y_i^{(b)})$ (±1σ bootstrap)")
     dx.set_yscale("log")
     dx.axhline(1.0, color="k", lw=0.8, ls=":", label="one grain weight")
-    for hx, mx, fr in zip(H, med, frac):
-        if np.isfinite(mx):
-            dx.annotate(f"{100 * fr:.0f}%", (hx, mx), xytext=(4, 6), textcoords="offset points",
-                        fontsize=7, color="C3")
+    # the share of samples with w_c < w on its own axis (labels beside the markers sat on
+    # the neighbouring markers at H = 12, 24, 50)
+    sx = dx.twinx()
+    sx.plot(H, 100 * np.asarray(frac), "D--", color="0.35", ms=4, lw=0.9, mfc="white",
+            label="share of samples with $w_c < w$ (right axis)")
+    sx.set_ylim(0, 100)
+    sx.set_ylabel("share of samples with $w_c < w$ (%)", color="0.35")
+    sx.grid(False)
     dx.set_xlabel("system height H (rows)")
     dx.set_ylabel(r"overload at one site making $b$ tensile, $w_c$  (units of w)")
     dx.set_title("(d) instability: smallest single-site overload that makes the stretched\n"
-                 "bond tensile (labels: share of samples with w_c < w; linear response)",
-                 fontsize=9)
-    dx.legend(fontsize=8, loc="lower left")
+                 "bond tensile (linear response)", fontsize=9)
+    h1, l1 = dx.get_legend_handles_labels()
+    h2, l2 = sx.get_legend_handles_labels()
+    # below the panel: inside, every corner holds data of one axis or the other
+    sx.legend(h1 + h2, l1 + l2, fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.14),
+              ncol=2, frameon=False)
     note_samples(dx, f"n = {n} realisations per H", loc="upper right")
 
     # (e) P(f / <f>)
@@ -390,10 +397,11 @@ def plot(workdir: Path) -> Path:
     fx.xaxis.set_major_formatter(ScalarFormatter())
     fx.xaxis.set_minor_formatter(NullFormatter())
     l1, l2 = fx.get_legend_handles_labels(), fx2.get_legend_handles_labels()
-    fx.legend(l1[0] + l2[0], l1[1] + l2[1], fontsize=7, loc="upper center")
+    # the ensemble size in the legend's title: a corner box sat on the first marker
+    fx.legend(l1[0] + l2[0], l1[1] + l2[1], fontsize=7, loc="upper center", title_fontsize=7,
+              title=f"n = {m['force_samples']} realisations; jackknife over "
+                    f"{JACKKNIFE_GROUPS} groups of them")
     fx.set_ylim(0, max(2.6, float(np.nanmax(beta + np.nan_to_num(bse))) + 0.3))
-    note_samples(fx, f"n = {m['force_samples']} realisations; jackknife over "
-                     f"{JACKKNIFE_GROUPS} groups of them", loc="lower left")
 
     return save_figure(fig, workdir)
 
