@@ -21,7 +21,7 @@ import numpy as np
 
 from isostat.ensemble.engine import EnsembleJob, run_ensembles
 from isostat.figures import claims as C
-from isostat.figures._estimate import ensemble, network_bytes, total
+from isostat.figures._estimate import ensemble, total
 from isostat.figures._style import note_samples, pyplot, save_figure
 from isostat.figures.data import load_data, save_data
 from isostat.lattice import observables
