@@ -31,7 +31,7 @@ the two equal).  Standard library only: importing it costs nothing.
 from __future__ import annotations
 
 __all__ = ["SCHEMA_VERSION", "SCHEMAS", "WARNING_CODES", "DEPRECATED", "schema_for", "validate",
-           "unexplained_nulls", "markdown"]
+           "unexplained_nulls", "undescribed", "fields", "markdown"]
 
 #: Version of the JSON contract (``isostat.cli._common.SCHEMA_VERSION`` repeats it; a test
 #: keeps the two equal).
@@ -109,6 +109,49 @@ _ENSEMBLE = {
     "executor": _t(STR, "where the samples ran: auto, serial, processes, dask"),
     "computed_blocks": _t(INT, "sample blocks computed in this invocation"),
     "resumed_blocks": _t(INT, "sample blocks read back from --resume"),
+}
+
+
+#: The isostaticity count of a disk packing, shared by ``packing`` and ``analyze``
+#: (:meth:`isostat.packing.analysis.PackingAnalysis.record`).  Units: mean diameter d,
+#: mean weight w (gravity), contact stiffness k in w/d.
+_COUNT = {
+    "grains": _t(INT, "disks N in the packing, rattlers included"),
+    "contacts": _t(INT, "force-bearing contacts (overlap > 0) among the non-rattler grains, "
+                        "floor contacts included"),
+    "floor_contacts": _t(INT, "of those, contacts with the floor (0 for an isotropic packing)"),
+    "rattlers": _t(INT, "grains with fewer than 2 force-bearing contacts (gravity) or fewer "
+                        "than 3 (isotropic), removed iteratively: they carry no load"),
+    "maxwell_count": _t(INT, "contacts an isostatic network of the n non-rattlers has: 2 n - 1 "
+                             "(gravity: the floor's parallel bars leave the sideways "
+                             "translation; isotropic: 2 n - 2 + 1, translations removed, the "
+                             "box size added) (paper §2.1)"),
+    "excess_contacts": _t(INT, "contacts - maxwell_count: 0 for an isostatic count, > 0 "
+                               "hyperstatic (each excess contact of a rigid network is one "
+                               "self-stress)"),
+    "excess_coordination": _t(NUM, "Δz = 2 excess_contacts / n (n non-rattlers): the "
+                                   "analogue of z - z_iso"),
+    "weak_contacts": _t(INT, "contacts whose force is below 10 force_tol: not resolved by the "
+                             "force tolerance (candidates to open under a small perturbation)"),
+    "mean_overlap": _t(NUM, "mean overlap of the counted contacts (mean diameters)"),
+    "max_overlap": _t(NUM, "largest overlap of the counted contacts (mean diameters)"),
+    "floppy_modes": _t([INT, "null"], "mechanisms besides the declared zero modes (gravity: "
+                                      "the sideways translation; 0 = rigid); null where the "
+                                      "count is not computed (null_reasons says why)"),
+    "isostatic": _t([BOOL, "null"], "no redundant contact and no floppy mode, with at least "
+                                    "one contact (the rigidity count, not the Maxwell count "
+                                    "alone)"),
+    "rigid_clusters": _t([INT, "null"], "rigid clusters of the pebble game on the anchored "
+                                        "contact framework, the floor's included (isotropic: "
+                                        "1 when the network is rigid)"),
+    "max_force_residual": _t(NUM, "max over grains of the net force |F_i|, evaluated afresh "
+                                  "from the positions (units of the mean weight w; isotropic: "
+                                  "of k d)"),
+    "converged": _t(BOOL, "force balance reached: max_force_residual <= force_tol (isotropic: "
+                          "and pressure_residual <= pressure_tol)"),
+    "force_tol": _t(NUM, "force-balance tolerance for 'converged' (units of the mean weight w; "
+                         "isotropic: of k d)"),
+    "seconds": _t(NUM, "wall time of this invocation (s)"),
 }
 
 
@@ -291,14 +334,19 @@ LADDER = _command({
                         "description": "x range of the mean's fit (inclusive)"},
     "decay_length_typical": _t(NUM, "decay length of exp<ln |u(x)|> (bond lengths)"),
     "decay_length_typical_uncertainty": _t(NUM, "bootstrap standard deviation"),
-    "fit_window_typical": {"type": "array", "items": {"type": "integer"}},
+    "fit_window_typical": {"type": "array", "items": {"type": "integer"},
+                           "description": "x range of the typical value's fit (inclusive)"},
     "D_mean": _t(NUM, "<D>, D = sum |delta|^2"),
     "D_sem": _t(NUM, "standard error of D_mean"),
     "D_stderr": _deprecated("D_stderr", NUM),
     "mean_field_decay_length": _t(NUM, "(kappa^2 O_v)^-1/2, continuum mean field"),
     "mean_field_decay_length_discrete": _t(NUM, "lattice mean field"),
     "gap_decay_length": _t(NUM, "-1 / ln(1 - O_v), rare-gap prediction"),
-    "kappa_squared": _t(NUM), "max_residual": _t(NUM), "untrusted_samples": _t(INT),
+    "kappa_squared": _t(NUM, "kappa^2 = 1/3: the restoring stiffness per diagonal on the "
+                             "horizontal displacement u (u'' = kappa^2 O_v u in mean field)"),
+    "max_residual": _t(NUM, "largest relative residual of the realisations' linear solves"),
+    "untrusted_samples": _t(INT, "realisations whose solve failed its trust check (kept in "
+                                 "the averages; a warning says so)"),
 }, ["length", "ov", "samples", "seed", "decay_length_mean", "decay_length_typical", "D_mean",
     "D_sem", "untrusted_samples"], "1-D ladder toy model: decay lengths (model §6).")
 
@@ -312,32 +360,134 @@ _P_ROW = {"type": "object",
                                                   "spanning cluster"),
                          "mean_fraction_error": _t(NUM, "its standard error")}}
 
+_SIZE_ROW = {"type": "object",
+             "required": ["size", "mean", "mean_error", "width", "width_error"],
+             "properties": {
+                 "size": _t(INT, "lattice size L (sites per side)"),
+                 "mean": _t(NUM, "p_av(L): mean of the sample thresholds p* at this size"),
+                 "mean_error": _t(NUM, "its standard error, width / sqrt(samples)"),
+                 "width": _t(NUM, "sigma(L): standard deviation of the sample thresholds"),
+                 "width_error": _t(NUM, "its standard error, width / sqrt(2 (samples - 1))"),
+                 "p_inf_bonds_at_reference": _t(NUM, "P_inf at p = p_c_reference: mean share "
+                                                     "of the lattice's bonds in the spanning "
+                                                     "rigid cluster (0 when none spans), "
+                                                     "canonical ensemble"),
+                 "spanning_probability_at_reference": _t(NUM, "probability that a rigid "
+                                                              "cluster spans at p = "
+                                                              "p_c_reference (canonical)"),
+                 "seconds": _t(NUM, "wall time of this size's sweeps (s)")}}
+
+_FSS = {"type": "object", "description": "--sizes: the finite-size-scaling fit (Jacobs & "
+                                         "Thorpe 1995): p_av(L) = p_c + A L^(-1/nu), sigma(L) "
+                                         "= B L^(-1/nu); bootstrap errors over the samples of "
+                                         "every size, both fits redone",
+        "properties": {
+            "p_c": _t(NUM, "threshold p_c of the infinite lattice (bond fraction)"),
+            "p_c_error": _t(NUM, "its bootstrap standard deviation (statistical only)"),
+            "nu": _t(NUM, "correlation-length exponent nu = 1 / inv_nu"),
+            "nu_error": _t(NUM, "its bootstrap standard deviation"),
+            "inv_nu": _t(NUM, "1/nu: minus the slope of log sigma(L) against log L"),
+            "inv_nu_error": _t(NUM, "its bootstrap standard deviation"),
+            "amplitude": _t(NUM, "A of p_av(L) = p_c + A L^(-1/nu): its sign says from which "
+                                 "side p_av approaches p_c"),
+            "chi2_mean": _t(NUM, "weighted chi^2 of the p_av(L) fit (dof degrees of freedom)"),
+            "chi2_width": _t(NUM, "weighted chi^2 of the sigma(L) fit"),
+            "dof": _t(INT, "degrees of freedom of each fit: sizes - 2"),
+            "trusted": _t(BOOL, "at least 4 sizes (dof >= 2) and both chi^2 / dof < 3: with "
+                                "fewer sizes nothing tests the scaling form"),
+            "p_c_without_smallest": _t(NUM, "the same fit without the smallest size (null with "
+                                            "fewer than 4 sizes)"),
+            "p_c_systematic": _t(NUM, "|p_c - p_c_without_smallest|: a gauge of the "
+                                      "corrections to scaling that p_c_error does not contain "
+                                      "(null with fewer than 4 sizes)")}}
+
 PERCOLATION = _command({
-    "size": _t(INT, "lattice size L"), "samples": _t(INT), "seed": _t(INT),
-    "boundary": _t(STR), "spanning": _t(STR), "fraction_of": _t(STR),
-    "p_c_reference": _t(NUM, "published threshold"),
-    "results": {"type": "array", "items": _P_ROW, "description": "one row per p"},
-    "seconds": _t(NUM),
-}, ["size", "samples", "seed"], "Rigidity percolation of the triangular lattice (`results`: "
-    "one row per p in the --p mode).")
+    "size": _t(INT, "lattice size L, sites per side (--sweep with --sizes: the largest, or "
+                    "--size)"),
+    "samples": _t(INT, "lattices per p (--p) or per size (--sweep)"),
+    "seed": _t(INT, "master seed"),
+    "boundary": _t(STR, "open (spanning: bottom to top) or periodic (spanning: wrapping; "
+                        "--sweep only)", enum=["open", "periodic"]),
+    "spanning": _t(STR, "what counts as spanning, in words"),
+    "fraction_of": _t(STR, "--p: what mean_fraction is a fraction of"),
+    "p_c_reference": _t(NUM, "published threshold p_c = 0.6602 (Jacobs & Thorpe 1995), bond "
+                             "fraction"),
+    "p_c_reference_error": _t(NUM, "its published error (0.0004)"),
+    "results": {"type": "array", "items": _P_ROW, "description": "--p: one row per p"},
+    "thresholds": dict(_NUMS, description="--sweep: each sample's threshold p* = n*/m at "
+                                          "`size` (n* bonds inserted when a rigid cluster "
+                                          "first spans, m all lattice bonds)"),
+    "threshold_unit": _t(STR, "--sweep: the unit of the thresholds, in words"),
+    "n_lattice_bonds": _t(INT, "--sweep: m, the bonds of the full L x L lattice"),
+    "pc_estimate": _t(NUM, "--sweep: the estimate of p_c: the mean threshold at `size` "
+                           "(finite-size biased), or with --sizes the finite-size-scaling "
+                           "p_c"),
+    "pc_error": _t(NUM, "--sweep: its standard error (the mean's, or the scaling fit's "
+                        "bootstrap error)"),
+    "pc_method": _t(STR, "--sweep: how pc_estimate was obtained, in words"),
+    "by_size": {"type": "array", "items": _SIZE_ROW,
+                "description": "--sweep: one row per size, the threshold statistics"},
+    "sizes": dict(_INTS, description="--sizes: the sizes L of the finite-size-scaling fit"),
+    "thresholds_by_size": {"type": "object", "additionalProperties": _NUMS,
+                           "description": "--sizes: size L (as a string) -> each sample's "
+                                          "threshold p* at that size"},
+    "fss": _FSS,
+    "seconds": _t(NUM, "wall time of this invocation (s)"),
+}, ["size", "samples", "seed"], "Rigidity percolation of the bond-diluted triangular lattice "
+    "(`results`: one row per p in the --p mode; `thresholds`, `by_size` and with --sizes `fss` "
+    "in the --sweep mode).")
+
+_RIGIDITY_COUNT = {
+    "type": ["object", "null"],
+    "description": "--rigidity: the rigidity count of the contact network at the actual "
+                   "positions (null: no non-rattler grain)",
+    "properties": {
+        "n_independent": _t(INT, "rank of the compatibility matrix (independent contacts)"),
+        "n_redundant": _t(INT, "contacts - rank: self-stresses (redundant contacts)"),
+        "floppy_modes": _t(INT, "mechanisms beyond the declared zero modes"),
+        "isostatic": _t(BOOL, "no redundant contact and no floppy mode"),
+        "rigid": _t(BOOL, "no floppy mode"),
+        "zero_modes": _t(INT, "declared zero modes, not floppy (gravity: 1, the sideways "
+                              "translation; isotropic: 2, the two translations)"),
+        "method": _t(STR, "which route gave the rank: exact-rank (rational arithmetic at the "
+                          "actual positions) or anchored-pebble-game (generic positions, "
+                          "large piles)")}}
 
 PACKING = _command({
-    "grains": _t(INT, "disks N"), "stiffness": _t(NUM, "contact stiffness (weight / diameter)"),
-    "load_ratio": _t(NUM, "weight / (stiffness x diameter)"),
-    "polydispersity": _t(NUM), "width": _t(NUM, "lateral period (diameters)"),
-    "seed": _t(INT), "contacts": _t(INT, "force-bearing contacts"),
-    "floor_contacts": _t(INT), "maxwell_count": _t(INT, "2 n - 1 of the non-rattlers"),
-    "rattlers": _t(INT), "excess_contacts": _t(INT), "excess_coordination": _t(NUM),
-    "weak_contacts": _t(INT), "mean_overlap": _t(NUM, "diameters"),
-    "max_overlap": _t(NUM, "diameters"), "force_tol": _t(NUM, "units of the mean weight"),
-    "max_force_residual": _t(NUM, "units of the mean weight"), "converged": _t(BOOL),
-    "steps": _t(INT), "seconds": _t(NUM),
+    **_COUNT,
+    "stiffness": _t(NUM, "contact stiffness k (units of w/d: mean weight per mean diameter)"),
+    "load_ratio": _t(NUM, "w / (k d): the typical overlap a grain's weight makes; stiff "
+                          "grains have load_ratio -> 0 (paper §2.1); null for isotropic"),
+    "polydispersity": _t(NUM, "relative standard deviation of the disk diameters"),
+    "width": _t(NUM, "lateral period (mean diameters); isotropic: the side of the square box"),
+    "seed": _t(INT, "realisation seed"),
+    "steps": _t(INT, "FIRE minimisation steps taken"),
     "reason": _t([STR, "null"], "why the packing is not converged (null when it is)"),
     "engine": _t(STR, "relaxation engine: isostat or lammps", enum=["isostat", "lammps"]),
-    "redundant_bonds": _t([INT, "null"], "pebble game (isotropic: exact rank)"),
-    "floppy_modes": _t([INT, "null"]),
-    "isostatic": _t([BOOL, "null"]), "rigid_clusters": _t([INT, "null"]),
-    "rigidity": {"type": ["object", "null"], "description": "pebble-game counts (--rigidity)"},
+    "mpi_ranks": _t(INT, "--engine lammps: MPI ranks LAMMPS ran on"),
+    "redundant_bonds": _t([INT, "null"], "self-stresses of the contact network: pebble game "
+                                         "on the anchored framework, or the exact rank "
+                                         "(isotropic)"),
+    "rigidity": _RIGIDITY_COUNT,
+    "perturbation": _t(STR, "--perturb-weight/--perturb-radius: which perturbation of the top "
+                            "grain (paper §4.1)", enum=["weight", "radius"]),
+    "perturbation_size": _t(NUM, "extra weight (units of w) or relative diameter change "
+                                 "Δd / d"),
+    "perturbed_grain": _t(INT, "index of the perturbed grain (the top grain)"),
+    "contacts_opened": _t(INT, "load-bearing contacts lost by the re-relaxation, against the "
+                               "unperturbed re-relaxed state (the null control)"),
+    "contacts_formed": _t(INT, "load-bearing contacts gained"),
+    "max_displacement": _t(NUM, "max_i |Δx_i| over grains (mean diameters)"),
+    "perturbation_reach": _t(NUM, "largest distance from the perturbed grain of a contact "
+                                  "opened or formed (mean diameters; 0 when none changed)"),
+    "displacement_amplification": _t(NUM, "max_displacement over the perturbation's own "
+                                          "elastic scale (Δw / k for a weight, |Δd| / 2 for a "
+                                          "radius): >> 1 is the anomalous response"),
+    "null_control_changes": _t(INT, "contacts that differ between the packing and its "
+                                    "re-relaxation without perturbation (minimiser noise; "
+                                    "not counted above)"),
+    "perturbed_max_force_residual": _t(NUM, "max_i |F_i| after the re-relaxation (units of w)"),
+    "perturbed_converged": _t(BOOL, "the re-relaxation met force_tol"),
     "protocol": _t(STR, "isotropic (absent: gravity)", enum=["isotropic"]),
     "contact": _t(STR, "isotropic: contact law", enum=["harmonic", "hertz"]),
     "mixture": _t(STR, "isotropic: diameter mixture", enum=["bidisperse", "polydisperse"]),
@@ -377,19 +527,58 @@ PACKING = _command({
     "periodic box) and its isostaticity count (paper §2.1).")
 
 ANALYZE = _command({
-    "file": _t(STR), "format": _t(STR), "stiffness": _t(NUM, "weight / diameter, if known"),
-    "width": _t(NUM, "lateral period (diameters)"), "overlap_tol": _t(NUM, "mean diameters"),
-    "contacts_source": _t(STR, "geometry or forces"), "residual_source": _t(STR),
-    "timestep": _t([INT, "null"], "LAMMPS dump timestep"), "force_tol": _t(NUM),
-    "converged": _t(BOOL), "grains": _t(INT), "contacts": _t(INT),
-    "floor_contacts": _t(INT), "rattlers": _t(INT), "maxwell_count": _t(INT),
-    "excess_contacts": _t(INT), "excess_coordination": _t(NUM), "weak_contacts": _t(INT),
-    "mean_overlap": _t(NUM), "max_overlap": _t(NUM),
-    "redundant_bonds": _t([INT, "null"], "pebble game (isotropic: exact rank, null above its "
-                                         "grain limit)"),
-    "floppy_modes": _t([INT, "null"]), "isostatic": _t([BOOL, "null"]),
-    "rigid_clusters": _t([INT, "null"]),
-    "max_force_residual": _t(NUM), "seconds": _t(NUM),
+    **_COUNT,
+    "file": _t(STR, "the file read, as given"),
+    "format": _t(STR, "the format actually read (lammps-dump, lammps-data, csv, npz, xyz, "
+                      "gsd)"),
+    "stiffness": _t(NUM, "contact stiffness k (units of w/d), from the file, the force dump or "
+                         "--stiffness (null when unknown)"),
+    "width": _t(NUM, "lateral period (mean diameters)"),
+    "overlap_tol": _t(NUM, "overlap above which two grains are in contact (mean diameters)"),
+    "contacts_source": _t(STR, "where the contact list comes from: geometry (overlaps) or "
+                               "force-dump (--forces)", enum=["geometry", "force-dump"]),
+    "residual_source": _t(STR, "where max_force_residual comes from: geometry (isostat's "
+                               "contact law at the file's positions), file-forces (the file's "
+                               "per-atom fx fy) or none", enum=["geometry", "file-forces",
+                                                                "none"]),
+    "timestep": _t([INT, "null"], "LAMMPS time step of the frame read (null for other "
+                                  "formats)"),
+    "dump_pairs": _t(INT, "--forces: grain-grain pairs the force dump lists with a positive "
+                          "force"),
+    "geometric_pairs": _t(INT, "--forces: grain-grain pairs whose overlap exceeds overlap_tol"),
+    "marginal_pairs": _t(INT, "--forces: pairs in only one of the two lists whose overlap is "
+                              "within the tolerance of 0 (undecidable at the printed "
+                              "precision)"),
+    "max_force_mismatch": _t(NUM, "--forces: max |f_dump - k δ| over the common pairs (units "
+                                  "of w; null without a stiffness)"),
+    "redundant_bonds": _t([INT, "null"], "self-stresses of the contact network: pebble game "
+                                         "on the anchored framework (isotropic: exact rank, "
+                                         "null above its grain limit)"),
+    "susceptibility": _t(NUM, "--susceptibility: D = sum_i |u_i|^2 of the non-rattler grains' "
+                              "elastic displacements for a unit upward shift of one floor "
+                              "contact (model §5; mean diameters squared)"),
+    "susceptibility_y": _t(NUM, "--susceptibility: D_y = sum_i u_y,i^2, the vertical part"),
+    "solver": _t(STR, "--susceptibility: the elastic method that ran (e.g. direct:cholmod, "
+                      "dense)"),
+    "overconstrained_regions": _t(INT, "--regions: overconstrained regions (Laman circuits), "
+                                       "one per redundant contact"),
+    "overconstrained_bonds": _t(INT, "--regions: contacts in the union of those regions "
+                                     "(they carry self-stress)"),
+    "largest_region": _t(INT, "--regions: contacts in the largest region"),
+    "regions_reaching_floor": _t(INT, "--regions: regions that include a floor contact"),
+    "bulk_modulus_fixed_box": _t([NUM, "null"], "isotropic: B - P/2, as isostat packing "
+                                                "--protocol isotropic"),
+    "shear_modulus_fixed_box": _t([NUM, "null"], "isotropic: G + P/2, as isostat packing "
+                                                 "--protocol isotropic"),
+    "bulk_modulus_unstressed": _t([NUM, "null"], "isotropic: B of the contact network at rest "
+                                                 "(stiffness term only)"),
+    "shear_modulus_unstressed": _t([NUM, "null"], "isotropic: G of the contact network at rest "
+                                                  "(stiffness term only)"),
+    "shear_pure": _t([NUM, "null"], "isotropic: G for pure shear diag(1/2, -1/2)"),
+    "shear_simple": _t([NUM, "null"], "isotropic: G for simple shear [[0, 1/2], [1/2, 0]]"),
+    "unstable_modes": _t([INT, "null"], "isotropic: negative eigenvalues of the fixed-box "
+                                        "Hessian besides the translations (0: a stable "
+                                        "packing; -1: not counted)"),
     "protocol": _t(STR, "how the file is read: gravity (a pile on a floor, periodic in x) or "
                         "isotropic (a square box periodic in x and y): --protocol, else the "
                         "file's metadata, else the format's default",
@@ -494,45 +683,120 @@ ANALYZE = _command({
     "The contact network of a packing read from a file (the same counts as packing).")
 
 NETWORK = _command({
-    "width": _t(INT), "height": _t(INT), "ov": _t(NUM), "p_sym": _t(NUM), "seed": _t(INT),
-    "bonds": _t(INT), "overconstrained_sites": _t(INT), "S": _t(INT), "L": _t(INT),
-    "R": _t(INT), "total_weight": _t(NUM), "boundary_reaction": _t(NUM),
-    "max_force": _t(NUM), "Dy": _t(NUM), "D": _t(NUM), "out": _t(STR), "png": _t(STR),
+    "width": _t(INT, "sites per row W (periodic)"),
+    "height": _t(INT, "rows H in all, boundary rows 0-1 included"),
+    "ov": _t(NUM, "density of overconstraints O_v: probability that a site is supported by "
+                  "all three bonds below it (model §3)"),
+    "p_sym": _t(NUM, "probability of configuration S among the isostatic ones"),
+    "seed": _t(INT, "realisation seed"),
+    "bonds": _t(INT, "contact bonds of the network (D, LL, LR bonds in use)"),
+    "overconstrained_sites": _t(INT, "sites with three supporting bonds (each adds one "
+                                     "redundant bond)"),
+    "S": _t(INT, "free sites in configuration S (supported by LL and LR, symmetric)"),
+    "L": _t(INT, "free sites in configuration L (supported by D and LL)"),
+    "R": _t(INT, "free sites in configuration R (supported by D and LR)"),
+    "total_weight": _t(NUM, "sum of the site weights w over the free rows (units of w)"),
+    "boundary_reaction": _t(NUM, "total vertical force the free rows exert on the boundary "
+                                 "rows 0-1; equals total_weight (force balance)"),
+    "max_force": _t(NUM, "largest bond force (units of w; compressive forces are positive)"),
+    "Dy": _t(NUM, "--displacement: D_y = sum of dy^2 over the free sites for a unit shift of "
+                  "boundary site --i0 (model §5)"),
+    "D": _t(NUM, "--displacement: D = sum of |delta|^2 (both components)"),
+    "out": _t(STR, "--out: the .npz network file written"),
+    "png": _t(STR, "--png: the picture written"),
 }, ["width", "height", "ov", "seed", "bonds", "total_weight", "boundary_reaction"],
-    "One generated contact network.")
+    "One generated contact network (model §3).")
 
 RIGIDITY = _command({
-    "source": _t(STR), "width": _t(INT), "height": _t(INT), "ov": _t(NUM), "seed": _t(INT),
-    "overconstrained_sites": _t(INT), "order": _t(STR, enum=["index", "reverse"]),
-    "n_sites": _t(INT), "n_fixed": _t(INT), "n_bonds": _t(INT), "redundant_bonds": _t(INT),
-    "floppy_modes": _t(INT), "isostatic": _t(BOOL), "rigid": _t(BOOL),
-    "rigid_clusters": _t(INT), "largest_cluster_bonds": _t(INT),
-    "boundary_cluster_bonds": _t(INT), "maxwell_excess": _t(INT), "maxwell_verdict": _t(STR),
-    "seconds": _t(NUM), "out": _t(STR),
+    "source": _t(STR, "--graph: the GraphML framework read"),
+    "width": _t(INT, "sites per row W of the generated network"),
+    "height": _t(INT, "rows H in all, boundary rows included"),
+    "ov": _t(NUM, "density of overconstraints O_v"), "seed": _t(INT, "realisation seed"),
+    "overconstrained_sites": _t(INT, "sites with three supporting bonds"),
+    "order": _t(STR, "order in which the pebble game inserts the bonds (the counts do not "
+                     "depend on it; which bonds are called redundant does)",
+                enum=["index", "reverse"]),
+    "n_sites": _t(INT, "joints of the bar-joint framework"),
+    "n_fixed": _t(INT, "of those, fixed joints (the rigid boundary)"),
+    "n_bonds": _t(INT, "bars of the framework"),
+    "redundant_bonds": _t(INT, "bars the (2,3) pebble game finds redundant: independent "
+                               "self-stresses"),
+    "floppy_modes": _t(INT, "independent mechanisms (zero-energy motions) left"),
+    "isostatic": _t(BOOL, "no redundant bond and no floppy mode"),
+    "rigid": _t(BOOL, "no floppy mode"),
+    "rigid_clusters": _t(INT, "rigid clusters of the pebble game"),
+    "largest_cluster_bonds": _t(INT, "bars in the largest rigid cluster"),
+    "boundary_cluster_bonds": _t(INT, "bars in the cluster rigidly attached to the fixed "
+                                      "joints (0 when none)"),
+    "maxwell_excess": _t(INT, "bars minus the Maxwell count of the free joints' degrees of "
+                              "freedom (> 0 hyperstatic, < 0 hypostatic)"),
+    "maxwell_verdict": _t(STR, "the Maxwell count alone, in words (isostatic, hyperstatic, "
+                               "hypostatic); the pebble game's counts decide"),
+    "regions_reaching_boundary": _t(INT, "--regions: overconstrained regions (one per "
+                                         "redundant bond) that include a fixed joint (model "
+                                         "§7)"),
+    "mean_region_bonds": _t(NUM, "--regions: mean bars per overconstrained region"),
+    "overconstrained_bonds": _t(INT, "--regions: bars in the union of the regions (they carry "
+                                     "self-stress)"),
+    "region_seconds": _t(NUM, "--regions: wall time of the region search (s, not in "
+                              "'seconds')"),
+    "seconds": _t(NUM, "wall time of the pebble game (s)"),
+    "out": _t(STR, "--out: the GraphML file written"),
 }, ["order", "n_sites", "n_bonds", "redundant_bonds", "floppy_modes", "isostatic", "rigid"],
     "Pebble-game rigidity of a network or GraphML framework.")
 
 INSTABILITY = _command({
-    "width": _t(INT), "height": _t(INT), "ov": _t(NUM), "overload": _t(NUM, "units of w"),
-    "samples": _t(INT), "seed": _t(INT), "p_sym": _t(NUM), "load_row": _t(INT),
-    "critical_overload_median": _t(NUM, "median critical extra weight dW/w"),
-    "critical_overload_log10_median": _t(NUM), "critical_overload_log10_mean": _t(NUM),
+    "width": _t(INT, "sites per row W"), "height": _t(INT, "rows H in all, boundary rows "
+                                                          "included"),
+    "ov": _t(NUM, "density of overconstraints O_v"),
+    "overload": _t(NUM, "extra weight dW on the loaded site for the rearrangement cascade "
+                        "(units of the site weight w)"),
+    "samples": _t(INT, "disorder realisations"), "seed": _t(INT, "master seed"),
+    "p_sym": _t(NUM, "probability of configuration S"),
+    "load_row": _t(INT, "row of the loaded site (the top row H - 1 unless --load-row)"),
+    "critical_overload_median": _t(NUM, "median over realisations of the critical extra weight "
+                                        "dW_c/w: the smallest overload that drives a loaded "
+                                        "bond below the site tensile (configurations fixed; "
+                                        "§4.1)"),
+    "critical_overload_log10_median": _t(NUM, "log10 of that median (finite where the median "
+                                              "underflows)"),
+    "critical_overload_log10_mean": _t(NUM, "log10 <dW_c/w> over the realisations with a "
+                                            "finite critical overload"),
     "critical_overload_mean_log10": _t(NUM, "<log10 dW_c/w> (typical value)"),
     "critical_overload_mean_log10_sem": _t(NUM, "its standard error (decades)"),
-    "critical_overload_none_fraction": _t(NUM, "samples with no finite critical overload"),
-    "critical_depth_mean": _t(NUM, "rows"), "exact_samples": _t(INT),
-    "marginal_bonds_mean": _t(NUM), "rearranged_sites_mean": _t(NUM),
-    "rearranged_sites_sem": _t(NUM), "rearranged_depth_mean": _t(NUM, "rows"),
-    "rearranged_depth_sem": _t(NUM), "rearranged_extent_mean": _t(NUM),
-    "rearranged_fraction": _t(NUM, "samples where the overload rearranged sites"),
-    "converged_samples": _t(INT), "executor": _t(STR), "seconds": _t(NUM),
+    "critical_overload_none_fraction": _t(NUM, "share of realisations with no finite critical "
+                                               "overload (no bond is pushed toward tension)"),
+    "critical_depth_mean": _t(NUM, "mean depth below the loaded site of the bond that fails "
+                                   "first (rows)"),
+    "exact_samples": _t(INT, "realisations whose critical overload is the correctly rounded "
+                             "exact rational (every addition exact, no rescaling)"),
+    "marginal_bonds_mean": _t(NUM, "mean number of marginal bonds per realisation: pushed "
+                                   "toward tension while carrying zero force, so any dW > 0 "
+                                   "opens them (exact ties of unit weights)"),
+    "rearranged_sites_mean": _t(NUM, "mean number of sites whose configuration the overload "
+                                     "changed (the rearrangement cascade)"),
+    "rearranged_sites_sem": _t(NUM, "its standard error"),
+    "rearranged_depth_mean": _t(NUM, "mean depth of the deepest rearranged site below the "
+                                     "loaded one (rows; 0 without rearrangement)"),
+    "rearranged_depth_sem": _t(NUM, "its standard error (rows)"),
+    "rearranged_extent_mean": _t(NUM, "mean largest lateral offset of a rearranged site "
+                                      "(columns; 0 without rearrangement)"),
+    "rearranged_fraction": _t(NUM, "share of realisations where the overload rearranged sites"),
+    "converged_samples": _t(INT, "realisations whose rearranged network ended compressive "
+                                 "(the active-set solve converged for O_v > 0)"),
+    "executor": _t(STR, "where the samples ran: auto, serial, processes, dask"),
+    "seconds": _t(NUM, "wall time of this invocation (s)"),
 }, ["width", "height", "ov", "overload", "samples", "seed", "critical_overload_median",
     "rearranged_fraction"], "Critical single-site overload and rearrangement cascades (§4.1).")
 
 INFO = _command({
-    "isostat_version": _t(STR), "python": _t(STR), "python_implementation": _t(STR),
-    "platform": _t(STR), "numpy": _t([STR, "null"]), "scipy": _t([STR, "null"]),
-    "numba": _t(STR),
+    "isostat_version": _t(STR, "version of the installed package"),
+    "python": _t(STR, "Python version"),
+    "python_implementation": _t(STR, "CPython, PyPy, ..."),
+    "platform": _t(STR, "operating system and machine (platform.platform())"),
+    "numpy": _t([STR, "null"], "NumPy version (null: not importable)"),
+    "scipy": _t([STR, "null"], "SciPy version (null: not importable)"),
+    "numba": _t(STR, "numba version"),
     "numba_threading_layer": _t(STR, "the active layer, or 'not started (serial kernels)'"),
     "numba_threading_layer_requested": _t(STR, "NUMBA_THREADING_LAYER setting"),
     "numba_num_threads": _t(INT, "NUMBA_NUM_THREADS"),
@@ -544,9 +808,15 @@ INFO = _command({
     "elastic_backends_missing": {"type": "object", "additionalProperties": {"type": "string"},
                                  "description": "back-end -> why it is not importable"},
     "elastic_auto": {"type": "object", "required": ["small", "large", "threshold_dof"],
-                     "description": "what backend 'auto' picks up to / above threshold_dof"},
+                     "description": "what backend 'auto' picks up to / above threshold_dof",
+                     "properties": {
+                         "small": _t(STR, "the direct back-end 'auto' uses up to threshold_dof "
+                                          "degrees of freedom"),
+                         "large": _t(STR, "the one it uses above"),
+                         "threshold_dof": _t(INT, "degrees of freedom where the choice "
+                                                  "changes")}},
     "dask": _t(BOOL, "whether dask.distributed is importable"),
-    "dask_version": _t([STR, "null"]),
+    "dask_version": _t([STR, "null"], "dask version (null: not installed)"),
 }, ["isostat_version", "python", "numba", "numba_threading_layer", "numba_num_threads",
     "kernel_cache_dir", "elastic_backends", "elastic_auto", "dask"],
     "Versions, numba threading and cache, optional back-ends.")
@@ -555,8 +825,15 @@ SWEEP = {"$schema": "https://json-schema.org/draft/2020-12/schema", "type": "obj
          "description": "A sweep over comma lists: one record per grid point.",
          "properties": {**ENVELOPE,
                         "sweep": {"type": "object", "required": ["axes", "points"],
-                                  "properties": {"axes": {"type": "object"},
-                                                 "points": {"type": "integer"}}},
+                                  "description": "the grid that was run",
+                                  "properties": {
+                                      "axes": {"type": "object",
+                                               "additionalProperties": {"type": "array"},
+                                               "description": "swept parameter (its record "
+                                                              "field name) -> its values, "
+                                                              "in the order given"},
+                                      "points": _t(INT, "grid points: the product of the "
+                                                        "axes' lengths")}},
                         "points": {"type": "array", "items": {"type": "object"},
                                    "description": "each point's record, in its command's "
                                                    "schema"}},
@@ -722,16 +999,83 @@ def markdown() -> str:
     for command, schema in SCHEMAS.items():
         lines += ["", f"## `{command}`", "", schema.get("description", ""), "",
                   "| field | type | required | meaning |", "|---|---|---|---|"]
-        required = set(schema.get("required", ()))
-        for name, field in schema["properties"].items():
-            if name in ENVELOPE:
-                continue
-            lines.append(f"| `{name}` | {_type_text(field)} | "
-                         f"{'yes' if name in required else ''} | "
-                         f"{field.get('description', '')} |")
-            items = field.get("items", {})
-            for sub, sfield in items.get("properties", {}).items():
-                lines.append(f"| `{name}[].{sub}` | {_type_text(sfield)} | "
-                             f"{'yes' if sub in items.get('required', ()) else ''} | "
-                             f"{sfield.get('description', '')} |")
+        lines += [f"| `{name}` | {_type_text(field)} | {'yes' if req else ''} | "
+                  f"{field.get('description', '')} |"
+                  for name, field, req in fields(schema) if name.split(".")[0].split("[")[0]
+                  not in ENVELOPE]
     return "\n".join(lines) + "\n"
+
+
+def fields(schema: dict, prefix: str = ""):
+    """``(name, field schema, required)`` of every field of ``schema``, nested ones included.
+
+    Names are dotted paths: ``heights[].theta`` for the fields of an array's items,
+    ``fss.p_c`` for those of an object, ``thresholds_by_size.*`` for the values of a map
+    (an object whose keys are data, ``additionalProperties``).
+    """
+    required = set(schema.get("required", ()))
+    for name, field in schema.get("properties", {}).items():
+        path = f"{prefix}{name}"
+        yield path, field, name in required
+        yield from _nested(field, path)
+
+
+def _nested(field: dict, path: str):
+    if "properties" in field:
+        yield from fields(field, path + ".")
+    items = field.get("items")
+    if isinstance(items, dict) and "properties" in items:
+        yield from fields(items, path + "[].")
+    extra = field.get("additionalProperties")
+    if isinstance(extra, dict) and "properties" in extra:
+        yield from fields(extra, path + ".*.")
+
+
+def undescribed(doc: dict, schema: dict | None = None) -> list[str]:
+    """JSON pointers of the fields in ``doc`` that ``schema`` does not describe.
+
+    A field is described when its name is among the ``properties`` of the object that
+    holds it and that property has a non-empty ``description``; the keys of a map (an
+    object with ``additionalProperties``) are data, not fields.  Array items are walked
+    with ``items``.  ``schema`` defaults to the document's own (``schema_for(command)``);
+    the points of a sweep document are walked with their command's schema.  Each missing
+    field is reported once, at the pointer of its first occurrence.
+    """
+    is_sweep = isinstance(doc, dict) and "sweep" in doc and "points" in doc
+    if schema is None:
+        schema = SWEEP if is_sweep else schema_for(doc.get("command", ""))
+    out: list[str] = []
+    seen: set[str] = set()
+
+    def missing(ptr: str, generic: str) -> None:
+        if generic not in seen:
+            seen.add(generic)
+            out.append(ptr)
+
+    def walk(obj, sch: dict, ptr: str, generic: str) -> None:
+        if isinstance(obj, dict):
+            props = sch.get("properties", {})
+            extra = sch.get("additionalProperties")
+            for key, value in obj.items():
+                if key in props:
+                    if not props[key].get("description"):
+                        missing(f"{ptr}/{key}", f"{generic}/{key}")
+                    walk(value, props[key], f"{ptr}/{key}", f"{generic}/{key}")
+                elif isinstance(extra, dict):
+                    walk(value, extra, f"{ptr}/{key}", generic + "/*")
+                else:
+                    missing(f"{ptr}/{key}", f"{generic}/{key}")
+        elif isinstance(obj, list):
+            items = sch.get("items")
+            for i, value in enumerate(obj):
+                walk(value, items if isinstance(items, dict) else {}, f"{ptr}/{i}",
+                     generic + "/*")
+
+    if is_sweep and schema is SWEEP:
+        walk({k: v for k, v in doc.items() if k != "points"}, SWEEP, "", "")
+        point = schema_for(doc.get("command", ""))
+        for k, rec in enumerate(doc["points"]):
+            walk(rec, point, f"/points/{k}", "/points/*")
+    else:
+        walk(doc, schema, "", "")
+    return out
