@@ -342,8 +342,9 @@ LADDER = _command({
     "mean_field_decay_length": _t(NUM, "(kappa^2 O_v)^-1/2, continuum mean field"),
     "mean_field_decay_length_discrete": _t(NUM, "lattice mean field"),
     "gap_decay_length": _t(NUM, "-1 / ln(1 - O_v), rare-gap prediction"),
-    "kappa_squared": _t(NUM, "kappa^2 = 1/3: the restoring stiffness per diagonal on the "
-                             "horizontal displacement u (u'' = kappa^2 O_v u in mean field)"),
+    "kappa_squared": _t(NUM, "kappa^2 = 1/3: the on-site spring a diagonal leaves on the "
+                             "horizontal displacement u once the vertical one is eliminated "
+                             "(mean field: u'' = kappa^2 O_v u)"),
     "max_residual": _t(NUM, "largest relative residual of the realisations' linear solves"),
     "untrusted_samples": _t(INT, "realisations whose solve failed its trust check (kept in "
                                  "the averages; a warning says so)"),
@@ -728,8 +729,8 @@ RIGIDITY = _command({
     "largest_cluster_bonds": _t(INT, "bars in the largest rigid cluster"),
     "boundary_cluster_bonds": _t(INT, "bars in the cluster rigidly attached to the fixed "
                                       "joints (0 when none)"),
-    "maxwell_excess": _t(INT, "bars minus the Maxwell count of the free joints' degrees of "
-                              "freedom (> 0 hyperstatic, < 0 hypostatic)"),
+    "maxwell_excess": _t(INT, "m - dof: bars minus the degrees of freedom of the free joints "
+                              "(> 0 hyperstatic, < 0 hypostatic; counting alone)"),
     "maxwell_verdict": _t(STR, "the Maxwell count alone, in words (isostatic, hyperstatic, "
                                "hypostatic); the pebble game's counts decide"),
     "regions_reaching_boundary": _t(INT, "--regions: overconstrained regions (one per "
@@ -991,19 +992,24 @@ def markdown() -> str:
              "provenance); `isostat.io.load(PATH)` returns both "
              "(`result.arrays`, `result.metadata`).", "",
              "## Warning codes", "", "| code | raised when |", "|---|---|"]
-    lines += [f"| `{code}` | {text} |" for code, text in WARNING_CODES.items()]
+    lines += [f"| `{code}` | {_cell(text)} |" for code, text in WARNING_CODES.items()]
     lines += ["", "## Deprecated fields", "", "| field | command | successor | note |",
               "|---|---|---|---|"]
-    lines += [f"| `{name}` | {cmd} | `{succ}` | {note} |"
+    lines += [f"| `{name}` | {cmd} | `{succ}` | {_cell(note)} |"
               for name, (cmd, succ, note) in DEPRECATED.items()]
     for command, schema in SCHEMAS.items():
         lines += ["", f"## `{command}`", "", schema.get("description", ""), "",
                   "| field | type | required | meaning |", "|---|---|---|---|"]
         lines += [f"| `{name}` | {_type_text(field)} | {'yes' if req else ''} | "
-                  f"{field.get('description', '')} |"
+                  f"{_cell(field.get('description', ''))} |"
                   for name, field, req in fields(schema) if name.split(".")[0].split("[")[0]
                   not in ENVELOPE]
     return "\n".join(lines) + "\n"
+
+
+def _cell(text: str) -> str:
+    """A Markdown table cell: a ``|`` inside it (``|dy|``) escaped, or it ends the cell."""
+    return text.replace("|", "\\|")
 
 
 def fields(schema: dict, prefix: str = ""):
