@@ -15,6 +15,7 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
@@ -71,6 +72,16 @@ def test_json_abridging_keeps_every_field_and_cuts_only_lists():
                      "b": {"c": [{"d": 1}] * 3 + ["... 1 more"]}, "e": 1.5}
     text = isostat_docs.abridged_output("1\n2\n3\n", lines=2, as_json=False)
     assert text == "1\n2\n... (1 more lines)"
+
+
+def test_every_public_subpackage_has_its_api_page(tmp_path):
+    isostat_docs.check_api_pages(SimpleNamespace(srcdir=DOCS))
+    (tmp_path / "api").mkdir()
+    for page in (DOCS / "api").glob("*.rst"):
+        if page.stem != "lattice":
+            shutil.copy(page, tmp_path / "api")
+    with pytest.raises(RuntimeError, match=r"no page for \['lattice'\]"):
+        isostat_docs.check_api_pages(SimpleNamespace(srcdir=tmp_path))
 
 
 @pytest.mark.slow

@@ -56,6 +56,8 @@ class ModulesDirective(SphinxDirective):
     required_arguments = 1
 
     def run(self):
+        if type(self.state).__module__.startswith("myst"):
+            raise self.error("isostat-modules writes reStructuredText: use it in an .rst page")
         lines = []
         for name in public_modules(self.arguments[0]):
             lines += [f"``{name}``", "-" * (len(name) + 4), "", f".. automodule:: {name}", ""]
@@ -170,13 +172,13 @@ def check_api_pages(app) -> None:
     """Every public subpackage has its page under ``api/`` (a new one fails the build)."""
     import isostat
 
-    pages = {p.stem for p in (Path(app.srcdir) / "api").glob("*.md")}
+    pages = {p.stem for p in (Path(app.srcdir) / "api").glob("*.rst")}
     wanted = {info.name for info in pkgutil.iter_modules(isostat.__path__)
               if not info.name.startswith("_") and info.name not in ("cli", "figures")}
     missing = sorted(wanted - pages)
     if missing:
-        raise RuntimeError(f"docs/api/ has no page for {missing}: add docs/api/NAME.md with "
-                           "'```{isostat-modules} isostat.NAME```' (see docs/api/lattice.md)")
+        raise RuntimeError(f"docs/api/ has no page for {missing}: add docs/api/NAME.rst with "
+                           "'.. isostat-modules:: isostat.NAME' (see docs/api/lattice.rst)")
 
 
 def setup(app):
