@@ -25,7 +25,10 @@ keywords the small validator :func:`validate` implements (``type``,
 ``additionalProperties`` as a schema); ``description`` and ``deprecated`` are
 annotations.  Fields marked deprecated are aliases kept for one release.
 :func:`markdown` renders ``docs/cli-json.md`` from this module (a test keeps
-the two equal).  Standard library only: importing it costs nothing.
+the two equal); every field, nested ones included (:func:`fields`), has a
+description, and :func:`undescribed` lists the fields of a printed document
+that the schema does not describe (``tests/cli/test_schema_coverage.py`` runs
+every command through it).  Standard library only: importing it costs nothing.
 """
 
 from __future__ import annotations
