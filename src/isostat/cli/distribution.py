@@ -5,10 +5,11 @@ from __future__ import annotations
 import argparse
 
 import isostat
-from isostat import ensemble, lattice
+from isostat import ensemble, lattice, plot
 from isostat._validate import check_probability
-from isostat.cli._common import (add_ensemble_arguments, check_outputs, emit_json,
-                                 ensemble_options, float_list, int_at_least, int_list,
+from isostat.cli import _dim3
+from isostat.cli._common import (add_ensemble_arguments, add_plot_argument, check_outputs,
+                                 emit_json, ensemble_options, float_list, int_at_least, int_list,
                                  nonnegative_int, null_reason, positive_int, sweep_of, warn)
 
 #: Below this many realisations the s.e.m. of log10 delta_M(h) (and its growth
@@ -40,15 +41,19 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "shift (default: 0.3..0.9 of the mean log10 cutoff at each h)")
     p.add_argument("--bins-per-decade", type=positive_int, default=4,
                    help="histogram bins per decade of |dy|")
+    _dim3.add_dim_argument(p)
     add_ensemble_arguments(p)
     p.add_argument("--save", metavar="PATH", help="write PATH.npz + PATH.json (histograms)")
+    add_plot_argument(p, "P_h(|dy|) at every --heights h with the fitted power law over its "
+                         "window (one run, not a sweep)")
     p.add_argument("--json", action="store_true")
-    p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=run, check=check, estimate=estimate)
 
 
 def estimate(args: argparse.Namespace):
     """``(ResourceEstimate, what, parameter)`` of this run, before it (isostat.cli._sweep)."""
+    if args.dim == 3:
+        return _dim3.estimate(args, "distribution")
     try:
         est = lattice.observables.estimated_resources(args.width, args.height, args.samples,
                                                       distribution=True)
@@ -59,7 +64,10 @@ def estimate(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
-    lattice.Lattice(args.width, args.height)
+    if args.dim == 3:
+        _dim3.check_point(args)
+    else:
+        lattice.Lattice(args.width, args.height)
     check_probability("p_sym", args.p_sym)
     heights = sorted(set(args.heights))
     if not heights or heights[0] < 1 or heights[-1] > args.height - 2:
@@ -67,6 +75,8 @@ def run(args: argparse.Namespace) -> int:
                          f"got {args.heights}")
     if args.save is not None:
         check_outputs(files=[("--save", args.save + ".npz"), ("--save", args.save + ".json")])
+    if args.dim == 3:
+        return _dim3.run_distribution(args, heights, _check_fit_window)
     # Each realisation's own histograms: every error below is bootstrapped over realisations.
     task = lattice.DistributionTask(args.width, args.height, tuple(heights), p_sym=args.p_sym,
                                     bins_per_decade=args.bins_per_decade, sample_histograms=True)
@@ -113,6 +123,10 @@ def run(args: argparse.Namespace) -> int:
         (growth_reason or "needs at least two heights with a finite cutoff"),
         "seconds": result.seconds,
     }
+    if getattr(args, "plot", None):
+        plot.plot_distribution(rows, path=args.plot,
+                               title=f"W x H = {args.width} x {args.height}, {args.samples} "
+                                     f"samples, $p_S = {args.p_sym:g}$")
     if args.json:
         emit_json(record)
     else:
@@ -311,7 +325,10 @@ def _explain(args, task, rows, d, growth) -> str | None:
 
 def check(args: argparse.Namespace) -> None:
     """Validate one point's parameters (a sweep checks every point before running any)."""
-    lattice.Lattice(args.width, args.height)
+    if args.dim == 3:
+        _dim3.check_point(args)
+    else:
+        lattice.Lattice(args.width, args.height)
     check_probability("p_sym", args.p_sym)
     if max(args.heights) > args.height - 2 or min(args.heights) < 1:
         raise ValueError(f"--heights must lie in [1, {args.height - 2}] (row 1 + h < H) at "

@@ -6,10 +6,12 @@ import argparse
 import math
 
 import isostat
-from isostat import elastic, ensemble, lattice
+from isostat import elastic, ensemble, lattice, plot
 from isostat._validate import check_int, check_probability
-from isostat.cli._common import (add_ensemble_arguments, emit_json, ensemble_options, int_at_least,
-                                 nonnegative_int, null_reason, positive_int, sweep_of, warn)
+from isostat.cli import _dim3
+from isostat.cli._common import (add_ensemble_arguments, add_plot_argument, emit_json,
+                                 ensemble_options, int_at_least, nonnegative_int, null_reason,
+                                 positive_int, sweep_of, warn)
 
 #: Fewer samples than this make the 95 % percentile-bootstrap interval of
 #: log10 <D_y> unreliable (its 2.5 % tails are then set by one or two samples).
@@ -47,14 +49,23 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="elastic solves with the exact stiffness and double-double iterative "
                         "refinement (accurate near the isostatic limit, e.g. O_v < 0.01 at "
                         "large H; about 1.5x the time; default: plain float64)")
+    _dim3.add_dim_argument(p)
     add_ensemble_arguments(p)
+    add_plot_argument(p, "<D_y> against H on a log scale with error bars, one curve per O_v "
+                         "(a sweep over --height and --ov draws the curves)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
-    p.set_defaults(func=run, check=check, estimate=estimate)
+    p.set_defaults(func=run, check=check, estimate=estimate, plot_records=draw)
+
+
+def draw(records: list, path: str) -> None:
+    """``--plot``: one run's or a sweep's records (isostat.plot.plot_susceptibility)."""
+    plot.plot_susceptibility(records, path=path)
 
 
 def estimate(args: argparse.Namespace):
     """``(ResourceEstimate, what, parameter)`` of this run, before it (isostat.cli._sweep)."""
+    if args.dim == 3:
+        return _dim3.estimate(args, "susceptibility")
     try:
         est = lattice.observables.estimated_resources(args.width, args.height, args.samples,
                                                       ov=float(args.ov))
@@ -67,6 +78,8 @@ def estimate(args: argparse.Namespace):
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
+    if args.dim == 3:
+        return _dim3.run_susceptibility(args)
     lattice.Lattice(args.width, args.height)               # validates width and height
     ov = check_probability("ov", args.ov)
     check_probability("p_sym", args.p_sym)
@@ -109,6 +122,8 @@ def run(args: argparse.Namespace) -> int:
         "resumed_blocks": result.resumed_blocks,
         "seconds": seconds,
     }
+    if getattr(args, "plot", None):
+        draw([record], args.plot)
     if args.json:
         emit_json(record)
     else:
@@ -161,6 +176,8 @@ def _fmt(log10_value: float) -> str:
 
 def check(args: argparse.Namespace) -> None:
     """Validate one point's parameters (a sweep checks every point before running any)."""
+    if args.dim == 3:
+        return _dim3.check_point(args)
     lattice.Lattice(args.width, args.height)
     check_probability("ov", args.ov)
     check_probability("p_sym", args.p_sym)
