@@ -107,7 +107,7 @@ WINDOW_FRACTION = (0.3, 0.9)
 #: Windows refitted for the window systematic: windows of the default width (0.6 of the
 #: mean log10 cutoff: the paper's 20 decades at its cutoff 10^33.3) whose lower edge runs
 #: from 0.15 to 0.30 of it in steps of 0.05 — the range where the fit is valid: above the
-#: lower edge of P_h (no |δy| below 10^3.9, 0.11 of log10 δ_M, at h = 2000) and with the
+#: lower edge of P_h (no ``|δy|`` below 10^3.9, 0.11 of log10 δ_M, at h = 2000) and with the
 #: upper edge no closer to the cutoff than the paper's window (0.9), beyond which the
 #: cutoff's fall steepens the slope (quick preset, h = 398: θ on windows 0.3 wide is flat,
 #: 0.83–0.87, for lower edges 0.15–0.55, and rises to 0.93 and 1.05 as the upper edge
