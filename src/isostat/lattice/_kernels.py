@@ -106,7 +106,8 @@ import math
 
 import llvmlite.binding as _llvm
 import numpy as np
-from numba import njit, prange
+from numba import njit, prange, types
+from numba.extending import intrinsic
 
 from isostat.lattice.geometry import CONFIG_BOUNDARY, CONFIG_L, CONFIG_R, CONFIG_S
 
@@ -752,35 +753,107 @@ def _copy(n, src, dst):
         dst[k] = src[k]
 
 
+# Per-site binary exponents (issue 26: heights beyond 2.5e4).  The bottom-up pass stores
+# each site as mantissas (X, Y) and one int64 exponent E shared by both: true values
+# X 2^E, Y 2^E with max(|X|, |Y|) in [1, 2) (E = _NEG_EXP for a site that does not move).
+# A row's values may then span any number of decades (the per-row float64 scaling of the
+# previous engine flushed values 2^1074 below the row's largest to zero).
+_NEG_EXP = np.int64(-(1 << 62))
+_EXP_MASK = np.int64(0x7FF)
+_I52 = np.int64(52)
+_I1023 = np.int64(1023)
+_I2046 = np.int64(2046)
+_IM1023 = np.int64(-1023)
+
+
+@intrinsic
+def _i64_as_f64(typingctx, x):
+    """The float64 whose bits are the int64 ``x`` (a register move)."""
+    sig = types.float64(types.int64)
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], context.get_value_type(types.float64))
+
+    return sig, codegen
+
+
+@intrinsic
+def _f64_as_i64(typingctx, x):
+    """The bits of the float64 ``x`` as an int64."""
+    sig = types.int64(types.float64)
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], context.get_value_type(types.int64))
+
+    return sig, codegen
+
+
+@njit(cache=True, inline="always")
+def _pow2(d):
+    """``2.0 ** d`` for integer ``d <= 1023`` built from its bits; 0.0 for ``d < -1022``
+    (such a factor only ever multiplies a term below half an ulp of the term it is added
+    to: see ``_make_displace_span``)."""
+    d = max(d, _IM1023)
+    return _i64_as_f64((d + _I1023) << _I52)
+
+
+@njit(cache=True, inline="always")
+def _normalise(x, y, e):
+    """(x, y, e) rescaled (exactly, by a power of two) so that max(|x|, |y|) is in [1, 2);
+    a site with x == y == 0 gets the exponent _NEG_EXP."""
+    b = max(_f64_as_i64(x) & _MASK_ABS, _f64_as_i64(y) & _MASK_ABS) >> _I52
+    f = _i64_as_f64((_I2046 - b) << _I52)           # 2^(1023 - b): b = 0 (0 or subnormal) ok
+    return x * f, y * f, (e + b - _I1023) if b > 0 or (x != 0.0 or y != 0.0) else _NEG_EXP
+
+
 def _make_displace_span(p):
     """``_displace_span`` for rows of parity ``p`` (a constant: the neighbour offsets are
     then known to LLVM, which vectorises the loop)."""
 
-    def displace_span(n, s1, s2, X1, Y1, Y2, codes, Xc, Yc):
+    def displace_span(n, X1, Y1, E1, Y2, E2, codes, Xc, Yc, Ec):
         """Sites ``0 <= k < n`` of a run of columns ``i0 + k``, on views that start there:
-        ``X1 = x1[i0:]``, ``Y1 = y1[i0:]`` (so ``k + p`` is column ``i0 + k + p - 1``,
-        ghost-padded), ``Y2 = y2[i0 + 1:]``, ``codes = codes[i0:]``, ``Xc = xc[i0 + 1:]``.
+        ``X1 = x1[i0:]``, ``Y1 = y1[i0:]``, ``E1 = e1[i0:]`` (so ``k + p`` is column
+        ``i0 + k + p - 1``, ghost-padded), ``Y2 = y2[i0 + 1:]``, ``E2 = e2[i0 + 1:]``,
+        ``codes = codes[i0:]``, ``Xc = xc[i0 + 1:]`` (and ``Yc``, ``Ec``).
 
-        Views rather than a start index: with a loop that starts at a run-time index the
-        vectorised loop ran ~5x slower (measured; LLVM's code for an unknown start).
-        The arithmetic of ``_site_displacement`` with ``eps = 0`` (``v - 0.0 == v``
-        exactly, signed zeros included); the row ``r - 2`` X is never needed.
+        Per-site exponents.  The three support terms ``c_D``, ``c_LL``, ``c_LR`` (model §4)
+        each come from one lower site and are formed in that site's own scale (the
+        previous engine's operations on the same values times a power of two: the same
+        roundings); the chosen pair (S: LL, LR; L: D, LL; R: LR, D) is then brought to the
+        larger of its two exponents (a zero term does not count) and combined with the
+        previous engine's formulas.  The smaller term's factor is 0 when it would be below
+        2^-1022: a nonzero term in its own scale is at least 2^-55 (its site's mantissa is
+        in [1, 2), and an exact cancellation gives 0, not a small value), so the dropped
+        term is below half an ulp of the kept one and the rounded sum is the kept term
+        either way.  Hence every value is the one float64 arithmetic with an unbounded
+        exponent range gives, and equals the previous engine's bit for bit wherever that
+        one met no subnormal.  The result is renormalised (exact).
         """
         for k in range(n):
             c = codes[k]
-            yd = s2 * Y2[k]
-            xll = s1 * X1[k + p]
-            yll = s1 * Y1[k + p]
-            xlr = s1 * X1[k + p + 1]
-            ylr = s1 * Y1[k + p + 1]
-            cd = -yd - 0.0
-            cll = -0.5 * (xll + yll) - 0.0
-            clr = 0.5 * (xlr - ylr) - 0.0
+            cd = -Y2[k]
+            cll = -0.5 * (X1[k + p] + Y1[k + p])
+            clr = 0.5 * (X1[k + p + 1] - Y1[k + p + 1])
+            ed = E2[k] if cd != 0.0 else _NEG_EXP
+            ell = E1[k + p] if cll != 0.0 else _NEG_EXP
+            elr = E1[k + p + 1] if clr != 0.0 else _NEG_EXP
+            e = max(ell, elr) if c == CONFIG_S else (max(ed, ell) if c == CONFIG_L
+                                                     else max(elr, ed))
+            cd = cd * _pow2(ed - e)
+            cll = cll * _pow2(ell - e)
+            clr = clr * _pow2(elr - e)
             xs = clr - cll
             xl = cd - 2.0 * cll
             xr = 2.0 * clr - cd
-            Xc[k] = xs if c == CONFIG_S else (xl if c == CONFIG_L else xr)
-            Yc[k] = -(cll + clr) if c == CONFIG_S else -cd
+            x = xs if c == CONFIG_S else (xl if c == CONFIG_L else xr)
+            y = -(cll + clr) if c == CONFIG_S else -cd
+            bx = _f64_as_i64(x) & _MASK_ABS
+            by = _f64_as_i64(y) & _MASK_ABS
+            b = max(bx, by) >> _I52
+            f = _i64_as_f64((_I2046 - b) << _I52)
+            Xc[k] = x * f
+            Yc[k] = y * f
+            Ec[k] = (e + b - _I1023) if (bx | by) != 0 else _NEG_EXP
 
     return njit(cache=True, nogil=True)(displace_span)
 
@@ -790,15 +863,33 @@ _displace_span_odd = _make_displace_span(1)
 
 
 @njit(cache=True, nogil=True)
-def _displace_span(i0, i1, p, s1, s2, x1, y1, y2, codes, xc, yc):
+def _displace_span(i0, i1, p, x1, y1, e1, y2, e2, codes, xc, yc, ec):
     """Columns ``[i0, i1)`` of a row (ghost-padded rows, no stretched bond)."""
     n = i1 - i0
     if p == 0:
-        _displace_span_even(n, s1, s2, x1[i0:], y1[i0:], y2[i0 + 1:], codes[i0:], xc[i0 + 1:],
-                            yc[i0 + 1:])
+        _displace_span_even(n, x1[i0:], y1[i0:], e1[i0:], y2[i0 + 1:], e2[i0 + 1:], codes[i0:],
+                            xc[i0 + 1:], yc[i0 + 1:], ec[i0 + 1:])
     else:
-        _displace_span_odd(n, s1, s2, x1[i0:], y1[i0:], y2[i0 + 1:], codes[i0:], xc[i0 + 1:],
-                           yc[i0 + 1:])
+        _displace_span_odd(n, x1[i0:], y1[i0:], e1[i0:], y2[i0 + 1:], e2[i0 + 1:], codes[i0:],
+                           xc[i0 + 1:], yc[i0 + 1:], ec[i0 + 1:])
+
+
+@njit(cache=True, nogil=True)
+def _scaled_copy(n, X, Y, E, e_ref, dx, dy):
+    """``dx[k] = X[k] 2^(E[k] - e_ref)`` (and ``dy``), ``k < n``: the run in one common scale
+    (the previous engine's row scale), values below 2^-1022 of it dropped to 0."""
+    for k in range(n):
+        f = _pow2(min(E[k] - e_ref, _I1023))
+        dx[k] = X[k] * f
+        dy[k] = Y[k] * f
+
+
+@njit(cache=True, nogil=True)
+def _max_exponent(n, E):
+    m = _NEG_EXP
+    for k in range(n):
+        m = max(m, E[k])
+    return m
 
 
 @njit(cache=True, nogil=True)
@@ -916,15 +1007,22 @@ def _abs_max(x, y, n):
 
 @njit(cache=True, nogil=True)
 def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bond_kind, eps,
-                    rescale_log2, hist_rows, hist_log10_min, bins_per_decade, X, Y, exps, codes,
-                    hist_state, row_log2_sum_y2, row_log2_sum_x2, row_log2_max_y, row_exponent,
-                    row_cone, row_zero, row_positive, hist_zero, hist_positive, hist_negative,
-                    last_rows, sx_buf, sy_buf):
+                    rescale_log2, hist_rows, hist_log10_min, bins_per_decade, X, Y, E, exps,
+                    codes, hist_state, row_log2_sum_y2, row_log2_sum_x2, row_log2_max_y,
+                    row_exponent, row_cone, row_zero, row_positive, hist_zero, hist_positive,
+                    hist_negative, last_rows, sx_buf, sy_buf):
     """Bottom-up displacements of rows ``r_lo .. r_hi`` (inclusive), codes ``packed[r - prow0]``.
 
-    The ring ``X``, ``Y`` (3, W + 2, ghost-padded, row ``r`` at ``r % 3``) and
-    ``exps`` (3,) carry the state from one call to the next; ``hist_state[0]``
-    is the next histogram row's index.  Outputs as ``displace_stream``, bit for bit.
+    The ring ``X``, ``Y`` (mantissas), ``E`` (int64 per-site exponents), each (3, W + 2),
+    ghost-padded, row ``r`` at ``r % 3``, and ``exps`` (3,) carry the state from one call to
+    the next; ``hist_state[0]`` is the next histogram row's index.  The sites are held with
+    per-site exponents (see ``_make_displace_span``), so no value is ever lost to the
+    exponent range; ``exps`` are the *row scales* of the previous engine, followed here
+    only to compute the row statistics (sums of squares, maxima) in the same scale and
+    order as ``displace_stream``: outputs are that kernel's, bit for bit, wherever its
+    float64 rows met no subnormal, and the histograms and zero counts are exact at any
+    height.  A row whose largest value falls 2^400 below its scale gets a new scale
+    (the previous engine never rescaled down: it then lost such rows to subnormals).
     """
     nb = hist_positive.shape[1]
     inv_bin = float(bins_per_decade)
@@ -937,8 +1035,12 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
     y0 = Y[r0 % 3].copy()
     y1 = Y[(r0 - 1) % 3].copy()
     y2 = Y[(r0 - 2) % 3].copy()
+    g0 = E[r0 % 3].copy()
+    g1 = E[(r0 - 1) % 3].copy()
+    g2 = E[(r0 - 2) % 3].copy()
     e1 = exps[(r0 - 1) % 3]
     e2 = exps[(r0 - 2) % 3]
+    low = math.ldexp(1.0, -400)
     # Codes are unpacked one row ahead: reading bytes just stored by the unpacking loop in
     # wider, misaligned loads defeats store-to-load forwarding and stalled the span ~10x.
     codes_next = np.zeros_like(codes)
@@ -948,13 +1050,11 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
         if r + 1 <= r_hi:
             _unpack_run(packed[r + 1 - prow0], r + 1, W, apex_i, apex_row, codes_next)
         e_new = max(e1, e2)
-        s1 = math.ldexp(1.0, int(e1 - e_new))
-        s2 = math.ldexp(1.0, int(e2 - e_new))
-        eps_scaled = math.ldexp(eps, int(-e_new)) if mode == MODE_BOND_STRETCH else 0.0
         h = r - apex_row
         p = r & 1
         xc = x0
         yc = y0
+        gc = g0
         if h < 0:
             n_visit = 0
             start = 0
@@ -971,29 +1071,47 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
         end1 = min(start + n_visit, W)
         end2 = start + n_visit - W if start + n_visit > W else 0
         if n_visit > 0:
-            _displace_span(start, end1, p, s1, s2, x1, y1, y2, codes, xc, yc)
+            _displace_span(start, end1, p, x1, y1, g1, y2, g2, codes, xc, yc, gc)
             if end2 > 0:
-                _displace_span(0, end2, p, s1, s2, x1, y1, y2, codes, xc, yc)
+                _displace_span(0, end2, p, x1, y1, g1, y2, g2, codes, xc, yc, gc)
             if mode == MODE_BOND_STRETCH and r == apex_row:
+                # the stretched bond's site, in the row scale e_new (below the apex row
+                # nothing moves, so this is exact)
                 i = apex_i
                 ill, ilr = _lower_columns(i, p, W)
-                e_d, e_ll, e_lr = _stretch(mode, r, i, apex_row, apex_i, bond_kind, eps_scaled)
+                e_d, e_ll, e_lr = _stretch(mode, r, i, apex_row, apex_i, bond_kind,
+                                           math.ldexp(eps, int(-e_new)))
+                f2 = _pow2(min(g2[i + 1] - e_new, _I1023))
+                fll = _pow2(min(g1[ill + 1] - e_new, _I1023))
+                flr = _pow2(min(g1[ilr + 1] - e_new, _I1023))
                 x, y = _site_displacement(_packed_config(packed, r - prow0, i),
-                                          s2 * x2[i + 1], s2 * y2[i + 1],
-                                          s1 * x1[ill + 1], s1 * y1[ill + 1],
-                                          s1 * x1[ilr + 1], s1 * y1[ilr + 1],
+                                          f2 * x2[i + 1], f2 * y2[i + 1],
+                                          fll * x1[ill + 1], fll * y1[ill + 1],
+                                          flr * x1[ilr + 1], flr * y1[ilr + 1],
                                           e_d, e_ll, e_lr)
-                xc[i + 1] = x
-                yc[i + 1] = y
-        # The visited run, contiguous in visit order, for the order-dependent sums.
+                xc[i + 1], yc[i + 1], gc[i + 1] = _normalise(x, y, e_new)
+        # The visited run, contiguous in visit order and in the row scale e_new, for the
+        # order-dependent sums.
         n1 = end1 - start
-        _copy(n1, xc[start + 1:], sx_buf)
-        _copy(n1, yc[start + 1:], sy_buf)
+        _scaled_copy(n1, xc[start + 1:], yc[start + 1:], gc[start + 1:], e_new, sx_buf, sy_buf)
         if end2 > 0:
-            _copy(end2, xc[1:], sx_buf[n1:])
-            _copy(end2, yc[1:], sy_buf[n1:])
+            _scaled_copy(end2, xc[1:], yc[1:], gc[1:], e_new, sx_buf[n1:], sy_buf[n1:])
         sy, sx = _chunk_sums(sy_buf, sx_buf, n_visit)
         vmax, ymax = _abs_max(sx_buf, sy_buf, n_visit)
+        e_sum = e_new
+        if vmax < low and n_visit > 0:
+            g_max = _max_exponent(n1, gc[start + 1:])
+            if end2 > 0:
+                g_max = max(g_max, _max_exponent(end2, gc[1:]))
+            if g_max != _NEG_EXP:
+                # rescale down: the row's values are far below its scale
+                e_sum = g_max + 1
+                _scaled_copy(n1, xc[start + 1:], yc[start + 1:], gc[start + 1:], e_sum, sx_buf,
+                             sy_buf)
+                if end2 > 0:
+                    _scaled_copy(end2, xc[1:], yc[1:], gc[1:], e_sum, sx_buf[n1:], sy_buf[n1:])
+                sy, sx = _chunk_sums(sy_buf, sx_buf, n_visit)
+                vmax, ymax = _abs_max(sx_buf, sy_buf, n_visit)
         n_cone, n_zero, n_pos = _count_span(start, end1, W, r, apex_i, apex_row, h,
                                             check_cone, yc)
         if end2 > 0:
@@ -1002,24 +1120,20 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
             n_cone += m_cone
             n_zero += m_zero
             n_pos += m_pos
-        e_row = e_new
+        e_row = e_sum
         if vmax > math.ldexp(1.0, rescale_log2):
             _, k2 = math.frexp(vmax)
-            for k in range(n_visit):
-                i = start + k
-                if i >= W:
-                    i -= W
-                xc[i + 1] = math.ldexp(xc[i + 1], -k2)
-                yc[i + 1] = math.ldexp(yc[i + 1], -k2)
-            e_row = e_new + k2
+            e_row = e_sum + k2
         xc[0] = xc[W]
         xc[W + 1] = xc[1]
         yc[0] = yc[W]
         yc[W + 1] = yc[1]
+        gc[0] = gc[W]
+        gc[W + 1] = gc[1]
         row_exponent[r] = e_row
-        row_log2_sum_y2[r] = math.log2(sy) + 2 * e_new if sy > 0.0 else -np.inf
-        row_log2_sum_x2[r] = math.log2(sx) + 2 * e_new if sx > 0.0 else -np.inf
-        row_log2_max_y[r] = _log2_abs(ymax, e_new) if ymax > 0.0 else -np.inf
+        row_log2_sum_y2[r] = math.log2(sy) + 2 * e_sum if sy > 0.0 else -np.inf
+        row_log2_sum_x2[r] = math.log2(sx) + 2 * e_sum if sx > 0.0 else -np.inf
+        row_log2_max_y[r] = _log2_abs(ymax, e_sum) if ymax > 0.0 else -np.inf
         row_cone[r] = n_cone
         row_zero[r] = n_zero
         row_positive[r] = n_pos
@@ -1035,7 +1149,10 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
                 if y == 0.0:
                     hist_zero[hi] += 1
                     continue
-                lg = _log2_abs(y, e_row) * log10_2
+                # log2 |y| as the previous engine forms it from its row-scaled value
+                # (frexp's exponent relative to the row exponent, then the row exponent)
+                m, k1 = math.frexp(abs(y))
+                lg = (math.log2(m) + (k1 + gc[i + 1] - e_row) + e_row) * log10_2
                 b = int(math.floor((lg - hist_log10_min) * inv_bin)) + 1
                 if b < 0:
                     b = 0
@@ -1049,11 +1166,13 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
         if r >= H - 2:
             j = r - (H - 2)
             for i in range(W):
-                last_rows[j, 0, i] = xc[i + 1]
-                last_rows[j, 1, i] = yc[i + 1]
+                f = _pow2(min(gc[i + 1] - e_row, _I1023))
+                last_rows[j, 0, i] = xc[i + 1] * f
+                last_rows[j, 1, i] = yc[i + 1] * f
         # rotate: row r becomes r - 1 of the next row; the old r - 2 is the next scratch
         x0, x1, x2 = x2, x0, x1
         y0, y1, y2 = y2, y0, y1
+        g0, g1, g2 = g2, g0, g1
         e1, e2 = e_row, e1
         codes, codes_next = codes_next, codes
     r1 = r_hi + 1
@@ -1063,6 +1182,9 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
     Y[r1 % 3] = y0
     Y[(r1 - 1) % 3] = y1
     Y[(r1 - 2) % 3] = y2
+    E[r1 % 3] = g0
+    E[(r1 - 1) % 3] = g1
+    E[(r1 - 2) % 3] = g2
     exps[(r1 - 1) % 3] = e1
     exps[(r1 - 2) % 3] = e2
 

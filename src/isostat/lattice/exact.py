@@ -444,10 +444,14 @@ def _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs,
     # Pass 2: bottom-up, segment by segment.
     X = np.zeros((3, W + 2))
     Y = np.zeros((3, W + 2))
-    if mode == _kernels.MODE_BOUNDARY_SHIFT:
-        Y[ar % 3, ai + 1] = amount
-        Y[ar % 3, 0] = Y[ar % 3, W]
-        Y[ar % 3, W + 1] = Y[ar % 3, 1]
+    E = np.full((3, W + 2), _kernels._NEG_EXP, dtype=np.int64)    # per-site exponents
+    if mode == _kernels.MODE_BOUNDARY_SHIFT and amount != 0.0:
+        m, k = math.frexp(amount)                  # the site as mantissa in [1, 2), exponent
+        Y[ar % 3, ai + 1] = 2.0 * m
+        E[ar % 3, ai + 1] = k - 1
+        for a in (Y, E):
+            a[ar % 3, 0] = a[ar % 3, W]
+            a[ar % 3, W + 1] = a[ar % 3, 1]
     exps = np.zeros(3, dtype=np.int64)
     dcodes = np.zeros(W + 8, dtype=np.uint8)
     hist_state = np.zeros(1, dtype=np.int64)
@@ -465,7 +469,7 @@ def _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs,
         if mode == 1 and b <= ar <= t:
             _check_stretched_bond_exists(buf, ai, ar - b, kind, perturbation)
         _kernels.stream_displace(W, H, b, t, buf, b, mode, ai, ar, kind, eps, rescale_log2, rows,
-                                 edges0, bins_per_decade, X, Y, exps, dcodes, hist_state, sy2,
+                                 edges0, bins_per_decade, X, Y, E, exps, dcodes, hist_state, sy2,
                                  sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last, sx_buf,
                                  sy_buf)
         bar.update(t - b + 1)
