@@ -810,11 +810,13 @@ def _make_displace_span(p):
     """``_displace_span`` for rows of parity ``p`` (a constant: the neighbour offsets are
     then known to LLVM, which vectorises the loop)."""
 
-    def displace_span(n, X1, Y1, E1, Y2, E2, codes, Xc, Yc, Ec):
+    def displace_span(n, X1, Y1, E1, Y2, E2, codes, Xc, Yc, Ec, e_ref, Dx, Dy):
         """Sites ``0 <= k < n`` of a run of columns ``i0 + k``, on views that start there:
         ``X1 = x1[i0:]``, ``Y1 = y1[i0:]``, ``E1 = e1[i0:]`` (so ``k + p`` is column
         ``i0 + k + p - 1``, ghost-padded), ``Y2 = y2[i0 + 1:]``, ``E2 = e2[i0 + 1:]``,
-        ``codes = codes[i0:]``, ``Xc = xc[i0 + 1:]`` (and ``Yc``, ``Ec``).
+        ``codes = codes[i0:]``, ``Xc = xc[i0 + 1:]`` (and ``Yc``, ``Ec``); ``Dx``, ``Dy``
+        receive the same values in the common scale ``2^e_ref`` (for the row sums; those
+        below 2^-1022 of it dropped to 0), which saves a pass over the row.
 
         Per-site exponents.  The three support terms ``c_D``, ``c_LL``, ``c_LR`` (model §4)
         each come from one lower site and are formed in that site's own scale (the
@@ -854,6 +856,9 @@ def _make_displace_span(p):
             Xc[k] = x * f
             Yc[k] = y * f
             Ec[k] = (e + b - _I1023) if (bx | by) != 0 else _NEG_EXP
+            g = _pow2(min(e - e_ref, _I1023))
+            Dx[k] = x * g
+            Dy[k] = y * g
 
     return njit(cache=True, nogil=True)(displace_span)
 
@@ -863,15 +868,16 @@ _displace_span_odd = _make_displace_span(1)
 
 
 @njit(cache=True, nogil=True)
-def _displace_span(i0, i1, p, x1, y1, e1, y2, e2, codes, xc, yc, ec):
-    """Columns ``[i0, i1)`` of a row (ghost-padded rows, no stretched bond)."""
+def _displace_span(i0, i1, p, x1, y1, e1, y2, e2, codes, xc, yc, ec, e_ref, dx, dy):
+    """Columns ``[i0, i1)`` of a row (ghost-padded rows, no stretched bond); ``dx``, ``dy``
+    (views at the run's place in visit order) get them in the scale ``2^e_ref``."""
     n = i1 - i0
     if p == 0:
         _displace_span_even(n, x1[i0:], y1[i0:], e1[i0:], y2[i0 + 1:], e2[i0 + 1:], codes[i0:],
-                            xc[i0 + 1:], yc[i0 + 1:], ec[i0 + 1:])
+                            xc[i0 + 1:], yc[i0 + 1:], ec[i0 + 1:], e_ref, dx, dy)
     else:
         _displace_span_odd(n, x1[i0:], y1[i0:], e1[i0:], y2[i0 + 1:], e2[i0 + 1:], codes[i0:],
-                           xc[i0 + 1:], yc[i0 + 1:], ec[i0 + 1:])
+                           xc[i0 + 1:], yc[i0 + 1:], ec[i0 + 1:], e_ref, dx, dy)
 
 
 @njit(cache=True, nogil=True)
@@ -1070,10 +1076,15 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
         # The visited run as at most two contiguous pieces [start, end1) and [0, end2).
         end1 = min(start + n_visit, W)
         end2 = start + n_visit - W if start + n_visit > W else 0
+        n1 = end1 - start
         if n_visit > 0:
-            _displace_span(start, end1, p, x1, y1, g1, y2, g2, codes, xc, yc, gc)
+            # the visited run, contiguous in visit order and in the row scale e_new, goes
+            # to sx_buf / sy_buf for the order-dependent sums
+            _displace_span(start, end1, p, x1, y1, g1, y2, g2, codes, xc, yc, gc, e_new,
+                           sx_buf, sy_buf)
             if end2 > 0:
-                _displace_span(0, end2, p, x1, y1, g1, y2, g2, codes, xc, yc, gc)
+                _displace_span(0, end2, p, x1, y1, g1, y2, g2, codes, xc, yc, gc, e_new,
+                               sx_buf[n1:], sy_buf[n1:])
             if mode == MODE_BOND_STRETCH and r == apex_row:
                 # the stretched bond's site, in the row scale e_new (below the apex row
                 # nothing moves, so this is exact)
@@ -1090,12 +1101,9 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
                                           flr * x1[ilr + 1], flr * y1[ilr + 1],
                                           e_d, e_ll, e_lr)
                 xc[i + 1], yc[i + 1], gc[i + 1] = _normalise(x, y, e_new)
-        # The visited run, contiguous in visit order and in the row scale e_new, for the
-        # order-dependent sums.
-        n1 = end1 - start
-        _scaled_copy(n1, xc[start + 1:], yc[start + 1:], gc[start + 1:], e_new, sx_buf, sy_buf)
-        if end2 > 0:
-            _scaled_copy(end2, xc[1:], yc[1:], gc[1:], e_new, sx_buf[n1:], sy_buf[n1:])
+                kv = i - start if i >= start else i + W - start
+                sx_buf[kv] = x
+                sy_buf[kv] = y
         sy, sx = _chunk_sums(sy_buf, sx_buf, n_visit)
         vmax, ymax = _abs_max(sx_buf, sy_buf, n_visit)
         e_sum = e_new
