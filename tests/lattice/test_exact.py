@@ -334,3 +334,95 @@ def test_default_path_never_starts_a_thread_pool():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout.split()
     assert out[1] == "None", f"threading layer {out[1]} started with {out[0]} threads allowed"
+
+
+# A 4-wide network whose largest |δy| grows by ~0.35 bits per row while the site above the
+# perturbed one, on a chain of D supports (L or R sites), keeps δy = 1 exactly: its rows span
+# more than 2^1100 by row 3400, beyond what one float64 scale per row can hold.
+_WIDE_SPREAD_PATTERN = np.array([[0, 1, 0, 1], [2, 0, 2, 2], [1, 1, 2, 0], [0, 0, 2, 0]],
+                                dtype=np.uint8)
+
+
+def _stream_given_config(config, rescale_log2, hist_rows, previous=False):
+    """Both streaming kernels on a given (H, W) configuration (boundary shift at (W // 2, 1))."""
+    from isostat.lattice import _kernels
+    from isostat.lattice.exact import _stream_outputs
+
+    H, W = config.shape
+    packed = np.zeros((H, (W + 3) // 4), dtype=np.uint8)
+    for r in range(H):
+        for i in range(W):
+            packed[r, i >> 2] |= (int(config[r, i]) & 3) << (2 * (i & 3))
+    rows = np.asarray(hist_rows, dtype=np.int64)
+    nb = 2 + 400 * 4
+    out = _stream_outputs(H, W, len(rows), nb)
+    if previous:
+        _kernels.displace_stream(packed, W, H, 0, W // 2, 1, 1.0, 0, 0.0, rescale_log2, rows,
+                                 -4.0, 4, *out)
+    else:
+        X = np.zeros((3, W + 2))
+        Y = np.zeros((3, W + 2))
+        EX = np.full((3, W + 2), _kernels._NEG_EXP, dtype=np.int64)
+        EY = EX.copy()
+        Y[1, W // 2 + 1] = 1.0
+        EY[1, W // 2 + 1] = 0
+        _kernels.stream_displace(W, H, 2, H - 1, packed[2:], 2, 0, W // 2, 1, 0, 0.0,
+                                 rescale_log2, rows, -4.0, 4, X, Y, EX, EY,
+                                 np.zeros(3, dtype=np.int64), np.zeros(W + 8, dtype=np.uint8),
+                                 np.zeros(1, dtype=np.int64), *out, np.zeros(W), np.zeros(W))
+    return out
+
+
+def _log10_abs_fraction(q) -> float:
+    return (math.log2(abs(q.numerator)) - math.log2(q.denominator)) * math.log10(2.0)
+
+
+@pytest.mark.parametrize("rescale_log2", [2, 400])
+def test_per_site_exponents_hold_rows_spanning_beyond_float64_against_rationals(rescale_log2):
+    """Rows whose nonzero |δy| span > 2^1100: the engine's zero counts, signs, maxima and
+    histograms equal exact rational arithmetic; one float64 scale per row (the previous
+    engine) flushes the δy = 1 site to zero there (so this test can fail)."""
+    W, H = 4, 3400
+    config = np.full((H, W), 3, dtype=np.uint8)
+    for r in range(2, H):
+        config[r] = _WIDE_SPREAD_PATTERN[(r - 2) % 4]
+    last = H - 1 if (H - 1) % 2 else H - 2          # odd row: holds the δy = 1 site
+    hist_rows = [1001, last]
+    new = _stream_given_config(config, rescale_log2, hist_rows)
+    old = _stream_given_config(config, rescale_log2, hist_rows, previous=True)
+    _, Yq = displacements_exact(config, W, H, apex_i=W // 2, apex_row=1)
+    sy2, ymax, zero, pos = new[0], new[2], new[5], new[6]
+    cone = Lattice(W, H).cone_mask(W // 2, apex_row=1)
+    Yq = [[v for v, inside in zip(row, c) if inside] for row, c in zip(Yq, cone)]
+    exact_zero = np.array([sum(1 for v in row if v == 0) for row in Yq])
+    exact_pos = np.array([sum(1 for v in row if v > 0) for row in Yq])
+    spread = max(_log10_abs_fraction(v) for v in Yq[last] if v) - min(
+        _log10_abs_fraction(v) for v in Yq[last] if v)
+    assert spread > 1100 * math.log10(2.0)               # beyond 2^1074: the case is real
+    assert 1 in Yq[last]
+    np.testing.assert_array_equal(zero[2:], exact_zero[2:])
+    np.testing.assert_array_equal(pos[2:], exact_pos[2:])
+    log10_max = np.array([max((_log10_abs_fraction(v) for v in row if v), default=-math.inf)
+                          for row in Yq])
+    np.testing.assert_allclose(ymax[2:] * math.log10(2.0), log10_max[2:], rtol=0, atol=1e-9)
+    log10_sum = np.array([_log10_sum_sq(row) for row in Yq])
+    np.testing.assert_allclose(sy2[2:] * math.log10(2.0), log10_sum[2:], rtol=0, atol=1e-9)
+    for k, r in enumerate(hist_rows):
+        lg = np.array([_log10_abs_fraction(v) for v in Yq[r] if v != 0])
+        sign = np.array([v > 0 for v in Yq[r] if v != 0])
+        edges = -4.0 + np.arange(new[8].shape[1] - 1) / 4.0
+        d = np.abs(lg[:, None] - edges[None, :])
+        assert np.all((d > 1e-6) | (d == 0))       # no value next to an edge (δy = 1: on it)
+        np.testing.assert_array_equal(new[8][k, 1:-1], np.histogram(lg[sign], edges)[0])
+        np.testing.assert_array_equal(new[9][k, 1:-1], np.histogram(lg[~sign], edges)[0])
+        assert new[7][k] == sum(1 for v in Yq[r] if v == 0)
+    # the previous engine's one scale per row loses the δy = 1 site at the top
+    assert old[5][last] > exact_zero[last]
+
+
+def _log10_sum_sq(row) -> float:
+    nz = [v for v in row if v != 0]
+    if not nz:
+        return -math.inf
+    s = sum(v * v for v in nz)
+    return _log10_abs_fraction(s)

@@ -798,67 +798,77 @@ def _pow2(d):
 
 
 @njit(cache=True, inline="always")
-def _normalise(x, y, e):
-    """(x, y, e) rescaled (exactly, by a power of two) so that max(|x|, |y|) is in [1, 2);
-    a site with x == y == 0 gets the exponent _NEG_EXP."""
-    b = max(_f64_as_i64(x) & _MASK_ABS, _f64_as_i64(y) & _MASK_ABS) >> _I52
-    f = _i64_as_f64((_I2046 - b) << _I52)           # 2^(1023 - b): b = 0 (0 or subnormal) ok
-    return x * f, y * f, (e + b - _I1023) if b > 0 or (x != 0.0 or y != 0.0) else _NEG_EXP
+def _normalise(x, e):
+    """``x 2^e`` as (mantissa in [1, 2), exponent), exactly; 0 gets the exponent _NEG_EXP."""
+    bx = _f64_as_i64(x) & _MASK_ABS
+    b = bx >> _I52
+    return x * _i64_as_f64((_I2046 - b) << _I52), (e + b - _I1023) if bx != 0 else _NEG_EXP
 
 
 def _make_displace_span(p):
     """``_displace_span`` for rows of parity ``p`` (a constant: the neighbour offsets are
     then known to LLVM, which vectorises the loop)."""
 
-    def displace_span(n, X1, Y1, E1, Y2, E2, codes, Xc, Yc, Ec, e_ref, Dx, Dy):
+    def displace_span(n, X1, Y1, EX1, EY1, Y2, EY2, codes, Xc, Yc, EXc, EYc, e_ref, Dx, Dy):
         """Sites ``0 <= k < n`` of a run of columns ``i0 + k``, on views that start there:
-        ``X1 = x1[i0:]``, ``Y1 = y1[i0:]``, ``E1 = e1[i0:]`` (so ``k + p`` is column
-        ``i0 + k + p - 1``, ghost-padded), ``Y2 = y2[i0 + 1:]``, ``E2 = e2[i0 + 1:]``,
-        ``codes = codes[i0:]``, ``Xc = xc[i0 + 1:]`` (and ``Yc``, ``Ec``); ``Dx``, ``Dy``
-        receive the same values in the common scale ``2^e_ref`` (for the row sums; those
-        below 2^-1022 of it dropped to 0), which saves a pass over the row.
+        ``X1 = x1[i0:]`` (and ``Y1``, ``EX1``, ``EY1``: so ``k + p`` is column
+        ``i0 + k + p - 1``, ghost-padded), ``Y2 = y2[i0 + 1:]`` (and ``EY2``),
+        ``codes = codes[i0:]``, ``Xc = xc[i0 + 1:]`` (and ``Yc``, ``EXc``, ``EYc``);
+        ``Dx``, ``Dy`` receive the same values in the common scale ``2^e_ref`` (for the row
+        sums; those below 2^-1022 of it dropped to 0), which saves a pass over the row.
 
-        Per-site exponents.  The three support terms ``c_D``, ``c_LL``, ``c_LR`` (model §4)
-        each come from one lower site and are formed in that site's own scale (the
-        previous engine's operations on the same values times a power of two: the same
-        roundings); the chosen pair (S: LL, LR; L: D, LL; R: LR, D) is then brought to the
-        larger of its two exponents (a zero term does not count) and combined with the
-        previous engine's formulas.  The smaller term's factor is 0 when it would be below
-        2^-1022: a nonzero term in its own scale is at least 2^-55 (its site's mantissa is
-        in [1, 2), and an exact cancellation gives 0, not a small value), so the dropped
-        term is below half an ulp of the kept one and the rounded sum is the kept term
-        either way.  Hence every value is the one float64 arithmetic with an unbounded
-        exponent range gives, and equals the previous engine's bit for bit wherever that
-        one met no subnormal.  The result is renormalised (exact).
+        Per-value exponents: every stored X and Y is a mantissa in [1, 2) (or 0, with the
+        exponent _NEG_EXP) times 2^E, X and Y of a site with exponents of their own (a site
+        on a chain of D supports keeps its δy while its δx grows without bound).  A sum of
+        two values (``X + Y`` of a lower site; the chosen pair of support terms: S: LL, LR;
+        L: D, LL; R: LR, D) is formed at the larger exponent of its two nonzero terms, the
+        smaller term times 2^(difference), or 0 when that factor would be below 2^-1022:
+        a nonzero term in its own scale is at least 2^-55 (mantissas in [1, 2); an exact
+        cancellation gives 0 and then does not count), so the dropped term is below half an
+        ulp of the kept one and the rounded sum is the kept term either way.  Every value
+        is therefore the one float64 arithmetic with an unbounded exponent range gives, and
+        equals the previous engine's (the same operations on the same values times powers
+        of two) bit for bit wherever that one met no subnormal.
         """
         for k in range(n):
             c = codes[k]
+            xa = X1[k + p]
+            ya = Y1[k + p]
+            xb = X1[k + p + 1]
+            yb = Y1[k + p + 1]
+            exa = EX1[k + p]
+            eya = EY1[k + p]
+            exb = EX1[k + p + 1]
+            eyb = EY1[k + p + 1]
+            ea = max(exa, eya)
+            eb = max(exb, eyb)
+            cll = -0.5 * (xa * _pow2(exa - ea) + ya * _pow2(eya - ea))
+            clr = 0.5 * (xb * _pow2(exb - eb) - yb * _pow2(eyb - eb))
             cd = -Y2[k]
-            cll = -0.5 * (X1[k + p] + Y1[k + p])
-            clr = 0.5 * (X1[k + p + 1] - Y1[k + p + 1])
-            ed = E2[k] if cd != 0.0 else _NEG_EXP
-            ell = E1[k + p] if cll != 0.0 else _NEG_EXP
-            elr = E1[k + p + 1] if clr != 0.0 else _NEG_EXP
-            e = max(ell, elr) if c == CONFIG_S else (max(ed, ell) if c == CONFIG_L
-                                                     else max(elr, ed))
-            cd = cd * _pow2(ed - e)
-            cll = cll * _pow2(ell - e)
-            clr = clr * _pow2(elr - e)
-            xs = clr - cll
-            xl = cd - 2.0 * cll
-            xr = 2.0 * clr - cd
+            ed = EY2[k]
+            ell = ea if cll != 0.0 else _NEG_EXP
+            elr = eb if clr != 0.0 else _NEG_EXP
+            ex = max(ell, elr) if c == CONFIG_S else (max(ed, ell) if c == CONFIG_L
+                                                      else max(elr, ed))
+            sd = cd * _pow2(ed - ex)
+            sll = cll * _pow2(ell - ex)
+            slr = clr * _pow2(elr - ex)
+            xs = slr - sll
+            xl = sd - 2.0 * sll
+            xr = 2.0 * slr - sd
             x = xs if c == CONFIG_S else (xl if c == CONFIG_L else xr)
-            y = -(cll + clr) if c == CONFIG_S else -cd
+            y = -(sll + slr) if c == CONFIG_S else -cd
+            ey = ex if c == CONFIG_S else ed
             bx = _f64_as_i64(x) & _MASK_ABS
             by = _f64_as_i64(y) & _MASK_ABS
-            b = max(bx, by) >> _I52
-            f = _i64_as_f64((_I2046 - b) << _I52)
-            Xc[k] = x * f
-            Yc[k] = y * f
-            Ec[k] = (e + b - _I1023) if (bx | by) != 0 else _NEG_EXP
-            g = _pow2(min(e - e_ref, _I1023))
-            Dx[k] = x * g
-            Dy[k] = y * g
+            kx = bx >> _I52
+            ky = by >> _I52
+            Xc[k] = x * _i64_as_f64((_I2046 - kx) << _I52)
+            Yc[k] = y * _i64_as_f64((_I2046 - ky) << _I52)
+            EXc[k] = (ex + kx - _I1023) if bx != 0 else _NEG_EXP
+            EYc[k] = (ey + ky - _I1023) if by != 0 else _NEG_EXP
+            Dx[k] = x * _pow2(min(ex - e_ref, _I1023))
+            Dy[k] = y * _pow2(min(ey - e_ref, _I1023))
 
     return njit(cache=True, nogil=True)(displace_span)
 
@@ -868,26 +878,27 @@ _displace_span_odd = _make_displace_span(1)
 
 
 @njit(cache=True, nogil=True)
-def _displace_span(i0, i1, p, x1, y1, e1, y2, e2, codes, xc, yc, ec, e_ref, dx, dy):
+def _displace_span(i0, i1, p, x1, y1, ex1, ey1, y2, ey2, codes, xc, yc, exc, eyc, e_ref, dx, dy):
     """Columns ``[i0, i1)`` of a row (ghost-padded rows, no stretched bond); ``dx``, ``dy``
     (views at the run's place in visit order) get them in the scale ``2^e_ref``."""
     n = i1 - i0
     if p == 0:
-        _displace_span_even(n, x1[i0:], y1[i0:], e1[i0:], y2[i0 + 1:], e2[i0 + 1:], codes[i0:],
-                            xc[i0 + 1:], yc[i0 + 1:], ec[i0 + 1:], e_ref, dx, dy)
+        _displace_span_even(n, x1[i0:], y1[i0:], ex1[i0:], ey1[i0:], y2[i0 + 1:], ey2[i0 + 1:],
+                            codes[i0:], xc[i0 + 1:], yc[i0 + 1:], exc[i0 + 1:], eyc[i0 + 1:],
+                            e_ref, dx, dy)
     else:
-        _displace_span_odd(n, x1[i0:], y1[i0:], e1[i0:], y2[i0 + 1:], e2[i0 + 1:], codes[i0:],
-                           xc[i0 + 1:], yc[i0 + 1:], ec[i0 + 1:], e_ref, dx, dy)
+        _displace_span_odd(n, x1[i0:], y1[i0:], ex1[i0:], ey1[i0:], y2[i0 + 1:], ey2[i0 + 1:],
+                           codes[i0:], xc[i0 + 1:], yc[i0 + 1:], exc[i0 + 1:], eyc[i0 + 1:],
+                           e_ref, dx, dy)
 
 
 @njit(cache=True, nogil=True)
-def _scaled_copy(n, X, Y, E, e_ref, dx, dy):
-    """``dx[k] = X[k] 2^(E[k] - e_ref)`` (and ``dy``), ``k < n``: the run in one common scale
-    (the previous engine's row scale), values below 2^-1022 of it dropped to 0."""
+def _scaled_copy(n, X, Y, EX, EY, e_ref, dx, dy):
+    """``dx[k] = X[k] 2^(EX[k] - e_ref)`` (and ``dy``), ``k < n``: the run in one common scale,
+    values below 2^-1022 of it dropped to 0."""
     for k in range(n):
-        f = _pow2(min(E[k] - e_ref, _I1023))
-        dx[k] = X[k] * f
-        dy[k] = Y[k] * f
+        dx[k] = X[k] * _pow2(min(EX[k] - e_ref, _I1023))
+        dy[k] = Y[k] * _pow2(min(EY[k] - e_ref, _I1023))
 
 
 @njit(cache=True, nogil=True)
@@ -1013,13 +1024,13 @@ def _abs_max(x, y, n):
 
 @njit(cache=True, nogil=True)
 def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bond_kind, eps,
-                    rescale_log2, hist_rows, hist_log10_min, bins_per_decade, X, Y, E, exps,
-                    codes, hist_state, row_log2_sum_y2, row_log2_sum_x2, row_log2_max_y,
+                    rescale_log2, hist_rows, hist_log10_min, bins_per_decade, X, Y, EX, EY,
+                    exps, codes, hist_state, row_log2_sum_y2, row_log2_sum_x2, row_log2_max_y,
                     row_exponent, row_cone, row_zero, row_positive, hist_zero, hist_positive,
                     hist_negative, last_rows, sx_buf, sy_buf):
     """Bottom-up displacements of rows ``r_lo .. r_hi`` (inclusive), codes ``packed[r - prow0]``.
 
-    The ring ``X``, ``Y`` (mantissas), ``E`` (int64 per-site exponents), each (3, W + 2),
+    The ring ``X``, ``Y`` (mantissas), ``EX``, ``EY`` (their int64 exponents), each (3, W + 2),
     ghost-padded, row ``r`` at ``r % 3``, and ``exps`` (3,) carry the state from one call to
     the next; ``hist_state[0]`` is the next histogram row's index.  The sites are held with
     per-site exponents (see ``_make_displace_span``), so no value is ever lost to the
@@ -1041,9 +1052,12 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
     y0 = Y[r0 % 3].copy()
     y1 = Y[(r0 - 1) % 3].copy()
     y2 = Y[(r0 - 2) % 3].copy()
-    g0 = E[r0 % 3].copy()
-    g1 = E[(r0 - 1) % 3].copy()
-    g2 = E[(r0 - 2) % 3].copy()
+    gx0 = EX[r0 % 3].copy()
+    gx1 = EX[(r0 - 1) % 3].copy()
+    gx2 = EX[(r0 - 2) % 3].copy()
+    gy0 = EY[r0 % 3].copy()
+    gy1 = EY[(r0 - 1) % 3].copy()
+    gy2 = EY[(r0 - 2) % 3].copy()
     e1 = exps[(r0 - 1) % 3]
     e2 = exps[(r0 - 2) % 3]
     low = math.ldexp(1.0, -400)
@@ -1060,7 +1074,8 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
         p = r & 1
         xc = x0
         yc = y0
-        gc = g0
+        gxc = gx0
+        gyc = gy0
         if h < 0:
             n_visit = 0
             start = 0
@@ -1080,11 +1095,11 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
         if n_visit > 0:
             # the visited run, contiguous in visit order and in the row scale e_new, goes
             # to sx_buf / sy_buf for the order-dependent sums
-            _displace_span(start, end1, p, x1, y1, g1, y2, g2, codes, xc, yc, gc, e_new,
-                           sx_buf, sy_buf)
+            _displace_span(start, end1, p, x1, y1, gx1, gy1, y2, gy2, codes, xc, yc, gxc, gyc,
+                           e_new, sx_buf, sy_buf)
             if end2 > 0:
-                _displace_span(0, end2, p, x1, y1, g1, y2, g2, codes, xc, yc, gc, e_new,
-                               sx_buf[n1:], sy_buf[n1:])
+                _displace_span(0, end2, p, x1, y1, gx1, gy1, y2, gy2, codes, xc, yc, gxc, gyc,
+                               e_new, sx_buf[n1:], sy_buf[n1:])
             if mode == MODE_BOND_STRETCH and r == apex_row:
                 # the stretched bond's site, in the row scale e_new (below the apex row
                 # nothing moves, so this is exact)
@@ -1092,15 +1107,16 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
                 ill, ilr = _lower_columns(i, p, W)
                 e_d, e_ll, e_lr = _stretch(mode, r, i, apex_row, apex_i, bond_kind,
                                            math.ldexp(eps, int(-e_new)))
-                f2 = _pow2(min(g2[i + 1] - e_new, _I1023))
-                fll = _pow2(min(g1[ill + 1] - e_new, _I1023))
-                flr = _pow2(min(g1[ilr + 1] - e_new, _I1023))
                 x, y = _site_displacement(_packed_config(packed, r - prow0, i),
-                                          f2 * x2[i + 1], f2 * y2[i + 1],
-                                          fll * x1[ill + 1], fll * y1[ill + 1],
-                                          flr * x1[ilr + 1], flr * y1[ilr + 1],
+                                          x2[i + 1] * _pow2(min(gx2[i + 1] - e_new, _I1023)),
+                                          y2[i + 1] * _pow2(min(gy2[i + 1] - e_new, _I1023)),
+                                          x1[ill + 1] * _pow2(min(gx1[ill + 1] - e_new, _I1023)),
+                                          y1[ill + 1] * _pow2(min(gy1[ill + 1] - e_new, _I1023)),
+                                          x1[ilr + 1] * _pow2(min(gx1[ilr + 1] - e_new, _I1023)),
+                                          y1[ilr + 1] * _pow2(min(gy1[ilr + 1] - e_new, _I1023)),
                                           e_d, e_ll, e_lr)
-                xc[i + 1], yc[i + 1], gc[i + 1] = _normalise(x, y, e_new)
+                xc[i + 1], gxc[i + 1] = _normalise(x, e_new)
+                yc[i + 1], gyc[i + 1] = _normalise(y, e_new)
                 kv = i - start if i >= start else i + W - start
                 sx_buf[kv] = x
                 sy_buf[kv] = y
@@ -1108,16 +1124,17 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
         vmax, ymax = _abs_max(sx_buf, sy_buf, n_visit)
         e_sum = e_new
         if vmax < low and n_visit > 0:
-            g_max = _max_exponent(n1, gc[start + 1:])
+            g_max = max(_max_exponent(n1, gxc[start + 1:]), _max_exponent(n1, gyc[start + 1:]))
             if end2 > 0:
-                g_max = max(g_max, _max_exponent(end2, gc[1:]))
+                g_max = max(g_max, _max_exponent(end2, gxc[1:]), _max_exponent(end2, gyc[1:]))
             if g_max != _NEG_EXP:
                 # rescale down: the row's values are far below its scale
                 e_sum = g_max + 1
-                _scaled_copy(n1, xc[start + 1:], yc[start + 1:], gc[start + 1:], e_sum, sx_buf,
-                             sy_buf)
+                _scaled_copy(n1, xc[start + 1:], yc[start + 1:], gxc[start + 1:],
+                             gyc[start + 1:], e_sum, sx_buf, sy_buf)
                 if end2 > 0:
-                    _scaled_copy(end2, xc[1:], yc[1:], gc[1:], e_sum, sx_buf[n1:], sy_buf[n1:])
+                    _scaled_copy(end2, xc[1:], yc[1:], gxc[1:], gyc[1:], e_sum, sx_buf[n1:],
+                                 sy_buf[n1:])
                 sy, sx = _chunk_sums(sy_buf, sx_buf, n_visit)
                 vmax, ymax = _abs_max(sx_buf, sy_buf, n_visit)
         n_cone, n_zero, n_pos = _count_span(start, end1, W, r, apex_i, apex_row, h,
@@ -1136,8 +1153,10 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
         xc[W + 1] = xc[1]
         yc[0] = yc[W]
         yc[W + 1] = yc[1]
-        gc[0] = gc[W]
-        gc[W + 1] = gc[1]
+        gxc[0] = gxc[W]
+        gxc[W + 1] = gxc[1]
+        gyc[0] = gyc[W]
+        gyc[W + 1] = gyc[1]
         row_exponent[r] = e_row
         row_log2_sum_y2[r] = math.log2(sy) + 2 * e_sum if sy > 0.0 else -np.inf
         row_log2_sum_x2[r] = math.log2(sx) + 2 * e_sum if sx > 0.0 else -np.inf
@@ -1160,7 +1179,7 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
                 # log2 |y| as the previous engine forms it from its row-scaled value
                 # (frexp's exponent relative to the row exponent, then the row exponent)
                 m, k1 = math.frexp(abs(y))
-                lg = (math.log2(m) + (k1 + gc[i + 1] - e_row) + e_row) * log10_2
+                lg = (math.log2(m) + (k1 + gyc[i + 1] - e_row) + e_row) * log10_2
                 b = int(math.floor((lg - hist_log10_min) * inv_bin)) + 1
                 if b < 0:
                     b = 0
@@ -1174,13 +1193,13 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
         if r >= H - 2:
             j = r - (H - 2)
             for i in range(W):
-                f = _pow2(min(gc[i + 1] - e_row, _I1023))
-                last_rows[j, 0, i] = xc[i + 1] * f
-                last_rows[j, 1, i] = yc[i + 1] * f
+                last_rows[j, 0, i] = xc[i + 1] * _pow2(min(gxc[i + 1] - e_row, _I1023))
+                last_rows[j, 1, i] = yc[i + 1] * _pow2(min(gyc[i + 1] - e_row, _I1023))
         # rotate: row r becomes r - 1 of the next row; the old r - 2 is the next scratch
         x0, x1, x2 = x2, x0, x1
         y0, y1, y2 = y2, y0, y1
-        g0, g1, g2 = g2, g0, g1
+        gx0, gx1, gx2 = gx2, gx0, gx1
+        gy0, gy1, gy2 = gy2, gy0, gy1
         e1, e2 = e_row, e1
         codes, codes_next = codes_next, codes
     r1 = r_hi + 1
@@ -1190,9 +1209,12 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
     Y[r1 % 3] = y0
     Y[(r1 - 1) % 3] = y1
     Y[(r1 - 2) % 3] = y2
-    E[r1 % 3] = g0
-    E[(r1 - 1) % 3] = g1
-    E[(r1 - 2) % 3] = g2
+    EX[r1 % 3] = gx0
+    EX[(r1 - 1) % 3] = gx1
+    EX[(r1 - 2) % 3] = gx2
+    EY[r1 % 3] = gy0
+    EY[(r1 - 1) % 3] = gy1
+    EY[(r1 - 2) % 3] = gy2
     exps[(r1 - 1) % 3] = e1
     exps[(r1 - 2) % 3] = e2
 

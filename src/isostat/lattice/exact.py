@@ -444,12 +444,13 @@ def _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs,
     # Pass 2: bottom-up, segment by segment.
     X = np.zeros((3, W + 2))
     Y = np.zeros((3, W + 2))
-    E = np.full((3, W + 2), _kernels._NEG_EXP, dtype=np.int64)    # per-site exponents
+    EX = np.full((3, W + 2), _kernels._NEG_EXP, dtype=np.int64)   # per-value exponents
+    EY = EX.copy()
     if mode == _kernels.MODE_BOUNDARY_SHIFT and amount != 0.0:
-        m, k = math.frexp(amount)                  # the site as mantissa in [1, 2), exponent
+        m, k = math.frexp(amount)                  # the value as mantissa in [1, 2), exponent
         Y[ar % 3, ai + 1] = 2.0 * m
-        E[ar % 3, ai + 1] = k - 1
-        for a in (Y, E):
+        EY[ar % 3, ai + 1] = k - 1
+        for a in (Y, EY):
             a[ar % 3, 0] = a[ar % 3, W]
             a[ar % 3, W + 1] = a[ar % 3, 1]
     exps = np.zeros(3, dtype=np.int64)
@@ -469,7 +470,7 @@ def _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs,
         if mode == 1 and b <= ar <= t:
             _check_stretched_bond_exists(buf, ai, ar - b, kind, perturbation)
         _kernels.stream_displace(W, H, b, t, buf, b, mode, ai, ar, kind, eps, rescale_log2, rows,
-                                 edges0, bins_per_decade, X, Y, E, exps, dcodes, hist_state, sy2,
+                                 edges0, bins_per_decade, X, Y, EX, EY, exps, dcodes, hist_state, sy2,
                                  sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last, sx_buf,
                                  sy_buf)
         bar.update(t - b + 1)
