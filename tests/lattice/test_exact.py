@@ -1,3 +1,4 @@
+import functools
 import math
 
 import numba
@@ -369,8 +370,16 @@ def _stream_given_config(config, rescale_log2, hist_rows, previous=False):
         _kernels.stream_displace(W, H, 2, H - 1, packed[2:], 2, 0, W // 2, 1, 0, 0.0,
                                  rescale_log2, rows, -4.0, 4, X, Y, EX, EY,
                                  np.zeros(3, dtype=np.int64), np.zeros(W + 8, dtype=np.uint8),
-                                 np.zeros(1, dtype=np.int64), *out, np.zeros(W), np.zeros(W))
+                                 np.zeros(2, dtype=np.int64), *out, np.zeros(W), np.zeros(W))
     return out
+
+
+@functools.lru_cache(maxsize=1)
+def _wide_spread_exact(W, H):
+    config = np.full((H, W), 3, dtype=np.uint8)
+    for r in range(2, H):
+        config[r] = _WIDE_SPREAD_PATTERN[(r - 2) % 4]
+    return displacements_exact(config, W, H, apex_i=W // 2, apex_row=1)[1]
 
 
 def _log10_abs_fraction(q) -> float:
@@ -390,7 +399,7 @@ def test_per_site_exponents_hold_rows_spanning_beyond_float64_against_rationals(
     hist_rows = [1001, last]
     new = _stream_given_config(config, rescale_log2, hist_rows)
     old = _stream_given_config(config, rescale_log2, hist_rows, previous=True)
-    _, Yq = displacements_exact(config, W, H, apex_i=W // 2, apex_row=1)
+    Yq = _wide_spread_exact(W, H)
     sy2, ymax, zero, pos = new[0], new[2], new[5], new[6]
     cone = Lattice(W, H).cone_mask(W // 2, apex_row=1)
     Yq = [[v for v, inside in zip(row, c) if inside] for row, c in zip(Yq, cone)]

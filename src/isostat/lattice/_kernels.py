@@ -759,6 +759,7 @@ def _copy(n, src, dst):
 # A row's values may then span any number of decades (the per-row float64 scaling of the
 # previous engine flushed values 2^1074 below the row's largest to zero).
 _NEG_EXP = np.int64(-(1 << 62))
+_INF_BITS = np.int64(0x7FF0000000000000)
 _EXP_MASK = np.int64(0x7FF)
 _I52 = np.int64(52)
 _I1023 = np.int64(1023)
@@ -803,6 +804,56 @@ def _normalise(x, e):
     bx = _f64_as_i64(x) & _MASK_ABS
     b = bx >> _I52
     return x * _i64_as_f64((_I2046 - b) << _I52), (e + b - _I1023) if bx != 0 else _NEG_EXP
+
+
+def _make_displace_span_row_scaled(p):
+    """``_displace_span_row_scaled`` for rows of parity ``p`` (a constant: the neighbour offsets are
+    then known to LLVM, which vectorises the loop)."""
+
+    def displace_span(n, s1, s2, X1, Y1, Y2, codes, Xc, Yc):
+        """Sites ``0 <= k < n`` of a run of columns ``i0 + k``, on views that start there:
+        ``X1 = x1[i0:]``, ``Y1 = y1[i0:]`` (so ``k + p`` is column ``i0 + k + p - 1``,
+        ghost-padded), ``Y2 = y2[i0 + 1:]``, ``codes = codes[i0:]``, ``Xc = xc[i0 + 1:]``.
+
+        Views rather than a start index: with a loop that starts at a run-time index the
+        vectorised loop ran ~5x slower (measured; LLVM's code for an unknown start).
+        The arithmetic of ``_site_displacement`` with ``eps = 0`` (``v - 0.0 == v``
+        exactly, signed zeros included); the row ``r - 2`` X is never needed.
+        """
+        for k in range(n):
+            c = codes[k]
+            yd = s2 * Y2[k]
+            xll = s1 * X1[k + p]
+            yll = s1 * Y1[k + p]
+            xlr = s1 * X1[k + p + 1]
+            ylr = s1 * Y1[k + p + 1]
+            cd = -yd - 0.0
+            cll = -0.5 * (xll + yll) - 0.0
+            clr = 0.5 * (xlr - ylr) - 0.0
+            xs = clr - cll
+            xl = cd - 2.0 * cll
+            xr = 2.0 * clr - cd
+            Xc[k] = xs if c == CONFIG_S else (xl if c == CONFIG_L else xr)
+            Yc[k] = -(cll + clr) if c == CONFIG_S else -cd
+
+    return njit(cache=True, nogil=True)(displace_span)
+
+
+_row_span_even = _make_displace_span_row_scaled(0)
+_row_span_odd = _make_displace_span_row_scaled(1)
+
+
+@njit(cache=True, nogil=True)
+def _displace_span_row_scaled(i0, i1, p, s1, s2, x1, y1, y2, codes, xc, yc):
+    """Columns ``[i0, i1)`` of a row in one float64 scale (ghost-padded rows, no stretched
+    bond): the fast path, while the row's values span few enough decades."""
+    n = i1 - i0
+    if p == 0:
+        _row_span_even(n, s1, s2, x1[i0:], y1[i0:], y2[i0 + 1:], codes[i0:], xc[i0 + 1:],
+                            yc[i0 + 1:])
+    else:
+        _row_span_odd(n, s1, s2, x1[i0:], y1[i0:], y2[i0 + 1:], codes[i0:], xc[i0 + 1:],
+                           yc[i0 + 1:])
 
 
 def _make_displace_span(p):
@@ -1004,22 +1055,42 @@ def _chunk_sums(y, x, n):
 
 @njit(cache=True, nogil=True)
 def _abs_max(x, y, n):
-    """(max(|x|, |y|), max |y|) over ``[0, n)``: compared as integers (the bits of
-    non-negative doubles order like their values), so that the loop vectorises."""
+    """(max(|x|, |y|), max |y|, smallest nonzero |x| or |y|: inf if none) over ``[0, n)``:
+    compared as integers (the bits of non-negative doubles order like their values), so
+    that the loop vectorises."""
     xi = x.view(np.int64)
     yi = y.view(np.int64)
     m = np.int64(0)
     my = np.int64(0)
+    mn = _INF_BITS
     for k in range(n):
         ax = xi[k] & _MASK_ABS
         ay = yi[k] & _MASK_ABS
         m = max(m, max(ax, ay))
         my = max(my, ay)
-    out = np.empty(2, dtype=np.int64)
+        mn = min(mn, min(ax if ax != 0 else _INF_BITS, ay if ay != 0 else _INF_BITS))
+    out = np.empty(3, dtype=np.int64)
     out[0] = m
     out[1] = my
+    out[2] = mn
     f = out.view(np.float64)
-    return f[0], f[1]
+    return f[0], f[1], f[2]
+
+
+#: The fast path holds a row in one float64 scale while its smallest nonzero stored value is at
+#: least 2^(2 rescale_log2 + WIDE_MARGIN_LOG2 - 1022): the next row's inputs are scaled down
+#: by at most 2^-(rescale_log2 + 4) (one rescaling step), a 2x2 solve loses at most 2^-56 to a
+#: cancellation, and the rescaling of its result at most 2^-(rescale_log2 + 4) more, so no
+#: value of the next row can be subnormal.  Below it, the rows switch for good to per-value
+#: exponents (the same numbers, exactly converted).
+WIDE_MARGIN_LOG2 = 72
+
+
+@njit(cache=True, nogil=True)
+def _to_per_value(x, e, gx):
+    """Row ``x`` (in the scale 2^e) as mantissas in [1, 2) and exponents ``gx``, exactly."""
+    for i in range(x.shape[0]):
+        x[i], gx[i] = _normalise(x[i], e)
 
 
 @njit(cache=True, nogil=True)
@@ -1030,16 +1101,24 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
                     hist_negative, last_rows, sx_buf, sy_buf):
     """Bottom-up displacements of rows ``r_lo .. r_hi`` (inclusive), codes ``packed[r - prow0]``.
 
-    The ring ``X``, ``Y`` (mantissas), ``EX``, ``EY`` (their int64 exponents), each (3, W + 2),
-    ghost-padded, row ``r`` at ``r % 3``, and ``exps`` (3,) carry the state from one call to
-    the next; ``hist_state[0]`` is the next histogram row's index.  The sites are held with
-    per-site exponents (see ``_make_displace_span``), so no value is ever lost to the
-    exponent range; ``exps`` are the *row scales* of the previous engine, followed here
-    only to compute the row statistics (sums of squares, maxima) in the same scale and
-    order as ``displace_stream``: outputs are that kernel's, bit for bit, wherever its
-    float64 rows met no subnormal, and the histograms and zero counts are exact at any
-    height.  A row whose largest value falls 2^400 below its scale gets a new scale
-    (the previous engine never rescaled down: it then lost such rows to subnormals).
+    The ring ``X``, ``Y``, ``EX``, ``EY`` (each (3, W + 2), ghost-padded, row ``r`` at
+    ``r % 3``), the row scales ``exps`` (3,) and ``hist_state`` (2,: the next histogram
+    row's index; 1 once the rows hold per-value exponents) carry the state from one call to
+    the next.  Two representations, one set of numbers:
+
+    * **row-scaled** (the fast path, while a row's values span few enough decades, see
+      :data:`WIDE_MARGIN_LOG2`): ``X``, ``Y`` are row ``r``'s values divided by
+      ``2^exps[r % 3]``, exactly the previous engine's ``displace_stream`` (``EX``, ``EY``
+      unused);
+    * **per-value exponents** (from the first row whose spread needs them, for good):
+      ``X 2^EX``, ``Y 2^EY`` (``_make_displace_span``), any spread.
+
+    ``exps`` are the previous engine's row scales in both, and the row statistics (sums of
+    squares, maxima) are computed in them in its order: every output is that kernel's, bit
+    for bit, wherever its float64 rows met no subnormal, and the values, zero counts and
+    histograms are those of float64 with an unbounded exponent range at any height.  A row
+    whose largest value falls 2^400 below its scale gets a new scale (the previous engine
+    never rescaled down: it lost such rows to subnormals).
     """
     nb = hist_positive.shape[1]
     inv_bin = float(bins_per_decade)
@@ -1060,7 +1139,9 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
     gy2 = EY[(r0 - 2) % 3].copy()
     e1 = exps[(r0 - 1) % 3]
     e2 = exps[(r0 - 2) % 3]
+    wide = hist_state[1] != 0
     low = math.ldexp(1.0, -400)
+    wide_below = 2 * rescale_log2 + WIDE_MARGIN_LOG2 - 1022
     # Codes are unpacked one row ahead: reading bytes just stored by the unpacking loop in
     # wider, misaligned loads defeats store-to-load forwarding and stalled the span ~10x.
     codes_next = np.zeros_like(codes)
@@ -1092,7 +1173,7 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
         end1 = min(start + n_visit, W)
         end2 = start + n_visit - W if start + n_visit > W else 0
         n1 = end1 - start
-        if n_visit > 0:
+        if wide and n_visit > 0:
             # the visited run, contiguous in visit order and in the row scale e_new, goes
             # to sx_buf / sy_buf for the order-dependent sums
             _displace_span(start, end1, p, x1, y1, gx1, gy1, y2, gy2, codes, xc, yc, gxc, gyc,
@@ -1101,8 +1182,7 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
                 _displace_span(0, end2, p, x1, y1, gx1, gy1, y2, gy2, codes, xc, yc, gxc, gyc,
                                e_new, sx_buf[n1:], sy_buf[n1:])
             if mode == MODE_BOND_STRETCH and r == apex_row:
-                # the stretched bond's site, in the row scale e_new (below the apex row
-                # nothing moves, so this is exact)
+                # the stretched bond's site, in the row scale e_new
                 i = apex_i
                 ill, ilr = _lower_columns(i, p, W)
                 e_d, e_ll, e_lr = _stretch(mode, r, i, apex_row, apex_i, bond_kind,
@@ -1120,10 +1200,33 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
                 kv = i - start if i >= start else i + W - start
                 sx_buf[kv] = x
                 sy_buf[kv] = y
+        elif n_visit > 0:
+            s1 = math.ldexp(1.0, int(e1 - e_new))
+            s2 = math.ldexp(1.0, int(e2 - e_new))
+            _displace_span_row_scaled(start, end1, p, s1, s2, x1, y1, y2, codes, xc, yc)
+            if end2 > 0:
+                _displace_span_row_scaled(0, end2, p, s1, s2, x1, y1, y2, codes, xc, yc)
+            if mode == MODE_BOND_STRETCH and r == apex_row:
+                i = apex_i
+                ill, ilr = _lower_columns(i, p, W)
+                e_d, e_ll, e_lr = _stretch(mode, r, i, apex_row, apex_i, bond_kind,
+                                           math.ldexp(eps, int(-e_new)))
+                x, y = _site_displacement(_packed_config(packed, r - prow0, i),
+                                          s2 * x2[i + 1], s2 * y2[i + 1],
+                                          s1 * x1[ill + 1], s1 * y1[ill + 1],
+                                          s1 * x1[ilr + 1], s1 * y1[ilr + 1],
+                                          e_d, e_ll, e_lr)
+                xc[i + 1] = x
+                yc[i + 1] = y
+            _copy(n1, xc[start + 1:], sx_buf)
+            _copy(n1, yc[start + 1:], sy_buf)
+            if end2 > 0:
+                _copy(end2, xc[1:], sx_buf[n1:])
+                _copy(end2, yc[1:], sy_buf[n1:])
         sy, sx = _chunk_sums(sy_buf, sx_buf, n_visit)
-        vmax, ymax = _abs_max(sx_buf, sy_buf, n_visit)
+        vmax, ymax, vmin = _abs_max(sx_buf, sy_buf, n_visit)
         e_sum = e_new
-        if vmax < low and n_visit > 0:
+        if wide and vmax < low and n_visit > 0:
             g_max = max(_max_exponent(n1, gxc[start + 1:]), _max_exponent(n1, gyc[start + 1:]))
             if end2 > 0:
                 g_max = max(g_max, _max_exponent(end2, gxc[1:]), _max_exponent(end2, gyc[1:]))
@@ -1136,7 +1239,7 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
                     _scaled_copy(end2, xc[1:], yc[1:], gxc[1:], gyc[1:], e_sum, sx_buf[n1:],
                                  sy_buf[n1:])
                 sy, sx = _chunk_sums(sy_buf, sx_buf, n_visit)
-                vmax, ymax = _abs_max(sx_buf, sy_buf, n_visit)
+                vmax, ymax, vmin = _abs_max(sx_buf, sy_buf, n_visit)
         n_cone, n_zero, n_pos = _count_span(start, end1, W, r, apex_i, apex_row, h,
                                             check_cone, yc)
         if end2 > 0:
@@ -1146,9 +1249,21 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
             n_zero += m_zero
             n_pos += m_pos
         e_row = e_sum
+        k2 = 0
         if vmax > math.ldexp(1.0, rescale_log2):
             _, k2 = math.frexp(vmax)
             e_row = e_sum + k2
+            if not wide:
+                for k in range(n_visit):
+                    i = start + k
+                    if i >= W:
+                        i -= W
+                    xc[i + 1] = math.ldexp(xc[i + 1], -k2)
+                    yc[i + 1] = math.ldexp(yc[i + 1], -k2)
+        go_wide = False
+        if not wide and n_visit > 0:
+            # the smallest stored value after the rescaling, against the fast path's margin
+            go_wide = vmin < math.ldexp(1.0, wide_below + k2)
         xc[0] = xc[W]
         xc[W + 1] = xc[1]
         yc[0] = yc[W]
@@ -1179,7 +1294,8 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
                 # log2 |y| as the previous engine forms it from its row-scaled value
                 # (frexp's exponent relative to the row exponent, then the row exponent)
                 m, k1 = math.frexp(abs(y))
-                lg = (math.log2(m) + (k1 + gyc[i + 1] - e_row) + e_row) * log10_2
+                rel = (k1 + gyc[i + 1] - e_row) if wide else k1
+                lg = (math.log2(m) + rel + e_row) * log10_2
                 b = int(math.floor((lg - hist_log10_min) * inv_bin)) + 1
                 if b < 0:
                     b = 0
@@ -1193,8 +1309,12 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
         if r >= H - 2:
             j = r - (H - 2)
             for i in range(W):
-                last_rows[j, 0, i] = xc[i + 1] * _pow2(min(gxc[i + 1] - e_row, _I1023))
-                last_rows[j, 1, i] = yc[i + 1] * _pow2(min(gyc[i + 1] - e_row, _I1023))
+                if wide:
+                    last_rows[j, 0, i] = xc[i + 1] * _pow2(min(gxc[i + 1] - e_row, _I1023))
+                    last_rows[j, 1, i] = yc[i + 1] * _pow2(min(gyc[i + 1] - e_row, _I1023))
+                else:
+                    last_rows[j, 0, i] = xc[i + 1]
+                    last_rows[j, 1, i] = yc[i + 1]
         # rotate: row r becomes r - 1 of the next row; the old r - 2 is the next scratch
         x0, x1, x2 = x2, x0, x1
         y0, y1, y2 = y2, y0, y1
@@ -1202,6 +1322,14 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
         gy0, gy1, gy2 = gy2, gy0, gy1
         e1, e2 = e_row, e1
         codes, codes_next = codes_next, codes
+        if go_wide:
+            # rows r and r - 1 (all the next rows read) to per-value form, exactly
+            _to_per_value(x1, e1, gx1)
+            _to_per_value(y1, e1, gy1)
+            _to_per_value(x2, e2, gx2)
+            _to_per_value(y2, e2, gy2)
+            wide = True
+    hist_state[1] = 1 if wide else 0
     r1 = r_hi + 1
     X[r1 % 3] = x0
     X[(r1 - 1) % 3] = x1

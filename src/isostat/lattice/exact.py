@@ -444,18 +444,16 @@ def _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs,
     # Pass 2: bottom-up, segment by segment.
     X = np.zeros((3, W + 2))
     Y = np.zeros((3, W + 2))
-    EX = np.full((3, W + 2), _kernels._NEG_EXP, dtype=np.int64)   # per-value exponents
+    # per-value exponents, used once the rows need them (the kernel starts row-scaled)
+    EX = np.full((3, W + 2), _kernels._NEG_EXP, dtype=np.int64)
     EY = EX.copy()
-    if mode == _kernels.MODE_BOUNDARY_SHIFT and amount != 0.0:
-        m, k = math.frexp(amount)                  # the value as mantissa in [1, 2), exponent
-        Y[ar % 3, ai + 1] = 2.0 * m
-        EY[ar % 3, ai + 1] = k - 1
-        for a in (Y, EY):
-            a[ar % 3, 0] = a[ar % 3, W]
-            a[ar % 3, W + 1] = a[ar % 3, 1]
+    if mode == _kernels.MODE_BOUNDARY_SHIFT:
+        Y[ar % 3, ai + 1] = amount
+        Y[ar % 3, 0] = Y[ar % 3, W]
+        Y[ar % 3, W + 1] = Y[ar % 3, 1]
     exps = np.zeros(3, dtype=np.int64)
     dcodes = np.zeros(W + 8, dtype=np.uint8)
-    hist_state = np.zeros(1, dtype=np.int64)
+    hist_state = np.zeros(2, dtype=np.int64)      # next histogram row; per-value flag
     sx_buf = np.zeros(W)
     sy_buf = np.zeros(W)
 
