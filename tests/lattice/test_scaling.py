@@ -194,8 +194,9 @@ def test_theta_extrapolation_recovers_the_limit_of_the_scaling_form():
     assert math.isnan(theta_extrapolation(pts[:3])["theta_inf"])  # two heights: no fit
 
 
-def test_heights_beyond_float64_row_range_are_flagged():
-    """A realisation whose nonzero |δy| span ≥ 300 decades is flagged (values flushed to 0)."""
+def test_spread_beyond_float64_row_range_is_measured_and_not_flagged():
+    """A realisation whose nonzero |δy| span ~300 decades (where one float64 scale per row
+    flushed values to zero before per-value exponents) is measured and no longer flagged."""
     e = -4.0 + np.arange(400 * 2 + 1) / 2.0
     ok, wide = np.zeros((3, len(e) + 1), int), np.zeros((3, len(e) + 1), int)
     ok[:, 10:60] = 5                                  # 25 decades in every realisation
@@ -203,5 +204,6 @@ def test_heights_beyond_float64_row_range_are_flagged():
     wide[1, 10 + 2 * 300] = 1                         # one realisation spans ~300 decades
     s = analyse_theta_study([1000, 1001], [e, e], [ok, wide], [ok * 0, wide * 0],
                             np.zeros((3, 2), int), [100, 100], np.full((3, 2), 20.0), n_boot=10)
-    assert [q.range_exceeded for q in s.heights] == [False, True]
+    assert [q.range_exceeded for q in s.heights] == [False, False]
     assert s.heights[0].log10_spread == pytest.approx(25.0)
+    assert s.heights[1].log10_spread == pytest.approx(300.5)

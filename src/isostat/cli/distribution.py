@@ -174,9 +174,9 @@ def _explain_study(args, study) -> None:
     if over:
         warn("range_exceeded", f"at h = {', '.join(map(str, over))} the nonzero |dy| of one "
                                "realisation span more than "
-                               f"{lattice.scaling.RANGE_LIMIT_DECADES:g} decades, beyond what "
-                               "float64 row scaling holds: the smallest values are flushed to "
-                               "zero, so zero_weight and the low part of P_h are not exact there")
+                               f"{lattice.scaling.RANGE_LIMIT_DECADES:g} decades, beyond the "
+                               "engine's per-value exponents: zero_weight and the low part of "
+                               "P_h are not exact there")
     for k, q in enumerate(study.heights):
         base = f"/heights/{k}"
         no_theta = f"h = {q.height}: {q.theta_reason}" if q.theta_reason else None

@@ -47,9 +47,10 @@ WARNING_CODES = {
     "fit_window_not_reached": "a fit window (distribution's power law, ladder's decay length) "
                               "holds too few data points, or extends beyond the data.",
     "range_exceeded": "distribution: at a requested height the nonzero |dy| of one "
-                      "realisation span more decades (about 300) than float64 row scaling "
-                      "holds; the smallest values are flushed to zero, so the weight at dy = 0 "
-                      "and the low part of P_h are not exact there.",
+                      "realisation span more decades than the engine's per-value int64 "
+                      "exponents hold (about 1.4e18 decades: not reached in practice; before "
+                      "0.2 one float64 scale per row held about 300); the weight at dy = 0 "
+                      "and the low part of P_h would not be exact there.",
     "not_converged": "packing: force balance was not reached within the step budget.",
     "not_saturated": "crossover: an O_v's largest height is below 2 saturation lengths, so its "
                      "plateau and l are extrapolated (raise --max-height).",
@@ -246,9 +247,10 @@ _HEIGHT_ROW = {"type": "object", "required": ["h", "cone_sites", "zero_weight", 
                    "log10_spread": _t(NUM, "largest spread (decades) between the largest and "
                                            "smallest nonzero |dy| of the row in one "
                                            "realisation"),
-                   "range_exceeded": _t(BOOL, "log10_spread >= 300: float64 row scaling cannot "
-                                              "hold the row exactly (zero weight and the low "
-                                              "part of P_h not exact)")}}
+                   "range_exceeded": _t(BOOL, "log10_spread beyond the engine's per-value int64 "
+                                              "exponents (about 1.4e18 decades; never in "
+                                              "practice): zero weight and the low part of P_h "
+                                              "not exact")}}
 
 DISTRIBUTION = _command({
     "width": _t(INT, "sites per row W"), "height": _t(INT, "rows H"),

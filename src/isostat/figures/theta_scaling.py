@@ -202,7 +202,8 @@ def report(workdir: Path):
 def build_report(a, m):
     studies = _analyse(a, m)
     pts = _points(studies)
-    # heights beyond float64 row scaling's range are reported, never judged
+    # heights beyond the engine's exponent range (never, since per-value exponents) are
+    # reported, never judged
     over = sorted({q.height for _, q in pts if q.range_exceeded})
     fitted = [(q.height, q.theta, q.theta_err, q.theta_window_syst) for _, q in pts
               if math.isfinite(q.theta) and math.isfinite(q.theta_err) and not q.range_exceeded]
@@ -246,7 +247,7 @@ def build_report(a, m):
     zj, zl, zm = [], [], []
     for i, q in pts:
         zj.append(C.not_comparable(f"|δy| spans {q.log10_spread:.0f} decades in one "
-                                   "realisation, beyond float64 row scaling: zeros not exact")
+                                   "realisation, beyond the engine's exponents: zeros not exact")
                   if q.range_exceeded else
                   C.within(q.zero_weight, q.zero_weight_err, PAPER_ZERO_WEIGHT))
         zl.append(f"h = {q.height}" + (f" (run {i})" if len(studies) > 1 else ""))
@@ -271,9 +272,8 @@ def build_report(a, m):
         S(f"θ at the largest heights: {theta_text}." if fitted else
           "No height has a cutoff beyond 3 decades, so θ is not fitted."),
         S(f"At h = {', '.join(map(str, over))} the nonzero |δy| of one realisation span more "
-          "than 300 decades, beyond what the engine's float64 rows (rescaled by powers of two) "
-          "hold: the smallest values are flushed to zero, so those heights are shown but not "
-          "used for any verdict or fit." if over else ""),
+          "decades than the engine's exponents hold: those heights are shown but not used for "
+          "any verdict or fit." if over else ""),
         C.says(c_theta,
                yes="θ reaches 1 within its errors at the largest height ({reason}).",
                partly="θ still increases with h but is not 1 within its errors at the "

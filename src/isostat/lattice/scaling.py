@@ -112,15 +112,15 @@ MIN_CUTOFF_DECADES = 3.0
 #: θ(h) is extrapolated from heights whose mean log10 cutoff reaches this (the paper's
 #: window top, 10^30: h ≳ 2000).
 THETA_INF_MIN_CUTOFF = 30.0
-#: The streaming engine keeps each row in float64 scaled by a power of two so that its
-#: largest ``|δy|`` is below 2^400 (rescaled to ~1 when it passes it): a value more than
-#: ~2^1022 (307.7 decades) below its row's largest loses precision as a subnormal, and one
-#: more than 2^1074 (323.3 decades) below is flushed to zero (then counted at δy = 0, and
-#: propagated as 0).  A height whose largest spread of nonzero ``|δy|`` within one realisation
-#: reaches RANGE_LIMIT_DECADES is flagged ``range_exceeded``: its zero weight and the low
-#: part of its distribution are not exact there (measured: spread 244 decades at h = 2 × 10^4,
-#: 327 at 3 × 10^4, growing ~0.012 decades per row).
-RANGE_LIMIT_DECADES = 300.0
+#: The streaming engine holds every value as a float64 mantissa times 2^E with an int64
+#: exponent E of its own once a row's values span too many decades for one float64 scale
+#: per row (:data:`isostat.lattice._kernels.WIDE_MARGIN_LOG2`; before issue 26's per-value
+#: exponents, values 2^1074 (323.3 decades) below their row's largest were flushed to zero,
+#: which happened from h ≈ 2.5 × 10^4: measured spread 244 decades at h = 2 × 10^4, 327 at
+#: 3 × 10^4, growing ~0.012 decades per row).  A height whose largest spread of nonzero
+#: ``|δy|`` within one realisation reaches RANGE_LIMIT_DECADES (the int64 exponents' range,
+#: ~1.4 × 10^18 decades: never, in practice) is flagged ``range_exceeded``.
+RANGE_LIMIT_DECADES = float(2**62) * math.log10(2.0)
 #: Bootstrap replicates over realisations, and the resampling seed.
 N_BOOT = 400
 BOOT_SEED = 26
@@ -293,8 +293,8 @@ class HeightScaling:
         Largest spread (decades, to a bin) between the largest and the smallest nonzero
         ``|δy|`` of the row within one realisation.
     range_exceeded : bool
-        ``log10_spread >= RANGE_LIMIT_DECADES``: float64 row scaling cannot hold the row
-        exactly; the zero weight and the low part of ``P_h`` are not exact (the height is
+        ``log10_spread >= RANGE_LIMIT_DECADES``: the engine's exponents cannot hold the row
+        exactly (never in practice since per-value exponents); the zero weight and the low part of ``P_h`` are not exact (the height is
         left out of every ρ fit and of the θ extrapolation).
     log10_centre, log10_density : ndarray
         Pooled log-binned density of ``δy > 0`` (per unit ``δy``, normalised by cone sites).
@@ -546,7 +546,7 @@ def analyse_theta_study(heights, edges, sample_positive, sample_negative, sample
             log10_centre=centre, log10_density=dens, log10_spread=spread,
             range_exceeded=bool(spread >= RANGE_LIMIT_DECADES)))
 
-    # a height beyond float64 row scaling's range has lost the low part of its window
+    # a height beyond the engine's exponent range has lost the low part of its window
     windows = [(math.nan, math.nan) if q.range_exceeded else w for q, w in zip(out, windows)]
     lcs = [math.nan if q.range_exceeded else lc for q, lc in zip(out, lcs)]
     rho, rho_err, rho_syst, rho_h, rho_d, rho_reason = _rho(
