@@ -6,7 +6,9 @@ Prints, measured side by side in one run (medians and bests over ``--repeat`` ca
    **default path** (no thread setting: the segmented engine), the previous engine
    (``engine="previous"``, isostat 0.1: today's kernel before issue 26) and, at the sizes
    up to ``--numpy-max`` only, the plain NumPy row loop (``generate_network(method="numpy")``
-   + ``displacements(method="numpy")``) — each quiet and again while a competitor process
+   + ``displacements(method="numpy")``), and the per-value-exponent path that heights
+   beyond ~1.5 x 10^4 run on (forced from the first rows by ``rescale_log2=480``) — each
+   quiet and again while a competitor process
    keeps one core busy.  M sites/s per core (single thread), ratios, and whether every
    configuration gave the same numbers, bit for bit.
 2. Where the time goes: the generation pass alone, the bottom-up pass alone, and the
@@ -77,7 +79,11 @@ def throughput(size: int, repeat: int, seed: int, numpy_reference: bool) -> dict
     stream_realisation(64, 64, seed=0, engine="previous")
     configs = [("default", lambda: stream_realisation(size, size, seed=seed), repeat),
                ("previous_engine",
-                lambda: stream_realisation(size, size, seed=seed, engine="previous"), repeat)]
+                lambda: stream_realisation(size, size, seed=seed, engine="previous"), repeat),
+               # rescale_log2=480 puts the rows on per-value exponents from the first rows
+               # (the path of heights beyond ~1.5e4): its speed, not the default's
+               ("per_value_path",
+                lambda: stream_realisation(size, size, seed=seed, rescale_log2=480), repeat)]
     if numpy_reference:
         configs.append(("numpy_row_loop", lambda: _numpy_row_loop(size, size, seed), 1))
     out = {"width": size, "height": size, "sites": size * size, "repeat": repeat, "seed": seed}
@@ -90,7 +96,9 @@ def throughput(size: int, repeat: int, seed: int, numpy_reference: bool) -> dict
                 out[f"{name}_{tag}_median_s"] = med
                 out[f"{name}_{tag}_best_s"] = best
                 out[f"{name}_{tag}_msites_per_s"] = size * size / med / 1e6
-                if name != "numpy_row_loop":
+                if name == "per_value_path":
+                    out[f"log10_Dy_per_value_path_{tag}"] = res.log10_Dy
+                elif name != "numpy_row_loop":
                     results[(name, tag)] = (res.log10_Dy, res.row_log10_sum_dy2.tobytes(),
                                             res.row_zero.tobytes(), res.last_rows_dy.tobytes())
                 else:
@@ -136,9 +144,10 @@ def breakdown(size: int, repeat: int, seed: int) -> dict:
         X = np.zeros((3, W + 2))
         Y = np.zeros((3, W + 2))
         Y[1, W // 2 + 1] = 1.0
+        EX = np.full((3, W + 2), _kernels._NEG_EXP, dtype=np.int64)
         _kernels.stream_displace(W, H, 2, H - 1, buf, 2, 0, W // 2, 1, 0, 0.0, 400, none,
-                                 -20.0, 4, X, Y, np.zeros(3, dtype=np.int64),
-                                 np.zeros(W + 8, dtype=np.uint8), np.zeros(1, dtype=np.int64),
+                                 -20.0, 4, X, Y, EX, EX.copy(), np.zeros(3, dtype=np.int64),
+                                 np.zeros(W + 8, dtype=np.uint8), np.zeros(2, dtype=np.int64),
                                  *outs, np.zeros(W), np.zeros(W))
 
     draws = np.zeros(W * H // 8, dtype=np.uint8)
@@ -221,7 +230,9 @@ def _print_throughput(t: dict) -> None:
                 f"({t[f'default_{tag}_msites_per_s']:.1f} M sites/s/core), previous engine "
                 f"{t[f'previous_engine_{tag}_median_s']:.3f} s "
                 f"({t[f'previous_engine_{tag}_msites_per_s']:.1f}; "
-                f"{t[f'previous_over_default_{tag}']:.2f}x the default's time)")
+                f"{t[f'previous_over_default_{tag}']:.2f}x the default's time), per-value "
+                f"path {t[f'per_value_path_{tag}_median_s']:.3f} s "
+                f"({t[f'per_value_path_{tag}_msites_per_s']:.1f})")
         if f"numpy_row_loop_{tag}_median_s" in t:
             part += (f", NumPy row loop {t[f'numpy_row_loop_{tag}_median_s']:.2f} s "
                      f"({t[f'numpy_over_default_{tag}']:.1f}x slower than the default)")

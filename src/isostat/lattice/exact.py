@@ -10,8 +10,9 @@ solve, bottom-up, with no iteration and no round-off beyond float64's own
   exact rational arithmetic (``"exact"``).
 * :func:`stream_realisation` — generation *and* propagation streamed row by
   row: configurations packed at 2 bits/site, three rows of forces and
-  displacements in memory, rows rescaled by powers of two (exact) so that
-  heights far beyond float64's range work; returns logarithms and per-height
+  displacements in memory, rows rescaled by powers of two (exact) and, once a
+  row's values span too many decades for one scale, a binary exponent per value,
+  so that heights far beyond float64's range work; returns logarithms and per-height
   statistics.  Large lattices keep only row checkpoints of the top-down state
   (every ~sqrt(128 H) rows) and regenerate each segment for the bottom-up pass
   (the draws are counter based, so the network is the same): memory
@@ -581,9 +582,13 @@ def stream_realisation(width: int, height: int, *, p_sym: float = 0.5, weight: f
 
     Notes
     -----
-    A value smaller than ``2**-1074`` times the largest value of its row
-    underflows to zero when the row is rescaled; this only happens at heights
-    where the row's spread exceeds ~10**320 and then affects the zero counts.
+    Rows are held in one float64 scale each (a power of two) while their values span few
+    enough decades, then with a binary exponent per value (int64): no value is lost to the
+    exponent range at any height, and the results are those of float64 arithmetic with an
+    unbounded exponent (see "Heights beyond one float64 scale per row" in
+    :mod:`isostat.lattice._kernels`).  ``engine="previous"`` keeps one scale per row
+    throughout: there a value ``2**-1074`` below its row's largest underflows to zero
+    (rows spanning more than ~10**320, h beyond ~2.5 × 10^4 at W = H).
     """
     lattice = Lattice(width, height)
     W, H = lattice.width, lattice.height
