@@ -7,7 +7,7 @@ Prints, measured side by side in one run (medians and bests over ``--repeat`` ca
    (``engine="previous"``, isostat 0.1: today's kernel before issue 26) and, at the sizes
    up to ``--numpy-max`` only, the plain NumPy row loop (``generate_network(method="numpy")``
    + ``displacements(method="numpy")``), and the per-value-exponent path that heights
-   beyond ~1.5 x 10^4 run on (forced from the first rows by ``rescale_log2=480``) — each
+   beyond ~2 x 10^4 run on (from the first row on: ``per_value=True``) — each
    quiet and again while a competitor process
    keeps one core busy.  M sites/s per core (single thread), ratios, and whether every
    configuration gave the same numbers, bit for bit.
@@ -80,10 +80,10 @@ def throughput(size: int, repeat: int, seed: int, numpy_reference: bool) -> dict
     configs = [("default", lambda: stream_realisation(size, size, seed=seed), repeat),
                ("previous_engine",
                 lambda: stream_realisation(size, size, seed=seed, engine="previous"), repeat),
-               # rescale_log2=480 puts the rows on per-value exponents from the first rows
-               # (the path of heights beyond ~1.5e4): its speed, not the default's
+               # rows on per-value exponents from the first row on (the path of heights
+               # beyond ~2e4): its speed, not the default's
                ("per_value_path",
-                lambda: stream_realisation(size, size, seed=seed, rescale_log2=480), repeat)]
+                lambda: stream_realisation(size, size, seed=seed, per_value=True), repeat)]
     if numpy_reference:
         configs.append(("numpy_row_loop", lambda: _numpy_row_loop(size, size, seed), 1))
     out = {"width": size, "height": size, "sites": size * size, "repeat": repeat, "seed": seed}

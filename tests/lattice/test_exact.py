@@ -234,12 +234,10 @@ def test_segmented_engine_equals_previous_engine_bit_for_bit(case):
 
 @pytest.mark.parametrize("case", _ENGINE_CASES)
 def test_per_value_exponent_path_equals_previous_engine_bit_for_bit(case):
-    """rescale_log2=480 puts the rows on per-value exponents from the first rows (the fast
-    path's margin 2^(2 * 480 + 72 - 1022) is above 1): the same numbers, every bit."""
-    case = {**case, "rescale_log2": 480}
+    """Rows on per-value exponents from the first row on: the same numbers, every bit."""
     ref = stream_realisation(**case, engine="previous")
     for checkpoint_rows in (None, 7):
-        new = stream_realisation(**case, checkpoint_rows=checkpoint_rows)
+        new = stream_realisation(**case, checkpoint_rows=checkpoint_rows, per_value=True)
         assert _stream_differences(ref, new) == [], checkpoint_rows
 
 
@@ -249,11 +247,11 @@ def test_per_value_exponent_path_bond_stretch_equals_previous_engine():
     i, r = 5, 47
     kind = int(np.flatnonzero(SUPPORTS[net.config[r, i]])[0])
     pert = BondStretch(i, r, kind)
-    ref = stream_realisation(W, H, seed=2, perturbation=pert, rescale_log2=480,
+    ref = stream_realisation(W, H, seed=2, perturbation=pert, rescale_log2=3,
                              engine="previous")
     for k in (None, 5):
-        new = stream_realisation(W, H, seed=2, perturbation=pert, rescale_log2=480,
-                                 checkpoint_rows=k)
+        new = stream_realisation(W, H, seed=2, perturbation=pert, rescale_log2=3,
+                                 checkpoint_rows=k, per_value=True)
         assert _stream_differences(ref, new) == []
 
 

@@ -78,9 +78,9 @@ The previous engine held each row in float64 divided by a power of two of its ow
 2^1074 below its row's largest was flushed to zero (from h ~ 2.5 x 10^4 at W = H: the nonzero
 |dy| of a row span 0.012 decades per row).  ``stream_displace`` keeps that row-scaled
 representation as its fast path and switches, for good, at the first row whose smallest
-stored value falls below the margin of :data:`WIDE_MARGIN_LOG2` (no value of the next row
-can then be subnormal), to **per-value exponents**: every X and every Y is a float64
-mantissa in [1, 2) times 2^E with an int64 E of its own (a site on a chain of D supports
+input or rescaled value would fall below 2^-900 (:data:`WIDE_BELOW_LOG2`) of its row scale
+(until then no value of a row can be subnormal), to **per-value exponents**: every X and
+every Y is a float64 mantissa in [1, 2) times 2^E with an int64 E of its own (a site on a chain of D supports
 keeps its dy while its dx grows, so X and Y of one site need their own).  The conversion is
 exact; the sums are formed at the larger exponent with the smaller term dropped only below
 half an ulp (``_make_displace_span``), so the values are those of float64 with an unbounded
@@ -91,7 +91,7 @@ loses the dy = 1 site).  The row statistics are still computed in the previous e
 scales and order.  Cost (CPU time per realisation, 2000 x 2000, load 15-19, one core): the fast
 path 0.029-0.030 s (134-140 M sites/s; last session's kernel in the same minutes 0.027-0.040 s,
 100-148 M sites/s: equal within the noise), the per-value path 0.039 s (102 M sites/s, forced
-from the first rows with ``rescale_log2=480``): ~5 ns more per cone site, the int64 exponent
+from the first row with ``per_value=True``): ~5 ns more per cone site, the int64 exponent
 arithmetic (AVX2 has no 64-bit integer max or double<->int64 conversion: compares and blends).
 At W = H = 10^5 the switch comes at h ~ 1.5 x 10^4, so ~98 % of the cone runs on it.
 
@@ -1100,13 +1100,13 @@ def _abs_max(x, y, n):
     return f[0], f[1], f[2]
 
 
-#: The fast path holds a row in one float64 scale while its smallest nonzero stored value is at
-#: least 2^(2 rescale_log2 + WIDE_MARGIN_LOG2 - 1022): the next row's inputs are scaled down
-#: by at most 2^-(rescale_log2 + 4) (one rescaling step), a 2x2 solve loses at most 2^-56 to a
-#: cancellation, and the rescaling of its result at most 2^-(rescale_log2 + 4) more, so no
-#: value of the next row can be subnormal.  Below it, the rows switch for good to per-value
-#: exponents (the same numbers, exactly converted).
-WIDE_MARGIN_LOG2 = 72
+#: The fast path computes a row in one float64 scale while every nonzero input, in that scale,
+#: is at least 2^-WIDE_BELOW_LOG2: a 2x2 solve then forms nothing below 2^-(900 + 1 + 2 x 53)
+#: (a halving and two cancellations), a normal number, so every result is exactly what
+#: unbounded-exponent float64 gives.  A row whose inputs fall below it, or whose rescaling
+#: would push a stored value below it, switches (with the rows the next rows read) to
+#: per-value exponents, for good, converted exactly from values still in range.
+WIDE_BELOW_LOG2 = 900
 
 
 @njit(cache=True, nogil=True)
@@ -1130,7 +1130,7 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
     the next.  Two representations, one set of numbers:
 
     * **row-scaled** (the fast path, while a row's values span few enough decades, see
-      :data:`WIDE_MARGIN_LOG2`): ``X``, ``Y`` are row ``r``'s values divided by
+      :data:`WIDE_BELOW_LOG2`): ``X``, ``Y`` are row ``r``'s values divided by
       ``2^exps[r % 3]``, exactly the previous engine's ``displace_stream`` (``EX``, ``EY``
       unused);
     * **per-value exponents** (from the first row whose spread needs them, for good):
@@ -1164,7 +1164,10 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
     e2 = exps[(r0 - 2) % 3]
     wide = hist_state[1] != 0
     low = math.ldexp(1.0, -400)
-    wide_below = 2 * rescale_log2 + WIDE_MARGIN_LOG2 - 1022
+    tiny = math.ldexp(1.0, -WIDE_BELOW_LOG2)
+    # smallest nonzero stored value of the two rows below (the fast path's inputs)
+    m1 = _abs_max(x1[1:], y1[1:], W)[2]
+    m2 = _abs_max(x2[1:], y2[1:], W)[2]
     # Codes are unpacked one row ahead: reading bytes just stored by the unpacking loop in
     # wider, misaligned loads defeats store-to-load forwarding and stalled the span ~10x.
     codes_next = np.zeros_like(codes)
@@ -1196,6 +1199,15 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
         end1 = min(start + n_visit, W)
         end2 = start + n_visit - W if start + n_visit > W else 0
         n1 = end1 - start
+        if not wide and n_visit > 0 and (m1 * math.ldexp(1.0, int(e1 - e_new)) < tiny
+                                         or m2 * math.ldexp(1.0, int(e2 - e_new)) < tiny):
+            # this row's inputs would leave the fast path's range: rows r - 1 and r - 2 to
+            # per-value form (exact: their stored values are still normal numbers)
+            _to_per_value(x1, e1, gx1)
+            _to_per_value(y1, e1, gy1)
+            _to_per_value(x2, e2, gx2)
+            _to_per_value(y2, e2, gy2)
+            wide = True
         if wide and n_visit > 0:
             # the visited run, contiguous in visit order and in the row scale e_new, goes
             # to sx_buf / sy_buf for the order-dependent sums
@@ -1276,17 +1288,22 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
         if vmax > math.ldexp(1.0, rescale_log2):
             _, k2 = math.frexp(vmax)
             e_row = e_sum + k2
-            if not wide:
+            if not wide and vmin * math.ldexp(1.0, -k2) < tiny:
+                # rescaling would push values out of the fast path's range: this row (from
+                # its values in the scale e_new) and row r - 1 to per-value form instead
+                _to_per_value(xc, e_new, gxc)
+                _to_per_value(yc, e_new, gyc)
+                _to_per_value(x1, e1, gx1)
+                _to_per_value(y1, e1, gy1)
+                wide = True
+            elif not wide:
                 for k in range(n_visit):
                     i = start + k
                     if i >= W:
                         i -= W
                     xc[i + 1] = math.ldexp(xc[i + 1], -k2)
                     yc[i + 1] = math.ldexp(yc[i + 1], -k2)
-        go_wide = False
-        if not wide and n_visit > 0:
-            # the smallest stored value after the rescaling, against the fast path's margin
-            go_wide = vmin < math.ldexp(1.0, wide_below + k2)
+                vmin = vmin * math.ldexp(1.0, -k2)
         xc[0] = xc[W]
         xc[W + 1] = xc[1]
         yc[0] = yc[W]
@@ -1344,14 +1361,8 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
         gx0, gx1, gx2 = gx2, gx0, gx1
         gy0, gy1, gy2 = gy2, gy0, gy1
         e1, e2 = e_row, e1
+        m1, m2 = vmin, m1
         codes, codes_next = codes_next, codes
-        if go_wide:
-            # rows r and r - 1 (all the next rows read) to per-value form, exactly
-            _to_per_value(x1, e1, gx1)
-            _to_per_value(y1, e1, gy1)
-            _to_per_value(x2, e2, gx2)
-            _to_per_value(y2, e2, gy2)
-            wide = True
     hist_state[1] = 1 if wide else 0
     r1 = r_hi + 1
     X[r1 % 3] = x0

@@ -404,7 +404,8 @@ class _GenState:
 
 
 def _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs, rescale_log2,
-                rows, edges0, bins_per_decade, outputs, plan: StreamPlan, progress: bool) -> float:
+                rows, edges0, bins_per_decade, outputs, plan: StreamPlan, progress: bool,
+                per_value: bool = False) -> float:
     """Generation (with checkpoints) and the bottom-up pass, segment by segment.
 
     Pass 1 generates every row top-down, keeping the state at the top of each segment
@@ -450,11 +451,17 @@ def _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs,
     EY = EX.copy()
     if mode == _kernels.MODE_BOUNDARY_SHIFT:
         Y[ar % 3, ai + 1] = amount
-        Y[ar % 3, 0] = Y[ar % 3, W]
-        Y[ar % 3, W + 1] = Y[ar % 3, 1]
+        if per_value and amount != 0.0:
+            m, k = math.frexp(amount)            # mantissa in [1, 2) and exponent
+            Y[ar % 3, ai + 1] = 2.0 * m
+            EY[ar % 3, ai + 1] = k - 1
+        for a in (Y, EY):
+            a[ar % 3, 0] = a[ar % 3, W]
+            a[ar % 3, W + 1] = a[ar % 3, 1]
     exps = np.zeros(3, dtype=np.int64)
     dcodes = np.zeros(W + 8, dtype=np.uint8)
     hist_state = np.zeros(2, dtype=np.int64)      # next histogram row; per-value flag
+    hist_state[1] = int(per_value)
     sx_buf = np.zeros(W)
     sy_buf = np.zeros(W)
 
@@ -530,7 +537,8 @@ def stream_realisation(width: int, height: int, *, p_sym: float = 0.5, weight: f
                        hist_log10_max: float | None = None, bins_per_decade: int = 4,
                        rescale_log2: int = RESCALE_LOG2,
                        threads: int | None = None, checkpoint_rows: int | None = None,
-                       progress: bool = False, engine: str = "segmented") -> StreamResult:
+                       progress: bool = False, engine: str = "segmented",
+                       per_value: bool = False) -> StreamResult:
     """Generate an isostatic network and propagate a perturbation, streaming (O_v = 0).
 
     Memory: the packed configurations (``ceil(W/4)`` bytes per row) of all rows
@@ -575,6 +583,10 @@ def stream_realisation(width: int, height: int, *, p_sym: float = 0.5, weight: f
         for rows of at least :data:`PARALLEL_MIN_WIDTH` sites).  Kept as the
         benchmarks' baseline and to check, bit for bit, that the default engine
         computes the same numbers.
+    per_value : bool
+        Hold the rows with per-value exponents from the first row on (the default switches
+        to them only where a row's spread needs it): the same numbers, slower; for tests
+        and the benchmarks of that path.
 
     Returns
     -------
@@ -634,7 +646,7 @@ def stream_realisation(width: int, height: int, *, p_sym: float = 0.5, weight: f
     else:
         reaction = _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs,
                                rescale_log2, rows, float(edges[0]), bins_per_decade, outputs,
-                               plan, progress)
+                               plan, progress, bool(per_value))
     sy2, sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last = outputs
     seconds = time.perf_counter() - t0
     # D = Σ (δx² + δy²) with δx = X / sqrt(3): log2 of the x part gets - log2(3).
