@@ -95,7 +95,7 @@ sites/s; last session's 2.50-2.67 s); the per-value path 0.038-0.041 s at 2000 x
 M sites/s, from the first row with ``per_value=True``): ~5 ns more per cone site, the int64
 exponent arithmetic (AVX2 has no 64-bit integer max or double<->int64 conversion: compares
 and blends).  The fast path holds while a row spans less than ~2^900 (h ~ 2 x 10^4 at
-W = H), so at W = H = 10^5 ~85 % of the cone runs on the per-value path.
+W = H), so at W = H = 10^5 ~96 % of the cone sites (h > 2 x 10^4) run on the per-value path.
 
 Parallel strategy
 -----------------
