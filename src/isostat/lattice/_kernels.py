@@ -74,28 +74,29 @@ at 2000^2 and 20000^2.  Unmeasured here: a quiet machine (the lead re-measures).
 
 Heights beyond one float64 scale per row: per-value exponents (issue 26, 0.2)
 ----------------------------------------------------------------------------
-The previous engine held each row in float64 divided by a power of two of its own, so a value
-2^1074 below its row's largest was flushed to zero (from h ~ 2.5 x 10^4 at W = H: the nonzero
-``|dy|`` of a row span 0.012 decades per row).  ``stream_displace`` keeps that row-scaled
-representation as its fast path and switches, for good, at the first row whose smallest
-input or rescaled value would fall below 2^-900 (:data:`WIDE_BELOW_LOG2`) of its row scale
-(until then no value of a row can be subnormal), to **per-value exponents**: every X and
-every Y is a float64 mantissa in [1, 2) times 2^E with an int64 E of its own (a site on a chain of D supports
-keeps its dy while its dx grows, so X and Y of one site need their own).  The conversion is
-exact; the sums are formed at the larger exponent with the smaller term dropped only below
-half an ulp (``_make_displace_span``), so the values are those of float64 with an unbounded
-exponent range, and every output equals the previous engine's, bit for bit, wherever that
-one met no subnormal (tests: the 9 engine cases x segment lengths x threads; against exact
-rationals on a 4-wide network whose rows span > 2^1100 by row 3400, where the previous engine
-loses the dy = 1 site).  The row statistics are still computed in the previous engine's row
-scales and order.  Cost (CPU time per realisation, one core, load 15-19): the fast path at
-2000 x 2000 0.029-0.030 s (132-140 M sites/s; last session's kernel in the same minutes
-0.027-0.040 s, 100-148 M sites/s: equal within the noise), at 20000 x 20000 2.66 s (150 M
-sites/s; last session's 2.50-2.67 s); the per-value path 0.038-0.041 s at 2000 x 2000 (97-105
-M sites/s, from the first row with ``per_value=True``): ~5 ns more per cone site, the int64
-exponent arithmetic (AVX2 has no 64-bit integer max or double<->int64 conversion: compares
-and blends).  The fast path holds while a row spans less than ~2^900 (h ~ 2 x 10^4 at
-W = H), so at W = H = 10^5 ~96 % of the cone sites (h > 2 x 10^4) run on the per-value path.
+The previous engine held each row in float64 divided by a power of two of its own, so a
+value 2^1074 below its row's largest was flushed to zero (from h ~ 2.5 x 10^4 at W = H: the
+nonzero ``|dy|`` of a row span 0.012 decades per row). ``stream_displace`` keeps that row-
+scaled representation as its fast path and switches, for good, at the first row whose
+smallest input or rescaled value would fall below 2^-900 (:data:`WIDE_BELOW_LOG2`) of its
+row scale (until then no value of a row can be subnormal), to **per-value exponents**: every
+X and every Y is a float64 mantissa in [1, 2) times 2^E with an int64 E of its own (a site
+on a chain of D supports keeps its dy while its dx grows, so X and Y of one site need their
+own). The conversion is exact; the sums are formed at the larger exponent with the smaller
+term dropped only below half an ulp (``_make_displace_span``), so the values are those of
+float64 with an unbounded exponent range, and every output equals the previous engine's, bit
+for bit, wherever that one met no subnormal (tests: the 9 engine cases x segment lengths x
+threads; against exact rationals on a 4-wide network whose rows span > 2^1100 by row 3400,
+where the previous engine loses the dy = 1 site). The row statistics are still computed in
+the previous engine's row scales and order. Cost (CPU time per realisation, one core, load
+15-19): the fast path at 2000 x 2000 0.029-0.030 s (132-140 M sites/s; last session's kernel
+in the same minutes 0.027-0.040 s, 100-148 M sites/s: equal within the noise), at 20000 x
+20000 2.66 s (150 M sites/s; last session's 2.50-2.67 s); the per-value path 0.038-0.041 s
+at 2000 x 2000 (97-105 M sites/s, from the first row with ``per_value=True``): ~5 ns more
+per cone site, the int64 exponent arithmetic (AVX2 has no 64-bit integer max or
+double<->int64 conversion: compares and blends). The fast path holds while a row spans less
+than ~2^900 (h ~ 2 x 10^4 at W = H), so at W = H = 10^5 ~96 % of the cone sites (h > 2 x
+10^4) run on the per-value path.
 
 Parallel strategy
 -----------------

@@ -476,8 +476,8 @@ def _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs,
         if mode == 1 and b <= ar <= t:
             _check_stretched_bond_exists(buf, ai, ar - b, kind, perturbation)
         _kernels.stream_displace(W, H, b, t, buf, b, mode, ai, ar, kind, eps, rescale_log2, rows,
-                                 edges0, bins_per_decade, X, Y, EX, EY, exps, dcodes, hist_state, sy2,
-                                 sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last, sx_buf,
+                                 edges0, bins_per_decade, X, Y, EX, EY, exps, dcodes, hist_state,
+                                 sy2, sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last, sx_buf,
                                  sy_buf)
         bar.update(t - b + 1)
 
