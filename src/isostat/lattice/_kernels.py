@@ -73,7 +73,7 @@ column tiling is done).  Checkpointed (segments regenerated): 1.5x the full-stor
 at 2000^2 and 20000^2.  Unmeasured here: a quiet machine (the lead re-measures).
 
 Heights beyond one float64 scale per row: per-value exponents (issue 26, 0.2)
-----------------------------------------------------------------------------
+-----------------------------------------------------------------------------
 The previous engine held each row in float64 divided by a power of two of its own, so a
 value 2^1074 below its row's largest was flushed to zero (from h ~ 2.5 x 10^4 at W = H: the
 nonzero ``|dy|`` of a row span 0.012 decades per row). ``stream_displace`` keeps that row-
