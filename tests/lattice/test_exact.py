@@ -367,8 +367,9 @@ _WIDE_SPREAD_PATTERN = np.array([[0, 1, 0, 1], [2, 0, 2, 2], [1, 1, 2, 0], [0, 0
                                 dtype=np.uint8)
 
 
-def _stream_given_config(config, rescale_log2, hist_rows, previous=False):
-    """Both streaming kernels on a given (H, W) configuration (boundary shift at (W // 2, 1))."""
+def _stream_given_config(config, rescale_log2, hist_rows, previous=False, segment_rows=None):
+    """Both streaming kernels on a given (H, W) configuration (boundary shift at (W // 2, 1)),
+    the new one in calls of ``segment_rows`` rows (the state carried from call to call)."""
     from isostat.lattice import _kernels
     from isostat.lattice.exact import _stream_outputs
 
@@ -390,10 +391,15 @@ def _stream_given_config(config, rescale_log2, hist_rows, previous=False):
         EY = EX.copy()
         Y[1, W // 2 + 1] = 1.0
         EY[1, W // 2 + 1] = 0
-        _kernels.stream_displace(W, H, 2, H - 1, packed[2:], 2, 0, W // 2, 1, 0, 0.0,
-                                 rescale_log2, rows, -4.0, 4, X, Y, EX, EY,
-                                 np.zeros(3, dtype=np.int64), np.zeros(W + 8, dtype=np.uint8),
-                                 np.zeros(2, dtype=np.int64), *out, np.zeros(W), np.zeros(W))
+        state = (np.zeros(3, dtype=np.int64), np.zeros(W + 8, dtype=np.uint8),
+                 np.zeros(2, dtype=np.int64))
+        K = segment_rows or H
+        for b in range(2, H, K):
+            t = min(b + K, H) - 1
+            _kernels.stream_displace(W, H, b, t, packed[b:t + 1], b, 0, W // 2, 1, 0, 0.0,
+                                     rescale_log2, rows, -4.0, 4, X, Y, EX, EY, *state, *out,
+                                     np.zeros(W), np.zeros(W))
+        assert state[2][1] == 1                      # the rows did switch to per-value form
     return out
 
 
@@ -450,6 +456,10 @@ def test_per_site_exponents_hold_rows_spanning_beyond_float64_against_rationals(
         assert new[7][k] == sum(1 for v in Yq[r] if v == 0)
     # the previous engine's one scale per row loses the δy = 1 site at the top
     assert old[5][last] > exact_zero[last]
+    # the switch to per-value exponents inside a segment and across calls: the same numbers
+    for k in (7, 1000):
+        seg = _stream_given_config(config, rescale_log2, hist_rows, segment_rows=k)
+        assert all(np.asarray(a).tobytes() == np.asarray(b).tobytes() for a, b in zip(new, seg))
 
 
 def _log10_sum_sq(row) -> float:
