@@ -370,6 +370,7 @@ def stream_plan(width: int, height: int, *, checkpoint_rows: int | None = None,
         buffers = 1
     per_row_outputs = 8 * 8 * H
     rings = 8 * (7 + 6) * (W + 2) * buffers + 3 * (W + 8) * buffers + 32 * W
+    rings += 8 * 12 * (W + 2)       # per-value exponents: EX, EY rings and the kernel's rows
     nbytes = ((segments - 1) * 32 * (W + 2) + buffers * K * nbytes_row + rings
               + per_row_outputs)
     return StreamPlan(W, H, K, segments, buffers, int(nbytes))
