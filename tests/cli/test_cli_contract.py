@@ -227,8 +227,10 @@ def test_distribution_without_problems_warns_of_nothing(capsys):
     assert schemas.unexplained_nulls(rec) == []
 
 
+# few_effective_samples: <D_y> rests on fewer than 10 effective samples (heavy tail; issue 25)
 @pytest.mark.parametrize("samples, expected", [(1, {"too_few_samples"}),
-                                               (4, {"too_few_samples"}), (10, set())])
+                                               (4, {"too_few_samples", "few_effective_samples"}),
+                                               (10, {"few_effective_samples"}), (40, set())])
 def test_susceptibility_warns_when_samples_are_too_few(capsys, samples, expected):
     rec, err = run_json(capsys, ["susceptibility", "--width", "8", "--height", "10",
                                  "--samples", str(samples), "--json"])

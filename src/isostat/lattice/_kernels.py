@@ -72,6 +72,32 @@ against 27 M sites/s before the last two changes, so it is not bandwidth bound y
 column tiling is done).  Checkpointed (segments regenerated): 1.5x the full-storage time
 at 2000^2 and 20000^2.  Unmeasured here: a quiet machine (the lead re-measures).
 
+Heights beyond one float64 scale per row: per-value exponents (issue 26, 0.2)
+-----------------------------------------------------------------------------
+The previous engine held each row in float64 divided by a power of two of its own, so a
+value 2^1074 below its row's largest was flushed to zero (from h ~ 2.5 x 10^4 at W = H: the
+nonzero ``|dy|`` of a row span 0.012 decades per row). ``stream_displace`` keeps that row-
+scaled representation as its fast path and switches, for good, at the first row whose
+smallest input or rescaled value would fall below 2^-900 (:data:`WIDE_BELOW_LOG2`) of its
+row scale (until then no value of a row can be subnormal), to **per-value exponents**: every
+X and every Y is a float64 mantissa in [1, 2) times 2^E with an int64 E of its own (a site
+on a chain of D supports keeps its dy while its dx grows, so X and Y of one site need their
+own). The conversion is exact; the sums are formed at the larger exponent with the smaller
+term dropped only below half an ulp (``_make_displace_span``), so the values are those of
+float64 with an unbounded exponent range, and every output equals the previous engine's, bit
+for bit, wherever that one met no subnormal (tests: the 9 engine cases x segment lengths x
+threads; against exact rationals on a 4-wide network whose rows span > 2^1100 by row 3400,
+where the previous engine loses the dy = 1 site). The row statistics are still computed in
+the previous engine's row scales and order. Cost (CPU time per realisation, one core, load
+15-19): the fast path at 2000 x 2000 0.029-0.030 s (132-140 M sites/s; last session's kernel
+in the same minutes 0.027-0.040 s, 100-148 M sites/s: equal within the noise), at 20000 x
+20000 2.66 s (150 M sites/s; last session's 2.50-2.67 s); the per-value path 0.038-0.041 s
+at 2000 x 2000 (97-105 M sites/s, from the first row with ``per_value=True``): ~5 ns more
+per cone site, the int64 exponent arithmetic (AVX2 has no 64-bit integer max or
+double<->int64 conversion: compares and blends). The fast path holds while a row spans less
+than ~2^900 (h ~ 2 x 10^4 at W = H), so at W = H = 10^5 ~96 % of the cone sites (h > 2 x
+10^4) run on the per-value path.
+
 Parallel strategy
 -----------------
 Every kernel runs **serial** by default: it never starts or wakes a thread
@@ -106,7 +132,8 @@ import math
 
 import llvmlite.binding as _llvm
 import numpy as np
-from numba import njit, prange
+from numba import njit, prange, types
+from numba.extending import intrinsic
 
 from isostat.lattice.geometry import CONFIG_BOUNDARY, CONFIG_L, CONFIG_R, CONFIG_S
 
@@ -752,8 +779,61 @@ def _copy(n, src, dst):
         dst[k] = src[k]
 
 
-def _make_displace_span(p):
-    """``_displace_span`` for rows of parity ``p`` (a constant: the neighbour offsets are
+# Per-site binary exponents (issue 26: heights beyond 2.5e4).  The bottom-up pass stores
+# each site as mantissas (X, Y) and one int64 exponent E shared by both: true values
+# X 2^E, Y 2^E with max(|X|, |Y|) in [1, 2) (E = _NEG_EXP for a site that does not move).
+# A row's values may then span any number of decades (the per-row float64 scaling of the
+# previous engine flushed values 2^1074 below the row's largest to zero).
+_NEG_EXP = np.int64(-(1 << 62))
+_INF_BITS = np.int64(0x7FF0000000000000)
+_EXP_MASK = np.int64(0x7FF)
+_I52 = np.int64(52)
+_I1023 = np.int64(1023)
+_I2046 = np.int64(2046)
+_IM1023 = np.int64(-1023)
+
+
+@intrinsic
+def _i64_as_f64(typingctx, x):
+    """The float64 whose bits are the int64 ``x`` (a register move)."""
+    sig = types.float64(types.int64)
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], context.get_value_type(types.float64))
+
+    return sig, codegen
+
+
+@intrinsic
+def _f64_as_i64(typingctx, x):
+    """The bits of the float64 ``x`` as an int64."""
+    sig = types.int64(types.float64)
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], context.get_value_type(types.int64))
+
+    return sig, codegen
+
+
+@njit(cache=True, inline="always")
+def _pow2(d):
+    """``2.0 ** d`` for integer ``d <= 1023`` built from its bits; 0.0 for ``d < -1022``
+    (such a factor only ever multiplies a term below half an ulp of the term it is added
+    to: see ``_make_displace_span``)."""
+    d = max(d, _IM1023)
+    return _i64_as_f64((d + _I1023) << _I52)
+
+
+@njit(cache=True, inline="always")
+def _normalise(x, e):
+    """``x 2^e`` as (mantissa in [1, 2), exponent), exactly; 0 gets the exponent _NEG_EXP."""
+    bx = _f64_as_i64(x) & _MASK_ABS
+    b = bx >> _I52
+    return x * _i64_as_f64((_I2046 - b) << _I52), (e + b - _I1023) if bx != 0 else _NEG_EXP
+
+
+def _make_displace_span_row_scaled(p):
+    """``_displace_span_row_scaled`` for rows of parity ``p`` (a constant: the neighbour offsets are
     then known to LLVM, which vectorises the loop)."""
 
     def displace_span(n, s1, s2, X1, Y1, Y2, codes, Xc, Yc):
@@ -785,20 +865,125 @@ def _make_displace_span(p):
     return njit(cache=True, nogil=True)(displace_span)
 
 
+_row_span_even = _make_displace_span_row_scaled(0)
+_row_span_odd = _make_displace_span_row_scaled(1)
+
+
+@njit(cache=True, nogil=True)
+def _displace_span_row_scaled(i0, i1, p, s1, s2, x1, y1, y2, codes, xc, yc):
+    """Columns ``[i0, i1)`` of a row in one float64 scale (ghost-padded rows, no stretched
+    bond): the fast path, while the row's values span few enough decades."""
+    n = i1 - i0
+    if p == 0:
+        _row_span_even(n, s1, s2, x1[i0:], y1[i0:], y2[i0 + 1:], codes[i0:], xc[i0 + 1:],
+                            yc[i0 + 1:])
+    else:
+        _row_span_odd(n, s1, s2, x1[i0:], y1[i0:], y2[i0 + 1:], codes[i0:], xc[i0 + 1:],
+                           yc[i0 + 1:])
+
+
+def _make_displace_span(p):
+    """``_displace_span`` for rows of parity ``p`` (a constant: the neighbour offsets are
+    then known to LLVM, which vectorises the loop)."""
+
+    def displace_span(n, X1, Y1, EX1, EY1, Y2, EY2, codes, Xc, Yc, EXc, EYc, e_ref, Dx, Dy):
+        """Sites ``0 <= k < n`` of a run of columns ``i0 + k``, on views that start there:
+        ``X1 = x1[i0:]`` (and ``Y1``, ``EX1``, ``EY1``: so ``k + p`` is column
+        ``i0 + k + p - 1``, ghost-padded), ``Y2 = y2[i0 + 1:]`` (and ``EY2``),
+        ``codes = codes[i0:]``, ``Xc = xc[i0 + 1:]`` (and ``Yc``, ``EXc``, ``EYc``);
+        ``Dx``, ``Dy`` receive the same values in the common scale ``2^e_ref`` (for the row
+        sums; those below 2^-1022 of it dropped to 0), which saves a pass over the row.
+
+        Per-value exponents: every stored X and Y is a mantissa in [1, 2) (or 0, with the
+        exponent _NEG_EXP) times 2^E, X and Y of a site with exponents of their own (a site
+        on a chain of D supports keeps its δy while its δx grows without bound).  A sum of
+        two values (``X + Y`` of a lower site; the chosen pair of support terms: S: LL, LR;
+        L: D, LL; R: LR, D) is formed at the larger exponent of its two nonzero terms, the
+        smaller term times 2^(difference), or 0 when that factor would be below 2^-1022:
+        a nonzero term in its own scale is at least 2^-55 (mantissas in [1, 2); an exact
+        cancellation gives 0 and then does not count), so the dropped term is below half an
+        ulp of the kept one and the rounded sum is the kept term either way.  Every value
+        is therefore the one float64 arithmetic with an unbounded exponent range gives, and
+        equals the previous engine's (the same operations on the same values times powers
+        of two) bit for bit wherever that one met no subnormal.
+        """
+        for k in range(n):
+            c = codes[k]
+            xa = X1[k + p]
+            ya = Y1[k + p]
+            xb = X1[k + p + 1]
+            yb = Y1[k + p + 1]
+            exa = EX1[k + p]
+            eya = EY1[k + p]
+            exb = EX1[k + p + 1]
+            eyb = EY1[k + p + 1]
+            ea = max(exa, eya)
+            eb = max(exb, eyb)
+            cll = -0.5 * (xa * _pow2(exa - ea) + ya * _pow2(eya - ea))
+            clr = 0.5 * (xb * _pow2(exb - eb) - yb * _pow2(eyb - eb))
+            cd = -Y2[k]
+            ed = EY2[k]
+            ell = ea if cll != 0.0 else _NEG_EXP
+            elr = eb if clr != 0.0 else _NEG_EXP
+            ex = max(ell, elr) if c == CONFIG_S else (max(ed, ell) if c == CONFIG_L
+                                                      else max(elr, ed))
+            sd = cd * _pow2(ed - ex)
+            sll = cll * _pow2(ell - ex)
+            slr = clr * _pow2(elr - ex)
+            xs = slr - sll
+            xl = sd - 2.0 * sll
+            xr = 2.0 * slr - sd
+            x = xs if c == CONFIG_S else (xl if c == CONFIG_L else xr)
+            y = -(sll + slr) if c == CONFIG_S else -cd
+            ey = ex if c == CONFIG_S else ed
+            bx = _f64_as_i64(x) & _MASK_ABS
+            by = _f64_as_i64(y) & _MASK_ABS
+            kx = bx >> _I52
+            ky = by >> _I52
+            Xc[k] = x * _i64_as_f64((_I2046 - kx) << _I52)
+            Yc[k] = y * _i64_as_f64((_I2046 - ky) << _I52)
+            EXc[k] = (ex + kx - _I1023) if bx != 0 else _NEG_EXP
+            EYc[k] = (ey + ky - _I1023) if by != 0 else _NEG_EXP
+            Dx[k] = x * _pow2(min(ex - e_ref, _I1023))
+            Dy[k] = y * _pow2(min(ey - e_ref, _I1023))
+
+    return njit(cache=True, nogil=True)(displace_span)
+
+
 _displace_span_even = _make_displace_span(0)
 _displace_span_odd = _make_displace_span(1)
 
 
 @njit(cache=True, nogil=True)
-def _displace_span(i0, i1, p, s1, s2, x1, y1, y2, codes, xc, yc):
-    """Columns ``[i0, i1)`` of a row (ghost-padded rows, no stretched bond)."""
+def _displace_span(i0, i1, p, x1, y1, ex1, ey1, y2, ey2, codes, xc, yc, exc, eyc, e_ref, dx, dy):
+    """Columns ``[i0, i1)`` of a row (ghost-padded rows, no stretched bond); ``dx``, ``dy``
+    (views at the run's place in visit order) get them in the scale ``2^e_ref``."""
     n = i1 - i0
     if p == 0:
-        _displace_span_even(n, s1, s2, x1[i0:], y1[i0:], y2[i0 + 1:], codes[i0:], xc[i0 + 1:],
-                            yc[i0 + 1:])
+        _displace_span_even(n, x1[i0:], y1[i0:], ex1[i0:], ey1[i0:], y2[i0 + 1:], ey2[i0 + 1:],
+                            codes[i0:], xc[i0 + 1:], yc[i0 + 1:], exc[i0 + 1:], eyc[i0 + 1:],
+                            e_ref, dx, dy)
     else:
-        _displace_span_odd(n, s1, s2, x1[i0:], y1[i0:], y2[i0 + 1:], codes[i0:], xc[i0 + 1:],
-                           yc[i0 + 1:])
+        _displace_span_odd(n, x1[i0:], y1[i0:], ex1[i0:], ey1[i0:], y2[i0 + 1:], ey2[i0 + 1:],
+                           codes[i0:], xc[i0 + 1:], yc[i0 + 1:], exc[i0 + 1:], eyc[i0 + 1:],
+                           e_ref, dx, dy)
+
+
+@njit(cache=True, nogil=True)
+def _scaled_copy(n, X, Y, EX, EY, e_ref, dx, dy):
+    """``dx[k] = X[k] 2^(EX[k] - e_ref)`` (and ``dy``), ``k < n``: the run in one common scale,
+    values below 2^-1022 of it dropped to 0."""
+    for k in range(n):
+        dx[k] = X[k] * _pow2(min(EX[k] - e_ref, _I1023))
+        dy[k] = Y[k] * _pow2(min(EY[k] - e_ref, _I1023))
+
+
+@njit(cache=True, nogil=True)
+def _max_exponent(n, E):
+    m = _NEG_EXP
+    for k in range(n):
+        m = max(m, E[k])
+    return m
 
 
 @njit(cache=True, nogil=True)
@@ -896,35 +1081,70 @@ def _chunk_sums(y, x, n):
 
 @njit(cache=True, nogil=True)
 def _abs_max(x, y, n):
-    """(max(|x|, |y|), max |y|) over ``[0, n)``: compared as integers (the bits of
-    non-negative doubles order like their values), so that the loop vectorises."""
+    """(max(|x|, |y|), max |y|, smallest nonzero |x| or |y|: inf if none) over ``[0, n)``:
+    compared as integers (the bits of non-negative doubles order like their values), so
+    that the loop vectorises."""
     xi = x.view(np.int64)
     yi = y.view(np.int64)
     m = np.int64(0)
     my = np.int64(0)
+    mn = _INF_BITS
     for k in range(n):
         ax = xi[k] & _MASK_ABS
         ay = yi[k] & _MASK_ABS
         m = max(m, max(ax, ay))
         my = max(my, ay)
-    out = np.empty(2, dtype=np.int64)
+        mn = min(mn, min(ax if ax != 0 else _INF_BITS, ay if ay != 0 else _INF_BITS))
+    out = np.empty(3, dtype=np.int64)
     out[0] = m
     out[1] = my
+    out[2] = mn
     f = out.view(np.float64)
-    return f[0], f[1]
+    return f[0], f[1], f[2]
+
+
+#: The fast path computes a row in one float64 scale while every nonzero input, in that scale,
+#: is at least 2^-WIDE_BELOW_LOG2: a 2x2 solve then forms nothing below 2^-(900 + 1 + 2 x 53)
+#: (a halving and two cancellations), a normal number, so every result is exactly what
+#: unbounded-exponent float64 gives.  A row whose inputs fall below it, or whose rescaling
+#: would push a stored value below it, switches (with the rows the next rows read) to
+#: per-value exponents, for good, converted exactly from values still in range.
+WIDE_BELOW_LOG2 = 900
+
+
+@njit(cache=True, nogil=True)
+def _to_per_value(x, e, gx):
+    """Row ``x`` (in the scale 2^e) as mantissas in [1, 2) and exponents ``gx``, exactly."""
+    for i in range(x.shape[0]):
+        x[i], gx[i] = _normalise(x[i], e)
 
 
 @njit(cache=True, nogil=True)
 def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bond_kind, eps,
-                    rescale_log2, hist_rows, hist_log10_min, bins_per_decade, X, Y, exps, codes,
-                    hist_state, row_log2_sum_y2, row_log2_sum_x2, row_log2_max_y, row_exponent,
-                    row_cone, row_zero, row_positive, hist_zero, hist_positive, hist_negative,
-                    last_rows, sx_buf, sy_buf):
+                    rescale_log2, hist_rows, hist_log10_min, bins_per_decade, X, Y, EX, EY,
+                    exps, codes, hist_state, row_log2_sum_y2, row_log2_sum_x2, row_log2_max_y,
+                    row_exponent, row_cone, row_zero, row_positive, hist_zero, hist_positive,
+                    hist_negative, last_rows, sx_buf, sy_buf):
     """Bottom-up displacements of rows ``r_lo .. r_hi`` (inclusive), codes ``packed[r - prow0]``.
 
-    The ring ``X``, ``Y`` (3, W + 2, ghost-padded, row ``r`` at ``r % 3``) and
-    ``exps`` (3,) carry the state from one call to the next; ``hist_state[0]``
-    is the next histogram row's index.  Outputs as ``displace_stream``, bit for bit.
+    The ring ``X``, ``Y``, ``EX``, ``EY`` (each (3, W + 2), ghost-padded, row ``r`` at
+    ``r % 3``), the row scales ``exps`` (3,) and ``hist_state`` (2,: the next histogram
+    row's index; 1 once the rows hold per-value exponents) carry the state from one call to
+    the next.  Two representations, one set of numbers:
+
+    * **row-scaled** (the fast path, while a row's values span few enough decades, see
+      :data:`WIDE_BELOW_LOG2`): ``X``, ``Y`` are row ``r``'s values divided by
+      ``2^exps[r % 3]``, exactly the previous engine's ``displace_stream`` (``EX``, ``EY``
+      unused);
+    * **per-value exponents** (from the first row whose spread needs them, for good):
+      ``X 2^EX``, ``Y 2^EY`` (``_make_displace_span``), any spread.
+
+    ``exps`` are the previous engine's row scales in both, and the row statistics (sums of
+    squares, maxima) are computed in them in its order: every output is that kernel's, bit
+    for bit, wherever its float64 rows met no subnormal, and the values, zero counts and
+    histograms are those of float64 with an unbounded exponent range at any height.  A row
+    whose largest value falls 2^400 below its scale gets a new scale (the previous engine
+    never rescaled down: it lost such rows to subnormals).
     """
     nb = hist_positive.shape[1]
     inv_bin = float(bins_per_decade)
@@ -937,8 +1157,20 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
     y0 = Y[r0 % 3].copy()
     y1 = Y[(r0 - 1) % 3].copy()
     y2 = Y[(r0 - 2) % 3].copy()
+    gx0 = EX[r0 % 3].copy()
+    gx1 = EX[(r0 - 1) % 3].copy()
+    gx2 = EX[(r0 - 2) % 3].copy()
+    gy0 = EY[r0 % 3].copy()
+    gy1 = EY[(r0 - 1) % 3].copy()
+    gy2 = EY[(r0 - 2) % 3].copy()
     e1 = exps[(r0 - 1) % 3]
     e2 = exps[(r0 - 2) % 3]
+    wide = hist_state[1] != 0
+    low = math.ldexp(1.0, -400)
+    tiny = math.ldexp(1.0, -WIDE_BELOW_LOG2)
+    # smallest nonzero stored value of the two rows below (the fast path's inputs)
+    m1 = _abs_max(x1[1:], y1[1:], W)[2]
+    m2 = _abs_max(x2[1:], y2[1:], W)[2]
     # Codes are unpacked one row ahead: reading bytes just stored by the unpacking loop in
     # wider, misaligned loads defeats store-to-load forwarding and stalled the span ~10x.
     codes_next = np.zeros_like(codes)
@@ -948,13 +1180,12 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
         if r + 1 <= r_hi:
             _unpack_run(packed[r + 1 - prow0], r + 1, W, apex_i, apex_row, codes_next)
         e_new = max(e1, e2)
-        s1 = math.ldexp(1.0, int(e1 - e_new))
-        s2 = math.ldexp(1.0, int(e2 - e_new))
-        eps_scaled = math.ldexp(eps, int(-e_new)) if mode == MODE_BOND_STRETCH else 0.0
         h = r - apex_row
         p = r & 1
         xc = x0
         yc = y0
+        gxc = gx0
+        gyc = gy0
         if h < 0:
             n_visit = 0
             start = 0
@@ -970,14 +1201,54 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
         # The visited run as at most two contiguous pieces [start, end1) and [0, end2).
         end1 = min(start + n_visit, W)
         end2 = start + n_visit - W if start + n_visit > W else 0
-        if n_visit > 0:
-            _displace_span(start, end1, p, s1, s2, x1, y1, y2, codes, xc, yc)
+        n1 = end1 - start
+        if not wide and n_visit > 0 and (m1 * math.ldexp(1.0, int(e1 - e_new)) < tiny
+                                         or m2 * math.ldexp(1.0, int(e2 - e_new)) < tiny):
+            # this row's inputs would leave the fast path's range: rows r - 1 and r - 2 to
+            # per-value form (exact: their stored values are still normal numbers)
+            _to_per_value(x1, e1, gx1)
+            _to_per_value(y1, e1, gy1)
+            _to_per_value(x2, e2, gx2)
+            _to_per_value(y2, e2, gy2)
+            wide = True
+        if wide and n_visit > 0:
+            # the visited run, contiguous in visit order and in the row scale e_new, goes
+            # to sx_buf / sy_buf for the order-dependent sums
+            _displace_span(start, end1, p, x1, y1, gx1, gy1, y2, gy2, codes, xc, yc, gxc, gyc,
+                           e_new, sx_buf, sy_buf)
             if end2 > 0:
-                _displace_span(0, end2, p, s1, s2, x1, y1, y2, codes, xc, yc)
+                _displace_span(0, end2, p, x1, y1, gx1, gy1, y2, gy2, codes, xc, yc, gxc, gyc,
+                               e_new, sx_buf[n1:], sy_buf[n1:])
+            if mode == MODE_BOND_STRETCH and r == apex_row:
+                # the stretched bond's site, in the row scale e_new
+                i = apex_i
+                ill, ilr = _lower_columns(i, p, W)
+                e_d, e_ll, e_lr = _stretch(mode, r, i, apex_row, apex_i, bond_kind,
+                                           math.ldexp(eps, int(-e_new)))
+                x, y = _site_displacement(_packed_config(packed, r - prow0, i),
+                                          x2[i + 1] * _pow2(min(gx2[i + 1] - e_new, _I1023)),
+                                          y2[i + 1] * _pow2(min(gy2[i + 1] - e_new, _I1023)),
+                                          x1[ill + 1] * _pow2(min(gx1[ill + 1] - e_new, _I1023)),
+                                          y1[ill + 1] * _pow2(min(gy1[ill + 1] - e_new, _I1023)),
+                                          x1[ilr + 1] * _pow2(min(gx1[ilr + 1] - e_new, _I1023)),
+                                          y1[ilr + 1] * _pow2(min(gy1[ilr + 1] - e_new, _I1023)),
+                                          e_d, e_ll, e_lr)
+                xc[i + 1], gxc[i + 1] = _normalise(x, e_new)
+                yc[i + 1], gyc[i + 1] = _normalise(y, e_new)
+                kv = i - start if i >= start else i + W - start
+                sx_buf[kv] = x
+                sy_buf[kv] = y
+        elif n_visit > 0:
+            s1 = math.ldexp(1.0, int(e1 - e_new))
+            s2 = math.ldexp(1.0, int(e2 - e_new))
+            _displace_span_row_scaled(start, end1, p, s1, s2, x1, y1, y2, codes, xc, yc)
+            if end2 > 0:
+                _displace_span_row_scaled(0, end2, p, s1, s2, x1, y1, y2, codes, xc, yc)
             if mode == MODE_BOND_STRETCH and r == apex_row:
                 i = apex_i
                 ill, ilr = _lower_columns(i, p, W)
-                e_d, e_ll, e_lr = _stretch(mode, r, i, apex_row, apex_i, bond_kind, eps_scaled)
+                e_d, e_ll, e_lr = _stretch(mode, r, i, apex_row, apex_i, bond_kind,
+                                           math.ldexp(eps, int(-e_new)))
                 x, y = _site_displacement(_packed_config(packed, r - prow0, i),
                                           s2 * x2[i + 1], s2 * y2[i + 1],
                                           s1 * x1[ill + 1], s1 * y1[ill + 1],
@@ -985,15 +1256,28 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
                                           e_d, e_ll, e_lr)
                 xc[i + 1] = x
                 yc[i + 1] = y
-        # The visited run, contiguous in visit order, for the order-dependent sums.
-        n1 = end1 - start
-        _copy(n1, xc[start + 1:], sx_buf)
-        _copy(n1, yc[start + 1:], sy_buf)
-        if end2 > 0:
-            _copy(end2, xc[1:], sx_buf[n1:])
-            _copy(end2, yc[1:], sy_buf[n1:])
+            _copy(n1, xc[start + 1:], sx_buf)
+            _copy(n1, yc[start + 1:], sy_buf)
+            if end2 > 0:
+                _copy(end2, xc[1:], sx_buf[n1:])
+                _copy(end2, yc[1:], sy_buf[n1:])
         sy, sx = _chunk_sums(sy_buf, sx_buf, n_visit)
-        vmax, ymax = _abs_max(sx_buf, sy_buf, n_visit)
+        vmax, ymax, vmin = _abs_max(sx_buf, sy_buf, n_visit)
+        e_sum = e_new
+        if wide and vmax < low and n_visit > 0:
+            g_max = max(_max_exponent(n1, gxc[start + 1:]), _max_exponent(n1, gyc[start + 1:]))
+            if end2 > 0:
+                g_max = max(g_max, _max_exponent(end2, gxc[1:]), _max_exponent(end2, gyc[1:]))
+            if g_max != _NEG_EXP:
+                # rescale down: the row's values are far below its scale
+                e_sum = g_max + 1
+                _scaled_copy(n1, xc[start + 1:], yc[start + 1:], gxc[start + 1:],
+                             gyc[start + 1:], e_sum, sx_buf, sy_buf)
+                if end2 > 0:
+                    _scaled_copy(end2, xc[1:], yc[1:], gxc[1:], gyc[1:], e_sum, sx_buf[n1:],
+                                 sy_buf[n1:])
+                sy, sx = _chunk_sums(sy_buf, sx_buf, n_visit)
+                vmax, ymax, vmin = _abs_max(sx_buf, sy_buf, n_visit)
         n_cone, n_zero, n_pos = _count_span(start, end1, W, r, apex_i, apex_row, h,
                                             check_cone, yc)
         if end2 > 0:
@@ -1002,24 +1286,39 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
             n_cone += m_cone
             n_zero += m_zero
             n_pos += m_pos
-        e_row = e_new
+        e_row = e_sum
+        k2 = 0
         if vmax > math.ldexp(1.0, rescale_log2):
             _, k2 = math.frexp(vmax)
-            for k in range(n_visit):
-                i = start + k
-                if i >= W:
-                    i -= W
-                xc[i + 1] = math.ldexp(xc[i + 1], -k2)
-                yc[i + 1] = math.ldexp(yc[i + 1], -k2)
-            e_row = e_new + k2
+            e_row = e_sum + k2
+            if not wide and vmin * math.ldexp(1.0, -k2) < tiny:
+                # rescaling would push values out of the fast path's range: this row (from
+                # its values in the scale e_new) and row r - 1 to per-value form instead
+                _to_per_value(xc, e_new, gxc)
+                _to_per_value(yc, e_new, gyc)
+                _to_per_value(x1, e1, gx1)
+                _to_per_value(y1, e1, gy1)
+                wide = True
+            elif not wide:
+                for k in range(n_visit):
+                    i = start + k
+                    if i >= W:
+                        i -= W
+                    xc[i + 1] = math.ldexp(xc[i + 1], -k2)
+                    yc[i + 1] = math.ldexp(yc[i + 1], -k2)
+                vmin = vmin * math.ldexp(1.0, -k2)
         xc[0] = xc[W]
         xc[W + 1] = xc[1]
         yc[0] = yc[W]
         yc[W + 1] = yc[1]
+        gxc[0] = gxc[W]
+        gxc[W + 1] = gxc[1]
+        gyc[0] = gyc[W]
+        gyc[W + 1] = gyc[1]
         row_exponent[r] = e_row
-        row_log2_sum_y2[r] = math.log2(sy) + 2 * e_new if sy > 0.0 else -np.inf
-        row_log2_sum_x2[r] = math.log2(sx) + 2 * e_new if sx > 0.0 else -np.inf
-        row_log2_max_y[r] = _log2_abs(ymax, e_new) if ymax > 0.0 else -np.inf
+        row_log2_sum_y2[r] = math.log2(sy) + 2 * e_sum if sy > 0.0 else -np.inf
+        row_log2_sum_x2[r] = math.log2(sx) + 2 * e_sum if sx > 0.0 else -np.inf
+        row_log2_max_y[r] = _log2_abs(ymax, e_sum) if ymax > 0.0 else -np.inf
         row_cone[r] = n_cone
         row_zero[r] = n_zero
         row_positive[r] = n_pos
@@ -1035,7 +1334,11 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
                 if y == 0.0:
                     hist_zero[hi] += 1
                     continue
-                lg = _log2_abs(y, e_row) * log10_2
+                # log2 |y| as the previous engine forms it from its row-scaled value
+                # (frexp's exponent relative to the row exponent, then the row exponent)
+                m, k1 = math.frexp(abs(y))
+                rel = (k1 + gyc[i + 1] - e_row) if wide else k1
+                lg = (math.log2(m) + rel + e_row) * log10_2
                 b = int(math.floor((lg - hist_log10_min) * inv_bin)) + 1
                 if b < 0:
                     b = 0
@@ -1049,13 +1352,21 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
         if r >= H - 2:
             j = r - (H - 2)
             for i in range(W):
-                last_rows[j, 0, i] = xc[i + 1]
-                last_rows[j, 1, i] = yc[i + 1]
+                if wide:
+                    last_rows[j, 0, i] = xc[i + 1] * _pow2(min(gxc[i + 1] - e_row, _I1023))
+                    last_rows[j, 1, i] = yc[i + 1] * _pow2(min(gyc[i + 1] - e_row, _I1023))
+                else:
+                    last_rows[j, 0, i] = xc[i + 1]
+                    last_rows[j, 1, i] = yc[i + 1]
         # rotate: row r becomes r - 1 of the next row; the old r - 2 is the next scratch
         x0, x1, x2 = x2, x0, x1
         y0, y1, y2 = y2, y0, y1
+        gx0, gx1, gx2 = gx2, gx0, gx1
+        gy0, gy1, gy2 = gy2, gy0, gy1
         e1, e2 = e_row, e1
+        m1, m2 = vmin, m1
         codes, codes_next = codes_next, codes
+    hist_state[1] = 1 if wide else 0
     r1 = r_hi + 1
     X[r1 % 3] = x0
     X[(r1 - 1) % 3] = x1
@@ -1063,6 +1374,12 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
     Y[r1 % 3] = y0
     Y[(r1 - 1) % 3] = y1
     Y[(r1 - 2) % 3] = y2
+    EX[r1 % 3] = gx0
+    EX[(r1 - 1) % 3] = gx1
+    EX[(r1 - 2) % 3] = gx2
+    EY[r1 % 3] = gy0
+    EY[(r1 - 1) % 3] = gy1
+    EY[(r1 - 2) % 3] = gy2
     exps[(r1 - 1) % 3] = e1
     exps[(r1 - 2) % 3] = e2
 

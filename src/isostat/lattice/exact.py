@@ -10,8 +10,9 @@ solve, bottom-up, with no iteration and no round-off beyond float64's own
   exact rational arithmetic (``"exact"``).
 * :func:`stream_realisation` — generation *and* propagation streamed row by
   row: configurations packed at 2 bits/site, three rows of forces and
-  displacements in memory, rows rescaled by powers of two (exact) so that
-  heights far beyond float64's range work; returns logarithms and per-height
+  displacements in memory, rows rescaled by powers of two (exact) and, once a
+  row's values span too many decades for one scale, a binary exponent per value,
+  so that heights far beyond float64's range work; returns logarithms and per-height
   statistics.  Large lattices keep only row checkpoints of the top-down state
   (every ~sqrt(128 H) rows) and regenerate each segment for the bottom-up pass
   (the draws are counter based, so the network is the same): memory
@@ -369,6 +370,7 @@ def stream_plan(width: int, height: int, *, checkpoint_rows: int | None = None,
         buffers = 1
     per_row_outputs = 8 * 8 * H
     rings = 8 * (7 + 6) * (W + 2) * buffers + 3 * (W + 8) * buffers + 32 * W
+    rings += 8 * 12 * (W + 2)       # per-value exponents: EX, EY rings and the kernel's rows
     nbytes = ((segments - 1) * 32 * (W + 2) + buffers * K * nbytes_row + rings
               + per_row_outputs)
     return StreamPlan(W, H, K, segments, buffers, int(nbytes))
@@ -403,7 +405,8 @@ class _GenState:
 
 
 def _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs, rescale_log2,
-                rows, edges0, bins_per_decade, outputs, plan: StreamPlan, progress: bool) -> float:
+                rows, edges0, bins_per_decade, outputs, plan: StreamPlan, progress: bool,
+                per_value: bool = False) -> float:
     """Generation (with checkpoints) and the bottom-up pass, segment by segment.
 
     Pass 1 generates every row top-down, keeping the state at the top of each segment
@@ -444,13 +447,22 @@ def _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs,
     # Pass 2: bottom-up, segment by segment.
     X = np.zeros((3, W + 2))
     Y = np.zeros((3, W + 2))
+    # per-value exponents, used once the rows need them (the kernel starts row-scaled)
+    EX = np.full((3, W + 2), _kernels._NEG_EXP, dtype=np.int64)
+    EY = EX.copy()
     if mode == _kernels.MODE_BOUNDARY_SHIFT:
         Y[ar % 3, ai + 1] = amount
-        Y[ar % 3, 0] = Y[ar % 3, W]
-        Y[ar % 3, W + 1] = Y[ar % 3, 1]
+        if per_value and amount != 0.0:
+            m, k = math.frexp(amount)            # mantissa in [1, 2) and exponent
+            Y[ar % 3, ai + 1] = 2.0 * m
+            EY[ar % 3, ai + 1] = k - 1
+        for a in (Y, EY):
+            a[ar % 3, 0] = a[ar % 3, W]
+            a[ar % 3, W + 1] = a[ar % 3, 1]
     exps = np.zeros(3, dtype=np.int64)
     dcodes = np.zeros(W + 8, dtype=np.uint8)
-    hist_state = np.zeros(1, dtype=np.int64)
+    hist_state = np.zeros(2, dtype=np.int64)      # next histogram row; per-value flag
+    hist_state[1] = int(per_value)
     sx_buf = np.zeros(W)
     sy_buf = np.zeros(W)
 
@@ -465,8 +477,8 @@ def _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs,
         if mode == 1 and b <= ar <= t:
             _check_stretched_bond_exists(buf, ai, ar - b, kind, perturbation)
         _kernels.stream_displace(W, H, b, t, buf, b, mode, ai, ar, kind, eps, rescale_log2, rows,
-                                 edges0, bins_per_decade, X, Y, exps, dcodes, hist_state, sy2,
-                                 sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last, sx_buf,
+                                 edges0, bins_per_decade, X, Y, EX, EY, exps, dcodes, hist_state,
+                                 sy2, sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last, sx_buf,
                                  sy_buf)
         bar.update(t - b + 1)
 
@@ -526,7 +538,8 @@ def stream_realisation(width: int, height: int, *, p_sym: float = 0.5, weight: f
                        hist_log10_max: float | None = None, bins_per_decade: int = 4,
                        rescale_log2: int = RESCALE_LOG2,
                        threads: int | None = None, checkpoint_rows: int | None = None,
-                       progress: bool = False, engine: str = "segmented") -> StreamResult:
+                       progress: bool = False, engine: str = "segmented",
+                       per_value: bool = False) -> StreamResult:
     """Generate an isostatic network and propagate a perturbation, streaming (O_v = 0).
 
     Memory: the packed configurations (``ceil(W/4)`` bytes per row) of all rows
@@ -571,6 +584,10 @@ def stream_realisation(width: int, height: int, *, p_sym: float = 0.5, weight: f
         for rows of at least :data:`PARALLEL_MIN_WIDTH` sites).  Kept as the
         benchmarks' baseline and to check, bit for bit, that the default engine
         computes the same numbers.
+    per_value : bool
+        Hold the rows with per-value exponents from the first row on (the default switches
+        to them only where a row's spread needs it): the same numbers, slower; for tests
+        and the benchmarks of that path.
 
     Returns
     -------
@@ -578,9 +595,13 @@ def stream_realisation(width: int, height: int, *, p_sym: float = 0.5, weight: f
 
     Notes
     -----
-    A value smaller than ``2**-1074`` times the largest value of its row
-    underflows to zero when the row is rescaled; this only happens at heights
-    where the row's spread exceeds ~10**320 and then affects the zero counts.
+    Rows are held in one float64 scale each (a power of two) while their values span few
+    enough decades, then with a binary exponent per value (int64): no value is lost to the
+    exponent range at any height, and the results are those of float64 arithmetic with an
+    unbounded exponent (see "Heights beyond one float64 scale per row" in
+    :mod:`isostat.lattice._kernels`).  ``engine="previous"`` keeps one scale per row
+    throughout: there a value ``2**-1074`` below its row's largest underflows to zero
+    (rows spanning more than ~10**320, h beyond ~2.5 × 10^4 at W = H).
     """
     lattice = Lattice(width, height)
     W, H = lattice.width, lattice.height
@@ -626,7 +647,7 @@ def stream_realisation(width: int, height: int, *, p_sym: float = 0.5, weight: f
     else:
         reaction = _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs,
                                rescale_log2, rows, float(edges[0]), bins_per_decade, outputs,
-                               plan, progress)
+                               plan, progress, bool(per_value))
     sy2, sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last = outputs
     seconds = time.perf_counter() - t0
     # D = Σ (δx² + δy²) with δx = X / sqrt(3): log2 of the x part gets - log2(3).
