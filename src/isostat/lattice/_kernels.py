@@ -135,7 +135,7 @@ import numpy as np
 from numba import njit, prange, types
 from numba.extending import intrinsic
 
-from isostat.lattice.geometry import CONFIG_BOUNDARY, CONFIG_L, CONFIG_R, CONFIG_S
+from isostat.lattice.geometry import CONFIG_L, CONFIG_S
 
 # The row spans of the streaming kernels read and write 6-8 distinct arrays; LLVM vectorises
 # a loop only after runtime checks that they do not overlap, and by default gives up beyond
