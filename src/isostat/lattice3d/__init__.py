@@ -8,6 +8,7 @@
                     exact arithmetic
 ``observables``     ``D_z``, ``P_h(δz)``, the zero-force share, ``P(f)`` and their
                     ensemble tasks
+``instability``     the critical overload of the top-centre grain (``O_v = 0``)
 ``elastic``         the elastic response (``O_v > 0``; at ``O_v = 0`` checked against the
                     exact engine) and its ensemble task
 ==================  ============================================================
@@ -26,6 +27,9 @@ _API = {
     "exact": ["DisplacementField3D", "StreamResult3D", "StreamPlan3D", "displacements",
               "stream_realisation", "stream_plan"],
     "geometry": ["Lattice3D"],
+    "instability": ["CriticalOverload3D", "critical_overload", "force_response",
+                    "fit_depth_decay", "DepthDecay3D", "CriticalOverloadTask3D",
+                    "estimated_instability_resources"],
     "network": ["Pile", "PileBonds", "FrameworkArrays", "pile_keys", "generate_pile",
                 "framework_arrays", "to_framework", "incoming_forces"],
     "observables": ["SusceptibilityTask3D", "DistributionTask3D", "estimated_resources",
