@@ -95,3 +95,31 @@ def test_2d_and_3d_records_differ_where_they_should():
                    "--samples", "2"])
     assert {k.replace("Dy", "Dz") for k in two if "Dy" in k} - {"log10_Dz_sem"} <= set(three)
     assert not np.isnan(three["log10_D_mean"])
+
+
+def test_instability_dim3_record_validates_and_matches_the_library():
+    from isostat.lattice3d import critical_overload
+
+    rec = _json(["instability", "--dim", "3", "--width", "6", "--height", "10",
+                 "--samples", "4", "--seed", "3"])
+    assert rec["dim"] == 3 and rec["load_site"] == [3, 3] and rec["load_layer"] == 9
+    assert schemas.validate(rec, schemas.schema_for("instability", dim=3)) == []
+    assert schemas.unexplained_nulls(rec) == []
+    logs = np.array([critical_overload(6, 10, seed=sample_seed(3, k)).log10 for k in range(4)])
+    fin = logs[np.isfinite(logs)]
+    assert rec["critical_overload_log10_median"] == pytest.approx(float(np.median(fin)))
+    assert rec["critical_overload_none_fraction"] == pytest.approx(1 - fin.size / 4)
+
+
+@pytest.mark.parametrize("extra,match", [(["--overload", "1"], "--overload"),
+                                         (["--ov", "0.1"], "--ov"),
+                                         (["--load-row", "4"], "--load-row")])
+def test_instability_dim3_refuses_before_any_work(extra, match):
+    code, _, err = run_cli(["instability", "--dim", "3", "--width", "6", "--height", "10",
+                            "--quiet"] + extra)
+    assert code != 0 and match in err
+
+
+def test_instability_2d_still_needs_overload():
+    code, _, err = run_cli(["instability", "--width", "6", "--height", "10", "--quiet"])
+    assert code != 0 and "--overload" in err

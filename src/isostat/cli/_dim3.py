@@ -1,4 +1,5 @@
-"""``--dim 3`` of ``isostat susceptibility`` and ``isostat distribution``: the 3D pile (model §9).
+"""``--dim 3`` of ``isostat susceptibility``, ``distribution`` and ``instability``: the 3D pile
+(model §9).
 
 The records mirror the 2D ones with ``Dz_*`` in place of ``Dy_*`` and carry ``dim: 3``
 (schemas ``susceptibility --dim 3`` and ``distribution --dim 3`` in
@@ -74,6 +75,9 @@ def estimate(args: argparse.Namespace, what: str):
         if what == "susceptibility" and uses_elastic(float(args.ov), args.solver):
             est = lattice3d.estimated_elastic_resources(args.width, args.height, args.samples,
                                                         ov=float(args.ov), solver=args.solver)
+        elif what == "instability":
+            est = lattice3d.estimated_instability_resources(args.width, args.height,
+                                                            args.samples)
         else:
             est = lattice3d.estimated_resources(args.width, args.height, args.samples)
     except (TypeError, ValueError):
@@ -240,4 +244,79 @@ def run_distribution(args: argparse.Namespace, heights: list, check_fit_window) 
                   f"{r.theta:7.3f}±{r.theta_err:<6.3f} {r.log10_cutoff:8.2f}±"
                   f"{r.log10_cutoff_err:<5.2f}")
         print(f"cutoff grows by {growth.slope:.4g} ± {growth.slope_err:.2g} decades per layer")
+    return 0
+
+
+def run_instability(args: argparse.Namespace) -> int:
+    """``isostat instability --dim 3``: the critical overload of the top-centre grain
+    (:func:`isostat.lattice3d.critical_overload`, ``O_v = 0``), schema ``instability --dim 3``."""
+    import numpy as np
+
+    if check_probability("ov", args.ov) > 0.0:
+        raise ValueError(f"--ov {args.ov} with --dim 3: the 3D critical overload is defined on "
+                         f"the isostatic pile only (--ov 0); an overconstrained pile's response "
+                         f"needs the elastic solve, not offered by instability --dim 3")
+    check_point(args)
+    if args.overload is not None:
+        raise ValueError("--overload (the rearrangement cascade) is not available with --dim 3; "
+                         "--dim 3 measures the critical overload only (leave --overload out)")
+    if args.load_row is not None:
+        raise ValueError("--load-row is not available with --dim 3 (the loaded site is the "
+                         "top-centre grain (W//2, W//2, H-1))")
+    task = lattice3d.CriticalOverloadTask3D(args.width, args.height, p_sym=args.p_sym)
+    result = ensemble.run_ensemble(task, args.samples, args.seed,
+                                   options=ensemble_options(args), resume_dir=args.resume)
+    d = result.data
+    lg = np.asarray(d["log10_critical"], dtype=float)
+    fin = lg[np.isfinite(lg)]
+    if fin.size:
+        m = fin.max()
+        log10_mean = float(m + math.log10(np.mean(10.0 ** (fin - m))))
+        log10_median = float(np.median(fin))
+        mean_log10, sem_log10, _ = isostat.stats.mean_sem(fin)
+        depth_mean = float(np.asarray(d["critical_depth"], float)[np.isfinite(lg)].mean())
+    else:
+        log10_mean = log10_median = mean_log10 = sem_log10 = depth_mean = math.nan
+        for key in ("critical_overload_median", "critical_overload_log10_median",
+                    "critical_overload_log10_mean", "critical_overload_mean_log10",
+                    "critical_overload_mean_log10_sem", "critical_depth_mean"):
+            null_reason(f"/{key}", "no bond is driven toward tension in any sample")
+    if fin.size < 2 and fin.size:
+        null_reason("/critical_overload_mean_log10_sem", "needs at least 2 samples with a "
+                                                         "critical bond")
+    H = args.height
+    rate = rate_err = math.nan
+    prof = np.asarray(d["layer_log10_critical"], dtype=float).reshape(args.samples, H)
+    dmin = max(1, (H - 1) // 4)
+    if args.samples >= 2 and H - 3 - dmin >= 1:
+        fit = lattice3d.fit_depth_decay(prof, H - 1, depth_min=dmin)
+        rate, rate_err = fit.rate, fit.rate_err
+    if not math.isfinite(rate):
+        null_reason("/critical_depth_decay_per_layer", "needs at least 2 samples and 2 depths "
+                                                       "in the window")
+    if not math.isfinite(rate_err):
+        null_reason("/critical_depth_decay_per_layer_err", "needs at least 2 samples and 2 "
+                                                           "depths in the window")
+    record = {
+        "width": args.width, "height": H, "ov": 0.0, "samples": args.samples,
+        "seed": args.seed, "p_sym": args.p_sym, "dim": 3, "load_layer": H - 1,
+        "load_site": [args.width // 2, args.width // 2],
+        "critical_overload_median": 10.0 ** log10_median if fin.size else math.nan,
+        "critical_overload_log10_median": log10_median,
+        "critical_overload_log10_mean": log10_mean,
+        "critical_overload_mean_log10": mean_log10,
+        "critical_overload_mean_log10_sem": sem_log10,
+        "critical_overload_none_fraction": float(1.0 - fin.size / lg.size),
+        "critical_depth_mean": depth_mean,
+        "critical_depth_decay_per_layer": rate,
+        "critical_depth_decay_per_layer_err": rate_err,
+        "critical_depth_window": [dmin, H - 3],
+        "marginal_bonds_mean": float(np.mean(d["n_marginal"])),
+        "executor": result.executor, "seconds": result.seconds,
+    }
+    if args.json:
+        emit_json(record)
+    else:
+        for key, value in record.items():
+            print(f"{key:>36}: {value}")
     return 0

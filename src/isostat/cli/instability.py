@@ -7,6 +7,7 @@ import math
 
 import isostat
 from isostat import ensemble, lattice
+from isostat.cli import _dim3
 from isostat._validate import check_int, check_probability, check_real
 from isostat.cli._common import (add_ensemble_arguments, emit_json, ensemble_options, finite_real,
                                  nonnegative_int, positive_int, sweep_of)
@@ -26,8 +27,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="sites per row W (>= 2; comma list: sweep)")
     p.add_argument("--height", type=sweep_of(positive_int), required=True,
                    help="rows H in all, boundary rows 0-1 included (>= 3; comma list: sweep)")
-    p.add_argument("--overload", type=sweep_of(finite_real), required=True,
-                   help="extra weight on the loaded site, units of w (> -1; comma list: sweep)")
+    p.add_argument("--overload", type=sweep_of(finite_real), default=None,
+                   help="extra weight on the loaded site, units of w (> -1; comma list: sweep); "
+                        "required in 2D; --dim 3 measures the critical overload only")
     p.add_argument("--samples", type=positive_int, default=10, help="disorder realisations")
     p.add_argument("--seed", type=nonnegative_int, default=0, help="master seed")
     p.add_argument("--ov", type=sweep_of(float), default=0.0,
@@ -36,6 +38,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--p-sym", type=float, default=0.5, help="probability of configuration S")
     p.add_argument("--load-row", type=int, default=None,
                    help="row of the loaded site (default: the top row H-1)")
+    _dim3.add_dim_argument(p)
     add_ensemble_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
@@ -44,6 +47,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def estimate(args: argparse.Namespace):
     """``(ResourceEstimate, what, parameter)`` of this run, before it (isostat.cli._sweep)."""
+    if args.dim == 3:
+        return _dim3.estimate(args, "instability")
     try:
         ov = float(args.ov)
         est = lattice.instability.estimated_resources(args.width, args.height, args.samples,
@@ -60,6 +65,10 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
+    if args.dim == 3:
+        return _dim3.run_instability(args)
+    if args.overload is None:
+        raise ValueError("--overload is required (the rearrangement cascade of the 2D run)")
     t0 = time.perf_counter()
     lattice.Lattice(args.width, args.height)
     ov = check_probability("ov", args.ov)

@@ -365,6 +365,43 @@ DISTRIBUTION_3D = _command({
     "log10_cutoff_growth_per_layer", "zero_force_share", "seconds"],
     "isostat distribution --dim 3: P_h(dz) over the influence cone of the 3D pile (model §9).")
 
+INSTABILITY_3D = _command({
+    "width": _t(INT, "sites per layer edge W"), "height": _t(INT, "layers H in all (boundary "
+                                                              "layers 0-1 included)"),
+    "ov": _t(NUM, "density of overconstraints (0: the 3D critical overload is isostatic only)",
+             minimum=0, maximum=0),
+    "samples": _t(INT, "disorder realisations"), "seed": _t(INT, "master seed"),
+    "p_sym": _t(NUM, "probability of an oblique triple"),
+    "dim": _t(INT, "dimension: 3", minimum=3, maximum=3),
+    "load_layer": _t(INT, "layer of the loaded grain (the top layer H - 1)"),
+    "load_site": {"type": "array", "items": {"type": "integer"},
+                  "description": "(i, j) of the loaded grain: the top-centre (W//2, W//2)"},
+    "critical_overload_median": _t(NUM, "median over samples of dW_c / w: the smallest extra "
+                                        "weight on the loaded grain that drives a loaded bond "
+                                        "below it tensile (configurations fixed)"),
+    "critical_overload_log10_median": _t(NUM, "log10 of that median"),
+    "critical_overload_log10_mean": _t(NUM, "log10 of the mean of dW_c / w"),
+    "critical_overload_mean_log10": _t(NUM, "mean over samples of log10 dW_c / w"),
+    "critical_overload_mean_log10_sem": _t(NUM, "its standard error (decades)"),
+    "critical_overload_none_fraction": _t(NUM, "share of samples where no loaded bond is "
+                                               "driven toward tension", minimum=0, maximum=1),
+    "critical_depth_mean": _t(NUM, "mean depth (layers below the loaded grain) of the "
+                                   "critical bond"),
+    "critical_depth_decay_per_layer": _t(NUM, "decay of <log10 dW_c(depth)> (the minimum over "
+                                              "the bonds of each layer) per layer of depth, "
+                                              "over critical_depth_window (decades/layer)"),
+    "critical_depth_decay_per_layer_err": _t(NUM, "its standard error from the per-sample "
+                                                  "slopes"),
+    "critical_depth_window": dict(PAIR, description="depths (layers) of the decay fit"),
+    "marginal_bonds_mean": _t(NUM, "mean number of zero-force bonds driven toward tension "
+                                   "(opened by any dW > 0, not in the minimum)"),
+    "executor": _t(STR, "where the samples ran"), "seconds": _t(NUM, "wall time (s)"),
+}, ["width", "height", "ov", "samples", "seed", "p_sym", "dim", "load_layer",
+    "critical_overload_log10_median", "critical_overload_mean_log10",
+    "critical_overload_none_fraction", "critical_depth_decay_per_layer", "seconds"],
+    "isostat instability --dim 3: the critical overload of the top-centre grain of the 3D pile "
+    "(model §9, O_v = 0), the 2D definition of isostat instability per layer.")
+
 LADDER = _command({
     "length": _t(INT, "cells L"), "ov": _t(NUM, "probability of a diagonal per cell"),
     "samples": _t(INT, "realisations"), "seed": _t(INT, "master seed"),
@@ -650,7 +687,7 @@ SCHEMAS = {"susceptibility": SUSCEPTIBILITY, "crossover": CROSSOVER, "distributi
            "ladder": LADDER, "percolation": PERCOLATION, "packing": PACKING, "analyze": ANALYZE,
            "network": NETWORK, "rigidity": RIGIDITY, "instability": INSTABILITY, "info": INFO,
            "sweep": SWEEP, "susceptibility --dim 3": SUSCEPTIBILITY_3D,
-           "distribution --dim 3": DISTRIBUTION_3D}
+           "distribution --dim 3": DISTRIBUTION_3D, "instability --dim 3": INSTABILITY_3D}
 
 #: Schema of a command without its own entry: the envelope only.
 GENERIC = _command({}, [], "A command without a detailed schema yet: the envelope only.")
