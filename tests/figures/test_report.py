@@ -10,7 +10,7 @@ import isostat.ensemble.executors as executors
 from isostat.figures import claims
 from isostat.figures.runner import ReportContradiction, figure_modules, run_reproduce, write_report
 
-ALL = tuple(range(1, 14))
+ALL = tuple(range(1, 15))
 
 
 @pytest.mark.parametrize("number", ALL)

@@ -46,7 +46,7 @@ from isostat.ensemble.engine import EnsembleOptions, engine
 from isostat.figures import claims as _claims
 from isostat.figures import (crossover, distributions, divergence, instability, ladder, model,
                              overconstraints, pantographs, response, rigidity_backbone, stiffness,
-                             susceptibility, theta_scaling)
+                             susceptibility, theta_scaling, three_dimensions)
 from isostat.figures._estimate import total
 from isostat.figures.data import _json_default
 from isostat.io import DirectoryLock, atomic_write_bytes, check_output_dir, provenance
@@ -68,7 +68,8 @@ class ReportContradiction(RuntimeError):
 def figure_modules() -> dict[int, object]:
     """The figure modules, by number, in report order (an explicit, static registry)."""
     mods = (ladder, model, susceptibility, divergence, distributions, overconstraints, response,
-            pantographs, rigidity_backbone, stiffness, instability, theta_scaling, crossover)
+            pantographs, rigidity_backbone, stiffness, instability, theta_scaling, crossover,
+            three_dimensions)
     out = {m.NUMBER: m for m in mods}
     if sorted(out) != list(range(1, len(mods) + 1)):
         raise RuntimeError(f"figure registry: numbers {sorted(out)} are not 1..{len(mods)}")
