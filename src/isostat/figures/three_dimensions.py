@@ -44,7 +44,7 @@ PRESETS = {
              "critical_sizes": [6, 8, 10], "critical_samples": 6, "seed": 14},
     "quick": {"sizes": [10, 20, 30, 40], "samples": 20, "profile_size": 40,
               "profile_samples": 20, "big_size": 60, "big_samples": 2, "force_size": 30,
-              "force_samples": 4, "ovs": [0.1, 0.3], "ov_sizes": [6, 8, 12], "ov_samples": 4,
+              "force_samples": 4, "ovs": [0.1, 0.3], "ov_sizes": [8, 12, 16], "ov_samples": 4,
               "critical_sizes": [10, 20, 30, 40], "critical_samples": 20, "seed": 14},
     "paper": {"sizes": [25, 50, 100, 150, 200], "samples": 20, "profile_size": 200,
               "profile_samples": 100, "big_size": 1000, "big_samples": 3, "force_size": 100,
@@ -181,16 +181,28 @@ def _study(a, m) -> dict:
     s["theta_syst"] = float((max(thetas) - min(thetas)) / 2) if len(thetas) >= 2 else math.nan
     s["zero_force_share"] = float(np.mean(a["zero_force_share"]))
     s["big"] = [float(v) for v in a["big_log10_Dz"]]
-    # O_v > 0: slope of <log10 D_z> over the three largest sizes (saturation: ~ 0)
+    # O_v > 0: log10 <D_z> per size (bootstrap error: a pile whose perturbed site carries
+    # almost no load has log10 D_z far below the rest, which <log10 D_z> would follow), and
+    # its slope over the three largest sizes (saturation: ~ 0)
     s["ov"] = {}
     for ov in m["ovs"]:
         sz = m["ov_sizes"]
-        vals = [a[f"ov_log10_Dz_ov{ov:g}_L{Lo}"] for Lo in sz]
-        r, re, y, e = _rate(sz[-3:], vals[-3:])
+        y, e = [], []
+        for Lo in sz:
+            v = a[f"ov_log10_Dz_ov{ov:g}_L{Lo}"]
+            y.append(float(stats.summarize_log_values(v).log10_mean))
+            lo, hi = stats.bootstrap_log10_mean(v, seed=m["seed"])
+            e.append(float(hi - lo) / (2 * 1.96) if len(v) >= 2 else math.nan)
+        y, e = np.array(y), np.array(e)
+        ok = np.isfinite(y[-3:]) & np.isfinite(e[-3:]) & (e[-3:] > 0)
+        if ok.sum() >= 2:
+            g = stats.growth_rate(np.array(sz[-3:], float)[ok], y[-3:][ok], e[-3:][ok])
+            r, re = float(g.slope), float(g.slope_err)
+        else:
+            r = re = math.nan
         untrusted = int(sum(np.sum(~a[f"ov_trusted_ov{ov:g}_L{Lo}"]) for Lo in sz))
-        med = [float(np.median(v)) for v in vals]
         s["ov"][ov] = {"late_rate": r, "late_rate_err": re, "untrusted": untrusted,
-                       "median": med, "mean": _rate(sz, vals)[2], "err": _rate(sz, vals)[3]}
+                       "mean": y, "err": e}
     cs = m["critical_sizes"]
     s["crit3_rate"], s["crit3_rate_err"], s["crit3"], s["crit3_err"] = _rate(
         cs, [a[f"crit3_L{Lc}"] for Lc in cs])
@@ -262,7 +274,7 @@ def plot(workdir: Path) -> Path:
         ax.errorbar(m["ov_sizes"], o["mean"], yerr=o["err"], fmt="o-", capsize=2,
                     color=f"C{j}", label=f"O_v = {ov:g}")
     ax.set_xlabel("H (W = H)")
-    ax.set_ylabel("⟨log10 D_z⟩")
+    ax.set_ylabel("log10 ⟨D_z⟩ (bootstrap errors)")
     ax.set_title("(d) D_z(H) at O_v > 0 (elastic solve)")
     ax.legend(fontsize=7)
     ax = axes[1, 1]
@@ -308,7 +320,7 @@ def report(workdir: Path):
     ov_claims = []
     for ov in m["ovs"]:
         o = s["ov"][ov]
-        meas = [Measured(f"O_v = {ov:g}: slope of <log10 D_z> over H = "
+        meas = [Measured(f"O_v = {ov:g}: slope of log10 <D_z> over H = "
                          f"{', '.join(map(str, m['ov_sizes'][-3:]))}", o["late_rate"],
                          o["late_rate_err"], m["ov_samples"], "decades/layer", 3)]
         j = (claims.at_most(o["late_rate"], o["late_rate_err"], s["rate3"] / 2)
