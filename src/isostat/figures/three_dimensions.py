@@ -262,7 +262,7 @@ def plot(workdir: Path) -> Path:
     fc = 0.5 * (fe[1:] + fe[:-1])
     for k, d in enumerate(m["force_depths"]):
         ax.semilogy(fc, np.where(a[f"force_density_d{d}"] > 0, a[f"force_density_d{d}"],
-                                 np.nan), "-", color=f"C{k}",
+                                 np.nan), ".-", ms=3, lw=0.6, color=f"C{k}",
                     label=f"depth {d}: zero share {float(a[f'force_zero_d{d}'][0]):.3f}")
     ax.set_xlabel("f / ⟨f⟩")
     ax.set_ylabel("P(f / ⟨f⟩)")
