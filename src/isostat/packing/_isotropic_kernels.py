@@ -64,6 +64,28 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   N = 16384 on a packing jammed at p = 1e-3, 3,000 steps toward 1e-4 (1-2 rebuilds), a whole
   step takes 45.9-46.8 against 50.2-50.5 ns per grain (0.92; load ~0.5).  The wall time at
   large N is the step count, not the step.
+* **Per stage, per chunk** (``benchmarks/bench_isotropic_stages.py``, the library's own run with
+  its kernel call wrapped; p = 1e-5, seeds 1, 2, 3): N = 1024 93,104 / 33,517 / 32,753 steps,
+  N = 4096 75,430 / 62,894 / 105,912; 84-95 % of them in the final stage.  There the contact
+  count changes between nearly every pair of 2,000-step chunks (N = 4096: 31 of 31, 25 of 26,
+  47 of 48) and max|F| wanders at 1e-3 - 2e-1 p d (the marginal network rearranging after the
+  last tenfold decompression) before it converges; the tail after max|F| falls below
+  ``NEWTON_START_TOL`` for good, the most a polish from there could save, is 4.5-21.9 % of
+  the steps (contacts still flicker in it).  The mean step count grows by 1.53 from N = 1024
+  to 4096 (FIRE's ``~ N^{1/2}``: 2.0); N = 16384 seed 1 took 476,735 (6.3 times N = 4096 seed
+  1).  At ~45 ns per grain per step (the 349 s quiet run), 120 s at N = 16384 allows ~164,000
+  steps: the rearrangement phase, not the step or the tail, would have to shrink ~3 times, and
+  two perfect threads would still need <= ~330,000 steps.  At every chunk end of the final
+  stage but one (N = 1024 seed 1: 36 of 37) FIRE runs at ``dt = dt_max``: the stage is
+  time-step bound.  ``dt_max`` = 0.8 instead of 0.6 ``sqrt(m_min / k)`` (the semi-implicit
+  Euler's stability limit ``2 / ω_max`` is ~0.6-0.7 for 4-6 harmonic contacts) took N = 1024
+  seeds 1-3 in 23,292 / 21,681 / 44,134 steps (159,374 -> 89,107 together) and N = 4096 seed 3
+  in 69,700 (105,912), but N = 4096 seeds 1 and 2 had not converged after 106 s of CPU, 8-9
+  times their 0.6 runs (11.4-13.0 s), when stopped, and 1.0 at N = 1024 seed 1 not after 39 s
+  (10 times): past ``2 / ω_max`` for some grains the energy safeguard keeps cutting ``dt``.
+  A larger ``dt_max`` is not a safe default; an adaptive per-grain (mass-scaled) step might be.
+  N = 16384 seed 1 (partial, ``--live``): 7,451 / 5,899 / 6,089 steps at 1e-2 / 1e-3 / 1e-4,
+  then 144,000 final-stage steps still at max|F| ~ 1e-3 p d.
 * **Step counts are chaotic**: both changes alter only the order of floating-point sums, yet
   the FIRE trajectory through the marginal final stage diverges and its length with it (N = 1000
   seeds 1-5: 41,518 / 44,721 / 78,471 / 23,559 / 44,344 steps against 42,160 / 45,434 / 26,635 /
