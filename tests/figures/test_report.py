@@ -143,13 +143,24 @@ def test_the_runner_engine_reaches_every_figure(tmp_path, monkeypatch):
     seen = []
     real = ens.run_ensemble
 
+    real_batch = ens.run_ensembles
+
     def spy(task, samples, seed=0, **kw):
         seen.append((task.name, ens.active_engine(), kw.get("executor", "auto")))
         return real(task, samples, seed, **kw)
 
-    for module in figure_modules().values():           # each figure imports it by name
+    def spy_batch(jobs, **kw):                          # run_ensembles: one entry per job
+        jobs = list(jobs)
+        for job in jobs:
+            executor = "auto" if job.options is None else job.options.executor
+            seen.append((job.task.name, ens.active_engine(), executor))
+        return real_batch(jobs, **kw)
+
+    for module in figure_modules().values():           # each figure imports them by name
         if hasattr(module, "run_ensemble"):
             monkeypatch.setattr(module, "run_ensemble", spy)
+        if hasattr(module, "run_ensembles"):
+            monkeypatch.setattr(module, "run_ensembles", spy_batch)
     run_reproduce(tmp_path, figures=[3, 4], preset="test", workers=1)
     assert seen
     engines = {id(e) for _, e, _ in seen}
@@ -257,7 +268,6 @@ def test_sigkilled_reproduce_resumes_to_the_uninterrupted_report(tmp_path):
 
 def test_figure4_legend_and_table_quote_one_fit(reproduce_test_run, monkeypatch):
     """The legend and the table used to give different slope errors for one fit."""
-    import isostat.figures._style as style
     from isostat.figures import divergence
 
     out, reports = reproduce_test_run

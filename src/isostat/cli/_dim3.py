@@ -107,8 +107,14 @@ def run_susceptibility(args: argparse.Namespace) -> int:
     dz = isostat.stats.summarize_log_values(data["log10_Dz"])
     d = isostat.stats.summarize_log_values(data["log10_D"])
     ci = isostat.stats.bootstrap_log10_mean(data["log10_Dz"], seed=args.seed)
-    log10_err = (10.0 ** (dz.log10_sem - dz.log10_mean) / math.log(10.0)
-                 if math.isfinite(dz.log10_mean) and not math.isnan(dz.log10_sem) else math.nan)
+    # The error of log10 <D_z> as in 2D: the m-out-of-n bootstrap extrapolation, not the delta
+    # method (a few samples set <D_z>; isostat.stats.log10_mean_error).
+    lme = isostat.stats.log10_mean_error(data["log10_Dz"], seed=args.seed)
+    log10_err = lme.err
+    if math.isfinite(lme.effective_samples) and 2 <= args.samples and lme.effective_samples < 10:
+        warn("few_effective_samples",
+             f"<D_z> rests on about {lme.effective_samples:.1f} samples ((sum D_z)^2 / sum "
+             f"D_z^2): log10 <D_z> and its error are themselves uncertain; more samples help")
     prof = np.asarray(data["layer_log10_Dz"], dtype=float).reshape(args.samples, args.height)
     first = max(2, args.height // 4)
     if args.height - 1 - first >= 2:
@@ -131,6 +137,9 @@ def run_susceptibility(args: argparse.Namespace) -> int:
         "samples": args.samples, "seed": args.seed, "dim": 3,
         "Dz_mean": dz.mean, "Dz_median": dz.median, "log10_Dz_mean": dz.log10_mean,
         "Dz_sem": dz.sem, "log10_Dz_mean_err": log10_err,
+        "log10_Dz_mean_err_method": lme.method, "log10_Dz_mean_err_delta": lme.delta_err,
+        "log10_Dz_mean_err_bootstrap": lme.bootstrap_err,
+        "Dz_effective_samples": lme.effective_samples,
         "log10_Dz_median": dz.log10_median,
         "mean_log10_Dz": dz.mean_log10, "std_log10_Dz": dz.std_log10,
         "D_mean": d.mean, "log10_D_mean": d.log10_mean,

@@ -355,8 +355,18 @@ SUSCEPTIBILITY_3D = _command({
     "Dz_median": _t(NUM, "median of D_z"),
     "log10_Dz_mean": _t(NUM, "log10 <D_z>"),
     "Dz_sem": _t(NUM, "standard error of the mean <D_z> (same units as D_z)"),
-    "log10_Dz_mean_err": _t(NUM, "uncertainty of log10_Dz_mean in decades: "
-                                 "Dz_sem / (<D_z> ln 10)"),
+    "log10_Dz_mean_err": _t(NUM, "standard error of log10_Dz_mean in decades: m-out-of-n "
+                                 "bootstrap extrapolation (isostat.stats.log10_mean_error), "
+                                 "never below the ordinary bootstrap"),
+    "log10_Dz_mean_err_method": _t(STR, "how log10_Dz_mean_err was obtained: 'm-out-of-n "
+                                        "bootstrap extrapolation' or 'bootstrap' (too few "
+                                        "samples to extrapolate)"),
+    "log10_Dz_mean_err_delta": _t(NUM, "first-order (delta-method) error Dz_sem / (<D_z> ln "
+                                       "10), decades: optimistic when a few samples dominate"),
+    "log10_Dz_mean_err_bootstrap": _t(NUM, "standard deviation of log10 of the mean over "
+                                           "ordinary bootstrap resamples (decades)"),
+    "Dz_effective_samples": _t(NUM, "(sum D_z)^2 / sum D_z^2: how many samples <D_z> "
+                                    "effectively rests on (below 10: warning)"),
     "log10_Dz_median": _t(NUM, "log10 of the median D_z"),
     "mean_log10_Dz": _t(NUM, "<log10 D_z> over samples with D_z > 0 (typical value)"),
     "std_log10_Dz": _t(NUM, "standard deviation of log10 D_z over those samples"),

@@ -37,6 +37,7 @@ from isostat.figures.data import load_data, save_data
 NUMBER = 14
 NAME = "three_dimensions"
 TITLE = "Three dimensions: isostatic piles on the body-centred lattice (beyond the paper)"
+PAPER_FIGURE = "beyond the paper"
 PRESETS = {
     "test": {"sizes": [6, 8, 10], "samples": 6, "profile_size": 10, "profile_samples": 6,
              "big_size": 12, "big_samples": 1, "force_size": 8, "force_samples": 2,
@@ -306,17 +307,18 @@ def report(workdir: Path):
     m2 = Measured("2D growth of <log10 D_y> per row (separate networks)", s["rate2"],
                   s["rate2_err"], n2, "decades/row", 4)
     c_lin = Claim.judged(
-        "linear_growth", "(our check) log D_z grows linearly with H at O_v = 0: separate "
+        "linear_growth", "log D_z grows linearly with H at O_v = 0: separate "
         "piles and the layer profile of one ensemble give the same rate", [m3, mp],
         claims.within(s["rate3"], s["rate3_err"], s["profile_rate"],
                       target_error=s["profile_rate_err"], digits=4)
         if all(math.isfinite(v) for v in (s["rate3"], s["profile_rate"]))
-        else claims.not_comparable("a growth rate is not defined at these sizes"))
+        else claims.not_comparable("a growth rate is not defined at these sizes"),
+        kind="our check")
     c_fast = Claim.judged(
-        "faster_than_2d", "(our comparison) D_z grows faster per layer in 3D than D_y per row "
+        "faster_than_2d", "D_z grows faster per layer in 3D than D_y per row "
         "in 2D", [m2, m3],
         claims.ordered([s["rate2"], s["rate3"]], [s["rate2_err"], s["rate3_err"]],
-                       labels=["2D per row", "3D per layer"]))
+                       labels=["2D per row", "3D per layer"]), kind="our check")
     ov_claims = []
     for ov in m["ovs"]:
         o = s["ov"][ov]
@@ -327,16 +329,17 @@ def report(workdir: Path):
              if math.isfinite(o["late_rate"]) and math.isfinite(s["rate3"])
              else claims.not_comparable("slope not defined"))
         ov_claims.append(Claim.judged(
-            f"saturation_ov{ov:g}", f"(model §9, as in 2D) with O_v = {ov:g} D_z saturates: "
-            "its growth at the largest sizes is below half the isostatic rate", meas, j))
+            f"saturation_ov{ov:g}", f"With O_v = {ov:g} D_z saturates, as in 2D (model §9): "
+            "its growth at the largest sizes is below half the isostatic rate", meas, j,
+            kind="our check"))
     mc3 = Measured("3D slope of <log10 ΔW_c/w> against H", s["crit3_rate"], s["crit3_rate_err"],
                    m["critical_samples"], "decades/layer", 4)
     mc2 = Measured("2D slope of <log10 ΔW_c/w> against H", s["crit2_rate"], s["crit2_rate_err"],
                    n2, "decades/row", 4)
     c_crit = Claim.judged(
-        "critical_decays", "(the paper's §4.1, in 3D) the critical overload of the top grain "
-        "falls exponentially with H: slope < 0", [mc3, mc2],
-        claims.at_most(s["crit3_rate"], s["crit3_rate_err"], 0.0, digits=4))
+        "critical_decays", "The critical overload of the top grain falls exponentially with H, "
+        "as the paper's §4.1 argues in 2D: slope < 0", [mc3, mc2],
+        claims.at_most(s["crit3_rate"], s["crit3_rate_err"], 0.0, digits=4), kind="our check")
     table = (c_lin, c_fast, *ov_claims, c_crit)
     sentences = [
         Sentence(f"Piles W = H = {', '.join(map(str, m['sizes']))} ({n} realisations each; 2D "
@@ -347,11 +350,13 @@ def report(workdir: Path):
                  f"= {', '.join(f'{v:.3g}' for v in s['big'])}."),
         says(c_lin, yes="log D_z grows linearly with H ({reason}).",
              partly="The two growth rates agree only marginally ({reason}).",
+             inconclusive="Whether the two growth rates agree is not resolved ({reason}).",
              no="The separate piles and the layer profile give different rates ({reason}).",
              not_comparable="Linearity cannot be judged ({reason})."),
         says(c_fast, yes="The 3D pile amplifies faster per layer than the 2D lattice per row "
                          "({reason}).",
              partly="3D grows faster than 2D only marginally ({reason}).",
+             inconclusive="Whether 3D grows faster than 2D is not resolved ({reason}).",
              no="3D does not grow faster than 2D ({reason}).",
              not_comparable="The rates cannot be compared ({reason})."),
         Sentence(f"P_h(δz) at h = {m['theta_h']}: zero weight {s['zero_weight']:.3f}, θ_3D = "
@@ -364,11 +369,15 @@ def report(workdir: Path):
     for c in ov_claims:
         sentences.append(says(c, yes="D_z saturates ({reason}).",
                               partly="Saturation is not clear at these sizes ({reason}).",
+                              inconclusive="Saturation is not resolved at these sizes "
+                                           "({reason}).",
                               no="D_z still grows at the isostatic pace ({reason}).",
                               not_comparable="Saturation cannot be judged ({reason})."))
     sentences.append(says(c_crit, yes="The critical overload falls exponentially with H, as "
                                       "in 2D ({reason}).",
                           partly="The fall of the critical overload is marginal ({reason}).",
+                          inconclusive="The fall of the critical overload is not resolved "
+                                       "({reason}).",
                           no="The critical overload does not fall with H ({reason}).",
                           not_comparable="The critical overload cannot be judged ({reason})."))
     numbers = {"Dz_rate_3d": s["rate3"], "Dz_rate_3d_err": s["rate3_err"],
