@@ -403,6 +403,26 @@ class run_context:
         _CONTEXT.remove(self.ctx)
 
 
+def log10_mean_error(log10_values, *, seed: int, samples: int, symbol: str):
+    """The error of log10 <D> in decades for a record (``symbol``: ``"D_y"`` or ``"D_z"``).
+
+    Not the delta method (sem / (<D> ln 10)): a few samples set <D>, and that error was 0.64
+    of the seed-to-seed scatter at 70 x 500 (issue 25); the m-out-of-n bootstrap extrapolation
+    of :func:`isostat.stats.log10_mean_error`.  Warns ``few_effective_samples`` when <D>
+    rests on fewer than 10 effective samples.  Returns the
+    :class:`isostat.stats.Log10MeanError`.
+    """
+    import math
+
+    lme = isostat.stats.log10_mean_error(log10_values, seed=seed)
+    if math.isfinite(lme.effective_samples) and 2 <= samples and lme.effective_samples < 10:
+        warn("few_effective_samples",
+             f"<{symbol}> rests on about {lme.effective_samples:.1f} samples ((sum {symbol})^2 "
+             f"/ sum {symbol}^2): log10 <{symbol}> and its error are themselves uncertain; more "
+             f"samples help")
+    return lme
+
+
 def warn(code: str, message: str) -> None:
     """A warning that matters: on stderr now, and in the JSON ``warnings`` list.
 

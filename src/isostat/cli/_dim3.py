@@ -18,7 +18,8 @@ import math
 import isostat
 from isostat import elastic, ensemble, lattice, lattice3d
 from isostat._validate import check_probability
-from isostat.cli._common import emit_json, ensemble_options, null_reason, warn
+from isostat.cli._common import (emit_json, ensemble_options, log10_mean_error, null_reason,
+                                 warn)
 
 #: Solvers of the 3D exact engine (``auto`` = ``exact`` at O_v = 0).
 SOLVERS_3D = ("auto", "exact")
@@ -107,14 +108,10 @@ def run_susceptibility(args: argparse.Namespace) -> int:
     dz = isostat.stats.summarize_log_values(data["log10_Dz"])
     d = isostat.stats.summarize_log_values(data["log10_D"])
     ci = isostat.stats.bootstrap_log10_mean(data["log10_Dz"], seed=args.seed)
-    # The error of log10 <D_z> as in 2D: the m-out-of-n bootstrap extrapolation, not the delta
-    # method (a few samples set <D_z>; isostat.stats.log10_mean_error).
-    lme = isostat.stats.log10_mean_error(data["log10_Dz"], seed=args.seed)
+    # The error of log10 <D_z> as in 2D (the tail-aware bootstrap, not the delta method).
+    lme = log10_mean_error(data["log10_Dz"], seed=args.seed, samples=args.samples,
+                           symbol="D_z")
     log10_err = lme.err
-    if math.isfinite(lme.effective_samples) and 2 <= args.samples and lme.effective_samples < 10:
-        warn("few_effective_samples",
-             f"<D_z> rests on about {lme.effective_samples:.1f} samples ((sum D_z)^2 / sum "
-             f"D_z^2): log10 <D_z> and its error are themselves uncertain; more samples help")
     prof = np.asarray(data["layer_log10_Dz"], dtype=float).reshape(args.samples, args.height)
     first = max(2, args.height // 4)
     if args.height - 1 - first >= 2:

@@ -10,8 +10,8 @@ from isostat import elastic, ensemble, lattice, plot
 from isostat._validate import check_int, check_probability
 from isostat.cli import _dim3
 from isostat.cli._common import (add_ensemble_arguments, add_plot_argument, emit_json,
-                                 ensemble_options, int_at_least, nonnegative_int, null_reason,
-                                 positive_int, sweep_of, warn)
+                                 ensemble_options, int_at_least, log10_mean_error,
+                                 nonnegative_int, null_reason, positive_int, sweep_of, warn)
 
 #: Fewer samples than this make the 95 % percentile-bootstrap interval of
 #: log10 <D_y> unreliable (its 2.5 % tails are then set by one or two samples).
@@ -99,16 +99,11 @@ def run(args: argparse.Namespace) -> int:
     dy = isostat.stats.summarize_log_values(data["log10_Dy"])
     d = isostat.stats.summarize_log_values(data["log10_D"])
     ci = isostat.stats.bootstrap_log10_mean(data["log10_Dy"], seed=args.seed)
-    # Uncertainty of log10 <D_y> in decades.  Not the delta method (sem / (<D_y> ln 10)): a
-    # few samples set <D_y>, and that error was 0.64 of the seed-to-seed scatter at 70 x 500
-    # (issue 25); the m-out-of-n bootstrap extrapolation of isostat.stats.log10_mean_error.
-    lme = isostat.stats.log10_mean_error(data["log10_Dy"], seed=args.seed)
+    # Uncertainty of log10 <D_y> in decades (the tail-aware bootstrap, not the delta method).
+    lme = log10_mean_error(data["log10_Dy"], seed=args.seed, samples=args.samples,
+                           symbol="D_y")
     log10_err = lme.err
     _explain(args.samples, dy, log10_err)
-    if math.isfinite(lme.effective_samples) and 2 <= args.samples and lme.effective_samples < 10:
-        warn("few_effective_samples",
-             f"<D_y> rests on about {lme.effective_samples:.1f} samples ((sum D_y)^2 / sum "
-             f"D_y^2): log10 <D_y> and its error are themselves uncertain; more samples help")
     record = {
         "width": args.width, "height": args.height, "ov": ov, "p_sym": args.p_sym,
         "samples": args.samples, "seed": args.seed,
