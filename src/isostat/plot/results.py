@@ -53,6 +53,16 @@ def _pyplot(ax, path):
     return plt
 
 
+def _figure_axes(ax, path, figsize=(6.4, 4.6)):
+    """``(pyplot, figure, axes)``: a new figure of ``figsize`` inches, or ``ax`` and its figure."""
+    plt = _pyplot(ax, path)
+    if ax is None:
+        fig, ax = plt.subplots(figsize=figsize)
+    else:
+        fig = ax.figure
+    return plt, fig, ax
+
+
 def _finish(fig, path, plt):
     if path is not None:
         atomic_savefig(fig, path, dpi=130)
@@ -115,13 +125,9 @@ def plot_susceptibility(records, ax=None, *, path=None):
     ----------
     Moukarzel (1998), Fig. 3 (``D_y`` against ``H`` for several ``O_v``).
     """
-    plt = _pyplot(ax, path)
+    plt, fig, ax = _figure_axes(ax, path)
     import numpy as np
 
-    if ax is None:
-        fig, ax = plt.subplots(figsize=(6.4, 4.6))
-    else:
-        fig = ax.figure
     recs = [r for r in records]
     values = [_num(r.get("log10_Dy_mean")) for r in recs]
     finite = [v for v in values if math.isfinite(v)]
@@ -190,13 +196,9 @@ def plot_distribution(rows, ax=None, *, title: str = "", path=None):
     ----------
     Moukarzel (1998), Fig. 5 (``P_h(delta y)`` and its power law ``|delta y|^-theta``).
     """
-    plt = _pyplot(ax, path)
+    plt, fig, ax = _figure_axes(ax, path, figsize=(6.8, 4.8))
     import numpy as np
 
-    if ax is None:
-        fig, ax = plt.subplots(figsize=(6.8, 4.8))
-    else:
-        fig = ax.figure
     for row in rows:
         c = np.asarray(row.log10_centre, dtype=float)
         dp = np.asarray(row.log10_density_positive, dtype=float)
@@ -245,13 +247,9 @@ def plot_ladder_profile(ensemble, ax=None, *, path=None):
     -------
     matplotlib.figure.Figure
     """
-    plt = _pyplot(ax, path)
+    plt, fig, ax = _figure_axes(ax, path)
     import numpy as np
 
-    if ax is None:
-        fig, ax = plt.subplots(figsize=(6.4, 4.6))
-    else:
-        fig = ax.figure
     x = np.asarray(ensemble.x, dtype=float)
     um = np.abs(np.asarray(ensemble.u_mean, dtype=float))
     se = np.asarray(ensemble.u_mean_stderr, dtype=float)
@@ -306,13 +304,9 @@ def plot_ladder(records, ax=None, *, path=None):
     -------
     matplotlib.figure.Figure
     """
-    plt = _pyplot(ax, path)
+    plt, fig, ax = _figure_axes(ax, path)
     import numpy as np
 
-    if ax is None:
-        fig, ax = plt.subplots(figsize=(6.4, 4.6))
-    else:
-        fig = ax.figure
     positive = True
     for (length,), group in _groups(records, ("length",)).items():
         group = sorted(group, key=lambda r: _num(r["ov"]))
