@@ -63,6 +63,8 @@ Bit-reproducibility: every back-end is deterministic on one machine and library 
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import glob
 import math
 import os
@@ -76,12 +78,26 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
 from isostat._validate import UnsupportedValueError
+from isostat.elastic import _cholmod
 from isostat.elastic.linalg import FloppyNetworkError
 from isostat.elastic.solvers import (DIRECT_BACKENDS, _importable, available_direct_backends,
                                      choose_direct_backend)
 
 
-__all__ = ["nested_dissection_order", "estimated_factor_bytes"]
+__all__ = ["nested_dissection_order", "estimated_factor_bytes", "fill_reducing_order",
+           "solver_threads", "SOLVER_THREADS_VARIABLE"]
+
+#: Environment variable with the number of BLAS threads of a direct factorisation (CHOLMOD's
+#: OpenBLAS); unset: every core this process may run on (one solve at a time, as on the
+#: command line's default path).  The worker pools set it to 1 (one process per core).
+SOLVER_THREADS_VARIABLE = "ISOSTAT_SOLVER_THREADS"
+
+#: Joints per leaf of :func:`_hybrid_order`: below this the dissection stops and CAMD orders
+#: the leaves (and, within their constraint sets, the separators).  Measured at 500²
+#: (``O_v = 0.02``, seed 1; CHOLMOD's symbolic analysis): leaves of 4 joints without CAMD
+#: (the plain order) nnz(L) 30.7 M, 11.4 GFlop; with CAMD, leaves of 4 / 64 / 512 / 4096:
+#: 29.8 / 28.8 / 27.5 / 26.4 M and 10.9 / 10.9 / 10.8 / 10.7 GFlop.
+_CAMD_LEAF = 4096
 
 #: 3D fill constant of :func:`estimated_factor_bytes`: ``nnz(L) ~ _FILL_3D n^(4/3)`` with the
 #: geometric order.  Measured (CHOLMOD simplicial factor of the 3D pile, ``O_v = 0.05``, seed 1,
@@ -159,11 +175,15 @@ def _nested_dissection_kernel(xy, indptr, indices, leaf):  # pragma: no cover - 
     (:func:`_cut_separator`; choosing instead the axis with the smaller separator, at twice
     the cost, gave the same fill at 400²); the separator is numbered after both sides, which
     are dissected in turn.  In 3D the separators are planes of the box.  Returns the
-    elimination order of the joints.
+    elimination order of the joints, and ``starts`` (int8, shape (n,)): 1 where a part or a
+    separator begins in that order, so that the runs between two starts are the leaves and
+    separators of the dissection tree (the constraint sets of :func:`_hybrid_order`).
     """
     n = xy.shape[0]
     d = xy.shape[1]
     perm = np.arange(n)
+    starts = np.zeros(n + 1, dtype=np.int8)
+    starts[0] = 1
     side = np.zeros(n, dtype=np.int8)
     cdeg = np.zeros(n, dtype=np.int64)
     stack_lo = np.empty(256, dtype=np.int64)
@@ -210,6 +230,8 @@ def _nested_dissection_kernel(xy, indptr, indices, leaf):  # pragma: no cover - 
                 n2 += 1
         for q in range(lo, hi):
             side[perm[q]] = 0
+        starts[lo + n1] = 1
+        starts[lo + n1 + n2] = 1
         if top + 2 > stack_lo.shape[0]:  # grow the explicit stack
             stack_lo = np.concatenate((stack_lo, np.empty(stack_lo.shape[0], dtype=np.int64)))
             stack_hi = np.concatenate((stack_hi, np.empty(stack_hi.shape[0], dtype=np.int64)))
@@ -219,7 +241,7 @@ def _nested_dissection_kernel(xy, indptr, indices, leaf):  # pragma: no cover - 
         stack_lo[top] = lo + n1
         stack_hi[top] = lo + n1 + n2
         top += 1
-    return perm
+    return perm, starts[:n]
 
 
 def nested_dissection_order(positions: np.ndarray, K: sp.csr_matrix,
@@ -247,9 +269,105 @@ def nested_dissection_order(positions: np.ndarray, K: sp.csr_matrix,
         xy[:, 0] = np.mod(xy[:, 0], period_x)
     if period_y is not None:
         xy[:, 1] = np.mod(xy[:, 1], period_y)
-    order = _nested_dissection_kernel(xy, K.indptr.astype(np.int64),
-                                      K.indices.astype(np.int64), leaf)
+    order, _ = _nested_dissection_kernel(xy, K.indptr.astype(np.int64),
+                                         K.indices.astype(np.int64), leaf)
     return np.column_stack([d * order + c for c in range(d)]).ravel()
+
+
+@numba.njit(cache=True, fastmath=False)
+def _joint_pattern(indptr, indices, d):  # pragma: no cover - compiled
+    """CSR pattern (int32) of the joint graph of a ``d x d``-block CSR matrix."""
+    n = (indptr.shape[0] - 1) // d
+    jp = np.empty(n + 1, dtype=np.int32)
+    jp[0] = 0
+    for f in range(n):
+        jp[f + 1] = jp[f] + (indptr[d * f + 1] - indptr[d * f]) // d
+    ji = np.empty(jp[n], dtype=np.int32)
+    for f in range(n):
+        q = jp[f]
+        for p in range(indptr[d * f], indptr[d * f + 1], d):
+            ji[q] = indices[p] // d
+            q += 1
+    return jp, ji
+
+
+def _hybrid_order(positions: np.ndarray, K: sp.csr_matrix, period_x: float | None,
+                  leaf: int = _CAMD_LEAF) -> np.ndarray:
+    """DOF order: geometric nested dissection down to ``leaf`` joints, then CAMD.
+
+    The dissection's leaves and separators, in its elimination order, are CAMD's constraint
+    sets (``cholmod_camd`` on the joint graph): the tree is kept, CAMD's minimum degree
+    orders the joints inside each set (what CHOLMOD's own NESDIS does after METIS).  2D.
+    """
+    xy = np.array(positions, dtype=float)
+    if period_x is not None:
+        xy[:, 0] = np.mod(xy[:, 0], period_x)
+    perm, starts = _nested_dissection_kernel(xy, K.indptr.astype(np.int64),
+                                             K.indices.astype(np.int64), leaf)
+    cmember = np.empty(len(perm), dtype=np.int32)
+    cmember[perm] = np.cumsum(starts, dtype=np.int64) - 1
+    jp, ji = _joint_pattern(K.indptr, K.indices, 2)
+    order = _cholmod.camd(jp, ji, cmember)
+    return np.column_stack([2 * order, 2 * order + 1]).ravel()
+
+
+def fill_reducing_order(positions: np.ndarray, K: sp.csr_matrix, backend: str,
+                        period_x: float | None = None, period_y: float | None = None
+                        ) -> np.ndarray:
+    """The order fed to ``backend``: :func:`_hybrid_order` for ``cholmod`` in 2D where the
+    ctypes binding (:mod:`isostat.elastic._cholmod`) works, else :func:`nested_dissection_order`
+    (PARDISO, and 3D: as before, bit for bit)."""
+    if backend == "cholmod" and positions.shape[1] == 2 and _cholmod.available():
+        return _hybrid_order(positions, K, period_x)
+    return nested_dissection_order(positions, K, period_x, period_y=period_y)
+
+
+def solver_threads() -> int:
+    """BLAS threads of a direct factorisation: :data:`SOLVER_THREADS_VARIABLE`, else every
+    core this process may use."""
+    raw = os.environ.get(SOLVER_THREADS_VARIABLE, "").strip()
+    if raw:
+        try:
+            return max(1, int(raw))
+        except ValueError:
+            raise ValueError(f"{SOLVER_THREADS_VARIABLE} must be a positive integer, got "
+                             f"{raw!r}") from None
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+@contextlib.contextmanager
+def quiet_stdout():
+    """File descriptor 1 points at 2 (stderr) inside the block: whatever a C library prints
+    (CHOLMOD, OpenBLAS's ``xerbla``, MKL) cannot reach stdout, where ``--json`` records go.
+
+    C's buffered ``stdout`` is flushed before fd 1 is put back, so nothing printed inside
+    leaks out later.  Not thread-safe against another thread writing to fd 1 meanwhile.
+    """
+    try:
+        sys.stdout.flush()
+    except (AttributeError, ValueError, OSError):
+        pass
+    try:
+        saved = os.dup(1)
+    except OSError:  # no fd 1 at all: nothing to protect
+        yield
+        return
+    try:
+        os.dup2(2, 1)
+        yield
+    finally:
+        try:
+            _LIBC.fflush(None)
+        except (AttributeError, OSError):  # pragma: no cover - no C library handle
+            pass
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+_LIBC = ctypes.CDLL(None)
 
 
 def _locate_mkl_rt() -> None:
@@ -359,18 +477,36 @@ class _CholespyFactor(_Factor):
 
 
 class _CholmodFactor(_Factor):
-    """Supernodal CHOLMOD (SuiteSparse) with OpenBLAS, through cvxopt's pip wheel.
+    """Supernodal CHOLMOD (SuiteSparse) with OpenBLAS, the library in cvxopt's pip wheel.
 
-    ``order`` (a fill-reducing DOF permutation) is used as given (``nmethods = 1``);
-    without one CHOLMOD's default runs (AMD, and the better of the tries).  The factor is
-    ``L L^T`` in float64; a matrix that is not numerically positive definite raises
-    :class:`_NotPositiveDefinite` (the caller falls back).
+    Driven through its C interface (:mod:`isostat.elastic._cholmod`): ``K``'s CSR arrays
+    go in as they are, int32, no copy; where that binding refuses the bundled library
+    (another version), through cvxopt's ``cholmod`` module (a triplet copy of the
+    triangle with 64-bit indices, and cvxopt's own copy per call).  ``order`` (a
+    fill-reducing DOF permutation) is used as given; without one CHOLMOD's default runs
+    (AMD).  ``L L^T`` in float64, ``threads`` OpenBLAS threads; a matrix that is not
+    numerically positive definite raises :class:`_NotPositiveDefinite` (the caller falls
+    back).
     """
 
     backend = "cholmod"
 
-    def __init__(self, K: sp.csr_matrix, order: np.ndarray | None = None) -> None:
+    def __init__(self, K: sp.csr_matrix, order: np.ndarray | None = None,
+                 threads: int = 1) -> None:
         super().__init__()
+        self._threads = threads
+        self._F = self._C = None
+        if _cholmod.available():
+            _cholmod.set_blas_threads(threads)
+            try:
+                self._C = _cholmod.Factor(K.indptr, K.indices, K.data, order)
+            except _cholmod.NotPositiveDefinite as exc:
+                raise _NotPositiveDefinite(str(exc)) from None
+            self.factor_nnz = self._C.stored
+            return
+        self._factor_cvxopt(K, order)
+
+    def _factor_cvxopt(self, K: sp.csr_matrix, order: np.ndarray | None) -> None:
         from cvxopt import cholmod, matrix, spmatrix
 
         self._cholmod, self._matrix = cholmod, matrix
@@ -402,12 +538,17 @@ class _CholmodFactor(_Factor):
         self._F = F  # A is not kept: the solves need only the factor
 
     def solve(self, b: np.ndarray) -> np.ndarray:
+        if self._C is not None:
+            _cholmod.set_blas_threads(self._threads)
+            return self._C.solve(b)
         B = self._matrix(np.ascontiguousarray(b, dtype=np.float64).reshape(len(b), -1))
         self._cholmod.solve(self._F, B)
         return np.asarray(B).reshape(b.shape)
 
     def free(self) -> None:
-        self._F = None
+        if self._C is not None:
+            self._C.free()
+        self._F = self._C = None
 
 
 class _SuperLUFactor(_Factor):
@@ -432,7 +573,15 @@ class _NotPositiveDefinite(Exception):
     pass
 
 
-def _factorize(K: sp.csr_matrix, backend: str, order: np.ndarray | None = None) -> _Factor:
+def _factorize(K: sp.csr_matrix, backend: str, order: np.ndarray | None = None,
+               threads: int = 1) -> _Factor:
+    """Factorise ``K`` with ``backend``, fd 1 diverted to stderr (:func:`quiet_stdout`)."""
+    with quiet_stdout():
+        return _factorize_loud(K, backend, order, threads)
+
+
+def _factorize_loud(K: sp.csr_matrix, backend: str, order: np.ndarray | None,
+                    threads: int) -> _Factor:
     if backend == "auto":
         backend = choose_direct_backend(K.shape[0])
     if backend == "pardiso":
@@ -447,7 +596,7 @@ def _factorize(K: sp.csr_matrix, backend: str, order: np.ndarray | None = None) 
                              "(pip install 'isostat[elastic]', or pip install cvxopt); available: "
                              f"{', '.join(available_direct_backends())}")
         try:
-            return _CholmodFactor(K, order)
+            return _CholmodFactor(K, order, threads)
         except _NotPositiveDefinite:
             f = _SuperLUFactor(K)
             f.notes.append("CHOLMOD: K not numerically positive definite; fell back to SuperLU")

@@ -110,7 +110,7 @@ import scipy.sparse as sp
 
 from isostat._validate import check_choice, check_int, check_real
 from isostat.elastic.direct import (_available_memory, _factorize, estimated_factor_bytes,
-                                    nested_dissection_order)
+                                    fill_reducing_order, quiet_stdout, solver_threads)
 from isostat.elastic.framework import Framework
 from isostat.elastic.krylov import _amg_preconditioner, _cg, _norm
 from isostat.elastic.linalg import (FloppyNetworkError, compatibility_matrix, declared_zero_modes,
@@ -801,29 +801,8 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
         x, fwd = _dense_solve(system, b, 0 if Z is None else len(Z), notes)
         used_backend = "lapack"
     elif method == "direct":
-        order = None
-        if backend == "auto":
-            backend = choose_direct_backend(len(b_solve))
-        if keep is None and backend in ORDERED_BACKENDS:
-            # 2D dissects with the x period only (as it always has: the 2D orders, hence
-            # factors, stay bit for bit); 3D wraps both lateral periods
-            order = nested_dissection_order(framework.positions[system.free_joints],
-                                            system.K, framework.period_x,
-                                            period_y=framework.period_y if d == 3 else None)
-        factor = _factorize(K, backend, order)
-        used, used_backend = f"direct:{factor.backend}", factor.backend
-        notes += factor.notes
-        if factor.perturbed_pivots:
-            notes.append(f"{factor.perturbed_pivots} pivot(s) perturbed: K numerically singular")
-        x = factor.solve(b_solve)
-        r = b_solve - K @ x
-        dx = factor.solve(r)                       # one step of iterative refinement
-        xnorm = _norm(x)
-        fwd = _norm(dx) / xnorm if xnorm > 0 else float("nan")
-        x2 = x + dx
-        if _norm(b_solve - K @ x2) <= _norm(r):
-            x = x2
-        factor.free()
+        x, fwd, used, used_backend = _direct_solve(framework, system, K, b_solve, backend,
+                                                   keep is None, notes)
     else:  # cg, pcg
         M = None
         if method == "pcg":
@@ -853,6 +832,40 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
     return ElasticSolution(u, residual, fwd, iterations, bool(converged), used,
                            time.perf_counter() - t0, trusted, reason, Z, system.n_dof,
                            used_backend)
+
+
+def _direct_solve(framework: Framework, system: ElasticSystem, K: sp.csr_matrix,
+                  b: np.ndarray, backend: str, ordered: bool, notes: list
+                  ) -> tuple[np.ndarray, float, str, str]:
+    """Factorise, solve, one step of iterative refinement: ``(x, forward error, method,
+    backend)``.  ``ordered``: ``K`` is the system's own (no DOF pinned), so the geometric
+    order applies.  fd 1 is diverted to stderr throughout (:func:`quiet_stdout`)."""
+    d = framework.dim
+    order = None
+    if backend == "auto":
+        backend = choose_direct_backend(len(b))
+    with quiet_stdout():
+        if ordered and backend in ORDERED_BACKENDS:
+            # 2D dissects with the x period only (as it always has); 3D wraps both lateral
+            # periods; cholmod in 2D: dissection + CAMD (direct.fill_reducing_order)
+            order = fill_reducing_order(framework.positions[system.free_joints], system.K,
+                                        backend, framework.period_x,
+                                        period_y=framework.period_y if d == 3 else None)
+        factor = _factorize(K, backend, order, solver_threads())
+        del order
+        notes += factor.notes
+        if factor.perturbed_pivots:
+            notes.append(f"{factor.perturbed_pivots} pivot(s) perturbed: K numerically singular")
+        x = factor.solve(b)
+        r = b - K @ x
+        dx = factor.solve(r)                       # one step of iterative refinement
+        factor.free()
+    xnorm = _norm(x)
+    fwd = _norm(dx) / xnorm if xnorm > 0 else float("nan")
+    x2 = x + dx
+    if _norm(b - K @ x2) <= _norm(r):
+        x = x2
+    return x, fwd, f"direct:{factor.backend}", factor.backend
 
 
 def _judge(u, residual, fwd, converged, rtol, notes) -> tuple[bool, str]:

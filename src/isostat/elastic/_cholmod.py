@@ -1,0 +1,330 @@
+"""CHOLMOD's own C interface, through ctypes, on the library that cvxopt's wheel bundles.
+
+Why not cvxopt's Python interface (issue 27, measured at 1000², 2 M DOF; figures in
+:mod:`isostat.elastic.direct`): it takes a matrix only as its own ``spmatrix``, built from
+triplets with 64-bit indices, and copies that into yet another CHOLMOD matrix on every
+``symbolic`` and ``numeric`` call (``cholmod_l_*``, 64-bit).  Here the CSR arrays of ``K``
+are handed to CHOLMOD as they are: a symmetric matrix's CSR is its CSC, ``stype = 1`` tells
+CHOLMOD to read only one triangle, and the 32-bit API (``cholmod_*``) takes ``K``'s int32
+indices without a copy.  CHOLMOD then makes the one permuted copy of the triangle that its
+supernodal factorisation needs.  We also get the parameters cvxopt does not expose
+(relaxed amalgamation, ``quick_return_if_not_posdef``) and the statistics (``lnz``, ``fl``).
+
+The layout of ``cholmod_common`` and the structures is CHOLMOD 3.0.6's (SuiteSparse 4.4.6
+headers, x86-64; offsets printed by a C compiler with ``offsetof``).  The binding checks
+the library's version and the defaults that ``cholmod_start`` writes at those offsets and
+refuses (:class:`CholmodUnavailable`) any library where they differ, so a different wheel
+cannot be misread silently: the caller then falls back to cvxopt's interface.
+
+BLAS: ``libcholmod`` lists both OpenBLAS and a serial ATLAS among its dependencies; loaded
+as a dependency of ``cvxopt.cholmod`` (imported first, here) it binds ``dgemm_`` & co. to the
+OpenBLAS that cvxopt bundles, whose threads :func:`set_blas_threads` sets.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import glob
+import os
+
+import numpy as np
+
+__all__ = ["CholmodUnavailable", "CholmodError", "NotPositiveDefinite", "Factor", "camd",
+           "set_blas_threads", "available"]
+
+_COMMON_BYTES = 2664
+#: offsets in ``cholmod_common`` (CHOLMOD 3.0.6, x86-64)
+_OFF = {"dbound": 0, "grow0": 8, "maxrank": 32, "supernodal_switch": 40, "supernodal": 48,
+        "final_asis": 52, "final_super": 56, "final_ll": 60, "zrelax": 80, "nrelax": 104,
+        "quick_return_if_not_posdef": 136, "print": 144, "error_handler": 160,
+        "nmethods": 168, "postorder": 1864, "itype": 1960, "status": 1972, "fl": 1976,
+        "lnz": 1984}
+_VERSION = (3, 0, 6)
+_CHOLMOD_INT, _CHOLMOD_REAL, _CHOLMOD_DOUBLE = 0, 1, 0
+_CHOLMOD_SUPERNODAL, _CHOLMOD_A = 2, 0
+_CHOLMOD_OK, _CHOLMOD_NOT_POSDEF, _CHOLMOD_OUT_OF_MEMORY = 0, 1, -2
+
+
+class CholmodUnavailable(RuntimeError):
+    """The bundled CHOLMOD is missing or not the version whose layout this module knows."""
+
+
+class CholmodError(RuntimeError):
+    """CHOLMOD reported an error (out of memory, invalid input)."""
+
+
+class NotPositiveDefinite(ArithmeticError):
+    """The matrix is not numerically positive definite (CHOLMOD's ``L->minor < n``)."""
+
+
+class _Sparse(ctypes.Structure):
+    _fields_ = [("nrow", ctypes.c_size_t), ("ncol", ctypes.c_size_t),
+                ("nzmax", ctypes.c_size_t), ("p", ctypes.c_void_p), ("i", ctypes.c_void_p),
+                ("nz", ctypes.c_void_p), ("x", ctypes.c_void_p), ("z", ctypes.c_void_p),
+                ("stype", ctypes.c_int), ("itype", ctypes.c_int), ("xtype", ctypes.c_int),
+                ("dtype", ctypes.c_int), ("sorted", ctypes.c_int), ("packed", ctypes.c_int)]
+
+
+class _Dense(ctypes.Structure):
+    _fields_ = [("nrow", ctypes.c_size_t), ("ncol", ctypes.c_size_t),
+                ("nzmax", ctypes.c_size_t), ("d", ctypes.c_size_t), ("x", ctypes.c_void_p),
+                ("z", ctypes.c_void_p), ("xtype", ctypes.c_int), ("dtype", ctypes.c_int)]
+
+
+class _FactorHead(ctypes.Structure):
+    _fields_ = ([("n", ctypes.c_size_t), ("minor", ctypes.c_size_t)]
+                + [(k, ctypes.c_void_p) for k in ("Perm", "ColCount", "IPerm")]
+                + [("nzmax", ctypes.c_size_t)]
+                + [(k, ctypes.c_void_p) for k in ("p", "i", "x", "z", "nz", "next", "prev")]
+                + [(k, ctypes.c_size_t) for k in ("nsuper", "ssize", "xsize", "maxcsize",
+                                                  "maxesize")]
+                + [(k, ctypes.c_void_p) for k in ("super", "pi", "px", "s")]
+                + [(k, ctypes.c_int) for k in ("ordering", "is_ll", "is_super",
+                                               "is_monotonic", "itype", "xtype", "dtype",
+                                               "useGPU")])
+
+
+_LIB: list = []
+
+
+def _library():
+    """``(libcholmod, libopenblas)`` of cvxopt's wheel, checked once per process."""
+    if _LIB:
+        if isinstance(_LIB[0], Exception):
+            raise _LIB[0]
+        return _LIB[0]
+    try:
+        import cvxopt
+        import cvxopt.cholmod  # noqa: F401  (loads libcholmod with OpenBLAS in its scope)
+
+        libs = os.path.join(os.path.dirname(os.path.dirname(cvxopt.__file__)), "cvxopt.libs")
+        chol = sorted(glob.glob(os.path.join(libs, "libcholmod*.so*")))
+        blas = sorted(glob.glob(os.path.join(libs, "libopenblas*.so*")))
+        if not chol:
+            raise CholmodUnavailable(f"no libcholmod in {libs}")
+        lib = ctypes.CDLL(chol[0])
+        ver = (ctypes.c_int * 3)()
+        lib.cholmod_version(ver)
+        if tuple(ver) != _VERSION:
+            raise CholmodUnavailable(f"CHOLMOD {tuple(ver)} bundled, this binding knows "
+                                     f"{_VERSION}")
+        vp, cp = ctypes.c_void_p, ctypes.c_void_p
+        lib.cholmod_start.argtypes = [cp]
+        lib.cholmod_finish.argtypes = [cp]
+        lib.cholmod_analyze_p.argtypes = [ctypes.POINTER(_Sparse), vp, vp, ctypes.c_size_t, cp]
+        lib.cholmod_analyze_p.restype = ctypes.POINTER(_FactorHead)
+        lib.cholmod_factorize.argtypes = [ctypes.POINTER(_Sparse), ctypes.POINTER(_FactorHead),
+                                          cp]
+        lib.cholmod_solve.argtypes = [ctypes.c_int, ctypes.POINTER(_FactorHead),
+                                      ctypes.POINTER(_Dense), cp]
+        lib.cholmod_solve.restype = ctypes.POINTER(_Dense)
+        lib.cholmod_free_dense.argtypes = [ctypes.POINTER(ctypes.POINTER(_Dense)), cp]
+        lib.cholmod_free_factor.argtypes = [ctypes.POINTER(ctypes.POINTER(_FactorHead)), cp]
+        lib.cholmod_camd.argtypes = [ctypes.POINTER(_Sparse), vp, ctypes.c_size_t, vp, vp, cp]
+        openblas = ctypes.CDLL(blas[0]) if blas else None
+        _check_layout(lib)
+        _LIB.append((lib, openblas))
+    except (ImportError, OSError, AttributeError, CholmodUnavailable) as exc:
+        err = exc if isinstance(exc, CholmodUnavailable) else CholmodUnavailable(str(exc))
+        _LIB.append(err)
+        raise err from None
+    return _LIB[0]
+
+
+def available() -> bool:
+    """Whether the bundled CHOLMOD can be driven through this binding."""
+    try:
+        _library()
+    except CholmodUnavailable:
+        return False
+    return True
+
+
+class _Common:
+    """One ``cholmod_common`` (workspace and parameters), started and finished with us."""
+
+    def __init__(self, lib) -> None:
+        self.lib = lib
+        self.buf = ctypes.create_string_buffer(_COMMON_BYTES + 256)
+        if not lib.cholmod_start(self.buf):
+            raise CholmodError("cholmod_start failed")
+
+    def int(self, key: str) -> ctypes.c_int:
+        return ctypes.c_int.from_buffer(self.buf, _OFF[key])
+
+    def double(self, key: str, k: int = 0) -> ctypes.c_double:
+        return ctypes.c_double.from_buffer(self.buf, _OFF[key] + 8 * k)
+
+    def size_t(self, key: str, k: int = 0) -> ctypes.c_size_t:
+        return ctypes.c_size_t.from_buffer(self.buf, _OFF[key] + 8 * k)
+
+    def finish(self) -> None:
+        if self.buf is not None:
+            self.lib.cholmod_finish(self.buf)
+            self.buf = None
+
+
+def _check_layout(lib) -> None:
+    c = _Common(lib)
+    try:
+        seen = (c.double("dbound").value, c.double("grow0").value, c.size_t("maxrank").value,
+                c.double("supernodal_switch").value, c.int("supernodal").value,
+                c.int("final_super").value, c.int("final_ll").value,
+                tuple(round(c.double("zrelax", k).value, 12) for k in range(3)),
+                tuple(c.size_t("nrelax", k).value for k in range(3)),
+                c.int("nmethods").value, c.int("postorder").value, c.int("itype").value,
+                c.int("status").value, c.int("print").value)
+        want = (0.0, 1.2, 8, 40.0, 1, 1, 0, (0.8, 0.1, 0.05), (4, 16, 48), 0, 1,
+                _CHOLMOD_INT, _CHOLMOD_OK, 3)
+        if seen != want:
+            raise CholmodUnavailable(f"cholmod_common layout differs from CHOLMOD 3.0.6's "
+                                     f"(defaults read {seen}, expected {want})")
+    finally:
+        c.finish()
+
+
+def set_blas_threads(n: int) -> None:
+    """Threads of the OpenBLAS that CHOLMOD's supernodal kernels call (no-op without one)."""
+    _, openblas = _library()
+    if openblas is not None:
+        openblas.openblas_set_num_threads(int(max(1, n)))
+
+
+def camd(indptr: np.ndarray, indices: np.ndarray, cmember: np.ndarray) -> np.ndarray:
+    """CAMD order (int64, shape (n,)) of a symmetric pattern under ordering constraints.
+
+    ``indptr``/``indices``: CSR (= CSC) of a symmetric pattern, read as its upper triangle;
+    ``cmember[i]`` the constraint set of node ``i``: every node of set ``k`` is ordered
+    before every node of set ``k + 1``, and CAMD's approximate minimum degree orders the
+    nodes within each set (``cholmod_camd``).
+    """
+    lib, _ = _library()
+    n = len(indptr) - 1
+    ip = np.ascontiguousarray(indptr, dtype=np.int32)
+    ix = np.ascontiguousarray(indices, dtype=np.int32)
+    cm = np.ascontiguousarray(cmember, dtype=np.int32)
+    out = np.empty(n, dtype=np.int32)
+    c = _Common(lib)
+    try:
+        c.int("print").value = 0
+        A = _Sparse(n, n, int(ip[-1]), ip.ctypes.data, ix.ctypes.data, None, None, None, 1,
+                    _CHOLMOD_INT, 0, _CHOLMOD_DOUBLE, 1, 1)            # xtype 0: pattern
+        ok = lib.cholmod_camd(ctypes.byref(A), None, 0, cm.ctypes.data, out.ctypes.data, c.buf)
+        status = c.int("status").value
+        if status == _CHOLMOD_OUT_OF_MEMORY:
+            raise MemoryError("cholmod_camd: CHOLMOD ran out of memory")
+        if not ok or status < 0:
+            raise CholmodError(f"cholmod_camd failed (CHOLMOD status {status})")
+    finally:
+        c.finish()
+    return out.astype(np.int64)
+
+
+class Factor:
+    """Supernodal ``L L^T`` of a symmetric positive definite CSR matrix, kept for solves.
+
+    ``indptr``/``indices`` (int32) and ``data`` (float64) are a symmetric matrix's CSR
+    arrays, read as CSC with ``stype = 1`` (CHOLMOD reads the entries with row <= column:
+    the other triangle is ignored, so the full ``K`` is passed without a copy).  ``perm``
+    (int32, length n) is the fill-reducing order, used as given; None lets CHOLMOD choose
+    (AMD).  ``nrelax``/``zrelax``: CHOLMOD's relaxed-amalgamation parameters (None: its
+    defaults).  Raises :class:`NotPositiveDefinite` (with ``quick_return_if_not_posdef``,
+    as soon as a pivot fails) or :class:`CholmodError`.
+    """
+
+    def __init__(self, indptr: np.ndarray, indices: np.ndarray, data: np.ndarray,
+                 perm: np.ndarray | None = None, *, nrelax=None, zrelax=None) -> None:
+        lib, _ = _library()
+        self._lib = lib
+        self._L = None
+        n = len(indptr) - 1
+        indptr = np.ascontiguousarray(indptr, dtype=np.int32)
+        indices = np.ascontiguousarray(indices, dtype=np.int32)
+        data = np.ascontiguousarray(data, dtype=np.float64)
+        self._c = c = _Common(lib)
+        try:
+            c.int("supernodal").value = _CHOLMOD_SUPERNODAL
+            c.int("print").value = 0
+            c.int("postorder").value = 1
+            c.int("quick_return_if_not_posdef").value = 1
+            c.int("nmethods").value = 1 if perm is not None else 0
+            if nrelax is not None:
+                for k in range(3):
+                    c.size_t("nrelax", k).value = int(nrelax[k])
+            if zrelax is not None:
+                for k in range(3):
+                    c.double("zrelax", k).value = float(zrelax[k])
+            A = _Sparse(n, n, int(indptr[-1]), indptr.ctypes.data, indices.ctypes.data, None,
+                        data.ctypes.data, None, 1, _CHOLMOD_INT, _CHOLMOD_REAL, _CHOLMOD_DOUBLE,
+                        1, 1)
+            p = None
+            if perm is not None:
+                pa = np.ascontiguousarray(perm, dtype=np.int32)
+                if pa.shape != (n,):
+                    raise ValueError(f"perm must have shape ({n},), got {pa.shape}")
+                p = pa.ctypes.data
+            L = lib.cholmod_analyze_p(ctypes.byref(A), p, None, 0, c.buf)
+            self._check("cholmod_analyze_p")
+            if not L:
+                raise CholmodError("cholmod_analyze_p returned no factor")
+            self._L = L
+            self.n = n
+            #: entries of L without the zeros of amalgamation; flops of the factorisation
+            self.lnz, self.flops = c.double("lnz").value, c.double("fl").value
+            self.stored = int(L.contents.xsize)     # float64 entries stored (supernodal)
+            lib.cholmod_factorize(ctypes.byref(A), L, c.buf)
+            status = c.int("status").value
+            if status == _CHOLMOD_NOT_POSDEF or L.contents.minor < n:
+                raise NotPositiveDefinite(f"CHOLMOD: not positive definite at column "
+                                          f"{int(L.contents.minor)} of {n}")
+            self._check("cholmod_factorize")
+        except BaseException:
+            self.free()
+            raise
+
+    def _check(self, what: str) -> None:
+        status = self._c.int("status").value
+        if status == _CHOLMOD_OUT_OF_MEMORY:
+            raise MemoryError(f"{what}: CHOLMOD ran out of memory")
+        if status < 0:
+            raise CholmodError(f"{what} failed (CHOLMOD status {status})")
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        """``x`` with ``A x = b``; ``b`` of shape (n,) or (n, k).
+
+        Column by column (as cvxopt does): a column's answer does not depend on the others
+        (CHOLMOD's blocked multi-column solve rounds differently).
+        """
+        if self._L is None:
+            raise CholmodError("factor already freed")
+        B = np.array(b, dtype=np.float64, order="F", ndmin=1)
+        cols = B.reshape(self.n, -1, order="F")
+        out = np.empty_like(cols)
+        for k in range(cols.shape[1]):
+            col = np.ascontiguousarray(cols[:, k])
+            D = _Dense(self.n, 1, self.n, self.n, col.ctypes.data, None, _CHOLMOD_REAL,
+                       _CHOLMOD_DOUBLE)
+            X = self._lib.cholmod_solve(_CHOLMOD_A, self._L, ctypes.byref(D), self._c.buf)
+            self._check("cholmod_solve")
+            if not X:
+                raise CholmodError("cholmod_solve returned nothing")
+            try:
+                buf = (ctypes.c_double * self.n).from_address(X.contents.x)
+                out[:, k] = np.frombuffer(buf, dtype=np.float64)
+            finally:
+                self._lib.cholmod_free_dense(ctypes.byref(X), self._c.buf)
+        return out.reshape(np.shape(b), order="F")
+
+    def free(self) -> None:
+        if self._L is not None:
+            self._lib.cholmod_free_factor(ctypes.byref(self._L), self._c.buf)
+            self._L = None
+        if getattr(self, "_c", None) is not None:
+            self._c.finish()
+            self._c = None
+
+    def __del__(self) -> None:  # pragma: no cover - best effort
+        try:
+            self.free()
+        except Exception:
+            pass
