@@ -99,6 +99,15 @@ SOLVER_THREADS_VARIABLE = "ISOSTAT_SOLVER_THREADS"
 #: 29.8 / 28.8 / 27.5 / 26.4 M and 10.9 / 10.9 / 10.8 / 10.7 GFlop.
 _CAMD_LEAF = 4096
 
+#: CHOLMOD's relaxed amalgamation (``Common->nrelax``, ``zrelax``; its defaults 4, 16, 48 and
+#: 0.8, 0.1, 0.05).  Measured at 500² (hybrid order, 10.7 GFlop, CPU seconds of the
+#: numeric factorisation, one core): defaults 37.2 M stored entries, 1.12-1.18 s; these
+#: (2, 8, 24; 0.5, 0.05, 0.02) 32.7 M, 1.14-1.25 s; (1, 4, 12; 0.3, 0.02, 0.01) 30.7 M,
+#: 1.29 s; none 29.7 M, 1.52 s; (8, 32, 96; 0.9, 0.2, 0.1) 47.5 M, 1.14 s.  12 % less memory
+#: for the factor at the same speed (within the noise of a loaded machine).
+_NRELAX = (2, 8, 24)
+_ZRELAX = (0.5, 0.05, 0.02)
+
 #: 3D fill constant of :func:`estimated_factor_bytes`: ``nnz(L) ~ _FILL_3D n^(4/3)`` with the
 #: geometric order.  Measured (CHOLMOD simplicial factor of the 3D pile, ``O_v = 0.05``, seed 1,
 #: this module's order): ``nnz(L) / n^(4/3)`` = 7.8 at 12³ (4 320 DOF), 10.0 at 20³ (21 600),
@@ -499,7 +508,8 @@ class _CholmodFactor(_Factor):
         if _cholmod.available():
             _cholmod.set_blas_threads(threads)
             try:
-                self._C = _cholmod.Factor(K.indptr, K.indices, K.data, order)
+                self._C = _cholmod.Factor(K.indptr, K.indices, K.data, order,
+                                          nrelax=_NRELAX, zrelax=_ZRELAX)
             except _cholmod.NotPositiveDefinite as exc:
                 raise _NotPositiveDefinite(str(exc)) from None
             self.factor_nnz = self._C.stored

@@ -438,27 +438,40 @@ def _check_displacement_field(name: str, value, n: int, d: int = 2) -> np.ndarra
     return arr
 
 
-def _bond_mismatch(framework: Framework, unit: np.ndarray, boundary_displacement,
-                   rest_length_change) -> np.ndarray:
-    """``e = eps - δl_fixed``, shape (m,): what the free DOFs must make up, bond by bond."""
+def _checked_perturbation(framework: Framework, boundary_displacement, rest_length_change
+                          ) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """``(ub, eps)`` as float64 arrays (None where not given), shapes and values checked."""
     m = framework.n_bonds
-    e = np.zeros(m)
+    eps = ub = None
     if rest_length_change is not None:
         eps = np.asarray(rest_length_change, dtype=np.float64)
         if eps.shape != (m,):
             raise ValueError(f"rest_length_change must have shape ({m},), got {eps.shape}")
         if not np.all(np.isfinite(eps)):
             raise ValueError("rest_length_change must be finite")
-        e += eps
     if boundary_displacement is not None:
         ub = _check_displacement_field("boundary_displacement", boundary_displacement,
                                        framework.n_joints, framework.dim)
         if np.any(ub[~framework.fixed] != 0):
             raise ValueError("boundary_displacement must be zero on free joints "
                              "(it prescribes the motion of fixed joints only)")
-        ub0 = ub[framework.bonds[:, 0]]
-        ub1 = ub[framework.bonds[:, 1]]
-        e -= np.einsum("ij,ij->i", unit, ub1 - ub0)
+    return ub, eps
+
+
+def _bond_mismatch(framework: Framework, unit: np.ndarray, boundary_displacement,
+                   rest_length_change) -> np.ndarray:
+    """``e = eps - δl_fixed``, shape (m,): what the free DOFs must make up, bond by bond."""
+    ub, eps = _checked_perturbation(framework, boundary_displacement, rest_length_change)
+    e = np.zeros(framework.n_bonds)
+    if eps is not None:
+        e += eps
+    if ub is not None:
+        # only the bonds at a moved joint change length (the paper's shift moves one site);
+        # the others would add -0.0
+        moved = np.any(ub != 0, axis=1)
+        bonds = framework.bonds
+        at = np.flatnonzero(moved[bonds[:, 0]] | moved[bonds[:, 1]])
+        e[at] -= np.einsum("ij,ij->i", unit[at], ub[bonds[at, 1]] - ub[bonds[at, 0]])
     return e
 
 
@@ -468,11 +481,14 @@ def _force_vector(system: ElasticSystem, ke: np.ndarray) -> np.ndarray:
     nf = len(system.free_joints)
     d = fw.dim
     out = np.zeros(d * nf)
+    # bonds with w = 0 add nothing (bincount sums in bond order either way: same bits)
+    live = np.flatnonzero(ke)
+    bonds, unit, ke = fw.bonds[live], system.unit[live], ke[live]
     for col, sgn in ((1, 1.0), (0, -1.0)):
-        f = system.joint_dof[fw.bonds[:, col]]
+        f = system.joint_dof[bonds[:, col]]
         keep = f >= 0
         for c in range(d):
-            out[c::d] += sgn * np.bincount(f[keep], weights=ke[keep] * system.unit[keep, c],
+            out[c::d] += sgn * np.bincount(f[keep], weights=ke[keep] * unit[keep, c],
                                            minlength=nf)
     return out
 
@@ -757,8 +773,7 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
     F = None if loads is None else _check_displacement_field("loads", loads, n, d)
     if system is None:
         # validate the perturbation shapes before assembling anything
-        _bond_mismatch(framework, np.zeros((framework.n_bonds, d)), boundary_displacement,
-                       rest_length_change)
+        _checked_perturbation(framework, boundary_displacement, rest_length_change)
     _check_not_floppy(framework)
     if system is None:
         system = assemble(framework)
