@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import ctypes
+import json
 import sys
 
 import numpy as np
@@ -9,12 +11,13 @@ import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from isostat.elastic import solvers
-from isostat.elastic.direct import _cut_separator, _factorize, nested_dissection_order
+from isostat.elastic import direct, solvers
+from isostat.elastic.direct import _cut_separator, _factorize, nested_dissection_order, quiet_stdout
 from isostat.elastic.system import assemble, load_vector, solve_elastic
 from isostat.lattice.network import generate_network
 from isostat.lattice.perturbation import default_perturbation
 from isostat.lattice.solve import perturbation_arrays
+from tests.cli_helpers import run_cli
 
 EPS = np.finfo(float).eps
 needs_cvxopt = pytest.mark.skipif(not solvers._importable("cvxopt")[0],
@@ -109,3 +112,36 @@ def test_auto_prefers_cholmod_and_says_why_it_is_missing(monkeypatch):
     with pytest.raises(ValueError, match="cvxopt"):
         solve_elastic(fw, rest_length_change=np.ones(fw.n_bonds), method="direct",
                       backend="cholmod")
+
+
+def _c_puts(text: str) -> None:
+    """Print through the C library's buffered stdout, as CHOLMOD or OpenBLAS would."""
+    libc = ctypes.CDLL(None)
+    libc.printf(text.encode() + b"\n")
+
+
+def test_quiet_stdout_sends_what_c_code_prints_to_stderr(capfd):
+    print("before", flush=True)
+    with quiet_stdout():
+        _c_puts("FROM-C-LIBRARY")
+    print("after", flush=True)
+    out, err = capfd.readouterr()
+    assert "FROM-C-LIBRARY" not in out and "FROM-C-LIBRARY" in err
+    assert out.splitlines() == ["before", "after"]
+
+
+def test_a_printing_solver_library_cannot_corrupt_json_on_stdout(capfd, monkeypatch):
+    loud = direct._factorize_loud
+
+    def noisy(*args, **kwargs):
+        _c_puts("CHOLMOD warning: not positive definite")
+        return loud(*args, **kwargs)
+
+    monkeypatch.setattr(direct, "_factorize_loud", noisy)
+    code, out, _ = run_cli(["susceptibility", "--width", "12", "--height", "12", "--ov", "0.1",
+                            "--samples", "1", "--solver", "direct", "--json", "--quiet"])
+    fd_out, fd_err = capfd.readouterr()
+    assert code == 0
+    assert json.loads(out)["samples"] == 1
+    assert "not positive definite" not in fd_out + out
+    assert "not positive definite" in fd_err

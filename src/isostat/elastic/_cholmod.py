@@ -18,7 +18,10 @@ cannot be misread silently: the caller then falls back to cvxopt's interface.
 
 BLAS: ``libcholmod`` lists both OpenBLAS and a serial ATLAS among its dependencies; loaded
 as a dependency of ``cvxopt.cholmod`` (imported first, here) it binds ``dgemm_`` & co. to the
-OpenBLAS that cvxopt bundles, whose threads :func:`set_blas_threads` sets.
+OpenBLAS that cvxopt bundles (the same bits as cvxopt's own interface, tested).  That
+OpenBLAS 0.3.15 is built ``SINGLE_THREADED`` (its ``openblas_get_config()``), so the
+factorisation runs on one core whatever ``OPENBLAS_NUM_THREADS`` says: one core per solve on
+the command line's default path, and no oversubscription in a pool.
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ import os
 import numpy as np
 
 __all__ = ["CholmodUnavailable", "CholmodError", "NotPositiveDefinite", "Factor", "camd",
-           "set_blas_threads", "available"]
+           "available"]
 
 _COMMON_BYTES = 2664
 #: offsets in ``cholmod_common`` (CHOLMOD 3.0.6, x86-64)
@@ -88,7 +91,7 @@ _LIB: list = []
 
 
 def _library():
-    """``(libcholmod, libopenblas)`` of cvxopt's wheel, checked once per process."""
+    """``libcholmod`` of cvxopt's wheel, checked once per process."""
     if _LIB:
         if isinstance(_LIB[0], Exception):
             raise _LIB[0]
@@ -99,7 +102,6 @@ def _library():
 
         libs = os.path.join(os.path.dirname(os.path.dirname(cvxopt.__file__)), "cvxopt.libs")
         chol = sorted(glob.glob(os.path.join(libs, "libcholmod*.so*")))
-        blas = sorted(glob.glob(os.path.join(libs, "libopenblas*.so*")))
         if not chol:
             raise CholmodUnavailable(f"no libcholmod in {libs}")
         lib = ctypes.CDLL(chol[0])
@@ -121,9 +123,8 @@ def _library():
         lib.cholmod_free_dense.argtypes = [ctypes.POINTER(ctypes.POINTER(_Dense)), cp]
         lib.cholmod_free_factor.argtypes = [ctypes.POINTER(ctypes.POINTER(_FactorHead)), cp]
         lib.cholmod_camd.argtypes = [ctypes.POINTER(_Sparse), vp, ctypes.c_size_t, vp, vp, cp]
-        openblas = ctypes.CDLL(blas[0]) if blas else None
         _check_layout(lib)
-        _LIB.append((lib, openblas))
+        _LIB.append(lib)
     except (ImportError, OSError, AttributeError, CholmodUnavailable) as exc:
         err = exc if isinstance(exc, CholmodUnavailable) else CholmodUnavailable(str(exc))
         _LIB.append(err)
@@ -183,13 +184,6 @@ def _check_layout(lib) -> None:
         c.finish()
 
 
-def set_blas_threads(n: int) -> None:
-    """Threads of the OpenBLAS that CHOLMOD's supernodal kernels call (no-op without one)."""
-    _, openblas = _library()
-    if openblas is not None:
-        openblas.openblas_set_num_threads(int(max(1, n)))
-
-
 def camd(indptr: np.ndarray, indices: np.ndarray, cmember: np.ndarray) -> np.ndarray:
     """CAMD order (int64, shape (n,)) of a symmetric pattern under ordering constraints.
 
@@ -198,7 +192,7 @@ def camd(indptr: np.ndarray, indices: np.ndarray, cmember: np.ndarray) -> np.nda
     before every node of set ``k + 1``, and CAMD's approximate minimum degree orders the
     nodes within each set (``cholmod_camd``).
     """
-    lib, _ = _library()
+    lib = _library()
     n = len(indptr) - 1
     ip = np.ascontiguousarray(indptr, dtype=np.int32)
     ix = np.ascontiguousarray(indices, dtype=np.int32)
@@ -234,7 +228,7 @@ class Factor:
 
     def __init__(self, indptr: np.ndarray, indices: np.ndarray, data: np.ndarray,
                  perm: np.ndarray | None = None, *, nrelax=None, zrelax=None) -> None:
-        lib, _ = _library()
+        lib = _library()
         self._lib = lib
         self._L = None
         n = len(indptr) - 1

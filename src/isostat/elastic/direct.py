@@ -84,13 +84,7 @@ from isostat.elastic.solvers import (DIRECT_BACKENDS, _importable, available_dir
                                      choose_direct_backend)
 
 
-__all__ = ["nested_dissection_order", "estimated_factor_bytes", "fill_reducing_order",
-           "solver_threads", "SOLVER_THREADS_VARIABLE"]
-
-#: Environment variable with the number of BLAS threads of a direct factorisation (CHOLMOD's
-#: OpenBLAS); unset: every core this process may run on (one solve at a time, as on the
-#: command line's default path).  The worker pools set it to 1 (one process per core).
-SOLVER_THREADS_VARIABLE = "ISOSTAT_SOLVER_THREADS"
+__all__ = ["nested_dissection_order", "estimated_factor_bytes", "fill_reducing_order"]
 
 #: Joints per leaf of :func:`_hybrid_order`: below this the dissection stops and CAMD orders
 #: the leaves (and, within their constraint sets, the separators).  Measured at 500²
@@ -331,22 +325,6 @@ def fill_reducing_order(positions: np.ndarray, K: sp.csr_matrix, backend: str,
     return nested_dissection_order(positions, K, period_x, period_y=period_y)
 
 
-def solver_threads() -> int:
-    """BLAS threads of a direct factorisation: :data:`SOLVER_THREADS_VARIABLE`, else every
-    core this process may use."""
-    raw = os.environ.get(SOLVER_THREADS_VARIABLE, "").strip()
-    if raw:
-        try:
-            return max(1, int(raw))
-        except ValueError:
-            raise ValueError(f"{SOLVER_THREADS_VARIABLE} must be a positive integer, got "
-                             f"{raw!r}") from None
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # pragma: no cover - not Linux
-        return max(1, os.cpu_count() or 1)
-
-
 @contextlib.contextmanager
 def quiet_stdout():
     """File descriptor 1 points at 2 (stderr) inside the block: whatever a C library prints
@@ -493,20 +471,17 @@ class _CholmodFactor(_Factor):
     (another version), through cvxopt's ``cholmod`` module (a triplet copy of the
     triangle with 64-bit indices, and cvxopt's own copy per call).  ``order`` (a
     fill-reducing DOF permutation) is used as given; without one CHOLMOD's default runs
-    (AMD).  ``L L^T`` in float64, ``threads`` OpenBLAS threads; a matrix that is not
-    numerically positive definite raises :class:`_NotPositiveDefinite` (the caller falls
-    back).
+    (AMD).  ``L L^T`` in float64, on one core: the wheel's OpenBLAS is built
+    ``SINGLE_THREADED`` (``openblas_get_config()``).  A matrix that is not numerically
+    positive definite raises :class:`_NotPositiveDefinite` (the caller falls back).
     """
 
     backend = "cholmod"
 
-    def __init__(self, K: sp.csr_matrix, order: np.ndarray | None = None,
-                 threads: int = 1) -> None:
+    def __init__(self, K: sp.csr_matrix, order: np.ndarray | None = None) -> None:
         super().__init__()
-        self._threads = threads
         self._F = self._C = None
         if _cholmod.available():
-            _cholmod.set_blas_threads(threads)
             try:
                 self._C = _cholmod.Factor(K.indptr, K.indices, K.data, order,
                                           nrelax=_NRELAX, zrelax=_ZRELAX)
@@ -549,7 +524,6 @@ class _CholmodFactor(_Factor):
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         if self._C is not None:
-            _cholmod.set_blas_threads(self._threads)
             return self._C.solve(b)
         B = self._matrix(np.ascontiguousarray(b, dtype=np.float64).reshape(len(b), -1))
         self._cholmod.solve(self._F, B)
@@ -583,15 +557,13 @@ class _NotPositiveDefinite(Exception):
     pass
 
 
-def _factorize(K: sp.csr_matrix, backend: str, order: np.ndarray | None = None,
-               threads: int = 1) -> _Factor:
+def _factorize(K: sp.csr_matrix, backend: str, order: np.ndarray | None = None) -> _Factor:
     """Factorise ``K`` with ``backend``, fd 1 diverted to stderr (:func:`quiet_stdout`)."""
     with quiet_stdout():
-        return _factorize_loud(K, backend, order, threads)
+        return _factorize_loud(K, backend, order)
 
 
-def _factorize_loud(K: sp.csr_matrix, backend: str, order: np.ndarray | None,
-                    threads: int) -> _Factor:
+def _factorize_loud(K: sp.csr_matrix, backend: str, order: np.ndarray | None) -> _Factor:
     if backend == "auto":
         backend = choose_direct_backend(K.shape[0])
     if backend == "pardiso":
@@ -606,7 +578,7 @@ def _factorize_loud(K: sp.csr_matrix, backend: str, order: np.ndarray | None,
                              "(pip install 'isostat[elastic]', or pip install cvxopt); available: "
                              f"{', '.join(available_direct_backends())}")
         try:
-            return _CholmodFactor(K, order, threads)
+            return _CholmodFactor(K, order)
         except _NotPositiveDefinite:
             f = _SuperLUFactor(K)
             f.notes.append("CHOLMOD: K not numerically positive definite; fell back to SuperLU")

@@ -110,7 +110,7 @@ import scipy.sparse as sp
 
 from isostat._validate import check_choice, check_int, check_real
 from isostat.elastic.direct import (_available_memory, _factorize, estimated_factor_bytes,
-                                    fill_reducing_order, quiet_stdout, solver_threads)
+                                    fill_reducing_order, quiet_stdout)
 from isostat.elastic.framework import Framework
 from isostat.elastic.krylov import _amg_preconditioner, _cg, _norm
 from isostat.elastic.linalg import (FloppyNetworkError, compatibility_matrix, declared_zero_modes,
@@ -866,7 +866,7 @@ def _direct_solve(framework: Framework, system: ElasticSystem, K: sp.csr_matrix,
             order = fill_reducing_order(framework.positions[system.free_joints], system.K,
                                         backend, framework.period_x,
                                         period_y=framework.period_y if d == 3 else None)
-        factor = _factorize(K, backend, order, solver_threads())
+        factor = _factorize(K, backend, order)
         del order
         notes += factor.notes
         if factor.perturbed_pivots:
