@@ -117,7 +117,6 @@ def test_hybrid_order_keeps_joint_pairs_and_beats_the_plain_dissection():
     assert np.array_equal(np.sort(order), np.arange(s.n_dof))
     assert np.array_equal(order[1::2], order[0::2] + 1) and np.all(order[0::2] % 2 == 0)
     plain = nested_dissection_order(pos, s.K, fw.period_x)
-    b = np.ones(s.n_dof)
     lnz = []
     for o in (order, plain):
         f = _cholmod.Factor(s.K.indptr, s.K.indices, s.K.data, o)
