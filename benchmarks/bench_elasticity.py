@@ -15,7 +15,8 @@ median of the later ones separately, each split into its stages:
             the solve, one step of iterative refinement, the residual and forward-error checks
 
 ``--baseline DIR`` runs the same cases with the package under ``DIR/src`` too (e.g. a
-worktree of the old code), side by side in the same call; ``--busy N`` keeps N extra
+worktree of the old code), side by side in the same call, and prints the paired ratios
+new / old of the solve time, the CPU time and the peak RSS; ``--busy N`` keeps N extra
 processes spinning on the CPU during every case (a busy core).  ``--backends`` takes
 ``direct`` back-ends (``cholmod``, ``pardiso``, ``cholespy``, ``superlu``, ``auto``) and the
 Krylov methods ``cg``/``pcg``.  A case that needs more memory than is free is skipped with a
@@ -26,6 +27,8 @@ Usage::
     python benchmarks/bench_elasticity.py --sizes 500,1000 --backends cholmod,pardiso,cholespy
     python benchmarks/bench_elasticity.py --sizes 1000 --baseline ../base --busy 1
     python benchmarks/bench_elasticity.py --sizes 2000 --backends cholmod --samples 2
+    python benchmarks/bench_elasticity.py --sizes 500,1000,2000 --backends cholmod \
+        --baseline ../base --samples 3          # issue 27: before / after, side by side
 """
 
 from __future__ import annotations
@@ -51,9 +54,13 @@ def run_case(width: int, backend: str, ov: float, seed: int, rtol: float, sample
     stage = {"order": 0.0, "factor": 0.0}
     if hasattr(direct, "nested_dissection_order"):
         # time the stages inside solve_elastic by wrapping the module-level functions
+        # (the order: fill_reducing_order since issue 27's CAMD hybrid, before it
+        # nested_dissection_order)
         import isostat.elastic.system as system_mod
 
-        nd, fac = system_mod.nested_dissection_order, system_mod._factorize
+        order_name = ("fill_reducing_order" if hasattr(system_mod, "fill_reducing_order")
+                      else "nested_dissection_order")
+        nd, fac = getattr(system_mod, order_name), system_mod._factorize
 
         def timed_nd(*a, **k):
             t = time.perf_counter()
@@ -69,7 +76,7 @@ def run_case(width: int, backend: str, ov: float, seed: int, rtol: float, sample
             finally:
                 stage["factor"] += time.perf_counter() - t
 
-        system_mod.nested_dissection_order = timed_nd
+        setattr(system_mod, order_name, timed_nd)
         system_mod._factorize = timed_factorize
     if backend in ("cg", "pcg"):
         method, kw = backend, {"time_limit": cg_time_limit}
@@ -124,6 +131,26 @@ def _needed_gb(width: int, backend: str) -> float:
     return 0.5 + 1.1 * per_dof * n / 2**30
 
 
+def _print_ratios(w: int, backend: str, new: dict, old: dict) -> None:
+    """new / old, first sample and the median of the later ones (same process kind, same
+    seeds, run back to back: the ratios are paired)."""
+    def pick(r, later):
+        rows = r["samples"][1:] if later else r["samples"][:1]
+        return {k: statistics.median(s[k] for s in rows) for k in ("solve_s", "cpu_s")}
+
+    parts = []
+    for later in (False, True):
+        if later and len(new["samples"]) < 2:
+            continue
+        a, b = pick(new, later), pick(old, later)
+        tag = "later" if later else "first"
+        parts.append(f"{tag}: solve {a['solve_s'] / b['solve_s']:.2f}, "
+                     f"cpu {a['cpu_s'] / b['cpu_s']:.2f}")
+    parts.append(f"peak RSS {new['peak_rss_gb'] / old['peak_rss_gb']:.2f}")
+    print(f"{'':>4} {w:>5} {backend:>16} ratio new/old  " + "; ".join(parts)
+          + f"  (load {os.getloadavg()[0]:.2f})", flush=True)
+
+
 def _spin():  # pragma: no cover - a busy core for the "busy" runs
     while True:
         pass
@@ -173,9 +200,8 @@ def main(argv=None) -> int:
                 p.start()
         for w in sizes:
             for b in backends:
+                got = {}
                 for code, src in codes:
-                    if code == "old" and b == "cholmod":
-                        continue  # the old code has no cholmod back-end
                     need, have = _needed_gb(w, b), _available_gb()
                     if need > have:
                         print(f"{code:>4} {w:>5} {b:>16} skipped: needs ~{need:.1f} GB, "
@@ -193,6 +219,7 @@ def main(argv=None) -> int:
                               f"{out.stderr[-400:]}")
                         continue
                     r = json.loads(line[0][7:])
+                    got[code] = r
                     rows = [("first", r["samples"][0])]
                     if len(r["samples"]) > 1:
                         later = r["samples"][1:]
@@ -209,6 +236,8 @@ def main(argv=None) -> int:
                               f"{s['residual']:>8.1e} {s['forward_error']:>8.1e} "
                               f"{str(s['trusted']):>7} {r['peak_rss_gb']:>6.2f} {s['cpu_s']:>7.1f}",
                               flush=True)
+                if len(got) == 2:
+                    _print_ratios(w, b, got["new"], got["old"])
     finally:
         for p in spinners:
             p.terminate()

@@ -10,9 +10,11 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from scipy.sparse.csgraph import maximum_bipartite_matching
 
 from isostat.elastic import direct, solvers
-from isostat.elastic.direct import _cut_separator, _factorize, nested_dissection_order, quiet_stdout
+from isostat.elastic.direct import (_cut_separator, _factorize, _min_cover,
+                                    nested_dissection_order, quiet_stdout)
 from isostat.elastic.system import assemble, load_vector, solve_elastic
 from isostat.lattice.network import generate_network
 from isostat.lattice.perturbation import default_perturbation
@@ -60,6 +62,36 @@ def test_cut_separator_is_a_vertex_cover_of_the_cut(axis):
     one_sided = np.zeros(n, dtype=bool)
     one_sided[G.row[below[G.row] & ~below[G.col]]] = True
     assert 0 < nsep <= one_sided.sum()
+
+
+@pytest.mark.parametrize("axis", [0, 1])
+def test_min_cover_is_a_minimum_vertex_cover_of_the_cut(axis):
+    """König's cover: no bond joins the sides once it is out, and its size is the maximum
+    matching of the cut's bipartite graph (SciPy's Hopcroft-Karp, an independent route),
+    never more than the one-sided separator."""
+    _, fw, system, _ = _lattice_system(60, 60, ov=0.02, seed=1)
+    xy = fw.positions[system.free_joints].copy()
+    xy[:, 0] = np.mod(xy[:, 0], fw.period_x)
+    n = len(xy)
+    K = system.K
+    ip, ix = K.indptr.astype(np.int64), K.indices.astype(np.int64)
+    work = [np.full(n, -1, dtype=np.int64)] + [np.zeros(n, dtype=np.int64) for _ in range(4)]
+    side = np.zeros(n, dtype=np.int8)
+    one_sided = _cut_separator(np.arange(n), 0, n, xy, axis, side, np.zeros(n, dtype=np.int64),
+                               ip, ix)
+    side[:] = 0
+    _cut_separator(np.arange(n), 0, n, xy, axis, side, np.zeros(n, dtype=np.int64), ip, ix,
+                   2, False)
+    G = K[::2, ::2].tocoo()
+    cut = (side[G.row] == 1) & (side[G.col] == 2)
+    B = sp.csr_matrix((np.ones(cut.sum()), (G.row[cut], G.col[cut])), shape=(n, n))
+    matching = int((maximum_bipartite_matching(B, perm_type="column") >= 0).sum())
+    size = _min_cover(np.arange(n), 0, n, side, ip, ix, 2, *work, np.zeros(1, dtype=np.int64))
+    a, b = side[G.row], side[G.col]
+    assert not np.any((a == 1) & (b == 2))
+    assert size == int((side == 3).sum()) == matching
+    assert 0 < size <= one_sided
+    assert np.all(work[0] == -1)
 
 
 @needs_cvxopt

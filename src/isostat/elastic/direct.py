@@ -126,14 +126,16 @@ class _Factor:
 
 
 @numba.njit(cache=True, fastmath=False)
-def _cut_separator(perm, lo, hi, xy, axis, side, cdeg, indptr, indices, d=2):  # pragma: no cover
+def _cut_separator(perm, lo, hi, xy, axis, side, cdeg, indptr, indices, d=2,
+                   mark=True):  # pragma: no cover
     """Split ``perm[lo:hi]`` at the median of ``axis`` and mark a separator of the cut.
 
     On return ``side[j]`` is 1 or 2 (below / above the median) or 3 (separator) for every
     joint of the part; returns the separator size.  The separator is the smaller of the
     two one-sided covers of the cut bonds (the side-1 joints with a side-2 neighbour, or
     the side-2 joints with a side-1 neighbour), so no bond joins the sides once it is out.
-    ``cdeg`` is workspace; ``d`` the block size of ``K`` (the dimension).
+    ``cdeg`` is workspace; ``d`` the block size of ``K`` (the dimension); ``mark=False``
+    only splits (sides 1 and 2, no separator; returns 0), for :func:`_min_cover`.
     """
     m = hi - lo
     vals = np.empty(m)
@@ -151,6 +153,8 @@ def _cut_separator(perm, lo, hi, xy, axis, side, cdeg, indptr, indices, d=2):  #
     if na == 0 or na == m:  # degenerate coordinates: split by position in the list
         for q in range(lo, hi):
             side[perm[q]] = 1 if q - lo < m // 2 else 2
+    if not mark:
+        return 0
     count = np.zeros(3, dtype=np.int64)
     for q in range(lo, hi):
         j = perm[q]
@@ -170,7 +174,113 @@ def _cut_separator(perm, lo, hi, xy, axis, side, cdeg, indptr, indices, d=2):  #
 
 
 @numba.njit(cache=True, fastmath=False)
-def _nested_dissection_kernel(xy, indptr, indices, leaf):  # pragma: no cover - compiled
+def _min_cover(perm, lo, hi, side, indptr, indices, d, mate, stamp, stk_v, stk_p, via,
+               tagbox):  # pragma: no cover - compiled
+    """Mark (``side = 3``) a minimum vertex cover of the bonds between sides 1 and 2.
+
+    König: a maximum matching of the bipartite graph of the cut bonds (augmenting paths,
+    Kuhn's depth-first search from every side-1 joint in part order), then ``Z`` = the
+    joints reachable from the unmatched side-1 joints by alternating paths; the cover is
+    (side 1 without ``Z``) plus (side 2 in ``Z``).  Never larger than either one-sided cover
+    of :func:`_cut_separator`.  ``mate`` (all -1 on entry and on return), ``stamp`` (any
+    values below the stamps used here: it grows), ``stk_v``, ``stk_p``, ``via``: workspace
+    of length n.  Returns the cover's size.
+    """
+    tag = stamp.max() + 1
+    for q in range(lo, hi):
+        u = perm[q]
+        if side[u] != 1 or mate[u] >= 0:
+            continue
+        tag += 1
+        stamp[u] = tag
+        top = 1
+        stk_v[0] = u
+        stk_p[0] = indptr[d * u]
+        via[0] = -1
+        found = -1
+        while top > 0:
+            v = stk_v[top - 1]
+            p = stk_p[top - 1]
+            end = indptr[d * v + 1]
+            pushed = False
+            while p < end:
+                g = indices[p] // d
+                p += d
+                if side[g] != 2 or stamp[g] == tag:
+                    continue
+                stamp[g] = tag
+                if mate[g] < 0:
+                    found = g
+                    break
+                w = mate[g]
+                if stamp[w] != tag:
+                    stamp[w] = tag
+                    stk_p[top - 1] = p
+                    stk_v[top] = w
+                    stk_p[top] = indptr[d * w]
+                    via[top] = g
+                    top += 1
+                    pushed = True
+                    break
+            if found >= 0:
+                break
+            if not pushed:
+                stk_p[top - 1] = p
+                top -= 1
+        if found >= 0:
+            r = found
+            for k in range(top - 1, -1, -1):
+                v = stk_v[k]
+                nxt = via[k]
+                mate[v] = r
+                mate[r] = v
+                r = nxt
+    # König: alternating reachability from the unmatched side-1 joints of the cut
+    tag += 1
+    nq = 0
+    for q in range(lo, hi):
+        u = perm[q]
+        if side[u] == 1 and mate[u] < 0:
+            stamp[u] = tag
+            stk_v[nq] = u
+            nq += 1
+    head = 0
+    while head < nq:
+        v = stk_v[head]
+        head += 1
+        for p in range(indptr[d * v], indptr[d * v + 1], d):
+            g = indices[p] // d
+            if side[g] != 2 or stamp[g] == tag:
+                continue
+            stamp[g] = tag
+            w = mate[g]
+            if w >= 0 and stamp[w] != tag:
+                stamp[w] = tag
+                stk_v[nq] = w
+                nq += 1
+    size = 0
+    for q in range(lo, hi):
+        u = perm[q]
+        cut = False
+        for p in range(indptr[d * u], indptr[d * u + 1], d):
+            g = indices[p] // d
+            if (side[g] == 1 or side[g] == 2) and side[g] != side[u]:
+                cut = True
+                break
+        if cut:
+            if (side[u] == 1 and stamp[u] != tag) or (side[u] == 2 and stamp[u] == tag):
+                via[size] = u
+                size += 1
+    for q in range(size):
+        side[via[q]] = 3
+    for q in range(lo, hi):
+        mate[perm[q]] = -1
+    tagbox[0] = tag
+    return size
+
+
+@numba.njit(cache=True, fastmath=False)
+def _nested_dissection_kernel(xy, indptr, indices, leaf, cover=0):  # pragma: no cover
     """Geometric nested dissection of the free joints (``d x d``-block CSR of K given,
     ``d = xy.shape[1]``).
 
@@ -195,6 +305,13 @@ def _nested_dissection_kernel(xy, indptr, indices, leaf):  # pragma: no cover - 
     stack_hi[0] = n
     top = 1
     buf = np.empty(n, dtype=np.int64)
+    if cover:
+        mate = np.full(n, -1, dtype=np.int64)
+        stamp = np.zeros(n, dtype=np.int64)
+        stk_v = np.empty(n, dtype=np.int64)
+        stk_p = np.empty(n, dtype=np.int64)
+        via = np.empty(n, dtype=np.int64)
+        tagbox = np.zeros(1, dtype=np.int64)
     while top > 0:
         top -= 1
         lo = stack_lo[top]
@@ -214,7 +331,12 @@ def _nested_dissection_kernel(xy, indptr, indices, leaf):  # pragma: no cover - 
             if c == 0 or cmax - cmin > best:
                 axis = c
                 best = cmax - cmin
-        _cut_separator(perm, lo, hi, xy, axis, side, cdeg, indptr, indices, d)
+        if cover:
+            _cut_separator(perm, lo, hi, xy, axis, side, cdeg, indptr, indices, d, False)
+            _min_cover(perm, lo, hi, side, indptr, indices, d, mate, stamp, stk_v, stk_p, via,
+                       tagbox)
+        else:
+            _cut_separator(perm, lo, hi, xy, axis, side, cdeg, indptr, indices, d)
         k = 0
         for want in (1, 2, 3):
             for q in range(lo, hi):
@@ -295,7 +417,7 @@ def _joint_pattern(indptr, indices, d):  # pragma: no cover - compiled
 
 
 def _hybrid_order(positions: np.ndarray, K: sp.csr_matrix, period_x: float | None,
-                  leaf: int = _CAMD_LEAF) -> np.ndarray:
+                  leaf: int = _CAMD_LEAF, cover: int = 1) -> np.ndarray:
     """DOF order: geometric nested dissection down to ``leaf`` joints, then CAMD.
 
     The dissection's leaves and separators, in its elimination order, are CAMD's constraint
@@ -306,7 +428,7 @@ def _hybrid_order(positions: np.ndarray, K: sp.csr_matrix, period_x: float | Non
     if period_x is not None:
         xy[:, 0] = np.mod(xy[:, 0], period_x)
     perm, starts = _nested_dissection_kernel(xy, K.indptr.astype(np.int64),
-                                             K.indices.astype(np.int64), leaf)
+                                             K.indices.astype(np.int64), leaf, cover)
     cmember = np.empty(len(perm), dtype=np.int32)
     cmember[perm] = np.cumsum(starts, dtype=np.int64) - 1
     jp, ji = _joint_pattern(K.indptr, K.indices, 2)
