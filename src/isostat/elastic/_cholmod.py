@@ -29,6 +29,7 @@ from __future__ import annotations
 import ctypes
 import glob
 import os
+import time
 
 import numpy as np
 
@@ -257,6 +258,7 @@ class Factor:
                 if pa.shape != (n,):
                     raise ValueError(f"perm must have shape ({n},), got {pa.shape}")
                 p = pa.ctypes.data
+            t0 = time.process_time()
             L = lib.cholmod_analyze_p(ctypes.byref(A), p, None, 0, c.buf)
             self._check("cholmod_analyze_p")
             if not L:
@@ -266,7 +268,10 @@ class Factor:
             #: entries of L without the zeros of amalgamation; flops of the factorisation
             self.lnz, self.flops = c.double("lnz").value, c.double("fl").value
             self.stored = int(L.contents.xsize)     # float64 entries stored (supernodal)
+            t1 = time.process_time()
             lib.cholmod_factorize(ctypes.byref(A), L, c.buf)
+            #: CPU seconds of the symbolic analysis and of the numeric factorisation
+            self.cpu_analyze, self.cpu_numeric = t1 - t0, time.process_time() - t1
             status = c.int("status").value
             if status == _CHOLMOD_NOT_POSDEF or L.contents.minor < n:
                 raise NotPositiveDefinite(f"CHOLMOD: not positive definite at column "
