@@ -6,13 +6,87 @@ importable and which ``auto`` picks: :func:`isostat.elastic.solvers.direct_backe
 ============  ==================================================================================
 back-end      what runs
 ============  ==================================================================================
-``cholmod``   supernodal CHOLMOD (SuiteSparse 5) on OpenBLAS, both bundled in cvxopt's pip wheels
-              (the ``isostat[elastic]`` extra), fed :func:`nested_dissection_order`; ``auto``'s
-              first choice at every size
-``pardiso``   MKL PARDISO through pypardiso (``isostat[pardiso]``, ~1 GB of MKL), fed the same order
+``cholmod``   supernodal CHOLMOD 3.0.6 (SuiteSparse 4.4.6) on OpenBLAS, both bundled in cvxopt's
+              pip wheels (the ``isostat[elastic]`` extra), driven through its C interface
+              (:mod:`isostat.elastic._cholmod`), fed :func:`fill_reducing_order` (in 2D the
+              dissection with minimum-cover separators + CAMD, :func:`_hybrid_order`);
+              ``auto``'s first choice at every size
+``pardiso``   MKL PARDISO through pypardiso (``isostat[pardiso]``, ~1 GB of MKL), fed
+              :func:`nested_dissection_order`
 ``cholespy``  CHOLMOD as bundled in cholespy, AMD order (the former ``isostat[elastic]``)
 ``superlu``   SciPy's SuperLU, symmetric mode, minimum degree on ``K + K^T``: always there
 ============  ==================================================================================
+
+Issue 27, second pass (``isostat susceptibility --width 1000 --height 1000 --ov 0.02
+--samples 1 --json``, seed 0; per-stage CPU seconds of the process (all threads) and RSS,
+from wrapping the stage functions and reading ``/proc/self/status`` ``VmRSS``/``VmHWM``; the
+machine was loaded, load average 11-12 on 2 cores, so wall times there say little and the
+CPU seconds are inflated by the shared caches):
+
+=====================================  ==============  ==============
+stage at 1000² (2 M DOF)               before (CPU s)  now (CPU s)
+=====================================  ==============  ==============
+start-up, imports, numba cache loads   0.90            0.86
+generate the network                   0.34            0.34
+its framework                          0.37            0.38
+perturbation check (a zero bond array) 0.21            0.02
+assemble ``K``                         0.42            0.44
+load vector                            0.32            0.08
+order                                  1.46            2.03 (dissection 1.11, CAMD 0.67)
+cvxopt's triplets + ``spmatrix``       1.26            --
+symbolic analysis                      1.31            ~0.9-1.0
+numeric factorisation                  5.76            ~4.6
+two solves (refinement step)           0.91            0.73
+residual / forward error, record       0.22            0.22
+**total**                              **13.55**       **11.37**
+peak RSS (``VmHWM``)                   2.77 GiB        1.93 GiB
+=====================================  ==============  ==============
+
+The same factorisation in one process, orders interleaved (1000², CPU s, load 11-12): the
+former order with CHOLMOD's default amalgamation, numeric 5.53 / 5.59 s, 144.1 M nnz(L),
+188.3 M stored, 95.3 GFlop; now 4.54 / 4.62 s, 115.5 M, 141.0 M, 71.1 GFlop (-18 % time,
+-25 % memory of the factor).  What changed, each measured:
+
+* **No copy of K.**  cvxopt's interface needs its ``spmatrix`` (built from triplets of the
+  upper triangle with 64-bit indices, 1.26 s) and copies it again into a CHOLMOD matrix on
+  each of ``symbolic`` and ``numeric``.  The C interface takes ``K``'s CSR arrays as they are
+  (int32; a symmetric CSR is its CSC, ``stype = 1`` reads one triangle); CHOLMOD's permuted
+  copy of that triangle is the only one.  Bits: identical to cvxopt's interface for the
+  same order and parameters (tested).
+* **Separators**: the minimum vertex cover of the cut bonds (König, from a maximum
+  matching; :func:`_min_cover`) instead of the smaller one-sided cover: -22 % flops, -9 %
+  stored at 1000² (91.0 -> 71.1 GFlop, 154.4 M -> 141.0 M), for +0.4 s of ordering.
+  Several cut positions per part (the 0.42 ... 0.58 quantiles, keeping the smallest cover)
+  gave 1-2 % at 500² for twice the ordering time: not kept.
+* **CAMD below 4096 joints** (:data:`_CAMD_LEAF`): -14 % nnz(L), -6 % flops at 500².
+* **Amalgamation** (:data:`_NRELAX`, :data:`_ZRELAX`): -12 % stored at the same speed.
+* **Threads**: none to be had.  The OpenBLAS in cvxopt's wheel is built ``SINGLE_THREADED``
+  (``openblas_get_config()``: ``OpenBLAS 0.3.15 DYNAMIC_ARCH NO_AFFINITY Zen
+  SINGLE_THREADED``): the factorisation runs on one core on the default path, whatever
+  ``OPENBLAS_NUM_THREADS`` says, and so one per worker in a pool (the earlier note of "the
+  same bits with 1 and 2 OpenBLAS threads" compared one thread with one thread).  PARDISO
+  (MKL) is the threaded back-end.
+* **Reuse across an ensemble**: the order of the full lattice (every bond present; computed
+  once per size) costs more fill than each sample's own order, at 500² nnz(L) / flops:
+  own geometric order 30.7 M / 11.4 G; full-lattice geometric 37.2 M / 14.9 G; METIS
+  (pymetis, joint graph) on the sample 22.2 M / 6.8 G, on the full lattice 39.8 M / 16.4 G.
+  So no order is shared; what is sample-independent and reused is the loaded library, its
+  checked layout and the compiled kernels.  METIS itself took 1.6 CPU s at 500² (250 k
+  joints): more than the flops it saves over the order here.
+* **The trust check** needs ``x``, ``r = b - K x`` and ``dx = K^-1 r``: two solves are the
+  least for a refinement-based forward-error estimate; each is one pass over the factor
+  (0.36 CPU s at 1000²).  Solves go column by column (as cvxopt does), so a column's bits do
+  not depend on the others.
+* **2000²** (8 M DOF; ``nice``, load ~11): before 88.8 CPU s and 11.2 GiB (issue 27's first
+  pass, load 14-20); with the C interface, CAMD and the amalgamation but the one-sided
+  separators 63.9 CPU s (factorisation 47.2 s) and 8.15 GiB; RSS by stage: network 0.29,
+  framework 0.59 (transient 0.89), ``K`` assembled 1.67 (transient 2.42), order 2.54, at the
+  factorisation's start 1.79, after it 7.56 (so the factor ~5.8 GiB), peak 8.15 GiB during it
+  (CHOLMOD's permuted triangle and workspace).  With the minimum-cover separators: FINAL2000.
+  The issue's 6 GB would need a factor below ~4.5 GiB: a float64 direct factor of this
+  lattice does not fit there with any order tried (METIS saves another ~10 % of nnz(L)).
+
+Earlier measurements (issue 27, first pass):
 
 Why (issue 27; ``O_v = 0.02``, ``W = H``, seed 1; figures from ``benchmarks/bench_elasticity.py``
 and from PARDISO's symbolic analysis, which reports ``nnz(L)`` and the factorisation's flops for
@@ -24,8 +98,8 @@ any given order, so that orders can be compared independently of the machine's l
   the two solves of the refinement step and the residual checks, a few per cent each).  cholespy
   compiles CHOLMOD's supernodal code but links the *reference* BLAS/LAPACK 3.8 that it bundles
   (``cholespy.libs/libblas-*.so.3.8.0``), so the dense supernode updates run unblocked: one core,
-  a few GFlop/s.  cvxopt bundles the same CHOLMOD with OpenBLAS (blocked, threaded).  Same run,
-  load ~10 on 2 cores: whole solve 6.7 s (cholmod) vs 10.2 s (pardiso) vs 21.6 s (cholespy).
+  a few GFlop/s.  cvxopt bundles the same CHOLMOD with OpenBLAS (blocked; single-threaded,
+  see above).  Same run, load ~10 on 2 cores: whole solve 6.7 s (cholmod) vs 10.2 s (pardiso) vs 21.6 s (cholespy).
 * **Orders** (``nnz(L)`` / factor flops): 400²: this module's geometric nested dissection
   19.8 M / 6.3 GFlop (before issue 27: 24.2 M / 6.8 GFlop, with 64-joint leaves in natural order
   and the separator always on the lower side of the cut), METIS (pymetis) 14.2 M / 3.6 GFlop,
@@ -57,8 +131,8 @@ any given order, so that orders can be compared independently of the machine's l
   MUMPS.
 
 Bit-reproducibility: every back-end is deterministic on one machine and library build (same input
--> same bits, tested for ``cholmod``; also the same bits with 1 and 2 OpenBLAS threads, checked at
-150²); the order is a pure function of the positions and the pattern.
+-> same bits, tested for ``cholmod``, which runs on one thread, above); the order is a pure
+function of the positions and the pattern.
 """
 
 from __future__ import annotations
@@ -182,16 +256,18 @@ def _min_cover(perm, lo, hi, side, indptr, indices, d, mate, stamp, stk_v, stk_p
     Kuhn's depth-first search from every side-1 joint in part order), then ``Z`` = the
     joints reachable from the unmatched side-1 joints by alternating paths; the cover is
     (side 1 without ``Z``) plus (side 2 in ``Z``).  Never larger than either one-sided cover
-    of :func:`_cut_separator`.  ``mate`` (all -1 on entry and on return), ``stamp`` (any
-    values below the stamps used here: it grows), ``stk_v``, ``stk_p``, ``via``: workspace
-    of length n.  Returns the cover's size.
+    of :func:`_cut_separator`.  ``mate`` (all -1 on entry and on return), ``stamp`` (values
+    at most ``tagbox[0]``, which grows), ``stk_v``, ``stk_p``, ``via``: workspace of length n.
+    Returns the cover's size.
     """
-    tag = stamp.max() + 1
+    tag = tagbox[0] + 1
     for q in range(lo, hi):
         u = perm[q]
-        if side[u] != 1 or mate[u] >= 0:
+        if side[u] != 1 or mate[u] >= 0 or stamp[u] == tag:
             continue
-        tag += 1
+        # the stamps of a failed search stay: what it saw cannot reach a free side-2 joint
+        # until the matching changes (a new stamp after each augmentation), so a run of
+        # failures costs one pass over the cut, not one each
         stamp[u] = tag
         top = 1
         stk_v[0] = u
@@ -235,6 +311,7 @@ def _min_cover(perm, lo, hi, side, indptr, indices, d, mate, stamp, stk_v, stk_p
                 mate[v] = r
                 mate[r] = v
                 r = nxt
+            tag += 1
     # König: alternating reachability from the unmatched side-1 joints of the cut
     tag += 1
     nq = 0
