@@ -19,7 +19,7 @@ import lazy_loader as _lazy
 
 #: Public names, by the module that defines them.
 _API = {
-    "direct": ["nested_dissection_order", "estimated_factor_bytes"],
+    "direct": ["nested_dissection_order", "fill_reducing_order", "estimated_factor_bytes"],
     "framework": ["Framework"],
     "linalg": ["Joints", "Verdict", "MaxwellCount", "FloppyNetworkError", "free_numbering",
                "compatibility_matrix", "rigid_body_modes", "declared_zero_modes",
