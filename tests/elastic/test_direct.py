@@ -94,6 +94,17 @@ def test_min_cover_is_a_minimum_vertex_cover_of_the_cut(axis):
     assert np.all(work[0] == -1)
 
 
+def test_only_cholmod_in_2d_gets_the_hybrid_order():
+    _, fw, system, _ = _lattice_system(30, 30)
+    pos, K = fw.positions[system.free_joints], system.K
+    plain = nested_dissection_order(pos, K, fw.period_x)
+    assert np.array_equal(direct.fill_reducing_order(pos, K, "pardiso", fw.period_x), plain)
+    hybrid = direct.fill_reducing_order(pos, K, "cholmod", fw.period_x)
+    assert np.array_equal(np.sort(hybrid), np.arange(system.n_dof))
+    if direct._cholmod.available():
+        assert not np.array_equal(hybrid, plain)
+
+
 @needs_cvxopt
 def test_cholmod_matches_scipy_spsolve_with_and_without_the_order():
     _, fw, system, ub = _lattice_system()

@@ -23,24 +23,24 @@ from wrapping the stage functions and reading ``/proc/self/status`` ``VmRSS``/``
 machine was loaded, load average 11-12 on 2 cores, so wall times there say little and the
 CPU seconds are inflated by the shared caches):
 
-=====================================  ==============  ==============
-stage at 1000² (2 M DOF)               before (CPU s)  now (CPU s)
-=====================================  ==============  ==============
-start-up, imports, numba cache loads   0.90            0.86
-generate the network                   0.34            0.34
-its framework                          0.37            0.38
-perturbation check (a zero bond array) 0.21            0.02
-assemble ``K``                         0.42            0.44
-load vector                            0.32            0.08
-order                                  1.46            2.03 (dissection 1.11, CAMD 0.67)
-cvxopt's triplets + ``spmatrix``       1.26            --
-symbolic analysis                      1.31            ~0.9-1.0
-numeric factorisation                  5.76            ~4.6
-two solves (refinement step)           0.91            0.73
-residual / forward error, record       0.22            0.22
-**total**                              **13.55**       **11.37**
-peak RSS (``VmHWM``)                   2.77 GiB        1.93 GiB
-=====================================  ==============  ==============
+========================================  ===========  =====================================
+stage at 1000² (2 M DOF)                  before       now
+========================================  ===========  =====================================
+start-up, imports, numba cache loads      0.90         0.86
+generate the network                      0.34         0.34
+its framework                             0.37         0.38
+perturbation check (a zero bond array)    0.21         0.02
+assemble ``K``                            0.42         0.44
+load vector                               0.32         0.08
+order                                     1.46         2.03 (dissection 1.11, CAMD 0.67)
+cvxopt's triplets + ``spmatrix``          1.26         --
+symbolic analysis                         1.31         ~0.9-1.0
+numeric factorisation                     5.76         ~4.6
+two solves (refinement step)              0.91         0.73
+residual / forward error, record          0.22         0.22
+**total CPU s**                           **13.55**    **11.37**
+peak RSS (``VmHWM``)                      2.77 GiB     1.93 GiB
+========================================  ===========  =====================================
 
 The same factorisation in one process, orders interleaved (1000², CPU s, load 11-12): the
 former order with CHOLMOD's default amalgamation, numeric 5.53 / 5.59 s, 144.1 M nnz(L),
