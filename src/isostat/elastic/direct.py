@@ -82,7 +82,11 @@ former order with CHOLMOD's default amalgamation, numeric 5.53 / 5.59 s, 144.1 M
   separators 63.9 CPU s (factorisation 47.2 s) and 8.15 GiB; RSS by stage: network 0.29,
   framework 0.59 (transient 0.89), ``K`` assembled 1.67 (transient 2.42), order 2.54, at the
   factorisation's start 1.79, after it 7.56 (so the factor ~5.8 GiB), peak 8.15 GiB during it
-  (CHOLMOD's permuted triangle and workspace).  With the minimum-cover separators: FINAL2000.
+  (CHOLMOD's permuted triangle and workspace).  With the minimum-cover separators (this
+  order): 60.5 and 62.8 CPU s in two runs (load 11 and 14; factorisation 37.7 and 41.6 s,
+  dissection 8.0 then, after a fix, 5.4 s, CAMD 3.2 s), RSS 1.79 GiB at the
+  factorisation's start, 7.08 after it (the factor ~5.3 GiB), peak 7.66 GiB; trusted,
+  residual 4.4e-15, log10 D_y as before to 1e-13.
   The issue's 6 GB would need a factor below ~4.5 GiB: a float64 direct factor of this
   lattice does not fit there with any order tried (METIS saves another ~10 % of nnz(L)).
 
