@@ -94,6 +94,21 @@ def test_min_cover_is_a_minimum_vertex_cover_of_the_cut(axis):
     assert np.all(work[0] == -1)
 
 
+@needs_cvxopt
+def test_cholmod_falls_back_to_cvxopts_interface_where_the_binding_refuses(monkeypatch):
+    _, fw, system, ub = _lattice_system(30, 30)
+    K = system.K
+    b = load_vector(fw, ub, None, system=system)
+    order = nested_dissection_order(fw.positions[system.free_joints], K, fw.period_x)
+    monkeypatch.setattr(direct._cholmod, "available", lambda: False)
+    f = _factorize(K, "cholmod", order)
+    assert f.backend == "cholmod" and f._C is None and f._F is not None
+    x = f.solve(b)
+    f.free()
+    ref = spla.spsolve(K.tocsc(), b)
+    assert np.abs(x - ref).max() <= 1e-8 * np.abs(ref).max()
+
+
 def test_only_cholmod_in_2d_gets_the_hybrid_order():
     _, fw, system, _ = _lattice_system(30, 30)
     pos, K = fw.positions[system.free_joints], system.K
