@@ -547,6 +547,11 @@ def quiet_stdout():
         return
     try:
         os.dup2(2, 1)
+    except OSError:  # no fd 2 to point at: leave fd 1 as it is
+        os.close(saved)
+        yield
+        return
+    try:
         yield
     finally:
         try:
