@@ -508,8 +508,8 @@ def _hybrid_order(positions: np.ndarray, K: sp.csr_matrix, period_x: float | Non
     xy = np.array(positions, dtype=float)
     if period_x is not None:
         xy[:, 0] = np.mod(xy[:, 0], period_x)
-    perm, starts = _nested_dissection_kernel(xy, K.indptr.astype(np.int64),
-                                             K.indices.astype(np.int64), leaf, cover)
+    # K's own int32 arrays (no int64 copy: 0.7 GB at 2000²)
+    perm, starts = _nested_dissection_kernel(xy, K.indptr, K.indices, leaf, cover)
     cmember = np.empty(len(perm), dtype=np.int32)
     cmember[perm] = np.cumsum(starts, dtype=np.int64) - 1
     jp, ji = _joint_pattern(K.indptr, K.indices, 2)
