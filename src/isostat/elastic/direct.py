@@ -86,7 +86,9 @@ former order with CHOLMOD's default amalgamation, numeric 5.53 / 5.59 s, 144.1 M
   order): 60.5 and 62.8 CPU s in two runs (load 11 and 14; factorisation 37.7 and 41.6 s,
   dissection 8.0 then, after a fix, 5.4 s, CAMD 3.2 s), RSS 1.79 GiB at the
   factorisation's start, 7.08 after it (the factor ~5.3 GiB), peak 7.66 GiB; trusted,
-  residual 4.4e-15, log10 D_y as before to 1e-13.
+  residual 4.4e-15, log10 D_y as before to 1e-13.  ``benchmarks/bench_elasticity.py --sizes
+  2000 --backends cholmod --baseline <old tree> --samples 1`` (seed 1, load 11-12): 63.7
+  against 94.9 CPU s, 7.65 against 11.19 GiB.
   The issue's 6 GB would need a factor below ~4.5 GiB: a float64 direct factor of this
   lattice does not fit there with any order tried (METIS saves another ~10 % of nnz(L)).
 
