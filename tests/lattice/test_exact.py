@@ -233,6 +233,61 @@ def test_segmented_engine_equals_previous_engine_bit_for_bit(case):
 
 
 @pytest.mark.parametrize("case", _ENGINE_CASES)
+def test_two_threads_column_halves_and_cone_windows_give_the_same_bits(case, monkeypatch):
+    """Two threads (the top-down pass in two column halves on overlapping windows, blocks
+    of a few rows; segments regenerated on the cone's columns only on the second thread)
+    give the previous engine's numbers, every bit, on both the row-scaled and the
+    per-value path and for every segment length: the result does not depend on the
+    thread count."""
+    from isostat.lattice import exact
+
+    monkeypatch.setattr(exact, "WINDOW_MIN_WIDTH", 8)      # halves from W = 28 on
+    monkeypatch.setattr(exact, "BLOCK_ROWS", 3)
+    ref = stream_realisation(**case, engine="previous")
+    for checkpoint_rows in (None, 3, 16):
+        for threads in (1, 2):
+            for per_value in (False, True):
+                new = stream_realisation(**case, checkpoint_rows=checkpoint_rows,
+                                         threads=threads, per_value=per_value)
+                assert _stream_differences(ref, new) == [], (checkpoint_rows, threads,
+                                                             per_value)
+
+
+def test_default_threads_are_two_only_for_large_realisations(monkeypatch):
+    from isostat.lattice import exact
+
+    assert exact.stream_threads(2000, 2000) == 1
+    assert exact.stream_threads(2000, 2000, 2) == 2 and exact.stream_threads(10, 10, 8) == 2
+    monkeypatch.setattr(exact, "_available_threads", lambda: 2)
+    assert exact.stream_threads(10**5, 10**5) == 2
+    assert exact.stream_plan(10**5, 10**5).threads == 2
+    monkeypatch.setattr(exact, "_available_threads", lambda: 1)     # a pool worker
+    assert exact.stream_threads(10**5, 10**5) == 1
+    # the automatic choice on a small realisation, forced to two threads: the same bits
+    monkeypatch.setattr(exact, "_available_threads", lambda: 2)
+    monkeypatch.setattr(exact, "AUTO_THREADS_MIN_SITES", 1000)
+    monkeypatch.setattr(exact, "WINDOW_MIN_WIDTH", 8)
+    monkeypatch.setattr(exact, "BLOCK_ROWS", 4)
+    auto = stream_realisation(40, 300, seed=4, hist_heights=[100, 290], checkpoint_rows=20)
+    assert exact.stream_plan(40, 300, checkpoint_rows=20).threads == 2
+    one = stream_realisation(40, 300, seed=4, hist_heights=[100, 290], checkpoint_rows=20,
+                             threads=1)
+    assert _stream_differences(one, auto) == []
+
+
+def test_cone_windows_need_their_margin(monkeypatch):
+    """The check above can fail: cone windows narrower than the visited runs (a negative
+    margin) regenerate wrong configurations inside the cone, and the numbers change."""
+    from isostat.lattice import exact
+
+    case = dict(width=64, height=300, seed=3, hist_heights=[5, 297])
+    ref = stream_realisation(**case, engine="previous")
+    monkeypatch.setattr(exact, "CONE_MARGIN", -4)
+    bad = stream_realisation(**case, checkpoint_rows=7, threads=1)
+    assert _stream_differences(ref, bad) != []
+
+
+@pytest.mark.parametrize("case", _ENGINE_CASES)
 def test_per_value_exponent_path_equals_previous_engine_bit_for_bit(case):
     """Rows on per-value exponents from the first row on: the same numbers, every bit."""
     ref = stream_realisation(**case, engine="previous")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import copy
 import json
+import os
 import re
 import sys
 
@@ -142,6 +143,16 @@ def ensemble_options(args: argparse.Namespace) -> ensemble.EnsembleOptions:
         block_size=args.block_size, force=args.force,
         on_version_change=args.on_version_change, scheduler_timeout=args.scheduler_timeout,
         dashboard=getattr(args, "dashboard", False), progress=progress_wanted())
+
+
+def concurrent_samples(args: argparse.Namespace) -> int:
+    """Samples an ensemble command may hold in memory at once: one per worker (``--workers``;
+    by default the pool's, one per core; 1 with ``--workers 1``).  A size estimate multiplies
+    one sample's memory by it."""
+    workers = getattr(args, "workers", None)
+    if workers is None:
+        workers = os.cpu_count() or 1
+    return max(1, int(workers))
 
 
 def progress_wanted() -> bool:

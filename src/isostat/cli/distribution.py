@@ -9,7 +9,7 @@ from isostat import ensemble, lattice, plot
 from isostat._validate import check_probability
 from isostat.cli import _dim3
 from isostat.cli._common import (add_ensemble_arguments, add_plot_argument, check_outputs,
-                                 emit_json, ensemble_options, float_list, int_at_least, int_list,
+                                 concurrent_samples, emit_json, ensemble_options, float_list, int_at_least, int_list,
                                  nonnegative_int, null_reason, positive_int, sweep_of, warn)
 
 #: Below this many realisations the s.e.m. of log10 delta_M(h) (and its growth
@@ -55,8 +55,10 @@ def estimate(args: argparse.Namespace):
     if args.dim == 3:
         return _dim3.estimate(args, "distribution")
     try:
-        est = lattice.observables.estimated_resources(args.width, args.height, args.samples,
-                                                      distribution=True)
+        est = lattice.observables.estimated_resources(
+            args.width, args.height, args.samples, distribution=True,
+            concurrent=concurrent_samples(args), n_heights=len(set(args.heights)),
+            bins_per_decade=args.bins_per_decade)
     except (TypeError, ValueError):      # not a valid point: its run says why
         return None
     return (est, f"distribution --width {args.width} --height {args.height} --samples "

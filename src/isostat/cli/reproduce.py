@@ -8,8 +8,10 @@ import re
 import isostat
 from isostat import figures
 from isostat._progress import Progress
+from isostat._validate import ResourceEstimate
 from isostat.cli._common import (
     check_size,
+    concurrent_samples,
     positive_int,
     positive_real,
     progress_wanted,
@@ -103,13 +105,16 @@ def run(args: argparse.Namespace) -> int:
 
 def check_reproduce_size(args: argparse.Namespace) -> None:
     """The size policy of ``reproduce``, before any work: refuse (``ValueError``, exit 2) a
-    run whose estimated memory exceeds the available memory unless ``--force-size``; announce
+    run whose estimated memory (one sample of the largest ensemble per worker) exceeds the
+    available memory unless ``--force-size``; announce
     one estimated past a minute (warning ``long_run``).  Unlike the other commands, never
     refused on time: a reproduce run is resumable and expected to be long.  Returns each
     chosen figure's estimate (``{number: ResourceEstimate}``)."""
     est, each = figures.runner.estimated_resources(args.preset, args.figures or None,
                                                    per_figure=True)
     chosen = " ".join(str(n) for n in args.figures) if args.figures else "all figures"
+    # every worker may hold one sample of the largest ensemble at once
+    est = ResourceEstimate(est.bytes * concurrent_samples(args), est.seconds)
     check_size(est, f"reproduce --preset {args.preset} ({chosen}, one core)",
                "--preset or fewer figure numbers", args, refuse_time=False)
     return each

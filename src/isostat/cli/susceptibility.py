@@ -9,8 +9,8 @@ import isostat
 from isostat import elastic, ensemble, lattice, plot
 from isostat._validate import check_int, check_probability
 from isostat.cli import _dim3
-from isostat.cli._common import (add_ensemble_arguments, add_plot_argument, emit_json,
-                                 ensemble_options, int_at_least, log10_mean_error,
+from isostat.cli._common import (add_ensemble_arguments, add_plot_argument, concurrent_samples,
+                                 emit_json, ensemble_options, int_at_least, log10_mean_error,
                                  nonnegative_int, null_reason, positive_int, sweep_of, warn)
 
 #: Fewer samples than this make the 95 % percentile-bootstrap interval of
@@ -68,7 +68,8 @@ def estimate(args: argparse.Namespace):
         return _dim3.estimate(args, "susceptibility")
     try:
         est = lattice.observables.estimated_resources(args.width, args.height, args.samples,
-                                                      ov=float(args.ov))
+                                                      ov=float(args.ov),
+                                                      concurrent=concurrent_samples(args))
     except (TypeError, ValueError):      # not a valid point: its run says why
         return None
     return (est, f"susceptibility --width {args.width} --height {args.height} --samples "

@@ -756,6 +756,98 @@ def stream_generate(W, r_top, r_bot, key_config, key_weight, thr, weight, weight
 
 
 @njit(cache=True, nogil=True)
+def _pack_window(codes, c0, n, W, a, b, out):
+    """Pack the codes of columns ``[a, b)`` (unwrapped, ``c0 <= a``, ``b <= c0 + n``, ``a`` a
+    multiple of 4 modulo ``W``) from a window whose local index ``k`` is column ``c0 + k - 1``
+    into the packed row ``out``: at most two pieces, split where the columns wrap."""
+    while a < b:
+        col = a % W
+        m = min(b - a, W - col)
+        _pack_row(codes, a - c0 + 1, m, out[col >> 2:])
+        a += m
+
+
+@njit(cache=True, nogil=True)
+def stream_generate_window(W, r_top, r_bot, c0, n, key_config, key_weight, thr, weight,
+                           weight_disorder, state, out_state, q0, q1, packed, prow0, a, b):
+    """:func:`stream_generate` on a window of columns: rows ``r_top`` down to ``r_bot`` of
+    columns ``c0 .. c0 + n - 1`` (unwrapped: column ``c`` is ``c mod W``; ``n < W``).
+
+    The window is not periodic: its edge columns read zeros beyond it, so after ``m`` rows
+    the values within about ``m / 2 + 1`` columns of its edges are wrong (row ``r`` reads
+    row ``r + 1`` one column to one side, the side alternating with the parity, and row
+    ``r + 2`` in its own column).  A caller keeps only columns far enough inside: those
+    are *the same numbers* as the periodic kernel's (every site's forces depend only on
+    its upper neighbours' and its own counter-based draw).  ``state`` (4, W + 2) is read
+    as :func:`stream_generate` reads its ``state[0:4]`` (ghost-padded full rows);
+    ``out_state`` receives, for columns ``[q0, q1)`` (unwrapped), the exit state of the
+    same layout; packed codes of columns ``[a, b)`` of row ``r`` go to ``packed[r - prow0]``
+    when ``packed.shape[0] > 0``.  No reaction sum: the caller forms it from the final
+    full rows (:func:`boundary_reaction`).
+    """
+    keep = packed.shape[0] > 0
+    d1 = np.empty(n + 2)
+    d2 = np.empty(n + 2)
+    l1 = np.empty(n + 2)
+    q1r = np.empty(n + 2)
+    for k in range(n + 2):
+        col = (c0 - 1 + k) % W + 1
+        d1[k] = state[0, col]
+        d2[k] = state[1, col]
+        l1[k] = state[2, col]
+        q1r[k] = state[3, col]
+    d0 = np.zeros(n + 2)
+    l0 = np.zeros(n + 2)
+    qq = np.zeros(n + 2)
+    wts = np.full(n + 2, weight)
+    codes = np.zeros(n + 8, dtype=np.uint8)
+    cm = c0 % W                       # column of local index 1
+    n1 = min(n, W - cm)               # local 1 .. n1: columns cm .. cm + n1 - 1, then from 0
+    for r in range(r_top, r_bot - 1, -1):
+        if weight_disorder != 0.0:
+            for k in range(1, n + 1):
+                wts[k] = _site_weight(key_weight, r * W + (cm + k - 1) % W, weight,
+                                      weight_disorder)
+        z = key_config + np.uint64(r * W + cm) * _GOLDEN
+        z2 = key_config + np.uint64(r * W) * _GOLDEN
+        if (r + 1) & 1:
+            _generate_span_p1(n1, z, thr, wts, d2, l1, q1r, d0, l0, qq, codes)
+            if n1 < n:
+                _generate_span_p1(n - n1, z2, thr, wts[n1:], d2[n1:], l1[n1:], q1r[n1:],
+                                  d0[n1:], l0[n1:], qq[n1:], codes[n1:])
+        else:
+            _generate_span_p0(n1, z, thr, wts, d2, l1, q1r, d0, l0, qq, codes)
+            if n1 < n:
+                _generate_span_p0(n - n1, z2, thr, wts[n1:], d2[n1:], l1[n1:], q1r[n1:],
+                                  d0[n1:], l0[n1:], qq[n1:], codes[n1:])
+        if keep:
+            _pack_window(codes, c0, n, W, a, b, packed[r - prow0])
+        d0, d1, d2 = d2, d0, d1
+        l0, l1 = l1, l0
+        qq, q1r = q1r, qq
+    for c in range(q0, q1):
+        k = c - c0 + 1
+        col = c % W + 1
+        out_state[0, col] = d1[k]
+        out_state[1, col] = d2[k]
+        out_state[2, col] = l1[k]
+        out_state[3, col] = q1r[k]
+
+
+@njit(cache=True, nogil=True)
+def boundary_reaction(reaction, W, state):
+    """``reaction`` plus the forces rows 3 and 2 pass into the boundary, in the order
+    :func:`stream_generate` adds them; ``state`` is the exit state after row 2 (D of rows 2
+    and 3, LL and LR of row 2, ghost-padded)."""
+    for i in range(1, W + 1):
+        reaction += state[1, i]
+    for i in range(1, W + 1):
+        reaction += state[0, i]
+        reaction += 0.5 * (state[2, i] + state[3, i])
+    return reaction
+
+
+@njit(cache=True, nogil=True)
 def _unpack_bytes(n, prow, codes):
     """Bytes ``prow[0:n]`` into ``codes[0:4 n]`` (views: loops that start at 0 vectorise)."""
     for b in range(n):

@@ -27,6 +27,7 @@ model §4–5.
 from __future__ import annotations
 
 import math
+import os
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -232,6 +233,9 @@ class StreamResult:
     last_rows_dy : ndarray, shape (2, W)
         True ``δy`` of the two top rows where representable (``inf`` otherwise).
     seconds : float
+    phase_seconds : dict or None
+        Wall and CPU seconds of the parts of the segmented engine (``top_down``,
+        ``regenerate``, ``bottom_up``: ``*_wall_s``, ``*_cpu_s``; CPU summed over threads).
     """
 
     width: int
@@ -249,6 +253,7 @@ class StreamResult:
     log2_scale: int
     last_rows_dy: np.ndarray
     seconds: float
+    phase_seconds: dict | None = None
 
     @property
     def Dy(self) -> float:
@@ -319,6 +324,46 @@ def _stream_outputs(H: int, W: int, n_hist: int, nb: int) -> tuple:
 FULL_STORAGE_BYTES = 256 * 2**20
 
 
+#: Realisations of at least this many sites run on two threads by default (``threads=None``):
+#: the checkpointed sizes (``W H / 4`` bytes of configurations beyond
+#: :data:`FULL_STORAGE_BYTES`), tens of seconds of work, where a thread start is nothing and
+#: one realisation is what a user waits for.  Smaller ones run on the calling thread only
+#: (ensembles parallelise across samples, one thread per worker).
+AUTO_THREADS_MIN_SITES = 4 * FULL_STORAGE_BYTES
+#: Narrower rows generate on one thread: the column halves of the top-down pass overlap by
+#: ``BLOCK_ROWS`` columns (see :func:`_generate_top_down`).
+WINDOW_MIN_WIDTH = 4096
+#: Rows the two column halves of the top-down pass generate between synchronisations.
+BLOCK_ROWS = 512
+#: Columns a regenerated cone window extends beyond the visited run of its segment's top row
+#: (the cone narrows downwards as fast as the wrong values spread in from the edges).
+CONE_MARGIN = 8
+
+
+def _available_threads() -> int:
+    """Cores this process may use, capped by ``NUMBA_NUM_THREADS`` (1 in pool workers)."""
+    import numba
+
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:              # not on Linux
+        cores = os.cpu_count() or 1
+    return max(1, min(cores, int(numba.config.NUMBA_NUM_THREADS)))
+
+
+def stream_threads(width: int, height: int, threads: int | None = None) -> int:
+    """Threads :func:`stream_realisation` uses (1 or 2) for ``threads`` (None: automatic).
+
+    Automatic: two for realisations of at least :data:`AUTO_THREADS_MIN_SITES` sites when
+    the process may use two cores, else one.  The result never depends on it.
+    """
+    if threads is None:
+        if int(width) * int(height) < AUTO_THREADS_MIN_SITES:
+            return 1
+        return min(2, _available_threads())
+    return 1 if threads <= 1 else 2
+
+
 @dataclass(frozen=True)
 class StreamPlan:
     """How :func:`stream_realisation` lays out one realisation in memory.
@@ -326,6 +371,7 @@ class StreamPlan:
     ``segment_rows`` rows of packed configurations per buffer (``buffers`` of them),
     ``segments`` segments; the top-down state is checkpointed at the top of each
     segment but the first (4 rows of doubles, ``32 (W + 2)`` bytes each checkpoint).
+    ``threads`` (1 or 2) the threads it runs on.
     ``nbytes`` is the total of the arrays the engine allocates (outputs included).
     """
 
@@ -335,6 +381,7 @@ class StreamPlan:
     segments: int
     buffers: int
     nbytes: int
+    threads: int = 1
 
     @property
     def checkpointed(self) -> bool:
@@ -348,15 +395,17 @@ def stream_plan(width: int, height: int, *, checkpoint_rows: int | None = None,
     Automatic (``checkpoint_rows=None``): all rows at once while the packed
     configurations take at most :data:`FULL_STORAGE_BYTES`; otherwise segments of
     ``sqrt(128 (H - 2) / buffers)`` rows, which minimises checkpoints plus buffers:
-    memory ``~ 2 W sqrt(32 H buffers)`` bytes, O(W sqrt(H)).
+    memory ``~ 2 W sqrt(32 H buffers)`` bytes, O(W sqrt(H)).  ``threads`` as in
+    :func:`stream_realisation` (None: :func:`stream_threads` decides).
 
     >>> stream_plan(10**5, 10**5).nbytes < 2**30
     True
     """
     W, H = int(width), int(height)
+    n_threads = stream_threads(W, H, threads)
     nbytes_row = (W + 3) // 4
     free = max(H - N_BOUNDARY_ROWS, 1)
-    buffers = 2 if (threads or 1) > 1 else 1
+    buffers = 2 if n_threads > 1 else 1
     if checkpoint_rows is None:
         if free * nbytes_row <= FULL_STORAGE_BYTES:
             K = free
@@ -371,9 +420,13 @@ def stream_plan(width: int, height: int, *, checkpoint_rows: int | None = None,
     per_row_outputs = 8 * 8 * H
     rings = 8 * (7 + 6) * (W + 2) * buffers + 3 * (W + 8) * buffers + 32 * W
     rings += 8 * 12 * (W + 2)       # per-value exponents: EX, EY rings and the kernel's rows
+    if n_threads > 1:
+        # two column windows of the top-down pass (7 rows each, half the width plus margins)
+        # and the second copy of the shared state
+        rings += 8 * 7 * (W + 2 * BLOCK_ROWS + 8) + 8 * 4 * (W + 2)
     nbytes = ((segments - 1) * 32 * (W + 2) + buffers * K * nbytes_row + rings
               + per_row_outputs)
-    return StreamPlan(W, H, K, segments, buffers, int(nbytes))
+    return StreamPlan(W, H, K, segments, buffers, int(nbytes), n_threads)
 
 
 def _segments(H: int, K: int) -> list[tuple[int, int]]:
@@ -404,47 +457,134 @@ class _GenState:
         self.rows[:4] = ck
 
 
+def _visit_run(W: int, r: int, apex_i: int, apex_row: int) -> tuple[int, int]:
+    """(n_visit, start) of row ``r`` in the bottom-up pass (``_kernels._visit_run``)."""
+    h = r - apex_row
+    if h < 0:
+        return 0, 0
+    if h >= W - 1:
+        return W, 0
+    n_visit = min(h + 2, W)
+    return n_visit, (apex_i - (h + 2) // 2) % W
+
+
+def _add_time(timer: dict, part: str, t0: float, cpu: float) -> None:
+    """Wall seconds since ``t0`` and the CPU seconds ``cpu`` of its threads, added to ``part``."""
+    timer[part + "_wall_s"] = timer.get(part + "_wall_s", 0.0) + time.perf_counter() - t0
+    timer[part + "_cpu_s"] = timer.get(part + "_cpu_s", 0.0) + cpu
+
+
+def _generate_top_down(W, segs, keys, thr, weight, weight_disorder, buffer0, bar, pool,
+                       n_threads, timer) -> tuple[dict, float]:
+    """Pass 1: every row top-down; the state at the top of every segment but the lowest
+    (the checkpoints) and the lowest segment's configurations in ``buffer0``.
+
+    On two threads each generates one column half, in blocks of :data:`BLOCK_ROWS` rows
+    between synchronisations, on a window reaching ``BLOCK_ROWS / 2 + 4`` columns into the
+    other half (``_kernels.stream_generate_window``: the columns it keeps are the same
+    numbers as one periodic row's); the two halves' exit states meet in a second copy of
+    the shared state, so neither reads what the other writes within a block.
+    """
+    key_c, key_w = keys[0], keys[2]
+    nbytes_row = (W + 3) // 4
+    no_pack = np.zeros((0, nbytes_row), dtype=np.uint8)
+    checkpoints = {}
+    t0 = time.perf_counter()
+    c0 = time.thread_time()
+    # two halves only where each window (half the row and two margins) is well inside the row
+    if n_threads == 1 or W < max(WINDOW_MIN_WIDTH, 4 * (BLOCK_ROWS // 2 + 4) + 8):
+        gen = _GenState(W, weight)
+        reaction = 0.0
+        for j in range(len(segs) - 1, -1, -1):
+            b, t = segs[j]
+            if j > 0:
+                checkpoints[j] = gen.checkpoint()
+            reaction = _kernels.stream_generate(W, t, b, key_c, key_w, thr, weight,
+                                                weight_disorder, gen.rows, gen.wts, gen.codes,
+                                                buffer0 if j == 0 else no_pack, b, reaction)
+            bar.update(t - b + 1)
+        _add_time(timer, "top_down", t0, time.thread_time() - c0)
+        return checkpoints, reaction
+    cur = np.zeros((4, W + 2))
+    nxt = np.zeros((4, W + 2))
+    cpu = 0.0
+    split = (W // 2) & ~3
+    halves = ((0, split), (split, W))
+    for j in range(len(segs) - 1, -1, -1):
+        b, t = segs[j]
+        if j > 0:
+            checkpoints[j] = cur.copy()
+        packed = buffer0 if j == 0 else no_pack
+        top = t
+        while top >= b:
+            bot = max(b, top - BLOCK_ROWS + 1)
+            margin = (top - bot + 1) // 2 + 4
+
+            def half(q, top=top, bot=bot, margin=margin, packed=packed):
+                c = time.thread_time()
+                qa, qb = q
+                _kernels.stream_generate_window(W, top, bot, qa - margin, qb - qa + 2 * margin,
+                                                key_c, key_w, thr, weight, weight_disorder,
+                                                cur, nxt, qa, qb, packed, b, qa, qb)
+                return time.thread_time() - c
+
+            other = pool.submit(half, halves[1])
+            cpu += half(halves[0])
+            cpu += other.result()
+            for row in (2, 3):              # LL, LR: the periodic ghosts the serial kernel reads
+                nxt[row, 0] = nxt[row, W]
+                nxt[row, W + 1] = nxt[row, 1]
+            cur, nxt = nxt, cur
+            bar.update(top - bot + 1)
+            top = bot - 1
+    _add_time(timer, "top_down", t0, cpu)
+    return checkpoints, float(_kernels.boundary_reaction(0.0, W, cur))
+
+
 def _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs, rescale_log2,
                 rows, edges0, bins_per_decade, outputs, plan: StreamPlan, progress: bool,
-                per_value: bool = False) -> float:
+                per_value: bool = False, timer: dict | None = None) -> float:
     """Generation (with checkpoints) and the bottom-up pass, segment by segment.
 
     Pass 1 generates every row top-down, keeping the state at the top of each segment
-    and the configurations of the lowest segment; pass 2 goes up segment by segment,
-    regenerating each from its checkpoint (counter-based draws: the same network) and
-    propagating the displacements through it.  With two buffers the next segment is
-    regenerated on a second thread while this one is propagated.
+    and the configurations of the lowest segment (:func:`_generate_top_down`; on two
+    threads, column halves); pass 2 goes up segment by segment, regenerating each from its
+    checkpoint (counter-based draws: the same network) and propagating the displacements
+    through it.  A segment is regenerated only on the columns its visited runs need (the
+    top row's run and :data:`CONE_MARGIN`; the whole row once the run spans it).  With two
+    threads the next segment is regenerated on the second thread while this one is
+    propagated.  ``timer`` (optional) receives the seconds of each part.
     """
-    mode, ai, ar, amount, kind, eps = kargs
-    sy2, sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last = outputs
-    key_c, key_w = keys[0], keys[2]
+    timer = {} if timer is None else timer
     thr = _kernels.s_threshold(p_sym)
     K = plan.segment_rows
     segs = _segments(H, K)
     nbytes_row = (W + 3) // 4
     buffers = [np.zeros((K, nbytes_row), dtype=np.uint8) for _ in range(plan.buffers)]
-    no_pack = np.zeros((0, nbytes_row), dtype=np.uint8)
     total_rows = 2 * (H - N_BOUNDARY_ROWS) + sum(t - b + 1 for b, t in segs[1:])
     bar = Progress(total_rows, "rows", enabled=progress)
+    pool = ThreadPoolExecutor(max_workers=1) if plan.threads > 1 else None
+    try:
+        with bar:
+            checkpoints, reaction = _generate_top_down(W, segs, keys, thr, weight,
+                                                       weight_disorder, buffers[0], bar, pool,
+                                                       plan.threads, timer)
+            _propagate_bottom_up(W, H, segs, checkpoints, keys, thr, weight, weight_disorder,
+                                 perturbation, kargs, rescale_log2, rows, edges0,
+                                 bins_per_decade, outputs, buffers, bar, pool, per_value, timer)
+    finally:
+        if pool is not None:
+            pool.shutdown()
+    return reaction
 
-    def generate(state, b, t, buf, reaction=0.0):
-        out = _kernels.stream_generate(W, t, b, key_c, key_w, thr, weight, weight_disorder,
-                                       state.rows, state.wts, state.codes, buf, b, reaction)
-        bar.update(t - b + 1)
-        return out
 
-    # Pass 1: top-down, checkpoints at the top of every segment but the lowest.
-    gen = _GenState(W, weight)
-    checkpoints = {}
-    reaction = 0.0
-    for j in range(len(segs) - 1, -1, -1):
-        b, t = segs[j]
-        if j > 0:
-            checkpoints[j] = gen.checkpoint()
-        reaction = generate(gen, b, t, buffers[0] if j == 0 else no_pack, reaction)
-    del gen
-
-    # Pass 2: bottom-up, segment by segment.
+def _propagate_bottom_up(W, H, segs, checkpoints, keys, thr, weight, weight_disorder,
+                         perturbation, kargs, rescale_log2, rows, edges0, bins_per_decade,
+                         outputs, buffers, bar, pool, per_value, timer) -> None:
+    """Pass 2 of :func:`_run_stream`: segments regenerated and propagated bottom-up."""
+    mode, ai, ar, amount, kind, eps = kargs
+    sy2, sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last = outputs
+    key_c, key_w = keys[0], keys[2]
     X = np.zeros((3, W + 2))
     Y = np.zeros((3, W + 2))
     # per-value exponents, used once the rows need them (the kernel starts row-scaled)
@@ -465,14 +605,34 @@ def _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs,
     hist_state[1] = int(per_value)
     sx_buf = np.zeros(W)
     sy_buf = np.zeros(W)
+    no_state = np.zeros((4, 0))
 
     def regenerate(j, buf):
+        t0 = time.perf_counter()
+        c0 = time.thread_time()
         b, t = segs[j]
-        state = _GenState(W, weight)
-        state.restore(checkpoints.pop(j))
-        generate(state, b, t, buf)
+        ck = checkpoints.pop(j)
+        n_visit, start = _visit_run(W, t, ai, ar)
+        n = n_visit + 2 * CONE_MARGIN
+        if n_visit == 0:
+            pass                        # the whole segment lies below the apex: no code is read
+        elif n < W - 2 * CONE_MARGIN:
+            # the cone's columns only (the window's wrong edge values stay outside every run)
+            c0 = start - CONE_MARGIN
+            _kernels.stream_generate_window(W, t, b, c0, n, key_c, key_w, thr, weight,
+                                            weight_disorder, ck, no_state, 0, 0, buf, b,
+                                            start & ~3, start + n_visit)
+        else:
+            state = _GenState(W, weight)
+            state.restore(ck)
+            _kernels.stream_generate(W, t, b, key_c, key_w, thr, weight, weight_disorder,
+                                     state.rows, state.wts, state.codes, buf, b, 0.0)
+        bar.update(t - b + 1)
+        _add_time(timer, "regenerate", t0, time.thread_time() - c0)
 
     def displace(j, buf):
+        t0 = time.perf_counter()
+        c0 = time.thread_time()
         b, t = segs[j]
         if mode == 1 and b <= ar <= t:
             _check_stretched_bond_exists(buf, ai, ar - b, kind, perturbation)
@@ -481,26 +641,24 @@ def _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs,
                                  sy2, sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last, sx_buf,
                                  sy_buf)
         bar.update(t - b + 1)
+        _add_time(timer, "bottom_up", t0, time.thread_time() - c0)
 
-    with bar:
-        if plan.buffers == 1:
-            for j in range(len(segs)):
-                if j > 0:
-                    regenerate(j, buffers[0])
-                displace(j, buffers[0])
-        else:
-            with ThreadPoolExecutor(max_workers=1) as pool:
-                pending = None
-                for j in range(len(segs)):
-                    buf = buffers[j % 2]
-                    if pending is not None:
-                        pending.result()
-                    pending = (pool.submit(regenerate, j + 1, buffers[(j + 1) % 2])
-                               if j + 1 < len(segs) else None)
-                    displace(j, buf)
-                if pending is not None:
-                    pending.result()
-    return reaction
+    if len(buffers) == 1:
+        for j in range(len(segs)):
+            if j > 0:
+                regenerate(j, buffers[0])
+            displace(j, buffers[0])
+        return
+    pending = None
+    for j in range(len(segs)):
+        buf = buffers[j % 2]
+        if pending is not None:
+            pending.result()
+        pending = (pool.submit(regenerate, j + 1, buffers[(j + 1) % 2])
+                   if j + 1 < len(segs) else None)
+        displace(j, buf)
+    if pending is not None:
+        pending.result()
 
 
 def _run_previous(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs, rescale_log2,
@@ -569,10 +727,14 @@ def stream_realisation(width: int, height: int, *, p_sym: float = 0.5, weight: f
         Rows are rescaled by a power of two when they exceed ``2**rescale_log2``
         (tests lower it to exercise rescaling on small systems).
     threads : int, optional
-        ``threads >= 2`` on a checkpointed realisation: regenerate the next segment
-        on a second thread while this one is propagated (opt-in; the default runs
-        on the calling thread only and never starts a thread pool: ensembles
-        parallelise across samples instead).  The result is identical for any value.
+        ``threads >= 2``: two threads (more are not used).  The top-down pass generates
+        two column halves side by side (rows at least :data:`WINDOW_MIN_WIDTH` wide) and
+        the bottom-up pass regenerates the next segment on the second thread while this
+        one is propagated.  ``None`` (the default): :func:`stream_threads` decides, two
+        threads for realisations of at least :data:`AUTO_THREADS_MIN_SITES` sites when the
+        process may use two cores (``NUMBA_NUM_THREADS`` is 1 in the ensemble pool's
+        workers, which parallelise across samples instead), else the calling thread only
+        (no thread pool is started).  The result is identical for any value.
     checkpoint_rows : int, optional
         Rows per segment (``>= 2``); default automatic (see :func:`stream_plan`).
         ``checkpoint_rows >= height`` keeps every row's configurations.
@@ -637,6 +799,7 @@ def stream_realisation(width: int, height: int, *, p_sym: float = 0.5, weight: f
     check_memory(plan.nbytes, f"a {W} x {H} streamed realisation")
 
     t0 = time.perf_counter()
+    timer = {} if engine != "previous" else None
     keys = [np.uint64(k) for k in network_keys(seed)]
     outputs = _stream_outputs(H, W, len(rows), nb)
     kargs = (mode, ai, ar, amount, kind, eps)
@@ -647,7 +810,7 @@ def stream_realisation(width: int, height: int, *, p_sym: float = 0.5, weight: f
     else:
         reaction = _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs,
                                rescale_log2, rows, float(edges[0]), bins_per_decade, outputs,
-                               plan, progress, bool(per_value))
+                               plan, progress, bool(per_value), timer)
     sy2, sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last = outputs
     seconds = time.perf_counter() - t0
     # D = Σ (δx² + δy²) with δx = X / sqrt(3): log2 of the x part gets - log2(3).
@@ -663,4 +826,5 @@ def stream_realisation(width: int, height: int, *, p_sym: float = 0.5, weight: f
         hist = HeightHistograms(heights, rows, edges, hz, hp, hn, cone[rows].copy())
     total_weight = (weight * W * (H - N_BOUNDARY_ROWS) if weight_disorder == 0.0 else math.nan)
     return StreamResult(W, H, log10_Dy, log10_D, sy2 * LOG10_2, ymax * LOG10_2, cone, zero, pos,
-                        hist, float(reaction), total_weight, int(expo.max()), last_dy, seconds)
+                        hist, float(reaction), total_weight, int(expo.max()), last_dy, seconds,
+                        timer)

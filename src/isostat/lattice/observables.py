@@ -51,24 +51,37 @@ FULL_SECONDS_PER_SITE_LOG2 = 1.5e-6
 
 
 def estimated_resources(width: int, height: int, samples: int = 1, *, ov: float = 0.0,
-                        distribution: bool = False) -> ResourceEstimate:
+                        distribution: bool = False, concurrent: int = 1, n_heights: int = 0,
+                        bins_per_decade: int = 4) -> ResourceEstimate:
     """Peak memory (bytes) and wall time (seconds, one core) of ``samples`` samples of
     :class:`SusceptibilityTask` (or :class:`DistributionTask` with ``distribution``) on a
     ``width`` x ``height`` network, before any work.
 
+    ``concurrent``: samples held at once (the workers of a pool; at most ``samples``), each
+    with its own streamed layout (:func:`isostat.lattice.exact.stream_plan`) or elastic
+    system; ``n_heights`` histogrammed heights of ``bins_per_decade`` (the default range)
+    add their counts: two int64 arrays per height in the kernel, the sample's record and
+    the running merge.
+
     >>> estimated_resources(10**5, 10**5, 100).seconds > 3600
+    True
+    >>> estimated_resources(10**5, 10**5, 4, concurrent=2).bytes > \
+    ...     1.9 * estimated_resources(10**5, 10**5, 4).bytes
     True
     """
     W, H, n = max(int(width), 1), max(int(height), 1), max(int(samples), 1)
+    held = max(1, min(int(concurrent), n))
     sites = float(W) * float(H)
     if ov == 0.0:
         rate = DISTRIBUTION_SECONDS_PER_SITE if distribution else SUSCEPTIBILITY_SECONDS_PER_SITE
         layout = stream_plan(W, max(H, 3)).nbytes
-        return ResourceEstimate(max(layout, STREAM_BYTES_PER_COLUMN * W) + 64.0 * n,
-                                rate * sites * n)
+        nbins = (max(40.0, 0.03 * H) + 20.0) * max(int(bins_per_decade), 1) + 3
+        hist = 3 * 16.0 * max(int(n_heights), 0) * nbins
+        return ResourceEstimate(held * (max(layout, STREAM_BYTES_PER_COLUMN * W) + hist)
+                                + 64.0 * n, rate * sites * n)
     dofs = 2.0 * sites
     factor = 12.0 * 4.0 * dofs * math.log2(max(dofs, 2.0))
-    return ResourceEstimate(FULL_BYTES_PER_SITE * sites + factor,
+    return ResourceEstimate(held * (FULL_BYTES_PER_SITE * sites + factor),
                             FULL_SECONDS_PER_SITE_LOG2 * sites * math.log2(max(sites, 2.0)) * n)
 
 LN10 = math.log(10.0)
