@@ -3,27 +3,35 @@
 Prints, measured side by side in one run (medians and bests over ``--repeat`` calls):
 
 1. ``W = H = 2000`` and ``W = H = 20000`` (``--sizes``): :func:`stream_realisation` on the
-   **default path** (no thread setting: the segmented engine), the previous engine
-   (``engine="previous"``, isostat 0.1: today's kernel before issue 26) and, at the sizes
-   up to ``--numpy-max`` only, the plain NumPy row loop (``generate_network(method="numpy")``
-   + ``displacements(method="numpy")``), and the per-value-exponent path that heights
-   beyond ~2 x 10^4 run on (from the first row on: ``per_value=True``) — each
-   quiet and again while a competitor process
-   keeps one core busy.  M sites/s per core (single thread), ratios, and whether every
-   configuration gave the same numbers, bit for bit.
+   **default path** (no thread setting), the previous engine (``engine="previous"``,
+   isostat 0.1: the kernel before issue 26) and, at the sizes up to ``--numpy-max`` only,
+   the plain NumPy row loop (``generate_network(method="numpy")`` +
+   ``displacements(method="numpy")``), and the per-value-exponent path that heights beyond
+   ~2 x 10^4 run on (from the first row on: ``per_value=True``) — each quiet and again
+   while a competitor process keeps one core busy.  M sites/s per core (sites / wall
+   seconds / threads the default path used), ratios, and whether every configuration gave
+   the same numbers, bit for bit.  With ``--baseline-src DIR`` (the ``src`` of a checkout
+   of the code to compare with, e.g. a worktree of ``main``), the default path of that code
+   too, in fresh interpreters, run in turn with this code's (A B A B ...): today's kernel
+   against the new one.
 2. Where the time goes: the generation pass alone, the bottom-up pass alone, and the
    SplitMix64 draws alone (one per site), at ``W = H = 2000``.
 3. The memory-bandwidth floor: a NumPy copy of the bytes the engine must move (the packed
    configurations, written and read once, and the three rows of forces and displacements
-   per row), and the copy rate of a large array.
+   per row), and the copy rate of a large array; at ``W = H = 2000`` and, for the rows of
+   the huge sizes, at ``W = 10^5`` (rows out of L2).
 4. ``--huge``: one realisation each at ``10^4 x 10^4``, ``10^5 x 10^5`` and
-   ``10^6 x 10^4`` (width x height), each in a fresh interpreter: wall time, peak RSS,
-   the planned memory, log10 D_y (``--huge-sizes`` to choose; ``--huge-threads``).
+   ``10^6 x 10^4`` (width x height), each in a fresh interpreter, on the default path
+   (``--huge-threads`` to force a thread count): wall time, peak RSS, the planned memory,
+   the threads used, the seconds of each part (top-down pass, regeneration, bottom-up
+   pass), log10 D_y and a digest of every output; with ``--baseline-src`` the same for the
+   baseline code, and whether the digests agree (``--huge-sizes`` to choose).
 
 Usage::
 
     python benchmarks/bench_isostatic.py                      # parts 1-3 (a few minutes)
     python benchmarks/bench_isostatic.py --huge               # and part 4 (long)
+    python benchmarks/bench_isostatic.py --huge --baseline-src ../base/src
     python benchmarks/bench_isostatic.py --huge-only --huge-sizes 100000x100000
 """
 
@@ -169,55 +177,147 @@ def breakdown(size: int, repeat: int, seed: int) -> dict:
     return out
 
 
-def bandwidth_floor(size: int, repeat: int) -> dict:
-    """Seconds a NumPy copy takes to move the bytes the engine moves, and a large copy's rate."""
+#: Bytes the engine moves per site (8-byte values): the generation span reads three rows of
+#: forces (D two rows up, LL and LR one up) and writes three, plus 2 bits of configuration;
+#: the row-scaled bottom-up span reads three rows of displacements and writes two (40 B)
+#: over the cone; on per-value exponents it reads X, Y, their exponents and the D row's
+#: (48 B) and writes X, Y, exponents and the two row-scaled copies the sums read back (64 B).
+GENERATION_BYTES = 48.25
+ROW_SCALED_BYTES = 40.25
+PER_VALUE_BYTES = 112.25
+
+
+def bandwidth_floor(width: int, height: int, repeat: int, sample_rows: int | None = None) -> dict:
+    """Seconds a NumPy copy takes to move the bytes the engine moves at ``width x height``,
+    copying rows as wide as the engine's (cache or memory, as the engine's rows are), and a
+    large copy's rate.  ``sample_rows`` rows are copied and the rate scaled to ``height``."""
     import numpy as np
 
-    W = H = size
+    W, H = width, height
+    n = min(H, sample_rows or H)
     big = np.ones(2**27 // 8 * 4)          # 512 MiB: memory, not cache
     dst = np.empty_like(big)
     best, med, _ = _time(lambda: np.copyto(dst, big), max(3, repeat // 2))
     dram = 2 * big.nbytes / med              # read + write
-    # Per row: generation reads 3 rows of forces and writes 3 (+ codes); the bottom-up pass
-    # reads 3 rows of displacements and writes 2 over the cone (half the lattice at W = H).
-    row = np.ones(3 * (W + 2))
-    row_dst = np.empty_like(row)
+    # The engine's ring (seven rows of the width: in cache at W = 2000, out of L2 at 10^5),
+    # copied as one block per row step, so that NumPy's per-call cost stays small.
+    ring = np.ones((7, W + 2))
+    out = np.empty_like(ring)
+    steps = max(1, n // 7)
 
     def rows():
-        for _ in range(H):
-            np.copyto(row_dst, row)
+        for _ in range(steps):
+            np.copyto(out, ring)
 
     best_r, med_r, _ = _time(rows, repeat)
-    per_site_bytes = 48 + 0.25 + 0.5 * 40 + 0.25
-    return {"dram_copy_gb_per_s": dram / 1e9, "ring_copy_s": med_r,
-            "ring_copy_gb_per_s": 2 * row.nbytes * H / med_r / 1e9,
-            "bytes_per_site": per_site_bytes,
-            "floor_s_from_cache_copy": per_site_bytes * W * H / (2 * row.nbytes * H / med_r),
-            "floor_s_packed_configurations_dram": 0.5 * W * H / dram}
+    rate = 2 * ring.nbytes * steps / med_r          # bytes read + written per second
+    cone = 0.5 if W >= H else 1.0 - 0.5 * W / H   # cone share of the sites
+    full_storage = GENERATION_BYTES + cone * ROW_SCALED_BYTES
+    checkpointed = GENERATION_BYTES + cone * (GENERATION_BYTES + PER_VALUE_BYTES)
+    sites = float(W) * H
+    return {"width": W, "height": H, "dram_copy_gb_per_s": dram / 1e9,
+            "row_copy_gb_per_s": rate / 1e9, "cone_share": cone,
+            "bytes_per_site_full_storage_row_scaled": full_storage,
+            "bytes_per_site_checkpointed_per_value": checkpointed,
+            "floor_s_full_storage_row_scaled": full_storage * sites / rate,
+            "floor_s_checkpointed_per_value": checkpointed * sites / rate,
+            "floor_s_packed_configurations_dram": 0.5 * sites / dram}
 
 
-def huge(width: int, height: int, seed: int, threads: int | None) -> dict:
-    """One streamed realisation in a fresh interpreter: wall time, peak RSS, log10 D_y."""
+_DIGEST = (
+    "import hashlib\n"
+    "def digest(r):\n"
+    "    h = hashlib.sha256()\n"
+    "    for a in (r.row_log10_sum_dy2, r.row_log10_max_dy, r.row_cone, r.row_zero,\n"
+    "              r.row_positive, r.last_rows_dy):\n"
+    "        h.update(a.tobytes())\n"
+    "    h.update(repr((r.log10_Dy, r.log10_D, r.boundary_reaction, r.log2_scale)).encode())\n"
+    "    return h.hexdigest()[:16]\n"
+)
+
+
+def _env(src: str | None) -> dict | None:
+    """The environment of a fresh interpreter importing isostat from ``src`` (None: as this one)."""
+    if src is None:
+        return None
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.path.abspath(src)
+    return env
+
+
+def default_path_seconds(size: int, repeat: int, seed: int, src: str | None) -> list[float]:
+    """Seconds of ``repeat`` default-path realisations ``size x size`` in a fresh interpreter
+    importing isostat from ``src`` (after one warm-up)."""
+    code = ("import json, time\n"
+            "from isostat.lattice.exact import stream_realisation\n"
+            f"stream_realisation({size}, {size}, seed={seed})\n"
+            "out = []\n"
+            f"for _ in range({repeat}):\n"
+            "    t = time.perf_counter()\n"
+            f"    stream_realisation({size}, {size}, seed={seed})\n"
+            "    out.append(time.perf_counter() - t)\n"
+            "print(json.dumps(out))\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True, env=_env(src))
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def against_baseline(size: int, repeat: int, seed: int, baseline_src: str) -> dict:
+    """Default path of this code (A) and of the baseline (B), in turn, quiet and busy."""
+    import isostat.lattice.exact as exact
+
+    here = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(exact.__file__))))
+    threads = exact.stream_threads(size, size)
+    out = {"width": size, "height": size, "threads_new": threads}
+    for loaded in (False, True):
+        tag = "loaded" if loaded else "quiet"
+        a, b = [], []
+        with busy_core(loaded):
+            for _ in range(repeat):
+                a += default_path_seconds(size, 1, seed, here)
+                b += default_path_seconds(size, 1, seed, baseline_src)
+        ma, mb = statistics.median(a), statistics.median(b)
+        ratios = sorted(x / y for x, y in zip(a, b))
+        out[f"new_{tag}_median_s"] = ma
+        out[f"baseline_{tag}_median_s"] = mb
+        out[f"new_{tag}_msites_per_s_per_core"] = size * size / ma / 1e6 / threads
+        out[f"baseline_{tag}_msites_per_s_per_core"] = size * size / mb / 1e6
+        out[f"new_over_baseline_{tag}_paired_median"] = statistics.median(ratios)
+    return out
+
+
+def huge(width: int, height: int, seed: int, threads: int | None, src: str | None = None) -> dict:
+    """One streamed realisation in a fresh interpreter (isostat from ``src``): wall time,
+    peak RSS, the planned memory, the parts' seconds, log10 D_y and a digest of the outputs."""
     code = (
-        "import json, resource, time, sys\n"
+        "import json, os, resource, time, sys\n"
+        "from isostat.lattice import exact\n"
         "from isostat.lattice.exact import stream_plan, stream_realisation\n"
+        + _DIGEST +
         "stream_realisation(64, 64, seed=0)\n"
         f"plan = stream_plan({width}, {height}, threads={threads})\n"
+        "load = os.getloadavg()[0]\n"
         "t = time.perf_counter()\n"
+        "c = time.process_time()\n"
         f"r = stream_realisation({width}, {height}, seed={seed}, threads={threads})\n"
         "dt = time.perf_counter() - t\n"
+        "cpu = time.process_time() - c\n"
         "rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024\n"
         "print(json.dumps({'width': r.width, 'height': r.height, 'sites': r.width * r.height,\n"
-        "  'seconds': dt, 'peak_rss_bytes': rss, 'planned_bytes': plan.nbytes,\n"
+        "  'seconds': dt, 'cpu_seconds': cpu, 'peak_rss_bytes': rss,\n"
+        "  'planned_bytes': plan.nbytes, 'threads_used': getattr(plan, 'threads', 1),\n"
         "  'segments': plan.segments, 'segment_rows': plan.segment_rows,\n"
+        "  'parts': getattr(r, 'phase_seconds', None),\n"
         "  'log10_Dy': r.log10_Dy, 'log10_D': r.log10_D, 'log2_max_row_scale': r.log2_scale,\n"
-        "  'reaction_over_weight': r.boundary_reaction / r.total_weight}))\n"
+        "  'reaction_over_weight': r.boundary_reaction / r.total_weight,\n"
+        "  'digest': digest(r), 'load_at_start': load, 'load_at_end': os.getloadavg()[0]}))\n"
     )
     t = time.perf_counter()
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          check=True)
+                          check=True, env=_env(src))
     rec = json.loads(proc.stdout.strip().splitlines()[-1])
     rec["threads"] = threads
+    rec["src"] = src or "this"
     rec["wall_seconds_with_startup"] = time.perf_counter() - t
     return rec
 
@@ -251,8 +351,13 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--huge", action="store_true", help="also run part 4")
     ap.add_argument("--huge-only", action="store_true")
+    ap.add_argument("--huge-busy", action="store_true",
+                    help="part 4 also with one core kept busy")
     ap.add_argument("--huge-sizes", type=str, default="10000x10000,100000x100000,1000000x10000")
-    ap.add_argument("--huge-threads", type=int, default=2)
+    ap.add_argument("--huge-threads", type=int, default=None,
+                    help="threads of part 4 (default: none given, the default path)")
+    ap.add_argument("--baseline-src", default=None,
+                    help="src directory of the code to compare with (today's kernel)")
     args = ap.parse_args()
     print(f"# machine: {os.cpu_count()} cpus; python {sys.version.split()[0]}; "
           f"load average {os.getloadavg()[0]:.2f} at start")
@@ -260,6 +365,17 @@ def main() -> None:
         for size in (int(x) for x in args.sizes.split(",")):
             rep = args.repeat if size <= 5000 else max(1, args.repeat // 3)
             _print_throughput(throughput(size, rep, args.seed, size <= args.numpy_max))
+            if args.baseline_src:
+                c = against_baseline(size, rep, args.seed, args.baseline_src)
+                print(json.dumps(c, indent=1))
+                print(f"default path {size}x{size}, new vs baseline ({args.baseline_src}): quiet "
+                      f"{c['new_quiet_msites_per_s_per_core']:.1f} vs "
+                      f"{c['baseline_quiet_msites_per_s_per_core']:.1f} M sites/s/core "
+                      f"(paired time ratio {c['new_over_baseline_quiet_paired_median']:.3f}); "
+                      f"one core busy {c['new_loaded_msites_per_s_per_core']:.1f} vs "
+                      f"{c['baseline_loaded_msites_per_s_per_core']:.1f} "
+                      f"({c['new_over_baseline_loaded_paired_median']:.3f}); new uses "
+                      f"{c['threads_new']} thread(s)")
         b = breakdown(2000, args.repeat, args.seed)
         print(json.dumps(b, indent=1))
         print(f"breakdown 2000x2000: generation {b['generation_pass_ns_per_site']:.2f} ns/site "
@@ -267,24 +383,39 @@ def main() -> None:
               f"draws alone {b['splitmix64_draws_ns_per_site']:.2f}, bottom-up "
               f"{b['bottom_up_pass_ns_per_site']:.2f} ns/site "
               f"({b['bottom_up_ns_per_cone_site']:.2f} per cone site)")
-        f = bandwidth_floor(2000, args.repeat)
-        print(json.dumps(f, indent=1))
-        print(f"bandwidth floor 2000x2000: {f['floor_s_from_cache_copy'] * 1e3:.1f} ms to copy the "
-              f"{f['bytes_per_site']:.1f} B/site the engine moves (cache-resident rows, "
-              f"{f['ring_copy_gb_per_s']:.1f} GB/s); the packed configurations through memory: "
-              f"{f['floor_s_packed_configurations_dram'] * 1e3:.2f} ms "
-              f"(large-array copy {f['dram_copy_gb_per_s']:.1f} GB/s)")
+        for w, h, sample in ((2000, 2000, None), (100000, 100000, 2000)):
+            f = bandwidth_floor(w, h, args.repeat, sample)
+            print(json.dumps(f, indent=1))
+            print(f"bandwidth floor {w}x{h}: rows of {w} copied at {f['row_copy_gb_per_s']:.1f} "
+                  f"GB/s: {f['floor_s_full_storage_row_scaled']:.3g} s for the "
+                  f"{f['bytes_per_site_full_storage_row_scaled']:.0f} B/site of one pass and a "
+                  f"row-scaled bottom-up pass, {f['floor_s_checkpointed_per_value']:.3g} s for "
+                  f"the {f['bytes_per_site_checkpointed_per_value']:.0f} B/site of the "
+                  f"checkpointed per-value engine; the packed configurations through memory "
+                  f"{f['floor_s_packed_configurations_dram']:.3g} s (large-array copy "
+                  f"{f['dram_copy_gb_per_s']:.1f} GB/s)")
         print(f"# load average {os.getloadavg()[0]:.2f} at the end of parts 1-3")
     if args.huge or args.huge_only:
         for spec in args.huge_sizes.split(","):
             w, h = (int(x) for x in spec.split("x"))
-            rec = huge(w, h, args.seed, args.huge_threads)
-            print(json.dumps(rec, indent=1))
-            print(f"huge {w}x{h} ({rec['sites']:.3g} sites, threads={rec['threads']}): "
-                  f"{rec['seconds']:.1f} s, peak RSS {rec['peak_rss_bytes'] / 2**30:.2f} GiB "
-                  f"(planned {rec['planned_bytes'] / 2**30:.2f} GiB, {rec['segments']} segments "
-                  f"of {rec['segment_rows']} rows), log10 D_y = {rec['log10_Dy']:.2f}; "
-                  f"load average {os.getloadavg()[0]:.2f}")
+            for src in (None, args.baseline_src) if args.baseline_src else (None,):
+                for loaded in (False, True) if args.huge_busy else (False,):
+                    with busy_core(loaded):
+                        rec = huge(w, h, args.seed, args.huge_threads, src)
+                    rec["one_core_busy"] = loaded
+                    print(json.dumps(rec, indent=1))
+                    parts = rec.get("parts") or {}
+                    part = ", ".join(f"{k[:-6]} {v:.1f} s" for k, v in parts.items()
+                                     if k.endswith("_wall_s"))
+                    print(f"huge {w}x{h} ({rec['sites']:.3g} sites, {rec['src']} code, threads "
+                          f"{rec['threads_used']}{', one core busy' if loaded else ''}): "
+                          f"{rec['seconds']:.1f} s wall ({rec['cpu_seconds']:.1f} s CPU"
+                          f"{'; ' + part if part else ''}), peak RSS "
+                          f"{rec['peak_rss_bytes'] / 2**30:.2f} GiB (planned "
+                          f"{rec['planned_bytes'] / 2**30:.2f} GiB, {rec['segments']} segments "
+                          f"of {rec['segment_rows']} rows), log10 D_y = {rec['log10_Dy']:.2f}, "
+                          f"digest {rec['digest']}; load average {rec['load_at_start']:.2f} at "
+                          f"start, {rec['load_at_end']:.2f} at the end")
 
 
 if __name__ == "__main__":

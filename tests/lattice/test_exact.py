@@ -253,6 +253,46 @@ def test_two_threads_column_halves_and_cone_windows_give_the_same_bits(case, mon
                                                              per_value)
 
 
+_CONE_CASES = [
+    dict(width=1500, height=700, seed=11, hist_heights=[100, 690]),
+    dict(width=999, height=1200, seed=12, weight_disorder=0.2, hist_heights=[1100]),
+    dict(width=3000, height=500, seed=13, rescale_log2=30),
+    dict(width=400, height=900, seed=14, perturbation=BoundaryShift(397, 0), rescale_log2=20),
+]
+
+
+def _narrow_cone(layout_fn, margin):
+    def narrowed(*args):
+        out = layout_fn(*args)
+        for blk in out:
+            if not blk["full"]:
+                blk["L"], blk["R"] = blk["left"] - margin, blk["right"] + margin
+        return out
+    return narrowed
+
+
+@pytest.mark.parametrize("case", _CONE_CASES)
+def test_cone_first_top_down_pass_gives_the_same_bits(case, monkeypatch):
+    """The cone first (both threads on the columns the bottom-up pass needs, the rest of
+    every row later on the second thread, from saved strips): the previous engine's
+    numbers, every bit (the boundary reaction included); and the check can fail: cone
+    windows that keep less than the visited runs change the numbers."""
+    from isostat.lattice import exact
+
+    monkeypatch.setattr(exact, "WINDOW_MIN_WIDTH", 8)
+    monkeypatch.setattr(exact, "BLOCK_ROWS", 8)
+    monkeypatch.setattr(exact, "CONE_FIRST", True)
+    ref = stream_realisation(**case, engine="previous")
+    for checkpoint_rows in (40, 97):
+        for per_value in (False, True):
+            new = stream_realisation(**case, checkpoint_rows=checkpoint_rows, threads=2,
+                                     per_value=per_value)
+            assert _stream_differences(ref, new) == [], (checkpoint_rows, per_value)
+    monkeypatch.setattr(exact, "_cone_layout", _narrow_cone(exact._cone_layout, -20))
+    bad = stream_realisation(**case, checkpoint_rows=40, threads=2)
+    assert _stream_differences(ref, bad) != []
+
+
 def test_default_threads_are_two_only_for_large_realisations(monkeypatch):
     from isostat.lattice import exact
 

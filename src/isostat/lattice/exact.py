@@ -28,8 +28,11 @@ from __future__ import annotations
 
 import math
 import os
+import queue
+import sys
+import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future
 from dataclasses import dataclass
 
 import numpy as np
@@ -541,6 +544,238 @@ def _generate_top_down(W, segs, keys, thr, weight, weight_disorder, buffer0, bar
     return checkpoints, float(_kernels.boundary_reaction(0.0, W, cur))
 
 
+class _Worker:
+    """A second thread running submitted tasks first and, when none is waiting, the steps
+    of a background job (the outside pass of :func:`_generate_cone_first`)."""
+
+    def __init__(self) -> None:
+        self._tasks: queue.Queue = queue.Queue()
+        self._filler = None
+        self._filler_done = threading.Event()
+        self._filler_done.set()
+        self._thread = threading.Thread(target=self._loop, name="isostat-stream", daemon=True)
+        self._thread.start()
+
+    def _loop(self) -> None:
+        while True:
+            try:
+                task = self._tasks.get_nowait()
+            except queue.Empty:
+                step = self._filler
+                if step is not None:
+                    try:
+                        more = step()
+                    except BaseException:       # noqa: BLE001 - handed to drain()
+                        more = False
+                        self._filler_error = sys.exc_info()[1]
+                    if not more:
+                        self._filler = None
+                        self._filler_done.set()
+                    continue
+                task = self._tasks.get()
+            if task is None:
+                return
+            fn, args, fut = task
+            try:
+                fut.set_result(fn(*args))
+            except BaseException as exc:         # noqa: BLE001 - re-raised by result()
+                fut.set_exception(exc)
+
+    def submit(self, fn, *args) -> Future:
+        fut: Future = Future()
+        self._tasks.put((fn, args, fut))
+        return fut
+
+    def set_filler(self, step) -> None:
+        """``step()`` runs whenever no task waits, until it returns False."""
+        self._filler_error = None
+        self._filler_done.clear()
+        self._filler = step
+        self._tasks.put((lambda: None, (), Future()))     # wake the thread
+
+    def drain(self) -> None:
+        """Wait until the background job is done (re-raising its error)."""
+        self._filler_done.wait()
+        if getattr(self, "_filler_error", None) is not None:
+            raise self._filler_error
+
+    def shutdown(self) -> None:
+        self._filler = None
+        self._tasks.put(None)
+        self._thread.join()
+
+
+#: Generate the cone first on two threads (True), never (False) or where it is estimated to
+#: pay (None, :func:`_cone_first_pays`); the numbers are the same either way.
+CONE_FIRST = None
+#: Relative cost of one bottom-up site against one generated site (measured at 10^5 x 10^5:
+#: ~8 against ~3.5 ns; only the ratio is used, to choose the top-down pass's layout).
+BOTTOM_UP_OVER_GENERATION = 2.3
+
+
+def _blocks(segs: list) -> list[tuple[int, int, int]]:
+    """``(segment, top, bottom)`` rows top-down: every segment in near-equal blocks of at most
+    :data:`BLOCK_ROWS` rows (equal blocks keep the cone windows' margins small)."""
+    out = []
+    for j in range(len(segs) - 1, -1, -1):
+        b, t = segs[j]
+        n_rows = t - b + 1
+        nb = -(-n_rows // BLOCK_ROWS)
+        top = t
+        for k in range(nb):
+            rows = n_rows // nb + (1 if k < n_rows % nb else 0)
+            out.append((j, top, top - rows + 1))
+            top -= rows
+    return out
+
+
+def _cone_layout(W: int, blocks: list, ai: int, ar: int) -> list[dict]:
+    """Per block (top-down): its rows, margin ``m``, whether it is generated whole (``full``)
+    and else the columns ``[ai + L, ai + R)`` (unwrapped) the cone pass keeps: the visited
+    run of its top row and ``E`` columns each side, ``E`` growing upwards fast enough that
+    every block's windows lie inside what the block above kept (the cone narrows downwards
+    as fast as wrong values spread in from a window's edges, so a fixed margin would not do).
+    """
+    out = []
+    for j, top, bot in blocks:
+        h = top - ar
+        if h >= W - 1:
+            left, right = 0, W                  # placeholder: whole rows
+        elif h < 0:
+            left, right = -1, 1                 # below the apex: the apex's own run
+        else:
+            left = -((h + 2) // 2)
+            right = left + min(h + 2, W)
+        out.append({"segment": j, "top": top, "bot": bot, "rows": top - bot + 1,
+                    "m": (top - bot + 1) // 2 + 4, "left": left, "right": right,
+                    "whole": h >= W - 1})
+    # E from the lowest block up: E_i >= E_(i-1) + m_(i-1) - (how far the run narrowed)
+    E = 16
+    full = False
+    for k in range(len(out) - 1, -1, -1):
+        blk = out[k]
+        if k < len(out) - 1:
+            below = out[k + 1]
+            shrink = min(below["left"] - blk["left"], blk["right"] - below["right"])
+            E = E + max(4, below["m"] - shrink + 2)
+        blk["E"] = E
+        blk["L"] = blk["left"] - E
+        blk["R"] = blk["right"] + E
+        full = full or blk["whole"] or (blk["R"] - blk["L"]) + 2 * blk["m"] + 16 >= W
+        blk["full"] = full
+    return out
+
+
+def _cone_first_pays(W: int, H: int, layout: list, cone_sites: float) -> bool:
+    """Whether generating the cone first (both threads) and the rest during the bottom-up
+    pass (the second thread) is estimated faster than both threads on every row."""
+    g, d = 1.0, BOTTOM_UP_OVER_GENERATION
+    cone_work = sum(b["rows"] * (W if b["full"] else b["R"] - b["L"] + 4 * b["m"])
+                    for b in layout)
+    outside = sum(b["rows"] * (W - (b["R"] - b["L"]) + 2 * b["m"])
+                  for b in layout if not b["full"])
+    plain = 0.5 * g * W * H + max(d * cone_sites, g * cone_sites)
+    first = 0.5 * g * cone_work + max(d * cone_sites, g * cone_sites + g * outside)
+    return first < plain
+
+
+def _generate_cone_first(W, segs, layout, keys, thr, weight, weight_disorder, ai, bar,
+                         worker, timer):
+    """Pass 1 on two threads, the cone first: each block of rows is generated by both
+    threads on halves of the columns the bottom-up pass needs (the cone and its margins,
+    ``_cone_layout``; whole rows where the cone spans them), which is all the checkpoints
+    must hold; the rest of every row, needed only for the boundary reaction, is generated
+    later by the second thread between its regenerations (``outside_step``), from strips of
+    the cone's state saved at every block.  Returns the checkpoints (the lowest segment's
+    too: it is regenerated like the others), the outside pass's step function and a function
+    giving the boundary reaction once it is done."""
+    key_c, key_w = keys[0], keys[2]
+    no_pack = np.zeros((0, (W + 3) // 4), dtype=np.uint8)
+    checkpoints = {}
+    cur = np.zeros((4, W + 2))
+    nxt = np.zeros((4, W + 2))
+    ost = np.zeros((4, W + 2))          # the outside pass's own state
+    strips = {}                          # block index -> [(columns, values), ...]
+    t0 = time.perf_counter()
+    cpu = 0.0
+    seg_of_prev = None
+    first_cone = next((k for k, b in enumerate(layout) if not b["full"]), None)
+    for k, blk in enumerate(layout):
+        j, top, bot, m = blk["segment"], blk["top"], blk["bot"], blk["m"]
+        if j != seg_of_prev:
+            checkpoints[j] = cur.copy()
+            seg_of_prev = j
+        if k == first_cone:
+            ost[:] = cur                 # the outside pass starts from whole rows
+        if blk["full"]:
+            split = W // 2
+            halves = ((0, split), (split, W))
+        else:
+            a, b = ai + blk["L"], ai + blk["R"]
+            split = (a + b) // 2
+            halves = ((a, split), (split, b))
+
+        def half(q, top=top, bot=bot, m=m):
+            c = time.thread_time()
+            qa, qb = q
+            _kernels.stream_generate_window(W, top, bot, qa - m, qb - qa + 2 * m, key_c, key_w,
+                                            thr, weight, weight_disorder, cur, nxt, qa, qb,
+                                            no_pack, 0, 0, 0)
+            return time.thread_time() - c
+
+        other = worker.submit(half, halves[1])
+        cpu += half(halves[0])
+        cpu += other.result()
+        # the exit state: whole rows after a full block, else valid on the kept columns
+        # (the rest is stale and never read: the next block's windows lie inside them)
+        cur, nxt = nxt, cur
+        for row in (2, 3):                  # LL, LR: the periodic ghosts the serial kernel reads
+            cur[row, 0] = cur[row, W]
+            cur[row, W + 1] = cur[row, 1]
+        if k + 1 < len(layout) and not layout[k + 1]["full"] and not blk["full"]:
+            nb_ = layout[k + 1]
+            mm = nb_["m"]
+            pieces = []
+            for lo, hi in ((ai + nb_["R"] - mm, ai + blk["R"]),
+                           (ai + blk["L"], ai + nb_["L"] + mm)):
+                cols = (np.arange(lo, hi) % W) + 1
+                pieces.append((cols, cur[:4, cols].copy()))
+            strips[k + 1] = pieces
+        bar.update(top - bot + 1)
+    _add_time(timer, "top_down", t0, cpu)
+
+    order = [k for k, b in enumerate(layout) if not b["full"]]
+    pos = [0]
+
+    def outside_step() -> bool:
+        if pos[0] >= len(order):
+            return False
+        c = time.thread_time()
+        t1 = time.perf_counter()
+        k = order[pos[0]]
+        blk = layout[k]
+        for cols, vals in strips.pop(k, ()):
+            ost[:, cols] = vals
+        m = blk["m"]
+        a, b = ai + blk["R"], ai + blk["L"] + W
+        _kernels.stream_generate_window(W, blk["top"], blk["bot"], a - m, b - a + 2 * m, key_c,
+                                        key_w, thr, weight, weight_disorder, ost, ost, a, b,
+                                        no_pack, 0, 0, 0)
+        pos[0] += 1
+        _add_time(timer, "outside", t1, time.thread_time() - c)
+        return pos[0] < len(order)
+
+    def reaction() -> float:
+        final = ost.copy() if order else cur
+        if order:
+            last = layout[order[-1]]
+            cols = (np.arange(ai + last["L"], ai + last["R"]) % W) + 1
+            final[:, cols] = cur[:, cols]
+        return float(_kernels.boundary_reaction(0.0, W, final))
+
+    return checkpoints, outside_step, reaction
+
+
 def _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs, rescale_log2,
                 rows, edges0, bins_per_decade, outputs, plan: StreamPlan, progress: bool,
                 per_value: bool = False, timer: dict | None = None) -> float:
@@ -560,21 +795,46 @@ def _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs,
     K = plan.segment_rows
     segs = _segments(H, K)
     nbytes_row = (W + 3) // 4
+    ai, ar = kargs[1], kargs[2]
     buffers = [np.zeros((K, nbytes_row), dtype=np.uint8) for _ in range(plan.buffers)]
+    layout = None
+    if (plan.threads > 1 and len(segs) > 1
+            and W >= max(WINDOW_MIN_WIDTH, 4 * (BLOCK_ROWS // 2 + 4) + 8)):
+        layout = _cone_layout(W, _blocks(segs), ai, ar)
+        h = np.arange(N_BOUNDARY_ROWS, H) - ar
+        cone_sites = float(np.where(h < 0, 0, np.minimum(h + 2, W)).sum())
+        choice = CONE_FIRST if CONE_FIRST is not None else _cone_first_pays(W, H, layout,
+                                                                           cone_sites)
+        if not choice:
+            layout = None
     total_rows = 2 * (H - N_BOUNDARY_ROWS) + sum(t - b + 1 for b, t in segs[1:])
+    if layout is not None:
+        total_rows += segs[0][1] - segs[0][0] + 1          # the lowest segment regenerated too
     bar = Progress(total_rows, "rows", enabled=progress)
-    pool = ThreadPoolExecutor(max_workers=1) if plan.threads > 1 else None
+    worker = _Worker() if plan.threads > 1 else None
     try:
         with bar:
-            checkpoints, reaction = _generate_top_down(W, segs, keys, thr, weight,
-                                                       weight_disorder, buffers[0], bar, pool,
-                                                       plan.threads, timer)
+            if layout is None:
+                checkpoints, reaction = _generate_top_down(W, segs, keys, thr, weight,
+                                                           weight_disorder, buffers[0], bar,
+                                                           worker, plan.threads, timer)
+            else:
+                checkpoints, outside_step, reaction_of = _generate_cone_first(
+                    W, segs, layout, keys, thr, weight, weight_disorder, ai, bar, worker,
+                    timer)
+                worker.set_filler(outside_step)
             _propagate_bottom_up(W, H, segs, checkpoints, keys, thr, weight, weight_disorder,
                                  perturbation, kargs, rescale_log2, rows, edges0,
-                                 bins_per_decade, outputs, buffers, bar, pool, per_value, timer)
+                                 bins_per_decade, outputs, buffers, bar, worker, per_value,
+                                 timer)
+            if layout is not None:
+                t0 = time.perf_counter()
+                worker.drain()
+                timer["outside_wait_wall_s"] = time.perf_counter() - t0
+                reaction = reaction_of()
     finally:
-        if pool is not None:
-            pool.shutdown()
+        if worker is not None:
+            worker.shutdown()
     return reaction
 
 
@@ -618,8 +878,8 @@ def _propagate_bottom_up(W, H, segs, checkpoints, keys, thr, weight, weight_diso
             pass                        # the whole segment lies below the apex: no code is read
         elif n < W - 2 * CONE_MARGIN:
             # the cone's columns only (the window's wrong edge values stay outside every run)
-            c0 = start - CONE_MARGIN
-            _kernels.stream_generate_window(W, t, b, c0, n, key_c, key_w, thr, weight,
+            w0 = start - CONE_MARGIN
+            _kernels.stream_generate_window(W, t, b, w0, n, key_c, key_w, thr, weight,
                                             weight_disorder, ck, no_state, 0, 0, buf, b,
                                             start & ~3, start + n_visit)
         else:
@@ -645,10 +905,12 @@ def _propagate_bottom_up(W, H, segs, checkpoints, keys, thr, weight, weight_diso
 
     if len(buffers) == 1:
         for j in range(len(segs)):
-            if j > 0:
+            if j in checkpoints:
                 regenerate(j, buffers[0])
             displace(j, buffers[0])
         return
+    if 0 in checkpoints:
+        regenerate(0, buffers[0])       # the cone-first pass kept no configurations
     pending = None
     for j in range(len(segs)):
         buf = buffers[j % 2]
