@@ -352,7 +352,7 @@ def main() -> None:
     ap.add_argument("--huge", action="store_true", help="also run part 4")
     ap.add_argument("--huge-only", action="store_true")
     ap.add_argument("--huge-busy", action="store_true",
-                    help="part 4 also with one core kept busy")
+                    help="part 4 also with one core kept busy (this code, not the baseline)")
     ap.add_argument("--huge-sizes", type=str, default="10000x10000,100000x100000,1000000x10000")
     ap.add_argument("--huge-threads", type=int, default=None,
                     help="threads of part 4 (default: none given, the default path)")
@@ -399,13 +399,14 @@ def main() -> None:
         for spec in args.huge_sizes.split(","):
             w, h = (int(x) for x in spec.split("x"))
             for src in (None, args.baseline_src) if args.baseline_src else (None,):
-                for loaded in (False, True) if args.huge_busy else (False,):
+                # one core busy: the new code only (its default path uses both cores)
+                for loaded in (False, True) if args.huge_busy and src is None else (False,):
                     with busy_core(loaded):
                         rec = huge(w, h, args.seed, args.huge_threads, src)
                     rec["one_core_busy"] = loaded
                     print(json.dumps(rec, indent=1))
                     parts = rec.get("parts") or {}
-                    part = ", ".join(f"{k[:-6]} {v:.1f} s" for k, v in parts.items()
+                    part = ", ".join(f"{k[:-7]} {v:.1f} s" for k, v in parts.items()
                                      if k.endswith("_wall_s"))
                     print(f"huge {w}x{h} ({rec['sites']:.3g} sites, {rec['src']} code, threads "
                           f"{rec['threads_used']}{', one core busy' if loaded else ''}): "

@@ -133,3 +133,33 @@ def test_the_estimate_is_near_a_measured_run():
     assert code == 0, err
     est = lattice.instability.estimated_resources(300, 300, 4).seconds
     assert est / 10 < max(seconds, 0.05) < 10 * est + 1.0
+
+
+@pytest.mark.parametrize("command", ["distribution", "susceptibility"])
+def test_streaming_commands_count_one_layout_per_worker_and_refuse_what_will_not_fit(
+        command, monkeypatch):
+    """O_v = 0 runs stream realisations: the estimate is the streamed layout
+    (``stream_plan``) of every sample held at once (one per worker) plus, for
+    ``distribution``, its histograms; a run that will not fit is refused before any work."""
+    argv = [command, "--width", "100000", "--height", "100000", "--samples", "4"]
+    if command == "distribution":
+        argv += ["--heights", "10,1000"]
+    parser = build_parser()
+
+    def estimate(extra):
+        args = parser.parse_args(argv + extra)
+        (point,) = _sweep.grid(_sweep.sweep_axes(args))
+        for key, value in point.items():
+            setattr(args, key, value)
+        return args.estimate(args)[0]
+
+    one, two = estimate(["--workers", "1"]), estimate(["--workers", "2"])
+    assert one.bytes >= lattice.stream_plan(100000, 100000).nbytes
+    assert 1.9 < two.bytes / one.bytes < 2.01
+    if command == "distribution":
+        many = estimate(["--heights", ",".join(str(h) for h in range(1, 1001)), "--workers", "1"])
+        nbins = (0.03 * 100000 + 20) * 4
+        assert many.bytes - one.bytes > 998 * 16 * nbins
+    monkeypatch.setattr(_common, "available_memory", lambda: 1.5 * one.bytes)
+    code, _, err = run_cli(argv + ["--workers", "2", "--json"])
+    assert code == 2 and "more memory than" in err and "--width" in err

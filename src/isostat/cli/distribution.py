@@ -9,8 +9,9 @@ from isostat import ensemble, lattice, plot
 from isostat._validate import check_probability
 from isostat.cli import _dim3
 from isostat.cli._common import (add_ensemble_arguments, add_plot_argument, check_outputs,
-                                 concurrent_samples, emit_json, ensemble_options, float_list, int_at_least, int_list,
-                                 nonnegative_int, null_reason, positive_int, sweep_of, warn)
+                                 concurrent_samples, emit_json, ensemble_options, float_list,
+                                 int_at_least, int_list, nonnegative_int, null_reason,
+                                 positive_int, sweep_of, warn)
 
 #: Below this many realisations the s.e.m. of log10 delta_M(h) (and its growth
 #: rate) rests on too few values to mean much.

@@ -15,8 +15,13 @@ solve, bottom-up, with no iteration and no round-off beyond float64's own
   so that heights far beyond float64's range work; returns logarithms and per-height
   statistics.  Large lattices keep only row checkpoints of the top-down state
   (every ~sqrt(128 H) rows) and regenerate each segment for the bottom-up pass
-  (the draws are counter based, so the network is the same): memory
-  O(W sqrt(H)) (:func:`stream_plan`), about 1.5-2x the generation work.
+  (the draws are counter based, so the network is the same), on the cone's columns only:
+  memory O(W sqrt(H)) (:func:`stream_plan`), about 1.5x the generation work at W = H.
+  Realisations of at least :data:`AUTO_THREADS_MIN_SITES` sites run on two threads by
+  default (:func:`stream_threads`): the top-down pass in column halves, the cone first and
+  the rest of the rows later on the second thread, which also regenerates the segments
+  while the first propagates (see "Ten billion sites" in :mod:`isostat.lattice._kernels`).
+  The result is the same, bit for bit, for any thread count and layout.
 
 References
 ----------
@@ -424,9 +429,12 @@ def stream_plan(width: int, height: int, *, checkpoint_rows: int | None = None,
     rings = 8 * (7 + 6) * (W + 2) * buffers + 3 * (W + 8) * buffers + 32 * W
     rings += 8 * 12 * (W + 2)       # per-value exponents: EX, EY rings and the kernel's rows
     if n_threads > 1:
-        # two column windows of the top-down pass (7 rows each, half the width plus margins)
-        # and the second copy of the shared state
-        rings += 8 * 7 * (W + 2 * BLOCK_ROWS + 8) + 8 * 4 * (W + 2)
+        # two column windows of the top-down pass (7 rows each, half the width plus margins),
+        # the second copy of the shared state and the outside pass's, and the strips the
+        # cone-first pass saves for it (two per block: 4 rows of values and their columns)
+        rings += 8 * 7 * (W + 2 * BLOCK_ROWS + 8) + 2 * 8 * 4 * (W + 2)
+        blocks = free // BLOCK_ROWS + segments + 1
+        rings += blocks * 2 * (4 * 8 + 8) * (BLOCK_ROWS + 32)
     nbytes = ((segments - 1) * 32 * (W + 2) + buffers * K * nbytes_row + rings
               + per_row_outputs)
     return StreamPlan(W, H, K, segments, buffers, int(nbytes), n_threads)
