@@ -281,6 +281,7 @@ def test_cone_first_top_down_pass_gives_the_same_bits(case, monkeypatch):
 
     monkeypatch.setattr(exact, "WINDOW_MIN_WIDTH", 8)
     monkeypatch.setattr(exact, "BLOCK_ROWS", 8)
+    monkeypatch.setattr(exact, "OUTSIDE_STEP_ROWS", 3)        # blocks in several steps
     monkeypatch.setattr(exact, "CONE_FIRST", True)
     ref = stream_realisation(**case, engine="previous")
     for checkpoint_rows in (40, 97):

@@ -613,6 +613,8 @@ class _Worker:
         self._thread.join()
 
 
+#: Rows of one step of the cone-first pass's outside part (see :func:`_generate_cone_first`).
+OUTSIDE_STEP_ROWS = 64
 #: Generate the cone first on two threads (True), never (False) or where it is estimated to
 #: pay (None, :func:`_cone_first_pays`); the numbers are the same either way.
 CONE_FIRST = None
@@ -752,31 +754,44 @@ def _generate_cone_first(W, segs, layout, keys, thr, weight, weight_disorder, ai
         bar.update(top - bot + 1)
     _add_time(timer, "top_down", t0, cpu)
 
-    order = [k for k, b in enumerate(layout) if not b["full"]]
+    # The outside pass in steps of at most OUTSIDE_STEP_ROWS rows (a regeneration the first
+    # thread waits for starts after the current step: keep the steps short).  Within a block
+    # every step writes back its whole window: the values near the window's edges are wrong
+    # but spread inwards no faster than in one call over the block, so the block's kept
+    # columns (everything but the cone's) come out the same.
+    steps = []
+    for k, blk in enumerate(layout):
+        if blk["full"]:
+            continue
+        top = blk["top"]
+        while top >= blk["bot"]:
+            bot = max(blk["bot"], top - OUTSIDE_STEP_ROWS + 1)
+            steps.append((k, top, bot, top == blk["top"]))
+            top = bot - 1
     pos = [0]
 
     def outside_step() -> bool:
-        if pos[0] >= len(order):
+        if pos[0] >= len(steps):
             return False
         c = time.thread_time()
         t1 = time.perf_counter()
-        k = order[pos[0]]
+        k, top, bot, first = steps[pos[0]]
         blk = layout[k]
-        for cols, vals in strips.pop(k, ()):
-            ost[:, cols] = vals
+        if first:
+            for cols, vals in strips.pop(k, ()):
+                ost[:, cols] = vals
         m = blk["m"]
-        a, b = ai + blk["R"], ai + blk["L"] + W
-        _kernels.stream_generate_window(W, blk["top"], blk["bot"], a - m, b - a + 2 * m, key_c,
-                                        key_w, thr, weight, weight_disorder, ost, ost, a, b,
-                                        no_pack, 0, 0, 0)
+        a, b = ai + blk["R"] - m, ai + blk["L"] + W + m
+        _kernels.stream_generate_window(W, top, bot, a, b - a, key_c, key_w, thr, weight,
+                                        weight_disorder, ost, ost, a, b, no_pack, 0, 0, 0)
         pos[0] += 1
         _add_time(timer, "outside", t1, time.thread_time() - c)
-        return pos[0] < len(order)
+        return pos[0] < len(steps)
 
     def reaction() -> float:
-        final = ost.copy() if order else cur
-        if order:
-            last = layout[order[-1]]
+        final = ost.copy() if steps else cur
+        if steps:
+            last = layout[steps[-1][0]]
             cols = (np.arange(ai + last["L"], ai + last["R"]) % W) + 1
             final[:, cols] = cur[:, cols]
         return float(_kernels.boundary_reaction(0.0, W, final))
