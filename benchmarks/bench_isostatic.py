@@ -302,7 +302,12 @@ def huge(width: int, height: int, seed: int, threads: int | None, src: str | Non
         f"r = stream_realisation({width}, {height}, seed={seed}, threads={threads})\n"
         "dt = time.perf_counter() - t\n"
         "cpu = time.process_time() - c\n"
-        "rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024\n"
+        # VmHWM: this process's own peak (ru_maxrss also counts the parent's pages at fork)
+        "try:\n"
+        "    rss = [int(x.split()[1]) * 1024 for x in open('/proc/self/status')\n"
+        "           if x.startswith('VmHWM')][0]\n"
+        "except (OSError, IndexError):\n"
+        "    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024\n"
         "print(json.dumps({'width': r.width, 'height': r.height, 'sites': r.width * r.height,\n"
         "  'seconds': dt, 'cpu_seconds': cpu, 'peak_rss_bytes': rss,\n"
         "  'planned_bytes': plan.nbytes, 'threads_used': getattr(plan, 'threads', 1),\n"

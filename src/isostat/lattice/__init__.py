@@ -37,7 +37,7 @@ _API = {
                   "check_study_memory", "crossover_ensembles", "summarise_ensembles"],
     "exact": ["DisplacementField", "StreamResult", "HeightHistograms", "displacements",
               "stream_realisation", "histogram_edges", "perturbation_apex", "StreamPlan",
-              "stream_plan"],
+              "stream_plan", "stream_threads"],
     "geometry": ["Lattice", "lower_neighbours"],
     "instability": ["CriticalOverload", "Cascade", "ElasticRearrangement", "InstabilityTask",
                     "critical_overload", "rearrangement_cascade", "elastic_rearrangement",

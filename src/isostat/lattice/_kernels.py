@@ -142,10 +142,35 @@ Three changes, none of which changes a number:
   of rows or segment, not numba's thread pool (which spins between rows and stalled badly with
   a core busy, see below).
 
-Measured after, 10^5 x 10^5, default path: {NEW_1E5}
+Measured after, 10^5 x 10^5, default path: every output the same, bit for bit, as
+before (digest of all outputs ``edff6163e05993d7``, log10 D_y = 3184.49, seed 0), peak RSS
+0.42 GiB (0.34 GiB before: the two threads' windows, the second buffer and the strips; planned
+0.29 GiB).  Timed only on the shared machine (``benchmarks/bench_isostatic.py --huge``, under
+``nice``, load average 11-14, so wall times say little):
+
+=======================================  ===========  ===========  =========================
+run                                      wall s       CPU s        CPU s of the parts
+=======================================  ===========  ===========  =========================
+one thread, before (main at 6ad5b56)     290; 355     108; 142     --
+two threads, the cone first              489; 308     101; 115     top-down 19.2; 21.7,
+                                                                   bottom-up 40.6; 46.1,
+                                                                   regeneration 23.4; 25.6,
+                                                                   rest of the rows 17.5; 21.2
+two threads, one more core kept busy     448          119          (load 12-14)
+=======================================  ===========  ===========  =========================
+
+The critical path is the top-down cone pass on both threads and then the bottom-up pass on
+the first, while the second's regenerations and rest of the rows (41-47 CPU s) keep pace:
+from the CPU seconds, 19.2 / 2 + 40.6 = 50 s (21.7 / 2 + 46.1 = 57 s at load 14) on two free
+cores, against the 60 s target -- an estimate from loaded CPU times, not a quiet measurement.
+
+10^6 x 10^4 (W >> H: both threads on whole rows, the cone-first estimate does not pay; the
+segments regenerated on the cone only): 143 s wall, 63.7 s CPU (top-down 60.8 CPU s on rows
+of 8 MB, out of the caches: ~6 ns per site) against 243 s, 98.0 s CPU before (the regeneration
+of whole rows gone), same digest; with one core busy 212 s.  Same load.
 
 Not done: the bottom-up pass stays on one thread, and at 10^5 x 10^5 it is the critical
-path (the per-value path at ~{NS_BU} ns per cone site there, its rows out of L2).  Splitting
+path (the per-value path at ~8-9 ns per cone site there, its rows out of L2).  Splitting
 it across the width needs the row statistics (sums in chunk order, the row scale) of whole
 rows at every row; a speculative scheme (each thread's chunk sums in the row scale of the
 block's start, redone where a rescale intervened) is the next step.  10^6 x 10^6 with these

@@ -60,7 +60,8 @@ STREAM_ENGINES = ("segmented", "previous")
 __all__ = [
     "DisplacementField", "StreamResult", "HeightHistograms",
     "DISPLACEMENT_METHODS", "STREAM_ENGINES", "displacements", "stream_realisation",
-    "histogram_edges", "perturbation_apex", "StreamPlan", "stream_plan", "FULL_STORAGE_BYTES",
+    "histogram_edges", "perturbation_apex", "StreamPlan", "stream_plan", "stream_threads",
+    "FULL_STORAGE_BYTES",
 ]
 
 LOG10_2 = math.log10(2.0)
