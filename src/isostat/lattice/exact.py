@@ -15,8 +15,13 @@ solve, bottom-up, with no iteration and no round-off beyond float64's own
   so that heights far beyond float64's range work; returns logarithms and per-height
   statistics.  Large lattices keep only row checkpoints of the top-down state
   (every ~sqrt(128 H) rows) and regenerate each segment for the bottom-up pass
-  (the draws are counter based, so the network is the same): memory
-  O(W sqrt(H)) (:func:`stream_plan`), about 1.5-2x the generation work.
+  (the draws are counter based, so the network is the same), on the cone's columns only:
+  memory O(W sqrt(H)) (:func:`stream_plan`), about 1.5x the generation work at W = H.
+  Realisations of at least :data:`AUTO_THREADS_MIN_SITES` sites run on two threads by
+  default (:func:`stream_threads`): the top-down pass in column halves, the cone first and
+  the rest of the rows later on the second thread, which also regenerates the segments
+  while the first propagates (see "Ten billion sites" in :mod:`isostat.lattice._kernels`).
+  The result is the same, bit for bit, for any thread count and layout.
 
 References
 ----------
@@ -27,8 +32,12 @@ model §4–5.
 from __future__ import annotations
 
 import math
+import os
+import queue
+import sys
+import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,7 +60,8 @@ STREAM_ENGINES = ("segmented", "previous")
 __all__ = [
     "DisplacementField", "StreamResult", "HeightHistograms",
     "DISPLACEMENT_METHODS", "STREAM_ENGINES", "displacements", "stream_realisation",
-    "histogram_edges", "perturbation_apex", "StreamPlan", "stream_plan", "FULL_STORAGE_BYTES",
+    "histogram_edges", "perturbation_apex", "StreamPlan", "stream_plan", "stream_threads",
+    "FULL_STORAGE_BYTES",
 ]
 
 LOG10_2 = math.log10(2.0)
@@ -232,6 +242,9 @@ class StreamResult:
     last_rows_dy : ndarray, shape (2, W)
         True ``δy`` of the two top rows where representable (``inf`` otherwise).
     seconds : float
+    phase_seconds : dict or None
+        Wall and CPU seconds of the parts of the segmented engine (``top_down``,
+        ``regenerate``, ``bottom_up``: ``*_wall_s``, ``*_cpu_s``; CPU summed over threads).
     """
 
     width: int
@@ -249,6 +262,7 @@ class StreamResult:
     log2_scale: int
     last_rows_dy: np.ndarray
     seconds: float
+    phase_seconds: dict | None = None
 
     @property
     def Dy(self) -> float:
@@ -319,6 +333,46 @@ def _stream_outputs(H: int, W: int, n_hist: int, nb: int) -> tuple:
 FULL_STORAGE_BYTES = 256 * 2**20
 
 
+#: Realisations of at least this many sites run on two threads by default (``threads=None``):
+#: the checkpointed sizes (``W H / 4`` bytes of configurations beyond
+#: :data:`FULL_STORAGE_BYTES`), tens of seconds of work, where a thread start is nothing and
+#: one realisation is what a user waits for.  Smaller ones run on the calling thread only
+#: (ensembles parallelise across samples, one thread per worker).
+AUTO_THREADS_MIN_SITES = 4 * FULL_STORAGE_BYTES
+#: Narrower rows generate on one thread: the column halves of the top-down pass overlap by
+#: ``BLOCK_ROWS`` columns (see :func:`_generate_top_down`).
+WINDOW_MIN_WIDTH = 4096
+#: Rows the two column halves of the top-down pass generate between synchronisations.
+BLOCK_ROWS = 512
+#: Columns a regenerated cone window extends beyond the visited run of its segment's top row
+#: (the cone narrows downwards as fast as the wrong values spread in from the edges).
+CONE_MARGIN = 8
+
+
+def _available_threads() -> int:
+    """Cores this process may use, capped by ``NUMBA_NUM_THREADS`` (1 in pool workers)."""
+    import numba
+
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:              # not on Linux
+        cores = os.cpu_count() or 1
+    return max(1, min(cores, int(numba.config.NUMBA_NUM_THREADS)))
+
+
+def stream_threads(width: int, height: int, threads: int | None = None) -> int:
+    """Threads :func:`stream_realisation` uses (1 or 2) for ``threads`` (None: automatic).
+
+    Automatic: two for realisations of at least :data:`AUTO_THREADS_MIN_SITES` sites when
+    the process may use two cores, else one.  The result never depends on it.
+    """
+    if threads is None:
+        if int(width) * int(height) < AUTO_THREADS_MIN_SITES:
+            return 1
+        return min(2, _available_threads())
+    return 1 if threads <= 1 else 2
+
+
 @dataclass(frozen=True)
 class StreamPlan:
     """How :func:`stream_realisation` lays out one realisation in memory.
@@ -326,6 +380,7 @@ class StreamPlan:
     ``segment_rows`` rows of packed configurations per buffer (``buffers`` of them),
     ``segments`` segments; the top-down state is checkpointed at the top of each
     segment but the first (4 rows of doubles, ``32 (W + 2)`` bytes each checkpoint).
+    ``threads`` (1 or 2) the threads it runs on.
     ``nbytes`` is the total of the arrays the engine allocates (outputs included).
     """
 
@@ -335,6 +390,7 @@ class StreamPlan:
     segments: int
     buffers: int
     nbytes: int
+    threads: int = 1
 
     @property
     def checkpointed(self) -> bool:
@@ -348,15 +404,17 @@ def stream_plan(width: int, height: int, *, checkpoint_rows: int | None = None,
     Automatic (``checkpoint_rows=None``): all rows at once while the packed
     configurations take at most :data:`FULL_STORAGE_BYTES`; otherwise segments of
     ``sqrt(128 (H - 2) / buffers)`` rows, which minimises checkpoints plus buffers:
-    memory ``~ 2 W sqrt(32 H buffers)`` bytes, O(W sqrt(H)).
+    memory ``~ 2 W sqrt(32 H buffers)`` bytes, O(W sqrt(H)).  ``threads`` as in
+    :func:`stream_realisation` (None: :func:`stream_threads` decides).
 
     >>> stream_plan(10**5, 10**5).nbytes < 2**30
     True
     """
     W, H = int(width), int(height)
+    n_threads = stream_threads(W, H, threads)
     nbytes_row = (W + 3) // 4
     free = max(H - N_BOUNDARY_ROWS, 1)
-    buffers = 2 if (threads or 1) > 1 else 1
+    buffers = 2 if n_threads > 1 else 1
     if checkpoint_rows is None:
         if free * nbytes_row <= FULL_STORAGE_BYTES:
             K = free
@@ -371,9 +429,16 @@ def stream_plan(width: int, height: int, *, checkpoint_rows: int | None = None,
     per_row_outputs = 8 * 8 * H
     rings = 8 * (7 + 6) * (W + 2) * buffers + 3 * (W + 8) * buffers + 32 * W
     rings += 8 * 12 * (W + 2)       # per-value exponents: EX, EY rings and the kernel's rows
+    if n_threads > 1:
+        # two column windows of the top-down pass (7 rows each, half the width plus margins),
+        # the second copy of the shared state and the outside pass's, and the strips the
+        # cone-first pass saves for it (two per block: 4 rows of values and their columns)
+        rings += 8 * 7 * (W + 2 * BLOCK_ROWS + 8) + 2 * 8 * 4 * (W + 2)
+        blocks = free // BLOCK_ROWS + segments + 1
+        rings += blocks * 2 * (4 * 8 + 8) * (BLOCK_ROWS + 32)
     nbytes = ((segments - 1) * 32 * (W + 2) + buffers * K * nbytes_row + rings
               + per_row_outputs)
-    return StreamPlan(W, H, K, segments, buffers, int(nbytes))
+    return StreamPlan(W, H, K, segments, buffers, int(nbytes), n_threads)
 
 
 def _segments(H: int, K: int) -> list[tuple[int, int]]:
@@ -404,47 +469,406 @@ class _GenState:
         self.rows[:4] = ck
 
 
+def _visit_run(W: int, r: int, apex_i: int, apex_row: int) -> tuple[int, int]:
+    """(n_visit, start) of row ``r`` in the bottom-up pass (``_kernels._visit_run``)."""
+    h = r - apex_row
+    if h < 0:
+        return 0, 0
+    if h >= W - 1:
+        return W, 0
+    n_visit = min(h + 2, W)
+    return n_visit, (apex_i - (h + 2) // 2) % W
+
+
+def _add_time(timer: dict, part: str, t0: float, cpu: float) -> None:
+    """Wall seconds since ``t0`` and the CPU seconds ``cpu`` of its threads, added to ``part``."""
+    timer[part + "_wall_s"] = timer.get(part + "_wall_s", 0.0) + time.perf_counter() - t0
+    timer[part + "_cpu_s"] = timer.get(part + "_cpu_s", 0.0) + cpu
+
+
+def _generate_top_down(W, segs, keys, thr, weight, weight_disorder, buffer0, bar, pool,
+                       n_threads, timer) -> tuple[dict, float]:
+    """Pass 1: every row top-down; the state at the top of every segment but the lowest
+    (the checkpoints) and the lowest segment's configurations in ``buffer0``.
+
+    On two threads each generates one column half, in blocks of :data:`BLOCK_ROWS` rows
+    between synchronisations, on a window reaching ``BLOCK_ROWS / 2 + 4`` columns into the
+    other half (``_kernels.stream_generate_window``: the columns it keeps are the same
+    numbers as one periodic row's); the two halves' exit states meet in a second copy of
+    the shared state, so neither reads what the other writes within a block.
+    """
+    key_c, key_w = keys[0], keys[2]
+    nbytes_row = (W + 3) // 4
+    no_pack = np.zeros((0, nbytes_row), dtype=np.uint8)
+    checkpoints = {}
+    t0 = time.perf_counter()
+    c0 = time.thread_time()
+    # two halves only where each window (half the row and two margins) is well inside the row
+    if n_threads == 1 or W < max(WINDOW_MIN_WIDTH, 4 * (BLOCK_ROWS // 2 + 4) + 8):
+        gen = _GenState(W, weight)
+        reaction = 0.0
+        for j in range(len(segs) - 1, -1, -1):
+            b, t = segs[j]
+            if j > 0:
+                checkpoints[j] = gen.checkpoint()
+            reaction = _kernels.stream_generate(W, t, b, key_c, key_w, thr, weight,
+                                                weight_disorder, gen.rows, gen.wts, gen.codes,
+                                                buffer0 if j == 0 else no_pack, b, reaction)
+            bar.update(t - b + 1)
+        _add_time(timer, "top_down", t0, time.thread_time() - c0)
+        return checkpoints, reaction
+    cur = np.zeros((4, W + 2))
+    nxt = np.zeros((4, W + 2))
+    cpu = 0.0
+    split = (W // 2) & ~3
+    halves = ((0, split), (split, W))
+    for j in range(len(segs) - 1, -1, -1):
+        b, t = segs[j]
+        if j > 0:
+            checkpoints[j] = cur.copy()
+        packed = buffer0 if j == 0 else no_pack
+        top = t
+        while top >= b:
+            bot = max(b, top - BLOCK_ROWS + 1)
+            margin = (top - bot + 1) // 2 + 4
+
+            def half(q, top=top, bot=bot, margin=margin, packed=packed):
+                c = time.thread_time()
+                qa, qb = q
+                _kernels.stream_generate_window(W, top, bot, qa - margin, qb - qa + 2 * margin,
+                                                key_c, key_w, thr, weight, weight_disorder,
+                                                cur, nxt, qa, qb, packed, b, qa, qb)
+                return time.thread_time() - c
+
+            other = pool.submit(half, halves[1])
+            cpu += half(halves[0])
+            cpu += other.result()
+            for row in (2, 3):              # LL, LR: the periodic ghosts the serial kernel reads
+                nxt[row, 0] = nxt[row, W]
+                nxt[row, W + 1] = nxt[row, 1]
+            cur, nxt = nxt, cur
+            bar.update(top - bot + 1)
+            top = bot - 1
+    _add_time(timer, "top_down", t0, cpu)
+    return checkpoints, float(_kernels.boundary_reaction(0.0, W, cur))
+
+
+class _Worker:
+    """A second thread running submitted tasks first and, when none is waiting, the steps
+    of a background job (the outside pass of :func:`_generate_cone_first`)."""
+
+    def __init__(self) -> None:
+        self._tasks: queue.Queue = queue.Queue()
+        self._filler = None
+        self._filler_done = threading.Event()
+        self._filler_done.set()
+        self._thread = threading.Thread(target=self._loop, name="isostat-stream", daemon=True)
+        self._thread.start()
+
+    def _loop(self) -> None:
+        while True:
+            try:
+                task = self._tasks.get_nowait()
+            except queue.Empty:
+                step = self._filler
+                if step is not None:
+                    try:
+                        more = step()
+                    except BaseException:       # noqa: BLE001 - handed to drain()
+                        more = False
+                        self._filler_error = sys.exc_info()[1]
+                    if not more:
+                        self._filler = None
+                        self._filler_done.set()
+                    continue
+                task = self._tasks.get()
+            if task is None:
+                return
+            fn, args, fut = task
+            try:
+                fut.set_result(fn(*args))
+            except BaseException as exc:         # noqa: BLE001 - re-raised by result()
+                fut.set_exception(exc)
+
+    def submit(self, fn, *args) -> Future:
+        fut: Future = Future()
+        self._tasks.put((fn, args, fut))
+        return fut
+
+    def set_filler(self, step) -> None:
+        """``step()`` runs whenever no task waits, until it returns False."""
+        self._filler_error = None
+        self._filler_done.clear()
+        self._filler = step
+        self._tasks.put((lambda: None, (), Future()))     # wake the thread
+
+    def drain(self) -> None:
+        """Wait until the background job is done (re-raising its error)."""
+        self._filler_done.wait()
+        if getattr(self, "_filler_error", None) is not None:
+            raise self._filler_error
+
+    def shutdown(self) -> None:
+        self._filler = None
+        self._tasks.put(None)
+        self._thread.join()
+
+
+#: Rows of one step of the cone-first pass's outside part (see :func:`_generate_cone_first`).
+OUTSIDE_STEP_ROWS = 64
+#: Generate the cone first on two threads (True), never (False) or where it is estimated to
+#: pay (None, :func:`_cone_first_pays`); the numbers are the same either way.
+CONE_FIRST = None
+#: Relative cost of one bottom-up site against one generated site (measured at 10^5 x 10^5:
+#: ~8 against ~3.5 ns; only the ratio is used, to choose the top-down pass's layout).
+BOTTOM_UP_OVER_GENERATION = 2.3
+
+
+def _blocks(segs: list) -> list[tuple[int, int, int]]:
+    """``(segment, top, bottom)`` rows top-down: every segment in near-equal blocks of at most
+    :data:`BLOCK_ROWS` rows (equal blocks keep the cone windows' margins small)."""
+    out = []
+    for j in range(len(segs) - 1, -1, -1):
+        b, t = segs[j]
+        n_rows = t - b + 1
+        nb = -(-n_rows // BLOCK_ROWS)
+        top = t
+        for k in range(nb):
+            rows = n_rows // nb + (1 if k < n_rows % nb else 0)
+            out.append((j, top, top - rows + 1))
+            top -= rows
+    return out
+
+
+def _cone_layout(W: int, blocks: list, ai: int, ar: int) -> list[dict]:
+    """Per block (top-down): its rows, margin ``m``, whether it is generated whole (``full``)
+    and else the columns ``[ai + L, ai + R)`` (unwrapped) the cone pass keeps: the visited
+    run of its top row and ``E`` columns each side, ``E`` growing upwards fast enough that
+    every block's windows lie inside what the block above kept (the cone narrows downwards
+    as fast as wrong values spread in from a window's edges, so a fixed margin would not do).
+    """
+    out = []
+    for j, top, bot in blocks:
+        h = top - ar
+        if h >= W - 1:
+            left, right = 0, W                  # placeholder: whole rows
+        elif h < 0:
+            left, right = -1, 1                 # below the apex: the apex's own run
+        else:
+            left = -((h + 2) // 2)
+            right = left + min(h + 2, W)
+        out.append({"segment": j, "top": top, "bot": bot, "rows": top - bot + 1,
+                    "m": (top - bot + 1) // 2 + 4, "left": left, "right": right,
+                    "whole": h >= W - 1})
+    # E from the lowest block up: E_i >= E_(i-1) + m_(i-1) - (how far the run narrowed)
+    E = 16
+    full = False
+    for k in range(len(out) - 1, -1, -1):
+        blk = out[k]
+        if k < len(out) - 1:
+            below = out[k + 1]
+            shrink = min(below["left"] - blk["left"], blk["right"] - below["right"])
+            E = E + max(4, below["m"] - shrink + 2)
+        blk["E"] = E
+        blk["L"] = blk["left"] - E
+        blk["R"] = blk["right"] + E
+        full = full or blk["whole"] or (blk["R"] - blk["L"]) + 2 * blk["m"] + 16 >= W
+        blk["full"] = full
+    return out
+
+
+def _cone_first_pays(W: int, H: int, layout: list, cone_sites: float) -> bool:
+    """Whether generating the cone first (both threads) and the rest during the bottom-up
+    pass (the second thread) is estimated faster than both threads on every row."""
+    g, d = 1.0, BOTTOM_UP_OVER_GENERATION
+    cone_work = sum(b["rows"] * (W if b["full"] else b["R"] - b["L"] + 4 * b["m"])
+                    for b in layout)
+    outside = sum(b["rows"] * (W - (b["R"] - b["L"]) + 2 * b["m"])
+                  for b in layout if not b["full"])
+    plain = 0.5 * g * W * H + max(d * cone_sites, g * cone_sites)
+    first = 0.5 * g * cone_work + max(d * cone_sites, g * cone_sites + g * outside)
+    return first < plain
+
+
+def _generate_cone_first(W, segs, layout, keys, thr, weight, weight_disorder, ai, bar,
+                         worker, timer):
+    """Pass 1 on two threads, the cone first: each block of rows is generated by both
+    threads on halves of the columns the bottom-up pass needs (the cone and its margins,
+    ``_cone_layout``; whole rows where the cone spans them), which is all the checkpoints
+    must hold; the rest of every row, needed only for the boundary reaction, is generated
+    later by the second thread between its regenerations (``outside_step``), from strips of
+    the cone's state saved at every block.  Returns the checkpoints (the lowest segment's
+    too: it is regenerated like the others), the outside pass's step function and a function
+    giving the boundary reaction once it is done."""
+    key_c, key_w = keys[0], keys[2]
+    no_pack = np.zeros((0, (W + 3) // 4), dtype=np.uint8)
+    checkpoints = {}
+    cur = np.zeros((4, W + 2))
+    nxt = np.zeros((4, W + 2))
+    ost = np.zeros((4, W + 2))          # the outside pass's own state
+    strips = {}                          # block index -> [(columns, values), ...]
+    t0 = time.perf_counter()
+    cpu = 0.0
+    seg_of_prev = None
+    first_cone = next((k for k, b in enumerate(layout) if not b["full"]), None)
+    for k, blk in enumerate(layout):
+        j, top, bot, m = blk["segment"], blk["top"], blk["bot"], blk["m"]
+        if j != seg_of_prev:
+            checkpoints[j] = cur.copy()
+            seg_of_prev = j
+        if k == first_cone:
+            ost[:] = cur                 # the outside pass starts from whole rows
+        if blk["full"]:
+            split = W // 2
+            halves = ((0, split), (split, W))
+        else:
+            a, b = ai + blk["L"], ai + blk["R"]
+            split = (a + b) // 2
+            halves = ((a, split), (split, b))
+
+        def half(q, top=top, bot=bot, m=m):
+            c = time.thread_time()
+            qa, qb = q
+            _kernels.stream_generate_window(W, top, bot, qa - m, qb - qa + 2 * m, key_c, key_w,
+                                            thr, weight, weight_disorder, cur, nxt, qa, qb,
+                                            no_pack, 0, 0, 0)
+            return time.thread_time() - c
+
+        other = worker.submit(half, halves[1])
+        cpu += half(halves[0])
+        cpu += other.result()
+        # the exit state: whole rows after a full block, else valid on the kept columns
+        # (the rest is stale and never read: the next block's windows lie inside them)
+        cur, nxt = nxt, cur
+        for row in (2, 3):                  # LL, LR: the periodic ghosts the serial kernel reads
+            cur[row, 0] = cur[row, W]
+            cur[row, W + 1] = cur[row, 1]
+        if k + 1 < len(layout) and not layout[k + 1]["full"] and not blk["full"]:
+            nb_ = layout[k + 1]
+            mm = nb_["m"]
+            pieces = []
+            for lo, hi in ((ai + nb_["R"] - mm, ai + blk["R"]),
+                           (ai + blk["L"], ai + nb_["L"] + mm)):
+                cols = (np.arange(lo, hi) % W) + 1
+                pieces.append((cols, cur[:4, cols].copy()))
+            strips[k + 1] = pieces
+        bar.update(top - bot + 1)
+    _add_time(timer, "top_down", t0, cpu)
+
+    # The outside pass in steps of at most OUTSIDE_STEP_ROWS rows (a regeneration the first
+    # thread waits for starts after the current step: keep the steps short).  Within a block
+    # every step writes back its whole window: the values near the window's edges are wrong
+    # but spread inwards no faster than in one call over the block, so the block's kept
+    # columns (everything but the cone's) come out the same.
+    steps = []
+    for k, blk in enumerate(layout):
+        if blk["full"]:
+            continue
+        top = blk["top"]
+        while top >= blk["bot"]:
+            bot = max(blk["bot"], top - OUTSIDE_STEP_ROWS + 1)
+            steps.append((k, top, bot, top == blk["top"]))
+            top = bot - 1
+    pos = [0]
+
+    def outside_step() -> bool:
+        if pos[0] >= len(steps):
+            return False
+        c = time.thread_time()
+        t1 = time.perf_counter()
+        k, top, bot, first = steps[pos[0]]
+        blk = layout[k]
+        if first:
+            for cols, vals in strips.pop(k, ()):
+                ost[:, cols] = vals
+        m = blk["m"]
+        a, b = ai + blk["R"] - m, ai + blk["L"] + W + m
+        _kernels.stream_generate_window(W, top, bot, a, b - a, key_c, key_w, thr, weight,
+                                        weight_disorder, ost, ost, a, b, no_pack, 0, 0, 0)
+        pos[0] += 1
+        _add_time(timer, "outside", t1, time.thread_time() - c)
+        return pos[0] < len(steps)
+
+    def reaction() -> float:
+        final = ost.copy() if steps else cur
+        if steps:
+            last = layout[steps[-1][0]]
+            cols = (np.arange(ai + last["L"], ai + last["R"]) % W) + 1
+            final[:, cols] = cur[:, cols]
+        return float(_kernels.boundary_reaction(0.0, W, final))
+
+    return checkpoints, outside_step, reaction
+
+
 def _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs, rescale_log2,
                 rows, edges0, bins_per_decade, outputs, plan: StreamPlan, progress: bool,
-                per_value: bool = False) -> float:
+                per_value: bool = False, timer: dict | None = None) -> float:
     """Generation (with checkpoints) and the bottom-up pass, segment by segment.
 
     Pass 1 generates every row top-down, keeping the state at the top of each segment
-    and the configurations of the lowest segment; pass 2 goes up segment by segment,
-    regenerating each from its checkpoint (counter-based draws: the same network) and
-    propagating the displacements through it.  With two buffers the next segment is
-    regenerated on a second thread while this one is propagated.
+    and the configurations of the lowest segment (:func:`_generate_top_down`; on two
+    threads, column halves); pass 2 goes up segment by segment, regenerating each from its
+    checkpoint (counter-based draws: the same network) and propagating the displacements
+    through it.  A segment is regenerated only on the columns its visited runs need (the
+    top row's run and :data:`CONE_MARGIN`; the whole row once the run spans it).  With two
+    threads the next segment is regenerated on the second thread while this one is
+    propagated.  ``timer`` (optional) receives the seconds of each part.
     """
-    mode, ai, ar, amount, kind, eps = kargs
-    sy2, sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last = outputs
-    key_c, key_w = keys[0], keys[2]
+    timer = {} if timer is None else timer
     thr = _kernels.s_threshold(p_sym)
     K = plan.segment_rows
     segs = _segments(H, K)
     nbytes_row = (W + 3) // 4
+    ai, ar = kargs[1], kargs[2]
     buffers = [np.zeros((K, nbytes_row), dtype=np.uint8) for _ in range(plan.buffers)]
-    no_pack = np.zeros((0, nbytes_row), dtype=np.uint8)
+    layout = None
+    if (plan.threads > 1 and len(segs) > 1
+            and W >= max(WINDOW_MIN_WIDTH, 4 * (BLOCK_ROWS // 2 + 4) + 8)):
+        layout = _cone_layout(W, _blocks(segs), ai, ar)
+        h = np.arange(N_BOUNDARY_ROWS, H) - ar
+        cone_sites = float(np.where(h < 0, 0, np.minimum(h + 2, W)).sum())
+        choice = CONE_FIRST if CONE_FIRST is not None else _cone_first_pays(W, H, layout,
+                                                                           cone_sites)
+        if not choice:
+            layout = None
     total_rows = 2 * (H - N_BOUNDARY_ROWS) + sum(t - b + 1 for b, t in segs[1:])
+    if layout is not None:
+        total_rows += segs[0][1] - segs[0][0] + 1          # the lowest segment regenerated too
     bar = Progress(total_rows, "rows", enabled=progress)
+    worker = _Worker() if plan.threads > 1 else None
+    try:
+        with bar:
+            if layout is None:
+                checkpoints, reaction = _generate_top_down(W, segs, keys, thr, weight,
+                                                           weight_disorder, buffers[0], bar,
+                                                           worker, plan.threads, timer)
+            else:
+                checkpoints, outside_step, reaction_of = _generate_cone_first(
+                    W, segs, layout, keys, thr, weight, weight_disorder, ai, bar, worker,
+                    timer)
+                worker.set_filler(outside_step)
+            _propagate_bottom_up(W, H, segs, checkpoints, keys, thr, weight, weight_disorder,
+                                 perturbation, kargs, rescale_log2, rows, edges0,
+                                 bins_per_decade, outputs, buffers, bar, worker, per_value,
+                                 timer)
+            if layout is not None:
+                t0 = time.perf_counter()
+                worker.drain()
+                timer["outside_wait_wall_s"] = time.perf_counter() - t0
+                reaction = reaction_of()
+    finally:
+        if worker is not None:
+            worker.shutdown()
+    return reaction
 
-    def generate(state, b, t, buf, reaction=0.0):
-        out = _kernels.stream_generate(W, t, b, key_c, key_w, thr, weight, weight_disorder,
-                                       state.rows, state.wts, state.codes, buf, b, reaction)
-        bar.update(t - b + 1)
-        return out
 
-    # Pass 1: top-down, checkpoints at the top of every segment but the lowest.
-    gen = _GenState(W, weight)
-    checkpoints = {}
-    reaction = 0.0
-    for j in range(len(segs) - 1, -1, -1):
-        b, t = segs[j]
-        if j > 0:
-            checkpoints[j] = gen.checkpoint()
-        reaction = generate(gen, b, t, buffers[0] if j == 0 else no_pack, reaction)
-    del gen
-
-    # Pass 2: bottom-up, segment by segment.
+def _propagate_bottom_up(W, H, segs, checkpoints, keys, thr, weight, weight_disorder,
+                         perturbation, kargs, rescale_log2, rows, edges0, bins_per_decade,
+                         outputs, buffers, bar, pool, per_value, timer) -> None:
+    """Pass 2 of :func:`_run_stream`: segments regenerated and propagated bottom-up."""
+    mode, ai, ar, amount, kind, eps = kargs
+    sy2, sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last = outputs
+    key_c, key_w = keys[0], keys[2]
     X = np.zeros((3, W + 2))
     Y = np.zeros((3, W + 2))
     # per-value exponents, used once the rows need them (the kernel starts row-scaled)
@@ -465,14 +889,34 @@ def _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs,
     hist_state[1] = int(per_value)
     sx_buf = np.zeros(W)
     sy_buf = np.zeros(W)
+    no_state = np.zeros((4, 0))
 
     def regenerate(j, buf):
+        t0 = time.perf_counter()
+        c0 = time.thread_time()
         b, t = segs[j]
-        state = _GenState(W, weight)
-        state.restore(checkpoints.pop(j))
-        generate(state, b, t, buf)
+        ck = checkpoints.pop(j)
+        n_visit, start = _visit_run(W, t, ai, ar)
+        n = n_visit + 2 * CONE_MARGIN
+        if n_visit == 0:
+            pass                        # the whole segment lies below the apex: no code is read
+        elif n < W - 2 * CONE_MARGIN:
+            # the cone's columns only (the window's wrong edge values stay outside every run)
+            w0 = start - CONE_MARGIN
+            _kernels.stream_generate_window(W, t, b, w0, n, key_c, key_w, thr, weight,
+                                            weight_disorder, ck, no_state, 0, 0, buf, b,
+                                            start & ~3, start + n_visit)
+        else:
+            state = _GenState(W, weight)
+            state.restore(ck)
+            _kernels.stream_generate(W, t, b, key_c, key_w, thr, weight, weight_disorder,
+                                     state.rows, state.wts, state.codes, buf, b, 0.0)
+        bar.update(t - b + 1)
+        _add_time(timer, "regenerate", t0, time.thread_time() - c0)
 
     def displace(j, buf):
+        t0 = time.perf_counter()
+        c0 = time.thread_time()
         b, t = segs[j]
         if mode == 1 and b <= ar <= t:
             _check_stretched_bond_exists(buf, ai, ar - b, kind, perturbation)
@@ -481,26 +925,26 @@ def _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs,
                                  sy2, sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last, sx_buf,
                                  sy_buf)
         bar.update(t - b + 1)
+        _add_time(timer, "bottom_up", t0, time.thread_time() - c0)
 
-    with bar:
-        if plan.buffers == 1:
-            for j in range(len(segs)):
-                if j > 0:
-                    regenerate(j, buffers[0])
-                displace(j, buffers[0])
-        else:
-            with ThreadPoolExecutor(max_workers=1) as pool:
-                pending = None
-                for j in range(len(segs)):
-                    buf = buffers[j % 2]
-                    if pending is not None:
-                        pending.result()
-                    pending = (pool.submit(regenerate, j + 1, buffers[(j + 1) % 2])
-                               if j + 1 < len(segs) else None)
-                    displace(j, buf)
-                if pending is not None:
-                    pending.result()
-    return reaction
+    if len(buffers) == 1:
+        for j in range(len(segs)):
+            if j in checkpoints:
+                regenerate(j, buffers[0])
+            displace(j, buffers[0])
+        return
+    if 0 in checkpoints:
+        regenerate(0, buffers[0])       # the cone-first pass kept no configurations
+    pending = None
+    for j in range(len(segs)):
+        buf = buffers[j % 2]
+        if pending is not None:
+            pending.result()
+        pending = (pool.submit(regenerate, j + 1, buffers[(j + 1) % 2])
+                   if j + 1 < len(segs) else None)
+        displace(j, buf)
+    if pending is not None:
+        pending.result()
 
 
 def _run_previous(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs, rescale_log2,
@@ -569,10 +1013,14 @@ def stream_realisation(width: int, height: int, *, p_sym: float = 0.5, weight: f
         Rows are rescaled by a power of two when they exceed ``2**rescale_log2``
         (tests lower it to exercise rescaling on small systems).
     threads : int, optional
-        ``threads >= 2`` on a checkpointed realisation: regenerate the next segment
-        on a second thread while this one is propagated (opt-in; the default runs
-        on the calling thread only and never starts a thread pool: ensembles
-        parallelise across samples instead).  The result is identical for any value.
+        ``threads >= 2``: two threads (more are not used).  The top-down pass generates
+        two column halves side by side (rows at least :data:`WINDOW_MIN_WIDTH` wide) and
+        the bottom-up pass regenerates the next segment on the second thread while this
+        one is propagated.  ``None`` (the default): :func:`stream_threads` decides, two
+        threads for realisations of at least :data:`AUTO_THREADS_MIN_SITES` sites when the
+        process may use two cores (``NUMBA_NUM_THREADS`` is 1 in the ensemble pool's
+        workers, which parallelise across samples instead), else the calling thread only
+        (no thread pool is started).  The result is identical for any value.
     checkpoint_rows : int, optional
         Rows per segment (``>= 2``); default automatic (see :func:`stream_plan`).
         ``checkpoint_rows >= height`` keeps every row's configurations.
@@ -637,6 +1085,7 @@ def stream_realisation(width: int, height: int, *, p_sym: float = 0.5, weight: f
     check_memory(plan.nbytes, f"a {W} x {H} streamed realisation")
 
     t0 = time.perf_counter()
+    timer = {} if engine != "previous" else None
     keys = [np.uint64(k) for k in network_keys(seed)]
     outputs = _stream_outputs(H, W, len(rows), nb)
     kargs = (mode, ai, ar, amount, kind, eps)
@@ -647,7 +1096,7 @@ def stream_realisation(width: int, height: int, *, p_sym: float = 0.5, weight: f
     else:
         reaction = _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs,
                                rescale_log2, rows, float(edges[0]), bins_per_decade, outputs,
-                               plan, progress, bool(per_value))
+                               plan, progress, bool(per_value), timer)
     sy2, sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last = outputs
     seconds = time.perf_counter() - t0
     # D = Σ (δx² + δy²) with δx = X / sqrt(3): log2 of the x part gets - log2(3).
@@ -663,4 +1112,5 @@ def stream_realisation(width: int, height: int, *, p_sym: float = 0.5, weight: f
         hist = HeightHistograms(heights, rows, edges, hz, hp, hn, cone[rows].copy())
     total_weight = (weight * W * (H - N_BOUNDARY_ROWS) if weight_disorder == 0.0 else math.nan)
     return StreamResult(W, H, log10_Dy, log10_D, sy2 * LOG10_2, ymax * LOG10_2, cone, zero, pos,
-                        hist, float(reaction), total_weight, int(expo.max()), last_dy, seconds)
+                        hist, float(reaction), total_weight, int(expo.max()), last_dy, seconds,
+                        timer)
