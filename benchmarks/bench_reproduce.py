@@ -36,6 +36,8 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+#: When this interpreter started running this file (the inner run's imports count from here).
+T_IMPORT = time.perf_counter()
 
 
 # --------------------------------------------------------------------------- inner run
@@ -122,19 +124,35 @@ def inner(args) -> None:
                 rec = stages.setdefault(str(mod.NUMBER), {})
                 rec[stage] = {"wall": time.perf_counter() - t, "cpu": time.thread_time() - c,
                               "worker_cpu": _worker_cpu(kids) - w if stage == "compute"
-                              else 0.0, "end": time.perf_counter() - t_start}
+                              else 0.0, "start": t - t_start,
+                              "end": time.perf_counter() - t_start}
 
         setattr(mod, stage, timed)
 
-    for mod in runner.figure_modules().values():
+    mods = runner.figure_modules()
+    # only the chosen figures' modules: the runner imports no other (part of what is timed)
+    for number in ([int(f) for f in args.figures] or list(mods)):
         for stage in ("compute", "plot", "report"):
-            wrap(mod, stage)
+            wrap(mods[number], stage)
+    written: dict = {}
+    real_write = runner.write_report
+
+    def write_report(*a, **k):
+        t = time.perf_counter()
+        try:
+            return real_write(*a, **k)
+        finally:
+            written.update(start=t - t_start, wall=time.perf_counter() - t)
+
+    runner.write_report = write_report
     argv = ["reproduce", *args.figures, "--preset", args.preset, "--workers", str(args.workers),
             "--out", args.out, "--force", "--quiet"]
     status = main(argv)
     wall = time.perf_counter() - t_start
     Path(args.json).write_text(json.dumps({"status": status, "wall": wall, "stages": stages,
-                                           "numba_main_s": numba_s[0], "pool": pool_ready}))
+                                           "numba_main_s": numba_s[0], "pool": pool_ready,
+                                           "write_report": written,
+                                           "imports_s": t_start - T_IMPORT}))
 
 
 # --------------------------------------------------------------------------- outer runs
@@ -214,9 +232,35 @@ def main() -> None:
             cw = _median([s["compute"]["wall"] for s in st if "compute" in s])
             cc = _median([s["compute"]["cpu"] for s in st if "compute" in s])
             wc = _median([s["compute"]["worker_cpu"] for s in st if "compute" in s])
-            pr = _median([s["plot"]["wall"] + s["report"]["wall"] for s in st if "plot" in s])
+            pr = _median([s["plot"]["wall"] + s.get("report", {}).get("wall", 0.0) for s in st
+                          if "plot" in s])
             cells.append(f"{cw:5.1f}|{cc:5.1f}+{wc:5.1f}|{pr:4.1f}")
         print(f"{f:>3} " + " ".join(c.rjust(21) for c in cells))
+    print("\nserial timeline (median, s from the runner's start): before the first compute | "
+          "compute of all figures | after the last compute (plot + report + write_report) | "
+          "plot, report, write_report walls of the last figure")
+    for k in keys:
+        recs = runs[k]
+
+        def med(fn, recs=recs):
+            return _median([fn(r) for r in recs])
+
+        def last(r):
+            return max(r["stages"].values(), key=lambda s: s["compute"]["end"])
+
+        first = med(lambda r: min(s["compute"]["start"] for s in r["stages"].values()))
+        comp = med(lambda r: last(r)["compute"]["end"]
+                   - min(s["compute"]["start"] for s in r["stages"].values()))
+        tail = med(lambda r: r["wall"] - last(r)["compute"]["end"])
+        print(f"  {k[0]} workers {k[1]}: {first:.2f} | {comp:.2f} | {tail:.2f} | plot "
+              f"{med(lambda r: last(r)['plot']['wall']):.2f}, report "
+              + (f"{med(lambda r: last(r)['report']['wall']):.2f}"
+                 if all("report" in last(r) for r in recs) else "on the pool")
+              + ", write_report "
+              f"{med(lambda r: r['write_report'].get('wall', float('nan'))):.2f}; "
+              f"imports before the runner {med(lambda r: r['imports_s']):.2f}; outer wall "
+              f"{med(lambda r: r['outer_wall']):.2f}")
+
     print("\nwhole run (median): wall s, CPU s of the process tree, numba loads in the main "
           "process s, pool ready after s")
     for k in keys:

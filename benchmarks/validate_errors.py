@@ -257,8 +257,104 @@ def ladder(args, cache: Path) -> list[dict]:
             for i, (k, v) in enumerate(vals.items())]
 
 
+# --------------------------------------------------------------------------- crossover ν
+
+def crossover(args, cache: Path) -> list[dict]:
+    """``isostat crossover``'s exponents and per-point fits (figure 13's quick preset by
+    default: O_v = 0.01-0.1, H = 6-100, W = H, 24 samples per point, bootstrap 200): ``nu``,
+    ``nu_half``, ``nu_mean``, the plateau exponent, and ``ℓ`` and ``P`` of every ``O_v``, each
+    quoted error against the scatter of independent master seeds."""
+    from isostat.lattice.crossover import crossover_ensembles, summarise_ensembles
+
+    ovs = [float(x) for x in args.cross_ovs.split(",")]
+    hs = [int(x) for x in args.cross_heights.split(",")]
+    n = args.cross_samples
+    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
+    keys = [("nu", "nu_err"), ("nu_half", "nu_half_err"), ("nu_mean", "nu_mean_err"),
+            ("plateau_exponent", "plateau_exponent_err")]
+    vals = {k: ([], []) for k, _ in keys}
+    pts = {(ov, k): ([], []) for ov in ovs for k in ("ell", "P")}
+    for s in seeds:
+        f = cache / (f"cross_ov{args.cross_ovs.replace(',', '-')}_H{args.cross_heights.replace(',', '-')}"
+                     f"_n{n}_s{s}.npz")
+        if args.cached_only and not f.exists():
+            continue
+        if not f.exists():
+            t0 = time.perf_counter()
+            raw = crossover_ensembles(ovs, n, s, heights=hs, width_ratio=1.0,
+                                      options=EnsembleOptions(workers=args.workers))
+            np.savez(f, **{f"{k}_{j}_{i}": np.asarray(raw[k][j][i])
+                           for k in ("log10_Dy", "trusted", "float64_error")
+                           for j in range(len(ovs)) for i in range(len(hs))},
+                     widths=np.asarray(raw["widths"]))
+            print(f"  [crossover] seed {s}: {time.perf_counter() - t0:.1f} s", flush=True)
+        z = np.load(f)
+        raw = {"ovs": ovs, "heights": hs, "widths": [list(w) for w in z["widths"]]}
+        for k in ("log10_Dy", "trusted", "float64_error"):
+            raw[k] = [[z[f"{k}_{j}_{i}"] for i in range(len(hs))] for j in range(len(ovs))]
+        st = summarise_ensembles(raw, width_ratio=1.0, seed=s, n_boot=args.cross_boot)
+        for k, e in keys:
+            vals[k][0].append(getattr(st, k)), vals[k][1].append(getattr(st, e))
+        for p in st.points:
+            pts[(p.ov, "ell")][0].append(p.saturation_length)
+            pts[(p.ov, "ell")][1].append(p.saturation_length_err)
+            pts[(p.ov, "P")][0].append(p.log10_Dy_plateau)
+            pts[(p.ov, "P")][1].append(p.log10_Dy_plateau_err)
+    tag = f"O_v={args.cross_ovs} H={hs[0]}-{hs[-1]} N={n}"
+    rows = [_table_row(f"crossover {k}" + (f" ({tag})" if i == 0 else ""), *v)
+            for i, (k, v) in enumerate(vals.items())]
+    rows += [_table_row(f"crossover {'l' if k == 'ell' else 'P'}(O_v={ov:g})", *v)
+             for (ov, k), v in pts.items()]
+    return rows
+
+
+# --------------------------------------------------------------------------- jamming
+
+def jamming(args, cache: Path) -> list[dict]:
+    """``jamming_scaling``'s exponents and extrapolations (figure 10's isotropic quick preset
+    by default: N = 256 harmonic bidisperse, p = 1e-2 ... 1e-6 in half decades, 8 packings,
+    min_excess 4, bootstrap 500 over packings), each quoted error against the scatter of
+    independent master seeds."""
+    from isostat.packing.jamming import jamming_scaling, jamming_sweep
+
+    N, n = args.jam_grains, args.jam_samples
+    ps = [float(10 ** x) for x in np.arange(-2.0, math.log10(args.jam_min_pressure) - 0.01,
+                                             -0.5)]
+    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
+    vals: dict = {}
+    for s in seeds:
+        f = cache / f"jam_N{N}_p{len(ps)}_n{n}_s{s}.npz"
+        if args.cached_only and not f.exists():
+            continue
+        if not f.exists():
+            t0 = time.perf_counter()
+            res = jamming_sweep(N, ps, samples=n, seed=s,
+                                options=EnsembleOptions(workers=args.workers))
+            np.savez(f, **{k: np.asarray(v) for k, v in res.data.items()})
+            print(f"  [jamming] seed {s}: {time.perf_counter() - t0:.1f} s", flush=True)
+        z = np.load(f)
+
+        class _Res:     # what jamming_scaling reads: .task.pressures, .task.contact, .data
+            task = type("T", (), {"pressures": tuple(ps), "contact": "harmonic"})()
+            data = {k: z[k] for k in z.files}
+
+        js = jamming_scaling(_Res(), min_excess=args.jam_min_excess, n_boot=args.jam_boot,
+                             seed=s)
+        for k, e in js.exponents.items():
+            vals.setdefault(k, ([], []))
+            vals[k][0].append(e.exponent), vals[k][1].append(e.exponent_err)
+        vals.setdefault("phi_c", ([], []))
+        vals["phi_c"][0].append(js.phi_c), vals["phi_c"][1].append(js.phi_c_err)
+        vals.setdefault("z_c", ([], []))
+        vals["z_c"][0].append(js.z_c), vals["z_c"][1].append(js.z_c_err)
+    tag = f"N={N} p=1e-2..{args.jam_min_pressure:g} n={n} min_excess={args.jam_min_excess:g}"
+    return [_table_row(f"jamming {k}" + (f" ({tag})" if i == 0 else ""), *v)
+            for i, (k, v) in enumerate(vals.items())]
+
+
 ESTIMATORS = {"percolation": percolation, "susceptibility": susceptibility,
-              "distribution": distribution, "ladder": ladder}
+              "distribution": distribution, "ladder": ladder, "crossover": crossover,
+              "jamming": jamming}
 
 
 def main(argv=None) -> int:
@@ -277,6 +373,18 @@ def main(argv=None) -> int:
     ap.add_argument("--dist-samples", type=int, default=60, help="distribution samples")
     ap.add_argument("--ladder-length", type=int, default=400)
     ap.add_argument("--ladder-samples", type=int, default=60)
+    ap.add_argument("--cross-ovs", default="0.01,0.02,0.05,0.1", help="crossover: O_v list")
+    ap.add_argument("--cross-heights", default="6,9,15,24,39,62,100",
+                    help="crossover: heights H (W = H)")
+    ap.add_argument("--cross-samples", type=int, default=24,
+                    help="crossover: samples per (O_v, H)")
+    ap.add_argument("--cross-boot", type=int, default=200, help="crossover: bootstrap replicates")
+    ap.add_argument("--jam-grains", type=int, default=256, help="jamming: grains N")
+    ap.add_argument("--jam-samples", type=int, default=8, help="jamming: packings per seed")
+    ap.add_argument("--jam-min-pressure", type=float, default=1e-6,
+                    help="jamming: lowest pressure (from 1e-2 in half decades)")
+    ap.add_argument("--jam-min-excess", type=float, default=4.0, help="jamming: min_excess")
+    ap.add_argument("--jam-boot", type=int, default=500, help="jamming: bootstrap replicates")
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--cache", type=Path, default=Path("benchmarks/out/validate_errors"))
     ap.add_argument("--pool-replicas", type=int, default=0,

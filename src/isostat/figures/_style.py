@@ -2,7 +2,16 @@
 
 from __future__ import annotations
 
-from isostat.io import atomic_savefig
+import io
+import math
+
+import numpy as np
+
+from isostat.io import atomic_savefig, atomic_write_bytes
+
+#: Resolution of every figure, on screen and saved: one value, so that the layout pass and the
+#: drawing share one renderer and its cached text metrics (see :func:`save_figure`).
+DPI = 150
 
 
 def pyplot():
@@ -11,21 +20,58 @@ def pyplot():
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
-    plt.rcParams.update({"figure.dpi": 110, "savefig.dpi": 150, "font.size": 10,
+    plt.rcParams.update({"figure.dpi": DPI, "savefig.dpi": DPI, "font.size": 10,
                          "axes.labelsize": 11, "legend.fontsize": 9, "axes.grid": True,
                          "grid.alpha": 0.3})
     return plt
 
 
 def save_figure(fig, workdir):
-    """Lay out, write ``workdir/figure.png`` and close ``fig``; returns the path."""
+    """Lay out, write ``workdir/figure.png`` and close ``fig``; returns the path.
+
+    The picture is what ``savefig(bbox_inches="tight")`` writes -- the tight bounding box of
+    everything drawn, padded by ``savefig.pad_inches`` -- at the cost of one layout pass and
+    one drawing instead of three: ``tight_layout`` and the drawing run at the same resolution
+    on the canvas's one renderer (so the second reuses the first's text metrics, which are
+    most of the time), and the tight box is cut from that one rendering.  Where something
+    lies outside the canvas (a legend above the top edge), the box is larger than the
+    canvas and ``savefig(bbox_inches="tight")`` draws it again, as before.
+    """
     import matplotlib.pyplot as plt
 
-    fig.tight_layout()
     out = workdir / "figure.png"
-    atomic_savefig(fig, out, bbox_inches="tight")
+    fig.tight_layout()
+    png = _tight_png(fig)
+    if png is None:
+        atomic_savefig(fig, out, bbox_inches="tight")
+    else:
+        atomic_write_bytes(out, png)
     plt.close(fig)
     return out
+
+
+def _tight_png(fig):
+    """PNG bytes of ``fig`` drawn once and cut to its padded tight box; ``None`` where that
+    box is not inside the canvas or the canvas is not Agg."""
+    import matplotlib as mpl
+    from matplotlib import image
+
+    canvas = fig.canvas
+    if not hasattr(canvas, "buffer_rgba") or fig.dpi != mpl.rcParams["savefig.dpi"]:
+        return None
+    canvas.draw()
+    box = fig.get_tightbbox(canvas.get_renderer()).padded(mpl.rcParams["savefig.pad_inches"])
+    width, height = fig.get_size_inches()
+    if box.x0 < 0 or box.y0 < 0 or box.x1 > width or box.y1 > height:
+        return None
+    rgba = np.asarray(canvas.buffer_rgba())
+    d = fig.dpi
+    # rows count from the top; the box's corners in pixels, rounded outwards
+    c0, c1 = math.floor(box.x0 * d), math.ceil(box.x1 * d)
+    r0, r1 = math.floor((height - box.y1) * d), math.ceil((height - box.y0) * d)
+    buf = io.BytesIO()
+    image.imsave(buf, rgba[r0:r1, c0:c1], format="png", origin="upper", dpi=d)
+    return buf.getvalue()
 
 
 def note_samples(ax, text: str, *, loc: str = "lower right"):

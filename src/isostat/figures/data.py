@@ -9,6 +9,7 @@ figures never import the runner.
 
 from __future__ import annotations
 
+import importlib
 import json
 from pathlib import Path
 
@@ -16,7 +17,7 @@ import numpy as np
 
 from isostat.io import atomic_write_bytes, provenance
 
-__all__ = ["save_data", "load_data"]
+__all__ = ["save_data", "load_data", "figure_report"]
 
 
 def save_data(workdir: Path, arrays: dict, meta: dict) -> None:
@@ -56,3 +57,14 @@ def load_data(workdir: Path) -> tuple[dict, dict]:
         raise ValueError(f"{meta_path}: unreadable ({type(exc).__name__}); recompute it with "
                          f"isostat reproduce --force") from None
     return arrays, meta
+
+
+def figure_report(module: str, workdir: str | Path):
+    """The report stage of the figure module named ``module`` on the data in ``workdir``.
+
+    A function of names, so that a pool worker can run it: the worker imports that one
+    figure module (not the runner and every figure), reads the saved data and returns the
+    :class:`isostat.figures.claims.FigureReport` -- the same report as in this process,
+    since a report only reads the data.
+    """
+    return importlib.import_module(module).report(Path(workdir))

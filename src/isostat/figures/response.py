@@ -10,6 +10,7 @@ few depths (semi-log) with exponential tail fits; (f) the shape of the tail vers
 
 from __future__ import annotations
 
+import hashlib
 import math
 from functools import partial
 from pathlib import Path
@@ -144,8 +145,29 @@ def _per_realisation(a, j: int) -> list:
     return np.split(q, np.cumsum(counts)[:-1])
 
 
+#: The last tail fits, keyed by a digest of the data they were fitted to: the plot and the
+#: report of one run fit the same data (a jackknife of nonlinear fits, about half a second),
+#: so the second gets the first's results.
+_TAIL_FITS: dict = {}
+
+
 def _tail_fits(a, m) -> list[dict]:
-    """Tail fits at each depth with jackknife errors over groups of realisations."""
+    """Tail fits at each depth with jackknife errors over groups of realisations (memoised
+    on the data: the same arrays give the same fits, computed once)."""
+    h = hashlib.blake2b(digest_size=16)
+    for k in ["fd_depths", "fd_sample_counts",
+              *(f"fd_q{j}" for j in range(len(a["fd_depths"])))]:
+        v = np.ascontiguousarray(a[k])
+        h.update(f"{k}:{v.dtype.str}:{v.shape}".encode())
+        h.update(v.tobytes())
+    key = h.hexdigest()
+    if key not in _TAIL_FITS:
+        _TAIL_FITS.clear()
+        _TAIL_FITS[key] = _fit_tails(a)
+    return _TAIL_FITS[key]
+
+
+def _fit_tails(a) -> list[dict]:
     out = []
     for j, d in enumerate(a["fd_depths"]):
         q = a[f"fd_q{j}"]

@@ -34,9 +34,11 @@ from __future__ import annotations
 
 import base64
 import html
+import importlib
 import json
 import re
 import time
+from collections.abc import Mapping
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -46,12 +48,10 @@ from isostat.ensemble.engine import EnsembleOptions, active_engine, engine
 from isostat.ensemble.executors import POOL_START_SECONDS
 
 # Records and data I/O live below the runner, in modules the figures import too.
+from isostat.figures import _style
 from isostat.figures import claims as _claims
-from isostat.figures import (_style, crossover, distributions, divergence, instability, ladder,
-                             model, overconstraints, pantographs, response, rigidity_backbone,
-                             stiffness, susceptibility, theta_scaling, three_dimensions)
 from isostat.figures._estimate import total
-from isostat.figures.data import _json_default
+from isostat.figures.data import _json_default, figure_report
 from isostat.io import DirectoryLock, atomic_write_bytes, check_output_dir, provenance
 
 __all__ = ["PRESETS", "list_figures", "run_reproduce", "estimated_resources", "figure_modules",
@@ -69,15 +69,40 @@ class ReportContradiction(RuntimeError):
     """A figure's paragraph contradicts its own table (:func:`isostat.figures.claims.contradictions`)."""
 
 
-def figure_modules() -> dict[int, object]:
-    """The figure modules, by number, in report order (an explicit, static registry)."""
-    mods = (ladder, model, susceptibility, divergence, distributions, overconstraints, response,
-            pantographs, rigidity_backbone, stiffness, instability, theta_scaling, crossover,
-            three_dimensions)
-    out = {m.NUMBER: m for m in mods}
-    if sorted(out) != list(range(1, len(mods) + 1)):
-        raise RuntimeError(f"figure registry: numbers {sorted(out)} are not 1..{len(mods)}")
-    return out
+#: The figure modules of :mod:`isostat.figures`, by number, in report order (an explicit,
+#: static registry; each module's ``NAME`` is its module name).
+FIGURES = {1: "ladder", 2: "model", 3: "susceptibility", 4: "divergence", 5: "distributions",
+           6: "overconstraints", 7: "response", 8: "pantographs", 9: "rigidity_backbone",
+           10: "stiffness", 11: "instability", 12: "theta_scaling", 13: "crossover",
+           14: "three_dimensions"}
+
+
+class _FigureModules(Mapping):
+    """``{number: module}`` over :data:`FIGURES`, each module imported when first looked up.
+
+    ``reproduce 7`` imports figure 7's module and what it uses, not all fourteen figures
+    and their libraries (about a second of start-up on the development machine).
+    """
+
+    def __getitem__(self, number):
+        name = FIGURES[number]
+        mod = importlib.import_module(f"{__package__}.{name}")
+        if mod.NUMBER != number or mod.NAME != name:
+            raise RuntimeError(f"figure registry: {name} has NUMBER {mod.NUMBER} and NAME "
+                               f"{mod.NAME!r}, registered as {number} and {name!r}")
+        return mod
+
+    def __iter__(self):
+        return iter(FIGURES)
+
+    def __len__(self) -> int:
+        return len(FIGURES)
+
+
+def figure_modules() -> Mapping:
+    """The figure modules, by number, in report order (:data:`FIGURES`; a module is imported
+    when it is first looked up)."""
+    return _FigureModules()
 
 
 def _chosen_figures(preset: str, figures) -> tuple[dict, list]:
@@ -211,7 +236,8 @@ def _run_reproduce(out: Path, mods: dict, chosen: list, *, preset: str, force: b
         try:
             for k, number in enumerate(chosen, 1):
                 stage = _compute_figure(out, mods[number], k, len(chosen), preset=preset,
-                                        force=force, log=log)
+                                        force=force, log=log,
+                                        report_on_pool=overlap and k == len(chosen))
                 if overlap:
                     for fut in pending:          # a failed plot or report stops the run now
                         if fut.done() and fut.exception() is not None:
@@ -227,9 +253,9 @@ def _run_reproduce(out: Path, mods: dict, chosen: list, *, preset: str, force: b
     # A partial run updates its figures and keeps the others already in ``out``.
     kept = []
     for number in sorted(set(mods) - set(chosen)):
-        mod = mods[number]
-        workdir = out / f"fig{number:02d}_{mod.NAME}"
+        workdir = out / f"fig{number:02d}_{FIGURES[number]}"
         if (workdir / "data.npz").exists() and _read_stamp(workdir / "params.json") is not None:
+            mod = mods[number]
             try:
                 rep = mod.report(workdir)
             except Exception as exc:  # data of another version: say so, keep going
@@ -260,8 +286,14 @@ def _fresh(out: Path, mod, preset: str, force: bool) -> tuple[bool, dict]:
     return fresh, want
 
 
-def _compute_figure(out: Path, mod, k: int, n: int, *, preset: str, force: bool, log):
-    """Compute one figure (or find its data) here; return its plot-and-report stage."""
+def _compute_figure(out: Path, mod, k: int, n: int, *, preset: str, force: bool, log,
+                    report_on_pool: bool = False):
+    """Compute one figure (or find its data) here; return its plot-and-report stage.
+
+    With ``report_on_pool`` (the last figure of a run whose pool is started: nothing is left
+    for the pool to compute), the report stage runs on a pool worker while this process
+    draws the plot.
+    """
     number = mod.NUMBER
     workdir = out / f"fig{number:02d}_{mod.NAME}"
     workdir.mkdir(exist_ok=True)
@@ -285,14 +317,26 @@ def _compute_figure(out: Path, mod, k: int, n: int, *, preset: str, force: bool,
         atomic_write_bytes(stamp, json.dumps(want, default=_json_default).encode())
 
     def plot_and_report():
+        remote = _report_on_pool(mod, workdir) if report_on_pool else None
         mod.plot(workdir)
-        rep = mod.report(workdir)
+        rep = remote.result() if remote is not None else mod.report(workdir)
         check_report(rep)
         log(f"[{k}/{n}] figure {number} ({mod.NAME}): done in "
             f"{time.perf_counter() - t:.1f} s")
         return rep
 
     return plot_and_report
+
+
+def _report_on_pool(mod, workdir: Path):
+    """A future of ``mod.report(workdir)`` on the active engine's started local pool, or
+    ``None`` (no such pool).  The report only reads the saved data, so where it runs
+    changes nothing in it."""
+    eng = active_engine()
+    pool = eng.pool if eng is not None else None
+    if pool is None or not pool.started or pool.workers <= 1:
+        return None
+    return pool.executor().submit(figure_report, mod.__name__, str(workdir))
 
 
 def compare_reports(first: str | Path, second: str | Path) -> tuple[int, int, list[str]]:
@@ -443,10 +487,9 @@ def _anchor(number: int) -> str:
 def write_report(out: Path, reports: list, preset: str) -> None:
     """``report.md``, ``report.html`` and ``report.json`` for ``reports`` (in order)."""
     prov = provenance()
-    mods = figure_modules()
     info = []
     for rep in reports:
-        name = mods[rep.number].NAME
+        name = FIGURES[rep.number]
         rel = f"fig{rep.number:02d}_{name}/figure.png"
         stamp = _read_stamp(out / f"fig{rep.number:02d}_{name}" / "params.json") or {}
         info.append((rep, rel, _rows(rep), stamp.get("preset", preset)))
