@@ -382,7 +382,60 @@ def fire_minimise(pos, radii, weight, k, period, field, centre, force_tol, max_s
 
     ``pos`` is updated in place.  Returns ``(steps, max_force, energy,
     n_rebuilds, n_uphill, trace, converged)`` where ``trace`` holds the
-    potential energy after each of the first ``trace_len`` steps.
+    potential energy after each of the first ``trace_len`` steps.  The same
+    minimisation in chunks of steps (a progress line between them) is
+    :func:`fire_begin` then :func:`fire_advance` until it returns converged or
+    ``max_steps`` are done: bit for bit this one.
+    """
+    state = fire_begin(pos, radii, weight, k, period, field, centre, force_tol, dt_start,
+                       skin, trace_len, alpha0)
+    v, F, pos_old, pos_ref, pi, pj, npairs, shift, trace, st, ist = state
+    pi, pj, npairs, shift, converged = fire_advance(
+        pos, radii, weight, k, period, field, centre, force_tol, max_steps, max_steps, dt_max,
+        dt_min, skin, v, F, pos_old, pos_ref, pi, pj, npairs, shift, trace, st, ist, n_min,
+        f_inc, f_dec, alpha0, f_alpha)
+    steps = ist[0]
+    return (steps, st[5], st[3], ist[1], ist[2], trace[:min(steps, trace_len)], converged)
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def fire_begin(pos, radii, weight, k, period, field, centre, force_tol, dt_start, skin,
+               trace_len, alpha0=FIRE_ALPHA0):
+    """The start of :func:`fire_minimise`: its state before the first step.
+
+    Returns ``(v, F, pos_old, pos_ref, pi, pj, npairs, shift, trace, st, ist)``: velocities,
+    forces, the undo and pair-list reference positions, the pair list, the energy trace,
+    ``st = [dt, alpha, n_pos, energy, eabs, fmax, power, fn2]`` and ``ist = [steps,
+    n_rebuilds, n_uphill]`` -- everything :func:`fire_advance` carries from chunk to chunk.
+    """
+    n = pos.shape[0]
+    rmax = 0.0
+    for i in range(n):
+        rmax = max(rmax, radii[i])
+    reach = 2.0 * rmax + skin
+    v = np.zeros((n, 2))
+    F = np.empty((n, 2))
+    pos_old = np.empty((n, 2))
+    pos_ref = pos.copy()
+    pi, pj, npairs, shift = pair_shifts(pos, period, reach, radii, skin)
+    energy, eabs, fmax, power, fn2 = compute_forces_shifted(pos, radii, weight, k, pi, pj,
+                                                            npairs, shift, field, centre, F, v)
+    trace = np.empty(trace_len)
+    st = np.array([dt_start, alpha0, 0.0, energy, eabs, fmax, power, fn2])
+    ist = np.array([0, 1, 0], dtype=np.int64)
+    return v, F, pos_old, pos_ref, pi, pj, npairs, shift, trace, st, ist
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def fire_advance(pos, radii, weight, k, period, field, centre, force_tol, max_steps, chunk,
+                 dt_max, dt_min, skin, v, F, pos_old, pos_ref, pi, pj, npairs, shift, trace,
+                 st, ist, n_min=FIRE_N_MIN, f_inc=FIRE_F_INC, f_dec=FIRE_F_DEC,
+                 alpha0=FIRE_ALPHA0, f_alpha=FIRE_F_ALPHA):
+    """Up to ``chunk`` more steps of :func:`fire_minimise` (``max_steps`` in all) from the
+    state of :func:`fire_begin` / the previous call, updated in place.
+
+    Returns ``(pi, pj, npairs, shift, converged)`` (the pair list, rebuilt when the
+    grains drifted half a skin).  ``ist[0]`` counts the steps, ``st[5]`` is max|F|.
     """
     n = pos.shape[0]
     rmax = 0.0
@@ -390,23 +443,14 @@ def fire_minimise(pos, radii, weight, k, period, field, centre, force_tol, max_s
         rmax = max(rmax, radii[i])
     reach = 2.0 * rmax + skin
     half_skin2 = (0.5 * skin) ** 2
-    v = np.zeros((n, 2))
-    F = np.empty((n, 2))
-    pos_old = np.empty((n, 2))
-    pos_ref = pos.copy()
-    pi, pj, npairs, shift = pair_shifts(pos, period, reach, radii, skin)
-    n_rebuilds = 1
-    energy, eabs, fmax, power, fn2 = compute_forces_shifted(pos, radii, weight, k, pi, pj,
-                                                            npairs, shift, field, centre, F, v)
-    trace = np.empty(trace_len)
-    dt = dt_start
-    alpha = alpha0
-    n_pos = 0
-    n_uphill = 0
-    steps = 0
+    dt, alpha, energy, eabs, fmax, power, fn2 = st[0], st[1], st[3], st[4], st[5], st[6], st[7]
+    n_pos = int(st[2])
+    steps, n_rebuilds, n_uphill = ist[0], ist[1], ist[2]
+    trace_len = trace.shape[0]
+    stop = min(max_steps, steps + chunk)
     eps_floor = ENERGY_ROUNDING_ULPS * 2.220446049250313e-16
     converged = fmax <= force_tol
-    while not converged and steps < max_steps:
+    while not converged and steps < stop:
         if power > 0.0:
             n_pos += 1
             if n_pos > n_min:
@@ -449,4 +493,7 @@ def fire_minimise(pos, radii, weight, k, period, field, centre, force_tol, max_s
             trace[steps] = energy
         steps += 1
         converged = fmax <= force_tol
-    return steps, fmax, energy, n_rebuilds, n_uphill, trace[:min(steps, trace_len)], converged
+    st[0], st[1], st[2], st[3], st[4], st[5], st[6], st[7] = (dt, alpha, float(n_pos), energy,
+                                                              eabs, fmax, power, fn2)
+    ist[0], ist[1], ist[2] = steps, n_rebuilds, n_uphill
+    return pi, pj, npairs, shift, converged

@@ -64,6 +64,9 @@ SADDLE_KICK = 1e-2
 MAX_SADDLE_ESCAPES = 5
 #: Default cap on FIRE steps per relaxation stage.
 DEFAULT_MAX_STEPS = 2_000_000
+#: FIRE steps between two progress lines of a relaxation (one kernel call each: about 0.03 s
+#: at 500 grains, 0.6 s at 10^4; the chunked minimisation is bit for bit the one-call one).
+FIRE_CHUNK_STEPS = 2000
 #: Physical sanity of a relaxed packing: no grain–grain or grain–floor overlap may exceed
 #: this fraction of the (mean pair) diameter.  Beyond it the "packing" is a soup of
 #: interpenetrating disks (``k`` far too soft for the load): ``converged`` is False.
@@ -190,12 +193,30 @@ def _initial_positions(diameters, width, rng):
 
 
 def _fire(pos, radii, weights, k, period, field, force_tol, max_steps, trace_len=0,
-          centre=(0.0, 0.0)):
+          centre=(0.0, 0.0), report=None):
+    """FIRE (:func:`isostat.packing._kernels.fire_minimise`) of ``pos`` in place.
+
+    With ``report``, the same minimisation runs in chunks of :data:`FIRE_CHUNK_STEPS` steps
+    (bit for bit the one-call result) and ``report(steps, max|F|)`` is called between them.
+    """
     root_m = math.sqrt(weights.min() / k)
-    return _kern.fire_minimise(pos, radii, weights, float(k), float(period), field,
-                               np.asarray(centre, dtype=np.float64), float(force_tol),
-                               int(max_steps), DT_START * root_m, DT_MAX * root_m,
-                               DT_MIN * root_m, SKIN, int(trace_len))
+    args = (pos, radii, weights, float(k), float(period), field,
+            np.asarray(centre, dtype=np.float64), float(force_tol))
+    if report is None:
+        return _kern.fire_minimise(*args, int(max_steps), DT_START * root_m, DT_MAX * root_m,
+                                   DT_MIN * root_m, SKIN, int(trace_len))
+    v, F, pos_old, pos_ref, pi, pj, npairs, shift, trace, st, ist = _kern.fire_begin(
+        *args, DT_START * root_m, SKIN, int(trace_len))
+    while True:
+        pi, pj, npairs, shift, converged = _kern.fire_advance(
+            *args, int(max_steps), FIRE_CHUNK_STEPS, DT_MAX * root_m, DT_MIN * root_m, SKIN,
+            v, F, pos_old, pos_ref, pi, pj, npairs, shift, trace, st, ist)
+        steps = int(ist[0])
+        if converged or steps >= max_steps:
+            break
+        report(steps, float(st[5]))
+    return (steps, float(st[5]), float(st[3]), int(ist[1]), int(ist[2]),
+            trace[:min(steps, trace_len)], bool(converged))
 
 
 def _stage_stiffnesses(k_start: float, k_target: float) -> list[float]:
@@ -300,9 +321,10 @@ def generate_packing(n_grains: int, *, stiffness: float = 1e6, polydispersity: f
     max_steps : int
         Cap on FIRE steps per continuation stage.
     progress : bool
-        A progress line on stderr: the stiffness stage, FIRE steps and the force
-        residual after each FIRE run and Newton polish (the elapsed time moves during
-        a FIRE run).  Does not change the result.
+        A progress line on stderr: the stiffness stage (with the ETA from the measured
+        rate of the stages), FIRE steps and the force residual every
+        :data:`FIRE_CHUNK_STEPS` steps of a FIRE run and after each Newton polish.  Does
+        not change the result (the chunked FIRE is bit for bit the one-call one).
 
     Returns
     -------
@@ -587,9 +609,14 @@ def _relax_stage(pos, radii, weights, k, width, stage_tol, max_steps, bar=None):
         if bar is not None:
             bar.note = f"{head}: FIRE to max|F| {fire_tol:.2g} w (after {steps} steps)"
             bar.update(0)
+        def report(done, fmax, before=steps, fire_tol=fire_tol):
+            bar.note = (f"{head}: FIRE to max|F| {fire_tol:.2g} w: {before + done} steps, "
+                        f"max|F| = {fmax:.2g} w")
+            bar.update(0)
+
         more, fmax, energy, _, up, _, converged = _fire(
             pos, radii, weights, k, width, _kern.FIELD_GRAVITY, fire_tol,
-            max(1, max_steps - steps))
+            max(1, max_steps - steps), report=None if bar is None else report)
         steps += more
         n_up += up
         if bar is not None:
