@@ -30,20 +30,21 @@ def save_figure(fig, workdir):
     """Lay out, write ``workdir/figure.png`` and close ``fig``; returns the path.
 
     The picture is what ``savefig(bbox_inches="tight")`` writes -- the tight bounding box of
-    everything drawn, padded by ``savefig.pad_inches`` -- at the cost of one layout pass and
-    one drawing instead of three: ``tight_layout`` and the drawing run at the same resolution
-    on the canvas's one renderer (so the second reuses the first's text metrics, which are
-    most of the time), and the tight box is cut from that one rendering.  Where something
+    everything drawn, padded by ``savefig.pad_inches`` -- with the text laid out once instead
+    of three times: ``tight_layout``, the measuring of the box and the painting run at the same
+    resolution on the canvas's one renderer (so they share its cached text metrics, which
+    are most of the time), and the tight box is cut from that one painting.  Where something
     lies outside the canvas (a legend above the top edge), the box is larger than the
-    canvas and ``savefig(bbox_inches="tight")`` draws it again, as before.
+    canvas and ``savefig`` paints the figure onto a canvas of the box's size instead.
     """
     import matplotlib.pyplot as plt
 
     out = workdir / "figure.png"
     fig.tight_layout()
-    png = _tight_png(fig)
+    png, box = _tight_png(fig)
     if png is None:
-        atomic_savefig(fig, out, bbox_inches="tight")
+        # savefig with the box already measured: no second measuring pass
+        atomic_savefig(fig, out, bbox_inches=box if box is not None else "tight")
     else:
         atomic_write_bytes(out, png)
     plt.close(fig)
@@ -51,19 +52,22 @@ def save_figure(fig, workdir):
 
 
 def _tight_png(fig):
-    """PNG bytes of ``fig`` drawn once and cut to its padded tight box; ``None`` where that
-    box is not inside the canvas or the canvas is not Agg."""
+    """``(PNG bytes, box)`` of ``fig`` drawn once and cut to its padded tight box (inches);
+    the PNG is ``None`` where that box is not inside the canvas, both are where the canvas is
+    not Agg at the saving resolution."""
     import matplotlib as mpl
     from matplotlib import image
 
     canvas = fig.canvas
     if not hasattr(canvas, "buffer_rgba") or fig.dpi != mpl.rcParams["savefig.dpi"]:
-        return None
-    canvas.draw()
+        return None, None
+    # measured on the renderer tight_layout used (its text metrics cached), before painting:
+    # where the box leaves the canvas, the one painting is savefig's onto the box's canvas
     box = fig.get_tightbbox(canvas.get_renderer()).padded(mpl.rcParams["savefig.pad_inches"])
     width, height = fig.get_size_inches()
     if box.x0 < 0 or box.y0 < 0 or box.x1 > width or box.y1 > height:
-        return None
+        return None, box
+    canvas.draw()
     rgba = np.asarray(canvas.buffer_rgba())
     d = fig.dpi
     # rows count from the top; the box's corners in pixels, rounded outwards
@@ -71,7 +75,7 @@ def _tight_png(fig):
     r0, r1 = math.floor((height - box.y1) * d), math.ceil((height - box.y0) * d)
     buf = io.BytesIO()
     image.imsave(buf, rgba[r0:r1, c0:c1], format="png", origin="upper", dpi=d)
-    return buf.getvalue()
+    return buf.getvalue(), box
 
 
 def note_samples(ax, text: str, *, loc: str = "lower right"):
