@@ -26,11 +26,14 @@ re-evaluates)::
     python benchmarks/validate_errors.py susceptibility --seeds 24 --width 70 --height 70 --samples 500
     python benchmarks/validate_errors.py distribution --seeds 10
     python benchmarks/validate_errors.py ladder --seeds 24
+    python benchmarks/validate_errors.py jamming --seeds 40      # figure 10's isotropic quick preset
+    python benchmarks/validate_errors.py crossover --seeds 24    # figure 13's quick preset
     python benchmarks/validate_errors.py all --seeds 7 --pool-replicas 200    # one table, defaults
 
 The default sizes are the issue's cases (percolation 16-128 periodic, 300 samples; W = 70,
-H = 500, 500 samples).  Percolation at 16-128 costs about 1-2 min of CPU per seed (L = 128),
-the rest seconds to a minute per seed.
+H = 500, 500 samples; jamming and crossover: the quick presets of figures 10 and 13).
+Percolation at 16-128 costs about 1-2 min of CPU per seed (L = 128), crossover about a minute
+(its bootstrap included), jamming about 5 s, the rest seconds to a minute per seed.
 """
 
 from __future__ import annotations
