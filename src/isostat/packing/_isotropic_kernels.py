@@ -95,6 +95,54 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   defaults): ``LADDER_FACTOR`` 3 207,746, 100 357,278; ``LADDER_TOL`` 1e-1 559,079, 1e-3
   204,739, 1e-4 173,408 (0.90: inside the chaos above, not established);
   ``LADDER_START_PRESSURE`` 1e-3 331,265.  The defaults stay.
+* **Other minimisers and masses for the final stage** (fourth attempt at N = 16384 <= 120 s;
+  ``benchmarks/bench_isotropic_minimisers.py``: the library's own path up to the start of the
+  final stage, then each method from that same state to the same tolerances; the unit is a
+  force evaluation, one pass over the pairs; totals over seeds, the chaos above being what it
+  is).  Nothing here won in time, so the default is unchanged:
+
+  - *Equal masses* (every grain at ``dt_max = 0.6 sqrt(m / k)``, not just the smallest; the box
+    mass, the mean grain mass, with them): N = 1024 seeds 1-6, 347,145 final-stage steps against
+    the library's 309,628 (1.12; per seed 58,173 / 116,782 / 28,185 / 84,027 / 35,735 / 24,243
+    against 88,165 / 28,162 / 28,095 / 102,535 / 33,665 / 29,006).
+  - *Masses from the contact stiffness* (quasi-static DEM's mass scaling): ``m_i = max(n_i, 1)
+    / 4`` with ``n_i`` the neighbours of grain ``i`` within a gap ``g`` (recounted every chunk),
+    ``dt_max = 0.6``, so every grain has the same Gershgorin bound ``ω_i^2 <= 2 n_i k / m_i = 8
+    k`` (``2 / ω_max >= 0.71``): ``g = 0.2`` (the skin: an upper bound on the contacts until
+    the next rebuild) 324,787 steps on seeds 1-6 (1.05), 6-21 energy-safeguard rejections a
+    packing; ``g = 0.02`` 299,894 on seeds 1-5 against 280,622 (1.07).  The stage is bound by
+    ``dt`` in the sense that FIRE runs at ``dt_max`` (above), but putting each grain at its own
+    limit does not shorten the rearrangement: the slow motion is collective.
+  - *L-BFGS* on the enthalpy over the grains and ``y = L0 ln(L / L0)`` (the box strain with the
+    length scale of the grains), with a line search on the directional derivative (secant
+    brackets; Hager-Zhang's approximate Wolfe test where ``H`` is at its rounding floor, since
+    near convergence ``ΔH ~ N |F|^2 / k`` is far below ``ulp(H)``), 1.03 evaluations per
+    iteration: memory 20, N = 1024 seeds 1-6, 123,277 evaluations against 309,628 FIRE steps
+    (0.40; 24,101 / 21,236 / 11,772 / 36,675 / 14,199 / 15,294); N = 4096 seeds 1-5, 176,825
+    against 506,190 (0.35; 39,936 / 23,173 / 36,538 / 30,862 / 46,316 against 63,246 / 53,781
+    / 96,900 / 164,756 / 127,507).  Memory 3: 85,959 / 101,908 / 33,134 / 83,836 on N = 1024
+    seeds 1-4 (worse than FIRE); memory 8: 176,362 on seeds 1-6 (0.57).  Same tolerances
+    reached on every seed; the minima found are those of FIRE or neighbours of them (φ within
+    5e-5, enthalpy per grain within 2e-5 relative).  But an iteration also costs the two-loop's
+    ``4 m`` passes over ``2 N + 1`` numbers (strict-order sums; memory ``m``): at N = 4096,
+    load 8.4, 172 ns per grain for ``m = 20`` (fused and unrolled; 63 for ``m = 8``) against a
+    force evaluation's 106 and a FIRE step's 111, so the compiled time would be ~0.86 of
+    FIRE's at N = 4096 (~1.0 at N = 1024, ~0.9 for ``m = 8``): not the factor 3 N = 16384
+    needs.  At N = 16384 the counts are in the CHANGELOG (a NumPy prototype: too slow to
+    finish there under the helpers' load).
+  - *Preconditioned L-BFGS* (initial inverse Hessian ``(K_0 + c p I)^{-1}``, ``K_0`` the
+    contact-stiffness matrix ``Σ k n n^T`` of the current contacts, SuperLU): N = 1024, ``c = 1``,
+    refactored every iteration: 1,122 and 1,969 iterations (seeds 1, 2) against 88,165 and
+    28,162 FIRE steps, but 5,002 and 8,809 evaluations (4.5 per iteration: grains with a soft
+    block take the largest steps, capped at 0.05 d) and one factorisation each: 11 ms of CPU at
+    N = 1024, 71 ms at 4096, 623 ms at 16384 (COLAMD; minimum degree on ``A^T + A``: 27 s),
+    so ~1,000 of them at N = 16384 are ~600 s.  Refactored every 10 iterations: 5,944
+    iterations (the contacts change too often); ``c = 10``: 6,801; a 2 x 2 block-Jacobi
+    ``K_0``: steps capped to ~1e-4, more than 9,000 iterations.  Not a route at this size
+    without a far cheaper solve.
+  - Not tried here: a box mass scaled with ``N`` or with the bulk stiffness, and threads (a
+    deterministic prange gather at N = 16384): the helpers' load was 8-14 on the 2 cores, where
+    no threading figure is honest.
 """
 
 from __future__ import annotations
