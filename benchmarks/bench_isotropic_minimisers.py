@@ -32,6 +32,7 @@ seconds do (the load is printed).
 Usage: python benchmarks/bench_isotropic_minimisers.py [--sizes 1024] [--seeds 1,2,3,4,5]
        [--methods fire,fire-equal,fire-contact,lbfgs,lbfgs-pre] [--memory 20] [--shift 1]
        [--refresh 1] [--contact-gap 0.2] [--progress 5000]
+       python benchmarks/bench_isotropic_minimisers.py --unit-costs --sizes 1024,4096 --memory 8,20
 """
 
 from __future__ import annotations
@@ -279,40 +280,79 @@ def lbfgs(s, box, radii, memory=20, precondition=False, shift=1.0, refresh=1,
                 factors=factors, t_factor=t_factor)
 
 
-@njit(cache=True, fastmath=False)
+# not cached: the file runs as a script and is loaded by its test under another module name,
+# and numba's cache pickles the name of the module it compiled in
+@njit(cache=False, fastmath=False)
 def two_loop(g, S, Y, rho, cnt, gamma, q, al):
-    """The L-BFGS two-loop ``q = -H g`` over the ``cnt`` pairs in rows ``0 .. cnt-1`` (oldest
-    first), as compiled code would do it (the cost model's figure; plain loops)."""
+    """The L-BFGS two-loop ``q = -H g`` over the ``cnt`` pairs in rows ``0 .. cnt-1`` of the
+    ring ``S, Y`` (oldest first), as compiled code would do it (the cost model's figure): each
+    pass over the vectors fuses one update with the next dot product, in four strict-order
+    partial sums (``2 m + 1`` passes in all, not ``4 m``)."""
+    m = S.shape[0]
     nv = g.shape[0]
-    for k in range(nv):
+    if cnt == 0:
+        for k in range(nv):
+            q[k] = -gamma * g[k]
+        return
+    head = cnt % m
+    nv4 = nv - nv % 4
+    i = (head - 1) % m
+    a0 = a1 = a2 = a3 = 0.0
+    for k in range(0, nv4, 4):
         q[k] = -g[k]
-    for i in range(cnt - 1, -1, -1):
-        a0 = a1 = a2 = a3 = 0.0
-        for k in range(0, nv - 3, 4):
-            a0 += S[i, k] * q[k]
-            a1 += S[i, k + 1] * q[k + 1]
-            a2 += S[i, k + 2] * q[k + 2]
-            a3 += S[i, k + 3] * q[k + 3]
-        for k in range(nv - nv % 4, nv):
-            a0 += S[i, k] * q[k]
+        q[k + 1] = -g[k + 1]
+        q[k + 2] = -g[k + 2]
+        q[k + 3] = -g[k + 3]
+        a0 += S[i, k] * q[k]
+        a1 += S[i, k + 1] * q[k + 1]
+        a2 += S[i, k + 2] * q[k + 2]
+        a3 += S[i, k + 3] * q[k + 3]
+    for k in range(nv4, nv):
+        q[k] = -g[k]
+        a0 += S[i, k] * q[k]
+    for c in range(cnt):
+        i = (head - 1 - c) % m
         a = rho[i] * ((a0 + a1) + (a2 + a3))
         al[i] = a
-        for k in range(nv):
-            q[k] -= a * Y[i, k]
-    for k in range(nv):
-        q[k] *= gamma
-    for i in range(cnt):
-        b0 = b1 = b2 = b3 = 0.0
-        for k in range(0, nv - 3, 4):
-            b0 += Y[i, k] * q[k]
-            b1 += Y[i, k + 1] * q[k + 1]
-            b2 += Y[i, k + 2] * q[k + 2]
-            b3 += Y[i, k + 3] * q[k + 3]
-        for k in range(nv - nv % 4, nv):
-            b0 += Y[i, k] * q[k]
-        b = al[i] - rho[i] * ((b0 + b1) + (b2 + b3))
-        for k in range(nv):
+        a0 = a1 = a2 = a3 = 0.0
+        last = c + 1 == cnt
+        # the next dot: the next older S, or (after the last) the oldest Y with q scaled
+        j = (head - cnt) % m if last else (head - 2 - c) % m
+        w = gamma if last else 1.0
+        V = Y if last else S
+        for k in range(0, nv4, 4):
+            q[k] = w * (q[k] - a * Y[i, k])
+            q[k + 1] = w * (q[k + 1] - a * Y[i, k + 1])
+            q[k + 2] = w * (q[k + 2] - a * Y[i, k + 2])
+            q[k + 3] = w * (q[k + 3] - a * Y[i, k + 3])
+            a0 += V[j, k] * q[k]
+            a1 += V[j, k + 1] * q[k + 1]
+            a2 += V[j, k + 2] * q[k + 2]
+            a3 += V[j, k + 3] * q[k + 3]
+        for k in range(nv4, nv):
+            q[k] = w * (q[k] - a * Y[i, k])
+            a0 += V[j, k] * q[k]
+    for c in range(cnt - 1, -1, -1):
+        i = (head - 1 - c) % m
+        b = al[i] - rho[i] * ((a0 + a1) + (a2 + a3))
+        a0 = a1 = a2 = a3 = 0.0
+        if c == 0:
+            for k in range(nv):
+                q[k] += b * S[i, k]
+            break
+        j = (head - c) % m
+        for k in range(0, nv4, 4):
             q[k] += b * S[i, k]
+            q[k + 1] += b * S[i, k + 1]
+            q[k + 2] += b * S[i, k + 2]
+            q[k + 3] += b * S[i, k + 3]
+            a0 += Y[j, k] * q[k]
+            a1 += Y[j, k + 1] * q[k + 1]
+            a2 += Y[j, k + 2] * q[k + 2]
+            a3 += Y[j, k + 3] * q[k + 3]
+        for k in range(nv4, nv):
+            q[k] += b * S[i, k]
+            a0 += Y[j, k] * q[k]
 
 
 def unit_costs(n, start, memory, repeats=200):
@@ -364,14 +404,27 @@ def main(argv):
     ap.add_argument("--sizes", default="1024")
     ap.add_argument("--seeds", default="1,2,3,4,5")
     ap.add_argument("--methods", default="fire,fire-equal,fire-contact,lbfgs")
-    ap.add_argument("--memory", type=int, default=20)
+    ap.add_argument("--memory", default="20", help="L-BFGS memory (a list with --unit-costs)")
     ap.add_argument("--shift", type=float, default=1.0)
     ap.add_argument("--refresh", type=int, default=1)
     ap.add_argument("--contact-gap", type=float, default=SKIN)
+    ap.add_argument("--unit-costs", action="store_true",
+                    help="only the unit costs (seed 1's final-stage state), for each --memory")
     ap.add_argument("--progress", type=int, default=0,
                     help="print the L-BFGS state every this many iterations (stderr)")
     a = ap.parse_args(argv)
     methods = a.methods.split(",")
+    if a.unit_costs:
+        for n in (int(x) for x in a.sizes.split(",")):
+            start = final_stage_start(n, 1)
+            for mem in (int(x) for x in a.memory.split(",")):
+                t_step, t_eval, t_two, t_fac = unit_costs(n, start, mem)
+                print(f"N = {n} unit costs (load {os.getloadavg()[0]:.1f}): FIRE step "
+                      f"{t_step / n * 1e9:.1f} ns/grain, force evaluation {t_eval / n * 1e9:.1f}, "
+                      f"two-loop (m = {mem}) {t_two / n * 1e9:.1f}, stiffness factorisation "
+                      f"{t_fac * 1e3:.1f} ms", flush=True)
+        return 0
+    a.memory = int(a.memory)
     for n in (int(x) for x in a.sizes.split(",")):
         totals = {m: [0, 0, 0, 0.0] for m in methods}
         costs = None

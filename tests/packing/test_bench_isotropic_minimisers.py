@@ -12,7 +12,6 @@ textbook one.
 from __future__ import annotations
 
 import importlib.util
-import math
 from pathlib import Path
 
 import numpy as np
@@ -95,7 +94,8 @@ def test_lbfgs_reaches_the_tolerances_where_fire_lands(bench, start, preconditio
     assert abs(c_l - c_f) <= 2
 
 
-def test_two_loop_is_the_textbook_recursion(bench):
+@pytest.mark.parametrize("cnt", [5, 3, 1])
+def test_two_loop_is_the_textbook_recursion(bench, cnt):
     rng = np.random.default_rng(3)
     m, nv = 5, 37
     S = rng.standard_normal((m, nv))
@@ -103,11 +103,11 @@ def test_two_loop_is_the_textbook_recursion(bench):
     rho = 1.0 / np.einsum("ij,ij->i", S, Y)
     g = rng.standard_normal(nv)
     q, al = np.empty(nv), np.empty(m)
-    bench.two_loop(g, S, Y, rho, m, 0.7, q, al)
-    # reference: the BFGS inverse-Hessian updates applied to H0 = 0.7 I, as matrices
+    bench.two_loop(g, S, Y, rho, cnt, 0.7, q, al)
+    # reference: the BFGS inverse-Hessian updates of the pairs in rows 0 .. cnt-1 (oldest
+    # first) applied to H0 = 0.7 I, as matrices
     Hm = 0.7 * np.eye(nv)
-    for si, yi, ri in zip(S, Y, rho):
+    for si, yi, ri in zip(S[:cnt], Y[:cnt], rho[:cnt]):
         V = np.eye(nv) - ri * np.outer(yi, si)
         Hm = V.T @ Hm @ V + ri * np.outer(si, si)
     assert np.allclose(q, -Hm @ g, rtol=1e-10, atol=1e-12 * np.abs(Hm @ g).max())
-    assert math.isfinite(float(al.sum()))
