@@ -43,7 +43,13 @@ import os
 import sys
 import time
 
-import numpy as np
+# one BLAS thread: the L-BFGS vectors (2 N + 1 long) pass OpenBLAS's threading threshold at
+# N ~ 16384, where its threads cost ~20 times the work on a shared machine, and a threaded dot
+# changes the rounding, so the counts would depend on the thread count
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import numpy as np  # noqa: E402  (after the thread settings, which numpy reads on import)
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numba import njit

@@ -112,24 +112,26 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
     the next rebuild) 324,787 steps on seeds 1-6 (1.05), 6-21 energy-safeguard rejections a
     packing; ``g = 0.02`` 299,894 on seeds 1-5 against 280,622 (1.07).  The stage is bound by
     ``dt`` in the sense that FIRE runs at ``dt_max`` (above), but putting each grain at its own
-    limit does not shorten the rearrangement: the slow motion is collective.
+    limit does not shorten the rearrangement (our reading: the slow motion is collective,
+    which L-BFGS's curvature pairs do reach, below).
   - *L-BFGS* on the enthalpy over the grains and ``y = L0 ln(L / L0)`` (the box strain with the
     length scale of the grains), with a line search on the directional derivative (secant
     brackets; Hager-Zhang's approximate Wolfe test where ``H`` is at its rounding floor, since
-    near convergence ``ΔH ~ N |F|^2 / k`` is far below ``ulp(H)``), 1.03 evaluations per
+    near convergence ``ΔH ~ N |F|^2 / k`` is far below ``ulp(H)``), 1.02-1.04 evaluations per
     iteration: memory 20, N = 1024 seeds 1-6, 123,277 evaluations against 309,628 FIRE steps
     (0.40; 24,101 / 21,236 / 11,772 / 36,675 / 14,199 / 15,294); N = 4096 seeds 1-5, 176,825
     against 506,190 (0.35; 39,936 / 23,173 / 36,538 / 30,862 / 46,316 against 63,246 / 53,781
-    / 96,900 / 164,756 / 127,507).  Memory 3: 85,959 / 101,908 / 33,134 / 83,836 on N = 1024
-    seeds 1-4 (worse than FIRE); memory 8: 176,362 on seeds 1-6 (0.57).  Same tolerances
-    reached on every seed; the minima found are those of FIRE or neighbours of them (φ within
-    5e-5, enthalpy per grain within 2e-5 relative).  But an iteration also costs the two-loop's
-    ``4 m`` passes over ``2 N + 1`` numbers (strict-order sums; memory ``m``): at N = 4096,
-    load 8.4, 172 ns per grain for ``m = 20`` (fused and unrolled; 63 for ``m = 8``) against a
-    force evaluation's 106 and a FIRE step's 111, so the compiled time would be ~0.86 of
-    FIRE's at N = 4096 (~1.0 at N = 1024, ~0.9 for ``m = 8``): not the factor 3 N = 16384
-    needs.  At N = 16384 the counts are in the CHANGELOG (a NumPy prototype: too slow to
-    finish there under the helpers' load).
+    / 96,900 / 164,756 / 127,507): from N = 1024 to 4096 the mean count grows by 1.72 against
+    FIRE's 1.96.  Memory 3: 85,959 / 101,908 / 33,134 / 83,836 on N = 1024 seeds 1-4 (worse
+    than FIRE); memory 8: 176,362 on seeds 1-6 (0.57).  The same tolerances are reached on every
+    seed, in the minimum FIRE finds or a neighbour of it (φ within 5e-5, enthalpy within 6e-5
+    relative, up to 12 of ~1,950 contacts different).  But an iteration also pays the
+    two-loop's ``2 m + 1`` passes over ``2 N + 1`` numbers (fused, strict-order partial sums):
+    ``--unit-costs`` under the helpers' load 12 gives, per grain, m = 20: 282 ns at N = 4096 and
+    452 at 1024 against a FIRE step's 226 and 155 (m = 8: 97 and 127; at load 8.4, N = 4096:
+    172 against 111), so the compiled time would be ~0.8-0.9 of FIRE's at N = 4096 and 1.0-1.5
+    at N = 1024.  Even a free two-loop would leave the evaluation ratio, 0.35-0.40, about the
+    0.34 that N = 16384 <= 120 s needs: no margin, so no compiled kernel was written.
   - *Preconditioned L-BFGS* (initial inverse Hessian ``(K_0 + c p I)^{-1}``, ``K_0`` the
     contact-stiffness matrix ``Σ k n n^T`` of the current contacts, SuperLU): N = 1024, ``c = 1``,
     refactored every iteration: 1,122 and 1,969 iterations (seeds 1, 2) against 88,165 and
