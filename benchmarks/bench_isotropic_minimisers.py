@@ -193,6 +193,9 @@ def lbfgs(s, box, radii, memory=20, precondition=False, shift=1.0, refresh=1,
     """L-BFGS on the enthalpy from ``(s, box)`` to the library's tolerances (see the module
     docstring); ``precondition``: the stiffness-matrix initial inverse Hessian."""
     n = len(s)
+    # how far past the step cap a too-short step may be extended (the preconditioned steps'
+    # scale is set by their softest grains, so they may go four caps out)
+    reach = 4.0 if precondition else 1.0
     L0_, c_0 = box, time.process_time()
     fun = Enthalpy(s, box, radii)
     z = np.concatenate([(box * s).ravel(), [0.0]])
@@ -246,7 +249,7 @@ def lbfgs(s, box, radii, memory=20, precondition=False, shift=1.0, refresh=1,
             if armijo and dphi < c2 * dphi0:      # too short
                 lo, dlo = a, dphi
                 if hi is None:
-                    a_new = min(4.0 * a, max_step / big)
+                    a_new = min(4.0 * a, reach * max_step / big)
                     if a_new <= a:
                         accepted = (a, Ht, gt, ct)
                         break
