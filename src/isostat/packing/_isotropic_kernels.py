@@ -132,15 +132,18 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
     172 against 111), so the compiled time would be ~0.8-0.9 of FIRE's at N = 4096 and 1.0-1.5
     at N = 1024.  Even a free two-loop would leave the evaluation ratio, 0.35-0.40, about the
     0.34 that N = 16384 <= 120 s needs: no margin, so no compiled kernel was written.
-  - *Preconditioned L-BFGS* (initial inverse Hessian ``(K_0 + c p I)^{-1}``, ``K_0`` the
-    contact-stiffness matrix ``Σ k n n^T`` of the current contacts, SuperLU): N = 1024, ``c = 1``,
-    refactored every iteration: 1,122 and 1,969 iterations (seeds 1, 2) against 88,165 and
+  - *Preconditioned L-BFGS* (``--methods lbfgs-pre --memory 8``: initial inverse Hessian
+    ``(K_0 + c p I)^{-1}``, ``K_0`` the contact-stiffness matrix ``Σ k n n^T`` of the current
+    contacts, SuperLU): N = 1024, ``c = 1``, refactored every iteration: 1,122 and 1,969
+    iterations (seeds 1, 2) against 88,165 and
     28,162 FIRE steps, but 5,002 and 8,809 evaluations (4.5 per iteration: grains with a soft
-    block take the largest steps, capped at 0.05 d) and one factorisation each: 11 ms of CPU at
-    N = 1024, 71 ms at 4096, 623 ms at 16384 (COLAMD; minimum degree on ``A^T + A``: 27 s),
+    block take the largest steps, capped at 0.05 d) and one factorisation each: 11-22 ms of CPU
+    at N = 1024, 71-133 ms at 4096, 623 ms at 16384 (COLAMD, load 8-12; minimum degree on
+    ``A^T + A``: 27 s),
     so ~1,000 of them at N = 16384 are ~600 s.  Refactored every 10 iterations: 5,944
     iterations (the contacts change too often); ``c = 10``: 6,801; a 2 x 2 block-Jacobi
-    ``K_0``: steps capped to ~1e-4, more than 9,000 iterations.  Not a route at this size
+    ``K_0`` (a prototype, not in the script): steps capped to ~1e-4, more than 9,000
+    iterations.  Not a route at this size
     without a far cheaper solve.
   - Not tried here: a box mass scaled with ``N`` or with the bulk stiffness, and threads (a
     deterministic prange gather at N = 16384): the helpers' load was 8-14 on the 2 cores, where
