@@ -127,10 +127,11 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
     seed, in the minimum FIRE finds or a neighbour of it (φ within 5e-5, enthalpy within 6e-5
     relative, up to 12 of ~1,950 contacts different).  But an iteration also pays the
     two-loop's ``2 m + 1`` passes over ``2 N + 1`` numbers (fused, strict-order partial sums):
-    ``--unit-costs`` under the helpers' load 12 gives, per grain, m = 20: 282 ns at N = 4096 and
-    452 at 1024 against a FIRE step's 226 and 155 (m = 8: 97 and 127; at load 8.4, N = 4096:
-    172 against 111), so the compiled time would be ~0.8-0.9 of FIRE's at N = 4096 and 1.0-1.5
-    at N = 1024.  Even a free two-loop would leave the evaluation ratio, 0.35-0.40, about the
+    ``--unit-costs`` at load 3.6 gives, per grain, m = 20: 67 ns at N = 4096 and 76 at 1024
+    against a FIRE step's 41-56 and 41-43 and a force evaluation's 37-44 and 34-36 (m = 8: 26
+    and 40; under load 12 m = 20 was 282 and 452 against 226 and 155), so the compiled time
+    would be ~0.7-0.9 of FIRE's at N = 4096 and ~1.0-1.5 at N = 1024 (``box_forces``, the
+    evaluation timed, is a little slower than the FIRE kernel's fused pass).  Even a free two-loop would leave the evaluation ratio, 0.35-0.40, about the
     0.34 that N = 16384 <= 120 s needs: no margin, so no compiled kernel was written.
   - *Preconditioned L-BFGS* (``--methods lbfgs-pre --memory 8``: initial inverse Hessian
     ``(K_0 + c p I)^{-1}``, ``K_0`` the contact-stiffness matrix ``Σ k n n^T`` of the current
