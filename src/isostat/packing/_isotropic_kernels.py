@@ -99,7 +99,7 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   ``benchmarks/bench_isotropic_minimisers.py``: the library's own path up to the start of the
   final stage, then each method from that same state to the same tolerances; the unit is a
   force evaluation, one pass over the pairs; totals over seeds, the chaos above being what it
-  is).  Nothing here won in time, so the default is unchanged:
+  is).  Nothing here is the default yet (L-BFGS at N = 16384 is the lead, below):
 
   - *Equal masses* (every grain at ``dt_max = 0.6 sqrt(m / k)``, not just the smallest; the box
     mass, the mean grain mass, with them): N = 1024 seeds 1-6, 347,145 final-stage steps against
@@ -131,8 +131,16 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
     against a FIRE step's 41-56 and 41-43 and a force evaluation's 37-44 and 34-36 (m = 8: 26
     and 40; under load 12 m = 20 was 282 and 452 against 226 and 155), so the compiled time
     would be ~0.7-0.9 of FIRE's at N = 4096 and ~1.0-1.5 at N = 1024 (``box_forces``, the
-    evaluation timed, is a little slower than the FIRE kernel's fused pass).  Even a free two-loop would leave the evaluation ratio, 0.35-0.40, about the
-    0.34 that N = 16384 <= 120 s needs: no margin, so no compiled kernel was written.
+    evaluation timed, is a little slower than the FIRE kernel's fused pass).  **But the ratio
+    falls with N**: N = 16384 seed 1 (``--sizes 16384 --seeds 1 --methods lbfgs``) converged in
+    56,331 evaluations (55,580 iterations) against FIRE's 457,296 final-stage steps (476,735
+    less the 19,439 before the stage): 0.12, one seed only.  With the unit costs at N = 16384,
+    load 0.7 (FIRE step 49.4 ns per grain, evaluation 42.3, two-loop m = 20 78.5, m = 8 25.2)
+    that stage would take ~111 s compiled against FIRE's ~370 s (0.30), so the whole command
+    ~130 s plus its analysis: near the 120 s target, not yet at it, and modelled, not
+    measured.  The next step: a compiled L-BFGS barostat kernel for the final stage, checked on
+    >= 5 seeds at N = 4096 and 16384 (the NumPy one here reached the tolerances on all 12 seeds
+    it ran).
   - *Preconditioned L-BFGS* (``--methods lbfgs-pre --memory 8``: initial inverse Hessian
     ``(K_0 + c p I)^{-1}``, ``K_0`` the contact-stiffness matrix ``Σ k n n^T`` of the current
     contacts, SuperLU): N = 1024, ``c = 1``, refactored every iteration: 1,122 and 1,969
