@@ -95,6 +95,68 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   defaults): ``LADDER_FACTOR`` 3 207,746, 100 357,278; ``LADDER_TOL`` 1e-1 559,079, 1e-3
   204,739, 1e-4 173,408 (0.90: inside the chaos above, not established);
   ``LADDER_START_PRESSURE`` 1e-3 331,265.  The defaults stay.
+* **Other minimisers and masses for the final stage** (fourth attempt at N = 16384 <= 120 s;
+  ``benchmarks/bench_isotropic_minimisers.py``: the library's own path up to the start of the
+  final stage, then each method from that same state to the same tolerances; the unit is a
+  force evaluation, one pass over the pairs; totals over seeds, the chaos above being what it
+  is).  Nothing here is the default yet (L-BFGS at N = 16384 is the lead, below):
+
+  - *Equal masses* (every grain at ``dt_max = 0.6 sqrt(m / k)``, not just the smallest; the box
+    mass, the mean grain mass, with them): N = 1024 seeds 1-6, 347,145 final-stage steps against
+    the library's 309,628 (1.12; per seed 58,173 / 116,782 / 28,185 / 84,027 / 35,735 / 24,243
+    against 88,165 / 28,162 / 28,095 / 102,535 / 33,665 / 29,006).
+  - *Masses from the contact stiffness* (quasi-static DEM's mass scaling): ``m_i = max(n_i, 1)
+    / 4`` with ``n_i`` the neighbours of grain ``i`` within a gap ``g`` (recounted every chunk),
+    ``dt_max = 0.6``, so every grain has the same Gershgorin bound ``ω_i^2 <= 2 n_i k / m_i = 8
+    k`` (``2 / ω_max >= 0.71``): ``g = 0.2`` (the skin: an upper bound on the contacts until
+    the next rebuild) 324,787 steps on seeds 1-6 (1.05), 6-21 energy-safeguard rejections a
+    packing; ``g = 0.02`` 299,894 on seeds 1-5 against 280,622 (1.07).  The stage is bound by
+    ``dt`` in the sense that FIRE runs at ``dt_max`` (above), but putting each grain at its own
+    limit does not shorten the rearrangement (our reading: the slow motion is collective,
+    which L-BFGS's curvature pairs do reach, below).
+  - *L-BFGS* on the enthalpy over the grains and ``y = L0 ln(L / L0)`` (the box strain with the
+    length scale of the grains), with a line search on the directional derivative (secant
+    brackets; Hager-Zhang's approximate Wolfe test where ``H`` is at its rounding floor, since
+    near convergence ``ΔH ~ N |F|^2 / k`` is far below ``ulp(H)``), 1.02-1.04 evaluations per
+    iteration: memory 20, N = 1024 seeds 1-6, 123,277 evaluations against 309,628 FIRE steps
+    (0.40; 24,101 / 21,236 / 11,772 / 36,675 / 14,199 / 15,294); N = 4096 seeds 1-5, 176,825
+    against 506,190 (0.35; 39,936 / 23,173 / 36,538 / 30,862 / 46,316 against 63,246 / 53,781
+    / 96,900 / 164,756 / 127,507): from N = 1024 to 4096 the mean count grows by 1.72 against
+    FIRE's 1.96.  Memory 3: 85,959 / 101,908 / 33,134 / 83,836 on N = 1024 seeds 1-4 (worse
+    than FIRE); memory 8: 176,362 on seeds 1-6 (0.57).  The same tolerances are reached on every
+    seed, in the minimum FIRE finds or a neighbour of it (φ within 5e-5, enthalpy within 6e-5
+    relative, up to 12 of ~1,950 contacts different).  But an iteration also pays the
+    two-loop's ``2 m + 1`` passes over ``2 N + 1`` numbers (fused, strict-order partial sums):
+    ``--unit-costs`` at load 3.6 gives, per grain, m = 20: 67 ns at N = 4096 and 76 at 1024
+    against a FIRE step's 41-56 and 41-43 and a force evaluation's 37-44 and 34-36 (m = 8: 26
+    and 40; under load 12 m = 20 was 282 and 452 against 226 and 155), so the compiled time
+    would be ~0.7-0.9 of FIRE's at N = 4096 and ~1.0-1.5 at N = 1024 (``box_forces``, the
+    evaluation timed, is a little slower than the FIRE kernel's fused pass).  **But the ratio
+    falls with N**: N = 16384 seed 1 (``--sizes 16384 --seeds 1 --methods lbfgs``) converged in
+    56,331 evaluations (55,580 iterations) against FIRE's 457,296 final-stage steps (476,735
+    less the 19,439 before the stage): 0.12, one seed only.  With the unit costs at N = 16384,
+    load 0.7 (FIRE step 49.4 ns per grain, evaluation 42.3, two-loop m = 20 78.5, m = 8 25.2)
+    that stage would take ~111 s compiled against FIRE's ~370 s (0.30), so the whole command
+    ~130 s plus its analysis: near the 120 s target, not yet at it, and modelled, not
+    measured.  The next step: a compiled L-BFGS barostat kernel for the final stage, checked on
+    >= 5 seeds at N = 4096 and 16384 (the NumPy one here reached the tolerances on all 12 seeds
+    it ran).
+  - *Preconditioned L-BFGS* (``--methods lbfgs-pre --memory 8``: initial inverse Hessian
+    ``(K_0 + c p I)^{-1}``, ``K_0`` the contact-stiffness matrix ``Σ k n n^T`` of the current
+    contacts, SuperLU): N = 1024, ``c = 1``, refactored every iteration: 1,122 and 1,969
+    iterations (seeds 1, 2) against 88,165 and
+    28,162 FIRE steps, but 5,002 and 8,809 evaluations (4.5 per iteration: grains with a soft
+    block take the largest steps, capped at 0.05 d) and one factorisation each: 11-22 ms of CPU
+    at N = 1024, 71-133 ms at 4096, 623 ms at 16384 (COLAMD, load 8-12; minimum degree on
+    ``A^T + A``: 27 s),
+    so ~1,000 of them at N = 16384 are ~600 s.  Refactored every 10 iterations: 5,944
+    iterations (the contacts change too often); ``c = 10``: 6,801; a 2 x 2 block-Jacobi
+    ``K_0`` (a prototype, not in the script): steps capped to ~1e-4, more than 9,000
+    iterations.  Not a route at this size
+    without a far cheaper solve.
+  - Not tried here: a box mass scaled with ``N`` or with the bulk stiffness, and threads (a
+    deterministic prange gather at N = 16384): the helpers' load was 8-14 on the 2 cores, where
+    no threading figure is honest.
 """
 
 from __future__ import annotations
