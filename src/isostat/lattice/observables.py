@@ -65,8 +65,8 @@ def estimated_resources(width: int, height: int, samples: int = 1, *, ov: float 
 
     >>> estimated_resources(10**5, 10**5, 100).seconds > 3600
     True
-    >>> estimated_resources(10**5, 10**5, 4, concurrent=2).bytes > \
-    ...     1.9 * estimated_resources(10**5, 10**5, 4).bytes
+    >>> two = estimated_resources(10**5, 10**5, 4, concurrent=2).bytes
+    >>> two > 1.9 * estimated_resources(10**5, 10**5, 4).bytes
     True
     """
     W, H, n = max(int(width), 1), max(int(height), 1), max(int(samples), 1)
