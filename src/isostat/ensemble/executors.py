@@ -298,24 +298,9 @@ def _run_adaptive(task, seed, pending, pool: WorkerPool, finished) -> None:
 
 
 def _run_on_pool(task, seed, pending, pool: WorkerPool, finished) -> None:
-    from concurrent.futures import FIRST_COMPLETED, wait
-
-    executor = pool.executor()
-    futures = set()
-    try:
-        for start, stop in pending:
-            futures.add(executor.submit(_run_block, task, seed, start, stop, 1))
-        while futures:
-            done, futures = wait(futures, return_when=FIRST_COMPLETED)
-            for fut in done:
-                finished(fut.result())
-    except (KeyboardInterrupt, SystemExit):
-        pool.terminate()            # running blocks are abandoned, not waited for
-        raise
-    except BaseException:
-        for fut in futures:
-            fut.cancel()
-        raise
+    """Run one ensemble's pending blocks on ``pool``: the one-job case of
+    :func:`_run_many_on_pool` (same submission, interruption and cancellation)."""
+    _run_many_on_pool([(task, seed, pending, finished)], pool)
 
 
 def _block_order(jobs) -> list:

@@ -259,13 +259,18 @@ def plot_forces_chains_clusters(packing, analysis, contacts, chains=None, ax=Non
                                      f"{int(in_region.sum())} contacts)"
                                      if len(analysis.regions)
                                      else "overconstrained regions: none")))
+    return _legend_and_save(fig, ax, handles, path, plt)
+
+
+
+def _legend_and_save(fig, ax, handles, path, plt):
+    """The packing drawings' legend (outside the axes, right) and optional write to ``path``."""
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8,
               frameon=False)
     if path is not None:
         atomic_savefig(fig, path, dpi=130)
         plt.close(fig)
     return fig
-
 
 def _region_bonds(analysis, n_bonds: int):
     """Bonds of the framework in some overconstrained region, shape (n_bonds,), bool."""
@@ -386,9 +391,4 @@ def plot_isotropic_packing(packing, contacts=None, ax=None, *, path=None):
                Patch(facecolor="0.90", edgecolor="0.45", label="small grain")]
     if rattler.any():
         handles.append(Patch(facecolor="white", edgecolor="0.45", ls="--", label="rattler"))
-    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8,
-              frameon=False)
-    if path is not None:
-        atomic_savefig(fig, path, dpi=130)
-        plt.close(fig)
-    return fig
+    return _legend_and_save(fig, ax, handles, path, plt)
