@@ -22,7 +22,7 @@ import numpy as np
 
 from isostat._validate import ResourceEstimate
 from isostat.elastic.solvers import Solver, check_solver, plan
-from isostat.lattice.exact import histogram_edges, stream_plan, stream_realisation
+from isostat.lattice.exact import histogram_edges, stream_plan, stream_realisation, stream_threads
 from isostat.lattice.geometry import Lattice
 from isostat.lattice.network import generate_network
 from isostat.lattice.perturbation import BoundaryShift
@@ -39,12 +39,19 @@ STREAM_BYTES_PER_COLUMN = 24 * 8
 #: Full network (O_v > 0): 184 B per site (measured by ``isostat network``), the elastic
 #: system (2 dofs per site, ~18 nonzeros each, 12 B) and its factor (~4 n log2 n entries).
 FULL_BYTES_PER_SITE = 184 + 2 * 18 * 12
-#: Seconds per site and sample on the shared 2-core development machine (``--workers 1``,
-#: ~1.1 s start-up subtracted), O_v = 0: susceptibility 2000 x 2000 x 4 samples 0.5 s (3e-8);
-#: distribution 2000 x 2000 x 4: 0.5 s (3e-8), 10^4 x 10^4 x 10 on two workers 43 s (up to
-#: 8.6e-8 per core) -> the larger, 8e-8.
+#: CPU seconds per site and sample, O_v = 0 (the streaming engine, generation and propagation;
+#: distribution adds its histograms), measured with ``/usr/bin/time`` through the CLI
+#: (start-up included): distribution 10^4 x 10^4 x 2 samples with 3 heights 1.4e-8
+#: (2.85 CPU s, ~0.8 s of it start-up), 30002^2 x 1 6.9e-9, 10^5 x 10^5 x 1 1.09e-8
+#: (108.8 CPU s, quiet); susceptibility 2000 x 2000 x 4 samples 3e-8 (start-up dominated).
+#: The previous 8e-8 for distribution (10^4 x 10^4 x 10 on two loaded workers, older
+#: engine) made 10^6 x 10^6 read 22 h; it runs in about 2 h.
 SUSCEPTIBILITY_SECONDS_PER_SITE = 3e-8
-DISTRIBUTION_SECONDS_PER_SITE = 8e-8
+DISTRIBUTION_SECONDS_PER_SITE = 1.2e-8
+#: A realisation large enough for the streaming engine's two threads
+#: (:func:`isostat.lattice.exact.stream_threads`) finishes in its CPU time divided by this
+#: (10^5 x 10^5: 108.8 CPU s in 66.1 s wall on two quiet cores).
+TWO_THREAD_SPEEDUP = 1.6
 #: O_v > 0: one sparse solve per sample, ~n log2 n; measured susceptibility 64 x 64 x 4 at
 #: O_v = 0.1: 0.29 s -> 1.5e-6 s per site and log2(sites).
 FULL_SECONDS_PER_SITE_LOG2 = 1.5e-6
@@ -77,8 +84,11 @@ def estimated_resources(width: int, height: int, samples: int = 1, *, ov: float 
         layout = stream_plan(W, max(H, 3)).nbytes
         nbins = (max(40.0, 0.03 * H) + 20.0) * max(int(bins_per_decade), 1) + 3
         hist = 3 * 16.0 * max(int(n_heights), 0) * nbins
+        seconds = rate * sites * n
+        if held == 1 and stream_threads(W, max(H, 3)) > 1:
+            seconds /= TWO_THREAD_SPEEDUP
         return ResourceEstimate(held * (max(layout, STREAM_BYTES_PER_COLUMN * W) + hist)
-                                + 64.0 * n, rate * sites * n)
+                                + 64.0 * n, seconds)
     dofs = 2.0 * sites
     factor = 12.0 * 4.0 * dofs * math.log2(max(dofs, 2.0))
     return ResourceEstimate(held * (FULL_BYTES_PER_SITE * sites + factor),
