@@ -294,6 +294,33 @@ def test_cone_first_top_down_pass_gives_the_same_bits(case, monkeypatch):
     assert _stream_differences(ref, bad) != []
 
 
+@pytest.mark.parametrize("case", _CONE_CASES[:2])
+def test_without_the_reaction_every_other_output_is_the_same(case, monkeypatch):
+    """``reaction=False`` skips the rest of the rows on the cone-first layout (the
+    ensembles' default): every output but the reaction (then nan) is the previous engine's,
+    bit for bit, on both layouts; and the outside pass really is skipped."""
+    from isostat.lattice import exact
+
+    monkeypatch.setattr(exact, "WINDOW_MIN_WIDTH", 8)
+    monkeypatch.setattr(exact, "BLOCK_ROWS", 8)
+    monkeypatch.setattr(exact, "OUTSIDE_STEP_ROWS", 3)
+    ref = stream_realisation(**case, engine="previous")
+    skip = [f for f in _STREAM_FIELDS if f != "boundary_reaction"]
+    for cone_first in (True, False):
+        monkeypatch.setattr(exact, "CONE_FIRST", cone_first)
+        for threads in (1, 2):
+            new = stream_realisation(**case, checkpoint_rows=40, threads=threads,
+                                     reaction=False)
+            assert math.isnan(new.boundary_reaction)
+            assert [f for f in _stream_differences(ref, new) if f in skip
+                    or f.startswith("histograms")] == [], (cone_first, threads)
+            if cone_first and threads == 2:
+                assert "outside_cpu_s" not in new.phase_seconds
+                with_reaction = stream_realisation(**case, checkpoint_rows=40, threads=2)
+                assert with_reaction.phase_seconds["outside_cpu_s"] > 0.0
+                assert with_reaction.boundary_reaction == ref.boundary_reaction
+
+
 def test_default_threads_are_two_only_for_large_realisations(monkeypatch):
     from isostat.lattice import exact
 

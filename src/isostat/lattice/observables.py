@@ -132,7 +132,8 @@ def susceptibility_sample(width: int, height: int, *, ov: float = 0.0, p_sym: fl
     pert = BoundaryShift(width // 2 if i0 is None else i0)
     how = plan(solver, isostatic=ov == 0.0)
     if how.engine == "exact":
-        s = stream_realisation(width, height, p_sym=p_sym, seed=seed, perturbation=pert)
+        s = stream_realisation(width, height, p_sym=p_sym, seed=seed, perturbation=pert,
+                               reaction=False)     # D_y only: no force-balance pass
         return SampleSusceptibility(s.log10_Dy, s.log10_D)
     # the elastic route (scipy, ~0.2 s to import) only when an elastic or rational solve runs:
     # the O_v = 0 ensembles' workers never pay for it
@@ -404,7 +405,7 @@ class DistributionTask:
         s = stream_realisation(self.width, self.height, p_sym=self.p_sym, seed=seed,
                                hist_heights=self.heights, hist_log10_min=self.hist_log10_min,
                                hist_log10_max=self.hist_log10_max,
-                               bins_per_decade=self.bins_per_decade)
+                               bins_per_decade=self.bins_per_decade, reaction=False)
         hist = s.histograms
         return self._with_sample_histograms(
             {"zero": hist.zero, "positive": hist.positive, "negative": hist.negative,

@@ -256,7 +256,7 @@ class ThetaStudyTask:
         s = stream_realisation(self.width, self.height, p_sym=self.p_sym, seed=seed,
                                hist_heights=self.heights, hist_log10_min=b.low,
                                hist_log10_max=b.fine_top,
-                               bins_per_decade=b.fine_bins_per_decade)
+                               bins_per_decade=b.fine_bins_per_decade, reaction=False)
         h = s.histograms
         return {"zero": h.zero.astype(np.int64), "cone_sites": h.cone_sites.astype(np.int64),
                 "log10_cutoff": s.row_log10_max_dy[h.rows].astype(float),
