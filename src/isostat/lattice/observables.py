@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from isostat import _progress
 from isostat._validate import ResourceEstimate
 from isostat.elastic.solvers import Solver, check_solver, plan
 from isostat.lattice.exact import histogram_edges, stream_plan, stream_realisation, stream_threads
@@ -55,6 +56,18 @@ TWO_THREAD_SPEEDUP = 1.6
 #: O_v > 0: one sparse solve per sample, ~n log2 n; measured susceptibility 64 x 64 x 4 at
 #: O_v = 0.1: 0.29 s -> 1.5e-6 s per site and log2(sites).
 FULL_SECONDS_PER_SITE_LOG2 = 1.5e-6
+
+
+#: A realisation estimated to take longer than this (seconds, one core) shows the progress
+#: of its own rows, under the ensemble's samples, when the command line routes progress
+#: somewhere (a pool's workers stay silent: :func:`isostat._progress.configured` is false there).
+ROW_PROGRESS_MIN_S = 10.0
+
+
+def row_progress(width: int, height: int) -> bool:
+    """Whether one streamed ``width`` x ``height`` realisation shows its rows' progress."""
+    return (_progress.configured() and _progress.wanted()
+            and DISTRIBUTION_SECONDS_PER_SITE * float(width) * float(height) > ROW_PROGRESS_MIN_S)
 
 
 def estimated_resources(width: int, height: int, samples: int = 1, *, ov: float = 0.0,
@@ -133,7 +146,8 @@ def susceptibility_sample(width: int, height: int, *, ov: float = 0.0, p_sym: fl
     how = plan(solver, isostatic=ov == 0.0)
     if how.engine == "exact":
         s = stream_realisation(width, height, p_sym=p_sym, seed=seed, perturbation=pert,
-                               reaction=False)     # D_y only: no force-balance pass
+                               reaction=False,     # D_y only: no force-balance pass
+                               progress=row_progress(width, height))
         return SampleSusceptibility(s.log10_Dy, s.log10_D)
     # the elastic route (scipy, ~0.2 s to import) only when an elastic or rational solve runs:
     # the O_v = 0 ensembles' workers never pay for it
@@ -405,7 +419,8 @@ class DistributionTask:
         s = stream_realisation(self.width, self.height, p_sym=self.p_sym, seed=seed,
                                hist_heights=self.heights, hist_log10_min=self.hist_log10_min,
                                hist_log10_max=self.hist_log10_max,
-                               bins_per_decade=self.bins_per_decade, reaction=False)
+                               bins_per_decade=self.bins_per_decade, reaction=False,
+                               progress=row_progress(self.width, self.height))
         hist = s.histograms
         return self._with_sample_histograms(
             {"zero": hist.zero, "positive": hist.positive, "negative": hist.negative,

@@ -77,6 +77,7 @@ import numpy as np
 from isostat._validate import check_int, check_probability
 from isostat.ensemble.engine import run_ensemble
 from isostat.lattice.exact import stream_realisation
+from isostat.lattice.observables import row_progress
 from isostat.stats import (bootstrap, histogram_power_law, log_bin_density, mean_sem,
                            weighted_linear_fit)
 
@@ -256,7 +257,8 @@ class ThetaStudyTask:
         s = stream_realisation(self.width, self.height, p_sym=self.p_sym, seed=seed,
                                hist_heights=self.heights, hist_log10_min=b.low,
                                hist_log10_max=b.fine_top,
-                               bins_per_decade=b.fine_bins_per_decade, reaction=False)
+                               bins_per_decade=b.fine_bins_per_decade, reaction=False,
+                               progress=row_progress(self.width, self.height))
         h = s.histograms
         return {"zero": h.zero.astype(np.int64), "cone_sites": h.cone_sites.astype(np.int64),
                 "log10_cutoff": s.row_log10_max_dy[h.rows].astype(float),
