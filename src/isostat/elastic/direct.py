@@ -813,14 +813,18 @@ def estimated_factor_bytes(n_dof: int, dim: int = 2) -> float:
     """Rough memory of a nested-dissection Cholesky factor of a lattice ``K`` (bytes).
 
     2D: ``nnz(L) ~ 4 n log2 n`` (measured with PARDISO at 2 M DOF: 2.7 n log2 n with METIS,
-    3.8 n log2 n with the geometric ordering), 12 bytes per stored entry.  3D: nested
+    3.8 n log2 n with the geometric ordering; CHOLMOD with the vertex-cover order 3.4 at
+    1000^2 and ~3.9 at 2000^2), 8 bytes per stored entry: a supernodal factor keeps its row
+    indices per supernode, not per entry (2000^2, 8 M DOF: the factor measured ~5.3 GiB,
+    this estimate 5.5 GiB; 12 bytes per entry read 8.2 GiB and made ``auto`` choose the
+    iterative solver whenever less than 16.4 GiB was available).  3D: nested
     dissection's separators are planes, ``nnz(L) ~ c n^(4/3)``, with ``c = _FILL_3D``
     measured on the body-centred pile (``_FILL_3D``; supernodal storage adds some padding).
     """
     n = max(n_dof, 2)
     if dim == 3:
         return 12.0 * _FILL_3D * n ** (4.0 / 3.0)
-    return 12.0 * 4.0 * n * math.log2(n)
+    return 8.0 * 4.0 * n * math.log2(n)
 
 
 def _available_memory() -> float:
