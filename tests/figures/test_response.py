@@ -171,3 +171,29 @@ def test_theta_bootstrap_error_matches_the_scatter_of_independent_ensembles():
     scatter = float(np.std(thetas, ddof=1))
     # 16 runs measure the scatter to ~18 %: allow a factor 1.7 either way.
     assert 1 / 1.7 < np.mean(errs) / scatter < 1.7
+
+
+def test_figure7_compute_stage_tail_fits_are_those_of_the_saved_data(tmp_path):
+    """The tail fits run in figure 7's compute stage (where they overlap the pool's work) on
+    the arrays before saving; the plot and report must get exactly the fits of the data they
+    load back, and those must equal a fresh fit of the loaded data."""
+    from isostat.figures import response as R
+    from isostat.lattice.response import force_distribution
+
+    p = R.PRESETS["test"]
+    R._TAIL_FITS.clear()
+    fd = R._forces_and_tails(p, None)
+    assert len(R._TAIL_FITS) == 1
+    (key, fits_compute), = R._TAIL_FITS.items()
+    ref = force_distribution(p["force_size"], p["force_size"], p["depths"], p["force_samples"],
+                             p["seed"], q_min=R.Q_MIN, bins=p["bins"], q_max=p["q_max"])
+    assert all(np.array_equal(a, b) for a, b in zip(fd.q, ref.q))
+    from isostat.figures.data import save_data
+    save_data(tmp_path, R._tail_arrays(fd), {})
+    a, m = load_data(tmp_path)
+    assert R._tail_fits(a, m) is fits_compute and list(R._TAIL_FITS) == [key]   # memo hit
+    fresh = R._fit_tails(a)
+    for f, g in zip(fits_compute, fresh):
+        assert f["fit"] == g["fit"]
+        assert [f[k] for k in ("beta_se", "scale_se", "var", "var_se", "n")] == \
+            [g[k] for k in ("beta_se", "scale_se", "var", "var_se", "n")]

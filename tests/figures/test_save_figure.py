@@ -81,3 +81,36 @@ def test_reproduce_of_one_figure_imports_only_that_figure_module():
     assert "isostat.figures.response" in out
     for other in ("stiffness", "crossover", "rigidity_backbone", "instability", "ladder"):
         assert f"isostat.figures.{other}'" not in out
+
+
+def _tick_texts(fig):
+    fig.canvas.draw()
+    return [[t.get_text() for t in ticks] for ax in fig.axes for axis in (ax.xaxis, ax.yaxis)
+            for ticks in (axis.get_majorticklabels(), axis.get_minorticklabels())]
+
+
+@pytest.mark.parametrize("limits", [(1e-5, 3e1), (2e-3, 3e-2)])   # many decades; one decade
+def test_plain_log_labels_label_the_same_ticks_with_the_same_numbers(limits):
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(6, 3))
+    ax.set_yscale("log")
+    ax.set_ylim(*limits)
+    bx.plot([0, 1], [0, 1])                      # a linear axis: left alone
+    before = _tick_texts(fig)
+    _style.plain_log_labels(fig)
+    after = _tick_texts(fig)
+    plt.close(fig)
+    assert len(before) == len(after) and any("$" in t for ts in before for t in ts)
+    assert not any("$" in t for ts in after for t in ts)
+    # every label is the tick's own value, read back from the plain text
+    sup = str.maketrans("⁰¹²³⁴⁵⁶⁷⁸⁹⁻", "0123456789-")
+    for b, a in zip(before, after):
+        assert [bool(t) for t in b] == [bool(t) for t in a]      # the same ticks labelled
+        for tb, ta in zip(b, a):
+            if not tb.startswith("$"):
+                assert ta == tb                   # not a mathtext label: unchanged
+            elif ta:
+                mant, _, power = ta.rpartition("×")
+                value = float(mant or 1) * 10.0 ** int(power.removeprefix("10").translate(sup))
+                inner = tb.removeprefix("$\\mathdefault{").removesuffix("}$")
+                m2, _, p2 = inner.rpartition("\\times")
+                assert value == float(m2 or 1) * 10.0 ** int(p2[4:-1])

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import math
+import re
 
 import numpy as np
 
@@ -24,6 +25,69 @@ def pyplot():
                          "axes.labelsize": 11, "legend.fontsize": 9, "axes.grid": True,
                          "grid.alpha": 0.3})
     return plt
+
+
+#: Superscript forms of the characters in a tick label's exponent.
+_SUPERSCRIPT = str.maketrans("0123456789-", "⁰¹²³⁴⁵⁶⁷⁸⁹⁻")
+#: matplotlib's log-axis tick label ``$\mathdefault{M\times10^{E}}$`` (mantissa optional).
+_SCI_LABEL = re.compile(r"^\$\\mathdefault\{(?:(.+?)\\times)?10\^\{(-?\d+)\}\}\$$")
+#: A label that is a plain number in mathtext (``$\mathdefault{1}$``).
+_PLAIN_LABEL = re.compile(r"^\$\\mathdefault\{([0-9.]+)\}\$$")
+
+
+def plain_log_labels(fig) -> None:
+    """Label every log axis of ``fig`` in plain text (``10⁻³``, ``2×10⁻³``) instead of mathtext.
+
+    The ticks labelled are matplotlib's own (its log formatters decide, as before); only
+    the label's text changes, from a mathtext string (parsed and laid out as a formula for
+    every label and layout pass, a large share of a figure's plot stage) to the same number
+    with Unicode superscripts in the axes' ordinary font.  Call it once the axes' scales are
+    final (setting a scale installs fresh formatters).
+    """
+    from matplotlib import ticker
+
+    class Plain(ticker.Formatter):
+        """matplotlib's formatter ``inner``, its labels in plain text."""
+
+        def __init__(self, inner):
+            self.inner = inner
+
+        def set_axis(self, axis):
+            super().set_axis(axis)
+            self.inner.set_axis(axis)
+
+        def set_locs(self, locs):
+            self.inner.set_locs(locs)
+
+        def __call__(self, x, pos=None):
+            return plain_label(self.inner(x, pos))
+
+        def format_data(self, value):
+            return plain_label(self.inner.format_data(value))
+
+        def format_data_short(self, value):
+            return self.inner.format_data_short(value)
+
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            if axis.get_scale() != "log":
+                continue
+            major, minor = axis.get_major_formatter(), axis.get_minor_formatter()
+            if isinstance(major, ticker.LogFormatterSciNotation):
+                axis.set_major_formatter(Plain(major))
+            if isinstance(minor, ticker.LogFormatterSciNotation):
+                axis.set_minor_formatter(Plain(minor))
+
+
+def plain_label(label: str) -> str:
+    """``$\\mathdefault{2\\times10^{-3}}$`` → ``2×10⁻³``; any other label unchanged."""
+    match = _SCI_LABEL.match(label)
+    if match is None:
+        plain = _PLAIN_LABEL.match(label)
+        return label if plain is None else plain.group(1)
+    mantissa, exponent = match.groups()
+    power = "10" + exponent.translate(_SUPERSCRIPT)
+    return power if mantissa is None else f"{mantissa}×{power}"
 
 
 def save_figure(fig, workdir):

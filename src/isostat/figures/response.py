@@ -20,7 +20,7 @@ import numpy as np
 from isostat.ensemble.engine import concurrently
 from isostat.figures import claims as C
 from isostat.figures._estimate import ensemble, network_bytes, total
-from isostat.figures._style import note_samples, pyplot, save_figure
+from isostat.figures._style import note_samples, plain_log_labels, pyplot, save_figure
 from isostat.figures.data import load_data, save_data
 from isostat.lattice.geometry import N_BOUNDARY_ROWS
 from isostat.lattice.instability import bond_critical_overload
@@ -89,10 +89,7 @@ def compute(params: dict, workdir: Path, log=print) -> None:
         partial(_identities, L, params["seed"], params["identity_weight_disorder"]),
         partial(mean_response_scaling, params["heights"], params["samples"], params["seed"],
                 growth_h_min=params["growth_h_min"], resume_dir=workdir / "runs" / "scaling"),
-        partial(force_distribution, params["force_size"], params["force_size"],
-                params["depths"], params["force_samples"], params["seed"], q_min=Q_MIN,
-                bins=params["bins"], q_max=params["q_max"],
-                resume_dir=workdir / "runs" / "forces"))
+        partial(_forces_and_tails, params, workdir / "runs" / "forces"))
     log(f"    identity on {L} x {L}: {ri.n_bonds} bonds, max rel. deviation "
         f"{ri.max_rel_deviation:.2g}")
     arrays = {"id_force": ri.force, "id_vw": ri.virtual_work, "id_scale": ri.scale,
@@ -127,6 +124,31 @@ def compute(params: dict, workdir: Path, log=print) -> None:
                          "unit_exact_matches": ri_unit.exact_matches},
             "seconds": time.perf_counter() - t0}
     save_data(workdir, arrays, meta)
+
+
+def _forces_and_tails(params: dict, resume_dir: Path):
+    """Panels (e)-(f)'s force distribution, then its tail fits (memoised for the plot and
+    the report of this run, see :func:`_tail_fits`).
+
+    Fitted here, in the compute stage, so that on a shared pool they run while the other
+    ensembles of the figure still compute, instead of in the serial plot stage.  The fits
+    see the very arrays the plot stage loads back (``data.npz`` keeps dtypes and values), so
+    the memo's digest is the same and the numbers are those of fitting in the plot.
+    """
+    fd = force_distribution(params["force_size"], params["force_size"], params["depths"],
+                            params["force_samples"], params["seed"], q_min=Q_MIN,
+                            bins=params["bins"], q_max=params["q_max"], resume_dir=resume_dir)
+    _tail_fits(_tail_arrays(fd), None)
+    return fd
+
+
+def _tail_arrays(fd) -> dict:
+    """The arrays of a force distribution that the tail fits read, as ``save_data`` keeps
+    them."""
+    out = {"fd_depths": np.asarray(fd.depths), "fd_sample_counts": np.asarray(fd.sample_counts)}
+    for j, q in enumerate(fd.q):
+        out[f"fd_q{j}"] = np.asarray(q)
+    return out
 
 
 def _identities(size: int, seed: int, weight_disorder: float) -> tuple:
@@ -425,6 +447,7 @@ def plot(workdir: Path) -> Path:
                     f"{JACKKNIFE_GROUPS} groups of them")
     fx.set_ylim(0, max(2.6, float(np.nanmax(beta + np.nan_to_num(bse))) + 0.3))
 
+    plain_log_labels(fig)      # tick labels of the log axes without mathtext
     return save_figure(fig, workdir)
 
 
