@@ -9,7 +9,9 @@ import pytest
 
 from isostat.ensemble.engine import EnsembleOptions
 from isostat.figures import claims as C
-from isostat.figures.data import load_data
+from isostat.figures import response as R
+from isostat.figures.data import load_data, save_data
+from isostat.lattice.response import force_distribution
 
 FIGURES = {5: "distributions", 6: "overconstraints", 7: "response"}
 
@@ -149,8 +151,8 @@ def test_figure7_symmetry_text_follows_the_data(figure_dirs):
 def test_theta_bootstrap_error_matches_the_scatter_of_independent_ensembles():
     """θ's error over realisations against the spread of θ over 16 independent ensembles
     (issue 12: 'bootstrap errors checked against the actual scatter of repeated runs')."""
-    from isostat.lattice.observables import DistributionTask
     from isostat.ensemble.engine import run_ensemble
+    from isostat.lattice.observables import DistributionTask
     from isostat.stats import bootstrap, histogram_power_law
 
     L, n, runs = 200, 60, 16
@@ -177,9 +179,6 @@ def test_figure7_compute_stage_tail_fits_are_those_of_the_saved_data(tmp_path):
     """The tail fits run in figure 7's compute stage (where they overlap the pool's work) on
     the arrays before saving; the plot and report must get exactly the fits of the data they
     load back, and those must equal a fresh fit of the loaded data."""
-    from isostat.figures import response as R
-    from isostat.lattice.response import force_distribution
-
     p = R.PRESETS["test"]
     R._TAIL_FITS.clear()
     fd = R._forces_and_tails(p, None)
@@ -188,7 +187,6 @@ def test_figure7_compute_stage_tail_fits_are_those_of_the_saved_data(tmp_path):
     ref = force_distribution(p["force_size"], p["force_size"], p["depths"], p["force_samples"],
                              p["seed"], q_min=R.Q_MIN, bins=p["bins"], q_max=p["q_max"])
     assert all(np.array_equal(a, b) for a, b in zip(fd.q, ref.q))
-    from isostat.figures.data import save_data
     save_data(tmp_path, R._tail_arrays(fd), {})
     a, m = load_data(tmp_path)
     assert R._tail_fits(a, m) is fits_compute and list(R._TAIL_FITS) == [key]   # memo hit
