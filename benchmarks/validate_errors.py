@@ -8,7 +8,11 @@ CLI command of the row runs with ``--seed``), and the table prints, side by side
 * ``ratio``: observed SD / RMS quoted error (1 when the quoted error is honest; the 68 % range of
   this ratio for an honest error is about 1 ± 1/sqrt(2(K-1)));
 * ``chi2/dof``: ``sum_k (x_k - x_w)^2 / err_k^2`` over K - 1 degrees of freedom, with ``x_w``
-  the weighted mean, and its p-value (chi² upper tail).
+  the weighted mean, and its p-value (chi² upper tail);
+* ``cov68``, ``cov95``: the share of runs whose own ``± err`` (``± 1.96 err``) holds the median of
+  the other K - 1 estimates (about 0.67 and 0.95 for an honest Gaussian error at K = 40).  Where
+  an estimator has heavy tails the SD ratio and chi² are set by a few far runs, and these
+  say whether the quoted interval still covers as often as it claims.
 
 Every estimator is printed twice where it changed: ``old`` (the error as main quoted it before
 issue 25) and ``new`` (the error the package quotes now), on the *same* runs.
@@ -65,21 +69,28 @@ def _table_row(name: str, values, errors) -> dict:
     chi2 = float(np.sum((x - xw) ** 2 * w))
     sd = float(x.std(ddof=1))
     rms = float(np.sqrt(np.mean(e ** 2)))
+    # coverage: the share of runs whose own +-err (+-1.96 err) holds the median of the other
+    # K - 1 runs (robust to a few far estimates; an honest Gaussian error gives about 0.67
+    # and 0.95 at K = 40, the reference's own scatter included)
+    ref = np.array([np.median(np.delete(x, i)) for i in range(k)])
+    z = np.abs(x - ref) / e
     return {"estimator": name, "K": k, "mean": float(x.mean()), "mean_quoted": float(e.mean()),
             "observed_sd": sd, "ratio": sd / rms, "chi2": chi2, "dof": k - 1,
-            "p_value": float(sps.chi2.sf(chi2, k - 1))}
+            "p_value": float(sps.chi2.sf(chi2, k - 1)),
+            "cover68": float(np.mean(z <= 1.0)), "cover95": float(np.mean(z <= 1.96))}
 
 
 def _print(rows) -> None:
     print(f"{'estimator':<46} {'K':>3} {'mean':>11} {'mean quoted':>12} {'observed SD':>12} "
-          f"{'ratio':>6} {'chi2/dof':>10} {'p':>7}")
+          f"{'ratio':>6} {'chi2/dof':>10} {'p':>7} {'cov68':>6} {'cov95':>6}")
     for r in rows:
         if "chi2" not in r:
             print(f"{r['estimator']:<46} {r['K']:>3}  (too few finite estimates)")
             continue
         print(f"{r['estimator']:<46} {r['K']:>3} {r['mean']:>11.5g} {r['mean_quoted']:>12.3g} "
               f"{r['observed_sd']:>12.3g} {r['ratio']:>6.2f} "
-              f"{r['chi2']:>6.1f}/{r['dof']:<3d} {r['p_value']:>7.3f}")
+              f"{r['chi2']:>6.1f}/{r['dof']:<3d} {r['p_value']:>7.3f} {r['cover68']:>6.2f} "
+              f"{r['cover95']:>6.2f}")
 
 
 # --------------------------------------------------------------------------- percolation

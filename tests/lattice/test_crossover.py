@@ -79,3 +79,23 @@ def test_study_refuses_bad_input_before_any_work():
         crossover_study([0.1], 3, heights=[5, 8])
     with pytest.raises(ValueError, match="per worker"):
         check_study_memory([0.1], [10**6], 1.0, 4)
+
+
+def test_half_length_below_the_first_height_is_interpolated_not_clipped():
+    """Where T already reaches half its last value at the first height, ℓ_½ is interpolated
+    from T = 0 at no free row (it used to be the first height itself: a bound, piled up on
+    one number); it is continuous where the crossing moves below the first height."""
+    from isostat.lattice.crossover import _half_length
+
+    h = np.array([6, 9, 15, 24, 39, 62, 100])          # free rows 4, 7, ..., 98
+    free = h - 2
+    y = 1.0 - np.exp(-free / 3.0)                        # ℓ ln 2 ≈ 2.1 free rows < 4
+    half = 0.5 * y[-1]
+    assert _half_length(h, y) == pytest.approx(4 * half / y[0], rel=1e-12)
+    assert _half_length(h, y) < 4
+    # T(first) just above, at, and just below half: ℓ_½ moves through 4 without a jump
+    for eps in (1e-9, 0.0, -1e-9):
+        z = y.copy()
+        z[0] = half * (1 + eps)
+        assert _half_length(h, z) == pytest.approx(4.0, abs=1e-6)
+    assert math.isnan(_half_length(h, np.r_[0.0, -y[1:]]))      # no growth: no length

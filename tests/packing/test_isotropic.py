@@ -270,3 +270,28 @@ def test_jamming_fits_recover_known_exponents_and_offsets():
     assert js.phi_c == pytest.approx(0.84, abs=1e-4) and js.z_c == pytest.approx(3.99, abs=1e-3)
     assert e["packing_fraction"].exponent == pytest.approx(1.0, abs=0.02)
     assert 0 < js.phi_c_err < 1e-3 and e["excess_coordination"].samples == n
+
+
+def test_phi_c_error_is_the_jackknife_over_packings():
+    """Packings that differ only in their jamming density (φ_k(p) = φ_J,k + 3 p): the
+    offset fit returns the mean of φ_J,k, a linear statistic of the packings, whose standard
+    error is exactly SD(φ_J) / sqrt(n); the leave-one-packing-out jackknife gives that, the
+    bootstrap (the error quoted before) sqrt((n-1)/n) of it on average."""
+    from types import SimpleNamespace
+
+    from isostat.packing.jamming import jamming_scaling
+
+    rng = np.random.default_rng(3)
+    p = 10.0 ** np.arange(-2, -6.01, -0.5)
+    n = 8
+    phi_j = 0.842 + 0.0026 * rng.standard_normal((n, 1))
+    ones = np.ones((n, len(p)))
+    data = {"converged": ones.astype(bool), "excess_coordination": 2 * p**0.5 * ones,
+            "excess_contacts": 1e3 * p**0.5 * ones, "packing_fraction": phi_j + 3 * p,
+            "coordination": 3.99 + 2 * p**0.5 + 0.01 * (phi_j - 0.842),
+            "bulk_modulus": 0.35 * ones, "shear_modulus": 0.3 * p**0.5 * ones,
+            "mean_overlap": 0.7 * p * ones}
+    res = SimpleNamespace(task=SimpleNamespace(pressures=p, contact="harmonic"), data=data)
+    js = jamming_scaling(res, n_boot=50)
+    assert js.phi_c == pytest.approx(float(phi_j.mean()), abs=1e-9)
+    assert js.phi_c_err == pytest.approx(float(phi_j.std(ddof=1)) / math.sqrt(n), rel=1e-5)

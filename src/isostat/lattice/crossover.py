@@ -26,7 +26,8 @@ saturation length ``ℓ`` (primary)
     ``O_v = 0`` growth rate.  The same fit of ``M(H)`` gives ``saturation_length_mean``.
 saturation length, second definition (a systematic)
     ``ℓ_½``: the free-row count ``H - 2`` where ``T(H)`` first reaches half its value at the
-    largest height (linear interpolation).  For the fit's form ``ℓ_½ = ℓ ln 2``; the ratio
+    largest height (linear interpolation; below the first height, from ``T = 0`` at no free
+    row, the anchor of the fit's form).  For the fit's form ``ℓ_½ = ℓ ln 2``; the ratio
     ``ℓ_½ / (ℓ ln 2)`` says how well the form fits.
 errors
     Bootstrap over realisations (each height's samples resampled independently, every
@@ -238,7 +239,12 @@ def _half_length(heights, curve) -> float:
     half = 0.5 * y[-1]
     k = int(np.argmax(y >= half))
     if k == 0:
-        return float(h[0]) if y[0] >= half else math.nan
+        # Reached at or below the first height: interpolate from T = 0 at no free row (the
+        # anchor of the fit's form; the data extrapolate there within their noise).  Returning
+        # the first height itself, as before, made a share of the values at large O_v (a
+        # third of the replicates at O_v = 0.1 with the quick preset's heights) a bound
+        # piled up on one number, which the bootstrap of ν_½ then took for a measurement.
+        return float(h[0] * half / y[0]) if y[0] > 0 else math.nan
     return float(h[k - 1] + (half - y[k - 1]) * (h[k] - h[k - 1]) / (y[k] - y[k - 1]))
 
 

@@ -12,7 +12,12 @@ the contact count, moduli and susceptibility at each.  :func:`jamming_sweep` run
 * ``B ∝ p^c`` (harmonic ``0``; Hertz ``1/3``), ``G ∝ p^g`` (harmonic ``1/2``; Hertz ``2/3``),
 * ``G / B ∝ Δz^r`` (``r = 1``),
 
-each with its error from :func:`isostat.stats.bootstrap` over packings (the independent unit).
+each with its error from resampling packings (the independent unit): the bootstrap for the
+power laws, the leave-one-packing-out jackknife for the offset fits of ``φ_c`` and ``z_c``
+(the bootstrap's error was 7 % short there at 8 packings; issue 25).  With ``n`` packings
+every error is itself estimated from ``n`` values: ``(estimate - truth) / error`` then
+follows Student's t with ``n - 1`` degrees of freedom rather than a Gaussian (at 8
+packings ``± error`` covers about 65 % and ``± 2.36 error`` 95 %).
 ``B`` and ``G`` are the packing's moduli (:func:`isostat.packing.moduli.packing_moduli`: full
 Hessian with the contact-force term, stress–strain convention); the unstressed contact
 network's (stiffness term only, what was fitted before issue 24) are recorded beside them
@@ -41,7 +46,7 @@ from isostat.packing.isotropic import (CONTACT_LAWS, DEFAULT_FORCE_TOL, DEFAULT_
                                        count_isotropic_contacts, generate_isotropic_packing,
                                        isotropic_framework, isotropic_rigidity, relax_isotropic)
 from isostat.packing.moduli import isotropic_susceptibility, packing_moduli
-from isostat.stats import bootstrap, weighted_linear_fit
+from isostat.stats import bootstrap, jackknife, weighted_linear_fit
 
 __all__ = ["IsotropicPackingTask", "jamming_sweep", "JammingScaling", "ScalingExponent",
            "jamming_scaling", "PUBLISHED", "PHI_C_PUBLISHED", "EXPONENTS",
@@ -258,7 +263,10 @@ def jamming_scaling(result, *, min_excess: float = 10.0, n_boot: int = 500,
     Pressures enter the ``Δz``, ``G`` and ``G/B`` fits only where the packing-mean excess
     contacts is at least ``min_excess`` (below, the count is dominated by the finite-size
     floor ``Δz ~ 1/N``); ``φ_c`` and ``z_c`` come from fits with an offset over all pressures.
-    Errors: :func:`isostat.stats.bootstrap` over packings (rows), ``n_boot`` resamples.
+    Errors: :func:`isostat.stats.bootstrap` over packings (rows), ``n_boot`` resamples; those
+    of the offset fits (``φ_c``, ``z_c`` and their exponents) the leave-one-packing-out
+    :func:`isostat.stats.jackknife` (unbiased for their near-linear dependence on the
+    packings' means, where the bootstrap's variance is ``(n-1)/n`` of it).
 
     ``result`` is an :class:`~isostat.ensemble.engine.EnsembleResult` of
     :class:`IsotropicPackingTask`, or anything with ``.task.pressures``, ``.task.contact``
@@ -340,8 +348,13 @@ def _jamming_scaling(result, min_excess, n_boot, seed) -> JammingScaling:
         def stat_off(v, g=guess):
             return np.array(_offset_fit(p, np.nanmean(v, axis=0), g))
 
-        bo = bootstrap(stat_off, vals, n_boot=max(20, n_boot // 5), seed=seed)
-        value, err = np.atleast_1d(bo.value), np.atleast_1d(bo.err)
+        # Leave-one-packing-out jackknife, not the bootstrap: the offset is in effect the
+        # mean of the packings' own jamming densities (their spread is 5 to 100 times that
+        # of φ(p) - φ(p_min) within a packing), and for a smooth statistic of n packings the
+        # jackknife variance is unbiased where the n-out-of-n bootstrap's is (n-1)/n of it:
+        # 7 % short in the error at 8 packings (benchmarks/validate_errors.py jamming).
+        jk = jackknife(stat_off, vals, groups=n)
+        value, err = np.atleast_1d(jk.value), np.atleast_1d(jk.err)
         exps[name] = ScalingExponent(name, float(value[0]), float(err[0]),
                                      lit["packing_fraction"] if key == "phi"
                                      else lit["excess_coordination"],
