@@ -25,14 +25,8 @@ from isostat.figures.data import load_data, save_data
 from isostat.lattice.geometry import N_BOUNDARY_ROWS
 from isostat.lattice.instability import bond_critical_overload
 from isostat.lattice.network import generate_network
-from isostat.lattice.response import (
-    ForceDistributionTask,
-    ResponseScalingTask,
-    fit_tail,
-    force_distribution,
-    mean_response_scaling,
-    response_identity,
-)
+from isostat.lattice.response import (ForceDistributionTask, ResponseScalingTask, fit_tail,
+                                      force_distribution, mean_response_scaling, response_identity)
 from isostat.stats import bootstrap, jackknife, pooled_count_error, power_law_fit
 
 NUMBER = 7
