@@ -234,7 +234,8 @@ _CROSSOVER_POINT = {
         "log10_Dy_plateau_mean": _t(NUM, "P of the mean curve's fit"),
         "saturation_length_half": _t(NUM, "second definition: free rows where the typical "
                                           "curve first reaches half its top value "
-                                          "(= l ln 2 for the fit's form)"),
+                                          "(= l ln 2 for the fit's form; below the first "
+                                          "height interpolated from T = 0 at no free row)"),
         "saturation_length_half_err": _t(NUM, "its bootstrap error"),
         "saturated": _t(BOOL, "the largest height is at least 2 l (free rows)"),
         "untrusted_samples": _t(INT, "samples whose accurate solve failed its trust check"),
