@@ -14,7 +14,8 @@ the contact count, moduli and susceptibility at each.  :func:`jamming_sweep` run
 
 each with its error from resampling packings (the independent unit): the bootstrap for the
 power laws, the leave-one-packing-out jackknife for the offset fits of ``φ_c`` and ``z_c``
-(the bootstrap's error was 7 % short there at 8 packings; issue 25).  With ``n`` packings
+(the bootstrap's error is, in expectation, sqrt((n-1)/n) of it: 7 % short at 8 packings;
+issue 25).  With ``n`` packings
 every error is itself estimated from ``n`` values: ``(estimate - truth) / error`` then
 follows Student's t with ``n - 1`` degrees of freedom rather than a Gaussian (at 8
 packings ``± error`` covers about 65 % and ``± 2.36 error`` 95 %).
@@ -352,7 +353,7 @@ def _jamming_scaling(result, min_excess, n_boot, seed) -> JammingScaling:
         # mean of the packings' own jamming densities (their spread is 5 to 100 times that
         # of φ(p) - φ(p_min) within a packing), and for a smooth statistic of n packings the
         # jackknife variance is unbiased where the n-out-of-n bootstrap's is (n-1)/n of it:
-        # 7 % short in the error at 8 packings (benchmarks/validate_errors.py jamming).
+        # in expectation 7 % short in the error at 8 packings (sqrt(7/8)).
         jk = jackknife(stat_off, vals, groups=n)
         value, err = np.atleast_1d(jk.value), np.atleast_1d(jk.err)
         exps[name] = ScalingExponent(name, float(value[0]), float(err[0]),
