@@ -581,3 +581,313 @@ def fire_barostat(s, box, radii, mass, k, alpha, pressure, force_tol, pressure_t
         s[i, 0] -= np.floor(s[i, 0])
         s[i, 1] -= np.floor(s[i, 1])
     return box, steps, fmax, pint, H, n_rebuilds, n_uphill, converged
+
+
+# ----------------------------------------------------------------------------- L-BFGS
+
+@njit(cache=True, fastmath=False)
+def two_loop(g, S, Y, rho, head, cnt, gamma, q, al):
+    """The L-BFGS two-loop ``q = -H g`` over the ``cnt`` newest pairs of the ring ``S, Y``
+    (rows ``head - cnt .. head - 1`` modulo the ring size, newest last), initial inverse
+    Hessian ``gamma I``.  Each pass over the vectors fuses one update with the next dot
+    product, in four strict-order partial sums: ``2 cnt + 1`` passes, not ``4 cnt``."""
+    m = S.shape[0]
+    nv = g.shape[0]
+    if cnt == 0:
+        for k in range(nv):
+            q[k] = -gamma * g[k]
+        return
+    nv4 = nv - nv % 4
+    i = (head - 1) % m
+    a0 = a1 = a2 = a3 = 0.0
+    for k in range(0, nv4, 4):
+        q[k] = -g[k]
+        q[k + 1] = -g[k + 1]
+        q[k + 2] = -g[k + 2]
+        q[k + 3] = -g[k + 3]
+        a0 += S[i, k] * q[k]
+        a1 += S[i, k + 1] * q[k + 1]
+        a2 += S[i, k + 2] * q[k + 2]
+        a3 += S[i, k + 3] * q[k + 3]
+    for k in range(nv4, nv):
+        q[k] = -g[k]
+        a0 += S[i, k] * q[k]
+    for c in range(cnt):
+        i = (head - 1 - c) % m
+        a = rho[i] * ((a0 + a1) + (a2 + a3))
+        al[i] = a
+        a0 = a1 = a2 = a3 = 0.0
+        last = c + 1 == cnt
+        # the next dot: the next older S, or (after the oldest) the oldest Y with q scaled
+        j = (head - cnt) % m if last else (head - 2 - c) % m
+        w = gamma if last else 1.0
+        V = Y if last else S
+        for k in range(0, nv4, 4):
+            q[k] = w * (q[k] - a * Y[i, k])
+            q[k + 1] = w * (q[k + 1] - a * Y[i, k + 1])
+            q[k + 2] = w * (q[k + 2] - a * Y[i, k + 2])
+            q[k + 3] = w * (q[k + 3] - a * Y[i, k + 3])
+            a0 += V[j, k] * q[k]
+            a1 += V[j, k + 1] * q[k + 1]
+            a2 += V[j, k + 2] * q[k + 2]
+            a3 += V[j, k + 3] * q[k + 3]
+        for k in range(nv4, nv):
+            q[k] = w * (q[k] - a * Y[i, k])
+            a0 += V[j, k] * q[k]
+    for c in range(cnt - 1, -1, -1):
+        i = (head - 1 - c) % m
+        b = al[i] - rho[i] * ((a0 + a1) + (a2 + a3))
+        a0 = a1 = a2 = a3 = 0.0
+        if c == 0:
+            for k in range(nv):
+                q[k] += b * S[i, k]
+            break
+        j = (head - c) % m
+        for k in range(0, nv4, 4):
+            q[k] += b * S[i, k]
+            q[k + 1] += b * S[i, k + 1]
+            q[k + 2] += b * S[i, k + 2]
+            q[k + 3] += b * S[i, k + 3]
+            a0 += Y[j, k] * q[k]
+            a1 += Y[j, k + 1] * q[k + 1]
+            a2 += Y[j, k + 2] * q[k + 2]
+            a3 += Y[j, k + 3] * q[k + 3]
+        for k in range(nv4, nv):
+            q[k] += b * S[i, k]
+            a0 += Y[j, k] * q[k]
+
+
+@njit(cache=True, fastmath=False)
+def enthalpy_gradient(z, L0, radii, k, alpha, pressure, pi, pj, npairs, F, g, d):
+    """``H = U + p L^2`` and its gradient ``g`` (into ``g``, (2 n + 1,)) in the L-BFGS
+    variables ``z = (L0 s, L0 ln(L / L0))`` (grain ``i`` at ``z[2 i], z[2 i + 1]``, the box
+    strain last); forces ``-∂U/∂x`` into ``F`` (n, 2).  The pair pass is that of
+    :func:`_forces_power`; the grain pass also gives ``g · d`` (the line search's slope).
+
+    Returns ``(H, g · d, max_i |F_i|, virial)``.
+    """
+    n = radii.shape[0]
+    inv = 1.0 / L0
+    L = L0 * np.exp(z[2 * n] * inv)
+    F[:, :] = 0.0
+    energy = 0.0
+    virial = 0.0
+    harmonic = alpha == 2.0
+    for p in range(npairs):
+        i = pi[p]
+        j = pj[p]
+        dx = L * _wrap((z[2 * j] - z[2 * i]) * inv)
+        dy = L * _wrap((z[2 * j + 1] - z[2 * i + 1]) * inv)
+        sigma = radii[i] + radii[j]
+        d2 = dx * dx + dy * dy
+        if d2 < sigma * sigma:
+            dist = np.sqrt(d2)
+            overlap = sigma - dist
+            if harmonic:
+                f = k * overlap
+            else:
+                f = k * overlap ** (alpha - 1.0)
+            gg = f / dist
+            fx = gg * dx
+            fy = gg * dy
+            F[i, 0] -= fx
+            F[i, 1] -= fy
+            F[j, 0] += fx
+            F[j, 1] += fy
+            energy += f * overlap
+            virial += f * dist
+    c = -L * inv
+    fmax2 = 0.0
+    slope = 0.0
+    for i in range(n):
+        fx = F[i, 0]
+        fy = F[i, 1]
+        gx = c * fx
+        gy = c * fy
+        g[2 * i] = gx
+        g[2 * i + 1] = gy
+        slope += gx * d[2 * i] + gy * d[2 * i + 1]
+        f2 = fx * fx + fy * fy
+        if f2 > fmax2:
+            fmax2 = f2
+    gb = (2.0 * pressure * L * L - virial) * inv
+    g[2 * n] = gb
+    slope += gb * d[2 * n]
+    return energy / alpha + pressure * L * L, slope, np.sqrt(fmax2), virial
+
+
+@njit(cache=True, fastmath=False)
+def _rebuild_from(z, L0, radii, skin, s):
+    """The pair list at ``z`` (reduced positions into ``s``), and the box side there."""
+    n = radii.shape[0]
+    inv = 1.0 / L0
+    for i in range(n):
+        s[i, 0] = z[2 * i] * inv
+        s[i, 1] = z[2 * i + 1] * inv
+    L = L0 * np.exp(z[2 * n] * inv)
+    pi, pj, npairs = build_pairs_box(s, L, radii, skin)
+    return pi, pj, npairs, L
+
+
+@njit(cache=True, fastmath=False)
+def lbfgs_barostat(z, L0, radii, k, alpha, pressure, force_tol, pressure_tol, max_evals,
+                   skin, max_step, c1, c2, S, Y, rho, state):
+    """L-BFGS on the enthalpy ``H = U + p L^2`` over the grains and the box strain, resumable.
+
+    Variables ``z = (L0 s, L0 ln(L / L0))`` (2 n + 1,), updated in place: the grains and the
+    box strain in one length scale, the box side ``L0`` fixed for the whole relaxation.  The
+    search direction is the two-loop (:func:`two_loop`) over the ring ``S, Y, rho`` (memory
+    ``S.shape[0]``); the line search is that of ``benchmarks/bench_isotropic_minimisers.py``
+    (its NumPy reference): first step ``min(1, max_step / max|d|)``, accepted on the strong
+    Wolfe conditions ``(c1, c2)``, or where ``H`` is at its rounding floor on Hager-Zhang's
+    approximate Wolfe test (near convergence ``ΔH ~ N |F|^2 / k`` is far below ``ulp(H)``),
+    or when the state is converged; too short a step is extended fourfold up to the cap,
+    otherwise the bracket is cut by a safeguarded secant of the slopes, 20 trials at most.
+    The memory is forgotten when the direction is not a descent direction or the line search
+    fails (a failed search that would go uphill is not taken).  The enthalpy is C¹ for
+    harmonic and Hertz contacts, so a step across a contact change needs no special rule.
+    The pair list (skin ``skin``) is rebuilt by :func:`fire_barostat`'s drift rule.
+
+    ``state = [head, cnt, gamma]`` (ring position, pairs held, initial inverse-Hessian
+    scale) carries the memory from one call to the next with ``S, Y, rho``.
+    Converged: ``max_i |F_i| <= force_tol`` and ``|P - p| <= pressure_tol``.  Returns
+    ``(evaluations, iterations, max_force, internal_pressure, enthalpy, n_rebuilds,
+    n_resets, converged)``.
+    """
+    n = radii.shape[0]
+    nv = 2 * n + 1
+    m = S.shape[0]
+    head = int(state[0])
+    cnt = int(state[1])
+    gamma = state[2]
+    inv = 1.0 / L0
+    rmax = 0.0
+    for i in range(n):
+        rmax = max(rmax, radii[i])
+    floor = ENERGY_ROUNDING_ULPS * 2.220446049250313e-16
+    s = np.empty((n, 2))
+    F = np.empty((n, 2))
+    g = np.empty(nv)
+    gt = np.empty(nv)
+    d = np.zeros(nv)
+    zt = np.empty(nv)
+    al = np.empty(m)
+    z_ref = z.copy()
+    pi, pj, npairs, L_ref = _rebuild_from(z, L0, radii, skin, s)
+    n_rebuilds = 1
+    H, _, fmax, virial = enthalpy_gradient(z, L0, radii, k, alpha, pressure, pi, pj, npairs,
+                                           F, g, d)
+    evals = 1
+    L = L0 * np.exp(z[2 * n] * inv)
+    pint = virial / (2.0 * L * L)
+    conv = fmax <= force_tol and abs(pint - pressure) <= pressure_tol
+    iters = 0
+    n_resets = 0
+    Ht = H
+    while not conv and evals < max_evals:
+        iters += 1
+        two_loop(g, S, Y, rho, head, cnt, gamma, d, al)
+        dphi0 = 0.0
+        for i in range(nv):
+            dphi0 += g[i] * d[i]
+        if dphi0 >= 0.0:
+            # not a descent direction: forget the memory
+            cnt = 0
+            n_resets += 1
+            dphi0 = 0.0
+            for i in range(nv):
+                d[i] = -gamma * g[i]
+                dphi0 += g[i] * d[i]
+        big = 0.0
+        for i in range(nv):
+            big = max(big, abs(d[i]))
+        a = min(1.0, max_step / big)
+        lo = 0.0
+        dlo = dphi0
+        hi = -1.0
+        dhi = 0.0
+        accepted = False
+        ct = False
+        a_trial = a
+        for _ in range(20):
+            # the trial point, and how far it is from the pair list's reference
+            drift2 = 0.0
+            for i in range(n):
+                x0 = z[2 * i] + a * d[2 * i]
+                x1 = z[2 * i + 1] + a * d[2 * i + 1]
+                zt[2 * i] = x0
+                zt[2 * i + 1] = x1
+                e0 = (x0 - z_ref[2 * i]) * inv
+                e1 = (x1 - z_ref[2 * i + 1]) * inv
+                drift2 = max(drift2, e0 * e0 + e1 * e1)
+            zt[2 * n] = z[2 * n] + a * d[2 * n]
+            Lt = L0 * np.exp(zt[2 * n] * inv)
+            shrink = 2.0 * rmax * max(0.0, L_ref / Lt - 1.0)
+            if 2.0 * np.sqrt(drift2) * Lt + shrink > skin * min(1.0, Lt / L_ref):
+                pi, pj, npairs, L_ref = _rebuild_from(zt, L0, radii, skin, s)
+                z_ref[:] = zt
+                n_rebuilds += 1
+            Ht, dphi, fmax, virial = enthalpy_gradient(zt, L0, radii, k, alpha, pressure, pi,
+                                                       pj, npairs, F, gt, d)
+            evals += 1
+            a_trial = a
+            pint = virial / (2.0 * Lt * Lt)
+            ct = fmax <= force_tol and abs(pint - pressure) <= pressure_tol
+            armijo = Ht <= H + c1 * a * dphi0
+            rounding = (abs(Ht - H) <= floor * abs(H)
+                        and c2 * dphi0 <= dphi <= (2 * 0.1 - 1.0) * dphi0)
+            if ct or (armijo and c2 * dphi0 <= dphi <= -c2 * dphi0) or rounding:
+                accepted = True
+                break
+            if armijo and dphi < c2 * dphi0:
+                # too short: extend (up to the cap) until bracketed
+                lo = a
+                dlo = dphi
+                if hi < 0.0:
+                    a_new = min(4.0 * a, max_step / big)
+                    if a_new <= a:
+                        accepted = True
+                        break
+                    a = a_new
+                    continue
+            else:
+                hi = a
+                dhi = dphi
+            if dhi > dlo:
+                t = lo - dlo * (hi - lo) / (dhi - dlo)
+            else:
+                t = 0.5 * (lo + hi)
+            a = min(max(t, lo + 0.1 * (hi - lo)), hi - 0.1 * (hi - lo))
+        if not accepted:
+            cnt = 0
+            n_resets += 1
+            if Ht > H:
+                continue
+        # s = a d, y = gt - g at the step evaluated last; kept when the curvature is safely
+        # positive
+        a = a_trial
+        sy = 0.0
+        ss = 0.0
+        yy = 0.0
+        for i in range(nv):
+            sv = a * d[i]
+            yv = gt[i] - g[i]
+            sy += sv * yv
+            ss += sv * sv
+            yy += yv * yv
+        if sy > 1e-12 * np.sqrt(ss * yy):
+            for i in range(nv):
+                S[head, i] = a * d[i]
+                Y[head, i] = gt[i] - g[i]
+            rho[head] = 1.0 / sy
+            head = (head + 1) % m
+            cnt = min(cnt + 1, m)
+            gamma = sy / yy
+        z[:] = zt
+        g, gt = gt, g
+        H = Ht
+        conv = ct
+    state[0] = head
+    state[1] = cnt
+    state[2] = gamma
+    return evals, iters, fmax, pint, H, n_rebuilds, n_resets, conv

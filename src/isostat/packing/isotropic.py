@@ -87,13 +87,20 @@ __all__ = [
     "INITIAL_PACKING_FRACTION", "SIZE_RATIO", "MIN_PRESSURE", "MAX_PRESSURE",
     "RATTLER_MIN_CONTACTS", "ISOTROPIC_MAX_STEPS", "LADDER_START_PRESSURE", "LADDER_FACTOR",
     "LADDER_TOL", "NEWTON_START_TOL", "NEWTON_MAX_ITER", "NEWTON_MAX_ATTEMPTS", "FIRE_CHUNK_STEPS",
-    "RATTLER_SHIFT", "FIRE_INERTIA_CORRECTION", "estimated_resources",
+    "RATTLER_SHIFT", "FIRE_INERTIA_CORRECTION", "estimated_resources", "Minimiser", "MINIMISERS",
+    "LBFGS_MEMORY", "LBFGS_MAX_STEP", "LBFGS_WOLFE", "LBFGS_CHUNK_EVALUATIONS",
 ]
 
 ContactLaw = Literal["harmonic", "hertz"]
 Mixture = Literal["bidisperse", "polydisperse"]
+Minimiser = Literal["lbfgs", "fire"]
 CONTACT_LAWS = ("harmonic", "hertz")
 MIXTURES = ("bidisperse", "polydisperse")
+#: Minimisers of the final stage (the relaxation at the target pressure): ``"lbfgs"``
+#: (default since 0.2.0: compiled L-BFGS, then FIRE only if it has not converged) or
+#: ``"fire"`` (FIRE alone, the path before, bit for bit).  The ladder's earlier stages are
+#: FIRE either way.
+MINIMISERS = ("lbfgs", "fire")
 #: Contact-law exponent ``α`` of the energy ``k δ^α / α``.
 _ALPHA = {"harmonic": 2.0, "hertz": 2.5}
 #: Diameter ratio of the standard 50:50 bidisperse mixture.
@@ -140,6 +147,14 @@ RATTLER_SHIFT = 10.0
 #: FIRE 2.0's inertia correction (half a step back on negative power): 1.6 times fewer steps
 #: on the default path (N = 1000, p = 1e-5, seeds 1-11: 392,160 against 617,454 FIRE steps).
 FIRE_INERTIA_CORRECTION = True
+#: L-BFGS of the final stage (:func:`isostat.packing._isotropic_kernels.lbfgs_barostat`):
+#: memory (curvature pairs kept), the largest first trial move of a grain or of the box
+#: strain (mean diameters), the Wolfe constants ``(c1, c2)``, and the evaluations per kernel
+#: call (progress between calls).  Why these: the kernel module's docstring.
+LBFGS_MEMORY = 12
+LBFGS_MAX_STEP = 0.05
+LBFGS_WOLFE = (1e-4, 0.9)
+LBFGS_CHUNK_EVALUATIONS = 5000
 #: An enthalpy change below this many ulps of ``H`` is rounding (Newton's line search).
 ENERGY_FLOOR_ULPS = 64.0
 
@@ -175,7 +190,7 @@ class IsotropicPacking:
     converged : bool
         Both tolerances met and the state is physically sensible.
     steps : int
-        FIRE steps, all relaxations together.
+        Minimisation steps, all relaxations together: FIRE steps plus L-BFGS iterations.
     enthalpy : float
         ``U + p A`` at the end.
     uphill_rejections : int
@@ -186,6 +201,14 @@ class IsotropicPacking:
         ladder included).
     newton_iterations : int
         Newton iterations of the polish (failed attempts included).
+    minimiser : {"lbfgs", "fire"}
+        The final stage's minimiser (:data:`MINIMISERS`).
+    force_evaluations : int
+        Passes over the pair list, all relaxations together: one per FIRE step (its energy
+        safeguard's re-evaluations aside) plus every L-BFGS evaluation (line-search trials
+        included).
+    lbfgs_iterations : int
+        L-BFGS iterations (included in ``steps``).
     """
 
     positions: np.ndarray
@@ -208,6 +231,9 @@ class IsotropicPacking:
     reason: str = ""
     pressures: tuple = ()
     newton_iterations: int = 0
+    minimiser: str = "fire"
+    force_evaluations: int = 0
+    lbfgs_iterations: int = 0
 
     @property
     def n_grains(self) -> int:
@@ -308,7 +334,7 @@ def generate_isotropic_packing(n_grains: int, pressure: float, *,
                                force_tol: float = DEFAULT_FORCE_TOL,
                                pressure_tol: float = DEFAULT_PRESSURE_TOL,
                                max_steps: int = ISOTROPIC_MAX_STEPS, ladder: bool = True,
-                               polish: bool = False,
+                               polish: bool = False, minimiser: Minimiser = "lbfgs",
                                progress: bool = False) -> IsotropicPacking:
     """``N`` frictionless disks in a square periodic box, relaxed at pressure ``p``.
 
@@ -338,7 +364,7 @@ def generate_isotropic_packing(n_grains: int, pressure: float, *,
     pressure_tol : float
         ``|P - p| <= pressure_tol · p``, in (0, 1].
     max_steps : int
-        Cap on FIRE steps (all stages together).
+        Cap on minimisation steps (FIRE steps and L-BFGS evaluations, all stages together).
     ladder : bool
         Relax at ``LADDER_START_PRESSURE`` first and step down by ``LADDER_FACTOR`` to ``p``
         (default; each intermediate stage to ``LADDER_TOL``); False: straight from the random
@@ -347,6 +373,11 @@ def generate_isotropic_packing(n_grains: int, pressure: float, *,
     polish : bool
         Try Newton iterations on the enthalpy once FIRE is within ``NEWTON_START_TOL``
         (off by default: it did not win on this path, see ``NEWTON_START_TOL``).
+    minimiser : {"lbfgs", "fire"}
+        The final stage's minimiser: compiled L-BFGS on the enthalpy (default; FIRE takes
+        over only if it stops short of the tolerances) or FIRE alone (the path before 0.2.0's
+        change of minimiser, bit for bit).  The ladder's earlier stages are FIRE either way;
+        the tolerances and the check of them are the same.
     progress : bool
         A progress line on stderr (stage, FIRE steps, residual).
 
@@ -364,6 +395,7 @@ def generate_isotropic_packing(n_grains: int, pressure: float, *,
     p = _check_pressure(pressure)
     check_choice("contact", contact, CONTACT_LAWS)
     check_choice("mixture", mixture, MIXTURES)
+    check_choice("minimiser", minimiser, MINIMISERS)
     ratio = check_real("size_ratio", size_ratio, 1.0, 3.0)
     poly = check_real("polydispersity", polydispersity, 0.0, MAX_POLYDISPERSITY)
     ft, pt, ms = _check_tols(force_tol, pressure_tol, max_steps)
@@ -380,31 +412,35 @@ def generate_isotropic_packing(n_grains: int, pressure: float, *,
             ladder_p.append(q)
             q /= LADDER_FACTOR
     return _relax(s, box, d, masses, p, contact, mixture, measured_poly, seed_int, ft, pt, ms,
-                  (), ladder_p, polish, progress)
+                  (), ladder_p, polish, progress, minimiser)
 
 
 def relax_isotropic(packing: IsotropicPacking, pressure: float, *,
                     force_tol: float | None = None, pressure_tol: float | None = None,
                     max_steps: int = ISOTROPIC_MAX_STEPS, polish: bool = False,
+                    minimiser: Minimiser = "lbfgs",
                     progress: bool = False) -> IsotropicPacking:
     """Re-relax a packing at another target pressure (compression or decompression
-    continuation), from its positions and box (``polish``, ``progress``: as in
+    continuation), from its positions and box (``polish``, ``minimiser``, ``progress``: as in
     :func:`generate_isotropic_packing`)."""
     p = _check_pressure(pressure)
+    check_choice("minimiser", minimiser, MINIMISERS)
     ft, pt, ms = _check_tols(packing.force_tol if force_tol is None else force_tol,
                              packing.pressure_tol if pressure_tol is None else pressure_tol,
                              max_steps)
     s = np.array(packing.positions) / packing.box
     out = _relax(s, packing.box, packing.diameters, packing.masses, p, packing.contact,
                  packing.mixture, packing.polydispersity, packing.seed, ft, pt, ms,
-                 packing.pressures, [], polish, progress)
+                 packing.pressures, [], polish, progress, minimiser)
     return replace(out, steps=out.steps + packing.steps,
                    uphill_rejections=out.uphill_rejections + packing.uphill_rejections,
-                   newton_iterations=out.newton_iterations + packing.newton_iterations)
+                   newton_iterations=out.newton_iterations + packing.newton_iterations,
+                   force_evaluations=out.force_evaluations + packing.force_evaluations,
+                   lbfgs_iterations=out.lbfgs_iterations + packing.lbfgs_iterations)
 
 
 def _relax(s, box, diameters, masses, p, contact, mixture, poly, seed, ft, pt, ms, history,
-           ladder, polish, progress):
+           ladder, polish, progress, minimiser="fire"):
     radii = 0.5 * diameters
     alpha = _ALPHA[contact]
     # the stiffest contact sets the time step: harmonic k, Hertz k (3/2) δ^{1/2} with δ ~ p^{2/3}
@@ -419,7 +455,7 @@ def _relax(s, box, diameters, masses, p, contact, mixture, poly, seed, ft, pt, m
                          f"of the contact forces in a box of side {box:.3g} d (~{8 * floor:.3g} "
                          f"k); use a larger force_tol or pressure")
     stages = [(float(q), LADDER_TOL, LADDER_TOL) for q in ladder] + [(float(p), ft, pt)]
-    steps = up = newton_iterations = 0
+    steps = up = newton_iterations = evaluations = lbfgs_iterations = 0
     box = float(box)
     # the kernels work on the grains in cell order (re-sorted before every chunk), so that a
     # pair's two grains are near in memory; ``order[k]`` is the caller's index of grain k
@@ -435,6 +471,18 @@ def _relax(s, box, diameters, masses, p, contact, mixture, poly, seed, ft, pt, m
             # with the polish, the final stage is measured first (0 steps): a state already
             # near balance (a small pressure change) goes to Newton at once
             first = final and polish
+            if final and minimiser == "lbfgs":
+                perm = _cell_order(s)
+                s, radii, work_masses = s[perm], radii[perm], work_masses[perm]
+                order = order[perm]
+                s, box, its, evs = _lbfgs_stage(s, box, radii, alpha, q, f_rel * q, p_rel * q,
+                                                ms - steps, bar)
+                steps += its
+                evaluations += evs
+                lbfgs_iterations += its
+                # then the FIRE loop below: its first call (0 steps when L-BFGS converged)
+                # judges the state by the same check as a FIRE-only run
+                first = True
             while True:
                 chunk = 0 if first else max(1, min(FIRE_CHUNK_STEPS, ms - steps))
                 first = False
@@ -446,8 +494,9 @@ def _relax(s, box, diameters, masses, p, contact, mixture, poly, seed, ft, pt, m
                     DT_MAX * root, DT_MIN * root, SKIN, False, v, state, FIRE_N_MIN,
                     FIRE_F_INC, FIRE_F_DEC, FIRE_ALPHA0, FIRE_F_ALPHA, FIRE_INERTIA_CORRECTION)
                 steps += more
+                evaluations += more
                 up += n_up
-                bar.note = (f"p = {q:.3g}: {steps} FIRE steps, max|F| = {fmax / q:.2g} p d, "
+                bar.note = (f"p = {q:.3g}: {steps} steps, max|F| = {fmax / q:.2g} p d, "
                             f"|P/p - 1| = {abs(pint / q - 1):.2g}")
                 bar.update(0)
                 if conv or steps >= ms:
@@ -480,7 +529,40 @@ def _relax(s, box, diameters, masses, p, contact, mixture, poly, seed, ft, pt, m
         pressure_tol=float(pt), max_force_residual=float(fmax), converged=bool(conv),
         steps=int(steps), enthalpy=float(H), uphill_rejections=int(up), reason=reason,
         pressures=tuple(history) + tuple(float(q) for q in ladder) + (float(p),),
-        newton_iterations=int(newton_iterations))
+        newton_iterations=int(newton_iterations), minimiser=minimiser,
+        force_evaluations=int(evaluations), lbfgs_iterations=int(lbfgs_iterations))
+
+
+def _lbfgs_stage(s, box, radii, alpha, p, tol_f, tol_p, budget, bar):
+    """The final stage by compiled L-BFGS from ``(s, box)`` (reduced positions, in cell
+    order), in calls of ``LBFGS_CHUNK_EVALUATIONS`` evaluations (the memory carried from one
+    to the next) until converged or ``budget`` evaluations are spent.  Returns ``(s, box,
+    iterations, evaluations)``; the verdict is left to the caller's FIRE check."""
+    n = len(s)
+    L0 = float(box)
+    z = np.empty(2 * n + 1)
+    z[:2 * n] = (L0 * s).ravel()
+    z[2 * n] = 0.0
+    S = np.zeros((LBFGS_MEMORY, 2 * n + 1))
+    Y = np.zeros_like(S)
+    rho = np.zeros(LBFGS_MEMORY)
+    state = np.array([0.0, 0.0, 0.1])
+    iterations = evaluations = 0
+    c1, c2 = LBFGS_WOLFE
+    while evaluations < budget:
+        evs, its, fmax, pint, _, _, _, conv = _kern.lbfgs_barostat(
+            z, L0, radii, 1.0, alpha, p, tol_f, tol_p,
+            min(LBFGS_CHUNK_EVALUATIONS, budget - evaluations), SKIN, LBFGS_MAX_STEP, c1, c2,
+            S, Y, rho, state)
+        iterations += its
+        evaluations += evs
+        bar.note = (f"p = {p:.3g}: {iterations} L-BFGS iterations, max|F| = {fmax / p:.2g} p d, "
+                    f"|P/p - 1| = {abs(pint / p - 1):.2g}")
+        bar.update(0)
+        if conv or not np.all(np.isfinite(z)):
+            break
+    s = np.ascontiguousarray(z[:2 * n].reshape(n, 2) / L0)
+    return s, L0 * math.exp(z[2 * n] / L0), iterations, evaluations
 
 
 def _cell_order(s):
