@@ -88,7 +88,7 @@ def final_stage_start(n: int, seed: int):
 
     iso._kern.fire_barostat = wrapped
     try:
-        iso.generate_isotropic_packing(n, PRESSURE, seed=seed)
+        iso.generate_isotropic_packing(n, PRESSURE, seed=seed, minimiser="fire")
     except _Stage as got:
         return (*got.args, before[0])
     finally:

@@ -291,7 +291,8 @@ def enthalpy_system(s, box, radii, k, alpha, pressure, pi, pj, npairs):
     """
     n = s.shape[0]
     nb = 2 * n
-    cap = 20 * npairs + 1
+    # 16 grain-grain and 8 grain-box entries per contact, the box-box one
+    cap = 24 * npairs + 1
     rows = np.empty(cap, dtype=np.int64)
     cols = np.empty(cap, dtype=np.int64)
     vals = np.empty(cap)

@@ -372,7 +372,9 @@ def generate_isotropic_packing(n_grains: int, pressure: float, *,
         a packing of slightly lower φ, see the CHANGELOG).
     polish : bool
         Try Newton iterations on the enthalpy once FIRE is within ``NEWTON_START_TOL``
-        (off by default: it did not win on this path, see ``NEWTON_START_TOL``).
+        (off by default: it did not win on this path, see ``NEWTON_START_TOL``); it sits in
+        the FIRE loop, so with ``minimiser="lbfgs"`` only a final stage that FIRE takes over
+        reaches it.
     minimiser : {"lbfgs", "fire"}
         The final stage's minimiser: compiled L-BFGS on the enthalpy (default; FIRE takes
         over only if it stops short of the tolerances) or FIRE alone (the path before 0.2.0's

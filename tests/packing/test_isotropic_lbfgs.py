@@ -1,0 +1,165 @@
+"""The compiled L-BFGS of the final ladder stage (issue 24.2,
+:func:`isostat.packing._isotropic_kernels.lbfgs_barostat`).
+
+Checked against independent routes: the gradient against central finite differences of an
+all-pairs NumPy enthalpy (box strain included, harmonic and Hertz); the two-loop against the
+BFGS inverse-Hessian recursion written as matrices, the ring wrapped; the iterates against the
+NumPy L-BFGS of ``benchmarks/bench_isotropic_minimisers.py`` from the same state; and the
+default path against ``minimiser="fire"`` (the same tolerances, judged by the NumPy forces; the
+pressure, enthalpy per grain and coordination alike over seeds).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from isostat.packing import _isotropic_kernels as ik
+from isostat.packing import isotropic as iso
+from isostat.packing.gravity import SKIN
+
+_BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_isotropic_minimisers.py"
+P = 1e-5
+
+
+@pytest.fixture(scope="module")
+def bench():
+    spec = importlib.util.spec_from_file_location("bench_isotropic_minimisers_lbfgs", _BENCH)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _numpy_enthalpy(s, box, radii, p, alpha):
+    """All pairs, minimum image: ``U + p L^2``, forces (n, 2), virial pressure, contacts."""
+    x = box * np.asarray(s)
+    d = x[None, :, :] - x[:, None, :]
+    d -= box * np.round(d / box)
+    r = np.hypot(d[..., 0], d[..., 1])
+    np.fill_diagonal(r, np.inf)
+    ov = np.clip(radii[:, None] + radii[None, :] - r, 0.0, None)
+    iu = np.triu_indices(len(x), 1)
+    f = ov ** (alpha - 1.0)
+    forces = -np.sum((f / r)[..., None] * d, axis=1)
+    virial = np.sum(f[iu] * r[iu])
+    energy = np.sum(ov[iu] ** alpha) / alpha
+    return energy + p * box * box, forces, virial / (2 * box * box), int(np.sum(ov[iu] > 0))
+
+
+@pytest.mark.parametrize("alpha", [2.0, 2.5])
+def test_gradient_is_that_of_the_true_enthalpy_in_the_lbfgs_variables(alpha):
+    rng = np.random.default_rng(11)
+    n, L0, p = 24, 4.3, 1e-3
+    radii = 0.5 * np.where(np.arange(n) < n // 2, 1.0, 1.4)
+    z = np.concatenate([L0 * rng.random(2 * n), [0.07]])
+    s = np.empty((n, 2))
+    pi, pj, npairs, _ = ik._rebuild_from(z, L0, radii, SKIN, s)
+    F, g, d = np.empty((n, 2)), np.empty(2 * n + 1), rng.standard_normal(2 * n + 1)
+    H, slope, fmax, virial = ik.enthalpy_gradient(z, L0, radii, 1.0, alpha, p, pi, pj, npairs,
+                                                  F, g, d)
+
+    def true_h(zz):
+        L = L0 * math.exp(zz[2 * n] / L0)
+        return _numpy_enthalpy(zz[:2 * n].reshape(n, 2) / L0, L, radii, p, alpha)
+
+    Ht, Ft, Pt, contacts = true_h(z)
+    assert contacts > n          # an overlapping state: the test has forces to check
+    assert H == pytest.approx(Ht, rel=1e-12)
+    assert np.allclose(F, Ft, rtol=0, atol=1e-12 * np.abs(Ft).max())
+    assert fmax == pytest.approx(np.hypot(Ft[:, 0], Ft[:, 1]).max(), rel=1e-12)
+    L = L0 * math.exp(z[2 * n] / L0)
+    assert virial / (2 * L * L) == pytest.approx(Pt, rel=1e-12)
+    assert slope == pytest.approx(float(g @ d), rel=1e-12)
+    h = 1e-6
+    fd = np.empty(2 * n + 1)
+    for k in range(2 * n + 1):
+        e = np.zeros_like(z)
+        e[k] = h
+        fd[k] = (true_h(z + e)[0] - true_h(z - e)[0]) / (2 * h)
+    assert np.abs(fd - g).max() <= 1e-6 * np.abs(g).max()
+
+
+@pytest.mark.parametrize("head, cnt", [(0, 5), (3, 5), (2, 3), (4, 1), (0, 0)])
+def test_two_loop_is_the_bfgs_recursion_on_a_wrapped_ring(head, cnt):
+    rng = np.random.default_rng(3)
+    m, nv = 5, 37
+    S = rng.standard_normal((m, nv))
+    Y = S + 0.3 * rng.standard_normal((m, nv))
+    rho = 1.0 / np.einsum("ij,ij->i", S, Y)
+    g = rng.standard_normal(nv)
+    q, al = np.empty(nv), np.empty(m)
+    ik.two_loop(g, S, Y, rho, head, cnt, 0.7, q, al)
+    # the pairs held, oldest first: rows head - cnt .. head - 1 modulo m
+    rows = [(head - cnt + c) % m for c in range(cnt)]
+    Hm = 0.7 * np.eye(nv)
+    for r in rows:
+        V = np.eye(nv) - rho[r] * np.outer(Y[r], S[r])
+        Hm = V.T @ Hm @ V + rho[r] * np.outer(S[r], S[r])
+    assert np.allclose(q, -Hm @ g, rtol=1e-10, atol=1e-12 * np.abs(Hm @ g).max())
+
+
+def test_iterates_are_those_of_the_numpy_lbfgs_of_the_benchmark(bench):
+    s, box, radii, _, _ = bench.final_stage_start(64, 2)
+    n = len(s)
+    tf, tp = bench._tols()
+    for evals in (1, 2, 5, 12):
+        ref = bench.lbfgs(s.copy(), box, radii, memory=8, max_evals=evals)
+        z = np.concatenate([(box * s).ravel(), [0.0]])
+        S, Y = np.zeros((8, 2 * n + 1)), np.zeros((8, 2 * n + 1))
+        out = ik.lbfgs_barostat(z, box, radii, 1.0, 2.0, P, tf, tp, evals, SKIN, 0.05, 1e-4, 0.9,
+                                S, Y, np.zeros(8), np.array([0.0, 0.0, 0.1]))
+        assert out[0] == ref["evals"] and out[1] == ref["iters"]
+        step = np.abs(z[:2 * n].reshape(n, 2) / box - s).max() * box
+        got = z[:2 * n].reshape(n, 2) / box
+        # the same points up to rounding (the sums are in another order): far below a step
+        assert np.abs(got - ref["s"]).max() * box <= 1e-9 * max(step, 1e-300) + 1e-13
+        assert box * math.exp(z[2 * n] / box) == pytest.approx(ref["box"], rel=1e-13)
+        assert out[4] == pytest.approx(ref["H"], rel=1e-13)
+
+
+def _judged(pk):
+    """Enthalpy, max|F| / (p d), |P/p - 1| and contacts from the independent NumPy forces."""
+    H, F, Pint, contacts = _numpy_enthalpy(pk.positions / pk.box, pk.box, 0.5 * pk.diameters,
+                                           pk.pressure, pk.alpha)
+    return H, np.hypot(F[:, 0], F[:, 1]).max() / pk.pressure, abs(Pint / pk.pressure - 1), \
+        contacts
+
+
+def test_default_path_is_lbfgs_and_fire_is_the_old_path():
+    a = iso.generate_isotropic_packing(48, 1e-4, seed=3)
+    b = iso.generate_isotropic_packing(48, 1e-4, seed=3, minimiser="fire")
+    assert a.minimiser == "lbfgs" and a.lbfgs_iterations > 0
+    assert b.minimiser == "fire" and b.lbfgs_iterations == 0 and b.force_evaluations == b.steps
+    for pk in (a, b):
+        assert pk.converged
+        _, fmax, dp, _ = _judged(pk)
+        assert fmax <= 1.01 * pk.force_tol and dp <= 1.01 * pk.pressure_tol
+    with pytest.raises(ValueError, match="minimiser"):
+        iso.generate_isotropic_packing(48, 1e-4, seed=3, minimiser="cg")
+
+
+def test_lbfgs_and_fire_packings_are_alike_over_seeds():
+    n, seeds = 64, range(1, 9)
+    rows = {"lbfgs": [], "fire": []}
+    for m in rows:
+        for seed in seeds:
+            pk = iso.generate_isotropic_packing(n, P, seed=seed, minimiser=m)
+            assert pk.converged
+            H, fmax, dp, contacts = _judged(pk)
+            # the library's tolerances, judged by the independent forces (a hair of rounding)
+            assert fmax <= 1.01 * pk.force_tol and dp <= 1.01 * pk.pressure_tol
+            cnt = iso.count_isotropic_contacts(pk)
+            rows[m].append((pk.packing_fraction, H / n, 2 * cnt.contacts / max(n - cnt.n_rattlers,
+                                                                               1)))
+    a, b = np.array(rows["lbfgs"]), np.array(rows["fire"])
+    # from the same state before the final stage both land in the same minimum or a neighbour:
+    # per seed φ within 1e-3 and z within 0.2; the means within three standard errors
+    assert np.abs(a[:, 0] - b[:, 0]).max() < 1e-3
+    assert np.abs(a[:, 2] - b[:, 2]).max() < 0.2
+    for k in range(3):
+        err = math.hypot(a[:, k].std(ddof=1), b[:, k].std(ddof=1)) / math.sqrt(len(a))
+        assert abs(a[:, k].mean() - b[:, k].mean()) <= 3 * err + 1e-12
