@@ -3,14 +3,18 @@ random state, 50:50 bidisperse 1:1.4, harmonic contacts, default tolerances (max
 |P - p| <= 1e-6 p), i.e. ``isostat packing --protocol isotropic --grains N --pressure 1e-5
 --seed S --json``.
 
-Prints, per N and seed, one row per engine: CLI wall time (median of ``--repeats`` whole
-processes, start-up, rigidity and moduli included), the seconds the record itself reports,
-FIRE steps, max|F|/(p d), |P - p|/p, φ and Δz; with ``--baseline SRC`` the same command on
-another checkout (``PYTHONPATH=SRC``, e.g. a worktree of the old code) side by side, and the
-ratio of wall times.  Targets (issue 24): N = 1000 <= 4 s, 4096 <= 20 s, 16384 <= 120 s.
+Prints, per N and seed, one row per final-stage minimiser (``--minimisers lbfgs,fire``: the
+default compiled L-BFGS, and ``--minimiser fire``, the FIRE-only path before it, bit for bit,
+in the same checkout): CLI wall time (median of ``--repeats`` whole processes, start-up,
+rigidity and moduli included), the seconds the record itself reports, steps, force
+evaluations, max|F|/(p d), |P - p|/p, φ, z (mean contacts per non-rattler grain), Δz and the
+energy per grain E/N (from the packing written by ``--save``); the ratio of wall times and of
+evaluations; and the totals over the seeds of each N.  With ``--baseline SRC`` the default
+command on another checkout (``PYTHONPATH=SRC``) is added.  Targets (issue 24): N = 1000 <= 4
+s, 4096 <= 20 s, 16384 <= 120 s.
 
-Usage: python benchmarks/bench_isotropic.py [--sizes 1000,4096] [--seeds 1] [--repeats 3]
-       [--baseline /path/to/old/src]
+Usage: python benchmarks/bench_isotropic.py [--sizes 1000,4096,16384] [--seeds 1] [--repeats 3]
+       [--minimisers lbfgs,fire] [--baseline /path/to/old/src]
 
 Peer side by side (issue 24, part 3): ``--peer-only`` (or after the above) the same protocol run
 by isostat and by jax-md's FIRE on CPU, per (N, seed): see :func:`peer_comparison`.
@@ -19,8 +23,8 @@ by isostat and by jax-md's FIRE on CPU, per (N, seed): see :func:`peer_compariso
 jax-md is a benchmark-only dependency in its own environment (``python3 -m venv /tmp/jaxmd-venv
 && /tmp/jaxmd-venv/bin/pip install jax jax-md``); without it the section says so and how to
 install it.  isostat never imports jax.  jax-md's barostat FIRE relaxes in one stage from the
-random state, so the peer comparison runs isostat's direct quench (``ladder=False``), the same
-protocol; the headline CLI figures above are isostat's default (the decompression ladder).
+random state, so the peer comparison runs isostat's direct quench (``ladder=False``, and
+``minimiser="fire"``: FIRE against FIRE), the same protocol; the headline CLI figures above are isostat's default (the decompression ladder).
 """
 
 from __future__ import annotations
@@ -41,35 +45,61 @@ from pathlib import Path
 import numpy as np
 
 from isostat.packing import isotropic as _iso
+from isostat.packing import read_packing
+from isostat.packing._isotropic_kernels import box_forces, build_pairs_box
 from isostat.packing.gravity import DT_MAX, DT_START, SKIN
 
 TARGET_SECONDS = {1000: 4.0, 4096: 20.0, 16384: 120.0}
 
 
 def isostat_cli(n: int, seed: int, pressure: float, src: str | None = None,
-                repeats: int = 1) -> dict:
+                repeats: int = 1, minimiser: str | None = None) -> dict:
     """One engine: ``isostat packing --protocol isotropic`` as a whole process (its record and
-    the median wall time of ``repeats`` runs); ``src`` puts another checkout first on the path."""
+    the median wall time of ``repeats`` runs); ``src`` puts another checkout first on the path,
+    ``minimiser`` adds ``--minimiser``.  The last run also writes the packing (``--save``), from
+    which the energy per grain ``energy_per_grain`` and ``z`` are computed here."""
     env = dict(os.environ)
     if src:
         env["PYTHONPATH"] = src
     cmd = [sys.executable, "-m", "isostat.cli", "packing", "--protocol", "isotropic",
            "--grains", str(n), "--pressure", repr(pressure), "--seed", str(seed), "--json"]
+    if minimiser:
+        cmd += ["--minimiser", minimiser]
     walls, record = [], None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
-        walls.append(time.perf_counter() - t0)
-        record = json.loads(out.stdout)
+    with tempfile.TemporaryDirectory() as tmp:
+        saved = os.path.join(tmp, "packing.npz")
+        for k in range(repeats):
+            extra = ["--save", saved] if k == repeats - 1 else []
+            t0 = time.perf_counter()
+            out = subprocess.run(cmd + extra, env=env, capture_output=True, text=True,
+                                 check=False)
+            walls.append(time.perf_counter() - t0)
+            record = json.loads(out.stdout)
+        record.update(_energy_and_z(saved))
     return {"wall": statistics.median(walls), "walls": walls, **record}
+
+
+def _energy_and_z(path) -> dict:
+    """Energy per grain ``U / N`` (units of k d^2) and the mean contacts per non-rattler grain
+    of the packing saved at ``path`` (this checkout's reader and contact count)."""
+    pk = read_packing(path).packing
+    s = np.ascontiguousarray(pk.positions / pk.box)
+    radii = 0.5 * pk.diameters
+    pairs = build_pairs_box(s, pk.box, radii, 0.0)
+    energy = box_forces(s, pk.box, radii, 1.0, pk.alpha, *pairs, np.empty_like(s))[0]
+    c = _iso.count_isotropic_contacts(pk)
+    return {"energy_per_grain": float(energy) / pk.n_grains,
+            "z": 2.0 * c.contacts / max(pk.n_grains - c.n_rattlers, 1)}
 
 
 def _row(name: str, r: dict) -> str:
     return (f"  {name:8s} wall {r['wall']:8.2f} s (runs {', '.join(f'{w:.2f}' for w in r['walls'])})"
             f"  record {r['seconds']:7.2f} s  steps {r['steps']:8d}  "
+            f"evaluations {r.get('force_evaluations', r['steps']):8d}  "
             f"max|F|/(p d) {r['max_force_residual'] / r['pressure']:.2g}  "
             f"|P-p|/p {r['pressure_residual']:.2g}  phi {r['packing_fraction']:.5f}  "
-            f"dz {r['excess_coordination']:.4f}  converged={r['converged']}")
+            f"z {r['z']:.4f}  dz {r['excess_coordination']:.4f}  "
+            f"E/N {r['energy_per_grain']:.6e}  converged={r['converged']}")
 
 
 def main() -> None:
@@ -79,6 +109,8 @@ def main() -> None:
     ap.add_argument("--pressure", type=float, default=1e-5)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--baseline", default=None, help="src/ of another checkout (the old code)")
+    ap.add_argument("--minimisers", default="lbfgs,fire",
+                    help="final-stage minimisers to run side by side (--minimiser of the CLI)")
     _add_peer_arguments(ap)
     args = ap.parse_args()
     if args.peer_only:
@@ -86,24 +118,46 @@ def main() -> None:
         return
     print(f"# {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} (timings scale with "
           f"load); python {sys.version.split()[0]}")
-    isostat_cli(16, 0, 1e-2)                      # compile / load the numba cache
+    minimisers = args.minimisers.split(",")
+    for m in minimisers:
+        isostat_cli(16, 0, 1e-2, minimiser=m)      # compile / load the numba cache
     if args.baseline:
         isostat_cli(16, 0, 1e-2, args.baseline)
     for n in [int(s) for s in args.sizes.split(",")]:
+        totals = {}
         for seed in [int(s) for s in args.seeds.split(",")]:
-            print(f"N = {n}  seed = {seed}  p = {args.pressure:g}", flush=True)
-            new = isostat_cli(n, seed, args.pressure, repeats=args.repeats)
-            print(_row("isostat", new), flush=True)
+            print(f"N = {n}  seed = {seed}  p = {args.pressure:g}  (load "
+                  f"{os.getloadavg()[0]:.1f})", flush=True)
+            rows = {}
+            for m in minimisers:
+                rows[m] = isostat_cli(n, seed, args.pressure, repeats=args.repeats, minimiser=m)
+                print(_row(m, rows[m]), flush=True)
             if args.baseline:
-                old = isostat_cli(n, seed, args.pressure, args.baseline, repeats=args.repeats)
-                print(_row("baseline", old))
-                print(f"  ratio wall new/old = {new['wall'] / old['wall']:.3f}, steps "
-                      f"{new['steps'] / old['steps']:.3f}", flush=True)
+                rows["baseline"] = isostat_cli(n, seed, args.pressure, args.baseline,
+                                               repeats=args.repeats)
+                print(_row("baseline", rows["baseline"]), flush=True)
+            names = list(rows)
+            new = rows[names[0]]
+            for other in names[1:]:
+                old = rows[other]
+                ev_new = new.get("force_evaluations", new["steps"])
+                ev_old = old.get("force_evaluations", old["steps"])
+                print(f"  ratio {names[0]}/{other}: wall {new['wall'] / old['wall']:.3f}, "
+                      f"evaluations {ev_new / ev_old:.3f}", flush=True)
+            for name, r in rows.items():
+                tot = totals.setdefault(name, [0.0, 0, 0, 0])
+                tot[0] += r["wall"]
+                tot[1] += r.get("force_evaluations", r["steps"])
+                tot[2] += int(bool(r["converged"]))
+                tot[3] += 1
             target = TARGET_SECONDS.get(n)
             if target is not None:
                 verdict = "met" if new["wall"] <= target else "MISSED"
-                print(f"# target N = {n} <= {target:.0f} s CLI wall: {verdict} "
+                print(f"# target N = {n} <= {target:.0f} s CLI wall ({names[0]}): {verdict} "
                       f"({new['wall']:.1f} s)", flush=True)
+        for name, (wall, evals, conv, count) in totals.items():
+            print(f"  total N = {n} {name:8s}: wall {wall:9.2f} s, evaluations {evals:10d}, "
+                  f"converged {conv} of {count}", flush=True)
 
     if args.peer != "none":
         peer_comparison(args)
@@ -240,7 +294,7 @@ def profile_step(args, n: int, steps: int = 2000) -> None:
     step (:func:`_jaxmd_peer.profile`)."""
     c0, t0 = time.process_time(), time.perf_counter()
     pk = _iso.generate_isotropic_packing(n, args.pressure, seed=1, max_steps=steps,
-                                         ladder=False)
+                                         ladder=False, minimiser="fire")
     print(f"isostat N = {n}: {pk.steps} barostat FIRE steps from the random state: "
           f"{1e6 * (time.perf_counter() - t0) / pk.steps:.1f} us/step wall, "
           f"{1e6 * (time.process_time() - c0) / pk.steps:.1f} us/step cpu "
@@ -296,7 +350,8 @@ def peer_comparison(args) -> None:
             s0, box0, d, masses = initial_state(n, seed)
             c0 = time.process_time()
             t0 = time.perf_counter()
-            pk = _iso.generate_isotropic_packing(n, p, seed=seed, ladder=False)
+            pk = _iso.generate_isotropic_packing(n, p, seed=seed, ladder=False,
+                                                 minimiser="fire")
             iso_wall, iso_cpu = time.perf_counter() - t0, time.process_time() - c0
             if not np.array_equal(pk.diameters, d):
                 raise RuntimeError("initial_state no longer reproduces isostat's diameters")

@@ -1,8 +1,9 @@
 """Where the FIRE steps of an isotropic packing go (issue 24, part 2): per ladder stage and,
 in each stage, per chunk of :data:`~isostat.packing.isotropic.FIRE_CHUNK_STEPS` steps.
 
-Runs :func:`isostat.packing.isotropic.generate_isotropic_packing` on the default path (p = 1e-5,
-the decompression ladder, harmonic, bidisperse) with its kernel call
+Runs :func:`isostat.packing.isotropic.generate_isotropic_packing` on the FIRE path
+(``minimiser="fire"``: the default since 0.2.0 ends in L-BFGS; p = 1e-5, the decompression
+ladder, harmonic, bidisperse) with its kernel call
 (``_kern.fire_barostat``) wrapped, so the figures are those of the library's own run: for
 every stage (target pressure q) the FIRE steps, and at each chunk's end the cumulative steps,
 ``max|F| / (q d)``, ``|P / q - 1|`` and the number of contacts (overlapping pairs).  Prints a
@@ -57,7 +58,7 @@ def run(n: int, seed: int, chunks: bool, live: bool = False) -> int:
     iso._kern.fire_barostat = wrapped
     try:
         c0, w0 = time.process_time(), time.perf_counter()
-        pk = iso.generate_isotropic_packing(n, 1e-5, seed=seed)
+        pk = iso.generate_isotropic_packing(n, 1e-5, seed=seed, minimiser="fire")
         cpu, wall = time.process_time() - c0, time.perf_counter() - w0
     finally:
         iso._kern.fire_barostat = real

@@ -36,7 +36,7 @@ def test_peer_initial_state_is_isostats_own(bench):
     # starts (the peer comparison runs isostat with ladder=False, jax-md's one-stage protocol)
     n, p = 24, 1e-2
     s, box, d, masses = bench.initial_state(n, seed=3)
-    pk = generate_isotropic_packing(n, p, seed=3, ladder=False)
+    pk = generate_isotropic_packing(n, p, seed=3, ladder=False, minimiser="fire")
     assert np.array_equal(d, pk.diameters)
     assert np.array_equal(masses, pk.masses)
     out = iso._relax(s, box, d, masses, p, pk.contact, pk.mixture, pk.polydispersity, 3,

@@ -257,7 +257,7 @@ _GRAVITY_ONLY = (("--forces", "forces"), ("--susceptibility", "susceptibility"),
 def _run_isotropic(args, pf, t0) -> int:
     """An isotropic packing read from a file: the record of ``isostat packing --protocol
     isotropic`` (contacts, rattlers, exact-rank rigidity, moduli), less what only the run
-    that made it knows (seed, steps, engine)."""
+    that made it knows (seed, steps, engine, minimiser, force evaluations)."""
     for flag, name in _GRAVITY_ONLY:
         if getattr(args, name) not in (None, False):
             raise ValueError(f"{flag} applies to gravity piles; {pf.path} is read as an "
@@ -271,7 +271,8 @@ def _run_isotropic(args, pf, t0) -> int:
               "contact_definition": "overlap", "residual_source": pf.residual_source,
               "timestep": pf.timestep}
     for key, value in made.items():
-        if key not in ("seed", "steps", "engine", "reason", "load_ratio"):
+        if key not in ("seed", "steps", "engine", "reason", "load_ratio", "minimiser",
+                       "force_evaluations"):
             record.setdefault(key, value)
     record["seconds"] = time.perf_counter() - t0
     if args.json:

@@ -40,6 +40,11 @@ def register(subparsers) -> None:
                         "relative std --polydispersity")
     p.add_argument("--pressure-tol", type=positive_real, default=None,
                    help="isotropic: relative pressure tolerance |P - p| / p (default 1e-6)")
+    p.add_argument("--minimiser", choices=("lbfgs", "fire"), default=None,
+                   help="isotropic: minimiser of the final relaxation at --pressure (the "
+                        "decompression ladder before it is FIRE either way): lbfgs, compiled "
+                        "L-BFGS on the enthalpy (default since 0.2.0; FIRE takes over only if "
+                        "it stops short), or fire, FIRE alone (the path before, bit for bit)")
     p.add_argument("--grains", type=sweep_of(int_at_least(2)), default=200,
                    help="number of disks N (>= 2; comma list: sweep)")
     p.add_argument("--stiffness", type=sweep_of(positive_real), default=1e6,
@@ -250,7 +255,7 @@ def run_isotropic(args) -> int:
         force_tol=packing.isotropic.DEFAULT_FORCE_TOL if args.tol is None else args.tol,
         pressure_tol=(packing.isotropic.DEFAULT_PRESSURE_TOL if args.pressure_tol is None
                       else args.pressure_tol),
-        progress=progress_wanted())
+        minimiser=getattr(args, "minimiser", None) or "lbfgs", progress=progress_wanted())
     record = isotropic_record(pack, rigidity=args.rigidity)
     null_reason("/load_ratio", "no gravity: the control parameter is the pressure")
     record["seconds"] = time.perf_counter() - t0
@@ -284,7 +289,8 @@ def isotropic_record(pack, contacts=None, *, rigidity: bool = False) -> dict:
         "mean_overlap": count.mean_overlap, "max_overlap": count.max_overlap,
         "force_tol": pack.force_tol, "max_force_residual": pack.max_force_residual,
         "converged": pack.converged, "reason": pack.reason or None, "steps": pack.steps,
-        "engine": "isostat",
+        "engine": "isostat", "minimiser": pack.minimiser,
+        "force_evaluations": pack.force_evaluations,
         "redundant_bonds": None if rig is None else rig.n_redundant,
         "floppy_modes": None if rig is None else rig.floppy_modes,
         "isostatic": None if rig is None else rig.isostatic,
@@ -348,3 +354,6 @@ def check(args: argparse.Namespace) -> None:
         if args.pressure_tol is not None:
             check_real("pressure_tol", args.pressure_tol, 0.0, 1.0, strict_minimum=True)
         _isotropic_refusals(args)
+    elif getattr(args, "minimiser", None) is not None:
+        raise ValueError("--minimiser applies to --protocol isotropic only (a gravity pile is "
+                         "relaxed by FIRE and Newton)")

@@ -624,9 +624,17 @@ PACKING = _command({
     "polydispersity": _t(NUM, "relative standard deviation of the disk diameters"),
     "width": _t(NUM, "lateral period (mean diameters); isotropic: the side of the square box"),
     "seed": _t(INT, "realisation seed"),
-    "steps": _t(INT, "FIRE minimisation steps taken"),
+    "steps": _t(INT, "minimisation steps taken: FIRE steps (isotropic: plus the final "
+                     "stage's L-BFGS iterations)"),
     "reason": _t([STR, "null"], "why the packing is not converged (null when it is)"),
     "engine": _t(STR, "relaxation engine: isostat or lammps", enum=["isostat", "lammps"]),
+    "minimiser": _t(STR, "isotropic: minimiser of the final stage at the target pressure "
+                         "(--minimiser): lbfgs (compiled L-BFGS, FIRE only if it stops "
+                         "short) or fire; the ladder before it is FIRE either way",
+                    enum=["lbfgs", "fire"]),
+    "force_evaluations": _t(INT, "isotropic: passes over the pair list (force evaluations), "
+                                 "all stages: one per FIRE step plus every L-BFGS evaluation, "
+                                 "line-search trials included"),
     "mpi_ranks": _t(INT, "--engine lammps: MPI ranks LAMMPS ran on"),
     "redundant_bonds": _t([INT, "null"], "self-stresses of the contact network: pebble game "
                                          "on the anchored framework, or the exact rank "
