@@ -106,12 +106,12 @@ def test_iterates_are_those_of_the_numpy_lbfgs_of_the_benchmark(bench):
     s, box, radii, _, _ = bench.final_stage_start(64, 2)
     n = len(s)
     tf, tp = bench._tols()
-    for evals in (1, 2, 5, 12):
+    for evals in (1, 2, 5, 12, 30):
         ref = bench.lbfgs(s.copy(), box, radii, memory=8, max_evals=evals)
         z = np.concatenate([(box * s).ravel(), [0.0]])
-        S, Y = np.zeros((8, 2 * n + 1)), np.zeros((8, 2 * n + 1))
+        S, Y = np.zeros((9, 2 * n + 1)), np.zeros((9, 2 * n + 1))
         out = ik.lbfgs_barostat(z, box, radii, 1.0, 2.0, P, tf, tp, evals, SKIN, 0.05, 1e-4, 0.9,
-                                S, Y, np.zeros(8), np.array([0.0, 0.0, 0.1]))
+                                8, S, Y, np.zeros(9), np.array([0.0, 0.0, 0.1]))
         assert out[0] == ref["evals"] and out[1] == ref["iters"]
         step = np.abs(z[:2 * n].reshape(n, 2) / box - s).max() * box
         got = z[:2 * n].reshape(n, 2) / box

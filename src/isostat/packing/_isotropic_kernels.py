@@ -732,13 +732,14 @@ def _rebuild_from(z, L0, radii, skin, s):
 
 @njit(cache=True, fastmath=False)
 def lbfgs_barostat(z, L0, radii, k, alpha, pressure, force_tol, pressure_tol, max_evals,
-                   skin, max_step, c1, c2, S, Y, rho, state):
+                   skin, max_step, c1, c2, memory, S, Y, rho, state):
     """L-BFGS on the enthalpy ``H = U + p L^2`` over the grains and the box strain, resumable.
 
     Variables ``z = (L0 s, L0 ln(L / L0))`` (2 n + 1,), updated in place: the grains and the
     box strain in one length scale, the box side ``L0`` fixed for the whole relaxation.  The
-    search direction is the two-loop (:func:`two_loop`) over the ring ``S, Y, rho`` (memory
-    ``S.shape[0]``); the line search is that of ``benchmarks/bench_isotropic_minimisers.py``
+    search direction is the two-loop (:func:`two_loop`) over the ``memory`` newest pairs of the
+    ring ``S, Y, rho`` (``S.shape[0] >= memory + 1`` rows: a new pair is written into the free
+    row while its curvature is tested, in the same pass); the line search is that of ``benchmarks/bench_isotropic_minimisers.py``
     (its NumPy reference): first step ``min(1, max_step / max|d|)``, accepted on the strong
     Wolfe conditions ``(c1, c2)``, or where ``H`` is at its rounding floor on Hager-Zhang's
     approximate Wolfe test (near convergence ``ΔH ~ N |F|^2 / k`` is far below ``ulp(H)``),
@@ -758,6 +759,8 @@ def lbfgs_barostat(z, L0, radii, k, alpha, pressure, force_tol, pressure_tol, ma
     n = radii.shape[0]
     nv = 2 * n + 1
     m = S.shape[0]
+    if m < memory + 1:
+        raise ValueError("the ring needs memory + 1 rows")
     head = int(state[0])
     cnt = int(state[1])
     gamma = state[2]
@@ -789,19 +792,20 @@ def lbfgs_barostat(z, L0, radii, k, alpha, pressure, force_tol, pressure_tol, ma
         iters += 1
         two_loop(g, S, Y, rho, head, cnt, gamma, d, al)
         dphi0 = 0.0
+        big = 0.0
         for i in range(nv):
             dphi0 += g[i] * d[i]
+            big = max(big, abs(d[i]))
         if dphi0 >= 0.0:
             # not a descent direction: forget the memory
             cnt = 0
             n_resets += 1
             dphi0 = 0.0
+            big = 0.0
             for i in range(nv):
                 d[i] = -gamma * g[i]
                 dphi0 += g[i] * d[i]
-        big = 0.0
-        for i in range(nv):
-            big = max(big, abs(d[i]))
+                big = max(big, abs(d[i]))
         a = min(1.0, max_step / big)
         lo = 0.0
         dlo = dphi0
@@ -864,8 +868,9 @@ def lbfgs_barostat(z, L0, radii, k, alpha, pressure, force_tol, pressure_tol, ma
             n_resets += 1
             if Ht > H:
                 continue
-        # s = a d, y = gt - g at the step evaluated last; kept when the curvature is safely
-        # positive
+        # s = a d, y = gt - g at the step evaluated last, written into the free row of the
+        # ring (the held pairs are rows head - cnt .. head - 1, cnt <= memory < m) and kept
+        # when the curvature is safely positive; the move itself in the same pass
         a = a_trial
         sy = 0.0
         ss = 0.0
@@ -873,18 +878,17 @@ def lbfgs_barostat(z, L0, radii, k, alpha, pressure, force_tol, pressure_tol, ma
         for i in range(nv):
             sv = a * d[i]
             yv = gt[i] - g[i]
+            S[head, i] = sv
+            Y[head, i] = yv
             sy += sv * yv
             ss += sv * sv
             yy += yv * yv
+            z[i] = zt[i]
         if sy > 1e-12 * np.sqrt(ss * yy):
-            for i in range(nv):
-                S[head, i] = a * d[i]
-                Y[head, i] = gt[i] - g[i]
             rho[head] = 1.0 / sy
             head = (head + 1) % m
-            cnt = min(cnt + 1, m)
+            cnt = min(cnt + 1, memory)
             gamma = sy / yy
-        z[:] = zt
         g, gt = gt, g
         H = Ht
         conv = ct

@@ -151,7 +151,7 @@ FIRE_INERTIA_CORRECTION = True
 #: memory (curvature pairs kept), the largest first trial move of a grain or of the box
 #: strain (mean diameters), the Wolfe constants ``(c1, c2)``, and the evaluations per kernel
 #: call (progress between calls).  Why these: the kernel module's docstring.
-LBFGS_MEMORY = 12
+LBFGS_MEMORY = 8
 LBFGS_MAX_STEP = 0.05
 LBFGS_WOLFE = (1e-4, 0.9)
 LBFGS_CHUNK_EVALUATIONS = 5000
@@ -545,9 +545,9 @@ def _lbfgs_stage(s, box, radii, alpha, p, tol_f, tol_p, budget, bar):
     z = np.empty(2 * n + 1)
     z[:2 * n] = (L0 * s).ravel()
     z[2 * n] = 0.0
-    S = np.zeros((LBFGS_MEMORY, 2 * n + 1))
+    S = np.zeros((LBFGS_MEMORY + 1, 2 * n + 1))
     Y = np.zeros_like(S)
-    rho = np.zeros(LBFGS_MEMORY)
+    rho = np.zeros(LBFGS_MEMORY + 1)
     state = np.array([0.0, 0.0, 0.1])
     iterations = evaluations = 0
     c1, c2 = LBFGS_WOLFE
@@ -555,7 +555,7 @@ def _lbfgs_stage(s, box, radii, alpha, p, tol_f, tol_p, budget, bar):
         evs, its, fmax, pint, _, _, _, conv = _kern.lbfgs_barostat(
             z, L0, radii, 1.0, alpha, p, tol_f, tol_p,
             min(LBFGS_CHUNK_EVALUATIONS, budget - evaluations), SKIN, LBFGS_MAX_STEP, c1, c2,
-            S, Y, rho, state)
+            LBFGS_MEMORY, S, Y, rho, state)
         iterations += its
         evaluations += evs
         bar.note = (f"p = {p:.3g}: {iterations} L-BFGS iterations, max|F| = {fmax / p:.2g} p d, "
