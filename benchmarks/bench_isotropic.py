@@ -6,7 +6,8 @@ random state, 50:50 bidisperse 1:1.4, harmonic contacts, default tolerances (max
 Prints, per N and seed, one row per final-stage minimiser (``--minimisers lbfgs,fire``: the
 default compiled L-BFGS, and ``--minimiser fire``, the FIRE-only path before it, bit for bit,
 in the same checkout): CLI wall time (median of ``--repeats`` whole processes, start-up,
-rigidity and moduli included), the seconds the record itself reports, steps, force
+rigidity and moduli included) and its CPU seconds (``getrusage``: on a shared machine the
+figure the load touches least), the seconds the record itself reports, steps, force
 evaluations, max|F|/(p d), |P - p|/p, φ, z (mean contacts per non-rattler grain), Δz and the
 energy per grain E/N (from the packing written by ``--save``); the ratio of wall times and of
 evaluations; and the totals over the seeds of each N.  With ``--baseline SRC`` the default
@@ -65,18 +66,22 @@ def isostat_cli(n: int, seed: int, pressure: float, src: str | None = None,
            "--grains", str(n), "--pressure", repr(pressure), "--seed", str(seed), "--json"]
     if minimiser:
         cmd += ["--minimiser", minimiser]
-    walls, record = [], None
+    walls, cpus, record = [], [], None
     with tempfile.TemporaryDirectory() as tmp:
         saved = os.path.join(tmp, "packing.npz")
         for k in range(repeats):
             extra = ["--save", saved] if k == repeats - 1 else []
+            r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
             t0 = time.perf_counter()
             out = subprocess.run(cmd + extra, env=env, capture_output=True, text=True,
                                  check=False)
             walls.append(time.perf_counter() - t0)
+            r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpus.append(r1.ru_utime + r1.ru_stime - r0.ru_utime - r0.ru_stime)
             record = json.loads(out.stdout)
         record.update(_energy_and_z(saved))
-    return {"wall": statistics.median(walls), "walls": walls, **record}
+    return {"wall": statistics.median(walls), "walls": walls, "cpu": statistics.median(cpus),
+            **record}
 
 
 def _energy_and_z(path) -> dict:
@@ -94,7 +99,7 @@ def _energy_and_z(path) -> dict:
 
 def _row(name: str, r: dict) -> str:
     return (f"  {name:8s} wall {r['wall']:8.2f} s (runs {', '.join(f'{w:.2f}' for w in r['walls'])})"
-            f"  record {r['seconds']:7.2f} s  steps {r['steps']:8d}  "
+            f"  CPU {r['cpu']:8.2f} s  record {r['seconds']:7.2f} s  steps {r['steps']:8d}  "
             f"evaluations {r.get('force_evaluations', r['steps']):8d}  "
             f"max|F|/(p d) {r['max_force_residual'] / r['pressure']:.2g}  "
             f"|P-p|/p {r['pressure_residual']:.2g}  phi {r['packing_fraction']:.5f}  "
@@ -142,22 +147,24 @@ def main() -> None:
                 old = rows[other]
                 ev_new = new.get("force_evaluations", new["steps"])
                 ev_old = old.get("force_evaluations", old["steps"])
-                print(f"  ratio {names[0]}/{other}: wall {new['wall'] / old['wall']:.3f}, "
-                      f"evaluations {ev_new / ev_old:.3f}", flush=True)
+                print(f"  ratio {names[0]}/{other}: wall {new['wall'] / old['wall']:.3f}, CPU "
+                      f"{new['cpu'] / old['cpu']:.3f}, evaluations {ev_new / ev_old:.3f}",
+                      flush=True)
             for name, r in rows.items():
-                tot = totals.setdefault(name, [0.0, 0, 0, 0])
+                tot = totals.setdefault(name, [0.0, 0, 0, 0, 0.0])
                 tot[0] += r["wall"]
                 tot[1] += r.get("force_evaluations", r["steps"])
                 tot[2] += int(bool(r["converged"]))
                 tot[3] += 1
+                tot[4] += r["cpu"]
             target = TARGET_SECONDS.get(n)
             if target is not None:
                 verdict = "met" if new["wall"] <= target else "MISSED"
                 print(f"# target N = {n} <= {target:.0f} s CLI wall ({names[0]}): {verdict} "
                       f"({new['wall']:.1f} s)", flush=True)
-        for name, (wall, evals, conv, count) in totals.items():
-            print(f"  total N = {n} {name:8s}: wall {wall:9.2f} s, evaluations {evals:10d}, "
-                  f"converged {conv} of {count}", flush=True)
+        for name, (wall, evals, conv, count, cpu) in totals.items():
+            print(f"  total N = {n} {name:8s}: wall {wall:9.2f} s, CPU {cpu:9.2f} s, "
+                  f"evaluations {evals:10d}, converged {conv} of {count}", flush=True)
 
     if args.peer != "none":
         peer_comparison(args)

@@ -9,8 +9,11 @@ piles of :mod:`isostat.packing.gravity` can be compared with it:
   enthalpy ``H = U + p A`` with the box side as a degree of freedom (a barostat,
   :mod:`isostat.packing._isotropic_kernels`) down a decompression ladder (loosely at
   ``LADDER_START_PRESSURE``, then pressures lower by ``LADDER_FACTOR``, then ``p``) to
-  ``max_i |F_i| <= force_tol · p d`` and ``|P - p| <= pressure_tol · p``.  Why the ladder, and
-  what did not win (FIRE 2.0's other rules, a Newton polish, cell lists): the kernel module.
+  ``max_i |F_i| <= force_tol · p d`` and ``|P - p| <= pressure_tol · p``.  The final stage (at
+  ``p``) is compiled L-BFGS on the same enthalpy by default (``minimiser="lbfgs"``; FIRE takes
+  over only if it stops short; ``minimiser="fire"`` is the FIRE-only path, bit for bit).  Why
+  the ladder and L-BFGS, and what did not win (FIRE 2.0's other rules, a Newton polish, cell
+  lists, other masses, a preconditioner): the kernel module.
 * :func:`relax_isotropic` — the same packing re-relaxed at another pressure (decompression
   continuation, as in O'Hern et al.).
 * :func:`find_isotropic_contacts`, :func:`count_isotropic_contacts` — the contact network,
