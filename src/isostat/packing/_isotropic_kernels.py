@@ -99,7 +99,7 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   ``benchmarks/bench_isotropic_minimisers.py``: the library's own path up to the start of the
   final stage, then each method from that same state to the same tolerances; the unit is a
   force evaluation, one pass over the pairs; totals over seeds, the chaos above being what it
-  is).  Nothing here is the default yet (L-BFGS at N = 16384 is the lead, below):
+  is).  L-BFGS became the default (the section after this list):
 
   - *Equal masses* (every grain at ``dt_max = 0.6 sqrt(m / k)``, not just the smallest; the box
     mass, the mean grain mass, with them): N = 1024 seeds 1-6, 347,145 final-stage steps against
@@ -157,6 +157,38 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   - Not tried here: a box mass scaled with ``N`` or with the bulk stiffness, and threads (a
     deterministic prange gather at N = 16384): the helpers' load was 8-14 on the 2 cores, where
     no threading figure is honest.
+* **The compiled L-BFGS final stage** (:func:`lbfgs_barostat`, the default since 0.2.0;
+  ``minimiser="fire"`` keeps the FIRE-only path bit for bit, checked against the code before
+  at N = 256 seeds 1, 2: identical positions).  The whole iteration is one numba call per
+  ``LBFGS_CHUNK_EVALUATIONS`` evaluations (a Python loop only between chunks, for progress;
+  each chunk starts with a pair-list rebuild and one evaluation, ~0.5 % at 5,000): the
+  fused two-loop (:func:`two_loop`, ``2 m + 1`` passes), the slope and ``max|d|`` in one pass,
+  each line-search trial point built in the pass that measures its drift from the pair list's
+  reference, the evaluation (:func:`enthalpy_gradient`: :func:`_forces_power`'s pair pass on
+  ``z`` directly, the gradient and the slope ``g · d`` in its grain pass), and one pass that
+  writes the new pair into a free ring row, tests its curvature and moves the state.  No
+  restart on a contact change: the enthalpy is C¹ for harmonic and Hertz contacts, and over
+  the runs below the memory was never reset (no non-descent direction, no failed line
+  search: ``n_resets = 0`` on every seed measured).  Then FIRE's own 0-step call judges the
+  state (the same check as a FIRE-only run; FIRE would take over if L-BFGS stopped short:
+  it never did here).  The packing a seed gives changes (the final stage lands in the same
+  minimum or a neighbour: N = 1024 seeds 1-5, φ within 1.1e-4, z within 0.011, E/N within
+  1.6 %; seeds 3 and 5 the same φ, z and E/N to 7 digits).
+  Memory (final stage only, from the same states, ``bench_isotropic_minimisers``'s
+  ``final_stage_start``; load 8-12, so seconds are ratios within a run): N = 1024 seeds 1-6
+  evaluations m = 8 123,719, m = 12 155,745, m = 20 127,767 (seeds 2-6, m = 16 94,908
+  against m = 8 101,246), and the seconds follow the cost of an iteration (the two-loop per
+  grain m = 8 34, m = 12 51, m = 20 94 ns at N = 4096 against an evaluation's 47, load 7.8):
+  m = 8 26.9 s, m = 12 39.9, m = 16 33.3, m = 20 40.4 on seeds 2-6.  N = 4096 seeds 1, 2:
+  m = 8 38,524 / 30,349, m = 12 33,806 / 25,174, m = 20 39,328 / 47,343.  Memory 8 is the
+  default.  The whole generation (``generate_isotropic_packing``, p = 1e-5, CPU seconds by
+  ``process_time``, load 8-9, both minimisers in one process, the ladder's FIRE stages
+  shared): N = 1024 seeds 1-5, L-BFGS 156,319 force evaluations and 9.4 s against FIRE's
+  305,106 and 10.4 s (0.51 in evaluations, 0.90 in CPU: an L-BFGS evaluation with its
+  iteration costs ~1.8 FIRE steps at this size, 59 against 33 ns per grain); per seed
+  1.56 / 3.38 / 1.06 / 2.23 / 1.21 s against 3.12 / 1.19 / 1.13 / 3.58 / 1.37 s (seed 2: L-BFGS
+  55,780 evaluations against FIRE's 33,517: the chaos of the step counts holds for both).
+  LBFGS_4096_PLACEHOLDER
 """
 
 from __future__ import annotations
