@@ -240,6 +240,15 @@ def test_cli_isotropic_record_validates_against_its_schema(capsys):
     assert rec["excess_contacts"] == rec["contacts"] - rec["maxwell_count"]
     assert main(["packing", "--protocol", "isotropic", "--grains", "24", "--width", "5"]) != 0
     assert "--width applies to --protocol gravity only" in capsys.readouterr().err
+    # the final stage's minimiser is recorded; --minimiser fire is the FIRE-only path
+    assert rec["minimiser"] == "lbfgs" and rec["force_evaluations"] >= rec["steps"] > 0
+    assert main(["packing", "--protocol", "isotropic", "--grains", "24", "--pressure", "1e-3",
+                 "--seed", "2", "--minimiser", "fire", "--json"]) == 0
+    fire = json.loads(capsys.readouterr().out)
+    assert fire["minimiser"] == "fire" and fire["force_evaluations"] == fire["steps"]
+    assert fire["converged"] and schemas.validate(fire, schemas.SCHEMAS["packing"]) == []
+    assert main(["packing", "--grains", "24", "--minimiser", "fire"]) != 0
+    assert "--minimiser applies to --protocol isotropic only" in capsys.readouterr().err
 
 
 def test_jamming_fits_recover_known_exponents_and_offsets():

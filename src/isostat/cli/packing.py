@@ -91,6 +91,7 @@ def run(args) -> int:
     if getattr(args, "protocol", "gravity") == "isotropic":
         return run_isotropic(args)
 
+    check(args)
     if args.grains < 2:
         raise ValueError(f"--grains must be an integer >= 2, got {args.grains}")
     if args.perturb_weight is not None and args.perturb_radius is not None:
