@@ -9,8 +9,8 @@ without the peer the benchmark says so and how to install it.
 from __future__ import annotations
 
 import argparse
-import math
 import importlib.util
+import math
 from pathlib import Path
 
 import numpy as np
