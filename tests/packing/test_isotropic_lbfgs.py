@@ -129,9 +129,9 @@ def _judged(pk):
         contacts
 
 
-def test_default_path_is_lbfgs_and_fire_is_the_old_path():
-    a = iso.generate_isotropic_packing(48, 1e-4, seed=3)
-    b = iso.generate_isotropic_packing(48, 1e-4, seed=3, minimiser="fire")
+def test_fire_is_the_default_and_lbfgs_is_asked_for():
+    a = iso.generate_isotropic_packing(48, 1e-4, seed=3, minimiser="lbfgs")
+    b = iso.generate_isotropic_packing(48, 1e-4, seed=3)
     assert a.minimiser == "lbfgs" and a.lbfgs_iterations > 0
     assert b.minimiser == "fire" and b.lbfgs_iterations == 0 and b.force_evaluations == b.steps
     for pk in (a, b):

@@ -45,7 +45,7 @@ def test_enthalpy_hessian_equals_finite_differences_of_the_forces(contact, alpha
 
 
 def test_newton_polish_converges_after_a_small_pressure_change():
-    # the polish sits in the FIRE loop (with the default L-BFGS it is reached only when FIRE
+    # the polish sits in the FIRE loop (with minimiser="lbfgs" it is reached only when FIRE
     # takes over), so both relaxations are FIRE's
     pk = generate_isotropic_packing(64, 1e-3, seed=1)
     polished = relax_isotropic(pk, 1.01e-3, polish=True, minimiser="fire")

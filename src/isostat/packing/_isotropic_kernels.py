@@ -99,7 +99,7 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   ``benchmarks/bench_isotropic_minimisers.py``: the library's own path up to the start of the
   final stage, then each method from that same state to the same tolerances; the unit is a
   force evaluation, one pass over the pairs; totals over seeds, the chaos above being what it
-  is).  L-BFGS became the default (the section after this list):
+  is).  The compiled L-BFGS that followed: the section after this list.
 
   - *Equal masses* (every grain at ``dt_max = 0.6 sqrt(m / k)``, not just the smallest; the box
     mass, the mean grain mass, with them): N = 1024 seeds 1-6, 347,145 final-stage steps against
@@ -157,9 +157,10 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   - Not tried here: a box mass scaled with ``N`` or with the bulk stiffness, and threads (a
     deterministic prange gather at N = 16384): the helpers' load was 8-14 on the 2 cores, where
     no threading figure is honest.
-* **The compiled L-BFGS final stage** (:func:`lbfgs_barostat`, the default since 0.2.0;
-  ``minimiser="fire"`` keeps the FIRE-only path bit for bit, checked against the code before
-  at N = 256 seeds 1, 2: identical positions).  The whole iteration is one numba call per
+* **The compiled L-BFGS final stage** (:func:`lbfgs_barostat`, ``minimiser="lbfgs"``; **not
+  the default**: it did not win on the totals at N = 4096, below.  The default FIRE path is
+  unchanged bit for bit, checked against the code before at N = 256 seeds 1, 2: identical
+  positions).  The whole iteration is one numba call per
   ``LBFGS_CHUNK_EVALUATIONS`` evaluations (a Python loop only between chunks, for progress;
   each chunk starts with a pair-list rebuild and one evaluation, ~0.5 % at 5,000): the
   fused two-loop (:func:`two_loop`, ``2 m + 1`` passes), the slope and ``max|d|`` in one pass,
@@ -173,22 +174,40 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   state (the same check as a FIRE-only run; FIRE would take over if L-BFGS stopped short:
   it never did here).  The packing a seed gives changes (the final stage lands in the same
   minimum or a neighbour: N = 1024 seeds 1-5, φ within 1.1e-4, z within 0.011, E/N within
-  1.6 %; seeds 3 and 5 the same φ, z and E/N to 7 digits).
+  1.6 %; seeds 3 and 5 the same φ, z and E/N to 7 digits).  Every run below converged to the
+  tolerances (judged again by :func:`isostat.packing.isotropic.isotropic_forces`).
   Memory (final stage only, from the same states, ``bench_isotropic_minimisers``'s
   ``final_stage_start``; load 8-12, so seconds are ratios within a run): N = 1024 seeds 1-6
   evaluations m = 8 123,719, m = 12 155,745, m = 20 127,767 (seeds 2-6, m = 16 94,908
   against m = 8 101,246), and the seconds follow the cost of an iteration (the two-loop per
   grain m = 8 34, m = 12 51, m = 20 94 ns at N = 4096 against an evaluation's 47, load 7.8):
   m = 8 26.9 s, m = 12 39.9, m = 16 33.3, m = 20 40.4 on seeds 2-6.  N = 4096 seeds 1, 2:
-  m = 8 38,524 / 30,349, m = 12 33,806 / 25,174, m = 20 39,328 / 47,343.  Memory 8 is the
-  default.  The whole generation (``generate_isotropic_packing``, p = 1e-5, CPU seconds by
+  m = 8 38,524 / 30,349, m = 12 33,806 / 25,174, m = 20 39,328 / 47,343.  Memory 8 is
+  ``LBFGS_MEMORY``.  The whole generation (``generate_isotropic_packing``, p = 1e-5, CPU seconds by
   ``process_time``, load 8-9, both minimisers in one process, the ladder's FIRE stages
   shared): N = 1024 seeds 1-5, L-BFGS 156,319 force evaluations and 9.4 s against FIRE's
   305,106 and 10.4 s (0.51 in evaluations, 0.90 in CPU: an L-BFGS evaluation with its
   iteration costs ~1.8 FIRE steps at this size, 59 against 33 ns per grain); per seed
   1.56 / 3.38 / 1.06 / 2.23 / 1.21 s against 3.12 / 1.19 / 1.13 / 3.58 / 1.37 s (seed 2: L-BFGS
   55,780 evaluations against FIRE's 33,517: the chaos of the step counts holds for both).
-  LBFGS_4096_PLACEHOLDER
+  N = 4096 (load 8-11, CPU seconds, L-BFGS only; FIRE's counts are those of the unchanged
+  FIRE path, ``bench_isotropic_stages.py`` and ``bench_isotropic_minimisers.py`` above, whose
+  pre-stage steps equal the L-BFGS runs' to the step): seeds 1-4 L-BFGS 48,588 / 34,150 /
+  62,019 / 83,147 evaluations (227,904) against FIRE's 75,430 / 62,894 / 105,912 / 177,718
+  (421,954): 0.54; 12.6 / 8.9 / 17.0 / 21.0 CPU s (59.5 s), i.e. 62-67 ns per grain and
+  evaluation (FIRE steps of the ladder included) against a FIRE step's 33 (N = 1024, this
+  load) to 41-56 (N = 4096, above): the CPU ratio is 0.75-1.0 by that, not the count's 0.54.
+  LBFGS_4096_FIRE_PLACEHOLDER  Seed 5 went the other way: L-BFGS 228,070 evaluations
+  (212,976 iterations, 61.5 CPU s) against FIRE's 139,698, so seeds 1-5 total 455,974 against
+  561,652 (0.81) and 121.0 CPU s, against FIRE's ~76-104 s by its cost per step: **L-BFGS
+  loses on the totals at N = 4096**, and FIRE stays the default.  N = 16384 seed 1
+  (``isostat packing --protocol isotropic --grains 16384 --pressure 1e-5 --seed 1 --json
+  --minimiser lbfgs``, load 8.4, nice 5): converged, 123,541 evaluations (122,327 steps, of
+  them 19,439 FIRE steps before the stage) against FIRE's 476,735 (0.26), 167.5 CPU s for the
+  whole command (the wall, 2,771 s, was the machine's share, not the code's) against the
+  quiet FIRE run's 349 s: a win at this size, but not the 120 s target; memory 8 took ~1.85
+  times the evaluations the NumPy memory-20 run took from the same state (56,331), so memory
+  may want to grow with N.
 """
 
 from __future__ import annotations

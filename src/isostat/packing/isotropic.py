@@ -10,9 +10,9 @@ piles of :mod:`isostat.packing.gravity` can be compared with it:
   :mod:`isostat.packing._isotropic_kernels`) down a decompression ladder (loosely at
   ``LADDER_START_PRESSURE``, then pressures lower by ``LADDER_FACTOR``, then ``p``) to
   ``max_i |F_i| <= force_tol · p d`` and ``|P - p| <= pressure_tol · p``.  The final stage (at
-  ``p``) is compiled L-BFGS on the same enthalpy by default (``minimiser="lbfgs"``; FIRE takes
-  over only if it stops short; ``minimiser="fire"`` is the FIRE-only path, bit for bit).  Why
-  the ladder and L-BFGS, and what did not win (FIRE 2.0's other rules, a Newton polish, cell
+  ``p``) may instead be compiled L-BFGS on the same enthalpy (``minimiser="lbfgs"``; FIRE takes
+  over only if it stops short); FIRE stays the default, since L-BFGS did not win on the totals
+  at N = 4096.  Why the ladder, what L-BFGS gains and loses, and what did not win (FIRE 2.0's other rules, a Newton polish, cell
   lists, other masses, a preconditioner): the kernel module.
 * :func:`relax_isotropic` — the same packing re-relaxed at another pressure (decompression
   continuation, as in O'Hern et al.).
@@ -99,10 +99,10 @@ Mixture = Literal["bidisperse", "polydisperse"]
 Minimiser = Literal["lbfgs", "fire"]
 CONTACT_LAWS = ("harmonic", "hertz")
 MIXTURES = ("bidisperse", "polydisperse")
-#: Minimisers of the final stage (the relaxation at the target pressure): ``"lbfgs"``
-#: (default since 0.2.0: compiled L-BFGS, then FIRE only if it has not converged) or
-#: ``"fire"`` (FIRE alone, the path before, bit for bit).  The ladder's earlier stages are
-#: FIRE either way.
+#: Minimisers of the final stage (the relaxation at the target pressure): ``"fire"`` (the
+#: default, FIRE alone) or ``"lbfgs"`` (compiled L-BFGS, then FIRE only if it has not
+#: converged: fewer force evaluations, but not fewer seconds on the totals at N = 4096; see
+#: :mod:`isostat.packing._isotropic_kernels`).  The ladder's earlier stages are FIRE either way.
 MINIMISERS = ("lbfgs", "fire")
 #: Contact-law exponent ``α`` of the energy ``k δ^α / α``.
 _ALPHA = {"harmonic": 2.0, "hertz": 2.5}
@@ -337,7 +337,7 @@ def generate_isotropic_packing(n_grains: int, pressure: float, *,
                                force_tol: float = DEFAULT_FORCE_TOL,
                                pressure_tol: float = DEFAULT_PRESSURE_TOL,
                                max_steps: int = ISOTROPIC_MAX_STEPS, ladder: bool = True,
-                               polish: bool = False, minimiser: Minimiser = "lbfgs",
+                               polish: bool = False, minimiser: Minimiser = "fire",
                                progress: bool = False) -> IsotropicPacking:
     """``N`` frictionless disks in a square periodic box, relaxed at pressure ``p``.
 
@@ -378,11 +378,11 @@ def generate_isotropic_packing(n_grains: int, pressure: float, *,
         (off by default: it did not win on this path, see ``NEWTON_START_TOL``); it sits in
         the FIRE loop, so with ``minimiser="lbfgs"`` only a final stage that FIRE takes over
         reaches it.
-    minimiser : {"lbfgs", "fire"}
-        The final stage's minimiser: compiled L-BFGS on the enthalpy (default; FIRE takes
-        over only if it stops short of the tolerances) or FIRE alone (the path before 0.2.0's
-        change of minimiser, bit for bit).  The ladder's earlier stages are FIRE either way;
-        the tolerances and the check of them are the same.
+    minimiser : {"fire", "lbfgs"}
+        The final stage's minimiser: FIRE (default) or compiled L-BFGS on the enthalpy (FIRE
+        takes over only if it stops short; fewer force evaluations, ~1.5-1.9 times the cost
+        of each).  The ladder's earlier stages are FIRE either way; the tolerances and the
+        check of them are the same.
     progress : bool
         A progress line on stderr (stage, FIRE steps, residual).
 
@@ -423,7 +423,7 @@ def generate_isotropic_packing(n_grains: int, pressure: float, *,
 def relax_isotropic(packing: IsotropicPacking, pressure: float, *,
                     force_tol: float | None = None, pressure_tol: float | None = None,
                     max_steps: int = ISOTROPIC_MAX_STEPS, polish: bool = False,
-                    minimiser: Minimiser = "lbfgs",
+                    minimiser: Minimiser = "fire",
                     progress: bool = False) -> IsotropicPacking:
     """Re-relax a packing at another target pressure (compression or decompression
     continuation), from its positions and box (``polish``, ``minimiser``, ``progress``: as in
