@@ -170,12 +170,13 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   writes the new pair into a free ring row, tests its curvature and moves the state.  No
   restart on a contact change: the enthalpy is C¹ for harmonic and Hertz contacts, and over
   the runs below the memory was never reset (no non-descent direction, no failed line
-  search: ``n_resets = 0`` on every seed measured).  Then FIRE's own 0-step call judges the
-  state (the same check as a FIRE-only run; FIRE would take over if L-BFGS stopped short:
-  it never did here).  The packing a seed gives changes (the final stage lands in the same
+  search: ``n_resets = 0`` in every run of the memory scan below).  Then FIRE's own 0-step
+  call judges the state (the same check as a FIRE-only run; FIRE would take over if L-BFGS
+  stopped short: at N = 4096 the runs' FIRE steps equal the ladder's pre-stage steps, so it
+  never did there).  The packing a seed gives changes (the final stage lands in the same
   minimum or a neighbour: N = 1024 seeds 1-5, φ within 1.1e-4, z within 0.011, E/N within
-  1.6 %; seeds 3 and 5 the same φ, z and E/N to 7 digits).  Every run below converged to the
-  tolerances (judged again by :func:`isostat.packing.isotropic.isotropic_forces`).
+  1.6 %; seeds 3 and 5 the same φ, z and E/N to 7 digits).  Every generation below converged to
+  the tolerances (judged again by :func:`isostat.packing.isotropic.isotropic_forces`).
   Memory (final stage only, from the same states, ``bench_isotropic_minimisers``'s
   ``final_stage_start``; load 8-12, so seconds are ratios within a run): N = 1024 seeds 1-6
   evaluations m = 8 123,719, m = 12 155,745, m = 20 127,767 (seeds 2-6, m = 16 94,908
@@ -183,8 +184,8 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   grain m = 8 34, m = 12 51, m = 20 94 ns at N = 4096 against an evaluation's 47, load 7.8):
   m = 8 26.9 s, m = 12 39.9, m = 16 33.3, m = 20 40.4 on seeds 2-6.  N = 4096 seeds 1, 2:
   m = 8 38,524 / 30,349, m = 12 33,806 / 25,174, m = 20 39,328 / 47,343.  Memory 8 is
-  ``LBFGS_MEMORY``.  The whole generation (``generate_isotropic_packing``, p = 1e-5, CPU seconds by
-  ``process_time``, load 8-9, both minimisers in one process, the ladder's FIRE stages
+  ``LBFGS_MEMORY``.  The whole generation (``generate_isotropic_packing``, p = 1e-5, CPU
+  seconds by ``process_time``, load 8-9, both minimisers in one process, the ladder's FIRE stages
   shared): N = 1024 seeds 1-5, L-BFGS 156,319 force evaluations and 9.4 s against FIRE's
   305,106 and 10.4 s (0.51 in evaluations, 0.90 in CPU: an L-BFGS evaluation with its
   iteration costs ~1.8 FIRE steps at this size, 59 against 33 ns per grain); per seed

@@ -380,7 +380,7 @@ def generate_isotropic_packing(n_grains: int, pressure: float, *,
         reaches it.
     minimiser : {"fire", "lbfgs"}
         The final stage's minimiser: FIRE (default) or compiled L-BFGS on the enthalpy (FIRE
-        takes over only if it stops short; fewer force evaluations, ~1.5-1.9 times the cost
+        takes over only if it stops short; fewer force evaluations, ~1.6-1.8 times the cost
         of each).  The ladder's earlier stages are FIRE either way; the tolerances and the
         check of them are the same.
     progress : bool
