@@ -12,8 +12,8 @@ piles of :mod:`isostat.packing.gravity` can be compared with it:
   ``max_i |F_i| <= force_tol · p d`` and ``|P - p| <= pressure_tol · p``.  The final stage (at
   ``p``) may instead be compiled L-BFGS on the same enthalpy (``minimiser="lbfgs"``; FIRE takes
   over only if it stops short); FIRE stays the default, since L-BFGS did not win on the totals
-  at N = 4096.  Why the ladder, what L-BFGS gains and loses, and what did not win (FIRE 2.0's other rules, a Newton polish, cell
-  lists, other masses, a preconditioner): the kernel module.
+  at N = 4096.  Why the ladder, what L-BFGS gains and loses, and what did not win (FIRE 2.0's
+  other rules, a Newton polish, cell lists, other masses, a preconditioner): the kernel module.
 * :func:`relax_isotropic` — the same packing re-relaxed at another pressure (decompression
   continuation, as in O'Hern et al.).
 * :func:`find_isotropic_contacts`, :func:`count_isotropic_contacts` — the contact network,
