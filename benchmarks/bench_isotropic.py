@@ -25,7 +25,8 @@ jax-md is a benchmark-only dependency in its own environment (``python3 -m venv 
 && /tmp/jaxmd-venv/bin/pip install jax jax-md``); without it the section says so and how to
 install it.  isostat never imports jax.  jax-md's barostat FIRE relaxes in one stage from the
 random state, so the peer comparison runs isostat's direct quench (``ladder=False``, and
-``minimiser="fire"``: FIRE against FIRE), the same protocol; the headline CLI figures above are isostat's default (the decompression ladder).
+``minimiser="fire"``: FIRE against FIRE), the same protocol; the headline CLI figures
+above are isostat's default (the decompression ladder).
 """
 
 from __future__ import annotations

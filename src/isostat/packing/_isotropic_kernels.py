@@ -794,8 +794,8 @@ def lbfgs_barostat(z, L0, radii, k, alpha, pressure, force_tol, pressure_tol, ma
     search direction is the two-loop (:func:`two_loop`) over the ``memory`` newest pairs of the
     ring ``S, Y, rho`` (``S.shape[0] >= memory + 1`` rows: a new pair is written into the free
     row while its curvature is tested, in the same pass); the line search is that of
-    ``benchmarks/bench_isotropic_minimisers.py`` (its NumPy reference): first step ``min(1, max_step / max|d|)``, accepted on the strong
-    Wolfe conditions ``(c1, c2)``, or where ``H`` is at its rounding floor on Hager-Zhang's
+    ``benchmarks/bench_isotropic_minimisers.py`` (its NumPy reference): first step
+    ``min(1, max_step / max|d|)``, accepted on the strong Wolfe conditions ``(c1, c2)``, or where ``H`` is at its rounding floor on Hager-Zhang's
     approximate Wolfe test (near convergence ``ΔH ~ N |F|^2 / k`` is far below ``ulp(H)``),
     or when the state is converged; too short a step is extended fourfold up to the cap,
     otherwise the bracket is cut by a safeguarded secant of the slopes, 20 trials at most.
