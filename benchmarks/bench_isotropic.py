@@ -160,9 +160,11 @@ def main() -> None:
                 tot[4] += r["cpu"]
             target = TARGET_SECONDS.get(n)
             if target is not None:
-                verdict = "met" if new["wall"] <= target else "MISSED"
-                print(f"# target N = {n} <= {target:.0f} s CLI wall ({names[0]}): {verdict} "
-                      f"({new['wall']:.1f} s)", flush=True)
+                for name, r in rows.items():
+                    verdict = "met" if r["wall"] <= target else "MISSED"
+                    print(f"# target N = {n} <= {target:.0f} s CLI wall ({name}"
+                          f"{', the default path' if name == 'fire' else ''}): {verdict} "
+                          f"({r['wall']:.1f} s)", flush=True)
         for name, (wall, evals, conv, count, cpu) in totals.items():
             print(f"  total N = {n} {name:8s}: wall {wall:9.2f} s, CPU {cpu:9.2f} s, "
                   f"evaluations {evals:10d}, converged {conv} of {count}", flush=True)
