@@ -198,9 +198,9 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   (421,954): 0.54; 12.6 / 8.9 / 17.0 / 21.0 CPU s (59.5 s), i.e. 62-67 ns per grain and
   evaluation (FIRE steps of the ladder included) against a FIRE step's 33 (N = 1024, this
   load) to 41-56 (N = 4096, above): the CPU ratio is 0.75-1.0 by that, not the count's 0.54.
-  Paired (the same process settings, load 6.8): FIRE seed 1, 75,430 steps (the count above,
-  again) in 11.93 CPU s (38.6 ns per grain and step) against L-BFGS's 12.55 s: 1.05, a loss
-  with 0.64 of the evaluations.  Seed 5 went the other way: L-BFGS 228,070 evaluations
+  Paired (the same process settings, load 6.3-6.8): FIRE seeds 1, 2, 75,430 / 62,894 steps
+  (the counts above, again) in 11.93 / 9.90 CPU s (38.4-38.6 ns per grain and step) against
+  L-BFGS's 12.55 / 8.94 s: together 21.49 against 21.83 (0.98) with 0.60 of the evaluations.  Seed 5 went the other way: L-BFGS 228,070 evaluations
   (212,976 iterations, 61.5 CPU s) against FIRE's 139,698, so seeds 1-5 total 455,974 against
   561,652 (0.81) and 121.0 CPU s, against FIRE's ~89 s at its paired 38.6 ns per step: **L-BFGS
   loses on the totals at N = 4096**, and FIRE stays the default.  N = 16384 seed 1
