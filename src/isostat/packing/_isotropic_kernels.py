@@ -210,7 +210,8 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   whole command (the wall, 2,771 s, was the machine's share, not the code's) against the
   quiet FIRE run's 349 s: a win at this size, but not the 120 s target; memory 8 took ~1.85
   times the evaluations the NumPy memory-20 run took from the same state (56,331), so memory
-  may want to grow with N.
+  may want to grow with N.  Seed 2 (the same command, load ~8): converged, 210,433
+  evaluations (208,346 steps), 283.7 CPU s; FIRE was not run on it (no paired figure).
 """
 
 from __future__ import annotations
