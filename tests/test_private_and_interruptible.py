@@ -139,11 +139,13 @@ def _workers(proc) -> list:
 def test_sigint_stops_the_pool_workers_within_two_seconds(group):
     """Row 14: SIGINT of a ``--workers 2`` pool run exits 130 within 2 s, no worker left.
 
-    The run is large enough (1000 x 1000, 640 samples) for the cost estimate to start
-    the pool; its blocks take seconds each, which ``shutdown(wait=True)`` used to wait for.
+    The run is large enough (1000 x 1000, 6400 samples, ~40 CPU s) for the cost estimate to
+    start the pool and to be still running when the signal comes (640 samples, ~4 CPU s,
+    once finished before it on a loaded machine); its blocks take seconds each, which
+    ``shutdown(wait=True)`` used to wait for.
     ``ctrl-c-group``: the signal reaches the whole process group, as Ctrl-C in a terminal.
     """
-    proc = _isostat("susceptibility", "--width", "1000", "--height", "1000", "--samples", "640",
+    proc = _isostat("susceptibility", "--width", "1000", "--height", "1000", "--samples", "6400",
                     "--workers", "2", "--seed", "1", start_new_session=group)
     try:
         deadline = time.monotonic() + 60
