@@ -52,7 +52,6 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 import numpy as np  # noqa: E402  (after the thread settings, which numpy reads on import)
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from numba import njit
 
 from isostat.packing import _isotropic_kernels as ik
 from isostat.packing import isotropic as iso
@@ -289,79 +288,12 @@ def lbfgs(s, box, radii, memory=20, precondition=False, shift=1.0, refresh=1,
                 factors=factors, t_factor=t_factor)
 
 
-# not cached: the file runs as a script and is loaded by its test under another module name,
-# and numba's cache pickles the name of the module it compiled in
-@njit(cache=False, fastmath=False)
 def two_loop(g, S, Y, rho, cnt, gamma, q, al):
     """The L-BFGS two-loop ``q = -H g`` over the ``cnt`` pairs in rows ``0 .. cnt-1`` of the
-    ring ``S, Y`` (oldest first), as compiled code would do it (the cost model's figure): each
-    pass over the vectors fuses one update with the next dot product, in four strict-order
-    partial sums (``2 m + 1`` passes in all, not ``4 m``)."""
-    m = S.shape[0]
-    nv = g.shape[0]
-    if cnt == 0:
-        for k in range(nv):
-            q[k] = -gamma * g[k]
-        return
-    head = cnt % m
-    nv4 = nv - nv % 4
-    i = (head - 1) % m
-    a0 = a1 = a2 = a3 = 0.0
-    for k in range(0, nv4, 4):
-        q[k] = -g[k]
-        q[k + 1] = -g[k + 1]
-        q[k + 2] = -g[k + 2]
-        q[k + 3] = -g[k + 3]
-        a0 += S[i, k] * q[k]
-        a1 += S[i, k + 1] * q[k + 1]
-        a2 += S[i, k + 2] * q[k + 2]
-        a3 += S[i, k + 3] * q[k + 3]
-    for k in range(nv4, nv):
-        q[k] = -g[k]
-        a0 += S[i, k] * q[k]
-    for c in range(cnt):
-        i = (head - 1 - c) % m
-        a = rho[i] * ((a0 + a1) + (a2 + a3))
-        al[i] = a
-        a0 = a1 = a2 = a3 = 0.0
-        last = c + 1 == cnt
-        # the next dot: the next older S, or (after the last) the oldest Y with q scaled
-        j = (head - cnt) % m if last else (head - 2 - c) % m
-        w = gamma if last else 1.0
-        V = Y if last else S
-        for k in range(0, nv4, 4):
-            q[k] = w * (q[k] - a * Y[i, k])
-            q[k + 1] = w * (q[k + 1] - a * Y[i, k + 1])
-            q[k + 2] = w * (q[k + 2] - a * Y[i, k + 2])
-            q[k + 3] = w * (q[k + 3] - a * Y[i, k + 3])
-            a0 += V[j, k] * q[k]
-            a1 += V[j, k + 1] * q[k + 1]
-            a2 += V[j, k + 2] * q[k + 2]
-            a3 += V[j, k + 3] * q[k + 3]
-        for k in range(nv4, nv):
-            q[k] = w * (q[k] - a * Y[i, k])
-            a0 += V[j, k] * q[k]
-    for c in range(cnt - 1, -1, -1):
-        i = (head - 1 - c) % m
-        b = al[i] - rho[i] * ((a0 + a1) + (a2 + a3))
-        a0 = a1 = a2 = a3 = 0.0
-        if c == 0:
-            for k in range(nv):
-                q[k] += b * S[i, k]
-            break
-        j = (head - c) % m
-        for k in range(0, nv4, 4):
-            q[k] += b * S[i, k]
-            q[k + 1] += b * S[i, k + 1]
-            q[k + 2] += b * S[i, k + 2]
-            q[k + 3] += b * S[i, k + 3]
-            a0 += Y[j, k] * q[k]
-            a1 += Y[j, k + 1] * q[k + 1]
-            a2 += Y[j, k + 2] * q[k + 2]
-            a3 += Y[j, k + 3] * q[k + 3]
-        for k in range(nv4, nv):
-            q[k] += b * S[i, k]
-            a0 += Y[j, k] * q[k]
+    ring ``S, Y`` (oldest first): the package's compiled kernel
+    (:func:`isostat.packing._isotropic_kernels.two_loop`, whose ring starts at
+    ``head = cnt % m``), the cost model's figure."""
+    ik.two_loop(g, S, Y, rho, cnt % S.shape[0], cnt, gamma, q, al)
 
 
 def unit_costs(n, start, memory, repeats=200):
