@@ -435,6 +435,31 @@ def _wrap(d):
     return d - np.floor(d + 0.5)
 
 
+@njit(cache=True, fastmath=False, inline="always")
+def _add_pair_force(F, i, j, dx, dy, sigma, k, alpha, harmonic):
+    """Contact force of the pair ``(i, j)`` at separation ``(dx, dy)`` (``j - i``) added to
+    ``F`` (minus on ``i``, plus on ``j``); returns its ``(energy term f * overlap, virial
+    term f * dist)``, both 0 when the grains are apart.  ``f = k overlap^(alpha - 1)``
+    (``alpha = 2``: harmonic, no power)."""
+    d2 = dx * dx + dy * dy
+    if d2 >= sigma * sigma:
+        return 0.0, 0.0
+    dist = np.sqrt(d2)
+    overlap = sigma - dist
+    if harmonic:
+        f = k * overlap
+    else:
+        f = k * overlap ** (alpha - 1.0)
+    g = f / dist
+    fx = g * dx
+    fy = g * dy
+    F[i, 0] -= fx
+    F[i, 1] -= fy
+    F[j, 0] += fx
+    F[j, 1] += fy
+    return f * overlap, f * dist
+
+
 @njit(cache=True, fastmath=False)
 def _forces_power(s, box, radii, k, alpha, pi, pj, npairs, out, v, inv_m):
     """:func:`box_forces` fused with what FIRE needs next: returns ``(energy, virial,
@@ -452,24 +477,9 @@ def _forces_power(s, box, radii, k, alpha, pi, pj, npairs, out, v, inv_m):
         j = pj[p]
         dx = box * _wrap(s[j, 0] - s[i, 0])
         dy = box * _wrap(s[j, 1] - s[i, 1])
-        sigma = radii[i] + radii[j]
-        d2 = dx * dx + dy * dy
-        if d2 < sigma * sigma:
-            dist = np.sqrt(d2)
-            overlap = sigma - dist
-            if harmonic:
-                f = k * overlap
-            else:
-                f = k * overlap ** (alpha - 1.0)
-            g = f / dist
-            fx = g * dx
-            fy = g * dy
-            out[i, 0] -= fx
-            out[i, 1] -= fy
-            out[j, 0] += fx
-            out[j, 1] += fy
-            energy += f * overlap
-            virial += f * dist
+        e, w = _add_pair_force(out, i, j, dx, dy, radii[i] + radii[j], k, alpha, harmonic)
+        energy += e
+        virial += w
     fmax2 = 0.0
     power = 0.0
     fn2 = 0.0
@@ -734,24 +744,9 @@ def enthalpy_gradient(z, L0, radii, k, alpha, pressure, pi, pj, npairs, F, g, d)
         j = pj[p]
         dx = L * _wrap((z[2 * j] - z[2 * i]) * inv)
         dy = L * _wrap((z[2 * j + 1] - z[2 * i + 1]) * inv)
-        sigma = radii[i] + radii[j]
-        d2 = dx * dx + dy * dy
-        if d2 < sigma * sigma:
-            dist = np.sqrt(d2)
-            overlap = sigma - dist
-            if harmonic:
-                f = k * overlap
-            else:
-                f = k * overlap ** (alpha - 1.0)
-            gg = f / dist
-            fx = gg * dx
-            fy = gg * dy
-            F[i, 0] -= fx
-            F[i, 1] -= fy
-            F[j, 0] += fx
-            F[j, 1] += fy
-            energy += f * overlap
-            virial += f * dist
+        e, w = _add_pair_force(F, i, j, dx, dy, radii[i] + radii[j], k, alpha, harmonic)
+        energy += e
+        virial += w
     c = -L * inv
     fmax2 = 0.0
     slope = 0.0
