@@ -23,9 +23,24 @@ SRC = str(Path(__file__).resolve().parents[1] / "src")
 ENV = dict(os.environ, PYTHONPATH=SRC + os.pathsep + os.environ.get("PYTHONPATH", ""))
 
 
+def _default_sigint() -> None:
+    """In the child before exec: SIGINT at its default and unblocked, whatever the test
+    process inherited or an earlier test left behind (an ignored or blocked SIGINT is
+    inherited across exec, and Python then installs no KeyboardInterrupt handler)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+
+
+def _signal_state() -> str:
+    """This process's SigBlk and SigIgn lines (for a failure message)."""
+    with open("/proc/self/status") as fh:
+        return " ".join(line.strip() for line in fh if line.startswith(("SigBlk", "SigIgn")))
+
+
 def _isostat(*args, **kw):
     return subprocess.Popen([sys.executable, "-m", "isostat.cli", *args], env=ENV,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_default_sigint, **kw)
 
 
 @pytest.mark.parametrize("extra", [[], ["--workers", "1"], ["--dask"]])
@@ -160,13 +175,16 @@ def test_sigint_stops_the_pool_workers_within_two_seconds(group):
             os.killpg(proc.pid, signal.SIGINT)
         else:
             proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=30)
+        try:
+            out, err = proc.communicate(timeout=30)
+        except subprocess.TimeoutExpired:
+            raise AssertionError(f"still running 30 s after SIGINT; {_signal_state()}") from None
         elapsed = time.monotonic() - t0
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
-    assert proc.returncode == 130, err
+    assert proc.returncode == 130, (err, _signal_state())
     assert "interrupted" in err
     assert "Traceback" not in err and "leaked" not in err, err
     assert elapsed < 2.0, f"exited {elapsed:.2f} s after SIGINT"
