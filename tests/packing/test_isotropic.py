@@ -305,3 +305,64 @@ def test_phi_c_error_is_the_jackknife_over_packings():
     js = jamming_scaling(res, n_boot=50)
     assert js.phi_c == pytest.approx(float(phi_j.mean()), abs=1e-9)
     assert js.phi_c_err == pytest.approx(float(phi_j.std(ddof=1)) / math.sqrt(n), rel=1e-5)
+
+
+def _synthetic_scaling(p, data, n_boot):
+    from types import SimpleNamespace
+
+    from isostat.packing.jamming import jamming_scaling
+
+    res = SimpleNamespace(task=SimpleNamespace(pressures=p, contact="harmonic"), data=data)
+    return jamming_scaling(res, min_excess=4.0, n_boot=n_boot, seed=1)
+
+
+def test_power_law_error_is_the_unbiased_standard_error_over_packings():
+    """Packings whose bulk moduli differ only in their exponent (B_k = 0.35 p^{b_k}, b_k of SD
+    1e-4): the fitted exponent is, to first order, the mean of the b_k, whose standard error
+    is SD(b) / sqrt(n).  The plain bootstrap gives sqrt((n-1)/n) of it (18 % short at n = 3,
+    the error quoted before issue 25); the quoted error must be the unbiased one (up to the
+    600 replicates' Monte Carlo noise, ~3 %)."""
+    rng = np.random.default_rng(5)
+    p = 10.0 ** np.arange(-2, -6.01, -0.5)
+    n = 3
+    b = 1e-4 * rng.standard_normal((n, 1))
+    ones = np.ones((n, len(p)))
+    data = {"converged": ones.astype(bool), "excess_coordination": 2 * p**0.5 * ones,
+            "excess_contacts": 1e3 * p**0.5 * ones, "packing_fraction": 0.84 + 3 * p * ones,
+            "coordination": 3.99 + 2 * p**0.5 * ones, "bulk_modulus": 0.35 * p**b,
+            "shear_modulus": 0.3 * p**0.5 * ones, "mean_overlap": 0.7 * p * ones}
+    e = _synthetic_scaling(p, data, 600).exponents["bulk_modulus"]
+    assert e.exponent == pytest.approx(float(b.mean()), abs=1e-7)
+    assert e.exponent_err == pytest.approx(float(b.std(ddof=1)) / math.sqrt(n), rel=0.1)
+
+
+def test_power_law_error_includes_the_choice_of_its_window():
+    """Identical packings except for their excess contacts at one pressure (3 or 5, two
+    each): the packing mean there is exactly ``min_excess`` = 4, so the data's window holds
+    that pressure and a resample's holds it when at least 2 of its 4 draws are 5s, with
+    probability q = P(Bin(4, 1/2) >= 2) = 11/16.  G/B bends (G/B = Δz (1 + 30 Δz)), so the
+    two windows give slopes s_5 and s_4, and the estimator's SD is |s_5 - s_4| sqrt(q (1 - q))
+    (times sqrt(n/(n-1)), the bootstrap's plug-in correction).  A window held fixed would
+    quote 0; Δz, an exact power law, has the same slope on both windows and error 0.  (600
+    replicates: the Monte Carlo noise of the error is ~2 %.)"""
+    p = 10.0 ** np.arange(-2, -6.01, -0.5)
+    n = 4
+    ones = np.ones((n, len(p)))
+    excess = np.where(np.arange(len(p)) < 4, 100.0, 0.0) * ones
+    excess[:, 4] = [3, 5] * 2
+    dz = 2 * p**0.5
+    bulk = 0.35 * ones
+    data = {"converged": ones.astype(bool), "excess_coordination": dz * ones,
+            "excess_contacts": excess, "packing_fraction": 0.84 + 3 * p * ones,
+            "coordination": 3.99 + dz * ones, "bulk_modulus": bulk,
+            "shear_modulus": bulk * dz * (1 + 30 * dz), "mean_overlap": 0.7 * p * ones}
+    js = _synthetic_scaling(p, data, 600)
+    r = np.log(dz * (1 + 30 * dz))
+    s4, s5 = (float(np.polyfit(np.log(dz[:k]), r[:k], 1)[0]) for k in (4, 5))
+    q = 11 / 16
+    e = js.exponents["ratio_vs_excess"]
+    assert e.points == 5 and e.exponent == pytest.approx(s5, abs=1e-12)
+    assert abs(s5 - s4) > 0.01
+    assert e.exponent_err == pytest.approx(abs(s5 - s4) * math.sqrt(q * (1 - q) * n / (n - 1)),
+                                           rel=0.06)
+    assert js.exponents["excess_coordination"].exponent_err == pytest.approx(0.0, abs=1e-12)

@@ -12,10 +12,14 @@ the contact count, moduli and susceptibility at each.  :func:`jamming_sweep` run
 * ``B ∝ p^c`` (harmonic ``0``; Hertz ``1/3``), ``G ∝ p^g`` (harmonic ``1/2``; Hertz ``2/3``),
 * ``G / B ∝ Δz^r`` (``r = 1``),
 
-each with its error from resampling packings (the independent unit): the bootstrap for the
-power laws, the leave-one-packing-out jackknife for the offset fits of ``φ_c`` and ``z_c``
-(the bootstrap's error is, in expectation, sqrt((n-1)/n) of it: 7 % short at 8 packings;
-issue 25).  With ``n`` packings
+each with its error from resampling packings (the independent unit), the whole fit repeated
+on every resample: for the power laws the bootstrap, its fit window (the pressures with
+enough excess contacts) chosen again on each resample and its SD scaled by sqrt(n/(n-1)),
+for the offset fits of ``φ_c`` and ``z_c`` the leave-one-packing-out jackknife.  (The
+bootstrap's variance of a statistic linear in the packings' means is (n-1)/n of the unbiased
+one, 7 % short in the error at 8 packings; a window held fixed leaves out the scatter of
+the window's own choice, the larger part of what ``G/B ∝ Δz^r`` of the unstressed network
+missed: issue 25.)  With ``n`` packings
 every error is itself estimated from ``n`` values: ``(estimate - truth) / error`` then
 follows Student's t with ``n - 1`` degrees of freedom rather than a Gaussian (at 8
 packings ``± error`` covers about 65 % and ``± 2.36 error`` 95 %).
@@ -198,7 +202,7 @@ def jamming_sweep(n_grains: int, pressures, *, samples: int = 8, seed: int = 0,
 
 @dataclass(frozen=True)
 class ScalingExponent:
-    """``y ∝ x^exponent`` (or ``y = y_c + C x^exponent``) with its bootstrap error.
+    """``y ∝ x^exponent`` (or ``y = y_c + C x^exponent``) with its error over packings.
 
     ``published`` is the literature exponent, ``window`` the fitted ``x`` range, ``points``
     the number of pressures, ``samples`` the packings resampled; ``offset``/``offset_err``
@@ -264,10 +268,14 @@ def jamming_scaling(result, *, min_excess: float = 10.0, n_boot: int = 500,
     Pressures enter the ``Δz``, ``G`` and ``G/B`` fits only where the packing-mean excess
     contacts is at least ``min_excess`` (below, the count is dominated by the finite-size
     floor ``Δz ~ 1/N``); ``φ_c`` and ``z_c`` come from fits with an offset over all pressures.
-    Errors: :func:`isostat.stats.bootstrap` over packings (rows), ``n_boot`` resamples; those
-    of the offset fits (``φ_c``, ``z_c`` and their exponents) the leave-one-packing-out
+    Errors of the power laws: :func:`isostat.stats.bootstrap` over packings (rows), ``n_boot``
+    resamples, each refitted with its window chosen again by the ``min_excess`` rule, and the
+    replicates' SD scaled by ``sqrt(n/(n-1))`` (the bootstrap's variance of a statistic
+    linear in the packings' means is ``(n-1)/n`` of the unbiased one); those of the offset
+    fits (``φ_c``, ``z_c`` and their exponents) the leave-one-packing-out
     :func:`isostat.stats.jackknife` (unbiased for their near-linear dependence on the
-    packings' means, where the bootstrap's variance is ``(n-1)/n`` of it).
+    packings' means).  ``window`` and ``points`` of each :class:`ScalingExponent` are those
+    of the data's own window.
 
     ``result`` is an :class:`~isostat.ensemble.engine.EnsembleResult` of
     :class:`IsotropicPackingTask`, or anything with ``.task.pressures``, ``.task.contact``
@@ -287,60 +295,62 @@ def _jamming_scaling(result, min_excess, n_boot, seed) -> JammingScaling:
         return np.where(ok, np.asarray(d[name], dtype=float), np.nan)
 
     exc = col("excess_contacts")
-    use = np.nanmean(exc, axis=0) >= min_excess
+
+    def window(e):
+        # the fit window is part of the estimator: the pressures whose packing-mean excess
+        # contacts reach ``min_excess``, chosen again on every resample
+        return np.nanmean(e, axis=0) >= min_excess
+
+    use = window(exc)
     lit = EXPONENTS[task.contact]
     exps = {}
+    every = np.ones_like(use)
+    # The bootstrap's variance of a statistic that is (to first order) linear in the packings'
+    # means is (n - 1)/n of the unbiased one (the plug-in variance of n values), so its SD is
+    # scaled by sqrt(n/(n - 1)) (7 % at 8 packings; issue 25).
+    inflate = math.sqrt(n / (n - 1)) if n > 1 else math.nan
 
-    def power(name, values, x=p, mask=use, published=None):
-        xs = x[mask]
-
-        def stat(v):
-            return _slope(xs, np.nanmean(v[:, mask], axis=0))
-
-        b = bootstrap(stat, values, n_boot=n_boot, seed=seed)
-        exps[name] = ScalingExponent(name, float(b.value), float(b.err),
+    def fitted(name, statistic, *values, x_shown, mask, published):
+        b = bootstrap(statistic, *values, exc, n_boot=n_boot, seed=seed)
+        exps[name] = ScalingExponent(name, float(b.value), float(b.err) * inflate,
                                      math.nan if published is None else published,
-                                     (float(xs.min()), float(xs.max())) if len(xs) else
-                                     (math.nan, math.nan), int(mask.sum()), n)
+                                     (float(np.nanmin(x_shown)), float(np.nanmax(x_shown)))
+                                     if mask.any() else (math.nan, math.nan),
+                                     int(mask.sum()), n)
+
+    def power(name, values, windowed=True, published=None):
+        def stat(v, e):
+            m = window(e) if windowed else every
+            return _slope(p[m], np.nanmean(v[:, m], axis=0))
+
+        mask = use if windowed else every
+        fitted(name, stat, values, x_shown=p[mask], mask=mask, published=published)
+
+    def along(y, x, e):
+        # y against x, packing-mean by packing-mean over the window
+        m = window(e)
+        return _slope(np.nanmean(x[:, m], axis=0), np.nanmean(y[:, m], axis=0))
 
     dz = col("excess_coordination")
     power("excess_coordination", dz, published=lit["excess_coordination"])
-    power("bulk_modulus", col("bulk_modulus"), mask=np.ones_like(use),
-          published=lit["bulk_modulus"])
+    power("bulk_modulus", col("bulk_modulus"), windowed=False, published=lit["bulk_modulus"])
     power("shear_modulus", col("shear_modulus"), published=lit["shear_modulus"])
-    # G/B against Δz, packing by packing means
-    ratio = col("shear_modulus") / col("bulk_modulus")
-
-    def stat_ratio(r, z):
-        return _slope(np.nanmean(z[:, use], axis=0), np.nanmean(r[:, use], axis=0))
-
     # Δz against the mean overlap <δ>/d: the matched "local load" of the gravity piles
     ov = col("mean_overlap")
-
-    def stat_overlap(z, o):
-        return _slope(np.nanmean(o[:, use], axis=0), np.nanmean(z[:, use], axis=0))
-
-    bo = bootstrap(stat_overlap, dz, ov, n_boot=n_boot, seed=seed)
-    om = np.nanmean(ov[:, use], axis=0)
-    exps["excess_vs_overlap"] = ScalingExponent(
-        "excess_vs_overlap", float(bo.value), float(bo.err),
-        lit["excess_coordination"] * (1.0 if task.contact == "harmonic" else 1.5),
-        (float(np.nanmin(om)), float(np.nanmax(om))) if use.any() else (math.nan, math.nan),
-        int(use.sum()), n)
+    fitted("excess_vs_overlap", along, dz, ov,
+           x_shown=np.nanmean(ov[:, use], axis=0), mask=use,
+           published=lit["excess_coordination"] * (1.0 if task.contact == "harmonic" else 1.5))
+    # G/B against Δz, packing by packing means
     zm = np.nanmean(dz[:, use], axis=0)
-    window = (float(np.nanmin(zm)), float(np.nanmax(zm))) if use.any() else (math.nan, math.nan)
-    b = bootstrap(stat_ratio, ratio, dz, n_boot=n_boot, seed=seed)
-    exps["ratio_vs_excess"] = ScalingExponent(
-        "ratio_vs_excess", float(b.value), float(b.err), 1.0, window, int(use.sum()), n)
+    ratio = col("shear_modulus") / col("bulk_modulus")
+    fitted("ratio_vs_excess", along, ratio, dz, x_shown=zm, mask=use, published=1.0)
     # the unstressed contact network's moduli (stiffness term only), where recorded: the
     # values reported before issue 24, kept for comparison (no published exponent)
     if "shear_modulus_unstressed" in d and "bulk_modulus_unstressed" in d:
         power("shear_modulus_unstressed", col("shear_modulus_unstressed"))
         ratio_u = col("shear_modulus_unstressed") / col("bulk_modulus_unstressed")
-        b = bootstrap(stat_ratio, ratio_u, dz, n_boot=n_boot, seed=seed)
-        exps["ratio_vs_excess_unstressed"] = ScalingExponent(
-            "ratio_vs_excess_unstressed", float(b.value), float(b.err), math.nan, window,
-            int(use.sum()), n)
+        fitted("ratio_vs_excess_unstressed", along, ratio_u, dz, x_shown=zm, mask=use,
+               published=None)
     # offsets: φ = φ_c + C p^b and z = z_c + D p^a over all pressures
     for name, guess, key in (("packing_fraction", lit["packing_fraction"], "phi"),
                              ("coordination", lit["excess_coordination"], "z")):
