@@ -14,6 +14,11 @@ CLI command of the row runs with ``--seed``), and the table prints, side by side
   an estimator has heavy tails the SD ratio and chi² are set by a few far runs, and these
   say whether the quoted interval still covers as often as it claims.
 
+Where each run's error is itself estimated from few independent units (the jamming rows: 8
+packings), ``(x_k - x_w) / err_k`` is Student-t with n - 1 dof, not Gaussian: an honest error
+then gives chi²/dof about (n - 1)/(n - 3) = 1.4 (chi² about 55 on 39 dof) and cov68 about 0.65,
+so the chi² p-value reads pessimistic there; the SD ratio (err² unbiased) is the fair test.
+
 Every estimator is printed twice where it changed: ``old`` (the error as main quoted it before
 issue 25) and ``new`` (the error the package quotes now), on the *same* runs.
 
@@ -32,6 +37,8 @@ re-evaluates)::
     python benchmarks/validate_errors.py ladder --seeds 24
     python benchmarks/validate_errors.py jamming --seeds 40      # figure 10's isotropic quick preset
     python benchmarks/validate_errors.py crossover --seeds 24    # figure 13's quick preset
+    python benchmarks/validate_errors.py jamming --seeds 40 --first-seed 301    # fresh seeds (stat7)
+    python benchmarks/validate_errors.py crossover --seeds 24 --first-seed 401
     python benchmarks/validate_errors.py all --seeds 7 --pool-replicas 200    # one table, defaults
 
 The default sizes are the issue's cases (percolation 16-128 periodic, 300 samples; W = 70,
@@ -78,6 +85,28 @@ def _table_row(name: str, values, errors) -> dict:
             "observed_sd": sd, "ratio": sd / rms, "chi2": chi2, "dof": k - 1,
             "p_value": float(sps.chi2.sf(chi2, k - 1)),
             "cover68": float(np.mean(z <= 1.0)), "cover95": float(np.mean(z <= 1.96))}
+
+
+def _honest_reference(k: int, n: int, replicas: int = 2000) -> dict:
+    """The table's row for an *honest* error estimated from ``n`` Gaussian units per run (the
+    mean of n values, error SD/sqrt(n)), K runs, averaged over ``replicas`` simulated tables:
+    what ratio, chi2, cov68 and cov95 read when nothing is wrong (``p``: the share of
+    simulated tables with chi2 above its mean; the name carries the 16-84 % range of the
+    ratio)."""
+    rng = np.random.default_rng(12345)
+    rows = []
+    for _ in range(replicas):
+        x = rng.standard_normal((k, n))
+        rows.append(_table_row("", x.mean(axis=1), x.std(axis=1, ddof=1) / math.sqrt(n)))
+    r = {key: float(np.mean([q[key] for q in rows]))
+         for key in ("ratio", "chi2", "cover68", "cover95")}
+    lo, hi = np.percentile([q["ratio"] for q in rows], [15.865, 84.135])
+    chi2 = np.array([q["chi2"] for q in rows])
+    return {"estimator": f"reference: honest err, {n} units (ratio {lo:.2f}-{hi:.2f})", "K": k,
+            "mean": math.nan, "mean_quoted": math.nan, "observed_sd": math.nan,
+            "ratio": r["ratio"], "chi2": r["chi2"], "dof": k - 1,
+            "p_value": float(np.mean(chi2 > r["chi2"])), "cover68": r["cover68"],
+            "cover95": r["cover95"]}
 
 
 def _print(rows) -> None:
@@ -362,8 +391,10 @@ def jamming(args, cache: Path) -> list[dict]:
         vals.setdefault("z_c", ([], []))
         vals["z_c"][0].append(js.z_c), vals["z_c"][1].append(js.z_c_err)
     tag = f"N={N} p=1e-2..{args.jam_min_pressure:g} n={n} min_excess={args.jam_min_excess:g}"
-    return [_table_row(f"jamming {k}" + (f" ({tag})" if i == 0 else ""), *v)
+    rows = [_table_row(f"jamming {k}" + (f" ({tag})" if i == 0 else ""), *v)
             for i, (k, v) in enumerate(vals.items())]
+    k = max((r["K"] for r in rows), default=0)
+    return rows + ([_honest_reference(k, n)] if k > 1 else [])
 
 
 ESTIMATORS = {"percolation": percolation, "susceptibility": susceptibility,
