@@ -1,0 +1,116 @@
+"""Why the crossover plateau exponent's error reads short (issue 25, part 2): a decomposition.
+
+Reads the crossover seeds cached by ``validate_errors.py crossover`` (``--cache``), re-runs
+each seed's summary (200 bootstrap replicates, as the package) keeping every point's plateau
+replicates, and prints, over all seeds found:
+
+* the SD ratio of μ (observed SD / RMS quoted error), as ``validate_errors.py``;
+* the per-point ratios of ln P (observed SD / RMS replicate SD);
+* μ refitted with one common set of weights: its scatter, the same from the points' own
+  scatter as independent points (diagonal of the sample covariance), and the replicates'
+  SD: the split of μ's ratio into per-point errors x sample correlations x per-seed
+  weights x the 68 % half-width;
+* the mean correlation of T(H) between every two O_v (independent ensembles by design).
+
+Usage::
+
+    python benchmarks/crossover_plateau_errors.py --cache DIR --seeds 101-107,201-224,401-424,501-524
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from isostat.lattice import crossover as C
+
+OVS = [0.01, 0.02, 0.05, 0.1]
+HEIGHTS = [6, 9, 15, 24, 39, 62, 100]
+
+
+def _seeds(spec: str) -> list[int]:
+    out = []
+    for part in spec.split(","):
+        a, _, b = part.partition("-")
+        out += list(range(int(a), int(b or a) + 1))
+    return out
+
+
+def _summary(z, seed: int, n_boot: int):
+    data = [[z[f"log10_Dy_{j}_{i}"] for i in range(len(HEIGHTS))] for j in range(len(OVS))]
+    reps = []
+    orig = C._point_statistics
+
+    def spy(h, d):
+        r = orig(h, d)
+        reps.append(r["P"])
+        return r
+
+    C._point_statistics = spy
+    try:
+        st = C.summarise_crossover(OVS, [HEIGHTS] * 4, [HEIGHTS] * 4, data, width_ratio=1.0,
+                                   seed=seed, n_boot=n_boot)
+    finally:
+        C._point_statistics = orig
+    prep = np.array(reps).reshape(len(OVS), n_boot + 1)[:, 1:]      # the base fit first
+    T = [float(np.mean(v[np.isfinite(v)])) for row in data for v in row]
+    return st, prep, T
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--cache", type=Path, default=Path("benchmarks/out/validate_errors"))
+    ap.add_argument("--seeds", default="201-224")
+    ap.add_argument("--boot", type=int, default=C.N_BOOT)
+    args = ap.parse_args(argv)
+    mu, me, P, Pe, Prep, T = [], [], [], [], [], []
+    for s in _seeds(args.seeds):
+        f = args.cache / (f"cross_ov{'-'.join(f'{o:g}' for o in OVS)}_H"
+                          f"{'-'.join(map(str, HEIGHTS))}_n24_s{s}.npz")
+        if not f.exists():
+            continue
+        st, prep, t = _summary(np.load(f), s, args.boot)
+        mu.append(st.plateau_exponent), me.append(st.plateau_exponent_err)
+        P.append([p.log10_Dy_plateau for p in st.points])
+        Pe.append([p.log10_Dy_plateau_err for p in st.points])
+        Prep.append(prep), T.append(t)
+    mu, me, P, Pe, Prep, T = map(np.array, (mu, me, P, Pe, Prep, T))
+    K = len(mu)
+    lP = np.log(P)
+    lrep = np.log(np.where(Prep > 0, Prep, np.nan))
+    rep_sd = np.nanstd(lrep, axis=2, ddof=1)
+    print(f"seeds {K}; mu: SD {mu.std(ddof=1):.4f}, RMS quoted {np.sqrt(np.mean(me**2)):.4f}, "
+          f"ratio {mu.std(ddof=1) / np.sqrt(np.mean(me**2)):.3f} (honest: 1 +- "
+          f"{1 / np.sqrt(2 * (K - 1)):.2f})")
+    print("per-point ln P ratio:", np.round(lP.std(0, ddof=1) / np.sqrt((rep_sd**2).mean(0)), 3))
+    x = np.log(OVS)
+    w = (P.mean(0) / np.sqrt((Pe**2).mean(0))) ** 2
+    X = np.column_stack([np.ones(4), x])
+    c = (np.linalg.inv(X.T @ (w[:, None] * X)) @ (X.T * w))[1]
+    mu_c = -(lP @ c)
+    rep_c = -(lrep.transpose(0, 2, 1) @ c)
+    q_c = np.sqrt(np.nanmean(np.nanvar(rep_c, axis=1, ddof=1)))
+    diag = np.sqrt(np.sum(c**2 * lP.var(0, ddof=1)))
+    rep_ps = np.array([[C._slope(OVS, Prep[k][:, b], Pe[k])[0] for b in range(Prep.shape[2])]
+                       for k in range(K)])
+    q_ps = np.sqrt(np.mean(np.nanvar(rep_ps, axis=1, ddof=1)))
+    print(f"common weights: scatter {mu_c.std(ddof=1):.4f}, independent points {diag:.4f}, "
+          f"replicate SD {q_c:.4f}")
+    print(f"split: per-point {diag / q_c:.3f} x correlations {mu_c.std(ddof=1) / diag:.3f} x "
+          f"per-seed weights {(mu.std(ddof=1) / mu_c.std(ddof=1)) * (q_c / q_ps):.3f} x "
+          f"half-width {q_ps / np.sqrt(np.mean(me**2)):.3f}")
+    print("corr of ln P between O_v:\n", np.round(np.corrcoef(lP.T), 2))
+    Cm = np.corrcoef(T.T)
+    n = len(HEIGHTS)
+    for a in range(4):
+        for b in range(a + 1, 4):
+            blk = Cm[a * n:(a + 1) * n, b * n:(b + 1) * n]
+            print(f"T(H) corr O_v={OVS[a]:g} vs {OVS[b]:g}: mean {blk.mean():+.3f} "
+                  f"(chance ~{1 / np.sqrt(K - 1) / n:.3f})")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
