@@ -98,6 +98,30 @@ double<->int64 conversion: compares and blends). The fast path holds while a row
 than ~2^900 (h ~ 2 x 10^4 at W = H), so at W = H = 10^5 ~96 % of the cone sites (h > 2 x
 10^4) run on the per-value path.
 
+Two cheaper exponent types were tried for that path and lost (the per-value span alone,
+W = 2000 rows in L2, random mantissas and exponents, paired runs of this code and the
+variant on the shared machine; ``_displace_span`` as the per-value path's inner loop):
+
+* **int32 exponents** (AVX2 has 32-bit integer max and double <-> int32 conversions):
+  22.7 and 23.4 ns per site against 14.0 and 14.4 for int64 (wall, load ~4.8).  The
+  doubles' bit fields are 64-bit, so every exponent crosses between 32- and 64-bit lanes
+  (sign extensions and packs) and that costs more than the blends it saves.
+* **integer-valued float64 exponents** (``vmaxpd`` for the maxima; ``2^d`` from the bits of
+  ``d + 2^52 + 1023``; the exponent field back to a double through ``2^52 | k``):
+  12.4 and 13.0 ns per site against 8.8 and 11.2 (thread CPU time, load ~7.7).  The
+  vectorised loop grew from 149 to 169 instructions per four sites: LLVM kept compare and
+  blend for the clamped minima and added mask conversions.
+
+The int64 loop is 149 instructions per iteration of four sites (about 30 of them form the two
+lower sites' support terms at a common exponent, about 16 the values in the row scale for the
+sums); 7.7 ns per site with its rows in L2 against 12.2 at W = 10^5 (rows of 0.8 MB, light
+load).  This path decides the 10^5 x 10^5 time: on a quiet machine (2026-12-21, the CLI
+command of the closing note) a seed whose perturbation survives to h = 10^5 (seeds 1, 2) took
+65.1 and 70.5 s wall, 105-115 CPU s, the bottom-up pass 54.5 CPU s of it (10.9 ns per cone
+site, on the first thread: the critical path, with the two-thread top-down pass's 13.6 s
+wall), while seed 0, whose perturbation dies out before the rows need per-value exponents,
+took 41.0 s wall on the fast path throughout.
+
 Ten billion sites: where the time goes, and two threads (issue 26, part 2)
 -------------------------------------------------------------------------
 Measured before this change (the code of ``main`` at 6ad5b56, default path: one thread),
