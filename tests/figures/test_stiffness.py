@@ -68,8 +68,9 @@ def test_figure_has_the_isotropic_row_and_isostatic_fraction_errors(workdir):
 
 
 def test_report_says_the_moduli_are_the_packings_not_the_unstressed_networks(workdir):
-    # issue 24: B and G from the full Hessian; the unstressed network's G beside them, larger
+    # B and G from the full Hessian; the unstressed network's G beside them, larger (the
+    # report names no internal issue numbers any more)
     rep = fig10.claim_report(workdir)
-    assert any("issue 24" in s.text and "contact-force term" in s.text for s in rep.sentences)
+    assert any("contact-force term" in s.text for s in rep.sentences)
     assert rep.numbers["iso_unstressed_over_packing_shear"] > 1
     assert "iso_shear_modulus_unstressed_exponent" in rep.numbers
