@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from matplotlib.transforms import Bbox
 
 from isostat.ensemble.engine import EnsembleOptions
 from isostat.figures import claims as C
@@ -195,3 +196,39 @@ def test_figure7_compute_stage_tail_fits_are_those_of_the_saved_data(tmp_path):
         assert f["fit"] == g["fit"]
         assert [f[k] for k in ("beta_se", "scale_se", "var", "var_se", "n")] == \
             [g[k] for k in ("beta_se", "scale_se", "var", "var_se", "n")]
+
+
+@pytest.mark.slow
+def test_figure7_fixed_layout_keeps_the_panels_apart_and_on_the_canvas(figure_dirs,
+                                                                       monkeypatch):
+    """Figure 7 is laid out by fixed subplot parameters (``R.LAYOUT``, found by tight_layout
+    on the quick preset): on the test preset's data (other numbers, other label widths) no
+    panel's drawn extent (labels, titles, legends, twin axes) reaches into another's, and
+    everything lies on the canvas."""
+    _, d = figure_dirs[7]
+    seen = {}
+    real = R.save_figure
+
+    def capture(fig, workdir, **k):
+        assert k.get("layout") is R.LAYOUT
+        fig.subplots_adjust(**k["layout"])
+        r = fig.canvas.get_renderer()
+        panels: dict = {}
+        for ax in fig.axes:           # a twin axes belongs to the panel at its position
+            key = tuple(np.round(ax.get_position().bounds, 6))
+            box = ax.get_tightbbox(r)
+            panels[key] = box if key not in panels else Bbox.union([panels[key], box])
+        seen["panels"] = list(panels.values())
+        seen["canvas"] = fig.bbox
+        return real(fig, workdir, **k)
+
+    monkeypatch.setattr(R, "save_figure", capture)
+    R.plot(d)
+    boxes, canvas = seen["panels"], seen["canvas"]
+    assert len(boxes) == 6
+    for b in boxes:
+        assert b.x0 >= canvas.x0 and b.y0 >= canvas.y0 and b.x1 <= canvas.x1 \
+            and b.y1 <= canvas.y1
+    for i, b in enumerate(boxes):
+        for c in boxes[i + 1:]:
+            assert not b.overlaps(c), (b, c)

@@ -114,3 +114,25 @@ def test_plain_log_labels_label_the_same_ticks_with_the_same_numbers(limits):
                 inner = tb.removeprefix("$\\mathdefault{").removesuffix("}$")
                 m2, _, p2 = inner.rpartition("\\times")
                 assert value == float(m2 or 1) * 10.0 ** int(p2[4:-1])
+
+
+def test_save_figure_with_a_fixed_layout_is_the_tight_box_of_those_subplot_parameters(
+        tmp_path, monkeypatch):
+    layout = {"left": 0.1, "right": 0.95, "bottom": 0.3, "top": 0.9, "wspace": 0.3}
+    ref = _figure(False)
+    ref.subplots_adjust(**layout)
+    buf = io.BytesIO()
+    ref.savefig(buf, format="png", bbox_inches="tight")
+    want = np.asarray(Image.open(buf).convert("RGBA"))
+    fig = _figure(False)
+
+    def no_tight_layout(*a, **k):
+        raise AssertionError("tight_layout called with a fixed layout")
+
+    monkeypatch.setattr(fig, "tight_layout", no_tight_layout)
+    got = np.asarray(Image.open(_style.save_figure(fig, tmp_path, layout=layout))
+                     .convert("RGBA"))
+    sp = fig.subplotpars
+    assert (sp.left, sp.right, sp.bottom, sp.top, sp.wspace) == (0.1, 0.95, 0.3, 0.9, 0.3)
+    # matplotlib's tight box is fractional; ours is widened to whole pixels (< 1 px a side)
+    assert abs(got.shape[0] - want.shape[0]) <= 2 and abs(got.shape[1] - want.shape[1]) <= 2

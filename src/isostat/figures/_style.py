@@ -90,8 +90,14 @@ def plain_label(label: str) -> str:
     return power if mantissa is None else f"{mantissa}×{power}"
 
 
-def save_figure(fig, workdir):
+def save_figure(fig, workdir, *, layout: dict | None = None):
     """Lay out, write ``workdir/figure.png`` and close ``fig``; returns the path.
+
+    ``layout``: fixed subplot parameters (``fig.subplots_adjust(**layout)``) instead of
+    ``tight_layout`` -- for a figure whose labels keep their extent from run to run, the
+    values ``tight_layout`` found, written down (it measures every text of the figure, a
+    third of some plot stages).  The saved picture is still cut to the tight box, so
+    nothing that outgrows them is clipped.
 
     The picture is what ``savefig(bbox_inches="tight")`` writes -- the tight bounding box of
     everything drawn, padded by ``savefig.pad_inches`` -- with the text laid out once instead
@@ -104,7 +110,10 @@ def save_figure(fig, workdir):
     import matplotlib.pyplot as plt
 
     out = workdir / "figure.png"
-    fig.tight_layout()
+    if layout is None:
+        fig.tight_layout()
+    else:
+        fig.subplots_adjust(**layout)
     png, box = _tight_png(fig)
     if png is None:
         # savefig with the box already measured: no second measuring pass

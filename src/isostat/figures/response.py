@@ -50,6 +50,11 @@ IDENTITY_REL_TOL = 1e-12
 SYMMETRY_TOLERANCE = 0.05
 N_BOOT = 400
 BOOT_SEED = 7
+#: The subplot parameters of the plot: what ``tight_layout`` gives the quick preset's figure
+#: (0.047, 0.952, 0.120, 0.948, 0.337, 0.326), rounded outwards; fixed, because laying out
+#: every label to find them was a third of the plot stage's CPU (1.0 of 3.1-3.3 s).
+LAYOUT = {"left": 0.047, "right": 0.952, "bottom": 0.12, "top": 0.948, "wspace": 0.34,
+          "hspace": 0.33}
 #: Per-sample sign statistics of :class:`isostat.lattice.response.ResponseScalingTask` kept.
 SIGN_FIELDS = ("force", "sum", "abs", "npos", "nneg", "nzero", "maxneg", "maxpos", "top_npos",
                "top_nneg")
@@ -448,7 +453,7 @@ def plot(workdir: Path) -> Path:
     fx.set_ylim(0, max(2.6, float(np.nanmax(beta + np.nan_to_num(bse))) + 0.3))
 
     plain_log_labels(fig)      # tick labels of the log axes without mathtext
-    return save_figure(fig, workdir)
+    return save_figure(fig, workdir, layout=LAYOUT)
 
 
 # --------------------------------------------------------------------------- report
