@@ -198,3 +198,21 @@ def test_a_rerun_with_every_figures_data_present_starts_no_pool(test_report, mon
     messages = []
     run_reproduce(out, figures=[11], preset="test", workers=2, log=messages.append)
     assert any("not recomputed" in m for m in messages)
+
+
+@pytest.mark.slow
+def test_a_figure_can_keep_its_report_off_the_pool(tmp_path, monkeypatch):
+    """Figure 7 (``REPORT_ON_POOL = False``) as the last figure of a run on a started pool:
+    its report runs in this process after the plot (reusing the compute stage's memoised
+    tail fits), not on a worker; figure 4, without the attribute, still reports on the pool."""
+    import isostat.figures.runner as rp
+
+    monkeypatch.setattr(rp, "POOL_START_SECONDS", 0.0)      # start it even for tiny work
+    sent = []
+    real = rp._report_on_pool
+    monkeypatch.setattr(rp, "_report_on_pool", lambda mod, wd: (sent.append(mod.NUMBER),
+                                                                 real(mod, wd))[1])
+    (rep,) = run_reproduce(tmp_path / "seven", figures=[7], preset="test", workers=2)
+    assert rep.number == 7 and sent == []
+    run_reproduce(tmp_path / "four", figures=[4], preset="test", workers=2)
+    assert sent == [4]

@@ -55,6 +55,10 @@ BOOT_SEED = 7
 #: every label to find them was a third of the plot stage's CPU (1.0 of 3.1-3.3 s).
 LAYOUT = {"left": 0.047, "right": 0.952, "bottom": 0.12, "top": 0.948, "wspace": 0.34,
           "hspace": 0.33}
+#: The report runs in this process, not on a pool worker beside the plot (the runner's
+#: ``REPORT_ON_POOL``): here it reuses the tail fits the compute stage memoised (0.1 s), where
+#: a worker fits them afresh and, once the plot is cheaper, finishes after it.
+REPORT_ON_POOL = False
 #: Per-sample sign statistics of :class:`isostat.lattice.response.ResponseScalingTask` kept.
 SIGN_FIELDS = ("force", "sum", "abs", "npos", "nneg", "nzero", "maxneg", "maxpos", "top_npos",
                "top_nneg")

@@ -237,7 +237,8 @@ def _run_reproduce(out: Path, mods: dict, chosen: list, *, preset: str, force: b
             for k, number in enumerate(chosen, 1):
                 stage = _compute_figure(out, mods[number], k, len(chosen), preset=preset,
                                         force=force, log=log,
-                                        report_on_pool=overlap and k == len(chosen))
+                                        report_on_pool=overlap and k == len(chosen)
+                                        and getattr(mods[number], "REPORT_ON_POOL", True))
                 if overlap:
                     for fut in pending:          # a failed plot or report stops the run now
                         if fut.done() and fut.exception() is not None:
@@ -292,7 +293,9 @@ def _compute_figure(out: Path, mod, k: int, n: int, *, preset: str, force: bool,
 
     With ``report_on_pool`` (the last figure of a run whose pool is started: nothing is left
     for the pool to compute), the report stage runs on a pool worker while this process
-    draws the plot.
+    draws the plot -- unless the figure module sets ``REPORT_ON_POOL = False`` (a report
+    that reuses what this process's compute stage memoised, cheaper here after the plot
+    than afresh on a worker).
     """
     number = mod.NUMBER
     workdir = out / f"fig{number:02d}_{mod.NAME}"
