@@ -163,3 +163,94 @@ def test_lbfgs_and_fire_packings_are_alike_over_seeds():
     for k in range(3):
         err = math.hypot(a[:, k].std(ddof=1), b[:, k].std(ddof=1)) / math.sqrt(len(a))
         assert abs(a[:, k].mean() - b[:, k].mean()) <= 3 * err + 1e-12
+
+
+def _ring(rng, m, nv, dtype):
+    S = rng.standard_normal((m, nv)).astype(dtype)
+    Y = (S + 0.3 * rng.standard_normal((m, nv))).astype(dtype)
+    return S, Y
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+@pytest.mark.parametrize("head, cnt", [(0, 5), (3, 5), (2, 3), (5, 1), (0, 0)])
+def test_compact_direction_is_the_bfgs_recursion_on_a_wrapped_ring(head, cnt, dtype):
+    rng = np.random.default_rng(5)
+    m, nv = 6, 530               # a block and a bit: the blocked passes meet their ends
+    S, Y = _ring(rng, m, nv, dtype)
+    S64, Y64 = S.astype(float), Y.astype(float)
+    g = rng.standard_normal(nv)
+    d = np.empty(nv)
+    slope, big = ik.compact_direction(g, S, Y, head, cnt, 0.7, S64 @ Y64.T, Y64 @ Y64.T,
+                                      S64 @ g, Y64 @ g, d)
+    rows = [(head - cnt + c) % m for c in range(cnt)]
+
+    def bfgs(k, v):
+        """``H_k v`` by the BFGS recursion ``H_k = V^T H_{k-1} V + ρ s s^T``, ``V = I - ρ y
+        s^T``, ``H_0 = 0.7 I`` (the definition, applied to a vector)."""
+        if k == 0:
+            return 0.7 * v
+        s, y = S64[rows[k - 1]], Y64[rows[k - 1]]
+        rho = 1.0 / (s @ y)
+        w = bfgs(k - 1, v - rho * y * (s @ v))
+        return w - rho * s * (y @ w) + rho * s * (s @ v)
+
+    ref = -bfgs(cnt, g)
+    assert np.allclose(d, ref, rtol=1e-10, atol=1e-12 * np.abs(ref).max())
+    assert slope == pytest.approx(float(g @ ref), rel=1e-10)
+    assert big == pytest.approx(float(np.abs(ref).max()), rel=1e-10)
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_history_dots_store_the_new_pair_and_dot_the_held_rows(dtype):
+    rng = np.random.default_rng(7)
+    m, nv, head, cnt = 5, 1100, 1, 4
+    S, Y = _ring(rng, m, nv, dtype)
+    g, gt, z, zt = (rng.standard_normal(nv) for _ in range(4))
+    held = [(head - cnt + c) % m for c in range(cnt)]
+    at, bt = np.full(m, np.nan), np.full(m, np.nan)
+    before = S.copy(), Y.copy()
+    sy, ss, yy, sg, yg = ik.history_dots(S, Y, head, cnt, gt, g, zt, z, True, at, bt)
+    # the free row holds the pair, rounded to the ring's dtype; the held rows are untouched
+    assert np.array_equal(S[head], (zt - z).astype(dtype))
+    assert np.array_equal(Y[head], (gt - g).astype(dtype))
+    assert np.array_equal(np.delete(S, head, 0), np.delete(before[0], head, 0))
+    s, y = S[head].astype(float), Y[head].astype(float)
+    for got, want in ((sy, s @ y), (ss, s @ s), (yy, y @ y), (sg, s @ gt), (yg, y @ gt)):
+        assert got == pytest.approx(want, rel=1e-12)
+    for r in held:
+        assert at[r] == pytest.approx(S[r].astype(float) @ gt, rel=1e-12)
+        assert bt[r] == pytest.approx(Y[r].astype(float) @ gt, rel=1e-12)
+    assert np.isnan(at[head])      # the free row is no held row
+
+
+@pytest.mark.parametrize("dtype, rel", [(np.float64, 1e-9), (np.float32, 1e-6)])
+def test_compact_kernel_follows_the_two_loop_kernel(bench, dtype, rel):
+    s, box, radii, _, _ = bench.final_stage_start(64, 2)
+    n, nv, m = len(s), 2 * len(s) + 1, 9
+    tf, tp = bench._tols()
+    for evals in (1, 2, 5, 12, 30):
+        z1 = np.concatenate([(box * s).ravel(), [0.0]])
+        z2 = z1.copy()
+        a = ik.lbfgs_barostat(z1, box, radii, 1.0, 2.0, P, tf, tp, evals, SKIN, 0.05, 1e-4,
+                              0.9, 8, np.zeros((m, nv)), np.zeros((m, nv)), np.zeros(m),
+                              np.array([0.0, 0.0, 0.1]))
+        S, Y = np.zeros((m, nv), dtype), np.zeros((m, nv), dtype)
+        SY, YY = np.zeros((m, m)), np.zeros((m, m))
+        state = np.array([0.0, 0.0, 0.1])
+        b = ik.lbfgs_compact_barostat(z2, box, radii, 1.0, 2.0, P, tf, tp, evals, SKIN, 0.05,
+                                      1e-4, 0.9, 8, S, Y, SY, YY, np.zeros(m), np.zeros(m),
+                                      state)
+        assert a[:2] == b[:2] and b[6] == 0
+        step = np.abs(z1[:2 * n] - box * s.ravel()).max()
+        # mathematically the same iterates: only rounding (the history's, with float32) apart
+        assert np.abs(z1 - z2).max() <= rel * max(step, 1e-300) + 1e-13
+        assert b[4] == pytest.approx(a[4], rel=1e-12)
+        # the Gram matrices the kernel keeps by updates are those of the ring it holds
+        head, cnt = int(state[0]), int(state[1])
+        rows = [(head - cnt + c) % m for c in range(cnt)]
+        S64, Y64 = S.astype(float)[rows], Y.astype(float)[rows]
+        R = np.triu(S64 @ Y64.T)
+        scale = np.abs(R).max() if cnt else 1.0
+        assert np.allclose(np.triu(SY[np.ix_(rows, rows)]), R, rtol=0, atol=10 * rel * scale)
+        assert np.allclose(YY[np.ix_(rows, rows)], Y64 @ Y64.T, rtol=0,
+                           atol=10 * rel * (np.abs(Y64 @ Y64.T).max() if cnt else 1.0))

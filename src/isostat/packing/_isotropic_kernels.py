@@ -946,3 +946,262 @@ def lbfgs_barostat(z, L0, radii, k, alpha, pressure, force_tol, pressure_tol, ma
     state[1] = cnt
     state[2] = gamma
     return evals, iters, fmax, pint, H, n_rebuilds, n_resets, conv
+
+
+# ------------------------------------------------------------ L-BFGS, compact form
+
+#: Elements per block of the compact form's passes (a block of ``d`` or ``g`` stays in L1
+#: while every held history row streams past it).
+_BLOCK = 512
+
+
+@njit(cache=True, fastmath={"reassoc"})
+def history_dots(S, Y, head, cnt, gt, g, zt, z, write, at, bt):
+    """``at[r] = S[r] · gt`` and ``bt[r] = Y[r] · gt`` over the ``cnt`` held rows of the ring
+    (rows ``head - cnt .. head - 1`` modulo ``S.shape[0]``), in blocks of ``_BLOCK``.  With
+    ``write`` the free row ``head`` first gets the new pair ``s = zt - z``, ``y = gt - g`` (in
+    the ring's dtype, float32 or float64); returns ``(s · y, s · s, y · y, s · gt, y · gt)``
+    of the pair as stored (zeros without ``write``).
+
+    The one kernel here compiled with ``fastmath={"reassoc"}``: a strict-order sum does not
+    vectorise, and these dots were ~3 times slower so (0.63-0.84 against 0.21-0.28 ns per
+    element and row, N = 4096 and 16384, m = 8, load ~7).  The order of its sums is the
+    vector unit's, fixed for a compiled kernel; nothing else in the kernel is reassociated.
+    """
+    M = S.shape[0]
+    nv = gt.shape[0]
+    for c in range(cnt):
+        r = (head - cnt + c) % M
+        at[r] = 0.0
+        bt[r] = 0.0
+    sy = ss = yy = sg = yg = 0.0
+    for k0 in range(0, nv, _BLOCK):
+        nb = min(_BLOCK, nv - k0)
+        # views from 0: a loop index numba knows to be >= 0 is what lets the loop vectorise
+        gb = gt[k0:k0 + nb]
+        if write:
+            Sh = S[head, k0:k0 + nb]
+            Yh = Y[head, k0:k0 + nb]
+            zb = zt[k0:k0 + nb]
+            z0 = z[k0:k0 + nb]
+            g0 = g[k0:k0 + nb]
+            for k in range(nb):
+                Sh[k] = zb[k] - z0[k]
+                Yh[k] = gb[k] - g0[k]
+            for k in range(nb):
+                sv = np.float64(Sh[k])
+                yv = np.float64(Yh[k])
+                sy += sv * yv
+                ss += sv * sv
+                yy += yv * yv
+                sg += sv * gb[k]
+                yg += yv * gb[k]
+        for c in range(cnt):
+            r = (head - cnt + c) % M
+            Sr = S[r, k0:k0 + nb]
+            Yr = Y[r, k0:k0 + nb]
+            a = 0.0
+            b = 0.0
+            for k in range(nb):
+                a += Sr[k] * gb[k]
+                b += Yr[k] * gb[k]
+            at[r] += a
+            bt[r] += b
+    return sy, ss, yy, sg, yg
+
+
+@njit(cache=True, fastmath=False)
+def compact_direction(g, S, Y, head, cnt, gamma, SY, YY, av, bv, d):
+    """``d = -H g`` for the L-BFGS inverse Hessian ``H`` of the ``cnt`` held pairs (initial
+    ``gamma I``) in the compact form of Byrd, Nocedal & Schnabel (1994, Theorem 2.2):
+    ``H = γ I + [S γY] M [S γY]^T`` with ``M`` from ``R`` (the upper triangle of ``S^T Y``),
+    its diagonal ``D`` and ``Y^T Y``.  ``av = S^T g``, ``bv = Y^T g`` (by ring row) and the
+    Gram matrices ``SY[i, j] = s_i · y_j`` (``i`` older or the same), ``YY`` are kept by the
+    caller, so ``d`` costs one pass over the history (``d = -γ g - S p + γ Y u``, ``u = R^{-1}
+    S^T g``, ``p = R^{-T}((D + γ Y^T Y) u - γ Y^T g)``) and no pass computes a dot of it
+    with the history: two passes in all per iteration (this one and :func:`history_dots`)
+    against the two-loop's ``2 m + 1``.  Returns ``(g · d, max |d|)``.
+    """
+    M = S.shape[0]
+    nv = g.shape[0]
+    rows = np.empty(cnt, dtype=np.int64)
+    for t in range(cnt):
+        rows[t] = (head - cnt + t) % M
+    u = np.empty(cnt)
+    for t in range(cnt - 1, -1, -1):
+        acc = av[rows[t]]
+        for j in range(t + 1, cnt):
+            acc -= SY[rows[t], rows[j]] * u[j]
+        u[t] = acc / SY[rows[t], rows[t]]
+    p = np.empty(cnt)
+    for t in range(cnt):
+        acc = SY[rows[t], rows[t]] * u[t] - gamma * bv[rows[t]]
+        for j in range(cnt):
+            acc += gamma * YY[rows[t], rows[j]] * u[j]
+        for j in range(t):
+            acc -= SY[rows[j], rows[t]] * p[j]
+        p[t] = acc / SY[rows[t], rows[t]]
+    slope = 0.0
+    big = 0.0
+    for k0 in range(0, nv, _BLOCK):
+        nb = min(_BLOCK, nv - k0)
+        # views from 0, as in history_dots: these loops vectorise (no sum in them)
+        db = d[k0:k0 + nb]
+        gb = g[k0:k0 + nb]
+        for k in range(nb):
+            db[k] = -gamma * gb[k]
+        for t in range(cnt):
+            cs = -p[t]
+            cy = gamma * u[t]
+            Sr = S[rows[t], k0:k0 + nb]
+            Yr = Y[rows[t], k0:k0 + nb]
+            for k in range(nb):
+                db[k] += cs * Sr[k] + cy * Yr[k]
+        for k in range(nb):
+            slope += gb[k] * db[k]
+            big = max(big, abs(db[k]))
+    return slope, big
+
+
+@njit(cache=True, fastmath=False)
+def lbfgs_compact_barostat(z, L0, radii, k, alpha, pressure, force_tol, pressure_tol,
+                           max_evals, skin, max_step, c1, c2, memory, S, Y, SY, YY, av, bv,
+                           state):
+    """:func:`lbfgs_barostat` with the direction of :func:`compact_direction` (the same
+    enthalpy, variables, line search, pair-list rule and verdict; mathematically the same
+    iterates, rounded differently): the ring ``S, Y`` may be float32 (half the bytes the
+    history passes stream; the Gram matrices ``SY, YY`` ((M, M)), ``av, bv`` ((M,)) and every
+    sum are float64).  ``S.shape[0] = M >= memory + 1``; ``state = [head, cnt, gamma]``.
+    Returns what :func:`lbfgs_barostat` returns.
+    """
+    n = radii.shape[0]
+    nv = 2 * n + 1
+    m = S.shape[0]
+    if m < memory + 1:
+        raise ValueError("the ring needs memory + 1 rows")
+    head = int(state[0])
+    cnt = int(state[1])
+    gamma = state[2]
+    inv = 1.0 / L0
+    rmax = 0.0
+    for i in range(n):
+        rmax = max(rmax, radii[i])
+    floor = ENERGY_ROUNDING_ULPS * 2.220446049250313e-16
+    s = np.empty((n, 2))
+    F = np.empty((n, 2))
+    g = np.empty(nv)
+    gt = np.empty(nv)
+    d = np.zeros(nv)
+    zt = np.empty(nv)
+    at = np.zeros(m)
+    bt = np.zeros(m)
+    z_ref = z.copy()
+    pi, pj, npairs, L_ref = _rebuild_from(z, L0, radii, skin, s)
+    n_rebuilds = 1
+    H, _, fmax, virial = enthalpy_gradient(z, L0, radii, k, alpha, pressure, pi, pj, npairs,
+                                           F, g, d)
+    evals = 1
+    # the held rows' dots with this gradient (the pair list, hence the rounding, is new)
+    history_dots(S, Y, head, cnt, g, g, z, z, False, av, bv)
+    L = L0 * np.exp(z[2 * n] * inv)
+    pint = virial / (2.0 * L * L)
+    conv = fmax <= force_tol and abs(pint - pressure) <= pressure_tol
+    iters = 0
+    n_resets = 0
+    Ht = H
+    while not conv and evals < max_evals:
+        iters += 1
+        dphi0, big = compact_direction(g, S, Y, head, cnt, gamma, SY, YY, av, bv, d)
+        if not dphi0 < 0.0:
+            # not a descent direction: forget the memory
+            cnt = 0
+            n_resets += 1
+            dphi0, big = compact_direction(g, S, Y, head, 0, gamma, SY, YY, av, bv, d)
+        a = min(1.0, max_step / big)
+        lo = 0.0
+        dlo = dphi0
+        hi = -1.0
+        dhi = 0.0
+        accepted = False
+        ct = False
+        for _ in range(20):
+            drift2 = 0.0
+            for i in range(n):
+                x0 = z[2 * i] + a * d[2 * i]
+                x1 = z[2 * i + 1] + a * d[2 * i + 1]
+                zt[2 * i] = x0
+                zt[2 * i + 1] = x1
+                e0 = (x0 - z_ref[2 * i]) * inv
+                e1 = (x1 - z_ref[2 * i + 1]) * inv
+                drift2 = max(drift2, e0 * e0 + e1 * e1)
+            zt[2 * n] = z[2 * n] + a * d[2 * n]
+            Lt = L0 * np.exp(zt[2 * n] * inv)
+            shrink = 2.0 * rmax * max(0.0, L_ref / Lt - 1.0)
+            if 2.0 * np.sqrt(drift2) * Lt + shrink > skin * min(1.0, Lt / L_ref):
+                pi, pj, npairs, L_ref = _rebuild_from(zt, L0, radii, skin, s)
+                z_ref[:] = zt
+                n_rebuilds += 1
+            Ht, dphi, fmax, virial = enthalpy_gradient(zt, L0, radii, k, alpha, pressure, pi,
+                                                       pj, npairs, F, gt, d)
+            evals += 1
+            pint = virial / (2.0 * Lt * Lt)
+            ct = fmax <= force_tol and abs(pint - pressure) <= pressure_tol
+            armijo = Ht <= H + c1 * a * dphi0
+            rounding = (abs(Ht - H) <= floor * abs(H)
+                        and c2 * dphi0 <= dphi <= (2 * 0.1 - 1.0) * dphi0)
+            if ct or (armijo and c2 * dphi0 <= dphi <= -c2 * dphi0) or rounding:
+                accepted = True
+                break
+            if armijo and dphi < c2 * dphi0:
+                lo = a
+                dlo = dphi
+                if hi < 0.0:
+                    a_new = min(4.0 * a, max_step / big)
+                    if a_new <= a:
+                        accepted = True
+                        break
+                    a = a_new
+                    continue
+            else:
+                hi = a
+                dhi = dphi
+            if dhi > dlo:
+                t = lo - dlo * (hi - lo) / (dhi - dlo)
+            else:
+                t = 0.5 * (lo + hi)
+            a = min(max(t, lo + 0.1 * (hi - lo)), hi - 0.1 * (hi - lo))
+        if not accepted:
+            cnt = 0
+            n_resets += 1
+            if Ht > H:
+                continue
+        # the new pair (the step evaluated last) into the free row, the held rows' dots
+        # with the new gradient in the same pass; the Gram matrices' new column from them
+        sy, ss, yy, sg, yg = history_dots(S, Y, head, cnt, gt, g, zt, z, True, at, bt)
+        keep = sy > 1e-12 * np.sqrt(ss * yy)
+        for c in range(cnt):
+            r = (head - cnt + c) % m
+            if keep:
+                # s_r · y = s_r · gt - s_r · g, and y_r · y likewise
+                SY[r, head] = at[r] - av[r]
+                YY[r, head] = bt[r] - bv[r]
+                YY[head, r] = YY[r, head]
+            av[r] = at[r]
+            bv[r] = bt[r]
+        if keep:
+            SY[head, head] = sy
+            YY[head, head] = yy
+            av[head] = sg
+            bv[head] = yg
+            head = (head + 1) % m
+            cnt = min(cnt + 1, memory)
+            gamma = sy / yy
+        for i in range(nv):
+            z[i] = zt[i]
+        g, gt = gt, g
+        H = Ht
+        conv = ct
+    state[0] = head
+    state[1] = cnt
+    state[2] = gamma
+    return evals, iters, fmax, pint, H, n_rebuilds, n_resets, conv

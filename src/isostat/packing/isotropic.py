@@ -548,17 +548,20 @@ def _lbfgs_stage(s, box, radii, alpha, p, tol_f, tol_p, budget, bar):
     z = np.empty(2 * n + 1)
     z[:2 * n] = (L0 * s).ravel()
     z[2 * n] = 0.0
-    S = np.zeros((LBFGS_MEMORY + 1, 2 * n + 1))
+    rows = LBFGS_MEMORY + 1
+    # the compact form's history in float32 (its Gram matrices and sums in float64)
+    S = np.zeros((rows, 2 * n + 1), dtype=np.float32)
     Y = np.zeros_like(S)
-    rho = np.zeros(LBFGS_MEMORY + 1)
+    SY, YY = np.zeros((rows, rows)), np.zeros((rows, rows))
+    av, bv = np.zeros(rows), np.zeros(rows)
     state = np.array([0.0, 0.0, 0.1])
     iterations = evaluations = 0
     c1, c2 = LBFGS_WOLFE
     while evaluations < budget:
-        evs, its, fmax, pint, _, _, _, conv = _kern.lbfgs_barostat(
+        evs, its, fmax, pint, _, _, _, conv = _kern.lbfgs_compact_barostat(
             z, L0, radii, 1.0, alpha, p, tol_f, tol_p,
             min(LBFGS_CHUNK_EVALUATIONS, budget - evaluations), SKIN, LBFGS_MAX_STEP, c1, c2,
-            LBFGS_MEMORY, S, Y, rho, state)
+            LBFGS_MEMORY, S, Y, SY, YY, av, bv, state)
         iterations += its
         evaluations += evs
         bar.note = (f"p = {p:.3g}: {iterations} L-BFGS iterations, max|F| = {fmax / p:.2g} p d, "
