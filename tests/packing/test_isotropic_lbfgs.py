@@ -206,12 +206,13 @@ def test_history_dots_store_the_new_pair_and_dot_the_held_rows(dtype):
     m, nv, head, cnt = 5, 1100, 1, 4
     S, Y = _ring(rng, m, nv, dtype)
     g, gt, z, zt = (rng.standard_normal(nv) for _ in range(4))
+    z0 = z.copy()
     held = [(head - cnt + c) % m for c in range(cnt)]
     at, bt = np.full(m, np.nan), np.full(m, np.nan)
     before = S.copy(), Y.copy()
     sy, ss, yy, sg, yg = ik.history_dots(S, Y, head, cnt, gt, g, zt, z, True, at, bt)
     # the free row holds the pair, rounded to the ring's dtype; the held rows are untouched
-    assert np.array_equal(S[head], (zt - z).astype(dtype))
+    assert np.array_equal(S[head], (zt - z0).astype(dtype))
     assert np.array_equal(Y[head], (gt - g).astype(dtype))
     assert np.array_equal(np.delete(S, head, 0), np.delete(before[0], head, 0))
     s, y = S[head].astype(float), Y[head].astype(float)
@@ -221,6 +222,7 @@ def test_history_dots_store_the_new_pair_and_dot_the_held_rows(dtype):
         assert at[r] == pytest.approx(S[r].astype(float) @ gt, rel=1e-12)
         assert bt[r] == pytest.approx(Y[r].astype(float) @ gt, rel=1e-12)
     assert np.isnan(at[head])      # the free row is no held row
+    assert np.array_equal(z, zt)   # and the move is made
 
 
 @pytest.mark.parametrize("dtype, rel", [(np.float64, 1e-9), (np.float32, 1e-6)])

@@ -960,8 +960,8 @@ def history_dots(S, Y, head, cnt, gt, g, zt, z, write, at, bt):
     """``at[r] = S[r] · gt`` and ``bt[r] = Y[r] · gt`` over the ``cnt`` held rows of the ring
     (rows ``head - cnt .. head - 1`` modulo ``S.shape[0]``), in blocks of ``_BLOCK``.  With
     ``write`` the free row ``head`` first gets the new pair ``s = zt - z``, ``y = gt - g`` (in
-    the ring's dtype, float32 or float64); returns ``(s · y, s · s, y · y, s · gt, y · gt)``
-    of the pair as stored (zeros without ``write``).
+    the ring's dtype, float32 or float64) and ``z`` becomes ``zt`` (the move); returns
+    ``(s · y, s · s, y · y, s · gt, y · gt)`` of the pair as stored (zeros without ``write``).
 
     The one kernel here compiled with ``fastmath={"reassoc"}``: a strict-order sum does not
     vectorise, and these dots were ~3 times slower so (0.63-0.84 against 0.21-0.28 ns per
@@ -988,6 +988,8 @@ def history_dots(S, Y, head, cnt, gt, g, zt, z, write, at, bt):
             for k in range(nb):
                 Sh[k] = zb[k] - z0[k]
                 Yh[k] = gb[k] - g0[k]
+                # the move itself, in the same pass
+                z0[k] = zb[k]
             for k in range(nb):
                 sv = np.float64(Sh[k])
                 yv = np.float64(Yh[k])
@@ -1175,8 +1177,9 @@ def lbfgs_compact_barostat(z, L0, radii, k, alpha, pressure, force_tol, pressure
             n_resets += 1
             if Ht > H:
                 continue
-        # the new pair (the step evaluated last) into the free row, the held rows' dots
-        # with the new gradient in the same pass; the Gram matrices' new column from them
+        # the new pair (the step evaluated last) into the free row and the move, the held
+        # rows' dots with the new gradient in the same pass; the Gram matrices' new column
+        # from them
         sy, ss, yy, sg, yg = history_dots(S, Y, head, cnt, gt, g, zt, z, True, at, bt)
         keep = sy > 1e-12 * np.sqrt(ss * yy)
         for c in range(cnt):
@@ -1196,8 +1199,6 @@ def lbfgs_compact_barostat(z, L0, radii, k, alpha, pressure, force_tol, pressure
             head = (head + 1) % m
             cnt = min(cnt + 1, memory)
             gamma = sy / yy
-        for i in range(nv):
-            z[i] = zt[i]
         g, gt = gt, g
         H = Ht
         conv = ct
