@@ -150,8 +150,8 @@ RATTLER_SHIFT = 10.0
 #: FIRE 2.0's inertia correction (half a step back on negative power): 1.6 times fewer steps
 #: on the default path (N = 1000, p = 1e-5, seeds 1-11: 392,160 against 617,454 FIRE steps).
 FIRE_INERTIA_CORRECTION = True
-#: L-BFGS of the final stage (:func:`isostat.packing._isotropic_kernels.lbfgs_barostat`):
-#: memory (curvature pairs kept), the largest first trial move of a grain or of the box
+#: L-BFGS of the final stage (:func:`isostat.packing._isotropic_kernels.lbfgs_compact_barostat`:
+#: the compact form, float32 history): memory (curvature pairs kept), the largest first trial move of a grain or of the box
 #: strain (mean diameters), the Wolfe constants ``(c1, c2)``, and the evaluations per kernel
 #: call (progress between calls).  Why these: the kernel module's docstring.
 LBFGS_MEMORY = 8
