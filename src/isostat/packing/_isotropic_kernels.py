@@ -212,6 +212,47 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   times the evaluations the NumPy memory-20 run took from the same state (56,331), so memory
   may want to grow with N.  Seed 2 (the same command, load ~8): converged, 210,433
   evaluations (208,346 steps), 283.7 CPU s; FIRE was not run on it (no paired figure).
+* **The compact form** (fifth attempt; :func:`lbfgs_compact_barostat`, what
+  ``minimiser="lbfgs"`` runs now; :func:`lbfgs_barostat` stays as its two-loop reference).
+  Where the seconds of the command went first (``benchmarks/bench_isotropic_split.py
+  --grains 16384 --seed 1 --minimiser lbfgs``, the two-loop kernel, load 7, CPU seconds):
+  the ladder's FIRE stages 21.5 s (10.1 %; 19,439 steps, 67.6 ns per grain and step), the
+  final L-BFGS stage 183.5 s (85.8 %; 104,102 evaluations, 107.6 ns per grain and
+  evaluation), the rest (start-up, contacts, rigidity, moduli, JSON) 8.8 s (4.1 %): 213.8 s
+  in all (167.5 s at load 8.4 before: at this size the CPU seconds themselves move with the
+  load, the L3 cache being shared).  The final stage is the target, and in it the iteration.
+  The compact representation of Byrd, Nocedal & Schnabel (1994) gives the direction from
+  ``S^T g`` and ``Y^T g`` and small Gram matrices; those dots are taken with the *new*
+  gradient in the pass that stores the new pair and makes the move (:func:`history_dots`),
+  and the Gram matrices' new column follows from them (``s_i · y = s_i · g_{k+1} - s_i ·
+  g_k``), so an iteration makes two blocked passes over the history (that one and
+  :func:`compact_direction`'s) against the two-loop's ``2 m + 1``, and no pass over the
+  trial direction's dots.  Two things about numba made the difference: a strict-order sum
+  does not vectorise (``history_dots`` alone is compiled with ``fastmath={"reassoc"}``: 0.21-
+  0.28 against 0.63-0.84 ns per element and row), and neither does a loop over
+  ``range(k0, k1)`` with ``k0 != 0`` (numba's negative-index wraparound stays in it: an axpy
+  of two rows took 1.51 against 0.43 ns per element), so the blocked passes work on views
+  from 0.  Unit costs (load ~7, ns per grain; direction + dots against the two-loop):
+  N = 4096, m = 8: 9.3 + 12.6 against 31.8 (float32 history), m = 20: 21.0 + 16.8 against
+  96.0; N = 16384, m = 8: 10.4 + 9.4 against 29.8, m = 20: 24.3 + 21.2 against 119.2
+  (float64 history 58.5 + 58.5: the float32 history halves the bytes streamed, which is what
+  counts once the history leaves L2).  A whole iteration with its evaluation
+  (``benchmarks/bench_isotropic_lbfgs.py --sizes 4096 --seeds 1 --memories 8,20 --cost
+  3000``, load 5.9, ns per grain and evaluation): m = 8 two-loop 81.9, compact float64 66.7,
+  float32 64.2; m = 20 128.6 / 96.5 / 102.8.  What is left is the evaluation (~40) and the
+  trial point's pass.  The iterates are those of the two-loop up to rounding (12 of 12
+  evaluations to ~1e-14 with a float64 history, 1e-11 with float32, N = 64), so the step
+  counts are chaotic in the same way.  Memory, final stage only from the same states
+  (``bench_isotropic_lbfgs.py --converge --kernels compact32``, load 6-9): N = 1024 seeds 1-3
+  m = 8 26,121 / 14,053 / 14,714 evaluations (54,888, 2.7 CPU s), m = 20 25,322 / 45,756 /
+  11,846 (82,924, 5.4 s); N = 4096 seeds 1, 2 m = 8 60,203 / 32,466 (92,669, 24.9 s), m = 16
+  39,998 / 24,039 (64,037, 21.8 s), m = 20 29,855 / 28,458 (58,313, 19.4 s); N = 16384 seed
+  1 m = 20 175,597 (290.1 s, load 6.7) against the two-loop m = 8's 104,102 from the same
+  state (and the NumPy m = 20's 56,331).  No memory wins at every size on these seeds, and a
+  memory growing with N is not established (at 16384 one seed went the other way), so
+  ``LBFGS_MEMORY`` stays 8.  Not tried: a diagonal preconditioner from the contact stiffness
+  (in these variables every grain's and the box strain's curvature is ~2 k already, so it
+  would be nearly ``γ I``).
 """
 
 from __future__ import annotations
