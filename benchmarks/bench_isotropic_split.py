@@ -77,10 +77,10 @@ def main() -> None:
           f"{rec['converged']}, steps {rec['steps']}, force evaluations "
           f"{rec['force_evaluations']}; CPU {total:.1f} s, wall {wall:.1f} s, load "
           f"{os.getloadavg()[0]:.2f}")
-    for key in cpu:
-        print(f"  {key:13s} {cpu[key]:8.1f} CPU s ({100 * cpu[key] / total:5.1f} %), "
+    for key, sec in cpu.items():
+        print(f"  {key:13s} {sec:8.1f} CPU s ({100 * sec / total:5.1f} %), "
               f"{count[key]:8d} evaluations"
-              + (f", {1e9 * cpu[key] / count[key] / args.grains:.1f} ns/grain each"
+              + (f", {1e9 * sec / count[key] / args.grains:.1f} ns/grain each"
                  if count[key] else ""))
     print(f"  {'rest':13s} {rest:8.1f} CPU s ({100 * rest / total:5.1f} %): setup, record "
           f"(contacts, rigidity, moduli), JSON")

@@ -13,8 +13,9 @@ piles of :mod:`isostat.packing.gravity` can be compared with it:
   ``p``) may instead be compiled L-BFGS on the same enthalpy (``minimiser="lbfgs"``; FIRE takes
   over only if it stops short); FIRE stays the default, since a win of L-BFGS on the totals
   is not established at every size (N = 1000 and 4096 seeds 1-3: 0.75 and 0.80 of FIRE's CPU
-  seconds, one seed of three a loss at 4096; N = 16384 unpaired).  Why the ladder, what L-BFGS gains and loses, and what did not win (FIRE 2.0's
-  other rules, a Newton polish, cell lists, other masses, a preconditioner): the kernel module.
+  seconds, one seed of three a loss at 4096; N = 16384 unpaired).  Why the ladder, what
+  L-BFGS gains and loses, and what did not win (FIRE 2.0's other rules, a Newton polish, cell
+  lists, other masses, a preconditioner): the kernel module.
 * :func:`relax_isotropic` — the same packing re-relaxed at another pressure (decompression
   continuation, as in O'Hern et al.).
 * :func:`find_isotropic_contacts`, :func:`count_isotropic_contacts` — the contact network,
@@ -151,10 +152,11 @@ RATTLER_SHIFT = 10.0
 #: FIRE 2.0's inertia correction (half a step back on negative power): 1.6 times fewer steps
 #: on the default path (N = 1000, p = 1e-5, seeds 1-11: 392,160 against 617,454 FIRE steps).
 FIRE_INERTIA_CORRECTION = True
-#: L-BFGS of the final stage (:func:`isostat.packing._isotropic_kernels.lbfgs_compact_barostat`:
-#: the compact form, float32 history): memory (curvature pairs kept), the largest first trial move of a grain or of the box
-#: strain (mean diameters), the Wolfe constants ``(c1, c2)``, and the evaluations per kernel
-#: call (progress between calls).  Why these: the kernel module's docstring.
+#: L-BFGS of the final stage
+#: (:func:`isostat.packing._isotropic_kernels.lbfgs_compact_barostat`: the compact form,
+#: float32 history): memory (curvature pairs kept), the largest first trial move of a grain
+#: or of the box strain (mean diameters), the Wolfe constants ``(c1, c2)``, and the
+#: evaluations per kernel call (progress between calls).  Why these: the kernel module's docstring.
 LBFGS_MEMORY = 8
 LBFGS_MAX_STEP = 0.05
 LBFGS_WOLFE = (1e-4, 0.9)
