@@ -1,10 +1,13 @@
-"""The compiled L-BFGS of the final ladder stage (issue 24.2,
-:func:`isostat.packing._isotropic_kernels.lbfgs_barostat`).
+"""The compiled L-BFGS of the final ladder stage (issue 24.2): the two-loop kernel
+:func:`isostat.packing._isotropic_kernels.lbfgs_barostat` and the compact form the library runs,
+:func:`~isostat.packing._isotropic_kernels.lbfgs_compact_barostat` (float32 or float64 history).
 
 Checked against independent routes: the gradient against central finite differences of an
 all-pairs NumPy enthalpy (box strain included, harmonic and Hertz); the two-loop against the
 BFGS inverse-Hessian recursion written as matrices, the ring wrapped; the iterates against the
-NumPy L-BFGS of ``benchmarks/bench_isotropic_minimisers.py`` from the same state; and the
+NumPy L-BFGS of ``benchmarks/bench_isotropic_minimisers.py`` from the same state; the compact
+direction against the BFGS recursion, its dots against NumPy, the compact kernel against the
+two-loop kernel (and its updated Gram matrices against those of its ring); and the
 default path against ``minimiser="fire"`` (the same tolerances, judged by the NumPy forces; the
 pressure, enthalpy per grain and coordination alike over seeds).
 """

@@ -250,7 +250,13 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   1 m = 20 175,597 (290.1 s, load 6.7) against the two-loop m = 8's 104,102 from the same
   state (and the NumPy m = 20's 56,331).  No memory wins at every size on these seeds, and a
   memory growing with N is not established (at 16384 one seed went the other way), so
-  ``LBFGS_MEMORY`` stays 8.  Not tried: a diagonal preconditioner from the contact stiffness
+  ``LBFGS_MEMORY`` stays 8.  The whole command at N = 16384 with the compact kernel
+  (``bench_isotropic_split.py --grains 16384 --seed S --minimiser lbfgs``, CPU seconds): seed 1
+  (load 5.2) converged, 212.2 s (the two-loop run above: 213.8 s at load 7): the final stage
+  155,961 evaluations at 73.6 ns per grain (the two-loop: 104,102 at 107.6) in 188.0 s, the
+  ladder 22.8 s; FILL_SEED2.  The cost of an evaluation fell by a third and the count, from the
+  same state, rose by half: the 120 s target stays missed, and no memory or kernel here takes
+  the final stage's count below ~100,000 evaluations on both seeds.  Not tried: a diagonal preconditioner from the contact stiffness
   (in these variables every grain's and the box strain's curvature is ~2 k already, so it
   would be nearly ``γ I``).
 """
