@@ -154,7 +154,7 @@ RATTLER_SHIFT = 10.0
 FIRE_INERTIA_CORRECTION = True
 #: L-BFGS of the final stage
 #: (:func:`isostat.packing._isotropic_kernels.lbfgs_compact_barostat`: the compact form,
-#: float32 history): memory (curvature pairs kept), the largest first trial move of a grain
+#: float64 history): memory (curvature pairs kept), the largest first trial move of a grain
 #: or of the box strain (mean diameters), the Wolfe constants ``(c1, c2)``, and the
 #: evaluations per kernel call (progress between calls).  Why these: the kernel module's docstring.
 LBFGS_MEMORY = 8
@@ -552,8 +552,9 @@ def _lbfgs_stage(s, box, radii, alpha, p, tol_f, tol_p, budget, bar):
     z[:2 * n] = (L0 * s).ravel()
     z[2 * n] = 0.0
     rows = LBFGS_MEMORY + 1
-    # the compact form's history in float32 (its Gram matrices and sums in float64)
-    S = np.zeros((rows, 2 * n + 1), dtype=np.float32)
+    # the compact form's history in float64: a float32 one streams half the bytes but took
+    # 1.5-2.1 times the evaluations at N = 16384 (the kernel module's docstring)
+    S = np.zeros((rows, 2 * n + 1))
     Y = np.zeros_like(S)
     SY, YY = np.zeros((rows, rows)), np.zeros((rows, rows))
     av, bv = np.zeros(rows), np.zeros(rows)
