@@ -235,8 +235,8 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   from 0.  Unit costs (load ~7, ns per grain; direction + dots against the two-loop):
   N = 4096, m = 8: 9.3 + 12.6 against 31.8 (float32 history), m = 20: 21.0 + 16.8 against
   96.0; N = 16384, m = 8: 10.4 + 9.4 against 29.8, m = 20: 24.3 + 21.2 against 119.2
-  (float64 history 58.5 + 58.5: the float32 history halves the bytes streamed, which is what
-  counts once the history leaves L2).  A whole iteration with its evaluation
+  (float64 history 58.5 + 58.5 there: the float32 history halves the bytes streamed, which
+  counts once the history leaves L2; but see below).  A whole iteration with its evaluation
   (``benchmarks/bench_isotropic_lbfgs.py --sizes 4096 --seeds 1 --memories 8,20 --cost
   3000``, load 5.9, ns per grain and evaluation): m = 8 two-loop 81.9, compact float64 66.7,
   float32 64.2; m = 20 128.6 / 96.5 / 102.8.  What is left is the evaluation (~40) and the
@@ -250,13 +250,22 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   1 m = 20 175,597 (290.1 s, load 6.7) against the two-loop m = 8's 104,102 from the same
   state (and the NumPy m = 20's 56,331).  No memory wins at every size on these seeds, and a
   memory growing with N is not established (at 16384 one seed went the other way), so
-  ``LBFGS_MEMORY`` stays 8.  The whole command at N = 16384 with the compact kernel
-  (``bench_isotropic_split.py --grains 16384 --seed S --minimiser lbfgs``, CPU seconds): seed 1
-  (load 5.2) converged, 212.2 s (the two-loop run above: 213.8 s at load 7): the final stage
-  155,961 evaluations at 73.6 ns per grain (the two-loop: 104,102 at 107.6) in 188.0 s, the
-  ladder 22.8 s; FILL_SEED2.  The cost of an evaluation fell by a third and the count, from the
-  same state, rose by half: the 120 s target stays missed, and no memory or kernel here takes
-  the final stage's count below ~100,000 evaluations on both seeds.  Not tried: a diagonal preconditioner from the contact stiffness
+  ``LBFGS_MEMORY`` stays 8.  **The float32 history lost on the counts** (so the library's is
+  float64): the whole command at N = 16384 (``bench_isotropic_split.py --grains 16384 --seed S
+  --minimiser lbfgs``, float32, CPU seconds) converged on seed 1 in 212.2 s (load 5.2; the
+  two-loop run above: 213.8 s at load 7), the final stage 155,961 evaluations at 73.6 ns per
+  grain (the two-loop: 104,102 at 107.6), and on seed 2 in 500.3 s (load 2.9), 414,418
+  evaluations at 70.8 ns (the two-loop: ~194,000 in its 283.7 s); at N = 4096 m = 8, final
+  stage from the same states (``bench_isotropic_lbfgs.py --sizes 4096 --seeds 1,2 --memories 8
+  --kernels compact64,twoloop --converge``, load 2.8): float64 34,722 / 30,970 evaluations in
+  8.4 / 6.8 CPU s (59.1 / 53.9 ns per grain), the two-loop 36,404 / 25,037 in 9.9 / 6.9 s
+  (66.1 / 67.5 ns), float32 (above, load 6-7) 60,203 / 32,466.  Our reading: the
+  softest directions of a marginal packing have ``s · y`` far below ``|s| |y|``, where float32's
+  ``6e-8`` relative rounding of the stored pair is no longer small against the curvature
+  the pair carries.  The float64 compact kernel costs 0.80-0.89 of the two-loop per evaluation,
+  and its counts are the two-loop's within the chaos on these seeds (65,692 against 61,441).  Evaluations per iteration are 1.01-1.02 in every run here, so
+  accepting the unit step without the Wolfe test could save at most ~2 %.
+  Not tried: a diagonal preconditioner from the contact stiffness
   (in these variables every grain's and the box strain's curvature is ~2 k already, so it
   would be nearly ``γ I``).
 """
@@ -1119,8 +1128,8 @@ def lbfgs_compact_barostat(z, L0, radii, k, alpha, pressure, force_tol, pressure
     """:func:`lbfgs_barostat` with the direction of :func:`compact_direction` (the same
     enthalpy, variables, line search, pair-list rule and verdict; mathematically the same
     iterates, rounded differently): the ring ``S, Y`` may be float32 (half the bytes the
-    history passes stream; the Gram matrices ``SY, YY`` ((M, M)), ``av, bv`` ((M,)) and every
-    sum are float64).  ``S.shape[0] = M >= memory + 1``; ``state = [head, cnt, gamma]``.
+    history passes stream, but more evaluations at large N: the library's is float64; the Gram
+    matrices ``SY, YY`` ((M, M)), ``av, bv`` ((M,)) and every sum are float64).  ``S.shape[0] = M >= memory + 1``; ``state = [head, cnt, gamma]``.
     Returns what :func:`lbfgs_barostat` returns.
     """
     n = radii.shape[0]

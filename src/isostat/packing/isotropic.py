@@ -12,8 +12,8 @@ piles of :mod:`isostat.packing.gravity` can be compared with it:
   ``max_i |F_i| <= force_tol · p d`` and ``|P - p| <= pressure_tol · p``.  The final stage (at
   ``p``) may instead be compiled L-BFGS on the same enthalpy (``minimiser="lbfgs"``; FIRE takes
   over only if it stops short); FIRE stays the default, since a win of L-BFGS on the totals
-  is not established at every size (N = 1000 and 4096 seeds 1-3: 0.75 and 0.80 of FIRE's CPU
-  seconds, one seed of three a loss at 4096; N = 16384 unpaired).  Why the ladder, what
+  is not established at every size (N = 1000 and 4096 seeds 1-3: 0.78 and 0.65 of FIRE's CPU
+  seconds, every seed a win; N = 16384 not paired on two seeds).  Why the ladder, what
   L-BFGS gains and loses, and what did not win (FIRE 2.0's other rules, a Newton polish, cell
   lists, other masses, a preconditioner): the kernel module.
 * :func:`relax_isotropic` — the same packing re-relaxed at another pressure (decompression
@@ -103,7 +103,7 @@ CONTACT_LAWS = ("harmonic", "hertz")
 MIXTURES = ("bidisperse", "polydisperse")
 #: Minimisers of the final stage (the relaxation at the target pressure): ``"fire"`` (the
 #: default, FIRE alone) or ``"lbfgs"`` (compiled L-BFGS, then FIRE only if it has not
-#: converged: fewer force evaluations, each ~1.3-1.7 times a FIRE step's cost; see
+#: converged: fewer force evaluations, each ~1.1-1.6 times a FIRE step's cost; see
 #: :mod:`isostat.packing._isotropic_kernels`).  The ladder's earlier stages are FIRE either way.
 MINIMISERS = ("lbfgs", "fire")
 #: Contact-law exponent ``α`` of the energy ``k δ^α / α``.
@@ -383,7 +383,7 @@ def generate_isotropic_packing(n_grains: int, pressure: float, *,
         reaches it.
     minimiser : {"fire", "lbfgs"}
         The final stage's minimiser: FIRE (default) or compiled L-BFGS on the enthalpy (FIRE
-        takes over only if it stops short; fewer force evaluations, ~1.3-1.7 times the cost
+        takes over only if it stops short; fewer force evaluations, ~1.1-1.6 times the cost
         of a FIRE step each).  The ladder's earlier stages are FIRE either way; the tolerances and the
         check of them are the same.
     progress : bool
