@@ -265,6 +265,20 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   the pair carries.  The float64 compact kernel costs 0.80-0.89 of the two-loop per evaluation,
   and its counts are the two-loop's within the chaos on these seeds (65,692 against 61,441).  Evaluations per iteration are 1.01-1.02 in every run here, so
   accepting the unit step without the Wolfe test could save at most ~2 %.
+  **With the float64 history at N = 16384** (the library's path; ``bench_isotropic_split.py
+  --grains 16384 --seed S --minimiser lbfgs``, the CLI's ``main`` in one process, CPU
+  seconds): seed 1 (load 2.0) converged in 112.2 CPU s and 112.8 s wall, the ladder 19.0 s
+  (19,439 FIRE steps), the final stage 92.0 s (75,430 evaluations, 74.4 ns per grain; the
+  two-loop 104,102 from the same state), the rest 1.2 s: under the 120 s target on this seed.
+  Seed 2 (load 1.6): converged in 448.2 CPU s (452.1 s wall), the final stage 328,774
+  evaluations (80.0 ns per grain; the two-loop ~194,000, float32 414,418) in 430.9 s: the
+  target is missed on seed 2 by 3.7 times, and the final stage's count, not the iteration,
+  is what decides at this size (75,430 against 328,774 on two seeds of one protocol).
+  Whole commands at N = 1000 and 4096 (``benchmarks/bench_isotropic.py --sizes 1000,4096
+  --seeds 1,2,3 --repeats 1 --minimisers lbfgs,fire --peer none``, load 2.5-2.9): N = 1000
+  10.52 against FIRE's 13.51 CPU s (0.78; every seed a win), N = 4096 35.95 against 55.44
+  (0.65; every seed a win), every run converged.  FIRE stays the default until the same
+  holds at N = 16384 on two seeds paired with FIRE (FIRE's seed 2 there was never run).
   Not tried: a diagonal preconditioner from the contact stiffness
   (in these variables every grain's and the box strain's curvature is ~2 k already, so it
   would be nearly ``γ I``).
