@@ -263,8 +263,9 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   softest directions of a marginal packing have ``s · y`` far below ``|s| |y|``, where float32's
   ``6e-8`` relative rounding of the stored pair is no longer small against the curvature
   the pair carries.  The float64 compact kernel costs 0.80-0.89 of the two-loop per evaluation,
-  and its counts are the two-loop's within the chaos on these seeds (65,692 against 61,441).  Evaluations per iteration are 1.01-1.02 in every run here, so
-  accepting the unit step without the Wolfe test could save at most ~2 %.
+  and its counts are the two-loop's within the chaos on these seeds (65,692 against
+  61,441).  Evaluations per iteration are 1.01-1.02 in every run here, so accepting the unit
+  step without the Wolfe test could save at most ~2 %.
   **With the float64 history at N = 16384** (the library's path; ``bench_isotropic_split.py
   --grains 16384 --seed S --minimiser lbfgs``, the CLI's ``main`` in one process, CPU
   seconds): seed 1 (load 2.0) converged in 112.2 CPU s and 112.8 s wall, the ladder 19.0 s
@@ -277,8 +278,11 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   Whole commands at N = 1000 and 4096 (``benchmarks/bench_isotropic.py --sizes 1000,4096
   --seeds 1,2,3 --repeats 1 --minimisers lbfgs,fire --peer none``, load 2.5-2.9): N = 1000
   10.52 against FIRE's 13.51 CPU s (0.78; every seed a win), N = 4096 35.95 against 55.44
-  (0.65; every seed a win), every run converged.  FIRE stays the default until the same
-  holds at N = 16384 on two seeds paired with FIRE (FIRE's seed 2 there was never run).
+  (0.65; every seed a win), every run converged.  FIRE at N = 16384 seed 2
+  (``bench_isotropic_split.py --grains 16384 --seed 2 --minimiser fire``, load ~1.0) had not
+  converged after 884 CPU s when stopped (L-BFGS: 448.2 s); seed 1's FIRE run took 349 s quiet
+  (L-BFGS: 112.2 s).  FIRE stays the default here: the quiet walls at N = 1000 and 4096 were
+  not measured (at load 2.5 L-BFGS took 3.3 / 3.0 / 4.3 s at N = 1000, FIRE 4.0 / 3.9 / 5.7 s).
   Not tried: a diagonal preconditioner from the contact stiffness
   (in these variables every grain's and the box strain's curvature is ~2 k already, so it
   would be nearly ``γ I``).
