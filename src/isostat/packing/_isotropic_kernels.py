@@ -212,6 +212,80 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   times the evaluations the NumPy memory-20 run took from the same state (56,331), so memory
   may want to grow with N.  Seed 2 (the same command, load ~8): converged, 210,433
   evaluations (208,346 steps), 283.7 CPU s; FIRE was not run on it (no paired figure).
+* **The compact form** (fifth attempt; :func:`lbfgs_compact_barostat`, what
+  ``minimiser="lbfgs"`` runs now; :func:`lbfgs_barostat` stays as its two-loop reference).
+  Where the seconds of the command went first (``benchmarks/bench_isotropic_split.py
+  --grains 16384 --seed 1 --minimiser lbfgs``, the two-loop kernel, load 7, CPU seconds):
+  the ladder's FIRE stages 21.5 s (10.1 %; 19,439 steps, 67.6 ns per grain and step), the
+  final L-BFGS stage 183.5 s (85.8 %; 104,102 evaluations, 107.6 ns per grain and
+  evaluation), the rest (start-up, contacts, rigidity, moduli, JSON) 8.8 s (4.1 %): 213.8 s
+  in all (167.5 s at load 8.4 before: at this size the CPU seconds themselves move with the
+  load, the L3 cache being shared).  The final stage is the target, and in it the iteration.
+  The compact representation of Byrd, Nocedal & Schnabel (1994) gives the direction from
+  ``S^T g`` and ``Y^T g`` and small Gram matrices; those dots are taken with the *new*
+  gradient in the pass that stores the new pair and makes the move (:func:`history_dots`),
+  and the Gram matrices' new column follows from them (``s_i · y = s_i · g_{k+1} - s_i ·
+  g_k``), so an iteration makes two blocked passes over the history (that one and
+  :func:`compact_direction`'s) against the two-loop's ``2 m + 1``, and no pass over the
+  trial direction's dots.  Two things about numba made the difference: a strict-order sum
+  does not vectorise (``history_dots`` alone is compiled with ``fastmath={"reassoc"}``: 0.21-
+  0.28 against 0.63-0.84 ns per element and row), and neither does a loop over
+  ``range(k0, k1)`` with ``k0 != 0`` (numba's negative-index wraparound stays in it: an axpy
+  of two rows took 1.51 against 0.43 ns per element), so the blocked passes work on views
+  from 0.  Unit costs (load ~7, ns per grain; direction + dots against the two-loop):
+  N = 4096, m = 8: 9.3 + 12.6 against 31.8 (float32 history), m = 20: 21.0 + 16.8 against
+  96.0; N = 16384, m = 8: 10.4 + 9.4 against 29.8, m = 20: 24.3 + 21.2 against 119.2
+  (float64 history 58.5 + 58.5 there: the float32 history halves the bytes streamed, which
+  counts once the history leaves L2; but see below).  A whole iteration with its evaluation
+  (``benchmarks/bench_isotropic_lbfgs.py --sizes 4096 --seeds 1 --memories 8,20 --cost
+  3000``, load 5.9, ns per grain and evaluation): m = 8 two-loop 81.9, compact float64 66.7,
+  float32 64.2; m = 20 128.6 / 96.5 / 102.8.  What is left is the evaluation (~40) and the
+  trial point's pass.  The iterates are those of the two-loop up to rounding (12 of 12
+  evaluations to ~1e-14 with a float64 history, 1e-11 with float32, N = 64), so the step
+  counts are chaotic in the same way.  Memory, final stage only from the same states
+  (``bench_isotropic_lbfgs.py --converge --kernels compact32``, load 6-9): N = 1024 seeds 1-3
+  m = 8 26,121 / 14,053 / 14,714 evaluations (54,888, 2.7 CPU s), m = 20 25,322 / 45,756 /
+  11,846 (82,924, 5.4 s); N = 4096 seeds 1, 2 m = 8 60,203 / 32,466 (92,669, 24.9 s), m = 16
+  39,998 / 24,039 (64,037, 21.8 s), m = 20 29,855 / 28,458 (58,313, 19.4 s); N = 16384 seed
+  1 m = 20 175,597 (290.1 s, load 6.7) against the two-loop m = 8's 104,102 from the same
+  state (and the NumPy m = 20's 56,331).  No memory wins at every size on these seeds, and a
+  memory growing with N is not established (at 16384 one seed went the other way), so
+  ``LBFGS_MEMORY`` stays 8.  **The float32 history lost on the counts** (so the library's is
+  float64): the whole command at N = 16384 (``bench_isotropic_split.py --grains 16384 --seed S
+  --minimiser lbfgs``, float32, CPU seconds) converged on seed 1 in 212.2 s (load 5.2; the
+  two-loop run above: 213.8 s at load 7), the final stage 155,961 evaluations at 73.6 ns per
+  grain (the two-loop: 104,102 at 107.6), and on seed 2 in 500.3 s (load 2.9), 414,418
+  evaluations at 70.8 ns (the two-loop: ~194,000 in its 283.7 s); at N = 4096 m = 8, final
+  stage from the same states (``bench_isotropic_lbfgs.py --sizes 4096 --seeds 1,2 --memories 8
+  --kernels compact64,twoloop --converge``, load 2.8): float64 34,722 / 30,970 evaluations in
+  8.4 / 6.8 CPU s (59.1 / 53.9 ns per grain), the two-loop 36,404 / 25,037 in 9.9 / 6.9 s
+  (66.1 / 67.5 ns), float32 (above, load 6-7) 60,203 / 32,466.  Our reading: the
+  softest directions of a marginal packing have ``s · y`` far below ``|s| |y|``, where float32's
+  ``6e-8`` relative rounding of the stored pair is no longer small against the curvature
+  the pair carries.  The float64 compact kernel costs 0.80-0.89 of the two-loop per evaluation,
+  and its counts are the two-loop's within the chaos on these seeds (65,692 against
+  61,441).  Evaluations per iteration are 1.01-1.02 in every run here, so accepting the unit
+  step without the Wolfe test could save at most ~2 %.
+  **With the float64 history at N = 16384** (the library's path; ``bench_isotropic_split.py
+  --grains 16384 --seed S --minimiser lbfgs``, the CLI's ``main`` in one process, CPU
+  seconds): seed 1 (load 2.0) converged in 112.2 CPU s and 112.8 s wall, the ladder 19.0 s
+  (19,439 FIRE steps), the final stage 92.0 s (75,430 evaluations, 74.4 ns per grain; the
+  two-loop 104,102 from the same state), the rest 1.2 s: under the 120 s target on this seed.
+  Seed 2 (load 1.6): converged in 448.2 CPU s (452.1 s wall), the final stage 328,774
+  evaluations (80.0 ns per grain; the two-loop ~194,000, float32 414,418) in 430.9 s: the
+  target is missed on seed 2 by 3.7 times, and the final stage's count, not the iteration,
+  is what decides at this size (75,430 against 328,774 on two seeds of one protocol).
+  Whole commands at N = 1000 and 4096 (``benchmarks/bench_isotropic.py --sizes 1000,4096
+  --seeds 1,2,3 --repeats 1 --minimisers lbfgs,fire --peer none``, load 2.5-2.9): N = 1000
+  10.52 against FIRE's 13.51 CPU s (0.78; every seed a win), N = 4096 35.95 against 55.44
+  (0.65; every seed a win), every run converged.  FIRE at N = 16384 seed 2
+  (``bench_isotropic_split.py --grains 16384 --seed 2 --minimiser fire``, load ~1.0) had not
+  converged after 884 CPU s when stopped (L-BFGS: 448.2 s); seed 1's FIRE run took 349 s quiet
+  (L-BFGS: 112.2 s).  FIRE stays the default here: the quiet walls at N = 1000 and 4096 were
+  not measured (at load 2.5 L-BFGS took 3.3 / 3.0 / 4.3 s at N = 1000, FIRE 4.0 / 3.9 / 5.7 s).
+  Not tried: a diagonal preconditioner from the contact stiffness
+  (in these variables every grain's and the box strain's curvature is ~2 k already, so it
+  would be nearly ``γ I``).
 """
 
 from __future__ import annotations
@@ -936,6 +1010,266 @@ def lbfgs_barostat(z, L0, radii, k, alpha, pressure, force_tol, pressure_tol, ma
             z[i] = zt[i]
         if sy > 1e-12 * np.sqrt(ss * yy):
             rho[head] = 1.0 / sy
+            head = (head + 1) % m
+            cnt = min(cnt + 1, memory)
+            gamma = sy / yy
+        g, gt = gt, g
+        H = Ht
+        conv = ct
+    state[0] = head
+    state[1] = cnt
+    state[2] = gamma
+    return evals, iters, fmax, pint, H, n_rebuilds, n_resets, conv
+
+
+# ------------------------------------------------------------ L-BFGS, compact form
+
+#: Elements per block of the compact form's passes (a block of ``d`` or ``g`` stays in L1
+#: while every held history row streams past it).
+_BLOCK = 512
+
+
+@njit(cache=True, fastmath={"reassoc"})
+def history_dots(S, Y, head, cnt, gt, g, zt, z, write, at, bt):
+    """``at[r] = S[r] · gt`` and ``bt[r] = Y[r] · gt`` over the ``cnt`` held rows of the ring
+    (rows ``head - cnt .. head - 1`` modulo ``S.shape[0]``), in blocks of ``_BLOCK``.  With
+    ``write`` the free row ``head`` first gets the new pair ``s = zt - z``, ``y = gt - g`` (in
+    the ring's dtype, float32 or float64) and ``z`` becomes ``zt`` (the move); returns
+    ``(s · y, s · s, y · y, s · gt, y · gt)`` of the pair as stored (zeros without ``write``).
+
+    The one kernel here compiled with ``fastmath={"reassoc"}``: a strict-order sum does not
+    vectorise, and these dots were ~3 times slower so (0.63-0.84 against 0.21-0.28 ns per
+    element and row, N = 4096 and 16384, m = 8, load ~7).  The order of its sums is the
+    vector unit's, fixed for a compiled kernel; nothing else in the kernel is reassociated.
+    """
+    M = S.shape[0]
+    nv = gt.shape[0]
+    for c in range(cnt):
+        r = (head - cnt + c) % M
+        at[r] = 0.0
+        bt[r] = 0.0
+    sy = ss = yy = sg = yg = 0.0
+    for k0 in range(0, nv, _BLOCK):
+        nb = min(_BLOCK, nv - k0)
+        # views from 0: a loop index numba knows to be >= 0 is what lets the loop vectorise
+        gb = gt[k0:k0 + nb]
+        if write:
+            Sh = S[head, k0:k0 + nb]
+            Yh = Y[head, k0:k0 + nb]
+            zb = zt[k0:k0 + nb]
+            z0 = z[k0:k0 + nb]
+            g0 = g[k0:k0 + nb]
+            for k in range(nb):
+                Sh[k] = zb[k] - z0[k]
+                Yh[k] = gb[k] - g0[k]
+                # the move itself, in the same pass
+                z0[k] = zb[k]
+            for k in range(nb):
+                sv = np.float64(Sh[k])
+                yv = np.float64(Yh[k])
+                sy += sv * yv
+                ss += sv * sv
+                yy += yv * yv
+                sg += sv * gb[k]
+                yg += yv * gb[k]
+        for c in range(cnt):
+            r = (head - cnt + c) % M
+            Sr = S[r, k0:k0 + nb]
+            Yr = Y[r, k0:k0 + nb]
+            a = 0.0
+            b = 0.0
+            for k in range(nb):
+                a += Sr[k] * gb[k]
+                b += Yr[k] * gb[k]
+            at[r] += a
+            bt[r] += b
+    return sy, ss, yy, sg, yg
+
+
+@njit(cache=True, fastmath=False)
+def compact_direction(g, S, Y, head, cnt, gamma, SY, YY, av, bv, d):
+    """``d = -H g`` for the L-BFGS inverse Hessian ``H`` of the ``cnt`` held pairs (initial
+    ``gamma I``) in the compact form of Byrd, Nocedal & Schnabel (1994, Theorem 2.2):
+    ``H = γ I + [S γY] M [S γY]^T`` with ``M`` from ``R`` (the upper triangle of ``S^T Y``),
+    its diagonal ``D`` and ``Y^T Y``.  ``av = S^T g``, ``bv = Y^T g`` (by ring row) and the
+    Gram matrices ``SY[i, j] = s_i · y_j`` (``i`` older or the same), ``YY`` are kept by the
+    caller, so ``d`` costs one pass over the history (``d = -γ g - S p + γ Y u``, ``u = R^{-1}
+    S^T g``, ``p = R^{-T}((D + γ Y^T Y) u - γ Y^T g)``) and no pass computes a dot of it
+    with the history: two passes in all per iteration (this one and :func:`history_dots`)
+    against the two-loop's ``2 m + 1``.  Returns ``(g · d, max |d|)``.
+    """
+    M = S.shape[0]
+    nv = g.shape[0]
+    rows = np.empty(cnt, dtype=np.int64)
+    for t in range(cnt):
+        rows[t] = (head - cnt + t) % M
+    u = np.empty(cnt)
+    for t in range(cnt - 1, -1, -1):
+        acc = av[rows[t]]
+        for j in range(t + 1, cnt):
+            acc -= SY[rows[t], rows[j]] * u[j]
+        u[t] = acc / SY[rows[t], rows[t]]
+    p = np.empty(cnt)
+    for t in range(cnt):
+        acc = SY[rows[t], rows[t]] * u[t] - gamma * bv[rows[t]]
+        for j in range(cnt):
+            acc += gamma * YY[rows[t], rows[j]] * u[j]
+        for j in range(t):
+            acc -= SY[rows[j], rows[t]] * p[j]
+        p[t] = acc / SY[rows[t], rows[t]]
+    slope = 0.0
+    big = 0.0
+    for k0 in range(0, nv, _BLOCK):
+        nb = min(_BLOCK, nv - k0)
+        # views from 0, as in history_dots: these loops vectorise (no sum in them)
+        db = d[k0:k0 + nb]
+        gb = g[k0:k0 + nb]
+        for k in range(nb):
+            db[k] = -gamma * gb[k]
+        for t in range(cnt):
+            cs = -p[t]
+            cy = gamma * u[t]
+            Sr = S[rows[t], k0:k0 + nb]
+            Yr = Y[rows[t], k0:k0 + nb]
+            for k in range(nb):
+                db[k] += cs * Sr[k] + cy * Yr[k]
+        for k in range(nb):
+            slope += gb[k] * db[k]
+            big = max(big, abs(db[k]))
+    return slope, big
+
+
+@njit(cache=True, fastmath=False)
+def lbfgs_compact_barostat(z, L0, radii, k, alpha, pressure, force_tol, pressure_tol,
+                           max_evals, skin, max_step, c1, c2, memory, S, Y, SY, YY, av, bv,
+                           state):
+    """:func:`lbfgs_barostat` with the direction of :func:`compact_direction` (the same
+    enthalpy, variables, line search, pair-list rule and verdict; mathematically the same
+    iterates, rounded differently): the ring ``S, Y`` may be float32 (half the bytes the
+    history passes stream, but more evaluations at large N: the library's is float64; the Gram
+    matrices ``SY, YY`` ((M, M)), ``av, bv`` ((M,)) and every sum are float64).  ``S.shape[0] = M >= memory + 1``; ``state = [head, cnt, gamma]``.
+    Returns what :func:`lbfgs_barostat` returns.
+    """
+    n = radii.shape[0]
+    nv = 2 * n + 1
+    m = S.shape[0]
+    if m < memory + 1:
+        raise ValueError("the ring needs memory + 1 rows")
+    head = int(state[0])
+    cnt = int(state[1])
+    gamma = state[2]
+    inv = 1.0 / L0
+    rmax = 0.0
+    for i in range(n):
+        rmax = max(rmax, radii[i])
+    floor = ENERGY_ROUNDING_ULPS * 2.220446049250313e-16
+    s = np.empty((n, 2))
+    F = np.empty((n, 2))
+    g = np.empty(nv)
+    gt = np.empty(nv)
+    d = np.zeros(nv)
+    zt = np.empty(nv)
+    at = np.zeros(m)
+    bt = np.zeros(m)
+    z_ref = z.copy()
+    pi, pj, npairs, L_ref = _rebuild_from(z, L0, radii, skin, s)
+    n_rebuilds = 1
+    H, _, fmax, virial = enthalpy_gradient(z, L0, radii, k, alpha, pressure, pi, pj, npairs,
+                                           F, g, d)
+    evals = 1
+    # the held rows' dots with this gradient (the pair list, hence the rounding, is new)
+    history_dots(S, Y, head, cnt, g, g, z, z, False, av, bv)
+    L = L0 * np.exp(z[2 * n] * inv)
+    pint = virial / (2.0 * L * L)
+    conv = fmax <= force_tol and abs(pint - pressure) <= pressure_tol
+    iters = 0
+    n_resets = 0
+    Ht = H
+    while not conv and evals < max_evals:
+        iters += 1
+        dphi0, big = compact_direction(g, S, Y, head, cnt, gamma, SY, YY, av, bv, d)
+        if not dphi0 < 0.0:
+            # not a descent direction: forget the memory
+            cnt = 0
+            n_resets += 1
+            dphi0, big = compact_direction(g, S, Y, head, 0, gamma, SY, YY, av, bv, d)
+        a = min(1.0, max_step / big)
+        lo = 0.0
+        dlo = dphi0
+        hi = -1.0
+        dhi = 0.0
+        accepted = False
+        ct = False
+        for _ in range(20):
+            drift2 = 0.0
+            for i in range(n):
+                x0 = z[2 * i] + a * d[2 * i]
+                x1 = z[2 * i + 1] + a * d[2 * i + 1]
+                zt[2 * i] = x0
+                zt[2 * i + 1] = x1
+                e0 = (x0 - z_ref[2 * i]) * inv
+                e1 = (x1 - z_ref[2 * i + 1]) * inv
+                drift2 = max(drift2, e0 * e0 + e1 * e1)
+            zt[2 * n] = z[2 * n] + a * d[2 * n]
+            Lt = L0 * np.exp(zt[2 * n] * inv)
+            shrink = 2.0 * rmax * max(0.0, L_ref / Lt - 1.0)
+            if 2.0 * np.sqrt(drift2) * Lt + shrink > skin * min(1.0, Lt / L_ref):
+                pi, pj, npairs, L_ref = _rebuild_from(zt, L0, radii, skin, s)
+                z_ref[:] = zt
+                n_rebuilds += 1
+            Ht, dphi, fmax, virial = enthalpy_gradient(zt, L0, radii, k, alpha, pressure, pi,
+                                                       pj, npairs, F, gt, d)
+            evals += 1
+            pint = virial / (2.0 * Lt * Lt)
+            ct = fmax <= force_tol and abs(pint - pressure) <= pressure_tol
+            armijo = Ht <= H + c1 * a * dphi0
+            rounding = (abs(Ht - H) <= floor * abs(H)
+                        and c2 * dphi0 <= dphi <= (2 * 0.1 - 1.0) * dphi0)
+            if ct or (armijo and c2 * dphi0 <= dphi <= -c2 * dphi0) or rounding:
+                accepted = True
+                break
+            if armijo and dphi < c2 * dphi0:
+                lo = a
+                dlo = dphi
+                if hi < 0.0:
+                    a_new = min(4.0 * a, max_step / big)
+                    if a_new <= a:
+                        accepted = True
+                        break
+                    a = a_new
+                    continue
+            else:
+                hi = a
+                dhi = dphi
+            if dhi > dlo:
+                t = lo - dlo * (hi - lo) / (dhi - dlo)
+            else:
+                t = 0.5 * (lo + hi)
+            a = min(max(t, lo + 0.1 * (hi - lo)), hi - 0.1 * (hi - lo))
+        if not accepted:
+            cnt = 0
+            n_resets += 1
+            if Ht > H:
+                continue
+        # the new pair (the step evaluated last) into the free row and the move, the held
+        # rows' dots with the new gradient in the same pass; the Gram matrices' new column
+        # from them
+        sy, ss, yy, sg, yg = history_dots(S, Y, head, cnt, gt, g, zt, z, True, at, bt)
+        keep = sy > 1e-12 * np.sqrt(ss * yy)
+        for c in range(cnt):
+            r = (head - cnt + c) % m
+            if keep:
+                # s_r · y = s_r · gt - s_r · g, and y_r · y likewise
+                SY[r, head] = at[r] - av[r]
+                YY[r, head] = bt[r] - bv[r]
+                YY[head, r] = YY[r, head]
+            av[r] = at[r]
+            bv[r] = bt[r]
+        if keep:
+            SY[head, head] = sy
+            YY[head, head] = yy
+            av[head] = sg
+            bv[head] = yg
             head = (head + 1) % m
             cnt = min(cnt + 1, memory)
             gamma = sy / yy

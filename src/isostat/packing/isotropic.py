@@ -11,9 +11,11 @@ piles of :mod:`isostat.packing.gravity` can be compared with it:
   ``LADDER_START_PRESSURE``, then pressures lower by ``LADDER_FACTOR``, then ``p``) to
   ``max_i |F_i| <= force_tol · p d`` and ``|P - p| <= pressure_tol · p``.  The final stage (at
   ``p``) may instead be compiled L-BFGS on the same enthalpy (``minimiser="lbfgs"``; FIRE takes
-  over only if it stops short); FIRE stays the default, since L-BFGS did not win on the totals
-  at N = 4096.  Why the ladder, what L-BFGS gains and loses, and what did not win (FIRE 2.0's
-  other rules, a Newton polish, cell lists, other masses, a preconditioner): the kernel module.
+  over only if it stops short); FIRE stays the default, since a win of L-BFGS on the totals
+  is not established at every size (N = 1000 and 4096 seeds 1-3: 0.78 and 0.65 of FIRE's CPU
+  seconds, every seed a win; N = 16384 not paired on two seeds).  Why the ladder, what
+  L-BFGS gains and loses, and what did not win (FIRE 2.0's other rules, a Newton polish, cell
+  lists, other masses, a preconditioner): the kernel module.
 * :func:`relax_isotropic` — the same packing re-relaxed at another pressure (decompression
   continuation, as in O'Hern et al.).
 * :func:`find_isotropic_contacts`, :func:`count_isotropic_contacts` — the contact network,
@@ -101,7 +103,7 @@ CONTACT_LAWS = ("harmonic", "hertz")
 MIXTURES = ("bidisperse", "polydisperse")
 #: Minimisers of the final stage (the relaxation at the target pressure): ``"fire"`` (the
 #: default, FIRE alone) or ``"lbfgs"`` (compiled L-BFGS, then FIRE only if it has not
-#: converged: fewer force evaluations, but not fewer seconds on the totals at N = 4096; see
+#: converged: fewer force evaluations, each ~1.1-1.6 times a FIRE step's cost; see
 #: :mod:`isostat.packing._isotropic_kernels`).  The ladder's earlier stages are FIRE either way.
 MINIMISERS = ("lbfgs", "fire")
 #: Contact-law exponent ``α`` of the energy ``k δ^α / α``.
@@ -150,10 +152,11 @@ RATTLER_SHIFT = 10.0
 #: FIRE 2.0's inertia correction (half a step back on negative power): 1.6 times fewer steps
 #: on the default path (N = 1000, p = 1e-5, seeds 1-11: 392,160 against 617,454 FIRE steps).
 FIRE_INERTIA_CORRECTION = True
-#: L-BFGS of the final stage (:func:`isostat.packing._isotropic_kernels.lbfgs_barostat`):
-#: memory (curvature pairs kept), the largest first trial move of a grain or of the box
-#: strain (mean diameters), the Wolfe constants ``(c1, c2)``, and the evaluations per kernel
-#: call (progress between calls).  Why these: the kernel module's docstring.
+#: L-BFGS of the final stage
+#: (:func:`isostat.packing._isotropic_kernels.lbfgs_compact_barostat`: the compact form,
+#: float64 history): memory (curvature pairs kept), the largest first trial move of a grain
+#: or of the box strain (mean diameters), the Wolfe constants ``(c1, c2)``, and the
+#: evaluations per kernel call (progress between calls).  Why these: the kernel module's docstring.
 LBFGS_MEMORY = 8
 LBFGS_MAX_STEP = 0.05
 LBFGS_WOLFE = (1e-4, 0.9)
@@ -380,8 +383,8 @@ def generate_isotropic_packing(n_grains: int, pressure: float, *,
         reaches it.
     minimiser : {"fire", "lbfgs"}
         The final stage's minimiser: FIRE (default) or compiled L-BFGS on the enthalpy (FIRE
-        takes over only if it stops short; fewer force evaluations, ~1.6-1.8 times the cost
-        of each).  The ladder's earlier stages are FIRE either way; the tolerances and the
+        takes over only if it stops short; fewer force evaluations, ~1.1-1.6 times the cost
+        of a FIRE step each).  The ladder's earlier stages are FIRE either way; the tolerances and the
         check of them are the same.
     progress : bool
         A progress line on stderr (stage, FIRE steps, residual).
@@ -548,17 +551,21 @@ def _lbfgs_stage(s, box, radii, alpha, p, tol_f, tol_p, budget, bar):
     z = np.empty(2 * n + 1)
     z[:2 * n] = (L0 * s).ravel()
     z[2 * n] = 0.0
-    S = np.zeros((LBFGS_MEMORY + 1, 2 * n + 1))
+    rows = LBFGS_MEMORY + 1
+    # the compact form's history in float64: a float32 one streams half the bytes but took
+    # 1.5-2.1 times the evaluations at N = 16384 (the kernel module's docstring)
+    S = np.zeros((rows, 2 * n + 1))
     Y = np.zeros_like(S)
-    rho = np.zeros(LBFGS_MEMORY + 1)
+    SY, YY = np.zeros((rows, rows)), np.zeros((rows, rows))
+    av, bv = np.zeros(rows), np.zeros(rows)
     state = np.array([0.0, 0.0, 0.1])
     iterations = evaluations = 0
     c1, c2 = LBFGS_WOLFE
     while evaluations < budget:
-        evs, its, fmax, pint, _, _, _, conv = _kern.lbfgs_barostat(
+        evs, its, fmax, pint, _, _, _, conv = _kern.lbfgs_compact_barostat(
             z, L0, radii, 1.0, alpha, p, tol_f, tol_p,
             min(LBFGS_CHUNK_EVALUATIONS, budget - evaluations), SKIN, LBFGS_MAX_STEP, c1, c2,
-            LBFGS_MEMORY, S, Y, rho, state)
+            LBFGS_MEMORY, S, Y, SY, YY, av, bv, state)
         iterations += its
         evaluations += evs
         bar.note = (f"p = {p:.3g}: {iterations} L-BFGS iterations, max|F| = {fmax / p:.2g} p d, "
