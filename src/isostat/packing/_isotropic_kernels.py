@@ -855,6 +855,85 @@ def _rebuild_from(z, L0, radii, skin, s):
 
 
 @njit(cache=True, fastmath=False)
+def _line_search(z, d, zt, z_ref, gt, s, F, dphi0, big, H, L0, inv, rmax, radii, k, alpha,
+                 pressure, force_tol, pressure_tol, skin, max_step, c1, c2, floor, pi, pj,
+                 npairs, L_ref):
+    """The line search of both L-BFGS kernels along ``d`` from ``z`` (enthalpy ``H``, slope
+    ``dphi0 < 0``, ``big = max|d|``), as :func:`lbfgs_barostat` describes it: trial points in
+    ``zt`` with their gradient in ``gt``, the pair list rebuilt (``z_ref`` updated in place)
+    by the drift rule.  Returns ``(accepted, converged, step evaluated last, its enthalpy,
+    max force, internal pressure, evaluations, rebuilds, pi, pj, npairs, L_ref)``.
+    """
+    n = radii.shape[0]
+    n_evals = 0
+    n_rebuilt = 0
+    Ht = H
+    fmax = 0.0
+    pint = 0.0
+
+    a = min(1.0, max_step / big)
+    lo = 0.0
+    dlo = dphi0
+    hi = -1.0
+    dhi = 0.0
+    accepted = False
+    ct = False
+    a_trial = a
+    for _ in range(20):
+        # the trial point, and how far it is from the pair list's reference
+        drift2 = 0.0
+        for i in range(n):
+            x0 = z[2 * i] + a * d[2 * i]
+            x1 = z[2 * i + 1] + a * d[2 * i + 1]
+            zt[2 * i] = x0
+            zt[2 * i + 1] = x1
+            e0 = (x0 - z_ref[2 * i]) * inv
+            e1 = (x1 - z_ref[2 * i + 1]) * inv
+            drift2 = max(drift2, e0 * e0 + e1 * e1)
+        zt[2 * n] = z[2 * n] + a * d[2 * n]
+        Lt = L0 * np.exp(zt[2 * n] * inv)
+        shrink = 2.0 * rmax * max(0.0, L_ref / Lt - 1.0)
+        if 2.0 * np.sqrt(drift2) * Lt + shrink > skin * min(1.0, Lt / L_ref):
+            pi, pj, npairs, L_ref = _rebuild_from(zt, L0, radii, skin, s)
+            z_ref[:] = zt
+            n_rebuilt += 1
+        Ht, dphi, fmax, virial = enthalpy_gradient(zt, L0, radii, k, alpha, pressure, pi,
+                                                   pj, npairs, F, gt, d)
+        n_evals += 1
+        a_trial = a
+        pint = virial / (2.0 * Lt * Lt)
+        ct = fmax <= force_tol and abs(pint - pressure) <= pressure_tol
+        armijo = Ht <= H + c1 * a * dphi0
+        rounding = (abs(Ht - H) <= floor * abs(H)
+                    and c2 * dphi0 <= dphi <= (2 * 0.1 - 1.0) * dphi0)
+        if ct or (armijo and c2 * dphi0 <= dphi <= -c2 * dphi0) or rounding:
+            accepted = True
+            break
+        if armijo and dphi < c2 * dphi0:
+            # too short: extend (up to the cap) until bracketed
+            lo = a
+            dlo = dphi
+            if hi < 0.0:
+                a_new = min(4.0 * a, max_step / big)
+                if a_new <= a:
+                    accepted = True
+                    break
+                a = a_new
+                continue
+        else:
+            hi = a
+            dhi = dphi
+        if dhi > dlo:
+            t = lo - dlo * (hi - lo) / (dhi - dlo)
+        else:
+            t = 0.5 * (lo + hi)
+        a = min(max(t, lo + 0.1 * (hi - lo)), hi - 0.1 * (hi - lo))
+    return (accepted, ct, a_trial, Ht, fmax, pint, n_evals, n_rebuilt, pi, pj, npairs,
+            L_ref)
+
+
+
+@njit(cache=True, fastmath=False)
 def lbfgs_barostat(z, L0, radii, k, alpha, pressure, force_tol, pressure_tol, max_evals,
                    skin, max_step, c1, c2, memory, S, Y, rho, state):
     """L-BFGS on the enthalpy ``H = U + p L^2`` over the grains and the box strain, resumable.
@@ -930,63 +1009,12 @@ def lbfgs_barostat(z, L0, radii, k, alpha, pressure, force_tol, pressure_tol, ma
                 d[i] = -gamma * g[i]
                 dphi0 += g[i] * d[i]
                 big = max(big, abs(d[i]))
-        a = min(1.0, max_step / big)
-        lo = 0.0
-        dlo = dphi0
-        hi = -1.0
-        dhi = 0.0
-        accepted = False
-        ct = False
-        a_trial = a
-        for _ in range(20):
-            # the trial point, and how far it is from the pair list's reference
-            drift2 = 0.0
-            for i in range(n):
-                x0 = z[2 * i] + a * d[2 * i]
-                x1 = z[2 * i + 1] + a * d[2 * i + 1]
-                zt[2 * i] = x0
-                zt[2 * i + 1] = x1
-                e0 = (x0 - z_ref[2 * i]) * inv
-                e1 = (x1 - z_ref[2 * i + 1]) * inv
-                drift2 = max(drift2, e0 * e0 + e1 * e1)
-            zt[2 * n] = z[2 * n] + a * d[2 * n]
-            Lt = L0 * np.exp(zt[2 * n] * inv)
-            shrink = 2.0 * rmax * max(0.0, L_ref / Lt - 1.0)
-            if 2.0 * np.sqrt(drift2) * Lt + shrink > skin * min(1.0, Lt / L_ref):
-                pi, pj, npairs, L_ref = _rebuild_from(zt, L0, radii, skin, s)
-                z_ref[:] = zt
-                n_rebuilds += 1
-            Ht, dphi, fmax, virial = enthalpy_gradient(zt, L0, radii, k, alpha, pressure, pi,
-                                                       pj, npairs, F, gt, d)
-            evals += 1
-            a_trial = a
-            pint = virial / (2.0 * Lt * Lt)
-            ct = fmax <= force_tol and abs(pint - pressure) <= pressure_tol
-            armijo = Ht <= H + c1 * a * dphi0
-            rounding = (abs(Ht - H) <= floor * abs(H)
-                        and c2 * dphi0 <= dphi <= (2 * 0.1 - 1.0) * dphi0)
-            if ct or (armijo and c2 * dphi0 <= dphi <= -c2 * dphi0) or rounding:
-                accepted = True
-                break
-            if armijo and dphi < c2 * dphi0:
-                # too short: extend (up to the cap) until bracketed
-                lo = a
-                dlo = dphi
-                if hi < 0.0:
-                    a_new = min(4.0 * a, max_step / big)
-                    if a_new <= a:
-                        accepted = True
-                        break
-                    a = a_new
-                    continue
-            else:
-                hi = a
-                dhi = dphi
-            if dhi > dlo:
-                t = lo - dlo * (hi - lo) / (dhi - dlo)
-            else:
-                t = 0.5 * (lo + hi)
-            a = min(max(t, lo + 0.1 * (hi - lo)), hi - 0.1 * (hi - lo))
+        (accepted, ct, a_trial, Ht, fmax, pint, n_ev, n_rb, pi, pj, npairs,
+         L_ref) = _line_search(z, d, zt, z_ref, gt, s, F, dphi0, big, H, L0, inv, rmax, radii,
+                               k, alpha, pressure, force_tol, pressure_tol, skin, max_step,
+                               c1, c2, floor, pi, pj, npairs, L_ref)
+        evals += n_ev
+        n_rebuilds += n_rb
         if not accepted:
             cnt = 0
             n_resets += 1
@@ -1193,59 +1221,12 @@ def lbfgs_compact_barostat(z, L0, radii, k, alpha, pressure, force_tol, pressure
             cnt = 0
             n_resets += 1
             dphi0, big = compact_direction(g, S, Y, head, 0, gamma, SY, YY, av, bv, d)
-        a = min(1.0, max_step / big)
-        lo = 0.0
-        dlo = dphi0
-        hi = -1.0
-        dhi = 0.0
-        accepted = False
-        ct = False
-        for _ in range(20):
-            drift2 = 0.0
-            for i in range(n):
-                x0 = z[2 * i] + a * d[2 * i]
-                x1 = z[2 * i + 1] + a * d[2 * i + 1]
-                zt[2 * i] = x0
-                zt[2 * i + 1] = x1
-                e0 = (x0 - z_ref[2 * i]) * inv
-                e1 = (x1 - z_ref[2 * i + 1]) * inv
-                drift2 = max(drift2, e0 * e0 + e1 * e1)
-            zt[2 * n] = z[2 * n] + a * d[2 * n]
-            Lt = L0 * np.exp(zt[2 * n] * inv)
-            shrink = 2.0 * rmax * max(0.0, L_ref / Lt - 1.0)
-            if 2.0 * np.sqrt(drift2) * Lt + shrink > skin * min(1.0, Lt / L_ref):
-                pi, pj, npairs, L_ref = _rebuild_from(zt, L0, radii, skin, s)
-                z_ref[:] = zt
-                n_rebuilds += 1
-            Ht, dphi, fmax, virial = enthalpy_gradient(zt, L0, radii, k, alpha, pressure, pi,
-                                                       pj, npairs, F, gt, d)
-            evals += 1
-            pint = virial / (2.0 * Lt * Lt)
-            ct = fmax <= force_tol and abs(pint - pressure) <= pressure_tol
-            armijo = Ht <= H + c1 * a * dphi0
-            rounding = (abs(Ht - H) <= floor * abs(H)
-                        and c2 * dphi0 <= dphi <= (2 * 0.1 - 1.0) * dphi0)
-            if ct or (armijo and c2 * dphi0 <= dphi <= -c2 * dphi0) or rounding:
-                accepted = True
-                break
-            if armijo and dphi < c2 * dphi0:
-                lo = a
-                dlo = dphi
-                if hi < 0.0:
-                    a_new = min(4.0 * a, max_step / big)
-                    if a_new <= a:
-                        accepted = True
-                        break
-                    a = a_new
-                    continue
-            else:
-                hi = a
-                dhi = dphi
-            if dhi > dlo:
-                t = lo - dlo * (hi - lo) / (dhi - dlo)
-            else:
-                t = 0.5 * (lo + hi)
-            a = min(max(t, lo + 0.1 * (hi - lo)), hi - 0.1 * (hi - lo))
+        (accepted, ct, a_trial, Ht, fmax, pint, n_ev, n_rb, pi, pj, npairs,
+         L_ref) = _line_search(z, d, zt, z_ref, gt, s, F, dphi0, big, H, L0, inv, rmax, radii,
+                               k, alpha, pressure, force_tol, pressure_tol, skin, max_step,
+                               c1, c2, floor, pi, pj, npairs, L_ref)
+        evals += n_ev
+        n_rebuilds += n_rb
         if not accepted:
             cnt = 0
             n_resets += 1
