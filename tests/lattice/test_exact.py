@@ -294,6 +294,47 @@ def test_cone_first_top_down_pass_gives_the_same_bits(case, monkeypatch):
     assert _stream_differences(ref, bad) != []
 
 
+_SPLIT_CASES = [
+    dict(width=6000, height=3000, seed=1, hist_heights=[2500, 2990], rescale_log2=8),
+    dict(width=5001, height=4000, seed=3, hist_heights=[3500], weight_disorder=0.2),
+    dict(width=6000, height=3000, seed=2, perturbation=BoundaryShift(5999),   # cone wraps
+         hist_heights=[2800]),
+]
+
+
+@pytest.mark.parametrize("case", _SPLIT_CASES)
+def test_bottom_up_pass_on_two_threads_gives_the_same_bits(case, monkeypatch):
+    """The per-value rows of the bottom-up pass split between two threads (blocks of rows,
+    each thread's part of the runs on a window past the cut; the second thread also
+    regenerating the next segment in steps; blocks whose rows would be rescaled redone on
+    one thread): one thread's numbers, every bit, on segments and on full storage, with
+    and without the cone first.  Both the split and the redone blocks are exercised, and
+    the check can fail: windows that do not reach far enough past the cut change the
+    numbers."""
+    from isostat.lattice import exact
+
+    monkeypatch.setattr(exact, "WINDOW_MIN_WIDTH", 8)
+    monkeypatch.setattr(exact, "SPLIT_MIN_RUN", 2048)        # two chunks of the sums
+    monkeypatch.setattr(exact, "SPLIT_BLOCK_ROWS", 16)
+    monkeypatch.setattr(exact, "REGEN_STEP_ROWS", 5)
+    ref = stream_realisation(**case, per_value=True, threads=1)
+    redone = 0
+    for checkpoint_rows, cone_first in ((40, True), (333, None), (None, None)):
+        monkeypatch.setattr(exact, "CONE_FIRST", cone_first)
+        new = stream_realisation(**case, per_value=True, threads=2,
+                                 checkpoint_rows=checkpoint_rows, reaction=False)
+        assert [f for f in _stream_differences(ref, new) if f != "boundary_reaction"] == [], (
+            checkpoint_rows, cone_first)
+        assert new.phase_seconds["split_blocks"] > 20
+        redone += new.phase_seconds.get("split_redone_blocks", 0)
+    if case.get("rescale_log2", 400) < 20:
+        assert redone > 0
+    monkeypatch.setattr(exact, "SPLIT_WINDOW_MARGIN", -12)
+    bad = stream_realisation(**case, per_value=True, threads=2, checkpoint_rows=40,
+                             reaction=False)
+    assert [f for f in _stream_differences(ref, bad) if f != "boundary_reaction"] != []
+
+
 @pytest.mark.parametrize("case", _CONE_CASES[:2])
 def test_without_the_reaction_every_other_output_is_the_same(case, monkeypatch):
     """``reaction=False`` skips the rest of the rows on the cone-first layout (the

@@ -193,16 +193,45 @@ segments regenerated on the cone only): 143 s wall, 63.7 s CPU (top-down 60.8 CP
 of 8 MB, out of the caches: ~6 ns per site) against 243 s, 98.0 s CPU before (the regeneration
 of whole rows gone), same digest; with one core busy 212 s.  Same load.
 
-Not done: the bottom-up pass stays on one thread, and at 10^5 x 10^5 it is the critical
-path (the per-value path at ~8-9 ns per cone site there, its rows out of L2).  Splitting
-it across the width needs the row statistics (sums in chunk order, the row scale) of whole
-rows at every row; a speculative scheme (each thread's chunk sums in the row scale of the
-block's start, redone where a rescale intervened) is the next step.  10^6 x 10^6 with these
-changes, estimated from the per-site rates above (rows of 8 MB, out of the caches: the rates may
-be lower): top-down cone pass 5 x 10^11 sites x 3.5 ns / 2 threads ~ 15 min, then the bottom-up
-pass 5 x 10^11 x ~8 ns ~ 67 min on the first thread while the second regenerates (~29 min) and
-generates the rest of the rows (~29 min): about 1.4 h on two quiet cores (against ~2.4 h
-estimated before), in 8.0 GiB planned (``stream_plan(10**6, 10**6)``: 125 segments of 8000 rows).
+10^6 x 10^6 with these changes, estimated from the per-site rates above (rows of 8 MB, out of
+the caches: the rates may be lower): top-down cone pass 5 x 10^11 sites x 3.5 ns / 2 threads ~
+15 min, then the bottom-up pass 5 x 10^11 x ~8 ns ~ 67 min on the first thread while the second
+regenerates (~29 min) and generates the rest of the rows (~29 min): about 1.4 h on two quiet
+cores (against ~2.4 h estimated before), in 8.0 GiB planned (``stream_plan(10**6, 10**6)``: 125
+segments of 8000 rows).  (Demonstrated: 2 h 06 min on shared cores, 7.97 GiB.)
+
+Two threads on the bottom-up pass (issue 26, 0.2)
+-------------------------------------------------
+With the cone first and no outside pass (``reaction=False``, what the ensembles and the
+command line run), the bottom-up pass was the critical path alone: at 10^5 x 10^5, seed 1
+(quiet, 2026-12-21 08:55, ``main`` at dc9bbe3) 65.2 s wall, of which the top-down pass 13.8 s
+(25.2 CPU s on both threads), then the bottom-up pass 50.7 CPU s on the first thread while the
+second regenerated the segments in 30.8 CPU s and then waited: 20 s of a core idle.
+
+The per-value rows now go in blocks of :data:`isostat.lattice.exact.SPLIT_BLOCK_ROWS` rows
+split between the threads (``stream_displace_part``, ``stream_combine_parts``,
+``exact._displace_split_block``).  Three facts make it exact:
+
+* on per-value rows the *values* never depend on the row scale (only the sums, maxima and
+  histograms do), so each thread propagates its part of the runs on a window of columns that
+  reaches half a column per row (and a margin) past the cut, like the top-down windows;
+* the row sums are chunk sums added in visit order: a cut at a multiple of :data:`CHUNK`
+  gives each thread whole chunks, and the join adds the first part's then the second's;
+* the row scale changes only when a row's largest value passes 2^rescale_log2 or falls below
+  2^-400 of it (once in thousands of rows): the parts work in the block's starting scale and
+  report their maxima, and a block in which a scale would have changed is redone on one thread
+  by ``stream_displace`` (10 of 587 blocks at 10^5 x 10^5, seed 1).
+
+The second thread's share of each run is chosen so that it still regenerates the next segment
+in time (now in steps of :data:`isostat.lattice.exact.REGEN_STEP_ROWS` rows between its parts):
+from the measured CPU of the last block and of the regeneration so far, ``f = (1 - need /
+(blocks left x block CPU)) / 2``, between 0.05 and 0.5.  Every output is the same, bit for
+bit (tests: three cases, segments and full storage, cone first or not, scale changes inside
+blocks, the cone wrapping the seam; and narrower windows do change the numbers).  10^5 x
+10^5, seed 1, digest ``27fb652dd170fbff`` both ways, measured on the loaded machine (load 8-10,
+so only the CPU seconds say something): the first thread's bottom-up part 39.6 CPU s, the
+second thread's regeneration 29.0 and its parts 10.7 CPU s (39.7 s): the two threads now
+balance; total CPU 103.3 s against 107.0 s.
 
 Parallel strategy
 -----------------
@@ -1581,6 +1610,290 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
     EY[(r1 - 2) % 3] = gy2
     exps[(r1 - 1) % 3] = e1
     exps[(r1 - 2) % 3] = e2
+
+
+# ---------------------------------------------------------------------------------------------
+# The bottom-up pass on two threads (per-value rows; see "Two threads on the bottom-up pass"
+# in the module docstring and exact._propagate_bottom_up)
+# ---------------------------------------------------------------------------------------------
+
+@njit(cache=True, nogil=True)
+def _wrapped_pieces(c_lo, c_hi, W):
+    """Columns ``[c_lo, c_hi)`` (unwrapped, ``c_hi - c_lo <= W``) as at most two pieces of
+    absolute columns: ``(a1, b1, a2, b2)`` with ``[a2, b2)`` empty when they do not wrap."""
+    a = c_lo % W
+    n = c_hi - c_lo
+    if n <= 0:
+        return 0, 0, 0, 0
+    if a + n <= W:
+        return a, a + n, 0, 0
+    return a, W, 0, a + n - W
+
+
+@njit(cache=True, inline="always")
+def _part_columns(r, W, apex_i, apex_row, w_lo, w_hi):
+    """(n_visit, first column of the run, and the run's columns within the window
+    ``[w_lo, w_hi)``: ``c_lo``, ``c_hi``), unwrapped, of row ``r`` (at or above the apex)."""
+    h = r - apex_row
+    n_visit = h + 2 if h + 2 < W else W
+    s_u = apex_i - (h + 2) // 2
+    return n_visit, s_u, max(s_u, w_lo), min(s_u + n_visit, w_hi)
+
+
+@njit(cache=True, nogil=True)
+def _unpack_part(prow, r, W, apex_i, apex_row, w_lo, w_hi, codes):
+    """Codes of row ``r``'s run within the window into ``codes[column]``."""
+    _, _, c_lo, c_hi = _part_columns(r, W, apex_i, apex_row, w_lo, w_hi)
+    p1, q1, p2, q2 = _wrapped_pieces(c_lo, c_hi, W)
+    if q1 > p1:
+        _unpack_span(prow, p1, q1, codes)
+    if q2 > p2:
+        _unpack_span(prow, p2, q2, codes)
+
+
+@njit(cache=True, nogil=True)
+def _chunk_sums_into(y, x, n, out):
+    """The :data:`CHUNK` sums of ``y²`` and ``x²`` over ``[0, n)`` into ``out[j, 0]``,
+    ``out[j, 1]`` (each chunk sequential, as in :func:`_chunk_sums`); returns their number."""
+    j = 0
+    c0 = 0
+    while c0 + 2 * CHUNK <= n:
+        ya = 0.0
+        xa = 0.0
+        yb = 0.0
+        xb = 0.0
+        for k in range(c0, c0 + CHUNK):
+            ya += y[k] * y[k]
+            xa += x[k] * x[k]
+            yb += y[k + CHUNK] * y[k + CHUNK]
+            xb += x[k + CHUNK] * x[k + CHUNK]
+        out[j, 0] = ya
+        out[j, 1] = xa
+        out[j + 1, 0] = yb
+        out[j + 1, 1] = xb
+        j += 2
+        c0 += 2 * CHUNK
+    while c0 < n:
+        ya = 0.0
+        xa = 0.0
+        for k in range(c0, min(n, c0 + CHUNK)):
+            ya += y[k] * y[k]
+            xa += x[k] * x[k]
+        out[j, 0] = ya
+        out[j, 1] = xa
+        j += 1
+        c0 += CHUNK
+    return j
+
+
+@njit(cache=True, nogil=True)
+def stream_displace_part(W, r_lo, r_hi, packed, prow0, apex_i, apex_row, X, Y, EX, EY, e_ref,
+                         w_lo, w_hi, k_lo, k_hi, own_lo, own_hi, nX, nY, nEX, nEY, frows, erows,
+                         codes, codes_next, sx_buf, sy_buf, hist_rows, hist_first,
+                         hist_log10_min, bins_per_decade, hz, hp, hn, vmax_out, ymax_out,
+                         gmax_out, counts_out, chunks_out, nchunks_out):
+    """One thread's part of rows ``r_lo .. r_hi`` of the per-value bottom-up pass.
+
+    The rows are those of :func:`stream_displace` with per-value exponents, no stretched
+    bond and no rescaling within them (the caller checks the last with
+    :func:`stream_combine_parts` and redoes the rows on one thread where one happened),
+    so every row is formed in the one scale ``2^e_ref``.  This thread computes the visited
+    runs' sites in the window of columns ``[w_lo, w_hi)`` (unwrapped: column ``c mod W``)
+    on its own ghost-padded rows ``frows`` (6, W + 2; X and Y of three rows) and ``erows``
+    (6, W + 2, int64; EX and EY), read
+    from ``X, Y, EX, EY`` at the start (the shared ring, row ``r`` at ``r % 3``).  Beyond
+    the window it reads whatever its rows hold, so the values within about half a column
+    per row of a window edge that lies inside a run are wrong (as in
+    :func:`stream_generate_window`); the caller places the windows so that every site this
+    part counts, visit positions ``[k_lo, min(k_hi, n_visit))`` of each row (``k_hi < 0``:
+    to the run's end), and every exit column ``[own_lo, own_hi)`` lies far enough inside.
+
+    Per row ``t = r - r_lo``: ``vmax_out``, ``ymax_out`` (as :func:`_abs_max`, in the
+    scale ``2^e_ref``), ``gmax_out`` (the largest exponent, only where ``vmax`` is below
+    2^-400), ``counts_out[t]`` (cone, zero, positive sites), the :data:`CHUNK` sums of the
+    visited run's ``y²``, ``x²`` in visit order ``chunks_out[t, j]`` (``k_lo`` must be a
+    multiple of CHUNK) and their number ``nchunks_out[t]``; histogram rows (``hist_rows``
+    from index ``hist_first``) counted into ``hz``, ``hp``, ``hn`` as :func:`stream_displace`
+    counts them.  At the end the three rows go, on the columns ``[own_lo, own_hi)``, to the
+    next ring ``nX, nY, nEX, nEY``.
+    """
+    nb = hp.shape[1]
+    inv_bin = float(bins_per_decade)
+    log10_2 = math.log10(2.0)
+    low = math.ldexp(1.0, -400)
+    x0 = frows[0]
+    x1 = frows[1]
+    x2 = frows[2]
+    y0 = frows[3]
+    y1 = frows[4]
+    y2 = frows[5]
+    gx0 = erows[0]
+    gx1 = erows[1]
+    gx2 = erows[2]
+    gy0 = erows[3]
+    gy1 = erows[4]
+    gy2 = erows[5]
+    # the window's columns of the shared ring (a margin of 2 for the neighbours read)
+    a1, b1, a2, b2 = _wrapped_pieces(w_lo - 2, w_hi + 2, W)
+    for (s, dst, src) in ((r_lo % 3, x0, X), ((r_lo - 1) % 3, x1, X), ((r_lo - 2) % 3, x2, X),
+                          (r_lo % 3, y0, Y), ((r_lo - 1) % 3, y1, Y), ((r_lo - 2) % 3, y2, Y)):
+        for c in range(a1 + 1, b1 + 1):
+            dst[c] = src[s, c]
+        for c in range(a2 + 1, b2 + 1):
+            dst[c] = src[s, c]
+    for (s, dst, src) in ((r_lo % 3, gx0, EX), ((r_lo - 1) % 3, gx1, EX),
+                          ((r_lo - 2) % 3, gx2, EX), (r_lo % 3, gy0, EY),
+                          ((r_lo - 1) % 3, gy1, EY), ((r_lo - 2) % 3, gy2, EY)):
+        for c in range(a1 + 1, b1 + 1):
+            dst[c] = src[s, c]
+        for c in range(a2 + 1, b2 + 1):
+            dst[c] = src[s, c]
+    for (dst, src) in ((x0, x0), (x1, x1), (x2, x2), (y0, y0), (y1, y1), (y2, y2)):
+        dst[0] = src[W]
+        dst[W + 1] = src[1]
+    for (dst, src) in ((gx0, gx0), (gx1, gx1), (gx2, gx2), (gy0, gy0), (gy1, gy1), (gy2, gy2)):
+        dst[0] = src[W]
+        dst[W + 1] = src[1]
+    hi = hist_first
+    # codes one row ahead (see stream_displace: store-to-load forwarding)
+    _unpack_part(packed[r_lo - prow0], r_lo, W, apex_i, apex_row, w_lo, w_hi, codes)
+    for r in range(r_lo, r_hi + 1):
+        t = r - r_lo
+        h = r - apex_row
+        p = r & 1
+        n_visit, s_u, c_lo, c_hi = _part_columns(r, W, apex_i, apex_row, w_lo, w_hi)
+        p1, q1, p2, q2 = _wrapped_pieces(c_lo, c_hi, W)
+        if r + 1 <= r_hi:
+            _unpack_part(packed[r + 1 - prow0], r + 1, W, apex_i, apex_row, w_lo, w_hi,
+                         codes_next)
+        k0 = c_lo - s_u                              # visit position of c_lo
+        if q1 > p1:
+            _displace_span(p1, q1, p, x1, y1, gx1, gy1, y2, gy2, codes, x0, y0, gx0, gy0,
+                           e_ref, sx_buf[k0:], sy_buf[k0:])
+        if q2 > p2:
+            _displace_span(p2, q2, p, x1, y1, gx1, gy1, y2, gy2, codes, x0, y0, gx0, gy0,
+                           e_ref, sx_buf[k0 + q1 - p1:], sy_buf[k0 + q1 - p1:])
+        x0[0] = x0[W]
+        x0[W + 1] = x0[1]
+        y0[0] = y0[W]
+        y0[W + 1] = y0[1]
+        gx0[0] = gx0[W]
+        gx0[W + 1] = gx0[1]
+        gy0[0] = gy0[W]
+        gy0[W + 1] = gy0[1]
+        # the statistics of visit positions [k_lo, k_end)
+        k_end = n_visit if k_hi < 0 else min(k_hi, n_visit)
+        m = k_end - k_lo
+        if m > 0:
+            nchunks_out[t] = _chunk_sums_into(sy_buf[k_lo:], sx_buf[k_lo:], m, chunks_out[t])
+            vmax, ymax, _ = _abs_max(sx_buf[k_lo:], sy_buf[k_lo:], m)
+        else:
+            nchunks_out[t] = 0
+            vmax, ymax = 0.0, 0.0
+        vmax_out[t] = vmax
+        ymax_out[t] = ymax
+        s1, e1, s2, e2 = _wrapped_pieces(s_u + k_lo, s_u + k_end, W)
+        g = _NEG_EXP
+        if vmax < low and m > 0:
+            g = max(_max_exponent(e1 - s1, gx0[s1 + 1:]), _max_exponent(e1 - s1, gy0[s1 + 1:]))
+            if e2 > s2:
+                g = max(g, _max_exponent(e2 - s2, gx0[s2 + 1:]),
+                        _max_exponent(e2 - s2, gy0[s2 + 1:]))
+        gmax_out[t] = g
+        n_cone, n_zero, n_pos = 0, 0, 0
+        if e1 > s1:
+            n_cone, n_zero, n_pos = _count_span(s1, e1, W, r, apex_i, apex_row, h, h < W, y0)
+        if e2 > s2:
+            m_cone, m_zero, m_pos = _count_span(s2, e2, W, r, apex_i, apex_row, h, h < W, y0)
+            n_cone += m_cone
+            n_zero += m_zero
+            n_pos += m_pos
+        counts_out[t, 0] = n_cone
+        counts_out[t, 1] = n_zero
+        counts_out[t, 2] = n_pos
+        if hi < hist_rows.shape[0] and hist_rows[hi] == r:
+            for kk in range(k_lo, k_end):
+                i = (s_u + kk) % W
+                if h < W and abs(_cone_delta(i, r, W, apex_i, apex_row)) > h:
+                    continue
+                y = y0[i + 1]
+                if y == 0.0:
+                    hz[hi] += 1
+                    continue
+                mm, k1 = math.frexp(abs(y))
+                rel = k1 + gy0[i + 1] - e_ref
+                lg = (math.log2(mm) + rel + e_ref) * log10_2
+                b = int(math.floor((lg - hist_log10_min) * inv_bin)) + 1
+                if b < 0:
+                    b = 0
+                if b > nb - 1:
+                    b = nb - 1
+                if y > 0.0:
+                    hp[hi, b] += 1
+                else:
+                    hn[hi, b] += 1
+            hi += 1
+        x0, x1, x2 = x2, x0, x1
+        y0, y1, y2 = y2, y0, y1
+        gx0, gx1, gx2 = gx2, gx0, gx1
+        gy0, gy1, gy2 = gy2, gy0, gy1
+        codes, codes_next = codes_next, codes
+    # the exit rows r_hi, r_hi - 1, r_hi - 2 (in x1, x2, x0) on this part's own columns
+    o1, f1, o2, f2 = _wrapped_pieces(own_lo, own_hi, W)
+    for (s, src, dst) in ((r_hi % 3, x1, nX), ((r_hi - 1) % 3, x2, nX), ((r_hi - 2) % 3, x0, nX),
+                          (r_hi % 3, y1, nY), ((r_hi - 1) % 3, y2, nY), ((r_hi - 2) % 3, y0, nY)):
+        for c in range(o1 + 1, f1 + 1):
+            dst[s, c] = src[c]
+        for c in range(o2 + 1, f2 + 1):
+            dst[s, c] = src[c]
+    for (s, src, dst) in ((r_hi % 3, gx1, nEX), ((r_hi - 1) % 3, gx2, nEX),
+                          ((r_hi - 2) % 3, gx0, nEX), (r_hi % 3, gy1, nEY),
+                          ((r_hi - 1) % 3, gy2, nEY), ((r_hi - 2) % 3, gy0, nEY)):
+        for c in range(o1 + 1, f1 + 1):
+            dst[s, c] = src[c]
+        for c in range(o2 + 1, f2 + 1):
+            dst[s, c] = src[c]
+
+
+@njit(cache=True, nogil=True)
+def stream_combine_parts(r_lo, r_hi, e_ref, rescale_log2, vmax_a, vmax_b, ymax_a, ymax_b,
+                         gmax_a, gmax_b, counts_a, counts_b, chunks_a, nchunks_a, chunks_b,
+                         nchunks_b, row_log2_sum_y2, row_log2_sum_x2, row_log2_max_y,
+                         row_exponent, row_cone, row_zero, row_positive):
+    """Join the two parts of rows ``r_lo .. r_hi`` (:func:`stream_displace_part`): returns
+    the first row (offset from ``r_lo``) where :func:`stream_displace` would have changed
+    the row scale (a largest value above ``2^rescale_log2`` or below 2^-400 with a nonzero
+    value in the row), and writes nothing; or -1, after writing every row's outputs as
+    :func:`stream_displace` forms them (the chunk sums added in visit order: the first
+    part's, then the second's)."""
+    big = math.ldexp(1.0, rescale_log2)
+    low = math.ldexp(1.0, -400)
+    n = r_hi - r_lo + 1
+    for t in range(n):
+        vmax = max(vmax_a[t], vmax_b[t])
+        if vmax > big:
+            return t
+        if vmax < low and max(gmax_a[t], gmax_b[t]) != _NEG_EXP:
+            return t
+    for t in range(n):
+        r = r_lo + t
+        sy = 0.0
+        sx = 0.0
+        for j in range(nchunks_a[t]):
+            sy += chunks_a[t, j, 0]
+            sx += chunks_a[t, j, 1]
+        for j in range(nchunks_b[t]):
+            sy += chunks_b[t, j, 0]
+            sx += chunks_b[t, j, 1]
+        ymax = max(ymax_a[t], ymax_b[t])
+        row_exponent[r] = e_ref
+        row_log2_sum_y2[r] = math.log2(sy) + 2 * e_ref if sy > 0.0 else -np.inf
+        row_log2_sum_x2[r] = math.log2(sx) + 2 * e_ref if sx > 0.0 else -np.inf
+        row_log2_max_y[r] = _log2_abs(ymax, e_ref) if ymax > 0.0 else -np.inf
+        row_cone[r] = counts_a[t, 0] + counts_b[t, 0]
+        row_zero[r] = counts_a[t, 1] + counts_b[t, 1]
+        row_positive[r] = counts_a[t, 2] + counts_b[t, 2]
+    return -1
 
 
 @njit(cache=True, nogil=True)

@@ -20,7 +20,10 @@ solve, bottom-up, with no iteration and no round-off beyond float64's own
   Realisations of at least :data:`AUTO_THREADS_MIN_SITES` sites run on two threads by
   default (:func:`stream_threads`): the top-down pass in column halves, the cone first and
   the rest of the rows later on the second thread, which also regenerates the segments
-  while the first propagates (see "Ten billion sites" in :mod:`isostat.lattice._kernels`).
+  while the first propagates (see "Ten billion sites" in :mod:`isostat.lattice._kernels`);
+  where the second thread has nothing else to do (no outside pass: ``reaction=False``), the
+  per-value rows of the bottom-up pass are split between both threads too ("Two threads on
+  the bottom-up pass" there).
   The result is the same, bit for bit, for any thread count and layout.
 
 References
@@ -245,7 +248,10 @@ class StreamResult:
     seconds : float
     phase_seconds : dict or None
         Wall and CPU seconds of the parts of the segmented engine (``top_down``,
-        ``regenerate``, ``bottom_up``: ``*_wall_s``, ``*_cpu_s``; CPU summed over threads).
+        ``regenerate``, ``bottom_up``: ``*_wall_s``, ``*_cpu_s``; CPU summed over threads;
+        with the bottom-up pass on two threads also ``split_cpu_s``, the second thread's
+        parts, ``split_wait_wall_s``, ``regenerate_wait_wall_s``, and the counts
+        ``split_blocks`` and ``split_redone_blocks``).
     """
 
     width: int
@@ -348,6 +354,20 @@ BLOCK_ROWS = 512
 #: Columns a regenerated cone window extends beyond the visited run of its segment's top row
 #: (the cone narrows downwards as fast as the wrong values spread in from the edges).
 CONE_MARGIN = 8
+#: The bottom-up pass on two threads (per-value rows, see :func:`_propagate_bottom_up`):
+#: None where the rows allow it and a second thread is free (the default), True the same
+#: (tests), False never; the numbers are the same either way.
+SPLIT_BOTTOM_UP = None
+#: Rows of one block of the two-thread bottom-up pass (its threads meet once a block).
+SPLIT_BLOCK_ROWS = 128
+#: The shortest visited run (sites) a block of the bottom-up pass is split for.
+SPLIT_MIN_RUN = 8192
+#: Columns a part's window reaches past the cut beyond the half column per row that its
+#: wrong edge values spread (tests narrow it to see the numbers change).
+SPLIT_WINDOW_MARGIN = 8
+#: Rows one step of a segment's regeneration generates while the bottom-up pass is split (the
+#: second thread takes its part of a block after the step it is in: keep the steps short).
+REGEN_STEP_ROWS = 64
 
 
 def _available_threads() -> int:
@@ -437,6 +457,9 @@ def stream_plan(width: int, height: int, *, checkpoint_rows: int | None = None,
         rings += 8 * 7 * (W + 2 * BLOCK_ROWS + 8) + 2 * 8 * 4 * (W + 2)
         blocks = free // BLOCK_ROWS + segments + 1
         rings += blocks * 2 * (4 * 8 + 8) * (BLOCK_ROWS + 32)
+        # the split bottom-up pass: each thread's three rows (values and exponents), codes
+        # and sums buffers, and the second ring
+        rings += 2 * (8 * 12 * (W + 2) + 2 * (W + 8) + 16 * W) + 8 * 12 * (W + 2)
     nbytes = ((segments - 1) * 32 * (W + 2) + buffers * K * nbytes_row + rings
               + per_row_outputs)
     return StreamPlan(W, H, K, segments, buffers, int(nbytes), n_threads)
@@ -855,10 +878,12 @@ def _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs,
                     timer, outside=reaction)
                 if reaction:
                     worker.set_filler(outside_step)
+            # the bottom-up pass may take the second thread too where it has no other job
+            # (the outside pass of the cone-first layout is one)
             _propagate_bottom_up(W, H, segs, checkpoints, keys, thr, weight, weight_disorder,
                                  perturbation, kargs, rescale_log2, rows, edges0,
                                  bins_per_decade, outputs, buffers, bar, worker, per_value,
-                                 timer)
+                                 timer, split=layout is None or not reaction)
             if layout is not None and reaction:
                 t0 = time.perf_counter()
                 worker.drain()
@@ -872,10 +897,68 @@ def _run_stream(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs,
     return value
 
 
+class _PartBuffers:
+    """One thread's rows and outputs for :func:`_kernels.stream_displace_part`."""
+
+    def __init__(self, W: int, n_hist: int, nb: int, T: int) -> None:
+        self.frows = np.zeros((6, W + 2))
+        self.erows = np.full((6, W + 2), _kernels._NEG_EXP, dtype=np.int64)
+        self.codes = np.zeros(W + 8, dtype=np.uint8)
+        self.codes_next = np.zeros(W + 8, dtype=np.uint8)
+        self.sx = np.zeros(W + 8)
+        self.sy = np.zeros(W + 8)
+        self.hz = np.zeros(n_hist, dtype=np.int64)
+        self.hp = np.zeros((n_hist, nb), dtype=np.int64)
+        self.hn = np.zeros((n_hist, nb), dtype=np.int64)
+        self.vmax = np.zeros(T)
+        self.ymax = np.zeros(T)
+        self.gmax = np.zeros(T, dtype=np.int64)
+        self.counts = np.zeros((T, 3), dtype=np.int64)
+        self.chunks = np.zeros((T, W // _kernels.CHUNK + 2, 2))
+        self.nchunks = np.zeros(T, dtype=np.int64)
+
+
+class _Regeneration:
+    """A segment's regeneration in steps of :data:`REGEN_STEP_ROWS` rows (the background job
+    of the second thread while the bottom-up pass is split); ``step()`` returns whether
+    rows remain.  The same configurations as one call: a window's wrong edge values spread
+    inwards no faster in steps (each writes its whole window back) than in one call."""
+
+    def __init__(self, run_rows) -> None:
+        self._run_rows = run_rows
+        self.rows_left = 0
+        self.cpu = 0.0
+        self.rows_done = 0
+
+    def start(self, top: int, bottom: int) -> None:
+        self.top, self.bottom = top, bottom
+        self.rows_left = top - bottom + 1
+
+    def step(self) -> bool:
+        if self.rows_left <= 0:
+            return False
+        c = time.thread_time()
+        top = self.bottom + self.rows_left - 1
+        bot = max(self.bottom, top - REGEN_STEP_ROWS + 1)
+        self._run_rows(top, bot)
+        self.rows_left -= top - bot + 1
+        self.rows_done += top - bot + 1
+        self.cpu += time.thread_time() - c
+        return self.rows_left > 0
+
+
 def _propagate_bottom_up(W, H, segs, checkpoints, keys, thr, weight, weight_disorder,
                          perturbation, kargs, rescale_log2, rows, edges0, bins_per_decade,
-                         outputs, buffers, bar, pool, per_value, timer) -> None:
-    """Pass 2 of :func:`_run_stream`: segments regenerated and propagated bottom-up."""
+                         outputs, buffers, bar, pool, per_value, timer,
+                         split: bool = False) -> None:
+    """Pass 2 of :func:`_run_stream`: segments regenerated and propagated bottom-up.
+
+    One thread propagates while the second (``pool``) regenerates the next segment.  With
+    ``split`` (a second thread with nothing else to do), the per-value rows also go in
+    blocks of :data:`SPLIT_BLOCK_ROWS` rows whose visited runs are cut in two, one part
+    per thread (:func:`_displace_split_block`), the second thread's part sized so that it
+    still regenerates the next segment in time; the numbers are the same.
+    """
     mode, ai, ar, amount, kind, eps = kargs
     sy2, sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last = outputs
     key_c, key_w = keys[0], keys[2]
@@ -893,47 +976,83 @@ def _propagate_bottom_up(W, H, segs, checkpoints, keys, thr, weight, weight_diso
         for a in (Y, EY):
             a[ar % 3, 0] = a[ar % 3, W]
             a[ar % 3, W + 1] = a[ar % 3, 1]
+    ring = [X, Y, EX, EY]
     exps = np.zeros(3, dtype=np.int64)
     dcodes = np.zeros(W + 8, dtype=np.uint8)
     hist_state = np.zeros(2, dtype=np.int64)      # next histogram row; per-value flag
     hist_state[1] = int(per_value)
     sx_buf = np.zeros(W)
     sy_buf = np.zeros(W)
-    no_state = np.zeros((4, 0))
+    split = split and pool is not None and SPLIT_BOTTOM_UP is not False
+    T = SPLIT_BLOCK_ROWS
+    if split:
+        nb = hp.shape[1]
+        parts = (_PartBuffers(W, len(rows), nb, T), _PartBuffers(W, len(rows), nb, T))
+        nring = [np.zeros((3, W + 2)), np.zeros((3, W + 2)),
+                 np.full((3, W + 2), _kernels._NEG_EXP, dtype=np.int64),
+                 np.full((3, W + 2), _kernels._NEG_EXP, dtype=np.int64)]
+        hist_rows = np.asarray(rows, dtype=np.int64)
+    share = {"b": 0.2, "block_cpu": None}        # the second thread's share of a split run
 
-    def regenerate(j, buf):
-        t0 = time.perf_counter()
-        c0 = time.thread_time()
+    def regeneration_rows(j, buf):
+        """A function generating rows top .. bot of segment ``j`` (downwards, in order)."""
         b, t = segs[j]
         ck = checkpoints.pop(j)
         n_visit, start = _visit_run(W, t, ai, ar)
         n = n_visit + 2 * CONE_MARGIN
         if n_visit == 0:
-            pass                        # the whole segment lies below the apex: no code is read
-        elif n < W - 2 * CONE_MARGIN:
+            return lambda top, bot: None    # the segment lies below the apex: no code is read
+        if n < W - 2 * CONE_MARGIN:
             # the cone's columns only (the window's wrong edge values stay outside every run)
             w0 = start - CONE_MARGIN
-            _kernels.stream_generate_window(W, t, b, w0, n, key_c, key_w, thr, weight,
-                                            weight_disorder, ck, no_state, 0, 0, buf, b,
-                                            start & ~3, start + n_visit)
-        else:
-            state = _GenState(W, weight)
-            state.restore(ck)
-            _kernels.stream_generate(W, t, b, key_c, key_w, thr, weight, weight_disorder,
-                                     state.rows, state.wts, state.codes, buf, b, 0.0)
+            state = ck
+
+            def run_rows(top, bot):
+                _kernels.stream_generate_window(W, top, bot, w0, n, key_c, key_w, thr, weight,
+                                                weight_disorder, state, state, w0, w0 + n,
+                                                buf, b, start & ~3, start + n_visit)
+            return run_rows
+        gen = _GenState(W, weight)
+        gen.restore(ck)
+
+        def run_rows(top, bot):
+            _kernels.stream_generate(W, top, bot, key_c, key_w, thr, weight, weight_disorder,
+                                     gen.rows, gen.wts, gen.codes, buf, b, 0.0)
+        return run_rows
+
+    def regenerate(j, buf):
+        t0 = time.perf_counter()
+        c0 = time.thread_time()
+        b, t = segs[j]
+        regeneration_rows(j, buf)(t, b)
         bar.update(t - b + 1)
         _add_time(timer, "regenerate", t0, time.thread_time() - c0)
 
-    def displace(j, buf):
+    def serial_rows(r_lo, r_hi, buf, b):
+        X, Y, EX, EY = ring
+        _kernels.stream_displace(W, H, r_lo, r_hi, buf, b, mode, ai, ar, kind, eps,
+                                 rescale_log2, rows, edges0, bins_per_decade, X, Y, EX, EY,
+                                 exps, dcodes, hist_state, sy2, sx2, ymax, expo, cone, zero, pos,
+                                 hz, hp, hn, last, sx_buf, sy_buf)
+
+    def displace(j, buf, regen=None):
         t0 = time.perf_counter()
         c0 = time.thread_time()
         b, t = segs[j]
         if mode == 1 and b <= ar <= t:
             _check_stretched_bond_exists(buf, ai, ar - b, kind, perturbation)
-        _kernels.stream_displace(W, H, b, t, buf, b, mode, ai, ar, kind, eps, rescale_log2, rows,
-                                 edges0, bins_per_decade, X, Y, EX, EY, exps, dcodes, hist_state,
-                                 sy2, sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last, sx_buf,
-                                 sy_buf)
+        if not split or not hist_state[1]:
+            serial_rows(b, t, buf, b)
+        else:
+            r = b
+            while r <= t:
+                r_hi = min(t, r + T - 1)
+                if not _displace_split_block(W, H, r, r_hi, buf, b, kargs, ring, nring, parts,
+                                             exps, hist_state, hist_rows, edges0,
+                                             bins_per_decade, rescale_log2, outputs, pool,
+                                             share, regen, t - r_hi, timer):
+                    serial_rows(r, r_hi, buf, b)
+                r = r_hi + 1
         bar.update(t - b + 1)
         _add_time(timer, "bottom_up", t0, time.thread_time() - c0)
 
@@ -945,16 +1064,141 @@ def _propagate_bottom_up(W, H, segs, checkpoints, keys, thr, weight, weight_diso
         return
     if 0 in checkpoints:
         regenerate(0, buffers[0])       # the cone-first pass kept no configurations
-    pending = None
-    for j in range(len(segs)):
-        buf = buffers[j % 2]
+    if not split:
+        pending = None
+        for j in range(len(segs)):
+            buf = buffers[j % 2]
+            if pending is not None:
+                pending.result()
+            pending = (pool.submit(regenerate, j + 1, buffers[(j + 1) % 2])
+                       if j + 1 < len(segs) else None)
+            displace(j, buf)
         if pending is not None:
             pending.result()
-        pending = (pool.submit(regenerate, j + 1, buffers[(j + 1) % 2])
-                   if j + 1 < len(segs) else None)
-        displace(j, buf)
-    if pending is not None:
-        pending.result()
+        return
+    # split: the next segment's regeneration is the second thread's background job, in
+    # steps, and its parts of the blocks come first
+    regen = None
+    for j in range(len(segs)):
+        if regen is not None:
+            t0 = time.perf_counter()
+            pool.drain()
+            _add_time(timer, "regenerate_wait", t0, 0.0)
+            _add_time(timer, "regenerate", t0, regen.cpu)
+            bar.update(regen.rows_done)
+            if regen.rows_done:
+                share["regen_row_cpu"] = regen.cpu / regen.rows_done
+            regen = None
+        if j + 1 < len(segs):
+            b1, t1 = segs[j + 1]
+            regen = _Regeneration(regeneration_rows(j + 1, buffers[(j + 1) % 2]))
+            regen.start(t1, b1)
+            pool.set_filler(regen.step)
+        displace(j, buffers[j % 2], regen)
+    if regen is not None:
+        pool.drain()
+
+
+def _displace_split_block(W, H, r_lo, r_hi, buf, prow0, kargs, ring, nring, parts, exps,
+                          hist_state, hist_rows, edges0, bins_per_decade, rescale_log2,
+                          outputs, pool, share, regen, rows_after, timer) -> bool:
+    """Rows ``r_lo .. r_hi`` of the per-value bottom-up pass on two threads, if they allow it
+    (else False, and nothing is done).
+
+    The visited run of every row is cut at one visit position ``k_s`` (a multiple of the
+    sums' :data:`_kernels.CHUNK`): the first thread counts ``[0, k_s)``, the second the rest,
+    each computing its sites on a window of columns that reaches ``SPLIT_BLOCK_ROWS / 2 + 8``
+    columns past the cut (the wrong values near a window's inner edge spread half a column a
+    row and never reach what it counts or keeps).  Both form the rows' values in the row
+    scale at the block's start; if a row would have been rescaled (rare: once in thousands of
+    rows), the block is redone on one thread by :func:`_kernels.stream_displace`, which does
+    so.  Otherwise the row statistics are joined in visit order and the two rings of exit
+    columns become the state: the same bits as one thread.
+    """
+    mode, ai, ar, amount, kind, eps = kargs
+    sy2, sx2, ymax, expo, cone, zero, pos, hz, hp, hn, last = outputs
+    T = r_hi - r_lo + 1
+    h_lo, h_hi = r_lo - ar, r_hi - ar
+    if (T < 2 or h_lo < 2 or (mode == _kernels.MODE_BOND_STRETCH and r_lo <= ar)
+            or r_hi >= H - 2):
+        return False
+    n_lo, n_hi = min(h_lo + 2, W), min(h_hi + 2, W)
+    if n_lo < SPLIT_MIN_RUN or n_hi + 2 * T + 64 >= W:
+        return False
+    CH = _kernels.CHUNK
+    # the second thread's share: enough left over to regenerate the next segment in time
+    fb = 0.5
+    if regen is not None and regen.rows_left > 0 and share["block_cpu"]:
+        per_row = (regen.cpu / regen.rows_done if regen.rows_done
+                   else share.get("regen_row_cpu", 0.0))
+        need = regen.rows_left * per_row
+        blocks_left = 1 + rows_after / T
+        fb = 0.5 * (1.0 - need / (blocks_left * share["block_cpu"]))
+    elif regen is not None and regen.rows_left > 0:
+        fb = share["b"]
+    fb = min(0.5, max(0.05, fb))
+    k_s = CH * min(max(1, int(round((1.0 - fb) * n_lo / CH))), n_lo // CH - 1)
+    s_lo = ai - (h_lo + 2) // 2
+    s_hi = ai - (h_hi + 2) // 2
+    e_ref = int(max(exps[(r_lo - 1) % 3], exps[(r_lo - 2) % 3]))
+    n_hist = len(hist_rows)
+    hist_first = int(hist_state[0])
+    X, Y, EX, EY = ring
+    nX, nY, nEX, nEY = nring
+    pa, pb = parts
+    # (window, counted visit positions, exit columns, buffers) of each part; the run's outer
+    # ends lie inside the windows (beyond them every value is 0, and so is what the window's
+    # rows read there), its inner ends half a column per row of the block (and a margin)
+    # further from the cut than anything the part counts or keeps
+    m = SPLIT_WINDOW_MARGIN
+    windows = ((s_hi - 4, s_lo + k_s + T // 2 + m, 0, k_s, s_hi - 4, s_hi + k_s, pa),
+               (s_lo + k_s - T - m, s_hi + n_hi + 4, k_s, -1, s_hi + k_s, s_hi + n_hi + 4, pb))
+
+    def part(w):
+        c = time.thread_time()
+        w_lo, w_hi, k_lo, k_hi, own_lo, own_hi, q = w
+        _kernels.stream_displace_part(
+            W, r_lo, r_hi, buf, prow0, ai, ar, X, Y, EX, EY, e_ref, w_lo, w_hi, k_lo, k_hi,
+            own_lo, own_hi, nX, nY, nEX, nEY, q.frows, q.erows, q.codes, q.codes_next, q.sx,
+            q.sy, hist_rows, hist_first, edges0, bins_per_decade, q.hz, q.hp, q.hn, q.vmax,
+            q.ymax, q.gmax, q.counts, q.chunks, q.nchunks)
+        return time.thread_time() - c
+
+    other = pool.submit(part, windows[1])
+    cpu_a = part(windows[0])
+    t0 = time.perf_counter()
+    cpu_b = other.result()
+    _add_time(timer, "split_wait", t0, 0.0)
+    timer["split_cpu_s"] = timer.get("split_cpu_s", 0.0) + cpu_b    # the second thread's part
+    share["block_cpu"] = cpu_a + cpu_b      # a whole block's CPU, for the next share
+    in_block = [k for k in range(hist_first, n_hist) if r_lo <= hist_rows[k] <= r_hi]
+    event = _kernels.stream_combine_parts(
+        r_lo, r_hi, e_ref, rescale_log2, pa.vmax, pb.vmax, pa.ymax, pb.ymax, pa.gmax, pb.gmax,
+        pa.counts, pb.counts, pa.chunks, pa.nchunks, pb.chunks, pb.nchunks, sy2, sx2, ymax,
+        expo, cone, zero, pos)
+    for k in in_block:
+        if event < 0:
+            hz[k] += pa.hz[k] + pb.hz[k]
+            hp[k] += pa.hp[k] + pb.hp[k]
+            hn[k] += pa.hn[k] + pb.hn[k]
+        for q in parts:
+            q.hz[k] = 0
+            q.hp[k] = 0
+            q.hn[k] = 0
+    if event >= 0:
+        timer["split_redone_blocks"] = timer.get("split_redone_blocks", 0) + 1
+        return False                        # the caller redoes the block on one thread
+    timer["split_blocks"] = timer.get("split_blocks", 0) + 1
+    for a in nring:
+        a[:, 0] = a[:, W]
+        a[:, W + 1] = a[:, 1]
+    new_ring, old_ring = list(nring), list(ring)
+    ring[:] = new_ring
+    nring[:] = old_ring
+    exps[r_hi % 3] = e_ref
+    exps[(r_hi - 1) % 3] = e_ref
+    hist_state[0] = hist_first + len(in_block)
+    return True
 
 
 def _run_previous(W, H, keys, p_sym, weight, weight_disorder, perturbation, kargs, rescale_log2,
