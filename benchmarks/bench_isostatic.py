@@ -286,9 +286,12 @@ def against_baseline(size: int, repeat: int, seed: int, baseline_src: str) -> di
     return out
 
 
-def huge(width: int, height: int, seed: int, threads: int | None, src: str | None = None) -> dict:
+def huge(width: int, height: int, seed: int, threads: int | None, src: str | None = None,
+         reaction: bool = False) -> dict:
     """One streamed realisation in a fresh interpreter (isostat from ``src``): wall time,
-    peak RSS, the planned memory, the parts' seconds, log10 D_y and a digest of the outputs."""
+    peak RSS, the planned memory, the parts' seconds, log10 D_y and a digest of the outputs.
+    ``reaction=False`` is what the command line and the ensembles run (no boundary reaction);
+    True the API's default."""
     code = (
         "import json, os, resource, time, sys\n"
         "from isostat.lattice import exact\n"
@@ -299,7 +302,8 @@ def huge(width: int, height: int, seed: int, threads: int | None, src: str | Non
         "load = os.getloadavg()[0]\n"
         "t = time.perf_counter()\n"
         "c = time.process_time()\n"
-        f"r = stream_realisation({width}, {height}, seed={seed}, threads={threads})\n"
+        f"r = stream_realisation({width}, {height}, seed={seed}, threads={threads}, "
+        f"reaction={reaction})\n"
         "dt = time.perf_counter() - t\n"
         "cpu = time.process_time() - c\n"
         # VmHWM: this process's own peak (ru_maxrss also counts the parent's pages at fork)
@@ -315,6 +319,7 @@ def huge(width: int, height: int, seed: int, threads: int | None, src: str | Non
         "  'parts': getattr(r, 'phase_seconds', None),\n"
         "  'log10_Dy': r.log10_Dy, 'log10_D': r.log10_D, 'log2_max_row_scale': r.log2_scale,\n"
         "  'reaction_over_weight': r.boundary_reaction / r.total_weight,\n"
+        f"  'reaction': {reaction},\n"
         "  'digest': digest(r), 'load_at_start': load, 'load_at_end': os.getloadavg()[0]}))\n"
     )
     t = time.perf_counter()
@@ -359,6 +364,9 @@ def main() -> None:
     ap.add_argument("--huge-busy", action="store_true",
                     help="part 4 also with one core kept busy (this code, not the baseline)")
     ap.add_argument("--huge-sizes", type=str, default="10000x10000,100000x100000,1000000x10000")
+    ap.add_argument("--huge-reaction", action="store_true",
+                    help="part 4 with the boundary reaction (the API's default); without it "
+                         "(the default here) as the command line and the ensembles run")
     ap.add_argument("--huge-threads", type=int, default=None,
                     help="threads of part 4 (default: none given, the default path)")
     ap.add_argument("--baseline-src", default=None,
@@ -407,13 +415,15 @@ def main() -> None:
                 # one core busy: the new code only (its default path uses both cores)
                 for loaded in (False, True) if args.huge_busy and src is None else (False,):
                     with busy_core(loaded):
-                        rec = huge(w, h, args.seed, args.huge_threads, src)
+                        rec = huge(w, h, args.seed, args.huge_threads, src,
+                                   args.huge_reaction)
                     rec["one_core_busy"] = loaded
                     print(json.dumps(rec, indent=1))
                     parts = rec.get("parts") or {}
                     part = ", ".join(f"{k[:-7]} {v:.1f} s" for k, v in parts.items()
                                      if k.endswith("_wall_s"))
-                    print(f"huge {w}x{h} ({rec['sites']:.3g} sites, {rec['src']} code, threads "
+                    print(f"huge {w}x{h} ({rec['sites']:.3g} sites, {rec['src']} code, "
+                          f"reaction {'on' if rec['reaction'] else 'off'}, threads "
                           f"{rec['threads_used']}{', one core busy' if loaded else ''}): "
                           f"{rec['seconds']:.1f} s wall ({rec['cpu_seconds']:.1f} s CPU"
                           f"{'; ' + part if part else ''}), peak RSS "
