@@ -1013,6 +1013,7 @@ def _copy(n, src, dst):
 # A row's values may then span any number of decades (the per-row float64 scaling of the
 # previous engine flushed values 2^1074 below the row's largest to zero).
 _NEG_EXP = np.int64(-(1 << 62))
+_LOG10_2 = math.log10(2.0)
 _INF_BITS = np.int64(0x7FF0000000000000)
 _EXP_MASK = np.int64(0x7FF)
 _I52 = np.int64(52)
@@ -1270,15 +1271,14 @@ def _unpack_run(prow, r, W, apex_i, apex_row, codes):
 
 
 @njit(cache=True, nogil=True)
-def _chunk_sums(y, x, n):
-    """(Σ y², Σ x²) over ``[0, n)`` in the order of ``displace_stream``.
+def _chunk_sums_into(y, x, n, out):
+    """The :data:`CHUNK` sums of ``y²`` and ``x²`` over ``[0, n)`` into ``out[j, 0]``,
+    ``out[j, 1]`` (``out`` at least (ceil(n / CHUNK), 2)); returns their number.
 
-    Sequential within each :data:`CHUNK` and chunk sums added in order, as the 0.1
-    kernel does; two chunks are summed side by side (independent dependency chains:
-    the sums run at twice the speed of one floating-point addition's latency).
-    """
-    sy = 0.0
-    sx = 0.0
+    Sequential within each chunk, as the 0.1 kernel sums; two chunks side by side
+    (independent dependency chains: the sums run at twice the speed of one floating-point
+    addition's latency)."""
+    j = 0
     c0 = 0
     while c0 + 2 * CHUNK <= n:
         ya = 0.0
@@ -1290,10 +1290,11 @@ def _chunk_sums(y, x, n):
             xa += x[k] * x[k]
             yb += y[k + CHUNK] * y[k + CHUNK]
             xb += x[k + CHUNK] * x[k + CHUNK]
-        sy += ya
-        sx += xa
-        sy += yb
-        sx += xb
+        out[j, 0] = ya
+        out[j, 1] = xa
+        out[j + 1, 0] = yb
+        out[j + 1, 1] = xb
+        j += 2
         c0 += 2 * CHUNK
     while c0 < n:
         ya = 0.0
@@ -1301,9 +1302,23 @@ def _chunk_sums(y, x, n):
         for k in range(c0, min(n, c0 + CHUNK)):
             ya += y[k] * y[k]
             xa += x[k] * x[k]
-        sy += ya
-        sx += xa
+        out[j, 0] = ya
+        out[j, 1] = xa
+        j += 1
         c0 += CHUNK
+    return j
+
+
+@njit(cache=True, nogil=True)
+def _chunk_sums(y, x, n, buf):
+    """(Σ y², Σ x²) over ``[0, n)`` in the order of ``displace_stream``: the chunk sums of
+    :func:`_chunk_sums_into` (``buf`` its scratch) added in order, as the 0.1 kernel does."""
+    m = _chunk_sums_into(y, x, n, buf)
+    sy = 0.0
+    sx = 0.0
+    for j in range(m):
+        sy += buf[j, 0]
+        sx += buf[j, 1]
     return sy, sx
 
 
@@ -1329,6 +1344,22 @@ def _abs_max(x, y, n):
     out[2] = mn
     f = out.view(np.float64)
     return f[0], f[1], f[2]
+
+
+@njit(cache=True, inline="always")
+def _hist_bin(y, g, e_row, hist_log10_min, inv_bin, nb):
+    """Histogram bin (0 .. nb - 1, the ends open) of ``log10 |y 2^g|``, ``y != 0``, formed as
+    the previous engine forms it from its row-scaled value: frexp's exponent relative to the
+    row exponent ``e_row``, then the row exponent (``g = e_row`` for a row-scaled value)."""
+    m, k1 = math.frexp(abs(y))
+    rel = k1 + g - e_row
+    lg = (math.log2(m) + rel + e_row) * _LOG10_2
+    b = int(math.floor((lg - hist_log10_min) * inv_bin)) + 1
+    if b < 0:
+        b = 0
+    if b > nb - 1:
+        b = nb - 1
+    return b
 
 
 #: The fast path computes a row in one float64 scale while every nonzero input, in that scale,
@@ -1376,7 +1407,6 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
     """
     nb = hist_positive.shape[1]
     inv_bin = float(bins_per_decade)
-    log10_2 = math.log10(2.0)
     # Separate one-dimensional rows, rotated by reference (see stream_generate).
     r0 = r_lo
     x0 = X[r0 % 3].copy()
@@ -1402,6 +1432,7 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
     # Codes are unpacked one row ahead: reading bytes just stored by the unpacking loop in
     # wider, misaligned loads defeats store-to-load forwarding and stalled the span ~10x.
     codes_next = np.zeros_like(codes)
+    chunk_buf = np.empty((W // CHUNK + 2, 2))
     if r_hi >= r_lo:
         _unpack_run(packed[r_lo - prow0], r_lo, W, apex_i, apex_row, codes)
     for r in range(r_lo, r_hi + 1):
@@ -1489,7 +1520,7 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
             if end2 > 0:
                 _copy(end2, xc[1:], sx_buf[n1:])
                 _copy(end2, yc[1:], sy_buf[n1:])
-        sy, sx = _chunk_sums(sy_buf, sx_buf, n_visit)
+        sy, sx = _chunk_sums(sy_buf, sx_buf, n_visit, chunk_buf)
         vmax, ymax, vmin = _abs_max(sx_buf, sy_buf, n_visit)
         e_sum = e_new
         if wide and vmax < low and n_visit > 0:
@@ -1504,7 +1535,7 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
                 if end2 > 0:
                     _scaled_copy(end2, xc[1:], yc[1:], gxc[1:], gyc[1:], e_sum, sx_buf[n1:],
                                  sy_buf[n1:])
-                sy, sx = _chunk_sums(sy_buf, sx_buf, n_visit)
+                sy, sx = _chunk_sums(sy_buf, sx_buf, n_visit, chunk_buf)
                 vmax, ymax, vmin = _abs_max(sx_buf, sy_buf, n_visit)
         n_cone, n_zero, n_pos = _count_span(start, end1, W, r, apex_i, apex_row, h,
                                             check_cone, yc)
@@ -1562,16 +1593,8 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
                 if y == 0.0:
                     hist_zero[hi] += 1
                     continue
-                # log2 |y| as the previous engine forms it from its row-scaled value
-                # (frexp's exponent relative to the row exponent, then the row exponent)
-                m, k1 = math.frexp(abs(y))
-                rel = (k1 + gyc[i + 1] - e_row) if wide else k1
-                lg = (math.log2(m) + rel + e_row) * log10_2
-                b = int(math.floor((lg - hist_log10_min) * inv_bin)) + 1
-                if b < 0:
-                    b = 0
-                if b > nb - 1:
-                    b = nb - 1
+                b = _hist_bin(y, gyc[i + 1] if wide else e_row, e_row, hist_log10_min,
+                              inv_bin, nb)
                 if y > 0.0:
                     hist_positive[hi, b] += 1
                 else:
@@ -1652,41 +1675,6 @@ def _unpack_part(prow, r, W, apex_i, apex_row, w_lo, w_hi, codes):
 
 
 @njit(cache=True, nogil=True)
-def _chunk_sums_into(y, x, n, out):
-    """The :data:`CHUNK` sums of ``y²`` and ``x²`` over ``[0, n)`` into ``out[j, 0]``,
-    ``out[j, 1]`` (each chunk sequential, as in :func:`_chunk_sums`); returns their number."""
-    j = 0
-    c0 = 0
-    while c0 + 2 * CHUNK <= n:
-        ya = 0.0
-        xa = 0.0
-        yb = 0.0
-        xb = 0.0
-        for k in range(c0, c0 + CHUNK):
-            ya += y[k] * y[k]
-            xa += x[k] * x[k]
-            yb += y[k + CHUNK] * y[k + CHUNK]
-            xb += x[k + CHUNK] * x[k + CHUNK]
-        out[j, 0] = ya
-        out[j, 1] = xa
-        out[j + 1, 0] = yb
-        out[j + 1, 1] = xb
-        j += 2
-        c0 += 2 * CHUNK
-    while c0 < n:
-        ya = 0.0
-        xa = 0.0
-        for k in range(c0, min(n, c0 + CHUNK)):
-            ya += y[k] * y[k]
-            xa += x[k] * x[k]
-        out[j, 0] = ya
-        out[j, 1] = xa
-        j += 1
-        c0 += CHUNK
-    return j
-
-
-@njit(cache=True, nogil=True)
 def stream_displace_part(W, r_lo, r_hi, packed, prow0, apex_i, apex_row, X, Y, EX, EY, e_ref,
                          w_lo, w_hi, k_lo, k_hi, own_lo, own_hi, nX, nY, nEX, nEY, frows, erows,
                          codes, codes_next, sx_buf, sy_buf, hist_rows, hist_first,
@@ -1719,7 +1707,6 @@ def stream_displace_part(W, r_lo, r_hi, packed, prow0, apex_i, apex_row, X, Y, E
     """
     nb = hp.shape[1]
     inv_bin = float(bins_per_decade)
-    log10_2 = math.log10(2.0)
     low = math.ldexp(1.0, -400)
     x0 = frows[0]
     x1 = frows[1]
@@ -1820,14 +1807,7 @@ def stream_displace_part(W, r_lo, r_hi, packed, prow0, apex_i, apex_row, X, Y, E
                 if y == 0.0:
                     hz[hi] += 1
                     continue
-                mm, k1 = math.frexp(abs(y))
-                rel = k1 + gy0[i + 1] - e_ref
-                lg = (math.log2(mm) + rel + e_ref) * log10_2
-                b = int(math.floor((lg - hist_log10_min) * inv_bin)) + 1
-                if b < 0:
-                    b = 0
-                if b > nb - 1:
-                    b = nb - 1
+                b = _hist_bin(y, gy0[i + 1], e_ref, hist_log10_min, inv_bin, nb)
                 if y > 0.0:
                     hp[hi, b] += 1
                 else:
