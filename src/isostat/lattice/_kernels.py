@@ -1347,6 +1347,13 @@ def _abs_max(x, y, n):
 
 
 @njit(cache=True, inline="always")
+def _periodic_ghosts(row, W):
+    """The ghost entries of a ghost-padded periodic row (index ``i + 1`` is column ``i``)."""
+    row[0] = row[W]
+    row[W + 1] = row[1]
+
+
+@njit(cache=True, inline="always")
 def _hist_bin(y, g, e_row, hist_log10_min, inv_bin, nb):
     """Histogram bin (0 .. nb - 1, the ends open) of ``log10 |y 2^g|``, ``y != 0``, formed as
     the previous engine forms it from its row-scaled value: frexp's exponent relative to the
@@ -1566,14 +1573,10 @@ def stream_displace(W, H, r_lo, r_hi, packed, prow0, mode, apex_i, apex_row, bon
                     xc[i + 1] = math.ldexp(xc[i + 1], -k2)
                     yc[i + 1] = math.ldexp(yc[i + 1], -k2)
                 vmin = vmin * math.ldexp(1.0, -k2)
-        xc[0] = xc[W]
-        xc[W + 1] = xc[1]
-        yc[0] = yc[W]
-        yc[W + 1] = yc[1]
-        gxc[0] = gxc[W]
-        gxc[W + 1] = gxc[1]
-        gyc[0] = gyc[W]
-        gyc[W + 1] = gyc[1]
+        _periodic_ghosts(xc, W)
+        _periodic_ghosts(yc, W)
+        _periodic_ghosts(gxc, W)
+        _periodic_ghosts(gyc, W)
         row_exponent[r] = e_row
         row_log2_sum_y2[r] = math.log2(sy) + 2 * e_sum if sy > 0.0 else -np.inf
         row_log2_sum_x2[r] = math.log2(sx) + 2 * e_sum if sx > 0.0 else -np.inf
@@ -1708,18 +1711,8 @@ def stream_displace_part(W, r_lo, r_hi, packed, prow0, apex_i, apex_row, X, Y, E
     nb = hp.shape[1]
     inv_bin = float(bins_per_decade)
     low = math.ldexp(1.0, -400)
-    x0 = frows[0]
-    x1 = frows[1]
-    x2 = frows[2]
-    y0 = frows[3]
-    y1 = frows[4]
-    y2 = frows[5]
-    gx0 = erows[0]
-    gx1 = erows[1]
-    gx2 = erows[2]
-    gy0 = erows[3]
-    gy1 = erows[4]
-    gy2 = erows[5]
+    x0, x1, x2, y0, y1, y2 = frows[0], frows[1], frows[2], frows[3], frows[4], frows[5]
+    gx0, gx1, gx2, gy0, gy1, gy2 = erows[0], erows[1], erows[2], erows[3], erows[4], erows[5]
     # the window's columns of the shared ring (a margin of 2 for the neighbours read)
     a1, b1, a2, b2 = _wrapped_pieces(w_lo - 2, w_hi + 2, W)
     for (s, dst, src) in ((r_lo % 3, x0, X), ((r_lo - 1) % 3, x1, X), ((r_lo - 2) % 3, x2, X),
@@ -1760,14 +1753,10 @@ def stream_displace_part(W, r_lo, r_hi, packed, prow0, apex_i, apex_row, X, Y, E
         if q2 > p2:
             _displace_span(p2, q2, p, x1, y1, gx1, gy1, y2, gy2, codes, x0, y0, gx0, gy0,
                            e_ref, sx_buf[k0 + q1 - p1:], sy_buf[k0 + q1 - p1:])
-        x0[0] = x0[W]
-        x0[W + 1] = x0[1]
-        y0[0] = y0[W]
-        y0[W + 1] = y0[1]
-        gx0[0] = gx0[W]
-        gx0[W + 1] = gx0[1]
-        gy0[0] = gy0[W]
-        gy0[W + 1] = gy0[1]
+        _periodic_ghosts(x0, W)
+        _periodic_ghosts(y0, W)
+        _periodic_ghosts(gx0, W)
+        _periodic_ghosts(gy0, W)
         # the statistics of visit positions [k_lo, k_end)
         k_end = n_visit if k_hi < 0 else min(k_hi, n_visit)
         m = k_end - k_lo
