@@ -302,6 +302,20 @@ def ladder(args, cache: Path) -> list[dict]:
 
 # --------------------------------------------------------------------------- crossover ν
 
+def _old_plateau_exponent(st, reps):
+    """main before stat8: μ weighted by the plateaus' bootstrap errors, those weights held
+    fixed in the replicates, half the central 68 % interval quoted (the same replicates)."""
+    from isostat.lattice import crossover as C
+
+    ovs = [p.ov for p in st.points]
+    P = [p.log10_Dy_plateau for p in st.points]
+    errs = [p.log10_Dy_plateau_err for p in st.points]
+    mu = C._slope(ovs, P, errs)[0]
+    rep = [C._slope(ovs, [reps[j][b] for j in range(len(ovs))], errs)[0]
+           for b in range(len(reps[0]))]
+    return mu, C._spread(rep)
+
+
 def crossover(args, cache: Path) -> list[dict]:
     """``isostat crossover``'s exponents and per-point fits (figure 13's quick preset by
     default: O_v = 0.01-0.1, H = 6-100, W = H, 24 samples per point, bootstrap 200): ``nu``,
@@ -316,7 +330,11 @@ def crossover(args, cache: Path) -> list[dict]:
     keys = [("nu", "nu_err"), ("nu_half", "nu_half_err"), ("nu_mean", "nu_mean_err"),
             ("plateau_exponent", "plateau_exponent_err")]
     vals = {k: ([], []) for k, _ in keys}
+    vals["plateau_exponent old"] = ([], [])
+    trusted = []
     pts = {(ov, k): ([], []) for ov in ovs for k in ("ell", "P")}
+    from isostat.lattice import crossover as C
+    point_statistics = C._point_statistics
     for s in seeds:
         f = cache / (f"cross_ov{args.cross_ovs.replace(',', '-')}_H{args.cross_heights.replace(',', '-')}"
                      f"_n{n}_s{s}.npz")
@@ -335,7 +353,23 @@ def crossover(args, cache: Path) -> list[dict]:
         raw = {"ovs": ovs, "heights": hs, "widths": [list(w) for w in z["widths"]]}
         for k in ("log10_Dy", "trusted", "float64_error"):
             raw[k] = [[z[f"{k}_{j}_{i}"] for i in range(len(hs))] for j in range(len(ovs))]
-        st = summarise_ensembles(raw, width_ratio=1.0, seed=s, n_boot=args.cross_boot)
+        seen = []
+
+        def spy(h, d):      # every point statistic, the base fit first, then its replicates
+            r = point_statistics(h, d)
+            seen.append(r["P"])
+            return r
+
+        C._point_statistics = spy
+        try:
+            st = summarise_ensembles(raw, width_ratio=1.0, seed=s, n_boot=args.cross_boot)
+        finally:
+            C._point_statistics = point_statistics
+        reps = np.array(seen).reshape(len(ovs), args.cross_boot + 1)[:, 1:]
+        mu_old = _old_plateau_exponent(st, reps)
+        vals["plateau_exponent old"][0].append(mu_old[0])
+        vals["plateau_exponent old"][1].append(mu_old[1])
+        trusted.append(getattr(st, "plateau_exponent_trusted", True))
         for k, e in keys:
             vals[k][0].append(getattr(st, k)), vals[k][1].append(getattr(st, e))
         for p in st.points:
@@ -344,6 +378,8 @@ def crossover(args, cache: Path) -> list[dict]:
             pts[(p.ov, "P")][0].append(p.log10_Dy_plateau)
             pts[(p.ov, "P")][1].append(p.log10_Dy_plateau_err)
     tag = f"O_v={args.cross_ovs} H={hs[0]}-{hs[-1]} N={n}"
+    print(f"crossover {tag}: plateau exponent trusted (new) in {sum(trusted)} of "
+          f"{len(trusted)} runs")
     rows = [_table_row(f"crossover {k}" + (f" ({tag})" if i == 0 else ""), *v)
             for i, (k, v) in enumerate(vals.items())]
     rows += [_table_row(f"crossover {'l' if k == 'ell' else 'P'}(O_v={ov:g})", *v)

@@ -99,3 +99,108 @@ def test_half_length_below_the_first_height_is_interpolated_not_clipped():
         z[0] = half * (1 + eps)
         assert _half_length(h, z) == pytest.approx(4.0, abs=1e-6)
     assert math.isnan(_half_length(h, np.r_[0.0, -y[1:]]))      # no growth: no length
+
+
+def test_sd_of_replicates_is_the_plain_sd_and_drops_only_runaway_fits():
+    """The plateau exponent's error is the replicates' SD (not half their 68 % interval);
+    a runaway fit far outside the rest is left out, a normal sample loses nothing."""
+    from isostat.lattice.crossover import RUNAWAY_SPREADS, _sd, _spread
+
+    v = np.random.default_rng(1).standard_normal(200)
+    assert _sd(v) == pytest.approx(np.std(v, ddof=1), rel=1e-12)
+    far = np.r_[v, 1e6, np.nan]
+    assert _sd(far) == pytest.approx(np.std(v, ddof=1), rel=1e-12)
+    # just inside the runaway bound: kept (it is part of the distribution)
+    edge = np.median(v) + 0.99 * RUNAWAY_SPREADS * _spread(np.r_[v, 0.0])
+    assert _sd(np.r_[v, edge]) == pytest.approx(np.std(np.r_[v, edge], ddof=1), rel=1e-12)
+    assert math.isnan(_sd(v[:9]))
+
+
+def test_plateau_linear_error_matches_the_scatter_of_refits_with_known_noise():
+    """Known answer: refit curves with Gaussian noise of known SD per height; the SD of the
+    fitted plateaus is the linearised error (delta method) within 10 % (the Monte Carlo's own
+    SD is 3 %)."""
+    from isostat.lattice.crossover import plateau_linear_error
+
+    rng = np.random.default_rng(7)
+    h = np.array(crossover_heights(400, 9))
+    P, ell = 2.0, 40.0
+    truth = P * (1 - np.exp(-(h - 2) / ell))
+    s = 0.02 + 0.02 * rng.random(h.size)
+    fits = np.array([saturation_fit(h, truth + s * rng.standard_normal(h.size), s)[0]
+                     for _ in range(600)])
+    lin = plateau_linear_error(h, truth, s, P, ell)
+    assert np.std(fits, ddof=1) == pytest.approx(lin, rel=0.1)
+    assert math.isnan(plateau_linear_error(h, truth, s, math.nan, ell))
+
+
+def _plateau_study(ovs, heights, samples, rng, *, mu=0.7, bend=0.0, noise=0.3):
+    """log10 D_y samples with ℓ = 3 O_v^-0.7 and plateau P = 2.5 O_v^-μ (times
+    ``1 + bend ln(O_v/0.03)^2``: off a power law), Gaussian noise per sample."""
+    data = []
+    for ov in ovs:
+        ell = 3.0 * ov ** -0.7
+        P = 0.25 * ov ** -mu * (1 + bend * math.log(ov / 0.03) ** 2)
+        data.append([P * (1 - np.exp(-(H - 2) / ell)) + noise * rng.standard_normal(samples)
+                     for H in heights])
+    return data
+
+
+def test_plateau_exponent_is_untrusted_where_the_plateaus_are_off_one_power_law():
+    ovs = [0.01, 0.02, 0.05, 0.1]
+    hs = crossover_heights(600, 9)
+    ok = summarise_crossover(ovs, [hs] * 4, [hs] * 4,
+                             _plateau_study(ovs, hs, 40, np.random.default_rng(3)),
+                             width_ratio=1.0, n_boot=20)
+    assert ok.plateau_exponent_trusted and ok.plateau_exponent_warnings == ()
+    bent = summarise_crossover(ovs, [hs] * 4, [hs] * 4,
+                               _plateau_study(ovs, hs, 40, np.random.default_rng(3), bend=0.5),
+                               width_ratio=1.0, n_boot=20)
+    assert not bent.plateau_exponent_trusted
+    assert any("power law" in w for w in bent.plateau_exponent_warnings)
+    rec = bent.record()
+    assert rec["plateau_exponent_trusted"] is False and rec["plateau_exponent_warnings"]
+    short = summarise_crossover(ovs, [hs[:4]] * 4, [hs[:4]] * 4,
+                                [d[:4] for d in _plateau_study(ovs, hs, 40,
+                                                               np.random.default_rng(3))],
+                                width_ratio=1.0, n_boot=20)
+    assert not short.plateau_exponent_trusted
+    assert any("not saturated" in w for w in short.plateau_exponent_warnings)
+
+
+def _linearised_mu_error(ovs, heights, samples, noise, mu=0.7):
+    """The first-order SD of μ for :func:`_plateau_study`: each plateau's delta-method
+    error from the true curve and the true per-height error, then weighted least squares."""
+    from isostat.lattice.crossover import plateau_linear_error
+
+    x, w = np.log(ovs), []
+    h = np.asarray(heights)
+    for ov in ovs:
+        ell, P = 3.0 * ov ** -0.7, 0.25 * ov ** -mu
+        s = np.full(h.size, noise / math.sqrt(samples))
+        e = plateau_linear_error(h, P * (1 - np.exp(-(h - 2) / ell)), s, P, ell)
+        w.append((P / e) ** 2)
+    w = np.array(w)
+    xm = np.sum(w * x) / np.sum(w)
+    return 1.0 / math.sqrt(np.sum(w * (x - xm) ** 2))
+
+
+@pytest.mark.slow
+def test_plateau_exponent_error_matches_independent_synthetic_studies():
+    """Known answer: 40 independent synthetic studies with a known μ.  Their observed SD of
+    μ and the RMS error each quotes must both match the first-order SD (and so each other)
+    within the ratio's own 68 % range at K = 40 (1 ± 0.11) times about 2.5."""
+    ovs = [0.01, 0.02, 0.05, 0.1]
+    hs = crossover_heights(600, 9)
+    rng = np.random.default_rng(2025)
+    mus, errs = [], []
+    for _ in range(40):
+        st = summarise_crossover(ovs, [hs] * 4, [hs] * 4, _plateau_study(ovs, hs, 24, rng),
+                                 width_ratio=1.0, n_boot=100, seed=int(rng.integers(1 << 30)))
+        mus.append(st.plateau_exponent), errs.append(st.plateau_exponent_err)
+    mus, errs = np.array(mus), np.array(errs)
+    ref = _linearised_mu_error(ovs, hs, 24, 0.3)
+    rms = float(np.sqrt(np.mean(errs ** 2)))
+    assert abs(mus.mean() - 0.7) < 3 * ref / math.sqrt(40)
+    assert rms == pytest.approx(ref, rel=0.1)
+    assert mus.std(ddof=1) / rms == pytest.approx(1.0, abs=0.28)

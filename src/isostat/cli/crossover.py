@@ -97,6 +97,9 @@ def run(args: argparse.Namespace) -> int:
                                   f"{lattice.crossover.SATURATED_HEIGHTS:g} l = "
                                   f"{lattice.crossover.SATURATED_HEIGHTS * p.saturation_length:.3g}"
                                   " free rows: raise --max-height")
+    if not study.plateau_exponent_trusted:
+        warn("plateau_exponent_untrusted", "the plateau exponent mu is not trusted: "
+                                           + "; ".join(study.plateau_exponent_warnings))
     if record["untrusted_samples"]:
         warn("untrusted_solves", f"{record['untrusted_samples']} samples failed the accurate "
                                  "solver's trust check (kept in the averages)")
@@ -116,6 +119,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"  nu = {study.nu:.3g} ± {study.nu_err:.2g} (l_1/2: {study.nu_half:.3g} ± "
           f"{study.nu_half_err:.2g}; mean: {study.nu_mean:.3g} ± {study.nu_mean_err:.2g}; fit "
           f"range {study.nu_fit_range[0]:.3g}..{study.nu_fit_range[1]:.3g})")
+    print(f"  plateau: log10 D_max ~ O_v^-mu, mu = {study.plateau_exponent:.3g} ± "
+          f"{study.plateau_exponent_err:.2g}"
+          + ("" if study.plateau_exponent_trusted else " (not trusted)"))
     print(f"  ladder: {study.ladder_nu_typical} typical, {study.ladder_nu_mean} mean; mean "
           f"field {study.mean_field_nu}; collapse rms {study.collapse_rms:.3g}")
     return 0

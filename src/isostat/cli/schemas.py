@@ -57,6 +57,9 @@ WARNING_CODES = {
     "not_converged": "packing: force balance was not reached within the step budget.",
     "not_saturated": "crossover: an O_v's largest height is below 2 saturation lengths, so its "
                      "plateau and l are extrapolated (raise --max-height).",
+    "plateau_exponent_untrusted": "crossover: a diagnostic of the plateau exponent's fit "
+                                  "failed (too few plateaus, one not saturated, chi2 p < "
+                                  "0.01, failed replicates); the reasons follow.",
     "untrusted_solves": "crossover: samples whose accurate solve failed its trust check "
                         "(refinement not converging); they are kept in the averages.",
     "long_run": "the run's estimate before any work (memory, time) says it takes more than a "
@@ -257,7 +260,17 @@ CROSSOVER = _command({
     "nu_fit_range": dict(PAIR, description="smallest and largest nu over fits that drop the "
                                            "smallest or largest O_v (fit-range systematic)"),
     "plateau_exponent": _t(NUM, "mu of log10 D_max ~ O_v^-mu (typical plateau)"),
-    "plateau_exponent_err": _t(NUM, "its bootstrap error"),
+    "plateau_exponent_err": _t(NUM, "its error: SD of bootstrap replicates that repeat the "
+                                    "whole fit, the plateaus' weights (their linearised "
+                                    "errors) recomputed in every replicate"),
+    "plateau_exponent_trusted": _t(BOOL, "false when a diagnostic of the plateau fit fails "
+                                         "(reasons in plateau_exponent_warnings)"),
+    "plateau_exponent_warnings": {"type": "array", "items": {"type": "string"},
+                                  "description": "why the plateau exponent is not trusted: "
+                                                 "fewer than 3 plateaus, a plateau not "
+                                                 "saturated, chi2 p < 0.01 against one power "
+                                                 "law, over 5 % failed replicates (empty when "
+                                                 "trusted)"},
     "collapse_rms": _t(NUM, "rms distance of log10 D_y / log10 D_max against (H-2)/l from "
                             "1 - exp(-x), all points"),
     "width_ratio": _t(NUM, "W / H of every network"),

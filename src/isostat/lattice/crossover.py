@@ -37,6 +37,18 @@ errors
     Weighted least squares of ``ln ℓ`` on ``ln O_v``; ``nu_err`` is the bootstrap
     spread of the refitted slope (each replicate refits all points), ``nu_fit_range``
     the extremes over fits that drop the smallest or the largest ``O_v`` (>= 3 points kept).
+``μ``
+    Weighted least squares of ``ln P`` on ``ln O_v`` (``log10 D_max ∝ O_v^-μ``), each plateau
+    weighted by its linearised error (:func:`plateau_linear_error`, from the fit's Jacobian
+    and the per-height errors).  ``plateau_exponent_err`` is the SD of bootstrap replicates
+    (runaway fits beyond ``RUNAWAY_SPREADS`` half-widths left out) that repeat the whole
+    estimator, the weights recomputed from each replicate's own data, and scaled by
+    ``sqrt(n/(n-1))`` (the bootstrap's plug-in variance of ``n`` samples per height is
+    ``(n-1)/n`` of the unbiased one).  With the weights held at the data's values, half the
+    68 % interval quoted and no ``n/(n-1)``, the error read 16 % short against 79
+    independent seeds, about 7 % of it from these three (issue 25).  ``plateau_exponent_trusted`` is false, with the
+    reasons in ``plateau_exponent_warnings``, for fewer than 3 plateaus, a plateau not
+    saturated, a chi² p-value below ``MIN_FIT_P`` or more than 5 % failed replicates.
 collapse
     ``T(H)/P`` against ``(H - 2)/ℓ`` for all ``O_v``: ``collapse_rms`` is the rms distance of
     all points from the common curve ``1 - exp(-x)``.
@@ -57,6 +69,7 @@ from pathlib import Path
 
 import numpy as np
 import scipy.optimize
+import scipy.stats
 
 from isostat._validate import (ResourceEstimate, available_memory, check_int, check_probability,
                                check_real)
@@ -78,6 +91,11 @@ LADDER_NU_MEAN = 0.86
 MEAN_FIELD_NU = 0.5
 #: Bootstrap replicates of every error.
 N_BOOT = 200
+#: A bootstrap replicate of the plateau exponent farther than this many half-widths of the
+#: replicates' central 68 % interval from their median is a runaway fit, left out of its SD.
+RUNAWAY_SPREADS = 5.0
+#: The plateau exponent is not trusted when the chi² p-value of its fit is below this.
+MIN_FIT_P = 0.01
 #: A point counts as saturated when its largest height is at least this many ``ℓ``.
 SATURATED_HEIGHTS = 2.0
 #: Memory of one accurate sample: the full network (184 B per site, as
@@ -228,6 +246,41 @@ def saturation_fit(heights, log10_values, errors=None) -> tuple[float, float]:
     return float(P), float(ell)
 
 
+def plateau_linear_error(heights, log10_values, errors, P: float, ell: float) -> float:
+    """Linearised (delta-method) standard error of the plateau ``P`` of
+    :func:`saturation_fit`: ``sqrt([(J^T W J)^-1]_PP)`` with ``J`` the Jacobian of
+    ``P (1 - exp(-(H - 2)/ℓ))`` in ``(P, ℓ)`` at the fit and ``W = 1/errors^2`` (the same
+    weights as the fit, not rescaled by its chi²); ``nan`` where the fit failed or ``J^T W J``
+    is singular.
+
+    It is cheap enough for every bootstrap replicate, where it carries the data dependence of
+    the plateau exponent's weights (see :func:`summarise_crossover`).
+
+    >>> h = np.array([6, 12, 24, 50, 100, 200])
+    >>> y = 5 * (1 - np.exp(-(h - 2) / 30.0))
+    >>> 0 < plateau_linear_error(h, y, np.full(6, 0.1), 5.0, 30.0) < 0.2
+    True
+    """
+    if not (math.isfinite(P) and math.isfinite(ell) and P > 0 and ell > 0):
+        return math.nan
+    h = np.asarray(heights, dtype=float) - N_BOUNDARY_ROWS
+    y = np.asarray(log10_values, dtype=float)
+    s = np.asarray(errors, dtype=float)
+    ok = np.isfinite(y) & np.isfinite(s)
+    if ok.sum() < 3:
+        return math.nan
+    h, s = h[ok], s[ok]
+    # the fit's own treatment of zero errors
+    s = np.where(s > 0, s, max(float(np.min(s[s > 0])) if np.any(s > 0) else 1.0, 1e-3))
+    e = np.exp(-h / ell)
+    J = np.column_stack([1.0 - e, -P * e * h / ell**2])
+    A = J.T @ (J / s[:, None] ** 2)
+    det = A[0, 0] * A[1, 1] - A[0, 1] ** 2
+    if not (det > 1e-12 * A[0, 0] * A[1, 1]):
+        return math.nan
+    return float(math.sqrt(A[1, 1] / det))
+
+
 def _half_length(heights, curve) -> float:
     """Free rows where ``curve`` first reaches half its value at the largest height."""
     h = np.asarray(heights, dtype=float) - N_BOUNDARY_ROWS
@@ -261,7 +314,8 @@ def _point_statistics(heights, samples_by_height):
     P, ell = saturation_fit(heights, T, Terr)
     Pm, ellm = saturation_fit(heights, M, Terr)
     return {"P": P, "ell": ell, "P_mean": Pm, "ell_mean": ellm,
-            "ell_half": _half_length(heights, T), "T": T, "M": M}
+            "ell_half": _half_length(heights, T), "T": T, "M": M,
+            "P_lin_err": plateau_linear_error(heights, T, Terr, P, ell)}
 
 
 @dataclass(frozen=True)
@@ -333,7 +387,10 @@ class CrossoverStudy:
     nu_fit_range : tuple of float
         Smallest and largest ``ν`` over fits dropping the smallest / largest ``O_v``.
     plateau_exponent, plateau_exponent_err : float
-        ``log10 D_max ∝ O_v^-μ`` (typical plateau).
+        ``log10 D_max ∝ O_v^-μ`` (typical plateau), weighted by the plateaus' linearised
+        errors; the error is the SD of bootstrap replicates that re-estimate the weights.
+    plateau_exponent_trusted, plateau_exponent_warnings : bool, tuple of str
+        False, with the reasons, where the fit's own diagnostics fail (module docstring).
     collapse_rms : float
         rms of ``T/P - (1 - exp(-(H-2)/ℓ))`` over all points.
     width_ratio : float
@@ -358,6 +415,8 @@ class CrossoverStudy:
     ladder_nu_typical: float = LADDER_NU_TYPICAL
     ladder_nu_mean: float = LADDER_NU_MEAN
     mean_field_nu: float = MEAN_FIELD_NU
+    plateau_exponent_trusted: bool = True
+    plateau_exponent_warnings: tuple = ()
 
     def record(self) -> dict:
         """JSON-ready fields (the CLI record's physics part)."""
@@ -369,6 +428,8 @@ class CrossoverStudy:
                 "nu_mean_err": self.nu_mean_err, "nu_fit_range": list(self.nu_fit_range),
                 "plateau_exponent": self.plateau_exponent,
                 "plateau_exponent_err": self.plateau_exponent_err,
+                "plateau_exponent_trusted": self.plateau_exponent_trusted,
+                "plateau_exponent_warnings": list(self.plateau_exponent_warnings),
                 "collapse_rms": self.collapse_rms, "width_ratio": self.width_ratio,
                 "ladder_nu_typical": self.ladder_nu_typical,
                 "ladder_nu_mean": self.ladder_nu_mean, "mean_field_nu": self.mean_field_nu}
@@ -385,8 +446,24 @@ def _spread(values) -> float:
     return float((hi - lo) / 2)
 
 
-def _slope(ovs, values, errors=None) -> tuple[float, float]:
-    """``(-slope, se)`` of ``ln value`` on ``ln ov`` (weighted by relative errors)."""
+def _sd(values) -> float:
+    """Standard deviation (ddof = 1) of bootstrap replicates, leaving out runaway fits: those
+    farther than ``RUNAWAY_SPREADS`` half-widths of the central 68 % interval from the median
+    (none for a near-normal distribution, where P(|z| > 5) is 6e-7, so there it is the plain
+    SD; the half-width itself reads ~1 % low against the SD of a normal sample of 200, and
+    more where the tails are a little heavy).  ``nan`` if fewer than 10 finite replicates."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if v.size < 10:
+        return math.nan
+    half = _spread(v)
+    keep = np.abs(v - np.median(v)) <= RUNAWAY_SPREADS * half if half > 0 else np.ones(v.size, bool)
+    return float(np.std(v[keep], ddof=1)) if keep.sum() >= 10 else math.nan
+
+
+def _slope(ovs, values, errors=None, *, chi2: bool = False):
+    """``(-slope, se)`` of ``ln value`` on ``ln ov`` (weighted by relative errors); with
+    ``chi2``, ``(-slope, se, chi2, dof)`` of the weighted fit."""
     x = np.log(np.asarray(ovs, dtype=float))
     v = np.asarray(values, dtype=float)
     ok = np.isfinite(v) & (v > 0)
@@ -394,16 +471,17 @@ def _slope(ovs, values, errors=None) -> tuple[float, float]:
         e = np.asarray(errors, dtype=float)
         ok &= np.isfinite(e) & (e > 0)
     if ok.sum() < 2:
-        return math.nan, math.nan
+        return (math.nan,) * (4 if chi2 else 2)
     y = np.log(v[ok])
     w = np.ones(ok.sum()) if errors is None else (v[ok] / e[ok]) ** 2
     X = np.column_stack([np.ones(ok.sum()), x[ok]])
     cov = np.linalg.pinv(X.T @ (w[:, None] * X))
     beta = cov @ (X.T @ (w * y))
     resid = (y - X @ beta) * np.sqrt(w)
-    chi2 = float(resid @ resid) / max(ok.sum() - 2, 1)
-    se = math.sqrt(cov[1, 1]) * max(1.0, math.sqrt(chi2)) if errors is not None else math.nan
-    return float(-beta[1]), se
+    c2 = float(resid @ resid)
+    se = (math.sqrt(cov[1, 1]) * max(1.0, math.sqrt(c2 / max(ok.sum() - 2, 1)))
+          if errors is not None else math.nan)
+    return (float(-beta[1]), se, c2, int(ok.sum()) - 2) if chi2 else (float(-beta[1]), se)
 
 
 def summarise_crossover(ovs, heights_by_ov, widths_by_ov, data_by_ov, *, width_ratio: float,
@@ -421,11 +499,12 @@ def summarise_crossover(ovs, heights_by_ov, widths_by_ov, data_by_ov, *, width_r
         ``untrusted`` (int) and ``max_float64_error`` (float) per ``O_v``.
     """
     rng = np.random.default_rng(seed)
-    points, boots = [], []
+    points, boots, bases = [], [], []
     for j, ov in enumerate(ovs):
         hs = list(heights_by_ov[j])
         data = [np.asarray(d, dtype=float) for d in data_by_ov[j]]
         base = _point_statistics(hs, data)
+        bases.append(base)
         reps = []
         for _ in range(n_boot):
             res = [d[rng.integers(0, len(d), len(d))] for d in data]
@@ -474,7 +553,7 @@ def summarise_crossover(ovs, heights_by_ov, widths_by_ov, data_by_ov, *, width_r
     nu, nu_err = exponent("saturation_length", "saturation_length_err")
     nu_half, nu_half_err = exponent("saturation_length_half", "saturation_length_half_err")
     nu_mean, nu_mean_err = exponent("saturation_length_mean", "saturation_length_mean_err")
-    mu, mu_err = exponent("log10_Dy_plateau", "log10_Dy_plateau_err")
+    mu, mu_err, mu_trusted, mu_warnings = _plateau_exponent(ovs_a, points, bases, boots, n_boot)
     ells = [p.saturation_length for p in points]
     errs = [p.saturation_length_err for p in points]
     order = np.argsort(ovs_a)
@@ -495,7 +574,51 @@ def summarise_crossover(ovs, heights_by_ov, widths_by_ov, data_by_ov, *, width_r
             dev.extend((y - (1 - np.exp(-x)))[np.isfinite(y)])
     rms = float(np.sqrt(np.mean(np.square(dev)))) if dev else math.nan
     return CrossoverStudy(points, nu, nu_err, nu_half, nu_half_err, nu_mean, nu_mean_err,
-                          fit_range, mu, mu_err, rms, float(width_ratio), int(seed))
+                          fit_range, mu, mu_err, rms, float(width_ratio), int(seed),
+                          plateau_exponent_trusted=mu_trusted,
+                          plateau_exponent_warnings=tuple(mu_warnings))
+
+
+def _plateau_exponent(ovs, points, bases, boots, n_boot):
+    """``(μ, μ_err, trusted, warnings)`` of ``log10 D_max ∝ O_v^-μ``.
+
+    The weights of the fit are the plateaus' linearised errors
+    (:func:`plateau_linear_error`), computed from the data in the fit and *again from each
+    replicate's data* in every bootstrap replicate, so that the replicates repeat the whole
+    estimator, weights included (weights held at the data's values leave out their own
+    scatter and its correlation with the plateaus: 4 % of the error at the quick preset,
+    issue 25).  The error is the replicates' SD without runaway fits (:func:`_sd`), scaled by
+    ``sqrt(n/(n-1))`` for the bootstrap's plug-in variance of ``n`` samples per height.  Not
+    trusted, with the reason, where the fit's own diagnostics fail: fewer than 3 plateaus,
+    a plateau not saturated (an extrapolation), the plateaus off one power law (chi² p <
+    ``MIN_FIT_P``), or more than 5 % of the replicates failed."""
+    P = [p.log10_Dy_plateau for p in points]
+    lin = [b["P_lin_err"] for b in bases]
+    mu, _, c2, dof = _slope(ovs, P, lin, chi2=True)
+    rep = [_slope(ovs, [boots[j][b]["P"] for j in range(len(points))],
+                  [boots[j][b]["P_lin_err"] for j in range(len(points))])[0]
+           for b in range(n_boot)]
+    # The bootstrap's variance of a statistic that is (to first order) linear in the
+    # per-height means of n samples is (n - 1)/n of the unbiased one (the plug-in variance):
+    # its SD is scaled by sqrt(n/(n - 1)), 2 % at 24 samples (as jamming_scaling's errors).
+    n = min(p.samples for p in points)
+    err = _sd(rep) * math.sqrt(n / (n - 1)) if n > 1 else math.nan
+    warnings = []
+    used = [p.ov for p, v, e in zip(points, P, lin)
+            if math.isfinite(v) and v > 0 and math.isfinite(e) and e > 0]
+    if len(used) < 3:
+        warnings.append(f"only {len(used)} plateau(s) fitted: nothing tests the power law")
+    elif not math.isfinite(c2) or scipy.stats.chi2.sf(c2, dof) < MIN_FIT_P:
+        warnings.append(f"the plateaus are off one power law of O_v: chi2 {c2:.3g} on "
+                        f"{dof} dof, p {scipy.stats.chi2.sf(c2, dof):.2g} < {MIN_FIT_P:g}")
+    unsat = [f"{p.ov:g}" for p in points if not p.saturated]
+    if unsat:
+        warnings.append(f"plateau of O_v = {', '.join(unsat)} extrapolated (not saturated "
+                        f"within the heights)")
+    failed = sum(not math.isfinite(v) for v in rep)
+    if failed > 0.05 * max(n_boot, 1):
+        warnings.append(f"{failed} of {n_boot} bootstrap replicates failed")
+    return mu, err, not warnings, warnings
 
 
 _BOOT_KEY = {"saturation_length": "ell", "saturation_length_half": "ell_half",
