@@ -80,7 +80,8 @@ from isostat.lattice.geometry import N_BOUNDARY_ROWS
 from isostat.lattice.network import generate_network
 
 __all__ = ["CrossoverTask", "CrossoverPoint", "CrossoverStudy", "crossover_heights",
-           "crossover_study", "summarise_crossover", "saturation_fit", "estimated_resources",
+           "crossover_study", "summarise_crossover", "saturation_fit", "plateau_linear_error",
+           "estimated_resources",
            "study_resources", "check_study_memory", "crossover_ensembles", "summarise_ensembles",
            "LADDER_NU_TYPICAL", "LADDER_NU_MEAN", "MEAN_FIELD_NU"]
 
