@@ -12,9 +12,16 @@ replicates, and prints, over all seeds found:
   weights x the 68 % half-width;
 * the mean correlation of T(H) between every two O_v (independent ensembles by design).
 
+With ``--synthetic K`` it instead runs K synthetic studies of known μ (the generator of
+``tests/lattice/test_crossover.py``: Gaussian noise on ``P (1 - exp(-(H-2)/ℓ))``) and prints
+the SD ratio of main's estimator (weights fixed in the replicates, 68 % half-width) and the
+package's (weights recomputed per replicate, SD × sqrt(n/(n-1))) on the same replicates, and
+the first-order SD they should both match.
+
 Usage::
 
     python benchmarks/crossover_plateau_errors.py --cache DIR --seeds 101-107,201-224,401-424,501-524
+    python benchmarks/crossover_plateau_errors.py --synthetic 60 --boot 100
 """
 
 from __future__ import annotations
@@ -59,12 +66,68 @@ def _summary(z, seed: int, n_boot: int):
     return st, prep, T
 
 
+def synthetic(K: int, n_boot: int, samples: int = 24, noise: float = 0.3) -> None:
+    import math
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests" / "lattice"))
+    from test_crossover import _linearised_mu_error, _plateau_study
+
+    ovs = [0.01, 0.02, 0.05, 0.1]
+    hs = C.crossover_heights(600, 9)
+    rng = np.random.default_rng(2025)
+    new, old = ([], []), ([], [])
+    for _ in range(K):
+        data = _plateau_study(ovs, hs, samples, rng, noise=noise)
+        st, prep, _ = _summary_of(data, ovs, hs, int(rng.integers(1 << 30)), n_boot)
+        new[0].append(st.plateau_exponent), new[1].append(st.plateau_exponent_err)
+        errs = [p.log10_Dy_plateau_err for p in st.points]
+        old[0].append(C._slope(ovs, [p.log10_Dy_plateau for p in st.points], errs)[0])
+        old[1].append(C._spread([C._slope(ovs, prep[:, b], errs)[0] for b in range(n_boot)]))
+    ref = _linearised_mu_error(ovs, hs, samples, noise)
+    print(f"synthetic: K = {K} studies, mu = 0.7, noise {noise:g} decades, {samples} samples "
+          f"per height, bootstrap "
+          f"{n_boot}; first-order SD of mu {ref:.4f}; honest ratio 1 +- "
+          f"{1 / math.sqrt(2 * (K - 1)):.2f}")
+    for name, (v, e) in (("main (weights fixed, half-width)", old),
+                         ("package (weights per replicate, SD)", new)):
+        v, e = np.array(v), np.array(e)
+        print(f"  {name:<38} mean {v.mean():.4f}  SD {v.std(ddof=1):.4f}  RMS err "
+              f"{np.sqrt(np.mean(e**2)):.4f}  ratio {v.std(ddof=1) / np.sqrt(np.mean(e**2)):.3f}"
+              f"  RMS err / first-order {np.sqrt(np.mean(e**2)) / ref:.3f}")
+
+
+def _summary_of(data, ovs, hs, seed, n_boot):
+    reps = []
+    orig = C._point_statistics
+
+    def spy(h, d):
+        r = orig(h, d)
+        reps.append(r["P"])
+        return r
+
+    C._point_statistics = spy
+    try:
+        st = C.summarise_crossover(ovs, [hs] * len(ovs), [hs] * len(ovs), data, width_ratio=1.0,
+                                   seed=seed, n_boot=n_boot)
+    finally:
+        C._point_statistics = orig
+    return st, np.array(reps).reshape(len(ovs), n_boot + 1)[:, 1:], None
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--cache", type=Path, default=Path("benchmarks/out/validate_errors"))
     ap.add_argument("--seeds", default="201-224")
     ap.add_argument("--boot", type=int, default=C.N_BOOT)
+    ap.add_argument("--synthetic", type=int, default=0, metavar="K",
+                    help="K synthetic studies of known mu instead of cached seeds")
+    ap.add_argument("--noise", type=float, default=0.3,
+                    help="synthetic: SD of log10 D_y per sample (decades)")
     args = ap.parse_args(argv)
+    if args.synthetic:
+        synthetic(args.synthetic, args.boot, noise=args.noise)
+        return 0
     mu, me, P, Pe, Prep, T = [], [], [], [], [], []
     for s in _seeds(args.seeds):
         f = args.cache / (f"cross_ov{'-'.join(f'{o:g}' for o in OVS)}_H"
