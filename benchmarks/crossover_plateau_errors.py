@@ -12,6 +12,11 @@ replicates, and prints, over all seeds found:
   weights x the 68 % half-width;
 * the mean correlation of T(H) between every two O_v (independent ensembles by design).
 
+Since stat8 the first line's μ and quoted error are the package's (weights recomputed in
+every replicate, SD x sqrt(n/(n-1))); the split still describes the estimator before it
+(weights fixed at the plateaus' bootstrap errors, half-width), which it was written to
+diagnose.
+
 With ``--synthetic K`` it instead runs K synthetic studies of known μ (the generator of
 ``tests/lattice/test_crossover.py``: Gaussian noise on ``P (1 - exp(-(H-2)/ℓ))``) and prints
 the SD ratio of main's estimator (weights fixed in the replicates, 68 % half-width) and the
