@@ -19,7 +19,8 @@ packings), ``(x_k - x_w) / err_k`` is Student-t with n - 1 dof, not Gaussian: an
 then gives chi²/dof about (n - 1)/(n - 3) = 1.4 (chi² about 55 on 39 dof) and cov68 about 0.65,
 so the chi² p-value reads pessimistic there; the SD ratio (err² unbiased) is the fair test.
 
-Every estimator is printed twice where it changed: ``old`` (the error as main quoted it before
+Seeds used so far: jamming 11-15, 101-140, 301-340, 401-460; crossover 101-107, 201-224,
+401-424, 501-524, 601-640.  Every estimator is printed twice where it changed: ``old`` (the error as main quoted it before
 issue 25) and ``new`` (the error the package quotes now), on the *same* runs.
 
 Per-seed data are cached under ``--cache`` (default ``benchmarks/out/validate_errors``): a rerun
@@ -39,6 +40,8 @@ re-evaluates)::
     python benchmarks/validate_errors.py crossover --seeds 24    # figure 13's quick preset
     python benchmarks/validate_errors.py jamming --seeds 40 --first-seed 301    # fresh seeds (stat7)
     python benchmarks/validate_errors.py crossover --seeds 24 --first-seed 401
+    python benchmarks/validate_errors.py crossover --seeds 40 --first-seed 601  # fresh (stat8)
+    python benchmarks/validate_errors.py jamming --seeds 60 --first-seed 401    # fresh (stat8)
     python benchmarks/validate_errors.py all --seeds 7 --pool-replicas 200    # one table, defaults
 
 The default sizes are the issue's cases (percolation 16-128 periodic, 300 samples; W = 70,
@@ -302,6 +305,20 @@ def ladder(args, cache: Path) -> list[dict]:
 
 # --------------------------------------------------------------------------- crossover ν
 
+def _old_plateau_exponent(st, reps):
+    """main before stat8: μ weighted by the plateaus' bootstrap errors, those weights held
+    fixed in the replicates, half the central 68 % interval quoted (the same replicates)."""
+    from isostat.lattice import crossover as C
+
+    ovs = [p.ov for p in st.points]
+    P = [p.log10_Dy_plateau for p in st.points]
+    errs = [p.log10_Dy_plateau_err for p in st.points]
+    mu = C._slope(ovs, P, errs)[0]
+    rep = [C._slope(ovs, [reps[j][b] for j in range(len(ovs))], errs)[0]
+           for b in range(len(reps[0]))]
+    return mu, C._spread(rep)
+
+
 def crossover(args, cache: Path) -> list[dict]:
     """``isostat crossover``'s exponents and per-point fits (figure 13's quick preset by
     default: O_v = 0.01-0.1, H = 6-100, W = H, 24 samples per point, bootstrap 200): ``nu``,
@@ -316,7 +333,11 @@ def crossover(args, cache: Path) -> list[dict]:
     keys = [("nu", "nu_err"), ("nu_half", "nu_half_err"), ("nu_mean", "nu_mean_err"),
             ("plateau_exponent", "plateau_exponent_err")]
     vals = {k: ([], []) for k, _ in keys}
+    vals["plateau_exponent old"] = ([], [])
+    trusted = []
     pts = {(ov, k): ([], []) for ov in ovs for k in ("ell", "P")}
+    from isostat.lattice import crossover as C
+    point_statistics = C._point_statistics
     for s in seeds:
         f = cache / (f"cross_ov{args.cross_ovs.replace(',', '-')}_H{args.cross_heights.replace(',', '-')}"
                      f"_n{n}_s{s}.npz")
@@ -335,7 +356,23 @@ def crossover(args, cache: Path) -> list[dict]:
         raw = {"ovs": ovs, "heights": hs, "widths": [list(w) for w in z["widths"]]}
         for k in ("log10_Dy", "trusted", "float64_error"):
             raw[k] = [[z[f"{k}_{j}_{i}"] for i in range(len(hs))] for j in range(len(ovs))]
-        st = summarise_ensembles(raw, width_ratio=1.0, seed=s, n_boot=args.cross_boot)
+        seen = []
+
+        def spy(h, d):      # every point statistic, the base fit first, then its replicates
+            r = point_statistics(h, d)
+            seen.append(r["P"])
+            return r
+
+        C._point_statistics = spy
+        try:
+            st = summarise_ensembles(raw, width_ratio=1.0, seed=s, n_boot=args.cross_boot)
+        finally:
+            C._point_statistics = point_statistics
+        reps = np.array(seen).reshape(len(ovs), args.cross_boot + 1)[:, 1:]
+        mu_old = _old_plateau_exponent(st, reps)
+        vals["plateau_exponent old"][0].append(mu_old[0])
+        vals["plateau_exponent old"][1].append(mu_old[1])
+        trusted.append(getattr(st, "plateau_exponent_trusted", True))
         for k, e in keys:
             vals[k][0].append(getattr(st, k)), vals[k][1].append(getattr(st, e))
         for p in st.points:
@@ -344,6 +381,8 @@ def crossover(args, cache: Path) -> list[dict]:
             pts[(p.ov, "P")][0].append(p.log10_Dy_plateau)
             pts[(p.ov, "P")][1].append(p.log10_Dy_plateau_err)
     tag = f"O_v={args.cross_ovs} H={hs[0]}-{hs[-1]} N={n}"
+    print(f"crossover {tag}: plateau exponent trusted (new) in {sum(trusted)} of "
+          f"{len(trusted)} runs")
     rows = [_table_row(f"crossover {k}" + (f" ({tag})" if i == 0 else ""), *v)
             for i, (k, v) in enumerate(vals.items())]
     rows += [_table_row(f"crossover {'l' if k == 'ell' else 'P'}(O_v={ov:g})", *v)
