@@ -40,7 +40,7 @@ def test_peer_initial_state_is_isostats_own(bench):
     assert np.array_equal(d, pk.diameters)
     assert np.array_equal(masses, pk.masses)
     out = iso._relax(s, box, d, masses, p, pk.contact, pk.mixture, pk.polydispersity, 3,
-                     pk.force_tol, pk.pressure_tol, 10**6, (), [], False, False)
+                     pk.force_tol, pk.pressure_tol, 10**6, (), [], False, False, "fire")
     assert out.steps == pk.steps
     np.testing.assert_array_equal(out.positions, pk.positions)
 

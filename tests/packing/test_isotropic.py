@@ -240,14 +240,14 @@ def test_cli_isotropic_record_validates_against_its_schema(capsys):
     assert rec["excess_contacts"] == rec["contacts"] - rec["maxwell_count"]
     assert main(["packing", "--protocol", "isotropic", "--grains", "24", "--width", "5"]) != 0
     assert "--width applies to --protocol gravity only" in capsys.readouterr().err
-    # the final stage's minimiser is recorded (FIRE by default); --minimiser lbfgs asks for
-    # the compiled L-BFGS
-    assert rec["minimiser"] == "fire" and rec["force_evaluations"] == rec["steps"] > 0
+    # the final stage's minimiser is recorded (the compiled L-BFGS by default, line-search
+    # trials counted as evaluations); --minimiser fire asks for FIRE alone
+    assert rec["minimiser"] == "lbfgs" and rec["force_evaluations"] >= rec["steps"] > 0
     assert main(["packing", "--protocol", "isotropic", "--grains", "24", "--pressure", "1e-3",
-                 "--seed", "2", "--minimiser", "lbfgs", "--json"]) == 0
-    lb = json.loads(capsys.readouterr().out)
-    assert lb["minimiser"] == "lbfgs" and lb["force_evaluations"] >= lb["steps"] > 0
-    assert lb["converged"] and schemas.validate(lb, schemas.SCHEMAS["packing"]) == []
+                 "--seed", "2", "--minimiser", "fire", "--json"]) == 0
+    fi = json.loads(capsys.readouterr().out)
+    assert fi["minimiser"] == "fire" and fi["force_evaluations"] == fi["steps"] > 0
+    assert fi["converged"] and schemas.validate(fi, schemas.SCHEMAS["packing"]) == []
     assert main(["packing", "--grains", "24", "--minimiser", "fire"]) != 0
     assert "--minimiser applies to --protocol isotropic only" in capsys.readouterr().err
 

@@ -7,13 +7,15 @@ all-pairs NumPy enthalpy (box strain included, harmonic and Hertz); the two-loop
 BFGS inverse-Hessian recursion written as matrices, the ring wrapped; the iterates against the
 NumPy L-BFGS of ``benchmarks/bench_isotropic_minimisers.py`` from the same state; the compact
 direction against the BFGS recursion, its dots against NumPy, the compact kernel against the
-two-loop kernel (and its updated Gram matrices against those of its ring); and the
-default path against ``minimiser="fire"`` (the same tolerances, judged by the NumPy forces; the
-pressure, enthalpy per grain and coordination alike over seeds).
+two-loop kernel (and its updated Gram matrices against those of its ring); the default
+(L-BFGS) path against ``minimiser="fire"`` (the same tolerances, judged by the NumPy forces; the
+pressure, enthalpy per grain and coordination alike over seeds); and ``minimiser="fire"``
+against the FIRE default before 0.2.0's switch, bit for bit.
 """
 
 from __future__ import annotations
 
+import hashlib
 import importlib.util
 import math
 from pathlib import Path
@@ -132,11 +134,14 @@ def _judged(pk):
         contacts
 
 
-def test_fire_is_the_default_and_lbfgs_is_asked_for():
-    a = iso.generate_isotropic_packing(48, 1e-4, seed=3, minimiser="lbfgs")
-    b = iso.generate_isotropic_packing(48, 1e-4, seed=3)
+def test_lbfgs_is_the_default_and_fire_is_asked_for():
+    a = iso.generate_isotropic_packing(48, 1e-4, seed=3)
+    b = iso.generate_isotropic_packing(48, 1e-4, seed=3, minimiser="fire")
     assert a.minimiser == "lbfgs" and a.lbfgs_iterations > 0
     assert b.minimiser == "fire" and b.lbfgs_iterations == 0 and b.force_evaluations == b.steps
+    # the default is the L-BFGS path itself, not a third one
+    c = iso.generate_isotropic_packing(48, 1e-4, seed=3, minimiser="lbfgs")
+    assert np.array_equal(a.positions, c.positions) and a.force_evaluations == c.force_evaluations
     for pk in (a, b):
         assert pk.converged
         _, fmax, dp, _ = _judged(pk)
@@ -259,3 +264,22 @@ def test_compact_kernel_follows_the_two_loop_kernel(bench, dtype, rel):
         assert np.allclose(np.triu(SY[np.ix_(rows, rows)]), R, rtol=0, atol=10 * rel * scale)
         assert np.allclose(YY[np.ix_(rows, rows)], Y64 @ Y64.T, rtol=0,
                            atol=10 * rel * (np.abs(Y64 @ Y64.T).max() if cnt else 1.0))
+
+
+#: ``generate_isotropic_packing(256, p, seed=S)`` of the default path before L-BFGS became the
+#: default (``main`` at dc9bbe3, FIRE): FIRE steps and the SHA-256 of ``positions.tobytes()``.
+_OLD_FIRE_DEFAULT = {
+    (1, 1e-4): (12753, "0d8d2bd1696b13608d4ce62e216b4790629f3f5e0effcea1ee91e6e2addbc958"),
+    (1, 1e-5): (13601, "6d6d16fbe9f4266280088a0e6bf7f407ed748161e52ce1b9f5cfe25dde63ca7a"),
+    (2, 1e-4): (6003, "3be1ae6d395681ad59e58902fd12d5991e63fb31303afa559f0655bfb9ba90ea"),
+    (2, 1e-5): (7242, "5bf0fadeaee8077bf3cd2936d778b24e9dcbabaff326249eabc0046d8c333538"),
+}
+
+
+@pytest.mark.parametrize("seed, p", sorted(_OLD_FIRE_DEFAULT))
+def test_minimiser_fire_is_the_old_default_bit_for_bit(seed, p):
+    pk = iso.generate_isotropic_packing(256, p, seed=seed, minimiser="fire")
+    steps, digest = _OLD_FIRE_DEFAULT[seed, p]
+    assert pk.converged and pk.minimiser == "fire"
+    assert pk.steps == pk.force_evaluations == steps
+    assert hashlib.sha256(np.ascontiguousarray(pk.positions).tobytes()).hexdigest() == digest

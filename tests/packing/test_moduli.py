@@ -242,8 +242,12 @@ def test_moduli_equal_the_curvature_of_the_true_energy(n, pressure, contact, see
     pack = generate_isotropic_packing(n, pressure, contact=contact, seed=seed)
     assert pack.converged
     m, _ = _check_against_true_energy(pack, h=1e-6)
-    # the contact-force term softens: the unstressed network's G is larger
-    assert m.shear_modulus_unstressed > m.shear_modulus > 0
+    # the contact-force term softens (it is negative semidefinite for repulsive contacts, so
+    # the relaxed minimum of the stressed form is the lower one): the unstressed network's G
+    # is larger.  G itself may be negative: a packing relaxed at fixed box shape need not be
+    # stable under shear (Dagois-Bohy et al. 2012); the default path's packing at N = 64,
+    # p = 1e-2, seed 3 has G = -0.038, its finite-difference curvatures agreeing above.
+    assert m.shear_modulus_unstressed > m.shear_modulus
 
 
 @pytest.mark.slow

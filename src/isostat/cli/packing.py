@@ -42,9 +42,9 @@ def register(subparsers) -> None:
                    help="isotropic: relative pressure tolerance |P - p| / p (default 1e-6)")
     p.add_argument("--minimiser", choices=("lbfgs", "fire"), default=None,
                    help="isotropic: minimiser of the final relaxation at --pressure (the "
-                        "decompression ladder before it is FIRE either way): fire (default) or "
-                        "lbfgs, compiled L-BFGS on the enthalpy (fewer force evaluations, not "
-                        "fewer seconds at N = 4096; FIRE takes over only if it stops short)")
+                        "decompression ladder before it is FIRE either way): lbfgs (default), "
+                        "compiled L-BFGS on the enthalpy (FIRE takes over only if it stops "
+                        "short), or fire, FIRE alone (the default before 0.2.0)")
     p.add_argument("--grains", type=sweep_of(int_at_least(2)), default=200,
                    help="number of disks N (>= 2; comma list: sweep)")
     p.add_argument("--stiffness", type=sweep_of(positive_real), default=1e6,
@@ -256,7 +256,7 @@ def run_isotropic(args) -> int:
         force_tol=packing.isotropic.DEFAULT_FORCE_TOL if args.tol is None else args.tol,
         pressure_tol=(packing.isotropic.DEFAULT_PRESSURE_TOL if args.pressure_tol is None
                       else args.pressure_tol),
-        minimiser=getattr(args, "minimiser", None) or "fire", progress=progress_wanted())
+        minimiser=getattr(args, "minimiser", None) or "lbfgs", progress=progress_wanted())
     record = isotropic_record(pack, rigidity=args.rigidity)
     null_reason("/load_ratio", "no gravity: the control parameter is the pressure")
     record["seconds"] = time.perf_counter() - t0

@@ -630,8 +630,8 @@ PACKING = _command({
     "reason": _t([STR, "null"], "why the packing is not converged (null when it is)"),
     "engine": _t(STR, "relaxation engine: isostat or lammps", enum=["isostat", "lammps"]),
     "minimiser": _t(STR, "isotropic: minimiser of the final stage at the target pressure "
-                         "(--minimiser): fire (default) or lbfgs (compiled L-BFGS, FIRE only "
-                         "if it stops short); the ladder before it is FIRE either way",
+                         "(--minimiser): lbfgs (default; compiled L-BFGS, FIRE only if it "
+                         "stops short) or fire; the ladder before it is FIRE either way",
                     enum=["lbfgs", "fire"]),
     "force_evaluations": _t(INT, "isotropic: passes over the pair list (force evaluations), "
                                  "all stages: one per FIRE step plus every L-BFGS evaluation, "

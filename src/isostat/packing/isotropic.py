@@ -5,15 +5,16 @@ piles of :mod:`isostat.packing.gravity` can be compared with it:
 
 * :func:`generate_isotropic_packing` — ``N`` disks (50:50 bidisperse with diameter ratio 1.4,
   the standard, or uniformly polydisperse), random reduced positions in a square periodic box at
-  packing fraction ``INITIAL_PACKING_FRACTION`` (above jamming), then relaxed by FIRE on the
+  packing fraction ``INITIAL_PACKING_FRACTION`` (above jamming), then relaxed (FIRE, below) on the
   enthalpy ``H = U + p A`` with the box side as a degree of freedom (a barostat,
   :mod:`isostat.packing._isotropic_kernels`) down a decompression ladder (loosely at
   ``LADDER_START_PRESSURE``, then pressures lower by ``LADDER_FACTOR``, then ``p``) to
   ``max_i |F_i| <= force_tol · p d`` and ``|P - p| <= pressure_tol · p``.  The final stage (at
-  ``p``) may instead be compiled L-BFGS on the same enthalpy (``minimiser="lbfgs"``; FIRE takes
-  over only if it stops short); FIRE stays the default, since a win of L-BFGS on the totals
-  is not established at every size (N = 1000 and 4096 seeds 1-3: 0.78 and 0.65 of FIRE's CPU
-  seconds, every seed a win; N = 16384 not paired on two seeds).  Why the ladder, what
+  ``p``) is by default compiled L-BFGS on the same enthalpy (``minimiser="lbfgs"``; FIRE takes
+  over only if it stops short); ``minimiser="fire"`` keeps FIRE there, bit for bit the default
+  path before 0.2.0's switch.  L-BFGS won on every seed measured quiet (N = 1000 and 4096,
+  seeds 1-3: 0.71-0.82 and 0.54-0.70 of FIRE's CLI wall) and at N = 16384 (seed 1: 112 against
+  349 CPU s; seed 2: 448 s against FIRE unconverged after 884 s).  Why the ladder, what
   L-BFGS gains and loses, and what did not win (FIRE 2.0's other rules, a Newton polish, cell
   lists, other masses, a preconditioner): the kernel module.
 * :func:`relax_isotropic` — the same packing re-relaxed at another pressure (decompression
@@ -101,10 +102,11 @@ Mixture = Literal["bidisperse", "polydisperse"]
 Minimiser = Literal["lbfgs", "fire"]
 CONTACT_LAWS = ("harmonic", "hertz")
 MIXTURES = ("bidisperse", "polydisperse")
-#: Minimisers of the final stage (the relaxation at the target pressure): ``"fire"`` (the
-#: default, FIRE alone) or ``"lbfgs"`` (compiled L-BFGS, then FIRE only if it has not
-#: converged: fewer force evaluations, each ~1.1-1.6 times a FIRE step's cost; see
-#: :mod:`isostat.packing._isotropic_kernels`).  The ladder's earlier stages are FIRE either way.
+#: Minimisers of the final stage (the relaxation at the target pressure): ``"lbfgs"`` (the
+#: default: compiled L-BFGS, then FIRE only if it has not converged; fewer force evaluations,
+#: each ~1.1-1.6 times a FIRE step's cost; see :mod:`isostat.packing._isotropic_kernels`) or
+#: ``"fire"`` (FIRE alone, the default before 0.2.0).  The ladder's earlier stages are FIRE
+#: either way.
 MINIMISERS = ("lbfgs", "fire")
 #: Contact-law exponent ``α`` of the energy ``k δ^α / α``.
 _ALPHA = {"harmonic": 2.0, "hertz": 2.5}
@@ -340,13 +342,14 @@ def generate_isotropic_packing(n_grains: int, pressure: float, *,
                                force_tol: float = DEFAULT_FORCE_TOL,
                                pressure_tol: float = DEFAULT_PRESSURE_TOL,
                                max_steps: int = ISOTROPIC_MAX_STEPS, ladder: bool = True,
-                               polish: bool = False, minimiser: Minimiser = "fire",
+                               polish: bool = False, minimiser: Minimiser = "lbfgs",
                                progress: bool = False) -> IsotropicPacking:
     """``N`` frictionless disks in a square periodic box, relaxed at pressure ``p``.
 
     Random reduced positions at packing fraction ``INITIAL_PACKING_FRACTION`` (overlapping),
-    then FIRE on the enthalpy with the box as a degree of freedom (the box expands or shrinks
-    until the virial pressure equals ``p``), to both tolerances.
+    then FIRE down the decompression ladder and L-BFGS at ``p`` (``minimiser``) on the enthalpy
+    with the box as a degree of freedom (the box expands or shrinks until the virial pressure
+    equals ``p``), to both tolerances.
 
     Parameters
     ----------
@@ -381,11 +384,11 @@ def generate_isotropic_packing(n_grains: int, pressure: float, *,
         (off by default: it did not win on this path, see ``NEWTON_START_TOL``); it sits in
         the FIRE loop, so with ``minimiser="lbfgs"`` only a final stage that FIRE takes over
         reaches it.
-    minimiser : {"fire", "lbfgs"}
-        The final stage's minimiser: FIRE (default) or compiled L-BFGS on the enthalpy (FIRE
-        takes over only if it stops short; fewer force evaluations, ~1.1-1.6 times the cost
-        of a FIRE step each).  The ladder's earlier stages are FIRE either way; the tolerances and the
-        check of them are the same.
+    minimiser : {"lbfgs", "fire"}
+        The final stage's minimiser: compiled L-BFGS on the enthalpy (default; FIRE takes over
+        only if it stops short; fewer force evaluations, ~1.1-1.6 times the cost of a FIRE
+        step each) or FIRE (the default before 0.2.0, bit for bit).  The ladder's earlier
+        stages are FIRE either way; the tolerances and the check of them are the same.
     progress : bool
         A progress line on stderr (stage, FIRE steps, residual).
 
@@ -426,7 +429,7 @@ def generate_isotropic_packing(n_grains: int, pressure: float, *,
 def relax_isotropic(packing: IsotropicPacking, pressure: float, *,
                     force_tol: float | None = None, pressure_tol: float | None = None,
                     max_steps: int = ISOTROPIC_MAX_STEPS, polish: bool = False,
-                    minimiser: Minimiser = "fire",
+                    minimiser: Minimiser = "lbfgs",
                     progress: bool = False) -> IsotropicPacking:
     """Re-relax a packing at another target pressure (compression or decompression
     continuation), from its positions and box (``polish``, ``minimiser``, ``progress``: as in
@@ -448,7 +451,7 @@ def relax_isotropic(packing: IsotropicPacking, pressure: float, *,
 
 
 def _relax(s, box, diameters, masses, p, contact, mixture, poly, seed, ft, pt, ms, history,
-           ladder, polish, progress, minimiser="fire"):
+           ladder, polish, progress, minimiser="lbfgs"):
     radii = 0.5 * diameters
     alpha = _ALPHA[contact]
     # the stiffest contact sets the time step: harmonic k, Hertz k (3/2) δ^{1/2} with δ ~ p^{2/3}
