@@ -163,7 +163,7 @@ def main() -> None:
                 for name, r in rows.items():
                     verdict = "met" if r["wall"] <= target else "MISSED"
                     print(f"# target N = {n} <= {target:.0f} s CLI wall ({name}"
-                          f"{', the default path' if name == 'fire' else ''}): {verdict} "
+                          f"{', the default path' if name == 'lbfgs' else ''}): {verdict} "
                           f"({r['wall']:.1f} s)", flush=True)
         for name, (wall, evals, conv, count, cpu) in totals.items():
             print(f"  total N = {n} {name:8s}: wall {wall:9.2f} s, CPU {cpu:9.2f} s, "

@@ -60,8 +60,14 @@ def test_newton_polish_converges_after_a_small_pressure_change():
 def test_ladder_is_the_default_path_and_its_history_is_recorded():
     a = generate_isotropic_packing(32, 1e-4, seed=2)
     b = generate_isotropic_packing(32, 1e-4, seed=2, ladder=False)
-    assert a.pressures == (1e-2, 1e-3, 1e-4) and b.pressures == (1e-4,)
-    assert a.converged and b.converged
-    for pk in (a, b):
+    c = generate_isotropic_packing(32, 1e-4, seed=2, minimiser="fire")
+    # the L-BFGS path takes the last decade in LADDER_FINAL_SUBSTAGES equal ratios; FIRE's
+    # ladder is the decades alone
+    third = 10.0 ** (1.0 / 3.0)
+    assert a.pressures == pytest.approx((1e-2, 1e-3, 1e-4 * third**2, 1e-4 * third, 1e-4),
+                                        rel=1e-12)
+    assert b.pressures == (1e-4,) and c.pressures == (1e-2, 1e-3, 1e-4)
+    assert a.converged and b.converged and c.converged
+    for pk in (a, b, c):
         assert pk.pressure_residual <= pk.pressure_tol
         assert pk.max_force_residual <= pk.force_tol * pk.pressure

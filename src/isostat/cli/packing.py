@@ -42,9 +42,10 @@ def register(subparsers) -> None:
                    help="isotropic: relative pressure tolerance |P - p| / p (default 1e-6)")
     p.add_argument("--minimiser", choices=("lbfgs", "fire"), default=None,
                    help="isotropic: minimiser of the final relaxation at --pressure (the "
-                        "decompression ladder before it is FIRE either way): lbfgs (default), "
-                        "compiled L-BFGS on the enthalpy (FIRE takes over only if it stops "
-                        "short), or fire, FIRE alone (the default before 0.2.0)")
+                        "decompression ladder's decades are FIRE either way): lbfgs (default), "
+                        "compiled L-BFGS on the enthalpy, the last decade in three steps (FIRE "
+                        "takes over only if it stops short), or fire, FIRE alone (the default "
+                        "before 0.2.0)")
     p.add_argument("--grains", type=sweep_of(int_at_least(2)), default=200,
                    help="number of disks N (>= 2; comma list: sweep)")
     p.add_argument("--stiffness", type=sweep_of(positive_real), default=1e6,

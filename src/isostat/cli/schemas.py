@@ -631,7 +631,8 @@ PACKING = _command({
     "engine": _t(STR, "relaxation engine: isostat or lammps", enum=["isostat", "lammps"]),
     "minimiser": _t(STR, "isotropic: minimiser of the final stage at the target pressure "
                          "(--minimiser): lbfgs (default; compiled L-BFGS, FIRE only if it "
-                         "stops short) or fire; the ladder before it is FIRE either way",
+                         "stops short; the ladder's last decade in three steps, by L-BFGS) "
+                         "or fire; the ladder's decades are FIRE either way",
                     enum=["lbfgs", "fire"]),
     "force_evaluations": _t(INT, "isotropic: passes over the pair list (force evaluations), "
                                  "all stages: one per FIRE step plus every L-BFGS evaluation, "

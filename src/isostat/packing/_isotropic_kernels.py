@@ -286,6 +286,49 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   Not tried: a diagonal preconditioner from the contact stiffness
   (in these variables every grain's and the box strain's curvature is ~2 k already, so it
   would be nearly ``γ I``).
+* **L-BFGS is the default since 0.2.0** (``minimiser="fire"`` is the FIRE path above, bit for
+  bit), and **why N = 16384 seed 2 took 328,774 evaluations** (sixth attempt;
+  ``benchmarks/bench_isotropic_trace.py``: the library's final stage from the ladder's state
+  in the library's own 5,000-evaluation calls, so its very trajectory, 328,774 again; load
+  5-10 on 2 cores, so counts, not seconds).  Where they go: all in the final stage (430.9 of
+  448.2 CPU s, above), and in it not in the end game: max|F| stays at 0.03-0.85 p d for
+  ~315,000 evaluations while the contact network rearranges, and falls below 1e-3 p d for good
+  only in the last ~4,000-9,000.  Contacts (of ~31,100) appearing / vanishing per call of 5,000
+  evaluations (~4,960 iterations): 223-796 / 115-922 up to 175,000 evaluations (a burst at
+  60,000: 922 vanish, max|F| 0.85 p d), then 80-300 each way, with near-converged calls
+  (max|F| 5e-3 p d at 175,000, 3e-3 at 210,000) followed by new bursts (518 / 407 at 225,000):
+  ~20-160 contact changes per 1,000 iterations.  Not the cause: the box (|P/p - 1| <= 7e-5 from
+  the first call on; the box strain's curvature in the L-BFGS variable ``y = L0 ln(L / L0)`` is
+  2.11 k affine and 1.45 k with the grains relaxed, against a grain coordinate's 2.01 k, alike
+  at N = 1024, 4096 and 16384: its scaling is right); the line search (no failed search and no
+  non-descent direction in 66 calls, ``n_resets = 0``; 1.007 evaluations per iteration; the
+  trial cap ``LBFGS_MAX_STEP`` never binds: N = 4096 seeds 1, 2 take the same 34,722 / 30,970
+  evaluations at 0.05, 0.2 and 1.0 d); the pair list (1-3 rebuilds per call); rattlers (820-880
+  grains without a contact, 0-220 with one or two, steady).  Memory resets on purpose lose: every
+  1,000 evaluations 30,923 / 32,005 (N = 4096 seeds 1, 2; inside the chaos), every 200 158,682
+  on seed 1 (4.6 times).  **Saddles of the current contact set**: at N = 1024 seed 1 (calls of
+  1,000), 9 of the 12 call ends with max|F| <= 3e-2 p d before the last basin had a negative
+  lowest eigenvalue of the enthalpy's Hessian over the non-rattler grains and the box
+  (-2.9e-6 to -1.1e-5 k, modes on 4-25 % of the dofs; shift-invert Lanczos, checked against
+  dense ``eigvalsh`` at N = 128); once it was positive (1.5e-5 k) the stage converged within
+  3,000 of its 36,979 evaluations.  The stage creeps past marginal states; it is not slow to
+  converge inside a basin, so a Newton polish could save only the last few per cent.  A kick
+  along the unstable mode lowers H only for displacements <= 1e-5 d (larger ones open and
+  close contacts) and by <= 2e-12 (5 kicks: 31,745 evaluations against 36,979, inside the
+  chaos): not the lever.  Levenberg-Marquardt Newton on the full Hessian (CHOLMOD through
+  cvxopt, 45 ms a factorisation at N = 16384) from the N = 1024 seed 2 start: after 400
+  iterations (6 CPU s) still max|F| ~1 p d, its steps mostly cut (to 5e-4-0.5 of the Newton
+  step) by contact changes: lost.
+  **What shortens the creep: the last decompression in smaller steps**
+  (``isostat.packing.isotropic.LADDER_FINAL_SUBSTAGES``).  Final stage from the ladder's
+  1e-4 state, N = 4096 seeds 1-5, evaluations: in one step 34,722 / 30,970 / 39,726 / 101,236 /
+  101,530 (308,184); through 10^-4.5 by L-BFGS 45,480 / 19,408 / 25,749 / 34,876 / 22,342
+  (147,855); through 10^-4.33 and 10^-4.67 28,534 / 23,840 / 37,318 / 26,740 / 28,098
+  (144,530, 0.47; the intermediate stages to ``LADDER_TOL`` by L-BFGS, counted).  Three seeds
+  are inside the chaos (0.77-0.94); the two heavy ones fall 3.6-3.8 times, and no run of the
+  three-step ladder exceeds 37,318.  Our reading: a tenfold decompression of a marginal packing
+  opens many weak contacts at once, and the network re-forms through a long chain of marginal
+  states; a 10^{1/3} step opens fewer at a time, at a pressure where the network is stiffer.
 """
 
 from __future__ import annotations

@@ -8,7 +8,8 @@ piles of :mod:`isostat.packing.gravity` can be compared with it:
   packing fraction ``INITIAL_PACKING_FRACTION`` (above jamming), then relaxed (FIRE, below) on the
   enthalpy ``H = U + p A`` with the box side as a degree of freedom (a barostat,
   :mod:`isostat.packing._isotropic_kernels`) down a decompression ladder (loosely at
-  ``LADDER_START_PRESSURE``, then pressures lower by ``LADDER_FACTOR``, then ``p``) to
+  ``LADDER_START_PRESSURE``, then pressures lower by ``LADDER_FACTOR``, then ``p``; with
+  L-BFGS the last decompression in ``LADDER_FINAL_SUBSTAGES`` steps) to
   ``max_i |F_i| <= force_tol · p d`` and ``|P - p| <= pressure_tol · p``.  The final stage (at
   ``p``) is by default compiled L-BFGS on the same enthalpy (``minimiser="lbfgs"``; FIRE takes
   over only if it stops short); ``minimiser="fire"`` keeps FIRE there, bit for bit the default
@@ -92,7 +93,8 @@ __all__ = [
     "isotropic_framework", "isotropic_forces", "DEFAULT_FORCE_TOL", "DEFAULT_PRESSURE_TOL",
     "INITIAL_PACKING_FRACTION", "SIZE_RATIO", "MIN_PRESSURE", "MAX_PRESSURE",
     "RATTLER_MIN_CONTACTS", "ISOTROPIC_MAX_STEPS", "LADDER_START_PRESSURE", "LADDER_FACTOR",
-    "LADDER_TOL", "NEWTON_START_TOL", "NEWTON_MAX_ITER", "NEWTON_MAX_ATTEMPTS", "FIRE_CHUNK_STEPS",
+    "LADDER_TOL", "LADDER_FINAL_SUBSTAGES", "NEWTON_START_TOL", "NEWTON_MAX_ITER",
+    "NEWTON_MAX_ATTEMPTS", "FIRE_CHUNK_STEPS",
     "RATTLER_SHIFT", "FIRE_INERTIA_CORRECTION", "estimated_resources", "Minimiser", "MINIMISERS",
     "LBFGS_MEMORY", "LBFGS_MAX_STEP", "LBFGS_WOLFE", "LBFGS_CHUNK_EVALUATIONS",
 ]
@@ -105,8 +107,9 @@ MIXTURES = ("bidisperse", "polydisperse")
 #: Minimisers of the final stage (the relaxation at the target pressure): ``"lbfgs"`` (the
 #: default: compiled L-BFGS, then FIRE only if it has not converged; fewer force evaluations,
 #: each ~1.1-1.6 times a FIRE step's cost; see :mod:`isostat.packing._isotropic_kernels`) or
-#: ``"fire"`` (FIRE alone, the default before 0.2.0).  The ladder's earlier stages are FIRE
-#: either way.
+#: ``"fire"`` (FIRE alone, the default before 0.2.0).  The ladder's decades are FIRE either
+#: way; with ``"lbfgs"`` its last decompression is taken in ``LADDER_FINAL_SUBSTAGES`` steps,
+#: the intermediate ones by L-BFGS too.
 MINIMISERS = ("lbfgs", "fire")
 #: Contact-law exponent ``α`` of the energy ``k δ^α / α``.
 _ALPHA = {"harmonic": 2.0, "hertz": 2.5}
@@ -138,6 +141,14 @@ ISOTROPIC_MAX_STEPS = 20_000_000
 LADDER_START_PRESSURE = 1e-2
 LADDER_FACTOR = 10.0
 LADDER_TOL = 1e-2
+#: With the L-BFGS final stage, the ladder's last decompression (from its last rung to ``p``)
+#: is taken in this many equal pressure ratios, the intermediate ones by L-BFGS to
+#: ``LADDER_TOL`` as well: a tenfold decompression of a large packing sets off rearrangements
+#: through which the final stage creeps (N = 4096, p = 1e-5, seeds 1-5, final stage from the
+#: ladder's state: 206,654 evaluations in one step against 116,432 in three on seeds 1-4, the
+#: hard seed 4 101,236 against 26,740; see :mod:`isostat.packing._isotropic_kernels`).
+#: ``minimiser="fire"`` keeps the ladder of FIRE alone.
+LADDER_FINAL_SUBSTAGES = 3
 #: Newton polish of the final stage: tried when ``max|F| <= NEWTON_START_TOL p d`` (at the end
 #: of a chunk of ``FIRE_CHUNK_STEPS`` FIRE steps), at most ``NEWTON_MAX_ATTEMPTS`` times,
 #: each of at most ``NEWTON_MAX_ITER`` iterations (given up sooner when the residual does not
@@ -387,8 +398,10 @@ def generate_isotropic_packing(n_grains: int, pressure: float, *,
     minimiser : {"lbfgs", "fire"}
         The final stage's minimiser: compiled L-BFGS on the enthalpy (default; FIRE takes over
         only if it stops short; fewer force evaluations, ~1.1-1.6 times the cost of a FIRE
-        step each) or FIRE (the default before 0.2.0, bit for bit).  The ladder's earlier
-        stages are FIRE either way; the tolerances and the check of them are the same.
+        step each) or FIRE (the default before 0.2.0, bit for bit).  The ladder's decades
+        are FIRE either way; with L-BFGS the last decompression (its last rung to ``p``) is
+        taken in ``LADDER_FINAL_SUBSTAGES`` equal pressure ratios, the intermediate stages by
+        L-BFGS to ``LADDER_TOL``.  The tolerances and the check of them are the same.
     progress : bool
         A progress line on stderr (stage, FIRE steps, residual).
 
@@ -422,8 +435,15 @@ def generate_isotropic_packing(n_grains: int, pressure: float, *,
         while q > p * (1.0 + 1e-9):
             ladder_p.append(q)
             q /= LADDER_FACTOR
+    substages = 0
+    if ladder_p and minimiser == "lbfgs":
+        # the last decompression in equal ratios, by L-BFGS (LADDER_FINAL_SUBSTAGES)
+        last = ladder_p[-1]
+        substages = LADDER_FINAL_SUBSTAGES - 1
+        ladder_p += [p * (last / p) ** (1.0 - k / LADDER_FINAL_SUBSTAGES)
+                     for k in range(1, LADDER_FINAL_SUBSTAGES)]
     return _relax(s, box, d, masses, p, contact, mixture, measured_poly, seed_int, ft, pt, ms,
-                  (), ladder_p, polish, progress, minimiser)
+                  (), ladder_p, polish, progress, minimiser, substages)
 
 
 def relax_isotropic(packing: IsotropicPacking, pressure: float, *,
@@ -451,7 +471,9 @@ def relax_isotropic(packing: IsotropicPacking, pressure: float, *,
 
 
 def _relax(s, box, diameters, masses, p, contact, mixture, poly, seed, ft, pt, ms, history,
-           ladder, polish, progress, minimiser="lbfgs"):
+           ladder, polish, progress, minimiser="lbfgs", lbfgs_rungs=0):
+    """Relax down ``ladder`` and then at ``p``; with ``minimiser="lbfgs"`` the final stage and
+    the last ``lbfgs_rungs`` rungs of the ladder are L-BFGS (the earlier rungs FIRE)."""
     radii = 0.5 * diameters
     alpha = _ALPHA[contact]
     # the stiffest contact sets the time step: harmonic k, Hertz k (3/2) δ^{1/2} with δ ~ p^{2/3}
@@ -482,7 +504,7 @@ def _relax(s, box, diameters, masses, p, contact, mixture, poly, seed, ft, pt, m
             # with the polish, the final stage is measured first (0 steps): a state already
             # near balance (a small pressure change) goes to Newton at once
             first = final and polish
-            if final and minimiser == "lbfgs":
+            if minimiser == "lbfgs" and number >= len(stages) - 1 - lbfgs_rungs:
                 perm = _cell_order(s)
                 s, radii, work_masses = s[perm], radii[perm], work_masses[perm]
                 order = order[perm]
