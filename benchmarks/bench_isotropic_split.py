@@ -1,6 +1,7 @@
 """Where the CPU seconds of one ``isostat packing --protocol isotropic`` command go (issue 24):
-the ladder's FIRE stages, the final stage (FIRE or L-BFGS), and the record (contacts,
-rigidity, moduli), by wrapping the kernels of the library's own run inside the CLI's ``main``.
+the ladder's FIRE stages, the final stage (FIRE or L-BFGS; "L-BFGS stages" also holds the
+last decade's intermediate stages of the default path), and the record (contacts, rigidity,
+moduli), by wrapping the kernels of the library's own run inside the CLI's ``main``.
 
 Usage: python benchmarks/bench_isotropic_split.py --grains 16384 --seed 1 [--minimiser lbfgs]
        [--save-start FILE.npz]   (also the final stage's starting state, for experiments)
@@ -29,8 +30,8 @@ def main() -> None:
     ap.add_argument("--minimiser", default="fire")
     ap.add_argument("--save-start", default="")
     args = ap.parse_args()
-    cpu = {"ladder FIRE": 0.0, "final FIRE": 0.0, "final L-BFGS": 0.0}
-    count = {"ladder FIRE": 0, "final FIRE": 0, "final L-BFGS": 0}
+    cpu = {"ladder FIRE": 0.0, "final FIRE": 0.0, "L-BFGS stages": 0.0}
+    count = {"ladder FIRE": 0, "final FIRE": 0, "L-BFGS stages": 0}
     fire, lbfgs = iso._kern.fire_barostat, iso._kern.lbfgs_compact_barostat
     saved = [False]
 
@@ -48,8 +49,8 @@ def main() -> None:
     def lbfgs_wrapped(*a):
         c0 = time.process_time()
         out = lbfgs(*a)
-        cpu["final L-BFGS"] += time.process_time() - c0
-        count["final L-BFGS"] += out[0]
+        cpu["L-BFGS stages"] += time.process_time() - c0
+        count["L-BFGS stages"] += out[0]
         return out
 
     if args.save_start and args.minimiser == "lbfgs":
