@@ -292,19 +292,19 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   in the library's own 5,000-evaluation calls, so its very trajectory, 328,774 again; load
   5-10 on 2 cores, so counts, not seconds).  Where they go: all in the final stage (430.9 of
   448.2 CPU s, above), and in it not in the end game: max|F| stays at 0.03-0.85 p d for
-  ~315,000 evaluations while the contact network rearranges, and falls below 1e-3 p d for good
-  only in the last ~4,000-9,000.  Contacts (of ~31,100) appearing / vanishing per call of 5,000
-  evaluations (~4,960 iterations): 223-796 / 115-922 up to 175,000 evaluations (a burst at
-  60,000: 922 vanish, max|F| 0.85 p d), then 80-300 each way, with near-converged calls
-  (max|F| 5e-3 p d at 175,000, 3e-3 at 210,000) followed by new bursts (518 / 407 at 225,000):
-  ~20-160 contact changes per 1,000 iterations.  Not the cause: the box (|P/p - 1| <= 7e-5 from
+  ~315,000 evaluations while the contact network rearranges (max|F| 0.003-0.85 p d), and falls
+  below 1e-3 p d for good only in the last ~4,000-9,000.  Contacts (30,531-31,231) appearing /
+  vanishing per call of 5,000 evaluations (~4,950 iterations): 223-796 / 189-922 up to 170,000
+  evaluations (a burst at 60,000: 922 vanish, max|F| 0.85 p d; 102-269 changes per 1,000
+  iterations), then 53-518 / 56-589 (22-188 per 1,000 iterations), near-converged calls (max|F|
+  5e-3 p d at 175,000, 3e-3 at 210,000) followed by new bursts (518 / 407 at 225,000).  Not the cause: the box (|P/p - 1| <= 7e-5 from
   the first call on; the box strain's curvature in the L-BFGS variable ``y = L0 ln(L / L0)`` is
   2.11 k affine and 1.45 k with the grains relaxed, against a grain coordinate's 2.01 k, alike
   at N = 1024, 4096 and 16384: its scaling is right); the line search (no failed search and no
-  non-descent direction in 66 calls, ``n_resets = 0``; 1.007 evaluations per iteration; the
+  non-descent direction in 66 calls, ``n_resets = 0``; 1.010 evaluations per iteration; the
   trial cap ``LBFGS_MAX_STEP`` never binds: N = 4096 seeds 1, 2 take the same 34,722 / 30,970
-  evaluations at 0.05, 0.2 and 1.0 d); the pair list (1-3 rebuilds per call); rattlers (820-880
-  grains without a contact, 0-220 with one or two, steady).  Memory resets on purpose lose: every
+  evaluations at 0.05, 0.2 and 1.0 d); the pair list (1-3 rebuilds per call); rattlers (814-880
+  grains without a contact, 0-220 with one or two).  Memory resets on purpose lose: every
   1,000 evaluations 30,923 / 32,005 (N = 4096 seeds 1, 2; inside the chaos), every 200 158,682
   on seed 1 (4.6 times).  **Saddles of the current contact set**: at N = 1024 seed 1 (calls of
   1,000), 9 of the 12 call ends with max|F| <= 3e-2 p d before the last basin had a negative
