@@ -144,10 +144,11 @@ LADDER_TOL = 1e-2
 #: With the L-BFGS final stage, the ladder's last decompression (from its last rung to ``p``)
 #: is taken in this many equal pressure ratios, the intermediate ones by L-BFGS to
 #: ``LADDER_TOL`` as well: a tenfold decompression of a large packing sets off rearrangements
-#: through which the final stage creeps (N = 4096, p = 1e-5, seeds 1-5, final stage from the
-#: ladder's state: 206,654 evaluations in one step against 116,432 in three on seeds 1-4, the
-#: hard seed 4 101,236 against 26,740; see :mod:`isostat.packing._isotropic_kernels`).
-#: ``minimiser="fire"`` keeps the ladder of FIRE alone.
+#: through which the final stage creeps (p = 1e-5, final stage from the ladder's 1e-4 state:
+#: N = 4096 seeds 1-5 308,184 evaluations in one step against 144,530 in three, the two heavy
+#: seeds 101,236 / 101,530 against 26,740 / 28,098; N = 16384 seed 2 328,774 against 113,264;
+#: its whole command 448.2 -> 227.4 CPU s, see :mod:`isostat.packing._isotropic_kernels`).
+#: Five steps: 134,881 there.  ``minimiser="fire"`` keeps the ladder of FIRE alone.
 LADDER_FINAL_SUBSTAGES = 3
 #: Newton polish of the final stage: tried when ``max|F| <= NEWTON_START_TOL p d`` (at the end
 #: of a chunk of ``FIRE_CHUNK_STEPS`` FIRE steps), at most ``NEWTON_MAX_ATTEMPTS`` times,
