@@ -329,6 +329,17 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   three-step ladder exceeds 37,318.  Our reading: a tenfold decompression of a marginal packing
   opens many weak contacts at once, and the network re-forms through a long chain of marginal
   states; a 10^{1/3} step opens fewer at a time, at a pressure where the network is stiffer.
+  Five steps (N = 16384 seed 2, from the same state): 134,881 evaluations against three steps'
+  113,264, so ``LADDER_FINAL_SUBSTAGES`` is 3.  The whole command with it
+  (``bench_isotropic_split.py --grains 16384 --seed S --minimiser lbfgs``, CPU seconds, load
+  4.4-4.9, the machine shared): seed 1 72,293 evaluations (19,439 FIRE on the decades, 52,854
+  L-BFGS), 106.4 CPU s (before: 112.2 quiet); seed 2 141,293 (16,572 FIRE, 124,721 L-BFGS),
+  227.4 CPU s (before: 448.2 quiet).  At the quiet 74-80 ns per grain and evaluation that is
+  ~85 and ~180 s: the 120 s target is likely met on seed 1 and still missed on seed 2 (not
+  measured quiet).  What is left on seed 2 is the same creep, shorter; a minimiser that
+  follows the negative curvature of the active contact set at the scale of the contact
+  changes (a trust region on the exact Hessian of the current contacts), or more seeds to
+  learn whether the heavy tail is gone, are the next things to try.
 """
 
 from __future__ import annotations
