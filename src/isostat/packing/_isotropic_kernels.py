@@ -336,7 +336,8 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   L-BFGS), 106.4 CPU s (before: 112.2 quiet); seed 2 141,293 (16,572 FIRE, 124,721 L-BFGS),
   227.4 CPU s (before: 448.2 quiet).  At the quiet 74-80 ns per grain and evaluation that is
   ~85 and ~180 s: the 120 s target is likely met on seed 1 and still missed on seed 2 (not
-  measured quiet).  What is left on seed 2 is the same creep, shorter; a minimiser that
+  measured quiet).  Seed 3 (load 2.75, nearly a core): 172,670 evaluations (17,598 FIRE,
+  155,072 L-BFGS at 81.8 ns per grain), 232.2 CPU s and 233.7 s wall: missed by 1.9 times.  What is left on seed 2 is the same creep, shorter; a minimiser that
   follows the negative curvature of the active contact set at the scale of the contact
   changes (a trust region on the exact Hessian of the current contacts), or more seeds to
   learn whether the heavy tail is gone, are the next things to try.
