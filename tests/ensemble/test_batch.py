@@ -28,7 +28,8 @@ def _same(a, b):
 
 @pytest.fixture
 def thread_pool(monkeypatch):
-    """``WorkerPool.executor`` is a 2-thread pool; yields the list of blocks submitted."""
+    """``WorkerPool.executor`` is a 2-thread pool, warm from the start (this process takes no
+    block); yields the list of blocks submitted."""
     submitted = []
     pools = []
 
@@ -40,13 +41,14 @@ def thread_pool(monkeypatch):
 
         class Spy:
             def submit(self, fn, *args):
-                submitted.append(args[:4] if fn is ex._run_block else (fn.__name__,))
+                submitted.append(args[:4] if fn is ex._pool_block else (fn.__name__,))
                 return real.submit(fn, *args)
 
         return Spy()
 
     monkeypatch.setattr(ex.WorkerPool, "executor", executor)
     monkeypatch.setattr(ex.WorkerPool, "started", property(lambda self: bool(pools)))
+    monkeypatch.setattr(ex.WorkerPool, "warm", property(lambda self: bool(pools)))
     yield submitted
     for p in pools:
         p.shutdown()

@@ -7,8 +7,12 @@ otherwise: :data:`WORKER_THREAD_VARIABLES`).  A pool is only worth its start-up
 estimates the work first (:func:`_run_adaptive`); once a pool is started its
 start-up is paid, and every later ensemble given it runs there.  Several
 ensembles can share the pool at once (:func:`_run_many_on_pool`), their blocks
-interleaved.  A lost Dask worker's blocks are recomputed (``retries``); results
-are stored by block index, so nothing is lost or counted twice.
+interleaved.  While the pool is still warming up (a worker that has not yet
+returned a block is importing NumPy, numba and the task's modules, or loading
+its kernels), this process takes the not-yet-dispatched blocks itself, the
+shortest first (:func:`_steal`), so its core is not idle for the start-up.  A
+lost Dask worker's blocks are recomputed (``retries``); results are stored by
+block index, so nothing is lost or counted twice.
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ from isostat._validate import check_int
 from isostat.ensemble.task import _run_block
 
 __all__ = ["WorkerPool", "POOL_START_SECONDS", "POOL_DISPATCH_SECONDS",
-           "WORKER_THREAD_VARIABLES"]
+           "WORKER_THREAD_VARIABLES", "STEAL_RETRY_SECONDS"]
 
 #: Thread counts of the libraries a worker may load, set to 1 in the environment the pool's
 #: workers are spawned with (where the user has not set them): one process per core, so
@@ -121,6 +125,20 @@ def _die_with_parent() -> None:
 POOL_START_SECONDS = 1.5
 #: Per-run cost of shipping blocks to a started pool and collecting them.
 POOL_DISPATCH_SECONDS = 0.05
+#: While another thread of this process computes a block taken from a warming pool, how
+#: long a second thread waits for its own blocks before it looks again (only one thread
+#: computes taken blocks at a time: a second one would only share the GIL with it).
+STEAL_RETRY_SECONDS = 0.02
+
+
+def _pool_block(task, seed: int, start: int, stop: int, threads: int | None = None):
+    """A block run on a pool worker: ``(the worker's pid, the block's state)``.
+
+    The pid tells the parent which workers have run a block (so are warm: imports
+    done, the task's kernels loaded), see :attr:`WorkerPool.warm`.
+    """
+    return os.getpid(), _run_block(task, seed, start, stop, threads)
+
 
 class WorkerPool:
     """A local process pool, started on first use and shared by many ensembles.
@@ -150,10 +168,25 @@ class WorkerPool:
                         else os.cpu_count() or 1)
         self._executor = None
         self._ready: list = []
+        #: pids of the workers that have returned a block (see :attr:`warm`)
+        self._warm_pids: set = set()
+        #: held by the one thread of this process computing a block taken from the pool
+        self._steal_lock = threading.Lock()
 
     @property
     def started(self) -> bool:
         return self._executor is not None
+
+    @property
+    def warm(self) -> bool:
+        """Whether every worker has returned a block since the pool started.
+
+        Until then some worker is still spawning, importing NumPy, numba and the
+        task's modules, or loading the task's compiled kernels (its first block
+        takes that much longer), and this process takes not-yet-dispatched blocks
+        itself (:func:`_run_many_on_pool`).
+        """
+        return self.started and len(self._warm_pids) >= self.workers
 
     def executor(self):
         """The ``concurrent.futures`` executor, started now if it is not yet.
@@ -190,6 +223,7 @@ class WorkerPool:
         second) and the pool is started afresh on next use.
         """
         executor, self._executor = self._executor, None
+        self._warm_pids = set()
         if executor is None:
             return
         processes = list((getattr(executor, "_processes", None) or {}).values())
@@ -220,6 +254,7 @@ class WorkerPool:
         if self._executor is not None:
             self._executor.shutdown(wait=True, cancel_futures=True)
             self._executor = None
+            self._warm_pids = set()
 
     def __enter__(self) -> WorkerPool:
         return self
@@ -324,22 +359,50 @@ def _run_many_on_pool(jobs, pool: WorkerPool) -> None:
     """Run the pending blocks of several ensembles at once on ``pool``.
 
     ``jobs`` are ``(task, seed, pending, finished)``; every block is submitted
-    now (:func:`_block_order`) and each finished block is handed to its own
-    ensemble's ``finished`` as it arrives.
+    now (:func:`_block_order`, longest first) and each finished block is handed
+    to its own ensemble's ``finished`` as it arrives.  While the pool is not
+    :attr:`~WorkerPool.warm`, this thread takes the shortest block not yet
+    dispatched to a worker (its future cancelled) and computes it here
+    (:func:`_steal`): the workers take the longest from the front of the queue,
+    this process the shortest from its back, until every worker has returned a
+    block.  Who computes a block never changes it (its samples' seeds are fixed
+    by their indices, the merge is exact).  An error in a block, here or on a
+    worker, cancels the blocks not yet started and is raised; the blocks
+    already finished have been handed to ``finished`` (so checkpointed).
     """
     from concurrent.futures import FIRST_COMPLETED, wait
 
     executor = pool.executor()
-    futures = {}
+    futures = {}                          # future -> (job, start, stop), in submission order
     try:
         for j, start, stop in _block_order(jobs):
             task, seed = jobs[j][0], jobs[j][1]
-            futures[executor.submit(_run_block, task, seed, start, stop, 1)] = j
+            futures[executor.submit(_pool_block, task, seed, start, stop, 1)] = (j, start, stop)
+        queue = list(futures)             # the workers take from its front, _steal from its back
         waiting = set(futures)
+        retry = 0.0
         while waiting:
-            done, waiting = wait(waiting, return_when=FIRST_COMPLETED)
+            stealing = bool(queue) and not pool.warm
+            done, waiting = wait(waiting, timeout=retry if stealing else None,
+                                 return_when=FIRST_COMPLETED)
             for fut in done:
-                jobs[futures[fut]][3](fut.result())
+                pid, state = fut.result()
+                pool._warm_pids.add(pid)
+                jobs[futures[fut][0]][3](state)
+            if done or not stealing:
+                continue
+            taken = _steal(pool, queue, waiting)
+            # None: nothing left to take, or another thread is computing a taken block
+            retry = STEAL_RETRY_SECONDS if taken is None else 0.0
+            if taken is None:
+                continue
+            fut, lock = taken
+            j, start, stop = futures[fut]
+            try:
+                state = _run_block(jobs[j][0], jobs[j][1], start, stop)
+            finally:
+                lock.release()
+            jobs[j][3](state)
     except (KeyboardInterrupt, SystemExit):
         pool.terminate()            # running blocks are abandoned, not waited for
         raise
@@ -347,6 +410,31 @@ def _run_many_on_pool(jobs, pool: WorkerPool) -> None:
         for fut in futures:
             fut.cancel()
         raise
+
+
+def _steal(pool: WorkerPool, queue: list, waiting: set):
+    """``(future, lock)``: the last block of ``queue`` no worker has been given, its future
+    cancelled (so no worker will run it) and removed from ``waiting``, with the pool's steal
+    lock held (the caller computes it, then releases the lock); or ``None``.
+
+    ``queue`` is the batch's futures in submission order.  The executor hands them to its
+    workers from the front (a future is marked running once it is queued for a worker,
+    and can then no longer be cancelled), so once the last one cannot be cancelled every
+    one has been dispatched: ``queue`` is emptied and nothing is left to take.  ``None``
+    with ``queue`` not empty: another thread holds the lock.
+    """
+    if not pool._steal_lock.acquire(blocking=False):
+        return None
+    while queue:
+        fut = queue.pop()
+        if fut not in waiting:            # finished (or taken) already
+            continue
+        if fut.cancel():
+            waiting.discard(fut)
+            return fut, pool._steal_lock
+        queue.clear()                     # dispatched: so is every block before it
+    pool._steal_lock.release()
+    return None
 
 
 def _connect_dask(scheduler: str, timeout: float):
