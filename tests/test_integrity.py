@@ -23,7 +23,7 @@ import pytest
 import isostat
 from isostat import packing
 from isostat.cli import main
-from isostat.ensemble.checkpoint import CheckpointWarning, _ResumeLock
+from isostat.ensemble.checkpoint import MANIFEST, CheckpointWarning, _ResumeLock
 from isostat.lattice.observables import SusceptibilityTask
 from isostat.ensemble.engine import EnsembleOptions, run_ensemble
 
@@ -126,6 +126,34 @@ def test_duplicated_foreign_truncated_and_garbage_blocks_are_recomputed(tmp_path
     again = run_ensemble(TASK, 10, seed=3, resume_dir=tmp_path,
                          options=EnsembleOptions(executor="serial", block_size=2))
     assert again.computed_blocks == 0 and not again.checkpoint_notes
+
+
+def test_blocks_are_written_without_fsync_and_a_short_one_is_recomputed(tmp_path, fresh10,
+                                                                         monkeypatch):
+    """Blocks skip the fsync (their checksum guards them; the manifest and the result are
+    still flushed): what a machine crash may leave under a block's name, an empty or a short
+    file, is rejected and recomputed."""
+    synced = []
+    real_fsync = os.fsync
+
+    def fsync(fd):
+        synced.append(os.path.basename(os.readlink(f"/proc/self/fd/{fd}")))
+        real_fsync(fd)
+
+    monkeypatch.setattr(os, "fsync", fsync)
+    run_ensemble(TASK, 10, seed=3, resume_dir=tmp_path / "r",
+                 options=EnsembleOptions(executor="serial", block_size=2))
+    monkeypatch.undo()
+    assert synced and not [name for name in synced if "block_" in name]
+    assert any(MANIFEST in name for name in synced)
+    b = _blocks(tmp_path / "r")
+    b[1].write_bytes(b"")
+    b[2].write_bytes(b[2].read_bytes()[: len(b[2].read_bytes()) // 2])
+    with pytest.warns(CheckpointWarning):
+        res = run_ensemble(TASK, 10, seed=3, resume_dir=tmp_path / "r",
+                           options=EnsembleOptions(executor="serial", block_size=2))
+    assert res.resumed_blocks == 3 and res.computed_blocks == 2
+    _same(res, fresh10)
 
 
 def test_edited_block_fails_its_checksum(tmp_path, fresh10):

@@ -249,7 +249,7 @@ def clean_stale_temporaries(path: str | os.PathLike) -> list[Path]:
     return removed
 
 
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
+def atomic_write_bytes(path: str | os.PathLike, data: bytes, *, durable: bool = True) -> None:
     """Write ``data`` to ``path`` atomically: never half a file, never over a non-file.
 
     The bytes go to a temporary file in the same directory, which is then
@@ -257,6 +257,14 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
     a directory, device, FIFO or socket at ``path`` raises ``ValueError``
     instead of being replaced.  Stale temporary files of dead processes are
     removed.
+
+    ``durable`` (default): the bytes are flushed to the disk (``fsync``) before
+    the rename, so the file survives a crash of the operating system or a power
+    loss too.  Without it a killed *process* still leaves either the old file or
+    the whole new one, but a crash of the machine may leave the new name with
+    fewer bytes: for files that are verified when read (the ensemble engine's
+    checkpoint blocks, each with its SHA-256, recomputed when they fail), where
+    the fsync of every block was most of the cost of writing it.
     """
     import stat
     import tempfile
@@ -278,7 +286,8 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
-            os.fsync(fh.fileno())
+            if durable:
+                os.fsync(fh.fileno())
         os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, target)
     except BaseException:

@@ -10,7 +10,10 @@ indices*, not by position in a block layout, so a run with more samples
 reuses every stored block inside ``range(samples)`` and computes only the
 missing indices; the exact merge makes that bit-identical to a fresh run.
 A block that fails any check is reported by file name, moved to
-``rejected/`` and its samples are recomputed: it is never merged.
+``rejected/`` and its samples are recomputed: it is never merged.  Because of
+that check a block is written atomically but not flushed to the disk
+(``fsync``): a crash of the machine can leave a short block, which is then
+rejected like any other damaged one.
 
 """
 
@@ -76,10 +79,16 @@ def _block_record(task, seed: int, state: dict) -> dict:
 
 
 def _save_block(root: Path, state: dict, task=None, seed: int | None = None) -> None:
+    """Write one block atomically, without ``fsync``: a block is verified when it is read
+    (:func:`_load_block`), so one left short by a crash of the machine is rejected and its
+    samples recomputed, never merged; a killed process leaves the whole block or none.
+    (The fsync was most of the wall time of a block's checkpoint: 4-12 ms of 6-13 ms
+    measured on the 2-core development machine, in the thread that collects the blocks.)"""
     record = _block_record(task, seed, state)
     buf = io.BytesIO()
     np.savez(buf, **state, _record=np.array(json.dumps(record)))
-    atomic_write_bytes(_block_path(root, record["start"], record["stop"]), buf.getvalue())
+    atomic_write_bytes(_block_path(root, record["start"], record["stop"]), buf.getvalue(),
+                       durable=False)
 
 
 def _load_block(path: Path, task=None, seed: int | None = None) -> dict:
