@@ -102,12 +102,30 @@ def inner(args) -> None:
                 f.result()
             pool_ready["start_s"] = t - t_start
             pool_ready["ready_after_s"] = time.perf_counter() - t
+            # warm: every worker has returned a block (absent before issue 25 part 7's stealing)
+            while hasattr(type(self), "warm") and not self.warm and self.started:
+                time.sleep(0.005)
+            if hasattr(type(self), "warm"):
+                pool_ready["warm_after_s"] = time.perf_counter() - t
 
         threading.Thread(target=wait, daemon=True).start()
         return out
 
     if real_start is not None:
         ex.WorkerPool.start = start
+    # blocks computed in this process (with a started pool: taken while it warms up)
+    here = {"blocks": 0, "seconds": 0.0}
+    real_run_block = ex._run_block
+
+    def run_block_here(*a, **k):
+        t = time.perf_counter()
+        try:
+            return real_run_block(*a, **k)
+        finally:
+            here["blocks"] += 1
+            here["seconds"] += time.perf_counter() - t
+
+    ex._run_block = run_block_here
     stages: dict = {}
     workers_seen: set = set()
 
@@ -151,7 +169,7 @@ def inner(args) -> None:
     wall = time.perf_counter() - t_start
     Path(args.json).write_text(json.dumps({"status": status, "wall": wall, "stages": stages,
                                            "numba_main_s": numba_s[0], "pool": pool_ready,
-                                           "write_report": written,
+                                           "write_report": written, "here": here,
                                            "imports_s": t_start - T_IMPORT}))
 
 
@@ -262,14 +280,19 @@ def main() -> None:
               f"{med(lambda r: r['outer_wall']):.2f}")
 
     print("\nwhole run (median): wall s, CPU s of the process tree, numba loads in the main "
-          "process s, pool ready after s")
+          "process s, pool ready after s (every worker up) and warm after s (every worker has "
+          "returned a block), blocks computed in this process (with a pool: taken while it "
+          "warms up) and their wall s")
     for k in keys:
         recs = runs[k]
         print(f"  {k[0]} workers {k[1]}: wall {_median([r['outer_wall'] for r in recs]):.1f}, "
               f"cpu {_median([r['cpu'] for r in recs]):.1f}, numba "
               f"{_median([r['numba_main_s'] for r in recs]):.1f}, pool "
-              + (f"{_median([r['pool'].get('ready_after_s', float('nan')) for r in recs]):.1f}"
-                 if any(r["pool"] for r in recs) else "not started"))
+              + (f"{_median([r['pool'].get('ready_after_s', float('nan')) for r in recs]):.2f}"
+                 f", warm {_median([r['pool'].get('warm_after_s', float('nan')) for r in recs]):.2f}"
+                 if any(r["pool"] for r in recs) else "not started")
+              + f", here {_median([r.get('here', {}).get('blocks', 0) for r in recs]):.0f} blocks "
+                f"{_median([r.get('here', {}).get('seconds', 0.0) for r in recs]):.2f} s")
     for name, _ in variants:
         if len(counts) >= 2 and (name, counts[0]) in runs and (name, counts[1]) in runs:
             pairs = [b["outer_wall"] / a["outer_wall"]
