@@ -125,7 +125,8 @@ def inner(args) -> None:
             here["blocks"] += 1
             here["seconds"] += time.perf_counter() - t
 
-    ex._run_block = run_block_here
+    if hasattr(ex, "_pool_block"):   # else _run_block itself is submitted (and must pickle)
+        ex._run_block = run_block_here
     stages: dict = {}
     workers_seen: set = set()
 
@@ -191,6 +192,8 @@ def run_once(src: str, workers: int, figures: list, preset: str) -> dict:
     if proc.returncode != 0:
         raise SystemExit(f"run failed ({' '.join(cmd)}):\n{proc.stderr[-3000:]}")
     rec = json.loads(rec_file.read_text())
+    if rec["status"] != 0:
+        raise SystemExit(f"run exited {rec['status']} ({' '.join(cmd)}):\n{proc.stderr[-3000:]}")
     rec["outer_wall"] = wall
     rec["cpu"] = (after.children_user - before.children_user
                   + after.children_system - before.children_system)
