@@ -19,6 +19,11 @@ Usage::
 
     python benchmarks/bench_reproduce.py [--runs 1] [--figures 7] [--baseline ../base/src]
     python benchmarks/bench_reproduce.py --figures 7 --runs 5        # figure 7: 2 vs 1 worker
+    python benchmarks/bench_reproduce.py --figures 7 --runs 3 --steal-both --baseline ../base/src
+
+``--steal-both`` adds this checkout with ``ensemble.executors.STEAL_WHILE_WARMING`` off
+(variant ``nosteal``: every block to the pool, as before issue 25 part 7's taking of blocks
+while the pool warms up); ``--no-steal`` turns it off for the ``new`` variant itself.
 """
 
 from __future__ import annotations
@@ -127,6 +132,8 @@ def inner(args) -> None:
 
     if hasattr(ex, "_pool_block"):   # else _run_block itself is submitted (and must pickle)
         ex._run_block = run_block_here
+    if args.no_steal:
+        ex.STEAL_WHILE_WARMING = False
     stages: dict = {}
     workers_seen: set = set()
 
@@ -177,13 +184,13 @@ def inner(args) -> None:
 # --------------------------------------------------------------------------- outer runs
 
 
-def run_once(src: str, workers: int, figures: list, preset: str) -> dict:
+def run_once(src: str, workers: int, figures: list, preset: str, no_steal: bool = False) -> dict:
     out = tempfile.mkdtemp(prefix=f"isostat-bench-w{workers}-")
     rec_file = Path(out) / "bench.json"
     env = {**os.environ, "PYTHONPATH": src}
     cmd = [sys.executable, str(Path(__file__)), "--inner", "--workers", str(workers),
            "--preset", preset, "--out", str(Path(out) / "run"), "--json", str(rec_file),
-           "--figures", ",".join(figures)]
+           "--figures", ",".join(figures)] + (["--no-steal"] if no_steal else [])
     before = os.times()
     t = time.perf_counter()
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
@@ -217,6 +224,12 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=1, help="runs of each worker count (1)")
     ap.add_argument("--baseline", default=None, metavar="SRC",
                     help="the src directory of another checkout, run the same way")
+    ap.add_argument("--no-steal", action="store_true",
+                    help="this checkout without its parent taking blocks while the pool warms "
+                         "up (ensemble.executors.STEAL_WHILE_WARMING = False)")
+    ap.add_argument("--steal-both", action="store_true",
+                    help="run this checkout twice, with and without taking blocks (variants "
+                         "'new' and 'nosteal'), side by side")
     args = ap.parse_args()
     args.figures = [f for f in args.figures.split(",") if f]
     if args.inner:
@@ -224,19 +237,21 @@ def main() -> None:
         inner(args)
         return
     counts = [int(w) for w in args.workers.split(",")]
-    variants = [("new", str(HERE.parent / "src"))]
+    variants = [("new", str(HERE.parent / "src"), args.no_steal)]
+    if args.steal_both:
+        variants.append(("nosteal", str(HERE.parent / "src"), True))
     if args.baseline:
-        variants.append(("baseline", str(Path(args.baseline).resolve())))
+        variants.append(("baseline", str(Path(args.baseline).resolve()), False))
     print(f"# {os.cpu_count()} cpus; load before {os.getloadavg()}; preset {args.preset}; "
           f"figures {args.figures or 'all'}; {args.runs} run(s) of each")
     # warm the compiled-kernel caches of every variant (untimed)
-    for name, src in variants:
-        run_once(src, counts[-1], args.figures, args.preset)
+    for name, src, no_steal in variants:
+        run_once(src, counts[-1], args.figures, args.preset, no_steal)
     runs: dict = {}
     for _ in range(args.runs):
-        for name, src in variants:
+        for name, src, no_steal in variants:
             for w in counts:
-                rec = run_once(src, w, args.figures, args.preset)
+                rec = run_once(src, w, args.figures, args.preset, no_steal)
                 runs.setdefault((name, w), []).append(rec)
                 print(f"{name} workers {w}: wall {rec['outer_wall']:.1f} s, cpu "
                       f"{rec['cpu']:.1f} s, load {rec['load'][0]:.1f}", flush=True)
@@ -296,17 +311,17 @@ def main() -> None:
                  if any(r["pool"] for r in recs) else "not started")
               + f", here {_median([r.get('here', {}).get('blocks', 0) for r in recs]):.0f} blocks "
                 f"{_median([r.get('here', {}).get('seconds', 0.0) for r in recs]):.2f} s")
-    for name, _ in variants:
+    for name, _, _ in variants:
         if len(counts) >= 2 and (name, counts[0]) in runs and (name, counts[1]) in runs:
             pairs = [b["outer_wall"] / a["outer_wall"]
                      for a, b in zip(runs[(name, counts[0])], runs[(name, counts[1])])]
             print(f"  {name}: wall ratio workers {counts[1]} / workers {counts[0]}, median of "
                   f"{len(pairs)} pair(s): {_median(pairs):.3f} (pairs {[round(p, 3) for p in pairs]})")
-    if len(variants) > 1:
+    for other, _, _ in variants[1:]:
         for w in counts:
             pairs = [b["outer_wall"] / a["outer_wall"]
-                     for a, b in zip(runs[("baseline", w)], runs[("new", w)])]
-            print(f"  workers {w}: wall ratio new / baseline, median of {len(pairs)} pair(s): "
+                     for a, b in zip(runs[(other, w)], runs[("new", w)])]
+            print(f"  workers {w}: wall ratio new / {other}, median of {len(pairs)} pair(s): "
                   f"{_median(pairs):.3f}")
     from isostat.figures.runner import compare_reports
 

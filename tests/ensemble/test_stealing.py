@@ -219,3 +219,13 @@ def test_a_pool_is_warm_once_every_worker_has_returned_a_block():
     assert pool.warm
     pool._executor = None
     assert not pool.warm
+
+
+def test_with_taking_switched_off_every_block_waits_for_the_pool(cold_pool, monkeypatch):
+    monkeypatch.setattr(ex, "STEAL_WHILE_WARMING", False)
+    task = SusceptibilityTask(10, 12)
+    threading.Timer(0.2, cold_pool.gate.set).start()      # the pool is ready a little later
+    res = run_ensemble(task, 4, seed=4, pool=ex.WorkerPool(2),
+                       options=EnsembleOptions(executor="processes", workers=2, block_size=1))
+    assert cold_pool.here() == [] and len(cold_pool.on_pool()) == 4
+    _same(res, run_ensemble(task, 4, seed=4, options=SERIAL))

@@ -29,7 +29,7 @@ from isostat._validate import check_int
 from isostat.ensemble.task import _run_block
 
 __all__ = ["WorkerPool", "POOL_START_SECONDS", "POOL_DISPATCH_SECONDS",
-           "WORKER_THREAD_VARIABLES", "STEAL_RETRY_SECONDS"]
+           "WORKER_THREAD_VARIABLES", "STEAL_WHILE_WARMING", "STEAL_RETRY_SECONDS"]
 
 #: Thread counts of the libraries a worker may load, set to 1 in the environment the pool's
 #: workers are spawned with (where the user has not set them): one process per core, so
@@ -125,6 +125,9 @@ def _die_with_parent() -> None:
 POOL_START_SECONDS = 1.5
 #: Per-run cost of shipping blocks to a started pool and collecting them.
 POOL_DISPATCH_SECONDS = 0.05
+#: Whether the thread waiting for a batch takes blocks while the pool warms up
+#: (:func:`_run_many_on_pool`); off, every block goes to the pool (as before issue 25 part 7).
+STEAL_WHILE_WARMING = True
 #: While another thread of this process computes a block taken from a warming pool, how
 #: long a second thread waits for its own blocks before it looks again (only one thread
 #: computes taken blocks at a time: a second one would only share the GIL with it).
@@ -382,7 +385,7 @@ def _run_many_on_pool(jobs, pool: WorkerPool) -> None:
         waiting = set(futures)
         retry = 0.0
         while waiting:
-            stealing = bool(queue) and not pool.warm
+            stealing = STEAL_WHILE_WARMING and bool(queue) and not pool.warm
             done, waiting = wait(waiting, timeout=retry if stealing else None,
                                  return_when=FIRST_COMPLETED)
             for fut in done:
