@@ -19,6 +19,11 @@ Usage::
 
     python benchmarks/bench_reproduce.py [--runs 1] [--figures 7] [--baseline ../base/src]
     python benchmarks/bench_reproduce.py --figures 7 --runs 5        # figure 7: 2 vs 1 worker
+    python benchmarks/bench_reproduce.py --figures 7 --runs 3 --steal-both --baseline ../base/src
+
+``--steal-both`` adds this checkout with ``ensemble.executors.STEAL_WHILE_WARMING`` off
+(variant ``nosteal``: every block to the pool, as before issue 25 part 7's taking of blocks
+while the pool warms up); ``--no-steal`` turns it off for the ``new`` variant itself.
 """
 
 from __future__ import annotations
@@ -102,12 +107,33 @@ def inner(args) -> None:
                 f.result()
             pool_ready["start_s"] = t - t_start
             pool_ready["ready_after_s"] = time.perf_counter() - t
+            # warm: every worker has returned a block (absent before issue 25 part 7's stealing)
+            while hasattr(type(self), "warm") and not self.warm and self.started:
+                time.sleep(0.005)
+            if hasattr(type(self), "warm"):
+                pool_ready["warm_after_s"] = time.perf_counter() - t
 
         threading.Thread(target=wait, daemon=True).start()
         return out
 
     if real_start is not None:
         ex.WorkerPool.start = start
+    # blocks computed in this process (with a started pool: taken while it warms up)
+    here = {"blocks": 0, "seconds": 0.0}
+    real_run_block = ex._run_block
+
+    def run_block_here(*a, **k):
+        t = time.perf_counter()
+        try:
+            return real_run_block(*a, **k)
+        finally:
+            here["blocks"] += 1
+            here["seconds"] += time.perf_counter() - t
+
+    if hasattr(ex, "_pool_block"):   # else _run_block itself is submitted (and must pickle)
+        ex._run_block = run_block_here
+    if args.no_steal:
+        ex.STEAL_WHILE_WARMING = False
     stages: dict = {}
     workers_seen: set = set()
 
@@ -151,20 +177,20 @@ def inner(args) -> None:
     wall = time.perf_counter() - t_start
     Path(args.json).write_text(json.dumps({"status": status, "wall": wall, "stages": stages,
                                            "numba_main_s": numba_s[0], "pool": pool_ready,
-                                           "write_report": written,
+                                           "write_report": written, "here": here,
                                            "imports_s": t_start - T_IMPORT}))
 
 
 # --------------------------------------------------------------------------- outer runs
 
 
-def run_once(src: str, workers: int, figures: list, preset: str) -> dict:
+def run_once(src: str, workers: int, figures: list, preset: str, no_steal: bool = False) -> dict:
     out = tempfile.mkdtemp(prefix=f"isostat-bench-w{workers}-")
     rec_file = Path(out) / "bench.json"
     env = {**os.environ, "PYTHONPATH": src}
     cmd = [sys.executable, str(Path(__file__)), "--inner", "--workers", str(workers),
            "--preset", preset, "--out", str(Path(out) / "run"), "--json", str(rec_file),
-           "--figures", ",".join(figures)]
+           "--figures", ",".join(figures)] + (["--no-steal"] if no_steal else [])
     before = os.times()
     t = time.perf_counter()
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
@@ -173,6 +199,8 @@ def run_once(src: str, workers: int, figures: list, preset: str) -> dict:
     if proc.returncode != 0:
         raise SystemExit(f"run failed ({' '.join(cmd)}):\n{proc.stderr[-3000:]}")
     rec = json.loads(rec_file.read_text())
+    if rec["status"] != 0:
+        raise SystemExit(f"run exited {rec['status']} ({' '.join(cmd)}):\n{proc.stderr[-3000:]}")
     rec["outer_wall"] = wall
     rec["cpu"] = (after.children_user - before.children_user
                   + after.children_system - before.children_system)
@@ -196,6 +224,12 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=1, help="runs of each worker count (1)")
     ap.add_argument("--baseline", default=None, metavar="SRC",
                     help="the src directory of another checkout, run the same way")
+    ap.add_argument("--no-steal", action="store_true",
+                    help="this checkout without its parent taking blocks while the pool warms "
+                         "up (ensemble.executors.STEAL_WHILE_WARMING = False)")
+    ap.add_argument("--steal-both", action="store_true",
+                    help="run this checkout twice, with and without taking blocks (variants "
+                         "'new' and 'nosteal'), side by side")
     args = ap.parse_args()
     args.figures = [f for f in args.figures.split(",") if f]
     if args.inner:
@@ -203,19 +237,21 @@ def main() -> None:
         inner(args)
         return
     counts = [int(w) for w in args.workers.split(",")]
-    variants = [("new", str(HERE.parent / "src"))]
+    variants = [("new", str(HERE.parent / "src"), args.no_steal)]
+    if args.steal_both:
+        variants.append(("nosteal", str(HERE.parent / "src"), True))
     if args.baseline:
-        variants.append(("baseline", str(Path(args.baseline).resolve())))
+        variants.append(("baseline", str(Path(args.baseline).resolve()), False))
     print(f"# {os.cpu_count()} cpus; load before {os.getloadavg()}; preset {args.preset}; "
           f"figures {args.figures or 'all'}; {args.runs} run(s) of each")
     # warm the compiled-kernel caches of every variant (untimed)
-    for name, src in variants:
-        run_once(src, counts[-1], args.figures, args.preset)
+    for name, src, no_steal in variants:
+        run_once(src, counts[-1], args.figures, args.preset, no_steal)
     runs: dict = {}
     for _ in range(args.runs):
-        for name, src in variants:
+        for name, src, no_steal in variants:
             for w in counts:
-                rec = run_once(src, w, args.figures, args.preset)
+                rec = run_once(src, w, args.figures, args.preset, no_steal)
                 runs.setdefault((name, w), []).append(rec)
                 print(f"{name} workers {w}: wall {rec['outer_wall']:.1f} s, cpu "
                       f"{rec['cpu']:.1f} s, load {rec['load'][0]:.1f}", flush=True)
@@ -262,25 +298,30 @@ def main() -> None:
               f"{med(lambda r: r['outer_wall']):.2f}")
 
     print("\nwhole run (median): wall s, CPU s of the process tree, numba loads in the main "
-          "process s, pool ready after s")
+          "process s, pool ready after s (every worker up) and warm after s (every worker has "
+          "returned a block), blocks computed in this process (with a pool: taken while it "
+          "warms up) and their wall s")
     for k in keys:
         recs = runs[k]
         print(f"  {k[0]} workers {k[1]}: wall {_median([r['outer_wall'] for r in recs]):.1f}, "
               f"cpu {_median([r['cpu'] for r in recs]):.1f}, numba "
               f"{_median([r['numba_main_s'] for r in recs]):.1f}, pool "
-              + (f"{_median([r['pool'].get('ready_after_s', float('nan')) for r in recs]):.1f}"
-                 if any(r["pool"] for r in recs) else "not started"))
-    for name, _ in variants:
+              + (f"{_median([r['pool'].get('ready_after_s', float('nan')) for r in recs]):.2f}"
+                 f", warm {_median([r['pool'].get('warm_after_s', float('nan')) for r in recs]):.2f}"
+                 if any(r["pool"] for r in recs) else "not started")
+              + f", here {_median([r.get('here', {}).get('blocks', 0) for r in recs]):.0f} blocks "
+                f"{_median([r.get('here', {}).get('seconds', 0.0) for r in recs]):.2f} s")
+    for name, _, _ in variants:
         if len(counts) >= 2 and (name, counts[0]) in runs and (name, counts[1]) in runs:
             pairs = [b["outer_wall"] / a["outer_wall"]
                      for a, b in zip(runs[(name, counts[0])], runs[(name, counts[1])])]
             print(f"  {name}: wall ratio workers {counts[1]} / workers {counts[0]}, median of "
                   f"{len(pairs)} pair(s): {_median(pairs):.3f} (pairs {[round(p, 3) for p in pairs]})")
-    if len(variants) > 1:
+    for other, _, _ in variants[1:]:
         for w in counts:
             pairs = [b["outer_wall"] / a["outer_wall"]
-                     for a, b in zip(runs[("baseline", w)], runs[("new", w)])]
-            print(f"  workers {w}: wall ratio new / baseline, median of {len(pairs)} pair(s): "
+                     for a, b in zip(runs[(other, w)], runs[("new", w)])]
+            print(f"  workers {w}: wall ratio new / {other}, median of {len(pairs)} pair(s): "
                   f"{_median(pairs):.3f}")
     from isostat.figures.runner import compare_reports
 
