@@ -231,7 +231,10 @@ blocks, the cone wrapping the seam; and narrower windows do change the numbers).
 10^5, seed 1, digest ``27fb652dd170fbff`` both ways, measured on the loaded machine (load 8-10,
 so only the CPU seconds say something): the first thread's bottom-up part 39.6 CPU s, the
 second thread's regeneration 29.0 and its parts 10.7 CPU s (39.7 s): the two threads now
-balance; total CPU 103.3 s against 107.0 s.
+balance; total CPU 103.3 s against 107.0 s.  Quiet (10:19-10:23 the same day, the command line's
+``isostat distribution --width 100002 --height 100002 --heights 100000 --samples 1``): 51.7 s
+wall (seed 1) against 61.3 s for the one-thread bottom-up pass in the same minutes, the same
+user CPU (98.4 and 99.4 s); seeds 2 and 0 51.0 and 42.1 s.
 
 Parallel strategy
 -----------------
