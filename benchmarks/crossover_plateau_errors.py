@@ -52,21 +52,7 @@ def _seeds(spec: str) -> list[int]:
 
 def _summary(z, seed: int, n_boot: int):
     data = [[z[f"log10_Dy_{j}_{i}"] for i in range(len(HEIGHTS))] for j in range(len(OVS))]
-    reps = []
-    orig = C._point_statistics
-
-    def spy(h, d):
-        r = orig(h, d)
-        reps.append(r["P"])
-        return r
-
-    C._point_statistics = spy
-    try:
-        st = C.summarise_crossover(OVS, [HEIGHTS] * 4, [HEIGHTS] * 4, data, width_ratio=1.0,
-                                   seed=seed, n_boot=n_boot)
-    finally:
-        C._point_statistics = orig
-    prep = np.array(reps).reshape(len(OVS), n_boot + 1)[:, 1:]      # the base fit first
+    st, prep, _ = _summary_of(data, OVS, HEIGHTS, seed, n_boot)
     T = [float(np.mean(v[np.isfinite(v)])) for row in data for v in row]
     return st, prep, T
 
