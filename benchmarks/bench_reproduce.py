@@ -21,9 +21,9 @@ Usage::
     python benchmarks/bench_reproduce.py --figures 7 --runs 5        # figure 7: 2 vs 1 worker
     python benchmarks/bench_reproduce.py --figures 7 --runs 3 --steal-both --baseline ../base/src
 
-``--steal-both`` adds this checkout with ``ensemble.executors.STEAL_WHILE_WARMING`` off
-(variant ``nosteal``: every block to the pool, as before issue 25 part 7's taking of blocks
-while the pool warms up); ``--no-steal`` turns it off for the ``new`` variant itself.
+``--steal-both`` adds this checkout a second time (variant ``steal``: the parent takes blocks while the pool warms up,
+``ensemble.executors.STEAL_WHILE_WARMING`` on; off by default); ``--steal`` / ``--no-steal``
+set it for the ``new`` variant itself.
 """
 
 from __future__ import annotations
@@ -132,8 +132,8 @@ def inner(args) -> None:
 
     if hasattr(ex, "_pool_block"):   # else _run_block itself is submitted (and must pickle)
         ex._run_block = run_block_here
-    if args.no_steal:
-        ex.STEAL_WHILE_WARMING = False
+    if args.no_steal is not None:
+        ex.STEAL_WHILE_WARMING = not args.no_steal
     stages: dict = {}
     workers_seen: set = set()
 
@@ -184,13 +184,14 @@ def inner(args) -> None:
 # --------------------------------------------------------------------------- outer runs
 
 
-def run_once(src: str, workers: int, figures: list, preset: str, no_steal: bool = False) -> dict:
+def run_once(src: str, workers: int, figures: list, preset: str, no_steal=None) -> dict:
     out = tempfile.mkdtemp(prefix=f"isostat-bench-w{workers}-")
     rec_file = Path(out) / "bench.json"
     env = {**os.environ, "PYTHONPATH": src}
     cmd = [sys.executable, str(Path(__file__)), "--inner", "--workers", str(workers),
            "--preset", preset, "--out", str(Path(out) / "run"), "--json", str(rec_file),
-           "--figures", ",".join(figures)] + (["--no-steal"] if no_steal else [])
+           "--figures", ",".join(figures)]
+    cmd += {True: ["--no-steal"], False: ["--steal"]}.get(no_steal, [])
     before = os.times()
     t = time.perf_counter()
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
@@ -224,12 +225,15 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=1, help="runs of each worker count (1)")
     ap.add_argument("--baseline", default=None, metavar="SRC",
                     help="the src directory of another checkout, run the same way")
-    ap.add_argument("--no-steal", action="store_true",
+    ap.add_argument("--no-steal", action="store_const", const=True, default=None,
                     help="this checkout without its parent taking blocks while the pool warms "
-                         "up (ensemble.executors.STEAL_WHILE_WARMING = False)")
+                         "up (ensemble.executors.STEAL_WHILE_WARMING = False, the default)")
+    ap.add_argument("--steal", action="store_const", const=False, dest="no_steal",
+                    help="this checkout with its parent taking blocks while the pool warms up "
+                         "(STEAL_WHILE_WARMING = True)")
     ap.add_argument("--steal-both", action="store_true",
                     help="run this checkout twice, with and without taking blocks (variants "
-                         "'new' and 'nosteal'), side by side")
+                         "'new' as configured and 'steal' with the taking on), side by side")
     args = ap.parse_args()
     args.figures = [f for f in args.figures.split(",") if f]
     if args.inner:
@@ -239,7 +243,7 @@ def main() -> None:
     counts = [int(w) for w in args.workers.split(",")]
     variants = [("new", str(HERE.parent / "src"), args.no_steal)]
     if args.steal_both:
-        variants.append(("nosteal", str(HERE.parent / "src"), True))
+        variants.append(("steal", str(HERE.parent / "src"), False))
     if args.baseline:
         variants.append(("baseline", str(Path(args.baseline).resolve()), False))
     print(f"# {os.cpu_count()} cpus; load before {os.getloadavg()}; preset {args.preset}; "

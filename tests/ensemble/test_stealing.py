@@ -69,6 +69,7 @@ class ColdPool:
 
 @pytest.fixture
 def cold_pool(monkeypatch):
+    monkeypatch.setattr(ex, "STEAL_WHILE_WARMING", True)      # opt-in (off by default)
     cold = ColdPool()
     pools = []
     real_run_block = ex._run_block

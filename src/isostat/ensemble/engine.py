@@ -32,9 +32,10 @@ Design
   :func:`run_ensembles` submits the blocks of several ensembles at once
   (longest first), and :func:`concurrently` runs independent stages that each
   run ensembles in threads of this process, all submitting to the one pool.
-  While the pool warms up (until every worker has returned a block), this
-  process takes the shortest blocks not yet given to a worker and computes
-  them itself (:func:`isostat.ensemble.executors._run_many_on_pool`).
+  Opt-in (``executors.STEAL_WHILE_WARMING``, off by default): while the pool
+  warms up (until every worker has returned a block), this process takes the
+  shortest blocks not yet given to a worker and computes them itself
+  (:func:`isostat.ensemble.executors._run_many_on_pool`).
   None of this changes a result (the merge is exact).
 * Settings travel in one frozen, validated :class:`EnsembleOptions`.  One
   rule says which apply: an explicit ``options`` argument is used as given;

@@ -126,8 +126,14 @@ POOL_START_SECONDS = 1.5
 #: Per-run cost of shipping blocks to a started pool and collecting them.
 POOL_DISPATCH_SECONDS = 0.05
 #: Whether the thread waiting for a batch takes blocks while the pool warms up
-#: (:func:`_run_many_on_pool`); off, every block goes to the pool (as before issue 25 part 7).
-STEAL_WHILE_WARMING = True
+#: (:func:`_run_many_on_pool`); off (the default), every block goes to the pool.  Off by
+#: default because it gained nothing measurable (figure 7 of the quick preset, 2 workers,
+#: quiet: 9.9 s with it against 10.4 s without, paired ratio 0.995: while the pool starts
+#: both cores are already busy with the workers' imports and the parent's own work) and
+#: because the cancelled futures it leaves in a process pool make CPython 3.11's
+#: ``terminate_broken`` raise ``InvalidStateError`` (a traceback on stderr) when an
+#: interrupted run stops its pool.
+STEAL_WHILE_WARMING = False
 #: While another thread of this process computes a block taken from a warming pool, how
 #: long a second thread waits for its own blocks before it looks again (only one thread
 #: computes taken blocks at a time: a second one would only share the GIL with it).
