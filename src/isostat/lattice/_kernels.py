@@ -792,7 +792,14 @@ def _make_generate_span(dll, dlr):
         """Sites ``1 <= k <= n`` of one row (ghost-padded arrays, index ``i + 1``).
 
         ``z`` is the SplitMix64 state (``key + counter * golden``) of site ``k = 1``.
-        Arithmetic identical to ``_incoming`` + ``_rule``.
+        Arithmetic identical to ``_incoming`` + ``_rule``, except that the support forces
+        are selected rather than formed as ``mask * value`` sums: the same values (adding
+        ``0 * x`` or multiplying by 1 is exact), up to the sign of a zero force, which no
+        comparison (``g > 0``, ``g == 0``), no later force and no output can see (forces are
+        only added, subtracted and halved; ``x + (+-0) = x`` for ``x != 0``).  Fewer
+        instructions per vector of four sites (no ``vmulpd`` by the masks): the span ~10 %
+        faster in-process, the 2000 x 2000 realisation 3-5 % (paired fresh processes,
+        8 x 41 runs, load ~7 of niced work).
         """
         for k in range(1, n + 1):
             a = LL1[k + dll]
@@ -806,14 +813,12 @@ def _make_generate_span(dll, dlr):
             not_s = (h >> _S11) >= thr
             right = not_s & ((g > 0.0) | ((g == 0.0) & ((h & _ONE) != _ZERO)))
             left = not_s & ~right
-            fs = 0.0 if not_s else 1.0
-            fl = 1.0 if left else 0.0
-            fr = 1.0 if right else 0.0
             aa = -fy - g
             bb = -fy + g
-            outD[k] = fl * bb + fr * aa
-            outLL[k] = fs * aa - fl * 2.0 * g
-            outLR[k] = fs * bb + fr * 2.0 * g
+            g2 = 2.0 * g
+            outD[k] = bb if left else (aa if right else 0.0)
+            outLL[k] = -g2 if left else (0.0 if right else aa)
+            outLR[k] = 0.0 if left else (g2 if right else bb)
             codes[k] = np.uint8(left) + np.uint8(2) * np.uint8(right)
 
     return njit(cache=True, nogil=True)(generate_span)
