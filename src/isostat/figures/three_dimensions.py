@@ -166,6 +166,7 @@ def _study(a, m) -> dict:
     row = lattice.analyse_distribution([h], edges, *args)[0]
     s["theta"], s["theta_err"], s["zero_weight"] = row.theta, row.theta_err, row.zero_weight
     s["fit_window"] = row.fit_window
+    s["theta_reason"] = row.theta_reason
     s["log10_cutoff"] = row.log10_cutoff
     thetas = []
     hi = row.log10_cutoff
@@ -359,20 +360,18 @@ def report(workdir: Path):
              inconclusive="Whether 3D grows faster than 2D is not resolved ({reason}).",
              no="3D does not grow faster than 2D ({reason}).",
              not_comparable="The rates cannot be compared ({reason})."),
-        Sentence(f"P_h(δz) at h = {m['theta_h']}: zero weight {s['zero_weight']:.3f}, θ_3D = "
-                 f"{claims.fmt_pm(s['theta'], s['theta_err'], 3)} (fit window "
-                 f"{s['fit_window'][0]:.2f} .. {s['fit_window'][1]:.2f} in log10 δz; half "
-                 f"spread over {s['theta_windows']} shifted and narrowed windows "
-                 f"{s['theta_syst']:.2f}); zero-force share of support bonds "
+        Sentence(f"P_h(δz) at h = {m['theta_h']}: zero weight {s['zero_weight']:.3f}, "
+                 f"{_theta_text(s)}; zero-force share of support bonds "
                  f"{s['zero_force_share']:.3f}."),
     ]
-    for c in ov_claims:
-        sentences.append(says(c, yes="D_z saturates ({reason}).",
-                              partly="Saturation is not clear at these sizes ({reason}).",
-                              inconclusive="Saturation is not resolved at these sizes "
+    for ov, c in zip(m["ovs"], ov_claims):
+        w = f"With O_v = {ov:g}"
+        sentences.append(says(c, yes=f"{w}, D_z saturates ({{reason}}).",
+                              partly=f"{w}, saturation is not clear at these sizes ({{reason}}).",
+                              inconclusive=f"{w}, saturation is not resolved at these sizes "
                                            "({reason}).",
-                              no="D_z still grows at the isostatic pace ({reason}).",
-                              not_comparable="Saturation cannot be judged ({reason})."))
+                              no=f"{w}, D_z still grows at the isostatic pace ({{reason}}).",
+                              not_comparable=f"{w}, saturation cannot be judged ({{reason}})."))
     sentences.append(says(c_crit, yes="The critical overload falls exponentially with H, as "
                                       "in 2D ({reason}).",
                           partly="The fall of the critical overload is marginal ({reason}).",
@@ -397,6 +396,20 @@ def report(workdir: Path):
                "O_v > 0 piles per size": m["ov_samples"],
                "critical-overload piles per size": m["critical_samples"]}
     return claims.FigureReport(NUMBER, TITLE, table, sentences, numbers, samples)
+
+
+def _theta_text(s: dict) -> str:
+    """θ_3D with its window and window systematic, or why it was not fitted (no template
+    text left with NaNs in the report)."""
+    if not math.isfinite(s["theta"]):
+        return f"θ_3D not fitted ({s['theta_reason'] or 'no power-law window'})"
+    lo, hi = s["fit_window"]
+    syst = (f"half spread over {s['theta_windows']} shifted and narrowed windows "
+            f"{s['theta_syst']:.2f}" if math.isfinite(s["theta_syst"]) else
+            f"window systematic not estimated: {s['theta_windows']} of the shifted and "
+            "narrowed windows could be fitted, 2 needed")
+    return (f"θ_3D = {claims.fmt_pm(s['theta'], s['theta_err'], 3)} (fit window {lo:.2f} .. "
+            f"{hi:.2f} in log10 δz; {syst})")
 
 
 def estimated_resources(params: dict):
