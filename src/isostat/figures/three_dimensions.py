@@ -255,6 +255,13 @@ def plot(workdir: Path) -> Path:
             ax.loglog(xx, y0 * (xx / x0) ** -s["theta"], "k-",
                       label=f"θ = {claims.fmt_pm(s['theta'], s['theta_err'], 3)} "
                             f"(window syst. ±{s['theta_syst']:.2f})")
+    if ok.any() and np.log10(c[ok].max() / c[ok].min()) < 2.0:
+        # a narrow range of δz (the quick preset's one decade) makes matplotlib label its
+        # minor ticks, which then overlap: label 1 and 3 of each decade instead
+        from matplotlib.ticker import LogFormatterSciNotation, LogLocator, NullFormatter
+        ax.xaxis.set_major_locator(LogLocator(base=10.0, subs=(1.0, 3.0)))
+        ax.xaxis.set_major_formatter(LogFormatterSciNotation(labelOnlyBase=False))
+        ax.xaxis.set_minor_formatter(NullFormatter())
     ax.set_xlabel("δz")
     ax.set_ylabel("P_h(δz)")
     ax.set_title(f"(b) P_h(δz), zero weight {s['zero_weight']:.3f}")
