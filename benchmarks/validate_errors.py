@@ -19,8 +19,8 @@ packings), ``(x_k - x_w) / err_k`` is Student-t with n - 1 dof, not Gaussian: an
 then gives chi²/dof about (n - 1)/(n - 3) = 1.4 (chi² about 55 on 39 dof) and cov68 about 0.65,
 so the chi² p-value reads pessimistic there; the SD ratio (err² unbiased) is the fair test.
 
-Seeds used so far: jamming 11-15, 101-140, 301-340, 401-460; crossover 101-107, 201-224,
-401-424, 501-524, 601-640.  Every estimator is printed twice where it changed: ``old`` (the error as main quoted it before
+Seeds used so far: jamming 11-15, 101-140, 301-340, 401-520; crossover 101-107, 201-224,
+401-424, 501-524, 601-680.  Every estimator is printed twice where it changed: ``old`` (the error as main quoted it before
 issue 25) and ``new`` (the error the package quotes now), on the *same* runs.
 
 Per-seed data are cached under ``--cache`` (default ``benchmarks/out/validate_errors``): a rerun
@@ -42,6 +42,8 @@ re-evaluates)::
     python benchmarks/validate_errors.py crossover --seeds 24 --first-seed 401
     python benchmarks/validate_errors.py crossover --seeds 40 --first-seed 601  # fresh (stat8)
     python benchmarks/validate_errors.py jamming --seeds 60 --first-seed 401    # fresh (stat8)
+    python benchmarks/validate_errors.py crossover --seeds 40 --first-seed 641  # fresh (stat9)
+    python benchmarks/validate_errors.py jamming --seeds 60 --first-seed 461    # fresh (stat9)
     python benchmarks/validate_errors.py all --seeds 7 --pool-replicas 200    # one table, defaults
 
 The default sizes are the issue's cases (percolation 16-128 periodic, 300 samples; W = 70,
@@ -319,6 +321,18 @@ def _old_plateau_exponent(st, reps):
     return mu, C._spread(rep)
 
 
+def _old_nu(st, reps, key, boot_key):
+    """main before issue 25's stat9: ν refitted in each replicate with the absolute errors
+    held, so the weights were (ℓ_rep/err)², and half the 68 % interval quoted."""
+    from isostat.lattice import crossover as C
+
+    ovs = [p.ov for p in st.points]
+    errs = [getattr(p, key + "_err") for p in st.points]
+    rep = [C._slope(ovs, [reps[j][b][boot_key] for j in range(len(ovs))], errs)[0]
+           for b in range(len(reps[0]))]
+    return C._spread(rep)
+
+
 def crossover(args, cache: Path) -> list[dict]:
     """``isostat crossover``'s exponents and per-point fits (figure 13's quick preset by
     default: O_v = 0.01-0.1, H = 6-100, W = H, 24 samples per point, bootstrap 200): ``nu``,
@@ -332,8 +346,10 @@ def crossover(args, cache: Path) -> list[dict]:
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     keys = [("nu", "nu_err"), ("nu_half", "nu_half_err"), ("nu_mean", "nu_mean_err"),
             ("plateau_exponent", "plateau_exponent_err")]
-    vals = {k: ([], []) for k, _ in keys}
-    vals["plateau_exponent old"] = ([], [])
+    vals = {}
+    for k, _ in keys:       # each new estimator, then main's before it on the same replicates
+        vals[k] = ([], [])
+        vals[f"{k} old"] = ([], [])
     trusted = []
     pts = {(ov, k): ([], []) for ov in ovs for k in ("ell", "P")}
     from isostat.lattice import crossover as C
@@ -360,7 +376,7 @@ def crossover(args, cache: Path) -> list[dict]:
 
         def spy(h, d):      # every point statistic, the base fit first, then its replicates
             r = point_statistics(h, d)
-            seen.append(r["P"])
+            seen.append(r)
             return r
 
         C._point_statistics = spy
@@ -368,8 +384,15 @@ def crossover(args, cache: Path) -> list[dict]:
             st = summarise_ensembles(raw, width_ratio=1.0, seed=s, n_boot=args.cross_boot)
         finally:
             C._point_statistics = point_statistics
-        reps = np.array(seen).reshape(len(ovs), args.cross_boot + 1)[:, 1:]
+        per = [seen[j * (args.cross_boot + 1) + 1:(j + 1) * (args.cross_boot + 1)]
+               for j in range(len(ovs))]
+        reps = np.array([[r["P"] for r in row] for row in per])
         mu_old = _old_plateau_exponent(st, reps)
+        for k, key, bk in (("nu", "saturation_length", "ell"),
+                           ("nu_half", "saturation_length_half", "ell_half"),
+                           ("nu_mean", "saturation_length_mean", "ell_mean")):
+            vals[f"{k} old"][0].append(getattr(st, k))
+            vals[f"{k} old"][1].append(_old_nu(st, per, key, bk))
         vals["plateau_exponent old"][0].append(mu_old[0])
         vals["plateau_exponent old"][1].append(mu_old[1])
         trusted.append(getattr(st, "plateau_exponent_trusted", True))
@@ -404,6 +427,7 @@ def jamming(args, cache: Path) -> list[dict]:
                                              -0.5)]
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     vals: dict = {}
+    trusted: dict = {}
     for s in seeds:
         f = cache / f"jam_N{N}_p{len(ps)}_n{n}_s{s}.npz"
         if args.cached_only and not f.exists():
@@ -425,6 +449,7 @@ def jamming(args, cache: Path) -> list[dict]:
         for k, e in js.exponents.items():
             vals.setdefault(k, ([], []))
             vals[k][0].append(e.exponent), vals[k][1].append(e.exponent_err)
+            trusted.setdefault(k, []).append(bool(getattr(e, "trusted", True)))
         vals.setdefault("phi_c", ([], []))
         vals["phi_c"][0].append(js.phi_c), vals["phi_c"][1].append(js.phi_c_err)
         vals.setdefault("z_c", ([], []))
@@ -432,6 +457,14 @@ def jamming(args, cache: Path) -> list[dict]:
     tag = f"N={N} p=1e-2..{args.jam_min_pressure:g} n={n} min_excess={args.jam_min_excess:g}"
     rows = [_table_row(f"jamming {k}" + (f" ({tag})" if i == 0 else ""), *v)
             for i, (k, v) in enumerate(vals.items())]
+    # the fits whose own diagnostics failed in some runs: the row of the trusted runs only
+    for k, t in trusted.items():
+        t = np.asarray(t, dtype=bool)
+        if not t.all():
+            print(f"jamming {k}: trusted in {int(t.sum())} of {t.size} runs")
+            if t.sum() > 1:
+                rows.append(_table_row(f"jamming {k}, trusted runs only",
+                                       np.asarray(vals[k][0])[t], np.asarray(vals[k][1])[t]))
     k = max((r["K"] for r in rows), default=0)
     return rows + ([_honest_reference(k, n)] if k > 1 else [])
 

@@ -204,3 +204,63 @@ def test_plateau_exponent_error_matches_independent_synthetic_studies():
     assert abs(mus.mean() - 0.7) < 3 * ref / math.sqrt(40)
     assert rms == pytest.approx(ref, rel=0.1)
     assert mus.std(ddof=1) / rms == pytest.approx(1.0, abs=0.28)
+
+
+def test_nu_error_matches_the_linearised_slope_error_of_its_points():
+    """Independent route: for small noise ν is, to first order, the weighted least-squares
+    slope of ln ℓ on ln O_v with weights (ℓ/err)², whose standard error is
+    1/sqrt(Σ w (x - x̄_w)²).  The quoted error (SD of replicates refitted with those weights,
+    times sqrt(n/(n-1))) must match it within the 60 replicates' Monte Carlo noise (~10 %)
+    and the per-point errors' own (the points' half-widths, 200 replicates)."""
+    ovs = [0.01, 0.02, 0.05, 0.1]
+    hs = [6, 9, 15, 24, 39, 62, 100]
+    data = _synthetic(ovs, 0.45, hs, 24, np.random.default_rng(1), noise=0.08)
+    st = summarise_crossover(ovs, [hs] * 4, [hs] * 4, data, width_ratio=1.0, n_boot=60, seed=3)
+    ell = np.array([p.saturation_length for p in st.points])
+    err = np.array([p.saturation_length_err for p in st.points])
+    x, w = np.log(ovs), (ell / err) ** 2
+    se = 1.0 / math.sqrt(np.sum(w * (x - np.sum(w * x) / np.sum(w)) ** 2))
+    assert st.nu_err == pytest.approx(se * math.sqrt(24 / 23), rel=0.25)
+    assert abs(st.nu - 0.45) < 3 * st.nu_err
+
+
+def _skewed_study(ovs, hs, n, rng, noise=0.8):
+    """Synthetic samples shaped as the quick preset's: log10 D_y = P (1 - exp(-(H-2)/ℓ))
+    plus left-skewed noise (a reflected Gumbel, skew -1.14, as the data's -0.9) of SD
+    ``noise`` at the plateau, and 5 % of realisations with D_y = 0 (as measured);
+    ℓ = 2.7 O_v^-0.45 (21 to 7 free rows), P = 2 (O_v/0.01)^-0.45."""
+    data = []
+    for ov in ovs:
+        ell, P = 2.7 * ov ** -0.45, 2.0 * (ov / 0.01) ** -0.45
+        pts = []
+        for H in hs:
+            g = -(rng.gumbel(size=n) - 0.5772156649) / (math.pi / math.sqrt(6))
+            v = P * (1 - np.exp(-(H - 2) / ell)) + noise * (0.5 + 0.5 * min(H, 40) / 40) * g
+            v[rng.random(n) < 0.05] = -np.inf
+            pts.append(v)
+        data.append(pts)
+    return data
+
+
+@pytest.mark.slow
+def test_nu_and_plateau_errors_match_independent_synthetic_studies():
+    """Known answer: 40 independent synthetic studies shaped as the quick preset's (skewed
+    samples, zeros, 24 per point; :func:`_skewed_study`).  The observed SD of ν and of each
+    plateau P over the studies must match the RMS error the studies quote: ν within the
+    ratio's 68 % range at K = 40 (1 ± 0.11) times 2.5, the four plateaus pooled (160
+    independent fits, 1 ± 0.06) within 2.5 times theirs."""
+    ovs = [0.01, 0.02, 0.05, 0.1]
+    hs = [6, 9, 15, 24, 39, 62, 100]
+    rng = np.random.default_rng(2026)
+    nus, nu_errs, P, P_errs = [], [], [], []
+    for _ in range(40):
+        st = summarise_crossover(ovs, [hs] * 4, [hs] * 4, _skewed_study(ovs, hs, 24, rng),
+                                 width_ratio=1.0, n_boot=100, seed=int(rng.integers(1 << 30)))
+        nus.append(st.nu), nu_errs.append(st.nu_err)
+        P.append([p.log10_Dy_plateau for p in st.points])
+        P_errs.append([p.log10_Dy_plateau_err for p in st.points])
+    nus, nu_errs, P, P_errs = map(np.array, (nus, nu_errs, P, P_errs))
+    assert nus.std(ddof=1) / np.sqrt(np.mean(nu_errs ** 2)) == pytest.approx(1.0, abs=0.28)
+    z = (P - P.mean(axis=0)) / np.sqrt(np.mean(P_errs ** 2, axis=0))
+    pooled = math.sqrt(np.sum(z ** 2) / (z.size - P.shape[1]))
+    assert pooled == pytest.approx(1.0, abs=0.15)

@@ -366,3 +366,36 @@ def test_power_law_error_includes_the_choice_of_its_window():
     assert e.exponent_err == pytest.approx(abs(s5 - s4) * math.sqrt(q * (1 - q) * n / (n - 1)),
                                            rel=0.06)
     assert js.exponents["excess_coordination"].exponent_err == pytest.approx(0.0, abs=1e-12)
+
+
+def test_fit_is_untrusted_where_a_window_mean_is_not_positive():
+    """Four identical packings except for G at one window pressure, where one packing has
+    G = -2.5 g against +g for the others (as with the contact-force term near jamming): the
+    data's mean is positive (0.5 g / 4), and a resample's is not when it draws that packing
+    at least twice, with probability P(Bin(4, 1/4) >= 2) = 67/256 = 26 %.  Those resamples fit
+    other pressures, so G's and G/B's fits are untrusted, with the share (up to the 600
+    replicates' Monte Carlo noise, 1.8 %) in the reason; Δz and B stay trusted.  With two such
+    packings the data's own mean is negative: that pressure drops out of the fit, said too."""
+    import re
+
+    p = 10.0 ** np.arange(-2, -6.01, -0.5)
+    n = 4
+    ones = np.ones((n, len(p)))
+    dz = 2 * p**0.5
+    shear = 0.3 * dz * ones
+    shear[3, 2] *= -2.5
+    data = {"converged": ones.astype(bool), "excess_coordination": dz * ones,
+            "excess_contacts": 1e3 * dz * ones, "packing_fraction": 0.84 + 3 * p * ones,
+            "coordination": 3.99 + dz * ones, "bulk_modulus": 0.35 * ones,
+            "shear_modulus": shear, "mean_overlap": 0.7 * p * ones}
+    e = _synthetic_scaling(p, data, 600).exponents
+    for key in ("shear_modulus", "ratio_vs_excess"):
+        assert not e[key].trusted and len(e[key].warnings) == 1
+        share = float(re.match(r"(\d+) % of the bootstrap resamples", e[key].warnings[0])[1])
+        assert share == pytest.approx(100 * 67 / 256, abs=5)
+    assert e["excess_coordination"].trusted and e["bulk_modulus"].trusted
+    assert e["excess_coordination"].warnings == ()
+    shear[2, 2] *= -2.5
+    e = _synthetic_scaling(p, data, 100).exponents["ratio_vs_excess"]
+    assert not e.trusted and "left out of the fit" in e.warnings[0]
+    assert np.isfinite(e.exponent)      # fitted on the other pressures

@@ -252,11 +252,13 @@ CROSSOVER = _command({
     "heights": dict(_INTS, description="heights of every curve"),
     "points": {"type": "array", "items": _CROSSOVER_POINT, "description": "one per O_v"},
     "nu": _t(NUM, "exponent of l ~ O_v^-nu (weighted fit of ln l on ln O_v)"),
-    "nu_err": _t(NUM, "bootstrap error of nu"),
+    "nu_err": _t(NUM, "error of nu: SD of bootstrap replicates that refit ln l with the "
+                      "data's weights (l/err)^2 (runaway fits left out), times "
+                      "sqrt(n/(n-1))"),
     "nu_half": _t(NUM, "nu from the second definition of l"),
-    "nu_half_err": _t(NUM, "its bootstrap error"),
+    "nu_half_err": _t(NUM, "its error, as nu_err"),
     "nu_mean": _t(NUM, "nu from the mean curve's l"),
-    "nu_mean_err": _t(NUM, "its bootstrap error"),
+    "nu_mean_err": _t(NUM, "its error, as nu_err"),
     "nu_fit_range": dict(PAIR, description="smallest and largest nu over fits that drop the "
                                            "smallest or largest O_v (fit-range systematic)"),
     "plateau_exponent": _t(NUM, "mu of log10 D_max ~ O_v^-mu (typical plateau)"),

@@ -814,6 +814,11 @@ def _isotropic_claims(iso, m, s, claims, sentences, numbers, samples) -> None:
             not_comparable="No exponent could be fitted ({reason})."))
         numbers[f"iso_{key}_exponent"] = f.exponent
         numbers[f"iso_{key}_exponent_err"] = f.exponent_err
+        if not getattr(f, "trusted", True):
+            sentences.append(Sentence(
+                f"The fit of {key.replace('_', ' ')} is not trusted by its own diagnostics: "
+                + "; ".join(f.warnings) + " (with the contact-force term, G < 0 in 10 to 30 % "
+                "of the packings at the window's low end)."))
     if "shear_modulus_unstressed" in e:
         fu, fr = e["shear_modulus_unstressed"], e["ratio_vs_excess_unstressed"]
         d = iso["data"]

@@ -34,9 +34,16 @@ errors
     statistic recomputed per replicate): half the central 68 % interval of the replicates
     (robust to the rare replicate whose fit runs away).
 ``ν``
-    Weighted least squares of ``ln ℓ`` on ``ln O_v``; ``nu_err`` is the bootstrap
-    spread of the refitted slope (each replicate refits all points), ``nu_fit_range``
-    the extremes over fits that drop the smallest or the largest ``O_v`` (>= 3 points kept).
+    Weighted least squares of ``ln ℓ`` on ``ln O_v``, each point weighted by its inverse
+    relative variance ``(ℓ/err)²``; ``nu_err`` is the SD of the refitted slope over the
+    bootstrap replicates (each replicate refits all points with the data's weights; runaway
+    fits beyond ``RUNAWAY_SPREADS`` half-widths left out) scaled by ``sqrt(n/(n-1))``, as
+    ``μ``'s.  (Until issue 25 the replicates' weights were ``(ℓ_rep/err)²``: a replicate
+    whose ``ℓ`` ran long weighed more, and the quoted error, half the 68 % interval, read
+    10 % (``ν``) and 15 % (``ν_mean``) above the scatter of 119 independent seeds.)
+    ``nu_half`` and ``nu_mean`` the same of ``ℓ_½`` and of the mean curve's ``ℓ``.
+    ``nu_fit_range``: the extremes over fits that drop the smallest or the largest ``O_v``
+    (>= 3 points kept).
 ``μ``
     Weighted least squares of ``ln P`` on ``ln O_v`` (``log10 D_max ∝ O_v^-μ``), each plateau
     weighted by its linearised error (:func:`plateau_linear_error`, from the fit's Jacobian
@@ -541,15 +548,24 @@ def summarise_crossover(ovs, heights_by_ov, widths_by_ov, data_by_ov, *, width_r
             max_float64_error=float(extra.get("max_float64_error", math.nan))))
     ovs_a = np.array([p.ov for p in points])
 
+    n_min = min(p.samples for p in points)
+    inflate = math.sqrt(n_min / (n_min - 1)) if n_min > 1 else math.nan
+
     def exponent(key, err_key):
         vals = [getattr(p, key) for p in points]
         errs = [getattr(p, err_key) for p in points]
         nu, _ = _slope(ovs_a, vals, errs)
+        # Each replicate refits with the data's weights (ℓ/err)², held fixed: passing the
+        # absolute errors with the replicate's own lengths made the weights (ℓ_rep/err)²,
+        # up-weighting exactly the replicates whose ℓ ran long, and over-quoted ν's error
+        # by 10-15 % against 119 independent seeds (issue 25).
+        rel = [e / v if math.isfinite(v) and v > 0 else math.nan for v, e in zip(vals, errs)]
         rep = []
         for b in range(n_boot):
-            v, _ = _slope(ovs_a, [boots[j][b][_BOOT_KEY[key]] for j in range(len(points))], errs)
+            rv = [boots[j][b][_BOOT_KEY[key]] for j in range(len(points))]
+            v, _ = _slope(ovs_a, rv, [r * x for r, x in zip(rel, rv)])
             rep.append(v)
-        return nu, _spread(rep)
+        return nu, _sd(rep) * inflate
 
     nu, nu_err = exponent("saturation_length", "saturation_length_err")
     nu_half, nu_half_err = exponent("saturation_length_half", "saturation_length_half_err")

@@ -23,6 +23,15 @@ missed: issue 25.)  With ``n`` packings
 every error is itself estimated from ``n`` values: ``(estimate - truth) / error`` then
 follows Student's t with ``n - 1`` degrees of freedom rather than a Gaussian (at 8
 packings ``± error`` covers about 65 % and ``± 2.36 error`` 95 %).
+A power law is fitted to logarithms of packing-means: where one of them is not positive the
+pressure drops out, and the fit is marked untrusted (``ScalingExponent.trusted``, the reason
+in ``warnings``), as it is where more than 5 % of the bootstrap resamples lost a pressure so.
+This is the packing's own ``G/B`` at the window's low end: with the contact-force term 10 to
+30 % of the packings have ``G < 0`` there, and the mean of 8 can sit at zero (seed 408 of
+``validate_errors.py jamming``: ``G/B`` 0.00004 at p = 1e-4 against a median of 0.011, and an
+exponent 2.7 ± 0.3 against 0.86 for the others).  Its error is not short over the ensemble
+(145 independent seeds: SD / RMS error 1.05; 1000 runs of 8 of their 1160 packings: 0.88),
+but runs like that one are far outside their own error (issue 25).
 ``B`` and ``G`` are the packing's moduli (:func:`isostat.packing.moduli.packing_moduli`: full
 Hessian with the contact-force term, stress–strain convention); the unstressed contact
 network's (stiffness term only, what was fitted before issue 24) are recorded beside them
@@ -206,7 +215,12 @@ class ScalingExponent:
 
     ``published`` is the literature exponent, ``window`` the fitted ``x`` range, ``points``
     the number of pressures, ``samples`` the packings resampled; ``offset``/``offset_err``
-    the extrapolated ``y_c`` (NaN for a pure power law).
+    the extrapolated ``y_c`` (NaN for a pure power law).  ``trusted`` is false, with the
+    reasons in ``warnings``, where the fit's own diagnostics fail: a window pressure whose
+    packing-mean of the fitted quantity is not positive (its logarithm is undefined, so the
+    pressure drops out of the fit), or more than :data:`MAX_DROPPED_SHARE` of the bootstrap
+    resamples that lost a window pressure that way (their replicates are then fits to other
+    pressures, and the error does not describe the data's fit).
     """
 
     quantity: str
@@ -218,6 +232,8 @@ class ScalingExponent:
     samples: int
     offset: float = math.nan
     offset_err: float = math.nan
+    trusted: bool = True
+    warnings: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -232,6 +248,11 @@ class JammingScaling:
     z_c: float
     z_c_err: float
     samples: int
+
+
+#: A power-law fit is not trusted when more than this share of its bootstrap resamples lost
+#: a window pressure (a packing-mean that is not positive).
+MAX_DROPPED_SHARE = 0.05
 
 
 def _slope(x, y):
@@ -275,7 +296,9 @@ def jamming_scaling(result, *, min_excess: float = 10.0, n_boot: int = 500,
     fits (``φ_c``, ``z_c`` and their exponents) the leave-one-packing-out
     :func:`isostat.stats.jackknife` (unbiased for their near-linear dependence on the
     packings' means).  ``window`` and ``points`` of each :class:`ScalingExponent` are those
-    of the data's own window.
+    of the data's own window; ``trusted`` / ``warnings`` say where a packing-mean in the
+    window is not positive, in the data or in more than 5 % of the resamples (module
+    docstring).
 
     ``result`` is an :class:`~isostat.ensemble.engine.EnsembleResult` of
     :class:`IsotropicPackingTask`, or anything with ``.task.pressures``, ``.task.contact``
@@ -311,25 +334,47 @@ def _jamming_scaling(result, min_excess, n_boot, seed) -> JammingScaling:
     inflate = math.sqrt(n / (n - 1)) if n > 1 else math.nan
 
     def fitted(name, statistic, *values, x_shown, mask, published):
-        b = bootstrap(statistic, *values, exc, n_boot=n_boot, seed=seed)
+        lost = []       # per call of the statistic: did a window pressure drop out?
+
+        def counted(*a):
+            lost.append(False)
+            return statistic(*a, lost)
+
+        b = bootstrap(counted, *values, exc, n_boot=n_boot, seed=seed)
+        warnings = []
+        if lost and lost[0]:
+            warnings.append("a window pressure's packing-mean is not positive (its logarithm "
+                            "is undefined): that pressure is left out of the fit")
+        share = float(np.mean(lost[1:])) if len(lost) > 1 else 0.0
+        if share > MAX_DROPPED_SHARE:
+            warnings.append(f"{100 * share:.0f} % of the bootstrap resamples lost a window "
+                            f"pressure to a packing-mean that is not positive (more than "
+                            f"{100 * MAX_DROPPED_SHARE:.0f} %): the error describes other fits")
         exps[name] = ScalingExponent(name, float(b.value), float(b.err) * inflate,
                                      math.nan if published is None else published,
                                      (float(np.nanmin(x_shown)), float(np.nanmax(x_shown)))
                                      if mask.any() else (math.nan, math.nan),
-                                     int(mask.sum()), n)
+                                     int(mask.sum()), n, trusted=not warnings,
+                                     warnings=tuple(warnings))
+
+    def _fit(x, y, lost):
+        # the fit, noting when a window pressure drops out (y not positive)
+        if np.any(~(y > 0) & np.isfinite(x)):
+            lost[-1] = True
+        return _slope(x, y)
 
     def power(name, values, windowed=True, published=None):
-        def stat(v, e):
+        def stat(v, e, lost):
             m = window(e) if windowed else every
-            return _slope(p[m], np.nanmean(v[:, m], axis=0))
+            return _fit(p[m], np.nanmean(v[:, m], axis=0), lost)
 
         mask = use if windowed else every
         fitted(name, stat, values, x_shown=p[mask], mask=mask, published=published)
 
-    def along(y, x, e):
+    def along(y, x, e, lost):
         # y against x, packing-mean by packing-mean over the window
         m = window(e)
-        return _slope(np.nanmean(x[:, m], axis=0), np.nanmean(y[:, m], axis=0))
+        return _fit(np.nanmean(x[:, m], axis=0), np.nanmean(y[:, m], axis=0), lost)
 
     dz = col("excess_coordination")
     power("excess_coordination", dz, published=lit["excess_coordination"])
