@@ -20,7 +20,7 @@ then gives chi²/dof about (n - 1)/(n - 3) = 1.4 (chi² about 55 on 39 dof) and 
 so the chi² p-value reads pessimistic there; the SD ratio (err² unbiased) is the fair test.
 
 Seeds used so far: jamming 11-15, 101-140, 301-340, 401-520; crossover 101-107, 201-224,
-401-424, 501-524, 601-680.  Every estimator is printed twice where it changed: ``old`` (the error as main quoted it before
+401-424, 501-524, 601-674 (675-680 not run).  Every estimator is printed twice where it changed: ``old`` (the error as main quoted it before
 issue 25) and ``new`` (the error the package quotes now), on the *same* runs.
 
 Per-seed data are cached under ``--cache`` (default ``benchmarks/out/validate_errors``): a rerun
@@ -42,7 +42,7 @@ re-evaluates)::
     python benchmarks/validate_errors.py crossover --seeds 24 --first-seed 401
     python benchmarks/validate_errors.py crossover --seeds 40 --first-seed 601  # fresh (stat8)
     python benchmarks/validate_errors.py jamming --seeds 60 --first-seed 401    # fresh (stat8)
-    python benchmarks/validate_errors.py crossover --seeds 40 --first-seed 641  # fresh (stat9)
+    python benchmarks/validate_errors.py crossover --seeds 40 --first-seed 641  # fresh (stat9: 641-674 run)
     python benchmarks/validate_errors.py jamming --seeds 60 --first-seed 461    # fresh (stat9)
     python benchmarks/validate_errors.py all --seeds 7 --pool-replicas 200    # one table, defaults
 

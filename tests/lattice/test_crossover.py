@@ -244,23 +244,25 @@ def _skewed_study(ovs, hs, n, rng, noise=0.8):
 
 @pytest.mark.slow
 def test_nu_and_plateau_errors_match_independent_synthetic_studies():
-    """Known answer: 40 independent synthetic studies shaped as the quick preset's (skewed
+    """Known answer: 80 independent synthetic studies shaped as the quick preset's (skewed
     samples, zeros, 24 per point; :func:`_skewed_study`).  The observed SD of ν and of each
     plateau P over the studies must match the RMS error the studies quote: ν within the
-    ratio's 68 % range at K = 40 (1 ± 0.11) times 2.5, the four plateaus pooled (160
-    independent fits, 1 ± 0.06) within 2.5 times theirs."""
+    ratio's 68 % range at K = 80 (1 ± 0.08) times 2.5, the four plateaus pooled (320
+    independent fits, 1 ± 0.04 for Gaussian estimates) within 0.15, since the skewed samples
+    give the plateaus heavier tails: two batches of 40 studies read 1.20 and 0.95."""
     ovs = [0.01, 0.02, 0.05, 0.1]
     hs = [6, 9, 15, 24, 39, 62, 100]
     rng = np.random.default_rng(2026)
     nus, nu_errs, P, P_errs = [], [], [], []
-    for _ in range(40):
+    for _ in range(80):
         st = summarise_crossover(ovs, [hs] * 4, [hs] * 4, _skewed_study(ovs, hs, 24, rng),
                                  width_ratio=1.0, n_boot=100, seed=int(rng.integers(1 << 30)))
         nus.append(st.nu), nu_errs.append(st.nu_err)
         P.append([p.log10_Dy_plateau for p in st.points])
         P_errs.append([p.log10_Dy_plateau_err for p in st.points])
     nus, nu_errs, P, P_errs = map(np.array, (nus, nu_errs, P, P_errs))
-    assert nus.std(ddof=1) / np.sqrt(np.mean(nu_errs ** 2)) == pytest.approx(1.0, abs=0.28)
+    assert nus.std(ddof=1) / np.sqrt(np.mean(nu_errs ** 2)) == pytest.approx(1.0, abs=0.2)
     z = (P - P.mean(axis=0)) / np.sqrt(np.mean(P_errs ** 2, axis=0))
     pooled = math.sqrt(np.sum(z ** 2) / (z.size - P.shape[1]))
+    print(f"nu ratio {nus.std(ddof=1) / np.sqrt(np.mean(nu_errs ** 2)):.3f}, plateaus pooled {pooled:.3f}")
     assert pooled == pytest.approx(1.0, abs=0.15)
