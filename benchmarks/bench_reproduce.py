@@ -9,6 +9,12 @@ and CPU of its plot and report stages; for the run, the wall time, the CPU of th
 process tree (``getrusage`` of the reaped children), the time numba spent loading or
 compiling kernels in this process, and when the pool's workers were ready.
 
+The inner run leaves with ``os._exit`` after writing its record, as the ``isostat`` script
+does (:func:`isostat.cli.console_main`): before issue 25 part 7's last stop it returned, and
+every outer wall held the interpreter's teardown (0.3-0.9 s with numba loaded), which the
+command does not pay.  ``--trace`` prints each run's timeline: the runner's stages and every
+pool worker's blocks (:mod:`_bench_trace`).
+
 Runs alternate (1 worker, 2 workers, 1, 2, ...) so that a drifting load on a shared
 machine hits both alike; ratios are taken pair by pair and the median printed.  The
 numbers of the report are compared between the runs (``compare_reports``: every number,
@@ -134,6 +140,15 @@ def inner(args) -> None:
         ex._run_block = run_block_here
     if args.no_steal is not None:
         ex.STEAL_WHILE_WARMING = not args.no_steal
+    trace_dir = None
+    if args.trace:
+        import _bench_trace
+
+        trace_dir = Path(args.json).parent / "trace"
+        trace_dir.mkdir(exist_ok=True)
+        os.environ[_bench_trace.TRACE_VARIABLE] = str(trace_dir)   # the workers inherit it
+        ex._pool_block = _bench_trace.traced_pool_block
+    t_epoch = time.time() - (time.perf_counter() - t_start)
     stages: dict = {}
     workers_seen: set = set()
 
@@ -178,13 +193,16 @@ def inner(args) -> None:
     Path(args.json).write_text(json.dumps({"status": status, "wall": wall, "stages": stages,
                                            "numba_main_s": numba_s[0], "pool": pool_ready,
                                            "write_report": written, "here": here,
-                                           "imports_s": t_start - T_IMPORT}))
+                                           "imports_s": t_start - T_IMPORT,
+                                           "t_epoch": t_epoch,
+                                           "trace": str(trace_dir) if trace_dir else None}))
 
 
 # --------------------------------------------------------------------------- outer runs
 
 
-def run_once(src: str, workers: int, figures: list, preset: str, no_steal=None) -> dict:
+def run_once(src: str, workers: int, figures: list, preset: str, no_steal=None,
+             trace: bool = False) -> dict:
     out = tempfile.mkdtemp(prefix=f"isostat-bench-w{workers}-")
     rec_file = Path(out) / "bench.json"
     env = {**os.environ, "PYTHONPATH": src}
@@ -192,6 +210,7 @@ def run_once(src: str, workers: int, figures: list, preset: str, no_steal=None) 
            "--preset", preset, "--out", str(Path(out) / "run"), "--json", str(rec_file),
            "--figures", ",".join(figures)]
     cmd += {True: ["--no-steal"], False: ["--steal"]}.get(no_steal, [])
+    cmd += ["--trace"] if trace else []
     before = os.times()
     t = time.perf_counter()
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
@@ -207,7 +226,33 @@ def run_once(src: str, workers: int, figures: list, preset: str, no_steal=None) 
                   + after.children_system - before.children_system)
     rec["out"] = str(Path(out) / "run")
     rec["load"] = os.getloadavg()
+    if rec.get("trace"):
+        rec["timeline"] = _timeline(rec)
     return rec
+
+
+def _timeline(rec: dict) -> list[str]:
+    """The run's timeline (``--trace``): the runner's stages and the pool's blocks, in s from
+    the runner's start."""
+    import _bench_trace
+
+    lines = []
+    pool = rec.get("pool") or {}
+    if pool:
+        lines.append(f"    pool started at {pool.get('start_s', float('nan')):.2f}, ready "
+                     f"{pool.get('start_s', 0) + pool.get('ready_after_s', float('nan')):.2f}")
+    for fig, st in sorted(rec["stages"].items(), key=lambda kv: kv[1]["compute"]["start"]):
+        lines.append(f"    figure {fig}: " + ", ".join(
+            f"{name} {s['start']:.2f}-{s['end']:.2f} (cpu {s['cpu']:.2f})"
+            for name, s in st.items()))
+    w = rec.get("write_report") or {}
+    if w:
+        lines.append(f"    write_report {w['start']:.2f}-{w['start'] + w['wall']:.2f}; runner "
+                     f"ends {rec['wall']:.2f}; process ends (outer wall - imports) "
+                     f"{rec['outer_wall'] - rec['imports_s']:.2f}")
+    blocks = _bench_trace.read_blocks(rec["trace"])
+    lines += _bench_trace.summary(blocks, rec["t_epoch"], rec["wall"])
+    return lines
 
 
 def _median(xs):
@@ -231,6 +276,9 @@ def main() -> None:
     ap.add_argument("--steal", action="store_const", const=False, dest="no_steal",
                     help="this checkout with its parent taking blocks while the pool warms up "
                          "(STEAL_WHILE_WARMING = True)")
+    ap.add_argument("--trace", action="store_true",
+                    help="print each run's timeline: the runner's stages and every pool "
+                         "worker's blocks (first, last, busy, idle; per task)")
     ap.add_argument("--steal-both", action="store_true",
                     help="run this checkout twice, with and without taking blocks (variants "
                          "'new' as configured and 'steal' with the taking on), side by side")
@@ -239,7 +287,11 @@ def main() -> None:
     if args.inner:
         args.workers = int(args.workers)
         inner(args)
-        return
+        # leave as the command does (isostat.cli.console_main: os._exit, no interpreter
+        # teardown), so that the outer wall is the command's
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(0)
     counts = [int(w) for w in args.workers.split(",")]
     variants = [("new", str(HERE.parent / "src"), args.no_steal)]
     if args.steal_both:
@@ -252,13 +304,16 @@ def main() -> None:
     for name, src, no_steal in variants:
         run_once(src, counts[-1], args.figures, args.preset, no_steal)
     runs: dict = {}
+    trace = args.trace
     for _ in range(args.runs):
         for name, src, no_steal in variants:
             for w in counts:
-                rec = run_once(src, w, args.figures, args.preset, no_steal)
+                rec = run_once(src, w, args.figures, args.preset, no_steal, trace)
                 runs.setdefault((name, w), []).append(rec)
                 print(f"{name} workers {w}: wall {rec['outer_wall']:.1f} s, cpu "
                       f"{rec['cpu']:.1f} s, load {rec['load'][0]:.1f}", flush=True)
+                for line in rec.get("timeline", []):
+                    print(line, flush=True)
     figs = sorted({f for recs in runs.values() for r in recs for f in r["stages"]}, key=int)
     keys = list(runs)
     head = " ".join(f"{n[:4]}/w{w}".rjust(21) for n, w in keys)

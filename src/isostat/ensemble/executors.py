@@ -17,6 +17,7 @@ block index, so nothing is lost or counted twice.
 
 from __future__ import annotations
 
+import atexit
 import math
 import os
 import signal
@@ -71,10 +72,36 @@ def _worker_ready() -> int:
 def _worker_init() -> None:
     # One process per core: numba's own threads would only oversubscribe the cores.
     os.environ["NUMBA_NUM_THREADS"] = "1"
+    # The first exit handler registered runs last: every other one (coverage, a task's own)
+    # still runs, and then the worker leaves without tearing down its modules.
+    atexit.register(_leave_without_teardown)
     # Ctrl-C reaches the whole process group: the parent stops the workers
     # (WorkerPool.terminate); a worker's own KeyboardInterrupt would only print a traceback.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _die_with_parent()
+
+
+def _leave_without_teardown() -> None:
+    """A pool worker's last exit handler: flush its streams, then ``os._exit(0)``.
+
+    A worker reaches interpreter exit only when the pool shuts it down, its work
+    done and its results sent (a worker that fails dies on its own, or is terminated).  The
+    interpreter's teardown of numba's and LLVM's module state would then take 0.3-0.5 s
+    per worker (measured on the 2-core development machine) that ``WorkerPool.close``
+    waits for -- serial time at the end of every pooled command (the command itself
+    leaves the same way, :func:`isostat.cli.console_main`).  Multiprocessing has
+    already run its own clean-up (finalizers, queues) before the interpreter exits.
+    Under ``coverage`` the normal exit is kept (its data are saved by a handler that
+    registered before this one, so would run after it).
+    """
+    if "coverage" in sys.modules:
+        return
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (AttributeError, OSError, ValueError):
+            pass
+    os._exit(0)
 
 
 #: Seconds between two looks of the portable parent watch.

@@ -1,0 +1,77 @@
+"""Block timeline of a pool run, for ``bench_reproduce.py --trace`` (a benchmark aid, no
+library code).
+
+:func:`traced_pool_block` stands in for :func:`isostat.ensemble.executors._pool_block`
+(the bench sets it in the parent; the spawned workers unpickle it by reference from this
+module, on the ``sys.path`` the parent hands them): it runs the real one and appends one
+JSON line per block -- the worker's pid, the block's start and end (``time.time()``,
+seconds since the epoch: comparable across processes), the task's class and the block's
+samples -- to a file of its own under the directory ``$ISOSTAT_BENCH_TRACE``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+
+#: The environment variable naming the trace directory (inherited by the workers).
+TRACE_VARIABLE = "ISOSTAT_BENCH_TRACE"
+
+
+def traced_pool_block(task, seed, start, stop, threads=None):
+    from isostat.ensemble import executors
+
+    t0 = time.time()
+    out = executors._pool_block(task, seed, start, stop, threads)
+    t1 = time.time()
+    rec = {"pid": os.getpid(), "t0": t0, "t1": t1, "task": type(task).__name__,
+           "samples": stop - start}
+    with open(Path(os.environ[TRACE_VARIABLE]) / f"blocks-{os.getpid()}.jsonl", "a") as fh:
+        fh.write(json.dumps(rec) + "\n")
+    return out
+
+
+def read_blocks(directory) -> list[dict]:
+    """Every block line written under ``directory``, in start order."""
+    out = []
+    for f in sorted(Path(directory).glob("blocks-*.jsonl")):
+        out += [json.loads(line) for line in f.read_text().splitlines() if line]
+    return sorted(out, key=lambda r: r["t0"])
+
+
+def summary(blocks: list[dict], t_start: float, wall: float) -> list[str]:
+    """Lines: per worker, its first block's start, last block's end, busy seconds and blocks
+    (times in s from the runner's start, ``t_start`` in epoch seconds); per task, blocks,
+    samples and busy seconds; and the idle worker-seconds between the first block and
+    the run's end (``wall``)."""
+    lines = []
+    by_pid: dict = {}
+    for b in blocks:
+        by_pid.setdefault(b["pid"], []).append(b)
+    idle = 0.0
+    for pid, bs in sorted(by_pid.items(), key=lambda kv: kv[1][0]["t0"]):
+        first, last = bs[0]["t0"] - t_start, max(b["t1"] for b in bs) - t_start
+        busy = sum(b["t1"] - b["t0"] for b in bs)
+        idle += (last - first) - busy
+        lines.append(f"    worker {pid}: first block at {first:.2f}, last ends {last:.2f}, "
+                     f"busy {busy:.2f} s in {len(bs)} blocks, idle between {last - first - busy:.2f}"
+                     f", after {wall - last:.2f}")
+    by_task: dict = {}
+    for b in blocks:
+        t = by_task.setdefault(b["task"], [0, 0, 0.0, 0.0, math_inf(), 0.0])
+        t[0] += 1
+        t[1] += b["samples"]
+        t[2] += b["t1"] - b["t0"]
+        t[3] = max(t[3], b["t1"] - b["t0"])
+        t[4] = min(t[4], b["t0"] - t_start)
+        t[5] = max(t[5], b["t1"] - t_start)
+    for name, (n, s, busy, longest, first, last) in by_task.items():
+        lines.append(f"    {name}: {n} blocks, {s} samples, {busy:.2f} s busy (longest block "
+                     f"{longest:.2f} s), from {first:.2f} to {last:.2f}")
+    return lines
+
+
+def math_inf() -> float:
+    return float("inf")
