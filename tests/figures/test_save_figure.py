@@ -136,3 +136,15 @@ def test_save_figure_with_a_fixed_layout_is_the_tight_box_of_those_subplot_param
     assert (sp.left, sp.right, sp.bottom, sp.top, sp.wspace) == (0.1, 0.95, 0.3, 0.9, 0.3)
     # matplotlib's tight box is fractional; ours is widened to whole pixels (< 1 px a side)
     assert abs(got.shape[0] - want.shape[0]) <= 2 and abs(got.shape[1] - want.shape[1]) <= 2
+
+
+def test_an_opaque_picture_is_written_as_rgb_with_the_same_pixels_and_any_other_as_rgba():
+    rng = np.random.default_rng(3)
+    rgba = rng.integers(0, 256, size=(40, 60, 4), dtype=np.uint8)
+    rgba[..., 3] = 255
+    img = Image.open(io.BytesIO(_style._png(rgba, 150)))
+    assert img.mode == "RGB" and round(img.info["dpi"][0]) == 150
+    assert np.array_equal(np.asarray(img.convert("RGBA")), rgba)
+    rgba[5, 7, 3] = 254                          # one pixel not opaque: the alpha is kept
+    img = Image.open(io.BytesIO(_style._png(rgba, 150)))
+    assert img.mode == "RGBA" and np.array_equal(np.asarray(img), rgba)

@@ -74,3 +74,14 @@ def test_report_says_the_moduli_are_the_packings_not_the_unstressed_networks(wor
     assert any("contact-force term" in s.text for s in rep.sentences)
     assert rep.numbers["iso_unstressed_over_packing_shear"] > 1
     assert "iso_shear_modulus_unstressed_exponent" in rep.numbers
+
+
+def test_the_plot_and_the_report_analyse_the_data_once(workdir):
+    fig10._analyse.memo.clear()
+    fig10.plot(workdir)
+    assert len(fig10._analyse.memo) == 1
+    (digest, first), = fig10._analyse.memo.items()
+    rep = fig10.report(workdir).to_dict()
+    assert list(fig10._analyse.memo) == [digest] and fig10._analyse.memo[digest] is first
+    fig10._analyse.memo.clear()                   # afresh: the same report
+    assert fig10.report(workdir).to_dict() == rep

@@ -129,7 +129,6 @@ def _tight_png(fig):
     the PNG is ``None`` where that box is not inside the canvas, both are where the canvas is
     not Agg at the saving resolution."""
     import matplotlib as mpl
-    from matplotlib import image
 
     canvas = fig.canvas
     if not hasattr(canvas, "buffer_rgba") or fig.dpi != mpl.rcParams["savefig.dpi"]:
@@ -146,9 +145,34 @@ def _tight_png(fig):
     # rows count from the top; the box's corners in pixels, rounded outwards
     c0, c1 = math.floor(box.x0 * d), math.ceil(box.x1 * d)
     r0, r1 = math.floor((height - box.y1) * d), math.ceil((height - box.y0) * d)
+    return _png(rgba[r0:r1, c0:c1], d), box
+
+
+#: zlib level of the PNGs written by :func:`save_figure` (PIL's default is 6): level 3 writes
+#: the quick preset's figures in about half the time, and no larger.
+PNG_COMPRESS_LEVEL = 3
+
+
+def _png(rgba: np.ndarray, dpi: float) -> bytes:
+    """PNG bytes of the ``(rows, columns, 4)`` uint8 picture ``rgba`` at ``dpi``.
+
+    An opaque picture (every alpha 255: a figure on its white canvas) is written as RGB, the
+    same pixels without the constant alpha channel (a quarter less to compress), at
+    :data:`PNG_COMPRESS_LEVEL`: figure 10's 2986 x 2146 picture in 0.23 s instead of 0.53 s,
+    1.30 instead of 1.64 MB (figure 7: 0.11 instead of 0.22 s).  Any other picture is written
+    as RGBA, as matplotlib's ``imsave`` writes it.
+    """
+    import matplotlib as mpl
+    from PIL import Image, PngImagePlugin
+
+    info = PngImagePlugin.PngInfo()
+    info.add_text("Software", f"Matplotlib version{mpl.__version__}, https://matplotlib.org/")
+    opaque = bool(np.all(rgba[..., 3] == 255))
+    pixels = np.ascontiguousarray(rgba[..., :3] if opaque else rgba)
     buf = io.BytesIO()
-    image.imsave(buf, rgba[r0:r1, c0:c1], format="png", origin="upper", dpi=d)
-    return buf.getvalue(), box
+    Image.fromarray(pixels, "RGB" if opaque else "RGBA").save(
+        buf, format="png", dpi=(dpi, dpi), pnginfo=info, compress_level=PNG_COMPRESS_LEVEL)
+    return buf.getvalue()
 
 
 def note_samples(ax, text: str, *, loc: str = "lower right"):

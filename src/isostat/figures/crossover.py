@@ -21,7 +21,7 @@ from isostat.figures import claims
 from isostat.figures._estimate import ensemble, total
 from isostat.figures._style import note_samples, pyplot, save_figure
 from isostat.figures.claims import Claim, Measured, Sentence, says
-from isostat.figures.data import load_data, save_data
+from isostat.figures.data import load_data, memoised_on_data, save_data
 from isostat.lattice import crossover
 from isostat.lattice.crossover import CrossoverTask, crossover_ensembles, summarise_crossover
 
@@ -65,6 +65,7 @@ def compute(params: dict, workdir: Path, log=print) -> None:
     save_data(workdir, arrays, {**params, "widths": raw["widths"]})
 
 
+@memoised_on_data  # the plot and the report analyse the same data: once
 def _study(a, m):
     ovs, hs = m["ovs"], m["heights"]
     data = [[a[f"log10_Dy_{_key(ov, H)}"] for H in hs] for ov in ovs]

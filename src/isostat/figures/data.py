@@ -9,15 +9,20 @@ figures never import the runner.
 
 from __future__ import annotations
 
+import copy
+import functools
+import hashlib
 import importlib
 import json
+import threading
+from collections import OrderedDict
 from pathlib import Path
 
 import numpy as np
 
 from isostat.io import atomic_write_bytes, provenance
 
-__all__ = ["save_data", "load_data", "figure_report"]
+__all__ = ["save_data", "load_data", "figure_report", "memoised_on_data", "data_digest"]
 
 
 def save_data(workdir: Path, arrays: dict, meta: dict) -> None:
@@ -68,3 +73,53 @@ def figure_report(module: str, workdir: str | Path):
     since a report only reads the data.
     """
     return importlib.import_module(module).report(Path(workdir))
+
+
+#: Results each :func:`memoised_on_data` function keeps (a figure analyses its data once per
+#: stage; a few entries cover one figure's calls with different extra arguments).
+MEMO_ENTRIES = 4
+
+
+def data_digest(arrays: dict, meta: dict, *extra) -> str:
+    """A digest of a figure's loaded data (every array's name, dtype, shape and bytes; the
+    metadata as JSON) and of ``extra`` (by ``repr``): equal digests, equal inputs."""
+    h = hashlib.blake2b(digest_size=20)
+    for key in sorted(arrays):
+        v = np.ascontiguousarray(arrays[key])
+        h.update(f"{key}:{v.dtype.str}:{v.shape}".encode())
+        h.update(v.tobytes())
+    h.update(json.dumps(meta, sort_keys=True, default=_json_default).encode())
+    h.update(repr(extra).encode())
+    return h.hexdigest()
+
+
+def memoised_on_data(fn):
+    """``fn(arrays, meta, *extra)`` computed once per distinct data: the plot and the report
+    of a figure analyse the same saved arrays, and the second gets a copy of the first's
+    result.
+
+    Keyed by :func:`data_digest` of the arguments, so a call on other data (another run,
+    another preset) computes afresh; the last :data:`MEMO_ENTRIES` results are kept.  Each
+    call returns a deep copy, so a caller that changes its result cannot change another's.
+    The result is the one ``fn`` returns for those inputs (``fn`` must be deterministic:
+    fixed bootstrap seeds, no state beyond its arguments).
+    """
+    memo: OrderedDict = OrderedDict()
+    lock = threading.Lock()
+
+    @functools.wraps(fn)
+    def wrapper(arrays, meta, *extra):
+        key = data_digest(arrays, meta, *extra)
+        with lock:
+            if key in memo:
+                memo.move_to_end(key)
+                return copy.deepcopy(memo[key])
+        value = fn(arrays, meta, *extra)
+        with lock:
+            memo[key] = value
+            while len(memo) > MEMO_ENTRIES:
+                memo.popitem(last=False)
+        return copy.deepcopy(value)
+
+    wrapper.memo = memo
+    return wrapper

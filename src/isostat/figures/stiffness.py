@@ -38,7 +38,7 @@ from isostat.figures._estimate import total
 from isostat.figures._style import pyplot, save_figure
 from isostat.figures.claims import (Claim, FigureReport, Judgement, Measured, Sentence, at_least,
                                     fraction_holds, not_comparable, says, within)
-from isostat.figures.data import load_data, save_data
+from isostat.figures.data import load_data, memoised_on_data, save_data
 from isostat.packing import gravity, isotropic
 from isostat.packing.jamming import (PHI_C_PUBLISHED, Z_C_PUBLISHED, IsotropicPackingTask,
                                      jamming_scaling)
@@ -197,6 +197,7 @@ def compute(params: dict, workdir: Path, log=print) -> None:
 
 # ----------------------------------------------------------------------------- analysis
 
+@memoised_on_data  # the plot and the report analyse the same data: once
 def _analyse(a: dict, m: dict) -> dict:
     """Every estimate the plot and the report use, from the saved arrays (library estimators
     only: :func:`isostat.packing.sweeps.fit_excess_matrix`, :func:`isostat.stats.bootstrap`,
@@ -274,7 +275,7 @@ def _isotropic(a: dict, m: dict) -> dict:
 
 
 def plot(workdir: Path) -> Path:
-    from matplotlib.collections import LineCollection
+    from matplotlib.collections import LineCollection, PatchCollection
     from matplotlib.lines import Line2D
     from matplotlib.patches import Circle
 
@@ -428,11 +429,16 @@ def plot(workdir: Path) -> Path:
         P, dm = a[f"net_{tag}_pos"], a[f"net_{tag}_diam"]
         ci, cj, f = a[f"net_{tag}_i"], a[f"net_{tag}_j"], a[f"net_{tag}_force"]
         rat = a[f"net_{tag}_rattler"]
+        # the grains and their periodic images as one collection: ~320 patches added one
+        # by one cost 1-2 s of the plot stage (each updates the data limits), drawn alike
+        disks, faces = [], []
         for g in range(len(P)):
             for sh in (-W, 0.0, W):
                 if -0.6 < P[g, 0] + sh < W + 0.6:
-                    p.add_patch(Circle((P[g, 0] + sh, P[g, 1]), dm[g] / 2, lw=0.3,
-                                       fc="#f6e3b4" if rat[g] else "0.93", ec="0.6"))
+                    disks.append(Circle((P[g, 0] + sh, P[g, 1]), dm[g] / 2))
+                    faces.append("#f6e3b4" if rat[g] else "0.93")
+        p.add_collection(PatchCollection(disks, facecolors=faces, edgecolors="0.6",
+                                         linewidths=0.3))
         segs, seg_f, dashed = [], [], []
         for i, j, fb in zip(ci, cj, f):
             if j < 0:

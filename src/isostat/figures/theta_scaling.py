@@ -21,7 +21,7 @@ from isostat.ensemble.engine import EnsembleJob, run_ensembles
 from isostat.figures import claims as C
 from isostat.figures._estimate import ensemble, total
 from isostat.figures._style import note_samples, pyplot, save_figure
-from isostat.figures.data import load_data, save_data
+from isostat.figures.data import load_data, memoised_on_data, save_data
 from isostat.lattice import observables
 from isostat.lattice.scaling import (
     WINDOW_FRACTION,
@@ -76,6 +76,7 @@ def compute(params: dict, workdir: Path, log=print) -> None:
     save_data(workdir, arrays, dict(params))
 
 
+@memoised_on_data  # the plot and the report analyse the same data: once
 def _analyse(a, m) -> list:
     """One :class:`isostat.lattice.scaling.ThetaStudy` per run (plot and report share it)."""
     out = []
