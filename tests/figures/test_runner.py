@@ -216,3 +216,24 @@ def test_a_figure_can_keep_its_report_off_the_pool(tmp_path, monkeypatch):
     assert rep.number == 7 and sent == []
     run_reproduce(tmp_path / "four", figures=[4], preset="test", workers=2)
     assert sent == [4]
+
+
+def test_the_figures_are_computed_in_compute_order_and_reported_in_figure_order(tmp_path,
+                                                                                  monkeypatch):
+    import isostat.figures.runner as rp
+    from isostat.figures.claims import FigureReport
+
+    assert sorted(rp.COMPUTE_ORDER) == sorted(rp.FIGURES)
+    computed, written = [], []
+
+    def compute_figure(out, mod, k, n, **kw):
+        computed.append(mod.NUMBER)
+        return lambda: FigureReport(mod.NUMBER, mod.TITLE, (), ())
+
+    monkeypatch.setattr(rp, "_compute_figure", compute_figure)
+    monkeypatch.setattr(rp, "write_report", lambda out, reps, preset: written.extend(
+        r.number for r in reps))
+    reports = rp.run_reproduce(tmp_path, figures=[4, 9, 1, 3], preset="test", workers=1)
+    assert computed == [1, 3, 9, 4]
+    assert [r.number for r in reports] == written == [1, 3, 4, 9]
+    assert rp._compute_order([15, 4, 1]) == [1, 4, 15]     # unlisted numbers last

@@ -77,6 +77,17 @@ FIGURES = {1: "ladder", 2: "model", 3: "susceptibility", 4: "divergence", 5: "di
            14: "three_dimensions"}
 
 
+#: The order in which a run computes the figures (the report keeps figure order).  With a
+#: started pool each figure's plot and report run in a thread of this process while the next
+#: figures compute, so what is left after the last compute is the plots still queued and the
+#: last figure's own: figure 9 (the longest compute of the quick preset after figure 10, a
+#: short plot) goes next to last, so the plots queued before it drain during its compute, and
+#: figure 4 (a short compute, the shortest plot) last; everything else in figure order.
+#: Quick preset, 2 workers (``benchmarks/bench_reproduce.py --trace``): the last figure's
+#: plot was figure 14's, 1.4-2.3 s; figure 4's is 0.3-0.5 s.
+COMPUTE_ORDER = (1, 2, 3, 5, 6, 7, 8, 10, 11, 12, 13, 14, 9, 4)
+
+
 class _FigureModules(Mapping):
     """``{number: module}`` over :data:`FIGURES`, each module imported when first looked up.
 
@@ -174,7 +185,8 @@ def run_reproduce(out: str | Path, *, figures=None, preset: str = "quick", force
     Returns
     -------
     list
-        The reports of the figures computed now (:class:`isostat.figures.claims.FigureReport`).
+        The reports of the figures computed now, in figure order
+        (:class:`isostat.figures.claims.FigureReport`; computed in :data:`COMPUTE_ORDER`).
 
     Raises
     ------
@@ -234,7 +246,7 @@ def _run_reproduce(out: Path, mods: dict, chosen: list, *, preset: str, force: b
             # matplotlib's import (about a second) is paid while the first figure computes
             plotter.submit(_style.pyplot)
         try:
-            for k, number in enumerate(chosen, 1):
+            for k, number in enumerate(_compute_order(chosen), 1):
                 stage = _compute_figure(out, mods[number], k, len(chosen), preset=preset,
                                         force=force, log=log,
                                         report_on_pool=overlap and k == len(chosen)
@@ -246,7 +258,7 @@ def _run_reproduce(out: Path, mods: dict, chosen: list, *, preset: str, force: b
                     pending.append(plotter.submit(stage))
                 else:
                     pending.append(_done(stage()))
-            reports = [fut.result() for fut in pending]
+            reports = sorted((fut.result() for fut in pending), key=lambda r: r.number)
         except BaseException:
             for fut in pending:
                 fut.cancel()
@@ -267,6 +279,12 @@ def _run_reproduce(out: Path, mods: dict, chosen: list, *, preset: str, force: b
             kept.append(rep)
     write_report(out, sorted(reports + kept, key=lambda r: r.number), preset)
     return reports
+
+
+def _compute_order(chosen) -> list:
+    """``chosen`` in :data:`COMPUTE_ORDER` (numbers it does not list last, in figure order)."""
+    rank = {n: k for k, n in enumerate(COMPUTE_ORDER)}
+    return sorted(chosen, key=lambda n: (rank.get(n, len(rank)), n))
 
 
 def _done(value):
