@@ -140,8 +140,6 @@ def inner(args) -> None:
         ex._run_block = run_block_here
     if args.no_steal is not None:
         ex.STEAL_WHILE_WARMING = not args.no_steal
-    if args.switch_interval is not None:
-        sys.setswitchinterval(args.switch_interval)
     trace_dir = None
     if args.trace:
         import _bench_trace
@@ -213,8 +211,6 @@ def run_once(src: str, workers: int, figures: list, preset: str, no_steal=None,
            "--figures", ",".join(figures)]
     cmd += {True: ["--no-steal"], False: ["--steal"]}.get(no_steal, [])
     cmd += ["--trace"] if trace else []
-    if os.environ.get("BENCH_SWITCH_INTERVAL"):
-        cmd += ["--switch-interval", os.environ["BENCH_SWITCH_INTERVAL"]]
     before = os.times()
     t = time.perf_counter()
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
@@ -283,7 +279,6 @@ def main() -> None:
     ap.add_argument("--trace", action="store_true",
                     help="print each run's timeline: the runner's stages and every pool "
                          "worker's blocks (first, last, busy, idle; per task)")
-    ap.add_argument("--switch-interval", type=float, default=None, help=argparse.SUPPRESS)
     ap.add_argument("--steal-both", action="store_true",
                     help="run this checkout twice, with and without taking blocks (variants "
                          "'new' as configured and 'steal' with the taking on), side by side")
