@@ -93,7 +93,7 @@ __all__ = [
     "isotropic_framework", "isotropic_forces", "DEFAULT_FORCE_TOL", "DEFAULT_PRESSURE_TOL",
     "INITIAL_PACKING_FRACTION", "SIZE_RATIO", "MIN_PRESSURE", "MAX_PRESSURE",
     "RATTLER_MIN_CONTACTS", "ISOTROPIC_MAX_STEPS", "LADDER_START_PRESSURE", "LADDER_FACTOR",
-    "LADDER_TOL", "LADDER_FINAL_SUBSTAGES", "NEWTON_START_TOL", "NEWTON_MAX_ITER",
+    "LADDER_TOL", "LADDER_FINAL_SUBSTAGES", "LADDER_SUBSTAGE_TOL", "NEWTON_START_TOL", "NEWTON_MAX_ITER",
     "NEWTON_MAX_ATTEMPTS", "FIRE_CHUNK_STEPS",
     "RATTLER_SHIFT", "FIRE_INERTIA_CORRECTION", "estimated_resources", "Minimiser", "MINIMISERS",
     "LBFGS_MEMORY", "LBFGS_MAX_STEP", "LBFGS_WOLFE", "LBFGS_CHUNK_EVALUATIONS",
@@ -150,6 +150,9 @@ LADDER_TOL = 1e-2
 #: its whole command 448.2 -> 227.4 CPU s, see :mod:`isostat.packing._isotropic_kernels`).
 #: Five steps: 134,881 there.  ``minimiser="fire"`` keeps the ladder of FIRE alone.
 LADDER_FINAL_SUBSTAGES = 3
+#: Tolerances ``(force, pressure)`` (units ``p d``; relative) of those intermediate L-BFGS
+#: stages.
+LADDER_SUBSTAGE_TOL = (LADDER_TOL, LADDER_TOL)
 #: Newton polish of the final stage: tried when ``max|F| <= NEWTON_START_TOL p d`` (at the end
 #: of a chunk of ``FIRE_CHUNK_STEPS`` FIRE steps), at most ``NEWTON_MAX_ATTEMPTS`` times,
 #: each of at most ``NEWTON_MAX_ITER`` iterations (given up sooner when the residual does not
@@ -488,7 +491,10 @@ def _relax(s, box, diameters, masses, p, contact, mixture, poly, seed, ft, pt, m
         raise ValueError(f"force_tol {ft:g} p d = {tol_f:.3g} k is below the float64 resolution "
                          f"of the contact forces in a box of side {box:.3g} d (~{8 * floor:.3g} "
                          f"k); use a larger force_tol or pressure")
-    stages = [(float(q), LADDER_TOL, LADDER_TOL) for q in ladder] + [(float(p), ft, pt)]
+    rungs = len(ladder) - (lbfgs_rungs if minimiser == "lbfgs" else 0)
+    stages = ([(float(q), LADDER_TOL, LADDER_TOL) for q in ladder[:rungs]]
+              + [(float(q), *LADDER_SUBSTAGE_TOL) for q in ladder[rungs:]]
+              + [(float(p), ft, pt)])
     steps = up = newton_iterations = evaluations = lbfgs_iterations = 0
     box = float(box)
     # the kernels work on the grains in cell order (re-sorted before every chunk), so that a
