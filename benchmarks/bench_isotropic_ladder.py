@@ -6,7 +6,8 @@ L-BFGS stage (the state after the FIRE decades 1e-2, 1e-3, 1e-4, cached in ``--c
 that state each ``--variant`` runs the library's ``_relax`` with its own ladder of L-BFGS
 stages: ``K:F:P`` is ``K`` equal pressure ratios from the last FIRE rung to ``p`` (``K - 1``
 intermediate stages) to force tolerance ``F`` p d and relative pressure tolerance ``P``
-(``K:F:P:O``: the ``K - 1`` intermediate stages end at ``p / O``, the final stage compresses)
+(``K:F:P:O``: the ``K - 1`` intermediate stages end at ``p / O``, the final stage compresses;
+``K:F:P:fire``: the intermediate stages by FIRE to ``F`` in both residuals)
 (``3:1e-2:1e-2`` is the library's default at the time of writing, and reproduces its
 trajectory).  One line per variant and seed: evaluations of every stage, CPU seconds, the
 final residuals checked afresh (``isotropic_forces``), and the packing's φ, z (non-rattlers)
@@ -66,18 +67,29 @@ def ladder_start(n: int, seed: int, cache: str):
     return s, box, radii, steps[0], poly
 
 
-def run_variant(s, box, radii, poly, seed, k, ftol, ptol, over=1.0, last=1e-4):
+def run_variant(s, box, radii, poly, seed, k, ftol, ptol, over=1.0, fire=False, last=1e-4):
     """The L-BFGS stages of the variant from ``(s, box)``: returns the packing, the per-stage
     ``(pressure, evaluations, CPU s)`` and the total CPU seconds.  ``over > 1``: the
     intermediate stages go in equal ratios from ``last`` down to ``p / over`` (the last of
-    them), so that the final stage is a compression by ``over``."""
+    them), so that the final stage is a compression by ``over``; ``fire``: the intermediate
+    stages by FIRE (the final stage by L-BFGS)."""
     if over == 1.0:
         ladder = [PRESSURE * (last / PRESSURE) ** (1.0 - j / k) for j in range(1, k)]
     else:
         low = PRESSURE / over
         ladder = [low * (last / low) ** (1.0 - j / (k - 1)) for j in range(1, k)]
     real = iso._lbfgs_stage
+    real_fire = iso._kern.fire_barostat
     record = []
+    fire_steps = {}
+
+    def fire_counted(s, box, radii, masses, k_, alpha, q, *rest):
+        c0 = time.process_time()
+        out = real_fire(s, box, radii, masses, k_, alpha, q, *rest)
+        got = fire_steps.setdefault(q, [0, 0.0])
+        got[0] += out[1]
+        got[1] += time.process_time() - c0
+        return out
 
     def stage(s, box, radii, alpha, q, *rest):
         c0 = time.process_time()
@@ -88,15 +100,23 @@ def run_variant(s, box, radii, poly, seed, k, ftol, ptol, over=1.0, last=1e-4):
     d = 2.0 * radii
     masses = d**2 / np.mean(d**2)
     saved = iso.LADDER_SUBSTAGE_TOL
+    saved_ladder_tol = iso.LADDER_TOL
     iso._lbfgs_stage, iso.LADDER_SUBSTAGE_TOL = stage, (ftol, ptol)
+    iso._kern.fire_barostat = fire_counted
+    if fire:
+        iso.LADDER_TOL = ftol       # the FIRE rungs' tolerance (one for both residuals)
     c0 = time.process_time()
     try:
         pk = iso._relax(np.array(s), box, d, masses, PRESSURE, "harmonic", "bidisperse", poly,
                         seed, iso.DEFAULT_FORCE_TOL, iso.DEFAULT_PRESSURE_TOL,
                         iso.ISOTROPIC_MAX_STEPS, (), ladder, False, False, "lbfgs",
-                        len(ladder))
+                        0 if fire else len(ladder))
     finally:
         iso._lbfgs_stage, iso.LADDER_SUBSTAGE_TOL = real, saved
+        iso._kern.fire_barostat, iso.LADDER_TOL = real_fire, saved_ladder_tol
+    if fire:
+        # the FIRE stages first, in the record's order
+        record = [(q, st, c) for q, (st, c) in fire_steps.items() if st] + record
     return pk, record, time.process_time() - c0
 
 
@@ -127,14 +147,15 @@ def main() -> None:
         print(f"N = {args.grains} seed {seed}: FIRE decades {fire_steps} steps "
               f"({time.process_time() - c0:.1f} CPU s here, 0 if cached)", flush=True)
         for v in args.variants.split(","):
-            k, ftol, ptol, *over = v.split(":")
+            k, ftol, ptol, *more = v.split(":")
+            over = float(more[0]) if more and more[0] != "fire" else 1.0
             pk, record, cpu = run_variant(s, box, radii, poly, seed, int(k), float(ftol),
-                                          float(ptol), float(over[0]) if over else 1.0)
+                                          float(ptol), over, "fire" in more)
             stages = " + ".join(f"{ev}" for _, ev, _ in record)
             lb = sum(ev for _, ev, _ in record)
             extra = pk.force_evaluations - lb
-            print(f"  {v:>16s}: L-BFGS {lb:7d} evaluations ({stages})"
-                  + (f" + {extra} FIRE" if extra else "")
+            print(f"  {v:>16s}: stages {lb:7d} evaluations ({stages})"
+                  + (f" + {extra} other FIRE" if extra else "")
                   + f", {cpu:6.1f} CPU s (stages {' + '.join(f'{c:.1f}' for *_, c in record)}),"
                   f" load {os.getloadavg()[0]:.2f}; {describe(pk)}", flush=True)
 
