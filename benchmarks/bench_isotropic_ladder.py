@@ -35,9 +35,12 @@ class _Start(Exception):
     pass
 
 
-def ladder_start(n: int, seed: int, cache: str):
-    """``(s, box, radii, FIRE steps)`` handed to the first L-BFGS stage of the default path."""
-    path = Path(cache) / f"start-{n}-{seed}.npz"
+def ladder_start(n: int, seed: int, cache: str, frm: float = 1e-4):
+    """``(s, box, radii, FIRE steps, polydispersity)`` handed to the first L-BFGS stage of
+    the default path (``frm = 1e-4``), or, with ``frm = 1e-3``, to the FIRE stage at 1e-4
+    (the state after the decade at 1e-3)."""
+    tag = "" if frm == 1e-4 else f"-from{frm:g}"
+    path = Path(cache) / f"start-{n}-{seed}{tag}.npz"
     if path.exists():
         f = np.load(path)
         return f["s"], float(f["box"]), f["radii"], int(f["steps"]), float(f["poly"])
@@ -45,8 +48,10 @@ def ladder_start(n: int, seed: int, cache: str):
     fire = iso._kern.fire_barostat
     steps = [0]
 
-    def fire_counted(*a):
-        out = fire(*a)
+    def fire_counted(s, box, radii, masses, k, alpha, q, *rest):
+        if frm != 1e-4 and q < frm * (1 - 1e-9):
+            raise _Start(s.copy(), float(box), radii.copy())
+        out = fire(s, box, radii, masses, k, alpha, q, *rest)
         steps[0] += out[1]
         return out
 
@@ -140,17 +145,22 @@ def main() -> None:
     ap.add_argument("--seeds", default="2,3")
     ap.add_argument("--variants", default="3:1e-2:1e-2")
     ap.add_argument("--cache", default="/tmp/isostat-ladder-start")
+    ap.add_argument("--from", dest="frm", type=float, default=1e-4,
+                    help="the rung the L-BFGS stages start from: 1e-4 (the default path's) "
+                         "or 1e-3 (the decade 1e-3 -> 1e-4 by L-BFGS stages too; K counts "
+                         "the ratios of both decades)")
     args = ap.parse_args()
     for seed in [int(x) for x in args.seeds.split(",")]:
         c0 = time.process_time()
-        s, box, radii, fire_steps, poly = ladder_start(args.grains, seed, args.cache)
+        s, box, radii, fire_steps, poly = ladder_start(args.grains, seed, args.cache,
+                                                       args.frm)
         print(f"N = {args.grains} seed {seed}: FIRE decades {fire_steps} steps "
               f"({time.process_time() - c0:.1f} CPU s here, 0 if cached)", flush=True)
         for v in args.variants.split(","):
             k, ftol, ptol, *more = v.split(":")
             over = float(more[0]) if more and more[0] != "fire" else 1.0
             pk, record, cpu = run_variant(s, box, radii, poly, seed, int(k), float(ftol),
-                                          float(ptol), over, "fire" in more)
+                                          float(ptol), over, "fire" in more, args.frm)
             stages = " + ".join(f"{ev}" for _, ev, _ in record)
             lb = sum(ev for _, ev, _ in record)
             extra = pk.force_evaluations - lb

@@ -341,6 +341,48 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   follows the negative curvature of the active contact set at the scale of the contact
   changes (a trust region on the exact Hessian of the current contacts), or more seeds to
   learn whether the heavy tail is gone, are the next things to try.
+* **Stage by stage, and other schedules of the last decade** (seventh attempt; N = 16384 still
+  missed on seeds 2 and 3; ``benchmarks/bench_isotropic_ladder.py``: the library's own path
+  up to its first L-BFGS stage, cached, then the library's ``_relax`` from that state with
+  each schedule; the default schedule reproduces the library's evaluations exactly: N = 1024
+  seed 1 4,939 FIRE + 13,768 L-BFGS = the library's 18,707, N = 16384 seed 2 124,721 L-BFGS
+  as in the sixth attempt; machine shared, load 7-11, nice 19, so counts, not seconds).
+  Evaluations of the L-BFGS stages (10^-4.33, 10^-4.67, then p = 1e-5), default schedule:
+  N = 16384 seed 2 51,052 + 6,256 + 67,413 (195.5 CPU s under load, 85.9 + 8.5 + 101.0),
+  seed 3 SEED3; N = 4096 seeds 1-3 4,666 + 5,288 + 9,691, 2,742 + 3,420 + 13,555, 7,297 +
+  1,458 + 14,171.  The intermediate stages are not converged more tightly than they need: a
+  stage that ends sooner hands its work to the final stage, which then costs more than both
+  did (N = 4096, from the same states, totals of the three stages):
+
+  - *looser intermediate stages* (force 1e-1 p d, pressure 3e-2): seed 1 38,032 (155 + 405 +
+    37,472) against 19,645; force 1 p d, pressure 3e-2 ("stop within 3 % of the pressure"):
+    46,390 (6 + 22 + 46,362); five ratios at 1e-1 / 3e-2: 28,331;
+  - *tighter ones*: 1e-3 33,462 (18,806 + 2,050 + 12,606), 1e-4 55,245; five ratios at 1e-3
+    81,778;
+  - *FIRE for the intermediate stages* (to ``LADDER_TOL``, as the decades): seed 1 43,832
+    (1,074 + 1,363 FIRE steps + 41,395), seed 2 38,598 (1,019 + 521 + 37,058) against 19,717,
+    seed 3 97,241 (645 + 592 + 96,004) against 22,926: FIRE reaches 1e-2 p d 3-12 times
+    sooner and leaves a state from which the final stage is 3-7 times longer;
+  - *the final stage as a compression* (the intermediate stages down to ``p / 1.25`` or
+    ``p / 1.1``, then ``p``: a compression closes contacts instead of opening them): seed 1
+    22,081 / 37,594 (final stage 12,231 / 29,485), seed 2 27,068 / 22,386 (19,347 / 16,171)
+    against 19,645 / 19,717: the creep is there under compression too.
+
+  Our reading: the count is the work of taking the marginal network through its
+  rearrangements, and it is not saved by stopping a stage early (it is only moved to a lower
+  pressure, where the network is softer and the same rearrangement costs more); the default
+  ``LADDER_SUBSTAGE_TOL = (LADDER_TOL, LADDER_TOL)`` was the best of these on every seed
+  tried.  A preconditioned L-BFGS (``bench_isotropic_minimisers.py --methods lbfgs-pre
+  --memory 8``, ``(K_0 + p I)^{-1}`` refactored every iteration) from the 1e-4 state at
+  N = 4096 seed 1 was at max|F| 65 p d and ``|P/p - 1| = 2.6`` after 400 iterations (1,491
+  evaluations, 39 CPU s at load ~8), when stopped; CHOLMOD (``isostat.elastic._cholmod``) on
+  the contact-stiffness matrix of the N = 16384 seed 2 state (31,622 contacts, ``lnz`` 1.2e6)
+  takes 27-29 ms to analyse and 39-40 ms to factorise numerically, 5-6 ms to solve (load
+  7.9), so a preconditioner refreshed every iteration fits 120 s only below ~2,000
+  iterations.  Not tried (time): a trust-region Newton-CG on the current contacts' exact
+  Hessian following negative curvature, L-BFGS for the 1e-3 -> 1e-4 decade too (the
+  reading above says the rearrangements of the decades' loose FIRE ends are what the first
+  L-BFGS stage pays for at N = 16384: 51,052 evaluations on seed 2).
 """
 
 from __future__ import annotations
