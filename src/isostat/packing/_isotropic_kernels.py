@@ -380,9 +380,11 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   takes 27-29 ms to analyse and 39-40 ms to factorise numerically, 5-6 ms to solve (load
   7.9), so a preconditioner refreshed every iteration fits 120 s only below ~2,000
   iterations.  Not tried (time): a trust-region Newton-CG on the current contacts' exact
-  Hessian following negative curvature, L-BFGS for the 1e-3 -> 1e-4 decade too (the
-  reading above says the rearrangements of the decades' loose FIRE ends are what the first
-  L-BFGS stage pays for at N = 16384: 51,052 evaluations on seed 2).
+  Hessian following negative curvature.  L-BFGS for the 1e-3 -> 1e-4 decade too, in the
+  same 10^{1/3} ratios (``--from 1e-3 --variants 6:1e-2:1e-2``; the reading above would have
+  the decade's loose FIRE end pay for the first L-BFGS stage's 51,052 evaluations at
+  N = 16384 seed 2): N = 4096 seed 1 103,061 evaluations (1,791 + 2,245 + 2,439 + 2,028 +
+  4,492 + 90,066) against the default's 4,223 FIRE steps + 19,645, one seed (stopped for time).
 """
 
 from __future__ import annotations
