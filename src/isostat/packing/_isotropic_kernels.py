@@ -348,10 +348,11 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   seed 1 4,939 FIRE + 13,768 L-BFGS = the library's 18,707, N = 16384 seed 2 124,721 L-BFGS
   as in the sixth attempt; machine shared, load 7-11, nice 19, so counts, not seconds).
   Evaluations of the L-BFGS stages (10^-4.33, 10^-4.67, then p = 1e-5), default schedule:
-  N = 16384 seed 2 51,052 + 6,256 + 67,413 (195.5 CPU s under load, 85.9 + 8.5 + 101.0),
+  N = 16384 seed 1 9,031 + 2,443 + 41,380 (92.3 CPU s at load 3.5; 19,439 FIRE steps before),
+  seed 2 51,052 + 6,256 + 67,413 (195.5 CPU s under load, 85.9 + 8.5 + 101.0),
   seed 3 19,758 + 14,968 + 120,346 (261.5 CPU s, 31.6 + 27.5 + 202.4; 17,598 FIRE steps
-  before); both totals are the sixth attempt's (124,721 and 155,072), the final stage 54 % and
-  78 % of them; N = 4096 seeds 1-3 4,666 + 5,288 + 9,691, 2,742 + 3,420 + 13,555, 7,297 +
+  before); the three totals are the sixth attempt's (52,854, 124,721 and 155,072), the final
+  stage 78 %, 54 % and 78 % of them; N = 4096 seeds 1-3 4,666 + 5,288 + 9,691, 2,742 + 3,420 + 13,555, 7,297 +
   1,458 + 14,171.  The intermediate stages are not converged more tightly than they need: a
   stage that ends sooner hands its work to the final stage, which then costs more than both
   did (N = 4096, from the same states, totals of the three stages):
