@@ -11,25 +11,19 @@ textbook one.
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from isostat.packing import isotropic as iso
+from tests.bench_helpers import load_benchmark
 
-_BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_isotropic_minimisers.py"
 N = 64
 SEED = 2
 
 
 @pytest.fixture(scope="module")
 def bench():
-    spec = importlib.util.spec_from_file_location("bench_isotropic_minimisers", _BENCH)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_benchmark("bench_isotropic_minimisers")
 
 
 @pytest.fixture(scope="module")

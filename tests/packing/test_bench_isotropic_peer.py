@@ -9,25 +9,19 @@ without the peer the benchmark says so and how to install it.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from isostat.packing import isotropic as iso
 from isostat.packing.isotropic import generate_isotropic_packing
-
-_BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_isotropic.py"
+from tests.bench_helpers import load_benchmark
 
 
 @pytest.fixture(scope="module")
 def bench():
-    spec = importlib.util.spec_from_file_location("bench_isotropic", _BENCH)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_benchmark("bench_isotropic")
 
 
 def test_peer_initial_state_is_isostats_own(bench):

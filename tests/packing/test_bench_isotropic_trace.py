@@ -3,23 +3,16 @@ Lanczos on the non-rattler enthalpy Hessian against dense ``eigvalsh`` of the sa
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from isostat.packing import isotropic as iso
-
-_BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_isotropic_trace.py"
+from tests.bench_helpers import load_benchmark
 
 
 @pytest.fixture(scope="module")
 def bench():
-    spec = importlib.util.spec_from_file_location("bench_isotropic_trace", _BENCH)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_benchmark("bench_isotropic_trace")
 
 
 @pytest.mark.parametrize("seed", [1, 2])

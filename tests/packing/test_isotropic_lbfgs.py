@@ -16,9 +16,7 @@ against the FIRE default before 0.2.0's switch, bit for bit.
 from __future__ import annotations
 
 import hashlib
-import importlib.util
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -26,17 +24,14 @@ import pytest
 from isostat.packing import _isotropic_kernels as ik
 from isostat.packing import isotropic as iso
 from isostat.packing.gravity import SKIN
+from tests.bench_helpers import load_benchmark
 
-_BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_isotropic_minimisers.py"
 P = 1e-5
 
 
 @pytest.fixture(scope="module")
 def bench():
-    spec = importlib.util.spec_from_file_location("bench_isotropic_minimisers_lbfgs", _BENCH)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_benchmark("bench_isotropic_minimisers", "bench_isotropic_minimisers_lbfgs")
 
 
 def _numpy_enthalpy(s, box, radii, p, alpha):
