@@ -38,16 +38,10 @@ import numpy as np
 
 from isostat.lattice import crossover as C
 
+from _seed_ranges import seed_ranges
+
 OVS = [0.01, 0.02, 0.05, 0.1]
 HEIGHTS = [6, 9, 15, 24, 39, 62, 100]
-
-
-def _seeds(spec: str) -> list[int]:
-    out = []
-    for part in spec.split(","):
-        a, _, b = part.partition("-")
-        out += list(range(int(a), int(b or a) + 1))
-    return out
 
 
 def _summary(z, seed: int, n_boot: int):
@@ -120,7 +114,7 @@ def main(argv=None) -> int:
         synthetic(args.synthetic, args.boot, noise=args.noise)
         return 0
     mu, me, P, Pe, Prep, T = [], [], [], [], [], []
-    for s in _seeds(args.seeds):
+    for s in seed_ranges(args.seeds):
         f = args.cache / (f"cross_ov{'-'.join(f'{o:g}' for o in OVS)}_H"
                           f"{'-'.join(map(str, HEIGHTS))}_n24_s{s}.npz")
         if not f.exists():

@@ -36,6 +36,8 @@ import numpy as np
 from isostat.packing.jamming import _slope
 from isostat.stats import bootstrap, jackknife
 
+from _seed_ranges import seed_ranges
+
 PRESSURES = [float(10 ** x) for x in np.arange(-2.0, math.log10(1e-6) - 0.01, -0.5)]
 KEYS = ("converged", "excess_contacts", "excess_coordination", "shear_modulus_unstressed",
         "bulk_modulus_unstressed", "shear_modulus", "bulk_modulus")
@@ -43,14 +45,6 @@ KEYS = ("converged", "excess_contacts", "excess_coordination", "shear_modulus_un
 #: contact network's)
 MODULI = {"unstressed": ("shear_modulus_unstressed", "bulk_modulus_unstressed"),
           "stressed": ("shear_modulus", "bulk_modulus")}
-
-
-def _seeds(spec: str) -> list[int]:
-    out = []
-    for part in spec.split(","):
-        a, _, b = part.partition("-")
-        out += list(range(int(a), int(b or a) + 1))
-    return out
 
 
 def load_pool(caches, seeds) -> dict:
@@ -179,7 +173,7 @@ def main(argv=None) -> int:
                     help="also print the 16-84 %% and 2.5-97.5 %% range of the ratio over "
                          "random sets of this many replicas (what K seeds can read)")
     args = ap.parse_args(argv)
-    d = load_pool(args.cache or [Path("benchmarks/out/validate_errors")], _seeds(args.seeds))
+    d = load_pool(args.cache or [Path("benchmarks/out/validate_errors")], seed_ranges(args.seeds))
     print(f"pool: {len(d['seeds'])} seeds, {len(d['converged'])} packings; replicas of "
           f"{args.samples}: {args.replicas}, bootstrap {args.boot}")
     print(f"G/B: {args.quantity} ({' / '.join(MODULI[args.quantity])})")
