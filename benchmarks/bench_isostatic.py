@@ -20,7 +20,15 @@ Prints, measured side by side in one run (medians and bests over ``--repeat`` ca
    configurations, written and read once, and the three rows of forces and displacements
    per row), and the copy rate of a large array; at ``W = H = 2000`` and, for the rows of
    the huge sizes, at ``W = 10^5`` (rows out of L2).
-4. ``--huge``: one realisation each at ``10^4 x 10^4``, ``10^5 x 10^5`` and
+4. The host's state (``--host-trace SECONDS``, default 20; 0 skips it): the same 2000 x 2000
+   realisation over and over in this process for that long, each followed by a 64 MiB
+   NumPy copy, so that the spread of M sites/s can be set beside the machine's copy rate
+   at the same moments.  On this machine (a VM on a shared host) the realisation's speed
+   switches between states every few seconds to minutes *within one process* (e.g. ~160,
+   ~130 and ~105 M sites/s), and moves with the host's large-copy rate: a one-shot figure
+   is one draw of that state, so this part prints the quantiles and the share of
+   realisations at or above the issue's 150.
+5. ``--huge``: one realisation each at ``10^4 x 10^4``, ``10^5 x 10^5`` and
    ``10^6 x 10^4`` (width x height), each in a fresh interpreter, on the default path
    (``--huge-threads`` to force a thread count): wall time, peak RSS, the planned memory,
    the threads used, the seconds of each part (top-down pass, regeneration, bottom-up
@@ -29,8 +37,8 @@ Prints, measured side by side in one run (medians and bests over ``--repeat`` ca
 
 Usage::
 
-    python benchmarks/bench_isostatic.py                      # parts 1-3 (a few minutes)
-    python benchmarks/bench_isostatic.py --huge               # and part 4 (long)
+    python benchmarks/bench_isostatic.py                      # parts 1-4 (a few minutes)
+    python benchmarks/bench_isostatic.py --huge               # and part 5 (long)
     python benchmarks/bench_isostatic.py --huge --baseline-src ../base/src
     python benchmarks/bench_isostatic.py --huge-only --huge-sizes 100000x100000
 """
@@ -332,6 +340,41 @@ def huge(width: int, height: int, seed: int, threads: int | None, src: str | Non
     return rec
 
 
+def host_trace(size: int, seconds: float, seed: int) -> dict:
+    """Realisations ``size x size`` back to back for ``seconds``, each followed by a 64 MiB
+    copy: quantiles of the M sites/s, the share at or above 150, and their correlation
+    with the copy rate measured next to each (the host's state, not the code's)."""
+    import numpy as np
+
+    from isostat.lattice.exact import stream_realisation
+
+    stream_realisation(size, size, seed=seed)
+    src = np.ones(2**23)                     # 64 MiB: beyond every cache
+    dst = np.empty_like(src)
+    rate, copy, stamp = [], [], []
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        t = time.perf_counter()
+        stream_realisation(size, size, seed=seed)
+        t1 = time.perf_counter()
+        np.copyto(dst, src)
+        t2 = time.perf_counter()
+        rate.append(size * size / (t1 - t) / 1e6)
+        copy.append(2 * src.nbytes / (t2 - t1) / 1e9)
+        stamp.append(t - t0)
+    r, c = np.array(rate), np.array(copy)
+    q = np.quantile(r, [0.05, 0.25, 0.5, 0.75, 0.95])
+    # the trace in tenths of the run: how the state moves with time
+    tenths = [float(np.median(x)) for x in np.array_split(r, 10)]
+    return {"width": size, "height": size, "seconds": seconds, "realisations": len(r),
+            "msites_per_s_quantiles_5_25_50_75_95": [float(x) for x in q],
+            "share_at_or_above_150": float(np.mean(r >= 150.0)),
+            "median_by_tenth_of_the_run": tenths,
+            "copy_gb_per_s_median": float(np.median(c)),
+            "correlation_with_copy_rate": float(np.corrcoef(r, c)[0, 1]) if len(r) > 2
+            else float("nan")}
+
+
 def _print_throughput(t: dict) -> None:
     print(json.dumps(t, indent=1))
     line = [f"throughput {t['width']}x{t['height']} (seed {t['seed']}):"]
@@ -359,16 +402,18 @@ def main() -> None:
                     help="largest size at which the NumPy row loop is timed")
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--huge", action="store_true", help="also run part 4")
+    ap.add_argument("--host-trace", type=float, default=20.0,
+                    help="seconds of part 4, the host-state trace at 2000 x 2000 (0: skip)")
+    ap.add_argument("--huge", action="store_true", help="also run part 5")
     ap.add_argument("--huge-only", action="store_true")
     ap.add_argument("--huge-busy", action="store_true",
-                    help="part 4 also with one core kept busy (this code, not the baseline)")
+                    help="part 5 also with one core kept busy (this code, not the baseline)")
     ap.add_argument("--huge-sizes", type=str, default="10000x10000,100000x100000,1000000x10000")
     ap.add_argument("--huge-reaction", action="store_true",
-                    help="part 4 with the boundary reaction (the API's default); without it "
+                    help="part 5 with the boundary reaction (the API's default); without it "
                          "(the default here) as the command line and the ensembles run")
     ap.add_argument("--huge-threads", type=int, default=None,
-                    help="threads of part 4 (default: none given, the default path)")
+                    help="threads of part 5 (default: none given, the default path)")
     ap.add_argument("--baseline-src", default=None,
                     help="src directory of the code to compare with (today's kernel)")
     args = ap.parse_args()
@@ -407,7 +452,18 @@ def main() -> None:
                   f"checkpointed per-value engine; the packed configurations through memory "
                   f"{f['floor_s_packed_configurations_dram']:.3g} s (large-array copy "
                   f"{f['dram_copy_gb_per_s']:.1f} GB/s)")
-        print(f"# load average {os.getloadavg()[0]:.2f} at the end of parts 1-3")
+        if args.host_trace > 0:
+            ht = host_trace(2000, args.host_trace, args.seed)
+            print(json.dumps(ht, indent=1))
+            q = ht["msites_per_s_quantiles_5_25_50_75_95"]
+            print(f"host state 2000x2000 over {ht['seconds']:.0f} s ({ht['realisations']} "
+                  f"realisations in this process): M sites/s 5/25/50/75/95 % "
+                  f"{' / '.join(f'{x:.1f}' for x in q)}; {100 * ht['share_at_or_above_150']:.0f} % "
+                  f"at or above 150; by tenths of the run "
+                  f"{' '.join(f'{x:.0f}' for x in ht['median_by_tenth_of_the_run'])}; "
+                  f"correlation with the 64 MiB copy rate ({ht['copy_gb_per_s_median']:.1f} "
+                  f"GB/s median) {ht['correlation_with_copy_rate']:.2f}")
+        print(f"# load average {os.getloadavg()[0]:.2f} at the end of parts 1-4")
     if args.huge or args.huge_only:
         for spec in args.huge_sizes.split(","):
             w, h = (int(x) for x in spec.split("x"))
