@@ -33,7 +33,28 @@ load average of 4.4-5.2, CPU time of one process; the ratios are the finding.
   instead of two minimum-image tests per pair and step, and the element-wise kick and drift
   are split from their ordered sums (``|v|^2``, max drift) so that they vectorise: together
   36.2-36.9 against 38.6-40.4 ns per grain per step (CPU, alternating runs, load 4.7), ~8 %.
-* **Tried, bit-identical, no gain**: the Verlet list as per-grain rows (int32 partners),
+* **Kept** (issue 24, part 2): the kick's division vectorises only with
+  ``error_model="numpy"`` (numba's default Python error model tests each divisor for zero and
+  keeps ``vdivsd``; the weights are > 0, the quotients the same bits): the integrator 3.5-4.2
+  against 5.4-6.2 ns per grain, the step 32.2-32.7 against 33.6-35.4 (``bench_fire_step.py
+  5000 4000``, CPU, alternating with the code before, load 7.3-8.4); the whole N = 5000,
+  k = 1e7 pile the same bits (299,707 steps), 53.8 against 57.1 CPU s (0.94x).
+* **Tried on two threads, bit-identical, not kept** (grav9, 2026-12-21; load 6-15, no
+  quiet window): (1) a branch-free pair-force pass (each listed pair's force, no scatter,
+  vectorised) plus a per-grain gather of the pair forces in the serial scatter's order, so
+  each grain's sum is the same sequence of additions: 58-68 against 32-34 CPU ns per grain
+  per force evaluation on one thread (the gather alone 18-28: the pair-force array pushes the
+  working set to ~1 MB, out of L2). (2) Grains split into height layers, each thread walking
+  its own grains' pairs in list order with the serial code (1.0 % of pairs, those crossing
+  layers, computed twice; the ordered sums kept serial): at N = 5000, 300 fixed steps,
+  serial 32.5-33.4 ns per grain per step wall, layered on one thread 57.0-58.1, layered on
+  two numba threads 78.0-80.3 wall (146-152 CPU) with the other core partly busy, 252-386
+  with it kept busy; an empty parallel region of numba's OpenMP pool cost 25-70 us (3 us with
+  ``OMP_WAIT_POLICY=active``), against a step of ~170 us.  Two idle cores would put the
+  layered kernel near ~30 ns, not 20, and the shared machine rarely has one: not kept.
+* **Tried, bit-identical, no gain**: ``error_model="numpy"`` on the pair pass (27.5-28.2
+  against 29.4 ns, within noise; it would also turn a zero-distance error into NaN); the
+  Verlet list as per-grain rows (int32 partners),
   each row's force sum in registers and the reductions fused into the pair pass (one pass
   fewer, no store-forwarding chain on ``out[i]``): *slower*, 50-53 against 40-43 ns, the
   unpredictable row-length loop exit costs more than it saves; the external field fused
@@ -333,9 +354,12 @@ def compute_forces_shifted(pos, radii, weight, k, pi, pj, npairs, shift, field, 
     return energy, energy_abs, np.sqrt(fmax2), power, fn2
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, error_model="numpy")
 def _kick(v, F, weight, dt):
-    """``v += dt F / m`` (element-wise, vectorisable); returns ``|v|^2`` summed in grain order."""
+    """``v += dt F / m`` (element-wise, vectorisable); returns ``|v|^2`` summed in grain order.
+
+    ``error_model="numpy"``: under numba's default (Python) error model the division checks
+    for zero and stays scalar; the weights are > 0, so the quotients are the same bits."""
     vf = v.reshape(-1)
     ff = F.reshape(-1)
     n = weight.shape[0]
