@@ -388,6 +388,36 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   the decade's loose FIRE end pay for the first L-BFGS stage's 51,052 evaluations at
   N = 16384 seed 2): N = 4096 seed 1 103,061 evaluations (1,791 + 2,245 + 2,439 + 2,028 +
   4,492 + 90,066) against the default's 4,223 FIRE steps + 19,645, one seed (stopped for time).
+* **Trust-region Newton on the exact Hessian** (eighth attempt, newton9, 2026-12-21; built,
+  tested and measured, **not kept**: the code is on branch ``h-newton9``).  Moré-Sorensen
+  steps: CHOLMOD's numeric factorisation of ``H + σ I`` (the exact enthalpy Hessian over the
+  grains and the box, on a pattern fixed per pair list so that one symbolic analysis serves
+  every iterate), ``σ`` quadrupled while the factorisation fails (negative curvature then
+  followed to the radius), accepted on the true enthalpy, whose change was summed pair by
+  pair from the pair vectors' differences (resolving 1e-19 changes of ``H ~ 0.1``).  Checked
+  against central differences of the gradient and of the enthalpy, and the Cauchy decrease.
+  What the steps show (final stage from the default path's own state; nice 19, load 5-13):
+
+  - *From the start of the final stage* (max|F| ~ 2 p d, N = 4096 seed 1): after 210
+    iterations max|F| was still 0.2-0.5 p d (L-BFGS does the whole stage in 9,691
+    evaluations).  ``σ`` settles at 1e-4-5e-4 k, ten to a hundred times the saddles'
+    negative eigenvalues (-3e-6 to -1e-5 k): the radius binds, not the curvature, and the
+    radius is set by contact changes (a step of 2-norm above ~2e-4 d over all dofs opens or
+    closes contacts, and the Hessian jumps by ``k`` there).  An iteration costs 2-3
+    factorisations, ~100 L-BFGS evaluations' time, and does the work of a few.
+  - *As an end game* (L-BFGS to 1e-3 p d in both residuals, then at most 20 iterations,
+    up to three attempts, a failed one forgotten): final-stage evaluations against the
+    default, N = 4096 seeds 1-3 8,487 / 13,636 / 13,066 against 9,691 / 13,555 / 14,171;
+    N = 16384 seeds 1-3 41,472 / 63,726 / 140,012 against 41,380 / 67,413 / 120,346.  At
+    N = 16384 no attempt succeeded on any seed: even within 1e-5 p d a Newton step opened or
+    closed contacts; the differences are the chaos of the counts (a fresh pair list at each
+    call boundary), not savings.  Keeping a failed attempt's state instead: 0.77-0.84 at
+    N = 4096, but N = 16384 seed 2 took 96,364 (1.43x).  The same packings (seed 2: φ
+    0.843530 against 0.843531, z 4.0140 both).
+  - What it could save is the tail after the first state already in its final basin, a few
+    per cent of a final stage whose count is the creep; the 120 s target needs ~0.6.  A
+    second-order route that pays here would have to cross contact changes inside one step
+    (an active-set or complementarity step with cheap factor updates): not tried.
 """
 
 from __future__ import annotations
