@@ -19,8 +19,10 @@ packings), ``(x_k - x_w) / err_k`` is Student-t with n - 1 dof, not Gaussian: an
 then gives chi²/dof about (n - 1)/(n - 3) = 1.4 (chi² about 55 on 39 dof) and cov68 about 0.65,
 so the chi² p-value reads pessimistic there; the SD ratio (err² unbiased) is the fair test.
 
-Seeds used so far: jamming 11-15, 101-140, 301-340, 401-520; crossover 101-107, 201-224,
-401-424, 501-524, 601-674 (675-680 not run).  Every estimator is printed twice where it changed: ``old`` (the error as main quoted it before
+Seeds used so far: jamming 11-15, 101-140, 301-340, 401-580; crossover 101-107, 201-224,
+401-424, 501-524, 601-674, 681-720 (675-680 never run; stat10's 681-720 and 521-580 as far as
+generated: the caches say which).  ``regrouped_errors.py`` tells a row off because of the
+estimator from one off because of the seeds' grouping.  Every estimator is printed twice where it changed: ``old`` (the error as main quoted it before
 issue 25) and ``new`` (the error the package quotes now), on the *same* runs.
 
 Per-seed data are cached under ``--cache`` (default ``benchmarks/out/validate_errors``): a rerun
@@ -44,6 +46,8 @@ re-evaluates)::
     python benchmarks/validate_errors.py jamming --seeds 60 --first-seed 401    # fresh (stat8)
     python benchmarks/validate_errors.py crossover --seeds 40 --first-seed 641  # fresh (stat9: 641-674 run)
     python benchmarks/validate_errors.py jamming --seeds 60 --first-seed 461    # fresh (stat9)
+    python benchmarks/validate_errors.py crossover --seeds 40 --first-seed 681  # fresh (stat10)
+    python benchmarks/validate_errors.py jamming --seeds 60 --first-seed 521    # fresh (stat10)
     python benchmarks/validate_errors.py all --seeds 7 --pool-replicas 200    # one table, defaults
 
 The default sizes are the issue's cases (percolation 16-128 periodic, 300 samples; W = 70,
