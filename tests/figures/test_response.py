@@ -232,3 +232,46 @@ def test_figure7_fixed_layout_keeps_the_panels_apart_and_on_the_canvas(figure_di
     for i, b in enumerate(boxes):
         for c in boxes[i + 1:]:
             assert not b.overlaps(c), (b, c)
+
+
+@pytest.mark.slow
+def test_figure7_panels_painted_during_the_compute_give_the_picture_of_the_plot_alone(
+        tmp_path, monkeypatch):
+    """With the runner's plot thread (``_style.plot_thread``), the compute hands panels (a)
+    and (e)-(f) to it as soon as their data are final; the plot stage paints (b)-(d) onto
+    that figure.  The picture is bit for bit the plot stage's alone from the saved data; an
+    early figure of other data is dropped (the plot then paints every panel)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from PIL import Image
+
+    from isostat.figures import _style
+
+    calls = []
+    for name in ("_panel_identity", "_panels_forces"):
+        real = getattr(R, name)
+
+        def counted(*a, _real=real, _name=name, **k):
+            calls.append(_name)
+            return _real(*a, **k)
+
+        monkeypatch.setattr(R, name, counted)
+    with ThreadPoolExecutor(max_workers=1) as plotter, _style.plot_thread(plotter):
+        R.compute(R.PRESETS["test"], tmp_path, log=lambda msg: None)
+        early = plotter.submit(R.plot, tmp_path).result()
+    assert sorted(calls) == ["_panel_identity", "_panels_forces"]     # once each, early
+    assert R._EARLY == {}
+    painted = np.asarray(Image.open(early)).copy()
+    whole = np.asarray(Image.open(R.plot(tmp_path))).copy()
+    assert len(calls) == 4 and painted.shape == whole.shape and np.array_equal(painted, whole)
+    # an early figure of other data (one force changed): dropped, every panel painted anew
+    a, m = load_data(tmp_path)
+    fd = {k: v.copy() for k, v in a.items() if k.startswith("fd_")}
+    fd["fd_q0"][0] *= 2.0
+    run = object()
+    R._paint_early(tmp_path, run, "forces", fd, {k: m[k] for k in ("force_size",
+                                                                   "force_samples")})
+    assert str(tmp_path) in R._EARLY
+    again = np.asarray(Image.open(R.plot(tmp_path))).copy()
+    assert calls.count("_panels_forces") == 4 and R._EARLY == {}
+    assert np.array_equal(again, whole)

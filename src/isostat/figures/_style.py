@@ -5,6 +5,8 @@ from __future__ import annotations
 import io
 import math
 import re
+import threading
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -90,7 +92,101 @@ def plain_label(label: str) -> str:
     return power if mantissa is None else f"{mantissa}×{power}"
 
 
-def save_figure(fig, workdir, *, layout: dict | None = None):
+#: The runner's plot thread while one runs the plot stages beside the computes
+#: (:func:`plot_thread`), else ``None``.
+_PLOT_THREAD = None
+_PLOT_THREAD_LOCK = threading.Lock()
+
+
+@contextmanager
+def plot_thread(executor):
+    """Within: ``executor`` (one thread, the runner's plot thread) takes :func:`paint_early` work.
+
+    The runner opens it where a started pool computes the figures while that thread plots the
+    figures already computed: a figure's compute stage can then hand the panels whose data
+    are final to the thread (:func:`paint_early`), which paints them while the pool computes
+    the rest, instead of in the serial plot stage after the compute.
+    """
+    global _PLOT_THREAD
+    with _PLOT_THREAD_LOCK:
+        previous, _PLOT_THREAD = _PLOT_THREAD, executor
+    try:
+        yield executor
+    finally:
+        with _PLOT_THREAD_LOCK:
+            _PLOT_THREAD = previous
+
+
+def paint_early(fn, *args):
+    """Queue ``fn(*args)`` on the plot thread (:func:`plot_thread`); its future, or ``None``
+    (no plot thread: the plot stage then draws everything itself).
+
+    The plot thread runs its work in order, so what a compute stage queues runs before that
+    figure's plot stage, which the runner queues only once the compute has returned.
+    """
+    with _PLOT_THREAD_LOCK:
+        executor = _PLOT_THREAD
+    return None if executor is None else executor.submit(fn, *args)
+
+
+class Painting:
+    """A figure painted a few axes at a time onto its one canvas, its layout fixed first.
+
+    ``Painting(fig, layout)`` applies ``fig.subplots_adjust(**layout)`` (every axes created
+    later, twins included, takes its place from those parameters) and paints the figure's
+    background; :meth:`paint` paints given axes (each with its children: legends, texts)
+    and measures their tight boxes on the same renderer; :func:`save_figure` with
+    ``painting=`` paints the axes not painted yet and cuts the picture to the union of the
+    boxes.  Axes are painted as ``Figure.draw`` paints them (``apply_aspect``, then ``draw``
+    on the canvas's renderer); the picture is that of painting the figure at once as long as
+    painted axes do not overlap (their order among themselves then does not matter; a twin
+    is painted after the axes it twins) and the figure has no artists of its own besides its
+    background (a figure legend or title: :func:`save_figure` then paints the figure again
+    at once).
+    """
+
+    def __init__(self, fig, layout: dict):
+        self.fig = fig
+        self.layout = dict(layout)
+        fig.subplots_adjust(**self.layout)
+        self.renderer = fig.canvas.get_renderer()
+        self.renderer.clear()
+        fig.patch.draw(self.renderer)
+        self.painted: list = []
+        self.boxes: list = []
+
+    def paint(self, axes) -> None:
+        """Paint ``axes`` (in the order given) and measure their tight boxes."""
+        for ax in axes:
+            if ax in self.painted:
+                raise ValueError("axes painted twice")
+            ax.apply_aspect()
+            for child in ax.get_children():
+                if hasattr(child, "apply_aspect"):
+                    child.apply_aspect()
+            ax.draw(self.renderer)
+            self.painted.append(ax)
+            if ax.get_visible():
+                self.boxes.append(ax.get_tightbbox(self.renderer))
+
+    def finish(self):
+        """Paint the axes not painted yet; ``(painted at once as the figure, box in inches)``:
+        whether the canvas holds the whole figure, and the figure's tight box."""
+        from matplotlib.transforms import Bbox
+
+        fig = self.fig
+        self.paint([ax for ax in fig.axes if ax not in self.painted])
+        own = [a for a in fig.get_children() if a is not fig.patch and a not in fig.axes
+               and a.get_visible() and a.get_in_layout()]
+        boxes = [b for b in self.boxes if np.isfinite(b.width) and np.isfinite(b.height)
+                 and (b.width != 0 or b.height != 0)]
+        if own or not boxes:
+            return False, None
+        box = Bbox.union(boxes).transformed(fig.dpi_scale_trans.inverted())
+        return True, box
+
+
+def save_figure(fig, workdir, *, layout: dict | None = None, painting: Painting | None = None):
     """Lay out, write ``workdir/figure.png`` and close ``fig``; returns the path.
 
     ``layout``: fixed subplot parameters (``fig.subplots_adjust(**layout)``) instead of
@@ -110,11 +206,16 @@ def save_figure(fig, workdir, *, layout: dict | None = None):
     import matplotlib.pyplot as plt
 
     out = workdir / "figure.png"
-    if layout is None:
-        fig.tight_layout()
+    if painting is not None:
+        if painting.fig is not fig or (layout is not None and dict(layout) != painting.layout):
+            raise ValueError("painting must be of this figure, with this layout")
+        png, box = _painted_png(painting)
     else:
-        fig.subplots_adjust(**layout)
-    png, box = _tight_png(fig)
+        if layout is None:
+            fig.tight_layout()
+        else:
+            fig.subplots_adjust(**layout)
+        png, box = _tight_png(fig)
     if png is None:
         # savefig with the box already measured: no second measuring pass
         atomic_savefig(fig, out, bbox_inches=box if box is not None else "tight")
@@ -140,7 +241,28 @@ def _tight_png(fig):
     if box.x0 < 0 or box.y0 < 0 or box.x1 > width or box.y1 > height:
         return None, box
     canvas.draw()
-    rgba = np.asarray(canvas.buffer_rgba())
+    return _cut(fig, box, np.asarray(canvas.buffer_rgba()))
+
+
+def _painted_png(painting: Painting):
+    """:func:`_tight_png` of a :class:`Painting`: its remaining axes painted, the canvas cut
+    to the union of the axes' boxes, padded (``(None, None)``: paint it at once again, where
+    the figure has artists of its own; ``(None, box)`` where the box leaves the canvas)."""
+    import matplotlib as mpl
+
+    fig = painting.fig
+    whole, box = painting.finish()
+    if not whole or fig.dpi != mpl.rcParams["savefig.dpi"]:
+        return None, None
+    box = box.padded(mpl.rcParams["savefig.pad_inches"])
+    return _cut(fig, box, np.asarray(fig.canvas.buffer_rgba()))
+
+
+def _cut(fig, box, rgba):
+    """``(PNG of rgba cut to box, box)``, or ``(None, box)`` where the box leaves the canvas."""
+    width, height = fig.get_size_inches()
+    if box.x0 < 0 or box.y0 < 0 or box.x1 > width or box.y1 > height:
+        return None, box
     d = fig.dpi
     # rows count from the top; the box's corners in pixels, rounded outwards
     c0, c1 = math.floor(box.x0 * d), math.ceil(box.x1 * d)

@@ -11,6 +11,7 @@ few depths (semi-log) with exponential tail fits; (f) the shape of the tail vers
 from __future__ import annotations
 
 import hashlib
+import json
 import math
 from functools import partial
 from pathlib import Path
@@ -20,13 +21,26 @@ import numpy as np
 from isostat.ensemble.engine import concurrently
 from isostat.figures import claims as C
 from isostat.figures._estimate import ensemble, network_bytes, total
-from isostat.figures._style import note_samples, plain_log_labels, pyplot, save_figure
-from isostat.figures.data import load_data, save_data
+from isostat.figures._style import (
+    Painting,
+    note_samples,
+    paint_early,
+    plain_log_labels,
+    pyplot,
+    save_figure,
+)
+from isostat.figures.data import _json_default, load_data, save_data
 from isostat.lattice.geometry import N_BOUNDARY_ROWS
 from isostat.lattice.instability import bond_critical_overload
 from isostat.lattice.network import generate_network
-from isostat.lattice.response import (ForceDistributionTask, ResponseScalingTask, fit_tail,
-                                      force_distribution, mean_response_scaling, response_identity)
+from isostat.lattice.response import (
+    ForceDistributionTask,
+    ResponseScalingTask,
+    fit_tail,
+    force_distribution,
+    mean_response_scaling,
+    response_identity,
+)
 from isostat.stats import bootstrap, jackknife, pooled_count_error, power_law_fit
 
 NUMBER = 7
@@ -90,19 +104,22 @@ def compute(params: dict, workdir: Path, log=print) -> None:
 
     t0 = time.perf_counter()
     L = params["identity_size"]
+    # A run of this compute: the panels painted early (below) belong to it alone.
+    run = object()
     # (a) is one constructed network per weight law (not an ensemble), computed here while
     # (b)-(d), one ResponseScalingTask ensemble per height (its per-sample record holds the
     # sign statistics too, so every realisation is generated and solved once), and the
-    # independent (e)-(f) share the command's pool at once.
+    # independent (e)-(f) share the command's pool at once.  Where the runner's plot thread
+    # plots beside the computes, panels (a) and (e)-(f) are handed to it as soon as their
+    # data are final (:func:`_paint_early`), and painted while the pool computes (b)-(d).
     (ri, ri_unit), sc, fd = concurrently(
-        partial(_identities, L, params["seed"], params["identity_weight_disorder"]),
+        partial(_identities_then_paint, params, workdir, run),
         partial(mean_response_scaling, params["heights"], params["samples"], params["seed"],
                 growth_h_min=params["growth_h_min"], resume_dir=workdir / "runs" / "scaling"),
-        partial(_forces_and_tails, params, workdir / "runs" / "forces"))
+        partial(_forces_and_tails, params, workdir / "runs" / "forces", workdir, run))
     log(f"    identity on {L} x {L}: {ri.n_bonds} bonds, max rel. deviation "
         f"{ri.max_rel_deviation:.2g}")
-    arrays = {"id_force": ri.force, "id_vw": ri.virtual_work, "id_scale": ri.scale,
-              "id_unit_force": ri_unit.force, "id_unit_vw": ri_unit.virtual_work}
+    arrays = _identity_arrays(ri, ri_unit)
     log(f"    <δy> vs H: exponent {sc.fit.exponent:.3f} ± {sc.fit.exponent_se:.3f}")
     arrays.update({"heights": sc.heights, "sc_mean": sc.mean, "sc_mean_se": sc.mean_se,
                    "sc_mean_force": sc.mean_force, "sc_mean_cone": sc.mean_cone_sites,
@@ -119,23 +136,54 @@ def compute(params: dict, workdir: Path, log=print) -> None:
         for key in SIGN_FIELDS:
             arrays[f"sg_{key}_H{H}"] = rec[key]
 
-    arrays.update({"fd_depths": fd.depths, "fd_edges": fd.edges, "fd_density": fd.density,
-                   "fd_overflow": fd.overflow, "fd_zero": fd.zero_fraction,
-                   "fd_mean_force": fd.mean_force, "fd_sample_counts": fd.sample_counts})
-    for j, q in enumerate(fd.q):
-        arrays[f"fd_q{j}"] = q
+    arrays.update(_force_arrays(fd))
     meta = {**params, "apex_row": sc.apex_row, "scaling": sc.summary(),
-            "identity": {"n_bonds": ri.n_bonds, "max_abs_deviation": ri.max_abs_deviation,
-                         "max_rel_deviation": ri.max_rel_deviation,
-                         "exact_matches": ri.exact_matches,
-                         "unit_n_bonds": ri_unit.n_bonds,
-                         "unit_max_abs_deviation": ri_unit.max_abs_deviation,
-                         "unit_exact_matches": ri_unit.exact_matches},
-            "seconds": time.perf_counter() - t0}
+            "identity": _identity_meta(ri, ri_unit), "seconds": time.perf_counter() - t0}
     save_data(workdir, arrays, meta)
 
 
-def _forces_and_tails(params: dict, resume_dir: Path):
+def _identity_arrays(ri, ri_unit) -> dict:
+    """The arrays of panel (a)'s two identities, as ``data.npz`` keeps them."""
+    return {"id_force": ri.force, "id_vw": ri.virtual_work, "id_scale": ri.scale,
+            "id_unit_force": ri_unit.force, "id_unit_vw": ri_unit.virtual_work}
+
+
+def _identity_meta(ri, ri_unit) -> dict:
+    return {"n_bonds": ri.n_bonds, "max_abs_deviation": ri.max_abs_deviation,
+            "max_rel_deviation": ri.max_rel_deviation, "exact_matches": ri.exact_matches,
+            "unit_n_bonds": ri_unit.n_bonds, "unit_max_abs_deviation": ri_unit.max_abs_deviation,
+            "unit_exact_matches": ri_unit.exact_matches}
+
+
+def _force_arrays(fd) -> dict:
+    """The arrays of panels (e)-(f)'s force distribution, as ``data.npz`` keeps them."""
+    out = {"fd_depths": fd.depths, "fd_edges": fd.edges, "fd_density": fd.density,
+           "fd_overflow": fd.overflow, "fd_zero": fd.zero_fraction,
+           "fd_mean_force": fd.mean_force, "fd_sample_counts": fd.sample_counts}
+    for j, q in enumerate(fd.q):
+        out[f"fd_q{j}"] = q
+    return out
+
+
+def _as_saved(arrays: dict, meta: dict) -> tuple[dict, dict]:
+    """``(arrays, meta)`` as :func:`load_data` reads them back after :func:`save_data`
+    (arrays through ``np.asarray``, the meta through JSON)."""
+    return ({k: np.asarray(v) for k, v in arrays.items()},
+            json.loads(json.dumps(meta, default=_json_default)))
+
+
+def _identities_then_paint(params: dict, workdir: Path, run) -> tuple:
+    """:func:`_identities`, then panel (a) handed to the plot thread (if any)."""
+    ri, ri_unit = _identities(params["identity_size"], params["seed"],
+                              params["identity_weight_disorder"])
+    paint_early(_paint_early, workdir, run, "identity", *_as_saved(
+        _identity_arrays(ri, ri_unit),
+        {"identity": _identity_meta(ri, ri_unit), "identity_size": params["identity_size"],
+         "identity_weight_disorder": params["identity_weight_disorder"]}))
+    return ri, ri_unit
+
+
+def _forces_and_tails(params: dict, resume_dir: Path, workdir: Path | None = None, run=None):
     """Panels (e)-(f)'s force distribution, then its tail fits (memoised for the plot and
     the report of this run, see :func:`_tail_fits`).
 
@@ -148,6 +196,9 @@ def _forces_and_tails(params: dict, resume_dir: Path):
                             params["force_samples"], params["seed"], q_min=Q_MIN,
                             bins=params["bins"], q_max=params["q_max"], resume_dir=resume_dir)
     _tail_fits(_tail_arrays(fd), None)
+    if workdir is not None:
+        paint_early(_paint_early, workdir, run, "forces", *_as_saved(
+            _force_arrays(fd), {k: params[k] for k in ("force_size", "force_samples")}))
     return fd
 
 
@@ -270,12 +321,106 @@ def _density_errors(a, j: int) -> np.ndarray:
 
 def plot(workdir: Path) -> Path:
     a, m = load_data(workdir)
-    n = int(m["samples"])
     plt = pyplot()
-    fig, axs = plt.subplots(2, 3, figsize=(16, 9.5))
-    (ax, bx, cx), (dx, ex, fx) = axs
+    early = _take_early(workdir, a, m)
+    if early is None:
+        fig, axs = _new_figure(plt)
+        painting, painted = None, ()
+    else:
+        fig, axs, painting, painted = early
+    if "identity" not in painted:
+        _panel_identity(axs, a, m)
+    _panels_scaling(plt, axs, a, m)
+    if "forces" not in painted:
+        _panels_forces(plt, axs, a, m)
+    plain_log_labels(fig)      # tick labels of the log axes without mathtext
+    return save_figure(fig, workdir, layout=LAYOUT, painting=painting)
 
-    # (a) the identity
+
+def _new_figure(plt):
+    """The figure and its axes, laid out at once (:data:`LAYOUT`): the axes then hold the
+    same positions, to the last bit, whether their panels are painted early or not."""
+    fig, axs = plt.subplots(2, 3, figsize=(16, 9.5))
+    fig.subplots_adjust(**LAYOUT)
+    return fig, axs
+
+
+def _cmap(plt):
+    viridis = plt.get_cmap("viridis")
+
+    def cmap(x):
+        return viridis(0.85 * x)    # the palest yellow is unreadable on white
+    return cmap
+
+
+#: Panels painted early, by figure directory: ``{"run", "fig", "axs", "painting", "painted":
+#: {group: (arrays, meta)}}`` (:func:`_paint_early`); only the plot thread touches it.
+_EARLY: dict = {}
+
+
+def _paint_early(workdir: Path, run, group: str, a: dict, m: dict) -> None:
+    """On the runner's plot thread, during the compute of run ``run``: paint the panels of
+    ``group`` ("identity": (a); "forces": (e), (f)) from ``a`` and ``m`` (this compute's
+    results as :func:`load_data` will read them) onto the figure of ``workdir``, created
+    and laid out by the first group (:class:`isostat.figures._style.Painting`).  The plot
+    stage paints the rest onto it (:func:`_take_early`).  A failure leaves no early figure
+    (the plot stage then draws every panel)."""
+    key = str(workdir)
+    state = _EARLY.get(key)
+    if state is not None and state["run"] is not run:        # a stale figure: drop it
+        _drop_early(key)
+        state = None
+    if state is not None and state.get("failed"):
+        return
+    try:
+        if state is None:
+            plt = pyplot()
+            fig, axs = _new_figure(plt)
+            state = _EARLY[key] = {"run": run, "fig": fig, "axs": axs, "painted": {},
+                                   "painting": Painting(fig, LAYOUT)}
+        axs = state["axs"]
+        if group == "identity":
+            panels = _panel_identity(axs, a, m)
+        else:
+            panels = _panels_forces(pyplot(), axs, a, m)
+        plain_log_labels(state["fig"])
+        state["painting"].paint(panels)
+        state["painted"][group] = (a, m)
+    except Exception:
+        _drop_early(key)
+        _EARLY[key] = {"run": run, "failed": True}
+
+
+def _drop_early(key: str) -> None:
+    state = _EARLY.pop(key, None)
+    if state is not None and "fig" in state:
+        pyplot().close(state["fig"])
+
+
+def _take_early(workdir: Path, a: dict, m: dict):
+    """``(fig, axs, painting, painted groups)`` painted early for ``workdir`` from exactly
+    these data (every array bit for bit, the meta as read), or ``None`` (none, or of other
+    data: dropped)."""
+    key = str(workdir)
+    state = _EARLY.get(key)
+    if state is None or "fig" not in state:
+        _EARLY.pop(key, None)
+        return None
+    for ea, em in state["painted"].values():
+        same = all(k in a and a[k].dtype == v.dtype and a[k].shape == v.shape
+                   and a[k].tobytes() == v.tobytes() for k, v in ea.items()) and all(
+            k in m and json.dumps(m[k], sort_keys=True) == json.dumps(v, sort_keys=True)
+            for k, v in em.items())
+        if not same:
+            _drop_early(key)
+            return None
+    del _EARLY[key]
+    return state["fig"], state["axs"], state["painting"], set(state["painted"])
+
+
+def _panel_identity(axs, a, m) -> list:
+    """Panel (a): the identity on one network per weight law; its axes."""
+    ax = axs[0][0]
     f, vw = a["id_force"], a["id_vw"]
     idm = m["identity"]
     ax.plot([0, f.max() * 1.05], [0, f.max() * 1.05], "-", color="0.6", lw=1, label="y = x")
@@ -290,7 +435,15 @@ def plot(workdir: Path) -> Path:
                  f"{idm['unit_n_bonds']} bit-identical)", fontsize=9)
     ax.legend(loc="upper left", fontsize=8)
     note_samples(ax, "one network per weight law (exact check, no ensemble)")
+    return [ax]
 
+
+def _panels_scaling(plt, axs, a, m) -> None:
+    """Panels (b)-(d): the response's scaling with H and per layer, the instability."""
+    from matplotlib.ticker import NullFormatter, ScalarFormatter
+
+    (_, bx, cx), (dx, _, _) = axs
+    n = int(m["samples"])
     # (b) <δy> vs H
     H, rounding, trusted, fit = _scaling(a, m)
     mean, se = a["sc_mean"], a["sc_mean_se"]
@@ -311,8 +464,6 @@ def plot(workdir: Path) -> Path:
     bx.plot(hh, ref / hh, "k:", label=r"paper: $\propto H^{-1}$")
     bx.set_xscale("log")
     bx.set_yscale("log")
-    from matplotlib.ticker import NullFormatter, ScalarFormatter
-
     bx.set_xticks(H)
     bx.xaxis.set_major_formatter(ScalarFormatter())
     bx.xaxis.set_minor_formatter(NullFormatter())
@@ -325,10 +476,7 @@ def plot(workdir: Path) -> Path:
 
     # (c) second moment per layer
     sc = m["scaling"]
-    viridis = plt.get_cmap("viridis")
-
-    def cmap(x):
-        return viridis(0.85 * x)    # the palest yellow is unreadable on white
+    cmap = _cmap(plt)
     for k, h in enumerate(a["heights"]):
         c = cmap(k / max(1, len(H) - 1))
         m2 = a[f"layer_m2_H{h}"]
@@ -400,6 +548,15 @@ def plot(workdir: Path) -> Path:
               ncol=2, frameon=False)
     note_samples(dx, f"n = {n} realisations per H", loc="upper right")
 
+
+
+def _panels_forces(plt, axs, a, m) -> list:
+    """Panels (e)-(f): the bond-force distribution and its tail's shape versus depth; their
+    axes (the twin of (f) last)."""
+    from matplotlib.ticker import NullFormatter, ScalarFormatter
+
+    _, (_, ex, fx) = axs
+    cmap = _cmap(plt)
     # (e) P(f / <f>)
     tails = _tail_fits(a, m)
     edges = a["fd_edges"]
@@ -455,9 +612,7 @@ def plot(workdir: Path) -> Path:
               title=f"n = {m['force_samples']} realisations; jackknife over "
                     f"{JACKKNIFE_GROUPS} groups of them")
     fx.set_ylim(0, max(2.6, float(np.nanmax(beta + np.nan_to_num(bse))) + 0.3))
-
-    plain_log_labels(fig)      # tick labels of the log axes without mathtext
-    return save_figure(fig, workdir, layout=LAYOUT)
+    return [ex, fx, fx2]
 
 
 # --------------------------------------------------------------------------- report

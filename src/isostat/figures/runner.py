@@ -240,7 +240,10 @@ def _run_reproduce(out: Path, mods: dict, chosen: list, *, preset: str, force: b
     # With a started pool the plot and report of one figure (this process's work) run in a
     # thread while the next figure's ensembles run on the pool; alone, one after another.
     # They only read the figure's saved files, so the numbers are the same either way.
-    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="isostat-plot") as plotter:
+    # A figure's compute stage may also hand the plot thread panels whose data are final
+    # (_style.paint_early), painted while the pool computes the rest of the figure.
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="isostat-plot") as plotter, \
+            _style.plot_thread(plotter if overlap else None):
         pending = []
         if overlap:
             # matplotlib's import (about a second) is paid while the first figure computes
