@@ -58,6 +58,7 @@ def summary(blocks: list[dict], t_start: float, wall: float) -> list[str]:
         lines.append(f"    worker {pid}: first block at {first:.2f}, last ends {last:.2f}, "
                      f"busy {busy:.2f} s in {len(bs)} blocks, idle between {last - first - busy:.2f}"
                      f", after {wall - last:.2f}")
+    lines += gaps(by_pid, t_start)
     by_task: dict = {}
     for b in blocks:
         t = by_task.setdefault(b["task"], [0, 0, 0.0, 0.0, math_inf(), 0.0])
@@ -70,6 +71,33 @@ def summary(blocks: list[dict], t_start: float, wall: float) -> list[str]:
     for name, (n, s, busy, longest, first, last) in by_task.items():
         lines.append(f"    {name}: {n} blocks, {s} samples, {busy:.2f} s busy (longest block "
                      f"{longest:.2f} s), from {first:.2f} to {last:.2f}")
+    return lines
+
+
+#: Idle gaps of a worker (between two of its blocks) at least this long are listed one by one.
+LONG_GAP_S = 0.25
+
+
+def gaps(by_pid: dict, t_start: float) -> list[str]:
+    """Lines: per worker, its idle between blocks split into short gaps (under
+    :data:`LONG_GAP_S`: the round trip of a result and the next block) and long ones, the
+    long ones listed (start in s from the runner's start, length, the tasks before and after)."""
+    lines = []
+    for pid, bs in sorted(by_pid.items(), key=lambda kv: kv[1][0]["t0"]):
+        bs = sorted(bs, key=lambda b: b["t0"])
+        short = [0, 0.0]
+        long = []
+        for prev, nxt in zip(bs, bs[1:]):
+            g = nxt["t0"] - prev["t1"]
+            if g < LONG_GAP_S:
+                short[0] += 1
+                short[1] += max(g, 0.0)
+            else:
+                long.append((prev["t1"] - t_start, g, prev["task"], nxt["task"]))
+        lines.append(f"    worker {pid}: {short[0]} short gaps {short[1]:.2f} s "
+                     f"(mean {1000 * short[1] / max(short[0], 1):.1f} ms); {len(long)} long gaps "
+                     f"{sum(g for _, g, _, _ in long):.2f} s:")
+        lines += [f"      at {t:.2f} for {g:.2f} s ({a} -> {b})" for t, g, a, b in long]
     return lines
 
 

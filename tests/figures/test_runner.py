@@ -237,3 +237,35 @@ def test_the_figures_are_computed_in_compute_order_and_reported_in_figure_order(
     assert computed == [1, 3, 9, 4]
     assert [r.number for r in reports] == written == [1, 3, 4, 9]
     assert rp._compute_order([15, 4, 1]) == [1, 4, 15]     # unlisted numbers last
+
+
+#: A run of the quick preset in a fresh interpreter that stops when the pool is started and
+#: prints the figure modules imported by then.
+_POOL_START_PROBE = """
+import sys, tempfile
+import isostat.figures.runner as rp
+from isostat.ensemble.executors import WorkerPool
+
+def start(self):
+    print(sorted(m for m in sys.modules if m.startswith("isostat.figures.")))
+    raise SystemExit(0)
+
+WorkerPool.start = start
+assert 13 in rp.figure_modules() and "isostat.figures.crossover" not in sys.modules
+rp.run_reproduce(tempfile.mkdtemp(), preset="quick", workers=2)
+raise SystemExit("the pool was not started")
+"""
+
+
+def test_the_pool_starts_before_the_modules_of_later_figures_are_imported():
+    """Issue 25 part 7: the quick preset's pool is started once the figures counted so far (1,
+    2 and 3, in compute order) pay for it, not after all fourteen modules are imported (2-3 s
+    with one core idle; the check of the chosen numbers used to import every module)."""
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", _POOL_START_PROBE], capture_output=True,
+                         text=True, check=True).stdout
+    assert "isostat.figures.susceptibility'" in out           # figure 3: the start pays
+    for later in ("stiffness", "crossover", "rigidity_backbone", "instability", "response"):
+        assert f"isostat.figures.{later}'" not in out

@@ -103,6 +103,11 @@ class _FigureModules(Mapping):
                                f"{mod.NAME!r}, registered as {number} and {name!r}")
         return mod
 
+    def __contains__(self, number) -> bool:
+        # the registry's, not Mapping's (which looks the item up, importing the module: a
+        # check of the chosen numbers imported every chosen figure's module)
+        return number in FIGURES
+
     def __iter__(self):
         return iter(FIGURES)
 
@@ -211,25 +216,38 @@ def run_reproduce(out: str | Path, *, figures=None, preset: str = "quick", force
         with engine(options) as eng:
             log = log or (lambda msg: None)
             log(f"ensembles run on: {eng.describe()}")
-            _start_pool_early(eng, preset, [n for n in chosen
-                                            if not _fresh(out, mods[n], preset, force)[0]])
+            # counted lazily, in compute order: the pool starts as soon as the figures counted
+            # so far pay for it, and the other figures' modules (about two seconds for all
+            # fourteen) are imported while its workers start, not before
+            _start_pool_early(eng, preset, (n for n in _compute_order(chosen)
+                                            if not _fresh(out, mods[n], preset, force)[0]))
+            for n in chosen:
+                mods[n]
             return _run_reproduce(out, mods, chosen, preset=preset, force=force, log=log)
 
 
-def _start_pool_early(eng, preset: str, chosen: list) -> None:
+def _start_pool_early(eng, preset: str, chosen) -> None:
     """Start the command's local pool now when the chosen figures' estimated work pays for it.
 
     The workers then start (importing NumPy and numba) while the first figure's serial
     stages run, and every ensemble and stage of every figure uses them: the pool's
     start-up is paid once, so no ensemble is left in this process for being below the
-    break-even of a pool of its own.
+    break-even of a pool of its own.  ``chosen`` (the figures to compute) may be lazy: it
+    is read only until the figures read so far pay for the pool (each figure's module is
+    imported to estimate it), so the start of the pool need not wait for the import of
+    every chosen figure's module (the whole quick preset: the workers started 2.5 s after
+    the runner did, with one core idle meanwhile).  The sum only grows, so the pool starts
+    exactly when the whole sum pays for it.
     """
     pool = eng.pool
-    if eng.executor != "auto" or pool is None or pool.workers <= 1 or pool.started or not chosen:
+    if eng.executor != "auto" or pool is None or pool.workers <= 1 or pool.started:
         return
-    seconds = estimated_resources(preset, chosen).seconds
-    if seconds > POOL_START_SECONDS * pool.workers:
-        pool.start()
+    seconds = 0.0
+    for number in chosen:
+        seconds += estimated_resources(preset, [number]).seconds
+        if seconds > POOL_START_SECONDS * pool.workers:
+            pool.start()
+            return
 
 
 def _run_reproduce(out: Path, mods: dict, chosen: list, *, preset: str, force: bool,
