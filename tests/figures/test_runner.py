@@ -269,3 +269,102 @@ def test_the_pool_starts_before_the_modules_of_later_figures_are_imported():
     assert "isostat.figures.susceptibility'" in out           # figure 3: the start pays
     for later in ("stiffness", "crossover", "rigidity_backbone", "instability", "response"):
         assert f"isostat.figures.{later}'" not in out
+
+
+class _FakePool:
+    """A started pool for :func:`isostat.figures.runner._pipelined`: ``busy`` workers busy."""
+
+    def __init__(self, workers=2):
+        import threading
+
+        self.workers, self.busy, self.terminated = workers, 0, False
+        self.lock = threading.Lock()
+        self.stopped = threading.Event()      # a compute's wait on its blocks ends with it
+
+    @property
+    def idle_workers(self):
+        with self.lock:
+            return max(0, self.workers - self.busy)
+
+    def wait_for_blocks(self, timeout):
+        import time
+
+        time.sleep(timeout)
+
+    def terminate(self):
+        self.terminated = True
+        self.stopped.set()
+
+
+def test_pipelined_computes_start_the_next_figure_only_while_a_worker_idles():
+    """Issue 25 part 7: a figure's compute starts beside the last one once a worker of the pool
+    has had no block for a while (at most two at once); the plot stages are handed on in
+    compute order, whichever compute ends first."""
+    import threading
+    import time
+
+    import isostat.figures.runner as rp
+
+    pool = _FakePool()
+    events, lock = [], threading.Lock()
+    release = {k: threading.Event() for k in range(4)}
+
+    def compute(k, blocks):
+        def call():
+            with lock:
+                events.append(("start", k))
+                pool.busy += blocks                    # its blocks keep the workers busy ...
+            time.sleep(0.2)
+            with lock:
+                pool.busy -= blocks                    # ... then its serial stage runs
+            release[k].wait(5)
+            with lock:
+                events.append(("end", k))
+            return k
+        return call
+
+    stages = []
+    starter = threading.Thread(target=lambda: rp._pipelined(
+        [compute(0, 2), compute(1, 2), compute(2, 2), compute(3, 2)], pool, stages.append))
+    starter.start()
+    time.sleep(0.1)
+    assert events == [("start", 0)]                    # both workers busy: 1 waits
+    time.sleep(0.3)
+    assert events == [("start", 0), ("start", 1)]      # 0's serial stage: 1 started beside it
+    time.sleep(0.4)
+    assert ("start", 2) not in events                  # two in flight already
+    release[1].set()                                   # 1 ends before 0: its stage waits for 0's
+    time.sleep(0.2)
+    assert stages == []
+    release[0].set()
+    for k in (2, 3):
+        release[k].set()
+    starter.join(5)
+    assert stages == [0, 1, 2, 3] and not pool.terminated
+
+
+def test_pipelined_computes_stop_the_run_at_the_first_error():
+    import isostat.figures.runner as rp
+
+    pool = _FakePool()
+    started = []
+    gate = pool.stopped
+
+    def fails():
+        started.append("fails")
+        raise ValueError("figure failed")
+
+    def slow():
+        started.append("slow")
+        gate.wait(5)
+        return "slow"
+
+    with pytest.raises(ValueError, match="figure failed"):
+        rp._pipelined([fails, slow, lambda: started.append("never")], pool, lambda stage: None)
+    assert started == ["fails"] and not pool.terminated
+    # the second of two in flight fails while the first still runs: raised at once, and the
+    # pool's workers stopped (the first's waits for its blocks then fail)
+    started.clear()
+    with pytest.raises(ValueError, match="figure failed"):
+        rp._pipelined([slow, fails, lambda: started.append("never")], pool, lambda stage: None)
+    assert started == ["slow", "fails"] and pool.terminated

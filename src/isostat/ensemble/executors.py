@@ -208,6 +208,11 @@ class WorkerPool:
         self._warm_pids: set = set()
         #: held by the one thread of this process computing a block taken from the pool
         self._steal_lock = threading.Lock()
+        #: blocks submitted and not yet finished (or cancelled), and its change's condition;
+        #: the executor's generation (a stopped executor's late futures are not counted)
+        self._outstanding = 0
+        self._outstanding_changed = threading.Condition()
+        self._generation = 0
 
     @property
     def started(self) -> bool:
@@ -223,6 +228,41 @@ class WorkerPool:
         itself (:func:`_run_many_on_pool`).
         """
         return self.started and len(self._warm_pids) >= self.workers
+
+    @property
+    def idle_workers(self) -> int:
+        """Workers of a started pool that no submitted block is waiting for: the workers minus
+        the blocks submitted by :func:`_run_many_on_pool` and not yet finished (0 when the
+        pool is not started)."""
+        if not self.started:
+            return 0
+        with self._outstanding_changed:
+            return max(0, self.workers - self._outstanding)
+
+    def wait_for_blocks(self, timeout: float) -> None:
+        """Wait until a block is submitted or finishes, or ``timeout`` seconds."""
+        with self._outstanding_changed:
+            self._outstanding_changed.wait(timeout)
+
+    def _count_block(self, delta: int, generation: int | None = None) -> None:
+        with self._outstanding_changed:
+            if generation is None or generation == self._generation:
+                self._outstanding += delta
+            self._outstanding_changed.notify_all()
+
+    def _block_submitted(self, future) -> None:
+        """Count ``future``'s block until it is finished, failed or cancelled."""
+        with self._outstanding_changed:
+            generation = self._generation
+        self._count_block(+1, generation)
+        future.add_done_callback(lambda _f: self._count_block(-1, generation))
+
+    def _forget_blocks(self) -> None:
+        """The executor is stopped: its blocks no longer count."""
+        with self._outstanding_changed:
+            self._generation += 1
+            self._outstanding = 0
+            self._outstanding_changed.notify_all()
 
     def executor(self):
         """The ``concurrent.futures`` executor, started now if it is not yet.
@@ -260,6 +300,7 @@ class WorkerPool:
         """
         executor, self._executor = self._executor, None
         self._warm_pids = set()
+        self._forget_blocks()               # the futures left are cancelled or broken
         if executor is None:
             return
         processes = list((getattr(executor, "_processes", None) or {}).values())
@@ -291,6 +332,7 @@ class WorkerPool:
             self._executor.shutdown(wait=True, cancel_futures=True)
             self._executor = None
             self._warm_pids = set()
+            self._forget_blocks()
 
     def __enter__(self) -> WorkerPool:
         return self
@@ -413,7 +455,9 @@ def _run_many_on_pool(jobs, pool: WorkerPool) -> None:
     try:
         for j, start, stop in _block_order(jobs):
             task, seed = jobs[j][0], jobs[j][1]
-            futures[executor.submit(_pool_block, task, seed, start, stop, 1)] = (j, start, stop)
+            fut = executor.submit(_pool_block, task, seed, start, stop, 1)
+            pool._block_submitted(fut)
+            futures[fut] = (j, start, stop)
         queue = list(futures)             # the workers take from its front, _steal from its back
         waiting = set(futures)
         retry = 0.0

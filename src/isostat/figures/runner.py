@@ -41,6 +41,7 @@ import time
 from collections.abc import Mapping
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import isostat
@@ -266,19 +267,28 @@ def _run_reproduce(out: Path, mods: dict, chosen: list, *, preset: str, force: b
         if overlap:
             # matplotlib's import (about a second) is paid while the first figure computes
             plotter.submit(_style.pyplot)
+        computes = [partial(_compute_figure, out, mods[number], k, len(chosen), preset=preset,
+                            force=force, log=log,
+                            report_on_pool=overlap and k == len(chosen)
+                            and getattr(mods[number], "REPORT_ON_POOL", True))
+                    for k, number in enumerate(_compute_order(chosen), 1)]
         try:
-            for k, number in enumerate(_compute_order(chosen), 1):
-                stage = _compute_figure(out, mods[number], k, len(chosen), preset=preset,
-                                        force=force, log=log,
-                                        report_on_pool=overlap and k == len(chosen)
-                                        and getattr(mods[number], "REPORT_ON_POOL", True))
-                if overlap:
+            if overlap:
+                def plot_stage(stage):
                     for fut in pending:          # a failed plot or report stops the run now
                         if fut.done() and fut.exception() is not None:
                             raise fut.exception()
                     pending.append(plotter.submit(stage))
+
+                pool = eng.pool                  # None with Dask
+                if pool is not None and pool.started:
+                    _pipelined(computes, pool, plot_stage)
                 else:
-                    pending.append(_done(stage()))
+                    for call in computes:
+                        plot_stage(call())
+            else:
+                for call in computes:
+                    pending.append(_done(call()()))
             reports = sorted((fut.result() for fut in pending), key=lambda r: r.number)
         except BaseException:
             for fut in pending:
@@ -300,6 +310,78 @@ def _run_reproduce(out: Path, mods: dict, chosen: list, *, preset: str, force: b
             kept.append(rep)
     write_report(out, sorted(reports + kept, key=lambda r: r.number), preset)
     return reports
+
+
+#: Figures whose compute stages run at once, at most (:func:`_pipelined`).
+COMPUTES_IN_FLIGHT = 2
+#: How long a worker of the pool must have had no block while the last figure started
+#: computes, before the next figure's compute starts beside it (s).
+IDLE_BEFORE_NEXT_S = 0.05
+
+
+def _pipelined(computes: list, pool, plot_stage) -> None:
+    """Run ``computes`` (each returns its figure's plot-and-report stage, handed to
+    ``plot_stage`` in order) on threads of this process, the next one starting while the
+    computes in flight leave a worker of ``pool`` without a block.
+
+    A figure's compute stage runs its ensembles on the pool and its serial stages (fits,
+    bootstraps, files) here; during those, and while its last blocks finish, workers have
+    nothing to do (the quick preset: 1-2 s at several figure changes).  The next figure's
+    compute then starts beside it (at most :data:`COMPUTES_IN_FLIGHT` at once) and gives
+    them its blocks.  The computes share nothing but the pool, and every ensemble's result
+    is independent of where and when its blocks run, so the numbers are those of computing
+    the figures one after another.  An error (or Ctrl-C) in one stops the run: the blocks
+    not started are cancelled, the pool's workers stopped, and it is raised.
+    """
+    from collections import deque
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    with ThreadPoolExecutor(max_workers=COMPUTES_IN_FLIGHT,
+                            thread_name_prefix="isostat-compute") as threads:
+        inflight: deque = deque()
+
+        def raise_failed() -> None:
+            for fut in inflight:
+                if fut.done() and fut.exception() is not None:
+                    raise fut.exception()
+
+        def finish_first() -> None:
+            """Wait for the first compute in flight (an error in any is raised at once)."""
+            while True:
+                raise_failed()
+                if inflight[0].done():
+                    break
+                wait([fut for fut in inflight if not fut.done()], return_when=FIRST_COMPLETED)
+            plot_stage(inflight.popleft().result())
+
+        try:
+            for call in computes:
+                idle_since = None
+                while inflight:
+                    raise_failed()
+                    while inflight and inflight[0].done():
+                        finish_first()
+                    if not inflight or (len(inflight) < COMPUTES_IN_FLIGHT
+                                        and idle_since is not None
+                                        and time.perf_counter() - idle_since
+                                        >= IDLE_BEFORE_NEXT_S):
+                        break
+                    if pool.idle_workers > 0:
+                        idle_since = idle_since or time.perf_counter()
+                    else:
+                        idle_since = None
+                    pool.wait_for_blocks(IDLE_BEFORE_NEXT_S / 2)
+                inflight.append(threads.submit(call))
+            while inflight:
+                finish_first()
+        except BaseException:
+            for fut in inflight:
+                fut.cancel()
+            # the computes still running wait on the pool's blocks: stop the workers so that
+            # they end now (their waits fail), rather than after every submitted block
+            if any(not fut.done() for fut in inflight):
+                pool.terminate()
+            raise
 
 
 def _compute_order(chosen) -> list:
