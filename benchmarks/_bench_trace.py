@@ -13,11 +13,16 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import time
 from pathlib import Path
 
 #: The environment variable naming the trace directory (inherited by the workers).
 TRACE_VARIABLE = "ISOSTAT_BENCH_TRACE"
+#: SciPy's subpackages whose import in a worker the trace records (the top-level package
+#: alone is imported by numba).
+SCIPY_PARTS = ("scipy.sparse", "scipy.linalg", "scipy.optimize", "scipy.stats", "scipy.special",
+               "scipy.spatial", "scipy.signal", "scipy.ndimage", "scipy.interpolate")
 
 
 def traced_pool_block(task, seed, start, stop, threads=None):
@@ -27,7 +32,9 @@ def traced_pool_block(task, seed, start, stop, threads=None):
     out = executors._pool_block(task, seed, start, stop, threads)
     t1 = time.time()
     rec = {"pid": os.getpid(), "t0": t0, "t1": t1, "task": type(task).__name__,
-           "samples": stop - start}
+           "samples": stop - start,
+           # which of SciPy's larger subpackages this worker has imported by now
+           "scipy": [m for m in SCIPY_PARTS if m in sys.modules]}
     with open(Path(os.environ[TRACE_VARIABLE]) / f"blocks-{os.getpid()}.jsonl", "a") as fh:
         fh.write(json.dumps(rec) + "\n")
     return out
@@ -58,6 +65,14 @@ def summary(blocks: list[dict], t_start: float, wall: float) -> list[str]:
         lines.append(f"    worker {pid}: first block at {first:.2f}, last ends {last:.2f}, "
                      f"busy {busy:.2f} s in {len(bs)} blocks, idle between {last - first - busy:.2f}"
                      f", after {wall - last:.2f}")
+        if any("scipy" in b for b in bs):
+            seen: dict = {}
+            for b in bs:                   # the first task after which each part was loaded
+                for m in b.get("scipy", []):
+                    seen.setdefault(m, b["task"])
+            lines.append("      SciPy subpackages imported: "
+                         + (", ".join(f"{m} (by the end of a {t} block)" for m, t in seen.items())
+                            or "none"))
     lines += gaps(by_pid, t_start)
     by_task: dict = {}
     for b in blocks:

@@ -38,8 +38,9 @@ import importlib
 import json
 import re
 import time
+from collections import deque
 from collections.abc import Mapping
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
@@ -223,7 +224,7 @@ def run_reproduce(out: str | Path, *, figures=None, preset: str = "quick", force
             _start_pool_early(eng, preset, (n for n in _compute_order(chosen)
                                             if not _fresh(out, mods[n], preset, force)[0]))
             for n in chosen:
-                mods[n]
+                mods[n]                         # imported now (a module per figure)
             return _run_reproduce(out, mods, chosen, preset=preset, force=force, log=log)
 
 
@@ -333,9 +334,6 @@ def _pipelined(computes: list, pool, plot_stage) -> None:
     the figures one after another.  An error (or Ctrl-C) in one stops the run: the blocks
     not started are cancelled, the pool's workers stopped, and it is raised.
     """
-    from collections import deque
-    from concurrent.futures import FIRST_COMPLETED, wait
-
     with ThreadPoolExecutor(max_workers=COMPUTES_IN_FLIGHT,
                             thread_name_prefix="isostat-compute") as threads:
         inflight: deque = deque()
