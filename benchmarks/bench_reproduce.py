@@ -170,11 +170,29 @@ def inner(args) -> None:
 
         setattr(mod, stage, timed)
 
-    mods = runner.figure_modules()
-    # only the chosen figures' modules: the runner imports no other (part of what is timed)
-    for number in ([int(f) for f in args.figures] or list(mods)):
-        for stage in ("compute", "plot", "report"):
-            wrap(mods[number], stage)
+    # each figure module's stages wrapped when the runner first looks the module up, so that
+    # the run imports the modules when the runner does (before issue 25 part 7's last stop the
+    # runner imported every chosen module before starting its pool; importing them all here
+    # first hid when it now starts it)
+    registry = getattr(runner, "_FigureModules", None)
+    wrapped: set = set()
+    if registry is not None:
+        real_getitem = registry.__getitem__
+
+        def getitem(self, number):
+            mod = real_getitem(self, number)
+            if number not in wrapped:
+                wrapped.add(number)
+                for stage in ("compute", "plot", "report"):
+                    wrap(mod, stage)
+            return mod
+
+        registry.__getitem__ = getitem
+    else:
+        mods = runner.figure_modules()
+        for number in ([int(f) for f in args.figures] or list(mods)):
+            for stage in ("compute", "plot", "report"):
+                wrap(mods[number], stage)
     written: dict = {}
     real_write = runner.write_report
 
