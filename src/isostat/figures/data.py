@@ -22,7 +22,8 @@ import numpy as np
 
 from isostat.io import atomic_write_bytes, provenance
 
-__all__ = ["save_data", "load_data", "figure_report", "memoised_on_data", "data_digest"]
+__all__ = ["save_data", "load_data", "figure_report", "memoised_on_data", "data_digest",
+           "jsonable"]
 
 
 def save_data(workdir: Path, arrays: dict, meta: dict) -> None:
@@ -45,6 +46,12 @@ def _json_default(o):
     if isinstance(o, np.ndarray):
         return o.tolist()
     raise TypeError(type(o))
+
+
+def jsonable(obj):
+    """``obj`` as :func:`load_data` reads it back from ``data.json`` after :func:`save_data`
+    (NumPy scalars and arrays as Python numbers and lists, tuples as lists)."""
+    return json.loads(json.dumps(obj, default=_json_default))
 
 
 def load_data(workdir: Path) -> tuple[dict, dict]:

@@ -11,7 +11,6 @@ few depths (semi-log) with exponential tail fits; (f) the shape of the tail vers
 from __future__ import annotations
 
 import hashlib
-import json
 import math
 from functools import partial
 from pathlib import Path
@@ -29,7 +28,7 @@ from isostat.figures._style import (
     pyplot,
     save_figure,
 )
-from isostat.figures.data import _json_default, load_data, save_data
+from isostat.figures.data import data_digest, jsonable, load_data, save_data
 from isostat.lattice.geometry import N_BOUNDARY_ROWS
 from isostat.lattice.instability import bond_critical_overload
 from isostat.lattice.network import generate_network
@@ -168,8 +167,7 @@ def _force_arrays(fd) -> dict:
 def _as_saved(arrays: dict, meta: dict) -> tuple[dict, dict]:
     """``(arrays, meta)`` as :func:`load_data` reads them back after :func:`save_data`
     (arrays through ``np.asarray``, the meta through JSON)."""
-    return ({k: np.asarray(v) for k, v in arrays.items()},
-            json.loads(json.dumps(meta, default=_json_default)))
+    return {k: np.asarray(v) for k, v in arrays.items()}, jsonable(meta)
 
 
 def _identities_then_paint(params: dict, workdir: Path, run) -> tuple:
@@ -354,7 +352,8 @@ def _cmap(plt):
 
 
 #: Panels painted early, by figure directory: ``{"run", "fig", "axs", "painting", "painted":
-#: {group: (arrays, meta)}}`` (:func:`_paint_early`); only the plot thread touches it.
+#: {group: (array keys, meta keys, their data_digest)}}`` (:func:`_paint_early`); only the
+#: plot thread touches it.
 _EARLY: dict = {}
 
 
@@ -385,7 +384,8 @@ def _paint_early(workdir: Path, run, group: str, a: dict, m: dict) -> None:
             panels = _panels_forces(pyplot(), axs, a, m)
         plain_log_labels(state["fig"])
         state["painting"].paint(panels)
-        state["painted"][group] = (a, m)
+        # what the panels were drawn from: the keys and their digest (checked by _take_early)
+        state["painted"][group] = (tuple(a), tuple(m), data_digest(a, m))
     except Exception:
         _drop_early(key)
         _EARLY[key] = {"run": run, "failed": True}
@@ -406,11 +406,9 @@ def _take_early(workdir: Path, a: dict, m: dict):
     if state is None or "fig" not in state:
         _EARLY.pop(key, None)
         return None
-    for ea, em in state["painted"].values():
-        same = all(k in a and a[k].dtype == v.dtype and a[k].shape == v.shape
-                   and a[k].tobytes() == v.tobytes() for k, v in ea.items()) and all(
-            k in m and json.dumps(m[k], sort_keys=True) == json.dumps(v, sort_keys=True)
-            for k, v in em.items())
+    for keys_a, keys_m, digest in state["painted"].values():
+        same = (all(k in a for k in keys_a) and all(k in m for k in keys_m)
+                and data_digest({k: a[k] for k in keys_a}, {k: m[k] for k in keys_m}) == digest)
         if not same:
             _drop_early(key)
             return None
@@ -547,7 +545,6 @@ def _panels_scaling(plt, axs, a, m) -> None:
     sx.legend(h1 + h2, l1 + l2, fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.14),
               ncol=2, frameon=False)
     note_samples(dx, f"n = {n} realisations per H", loc="upper right")
-
 
 
 def _panels_forces(plt, axs, a, m) -> list:

@@ -53,7 +53,7 @@ from isostat.ensemble.executors import POOL_START_SECONDS
 from isostat.figures import _style
 from isostat.figures import claims as _claims
 from isostat.figures._estimate import total
-from isostat.figures.data import _json_default, figure_report
+from isostat.figures.data import _json_default, figure_report, jsonable
 from isostat.io import DirectoryLock, atomic_write_bytes, check_output_dir, provenance
 
 __all__ = ["PRESETS", "list_figures", "run_reproduce", "estimated_resources", "figure_modules",
@@ -399,7 +399,7 @@ def _fresh(out: Path, mod, preset: str, force: bool) -> tuple[bool, dict]:
     """``(data present for these parameters, the stamp they need)`` of one figure in ``out``."""
     workdir = out / f"fig{mod.NUMBER:02d}_{mod.NAME}"
     # The stamp names the package version: data from other code are recomputed.
-    want = {"preset": preset, **_jsonable(mod.PRESETS[preset]),
+    want = {"preset": preset, **jsonable(mod.PRESETS[preset]),
             "isostat_version": isostat.__version__}
     fresh = (not force and (workdir / "data.npz").exists()
              and _read_stamp(workdir / "params.json") == want)
@@ -509,10 +509,6 @@ def check_report(rep) -> None:
         raise ReportContradiction(
             f"figure {rep.number}: the paragraph contradicts the table "
             f"({len(bad)} sentence(s)); no report written:\n  " + "\n  ".join(bad))
-
-
-def _jsonable(obj):
-    return json.loads(json.dumps(obj, default=_json_default))
 
 
 def _read_stamp(stamp: Path) -> dict | None:
