@@ -295,9 +295,8 @@ PARALLEL_MIN_WIDTH = 8192
 
 def _row_threads(width: int, threads: int | None) -> int:
     """Threads for the row-parallel kernels (1: the serial kernels, the default)."""
-    import isostat.lattice.exact as this  # read at call time, so tests can lower the threshold
-
-    if threads is None or threads == 1 or width < this.PARALLEL_MIN_WIDTH:
+    # the module global is read at call time, so tests can lower the threshold (monkeypatch)
+    if threads is None or threads == 1 or width < PARALLEL_MIN_WIDTH:
         return 1                # decided without touching numba's thread pool
     import numba
 
