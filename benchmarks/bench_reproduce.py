@@ -68,16 +68,38 @@ def _worker_cpu(pids: set) -> float:
 
 
 def _children() -> set:
-    me = str(os.getpid())
-    out = set()
+    """Every descendant of this process: the pool's workers (spawned children, or children of
+    the pool's fork server, itself a child) and the helpers (resource tracker, fork server)."""
+    parent = {}
     for p in Path("/proc").iterdir():
         if p.name.isdigit():
             try:
-                if p.joinpath("stat").read_text().rsplit(")", 1)[1].split()[1] == me:
-                    out.add(int(p.name))
-            except (OSError, IndexError):
+                parent[int(p.name)] = int(p.joinpath("stat").read_text().rsplit(")", 1)[1]
+                                          .split()[1])
+            except (OSError, IndexError, ValueError):
                 pass
+    out, todo = set(), [os.getpid()]
+    while todo:
+        pid = todo.pop()
+        kids = [k for k, pp in parent.items() if pp == pid]
+        out.update(kids)
+        todo += kids
     return out
+
+
+def _unreaped_cpu() -> float:
+    """CPU seconds of the live descendants and of the children they reaped (``/proc``
+    utime + stime + cutime + cstime): the fork server outlives this process by a moment, so
+    its CPU and that of the workers it reaped never reach this process's reaped children."""
+    tick = os.sysconf("SC_CLK_TCK")
+    total = 0.0
+    for pid in _children():
+        try:
+            fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+            total += sum(int(f) for f in fields[11:15]) / tick
+        except (OSError, IndexError, ValueError):
+            pass
+    return total
 
 
 def inner(args) -> None:
@@ -208,11 +230,12 @@ def inner(args) -> None:
             "--out", args.out, "--force", "--quiet"]
     status = main(argv)
     wall = time.perf_counter() - t_start
+    unreaped = _unreaped_cpu()
     Path(args.json).write_text(json.dumps({"status": status, "wall": wall, "stages": stages,
                                            "numba_main_s": numba_s[0], "pool": pool_ready,
                                            "write_report": written, "here": here,
                                            "imports_s": t_start - T_IMPORT,
-                                           "t_epoch": t_epoch,
+                                           "t_epoch": t_epoch, "unreaped_cpu": unreaped,
                                            "trace": str(trace_dir) if trace_dir else None}))
 
 
@@ -241,7 +264,8 @@ def run_once(src: str, workers: int, figures: list, preset: str, no_steal=None,
         raise SystemExit(f"run exited {rec['status']} ({' '.join(cmd)}):\n{proc.stderr[-3000:]}")
     rec["outer_wall"] = wall
     rec["cpu"] = (after.children_user - before.children_user
-                  + after.children_system - before.children_system)
+                  + after.children_system - before.children_system
+                  + rec.get("unreaped_cpu", 0.0))
     rec["out"] = str(Path(out) / "run")
     rec["load"] = os.getloadavg()
     if rec.get("trace"):

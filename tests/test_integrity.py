@@ -355,6 +355,16 @@ def _children(pid):
     return out
 
 
+def _descendants(pid):
+    """``pid``'s children, theirs, and so on (a fork server's workers are its grandchildren)."""
+    out, todo = [], [pid]
+    while todo:
+        kids = _children(todo.pop())
+        out += kids
+        todo += kids
+    return out
+
+
 def _alive(pid):
     try:
         with open(f"/proc/{pid}/stat") as fh:
@@ -375,10 +385,11 @@ def test_workers_die_with_their_parent(sig):
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
     try:
         deadline = time.time() + 60
-        while time.time() < deadline and len(_children(proc.pid)) < 2:
+        # the resource tracker and 2 workers (spawned), or with the fork server 2 forked workers
+        while time.time() < deadline and len(_descendants(proc.pid)) < 3:
             time.sleep(0.05)
-        kids = _children(proc.pid)
-        assert len(kids) >= 2, "the pool must have started"
+        kids = _descendants(proc.pid)
+        assert len(kids) >= 3, "the pool must have started"
         time.sleep(0.5)
         proc.send_signal(sig)
         proc.wait()
@@ -389,7 +400,7 @@ def test_workers_die_with_their_parent(sig):
             time.sleep(0.05)
         assert not any(_alive(k) for k in kids), "workers outlived their parent"
     finally:
-        for k in _children(proc.pid):
+        for k in _descendants(proc.pid):
             with contextlib.suppress(OSError):
                 os.kill(k, signal.SIGKILL)
         proc.kill()

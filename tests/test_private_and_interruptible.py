@@ -145,9 +145,18 @@ def test_local_dask_cluster_is_private(tmp_path, dashboard):
 
 
 def _workers(proc) -> list:
+    """The pool's workers of ``proc``: spawned interpreters, or children of its fork server
+    (a forked worker keeps the server's command line; the server is ``proc``'s own child)."""
     parent = psutil.Process(proc.pid)
-    return [c for c in parent.children(recursive=True)
-            if "spawn_main" in " ".join(c.cmdline())]
+    out = []
+    for c in parent.children(recursive=True):
+        try:
+            cmd, ppid = " ".join(c.cmdline()), c.ppid()
+        except psutil.Error:
+            continue
+        if "spawn_main" in cmd or ("multiprocessing.forkserver" in cmd and ppid != proc.pid):
+            out.append(c)
+    return out
 
 
 @pytest.mark.parametrize("group", [False, True], ids=["kill-parent", "ctrl-c-group"])

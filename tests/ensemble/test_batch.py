@@ -176,7 +176,8 @@ def test_spawned_workers_run_single_threaded_and_the_parent_environment_is_kept(
     before = dict(os.environ)
     with ex.WorkerPool(2) as pool:
         seen = [pool.executor().submit(_threads_here).result() for _ in range(4)]
-        pids = {f.result() for f in pool._ready}
+        # both workers started at once (a forked worker may run both warm-up calls alone)
+        pids = set(pool.executor()._processes)
     assert dict(os.environ) == before
     assert len(pids) == 2
     for env, blas in seen:

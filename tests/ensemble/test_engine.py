@@ -1,6 +1,7 @@
 """Ensembles: identical results for any executor, kill and resume, lost Dask workers."""
 
 import json
+import math
 import os
 import signal
 import subprocess
@@ -13,7 +14,8 @@ import numpy as np
 import pytest
 
 from isostat.lattice.observables import DistributionTask, SusceptibilityTask
-from isostat.ensemble.task import _merge, _run_block, default_block_size
+from isostat.ensemble.task import (MIN_BLOCK_SECONDS, _merge, _run_block, block_size_for,
+                                   default_block_size)
 from isostat.ensemble.engine import EnsembleOptions, run_ensemble
 from isostat.lattice.exact import stream_realisation
 from isostat._random import sample_seed
@@ -80,7 +82,9 @@ def test_resume_directory_guards_parameters(tmp_path):
     run_ensemble(TASK, 4, seed=0, resume_dir=tmp_path, options=EnsembleOptions(executor="serial"))
     again = run_ensemble(TASK, 4, seed=0, resume_dir=tmp_path,
                          options=EnsembleOptions(executor="serial"))
-    assert again.computed_blocks == 0 and again.resumed_blocks == 4
+    # every stored block resumed (one block: the task's samples are cheap, block_size_for)
+    assert again.computed_blocks == 0 and again.resumed_blocks == len(list(
+        (tmp_path / "blocks").glob("block_*.npz"))) >= 1
     with pytest.raises(ValueError, match="different parameters"):
         run_ensemble(TASK, 4, seed=1, resume_dir=tmp_path,
                      options=EnsembleOptions(executor="serial"))
@@ -160,6 +164,22 @@ def test_default_block_size_depends_on_samples_only():
     assert default_block_size(1) == 1
     assert default_block_size(64) == 1
     assert default_block_size(10_000) == 32
+
+
+def test_cheap_samples_share_a_block_and_the_result_does_not_change():
+    # at least MIN_BLOCK_SECONDS of estimated work a block, at most every sample
+    assert default_block_size(300, 1e-3) == math.ceil(MIN_BLOCK_SECONDS / 1e-3)
+    assert default_block_size(300, 1e-6) == 300
+    assert default_block_size(300, 10.0) == default_block_size(300) == 5
+    assert default_block_size(300, float("nan")) == default_block_size(300, 0.0) == 5
+    assert block_size_for(TASK, 64) == default_block_size(64, TASK.estimated_sample_seconds())
+    # the engine's default blocks are block_size_for's; the numbers those of one sample a block
+    res = run_ensemble(TASK, 9, seed=2, options=EnsembleOptions(executor="serial"))
+    assert res.computed_blocks == math.ceil(9 / block_size_for(TASK, 9)) < 9
+    one = run_ensemble(TASK, 9, seed=2, options=EnsembleOptions(executor="serial", block_size=1))
+    assert one.computed_blocks == 9
+    for key in one.data:
+        assert np.array_equal(res.data[key], one.data[key])
 
 
 @pytest.mark.parametrize("kwargs, match", [

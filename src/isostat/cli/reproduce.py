@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import re
 
 import isostat
@@ -73,6 +74,12 @@ def run(args: argparse.Namespace) -> int:
         return 0
 
     isostat.io.check_output_dir(args.out, "--out")
+    if not args.dask and args.scheduler is None and (args.workers or os.cpu_count() or 1) > 1:
+        # the local pool's fork server imports NumPy and numba while the figures' modules
+        # are imported and estimated here (isostat.ensemble.executors.WORKER_START_METHOD)
+        from isostat.ensemble.executors import start_fork_server
+
+        start_fork_server()
     each = check_reproduce_size(args)
     # One progress line over the figures (the elapsed time of the one in hand moves, the
     # ETA from the measured rate, each figure weighted by its estimated seconds).

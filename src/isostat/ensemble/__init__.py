@@ -30,7 +30,7 @@ _API = {
                "concurrently", "Executor", "Engine", "engine", "active_engine",
                "current_options"],
     "executors": ["WorkerPool"],
-    "task": ["EnsembleTask", "check_task", "default_block_size"],
+    "task": ["EnsembleTask", "check_task", "default_block_size", "block_size_for"],
 }
 
 #: The names ``isostat.<name>`` offers at the top level.

@@ -20,8 +20,8 @@ Design
   extra (``pip install isostat[dask]``).
 * Parallelism is **across samples**: every worker runs the serial kernels
   (one numba thread; see "Parallel strategy" in :mod:`isostat.lattice._kernels`).
-  A pool is only worth its start-up (:data:`isostat.ensemble.executors.POOL_START_SECONDS`: spawning
-  interpreters that import NumPy, numba and isostat) when the work is larger:
+  A pool is only worth its start-up (:data:`isostat.ensemble.executors.POOL_START_SECONDS`:
+  workers that import NumPy, numba and isostat, or are forked from a server that has) when the work is larger:
   ``"auto"`` estimates the work first — from the task's
   ``estimated_sample_seconds()`` where it has one, otherwise by timing the
   first block here — and runs small work in this process.  A
@@ -95,7 +95,7 @@ from isostat.ensemble.checkpoint import (VersionPolicy, _manifest, _missing_bloc
 from isostat.ensemble.executors import (WorkerPool, _close_cluster, _dask_client, _run_adaptive,
                                         _run_dask, _run_many_dask, _run_many_on_pool,
                                         _run_on_pool)
-from isostat.ensemble.task import _merge, _run_block, check_task, default_block_size
+from isostat.ensemble.task import _merge, _run_block, block_size_for, check_task
 from isostat.io import atomic_write_bytes, check_output_dir, provenance
 
 __all__ = ["EnsembleOptions", "EnsembleResult", "run_ensemble", "EnsembleJob", "run_ensembles",
@@ -183,7 +183,8 @@ class EnsembleOptions:
         Seconds to wait for the scheduler at ``scheduler`` (> 0; default 10).
     block_size : int, optional
         Samples per block, the unit of work and of checkpoint (>= 1; default
-        :func:`isostat.ensemble.task.default_block_size`).
+        :func:`isostat.ensemble.task.block_size_for`: from the sample count and the task's
+        estimate of a sample's cost).
     progress : bool or callable
         ``True``: progress bar (rate, ETA) on stderr.  A callable
         ``progress(done, total)`` is called after every finished block, once
@@ -532,7 +533,7 @@ def _checked_call(task, samples, seed, options, resume_dir, pool) -> _Call:
     root = None
     if resume_dir is not None:
         root = check_output_dir(resume_dir, "resume")
-    block_size = default_block_size(samples) if opts.block_size is None else opts.block_size
+    block_size = block_size_for(task, samples) if opts.block_size is None else opts.block_size
     return _Call(task, samples, seed, opts, root, block_size, pool, client)
 
 

@@ -2,7 +2,9 @@
 
 Parallelism is across samples: every worker runs the serial kernels (one numba
 thread, one OpenBLAS/OpenMP/MKL thread unless the user's environment says
-otherwise: :data:`WORKER_THREAD_VARIABLES`).  A pool is only worth its start-up
+otherwise: :data:`WORKER_THREAD_VARIABLES`).  On Linux the workers are forked by a
+fork server that has imported NumPy, numba and SciPy's linear algebra once
+(:data:`WORKER_START_METHOD`), elsewhere spawned.  A pool is only worth its start-up
 (:data:`POOL_START_SECONDS`) when the work is larger, so the ``"auto"`` executor
 estimates the work first (:func:`_run_adaptive`); once a pool is started its
 start-up is paid, and every later ensemble given it runs there.  Several
@@ -62,6 +64,85 @@ def _single_threaded_environment():
                 os.environ.pop(k, None)
 
 
+#: How the pool's workers start: ``"forkserver"`` (on Linux, where a worker can die with the
+#: server it was forked from, :func:`_die_with_parent`) or ``"spawn"``.  A spawned worker is a
+#: fresh interpreter that imports NumPy, numba and SciPy's linear algebra (numba's CPU target
+#: loads its registries, and with them ``scipy.linalg``, on the first kernel a process
+#: loads): about 1.0 s of CPU per worker, measured on the 2-core development machine (load
+#: 2-5: a worker's CPU up to its first block of figure 7 1.03-1.08 s spawned, 0.35-0.49 s
+#: forked from a server that had imported :data:`FORK_SERVER_PRELOAD`; 6 blocks of
+#: figure 7's ForceDistributionTask on 2 workers done 2.3-3.1 s after the pool started
+#: against 1.3-1.7 s).  The fork server (multiprocessing's, one per process) pays those
+#: imports once, before it forks any worker, and can start before the pool does
+#: (:func:`start_fork_server`): every worker is then a fork of a warm, single-threaded
+#: process.  Where the server cannot serve a pool exactly as a spawned start would (it was
+#: started by other code, or with another environment: a forked worker has the server's
+#: environment, not the parent's of now), the pool spawns its workers.
+WORKER_START_METHOD = "forkserver" if sys.platform.startswith("linux") else "spawn"
+#: Modules the fork server imports before it forks workers: third-party only (the server
+#: finds modules on its own default ``sys.path``, which need not be this process's, so it
+#: never imports isostat: a worker must import isostat as a spawned one would, from this
+#: process's ``sys.path``); the numba modules are those numba's CPU target imports when
+#: it first loads a kernel (``scipy.linalg`` among them, through ``numba.np.linalg``).
+FORK_SERVER_PRELOAD = ("numpy", "numba", "scipy.linalg", "numba.np.linalg", "numba.np.arraymath",
+                       "numba.np.arrayobj", "numba.np.npyimpl", "numba.np.npdatetime",
+                       "numba.np.random.generator_methods",
+                       "numba.np.polynomial.polynomial_functions", "numba.cpython.unicode",
+                       "numba.typed.typeddict", "numba.typed.typedlist",
+                       "numba.experimental.jitclass", "numba.core.typing.npydecl")
+#: The fork server this module started: ``{"pid": ..., "env": os.environ it was started
+#: with}`` (only this module's server is used, and only with that environment).
+_FORK_SERVER: dict = {}
+_FORK_SERVER_LOCK = threading.Lock()
+
+
+def start_fork_server() -> bool:
+    """Start the pool's fork server now, in the background (:data:`WORKER_START_METHOD`), so
+    that its imports run while this process works on (``isostat reproduce`` calls it before
+    it imports the figures).  Returns whether a server this module can use is running.
+    Call it from the thread that will start the pools (the main thread): the server dies
+    with that thread (``PR_SET_PDEATHSIG``, :func:`_fork_server_context`)."""
+    return _fork_server_context() is not None
+
+
+def _fork_server_context():
+    """The ``forkserver`` context if its server serves this process's pools exactly as a
+    spawned start would (started now if none runs), else ``None`` (then spawn).
+
+    Exactly: the server was started by this module with the environment a spawned worker
+    would get now (:func:`_single_threaded_environment`).  The server is started with
+    :data:`FORK_SERVER_PRELOAD`; it runs until this process and every worker forked from it
+    have ended (its "alive" pipe).  Each worker closes its copy of that pipe
+    (:func:`_worker_init`), so the server ends with this process, and the workers with the
+    server (their parent death signal): a killed parent takes its workers with it, even
+    inside a compiled kernel.
+    """
+    if WORKER_START_METHOD != "forkserver":
+        return None
+    import multiprocessing as mp
+    from multiprocessing import forkserver
+
+    server = getattr(forkserver, "_forkserver", None)
+    if server is None or not hasattr(server, "_forkserver_pid"):
+        return None                       # another multiprocessing than CPython 3.11-3.14's
+    with _FORK_SERVER_LOCK, _single_threaded_environment():
+        env = dict(os.environ)
+        running = server._forkserver_pid
+        if running is None and not _FORK_SERVER:
+            ctx = mp.get_context("forkserver")
+            ctx.set_forkserver_preload(list(FORK_SERVER_PRELOAD))
+            forkserver.ensure_running()
+            _FORK_SERVER.update(pid=server._forkserver_pid, env=env)
+            return ctx
+        if running is not None and running == _FORK_SERVER.get("pid") and env == _FORK_SERVER["env"]:
+            forkserver.ensure_running()          # restarts it if it died (same preload)
+            if server._forkserver_pid != _FORK_SERVER["pid"]:
+                # a new server, started with today's environment (equal to the recorded one)
+                _FORK_SERVER["pid"] = server._forkserver_pid
+            return mp.get_context("forkserver")
+        return None
+
+
 def _worker_ready() -> int:
     """The warm-up call of a new worker: load NumPy and numba now, return the pid."""
     import numba  # noqa: F401  (the import every block needs, paid while the parent works)
@@ -72,6 +153,12 @@ def _worker_ready() -> int:
 def _worker_init() -> None:
     # One process per core: numba's own threads would only oversubscribe the cores.
     os.environ["NUMBA_NUM_THREADS"] = "1"
+    # A worker forked by the fork server holds the write end of the server's "alive" pipe
+    # (to start servers' children of its own, which it never does): closed, so that the
+    # server ends when the process that started it does, and the workers with the server.
+    _release_fork_server()
+    if mp_start_method() == "forkserver":
+        _numba_without_process_lock()
     # The first exit handler registered runs last: every other one (coverage, a task's own)
     # still runs, and then the worker leaves without tearing down its modules.
     atexit.register(_leave_without_teardown)
@@ -79,6 +166,47 @@ def _worker_init() -> None:
     # (WorkerPool.terminate); a worker's own KeyboardInterrupt would only print a traceback.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _die_with_parent()
+
+
+def mp_start_method() -> str:
+    """This process's multiprocessing start method (a worker's is its pool's)."""
+    import multiprocessing as mp
+
+    return mp.get_start_method(allow_none=True) or ""
+
+
+def _numba_without_process_lock() -> None:
+    """A forked worker's numba initialises its threading layer without a multiprocessing lock,
+    as a spawned worker's does.
+
+    numba guards that initialisation with a lock of the default context where the start
+    method's name contains "fork" -- also ``"forkserver"``, where the lock is a named
+    semaphore: a worker stopped by :meth:`WorkerPool.terminate` never unlinks it, and the
+    resource tracker warns of a leaked semaphore at exit.  The lock guards state shared
+    with a forking parent; a fork server's workers share none (the server never starts
+    numba's threads), so, as under spawn, none is needed.
+    """
+    try:
+        from numba.np.ufunc import parallel
+    except ImportError:  # pragma: no cover - numba is a dependency
+        return
+    if getattr(parallel, "_backend_init_process_lock", 0) is None and hasattr(parallel, "_nop"):
+        parallel._backend_init_process_lock = parallel._nop()
+
+
+def _release_fork_server() -> None:
+    """Close this (forked) worker's copy of the fork server's "alive" pipe, if it has one."""
+    from multiprocessing import forkserver
+
+    server = getattr(forkserver, "_forkserver", None)
+    fd = getattr(server, "_forkserver_alive_fd", None)
+    if fd is None or getattr(server, "_forkserver_pid", None) is not None:
+        return                  # no server inherited (a spawned worker), or this one started it
+    try:
+        os.close(fd)
+    except OSError:
+        pass
+    server._forkserver_alive_fd = None
 
 
 def _leave_without_teardown() -> None:
@@ -276,12 +404,17 @@ class WorkerPool:
             import multiprocessing as mp
             from concurrent.futures import ProcessPoolExecutor
 
+            context = _fork_server_context() or mp.get_context("spawn")
             with _single_threaded_environment():
-                executor = ProcessPoolExecutor(max_workers=self.workers,
-                                               mp_context=mp.get_context("spawn"),
+                executor = ProcessPoolExecutor(max_workers=self.workers, mp_context=context,
                                                initializer=_worker_init)
-                # A spawn pool starts a process per submit while none is idle: these
-                # calls start every worker now, under the environment above.
+                # Every worker now, under the environment above.  Such a pool starts a
+                # process per submit while none is idle: a forked worker is idle within
+                # milliseconds, so the submits alone could start fewer (CPython's own
+                # launch, for a pool none has been submitted to, starts them all).
+                launch = getattr(executor, "_launch_processes", None)
+                if launch is not None:
+                    launch()
                 self._ready = [executor.submit(_worker_ready) for _ in range(self.workers)]
             self._executor = executor
         return self._executor

@@ -19,7 +19,7 @@ import numpy as np
 
 from isostat._random import sample_seed
 
-__all__ = ["EnsembleTask", "check_task", "default_block_size"]
+__all__ = ["EnsembleTask", "check_task", "default_block_size", "block_size_for"]
 
 # ---------------------------------------------------------------------------
 # The task protocol.
@@ -156,12 +156,40 @@ def _merge(task, states: list[dict]) -> dict:
     return out
 
 
-def default_block_size(samples: int) -> int:
-    """Block size from the sample count only (never from the worker count).
+#: Estimated seconds of work a block holds at least, for a task that estimates the cost of
+#: its samples (:func:`default_block_size`).  Every block is a round trip to a pool worker
+#: (the result pickled, collected by the parent, the next block dispatched) and, with a
+#: ``resume_dir``, a checkpoint file: 2.5-2.8 ms to write one of figure 7's blocks, 3-11 ms
+#: of a worker's idle between two blocks in ``bench_reproduce.py --trace`` (the parent's
+#: threads share one GIL and two cores with the workers).  Figure 7's quick preset ran 380
+#: blocks of 5 samples, 300 of them 2-5 ms of work (``ResponseScalingTask`` at H <= 100:
+#: 0.5-0.8 ms a sample), so a worker spent about as long between blocks as in them.
+MIN_BLOCK_SECONDS = 0.05
+
+
+def default_block_size(samples: int, sample_seconds: float | None = None) -> int:
+    """Block size from the sample count and the task's own estimate of a sample's cost
+    (never from the worker count or a measured time: the same run always has the same
+    blocks).
 
     About 64 blocks per run, at most 32 samples a block: small enough that an
-    interruption loses little and the load balances over many workers.
+    interruption loses little and the load balances over many workers.  Where the task
+    estimates a sample's seconds (``sample_seconds``, its ``estimated_sample_seconds()``),
+    a block holds at least :data:`MIN_BLOCK_SECONDS` of estimated work (at most all
+    ``samples``), so cheap samples do not pay a round trip and a checkpoint each few
+    milliseconds.  Which samples share a block never changes a result: sample ``k``'s seed
+    is fixed by ``k`` alone and the merge is exact (:func:`_merge`).
     """
-    return max(1, min(32, math.ceil(samples / 64)))
+    size = max(1, min(32, math.ceil(samples / 64)))
+    if sample_seconds is not None and math.isfinite(sample_seconds) and sample_seconds > 0:
+        size = max(size, min(samples, math.ceil(MIN_BLOCK_SECONDS / sample_seconds)))
+    return size
+
+
+def block_size_for(task, samples: int) -> int:
+    """:func:`default_block_size` of ``samples`` of ``task`` (with its
+    ``estimated_sample_seconds()`` where it has one)."""
+    estimate = getattr(task, "estimated_sample_seconds", None)
+    return default_block_size(samples, None if estimate is None else float(estimate()))
 
 

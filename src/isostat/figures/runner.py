@@ -47,7 +47,7 @@ from pathlib import Path
 
 import isostat
 from isostat.ensemble.engine import EnsembleOptions, active_engine, engine
-from isostat.ensemble.executors import POOL_START_SECONDS
+from isostat.ensemble.executors import POOL_START_SECONDS, start_fork_server
 
 # Records and data I/O live below the runner, in modules the figures import too.
 from isostat.figures import _style
@@ -216,6 +216,8 @@ def run_reproduce(out: str | Path, *, figures=None, preset: str = "quick", force
     # only the ensembles): a second run is refused at once, naming the holder.
     with DirectoryLock(out, "reproduce --out directory", OUT_LOCK):
         with engine(options) as eng:
+            if eng.executor == "auto" and eng.pool is not None and eng.pool.workers > 1:
+                start_fork_server()         # its imports run while the figures are estimated
             log = log or (lambda msg: None)
             log(f"ensembles run on: {eng.describe()}")
             # counted lazily, in compute order: the pool starts as soon as the figures counted
