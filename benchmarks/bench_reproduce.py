@@ -6,8 +6,10 @@ timers wrapped round every figure's stages: for each figure the wall time of its
 stage, the CPU of this process's threads (compute in the main thread, plot and report in
 whichever thread ran them) and the CPU the pool's workers spent meanwhile, and the wall
 and CPU of its plot and report stages; for the run, the wall time, the CPU of the whole
-process tree (``getrusage`` of the reaped children), the time numba spent loading or
-compiling kernels in this process, and when the pool's workers were ready.
+process tree (``getrusage`` of the reaped children, plus the CPU of the descendants still
+alive when the inner run leaves: the pool's fork server, which outlives it by a moment, and
+the workers it reaped), the time numba spent loading or compiling kernels in this process,
+and when the pool's workers were ready.
 
 The inner run leaves with ``os._exit`` after writing its record, as the ``isostat`` script
 does (:func:`isostat.cli.console_main`): before issue 25 part 7's last stop it returned, and

@@ -28,6 +28,8 @@ from isostat.lattice.observables import SusceptibilityTask
 from isostat.ensemble.engine import EnsembleOptions, run_ensemble
 
 TASK = SusceptibilityTask(16, 20)
+# The checkpoint tests below run one sample a block (their samples are cheap: the default,
+# isostat.ensemble.task.block_size_for, would put all of them in one block).
 
 
 @pytest.fixture(autouse=True, scope="module")
@@ -60,7 +62,7 @@ def _cli(argv):
 
 @pytest.fixture(scope="module")
 def fresh10():
-    return run_ensemble(TASK, 10, seed=3, options=EnsembleOptions(executor="serial"))
+    return run_ensemble(TASK, 10, seed=3, options=EnsembleOptions(executor="serial", block_size=1))
 
 
 def _blocks(root):
@@ -78,12 +80,14 @@ def test_second_run_on_a_locked_resume_dir_is_refused_naming_the_holder(tmp_path
     try:
         with pytest.raises(ValueError, match=rf"in use by another run \(pid {os.getpid()} "):
             run_ensemble(TASK, 4, seed=1, resume_dir=tmp_path,
-                         options=EnsembleOptions(executor="serial"))
+                         options=EnsembleOptions(executor="serial", block_size=1))
     finally:
         holder.release()
     # released: the directory is usable again, and a finished run releases it too
-    run_ensemble(TASK, 4, seed=1, resume_dir=tmp_path, options=EnsembleOptions(executor="serial"))
-    run_ensemble(TASK, 4, seed=1, resume_dir=tmp_path, options=EnsembleOptions(executor="serial"))
+    run_ensemble(TASK, 4, seed=1, resume_dir=tmp_path,
+        options=EnsembleOptions(executor="serial", block_size=1))
+    run_ensemble(TASK, 4, seed=1, resume_dir=tmp_path,
+        options=EnsembleOptions(executor="serial", block_size=1))
 
 
 def test_concurrent_cli_run_gets_one_clear_line(tmp_path):
@@ -172,56 +176,63 @@ def test_edited_block_fails_its_checksum(tmp_path, fresh10):
 
 @pytest.mark.parametrize("content", [b"{not json", b"[1, 2]", b"\xff\xfe"])
 def test_corrupt_manifest_is_an_error_naming_the_file(tmp_path, content):
-    run_ensemble(TASK, 2, seed=0, resume_dir=tmp_path, options=EnsembleOptions(executor="serial"))
+    run_ensemble(TASK, 2, seed=0, resume_dir=tmp_path,
+        options=EnsembleOptions(executor="serial", block_size=1))
     (tmp_path / "manifest.json").write_bytes(content)
     with pytest.raises(ValueError, match=r"manifest\.json: invalid manifest"):
         run_ensemble(TASK, 2, seed=0, resume_dir=tmp_path,
-                     options=EnsembleOptions(executor="serial"))
+                     options=EnsembleOptions(executor="serial", block_size=1))
     code, _, err = _cli(["susceptibility", "--width", "16", "--height", "20", "--samples", "2",
                          "--workers", "1", "--resume", str(tmp_path), "--json"])
     assert code == 2 and "manifest.json" in err and err.count("\n") == 1 and "Traceback" not in err
     # --force starts afresh
     res = run_ensemble(TASK, 2, seed=0, resume_dir=tmp_path,
-                       options=EnsembleOptions(executor="serial", force=True))
+                       options=EnsembleOptions(executor="serial", block_size=1, force=True))
     assert res.computed_blocks == 2
 
 
 def test_more_samples_compute_only_the_new_ones(tmp_path):
     """Growing --samples reuses the stored blocks by index, whatever the block layout."""
     first = run_ensemble(TASK, 10, seed=3, resume_dir=tmp_path,
-                         options=EnsembleOptions(executor="serial"))
+                         options=EnsembleOptions(executor="serial", block_size=1))
     assert first.computed_blocks == 10                        # default_block_size(10) == 1
     grown = run_ensemble(TASK, 23, seed=3, resume_dir=tmp_path,
                          options=EnsembleOptions(executor="serial", block_size=4))
     assert grown.resumed_blocks == 10
     assert grown.computed_blocks == 4                         # 13 new samples in blocks of 4
-    _same(grown, run_ensemble(TASK, 23, seed=3, options=EnsembleOptions(executor="serial")))
+    _same(grown, run_ensemble(TASK, 23, seed=3,
+                              options=EnsembleOptions(executor="serial", block_size=1)))
     fewer = run_ensemble(TASK, 5, seed=3, resume_dir=tmp_path,
-                         options=EnsembleOptions(executor="serial"))
+                         options=EnsembleOptions(executor="serial", block_size=1))
     assert fewer.computed_blocks == 0
-    _same(fewer, run_ensemble(TASK, 5, seed=3, options=EnsembleOptions(executor="serial")))
+    _same(fewer, run_ensemble(TASK, 5, seed=3,
+                              options=EnsembleOptions(executor="serial", block_size=1)))
 
 
 def test_force_recomputes_everything(tmp_path):
-    run_ensemble(TASK, 4, seed=0, resume_dir=tmp_path, options=EnsembleOptions(executor="serial"))
+    run_ensemble(TASK, 4, seed=0, resume_dir=tmp_path,
+        options=EnsembleOptions(executor="serial", block_size=1))
     res = run_ensemble(TASK, 4, seed=0, resume_dir=tmp_path,
-                       options=EnsembleOptions(executor="serial", force=True))
+                       options=EnsembleOptions(executor="serial", block_size=1, force=True))
     assert res.computed_blocks == 4 and res.resumed_blocks == 0
     code, out, _ = _cli(["susceptibility", "--width", "16", "--height", "20", "--samples", "4",
-                         "--workers", "1", "--resume", str(tmp_path), "--force", "--json"])
+                         "--workers", "1", "--block-size", "1", "--resume", str(tmp_path),
+                         "--force", "--json"])
     assert code == 0 and json.loads(out)["computed_blocks"] == 4
 
 
 def test_version_change_recomputes_or_refuses(tmp_path, monkeypatch, fresh10):
     """A code change used to be ignored: old blocks were merged into new results."""
-    run_ensemble(TASK, 10, seed=3, resume_dir=tmp_path, options=EnsembleOptions(executor="serial"))
+    run_ensemble(TASK, 10, seed=3, resume_dir=tmp_path,
+        options=EnsembleOptions(executor="serial", block_size=1))
     monkeypatch.setattr(isostat, "__version__", "999.0")
     with pytest.raises(ValueError, match="written by isostat 0.1.0, this is 999.0"):
         run_ensemble(TASK, 10, seed=3, resume_dir=tmp_path,
-                     options=EnsembleOptions(executor="serial", on_version_change="refuse"))
+                     options=EnsembleOptions(executor="serial", block_size=1,
+                                             on_version_change="refuse"))
     with pytest.warns(CheckpointWarning, match="every stored block is recomputed"):
         res = run_ensemble(TASK, 10, seed=3, resume_dir=tmp_path,
-                           options=EnsembleOptions(executor="serial"))
+                           options=EnsembleOptions(executor="serial", block_size=1))
     assert res.computed_blocks == 10 and res.resumed_blocks == 0
     _same(res, fresh10)
     meta = json.loads((tmp_path / "manifest.json").read_text())
@@ -230,34 +241,38 @@ def test_version_change_recomputes_or_refuses(tmp_path, monkeypatch, fresh10):
 
 def test_a_resume_dir_of_the_previous_format_is_recomputed(tmp_path, fresh10):
     """Directories written before block records existed: blocks without a record."""
-    run_ensemble(TASK, 10, seed=3, resume_dir=tmp_path, options=EnsembleOptions(executor="serial"))
+    run_ensemble(TASK, 10, seed=3, resume_dir=tmp_path,
+        options=EnsembleOptions(executor="serial", block_size=1))
     meta = json.loads((tmp_path / "manifest.json").read_text())
     meta["format"] = "isostat.ensemble.engine-run/1"
     (tmp_path / "manifest.json").write_text(json.dumps(meta))
     with pytest.warns(CheckpointWarning, match="every stored block is recomputed"):
         res = run_ensemble(TASK, 10, seed=3, resume_dir=tmp_path,
-                           options=EnsembleOptions(executor="serial"))
+                           options=EnsembleOptions(executor="serial", block_size=1))
     assert res.computed_blocks == 10
     _same(res, fresh10)
 
 
 def test_a_block_of_another_version_is_not_merged(tmp_path, monkeypatch):
-    run_ensemble(TASK, 4, seed=0, resume_dir=tmp_path, options=EnsembleOptions(executor="serial"))
+    run_ensemble(TASK, 4, seed=0, resume_dir=tmp_path,
+        options=EnsembleOptions(executor="serial", block_size=1))
     # a stale block slipped in under a current manifest (e.g. copied from elsewhere)
     monkeypatch.setattr(isostat, "__version__", "0.0.1")
     other = tmp_path / "old"
-    run_ensemble(TASK, 4, seed=0, resume_dir=other, options=EnsembleOptions(executor="serial"))
+    run_ensemble(TASK, 4, seed=0, resume_dir=other,
+        options=EnsembleOptions(executor="serial", block_size=1))
     monkeypatch.undo()
     shutil.copy(_blocks(other)[1], _blocks(tmp_path)[1])
     with pytest.warns(CheckpointWarning, match="written by isostat 0.0.1"):
         res = run_ensemble(TASK, 4, seed=0, resume_dir=tmp_path,
-                           options=EnsembleOptions(executor="serial"))
+                           options=EnsembleOptions(executor="serial", block_size=1))
     assert res.computed_blocks == 1
 
 
 def test_empty_resume_path_is_refused():
     with pytest.raises(ValueError, match="resume_dir"):
-        run_ensemble(TASK, 2, resume_dir="", options=EnsembleOptions(executor="serial"))
+        run_ensemble(TASK, 2, resume_dir="",
+            options=EnsembleOptions(executor="serial", block_size=1))
     code, _, err = _cli(["susceptibility", "--width", "8", "--height", "8", "--resume", ""])
     assert code == 2 and "--resume" in err and err.count("\n") == 1
 

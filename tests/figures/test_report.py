@@ -184,9 +184,10 @@ def test_a_killed_reproduce_resumes_every_figures_work(tmp_path, monkeypatch,
     figs = [3, 4]
     calls = []
     real = ens._run_block
+    kill_after = 3      # blocks: figure 3's test preset has more (one per H and O_v at least)
 
     def dying(task, seed, start, stop, threads=None):
-        if len(calls) == 5:
+        if len(calls) == kill_after:
             raise _Killed()
         calls.append((task.name, start))
         return real(task, seed, start, stop, threads)
@@ -197,7 +198,8 @@ def test_a_killed_reproduce_resumes_every_figures_work(tmp_path, monkeypatch,
     with pytest.raises(_Killed):
         run_reproduce(tmp_path, figures=figs, preset="test", workers=1)
     stored = sorted(tmp_path.glob("fig03_*/runs/*/blocks/block_*.npz"))
-    assert len(stored) == 5 and not (tmp_path / "fig03_susceptibility" / "params.json").exists()
+    assert len(stored) == kill_after
+    assert not (tmp_path / "fig03_susceptibility" / "params.json").exists()
 
     computed = []
 
@@ -210,7 +212,7 @@ def test_a_killed_reproduce_resumes_every_figures_work(tmp_path, monkeypatch,
     run_reproduce(tmp_path, figures=figs, preset="test", workers=1)
     full, _ = reproduce_test_run
     total = len(list(full.glob("fig0[34]_*/runs/*/blocks/block_*.npz")))
-    assert len(computed) == total - 5                 # the 5 stored blocks were not redone
+    assert len(computed) == total - kill_after        # the stored blocks were not redone
     assert _report_entries(tmp_path, figs) == _report_entries(full, figs)
 
 
@@ -249,7 +251,9 @@ def test_sigkilled_reproduce_resumes_to_the_uninterrupted_report(tmp_path):
     proc = subprocess.Popen([sys.executable, "-c", code, str(killed)])
     deadline = time.time() + 300
     while time.time() < deadline and proc.poll() is None:
-        if len(list(killed.glob("fig04_*/runs/H100/blocks/block_*.npz"))) >= 2:
+        # H = 400: figure 4's last ensemble with several blocks (the cheaper heights' samples
+        # share one block each, isostat.ensemble.task.block_size_for)
+        if len(list(killed.glob("fig04_*/runs/H400/blocks/block_*.npz"))) >= 2:
             break
         time.sleep(0.02)
     assert proc.poll() is None, "finished before it could be killed"

@@ -21,7 +21,8 @@ Design
 * Parallelism is **across samples**: every worker runs the serial kernels
   (one numba thread; see "Parallel strategy" in :mod:`isostat.lattice._kernels`).
   A pool is only worth its start-up (:data:`isostat.ensemble.executors.POOL_START_SECONDS`:
-  workers that import NumPy, numba and isostat, or are forked from a server that has) when the work is larger:
+  workers that import NumPy, numba and isostat, or are forked from a server that has)
+  when the work is larger:
   ``"auto"`` estimates the work first — from the task's
   ``estimated_sample_seconds()`` where it has one, otherwise by timing the
   first block here — and runs small work in this process.  A

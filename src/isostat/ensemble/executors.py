@@ -134,7 +134,8 @@ def _fork_server_context():
             forkserver.ensure_running()
             _FORK_SERVER.update(pid=server._forkserver_pid, env=env)
             return ctx
-        if running is not None and running == _FORK_SERVER.get("pid") and env == _FORK_SERVER["env"]:
+        if (running is not None and running == _FORK_SERVER.get("pid")
+                and env == _FORK_SERVER["env"]):
             forkserver.ensure_running()          # restarts it if it died (same preload)
             if server._forkserver_pid != _FORK_SERVER["pid"]:
                 # a new server, started with today's environment (equal to the recorded one)
