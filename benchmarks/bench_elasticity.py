@@ -10,7 +10,9 @@ median of the later ones separately, each split into its stages:
   network   generate the contact network and its framework
   assemble  K = A^T diag(k) A
   order     the geometric nested-dissection order (back-ends that take one)
-  factor    symbolic analysis + numeric factorisation (inside the back-end)
+  factor    symbolic analysis + numeric factorisation (inside the back-end); for the
+            two-half cholmod factorisation (issue 27, 2D from ``SPLIT_MIN_DOF``) also the
+            halves' orders, which it computes in its threads
   solve     the whole solve_elastic call: assembly reused, the ordering, the factorisation,
             the solve, one step of iterative refinement, the residual and forward-error checks
 
@@ -78,6 +80,18 @@ def run_case(width: int, backend: str, ov: float, seed: int, rtol: float, sample
 
         setattr(system_mod, order_name, timed_nd)
         system_mod._factorize = timed_factorize
+        if hasattr(system_mod, "split_factorize"):
+            # the two-half factorisation orders its halves inside: counted as "factor"
+            sf = system_mod.split_factorize
+
+            def timed_split(*a, **k):
+                t = time.perf_counter()
+                try:
+                    return sf(*a, **k)
+                finally:
+                    stage["factor"] += time.perf_counter() - t
+
+            system_mod.split_factorize = timed_split
     if backend in ("cg", "pcg"):
         method, kw = backend, {"time_limit": cg_time_limit}
     else:

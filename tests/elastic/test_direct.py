@@ -109,15 +109,17 @@ def test_cholmod_falls_back_to_cvxopts_interface_where_the_binding_refuses(monke
     assert np.abs(x - ref).max() <= 1e-8 * np.abs(ref).max()
 
 
-def test_only_cholmod_in_2d_gets_the_hybrid_order():
+def test_cholmod_and_pardiso_in_2d_get_the_hybrid_order():
     _, fw, system, _ = _lattice_system(30, 30)
     pos, K = fw.positions[system.free_joints], system.K
     plain = nested_dissection_order(pos, K, fw.period_x)
-    assert np.array_equal(direct.fill_reducing_order(pos, K, "pardiso", fw.period_x), plain)
     hybrid = direct.fill_reducing_order(pos, K, "cholmod", fw.period_x)
     assert np.array_equal(np.sort(hybrid), np.arange(system.n_dof))
+    assert np.array_equal(direct.fill_reducing_order(pos, K, "pardiso", fw.period_x), hybrid)
     if direct._cholmod.available():
         assert not np.array_equal(hybrid, plain)
+    else:
+        assert np.array_equal(hybrid, plain)
 
 
 @needs_cvxopt

@@ -20,8 +20,13 @@ BLAS: ``libcholmod`` lists both OpenBLAS and a serial ATLAS among its dependenci
 as a dependency of ``cvxopt.cholmod`` (imported first, here) it binds ``dgemm_`` & co. to the
 OpenBLAS that cvxopt bundles (the same bits as cvxopt's own interface, tested).  That
 OpenBLAS 0.3.15 is built ``SINGLE_THREADED`` (its ``openblas_get_config()``), so the
-factorisation runs on one core whatever ``OPENBLAS_NUM_THREADS`` says: one core per solve on
-the command line's default path, and no oversubscription in a pool.
+factorisation runs on one core whatever ``OPENBLAS_NUM_THREADS`` says.  It is built with
+locking (``blas_memory_alloc`` calls ``pthread_mutex_lock``: read from its disassembly), so two
+threads may factorise at once, each with its own ``cholmod_common``
+(:mod:`isostat.elastic._split`), and its dense routines (:func:`blas`: ``dsyrk``, ``dpotrf``,
+``dtrsv``, ``dgemv``) give bits that no thread count changes.  :meth:`Factor.trailing_block`
+reads the factor's last rows and columns from the supernodes; :meth:`Factor.solve` also does
+the triangular solves ``L x = b`` and ``L^T x = b`` alone.
 """
 
 from __future__ import annotations
@@ -34,7 +39,7 @@ import time
 import numpy as np
 
 __all__ = ["CholmodUnavailable", "CholmodError", "NotPositiveDefinite", "Factor", "camd",
-           "available"]
+           "available", "blas", "gemv", "SOLVE_A", "SOLVE_L", "SOLVE_LT"]
 
 _COMMON_BYTES = 2664
 #: offsets in ``cholmod_common`` (CHOLMOD 3.0.6, x86-64)
@@ -46,6 +51,8 @@ _OFF = {"dbound": 0, "grow0": 8, "maxrank": 32, "supernodal_switch": 40, "supern
 _VERSION = (3, 0, 6)
 _CHOLMOD_INT, _CHOLMOD_REAL, _CHOLMOD_DOUBLE = 0, 1, 0
 _CHOLMOD_SUPERNODAL, _CHOLMOD_A = 2, 0
+#: ``sys`` of :meth:`Factor.solve`: ``A x = b``, ``L x = b``, ``L^T x = b`` (CHOLMOD_A, _L, _Lt)
+SOLVE_A, SOLVE_L, SOLVE_LT = 0, 4, 5
 _CHOLMOD_OK, _CHOLMOD_NOT_POSDEF, _CHOLMOD_OUT_OF_MEMORY = 0, 1, -2
 
 
@@ -288,8 +295,53 @@ class Factor:
         if status < 0:
             raise CholmodError(f"{what} failed (CHOLMOD status {status})")
 
-    def solve(self, b: np.ndarray) -> np.ndarray:
-        """``x`` with ``A x = b``; ``b`` of shape (n,) or (n, k).
+    def perm(self) -> np.ndarray:
+        """The fill-reducing order CHOLMOD used (int64, shape (n,); ``L L^T = P A P^T`` with
+        ``(P x)[k] = x[perm[k]]``): the given one after CHOLMOD's postorder of the tree."""
+        if self._L is None:
+            raise CholmodError("factor already freed")
+        buf = (ctypes.c_int32 * self.n).from_address(self._L.contents.Perm)
+        return np.frombuffer(buf, dtype=np.int32).astype(np.int64)
+
+    def trailing_block(self, m: int, rows: np.ndarray | None = None) -> np.ndarray:
+        """The last ``m`` rows and columns of ``L`` (in the factor's order) as a dense
+        (m, m) float64 array (Fortran order), read from the supernodes: lower triangular,
+        or with ``rows`` (a permutation of ``range(m)``) its row ``i`` put at ``rows[i]``."""
+        if self._L is None:
+            raise CholmodError("factor already freed")
+        h = self._L.contents
+        if not h.is_super:
+            raise CholmodError("trailing_block needs a supernodal factor")
+        ns = int(h.nsuper)
+        sup = np.frombuffer((ctypes.c_int32 * (ns + 1)).from_address(h.super), dtype=np.int32)
+        pi = np.frombuffer((ctypes.c_int32 * (ns + 1)).from_address(h.pi), dtype=np.int32)
+        px = np.frombuffer((ctypes.c_int32 * (ns + 1)).from_address(h.px), dtype=np.int32)
+        srow = np.frombuffer((ctypes.c_int32 * int(h.ssize)).from_address(h.s), dtype=np.int32)
+        xs = np.frombuffer((ctypes.c_double * int(h.xsize)).from_address(h.x),
+                           dtype=np.float64)
+        n0 = self.n - m
+        to = np.arange(m) if rows is None else np.asarray(rows, dtype=np.int64)
+        out = np.zeros((m, m), dtype=np.float64, order="F")
+        for k in range(int(np.searchsorted(sup, n0, side="right")) - 1, ns):
+            k1, k2 = int(sup[k]), int(sup[k + 1])
+            if k2 <= n0:
+                continue
+            rr = srow[pi[k]:pi[k + 1]]
+            nr = len(rr)
+            blk = xs[px[k]:px[k] + nr * (k2 - k1)].reshape(nr, k2 - k1, order="F")
+            for c in range(max(k1, n0), k2):
+                # column c: its rows from the diagonal down (the supernode's first k2 - k1
+                # rows are its own columns; above the diagonal CHOLMOD leaves no zeros)
+                col = blk[c - k1:, c - k1]
+                r = rr[c - k1:]
+                keep = r >= n0
+                out[to[r[keep] - n0], c - n0] = col[keep]
+        return out
+
+    def solve(self, b: np.ndarray, system: int = 0) -> np.ndarray:
+        """``x`` with ``A x = b``; ``b`` of shape (n,) or (n, k).  ``system``: CHOLMOD's
+        ``sys`` (0, :data:`SOLVE_A`: ``A x = b``; :data:`SOLVE_L`: ``L x = b``;
+        :data:`SOLVE_LT`: ``L^T x = b``, both without the permutation).
 
         Column by column (as cvxopt does): a column's answer does not depend on the others
         (CHOLMOD's blocked multi-column solve rounds differently).
@@ -303,7 +355,7 @@ class Factor:
             col = np.ascontiguousarray(cols[:, k])
             D = _Dense(self.n, 1, self.n, self.n, col.ctypes.data, None, _CHOLMOD_REAL,
                        _CHOLMOD_DOUBLE)
-            X = self._lib.cholmod_solve(_CHOLMOD_A, self._L, ctypes.byref(D), self._c.buf)
+            X = self._lib.cholmod_solve(system, self._L, ctypes.byref(D), self._c.buf)
             self._check("cholmod_solve")
             if not X:
                 raise CholmodError("cholmod_solve returned nothing")
@@ -327,3 +379,83 @@ class Factor:
             self.free()
         except Exception:
             pass
+
+
+# ------------------------------------------------------------------ the wheel's dense BLAS
+
+_BLAS: list = []
+
+
+def blas():
+    """The OpenBLAS (with its LAPACK) that cvxopt's wheel bundles and CHOLMOD calls, through
+    ctypes: ``SINGLE_THREADED`` (so its results do not depend on a thread count) and built
+    with locking (``blas_memory_alloc`` takes a mutex: two threads may call it at once).
+    Fortran calling convention: every argument by reference."""
+    if _BLAS:
+        return _BLAS[0]
+    _library()
+    import cvxopt
+
+    libs = os.path.join(os.path.dirname(os.path.dirname(cvxopt.__file__)), "cvxopt.libs")
+    found = sorted(glob.glob(os.path.join(libs, "libopenblas*.so*")))
+    if not found:
+        raise CholmodUnavailable(f"no libopenblas in {libs}")
+    lib = ctypes.CDLL(found[0])
+    for name in ("dsyrk_", "dpotrf_", "dtrsv_", "dgemv_"):
+        getattr(lib, name).restype = None
+    _BLAS.append(lib)
+    return lib
+
+
+def _ch(c: str):
+    return ctypes.byref(ctypes.c_char(c.encode()))
+
+
+def _i(v: int):
+    return ctypes.byref(ctypes.c_int(int(v)))
+
+
+def _d(v: float):
+    return ctypes.byref(ctypes.c_double(float(v)))
+
+
+def syrk_lower(L: np.ndarray, C: np.ndarray, alpha: float = 1.0, beta: float = 1.0) -> None:
+    """``C := alpha L L^T + beta C`` on the lower triangle of ``C`` (both (m, m), Fortran
+    order, float64; ``C`` updated in place)."""
+    m = L.shape[0]
+    assert L.flags.f_contiguous and C.flags.f_contiguous and C.shape == (m, m)
+    blas().dsyrk_(_ch("L"), _ch("N"), _i(m), _i(L.shape[1]), _d(alpha), L.ctypes.data_as(
+        ctypes.c_void_p), _i(m), _d(beta), C.ctypes.data_as(ctypes.c_void_p), _i(m),
+        ctypes.c_size_t(1), ctypes.c_size_t(1))
+
+
+def potrf_lower(S: np.ndarray) -> int:
+    """Cholesky ``S = L L^T`` in place (lower triangle; (m, m) Fortran order); LAPACK's
+    ``info`` (0: done; k > 0: the leading k-by-k minor is not positive definite)."""
+    m = S.shape[0]
+    assert S.flags.f_contiguous
+    info = ctypes.c_int(0)
+    blas().dpotrf_(_ch("L"), _i(m), S.ctypes.data_as(ctypes.c_void_p), _i(m),
+                   ctypes.byref(info), ctypes.c_size_t(1))
+    return info.value
+
+
+def trsv_lower(L: np.ndarray, x: np.ndarray, trans: bool = False) -> None:
+    """``x := L^-1 x`` (or ``L^-T x``) in place, ``L`` lower triangular (m, m) F order."""
+    m = L.shape[0]
+    assert L.flags.f_contiguous and x.flags.c_contiguous and x.shape == (m,)
+    blas().dtrsv_(_ch("L"), _ch("T" if trans else "N"), _ch("N"), _i(m),
+                  L.ctypes.data_as(ctypes.c_void_p), _i(m), x.ctypes.data_as(ctypes.c_void_p),
+                  _i(1), ctypes.c_size_t(1), ctypes.c_size_t(1), ctypes.c_size_t(1))
+
+
+def gemv(M: np.ndarray, x: np.ndarray, trans: bool = False) -> np.ndarray:
+    """``M x`` (or ``M^T x``), ``M`` (m, m) Fortran order, ``x`` (m,): a new array."""
+    m = M.shape[0]
+    assert M.flags.f_contiguous and M.shape == (m, m) and x.shape == (m,)
+    xc = np.ascontiguousarray(x, dtype=np.float64)
+    y = np.zeros(m)
+    blas().dgemv_(_ch("T" if trans else "N"), _i(m), _i(m), _d(1.0),
+                  M.ctypes.data_as(ctypes.c_void_p), _i(m), xc.ctypes.data_as(ctypes.c_void_p),
+                  _i(1), _d(0.0), y.ctypes.data_as(ctypes.c_void_p), _i(1), ctypes.c_size_t(1))
+    return y

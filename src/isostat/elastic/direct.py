@@ -10,12 +10,71 @@ back-end      what runs
               pip wheels (the ``isostat[elastic]`` extra), driven through its C interface
               (:mod:`isostat.elastic._cholmod`), fed :func:`fill_reducing_order` (in 2D the
               dissection with minimum-cover separators + CAMD, :func:`_hybrid_order`);
+              in 2D from :data:`isostat.elastic._split.SPLIT_MIN_DOF` DOFs two halves and their interface in two
+              threads (:mod:`isostat.elastic._split`);
               ``auto``'s first choice at every size
 ``pardiso``   MKL PARDISO through pypardiso (``isostat[pardiso]``, ~1 GB of MKL), fed
-              :func:`nested_dissection_order`
+              :func:`fill_reducing_order` (in 2D the same hybrid order as ``cholmod``)
 ``cholespy``  CHOLMOD as bundled in cholespy, AMD order (the former ``isostat[elastic]``)
 ``superlu``   SciPy's SuperLU, symmetric mode, minimum degree on ``K + K^T``: always there
 ============  ==================================================================================
+
+Issue 27, third pass: the second core (2 cores, shared with other jobs; ``O_v = 0.02``,
+``W = H``).  Measured first, by stage, one 1000² solve in one process (wall / CPU s,
+load ~3): imports 0.69 / 0.70, network 0.28 / 0.26, framework 0.56 / 0.54, assembly 0.60 /
+0.55, load vector 0.07, order 1.64 / 1.61, factorisation 7.19 / 6.88 (CHOLMOD's analysis 1.03,
+numeric 5.84 CPU s), two solves 0.61 / 0.61; 11.6 s wall.  The serial Python before the
+order is ~2.2 s; the order, the factorisation and the solves (~9.4 s) are what two threads
+can share.
+
+* **PARDISO with two threads** (MKL, ``MKL_NUM_THREADS=2``), 1000², same load: fed the
+  hybrid order, its analysis (phase 11) 1.6-1.9 s wall / 2.6-2.9 CPU s and its numeric
+  factorisation (phase 22) 5.2-6.0 s wall / 9.2-9.7 CPU s, nnz(L) 122.1 M; fed the plain
+  dissection (as before) nnz(L) 151.4 M and the order itself 8.2 s against 1.9 s.  So
+  PARDISO now gets the hybrid order too (:func:`fill_reducing_order`), but its two threads
+  need twice CHOLMOD's CPU for the numeric phase (9.7 against 4.5-5.8 CPU s on one core) and
+  buy no wall time here: ``auto`` keeps ``cholmod`` first.  Bits: five factorisations with 2
+  threads at 400² gave identical solutions, with and without ``MKL_CBWR=COMPATIBLE``; MKL
+  promises run-to-run bits only in its CNR mode, so that is an observation, not a claim.
+* **Two halves in two threads** (:mod:`isostat.elastic._split`): one separator ``S`` (the
+  minimum vertex cover across the median of y or of x, whichever is smaller: at 1000² the
+  y cut, 1768 DOFs, one seam where the periodic x cut has two), each half's extended matrix
+  ``[[K_AA, K_AS], [K_SA, K_SS]]`` ordered (hybrid, ``S`` last) and factorised by CHOLMOD in
+  its own thread, the interface ``Sigma = L22_A L22_A^T + L22_B L22_B^T - K_SS`` by dense
+  ``dpotrf``.  1000², per half (its thread's CPU s): order 0.7, extraction of its matrices
+  0.1, CHOLMOD 2.8, Schur complement 0.16; nnz stored 72.7 + 73.1 M (one factor: 141.0 M),
+  36.6 + 36.9 GFlop (71.1).  In one process, interleaved, load ~5: order + factorisation
+  5.56 and 7.21 s wall (7.9, 7.7 CPU s) against 7.32 and 7.56 s (6.7, 6.9 CPU s) for one
+  factor; the split costs ~15 % more CPU (the halves' extra flops, the copies, the dense
+  interface), so it wins only where the second core is free.  Smaller sizes (best of 3,
+  load ~6, split / one factor, wall and CPU): 100² 1.48, 1.47; 200² 1.27, 1.75; 300² 1.02,
+  1.26; 400² 0.86, 1.33: hence ``SPLIT_MIN_DOF`` = 200 000 (between 300² and 400²).
+  2000² (``nice``, load 5-9; CPU s of the stages): order + factorisation 54.3 CPU s (per
+  half: order 3.8, extraction 0.5, CHOLMOD 20.8, Schur 1.2-1.6; 298 + 301 GFlop; separator
+  3542 DOFs) against 43.7 (order 7.2, CHOLMOD 36.5) for one factor; peak RSS 8.76 against
+  7.71 GiB: both CHOLMOD workspaces and permuted copies are alive at once, and the halves'
+  own upper-triangle copies of ``K`` (~0.55 GiB).  Residual 4.0e-16, forward-error estimate
+  6e-16 (one factor 3.9e-16, 2.5e-14).
+  Why ``K_SS`` whole in both halves and not split between them: each extended matrix is
+  then a principal submatrix of ``K``, positive definite whenever ``K`` is; with a split
+  ``K_SS`` the half above the cut holds its separator joints only through the bonds above
+  them, singular at the isostatic limit.  The cancellation in ``Sigma`` is the one the
+  one-factor elimination does (the same Schur complement, rounding of the size of
+  ``eps ||K_SS||``).  Why explicit zeros on a path through ``S``: CHOLMOD postorders the
+  elimination tree, and where ``S`` is not connected through one half the postorder moves
+  parts of that half after ``S`` (seen at 40 x 60); the path makes ``S`` a chain at the
+  root, which the postorder keeps last (checked on every factor; if it ever moves, the solve
+  falls back to one factor).  Dense parts use the wheel's own OpenBLAS, single-threaded and
+  built with locking (its ``blas_memory_alloc`` takes a mutex), so both threads may call it
+  at once and no result depends on a thread count: same input, same bits, whether the two
+  halves overlap or run one after the other (tested).
+* **Misses** (one sample, 2 shared cores, never quiet while measured): 1000² <= 5 s and
+  2000² <= 25 s need the second core free and more: the serial Python before the order
+  (~2.2 s at 1000², ~6 s at 2000²) and the halves' own ~3.8 s (1000²) / ~26 s (2000²) of CPU
+  each are above them even with perfect overlap.  6 GB at 2000²: the float64 factor alone is
+  ~5.3 GiB (5.7 GB) with this order (the halves together 5.4 GiB), the network, framework
+  and ``K`` 1.8 GiB at the factorisation's start: not reachable with a float64 direct
+  factor, split or not (the split adds ~1 GiB of concurrent workspace).
 
 Issue 27, second pass (``isostat susceptibility --width 1000 --height 1000 --ov 0.02
 --samples 1 --json``, seed 0; per-stage CPU seconds of the process (all threads) and RSS,
@@ -137,8 +196,11 @@ any given order, so that orders can be compared independently of the machine's l
   MUMPS.
 
 Bit-reproducibility: every back-end is deterministic on one machine and library build (same input
--> same bits, tested for ``cholmod``, which runs on one thread, above); the order is a pure
-function of the positions and the pattern.
+-> same bits, tested for ``cholmod``, which runs on one thread, above, and for its two-half
+form, each half on one thread with single-threaded BLAS); the order is a pure function of the
+positions and the pattern.  The two-half form rounds differently from the one factor (at 1000²
+the solutions differ by 2e-13 relative; both pass the same residual and forward-error checks):
+which one runs depends on the system's size only (:data:`isostat.elastic._split.SPLIT_MIN_DOF`).
 """
 
 from __future__ import annotations
@@ -362,7 +424,7 @@ def _min_cover(perm, lo, hi, side, indptr, indices, d, mate, stamp, stk_v, stk_p
     return size
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, fastmath=False, nogil=True)
 def _nested_dissection_kernel(xy, indptr, indices, leaf, cover=0):  # pragma: no cover
     """Geometric nested dissection of the free joints (``d x d``-block CSR of K given,
     ``d = xy.shape[1]``).
@@ -482,7 +544,7 @@ def nested_dissection_order(positions: np.ndarray, K: sp.csr_matrix,
     return np.column_stack([d * order + c for c in range(d)]).ravel()
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, fastmath=False, nogil=True)
 def _joint_pattern(indptr, indices, d):  # pragma: no cover - compiled
     """CSR pattern (int32) of the joint graph of a ``d x d``-block CSR matrix."""
     n = (indptr.shape[0] - 1) // d
@@ -525,7 +587,7 @@ def fill_reducing_order(positions: np.ndarray, K: sp.csr_matrix, backend: str,
     """The order fed to ``backend``: :func:`_hybrid_order` for ``cholmod`` in 2D where the
     ctypes binding (:mod:`isostat.elastic._cholmod`) works, else :func:`nested_dissection_order`
     (PARDISO, and 3D: as before, bit for bit)."""
-    if backend == "cholmod" and positions.shape[1] == 2 and _cholmod.available():
+    if backend in ("cholmod", "pardiso") and positions.shape[1] == 2 and _cholmod.available():
         return _hybrid_order(positions, K, period_x)
     return nested_dissection_order(positions, K, period_x, period_y=period_y)
 

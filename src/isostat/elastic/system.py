@@ -29,8 +29,11 @@ Solvers (one entry, :func:`solve_elastic`):
     behind the choice: :mod:`isostat.elastic.direct`).  Supernodal CHOLMOD on OpenBLAS
     (cvxopt's wheels, the ``isostat[elastic]`` extra) is ``auto``'s first choice, MKL
     PARDISO (:mod:`pypardiso`) the next; both are fed a *geometric* nested-dissection
-    ordering computed here from the joint positions (:func:`nested_dissection_order`);
-    cholespy (CHOLMOD on the reference BLAS, AMD order) is still used when it is all
+    ordering computed here from the joint positions (:func:`nested_dissection_order`;
+    in 2D with CAMD inside its leaves); from ``SPLIT_MIN_DOF`` DOFs the 2D CHOLMOD path
+    factorises two halves and their interface in two threads
+    (:func:`isostat.elastic._split.split_factorize`); cholespy (CHOLMOD on the reference
+    BLAS, AMD order) is still used when it is all
     there is; SciPy's SuperLU (``splu``, minimum degree on ``K + K^T``, symmetric mode)
     is the always-present fallback.
 ``pcg``
@@ -109,6 +112,7 @@ import scipy.linalg
 import scipy.sparse as sp
 
 from isostat._validate import check_choice, check_int, check_real
+from isostat.elastic._split import SPLIT_MIN_DOF, split_factorize
 from isostat.elastic.direct import (_available_memory, _factorize, estimated_factor_bytes,
                                     fill_reducing_order, quiet_stdout)
 from isostat.elastic.framework import Framework
@@ -860,13 +864,19 @@ def _direct_solve(framework: Framework, system: ElasticSystem, K: sp.csr_matrix,
     if backend == "auto":
         backend = choose_direct_backend(len(b))
     with quiet_stdout():
-        if ordered and backend in ORDERED_BACKENDS:
+        factor = None
+        if ordered and d == 2 and backend == "cholmod" and len(b) >= SPLIT_MIN_DOF:
+            # two halves and their interface in two threads (_split.split_factorize)
+            factor = split_factorize(K, framework.positions[system.free_joints],
+                                     framework.period_x, notes)
+        if factor is None and ordered and backend in ORDERED_BACKENDS:
             # 2D dissects with the x period only (as it always has); 3D wraps both lateral
             # periods; cholmod in 2D: dissection + CAMD (direct.fill_reducing_order)
             order = fill_reducing_order(framework.positions[system.free_joints], system.K,
                                         backend, framework.period_x,
                                         period_y=framework.period_y if d == 3 else None)
-        factor = _factorize(K, backend, order)
+        if factor is None:
+            factor = _factorize(K, backend, order)
         del order
         notes += factor.notes
         if factor.perturbed_pivots:
