@@ -178,3 +178,26 @@ def test_a_not_positive_definite_half_raises_for_the_fallback():
     K[0, 0] = -1.0                                       # not positive definite
     with pytest.raises(direct._NotPositiveDefinite):
         SplitFactor(sp.csr_matrix(K), fw.positions[system.free_joints], fw.period_x)
+
+
+def test_separator_last_moves_only_the_separator():
+    q = np.array([0, 5, 1, 2, 6, 3, 4, 7])
+    assert np.array_equal(_split._separator_last(q, 5), [0, 1, 2, 3, 4, 5, 6, 7])
+    assert _split._separator_last(np.array([1, 0, 2, 3, 4]), 3) is None
+
+
+def test_a_separator_the_postorder_moved_is_put_back_last(monkeypatch):
+    """80², seed 3: CHOLMOD's postorder puts a separator column before a heavier subtree;
+    the half is analysed again with the separator last, and solves as the one factor does."""
+    seen = []
+    orig = _split._separator_last
+    monkeypatch.setattr(_split, "_separator_last", lambda q, na: seen.append(
+        orig(q, na) is not None) or orig(q, na))
+    _, fw, system, _, b = _case(80, 80, seed=3)
+    f = _split_factor(fw, system)
+    assert any(seen)
+    x = f.solve(b)
+    K = system.K
+    ref = _factorize(K, "superlu").solve(b)
+    assert np.linalg.norm(K @ x - b) <= 1e2 * EPS * np.linalg.norm(b) * np.sqrt(len(b))
+    assert np.linalg.norm(x - ref) <= 1e-9 * np.linalg.norm(ref)

@@ -230,12 +230,14 @@ class Factor:
     the other triangle is ignored, so the full ``K`` is passed without a copy).  ``perm``
     (int32, length n) is the fill-reducing order, used as given; None lets CHOLMOD choose
     (AMD).  ``nrelax``/``zrelax``: CHOLMOD's relaxed-amalgamation parameters (None: its
-    defaults).  Raises :class:`NotPositiveDefinite` (with ``quick_return_if_not_posdef``,
+    defaults).  ``fix_perm``: called with the order after CHOLMOD's postorder; if it returns
+    an order, that one is analysed instead, as given (no postorder).  Raises :class:`NotPositiveDefinite` (with ``quick_return_if_not_posdef``,
     as soon as a pivot fails) or :class:`CholmodError`.
     """
 
     def __init__(self, indptr: np.ndarray, indices: np.ndarray, data: np.ndarray,
-                 perm: np.ndarray | None = None, *, nrelax=None, zrelax=None) -> None:
+                 perm: np.ndarray | None = None, *, nrelax=None, zrelax=None,
+                 fix_perm=None) -> None:
         lib = _library()
         self._lib = lib
         self._L = None
@@ -272,6 +274,20 @@ class Factor:
                 raise CholmodError("cholmod_analyze_p returned no factor")
             self._L = L
             self.n = n
+            if fix_perm is not None:
+                # the caller may replace the postordered order (a topological reordering of
+                # the same tree: same fill); analysed again as given, without a postorder
+                q = fix_perm(self.perm())
+                if q is not None:
+                    lib.cholmod_free_factor(ctypes.byref(self._L), c.buf)
+                    self._L = None
+                    qa = np.ascontiguousarray(q, dtype=np.int32)
+                    c.int("postorder").value = 0
+                    L = lib.cholmod_analyze_p(ctypes.byref(A), qa.ctypes.data, None, 0, c.buf)
+                    self._check("cholmod_analyze_p")
+                    if not L:
+                        raise CholmodError("cholmod_analyze_p returned no factor")
+                    self._L = L
             #: entries of L without the zeros of amalgamation; flops of the factorisation
             self.lnz, self.flops = c.double("lnz").value, c.double("fl").value
             self.stored = int(L.contents.xsize)     # float64 entries stored (supernodal)

@@ -134,6 +134,20 @@ def _principal(indptr, indices, data, old, newidx, split, upper, with_data,
     return ip, ix, dx
 
 
+def _separator_last(q: np.ndarray, na: int) -> np.ndarray | None:
+    """``q`` (CHOLMOD's postordered order of an extended matrix, separator = indices from
+    ``na``) with the separator moved to the end, each part in its order; None where it is
+    there already.  CHOLMOD orders a node's children by their column counts, so a separator
+    column with few rows below it can precede the half's heavier subtrees (seen at 1000²,
+    seed 2).  The separator's columns are a chain at the root of the elimination tree (the
+    path of :func:`_principal`): no half node descends from them, so the moved order is a
+    topological reordering of the same tree, with the same fill."""
+    s = q >= na
+    if not s[:na].any():
+        return None
+    return np.concatenate([q[~s], q[s]])
+
+
 def _dofs(joints: np.ndarray) -> np.ndarray:
     return np.column_stack([2 * joints, 2 * joints + 1]).ravel()
 
@@ -177,13 +191,14 @@ class _Half:
         perm = np.concatenate([order, na + np.arange(m)])
         del order
         t.append(time.thread_time())
-        self.F = _cholmod.Factor(ip, ix, dx, perm, nrelax=_NRELAX, zrelax=_ZRELAX)
+        self.F = _cholmod.Factor(ip, ix, dx, perm, nrelax=_NRELAX, zrelax=_ZRELAX,
+                                 fix_perm=lambda q: _separator_last(q, na))
         del ip, ix, dx
         t.append(time.thread_time())
         p = self.F.perm()
         tail = p[na:] - na
         if len(tail) != m or tail.min(initial=0) < 0 or np.any(np.sort(tail) != np.arange(m)):
-            raise _cholmod.CholmodError("CHOLMOD's postorder moved the separator off the end")
+            raise _cholmod.CholmodError("the separator is not last in the factor")
         self.perm = p
         self.tail = tail                    # S index (0..m-1) of each trailing factor row
         # M = the trailing block L22 with its rows in the S order: M M^T = that half's

@@ -63,8 +63,12 @@ can share.
   ``eps ||K_SS||``).  Why explicit zeros on a path through ``S``: CHOLMOD postorders the
   elimination tree, and where ``S`` is not connected through one half the postorder moves
   parts of that half after ``S`` (seen at 40 x 60); the path makes ``S`` a chain at the
-  root, which the postorder keeps last (checked on every factor; if it ever moves, the solve
-  falls back to one factor).  Dense parts use the wheel's own OpenBLAS, single-threaded and
+  root.  CHOLMOD still orders a node's children by column count, which can put a light
+  separator column before a heavy subtree (1000², seed 2: the first separator column at
+  position 42); then the separator is moved back to the end of the postordered order and
+  analysed again without a postorder (the same tree, the same fill; one more symbolic
+  analysis, ~0.4 CPU s per half at 1000²).  Checked on every factor; if it ever failed the
+  solve would fall back to one factor.  Dense parts use the wheel's own OpenBLAS, single-threaded and
   built with locking (its ``blas_memory_alloc`` takes a mutex), so both threads may call it
   at once and no result depends on a thread count: same input, same bits, whether the two
   halves overlap or run one after the other (tested).
