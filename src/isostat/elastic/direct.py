@@ -53,8 +53,14 @@ can share.
   half: order 3.8, extraction 0.5, CHOLMOD 20.8, Schur 1.2-1.6; 298 + 301 GFlop; separator
   3542 DOFs) against 43.7 (order 7.2, CHOLMOD 36.5) for one factor; peak RSS 8.76 against
   7.71 GiB: both CHOLMOD workspaces and permuted copies are alive at once, and the halves'
-  own upper-triangle copies of ``K`` (~0.55 GiB).  Residual 4.0e-16, forward-error estimate
-  6e-16 (one factor 3.9e-16, 2.5e-14).
+  own upper-triangle copies of ``K`` (~0.55 GiB, estimated).  Residual 4.0e-16,
+  forward-error estimate 6e-16 (one factor 3.9e-16, 2.5e-14).
+  ``benchmarks/bench_elasticity.py --backends cholmod --baseline`` (the code before, seeds
+  1-3, nice 19, load 9-10), new / old: 500² solve 1.37 (first) and 1.31 (later), CPU 1.19,
+  1.22; 1000² solve 1.25 and 1.13, CPU 1.10 and 1.08, peak RSS 2.20 / 1.95 GB; with
+  ``--busy 1`` (load 10.8) 1000² solve 0.67 and 0.89, CPU 1.02 and 1.13.  With no idle core
+  the second thread is a cost of 8-22 % CPU; its wall-time gain needs a free core, which the
+  machine never had while these were taken.
   Why ``K_SS`` whole in both halves and not split between them: each extended matrix is
   then a principal submatrix of ``K``, positive definite whenever ``K`` is; with a split
   ``K_SS`` the half above the cut holds its separator joints only through the bonds above
