@@ -212,8 +212,7 @@ class _Half:
         self.times = dict(zip(("order", "extract", "factor", "schur"), np.diff(t)))
 
     def forward(self, b_half: np.ndarray) -> None:
-        """``y = L^-1 P [b_A; 0]``; ``c`` (S order) = ``K_SA K_AA^-1 b_A`` with its sign:
-        ``-L22 y_S``."""
+        """``y = L^-1 P [b_A; 0]`` and ``c = L22 y_S = -K_SA K_AA^-1 b_A`` (S order)."""
         rhs = np.zeros(self.na + self.m)
         rhs[:self.na] = b_half
         y = self.F.solve(rhs[self.perm], _cholmod.SOLVE_L)
