@@ -39,14 +39,18 @@ one core (the pair pass ~35-42, the two passes over the 2 x 8 rows of history, 4
 of the rest), and the L-BFGS stages are ~85 % of the command: two cores on them are the one
 lever left that does not depend on the count.
 
-* **Per evaluation** (``benchmarks/bench_isotropic_threads.py --per-eval``: 1,500-2,000
-  evaluations from the N = 16384 packing at 1e-3 toward 1e-4, the three kernels interleaved,
-  nice 0, 2 cores, wall and CPU nanoseconds per grain and evaluation): with the other core
-  free (the other sessions' jobs at nice 19, load 2.2) the serial kernel 65.1-78.7 ns, the
-  chunked one on one thread 75.9-78.8, on two 43.0-49.2 (0.55-0.65 of the serial wall; CPU
-  2.6-2.9 s against 2.1-2.4 for 2,000 evaluations, the threads' spin-waits included).  On one
-  thread the chunks cost 2-7 % of CPU more than the serial kernel (57.7-62.2 against 56.5-58.0
-  ns CPU at load 5.7).
+* **Per evaluation** (2,000 evaluations from the N = 16384 packing at 1e-3 toward 1e-4, the
+  three kernels interleaved three times, nice 0, 2 cores, wall nanoseconds per grain and
+  evaluation; the probe that became ``benchmarks/bench_isotropic_threads.py --per-eval``, with
+  four force arrays in the pair pass where the kernel now has ``PAIR_CHUNKS = 2``): with the
+  other core free (the other sessions' jobs at nice 19, load 2.2) the serial kernel
+  65.1-78.7 ns, the chunked one on one thread 75.9-78.8, on two 43.0-49.2 (0.55-0.65 of the
+  serial wall; CPU 2.6-2.9 s against 2.1-2.4, the threads' spin-waits included).  In a whole
+  run (N = 16384 seed 2, this kernel): its second L-BFGS stage ran 25 of its 30 calls on two
+  threads at a free moment, 1,620 evaluations in 0.91 s wall (34 ns per grain and
+  evaluation), 1.76 CPU s.  On one thread the chunks cost 2-7 % of CPU more than the serial
+  kernel (``--per-eval``, load 5.7: 57.7-62.2 against 56.5-58.0 ns CPU).  No quiet minute
+  was found in this session for a paired quiet figure.
 * **With another process holding a core** (a nice-0 job of another session): on two threads
   546-1952 ns per grain and evaluation, 7-25 times the one-thread figure (numba's OpenMP
   threads spin-wait at the several barriers of an evaluation while their partner waits for
@@ -56,14 +60,18 @@ lever left that does not depend on the count.
 * **Hence the choice per call** (``_ThreadChoice``): calls of 64 evaluations on the count that
   was faster when last measured; the other count is probed in 16 evaluations, first at once
   and then at doubling intervals (up to 256 calls, ~20 s at N = 16384) while it loses.  Under
-  load this costs the probes (N = 16384 seed 1 at nice 19 beside two nice-0 jobs: 21 of 948
+  load this costs the probes (N = 16384 seed 1 at nice 19 beside two nice-0 jobs: 21 of 949
   calls on two threads); with the second core free it keeps both.  Because the kernel is
   resumable exactly, the packing is the same bit for bit whatever was chosen (tested with one,
   two, and alternating threads, calls of 3-5,000 evaluations).
 * **What it changes in the counts**: the chunks' sums are in another order than the serial
   kernel's, so from N = 16384 on a seed's L-BFGS stages follow another trajectory of the same
   protocol (and no call boundary restarts the memory any more): the counts are new draws of
-  the same chaotic creep (figures: the CHANGELOG).
+  the same chaotic creep.  N = 16384, p = 1e-5, seeds 1-4, whole commands: 78,951 / 242,385 /
+  183,485 / 49,345 evaluations (FIRE 19,439 / 16,572 / 17,598 of them, the same as before)
+  against the serial kernel's 72,293 / 141,293 / 172,670 on seeds 1-3 (more in the
+  CHANGELOG).  At ~32-38 ns per grain and L-BFGS evaluation on two free cores seed 2's count
+  is ~135-160 s: **N = 16384 <= 120 s is still missed** on that seed; the creep is untouched.
 
 """
 
