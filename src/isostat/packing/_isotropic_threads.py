@@ -49,8 +49,11 @@ lever left that does not depend on the count.
   run (N = 16384 seed 2, this kernel): its second L-BFGS stage ran 25 of its 30 calls on two
   threads at a free moment, 1,620 evaluations in 0.91 s wall (34 ns per grain and
   evaluation), 1.76 CPU s.  On one thread the chunks cost 2-7 % of CPU more than the serial
-  kernel (``--per-eval``, load 5.7: 57.7-62.2 against 56.5-58.0 ns CPU).  No quiet minute
-  was found in this session for a paired quiet figure.
+  kernel (``--per-eval``, load 5.7: 57.7-62.2 against 56.5-58.0 ns CPU).  This kernel,
+  ``--per-eval --repeats 2 --evaluations 1000`` with every other job at nice 19 (load 5.7):
+  serial 74.8 / 71.6, chunked on one thread 98.4 / 69.0, on two 47.4 / 37.7 ns (medians: 0.58
+  of the serial wall); two minutes later beside a nice-0 job (load 3.7-4.3) two threads took
+  1074.8-1111.7 ns against 116.7-137.7 serial.  No fully quiet minute came for a paired figure.
 * **With another process holding a core** (a nice-0 job of another session): on two threads
   546-1952 ns per grain and evaluation, 7-25 times the one-thread figure (numba's OpenMP
   threads spin-wait at the several barriers of an evaluation while their partner waits for
