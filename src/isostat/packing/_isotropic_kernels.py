@@ -418,9 +418,6 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
     per cent of a final stage whose count is the creep; the 120 s target needs ~0.6.  A
     second-order route that pays here would have to cross contact changes inside one step
     (an active-set or complementarity step with cheap factor updates): not tried.
-* **Two cores on the L-BFGS stages** (ninth attempt, iso11): not fewer evaluations but
-  cheaper ones in wall time, from N = 8192 on: :mod:`isostat.packing._isotropic_threads`
-  (the figures, and why the threads are chosen call by call, are there).
 """
 
 from __future__ import annotations

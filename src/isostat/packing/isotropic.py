@@ -17,10 +17,7 @@ piles of :mod:`isostat.packing.gravity` can be compared with it:
   seeds 1-3: 0.71-0.82 and 0.54-0.70 of FIRE's CLI wall) and at N = 16384 (seed 1: 112 against
   349 CPU s; seed 2: 448 s against FIRE unconverged after 884 s).  Why the ladder, what
   L-BFGS gains and loses, and what did not win (FIRE 2.0's other rules, a Newton polish, cell
-  lists, other masses, a preconditioner): the kernel module.  From ``CHUNKED_MIN_GRAINS``
-  grains on, the L-BFGS stages run on the chunked kernel of
-  :mod:`isostat.packing._isotropic_threads`, on two threads where the second core is free
-  (chosen call by call, ``threads``); the packing does not depend on the threads.
+  lists, other masses, a preconditioner): the kernel module.
 * :func:`relax_isotropic` — the same packing re-relaxed at another pressure (decompression
   continuation, as in O'Hern et al.).
 * :func:`find_isotropic_contacts`, :func:`count_isotropic_contacts` — the contact network,
@@ -58,8 +55,6 @@ E. Bitzek et al., PRL 97, 170201 (2006) (FIRE); C. F. Moukarzel (1998) §2.1; mo
 from __future__ import annotations
 
 import math
-import os
-import time
 from dataclasses import dataclass, replace
 from typing import Literal
 
@@ -73,7 +68,6 @@ from isostat._validate import ResourceEstimate, check_choice, check_int, check_r
 from isostat.elastic.framework import Framework
 from isostat.elastic.linalg import exact_rank
 from isostat.packing import _isotropic_kernels as _kern
-from isostat.packing import _isotropic_threads as _threads
 from isostat.packing._kernels import (
     FIRE_ALPHA0,
     FIRE_F_ALPHA,
@@ -103,8 +97,6 @@ __all__ = [
     "NEWTON_MAX_ITER", "NEWTON_MAX_ATTEMPTS", "FIRE_CHUNK_STEPS",
     "RATTLER_SHIFT", "FIRE_INERTIA_CORRECTION", "estimated_resources", "Minimiser", "MINIMISERS",
     "LBFGS_MEMORY", "LBFGS_MAX_STEP", "LBFGS_WOLFE", "LBFGS_CHUNK_EVALUATIONS",
-    "CHUNKED_MIN_GRAINS", "THREAD_WINDOW_EVALUATIONS", "THREAD_PROBE_EVALUATIONS",
-    "THREAD_PROBE_MAX_INTERVAL", "lbfgs_threads",
 ]
 
 ContactLaw = Literal["harmonic", "hertz"]
@@ -186,18 +178,6 @@ LBFGS_MEMORY = 8
 LBFGS_MAX_STEP = 0.05
 LBFGS_WOLFE = (1e-4, 0.9)
 LBFGS_CHUNK_EVALUATIONS = 5000
-#: L-BFGS stages of packings of at least this many grains run on the chunked kernel of
-#: :mod:`isostat.packing._isotropic_threads`, whose result does not depend on the number of
-#: threads (:func:`lbfgs_threads`: two by default where two cores may be used); below, the
-#: serial kernel, bit for bit the path before (a thread launch per pass costs more than it
-#: saves there).  Calls of ``THREAD_WINDOW_EVALUATIONS`` evaluations, probes of the other
-#: thread count of ``THREAD_PROBE_EVALUATIONS``, at most ``THREAD_PROBE_MAX_INTERVAL`` calls
-#: apart (:class:`_ThreadChoice`).  Measured figures: the CHANGELOG and
-#: :mod:`isostat.packing._isotropic_threads`.
-CHUNKED_MIN_GRAINS = 8192
-THREAD_WINDOW_EVALUATIONS = 64
-THREAD_PROBE_EVALUATIONS = 16
-THREAD_PROBE_MAX_INTERVAL = 256
 #: An enthalpy change below this many ulps of ``H`` is rounding (Newton's line search).
 ENERGY_FLOOR_ULPS = 64.0
 
@@ -378,7 +358,6 @@ def generate_isotropic_packing(n_grains: int, pressure: float, *,
                                pressure_tol: float = DEFAULT_PRESSURE_TOL,
                                max_steps: int = ISOTROPIC_MAX_STEPS, ladder: bool = True,
                                polish: bool = False, minimiser: Minimiser = "lbfgs",
-                               threads: int | None = None,
                                progress: bool = False) -> IsotropicPacking:
     """``N`` frictionless disks in a square periodic box, relaxed at pressure ``p``.
 
@@ -427,11 +406,6 @@ def generate_isotropic_packing(n_grains: int, pressure: float, *,
         are FIRE either way; with L-BFGS the last decompression (its last rung to ``p``) is
         taken in ``LADDER_FINAL_SUBSTAGES`` equal pressure ratios, the intermediate stages by
         L-BFGS to ``LADDER_TOL``.  The tolerances and the check of them are the same.
-    threads : int or None
-        Threads of the L-BFGS stages of packings of at least ``CHUNKED_MIN_GRAINS`` grains
-        (:func:`lbfgs_threads`); None: two where the process may use two cores, each call of
-        the kernel on whichever of one and two was faster when last measured (a busy core
-        makes two slower).  The packing is the same for any value.
     progress : bool
         A progress line on stderr (stage, FIRE steps, residual).
 
@@ -453,8 +427,6 @@ def generate_isotropic_packing(n_grains: int, pressure: float, *,
     ratio = check_real("size_ratio", size_ratio, 1.0, 3.0)
     poly = check_real("polydispersity", polydispersity, 0.0, MAX_POLYDISPERSITY)
     ft, pt, ms = _check_tols(force_tol, pressure_tol, max_steps)
-    if threads is not None:
-        check_int("threads", threads, minimum=1)
     rng, seed_int = _rng(seed)
     d = _diameters(n, mixture, poly, ratio, rng)
     masses = d**2 / np.mean(d**2)
@@ -475,28 +447,26 @@ def generate_isotropic_packing(n_grains: int, pressure: float, *,
         ladder_p += [p * (last / p) ** (1.0 - k / LADDER_FINAL_SUBSTAGES)
                      for k in range(1, LADDER_FINAL_SUBSTAGES)]
     return _relax(s, box, d, masses, p, contact, mixture, measured_poly, seed_int, ft, pt, ms,
-                  (), ladder_p, polish, progress, minimiser, substages, threads)
+                  (), ladder_p, polish, progress, minimiser, substages)
 
 
 def relax_isotropic(packing: IsotropicPacking, pressure: float, *,
                     force_tol: float | None = None, pressure_tol: float | None = None,
                     max_steps: int = ISOTROPIC_MAX_STEPS, polish: bool = False,
-                    minimiser: Minimiser = "lbfgs", threads: int | None = None,
+                    minimiser: Minimiser = "lbfgs",
                     progress: bool = False) -> IsotropicPacking:
     """Re-relax a packing at another target pressure (compression or decompression
-    continuation), from its positions and box (``polish``, ``minimiser``, ``threads``,
-    ``progress``: as in :func:`generate_isotropic_packing`)."""
+    continuation), from its positions and box (``polish``, ``minimiser``, ``progress``: as in
+    :func:`generate_isotropic_packing`)."""
     p = _check_pressure(pressure)
     check_choice("minimiser", minimiser, MINIMISERS)
-    if threads is not None:
-        check_int("threads", threads, minimum=1)
     ft, pt, ms = _check_tols(packing.force_tol if force_tol is None else force_tol,
                              packing.pressure_tol if pressure_tol is None else pressure_tol,
                              max_steps)
     s = np.array(packing.positions) / packing.box
     out = _relax(s, packing.box, packing.diameters, packing.masses, p, packing.contact,
                  packing.mixture, packing.polydispersity, packing.seed, ft, pt, ms,
-                 packing.pressures, [], polish, progress, minimiser, 0, threads)
+                 packing.pressures, [], polish, progress, minimiser)
     return replace(out, steps=out.steps + packing.steps,
                    uphill_rejections=out.uphill_rejections + packing.uphill_rejections,
                    newton_iterations=out.newton_iterations + packing.newton_iterations,
@@ -505,7 +475,7 @@ def relax_isotropic(packing: IsotropicPacking, pressure: float, *,
 
 
 def _relax(s, box, diameters, masses, p, contact, mixture, poly, seed, ft, pt, ms, history,
-           ladder, polish, progress, minimiser="lbfgs", lbfgs_rungs=0, threads=None):
+           ladder, polish, progress, minimiser="lbfgs", lbfgs_rungs=0):
     """Relax down ``ladder`` and then at ``p``; with ``minimiser="lbfgs"`` the final stage and
     the last ``lbfgs_rungs`` rungs of the ladder are L-BFGS (the earlier rungs FIRE)."""
     radii = 0.5 * diameters
@@ -546,7 +516,7 @@ def _relax(s, box, diameters, masses, p, contact, mixture, poly, seed, ft, pt, m
                 s, radii, work_masses = s[perm], radii[perm], work_masses[perm]
                 order = order[perm]
                 s, box, its, evs = _lbfgs_stage(s, box, radii, alpha, q, f_rel * q, p_rel * q,
-                                                ms - steps, bar, threads)
+                                                ms - steps, bar)
                 steps += its
                 evaluations += evs
                 lbfgs_iterations += its
@@ -603,13 +573,11 @@ def _relax(s, box, diameters, masses, p, contact, mixture, poly, seed, ft, pt, m
         force_evaluations=int(evaluations), lbfgs_iterations=int(lbfgs_iterations))
 
 
-def _lbfgs_stage(s, box, radii, alpha, p, tol_f, tol_p, budget, bar, threads=None):
+def _lbfgs_stage(s, box, radii, alpha, p, tol_f, tol_p, budget, bar):
     """The final stage by compiled L-BFGS from ``(s, box)`` (reduced positions, in cell
     order), in calls of ``LBFGS_CHUNK_EVALUATIONS`` evaluations (the memory carried from one
     to the next) until converged or ``budget`` evaluations are spent.  Returns ``(s, box,
-    iterations, evaluations)``; the verdict is left to the caller's FIRE check.  From
-    ``CHUNKED_MIN_GRAINS`` grains on: the chunked kernel, resumed exactly from call to call,
-    on the threads :class:`_ThreadChoice` picks (``threads``: :func:`lbfgs_threads`)."""
+    iterations, evaluations)``; the verdict is left to the caller's FIRE check."""
     n = len(s)
     L0 = float(box)
     z = np.empty(2 * n + 1)
@@ -625,10 +593,7 @@ def _lbfgs_stage(s, box, radii, alpha, p, tol_f, tol_p, budget, bar, threads=Non
     state = np.array([0.0, 0.0, 0.1])
     iterations = evaluations = 0
     c1, c2 = LBFGS_WOLFE
-    if n >= CHUNKED_MIN_GRAINS:
-        iterations, evaluations = _lbfgs_chunked(z, L0, radii, alpha, p, tol_f, tol_p, budget,
-                                                 bar, S, Y, SY, YY, av, bv, state, threads)
-    while n < CHUNKED_MIN_GRAINS and evaluations < budget:
+    while evaluations < budget:
         evs, its, fmax, pint, _, _, _, conv = _kern.lbfgs_compact_barostat(
             z, L0, radii, 1.0, alpha, p, tol_f, tol_p,
             min(LBFGS_CHUNK_EVALUATIONS, budget - evaluations), SKIN, LBFGS_MAX_STEP, c1, c2,
@@ -642,127 +607,6 @@ def _lbfgs_stage(s, box, radii, alpha, p, tol_f, tol_p, budget, bar, threads=Non
             break
     s = np.ascontiguousarray(z[:2 * n].reshape(n, 2) / L0)
     return s, L0 * math.exp(z[2 * n] / L0), iterations, evaluations
-
-
-def lbfgs_threads(n_grains: int, threads: int | None = None) -> int:
-    """The most threads the L-BFGS stages of a packing of ``n_grains`` grains use: 1 below
-    ``CHUNKED_MIN_GRAINS``; else ``threads`` (capped at numba's ``NUMBA_NUM_THREADS``), or
-    with ``threads=None`` two where this process may run on two cores and numba may start
-    two threads (a pool worker, ``NUMBA_NUM_THREADS=1``, gets one).  The packing does not
-    depend on it."""
-    if int(n_grains) < CHUNKED_MIN_GRAINS:
-        return 1
-    import numba
-
-    top = int(numba.config.NUMBA_NUM_THREADS)
-    if threads is not None:
-        return max(1, min(int(threads), top))
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):
-        cores = os.cpu_count() or 1
-    return max(1, min(2, top, cores))
-
-
-class _ThreadChoice:
-    """Threads for the next call of the chunked L-BFGS kernel (1 or ``top``).
-
-    With ``adaptive``: calls of ``THREAD_WINDOW_EVALUATIONS`` evaluations on the count that
-    was faster per evaluation when last measured; the other count runs one call of
-    ``THREAD_PROBE_EVALUATIONS`` first and then every ``interval`` calls, the interval doubling
-    (up to ``THREAD_PROBE_MAX_INTERVAL``) while its probe loses.  Why: two threads meet at
-    several barriers per evaluation, and while another process holds a core they wait for
-    it (numba's OpenMP threads spin): 7-25 times slower per evaluation, against 1.5-1.75
-    times faster with the second core free (the module docstring).  The packing does not
-    depend on the choice.  Without ``adaptive``: ``top`` threads, calls of
-    ``LBFGS_CHUNK_EVALUATIONS``.
-    """
-
-    def __init__(self, top: int, adaptive: bool):
-        self.top = int(top)
-        self.adaptive = bool(adaptive) and self.top > 1
-        self.mode = self.top
-        self.rate: dict[int, float] = {}
-        self.interval = 1
-        self.since = 0
-        self.probing = False
-        self.calls = {1: 0, self.top: 0}
-        self.seconds = {1: 0.0, self.top: 0.0}
-
-    def next(self) -> tuple[int, int]:
-        """``(threads, evaluations)`` of the next call."""
-        if not self.adaptive:
-            return self.top, LBFGS_CHUNK_EVALUATIONS
-        other = 1 if self.mode == self.top else self.top
-        self.probing = other not in self.rate or self.since >= self.interval
-        if self.probing:
-            return other, THREAD_PROBE_EVALUATIONS
-        return self.mode, THREAD_WINDOW_EVALUATIONS
-
-    def record(self, threads: int, evaluations: int, seconds: float) -> None:
-        self.calls[threads] = self.calls.get(threads, 0) + 1
-        self.seconds[threads] = self.seconds.get(threads, 0.0) + seconds
-        if not self.adaptive or evaluations <= 0:
-            return
-        rate = seconds / evaluations
-        self.rate[threads] = rate
-        if not self.probing:
-            self.since += 1
-            return
-        self.since = 0
-        if rate < self.rate.get(self.mode, math.inf):
-            self.mode = threads
-            self.interval = 1
-        else:
-            self.interval = min(2 * self.interval, THREAD_PROBE_MAX_INTERVAL)
-
-
-def _lbfgs_chunked(z, L0, radii, alpha, p, tol_f, tol_p, budget, bar, S, Y, SY, YY, av, bv,
-                   state, threads):
-    """The L-BFGS stage on :func:`isostat.packing._isotropic_threads.lbfgs_chunked_barostat`:
-    one run resumed call after call (the same result for any call lengths and threads).
-    Returns ``(iterations, evaluations)``."""
-    import numba
-
-    n = len(radii)
-    top = lbfgs_threads(n, threads)
-    choice = _ThreadChoice(top, adaptive=threads is None)
-    g = np.zeros_like(z)
-    hstate = np.zeros(5)
-    z_ref = np.zeros_like(z)
-    pi = np.zeros(1, dtype=np.int64)
-    pj = np.zeros(1, dtype=np.int64)
-    npairs = 0
-    iterations = evaluations = 0
-    shown = 0
-    c1, c2 = LBFGS_WOLFE
-    before = numba.get_num_threads() if top > 1 else 1
-    try:
-        while evaluations < budget:
-            nt, want = choice.next()
-            if top > 1:
-                numba.set_num_threads(nt)
-            t0 = time.perf_counter()
-            (evs, its, fmax, pint, _, _, _, conv, pi, pj,
-             npairs) = _threads.lbfgs_chunked_barostat(
-                z, g, hstate, z_ref, pi, pj, npairs, L0, radii, 1.0, alpha, p, tol_f, tol_p,
-                min(want, budget - evaluations), SKIN, LBFGS_MAX_STEP, c1, c2, LBFGS_MEMORY,
-                S, Y, SY, YY, av, bv, state)
-            choice.record(nt, evs, time.perf_counter() - t0)
-            iterations += its
-            evaluations += evs
-            if conv or evaluations - shown >= LBFGS_CHUNK_EVALUATIONS:
-                shown = evaluations
-                bar.note = (f"p = {p:.3g}: {iterations} L-BFGS iterations, "
-                            f"max|F| = {fmax / p:.2g} p d, |P/p - 1| = {abs(pint / p - 1):.2g}")
-                bar.update(0)
-            if conv or not np.all(np.isfinite(z)):
-                break
-    finally:
-        if top > 1:
-            numba.set_num_threads(before)
-    _lbfgs_chunked.last_choice = choice
-    return iterations, evaluations
 
 
 def _cell_order(s):
