@@ -418,6 +418,18 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
     per cent of a final stage whose count is the creep; the 120 s target needs ~0.6.  A
     second-order route that pays here would have to cross contact changes inside one step
     (an active-set or complementarity step with cheap factor updates): not tried.
+* **The L-BFGS stages on two threads** (ninth attempt, iso11, 2026-12-21; built, tested and
+  measured, **not kept**: branch ``h-iso11``).  From 8192 grains every pass of the compact
+  L-BFGS in fixed chunks under ``prange``, the chunks' partial sums added in a fixed order
+  (the same bits on one or two threads), resumable call by call, the thread count chosen per
+  call of 64 evaluations from the last measured rate.  At N = 16384 an evaluation took 0.58
+  of the serial wall time with the second core free (47.4 / 37.7 against 74.8 / 71.6 ns per
+  grain), and 10-15x the serial time beside a nice-0 job (numba's OpenMP barriers waiting
+  for a core).  The chunked sums round differently, so the seeds take other paths: seeds
+  1-5 78,951 / 242,385 / 183,485 / 49,345 / 88,771 evaluations against 72,293 / 141,293 /
+  172,670 / 73,085 / 84,111 (1.18x in all); quiet CLI seeds 1-3 60.1 / 158.2 / 113.3 s.
+  Seed 2 stays over 120 s, the gain needs a free core at ~1.5x the CPU, and the kernel
+  repeated this module's line search and passes: not kept.
 """
 
 from __future__ import annotations
