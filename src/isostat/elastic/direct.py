@@ -85,6 +85,12 @@ can share.
   ~5.3 GiB (5.7 GB) with this order (the halves together 5.4 GiB), the network, framework
   and ``K`` 1.8 GiB at the factorisation's start: not reachable with a float64 direct
   factor, split or not (the split adds ~1 GiB of concurrent workspace).
+* **Quiet, whole command** (the lead, 18:24-18:39 UTC, nothing else running; ``isostat
+  susceptibility --width W --height W --ov 0.02 --samples 1 --seed 1 --json``, split against
+  the one-factor code run in turn): 1000² 9.71 against 12.13 s wall (3 pairs, 0.81), CPU
+  14.97 against 12.12 s, peak 2.21 against 1.98 GiB; with one core kept busy 11.60 against
+  10.32 s (1.12); 2000² 40.4 against 64.2 s, peak 8.77 against 7.65 GiB, D_y equal to
+  1.3e-13 relative.  Kept for the quiet wall time; on a busy machine it costs ~12 %.
 
 Issue 27, second pass (``isostat susceptibility --width 1000 --height 1000 --ov 0.02
 --samples 1 --json``, seed 0; per-stage CPU seconds of the process (all threads) and RSS,
