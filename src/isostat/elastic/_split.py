@@ -45,8 +45,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from isostat.elastic import _cholmod
-from isostat.elastic.direct import (_NRELAX, _ZRELAX, _Factor, _hybrid_order, _min_cover,
-                                    _cut_separator, _NotPositiveDefinite)
+from isostat.elastic.direct import (_NRELAX, _ZRELAX, _Factor, _cover_workspace, _cut_separator,
+                                    _hybrid_order, _min_cover, _NotPositiveDefinite)
 
 __all__ = ["SplitFactor", "top_split", "split_factorize", "SPLIT_MIN_DOF"]
 
@@ -59,12 +59,7 @@ def _top_split_kernel(xy, indptr, indices, axis):  # pragma: no cover - compiled
     perm = np.arange(n)
     side = np.zeros(n, dtype=np.int8)
     cdeg = np.zeros(n, dtype=np.int64)
-    mate = np.full(n, -1, dtype=np.int64)
-    stamp = np.zeros(n, dtype=np.int64)
-    stk_v = np.empty(n, dtype=np.int64)
-    stk_p = np.empty(n, dtype=np.int64)
-    via = np.empty(n, dtype=np.int64)
-    tagbox = np.zeros(1, dtype=np.int64)
+    mate, stamp, stk_v, stk_p, via, tagbox = _cover_workspace(n)
     _cut_separator(perm, 0, n, xy, axis, side, cdeg, indptr, indices, 2, False)
     size = _min_cover(perm, 0, n, side, indptr, indices, 2, mate, stamp, stk_v, stk_p, via,
                       tagbox)

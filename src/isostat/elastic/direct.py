@@ -441,6 +441,15 @@ def _min_cover(perm, lo, hi, side, indptr, indices, d, mate, stamp, stk_v, stk_p
 
 
 @numba.njit(cache=True, fastmath=False, nogil=True)
+def _cover_workspace(n):  # pragma: no cover - compiled
+    """The work arrays of :func:`_min_cover` for ``n`` joints: ``(mate, stamp, stk_v, stk_p,
+    via, tagbox)`` (int64; ``mate`` all -1, ``stamp`` and ``tagbox`` zero)."""
+    return (np.full(n, -1, dtype=np.int64), np.zeros(n, dtype=np.int64),
+            np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64),
+            np.empty(n, dtype=np.int64), np.zeros(1, dtype=np.int64))
+
+
+@numba.njit(cache=True, fastmath=False, nogil=True)
 def _nested_dissection_kernel(xy, indptr, indices, leaf, cover=0):  # pragma: no cover
     """Geometric nested dissection of the free joints (``d x d``-block CSR of K given,
     ``d = xy.shape[1]``).
@@ -467,12 +476,7 @@ def _nested_dissection_kernel(xy, indptr, indices, leaf, cover=0):  # pragma: no
     top = 1
     buf = np.empty(n, dtype=np.int64)
     if cover:
-        mate = np.full(n, -1, dtype=np.int64)
-        stamp = np.zeros(n, dtype=np.int64)
-        stk_v = np.empty(n, dtype=np.int64)
-        stk_p = np.empty(n, dtype=np.int64)
-        via = np.empty(n, dtype=np.int64)
-        tagbox = np.zeros(1, dtype=np.int64)
+        mate, stamp, stk_v, stk_p, via, tagbox = _cover_workspace(n)
     while top > 0:
         top -= 1
         lo = stack_lo[top]
