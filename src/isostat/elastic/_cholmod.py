@@ -267,12 +267,15 @@ class Factor:
                 if pa.shape != (n,):
                     raise ValueError(f"perm must have shape ({n},), got {pa.shape}")
                 p = pa.ctypes.data
+            def analyse(order_ptr):
+                L = lib.cholmod_analyze_p(ctypes.byref(A), order_ptr, None, 0, c.buf)
+                self._check("cholmod_analyze_p")
+                if not L:
+                    raise CholmodError("cholmod_analyze_p returned no factor")
+                return L
+
             t0 = time.process_time()
-            L = lib.cholmod_analyze_p(ctypes.byref(A), p, None, 0, c.buf)
-            self._check("cholmod_analyze_p")
-            if not L:
-                raise CholmodError("cholmod_analyze_p returned no factor")
-            self._L = L
+            self._L = L = analyse(p)
             self.n = n
             if fix_perm is not None:
                 # the caller may replace the postordered order (a topological reordering of
@@ -283,11 +286,7 @@ class Factor:
                     self._L = None
                     qa = np.ascontiguousarray(q, dtype=np.int32)
                     c.int("postorder").value = 0
-                    L = lib.cholmod_analyze_p(ctypes.byref(A), qa.ctypes.data, None, 0, c.buf)
-                    self._check("cholmod_analyze_p")
-                    if not L:
-                        raise CholmodError("cholmod_analyze_p returned no factor")
-                    self._L = L
+                    self._L = L = analyse(qa.ctypes.data)
             #: entries of L without the zeros of amalgamation; flops of the factorisation
             self.lnz, self.flops = c.double("lnz").value, c.double("fl").value
             self.stored = int(L.contents.xsize)     # float64 entries stored (supernodal)
