@@ -371,3 +371,25 @@ def test_cg_time_limit_reports_not_converged():
     ub, _ = perturbation_arrays(net, default_perturbation(30))
     s = solve_elastic(fw, boundary_displacement=ub, method="cg", maxiter=5)
     assert not s.converged and not s.trusted and "converge" in s.reason
+
+
+def test_auto_does_not_import_the_backends_after_its_choice(monkeypatch):
+    """``auto`` stops at the first importable preference: with ``cholmod`` importable, the
+    1-s import of pypardiso (and cholespy's) is never paid."""
+    pytest.importorskip("cvxopt")
+    imported = []
+    real = solvers._importable
+
+    def spy(module):
+        imported.append(module)
+        return real(module)
+
+    monkeypatch.setattr(solvers, "_importable", spy)
+    assert solvers.choose_direct_backend(10**7) == "cholmod"
+    assert imported == ["cvxopt"]
+    imported.clear()
+    _hide_modules(monkeypatch, "cvxopt")
+    big = solvers.choose_direct_backend(10**7)
+    assert imported[0] == "cvxopt" and big == next(
+        (b for b in solvers.LARGE_PREFERENCE[1:]
+         if real(solvers._IMPORT_NAME[b])[0]), "superlu")

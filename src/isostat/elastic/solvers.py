@@ -169,10 +169,18 @@ def available_direct_backends() -> tuple[str, ...]:
 
 def choose_direct_backend(n_dof: int, available: tuple[str, ...] | None = None) -> str:
     """``backend="auto"``: the first importable of :data:`SMALL_PREFERENCE` (up to
-    :data:`SMALL_DIRECT_DOF` DOFs) or :data:`LARGE_PREFERENCE` (above), else superlu."""
-    have = available_direct_backends() if available is None else available
+    :data:`SMALL_DIRECT_DOF` DOFs) or :data:`LARGE_PREFERENCE` (above), else superlu.
+
+    Without ``available`` the preferences are imported in order and the first that imports
+    is taken: the ones after it are never imported.  That matters for the command line:
+    ``import pypardiso`` alone takes 1.0-1.5 s here (it globs the environment for MKL and
+    runs ``ldconfig``, ``gcc`` and ``ld`` through :func:`ctypes.util.find_library`), which a
+    1000² solve paid on every call where ``cholmod`` was chosen anyway (issue 27).
+    """
     prefer = SMALL_PREFERENCE if n_dof <= SMALL_DIRECT_DOF else LARGE_PREFERENCE
-    return next((b for b in prefer if b in have), "superlu")
+    if available is None:
+        return next((b for b in prefer if _importable(_IMPORT_NAME[b])[0]), "superlu")
+    return next((b for b in prefer if b in available), "superlu")
 
 
 def direct_backends(n_dof: int | None = None) -> DirectBackendReport:
