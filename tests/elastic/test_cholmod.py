@@ -92,6 +92,54 @@ def test_only_one_triangle_of_the_matrix_is_read():
     assert np.array_equal(xs[0], xs[1])
 
 
+def _permuted_lower_scipy(K, q):
+    """The lower triangle of ``K[q][:, q]`` as CSC, by SciPy (an independent route)."""
+    L = sp.tril(K[q][:, q]).tocsc()
+    L.sort_indices()
+    return L.indptr.astype(np.int32), L.indices.astype(np.int32), L.data
+
+
+def test_factorize_permuted_gives_the_bits_of_cholmods_own_permuted_copy():
+    """A factor analysed from the pattern and given the values in its own order makes the
+    same factor, to the bit, as CHOLMOD permuting the matrix itself; solves with the
+    permutation (``SOLVE_A``) still apply it; a different matrix gives different bits."""
+    fw, s = _system(30, 30)
+    K = s.K
+    order = _hybrid_order(fw.positions[s.free_joints], K, fw.period_x)
+    b = np.random.default_rng(4).standard_normal(s.n_dof)
+    relax = dict(nrelax=(2, 8, 24), zrelax=(0.5, 0.05, 0.02))
+    ref = _cholmod.Factor(K.indptr, K.indices, K.data, order, **relax)
+    new = _cholmod.Factor(K.indptr, K.indices, None, order, **relax)
+    other = _cholmod.Factor(K.indptr, K.indices, None, order, **relax)
+    try:
+        assert new.cpu_numeric == 0.0 and new.stored == ref.stored
+        q = new.perm()
+        assert np.array_equal(q, ref.perm())
+        new.factorize_permuted(*_permuted_lower_scipy(K, q))
+        assert np.array_equal(new.perm(), q)
+        x, x_ref = new.solve(b), ref.solve(b)
+        assert np.array_equal(x, x_ref)
+        assert np.array_equal(new.trailing_block(20), ref.trailing_block(20))
+        assert np.linalg.norm(K @ x - b) <= 1e3 * EPS * np.linalg.norm(b) * np.sqrt(len(b))
+        ip, ix, dx = _permuted_lower_scipy(K, q)
+        other.factorize_permuted(ip, ix, dx * (1 + 2 * EPS))
+        assert not np.array_equal(other.solve(b), x_ref)
+    finally:
+        for f in (ref, new, other):
+            f.free()
+
+
+def test_factorize_permuted_refuses_a_wrong_shape_and_a_non_definite_matrix():
+    K = sp.csr_matrix(np.array([[2.0, 0.0, 1.0], [0.0, 1.0, 0.0], [1.0, 0.0, -1.0]]))
+    f = _cholmod.Factor(K.indptr, K.indices, None)
+    with pytest.raises(ValueError, match="CSC"):
+        f.factorize_permuted(np.array([0, 1]), np.array([0]), np.array([1.0]))
+    with pytest.raises(_cholmod.NotPositiveDefinite, match="not positive definite"):
+        f.factorize_permuted(*_permuted_lower_scipy(K, f.perm()))
+    with pytest.raises(_cholmod.CholmodError, match="freed"):
+        f.solve(np.ones(3))
+
+
 def test_not_positive_definite_raises():
     K = sp.csr_matrix(np.array([[2.0, 0.0, 1.0], [0.0, 1.0, 0.0], [1.0, 0.0, -1.0]]))
     with pytest.raises(_cholmod.NotPositiveDefinite, match="not positive definite"):

@@ -180,6 +180,28 @@ def test_a_not_positive_definite_half_raises_for_the_fallback():
         SplitFactor(sp.csr_matrix(K), fw.positions[system.free_joints], fw.period_x)
 
 
+def test_permuted_lower_is_the_extended_matrix_in_the_factors_order():
+    """``_permuted_lower`` against SciPy: the lower triangle of ``K[old][:, old]`` permuted
+    by ``q``, as CSC with sorted rows, the values of ``K``'s upper-triangle rows."""
+    _, fw, system, _, _ = _case(20, 24)
+    K = system.K
+    n = K.shape[0]
+    rng = np.random.default_rng(5)
+    old = np.sort(rng.choice(n, size=n // 2, replace=False))
+    newidx = np.full(n, -1, dtype=np.int64)
+    newidx[old] = np.arange(len(old))
+    q = rng.permutation(len(old))
+    pos = np.empty(len(q), dtype=np.int64)
+    pos[q] = np.arange(len(q))
+    ip, ix, dx = _split._permuted_lower(K.indptr, K.indices, K.data, old, newidx, pos)
+    E = K[old][:, old]
+    ref = sp.tril(E[q][:, q]).tocsc()
+    ref.sort_indices()
+    assert ip.dtype == ix.dtype == np.int32
+    assert np.array_equal(ip, ref.indptr) and np.array_equal(ix, ref.indices)
+    assert np.array_equal(dx, ref.data)
+
+
 def test_separator_last_moves_only_the_separator():
     q = np.array([0, 5, 1, 2, 6, 3, 4, 7])
     assert np.array_equal(_split._separator_last(q, 5), [0, 1, 2, 3, 4, 5, 6, 7])

@@ -24,7 +24,11 @@ factorisation runs on one core whatever ``OPENBLAS_NUM_THREADS`` says.  It is bu
 locking (``blas_memory_alloc`` calls ``pthread_mutex_lock``: read from its disassembly), so two
 threads may factorise at once, each with its own ``cholmod_common``
 (:mod:`isostat.elastic._split`), and its dense routines (:func:`blas`: ``dsyrk``, ``dpotrf``,
-``dtrsv``, ``dgemv``) give bits that no thread count changes.  :meth:`Factor.trailing_block`
+``dtrsv``, ``dgemv``) give bits that no thread count changes.  ``cholmod_factorize`` makes a
+permuted copy of the matrix before the numeric factorisation unless the factor's order is
+the natural one and the lower triangle is given (``stype = -1``):
+:meth:`Factor.factorize_permuted` hands it the matrix already in the factor's order and
+marks the order natural for that one call.  :meth:`Factor.trailing_block`
 reads the factor's last rows and columns from the supernodes; :meth:`Factor.solve` also does
 the triangular solves ``L x = b`` and ``L^T x = b`` alone.
 """
@@ -49,7 +53,8 @@ _OFF = {"dbound": 0, "grow0": 8, "maxrank": 32, "supernodal_switch": 40, "supern
         "nmethods": 168, "postorder": 1864, "itype": 1960, "status": 1972, "fl": 1976,
         "lnz": 1984}
 _VERSION = (3, 0, 6)
-_CHOLMOD_INT, _CHOLMOD_REAL, _CHOLMOD_DOUBLE = 0, 1, 0
+_CHOLMOD_INT, _CHOLMOD_PATTERN, _CHOLMOD_REAL, _CHOLMOD_DOUBLE = 0, 0, 1, 0
+_CHOLMOD_NATURAL = 0            # L->ordering
 _CHOLMOD_SUPERNODAL, _CHOLMOD_A = 2, 0
 #: ``sys`` of :meth:`Factor.solve`: ``A x = b``, ``L x = b``, ``L^T x = b`` (CHOLMOD_A, _L, _Lt)
 SOLVE_A, SOLVE_L, SOLVE_LT = 0, 4, 5
@@ -231,11 +236,14 @@ class Factor:
     (int32, length n) is the fill-reducing order, used as given; None lets CHOLMOD choose
     (AMD).  ``nrelax``/``zrelax``: CHOLMOD's relaxed-amalgamation parameters (None: its
     defaults).  ``fix_perm``: called with the order after CHOLMOD's postorder; if it returns
-    an order, that one is analysed instead, as given (no postorder).  Raises :class:`NotPositiveDefinite` (with ``quick_return_if_not_posdef``,
+    an order, that one is analysed instead, as given (no postorder).  ``data=None``: the
+    pattern is analysed only, and :meth:`factorize_permuted` takes the values, in the
+    factor's order (so that CHOLMOD makes no permuted copy of its own: 0.27 GiB per half of
+    :mod:`isostat.elastic._split` at 2000²).  Raises :class:`NotPositiveDefinite` (with ``quick_return_if_not_posdef``,
     as soon as a pivot fails) or :class:`CholmodError`.
     """
 
-    def __init__(self, indptr: np.ndarray, indices: np.ndarray, data: np.ndarray,
+    def __init__(self, indptr: np.ndarray, indices: np.ndarray, data: np.ndarray | None,
                  perm: np.ndarray | None = None, *, nrelax=None, zrelax=None,
                  fix_perm=None) -> None:
         lib = _library()
@@ -244,7 +252,8 @@ class Factor:
         n = len(indptr) - 1
         indptr = np.ascontiguousarray(indptr, dtype=np.int32)
         indices = np.ascontiguousarray(indices, dtype=np.int32)
-        data = np.ascontiguousarray(data, dtype=np.float64)
+        if data is not None:
+            data = np.ascontiguousarray(data, dtype=np.float64)
         self._c = c = _Common(lib)
         try:
             c.int("supernodal").value = _CHOLMOD_SUPERNODAL
@@ -259,7 +268,8 @@ class Factor:
                 for k in range(3):
                     c.double("zrelax", k).value = float(zrelax[k])
             A = _Sparse(n, n, int(indptr[-1]), indptr.ctypes.data, indices.ctypes.data, None,
-                        data.ctypes.data, None, 1, _CHOLMOD_INT, _CHOLMOD_REAL, _CHOLMOD_DOUBLE,
+                        None if data is None else data.ctypes.data, None, 1, _CHOLMOD_INT,
+                        _CHOLMOD_PATTERN if data is None else _CHOLMOD_REAL, _CHOLMOD_DOUBLE,
                         1, 1)
             p = None
             if perm is not None:
@@ -290,18 +300,52 @@ class Factor:
             #: entries of L without the zeros of amalgamation; flops of the factorisation
             self.lnz, self.flops = c.double("lnz").value, c.double("fl").value
             self.stored = int(L.contents.xsize)     # float64 entries stored (supernodal)
-            t1 = time.process_time()
-            lib.cholmod_factorize(ctypes.byref(A), L, c.buf)
             #: CPU seconds of the symbolic analysis and of the numeric factorisation
-            self.cpu_analyze, self.cpu_numeric = t1 - t0, time.process_time() - t1
-            status = c.int("status").value
-            if status == _CHOLMOD_NOT_POSDEF or L.contents.minor < n:
-                raise NotPositiveDefinite(f"CHOLMOD: not positive definite at column "
-                                          f"{int(L.contents.minor)} of {n}")
-            self._check("cholmod_factorize")
+            self.cpu_analyze, self.cpu_numeric = time.process_time() - t0, 0.0
+            if data is not None:
+                self._numeric(A)
         except BaseException:
             self.free()
             raise
+
+    def _numeric(self, A: _Sparse) -> None:
+        t1 = time.process_time()
+        self._lib.cholmod_factorize(ctypes.byref(A), self._L, self._c.buf)
+        self.cpu_numeric = time.process_time() - t1
+        status = self._c.int("status").value
+        if status == _CHOLMOD_NOT_POSDEF or self._L.contents.minor < self.n:
+            raise NotPositiveDefinite(f"CHOLMOD: not positive definite at column "
+                                      f"{int(self._L.contents.minor)} of {self.n}")
+        self._check("cholmod_factorize")
+
+    def factorize_permuted(self, indptr: np.ndarray, indices: np.ndarray,
+                           data: np.ndarray) -> None:
+        """The numeric factorisation of a factor analysed from a pattern (``data=None``):
+        the matrix given as the CSC (int32) of its lower triangle *in the factor's order*
+        (:meth:`perm`), the same nonzero pattern.  CHOLMOD reads it as it is (a natural
+        order's lower triangle, ``stype = -1``) instead of making its permuted copy of the
+        matrix; the same values give the same bits.  Raises as the constructor does (and
+        frees the factor)."""
+        if self._L is None:
+            raise CholmodError("factor already freed")
+        n = self.n
+        ip = np.ascontiguousarray(indptr, dtype=np.int32)
+        ix = np.ascontiguousarray(indices, dtype=np.int32)
+        dx = np.ascontiguousarray(data, dtype=np.float64)
+        if ip.shape != (n + 1,) or ix.shape != dx.shape or ix.shape != (int(ip[-1]),):
+            raise ValueError("indptr, indices, data do not make an n x n CSC matrix")
+        S = _Sparse(n, n, int(ip[-1]), ip.ctypes.data, ix.ctypes.data, None, dx.ctypes.data,
+                    None, -1, _CHOLMOD_INT, _CHOLMOD_REAL, _CHOLMOD_DOUBLE, 1, 1)
+        head = self._L.contents
+        given = head.ordering
+        head.ordering = _CHOLMOD_NATURAL      # cholmod_factorize then permutes nothing
+        try:
+            self._numeric(S)
+        except BaseException:
+            head.ordering = given
+            self.free()
+            raise
+        head.ordering = given                 # solves with the permutation stay as they were
 
     def _check(self, what: str) -> None:
         status = self._c.int("status").value

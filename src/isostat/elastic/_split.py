@@ -31,6 +31,44 @@ halves one after the other 8.2-10.2 CPU s, one factor 8.0-9.3 CPU s and 8.8-10.3
 Where every core already has a process (the ensemble pool's workers, which run with
 ``OMP_NUM_THREADS=1``) the halves therefore run one after the other (:func:`_threads_allowed`):
 the same bits, about one factor's CPU time.
+
+Memory (issue 27, fourth pass).  RSS by stage of ``isostat susceptibility --width 2000
+--height 2000 --ov 0.02 --samples 1 --seed 1 --json`` (one process, the stage functions
+wrapped, ``/proc/self/status`` ``VmRSS`` read every 20 ms and at each stage's ends; GiB;
+brackets: the highest reading inside the stage; ``nice 19``, load 1.5-3):
+
+=================================================  ===============  ===============
+stage (2000², 8 M DOF, ``K`` 80.5 M nonzeros)      before           now
+=================================================  ===============  ===============
+start-up and imports                               0.12             0.12
+network                                            0.31             0.29
+framework                                          0.56 (0.87)      0.59 (0.89)
+``K`` assembled (0.90 GiB of CSR arrays)           1.67 (1.85)      1.67 (1.85)
+load vector; the split starts                      1.82             1.82
+top separator                                      1.91 (2.19)      1.85 (2.16)
+halves ordered, their matrices extracted           2.93             2.62-2.74
+analyses done, factorisations start                3.37-3.42        3.07-3.15
+**peak, the two factorisations ending**            **8.81**         **8.18**
+both factors freed (-2.53, -2.57 GiB)              2.91             2.81
+=================================================  ===============  ===============
+
+The two factors hold 662.8 M float64 entries (4.94 GiB) plus their symbolic structure (the
+free-factor steps: 5.1 GiB); the network, framework, ``K`` and ``b`` 1.7 GiB.  What the
+factorisation did not need and was alive during it, each half: the extended matrix's
+upper triangle with values (:func:`_principal`, ~22 M entries, 0.27 GiB) *and* CHOLMOD's
+permuted transpose of it, made inside ``cholmod_factorize`` (another 0.27 GiB); the index
+maps (``newidx`` 64 MB, ``old``, the order: ~0.1 GiB) until the factor returned; the
+positions.  Now the analysis reads the pattern only, and the values are built once, in the
+factor's final order (:func:`_permuted_lower`) after the pattern, the maps and the order are
+freed; :meth:`isostat.elastic._cholmod.Factor.factorize_permuted` hands that lower triangle
+to CHOLMOD as a natural-order matrix (``stype = -1``), for which ``cholmod_factorize`` makes
+no copy.  The values are the same numbers (CHOLMOD assigns the matrix's entries into a
+zeroed factor), so the bits are the same (tested; D_y, residual and solution identical to
+the code before at 400², 1000² and 2000², seed 1).  Peak -0.63 GiB at 2000²; at 1000²
+2.17 -> 2.15 GiB (there the halves' copies are ~0.07 GiB each and the first half's are gone
+before the second half's factor is complete).  The 6 GB target is not reached: the factors
+and what the caller holds (network, framework, ``K``: the caller's, needed after the solve
+for the residuals) are 6.6 GiB by themselves.
 """
 
 from __future__ import annotations
@@ -129,6 +167,54 @@ def _principal(indptr, indices, data, old, newidx, split, upper, with_data,
     return ip, ix, dx
 
 
+@numba.njit(cache=True, nogil=True)
+def _permuted_lower(indptr, indices, data, old, newidx, pos):  # pragma: no cover - compiled
+    """CSC (int32, rows sorted) of the lower triangle of ``E(q, q)``, ``E = K[old][:, old]``
+    (``newidx[old[r]] = r``, -1 elsewhere) and ``pos[r]`` the position of ``E``'s index ``r``
+    in the order ``q``.  Each entry comes from the row of ``K`` that :func:`_principal`'s
+    upper triangle reads it from (the larger ``E`` index), so the values are those CHOLMOD's
+    own permuted transpose of that triangle holds; no explicit zeros (CHOLMOD assigns the
+    matrix's entries into a zeroed factor: a zero it is not given is the same zero)."""
+    n = old.shape[0]
+    ip = np.zeros(n + 1, dtype=np.int32)
+    for r in range(n):
+        o = old[r]
+        pr = pos[r]
+        for p in range(indptr[o], indptr[o + 1]):
+            j = newidx[indices[p]]
+            if j >= 0 and j <= r:
+                ip[min(pr, pos[j]) + 1] += 1
+    for c in range(n):
+        ip[c + 1] += ip[c]
+    fill = ip[:n].copy()
+    ix = np.empty(ip[n], dtype=np.int32)
+    dx = np.empty(ip[n], dtype=np.float64)
+    for r in range(n):
+        o = old[r]
+        pr = pos[r]
+        for p in range(indptr[o], indptr[o + 1]):
+            j = newidx[indices[p]]
+            if j >= 0 and j <= r:
+                pj = pos[j]
+                c = min(pr, pj)
+                q = fill[c]
+                ix[q] = max(pr, pj)
+                dx[q] = data[p]
+                fill[c] = q + 1
+    for c in range(n):                      # insertion sort: a column has a dozen entries
+        for k in range(ip[c] + 1, ip[c + 1]):
+            key = ix[k]
+            val = dx[k]
+            q = k - 1
+            while q >= ip[c] and ix[q] > key:
+                ix[q + 1] = ix[q]
+                dx[q + 1] = dx[q]
+                q -= 1
+            ix[q + 1] = key
+            dx[q + 1] = val
+    return ip, ix, dx
+
+
 def _separator_last(q: np.ndarray, na: int) -> np.ndarray | None:
     """``q`` (CHOLMOD's postordered order of an extended matrix, separator = indices from
     ``na``) with the separator moved to the end, each part in its order; None where it is
@@ -168,6 +254,7 @@ class _Half:
 
     def _factor(self) -> None:
         K, xy, joints, sep_dofs, period_x = self._args
+        self._args = None           # what is dropped below is then freed as soon as it is
         t = [time.thread_time()]
         n = K.shape[0]
         na, m = self.na, self.m
@@ -177,18 +264,26 @@ class _Half:
                                False, n)
         inner = SimpleNamespace(indptr=ip, indices=ix)      # the pattern is all the order reads
         order = _hybrid_order(xy[joints], inner, period_x)
-        del inner, ip, ix
+        del inner, ip, ix, xy, joints
         t.append(time.thread_time())
         old = np.concatenate([self.dofs, sep_dofs])
         newidx[sep_dofs] = na + np.arange(m)
-        ip, ix, dx = _principal(K.indptr, K.indices, K.data, old, newidx, na, True, True, na)
-        del newidx
+        ip, ix, _ = _principal(K.indptr, K.indices, K.data, old, newidx, na, True, False, na)
         perm = np.concatenate([order, na + np.arange(m)])
         del order
         t.append(time.thread_time())
-        self.F = _cholmod.Factor(ip, ix, dx, perm, nrelax=_NRELAX, zrelax=_ZRELAX,
+        # the analysis reads the pattern only (the path's zeros included); then the values
+        # are put in the factor's order, and CHOLMOD factorises that one copy of the matrix
+        # without making its own (figures: isostat.elastic.direct)
+        self.F = _cholmod.Factor(ip, ix, None, perm, nrelax=_NRELAX, zrelax=_ZRELAX,
                                  fix_perm=lambda q: _separator_last(q, na))
-        del ip, ix, dx
+        del ip, ix, perm
+        pos = np.empty(na + m, dtype=np.int64)
+        pos[self.F.perm()] = np.arange(na + m)
+        lower = _permuted_lower(K.indptr, K.indices, K.data, old, newidx, pos)
+        del old, newidx, pos
+        self.F.factorize_permuted(*lower)
+        del lower
         t.append(time.thread_time())
         p = self.F.perm()
         tail = p[na:] - na
@@ -285,6 +380,7 @@ class SplitFactor(_Factor):
         self.sep = _dofs(js)
         m = len(self.sep)
         self.halves = [_Half(K, xy, j, self.sep, period_x) for j in (ja, jb)]
+        del xy, side, ja, jb, js        # the halves drop them once ordered
         try:
             _run_both(self.halves[0].factor, self.halves[1].factor)
             for h in self.halves:
