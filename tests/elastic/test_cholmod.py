@@ -140,6 +140,25 @@ def test_factorize_permuted_refuses_a_wrong_shape_and_a_non_definite_matrix():
         f.solve(np.ones(3))
 
 
+def test_large_factors_get_less_amalgamation_and_store_less():
+    """By size only (:func:`isostat.elastic.direct._amalgamation`); the large setting pads
+    less: fewer stored entries for the same nnz(L)."""
+    from isostat.elastic import direct
+
+    small, large = direct._amalgamation(direct._LARGE_FACTOR_DOF - 1), \
+        direct._amalgamation(direct._LARGE_FACTOR_DOF)
+    assert small == {"nrelax": direct._NRELAX, "zrelax": direct._ZRELAX}
+    assert large == {"nrelax": direct._NRELAX_LARGE, "zrelax": direct._ZRELAX_LARGE}
+    fw, s = _system(60, 60)
+    order = _hybrid_order(fw.positions[s.free_joints], s.K, fw.period_x)
+    f = [_cholmod.Factor(s.K.indptr, s.K.indices, None, order, **a) for a in (small, large)]
+    try:
+        assert f[0].lnz == f[1].lnz and f[1].stored < f[0].stored
+    finally:
+        for g in f:
+            g.free()
+
+
 def test_not_positive_definite_raises():
     K = sp.csr_matrix(np.array([[2.0, 0.0, 1.0], [0.0, 1.0, 0.0], [1.0, 0.0, -1.0]]))
     with pytest.raises(_cholmod.NotPositiveDefinite, match="not positive definite"):

@@ -407,7 +407,7 @@ class Factor:
         """
         if self._L is None:
             raise CholmodError("factor already freed")
-        B = np.array(b, dtype=np.float64, order="F", ndmin=1)
+        B = np.asarray(b, dtype=np.float64, order="F")     # read only: no copy needed
         cols = B.reshape(self.n, -1, order="F")
         out = np.empty_like(cols)
         for k in range(cols.shape[1]):

@@ -64,7 +64,9 @@ freed; :meth:`isostat.elastic._cholmod.Factor.factorize_permuted` hands that low
 to CHOLMOD as a natural-order matrix (``stype = -1``), for which ``cholmod_factorize`` makes
 no copy.  The values are the same numbers (CHOLMOD assigns the matrix's entries into a
 zeroed factor), so the bits are the same (tested; D_y, residual and solution identical to
-the code before at 400², 1000² and 2000², seed 1).  Peak -0.63 GiB at 2000²; at 1000²
+the code before at 400², 1000² and 2000², seed 1).  Peak -0.63 GiB at 2000² (then
+:func:`_trim` and the large factors' amalgamation, :func:`isostat.elastic.direct._amalgamation`:
+whole command 7.80 GiB, figures in :mod:`isostat.elastic.direct`); at 1000²
 2.17 -> 2.15 GiB (there the halves' copies are ~0.07 GiB each and the first half's are gone
 before the second half's factor is complete).  The 6 GB target is not reached: the factors
 and what the caller holds (network, framework, ``K``: the caller's, needed after the solve
@@ -83,8 +85,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from isostat.elastic import _cholmod
-from isostat.elastic.direct import (_NRELAX, _ZRELAX, _Factor, _cover_workspace, _cut_separator,
-                                    _hybrid_order, _min_cover, _NotPositiveDefinite)
+from isostat.elastic.direct import (_LIBC, _amalgamation, _Factor, _cover_workspace,
+                                    _cut_separator, _hybrid_order, _min_cover,
+                                    _NotPositiveDefinite)
 
 __all__ = ["SplitFactor", "top_split", "split_factorize", "SPLIT_MIN_DOF"]
 
@@ -229,6 +232,18 @@ def _separator_last(q: np.ndarray, na: int) -> np.ndarray | None:
     return np.concatenate([q[~s], q[s]])
 
 
+def _trim() -> None:
+    """glibc's ``malloc_trim(0)``: the freed heap memory of the order and the extraction
+    (medium arrays below the mmap threshold, 0.2-0.3 GiB at 2000²) goes back to the
+    system before the factor grows, instead of staying resident beside it (2000², seed 1:
+    highest reading during the factorisations 8.18 -> 7.85 GiB; the run's ``VmHWM`` 8.18 ->
+    8.03 GiB, now reached in the solves).  Nothing where there is no glibc."""
+    try:
+        _LIBC.malloc_trim(0)
+    except AttributeError:          # pragma: no cover - not glibc
+        pass
+
+
 def _dofs(joints: np.ndarray) -> np.ndarray:
     return np.column_stack([2 * joints, 2 * joints + 1]).ravel()
 
@@ -275,13 +290,14 @@ class _Half:
         # the analysis reads the pattern only (the path's zeros included); then the values
         # are put in the factor's order, and CHOLMOD factorises that one copy of the matrix
         # without making its own (figures: isostat.elastic.direct)
-        self.F = _cholmod.Factor(ip, ix, None, perm, nrelax=_NRELAX, zrelax=_ZRELAX,
+        self.F = _cholmod.Factor(ip, ix, None, perm, **_amalgamation(na + m),
                                  fix_perm=lambda q: _separator_last(q, na))
         del ip, ix, perm
         pos = np.empty(na + m, dtype=np.int64)
         pos[self.F.perm()] = np.arange(na + m)
         lower = _permuted_lower(K.indptr, K.indices, K.data, old, newidx, pos)
         del old, newidx, pos
+        _trim()
         self.F.factorize_permuted(*lower)
         del lower
         t.append(time.thread_time())

@@ -19,6 +19,26 @@ back-end      what runs
 ``superlu``   SciPy's SuperLU, symmetric mode, minimum degree on ``K + K^T``: always there
 ============  ==================================================================================
 
+Issue 27, fourth pass: the memory diet at 2000² (on this virtual machine a page touched for
+the first time costs ~3 s of system time per GiB once the process is large, so the peak is
+also wall time).  RSS by stage and what was alive during the factorisation:
+:mod:`isostat.elastic._split`.  Three changes: (1) each half's matrix is built once, in the
+factor's order, after the analysis of its pattern, and CHOLMOD factorises it without its
+own permuted copy (:meth:`isostat.elastic._cholmod.Factor.factorize_permuted`; the index
+maps and the order freed before; same bits); (2) ``malloc_trim`` before the factorisation
+(:func:`isostat.elastic._split._trim`); (3) less amalgamation for factors from
+:data:`_LARGE_FACTOR_DOF` DOFs (:func:`_amalgamation`: 4.94 -> 4.69 GiB stored at 2000²,
+the bits change there by ~2e-13 relative in D_y).  Whole command, ``isostat susceptibility
+--width W --height W --ov 0.02 --samples 1 --seed 1 --json``, default install, the code
+before and this one in turn (``/usr/bin/time``; ``nice 19`` at 2000²; load 2.9-3.6, two
+other jobs running): 2000² 58.8 s against 66.9 s wall, 14.1 against 22.9 s system, 2.52 M
+against 2.69 M minor faults, peak **7.80 GiB (8.37 GB)** against 8.75 GiB (9.40 GB); D_y
+126.913549964911 against 126.913549964888, residual 3.0e-15 against 3.0e-15, trusted.
+1000² (3 pairs) 9.24 s (9.03-9.99) against 9.68 s (8.97-10.36) median wall, peak 2.02
+against 2.15 GiB, D_y and residual identical.  Targets still missed: 2000² <= 6 GB (the
+factors 4.7 GiB and what the caller holds, 1.7 GiB, are above it together) and <= 25 s,
+1000² <= 5 s.
+
 Issue 27, third pass: the second core (2 cores, shared with other jobs; ``O_v = 0.02``,
 ``W = H``).  Measured first, by stage, one 1000² solve in one process (wall / CPU s,
 load ~3): imports 0.69 / 0.70, network 0.28 / 0.26, framework 0.56 / 0.54, assembly 0.60 /
@@ -259,6 +279,28 @@ _CAMD_LEAF = 4096
 #: for the factor at the same speed (within the noise of a loaded machine).
 _NRELAX = (2, 8, 24)
 _ZRELAX = (0.5, 0.05, 0.02)
+
+#: Less amalgamation for a factor of at least :data:`_LARGE_FACTOR_DOF` DOFs (one half of the
+#: split at 2000², issue 27's fourth pass; CHOLMOD's symbolic analysis of both halves, seed
+#: 1, stored entries / GiB: CHOLMOD's defaults 737.0 M / 5.49, :data:`_NRELAX` 662.8 M /
+#: 4.94, these 630.1 M / 4.69, none 602.3 M / 4.49; nnz(L) 539.7 M and 599 GFlop in every
+#: case).  Numeric factorisation, both halves one after the other in one process (CPU s,
+#: faults included; load 2-3): 2000² 34.5, 29.6 s (these: 31.7, 30.7 s); 1000² (the halves
+#: there ~1 M DOFs) 4.87 s against 5.24 s for these (+8 %) and 6.01 s (+23 %) for none.  So
+#: from this size the smaller factor costs no time (its 0.25 GiB fewer pages to fault, at
+#: ~3 s of system time per GiB on this virtual machine, pay for the smaller supernodes),
+#: and below it the amalgamation above stays.
+_NRELAX_LARGE = (1, 4, 12)
+_ZRELAX_LARGE = (0.3, 0.02, 0.01)
+_LARGE_FACTOR_DOF = 3_000_000
+
+
+def _amalgamation(n: int) -> dict:
+    """CHOLMOD's ``nrelax``/``zrelax`` (keywords of :class:`isostat.elastic._cholmod.Factor`)
+    for a factor of ``n`` DOFs: by size only, so the bits never depend on the machine."""
+    if n >= _LARGE_FACTOR_DOF:
+        return {"nrelax": _NRELAX_LARGE, "zrelax": _ZRELAX_LARGE}
+    return {"nrelax": _NRELAX, "zrelax": _ZRELAX}
 
 #: 3D fill constant of :func:`estimated_factor_bytes`: ``nnz(L) ~ _FILL_3D n^(4/3)`` with the
 #: geometric order.  Measured (CHOLMOD simplicial factor of the 3D pile, ``O_v = 0.05``, seed 1,
@@ -776,7 +818,7 @@ class _CholmodFactor(_Factor):
         if _cholmod.available():
             try:
                 self._C = _cholmod.Factor(K.indptr, K.indices, K.data, order,
-                                          nrelax=_NRELAX, zrelax=_ZRELAX)
+                                          **_amalgamation(K.shape[0]))
             except _cholmod.NotPositiveDefinite as exc:
                 raise _NotPositiveDefinite(str(exc)) from None
             self.factor_nnz = self._C.stored
