@@ -31,13 +31,16 @@ maps and the order freed before; same bits); (2) ``malloc_trim`` before the fact
 the bits change there by ~2e-13 relative in D_y).  Whole command, ``isostat susceptibility
 --width W --height W --ov 0.02 --samples 1 --seed 1 --json``, default install, the code
 before and this one in turn (``/usr/bin/time``; ``nice 19`` at 2000²; load 2.9-3.6, two
-other jobs running): 2000² 58.8 s against 66.9 s wall, 14.1 against 22.9 s system, 2.52 M
-against 2.69 M minor faults, peak **7.80 GiB (8.37 GB)** against 8.75 GiB (9.40 GB); D_y
-126.913549964911 against 126.913549964888, residual 3.0e-15 against 3.0e-15, trusted.
-1000² (3 pairs) 9.24 s (9.03-9.99) against 9.68 s (8.97-10.36) median wall, peak 2.02
-against 2.15 GiB, D_y and residual identical.  Targets still missed: 2000² <= 6 GB (the
-factors 4.7 GiB and what the caller holds, 1.7 GiB, are above it together) and <= 25 s,
-1000² <= 5 s.
+other jobs running).  2000², three pairs: peak **7.79-7.80 GiB (8.37 GB)** against 8.75 GiB
+(9.40 GB) every time, minor faults 2.52 M against 2.69 M; wall 58.8 / 66.1 / 62.8 s against
+66.9 / 66.7 / 61.9 s (ratios 0.88, 0.99, 1.01: no wall-time gain shown at this load),
+system 14.1 / 16.2 / 10.9 s against 22.9 / 13.5 / 14.9 s, user 48.5 / 52.8 / 53.2 s against
+45.2 / 46.0 / 49.0 s.  (Against (1) alone, load 2.6: 41.7 against 44.7 s, peak 7.80
+against 8.19 GiB, system 10.9 against 15.9 s.)  D_y 126.913549964911 against
+126.913549964888, residual 3.0e-15 both, trusted.  1000² (3 pairs) 9.24 s (9.03-9.99)
+against 9.68 s (8.97-10.36) median wall, peak 2.02 against 2.15 GiB, D_y and residual
+identical.  Targets still missed: 2000² <= 6 GB (the factors 4.7 GiB and what the caller
+holds, 1.7 GiB, are above it together) and <= 25 s, 1000² <= 5 s.
 
 Issue 27, third pass: the second core (2 cores, shared with other jobs; ``O_v = 0.02``,
 ``W = H``).  Measured first, by stage, one 1000² solve in one process (wall / CPU s,
