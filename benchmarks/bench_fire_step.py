@@ -3,9 +3,12 @@
 Times, on one relaxed pile (default N = 5000, seed 1, relaxed at ``k = 1e5``, then stepped at
 the same ``k`` with ``force_tol = 0`` so every step is taken), the pieces of
 :func:`isostat.packing._kernels.fire_minimise`: the whole step, one force evaluation
-(:func:`~isostat.packing._kernels.compute_forces_shifted`: field pass, pair pass, reductions;
-and 0.1's :func:`~isostat.packing._kernels.compute_forces` beside it), one
-Verlet-list rebuild (:func:`~isostat.packing._kernels.build_pairs`), and, for comparison, the
+(:func:`~isostat.packing._kernels.compute_forces_paired`, what FIRE uses: field pass, the
+gathered separations, the branch-free vector pass, the ordered scatter, reductions; beside
+it the one-pass serial kernel it replaced,
+:func:`~isostat.packing._kernels.compute_forces_shifted`, and 0.1's
+:func:`~isostat.packing._kernels.compute_forces`), one Verlet-list rebuild
+(:func:`~isostat.packing._kernels.build_pairs`), and, for comparison, the
 force evaluation with the grains re-labelled in cell order (what a cell sort would give; it
 changes the summation order, so it is not used).  The integrator (kick, FIRE mix, drift) is
 the step less the force evaluation.  CPU seconds of this process (``time.process_time``), in
@@ -51,8 +54,21 @@ def main(argv: list[str]) -> int:
     force_old = _per_grain(
         lambda: kern.compute_forces(pos, r, w, k, pi, pj, m, width, 0, c, F, v), n, 2000)
     _, _, _, shift = kern.pair_shifts(pos, width, reach, r, gr.SKIN)
-    force = _per_grain(
-        lambda: kern.compute_forces_shifted(pos, r, w, k, pi, pj, m, shift, 0, c, F, v), n, 2000)
+    _, _, _, pw = kern.pair_work(pos, width, reach, r, gr.SKIN)
+    serial, force, parts = [], [], {"separations": [], "vector pass": [], "scatter": []}
+    for _ in range(3):     # interleaved, for the ratio
+        serial.append(_per_grain(lambda: kern.compute_forces_shifted(
+            pos, r, w, k, pi, pj, m, shift, 0, c, F, v), n, 1000))
+        force.append(_per_grain(lambda: kern.compute_forces_paired(
+            pos, r, w, k, pi, pj, m, pw, 0, c, F, v), n, 1000))
+        parts["separations"].append(_per_grain(lambda: kern._pair_separations(
+            pos, pi, pj, m, pw[kern.PW_SHIFT], pw[kern.PW_DX], pw[kern.PW_DY]), n, 1000))
+        parts["vector pass"].append(_per_grain(lambda: kern._pair_forces(
+            pw[kern.PW_DX], pw[kern.PW_DY], pw[kern.PW_SIGMA], k, m, pw[kern.PW_FX],
+            pw[kern.PW_FY], pw[kern.PW_E]), n, 1000))
+        parts["scatter"].append(_per_grain(lambda: kern._scatter_pair_forces(
+            pi, pj, m, pw[kern.PW_FX], pw[kern.PW_FY], pw[kern.PW_E], F, 0.0, 0.0), n, 1000))
+    serial, force = float(np.median(serial)), float(np.median(force))
     build = _per_grain(lambda: kern.build_pairs(pos, width, reach, r, gr.SKIN), n, 200)
     root = np.sqrt(w.min() / k)
 
@@ -76,7 +92,10 @@ def main(argv: list[str]) -> int:
         lambda: kern.compute_forces(pos, r, w, k, pi, pj, m, width, 0, c, F, v), n, 2000)
     print(f"FIRE step            {step:6.1f} ns/grain  ({steps} steps, {out[3]} rebuilds)")
     print(f"  force evaluation   {force:6.1f} ns/grain  ({100 * force / step:.0f} % of a step; "
+          f"the one-pass serial kernel {serial:.1f}, x{force / serial:.2f}; "
           f"with the minimum-image tests of 0.1: {force_old:.1f})")
+    for name, vals in parts.items():
+        print(f"    {name:16s} {float(np.median(vals)):6.1f} ns/grain")
     print(f"  integrator (rest)  {step - force:6.1f} ns/grain  ({100 * (step - force) / step:.0f} %)")
     print(f"list rebuild         {build:6.1f} ns/grain  (= {build / force:.0f} force evaluations)")
     print(f"0.1's force eval, cell-sorted grains {sorted_force:6.1f} ns/grain against "

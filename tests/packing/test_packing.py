@@ -484,3 +484,89 @@ def test_shifted_forces_are_bit_identical_to_minimum_image_forces():
         b = kern.compute_forces_shifted(moved, r, w, 1e4, pi, pj, m, shift, kern.FIELD_GRAVITY,
                                         np.zeros(2), F2, v)
         assert a == b and np.array_equal(F1, F2)
+
+
+def _random_layer(rng, n, width):
+    pos = np.column_stack([rng.uniform(0, width, n), rng.uniform(0.2, 6.0, n)])
+    pos[0] = [0.02, 1.0]
+    pos[1] = [width - 0.05, 1.3]                  # in contact across the seam
+    pos[2] = [1.0, 0.3]                           # pressed into the floor
+    diam = rng.uniform(0.9, 1.1, n)
+    return pos, 0.5 * diam, rng.uniform(0.5, 1.5, n)
+
+
+def test_paired_forces_are_bit_identical_to_the_serial_kernel():
+    # compute_forces_paired (gathers, a branch-free vector pass, then the serial kernel's
+    # additions in list order plus +0 for non-contacts) must give the serial kernel's bits
+    rng = np.random.default_rng(11)
+    for width in (2.9, 4.5, 11.0):                # 1, 1-2 and many cell columns
+        pos, r, w = _random_layer(rng, 80, width)
+        pi, pj, m, pw = kern.pair_work(pos, width, 2 * r.max() + 0.2, r, 0.2)
+        _, _, m2, shift = kern.pair_shifts(pos, width, 2 * r.max() + 0.2, r, 0.2)
+        assert m == m2 and pw.shape == (kern.PAIR_ROWS, m)
+        assert pw[kern.PW_SHIFT].tobytes() == shift[:m].tobytes()
+        assert np.array_equal(pw[kern.PW_SIGMA], r[pi[:m]] + r[pj[:m]])
+        moved = pos + rng.uniform(-0.07, 0.07, pos.shape)   # |move| < skin / 2
+        v = rng.normal(size=pos.shape)
+        F1, F2 = np.empty_like(pos), np.empty_like(pos)
+        a = kern.compute_forces_shifted(moved, r, w, 1e4, pi, pj, m, shift, kern.FIELD_GRAVITY,
+                                        np.zeros(2), F1, v)
+        b = kern.compute_forces_paired(moved, r, w, 1e4, pi, pj, m, pw, kern.FIELD_GRAVITY,
+                                       np.zeros(2), F2, v)
+        touching = np.count_nonzero(pw[kern.PW_E])
+        assert 0 < touching < m                   # contacts and listed non-contacts both
+        assert np.array(a).tobytes() == np.array(b).tobytes()
+        assert F1.tobytes() == F2.tobytes()
+        # the trap: a grain exactly at the centre has F_x = -0 in the serial kernel, which a
+        # listed non-contact may turn into +0 -- the only difference allowed
+        centre = moved[5].copy()
+        a = kern.compute_forces_shifted(moved, r, w, 1e4, pi, pj, m, shift, kern.FIELD_TRAP,
+                                        centre, F1, v)
+        b = kern.compute_forces_paired(moved, r, w, 1e4, pi, pj, m, pw, kern.FIELD_TRAP,
+                                       centre, F2, v)
+        assert a == b and np.array_equal(F1, F2)
+        differ = F1.view(np.int64) != F2.view(np.int64)
+        assert np.all(F1[differ] == 0.0)
+
+
+def test_fire_forces_along_a_run_are_the_serial_kernels():
+    # step by step through a FIRE run with list rebuilds, the state fire_advance carries
+    # (forces, energy, its rounding floor, max|F|, power, |F|^2) must be the serial kernel's
+    # bits at the same positions, list and velocities
+    rng = np.random.default_rng(3)
+    width = 6.0
+    pos, r, w = _random_layer(rng, 120, width)
+    pos[:, 1] = 0.5 + 0.8 * np.arange(120) // 6          # loose columns, about to settle
+    pos[:, 0] = (np.arange(120) % 6 + 0.5 + rng.uniform(-0.1, 0.1, 120)) % width
+    k, c = 1e3, np.zeros(2)
+    root = np.sqrt(w.min() / k)
+    v, F, pos_old, pos_ref, pi, pj, m, pw, trace, st, ist = kern.fire_begin(
+        pos, r, w, k, width, kern.FIELD_GRAVITY, c, 0.0, pr.DT_START * root, pr.SKIN, 0)
+    G = np.empty_like(pos)
+    for step in range(1, 601):
+        pi, pj, m, pw, _ = kern.fire_advance(
+            pos, r, w, k, width, kern.FIELD_GRAVITY, c, 0.0, 10**6, 1, pr.DT_MAX * root,
+            pr.DT_MIN * root, pr.SKIN, v, F, pos_old, pos_ref, pi, pj, m, pw, trace, st, ist)
+        got = kern.compute_forces_shifted(pos, r, w, k, pi, pj, m, pw[kern.PW_SHIFT],
+                                          kern.FIELD_GRAVITY, c, G, v)
+        assert ist[0] == step
+        assert G.tobytes() == F.tobytes(), step
+        assert np.array(got).tobytes() == st[[3, 4, 5, 6, 7]].tobytes(), step
+    assert ist[1] > 2                                     # the list was rebuilt on the way
+
+
+def test_paired_forces_raise_like_the_serial_kernel_for_grains_at_one_point():
+    rng = np.random.default_rng(5)
+    pos, r, w = _random_layer(rng, 30, 6.0)
+    pi, pj, m, pw = kern.pair_work(pos, 6.0, 2 * r.max() + 0.2, r, 0.2)
+    _, _, _, shift = kern.pair_shifts(pos, 6.0, 2 * r.max() + 0.2, r, 0.2)
+    q = int(np.flatnonzero(shift[:m] == 0.0)[0])
+    at_one = pos.copy()
+    at_one[pj[q]] = at_one[pi[q]]                 # a listed pair at zero distance
+    F, v = np.empty_like(pos), np.zeros_like(pos)
+    with pytest.raises(ZeroDivisionError):
+        kern.compute_forces_shifted(at_one, r, w, 1e4, pi, pj, m, shift, kern.FIELD_GRAVITY,
+                                    np.zeros(2), F, v)
+    with pytest.raises(ZeroDivisionError):
+        kern.compute_forces_paired(at_one, r, w, 1e4, pi, pj, m, pw, kern.FIELD_GRAVITY,
+                                   np.zeros(2), F, v)

@@ -66,10 +66,61 @@ load average of 4.4-5.2, CPU time of one process; the ratios are the finding.
   the force evaluation: at N = 5000 the working set (~0.5 MB with the pair list) already
   sits in L2, so there is no locality to win.  Multiplying by ``1 / m`` instead of dividing
   would change the rounding too (~2 divisions per grain per step, a few %).
-* **Verdict**: the pair pass is bound by its dependent chain (gathered loads, square root,
-  division, read-modify-write of two force rows, an unpredictable contact branch), not by
-  memory; the issue's target of 20 ns per grain per step (wall, whole run) is not reached
-  with bit-identical results.
+* **Verdict (before grav12)**: the pair pass is bound by its dependent chain (gathered
+  loads, square root, division, read-modify-write of two force rows, an unpredictable
+  contact branch), not by memory.
+* **Kept (grav12, 2026-12-21): the force evaluation in three passes**
+  (:func:`compute_forces_paired` over the list of :func:`pair_work`): (1) the separations
+  gathered into contiguous per-pair rows (``r_i + r_j`` and the image offset are stored at
+  the rebuild), (2) every listed pair's force and energy branch-free on those rows, which
+  LLVM compiles to ``vsqrtpd`` / ``vdivpd`` on ymm registers (4 pairs at a time; checked with
+  ``inspect_asm()``), a non-contact getting +0, (3) the serial kernel's additions in list
+  order.  Adding +0 changes no bit (see :func:`_scatter_pair_forces`): the same results, bit
+  for bit.  The gathers must stay out of the vector pass: with ``pos[pi[p]]`` inside it the
+  loop stays scalar (``vsqrtsd``; 18 ns per grain for that pass alone).  On the relaxed
+  N = 5000, k = 1e7 pile (2.64 listed pairs per grain, 1.99 in contact; CPU ns per grain,
+  median of 5 rounds alternating with the serial kernel, load 1.3-1.8): force evaluation
+  18.1-20.5 against 24.0-26.2 (0.56-0.82 per round), FIRE step 21.1-21.2 against 28.8-30.1
+  (0.59-0.87); of the 18: separations ~5, vector pass ~3.5-3.9, scatter ~7-8, field pass ~1.5,
+  ordered sums ~1.1.  The whole N = 5000, k = 1e7 pile (seed 1, ``generate_packing``,
+  ``nice 19``, main b7a1018 and this code in turn, load 1.4-2.8): the same 299,707 steps
+  (the same five stage counts), energy, residual, 88 uphill steps, lowest curvature and
+  positions (SHA-256 of the array, every bit), 34.4 and 35.2 against 54.3 and 54.9 CPU s
+  (0.63, 0.64 for the two pairs; a first lone pair 37.0 against 50.9), i.e. 22.9-23.5
+  against 36.2-36.6 ns per grain per step of the whole run (CPU; Newton, saddle test and
+  rebuilds included); the least loaded run 34.9 s wall, 23.3 ns per grain-step wall.
+  Unsigned pair indices in passes (1) and (3) (no negative-index wrap-around code): scatter
+  8.1 against 10.0, separations 5.3 against 6.3 ns per grain (medians of 9, load 1.6); kept,
+  not separately visible in the whole step.
+* **Tried with the three passes, bit-identical, not kept** (grav12): the scatter in *level*
+  order (a pair's level is one more than the last level of either grain, the pairs stably
+  sorted by level, so no two pairs of a level share a grain and no force row waits on its
+  own store; the energies still summed in list order through the inverse permutation;
+  41 levels, 18 ns per grain per rebuild): scatter 8.3 against 9.6, within the noise, and
+  the whole evaluation slower (23.0 against 18.9; the rows of ``pi`` are no longer walked
+  in order, and the energies come through a gathered index); 64-pair blocks kept in L1
+  (gather, vector pass, scatter per block): 24.6 against 17.9 (loop overhead, per-block
+  alias checks); ``(x, y)`` interleaved rows for 2-wide
+  (SLP) arithmetic: numba's LLVM pipeline leaves them scalar (``vsubsd``), the vector pass
+  then 11.6 against 3.5; int32 pair indices: 20.0 against 17.8 (noise, no gain); the
+  i-side of a run of equal ``pi`` kept in registers, loads of a discarded row selected
+  without a branch: LLVM turns the select into a branch, 10.3 against 9.6; the scatter split
+  in two (every ``j`` term in list order, then each grain's own run of ``pi`` summed in
+  registers over row offsets: the same order, since a grain's ``j`` terms all come before
+  its run): 7.8 against 6.6 (the row loop's exit, as with the per-grain rows above).
+* **Smaller skin** (``SKIN`` 0.2): listed pairs per grain on the final pile 2.64 (skin 0.2),
+  2.56 (0.15), 2.44 (0.1), 2.29 (0.05), 2.16 (0.02), against 1.99 contacts.  Not
+  bit-identical: the list order follows the cell of each grain at the rebuild, and other
+  rebuild times give other cells.  The whole pile with this kernel (load 2.3-2.7): skin
+  0.1 gives another pile (energy 166099.07 against 166093.32, 586,785 steps, 821 uphill)
+  at 22.4 ns per grain-step, skin 0.15 another again (166075.49, 234,184 steps) at 24.0,
+  against 22.9-23.5 at 0.2: no per-step gain beyond the noise, and other results.  Not
+  used.
+* **Verdict (grav12)**: the three passes take the whole pile from ~36 to ~23 ns per grain
+  per step with the same bits, but not to the issue's 20: what is left is the gathers
+  (~5), the ordered scatter (~7-8, four read-modify-writes per pair, in the order the bits
+  need) and the ordered per-grain sums of the field pass, the reductions and the kick
+  (~1 ns each, 3-cycle add chains that no reordering may break).
 """
 
 from __future__ import annotations
@@ -354,6 +405,162 @@ def compute_forces_shifted(pos, radii, weight, k, pi, pj, npairs, shift, field, 
     return energy, energy_abs, np.sqrt(fmax2), power, fn2
 
 
+#: Rows of the per-pair work array of :func:`pair_work` (shape ``(PAIR_ROWS, npairs)``):
+#: the periodic image offset and ``r_i + r_j`` (set at the rebuild), then the scratch rows
+#: of :func:`compute_forces_paired` (separation, force on ``j``, energy; rewritten each call).
+PW_SHIFT, PW_SIGMA, PW_DX, PW_DY, PW_FX, PW_FY, PW_E = 0, 1, 2, 3, 4, 5, 6
+PAIR_ROWS = 7
+
+
+@njit(cache=True, fastmath=False)
+def pair_work(pos, period, reach, radii, skin):
+    """The Verlet list of :func:`pair_shifts` plus its per-pair work array.
+
+    Returns ``(pi, pj, count, pw)``: ``pw[PW_SHIFT]`` is :func:`pair_shifts`' image offset,
+    ``pw[PW_SIGMA, p]`` is ``radii[pi[p]] + radii[pj[p]]`` (the same sum, the same bits, as
+    the force kernels form), the other rows are scratch for :func:`compute_forces_paired`.
+    Made once per rebuild: a force evaluation allocates nothing.
+    """
+    pi, pj, npairs, shift = pair_shifts(pos, period, reach, radii, skin)
+    pw = np.empty((PAIR_ROWS, npairs))
+    for p in range(npairs):
+        pw[PW_SHIFT, p] = shift[p]
+        pw[PW_SIGMA, p] = radii[pi[p]] + radii[pj[p]]
+    return pi, pj, npairs, pw
+
+
+@njit(cache=True, fastmath=False, inline="always")
+def _field_pass(pos, radii, weight, k, field, centre, out):
+    # the external field (gravity + floor, or the trap) into ``out``; returns (energy, eabs)
+    n = pos.shape[0]
+    energy = 0.0
+    energy_abs = 0.0
+    for i in range(n):
+        if field == FIELD_GRAVITY:
+            out[i, 0] = 0.0
+            out[i, 1] = -weight[i]
+            e = weight[i] * pos[i, 1]
+            energy += e
+            energy_abs += abs(e)
+            d = radii[i] - pos[i, 1]
+            if d > 0.0:
+                out[i, 1] += k * d
+                e = 0.5 * k * d * d
+                energy += e
+                energy_abs += e
+        else:
+            dx = pos[i, 0] - centre[0]
+            dy = pos[i, 1] - centre[1]
+            out[i, 0] = -weight[i] * dx
+            out[i, 1] = -weight[i] * dy
+            e = 0.5 * weight[i] * (dx * dx + dy * dy)
+            energy += e
+            energy_abs += e
+    return energy, energy_abs
+
+
+@njit(cache=True, fastmath=False)
+def _pair_separations(pos, pi, pj, npairs, shift, dx, dy):
+    # the gathers, apart: dx[p], dy[p] contiguous for the vector pass.  Unsigned indices
+    # (the list holds none < 0) drop numba's negative-index wrap-around code from the loop
+    for p in range(npairs):
+        i = np.uint64(pi[p])
+        j = np.uint64(pj[p])
+        dx[p] = (pos[j, 0] - pos[i, 0]) - shift[p]
+        dy[p] = pos[j, 1] - pos[i, 1]
+
+
+@njit(cache=True, fastmath=False, error_model="numpy")
+def _pair_forces(dx, dy, sigma, k, npairs, fx, fy, fe):
+    # branch-free over contiguous rows: compiles to ymm vsqrtpd / vdivpd (4 pairs a step).
+    # Every listed pair gets its square root and division; a pair not in contact
+    # (``d2 >= sigma^2``, the serial kernel's test) gets +0 force and energy.
+    # ``error_model="numpy"`` keeps the division vectorisable (no zero test): ``dist`` > 0
+    # for every pair apart, and a contact at zero distance, where the serial kernel raises
+    # ZeroDivisionError, gives nan here; compute_forces_paired then raises the same error
+    for p in range(npairs):
+        x = dx[p]
+        y = dy[p]
+        s = sigma[p]
+        d2 = x * x + y * y
+        dist = np.sqrt(d2)
+        overlap = s - dist
+        touching = d2 < s * s
+        f = k * overlap / dist
+        fx[p] = f * x if touching else 0.0
+        fy[p] = f * y if touching else 0.0
+        e = 0.5 * k * overlap * overlap
+        fe[p] = e if touching else 0.0
+
+
+@njit(cache=True, fastmath=False)
+def _scatter_pair_forces(pi, pj, npairs, fx, fy, fe, out, energy, energy_abs):
+    # the serial kernel's additions, in its order, plus +0 for each pair not in contact:
+    # ``x - (+0)`` is ``x`` for every ``x``, and ``x + (+0)`` for every ``x`` but -0 (it
+    # gives +0), so a result can differ from the serial kernel's only where a sum is
+    # exactly -0.  Under gravity a force row never is (it starts at +0 or -w, and IEEE
+    # sums from there round to +0 or to nonzero values); in the trap ``F_x = -w * (+0)`` of
+    # a grain exactly at the centre is -0 and may come out +0: equal as a number, and
+    # FIRE only compares (``power > 0``, ``< 0``), multiplies and adds it.  Unsigned
+    # indices as in :func:`_pair_separations`
+    for p in range(npairs):
+        i = np.uint64(pi[p])
+        j = np.uint64(pj[p])
+        a = fx[p]
+        b = fy[p]
+        out[i, 0] -= a
+        out[i, 1] -= b
+        out[j, 0] += a
+        out[j, 1] += b
+        e = fe[p]
+        energy += e
+        energy_abs += e
+    return energy, energy_abs
+
+
+@njit(cache=True, fastmath=False, inline="always")
+def _force_sums(out, v):
+    n = out.shape[0]
+    fmax2 = 0.0
+    power = 0.0
+    fn2 = 0.0
+    for i in range(n):
+        f2 = out[i, 0] * out[i, 0] + out[i, 1] * out[i, 1]
+        fn2 += f2
+        power += out[i, 0] * v[i, 0] + out[i, 1] * v[i, 1]
+        if f2 > fmax2:
+            fmax2 = f2
+    return np.sqrt(fmax2), power, fn2
+
+
+@njit(cache=True, fastmath=False)
+def compute_forces_paired(pos, radii, weight, k, pi, pj, npairs, pw, field, centre, out, v):
+    """:func:`compute_forces_shifted` in three passes over the list of :func:`pair_work`:
+    the separations gathered into contiguous rows, every pair's force and energy computed
+    branch-free on 4-wide vectors, then scattered in list order.  The same additions in
+    the same order: the same results, bit for bit (see the module notes for the figures).
+    """
+    energy, energy_abs = _field_pass(pos, radii, weight, k, field, centre, out)
+    _pair_separations(pos, pi, pj, npairs, pw[PW_SHIFT], pw[PW_DX], pw[PW_DY])
+    _pair_forces(pw[PW_DX], pw[PW_DY], pw[PW_SIGMA], k, npairs, pw[PW_FX], pw[PW_FY],
+                 pw[PW_E])
+    energy, energy_abs = _scatter_pair_forces(pi, pj, npairs, pw[PW_FX], pw[PW_FY], pw[PW_E],
+                                              out, energy, energy_abs)
+    fmax, power, fn2 = _force_sums(out, v)
+    if fn2 != fn2:
+        _raise_at_zero_distance(pw[PW_DX], pw[PW_DY], npairs)
+    return energy, energy_abs, fmax, power, fn2
+
+
+@njit(cache=True, fastmath=False)
+def _raise_at_zero_distance(dx, dy, npairs):
+    # the serial kernel's error for two grains at one point (its ``k * overlap / dist``
+    # raises under numba's default error model); a nan from elsewhere passes, as there
+    for p in range(npairs):
+        if dx[p] * dx[p] + dy[p] * dy[p] == 0.0:
+            raise ZeroDivisionError("float division by zero")
+
+
 @njit(cache=True, fastmath=False, error_model="numpy")
 def _kick(v, F, weight, dt):
     """``v += dt F / m`` (element-wise, vectorisable); returns ``|v|^2`` summed in grain order.
@@ -413,10 +620,10 @@ def fire_minimise(pos, radii, weight, k, period, field, centre, force_tol, max_s
     """
     state = fire_begin(pos, radii, weight, k, period, field, centre, force_tol, dt_start,
                        skin, trace_len, alpha0)
-    v, F, pos_old, pos_ref, pi, pj, npairs, shift, trace, st, ist = state
-    pi, pj, npairs, shift, converged = fire_advance(
+    v, F, pos_old, pos_ref, pi, pj, npairs, pw, trace, st, ist = state
+    pi, pj, npairs, pw, converged = fire_advance(
         pos, radii, weight, k, period, field, centre, force_tol, max_steps, max_steps, dt_max,
-        dt_min, skin, v, F, pos_old, pos_ref, pi, pj, npairs, shift, trace, st, ist, n_min,
+        dt_min, skin, v, F, pos_old, pos_ref, pi, pj, npairs, pw, trace, st, ist, n_min,
         f_inc, f_dec, alpha0, f_alpha)
     steps = ist[0]
     return (steps, st[5], st[3], ist[1], ist[2], trace[:min(steps, trace_len)], converged)
@@ -427,8 +634,9 @@ def fire_begin(pos, radii, weight, k, period, field, centre, force_tol, dt_start
                trace_len, alpha0=FIRE_ALPHA0):
     """The start of :func:`fire_minimise`: its state before the first step.
 
-    Returns ``(v, F, pos_old, pos_ref, pi, pj, npairs, shift, trace, st, ist)``: velocities,
-    forces, the undo and pair-list reference positions, the pair list, the energy trace,
+    Returns ``(v, F, pos_old, pos_ref, pi, pj, npairs, pw, trace, st, ist)``: velocities,
+    forces, the undo and pair-list reference positions, the pair list and its work array
+    (:func:`pair_work`), the energy trace,
     ``st = [dt, alpha, n_pos, energy, eabs, fmax, power, fn2]`` and ``ist = [steps,
     n_rebuilds, n_uphill]`` -- everything :func:`fire_advance` carries from chunk to chunk.
     """
@@ -441,25 +649,25 @@ def fire_begin(pos, radii, weight, k, period, field, centre, force_tol, dt_start
     F = np.empty((n, 2))
     pos_old = np.empty((n, 2))
     pos_ref = pos.copy()
-    pi, pj, npairs, shift = pair_shifts(pos, period, reach, radii, skin)
-    energy, eabs, fmax, power, fn2 = compute_forces_shifted(pos, radii, weight, k, pi, pj,
-                                                            npairs, shift, field, centre, F, v)
+    pi, pj, npairs, pw = pair_work(pos, period, reach, radii, skin)
+    energy, eabs, fmax, power, fn2 = compute_forces_paired(pos, radii, weight, k, pi, pj,
+                                                           npairs, pw, field, centre, F, v)
     trace = np.empty(trace_len)
     st = np.array([dt_start, alpha0, 0.0, energy, eabs, fmax, power, fn2])
     ist = np.array([0, 1, 0], dtype=np.int64)
-    return v, F, pos_old, pos_ref, pi, pj, npairs, shift, trace, st, ist
+    return v, F, pos_old, pos_ref, pi, pj, npairs, pw, trace, st, ist
 
 
 @njit(cache=True, fastmath=False, nogil=True)
 def fire_advance(pos, radii, weight, k, period, field, centre, force_tol, max_steps, chunk,
-                 dt_max, dt_min, skin, v, F, pos_old, pos_ref, pi, pj, npairs, shift, trace,
+                 dt_max, dt_min, skin, v, F, pos_old, pos_ref, pi, pj, npairs, pw, trace,
                  st, ist, n_min=FIRE_N_MIN, f_inc=FIRE_F_INC, f_dec=FIRE_F_DEC,
                  alpha0=FIRE_ALPHA0, f_alpha=FIRE_F_ALPHA):
     """Up to ``chunk`` more steps of :func:`fire_minimise` (``max_steps`` in all) from the
     state of :func:`fire_begin` / the previous call, updated in place.
 
-    Returns ``(pi, pj, npairs, shift, converged)`` (the pair list, rebuilt when the
-    grains drifted half a skin).  ``ist[0]`` counts the steps, ``st[5]`` is max|F|.
+    Returns ``(pi, pj, npairs, pw, converged)`` (the pair list and its work array, rebuilt
+    when the grains drifted half a skin).  ``ist[0]`` counts the steps, ``st[5]`` is max|F|.
     """
     n = pos.shape[0]
     rmax = 0.0
@@ -493,13 +701,12 @@ def fire_advance(pos, radii, weight, k, period, field, centre, force_tol, max_st
         keep = 1.0 - alpha if fn2 > 0.0 else 1.0
         drift2 = _mix_drift(v, F, pos, pos_old, pos_ref, keep, scale, dt)
         if drift2 > half_skin2:
-            pi, pj, npairs, shift = pair_shifts(pos, period, reach, radii, skin)
+            pi, pj, npairs, pw = pair_work(pos, period, reach, radii, skin)
             n_rebuilds += 1
             pos_ref[:, :] = pos
         e_old = energy
-        energy, eabs, fmax, power, fn2 = compute_forces_shifted(pos, radii, weight, k, pi, pj,
-                                                                npairs, shift, field, centre,
-                                                                F, v)
+        energy, eabs, fmax, power, fn2 = compute_forces_paired(pos, radii, weight, k, pi, pj,
+                                                               npairs, pw, field, centre, F, v)
         if energy > e_old + eps_floor * eabs:
             # uphill: undo the step.  The pair list (possibly rebuilt at the trial
             # positions) still covers the restored ones, which lie within one
@@ -507,9 +714,9 @@ def fire_advance(pos, radii, weight, k, period, field, centre, force_tol, max_st
             n_uphill += 1
             pos[:, :] = pos_old
             v[:, :] = 0.0
-            energy, eabs, fmax, power, fn2 = compute_forces_shifted(pos, radii, weight, k, pi,
-                                                                    pj, npairs, shift, field,
-                                                                    centre, F, v)
+            energy, eabs, fmax, power, fn2 = compute_forces_paired(pos, radii, weight, k, pi,
+                                                                   pj, npairs, pw, field,
+                                                                   centre, F, v)
             dt = max(dt * f_dec, dt_min)
             alpha = alpha0
             n_pos = 0
@@ -520,4 +727,4 @@ def fire_advance(pos, radii, weight, k, period, field, centre, force_tol, max_st
     st[0], st[1], st[2], st[3], st[4], st[5], st[6], st[7] = (dt, alpha, float(n_pos), energy,
                                                               eabs, fmax, power, fn2)
     ist[0], ist[1], ist[2] = steps, n_rebuilds, n_uphill
-    return pi, pj, npairs, shift, converged
+    return pi, pj, npairs, pw, converged

@@ -205,12 +205,12 @@ def _fire(pos, radii, weights, k, period, field, force_tol, max_steps, trace_len
     if report is None:
         return _kern.fire_minimise(*args, int(max_steps), DT_START * root_m, DT_MAX * root_m,
                                    DT_MIN * root_m, SKIN, int(trace_len))
-    v, F, pos_old, pos_ref, pi, pj, npairs, shift, trace, st, ist = _kern.fire_begin(
+    v, F, pos_old, pos_ref, pi, pj, npairs, pw, trace, st, ist = _kern.fire_begin(
         *args, DT_START * root_m, SKIN, int(trace_len))
     while True:
-        pi, pj, npairs, shift, converged = _kern.fire_advance(
+        pi, pj, npairs, pw, converged = _kern.fire_advance(
             *args, int(max_steps), FIRE_CHUNK_STEPS, DT_MAX * root_m, DT_MIN * root_m, SKIN,
-            v, F, pos_old, pos_ref, pi, pj, npairs, shift, trace, st, ist)
+            v, F, pos_old, pos_ref, pi, pj, npairs, pw, trace, st, ist)
         steps = int(ist[0])
         if converged or steps >= max_steps:
             break
