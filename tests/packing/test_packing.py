@@ -570,3 +570,53 @@ def test_paired_forces_raise_like_the_serial_kernel_for_grains_at_one_point():
     with pytest.raises(ZeroDivisionError):
         kern.compute_forces_paired(at_one, r, w, 1e4, pi, pj, m, pw, kern.FIELD_GRAVITY,
                                    np.zeros(2), F, v)
+
+
+def test_two_wide_rows_are_the_scalar_additions_bit_for_bit():
+    # packing._rows: one 16-byte add/subtract per (x, y) row must be the two scalar IEEE
+    # operations, lane by lane, signed zeros, subnormals and infinities included
+    from numba import njit
+    from numba.core.errors import TypingError
+
+    from isostat.packing import _rows
+
+    @njit
+    def scatter(out, idx, a, b):
+        for q in range(idx.shape[0]):
+            if q % 2:
+                _rows.row_sub(out, np.uint64(idx[q]), a[q], b[q])
+            else:
+                _rows.row_add(out, idx[q], a[q], b[q])
+
+    @njit
+    def separations(pos, i, j, s, dx, dy):
+        for q in range(i.shape[0]):
+            dx[q], dy[q] = _rows.row_separation(pos, np.uint64(i[q]), np.uint64(j[q]), s[q])
+
+    rng = np.random.default_rng(8)
+    special = np.array([0.0, -0.0, 5e-324, -5e-324, 1e308, -1e308, np.inf, 1.0, -1.0])
+    n, m = 12, 400
+    rows = rng.choice(np.concatenate([special, rng.normal(size=20)]), size=(n, 2))
+    idx = rng.integers(0, n, m)
+    a = rng.choice(np.concatenate([special, rng.normal(size=20)]), size=m)
+    b = rng.choice(np.concatenate([special, rng.normal(size=20)]), size=m)
+    want, got = rows.copy(), rows.copy()
+    with np.errstate(invalid="ignore", over="ignore"):
+        for q in range(m):
+            if q % 2:
+                want[idx[q], 0] -= a[q]
+                want[idx[q], 1] -= b[q]
+            else:
+                want[idx[q], 0] += a[q]
+                want[idx[q], 1] += b[q]
+        scatter(got, idx, a, b)
+        assert want.tobytes() == got.tobytes()
+        j = rng.integers(0, n, m)
+        rows[0, 1], rows[1, 1], idx[0], j[0] = -0.0, 0.0, 1, 0   # dy = -0 - (+0) = -0
+        dx, dy = np.empty(m), np.empty(m)
+        separations(rows, idx, j, a, dx, dy)
+        assert dx.tobytes() == ((rows[j, 0] - rows[idx, 0]) - a).tobytes()
+        assert dy.tobytes() == (rows[j, 1] - rows[idx, 1]).tobytes()   # y - (+0) is y
+    assert dy[0] == 0.0 and np.signbit(dy[0])
+    with pytest.raises(TypingError):              # only C-contiguous (n, 2) float64 rows
+        scatter(np.asfortranarray(rows), idx, a, b)

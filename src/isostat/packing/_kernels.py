@@ -121,12 +121,49 @@ load average of 4.4-5.2, CPU time of one process; the ratios are the finding.
   (~5), the ordered scatter (~7-8, four read-modify-writes per pair, in the order the bits
   need) and the ordered per-grain sums of the field pass, the reductions and the kick
   (~1 ns each, 3-cycle add chains that no reordering may break).
+* **Kept (grav12b, 2026-12-21): each grain's ``(x, y)`` row as one 16-byte operand** in the
+  gathers and the scatter (:mod:`isostat.packing._rows`: LLVM intrinsics emitting a
+  ``<2 x double>`` load, ``vsubpd`` / ``vaddpd`` xmm, store).  numba leaves
+  ``out[i, 0] -= a; out[i, 1] -= b`` as two scalar read-modify-writes, and a
+  ``complex128`` view of the rows compiles the same way (``vaddsd`` / ``vsubsd`` only, checked
+  with ``inspect_asm()``; scatter 5.8 against 6.5 ns per grain from the wider loads alone,
+  separations 4.3 against 4.1), so the 2-wide form is written out.  Each lane is the same
+  IEEE addition: the same bits (the separation's ``y`` lane subtracts ``+0``, which leaves
+  every ``y``, ``-0`` included).  Pass alone on the relaxed N = 5000, k = 1e7 pile (median
+  of 7 alternating rounds, load 1.9-2.6): scatter 5.1 against 6.8, separations 4.1
+  against 4.4 ns per grain; force evaluation 16.8 against 19.0, FIRE step 19.1 against
+  21.2 (5 rounds alternating with the three passes of grav12, ratios 0.78-0.96; load
+  2.1-2.5).  ``bench_fire_step.py 5000 4000`` (its k = 1e5 pile,
+  load 2.1-2.4, beside the test suite at nice 19): FIRE step 17.8 ns per grain (grav12's
+  own run, unpaired: 20.6), force evaluation 16.2 (separations 4.6, vector pass 4.1,
+  scatter 5.7), the rest of the step 1.6.  The whole N = 5000, k = 1e7 pile (seed 1,
+  ``generate_packing``, ``nice 19``, grav12's commit and this code in turn): the same
+  299,707 steps, energy, residual, 88 uphill steps, lowest curvature and positions (SHA-256)
+  as main; 33.3 against 36.8 CPU s (0.90, load 3.0) and 28.4 against 30.9 (0.92, load
+  2.0-2.2), i.e. 19.0-22.2 against 20.6-24.6 ns per grain per step (CPU); wall 30.3 against
+  31.3 s in the quieter pair, **20.2 ns per grain-step wall** (39.6 against 44.9 s, 26.4 ns,
+  in the loaded one).  Against main (``bench_packing.py 5000 1e7 --baseline``, load
+  2.9-3.2): 39.4 s wall (29.5 CPU) against 55.4 (50.2), 26.3 against 37.0 ns per
+  grain-step wall (0.71; CPU 19.7 against 33.5, 0.59).
+* **Tried with the 2-wide rows, bit-identical, not kept** (grav12b): the vector pass writing
+  the forces as interleaved ``(fx, fy)`` rows, so the scatter loads one 16-byte operand:
+  scatter 5.0 against 5.7, but the vector pass 4.7 against 3.7 (LLVM vectorises only part
+  of the loop: one ``vsqrtpd`` ymm beside three ``vsqrtsd``), no net gain.  Not tried for
+  want of a bit-preserving form: fusing the kick's ``|v|^2`` sum into its loop (the ordered
+  sum would keep the two divisions per grain scalar, where they now run 4-wide), the
+  Newton polish's 19 SuperLU factorisations (1.4 s of a pile, ~4 %; another ordering or
+  solver rounds differently).
+* **Verdict (grav12b)**: with the 2-wide rows the whole pile runs at 19.0-22.2 ns per grain
+  per step CPU and 20.2 wall at load 2 on this shared 2-core machine (26 at load 3): the
+  issue's 20 ns (wall) is still missed here, narrowly; no margin this noise could show.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
+from isostat.packing._rows import row_add, row_separation, row_sub
 
 FIELD_GRAVITY = 0
 FIELD_TRAP = 1
@@ -462,12 +499,12 @@ def _field_pass(pos, radii, weight, k, field, centre, out):
 @njit(cache=True, fastmath=False)
 def _pair_separations(pos, pi, pj, npairs, shift, dx, dy):
     # the gathers, apart: dx[p], dy[p] contiguous for the vector pass.  Unsigned indices
-    # (the list holds none < 0) drop numba's negative-index wrap-around code from the loop
+    # (the list holds none < 0) drop numba's negative-index wrap-around code from the loop;
+    # each grain's row comes in one 16-byte load (``_rows.row_separation``)
     for p in range(npairs):
         i = np.uint64(pi[p])
         j = np.uint64(pj[p])
-        dx[p] = (pos[j, 0] - pos[i, 0]) - shift[p]
-        dy[p] = pos[j, 1] - pos[i, 1]
+        dx[p], dy[p] = row_separation(pos, i, j, shift[p])
 
 
 @njit(cache=True, fastmath=False, error_model="numpy")
@@ -508,10 +545,8 @@ def _scatter_pair_forces(pi, pj, npairs, fx, fy, fe, out, energy, energy_abs):
         j = np.uint64(pj[p])
         a = fx[p]
         b = fy[p]
-        out[i, 0] -= a
-        out[i, 1] -= b
-        out[j, 0] += a
-        out[j, 1] += b
+        row_sub(out, i, a, b)     # out[i, 0] -= a; out[i, 1] -= b, one 2-wide RMW
+        row_add(out, j, a, b)     # out[j, 0] += a; out[j, 1] += b
         e = fe[p]
         energy += e
         energy_abs += e
@@ -540,6 +575,8 @@ def compute_forces_paired(pos, radii, weight, k, pi, pj, npairs, pw, field, cent
     branch-free on 4-wide vectors, then scattered in list order.  The same additions in
     the same order: the same results, bit for bit (see the module notes for the figures).
     """
+    if pos.shape[1] != 2 or out.shape[1] != 2:     # the 2-wide rows of :mod:`._rows`
+        raise ValueError("positions and forces must be (n, 2) arrays")
     energy, energy_abs = _field_pass(pos, radii, weight, k, field, centre, out)
     _pair_separations(pos, pi, pj, npairs, pw[PW_SHIFT], pw[PW_DX], pw[PW_DY])
     _pair_forces(pw[PW_DX], pw[PW_DY], pw[PW_SIGMA], k, npairs, pw[PW_FX], pw[PW_FY],
