@@ -388,30 +388,7 @@ def pair_shifts(pos, period, reach, radii, skin):
 def compute_forces_shifted(pos, radii, weight, k, pi, pj, npairs, shift, field, centre, out, v):
     """:func:`compute_forces` with the image offsets of :func:`pair_shifts` in place of the
     minimum-image test: the same results, bit for bit, while the list is valid."""
-    n = pos.shape[0]
-    energy = 0.0
-    energy_abs = 0.0
-    for i in range(n):
-        if field == FIELD_GRAVITY:
-            out[i, 0] = 0.0
-            out[i, 1] = -weight[i]
-            e = weight[i] * pos[i, 1]
-            energy += e
-            energy_abs += abs(e)
-            d = radii[i] - pos[i, 1]
-            if d > 0.0:
-                out[i, 1] += k * d
-                e = 0.5 * k * d * d
-                energy += e
-                energy_abs += e
-        else:
-            dx = pos[i, 0] - centre[0]
-            dy = pos[i, 1] - centre[1]
-            out[i, 0] = -weight[i] * dx
-            out[i, 1] = -weight[i] * dy
-            e = 0.5 * weight[i] * (dx * dx + dy * dy)
-            energy += e
-            energy_abs += e
+    energy, energy_abs = _field_pass(pos, radii, weight, k, field, centre, out)
     for p in range(npairs):
         i = pi[p]
         j = pj[p]
@@ -430,16 +407,8 @@ def compute_forces_shifted(pos, radii, weight, k, pi, pj, npairs, shift, field, 
             e = 0.5 * k * overlap * overlap
             energy += e
             energy_abs += e
-    fmax2 = 0.0
-    power = 0.0
-    fn2 = 0.0
-    for i in range(n):
-        f2 = out[i, 0] * out[i, 0] + out[i, 1] * out[i, 1]
-        fn2 += f2
-        power += out[i, 0] * v[i, 0] + out[i, 1] * v[i, 1]
-        if f2 > fmax2:
-            fmax2 = f2
-    return energy, energy_abs, np.sqrt(fmax2), power, fn2
+    fmax, power, fn2 = _force_sums(out, v)
+    return energy, energy_abs, fmax, power, fn2
 
 
 #: Rows of the per-pair work array of :func:`pair_work` (shape ``(PAIR_ROWS, npairs)``):
