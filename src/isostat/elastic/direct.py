@@ -41,6 +41,23 @@ against 8.19 GiB, system 10.9 against 15.9 s.)  D_y 126.913549964911 against
 against 9.68 s (8.97-10.36) median wall, peak 2.02 against 2.15 GiB, D_y and residual
 identical.  Targets still missed: 2000² <= 6 GB (the factors 4.7 GiB and what the caller
 holds, 1.7 GiB, are above it together) and <= 25 s, 1000² <= 5 s.
+Quiet (the lead, 20:37-20:45 UTC, nothing else running, load 1.0-1.7; the same command, the
+default install, this code against the session's start ``287c8b4`` in turn): 2000² 42.7
+against 46.6 s wall, user 51.1 / 55.3 s, system 20.5 / 25.4 s, peak **7.83 GiB (8.40 GB)**
+against 8.77 GiB (9.42 GB), 2.52 M / 2.70 M minor faults; 1000² 8.93 / 8.79 / 9.82 s against
+16.96 / 10.07 / 9.31 s (the 16.96 an outlier of the old code, user 19.6 s), peak 2.02 against
+2.14-2.26 GiB; with one core kept busy 14.2 against 12.4 s.  ``bench_elasticity.py --sizes
+1000 --samples 3 --backends cholmod --baseline`` (the API, seeds 1-3): solve 7.13 / 6.17 s
+(first / later samples) against 6.97 / 5.97 (1.02-1.03), peak 2.09 against 2.25 GB.
+Where the system time comes from (measured by the lead, outside the package): this
+virtual machine (Firecracker, free page reporting) charges ~3 s of system time per GiB
+the first time a process touches memory beyond the small pool of recently freed pages: an
+8 GiB ``np.ones`` in a fresh process took 24.8 s of system time with 4 KiB pages and 17.5 s
+with NumPy's huge pages, and 9.6 / 0.8 s to touch again in the same process; 2 GiB
+freshly touched, 1.5-1.6 s (4 KiB) and 2.3-6.4 s (huge pages, after the memory had been
+idle a few seconds).  So at 2000² about 20-25 s of the run is the first touch of its ~8 GiB,
+and NumPy's huge-page advice (``NUMPY_MADVISE_HUGEPAGE=0``) changed nothing measurable
+there (33.5 against 35.4 s of system time, one pair).
 
 Issue 27, third pass: the second core (2 cores, shared with other jobs; ``O_v = 0.02``,
 ``W = H``).  Measured first, by stage, one 1000² solve in one process (wall / CPU s,
