@@ -90,6 +90,70 @@ def test_cell_list_finds_exactly_the_brute_force_pairs():
         assert got == want and len(got) == m
 
 
+def _reference_pair_list(pos, period, reach, radii=None, skin=0.0):
+    """build_pairs' list by brute force: every pair i < j passing the kernel's distance test
+    (the same IEEE operations, element-wise), in the documented order -- i ascending, the
+    cell rows oy = -1, 0, 1, the x offsets, then j descending -- from the cells' formulas."""
+    x, y = pos[:, 0], pos[:, 1]
+    if period > 0:
+        nx = max(int(period // reach), 1)
+        xw = x - period * np.floor(x / period)
+        col = np.minimum((xw / (period / nx)).astype(np.int64), nx - 1)
+        offs = [-1, 0, 1] if nx >= 3 else [0, 1] if nx == 2 else [0]
+    else:
+        nx = int((x.max() - x.min()) // reach) + 1
+        col = ((x - x.min()) / reach).astype(np.int64)
+        offs = [-1, 0, 1]
+    ny = int((y.max() - y.min()) // reach) + 1
+    row = np.minimum(((y - y.min()) / reach).astype(np.int64), ny - 1)
+    dx = x[None, :] - x[:, None]                      # dx[i, j] = x_j - x_i
+    if period > 0:
+        dx -= period * np.round(dx / period)
+    dy = y[None, :] - y[:, None]
+    if radii is None:
+        cut2 = np.full(dx.shape, reach * reach)
+    else:
+        cut = radii[:, None] + radii[None, :] + skin
+        cut2 = cut * cut
+    keys = []
+    for i, j in zip(*np.nonzero(np.triu(dx * dx + dy * dy < cut2, 1))):
+        oy = row[j] - row[i]
+        t = [t for t, o in enumerate(offs)
+             if (((col[i] + o) % nx) if period > 0 else col[i] + o) == col[j]]
+        assert abs(oy) <= 1 and len(t) == 1           # a kept pair lies in a neighbour cell
+        keys.append((i, oy, t[0], -j))
+    keys.sort()
+    return (np.array([k[0] for k in keys], dtype=np.int64),
+            np.array([-k[3] for k in keys], dtype=np.int64))
+
+
+def test_cell_list_order_is_the_documented_one():
+    # the force kernels sum in list order, so the builder's order is part of the results
+    # (grav12c's counting-sorted cells must give 0.1's linked-list order): random states
+    # across the seam and outside [0, period), a relaxed pile, periodic with 1, 2, 3 and
+    # many cell columns, and open
+    rng = np.random.default_rng(12)
+    pile = pk.generate_packing(300, stiffness=1e5, seed=2)
+    cases = [(pile.positions + [[0.3, 0.0]], pile.width, 0.5 * pile.diameters),
+             (pile.positions, -1.0, 0.5 * pile.diameters)]
+    for width in (2.0, 2.9, 4.5, 11.0):             # 1, 2, 3 and 7 columns at reach ~1.4
+        pos = np.column_stack([rng.uniform(-width, 2 * width, 150), rng.uniform(0, 9, 150)])
+        pos[:20, 0] = np.round(pos[:20, 0])           # equal x, separations exactly 0
+        cases += [(pos, width, rng.uniform(0.3, 0.6, 150)),
+                  (pos[:, ::-1].copy(), -1.0, rng.uniform(0.3, 0.6, 150))]
+    columns = set()
+    for pos, period, radii in cases:
+        reach = 2 * radii.max() + 0.2
+        if period > 0:
+            columns.add(max(int(period // reach), 1))
+        for args in ((pos, period, reach), (pos, period, reach, radii, 0.2)):
+            pi, pj, m = kern.build_pairs(*args)
+            ri, rj = _reference_pair_list(*args)
+            assert m == len(ri) > 0
+            assert np.array_equal(pi[:m], ri) and np.array_equal(pj[:m], rj)
+    assert {1, 2, 3} <= columns and max(columns) > 3
+
+
 def test_energy_decreases_monotonically_single_disk_on_floor():
     # known case: one disk dropped on the floor; minimum y* = r - w/k, E* = w r - w^2/(2k)
     k, r, w = 1e4, 0.5, 1.0

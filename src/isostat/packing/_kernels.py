@@ -156,6 +156,35 @@ load average of 4.4-5.2, CPU time of one process; the ratios are the finding.
 * **Verdict (grav12b)**: with the 2-wide rows the whole pile runs at 19.0-22.2 ns per grain
   per step CPU and 20.2 wall at load 2 on this shared 2-core machine (26 at load 3): the
   issue's 20 ns (wall) is still missed here, narrowly; no margin this noise could show.
+* **Where the whole pile's time went after grav12b** (grav12c, 2026-12-21; cProfile of
+  ``generate_packing(5000, stiffness=1e7, seed=1)``, ``nice 19``, load 1.3-1.7, 32.4 s
+  wall): FIRE 29.8 s (569 list rebuilds inside), the Newton polish 2.04 s (SuperLU's 19
+  ``gstrf`` 1.74 s of it, with the saddle test's one; the solves 0.41 s with ARPACK's 81;
+  the Hessians 0.18 s), the saddle test 0.47 s, everything else < 0.1 s.
+* **Kept (grav12c): the list builder without linked lists** (:func:`build_pairs`): the
+  grains counting-sorted into contiguous per-cell slices (descending index within a cell,
+  the linked lists' order), their ``x, y, r`` beside them in 32-byte rows; the cells of a
+  row whose columns follow each other read as one run; every candidate tested without a
+  branch (``j`` stored, the count advanced by ``j > i`` and the distance test), ``pi``
+  filled per grain after its runs, unsigned indices; the wrap's division only past half a
+  period (``np.round`` of a quotient <= 0.5 in magnitude is +-0).  The same list, order
+  and count (new test against a brute-force list in the documented order; whole pile
+  below).  :func:`pair_work` on the relaxed N = 5000 pile (14,301 pairs; CPU ns per grain
+  per call, median of 7 rounds of 20 calls alternating with the old builder, load
+  1.6-1.9): 182 (fastest round 112) against 580, 0.31; at 569 rebuilds ~0.5 against
+  ~1.65 s of a pile.  On the way: the counting sort alone, reading each cell until its
+  first ``j <= i``, 354 against 527 (the data-dependent loop exits and the kept-or-not
+  branch are what a candidate cost); the cells only (assignment ~6-9, the sort ~10 ns per
+  grain) are not the cost.  Reserving room once per grain instead of once per run:
+  slower (131 against 106).  The whole pile (``bench_packing.py 5000 1e7 --baseline`` the
+  grav12b tree, ``nice 19``, this code first in each pair): the same 299,707 steps, stage
+  counts and contact counts, and (separate run) the same energy 166093.32403866432 and
+  positions (SHA-256 063558718329a75e...); wall 28.93 against 29.51 s (19.3 against 19.7 ns
+  per grain-step, 0.980, load 1.1-1.2), 32.25 against 29.48 (1.094, load falling 1.7 to
+  1.2 during the pair) and, with the first form above (counting sort, early exit), 30.68
+  against 34.12 (0.899, load 1.7-2.4): the ~1.1 s a pile the rebuilds save (~3.5 %) is
+  below what one pair resolves at this load.  Not touched: the 19 SuperLU factorisations
+  (1.7 s; another ordering or supernode setting rounds differently).
 """
 
 from __future__ import annotations
@@ -194,6 +223,19 @@ def append_pair(pi, pj, count, i, j):
     return pi, pj
 
 
+@njit(cache=True, fastmath=False, inline="always")
+def _reserve_pairs(pi, pj, count, need):
+    # room for ``need`` more pairs after ``count`` (doubling, as append_pair does)
+    if count + need > pi.shape[0]:
+        size = max(2 * pi.shape[0], count + need)
+        pi2 = np.empty(size, dtype=np.int64)
+        pj2 = np.empty(size, dtype=np.int64)
+        pi2[:count] = pi[:count]
+        pj2[:count] = pj[:count]
+        return pi2, pj2
+    return pi, pj
+
+
 @njit(cache=True, fastmath=False)
 def build_pairs(pos, period, reach, radii=None, skin=0.0):
     """All pairs ``i < j`` closer than ``reach`` (minimum image), via cell lists.
@@ -201,6 +243,17 @@ def build_pairs(pos, period, reach, radii=None, skin=0.0):
     With ``radii``, a pair is kept only if closer than ``r_i + r_j + skin``
     (``reach`` must be >= ``2 max(r) + skin``; it sets the cell size).
     Returns ``(pi, pj, count)``; only the first ``count`` entries are valid.
+
+    The order (the force kernels sum in it, so it is part of the results): for each ``i``
+    ascending, the rows ``oy = -1, 0, 1``, the columns of the x offsets, and in each cell
+    its grains ``j > i`` in *descending* index order (the order of the linked lists of
+    0.1's builder).  The grains are counting-sorted into contiguous per-cell slices in that
+    order, their coordinates and radii beside them, so the cells of a row whose columns
+    follow each other are one contiguous run of candidates; each candidate is tested
+    without a branch (its ``j`` stored, and counted only if ``j > i`` and close; ``pi``
+    filled per grain afterwards).  The periodic wrap's division is done only for a
+    separation beyond half a period (below it ``np.round`` gives +-0: the tested
+    ``dx * dx`` is the same bits).  Figures in the module notes (grav12c).
     """
     n = pos.shape[0]
     if period > 0.0:
@@ -223,10 +276,10 @@ def build_pairs(pos, period, reach, radii=None, skin=0.0):
         y0 = min(y0, pos[i, 1])
         y1 = max(y1, pos[i, 1])
     ny = int((y1 - y0) // reach) + 1
-    head = -np.ones(nx * ny, dtype=np.int64)
-    nxt = -np.ones(n, dtype=np.int64)
+    ncell = nx * ny
     cell_x = np.empty(n, dtype=np.int64)
     cell_y = np.empty(n, dtype=np.int64)
+    start = np.zeros(ncell + 1, dtype=np.int64)
     for i in range(n):
         if period > 0.0:
             xw = pos[i, 0] - period * np.floor(pos[i, 0] / period)
@@ -240,49 +293,103 @@ def build_pairs(pos, period, reach, radii=None, skin=0.0):
             r = ny - 1
         cell_x[i] = c
         cell_y[i] = r
-        idx = r * nx + c
-        nxt[i] = head[idx]
-        head[idx] = i
-    # x offsets: distinct neighbour columns only (nx < 3 with periodicity would repeat a cell)
-    if period > 0.0:
-        if nx >= 3:
-            offs = np.array([-1, 0, 1])
-        elif nx == 2:
-            offs = np.array([0, 1])
-        else:
-            offs = np.array([0])
-    else:
-        offs = np.array([-1, 0, 1])
+        start[r * nx + c + 1] += 1
+    for b in range(ncell):
+        start[b + 1] += start[b]
+    # each cell's slice filled from the highest index down: descending within the cell
+    fill = start[:ncell].copy()
+    member = np.empty(n, dtype=np.int64)
+    cand = np.zeros((n, 4))       # each slot's x, y, radius (and a pad: 32-byte rows)
+    for i in range(n - 1, -1, -1):
+        b = cell_y[i] * nx + cell_x[i]
+        q = fill[b]
+        fill[b] = q + 1
+        member[q] = i
+        cand[q, 0] = pos[i, 0]
+        cand[q, 1] = pos[i, 1]
+        if radii is not None:
+            cand[q, 2] = radii[i]
+    # the neighbour columns of column c in offset order (-1, 0, 1; distinct columns only:
+    # nx < 3 with periodicity would repeat a cell), as at most two runs of consecutive
+    # columns [run[c, 0], run[c, 1]] then [run[c, 2], run[c, 3]] (the second empty when
+    # run[c, 2] > run[c, 3])
+    run = np.empty((nx, 4), dtype=np.int64)
+    for c in range(nx):
+        run[c, 2] = 1
+        run[c, 3] = 0
+        if period > 0.0 and nx == 1:
+            run[c, 0] = 0
+            run[c, 1] = 0
+        elif period > 0.0 and nx == 2:      # offsets 0, 1: columns c, then the other
+            run[c, 0] = c
+            run[c, 1] = 1
+            if c == 1:
+                run[c, 2] = 0
+                run[c, 3] = 0
+        elif period > 0.0:                  # nx >= 3: c - 1, c, c + 1 modulo nx
+            if c == 0:
+                run[c, 0] = nx - 1
+                run[c, 1] = nx - 1
+                run[c, 2] = 0
+                run[c, 3] = 1
+            elif c == nx - 1:
+                run[c, 0] = nx - 2
+                run[c, 1] = nx - 1
+                run[c, 2] = 0
+                run[c, 3] = 0
+            else:
+                run[c, 0] = c - 1
+                run[c, 1] = c + 1
+        else:                               # open: the columns that exist
+            run[c, 0] = max(c - 1, 0)
+            run[c, 1] = min(c + 1, nx - 1)
     pi = np.empty(4 * n + 16, dtype=np.int64)
     pj = np.empty(4 * n + 16, dtype=np.int64)
     count = 0
     reach2 = reach * reach
+    half = 0.5 * period if period > 0.0 else np.inf   # open: never wrapped (no test)
     for i in range(n):
+        xi = pos[i, 0]
+        yi = pos[i, 1]
+        ri = 0.0
+        if radii is not None:
+            ri = radii[i]
+        ci = cell_x[i]
+        first = count
         for oy in range(-1, 2):
             r = cell_y[i] + oy
             if r < 0 or r >= ny:
                 continue
-            for t in range(offs.shape[0]):
-                c = cell_x[i] + offs[t]
-                if period > 0.0:
-                    c = c % nx
-                elif c < 0 or c >= nx:
+            for h in range(2):
+                c0 = run[ci, 2 * h]
+                c1 = run[ci, 2 * h + 1]
+                if c0 > c1:
                     continue
-                j = head[r * nx + c]
-                while j >= 0:
-                    if j > i:
-                        dx = pos[j, 0] - pos[i, 0]
-                        if period > 0.0:
-                            dx -= period * np.round(dx / period)
-                        dy = pos[j, 1] - pos[i, 1]
-                        cut2 = reach2
-                        if radii is not None:
-                            cut = radii[i] + radii[j] + skin
-                            cut2 = cut * cut
-                        if dx * dx + dy * dy < cut2:
-                            pi, pj = append_pair(pi, pj, count, i, j)
-                            count += 1
-                    j = nxt[j]
+                lo = np.uint64(start[r * nx + c0])
+                hi = np.uint64(start[r * nx + c1 + 1])
+                pi, pj = _reserve_pairs(pi, pj, count, np.int64(hi - lo))
+                # unsigned indices: no negative-index wrap-around code in the loop
+                ucount = np.uint64(count)
+                for q in range(lo, hi):
+                    j = member[q]
+                    dx = cand[q, 0] - xi
+                    # dx - period * round(dx / period), as 0.1 did for every candidate: for
+                    # |dx| <= half the quotient is <= 0.5 in magnitude and rounds (half to
+                    # even) to +-0, which changes at most the sign of a zero dx, not dx * dx
+                    if dx > half or dx < -half:
+                        dx -= period * np.round(dx / period)
+                    dy = cand[q, 1] - yi
+                    cut2 = reach2
+                    if radii is not None:
+                        cut = ri + cand[q, 2] + skin
+                        cut2 = cut * cut
+                    # stored always, counted if kept: no branch on the test
+                    keep = (j > i) & (dx * dx + dy * dy < cut2)
+                    pj[ucount] = j
+                    ucount += np.uint64(keep)
+                count = np.int64(ucount)
+        for p in range(first, count):  # grain i's pairs, after its candidate loops
+            pi[p] = i
     return pi, pj, count
 
 
@@ -360,6 +467,17 @@ def compute_forces(pos, radii, weight, k, pi, pj, npairs, period, field, centre,
     return energy, energy_abs, np.sqrt(fmax2), power, fn2
 
 
+@njit(cache=True, fastmath=False, inline="always")
+def _image_offset(pos, i, j, period):
+    # the offset of the pair (i, j) exactly as _min_image forms it (``dx - period * m``,
+    # m integral); 0.0 for a pair within half a period
+    raw = pos[j, 0] - pos[i, 0]
+    half = 0.5 * period
+    if period > 0.0 and (raw > half or raw < -half):
+        return period * np.floor(raw / period + 0.5)
+    return 0.0
+
+
 @njit(cache=True, fastmath=False)
 def pair_shifts(pos, period, reach, radii, skin):
     """The Verlet list of :func:`build_pairs` plus each pair's periodic image offset.
@@ -373,14 +491,8 @@ def pair_shifts(pos, period, reach, radii, skin):
     """
     pi, pj, npairs = build_pairs(pos, period, reach, radii, skin)
     shift = np.empty(npairs)
-    half = 0.5 * period
     for p in range(npairs):
-        # the offset exactly as _min_image forms it (``dx - period * m``, m integral)
-        raw = pos[pj[p], 0] - pos[pi[p], 0]
-        s = 0.0
-        if period > 0.0 and (raw > half or raw < -half):
-            s = period * np.floor(raw / period + 0.5)
-        shift[p] = s
+        shift[p] = _image_offset(pos, pi[p], pj[p], period)
     return pi, pj, npairs, shift
 
 
@@ -427,10 +539,10 @@ def pair_work(pos, period, reach, radii, skin):
     the force kernels form), the other rows are scratch for :func:`compute_forces_paired`.
     Made once per rebuild: a force evaluation allocates nothing.
     """
-    pi, pj, npairs, shift = pair_shifts(pos, period, reach, radii, skin)
+    pi, pj, npairs = build_pairs(pos, period, reach, radii, skin)
     pw = np.empty((PAIR_ROWS, npairs))
     for p in range(npairs):
-        pw[PW_SHIFT, p] = shift[p]
+        pw[PW_SHIFT, p] = _image_offset(pos, pi[p], pj[p], period)
         pw[PW_SIGMA, p] = radii[pi[p]] + radii[pj[p]]
     return pi, pj, npairs, pw
 
