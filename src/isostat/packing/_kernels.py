@@ -182,8 +182,11 @@ load average of 4.4-5.2, CPU time of one process; the ratios are the finding.
   positions (SHA-256 063558718329a75e...); wall 28.93 against 29.51 s (19.3 against 19.7 ns
   per grain-step, 0.980, load 1.1-1.2), 32.25 against 29.48 (1.094, load falling 1.7 to
   1.2 during the pair) and, with the first form above (counting sort, early exit), 30.68
-  against 34.12 (0.899, load 1.7-2.4): the ~1.1 s a pile the rebuilds save (~3.5 %) is
-  below what one pair resolves at this load.  Not touched: the 19 SuperLU factorisations
+  against 34.12 (0.899, load 1.7-2.4); four more runs alternating old, new, old, new
+  (``generate_packing`` alone, fresh processes, load 0.8-1.0): 30.98, 31.86, 33.64,
+  29.14 s wall (20.7, 21.3, 22.5, 19.4 ns per grain-step), the same energy and positions
+  every time.  The ~1.1 s a pile the rebuilds save (~3.5 %) is below what these pairs
+  resolve on this host (runs of the same code differ by 8 %).  Not touched: the 19 SuperLU factorisations
   (1.7 s; another ordering or supernode setting rounds differently).
 """
 
