@@ -214,13 +214,7 @@ ENERGY_ROUNDING_ULPS = 64.0
 def append_pair(pi, pj, count, i, j):
     """Store the pair ``(i, j)`` at index ``count`` of ``pi``/``pj``, doubling both arrays
     when they are full; returns the (possibly new) arrays.  The caller counts."""
-    if count == pi.shape[0]:
-        pi2 = np.empty(2 * count, dtype=np.int64)
-        pj2 = np.empty(2 * count, dtype=np.int64)
-        pi2[:count] = pi[:count]
-        pj2[:count] = pj[:count]
-        pi = pi2
-        pj = pj2
+    pi, pj = _reserve_pairs(pi, pj, count, 1)
     pi[count] = i
     pj[count] = j
     return pi, pj
@@ -228,7 +222,7 @@ def append_pair(pi, pj, count, i, j):
 
 @njit(cache=True, fastmath=False, inline="always")
 def _reserve_pairs(pi, pj, count, need):
-    # room for ``need`` more pairs after ``count`` (doubling, as append_pair does)
+    # room for ``need`` more pairs after ``count`` (at least doubling the arrays when full)
     if count + need > pi.shape[0]:
         size = max(2 * pi.shape[0], count + need)
         pi2 = np.empty(size, dtype=np.int64)
