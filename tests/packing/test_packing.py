@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 
 from isostat import packing as pk
 from isostat.packing import _kernels as kern
@@ -684,3 +685,47 @@ def test_two_wide_rows_are_the_scalar_additions_bit_for_bit():
     assert dy[0] == 0.0 and np.signbit(dy[0])
     with pytest.raises(TypingError):              # only C-contiguous (n, 2) float64 rows
         scatter(np.asfortranarray(rows), idx, a, b)
+
+
+def test_newton_solver_cholmod_where_positive_definite_superlu_where_not(stiff):
+    # the polish's linear solver: CHOLMOD (the elastic extra) on a positive definite
+    # Hessian, SuperLU with partial pivoting on an indefinite one; both against dense solves
+    pytest.importorskip("cvxopt")
+    from isostat.elastic.direct import _CholmodFactor
+
+    pos = np.array(stiff.positions)
+    radii = 0.5 * stiff.diameters
+    pairs = kern.build_pairs(pos, stiff.width, 2.0 * radii.max() + pr.SKIN)
+    H = pr._hessian(pos, radii, stiff.stiffness, stiff.width, pairs)
+    keep = np.nonzero(pr._stiff_dofs(H))[0][1:]           # the translation pinned
+    A = H[keep][:, keep]
+    b = np.cos(np.arange(len(keep)))
+    shift = 2.0 * abs(A).sum(axis=1).max()
+    for M, chol in ((A + shift * sp.identity(len(keep)), True),
+                    (A - shift * sp.identity(len(keep)) * 1e-3, False)):
+        dense = M.toarray()
+        solve = pr._symmetric_solver(M)
+        assert isinstance(getattr(solve, "__self__", None), _CholmodFactor) is chol
+        x = solve(b)
+        ref = np.linalg.solve(dense, b)
+        assert np.abs(x - ref).max() <= 1e-8 * np.abs(ref).max()
+
+
+def test_newton_polish_reaches_the_same_state_with_either_solver(monkeypatch):
+    # the polish with CHOLMOD and with SuperLU alone: the same balanced state within rounding
+    pytest.importorskip("cvxopt")
+    p = pk.generate_packing(60, stiffness=1e5, polydispersity=0.1, seed=3, force_tol=1e-3)
+    radii = 0.5 * p.diameters
+    runs = []
+    for lu_only in (False, True):
+        if lu_only:
+            monkeypatch.setattr(pr, "_symmetric_solver",
+                                lambda A: pr.spla.splu(sp.csc_matrix(A), permc_spec="COLAMD").solve)
+        pos = np.array(p.positions)
+        its, fmax, energy, ok = pr._newton_polish(pos, radii, p.weights, p.stiffness, p.width,
+                                                  1e-9)
+        runs.append((pos, fmax, energy, ok))
+    (a, fa, ea, oka), (b, fb, eb, okb) = runs
+    assert oka and okb and fa <= 1e-9 and fb <= 1e-9
+    assert np.abs(a - b).max() <= 1e-9
+    assert abs(ea - eb) <= 1e-12 * abs(ea)

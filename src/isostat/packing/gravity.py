@@ -484,6 +484,34 @@ def _energy_scale(pos, weights, energy):
     return float(np.sum(weights * np.abs(pos[:, 1]))) + abs(energy)
 
 
+def _symmetric_solver(A):
+    """``solve(b)`` for the symmetric sparse ``A`` (a Hessian, (m, m)): CHOLMOD's supernodal
+    ``L L^T`` with its AMD order where ``A`` is numerically positive definite and cvxopt
+    (the ``elastic`` extra) is installed, else SuperLU with partial pivoting (COLAMD), which
+    also takes an indefinite ``A`` (the Newton step's slope test then decides).
+
+    Why (issue 24, the gravity pile N = 5000, k = 1e7): its Newton polish factorises a
+    ~10,000-dof Hessian 18 times (16 iterations whose full steps are mostly cut back by
+    contact changes, plus a failed first attempt) and the saddle test once; SuperLU (COLAMD on
+    the ``A^T A`` pattern, 1.22 M entries in ``L + U``) took 72-99 ms a factorisation,
+    CHOLMOD 12.8 ms (``L`` 0.26 M entries), and a solve 2.45 against 0.64 ms (one matrix of
+    that polish, best of 5, quiet): ~1.3 s of a ~31 s pile.  The Newton steps then differ in
+    the last bits (6e-12 relative in a step at this conditioning), so the final state does
+    too (figures: the CHANGELOG); FIRE's trajectory before the polish is the same.
+    """
+    from isostat.elastic.direct import _CholmodFactor, _NotPositiveDefinite
+    from isostat.elastic.solvers import _importable
+
+    if _importable("cvxopt")[0]:
+        csr = sp.csr_matrix(A)
+        csr.sort_indices()
+        try:
+            return _CholmodFactor(csr).solve
+        except _NotPositiveDefinite:
+            pass
+    return spla.splu(sp.csc_matrix(A), permc_spec="COLAMD").solve
+
+
 def _newton_polish(pos, radii, weights, k, width, tol, max_iter=NEWTON_MAX_ITER):
     """Newton iterations on the force balance, from a FIRE-relaxed state.
 
@@ -518,7 +546,7 @@ def _newton_polish(pos, radii, weights, k, width, tol, max_iter=NEWTON_MAX_ITER)
         keep = np.nonzero(free)[0]
         try:
             dx = np.zeros(2 * len(pos))
-            dx[keep] = spla.splu(H[keep][:, keep], permc_spec="COLAMD").solve(F.ravel()[keep])
+            dx[keep] = _symmetric_solver(H[keep][:, keep])(F.ravel()[keep])
         except RuntimeError:  # singular (a floppy grain): leave it to FIRE
             break
         if not np.all(np.isfinite(dx)):
@@ -585,8 +613,9 @@ def _lowest_mode(pos, radii, k, width, pairs):
     g = np.where(r < sigma_ij, k * (sigma_ij - r) / r, 0.0)
     load = np.bincount(pi[:npairs], g, n) + np.bincount(pj[:npairs], g, n)
     shift = -2.0 * float(load.max(initial=0.0)) - 1.0
-    lu = spla.splu((Hk - shift * sp.identity(len(keep), format="csc")).tocsc())
-    op = spla.LinearOperator(Hk.shape, matvec=lu.solve, dtype=np.float64)
+    # positive definite by the shift: CHOLMOD where installed (_symmetric_solver)
+    solve = _symmetric_solver(Hk - shift * sp.identity(len(keep), format="csr"))
+    op = spla.LinearOperator(Hk.shape, matvec=solve, dtype=np.float64)
     mu, vec = spla.eigsh(op, k=1, which="LA", tol=1e-8, maxiter=5000,
                          v0=np.cos(np.arange(len(keep)) * 0.7))
     full = np.zeros(2 * n)
