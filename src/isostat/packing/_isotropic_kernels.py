@@ -430,6 +430,58 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   172,670 / 73,085 / 84,111 (1.18x in all); quiet CLI seeds 1-3 60.1 / 158.2 / 113.3 s.
   Seed 2 stays over 120 s, the gain needs a free core at ~1.5x the CPU, and the kernel
   repeated this module's line search and passes: not kept.
+* **The pair pass in three passes, the same bits** (tenth attempt, iso13, 2026-12-21;
+  **kept**: :func:`forces_power_paired`, :func:`enthalpy_gradient_paired`, what
+  :func:`fire_barostat` and both L-BFGS kernels evaluate; the serial :func:`_forces_power` and
+  :func:`enthalpy_gradient` stay as the reference, ``paired=False``).  Not the step count but
+  the cost of a step: the technique of :mod:`isostat.packing._kernels` (grav12, grav12b)
+  ported.  At every rebuild a per-pair work array (:func:`pair_work_box`: ``r_i + r_j``, the
+  same sum the serial loop forms, and scratch rows); per evaluation (1) the raw differences
+  ``pos[j] - pos[i]`` gathered into contiguous rows, one 16-byte load per grain
+  (:func:`isostat.packing._rows.row_separation`, zero shift; ``pos`` the reduced positions,
+  or ``z``'s grain rows as an ``(n, 2)`` view), (2) a branch-free pass over the rows, the
+  serial kernel's operations in its order (``box * (u - floor(u + 0.5))`` with ``u = r *
+  inv``, ``inv = 1`` for FIRE: ``r * 1`` is ``r``; test, ``sqrt``, force, ``f / dist``, the
+  energy and virial terms), +0 for a pair apart: ``vroundpd`` / ``vsqrtpd`` / ``vdivpd`` on
+  ymm, 4 pairs a step (``inspect_asm``); the Hertz power stays behind the contact test (no
+  vector ``pow`` in numba's LLVM: that pass is scalar), (3) the scatter in list order
+  (``row_sub`` / ``row_add``) with the energy and virial sums.  Why the same bits: a force
+  row starts at +0 and an IEEE sum from there is never -0 (only -0 + -0 and -0 - +0 are), so
+  the +0 of a pair apart changes no row; the serial kernel adds the +0 energy and virial
+  terms of a pair apart itself.  A contact at zero distance gives nan in the vector pass and
+  then the serial kernel's ZeroDivisionError.  Per evaluation, the grains in the library's
+  cell order (``benchmarks/bench_isotropic_pairpass.py``, a packing relaxed at p = 1e-3,
+  seed 1, 2.67-2.68 listed pairs and 2.01 contacts per grain; CPU ns per grain, median of
+  5-7 alternating rounds, load 1.2-1.5): N = 4096 FIRE's 44.2 -> 17.8 (0.40), L-BFGS's
+  43.1 -> 17.6 (0.41); N = 16384 48.2 -> 18.9 (0.39), 50.3 -> 17.7 (0.35); of them gathers
+  3.8-3.9, vector pass 5.3-5.7, scatter 6.5-7.3, the grain pass the rest.  Whole kernels from
+  that state toward 1e-4 (``benchmarks/bench_isotropic_evaluation.py --evals 3000 --steps
+  2000``, this tree and main af1e684 in turn, twice, the same final states by digest; load
+  1.6-2.7): an L-BFGS evaluation with its iteration N = 4096 33.1-35.6 against 60.2-61.7 ns
+  per grain (0.55-0.58), N = 16384 35.4-35.6 against 61.2-69.8 (0.51-0.58); a FIRE step
+  18.7-20.3 against 42.1-44.0 and 17.5-17.6 against 42.7-45.5 (0.39-0.41).  What is left of
+  an L-BFGS iteration at N = 16384 (load 2.8): the evaluation 13.7, :func:`history_dots`
+  8.3, :func:`compact_direction` 8.0, the trial point's pass 1.5 ns per grain; the two
+  history passes stream 16 rows of ``2 N + 1`` float64 (4.2 MB, out of L2) each, about as
+  fast as the memory gives them, and no reordering of them keeps the bits (the dots'
+  reassociation is the compiler's; fusing the two needs all the dots before the first
+  element of ``d``): left.  No re-sort added: the L-BFGS stages get the grains in cell order
+  (:func:`isostat.packing.isotropic._relax` sorts before each) and the FIRE chunks re-sort
+  as before.  End to end the same bits: ``generate_isotropic_packing`` N = 1024 seeds 1, 2,
+  N = 1024 seed 1 with ``minimiser="fire"``, N = 4096 seed 1 the same steps, evaluations,
+  box, enthalpy and positions (SHA-256) as main; the CLI at N = 1000, 4096 and 16384 seeds
+  1-3 the same steps, evaluations, φ and contacts.  The whole command
+  (``isostat packing --protocol isotropic --grains N --pressure 1e-5 --seed S --json``, this
+  tree and main in turn, whole process, nice 19, the machine shared, load 1.6-3.7): N = 16384
+  seed 1 43.4 against 67.9 CPU s (0.64; wall 110.5 against 90.3, this tree's run beside a
+  test run), seed 2 76.6 against 143.9 CPU s, 86.7 against 190.1 s wall (0.53 CPU), seed 3
+  96.6 against 178.9 CPU s, 109.9 against 213.4 s wall (0.54 CPU); N = 4096 seed 1 5.78
+  against 9.06 s wall (median of 3, 0.61), N = 1000 seed 1 2.94 against 2.76 (the start-up
+  and the analysis are most of it; 1.07, noise).  This tree alone, seeds 1-3 one after the
+  other (22:17-22:21 UTC, beside a nice-19 job of the lead, load 2.7-3.1): 43.0 / 92.3 /
+  107.4 s wall (36.2 / 78.0 / 89.8 s user), against main's quiet 73.3 / 139.6 / 166.9 s:
+  **the 120 s target at N = 16384 is met on seeds 1-3** (seed 3 by 12 s under that load; not
+  measured quiet); N = 1000 <= 4 s and N = 4096 <= 20 s stay met.
 """
 
 from __future__ import annotations
@@ -438,6 +490,7 @@ import numpy as np
 from numba import njit
 
 from isostat.packing._kernels import ENERGY_ROUNDING_ULPS, append_pair
+from isostat.packing._rows import row_add, row_separation, row_sub
 
 
 @njit(cache=True, fastmath=False, inline="always")
@@ -718,10 +771,222 @@ def _forces_power(s, box, radii, k, alpha, pi, pj, npairs, out, v, inv_m):
     return energy / alpha, virial, np.sqrt(fmax2), power, fn2, v2, vf, ff
 
 
+# ------------------------------------------------ the pair pass in three passes (iso13)
+
+#: Rows of the per-pair work array of :func:`pair_work_box` (shape ``(ISO_PAIR_ROWS, npairs)``):
+#: ``r_i + r_j`` (set at the rebuild), then the scratch rows of :func:`_paired_pass` (raw
+#: separation, force on ``j``, energy term, virial term; rewritten every evaluation).
+IW_SIGMA, IW_DX, IW_DY, IW_FX, IW_FY, IW_E, IW_W = 0, 1, 2, 3, 4, 5, 6
+ISO_PAIR_ROWS = 7
+
+
+@njit(cache=True, fastmath=False)
+def pair_work_box(radii, pi, pj, npairs):
+    """The per-pair work array of the pair list ``(pi, pj, npairs)`` of
+    :func:`build_pairs_box`: ``pw[IW_SIGMA, p] = radii[pi[p]] + radii[pj[p]]`` (the sum the
+    serial kernels form, the same bits), the other rows scratch.  Made once per rebuild, so
+    an evaluation allocates nothing."""
+    pw = np.empty((ISO_PAIR_ROWS, npairs))
+    for p in range(npairs):
+        pw[IW_SIGMA, p] = radii[pi[p]] + radii[pj[p]]
+    return pw
+
+
+@njit(cache=True, fastmath=False)
+def _gather_separations(pos, pi, pj, npairs, dx, dy):
+    # the gathers, apart: the raw differences pos[j] - pos[i] (reduced or L-BFGS coordinates)
+    # in contiguous rows for the vector pass; one 16-byte load per grain
+    # (``_rows.row_separation`` with a zero shift: ``x - (+0)`` is ``x`` for every ``x``),
+    # unsigned indices (no negative-index wrap-around code)
+    for p in range(npairs):
+        i = np.uint64(pi[p])
+        j = np.uint64(pj[p])
+        dx[p], dy[p] = row_separation(pos, i, j, 0.0)
+
+
+@njit(cache=True, fastmath=False, error_model="numpy")
+def _pair_terms_harmonic(rx, ry, sigma, inv, box, k, npairs, fx, fy, fe, fw):
+    # branch-free over contiguous rows (ymm vroundpd / vsqrtpd / vdivpd, 4 pairs a step): the
+    # serial kernel's minimum image ``box * _wrap(r * inv)`` (``inv = 1`` for reduced
+    # positions: ``r * 1`` is ``r``), its contact test, force, energy and virial terms, the
+    # same operations in the same order; a pair not in contact gets +0 in all four.
+    # ``error_model="numpy"``: no zero test on the division (``dist > 0`` for a pair apart;
+    # a contact at zero distance gives nan, which the caller turns into the serial kernel's
+    # ZeroDivisionError)
+    for p in range(npairs):
+        u = rx[p] * inv
+        w = ry[p] * inv
+        x = box * (u - np.floor(u + 0.5))
+        y = box * (w - np.floor(w + 0.5))
+        s = sigma[p]
+        d2 = x * x + y * y
+        # the serial kernel's test as it is written (``d2 >= sigma^2``: apart), so a nan
+        # separation counts as a contact there and here alike
+        touching = not d2 >= s * s
+        dist = np.sqrt(d2)
+        overlap = s - dist
+        f = k * overlap
+        g = f / dist
+        fx[p] = g * x if touching else 0.0
+        fy[p] = g * y if touching else 0.0
+        fe[p] = f * overlap if touching else 0.0
+        fw[p] = f * dist if touching else 0.0
+
+
+@njit(cache=True, fastmath=False, error_model="numpy")
+def _pair_terms_power(rx, ry, sigma, inv, box, k, alpha, npairs, fx, fy, fe, fw):
+    # :func:`_pair_terms_harmonic` for ``f = k overlap^(alpha - 1)`` (Hertz): the power only
+    # for a pair in contact (a branch, as in the serial kernel: ``pow`` has no vector form
+    # in numba's LLVM, so this loop is scalar either way)
+    for p in range(npairs):
+        u = rx[p] * inv
+        w = ry[p] * inv
+        x = box * (u - np.floor(u + 0.5))
+        y = box * (w - np.floor(w + 0.5))
+        s = sigma[p]
+        d2 = x * x + y * y
+        if not d2 >= s * s:
+            dist = np.sqrt(d2)
+            overlap = s - dist
+            f = k * overlap ** (alpha - 1.0)
+            g = f / dist
+            fx[p] = g * x
+            fy[p] = g * y
+            fe[p] = f * overlap
+            fw[p] = f * dist
+        else:
+            fx[p] = 0.0
+            fy[p] = 0.0
+            fe[p] = 0.0
+            fw[p] = 0.0
+
+
+@njit(cache=True, fastmath=False)
+def _scatter_terms(pi, pj, npairs, fx, fy, fe, fw, out):
+    # the serial kernel's additions in its order, plus +0 for each pair not in contact.
+    # Every force row starts at +0 and no IEEE sum from there is -0 (a sum is -0 only from
+    # -0 + -0 or -0 - +0; an exact cancellation gives +0), and ``x - (+0)``, ``x + (+0)``
+    # are ``x`` for every ``x`` but -0: the same bits as the serial kernel, which skips the
+    # pair.  The energy and virial terms the serial kernel adds for every listed pair,
+    # +0 included, as here.  Returns the sums ``(Σ f overlap, Σ f dist)`` in list order
+    energy = 0.0
+    virial = 0.0
+    for p in range(npairs):
+        i = np.uint64(pi[p])
+        j = np.uint64(pj[p])
+        a = fx[p]
+        b = fy[p]
+        row_sub(out, i, a, b)     # out[i, 0] -= a; out[i, 1] -= b, one 2-wide RMW
+        row_add(out, j, a, b)     # out[j, 0] += a; out[j, 1] += b
+        energy += fe[p]
+        virial += fw[p]
+    return energy, virial
+
+
+@njit(cache=True, fastmath=False)
+def _paired_pass(pos, inv, box, k, alpha, pi, pj, npairs, pw, out):
+    """The pair pass of :func:`_forces_power` / :func:`enthalpy_gradient` in three passes over
+    the list (gathers, branch-free terms, ordered scatter) into ``out`` (n, 2, zeroed here):
+    ``pos`` (n, 2) holds reduced positions (``inv = 1``) or the L-BFGS coordinates
+    (``inv = 1 / L0``), the minimum image is ``box * _wrap(Δpos * inv)``.  Returns
+    ``(Σ f overlap, Σ f dist)``, the same bits as the serial loop."""
+    out[:, :] = 0.0
+    _gather_separations(pos, pi, pj, npairs, pw[IW_DX], pw[IW_DY])
+    if alpha == 2.0:
+        _pair_terms_harmonic(pw[IW_DX], pw[IW_DY], pw[IW_SIGMA], inv, box, k, npairs,
+                             pw[IW_FX], pw[IW_FY], pw[IW_E], pw[IW_W])
+    else:
+        _pair_terms_power(pw[IW_DX], pw[IW_DY], pw[IW_SIGMA], inv, box, k, alpha, npairs,
+                          pw[IW_FX], pw[IW_FY], pw[IW_E], pw[IW_W])
+    return _scatter_terms(pi, pj, npairs, pw[IW_FX], pw[IW_FY], pw[IW_E], pw[IW_W], out)
+
+
+@njit(cache=True, fastmath=False)
+def _raise_if_coincident(pw, npairs):
+    # the serial kernels' error for two grains in contact at one point (``f / dist`` raises
+    # under numba's default error model); the paired pass gives a nan force with a finite
+    # energy term there (``inf * 0``), while a nan or infinite position makes both nan and
+    # passes, as in the serial kernels
+    for p in range(npairs):
+        if pw[IW_FX, p] != pw[IW_FX, p] and pw[IW_E, p] == pw[IW_E, p]:
+            raise ZeroDivisionError("float division by zero")
+
+
+@njit(cache=True, fastmath=False)
+def forces_power_paired(s, box, radii, k, alpha, pi, pj, npairs, pw, out, v, inv_m):
+    """:func:`_forces_power` with its pair pass in three passes (:func:`_paired_pass`, the
+    list's work array ``pw`` of :func:`pair_work_box`): the same results, bit for bit."""
+    n = s.shape[0]
+    energy, virial = _paired_pass(s, 1.0, box, k, alpha, pi, pj, npairs, pw, out)
+    fmax2 = 0.0
+    power = 0.0
+    fn2 = 0.0
+    v2 = 0.0
+    vf = 0.0
+    ff = 0.0
+    for i in range(n):
+        f2 = out[i, 0] * out[i, 0] + out[i, 1] * out[i, 1]
+        fn2 += f2
+        pw_ = out[i, 0] * v[i, 0] + out[i, 1] * v[i, 1]
+        power += pw_
+        im = inv_m[i]
+        v2 += v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1]
+        vf += im * pw_
+        ff += im * im * f2
+        if f2 > fmax2:
+            fmax2 = f2
+    if fn2 != fn2:
+        _raise_if_coincident(pw, npairs)
+    return energy / alpha, virial, np.sqrt(fmax2), power, fn2, v2, vf, ff
+
+
+@njit(cache=True, fastmath=False)
+def enthalpy_gradient_paired(z, L0, radii, k, alpha, pressure, pi, pj, npairs, pw, F, g, d):
+    """:func:`enthalpy_gradient` with its pair pass in three passes (:func:`_paired_pass` on
+    ``z``'s grain rows, the list's work array ``pw`` of :func:`pair_work_box`): the same
+    results, bit for bit.  Returns ``(H, g · d, max_i |F_i|, virial)``."""
+    n = radii.shape[0]
+    inv = 1.0 / L0
+    L = L0 * np.exp(z[2 * n] * inv)
+    energy, virial = _paired_pass(z[:2 * n].reshape(n, 2), inv, L, k, alpha, pi, pj, npairs,
+                                  pw, F)
+    c = -L * inv
+    fmax2 = 0.0
+    slope = 0.0
+    bad = False
+    for i in range(n):
+        fx = F[i, 0]
+        fy = F[i, 1]
+        gx = c * fx
+        gy = c * fy
+        g[2 * i] = gx
+        g[2 * i + 1] = gy
+        slope += gx * d[2 * i] + gy * d[2 * i + 1]
+        f2 = fx * fx + fy * fy
+        bad |= f2 != f2
+        if f2 > fmax2:
+            fmax2 = f2
+    if bad:
+        _raise_if_coincident(pw, npairs)
+    gb = (2.0 * pressure * L * L - virial) * inv
+    g[2 * n] = gb
+    slope += gb * d[2 * n]
+    return energy / alpha + pressure * L * L, slope, np.sqrt(fmax2), virial
+
+
+@njit(cache=True, fastmath=False, inline="always")
+def _fire_forces(paired, s, box, radii, k, alpha, pi, pj, npairs, pw, out, v, inv_m):
+    # the evaluation of :func:`fire_barostat`: the three passes, or (``paired=False``, the
+    # tests' reference) the serial kernel
+    if paired:
+        return forces_power_paired(s, box, radii, k, alpha, pi, pj, npairs, pw, out, v, inv_m)
+    return _forces_power(s, box, radii, k, alpha, pi, pj, npairs, out, v, inv_m)
+
+
 @njit(cache=True, fastmath=False)
 def fire_barostat(s, box, radii, mass, k, alpha, pressure, force_tol, pressure_tol, max_steps,
                    dt_max, dt_min, skin, fixed_box, v, state, n_delay, f_inc, f_dec, alpha0,
-                   f_alpha, inertia_correction):
+                   f_alpha, inertia_correction, paired=True):
     """FIRE 2.0 (Guénolé et al. 2020) on the enthalpy ``H = U + p L^2``, resumable.
 
     Semi-implicit Euler (masses ``mass``; the box coordinate ``y = L ln L`` has the mean mass),
@@ -733,7 +998,9 @@ def fire_barostat(s, box, radii, mass, k, alpha, pressure, force_tol, pressure_t
     ``dt`` grows and ``α`` decays only after ``n_delay`` steps of positive power; on negative
     power ``dt`` is cut, ``α`` reset, the velocities zeroed and, with
     ``inertia_correction``, the positions taken back half a step (``x -= dt v / 2``).  One
-    fused pass over the pairs per step (forces, energy, virial, power, ``|F|^2``).
+    evaluation per step: :func:`forces_power_paired` (the pair pass in three passes over the
+    list's work array, remade at each rebuild), or with ``paired=False`` the serial
+    :func:`_forces_power`, the same bits (the tests' reference).
 
     ``s`` (in place), ``v`` (n, 2) and ``state = [w, dt, α, n_pos]`` carry the dynamics from
     one call to the next, so a long relaxation can be run in chunks (progress between them).
@@ -755,14 +1022,15 @@ def fire_barostat(s, box, radii, mass, k, alpha, pressure, force_tol, pressure_t
     s_ref = s.copy()
     box_ref = box
     pi, pj, npairs = build_pairs_box(s, box, radii, skin)
+    pw = pair_work_box(radii, pi, pj, npairs)
     n_rebuilds = 1
     w = state[0]
     dt = state[1]
     mix = state[2]
     n_pos = int(state[3])
     p_target = 0.0 if fixed_box else pressure
-    energy, virial, fmax, power, fn2, v2, vf, ff = _forces_power(s, box, radii, k, alpha, pi,
-                                                                 pj, npairs, F, v, inv_m)
+    energy, virial, fmax, power, fn2, v2, vf, ff = _fire_forces(
+        paired, s, box, radii, k, alpha, pi, pj, npairs, pw, F, v, inv_m)
     area = box * box
     H = energy + p_target * area
     Fy = 0.0 if fixed_box else (virial - 2.0 * p_target * area) / box
@@ -832,12 +1100,13 @@ def fire_barostat(s, box, radii, mass, k, alpha, pressure, force_tol, pressure_t
         shrink = 2.0 * rmax * max(0.0, box_ref / box - 1.0)
         if 2.0 * np.sqrt(drift2) * box + shrink > skin * min(1.0, box / box_ref):
             pi, pj, npairs = build_pairs_box(s, box, radii, skin)
+            pw = pair_work_box(radii, pi, pj, npairs)
             n_rebuilds += 1
             s_ref[:, :] = s
             box_ref = box
         H_old = H
-        energy, virial, fmax, power, fn2, v2, vf, ff = _forces_power(
-            s, box, radii, k, alpha, pi, pj, npairs, F, v, inv_m)
+        energy, virial, fmax, power, fn2, v2, vf, ff = _fire_forces(
+            paired, s, box, radii, k, alpha, pi, pj, npairs, pw, F, v, inv_m)
         area = box * box
         H = energy + p_target * area
         if H > H_old + eps_floor * H:
@@ -846,8 +1115,8 @@ def fire_barostat(s, box, radii, mass, k, alpha, pressure, force_tol, pressure_t
             box = box_old
             v[:, :] = 0.0
             w = 0.0
-            energy, virial, fmax, power, fn2, v2, vf, ff = _forces_power(
-                s, box, radii, k, alpha, pi, pj, npairs, F, v, inv_m)
+            energy, virial, fmax, power, fn2, v2, vf, ff = _fire_forces(
+                paired, s, box, radii, k, alpha, pi, pj, npairs, pw, F, v, inv_m)
             area = box * box
             H = energy + p_target * area
             dt = max(dt * f_dec, dt_min)
@@ -985,6 +1254,16 @@ def enthalpy_gradient(z, L0, radii, k, alpha, pressure, pi, pj, npairs, F, g, d)
     return energy / alpha + pressure * L * L, slope, np.sqrt(fmax2), virial
 
 
+@njit(cache=True, fastmath=False, inline="always")
+def _lbfgs_gradient(paired, z, L0, radii, k, alpha, pressure, pi, pj, npairs, pw, F, g, d):
+    # the evaluation of the L-BFGS kernels: the three passes, or (``paired=False``, the
+    # tests' reference) the serial kernel
+    if paired:
+        return enthalpy_gradient_paired(z, L0, radii, k, alpha, pressure, pi, pj, npairs, pw,
+                                        F, g, d)
+    return enthalpy_gradient(z, L0, radii, k, alpha, pressure, pi, pj, npairs, F, g, d)
+
+
 @njit(cache=True, fastmath=False)
 def _rebuild_from(z, L0, radii, skin, s):
     """The pair list at ``z`` (reduced positions into ``s``), and the box side there."""
@@ -1001,12 +1280,13 @@ def _rebuild_from(z, L0, radii, skin, s):
 @njit(cache=True, fastmath=False)
 def _line_search(z, d, zt, z_ref, gt, s, F, dphi0, big, H, L0, inv, rmax, radii, k, alpha,
                  pressure, force_tol, pressure_tol, skin, max_step, c1, c2, floor, pi, pj,
-                 npairs, L_ref):
+                 npairs, pw, L_ref, paired):
     """The line search of both L-BFGS kernels along ``d`` from ``z`` (enthalpy ``H``, slope
     ``dphi0 < 0``, ``big = max|d|``), as :func:`lbfgs_barostat` describes it: trial points in
     ``zt`` with their gradient in ``gt``, the pair list rebuilt (``z_ref`` updated in place)
     by the drift rule.  Returns ``(accepted, converged, step evaluated last, its enthalpy,
-    max force, internal pressure, evaluations, rebuilds, pi, pj, npairs, L_ref)``.
+    max force, internal pressure, evaluations, rebuilds, pi, pj, npairs, pw, L_ref)``; ``pw``
+    is the list's work array (:func:`pair_work_box`), remade with it.
     """
     n = radii.shape[0]
     n_evals = 0
@@ -1039,10 +1319,11 @@ def _line_search(z, d, zt, z_ref, gt, s, F, dphi0, big, H, L0, inv, rmax, radii,
         shrink = 2.0 * rmax * max(0.0, L_ref / Lt - 1.0)
         if 2.0 * np.sqrt(drift2) * Lt + shrink > skin * min(1.0, Lt / L_ref):
             pi, pj, npairs, L_ref = _rebuild_from(zt, L0, radii, skin, s)
+            pw = pair_work_box(radii, pi, pj, npairs)
             z_ref[:] = zt
             n_rebuilt += 1
-        Ht, dphi, fmax, virial = enthalpy_gradient(zt, L0, radii, k, alpha, pressure, pi,
-                                                   pj, npairs, F, gt, d)
+        Ht, dphi, fmax, virial = _lbfgs_gradient(paired, zt, L0, radii, k, alpha, pressure,
+                                                 pi, pj, npairs, pw, F, gt, d)
         n_evals += 1
         a_trial = a
         pint = virial / (2.0 * Lt * Lt)
@@ -1072,14 +1353,14 @@ def _line_search(z, d, zt, z_ref, gt, s, F, dphi0, big, H, L0, inv, rmax, radii,
         else:
             t = 0.5 * (lo + hi)
         a = min(max(t, lo + 0.1 * (hi - lo)), hi - 0.1 * (hi - lo))
-    return (accepted, ct, a_trial, Ht, fmax, pint, n_evals, n_rebuilt, pi, pj, npairs,
+    return (accepted, ct, a_trial, Ht, fmax, pint, n_evals, n_rebuilt, pi, pj, npairs, pw,
             L_ref)
 
 
 
 @njit(cache=True, fastmath=False)
 def lbfgs_barostat(z, L0, radii, k, alpha, pressure, force_tol, pressure_tol, max_evals,
-                   skin, max_step, c1, c2, memory, S, Y, rho, state):
+                   skin, max_step, c1, c2, memory, S, Y, rho, state, paired=True):
     """L-BFGS on the enthalpy ``H = U + p L^2`` over the grains and the box strain, resumable.
 
     Variables ``z = (L0 s, L0 ln(L / L0))`` (2 n + 1,), updated in place: the grains and the
@@ -1095,7 +1376,9 @@ def lbfgs_barostat(z, L0, radii, k, alpha, pressure, force_tol, pressure_tol, ma
     The memory is forgotten when the direction is not a descent direction or the line search
     fails (a failed search that would go uphill is not taken).  The enthalpy is C¹ for
     harmonic and Hertz contacts, so a step across a contact change needs no special rule.
-    The pair list (skin ``skin``) is rebuilt by :func:`fire_barostat`'s drift rule.
+    The pair list (skin ``skin``) is rebuilt by :func:`fire_barostat`'s drift rule.  The
+    evaluation is :func:`enthalpy_gradient_paired`, or with ``paired=False`` the serial
+    :func:`enthalpy_gradient`, the same bits (the tests' reference).
 
     ``state = [head, cnt, gamma]`` (ring position, pairs held, initial inverse-Hessian
     scale) carries the memory from one call to the next with ``S, Y, rho``.
@@ -1125,9 +1408,10 @@ def lbfgs_barostat(z, L0, radii, k, alpha, pressure, force_tol, pressure_tol, ma
     al = np.empty(m)
     z_ref = z.copy()
     pi, pj, npairs, L_ref = _rebuild_from(z, L0, radii, skin, s)
+    pw = pair_work_box(radii, pi, pj, npairs)
     n_rebuilds = 1
-    H, _, fmax, virial = enthalpy_gradient(z, L0, radii, k, alpha, pressure, pi, pj, npairs,
-                                           F, g, d)
+    H, _, fmax, virial = _lbfgs_gradient(paired, z, L0, radii, k, alpha, pressure, pi, pj,
+                                         npairs, pw, F, g, d)
     evals = 1
     L = L0 * np.exp(z[2 * n] * inv)
     pint = virial / (2.0 * L * L)
@@ -1153,10 +1437,10 @@ def lbfgs_barostat(z, L0, radii, k, alpha, pressure, force_tol, pressure_tol, ma
                 d[i] = -gamma * g[i]
                 dphi0 += g[i] * d[i]
                 big = max(big, abs(d[i]))
-        (accepted, ct, a_trial, Ht, fmax, pint, n_ev, n_rb, pi, pj, npairs,
+        (accepted, ct, a_trial, Ht, fmax, pint, n_ev, n_rb, pi, pj, npairs, pw,
          L_ref) = _line_search(z, d, zt, z_ref, gt, s, F, dphi0, big, H, L0, inv, rmax, radii,
                                k, alpha, pressure, force_tol, pressure_tol, skin, max_step,
-                               c1, c2, floor, pi, pj, npairs, L_ref)
+                               c1, c2, floor, pi, pj, npairs, pw, L_ref, paired)
         evals += n_ev
         n_rebuilds += n_rb
         if not accepted:
@@ -1314,12 +1598,13 @@ def compact_direction(g, S, Y, head, cnt, gamma, SY, YY, av, bv, d):
 @njit(cache=True, fastmath=False)
 def lbfgs_compact_barostat(z, L0, radii, k, alpha, pressure, force_tol, pressure_tol,
                            max_evals, skin, max_step, c1, c2, memory, S, Y, SY, YY, av, bv,
-                           state):
+                           state, paired=True):
     """:func:`lbfgs_barostat` with the direction of :func:`compact_direction` (the same
     enthalpy, variables, line search, pair-list rule and verdict; mathematically the same
     iterates, rounded differently): the ring ``S, Y`` may be float32 (half the bytes the
     history passes stream, but more evaluations at large N: the library's is float64; the Gram
     matrices ``SY, YY`` ((M, M)), ``av, bv`` ((M,)) and every sum are float64).  ``S.shape[0] = M >= memory + 1``; ``state = [head, cnt, gamma]``.
+    ``paired`` as there.
     Returns what :func:`lbfgs_barostat` returns.
     """
     n = radii.shape[0]
@@ -1345,9 +1630,10 @@ def lbfgs_compact_barostat(z, L0, radii, k, alpha, pressure, force_tol, pressure
     bt = np.zeros(m)
     z_ref = z.copy()
     pi, pj, npairs, L_ref = _rebuild_from(z, L0, radii, skin, s)
+    pw = pair_work_box(radii, pi, pj, npairs)
     n_rebuilds = 1
-    H, _, fmax, virial = enthalpy_gradient(z, L0, radii, k, alpha, pressure, pi, pj, npairs,
-                                           F, g, d)
+    H, _, fmax, virial = _lbfgs_gradient(paired, z, L0, radii, k, alpha, pressure, pi, pj,
+                                         npairs, pw, F, g, d)
     evals = 1
     # the held rows' dots with this gradient (the pair list, hence the rounding, is new)
     history_dots(S, Y, head, cnt, g, g, z, z, False, av, bv)
@@ -1365,10 +1651,10 @@ def lbfgs_compact_barostat(z, L0, radii, k, alpha, pressure, force_tol, pressure
             cnt = 0
             n_resets += 1
             dphi0, big = compact_direction(g, S, Y, head, 0, gamma, SY, YY, av, bv, d)
-        (accepted, ct, a_trial, Ht, fmax, pint, n_ev, n_rb, pi, pj, npairs,
+        (accepted, ct, a_trial, Ht, fmax, pint, n_ev, n_rb, pi, pj, npairs, pw,
          L_ref) = _line_search(z, d, zt, z_ref, gt, s, F, dphi0, big, H, L0, inv, rmax, radii,
                                k, alpha, pressure, force_tol, pressure_tol, skin, max_step,
-                               c1, c2, floor, pi, pj, npairs, L_ref)
+                               c1, c2, floor, pi, pj, npairs, pw, L_ref, paired)
         evals += n_ev
         n_rebuilds += n_rb
         if not accepted:
