@@ -478,10 +478,13 @@ Measured on the shared 2-core machine, FIRE steps being independent of its load:
   96.6 against 178.9 CPU s, 109.9 against 213.4 s wall (0.54 CPU); N = 4096 seed 1 5.78
   against 9.06 s wall (median of 3, 0.61), N = 1000 seed 1 2.94 against 2.76 (the start-up
   and the analysis are most of it; 1.07, noise).  This tree alone, seeds 1-3 one after the
-  other (22:17-22:21 UTC, beside a nice-19 job of the lead, load 2.7-3.1): 43.0 / 92.3 /
-  107.4 s wall (36.2 / 78.0 / 89.8 s user), against main's quiet 73.3 / 139.6 / 166.9 s:
-  **the 120 s target at N = 16384 is met on seeds 1-3** (seed 3 by 12 s under that load; not
-  measured quiet); N = 1000 <= 4 s and N = 4096 <= 20 s stay met.
+  other, against main's quiet 73.3 / 139.6 / 166.9 s: 43.0 / 92.3 / 107.4 s wall (36.2 /
+  78.0 / 89.8 s user; load 2.7-3.1), then 45.9 / 103.0 / 133.1 (39.4 / 85.1 / 109.2; load
+  2.0-3.4, a multi-threaded job beside seed 3) and seed 3 once more 135.1 (112.1; load
+  1.7-2.7): at this size the CPU seconds grow with the load.  **The 120 s target at
+  N = 16384: met on seeds 1 and 2 in every run, on seed 3 once in three (loaded) runs; not
+  measured quiet.**  N = 4096 <= 20 s stays met (5.8-7.4 s); N = 1000 <= 4 s where the
+  machine is not loaded (2.9 s; 4.3-4.4 s beside other jobs, main likewise ~2.8 s).
 """
 
 from __future__ import annotations
