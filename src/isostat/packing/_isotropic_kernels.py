@@ -741,7 +741,6 @@ def _forces_power(s, box, radii, k, alpha, pi, pj, npairs, out, v, inv_m):
     ``force_norm2 = Σ |F|^2``, and the sums ``Σ |v|^2``, ``Σ v · F / m``, ``Σ |F|^2 / m^2``
     from which :func:`fire_barostat` gets ``|v + dt F / m|^2`` after the kick without a pass
     of its own (one pass over the pairs, one over the grains)."""
-    n = s.shape[0]
     out[:, :] = 0.0
     energy = 0.0
     virial = 0.0
@@ -754,13 +753,21 @@ def _forces_power(s, box, radii, k, alpha, pi, pj, npairs, out, v, inv_m):
         e, w = _add_pair_force(out, i, j, dx, dy, radii[i] + radii[j], k, alpha, harmonic)
         energy += e
         virial += w
+    fmax, power, fn2, v2, vf, ff = _fire_grain_sums(out, v, inv_m)
+    return energy / alpha, virial, fmax, power, fn2, v2, vf, ff
+
+
+@njit(cache=True, fastmath=False, inline="always")
+def _fire_grain_sums(out, v, inv_m):
+    # the grain pass of both FIRE evaluations: max|F|, F · v, |F|^2 and the three sums from
+    # which fire_barostat gets |v + dt F / m|^2 without a pass of its own
     fmax2 = 0.0
     power = 0.0
     fn2 = 0.0
     v2 = 0.0
     vf = 0.0
     ff = 0.0
-    for i in range(n):
+    for i in range(out.shape[0]):
         f2 = out[i, 0] * out[i, 0] + out[i, 1] * out[i, 1]
         fn2 += f2
         pw = out[i, 0] * v[i, 0] + out[i, 1] * v[i, 1]
@@ -771,7 +778,7 @@ def _forces_power(s, box, radii, k, alpha, pi, pj, npairs, out, v, inv_m):
         ff += im * im * f2
         if f2 > fmax2:
             fmax2 = f2
-    return energy / alpha, virial, np.sqrt(fmax2), power, fn2, v2, vf, ff
+    return np.sqrt(fmax2), power, fn2, v2, vf, ff
 
 
 # ------------------------------------------------ the pair pass in three passes (iso13)
@@ -919,28 +926,11 @@ def _raise_if_coincident(pw, npairs):
 def forces_power_paired(s, box, radii, k, alpha, pi, pj, npairs, pw, out, v, inv_m):
     """:func:`_forces_power` with its pair pass in three passes (:func:`_paired_pass`, the
     list's work array ``pw`` of :func:`pair_work_box`): the same results, bit for bit."""
-    n = s.shape[0]
     energy, virial = _paired_pass(s, 1.0, box, k, alpha, pi, pj, npairs, pw, out)
-    fmax2 = 0.0
-    power = 0.0
-    fn2 = 0.0
-    v2 = 0.0
-    vf = 0.0
-    ff = 0.0
-    for i in range(n):
-        f2 = out[i, 0] * out[i, 0] + out[i, 1] * out[i, 1]
-        fn2 += f2
-        pw_ = out[i, 0] * v[i, 0] + out[i, 1] * v[i, 1]
-        power += pw_
-        im = inv_m[i]
-        v2 += v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1]
-        vf += im * pw_
-        ff += im * im * f2
-        if f2 > fmax2:
-            fmax2 = f2
+    fmax, power, fn2, v2, vf, ff = _fire_grain_sums(out, v, inv_m)
     if fn2 != fn2:
         _raise_if_coincident(pw, npairs)
-    return energy / alpha, virial, np.sqrt(fmax2), power, fn2, v2, vf, ff
+    return energy / alpha, virial, fmax, power, fn2, v2, vf, ff
 
 
 @njit(cache=True, fastmath=False)
