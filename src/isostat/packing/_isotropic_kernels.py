@@ -943,28 +943,11 @@ def enthalpy_gradient_paired(z, L0, radii, k, alpha, pressure, pi, pj, npairs, p
     L = L0 * np.exp(z[2 * n] * inv)
     energy, virial = _paired_pass(z[:2 * n].reshape(n, 2), inv, L, k, alpha, pi, pj, npairs,
                                   pw, F)
-    c = -L * inv
-    fmax2 = 0.0
-    slope = 0.0
-    bad = False
-    for i in range(n):
-        fx = F[i, 0]
-        fy = F[i, 1]
-        gx = c * fx
-        gy = c * fy
-        g[2 * i] = gx
-        g[2 * i + 1] = gy
-        slope += gx * d[2 * i] + gy * d[2 * i + 1]
-        f2 = fx * fx + fy * fy
-        bad |= f2 != f2
-        if f2 > fmax2:
-            fmax2 = f2
+    H, slope, fmax, bad = _gradient_grain_pass(F, g, d, L, inv, pressure, energy, virial,
+                                               alpha)
     if bad:
         _raise_if_coincident(pw, npairs)
-    gb = (2.0 * pressure * L * L - virial) * inv
-    g[2 * n] = gb
-    slope += gb * d[2 * n]
-    return energy / alpha + pressure * L * L, slope, np.sqrt(fmax2), virial
+    return H, slope, fmax, virial
 
 
 @njit(cache=True, fastmath=False, inline="always")
@@ -1227,9 +1210,20 @@ def enthalpy_gradient(z, L0, radii, k, alpha, pressure, pi, pj, npairs, F, g, d)
         e, w = _add_pair_force(F, i, j, dx, dy, radii[i] + radii[j], k, alpha, harmonic)
         energy += e
         virial += w
+    H, slope, fmax, _ = _gradient_grain_pass(F, g, d, L, inv, pressure, energy, virial, alpha)
+    return H, slope, fmax, virial
+
+
+@njit(cache=True, fastmath=False, inline="always")
+def _gradient_grain_pass(F, g, d, L, inv, pressure, energy, virial, alpha):
+    # the grain pass of both enthalpy evaluations: the gradient in the L-BFGS variables into
+    # ``g``, the slope ``g · d``, max|F| and whether a force is nan; returns
+    # ``(H, g · d, max|F|, nan seen)``
+    n = F.shape[0]
     c = -L * inv
     fmax2 = 0.0
     slope = 0.0
+    bad = False
     for i in range(n):
         fx = F[i, 0]
         fy = F[i, 1]
@@ -1239,12 +1233,13 @@ def enthalpy_gradient(z, L0, radii, k, alpha, pressure, pi, pj, npairs, F, g, d)
         g[2 * i + 1] = gy
         slope += gx * d[2 * i] + gy * d[2 * i + 1]
         f2 = fx * fx + fy * fy
+        bad |= f2 != f2
         if f2 > fmax2:
             fmax2 = f2
     gb = (2.0 * pressure * L * L - virial) * inv
     g[2 * n] = gb
     slope += gb * d[2 * n]
-    return energy / alpha + pressure * L * L, slope, np.sqrt(fmax2), virial
+    return energy / alpha + pressure * L * L, slope, np.sqrt(fmax2), bad
 
 
 @njit(cache=True, fastmath=False, inline="always")
