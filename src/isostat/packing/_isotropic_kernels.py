@@ -814,6 +814,17 @@ def _gather_separations(pos, pi, pj, npairs, dx, dy):
         dx[p], dy[p] = row_separation(pos, i, j, 0.0)
 
 
+@njit(cache=True, fastmath=False, inline="always")
+def _image(rx, ry, inv, box):
+    # the serial kernel's minimum image ``box * _wrap(r * inv)`` of a raw separation and its
+    # squared length, the same operations in the same order
+    u = rx * inv
+    w = ry * inv
+    x = box * (u - np.floor(u + 0.5))
+    y = box * (w - np.floor(w + 0.5))
+    return x, y, x * x + y * y
+
+
 @njit(cache=True, fastmath=False, error_model="numpy")
 def _pair_terms_harmonic(rx, ry, sigma, inv, box, k, npairs, fx, fy, fe, fw):
     # branch-free over contiguous rows (ymm vroundpd / vsqrtpd / vdivpd, 4 pairs a step): the
@@ -824,12 +835,8 @@ def _pair_terms_harmonic(rx, ry, sigma, inv, box, k, npairs, fx, fy, fe, fw):
     # a contact at zero distance gives nan, which the caller turns into the serial kernel's
     # ZeroDivisionError)
     for p in range(npairs):
-        u = rx[p] * inv
-        w = ry[p] * inv
-        x = box * (u - np.floor(u + 0.5))
-        y = box * (w - np.floor(w + 0.5))
+        x, y, d2 = _image(rx[p], ry[p], inv, box)
         s = sigma[p]
-        d2 = x * x + y * y
         # the serial kernel's test as it is written (``d2 >= sigma^2``: apart), so a nan
         # separation counts as a contact there and here alike
         touching = not d2 >= s * s
@@ -849,12 +856,8 @@ def _pair_terms_power(rx, ry, sigma, inv, box, k, alpha, npairs, fx, fy, fe, fw)
     # for a pair in contact (a branch, as in the serial kernel: ``pow`` has no vector form
     # in numba's LLVM, so this loop is scalar either way)
     for p in range(npairs):
-        u = rx[p] * inv
-        w = ry[p] * inv
-        x = box * (u - np.floor(u + 0.5))
-        y = box * (w - np.floor(w + 0.5))
+        x, y, d2 = _image(rx[p], ry[p], inv, box)
         s = sigma[p]
-        d2 = x * x + y * y
         if not d2 >= s * s:
             dist = np.sqrt(d2)
             overlap = s - dist
