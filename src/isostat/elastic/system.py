@@ -175,6 +175,47 @@ class ElasticSystem:
 
 
 @numba.njit(cache=True, fastmath=False)
+def _bond_terms_2d(positions, bonds, joint_dof, k, period_x, period_y):  # pragma: no cover
+    """One pass over the bonds of a 2D framework: ``(unit (m, 2), fa, fb, kxx, kxy, kyy,
+    ok)``, the same numbers as :meth:`Framework.unit_vectors` (minimum image by ``rint``,
+    ``hypot``, one division per component) and ``k u_r u_c`` multiplied left to right as
+    NumPy's ``k * unit[:, r] * unit[:, c]``; ``ok`` is False when a bond has length zero.
+    A period of 0 means none."""
+    m = bonds.shape[0]
+    unit = np.empty((m, 2))
+    fa = np.empty(m, dtype=np.int64)
+    fb = np.empty(m, dtype=np.int64)
+    kxx = np.empty(m)
+    kxy = np.empty(m)
+    kyy = np.empty(m)
+    ok = True
+    for e in range(m):
+        a = bonds[e, 0]
+        b = bonds[e, 1]
+        v0 = positions[b, 0] - positions[a, 0]
+        v1 = positions[b, 1] - positions[a, 1]
+        if period_x != 0.0:
+            v0 -= period_x * np.rint(v0 / period_x)
+        if period_y != 0.0:
+            v1 -= period_y * np.rint(v1 / period_y)
+        length = np.hypot(v0, v1)
+        if length == 0.0:
+            ok = False                  # refused by the caller
+            length = np.nan
+        u0 = v0 / length
+        u1 = v1 / length
+        unit[e, 0] = u0
+        unit[e, 1] = u1
+        fa[e] = joint_dof[a]
+        fb[e] = joint_dof[b]
+        ke = k[e]
+        kxx[e] = ke * u0 * u0
+        kxy[e] = ke * u0 * u1
+        kyy[e] = ke * u1 * u1
+    return unit, fa, fb, kxx, kxy, kyy, ok
+
+
+@numba.njit(cache=True, fastmath=False)
 def _assemble_kernel(n_free, fa, fb, kxx, kxy, kyy):  # pragma: no cover - compiled
     """CSR of K directly from the bonds (2x2 blocks per joint pair, duplicates merged)."""
     m = fa.shape[0]
@@ -383,7 +424,11 @@ def assemble(framework: Framework) -> ElasticSystem:
     endpoints' diagonal blocks and ``-k_b d_b d_b^T`` to the off-diagonal block
     between them; a compiled kernel writes the CSR arrays directly (no Python
     loop over bonds, no COO intermediate).  In 3D the block has six independent
-    components (``xx, xy, xz, yy, yz, zz``).
+    components (``xx, xy, xz, yy, yz, zz``).  In 2D the unit vectors, the bonds' DOF
+    numbers and ``k_b d_b d_b^T`` come from one compiled pass over the bonds
+    (:func:`_bond_terms_2d`, issue 27 part 1) with the operations of
+    :meth:`Framework.unit_vectors` and NumPy's products in their order: the same bits
+    (``tests/elastic/test_assemble_bits.py``; figures in :mod:`isostat.lattice.solve`).
 
     Parameters
     ----------
@@ -405,15 +450,21 @@ def assemble(framework: Framework) -> ElasticSystem:
     """
     free_joints, joint_dof = free_numbering(framework)
     d = framework.dim
-    unit = framework.unit_vectors() if framework.n_bonds else np.zeros((0, d))
     k = framework.stiffness
-    fa = joint_dof[framework.bonds[:, 0]]
-    fb = joint_dof[framework.bonds[:, 1]]
     if d == 2:
-        indptr, indices, data = _assemble_kernel(
-            len(free_joints), fa, fb, k * unit[:, 0] * unit[:, 0], k * unit[:, 0] * unit[:, 1],
-            k * unit[:, 1] * unit[:, 1])
+        # unit vectors, DOF numbers and k d d^T in one compiled pass (the same bits as
+        # Framework.unit_vectors and the products below: tests/elastic/test_assemble_bits.py)
+        unit, fa, fb, kxx, kxy, kyy, ok = _bond_terms_2d(
+            framework.positions, framework.bonds, joint_dof, k,
+            float(framework.period_x or 0.0), float(framework.period_y or 0.0))
+        if not ok:
+            raise ValueError("a bond joins two joints at the same position")
+        indptr, indices, data = _assemble_kernel(len(free_joints), fa, fb, kxx, kxy, kyy)
+        del fa, fb, kxx, kxy, kyy
     else:
+        unit = framework.unit_vectors() if framework.n_bonds else np.zeros((0, d))
+        fa = joint_dof[framework.bonds[:, 0]]
+        fb = joint_dof[framework.bonds[:, 1]]
         kc = np.column_stack([k * unit[:, r] * unit[:, c]
                               for r, c in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))])
         indptr, indices, data = _assemble_kernel_3d(len(free_joints), fa, fb,
@@ -779,6 +830,7 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
         # validate the perturbation shapes before assembling anything
         _checked_perturbation(framework, boundary_displacement, rest_length_change)
     _check_not_floppy(framework)
+    assembled_here = system is None
     if system is None:
         system = assemble(framework)
     if method == "dense" and system.n_dof > DENSE_MAX_DOF:
@@ -787,6 +839,12 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
     b = load_vector(framework, boundary_displacement, rest_length_change, system=system)
     if F is not None:
         b = b + F[system.free_joints].reshape(-1)
+    if assembled_here:
+        # nothing below reads the unit vectors or the joints' DOF numbers (d x m doubles and
+        # n int64: 0.15 GiB at 2000^2; the system is not returned): freed before the
+        # factorisation, which then reuses that memory
+        system = ElasticSystem(framework, system.free_joints, np.zeros(0, dtype=np.int64),
+                               np.zeros((0, d)), system.K)
     Z = _zero_mode_basis(framework, system, zero_modes)
     K = system.K
     keep = None
@@ -814,14 +872,15 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
     if maxiter is None:
         maxiter = max(1000, 10 * len(b_solve))
     used, used_backend = method, ""
+    rnorm = None                    # ||K x - b|| of the answer, where the solve measured it
     if bnorm == 0.0:
         x = np.zeros_like(b_solve)
     elif method == "dense":
         x, fwd = _dense_solve(system, b, 0 if Z is None else len(Z), notes)
         used_backend = "lapack"
     elif method == "direct":
-        x, fwd, used, used_backend = _direct_solve(framework, system, K, b_solve, backend,
-                                                   keep is None, notes)
+        x, fwd, used, used_backend, rnorm = _direct_solve(framework, system, K, b_solve,
+                                                          backend, keep is None, notes)
     else:  # cg, pcg
         M = None
         if method == "pcg":
@@ -846,7 +905,12 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
         coeff = np.einsum("kij,ij->k", Z, u)
         u = u - np.einsum("k,kij->ij", coeff, Z)
         full = u[system.free_joints].reshape(-1)
-    residual = _norm(system.K @ full - b) / bnorm if bnorm > 0 else 0.0
+    if rnorm is not None and keep is None and Z is None:
+        # full is the solve's x and K system.K: its ||b - K x|| is ||K x - b|| bit for bit
+        # (a - b = -(b - a) exactly), one sparse product fewer
+        residual = rnorm / bnorm
+    else:
+        residual = _norm(system.K @ full - b) / bnorm if bnorm > 0 else 0.0
     trusted, reason = _judge(u, residual, fwd, converged, rtol, notes)
     return ElasticSolution(u, residual, fwd, iterations, bool(converged), used,
                            time.perf_counter() - t0, trusted, reason, Z, system.n_dof,
@@ -855,10 +919,10 @@ def solve_elastic(framework: Framework, *, boundary_displacement=None, rest_leng
 
 def _direct_solve(framework: Framework, system: ElasticSystem, K: sp.csr_matrix,
                   b: np.ndarray, backend: str, ordered: bool, notes: list
-                  ) -> tuple[np.ndarray, float, str, str]:
+                  ) -> tuple[np.ndarray, float, str, str, float]:
     """Factorise, solve, one step of iterative refinement: ``(x, forward error, method,
-    backend)``.  ``ordered``: ``K`` is the system's own (no DOF pinned), so the geometric
-    order applies.  fd 1 is diverted to stderr throughout (:func:`quiet_stdout`)."""
+    backend, ||b - K x||)``.  ``ordered``: ``K`` is the system's own (no DOF pinned), so the
+    geometric order applies.  fd 1 is diverted to stderr throughout (:func:`quiet_stdout`)."""
     d = framework.dim
     order = None
     if backend == "auto":
@@ -888,9 +952,13 @@ def _direct_solve(framework: Framework, system: ElasticSystem, K: sp.csr_matrix,
     xnorm = _norm(x)
     fwd = _norm(dx) / xnorm if xnorm > 0 else float("nan")
     x2 = x + dx
-    if _norm(b - K @ x2) <= _norm(r):
-        x = x2
-    return x, fwd, f"direct:{factor.backend}", factor.backend
+    rnorm = _norm(r)
+    r2 = b - K @ x2
+    rnorm2 = _norm(r2)
+    del r, r2, dx
+    if rnorm2 <= rnorm:
+        x, rnorm = x2, rnorm2
+    return x, fwd, f"direct:{factor.backend}", factor.backend, rnorm
 
 
 def _judge(u, residual, fwd, converged, rtol, notes) -> tuple[bool, str]:

@@ -22,6 +22,7 @@ from isostat._random import as_generator
 from isostat._validate import check_choice, check_int, check_memory, check_probability, check_real
 from isostat.elastic.framework import Framework
 from isostat.lattice import _kernels, _reference
+from isostat.lattice._bond_kernels import bond_pairs
 from isostat.lattice.geometry import (BOND_KINDS, BOND_UNIT_VECTORS, CONFIG_BOUNDARY, CONFIG_L,
                                       CONFIG_NAMES, CONFIG_R, CONFIG_S, N_BOUNDARY_ROWS, Lattice)
 from isostat.lattice.rational import generate_exact
@@ -158,13 +159,15 @@ class ContactNetwork:
 
         Bonds are ``(upper, lower)`` pairs in :meth:`bond_arrays` order.
         """
-        bonds = self.bond_arrays()
+        # the pairs straight from the configurations: no BondArrays temporaries
+        # (isostat.lattice._bond_kernels; the same bonds in the same order)
+        pairs = bond_pairs(self.config, self.overconstrained, N_BOUNDARY_ROWS)
         fixed = np.zeros(self.lattice.n_sites, dtype=bool)
         fixed[: N_BOUNDARY_ROWS * self.width] = True
         k = None if stiffness is None else np.broadcast_to(
-            np.asarray(stiffness, dtype=float), (bonds.n_bonds,)).copy()
-        return Framework(self.lattice.positions(), np.column_stack([bonds.upper, bonds.lower]),
-                         fixed=fixed, period_x=self.lattice.period_x, stiffness=k)
+            np.asarray(stiffness, dtype=float), (len(pairs),)).copy()
+        return Framework(self.lattice.positions(), pairs, fixed=fixed,
+                         period_x=self.lattice.period_x, stiffness=k)
 
     def total_weight(self) -> float:
         return float(self.weights[N_BOUNDARY_ROWS:].sum())

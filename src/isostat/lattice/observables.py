@@ -153,8 +153,9 @@ def susceptibility_sample(width: int, height: int, *, ov: float = 0.0, p_sym: fl
     # the O_v = 0 ensembles' workers never pay for it
     from isostat.lattice.solve import lattice_response
 
-    net = generate_network(width, height, ov=ov, p_sym=p_sym, seed=seed)
-    resp = lattice_response(net, pert, solver=solver, refine=refine)
+    # the network passed without a name kept here: lattice_response frees it before the solve
+    resp = lattice_response(generate_network(width, height, ov=ov, p_sym=p_sym, seed=seed),
+                            pert, solver=solver, refine=refine)
     dy2 = float(np.sum(resp.dy[2:] ** 2))
     d2 = dy2 + float(np.sum(resp.dx[2:] ** 2))
     return SampleSusceptibility(math.log10(dy2) if dy2 > 0 else -math.inf,

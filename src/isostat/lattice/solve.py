@@ -169,8 +169,13 @@ def lattice_response(network, perturbation=None, *, solver: Solver = "auto",
         return LatticeResponse(acc.dx, acc.dy, acc.residual, acc.steps,
                                f"accurate:{acc.backend}", time.perf_counter() - t0, trusted,
                                reason, diff)
-    sol = solve_elastic(network.framework(), boundary_displacement=ub, rest_length_change=eps,
+    framework = network.framework()
+    # nothing below reads the network: where the caller holds none either (the susceptibility
+    # sample), its arrays (0.13 GiB at 2000^2) are freed before the factorisation
+    del network
+    sol = solve_elastic(framework, boundary_displacement=ub, rest_length_change=eps,
                         method=how.method, rtol=rtol, **solver_options)
+    del framework
     dx = sol.displacements[:, 0].reshape(H, W)
     dy = sol.displacements[:, 1].reshape(H, W)
     trusted, reason, diff = sol.trusted, sol.reason, float("nan")
