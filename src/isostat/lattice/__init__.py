@@ -21,7 +21,7 @@
 ``io``              saving and loading networks
 ==================  ============================================================
 
-Compiled kernels (``_kernels``, ``_instability_kernels``) and the slow
+Compiled kernels (``_kernels``, ``_instability_kernels``, ``_bond_kernels``) and the slow
 references they are tested against (``_reference``, ``_instability_reference``)
 are private.  Names are loaded on first use.
 """

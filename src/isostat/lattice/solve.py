@@ -5,6 +5,56 @@ is dispatched by :func:`isostat.elastic.solvers.plan` (exact / rational bottom-u
 isostatic networks, :func:`isostat.elastic.system.solve_elastic` otherwise), and at ``O_v = 0``
 an elastic answer is checked against the exact engine (the paper's cross-check).
 
+Issue 27, part 1: the serial stages around the factorisation.  By stage, ``isostat
+susceptibility --width W --height W --ov 0.02 --samples 1 --seed 1 --json`` in one process
+(default install, the stage functions wrapped; wall s, in brackets system s; RSS GiB at the
+stage's end, ``/proc/self/status``, peak ``VmHWM``; ``nice 19``; 1000² both at load 1.7,
+2000² this code at 1.8 and the code before at 3.2):
+
+==========================================  =====================  =====================
+stage                                       before                 now
+==========================================  =====================  =====================
+1000²: network (its kernel's cache load)    0.39 [0.03], 0.19      0.23 [0.04], 0.19
+framework                                   0.55 [0.36], 0.32      0.15 [0.12], 0.25
+Maxwell / floppy check                      0.02                   0.04
+``assemble``                                0.80 [0.39], 0.59      0.44 [0.26], 0.56
+load vector                                 0.09                   0.06
+RSS when the factorisation starts           0.59                   0.56
+two solves, refinement, residuals (load)    1.58                   1.06
+peak (the factorisation)                    1.99                   1.94
+2000²: framework                            0.93 [0.13], 0.58      0.93 [0.74], 0.53
+``assemble``                                2.46 [1.08], 1.66      2.39 [1.39], 1.51
+load vector                                 0.32, 1.75             0.86, 1.60
+RSS when the factorisation starts           1.75                   1.48
+peak (the factorisation)                    7.82                   7.54
+==========================================  =====================  =====================
+
+What changed, all with the same bits (``K``'s arrays, the solution, ``D_y``, the residual
+and forward error identical to the code before at 400², 1000² and 2000², seed 1;
+``tests/elastic/test_assemble_bits.py``): :meth:`ContactNetwork.framework` takes its bonds
+from one compiled pass (:mod:`isostat.lattice._bond_kernels`) instead of
+:meth:`ContactNetwork.bond_arrays` and its temporaries; ``assemble`` computes the 2D unit
+vectors, DOF numbers and ``k d d^T`` in one compiled pass; :func:`solve_elastic` reuses the
+refinement's ``||b - K x||`` for the reported residual (one sparse product fewer, ~0.05 s at
+1000²) and drops the unit vectors and the DOF map before the factorisation; here the network
+is dropped before the solve (the susceptibility sample holds no other reference), 0.13 GiB at
+2000².
+The serial stages alone (framework, floppy check, assembly, load vector; one process each,
+the code before and this one in turn, load 1.4-1.8): 1000² median 0.79 s against 1.11 s
+(5 pairs, ratios 0.45-1.02, median 0.64), 2000² 3.62 / 3.20 s against 5.86 / 6.06 s.
+
+Not changed, and why: ``scipy.linalg`` (~0.1 s) is imported by numba itself (its BLAS check,
+``numba.np.linalg.ensure_blas``, on the first compiled-kernel load), so a lazy import here
+would save nothing; ``generate_network`` itself takes 25 ms at 1000² (84 ms at 2000²), the
+rest of its stage is the compiled kernel's cache load; the assembly kernel (0.45-0.6 s at
+1000², ~2 s at 2000²) is mostly system time, first touches of ``K``'s arrays and its
+neighbour lists in 4 KiB pages.  Allocating those arrays with NumPy instead (huge pages)
+cut the minor faults 527 k -> 155 k at 2000² but made the assembly 4.9-6.4 s against
+2.7-3.0 s (system 3.0-4.3 against 1.4-2.9 s; two pairs, load 3.4): this virtual machine's
+huge pages are dearer to touch the first time (compaction), as :mod:`isostat.elastic.direct`
+found for the factor; not kept.  The factorisation itself (two halves in two threads,
+:mod:`isostat.elastic._split`) is the rest of the run and was not touched.
+
 References
 ----------
 C. F. Moukarzel (1998), §4; model §4.
