@@ -42,6 +42,11 @@ is dropped before the solve (the susceptibility sample holds no other reference)
 The serial stages alone (framework, floppy check, assembly, load vector; one process each,
 the code before and this one in turn, load 1.4-1.8): 1000² median 0.79 s against 1.11 s
 (5 pairs, ratios 0.45-1.02, median 0.64), 2000² 3.62 / 3.20 s against 5.86 / 6.06 s.
+The whole command (``/usr/bin/time``, ``nice 19``, load 2.1-3.3 from other jobs, in turn):
+peak 1.93-1.96 against 1.99-2.02 GiB at 1000² (6 pairs), 7.51-7.57 against 7.76-7.85 GiB at
+2000² (5 pairs); wall time within the noise at 1000², and at 2000² slower in four pairs of five
+(by 3.5-16 s, the factorisation's share; the same code's factorisation alone took 33 s and
+60 s a minute apart): CHANGELOG, issue 27 part 1 (el13).
 
 Not changed, and why: ``scipy.linalg`` (~0.1 s) is imported by numba itself (its BLAS check,
 ``numba.np.linalg.ensure_blas``, on the first compiled-kernel load), so a lazy import here
