@@ -400,6 +400,25 @@ def _min_image(dx, period, half):
     return dx
 
 
+@njit(cache=True, fastmath=False, inline="always")
+def _add_contact(out, i, j, dx, dy, sigma, k, energy, energy_abs):
+    # the serial kernels' contact of the pair (i, j) at separation (dx, dy): the force into
+    # ``out`` (minus on i, plus on j) and its energy into both sums, only when in contact
+    d2 = dx * dx + dy * dy
+    if d2 < sigma * sigma:
+        dist = np.sqrt(d2)
+        overlap = sigma - dist
+        f = k * overlap / dist
+        out[i, 0] -= f * dx
+        out[i, 1] -= f * dy
+        out[j, 0] += f * dx
+        out[j, 1] += f * dy
+        e = 0.5 * k * overlap * overlap
+        energy += e
+        energy_abs += e
+    return energy, energy_abs
+
+
 @njit(cache=True, fastmath=False)
 def compute_forces(pos, radii, weight, k, pi, pj, npairs, period, field, centre, out, v):
     """Net force on every grain into ``out`` (n, 2).
@@ -409,59 +428,17 @@ def compute_forces(pos, radii, weight, k, pi, pj, npairs, period, field, centre,
     of its terms (sets the rounding floor of energy comparisons), ``max_i |F_i|``,
     ``F · v`` and ``|F|^2`` (for FIRE; ``v`` may be zeros).
     """
-    n = pos.shape[0]
     half = 0.5 * period
-    energy = 0.0
-    energy_abs = 0.0
-    for i in range(n):
-        if field == FIELD_GRAVITY:
-            out[i, 0] = 0.0
-            out[i, 1] = -weight[i]
-            e = weight[i] * pos[i, 1]
-            energy += e
-            energy_abs += abs(e)
-            d = radii[i] - pos[i, 1]
-            if d > 0.0:
-                out[i, 1] += k * d
-                e = 0.5 * k * d * d
-                energy += e
-                energy_abs += e
-        else:
-            dx = pos[i, 0] - centre[0]
-            dy = pos[i, 1] - centre[1]
-            out[i, 0] = -weight[i] * dx
-            out[i, 1] = -weight[i] * dy
-            e = 0.5 * weight[i] * (dx * dx + dy * dy)
-            energy += e
-            energy_abs += e
+    energy, energy_abs = _field_pass(pos, radii, weight, k, field, centre, out)
     for p in range(npairs):
         i = pi[p]
         j = pj[p]
         dx = _min_image(pos[j, 0] - pos[i, 0], period, half)
         dy = pos[j, 1] - pos[i, 1]
-        sigma = radii[i] + radii[j]
-        d2 = dx * dx + dy * dy
-        if d2 < sigma * sigma:
-            dist = np.sqrt(d2)
-            overlap = sigma - dist
-            f = k * overlap / dist
-            out[i, 0] -= f * dx
-            out[i, 1] -= f * dy
-            out[j, 0] += f * dx
-            out[j, 1] += f * dy
-            e = 0.5 * k * overlap * overlap
-            energy += e
-            energy_abs += e
-    fmax2 = 0.0
-    power = 0.0
-    fn2 = 0.0
-    for i in range(n):
-        f2 = out[i, 0] * out[i, 0] + out[i, 1] * out[i, 1]
-        fn2 += f2
-        power += out[i, 0] * v[i, 0] + out[i, 1] * v[i, 1]
-        if f2 > fmax2:
-            fmax2 = f2
-    return energy, energy_abs, np.sqrt(fmax2), power, fn2
+        energy, energy_abs = _add_contact(out, i, j, dx, dy, radii[i] + radii[j], k, energy,
+                                          energy_abs)
+    fmax, power, fn2 = _force_sums(out, v)
+    return energy, energy_abs, fmax, power, fn2
 
 
 @njit(cache=True, fastmath=False, inline="always")
@@ -503,19 +480,8 @@ def compute_forces_shifted(pos, radii, weight, k, pi, pj, npairs, shift, field, 
         j = pj[p]
         dx = (pos[j, 0] - pos[i, 0]) - shift[p]
         dy = pos[j, 1] - pos[i, 1]
-        sigma = radii[i] + radii[j]
-        d2 = dx * dx + dy * dy
-        if d2 < sigma * sigma:
-            dist = np.sqrt(d2)
-            overlap = sigma - dist
-            f = k * overlap / dist
-            out[i, 0] -= f * dx
-            out[i, 1] -= f * dy
-            out[j, 0] += f * dx
-            out[j, 1] += f * dy
-            e = 0.5 * k * overlap * overlap
-            energy += e
-            energy_abs += e
+        energy, energy_abs = _add_contact(out, i, j, dx, dy, radii[i] + radii[j], k, energy,
+                                          energy_abs)
     fmax, power, fn2 = _force_sums(out, v)
     return energy, energy_abs, fmax, power, fn2
 

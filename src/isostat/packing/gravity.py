@@ -20,6 +20,7 @@ import scipy.sparse.linalg as spla
 
 from isostat._progress import Progress
 from isostat._validate import ResourceEstimate, check_int, check_real
+from isostat.elastic.direct import _CholmodFactor, _NotPositiveDefinite
 from isostat.packing import _kernels as _kern
 
 __all__ = [
@@ -499,17 +500,12 @@ def _symmetric_solver(A):
     the last bits (6e-12 relative in a step at this conditioning), so the final state does
     too (figures: the CHANGELOG); FIRE's trajectory before the polish is the same.
     """
-    from isostat.elastic.direct import _CholmodFactor, _NotPositiveDefinite
-    from isostat.elastic.solvers import _importable
-
-    if _importable("cvxopt")[0]:
-        csr = sp.csr_matrix(A)
-        csr.sort_indices()
-        try:
-            return _CholmodFactor(csr).solve
-        except _NotPositiveDefinite:
-            pass
-    return spla.splu(sp.csc_matrix(A), permc_spec="COLAMD").solve
+    csr = sp.csr_matrix(A)
+    csr.sort_indices()
+    try:
+        return _CholmodFactor(csr).solve
+    except (_NotPositiveDefinite, ImportError):     # indefinite, or no cvxopt
+        return spla.splu(csr.tocsc(), permc_spec="COLAMD").solve
 
 
 def _newton_polish(pos, radii, weights, k, width, tol, max_iter=NEWTON_MAX_ITER):
