@@ -620,6 +620,57 @@ def test_fire_forces_along_a_run_are_the_serial_kernels():
     assert ist[1] > 2                                     # the list was rebuilt on the way
 
 
+def test_fire_kick_ahead_is_the_stepwise_kick_bit_for_bit():
+    # fire_advance does each step's kick ahead, inside the previous force evaluation, on the
+    # guess that the step keeps v (power > 0).  One step per call never uses the guess (a call
+    # starts without one), so those 700 calls are the plain kick; one call of 700 steps uses
+    # it wherever it holds and falls back at restarts (power < 0) and undone uphill steps.
+    # Positions, velocities, forces and the carried state must agree in every bit.
+    rng = np.random.default_rng(3)
+    width = 6.0
+    pos, r, w = _random_layer(rng, 120, width)
+    pos[:, 1] = 0.5 + 0.8 * np.arange(120) // 6
+    pos[:, 0] = (np.arange(120) % 6 + 0.5 + rng.uniform(-0.1, 0.1, 120)) % width
+    k, c = 1e3, np.zeros(2)
+    root = np.sqrt(w.min() / k)
+    runs = []
+    for chunk in (1, 700):
+        p = pos.copy()
+        v, F, pos_old, pos_ref, pi, pj, m, pw, trace, st, ist = kern.fire_begin(
+            p, r, w, k, width, kern.FIELD_GRAVITY, c, 0.0, pr.DT_START * root, pr.SKIN, 700)
+        restarts = 0
+        while ist[0] < 700:
+            pi, pj, m, pw, _ = kern.fire_advance(
+                p, r, w, k, width, kern.FIELD_GRAVITY, c, 0.0, 700, chunk, pr.DT_MAX * root,
+                pr.DT_MIN * root, pr.SKIN, v, F, pos_old, pos_ref, pi, pj, m, pw, trace, st,
+                ist)
+            restarts += st[6] < 0.0
+        runs.append((p, v, F, st.copy(), ist.copy(), trace.copy(), restarts))
+    (p1, v1, F1, st1, ist1, tr1, restarts), (p2, v2, F2, st2, ist2, tr2, _) = runs
+    assert restarts > 0 and ist1[1] > 2           # the fallback ran; the list was rebuilt
+    assert np.array_equal(ist1, ist2)
+    for a, b in ((p1, p2), (v1, v2), (F1, F2), (st1, st2), (tr1, tr2)):
+        assert a.tobytes() == b.tobytes()
+    assert np.any(v1 != 0.0)
+
+
+def test_kick_ahead_forces_are_the_paired_kernels_and_the_kick():
+    rng = np.random.default_rng(12)
+    pos, r, w = _random_layer(rng, 80, 4.5)
+    pi, pj, m, pw = kern.pair_work(pos, 4.5, 2 * r.max() + 0.2, r, 0.2)
+    v = rng.normal(size=pos.shape)
+    F1, F2, vk = np.empty_like(pos), np.empty_like(pos), np.empty_like(pos)
+    a = kern.compute_forces_paired(pos, r, w, 1e4, pi, pj, m, pw, kern.FIELD_GRAVITY,
+                                   np.zeros(2), F1, v)
+    b = kern.compute_forces_kick_ahead(pos, r, w, 1e4, pi, pj, m, pw, kern.FIELD_GRAVITY,
+                                       np.zeros(2), F2, v, 0.013, vk)
+    assert np.array(a).tobytes() == np.array(b[:5]).tobytes()
+    assert F1.tobytes() == F2.tobytes()
+    kicked = v.copy()
+    vn2 = kern._kick(kicked, F1, w, 0.013)
+    assert kicked.tobytes() == vk.tobytes() and vn2 == b[5]
+
+
 def test_paired_forces_raise_like_the_serial_kernel_for_grains_at_one_point():
     rng = np.random.default_rng(5)
     pos, r, w = _random_layer(rng, 30, 6.0)

@@ -188,6 +188,28 @@ load average of 4.4-5.2, CPU time of one process; the ratios are the finding.
   every time.  The ~1.1 s a pile the rebuilds save (~3.5 %) is below what these pairs
   resolve on this host (runs of the same code differ by 8 %).  Not touched: the 19 SuperLU factorisations
   (1.7 s; another ordering or supernode setting rounds differently).
+* **Kept (lead14, 2026-12-22): the kick done ahead** (:func:`compute_forces_kick_ahead`).
+  Three strict-order sums run one after the other in every step, each a chain of dependent
+  3-cycle additions over the grains: ``|F|^2`` and ``F . v`` after the forces, ``|v|^2``
+  after the kick, the field energy before the pair passes.  The kick needs the step's ``dt``,
+  which needs the sign of ``F . v``, so the two first sums could not share a loop.  The force
+  evaluation now also computes ``v + dt' F / m`` into a second buffer, with ``dt'`` the
+  ``dt`` the next step takes if its power is > 0 (which the state then fixes), and sums its
+  ``|v|^2`` in the loop of the force sums: the same operations in the same order, so the
+  same bits.  Where the guess fails (power <= 0: a restart, or the zero velocities after an
+  undone uphill step) the step kicks as before; the two velocity buffers trade places, and
+  a chunk ends with the velocities in the caller's array.  Pieces on 5000 grains (ns per
+  grain, best of 5): kick 2.20 + force sums 1.07 against the kick into the buffer 1.21 + the
+  fused sums 1.36.  The whole N = 5000, k = 1e7 pile (``generate_packing``, seed 1, the code
+  before and this one in turn, load ~1): 29.30 / 31.06 / 30.05 s against 29.92 / 31.88 /
+  30.99 s (0.979, 0.974, 0.970), the same 299,707 steps, energy 166093.32403866443 and
+  positions (SHA-256 ``8ef78005cdabd21d...``).
+  Tried in the same session, bit-identical, not kept: the field pass riding along the
+  first ``n`` iterations of the gathers, so that its energy chain overlaps their loads
+  (7.2-7.6 against 4.7-5.6 ns per grain for the two, the guard or the stores' possible
+  aliasing costs more than the chain); the drift's maximum as the largest ``int64`` pattern
+  of the squared drifts, or as four running maxima, or fused into the mix (2.17 / 2.37 /
+  2.71 against 1.95 ns per grain for the whole mix-and-drift).
 """
 
 from __future__ import annotations
@@ -612,6 +634,20 @@ def _force_sums(out, v):
     return np.sqrt(fmax2), power, fn2
 
 
+@njit(cache=True, fastmath=False, inline="always")
+def _paired_pair_pass(pos, radii, weight, k, pi, pj, npairs, pw, field, centre, out):
+    # the field pass and the three pair passes of compute_forces_paired: ``out`` complete,
+    # returns (energy, energy_abs)
+    if pos.shape[1] != 2 or out.shape[1] != 2:     # the 2-wide rows of :mod:`._rows`
+        raise ValueError("positions and forces must be (n, 2) arrays")
+    energy, energy_abs = _field_pass(pos, radii, weight, k, field, centre, out)
+    _pair_separations(pos, pi, pj, npairs, pw[PW_SHIFT], pw[PW_DX], pw[PW_DY])
+    _pair_forces(pw[PW_DX], pw[PW_DY], pw[PW_SIGMA], k, npairs, pw[PW_FX], pw[PW_FY],
+                 pw[PW_E])
+    return _scatter_pair_forces(pi, pj, npairs, pw[PW_FX], pw[PW_FY], pw[PW_E], out, energy,
+                                energy_abs)
+
+
 @njit(cache=True, fastmath=False)
 def compute_forces_paired(pos, radii, weight, k, pi, pj, npairs, pw, field, centre, out, v):
     """:func:`compute_forces_shifted` in three passes over the list of :func:`pair_work`:
@@ -619,18 +655,56 @@ def compute_forces_paired(pos, radii, weight, k, pi, pj, npairs, pw, field, cent
     branch-free on 4-wide vectors, then scattered in list order.  The same additions in
     the same order: the same results, bit for bit (see the module notes for the figures).
     """
-    if pos.shape[1] != 2 or out.shape[1] != 2:     # the 2-wide rows of :mod:`._rows`
-        raise ValueError("positions and forces must be (n, 2) arrays")
-    energy, energy_abs = _field_pass(pos, radii, weight, k, field, centre, out)
-    _pair_separations(pos, pi, pj, npairs, pw[PW_SHIFT], pw[PW_DX], pw[PW_DY])
-    _pair_forces(pw[PW_DX], pw[PW_DY], pw[PW_SIGMA], k, npairs, pw[PW_FX], pw[PW_FY],
-                 pw[PW_E])
-    energy, energy_abs = _scatter_pair_forces(pi, pj, npairs, pw[PW_FX], pw[PW_FY], pw[PW_E],
-                                              out, energy, energy_abs)
+    energy, energy_abs = _paired_pair_pass(pos, radii, weight, k, pi, pj, npairs, pw, field,
+                                           centre, out)
     fmax, power, fn2 = _force_sums(out, v)
     if fn2 != fn2:
         _raise_at_zero_distance(pw[PW_DX], pw[PW_DY], npairs)
     return energy, energy_abs, fmax, power, fn2
+
+
+@njit(cache=True, fastmath=False, error_model="numpy")
+def _kick_into(v, F, weight, dt, vk):
+    # ``vk = v + dt F / m``: :func:`_kick`'s element-wise pass, the same operations, into
+    # another array (vectorisable; error model as there)
+    vf = v.reshape(-1)
+    ff = F.reshape(-1)
+    kf = vk.reshape(-1)
+    for i in range(weight.shape[0]):
+        kf[2 * i] = vf[2 * i] + dt * ff[2 * i] / weight[i]
+        kf[2 * i + 1] = vf[2 * i + 1] + dt * ff[2 * i + 1] / weight[i]
+
+
+@njit(cache=True, fastmath=False)
+def compute_forces_kick_ahead(pos, radii, weight, k, pi, pj, npairs, pw, field, centre, out,
+                              v, dt_next, vk):
+    """:func:`compute_forces_paired` plus the next step's kick, done ahead on the guess that
+    the next step keeps ``v`` (its power ``F . v > 0``) and steps by ``dt_next``.
+
+    ``vk`` (n, 2) receives ``v + dt_next F / m`` and the last return value is its ``|vk|^2``
+    summed in grain order: what :func:`_kick` would give that step, bit for bit.  Its sum runs
+    in the loop of the force sums, beside theirs: three independent 3-cycle add chains in one
+    pass over the grains instead of two passes (one chain each), which is what a step saves
+    (figures: the module notes).  The caller uses ``vk`` only when the guess holds.
+    """
+    energy, energy_abs = _paired_pair_pass(pos, radii, weight, k, pi, pj, npairs, pw, field,
+                                           centre, out)
+    _kick_into(v, out, weight, dt_next, vk)
+    n = out.shape[0]
+    fmax2 = 0.0
+    power = 0.0
+    fn2 = 0.0
+    vn2 = 0.0
+    for i in range(n):         # _force_sums and _kick's |v|^2, each in grain order
+        f2 = out[i, 0] * out[i, 0] + out[i, 1] * out[i, 1]
+        fn2 += f2
+        power += out[i, 0] * v[i, 0] + out[i, 1] * v[i, 1]
+        if f2 > fmax2:
+            fmax2 = f2
+        vn2 += vk[i, 0] * vk[i, 0] + vk[i, 1] * vk[i, 1]
+    if fn2 != fn2:
+        _raise_at_zero_distance(pw[PW_DX], pw[PW_DY], npairs)
+    return energy, energy_abs, np.sqrt(fmax2), power, fn2, vn2
 
 
 @njit(cache=True, fastmath=False)
@@ -763,6 +837,14 @@ def fire_advance(pos, radii, weight, k, period, field, centre, force_tol, max_st
     stop = min(max_steps, steps + chunk)
     eps_floor = ENERGY_ROUNDING_ULPS * 2.220446049250313e-16
     converged = fmax <= force_tol
+    # the kick done ahead (compute_forces_kick_ahead): ``vk`` holds this step's kicked
+    # velocities where ``ahead`` and the step keeps ``v``; the two buffers then trade places
+    # (the velocities end in the caller's ``v``)
+    vk = np.empty_like(v)
+    v_own = v
+    swapped = False
+    ahead = False
+    vn2_ahead = 0.0
     while not converged and steps < stop:
         if power > 0.0:
             n_pos += 1
@@ -777,7 +859,12 @@ def fire_advance(pos, radii, weight, k, period, field, centre, force_tol, max_st
         # semi-implicit Euler: kick, mix (FIRE), drift.  The element-wise updates are kept
         # apart from the ordered sums so that they vectorise (SIMD division and
         # multiplication are the same IEEE operations: bit-identical results)
-        vn2 = _kick(v, F, weight, dt)
+        if ahead and power > 0.0:
+            v, vk = vk, v
+            swapped = not swapped
+            vn2 = vn2_ahead
+        else:
+            vn2 = _kick(v, F, weight, dt)
         scale = alpha * np.sqrt(vn2 / fn2) if fn2 > 0.0 else 0.0
         keep = 1.0 - alpha if fn2 > 0.0 else 1.0
         drift2 = _mix_drift(v, F, pos, pos_old, pos_ref, keep, scale, dt)
@@ -786,8 +873,11 @@ def fire_advance(pos, radii, weight, k, period, field, centre, force_tol, max_st
             n_rebuilds += 1
             pos_ref[:, :] = pos
         e_old = energy
-        energy, eabs, fmax, power, fn2 = compute_forces_paired(pos, radii, weight, k, pi, pj,
-                                                               npairs, pw, field, centre, F, v)
+        # the next step's dt if its power is > 0, as the top of the loop will set it
+        dt_next = min(dt * f_inc, dt_max) if n_pos + 1 > n_min else dt
+        energy, eabs, fmax, power, fn2, vn2_ahead = compute_forces_kick_ahead(
+            pos, radii, weight, k, pi, pj, npairs, pw, field, centre, F, v, dt_next, vk)
+        ahead = True
         if energy > e_old + eps_floor * eabs:
             # uphill: undo the step.  The pair list (possibly rebuilt at the trial
             # positions) still covers the restored ones, which lie within one
@@ -801,10 +891,13 @@ def fire_advance(pos, radii, weight, k, period, field, centre, force_tol, max_st
             dt = max(dt * f_dec, dt_min)
             alpha = alpha0
             n_pos = 0
+            ahead = False       # (also implied: F . 0 = 0 is not > 0)
         if steps < trace_len:
             trace[steps] = energy
         steps += 1
         converged = fmax <= force_tol
+    if swapped:
+        v_own[:, :] = v
     st[0], st[1], st[2], st[3], st[4], st[5], st[6], st[7] = (dt, alpha, float(n_pos), energy,
                                                               eabs, fmax, power, fn2)
     ist[0], ist[1], ist[2] = steps, n_rebuilds, n_uphill
