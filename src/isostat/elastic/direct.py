@@ -118,6 +118,20 @@ can share.
   built with locking (its ``blas_memory_alloc`` takes a mutex), so both threads may call it
   at once and no result depends on a thread count: same input, same bits, whether the two
   halves overlap or run one after the other (tested).
+* **Paired runs at 2000² need both orders** (lead14, 2026-12-22, quiet, default install,
+  ``isostat susceptibility --width 2000 --height 2000 --ov 0.02 --samples 1 --seed 1
+  --json``, el13's serial stages against the code before them, ``af1e684``): the first run
+  of a series pays more system time (first touch of memory the host has taken back), so
+  pairs run always new-then-old read as a regression of the new code.  Run as old, new,
+  new, old and then new, old, old, new: new 43.6 / 42.3 / 47.1 / 43.6 s wall (user 53.6 /
+  51.1 / 54.1 / 53.6, system 24.7 / 22.3 / 28.6 / 24.4), old 48.9 / 41.7 / 47.1 / 47.8 s
+  (user 57.1 / 51.3 / 57.6 / 57.8, system 28.2 / 21.7 / 26.4 / 26.6); peak 7.50-7.54 against
+  7.78-7.86 GiB; D_y 126.91354996491103 in all eight.  So el13's stages cost no time at
+  2000² (medians 43.6 against 47.5 s; user time 3.5 s less), and the "+4-6 s of system time"
+  of the stop before came from the order of its pairs.  glibc's transparent huge pages
+  for every allocation (``GLIBC_TUNABLES=glibc.malloc.hugetlb=1``: minor faults 0.11-0.14 M
+  against 2.63 M) gave 45.8 / 40.0 / 56.6 / 51.7 s against 45.6 / 39.2 / 45.5 s: no gain
+  on this host, not used.
 * **Misses** (one sample, 2 shared cores, never quiet while measured): 1000² <= 5 s and
   2000² <= 25 s need the second core free and more: the serial Python before the order
   (~2.2 s at 1000², ~6 s at 2000²) and the halves' own ~3.8 s (1000²) / ~26 s (2000²) of CPU
