@@ -66,8 +66,9 @@ def main(argv: list[str]) -> int:
         parts["vector pass"].append(_per_grain(lambda: kern._pair_forces(
             pw[kern.PW_DX], pw[kern.PW_DY], pw[kern.PW_SIGMA], k, m, pw[kern.PW_FX],
             pw[kern.PW_FY], pw[kern.PW_E]), n, 1000))
-        parts["scatter"].append(_per_grain(lambda: kern._scatter_pair_forces(
-            pi, pj, m, pw[kern.PW_FX], pw[kern.PW_FY], pw[kern.PW_E], F, 0.0, 0.0), n, 1000))
+        parts["scatter"].append(_per_grain(lambda: kern.scatter_pair_terms(
+            pi, pj, m, pw[kern.PW_FX], pw[kern.PW_FY], pw[kern.PW_E], pw[kern.PW_E], F, 0.0,
+            0.0), n, 1000))
     serial, force = float(np.median(serial)), float(np.median(force))
     build = _per_grain(lambda: kern.build_pairs(pos, width, reach, r, gr.SKIN), n, 200)
     root = np.sqrt(w.min() / k)

@@ -492,8 +492,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from isostat.packing._kernels import ENERGY_ROUNDING_ULPS, append_pair
-from isostat.packing._rows import row_add, row_separation, row_sub
+from isostat.packing._kernels import ENERGY_ROUNDING_ULPS, append_pair, scatter_pair_terms
+from isostat.packing._rows import row_separation
 
 
 @njit(cache=True, fastmath=False, inline="always")
@@ -874,26 +874,15 @@ def _pair_terms_power(rx, ry, sigma, inv, box, k, alpha, npairs, fx, fy, fe, fw)
             fw[p] = 0.0
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, inline="always")
 def _scatter_terms(pi, pj, npairs, fx, fy, fe, fw, out):
-    # the serial kernel's additions in its order, plus +0 for each pair not in contact.
-    # Every force row starts at +0 and no IEEE sum from there is -0 (a sum is -0 only from
-    # -0 + -0 or -0 - +0; an exact cancellation gives +0), and ``x - (+0)``, ``x + (+0)``
-    # are ``x`` for every ``x`` but -0: the same bits as the serial kernel, which skips the
-    # pair.  The energy and virial terms the serial kernel adds for every listed pair,
-    # +0 included, as here.  Returns the sums ``(Σ f overlap, Σ f dist)`` in list order
-    energy = 0.0
-    virial = 0.0
-    for p in range(npairs):
-        i = np.uint64(pi[p])
-        j = np.uint64(pj[p])
-        a = fx[p]
-        b = fy[p]
-        row_sub(out, i, a, b)     # out[i, 0] -= a; out[i, 1] -= b, one 2-wide RMW
-        row_add(out, j, a, b)     # out[j, 0] += a; out[j, 1] += b
-        energy += fe[p]
-        virial += fw[p]
-    return energy, virial
+    # the serial kernel's additions in its order, plus +0 for each pair not in contact
+    # (:func:`isostat.packing._kernels.scatter_pair_terms`).  Every force row starts at +0
+    # and no IEEE sum from there is -0 (a sum is -0 only from -0 + -0 or -0 - +0; an exact
+    # cancellation gives +0): the same bits as the serial kernel, which skips the pair.  The
+    # energy and virial terms the serial kernel adds for every listed pair, +0 included, as
+    # here.  Returns the sums ``(Σ f overlap, Σ f dist)`` in list order
+    return scatter_pair_terms(pi, pj, npairs, fx, fy, fe, fw, out, 0.0, 0.0)
 
 
 @njit(cache=True, fastmath=False)

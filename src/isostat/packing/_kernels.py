@@ -75,7 +75,7 @@ load average of 4.4-5.2, CPU time of one process; the ratios are the finding.
   the rebuild), (2) every listed pair's force and energy branch-free on those rows, which
   LLVM compiles to ``vsqrtpd`` / ``vdivpd`` on ymm registers (4 pairs at a time; checked with
   ``inspect_asm()``), a non-contact getting +0, (3) the serial kernel's additions in list
-  order.  Adding +0 changes no bit (see :func:`_scatter_pair_forces`): the same results, bit
+  order.  Adding +0 changes no bit (see :func:`scatter_pair_terms`): the same results, bit
   for bit.  The gathers must stay out of the vector pass: with ``pos[pi[p]]`` inside it the
   loop stays scalar (``vsqrtsd``; 18 ns per grain for that pass alone).  On the relaxed
   N = 5000, k = 1e7 pile (2.64 listed pairs per grain, 1.99 in contact; CPU ns per grain,
@@ -597,15 +597,21 @@ def _pair_forces(dx, dy, sigma, k, npairs, fx, fy, fe):
 
 
 @njit(cache=True, fastmath=False)
-def _scatter_pair_forces(pi, pj, npairs, fx, fy, fe, out, energy, energy_abs):
-    # the serial kernel's additions, in its order, plus +0 for each pair not in contact:
-    # ``x - (+0)`` is ``x`` for every ``x``, and ``x + (+0)`` for every ``x`` but -0 (it
-    # gives +0), so a result can differ from the serial kernel's only where a sum is
-    # exactly -0.  Under gravity a force row never is (it starts at +0 or -w, and IEEE
-    # sums from there round to +0 or to nonzero values); in the trap ``F_x = -w * (+0)`` of
-    # a grain exactly at the centre is -0 and may come out +0: equal as a number, and
-    # FIRE only compares (``power > 0``, ``< 0``), multiplies and adds it.  Unsigned
-    # indices as in :func:`_pair_separations`
+def scatter_pair_terms(pi, pj, npairs, fx, fy, ta, tb, out, sum_a, sum_b):
+    """The serial kernels' force additions in list order, plus +0 for each pair not in
+    contact, and two per-pair terms summed in list order onto ``sum_a`` / ``sum_b``; returns
+    the two sums.  Used by the gravity pass (``ta = tb`` = the pair energies: energy and its
+    rounding floor) and the isotropic ones (:mod:`isostat.packing._isotropic_kernels`:
+    energy and virial).
+
+    ``x - (+0)`` is ``x`` for every ``x``, and ``x + (+0)`` for every ``x`` but -0 (it gives
+    +0), so a result can differ from the serial kernel's, which skips the pair, only where a
+    sum is exactly -0.  Under gravity a force row never is (it starts at +0 or -w, and IEEE
+    sums from there round to +0 or to nonzero values); in the trap ``F_x = -w * (+0)`` of a
+    grain exactly at the centre is -0 and may come out +0: equal as a number, and FIRE only
+    compares (``power > 0``, ``< 0``), multiplies and adds it.  Unsigned indices as in
+    :func:`_pair_separations`.
+    """
     for p in range(npairs):
         i = np.uint64(pi[p])
         j = np.uint64(pj[p])
@@ -613,10 +619,9 @@ def _scatter_pair_forces(pi, pj, npairs, fx, fy, fe, out, energy, energy_abs):
         b = fy[p]
         row_sub(out, i, a, b)     # out[i, 0] -= a; out[i, 1] -= b, one 2-wide RMW
         row_add(out, j, a, b)     # out[j, 0] += a; out[j, 1] += b
-        e = fe[p]
-        energy += e
-        energy_abs += e
-    return energy, energy_abs
+        sum_a += ta[p]
+        sum_b += tb[p]
+    return sum_a, sum_b
 
 
 @njit(cache=True, fastmath=False, inline="always")
@@ -644,8 +649,8 @@ def _paired_pair_pass(pos, radii, weight, k, pi, pj, npairs, pw, field, centre, 
     _pair_separations(pos, pi, pj, npairs, pw[PW_SHIFT], pw[PW_DX], pw[PW_DY])
     _pair_forces(pw[PW_DX], pw[PW_DY], pw[PW_SIGMA], k, npairs, pw[PW_FX], pw[PW_FY],
                  pw[PW_E])
-    return _scatter_pair_forces(pi, pj, npairs, pw[PW_FX], pw[PW_FY], pw[PW_E], out, energy,
-                                energy_abs)
+    return scatter_pair_terms(pi, pj, npairs, pw[PW_FX], pw[PW_FY], pw[PW_E], pw[PW_E], out,
+                              energy, energy_abs)
 
 
 @njit(cache=True, fastmath=False)
