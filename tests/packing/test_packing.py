@@ -654,6 +654,73 @@ def test_fire_kick_ahead_is_the_stepwise_kick_bit_for_bit():
     assert np.any(v1 != 0.0)
 
 
+def _settling_columns(rng, n=120, width=6.0):
+    # loose columns about to settle: list rebuilds, restarts and undone uphill steps
+    pos, r, w = _random_layer(rng, n, width)
+    pos[:, 1] = 0.5 + 0.8 * np.arange(n) // 6
+    pos[:, 0] = (np.arange(n) % 6 + 0.5 + rng.uniform(-0.1, 0.1, n)) % width
+    return pos, r, w
+
+
+def test_fire_on_the_contact_shortlist_is_the_full_list_bit_for_bit():
+    # fire_advance evaluates the forces on a shortlist of the Verlet list (the pairs within
+    # r_i + r_j + short_reach, remade when a grain has moved SHORT_SLACK * short_reach).  A
+    # reach beyond every listed pair is the whole list (never remade but with it); a reach
+    # of 0 keeps only the pairs in contact and remakes the shortlist every step.  All three
+    # must give the same run in every bit: positions, energy trace, steps, rebuilds, uphill
+    # steps.  (With SHORT_SLACK set to 2 this fails: contacts are then missed.)
+    rng = np.random.default_rng(3)
+    width = 6.0
+    pos, r, w = _settling_columns(rng, 120, width)
+    k, c = 1e3, np.zeros(2)
+    root = np.sqrt(w.min() / k)
+    runs = []
+    for reach in (kern.SHORT_REACH, 1e9, 0.0, 0.005):
+        p = pos.copy()
+        out = kern.fire_minimise(p, r, w, k, width, kern.FIELD_GRAVITY, c, 0.0, 3000,
+                                 pr.DT_START * root, pr.DT_MAX * root, pr.DT_MIN * root,
+                                 pr.SKIN, 3000, short_reach=reach)
+        runs.append((p, out))
+    p0, out0 = runs[0]
+    steps, _, _, n_rebuilds, n_uphill, _, _ = out0
+    assert steps == 3000 and n_rebuilds > 2 and n_uphill > 0
+    for p, out in runs[1:]:
+        assert p.tobytes() == p0.tobytes()
+        assert out[5].tobytes() == out0[5].tobytes()
+        assert out[:5] == out0[:5] and out[6] == out0[6]
+
+
+def test_the_contact_shortlist_holds_every_contact_within_its_slack():
+    # every listed pair in contact after each grain has moved up to SHORT_SLACK * reach (in
+    # any direction) is on the shortlist made before the move, and the shortlist is the
+    # list's pairs in the list's order
+    rng = np.random.default_rng(8)
+    width = 6.0
+    pos, r, w = _random_layer(rng, 200, width)
+    pi, pj, m, pw = kern.pair_work(pos, width, 2 * r.max() + pr.SKIN, r, pr.SKIN)
+    for reach in (0.02, 0.1):
+        spi, spj, spw = np.empty(m, np.int64), np.empty(m, np.int64), np.empty((kern.PAIR_ROWS, m))
+        ns = kern.shortlist(pos, pi, pj, m, pw, reach, spi, spj, spw)
+        listed = list(zip(pi[:m].tolist(), pj[:m].tolist()))
+        short = list(zip(spi[:ns].tolist(), spj[:ns].tolist()))
+        assert 0 < ns < m
+        rank = {q: t for t, q in enumerate(listed)}
+        assert [rank[q] for q in short] == sorted(rank[q] for q in short)
+        for q in range(ns):
+            t = rank[short[q]]
+            assert spw[kern.PW_SHIFT, q] == pw[kern.PW_SHIFT, t]
+            assert spw[kern.PW_SIGMA, q] == pw[kern.PW_SIGMA, t]
+        for _ in range(20):
+            angle = rng.uniform(0, 2 * np.pi, len(pos))
+            step = kern.SHORT_SLACK * reach * rng.uniform(0.9, 1.0, len(pos))
+            moved = pos + step[:, None] * np.column_stack([np.cos(angle), np.sin(angle)])
+            d = moved[pj[:m]] - moved[pi[:m]]
+            d[:, 0] -= pw[kern.PW_SHIFT, :m]
+            touching = np.hypot(d[:, 0], d[:, 1]) < pw[kern.PW_SIGMA, :m]
+            on = set(short)
+            assert all(listed[t] in on for t in np.flatnonzero(touching))
+
+
 def test_kick_ahead_forces_are_the_paired_kernels_and_the_kick():
     rng = np.random.default_rng(12)
     pos, r, w = _random_layer(rng, 80, 4.5)

@@ -228,6 +228,12 @@ FIRE_F_INC = 1.1
 FIRE_F_DEC = 0.5
 FIRE_ALPHA0 = 0.1
 FIRE_F_ALPHA = 0.99
+#: The contact shortlist of FIRE (:func:`shortlist`): the listed pairs closer than
+#: ``r_i + r_j + SHORT_REACH`` (in diameters; the Verlet skin of the gravity piles is 0.2),
+#: remade when a grain has moved ``SHORT_SLACK * SHORT_REACH`` (under the half it allows, a
+#: margin far above rounding).
+SHORT_REACH = 0.02
+SHORT_SLACK = 0.49
 #: An energy rise smaller than this many ulps of the summed |energy terms| is rounding.
 ENERGY_ROUNDING_ULPS = 64.0
 
@@ -751,6 +757,12 @@ def _mix_drift(v, F, pos, pos_old, pos_ref, keep, scale, dt):
         vf[t] = keep * vf[t] + scale * ff[t]
         of[t] = xf[t]
         xf[t] += dt * vf[t]
+    return _largest_drift2(pos, pos_ref)
+
+
+@njit(cache=True, fastmath=False, inline="always")
+def _largest_drift2(pos, pos_ref):
+    # the largest squared displacement of a grain from ``pos_ref``
     drift2 = 0.0
     for i in range(pos.shape[0]):
         ddx = pos[i, 0] - pos_ref[i, 0]
@@ -759,11 +771,38 @@ def _mix_drift(v, F, pos, pos_old, pos_ref, keep, scale, dt):
     return drift2
 
 
+@njit(cache=True, fastmath=False)
+def shortlist(pos, pi, pj, npairs, pw, reach, spi, spj, spw):
+    """The pairs of a Verlet list (:func:`pair_work`) closer than ``r_i + r_j + reach`` at
+    ``pos``, in the list's order, into ``spi``, ``spj`` and the rows ``PW_SHIFT``, ``PW_SIGMA``
+    of ``spw`` (all at least ``npairs`` long); returns their count.
+
+    Every pair of the list in contact while no grain has moved ``reach / 2`` from ``pos`` is
+    on it (two grains that close in by less than ``reach`` stay apart), and the force kernels
+    add ``+0`` for a listed pair not in contact: evaluated on this shortlist they give the
+    same results, bit for bit (see :func:`scatter_pair_terms` for the one ``-0``).  Each pair
+    is tested without a branch: stored always, counted if kept (as in :func:`build_pairs`).
+    """
+    c = np.uint64(0)
+    for p in range(npairs):
+        i = np.uint64(pi[p])
+        j = np.uint64(pj[p])
+        dx = (pos[j, 0] - pos[i, 0]) - pw[PW_SHIFT, p]
+        dy = pos[j, 1] - pos[i, 1]
+        cut = pw[PW_SIGMA, p] + reach
+        spi[c] = i
+        spj[c] = j
+        spw[PW_SHIFT, c] = pw[PW_SHIFT, p]
+        spw[PW_SIGMA, c] = pw[PW_SIGMA, p]
+        c += np.uint64(dx * dx + dy * dy < cut * cut)
+    return np.int64(c)
+
+
 @njit(cache=True, fastmath=False, nogil=True)
 def fire_minimise(pos, radii, weight, k, period, field, centre, force_tol, max_steps,
                   dt_start, dt_max, dt_min, skin, trace_len, n_min=FIRE_N_MIN,
                   f_inc=FIRE_F_INC, f_dec=FIRE_F_DEC, alpha0=FIRE_ALPHA0,
-                  f_alpha=FIRE_F_ALPHA):
+                  f_alpha=FIRE_F_ALPHA, short_reach=SHORT_REACH):
     """FIRE energy minimisation with an energy safeguard.
 
     Standard FIRE (Bitzek et al. 2006; semi-implicit Euler, masses = weights)
@@ -784,7 +823,7 @@ def fire_minimise(pos, radii, weight, k, period, field, centre, force_tol, max_s
     pi, pj, npairs, pw, converged = fire_advance(
         pos, radii, weight, k, period, field, centre, force_tol, max_steps, max_steps, dt_max,
         dt_min, skin, v, F, pos_old, pos_ref, pi, pj, npairs, pw, trace, st, ist, n_min,
-        f_inc, f_dec, alpha0, f_alpha)
+        f_inc, f_dec, alpha0, f_alpha, short_reach)
     steps = ist[0]
     return (steps, st[5], st[3], ist[1], ist[2], trace[:min(steps, trace_len)], converged)
 
@@ -822,7 +861,7 @@ def fire_begin(pos, radii, weight, k, period, field, centre, force_tol, dt_start
 def fire_advance(pos, radii, weight, k, period, field, centre, force_tol, max_steps, chunk,
                  dt_max, dt_min, skin, v, F, pos_old, pos_ref, pi, pj, npairs, pw, trace,
                  st, ist, n_min=FIRE_N_MIN, f_inc=FIRE_F_INC, f_dec=FIRE_F_DEC,
-                 alpha0=FIRE_ALPHA0, f_alpha=FIRE_F_ALPHA):
+                 alpha0=FIRE_ALPHA0, f_alpha=FIRE_F_ALPHA, short_reach=SHORT_REACH):
     """Up to ``chunk`` more steps of :func:`fire_minimise` (``max_steps`` in all) from the
     state of :func:`fire_begin` / the previous call, updated in place.
 
@@ -834,6 +873,7 @@ def fire_advance(pos, radii, weight, k, period, field, centre, force_tol, max_st
     for i in range(n):
         rmax = max(rmax, radii[i])
     reach = 2.0 * rmax + skin
+    half_skin = 0.5 * skin
     half_skin2 = (0.5 * skin) ** 2
     dt, alpha, energy, eabs, fmax, power, fn2 = st[0], st[1], st[3], st[4], st[5], st[6], st[7]
     n_pos = int(st[2])
@@ -847,6 +887,16 @@ def fire_advance(pos, radii, weight, k, period, field, centre, force_tol, max_st
     # (the velocities end in the caller's ``v``)
     vk = np.empty_like(v)
     v_own = v
+    # the forces are evaluated on the shortlist of the Verlet list (:func:`shortlist`: the
+    # same bits), remade when a grain has moved ``SHORT_SLACK * short_reach`` from
+    # ``pos_sref`` (a little under the half the shortlist allows) and with every new list
+    short_lim2 = (SHORT_SLACK * short_reach) ** 2
+    spi = np.empty(npairs, dtype=np.int64)
+    spj = np.empty(npairs, dtype=np.int64)
+    spw = np.empty((PAIR_ROWS, npairs))
+    pos_sref = pos.copy()
+    nshort = shortlist(pos, pi, pj, npairs, pw, short_reach, spi, spj, spw)
+    sref_drift = np.sqrt(_largest_drift2(pos_sref, pos_ref))
     swapped = False
     ahead = False
     vn2_ahead = 0.0
@@ -872,16 +922,32 @@ def fire_advance(pos, radii, weight, k, period, field, centre, force_tol, max_st
             vn2 = _kick(v, F, weight, dt)
         scale = alpha * np.sqrt(vn2 / fn2) if fn2 > 0.0 else 0.0
         keep = 1.0 - alpha if fn2 > 0.0 else 1.0
-        drift2 = _mix_drift(v, F, pos, pos_old, pos_ref, keep, scale, dt)
+        sdrift2 = _mix_drift(v, F, pos, pos_old, pos_sref, keep, scale, dt)
+        # the Verlet list's own test, exactly as without the shortlist (its rebuilds fix
+        # the list's order, hence the bits), done only where the triangle inequality
+        # |x - ref| <= |x - sref| + |sref - ref| cannot rule it out by a margin far above
+        # the rounding of either side
+        drift2 = 0.0
+        if np.sqrt(sdrift2) + sref_drift >= half_skin * (1.0 - 1e-9):
+            drift2 = _largest_drift2(pos, pos_ref)
         if drift2 > half_skin2:
             pi, pj, npairs, pw = pair_work(pos, period, reach, radii, skin)
             n_rebuilds += 1
             pos_ref[:, :] = pos
+            if spi.shape[0] < npairs:
+                spi = np.empty(npairs, dtype=np.int64)
+                spj = np.empty(npairs, dtype=np.int64)
+                spw = np.empty((PAIR_ROWS, npairs))
+            sdrift2 = np.inf
+        if sdrift2 > short_lim2:
+            nshort = shortlist(pos, pi, pj, npairs, pw, short_reach, spi, spj, spw)
+            pos_sref[:, :] = pos
+            sref_drift = np.sqrt(_largest_drift2(pos_sref, pos_ref))
         e_old = energy
         # the next step's dt if its power is > 0, as the top of the loop will set it
         dt_next = min(dt * f_inc, dt_max) if n_pos + 1 > n_min else dt
         energy, eabs, fmax, power, fn2, vn2_ahead = compute_forces_kick_ahead(
-            pos, radii, weight, k, pi, pj, npairs, pw, field, centre, F, v, dt_next, vk)
+            pos, radii, weight, k, spi, spj, nshort, spw, field, centre, F, v, dt_next, vk)
         ahead = True
         if energy > e_old + eps_floor * eabs:
             # uphill: undo the step.  The pair list (possibly rebuilt at the trial
@@ -890,8 +956,12 @@ def fire_advance(pos, radii, weight, k, period, field, centre, force_tol, max_st
             n_uphill += 1
             pos[:, :] = pos_old
             v[:, :] = 0.0
-            energy, eabs, fmax, power, fn2 = compute_forces_paired(pos, radii, weight, k, pi,
-                                                                   pj, npairs, pw, field,
+            if _largest_drift2(pos, pos_sref) > short_lim2:
+                nshort = shortlist(pos, pi, pj, npairs, pw, short_reach, spi, spj, spw)
+                pos_sref[:, :] = pos
+                sref_drift = np.sqrt(_largest_drift2(pos_sref, pos_ref))
+            energy, eabs, fmax, power, fn2 = compute_forces_paired(pos, radii, weight, k, spi,
+                                                                   spj, nshort, spw, field,
                                                                    centre, F, v)
             dt = max(dt * f_dec, dt_min)
             alpha = alpha0
