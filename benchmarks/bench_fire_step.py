@@ -8,11 +8,13 @@ gathered separations, the branch-free vector pass, the ordered scatter, reductio
 it the one-pass serial kernel it replaced,
 :func:`~isostat.packing._kernels.compute_forces_shifted`, and 0.1's
 :func:`~isostat.packing._kernels.compute_forces`), one Verlet-list rebuild
-(:func:`~isostat.packing._kernels.build_pairs`), and, for comparison, the
+(:func:`~isostat.packing._kernels.build_pairs`), the same evaluation on the contact shortlist
+FIRE uses (:func:`~isostat.packing._kernels.shortlist`) and its making, and, for comparison, the
 force evaluation with the grains re-labelled in cell order (what a cell sort would give; it
 changes the summation order, so it is not used).  The integrator (kick, FIRE mix, drift) is
-the step less the force evaluation.  CPU seconds of this process (``time.process_time``), in
-ns per grain; the load average is printed beside them.
+the step less the shortlist's force evaluation.  CPU seconds of this process
+(``time.process_time``), in ns per grain, the least disturbed of the rounds (the pieces are
+interleaved); the load average is printed beside them.
 
 Usage::
 
@@ -69,7 +71,14 @@ def main(argv: list[str]) -> int:
         parts["scatter"].append(_per_grain(lambda: kern.scatter_pair_terms(
             pi, pj, m, pw[kern.PW_FX], pw[kern.PW_FY], pw[kern.PW_E], pw[kern.PW_E], F, 0.0,
             0.0), n, 1000))
-    serial, force = float(np.median(serial)), float(np.median(force))
+    serial, force = float(np.min(serial)), float(np.min(force))   # least disturbed round
+    # what FIRE evaluates: the contact shortlist of the list (_kernels.shortlist)
+    spi, spj, spw = np.empty(m, np.int64), np.empty(m, np.int64), np.empty((kern.PAIR_ROWS, m))
+    ns = kern.shortlist(pos, pi, pj, m, pw, kern.SHORT_REACH, spi, spj, spw)
+    short = float(np.min([_per_grain(lambda: kern.compute_forces_paired(
+        pos, r, w, k, spi, spj, ns, spw, 0, c, F, v), n, 1000) for _ in range(3)]))
+    shortlist = _per_grain(lambda: kern.shortlist(pos, pi, pj, m, pw, kern.SHORT_REACH, spi, spj,
+                                                  spw), n, 200)
     build = _per_grain(lambda: kern.build_pairs(pos, width, reach, r, gr.SKIN), n, 200)
     root = np.sqrt(w.min() / k)
 
@@ -79,9 +88,12 @@ def main(argv: list[str]) -> int:
                                   gr.DT_MAX * root, gr.DT_MIN * root, gr.SKIN, 0)
 
     out = fire()
-    t = time.process_time()
-    out = fire()
-    step = (time.process_time() - t) / steps / n * 1e9
+    rounds = []
+    for _ in range(3):
+        t = time.process_time()
+        out = fire()
+        rounds.append((time.process_time() - t) / steps / n * 1e9)
+    step = min(rounds)
     cx = np.floor(pos[:, 0] / reach).astype(np.int64)
     cy = np.floor(pos[:, 1] / reach).astype(np.int64)
     perm = np.lexsort((cx, cy))
@@ -96,9 +108,13 @@ def main(argv: list[str]) -> int:
           f"the one-pass serial kernel {serial:.1f}, x{force / serial:.2f}; "
           f"with the minimum-image tests of 0.1: {force_old:.1f})")
     for name, vals in parts.items():
-        print(f"    {name:16s} {float(np.median(vals)):6.1f} ns/grain")
-    print(f"  integrator (rest)  {step - force:6.1f} ns/grain  ({100 * (step - force) / step:.0f} %)")
+        print(f"    {name:16s} {float(np.min(vals)):6.1f} ns/grain")
+    print(f"  on the shortlist   {short:6.1f} ns/grain  ({ns / n:.2f} pairs per grain within "
+          f"r_i + r_j + {kern.SHORT_REACH}: what FIRE evaluates; the same bits)")
+    print(f"  integrator (rest)  {step - short:6.1f} ns/grain  ({100 * (step - short) / step:.0f} %; "
+          f"the step less the shortlist's evaluation)")
     print(f"list rebuild         {build:6.1f} ns/grain  (= {build / force:.0f} force evaluations)")
+    print(f"shortlist remade     {shortlist:6.1f} ns/grain")
     print(f"0.1's force eval, cell-sorted grains {sorted_force:6.1f} ns/grain against "
           f"{force_old:.1f} unsorted (x{force_old / sorted_force:.2f}; not bit-identical, not used)")
     print(f"# load average at the end {os.getloadavg()[0]:.1f}")

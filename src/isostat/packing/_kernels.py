@@ -210,6 +210,31 @@ load average of 4.4-5.2, CPU time of one process; the ratios are the finding.
   aliasing costs more than the chain); the drift's maximum as the largest ``int64`` pattern
   of the squared drifts, or as four running maxima, or fused into the mix (2.17 / 2.37 /
   2.71 against 1.95 ns per grain for the whole mix-and-drift).
+* **Kept (lead15, 2026-12-22): the forces on a contact shortlist** (:func:`shortlist`).  Of
+  the 2.64 listed pairs per grain of the relaxed N = 5000, k = 1e7 pile only ~2.0 touch; the
+  gathers, the vector pass and the scatter did all 2.64.  FIRE now evaluates the pairs of the
+  Verlet list closer than ``r_i + r_j + SHORT_REACH`` (0.02 d) at the shortlist's reference
+  positions, remade when a grain has moved ``SHORT_SLACK * SHORT_REACH`` (0.49 of it: two
+  grains then close in by less than the reach, so every contact is on it) and with every
+  list.  The forces add ``+0`` for a listed pair apart, so leaving such pairs out changes no
+  bit (the one ``-0`` case is at :func:`scatter_pair_terms`).  The list's own rebuild test
+  must stay exactly as it was (its rebuild times fix the list's order, hence the bits), and it
+  is now a second maximum over the grains; it is skipped where the triangle inequality
+  ``|x - ref| <= |x - sref| + |sref - ref|`` rules it out with a margin of 1e-9 (only near
+  the list's own limit is it done).  On the pile: 2.16 shortlisted pairs per grain (0.04 d:
+  2.25; 0.01 d: 2.10), 5,219 shortlists made in its 299,707 steps (4,394 in the first stage),
+  one ~17 ns per grain.  Force evaluation on the relaxed pile 13.7 against 16.7 ns per grain
+  (best of 5); FIRE steps on it (``force_tol = 0``, paired in one process with the code before,
+  10 rounds) 0.874 of the time (0.746-0.971); the whole pile 0.84-0.90 through the CLI (figures:
+  the CHANGELOG), the same 299,707 steps, energy 166093.32403866443 and positions (SHA-256
+  ``8ef78005cdabd21d...``).  The reach hardly matters between 0.01 and 0.04 d (the whole pile
+  26.5-28.5 s for all of 0.005, 0.01, 0.02, 0.04, two runs each, within the noise).
+  Tried in the same session, bit-identical, not kept: the mix, drift and the next field pass
+  in one loop (so that the field's energy chains run beside the mix): 1.56 times the step
+  (the loop no longer vectorises); each grain's run of ``pi`` accumulated in registers in the
+  scatter without a branch (the row loaded from the grain, or from a zero row, by a pointer
+  ``cmov``, then a ``vblendvpd``; checked in the assembly): 4.97 against 4.08 ns per grain,
+  the blend and the repacking lengthen the chain they were to cut.
 """
 
 from __future__ import annotations
@@ -782,6 +807,7 @@ def shortlist(pos, pi, pj, npairs, pw, reach, spi, spj, spw):
     add ``+0`` for a listed pair not in contact: evaluated on this shortlist they give the
     same results, bit for bit (see :func:`scatter_pair_terms` for the one ``-0``).  Each pair
     is tested without a branch: stored always, counted if kept (as in :func:`build_pairs`).
+    ``reach >= 0``; a reach beyond every listed pair keeps the whole list.
     """
     c = np.uint64(0)
     for p in range(npairs):
