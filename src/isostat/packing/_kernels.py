@@ -841,7 +841,9 @@ def fire_minimise(pos, radii, weight, k, period, field, centre, force_tol, max_s
     potential energy after each of the first ``trace_len`` steps.  The same
     minimisation in chunks of steps (a progress line between them) is
     :func:`fire_begin` then :func:`fire_advance` until it returns converged or
-    ``max_steps`` are done: bit for bit this one.
+    ``max_steps`` are done: bit for bit this one.  The steps evaluate the forces on the
+    contact shortlist of the Verlet list (:func:`shortlist`, pairs within ``r_i + r_j +
+    short_reach``, ``short_reach >= 0``): bit for bit the whole list's result, fewer pairs.
     """
     state = fire_begin(pos, radii, weight, k, period, field, centre, force_tol, dt_start,
                        skin, trace_len, alpha0)
