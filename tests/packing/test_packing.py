@@ -690,6 +690,14 @@ def test_fire_on_the_contact_shortlist_is_the_full_list_bit_for_bit():
         assert out[:5] == out0[:5] and out[6] == out0[6]
 
 
+def test_fire_refuses_a_negative_shortlist_reach():
+    rng = np.random.default_rng(3)
+    pos, r, w = _settling_columns(rng, 30, 6.0)
+    with pytest.raises(ValueError, match="short_reach"):
+        kern.fire_minimise(pos, r, w, 1e3, 6.0, kern.FIELD_GRAVITY, np.zeros(2), 0.0, 10,
+                           1e-3, 1e-2, 1e-5, pr.SKIN, 0, short_reach=-0.01)
+
+
 def test_the_contact_shortlist_holds_every_contact_within_its_slack():
     # every listed pair in contact after each grain has moved up to SHORT_SLACK * reach (in
     # any direction) is on the shortlist made before the move, and the shortlist is the

@@ -928,6 +928,9 @@ def fire_advance(pos, radii, weight, k, period, field, centre, force_tol, max_st
     # the forces are evaluated on the shortlist of the Verlet list (:func:`shortlist`: the
     # same bits), remade when a grain has moved ``SHORT_SLACK * short_reach`` from
     # ``pos_sref`` (a little under the half the shortlist allows) and with every new list
+    if not short_reach >= 0.0:
+        raise ValueError("short_reach must be >= 0 (a shortlist narrower than the contacts "
+                         "would miss forces)")
     short_lim2 = (SHORT_SLACK * short_reach) ** 2
     spi = np.empty(npairs, dtype=np.int64)
     spj = np.empty(npairs, dtype=np.int64)
