@@ -234,7 +234,13 @@ load average of 4.4-5.2, CPU time of one process; the ratios are the finding.
   (the loop no longer vectorises); each grain's run of ``pi`` accumulated in registers in the
   scatter without a branch (the row loaded from the grain, or from a zero row, by a pointer
   ``cmov``, then a ``vblendvpd``; checked in the assembly): 4.97 against 4.08 ns per grain,
-  the blend and the repacking lengthen the chain they were to cut.
+  the blend and the repacking lengthen the chain they were to cut; the pair energies summed
+  in the loop of the force sums (two pairs per grain, the rest after it: the same order)
+  instead of in the scatter: the evaluation 13.4-17.0 against 12.4-12.7 ns per grain; a
+  wider reach where the shortlist lasts only a few steps (the first stage remakes it every
+  ~3 steps): that stage took 1.65-2.20 s for reaches 0.02, 0.05 and 0.2, within the noise.
+  The shortlist itself is made from the separations pass and one test-and-copy pass (10-12
+  against 16-18 ns per grain for one pass with the gathers).
 """
 
 from __future__ import annotations
