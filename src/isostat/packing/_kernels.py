@@ -840,6 +840,17 @@ def shortlist(pos, pi, pj, npairs, pw, reach, spi, spj, spw):
     return np.int64(c)
 
 
+@njit(cache=True, fastmath=False, inline="always")
+def _remake_shortlist(pos, pi, pj, npairs, pw, short_reach, spi, spj, spw, pos_sref,
+                      pos_ref):
+    # FIRE's shortlist made at ``pos``, which becomes its reference ``pos_sref``; returns its
+    # count and the reference's largest distance from the list's own reference ``pos_ref``
+    # (the triangle-inequality bound on the list's rebuild test)
+    nshort = shortlist(pos, pi, pj, npairs, pw, short_reach, spi, spj, spw)
+    pos_sref[:, :] = pos
+    return nshort, np.sqrt(_largest_drift2(pos_sref, pos_ref))
+
+
 @njit(cache=True, fastmath=False, nogil=True)
 def fire_minimise(pos, radii, weight, k, period, field, centre, force_tol, max_steps,
                   dt_start, dt_max, dt_min, skin, trace_len, n_min=FIRE_N_MIN,
@@ -918,7 +929,7 @@ def fire_advance(pos, radii, weight, k, period, field, centre, force_tol, max_st
         rmax = max(rmax, radii[i])
     reach = 2.0 * rmax + skin
     half_skin = 0.5 * skin
-    half_skin2 = (0.5 * skin) ** 2
+    half_skin2 = half_skin ** 2
     dt, alpha, energy, eabs, fmax, power, fn2 = st[0], st[1], st[3], st[4], st[5], st[6], st[7]
     n_pos = int(st[2])
     steps, n_rebuilds, n_uphill = ist[0], ist[1], ist[2]
@@ -941,9 +952,9 @@ def fire_advance(pos, radii, weight, k, period, field, centre, force_tol, max_st
     spi = np.empty(npairs, dtype=np.int64)
     spj = np.empty(npairs, dtype=np.int64)
     spw = np.empty((PAIR_ROWS, npairs))
-    pos_sref = pos.copy()
-    nshort = shortlist(pos, pi, pj, npairs, pw, short_reach, spi, spj, spw)
-    sref_drift = np.sqrt(_largest_drift2(pos_sref, pos_ref))
+    pos_sref = np.empty_like(pos)
+    nshort, sref_drift = _remake_shortlist(pos, pi, pj, npairs, pw, short_reach, spi, spj,
+                                           spw, pos_sref, pos_ref)
     swapped = False
     ahead = False
     vn2_ahead = 0.0
@@ -987,9 +998,8 @@ def fire_advance(pos, radii, weight, k, period, field, centre, force_tol, max_st
                 spw = np.empty((PAIR_ROWS, npairs))
             sdrift2 = np.inf
         if sdrift2 > short_lim2:
-            nshort = shortlist(pos, pi, pj, npairs, pw, short_reach, spi, spj, spw)
-            pos_sref[:, :] = pos
-            sref_drift = np.sqrt(_largest_drift2(pos_sref, pos_ref))
+            nshort, sref_drift = _remake_shortlist(pos, pi, pj, npairs, pw, short_reach, spi,
+                                                   spj, spw, pos_sref, pos_ref)
         e_old = energy
         # the next step's dt if its power is > 0, as the top of the loop will set it
         dt_next = min(dt * f_inc, dt_max) if n_pos + 1 > n_min else dt
@@ -1004,9 +1014,8 @@ def fire_advance(pos, radii, weight, k, period, field, centre, force_tol, max_st
             pos[:, :] = pos_old
             v[:, :] = 0.0
             if _largest_drift2(pos, pos_sref) > short_lim2:
-                nshort = shortlist(pos, pi, pj, npairs, pw, short_reach, spi, spj, spw)
-                pos_sref[:, :] = pos
-                sref_drift = np.sqrt(_largest_drift2(pos_sref, pos_ref))
+                nshort, sref_drift = _remake_shortlist(pos, pi, pj, npairs, pw, short_reach,
+                                                       spi, spj, spw, pos_sref, pos_ref)
             energy, eabs, fmax, power, fn2 = compute_forces_paired(pos, radii, weight, k, spi,
                                                                    spj, nshort, spw, field,
                                                                    centre, F, v)
